@@ -1,0 +1,24 @@
+#pragma once
+// A robot model and its kinematics as JSON (the shapes of API.md's robot resources and of the
+// `cast robot show` / `cast fk` commands).
+
+#include "cast/robot/kinematics.hpp"
+#include "cast/robot/robot_model.hpp"
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <span>
+
+namespace cast::api {
+
+/// {"id", "dof", "joints": [{"name","type","lower","upper","velocity","acceleration"}] (stacked
+/// order), "groups": {name: [joint names]}, "links": [names], "tools": {group: {"name", "link",
+/// "tcp": Frame in the link's frame}}}.
+nlohmann::json robotJson(const robot::RobotModel& model);
+
+/// {"links": {name: {"matrix": 4x4, "frame": Frame}}} in the world frame for the given link
+/// indices, as left in `ws` by forwardKinematics.
+nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,
+                             std::span<const int> links);
+
+}  // namespace cast::api

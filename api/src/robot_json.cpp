@@ -1,0 +1,52 @@
+#include "cast/api/robot_json.hpp"
+
+#include "cast/api/frame_json.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace cast::api {
+
+nlohmann::json robotJson(const robot::RobotModel& model) {
+  nlohmann::json joints = nlohmann::json::array();
+  for (int i = 0; i < model.dof(); ++i) {
+    const robot::Joint& joint = model.actuatedJoint(i);
+    joints.push_back({{"name", joint.name},
+                      {"type", std::string(robot::jointTypeName(joint.type))},
+                      {"lower", joint.limits.lower},
+                      {"upper", joint.limits.upper},
+                      {"velocity", joint.limits.velocity},
+                      {"acceleration", joint.limits.acceleration}});
+  }
+  nlohmann::json groups = nlohmann::json::object();
+  for (const robot::Group& group : model.groups()) {
+    nlohmann::json names = nlohmann::json::array();
+    for (int q : group.q_indices) names.push_back(model.actuatedJoint(q).name);
+    groups[group.name] = std::move(names);
+  }
+  nlohmann::json links = nlohmann::json::array();
+  for (const robot::Link& link : model.links()) links.push_back(link.name);
+  nlohmann::json tools = nlohmann::json::object();
+  for (const robot::Tool& tool : model.tools()) {
+    if (tools.contains(tool.group)) continue;  // the group's default tool is its first
+    tools[tool.group] = {{"name", tool.name},
+                         {"link", model.links()[tool.link].name},
+                         {"tcp", frameJson(tool.X_LT)}};
+  }
+  return {{"id", model.name()}, {"dof", model.dof()}, {"joints", std::move(joints)},
+          {"groups", std::move(groups)}, {"links", std::move(links)},
+          {"tools", std::move(tools)}};
+}
+
+nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,
+                             std::span<const int> links) {
+  nlohmann::json poses = nlohmann::json::object();
+  for (int link : links) {
+    const Eigen::Isometry3d& X_WL = ws.X_WL(link);
+    poses[model.links()[link].name] = {{"matrix", matrixJson(X_WL)}, {"frame", frameJson(X_WL)}};
+  }
+  return {{"links", std::move(poses)}};
+}
+
+}  // namespace cast::api

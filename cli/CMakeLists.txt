@@ -1,0 +1,5 @@
+add_executable(cast
+  main.cpp
+  arguments.cpp
+  robot_commands.cpp)
+target_link_libraries(cast PRIVATE cast::api cast::robot cast_warnings)

@@ -1,0 +1,94 @@
+#include "arguments.hpp"
+
+#include "cast/robot/builtin_robots.hpp"
+#include "cast/robot/urdf_loader.hpp"
+
+#include <charconv>
+#include <cmath>
+
+namespace cast::cli {
+
+Arguments::Arguments(std::span<const std::string> args, const std::vector<std::string>& allowed) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (!arg.starts_with("--")) {
+      positionals_.push_back(arg);
+      continue;
+    }
+    std::string name = arg.substr(2);
+    std::optional<std::string> inline_value;
+    if (const std::size_t eq = name.find('='); eq != std::string::npos) {
+      inline_value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    }
+    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+      throw UsageError("unknown option '--" + name + "'");
+    }
+    if (inline_value) {
+      options_.emplace(name, *inline_value);
+    } else if (i + 1 < args.size()) {
+      options_.emplace(name, args[++i]);
+    } else {
+      throw UsageError("option '--" + name + "' needs a value");
+    }
+  }
+}
+
+std::optional<std::string> Arguments::value(const std::string& option) const {
+  const auto count = options_.count(option);
+  if (count > 1) throw UsageError("option '--" + option + "' given more than once");
+  if (count == 0) return std::nullopt;
+  return options_.find(option)->second;
+}
+
+std::vector<std::string> Arguments::values(const std::string& option) const {
+  std::vector<std::string> out;
+  auto [begin, end] = options_.equal_range(option);
+  for (auto it = begin; it != end; ++it) out.push_back(it->second);
+  return out;
+}
+
+std::shared_ptr<const robot::RobotModel> loadRobotArgument(
+    const std::optional<std::string>& robot) {
+  const std::string name = robot.value_or(std::string(robot::kDefaultRobot));
+  try {
+    if (name.ends_with(".urdf") || name.find('/') != std::string::npos) {
+      return robot::loadRobotModelFile(name);
+    }
+    return robot::loadBuiltinRobot(name);
+  } catch (const robot::UrdfError& e) {
+    throw UsageError("--robot " + name + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("--robot: " + std::string(e.what()));
+  }
+}
+
+Eigen::VectorXd parseJointValues(const std::string& text, int dof) {
+  std::vector<std::string> items;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    items.push_back(text.substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (static_cast<int>(items.size()) != dof) {
+    throw UsageError("--joints: expected " + std::to_string(dof) + " joint values, got " +
+                     std::to_string(items.size()));
+  }
+  Eigen::VectorXd q(dof);
+  for (int i = 0; i < dof; ++i) {
+    const std::string& item = items[i];
+    double value = 0.0;
+    const char* end = item.data() + item.size();
+    auto [ptr, ec] = std::from_chars(item.data(), end, value);
+    if (ec != std::errc() || ptr != end || !std::isfinite(value)) {
+      throw UsageError("--joints: value " + std::to_string(i + 1) + " ('" + item +
+                       "') is not a finite number");
+    }
+    q[i] = value;
+  }
+  return q;
+}
+
+}  // namespace cast::cli

@@ -1,0 +1,48 @@
+#pragma once
+// Command-line parsing for the `cast` tool: options of the form --name VALUE (repeatable where a
+// command allows it), positional arguments, and the typed UsageError that main() turns into
+// exit status 2 with one line on stderr.
+
+#include "cast/robot/robot_model.hpp"
+
+#include <Eigen/Core>
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cast::cli {
+
+/// Bad arguments: main() prints "cast: <what()>" and exits with status 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Arguments {
+ public:
+  /// Splits `args` into options and positionals. Only options in `allowed` (without the leading
+  /// dashes) are accepted; each takes one value. @throws UsageError.
+  Arguments(std::span<const std::string> args, const std::vector<std::string>& allowed);
+
+  std::optional<std::string> value(const std::string& option) const;
+  std::vector<std::string> values(const std::string& option) const;
+  const std::vector<std::string>& positionals() const { return positionals_; }
+
+ private:
+  std::multimap<std::string, std::string> options_;
+  std::vector<std::string> positionals_;
+};
+
+/// "bar_lab" (a built-in id) or a path to a .urdf file. @throws UsageError naming the robot.
+std::shared_ptr<const robot::RobotModel> loadRobotArgument(const std::optional<std::string>& robot);
+
+/// "v1,...,vN" with exactly `dof` finite numbers. @throws UsageError ("--joints: expected 18
+/// joint values, got 17").
+Eigen::VectorXd parseJointValues(const std::string& text, int dof);
+
+}  // namespace cast::cli

@@ -1,0 +1,57 @@
+// cast: the command-line front of CAST. Every command prints JSON on stdout; bad arguments exit
+// with status 2 and one line on stderr, internal failures with status 1. See docs/CLI.md.
+
+#include "arguments.hpp"
+#include "robot_commands.hpp"
+
+#include <exception>
+#include <iostream>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: cast COMMAND [OPTIONS]
+
+commands:
+  robot show [--robot bar_lab|PATH.urdf]      the robot model as JSON
+  fk [--robot ...] --joints v1,...,vN [--link NAME]...
+                                              link poses (world frame, metres)
+  help                                        this text
+
+See docs/CLI.md for the output formats.
+)";
+
+int dispatch(const std::vector<std::string>& args) {
+  using cast::cli::UsageError;
+  if (args.empty()) throw UsageError("missing command (try 'cast help')");
+  const std::string& command = args[0];
+  const std::span<const std::string> rest(args.begin() + 1, args.end());
+  if (command == "help" || command == "--help" || command == "-h") {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (command == "robot") {
+    if (rest.empty() || rest[0] != "show") {
+      throw UsageError("robot: expected 'robot show' (try 'cast help')");
+    }
+    return cast::cli::runRobotShow(rest.subspan(1));
+  }
+  if (command == "fk") return cast::cli::runForwardKinematics(rest);
+  throw UsageError("unknown command '" + command + "' (try 'cast help')");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return dispatch(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const cast::cli::UsageError& e) {
+    std::cerr << "cast: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cast: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,2 @@
+# One library target per module; dependencies point one way (see docs/ and ARCHITECTURE.md).
+add_subdirectory(robot)

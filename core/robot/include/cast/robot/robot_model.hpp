@@ -1,0 +1,123 @@
+#pragma once
+// The immutable description of a robot cell: kinematic tree, joints with limits, links with
+// collision meshes, named groups of joints and tools. Built once by loadRobotModel()
+// (urdf_loader.hpp) and shared read-only between threads as std::shared_ptr<const RobotModel>;
+// all per-evaluation memory lives in a KinematicsWorkspace (kinematics.hpp), as in Pinocchio's
+// Model/Data split.
+//
+// Units: metres, radians, seconds. Frames: every link L has a frame; X_PL is the pose of L in its
+// parent link P at q = 0 composed with the joint motion (URDF convention: the joint frame is the
+// child link frame).
+
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace cast::robot {
+
+enum class JointType { kRevolute, kContinuous, kPrismatic, kFixed };
+
+/// "revolute", "continuous", "prismatic", "fixed" (the URDF spelling).
+std::string_view jointTypeName(JointType type);
+
+/// Position, velocity and acceleration limits of one actuated joint (rad or m, per s, per s^2).
+struct JointLimits {
+  double lower = 0.0;
+  double upper = 0.0;
+  double velocity = 0.0;
+  double acceleration = 0.0;
+};
+
+/// A joint connects a parent link to a child link. Fixed joints carry no configuration value.
+struct Joint {
+  std::string name;
+  JointType type = JointType::kFixed;
+  int parent_link = -1;           ///< index into RobotModel::links()
+  int child_link = -1;            ///< index into RobotModel::links()
+  Eigen::Isometry3d X_PJ;         ///< joint (= child link) frame in the parent link frame at q = 0
+  Eigen::Vector3d axis_J;         ///< unit axis in the joint frame; zero for fixed joints
+  JointLimits limits;             ///< meaningful for actuated joints only
+  int q_index = -1;               ///< position in the stacked configuration; -1 when fixed
+
+  bool actuated() const { return type != JointType::kFixed; }
+};
+
+/// A collision mesh of a link: a file on disk (already resolved and checked to exist), scaled
+/// by `scale` and placed at X_LG in the link frame.
+struct CollisionMesh {
+  std::filesystem::path file;
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
+};
+
+struct Link {
+  std::string name;
+  int parent_joint = -1;          ///< index into RobotModel::joints(); -1 for the root link
+  std::vector<CollisionMesh> collision_meshes;
+};
+
+/// A named slice of the stacked configuration (e.g. one arm with its gantry).
+struct Group {
+  std::string name;
+  std::vector<int> q_indices;     ///< stacked indices, in the order the group lists its joints
+};
+
+/// A tool: the tool centre point (TCP) frame X_LT on a link, owned by a group.
+struct Tool {
+  std::string name;
+  std::string group;
+  int link = -1;
+  Eigen::Isometry3d X_LT = Eigen::Isometry3d::Identity();
+};
+
+/// The immutable robot model. Links are stored parents-before-children (link 0 is the root), so
+/// one forward pass over links() evaluates the whole tree.
+class RobotModel {
+ public:
+  RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints,
+             std::vector<Group> groups, std::vector<Tool> tools);
+
+  const std::string& name() const { return name_; }
+  /// Number of actuated joints = size of the stacked configuration.
+  int dof() const { return static_cast<int>(actuated_.size()); }
+
+  std::span<const Link> links() const { return links_; }
+  std::span<const Joint> joints() const { return joints_; }
+  std::span<const Group> groups() const { return groups_; }
+  std::span<const Tool> tools() const { return tools_; }
+
+  /// The actuated joint at stacked index i (0 <= i < dof()).
+  const Joint& actuatedJoint(int q_index) const { return joints_[actuated_[q_index]]; }
+
+  /// Stacked indices of the actuated joints between the root and `link` (inclusive), root first.
+  /// These are the only non-zero columns of any Jacobian of a point on that link.
+  std::span<const int> supportingJoints(int link) const { return support_[link]; }
+
+  std::optional<int> findLink(std::string_view name) const;
+  std::optional<int> findJoint(std::string_view name) const;
+  const Group* findGroup(std::string_view name) const;
+  /// The first tool of `group`, or nullptr.
+  const Tool* findToolOfGroup(std::string_view group) const;
+
+  Eigen::VectorXd lowerLimits() const;
+  Eigen::VectorXd upperLimits() const;
+  /// True when every value is finite and within [lower, upper] of its joint.
+  bool withinLimits(const Eigen::Ref<const Eigen::VectorXd>& q) const;
+
+ private:
+  std::string name_;
+  std::vector<Link> links_;
+  std::vector<Joint> joints_;
+  std::vector<Group> groups_;
+  std::vector<Tool> tools_;
+  std::vector<int> actuated_;                 // joint index of each stacked coordinate
+  std::vector<std::vector<int>> support_;     // per link: supporting stacked indices
+};
+
+}  // namespace cast::robot

@@ -1,0 +1,78 @@
+#pragma once
+// Loading a RobotModel from URDF (parsed by urdfdom) plus CAST's own <cast> block inside the
+// <robot> element, which carries what URDF cannot say: groups, tools and acceleration limits.
+//
+//   <robot name="bar_lab">
+//     ... links and joints ...
+//     <cast>
+//       <group name="robot1"> <joint name="bridge1_joint_EA_X"/> ... </group>
+//       <tool name="timber_gripper" group="robot1" link="robot1_tool0">
+//         <tcp xyz="0 0 0.30" rpy="0 0 0"/>
+//       </tool>
+//       <acceleration joint="robot1_joint_1" limit="3.0"/>
+//     </cast>
+//   </robot>
+//
+// The stacked configuration lists the actuated joints in the order they appear in the file.
+// Defaults (docs/robot-model.md): a joint without an <acceleration> entry gets
+// acceleration = velocity limit per second; a continuous joint gets position limits
+// [-2 pi, 2 pi]. Collision meshes: relative filenames resolve against the URDF's folder,
+// file:// against the file system, package://NAME/... through UrdfOptions::package_dirs.
+
+#include "cast/robot/robot_model.hpp"
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace cast::robot {
+
+/// Every way a URDF can be rejected. The message names the element ("joint 'j2'", "link 'a'").
+class UrdfError : public std::runtime_error {
+ public:
+  enum class Kind {
+    kMissingFile,
+    kMalformedXml,
+    kUnknownJointType,
+    kUnknownLink,        ///< a joint, group or tool refers to a link that does not exist
+    kUnknownJoint,       ///< a group or acceleration entry refers to a joint that does not exist
+    kDuplicateName,
+    kTwoParents,
+    kCycle,
+    kNotATree,           ///< more than one root link
+    kMissingMesh,
+    kZeroAxis,
+    kInvalidLimits,      ///< lower > upper, non-finite, missing or non-positive velocity, ...
+    kInvalidCastBlock,   ///< a malformed <cast> group, tool or acceleration entry
+    kInvalidUrdf,        ///< anything else urdfdom rejects (its message is included)
+  };
+
+  UrdfError(Kind kind, std::string element, const std::string& message);
+
+  Kind kind() const { return kind_; }
+  /// The offending element, e.g. "joint 'robot1_joint_2'".
+  const std::string& element() const { return element_; }
+
+ private:
+  Kind kind_;
+  std::string element_;
+};
+
+struct UrdfOptions {
+  /// Folder that relative mesh filenames resolve against (for loadRobotModel from a string).
+  std::filesystem::path base_dir;
+  /// package://NAME/rest resolves to package_dirs[NAME]/rest.
+  std::map<std::string, std::filesystem::path> package_dirs;
+};
+
+/// Loads and validates a URDF file. @throws UrdfError.
+std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path& urdf_file,
+                                                     UrdfOptions options = {});
+
+/// Loads and validates URDF text. @throws UrdfError.
+std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
+                                                 const UrdfOptions& options);
+
+}  // namespace cast::robot

@@ -1,0 +1,116 @@
+#include "cast/robot/kinematics.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace cast::robot {
+namespace {
+
+// Column of a Jacobian of point p_WQ for the actuated joint with stacked index q: a revolute
+// joint moves Q with a x (p_WQ - o), a prismatic one with a.
+Eigen::Vector3d pointColumn(const RobotModel& model, const KinematicsWorkspace& ws, int q,
+                            const Eigen::Vector3d& p_WQ) {
+  const Eigen::Vector3d& a = ws.axis_W(q);
+  if (model.actuatedJoint(q).type == JointType::kPrismatic) return a;
+  return a.cross(p_WQ - ws.origin_W(q));
+}
+
+}  // namespace
+
+KinematicsWorkspace::KinematicsWorkspace(const RobotModel& model)
+    : X_WL_(model.links().size(), Eigen::Isometry3d::Identity()),
+      axis_W_(model.dof(), Eigen::Vector3d::Zero()),
+      origin_W_(model.dof(), Eigen::Vector3d::Zero()) {}
+
+void forwardKinematics(const RobotModel& model, KinematicsWorkspace& ws,
+                       const Eigen::Ref<const Eigen::VectorXd>& q) {
+  if (q.size() != model.dof()) {
+    throw std::invalid_argument("expected " + std::to_string(model.dof()) +
+                                " joint values, got " + std::to_string(q.size()));
+  }
+  const std::span<const Link> links = model.links();
+  const std::span<const Joint> joints = model.joints();
+  for (std::size_t l = 1; l < links.size(); ++l) {
+    const Joint& joint = joints[links[l].parent_joint];
+    Eigen::Isometry3d& X_WL = ws.X_WL_[l];
+    X_WL = ws.X_WL_[joint.parent_link] * joint.X_PJ;  // X_WJ: the joint frame before motion
+    if (!joint.actuated()) continue;
+    const double value = q[joint.q_index];
+    const Eigen::Vector3d axis_W = X_WL.linear() * joint.axis_J;
+    ws.axis_W_[joint.q_index] = axis_W;
+    ws.origin_W_[joint.q_index] = X_WL.translation();
+    if (joint.type == JointType::kPrismatic) {
+      X_WL.translation() += value * axis_W;
+    } else {
+      X_WL.linear() = X_WL.linear() * Eigen::AngleAxisd(value, joint.axis_J).toRotationMatrix();
+    }
+  }
+}
+
+void frameJacobian(const RobotModel& model, const KinematicsWorkspace& ws, int link,
+                   Eigen::Ref<Eigen::Matrix<double, 6, Eigen::Dynamic>> J_WL) {
+  J_WL.setZero();
+  const Eigen::Vector3d& p_WL = ws.X_WL(link).translation();
+  for (int q : model.supportingJoints(link)) {
+    if (model.actuatedJoint(q).type != JointType::kPrismatic) {
+      J_WL.col(q).head<3>() = ws.axis_W(q);
+    }
+    J_WL.col(q).tail<3>() = pointColumn(model, ws, q, p_WL);
+  }
+}
+
+void pointJacobian(const RobotModel& model, const KinematicsWorkspace& ws, int link,
+                   const Eigen::Vector3d& p_LQ, Eigen::Ref<Eigen::Matrix3Xd> J_WQ) {
+  J_WQ.setZero();
+  const Eigen::Vector3d p_WQ = ws.X_WL(link) * p_LQ;
+  for (int q : model.supportingJoints(link)) J_WQ.col(q) = pointColumn(model, ws, q, p_WQ);
+}
+
+PointSet::PointSet(const RobotModel& model, std::vector<LinkPoint> points)
+    : points_(std::move(points)) {
+  offsets_.reserve(points_.size() + 1);
+  offsets_.push_back(0);
+  const int link_count = static_cast<int>(model.links().size());
+  for (std::size_t k = 0; k < points_.size(); ++k) {
+    const int link = points_[k].link;
+    if (link < 0 || link >= link_count) {
+      throw std::invalid_argument("point " + std::to_string(k) + ": link index " +
+                                  std::to_string(link) + " out of range [0, " +
+                                  std::to_string(link_count) + ")");
+    }
+    offsets_.push_back(offsets_.back() +
+                       static_cast<int>(model.supportingJoints(link).size()));
+  }
+}
+
+PointKinematics::PointKinematics(const PointSet& set)
+    : p_WQ(3, static_cast<Eigen::Index>(set.size())), J_WQ_compact(3, set.totalColumns()) {
+  p_WQ.setZero();
+  J_WQ_compact.setZero();
+}
+
+void computePointKinematics(const RobotModel& model, const KinematicsWorkspace& ws,
+                            const PointSet& set, PointKinematics& out) {
+  const std::span<const LinkPoint> points = set.points();
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const Eigen::Vector3d p_WQ = ws.X_WL(points[k].link) * points[k].p_LQ;
+    out.p_WQ.col(static_cast<Eigen::Index>(k)) = p_WQ;
+    int column = set.columnOffset(k);
+    for (int q : model.supportingJoints(points[k].link)) {
+      out.J_WQ_compact.col(column++) = pointColumn(model, ws, q, p_WQ);
+    }
+  }
+}
+
+Eigen::Matrix3Xd denseJacobian(const RobotModel& model, const PointSet& set,
+                               const PointKinematics& kin, std::size_t k) {
+  Eigen::Matrix3Xd J = Eigen::Matrix3Xd::Zero(3, model.dof());
+  int column = set.columnOffset(k);
+  for (int q : model.supportingJoints(set.points()[k].link)) {
+    J.col(q) = kin.J_WQ_compact.col(column++);
+  }
+  return J;
+}
+
+}  // namespace cast::robot

@@ -1,0 +1,103 @@
+#include "cast/robot/robot_model.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+namespace cast::robot {
+
+std::string_view jointTypeName(JointType type) {
+  switch (type) {
+    case JointType::kRevolute: return "revolute";
+    case JointType::kContinuous: return "continuous";
+    case JointType::kPrismatic: return "prismatic";
+    case JointType::kFixed: return "fixed";
+  }
+  return "unknown";
+}
+
+RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints,
+                       std::vector<Group> groups, std::vector<Tool> tools)
+    : name_(std::move(name)),
+      links_(std::move(links)),
+      joints_(std::move(joints)),
+      groups_(std::move(groups)),
+      tools_(std::move(tools)) {
+  // The loader establishes these; a violation is a programming error, not bad input.
+  if (links_.empty() || links_[0].parent_joint != -1) {
+    throw std::logic_error("RobotModel: link 0 must be the root");
+  }
+  for (std::size_t l = 1; l < links_.size(); ++l) {
+    const int j = links_[l].parent_joint;
+    if (j < 0 || j >= static_cast<int>(joints_.size()) ||
+        joints_[j].child_link != static_cast<int>(l) ||
+        joints_[j].parent_link >= static_cast<int>(l)) {
+      throw std::logic_error("RobotModel: links must be ordered parents before children");
+    }
+  }
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    if (joints_[j].actuated()) {
+      if (joints_[j].q_index != static_cast<int>(actuated_.size())) {
+        throw std::logic_error("RobotModel: stacked indices must follow the joint order");
+      }
+      actuated_.push_back(static_cast<int>(j));
+    }
+  }
+  support_.resize(links_.size());
+  for (std::size_t l = 1; l < links_.size(); ++l) {
+    const Joint& joint = joints_[links_[l].parent_joint];
+    support_[l] = support_[joint.parent_link];
+    if (joint.actuated()) support_[l].push_back(joint.q_index);
+  }
+}
+
+std::optional<int> RobotModel::findLink(std::string_view name) const {
+  for (std::size_t i = 0; i < links_.size(); ++i) {
+    if (links_[i].name == name) return static_cast<int>(i);
+  }
+  return std::nullopt;
+}
+
+std::optional<int> RobotModel::findJoint(std::string_view name) const {
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    if (joints_[i].name == name) return static_cast<int>(i);
+  }
+  return std::nullopt;
+}
+
+const Group* RobotModel::findGroup(std::string_view name) const {
+  for (const Group& group : groups_) {
+    if (group.name == name) return &group;
+  }
+  return nullptr;
+}
+
+const Tool* RobotModel::findToolOfGroup(std::string_view group) const {
+  for (const Tool& tool : tools_) {
+    if (tool.group == group) return &tool;
+  }
+  return nullptr;
+}
+
+Eigen::VectorXd RobotModel::lowerLimits() const {
+  Eigen::VectorXd lower(dof());
+  for (int i = 0; i < dof(); ++i) lower[i] = actuatedJoint(i).limits.lower;
+  return lower;
+}
+
+Eigen::VectorXd RobotModel::upperLimits() const {
+  Eigen::VectorXd upper(dof());
+  for (int i = 0; i < dof(); ++i) upper[i] = actuatedJoint(i).limits.upper;
+  return upper;
+}
+
+bool RobotModel::withinLimits(const Eigen::Ref<const Eigen::VectorXd>& q) const {
+  if (q.size() != dof()) return false;
+  for (int i = 0; i < dof(); ++i) {
+    const JointLimits& limits = actuatedJoint(i).limits;
+    if (!std::isfinite(q[i]) || q[i] < limits.lower || q[i] > limits.upper) return false;
+  }
+  return true;
+}
+
+}  // namespace cast::robot

@@ -1,0 +1,524 @@
+#include "cast/robot/urdf_loader.hpp"
+
+#include <console_bridge/console.h>
+#include <tinyxml.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <numbers>
+#include <sstream>
+#include <unordered_map>
+#include <utility>
+
+namespace cast::robot {
+namespace {
+
+using Kind = UrdfError::Kind;
+
+std::string quoted(std::string_view what, std::string_view name) {
+  return std::string(what) + " '" + std::string(name) + "'";
+}
+
+const char* attributeOrEmpty(const TiXmlElement* element, const char* name) {
+  const char* value = element->Attribute(name);
+  return value != nullptr ? value : "";
+}
+
+// The structural facts of the document that urdfdom either does not keep (document order) or
+// reports poorly (two parents, cycles): checked first so every error names its element.
+struct DocumentTree {
+  std::vector<std::string> link_names;                      // document order
+  std::unordered_map<std::string, int> link_index;
+  std::vector<std::string> joint_names;                     // document order
+  std::vector<int> parent_of_link;                          // link -> parent link or -1
+  std::vector<int> joint_to_link;                           // link -> joint index or -1
+  std::vector<std::vector<int>> children_joints;            // link -> joints, document order
+  std::vector<int> joint_child;                             // joint -> child link
+  int root = -1;
+};
+
+DocumentTree checkTree(const TiXmlElement* robot) {
+  DocumentTree tree;
+  for (const TiXmlElement* e = robot->FirstChildElement("link"); e != nullptr;
+       e = e->NextSiblingElement("link")) {
+    const std::string name = attributeOrEmpty(e, "name");
+    if (name.empty()) throw UrdfError(Kind::kInvalidUrdf, "link", "missing name attribute");
+    if (!tree.link_index.emplace(name, static_cast<int>(tree.link_names.size())).second) {
+      throw UrdfError(Kind::kDuplicateName, quoted("link", name), "defined twice");
+    }
+    tree.link_names.push_back(name);
+  }
+  if (tree.link_names.empty()) throw UrdfError(Kind::kInvalidUrdf, "robot", "has no links");
+
+  const std::size_t n = tree.link_names.size();
+  tree.parent_of_link.assign(n, -1);
+  tree.joint_to_link.assign(n, -1);
+  tree.children_joints.resize(n);
+  std::unordered_map<std::string, int> joint_index;
+  for (const TiXmlElement* e = robot->FirstChildElement("joint"); e != nullptr;
+       e = e->NextSiblingElement("joint")) {
+    const std::string name = attributeOrEmpty(e, "name");
+    if (name.empty()) throw UrdfError(Kind::kInvalidUrdf, "joint", "missing name attribute");
+    const std::string element = quoted("joint", name);
+    const int j = static_cast<int>(tree.joint_names.size());
+    if (!joint_index.emplace(name, j).second) {
+      throw UrdfError(Kind::kDuplicateName, element, "defined twice");
+    }
+    const std::string type = attributeOrEmpty(e, "type");
+    if (type != "revolute" && type != "continuous" && type != "prismatic" && type != "fixed") {
+      throw UrdfError(Kind::kUnknownJointType, element,
+                      "unknown joint type '" + type +
+                          "' (expected revolute, continuous, prismatic or fixed)");
+    }
+    auto link_of = [&](const char* tag) {
+      const TiXmlElement* ref = e->FirstChildElement(tag);
+      const std::string link = ref != nullptr ? attributeOrEmpty(ref, "link") : "";
+      if (link.empty()) {
+        throw UrdfError(Kind::kInvalidUrdf, element,
+                        std::string("missing <") + tag + " link=\"...\"/>");
+      }
+      auto it = tree.link_index.find(link);
+      if (it == tree.link_index.end()) {
+        throw UrdfError(Kind::kUnknownLink, element,
+                        std::string(tag) + " link '" + link + "' is not defined");
+      }
+      return it->second;
+    };
+    const int parent = link_of("parent");
+    const int child = link_of("child");
+    if (parent == child) {
+      throw UrdfError(Kind::kCycle, element, "connects link '" + tree.link_names[child] +
+                                                 "' to itself");
+    }
+    if (tree.joint_to_link[child] != -1) {
+      throw UrdfError(Kind::kTwoParents, quoted("link", tree.link_names[child]),
+                      "has two parents: joints '" +
+                          tree.joint_names[tree.joint_to_link[child]] + "' and '" + name + "'");
+    }
+    tree.joint_to_link[child] = j;
+    tree.parent_of_link[child] = parent;
+    tree.children_joints[parent].push_back(j);
+    tree.joint_child.push_back(child);
+    tree.joint_names.push_back(name);
+  }
+
+  // With at most one parent per link, a cycle is found by walking up from any link.
+  for (std::size_t start = 0; start < n; ++start) {
+    std::vector<bool> seen(n, false);
+    int l = static_cast<int>(start);
+    std::vector<int> path;
+    while (l != -1 && !seen[l]) {
+      seen[l] = true;
+      path.push_back(l);
+      l = tree.parent_of_link[l];
+    }
+    if (l != -1) {
+      std::string loop = tree.link_names[l];
+      for (int m = tree.parent_of_link[l]; m != l; m = tree.parent_of_link[m]) {
+        loop = tree.link_names[m] + " -> " + loop;
+      }
+      loop = tree.link_names[l] + " -> " + loop;
+      throw UrdfError(Kind::kCycle, quoted("link", tree.link_names[l]),
+                      "is part of a kinematic cycle (" + loop + ")");
+    }
+  }
+  for (std::size_t l = 0; l < n; ++l) {
+    if (tree.parent_of_link[l] != -1) continue;
+    if (tree.root != -1) {
+      throw UrdfError(Kind::kNotATree, quoted("link", tree.link_names[l]),
+                      "is a second root (the first is '" + tree.link_names[tree.root] +
+                          "'): every link but one needs a parent joint");
+    }
+    tree.root = static_cast<int>(l);
+  }
+  return tree;
+}
+
+// urdfdom reports through console_bridge; capture its errors for our message and keep the
+// process's stderr quiet. console_bridge's handler is global, hence the lock.
+class CapturingHandler final : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) {
+      if (!messages.empty()) messages += "; ";
+      messages += text;
+    }
+  }
+  std::string messages;
+};
+
+urdf::ModelInterfaceSharedPtr parseWithUrdfdom(const std::string& xml, std::string& errors) {
+  static std::mutex mutex;
+  std::lock_guard lock(mutex);
+  CapturingHandler handler;
+  console_bridge::useOutputHandler(&handler);
+  urdf::ModelInterfaceSharedPtr model;
+  try {
+    model = urdf::parseURDF(xml);
+  } catch (const std::exception& e) {
+    handler.messages += e.what();
+  }
+  console_bridge::restorePreviousOutputHandler();
+  errors = handler.messages;
+  return model;
+}
+
+Eigen::Isometry3d toIsometry(const urdf::Pose& pose) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() =
+      Eigen::Quaterniond(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z)
+          .normalized()
+          .toRotationMatrix();
+  X.translation() = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
+  return X;
+}
+
+Eigen::Vector3d parseVector3(const std::string& text, const std::string& element,
+                             const std::string& attribute) {
+  Eigen::Vector3d v;
+  const char* p = text.data();
+  const char* end = text.data() + text.size();
+  for (int i = 0; i < 3; ++i) {
+    while (p < end && *p == ' ') ++p;
+    double value = 0.0;
+    auto [next, ec] = std::from_chars(p, end, value);
+    if (ec != std::errc() || !std::isfinite(value)) {
+      throw UrdfError(Kind::kInvalidCastBlock, element,
+                      attribute + "=\"" + text + "\" must be three finite numbers");
+    }
+    v[i] = value;
+    p = next;
+  }
+  while (p < end && *p == ' ') ++p;
+  if (p != end) {
+    throw UrdfError(Kind::kInvalidCastBlock, element,
+                    attribute + "=\"" + text + "\" must be three finite numbers");
+  }
+  return v;
+}
+
+// URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
+Eigen::Matrix3d rotationFromRpy(const Eigen::Vector3d& rpy) {
+  return (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+std::filesystem::path resolveMesh(const std::string& filename, const UrdfOptions& options,
+                                  const std::string& element) {
+  constexpr std::string_view kPackage = "package://";
+  constexpr std::string_view kFile = "file://";
+  std::filesystem::path path;
+  if (filename.starts_with(kPackage)) {
+    const std::string rest = filename.substr(kPackage.size());
+    const std::size_t slash = rest.find('/');
+    const std::string package = rest.substr(0, slash);
+    auto it = options.package_dirs.find(package);
+    if (it == options.package_dirs.end() || slash == std::string::npos) {
+      throw UrdfError(Kind::kMissingMesh, element,
+                      "mesh '" + filename + "': package '" + package + "' is not known");
+    }
+    path = it->second / rest.substr(slash + 1);
+  } else if (filename.starts_with(kFile)) {
+    path = filename.substr(kFile.size());
+  } else {
+    path = std::filesystem::path(filename).is_absolute() ? std::filesystem::path(filename)
+                                                         : options.base_dir / filename;
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw UrdfError(Kind::kMissingMesh, element,
+                    "mesh file '" + filename + "' not found (looked for " + path.string() + ")");
+  }
+  return path;
+}
+
+Joint convertJoint(const urdf::Joint& source, int parent, int child) {
+  const std::string element = quoted("joint", source.name);
+  Joint joint;
+  joint.name = source.name;
+  joint.parent_link = parent;
+  joint.child_link = child;
+  joint.X_PJ = toIsometry(source.parent_to_joint_origin_transform);
+  joint.axis_J = Eigen::Vector3d::Zero();
+  if (!joint.X_PJ.matrix().allFinite()) {
+    throw UrdfError(Kind::kInvalidUrdf, element, "origin must be finite");
+  }
+  switch (source.type) {
+    case urdf::Joint::REVOLUTE: joint.type = JointType::kRevolute; break;
+    case urdf::Joint::CONTINUOUS: joint.type = JointType::kContinuous; break;
+    case urdf::Joint::PRISMATIC: joint.type = JointType::kPrismatic; break;
+    case urdf::Joint::FIXED: joint.type = JointType::kFixed; return joint;
+    default:
+      throw UrdfError(Kind::kUnknownJointType, element, "unsupported joint type");
+  }
+
+  const Eigen::Vector3d axis(source.axis.x, source.axis.y, source.axis.z);
+  if (!axis.allFinite() || axis.norm() < 1e-9) {
+    throw UrdfError(Kind::kZeroAxis, element, "axis must be a non-zero finite vector");
+  }
+  joint.axis_J = axis.normalized();
+
+  if (!source.limits) {
+    throw UrdfError(Kind::kInvalidLimits, element,
+                    "needs <limit velocity=\"...\"/> (the planner times motions with it)");
+  }
+  const urdf::JointLimits& limits = *source.limits;
+  if (joint.type == JointType::kContinuous) {
+    joint.limits.lower = -2.0 * std::numbers::pi;
+    joint.limits.upper = 2.0 * std::numbers::pi;
+  } else {
+    joint.limits.lower = limits.lower;
+    joint.limits.upper = limits.upper;
+    if (!std::isfinite(limits.lower) || !std::isfinite(limits.upper)) {
+      throw UrdfError(Kind::kInvalidLimits, element, "limits must be finite");
+    }
+    if (limits.lower > limits.upper) {
+      std::ostringstream message;
+      message << "limit lower " << limits.lower << " > upper " << limits.upper;
+      throw UrdfError(Kind::kInvalidLimits, element, message.str());
+    }
+  }
+  if (!std::isfinite(limits.velocity) || limits.velocity <= 0.0) {
+    throw UrdfError(Kind::kInvalidLimits, element, "velocity limit must be positive and finite");
+  }
+  joint.limits.velocity = limits.velocity;
+  joint.limits.acceleration = limits.velocity;  // default: full speed within one second
+  return joint;
+}
+
+struct Parts {
+  std::vector<Link> links;
+  std::vector<Joint> joints;
+  std::vector<Group> groups;
+  std::vector<Tool> tools;
+
+  int actuatedJoint(const std::string& name, const std::string& element) const {
+    for (const Joint& joint : joints) {
+      if (joint.name != name) continue;
+      if (!joint.actuated()) {
+        throw UrdfError(Kind::kInvalidCastBlock, element,
+                        "joint '" + name + "' is fixed; only actuated joints belong here");
+      }
+      return joint.q_index;
+    }
+    throw UrdfError(Kind::kUnknownJoint, element, "joint '" + name + "' is not defined");
+  }
+
+  int link(const std::string& name, const std::string& element) const {
+    for (std::size_t l = 0; l < links.size(); ++l) {
+      if (links[l].name == name) return static_cast<int>(l);
+    }
+    throw UrdfError(Kind::kUnknownLink, element, "link '" + name + "' is not defined");
+  }
+
+  Joint& jointAt(int q_index) {
+    for (Joint& joint : joints) {
+      if (joint.q_index == q_index) return joint;
+    }
+    throw std::logic_error("no joint with that stacked index");
+  }
+};
+
+std::string requiredAttribute(const TiXmlElement* e, const char* name,
+                              const std::string& element) {
+  const std::string value = attributeOrEmpty(e, name);
+  if (value.empty()) {
+    throw UrdfError(Kind::kInvalidCastBlock, element,
+                    std::string("missing attribute '") + name + "'");
+  }
+  return value;
+}
+
+void readGroup(const TiXmlElement* e, Parts& parts) {
+  const std::string name = requiredAttribute(e, "name", "<cast><group>");
+  const std::string element = quoted("group", name);
+  for (const Group& group : parts.groups) {
+    if (group.name == name) throw UrdfError(Kind::kDuplicateName, element, "defined twice");
+  }
+  Group group{name, {}};
+  for (const TiXmlElement* j = e->FirstChildElement(); j != nullptr;
+       j = j->NextSiblingElement()) {
+    if (j->ValueStr() != "joint") {
+      throw UrdfError(Kind::kInvalidCastBlock, element,
+                      "unexpected <" + j->ValueStr() + "> (a group lists <joint name=\"...\"/>)");
+    }
+    const int q = parts.actuatedJoint(requiredAttribute(j, "name", element), element);
+    for (int existing : group.q_indices) {
+      if (existing == q) {
+        throw UrdfError(Kind::kInvalidCastBlock, element,
+                        "lists joint '" + parts.jointAt(q).name + "' twice");
+      }
+    }
+    group.q_indices.push_back(q);
+  }
+  if (group.q_indices.empty()) throw UrdfError(Kind::kInvalidCastBlock, element, "is empty");
+  parts.groups.push_back(std::move(group));
+}
+
+void readTool(const TiXmlElement* e, Parts& parts) {
+  const std::string name = requiredAttribute(e, "name", "<cast><tool>");
+  const std::string element = quoted("tool", name);
+  Tool tool;
+  tool.name = name;
+  tool.group = requiredAttribute(e, "group", element);
+  const bool known_group = std::any_of(parts.groups.begin(), parts.groups.end(),
+                                       [&](const Group& g) { return g.name == tool.group; });
+  if (!known_group) {
+    throw UrdfError(Kind::kInvalidCastBlock, element,
+                    "group '" + tool.group + "' is not defined (define groups before tools)");
+  }
+  tool.link = parts.link(requiredAttribute(e, "link", element), element);
+  if (const TiXmlElement* tcp = e->FirstChildElement("tcp")) {
+    const std::string xyz = attributeOrEmpty(tcp, "xyz");
+    const std::string rpy = attributeOrEmpty(tcp, "rpy");
+    tool.X_LT.translation() = xyz.empty() ? Eigen::Vector3d::Zero()
+                                          : parseVector3(xyz, element, "tcp xyz");
+    tool.X_LT.linear() =
+        rotationFromRpy(rpy.empty() ? Eigen::Vector3d::Zero() : parseVector3(rpy, element, "tcp rpy"));
+  }
+  parts.tools.push_back(std::move(tool));
+}
+
+void readAcceleration(const TiXmlElement* e, Parts& parts) {
+  const std::string joint_name = requiredAttribute(e, "joint", "<cast><acceleration>");
+  const std::string element = "acceleration of joint '" + joint_name + "'";
+  Joint& joint = parts.jointAt(parts.actuatedJoint(joint_name, element));
+  const std::string text = requiredAttribute(e, "limit", element);
+  double limit = 0.0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), limit);
+  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(limit) ||
+      limit <= 0.0) {
+    throw UrdfError(Kind::kInvalidLimits, element,
+                    "limit=\"" + text + "\" must be a positive finite number");
+  }
+  joint.limits.acceleration = limit;
+}
+
+void readCastBlock(const TiXmlElement* cast, Parts& parts) {
+  for (const TiXmlElement* e = cast->FirstChildElement(); e != nullptr;
+       e = e->NextSiblingElement()) {
+    const std::string& tag = e->ValueStr();
+    if (tag == "group") {
+      readGroup(e, parts);
+    } else if (tag == "tool") {
+      readTool(e, parts);
+    } else if (tag == "acceleration") {
+      readAcceleration(e, parts);
+    } else {
+      throw UrdfError(Kind::kInvalidCastBlock, "<cast>",
+                      "unexpected <" + tag + "> (expected group, tool or acceleration)");
+    }
+  }
+}
+
+}  // namespace
+
+UrdfError::UrdfError(Kind kind, std::string element, const std::string& message)
+    : std::runtime_error("URDF " + element + ": " + message),
+      kind_(kind),
+      element_(std::move(element)) {}
+
+std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path& urdf_file,
+                                                     UrdfOptions options) {
+  std::ifstream in(urdf_file, std::ios::binary);
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(urdf_file, ec) || !in) {
+    throw UrdfError(Kind::kMissingFile, "file '" + urdf_file.string() + "'",
+                    "not found or not readable");
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (options.base_dir.empty()) options.base_dir = urdf_file.parent_path();
+  return loadRobotModel(text.str(), options);
+}
+
+std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
+                                                 const UrdfOptions& options) {
+  TiXmlDocument document;
+  document.Parse(urdf_xml.c_str());
+  if (document.Error()) {
+    std::ostringstream message;
+    message << "malformed XML at line " << document.ErrorRow() << ", column "
+            << document.ErrorCol() << ": " << document.ErrorDesc();
+    throw UrdfError(Kind::kMalformedXml, "document", message.str());
+  }
+  const TiXmlElement* robot = document.RootElement();
+  if (robot == nullptr || robot->ValueStr() != "robot") {
+    throw UrdfError(Kind::kInvalidUrdf, "document", "the root element must be <robot>");
+  }
+  const DocumentTree tree = checkTree(robot);
+
+  std::string urdfdom_errors;
+  const urdf::ModelInterfaceSharedPtr source = parseWithUrdfdom(urdf_xml, urdfdom_errors);
+  if (!source) {
+    throw UrdfError(Kind::kInvalidUrdf, quoted("robot", attributeOrEmpty(robot, "name")),
+                    "rejected by urdfdom: " + urdfdom_errors);
+  }
+
+  // Links parents-before-children (depth first from the root, children in document order).
+  Parts parts;
+  std::vector<int> order_of_doc_link(tree.link_names.size(), -1);
+  std::vector<int> stack{tree.root};
+  while (!stack.empty()) {
+    const int doc_link = stack.back();
+    stack.pop_back();
+    order_of_doc_link[doc_link] = static_cast<int>(parts.links.size());
+    Link link;
+    link.name = tree.link_names[doc_link];
+    link.parent_joint = tree.joint_to_link[doc_link];
+    parts.links.push_back(std::move(link));
+    const auto& children = tree.children_joints[doc_link];
+    for (auto it = children.rbegin(); it != children.rend(); ++it) {
+      stack.push_back(tree.joint_child[*it]);
+    }
+  }
+
+  // Joints in document order, which is the stacked order of the actuated ones.
+  int q_index = 0;
+  for (std::size_t j = 0; j < tree.joint_names.size(); ++j) {
+    const urdf::JointConstSharedPtr source_joint = source->getJoint(tree.joint_names[j]);
+    const int child = tree.joint_child[j];
+    Joint joint = convertJoint(*source_joint, order_of_doc_link[tree.parent_of_link[child]],
+                               order_of_doc_link[child]);
+    if (joint.actuated()) joint.q_index = q_index++;
+    parts.joints.push_back(std::move(joint));
+  }
+
+  for (Link& link : parts.links) {
+    const std::string element = quoted("link", link.name);
+    const urdf::LinkConstSharedPtr source_link = source->getLink(link.name);
+    for (const urdf::CollisionSharedPtr& collision : source_link->collision_array) {
+      if (!collision || !collision->geometry) continue;
+      if (collision->geometry->type != urdf::Geometry::MESH) {
+        throw UrdfError(Kind::kInvalidUrdf, element,
+                        "collision geometry must be a <mesh> (CAST builds its sphere models and "
+                        "exact checks from meshes)");
+      }
+      const auto& mesh = static_cast<const urdf::Mesh&>(*collision->geometry);
+      CollisionMesh out;
+      out.file = resolveMesh(mesh.filename, options, element);
+      out.scale = Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+      out.X_LG = toIsometry(collision->origin);
+      if (!out.scale.allFinite() || (out.scale.array() <= 0.0).any() ||
+          !out.X_LG.matrix().allFinite()) {
+        throw UrdfError(Kind::kInvalidUrdf, element,
+                        "mesh '" + mesh.filename + "' needs a positive scale and a finite origin");
+      }
+      link.collision_meshes.push_back(std::move(out));
+    }
+  }
+
+  if (const TiXmlElement* cast = robot->FirstChildElement("cast")) readCastBlock(cast, parts);
+
+  return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"),
+                                            std::move(parts.links), std::move(parts.joints),
+                                            std::move(parts.groups), std::move(parts.tools));
+}
+
+}  // namespace cast::robot
