@@ -1,6 +1,20 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Header-only helpers shared by every test (finite differences, fixtures).
+add_library(cast_test_support INTERFACE)
+target_include_directories(cast_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cast_test_support INTERFACE cast::robot GTest::gtest GTest::gtest_main)
+
+# cast_add_test(NAME SOURCES... LIBS ...): one GoogleTest binary per module, each test case
+# registered with ctest so that `ctest -j` runs them in parallel.
+function(cast_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE cast_test_support cast_warnings ${ARG_LIBS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
 add_subdirectory(robot)
 add_subdirectory(api)
 add_subdirectory(cli)

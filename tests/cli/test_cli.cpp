@@ -1,0 +1,140 @@
+// The `cast` binary, run as a user runs it: JSON on stdout, exit status, one line on stderr.
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct CliResult {
+  int status = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string slurp(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+CliResult cast(const std::string& args) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string tag = std::to_string(::getpid());
+  const auto out = dir / ("cast_cli_out_" + tag);
+  const auto err = dir / ("cast_cli_err_" + tag);
+  const std::string command = std::string(CAST_CLI) + " " + args + " >" + out.string() + " 2>" +
+                              err.string();
+  CliResult run;
+  const int raw = std::system(command.c_str());
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  run.out = slurp(out);
+  run.err = slurp(err);
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  return run;
+}
+
+std::string zeros(int n) {
+  std::string text;
+  for (int i = 0; i < n; ++i) text += (i ? ",0" : "0");
+  return text;
+}
+
+void expectUsageError(const CliResult& run, const std::string& fragment) {
+  EXPECT_EQ(run.status, 2);
+  EXPECT_TRUE(run.out.empty()) << run.out;
+  EXPECT_NE(run.err.find(fragment), std::string::npos) << run.err;
+  EXPECT_EQ(run.err.find('\n'), run.err.size() - 1) << "expected exactly one line: " << run.err;
+}
+
+TEST(CastCli, RobotShowPrintsTheModel) {
+  const CliResult run = cast("robot show");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json robot = nlohmann::json::parse(run.out);
+  EXPECT_EQ(robot.at("id"), "bar_lab");
+  EXPECT_EQ(robot.at("dof"), 18);
+  EXPECT_EQ(robot.at("joints").size(), 18u);
+  EXPECT_EQ(robot.at("joints")[9].at("name"), "bridge2_joint_EA_X");
+  EXPECT_DOUBLE_EQ(robot.at("joints")[9].at("upper").get<double>(), 14.4);
+  EXPECT_EQ(robot.at("tools").at("robot1").at("tcp").at("point"), nlohmann::json({0.0, 0.0, 0.3}));
+  for (const char* key : {"groups", "links"}) EXPECT_TRUE(robot.contains(key)) << key;
+}
+
+TEST(CastCli, RobotShowAcceptsAUrdfPath) {
+  const CliResult run = cast(std::string("robot show --robot ") + CAST_BAR_LAB_URDF);
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_EQ(nlohmann::json::parse(run.out).at("dof"), 18);
+}
+
+TEST(CastCli, FkOfOneLink) {
+  // robot1 at x 2, y 3, z 1 with joint_1 = pi/2 (see tests/robot/test_forward_kinematics.cpp).
+  const CliResult run = cast("fk --joints 2,3,1,1.5707963267948966," + zeros(14) +
+                       " --link robot1_tool0");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json links = nlohmann::json::parse(run.out).at("links");
+  ASSERT_EQ(links.size(), 1u);
+  const nlohmann::json& frame = links.at("robot1_tool0").at("frame");
+  const double expected[3] = {2.0, 1.593, 2.101};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(frame.at("point")[i].get<double>(), expected[i], 1e-9);
+  }
+  EXPECT_NEAR(frame.at("xaxis")[1].get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(frame.at("xaxis")[2].get<double>(), 1.0, 1e-9);
+  const nlohmann::json& matrix = links.at("robot1_tool0").at("matrix");
+  EXPECT_NEAR(matrix[1][3].get<double>(), 1.593, 1e-9);
+  EXPECT_EQ(matrix[3], nlohmann::json({0.0, 0.0, 0.0, 1.0}));
+}
+
+TEST(CastCli, FkOfAllLinksByDefault) {
+  const CliResult run = cast("fk --joints " + zeros(18));
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json links = nlohmann::json::parse(run.out).at("links");
+  EXPECT_EQ(links.size(), 27u);
+  EXPECT_TRUE(links.contains("robot2_nailgun"));
+}
+
+TEST(CastCli, WrongJointCount) {
+  expectUsageError(cast("fk --joints " + zeros(17)), "expected 18 joint values, got 17");
+}
+
+TEST(CastCli, NonFiniteJointValue) {
+  expectUsageError(cast("fk --joints nan," + zeros(17)), "value 1 ('nan') is not a finite number");
+  expectUsageError(cast("fk --joints 0,inf," + zeros(16)), "value 2 ('inf')");
+  expectUsageError(cast("fk --joints 0,abc," + zeros(16)), "value 2 ('abc')");
+}
+
+TEST(CastCli, UnknownLink) {
+  expectUsageError(cast("fk --joints " + zeros(18) + " --link robot3_tool0"),
+                   "unknown link 'robot3_tool0'");
+}
+
+TEST(CastCli, UnknownRobot) {
+  expectUsageError(cast("robot show --robot kuka_lab"), "unknown robot 'kuka_lab' (known: bar_lab)");
+  expectUsageError(cast("robot show --robot /nonexistent/x.urdf"), "not found");
+}
+
+TEST(CastCli, BadCommandLines) {
+  expectUsageError(cast("fk"), "--joints v1,...,vN is required");
+  expectUsageError(cast("fk --joints"), "option '--joints' needs a value");
+  expectUsageError(cast("robot show --colour red"), "unknown option '--colour'");
+  expectUsageError(cast("launch"), "unknown command 'launch'");
+  expectUsageError(cast(""), "missing command");
+}
+
+TEST(CastCli, HelpListsTheCommands) {
+  const CliResult run = cast("help");
+  EXPECT_EQ(run.status, 0);
+  EXPECT_NE(run.out.find("robot show"), std::string::npos);
+  EXPECT_NE(run.out.find("fk "), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,8 @@
+cast_add_test(robot_tests
+  SOURCES test_bar_lab_model.cpp test_urdf_errors.cpp test_forward_kinematics.cpp
+          test_jacobians.cpp)
+
+# The committed bar_lab files must be exactly what the generator writes.
+add_test(NAME bar_lab_generated_files_are_current
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_bar_lab_generated.sh
+          ${PROJECT_SOURCE_DIR}/meshes/robots/bar_lab)
