@@ -1,5 +1,6 @@
 #include "cast/robot/kinematics.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -9,10 +10,10 @@ namespace {
 
 // Column of a Jacobian of point p_WQ for the actuated joint with stacked index q: a revolute
 // joint moves Q with a x (p_WQ - o), a prismatic one with a.
-Eigen::Vector3d pointColumn(const RobotModel& model, const KinematicsWorkspace& ws, int q,
+Eigen::Vector3d pointColumn(const KinematicsWorkspace& ws, int q,
                             const Eigen::Vector3d& p_WQ) {
   const Eigen::Vector3d& a = ws.axis_W(q);
-  if (model.actuatedJoint(q).type == JointType::kPrismatic) return a;
+  if (ws.prismatic(q)) return a;
   return a.cross(p_WQ - ws.origin_W(q));
 }
 
@@ -21,7 +22,12 @@ Eigen::Vector3d pointColumn(const RobotModel& model, const KinematicsWorkspace& 
 KinematicsWorkspace::KinematicsWorkspace(const RobotModel& model)
     : X_WL_(model.links().size(), Eigen::Isometry3d::Identity()),
       axis_W_(model.dof(), Eigen::Vector3d::Zero()),
-      origin_W_(model.dof(), Eigen::Vector3d::Zero()) {}
+      origin_W_(model.dof(), Eigen::Vector3d::Zero()),
+      prismatic_(static_cast<std::size_t>(model.dof())) {
+  for (int q = 0; q < model.dof(); ++q) {
+    prismatic_[q] = model.actuatedJoint(q).type == JointType::kPrismatic;
+  }
+}
 
 void forwardKinematics(const RobotModel& model, KinematicsWorkspace& ws,
                        const Eigen::Ref<const Eigen::VectorXd>& q) {
@@ -33,8 +39,15 @@ void forwardKinematics(const RobotModel& model, KinematicsWorkspace& ws,
   const std::span<const Joint> joints = model.joints();
   for (std::size_t l = 1; l < links.size(); ++l) {
     const Joint& joint = joints[links[l].parent_joint];
+    const Eigen::Isometry3d& X_WP = ws.X_WL_[joint.parent_link];
     Eigen::Isometry3d& X_WL = ws.X_WL_[l];
-    X_WL = ws.X_WL_[joint.parent_link] * joint.X_PJ;  // X_WJ: the joint frame before motion
+    // X_WJ = X_WP X_PJ, the joint frame before its motion; most URDF origins are translations.
+    X_WL.translation() = X_WP.translation() + X_WP.linear() * joint.X_PJ.translation();
+    if (joint.origin_is_translation) {
+      X_WL.linear() = X_WP.linear();
+    } else {
+      X_WL.linear().noalias() = X_WP.linear() * joint.X_PJ.linear();
+    }
     if (!joint.actuated()) continue;
     const double value = q[joint.q_index];
     const Eigen::Vector3d axis_W = X_WL.linear() * joint.axis_J;
@@ -42,8 +55,19 @@ void forwardKinematics(const RobotModel& model, KinematicsWorkspace& ws,
     ws.origin_W_[joint.q_index] = X_WL.translation();
     if (joint.type == JointType::kPrismatic) {
       X_WL.translation() += value * axis_W;
+    } else if (joint.axis_index >= 0) {
+      // Rotation about a coordinate axis k: the other two columns turn in their plane.
+      const double c = std::cos(value);
+      const double s = std::sin(value);
+      const int a = (joint.axis_index + 1) % 3;
+      const int b = (joint.axis_index + 2) % 3;
+      const Eigen::Vector3d col_a = X_WL.linear().col(a);
+      const Eigen::Vector3d col_b = X_WL.linear().col(b);
+      X_WL.linear().col(a) = c * col_a + s * col_b;
+      X_WL.linear().col(b) = c * col_b - s * col_a;
     } else {
-      X_WL.linear() = X_WL.linear() * Eigen::AngleAxisd(value, joint.axis_J).toRotationMatrix();
+      const Eigen::Matrix3d R = X_WL.linear();
+      X_WL.linear().noalias() = R * Eigen::AngleAxisd(value, joint.axis_J).toRotationMatrix();
     }
   }
 }
@@ -53,10 +77,10 @@ void frameJacobian(const RobotModel& model, const KinematicsWorkspace& ws, int l
   J_WL.setZero();
   const Eigen::Vector3d& p_WL = ws.X_WL(link).translation();
   for (int q : model.supportingJoints(link)) {
-    if (model.actuatedJoint(q).type != JointType::kPrismatic) {
+    if (!ws.prismatic(q)) {
       J_WL.col(q).head<3>() = ws.axis_W(q);
     }
-    J_WL.col(q).tail<3>() = pointColumn(model, ws, q, p_WL);
+    J_WL.col(q).tail<3>() = pointColumn(ws, q, p_WL);
   }
 }
 
@@ -64,7 +88,7 @@ void pointJacobian(const RobotModel& model, const KinematicsWorkspace& ws, int l
                    const Eigen::Vector3d& p_LQ, Eigen::Ref<Eigen::Matrix3Xd> J_WQ) {
   J_WQ.setZero();
   const Eigen::Vector3d p_WQ = ws.X_WL(link) * p_LQ;
-  for (int q : model.supportingJoints(link)) J_WQ.col(q) = pointColumn(model, ws, q, p_WQ);
+  for (int q : model.supportingJoints(link)) J_WQ.col(q) = pointColumn(ws, q, p_WQ);
 }
 
 PointSet::PointSet(const RobotModel& model, std::vector<LinkPoint> points)
@@ -98,7 +122,7 @@ void computePointKinematics(const RobotModel& model, const KinematicsWorkspace& 
     out.p_WQ.col(static_cast<Eigen::Index>(k)) = p_WQ;
     int column = set.columnOffset(k);
     for (int q : model.supportingJoints(points[k].link)) {
-      out.J_WQ_compact.col(column++) = pointColumn(model, ws, q, p_WQ);
+      out.J_WQ_compact.col(column++) = pointColumn(ws, q, p_WQ);
     }
   }
 }

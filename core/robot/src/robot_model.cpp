@@ -36,6 +36,12 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
     }
   }
   for (std::size_t j = 0; j < joints_.size(); ++j) {
+    Joint& joint = joints_[j];
+    joint.origin_is_translation = joint.X_PJ.linear() == Eigen::Matrix3d::Identity();
+    joint.axis_index = -1;
+    for (int k = 0; k < 3; ++k) {
+      if (joint.axis_J == Eigen::Vector3d::Unit(k)) joint.axis_index = k;
+    }
     if (joints_[j].actuated()) {
       if (joints_[j].q_index != static_cast<int>(actuated_.size())) {
         throw std::logic_error("RobotModel: stacked indices must follow the joint order");

@@ -34,6 +34,8 @@ class KinematicsWorkspace {
   const Eigen::Vector3d& axis_W(int q_index) const { return axis_W_[q_index]; }
   /// A point on the axis of that joint (its frame origin), in the world.
   const Eigen::Vector3d& origin_W(int q_index) const { return origin_W_[q_index]; }
+  /// Whether that joint translates (else it rotates); a copy of the model's joint type.
+  bool prismatic(int q_index) const { return prismatic_[q_index] != 0; }
 
  private:
   friend void forwardKinematics(const RobotModel&, KinematicsWorkspace&,
@@ -41,6 +43,7 @@ class KinematicsWorkspace {
   std::vector<Eigen::Isometry3d> X_WL_;
   std::vector<Eigen::Vector3d> axis_W_;
   std::vector<Eigen::Vector3d> origin_W_;
+  std::vector<unsigned char> prismatic_;
 };
 
 /// Poses of every link for the stacked configuration q (size dof).

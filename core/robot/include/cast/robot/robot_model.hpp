@@ -44,6 +44,9 @@ struct Joint {
   Eigen::Vector3d axis_J;         ///< unit axis in the joint frame; zero for fixed joints
   JointLimits limits;             ///< meaningful for actuated joints only
   int q_index = -1;               ///< position in the stacked configuration; -1 when fixed
+  // Derived by the RobotModel constructor for the kinematics' fast paths (inputs ignored):
+  bool origin_is_translation = false;  ///< X_PJ has an identity rotation
+  int axis_index = -1;            ///< 0, 1, 2 when axis_J is +x, +y, +z; else -1
 
   bool actuated() const { return type != JointType::kFixed; }
 };
