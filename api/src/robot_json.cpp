@@ -34,9 +34,8 @@ nlohmann::json robotJson(const robot::RobotModel& model) {
                          {"link", model.links()[tool.link].name},
                          {"tcp", frameJson(tool.X_LT)}};
   }
-  return {{"id", model.name()}, {"dof", model.dof()}, {"joints", std::move(joints)},
-          {"groups", std::move(groups)}, {"links", std::move(links)},
-          {"tools", std::move(tools)}};
+  return {{"id", model.name()},          {"dof", model.dof()},        {"joints", std::move(joints)},
+          {"groups", std::move(groups)}, {"links", std::move(links)}, {"tools", std::move(tools)}};
 }
 
 nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,

@@ -43,8 +43,7 @@ TEST(RobotJson, DescribesBarLab) {
   EXPECT_EQ(robot.at("groups").at("robot2").size(), 9u);
   EXPECT_EQ(robot.at("groups").at("robot2")[0], "bridge2_joint_EA_X");
   EXPECT_EQ(robot.at("tools").at("robot1").at("link"), "robot1_tool0");
-  EXPECT_EQ(robot.at("tools").at("robot2").at("tcp").at("point"),
-            nlohmann::json({0.0, 0.0, 0.38}));
+  EXPECT_EQ(robot.at("tools").at("robot2").at("tcp").at("point"), nlohmann::json({0.0, 0.0, 0.38}));
   EXPECT_EQ(robot.at("links")[0], "world");
 }
 

@@ -31,8 +31,8 @@ CliResult cast(const std::string& args) {
   const std::string tag = std::to_string(::getpid());
   const auto out = dir / ("cast_cli_out_" + tag);
   const auto err = dir / ("cast_cli_err_" + tag);
-  const std::string command = std::string(CAST_CLI) + " " + args + " >" + out.string() + " 2>" +
-                              err.string();
+  const std::string command =
+      std::string(CAST_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
   CliResult run;
   const int raw = std::system(command.c_str());
   run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
@@ -77,8 +77,8 @@ TEST(CastCli, RobotShowAcceptsAUrdfPath) {
 
 TEST(CastCli, FkOfOneLink) {
   // robot1 at x 2, y 3, z 1 with joint_1 = pi/2 (see tests/robot/test_forward_kinematics.cpp).
-  const CliResult run = cast("fk --joints 2,3,1,1.5707963267948966," + zeros(14) +
-                       " --link robot1_tool0");
+  const CliResult run =
+      cast("fk --joints 2,3,1,1.5707963267948966," + zeros(14) + " --link robot1_tool0");
   ASSERT_EQ(run.status, 0) << run.err;
   const nlohmann::json links = nlohmann::json::parse(run.out).at("links");
   ASSERT_EQ(links.size(), 1u);
@@ -118,7 +118,8 @@ TEST(CastCli, UnknownLink) {
 }
 
 TEST(CastCli, UnknownRobot) {
-  expectUsageError(cast("robot show --robot kuka_lab"), "unknown robot 'kuka_lab' (known: bar_lab)");
+  expectUsageError(cast("robot show --robot kuka_lab"),
+                   "unknown robot 'kuka_lab' (known: bar_lab)");
   expectUsageError(cast("robot show --robot /nonexistent/x.urdf"), "not found");
 }
 

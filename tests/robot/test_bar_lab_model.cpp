@@ -83,13 +83,12 @@ TEST(BarLabModel, ToolsSitOnTool0WithTheirTcp) {
 
 TEST(BarLabModel, EveryMovingLinkAndTheGantryHaveCollisionMeshes) {
   const auto model = testing::barLab();
-  std::vector<std::string> with_meshes = {"columns", "x_rail", "robot1_gripper",
-                                          "robot2_nailgun"};
+  std::vector<std::string> with_meshes = {"columns", "x_rail", "robot1_gripper", "robot2_nailgun"};
   for (int k = 1; k <= 2; ++k) {
     const std::string r = "robot" + std::to_string(k);
     with_meshes.push_back("bridge" + std::to_string(k));
-    for (const char* suffix : {"_xy_cart", "_base", "_base_link", "_link_1", "_link_2",
-                               "_link_3", "_link_4", "_link_5", "_link_6"}) {
+    for (const char* suffix : {"_xy_cart", "_base", "_base_link", "_link_1", "_link_2", "_link_3",
+                               "_link_4", "_link_5", "_link_6"}) {
       with_meshes.push_back(r + suffix);
     }
   }

@@ -117,8 +117,7 @@ TEST_F(Jacobians, PointSetRejectsAnUnknownLink) {
     PointSet set(*model_, {{0, Eigen::Vector3d::Zero()}, {999, Eigen::Vector3d::Zero()}});
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("point 1: link index 999 out of range"),
-              std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("point 1: link index 999 out of range"), std::string::npos)
         << e.what();
   }
 }

@@ -17,7 +17,8 @@ class UrdfErrors : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = std::filesystem::temp_directory_path() /
-           ("cast_urdf_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("cast_urdf_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     std::filesystem::create_directories(dir_);
     std::ofstream(dir_ / "part.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   }
@@ -43,19 +44,18 @@ class UrdfErrors : public ::testing::Test {
   std::filesystem::path dir_;
 };
 
-std::string revolute(const std::string& name, const std::string& parent,
-                     const std::string& child, const std::string& axis = "0 0 1",
+std::string revolute(const std::string& name, const std::string& parent, const std::string& child,
+                     const std::string& axis = "0 0 1",
                      const std::string& limit = "lower='-1' upper='1' velocity='1' effort='0'") {
-  return "<joint name='" + name + "' type='revolute'><parent link='" + parent +
-         "'/><child link='" + child + "'/><axis xyz='" + axis + "'/><limit " + limit +
-         "/></joint>";
+  return "<joint name='" + name + "' type='revolute'><parent link='" + parent + "'/><child link='" +
+         child + "'/><axis xyz='" + axis + "'/><limit " + limit + "/></joint>";
 }
 
 const std::string kLinks = "<link name='a'/><link name='b'/><link name='c'/>";
 
 TEST_F(UrdfErrors, AcceptsAValidTwoJointChain) {
-  const auto model = loadRobotModelFile(write(kLinks + revolute("j1", "a", "b") +
-                                              revolute("j2", "b", "c", "1 0 0")));
+  const auto model = loadRobotModelFile(
+      write(kLinks + revolute("j1", "a", "b") + revolute("j2", "b", "c", "1 0 0")));
   EXPECT_EQ(model->dof(), 2);
   EXPECT_EQ(model->name(), "r");
 }
@@ -161,17 +161,17 @@ TEST_F(UrdfErrors, ZeroAxis) {
 }
 
 TEST_F(UrdfErrors, LowerAboveUpper) {
-  const auto e = rejected(kLinks + revolute("j1", "a", "b") +
-                          revolute("j2", "b", "c", "0 1 0",
-                                   "lower='1.5' upper='-0.5' velocity='1' effort='0'"));
+  const auto e = rejected(
+      kLinks + revolute("j1", "a", "b") +
+      revolute("j2", "b", "c", "0 1 0", "lower='1.5' upper='-0.5' velocity='1' effort='0'"));
   EXPECT_EQ(e.kind(), Kind::kInvalidLimits);
   EXPECT_STREQ(e.what(), "URDF joint 'j2': limit lower 1.5 > upper -0.5");
 }
 
 TEST_F(UrdfErrors, NonPositiveVelocity) {
-  const auto e = rejected(kLinks + revolute("j1", "a", "b", "0 0 1",
-                                            "lower='-1' upper='1' velocity='0' effort='0'") +
-                          revolute("j2", "b", "c"));
+  const auto e = rejected(
+      kLinks + revolute("j1", "a", "b", "0 0 1", "lower='-1' upper='1' velocity='0' effort='0'") +
+      revolute("j2", "b", "c"));
   EXPECT_EQ(e.kind(), Kind::kInvalidLimits);
   EXPECT_EQ(e.element(), "joint 'j1'");
 }
@@ -185,10 +185,11 @@ TEST_F(UrdfErrors, OtherUrdfdomRejectionsCarryItsMessage) {
 
 TEST_F(UrdfErrors, CastBlockGroupsToolsAndAccelerations) {
   const std::string tree = kLinks + revolute("j1", "a", "b") + revolute("j2", "b", "c");
-  const auto model = loadRobotModelFile(write(
-      tree + "<cast><group name='arm'><joint name='j2'/><joint name='j1'/></group>"
-             "<tool name='t' group='arm' link='c'><tcp xyz='0 0 0.5' rpy='0 0 1.5707963267948966'/>"
-             "</tool><acceleration joint='j2' limit='4.5'/></cast>"));
+  const auto model = loadRobotModelFile(
+      write(tree +
+            "<cast><group name='arm'><joint name='j2'/><joint name='j1'/></group>"
+            "<tool name='t' group='arm' link='c'><tcp xyz='0 0 0.5' rpy='0 0 1.5707963267948966'/>"
+            "</tool><acceleration joint='j2' limit='4.5'/></cast>"));
   EXPECT_EQ(model->findGroup("arm")->q_indices, (std::vector<int>{1, 0}));
   EXPECT_DOUBLE_EQ(model->actuatedJoint(1).limits.acceleration, 4.5);
   EXPECT_DOUBLE_EQ(model->actuatedJoint(0).limits.acceleration, 1.0);  // default = velocity / s
@@ -208,8 +209,9 @@ TEST_F(UrdfErrors, CastBlockGroupsToolsAndAccelerations) {
   e = rejected(tree + "<cast><tool name='t' group='none' link='c'/></cast>");
   EXPECT_EQ(e.kind(), Kind::kInvalidCastBlock);
 
-  e = rejected(tree + "<cast><group name='g'><joint name='j1'/></group>"
-                      "<tool name='t' group='g' link='c'><tcp xyz='0 0'/></tool></cast>");
+  e = rejected(tree +
+               "<cast><group name='g'><joint name='j1'/></group>"
+               "<tool name='t' group='g' link='c'><tcp xyz='0 0'/></tool></cast>");
   EXPECT_EQ(e.kind(), Kind::kInvalidCastBlock);
   EXPECT_NE(std::string(e.what()).find("three finite numbers"), std::string::npos) << e.what();
 
@@ -218,9 +220,10 @@ TEST_F(UrdfErrors, CastBlockGroupsToolsAndAccelerations) {
 }
 
 TEST_F(UrdfErrors, PrimitiveCollisionGeometryIsRejected) {
-  const auto e = rejected("<link name='a'/><link name='b'><collision><geometry><box size='1 1 1'/>"
-                          "</geometry></collision></link>" +
-                          revolute("j1", "a", "b"));
+  const auto e = rejected(
+      "<link name='a'/><link name='b'><collision><geometry><box size='1 1 1'/>"
+      "</geometry></collision></link>" +
+      revolute("j1", "a", "b"));
   EXPECT_EQ(e.kind(), Kind::kInvalidUrdf);
   EXPECT_EQ(e.element(), "link 'b'");
 }

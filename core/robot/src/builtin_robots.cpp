@@ -33,9 +33,9 @@ std::shared_ptr<const RobotModel> loadBuiltinRobot(std::string_view id) {
   if (std::find(ids.begin(), ids.end(), id) == ids.end()) {
     std::string known;
     for (const std::string& name : ids) known += (known.empty() ? "" : ", ") + name;
-    throw std::invalid_argument("unknown robot '" + std::string(id) + "' (known: " +
-                                (known.empty() ? "none in " + builtinRobotsDir().string() : known) +
-                                ")");
+    throw std::invalid_argument(
+        "unknown robot '" + std::string(id) +
+        "' (known: " + (known.empty() ? "none in " + builtinRobotsDir().string() : known) + ")");
   }
   const std::string name(id);
   return loadRobotModelFile(builtinRobotsDir() / name / (name + ".urdf"));

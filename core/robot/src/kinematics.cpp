@@ -10,8 +10,7 @@ namespace {
 
 // Column of a Jacobian of point p_WQ for the actuated joint with stacked index q: a revolute
 // joint moves Q with a x (p_WQ - o), a prismatic one with a.
-Eigen::Vector3d pointColumn(const KinematicsWorkspace& ws, int q,
-                            const Eigen::Vector3d& p_WQ) {
+Eigen::Vector3d pointColumn(const KinematicsWorkspace& ws, int q, const Eigen::Vector3d& p_WQ) {
   const Eigen::Vector3d& a = ws.axis_W(q);
   if (ws.prismatic(q)) return a;
   return a.cross(p_WQ - ws.origin_W(q));
@@ -32,8 +31,8 @@ KinematicsWorkspace::KinematicsWorkspace(const RobotModel& model)
 void forwardKinematics(const RobotModel& model, KinematicsWorkspace& ws,
                        const Eigen::Ref<const Eigen::VectorXd>& q) {
   if (q.size() != model.dof()) {
-    throw std::invalid_argument("expected " + std::to_string(model.dof()) +
-                                " joint values, got " + std::to_string(q.size()));
+    throw std::invalid_argument("expected " + std::to_string(model.dof()) + " joint values, got " +
+                                std::to_string(q.size()));
   }
   const std::span<const Link> links = model.links();
   const std::span<const Joint> joints = model.joints();
@@ -103,8 +102,7 @@ PointSet::PointSet(const RobotModel& model, std::vector<LinkPoint> points)
                                   std::to_string(link) + " out of range [0, " +
                                   std::to_string(link_count) + ")");
     }
-    offsets_.push_back(offsets_.back() +
-                       static_cast<int>(model.supportingJoints(link).size()));
+    offsets_.push_back(offsets_.back() + static_cast<int>(model.supportingJoints(link).size()));
   }
 }
 

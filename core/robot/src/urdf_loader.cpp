@@ -31,13 +31,13 @@ const char* attributeOrEmpty(const TiXmlElement* element, const char* name) {
 // The structural facts of the document that urdfdom either does not keep (document order) or
 // reports poorly (two parents, cycles): checked first so every error names its element.
 struct DocumentTree {
-  std::vector<std::string> link_names;                      // document order
+  std::vector<std::string> link_names;  // document order
   std::unordered_map<std::string, int> link_index;
-  std::vector<std::string> joint_names;                     // document order
-  std::vector<int> parent_of_link;                          // link -> parent link or -1
-  std::vector<int> joint_to_link;                           // link -> joint index or -1
-  std::vector<std::vector<int>> children_joints;            // link -> joints, document order
-  std::vector<int> joint_child;                             // joint -> child link
+  std::vector<std::string> joint_names;           // document order
+  std::vector<int> parent_of_link;                // link -> parent link or -1
+  std::vector<int> joint_to_link;                 // link -> joint index or -1
+  std::vector<std::vector<int>> children_joints;  // link -> joints, document order
+  std::vector<int> joint_child;                   // joint -> child link
   int root = -1;
 };
 
@@ -70,9 +70,9 @@ DocumentTree checkTree(const TiXmlElement* robot) {
     }
     const std::string type = attributeOrEmpty(e, "type");
     if (type != "revolute" && type != "continuous" && type != "prismatic" && type != "fixed") {
-      throw UrdfError(Kind::kUnknownJointType, element,
-                      "unknown joint type '" + type +
-                          "' (expected revolute, continuous, prismatic or fixed)");
+      throw UrdfError(
+          Kind::kUnknownJointType, element,
+          "unknown joint type '" + type + "' (expected revolute, continuous, prismatic or fixed)");
     }
     auto link_of = [&](const char* tag) {
       const TiXmlElement* ref = e->FirstChildElement(tag);
@@ -91,13 +91,13 @@ DocumentTree checkTree(const TiXmlElement* robot) {
     const int parent = link_of("parent");
     const int child = link_of("child");
     if (parent == child) {
-      throw UrdfError(Kind::kCycle, element, "connects link '" + tree.link_names[child] +
-                                                 "' to itself");
+      throw UrdfError(Kind::kCycle, element,
+                      "connects link '" + tree.link_names[child] + "' to itself");
     }
     if (tree.joint_to_link[child] != -1) {
       throw UrdfError(Kind::kTwoParents, quoted("link", tree.link_names[child]),
-                      "has two parents: joints '" +
-                          tree.joint_names[tree.joint_to_link[child]] + "' and '" + name + "'");
+                      "has two parents: joints '" + tree.joint_names[tree.joint_to_link[child]] +
+                          "' and '" + name + "'");
     }
     tree.joint_to_link[child] = j;
     tree.parent_of_link[child] = parent;
@@ -254,8 +254,7 @@ Joint convertJoint(const urdf::Joint& source, int parent, int child) {
     case urdf::Joint::CONTINUOUS: joint.type = JointType::kContinuous; break;
     case urdf::Joint::PRISMATIC: joint.type = JointType::kPrismatic; break;
     case urdf::Joint::FIXED: joint.type = JointType::kFixed; return joint;
-    default:
-      throw UrdfError(Kind::kUnknownJointType, element, "unsupported joint type");
+    default: throw UrdfError(Kind::kUnknownJointType, element, "unsupported joint type");
   }
 
   const Eigen::Vector3d axis(source.axis.x, source.axis.y, source.axis.z);
@@ -325,8 +324,7 @@ struct Parts {
   }
 };
 
-std::string requiredAttribute(const TiXmlElement* e, const char* name,
-                              const std::string& element) {
+std::string requiredAttribute(const TiXmlElement* e, const char* name, const std::string& element) {
   const std::string value = attributeOrEmpty(e, name);
   if (value.empty()) {
     throw UrdfError(Kind::kInvalidCastBlock, element,
@@ -342,8 +340,7 @@ void readGroup(const TiXmlElement* e, Parts& parts) {
     if (group.name == name) throw UrdfError(Kind::kDuplicateName, element, "defined twice");
   }
   Group group{name, {}};
-  for (const TiXmlElement* j = e->FirstChildElement(); j != nullptr;
-       j = j->NextSiblingElement()) {
+  for (const TiXmlElement* j = e->FirstChildElement(); j != nullptr; j = j->NextSiblingElement()) {
     if (j->ValueStr() != "joint") {
       throw UrdfError(Kind::kInvalidCastBlock, element,
                       "unexpected <" + j->ValueStr() + "> (a group lists <joint name=\"...\"/>)");
@@ -377,10 +374,10 @@ void readTool(const TiXmlElement* e, Parts& parts) {
   if (const TiXmlElement* tcp = e->FirstChildElement("tcp")) {
     const std::string xyz = attributeOrEmpty(tcp, "xyz");
     const std::string rpy = attributeOrEmpty(tcp, "rpy");
-    tool.X_LT.translation() = xyz.empty() ? Eigen::Vector3d::Zero()
-                                          : parseVector3(xyz, element, "tcp xyz");
-    tool.X_LT.linear() =
-        rotationFromRpy(rpy.empty() ? Eigen::Vector3d::Zero() : parseVector3(rpy, element, "tcp rpy"));
+    tool.X_LT.translation() =
+        xyz.empty() ? Eigen::Vector3d::Zero() : parseVector3(xyz, element, "tcp xyz");
+    tool.X_LT.linear() = rotationFromRpy(rpy.empty() ? Eigen::Vector3d::Zero()
+                                                     : parseVector3(rpy, element, "tcp rpy"));
   }
   parts.tools.push_back(std::move(tool));
 }
@@ -444,8 +441,8 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
   document.Parse(urdf_xml.c_str());
   if (document.Error()) {
     std::ostringstream message;
-    message << "malformed XML at line " << document.ErrorRow() << ", column "
-            << document.ErrorCol() << ": " << document.ErrorDesc();
+    message << "malformed XML at line " << document.ErrorRow() << ", column " << document.ErrorCol()
+            << ": " << document.ErrorDesc();
     throw UrdfError(Kind::kMalformedXml, "document", message.str());
   }
   const TiXmlElement* robot = document.RootElement();
@@ -516,9 +513,9 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
 
   if (const TiXmlElement* cast = robot->FirstChildElement("cast")) readCastBlock(cast, parts);
 
-  return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"),
-                                            std::move(parts.links), std::move(parts.joints),
-                                            std::move(parts.groups), std::move(parts.tools));
+  return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"), std::move(parts.links),
+                                            std::move(parts.joints), std::move(parts.groups),
+                                            std::move(parts.tools));
 }
 
 }  // namespace cast::robot

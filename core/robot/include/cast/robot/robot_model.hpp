@@ -38,15 +38,15 @@ struct JointLimits {
 struct Joint {
   std::string name;
   JointType type = JointType::kFixed;
-  int parent_link = -1;           ///< index into RobotModel::links()
-  int child_link = -1;            ///< index into RobotModel::links()
-  Eigen::Isometry3d X_PJ;         ///< joint (= child link) frame in the parent link frame at q = 0
-  Eigen::Vector3d axis_J;         ///< unit axis in the joint frame; zero for fixed joints
-  JointLimits limits;             ///< meaningful for actuated joints only
-  int q_index = -1;               ///< position in the stacked configuration; -1 when fixed
+  int parent_link = -1;    ///< index into RobotModel::links()
+  int child_link = -1;     ///< index into RobotModel::links()
+  Eigen::Isometry3d X_PJ;  ///< joint (= child link) frame in the parent link frame at q = 0
+  Eigen::Vector3d axis_J;  ///< unit axis in the joint frame; zero for fixed joints
+  JointLimits limits;      ///< meaningful for actuated joints only
+  int q_index = -1;        ///< position in the stacked configuration; -1 when fixed
   // Derived by the RobotModel constructor for the kinematics' fast paths (inputs ignored):
   bool origin_is_translation = false;  ///< X_PJ has an identity rotation
-  int axis_index = -1;            ///< 0, 1, 2 when axis_J is +x, +y, +z; else -1
+  int axis_index = -1;                 ///< 0, 1, 2 when axis_J is +x, +y, +z; else -1
 
   bool actuated() const { return type != JointType::kFixed; }
 };
@@ -61,14 +61,14 @@ struct CollisionMesh {
 
 struct Link {
   std::string name;
-  int parent_joint = -1;          ///< index into RobotModel::joints(); -1 for the root link
+  int parent_joint = -1;  ///< index into RobotModel::joints(); -1 for the root link
   std::vector<CollisionMesh> collision_meshes;
 };
 
 /// A named slice of the stacked configuration (e.g. one arm with its gantry).
 struct Group {
   std::string name;
-  std::vector<int> q_indices;     ///< stacked indices, in the order the group lists its joints
+  std::vector<int> q_indices;  ///< stacked indices, in the order the group lists its joints
 };
 
 /// A tool: the tool centre point (TCP) frame X_LT on a link, owned by a group.
@@ -119,8 +119,8 @@ class RobotModel {
   std::vector<Joint> joints_;
   std::vector<Group> groups_;
   std::vector<Tool> tools_;
-  std::vector<int> actuated_;                 // joint index of each stacked coordinate
-  std::vector<std::vector<int>> support_;     // per link: supporting stacked indices
+  std::vector<int> actuated_;              // joint index of each stacked coordinate
+  std::vector<std::vector<int>> support_;  // per link: supporting stacked indices
 };
 
 }  // namespace cast::robot

@@ -36,17 +36,17 @@ class UrdfError : public std::runtime_error {
     kMissingFile,
     kMalformedXml,
     kUnknownJointType,
-    kUnknownLink,        ///< a joint, group or tool refers to a link that does not exist
-    kUnknownJoint,       ///< a group or acceleration entry refers to a joint that does not exist
+    kUnknownLink,   ///< a joint, group or tool refers to a link that does not exist
+    kUnknownJoint,  ///< a group or acceleration entry refers to a joint that does not exist
     kDuplicateName,
     kTwoParents,
     kCycle,
-    kNotATree,           ///< more than one root link
+    kNotATree,  ///< more than one root link
     kMissingMesh,
     kZeroAxis,
-    kInvalidLimits,      ///< lower > upper, non-finite, missing or non-positive velocity, ...
-    kInvalidCastBlock,   ///< a malformed <cast> group, tool or acceleration entry
-    kInvalidUrdf,        ///< anything else urdfdom rejects (its message is included)
+    kInvalidLimits,     ///< lower > upper, non-finite, missing or non-positive velocity, ...
+    kInvalidCastBlock,  ///< a malformed <cast> group, tool or acceleration entry
+    kInvalidUrdf,       ///< anything else urdfdom rejects (its message is included)
   };
 
   UrdfError(Kind kind, std::string element, const std::string& message);
