@@ -1,8 +1,9 @@
 add_library(cast_api
+  src/api_error.cpp
   src/robot_json.cpp
   src/frame_json.cpp)
 add_library(cast::api ALIAS cast_api)
 target_include_directories(cast_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_api
-  PUBLIC cast::robot nlohmann_json::nlohmann_json
+  PUBLIC cast::robot cast::geometry nlohmann_json::nlohmann_json
   PRIVATE cast_warnings)

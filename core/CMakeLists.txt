@@ -1,2 +1,3 @@
 # One library target per module; dependencies point one way (see docs/ and ARCHITECTURE.md).
+add_subdirectory(geometry)
 add_subdirectory(robot)

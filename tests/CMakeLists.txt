@@ -7,7 +7,8 @@ target_include_directories(cast_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DI
 target_link_libraries(cast_test_support INTERFACE cast::robot GTest::gtest GTest::gtest_main)
 
 # cast_add_test(NAME SOURCES... LIBS ...): one GoogleTest binary per module, each test case
-# registered with ctest so that `ctest -j` runs them in parallel.
+# registered with ctest so that `ctest -j` runs them in parallel. Modules list their test
+# sources with file(GLOB CONFIGURE_DEPENDS test_*.cpp): a new test file needs no CMake edit.
 function(cast_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -15,6 +16,7 @@ function(cast_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+add_subdirectory(geometry)
 add_subdirectory(robot)
 add_subdirectory(api)
 add_subdirectory(cli)

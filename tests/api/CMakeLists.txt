@@ -1,1 +1,2 @@
-cast_add_test(api_tests SOURCES test_robot_json.cpp LIBS cast::api)
+file(GLOB api_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+cast_add_test(api_tests SOURCES ${api_test_sources} LIBS cast::api)

@@ -1,0 +1,2 @@
+file(GLOB geometry_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+cast_add_test(geometry_tests SOURCES ${geometry_test_sources} LIBS cast::geometry)

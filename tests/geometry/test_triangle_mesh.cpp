@@ -1,0 +1,81 @@
+// The mesh type's validation and helpers.
+
+#include "cast/geometry/triangle_mesh.hpp"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+
+namespace cast::geometry {
+namespace {
+
+TriangleMesh triangle() {
+  TriangleMesh mesh;
+  mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  mesh.triangles = {{0, 1, 2}};
+  return mesh;
+}
+
+MeshError::Kind rejectedKind(TriangleMesh mesh, const MeshLimits& limits = {}) {
+  try {
+    validateMesh(mesh, "part", limits);
+  } catch (const MeshError& e) {
+    EXPECT_EQ(e.object(), "part");
+    EXPECT_EQ(std::string(e.what()).rfind("mesh 'part': ", 0), 0u) << e.what();
+    return e.kind();
+  }
+  ADD_FAILURE() << "mesh accepted";
+  return MeshError::Kind::kInvalidStructure;
+}
+
+TEST(ValidateMesh, DropsAndCountsDegenerateTriangles) {
+  TriangleMesh mesh = triangle();
+  mesh.vertices.push_back({2, 0, 0});
+  mesh.triangles.push_back({0, 1, 3});  // collinear
+  mesh.triangles.push_back({1, 1, 2});  // repeated vertex
+  const MeshCleanup cleanup = validateMesh(mesh, "part", {});
+  EXPECT_EQ(cleanup.degenerate_dropped, 2u);
+  ASSERT_EQ(mesh.triangleCount(), 1u);
+}
+
+TEST(ValidateMesh, RejectsEachViolation) {
+  TriangleMesh nan = triangle();
+  nan.vertices[1].y() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(rejectedKind(nan), MeshError::Kind::kNonFinite);
+
+  TriangleMesh out_of_range = triangle();
+  out_of_range.triangles.push_back({0, 1, 7});
+  EXPECT_EQ(rejectedKind(out_of_range), MeshError::Kind::kIndexOutOfRange);
+
+  TriangleMesh negative = triangle();
+  negative.triangles[0][2] = -1;
+  EXPECT_EQ(rejectedKind(negative), MeshError::Kind::kIndexOutOfRange);
+
+  EXPECT_EQ(rejectedKind(TriangleMesh{}), MeshError::Kind::kEmpty);
+
+  TriangleMesh flat = triangle();
+  flat.vertices[2] = {0.5, 0, 0};
+  EXPECT_EQ(rejectedKind(flat), MeshError::Kind::kEmpty);
+
+  TriangleMesh two = triangle();
+  two.triangles.push_back({0, 2, 1});
+  EXPECT_EQ(rejectedKind(two, MeshLimits{1}), MeshError::Kind::kTooLarge);
+}
+
+TEST(TriangleMesh, BoxIsClosedOutwardAndHasTheRightArea) {
+  const TriangleMesh box = boxMesh({1.0, 2.0, 3.0});
+  EXPECT_EQ(box.triangleCount(), 12u);
+  EXPECT_NEAR(surfaceArea(box), 2 * (2.0 + 3.0 + 6.0), 1e-12);
+  // Divergence theorem: the signed volume is positive only for outward triangles.
+  double volume = 0.0;
+  for (const auto& t : box.triangles) {
+    volume += box.vertices[t[0]].dot(box.vertices[t[1]].cross(box.vertices[t[2]])) / 6.0;
+  }
+  EXPECT_NEAR(volume, 6.0, 1e-12);
+  const Eigen::AlignedBox3d b = bounds(box);
+  EXPECT_TRUE(b.min().isApprox(Eigen::Vector3d(-0.5, -1.0, -1.5)));
+  EXPECT_TRUE(scaled(box, 0.001).vertices[7].isApprox(Eigen::Vector3d(0.0005, 0.001, 0.0015)));
+}
+
+}  // namespace
+}  // namespace cast::geometry
