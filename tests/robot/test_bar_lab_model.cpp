@@ -79,6 +79,7 @@ TEST(BarLabModel, ToolsSitOnTool0WithTheirTcp) {
   EXPECT_EQ(nailer->name, "nail_gun");
   EXPECT_EQ(model->links()[nailer->link].name, "robot2_tool0");
   EXPECT_TRUE(nailer->X_LT.translation().isApprox(Eigen::Vector3d(0, 0, 0.38)));
+  EXPECT_TRUE(nailer->X_LT.linear().isIdentity());
 }
 
 TEST(BarLabModel, EveryMovingLinkAndTheGantryHaveCollisionMeshes) {
@@ -119,6 +120,8 @@ TEST(BarLabModel, WithinLimitsChecksEveryValue) {
   Eigen::VectorXd q = Eigen::VectorXd::Zero(18);
   EXPECT_TRUE(model->withinLimits(q));
   q[4] = 2.5;  // robot1_joint_2 upper is 2.44346
+  EXPECT_FALSE(model->withinLimits(q));
+  q[4] = -1.2;  // lower is -1.13446
   EXPECT_FALSE(model->withinLimits(q));
   q[4] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(model->withinLimits(q));

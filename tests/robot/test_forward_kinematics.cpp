@@ -36,7 +36,9 @@ class ForwardKinematics : public ::testing::Test {
 
   void expectPose(const std::string& link, const Eigen::Vector3d& p, const Eigen::Matrix3d& R) {
     SCOPED_TRACE(link);
-    const Eigen::Isometry3d& X = ws_.X_WL(*model_->findLink(link));
+    const std::optional<int> index = model_->findLink(link);
+    ASSERT_TRUE(index.has_value()) << "no link " << link;
+    const Eigen::Isometry3d& X = ws_.X_WL(*index);
     EXPECT_LT((X.translation() - p).norm(), kTolerance)
         << "got " << X.translation().transpose() << ", expected " << p.transpose();
     EXPECT_LT((X.linear() - R).cwiseAbs().maxCoeff(), kTolerance) << "got\n" << X.linear();
@@ -107,6 +109,45 @@ TEST_F(ForwardKinematics, WristJointsFourAndFive) {
   evaluate(q_);
   expectPose("robot1_link_5", {1.207, 0, 1.101}, rows({{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}}));
   expectPose("robot1_tool0", {1.207, -0.2, 1.101}, rows({{-1, 0, 0}, {0, 0, -1}, {0, -1, 0}}));
+}
+
+TEST_F(ForwardKinematics, JointSixTurnsTheFlangeAboutItsAxis) {
+  // joint_6 = pi/2 (about link_6 x = the flange axis): R_6 = diag(1,-1,-1) Rx(pi/2)
+  // = [[1,0,0],[0,0,1],[0,-1,0]]; tool0 stays on the axis, its frame turns: R_6 Ry(pi/2).
+  q_[8] = kPi / 2;
+  evaluate(q_);
+  expectPose("robot1_link_6", {1.37, 0, 1.101}, rows({{1, 0, 0}, {0, 0, 1}, {0, -1, 0}}));
+  expectPose("robot1_tool0", {1.407, 0, 1.101}, rows({{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}}));
+}
+
+TEST_F(ForwardKinematics, Robot2JointOneAndTwo) {
+  // joint_1 = pi/2: R_1 = diag(-1,1,-1) Rz(pi/2) = [[0,1,0],[1,0,0],[0,0,-1]]; tool0 at
+  // (0,0,2.956) + R_1 (1.407, 0, 1.855), reaching along +y.
+  q_[12] = kPi / 2;
+  evaluate(q_);
+  expectPose("robot2_tool0", {0, 1.407, 1.101}, rows({{0, 1, 0}, {0, 0, 1}, {1, 0, 0}}));
+  // joint_2 = pi/2 alone: tool0 at (1.495, 0, -0.407) in base_link coordinates (see
+  // ShoulderForward), world (-1.495, 0, 3.363); R = diag(-1,1,-1) Ry(pi) = I.
+  q_[12] = 0.0;
+  q_[13] = kPi / 2;
+  evaluate(q_);
+  expectPose("robot2_tool0", {-1.495, 0, 3.363}, Eigen::Matrix3d::Identity());
+}
+
+TEST_F(ForwardKinematics, Robot2WristJoints) {
+  // joint_4 = pi/2: R_4 = diag(-1,1,-1) Rx(pi/2) = [[-1,0,0],[0,0,-1],[0,-1,0]].
+  q_[15] = kPi / 2;
+  evaluate(q_);
+  expectPose("robot2_link_5", {-1.207, 0, 1.101}, rows({{-1, 0, 0}, {0, 0, -1}, {0, -1, 0}}));
+  // joint_5 = -pi/2 points the flange down: R_5 = diag(-1,1,-1) Ry(-pi/2)
+  // = [[0,0,1],[0,1,0],[-1,0,0]], tool0 at link_5 + R_5 (0.2, 0, 0); joint_6 = pi/2 then turns
+  // the flange: R_6 = R_5 Rx(pi/2) = [[0,1,0],[0,0,-1],[-1,0,0]], tool0 R_6 Ry(pi/2).
+  q_[15] = 0.0;
+  q_[16] = -kPi / 2;
+  q_[17] = kPi / 2;
+  evaluate(q_);
+  expectPose("robot2_link_6", {-1.207, 0, 0.938}, rows({{0, 1, 0}, {0, 0, -1}, {-1, 0, 0}}));
+  expectPose("robot2_tool0", {-1.207, 0, 0.901}, rows({{0, 1, 0}, {1, 0, 0}, {0, 0, -1}}));
 }
 
 TEST_F(ForwardKinematics, ToolCentrePoints) {

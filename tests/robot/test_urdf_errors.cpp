@@ -1,9 +1,11 @@
 // Every way a URDF is rejected: a typed UrdfError whose message names the element.
 
+#include "cast/robot/kinematics.hpp"
 #include "cast/robot/urdf_loader.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -72,9 +74,10 @@ TEST_F(UrdfErrors, MissingFile) {
 }
 
 TEST_F(UrdfErrors, MalformedXmlGivesTheLine) {
-  const auto e = rejected("<link name='a'><link>");
+  const auto e = rejected("\n<link name='a'/>\n<link name='b' <joint/>\n");
   EXPECT_EQ(e.kind(), Kind::kMalformedXml);
-  EXPECT_NE(std::string(e.what()).find("malformed XML at line 1"), std::string::npos) << e.what();
+  EXPECT_EQ(e.element(), "document");
+  EXPECT_NE(std::string(e.what()).find("malformed XML at line 3"), std::string::npos) << e.what();
 }
 
 TEST_F(UrdfErrors, UnknownJointType) {
@@ -106,12 +109,48 @@ TEST_F(UrdfErrors, CycleBesideAValidRoot) {
   const auto e = rejected("<link name='root'/>" + kLinks + revolute("j1", "a", "b") +
                           revolute("j2", "b", "a") + revolute("j3", "root", "c"));
   EXPECT_EQ(e.kind(), Kind::kCycle);
+  EXPECT_STREQ(e.what(), "URDF link 'a': is part of a kinematic cycle (a -> b -> a)");
 }
 
 TEST_F(UrdfErrors, SecondRoot) {
   const auto e = rejected(kLinks + revolute("j1", "a", "b"));
   EXPECT_EQ(e.kind(), Kind::kNotATree);
-  EXPECT_EQ(e.element(), "link 'c'");
+  EXPECT_STREQ(e.what(),
+               "URDF link 'c': is a second root (the first is 'a'): every link but one needs a "
+               "parent joint");
+}
+
+TEST_F(UrdfErrors, UnsupportedUrdfJointType) {
+  const auto e = rejected(kLinks +
+                          "<joint name='free' type='floating'><parent link='a'/><child link='b'/>"
+                          "</joint>");
+  EXPECT_EQ(e.kind(), Kind::kUnknownJointType);
+  EXPECT_STREQ(e.what(),
+               "URDF joint 'free': unsupported joint type 'floating' (CAST plans revolute, "
+               "continuous, prismatic and fixed joints)");
+}
+
+TEST_F(UrdfErrors, DuplicateJoint) {
+  const auto e = rejected(kLinks + revolute("j1", "a", "b") + revolute("j1", "b", "c"));
+  EXPECT_EQ(e.kind(), Kind::kDuplicateName);
+  EXPECT_STREQ(e.what(), "URDF joint 'j1': defined twice");
+}
+
+TEST_F(UrdfErrors, ActuatedJointWithoutLimit) {
+  // urdfdom itself rejects a revolute joint without <limit>; CAST also requires one (for the
+  // velocity) on continuous joints, which urdfdom allows.
+  auto e = rejected(kLinks +
+                    "<joint name='j1' type='revolute'><parent link='a'/><child link='b'/>"
+                    "</joint>" +
+                    revolute("j2", "b", "c"));
+  EXPECT_EQ(e.kind(), Kind::kInvalidUrdf);
+  EXPECT_NE(std::string(e.what()).find("[j1]"), std::string::npos) << e.what();
+  e = rejected(kLinks +
+               "<joint name='spin' type='continuous'><parent link='a'/><child link='b'/>"
+               "<axis xyz='0 0 1'/></joint>" +
+               revolute("j2", "b", "c"));
+  EXPECT_EQ(e.kind(), Kind::kInvalidLimits);
+  EXPECT_EQ(e.element(), "joint 'spin'");
 }
 
 TEST_F(UrdfErrors, JointToUnknownLink) {
@@ -123,7 +162,7 @@ TEST_F(UrdfErrors, JointToUnknownLink) {
 TEST_F(UrdfErrors, DuplicateLink) {
   const auto e = rejected("<link name='a'/><link name='a'/>");
   EXPECT_EQ(e.kind(), Kind::kDuplicateName);
-  EXPECT_EQ(e.element(), "link 'a'");
+  EXPECT_STREQ(e.what(), "URDF link 'a': defined twice");
 }
 
 TEST_F(UrdfErrors, MissingMeshFile) {
@@ -217,6 +256,66 @@ TEST_F(UrdfErrors, CastBlockGroupsToolsAndAccelerations) {
 
   e = rejected(tree + "<cast><colour/></cast>");
   EXPECT_EQ(e.kind(), Kind::kInvalidCastBlock);
+
+  e = rejected(tree + "<cast/><cast/>");
+  EXPECT_STREQ(e.what(), "URDF <cast>: appears more than once");
+
+  e = rejected(tree +
+               "<cast><group name='g'><joint name='j1'/></group>"
+               "<tool name='t' group='g' link='c'/><tool name='t' group='g' link='b'/>"
+               "</cast>");
+  EXPECT_STREQ(e.what(), "URDF tool 't': defined twice");
+
+  e = rejected(tree +
+               "<cast><acceleration joint='j1' limit='2'/>"
+               "<acceleration joint='j1' limit='3'/></cast>");
+  EXPECT_STREQ(e.what(), "URDF acceleration of joint 'j1': given twice");
+}
+
+TEST_F(UrdfErrors, TcpAcceptsAnyWhitespace) {
+  const auto model = loadRobotModelFile(
+      write(kLinks + revolute("j1", "a", "b") + revolute("j2", "b", "c") +
+            "<cast><group name='g'><joint name='j1'/></group><tool name='t' group='g' link='c'>"
+            "<tcp xyz='0\t0  0.25 ' rpy=' 0 0 0'/></tool></cast>"));
+  EXPECT_TRUE(model->tools()[0].X_LT.translation().isApprox(Eigen::Vector3d(0, 0, 0.25)));
+}
+
+TEST_F(UrdfErrors, GeneralAxesContinuousLimitsAndMeshPlacement) {
+  // j1 revolute about (0.6, 0, -0.8) after an origin rotated Rz(pi/2); j2 prismatic along
+  // (1,1,1)/sqrt(3); j3 continuous. Poses worked out by hand: rotation by pi about a is
+  // 2 a a^T - I = [[-0.28,0,-0.96],[0,-1,0],[-0.96,0,0.28]], R_b = Rz(pi/2) (2aa^T - I).
+  const std::string links =
+      kLinks +
+      "<link name='d'><collision><origin xyz='0.1 0.2 0.3' rpy='0 0 0'/><geometry>"
+      "<mesh filename='file://" +
+      (dir_ / "part.obj").string() + "' scale='0.001 0.001 0.002'/></geometry></collision></link>";
+  const auto model = loadRobotModelFile(
+      write(links + "<joint name='j1' type='revolute'><parent link='a'/><child link='b'/>"
+                    "<origin xyz='1 0 0' rpy='0 0 1.5707963267948966'/><axis xyz='0.6 0 -0.8'/>"
+                    "<limit lower='-4' upper='4' velocity='1' effort='0'/></joint>"
+                    "<joint name='j2' type='prismatic'><parent link='b'/><child link='c'/>"
+                    "<origin xyz='0 0 1'/><axis xyz='1 1 1'/>"
+                    "<limit lower='0' upper='2' velocity='1' effort='0'/></joint>"
+                    "<joint name='j3' type='continuous'><parent link='c'/><child link='d'/>"
+                    "<axis xyz='0 0 1'/><limit velocity='2' effort='0'/></joint>"));
+  ASSERT_EQ(model->dof(), 3);
+  EXPECT_DOUBLE_EQ(model->actuatedJoint(2).limits.lower, -2.0 * 3.141592653589793);
+  EXPECT_DOUBLE_EQ(model->actuatedJoint(2).limits.upper, 2.0 * 3.141592653589793);
+  const CollisionMesh& mesh = model->links()[*model->findLink("d")].collision_meshes[0];
+  EXPECT_EQ(mesh.file, dir_ / "part.obj");
+  EXPECT_TRUE(mesh.scale.isApprox(Eigen::Vector3d(0.001, 0.001, 0.002)));
+  EXPECT_TRUE(mesh.X_LG.translation().isApprox(Eigen::Vector3d(0.1, 0.2, 0.3)));
+
+  KinematicsWorkspace ws(*model);
+  forwardKinematics(*model, ws, Eigen::Vector3d(3.141592653589793, std::sqrt(3.0), 0.0));
+  Eigen::Matrix3d R_b;
+  R_b << 0, 1, 0, -0.28, 0, -0.96, -0.96, 0, 0.28;
+  const Eigen::Isometry3d& X_b = ws.X_WL(*model->findLink("b"));
+  EXPECT_LT((X_b.linear() - R_b).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((X_b.translation() - Eigen::Vector3d(1, 0, 0)).norm(), 1e-12);
+  // p_c = p_b + R_b (0,0,1) + R_b (1,1,1) = (2, -2.2, -0.4).
+  const Eigen::Vector3d p_c = ws.X_WL(*model->findLink("c")).translation();
+  EXPECT_LT((p_c - Eigen::Vector3d(2, -2.2, -0.4)).norm(), 1e-12) << p_c.transpose();
 }
 
 TEST_F(UrdfErrors, PrimitiveCollisionGeometryIsRejected) {

@@ -69,6 +69,11 @@ DocumentTree checkTree(const TiXmlElement* robot) {
       throw UrdfError(Kind::kDuplicateName, element, "defined twice");
     }
     const std::string type = attributeOrEmpty(e, "type");
+    if (type == "floating" || type == "planar") {
+      throw UrdfError(Kind::kUnknownJointType, element,
+                      "unsupported joint type '" + type +
+                          "' (CAST plans revolute, continuous, prismatic and fixed joints)");
+    }
     if (type != "revolute" && type != "continuous" && type != "prismatic" && type != "fixed") {
       throw UrdfError(
           Kind::kUnknownJointType, element,
@@ -182,8 +187,11 @@ Eigen::Vector3d parseVector3(const std::string& text, const std::string& element
   Eigen::Vector3d v;
   const char* p = text.data();
   const char* end = text.data() + text.size();
+  auto skip_space = [&] {
+    while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
+  };
   for (int i = 0; i < 3; ++i) {
-    while (p < end && *p == ' ') ++p;
+    skip_space();
     double value = 0.0;
     auto [next, ec] = std::from_chars(p, end, value);
     if (ec != std::errc() || !std::isfinite(value)) {
@@ -193,7 +201,7 @@ Eigen::Vector3d parseVector3(const std::string& text, const std::string& element
     v[i] = value;
     p = next;
   }
-  while (p < end && *p == ' ') ++p;
+  skip_space();
   if (p != end) {
     throw UrdfError(Kind::kInvalidCastBlock, element,
                     attribute + "=\"" + text + "\" must be three finite numbers");
@@ -296,6 +304,7 @@ struct Parts {
   std::vector<Joint> joints;
   std::vector<Group> groups;
   std::vector<Tool> tools;
+  std::vector<int> accelerations_given;  // stacked indices with an <acceleration> entry
 
   int actuatedJoint(const std::string& name, const std::string& element) const {
     for (const Joint& joint : joints) {
@@ -361,6 +370,9 @@ void readGroup(const TiXmlElement* e, Parts& parts) {
 void readTool(const TiXmlElement* e, Parts& parts) {
   const std::string name = requiredAttribute(e, "name", "<cast><tool>");
   const std::string element = quoted("tool", name);
+  for (const Tool& existing : parts.tools) {
+    if (existing.name == name) throw UrdfError(Kind::kDuplicateName, element, "defined twice");
+  }
   Tool tool;
   tool.name = name;
   tool.group = requiredAttribute(e, "group", element);
@@ -385,7 +397,13 @@ void readTool(const TiXmlElement* e, Parts& parts) {
 void readAcceleration(const TiXmlElement* e, Parts& parts) {
   const std::string joint_name = requiredAttribute(e, "joint", "<cast><acceleration>");
   const std::string element = "acceleration of joint '" + joint_name + "'";
-  Joint& joint = parts.jointAt(parts.actuatedJoint(joint_name, element));
+  const int q_index = parts.actuatedJoint(joint_name, element);
+  if (std::find(parts.accelerations_given.begin(), parts.accelerations_given.end(), q_index) !=
+      parts.accelerations_given.end()) {
+    throw UrdfError(Kind::kDuplicateName, element, "given twice");
+  }
+  parts.accelerations_given.push_back(q_index);
+  Joint& joint = parts.jointAt(q_index);
   const std::string text = requiredAttribute(e, "limit", element);
   double limit = 0.0;
   auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), limit);
@@ -511,7 +529,12 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
     }
   }
 
-  if (const TiXmlElement* cast = robot->FirstChildElement("cast")) readCastBlock(cast, parts);
+  if (const TiXmlElement* cast = robot->FirstChildElement("cast")) {
+    if (cast->NextSiblingElement("cast") != nullptr) {
+      throw UrdfError(Kind::kInvalidCastBlock, "<cast>", "appears more than once");
+    }
+    readCastBlock(cast, parts);
+  }
 
   return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"), std::move(parts.links),
                                             std::move(parts.joints), std::move(parts.groups),
