@@ -31,9 +31,8 @@ MeshCleanup validateMesh(TriangleMesh& mesh, std::string_view object, const Mesh
     for (int index : tri) {
       if (index < 0 || index >= vertex_count) {
         throw MeshError(MeshError::Kind::kIndexOutOfRange, name,
-                        "face " + std::to_string(t) + " refers to vertex " +
-                            std::to_string(index) + " but there are " +
-                            std::to_string(vertex_count) + " vertices");
+                        "face " + std::to_string(t) + " refers to vertex " + std::to_string(index) +
+                            " but there are " + std::to_string(vertex_count) + " vertices");
       }
     }
     const Eigen::Vector3d& a = mesh.vertices[tri[0]];

@@ -23,9 +23,9 @@ std::optional<MeshFormat> meshFormatFromName(std::string_view name);
 std::string_view meshFormatName(MeshFormat format);
 
 struct ImportOptions {
-  double scale = 1.0;                       ///< applied to every coordinate (mm -> m: 0.001)
+  double scale = 1.0;  ///< applied to every coordinate (mm -> m: 0.001)
   MeshLimits limits;
-  std::size_t max_bytes = 256u << 20;       ///< input size cap, checked before parsing
+  std::size_t max_bytes = 256u << 20;  ///< input size cap, checked before parsing
 };
 
 struct ImportedMesh {
