@@ -1,0 +1,10 @@
+# The post-and-lintel example (examples/post_and_lintel): the committed files must be exactly
+# what its generator writes, and their geometry must match ROBOT.md.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+add_test(NAME post_and_lintel_generated_files_are_current
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_post_and_lintel_generated.sh ${PROJECT_SOURCE_DIR})
+
+add_test(NAME post_and_lintel_geometry
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_post_and_lintel_geometry.py
+          ${PROJECT_SOURCE_DIR})
