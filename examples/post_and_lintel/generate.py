@@ -35,7 +35,7 @@ TABLE_LEG = 0.06            # chosen: 0.06 x 0.06 section, flush with the top's 
 TIMBER_LONG = (1.20, 0.14, 0.09)   # base and beam, lying: 0.14 wide (y), 0.09 high (z)
 COLUMN = (0.60, 0.09, 0.09)        # local x = long axis
 CLAMP = (0.10, 0.20, 0.12)
-COLUMN_INSET = 0.10                # column's outer face 0.10 in from the base's end (chosen reading)
+COLUMN_INSET = 0.10                # chosen reading: outer face 0.10 from the base's end
 
 RACK_X = (3.0, 4.2)
 RACK_Y = (1.0, 1.6)
