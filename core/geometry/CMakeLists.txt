@@ -1,7 +1,8 @@
 add_library(cast_geometry
   src/triangle_mesh.cpp
   src/triangle_tree.cpp
-  src/distance_field.cpp)
+  src/distance_field.cpp
+  src/sphere_model.cpp)
 add_library(cast::geometry ALIAS cast_geometry)
 target_include_directories(cast_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_geometry

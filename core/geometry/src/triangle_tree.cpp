@@ -75,6 +75,28 @@ void TriangleTree::buildNode(int index, int first, int count,
     for (int v : mesh_.triangles[order_[i]]) box.extend(mesh_.vertices[v]);
   }
   nodes_[index].box = box;
+  double area_sum = 0.0;
+  Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
+  Eigen::Vector3d area_normal = Eigen::Vector3d::Zero();
+  for (int i = first; i < first + count; ++i) {
+    const auto& t = mesh_.triangles[order_[i]];
+    const Eigen::Vector3d n = 0.5 * (mesh_.vertices[t[1]] - mesh_.vertices[t[0]])
+                                        .cross(mesh_.vertices[t[2]] - mesh_.vertices[t[0]]);
+    area_normal += n;
+    area_sum += n.norm();
+    weighted += n.norm() * centroids[order_[i]];
+  }
+  const Eigen::Vector3d center =
+      area_sum > 0.0 ? Eigen::Vector3d(weighted / area_sum) : box.center();
+  double radius = 0.0;
+  for (int i = first; i < first + count; ++i) {
+    for (int v : mesh_.triangles[order_[i]]) {
+      radius = std::max(radius, (mesh_.vertices[v] - center).norm());
+    }
+  }
+  nodes_[index].area_normal = area_normal;
+  nodes_[index].center = center;
+  nodes_[index].radius = radius;
   constexpr int kLeafSize = 4;
   if (count <= kLeafSize) {
     nodes_[index].first = first;
@@ -132,9 +154,29 @@ double TriangleTree::distance(const Eigen::Vector3d& p, double bound) const {
 }
 
 double TriangleTree::windingNumber(const Eigen::Vector3d& p) const {
+  constexpr double kFarFactor = 2.0;
   double total = 0.0;
-  for (const auto& t : mesh_.triangles) {
-    total += solidAngle(p, mesh_.vertices[t[0]], mesh_.vertices[t[1]], mesh_.vertices[t[2]]);
+  int stack[64];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& node = nodes_[stack[--top]];
+    const Eigen::Vector3d offset = node.center - p;
+    const double distance = offset.norm();
+    if (distance > kFarFactor * node.radius) {
+      // A far patch of area vector A at x subtends about A . (x - p) / |x - p|^3.
+      total += node.area_normal.dot(offset) / (distance * distance * distance);
+      continue;
+    }
+    if (node.count > 0) {
+      for (int i = node.first; i < node.first + node.count; ++i) {
+        const auto& t = mesh_.triangles[order_[i]];
+        total += solidAngle(p, mesh_.vertices[t[0]], mesh_.vertices[t[1]], mesh_.vertices[t[2]]);
+      }
+      continue;
+    }
+    stack[top++] = node.first;
+    stack[top++] = node.first + 1;
   }
   return total / (4.0 * std::numbers::pi);
 }

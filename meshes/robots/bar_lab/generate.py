@@ -56,6 +56,74 @@ def cylinder(radius, start, end):
     return orient(verts, tris, center)
 
 
+def revolve(profile, start, direction):
+    """Surface of revolution about the axis through `start` along unit `direction`.
+
+    profile: (rho, s) points from one pole (rho = 0) to the other, s measured along the axis.
+    """
+    d = normalize(direction)
+    helper = (1.0, 0.0, 0.0) if abs(d[0]) < 0.9 else (0.0, 1.0, 0.0)
+    u = normalize(cross(d, helper))
+    v = cross(d, u)
+    n = CYLINDER_SEGMENTS
+    verts, rings = [], []
+    for rho, t in profile:
+        base = tuple(start[k] + t * d[k] for k in range(3))
+        if rho == 0.0:
+            rings.append([len(verts)])
+            verts.append(base)
+            continue
+        ring = []
+        for i in range(n):
+            angle = 2.0 * PI * i / n
+            c, sn = math.cos(angle), math.sin(angle)
+            ring.append(len(verts))
+            verts.append(tuple(base[k] + rho * (c * u[k] + sn * v[k]) for k in range(3)))
+        rings.append(ring)
+    tris = []
+    for lower, upper in zip(rings, rings[1:]):
+        if len(lower) == 1:
+            tris += [(lower[0], upper[i], upper[(i + 1) % n]) for i in range(n)]
+        elif len(upper) == 1:
+            tris += [(lower[i], lower[(i + 1) % n], upper[0]) for i in range(n)]
+        else:
+            for i in range(n):
+                j = (i + 1) % n
+                tris += [(lower[i], lower[j], upper[j]), (lower[i], upper[j], upper[i])]
+    s_mid = (profile[0][1] + profile[-1][1]) / 2.0
+    center = tuple(start[k] + s_mid * d[k] for k in range(3))
+    return orient(verts, tris, center)
+
+
+ARC_STEPS = 8
+
+
+def capsule(radius, start, end):
+    """A cylinder of `radius` from start to end with hemispherical caps beyond both ends."""
+    length = math.sqrt(dot(sub(end, start), sub(end, start)))
+    profile = [(0.0, -radius)]
+    for i in range(1, ARC_STEPS + 1):  # bottom cap, pole to equator
+        t = -PI / 2.0 + (PI / 2.0) * i / ARC_STEPS
+        profile.append((radius * math.cos(t), radius * math.sin(t)))
+    for i in range(0, ARC_STEPS):  # top cap, equator to pole
+        t = (PI / 2.0) * i / ARC_STEPS
+        profile.append((radius * math.cos(t), length + radius * math.sin(t)))
+    profile.append((0.0, length + radius))
+    return revolve(profile, start, sub(end, start))
+
+
+def rounded_cylinder(radius, height, center, axis):
+    """A disc of outer `radius` and `height` whose rim is a half torus (edges fully rounded)."""
+    b = height / 2.0
+    a = radius - b
+    profile = [(0.0, -b)]
+    for i in range(0, 2 * ARC_STEPS + 1):
+        t = -PI / 2.0 + PI * i / (2 * ARC_STEPS)
+        profile.append((a + b * math.cos(t), b * math.sin(t)))
+    profile.append((0.0, b))
+    return revolve(profile, center, axis)
+
+
 def orient(verts, tris, center):
     """Flips triangles whose normal points into the (convex) part."""
     out = []
@@ -121,14 +189,16 @@ def robot_geometry(k):
     r = "robot%d" % k
     return {
         "bridge%d" % k: [box((0.6, 7.9, 0.5), (0.0, 3.65, 5.45))],
-        r + "_xy_cart": [box((0.8, 0.8, 0.3), (0.0, 0.0, 5.05))],
-        r + "_base": [box((0.35, 0.35, 2.2), (0.0, 0.0, 1.1))],
-        r + "_base_link": [box((0.7, 0.7, 0.45), (0.0, 0.0, 0.225))],
-        r + "_link_1": [cylinder(0.35, (0.0, 0.0, 0.0), (0.32, 0.0, 0.68))],
-        r + "_link_2": [box((0.30, 0.35, 0.975), (0.0, 0.0, 0.4875))],
-        r + "_link_3": [box((0.45, 0.40, 0.45), (0.091, 0.0, 0.1))],
-        r + "_link_4": [cylinder(0.12, (0.0, 0.0, 0.0), (0.705, 0.0, 0.0))],
-        r + "_link_5": [cylinder(0.10, (0.0, 0.0, 0.0), (0.163, 0.0, 0.0))],
+        # Cast and welded parts are rounded: capsules and discs with rounded rims, sized by
+        # ROBOT.md's boxes and cylinders (sphere models fit them far more tightly than boxes).
+        r + "_xy_cart": [rounded_cylinder(0.4, 0.3, (0.0, 0.0, 5.05), (0.0, 0.0, 1.0))],
+        r + "_base": [capsule(0.175, (0.0, 0.0, 0.175), (0.0, 0.0, 2.025))],
+        r + "_base_link": [rounded_cylinder(0.35, 0.45, (0.0, 0.0, 0.225), (0.0, 0.0, 1.0))],
+        r + "_link_1": [capsule(0.3, (0.1, 0.0, 0.2125), (0.22, 0.0, 0.4675))],
+        r + "_link_2": [capsule(0.175, (0.0, 0.0, 0.0), (0.0, 0.0, 0.975))],
+        r + "_link_3": [rounded_cylinder(0.225, 0.40, (0.091, 0.0, 0.1), (0.0, 1.0, 0.0))],
+        r + "_link_4": [capsule(0.12, (0.12, 0.0, 0.0), (0.705, 0.0, 0.0))],
+        r + "_link_5": [capsule(0.10, (0.0, 0.0, 0.0), (0.06, 0.0, 0.0))],
         r + "_link_6": [cylinder(0.08, (-0.023, 0.0, 0.0), (0.037, 0.0, 0.0))],
     }
 

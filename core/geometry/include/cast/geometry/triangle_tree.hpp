@@ -38,12 +38,17 @@ class TriangleTree {
   /// Exact distance from p to the nearest triangle if it is below `bound`, else `bound`.
   double distance(const Eigen::Vector3d& p, double bound) const;
 
-  /// Generalized winding number of the mesh at p (brute force over all triangles).
+  /// Generalized winding number of the mesh at p: exact solid angles for triangles near p,
+  /// the first-order (dipole) expansion for tree nodes farther than 2 node radii (Barill et al.
+  /// 2018, "Fast winding numbers"); error well below the 1/2 threshold away from the surface.
   double windingNumber(const Eigen::Vector3d& p) const;
 
  private:
   struct Node {
     Eigen::AlignedBox3d box;
+    Eigen::Vector3d area_normal = Eigen::Vector3d::Zero();  ///< sum of triangle area vectors
+    Eigen::Vector3d center = Eigen::Vector3d::Zero();       ///< area-weighted centroid
+    double radius = 0.0;                                    ///< of the vertices about center
     int first = 0;  ///< leaf: first index into order_; inner: left child (right = left + 1)
     int count = 0;  ///< leaf: triangle count; inner: 0
   };

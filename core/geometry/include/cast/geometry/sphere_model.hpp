@@ -1,0 +1,71 @@
+#pragma once
+// Conservative sphere models of meshes (robot links, tools, carried timber): a small set of
+// spheres, in the mesh's own frame, whose union contains every dense surface sample of the mesh.
+// The planner's collision costs see only these spheres (GPMP2's sphere-based body model); exact
+// clearances are certified on the meshes.
+//
+// Fitting (deterministic):
+//  1. Candidate centres are the interior nodes of the mesh's own distance field, each with its
+//     depth D (distance to the surface).
+//  2. For a protrusion allowance delta, candidate c may take radius D(c) + delta; a greedy set
+//     cover over coarse surface samples picks candidates until every sample is covered. The
+//     smallest delta (from a fixed ladder, at least target_protrusion_m) whose cover fits the
+//     sphere budget wins.
+//  3. Every dense surface sample (spacing dense_spacing_m) still outside the union enlarges the
+//     sphere that needs the least growth to contain it, so coverage of the dense samples is 100%
+//     by construction; then every radius grows by dense_spacing_m / 2 so that the surface between
+//     samples is covered too.
+//
+// Quality: coverage = share of an independent, finer surface sampling inside the union;
+// protrusion = how far the union's boundary lies outside the mesh (distance from sample points
+// on the spheres' surfaces that are not inside another sphere, 0 for points inside the mesh),
+// summarized by mean, 95th percentile and maximum.
+
+#include "cast/geometry/triangle_mesh.hpp"
+
+#include <Eigen/Core>
+
+#include <vector>
+
+namespace cast::geometry {
+
+struct Sphere {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 0.0;
+};
+
+struct SphereFitOptions {
+  int max_spheres = 24;               ///< budget for this mesh
+  double target_protrusion_m = 0.02;  ///< no point fitting tighter than this
+  double dense_spacing_m = 0.01;      ///< surface sampling that coverage is guaranteed on
+  int coarse_samples = 1500;          ///< about this many samples drive the set cover
+  int candidates = 800;               ///< about this many interior candidate centres
+};
+
+struct SphereQuality {
+  int count = 0;
+  double coverage = 0.0;  ///< fraction in [0, 1] of fine surface samples covered
+  double protrusion_mean_m = 0.0;
+  double protrusion_p95_m = 0.0;
+  double protrusion_max_m = 0.0;
+  double allowance_m = 0.0;  ///< the protrusion allowance delta the fit settled on
+};
+
+struct SphereModel {
+  std::vector<Sphere> spheres;
+  SphereQuality quality;
+};
+
+/// Deterministic surface samples with fill distance at most `spacing` (every surface point lies
+/// within `spacing` of a sample): vertices, edge samples and a grid on every triangle.
+std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spacing);
+
+/// Fits a conservative sphere set. @pre mesh passed validateMesh.
+/// @throws std::invalid_argument for non-positive budgets or spacings.
+SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options = {});
+
+/// Measures coverage (at `spacing`) and protrusion of `spheres` against `mesh`.
+SphereQuality evaluateSpheres(const TriangleMesh& mesh, const std::vector<Sphere>& spheres,
+                              double spacing);
+
+}  // namespace cast::geometry

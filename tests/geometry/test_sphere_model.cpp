@@ -1,0 +1,131 @@
+// Sphere models: conservative coverage checked with an independent random surface sampling,
+// budgets, determinism and the quality report.
+
+#include "cast/geometry/sphere_model.hpp"
+#include "support/meshes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace cast::geometry {
+namespace {
+
+// Uniform random points on the surface (area-weighted triangle choice, uniform barycentric).
+std::vector<Eigen::Vector3d> randomSurfacePoints(const TriangleMesh& mesh, int count,
+                                                 unsigned seed) {
+  std::vector<double> areas;
+  for (const auto& t : mesh.triangles) {
+    areas.push_back(0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                              .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
+                              .norm());
+  }
+  std::mt19937 rng(seed);
+  std::discrete_distribution<int> pick(areas.begin(), areas.end());
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int n = 0; n < count; ++n) {
+    const auto& t = mesh.triangles[static_cast<std::size_t>(pick(rng))];
+    double u = unit(rng);
+    double v = unit(rng);
+    if (u + v > 1.0) {
+      u = 1.0 - u;
+      v = 1.0 - v;
+    }
+    const Eigen::Vector3d& a = mesh.vertices[t[0]];
+    points.push_back(a + u * (mesh.vertices[t[1]] - a) + v * (mesh.vertices[t[2]] - a));
+  }
+  return points;
+}
+
+bool insideUnion(const std::vector<Sphere>& spheres, const Eigen::Vector3d& p) {
+  for (const Sphere& s : spheres) {
+    if ((p - s.center).norm() <= s.radius) return true;
+  }
+  return false;
+}
+
+struct Shape {
+  const char* name;
+  TriangleMesh mesh;
+};
+
+std::vector<Shape> shapes() {
+  return {{"timber member", testing::placedBox({1.2, 0.14, 0.09}, {0, 0, 0})},
+          {"upper arm box", testing::placedBox({0.30, 0.35, 0.975}, {0.1, 0, 0.5})},
+          {"forearm cylinder", testing::zCylinder(0.12, 0, 0, 0, 0.705)},
+          {"wrist sphere", testing::uvSphere(0.1, {0, 0, 0})}};
+}
+
+TEST(SphereModel, EveryRandomSurfacePointIsCovered) {
+  for (const Shape& shape : shapes()) {
+    SCOPED_TRACE(shape.name);
+    const SphereModel model = fitSpheres(shape.mesh);
+    ASSERT_FALSE(model.spheres.empty());
+    int outside = 0;
+    for (const Eigen::Vector3d& p : randomSurfacePoints(shape.mesh, 20000, 11)) {
+      outside += insideUnion(model.spheres, p) ? 0 : 1;
+    }
+    EXPECT_EQ(outside, 0);
+    EXPECT_DOUBLE_EQ(model.quality.coverage, 1.0);
+    EXPECT_LE(model.quality.count, SphereFitOptions{}.max_spheres);
+    EXPECT_EQ(model.quality.count, static_cast<int>(model.spheres.size()));
+    EXPECT_GE(model.quality.protrusion_p95_m, model.quality.protrusion_mean_m * 0.5);
+    EXPECT_LE(model.quality.protrusion_p95_m, model.quality.protrusion_max_m);
+  }
+}
+
+TEST(SphereModel, BudgetTradesCountForProtrusion) {
+  const TriangleMesh member = testing::placedBox({1.2, 0.14, 0.09}, {0, 0, 0});
+  SphereFitOptions tight;
+  tight.max_spheres = 4;
+  SphereFitOptions loose;
+  loose.max_spheres = 40;
+  const SphereModel few = fitSpheres(member, tight);
+  const SphereModel many = fitSpheres(member, loose);
+  EXPECT_LE(few.quality.count, 4);
+  EXPECT_LE(many.quality.count, 40);
+  EXPECT_GT(many.quality.count, few.quality.count);
+  EXPECT_LT(many.quality.protrusion_p95_m, few.quality.protrusion_p95_m);
+  EXPECT_LT(many.quality.protrusion_p95_m, 0.06);
+}
+
+TEST(SphereModel, ASphereMeshNeedsOneTightSphere) {
+  const SphereModel model = fitSpheres(testing::uvSphere(0.3, {1, 2, 3}, 24, 48));
+  ASSERT_EQ(model.spheres.size(), 1u);
+  EXPECT_LT((model.spheres[0].center - Eigen::Vector3d(1, 2, 3)).norm(), 0.02);
+  EXPECT_LT(model.quality.protrusion_max_m, 0.05);
+}
+
+TEST(SphereModel, IsDeterministic) {
+  const TriangleMesh mesh = testing::zCylinder(0.2, 0.1, 0, 0, 0.8);
+  const SphereModel a = fitSpheres(mesh);
+  const SphereModel b = fitSpheres(mesh);
+  ASSERT_EQ(a.spheres.size(), b.spheres.size());
+  for (std::size_t i = 0; i < a.spheres.size(); ++i) {
+    EXPECT_EQ(a.spheres[i].center, b.spheres[i].center);
+    EXPECT_EQ(a.spheres[i].radius, b.spheres[i].radius);
+  }
+}
+
+TEST(SphereModel, SurfaceSamplesHaveTheFillDistance) {
+  const TriangleMesh mesh = testing::placedBox({0.5, 0.2, 0.1}, {0, 0, 0});
+  const double spacing = 0.02;
+  const std::vector<Eigen::Vector3d> samples = sampleSurface(mesh, spacing);
+  double worst = 0.0;
+  for (const Eigen::Vector3d& p : randomSurfacePoints(mesh, 3000, 5)) {
+    double nearest = 1e9;
+    for (const Eigen::Vector3d& s : samples) nearest = std::min(nearest, (s - p).norm());
+    worst = std::max(worst, nearest);
+  }
+  EXPECT_LE(worst, 0.7072 * spacing);
+}
+
+TEST(SphereModel, RejectsBadOptions) {
+  SphereFitOptions options;
+  options.max_spheres = 0;
+  EXPECT_THROW(fitSpheres(testing::uvSphere(0.1, {0, 0, 0}), options), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cast::geometry
