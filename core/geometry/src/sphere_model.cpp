@@ -171,7 +171,8 @@ std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spac
   return samples;
 }
 
-SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options) {
+SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options,
+                       std::vector<double>* protrusion_samples) {
   if (options.max_spheres < 1 || !(options.dense_spacing_m > 0.0) || options.coarse_samples < 1 ||
       options.candidates < 1 || !(options.target_protrusion_m >= 0.0)) {
     throw std::invalid_argument("fitSpheres: budgets and spacings must be positive");
@@ -242,13 +243,14 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
 
   SphereModel model;
   model.spheres = std::move(spheres);
-  model.quality = evaluateSpheres(mesh, model.spheres, 0.5 * options.dense_spacing_m);
+  model.quality =
+      evaluateSpheres(mesh, model.spheres, 0.5 * options.dense_spacing_m, protrusion_samples);
   model.quality.allowance_m = allowance;
   return model;
 }
 
 SphereQuality evaluateSpheres(const TriangleMesh& mesh, const std::vector<Sphere>& spheres,
-                              double spacing) {
+                              double spacing, std::vector<double>* protrusion_samples) {
   SphereQuality quality;
   quality.count = static_cast<int>(spheres.size());
   auto inside_union = [&](const Eigen::Vector3d& p, std::size_t skip) {
@@ -280,6 +282,9 @@ SphereQuality evaluateSpheres(const TriangleMesh& mesh, const std::vector<Sphere
       protrusion.push_back(inside_mesh ? 0.0
                                        : tree.distance(p, std::numeric_limits<double>::max()));
     }
+  }
+  if (protrusion_samples != nullptr) {
+    protrusion_samples->insert(protrusion_samples->end(), protrusion.begin(), protrusion.end());
   }
   if (!protrusion.empty()) {
     std::sort(protrusion.begin(), protrusion.end());

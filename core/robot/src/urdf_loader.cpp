@@ -415,6 +415,21 @@ void readAcceleration(const TiXmlElement* e, Parts& parts) {
   joint.limits.acceleration = limit;
 }
 
+void readSphereBudget(const TiXmlElement* e, Parts& parts) {
+  const std::string link_name = requiredAttribute(e, "link", "<cast><spheres>");
+  const std::string element = "spheres of link '" + link_name + "'";
+  Link& link = parts.links[static_cast<std::size_t>(parts.link(link_name, element))];
+  const std::string text = requiredAttribute(e, "budget", element);
+  int budget = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), budget);
+  if (ec != std::errc() || end != text.data() + text.size() || budget < 1) {
+    throw UrdfError(Kind::kInvalidCastBlock, element,
+                    "budget=\"" + text + "\" must be a positive integer");
+  }
+  if (link.sphere_budget != 0) throw UrdfError(Kind::kDuplicateName, element, "given twice");
+  link.sphere_budget = budget;
+}
+
 void readCastBlock(const TiXmlElement* cast, Parts& parts) {
   for (const TiXmlElement* e = cast->FirstChildElement(); e != nullptr;
        e = e->NextSiblingElement()) {
@@ -425,9 +440,11 @@ void readCastBlock(const TiXmlElement* cast, Parts& parts) {
       readTool(e, parts);
     } else if (tag == "acceleration") {
       readAcceleration(e, parts);
+    } else if (tag == "spheres") {
+      readSphereBudget(e, parts);
     } else {
       throw UrdfError(Kind::kInvalidCastBlock, "<cast>",
-                      "unexpected <" + tag + "> (expected group, tool or acceleration)");
+                      "unexpected <" + tag + "> (expected group, tool, acceleration or spheres)");
     }
   }
 }

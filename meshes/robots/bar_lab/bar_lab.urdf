@@ -362,5 +362,7 @@
     <acceleration joint="robot2_joint_4" limit="6.0"/>
     <acceleration joint="robot2_joint_5" limit="6.0"/>
     <acceleration joint="robot2_joint_6" limit="6.0"/>
+    <spheres link="bridge1" budget="8"/>
+    <spheres link="bridge2" budget="8"/>
   </cast>
 </robot>

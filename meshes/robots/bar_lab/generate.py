@@ -307,6 +307,10 @@ def urdf_text(mesh_links):
         for suffix, _, _, _, _, _, acceleration in ARM_JOINTS:
             out.append('    <acceleration joint="%s_joint_%s" limit="%r"/>'
                        % (r, suffix, acceleration))
+    # The bridges only ever meet each other (they ride one rail, high above the work): a coarse
+    # sphere model is enough and leaves the budget to the arms and tools.
+    for k in (1, 2):
+        out.append('    <spheres link="bridge%d" budget="8"/>' % k)
     out.append("  </cast>")
     out.append("</robot>")
     return "\n".join(out) + "\n"

@@ -60,12 +60,15 @@ struct SphereModel {
 /// within `spacing` of a sample): vertices, edge samples and a grid on every triangle.
 std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spacing);
 
-/// Fits a conservative sphere set. @pre mesh passed validateMesh.
+/// Fits a conservative sphere set; the quality's protrusion samples go to `protrusion_samples`
+/// when given. @pre mesh passed validateMesh.
 /// @throws std::invalid_argument for non-positive budgets or spacings.
-SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options = {});
+SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options = {},
+                       std::vector<double>* protrusion_samples = nullptr);
 
-/// Measures coverage (at `spacing`) and protrusion of `spheres` against `mesh`.
+/// Measures coverage (at `spacing`) and protrusion of `spheres` against `mesh`; the individual
+/// protrusion samples go to `protrusion_samples` when given (to pool them over many meshes).
 SphereQuality evaluateSpheres(const TriangleMesh& mesh, const std::vector<Sphere>& spheres,
-                              double spacing);
+                              double spacing, std::vector<double>* protrusion_samples = nullptr);
 
 }  // namespace cast::geometry

@@ -63,6 +63,7 @@ struct Link {
   std::string name;
   int parent_joint = -1;  ///< index into RobotModel::joints(); -1 for the root link
   std::vector<CollisionMesh> collision_meshes;
+  int sphere_budget = 0;          ///< from <cast><spheres link budget>; 0: the fitter's default
 };
 
 /// A named slice of the stacked configuration (e.g. one arm with its gantry).

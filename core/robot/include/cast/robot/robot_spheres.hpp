@@ -1,0 +1,80 @@
+#pragma once
+// The sphere model of a robot: conservative spheres fitted to every moving link's collision
+// meshes (geometry/sphere_model.hpp), each fixed in its link's frame, plus spheres of objects a
+// link carries. The planner's obstacle and self-collision costs read only these spheres.
+//
+// Budgets: every link gets SphereOptions::default_link_budget spheres unless the URDF's <cast>
+// block says otherwise (<spheres link="bridge1" budget="8"/>); when the total exceeds
+// SphereOptions::max_total, the links with the most spheres lose one at a time and are refit.
+// Fixed links (no actuated joint between them and the root) get no spheres: they never move
+// relative to the workspace and belong in the scene if anything can reach them.
+
+#include "cast/geometry/sphere_model.hpp"
+#include "cast/robot/robot_model.hpp"
+
+#include <Eigen/Geometry>
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace cast::robot {
+
+struct LinkSphere {
+  int link = -1;
+  geometry::Sphere sphere;  ///< centre in the link frame
+};
+
+struct SphereOptions {
+  int max_total = 250;
+  int default_link_budget = 16;
+  double target_protrusion_m = 0.03;
+  double dense_spacing_m = 0.01;
+  int threads = 0;  ///< 0: all hardware threads; results do not depend on it
+};
+
+struct LinkSphereReport {
+  int link = -1;
+  geometry::SphereQuality quality;
+};
+
+/// Whole-model figures: counts, the worst coverage, protrusion over all links' union boundaries.
+struct SphereModelReport {
+  int count = 0;
+  double min_coverage = 1.0;
+  double protrusion_mean_m = 0.0;
+  double protrusion_p95_m = 0.0;
+  double protrusion_max_m = 0.0;
+};
+
+class RobotSpheres {
+ public:
+  RobotSpheres(std::vector<LinkSphere> spheres, std::vector<LinkSphereReport> links,
+               SphereModelReport total);
+
+  /// All spheres, grouped by link in link order.
+  std::span<const LinkSphere> spheres() const { return spheres_; }
+  std::span<const LinkSphereReport> linkReports() const { return links_; }
+  const SphereModelReport& report() const { return total_; }
+
+  /// This model plus spheres of an object carried by `link`, given in the object's frame and
+  /// placed by X_LO (object frame in the link frame).
+  RobotSpheres withAttached(int link, const std::vector<geometry::Sphere>& object_spheres,
+                            const Eigen::Isometry3d& X_LO) const;
+
+ private:
+  std::vector<LinkSphere> spheres_;
+  std::vector<LinkSphereReport> links_;
+  SphereModelReport total_;
+};
+
+/// The collision meshes of `link` merged into one mesh in the link frame (scale and origin
+/// applied). @throws geometry::MeshError naming the mesh file.
+geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link);
+
+/// Fits spheres to every moving link with collision meshes (deterministic, parallel over links).
+/// @throws geometry::MeshError when a collision mesh cannot be read.
+RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& options = {});
+
+}  // namespace cast::robot

@@ -1,0 +1,139 @@
+#include "cast/robot/robot_spheres.hpp"
+
+#include "cast/geometry/mesh_import.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <numeric>
+#include <thread>
+#include <utility>
+
+namespace cast::robot {
+
+RobotSpheres::RobotSpheres(std::vector<LinkSphere> spheres, std::vector<LinkSphereReport> links,
+                           SphereModelReport total)
+    : spheres_(std::move(spheres)), links_(std::move(links)), total_(total) {}
+
+RobotSpheres RobotSpheres::withAttached(int link,
+                                        const std::vector<geometry::Sphere>& object_spheres,
+                                        const Eigen::Isometry3d& X_LO) const {
+  RobotSpheres out = *this;
+  auto position = std::upper_bound(out.spheres_.begin(), out.spheres_.end(), link,
+                                   [](int l, const LinkSphere& s) { return l < s.link; });
+  std::vector<LinkSphere> added;
+  for (const geometry::Sphere& s : object_spheres) {
+    added.push_back({link, {X_LO * s.center, s.radius}});
+  }
+  out.spheres_.insert(position, added.begin(), added.end());
+  out.total_.count += static_cast<int>(added.size());
+  return out;
+}
+
+geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link) {
+  geometry::TriangleMesh merged;
+  for (const CollisionMesh& collision : model.links()[link].collision_meshes) {
+    geometry::TriangleMesh mesh =
+        geometry::importMeshFile(collision.file, collision.file.filename().string()).mesh;
+    const int offset = static_cast<int>(merged.vertices.size());
+    for (const Eigen::Vector3d& v : mesh.vertices) {
+      merged.vertices.push_back(collision.X_LG * collision.scale.cwiseProduct(v));
+    }
+    for (const auto& t : mesh.triangles) {
+      merged.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+    }
+  }
+  return merged;
+}
+
+namespace {
+
+struct LinkFit {
+  int link = -1;
+  int budget = 0;
+  geometry::TriangleMesh mesh;
+  geometry::SphereModel model;
+  std::vector<double> protrusion;
+};
+
+void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    for (std::size_t i = next++; i < fits.size(); i = next++) {
+      LinkFit& fit = *fits[i];
+      geometry::SphereFitOptions fit_options;
+      fit_options.max_spheres = fit.budget;
+      fit_options.target_protrusion_m = options.target_protrusion_m;
+      fit_options.dense_spacing_m = options.dense_spacing_m;
+      fit.protrusion.clear();
+      fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
+    }
+  };
+  const int threads =
+      options.threads > 0 ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& thread : pool) thread.join();
+}
+
+}  // namespace
+
+RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& options) {
+  std::vector<LinkFit> fits;
+  for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
+    const Link& l = model.links()[link];
+    if (l.collision_meshes.empty() || model.supportingJoints(link).empty()) continue;
+    LinkFit fit;
+    fit.link = link;
+    fit.budget = l.sphere_budget > 0 ? l.sphere_budget : options.default_link_budget;
+    fit.mesh = linkCollisionMesh(model, link);
+    fits.push_back(std::move(fit));
+  }
+  std::vector<LinkFit*> all;
+  for (LinkFit& fit : fits) all.push_back(&fit);
+  fitLinks(all, options);
+
+  // Over the total: the link with the most spheres gives one up (ties: the later link).
+  auto total = [&] {
+    int sum = 0;
+    for (const LinkFit& fit : fits) sum += fit.model.quality.count;
+    return sum;
+  };
+  while (total() > options.max_total) {
+    LinkFit* largest = nullptr;
+    for (LinkFit& fit : fits) {
+      if (fit.model.quality.count > 1 &&
+          (largest == nullptr || fit.model.quality.count >= largest->model.quality.count)) {
+        largest = &fit;
+      }
+    }
+    if (largest == nullptr) break;  // every link is down to one sphere
+    largest->budget = largest->model.quality.count - 1;
+    std::vector<LinkFit*> one{largest};
+    fitLinks(one, options);
+  }
+
+  std::vector<LinkSphere> spheres;
+  std::vector<LinkSphereReport> reports;
+  SphereModelReport report;
+  std::vector<double> protrusion;
+  for (const LinkFit& fit : fits) {
+    for (const geometry::Sphere& s : fit.model.spheres) spheres.push_back({fit.link, s});
+    reports.push_back({fit.link, fit.model.quality});
+    report.count += fit.model.quality.count;
+    report.min_coverage = std::min(report.min_coverage, fit.model.quality.coverage);
+    protrusion.insert(protrusion.end(), fit.protrusion.begin(), fit.protrusion.end());
+  }
+  if (!protrusion.empty()) {
+    std::sort(protrusion.begin(), protrusion.end());
+    report.protrusion_mean_m = std::accumulate(protrusion.begin(), protrusion.end(), 0.0) /
+                               static_cast<double>(protrusion.size());
+    report.protrusion_p95_m = protrusion[static_cast<std::size_t>(
+        0.95 * static_cast<double>(protrusion.size() - 1))];
+    report.protrusion_max_m = protrusion.back();
+  }
+  return RobotSpheres(std::move(spheres), std::move(reports), report);
+}
+
+}  // namespace cast::robot
