@@ -622,8 +622,9 @@ TEST_F(ExactDistance, BadInputIsRejectedByName) {
   MeshBvh moved(unitBox(), "moved");
   const MeshBvh taker(std::move(moved));
   EXPECT_EQ(taker.name(), "moved");
-  EXPECT_THROW(meshDistance(moved, I, other_box_, I),
-               std::logic_error);  // NOLINT: use after move on purpose
+  // A moved-from MeshBvh is refused, not dereferenced.
+  // NOLINTNEXTLINE(bugprone-use-after-move)
+  EXPECT_THROW(meshDistance(moved, I, other_box_, I), std::logic_error);
 }
 
 TEST_F(ExactDistance, ConcurrentQueriesOnSharedMeshesMatchSerialOnes) {
@@ -631,6 +632,7 @@ TEST_F(ExactDistance, ConcurrentQueriesOnSharedMeshesMatchSerialOnes) {
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
   std::vector<Eigen::Isometry3d> poses;
+  poses.reserve(300);
   for (int i = 0; i < 300; ++i) {
     poses.push_back(
         rotated(at(u(rng), u(rng), u(rng)), u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng))));

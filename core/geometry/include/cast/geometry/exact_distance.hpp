@@ -4,8 +4,8 @@
 // check robot links, tools and carried objects against scene meshes and against each other on
 // the real meshes (ARCHITECTURE.md: "certify against meshes, not spheres").
 //
-// What FCL 0.7 gives for mesh-mesh, found by experiment (tests/geometry/test_exact_distance.cpp
-// pins each point):
+// What FCL 0.7 gives for mesh-mesh, found by experiment with small FCL programs and by reading
+// its headers (tests/geometry/test_exact_distance.cpp pins the consequences through this API):
 //  - fcl::distance is the minimum distance between the two triangle *surfaces*, never negative:
 //    overlapping meshes give exactly 0, also with DistanceRequest::enable_signed_distance (FCL's
 //    signed fallback only triggers on a negative value, which triangle distances never are).
