@@ -31,6 +31,7 @@
 //
 // Values are immutable once built; every method is const and safe to call from many threads.
 
+#include "cast/geometry/plane.hpp"
 #include "cast/geometry/triangle_mesh.hpp"
 
 #include <Eigen/Core>
@@ -47,12 +48,6 @@
 #include <vector>
 
 namespace cast::geometry {
-
-/// A half-space obstacle {x : normal . x < offset}; its signed distance is normal . x - offset.
-struct Plane {
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< unit, pointing into free space
-  double offset = 0.0;
-};
 
 struct FieldOptions {
   double cell_m = 0.02;         ///< node spacing
