@@ -11,8 +11,11 @@
 namespace cast::robot {
 
 RobotSpheres::RobotSpheres(std::vector<LinkSphere> spheres, std::vector<LinkSphereReport> links,
-                           SphereModelReport total)
-    : spheres_(std::move(spheres)), links_(std::move(links)), total_(total) {}
+                           SphereModelReport total, SphereModelReport obstacle_facing)
+    : spheres_(std::move(spheres)),
+      links_(std::move(links)),
+      total_(total),
+      obstacle_facing_(obstacle_facing) {}
 
 RobotSpheres RobotSpheres::withAttached(int link,
                                         const std::vector<geometry::Sphere>& object_spheres,
@@ -68,13 +71,34 @@ void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
       fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
     }
   };
-  const int threads =
-      options.threads > 0 ? options.threads
+  const int threads = options.threads > 0
+                          ? options.threads
                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (std::thread& thread : pool) thread.join();
+}
+
+template <typename Select>
+SphereModelReport summarize(const std::vector<LinkFit>& fits, Select select) {
+  SphereModelReport report;
+  std::vector<double> protrusion;
+  for (const LinkFit& fit : fits) {
+    if (!select(fit)) continue;
+    report.count += fit.model.quality.count;
+    report.min_coverage = std::min(report.min_coverage, fit.model.quality.coverage);
+    protrusion.insert(protrusion.end(), fit.protrusion.begin(), fit.protrusion.end());
+  }
+  if (!protrusion.empty()) {
+    std::sort(protrusion.begin(), protrusion.end());
+    report.protrusion_mean_m = std::accumulate(protrusion.begin(), protrusion.end(), 0.0) /
+                               static_cast<double>(protrusion.size());
+    report.protrusion_p95_m =
+        protrusion[static_cast<std::size_t>(0.95 * static_cast<double>(protrusion.size() - 1))];
+    report.protrusion_max_m = protrusion.back();
+  }
+  return report;
 }
 
 }  // namespace
@@ -95,12 +119,12 @@ RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& optio
   fitLinks(all, options);
 
   // Over the total: the link with the most spheres gives one up (ties: the later link).
-  auto total = [&] {
+  auto total_count = [&] {
     int sum = 0;
     for (const LinkFit& fit : fits) sum += fit.model.quality.count;
     return sum;
   };
-  while (total() > options.max_total) {
+  while (total_count() > options.max_total) {
     LinkFit* largest = nullptr;
     for (LinkFit& fit : fits) {
       if (fit.model.quality.count > 1 &&
@@ -116,24 +140,14 @@ RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& optio
 
   std::vector<LinkSphere> spheres;
   std::vector<LinkSphereReport> reports;
-  SphereModelReport report;
-  std::vector<double> protrusion;
   for (const LinkFit& fit : fits) {
     for (const geometry::Sphere& s : fit.model.spheres) spheres.push_back({fit.link, s});
     reports.push_back({fit.link, fit.model.quality});
-    report.count += fit.model.quality.count;
-    report.min_coverage = std::min(report.min_coverage, fit.model.quality.coverage);
-    protrusion.insert(protrusion.end(), fit.protrusion.begin(), fit.protrusion.end());
   }
-  if (!protrusion.empty()) {
-    std::sort(protrusion.begin(), protrusion.end());
-    report.protrusion_mean_m = std::accumulate(protrusion.begin(), protrusion.end(), 0.0) /
-                               static_cast<double>(protrusion.size());
-    report.protrusion_p95_m = protrusion[static_cast<std::size_t>(
-        0.95 * static_cast<double>(protrusion.size() - 1))];
-    report.protrusion_max_m = protrusion.back();
-  }
-  return RobotSpheres(std::move(spheres), std::move(reports), report);
+  const SphereModelReport total = summarize(fits, [](const LinkFit&) { return true; });
+  const SphereModelReport facing = summarize(
+      fits, [&](const LinkFit& fit) { return model.links()[fit.link].only_meets.empty(); });
+  return RobotSpheres(std::move(spheres), std::move(reports), total, facing);
 }
 
 }  // namespace cast::robot

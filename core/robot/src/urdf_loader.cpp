@@ -418,7 +418,9 @@ void readAcceleration(const TiXmlElement* e, Parts& parts) {
 void readSphereBudget(const TiXmlElement* e, Parts& parts) {
   const std::string link_name = requiredAttribute(e, "link", "<cast><spheres>");
   const std::string element = "spheres of link '" + link_name + "'";
-  Link& link = parts.links[static_cast<std::size_t>(parts.link(link_name, element))];
+  const int link_index = parts.link(link_name, element);
+  Link& link = parts.links[static_cast<std::size_t>(link_index)];
+  if (link.sphere_budget != 0) throw UrdfError(Kind::kDuplicateName, element, "given twice");
   const std::string text = requiredAttribute(e, "budget", element);
   int budget = 0;
   auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), budget);
@@ -426,8 +428,15 @@ void readSphereBudget(const TiXmlElement* e, Parts& parts) {
     throw UrdfError(Kind::kInvalidCastBlock, element,
                     "budget=\"" + text + "\" must be a positive integer");
   }
-  if (link.sphere_budget != 0) throw UrdfError(Kind::kDuplicateName, element, "given twice");
   link.sphere_budget = budget;
+  std::istringstream meets(attributeOrEmpty(e, "only_meets"));
+  for (std::string other; meets >> other;) {
+    const int other_index = parts.link(other, element);
+    if (other_index == link_index) {
+      throw UrdfError(Kind::kInvalidCastBlock, element, "only_meets lists the link itself");
+    }
+    link.only_meets.push_back(other_index);
+  }
 }
 
 void readCastBlock(const TiXmlElement* cast, Parts& parts) {

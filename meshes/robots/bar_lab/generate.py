@@ -307,10 +307,17 @@ def urdf_text(mesh_links):
         for suffix, _, _, _, _, _, acceleration in ARM_JOINTS:
             out.append('    <acceleration joint="%s_joint_%s" limit="%r"/>'
                        % (r, suffix, acceleration))
-    # The bridges only ever meet each other (they ride one rail, high above the work): a coarse
-    # sphere model is enough and leaves the budget to the arms and tools.
+    # Sphere budgets where the default (16) does not fit: the flat carts and the tools get more,
+    # the small flange fewer. The bridges only ever meet each other (one rail, high above the
+    # work), so a coarse model serves and they are kept out of the obstacle-facing figures.
     for k in (1, 2):
-        out.append('    <spheres link="bridge%d" budget="8"/>' % k)
+        r = "robot%d" % k
+        tool_link = TOOLS[k][1]
+        out.append('    <spheres link="%s_xy_cart" budget="30"/>' % r)
+        out.append('    <spheres link="%s" budget="26"/>' % tool_link)
+        out.append('    <spheres link="%s_link_6" budget="4"/>' % r)
+        out.append('    <spheres link="bridge%d" budget="16" only_meets="bridge%d"/>'
+                   % (k, 3 - k))
     out.append("  </cast>")
     out.append("</robot>")
     return "\n".join(out) + "\n"

@@ -63,7 +63,10 @@ struct Link {
   std::string name;
   int parent_joint = -1;  ///< index into RobotModel::joints(); -1 for the root link
   std::vector<CollisionMesh> collision_meshes;
-  int sphere_budget = 0;          ///< from <cast><spheres link budget>; 0: the fitter's default
+  int sphere_budget = 0;  ///< from <cast><spheres link budget>; 0: the fitter's default
+  /// From <cast><spheres only_meets="a b">: the only links this one can ever touch (e.g. the two
+  /// bridges on one rail); empty: it can meet anything.
+  std::vector<int> only_meets;
 };
 
 /// A named slice of the stacked configuration (e.g. one arm with its gantry).

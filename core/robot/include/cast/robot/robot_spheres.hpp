@@ -39,7 +39,8 @@ struct LinkSphereReport {
   geometry::SphereQuality quality;
 };
 
-/// Whole-model figures: counts, the worst coverage, protrusion over all links' union boundaries.
+/// Figures over a set of links: counts, the worst coverage, protrusion pooled over the links'
+/// union boundaries.
 struct SphereModelReport {
   int count = 0;
   double min_coverage = 1.0;
@@ -51,12 +52,16 @@ struct SphereModelReport {
 class RobotSpheres {
  public:
   RobotSpheres(std::vector<LinkSphere> spheres, std::vector<LinkSphereReport> links,
-               SphereModelReport total);
+               SphereModelReport total, SphereModelReport obstacle_facing);
 
   /// All spheres, grouped by link in link order.
   std::span<const LinkSphere> spheres() const { return spheres_; }
   std::span<const LinkSphereReport> linkReports() const { return links_; }
+  /// Every link.
   const SphereModelReport& report() const { return total_; }
+  /// The links that can meet anything (Link::only_meets empty): arms, tools, gantry carts and
+  /// columns of bar_lab, without the bridges.
+  const SphereModelReport& obstacleFacingReport() const { return obstacle_facing_; }
 
   /// This model plus spheres of an object carried by `link`, given in the object's frame and
   /// placed by X_LO (object frame in the link frame).
@@ -67,6 +72,7 @@ class RobotSpheres {
   std::vector<LinkSphere> spheres_;
   std::vector<LinkSphereReport> links_;
   SphereModelReport total_;
+  SphereModelReport obstacle_facing_;
 };
 
 /// The collision meshes of `link` merged into one mesh in the link frame (scale and origin
