@@ -1,5 +1,7 @@
 add_library(cast_api
   src/api_error.cpp
+  src/base64.cpp
+  src/compas_mesh.cpp
   src/robot_json.cpp
   src/frame_json.cpp)
 add_library(cast::api ALIAS cast_api)

@@ -1,0 +1,56 @@
+#pragma once
+// API.md's mesh values as geometry: a COMPAS Mesh, a COMPAS Box, or an embedded mesh file
+// {"format": "stl"|"obj"|"ply"|"gltf"|"glb", "data_base64": "..."}; and the COMPAS Frame
+// decoder shared with the scene code.
+//
+// COMPAS data comes in the compas 2.x envelope {"dtype", "data", "guid"?}, the compas 1.x
+// envelope {"dtype", "value", "guid"?}, or as the bare data dict.
+// - compas.datastructures/Mesh data: "vertex": {"<key>": {"x", "y", "z", ...}}, "face":
+//   {"<key>": [vertex keys, >= 3]}. Keys are non-negative integers written as strings ("0",
+//   "17"; sparse after deletions). A coordinate missing from a vertex falls back to
+//   "default_vertex_attributes" (2.x) / "dva" (1.x), as in COMPAS. Everything else
+//   (attributes, facedata, edgedata, default_* / dva / dea / dfa, max_vertex, max_face, other
+//   vertex attributes) is ignored. Faces are fan-triangulated from their first vertex: exact
+//   for convex (and star-shaped from that vertex) faces; for other non-convex faces the fan
+//   still covers the whole polygon (plus some area outside it), which errs on the side of
+//   collision but may overlap itself.
+// - compas.geometry/Box data (1.x and 2.x): {"frame": Frame, "xsize", "ysize", "zsize"}, the
+//   box centred on the frame's origin with its edges along the frame's axes (12 triangles).
+// - compas.geometry/Frame data: {"point": [x,y,z], "xaxis": [..], "yaxis": [..]}.
+//
+// Units: values are in the request's units; options.scale (e.g. 0.001 for "units": "mm") is
+// applied to the resulting mesh. Errors: the shape of the JSON (a missing field, a wrong type,
+// a key that is not an integer, an unknown dtype or format, invalid base64) throws
+// ApiError(kInvalidRequest) with the JSON pointer of the offending (or missing) field; the
+// content of a well-formed mesh (a face index with no such vertex, a face of < 3 vertices, a
+// non-finite coordinate, a box size <= 0, no triangles, over the triangle or byte cap, any
+// geometry::MeshError of an embedded file) throws ApiError(kInvalidMesh) whose message is the
+// MeshError's ("mesh 'column_left': ..."), at the most precise path known.
+
+#include "cast/geometry/mesh_import.hpp"
+
+#include <Eigen/Geometry>
+#include <nlohmann/json_fwd.hpp>
+
+#include <string>
+
+namespace cast::api {
+
+/// A COMPAS Frame (bare or in either envelope, dtype "compas.geometry/Frame") as the pose of
+/// the frame: translation = point, rotation columns = xaxis normalized, yaxis orthonormalized
+/// against it (Gram-Schmidt), their cross product. The point is in the request's units (the
+/// caller scales it).
+/// @throws ApiError kInvalidRequest at `path` + "/point", "/xaxis", "/yaxis" (not 3 finite
+///   numbers, a zero axis, yaxis parallel to xaxis) or "/dtype".
+Eigen::Isometry3d compasFrameFromJson(const nlohmann::json& value, const std::string& path);
+
+/// Decodes a mesh value at JSON pointer `path` for scene object `object` (named in mesh error
+/// messages); options.scale and options.limits apply to every kind, options.max_bytes to the
+/// decoded bytes of an embedded file (checked before decoding).
+/// @throws ApiError as described above; std::invalid_argument if options.scale is not finite
+///   and positive.
+geometry::ImportedMesh meshFromJson(const nlohmann::json& value, const std::string& path,
+                                    const std::string& object,
+                                    const geometry::ImportOptions& options);
+
+}  // namespace cast::api
