@@ -327,6 +327,16 @@ TEST(MeshImportRejects, NanAndInfinityInBinaryStl) {
             Kind::kNonFinite);
 }
 
+TEST(MeshImportRejects, NonFiniteTextCoordinates) {
+  EXPECT_EQ(importError("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", MeshFormat::kObj).kind(),
+            Kind::kNonFinite);
+  EXPECT_EQ(importError("solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1e999 0 "
+                        "0\nvertex 0 1 0\nendloop\nendfacet\nendsolid s\n",
+                        MeshFormat::kStl)
+                .kind(),
+            Kind::kNonFinite);
+}
+
 TEST(MeshImportRejects, IndexOutOfRange) {
   const MeshError obj = importError("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 9\n", MeshFormat::kObj);
   EXPECT_EQ(obj.kind(), Kind::kIndexOutOfRange) << obj.what();
