@@ -1,5 +1,7 @@
 add_library(cast_api
   src/api_error.cpp
+  src/json_parse.cpp
+  src/scene_json.cpp
   src/base64.cpp
   src/compas_mesh.cpp
   src/robot_json.cpp

@@ -1,5 +1,6 @@
 add_executable(cast
   main.cpp
   arguments.cpp
-  robot_commands.cpp)
+  robot_commands.cpp
+  geometry_commands.cpp)
 target_link_libraries(cast PRIVATE cast::api cast::robot cast_warnings)

@@ -2,6 +2,7 @@
 // with status 2 and one line on stderr, internal failures with status 1. See docs/CLI.md.
 
 #include "arguments.hpp"
+#include "geometry_commands.hpp"
 #include "robot_commands.hpp"
 
 #include <exception>
@@ -18,6 +19,9 @@ commands:
   robot show [--robot bar_lab|PATH.urdf]      the robot model as JSON
   fk [--robot ...] --joints v1,...,vN [--link NAME]...
                                               link poses (world frame, metres)
+  spheres [--robot ...] [--joints v1,...,vN]  the sphere model (world frame) and its quality
+  field SCENE.json [--cell 0.02] --query x,y,z [--query ...]
+                                              a scene's signed distance field at points
   help                                        this text
 
 See docs/CLI.md for the output formats.
@@ -39,6 +43,8 @@ int dispatch(const std::vector<std::string>& args) {
     return cast::cli::runRobotShow(rest.subspan(1));
   }
   if (command == "fk") return cast::cli::runForwardKinematics(rest);
+  if (command == "spheres") return cast::cli::runSpheres(rest);
+  if (command == "field") return cast::cli::runField(rest);
   throw UsageError("unknown command '" + command + "' (try 'cast help')");
 }
 

@@ -48,4 +48,43 @@ nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::Kinema
   return {{"links", std::move(poses)}};
 }
 
+nlohmann::json spheresJson(const robot::RobotModel& model, const robot::RobotSpheres& spheres,
+                           const robot::KinematicsWorkspace& ws) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const robot::LinkSphere& s : spheres.spheres()) {
+    const Eigen::Vector3d c = ws.X_WL(s.link) * s.sphere.center;
+    list.push_back({{"link", model.links()[s.link].name},
+                    {"center", {c.x(), c.y(), c.z()}},
+                    {"radius", s.sphere.radius}});
+  }
+  return {{"spheres", std::move(list)}};
+}
+
+namespace {
+
+nlohmann::json summaryJson(const robot::SphereModelReport& r) {
+  return {{"count", r.count},
+          {"coverage", r.min_coverage},
+          {"protrusion_mean_m", r.protrusion_mean_m},
+          {"protrusion_p95_m", r.protrusion_p95_m},
+          {"protrusion_max_m", r.protrusion_max_m}};
+}
+
+}  // namespace
+
+nlohmann::json sphereReportJson(const robot::RobotModel& model,
+                                const robot::RobotSpheres& spheres) {
+  nlohmann::json links = nlohmann::json::object();
+  for (const robot::LinkSphereReport& r : spheres.linkReports()) {
+    links[model.links()[r.link].name] = {{"count", r.quality.count},
+                                         {"coverage", r.quality.coverage},
+                                         {"protrusion_mean_m", r.quality.protrusion_mean_m},
+                                         {"protrusion_p95_m", r.quality.protrusion_p95_m},
+                                         {"protrusion_max_m", r.quality.protrusion_max_m}};
+  }
+  return {{"links", std::move(links)},
+          {"total", summaryJson(spheres.report())},
+          {"obstacle_facing", summaryJson(spheres.obstacleFacingReport())}};
+}
+
 }  // namespace cast::api

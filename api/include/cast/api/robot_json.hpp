@@ -4,6 +4,7 @@
 
 #include "cast/robot/kinematics.hpp"
 #include "cast/robot/robot_model.hpp"
+#include "cast/robot/robot_spheres.hpp"
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -20,5 +21,14 @@ nlohmann::json robotJson(const robot::RobotModel& model);
 /// indices, as left in `ws` by forwardKinematics.
 nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,
                              std::span<const int> links);
+
+/// {"spheres": [{"link", "center": [x,y,z], "radius"}]} in the world frame at the poses in `ws`
+/// (API.md's GET /v1/robots/{id}/spheres).
+nlohmann::json spheresJson(const robot::RobotModel& model, const robot::RobotSpheres& spheres,
+                           const robot::KinematicsWorkspace& ws);
+
+/// {"links": {name: {"count", "coverage", "protrusion_mean_m", "protrusion_p95_m",
+/// "protrusion_max_m"}}, "total": {...}, "obstacle_facing": {...}}: the sphere-model quality.
+nlohmann::json sphereReportJson(const robot::RobotModel& model, const robot::RobotSpheres& spheres);
 
 }  // namespace cast::api
