@@ -1,3 +1,9 @@
 find_package(benchmark REQUIRED)
+
+# One executable per suite: bench_<suite>, run by scripts/bench [suite].
 add_executable(bench_kinematics bench_kinematics.cpp)
 target_link_libraries(bench_kinematics PRIVATE cast::robot benchmark::benchmark cast_warnings)
+
+add_executable(bench_geometry bench_geometry.cpp)
+target_link_libraries(bench_geometry PRIVATE cast::api benchmark::benchmark cast_warnings)
+target_compile_definitions(bench_geometry PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

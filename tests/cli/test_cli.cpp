@@ -131,6 +131,67 @@ TEST(CastCli, BadCommandLines) {
   expectUsageError(cast(""), "missing command");
 }
 
+TEST(CastCli, SpheresFollowTheJoints) {
+  const CliResult zero = cast("spheres");
+  ASSERT_EQ(zero.status, 0) << zero.err;
+  const CliResult moved = cast("spheres --joints 2,0,0," + zeros(15));
+  ASSERT_EQ(moved.status, 0) << moved.err;
+  const nlohmann::json a = nlohmann::json::parse(zero.out);
+  const nlohmann::json b = nlohmann::json::parse(moved.out);
+  ASSERT_EQ(a.at("spheres").size(), b.at("spheres").size());
+  EXPECT_LE(a.at("spheres").size(), 250u);
+  for (std::size_t i = 0; i < a.at("spheres").size(); ++i) {
+    const nlohmann::json& s = a.at("spheres")[i];
+    const std::string link = s.at("link");
+    const double shift = link.starts_with("robot1") || link == "bridge1" ? 2.0 : 0.0;
+    EXPECT_NEAR(b.at("spheres")[i].at("center")[0].get<double>(),
+                s.at("center")[0].get<double>() + shift, 1e-9)
+        << link;
+    EXPECT_GT(s.at("radius").get<double>(), 0.0);
+  }
+  const nlohmann::json& report = a.at("report");
+  EXPECT_EQ(report.at("total").at("count").get<std::size_t>(), a.at("spheres").size());
+  EXPECT_DOUBLE_EQ(report.at("total").at("coverage").get<double>(), 1.0);
+  EXPECT_TRUE(report.at("links").contains("robot2_nailgun"));
+  EXPECT_LE(report.at("obstacle_facing").at("protrusion_p95_m").get<double>(), 0.05);
+}
+
+TEST(CastCli, FieldOfTheExampleScene) {
+  const std::string scene = std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/scene.json";
+  const CliResult run =
+      cast("field " + scene + " --query 6.5,3.65,0.8 --query 6.5,3.65,1.2 --query 0,0,3");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json out = nlohmann::json::parse(run.out);
+  EXPECT_DOUBLE_EQ(out.at("cell_m").get<double>(), 0.02);
+  EXPECT_EQ(out.at("dims").size(), 3u);
+  EXPECT_GT(out.at("build_ms").get<double>(), 0.0);
+  const nlohmann::json& q = out.at("queries");
+  ASSERT_EQ(q.size(), 3u);
+  // Inside the base timber (top at z = 0.84), above it, and outside the grid (the floor).
+  EXPECT_NEAR(q[0].at("distance").get<double>(), -0.04, 0.02);
+  EXPECT_NEAR(q[1].at("distance").get<double>(), 0.36, 0.02);
+  EXPECT_NEAR(q[1].at("gradient")[2].get<double>(), 1.0, 0.05);
+  EXPECT_DOUBLE_EQ(q[2].at("distance").get<double>(), 3.0);
+
+  const CliResult coarse = cast("field " + scene + " --cell 0.05 --query 6.5,3.65,1.2");
+  ASSERT_EQ(coarse.status, 0) << coarse.err;
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(coarse.out).at("cell_m").get<double>(), 0.05);
+}
+
+TEST(CastCli, FieldErrors) {
+  const std::string scene = std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/scene.json";
+  expectUsageError(cast("field /nonexistent.json --query 0,0,0"), "cannot read");
+  expectUsageError(cast("field " + scene), "at least one --query");
+  expectUsageError(cast("field " + scene + " --query 1,2"), "--query: expected x,y,z");
+  expectUsageError(cast("field " + scene + " --cell -1 --query 1,2,3"), "--cell");
+  const auto bad = std::filesystem::temp_directory_path() / "cast_cli_bad_scene.json";
+  std::ofstream(bad) << R"({"objects": [{"id": "a"}]})";
+  expectUsageError(cast("field " + bad.string() + " --query 0,0,0"), "/objects/0/mesh: missing");
+  std::ofstream(bad) << R"({"objects": [)";
+  expectUsageError(cast("field " + bad.string() + " --query 0,0,0"), "malformed JSON");
+  std::filesystem::remove(bad);
+}
+
 TEST(CastCli, HelpListsTheCommands) {
   const CliResult run = cast("help");
   EXPECT_EQ(run.status, 0);

@@ -1,2 +1,3 @@
 file(GLOB geometry_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 cast_add_test(geometry_tests SOURCES ${geometry_test_sources} LIBS cast::geometry)
+target_compile_definitions(geometry_tests PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,146 @@
+// Scenes from JSON: frames, units, the field box, and every malformed input by its JSON pointer.
+
+#include "cast/api/api_error.hpp"
+#include "cast/api/json_parse.hpp"
+#include "cast/api/scene_json.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace cast::api {
+namespace {
+
+nlohmann::json box(double x, double y, double z) {
+  return {{"dtype", "compas.geometry/Box"},
+          {"data",
+           {{"frame", {{"point", {0, 0, 0}}, {"xaxis", {1, 0, 0}}, {"yaxis", {0, 1, 0}}}},
+            {"xsize", x},
+            {"ysize", y},
+            {"zsize", z}}}};
+}
+
+nlohmann::json frame(double x, double y, double z) {
+  return {{"point", {x, y, z}}, {"xaxis", {0, 1, 0}}, {"yaxis", {-1, 0, 0}}};  // yaw 90 degrees
+}
+
+nlohmann::json validScene() {
+  return {{"robot", "bar_lab"},
+          {"objects",
+           {{{"id", "beam"}, {"mesh", box(1.2, 0.14, 0.09)}, {"frame", frame(6.5, 3.65, 1.5)}},
+            {{"id", "post"}, {"mesh", box(0.09, 0.09, 0.6)}}}},
+          {"field", {{"cell_m", 0.05}, {"min", {5, 2, 0}}, {"max", {8, 5, 2}}}}};
+}
+
+ApiError rejected(const nlohmann::json& scene) {
+  try {
+    sceneFromJson(scene);
+  } catch (const ApiError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "scene accepted: " << scene.dump();
+  return ApiError(ErrorCode::kPlanningFailed, "", "");
+}
+
+TEST(SceneJson, PlacesObjectsByTheirFrames) {
+  const Scene scene = sceneFromJson(validScene());
+  EXPECT_EQ(scene.robot, "bar_lab");
+  ASSERT_EQ(scene.objects.size(), 2u);
+  const Eigen::AlignedBox3d beam = geometry::bounds(scene.objects[0].mesh_W);
+  // Yawed 90 degrees: the 1.2 m length now runs along y.
+  EXPECT_TRUE(beam.min().isApprox(Eigen::Vector3d(6.5 - 0.07, 3.65 - 0.6, 1.5 - 0.045)));
+  EXPECT_TRUE(beam.max().isApprox(Eigen::Vector3d(6.5 + 0.07, 3.65 + 0.6, 1.5 + 0.045)));
+  EXPECT_DOUBLE_EQ(scene.field.cell_m, 0.05);
+  ASSERT_TRUE(scene.field.region.has_value());
+  EXPECT_EQ(scene.field.region->max(), Eigen::Vector3d(8, 5, 2));
+  EXPECT_EQ(scene.fieldObjects().size(), 2u);
+}
+
+TEST(SceneJson, MillimetreUnitsScaleMeshesAndFrames) {
+  nlohmann::json scene = validScene();
+  scene["units"] = "mm";
+  scene["objects"][0]["mesh"] = box(1200, 140, 90);
+  scene["objects"][0]["frame"] = frame(6500, 3650, 1500);
+  const Scene decoded = sceneFromJson(scene);
+  const Eigen::AlignedBox3d beam = geometry::bounds(decoded.objects[0].mesh_W);
+  EXPECT_TRUE(beam.max().isApprox(Eigen::Vector3d(6.5 + 0.07, 3.65 + 0.6, 1.5 + 0.045)));
+  EXPECT_DOUBLE_EQ(decoded.field.cell_m, 0.05);  // the field block is always metres
+}
+
+TEST(SceneJson, MalformedScenesNameTheField) {
+  struct Case {
+    const char* what;
+    nlohmann::json scene;
+    const char* path;
+    const char* message;
+  };
+  std::vector<Case> cases;
+  auto with = [](auto change) {
+    nlohmann::json s = validScene();
+    change(s);
+    return s;
+  };
+  cases.push_back({"not an object", nlohmann::json::array(), "", "expected a scene object"});
+  cases.push_back({"no objects", with([](auto& s) { s.erase("objects"); }), "/objects",
+                   "missing (a list of objects)"});
+  cases.push_back({"duplicate id", with([](auto& s) { s["objects"][1]["id"] = "beam"; }),
+                   "/objects/1/id", "duplicate object id 'beam'"});
+  cases.push_back({"empty id", with([](auto& s) { s["objects"][0]["id"] = ""; }), "/objects/0/id",
+                   "expected a non-empty string id"});
+  cases.push_back({"no mesh", with([](auto& s) { s["objects"][1].erase("mesh"); }),
+                   "/objects/1/mesh", "missing"});
+  cases.push_back({"bad units", with([](auto& s) { s["units"] = "inch"; }), "/units",
+                   "expected \"m\" or \"mm\""});
+  cases.push_back({"bad cell", with([](auto& s) { s["field"]["cell_m"] = -1; }), "/field/cell_m",
+                   "expected a positive number"});
+  cases.push_back({"min without max", with([](auto& s) { s["field"].erase("max"); }), "/field/max",
+                   "min and max are given together"});
+  cases.push_back({"inverted box", with([](auto& s) {
+                     s["field"]["max"] = {8, 1, 2};
+                   }),
+                   "/field/max", "expected max > min in x, y and z"});
+  cases.push_back({"short point", with([](auto& s) {
+                     s["field"]["min"] = {1, 2};
+                   }),
+                   "/field/min", "expected [x, y, z]"});
+  cases.push_back({"robot not a string", with([](auto& s) { s["robot"] = 7; }), "/robot",
+                   "expected a robot id"});
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const ApiError e = rejected(c.scene);
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest);
+    EXPECT_EQ(e.path(), c.path);
+    EXPECT_EQ(e.detail(), c.message);
+  }
+}
+
+TEST(SceneJson, MeshContentErrorsAreInvalidMesh) {
+  nlohmann::json scene = validScene();
+  scene["objects"][1]["mesh"] = box(0.09, 0.0, 0.6);
+  const ApiError e = rejected(scene);
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidMesh);
+  EXPECT_EQ(e.path().rfind("/objects/1/mesh", 0), 0u) << e.path();
+}
+
+TEST(ParseJson, RejectsMalformedAndDeepInput) {
+  EXPECT_EQ(parseJson("{\"a\": [1, 2]}").at("a").size(), 2u);
+  try {
+    parseJson("{\"a\": [1, 2}");
+    FAIL();
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest);
+    EXPECT_NE(e.detail().find("malformed JSON at byte 12"), std::string::npos) << e.detail();
+  }
+  const std::string deep = std::string(100, '[') + std::string(100, ']');
+  try {
+    parseJson(deep);
+    FAIL();
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.detail(), "JSON nested deeper than 64 levels");
+  }
+  EXPECT_NO_THROW(parseJson(std::string(60, '[') + std::string(60, ']')));
+}
+
+}  // namespace
+}  // namespace cast::api
