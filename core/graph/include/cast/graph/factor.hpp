@@ -1,0 +1,51 @@
+#pragma once
+// Factors of the nonlinear least-squares problem over vector-valued variables (one [q; qdot]
+// block per trajectory support state). A factor connects a few variables (its keys), computes
+// its error and, only when asked, the error's Jacobian blocks (GTSAM's evaluateError(x, H));
+// its noise model whitens both.
+
+#include "cast/graph/noise_model.hpp"
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <vector>
+
+namespace cast::graph {
+
+/// Variables: index = key; every block has a fixed size for the life of a graph.
+using Values = std::vector<Eigen::VectorXd>;
+
+/// What a factor may know about the evaluation calling it: the worker thread index (0 ..
+/// threads-1), so that factors can use per-thread workspaces they were given at construction.
+struct EvalContext {
+  int thread = 0;
+};
+
+class Factor {
+ public:
+  Factor(std::vector<int> keys, std::shared_ptr<const NoiseModel> noise);
+  virtual ~Factor() = default;
+  Factor(const Factor&) = delete;
+  Factor& operator=(const Factor&) = delete;
+
+  const std::vector<int>& keys() const { return keys_; }
+  const NoiseModel& noise() const { return *noise_; }
+  /// Size of the error vector.
+  int dim() const { return noise_->dim(); }
+
+  /// The unwhitened error e(values) (size dim()). When H is not null it holds one matrix per key,
+  /// already sized dim() x (size of that variable); fill (*H)[k] = d e / d values[keys()[k]].
+  /// Must be deterministic and must not depend on ctx.thread beyond choosing scratch memory.
+  virtual Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                                const EvalContext& ctx) const = 0;
+
+  /// 0.5 |W e|^2.
+  double weightedError(const Values& values, const EvalContext& ctx) const;
+
+ private:
+  std::vector<int> keys_;
+  std::shared_ptr<const NoiseModel> noise_;
+};
+
+}  // namespace cast::graph
