@@ -1,0 +1,24 @@
+#pragma once
+// Costs written once as "residual and Jacobian at a configuration q" (ARCHITECTURE.md): the
+// factors in factors.hpp evaluate them at a support state or at a GP-interpolated point between
+// two support states and chain the Jacobian.
+
+#include <Eigen/Core>
+
+namespace cast::costs {
+
+class ConfigurationCost {
+ public:
+  virtual ~ConfigurationCost() = default;
+  /// Residual size.
+  virtual int dim() const = 0;
+  /// Size of q.
+  virtual int dof() const = 0;
+  /// e(q) into `e` (size dim()); when J is not null, d e / d q into *J (dim() x dof(), any prior
+  /// content overwritten). `thread` selects per-thread scratch memory (0 <= thread < the pool's
+  /// thread count); results never depend on it.
+  virtual void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
+                        int thread) const = 0;
+};
+
+}  // namespace cast::costs

@@ -1,0 +1,105 @@
+#include "cast/costs/collision_costs.hpp"
+
+#include <stdexcept>
+#include <utility>
+
+namespace cast::costs {
+
+ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
+                           std::shared_ptr<const geometry::DistanceField> field,
+                           std::shared_ptr<KinematicsPool> pool, double epsilon)
+    : model_(std::move(model)),
+      field_(std::move(field)),
+      pool_(std::move(pool)),
+      epsilon_(epsilon) {}
+
+void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
+                            Eigen::MatrixXd* J, int thread) const {
+  const KinematicsPool::Slot& slot = pool_->at(thread, q);
+  const robot::RobotModel& robot = model_->robot();
+  const std::vector<int>& spheres = model_->obstacleSpheres();
+  if (J != nullptr) J->setZero(dim(), dof());
+  Eigen::Vector3d gradient;
+  for (std::size_t row = 0; row < spheres.size(); ++row) {
+    const int k = spheres[row];
+    const Eigen::Vector3d c = slot.points.p_WQ.col(k);
+    const double d = field_->distance(c, J != nullptr ? &gradient : nullptr);
+    const double hinge = model_->radius(k) + epsilon_ - d;
+    if (hinge <= 0.0) {
+      e[static_cast<Eigen::Index>(row)] = 0.0;
+      continue;
+    }
+    e[static_cast<Eigen::Index>(row)] = hinge;
+    if (J == nullptr) continue;
+    int column = model_->points().columnOffset(static_cast<std::size_t>(k));
+    const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
+    for (int qi : robot.supportingJoints(link)) {
+      (*J)(static_cast<Eigen::Index>(row), qi) =
+          -gradient.dot(slot.points.J_WQ_compact.col(column++));
+    }
+  }
+}
+
+SelfCollisionCost::SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model,
+                                     std::shared_ptr<KinematicsPool> pool, double epsilon)
+    : model_(std::move(model)), pool_(std::move(pool)), epsilon_(epsilon) {}
+
+void SelfCollisionCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
+                                 Eigen::MatrixXd* J, int thread) const {
+  const KinematicsPool::Slot& slot = pool_->at(thread, q);
+  const robot::RobotModel& robot = model_->robot();
+  const robot::PointSet& points = model_->points();
+  if (J != nullptr) J->setZero(dim(), dof());
+  e.setZero();
+  const auto& pairs = model_->pairs();
+  for (std::size_t row = 0; row < pairs.size(); ++row) {
+    const RobotCollisionModel::LinkPair& p = pairs[row];
+    const Eigen::Vector3d ba = slot.ws.X_WL(p.link_a) * model_->boundCenter(p.link_a);
+    const Eigen::Vector3d bb = slot.ws.X_WL(p.link_b) * model_->boundCenter(p.link_b);
+    if ((ba - bb).norm() >=
+        model_->boundRadius(p.link_a) + model_->boundRadius(p.link_b) + epsilon_) {
+      continue;  // broad phase: no sphere pair of these links can be within the margin
+    }
+    const auto r = static_cast<Eigen::Index>(row);
+    for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
+      const Eigen::Vector3d cs = slot.points.p_WQ.col(s);
+      for (int t = p.first_b; t < p.first_b + p.count_b; ++t) {
+        const Eigen::Vector3d delta = cs - slot.points.p_WQ.col(t);
+        const double distance = delta.norm();
+        const double hinge = model_->radius(s) + model_->radius(t) + epsilon_ - distance;
+        if (hinge <= 0.0) continue;
+        e[r] += hinge;
+        if (J == nullptr || distance <= 0.0) continue;  // coincident centres: no direction
+        const Eigen::Vector3d u = delta / distance;
+        int column = points.columnOffset(static_cast<std::size_t>(s));
+        for (int qi : robot.supportingJoints(p.link_a)) {
+          (*J)(r, qi) -= u.dot(slot.points.J_WQ_compact.col(column++));
+        }
+        column = points.columnOffset(static_cast<std::size_t>(t));
+        for (int qi : robot.supportingJoints(p.link_b)) {
+          (*J)(r, qi) += u.dot(slot.points.J_WQ_compact.col(column++));
+        }
+      }
+    }
+  }
+}
+
+JointLimitCost::JointLimitCost(const robot::RobotModel& model, double margin)
+    : lower_(model.lowerLimits().array() + margin), upper_(model.upperLimits().array() - margin) {
+  if ((lower_.array() > upper_.array()).any()) {
+    throw std::invalid_argument("JointLimitCost: the margin leaves no range for a joint");
+  }
+}
+
+void JointLimitCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
+                              Eigen::MatrixXd* J, int) const {
+  e = q - q.cwiseMax(lower_).cwiseMin(upper_);
+  if (J != nullptr) {
+    J->setZero(dim(), dof());
+    for (Eigen::Index i = 0; i < q.size(); ++i) {
+      if (q[i] > upper_[i] || q[i] < lower_[i]) (*J)(i, i) = 1.0;
+    }
+  }
+}
+
+}  // namespace cast::costs

@@ -1,0 +1,201 @@
+#include "cast/planning/gpmp.hpp"
+
+#include "cast/costs/collision_costs.hpp"
+#include "cast/costs/cost_factors.hpp"
+#include "cast/gp/gp_prior.hpp"
+
+#include <chrono>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+
+namespace cast::planning {
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+int threadCount(int requested) {
+  return requested > 0 ? requested
+                       : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+void checkOptions(const GpmpProblem& problem, const GpmpOptions& o) {
+  if (!problem.robot || !problem.field) {
+    throw std::invalid_argument("GPMP: the problem needs a robot and a field");
+  }
+  const int dof = problem.robot->robot().dof();
+  if (problem.start.size() != dof || problem.goal.size() != dof) {
+    throw std::invalid_argument("GPMP: expected start and goal of " + std::to_string(dof) +
+                                " joint values");
+  }
+  if (!problem.start.allFinite() || !problem.goal.allFinite()) {
+    throw std::invalid_argument("GPMP: start and goal must be finite");
+  }
+  if (o.support_states < 2 || o.interpolation < 0) {
+    throw std::invalid_argument("GPMP: need support_states >= 2 and interpolation >= 0");
+  }
+  for (double v : {o.duration_s, o.sigma_obstacle, o.sigma_self, o.qc, o.sigma_fixed,
+                   o.sigma_limits, o.sigma_velocity, o.velocity_scale}) {
+    if (!(v > 0.0) || !std::isfinite(v)) {
+      throw std::invalid_argument("GPMP: durations, densities and sigmas must be positive");
+    }
+  }
+  if (!problem.initial.empty()) {
+    if (static_cast<int>(problem.initial.size()) != o.support_states) {
+      throw std::invalid_argument("GPMP: the initial trajectory needs support_states states");
+    }
+    for (const Eigen::VectorXd& x : problem.initial) {
+      if (x.size() != 2 * dof || !x.allFinite()) {
+        throw std::invalid_argument("GPMP: every initial state needs 2 x dof finite values");
+      }
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                                          int support_states, double duration_s) {
+  const auto dof = start.size();
+  const Eigen::VectorXd velocity = (goal - start) / duration_s;
+  std::vector<Eigen::VectorXd> states;
+  for (int i = 0; i < support_states; ++i) {
+    const double s = static_cast<double>(i) / (support_states - 1);
+    Eigen::VectorXd x(2 * dof);
+    x.head(dof) = start + s * (goal - start);
+    x.tail(dof) = velocity;
+    states.push_back(x);
+  }
+  return states;
+}
+
+GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& options) {
+  checkOptions(problem, options);
+  const auto setup_start = std::chrono::steady_clock::now();
+  const robot::RobotModel& robot = problem.robot->robot();
+  const int dof = robot.dof();
+  const int n = options.support_states;
+  const double dt = options.duration_s / (n - 1);
+  const int threads = threadCount(options.threads);
+
+  auto pool = std::make_shared<costs::KinematicsPool>(problem.robot, threads);
+  auto obstacle = std::make_shared<costs::ObstacleCost>(problem.robot, problem.field, pool,
+                                                        options.epsilon_obstacle_m);
+  auto self =
+      std::make_shared<costs::SelfCollisionCost>(problem.robot, pool, options.epsilon_self_m);
+  auto limits = std::make_shared<costs::JointLimitCost>(robot, options.limit_margin);
+  const auto obstacle_noise = graph::NoiseModel::isotropic(obstacle->dim(), options.sigma_obstacle);
+  const bool has_self = self->dim() > 0;
+  const auto self_noise =
+      has_self ? graph::NoiseModel::isotropic(self->dim(), options.sigma_self) : nullptr;
+  const auto limit_noise = graph::NoiseModel::isotropic(dof, options.sigma_limits);
+  const auto velocity_noise = graph::NoiseModel::isotropic(dof, options.sigma_velocity);
+  const auto fixed_noise = graph::NoiseModel::isotropic(2 * dof, options.sigma_fixed);
+  Eigen::VectorXd v_max(dof);
+  for (int i = 0; i < dof; ++i) {
+    v_max[i] = options.velocity_scale * robot.actuatedJoint(i).limits.velocity;
+  }
+  const Eigen::VectorXd qc = Eigen::VectorXd::Constant(dof, options.qc);
+
+  graph::FactorGraph graph;
+  for (int i = 0; i < n; ++i) graph.addVariable(2 * dof);
+  Eigen::VectorXd start_state = Eigen::VectorXd::Zero(2 * dof);
+  start_state.head(dof) = problem.start;
+  Eigen::VectorXd goal_state = Eigen::VectorXd::Zero(2 * dof);
+  goal_state.head(dof) = problem.goal;
+  graph.add(std::make_shared<gp::StatePriorFactor>(0, start_state, fixed_noise));
+  graph.add(std::make_shared<gp::StatePriorFactor>(n - 1, goal_state, fixed_noise));
+  // Factors in time order: the solver sees a chain.
+  for (int i = 0; i < n; ++i) {
+    graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle, i, obstacle_noise));
+    if (has_self) graph.add(std::make_shared<costs::UnaryCostFactor>(self, i, self_noise));
+    graph.add(std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
+    graph.add(std::make_shared<costs::VelocityLimitFactor>(i, v_max, velocity_noise));
+    if (i + 1 == n) break;
+    graph.add(std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
+    for (int k = 1; k <= options.interpolation; ++k) {
+      const auto interpolation = gp::GpInterpolation::at(dt * k / (options.interpolation + 1), dt);
+      graph.add(std::make_shared<costs::InterpolatedCostFactor>(obstacle, i, i + 1, interpolation,
+                                                                obstacle_noise));
+      if (has_self) {
+        graph.add(std::make_shared<costs::InterpolatedCostFactor>(self, i, i + 1, interpolation,
+                                                                  self_noise));
+      }
+    }
+  }
+
+  graph::Values initial = problem.initial.empty()
+                              ? straightLine(problem.start, problem.goal, n, options.duration_s)
+                              : problem.initial;
+  const Eigen::VectorXd lower = robot.lowerLimits();
+  const Eigen::VectorXd upper = robot.upperLimits();
+  graph::OptimizerOptions optimizer = options.optimizer;
+  optimizer.threads = threads;
+  optimizer.project = [lower, upper, dof](graph::Values& values) {
+    for (Eigen::VectorXd& x : values) x.head(dof) = x.head(dof).cwiseMax(lower).cwiseMin(upper);
+  };
+  optimizer.project(initial);
+
+  GpmpResult result;
+  result.dt = dt;
+  result.setup_ms = msSince(setup_start);
+  const auto optimize_start = std::chrono::steady_clock::now();
+  graph::OptimizerResult solved = graph::optimize(graph, std::move(initial), optimizer);
+  result.optimize_ms = msSince(optimize_start);
+  result.states = std::move(solved.values);
+  result.status = solved.status;
+  result.initial_error = solved.initial_error;
+  result.final_error = solved.final_error;
+  result.iterations = std::move(solved.iterations);
+  return result;
+}
+
+SphereClearance sphereClearance(const costs::RobotCollisionModel& robot,
+                                const geometry::DistanceField& field,
+                                const std::vector<Eigen::VectorXd>& states, double dt,
+                                int samples) {
+  SphereClearance out;
+  out.obstacle_m = std::numeric_limits<double>::infinity();
+  out.self_m = std::numeric_limits<double>::infinity();
+  const int dof = robot.robot().dof();
+  robot::KinematicsWorkspace ws(robot.robot());
+  robot::PointKinematics points(robot.points());
+  auto check = [&](const Eigen::VectorXd& q, double t) {
+    robot::forwardKinematics(robot.robot(), ws, q);
+    robot::computePointKinematics(robot.robot(), ws, robot.points(), points);
+    for (int k : robot.obstacleSpheres()) {
+      const double clearance = field.distance(points.p_WQ.col(k)) - robot.radius(k);
+      if (clearance < out.obstacle_m) {
+        out.obstacle_m = clearance;
+        out.obstacle_time_s = t;
+      }
+    }
+    for (const auto& p : robot.pairs()) {
+      for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
+        for (int u = p.first_b; u < p.first_b + p.count_b; ++u) {
+          const double clearance =
+              (points.p_WQ.col(s) - points.p_WQ.col(u)).norm() - robot.radius(s) - robot.radius(u);
+          if (clearance < out.self_m) {
+            out.self_m = clearance;
+            out.self_time_s = t;
+          }
+        }
+      }
+    }
+  };
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    const double t0 = dt * static_cast<double>(i);
+    check(states[i].head(dof), t0);
+    if (i + 1 == states.size()) break;
+    for (int k = 1; k <= samples; ++k) {
+      const double tau = dt * k / (samples + 1);
+      check(gp::GpInterpolation::at(tau, dt).configuration(states[i], states[i + 1]), t0 + tau);
+    }
+  }
+  return out;
+}
+
+}  // namespace cast::planning

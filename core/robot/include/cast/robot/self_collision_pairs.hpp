@@ -1,0 +1,31 @@
+#pragma once
+// Which link pairs the self-collision cost checks, computed the way MoveIt's setup assistant does
+// for its allowed-collision matrix, from the sphere model:
+//  - links rigidly attached or adjacent (at most one actuated joint between them) are excluded;
+//  - a link with only_meets (URDF <cast><spheres>) pairs only with those links;
+//  - sampling random configurations within limits (seeded, deterministic): pairs in collision in
+//    at least `always_fraction` of the samples are excluded as always touching (a column sliding
+//    through its cart); pairs of one group never in collision in any sample are excluded as
+//    unreachable. Pairs across groups are kept even if the samples never bring them together
+//    (two arms can be commanded into each other; random samples rarely do it).
+
+#include "cast/robot/robot_model.hpp"
+#include "cast/robot/robot_spheres.hpp"
+
+#include <utility>
+#include <vector>
+
+namespace cast::robot {
+
+struct PairOptions {
+  int samples = 2000;
+  unsigned seed = 1;
+  double always_fraction = 0.95;
+};
+
+/// Link index pairs (a < b) to check, sorted.
+std::vector<std::pair<int, int>> selfCollisionPairs(const RobotModel& model,
+                                                    const RobotSpheres& spheres,
+                                                    const PairOptions& options = {});
+
+}  // namespace cast::robot

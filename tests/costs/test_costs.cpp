@@ -1,0 +1,170 @@
+// Collision and limit costs and their factor adapters: every Jacobian against central finite
+// differences (the project's one helper) on active and inactive hinge branches.
+
+#include "cast/costs/collision_costs.hpp"
+#include "cast/costs/cost_factors.hpp"
+#include "support/collision_fixture.hpp"
+#include "support/finite_difference.hpp"
+#include "support/meshes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace cast::costs {
+namespace {
+
+constexpr double kStep = 1e-7;  // small: fewer field-cell faces crossed by the differences
+constexpr double kTolerance = 2e-5;
+
+std::shared_ptr<const geometry::DistanceField> fieldWithBox(const Eigen::Vector3d& center) {
+  geometry::FieldOptions options;
+  options.cell_m = 0.02;
+  options.max_distance_m = 0.5;
+  options.margin_m = 0.5;
+  return std::make_shared<const geometry::DistanceField>(geometry::DistanceField::build(
+      {{"box", testing::placedBox({0.4, 0.4, 0.3}, center)}}, options));
+}
+
+// Max abs difference between the analytic and the numeric Jacobian of `cost` at q.
+double jacobianError(const ConfigurationCost& cost, const Eigen::VectorXd& q, int* active) {
+  Eigen::VectorXd e(cost.dim());
+  Eigen::MatrixXd J;
+  cost.evaluate(q, e, &J, 0);
+  *active = static_cast<int>((e.array() != 0.0).count());
+  const Eigen::MatrixXd numeric = testing::centralDifferences(
+      [&](const Eigen::VectorXd& x) {
+        Eigen::VectorXd out(cost.dim());
+        cost.evaluate(x, out, nullptr, 0);
+        return out;
+      },
+      q, kStep);
+  return (numeric - J).cwiseAbs().maxCoeff();
+}
+
+class Costs : public ::testing::Test {
+ protected:
+  std::shared_ptr<const RobotCollisionModel> model_ = testing::barLabCollision();
+  std::shared_ptr<KinematicsPool> pool_ = std::make_shared<KinematicsPool>(model_, 2);
+};
+
+TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
+  // A box just under robot1's tool: some spheres inside the margin.
+  const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
+  int active = 0;
+  EXPECT_LE(jacobianError(near, testing::reachingDown(), &active), kTolerance);
+  EXPECT_GT(active, 0);
+  // Far away: every hinge inactive, zero residual and Jacobian.
+  const ObstacleCost far(model_, fieldWithBox({12.0, 6.5, 1.0}), pool_, 0.10);
+  Eigen::VectorXd e(far.dim());
+  Eigen::MatrixXd J;
+  far.evaluate(testing::reachingDown(), e, &J, 0);
+  EXPECT_EQ(e.norm(), 0.0);
+  EXPECT_EQ(J.norm(), 0.0);
+  // The floor is an obstacle too: lowering robot1 fully (EA_Z = 0, base at 2.956) with the arm
+  // straight down brings the tool near the floor.
+  EXPECT_EQ(near.dim(), static_cast<int>(model_->obstacleSpheres().size()));
+}
+
+TEST_F(Costs, ObstacleResidualIsTheHinge) {
+  const auto field = fieldWithBox({5.47, 2.0, 1.25});
+  const ObstacleCost cost(model_, field, pool_, 0.10);
+  const Eigen::VectorXd q = testing::reachingDown();
+  Eigen::VectorXd e(cost.dim());
+  cost.evaluate(q, e, nullptr, 1);
+  robot::KinematicsWorkspace ws(model_->robot());
+  robot::forwardKinematics(model_->robot(), ws, q);
+  for (std::size_t row = 0; row < model_->obstacleSpheres().size(); ++row) {
+    const int k = model_->obstacleSpheres()[row];
+    const auto& s = model_->spheres().spheres()[static_cast<std::size_t>(k)];
+    const double d = field->distance(ws.X_WL(s.link) * s.sphere.center);
+    EXPECT_DOUBLE_EQ(e[static_cast<Eigen::Index>(row)], std::max(0.0, s.sphere.radius + 0.10 - d));
+  }
+}
+
+TEST_F(Costs, SelfCollisionJacobianOnActiveAndInactiveBranches) {
+  const SelfCollisionCost cost(model_, pool_, 0.05);
+  ASSERT_GT(cost.dim(), 0);
+  // Bring robot2 next to robot1 so the arms overlap: bridges 1.2 m apart, arms reaching across.
+  Eigen::VectorXd close = testing::reachingDown();
+  close.segment<3>(9) << 5.6, 2.0, 1.0;
+  int active = 0;
+  EXPECT_LE(jacobianError(cost, close, &active), kTolerance);
+  EXPECT_GT(active, 0);
+  Eigen::VectorXd e(cost.dim());
+  Eigen::MatrixXd J;
+  cost.evaluate(testing::reachingDown(), e, &J, 0);  // the arms 5 m apart
+  EXPECT_EQ(e.norm(), 0.0);
+  EXPECT_EQ(J.norm(), 0.0);
+}
+
+TEST_F(Costs, JointLimitJacobianOnBothSidesAndInside) {
+  const JointLimitCost cost(model_->robot(), 0.01);
+  Eigen::VectorXd q = testing::reachingDown();
+  int active = 0;
+  EXPECT_LE(jacobianError(cost, q, &active), 1e-9);
+  EXPECT_EQ(active, 0);
+  q[4] = 2.6;   // above robot1_joint_2's upper limit (2.44346)
+  q[9] = -0.2;  // below bridge2's lower limit (0)
+  Eigen::VectorXd e(cost.dim());
+  cost.evaluate(q, e, nullptr, 0);
+  EXPECT_NEAR(e[4], 2.6 - (2.44346 - 0.01), 1e-12);
+  EXPECT_NEAR(e[9], -0.2 - 0.01, 1e-12);
+  EXPECT_LE(jacobianError(cost, q, &active), 1e-9);
+  EXPECT_EQ(active, 2);
+}
+
+TEST_F(Costs, FactorAdaptersChainTheJacobian) {
+  auto cost =
+      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
+  const auto noise = graph::NoiseModel::isotropic(cost->dim(), 0.02);
+  const int dof = 18;
+  std::mt19937 rng(8);
+  std::normal_distribution<double> small(0.0, 0.05);
+  Eigen::VectorXd x_i(2 * dof), x_j(2 * dof);
+  x_i << testing::reachingDown(), Eigen::VectorXd::Zero(dof);
+  x_j = x_i;
+  for (int i = 0; i < 2 * dof; ++i) x_j[i] += small(rng);
+  const graph::Values values = {x_i, x_j};
+
+  const UnaryCostFactor unary(cost, 0, noise);
+  const InterpolatedCostFactor interpolated(cost, 0, 1, gp::GpInterpolation::at(0.1, 0.25), noise);
+  for (const graph::Factor* factor : std::vector<const graph::Factor*>{&unary, &interpolated}) {
+    std::vector<Eigen::MatrixXd> H;
+    for (std::size_t k = 0; k < factor->keys().size(); ++k) {
+      H.emplace_back(factor->dim(), 2 * dof);
+    }
+    factor->error(values, &H, {});
+    for (std::size_t k = 0; k < factor->keys().size(); ++k) {
+      const Eigen::MatrixXd numeric = testing::centralDifferences(
+          [&](const Eigen::VectorXd& x) {
+            graph::Values v = values;
+            v[k] = x;
+            return factor->error(v, nullptr, {});
+          },
+          values[k], kStep);
+      EXPECT_LE((numeric - H[k]).cwiseAbs().maxCoeff(), kTolerance) << k;
+    }
+  }
+}
+
+TEST_F(Costs, VelocityLimitHinge) {
+  const int dof = 18;
+  Eigen::VectorXd v_max = Eigen::VectorXd::Constant(dof, 1.0);
+  const VelocityLimitFactor factor(0, v_max, graph::NoiseModel::isotropic(dof, 0.01));
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2 * dof);
+  x[dof + 2] = 1.5;
+  x[dof + 5] = -2.0;
+  x[dof + 7] = 0.9;
+  std::vector<Eigen::MatrixXd> H = {Eigen::MatrixXd(dof, 2 * dof)};
+  const Eigen::VectorXd e = factor.error({x}, &H, {});
+  EXPECT_NEAR(e[2], 0.5, 1e-12);
+  EXPECT_NEAR(e[5], -1.0, 1e-12);
+  EXPECT_EQ(e[7], 0.0);
+  const Eigen::MatrixXd numeric = testing::centralDifferences(
+      [&](const Eigen::VectorXd& y) { return factor.error({y}, nullptr, {}); }, x);
+  EXPECT_LE((numeric - H[0]).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+}  // namespace
+}  // namespace cast::costs

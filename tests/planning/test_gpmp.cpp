@@ -1,0 +1,113 @@
+// The GPMP trajectory optimizer on bar_lab: it clears a box placed on the straight line, keeps
+// two arms commanded through each other apart, and is deterministic across thread counts.
+// Clearances are re-checked independently along the interpolated trajectory.
+
+#include "cast/planning/gpmp.hpp"
+#include "support/collision_fixture.hpp"
+#include "support/meshes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+namespace cast::planning {
+namespace {
+
+constexpr double kTolerance = 0.02;  // hinge costs are soft: allow 2 cm inside the margin
+
+std::shared_ptr<const geometry::DistanceField> field(std::vector<geometry::FieldObject> objects) {
+  geometry::FieldOptions options;
+  options.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  return std::make_shared<const geometry::DistanceField>(
+      geometry::DistanceField::build(std::move(objects), options));
+}
+
+GpmpProblem boxOnTheLine() {
+  GpmpProblem problem;
+  problem.robot = testing::barLabCollision();
+  problem.start = testing::reachingDown();
+  problem.goal = problem.start;
+  problem.start[0] = 3.5;  // robot1's TCP from x 4.97 ...
+  problem.goal[0] = 5.5;   // ... to 6.97 at z 1.56, through the box's top
+  problem.field = field({{"box", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}});
+  return problem;
+}
+
+TEST(Gpmp, ClearsABoxOnTheStraightLine) {
+  const GpmpProblem problem = boxOnTheLine();
+  GpmpOptions options;
+  const double dt = options.duration_s / (options.support_states - 1);
+  const SphereClearance straight = sphereClearance(
+      *problem.robot, *problem.field,
+      straightLine(problem.start, problem.goal, options.support_states, options.duration_s), dt,
+      options.interpolation);
+  ASSERT_LT(straight.obstacle_m, 0.0);  // the straight line goes through the box
+
+  const GpmpResult result = optimizeTrajectory(problem, options);
+  ASSERT_EQ(result.states.size(), 41u);
+  EXPECT_LT(result.final_error, result.initial_error);
+  const SphereClearance optimized = sphereClearance(*problem.robot, *problem.field, result.states,
+                                                    result.dt, options.interpolation);
+  EXPECT_GE(optimized.obstacle_m, options.epsilon_obstacle_m - kTolerance)
+      << "at t = " << optimized.obstacle_time_s << " s";
+  EXPECT_GE(optimized.self_m, options.epsilon_self_m - kTolerance);
+  // The end points stay put.
+  EXPECT_LT((result.states.front().head(18) - problem.start).norm(), 1e-3);
+  EXPECT_LT((result.states.back().head(18) - problem.goal).norm(), 1e-3);
+}
+
+TEST(Gpmp, TwoArmsCommandedThroughEachOtherStayApart) {
+  GpmpProblem problem;
+  problem.robot = testing::barLabCollision();
+  problem.field = field({});
+  // Bridges 1.4 m apart; robot1 swings its arm from -y to +y, robot2 from +y to -y: on the
+  // straight line both point along x at once, into each other.
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(18);
+  q.segment<3>(0) << 4.0, 3.0, 1.0;
+  q.segment<3>(9) << 5.4, 3.0, 1.0;
+  problem.start = q;
+  problem.start[3] = std::numbers::pi / 2;
+  problem.start[12] = std::numbers::pi / 2;
+  problem.goal = q;
+  problem.goal[3] = -std::numbers::pi / 2;
+  problem.goal[12] = -std::numbers::pi / 2;
+  GpmpOptions options;
+  const SphereClearance straight = sphereClearance(
+      *problem.robot, *problem.field,
+      straightLine(problem.start, problem.goal, options.support_states, options.duration_s),
+      options.duration_s / (options.support_states - 1), options.interpolation);
+  ASSERT_LT(straight.self_m, 0.0);
+
+  const GpmpResult result = optimizeTrajectory(problem, options);
+  const SphereClearance optimized = sphereClearance(*problem.robot, *problem.field, result.states,
+                                                    result.dt, options.interpolation);
+  EXPECT_GE(optimized.self_m, options.epsilon_self_m - kTolerance)
+      << "at t = " << optimized.self_time_s << " s";
+}
+
+TEST(Gpmp, BitIdenticalWithOneAndTwoThreads) {
+  const GpmpProblem problem = boxOnTheLine();
+  GpmpOptions one;
+  one.threads = 1;
+  one.optimizer.max_iterations = 15;
+  GpmpOptions two = one;
+  two.threads = 2;
+  const GpmpResult a = optimizeTrajectory(problem, one);
+  const GpmpResult b = optimizeTrajectory(problem, two);
+  ASSERT_EQ(a.states.size(), b.states.size());
+  for (std::size_t i = 0; i < a.states.size(); ++i) EXPECT_EQ(a.states[i], b.states[i]) << i;
+  EXPECT_EQ(a.final_error, b.final_error);
+}
+
+TEST(Gpmp, RejectsMalformedProblems) {
+  GpmpProblem problem = boxOnTheLine();
+  problem.goal = Eigen::VectorXd::Zero(17);
+  EXPECT_THROW(optimizeTrajectory(problem), std::invalid_argument);
+  problem = boxOnTheLine();
+  GpmpOptions options;
+  options.support_states = 1;
+  EXPECT_THROW(optimizeTrajectory(problem, options), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cast::planning
