@@ -26,6 +26,8 @@ nlohmann::json parseJson(std::string_view text, int max_depth) {
     throw ApiError(ErrorCode::kInvalidRequest, "",
                    "malformed JSON at byte " + std::to_string(e.byte) + ": " +
                        std::string(e.what()).substr(std::string(e.what()).find(':') + 2));
+  } catch (const nlohmann::json::exception&) {  // e.g. a number too large for a double
+    throw ApiError(ErrorCode::kInvalidRequest, "", "malformed JSON: a number is out of range");
   }
 }
 

@@ -140,6 +140,13 @@ TEST(ParseJson, RejectsMalformedAndDeepInput) {
     EXPECT_EQ(e.detail(), "JSON nested deeper than 64 levels");
   }
   EXPECT_NO_THROW(parseJson(std::string(60, '[') + std::string(60, ']')));
+  try {
+    parseJson("{\"a\": 1e999}");
+    FAIL();
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest);
+    EXPECT_EQ(e.detail(), "malformed JSON: a number is out of range");
+  }
 }
 
 }  // namespace

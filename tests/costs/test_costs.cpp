@@ -77,7 +77,8 @@ TEST_F(Costs, ObstacleResidualIsTheHinge) {
   for (std::size_t row = 0; row < model_->obstacleSpheres().size(); ++row) {
     const int k = model_->obstacleSpheres()[row];
     const auto& s = model_->spheres().spheres()[static_cast<std::size_t>(k)];
-    const double d = field->distance(ws.X_WL(s.link) * s.sphere.center);
+    const double d =
+        field->distance(ws.X_WL(s.link) * s.sphere.center) - field->interpolationBound();
     EXPECT_DOUBLE_EQ(e[static_cast<Eigen::Index>(row)], std::max(0.0, s.sphere.radius + 0.10 - d));
   }
 }

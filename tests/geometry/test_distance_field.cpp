@@ -7,8 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 
 namespace cast::geometry {
@@ -176,6 +178,69 @@ TEST(DistanceField, IncrementalUnionEqualsAFullRebuild) {
   EXPECT_GT(far_nodes, 10000);
 }
 
+TEST(DistanceField, BuildOrderDoesNotMatterForOverlappingObjects) {
+  FieldOptions o = options(0.04, 0.4);
+  o.region = Eigen::AlignedBox3d(Eigen::Vector3d(-1, -1, 0), Eigen::Vector3d(1, 1, 2));
+  const FieldObject a{"a", testing::placedBox({0.6, 0.3, 0.3}, {0, 0, 1})};
+  const FieldObject b{"b", testing::uvSphere(0.25, {0.2, 0.1, 1.1})};    // overlaps a
+  const FieldObject c{"c", testing::zCylinder(0.1, -0.3, 0, 0.6, 1.4)};  // overlaps a
+  const auto forward = DistanceField::build({a, b, c}, o);
+  const auto backward = DistanceField::build({c, b, a}, o);
+  const auto incremental = DistanceField::build({b}, o).withObject(c).withObject(a);
+  EXPECT_TRUE(std::equal(forward.nodes().begin(), forward.nodes().end(), backward.nodes().begin()));
+  EXPECT_TRUE(
+      std::equal(forward.nodes().begin(), forward.nodes().end(), incremental.nodes().begin()));
+  EXPECT_EQ(forward.contentHash(), backward.contentHash());
+  const auto removed = forward.withoutObject("b").withObject(b);
+  EXPECT_TRUE(std::equal(forward.nodes().begin(), forward.nodes().end(), removed.nodes().begin()));
+}
+
+TEST(DistanceField, TruncationShorterThanTwoCellsStillWorks) {
+  const Eigen::Vector3d size(0.4, 0.3, 0.2);
+  const Eigen::Vector3d center(0, 0, 1);
+  for (const auto& [cell, cap] : {std::pair{0.3, 0.5}, std::pair{0.02, 0.01}}) {
+    FieldOptions o = options(cell, cap);
+    const auto field = DistanceField::build({{"box", testing::placedBox(size, center)}}, o);
+    double worst = 0.0;
+    forEachNode(field, [&](int i, int j, int k, const Eigen::Vector3d& p) {
+      const double expected = std::clamp(boxSignedDistance(p, size, center), -cap, cap);
+      worst = std::max(worst, std::abs(field.node(i, j, k) - expected));
+    });
+    EXPECT_LE(worst, kNodeTolerance) << cell << " " << cap;
+  }
+}
+
+TEST(DistanceField, ARegionDeepInsideAnObjectIsInside) {
+  FieldOptions o = options(0.05, 0.5);
+  o.region = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 1, 1));
+  const auto field =
+      DistanceField::build({{"block", testing::placedBox({10, 10, 10}, {0.5, 0.5, 0.5})}}, o);
+  EXPECT_DOUBLE_EQ(field.distance({0.5, 0.5, 0.5}), -0.5);
+  EXPECT_LT(*std::max_element(field.nodes().begin(), field.nodes().end()), 0.0f);
+}
+
+TEST(DistanceField, NonFinitePointsAreNeverFree) {
+  const auto field =
+      DistanceField::build({{"box", testing::placedBox({0.2, 0.2, 0.2}, {0, 0, 1})}}, options());
+  Eigen::Vector3d gradient(1, 1, 1);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(field.distance({nan, 0, 1}, &gradient), -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(gradient, Eigen::Vector3d::Zero());
+  EXPECT_EQ(field.distance({0, std::numeric_limits<double>::infinity(), 1}),
+            -std::numeric_limits<double>::infinity());
+  EXPECT_NEAR(field.interpolationBound(), 0.8660254 * 0.05, 1e-9);
+}
+
+TEST(DistanceField, HugeRegionsAreRefusedNotOverflowed) {
+  FieldOptions o = options(0.02, 0.5);
+  o.region = Eigen::AlignedBox3d(Eigen::Vector3d(-84000, -84000, -84000),
+                                 Eigen::Vector3d(84000, 84000, 84000));
+  EXPECT_THROW(DistanceField::build({}, o), FieldError);
+  TriangleMesh bad = testing::placedBox({0.2, 0.2, 0.2}, {0, 0, 1});
+  bad.vertices[3].x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(DistanceField::build({{"bad", bad}}, options()), FieldError);
+}
+
 TEST(DistanceField, IdsAreCheckedOnUpdates) {
   const FieldObject box{"box", testing::placedBox({0.2, 0.2, 0.2}, {0, 0, 1})};
   const auto field = DistanceField::build({box}, options());
@@ -251,6 +316,13 @@ TEST(DistanceField, SaveAndLoadRoundTrip) {
   moved[1].mesh = testing::uvSphere(0.2, {0.55, 0, 1});
   EXPECT_THROW(DistanceField::load(file, moved, o), FieldError);
   EXPECT_THROW(DistanceField::load(dir / "missing.castsdf", objects, o), FieldError);
+  {  // flip one byte inside the node values: the checksum catches it
+    std::fstream io(file, std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(64);
+    io.put('\x7f');
+  }
+  EXPECT_THROW(DistanceField::load(file, objects, o), FieldError);
+  field.save(file);
   const auto size = std::filesystem::file_size(file);
   std::filesystem::resize_file(file, size - 20);
   EXPECT_THROW(DistanceField::load(file, objects, o), FieldError);

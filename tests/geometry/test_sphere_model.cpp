@@ -109,16 +109,22 @@ TEST(SphereModel, IsDeterministic) {
 }
 
 TEST(SphereModel, SurfaceSamplesHaveTheFillDistance) {
-  const TriangleMesh mesh = testing::placedBox({0.5, 0.2, 0.1}, {0, 0, 0});
-  const double spacing = 0.02;
-  const std::vector<Eigen::Vector3d> samples = sampleSurface(mesh, spacing);
-  double worst = 0.0;
-  for (const Eigen::Vector3d& p : randomSurfacePoints(mesh, 3000, 5)) {
-    double nearest = 1e9;
-    for (const Eigen::Vector3d& s : samples) nearest = std::min(nearest, (s - p).norm());
-    worst = std::max(worst, nearest);
+  // A box and thin, obtuse triangles (where a grid's slanted edge leaves the largest gaps).
+  TriangleMesh slivers;
+  slivers.vertices = {{0, 0, 0},   {1.0, 0, 0},   {0.97, 0.05, 0},
+                      {0, 0, 0.3}, {0.6, 0, 0.3}, {0.05, 0.4, 0.3}};
+  slivers.triangles = {{0, 1, 2}, {3, 4, 5}};
+  for (const TriangleMesh& mesh : {testing::placedBox({0.5, 0.2, 0.1}, {0, 0, 0}), slivers}) {
+    const double spacing = 0.02;
+    const std::vector<Eigen::Vector3d> samples = sampleSurface(mesh, spacing);
+    double worst = 0.0;
+    for (const Eigen::Vector3d& p : randomSurfacePoints(mesh, 4000, 5)) {
+      double nearest = 1e9;
+      for (const Eigen::Vector3d& s : samples) nearest = std::min(nearest, (s - p).norm());
+      worst = std::max(worst, nearest);
+    }
+    EXPECT_LE(worst, 1.25 * spacing);
   }
-  EXPECT_LE(worst, 0.7072 * spacing);
 }
 
 TEST(SphereModel, RejectsBadOptions) {

@@ -23,7 +23,9 @@ void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd
   for (std::size_t row = 0; row < spheres.size(); ++row) {
     const int k = spheres[row];
     const Eigen::Vector3d c = slot.points.p_WQ.col(k);
-    const double d = field_->distance(c, J != nullptr ? &gradient : nullptr);
+    // Conservative: the interpolated field may overstate the distance by up to its bound.
+    const double d =
+        field_->distance(c, J != nullptr ? &gradient : nullptr) - field_->interpolationBound();
     const double hinge = model_->radius(k) + epsilon_ - d;
     if (hinge <= 0.0) {
       e[static_cast<Eigen::Index>(row)] = 0.0;

@@ -2,7 +2,10 @@
 
 #include "cast/geometry/triangle_tree.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <deque>
@@ -140,7 +143,7 @@ class FieldBuilder {
         std::move(object.id), TriangleTree(std::move(object.mesh)), {}, {}, {}});
     record->bounds = record->tree.bounds();
     record->mask_box = nodesNear(record->bounds, 2.0 * h_);
-    const IndexBox band = nodesNear(record->bounds, cap_);
+    const IndexBox band = nodesNear(record->bounds, bandGrowth());
     if (band.empty()) return record;  // entirely outside the grid: only the outside bound sees it
 
     // Unsigned distances over the band, exact below the cap. Inside the mask box every value is
@@ -181,7 +184,7 @@ class FieldBuilder {
 
   // Re-applies an existing object (with its stored mask) to the nodes of `region` only.
   void reapply(const DistanceField::ObjectRecord& record, const IndexBox& region) {
-    const IndexBox box = nodesNear(record.bounds, cap_).intersection(region);
+    const IndexBox box = nodesNear(record.bounds, bandGrowth()).intersection(region);
     if (box.empty()) return;
     parallelSlabs(box.lo.z(), box.hi.z(), threadCount(field_.options_.threads), [&](int k) {
       for (int j = box.lo.y(); j <= box.hi.y(); ++j) {
@@ -198,8 +201,11 @@ class FieldBuilder {
   }
 
   IndexBox band(const DistanceField::ObjectRecord& record) const {
-    return nodesNear(record.bounds, cap_);
+    return nodesNear(record.bounds, bandGrowth());
   }
+
+  // The band covers the truncation distance and always the inside mask's two cells.
+  double bandGrowth() const { return std::max(cap_, 2.0 * h_); }
 
  private:
   // Winding number at nodes within 1.5 cells of the surface, flood fill elsewhere (see header).
@@ -237,17 +243,33 @@ class FieldBuilder {
     }
     static const int kSteps[6][3] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
                                      {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
-    while (!queue.empty()) {
-      const Eigen::Vector3i n = queue.front();
-      queue.pop_front();
-      const std::uint8_t sign = state[box.local(n.x(), n.y(), n.z())];
-      for (const auto& step : kSteps) {
-        const Eigen::Vector3i m = n + Eigen::Vector3i(step[0], step[1], step[2]);
-        if (!box.contains(m.x(), m.y(), m.z())) continue;
-        std::uint8_t& other = state[box.local(m.x(), m.y(), m.z())];
-        if (other != kUnknown) continue;
-        other = sign;  // m is farther than a cell from the surface: same side as n
-        queue.push_back(m);
+    auto flood = [&]() {
+      while (!queue.empty()) {
+        const Eigen::Vector3i n = queue.front();
+        queue.pop_front();
+        const std::uint8_t sign = state[box.local(n.x(), n.y(), n.z())];
+        for (const auto& step : kSteps) {
+          const Eigen::Vector3i m = n + Eigen::Vector3i(step[0], step[1], step[2]);
+          if (!box.contains(m.x(), m.y(), m.z())) continue;
+          std::uint8_t& other = state[box.local(m.x(), m.y(), m.z())];
+          if (other != kUnknown) continue;
+          other = sign;  // m is farther than 1.5 cells from the surface: same side as n
+          queue.push_back(m);
+        }
+      }
+    };
+    flood();
+    // Components the fill did not reach have no surface near them (e.g. a grid region deep
+    // inside a large object): one winding number decides each.
+    for (int k = box.lo.z(); k <= box.hi.z(); ++k) {
+      for (int j = box.lo.y(); j <= box.hi.y(); ++j) {
+        for (int i = box.lo.x(); i <= box.hi.x(); ++i) {
+          std::uint8_t& seed = state[box.local(i, j, k)];
+          if (seed != kUnknown) continue;
+          seed = record.tree.windingNumber(nodePosition(i, j, k)) >= 0.5 ? kInside : kOutside;
+          queue.emplace_back(i, j, k);
+          flood();
+        }
       }
     }
     record.inside.resize(box.count());
@@ -260,6 +282,18 @@ class FieldBuilder {
 };
 
 namespace {
+
+void checkObject(const FieldObject& object) {
+  if (object.mesh.empty()) throw FieldError("field: object '" + object.id + "' has no triangles");
+  const int count = static_cast<int>(object.mesh.vertices.size());
+  for (const auto& t : object.mesh.triangles) {
+    for (int v : t) {
+      if (v < 0 || v >= count || !object.mesh.vertices[v].allFinite()) {
+        throw FieldError("field: object '" + object.id + "' is not a valid mesh");
+      }
+    }
+  }
+}
 
 void checkOptions(const FieldOptions& options) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
@@ -289,7 +323,7 @@ DistanceField DistanceField::emptyGrid(const std::vector<FieldObject>& objects,
   checkOptions(options);
   std::map<std::string, int> ids;
   for (const FieldObject& object : objects) {
-    if (object.mesh.empty()) throw FieldError("field: object '" + object.id + "' has no triangles");
+    checkObject(object);
     if (!ids.emplace(object.id, 0).second) {
       throw FieldError("field: object id '" + object.id + "' appears twice");
     }
@@ -317,12 +351,18 @@ DistanceField DistanceField::emptyGrid(const std::vector<FieldObject>& objects,
   field.options_.region = region;  // the resolved region, part of the content
   const double h = options.cell_m;
   field.origin_ = (region.min() / h).array().floor() * h;
+  double total = 1.0;  // in double first: the product of three axes can overflow size_t
+  for (int a = 0; a < 3; ++a) {
+    total *= std::max(2.0, std::ceil((region.max()[a] - field.origin_[a]) / h - 1e-9) + 1.0);
+  }
+  if (!(total <= static_cast<double>(options.max_nodes))) {
+    throw FieldError("field: the region needs " + std::to_string(static_cast<long double>(total)) +
+                     " nodes, more than max_nodes (" + std::to_string(options.max_nodes) +
+                     "); use a larger cell or a smaller region");
+  }
   std::size_t count = 1;
   for (int a = 0; a < 3; ++a) {
     const double cells = std::ceil((region.max()[a] - field.origin_[a]) / h - 1e-9);
-    if (cells + 1.0 > static_cast<double>(options.max_nodes)) {
-      throw FieldError("field: the region needs more than max_nodes nodes");
-    }
     field.dims_[a] = std::max(2, static_cast<int>(cells) + 1);
     count *= static_cast<std::size_t>(field.dims_[a]);
   }
@@ -347,7 +387,7 @@ DistanceField DistanceField::withObject(FieldObject object) const {
   for (const auto& record : objects_) {
     if (record->id == object.id) throw FieldError("field: object id '" + object.id + "' exists");
   }
-  if (object.mesh.empty()) throw FieldError("field: object '" + object.id + "' has no triangles");
+  checkObject(object);
   DistanceField next = *this;
   FieldBuilder builder(next);
   next.objects_.push_back(builder.add(std::move(object)));
@@ -377,6 +417,10 @@ DistanceField DistanceField::withoutObject(std::string_view id) const {
 }
 
 double DistanceField::distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient) const {
+  if (!p.allFinite()) {  // fail closed: a NaN position is never free space
+    if (gradient != nullptr) gradient->setZero();
+    return -std::numeric_limits<double>::infinity();
+  }
   double best = std::numeric_limits<double>::infinity();
   const Eigen::Vector3d f = (p - origin_) / options_.cell_m;
   const bool in_grid =
@@ -473,6 +517,15 @@ namespace {
 
 constexpr char kMagic[8] = {'C', 'A', 'S', 'T', 'S', 'D', 'F', '1'};
 
+std::uint64_t valuesChecksum(
+    const std::vector<float>& values,
+    const std::vector<std::shared_ptr<const DistanceField::ObjectRecord>>& objects) {
+  Fnv1a h;
+  h.bytes(values.data(), values.size() * sizeof(float));
+  for (const auto& record : objects) h.bytes(record->inside.data(), record->inside.size());
+  return h.digest();
+}
+
 template <typename T>
 void put(std::ostream& out, const T& value) {
   out.write(reinterpret_cast<const char*>(&value), sizeof(T));
@@ -490,7 +543,10 @@ T get(std::istream& in, const std::string& file) {
 }  // namespace
 
 void DistanceField::save(const std::filesystem::path& file) const {
-  const std::filesystem::path temp = file.string() + ".tmp";
+  // A unique temporary name: concurrent saves of one field never interleave.
+  static std::atomic<unsigned> counter{0};
+  const std::filesystem::path temp =
+      file.string() + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
   {
     std::ofstream out(temp, std::ios::binary | std::ios::trunc);
     if (!out) throw FieldError("field file '" + file.string() + "': cannot write");
@@ -508,6 +564,7 @@ void DistanceField::save(const std::filesystem::path& file) const {
       out.write(reinterpret_cast<const char*>(record->inside.data()),
                 static_cast<std::streamsize>(record->inside.size()));
     }
+    put(out, valuesChecksum(values_, objects_));
     out.write(kMagic, sizeof(kMagic));  // trailer: a complete file ends with it
     if (!out) throw FieldError("field file '" + file.string() + "': write failed");
   }
@@ -548,9 +605,11 @@ DistanceField DistanceField::load(const std::filesystem::path& file,
   FieldBuilder builder(field);
   for (FieldObject& object : objects) {
     const auto id_size = get<std::uint64_t>(in, name);
+    if (id_size != object.id.size()) {
+      throw FieldError("field file '" + name + "': saved for other objects");
+    }
     std::string id(id_size, '\0');
-    if (id_size > 4096 || !in.read(id.data(), static_cast<std::streamsize>(id_size)) ||
-        id != object.id) {
+    if (!in.read(id.data(), static_cast<std::streamsize>(id_size)) || id != object.id) {
       throw FieldError("field file '" + name + "': saved for other objects");
     }
     auto record = std::make_shared<ObjectRecord>(
@@ -568,8 +627,15 @@ DistanceField DistanceField::load(const std::filesystem::path& file,
     }
     field.objects_.push_back(std::move(record));
   }
+  const auto checksum = get<std::uint64_t>(in, name);
   if (!in.read(magic, sizeof(magic)) || std::memcmp(magic, kMagic, sizeof(magic)) != 0) {
     throw FieldError("field file '" + name + "': truncated");
+  }
+  if (checksum != valuesChecksum(field.values_, field.objects_)) {
+    throw FieldError("field file '" + name + "': corrupt (checksum mismatch)");
+  }
+  for (float v : field.values_) {
+    if (!std::isfinite(v)) throw FieldError("field file '" + name + "': corrupt (non-finite)");
   }
   field.updateHash();
   if (field.hash_ != hash) {

@@ -15,9 +15,12 @@
 namespace cast::geometry {
 namespace {
 
-// Every surface point lies within this factor times the spacing of a sample (grid cells of side
-// <= spacing inside triangles, edge samples <= spacing apart).
-constexpr double kFillDistanceFactor = 0.7072;
+// Every surface point lies within this factor times the spacing of a sample (sampleSurface):
+// a point p of a triangle lies in a grid cell of diagonal <= spacing; if a corner of that cell
+// is in the triangle it is a sample within `spacing`; otherwise the triangle's boundary crosses
+// the cell within `spacing` of p, and edge samples are spacing/2 apart, so one lies within
+// spacing/4 of the crossing.
+constexpr double kFillDistanceFactor = 1.25;
 
 struct Candidate {
   Eigen::Vector3d center;
@@ -125,6 +128,7 @@ std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spac
   std::vector<Eigen::Vector3d> samples;
   std::set<int> used_vertices;
   std::set<std::pair<int, int>> edges;
+  const double grid_step = spacing / std::sqrt(2.0);  // cell diagonal <= spacing
   for (const auto& t : mesh.triangles) {
     for (int e = 0; e < 3; ++e) {
       const int a = t[e];
@@ -133,10 +137,11 @@ std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spac
       if (!edges.insert({std::min(a, b), std::max(a, b)}).second) continue;
       const Eigen::Vector3d& pa = mesh.vertices[a];
       const Eigen::Vector3d& pb = mesh.vertices[b];
-      const int n = static_cast<int>(std::ceil((pb - pa).norm() / spacing));
+      const int n = static_cast<int>(std::ceil((pb - pa).norm() / (0.5 * spacing)));
       for (int i = 1; i < n; ++i) samples.push_back(pa + (pb - pa) * (static_cast<double>(i) / n));
     }
-    // Interior grid aligned with the longest edge.
+    // A grid in the triangle's plane aligned with its longest edge; every grid point in the
+    // triangle (boundary included) is a sample.
     int first = 0;
     double longest = 0.0;
     for (int e = 0; e < 3; ++e) {
@@ -150,20 +155,20 @@ std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spac
     const Eigen::Vector3d& b = mesh.vertices[t[(first + 1) % 3]];
     const Eigen::Vector3d& c = mesh.vertices[t[(first + 2) % 3]];
     const Eigen::Vector3d u_axis = (b - a) / longest;
-    Eigen::Vector3d w = (c - a) - (c - a).dot(u_axis) * u_axis;
+    const Eigen::Vector3d w = (c - a) - (c - a).dot(u_axis) * u_axis;
     const double height = w.norm();
     const Eigen::Vector3d v_axis = w / height;
-    const int nu = std::max(1, static_cast<int>(std::ceil(longest / spacing)));
-    const int nv = std::max(1, static_cast<int>(std::ceil(height / spacing)));
-    const double cu = (c - a).dot(u_axis);  // apex position along the base
-    for (int j = 1; j < nv; ++j) {
+    const double cu = (c - a).dot(u_axis);  // apex position along the base, in [0, longest]
+    const int nu = std::max(1, static_cast<int>(std::ceil(longest / grid_step)));
+    const int nv = std::max(1, static_cast<int>(std::ceil(height / grid_step)));
+    for (int j = 0; j <= nv; ++j) {
       const double v = height * j / nv;
       // At height v the triangle spans u in [cu * v / H, L + (cu - L) * v / H].
       const double u_lo = cu * v / height;
       const double u_hi = longest + (cu - longest) * v / height;
-      for (int i = 1; i < nu; ++i) {
+      for (int i = 0; i <= nu; ++i) {
         const double u = longest * i / nu;
-        if (u > u_lo && u < u_hi) samples.push_back(a + u * u_axis + v * v_axis);
+        if (u >= u_lo && u <= u_hi) samples.push_back(a + u * u_axis + v * v_axis);
       }
     }
   }
@@ -226,8 +231,10 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
     spheres.push_back({box.center(), 0.5 * diagonal});
   }
 
-  // Grow spheres until every dense sample is inside, then by the fill distance.
-  for (const Eigen::Vector3d& p : sampleSurface(mesh, options.dense_spacing_m)) {
+  // Grow spheres until every dense sample is inside, then by the fill distance. A coarse fit
+  // (large allowance) needs no finer sampling than a fraction of its allowance.
+  const double dense = std::max(options.dense_spacing_m, allowance / 8.0);
+  for (const Eigen::Vector3d& p : sampleSurface(mesh, dense)) {
     double least = std::numeric_limits<double>::infinity();
     std::size_t which = 0;
     for (std::size_t s = 0; s < spheres.size(); ++s) {
@@ -239,12 +246,11 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
     }
     if (least > 0.0) spheres[which].radius += least;
   }
-  for (Sphere& sphere : spheres) sphere.radius += kFillDistanceFactor * options.dense_spacing_m;
+  for (Sphere& sphere : spheres) sphere.radius += kFillDistanceFactor * dense;
 
   SphereModel model;
   model.spheres = std::move(spheres);
-  model.quality =
-      evaluateSpheres(mesh, model.spheres, 0.5 * options.dense_spacing_m, protrusion_samples);
+  model.quality = evaluateSpheres(mesh, model.spheres, 1.37 * dense, protrusion_samples);
   model.quality.allowance_m = allowance;
   return model;
 }

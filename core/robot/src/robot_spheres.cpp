@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <exception>
+#include <mutex>
 #include <numeric>
 #include <thread>
 #include <utility>
@@ -60,15 +62,23 @@ struct LinkFit {
 
 void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
   std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::exception_ptr failure;
   auto worker = [&] {
-    for (std::size_t i = next++; i < fits.size(); i = next++) {
-      LinkFit& fit = *fits[i];
-      geometry::SphereFitOptions fit_options;
-      fit_options.max_spheres = fit.budget;
-      fit_options.target_protrusion_m = options.target_protrusion_m;
-      fit_options.dense_spacing_m = options.dense_spacing_m;
-      fit.protrusion.clear();
-      fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
+    try {
+      for (std::size_t i = next++; i < fits.size(); i = next++) {
+        LinkFit& fit = *fits[i];
+        geometry::SphereFitOptions fit_options;
+        fit_options.max_spheres = fit.budget;
+        fit_options.target_protrusion_m = options.target_protrusion_m;
+        fit_options.dense_spacing_m = options.dense_spacing_m;
+        fit.protrusion.clear();
+        fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
+      }
+    } catch (...) {  // rethrown on the calling thread, whatever the thread count
+      const std::lock_guard lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      next = fits.size();
     }
   };
   const int threads = options.threads > 0
@@ -78,6 +88,7 @@ void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (std::thread& thread : pool) thread.join();
+  if (failure) std::rethrow_exception(failure);
 }
 
 template <typename Select>

@@ -2,7 +2,8 @@
 // The collision and limit costs of GPMP2 (Mukadam et al. 2018, section 5.1), each a hinge that is
 // zero in the free region and grows linearly inside the safety margin:
 //  - ObstacleCost: one residual per obstacle-facing sphere k with radius r_k and centre c_k(q),
-//    e_k = max(0, r_k + epsilon - d(c_k)) with d the field's signed distance; J_k = -grad d^T J_ck.
+//    e_k = max(0, r_k + epsilon - d(c_k)) with d the field's signed distance less its
+//    interpolation bound (so interpolation never hides an obstacle); J_k = -grad d^T J_ck.
 //  - SelfCollisionCost: one residual per allowed link pair, the sum over its sphere pairs (s, t)
 //    of max(0, r_s + r_t + epsilon - |c_s - c_t|); a pair of links whose bounding spheres are
 //    farther apart than that costs nothing (broad phase).

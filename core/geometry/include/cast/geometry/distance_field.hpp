@@ -18,10 +18,13 @@
 // neighbours are at least half a cell from the surface, where the winding number is unambiguous.
 //
 // Queries. Inside the grid: trilinear interpolation of the 8 surrounding nodes; because the
-// distance is 1-Lipschitz the interpolated value is within sqrt(3) * cell_m of the true
-// (truncated) distance. Outside the grid (conservative, never "free" near an obstacle): the
-// distance to the nearest object's axis-aligned bounding box (0 inside a box), a lower bound of
-// the true distance. Planes are combined by the minimum in both cases.
+// distance is 1-Lipschitz the interpolated value can overstate the true (truncated) distance by
+// at most interpolationBound() = sqrt(3)/2 * cell_m (a corner is that far from the cell centre),
+// so callers that must never see false clearance subtract it (the obstacle cost does). A
+// non-finite query point returns -infinity (never free). Outside the grid (conservative, never
+// "free" near an obstacle): the distance to the nearest object's axis-aligned bounding box (0
+// inside a box), a lower bound of the true distance. Planes are combined by the minimum in both
+// cases.
 //
 // Updates. The grid region is fixed when the field is built (automatic: the objects' bounds
 // grown by margin_m, the floor clipping it one cell below z = 0; or given). withObject() updates
@@ -84,6 +87,8 @@ class DistanceField {
 
   /// Signed distance at p (m), and its gradient d distance / d p when `gradient` is given.
   double distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient = nullptr) const;
+  /// How far an interpolated value can exceed the true distance: sqrt(3)/2 * cell_m.
+  double interpolationBound() const { return 0.8660254037844386 * options_.cell_m; }
 
   /// Grid geometry: node (i, j, k) sits at origin() + cellSize() * (i, j, k).
   const Eigen::Vector3i& dims() const { return dims_; }

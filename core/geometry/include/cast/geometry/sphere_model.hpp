@@ -11,12 +11,14 @@
 //     cover over coarse surface samples picks candidates until every sample is covered. The
 //     smallest delta (from a fixed ladder, at least target_protrusion_m) whose cover fits the
 //     sphere budget wins.
-//  3. Every dense surface sample (spacing dense_spacing_m) still outside the union enlarges the
+//  3. Every dense surface sample (spacing dense_spacing_m, or allowance / 8 when that is larger)
+//     still outside the union enlarges the
 //     sphere that needs the least growth to contain it, so coverage of the dense samples is 100%
-//     by construction; then every radius grows by dense_spacing_m / 2 so that the surface between
-//     samples is covered too.
+//     by construction; then every radius grows by the samples' fill distance (1.25 x
+//     dense_spacing_m, see sampleSurface) so that every point of the surface is covered.
 //
-// Quality: coverage = share of an independent, finer surface sampling inside the union;
+// Quality: coverage = share of an independent surface sampling (1.37 x the dense spacing) inside
+// the union;
 // protrusion = how far the union's boundary lies outside the mesh (distance from sample points
 // on the spheres' surfaces that are not inside another sphere, 0 for points inside the mesh),
 // summarized by mean, 95th percentile and maximum.
@@ -37,7 +39,7 @@ struct Sphere {
 struct SphereFitOptions {
   int max_spheres = 24;               ///< budget for this mesh
   double target_protrusion_m = 0.02;  ///< no point fitting tighter than this
-  double dense_spacing_m = 0.01;      ///< surface sampling that coverage is guaranteed on
+  double dense_spacing_m = 0.006;     ///< surface sampling that coverage is guaranteed on
   int coarse_samples = 1500;          ///< about this many samples drive the set cover
   int candidates = 800;               ///< about this many interior candidate centres
 };
@@ -56,8 +58,9 @@ struct SphereModel {
   SphereQuality quality;
 };
 
-/// Deterministic surface samples with fill distance at most `spacing` (every surface point lies
-/// within `spacing` of a sample): vertices, edge samples and a grid on every triangle.
+/// Deterministic surface samples with fill distance at most 1.25 x `spacing` (every surface point
+/// lies that close to a sample): vertices, edge samples spacing/2 apart and, on every triangle, a
+/// grid whose cells have diagonal `spacing`.
 std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spacing);
 
 /// Fits a conservative sphere set; the quality's protrusion samples go to `protrusion_samples`

@@ -30,7 +30,7 @@ struct SphereOptions {
   int max_total = 250;
   int default_link_budget = 16;
   double target_protrusion_m = 0.03;
-  double dense_spacing_m = 0.01;
+  double dense_spacing_m = 0.006;
   int threads = 0;  ///< 0: all hardware threads; results do not depend on it
 };
 
