@@ -1,3 +1,4 @@
 # One library target per module; dependencies point one way (see docs/ and ARCHITECTURE.md).
 add_subdirectory(geometry)
+add_subdirectory(graph)
 add_subdirectory(robot)

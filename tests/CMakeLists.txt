@@ -17,6 +17,7 @@ function(cast_add_test name)
 endfunction()
 
 add_subdirectory(geometry)
+add_subdirectory(graph)
 add_subdirectory(robot)
 add_subdirectory(api)
 add_subdirectory(cli)

@@ -24,6 +24,8 @@ struct EvalContext {
 
 class Factor {
  public:
+  /// @throws std::invalid_argument for no keys, a negative or repeated key, or a null noise model.
+  /// (Whether the keys exist is checked by FactorGraph::add.)
   Factor(std::vector<int> keys, std::shared_ptr<const NoiseModel> noise);
   virtual ~Factor() = default;
   Factor(const Factor&) = delete;
@@ -36,11 +38,16 @@ class Factor {
 
   /// The unwhitened error e(values) (size dim()). When H is not null it holds one matrix per key,
   /// already sized dim() x (size of that variable); fill (*H)[k] = d e / d values[keys()[k]].
+  /// When called by the optimizer the matrices arrive zero-filled, so a factor with many inactive
+  /// rows (hinges) may write only its active rows; rows that are zero in the whitened error and
+  /// every block cost nothing. Do not resize the matrices.
   /// Must be deterministic and must not depend on ctx.thread beyond choosing scratch memory.
+  /// May be called concurrently for different factors (never for one factor from two threads
+  /// with the same ctx.thread).
   virtual Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
                                 const EvalContext& ctx) const = 0;
 
-  /// 0.5 |W e|^2.
+  /// 0.5 |W e|^2. @throws std::logic_error if error() returns a vector of a size other than dim().
   double weightedError(const Values& values, const EvalContext& ctx) const;
 
  private:

@@ -1,0 +1,239 @@
+#include "linearizer.hpp"
+
+#include <algorithm>
+#include <map>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+namespace cast::graph::internal {
+namespace {
+
+// Boundaries of `parts` contiguous ranges of items with about equal total cost.
+std::vector<int> contiguousRanges(const std::vector<double>& costs, int parts) {
+  const int n = static_cast<int>(costs.size());
+  const double total = std::accumulate(costs.begin(), costs.end(), 0.0);
+  std::vector<int> ranges(static_cast<std::size_t>(parts) + 1, n);
+  ranges[0] = 0;
+  double prefix = 0.0;
+  int i = 0;
+  for (int t = 1; t < parts; ++t) {
+    const double target = total * t / parts;
+    while (i < n && prefix + 0.5 * costs[i] < target) prefix += costs[i++];
+    ranges[t] = i;
+  }
+  return ranges;
+}
+
+}  // namespace
+
+Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int threads)
+    : graph_(graph), system_(system), team_(threads) {
+  const auto& factors = graph.factors();
+  const int factor_count = static_cast<int>(factors.size());
+  plans_.resize(factors.size());
+  factor_errors_.resize(factors.size());
+  block_terms_.resize(system.blocks().size());
+  gradient_terms_.resize(static_cast<std::size_t>(graph.variableCount()));
+
+  std::map<std::vector<int>, int> shape_ids;  // (dim, sizes in key order) -> shape
+  std::vector<std::vector<int>> shapes;
+  int max_dim = 0;
+  int max_cols = 0;
+  std::vector<double> factor_costs(factors.size());
+  for (int f = 0; f < factor_count; ++f) {
+    const Factor& factor = *factors[f];
+    const auto& keys = factor.keys();
+    FactorPlan& plan = plans_[f];
+    plan.dim = factor.dim();
+
+    // Columns of J_f in increasing key order, so that J_f^T J_f's upper triangle holds the
+    // upper blocks (i < j) of the system.
+    std::vector<int> order(keys.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return keys[a] < keys[b]; });
+    plan.column_offsets.resize(keys.size());
+    for (const int k : order) {
+      plan.column_offsets[k] = plan.cols;
+      plan.cols += graph.variableSize(keys[k]);
+    }
+    plan.hessian.setZero(plan.cols, plan.cols);
+    plan.gradient.setZero(plan.cols);
+
+    std::vector<int> shape{plan.dim};
+    for (const int key : keys) shape.push_back(graph.variableSize(key));
+    const auto [it, inserted] = shape_ids.try_emplace(shape, static_cast<int>(shapes.size()));
+    if (inserted) shapes.push_back(shape);
+    plan.shape = it->second;
+    max_dim = std::max(max_dim, plan.dim);
+    max_cols = std::max(max_cols, plan.cols);
+    factor_costs[f] = static_cast<double>(plan.dim) * plan.cols + 0.5 * plan.cols * plan.cols;
+
+    for (std::size_t a = 0; a < keys.size(); ++a) {
+      gradient_terms_[keys[a]].push_back({f, plan.column_offsets[a], 0});
+      for (std::size_t b = 0; b < keys.size(); ++b) {
+        if (keys[a] > keys[b]) continue;
+        const int block = system.blockIndex(keys[a], keys[b]);
+        block_terms_[block].push_back({f, plan.column_offsets[a], plan.column_offsets[b]});
+      }
+    }
+  }
+
+  scratch_.resize(static_cast<std::size_t>(team_.size()));
+  for (Scratch& s : scratch_) {
+    s.jacobians.resize(shapes.size());
+    for (std::size_t id = 0; id < shapes.size(); ++id) {
+      for (std::size_t k = 1; k < shapes[id].size(); ++k) {
+        s.jacobians[id].push_back(Eigen::MatrixXd::Zero(shapes[id][0], shapes[id][k]));
+      }
+    }
+    s.J.setZero(max_dim, max_cols);
+    s.r.setZero(max_dim);
+    s.rows.resize(static_cast<std::size_t>(max_dim));
+    s.active.resize(static_cast<std::size_t>(max_dim));
+  }
+
+  factor_ranges_ = contiguousRanges(factor_costs, team_.size());
+  std::vector<double> block_costs(system.blocks().size());
+  for (std::size_t b = 0; b < block_costs.size(); ++b) {
+    const auto& block = system.blocks()[b];
+    block_costs[b] = static_cast<double>(system.variableSize(block.row_key)) *
+                     system.variableSize(block.col_key) *
+                     static_cast<double>(std::max<std::size_t>(1, block_terms_[b].size()));
+  }
+  block_ranges_ = contiguousRanges(block_costs, team_.size());
+  std::vector<double> key_costs(gradient_terms_.size());
+  for (std::size_t k = 0; k < key_costs.size(); ++k) {
+    key_costs[k] = static_cast<double>(system.variableSize(static_cast<int>(k))) *
+                   static_cast<double>(std::max<std::size_t>(1, gradient_terms_[k].size()));
+  }
+  key_ranges_ = contiguousRanges(key_costs, team_.size());
+}
+
+double Linearizer::error(const Values& values) {
+  const auto& factors = graph_.factors();
+  team_.run([&](int t) {
+    const EvalContext ctx{t};
+    for (int f = factor_ranges_[t]; f < factor_ranges_[t + 1]; ++f) {
+      factor_errors_[f] = factors[f]->weightedError(values, ctx);
+    }
+  });
+  double sum = 0.0;  // in factor order, as FactorGraph::error
+  for (const double e : factor_errors_) sum += e;
+  return sum;
+}
+
+void Linearizer::linearizeFactor(int f, const Values& values, Scratch& s, int thread) {
+  const Factor& factor = *graph_.factors()[f];
+  const auto& keys = factor.keys();
+  FactorPlan& plan = plans_[f];
+  std::vector<Eigen::MatrixXd>& H = s.jacobians[plan.shape];
+  for (auto& block : H) block.setZero();
+
+  Eigen::VectorXd e = factor.error(values, &H, EvalContext{thread});
+  if (e.size() != plan.dim) {
+    throw std::logic_error("factor " + std::to_string(f) + ": error() returned " +
+                           std::to_string(e.size()) +
+                           " values, expected dim() = " + std::to_string(plan.dim));
+  }
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    if (H[k].rows() != plan.dim || H[k].cols() != graph_.variableSize(keys[k])) {
+      throw std::logic_error("factor " + std::to_string(f) + ": error() resized its Jacobian " +
+                             std::to_string(k));
+    }
+  }
+
+  const NoiseModel& noise = factor.noise();
+  noise.whiten(e);
+  for (auto& block : H) noise.whiten(block);
+
+  // Keep the rows that are not exactly zero in the whitened error and every Jacobian block.
+  const int dim = plan.dim;
+  unsigned char* active = s.active.data();
+  for (int r = 0; r < dim; ++r) active[r] = e[r] != 0.0;
+  for (const auto& block : H) {
+    for (Eigen::Index c = 0; c < block.cols(); ++c) {
+      const double* column = block.col(c).data();
+      for (int r = 0; r < dim; ++r) active[r] |= static_cast<unsigned char>(column[r] != 0.0);
+    }
+  }
+  int m = 0;
+  for (int r = 0; r < dim; ++r) {
+    if (active[r] != 0) s.rows[m++] = r;
+  }
+
+  auto J = s.J.topLeftCorner(m, plan.cols);
+  auto r = s.r.head(m);
+  if (m == dim) {
+    for (std::size_t k = 0; k < keys.size(); ++k) {
+      J.middleCols(plan.column_offsets[k], H[k].cols()) = H[k];
+    }
+    r = e;
+  } else {
+    for (std::size_t k = 0; k < keys.size(); ++k) {
+      for (Eigen::Index c = 0; c < H[k].cols(); ++c) {
+        const double* column = H[k].col(c).data();
+        double* out = J.col(plan.column_offsets[k] + c).data();
+        for (int i = 0; i < m; ++i) out[i] = column[s.rows[i]];
+      }
+    }
+    for (int i = 0; i < m; ++i) r[i] = e[s.rows[i]];
+  }
+  plan.active_rows = m;
+  plan.finite = J.allFinite() && r.allFinite();
+
+  plan.hessian.triangularView<Eigen::Upper>().setZero();
+  if (m > 0) {
+    plan.hessian.selfadjointView<Eigen::Upper>().rankUpdate(J.transpose());
+    plan.gradient.noalias() = J.transpose() * r;
+  } else {
+    plan.gradient.setZero();
+  }
+}
+
+Linearizer::Linearization Linearizer::linearize(const Values& values) {
+  team_.run([&](int t) {
+    Scratch& s = scratch_[t];
+    for (int f = factor_ranges_[t]; f < factor_ranges_[t + 1]; ++f)
+      linearizeFactor(f, values, s, t);
+  });
+  Linearization result;
+  for (const FactorPlan& plan : plans_) {
+    result.finite = result.finite && plan.finite;
+    result.active_rows += plan.active_rows;
+  }
+  return result;
+}
+
+void Linearizer::assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient) {
+  team_.run([&](int t) {
+    for (int b = block_ranges_[t]; b < block_ranges_[t + 1]; ++b) {
+      auto target = system_.block(hessian, b);
+      const auto& terms = block_terms_[b];
+      if (terms.empty()) {
+        target.setZero();
+        continue;
+      }
+      const auto rows = target.rows();
+      const auto cols = target.cols();
+      target = plans_[terms[0].factor].hessian.block(terms[0].row, terms[0].col, rows, cols);
+      for (std::size_t i = 1; i < terms.size(); ++i) {
+        target += plans_[terms[i].factor].hessian.block(terms[i].row, terms[i].col, rows, cols);
+      }
+    }
+    for (int k = key_ranges_[t]; k < key_ranges_[t + 1]; ++k) {
+      auto target = gradient.segment(system_.variableOffset(k), system_.variableSize(k));
+      const auto& terms = gradient_terms_[k];
+      if (terms.empty()) {
+        target.setZero();
+        continue;
+      }
+      target = plans_[terms[0].factor].gradient.segment(terms[0].row, target.size());
+      for (std::size_t i = 1; i < terms.size(); ++i) {
+        target += plans_[terms[i].factor].gradient.segment(terms[i].row, target.size());
+      }
+    }
+  });
+}
+
+}  // namespace cast::graph::internal

@@ -1,0 +1,91 @@
+#pragma once
+// Parallel, deterministic linearization of a factor graph into the normal equations of a
+// BlockSystem. One Linearizer serves one optimize() call: every buffer is allocated by the
+// constructor, so that an iteration allocates nothing beyond the error vectors that
+// Factor::error returns.
+//
+// linearize(x) evaluates each factor (threads take contiguous ranges of factors of about equal
+// cost, EvalContext::thread = their index) into zero-filled per-thread Jacobian scratch,
+// whitens e and H with the noise model, drops the rows that are exactly zero in both (inactive
+// hinges), and stores the factor's upper-triangular J_f^T J_f and J_f^T r_f in its own buffer.
+// assemble() adds those buffers into the values array: threads own contiguous ranges of blocks
+// and sum each block's contributions in factor order, so every entry is the same sum of the same
+// terms in the same order for any thread count (bit-identical results).
+
+#include "block_system.hpp"
+#include "worker_team.hpp"
+
+#include "cast/graph/factor_graph.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+namespace cast::graph::internal {
+
+class Linearizer {
+ public:
+  /// @pre graph and system describe the same variables and factors; both outlive this object.
+  /// @param threads >= 1.
+  Linearizer(const FactorGraph& graph, const BlockSystem& system, int threads);
+
+  int threads() const { return team_.size(); }
+
+  /// 0.5 sum |W e|^2 over factors, each from Factor::weightedError, summed in factor order: the
+  /// same number as FactorGraph::error(values).
+  double error(const Values& values);
+
+  struct Linearization {
+    bool finite = true;   ///< every kept whitened residual and Jacobian entry is finite
+    int active_rows = 0;  ///< rows kept over all factors
+  };
+  /// Linearizes every factor at `values` into the per-factor buffers.
+  /// @throws std::logic_error if a factor returns an error of the wrong size or resizes H.
+  Linearization linearize(const Values& values);
+
+  /// hessian (system.nonZeros()) <- J^T J and gradient (system.dimension()) <- J^T r from the
+  /// last linearize(). Both must already have their sizes.
+  void assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient);
+
+ private:
+  struct FactorPlan {
+    int dim = 0;
+    int cols = 0;                     // sum of the sizes of its variables
+    int shape = 0;                    // index of its Jacobian scratch set
+    std::vector<int> column_offsets;  // per key (factor order): first column in J_f
+    Eigen::MatrixXd hessian;          // cols x cols, upper triangle: J_f^T J_f
+    Eigen::VectorXd gradient;         // cols: J_f^T r_f
+    int active_rows = 0;
+    bool finite = true;
+  };
+  // Contribution of factor `factor`'s buffer at (row, col) to a block or gradient segment.
+  struct Contribution {
+    int factor = 0;
+    int row = 0;
+    int col = 0;
+  };
+  struct Scratch {
+    std::vector<std::vector<Eigen::MatrixXd>> jacobians;  // per shape, one matrix per key
+    Eigen::MatrixXd J;      // max dim x max cols: kept rows of the whitened Jacobian
+    Eigen::VectorXd r;      // kept rows of the whitened error
+    std::vector<int> rows;  // indices of kept rows
+    std::vector<unsigned char> active;
+  };
+
+  void linearizeFactor(int f, const Values& values, Scratch& scratch, int thread);
+
+  const FactorGraph& graph_;
+  const BlockSystem& system_;
+  WorkerTeam team_;
+  std::vector<FactorPlan> plans_;
+  std::vector<Scratch> scratch_;                           // per thread
+  std::vector<int> factor_ranges_;                         // threads + 1
+  std::vector<std::vector<Contribution>> block_terms_;     // per block, in factor order
+  std::vector<std::vector<Contribution>> gradient_terms_;  // per key, in factor order
+  std::vector<int> block_ranges_;                          // threads + 1
+  std::vector<int> key_ranges_;                            // threads + 1
+  std::vector<double> factor_errors_;
+};
+
+}  // namespace cast::graph::internal
