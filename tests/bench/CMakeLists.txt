@@ -7,3 +7,8 @@ target_link_libraries(bench_kinematics PRIVATE cast::robot benchmark::benchmark 
 add_executable(bench_geometry bench_geometry.cpp)
 target_link_libraries(bench_geometry PRIVATE cast::api benchmark::benchmark cast_warnings)
 target_compile_definitions(bench_geometry PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_optimizer bench_optimizer.cpp)
+target_link_libraries(bench_optimizer PRIVATE cast::api cast::planning benchmark::benchmark
+  cast_warnings)
+target_compile_definitions(bench_optimizer PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

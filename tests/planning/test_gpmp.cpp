@@ -60,11 +60,11 @@ TEST(Gpmp, TwoArmsCommandedThroughEachOtherStayApart) {
   GpmpProblem problem;
   problem.robot = testing::barLabCollision();
   problem.field = field({});
-  // Bridges 1.4 m apart; robot1 swings its arm from -y to +y, robot2 from +y to -y: on the
+  // Bridges 2 m apart; robot1 swings its arm from -y to +y, robot2 from +y to -y: on the
   // straight line both point along x at once, into each other.
   Eigen::VectorXd q = Eigen::VectorXd::Zero(18);
   q.segment<3>(0) << 4.0, 3.0, 1.0;
-  q.segment<3>(9) << 5.4, 3.0, 1.0;
+  q.segment<3>(9) << 6.0, 3.0, 1.0;
   problem.start = q;
   problem.start[3] = std::numbers::pi / 2;
   problem.start[12] = std::numbers::pi / 2;

@@ -74,9 +74,28 @@ std::vector<std::pair<int, int>> selfCollisionPairs(const RobotModel& model,
     }
   }
 
+  KinematicsWorkspace ws(model);
+  auto within = [&](int a, int b, double margin) {
+    for (const geometry::Sphere& sa : by_link[a]) {
+      const Eigen::Vector3d ca = ws.X_WL(a) * sa.center;
+      for (const geometry::Sphere& sb : by_link[b]) {
+        if ((ca - ws.X_WL(b) * sb.center).norm() < sa.radius + sb.radius + margin) return true;
+      }
+    }
+    return false;
+  };
+
+  // Default configuration: pairs of one group touching there are touching by design.
+  forwardKinematics(model, ws, Eigen::VectorXd::Zero(model.dof()));
+  std::vector<bool> by_design(candidates.size(), false);
+  for (std::size_t p = 0; p < candidates.size(); ++p) {
+    const auto [a, b] = candidates[p];
+    const int ga = groupOf(model, a);
+    by_design[p] = ga >= 0 && ga == groupOf(model, b) && within(a, b, options.default_margin);
+  }
+
   // Sample configurations: count collisions per candidate pair.
   std::vector<int> hits(candidates.size(), 0);
-  KinematicsWorkspace ws(model);
   std::mt19937 rng(options.seed);
   for (int n = 0; n < options.samples; ++n) {
     Eigen::VectorXd q(model.dof());
@@ -86,24 +105,14 @@ std::vector<std::pair<int, int>> selfCollisionPairs(const RobotModel& model,
     }
     forwardKinematics(model, ws, q);
     for (std::size_t p = 0; p < candidates.size(); ++p) {
-      const auto [a, b] = candidates[p];
-      bool touching = false;
-      for (const geometry::Sphere& sa : by_link[a]) {
-        const Eigen::Vector3d ca = ws.X_WL(a) * sa.center;
-        for (const geometry::Sphere& sb : by_link[b]) {
-          if ((ca - ws.X_WL(b) * sb.center).norm() < sa.radius + sb.radius) {
-            touching = true;
-            break;
-          }
-        }
-        if (touching) break;
-      }
-      hits[p] += touching ? 1 : 0;
+      if (by_design[p]) continue;
+      hits[p] += within(candidates[p].first, candidates[p].second, 0.0) ? 1 : 0;
     }
   }
 
   std::vector<std::pair<int, int>> pairs;
   for (std::size_t p = 0; p < candidates.size(); ++p) {
+    if (by_design[p]) continue;
     const auto [a, b] = candidates[p];
     const double fraction = static_cast<double>(hits[p]) / std::max(options.samples, 1);
     if (fraction >= options.always_fraction) continue;

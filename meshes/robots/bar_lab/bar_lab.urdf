@@ -365,10 +365,10 @@
     <spheres link="robot1_xy_cart" budget="30"/>
     <spheres link="robot1_gripper" budget="26"/>
     <spheres link="robot1_link_6" budget="4"/>
-    <spheres link="bridge1" budget="16" only_meets="bridge2"/>
+    <spheres link="bridge1" budget="20" only_meets="bridge2"/>
     <spheres link="robot2_xy_cart" budget="30"/>
     <spheres link="robot2_nailgun" budget="26"/>
     <spheres link="robot2_link_6" budget="4"/>
-    <spheres link="bridge2" budget="16" only_meets="bridge1"/>
+    <spheres link="bridge2" budget="20" only_meets="bridge1"/>
   </cast>
 </robot>

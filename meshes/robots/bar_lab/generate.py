@@ -316,7 +316,7 @@ def urdf_text(mesh_links):
         out.append('    <spheres link="%s_xy_cart" budget="30"/>' % r)
         out.append('    <spheres link="%s" budget="26"/>' % tool_link)
         out.append('    <spheres link="%s_link_6" budget="4"/>' % r)
-        out.append('    <spheres link="bridge%d" budget="16" only_meets="bridge%d"/>'
+        out.append('    <spheres link="bridge%d" budget="20" only_meets="bridge%d"/>'
                    % (k, 3 - k))
     out.append("  </cast>")
     out.append("</robot>")
