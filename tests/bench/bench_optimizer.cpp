@@ -55,13 +55,14 @@ double median(std::vector<double> v) {
 }
 
 void BM_OptimizeToConvergence(benchmark::State& state) {
+  const planning::GpmpProblem& p = problem();  // sphere fitting and the field: not timed
   planning::GpmpOptions options;
   options.threads = static_cast<int>(state.range(0));
   std::vector<double> linearize, solve, iteration;
   std::size_t iterations = 0;
   double error = 0.0;
   for (auto _ : state) {
-    const planning::GpmpResult result = planning::optimizeTrajectory(problem(), options);
+    const planning::GpmpResult result = planning::optimizeTrajectory(p, options);
     for (const auto& r : result.iterations) {
       linearize.push_back(r.linearize_ms);
       solve.push_back(r.solve_ms);

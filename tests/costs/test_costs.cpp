@@ -63,24 +63,34 @@ TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
   EXPECT_EQ(J.norm(), 0.0);
   // The floor is an obstacle too: lowering robot1 fully (EA_Z = 0, base at 2.956) with the arm
   // straight down brings the tool near the floor.
-  EXPECT_EQ(near.dim(), static_cast<int>(model_->obstacleSpheres().size()));
+  EXPECT_LT(near.dim(), static_cast<int>(model_->obstacleSpheres().size()));
 }
 
-TEST_F(Costs, ObstacleResidualIsTheHinge) {
+TEST_F(Costs, ObstacleResidualsAreTheHingesGroupedByLink) {
   const auto field = fieldWithBox({5.47, 2.0, 1.25});
   const ObstacleCost cost(model_, field, pool_, 0.10);
   const Eigen::VectorXd q = testing::reachingDown();
   Eigen::VectorXd e(cost.dim());
   cost.evaluate(q, e, nullptr, 1);
+  // |e|^2 is the per-sphere sum of squared hinges (GPMP2's cost), computed here directly.
   robot::KinematicsWorkspace ws(model_->robot());
   robot::forwardKinematics(model_->robot(), ws, q);
-  for (std::size_t row = 0; row < model_->obstacleSpheres().size(); ++row) {
-    const int k = model_->obstacleSpheres()[row];
+  double expected = 0.0;
+  int links = 0;
+  int last = -1;
+  for (int k : model_->obstacleSpheres()) {
     const auto& s = model_->spheres().spheres()[static_cast<std::size_t>(k)];
+    links += s.link != last;
+    last = s.link;
     const double d =
         field->distance(ws.X_WL(s.link) * s.sphere.center) - field->interpolationBound();
-    EXPECT_DOUBLE_EQ(e[static_cast<Eigen::Index>(row)], std::max(0.0, s.sphere.radius + 0.10 - d));
+    const double hinge = std::max(0.0, s.sphere.radius + 0.10 - d);
+    expected += hinge * hinge;
   }
+  EXPECT_EQ(cost.dim(), links);
+  EXPECT_NEAR(e.squaredNorm(), expected, 1e-12);
+  EXPECT_GT(expected, 0.0);
+  EXPECT_TRUE((e.array() >= 0.0).all());
 }
 
 TEST_F(Costs, SelfCollisionJacobianOnActiveAndInactiveBranches) {

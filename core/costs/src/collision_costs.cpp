@@ -1,9 +1,28 @@
 #include "cast/costs/collision_costs.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <utility>
 
 namespace cast::costs {
+
+namespace {
+
+// Finishes a grouped residual: e = sqrt(sum h^2), J row = sum(h grad h) / e.
+void finishRow(Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J, Eigen::Index row,
+               double sum_squares) {
+  const double value = std::sqrt(sum_squares);
+  e[row] = value;
+  if (J != nullptr) {
+    if (value > 0.0) {
+      J->row(row) /= value;
+    } else {
+      J->row(row).setZero();
+    }
+  }
+}
+
+}  // namespace
 
 ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
                            std::shared_ptr<const geometry::DistanceField> field,
@@ -11,40 +30,55 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
     : model_(std::move(model)),
       field_(std::move(field)),
       pool_(std::move(pool)),
-      epsilon_(epsilon) {}
+      epsilon_(epsilon) {
+  int last_link = -1;
+  for (int k : model_->obstacleSpheres()) {
+    const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
+    if (link != last_link) rows_.emplace_back();
+    rows_.back().push_back(k);
+    last_link = link;
+  }
+}
 
 void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
                             Eigen::MatrixXd* J, int thread) const {
   const KinematicsPool::Slot& slot = pool_->at(thread, q);
   const robot::RobotModel& robot = model_->robot();
-  const std::vector<int>& spheres = model_->obstacleSpheres();
   if (J != nullptr) J->setZero(dim(), dof());
   Eigen::Vector3d gradient;
-  for (std::size_t row = 0; row < spheres.size(); ++row) {
-    const int k = spheres[row];
-    const Eigen::Vector3d c = slot.points.p_WQ.col(k);
-    // Conservative: the interpolated field may overstate the distance by up to its bound.
-    const double d =
-        field_->distance(c, J != nullptr ? &gradient : nullptr) - field_->interpolationBound();
-    const double hinge = model_->radius(k) + epsilon_ - d;
-    if (hinge <= 0.0) {
-      e[static_cast<Eigen::Index>(row)] = 0.0;
-      continue;
+  for (std::size_t row = 0; row < rows_.size(); ++row) {
+    const auto r = static_cast<Eigen::Index>(row);
+    double sum_squares = 0.0;
+    for (int k : rows_[row]) {
+      const Eigen::Vector3d c = slot.points.p_WQ.col(k);
+      // Conservative: the interpolated field may overstate the distance by up to its bound.
+      const double d =
+          field_->distance(c, J != nullptr ? &gradient : nullptr) - field_->interpolationBound();
+      const double hinge = model_->radius(k) + epsilon_ - d;
+      if (hinge <= 0.0) continue;
+      sum_squares += hinge * hinge;
+      if (J == nullptr) continue;
+      int column = model_->points().columnOffset(static_cast<std::size_t>(k));
+      const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
+      for (int qi : robot.supportingJoints(link)) {
+        (*J)(r, qi) -= hinge * gradient.dot(slot.points.J_WQ_compact.col(column++));
+      }
     }
-    e[static_cast<Eigen::Index>(row)] = hinge;
-    if (J == nullptr) continue;
-    int column = model_->points().columnOffset(static_cast<std::size_t>(k));
-    const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
-    for (int qi : robot.supportingJoints(link)) {
-      (*J)(static_cast<Eigen::Index>(row), qi) =
-          -gradient.dot(slot.points.J_WQ_compact.col(column++));
-    }
+    finishRow(e, J, r, sum_squares);
   }
 }
 
 SelfCollisionCost::SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model,
                                      std::shared_ptr<KinematicsPool> pool, double epsilon)
-    : model_(std::move(model)), pool_(std::move(pool)), epsilon_(epsilon) {}
+    : model_(std::move(model)), pool_(std::move(pool)), epsilon_(epsilon) {
+  int last_link = -1;
+  const auto& pairs = model_->pairs();
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    if (pairs[p].link_a != last_link) rows_.emplace_back();
+    rows_.back().push_back(static_cast<int>(p));
+    last_link = pairs[p].link_a;
+  }
+}
 
 void SelfCollisionCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
                                  Eigen::MatrixXd* J, int thread) const {
@@ -52,37 +86,40 @@ void SelfCollisionCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::Vec
   const robot::RobotModel& robot = model_->robot();
   const robot::PointSet& points = model_->points();
   if (J != nullptr) J->setZero(dim(), dof());
-  e.setZero();
   const auto& pairs = model_->pairs();
-  for (std::size_t row = 0; row < pairs.size(); ++row) {
-    const RobotCollisionModel::LinkPair& p = pairs[row];
-    const Eigen::Vector3d ba = slot.ws.X_WL(p.link_a) * model_->boundCenter(p.link_a);
-    const Eigen::Vector3d bb = slot.ws.X_WL(p.link_b) * model_->boundCenter(p.link_b);
-    if ((ba - bb).norm() >=
-        model_->boundRadius(p.link_a) + model_->boundRadius(p.link_b) + epsilon_) {
-      continue;  // broad phase: no sphere pair of these links can be within the margin
-    }
+  for (std::size_t row = 0; row < rows_.size(); ++row) {
     const auto r = static_cast<Eigen::Index>(row);
-    for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
-      const Eigen::Vector3d cs = slot.points.p_WQ.col(s);
-      for (int t = p.first_b; t < p.first_b + p.count_b; ++t) {
-        const Eigen::Vector3d delta = cs - slot.points.p_WQ.col(t);
-        const double distance = delta.norm();
-        const double hinge = model_->radius(s) + model_->radius(t) + epsilon_ - distance;
-        if (hinge <= 0.0) continue;
-        e[r] += hinge;
-        if (J == nullptr || distance <= 0.0) continue;  // coincident centres: no direction
-        const Eigen::Vector3d u = delta / distance;
-        int column = points.columnOffset(static_cast<std::size_t>(s));
-        for (int qi : robot.supportingJoints(p.link_a)) {
-          (*J)(r, qi) -= u.dot(slot.points.J_WQ_compact.col(column++));
-        }
-        column = points.columnOffset(static_cast<std::size_t>(t));
-        for (int qi : robot.supportingJoints(p.link_b)) {
-          (*J)(r, qi) += u.dot(slot.points.J_WQ_compact.col(column++));
+    double sum_squares = 0.0;
+    for (int index : rows_[row]) {
+      const RobotCollisionModel::LinkPair& p = pairs[static_cast<std::size_t>(index)];
+      const Eigen::Vector3d ba = slot.ws.X_WL(p.link_a) * model_->boundCenter(p.link_a);
+      const Eigen::Vector3d bb = slot.ws.X_WL(p.link_b) * model_->boundCenter(p.link_b);
+      if ((ba - bb).norm() >=
+          model_->boundRadius(p.link_a) + model_->boundRadius(p.link_b) + epsilon_) {
+        continue;  // broad phase: no sphere pair of these links can be within the margin
+      }
+      for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
+        const Eigen::Vector3d cs = slot.points.p_WQ.col(s);
+        for (int t = p.first_b; t < p.first_b + p.count_b; ++t) {
+          const Eigen::Vector3d delta = cs - slot.points.p_WQ.col(t);
+          const double distance = delta.norm();
+          const double hinge = model_->radius(s) + model_->radius(t) + epsilon_ - distance;
+          if (hinge <= 0.0) continue;
+          sum_squares += hinge * hinge;
+          if (J == nullptr || distance <= 0.0) continue;  // coincident centres: no direction
+          const Eigen::Vector3d u = delta / distance;
+          int column = points.columnOffset(static_cast<std::size_t>(s));
+          for (int qi : robot.supportingJoints(p.link_a)) {
+            (*J)(r, qi) -= hinge * u.dot(slot.points.J_WQ_compact.col(column++));
+          }
+          column = points.columnOffset(static_cast<std::size_t>(t));
+          for (int qi : robot.supportingJoints(p.link_b)) {
+            (*J)(r, qi) += hinge * u.dot(slot.points.J_WQ_compact.col(column++));
+          }
         }
       }
     }
+    finishRow(e, J, r, sum_squares);
   }
 }
 

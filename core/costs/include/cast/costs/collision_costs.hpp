@@ -1,12 +1,16 @@
 #pragma once
 // The collision and limit costs of GPMP2 (Mukadam et al. 2018, section 5.1), each a hinge that is
 // zero in the free region and grows linearly inside the safety margin:
-//  - ObstacleCost: one residual per obstacle-facing sphere k with radius r_k and centre c_k(q),
-//    e_k = max(0, r_k + epsilon - d(c_k)) with d the field's signed distance less its
-//    interpolation bound (so interpolation never hides an obstacle); J_k = -grad d^T J_ck.
-//  - SelfCollisionCost: one residual per allowed link pair, the sum over its sphere pairs (s, t)
-//    of max(0, r_s + r_t + epsilon - |c_s - c_t|); a pair of links whose bounding spheres are
-//    farther apart than that costs nothing (broad phase).
+//  - ObstacleCost: for obstacle-facing sphere k with radius r_k and centre c_k(q) the hinge
+//    h_k = max(0, r_k + epsilon - d(c_k)), d the field's signed distance less its interpolation
+//    bound (so interpolation never hides an obstacle).
+//  - SelfCollisionCost: for sphere pairs (s, t) of allowed link pairs the hinge
+//    h_st = max(0, r_s + r_t + epsilon - |c_s - c_t|); a pair of links whose bounding spheres are
+//    farther apart than the margin costs nothing (broad phase).
+//  Residuals are grouped per link (obstacle: the sphere's link; self: the pair's first link):
+//  e_l = sqrt(sum of h^2 over the group), so |e|^2 equals GPMP2's per-sphere sum of squared
+//  hinges while the residual (and every Jacobian block the optimizer handles) has one row per
+//  link instead of one per sphere; J_l = sum(h grad h) / e_l (0 when the group is inactive).
 //  - JointLimitCost: e_i = q_i - clamp(q_i, lower_i + margin, upper_i - margin).
 
 #include "cast/costs/collision_model.hpp"
@@ -22,7 +26,7 @@ class ObstacleCost final : public ConfigurationCost {
   ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
                std::shared_ptr<const geometry::DistanceField> field,
                std::shared_ptr<KinematicsPool> pool, double epsilon);
-  int dim() const override { return static_cast<int>(model_->obstacleSpheres().size()); }
+  int dim() const override { return static_cast<int>(rows_.size()); }
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
@@ -32,13 +36,14 @@ class ObstacleCost final : public ConfigurationCost {
   std::shared_ptr<const geometry::DistanceField> field_;
   std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
+  std::vector<std::vector<int>> rows_;  // per residual row: its obstacle spheres
 };
 
 class SelfCollisionCost final : public ConfigurationCost {
  public:
   SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model,
                     std::shared_ptr<KinematicsPool> pool, double epsilon);
-  int dim() const override { return static_cast<int>(model_->pairs().size()); }
+  int dim() const override { return static_cast<int>(rows_.size()); }
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
@@ -47,6 +52,7 @@ class SelfCollisionCost final : public ConfigurationCost {
   std::shared_ptr<const RobotCollisionModel> model_;
   std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
+  std::vector<std::vector<int>> rows_;  // per residual row: its link pairs
 };
 
 class JointLimitCost final : public ConfigurationCost {
