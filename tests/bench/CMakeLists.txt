@@ -7,3 +7,8 @@ target_link_libraries(bench_kinematics PRIVATE cast::robot benchmark::benchmark 
 add_executable(bench_geometry bench_geometry.cpp)
 target_link_libraries(bench_geometry PRIVATE cast::api benchmark::benchmark cast_warnings)
 target_compile_definitions(bench_geometry PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The graph suite also times the internal solver pieces (cast::graph_internal).
+add_executable(bench_graph bench_graph.cpp)
+target_link_libraries(bench_graph PRIVATE cast::graph cast::graph_internal benchmark::benchmark
+  cast_warnings)

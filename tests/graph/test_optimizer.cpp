@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 
@@ -115,7 +116,11 @@ bool bitIdentical(const Values& a, const Values& b) {
   for (std::size_t k = 0; k < a.size(); ++k) {
     if (a[k].size() != b[k].size()) return false;
     for (Eigen::Index i = 0; i < a[k].size(); ++i) {
-      if (std::memcmp(&a[k][i], &b[k][i], sizeof(double)) != 0) return false;
+      // Bits, not values: 0.0 and -0.0 differ, identical NaNs match.
+      // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
+      if (std::memcmp(&a[k][i], &b[k][i], sizeof(double)) != 0) {
+        return false;
+      }
     }
   }
   return true;

@@ -50,8 +50,7 @@ BlockSystem::BlockSystem(std::vector<int> variable_sizes,
       for (const int i : column_rows[j]) {
         for (int r = 0; r < sizes_[i]; ++r) row_indices_.push_back(offsets_[i] + r);
       }
-      diagonal_positions_[static_cast<std::size_t>(offsets_[j] + c)] =
-          blocks_[diagonal_blocks_[j]].offset + c * stride + c;
+      diagonal_positions_[offsets_[j] + c] = blocks_[diagonal_blocks_[j]].offset + c * stride + c;
       position += stride;
     }
   }

@@ -4,7 +4,8 @@
 // solver is made for one pattern, does its symbolic work once at construction, and then
 // factorizes and solves numbers only. Two implementations:
 //   - CHOLMOD (general sparse; cholmod_l_analyze once, cholmod_l_factorize + cholmod_l_solve2
-//     per call), natural ordering and simplicial factorization by default;
+//     per call), natural ordering and simplicial LL^T by default (measured fastest at trajectory
+//     sizes; see docs/graph.md);
 //   - a dense block-tridiagonal Cholesky for chains (every block (k, k) or (k, k+1)): the
 //     factorization runs forward in time, so re-eliminating a suffix after a change at state k is
 //     the same loop started at k (the incremental update of STEAP / iSAM2 on a chain).
@@ -34,8 +35,9 @@ struct CholmodOptions {
   enum class Factorization { kSimplicial, kSupernodal };
   Ordering ordering = Ordering::kNatural;
   Factorization factorization = Factorization::kSimplicial;
-  /// Simplicial only: LL^T instead of LDL^T.
-  bool simplicial_ll = false;
+  /// Simplicial only: LL^T (CHOLMOD then rejects non-positive pivots itself) instead of LDL^T
+  /// (which only stops at a zero pivot, so D > 0 is checked after factorizing).
+  bool simplicial_ll = true;
 };
 
 /// Runs the symbolic analysis (ordering, elimination tree, column counts) of the pattern.

@@ -1,6 +1,7 @@
 #include "linearizer.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <numeric>
 #include <stdexcept>
@@ -9,11 +10,12 @@
 namespace cast::graph::internal {
 namespace {
 
-// Boundaries of `parts` contiguous ranges of items with about equal total cost.
-std::vector<int> contiguousRanges(const std::vector<double>& costs, int parts) {
+// Boundaries (parts + 1, written into `ranges` without reallocating it) of `parts` contiguous
+// ranges of items with about equal total cost.
+void contiguousRanges(const std::vector<double>& costs, int parts, std::vector<int>& ranges) {
   const int n = static_cast<int>(costs.size());
   const double total = std::accumulate(costs.begin(), costs.end(), 0.0);
-  std::vector<int> ranges(static_cast<std::size_t>(parts) + 1, n);
+  ranges.assign(static_cast<std::size_t>(parts) + 1, n);
   ranges[0] = 0;
   double prefix = 0.0;
   int i = 0;
@@ -22,7 +24,6 @@ std::vector<int> contiguousRanges(const std::vector<double>& costs, int parts) {
     while (i < n && prefix + 0.5 * costs[i] < target) prefix += costs[i++];
     ranges[t] = i;
   }
-  return ranges;
 }
 
 }  // namespace
@@ -67,7 +68,9 @@ Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int 
     plan.shape = it->second;
     max_dim = std::max(max_dim, plan.dim);
     max_cols = std::max(max_cols, plan.cols);
-    factor_costs[f] = static_cast<double>(plan.dim) * plan.cols + 0.5 * plan.cols * plan.cols;
+    // A first guess (evaluation, whitening and J^T J with all rows kept); measured times
+    // replace it after the first linearization.
+    factor_costs[f] = static_cast<double>(plan.dim) * plan.cols * (1.0 + 0.5 * plan.cols);
 
     for (std::size_t a = 0; a < keys.size(); ++a) {
       gradient_terms_[keys[a]].push_back({f, plan.column_offsets[a], 0});
@@ -90,10 +93,11 @@ Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int 
     s.J.setZero(max_dim, max_cols);
     s.r.setZero(max_dim);
     s.rows.resize(static_cast<std::size_t>(max_dim));
-    s.active.resize(static_cast<std::size_t>(max_dim));
+    s.row_sums.setZero(max_dim);
   }
 
-  factor_ranges_ = contiguousRanges(factor_costs, team_.size());
+  contiguousRanges(factor_costs, team_.size(), factor_ranges_);
+  factor_seconds_.resize(factors.size());
   std::vector<double> block_costs(system.blocks().size());
   for (std::size_t b = 0; b < block_costs.size(); ++b) {
     const auto& block = system.blocks()[b];
@@ -101,13 +105,13 @@ Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int 
                      system.variableSize(block.col_key) *
                      static_cast<double>(std::max<std::size_t>(1, block_terms_[b].size()));
   }
-  block_ranges_ = contiguousRanges(block_costs, team_.size());
+  contiguousRanges(block_costs, team_.size(), block_ranges_);
   std::vector<double> key_costs(gradient_terms_.size());
   for (std::size_t k = 0; k < key_costs.size(); ++k) {
     key_costs[k] = static_cast<double>(system.variableSize(static_cast<int>(k))) *
                    static_cast<double>(std::max<std::size_t>(1, gradient_terms_[k].size()));
   }
-  key_ranges_ = contiguousRanges(key_costs, team_.size());
+  contiguousRanges(key_costs, team_.size(), key_ranges_);
 }
 
 double Linearizer::error(const Values& values) {
@@ -143,44 +147,37 @@ void Linearizer::linearizeFactor(int f, const Values& values, Scratch& s, int th
     }
   }
 
-  const NoiseModel& noise = factor.noise();
-  noise.whiten(e);
-  for (auto& block : H) noise.whiten(block);
-
-  // Keep the rows that are not exactly zero in the whitened error and every Jacobian block.
+  // Whiten straight into the factor's columns of J (keys in increasing order) and r.
   const int dim = plan.dim;
-  unsigned char* active = s.active.data();
-  for (int r = 0; r < dim; ++r) active[r] = e[r] != 0.0;
-  for (const auto& block : H) {
-    for (Eigen::Index c = 0; c < block.cols(); ++c) {
-      const double* column = block.col(c).data();
-      for (int r = 0; r < dim; ++r) active[r] |= static_cast<unsigned char>(column[r] != 0.0);
-    }
-  }
-  int m = 0;
-  for (int r = 0; r < dim; ++r) {
-    if (active[r] != 0) s.rows[m++] = r;
+  const NoiseModel& noise = factor.noise();
+  auto J_all = s.J.topLeftCorner(dim, plan.cols);
+  auto r_all = s.r.head(dim);
+  noise.whitenInto(e, r_all);
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    noise.whitenInto(H[k], J_all.middleCols(plan.column_offsets[k], H[k].cols()));
   }
 
+  // Keep the rows that are not exactly zero in r and every column of J: those whose sum of
+  // absolute values is not 0 (a sum of non-negative terms is 0 only when all are; NaN and inf
+  // propagate, so the same sums tell whether the kept rows are finite). Vectorized over columns.
+  auto row_sums = s.row_sums.head(dim);
+  row_sums.noalias() = J_all.cwiseAbs().rowwise().sum();
+  row_sums += r_all.cwiseAbs();
+  int m = 0;
+  for (int i = 0; i < dim; ++i) {
+    if (row_sums[i] != 0.0) s.rows[m++] = i;
+  }
+  plan.finite = std::isfinite(row_sums.sum());
+  if (m < dim) {  // compact in place: rows[i] >= i, so copying upwards never overwrites a source
+    for (int c = 0; c < plan.cols; ++c) {
+      double* column = J_all.col(c).data();
+      for (int i = 0; i < m; ++i) column[i] = column[s.rows[i]];
+    }
+    for (int i = 0; i < m; ++i) r_all[i] = r_all[s.rows[i]];
+  }
   auto J = s.J.topLeftCorner(m, plan.cols);
   auto r = s.r.head(m);
-  if (m == dim) {
-    for (std::size_t k = 0; k < keys.size(); ++k) {
-      J.middleCols(plan.column_offsets[k], H[k].cols()) = H[k];
-    }
-    r = e;
-  } else {
-    for (std::size_t k = 0; k < keys.size(); ++k) {
-      for (Eigen::Index c = 0; c < H[k].cols(); ++c) {
-        const double* column = H[k].col(c).data();
-        double* out = J.col(plan.column_offsets[k] + c).data();
-        for (int i = 0; i < m; ++i) out[i] = column[s.rows[i]];
-      }
-    }
-    for (int i = 0; i < m; ++i) r[i] = e[s.rows[i]];
-  }
   plan.active_rows = m;
-  plan.finite = J.allFinite() && r.allFinite();
 
   plan.hessian.triangularView<Eigen::Upper>().setZero();
   if (m > 0) {
@@ -192,11 +189,21 @@ void Linearizer::linearizeFactor(int f, const Values& values, Scratch& s, int th
 }
 
 Linearizer::Linearization Linearizer::linearize(const Values& values) {
+  const bool balance = team_.size() > 1;
   team_.run([&](int t) {
     Scratch& s = scratch_[t];
-    for (int f = factor_ranges_[t]; f < factor_ranges_[t + 1]; ++f)
+    for (int f = factor_ranges_[t]; f < factor_ranges_[t + 1]; ++f) {
+      const auto start = balance ? Clock::now() : Clock::time_point{};
       linearizeFactor(f, values, s, t);
+      if (balance) {
+        factor_seconds_[f] = std::chrono::duration<double>(Clock::now() - start).count();
+      }
+    }
   });
+  // Next time, split by the measured costs (they differ by orders of magnitude: a GP prior vs.
+  // an obstacle factor with forward kinematics). Which thread evaluates a factor never changes
+  // its result, so results stay bit-identical.
+  if (balance) contiguousRanges(factor_seconds_, team_.size(), factor_ranges_);
   Linearization result;
   for (const FactorPlan& plan : plans_) {
     result.finite = result.finite && plan.finite;

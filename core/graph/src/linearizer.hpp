@@ -5,12 +5,12 @@
 // Factor::error returns.
 //
 // linearize(x) evaluates each factor (threads take contiguous ranges of factors of about equal
-// cost, EvalContext::thread = their index) into zero-filled per-thread Jacobian scratch,
-// whitens e and H with the noise model, drops the rows that are exactly zero in both (inactive
-// hinges), and stores the factor's upper-triangular J_f^T J_f and J_f^T r_f in its own buffer.
-// assemble() adds those buffers into the values array: threads own contiguous ranges of blocks
-// and sum each block's contributions in factor order, so every entry is the same sum of the same
-// terms in the same order for any thread count (bit-identical results).
+// cost, measured at the previous linearization; EvalContext::thread = their index) into zero-filled
+// per-thread Jacobian scratch, whitens e and H with the noise model, drops the rows that are
+// exactly zero in both (inactive hinges), and stores the factor's upper-triangular J_f^T J_f and
+// J_f^T r_f in its own buffer. assemble() adds those buffers into the values array: threads own
+// contiguous ranges of blocks and sum each block's contributions in factor order, so every entry is
+// the same sum of the same terms in the same order for any thread count (bit-identical results).
 
 #include "block_system.hpp"
 #include "worker_team.hpp"
@@ -19,12 +19,15 @@
 
 #include <Eigen/Core>
 
+#include <chrono>
 #include <cstdint>
 #include <vector>
 
 namespace cast::graph::internal {
 
 class Linearizer {
+  using Clock = std::chrono::steady_clock;
+
  public:
   /// @pre graph and system describe the same variables and factors; both outlive this object.
   /// @param threads >= 1.
@@ -37,7 +40,7 @@ class Linearizer {
   double error(const Values& values);
 
   struct Linearization {
-    bool finite = true;   ///< every kept whitened residual and Jacobian entry is finite
+    bool finite = true;   ///< every whitened residual and Jacobian entry is finite (and not huge)
     int active_rows = 0;  ///< rows kept over all factors
   };
   /// Linearizes every factor at `values` into the per-factor buffers.
@@ -67,10 +70,10 @@ class Linearizer {
   };
   struct Scratch {
     std::vector<std::vector<Eigen::MatrixXd>> jacobians;  // per shape, one matrix per key
-    Eigen::MatrixXd J;      // max dim x max cols: kept rows of the whitened Jacobian
-    Eigen::VectorXd r;      // kept rows of the whitened error
-    std::vector<int> rows;  // indices of kept rows
-    std::vector<unsigned char> active;
+    Eigen::MatrixXd J;         // max dim x max cols: kept rows of the whitened Jacobian
+    Eigen::VectorXd r;         // kept rows of the whitened error
+    std::vector<int> rows;     // indices of kept rows
+    Eigen::VectorXd row_sums;  // sum of the absolute values of each whitened row
   };
 
   void linearizeFactor(int f, const Values& values, Scratch& scratch, int thread);
@@ -86,6 +89,7 @@ class Linearizer {
   std::vector<int> block_ranges_;                          // threads + 1
   std::vector<int> key_ranges_;                            // threads + 1
   std::vector<double> factor_errors_;
+  std::vector<double> factor_seconds_;  // measured linearization time, for the next split
 };
 
 }  // namespace cast::graph::internal

@@ -102,14 +102,29 @@ void NoiseModel::whiten(Eigen::Ref<Eigen::MatrixXd> H) const {
     case Kind::kIsotropic: H *= inv_sigma_; return;
     case Kind::kDiagonal: H.array().colwise() *= inv_sigmas_.array(); return;
     case Kind::kFull:
-      // In place, row by row from the top: row i of R H reads rows >= i only, which are still
-      // unchanged. No temporary, so no allocation in the linearization loop.
-      for (Eigen::Index c = 0; c < H.cols(); ++c) {
-        for (int i = 0; i < dim_; ++i) {
-          H(i, c) = sqrt_information_.row(i).tail(dim_ - i).dot(H.col(c).tail(dim_ - i));
-        }
+      // In place, without a temporary (no allocation in the linearization loop): row i of R H is
+      // sum_{j >= i} R_ij H_j. Going down j, row j first lends R_0..j-1,j H_j to the rows above
+      // (it is still unchanged: only rows above it have been written), then is scaled by R_jj.
+      for (int j = 0; j < dim_; ++j) {
+        if (j > 0) H.topRows(j).noalias() += sqrt_information_.col(j).head(j) * H.row(j);
+        H.row(j) *= sqrt_information_(j, j);
       }
       return;
+  }
+}
+
+void NoiseModel::whitenInto(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                            Eigen::Ref<Eigen::MatrixXd> WH) const {
+  if (H.rows() != dim_ || WH.rows() != dim_ || WH.cols() != H.cols()) {
+    throw std::invalid_argument("NoiseModel::whitenInto: expected " + std::to_string(dim_) +
+                                " x n matrices of one shape, got " + std::to_string(H.rows()) +
+                                " x " + std::to_string(H.cols()) + " and " +
+                                std::to_string(WH.rows()) + " x " + std::to_string(WH.cols()));
+  }
+  switch (kind_) {
+    case Kind::kIsotropic: WH = inv_sigma_ * H; return;
+    case Kind::kDiagonal: WH = inv_sigmas_.asDiagonal() * H; return;
+    case Kind::kFull: WH.noalias() = sqrt_information_.triangularView<Eigen::Upper>() * H; return;
   }
 }
 

@@ -131,6 +131,7 @@ OptimizerResult optimize(const FactorGraph& graph, Values initial,
   const double rel_tol = options.relative_decrease;
   const double abs_tol = options.absolute_decrease;
 
+  result.iterations.reserve(static_cast<std::size_t>(std::min(options.max_iterations, 256)));
   std::optional<OptimizerStatus> status;
   if (cancelled()) status = OptimizerStatus::kCancelled;
   if (!status && pastDeadline()) status = OptimizerStatus::kDeadline;

@@ -16,21 +16,22 @@ WorkerTeam::~WorkerTeam() {
   for (auto& thread : threads_) thread.join();
 }
 
-void WorkerTeam::run(const std::function<void(int)>& task) {
+void WorkerTeam::runErased(void* task, Trampoline call) {
   if (size_ == 1) {
-    task(0);
+    call(task, 0);
     return;
   }
   {
     const std::lock_guard lock(mutex_);
-    task_ = &task;
+    task_ = task;
+    call_ = call;
     pending_ = size_ - 1;
     for (auto& error : errors_) error = nullptr;
     ++generation_;
   }
   start_.notify_all();
   try {
-    task(0);
+    call(task, 0);
   } catch (...) {
     errors_[0] = std::current_exception();
   }
@@ -38,6 +39,7 @@ void WorkerTeam::run(const std::function<void(int)>& task) {
     std::unique_lock lock(mutex_);
     done_.wait(lock, [this] { return pending_ == 0; });
     task_ = nullptr;
+    call_ = nullptr;
   }
   for (const auto& error : errors_) {
     if (error) std::rethrow_exception(error);
@@ -47,16 +49,18 @@ void WorkerTeam::run(const std::function<void(int)>& task) {
 void WorkerTeam::work(int index) {
   std::uint64_t seen = 0;
   for (;;) {
-    const std::function<void(int)>* task = nullptr;
+    void* task = nullptr;
+    Trampoline call = nullptr;
     {
       std::unique_lock lock(mutex_);
       start_.wait(lock, [&] { return stopping_ || generation_ != seen; });
       if (stopping_) return;
       seen = generation_;
       task = task_;
+      call = call_;
     }
     try {
-      (*task)(index);
+      call(task, index);
     } catch (...) {
       errors_[static_cast<std::size_t>(index)] = std::current_exception();
     }

@@ -6,7 +6,6 @@
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
-#include <functional>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -24,10 +23,20 @@ class WorkerTeam {
   int size() const { return size_; }
 
   /// Runs task(t) on every member and waits for all. If tasks throw, the exception of the lowest
-  /// t is rethrown after all have finished. Not reentrant.
-  void run(const std::function<void(int)>& task);
+  /// t is rethrown after all have finished. Not reentrant. The task is passed by reference, never
+  /// copied (no std::function, so no allocation per call).
+  template <typename Task>
+  void run(Task& task) {
+    runErased(&task, [](void* erased, int t) { (*static_cast<Task*>(erased))(t); });
+  }
+  template <typename Task>
+  void run(Task&& task) {
+    run(task);  // an lvalue from here on
+  }
 
  private:
+  using Trampoline = void (*)(void*, int);
+  void runErased(void* task, Trampoline call);
   void work(int index);
 
   int size_;
@@ -35,7 +44,8 @@ class WorkerTeam {
   std::mutex mutex_;
   std::condition_variable start_;
   std::condition_variable done_;
-  const std::function<void(int)>* task_ = nullptr;
+  void* task_ = nullptr;
+  Trampoline call_ = nullptr;
   std::uint64_t generation_ = 0;
   int pending_ = 0;
   bool stopping_ = false;

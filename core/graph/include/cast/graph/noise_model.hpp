@@ -38,6 +38,11 @@ class NoiseModel {
   /// with a VectorXd or MatrixXd ambiguous.)
   /// @throws std::invalid_argument if H does not have dim() rows.
   void whiten(Eigen::Ref<Eigen::MatrixXd> H) const;
+  /// WH <- W H without touching H (the optimizer's hot path: for a full model this is one
+  /// blocked triangular product, faster than the in-place version). No allocation.
+  /// @pre WH has the shape of H and does not alias it.
+  /// @throws std::invalid_argument if H does not have dim() rows or WH another shape.
+  void whitenInto(const Eigen::Ref<const Eigen::MatrixXd>& H, Eigen::Ref<Eigen::MatrixXd> WH) const;
 
   /// The whitening matrix W (dim x dim, upper triangular; diagonal for isotropic and diagonal
   /// models), e.g. for tests: W^T W = Sigma^{-1}.
