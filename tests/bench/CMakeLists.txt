@@ -12,3 +12,8 @@ add_executable(bench_optimizer bench_optimizer.cpp)
 target_link_libraries(bench_optimizer PRIVATE cast::api cast::planning benchmark::benchmark
   cast_warnings)
 target_compile_definitions(bench_optimizer PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The graph suite also times the internal solver pieces (cast::graph_internal).
+add_executable(bench_graph bench_graph.cpp)
+target_link_libraries(bench_graph PRIVATE cast::graph cast::graph_internal benchmark::benchmark
+  cast_warnings)
