@@ -90,6 +90,25 @@ TEST(NoiseModel, InformationMatrixIsWTransposeW) {
   }
 }
 
+TEST(NoiseModel, WhitenIntoEqualsInPlaceWhitening) {
+  std::mt19937 rng(5);
+  const int n = 7;
+  const std::vector<std::shared_ptr<const NoiseModel>> models{
+      NoiseModel::isotropic(n, 0.2), NoiseModel::diagonal(Eigen::VectorXd::LinSpaced(n, 0.1, 3.0)),
+      NoiseModel::covariance(randomSpd(n, rng)), NoiseModel::information(randomSpd(n, rng))};
+  for (const auto& model : models) {
+    const Eigen::MatrixXd H = randomMatrix(n, 4, rng);
+    Eigen::MatrixXd in_place = H;
+    model->whiten(in_place);
+    Eigen::MatrixXd out(n, 4);
+    model->whitenInto(H, out);
+    EXPECT_LT(relativeDifference(out, in_place), 1e-14);
+    EXPECT_LT(relativeDifference(out, model->sqrtInformation() * H), 1e-12);
+    Eigen::MatrixXd wrong(n, 3);
+    expectThrowsWith([&] { model->whitenInto(H, wrong); }, "of one shape");
+  }
+}
+
 TEST(NoiseModel, SlightlyAsymmetricInputIsSymmetrized) {
   Eigen::Matrix2d sigma;
   sigma << 2.0, 0.5, 0.5 + 1e-13, 1.0;

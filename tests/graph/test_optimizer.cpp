@@ -554,6 +554,61 @@ TEST(Optimizer, BadInputsThrow) {
   expectThrowsWith([&] { optimize(loop, randomValues(loop, 2), options); }, "kBlockTridiagonal");
 }
 
+// Factors that break their contract, or throw.
+class BrokenFactor final : public cast::graph::Factor {
+ public:
+  enum class How { kWrongErrorSize, kResizesJacobian, kThrows };
+  BrokenFactor(int key, How how) : Factor({key}, NoiseModel::isotropic(2, 1.0)), how_(how) {}
+  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                        const cast::graph::EvalContext& ctx) const override {
+    if (how_ == How::kThrows && H != nullptr) {
+      throw std::runtime_error("factor failed on thread " + std::to_string(ctx.thread));
+    }
+    if (H != nullptr) {
+      (*H)[0].setIdentity();
+      if (how_ == How::kResizesJacobian) (*H)[0].resize(3, 2);
+    }
+    if (how_ == How::kWrongErrorSize && H != nullptr) return Eigen::VectorXd::Zero(3);
+    return values[keys()[0]] - Eigen::Vector2d(1.0, 1.0);
+  }
+
+ private:
+  How how_;
+};
+
+TEST(Optimizer, BrokenFactorsThrowNamingTheFactor) {
+  using How = BrokenFactor::How;
+  for (const How how : {How::kWrongErrorSize, How::kResizesJacobian}) {
+    FactorGraph graph;
+    graph.addVariable(2);
+    graph.add(std::make_shared<BrokenFactor>(0, how));
+    try {
+      optimize(graph, {Eigen::Vector2d::Zero()});
+      FAIL() << "expected std::logic_error";
+    } catch (const std::logic_error& e) {
+      const std::string text = e.what();
+      EXPECT_NE(text.find("factor 0"), std::string::npos) << text;
+      EXPECT_NE(text.find(how == How::kWrongErrorSize ? "expected dim() = 2" : "resized"),
+                std::string::npos)
+          << text;
+    }
+  }
+  // An exception thrown by a factor on a worker thread reaches the caller.
+  FactorGraph graph;
+  for (int k = 0; k < 8; ++k) {
+    graph.addVariable(2);
+    graph.add(std::make_shared<BrokenFactor>(k, BrokenFactor::How::kThrows));
+  }
+  OptimizerOptions options;
+  options.threads = 2;
+  try {
+    optimize(graph, Values(8, Eigen::Vector2d::Zero()), options);
+    FAIL() << "expected std::runtime_error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "factor failed on thread 0");  // the lowest thread's exception
+  }
+}
+
 TEST(Optimizer, StatusNames) {
   EXPECT_STREQ(cast::graph::optimizerStatusName(OptimizerStatus::kConverged), "converged");
   EXPECT_STREQ(cast::graph::optimizerStatusName(OptimizerStatus::kMaxIterations), "max_iterations");
