@@ -100,7 +100,8 @@ struct OptimizerResult {
   std::vector<IterationReport> iterations;
   /// The linear solver used (kCholmod or kBlockTridiagonal; kAuto when no solve was needed).
   OptimizerOptions::Solver solver = OptimizerOptions::Solver::kAuto;
-  /// Sparsity pattern, per-factor buffers, threads and the symbolic analysis (ms).
+  /// Sparsity pattern, per-factor buffers, threads, the initial error and the symbolic analysis
+  /// (ms).
   double setup_ms = 0.0;
 };
 
