@@ -1,8 +1,8 @@
 // The trajectory optimizer (Release) on the post-and-lintel scene with the defaults (N = 41
 // support states, K = 5 interpolated points per interval, the whole 18-DoF bar_lab): robot1
-// moves from over the rack to over the work table while robot2 waits. Reported per run: time to
-// convergence (the benchmark time) and, as counters, the median linearization and linear-solve
-// time of one LM iteration and the iteration count.
+// moves from over the rack to over the work table while robot2 waits, high or low. Reported per
+// run: time to convergence (the benchmark time) and, as counters, the median linearization and
+// linear-solve time of one LM iteration and the iteration count.
 
 #include "cast/api/json_parse.hpp"
 #include "cast/api/scene_json.hpp"
@@ -21,8 +21,11 @@ namespace {
 
 using namespace cast;
 
-const planning::GpmpProblem& problem() {
-  static const planning::GpmpProblem p = [] {
+// low = false: robot1's TCP at z 1.56 from over the rack to over the table (a free transit);
+// low = true: the same at z 1.16, grazing the members on the rack and the base on the table, so
+// obstacle costs are active along the way.
+const planning::GpmpProblem& problem(bool low) {
+  static const planning::GpmpProblem high_transit = [] {
     std::ifstream in(std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/scene.json");
     std::ostringstream text;
     text << in.rdbuf();
@@ -45,7 +48,13 @@ const planning::GpmpProblem& problem() {
     out.goal[1] = 3.65;
     return out;
   }();
-  return p;
+  static const planning::GpmpProblem low_transit = [] {
+    planning::GpmpProblem out = high_transit;
+    out.start[2] = 0.6;
+    out.goal[2] = 0.6;
+    return out;
+  }();
+  return low ? low_transit : high_transit;
 }
 
 double median(std::vector<double> v) {
@@ -55,7 +64,7 @@ double median(std::vector<double> v) {
 }
 
 void BM_OptimizeToConvergence(benchmark::State& state) {
-  const planning::GpmpProblem& p = problem();  // sphere fitting and the field: not timed
+  const planning::GpmpProblem& p = problem(state.range(1) == 1);  // setup is not timed
   planning::GpmpOptions options;
   options.threads = static_cast<int>(state.range(0));
   std::vector<double> linearize, solve, iteration;
@@ -78,9 +87,8 @@ void BM_OptimizeToConvergence(benchmark::State& state) {
   state.counters["final_error"] = error;
 }
 BENCHMARK(BM_OptimizeToConvergence)
-    ->ArgName("threads")
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgNames({"threads", "low"})
+    ->ArgsProduct({{1, 2}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
