@@ -1,6 +1,7 @@
 // The trajectory optimizer (Release) on the post-and-lintel scene with the defaults (N = 41
 // support states, K = 5 interpolated points per interval, the whole 18-DoF bar_lab): robot1
-// moves from over the rack to over the work table while robot2 waits, high or low. Reported per
+// moves from over the rack to over the work table while robot2 waits, high or low. The benchmark
+// time is the whole optimizeTrajectory call (graph setup included, well under 1 ms). Reported per
 // run: time to convergence (the benchmark time) and, as counters, the median linearization and
 // linear-solve time of one LM iteration and the iteration count.
 
@@ -70,16 +71,20 @@ void BM_OptimizeToConvergence(benchmark::State& state) {
   std::vector<double> linearize, solve, iteration;
   std::size_t iterations = 0;
   double error = 0.0;
+  bool converged = true;
   for (auto _ : state) {
     const planning::GpmpResult result = planning::optimizeTrajectory(p, options);
     for (const auto& r : result.iterations) {
       linearize.push_back(r.linearize_ms);
-      solve.push_back(r.solve_ms);
+      // One linear solve: an iteration's solve time covers every damping retry it needed.
+      solve.push_back(r.solve_ms / std::max(1, r.solves));
       iteration.push_back(r.total_ms);
     }
     iterations = result.iterations.size();
     error = result.final_error;
+    converged = converged && result.status == graph::OptimizerStatus::kConverged;
   }
+  if (!converged) state.SkipWithError("the optimizer did not converge");
   state.counters["linearize_ms"] = median(linearize);
   state.counters["solve_ms"] = median(solve);
   state.counters["iteration_ms"] = median(iteration);

@@ -61,9 +61,18 @@ TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
   far.evaluate(testing::reachingDown(), e, &J, 0);
   EXPECT_EQ(e.norm(), 0.0);
   EXPECT_EQ(J.norm(), 0.0);
-  // The floor is an obstacle too: lowering robot1 fully (EA_Z = 0, base at 2.956) with the arm
-  // straight down brings the tool near the floor.
+  // One residual row per link with obstacle-facing spheres.
   EXPECT_LT(near.dim(), static_cast<int>(model_->obstacleSpheres().size()));
+  // The floor is an obstacle too: robot1 lowered (EA_Z = 0) with its arm pointing down reaches
+  // it; the Jacobian there is checked the same way.
+  Eigen::VectorXd low = testing::reachingDown();
+  low[2] = 0.0;  // base at z 2.956
+  low[4] = 0.0;
+  low[5] = -1.5;  // forearm pointing down: tool0 near z 0.2, the gripper at the floor
+  low[7] = 0.0;
+  int floor_active = 0;
+  EXPECT_LE(jacobianError(far, low, &floor_active), kTolerance);
+  EXPECT_GT(floor_active, 0);
 }
 
 TEST_F(Costs, ObstacleResidualsAreTheHingesGroupedByLink) {
@@ -130,35 +139,41 @@ TEST_F(Costs, JointLimitJacobianOnBothSidesAndInside) {
 }
 
 TEST_F(Costs, FactorAdaptersChainTheJacobian) {
+  // The box sits where robot1's tool passes, so both adapters see active rows at every sample.
   auto cost =
-      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
+      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.35}), pool_, 0.10);
   const auto noise = graph::NoiseModel::isotropic(cost->dim(), 0.02);
   const int dof = 18;
   std::mt19937 rng(8);
-  std::normal_distribution<double> small(0.0, 0.05);
-  Eigen::VectorXd x_i(2 * dof), x_j(2 * dof);
-  x_i << testing::reachingDown(), Eigen::VectorXd::Zero(dof);
-  x_j = x_i;
-  for (int i = 0; i < 2 * dof; ++i) x_j[i] += small(rng);
-  const graph::Values values = {x_i, x_j};
-
-  const UnaryCostFactor unary(cost, 0, noise);
-  const InterpolatedCostFactor interpolated(cost, 0, 1, gp::GpInterpolation::at(0.1, 0.25), noise);
-  for (const graph::Factor* factor : std::vector<const graph::Factor*>{&unary, &interpolated}) {
-    std::vector<Eigen::MatrixXd> H;
-    for (std::size_t k = 0; k < factor->keys().size(); ++k) {
-      H.emplace_back(factor->dim(), 2 * dof);
-    }
-    factor->error(values, &H, {});
-    for (std::size_t k = 0; k < factor->keys().size(); ++k) {
-      const Eigen::MatrixXd numeric = testing::centralDifferences(
-          [&](const Eigen::VectorXd& x) {
-            graph::Values v = values;
-            v[k] = x;
-            return factor->error(v, nullptr, {});
-          },
-          values[k], kStep);
-      EXPECT_LE((numeric - H[k]).cwiseAbs().maxCoeff(), kTolerance) << k;
+  std::normal_distribution<double> small(0.0, 0.02);
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::VectorXd x_i(2 * dof), x_j(2 * dof);
+    x_i << testing::reachingDown(), Eigen::VectorXd::Zero(dof);
+    for (int i = 0; i < 2 * dof; ++i) x_i[i] += small(rng);
+    x_j = x_i;
+    for (int i = 0; i < 2 * dof; ++i) x_j[i] += small(rng);
+    const graph::Values values = {x_i, x_j};
+    const UnaryCostFactor unary(cost, 0, noise);
+    const InterpolatedCostFactor interpolated(cost, 0, 1, gp::GpInterpolation::at(0.1, 0.25),
+                                              noise);
+    for (const graph::Factor* factor : std::vector<const graph::Factor*>{&unary, &interpolated}) {
+      std::vector<Eigen::MatrixXd> H;
+      for (std::size_t k = 0; k < factor->keys().size(); ++k) {
+        H.emplace_back(factor->dim(), 2 * dof);
+      }
+      const Eigen::VectorXd e = factor->error(values, &H, {});
+      ASSERT_GT((e.array() != 0.0).count(), 0) << "trial " << trial;  // not a vacuous check
+      for (std::size_t k = 0; k < factor->keys().size(); ++k) {
+        const Eigen::MatrixXd numeric = testing::centralDifferences(
+            [&](const Eigen::VectorXd& x) {
+              graph::Values v = values;
+              v[k] = x;
+              return factor->error(v, nullptr, {});
+            },
+            values[k], kStep);
+        EXPECT_LE((numeric - H[k]).cwiseAbs().maxCoeff(), kTolerance) << trial << " " << k;
+        EXPECT_GT(H[k].cwiseAbs().maxCoeff(), 0.0);
+      }
     }
   }
 }

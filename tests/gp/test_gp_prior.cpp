@@ -61,7 +61,9 @@ TEST(GpInterpolation, ReproducesEndStatesAndConstantVelocityMotionExactly) {
   EXPECT_EQ(GpInterpolation::at(0.0, dt).state(x_i, x_j), x_i);
   EXPECT_EQ(GpInterpolation::at(dt, dt).state(x_i, x_j), x_j);
   // Nearly at the ends too (continuity), and exact on a constant-velocity motion.
+  // The general formula (not the tau = 0 / dt shortcuts) meets the end states too.
   EXPECT_LT((GpInterpolation::at(1e-9, dt).state(x_i, x_j) - x_i).norm(), 1e-6);
+  EXPECT_LT((GpInterpolation::at(dt - 1e-9, dt).state(x_i, x_j) - x_j).norm(), 1e-6);
   const Eigen::VectorXd x_cv = transition(dof, dt) * x_i;
   for (double tau : {0.05, 0.1, 0.2, 0.33}) {
     const GpInterpolation g = GpInterpolation::at(tau, dt);
@@ -70,6 +72,18 @@ TEST(GpInterpolation, ReproducesEndStatesAndConstantVelocityMotionExactly) {
     EXPECT_LT((g.configuration(x_i, x_cv) - expected.head(dof)).cwiseAbs().maxCoeff(), 1e-12);
   }
   EXPECT_THROW(GpInterpolation::at(0.5, dt), std::invalid_argument);
+}
+
+TEST(StatePrior, JacobianMatchesFiniteDifferences) {
+  const StatePriorFactor prior(0, Eigen::VectorXd::Constant(6, 0.5),
+                               graph::NoiseModel::isotropic(6, 0.1));
+  std::mt19937 rng(6);
+  const graph::Values values = {randomState(3, rng)};
+  std::vector<Eigen::MatrixXd> H = {Eigen::MatrixXd(6, 6)};
+  prior.error(values, &H, {});
+  const Eigen::MatrixXd numeric = testing::centralDifferences(
+      [&](const Eigen::VectorXd& x) { return prior.error({x}, nullptr, {}); }, values[0]);
+  EXPECT_LT((numeric - H[0]).cwiseAbs().maxCoeff(), 1e-8);
 }
 
 TEST(StatePrior, ErrorAndJacobian) {

@@ -14,6 +14,7 @@ namespace cast::planning {
 namespace {
 
 constexpr double kTolerance = 0.02;  // hinge costs are soft: allow 2 cm inside the margin
+constexpr int kDenseSamples = 20;    // re-check 4x denser than the K = 5 the optimizer used
 
 std::shared_ptr<const geometry::DistanceField> field(std::vector<geometry::FieldObject> objects) {
   geometry::FieldOptions options;
@@ -79,8 +80,9 @@ TEST(Gpmp, TwoArmsCommandedThroughEachOtherStayApart) {
   ASSERT_LT(straight.self_m, 0.0);
 
   const GpmpResult result = optimizeTrajectory(problem, options);
-  const SphereClearance optimized = sphereClearance(*problem.robot, *problem.field, result.states,
-                                                    result.dt, options.interpolation);
+  EXPECT_EQ(result.status, graph::OptimizerStatus::kConverged);
+  const SphereClearance optimized =
+      sphereClearance(*problem.robot, *problem.field, result.states, result.dt, kDenseSamples);
   EXPECT_GE(optimized.self_m, options.epsilon_self_m - kTolerance)
       << "at t = " << optimized.self_time_s << " s";
 }
@@ -100,13 +102,26 @@ TEST(Gpmp, BitIdenticalWithOneAndTwoThreads) {
 }
 
 TEST(Gpmp, RejectsMalformedProblems) {
+  auto message = [](const GpmpProblem& problem, const GpmpOptions& options) {
+    try {
+      optimizeTrajectory(problem, options);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
   GpmpProblem problem = boxOnTheLine();
   problem.goal = Eigen::VectorXd::Zero(17);
-  EXPECT_THROW(optimizeTrajectory(problem), std::invalid_argument);
+  EXPECT_EQ(message(problem, {}), "GPMP: expected start and goal of 18 joint values");
   problem = boxOnTheLine();
   GpmpOptions options;
   options.support_states = 1;
-  EXPECT_THROW(optimizeTrajectory(problem, options), std::invalid_argument);
+  EXPECT_EQ(message(problem, options), "GPMP: need support_states >= 2 and interpolation >= 0");
+  options = {};
+  options.sigma_obstacle = 0.0;
+  EXPECT_EQ(message(problem, options), "GPMP: durations, densities and sigmas must be positive");
+  problem.initial = {Eigen::VectorXd::Zero(36)};
+  EXPECT_EQ(message(problem, {}), "GPMP: the initial trajectory needs support_states states");
 }
 
 }  // namespace

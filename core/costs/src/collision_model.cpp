@@ -61,6 +61,10 @@ KinematicsPool::KinematicsPool(std::shared_ptr<const RobotCollisionModel> model,
 }
 
 const KinematicsPool::Slot& KinematicsPool::at(int thread, const Eigen::VectorXd& q) {
+  if (thread < 0 || thread >= threads()) {
+    throw std::out_of_range("KinematicsPool: thread " + std::to_string(thread) + " of " +
+                            std::to_string(threads()));
+  }
   Slot& slot = slots_[static_cast<std::size_t>(thread)];
   if (!slot.valid || slot.q.size() != q.size() || slot.q != q) {
     robot::forwardKinematics(model_->robot(), slot.ws, q);

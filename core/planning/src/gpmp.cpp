@@ -87,7 +87,10 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   auto self =
       std::make_shared<costs::SelfCollisionCost>(problem.robot, pool, options.epsilon_self_m);
   auto limits = std::make_shared<costs::JointLimitCost>(robot, options.limit_margin);
-  const auto obstacle_noise = graph::NoiseModel::isotropic(obstacle->dim(), options.sigma_obstacle);
+  const bool has_obstacle = obstacle->dim() > 0;
+  const auto obstacle_noise =
+      has_obstacle ? graph::NoiseModel::isotropic(obstacle->dim(), options.sigma_obstacle)
+                   : nullptr;
   const bool has_self = self->dim() > 0;
   const auto self_noise =
       has_self ? graph::NoiseModel::isotropic(self->dim(), options.sigma_self) : nullptr;
@@ -110,7 +113,9 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   graph.add(std::make_shared<gp::StatePriorFactor>(n - 1, goal_state, fixed_noise));
   // Factors in time order: the solver sees a chain.
   for (int i = 0; i < n; ++i) {
-    graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle, i, obstacle_noise));
+    if (has_obstacle) {
+      graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle, i, obstacle_noise));
+    }
     if (has_self) graph.add(std::make_shared<costs::UnaryCostFactor>(self, i, self_noise));
     graph.add(std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
     graph.add(std::make_shared<costs::VelocityLimitFactor>(i, v_max, velocity_noise));
@@ -118,8 +123,10 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
     graph.add(std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
     for (int k = 1; k <= options.interpolation; ++k) {
       const auto interpolation = gp::GpInterpolation::at(dt * k / (options.interpolation + 1), dt);
-      graph.add(std::make_shared<costs::InterpolatedCostFactor>(obstacle, i, i + 1, interpolation,
-                                                                obstacle_noise));
+      if (has_obstacle) {
+        graph.add(std::make_shared<costs::InterpolatedCostFactor>(obstacle, i, i + 1, interpolation,
+                                                                  obstacle_noise));
+      }
       if (has_self) {
         graph.add(std::make_shared<costs::InterpolatedCostFactor>(self, i, i + 1, interpolation,
                                                                   self_noise));

@@ -69,7 +69,9 @@ class KinematicsPool {
     bool valid = false;
   };
 
-  /// The thread's slot evaluated at q. @pre 0 <= thread < threads.
+  /// The thread's slot evaluated at q. A pool serves one optimization at a time: every factor
+  /// sharing it must be evaluated with distinct thread indices at any moment.
+  /// @throws std::out_of_range unless 0 <= thread < threads().
   const Slot& at(int thread, const Eigen::VectorXd& q);
   int threads() const { return static_cast<int>(slots_.size()); }
 
