@@ -1,0 +1,48 @@
+#pragma once
+// Timing a planned path within the robot's limits. The path is the GP trajectory's mean between
+// support states, which for the constant-velocity prior is the cubic Hermite spline through the
+// support states' positions and velocities. Retiming scales time uniformly by the smallest
+// factor that keeps every joint within speed_scale x its velocity and acceleration limits (exact:
+// on a cubic the acceleration is linear and the velocity quadratic, so their extremes are found
+// in closed form), then samples at rate_hz.
+
+#include "cast/robot/robot_model.hpp"
+
+#include <Eigen/Core>
+
+#include <vector>
+
+namespace cast::planning {
+
+struct TimingOptions {
+  double speed_scale = 0.25;  ///< fraction of the velocity and acceleration limits
+  double rate_hz = 50.0;
+};
+
+struct TimedSample {
+  double t = 0.0;  ///< seconds from the start
+  Eigen::VectorXd q;
+  Eigen::VectorXd qd;
+  Eigen::VectorXd qdd;
+};
+
+struct TimedTrajectory {
+  std::vector<TimedSample> samples;  ///< first = start, last = goal, strictly increasing t
+  double duration_s = 0.0;
+  /// Peak |qd| / (scale * v_max) and |qdd| / (scale * a_max) over the trajectory (<= 1).
+  double velocity_usage = 0.0;
+  double acceleration_usage = 0.0;
+};
+
+/// Cubic Hermite position, velocity and acceleration at tau in [0, dt] between states
+/// x_i = [q_i; qd_i] and x_j.
+void hermite(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j, double dt, double tau,
+             Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd);
+
+/// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
+///   a speed scale outside (0, 1] or a non-positive rate.
+TimedTrajectory timeParameterize(const robot::RobotModel& model,
+                                 const std::vector<Eigen::VectorXd>& states, double dt,
+                                 const TimingOptions& options = {});
+
+}  // namespace cast::planning

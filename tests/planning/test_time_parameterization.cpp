@@ -1,0 +1,112 @@
+// Timing planned paths: the Hermite path is the GP mean, samples start at the start and end at
+// the goal with strictly increasing times, and the limits hold with one of them reached.
+
+#include "cast/gp/gp_prior.hpp"
+#include "cast/planning/gpmp.hpp"
+#include "cast/planning/time_parameterization.hpp"
+#include "support/bar_lab.hpp"
+#include "support/finite_difference.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace cast::planning {
+namespace {
+
+std::vector<Eigen::VectorXd> wigglyStates(int n, std::mt19937& rng) {
+  const auto model = testing::barLab();
+  std::vector<Eigen::VectorXd> states;
+  std::normal_distribution<double> velocity(0.0, 0.3);
+  for (int i = 0; i < n; ++i) {
+    Eigen::VectorXd x(36);
+    x.head(18) = testing::randomConfiguration(*model, rng);
+    for (int j = 18; j < 36; ++j) x[j] = (i == 0 || i == n - 1) ? 0.0 : velocity(rng);
+    states.push_back(x);
+  }
+  return states;
+}
+
+TEST(TimeParameterization, HermiteIsTheGpMeanAndItsDerivatives) {
+  std::mt19937 rng(12);
+  const auto states = wigglyStates(2, rng);
+  const double dt = 0.7;
+  for (double tau : {0.0, 0.1, 0.35, 0.6, 0.7}) {
+    Eigen::VectorXd q, qd, qdd;
+    hermite(states[0], states[1], dt, tau, &q, &qd, &qdd);
+    const Eigen::VectorXd gp = gp::GpInterpolation::at(tau, dt).state(states[0], states[1]);
+    EXPECT_LT((q - gp.head(18)).cwiseAbs().maxCoeff(), 1e-9) << tau;
+    EXPECT_LT((qd - gp.tail(18)).cwiseAbs().maxCoeff(), 1e-9) << tau;
+    if (tau > 0.0 && tau < dt) {  // qd and qdd are the derivatives of q and qd
+      auto position = [&](const Eigen::VectorXd& t) {
+        Eigen::VectorXd out;
+        hermite(states[0], states[1], dt, t[0], &out, nullptr, nullptr);
+        return out;
+      };
+      auto speed = [&](const Eigen::VectorXd& t) {
+        Eigen::VectorXd out;
+        hermite(states[0], states[1], dt, t[0], nullptr, &out, nullptr);
+        return out;
+      };
+      const Eigen::VectorXd t = Eigen::VectorXd::Constant(1, tau);
+      EXPECT_LT((testing::centralDifferences(position, t).col(0) - qd).cwiseAbs().maxCoeff(), 1e-6);
+      EXPECT_LT((testing::centralDifferences(speed, t).col(0) - qdd).cwiseAbs().maxCoeff(), 1e-6);
+    }
+  }
+}
+
+TEST(TimeParameterization, SamplesStayWithinLimitsFromStartToGoal) {
+  const auto model = testing::barLab();
+  std::mt19937 rng(13);
+  for (int trial = 0; trial < 5; ++trial) {
+    const auto states = wigglyStates(8, rng);
+    TimingOptions options;
+    const TimedTrajectory timed = timeParameterize(*model, states, 0.5, options);
+    ASSERT_GE(timed.samples.size(), 2u);
+    EXPECT_EQ(timed.samples.front().t, 0.0);
+    EXPECT_LT((timed.samples.front().q - states.front().head(18)).norm(), 1e-12);
+    EXPECT_LT((timed.samples.back().q - states.back().head(18)).norm(), 1e-6);
+    EXPECT_NEAR(timed.samples.back().t, timed.duration_s, 1e-12);
+    double velocity = 0.0;
+    double acceleration = 0.0;
+    for (std::size_t k = 0; k < timed.samples.size(); ++k) {
+      const TimedSample& s = timed.samples[k];
+      if (k > 0) {
+        ASSERT_GT(s.t, timed.samples[k - 1].t);
+        if (k + 1 < timed.samples.size()) {
+          EXPECT_NEAR(s.t - timed.samples[k - 1].t, 0.02, 1e-9);
+        }
+      }
+      for (int i = 0; i < 18; ++i) {
+        const auto& limits = model->actuatedJoint(i).limits;
+        velocity = std::max(velocity, std::abs(s.qd[i]) / (0.25 * limits.velocity));
+        acceleration = std::max(acceleration, std::abs(s.qdd[i]) / (0.25 * limits.acceleration));
+      }
+    }
+    EXPECT_LE(velocity, 1.0 + 1e-9);
+    EXPECT_LE(acceleration, 1.0 + 1e-9);
+    // The binding limit is reached (up to the sampling of the trajectory).
+    EXPECT_NEAR(std::max(timed.velocity_usage, timed.acceleration_usage), 1.0, 1e-9);
+    EXPECT_GT(std::max(velocity, acceleration), 0.9);
+  }
+}
+
+TEST(TimeParameterization, AStraightLineIsTimedByItsSlowestJoint) {
+  const auto model = testing::barLab();
+  Eigen::VectorXd start = Eigen::VectorXd::Zero(18);
+  Eigen::VectorXd goal = start;
+  goal[0] = 2.0;  // bridge1 moves 2 m
+  const auto states = straightLine(start, goal, 11, 10.0);
+  TimingOptions options;
+  options.speed_scale = 0.5;
+  const TimedTrajectory timed = timeParameterize(*model, states, 1.0, options);
+  // straightLine keeps the constant velocity at every state, so the path is exactly linear:
+  // 2 m at 0.5 x 1 m/s takes 4 s (the acceleration is zero).
+  EXPECT_NEAR(timed.duration_s, 4.0, 1e-9);
+  EXPECT_THROW(timeParameterize(*model, {states[0]}, 1.0), std::invalid_argument);
+  options.speed_scale = 1.5;
+  EXPECT_THROW(timeParameterize(*model, states, 1.0, options), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cast::planning
