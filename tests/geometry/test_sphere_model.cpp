@@ -11,31 +11,10 @@
 namespace cast::geometry {
 namespace {
 
-// Uniform random points on the surface (area-weighted triangle choice, uniform barycentric).
 std::vector<Eigen::Vector3d> randomSurfacePoints(const TriangleMesh& mesh, int count,
                                                  unsigned seed) {
-  std::vector<double> areas;
-  for (const auto& t : mesh.triangles) {
-    areas.push_back(0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]])
-                              .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
-                              .norm());
-  }
   std::mt19937 rng(seed);
-  std::discrete_distribution<int> pick(areas.begin(), areas.end());
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::vector<Eigen::Vector3d> points;
-  for (int n = 0; n < count; ++n) {
-    const auto& t = mesh.triangles[static_cast<std::size_t>(pick(rng))];
-    double u = unit(rng);
-    double v = unit(rng);
-    if (u + v > 1.0) {
-      u = 1.0 - u;
-      v = 1.0 - v;
-    }
-    const Eigen::Vector3d& a = mesh.vertices[t[0]];
-    points.push_back(a + u * (mesh.vertices[t[1]] - a) + v * (mesh.vertices[t[2]] - a));
-  }
-  return points;
+  return testing::randomSurfacePoints(mesh, count, rng);
 }
 
 bool insideUnion(const std::vector<Sphere>& spheres, const Eigen::Vector3d& p) {

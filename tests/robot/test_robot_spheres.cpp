@@ -4,6 +4,7 @@
 #include "cast/robot/kinematics.hpp"
 #include "cast/robot/robot_spheres.hpp"
 #include "support/bar_lab.hpp"
+#include "support/meshes.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,31 +16,6 @@ namespace {
 const RobotSpheres& barLabSpheres() {
   static const RobotSpheres spheres = fitRobotSpheres(*testing::barLab());
   return spheres;
-}
-
-std::vector<Eigen::Vector3d> randomSurfacePoints(const geometry::TriangleMesh& mesh, int count,
-                                                 std::mt19937& rng) {
-  std::vector<double> areas;
-  for (const auto& t : mesh.triangles) {
-    areas.push_back((mesh.vertices[t[1]] - mesh.vertices[t[0]])
-                        .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
-                        .norm());
-  }
-  std::discrete_distribution<int> pick(areas.begin(), areas.end());
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::vector<Eigen::Vector3d> points;
-  for (int n = 0; n < count; ++n) {
-    const auto& t = mesh.triangles[static_cast<std::size_t>(pick(rng))];
-    double u = unit(rng);
-    double v = unit(rng);
-    if (u + v > 1.0) {
-      u = 1.0 - u;
-      v = 1.0 - v;
-    }
-    const Eigen::Vector3d& a = mesh.vertices[t[0]];
-    points.push_back(a + u * (mesh.vertices[t[1]] - a) + v * (mesh.vertices[t[2]] - a));
-  }
-  return points;
 }
 
 TEST(RobotSpheres, BarLabDefaultsMeetTheBudgetAndProtrusionTargets) {
@@ -81,7 +57,7 @@ TEST(RobotSpheres, SpheresContainTheLinkMeshesAtRandomConfigurations) {
       const geometry::TriangleMesh mesh = linkCollisionMesh(*model, report.link);
       const Eigen::Isometry3d& X_WL = ws.X_WL(report.link);
       int outside = 0;
-      for (const Eigen::Vector3d& p_L : randomSurfacePoints(mesh, 2000, rng)) {
+      for (const Eigen::Vector3d& p_L : testing::randomSurfacePoints(mesh, 2000, rng)) {
         const Eigen::Vector3d p_W = X_WL * p_L;
         bool covered = false;
         for (const LinkSphere& s : spheres.spheres()) {

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <random>
+#include <vector>
 
 namespace cast::testing {
 
@@ -116,6 +118,33 @@ inline bool insideConvex(const geometry::TriangleMesh& mesh, const Eigen::Vector
     if (n.dot(p - a) > 0) return false;
   }
   return true;
+}
+
+/// Uniform random points on the surface: area-weighted triangle, uniform barycentric point.
+/// Independent of the library's own deterministic sampling (geometry::sampleSurface).
+inline std::vector<Eigen::Vector3d> randomSurfacePoints(const geometry::TriangleMesh& mesh,
+                                                        int count, std::mt19937& rng) {
+  std::vector<double> areas;
+  for (const auto& t : mesh.triangles) {
+    areas.push_back((mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                        .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
+                        .norm());
+  }
+  std::discrete_distribution<int> pick(areas.begin(), areas.end());
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int n = 0; n < count; ++n) {
+    const auto& t = mesh.triangles[static_cast<std::size_t>(pick(rng))];
+    double u = unit(rng);
+    double v = unit(rng);
+    if (u + v > 1.0) {
+      u = 1.0 - u;
+      v = 1.0 - v;
+    }
+    const Eigen::Vector3d& a = mesh.vertices[t[0]];
+    points.push_back(a + u * (mesh.vertices[t[1]] - a) + v * (mesh.vertices[t[2]] - a));
+  }
+  return points;
 }
 
 }  // namespace cast::testing
