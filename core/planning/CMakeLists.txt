@@ -1,7 +1,11 @@
+find_package(ompl 1.5 REQUIRED)
+
 add_library(cast_planning src/gpmp.cpp src/inverse_kinematics.cpp src/time_parameterization.cpp
-  src/certification.cpp)
+  src/certification.cpp src/rrt_seed.cpp)
 add_library(cast::planning ALIAS cast_planning)
 target_include_directories(cast_planning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_planning
   PUBLIC cast::costs cast::graph cast::geometry
-  PRIVATE cast::gp cast_warnings)
+  PRIVATE cast::gp cast_warnings ${OMPL_LIBRARIES})
+# OMPL is private and its headers are treated as system headers (warnings are not ours).
+target_include_directories(cast_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})

@@ -23,18 +23,39 @@ MeshCertifier::MeshCertifier(
   }
   for (const auto& [id, mesh] : objects)
     objects_.push_back(std::make_unique<geometry::MeshBvh>(mesh, id));
-  // How far a robot point can be from a revolute axis: an arm from joint 1 to its flange is
-  // under 2.2 m (ROBOT.md); 3.5 m plus the largest part's extent bounds it with room to spare.
-  double largest = 0.0;
+  // How far a robot point can be from a revolute joint's axis: along the tree from the joint,
+  // the joint offsets plus the farthest vertex of a link from its own origin.
+  std::vector<double> extent(model.links().size(), 0.0);  // mesh extent about the link origin
   for (int link : moving_links_) {
     const auto& box = link_meshes_[link]->localBounds();
-    largest = std::max(largest, std::max(box.min().norm(), box.max().norm()));
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d c((corner & 1) ? box.max().x() : box.min().x(),
+                              (corner & 2) ? box.max().y() : box.min().y(),
+                              (corner & 4) ? box.max().z() : box.min().z());
+      extent[link] = std::max(extent[link], c.norm());
+    }
   }
-  const double revolute_reach = 3.5 + largest;
+  reach_.assign(model.dof(), 1.0);  // prismatic joints: 1 m per m
   for (int q = 0; q < model.dof(); ++q) {
-    reach_.push_back(model.actuatedJoint(q).type == robot::JointType::kPrismatic ? 1.0
-                                                                                 : revolute_reach);
+    const robot::Joint& joint = model.actuatedJoint(q);
+    if (joint.type == robot::JointType::kPrismatic) continue;
+    // Depth-first over the subtree of the joint's child link, with the distance travelled.
+    double reach = 0.0;
+    std::vector<std::pair<int, double>> stack{{joint.child_link, 0.0}};
+    while (!stack.empty()) {
+      const auto [link, travelled] = stack.back();
+      stack.pop_back();
+      reach = std::max(reach, travelled + extent[link]);
+      for (const robot::Joint& child : model.joints()) {
+        if (child.parent_link == link) {
+          stack.emplace_back(child.child_link, travelled + child.X_PJ.translation().norm());
+        }
+      }
+    }
+    reach_[q] = reach;
   }
+  // Broad phase: a bounding sphere of every moving link's mesh about its origin.
+  bound_radius_ = extent;
 }
 
 Certificate MeshCertifier::certify(const TimedTrajectory& trajectory,
@@ -63,6 +84,12 @@ Certificate MeshCertifier::certify(const TimedTrajectory& trajectory,
       note(out.obstacle, std::max(floor.signed_distance, 0.0), t, link, "floor");
       if (floor.in_collision()) fail(t, link, "floor");
       for (const auto& object : objects_) {
+        // Broad phase: farther than the report limit needs no exact distance.
+        if (object->localBounds().exteriorDistance(X.translation()) - bound_radius_[link] >=
+            options.report_limit_m) {
+          note(out.obstacle, options.report_limit_m, t, link, object->name());
+          continue;
+        }
         const auto r = geometry::meshDistance(*link_meshes_[link], X, *object,
                                               Eigen::Isometry3d::Identity(), bounded);
         note(out.obstacle, r.distance, t, link, object->name());

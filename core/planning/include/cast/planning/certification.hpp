@@ -21,9 +21,9 @@ namespace cast::planning {
 
 struct CertifyOptions {
   double max_step_m = 0.01;  ///< largest motion of any robot point between checks
-  /// Clearances beyond this are reported as this (FCL stops early): the figures that matter are
-  /// the small ones.
-  double report_limit_m = 1.0;
+  /// Clearances beyond this are reported as this (bounding spheres and FCL stop early): the
+  /// figures that matter are the small ones.
+  double report_limit_m = 0.5;
 };
 
 struct MeshClearance {
@@ -56,6 +56,7 @@ class MeshCertifier {
   std::vector<std::unique_ptr<geometry::MeshBvh>> link_meshes_;  // by link index (or null)
   std::vector<std::unique_ptr<geometry::MeshBvh>> objects_;
   std::vector<double> reach_;  // per stacked joint: how far a robot point can be from its axis
+  std::vector<double> bound_radius_;  // per link: its mesh's extent about the link origin
 };
 
 }  // namespace cast::planning

@@ -1,0 +1,74 @@
+// The RRT-Connect seed: it finds a way around a box on the straight line, the path re-validated
+// independently on the meshes (FCL) after resampling and timing; invalid starts fail; only
+// exact solutions count.
+
+#include "cast/planning/certification.hpp"
+#include "cast/planning/rrt_seed.hpp"
+#include "cast/planning/time_parameterization.hpp"
+#include "support/collision_fixture.hpp"
+#include "support/meshes.hpp"
+
+#include <gtest/gtest.h>
+
+namespace cast::planning {
+namespace {
+
+std::shared_ptr<const geometry::DistanceField> fieldOf(const geometry::TriangleMesh& box) {
+  geometry::FieldOptions options;
+  options.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  return std::make_shared<const geometry::DistanceField>(
+      geometry::DistanceField::build({{"crate", box}}, options));
+}
+
+TEST(RrtSeed, GoesAroundABoxAndTheMeshesAgree) {
+  const auto robot = testing::barLabCollision();
+  const geometry::TriangleMesh crate = testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45});
+  const auto field = fieldOf(crate);
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  start[0] = 3.5;
+  goal[0] = 5.5;
+  ASSERT_TRUE(sphereStateValid(*robot, *field, start));
+  ASSERT_TRUE(sphereStateValid(*robot, *field, goal));
+
+  const RrtResult result = rrtConnect(*robot, *field, start, goal);
+  ASSERT_TRUE(result.success) << result.status;
+  ASSERT_GE(result.path.size(), 2u);
+  EXPECT_EQ(result.path.front(), start);
+  EXPECT_EQ(result.path.back(), goal);
+
+  const std::vector<Eigen::VectorXd> states = resamplePath(result.path, 41, 10.0);
+  ASSERT_EQ(states.size(), 41u);
+  EXPECT_LT((states.front().head(18) - start).norm(), 1e-12);
+  EXPECT_LT((states.back().head(18) - goal).norm(), 1e-12);
+  EXPECT_EQ(states.front().tail(18).norm(), 0.0);
+  EXPECT_EQ(states.back().tail(18).norm(), 0.0);
+
+  // Independent check on the meshes along the shortcut path (linear between waypoints).
+  TimedTrajectory waypoints;
+  for (std::size_t i = 0; i < result.path.size(); ++i) {
+    waypoints.samples.push_back({static_cast<double>(i), result.path[i], Eigen::VectorXd::Zero(18),
+                                 Eigen::VectorXd::Zero(18)});
+  }
+  const MeshCertifier certifier(robot, {{"crate", crate}});
+  const Certificate certificate = certifier.certify(waypoints);
+  EXPECT_TRUE(certificate.collision_free) << certificate.violation;
+}
+
+TEST(RrtSeed, AStartInCollisionFails) {
+  const auto robot = testing::barLabCollision();
+  const auto field = fieldOf(testing::placedBox({0.6, 0.6, 0.6}, {5.47, 2.0, 1.5}));
+  const Eigen::VectorXd start = testing::reachingDown();  // the tool is inside the box
+  ASSERT_FALSE(sphereStateValid(*robot, *field, start));
+  Eigen::VectorXd goal = start;
+  goal[0] = 2.0;
+  RrtOptions options;
+  options.time_limit_s = 0.5;
+  const RrtResult result = rrtConnect(*robot, *field, start, goal, options);
+  EXPECT_FALSE(result.success);
+  EXPECT_TRUE(result.path.empty());
+  EXPECT_THROW(rrtConnect(*robot, *field, start, Eigen::VectorXd::Zero(17)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cast::planning
