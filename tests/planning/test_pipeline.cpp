@@ -2,31 +2,26 @@
 // certification, and each failure status.
 
 #include "cast/planning/pipeline.hpp"
-#include "support/collision_fixture.hpp"
 #include "support/meshes.hpp"
+#include "support/workspace_fixture.hpp"
 
 #include <gtest/gtest.h>
 
 namespace cast::planning {
 namespace {
 
-struct Scene {
-  GpmpProblem problem;
-  std::unique_ptr<MeshCertifier> certifier;
-};
+const geometry::TriangleMesh& crate() {
+  static const geometry::TriangleMesh mesh = testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45});
+  return mesh;
+}
 
-Scene crateScene() {
-  const geometry::TriangleMesh crate = testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45});
-  Scene scene;
-  scene.problem.robot = testing::barLabCollision();
-  geometry::FieldOptions options;
-  options.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
-  scene.problem.field = std::make_shared<const geometry::DistanceField>(
-      geometry::DistanceField::build({{"crate", crate}}, options));
-  scene.certifier = std::make_unique<MeshCertifier>(
-      scene.problem.robot,
-      std::vector<std::pair<std::string, geometry::TriangleMesh>>{{"crate", crate}});
-  return scene;
+planning::Workspace& crateWorkspace() {
+  static planning::Workspace workspace = testing::barLabWorkspace({{"crate", crate()}});
+  return workspace;
+}
+
+MotionScene robot1Scene() {
+  return crateWorkspace().motionScene({}, {"robot1"}, {});
 }
 
 Eigen::VectorXd startConfiguration() {
@@ -36,12 +31,11 @@ Eigen::VectorXd startConfiguration() {
 }
 
 TEST(Pipeline, PlansACertifiedTimedMotionToAConfiguration) {
-  const Scene scene = crateScene();
+  const MotionScene scene = robot1Scene();
   const Eigen::VectorXd start = startConfiguration();
   Eigen::VectorXd robot1 = start.head(9);
   robot1[0] = 5.5;  // across the crate
-  const PlanResult result = planMotion(scene.problem, *scene.certifier, start,
-                                       {{"robot1", GroupGoal{std::nullopt, robot1}}});
+  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal{std::nullopt, robot1}}});
   ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
   EXPECT_TRUE(result.certificate.collision_free);
   EXPECT_GT(result.certificate.obstacle.distance_m, 0.0);
@@ -58,16 +52,15 @@ TEST(Pipeline, PlansACertifiedTimedMotionToAConfiguration) {
 }
 
 TEST(Pipeline, PlansToAToolFrameByIk) {
-  const Scene scene = crateScene();
+  const MotionScene scene = robot1Scene();
   const Eigen::VectorXd start = startConfiguration();
   Eigen::VectorXd target = start;
   target[0] = 5.0;
   target[1] = 2.5;
-  const auto& model = scene.problem.robot->robot();
+  const auto& model = scene.robot->robot();
   robot::KinematicsWorkspace ws(model);
   const Eigen::Isometry3d X_WT = toolPose(model, ws, *model.findToolOfGroup("robot1"), target);
-  const PlanResult result = planMotion(scene.problem, *scene.certifier, start,
-                                       {{"robot1", GroupGoal{X_WT, std::nullopt}}});
+  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal{X_WT, std::nullopt}}});
   ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
   const Eigen::Isometry3d reached =
       toolPose(model, ws, *model.findToolOfGroup("robot1"), result.trajectory.samples.back().q);
@@ -75,32 +68,28 @@ TEST(Pipeline, PlansToAToolFrameByIk) {
 }
 
 TEST(Pipeline, FailureStatuses) {
-  const Scene scene = crateScene();
+  const MotionScene scene = robot1Scene();
   const Eigen::VectorXd start = startConfiguration();
   // Start inside the crate.
   Eigen::VectorXd inside = start;
   inside[0] = 4.5;
   inside[2] = 0.9;  // lowered onto the crate
-  EXPECT_EQ(planMotion(scene.problem, *scene.certifier, inside, {}).status,
-            PlanStatus::kStartStateInCollision);
+  EXPECT_EQ(planMotion(scene, inside, {}).status, PlanStatus::kStartStateInCollision);
   // A goal inside the crate.
   Eigen::VectorXd robot1 = inside.head(9);
-  EXPECT_EQ(planMotion(scene.problem, *scene.certifier, start,
-                       {{"robot1", GroupGoal{std::nullopt, robot1}}})
-                .status,
+  EXPECT_EQ(planMotion(scene, start, {{"robot1", GroupGoal{std::nullopt, robot1}}}).status,
             PlanStatus::kGoalInCollision);
   // An unreachable tool frame.
   Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
   far.translation() = Eigen::Vector3d(6, 3, -2);
   PlanOptions options;
   options.ik.seeds = 2;
-  const PlanResult no_ik = planMotion(scene.problem, *scene.certifier, start,
-                                      {{"robot1", GroupGoal{far, std::nullopt}}}, options);
+  const PlanResult no_ik =
+      planMotion(scene, start, {{"robot1", GroupGoal{far, std::nullopt}}}, options);
   EXPECT_EQ(no_ik.status, PlanStatus::kNoIkSolution);
   EXPECT_NE(no_ik.message.find("best residual"), std::string::npos) << no_ik.message;
   EXPECT_STREQ(planStatusName(PlanStatus::kInvalidMotionPlan), "INVALID_MOTION_PLAN");
-  EXPECT_THROW(planMotion(scene.problem, *scene.certifier, start, {{"robot3", GroupGoal{}}}),
-               std::invalid_argument);
+  EXPECT_THROW(planMotion(scene, start, {{"robot3", GroupGoal{}}}), std::invalid_argument);
 }
 
 }  // namespace

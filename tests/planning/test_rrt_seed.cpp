@@ -50,8 +50,10 @@ TEST(RrtSeed, GoesAroundABoxAndTheMeshesAgree) {
     waypoints.samples.push_back({static_cast<double>(i), result.path[i], Eigen::VectorXd::Zero(18),
                                  Eigen::VectorXd::Zero(18)});
   }
-  const MeshCertifier certifier(robot, {{"crate", crate}});
-  const Certificate certificate = certifier.certify(waypoints);
+  const MeshCertifier certifier(testing::barLab());
+  CertifyScene scene;
+  scene.obstacles.push_back(std::make_shared<const geometry::MeshBvh>(crate, "crate"));
+  const Certificate certificate = certifier.certify(*robot, scene, waypoints);
   EXPECT_TRUE(certificate.collision_free) << certificate.violation;
 }
 

@@ -1,23 +1,32 @@
 #pragma once
 // bar_lab's collision model (spheres and self-collision pairs), fitted once per test binary, and
-// sample configurations: robot1 reaching down over the work table, robot2 across the cell.
+// sample configurations: robot1 reaching down over the work
+// table, robot2 across the cell.
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
 #include "support/bar_lab.hpp"
 
 #include <memory>
+#include <utility>
+#include <vector>
 
 namespace cast::testing {
 
+inline const robot::RobotSpheres& barLabSpheres() {
+  static const robot::RobotSpheres spheres = robot::fitRobotSpheres(*barLab());
+  return spheres;
+}
+
+inline const std::vector<std::pair<int, int>>& barLabPairs() {
+  static const std::vector<std::pair<int, int>> pairs =
+      robot::selfCollisionPairs(*barLab(), barLabSpheres());
+  return pairs;
+}
+
 inline std::shared_ptr<const costs::RobotCollisionModel> barLabCollision() {
-  static const std::shared_ptr<const costs::RobotCollisionModel> model = [] {
-    const auto robot = barLab();
-    robot::RobotSpheres spheres = robot::fitRobotSpheres(*robot);
-    auto pairs = robot::selfCollisionPairs(*robot, spheres);
-    return std::make_shared<const costs::RobotCollisionModel>(robot, std::move(spheres),
-                                                              std::move(pairs));
-  }();
+  static const std::shared_ptr<const costs::RobotCollisionModel> model =
+      std::make_shared<const costs::RobotCollisionModel>(barLab(), barLabSpheres(), barLabPairs());
   return model;
 }
 

@@ -16,9 +16,14 @@ std::vector<robot::LinkPoint> centres(const robot::RobotSpheres& spheres) {
 
 RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel> robot,
                                          robot::RobotSpheres spheres,
-                                         std::vector<std::pair<int, int>> pairs)
+                                         std::vector<std::pair<int, int>> pairs,
+                                         std::vector<bool> moving_links)
     : robot_(std::move(robot)), spheres_(std::move(spheres)), points_(*robot_, centres(spheres_)) {
   const std::size_t link_count = robot_->links().size();
+  if (moving_links.empty()) moving_links.assign(link_count, true);
+  if (moving_links.size() != link_count) {
+    throw std::invalid_argument("RobotCollisionModel: moving_links needs one entry per link");
+  }
   std::vector<int> first(link_count, -1);
   std::vector<int> count(link_count, 0);
   const auto all = spheres_.spheres();
@@ -26,7 +31,9 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
     const int link = all[k].link;
     if (first[link] < 0) first[link] = static_cast<int>(k);
     ++count[link];
-    if (robot_->links()[link].only_meets.empty()) obstacle_spheres_.push_back(static_cast<int>(k));
+    if (robot_->links()[link].only_meets.empty() && moving_links[link]) {
+      obstacle_spheres_.push_back(static_cast<int>(k));
+    }
   }
   // Bounding spheres: centred on the mean of the sphere centres.
   bound_center_.assign(link_count, Eigen::Vector3d::Zero());
@@ -48,7 +55,9 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
       throw std::invalid_argument("RobotCollisionModel: link pair (" + robot_->links()[a].name +
                                   ", " + robot_->links()[b].name + ") has a link without spheres");
     }
-    pairs_.push_back({a, b, first[a], count[a], first[b], count[b]});
+    if (moving_links[a] || moving_links[b]) {
+      pairs_.push_back({a, b, first[a], count[a], first[b], count[b]});
+    }
   }
 }
 

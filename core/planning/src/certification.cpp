@@ -2,109 +2,187 @@
 
 #include "cast/robot/robot_spheres.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
 
 namespace cast::planning {
+namespace {
 
-MeshCertifier::MeshCertifier(
-    std::shared_ptr<const costs::RobotCollisionModel> robot,
-    const std::vector<std::pair<std::string, geometry::TriangleMesh>>& objects)
-    : robot_(std::move(robot)) {
-  const robot::RobotModel& model = robot_->robot();
-  link_meshes_.resize(model.links().size());
-  for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
-    if (model.links()[link].collision_meshes.empty() || model.supportingJoints(link).empty()) {
-      continue;
-    }
-    link_meshes_[link] = std::make_unique<geometry::MeshBvh>(robot::linkCollisionMesh(model, link),
-                                                             model.links()[link].name);
-    moving_links_.push_back(link);
+// A rigid piece of the robot: a link's collision mesh or a carried object.
+struct Body {
+  int link = -1;
+  const geometry::MeshBvh* mesh = nullptr;
+  Eigen::Isometry3d X_LB = Eigen::Isometry3d::Identity();
+  double extent = 0.0;  // farthest point from the link origin
+  const std::string* name = nullptr;
+};
+
+double extentAbout(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& X_LB) {
+  double extent = 0.0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3d c((corner & 1) ? box.max().x() : box.min().x(),
+                            (corner & 2) ? box.max().y() : box.min().y(),
+                            (corner & 4) ? box.max().z() : box.min().z());
+    extent = std::max(extent, (X_LB * c).norm());
   }
-  for (const auto& [id, mesh] : objects)
-    objects_.push_back(std::make_unique<geometry::MeshBvh>(mesh, id));
-  // How far a robot point can be from a revolute joint's axis: along the tree from the joint,
-  // the joint offsets plus the farthest vertex of a link from its own origin.
-  std::vector<double> extent(model.links().size(), 0.0);  // mesh extent about the link origin
-  for (int link : moving_links_) {
-    const auto& box = link_meshes_[link]->localBounds();
-    for (int corner = 0; corner < 8; ++corner) {
-      const Eigen::Vector3d c((corner & 1) ? box.max().x() : box.min().x(),
-                              (corner & 2) ? box.max().y() : box.min().y(),
-                              (corner & 4) ? box.max().z() : box.min().z());
-      extent[link] = std::max(extent[link], c.norm());
-    }
-  }
-  reach_.assign(model.dof(), 1.0);  // prismatic joints: 1 m per m
+  return extent;
+}
+
+// Per stacked joint, how far a point of the robot can be from its axis: prismatic joints move
+// every point 1 m per m; for a revolute joint, along the tree from it, the joint offsets plus the
+// farthest body point from its link's origin.
+std::vector<double> reachPerJoint(const robot::RobotModel& model,
+                                  const std::vector<double>& link_extent) {
+  std::vector<double> reach(static_cast<std::size_t>(model.dof()), 1.0);
   for (int q = 0; q < model.dof(); ++q) {
     const robot::Joint& joint = model.actuatedJoint(q);
     if (joint.type == robot::JointType::kPrismatic) continue;
-    // Depth-first over the subtree of the joint's child link, with the distance travelled.
-    double reach = 0.0;
+    double farthest = 0.0;
     std::vector<std::pair<int, double>> stack{{joint.child_link, 0.0}};
     while (!stack.empty()) {
       const auto [link, travelled] = stack.back();
       stack.pop_back();
-      reach = std::max(reach, travelled + extent[link]);
+      farthest = std::max(farthest, travelled + link_extent[static_cast<std::size_t>(link)]);
       for (const robot::Joint& child : model.joints()) {
         if (child.parent_link == link) {
           stack.emplace_back(child.child_link, travelled + child.X_PJ.translation().norm());
         }
       }
     }
-    reach_[q] = reach;
+    reach[static_cast<std::size_t>(q)] = farthest;
   }
-  // Broad phase: a bounding sphere of every moving link's mesh about its origin.
-  bound_radius_ = extent;
+  return reach;
 }
 
-Certificate MeshCertifier::certify(const TimedTrajectory& trajectory,
+bool allowed(const std::vector<std::string>& names, const std::string& name) {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+}  // namespace
+
+MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot)
+    : robot_(std::move(robot)) {
+  const robot::RobotModel& model = *robot_;
+  link_meshes_.resize(model.links().size());
+  for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
+    if (model.links()[link].collision_meshes.empty() || model.supportingJoints(link).empty()) {
+      continue;
+    }
+    link_meshes_[link] = std::make_shared<const geometry::MeshBvh>(
+        robot::linkCollisionMesh(model, link), model.links()[link].name);
+  }
+}
+
+Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
+                                   const CertifyScene& scene, const TimedTrajectory& trajectory,
                                    const CertifyOptions& options) const {
-  const robot::RobotModel& model = robot_->robot();
+  const robot::RobotModel& model = *robot_;
+  if (&robot.robot() != robot_.get()) {
+    throw std::invalid_argument("certify: the collision model is of another robot");
+  }
+  const std::size_t link_count = model.links().size();
   Certificate out;
+  const auto& samples = trajectory.samples;
+  if (samples.empty()) return out;
+
+  // Which joints, and so which links, move.
+  std::vector<bool> joint_moves(static_cast<std::size_t>(model.dof()), false);
+  for (const TimedSample& s : samples) {
+    for (int q = 0; q < model.dof(); ++q) {
+      if (s.q[q] != samples.front().q[q]) joint_moves[static_cast<std::size_t>(q)] = true;
+    }
+  }
+  std::vector<bool> link_moves(link_count, false);
+  for (std::size_t l = 0; l < link_count; ++l) {
+    for (int q : model.supportingJoints(static_cast<int>(l))) {
+      if (joint_moves[static_cast<std::size_t>(q)]) link_moves[l] = true;
+    }
+  }
+
+  // Bodies, grouped by link.
+  std::vector<std::vector<Body>> bodies(link_count);
+  std::vector<double> link_extent(link_count, 0.0);
+  auto add = [&](Body body) {
+    body.extent = extentAbout(body.mesh->localBounds(), body.X_LB);
+    const auto l = static_cast<std::size_t>(body.link);
+    link_extent[l] = std::max(link_extent[l], body.extent);
+    bodies[l].push_back(body);
+  };
+  for (std::size_t l = 0; l < link_count; ++l) {
+    const auto& mesh = link_meshes_[l];
+    if (mesh && !allowed(scene.allow_contact, mesh->name())) {
+      add({static_cast<int>(l), mesh.get(), Eigen::Isometry3d::Identity(), 0.0, &mesh->name()});
+    }
+  }
+  for (const CarriedMesh& carried : scene.carried) {
+    if (carried.link < 0 || static_cast<std::size_t>(carried.link) >= link_count || !carried.mesh) {
+      throw std::invalid_argument("certify: a carried mesh needs a link of the robot and a mesh");
+    }
+    if (allowed(scene.allow_contact, carried.mesh->name())) continue;
+    add({carried.link, carried.mesh.get(), carried.X_LO, 0.0, &carried.mesh->name()});
+  }
+  std::vector<const geometry::MeshBvh*> obstacles;
+  for (const auto& o : scene.obstacles) {
+    if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
+  }
+  const std::vector<double> reach = reachPerJoint(model, link_extent);
+
   robot::KinematicsWorkspace ws(model);
   geometry::DistanceOptions bounded;
   bounded.distance_bound = options.report_limit_m;
-  auto note = [&](MeshClearance& best, double d, double t, int link, const std::string& other) {
-    if (d < best.distance_m) best = {d, t, model.links()[link].name, other};
+  auto note = [&](MeshClearance& best, double d, double t, const std::string& body,
+                  const std::string& other) {
+    if (d < best.distance_m) best = {d, t, body, other};
   };
-  auto fail = [&](double t, int link, const std::string& other) {
+  auto fail = [&](double t, const std::string& body, const std::string& other) {
     if (!out.collision_free) return;
     out.collision_free = false;
     std::ostringstream text;
-    text << "t = " << t << " s: " << model.links()[link].name << " touches '" << other << "'";
-    out.violation = text.str();
+    text << "t = " << t << " s: " << body << " touches '" << other << "'";
+    if (out.violation.empty()) out.violation = text.str();
   };
   auto check = [&](const Eigen::VectorXd& q, double t) {
     ++out.configurations;
     robot::forwardKinematics(model, ws, q);
-    for (int link : moving_links_) {
-      const Eigen::Isometry3d& X = ws.X_WL(link);
-      const auto floor = geometry::planeDistance(*link_meshes_[link], X, geometry::Plane::floor());
-      note(out.obstacle, std::max(floor.signed_distance, 0.0), t, link, "floor");
-      if (floor.in_collision()) fail(t, link, "floor");
-      for (const auto& object : objects_) {
-        // Broad phase: farther than the report limit needs no exact distance.
-        if (object->localBounds().exteriorDistance(X.translation()) - bound_radius_[link] >=
-            options.report_limit_m) {
-          note(out.obstacle, options.report_limit_m, t, link, object->name());
-          continue;
+    for (std::size_t l = 0; l < link_count; ++l) {
+      if (!link_moves[l]) continue;
+      for (const Body& body : bodies[l]) {
+        const Eigen::Isometry3d X = ws.X_WL(body.link) * body.X_LB;
+        const auto floor = geometry::planeDistance(*body.mesh, X, geometry::Plane::floor());
+        note(out.obstacle, std::max(floor.signed_distance, 0.0), t, *body.name, "floor");
+        if (floor.in_collision()) fail(t, *body.name, "floor");
+        const Eigen::Vector3d origin = ws.X_WL(body.link).translation();
+        for (const geometry::MeshBvh* object : obstacles) {
+          // Broad phase: farther than the report limit needs no exact distance.
+          if (object->localBounds().exteriorDistance(origin) - body.extent >=
+              options.report_limit_m) {
+            note(out.obstacle, options.report_limit_m, t, *body.name, object->name());
+            continue;
+          }
+          const auto r = geometry::meshDistance(*body.mesh, X, *object,
+                                                Eigen::Isometry3d::Identity(), bounded);
+          note(out.obstacle, r.distance, t, *body.name, object->name());
+          if (r.in_collision) fail(t, *body.name, object->name());
         }
-        const auto r = geometry::meshDistance(*link_meshes_[link], X, *object,
-                                              Eigen::Isometry3d::Identity(), bounded);
-        note(out.obstacle, r.distance, t, link, object->name());
-        if (r.in_collision) fail(t, link, object->name());
       }
     }
-    for (const auto& pair : robot_->pairs()) {
-      const auto r =
-          geometry::meshDistance(*link_meshes_[pair.link_a], ws.X_WL(pair.link_a),
-                                 *link_meshes_[pair.link_b], ws.X_WL(pair.link_b), bounded);
-      note(out.self, r.distance, t, pair.link_a, model.links()[pair.link_b].name);
-      if (r.in_collision) fail(t, pair.link_a, model.links()[pair.link_b].name);
+    for (const auto& pair : robot.pairs()) {
+      const auto a = static_cast<std::size_t>(pair.link_a);
+      const auto b = static_cast<std::size_t>(pair.link_b);
+      if (!link_moves[a] && !link_moves[b]) continue;
+      for (const Body& body_a : bodies[a]) {
+        for (const Body& body_b : bodies[b]) {
+          const auto r =
+              geometry::meshDistance(*body_a.mesh, ws.X_WL(pair.link_a) * body_a.X_LB, *body_b.mesh,
+                                     ws.X_WL(pair.link_b) * body_b.X_LB, bounded);
+          note(out.self, r.distance, t, *body_a.name, *body_b.name);
+          if (r.in_collision) fail(t, *body_a.name, *body_b.name);
+        }
+      }
     }
   };
-  const auto& samples = trajectory.samples;
   for (std::size_t k = 0; k < samples.size(); ++k) {
     if (k == 0) {
       check(samples[0].q, samples[0].t);
@@ -112,11 +190,36 @@ Certificate MeshCertifier::certify(const TimedTrajectory& trajectory,
     }
     const Eigen::VectorXd delta = samples[k].q - samples[k - 1].q;
     double motion = 0.0;  // bound on the largest point motion between the two samples
-    for (int q = 0; q < model.dof(); ++q) motion += std::abs(delta[q]) * reach_[q];
+    for (int q = 0; q < model.dof(); ++q) {
+      motion += std::abs(delta[q]) * reach[static_cast<std::size_t>(q)];
+    }
     const int steps = std::max(1, static_cast<int>(std::ceil(motion / options.max_step_m)));
     for (int s = 1; s <= steps; ++s) {
       const double f = static_cast<double>(s) / steps;
       check(samples[k - 1].q + f * delta, samples[k - 1].t + f * (samples[k].t - samples[k - 1].t));
+    }
+  }
+
+  // Limits at every sample (what the controller receives).
+  for (const TimedSample& s : samples) {
+    for (int q = 0; q < model.dof() && out.within_limits; ++q) {
+      const robot::Joint& joint = model.actuatedJoint(q);
+      const double slack = 1.0 + options.limit_tolerance;
+      std::ostringstream text;
+      text << "t = " << s.t << " s: " << joint.name << ' ';
+      if (s.q[q] < joint.limits.lower - 1e-9 || s.q[q] > joint.limits.upper + 1e-9) {
+        text << "position " << s.q[q] << " is outside [" << joint.limits.lower << ", "
+             << joint.limits.upper << "]";
+      } else if (std::abs(s.qd[q]) > slack * joint.limits.velocity) {
+        text << "velocity " << std::abs(s.qd[q]) << " exceeds the limit " << joint.limits.velocity;
+      } else if (std::abs(s.qdd[q]) > slack * joint.limits.acceleration) {
+        text << "acceleration " << std::abs(s.qdd[q]) << " exceeds the limit "
+             << joint.limits.acceleration;
+      } else {
+        continue;
+      }
+      out.within_limits = false;
+      if (out.violation.empty()) out.violation = text.str();
     }
   }
   return out;

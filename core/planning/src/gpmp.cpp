@@ -43,6 +43,11 @@ void checkOptions(const GpmpProblem& problem, const GpmpOptions& o) {
       throw std::invalid_argument("GPMP: durations, densities and sigmas must be positive");
     }
   }
+  for (int j : problem.fixed_joints) {
+    if (j < 0 || j >= dof || problem.start[j] != problem.goal[j]) {
+      throw std::invalid_argument("GPMP: a fixed joint must be in range and keep its value");
+    }
+  }
   if (!problem.initial.empty()) {
     if (static_cast<int>(problem.initial.size()) != o.support_states) {
       throw std::invalid_argument("GPMP: the initial trajectory needs support_states states");
@@ -141,8 +146,15 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   const Eigen::VectorXd upper = robot.upperLimits();
   graph::OptimizerOptions optimizer = options.optimizer;
   optimizer.threads = threads;
-  optimizer.project = [lower, upper, dof](graph::Values& values) {
-    for (Eigen::VectorXd& x : values) x.head(dof) = x.head(dof).cwiseMax(lower).cwiseMin(upper);
+  optimizer.project = [lower, upper, dof, fixed = problem.fixed_joints,
+                       start = problem.start](graph::Values& values) {
+    for (Eigen::VectorXd& x : values) {
+      x.head(dof) = x.head(dof).cwiseMax(lower).cwiseMin(upper);
+      for (int j : fixed) {
+        x[j] = start[j];
+        x[dof + j] = 0.0;
+      }
+    }
   };
   optimizer.project(initial);
 

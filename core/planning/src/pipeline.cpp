@@ -1,5 +1,6 @@
 #include "cast/planning/pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 #include <stdexcept>
@@ -7,9 +8,24 @@
 namespace cast::planning {
 namespace {
 
-double msSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void checkScene(const MotionScene& scene) {
+  if (!scene.robot || !scene.field || !scene.certifier) {
+    throw std::invalid_argument("plan: the motion scene needs a robot, a field and a certifier");
+  }
+}
+
+std::string clearanceWarning(const Certificate& c, double target) {
+  std::ostringstream text;
+  text << "obstacle clearance " << c.obstacle.distance_m << " m is below the target " << target
+       << " m (at t = " << c.obstacle.time_s << " s, " << c.obstacle.link << " to '"
+       << c.obstacle.other << "')";
+  return text.str();
 }
 
 }  // namespace
@@ -19,6 +35,7 @@ const char* planStatusName(PlanStatus status) {
     case PlanStatus::kSucceeded: return "SUCCEEDED";
     case PlanStatus::kPlanningFailed: return "PLANNING_FAILED";
     case PlanStatus::kInvalidMotionPlan: return "INVALID_MOTION_PLAN";
+    case PlanStatus::kTimedOut: return "TIMED_OUT";
     case PlanStatus::kStartStateInCollision: return "START_STATE_IN_COLLISION";
     case PlanStatus::kGoalInCollision: return "GOAL_IN_COLLISION";
     case PlanStatus::kNoIkSolution: return "NO_IK_SOLUTION";
@@ -26,11 +43,15 @@ const char* planStatusName(PlanStatus status) {
   return "UNKNOWN";
 }
 
-PlanResult planMotion(const GpmpProblem& scene, const MeshCertifier& certifier,
-                      const Eigen::VectorXd& start, const std::map<std::string, GroupGoal>& goals,
-                      const PlanOptions& options) {
-  const auto begin = std::chrono::steady_clock::now();
+PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
+                      const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
+  checkScene(scene);
+  const auto begin = Clock::now();
+  const auto deadline =
+      begin + std::chrono::duration_cast<Clock::duration>(
+                  std::chrono::duration<double>(std::max(options.time_limit_s, 0.0)));
   const costs::RobotCollisionModel& robot = *scene.robot;
+  const geometry::DistanceField& field = *scene.field;
   const robot::RobotModel& model = robot.robot();
   PlanResult result;
   auto finish = [&](PlanStatus status, std::string message) {
@@ -46,24 +67,36 @@ PlanResult planMotion(const GpmpProblem& scene, const MeshCertifier& certifier,
   if (!model.withinLimits(start)) {
     return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
   }
-  if (!sphereStateValid(robot, *scene.field, start)) {
+  if (!sphereStateValid(robot, field, start)) {
     return finish(PlanStatus::kStartStateInCollision, "the start configuration is in collision");
   }
 
-  // Goal configuration: configurations as given, tool frames by IK (collision-free).
-  const auto ik_start = std::chrono::steady_clock::now();
-  Eigen::VectorXd goal = start;
+  // The joints that move: those of the goal's groups.
+  std::vector<int> active;
   for (const auto& [name, target] : goals) {
     const robot::Group* group = model.findGroup(name);
     if (group == nullptr) throw std::invalid_argument("plan: unknown group '" + name + "'");
-    if (target.configuration) {
-      if (target.configuration->size() != static_cast<Eigen::Index>(group->q_indices.size())) {
-        throw std::invalid_argument("plan: goal of group '" + name + "' needs " +
-                                    std::to_string(group->q_indices.size()) + " joint values");
-      }
-      for (std::size_t i = 0; i < group->q_indices.size(); ++i) {
-        goal[group->q_indices[i]] = (*target.configuration)[static_cast<Eigen::Index>(i)];
-      }
+    active.insert(active.end(), group->q_indices.begin(), group->q_indices.end());
+  }
+  std::sort(active.begin(), active.end());
+  active.erase(std::unique(active.begin(), active.end()), active.end());
+  std::vector<int> fixed;
+  for (int j = 0; j < model.dof(); ++j) {
+    if (!std::binary_search(active.begin(), active.end(), j)) fixed.push_back(j);
+  }
+
+  // Goal configuration: configurations as given, tool frames by IK (collision-free).
+  const auto ik_start = Clock::now();
+  Eigen::VectorXd goal = start;
+  for (const auto& [name, target] : goals) {
+    const robot::Group* group = model.findGroup(name);
+    if (!target.configuration) continue;
+    if (target.configuration->size() != static_cast<Eigen::Index>(group->q_indices.size())) {
+      throw std::invalid_argument("plan: goal of group '" + name + "' needs " +
+                                  std::to_string(group->q_indices.size()) + " joint values");
+    }
+    for (std::size_t i = 0; i < group->q_indices.size(); ++i) {
+      goal[group->q_indices[i]] = (*target.configuration)[static_cast<Eigen::Index>(i)];
     }
   }
   for (const auto& [name, target] : goals) {
@@ -72,7 +105,7 @@ PlanResult planMotion(const GpmpProblem& scene, const MeshCertifier& certifier,
     if (tool == nullptr) throw std::invalid_argument("plan: group '" + name + "' has no tool");
     const IkResult ik =
         solveIk(model, *tool, *target.tcp_frame, goal, options.ik,
-                [&](const Eigen::VectorXd& q) { return sphereStateValid(robot, *scene.field, q); });
+                [&](const Eigen::VectorXd& q) { return sphereStateValid(robot, field, q); });
     if (!ik.success) {
       std::ostringstream text;
       text << "no collision-free IK solution for " << name << " (best residual "
@@ -84,52 +117,121 @@ PlanResult planMotion(const GpmpProblem& scene, const MeshCertifier& certifier,
   }
   result.goal = goal;
   result.timing.ik_ms = msSince(ik_start);
-  if (!model.withinLimits(goal) || !sphereStateValid(robot, *scene.field, goal)) {
+  if (!model.withinLimits(goal) || !sphereStateValid(robot, field, goal)) {
     return finish(PlanStatus::kGoalInCollision, "the goal configuration is in collision");
   }
 
-  const auto seed_start = std::chrono::steady_clock::now();
-  const RrtResult seed = rrtConnect(robot, *scene.field, start, goal, options.rrt);
+  const auto seed_start = Clock::now();
+  RrtOptions rrt = options.rrt;
+  rrt.time_limit_s = std::min(rrt.time_limit_s, options.time_limit_s);
+  const RrtResult seed = rrtConnect(robot, field, start, goal, rrt, active);
   result.timing.seed_ms = msSince(seed_start);
-  if (!seed.success) return finish(PlanStatus::kPlanningFailed, "RRT-Connect: " + seed.status);
+  if (!seed.success) {
+    if (Clock::now() >= deadline) return finish(PlanStatus::kTimedOut, "RRT-Connect timed out");
+    return finish(PlanStatus::kPlanningFailed, "RRT-Connect: " + seed.status);
+  }
 
-  GpmpProblem problem = scene;
-  problem.start = start;
-  problem.goal = goal;
-  problem.initial = resamplePath(seed.path, options.gpmp.support_states, options.gpmp.duration_s);
+  GpmpProblem problem{scene.robot,
+                      scene.field,
+                      start,
+                      goal,
+                      resamplePath(seed.path, options.gpmp.support_states, options.gpmp.duration_s),
+                      fixed};
   GpmpOptions gpmp = options.gpmp;
-  for (int attempt = 0; attempt < options.attempts; ++attempt) {
-    const auto optimize_start = std::chrono::steady_clock::now();
+  gpmp.optimizer.deadline = deadline;
+  std::optional<PlanResult> best;  // certified, best obstacle clearance so far
+  std::string violation = "the optimizer failed";
+  for (int attempt = 0; attempt < options.attempts && Clock::now() < deadline; ++attempt) {
+    const auto optimize_start = Clock::now();
     const GpmpResult optimized = optimizeTrajectory(problem, gpmp);
     result.timing.optimize_ms += msSince(optimize_start);
     result.iterations += static_cast<int>(optimized.iterations.size());
     if (optimized.status == graph::OptimizerStatus::kFailed) break;
-    result.trajectory = timeParameterize(model, optimized.states, optimized.dt, options.timing);
-    result.sphere_clearance = sphereClearance(robot, *scene.field, optimized.states, optimized.dt,
-                                              4 * gpmp.interpolation);
-    const auto certify_start = std::chrono::steady_clock::now();
-    result.certificate = certifier.certify(result.trajectory, options.certify);
+    // The end priors hold the ends within sigma_fixed; the answer starts and ends exactly.
+    std::vector<Eigen::VectorXd> states = optimized.states;
+    states.front().setZero();
+    states.front().head(model.dof()) = start;
+    states.back().setZero();
+    states.back().head(model.dof()) = goal;
+    result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
+    result.sphere_clearance =
+        sphereClearance(robot, field, states, optimized.dt, 4 * gpmp.interpolation);
+    const auto certify_start = Clock::now();
+    result.certificate =
+        scene.certifier->certify(robot, scene.certify, result.trajectory, options.certify);
     result.timing.certify_ms += msSince(certify_start);
-    if (result.certificate.collision_free) {
-      const double achieved = result.certificate.obstacle.distance_m;
-      if (achieved < options.clearance_m) {
-        std::ostringstream text;
-        text << "obstacle clearance " << achieved << " m is below the target "
-             << options.clearance_m << " m (at t = " << result.certificate.obstacle.time_s << " s, "
-             << result.certificate.obstacle.link << " to '" << result.certificate.obstacle.other
-             << "')";
-        result.warnings.push_back(text.str());
-      }
-      return finish(PlanStatus::kSucceeded, "");
-    }
-    // Not free: stronger collision weights, from the seed again.
     gpmp.sigma_obstacle *= 0.5;
     gpmp.sigma_self *= 0.5;
+    if (!result.certificate.passed()) {
+      violation = result.certificate.violation;
+      continue;
+    }
+    const MeshClearance& closest = result.certificate.obstacle;
+    if (!best || closest.distance_m > best->certificate.obstacle.distance_m) best = result;
+    const bool at_an_end =
+        closest.time_s <= 1e-9 || closest.time_s >= result.trajectory.duration_s - 1e-9;
+    if (closest.distance_m >= options.clearance_m || at_an_end) break;
+  }
+  if (best) {
+    const PlanResult::Timing timing = result.timing;
+    const int iterations = result.iterations;
+    result = *best;
+    result.timing = timing;
+    result.iterations = iterations;
+    if (result.certificate.obstacle.distance_m < options.clearance_m) {
+      result.warnings.push_back(clearanceWarning(result.certificate, options.clearance_m));
+    }
+    return finish(PlanStatus::kSucceeded, "");
   }
   result.trajectory = {};
-  return finish(PlanStatus::kInvalidMotionPlan, result.certificate.violation.empty()
-                                                    ? "the optimizer failed"
-                                                    : result.certificate.violation);
+  if (Clock::now() >= deadline) {
+    return finish(PlanStatus::kTimedOut,
+                  "no certified trajectory within the time limit (" + violation + ")");
+  }
+  return finish(PlanStatus::kInvalidMotionPlan, violation);
+}
+
+PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start, int joint,
+                          double delta, const PlanOptions& options) {
+  checkScene(scene);
+  const auto begin = Clock::now();
+  const robot::RobotModel& model = scene.robot->robot();
+  if (start.size() != model.dof() || joint < 0 || joint >= model.dof()) {
+    throw std::invalid_argument("scripted move: wrong start size or joint index");
+  }
+  PlanResult result;
+  auto finish = [&](PlanStatus status, std::string message) {
+    result.status = status;
+    result.message = std::move(message);
+    result.timing.total_ms = msSince(begin);
+    return result;
+  };
+  if (!model.withinLimits(start)) {
+    return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
+  }
+  Eigen::VectorXd goal = start;
+  goal[joint] += delta;
+  result.goal = goal;
+  if (!model.withinLimits(goal)) {
+    return finish(PlanStatus::kGoalInCollision,
+                  "the move ends outside the limits of " + model.actuatedJoint(joint).name);
+  }
+  const int dof = model.dof();
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(2 * dof);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(2 * dof);
+  a.head(dof) = start;
+  b.head(dof) = goal;
+  result.trajectory = timeParameterize(model, {a, b}, 1.0, options.timing);
+  result.sphere_clearance = sphereClearance(*scene.robot, *scene.field, {a, b}, 1.0, 20);
+  const auto certify_start = Clock::now();
+  result.certificate =
+      scene.certifier->certify(*scene.robot, scene.certify, result.trajectory, options.certify);
+  result.timing.certify_ms = msSince(certify_start);
+  if (!result.certificate.passed()) {
+    result.trajectory = {};
+    return finish(PlanStatus::kInvalidMotionPlan, result.certificate.violation);
+  }
+  return finish(PlanStatus::kSucceeded, "");
 }
 
 }  // namespace cast::planning

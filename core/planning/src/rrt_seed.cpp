@@ -38,21 +38,31 @@ int stepsBetween(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
   return std::max(1, static_cast<int>(std::ceil(motion / max_step)));
 }
 
-Eigen::VectorXd toEigen(const ob::State* state, int dof) {
-  const auto* values = state->as<ob::RealVectorStateSpace::StateType>()->values;
-  return Eigen::Map<const Eigen::VectorXd>(values, dof);
-}
+// The planning subspace: OMPL states hold the active joints; the rest keep the start's values.
+struct Subspace {
+  Eigen::VectorXd base;       // full configuration (the start)
+  std::vector<int> joints;    // active stacked indices
+  std::vector<double> reach;  // per active joint
+
+  Eigen::VectorXd full(const ob::State* state) const {
+    const auto* values = state->as<ob::RealVectorStateSpace::StateType>()->values;
+    Eigen::VectorXd q = base;
+    for (std::size_t i = 0; i < joints.size(); ++i) q[joints[i]] = values[i];
+    return q;
+  }
+  Eigen::VectorXd active(const ob::State* state) const {
+    const auto* values = state->as<ob::RealVectorStateSpace::StateType>()->values;
+    return Eigen::Map<const Eigen::VectorXd>(values, static_cast<Eigen::Index>(joints.size()));
+  }
+};
 
 class DenseMotionValidator final : public ob::MotionValidator {
  public:
-  DenseMotionValidator(const ob::SpaceInformationPtr& si, std::vector<double> reach, double step)
-      : ob::MotionValidator(si), reach_(std::move(reach)), step_(step) {}
+  DenseMotionValidator(const ob::SpaceInformationPtr& si, const Subspace& sub, double step)
+      : ob::MotionValidator(si), sub_(sub), step_(step) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const int dof = static_cast<int>(reach_.size());
-    const Eigen::VectorXd a = toEigen(s1, dof);
-    const Eigen::VectorXd b = toEigen(s2, dof);
-    const int steps = stepsBetween(a, b, reach_, step_);
+    const int steps = stepsBetween(sub_.active(s1), sub_.active(s2), sub_.reach, step_);
     ob::State* probe = si_->allocState();
     bool valid = true;
     for (int s = 1; s <= steps && valid; ++s) {
@@ -66,8 +76,7 @@ class DenseMotionValidator final : public ob::MotionValidator {
 
   bool checkMotion(const ob::State* s1, const ob::State* s2,
                    std::pair<ob::State*, double>& last_valid) const override {
-    const int dof = static_cast<int>(reach_.size());
-    const int steps = stepsBetween(toEigen(s1, dof), toEigen(s2, dof), reach_, step_);
+    const int steps = stepsBetween(sub_.active(s1), sub_.active(s2), sub_.reach, step_);
     ob::State* probe = si_->allocState();
     for (int s = 1; s <= steps; ++s) {
       si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(s) / steps, probe);
@@ -87,7 +96,7 @@ class DenseMotionValidator final : public ob::MotionValidator {
   }
 
  private:
-  std::vector<double> reach_;
+  const Subspace& sub_;
   double step_;
 };
 
@@ -134,7 +143,7 @@ bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::D
 
 RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                      const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                     const RrtOptions& options) {
+                     const RrtOptions& options, std::vector<int> joints) {
   const robot::RobotModel& model = robot.robot();
   const int dof = model.dof();
   if (start.size() != dof || goal.size() != dof) {
@@ -144,6 +153,23 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   if (!model.withinLimits(start) || !model.withinLimits(goal)) {
     throw std::invalid_argument("RRT: start and goal must be within the joint limits");
   }
+  if (joints.empty()) {
+    for (int i = 0; i < dof; ++i) joints.push_back(i);
+  }
+  std::vector<bool> active(static_cast<std::size_t>(dof), false);
+  for (int j : joints) {
+    if (j < 0 || j >= dof) throw std::invalid_argument("RRT: joint index out of range");
+    active[static_cast<std::size_t>(j)] = true;
+  }
+  for (int i = 0; i < dof; ++i) {
+    if (!active[static_cast<std::size_t>(i)] && start[i] != goal[i]) {
+      throw std::invalid_argument("RRT: a joint outside the planning subspace must keep its value");
+    }
+  }
+  const std::vector<double> full_reach = reachPerJoint(model);
+  Subspace sub{start, joints, {}};
+  for (int j : joints) sub.reach.push_back(full_reach[static_cast<std::size_t>(j)]);
+  const auto n = static_cast<unsigned>(joints.size());
   static std::once_flag seeded;
   std::call_once(seeded, [&] {
     ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
@@ -151,24 +177,23 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   });
 
   const auto begin = std::chrono::steady_clock::now();
-  auto space = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(dof));
-  ob::RealVectorBounds bounds(static_cast<unsigned>(dof));
-  for (int i = 0; i < dof; ++i) {
-    bounds.setLow(static_cast<unsigned>(i), model.actuatedJoint(i).limits.lower);
-    bounds.setHigh(static_cast<unsigned>(i), model.actuatedJoint(i).limits.upper);
+  auto space = std::make_shared<ob::RealVectorStateSpace>(n);
+  ob::RealVectorBounds bounds(n);
+  for (unsigned i = 0; i < n; ++i) {
+    bounds.setLow(i, model.actuatedJoint(joints[i]).limits.lower);
+    bounds.setHigh(i, model.actuatedJoint(joints[i]).limits.upper);
   }
   space->setBounds(bounds);
   og::SimpleSetup setup(space);
   const ob::SpaceInformationPtr si = setup.getSpaceInformation();
-  setup.setStateValidityChecker([&robot, &field, dof](const ob::State* state) {
-    return sphereStateValid(robot, field, toEigen(state, dof));
+  setup.setStateValidityChecker([&robot, &field, &sub](const ob::State* state) {
+    return sphereStateValid(robot, field, sub.full(state));
   });
-  const std::vector<double> reach = reachPerJoint(model);
-  si->setMotionValidator(std::make_shared<DenseMotionValidator>(si, reach, options.max_step_m));
+  si->setMotionValidator(std::make_shared<DenseMotionValidator>(si, sub, options.max_step_m));
   ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
-  for (int i = 0; i < dof; ++i) {
-    s[static_cast<unsigned>(i)] = start[i];
-    g[static_cast<unsigned>(i)] = goal[i];
+  for (unsigned i = 0; i < n; ++i) {
+    s[i] = start[joints[i]];
+    g[i] = goal[joints[i]];
   }
   setup.setStartAndGoalStates(s, g);
   auto planner = std::make_shared<og::RRTConnect>(si);
@@ -185,7 +210,7 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
     const og::PathGeometric& path = setup.getSolutionPath();
     std::vector<Eigen::VectorXd> raw;
     for (unsigned i = 0; i < static_cast<unsigned>(path.getStateCount()); ++i) {
-      raw.push_back(toEigen(path.getState(i), dof));
+      raw.push_back(sub.full(path.getState(i)));
     }
     // Light, deterministic shortcutting: from each kept waypoint jump to the farthest one that
     // can be reached directly.
@@ -193,7 +218,8 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
     result.path.push_back(raw.front());
     while (i + 1 < raw.size()) {
       std::size_t j = raw.size() - 1;
-      while (j > i + 1 && !motionValid(robot, field, raw[i], raw[j], reach, options.max_step_m)) {
+      while (j > i + 1 &&
+             !motionValid(robot, field, raw[i], raw[j], full_reach, options.max_step_m)) {
         --j;
       }
       result.path.push_back(raw[j]);

@@ -18,10 +18,13 @@ namespace cast::costs {
 
 class RobotCollisionModel {
  public:
-  /// `pairs` are link index pairs (robot::selfCollisionPairs). @throws std::invalid_argument if a
-  /// pair names a link without spheres.
+  /// `pairs` are link index pairs (robot::selfCollisionPairs). `moving_links` (by link index;
+  /// empty: every link) restricts the model to one motion: links that stay where they are have no
+  /// obstacle spheres (their distances to the static scene cannot change) and pairs of two such
+  /// links are dropped. @throws std::invalid_argument if a pair names a link without spheres or
+  /// `moving_links` has the wrong size.
   RobotCollisionModel(std::shared_ptr<const robot::RobotModel> robot, robot::RobotSpheres spheres,
-                      std::vector<std::pair<int, int>> pairs);
+                      std::vector<std::pair<int, int>> pairs, std::vector<bool> moving_links = {});
 
   const robot::RobotModel& robot() const { return *robot_; }
   const std::shared_ptr<const robot::RobotModel>& robotPtr() const { return robot_; }
@@ -31,7 +34,7 @@ class RobotCollisionModel {
   double radius(int k) const {
     return spheres_.spheres()[static_cast<std::size_t>(k)].sphere.radius;
   }
-  /// Spheres on links that can meet obstacles (Link::only_meets empty).
+  /// Spheres on moving links that can meet obstacles (Link::only_meets empty).
   const std::vector<int>& obstacleSpheres() const { return obstacle_spheres_; }
 
   struct LinkPair {

@@ -1,16 +1,24 @@
 #pragma once
-// Certifying a timed trajectory on the exact meshes (FCL), independently of the optimizer's
-// spheres and field: configurations are checked densely — between consecutive samples the joints
-// are interpolated in sub-steps so that no point of the robot moves more than `max_step_m` — for
-//  - obstacle clearance: every moving link's collision mesh against every scene object and the
-//    floor;
-//  - self clearance: the robot's self-collision link pairs (across the arms, bridge against
-//    bridge, the reachable pairs of one arm) on their meshes.
-// Reports the minimum of each with where it occurs; any contact makes the trajectory fail.
+// Certifying a timed trajectory on the exact meshes (FCL) and the joint limits, independently of
+// the optimizer's spheres and field. Configurations are checked densely: between consecutive
+// samples the joints are interpolated in sub-steps so that no point of the robot (or of an object
+// it carries) moves more than `max_step_m`. Checked:
+//  - obstacle clearance: every moving body (link collision mesh or carried object) against every
+//    scene obstacle and the floor. Links that do not move in the trajectory are not checked
+//    against the static scene: their distances to it cannot change;
+//  - self clearance: the motion's self-collision link pairs (across the arms, bridge against
+//    bridge, the reachable pairs of one arm, carried objects against the other links) on all
+//    their bodies, unless both links stand still;
+//  - limits: every sample's positions, velocities and accelerations within the robot's limits.
+// Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
+// as the member a nail gun drives into) are left out of every check. Reports the minimum
+// obstacle and self clearance with where it occurs; any contact or broken limit fails.
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
 #include "cast/planning/time_parameterization.hpp"
+
+#include <Eigen/Geometry>
 
 #include <limits>
 #include <memory>
@@ -24,39 +32,58 @@ struct CertifyOptions {
   /// Clearances beyond this are reported as this (bounding spheres and FCL stop early): the
   /// figures that matter are the small ones.
   double report_limit_m = 0.5;
+  double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
 };
 
 struct MeshClearance {
   double distance_m = std::numeric_limits<double>::infinity();
   double time_s = 0.0;
-  std::string link;   ///< robot link
-  std::string other;  ///< scene object, "floor", or the other link
+  std::string link;   ///< robot link or carried object
+  std::string other;  ///< scene object, "floor", or the other link / carried object
 };
 
 struct Certificate {
   bool collision_free = true;
+  bool within_limits = true;
   MeshClearance obstacle;
   MeshClearance self;
-  std::string violation;  ///< "t = 1.24 s: robot1_gripper touches 'table'" when not free
+  /// The first problem found: "t = 1.24 s: robot1_gripper touches 'table'" or
+  /// "t = 0.5 s: robot1_joint_2 acceleration 3.2 exceeds the limit 3".
+  std::string violation;
   std::size_t configurations = 0;
+
+  bool passed() const { return collision_free && within_limits; }
 };
 
-/// The meshes of a robot and a scene, built once per scene revision.
+/// An object carried by a link during one motion.
+struct CarriedMesh {
+  int link = -1;
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();  ///< object frame in the link frame
+  std::shared_ptr<const geometry::MeshBvh> mesh;           ///< object frame, named by its id
+};
+
+/// What one motion is checked against, besides its collision model's self-collision pairs.
+struct CertifyScene {
+  std::vector<std::shared_ptr<const geometry::MeshBvh>> obstacles;  ///< world frame, named
+  std::vector<CarriedMesh> carried;
+  std::vector<std::string> allow_contact;
+};
+
+/// The robot's link meshes, built once per robot.
 class MeshCertifier {
  public:
-  /// Scene objects are world-frame meshes. @throws geometry::MeshError for an invalid mesh.
-  MeshCertifier(std::shared_ptr<const costs::RobotCollisionModel> robot,
-                const std::vector<std::pair<std::string, geometry::TriangleMesh>>& objects);
+  /// @throws geometry::MeshError when a collision mesh cannot be read.
+  explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot);
 
-  Certificate certify(const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
+  /// `robot` is the motion's collision model (its self pairs include those of carried objects).
+  /// @throws std::invalid_argument for a collision model of another robot, or for a carried mesh
+  ///   on an unknown link.
+  Certificate certify(const costs::RobotCollisionModel& robot, const CertifyScene& scene,
+                      const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
 
  private:
-  std::shared_ptr<const costs::RobotCollisionModel> robot_;
-  std::vector<int> moving_links_;
-  std::vector<std::unique_ptr<geometry::MeshBvh>> link_meshes_;  // by link index (or null)
-  std::vector<std::unique_ptr<geometry::MeshBvh>> objects_;
-  std::vector<double> reach_;  // per stacked joint: how far a robot point can be from its axis
-  std::vector<double> bound_radius_;  // per link: its mesh's extent about the link origin
+  std::shared_ptr<const robot::RobotModel> robot_;
+  std::vector<std::shared_ptr<const geometry::MeshBvh>> link_meshes_;  // by link index (or null)
 };
 
 }  // namespace cast::planning

@@ -45,6 +45,9 @@ struct GpmpProblem {
   Eigen::VectorXd goal;   ///< configuration (dof)
   /// Initial support states (N of size 2 dof); empty: the constant-velocity straight line.
   std::vector<Eigen::VectorXd> initial;
+  /// Joints (stacked indices) held at their start values with zero velocity: the groups that stay
+  /// where they are. Their goal values must equal their start values.
+  std::vector<int> fixed_joints;
 };
 
 struct GpmpResult {

@@ -1,10 +1,14 @@
 #pragma once
 // The planning pipeline for one motion: goal (tool frames by IK or configurations, per group) ->
-// RRT-Connect seed -> GPMP optimization -> timing -> certification on the meshes. A trajectory
-// that touches anything is never returned as succeeded: when certification fails the optimizer
-// runs again with collision weights 4x stronger (sigma / 2), up to `attempts` times. A
-// collision-free plan that misses the clearance target succeeds with a warning stating the
-// clearance achieved.
+// RRT-Connect seed -> GPMP optimization -> timing -> certification on the meshes and limits.
+// Groups left out of the goal stay where they are: the seed and the optimizer move only the
+// goal's groups. A trajectory that touches anything or breaks a limit is never returned as
+// succeeded: when certification fails the optimizer runs again from the seed with collision
+// weights 4x stronger (sigma / 2), up to `attempts` times. A certified plan that misses the
+// clearance target succeeds with a warning stating the clearance achieved.
+//
+// Scripted moves (a short single-joint move, such as a nail gun's final approach) are timed and
+// certified the same way but neither seeded nor optimized.
 
 #include "cast/planning/certification.hpp"
 #include "cast/planning/gpmp.hpp"
@@ -25,6 +29,7 @@ enum class PlanStatus {
   kSucceeded,
   kPlanningFailed,         ///< MoveIt -1
   kInvalidMotionPlan,      ///< -2: certification failed after every attempt
+  kTimedOut,               ///< -6: the time limit passed before a certified trajectory
   kStartStateInCollision,  ///< -10
   kGoalInCollision,        ///< -12
   kNoIkSolution,           ///< -31
@@ -44,7 +49,11 @@ struct PlanOptions {
   IkOptions ik;
   CertifyOptions certify;
   double clearance_m = 0.10;  ///< the target (the seed paper's); missing it is a warning
+  /// Optimizations per plan: the first, then each with sigma_obstacle and sigma_self halved, while
+  /// the result collides, breaks a limit, or misses the clearance target somewhere other than at
+  /// its start or goal (where stronger weights cannot help).
   int attempts = 3;
+  double time_limit_s = 30.0;  ///< the whole plan: bounds the seed, the optimizer and the attempts
 };
 
 struct PlanResult {
@@ -61,10 +70,28 @@ struct PlanResult {
   } timing;
 };
 
+/// What one motion is planned in.
+struct MotionScene {
+  /// The motion's collision model: spheres (with those of carried objects), self pairs, and the
+  /// links that move (robot::RobotCollisionModel's moving_links).
+  std::shared_ptr<const costs::RobotCollisionModel> robot;
+  std::shared_ptr<const geometry::DistanceField> field;  ///< the static scene
+  std::shared_ptr<const MeshCertifier> certifier;
+  CertifyScene certify;
+};
+
 /// Plans from `start` to the goals (groups left out stay where they are).
-/// @throws std::invalid_argument for an unknown group or wrong sizes.
-PlanResult planMotion(const GpmpProblem& scene, const MeshCertifier& certifier,
-                      const Eigen::VectorXd& start, const std::map<std::string, GroupGoal>& goals,
+/// @throws std::invalid_argument for an unknown group, wrong sizes or an incomplete scene.
+PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
+                      const std::map<std::string, GroupGoal>& goals,
                       const PlanOptions& options = {});
+
+/// Moves stacked joint `joint` by `delta` from `start` (rest to rest, a cubic), timed and
+/// certified; the sphere clearance is reported but not enforced (the meshes are the truth for
+/// moves this close to the work). Status kSucceeded, kStartStateInCollision (outside the limits),
+/// kGoalInCollision (the end outside the limits) or kInvalidMotionPlan.
+/// @throws std::invalid_argument for a joint index out of range or an incomplete scene.
+PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start, int joint,
+                          double delta, const PlanOptions& options = {});
 
 }  // namespace cast::planning

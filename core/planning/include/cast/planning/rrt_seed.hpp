@@ -34,11 +34,13 @@ struct RrtResult {
 bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                       const Eigen::VectorXd& q);
 
-/// @throws std::invalid_argument for sizes that do not match the robot or start/goal outside the
-///   limits.
+/// Plans in the subspace of `joints` (stacked indices; empty: all joints); the other joints keep
+/// their start values, which must equal their goal values.
+/// @throws std::invalid_argument for sizes that do not match the robot, start/goal outside the
+///   limits, or a joint outside `joints` whose goal differs from its start.
 RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                      const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                     const RrtOptions& options = {});
+                     const RrtOptions& options = {}, std::vector<int> joints = {});
 
 /// N support states [q; qdot] along `path` at constant speed over `duration_s` (arc length in
 /// joint space), with velocities from the path direction; zero velocity at both ends.

@@ -1,0 +1,87 @@
+#pragma once
+// A whole build, step by step (API.md "Assembly sequences"): each maneuver starts where the
+// previous ended; `pick` takes an object out of the static scene and attaches it to a link at its
+// current relative pose (before the maneuver moves); planned maneuvers go through planMotion,
+// scripted ones (short single-joint moves) through scriptedMotion; after a step, `place` releases
+// its objects where they are into the static scene for every later step. The run stops at the
+// first maneuver that fails. Summaries give the seed paper's tables per step (per member).
+
+#include "cast/planning/pipeline.hpp"
+#include "cast/planning/workspace.hpp"
+
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cast::planning {
+
+struct ScriptedMove {
+  std::string group;
+  int joint = -1;  ///< stacked index
+  double delta = 0.0;
+};
+
+struct Pick {
+  std::string object;
+  std::string link;
+};
+
+struct Maneuver {
+  std::string name;
+  std::optional<Pick> pick;
+  std::map<std::string, GroupGoal> goal;  ///< a planned maneuver
+  std::optional<ScriptedMove> scripted;   ///< or a scripted one
+  std::vector<std::string> allow_contact;
+};
+
+struct AssemblyStep {
+  std::string name;
+  std::vector<Maneuver> maneuvers;
+  std::vector<std::string> place;  ///< carried objects released after the step
+};
+
+struct AssemblyTask {
+  Eigen::VectorXd start;
+  PlanOptions options;
+  std::vector<AssemblyStep> steps;
+};
+
+struct ManeuverResult {
+  std::size_t step = 0;
+  std::string name;
+  bool scripted = false;
+  PlanResult plan;
+};
+
+struct StepSummary {
+  std::string name;
+  int planned = 0;                    ///< planned maneuvers that succeeded
+  int scripted = 0;                   ///< scripted maneuvers that succeeded
+  double rrt_init_ms = 0.0;           ///< sum over the planned maneuvers of the seed time
+  double offline_generation_s = 0.0;  ///< sum over the planned maneuvers of the whole plan time
+  /// Averages over the planned maneuvers of each one's minimum clearance.
+  double sphere_obstacle_m = 0.0, sphere_self_m = 0.0;
+  double mesh_obstacle_m = 0.0, mesh_self_m = 0.0;
+  double place_update_ms = 0.0;  ///< field updates of the step's places
+};
+
+struct AssemblyResult {
+  bool succeeded = false;
+  std::string failure;  ///< "step 'left column', maneuver 'carry': GOAL_IN_COLLISION: ..."
+  std::vector<ManeuverResult> maneuvers;
+  std::vector<StepSummary> steps;
+  Eigen::VectorXd final_configuration;
+};
+
+/// `progress(done, total, text)` is called before every maneuver and at the end.
+using AssemblyProgress = std::function<void(std::size_t, std::size_t, const std::string&)>;
+
+/// Runs the task in `workspace` (which the picks and places change).
+/// @throws std::invalid_argument for a task that does not fit the robot (sizes, unknown groups,
+///   links or objects, placing an object that is not carried).
+AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
+                           const AssemblyProgress& progress = {});
+
+}  // namespace cast::planning

@@ -1,0 +1,104 @@
+#include "cast/planning/assembly.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace cast::planning {
+namespace {
+
+std::vector<std::string> movingGroups(const Maneuver& m) {
+  std::vector<std::string> groups;
+  if (m.scripted) groups.push_back(m.scripted->group);
+  for (const auto& [name, goal] : m.goal) groups.push_back(name);
+  return groups;
+}
+
+StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>& maneuvers,
+                      std::size_t step) {
+  StepSummary s;
+  s.name = name;
+  for (const ManeuverResult& m : maneuvers) {
+    if (m.step != step || m.plan.status != PlanStatus::kSucceeded) continue;
+    if (m.scripted) {
+      ++s.scripted;
+      continue;
+    }
+    ++s.planned;
+    s.rrt_init_ms += m.plan.timing.seed_ms;
+    s.offline_generation_s += m.plan.timing.total_ms / 1000.0;
+    s.sphere_obstacle_m += m.plan.sphere_clearance.obstacle_m;
+    s.sphere_self_m += m.plan.sphere_clearance.self_m;
+    s.mesh_obstacle_m += m.plan.certificate.obstacle.distance_m;
+    s.mesh_self_m += m.plan.certificate.self.distance_m;
+  }
+  if (s.planned > 0) {
+    s.sphere_obstacle_m /= s.planned;
+    s.sphere_self_m /= s.planned;
+    s.mesh_obstacle_m /= s.planned;
+    s.mesh_self_m /= s.planned;
+  }
+  return s;
+}
+
+}  // namespace
+
+AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
+                           const AssemblyProgress& progress) {
+  const robot::RobotModel& model = workspace.robot();
+  if (task.start.size() != model.dof()) {
+    throw std::invalid_argument("assembly: expected a start of " + std::to_string(model.dof()) +
+                                " joint values");
+  }
+  std::size_t total = 0;
+  for (const AssemblyStep& step : task.steps) total += step.maneuvers.size();
+  AssemblyResult result;
+  Eigen::VectorXd q = task.start;
+  std::vector<CarriedObject> carried;
+  std::size_t done = 0;
+  for (std::size_t s = 0; s < task.steps.size(); ++s) {
+    const AssemblyStep& step = task.steps[s];
+    for (const Maneuver& maneuver : step.maneuvers) {
+      if (progress) progress(done, total, step.name + ": " + maneuver.name);
+      ++done;
+      if (maneuver.pick) {
+        carried.push_back(workspace.pick(maneuver.pick->object, maneuver.pick->link, q));
+      }
+      const MotionScene scene =
+          workspace.motionScene(carried, movingGroups(maneuver), maneuver.allow_contact);
+      ManeuverResult out{s, maneuver.name, maneuver.scripted.has_value(), {}};
+      out.plan = maneuver.scripted ? scriptedMotion(scene, q, maneuver.scripted->joint,
+                                                    maneuver.scripted->delta, task.options)
+                                   : planMotion(scene, q, maneuver.goal, task.options);
+      const bool ok = out.plan.status == PlanStatus::kSucceeded;
+      if (ok) q = out.plan.trajectory.samples.back().q;
+      result.maneuvers.push_back(std::move(out));
+      if (!ok) {
+        const PlanResult& failed = result.maneuvers.back().plan;
+        result.failure = "step '" + step.name + "', maneuver '" + maneuver.name +
+                         "': " + planStatusName(failed.status) + ": " + failed.message;
+        result.steps.push_back(summarize(step.name, result.maneuvers, s));
+        result.final_configuration = q;
+        if (progress) progress(done, total, "failed: " + result.failure);
+        return result;
+      }
+    }
+    StepSummary summary = summarize(step.name, result.maneuvers, s);
+    for (const std::string& id : step.place) {
+      const auto it = std::find_if(carried.begin(), carried.end(),
+                                   [&](const CarriedObject& c) { return c.object == id; });
+      if (it == carried.end()) {
+        throw std::invalid_argument("assembly: step '" + step.name + "' places '" + id +
+                                    "', which is not carried");
+      }
+      summary.place_update_ms += workspace.place(*it, q);
+      carried.erase(it);
+    }
+    result.steps.push_back(summary);
+  }
+  result.succeeded = true;
+  result.final_configuration = q;
+  if (progress) progress(done, total, "done");
+  return result;
+}
+
+}  // namespace cast::planning
