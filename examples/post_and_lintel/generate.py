@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
-"""Generates the post-and-lintel example: meshes, the first step's scene and the placements.
+"""Generates the post-and-lintel example: meshes, the first step's scene, the placements and the
+whole build as an assembly sequence.
 
 Dimensions are the facts of ../../../shared/design/ROBOT.md ("The post-and-lintel example");
 everything ROBOT.md leaves open is chosen here and documented in README.md (table legs and top
-thickness, the rack, the clamps' position, the layout on the rack, the nails).
+thickness, the rack, the clamps' position, the layout on the rack, the nails, the grasps and the
+maneuvers of the assembly).
 
 Writes, under OUT_ROOT (default: the repository root):
   meshes/post_and_lintel/NAME.obj       every item, in its own frame (metres, 6 decimals,
@@ -12,6 +14,7 @@ Writes, under OUT_ROOT (default: the repository root):
   examples/post_and_lintel/meshes/NAME.json   the same as a COMPAS 2.x Mesh (quad faces)
   examples/post_and_lintel/scene.json         POST /v1/scenes body of the first assembly step
   examples/post_and_lintel/placements.json    pick and place frames of the members, the nails
+  examples/post_and_lintel/assembly.json      the build in API.md's assembly format (cast assemble)
 
 Usage: generate.py [OUT_ROOT]
 The output is deterministic; tests/examples regenerate it and compare with the committed files.
@@ -48,10 +51,11 @@ RACK_GAP = 0.10                    # chosen: free space between members (gripper
 BUILDING_COLUMN = ((0.40, 0.40, 4.5), (8.6, 2.2))
 FENCE = ((3.0, 0.05, 2.0), (6.5, 5.6))   # along x from 5.0 to 8.0, centred on y = 5.6
 
-CLAMP_X = (6.30, 6.70)             # chosen: between the columns, away from the nails
+CLAMP_X = (6.40, 6.60)             # chosen: between the columns, clear of the nail gun
 NAIL_SIDE_HEIGHT = 0.03            # chosen: side nails 0.03 above the base's top face
 NAIL_SPACING = 0.02                # chosen: the two nails of a pair at +-0.02 from the axis
-NAIL_APPROACH = 0.05               # scripted approach/withdraw length (API.md example)
+NAIL_APPROACH = 0.10               # scripted approach/withdraw length: the pre-nail pose keeps
+                                   # the 0.10 clearance target from the member
 
 FIELD_CELL = 0.02
 FIELD_MARGIN = 0.30                # chosen: around the rack and the table's top, in x and y
@@ -59,8 +63,32 @@ FIELD_TOP_Z = 2.5
 
 IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 STANDING = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0))   # local x (long axis) along world z
+ON_EDGE = ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0))    # local y (0.14) up, local z (0.09) = world -y
+
+RACK_AXES = {"column_left": IDENTITY, "column_right": IDENTITY, "beam": ON_EDGE}
 
 TIMBER = ("base", "column_left", "column_right", "beam")
+MEMBERS = (("left column", "column_left"), ("right column", "column_right"), ("top beam", "beam"))
+
+# ---------------------------------------------------------------------------------------------
+# Frames: (point, xaxis, yaxis) as in COMPAS; zaxis = xaxis x yaxis.
+
+
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def to_world(frame, v):
+    """A vector given in the frame's axes, in world axes."""
+    _, xaxis, yaxis = frame
+    zaxis = cross(xaxis, yaxis)
+    return tuple(v[0] * xaxis[k] + v[1] * yaxis[k] + v[2] * zaxis[k] for k in range(3))
+
+
+def translated(frame, offset):
+    point, xaxis, yaxis = frame
+    return (tuple(point[k] + offset[k] for k in range(3)), xaxis, yaxis)
+
 
 # ---------------------------------------------------------------------------------------------
 # Geometry: an item is a list of axis-aligned boxes (size, centre) in its own frame.
@@ -119,12 +147,19 @@ COLUMN_TOP_Z = BASE_TOP_Z + COLUMN[0]
 BEAM_TOP_Z = COLUMN_TOP_Z + TIMBER_LONG[2]
 
 
+def world_size(size, axes):
+    """World extents of a centred box of local size `size` under axis-aligned frame axes."""
+    x, y = axes
+    z = cross(x, y)
+    return tuple(sum(abs(a[k]) * s for a, s in zip((x, y, z), size)) for k in range(3))
+
+
 def rack_slots():
     """Members on the rack, side by side along y in this order, centred on the rack in x."""
     y = RACK_Y[0] + RACK_MARGIN
     slots = {}
-    for name, (_, width, height) in (("column_left", COLUMN), ("column_right", COLUMN),
-                                     ("beam", TIMBER_LONG)):
+    for name, size in (("column_left", COLUMN), ("column_right", COLUMN), ("beam", TIMBER_LONG)):
+        _, width, height = world_size(size, RACK_AXES[name])
         slots[name] = ((RACK_X[0] + RACK_X[1]) / 2.0, y + width / 2.0,
                        RACK_MEMBER_BOTTOM_Z + height / 2.0)
         y += width + RACK_GAP
@@ -146,9 +181,11 @@ def items():
         "clamp_right": (centred(CLAMP), ((CLAMP_X[1], clamp_y, clamp_z),) + IDENTITY, "fixture"),
         "rack": (rack_parts(), (((RACK_X[0] + RACK_X[1]) / 2.0, (RACK_Y[0] + RACK_Y[1]) / 2.0,
                                  0.0),) + IDENTITY, "fixture"),
-        "column_left": (centred(COLUMN), (slots["column_left"],) + IDENTITY, "member"),
-        "column_right": (centred(COLUMN), (slots["column_right"],) + IDENTITY, "member"),
-        "beam": (centred(TIMBER_LONG), (slots["beam"],) + IDENTITY, "member"),
+        "column_left": (centred(COLUMN), (slots["column_left"],) + RACK_AXES["column_left"],
+                        "member"),
+        "column_right": (centred(COLUMN), (slots["column_right"],) + RACK_AXES["column_right"],
+                         "member"),
+        "beam": (centred(TIMBER_LONG), (slots["beam"],) + RACK_AXES["beam"], "member"),
         "building_column": (on_floor(BUILDING_COLUMN[0]),
                             ((BUILDING_COLUMN[1][0], BUILDING_COLUMN[1][1], 0.0),) + IDENTITY,
                             "obstacle"),
@@ -193,6 +230,12 @@ def nails():
     return out
 
 
+def nail_approach(nail):
+    """The scripted robot2 gantry move that ends at the nail's point (API.md `scripted`)."""
+    _, _, _, _, _, direction, joint = nail
+    return {"group": "robot2", "joint": joint, "delta": num(NAIL_APPROACH * sum(direction))}
+
+
 def field_box():
     xs = [RACK_X[0], RACK_X[1], TABLE_CENTER[0] - TABLE_TOP_SIZE[0] / 2.0,
           TABLE_CENTER[0] + TABLE_TOP_SIZE[0] / 2.0]
@@ -201,6 +244,104 @@ def field_box():
     lo = [min(xs) - FIELD_MARGIN, min(ys) - FIELD_MARGIN, 0.0]
     hi = [max(xs) + FIELD_MARGIN, max(ys) + FIELD_MARGIN, FIELD_TOP_Z]
     return [num(v) for v in lo], [num(v) for v in hi]
+
+
+# ---------------------------------------------------------------------------------------------
+# The assembly sequence (API.md "Assembly sequences", plus `allow_contact` per maneuver: the
+# objects that the maneuver is meant to touch).
+
+START = (4.0, 2.0, 1.0, 0.0, 0.3, -0.4, 0.0, -1.4708, 0.0,
+         9.0, 3.0, 1.0, 0.0, 0.3, -0.4, 0.0, -1.4708, 0.0)
+PLAN_OPTIONS = (("clearance_m", 0.10), ("speed_scale", 0.25), ("seed", 1))
+GRIPPER_LINK = "robot1_tool0"
+GANTRY = {"robot1": ("bridge1_joint_EA_X", "robot1_joint_EA_Y", "robot1_joint_EA_Z"),
+          "robot2": ("bridge2_joint_EA_X", "robot2_joint_EA_Y", "robot2_joint_EA_Z")}
+PRE_OFFSET = 0.10   # chosen: pre-grasp and pre-place 0.10 above the grasp, along world z
+RETREAT = 0.20      # chosen: robot1 backs off a placed member by 0.20 along its tool's -z
+# The grasp, X_OT: the tool's x and y axes in the member's frame, the TCP at the member's centre.
+# The jaws (inner gap 0.12) straddle along tool x, so tool x is along a 0.09 side of the member.
+GRASP = {"column_left": ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),    # tool z = local -z
+         "column_right": ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),
+         "beam": ((0.0, 0.0, 1.0), (-1.0, 0.0, 0.0))}          # tool z = local -y
+PICK_CONTACTS = ("rack",)                                      # what a member leaves
+SUPPORTS = {"column_left": ("base",), "column_right": ("base",),   # what it is lowered onto
+            "beam": ("column_left", "column_right")}
+
+
+def grasp_frame(member_frame, name):
+    """robot1's TCP in world while it holds `name` at `member_frame`: member frame * X_OT."""
+    tx, ty = GRASP[name]
+    return (member_frame[0], to_world(member_frame, tx), to_world(member_frame, ty))
+
+
+def pre_nail_frame(point, direction):
+    """robot2's TCP NAIL_APPROACH back from the nail, tool z along the nail."""
+    z = direction
+    if z[2] == 0.0:   # side nail: tool x up
+        x = (0.0, 0.0, 1.0)
+        y = cross(z, x)
+    else:             # beam nail, straight down: tool y along world y
+        y = (0.0, 1.0, 0.0)
+        x = cross(y, z)
+    return (tuple(point[k] - NAIL_APPROACH * z[k] for k in range(3)), x, y)
+
+
+def scripted(group, joint, delta):
+    return {"group": group, "joint": joint, "delta": num(delta)}
+
+
+def goal(group, frame):
+    return {group: {"frame": compas_frame(frame)}}
+
+
+def retreat(name, place_frame):
+    """robot1 backs off the member it has just placed, against its tool z (one gantry axis)."""
+    z = cross(*grasp_frame(place_frame, name)[1:])
+    axis = [abs(c) for c in z].index(1.0)
+    return {"name": "retreat from " + name,
+            "scripted": scripted("robot1", GANTRY["robot1"][axis], -RETREAT * z[axis])}
+
+
+def member_maneuvers(name, pick, place):
+    """robot1 fetches `name` from the rack and lowers it into place."""
+    up = (0.0, 0.0, PRE_OFFSET)
+    z_joint = GANTRY["robot1"][2]
+    return [
+        {"name": "reach " + name, "goal": goal("robot1", translated(grasp_frame(pick, name), up))},
+        {"name": "descend to " + name, "scripted": scripted("robot1", z_joint, -PRE_OFFSET)},
+        {"name": "lift " + name, "pick": {"object": name, "link": GRIPPER_LINK},
+         "scripted": scripted("robot1", z_joint, PRE_OFFSET), "allow_contact": list(PICK_CONTACTS)},
+        {"name": "carry " + name, "goal": goal("robot1", translated(grasp_frame(place, name), up))},
+        {"name": "lower " + name, "scripted": scripted("robot1", z_joint, -PRE_OFFSET),
+         "allow_contact": list(SUPPORTS[name])},
+    ]
+
+
+def nail_maneuvers(nail):
+    """robot2 goes to the pre-nail pose, drives the nail and withdraws."""
+    nid, _, member, _, point, direction, _ = nail
+    approach = nail_approach(nail)
+    withdraw = dict(approach, delta=num(-approach["delta"]))
+    return [{"name": "to nail " + nid, "goal": goal("robot2", pre_nail_frame(point, direction))},
+            {"name": "nail %s approach" % nid, "scripted": approach, "allow_contact": [member]},
+            {"name": "nail %s withdraw" % nid, "scripted": withdraw, "allow_contact": [member]}]
+
+
+def assembly(scene, picks, places_):
+    """The whole build. Each later step starts with robot1 backing off the member it placed."""
+    steps, previous = [], None
+    for step, name in MEMBERS:
+        maneuvers = [retreat(previous, places_[previous])] if previous else []
+        maneuvers += member_maneuvers(name, picks[name], places_[name])
+        for nail in nails():
+            if nail[1] == step:
+                maneuvers += nail_maneuvers(nail)
+        steps.append({"name": step, "maneuvers": maneuvers, "place": [name]})
+        previous = name
+    steps.append({"name": "clear", "maneuvers": [retreat(previous, places_[previous])]})
+    return {"robot": scene["robot"], "units": scene["units"], "objects": scene["objects"],
+            "field": scene["field"], "start": {"joint_values": [num(v) for v in START]},
+            "options": dict(PLAN_OPTIONS), "steps": steps}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -328,7 +469,7 @@ def main():
 
     place = places()
     sizes = {"column_left": COLUMN, "column_right": COLUMN, "beam": TIMBER_LONG}
-    steps = {"column_left": "left column", "column_right": "right column", "beam": "top beam"}
+    steps = {name: step for step, name in MEMBERS}
     placements = {
         "units": "m",
         "frame_convention": "object frame in world; the member's mesh is centred at the frame "
@@ -339,14 +480,16 @@ def main():
                      "mesh": "meshes/post_and_lintel/%s.obj" % name,
                      "pick": compas_frame(scene_items[name][1]),
                      "place": compas_frame(place[name])}
-                    for name in ("column_left", "column_right", "beam")],
-        "nails": [{"id": nid, "step": step, "member": member, "into": into,
-                   "point": [num(c) for c in point], "direction": [num(c) for c in direction],
-                   "approach": {"group": "robot2", "joint": joint,
-                                "delta": num(NAIL_APPROACH * sum(direction))}}
-                  for nid, step, member, into, point, direction, joint in nails()],
+                    for _, name in MEMBERS],
+        "nails": [{"id": nail[0], "step": nail[1], "member": nail[2], "into": nail[3],
+                   "point": [num(c) for c in nail[4]], "direction": [num(c) for c in nail[5]],
+                   "approach": nail_approach(nail)}
+                  for nail in nails()],
     }
     write_json(os.path.join(example_dir, "placements.json"), placements)
+
+    picks = {name: scene_items[name][1] for _, name in MEMBERS}
+    write_json(os.path.join(example_dir, "assembly.json"), assembly(scene, picks, place))
 
 
 if __name__ == "__main__":

@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
 """Checks the committed post-and-lintel example against ROBOT.md (stdlib only).
 
-Loads the OBJ meshes, the binary STLs, the COMPAS Mesh JSONs, scene.json and placements.json and
-asserts: every mesh closed and outward, the three formats agree, the dimensions of ROBOT.md in
-world coordinates, the columns stand on the base and the beam on the columns, the nails sit on
-the members, and no two objects interpenetrate; objects may only touch where a contact is
-declared below.
+Loads the OBJ meshes, the binary STLs, the COMPAS Mesh JSONs, scene.json, placements.json and
+assembly.json and asserts: every mesh closed and outward, the three formats agree, the dimensions
+of ROBOT.md in world coordinates, the columns stand on the base and the beam on the columns, the
+nails sit on the members, and no two objects interpenetrate; objects may only touch where a
+contact is declared below. The assembly sequence is followed maneuver by maneuver (frame goals
+set a tool centre point, scripted gantry moves translate it, a picked member moves rigidly with
+robot1's tool): the grasps, the pre-grasp, pre-place and pre-nail offsets, each member arriving
+at its place frame, the nails driven, the retreats and the allowed contacts.
 
 Every part of every mesh is an axis-aligned box and every frame maps axes to axes, so world
 axis-aligned bounding boxes of the parts are exact and the interpenetration test on them is too
@@ -39,6 +42,24 @@ ASSEMBLED_CONTACTS = {
 SCENE_IDS = ["table", "base", "clamp_left", "clamp_right", "rack", "column_left",
              "column_right", "beam", "building_column", "fence"]
 TIMBER = ["base", "column_left", "column_right", "beam"]
+NAIL_APPROACH = 0.10    # scripted nail approach; the gun starts this far back from the nail
+NAILGUN_HALF_WIDTH = 0.20   # the gun body is 0.40 along tool y (ROBOT.md), along world x
+                            # when nailing from the side (tool x up)
+
+# Assembly sequence (assembly.json).
+START_DOF = 18
+GROUP_JOINTS = {"robot%d" % k: ["bridge%d_joint_EA_X" % k, "robot%d_joint_EA_Y" % k,
+                                "robot%d_joint_EA_Z" % k]
+                + ["robot%d_joint_%d" % (k, j) for j in range(1, 7)] for k in (1, 2)}
+GRIPPER_LINK = "robot1_tool0"
+JAW_GAP = 0.12          # robot1's jaws straddle along tool x
+JAW_TIP = 0.03          # the jaws reach tool z 0.33 (body 0.15 + jaws 0.18); the TCP is at 0.30
+PRE_OFFSET = 0.10       # pre-grasp / pre-place above the grasp, along world z
+MEMBER_STEPS = [("left column", "column_left"), ("right column", "column_right"),
+                ("top beam", "beam")]
+PLACE_TOOL_Z = {"column_left": (1.0, 0.0, 0.0), "column_right": (1.0, 0.0, 0.0),
+                "beam": (0.0, -1.0, 0.0)}
+MANEUVER_KEYS = {"name", "goal", "scripted", "pick", "allow_contact"}
 COMPAS_MESH_KEYS = {"attributes", "default_vertex_attributes", "default_edge_attributes",
                     "default_face_attributes", "vertex", "face", "facedata", "edgedata",
                     "max_vertex", "max_face"}
@@ -180,6 +201,55 @@ def frame_of(value, where):
     return tuple(data["point"]), axes
 
 
+def any_frame(value, where):
+    """A COMPAS 2.x Frame with orthonormal axes; z = x cross y makes it right-handed."""
+    ok = check(isinstance(value, dict) and value.get("dtype") == "compas.geometry/Frame"
+               and set(value.get("data", {})) == {"point", "xaxis", "yaxis"},
+               "%s: not a compas 2.x Frame" % where)
+    if not ok:
+        return None
+    data = value["data"]
+    p, x, y = (tuple(float(c) for c in data[k]) for k in ("point", "xaxis", "yaxis"))
+    check(len(p) == 3 and len(x) == 3 and len(y) == 3, "%s: not 3-vectors" % where)
+    check(close(dot(x, x), 1.0) and close(dot(y, y), 1.0) and close(dot(x, y), 0.0),
+          "%s: frame axes not orthonormal" % where)
+    z = cross(x, y)
+    check(close(dot(z, z), 1.0) and close(dot(cross(y, z), x), 1.0),
+          "%s: frame not right-handed" % where)
+    return p, (x, y, z)
+
+
+def same_frame(a, b, tol=EPS):
+    return close_all(a[0], b[0], tol) and all(close_all(u, v, tol) for u, v in zip(a[1], b[1]))
+
+
+def rotate(frame, v):
+    _, (x, y, z) = frame
+    return tuple(v[0] * x[k] + v[1] * y[k] + v[2] * z[k] for k in range(3))
+
+
+def relative(outer, inner):
+    """inner expressed in outer's frame (both world frames)."""
+    (po, (x, y, z)), (pi, axes) = outer, inner
+    d = sub(pi, po)
+    return ((dot(d, x), dot(d, y), dot(d, z)),
+            tuple((dot(a, x), dot(a, y), dot(a, z)) for a in axes))
+
+
+def compose(outer, inner):
+    """inner (given in outer's frame) in world."""
+    return (apply(outer, inner[0]), tuple(rotate(outer, a) for a in inner[1]))
+
+
+def translate(frame, offset):
+    return (tuple(frame[0][k] + offset[k] for k in range(3)), frame[1])
+
+
+def extent_along(size, frame, axis):
+    """Length of a centred box of local `size` at `frame` along the world direction `axis`."""
+    return sum(abs(dot(a, axis)) * s for a, s in zip(frame[1], size))
+
+
 def apply(frame, p):
     point, (x, y, z) = frame
     return tuple(point[k] + p[0] * x[k] + p[1] * y[k] + p[2] * z[k] for k in range(3))
@@ -225,6 +295,208 @@ def inside(point, box, tol=EPS):
 
 def strictly_inside(point, box):
     return all(box[0][k] + EPS < point[k] < box[1][k] - EPS for k in range(3))
+
+
+def touching(parts, others):
+    """Ids of the objects in `others` (id -> world part boxes) that touch or overlap `parts`."""
+    return sorted(name for name, boxes in others.items()
+                  if any(all(v >= -EPS for v in overlap(a, b)) for a in parts for b in boxes))
+
+
+# ---------------------------------------------------------------------------------------------
+# The assembly sequence.
+
+
+def check_grasp(where, member, tcp, member_frame, tool_z):
+    """robot1's TCP at the member's centre, tool z as given, the jaws across a side <= 0.12."""
+    check(close_all(tcp[0], member_frame[0]), "%s: robot1's TCP %s is not at %s's centre %s"
+          % (where, tcp[0], member["id"], member_frame[0]))
+    check(close_all(tcp[1][2], tool_z), "%s: robot1's tool z %s, expected %s"
+          % (where, tcp[1][2], tool_z))
+    width = extent_along(member["size"], member_frame, tcp[1][0])
+    check(width <= JAW_GAP - EPS, "%s: the jaws (gap %.2f, along tool x) straddle %.3f of %s"
+          % (where, JAW_GAP, width, member["id"]))
+
+
+def check_assembly(assembly, scene, placements, meshes, world):
+    """Follows the build maneuver by maneuver; world: the first step's object part boxes."""
+    check(assembly.get("robot") == "bar_lab" and assembly.get("units") == "m",
+          "assembly: robot / units")
+    check(assembly.get("objects") == scene["objects"], "assembly: objects are not scene.json's")
+    check(assembly.get("field") == scene["field"], "assembly: field is not scene.json's")
+    start = assembly["start"]["joint_values"]
+    check(len(start) == START_DOF and all(isinstance(v, (int, float)) for v in start),
+          "assembly: start is not %d joint values" % START_DOF)
+    check(assembly["options"].get("clearance_m") == 0.10,
+          "assembly: clearance_m is not the paper's 0.10")
+
+    scene_ids = {o["id"] for o in scene["objects"]}
+    members = {m["id"]: m for m in placements["members"]}
+    places = {n: frame_of(m["place"], n + "/place") for n, m in members.items()}
+    picks = {o["id"]: frame_of(o["frame"], "scene/" + o["id"]) for o in scene["objects"]
+             if o["id"] in members}
+    static = dict(world)             # the field: id -> world part boxes
+    tcp = {"robot1": None, "robot2": None}
+    last_goal = {"robot1": None, "robot2": None}
+    held = None                      # (member id, its frame in robot1's tool frame)
+    placed, arrived, nailed = [], set(), []
+    steps = assembly["steps"]
+    for si, step in enumerate(steps):
+        label = "assembly step %d (%s)" % (si, step.get("name"))
+        maneuvers = step["maneuvers"]
+        check(set(step) <= {"name", "maneuvers", "place"} and maneuvers, "%s: keys" % label)
+        step_nails = [n for n in placements["nails"] if n["step"] == step.get("name")]
+        done, picked = [], []
+        pending = None               # ("approach" | "withdraw", nail, pre-nail frame)
+        if placed:
+            # robot1 let go of the last member it placed: it backs off along its tool's -z.
+            m, where = maneuvers[0], "%s maneuver 0 (%s)" % (label, maneuvers[0].get("name"))
+            sc = m.get("scripted", {})
+            joints = GROUP_JOINTS["robot1"]
+            ok = check(sc.get("group") == "robot1" and sc.get("joint") in joints[:3],
+                       "%s: the step does not start with robot1 backing off %s (a robot1 "
+                       "gantry move)" % (where, placed[-1]))
+            if ok and tcp["robot1"] is not None:
+                move = [0.0, 0.0, 0.0]
+                move[joints.index(sc["joint"])] = sc["delta"]
+                z = tcp["robot1"][1][2]
+                check(close(dot(move, z), -math.sqrt(dot(move, move))),
+                      "%s: robot1 does not move against its tool z %s" % (where, z))
+                # The jaw tips (tool z 0.33, the TCP at 0.30) end clear of the released member.
+                member = members[placed[-1]]
+                tip = apply(translate(tcp["robot1"], move), (0.0, 0.0, JAW_TIP))
+                half = extent_along(member["size"], places[member["id"]], z) / 2.0
+                gap = dot(sub(places[member["id"]][0], tip), z) - half
+                check(gap >= 0.10 - EPS, "%s: the jaws end only %.3f from %s"
+                      % (where, gap, member["id"]))
+        for mi, m in enumerate(maneuvers):
+            where = "%s maneuver %d (%s)" % (label, mi, m.get("name"))
+            check(set(m) <= MANEUVER_KEYS and isinstance(m.get("name"), str) and m["name"],
+                  "%s: keys %s" % (where, sorted(m)))
+            check(("goal" in m) != ("scripted" in m), "%s: not exactly one of goal, scripted"
+                  % where)
+            allow = m.get("allow_contact", [])
+            check(isinstance(allow, list) and len(set(allow)) == len(allow)
+                  and all(a in scene_ids for a in allow),
+                  "%s: allow_contact %s are not scene objects" % (where, allow))
+            expected_allow = []
+            if "pick" in m:
+                obj, link = m["pick"].get("object"), m["pick"].get("link")
+                check(obj in scene_ids, "%s: picks %s, not a scene object" % (where, obj))
+                ok = check(obj in members and obj in static and link == GRIPPER_LINK
+                           and held is None, "%s: robot1 (%s) cannot pick %s here"
+                           % (where, GRIPPER_LINK, obj))
+                if ok and check(tcp["robot1"] is not None, "%s: robot1's TCP unknown" % where):
+                    check_grasp(where + " (pick)", members[obj], tcp["robot1"], picks[obj],
+                                (0.0, 0.0, -1.0))
+                    check(last_goal["robot1"] is not None and same_frame(
+                        last_goal["robot1"], translate(tcp["robot1"], (0.0, 0.0, PRE_OFFSET))),
+                          "%s: robot1's goal before the pick is not the grasp %.2f above"
+                          % (where, PRE_OFFSET))
+                    held = (obj, relative(tcp["robot1"], picks[obj]))
+                    picked.append(obj)
+                    del static[obj]
+                    # The member leaves what it lies on.
+                    expected_allow = touching(world[obj], static)
+            if "goal" in m:
+                check(pending is None, "%s: the nail %s is not finished" % (where, pending
+                                                                             and pending[1]["id"]))
+                pending = None
+                for group, g in sorted(m["goal"].items()):
+                    ok = check(group in GROUP_JOINTS and isinstance(g, dict)
+                               and set(g) == {"frame"}, "%s: goal %s" % (where, group))
+                    f = any_frame(g["frame"], "%s/goal/%s" % (where, group)) if ok else None
+                    if f is None:
+                        continue
+                    tcp[group] = last_goal[group] = f
+                    if group == "robot2":
+                        match = [n for n in step_nails if pre_nail_matches(f, n)]
+                        if check(len(match) == 1, "%s: robot2's goal is no pre-nail pose of "
+                                 "this step's nails" % where):
+                            pending = ("approach", match[0], f)
+            if "scripted" in m:
+                sc = m["scripted"]
+                group, joint, delta = sc.get("group"), sc.get("joint"), sc.get("delta")
+                check(set(sc) == {"group", "joint", "delta"}, "%s: scripted keys" % where)
+                ok = check(group in GROUP_JOINTS and joint in GROUP_JOINTS[group],
+                           "%s: %s is not a joint of group %s" % (where, joint, group))
+                ok = ok and check(GROUP_JOINTS[group].index(joint) < 3
+                                  and isinstance(delta, float) and 0.0 < abs(delta) <= 0.20 + EPS,
+                                  "%s: not a short single-axis gantry move" % where)
+                ok = ok and check(tcp[group] is not None, "%s: %s's TCP unknown" % (where, group))
+                if ok:
+                    move = [0.0, 0.0, 0.0]
+                    move[GROUP_JOINTS[group].index(joint)] = delta
+                    tcp[group] = translate(tcp[group], move)
+                if pending is not None:
+                    kind, nail, pre = pending
+                    member = nail["member"]
+                    expected_allow = [member]
+                    approach = nail["approach"]
+                    if kind == "approach":
+                        check(sc == approach, "%s: not nail %s's approach %s"
+                              % (where, nail["id"], approach))
+                        check(ok and close_all(tcp["robot2"][0], nail["point"]),
+                              "%s: the gun does not end at nail %s" % (where, nail["id"]))
+                        check(held is not None and held[0] == member
+                              and same_frame(compose(tcp["robot1"], held[1]), places[member]),
+                              "%s: %s is not held in place while nailed" % (where, member))
+                        pending = ("withdraw", nail, pre)
+                    else:
+                        check(sc == dict(approach, delta=-approach["delta"]),
+                              "%s: not nail %s's withdraw" % (where, nail["id"]))
+                        check(ok and same_frame(tcp["robot2"], pre),
+                              "%s: the gun is not back at nail %s's pre-nail pose"
+                              % (where, nail["id"]))
+                        done.append(nail["id"])
+                        pending = None
+            if held is not None and "pick" not in m:
+                name = held[0]
+                now = compose(tcp["robot1"], held[1])
+                if same_frame(now, places[name]) and name not in arrived:
+                    # The member arrives: it is lowered onto what it rests on.
+                    arrived.add(name)
+                    expected_allow = touching(world_parts(meshes[name], places[name]), static)
+            check(sorted(allow) == sorted(expected_allow), "%s: allow_contact %s, expected %s"
+                  % (where, allow, expected_allow))
+        check(pending is None, "%s: ends inside a nail's approach" % label)
+        check(sorted(done) == sorted(n["id"] for n in step_nails) and len(set(done)) == len(done),
+              "%s: nails %s, expected %s" % (label, done, [n["id"] for n in step_nails]))
+        nailed += done
+        for name in step.get("place", []):
+            where = "%s place %s" % (label, name)
+            ok = check(name in picked and held is not None and held[0] == name,
+                       "%s: not picked and held in this step" % where)
+            if not ok:
+                continue
+            check(members[name]["step"] == step["name"], "%s: placements has %s in step %s"
+                  % (where, name, members[name]["step"]))
+            check(same_frame(compose(tcp["robot1"], held[1]), places[name]),
+                  "%s: not at its place frame" % where)
+            check_grasp(where, members[name], tcp["robot1"], places[name], PLACE_TOOL_Z[name])
+            check(last_goal["robot1"] is not None and same_frame(
+                last_goal["robot1"], translate(tcp["robot1"], (0.0, 0.0, PRE_OFFSET))),
+                  "%s: robot1's last goal is not the pre-place pose %.2f above" % (where,
+                                                                                  PRE_OFFSET))
+            static[name] = world_parts(meshes[name], places[name])
+            placed.append(name)
+            held = None
+        check(held is None, "%s: robot1 still holds %s after the step" % (label, held and held[0]))
+    check(placed == [name for _, name in MEMBER_STEPS], "assembly: placed %s" % placed)
+    check(sorted(nailed) == sorted(n["id"] for n in placements["nails"]),
+          "assembly: nails driven %s" % nailed)
+    check(steps and not steps[-1].get("place"), "assembly: the last step does not clear robot1")
+    return sum(len(s["maneuvers"]) for s in steps)
+
+
+def pre_nail_matches(f, nail):
+    """robot2's TCP NAIL_APPROACH back from the nail, tool z along it; tool x up for side
+    nails, tool y along world y for the beam nails."""
+    d = tuple(nail["direction"])
+    (x, y, z) = f[1]
+    back = tuple(nail["point"][k] - NAIL_APPROACH * d[k] for k in range(3))
+    axes = close_all(x, (0.0, 0.0, 1.0)) if d[2] == 0.0 else close_all(y, (0.0, 1.0, 0.0))
+    return close_all(f[0], back) and close_all(z, d) and axes
 
 
 # ---------------------------------------------------------------------------------------------
@@ -321,12 +593,13 @@ def main():
     rack = box["rack"]
     check(close_all(rack[0], (3.0, 1.0, 0.0)) and close_all(rack[1], (4.2, 1.6, 0.90)),
           "rack: not x 3.0-4.2, y 1.0-1.6 from the floor to z = 0.90")
+    # The members lie along x; the beam stands on its edge (0.09 across, for the gripper's jaws).
     on_rack = {"column_left": (0.60, 0.09, 0.09), "column_right": (0.60, 0.09, 0.09),
-               "beam": (1.20, 0.14, 0.09)}
+               "beam": (1.20, 0.09, 0.14)}
     for name, size in on_rack.items():
         b = box[name]
-        check(close_all(size_of(b), size), "%s on the rack: size %s (long axis along x)"
-              % (name, size_of(b)))
+        check(close_all(size_of(b), size), "%s on the rack: size %s, expected %s"
+              % (name, size_of(b), size))
         check(close(b[0][2], 0.90), "%s on the rack: bottom not at z = 0.90" % name)
         check(all(rack[0][k] - EPS <= b[0][k] and b[1][k] <= rack[1][k] + EPS for k in (0, 1)),
               "%s: not within the rack" % name)
@@ -412,9 +685,11 @@ def main():
         check(strictly_inside(tuple(p[k] + 0.005 * d[k] for k in range(3)), mb),
               "%s: does not point into %s" % (where, member))
         axis = [abs(c) for c in d].index(1.0)
-        check(n["approach"]["joint"] == "robot2_joint_EA_" + "XYZ"[axis]
-              and close(n["approach"]["delta"], 0.05 * d[axis]),
-              "%s: approach is not a 0.05 robot2 gantry move along the nail" % where)
+        check(n["approach"]["group"] == "robot2"
+              and n["approach"]["joint"] == "robot2_joint_EA_" + "XYZ"[axis]
+              and close(n["approach"]["delta"], NAIL_APPROACH * d[axis]),
+              "%s: approach is not a %.2f robot2 gantry move along the nail"
+              % (where, NAIL_APPROACH))
         if member == "beam":
             depth = size_of(mb)[2] + 0.01
             check(strictly_inside(tuple(p[k] + depth * d[k] for k in range(3)), pbox[into]),
@@ -427,9 +702,30 @@ def main():
                 ("beam", "column_left"): 2, ("beam", "column_right"): 2}
     check(count == expected, "nails: %s, expected %s" % (count, expected))
 
-    print("post_and_lintel: %d meshes, %d nails, field %s = %d nodes at %.2f m"
-          % (len(meshes), len(placements["nails"]), "x".join(map(str, dims)), nodes,
-             field["cell_m"]))
+    # Clamps: against the base's -y face, between the columns, and clear of the nail gun's body
+    # at every side nail (the body is 0.40 wide along x there).
+    nearest = None
+    for clamp in ("clamp_left", "clamp_right"):
+        c = box[clamp]
+        check(close(c[1][1], base[0][1]), "%s: not against the base's -y face" % clamp)
+        check(pbox["column_left"][1][0] < c[0][0] and c[1][0] < pbox["column_right"][0][0],
+              "%s: not between the columns" % clamp)
+        for n in placements["nails"]:
+            if n["member"] != "beam":
+                x = n["point"][0]
+                gap = max(c[0][0] - x, x - c[1][0])
+                nearest = gap if nearest is None else min(nearest, gap)
+                check(gap >= NAILGUN_HALF_WIDTH + EPS, "nail %s: only %.3f in x from %s, the "
+                      "nail gun is %.2f wide" % (n["id"], gap, clamp, 2 * NAILGUN_HALF_WIDTH))
+
+    with open(os.path.join(example_dir, "assembly.json")) as f:
+        assembly = json.load(f)
+    maneuvers = check_assembly(assembly, scene, placements, meshes, world)
+
+    print("post_and_lintel: %d meshes, %d nails (nearest clamp %.3f m in x), field %s = %d nodes "
+          "at %.2f m, assembly: %d steps, %d maneuvers"
+          % (len(meshes), len(placements["nails"]), nearest, "x".join(map(str, dims)), nodes,
+             field["cell_m"], len(assembly["steps"]), maneuvers))
     if failures:
         print("\n".join("FAIL: " + f for f in failures))
         return 1
