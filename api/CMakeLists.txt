@@ -5,9 +5,11 @@ add_library(cast_api
   src/base64.cpp
   src/compas_mesh.cpp
   src/robot_json.cpp
-  src/frame_json.cpp)
+  src/frame_json.cpp
+  src/plan_json.cpp
+  src/assembly_json.cpp)
 add_library(cast::api ALIAS cast_api)
 target_include_directories(cast_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_api
-  PUBLIC cast::robot cast::geometry nlohmann_json::nlohmann_json
+  PUBLIC cast::planning cast::robot cast::geometry nlohmann_json::nlohmann_json
   PRIVATE cast_warnings)

@@ -52,38 +52,6 @@ const json& required(const json& parent, const std::string& path, const char* ke
   return parent.at(key);
 }
 
-struct Unwrapped {
-  const json* data = nullptr;
-  std::string path;  // of *data
-};
-
-/// The data of a COMPAS value: the "data" (2.x) or "value" (1.x) of an envelope with a dtype,
-/// else the value itself. `dtypes` are the accepted dtype strings.
-Unwrapped unwrap(const json& value, const std::string& path,
-                 std::initializer_list<std::string_view> dtypes, const std::string& what) {
-  if (!value.is_object()) invalidRequest(path, "expected " + what + ", " + got(value));
-  if (!value.contains("dtype")) return {&value, path};
-  const json& dtype = value.at("dtype");
-  const std::string dtype_path = jsonPointerChild(path, "dtype");
-  if (!dtype.is_string()) invalidRequest(dtype_path, "expected a string, " + got(dtype));
-  const auto& name = dtype.get_ref<const std::string&>();
-  if (std::find(dtypes.begin(), dtypes.end(), name) == dtypes.end()) {
-    std::string expected;
-    for (std::string_view d : dtypes) {
-      expected += (expected.empty() ? "\"" : " or \"") + std::string(d) + "\"";
-    }
-    invalidRequest(dtype_path, "expected " + expected + ", got \"" + name + "\"");
-  }
-  for (const char* key : {"data", "value"}) {
-    if (!value.contains(key)) continue;
-    const json& data = value.at(key);
-    const std::string data_path = jsonPointerChild(path, key);
-    if (!data.is_object()) invalidRequest(data_path, "expected an object, " + got(data));
-    return {&data, data_path};
-  }
-  invalidRequest(path, "expected \"data\" (compas 2.x) or \"value\" (compas 1.x) with \"dtype\"");
-}
-
 double finiteNumber(const json& value, const std::string& path) {
   if (!value.is_number()) invalidRequest(path, "expected a number, " + got(value));
   const double x = value.get<double>();
@@ -304,9 +272,35 @@ geometry::ImportedMesh embeddedFile(const json& value, const std::string& path,
 
 }  // namespace
 
+CompasData compasData(const json& value, const std::string& path,
+                 std::initializer_list<std::string_view> dtypes, const std::string& what) {
+  if (!value.is_object()) invalidRequest(path, "expected " + what + ", " + got(value));
+  if (!value.contains("dtype")) return {&value, path};
+  const json& dtype = value.at("dtype");
+  const std::string dtype_path = jsonPointerChild(path, "dtype");
+  if (!dtype.is_string()) invalidRequest(dtype_path, "expected a string, " + got(dtype));
+  const auto& name = dtype.get_ref<const std::string&>();
+  if (std::find(dtypes.begin(), dtypes.end(), name) == dtypes.end()) {
+    std::string expected;
+    for (std::string_view d : dtypes) {
+      expected += (expected.empty() ? "\"" : " or \"") + std::string(d) + "\"";
+    }
+    invalidRequest(dtype_path, "expected " + expected + ", got \"" + name + "\"");
+  }
+  for (const char* key : {"data", "value"}) {
+    if (!value.contains(key)) continue;
+    const json& data = value.at(key);
+    const std::string data_path = jsonPointerChild(path, key);
+    if (!data.is_object()) invalidRequest(data_path, "expected an object, " + got(data));
+    return {&data, data_path};
+  }
+  invalidRequest(path, "expected \"data\" (compas 2.x) or \"value\" (compas 1.x) with \"dtype\"");
+}
+
+
 Eigen::Isometry3d compasFrameFromJson(const json& value, const std::string& path) {
-  const Unwrapped frame =
-      unwrap(value, path, {kFrameDtype}, "a COMPAS Frame {\"point\", \"xaxis\", \"yaxis\"}");
+  const CompasData frame =
+      compasData(value, path, {kFrameDtype}, "a COMPAS Frame {\"point\", \"xaxis\", \"yaxis\"}");
   const Eigen::Vector3d point = vector3(*frame.data, frame.path, "point");
   const Eigen::Vector3d xaxis = vector3(*frame.data, frame.path, "xaxis");
   const Eigen::Vector3d yaxis = vector3(*frame.data, frame.path, "yaxis");
@@ -342,7 +336,7 @@ geometry::ImportedMesh meshFromJson(const json& value, const std::string& path,
     return embeddedFile(value, path, object, options);
   }
   if (value.contains("dtype")) {
-    const Unwrapped data = unwrap(value, path, {kMeshDtype, kBoxDtype}, "a mesh");
+    const CompasData data = compasData(value, path, {kMeshDtype, kBoxDtype}, "a mesh");
     return value.at("dtype").get_ref<const std::string&>() == kBoxDtype
                ? compasBox(*data.data, data.path, object, options)
                : compasMesh(*data.data, data.path, object, options);

@@ -256,7 +256,8 @@ PLAN_OPTIONS = (("clearance_m", 0.10), ("speed_scale", 0.25), ("seed", 1))
 GRIPPER_LINK = "robot1_tool0"
 GANTRY = {"robot1": ("bridge1_joint_EA_X", "robot1_joint_EA_Y", "robot1_joint_EA_Z"),
           "robot2": ("bridge2_joint_EA_X", "robot2_joint_EA_Y", "robot2_joint_EA_Z")}
-PRE_OFFSET = 0.10   # chosen: pre-grasp and pre-place 0.10 above the grasp, along world z
+PRE_OFFSET = 0.15   # chosen: pre-grasp and pre-place 0.15 above the grasp, along world z (the
+                    # jaws reach 0.03 below the TCP: 0.10 would leave them level with the beam)
 RETREAT = 0.20      # chosen: robot1 backs off a placed member by 0.20 along its tool's -z
 # The grasp, X_OT: the tool's x and y axes in the member's frame, the TCP at the member's centre.
 # The jaws (inner gap 0.12) straddle along tool x, so tool x is along a 0.09 side of the member.

@@ -159,7 +159,7 @@ TEST(CastCli, SpheresFollowTheJoints) {
 TEST(CastCli, FieldOfTheExampleScene) {
   const std::string scene = std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/scene.json";
   const CliResult run =
-      cast("field " + scene + " --query 6.5,3.65,0.8 --query 6.5,3.65,1.2 --query 0,0,3");
+      cast("field " + scene + " --query 6.5,3.65,0.8 --query 6.0,3.65,1.2 --query 0,0,3");
   ASSERT_EQ(run.status, 0) << run.err;
   const nlohmann::json out = nlohmann::json::parse(run.out);
   EXPECT_DOUBLE_EQ(out.at("cell_m").get<double>(), 0.02);
@@ -173,7 +173,7 @@ TEST(CastCli, FieldOfTheExampleScene) {
   EXPECT_NEAR(q[1].at("gradient")[2].get<double>(), 1.0, 0.05);
   EXPECT_DOUBLE_EQ(q[2].at("distance").get<double>(), 3.0);
 
-  const CliResult coarse = cast("field " + scene + " --cell 0.05 --query 6.5,3.65,1.2");
+  const CliResult coarse = cast("field " + scene + " --cell 0.05 --query 6.0,3.65,1.2");
   ASSERT_EQ(coarse.status, 0) << coarse.err;
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(coarse.out).at("cell_m").get<double>(), 0.05);
 }

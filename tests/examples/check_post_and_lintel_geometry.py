@@ -54,7 +54,7 @@ GROUP_JOINTS = {"robot%d" % k: ["bridge%d_joint_EA_X" % k, "robot%d_joint_EA_Y" 
 GRIPPER_LINK = "robot1_tool0"
 JAW_GAP = 0.12          # robot1's jaws straddle along tool x
 JAW_TIP = 0.03          # the jaws reach tool z 0.33 (body 0.15 + jaws 0.18); the TCP is at 0.30
-PRE_OFFSET = 0.10       # pre-grasp / pre-place above the grasp, along world z
+PRE_OFFSET = 0.15       # pre-grasp / pre-place above the grasp, along world z
 MEMBER_STEPS = [("left column", "column_left"), ("right column", "column_right"),
                 ("top beam", "beam")]
 PLACE_TOOL_Z = {"column_left": (1.0, 0.0, 0.0), "column_right": (1.0, 0.0, 0.0),

@@ -32,9 +32,22 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json_fwd.hpp>
 
+#include <initializer_list>
 #include <string>
+#include <string_view>
 
 namespace cast::api {
+
+/// The data dict of a COMPAS value: the "data" (2.x) or "value" (1.x) of an envelope with a
+/// "dtype" (which must be one of `dtypes`), else the value itself.
+/// @throws ApiError kInvalidRequest at `path` (not an object; `what` says what was expected) or
+///   at "/dtype".
+struct CompasData {
+  const nlohmann::json* data = nullptr;
+  std::string path;  ///< of *data
+};
+CompasData compasData(const nlohmann::json& value, const std::string& path,
+                      std::initializer_list<std::string_view> dtypes, const std::string& what);
 
 /// A COMPAS Frame (bare or in either envelope, dtype "compas.geometry/Frame") as the pose of
 /// the frame: translation = point, rotation columns = xaxis normalized, yaxis orthonormalized
