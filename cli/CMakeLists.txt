@@ -2,5 +2,6 @@ add_executable(cast
   main.cpp
   arguments.cpp
   robot_commands.cpp
-  geometry_commands.cpp)
-target_link_libraries(cast PRIVATE cast::api cast::robot cast_warnings)
+  geometry_commands.cpp
+  plan_commands.cpp)
+target_link_libraries(cast PRIVATE cast::api cast::planning cast::robot cast_warnings)

@@ -1,8 +1,10 @@
-// cast: the command-line front of CAST. Every command prints JSON on stdout; bad arguments exit
-// with status 2 and one line on stderr, internal failures with status 1. See docs/CLI.md.
+// cast: the command-line front of CAST. Every command prints JSON (or a table) on stdout; bad
+// arguments exit with status 2 and one line on stderr, a failed plan with status 3, internal
+// failures with status 1. See docs/CLI.md.
 
 #include "arguments.hpp"
 #include "geometry_commands.hpp"
+#include "plan_commands.hpp"
 #include "robot_commands.hpp"
 
 #include <exception>
@@ -22,6 +24,11 @@ commands:
   spheres [--robot ...] [--joints v1,...,vN]  the sphere model (world frame) and its quality
   field SCENE.json [--cell 0.02] --query x,y,z [--query ...]
                                               a scene's signed distance field at points
+  plan REQUEST.json                           plan one motion (API.md's plan request, inline
+                                              scene); prints the plan answer
+  assemble ASSEMBLY.json [--format json|table] [--out DIR]
+                                              run an assembly sequence; --out writes each
+                                              maneuver's compas_fab trajectory to DIR
   help                                        this text
 
 See docs/CLI.md for the output formats.
@@ -45,6 +52,8 @@ int dispatch(const std::vector<std::string>& args) {
   if (command == "fk") return cast::cli::runForwardKinematics(rest);
   if (command == "spheres") return cast::cli::runSpheres(rest);
   if (command == "field") return cast::cli::runField(rest);
+  if (command == "plan") return cast::cli::runPlan(rest);
+  if (command == "assemble") return cast::cli::runAssemble(rest);
   throw UsageError("unknown command '" + command + "' (try 'cast help')");
 }
 

@@ -53,12 +53,12 @@ planning::ScriptedMove scriptedFromJson(const json& value, const std::string& pa
     throw ApiError(ErrorCode::kInvalidGroupName, group_path, "unknown group '" + move.group + "'");
   }
   const std::string joint_path = jsonPointerChild(path, "joint");
-  const std::string joint = nonEmptyString(required(value, path, "joint", "a joint name"),
-                                           joint_path);
+  const std::string joint =
+      nonEmptyString(required(value, path, "joint", "a joint name"), joint_path);
   const std::optional<int> index = model.findJoint(joint);
   const int q = index ? model.joints()[static_cast<std::size_t>(*index)].q_index : -1;
-  if (q < 0 || std::find(group->q_indices.begin(), group->q_indices.end(), q) ==
-                   group->q_indices.end()) {
+  if (q < 0 ||
+      std::find(group->q_indices.begin(), group->q_indices.end(), q) == group->q_indices.end()) {
     invalid(joint_path, "'" + joint + "' is not an actuated joint of group '" + move.group + "'");
   }
   move.joint = q;
@@ -88,9 +88,10 @@ planning::AssemblyTask assemblyTaskFromJson(const json& value, const robot::Robo
   planning::AssemblyTask task;
   std::vector<int> all(static_cast<std::size_t>(model.dof()));
   for (int i = 0; i < model.dof(); ++i) all[static_cast<std::size_t>(i)] = i;
-  task.start = configurationFromJson(required(value, "", "start", "a configuration"), "/start",
-                                     model, all);
-  if (value.contains("options")) task.options = planOptionsFromJson(value.at("options"), "/options");
+  task.start =
+      configurationFromJson(required(value, "", "start", "a configuration"), "/start", model, all);
+  if (value.contains("options"))
+    task.options = planOptionsFromJson(value.at("options"), "/options");
   const json& steps = required(value, "", "steps", "a list of steps");
   if (!steps.is_array() || steps.empty()) invalid("/steps", "expected a non-empty list of steps");
   std::set<std::string> carried;
@@ -111,16 +112,16 @@ planning::AssemblyTask assemblyTaskFromJson(const json& value, const robot::Robo
       const json& maneuver = maneuvers.at(m);
       if (!maneuver.is_object()) invalid(p, "expected a maneuver object");
       planning::Maneuver man;
-      man.name = nonEmptyString(required(maneuver, p, "name", "a string"),
-                                jsonPointerChild(p, "name"));
+      man.name =
+          nonEmptyString(required(maneuver, p, "name", "a string"), jsonPointerChild(p, "name"));
       const bool has_goal = maneuver.contains("goal");
       const bool has_script = maneuver.contains("scripted");
       if (has_goal == has_script) invalid(p, "expected exactly one of \"goal\" and \"scripted\"");
       if (has_goal) {
         man.goal = goalFromJson(maneuver.at("goal"), jsonPointerChild(p, "goal"), model);
       } else {
-        man.scripted = scriptedFromJson(maneuver.at("scripted"), jsonPointerChild(p, "scripted"),
-                                        model);
+        man.scripted =
+            scriptedFromJson(maneuver.at("scripted"), jsonPointerChild(p, "scripted"), model);
       }
       if (maneuver.contains("pick")) {
         const std::string pick_path = jsonPointerChild(p, "pick");
@@ -129,8 +130,7 @@ planning::AssemblyTask assemblyTaskFromJson(const json& value, const robot::Robo
         out_pick.object = objectId(required(pick, pick_path, "object", "an object id"),
                                    jsonPointerChild(pick_path, "object"), object_ids);
         const std::string link_path = jsonPointerChild(pick_path, "link");
-        out_pick.link = nonEmptyString(required(pick, pick_path, "link", "a link name"),
-                                       link_path);
+        out_pick.link = nonEmptyString(required(pick, pick_path, "link", "a link name"), link_path);
         if (!model.findLink(out_pick.link)) {
           throw ApiError(ErrorCode::kInvalidLinkName, link_path,
                          "the robot has no link '" + out_pick.link + "'");

@@ -273,7 +273,7 @@ geometry::ImportedMesh embeddedFile(const json& value, const std::string& path,
 }  // namespace
 
 CompasData compasData(const json& value, const std::string& path,
-                 std::initializer_list<std::string_view> dtypes, const std::string& what) {
+                      std::initializer_list<std::string_view> dtypes, const std::string& what) {
   if (!value.is_object()) invalidRequest(path, "expected " + what + ", " + got(value));
   if (!value.contains("dtype")) return {&value, path};
   const json& dtype = value.at("dtype");
@@ -296,7 +296,6 @@ CompasData compasData(const json& value, const std::string& path,
   }
   invalidRequest(path, "expected \"data\" (compas 2.x) or \"value\" (compas 1.x) with \"dtype\"");
 }
-
 
 Eigen::Isometry3d compasFrameFromJson(const json& value, const std::string& path) {
   const CompasData frame =

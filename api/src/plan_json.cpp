@@ -38,8 +38,8 @@ double positive(const json& value, const std::string& path) {
 
 int integerIn(const json& value, const std::string& path, int lo, int hi) {
   if (!value.is_number_integer() || value.get<long long>() < lo || value.get<long long>() > hi) {
-    invalid(path, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                      "]");
+    invalid(path,
+            "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   }
   return static_cast<int>(value.get<long long>());
 }
@@ -69,8 +69,7 @@ json vectorJson(const Eigen::VectorXd& v) {
 }
 
 json clearanceJson(const planning::MeshClearance& c) {
-  return {{"distance_m", c.distance_m}, {"time_s", c.time_s}, {"link", c.link},
-          {"other", c.other}};
+  return {{"distance_m", c.distance_m}, {"time_s", c.time_s}, {"link", c.link}, {"other", c.other}};
 }
 
 }  // namespace
@@ -95,7 +94,8 @@ Eigen::VectorXd configurationFromJson(const json& value, const std::string& path
   const bool named = names != nullptr && !(names->is_array() && names->empty());
   if (!named) {
     for (std::size_t i = 0; i < n; ++i) {
-      q[static_cast<Eigen::Index>(i)] = finiteNumber(values->at(i), jsonPointerChild(values_path, i));
+      q[static_cast<Eigen::Index>(i)] =
+          finiteNumber(values->at(i), jsonPointerChild(values_path, i));
     }
     return q;
   }
@@ -239,8 +239,8 @@ SceneReference sceneReferenceFromJson(const json& request, const SceneLimits& li
 PlanRequest planRequestFromJson(const json& request, const robot::RobotModel& model,
                                 const std::vector<std::string>& object_ids) {
   if (!request.is_object()) invalid("", "expected a plan request object");
-  static const std::set<std::string> known = {"scene", "revision", "start", "goal",
-                                              "attached", "options", "async"};
+  static const std::set<std::string> known = {"scene",    "revision", "start", "goal",
+                                              "attached", "options",  "async"};
   for (const auto& [key, v] : request.items()) {
     if (known.count(key) == 0) invalid(jsonPointerChild("", key), "unknown field '" + key + "'");
   }
@@ -295,8 +295,7 @@ PlanRequest planRequestFromJson(const json& request, const robot::RobotModel& mo
 }
 
 json compasFabTrajectoryJson(const robot::RobotModel& model,
-                             const planning::TimedTrajectory& trajectory,
-                             double planning_time_s) {
+                             const planning::TimedTrajectory& trajectory, double planning_time_s) {
   json names = json::array();
   json types = json::array();
   for (int i = 0; i < model.dof(); ++i) {
@@ -344,8 +343,11 @@ ErrorCode planErrorCode(planning::PlanStatus status) {
 
 json planResultJson(const robot::RobotModel& model, const planning::PlanResult& result) {
   const auto& t = result.timing;
-  const json timing = {{"ik", t.ik_ms},           {"seed", t.seed_ms}, {"optimize", t.optimize_ms},
-                       {"certify", t.certify_ms}, {"total", t.total_ms}};
+  const json timing = {{"ik", t.ik_ms},
+                       {"seed", t.seed_ms},
+                       {"optimize", t.optimize_ms},
+                       {"certify", t.certify_ms},
+                       {"total", t.total_ms}};
   if (result.status != planning::PlanStatus::kSucceeded) {
     const ErrorCode code = planErrorCode(result.status);
     return {{"status", "failed"},

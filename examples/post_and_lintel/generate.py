@@ -62,7 +62,10 @@ FIELD_MARGIN = 0.30                # chosen: around the rack and the table's top
 FIELD_TOP_Z = 2.5
 
 IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-STANDING = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0))   # local x (long axis) along world z
+# Standing columns: local x (the long axis) along world z, local y along world -y, so local
+# z = world +x: robot1, gripping along local -z, holds each from its +x side and its forearm never
+# reaches over the left column while it sets the right one.
+STANDING = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0))
 ON_EDGE = ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0))    # local y (0.14) up, local z (0.09) = world -y
 
 RACK_AXES = {"column_left": IDENTITY, "column_right": IDENTITY, "beam": ON_EDGE}
@@ -199,7 +202,8 @@ SCENE_ORDER = ["table", "base", "clamp_left", "clamp_right", "rack", "column_lef
 
 def places():
     return {
-        "column_left": ((COLUMN_X[0], TABLE_CENTER[1], BASE_TOP_Z + COLUMN[0] / 2.0),) + STANDING,
+        "column_left": ((COLUMN_X[0], TABLE_CENTER[1], BASE_TOP_Z + COLUMN[0] / 2.0),)
+        + STANDING,
         "column_right": ((COLUMN_X[1], TABLE_CENTER[1], BASE_TOP_Z + COLUMN[0] / 2.0),)
         + STANDING,
         "beam": ((TABLE_CENTER[0], TABLE_CENTER[1], COLUMN_TOP_Z + TIMBER_LONG[2] / 2.0),)
@@ -258,6 +262,7 @@ GANTRY = {"robot1": ("bridge1_joint_EA_X", "robot1_joint_EA_Y", "robot1_joint_EA
           "robot2": ("bridge2_joint_EA_X", "robot2_joint_EA_Y", "robot2_joint_EA_Z")}
 PRE_OFFSET = 0.15   # chosen: pre-grasp and pre-place 0.15 above the grasp, along world z (the
                     # jaws reach 0.03 below the TCP: 0.10 would leave them level with the beam)
+STAGING = 0.10      # chosen: robot2's planned goal for a nail is 0.10 above the pre-nail pose
 RETREAT = 0.20      # chosen: robot1 backs off a placed member by 0.20 along its tool's -z
 # The grasp, X_OT: the tool's x and y axes in the member's frame, the TCP at the member's centre.
 # The jaws (inner gap 0.12) straddle along tool x, so tool x is along a 0.09 side of the member.
@@ -269,10 +274,17 @@ SUPPORTS = {"column_left": ("base",), "column_right": ("base",),   # what it is 
             "beam": ("column_left", "column_right")}
 
 
+# Where along its long axis (local x) robot1 grips a member: the columns 0.15 above their
+# centre once standing (chosen: it keeps the gripper 0.20 from the nail gun at the side nails).
+GRASP_ALONG = {"column_left": 0.15, "column_right": 0.15, "beam": 0.0}
+
+
 def grasp_frame(member_frame, name):
     """robot1's TCP in world while it holds `name` at `member_frame`: member frame * X_OT."""
     tx, ty = GRASP[name]
-    return (member_frame[0], to_world(member_frame, tx), to_world(member_frame, ty))
+    along = to_world(member_frame, (GRASP_ALONG[name], 0.0, 0.0))
+    origin = tuple(member_frame[0][k] + along[k] for k in range(3))
+    return (origin, to_world(member_frame, tx), to_world(member_frame, ty))
 
 
 def pre_nail_frame(point, direction):
@@ -319,13 +331,20 @@ def member_maneuvers(name, pick, place):
 
 
 def nail_maneuvers(nail):
-    """robot2 goes to the pre-nail pose, drives the nail and withdraws."""
+    """robot2 goes to a staging pose STAGING above the pre-nail pose, is lowered to it, drives
+    the nail, withdraws and rises again. The pre-nail pose is closer to the work than the sphere
+    model resolves (a side nail's gun body is 0.06 above the table, a beam nail's nose 0.10 above
+    the beam robot1 holds), so the last STAGING down and up is scripted, like the nail itself."""
     nid, _, member, _, point, direction, _ = nail
     approach = nail_approach(nail)
     withdraw = dict(approach, delta=num(-approach["delta"]))
-    return [{"name": "to nail " + nid, "goal": goal("robot2", pre_nail_frame(point, direction))},
+    pre = pre_nail_frame(point, direction)
+    z_joint = GANTRY["robot2"][2]
+    return [{"name": "to nail " + nid, "goal": goal("robot2", translated(pre, (0.0, 0.0, STAGING)))},
+            {"name": "lower to nail " + nid, "scripted": scripted("robot2", z_joint, -STAGING)},
             {"name": "nail %s approach" % nid, "scripted": approach, "allow_contact": [member]},
-            {"name": "nail %s withdraw" % nid, "scripted": withdraw, "allow_contact": [member]}]
+            {"name": "nail %s withdraw" % nid, "scripted": withdraw, "allow_contact": [member]},
+            {"name": "raise from nail " + nid, "scripted": scripted("robot2", z_joint, STAGING)}]
 
 
 def assembly(scene, picks, places_):
@@ -337,6 +356,9 @@ def assembly(scene, picks, places_):
         for nail in nails():
             if nail[1] == step:
                 maneuvers += nail_maneuvers(nail)
+        # robot2 goes back to where it started, out of robot1's way (the bridges cannot pass).
+        maneuvers.append({"name": "park robot2", "goal": {"robot2": {"configuration": {
+            "joint_values": [num(v) for v in START[9:]]}}}})
         steps.append({"name": step, "maneuvers": maneuvers, "place": [name]})
         previous = name
     steps.append({"name": "clear", "maneuvers": [retreat(previous, places_[previous])]})

@@ -43,6 +43,8 @@ SCENE_IDS = ["table", "base", "clamp_left", "clamp_right", "rack", "column_left"
              "column_right", "beam", "building_column", "fence"]
 TIMBER = ["base", "column_left", "column_right", "beam"]
 NAIL_APPROACH = 0.10    # scripted nail approach; the gun starts this far back from the nail
+GRASP_ALONG = {"column_left": 0.15, "column_right": 0.15, "beam": 0.0}  # along local x
+STAGING = 0.10          # robot2's planned goal is this far above a nail's pre-nail pose
 NAILGUN_HALF_WIDTH = 0.20   # the gun body is 0.40 along tool y (ROBOT.md), along world x
                             # when nailing from the side (tool x up)
 
@@ -57,7 +59,7 @@ JAW_TIP = 0.03          # the jaws reach tool z 0.33 (body 0.15 + jaws 0.18); th
 PRE_OFFSET = 0.15       # pre-grasp / pre-place above the grasp, along world z
 MEMBER_STEPS = [("left column", "column_left"), ("right column", "column_right"),
                 ("top beam", "beam")]
-PLACE_TOOL_Z = {"column_left": (1.0, 0.0, 0.0), "column_right": (1.0, 0.0, 0.0),
+PLACE_TOOL_Z = {"column_left": (-1.0, 0.0, 0.0), "column_right": (-1.0, 0.0, 0.0),
                 "beam": (0.0, -1.0, 0.0)}
 MANEUVER_KEYS = {"name", "goal", "scripted", "pick", "allow_contact"}
 COMPAS_MESH_KEYS = {"attributes", "default_vertex_attributes", "default_edge_attributes",
@@ -308,9 +310,12 @@ def touching(parts, others):
 
 
 def check_grasp(where, member, tcp, member_frame, tool_z):
-    """robot1's TCP at the member's centre, tool z as given, the jaws across a side <= 0.12."""
-    check(close_all(tcp[0], member_frame[0]), "%s: robot1's TCP %s is not at %s's centre %s"
-          % (where, tcp[0], member["id"], member_frame[0]))
+    """robot1's TCP on the member's axis (GRASP_ALONG from its centre), tool z as given, the
+    jaws across a side <= 0.12."""
+    x = member_frame[1][0]
+    at = tuple(member_frame[0][k] + GRASP_ALONG[member["id"]] * x[k] for k in range(3))
+    check(close_all(tcp[0], at), "%s: robot1's TCP %s is not at %s's grasp point %s"
+          % (where, tcp[0], member["id"], at))
     check(close_all(tcp[1][2], tool_z), "%s: robot1's tool z %s, expected %s"
           % (where, tcp[1][2], tool_z))
     width = extent_along(member["size"], member_frame, tcp[1][0])
@@ -403,6 +408,12 @@ def check_assembly(assembly, scene, placements, meshes, world):
                                                                              and pending[1]["id"]))
                 pending = None
                 for group, g in sorted(m["goal"].items()):
+                    if group == "robot2" and isinstance(g, dict) and set(g) == {"configuration"}:
+                        # robot2 parks where it started, out of robot1's way.
+                        check(g["configuration"] == {"joint_values": start[9:]},
+                              "%s: robot2's configuration goal is not its start" % where)
+                        tcp[group] = last_goal[group] = None  # the start pose (no FK here)
+                        continue
                     ok = check(group in GROUP_JOINTS and isinstance(g, dict)
                                and set(g) == {"frame"}, "%s: goal %s" % (where, group))
                     f = any_frame(g["frame"], "%s/goal/%s" % (where, group)) if ok else None
@@ -410,10 +421,13 @@ def check_assembly(assembly, scene, placements, meshes, world):
                         continue
                     tcp[group] = last_goal[group] = f
                     if group == "robot2":
-                        match = [n for n in step_nails if pre_nail_matches(f, n)]
-                        if check(len(match) == 1, "%s: robot2's goal is no pre-nail pose of "
+                        # The staging pose STAGING above a nail's pre-nail pose.
+                        down = translate(f, (0.0, 0.0, -STAGING))
+                        match = [("lower", n, down, True) for n in step_nails
+                                 if pre_nail_matches(down, n)]
+                        if check(len(match) == 1, "%s: robot2's goal is no staging pose of "
                                  "this step's nails" % where):
-                            pending = ("approach", match[0], f)
+                            pending = match[0]
             if "scripted" in m:
                 sc = m["scripted"]
                 group, joint, delta = sc.get("group"), sc.get("joint"), sc.get("delta")
@@ -429,11 +443,26 @@ def check_assembly(assembly, scene, placements, meshes, world):
                     move[GROUP_JOINTS[group].index(joint)] = delta
                     tcp[group] = translate(tcp[group], move)
                 if pending is not None:
-                    kind, nail, pre = pending
+                    kind, nail, pre, staged = pending
                     member = nail["member"]
                     expected_allow = [member]
                     approach = nail["approach"]
-                    if kind == "approach":
+                    vertical = {"group": "robot2", "joint": "robot2_joint_EA_Z"}
+                    if kind in ("lower", "raise"):
+                        expected_allow = []
+                        sign = -1.0 if kind == "lower" else 1.0
+                        check(sc == dict(vertical, delta=sign * STAGING),
+                              "%s: not the %.2f staging move of nail %s" % (where, sign * STAGING,
+                                                                           nail["id"]))
+                        if kind == "lower":
+                            check(ok and same_frame(tcp["robot2"], pre),
+                                  "%s: the gun is not at nail %s's pre-nail pose"
+                                  % (where, nail["id"]))
+                            pending = ("approach", nail, pre, staged)
+                        else:
+                            done.append(nail["id"])
+                            pending = None
+                    elif kind == "approach":
                         check(sc == approach, "%s: not nail %s's approach %s"
                               % (where, nail["id"], approach))
                         check(ok and close_all(tcp["robot2"][0], nail["point"]),
@@ -441,15 +470,18 @@ def check_assembly(assembly, scene, placements, meshes, world):
                         check(held is not None and held[0] == member
                               and same_frame(compose(tcp["robot1"], held[1]), places[member]),
                               "%s: %s is not held in place while nailed" % (where, member))
-                        pending = ("withdraw", nail, pre)
+                        pending = ("withdraw", nail, pre, staged)
                     else:
                         check(sc == dict(approach, delta=-approach["delta"]),
                               "%s: not nail %s's withdraw" % (where, nail["id"]))
                         check(ok and same_frame(tcp["robot2"], pre),
                               "%s: the gun is not back at nail %s's pre-nail pose"
                               % (where, nail["id"]))
-                        done.append(nail["id"])
-                        pending = None
+                        if staged:
+                            pending = ("raise", nail, pre, staged)
+                        else:
+                            done.append(nail["id"])
+                            pending = None
             if held is not None and "pick" not in m:
                 name = held[0]
                 now = compose(tcp["robot1"], held[1])

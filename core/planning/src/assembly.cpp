@@ -13,6 +13,37 @@ std::vector<std::string> movingGroups(const Maneuver& m) {
   return groups;
 }
 
+// Bounds that leave room for the scripted moves of `group` after maneuver (step, index), up to
+// the group's next planned maneuver: every running sum of their deltas keeps each joint within
+// its limits.
+std::map<int, std::pair<double, double>> roomFor(const robot::RobotModel& model,
+                                                 const AssemblyTask& task, std::size_t step,
+                                                 std::size_t index, const std::string& group) {
+  std::map<int, double> sum, low, high;
+  bool done = false;
+  for (std::size_t s = step; s < task.steps.size() && !done; ++s) {
+    const auto& maneuvers = task.steps[s].maneuvers;
+    for (std::size_t m = (s == step ? index + 1 : 0); m < maneuvers.size() && !done; ++m) {
+      const Maneuver& next = maneuvers[m];
+      if (!next.scripted) {
+        done = next.goal.count(group) != 0;
+        continue;
+      }
+      if (next.scripted->group != group) continue;
+      const int j = next.scripted->joint;
+      sum[j] += next.scripted->delta;
+      low[j] = std::min(low[j], sum[j]);
+      high[j] = std::max(high[j], sum[j]);
+    }
+  }
+  std::map<int, std::pair<double, double>> bounds;
+  for (const auto& [j, total] : sum) {
+    const robot::JointLimits& limits = model.actuatedJoint(j).limits;
+    bounds[j] = {limits.lower - low[j] + 1e-6, limits.upper - high[j] - 1e-6};
+  }
+  return bounds;
+}
+
 StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>& maneuvers,
                       std::size_t step) {
   StepSummary s;
@@ -57,7 +88,8 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   std::size_t done = 0;
   for (std::size_t s = 0; s < task.steps.size(); ++s) {
     const AssemblyStep& step = task.steps[s];
-    for (const Maneuver& maneuver : step.maneuvers) {
+    for (std::size_t m = 0; m < step.maneuvers.size(); ++m) {
+      const Maneuver& maneuver = step.maneuvers[m];
       if (progress) progress(done, total, step.name + ": " + maneuver.name);
       ++done;
       if (maneuver.pick) {
@@ -66,9 +98,16 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
       const MotionScene scene =
           workspace.motionScene(carried, movingGroups(maneuver), maneuver.allow_contact);
       ManeuverResult out{s, maneuver.name, maneuver.scripted.has_value(), {}};
-      out.plan = maneuver.scripted ? scriptedMotion(scene, q, maneuver.scripted->joint,
-                                                    maneuver.scripted->delta, task.options)
-                                   : planMotion(scene, q, maneuver.goal, task.options);
+      if (maneuver.scripted) {
+        out.plan = scriptedMotion(scene, q, maneuver.scripted->joint, maneuver.scripted->delta,
+                                  task.options);
+      } else {
+        std::map<std::string, GroupGoal> goal = maneuver.goal;
+        for (auto& [group, target] : goal) {
+          if (target.tcp_frame) target.joint_bounds = roomFor(model, task, s, m, group);
+        }
+        out.plan = planMotion(scene, q, goal, task.options);
+      }
       const bool ok = out.plan.status == PlanStatus::kSucceeded;
       if (ok) q = out.plan.trajectory.samples.back().q;
       result.maneuvers.push_back(std::move(out));

@@ -91,7 +91,9 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   std::vector<bool> joint_moves(static_cast<std::size_t>(model.dof()), false);
   for (const TimedSample& s : samples) {
     for (int q = 0; q < model.dof(); ++q) {
-      if (s.q[q] != samples.front().q[q]) joint_moves[static_cast<std::size_t>(q)] = true;
+      if (std::abs(s.q[q] - samples.front().q[q]) > 1e-9) {
+        joint_moves[static_cast<std::size_t>(q)] = true;
+      }
     }
   }
   std::vector<bool> link_moves(link_count, false);

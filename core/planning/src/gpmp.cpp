@@ -5,7 +5,9 @@
 #include "cast/gp/gp_prior.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <thread>
 
@@ -60,6 +62,22 @@ void checkOptions(const GpmpProblem& problem, const GpmpOptions& o) {
   }
 }
 
+// The smallest obstacle clearance of the robot's obstacle spheres at q, as the obstacle cost
+// measures it (field distance less its interpolation bound, less the radius).
+double endClearance(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
+                    const Eigen::VectorXd& q) {
+  robot::KinematicsWorkspace ws(robot.robot());
+  robot::forwardKinematics(robot.robot(), ws, q);
+  double clearance = std::numeric_limits<double>::infinity();
+  const auto spheres = robot.spheres().spheres();
+  for (int k : robot.obstacleSpheres()) {
+    const auto& s = spheres[static_cast<std::size_t>(k)];
+    clearance = std::min(clearance, field.distance(ws.X_WL(s.link) * s.sphere.center) -
+                                        field.interpolationBound() - s.sphere.radius);
+  }
+  return clearance;
+}
+
 }  // namespace
 
 std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
@@ -87,8 +105,26 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   const int threads = threadCount(options.threads);
 
   auto pool = std::make_shared<costs::KinematicsPool>(problem.robot, threads);
-  auto obstacle = std::make_shared<costs::ObstacleCost>(problem.robot, problem.field, pool,
-                                                        options.epsilon_obstacle_m);
+  // The obstacle margin per support state: epsilon, except near a start or goal that is closer
+  // than epsilon to an obstacle, where it ramps from that end's clearance (quantized down to
+  // 5 mm; one cost per distinct margin).
+  const double c_start = endClearance(*problem.robot, *problem.field, problem.start);
+  const double c_goal = endClearance(*problem.robot, *problem.field, problem.goal);
+  const double eps = options.epsilon_obstacle_m;
+  const double ramp = std::max(1, options.margin_ramp_states);
+  std::vector<std::shared_ptr<costs::ObstacleCost>> obstacle_at(static_cast<std::size_t>(n));
+  std::map<int, std::shared_ptr<costs::ObstacleCost>> obstacle_costs;
+  for (int i = 0; i < n; ++i) {
+    const double e = std::min({eps, c_start + eps * i / ramp, c_goal + eps * (n - 1 - i) / ramp});
+    const int key = static_cast<int>(std::floor(std::max(e, 0.0) / 0.005));
+    auto& cost = obstacle_costs[key];
+    if (!cost) {
+      cost = std::make_shared<costs::ObstacleCost>(problem.robot, problem.field, pool,
+                                                   std::min(eps, 0.005 * key));
+    }
+    obstacle_at[static_cast<std::size_t>(i)] = cost;
+  }
+  const auto& obstacle = obstacle_at.front();
   auto self =
       std::make_shared<costs::SelfCollisionCost>(problem.robot, pool, options.epsilon_self_m);
   auto limits = std::make_shared<costs::JointLimitCost>(robot, options.limit_margin);
@@ -119,7 +155,8 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   // Factors in time order: the solver sees a chain.
   for (int i = 0; i < n; ++i) {
     if (has_obstacle) {
-      graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle, i, obstacle_noise));
+      graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle_at[static_cast<std::size_t>(i)],
+                                                         i, obstacle_noise));
     }
     if (has_self) graph.add(std::make_shared<costs::UnaryCostFactor>(self, i, self_noise));
     graph.add(std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
@@ -129,7 +166,11 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
     for (int k = 1; k <= options.interpolation; ++k) {
       const auto interpolation = gp::GpInterpolation::at(dt * k / (options.interpolation + 1), dt);
       if (has_obstacle) {
-        graph.add(std::make_shared<costs::InterpolatedCostFactor>(obstacle, i, i + 1, interpolation,
+        const auto& lower = obstacle_at[static_cast<std::size_t>(i)]->epsilon() <
+                                    obstacle_at[static_cast<std::size_t>(i + 1)]->epsilon()
+                                ? obstacle_at[static_cast<std::size_t>(i)]
+                                : obstacle_at[static_cast<std::size_t>(i + 1)];
+        graph.add(std::make_shared<costs::InterpolatedCostFactor>(lower, i, i + 1, interpolation,
                                                                   obstacle_noise));
       }
       if (has_self) {

@@ -38,8 +38,18 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
   }
   const std::vector<int>& joints = group->q_indices;
   const auto n = static_cast<Eigen::Index>(joints.size());
-  const Eigen::VectorXd lower = model.lowerLimits();
-  const Eigen::VectorXd upper = model.upperLimits();
+  Eigen::VectorXd lower = model.lowerLimits();
+  Eigen::VectorXd upper = model.upperLimits();
+  if (options.lower.size() != 0 || options.upper.size() != 0) {
+    if (options.lower.size() != model.dof() || options.upper.size() != model.dof()) {
+      throw std::invalid_argument("IK: bounds need one value per joint");
+    }
+    lower = lower.cwiseMax(options.lower);
+    upper = upper.cwiseMin(options.upper);
+    if ((lower.array() > upper.array()).any()) {
+      throw std::invalid_argument("IK: the bounds leave an empty range");
+    }
+  }
   robot::KinematicsWorkspace ws(model);
   Eigen::Matrix<double, 6, Eigen::Dynamic> J_WL(6, model.dof());
   Eigen::Matrix3Xd J_WT(3, model.dof());
@@ -86,7 +96,8 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
       }
     }
     const bool within = e.head<3>().norm() <= options.position_tolerance_m &&
-                        e.tail<3>().norm() <= options.angle_tolerance_rad;
+                        e.tail<3>().norm() <= options.angle_tolerance_rad &&
+                        (q.array() >= lower.array()).all() && (q.array() <= upper.array()).all();
     const double residual = e.head<3>().norm() + w * e.tail<3>().norm();
     if (within && (!accept || accept(q))) {
       const double distance = (q - q_current).norm();

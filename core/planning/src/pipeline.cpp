@@ -68,7 +68,8 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
   }
   if (!sphereStateValid(robot, field, start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start configuration is in collision");
+    return finish(PlanStatus::kStartStateInCollision, "the start configuration is in collision: " +
+                                                          sphereConflict(robot, field, start));
   }
 
   // The joints that move: those of the goal's groups.
@@ -103,13 +104,29 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     if (!target.tcp_frame) continue;
     const robot::Tool* tool = model.findToolOfGroup(name);
     if (tool == nullptr) throw std::invalid_argument("plan: group '" + name + "' has no tool");
+    IkOptions ik_options = options.ik;
+    if (!target.joint_bounds.empty()) {
+      ik_options.lower = model.lowerLimits();
+      ik_options.upper = model.upperLimits();
+      for (const auto& [joint, range] : target.joint_bounds) {
+        if (joint < 0 || joint >= model.dof() || !(range.first <= range.second)) {
+          throw std::invalid_argument("plan: bad joint bounds for group '" + name + "'");
+        }
+        ik_options.lower[joint] = std::max(ik_options.lower[joint], range.first);
+        ik_options.upper[joint] = std::min(ik_options.upper[joint], range.second);
+      }
+    }
     const IkResult ik =
-        solveIk(model, *tool, *target.tcp_frame, goal, options.ik,
+        solveIk(model, *tool, *target.tcp_frame, goal, ik_options,
                 [&](const Eigen::VectorXd& q) { return sphereStateValid(robot, field, q); });
     if (!ik.success) {
       std::ostringstream text;
       text << "no collision-free IK solution for " << name << " (best residual "
            << ik.position_error_m << " m, " << ik.angle_error_rad << " rad)";
+      const bool reached = ik.position_error_m <= ik_options.position_tolerance_m &&
+                           ik.angle_error_rad <= ik_options.angle_tolerance_rad;
+      if (reached)
+        text << "; the closest solution collides: " << sphereConflict(robot, field, ik.q);
       result.timing.ik_ms = msSince(ik_start);
       return finish(PlanStatus::kNoIkSolution, text.str());
     }
@@ -117,8 +134,12 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   }
   result.goal = goal;
   result.timing.ik_ms = msSince(ik_start);
-  if (!model.withinLimits(goal) || !sphereStateValid(robot, field, goal)) {
-    return finish(PlanStatus::kGoalInCollision, "the goal configuration is in collision");
+  if (!model.withinLimits(goal)) {
+    return finish(PlanStatus::kGoalInCollision, "the goal is outside the joint limits");
+  }
+  if (!sphereStateValid(robot, field, goal)) {
+    return finish(PlanStatus::kGoalInCollision,
+                  "the goal configuration is in collision: " + sphereConflict(robot, field, goal));
   }
 
   const auto seed_start = Clock::now();
@@ -168,9 +189,10 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     }
     const MeshClearance& closest = result.certificate.obstacle;
     if (!best || closest.distance_m > best->certificate.obstacle.distance_m) best = result;
-    const bool at_an_end =
-        closest.time_s <= 1e-9 || closest.time_s >= result.trajectory.duration_s - 1e-9;
-    if (closest.distance_m >= options.clearance_m || at_an_end) break;
+    // Where the optimizer's margin ramps up from a close start or goal, weights cannot help.
+    const double ramp = static_cast<double>(gpmp.margin_ramp_states) / (gpmp.support_states - 1);
+    const double at = closest.time_s / std::max(result.trajectory.duration_s, 1e-9);
+    if (closest.distance_m >= options.clearance_m || at <= ramp || at >= 1.0 - ramp) break;
   }
   if (best) {
     const PlanResult::Timing timing = result.timing;

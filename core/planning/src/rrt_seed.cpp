@@ -141,6 +141,41 @@ bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::D
   return true;
 }
 
+std::string sphereConflict(const costs::RobotCollisionModel& robot,
+                           const geometry::DistanceField& field, const Eigen::VectorXd& q) {
+  robot::KinematicsWorkspace ws(robot.robot());
+  robot::forwardKinematics(robot.robot(), ws, q);
+  const auto spheres = robot.spheres().spheres();
+  const auto links = robot.robot().links();
+  auto centre = [&](int k) {
+    const auto& s = spheres[static_cast<std::size_t>(k)];
+    return Eigen::Vector3d(ws.X_WL(s.link) * s.sphere.center);
+  };
+  double deepest = 0.0;
+  std::string text;
+  for (int k : robot.obstacleSpheres()) {
+    const double depth = robot.radius(k) - (field.distance(centre(k)) - field.interpolationBound());
+    if (depth > deepest) {
+      deepest = depth;
+      text = links[spheres[static_cast<std::size_t>(k)].link].name + " reaches " +
+             std::to_string(depth) + " m into the scene";
+    }
+  }
+  for (const auto& p : robot.pairs()) {
+    for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
+      for (int t = p.first_b; t < p.first_b + p.count_b; ++t) {
+        const double depth = robot.radius(s) + robot.radius(t) - (centre(s) - centre(t)).norm();
+        if (depth > deepest) {
+          deepest = depth;
+          text = links[p.link_a].name + " overlaps " + links[p.link_b].name + " by " +
+                 std::to_string(depth) + " m";
+        }
+      }
+    }
+  }
+  return text;
+}
+
 RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                      const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                      const RrtOptions& options, std::vector<int> joints) {

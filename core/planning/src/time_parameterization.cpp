@@ -27,12 +27,74 @@ void hermite(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j, double dt, 
   }
 }
 
+namespace {
+
+// Whether joint i's cubic on [0, dt] leaves [lower, upper] (its extremes: the ends and the roots
+// of the quadratic velocity).
+bool leavesLimits(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double dt, int i,
+                  double lower, double upper) {
+  const int dof = static_cast<int>(a.size() / 2);
+  // q(s) = h00 q0 + h10 dt v0 + h01 q1 + h11 dt v1, s in [0, 1]; q'(s) is quadratic in s.
+  const double q0 = a[i], v0 = a[dof + i] * dt, q1 = b[i], v1 = b[dof + i] * dt;
+  const double c2 = 6 * q0 + 3 * v0 - 6 * q1 + 3 * v1;  // q'(s) = c2 s^2 + c1 s + c0
+  const double c1 = -6 * q0 - 4 * v0 + 6 * q1 - 2 * v1;
+  const double c0 = v0;
+  auto q = [&](double s) {
+    const double s2 = s * s, s3 = s2 * s;
+    return (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * v0 + (-2 * s3 + 3 * s2) * q1 +
+           (s3 - s2) * v1;
+  };
+  std::vector<double> roots;
+  if (std::abs(c2) > 1e-15) {
+    const double disc = c1 * c1 - 4 * c2 * c0;
+    if (disc >= 0) {
+      roots.push_back((-c1 + std::sqrt(disc)) / (2 * c2));
+      roots.push_back((-c1 - std::sqrt(disc)) / (2 * c2));
+    }
+  } else if (std::abs(c1) > 1e-15) {
+    roots.push_back(-c0 / c1);
+  }
+  for (double s : roots) {
+    if (s > 0.0 && s < 1.0 && (q(s) < lower || q(s) > upper)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::vector<Eigen::VectorXd> keepWithinLimits(const robot::RobotModel& model,
+                                              std::vector<Eigen::VectorXd> states, double dt) {
+  const int dof = model.dof();
+  for (int pass = 0; pass < 4 * static_cast<int>(states.size()); ++pass) {
+    bool changed = false;
+    for (std::size_t k = 0; k + 1 < states.size(); ++k) {
+      for (int i = 0; i < dof; ++i) {
+        const robot::JointLimits& limits = model.actuatedJoint(i).limits;
+        Eigen::VectorXd& a = states[k];
+        Eigen::VectorXd& b = states[k + 1];
+        if (!leavesLimits(a, b, dt, i, limits.lower, limits.upper)) continue;
+        // Monotone (Fritsch-Carlson): velocities along the secant and at most 3x its slope keep
+        // the cubic between its end values, which are within the limits.
+        const double slope = (b[i] - a[i]) / dt;
+        for (double* v : {&a[dof + i], &b[dof + i]}) {
+          *v = (slope == 0.0 || *v * slope <= 0.0)
+                   ? 0.0
+                   : std::copysign(std::min(std::abs(*v), 3 * std::abs(slope)), slope);
+        }
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+  return states;
+}
+
 TimedTrajectory timeParameterize(const robot::RobotModel& model,
-                                 const std::vector<Eigen::VectorXd>& states, double dt,
+                                 const std::vector<Eigen::VectorXd>& input, double dt,
                                  const TimingOptions& options) {
   const int dof = model.dof();
-  if (states.size() < 2) throw std::invalid_argument("timing: need at least 2 support states");
-  for (const Eigen::VectorXd& x : states) {
+  if (input.size() < 2) throw std::invalid_argument("timing: need at least 2 support states");
+  for (const Eigen::VectorXd& x : input) {
     if (x.size() != 2 * dof || !x.allFinite()) {
       throw std::invalid_argument("timing: every state needs 2 x dof finite values");
     }
@@ -41,6 +103,7 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
       !(options.rate_hz > 0.0)) {
     throw std::invalid_argument("timing: need dt > 0, 0 < speed_scale <= 1 and rate_hz > 0");
   }
+  const std::vector<Eigen::VectorXd> states = keepWithinLimits(model, input, dt);
   Eigen::VectorXd v_max(dof), a_max(dof);
   for (int i = 0; i < dof; ++i) {
     v_max[i] = options.speed_scale * model.actuatedJoint(i).limits.velocity;

@@ -54,7 +54,8 @@ const WorkspaceObject& Workspace::object(const std::string& id) const {
 }
 
 CarriedObject Workspace::pick(const std::string& id, const std::string& link,
-                              const Eigen::VectorXd& q) {
+                              const Eigen::VectorXd& q,
+                              const std::optional<Eigen::Isometry3d>& X_LO) {
   const WorkspaceObject& source = object(id);
   const std::optional<int> link_index = robot_->findLink(link);
   if (!link_index) throw std::invalid_argument("unknown link '" + link + "'");
@@ -67,7 +68,8 @@ CarriedObject Workspace::pick(const std::string& id, const std::string& link,
   CarriedObject carried;
   carried.object = id;
   carried.link = *link_index;
-  carried.X_LO = ws.X_WL(*link_index).inverse() * source.X_WO;
+  carried.X_LO = X_LO ? *X_LO : ws.X_WL(*link_index).inverse() * source.X_WO;
+  const Eigen::Isometry3d X_WO = ws.X_WL(*link_index) * carried.X_LO;  // where it is carried
   carried.mesh_O = geometry::transformed(source.mesh_W, source.X_WO.inverse());
   carried.tree = std::make_shared<const geometry::MeshBvh>(carried.mesh_O, id);
   auto fitted = fitted_.find(id);
@@ -85,7 +87,7 @@ CarriedObject Workspace::pick(const std::string& id, const std::string& link,
       if (s.link != l) continue;
       const Eigen::Vector3d c = ws.X_WL(l) * s.sphere.center;
       for (const geometry::Sphere& o : carried.spheres) {
-        const Eigen::Vector3d p = source.X_WO * o.center;
+        const Eigen::Vector3d p = X_WO * o.center;
         if ((c - p).norm() < s.sphere.radius + o.radius + options_.touch_margin_m) touching = true;
       }
     }

@@ -4,7 +4,8 @@
 //  - start and goal priors (configuration and zero velocity, sigma_fixed),
 //  - the constant-velocity GP prior between consecutive states (Qc = qc I),
 //  - obstacle and self-collision hinge costs at every support state and at `interpolation`
-//    GP-interpolated points inside every interval,
+//    GP-interpolated points inside every interval (the obstacle margin ramps up from a start or
+//    goal that is closer to an obstacle than the margin),
 //  - joint-limit hinges at support states (and projection of every iterate into the limits),
 //    velocity-limit hinges at support states,
 // optimized by Levenberg-Marquardt (core/graph). Times: dt = duration / (N - 1).
@@ -25,7 +26,11 @@ struct GpmpOptions {
   int interpolation = 5;             ///< K interpolated cost points per interval
   double duration_s = 10.0;          ///< T
   double epsilon_obstacle_m = 0.10;  ///< obstacle hinge: d_safe = r + epsilon
-  double epsilon_self_m = 0.05;      ///< self-collision hinge: d_safe = r_a + r_b + epsilon
+  /// Near a start or goal closer than epsilon to an obstacle the margin ramps linearly from that
+  /// end's sphere clearance to epsilon over this many support states (a margin the end itself
+  /// cannot keep would only bend the path next to it).
+  int margin_ramp_states = 8;
+  double epsilon_self_m = 0.05;  ///< self-collision hinge: d_safe = r_a + r_b + epsilon
   double sigma_obstacle = 0.02;
   double sigma_self = 0.02;
   double qc = 1.0;            ///< GP power-spectral density (per joint)

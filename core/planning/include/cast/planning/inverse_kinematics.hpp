@@ -22,6 +22,9 @@ struct IkOptions {
   unsigned random_seed = 1;
   double damping = 0.02;              ///< lambda of the damped least squares
   double orientation_weight_m = 0.5;  ///< metres per radian when weighing the two errors
+  /// Tighter joint bounds for the answer (stacked, both of size dof, within the limits); empty:
+  /// the joint limits.
+  Eigen::VectorXd lower, upper;
 };
 
 struct IkResult {

@@ -40,6 +40,9 @@ const char* planStatusName(PlanStatus status);
 struct GroupGoal {
   std::optional<Eigen::Isometry3d> tcp_frame;    ///< world TCP frame of the group's tool
   std::optional<Eigen::VectorXd> configuration;  ///< the group's joint values (its order)
+  /// For a tcp_frame: stacked joint -> [lower, upper] the IK answer must keep (room for the
+  /// scripted moves that follow the motion).
+  std::map<int, std::pair<double, double>> joint_bounds;
 };
 
 struct PlanOptions {

@@ -34,6 +34,11 @@ struct RrtResult {
 bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                       const Eigen::VectorXd& q);
 
+/// Why q is not valid, for messages: "robot2_nailgun reaches 0.031 m into the scene" or
+/// "robot2_nailgun overlaps robot1_tool0 by 0.012 m" (the deepest conflict); empty when valid.
+std::string sphereConflict(const costs::RobotCollisionModel& robot,
+                           const geometry::DistanceField& field, const Eigen::VectorXd& q);
+
 /// Plans in the subspace of `joints` (stacked indices; empty: all joints); the other joints keep
 /// their start values, which must equal their goal values.
 /// @throws std::invalid_argument for sizes that do not match the robot, start/goal outside the

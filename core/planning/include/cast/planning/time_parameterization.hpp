@@ -39,6 +39,14 @@ struct TimedTrajectory {
 void hermite(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j, double dt, double tau,
              Eigen::VectorXd* q, Eigen::VectorXd* qd, Eigen::VectorXd* qdd);
 
+/// The states with velocities limited where a joint's cubic would leave its position limits
+/// between two states: for that joint the two knot velocities are made monotone along the secant
+/// (Fritsch-Carlson: same sign, at most 3x its slope), which keeps the cubic between its end
+/// values. Applied by timeParameterize.
+std::vector<Eigen::VectorXd> keepWithinLimits(const robot::RobotModel& model,
+                                              std::vector<Eigen::VectorXd> states, double dt);
+
+/// The path stays within the position limits (keepWithinLimits).
 /// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
 ///   a speed scale outside (0, 1] or a non-positive rate.
 TimedTrajectory timeParameterize(const robot::RobotModel& model,

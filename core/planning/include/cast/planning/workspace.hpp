@@ -19,6 +19,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -62,9 +63,10 @@ class Workspace {
   const WorkspaceObject& object(const std::string& id) const;
 
   /// Takes static object `id` out of the scene (incremental field update) and attaches it to
-  /// `link` where it is relative to the link at configuration q.
-  /// @throws std::invalid_argument for an unknown object or link.
-  CarriedObject pick(const std::string& id, const std::string& link, const Eigen::VectorXd& q);
+  /// `link`: at X_LO (object frame in the link frame) when given, else where it is relative to
+  /// the link at configuration q. @throws std::invalid_argument for an unknown object or link.
+  CarriedObject pick(const std::string& id, const std::string& link, const Eigen::VectorXd& q,
+                     const std::optional<Eigen::Isometry3d>& X_LO = std::nullopt);
   /// Releases a carried object where it is at q: it joins the static scene (incremental field
   /// update). Returns the update time in ms. @throws std::invalid_argument for a duplicate id.
   double place(const CarriedObject& carried, const Eigen::VectorXd& q);

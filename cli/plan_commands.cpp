@@ -1,0 +1,248 @@
+#include "plan_commands.hpp"
+
+#include "arguments.hpp"
+#include "cast/api/assembly_json.hpp"
+#include "cast/api/json_parse.hpp"
+#include "cast/api/plan_json.hpp"
+#include "cast/planning/assembly.hpp"
+#include "cast/robot/self_collision_pairs.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+namespace cast::cli {
+namespace {
+
+using json = nlohmann::json;
+
+constexpr int kPlanningFailed = 3;
+
+json readJsonFile(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw UsageError("cannot read '" + file + "'");
+  std::ostringstream text;
+  text << in.rdbuf();
+  try {
+    return api::parseJson(text.str());
+  } catch (const api::ApiError& e) {
+    throw UsageError(file + ": " + e.what());
+  }
+}
+
+void progress(const std::string& text) {
+  std::cerr << "cast: " << text << std::endl;
+}
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::vector<std::string> objectIds(const api::Scene& scene) {
+  std::vector<std::string> ids;
+  for (const api::SceneObject& object : scene.objects) ids.push_back(object.id);
+  return ids;
+}
+
+// The robot of a scene and a workspace of its objects (spheres fitted, field built).
+struct Loaded {
+  std::shared_ptr<const robot::RobotModel> model;
+  std::unique_ptr<planning::Workspace> workspace;
+};
+
+std::shared_ptr<const robot::RobotModel> sceneRobot(const api::Scene& scene) {
+  return loadRobotArgument(scene.robot.empty() ? std::string("bar_lab") : scene.robot);
+}
+
+std::unique_ptr<planning::Workspace> buildWorkspace(
+    const std::shared_ptr<const robot::RobotModel>& model, api::Scene scene,
+    const std::string& file) {
+  auto start = std::chrono::steady_clock::now();
+  progress("fitting spheres to " + model->name() + "'s links...");
+  robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
+  auto pairs = robot::selfCollisionPairs(*model, spheres);
+  std::ostringstream text;
+  text.precision(2);
+  text << std::fixed << spheres.spheres().size() << " spheres, " << pairs.size()
+       << " self-collision link pairs (" << secondsSince(start) << " s); building the field...";
+  progress(text.str());
+  std::vector<planning::WorkspaceObject> objects;
+  for (api::SceneObject& object : scene.objects) {
+    objects.push_back({object.id, std::move(object.mesh_W), object.X_WO});
+  }
+  planning::WorkspaceOptions options;
+  options.field = scene.field;
+  try {
+    auto workspace = std::make_unique<planning::Workspace>(
+        model, std::move(spheres), std::move(pairs), std::move(objects), options);
+    const auto& f = workspace->field();
+    std::ostringstream done;
+    done << "field " << f.dims().x() << "x" << f.dims().y() << "x" << f.dims().z() << " at "
+         << f.cellSize() << " m in " << static_cast<int>(workspace->fieldBuildMs()) << " ms";
+    progress(done.str());
+    return workspace;
+  } catch (const geometry::FieldError& e) {
+    throw UsageError(file + ": " + e.what());
+  }
+}
+
+std::string fixed(double value, int digits) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*f", digits, value);
+  return buffer;
+}
+
+void printTables(const planning::AssemblyTask& task, const planning::AssemblyResult& result,
+                 double field_build_ms) {
+  std::cout << "## Maneuvers\n\n"
+               "| # | step | maneuver | kind | status | RRT init (ms) | total (s) | duration (s) "
+               "| mesh obstacle (m) | mesh self (m) | sphere obstacle (m) |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  int n = 0;
+  for (const planning::ManeuverResult& m : result.maneuvers) {
+    const planning::PlanResult& p = m.plan;
+    const bool ok = p.status == planning::PlanStatus::kSucceeded;
+    std::cout << "| " << ++n << " | " << task.steps[m.step].name << " | " << m.name << " | "
+              << (m.scripted ? "scripted" : "planned") << " | "
+              << planning::planStatusName(p.status) << " | "
+              << (m.scripted ? "-" : fixed(p.timing.seed_ms, 1)) << " | "
+              << fixed(p.timing.total_ms / 1000.0, 3) << " | "
+              << (ok ? fixed(p.trajectory.duration_s, 2) : "-") << " | "
+              << (ok ? fixed(p.certificate.obstacle.distance_m, 3) : "-") << " | "
+              << (ok ? fixed(p.certificate.self.distance_m, 3) : "-") << " | "
+              << (ok ? fixed(p.sphere_clearance.obstacle_m, 3) : "-") << " |\n";
+  }
+  std::cout << "\n## Timing per member (planned maneuvers; the seed paper's Table I)\n\n"
+               "| member | planned | RRT init (ms) | offline trajectory generation (s) |\n"
+               "|---|---|---|---|\n";
+  for (const planning::StepSummary& s : result.steps) {
+    std::cout << "| " << s.name << " | " << s.planned << " | " << fixed(s.rrt_init_ms, 1) << " | "
+              << fixed(s.offline_generation_s, 2) << " |\n";
+  }
+  std::cout << "\n## Average minimum clearance per member (m; planned maneuvers; the seed "
+               "paper's Table II)\n\n"
+               "| member | obstacle (sphere) | self (sphere) | obstacle (mesh) | self (mesh) | "
+               "cable |\n|---|---|---|---|---|---|\n";
+  for (const planning::StepSummary& s : result.steps) {
+    std::cout << "| " << s.name << " | " << fixed(s.sphere_obstacle_m, 3) << " | "
+              << fixed(s.sphere_self_m, 3) << " | " << fixed(s.mesh_obstacle_m, 3) << " | "
+              << fixed(s.mesh_self_m, 3) << " | - |\n";
+  }
+  double place_ms = 0.0;
+  for (const planning::StepSummary& s : result.steps) place_ms += s.place_update_ms;
+  std::cout << "\nField: built in " << fixed(field_build_ms, 0) << " ms; places updated it in "
+            << fixed(place_ms, 0) << " ms in total.\n";
+  std::cout << (result.succeeded ? "Result: succeeded\n"
+                                 : "Result: FAILED: " + result.failure + "\n");
+}
+
+void writeTrajectories(const std::filesystem::path& dir, const robot::RobotModel& model,
+                       const planning::AssemblyTask& task, const planning::AssemblyResult& result) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) throw UsageError("--out: cannot create '" + dir.string() + "'");
+  int n = 0;
+  for (const planning::ManeuverResult& m : result.maneuvers) {
+    ++n;
+    if (m.plan.status != planning::PlanStatus::kSucceeded) continue;
+    std::string name = task.steps[m.step].name + " " + m.name;
+    for (char& c : name) {
+      if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+    }
+    char prefix[16];
+    std::snprintf(prefix, sizeof prefix, "%02d_", n);
+    const std::filesystem::path file = dir / (prefix + name + ".json");
+    std::ofstream out(file);
+    out << api::compasFabTrajectoryJson(model, m.plan.trajectory, m.plan.timing.total_ms / 1000.0)
+               .dump()
+        << "\n";
+    if (!out) throw std::runtime_error("cannot write '" + file.string() + "'");
+  }
+}
+
+}  // namespace
+
+int runPlan(std::span<const std::string> args) {
+  const Arguments arguments(args, {});
+  if (arguments.positionals().size() != 1) throw UsageError("plan: expected one REQUEST.json");
+  const std::string& file = arguments.positionals().front();
+  const json request = readJsonFile(file);
+  api::SceneReference reference;
+  std::shared_ptr<const robot::RobotModel> model;
+  api::PlanRequest plan;
+  try {
+    reference = api::sceneReferenceFromJson(request);
+    if (!reference.inline_scene) {
+      throw UsageError(file + ": /scene: the offline 'cast plan' needs an inline scene, not an id");
+    }
+    model = sceneRobot(*reference.inline_scene);
+    plan = api::planRequestFromJson(request, *model, objectIds(*reference.inline_scene));
+  } catch (const api::ApiError& e) {
+    throw UsageError(file + ": " + e.what());
+  }
+  auto workspace = buildWorkspace(model, std::move(*reference.inline_scene), file);
+  std::vector<planning::CarriedObject> carried;
+  for (const api::AttachRequest& a : plan.attached) {
+    carried.push_back(workspace->pick(a.object, a.link, plan.start, a.X_LO));
+  }
+  std::vector<std::string> groups;
+  for (const auto& [name, goal] : plan.goal) groups.push_back(name);
+  progress("planning...");
+  const planning::PlanResult result = planning::planMotion(
+      workspace->motionScene(carried, groups, {}), plan.start, plan.goal, plan.options);
+  progress(std::string(planning::planStatusName(result.status)) + " in " +
+           fixed(result.timing.total_ms, 0) + " ms");
+  std::cout << api::planResultJson(*model, result).dump(2) << "\n";
+  return result.status == planning::PlanStatus::kSucceeded ? 0 : kPlanningFailed;
+}
+
+int runAssemble(std::span<const std::string> args) {
+  const Arguments arguments(args, {"format", "out"});
+  if (arguments.positionals().size() != 1) {
+    throw UsageError("assemble: expected one ASSEMBLY.json");
+  }
+  const std::string format = arguments.value("format").value_or("json");
+  if (format != "json" && format != "table") {
+    throw UsageError("--format: expected 'json' or 'table', got '" + format + "'");
+  }
+  const std::string& file = arguments.positionals().front();
+  const json request = readJsonFile(file);
+  api::Scene scene;
+  std::shared_ptr<const robot::RobotModel> model;
+  planning::AssemblyTask task;
+  try {
+    scene = api::assemblySceneFromJson(request);
+    model = sceneRobot(scene);
+    task = api::assemblyTaskFromJson(request, *model, objectIds(scene));
+  } catch (const api::ApiError& e) {
+    throw UsageError(file + ": " + e.what());
+  }
+  auto workspace = buildWorkspace(model, std::move(scene), file);
+  const double field_build_ms = workspace->fieldBuildMs();
+  const auto start = std::chrono::steady_clock::now();
+  const planning::AssemblyResult result = planning::runAssembly(
+      *workspace, task, [&](std::size_t done, std::size_t total, const std::string& text) {
+        std::ostringstream line;
+        line << '[' << done << '/' << total << "] " << text << " (" << fixed(secondsSince(start), 1)
+             << " s)";
+        progress(line.str());
+      });
+  if (const std::optional<std::string> out = arguments.value("out")) {
+    writeTrajectories(*out, *model, task, result);
+  }
+  if (format == "table") {
+    printTables(task, result, field_build_ms);
+  } else {
+    json body = api::assemblyResultJson(*model, task, result);
+    body["field_build_ms"] = field_build_ms;
+    std::cout << body.dump(2) << "\n";
+  }
+  return result.succeeded ? 0 : kPlanningFailed;
+}
+
+}  // namespace cast::cli
