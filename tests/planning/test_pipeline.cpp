@@ -35,7 +35,7 @@ TEST(Pipeline, PlansACertifiedTimedMotionToAConfiguration) {
   const Eigen::VectorXd start = startConfiguration();
   Eigen::VectorXd robot1 = start.head(9);
   robot1[0] = 5.5;  // across the crate
-  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal{std::nullopt, robot1}}});
+  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}});
   ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
   EXPECT_TRUE(result.certificate.collision_free);
   EXPECT_GT(result.certificate.obstacle.distance_m, 0.0);
@@ -60,7 +60,7 @@ TEST(Pipeline, PlansToAToolFrameByIk) {
   const auto& model = scene.robot->robot();
   robot::KinematicsWorkspace ws(model);
   const Eigen::Isometry3d X_WT = toolPose(model, ws, *model.findToolOfGroup("robot1"), target);
-  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal{X_WT, std::nullopt}}});
+  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal::toFrame(X_WT)}});
   ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
   const Eigen::Isometry3d reached =
       toolPose(model, ws, *model.findToolOfGroup("robot1"), result.trajectory.samples.back().q);
@@ -77,7 +77,7 @@ TEST(Pipeline, FailureStatuses) {
   EXPECT_EQ(planMotion(scene, inside, {}).status, PlanStatus::kStartStateInCollision);
   // A goal inside the crate.
   Eigen::VectorXd robot1 = inside.head(9);
-  EXPECT_EQ(planMotion(scene, start, {{"robot1", GroupGoal{std::nullopt, robot1}}}).status,
+  EXPECT_EQ(planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}}).status,
             PlanStatus::kGoalInCollision);
   // An unreachable tool frame.
   Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
@@ -85,7 +85,7 @@ TEST(Pipeline, FailureStatuses) {
   PlanOptions options;
   options.ik.seeds = 2;
   const PlanResult no_ik =
-      planMotion(scene, start, {{"robot1", GroupGoal{far, std::nullopt}}}, options);
+      planMotion(scene, start, {{"robot1", GroupGoal::toFrame(far)}}, options);
   EXPECT_EQ(no_ik.status, PlanStatus::kNoIkSolution);
   EXPECT_NE(no_ik.message.find("best residual"), std::string::npos) << no_ik.message;
   EXPECT_STREQ(planStatusName(PlanStatus::kInvalidMotionPlan), "INVALID_MOTION_PLAN");

@@ -43,6 +43,17 @@ struct GroupGoal {
   /// For a tcp_frame: stacked joint -> [lower, upper] the IK answer must keep (room for the
   /// scripted moves that follow the motion).
   std::map<int, std::pair<double, double>> joint_bounds;
+
+  static GroupGoal toFrame(const Eigen::Isometry3d& X_WT) {
+    GroupGoal goal;
+    goal.tcp_frame = X_WT;
+    return goal;
+  }
+  static GroupGoal toConfiguration(const Eigen::VectorXd& q) {
+    GroupGoal goal;
+    goal.configuration = q;
+    return goal;
+  }
 };
 
 struct PlanOptions {
