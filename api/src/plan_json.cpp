@@ -373,6 +373,7 @@ json planResultJson(const robot::RobotModel& model, const planning::PlanResult& 
            {{"velocity_usage", result.trajectory.velocity_usage},
             {"acceleration_usage", result.trajectory.acceleration_usage}}},
           {"iterations", result.iterations},
+          {"certified_configurations", c.configurations},
           {"warnings", result.warnings}};
 }
 

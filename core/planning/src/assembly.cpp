@@ -74,7 +74,7 @@ StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>
 }  // namespace
 
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
-                           const AssemblyProgress& progress) {
+                           const AssemblyProgress& progress, const AssemblyObserver& observer) {
   const robot::RobotModel& model = workspace.robot();
   if (task.start.size() != model.dof()) {
     throw std::invalid_argument("assembly: expected a start of " + std::to_string(model.dof()) +
@@ -109,6 +109,7 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
         out.plan = planMotion(scene, q, goal, task.options);
       }
       const bool ok = out.plan.status == PlanStatus::kSucceeded;
+      if (observer) observer(out, scene, q);
       if (ok) q = out.plan.trajectory.samples.back().q;
       result.maneuvers.push_back(std::move(out));
       if (!ok) {

@@ -17,6 +17,9 @@ struct Body {
   Eigen::Isometry3d X_LB = Eigen::Isometry3d::Identity();
   double extent = 0.0;  // farthest point from the link origin
   const std::string* name = nullptr;
+  Eigen::Vector3d centre_L = Eigen::Vector3d::Zero();  // bounding sphere, in the link frame
+  double radius = 0.0;
+  std::size_t id = 0;
 };
 
 double extentAbout(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& X_LB) {
@@ -108,6 +111,8 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   std::vector<double> link_extent(link_count, 0.0);
   auto add = [&](Body body) {
     body.extent = extentAbout(body.mesh->localBounds(), body.X_LB);
+    body.centre_L = body.X_LB * body.mesh->localBounds().center();
+    body.radius = 0.5 * body.mesh->localBounds().diagonal().norm();
     const auto l = static_cast<std::size_t>(body.link);
     link_extent[l] = std::max(link_extent[l], body.extent);
     bodies[l].push_back(body);
@@ -145,6 +150,26 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     text << "t = " << t << " s: " << body << " touches '" << other << "'";
     if (out.violation.empty()) out.violation = text.str();
   };
+  // Temporal coherence: only the minimum of each category is reported, so a distance d found
+  // when the robot had travelled M (the running sum of the point-motion bounds) is still at least
+  // d - (M_now - M) (one body moving) or d - 2 (M_now - M) (two): while that exceeds the minimum
+  // so far, the exact distance is not needed (and cannot be a contact).
+  std::size_t body_count = 0;
+  for (auto& link_bodies : bodies) {
+    for (Body& body : link_bodies) body.id = body_count++;
+  }
+  struct Last {
+    double distance = -1.0;  // none yet
+    double travelled = 0.0;
+  };
+  const std::size_t targets = obstacles.size() + 1;  // and the floor
+  std::vector<Last> last_obstacle(body_count * targets);
+  std::vector<Last> last_pair(body_count * body_count);
+  double travelled = 0.0;
+  auto skip = [&](const Last& last, double factor, const MeshClearance& best) {
+    return last.distance >= 0.0 &&
+           last.distance - factor * (travelled - last.travelled) > best.distance_m;
+  };
   auto check = [&](const Eigen::VectorXd& q, double t) {
     ++out.configurations;
     robot::forwardKinematics(model, ws, q);
@@ -152,21 +177,30 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
       if (!link_moves[l]) continue;
       for (const Body& body : bodies[l]) {
         const Eigen::Isometry3d X = ws.X_WL(body.link) * body.X_LB;
-        const auto floor = geometry::planeDistance(*body.mesh, X, geometry::Plane::floor());
-        note(out.obstacle, std::max(floor.signed_distance, 0.0), t, *body.name, "floor");
-        if (floor.in_collision()) fail(t, *body.name, "floor");
-        const Eigen::Vector3d origin = ws.X_WL(body.link).translation();
-        for (const geometry::MeshBvh* object : obstacles) {
+        Last& floor_last = last_obstacle[body.id * targets + obstacles.size()];
+        if (!skip(floor_last, 1.0, out.obstacle)) {
+          const auto floor = geometry::planeDistance(*body.mesh, X, geometry::Plane::floor());
+          note(out.obstacle, std::max(floor.signed_distance, 0.0), t, *body.name, "floor");
+          if (floor.in_collision()) fail(t, *body.name, "floor");
+          floor_last = {std::max(floor.signed_distance, 0.0), travelled};
+        }
+        const Eigen::Vector3d centre = ws.X_WL(body.link) * body.centre_L;
+        for (std::size_t o = 0; o < obstacles.size(); ++o) {
+          const geometry::MeshBvh* object = obstacles[o];
+          Last& last = last_obstacle[body.id * targets + o];
+          if (skip(last, 1.0, out.obstacle)) continue;
           // Broad phase: farther than the report limit needs no exact distance.
-          if (object->localBounds().exteriorDistance(origin) - body.extent >=
-              options.report_limit_m) {
+          const double apart = object->localBounds().exteriorDistance(centre) - body.radius;
+          if (apart >= options.report_limit_m) {
             note(out.obstacle, options.report_limit_m, t, *body.name, object->name());
+            last = {apart, travelled};
             continue;
           }
           const auto r = geometry::meshDistance(*body.mesh, X, *object,
                                                 Eigen::Isometry3d::Identity(), bounded);
           note(out.obstacle, r.distance, t, *body.name, object->name());
           if (r.in_collision) fail(t, *body.name, object->name());
+          last = {r.distance, travelled};
         }
       }
     }
@@ -176,11 +210,23 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
       if (!link_moves[a] && !link_moves[b]) continue;
       for (const Body& body_a : bodies[a]) {
         for (const Body& body_b : bodies[b]) {
+          Last& last = last_pair[body_a.id * body_count + body_b.id];
+          if (skip(last, 2.0, out.self)) continue;
+          const double apart =
+              (ws.X_WL(pair.link_a) * body_a.centre_L - ws.X_WL(pair.link_b) * body_b.centre_L)
+                  .norm() -
+              body_a.radius - body_b.radius;
+          if (apart >= options.report_limit_m) {
+            note(out.self, options.report_limit_m, t, *body_a.name, *body_b.name);
+            last = {apart, travelled};
+            continue;
+          }
           const auto r =
               geometry::meshDistance(*body_a.mesh, ws.X_WL(pair.link_a) * body_a.X_LB, *body_b.mesh,
                                      ws.X_WL(pair.link_b) * body_b.X_LB, bounded);
           note(out.self, r.distance, t, *body_a.name, *body_b.name);
           if (r.in_collision) fail(t, *body_a.name, *body_b.name);
+          last = {r.distance, travelled};
         }
       }
     }
@@ -198,6 +244,7 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     const int steps = std::max(1, static_cast<int>(std::ceil(motion / options.max_step_m)));
     for (int s = 1; s <= steps; ++s) {
       const double f = static_cast<double>(s) / steps;
+      travelled += motion / steps;
       check(samples[k - 1].q + f * delta, samples[k - 1].t + f * (samples[k].t - samples[k - 1].t));
     }
   }

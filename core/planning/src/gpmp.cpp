@@ -78,6 +78,28 @@ double endClearance(const costs::RobotCollisionModel& robot, const geometry::Dis
   return clearance;
 }
 
+// The smallest self clearance over the robot's sphere pairs at q (centre distance less both
+// radii).
+double endSelfClearance(const costs::RobotCollisionModel& robot, const Eigen::VectorXd& q) {
+  robot::KinematicsWorkspace ws(robot.robot());
+  robot::forwardKinematics(robot.robot(), ws, q);
+  const auto spheres = robot.spheres().spheres();
+  auto centre = [&](int k) {
+    const auto& s = spheres[static_cast<std::size_t>(k)];
+    return Eigen::Vector3d(ws.X_WL(s.link) * s.sphere.center);
+  };
+  double clearance = std::numeric_limits<double>::infinity();
+  for (const auto& p : robot.pairs()) {
+    for (int a = p.first_a; a < p.first_a + p.count_a; ++a) {
+      for (int b = p.first_b; b < p.first_b + p.count_b; ++b) {
+        clearance =
+            std::min(clearance, (centre(a) - centre(b)).norm() - robot.radius(a) - robot.radius(b));
+      }
+    }
+  }
+  return clearance;
+}
+
 }  // namespace
 
 std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
@@ -105,28 +127,47 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   const int threads = threadCount(options.threads);
 
   auto pool = std::make_shared<costs::KinematicsPool>(problem.robot, threads);
-  // The obstacle margin per support state: epsilon, except near a start or goal that is closer
-  // than epsilon to an obstacle, where it ramps from that end's clearance (quantized down to
-  // 5 mm; one cost per distinct margin).
-  const double c_start = endClearance(*problem.robot, *problem.field, problem.start);
-  const double c_goal = endClearance(*problem.robot, *problem.field, problem.goal);
-  const double eps = options.epsilon_obstacle_m;
+  // The collision margins per support state: epsilon, except near a start or goal closer than
+  // epsilon to an obstacle (or to itself), where the margin ramps up from that end's clearance
+  // (quantized down to 5 mm; one cost per distinct margin).
   const double ramp = std::max(1, options.margin_ramp_states);
-  std::vector<std::shared_ptr<costs::ObstacleCost>> obstacle_at(static_cast<std::size_t>(n));
-  std::map<int, std::shared_ptr<costs::ObstacleCost>> obstacle_costs;
-  for (int i = 0; i < n; ++i) {
-    const double e = std::min({eps, c_start + eps * i / ramp, c_goal + eps * (n - 1 - i) / ramp});
-    const int key = static_cast<int>(std::floor(std::max(e, 0.0) / 0.005));
-    auto& cost = obstacle_costs[key];
-    if (!cost) {
-      cost = std::make_shared<costs::ObstacleCost>(problem.robot, problem.field, pool,
-                                                   std::min(eps, 0.005 * key));
+  auto margins = [&](double eps, double c_start, double c_goal) {
+    std::vector<double> out;
+    for (int i = 0; i < n; ++i) {
+      const double e = std::min({eps, c_start + eps * i / ramp, c_goal + eps * (n - 1 - i) / ramp});
+      out.push_back(std::min(eps, 0.005 * std::floor(std::max(e, 0.0) / 0.005)));
     }
-    obstacle_at[static_cast<std::size_t>(i)] = cost;
+    return out;
+  };
+  const std::vector<double> obstacle_margin = margins(
+      options.epsilon_obstacle_m, endClearance(*problem.robot, *problem.field, problem.start),
+      endClearance(*problem.robot, *problem.field, problem.goal));
+  const std::vector<double> self_margin =
+      margins(options.epsilon_self_m, endSelfClearance(*problem.robot, problem.start),
+              endSelfClearance(*problem.robot, problem.goal));
+  std::map<double, std::shared_ptr<costs::ObstacleCost>> obstacle_costs;
+  std::map<double, std::shared_ptr<costs::SelfCollisionCost>> self_costs;
+  std::vector<std::shared_ptr<costs::ObstacleCost>> obstacle_at;
+  std::vector<std::shared_ptr<costs::SelfCollisionCost>> self_at;
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    auto& o = obstacle_costs[obstacle_margin[k]];
+    if (!o) {
+      o = std::make_shared<costs::ObstacleCost>(problem.robot, problem.field, pool,
+                                                obstacle_margin[k]);
+    }
+    obstacle_at.push_back(o);
+    auto& c = self_costs[self_margin[k]];
+    if (!c) c = std::make_shared<costs::SelfCollisionCost>(problem.robot, pool, self_margin[k]);
+    self_at.push_back(c);
   }
+  // The interpolated costs of an interval use the smaller margin of its two states.
+  auto lowerOf = [](const auto& at, int i) {
+    const auto a = static_cast<std::size_t>(i);
+    return at[a]->epsilon() <= at[a + 1]->epsilon() ? at[a] : at[a + 1];
+  };
   const auto& obstacle = obstacle_at.front();
-  auto self =
-      std::make_shared<costs::SelfCollisionCost>(problem.robot, pool, options.epsilon_self_m);
+  const auto& self = self_at.front();
   auto limits = std::make_shared<costs::JointLimitCost>(robot, options.limit_margin);
   const bool has_obstacle = obstacle->dim() > 0;
   const auto obstacle_noise =
@@ -158,7 +199,10 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
       graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle_at[static_cast<std::size_t>(i)],
                                                          i, obstacle_noise));
     }
-    if (has_self) graph.add(std::make_shared<costs::UnaryCostFactor>(self, i, self_noise));
+    if (has_self) {
+      graph.add(std::make_shared<costs::UnaryCostFactor>(self_at[static_cast<std::size_t>(i)], i,
+                                                         self_noise));
+    }
     graph.add(std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
     graph.add(std::make_shared<costs::VelocityLimitFactor>(i, v_max, velocity_noise));
     if (i + 1 == n) break;
@@ -166,16 +210,12 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
     for (int k = 1; k <= options.interpolation; ++k) {
       const auto interpolation = gp::GpInterpolation::at(dt * k / (options.interpolation + 1), dt);
       if (has_obstacle) {
-        const auto& lower = obstacle_at[static_cast<std::size_t>(i)]->epsilon() <
-                                    obstacle_at[static_cast<std::size_t>(i + 1)]->epsilon()
-                                ? obstacle_at[static_cast<std::size_t>(i)]
-                                : obstacle_at[static_cast<std::size_t>(i + 1)];
-        graph.add(std::make_shared<costs::InterpolatedCostFactor>(lower, i, i + 1, interpolation,
-                                                                  obstacle_noise));
+        graph.add(std::make_shared<costs::InterpolatedCostFactor>(lowerOf(obstacle_at, i), i, i + 1,
+                                                                  interpolation, obstacle_noise));
       }
       if (has_self) {
-        graph.add(std::make_shared<costs::InterpolatedCostFactor>(self, i, i + 1, interpolation,
-                                                                  self_noise));
+        graph.add(std::make_shared<costs::InterpolatedCostFactor>(lowerOf(self_at, i), i, i + 1,
+                                                                  interpolation, self_noise));
       }
     }
   }

@@ -174,6 +174,14 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     states.front().head(model.dof()) = start;
     states.back().setZero();
     states.back().head(model.dof()) = goal;
+    // The optimizer's velocity states are only loosely tied to its positions (the GP prior is
+    // weak next to the collision costs): the timed path takes its knot velocities from the
+    // positions (central differences), so that it accelerates only where the path bends.
+    const int dof = model.dof();
+    for (std::size_t k = 1; k + 1 < states.size(); ++k) {
+      states[k].tail(dof) =
+          (states[k + 1].head(dof) - states[k - 1].head(dof)) / (2.0 * optimized.dt);
+    }
     result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
     result.sphere_clearance =
         sphereClearance(robot, field, states, optimized.dt, 4 * gpmp.interpolation);

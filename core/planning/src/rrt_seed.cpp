@@ -5,6 +5,7 @@
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/datastructures/NearestNeighborsLinear.h>
+#include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
@@ -242,7 +243,12 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   result.status = status.asString();
   result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   if (result.success) {
-    const og::PathGeometric& path = setup.getSolutionPath();
+    og::PathGeometric& path = setup.getSolutionPath();
+    // Light simplification: OMPL's vertex reduction and random shortcuts (checked with the same
+    // dense motion validator), then the deterministic pass below.
+    og::PathSimplifier simplifier(si);
+    simplifier.reduceVertices(path);
+    simplifier.shortcutPath(path);
     std::vector<Eigen::VectorXd> raw;
     for (unsigned i = 0; i < static_cast<unsigned>(path.getStateCount()); ++i) {
       raw.push_back(sub.full(path.getState(i)));

@@ -44,6 +44,7 @@ class SelfCollisionCost final : public ConfigurationCost {
  public:
   SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model,
                     std::shared_ptr<KinematicsPool> pool, double epsilon);
+  double epsilon() const { return epsilon_; }
   int dim() const override { return static_cast<int>(rows_.size()); }
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,

@@ -78,10 +78,16 @@ struct AssemblyResult {
 /// `progress(done, total, text)` is called before every maneuver and at the end.
 using AssemblyProgress = std::function<void(std::size_t, std::size_t, const std::string&)>;
 
+/// `observer(result, scene, start)` is called after every maneuver with the scene it was planned
+/// in and the configuration it started from (benchmarks replay maneuvers with other planners).
+using AssemblyObserver =
+    std::function<void(const ManeuverResult&, const MotionScene&, const Eigen::VectorXd&)>;
+
 /// Runs the task in `workspace` (which the picks and places change).
 /// @throws std::invalid_argument for a task that does not fit the robot (sizes, unknown groups,
 ///   links or objects, placing an object that is not carried).
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
-                           const AssemblyProgress& progress = {});
+                           const AssemblyProgress& progress = {},
+                           const AssemblyObserver& observer = {});
 
 }  // namespace cast::planning

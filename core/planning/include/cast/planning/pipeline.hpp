@@ -57,6 +57,11 @@ struct GroupGoal {
 };
 
 struct PlanOptions {
+  PlanOptions() {
+    // Certification is the judge of a trajectory: the optimizer stops once it improves slowly.
+    gpmp.optimizer.max_iterations = 30;
+    gpmp.optimizer.relative_decrease = 1e-4;
+  }
   GpmpOptions gpmp;
   RrtOptions rrt;
   TimingOptions timing;
