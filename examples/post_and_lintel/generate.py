@@ -15,6 +15,7 @@ Writes, under OUT_ROOT (default: the repository root):
   examples/post_and_lintel/scene.json         POST /v1/scenes body of the first assembly step
   examples/post_and_lintel/placements.json    pick and place frames of the members, the nails
   examples/post_and_lintel/assembly.json      the build in API.md's assembly format (cast assemble)
+  examples/post_and_lintel/plan.json          its first maneuver as a plan request (cast plan)
 
 Usage: generate.py [OUT_ROOT]
 The output is deterministic; tests/examples regenerate it and compare with the committed files.
@@ -367,6 +368,14 @@ def assembly(scene, picks, places_):
             "options": dict(PLAN_OPTIONS), "steps": steps}
 
 
+def plan_request(scene, build):
+    """A POST /v1/plans body (inline scene, for `cast plan`): the build's first maneuver."""
+    first = build["steps"][0]["maneuvers"][0]
+    return {"scene": {"robot": scene["robot"], "units": scene["units"],
+                      "objects": scene["objects"], "field": scene["field"]},
+            "start": build["start"], "goal": first["goal"], "options": build["options"]}
+
+
 # ---------------------------------------------------------------------------------------------
 # Writers.
 
@@ -512,7 +521,9 @@ def main():
     write_json(os.path.join(example_dir, "placements.json"), placements)
 
     picks = {name: scene_items[name][1] for _, name in MEMBERS}
-    write_json(os.path.join(example_dir, "assembly.json"), assembly(scene, picks, place))
+    build = assembly(scene, picks, place)
+    write_json(os.path.join(example_dir, "assembly.json"), build)
+    write_json(os.path.join(example_dir, "plan.json"), plan_request(scene, build))
 
 
 if __name__ == "__main__":
