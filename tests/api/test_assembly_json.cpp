@@ -33,9 +33,9 @@ const json& example() {
   return value;
 }
 
-const std::vector<std::string> kIds = {"table", "base", "clamp_left", "clamp_right", "rack",
-                                       "column_left", "column_right", "beam",
-                                       "building_column", "fence"};
+const std::vector<std::string> kIds = {
+    "table",       "base",         "clamp_left", "clamp_right",     "rack",
+    "column_left", "column_right", "beam",       "building_column", "fence"};
 
 ApiError rejected(const json& value) {
   try {

@@ -83,8 +83,9 @@ TEST(PlanJson, ConfigurationsInEveryShape) {
 
 TEST(PlanJson, BadConfigurationsNameTheField) {
   const auto all = allJoints();
-  const ApiError count = rejected(
-      [&] { configurationFromJson({{"joint_values", values(17)}}, "/start", barLab(), all); });
+  const ApiError count = rejected([&] {
+    configurationFromJson({{"joint_values", values(17)}}, "/start", barLab(), all);
+  });
   EXPECT_EQ(count.code(), ErrorCode::kInvalidRequest);
   EXPECT_EQ(count.path(), "/start/joint_values");
   EXPECT_NE(count.detail().find("expected 18 joint values, got 17"), std::string::npos);
@@ -100,7 +101,9 @@ TEST(PlanJson, BadConfigurationsNameTheField) {
   EXPECT_NE(rejected([&] {
               configurationFromJson({{"joint_values", values(18)}, {"joint_names", names}},
                                     "/start", barLab(), all);
-            }).detail().find("given twice"),
+            })
+                .detail()
+                .find("given twice"),
             std::string::npos);
   names[3] = "robot3_joint_1";
   EXPECT_EQ(rejected([&] {
@@ -116,10 +119,9 @@ TEST(PlanJson, BadConfigurationsNameTheField) {
 }
 
 TEST(PlanJson, GoalsByFrameConfigurationOrWholeRobot) {
-  const auto goals = goalFromJson(
-      {{"robot1", {{"frame", frame(6, 3, 1.2)}}},
-       {"robot2", {{"configuration", {{"joint_values", values(9)}}}}}},
-      "/goal", barLab());
+  const auto goals = goalFromJson({{"robot1", {{"frame", frame(6, 3, 1.2)}}},
+                                   {"robot2", {{"configuration", {{"joint_values", values(9)}}}}}},
+                                  "/goal", barLab());
   ASSERT_EQ(goals.size(), 2u);
   ASSERT_TRUE(goals.at("robot1").tcp_frame.has_value());
   EXPECT_TRUE(goals.at("robot1").tcp_frame->translation().isApprox(Eigen::Vector3d(6, 3, 1.2)));
@@ -130,31 +132,38 @@ TEST(PlanJson, GoalsByFrameConfigurationOrWholeRobot) {
   ASSERT_EQ(whole.size(), 2u);
   EXPECT_DOUBLE_EQ((*whole.at("robot2").configuration)[0], 0.09);
 
-  const ApiError unknown =
-      rejected([&] { goalFromJson({{"robot3", {{"frame", frame(0, 0, 0)}}}}, "/goal", barLab()); });
+  const ApiError unknown = rejected([&] {
+    goalFromJson({{"robot3", {{"frame", frame(0, 0, 0)}}}}, "/goal", barLab());
+  });
   EXPECT_EQ(unknown.code(), ErrorCode::kInvalidGroupName);
   EXPECT_EQ(unknown.path(), "/goal/robot3");
   EXPECT_EQ(rejected([&] {
-              goalFromJson({{"robot1",
-                             {{"frame", frame(0, 0, 0)},
-                              {"configuration", {{"joint_values", values(9)}}}}}},
-                           "/goal", barLab());
+              goalFromJson(
+                  {{"robot1",
+                    {{"frame", frame(0, 0, 0)}, {"configuration", {{"joint_values", values(9)}}}}}},
+                  "/goal", barLab());
             }).path(),
             "/goal/robot1");
   EXPECT_EQ(rejected([&] {
-              goalFromJson({{"robot1", {{"frame", frame(0, 0, 0)}, {"tool", "nail_gun"}}}},
-                           "/goal", barLab());
+              goalFromJson({{"robot1", {{"frame", frame(0, 0, 0)}, {"tool", "nail_gun"}}}}, "/goal",
+                           barLab());
             }).path(),
             "/goal/robot1/tool");
   EXPECT_EQ(rejected([&] { goalFromJson(json::object(), "/goal", barLab()); }).path(), "/goal");
 }
 
 TEST(PlanJson, OptionsAreCheckedAndApplied) {
-  const planning::PlanOptions o = planOptionsFromJson(
-      {{"support_states", 21}, {"interpolation", 3}, {"clearance_m", 0.05}, {"sigma_obs", 0.01},
-       {"sigma_self", 0.03}, {"speed_scale", 0.5}, {"rate_hz", 100}, {"seed", 7},
-       {"time_limit_s", 12}, {"cable", false}},
-      "/options");
+  const planning::PlanOptions o = planOptionsFromJson({{"support_states", 21},
+                                                       {"interpolation", 3},
+                                                       {"clearance_m", 0.05},
+                                                       {"sigma_obs", 0.01},
+                                                       {"sigma_self", 0.03},
+                                                       {"speed_scale", 0.5},
+                                                       {"rate_hz", 100},
+                                                       {"seed", 7},
+                                                       {"time_limit_s", 12},
+                                                       {"cable", false}},
+                                                      "/options");
   EXPECT_EQ(o.gpmp.support_states, 21);
   EXPECT_EQ(o.gpmp.interpolation, 3);
   EXPECT_DOUBLE_EQ(o.clearance_m, 0.05);
@@ -165,15 +174,14 @@ TEST(PlanJson, OptionsAreCheckedAndApplied) {
   EXPECT_DOUBLE_EQ(o.timing.rate_hz, 100.0);
   EXPECT_EQ(o.rrt.seed, 7u);
   EXPECT_DOUBLE_EQ(o.time_limit_s, 12.0);
-  for (const auto& [key, value] : std::vector<std::pair<std::string, json>>{
-           {"speed_scale", 1.5},
-           {"speed_scale", 0},
-           {"support_states", 2},
-           {"interpolation", 0.5},
-           {"rate_hz", "fast"},
-           {"cable", true},
-           {"sigma_obs", -1},
-           {"colour", 1}}) {
+  for (const auto& [key, value] : std::vector<std::pair<std::string, json>>{{"speed_scale", 1.5},
+                                                                            {"speed_scale", 0},
+                                                                            {"support_states", 2},
+                                                                            {"interpolation", 0.5},
+                                                                            {"rate_hz", "fast"},
+                                                                            {"cable", true},
+                                                                            {"sigma_obs", -1},
+                                                                            {"colour", 1}}) {
     const ApiError e = rejected([&] { planOptionsFromJson({{key, value}}, "/options"); });
     EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest) << key;
     EXPECT_EQ(e.path(), "/options/" + key);
@@ -201,7 +209,8 @@ TEST(PlanJson, RequestsAndTheirErrors) {
   EXPECT_EQ(rejected([&] { planRequestFromJson(unknown_field, barLab(), {}); }).path(), "/gaol");
   json unknown_object = minimalRequest();
   unknown_object["attached"] = {{{"object", "roof"}, {"link", "robot1_tool0"}}};
-  const ApiError object = rejected([&] { planRequestFromJson(unknown_object, barLab(), {"beam"}); });
+  const ApiError object =
+      rejected([&] { planRequestFromJson(unknown_object, barLab(), {"beam"}); });
   EXPECT_EQ(object.code(), ErrorCode::kInvalidObjectName);
   EXPECT_EQ(object.path(), "/attached/0/object");
   json unknown_link = minimalRequest();

@@ -74,5 +74,69 @@ TEST(Certification, StepsAreDenseEnoughForFastMotions) {
   EXPECT_TRUE(c.collision_free) << c.violation;
 }
 
+TEST(Certification, CatchesAPlantedCollision) {
+  // A free sweep far from the crate, then one sample edited to lower robot1 onto it.
+  const MeshCertifier certifier(testing::barLab());
+  const CertifyScene scene =
+      sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.05}));
+  TimedTrajectory trajectory = sweep(4.0, 5.8);
+  ASSERT_TRUE(certifier.certify(*testing::barLabCollision(), scene, trajectory).passed());
+  const std::size_t k = trajectory.samples.size() / 2;
+  trajectory.samples[k].q[0] = 4.5;  // robot1's TCP over the crate
+  trajectory.samples[k].q[2] = 0.6;  // and lowered into it
+  const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+  EXPECT_FALSE(c.collision_free);
+  EXPECT_FALSE(c.passed());
+  EXPECT_NE(c.violation.find("touches 'crate'"), std::string::npos) << c.violation;
+  // The contact is found on the way to or at the planted sample, not before the previous one.
+  const double t = std::stod(c.violation.substr(4));
+  EXPECT_GT(t, trajectory.samples[k - 1].t - 1e-9);
+  EXPECT_LE(t, trajectory.samples[k + 1].t + 1e-9);
+}
+
+TEST(Certification, CatchesBrokenLimits) {
+  const MeshCertifier certifier(testing::barLab());
+  const auto& model = *testing::barLab();
+  TimedTrajectory trajectory = sweep(3.5, 4.5);
+  ASSERT_TRUE(certifier.certify(*testing::barLabCollision(), {}, trajectory).within_limits);
+  TimedTrajectory fast = trajectory;
+  fast.samples[3].qdd[4] = 1.5 * model.actuatedJoint(4).limits.acceleration;
+  Certificate c = certifier.certify(*testing::barLabCollision(), {}, fast);
+  EXPECT_FALSE(c.within_limits);
+  EXPECT_NE(c.violation.find("robot1_joint_2 acceleration"), std::string::npos) << c.violation;
+  TimedTrajectory quick = trajectory;
+  quick.samples[2].qd[0] = -2.0 * model.actuatedJoint(0).limits.velocity;
+  c = certifier.certify(*testing::barLabCollision(), {}, quick);
+  EXPECT_NE(c.violation.find("bridge1_joint_EA_X velocity"), std::string::npos) << c.violation;
+  TimedTrajectory outside = trajectory;
+  outside.samples.back().q[5] = model.actuatedJoint(5).limits.lower - 0.01;
+  c = certifier.certify(*testing::barLabCollision(), {}, outside);
+  EXPECT_NE(c.violation.find("robot1_joint_3 position"), std::string::npos) << c.violation;
+}
+
+TEST(Certification, AllowedContactsAndCarriedObjects) {
+  const MeshCertifier certifier(testing::barLab());
+  // Through the crate, with the crate allowed: free.
+  CertifyScene through = sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45}));
+  through.allow_contact = {"crate"};
+  const Certificate allowed =
+      certifier.certify(*testing::barLabCollision(), through, sweep(3.5, 5.5));
+  EXPECT_TRUE(allowed.passed()) << allowed.violation;
+  EXPECT_NE(allowed.obstacle.other, "crate");
+  // Over the lower crate (0.327 m clear) carrying a 0.5 m post below the TCP: the post hits it.
+  CertifyScene carrying = sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.05}));
+  const int tool0 = *testing::barLab()->findLink("robot1_tool0");
+  Eigen::Isometry3d X_LO = Eigen::Isometry3d::Identity();
+  X_LO.translation() = Eigen::Vector3d(0, 0, 0.30 + 0.25);  // tool z points down
+  carrying.carried.push_back({tool0, X_LO,
+                              std::make_shared<const geometry::MeshBvh>(
+                                  testing::placedBox({0.06, 0.06, 0.5}, {0, 0, 0}), "post")});
+  const Certificate c = certifier.certify(*testing::barLabCollision(), carrying, sweep(3.5, 5.5));
+  EXPECT_FALSE(c.collision_free);
+  EXPECT_NE(c.violation.find("post touches 'crate'"), std::string::npos) << c.violation;
+  carrying.allow_contact = {"post"};
+  EXPECT_TRUE(certifier.certify(*testing::barLabCollision(), carrying, sweep(3.5, 5.5)).passed());
+}
+
 }  // namespace
 }  // namespace cast::planning

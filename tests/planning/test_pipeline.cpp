@@ -35,7 +35,8 @@ TEST(Pipeline, PlansACertifiedTimedMotionToAConfiguration) {
   const Eigen::VectorXd start = startConfiguration();
   Eigen::VectorXd robot1 = start.head(9);
   robot1[0] = 5.5;  // across the crate
-  const PlanResult result = planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}});
+  const PlanResult result =
+      planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}});
   ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
   EXPECT_TRUE(result.certificate.collision_free);
   EXPECT_GT(result.certificate.obstacle.distance_m, 0.0);
@@ -84,8 +85,7 @@ TEST(Pipeline, FailureStatuses) {
   far.translation() = Eigen::Vector3d(6, 3, -2);
   PlanOptions options;
   options.ik.seeds = 2;
-  const PlanResult no_ik =
-      planMotion(scene, start, {{"robot1", GroupGoal::toFrame(far)}}, options);
+  const PlanResult no_ik = planMotion(scene, start, {{"robot1", GroupGoal::toFrame(far)}}, options);
   EXPECT_EQ(no_ik.status, PlanStatus::kNoIkSolution);
   EXPECT_NE(no_ik.message.find("best residual"), std::string::npos) << no_ik.message;
   EXPECT_STREQ(planStatusName(PlanStatus::kInvalidMotionPlan), "INVALID_MOTION_PLAN");

@@ -108,5 +108,28 @@ TEST(TimeParameterization, AStraightLineIsTimedByItsSlowestJoint) {
   EXPECT_THROW(timeParameterize(*model, states, 1.0, options), std::invalid_argument);
 }
 
+TEST(TimeParameterization, ThePathStaysWithinThePositionLimits) {
+  // A joint sits at its upper limit at the middle state while the velocities carry it beyond:
+  // the raw cubic overshoots, the timed path does not.
+  const auto model = testing::barLab();
+  const double upper = model->actuatedJoint(2).limits.upper;  // robot1_joint_EA_Z
+  std::vector<Eigen::VectorXd> states(3, Eigen::VectorXd::Zero(36));
+  for (auto& x : states) x.head(18) = Eigen::VectorXd::Constant(18, 0.0);
+  states[0][2] = upper - 0.2;
+  states[1][2] = upper;
+  states[2][2] = upper - 0.2;
+  states[1][18 + 2] = 0.3;  // still rising at the limit
+  Eigen::VectorXd q;
+  hermite(states[1], states[2], 1.0, 0.1, &q, nullptr, nullptr);
+  ASSERT_GT(q[2], upper) << "the raw cubic must overshoot for this test to mean anything";
+  const TimedTrajectory timed = timeParameterize(*model, states, 1.0);
+  for (const TimedSample& s : timed.samples) {
+    EXPECT_LE(s.q[2], upper + 1e-12) << "t = " << s.t;
+    EXPECT_GE(s.q[2], model->actuatedJoint(2).limits.lower);
+  }
+  const auto limited = keepWithinLimits(*model, states, 1.0);
+  EXPECT_EQ(limited[1][18 + 2], 0.0);  // the velocity at the limit is made monotone: zero here
+}
+
 }  // namespace
 }  // namespace cast::planning
