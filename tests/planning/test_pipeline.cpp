@@ -92,5 +92,70 @@ TEST(Pipeline, FailureStatuses) {
   EXPECT_THROW(planMotion(scene, start, {{"robot3", GroupGoal{}}}), std::invalid_argument);
 }
 
+TEST(Pipeline, ScriptedMovesAreCertifiedNotOptimized) {
+  // robot1's TCP over the crate (gantry x 4.5) 0.16 above its top (gantry z 1.2): lowering the
+  // gantry by 0.5 drives the gripper into it.
+  Eigen::VectorXd over = startConfiguration();
+  over[0] = 4.5;
+  over[2] = 1.2;
+  const MotionScene scene = robot1Scene();
+  ASSERT_TRUE(sphereStateValid(*scene.robot, *scene.field, over));
+  const PlanResult lowered = scriptedMotion(scene, over, 2, -0.5);
+  EXPECT_EQ(lowered.status, PlanStatus::kInvalidMotionPlan);
+  EXPECT_NE(lowered.message.find("touches 'crate'"), std::string::npos) << lowered.message;
+  EXPECT_TRUE(lowered.trajectory.samples.empty());
+  // The same move allowed to touch the crate passes; the trajectory is timed rest to rest.
+  const MotionScene touching = crateWorkspace().motionScene({}, {"robot1"}, {"crate"});
+  const PlanResult allowed = scriptedMotion(touching, over, 2, -0.5);
+  ASSERT_EQ(allowed.status, PlanStatus::kSucceeded) << allowed.message;
+  const auto& samples = allowed.trajectory.samples;
+  EXPECT_LT((samples.front().q - over).norm(), 1e-12);
+  EXPECT_NEAR(samples.back().q[2], 0.7, 1e-9);
+  EXPECT_LT(samples.front().qd.norm(), 1e-12);
+  EXPECT_LT(samples.back().qd.norm(), 1e-9);
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    for (int j = 0; j < 18; ++j) {
+      if (j != 2) {
+        EXPECT_EQ(samples[k].q[j], over[j]);
+      }
+    }
+  }
+  EXPECT_EQ(scriptedMotion(scene, over, 2, -2.0).status, PlanStatus::kGoalInCollision);
+  EXPECT_THROW(scriptedMotion(scene, over, 18, 0.1), std::invalid_argument);
+}
+
+TEST(Pipeline, FrameGoalsKeepRoomForScriptedMoves) {
+  // The same TCP target with the gantry Z required to stay >= 0.6 above its lower limit.
+  const MotionScene scene = robot1Scene();
+  const Eigen::VectorXd start = startConfiguration();
+  Eigen::VectorXd target = start;
+  target[0] = 5.0;
+  target[1] = 2.6;
+  target[2] = 0.4;
+  const auto& model = scene.robot->robot();
+  robot::KinematicsWorkspace ws(model);
+  const Eigen::Isometry3d X_WT = toolPose(model, ws, *model.findToolOfGroup("robot1"), target);
+  GroupGoal goal = GroupGoal::toFrame(X_WT);
+  goal.joint_bounds[2] = {0.6, model.actuatedJoint(2).limits.upper};
+  const PlanResult result = planMotion(scene, start, {{"robot1", goal}});
+  ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
+  EXPECT_GE(result.goal[2], 0.6);
+  const Eigen::Isometry3d reached = toolPose(model, ws, *model.findToolOfGroup("robot1"),
+                                             result.trajectory.samples.back().q);
+  EXPECT_LT((reached.translation() - X_WT.translation()).norm(), 1e-3);
+}
+
+TEST(Pipeline, CollisionMessagesNameTheLinks) {
+  const MotionScene scene = robot1Scene();
+  Eigen::VectorXd inside = startConfiguration();
+  inside[0] = 4.5;
+  inside[2] = 0.9;
+  const PlanResult r = planMotion(scene, inside, {});
+  ASSERT_EQ(r.status, PlanStatus::kStartStateInCollision);
+  EXPECT_NE(r.message.find("into the scene"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("robot1_"), std::string::npos) << r.message;
+  EXPECT_EQ(sphereConflict(*scene.robot, *scene.field, startConfiguration()), "");
+}
+
 }  // namespace
 }  // namespace cast::planning

@@ -1,0 +1,118 @@
+// Running an assembly: maneuvers chain from where the previous ended, a pick carries an object
+// along, a place puts it into the scene where it was carried, scripted moves get room from the
+// goal before them, and the run stops at the first failure with the step and maneuver named.
+
+#include "cast/planning/assembly.hpp"
+#include "support/meshes.hpp"
+#include "support/workspace_fixture.hpp"
+
+#include <gtest/gtest.h>
+
+namespace cast::planning {
+namespace {
+
+// A 0.3 m bar just below robot1's jaws at reachingDown(), on a small stand.
+Eigen::Vector3d barCentre(const Eigen::VectorXd& q) {
+  const auto& model = *testing::barLab();
+  robot::KinematicsWorkspace ws(model);
+  return toolPose(model, ws, *model.findToolOfGroup("robot1"), q).translation() -
+         Eigen::Vector3d(0, 0, 0.08);
+}
+
+Maneuver scripted(const std::string& name, int joint, double delta,
+                  std::vector<std::string> allow = {}) {
+  Maneuver m;
+  m.name = name;
+  m.scripted = ScriptedMove{"robot1", joint, delta};
+  m.allow_contact = std::move(allow);
+  return m;
+}
+
+TEST(Assembly, PicksCarriesAndPlaces) {
+  const Eigen::VectorXd start = testing::reachingDown();
+  const Eigen::Vector3d centre = barCentre(start);
+  const Eigen::Vector3d stand_centre = centre - Eigen::Vector3d(0, 0, 0.03 + 0.25);
+  Workspace workspace = testing::barLabWorkspace(
+      {{"bar", testing::placedBox({0.3, 0.06, 0.06}, centre)},
+       {"stand", testing::placedBox({0.2, 0.2, 0.5}, stand_centre)}});
+
+  AssemblyTask task;
+  task.start = start;
+  AssemblyStep step;
+  step.name = "move the bar";
+  Maneuver lift = scripted("lift", 2, 0.2, {"stand"});
+  lift.pick = Pick{"bar", "robot1_tool0"};
+  step.maneuvers.push_back(lift);
+  Maneuver carry;
+  carry.name = "carry";
+  Eigen::VectorXd there = start.head(9);
+  there[1] -= 0.8;  // along y, clear of the stand
+  there[2] += 0.2;
+  carry.goal["robot1"] = GroupGoal::toConfiguration(there);
+  step.maneuvers.push_back(carry);
+  step.maneuvers.push_back(scripted("lower", 2, -0.2));
+  step.place = {"bar"};
+  task.steps.push_back(step);
+
+  std::vector<std::string> progress;
+  int observed = 0;
+  const AssemblyResult result = runAssembly(
+      workspace, task,
+      [&](std::size_t, std::size_t, const std::string& text) { progress.push_back(text); },
+      [&](const ManeuverResult&, const MotionScene& scene, const Eigen::VectorXd&) {
+        ++observed;
+        EXPECT_EQ(scene.certify.carried.size(), 1u);  // the bar rides along in every maneuver
+      });
+  ASSERT_TRUE(result.succeeded) << result.failure;
+  ASSERT_EQ(result.maneuvers.size(), 3u);
+  EXPECT_EQ(observed, 3);
+  EXPECT_EQ(progress.back(), "done");
+  EXPECT_TRUE(result.maneuvers[0].scripted);
+  EXPECT_FALSE(result.maneuvers[1].scripted);
+  // Each maneuver starts where the previous ended.
+  for (std::size_t m = 1; m < result.maneuvers.size(); ++m) {
+    EXPECT_LT((result.maneuvers[m].plan.trajectory.samples.front().q -
+               result.maneuvers[m - 1].plan.trajectory.samples.back().q)
+                  .norm(),
+              1e-9);
+  }
+  // The bar is back in the scene where robot1 put it: 0.8 m along -y.
+  EXPECT_TRUE(workspace.hasObject("bar"));
+  EXPECT_LT(workspace.field().distance(centre + Eigen::Vector3d(0, -0.8, 0)), 0.0);
+  EXPECT_GT(workspace.field().distance(centre + Eigen::Vector3d(0, 0, 0.03)), 0.0);
+  ASSERT_EQ(result.steps.size(), 1u);
+  EXPECT_EQ(result.steps[0].planned, 1);
+  EXPECT_EQ(result.steps[0].scripted, 2);
+  EXPECT_GT(result.steps[0].offline_generation_s, 0.0);
+  EXPECT_GT(result.steps[0].mesh_obstacle_m, 0.0);
+  EXPECT_GE(result.steps[0].place_update_ms, 0.0);
+}
+
+TEST(Assembly, StopsAtTheFirstFailureAndNamesIt) {
+  Workspace workspace = testing::barLabWorkspace(
+      {{"crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}});
+  AssemblyTask task;
+  task.start = testing::reachingDown();
+  task.start[0] = 4.5;  // over the crate
+  task.start[2] = 1.2;
+  AssemblyStep step;
+  step.name = "first";
+  step.maneuvers.push_back(scripted("sideways", 1, 0.1));
+  step.maneuvers.push_back(scripted("down onto the crate", 2, -0.5));
+  step.maneuvers.push_back(scripted("never run", 1, 0.1));
+  task.steps.push_back(step);
+  const AssemblyResult result = runAssembly(workspace, task);
+  EXPECT_FALSE(result.succeeded);
+  ASSERT_EQ(result.maneuvers.size(), 2u);
+  EXPECT_EQ(result.maneuvers[1].plan.status, PlanStatus::kInvalidMotionPlan);
+  EXPECT_NE(result.failure.find("step 'first', maneuver 'down onto the crate'"), std::string::npos)
+      << result.failure;
+  EXPECT_NE(result.failure.find("INVALID_MOTION_PLAN"), std::string::npos);
+  EXPECT_NEAR(result.final_configuration[1], task.start[1] + 0.1, 1e-9);
+  task.steps[0].place = {"crate"};  // not carried
+  task.steps[0].maneuvers.resize(1);
+  EXPECT_THROW(runAssembly(workspace, task), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cast::planning
