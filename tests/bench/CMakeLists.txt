@@ -17,3 +17,9 @@ target_compile_definitions(bench_optimizer PRIVATE CAST_SOURCE_DIR="${PROJECT_SO
 add_executable(bench_graph bench_graph.cpp)
 target_link_libraries(bench_graph PRIVATE cast::graph cast::graph_internal benchmark::benchmark
   cast_warnings)
+
+# The pipeline against an OMPL baseline on the post-and-lintel assembly (about 2 minutes).
+add_executable(bench_pipeline bench_pipeline.cpp)
+target_link_libraries(bench_pipeline PRIVATE cast::api cast::planning benchmark::benchmark
+  cast_warnings)
+target_compile_definitions(bench_pipeline PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -108,5 +108,23 @@ TEST(TimeParameterization, AStraightLineIsTimedByItsSlowestJoint) {
   EXPECT_THROW(timeParameterize(*model, states, 1.0, options), std::invalid_argument);
 }
 
+TEST(TimeParameterization, KnotVelocitiesFromPositionsAreCentralDifferences) {
+  std::mt19937 rng(5);
+  const std::vector<Eigen::VectorXd> states = wigglyStates(5, rng);
+  const double dt = 0.4;
+  const std::vector<Eigen::VectorXd> out = velocitiesFromPositions(states, dt);
+  ASSERT_EQ(out.size(), states.size());
+  EXPECT_EQ(out.front(), states.front());  // the ends keep their velocities
+  EXPECT_EQ(out.back(), states.back());
+  for (std::size_t k = 1; k + 1 < out.size(); ++k) {
+    EXPECT_EQ(out[k].head(18), states[k].head(18));
+    const Eigen::VectorXd expected = (states[k + 1].head(18) - states[k - 1].head(18)) / (2 * dt);
+    EXPECT_LT((out[k].tail(18) - expected).cwiseAbs().maxCoeff(), 1e-12) << k;
+  }
+  EXPECT_THROW(velocitiesFromPositions(states, 0.0), std::invalid_argument);
+  EXPECT_THROW(velocitiesFromPositions({Eigen::VectorXd::Zero(36), Eigen::VectorXd::Zero(35)}, dt),
+               std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace cast::planning

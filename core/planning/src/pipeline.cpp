@@ -1,5 +1,7 @@
 #include "cast/planning/pipeline.hpp"
 
+#include "pipeline_internal.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <sstream>
@@ -12,20 +14,6 @@ using Clock = std::chrono::steady_clock;
 
 double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-void checkScene(const MotionScene& scene) {
-  if (!scene.robot || !scene.field || !scene.certifier) {
-    throw std::invalid_argument("plan: the motion scene needs a robot, a field and a certifier");
-  }
-}
-
-std::string clearanceWarning(const Certificate& c, double target) {
-  std::ostringstream text;
-  text << "obstacle clearance " << c.obstacle.distance_m << " m is below the target " << target
-       << " m (at t = " << c.obstacle.time_s << " s, " << c.obstacle.link << " to '"
-       << c.obstacle.other << "')";
-  return text.str();
 }
 
 }  // namespace
@@ -45,7 +33,7 @@ const char* planStatusName(PlanStatus status) {
 
 PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
-  checkScene(scene);
+  internal::checkScene(scene);
   const auto begin = Clock::now();
   const auto deadline =
       begin + std::chrono::duration_cast<Clock::duration>(
@@ -176,12 +164,8 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     states.back().head(model.dof()) = goal;
     // The optimizer's velocity states are only loosely tied to its positions (the GP prior is
     // weak next to the collision costs): the timed path takes its knot velocities from the
-    // positions (central differences), so that it accelerates only where the path bends.
-    const int dof = model.dof();
-    for (std::size_t k = 1; k + 1 < states.size(); ++k) {
-      states[k].tail(dof) =
-          (states[k + 1].head(dof) - states[k - 1].head(dof)) / (2.0 * optimized.dt);
-    }
+    // positions, so that it accelerates only where the path bends.
+    states = velocitiesFromPositions(std::move(states), optimized.dt);
     result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
     result.sphere_clearance =
         sphereClearance(robot, field, states, optimized.dt, 4 * gpmp.interpolation);
@@ -209,7 +193,8 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     result.timing = timing;
     result.iterations = iterations;
     if (result.certificate.obstacle.distance_m < options.clearance_m) {
-      result.warnings.push_back(clearanceWarning(result.certificate, options.clearance_m));
+      result.warnings.push_back(
+          internal::clearanceWarning(result.certificate, options.clearance_m));
     }
     return finish(PlanStatus::kSucceeded, "");
   }
@@ -223,7 +208,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
 
 PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start, int joint,
                           double delta, const PlanOptions& options) {
-  checkScene(scene);
+  internal::checkScene(scene);
   const auto begin = Clock::now();
   const robot::RobotModel& model = scene.robot->robot();
   if (start.size() != model.dof() || joint < 0 || joint >= model.dof()) {

@@ -1,119 +1,18 @@
 #include "cast/planning/rrt_seed.hpp"
 
-#include <ompl/base/MotionValidator.h>
-#include <ompl/base/ScopedState.h>
-#include <ompl/base/SpaceInformation.h>
-#include <ompl/base/spaces/RealVectorStateSpace.h>
-#include <ompl/datastructures/NearestNeighborsLinear.h>
+#include "ompl_subspace.hpp"
+
 #include <ompl/geometric/PathSimplifier.h>
-#include <ompl/geometric/SimpleSetup.h>
-#include <ompl/geometric/planners/rrt/RRTConnect.h>
-#include <ompl/util/Console.h>
-#include <ompl/util/RandomNumbers.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <mutex>
 #include <stdexcept>
 
 namespace cast::planning {
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
-namespace {
-
-// How far a robot point can be from a joint's axis (prismatic: 1 m per m).
-std::vector<double> reachPerJoint(const robot::RobotModel& model) {
-  std::vector<double> reach;
-  for (int q = 0; q < model.dof(); ++q) {
-    reach.push_back(model.actuatedJoint(q).type == robot::JointType::kPrismatic ? 1.0 : 4.0);
-  }
-  return reach;
-}
-
-int stepsBetween(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                 const std::vector<double>& reach, double max_step) {
-  double motion = 0.0;
-  for (Eigen::Index q = 0; q < a.size(); ++q) motion += std::abs(b[q] - a[q]) * reach[q];
-  return std::max(1, static_cast<int>(std::ceil(motion / max_step)));
-}
-
-// The planning subspace: OMPL states hold the active joints; the rest keep the start's values.
-struct Subspace {
-  Eigen::VectorXd base;       // full configuration (the start)
-  std::vector<int> joints;    // active stacked indices
-  std::vector<double> reach;  // per active joint
-
-  Eigen::VectorXd full(const ob::State* state) const {
-    const auto* values = state->as<ob::RealVectorStateSpace::StateType>()->values;
-    Eigen::VectorXd q = base;
-    for (std::size_t i = 0; i < joints.size(); ++i) q[joints[i]] = values[i];
-    return q;
-  }
-  Eigen::VectorXd active(const ob::State* state) const {
-    const auto* values = state->as<ob::RealVectorStateSpace::StateType>()->values;
-    return Eigen::Map<const Eigen::VectorXd>(values, static_cast<Eigen::Index>(joints.size()));
-  }
-};
-
-class DenseMotionValidator final : public ob::MotionValidator {
- public:
-  DenseMotionValidator(const ob::SpaceInformationPtr& si, const Subspace& sub, double step)
-      : ob::MotionValidator(si), sub_(sub), step_(step) {}
-
-  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const int steps = stepsBetween(sub_.active(s1), sub_.active(s2), sub_.reach, step_);
-    ob::State* probe = si_->allocState();
-    bool valid = true;
-    for (int s = 1; s <= steps && valid; ++s) {
-      si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(s) / steps, probe);
-      valid = si_->isValid(probe);
-    }
-    si_->freeState(probe);
-    valid ? ++valid_ : ++invalid_;
-    return valid;
-  }
-
-  bool checkMotion(const ob::State* s1, const ob::State* s2,
-                   std::pair<ob::State*, double>& last_valid) const override {
-    const int steps = stepsBetween(sub_.active(s1), sub_.active(s2), sub_.reach, step_);
-    ob::State* probe = si_->allocState();
-    for (int s = 1; s <= steps; ++s) {
-      si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(s) / steps, probe);
-      if (!si_->isValid(probe)) {
-        last_valid.second = static_cast<double>(s - 1) / steps;
-        if (last_valid.first != nullptr) {
-          si_->getStateSpace()->interpolate(s1, s2, last_valid.second, last_valid.first);
-        }
-        si_->freeState(probe);
-        ++invalid_;
-        return false;
-      }
-    }
-    si_->freeState(probe);
-    ++valid_;
-    return true;
-  }
-
- private:
-  const Subspace& sub_;
-  double step_;
-};
-
-bool motionValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
-                 const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                 const std::vector<double>& reach, double max_step) {
-  const int steps = stepsBetween(a, b, reach, max_step);
-  for (int s = 1; s <= steps; ++s) {
-    if (!sphereStateValid(robot, field, a + (b - a) * (static_cast<double>(s) / steps))) {
-      return false;
-    }
-  }
-  return true;
-}
-
-}  // namespace
 
 bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                       const Eigen::VectorXd& q) {
@@ -180,87 +79,28 @@ std::string sphereConflict(const costs::RobotCollisionModel& robot,
 RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                      const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                      const RrtOptions& options, std::vector<int> joints) {
-  const robot::RobotModel& model = robot.robot();
-  const int dof = model.dof();
-  if (start.size() != dof || goal.size() != dof) {
-    throw std::invalid_argument("RRT: expected start and goal of " + std::to_string(dof) +
-                                " joint values");
-  }
-  if (!model.withinLimits(start) || !model.withinLimits(goal)) {
-    throw std::invalid_argument("RRT: start and goal must be within the joint limits");
-  }
-  if (joints.empty()) {
-    for (int i = 0; i < dof; ++i) joints.push_back(i);
-  }
-  std::vector<bool> active(static_cast<std::size_t>(dof), false);
-  for (int j : joints) {
-    if (j < 0 || j >= dof) throw std::invalid_argument("RRT: joint index out of range");
-    active[static_cast<std::size_t>(j)] = true;
-  }
-  for (int i = 0; i < dof; ++i) {
-    if (!active[static_cast<std::size_t>(i)] && start[i] != goal[i]) {
-      throw std::invalid_argument("RRT: a joint outside the planning subspace must keep its value");
-    }
-  }
-  const std::vector<double> full_reach = reachPerJoint(model);
-  Subspace sub{start, joints, {}};
-  for (int j : joints) sub.reach.push_back(full_reach[static_cast<std::size_t>(j)]);
-  const auto n = static_cast<unsigned>(joints.size());
-  static std::once_flag seeded;
-  std::call_once(seeded, [&] {
-    ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-    ompl::RNG::setSeed(options.seed);
-  });
-
   const auto begin = std::chrono::steady_clock::now();
-  auto space = std::make_shared<ob::RealVectorStateSpace>(n);
-  ob::RealVectorBounds bounds(n);
-  for (unsigned i = 0; i < n; ++i) {
-    bounds.setLow(i, model.actuatedJoint(joints[i]).limits.lower);
-    bounds.setHigh(i, model.actuatedJoint(joints[i]).limits.upper);
-  }
-  space->setBounds(bounds);
-  og::SimpleSetup setup(space);
-  const ob::SpaceInformationPtr si = setup.getSpaceInformation();
-  setup.setStateValidityChecker([&robot, &field, &sub](const ob::State* state) {
-    return sphereStateValid(robot, field, sub.full(state));
-  });
-  si->setMotionValidator(std::make_shared<DenseMotionValidator>(si, sub, options.max_step_m));
-  ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
-  for (unsigned i = 0; i < n; ++i) {
-    s[i] = start[joints[i]];
-    g[i] = goal[joints[i]];
-  }
-  setup.setStartAndGoalStates(s, g);
-  auto planner = std::make_shared<og::RRTConnect>(si);
-  if (options.range > 0.0) planner->setRange(options.range);
-  planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
-  setup.setPlanner(planner);
-  setup.setup();
-
+  internal::SubspaceRrtConnect rrt(robot, field, start, goal, options, std::move(joints));
   RrtResult result;
-  const ob::PlannerStatus status = setup.solve(options.time_limit_s);
+  const ob::PlannerStatus status = rrt.solve(options.time_limit_s);
   result.status = status.asString();
   result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   if (result.success) {
-    og::PathGeometric& path = setup.getSolutionPath();
+    og::PathGeometric& path = rrt.solutionPath();
     // Light simplification: OMPL's vertex reduction and random shortcuts (checked with the same
     // dense motion validator), then the deterministic pass below.
-    og::PathSimplifier simplifier(si);
+    og::PathSimplifier simplifier(rrt.spaceInformation());
     simplifier.reduceVertices(path);
     simplifier.shortcutPath(path);
-    std::vector<Eigen::VectorXd> raw;
-    for (unsigned i = 0; i < static_cast<unsigned>(path.getStateCount()); ++i) {
-      raw.push_back(sub.full(path.getState(i)));
-    }
+    const std::vector<Eigen::VectorXd> raw = rrt.fullPath(path);
     // Light, deterministic shortcutting: from each kept waypoint jump to the farthest one that
     // can be reached directly.
     std::size_t i = 0;
     result.path.push_back(raw.front());
     while (i + 1 < raw.size()) {
       std::size_t j = raw.size() - 1;
-      while (j > i + 1 &&
-             !motionValid(robot, field, raw[i], raw[j], full_reach, options.max_step_m)) {
+      while (j > i + 1 && !internal::motionValid(robot, field, raw[i], raw[j], rrt.fullReach(),
+                                                 options.max_step_m)) {
         --j;
       }
       result.path.push_back(raw[j]);

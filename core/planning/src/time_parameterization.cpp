@@ -27,6 +27,21 @@ void hermite(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j, double dt, 
   }
 }
 
+std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd> states,
+                                                     double dt) {
+  if (!(dt > 0.0)) throw std::invalid_argument("velocitiesFromPositions: dt must be positive");
+  for (const Eigen::VectorXd& x : states) {
+    if (x.size() % 2 != 0 || x.size() != states.front().size()) {
+      throw std::invalid_argument("velocitiesFromPositions: states must be [q; qdot] of one size");
+    }
+  }
+  for (std::size_t k = 1; k + 1 < states.size(); ++k) {
+    const auto dof = states[k].size() / 2;
+    states[k].tail(dof) = (states[k + 1].head(dof) - states[k - 1].head(dof)) / (2.0 * dt);
+  }
+  return states;
+}
+
 namespace {
 
 // Whether joint i's cubic on [0, dt] leaves [lower, upper] (its extremes: the ends and the roots

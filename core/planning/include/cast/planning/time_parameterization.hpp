@@ -46,6 +46,14 @@ void hermite(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j, double dt, 
 std::vector<Eigen::VectorXd> keepWithinLimits(const robot::RobotModel& model,
                                               std::vector<Eigen::VectorXd> states, double dt);
 
+/// The states with every interior knot velocity replaced by the central difference of the
+/// neighbouring positions, (q_{i+1} - q_{i-1}) / (2 dt); the two end states are unchanged. Timed
+/// this way a path accelerates only where it bends (the optimizer's and the baseline's support
+/// states are timed alike). States are [q; qdot] of even size.
+/// @throws std::invalid_argument for states of odd or differing sizes or dt <= 0.
+std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd> states,
+                                                     double dt);
+
 /// The path stays within the position limits (keepWithinLimits).
 /// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
 ///   a speed scale outside (0, 1] or a non-positive rate.

@@ -1,0 +1,29 @@
+#pragma once
+// Private to cast_planning: the checks and messages that planMotion, scriptedMotion and the OMPL
+// baseline share.
+
+#include "cast/planning/pipeline.hpp"
+
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace cast::planning::internal {
+
+/// @throws std::invalid_argument for a scene without a robot, a field or a certifier.
+inline void checkScene(const MotionScene& scene) {
+  if (!scene.robot || !scene.field || !scene.certifier) {
+    throw std::invalid_argument("plan: the motion scene needs a robot, a field and a certifier");
+  }
+}
+
+/// The warning of a certified plan that misses the clearance target.
+inline std::string clearanceWarning(const Certificate& c, double target) {
+  std::ostringstream text;
+  text << "obstacle clearance " << c.obstacle.distance_m << " m is below the target " << target
+       << " m (at t = " << c.obstacle.time_s << " s, " << c.obstacle.link << " to '"
+       << c.obstacle.other << "')";
+  return text.str();
+}
+
+}  // namespace cast::planning::internal
