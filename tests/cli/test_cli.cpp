@@ -199,4 +199,115 @@ TEST(CastCli, HelpListsTheCommands) {
   EXPECT_NE(run.out.find("fk "), std::string::npos);
 }
 
+nlohmann::json readJson(const std::string& file) {
+  return nlohmann::json::parse(slurp(file));
+}
+
+std::string writeTemp(const std::string& name, const nlohmann::json& value) {
+  const auto file =
+      std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()) + ".json");
+  std::ofstream(file) << value.dump();
+  return file.string();
+}
+
+const std::string kExample = std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/";
+
+TEST(CastCli, PlanTheExampleRequest) {
+  const CliResult run = cast("plan " + kExample + "plan.json");
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.err.find("planning..."), std::string::npos) << run.err;
+  const nlohmann::json out = nlohmann::json::parse(run.out);
+  EXPECT_EQ(out.at("status"), "succeeded");
+  const nlohmann::json request = readJson(kExample + "plan.json");
+  const nlohmann::json& points = out.at("trajectory").at("data").at("points");
+  ASSERT_GE(points.size(), 2u);
+  EXPECT_EQ(points.front().at("joint_values"), request.at("start").at("joint_values"));
+  EXPECT_GT(out.at("mesh_clearance_m").at("obstacle").get<double>(), 0.0);
+  EXPECT_GT(out.at("duration_s").get<double>(), 0.0);
+  // Timestamps strictly increase, at 50 Hz until the last.
+  double previous = -1.0;
+  for (const auto& p : points) {
+    const double t = p.at("time_from_start").at("secs").get<double>() +
+                     1e-9 * p.at("time_from_start").at("nsecs").get<double>();
+    EXPECT_GT(t, previous);
+    previous = t;
+  }
+}
+
+TEST(CastCli, PlanFailuresAndBadRequests) {
+  nlohmann::json request = readJson(kExample + "plan.json");
+  request["goal"]["robot1"]["frame"]["data"]["point"] = {6.0, 3.0, -2.0};  // under the floor
+  request["options"]["time_limit_s"] = 5;
+  const CliResult failed = cast("plan " + writeTemp("cast_cli_unreachable", request));
+  EXPECT_EQ(failed.status, 3) << failed.err;
+  const nlohmann::json out = nlohmann::json::parse(failed.out);
+  EXPECT_EQ(out.at("status"), "failed");
+  EXPECT_EQ(out.at("error").at("name"), "NO_IK_SOLUTION");
+  EXPECT_EQ(out.at("error").at("code"), -31);
+
+  expectUsageError(cast("plan /nonexistent.json"), "cannot read");
+  expectUsageError(cast("plan"), "expected one REQUEST.json");
+  nlohmann::json short_start = readJson(kExample + "plan.json");
+  short_start["start"]["joint_values"].erase(0);
+  expectUsageError(cast("plan " + writeTemp("cast_cli_short", short_start)),
+                   "/start/joint_values: expected 18 joint values, got 17");
+  nlohmann::json by_id = readJson(kExample + "plan.json");
+  by_id["scene"] = "s_1";
+  expectUsageError(cast("plan " + writeTemp("cast_cli_by_id", by_id)), "needs an inline scene");
+}
+
+TEST(CastCli, AssembleTheFirstStepOfTheExample) {
+  nlohmann::json assembly = readJson(kExample + "assembly.json");
+  assembly["steps"] = nlohmann::json::array({assembly["steps"][0]});
+  const std::size_t maneuvers = assembly["steps"][0]["maneuvers"].size();
+  const auto out_dir = std::filesystem::temp_directory_path() /
+                       ("cast_cli_trajectories_" + std::to_string(::getpid()));
+  const CliResult run = cast("assemble " + writeTemp("cast_cli_step1", assembly) +
+                             " --format table --out " + out_dir.string());
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("Result: succeeded"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("| left column | 5 |"), std::string::npos) << run.out;  // 5 planned
+  EXPECT_NE(
+      run.err.find("[" + std::to_string(maneuvers) + "/" + std::to_string(maneuvers) + "] done"),
+      std::string::npos)
+      << run.err;
+  std::size_t files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out_dir)) {
+    ++files;
+    if (entry.path().filename().string().rfind("01_", 0) == 0) {
+      const nlohmann::json t = readJson(entry.path().string());
+      EXPECT_EQ(t.at("dtype"), "compas_fab.robots/JointTrajectory");
+      EXPECT_EQ(t.at("data").at("points")[0].at("joint_values"),
+                assembly.at("start").at("joint_values"));
+    }
+  }
+  EXPECT_EQ(files, maneuvers);
+  std::filesystem::remove_all(out_dir);
+}
+
+TEST(CastCli, AssembleReportsJsonAndFailures) {
+  nlohmann::json assembly = readJson(kExample + "assembly.json");
+  nlohmann::json step = assembly["steps"][0];
+  step["maneuvers"] = nlohmann::json::array({step["maneuvers"][0], step["maneuvers"][1]});
+  step["maneuvers"][1]["scripted"]["delta"] = -0.5;  // down through the rack
+  step.erase("place");
+  assembly["steps"] = nlohmann::json::array({step});
+  const CliResult run = cast("assemble " + writeTemp("cast_cli_into_rack", assembly));
+  EXPECT_EQ(run.status, 3) << run.err;
+  const nlohmann::json out = nlohmann::json::parse(run.out);
+  EXPECT_EQ(out.at("status"), "failed");
+  ASSERT_EQ(out.at("maneuvers").size(), 2u);
+  EXPECT_EQ(out.at("maneuvers")[0].at("status"), "succeeded");
+  EXPECT_EQ(out.at("maneuvers")[0].at("kind"), "planned");
+  EXPECT_FALSE(out.at("maneuvers")[0].contains("trajectory"));
+  EXPECT_EQ(out.at("maneuvers")[1].at("error").at("name"), "INVALID_MOTION_PLAN");
+  EXPECT_NE(out.at("failure").get<std::string>().find("descend to column_left"), std::string::npos);
+  EXPECT_GT(out.at("field_build_ms").get<double>(), 0.0);
+
+  assembly["steps"][0]["place"] = {"beam"};
+  expectUsageError(cast("assemble " + writeTemp("cast_cli_bad_place", assembly)),
+                   "/steps/0/place/0");
+  expectUsageError(cast("assemble " + kExample + "assembly.json --format yaml"), "--format");
+}
+
 }  // namespace

@@ -32,9 +32,9 @@ TEST(Assembly, PicksCarriesAndPlaces) {
   const Eigen::VectorXd start = testing::reachingDown();
   const Eigen::Vector3d centre = barCentre(start);
   const Eigen::Vector3d stand_centre = centre - Eigen::Vector3d(0, 0, 0.03 + 0.25);
-  Workspace workspace = testing::barLabWorkspace(
-      {{"bar", testing::placedBox({0.3, 0.06, 0.06}, centre)},
-       {"stand", testing::placedBox({0.2, 0.2, 0.5}, stand_centre)}});
+  Workspace workspace =
+      testing::barLabWorkspace({{"bar", testing::placedBox({0.3, 0.06, 0.06}, centre)},
+                                {"stand", testing::placedBox({0.2, 0.2, 0.5}, stand_centre)}});
 
   AssemblyTask task;
   task.start = start;
@@ -89,8 +89,8 @@ TEST(Assembly, PicksCarriesAndPlaces) {
 }
 
 TEST(Assembly, StopsAtTheFirstFailureAndNamesIt) {
-  Workspace workspace = testing::barLabWorkspace(
-      {{"crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}});
+  Workspace workspace =
+      testing::barLabWorkspace({{"crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}});
   AssemblyTask task;
   task.start = testing::reachingDown();
   task.start[0] = 4.5;  // over the crate

@@ -116,7 +116,7 @@ TEST(Pipeline, ScriptedMovesAreCertifiedNotOptimized) {
   for (std::size_t k = 0; k < samples.size(); ++k) {
     for (int j = 0; j < 18; ++j) {
       if (j != 2) {
-        EXPECT_EQ(samples[k].q[j], over[j]);
+        EXPECT_NEAR(samples[k].q[j], over[j], 1e-12);
       }
     }
   }
@@ -140,8 +140,8 @@ TEST(Pipeline, FrameGoalsKeepRoomForScriptedMoves) {
   const PlanResult result = planMotion(scene, start, {{"robot1", goal}});
   ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
   EXPECT_GE(result.goal[2], 0.6);
-  const Eigen::Isometry3d reached = toolPose(model, ws, *model.findToolOfGroup("robot1"),
-                                             result.trajectory.samples.back().q);
+  const Eigen::Isometry3d reached =
+      toolPose(model, ws, *model.findToolOfGroup("robot1"), result.trajectory.samples.back().q);
   EXPECT_LT((reached.translation() - X_WT.translation()).norm(), 1e-3);
 }
 

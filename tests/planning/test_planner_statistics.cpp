@@ -15,8 +15,7 @@ namespace cast::planning {
 namespace {
 
 const geometry::TriangleMesh& crate() {
-  static const geometry::TriangleMesh mesh =
-      testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45});
+  static const geometry::TriangleMesh mesh = testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45});
   return mesh;
 }
 
