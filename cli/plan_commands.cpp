@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -121,6 +122,7 @@ void printTables(const planning::AssemblyTask& task, const planning::AssemblyRes
                "| member | planned | RRT init (ms) | offline trajectory generation (s) |\n"
                "|---|---|---|---|\n";
   for (const planning::StepSummary& s : result.steps) {
+    if (s.planned == 0) continue;
     std::cout << "| " << s.name << " | " << s.planned << " | " << fixed(s.rrt_init_ms, 1) << " | "
               << fixed(s.offline_generation_s, 2) << " |\n";
   }
@@ -129,9 +131,42 @@ void printTables(const planning::AssemblyTask& task, const planning::AssemblyRes
                "| member | obstacle (sphere) | self (sphere) | obstacle (mesh) | self (mesh) | "
                "cable |\n|---|---|---|---|---|---|\n";
   for (const planning::StepSummary& s : result.steps) {
+    if (s.planned == 0) continue;
     std::cout << "| " << s.name << " | " << fixed(s.sphere_obstacle_m, 3) << " | "
               << fixed(s.sphere_self_m, 3) << " | " << fixed(s.mesh_obstacle_m, 3) << " | "
               << fixed(s.mesh_self_m, 3) << " | - |\n";
+  }
+  // Per planned maneuver: medians and the lowest clearance.
+  std::vector<double> seed_ms, total_s;
+  int planned = 0, certified = 0, warned = 0;
+  const planning::ManeuverResult* closest = nullptr;
+  for (const planning::ManeuverResult& m : result.maneuvers) {
+    if (m.scripted) continue;
+    ++planned;
+    if (m.plan.status != planning::PlanStatus::kSucceeded) continue;
+    ++certified;
+    warned += m.plan.warnings.empty() ? 0 : 1;
+    seed_ms.push_back(m.plan.timing.seed_ms);
+    total_s.push_back(m.plan.timing.total_ms / 1000.0);
+    if (closest == nullptr ||
+        m.plan.certificate.obstacle.distance_m < closest->plan.certificate.obstacle.distance_m) {
+      closest = &m;
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
+  std::cout << "\nPlanned maneuvers: " << certified << " of " << planned
+            << " certified; median RRT init " << fixed(median(seed_ms), 1)
+            << " ms, median offline generation " << fixed(median(total_s), 2) << " s; " << warned
+            << " below the clearance target (scripted moves are not planned).\n";
+  if (closest != nullptr) {
+    const planning::MeshClearance& c = closest->plan.certificate.obstacle;
+    std::cout << "Lowest planned mesh obstacle clearance: " << fixed(c.distance_m, 3) << " m ("
+              << task.steps[closest->step].name << ", " << closest->name << ", " << c.link << " to "
+              << c.other << " at t = " << fixed(c.time_s, 2) << " s).\n";
   }
   double place_ms = 0.0;
   for (const planning::StepSummary& s : result.steps) place_ms += s.place_update_ms;

@@ -64,11 +64,34 @@ class DenseMotionValidator final : public ob::MotionValidator {
 
 }  // namespace
 
-std::vector<double> reachPerJoint(const robot::RobotModel& model) {
-  std::vector<double> reach;
-  reach.reserve(static_cast<std::size_t>(model.dof()));
+std::vector<double> reachPerJoint(const costs::RobotCollisionModel& robot) {
+  const robot::RobotModel& model = robot.robot();
+  // The farthest sphere surface of each link from its origin.
+  std::vector<double> extent(model.links().size(), 0.0);
+  for (std::size_t l = 0; l < extent.size(); ++l) {
+    const int link = static_cast<int>(l);
+    if (robot.boundRadius(link) > 0.0) {
+      extent[l] = robot.boundCenter(link).norm() + robot.boundRadius(link);
+    }
+  }
+  std::vector<double> reach(static_cast<std::size_t>(model.dof()), 1.0);
   for (int q = 0; q < model.dof(); ++q) {
-    reach.push_back(model.actuatedJoint(q).type == robot::JointType::kPrismatic ? 1.0 : 4.0);
+    const robot::Joint& joint = model.actuatedJoint(q);
+    if (joint.type == robot::JointType::kPrismatic) continue;
+    // Along the tree from the joint: the joint offsets travelled plus the link's extent.
+    double farthest = 0.0;
+    std::vector<std::pair<int, double>> stack{{joint.child_link, 0.0}};
+    while (!stack.empty()) {
+      const auto [link, travelled] = stack.back();
+      stack.pop_back();
+      farthest = std::max(farthest, travelled + extent[static_cast<std::size_t>(link)]);
+      for (const robot::Joint& child : model.joints()) {
+        if (child.parent_link == link) {
+          stack.emplace_back(child.child_link, travelled + child.X_PJ.translation().norm());
+        }
+      }
+    }
+    reach[static_cast<std::size_t>(q)] = farthest;
   }
   return reach;
 }
@@ -130,7 +153,7 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
       throw std::invalid_argument("RRT: a joint outside the planning subspace must keep its value");
     }
   }
-  full_reach_ = reachPerJoint(model);
+  full_reach_ = reachPerJoint(robot);
   sub_ = Subspace{start, joints, {}};
   for (int j : joints) sub_.reach.push_back(full_reach_[static_cast<std::size_t>(j)]);
   const auto n = static_cast<unsigned>(joints.size());

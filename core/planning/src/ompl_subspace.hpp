@@ -20,9 +20,10 @@
 
 namespace cast::planning::internal {
 
-/// How far a robot point can be from each joint's axis, per stacked joint (prismatic: 1 m per m;
-/// revolute: 4 m, an upper bound for bar_lab's reach).
-std::vector<double> reachPerJoint(const robot::RobotModel& model);
+/// How far a point of the robot's spheres (carried objects included) can be from each joint's
+/// axis, per stacked joint: prismatic 1 m per m; revolute, along the tree from the joint, the
+/// joint offsets plus the farthest sphere surface of a link from its origin.
+std::vector<double> reachPerJoint(const costs::RobotCollisionModel& robot);
 
 /// Checked steps between configurations a and b so that no robot point moves more than max_step.
 int stepsBetween(const Eigen::VectorXd& a, const Eigen::VectorXd& b,

@@ -16,8 +16,15 @@ namespace og = ompl::geometric;
 
 bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                       const Eigen::VectorXd& q) {
-  // A workspace per check keeps this free of shared state (it costs far less than the check).
-  const auto ws = std::make_unique<robot::KinematicsWorkspace>(robot.robot());
+  // One workspace per thread, remade for another robot.
+  thread_local std::unique_ptr<robot::KinematicsWorkspace> ws;
+  thread_local const robot::RobotModel* ws_model = nullptr;
+  thread_local std::size_t ws_links = 0;
+  if (!ws || ws_model != &robot.robot() || ws_links != robot.robot().links().size()) {
+    ws = std::make_unique<robot::KinematicsWorkspace>(robot.robot());
+    ws_model = &robot.robot();
+    ws_links = robot.robot().links().size();
+  }
   robot::forwardKinematics(robot.robot(), *ws, q);
   const auto spheres = robot.spheres().spheres();
   auto centre = [&](int k) {
