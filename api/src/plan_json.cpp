@@ -350,13 +350,15 @@ json planResultJson(const robot::RobotModel& model, const planning::PlanResult& 
                        {"total", t.total_ms}};
   if (result.status != planning::PlanStatus::kSucceeded) {
     const ErrorCode code = planErrorCode(result.status);
-    return {{"status", "failed"},
-            {"error",
-             {{"code", static_cast<int>(code)},
-              {"name", errorName(code)},
-              {"message", result.message},
-              {"source", "planner"}}},
-            {"timing_ms", timing}};
+    json failed = {{"status", "failed"},
+                   {"error",
+                    {{"code", static_cast<int>(code)},
+                     {"name", errorName(code)},
+                     {"message", result.message},
+                     {"source", "planner"}}},
+                   {"timing_ms", timing}};
+    if (result.goal.size() > 0) failed["goal"] = {{"joint_values", vectorJson(result.goal)}};
+    return failed;
   }
   const planning::Certificate& c = result.certificate;
   return {{"status", "succeeded"},

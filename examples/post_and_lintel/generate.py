@@ -63,10 +63,16 @@ FIELD_MARGIN = 0.30                # chosen: around the rack and the table's top
 FIELD_TOP_Z = 2.5
 
 IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-# Standing columns: local x (the long axis) along world z, local y along world -y, so local
-# z = world +x: robot1, gripping along local -z, holds each from its +x side and its forearm never
-# reaches over the left column while it sets the right one.
-STANDING = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0))
+# Standing columns: local x (the long axis) along world z. robot1 grips along local -z: the left
+# column has local z = world -x (robot1 holds it from its -x side, facing it as robot1 faces +x);
+# the right column local z = world -y (held from its -y side), so that robot1's forearm does not
+# reach over the standing left column while it sets the right one.
+# The beam lies turned half a turn about world z (local x = world -x): robot1, gripping along
+# local -y, holds it from its -y side, its bridge left of the beam's centre, so that robot2's
+# bridge (the bridges cannot pass) can reach the left column's nails.
+LYING_TURNED = ((-1.0, 0.0, 0.0), (0.0, -1.0, 0.0))
+STANDING_LEFT = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0))
+STANDING_RIGHT = ((0.0, 0.0, 1.0), (-1.0, 0.0, 0.0))
 ON_EDGE = ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0))    # local y (0.14) up, local z (0.09) = world -y
 
 RACK_AXES = {"column_left": IDENTITY, "column_right": IDENTITY, "beam": ON_EDGE}
@@ -204,11 +210,11 @@ SCENE_ORDER = ["table", "base", "clamp_left", "clamp_right", "rack", "column_lef
 def places():
     return {
         "column_left": ((COLUMN_X[0], TABLE_CENTER[1], BASE_TOP_Z + COLUMN[0] / 2.0),)
-        + STANDING,
+        + STANDING_LEFT,
         "column_right": ((COLUMN_X[1], TABLE_CENTER[1], BASE_TOP_Z + COLUMN[0] / 2.0),)
-        + STANDING,
+        + STANDING_RIGHT,
         "beam": ((TABLE_CENTER[0], TABLE_CENTER[1], COLUMN_TOP_Z + TIMBER_LONG[2] / 2.0),)
-        + IDENTITY,
+        + LYING_TURNED,
     }
 
 

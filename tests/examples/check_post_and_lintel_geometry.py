@@ -59,8 +59,8 @@ JAW_TIP = 0.03          # the jaws reach tool z 0.33 (body 0.15 + jaws 0.18); th
 PRE_OFFSET = 0.15       # pre-grasp / pre-place above the grasp, along world z
 MEMBER_STEPS = [("left column", "column_left"), ("right column", "column_right"),
                 ("top beam", "beam")]
-PLACE_TOOL_Z = {"column_left": (-1.0, 0.0, 0.0), "column_right": (-1.0, 0.0, 0.0),
-                "beam": (0.0, -1.0, 0.0)}
+PLACE_TOOL_Z = {"column_left": (1.0, 0.0, 0.0), "column_right": (0.0, 1.0, 0.0),
+                "beam": (0.0, 1.0, 0.0)}
 MANEUVER_KEYS = {"name", "goal", "scripted", "pick", "allow_contact"}
 COMPAS_MESH_KEYS = {"attributes", "default_vertex_attributes", "default_edge_attributes",
                     "default_face_attributes", "vertex", "face", "facedata", "edgedata",

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 
@@ -76,6 +78,69 @@ MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot)
     link_meshes_[link] = std::make_shared<const geometry::MeshBvh>(
         robot::linkCollisionMesh(model, link), model.links()[link].name);
   }
+  // Links of one arm (every supporting joint in one group) more than one actuated joint apart.
+  auto groupOf = [&](int link) -> const robot::Group* {
+    for (const robot::Group& group : model.groups()) {
+      bool inside = !model.supportingJoints(link).empty();
+      for (int q : model.supportingJoints(link)) {
+        if (std::find(group.q_indices.begin(), group.q_indices.end(), q) == group.q_indices.end()) {
+          inside = false;
+        }
+      }
+      if (inside) return &group;
+    }
+    return nullptr;
+  };
+  // Pairs whose meshes touch at the reference pose (joints at zero, clamped into the limits)
+  // touch by design, like a Z column sliding through its cart up to the bridge: left out.
+  robot::KinematicsWorkspace ws(model);
+  robot::forwardKinematics(model, ws,
+                           Eigen::VectorXd::Zero(model.dof())
+                               .cwiseMax(model.lowerLimits())
+                               .cwiseMin(model.upperLimits()));
+  const int link_count = static_cast<int>(model.links().size());
+  for (int a = 0; a < link_count; ++a) {
+    for (int b = a + 1; b < link_count; ++b) {
+      if (!link_meshes_[a] || !link_meshes_[b] || groupOf(a) == nullptr ||
+          groupOf(a) != groupOf(b)) {
+        continue;
+      }
+      const auto sa = model.supportingJoints(a);
+      const auto sb = model.supportingJoints(b);
+      std::vector<int> between;
+      std::set_symmetric_difference(sa.begin(), sa.end(), sb.begin(), sb.end(),
+                                    std::back_inserter(between));
+      if (between.size() <= 1) continue;
+      // The gantry's own links (bridge, cart, Z column) slide along each other by design.
+      auto turns = [&](std::span<const int> support) {
+        return std::any_of(support.begin(), support.end(), [&](int q) {
+          return model.actuatedJoint(q).type != robot::JointType::kPrismatic;
+        });
+      };
+      if (!turns(sa) && !turns(sb)) continue;
+      if (geometry::meshDistance(*link_meshes_[a], ws.X_WL(a), *link_meshes_[b], ws.X_WL(b))
+              .in_collision) {
+        continue;
+      }
+      arm_pairs_.emplace_back(a, b);
+    }
+  }
+}
+
+std::string MeshCertifier::armContact(const Eigen::VectorXd& q) const {
+  const robot::RobotModel& model = *robot_;
+  robot::KinematicsWorkspace ws(model);
+  robot::forwardKinematics(model, ws, q);
+  geometry::DistanceOptions contact_only;
+  contact_only.distance_bound = 1e-3;
+  for (const auto& [a, b] : arm_pairs_) {
+    if (geometry::meshDistance(*link_meshes_[a], ws.X_WL(a), *link_meshes_[b], ws.X_WL(b),
+                               contact_only)
+            .in_collision) {
+      return model.links()[a].name + " touches '" + model.links()[b].name + "'";
+    }
+  }
+  return "";
 }
 
 Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
@@ -130,6 +195,13 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     if (allowed(scene.allow_contact, carried.mesh->name())) continue;
     add({carried.link, carried.mesh.get(), carried.X_LO, 0.0, &carried.mesh->name()});
   }
+  // Self pairs: the motion's, and the non-adjacent pairs of one arm.
+  std::vector<std::pair<int, int>> pairs = arm_pairs_;
+  for (const auto& pair : robot.pairs()) {
+    pairs.emplace_back(std::min(pair.link_a, pair.link_b), std::max(pair.link_a, pair.link_b));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   std::vector<const geometry::MeshBvh*> obstacles;
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
@@ -204,17 +276,16 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
         }
       }
     }
-    for (const auto& pair : robot.pairs()) {
-      const auto a = static_cast<std::size_t>(pair.link_a);
-      const auto b = static_cast<std::size_t>(pair.link_b);
+    for (const auto& [link_a, link_b] : pairs) {
+      const auto a = static_cast<std::size_t>(link_a);
+      const auto b = static_cast<std::size_t>(link_b);
       if (!link_moves[a] && !link_moves[b]) continue;
       for (const Body& body_a : bodies[a]) {
         for (const Body& body_b : bodies[b]) {
           Last& last = last_pair[body_a.id * body_count + body_b.id];
           if (skip(last, 2.0, out.self)) continue;
           const double apart =
-              (ws.X_WL(pair.link_a) * body_a.centre_L - ws.X_WL(pair.link_b) * body_b.centre_L)
-                  .norm() -
+              (ws.X_WL(link_a) * body_a.centre_L - ws.X_WL(link_b) * body_b.centre_L).norm() -
               body_a.radius - body_b.radius;
           if (apart >= options.report_limit_m) {
             note(out.self, options.report_limit_m, t, *body_a.name, *body_b.name);
@@ -222,8 +293,8 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
             continue;
           }
           const auto r =
-              geometry::meshDistance(*body_a.mesh, ws.X_WL(pair.link_a) * body_a.X_LB, *body_b.mesh,
-                                     ws.X_WL(pair.link_b) * body_b.X_LB, bounded);
+              geometry::meshDistance(*body_a.mesh, ws.X_WL(link_a) * body_a.X_LB, *body_b.mesh,
+                                     ws.X_WL(link_b) * body_b.X_LB, bounded);
           note(out.self, r.distance, t, *body_a.name, *body_b.name);
           if (r.in_collision) fail(t, *body_a.name, *body_b.name);
           last = {r.distance, travelled};

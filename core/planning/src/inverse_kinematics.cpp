@@ -63,7 +63,13 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
   double best_distance = std::numeric_limits<double>::infinity();
   for (int s = 0; s < options.seeds; ++s) {
     Eigen::VectorXd q = q_current;
-    if (s > 0) {
+    if (s % 2 == 1) {  // near the current configuration: nearby solutions first
+      for (int j : joints) {
+        const double d = std::uniform_real_distribution<double>(-options.local_seed_spread,
+                                                                options.local_seed_spread)(rng);
+        q[j] = std::clamp(q_current[j] + d, lower[j], upper[j]);
+      }
+    } else if (s > 0) {
       for (int j : joints) {
         q[j] = std::uniform_real_distribution<double>(lower[j], upper[j])(rng);
       }

@@ -16,6 +16,42 @@ double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
+// Links declared to meet only each other (bridges on one rail) cannot pass each other: a goal
+// they would have to pass through each other to reach is no goal. Checked on the straight joint
+// motion from the start, their spheres only.
+bool keepsRailOrder(const costs::RobotCollisionModel& robot, const Eigen::VectorXd& start,
+                    const Eigen::VectorXd& goal) {
+  const robot::RobotModel& model = robot.robot();
+  std::vector<const costs::RobotCollisionModel::LinkPair*> rails;
+  for (const auto& pair : robot.pairs()) {
+    if (!model.links()[pair.link_a].only_meets.empty() &&
+        !model.links()[pair.link_b].only_meets.empty()) {
+      rails.push_back(&pair);
+    }
+  }
+  if (rails.empty()) return true;
+  robot::KinematicsWorkspace ws(model);
+  const auto spheres = robot.spheres().spheres();
+  constexpr int kSteps = 32;
+  for (int s = 0; s <= kSteps; ++s) {
+    robot::forwardKinematics(model, ws, start + (goal - start) * (static_cast<double>(s) / kSteps));
+    for (const auto* p : rails) {
+      for (int a = p->first_a; a < p->first_a + p->count_a; ++a) {
+        const auto& sa = spheres[static_cast<std::size_t>(a)];
+        const Eigen::Vector3d ca = ws.X_WL(sa.link) * sa.sphere.center;
+        for (int b = p->first_b; b < p->first_b + p->count_b; ++b) {
+          const auto& sb = spheres[static_cast<std::size_t>(b)];
+          if ((ca - ws.X_WL(sb.link) * sb.sphere.center).norm() <
+              sa.sphere.radius + sb.sphere.radius) {
+            return false;
+          }
+        }
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 const char* planStatusName(PlanStatus status) {
@@ -105,8 +141,10 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
       }
     }
     const IkResult ik =
-        solveIk(model, *tool, *target.tcp_frame, goal, ik_options,
-                [&](const Eigen::VectorXd& q) { return sphereStateValid(robot, field, q); });
+        solveIk(model, *tool, *target.tcp_frame, goal, ik_options, [&](const Eigen::VectorXd& q) {
+          return sphereStateValid(robot, field, q) && keepsRailOrder(robot, start, q) &&
+                 scene.certifier->armContact(q).empty();
+        });
     if (!ik.success) {
       std::ostringstream text;
       text << "no collision-free IK solution for " << name << " (best residual "
@@ -128,6 +166,10 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   if (!sphereStateValid(robot, field, goal)) {
     return finish(PlanStatus::kGoalInCollision,
                   "the goal configuration is in collision: " + sphereConflict(robot, field, goal));
+  }
+  if (const std::string contact = scene.certifier->armContact(goal); !contact.empty()) {
+    return finish(PlanStatus::kGoalInCollision,
+                  "the goal configuration is in collision: " + contact);
   }
 
   const auto seed_start = Clock::now();

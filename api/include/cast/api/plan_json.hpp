@@ -84,7 +84,8 @@ nlohmann::json compasFabTrajectoryJson(const robot::RobotModel& model,
 /// "clearance_m": {"obstacle","self"} (sphere level), "mesh_clearance_m": {"obstacle","self"},
 /// "closest": {"obstacle": {"distance_m","time_s","link","other"}, "self": {...}},
 /// "limits": {"velocity_usage","acceleration_usage"}, "iterations", "warnings"}; otherwise API.md's
-/// error {"error": {"code","name","message","source": "planner"}} with the timing.
+/// error {"error": {"code","name","message","source": "planner"}} with the timing (and the goal
+/// configuration when IK got that far).
 nlohmann::json planResultJson(const robot::RobotModel& model, const planning::PlanResult& result);
 
 /// The error code of a plan status (kPlanningFailed for kSucceeded is never asked for).

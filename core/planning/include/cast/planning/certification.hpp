@@ -7,8 +7,11 @@
 //    scene obstacle and the floor. Links that do not move in the trajectory are not checked
 //    against the static scene: their distances to it cannot change;
 //  - self clearance: the motion's self-collision link pairs (across the arms, bridge against
-//    bridge, the reachable pairs of one arm, carried objects against the other links) on all
-//    their bodies, unless both links stand still;
+//    bridge, the reachable pairs of one arm, carried objects against the other links) and every
+//    pair of non-adjacent links of one arm (more than one actuated joint apart, at least one of
+//    them moved by a revolute joint, their meshes apart at the reference pose: the optimizer
+//    leaves out pairs that its spheres see touching there, such as a tool and its forearm, but
+//    their meshes must not touch) on all their bodies, unless both links stand still;
 //  - limits: every sample's positions, velocities and accelerations within the robot's limits.
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
@@ -81,9 +84,15 @@ class MeshCertifier {
   Certificate certify(const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                       const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
 
+  /// The first contact between non-adjacent links of one arm at q ("robot1_link_4 touches
+  /// 'robot1_link_6'"), or empty: the pairs the sphere model cannot see (they touch within its
+  /// margin at the reference pose), checked on the meshes for IK answers, starts and goals.
+  std::string armContact(const Eigen::VectorXd& q) const;
+
  private:
   std::shared_ptr<const robot::RobotModel> robot_;
   std::vector<std::shared_ptr<const geometry::MeshBvh>> link_meshes_;  // by link index (or null)
+  std::vector<std::pair<int, int>> arm_pairs_;  // non-adjacent link pairs of one arm, a < b
 };
 
 }  // namespace cast::planning

@@ -18,7 +18,10 @@ struct IkOptions {
   double position_tolerance_m = 1e-3;
   double angle_tolerance_rad = 0.1 * 3.14159265358979323846 / 180.0;  ///< 0.1 degree
   int max_iterations = 150;                                           ///< per seed
-  int seeds = 12;  ///< including the current configuration
+  int seeds = 16;  ///< including the current configuration
+  /// Every odd seed is the current configuration moved by up to this much per joint (m or rad),
+  /// the even ones are uniform within the limits: solutions near the current one come first.
+  double local_seed_spread = 0.5;
   unsigned random_seed = 1;
   double damping = 0.02;              ///< lambda of the damped least squares
   double orientation_weight_m = 0.5;  ///< metres per radian when weighing the two errors
