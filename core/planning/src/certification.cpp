@@ -8,6 +8,7 @@
 #include <span>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 namespace cast::planning {
 namespace {
@@ -196,12 +197,18 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     add({carried.link, carried.mesh.get(), carried.X_LO, 0.0, &carried.mesh->name()});
   }
   // Self pairs: the motion's, and the non-adjacent pairs of one arm.
-  std::vector<std::pair<int, int>> pairs = arm_pairs_;
+  // (link a, link b, whether only the meshes check it: reported as `arm`, not `self`)
+  std::vector<std::tuple<int, int, bool>> pairs;
   for (const auto& pair : robot.pairs()) {
-    pairs.emplace_back(std::min(pair.link_a, pair.link_b), std::max(pair.link_a, pair.link_b));
+    pairs.emplace_back(std::min(pair.link_a, pair.link_b), std::max(pair.link_a, pair.link_b),
+                       false);
   }
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  for (const auto& [a, b] : arm_pairs_) {
+    const bool seen = std::any_of(pairs.begin(), pairs.end(), [&](const auto& p) {
+      return std::get<0>(p) == a && std::get<1>(p) == b;
+    });
+    if (!seen) pairs.emplace_back(a, b, true);
+  }
   std::vector<const geometry::MeshBvh*> obstacles;
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
@@ -276,26 +283,27 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
         }
       }
     }
-    for (const auto& [link_a, link_b] : pairs) {
+    for (const auto& [link_a, link_b, arm_only] : pairs) {
+      MeshClearance& category = arm_only ? out.arm : out.self;
       const auto a = static_cast<std::size_t>(link_a);
       const auto b = static_cast<std::size_t>(link_b);
       if (!link_moves[a] && !link_moves[b]) continue;
       for (const Body& body_a : bodies[a]) {
         for (const Body& body_b : bodies[b]) {
           Last& last = last_pair[body_a.id * body_count + body_b.id];
-          if (skip(last, 2.0, out.self)) continue;
+          if (skip(last, 2.0, category)) continue;
           const double apart =
               (ws.X_WL(link_a) * body_a.centre_L - ws.X_WL(link_b) * body_b.centre_L).norm() -
               body_a.radius - body_b.radius;
           if (apart >= options.report_limit_m) {
-            note(out.self, options.report_limit_m, t, *body_a.name, *body_b.name);
+            note(category, options.report_limit_m, t, *body_a.name, *body_b.name);
             last = {apart, travelled};
             continue;
           }
           const auto r =
               geometry::meshDistance(*body_a.mesh, ws.X_WL(link_a) * body_a.X_LB, *body_b.mesh,
                                      ws.X_WL(link_b) * body_b.X_LB, bounded);
-          note(out.self, r.distance, t, *body_a.name, *body_b.name);
+          note(category, r.distance, t, *body_a.name, *body_b.name);
           if (r.in_collision) fail(t, *body_a.name, *body_b.name);
           last = {r.distance, travelled};
         }

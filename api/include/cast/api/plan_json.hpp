@@ -81,8 +81,9 @@ nlohmann::json compasFabTrajectoryJson(const robot::RobotModel& model,
 
 /// The body of a plan answer: on success {"status": "succeeded", "trajectory", "duration_s",
 /// "goal": {"joint_values"}, "timing_ms": {"ik","seed","optimize","certify","total"},
-/// "clearance_m": {"obstacle","self"} (sphere level), "mesh_clearance_m": {"obstacle","self"},
-/// "closest": {"obstacle": {"distance_m","time_s","link","other"}, "self": {...}},
+/// "clearance_m": {"obstacle","self"} (sphere level), "mesh_clearance_m": {"obstacle","self",
+/// "arm"} (arm: the pairs of one arm only the meshes check), "closest": {"obstacle":
+/// {"distance_m","time_s","link","other"}, "self": {...}, "arm": {...}},
 /// "limits": {"velocity_usage","acceleration_usage"}, "iterations", "warnings"}; otherwise API.md's
 /// error {"error": {"code","name","message","source": "planner"}} with the timing (and the goal
 /// configuration when IK got that far).

@@ -15,7 +15,7 @@
 //  - limits: every sample's positions, velocities and accelerations within the robot's limits.
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
-// obstacle and self clearance with where it occurs; any contact or broken limit fails.
+// obstacle, self and arm clearance with where it occurs; any contact or broken limit fails.
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
@@ -49,7 +49,8 @@ struct Certificate {
   bool collision_free = true;
   bool within_limits = true;
   MeshClearance obstacle;
-  MeshClearance self;
+  MeshClearance self;  ///< the motion's self-collision pairs: across the arms, bridges, carried
+  MeshClearance arm;   ///< the non-adjacent pairs of one arm that only the meshes check
   /// The first problem found: "t = 1.24 s: robot1_gripper touches 'table'" or
   /// "t = 0.5 s: robot1_joint_2 acceleration 3.2 exceeds the limit 3".
   std::string violation;
