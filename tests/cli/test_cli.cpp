@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -203,10 +204,19 @@ nlohmann::json readJson(const std::string& file) {
   return nlohmann::json::parse(slurp(file));
 }
 
+// Request files written for one test, removed when the test binary exits.
 std::string writeTemp(const std::string& name, const nlohmann::json& value) {
+  struct Files {
+    std::vector<std::filesystem::path> paths;
+    ~Files() {
+      for (const auto& p : paths) std::filesystem::remove(p);
+    }
+  };
+  static Files written;
   const auto file =
       std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()) + ".json");
   std::ofstream(file) << value.dump();
+  written.paths.push_back(file);
   return file.string();
 }
 
