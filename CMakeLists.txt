@@ -39,6 +39,7 @@ set(CAST_ROBOTS_DIR "${PROJECT_SOURCE_DIR}/meshes/robots")
 add_subdirectory(core)
 add_subdirectory(api)
 add_subdirectory(cli)
+add_subdirectory(server)
 
 if(CAST_BUILD_TESTS)
   enable_testing()

@@ -22,6 +22,8 @@ const char* errorName(ErrorCode code) {
     case ErrorCode::kNotFound: return "NOT_FOUND";
     case ErrorCode::kUnauthorized: return "UNAUTHORIZED";
     case ErrorCode::kOverloaded: return "OVERLOADED";
+    case ErrorCode::kNotImplemented: return "NOT_IMPLEMENTED";
+    case ErrorCode::kInternalError: return "INTERNAL_ERROR";
   }
   return "UNKNOWN";
 }

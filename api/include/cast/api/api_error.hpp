@@ -26,6 +26,10 @@ enum class ErrorCode : int {
   kNotFound = -104,
   kUnauthorized = -105,
   kOverloaded = -106,
+  /// A reserved route whose feature has not arrived yet (HTTP 501).
+  kNotImplemented = -107,
+  /// An unexpected server fault (HTTP 500); the message never carries internals.
+  kInternalError = -108,
 };
 
 /// "INVALID_REQUEST", "INVALID_MESH", ...

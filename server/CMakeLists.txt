@@ -1,0 +1,20 @@
+# cpp-httplib 0.11.4 (Debian) ships no CMake config: pkg-config `cpp-httplib`. It is linked
+# PRIVATE so that no other module sees it; only this module's .cpp files include <httplib.h>.
+pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+add_library(cast_server_lib
+  src/server_options.cpp
+  src/robot_catalog.cpp
+  src/request_metrics.cpp
+  src/reply.cpp
+  src/robot_routes.cpp
+  src/http_server.cpp)
+add_library(cast::server ALIAS cast_server_lib)
+target_include_directories(cast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSION}")
+target_link_libraries(cast_server_lib
+  PUBLIC cast::api cast::robot
+  PRIVATE PkgConfig::CPP_HTTPLIB Threads::Threads cast_warnings)
+
+add_executable(cast-server src/main.cpp)
+target_link_libraries(cast-server PRIVATE cast::server Threads::Threads cast_warnings)

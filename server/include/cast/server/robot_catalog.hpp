@@ -1,0 +1,44 @@
+#pragma once
+// The robots the server knows (the built-in cells) and their sphere models. Models are loaded
+// and spheres fitted once per robot, on first use, then shared read-only by every request.
+
+#include "cast/robot/robot_model.hpp"
+#include "cast/robot/robot_spheres.hpp"
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace cast::server {
+
+class RobotCatalog {
+ public:
+  RobotCatalog();
+
+  /// Ids of the known robots, sorted.
+  const std::vector<std::string>& ids() const { return ids_; }
+
+  /// The model of robot `id` (loaded on first use). @throws api::ApiError kNotFound for an
+  /// unknown id; robot::UrdfError when the cell's files are broken.
+  std::shared_ptr<const robot::RobotModel> model(const std::string& id);
+
+  /// The sphere model of robot `id`, fitted on first use (seconds for bar_lab; concurrent first
+  /// callers wait for the one fit). @throws as model(), geometry::MeshError for broken meshes.
+  std::shared_ptr<const robot::RobotSpheres> spheres(const std::string& id);
+
+ private:
+  struct Entry {
+    std::mutex fit_mutex;  // held while fitting, so one fit per robot
+    std::shared_ptr<const robot::RobotModel> model;
+    std::shared_ptr<const robot::RobotSpheres> spheres;
+  };
+  Entry& entry(const std::string& id);
+
+  std::vector<std::string> ids_;
+  std::mutex mutex_;  // guards entries_ and each entry's pointers
+  std::map<std::string, std::unique_ptr<Entry>> entries_;
+};
+
+}  // namespace cast::server

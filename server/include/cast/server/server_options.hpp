@@ -1,0 +1,40 @@
+#pragma once
+// The command line of `cast-server` (API.md, "Service"): where to listen, the bearer token and
+// the request-body limit.
+
+#include <cstddef>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+
+namespace cast::server {
+
+/// Bad command line or an unsafe combination: main() prints "cast-server: <what()>" and exits
+/// with status 2.
+class ServerUsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ServerOptions {
+  std::string host = "127.0.0.1";
+  /// 0 asks the kernel for an ephemeral port.
+  int port = 8080;
+  /// Empty: no authentication (allowed on loopback hosts only).
+  std::string token;
+  /// Requests whose Content-Length exceeds this are refused with 413 before the body is read.
+  std::size_t max_body_bytes = std::size_t{64} << 20;
+};
+
+/// True for "localhost", "::1" and any address in 127.0.0.0/8.
+bool isLoopbackHost(const std::string& host);
+
+/// Parses `--host H --port P [--token T] [--max-body-mb M]`; the token defaults to `env_token`
+/// (the CAST_TOKEN environment variable). @throws ServerUsageError for an unknown option, a
+/// missing value, a port outside 0..65535, a body limit outside 1..4096 MB, or a non-loopback
+/// host without a token.
+ServerOptions parseServerOptions(std::span<const std::string> args,
+                                 const std::optional<std::string>& env_token);
+
+}  // namespace cast::server

@@ -1,0 +1,49 @@
+#include "cast/server/robot_catalog.hpp"
+
+#include "cast/api/api_error.hpp"
+#include "cast/robot/builtin_robots.hpp"
+
+#include <algorithm>
+
+namespace cast::server {
+
+RobotCatalog::RobotCatalog() : ids_(robot::builtinRobotIds()) {}
+
+RobotCatalog::Entry& RobotCatalog::entry(const std::string& id) {
+  if (std::find(ids_.begin(), ids_.end(), id) == ids_.end()) {
+    throw api::ApiError(api::ErrorCode::kNotFound, "", "unknown robot '" + id + "'");
+  }
+  const std::lock_guard lock(mutex_);
+  std::unique_ptr<Entry>& slot = entries_[id];
+  if (!slot) slot = std::make_unique<Entry>();
+  return *slot;
+}
+
+std::shared_ptr<const robot::RobotModel> RobotCatalog::model(const std::string& id) {
+  Entry& e = entry(id);
+  {
+    const std::lock_guard lock(mutex_);
+    if (e.model) return e.model;
+  }
+  // Loading is fast (milliseconds); a rare double load on a race is harmless.
+  auto loaded = robot::loadBuiltinRobot(id);
+  const std::lock_guard lock(mutex_);
+  if (!e.model) e.model = std::move(loaded);
+  return e.model;
+}
+
+std::shared_ptr<const robot::RobotSpheres> RobotCatalog::spheres(const std::string& id) {
+  const auto robot_model = model(id);
+  Entry& e = entry(id);
+  const std::lock_guard fit_lock(e.fit_mutex);
+  {
+    const std::lock_guard lock(mutex_);
+    if (e.spheres) return e.spheres;
+  }
+  auto fitted = std::make_shared<const robot::RobotSpheres>(robot::fitRobotSpheres(*robot_model));
+  const std::lock_guard lock(mutex_);
+  e.spheres = fitted;
+  return fitted;
+}
+
+}  // namespace cast::server

@@ -1,0 +1,77 @@
+#include "robot_routes.hpp"
+
+#include "cast/api/robot_json.hpp"
+#include "cast/robot/kinematics.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <vector>
+
+namespace cast::server {
+
+namespace {
+
+constexpr const char* kJointValuesPath = "/query/joint_values";
+
+}  // namespace
+
+Reply listRobots(RobotCatalog& catalog) {
+  nlohmann::json robots = nlohmann::json::array();
+  for (const std::string& id : catalog.ids()) {
+    const nlohmann::json full = api::robotJson(*catalog.model(id));
+    robots.push_back(
+        {{"id", full.at("id")}, {"dof", full.at("dof")}, {"groups", full.at("groups")}});
+  }
+  return {200, {{"robots", std::move(robots)}}};
+}
+
+Reply getRobot(RobotCatalog& catalog, const std::string& id) {
+  nlohmann::json body = api::robotJson(*catalog.model(id));
+  body["spheres"] = {{"count", catalog.spheres(id)->spheres().size()}};
+  return {200, std::move(body)};
+}
+
+Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof) {
+  std::vector<std::string> items;
+  if (!text.empty()) {
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = text.find(',', start);
+      items.push_back(text.substr(start, comma - start));
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+  }
+  if (static_cast<int>(items.size()) != dof) {
+    throw api::ApiError(
+        api::ErrorCode::kInvalidRequest, kJointValuesPath,
+        "expected " + std::to_string(dof) + " joint values, got " + std::to_string(items.size()));
+  }
+  Eigen::VectorXd q(dof);
+  for (int i = 0; i < dof; ++i) {
+    const std::string& item = items[i];
+    double value = 0.0;
+    const char* end = item.data() + item.size();
+    const auto [ptr, ec] = std::from_chars(item.data(), end, value);
+    if (item.empty() || ec != std::errc() || ptr != end || !std::isfinite(value)) {
+      throw api::ApiError(api::ErrorCode::kInvalidRequest,
+                          std::string(kJointValuesPath) + "/" + std::to_string(i),
+                          "expected a finite number, got '" + item + "'");
+    }
+    q[i] = value;
+  }
+  return q;
+}
+
+Reply getRobotSpheres(RobotCatalog& catalog, const std::string& id,
+                      const std::optional<std::string>& joint_values) {
+  const auto model = catalog.model(id);
+  const Eigen::VectorXd q = joint_values ? parseJointValuesParameter(*joint_values, model->dof())
+                                         : Eigen::VectorXd::Zero(model->dof());
+  const auto spheres = catalog.spheres(id);
+  robot::KinematicsWorkspace ws(*model);
+  robot::forwardKinematics(*model, ws, q);
+  return {200, api::spheresJson(*model, *spheres, ws)};
+}
+
+}  // namespace cast::server

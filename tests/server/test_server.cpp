@@ -1,0 +1,464 @@
+// The real cast-server binary on 127.0.0.1 with an ephemeral port, driven over HTTP as a client
+// drives it: status, error code and path of every refusal, and health still answering after them.
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using nlohmann::json;
+
+// One cast-server child process; its first stdout line carries the port.
+class ServerProcess {
+ public:
+  explicit ServerProcess(std::vector<std::string> extra_args,
+                         std::optional<std::string> env_token = std::nullopt) {
+    // A client writing a body the server refused must see EPIPE, not die of SIGPIPE.
+    ::signal(SIGPIPE, SIG_IGN);
+    std::vector<std::string> args = {CAST_SERVER, "--host", "127.0.0.1", "--port", "0"};
+    args.insert(args.end(), extra_args.begin(), extra_args.end());
+    int out[2];
+    if (::pipe(out) != 0) throw std::runtime_error("pipe failed");
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      // The server dies with the test, even when the test is killed (a ctest timeout).
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      ::dup2(out[1], STDOUT_FILENO);
+      ::close(out[0]);
+      ::close(out[1]);
+      if (env_token) {
+        ::setenv("CAST_TOKEN", env_token->c_str(), 1);
+      } else {
+        ::unsetenv("CAST_TOKEN");
+      }
+      std::vector<char*> argv;
+      for (std::string& arg : args) argv.push_back(arg.data());
+      argv.push_back(nullptr);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    out_ = out[0];
+    const std::string line = readLine(std::chrono::seconds(20));
+    const std::string prefix = "cast-server: listening on http://127.0.0.1:";
+    if (line.rfind(prefix, 0) != 0) throw std::runtime_error("unexpected first line: " + line);
+    port_ = std::stoi(line.substr(prefix.size()));
+  }
+
+  ~ServerProcess() {
+    if (pid_ > 0) stop();
+    if (out_ >= 0) ::close(out_);
+  }
+
+  int port() const { return port_; }
+
+  /// SIGTERM, then the exit status (-1 when it did not exit normally).
+  int stop() {
+    ::kill(pid_, SIGTERM);
+    int raw = 0;
+    ::waitpid(pid_, &raw, 0);
+    pid_ = -1;
+    return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  }
+
+  httplib::Client client() const {
+    httplib::Client client("127.0.0.1", port_);
+    client.set_read_timeout(30, 0);
+    return client;
+  }
+
+ private:
+  std::string readLine(std::chrono::seconds timeout) {
+    std::string line;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      pollfd p{out_, POLLIN, 0};
+      if (::poll(&p, 1, 100) <= 0) continue;
+      char c = 0;
+      if (::read(out_, &c, 1) != 1) break;
+      if (c == '\n') return line;
+      line += c;
+    }
+    return line;
+  }
+
+  pid_t pid_ = -1;
+  int out_ = -1;
+  int port_ = 0;
+};
+
+// Sends `request` as raw bytes and returns everything the server answers until it closes.
+std::string rawExchange(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  timeval timeout{10, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+    ::close(fd);
+    return {};
+  }
+  ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
+  std::string answer;
+  char buffer[4096];
+  while (true) {
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    if (n <= 0) break;
+    answer.append(buffer, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return answer;
+}
+
+int rawStatus(const std::string& answer) {
+  if (answer.size() < 12 || answer.rfind("HTTP/1.1 ", 0) != 0) return -1;
+  return std::stoi(answer.substr(9, 3));
+}
+
+json rawBody(const std::string& answer) {
+  const std::size_t start = answer.find("\r\n\r\n");
+  return start == std::string::npos ? json() : json::parse(answer.substr(start + 4));
+}
+
+void expectErrorBody(const json& body, int code, const std::string& name,
+                     const std::optional<std::string>& path = std::nullopt) {
+  ASSERT_TRUE(body.contains("error")) << body.dump();
+  const json& error = body.at("error");
+  EXPECT_EQ(error.at("code"), code) << body.dump();
+  EXPECT_EQ(error.at("name"), name) << body.dump();
+  EXPECT_TRUE(error.at("message").is_string());
+  EXPECT_FALSE(error.at("message").get<std::string>().empty());
+  EXPECT_TRUE(error.at("source").is_string());
+  if (path) {
+    EXPECT_EQ(error.value("path", ""), *path) << body.dump();
+  }
+}
+
+void expectError(const httplib::Result& res, int status, int code, const std::string& name,
+                 const std::optional<std::string>& path = std::nullopt) {
+  ASSERT_TRUE(res) << "no response: " << httplib::to_string(res.error());
+  EXPECT_EQ(res->status, status) << res->body;
+  EXPECT_EQ(res->get_header_value("Content-Type"), "application/json");
+  expectErrorBody(json::parse(res->body), code, name, path);
+}
+
+json getJson(httplib::Client& client, const std::string& path) {
+  const auto res = client.Get(path.c_str());
+  if (!res) throw std::runtime_error("no response to " + path);
+  if (res->status != 200) throw std::runtime_error(path + ": " + res->body);
+  return json::parse(res->body);
+}
+
+std::string jointValues(std::vector<double> values) {
+  std::ostringstream text;
+  for (std::size_t i = 0; i < values.size(); ++i) text << (i ? "," : "") << values[i];
+  return text.str();
+}
+
+std::string zeros(int n) {
+  return jointValues(std::vector<double>(static_cast<std::size_t>(n)));
+}
+
+void expectHealthy(const ServerProcess& server) {
+  auto client = server.client();
+  const auto res = client.Get("/v1/health");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_EQ(json::parse(res->body).at("status"), "ok");
+}
+
+// One server per test process (ctest runs each case in its own process): 1 MB body limit.
+class CastServer : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    server_ = std::make_unique<ServerProcess>(std::vector<std::string>{"--max-body-mb", "1"});
+  }
+  static void TearDownTestSuite() { server_.reset(); }
+  static std::unique_ptr<ServerProcess> server_;
+};
+std::unique_ptr<ServerProcess> CastServer::server_;
+
+TEST_F(CastServer, HealthAndVersion) {
+  auto client = server_->client();
+  const json health = getJson(client, "/v1/health");
+  EXPECT_EQ(health.at("status"), "ok");
+  EXPECT_TRUE(health.at("version").is_string());
+  EXPECT_GE(health.at("uptime_s").get<double>(), 0.0);
+  const json version = getJson(client, "/v1/version");
+  EXPECT_EQ(version.at("version"), health.at("version"));
+}
+
+TEST_F(CastServer, RobotsListsBarLab) {
+  auto client = server_->client();
+  const json robots = getJson(client, "/v1/robots").at("robots");
+  ASSERT_GE(robots.size(), 1u);
+  const json& bar_lab = robots.at(0);
+  EXPECT_EQ(bar_lab.at("id"), "bar_lab");
+  EXPECT_EQ(bar_lab.at("dof"), 18);
+  EXPECT_EQ(bar_lab.at("groups").at("robot1").size(), 9u);
+  EXPECT_EQ(bar_lab.at("groups").at("robot2").size(), 9u);
+}
+
+TEST_F(CastServer, RobotDetailAndSpheres) {
+  auto client = server_->client();
+  const json robot = getJson(client, "/v1/robots/bar_lab");
+  EXPECT_EQ(robot.at("id"), "bar_lab");
+  EXPECT_EQ(robot.at("dof"), 18);
+  EXPECT_EQ(robot.at("joints").size(), 18u);
+  for (const char* key : {"groups", "links", "tools"}) EXPECT_TRUE(robot.contains(key)) << key;
+  const int count = robot.at("spheres").at("count");
+  EXPECT_GT(count, 0);
+
+  const json at_default = getJson(client, "/v1/robots/bar_lab/spheres").at("spheres");
+  const json at_zero =
+      getJson(client, "/v1/robots/bar_lab/spheres?joint_values=" + zeros(18)).at("spheres");
+  ASSERT_EQ(static_cast<int>(at_zero.size()), count);
+  EXPECT_EQ(at_default, at_zero);
+  for (const json& sphere : at_zero) {
+    EXPECT_TRUE(sphere.at("link").is_string());
+    ASSERT_EQ(sphere.at("center").size(), 3u);
+    for (const json& x : sphere.at("center")) EXPECT_TRUE(std::isfinite(x.get<double>()));
+    EXPECT_GT(sphere.at("radius").get<double>(), 0.0);
+  }
+
+  // bridge1 x + 1 m and robot1 joint_1 + 0.5 rad: robot1's spheres move, robot2's stay.
+  std::vector<double> q(18, 0.0);
+  q[0] = 1.0;
+  q[3] = 0.5;
+  const json moved =
+      getJson(client, "/v1/robots/bar_lab/spheres?joint_values=" + jointValues(q)).at("spheres");
+  ASSERT_EQ(moved.size(), at_zero.size());
+  int robot1_moved = 0;
+  for (std::size_t i = 0; i < moved.size(); ++i) {
+    const std::string link = moved[i].at("link");
+    ASSERT_EQ(link, at_zero[i].at("link"));
+    const bool same = moved[i].at("center") == at_zero[i].at("center");
+    if (link.rfind("robot1_", 0) == 0) robot1_moved += same ? 0 : 1;
+    if (link.rfind("robot2_", 0) == 0) {
+      EXPECT_TRUE(same) << link;
+    }
+  }
+  EXPECT_GT(robot1_moved, 0);
+}
+
+TEST_F(CastServer, UnknownRobotIsNotFound) {
+  auto client = server_->client();
+  expectError(client.Get("/v1/robots/no_such_robot"), 404, -104, "NOT_FOUND");
+  expectError(client.Get("/v1/robots/no_such_robot/spheres"), 404, -104, "NOT_FOUND");
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, BadJointValuesNameTheQueryParameter) {
+  auto client = server_->client();
+  const std::string base = "/v1/robots/bar_lab/spheres?joint_values=";
+  {
+    const auto res = client.Get((base + zeros(17)).c_str());
+    expectError(res, 400, -100, "INVALID_REQUEST", "/query/joint_values");
+    ASSERT_TRUE(res);
+    EXPECT_NE(res->body.find("expected 18 joint values, got 17"), std::string::npos) << res->body;
+  }
+  expectError(client.Get((base + zeros(19)).c_str()), 400, -100, "INVALID_REQUEST",
+              "/query/joint_values");
+  expectError(client.Get(base.c_str()), 400, -100, "INVALID_REQUEST", "/query/joint_values");
+  std::vector<std::string> values(18, "0");
+  for (const char* bad : {"abc", "nan", "inf", "-inf", "1e999", "", "1.5x"}) {
+    values[3] = bad;
+    std::string text;
+    for (std::size_t i = 0; i < values.size(); ++i) text += (i ? "," : "") + values[i];
+    expectError(client.Get((base + text).c_str()), 400, -100, "INVALID_REQUEST",
+                "/query/joint_values/3");
+  }
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, UnknownRouteIsNotFoundWithErrorBody) {
+  auto client = server_->client();
+  expectError(client.Get("/v1/nothing_here"), 404, -104, "NOT_FOUND");
+  expectError(client.Get("/"), 404, -104, "NOT_FOUND");
+  expectError(client.Delete("/v1/robots/bar_lab"), 404, -104, "NOT_FOUND");
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, ReservedRoutesAreNotImplemented) {
+  auto client = server_->client();
+  {
+    const auto res =
+        client.Post("/v1/plans/p_1/measurements", R"({"measurements": []})", "application/json");
+    expectError(res, 501, -107, "NOT_IMPLEMENTED");
+    ASSERT_TRUE(res);
+    EXPECT_NE(res->body.find("STEAP"), std::string::npos) << res->body;
+  }
+  expectError(client.Get("/v1/plans/p_1/events"), 501, -107, "NOT_IMPLEMENTED");
+  {
+    const auto res = client.Post("/v1/scenes", "{}", "application/json");
+    expectError(res, 501, -107, "NOT_IMPLEMENTED");
+    ASSERT_TRUE(res);
+    EXPECT_NE(res->body.find("persistence"), std::string::npos) << res->body;
+  }
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, OversizedBodyIsRefusedBeforeItIsRead) {
+  // Only the headers are sent: a 413 proves the server answered without waiting for the body.
+  const std::string answer =
+      rawExchange(server_->port(),
+                  "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 2000000\r\n\r\n");
+  ASSERT_EQ(rawStatus(answer), 413) << answer;
+  expectErrorBody(rawBody(answer), -100, "INVALID_REQUEST");
+
+  // And through a client that sends the whole body.
+  auto client = server_->client();
+  const std::string body((1u << 20) + 1, ' ');
+  const auto res = client.Post("/v1/plans/p_1/measurements", body, "application/json");
+  if (res) expectError(res, 413, -100, "INVALID_REQUEST");
+  // Exactly at the limit passes the guard and reaches the route.
+  const auto at_limit =
+      client.Post("/v1/plans/p_1/measurements", std::string(1u << 20, ' '), "application/json");
+  ASSERT_TRUE(at_limit);
+  EXPECT_EQ(at_limit->status, 501);
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, BodyWithoutContentLengthIsRefused) {
+  auto client = server_->client();
+  const auto chunked = client.Post(
+      "/v1/scenes",
+      [](std::size_t, httplib::DataSink& sink) {
+        sink.write("{}", 2);
+        sink.done();
+        return true;
+      },
+      "application/json");
+  expectError(chunked, 411, -100, "INVALID_REQUEST");
+
+  const std::string answer =
+      rawExchange(server_->port(), "POST /v1/scenes HTTP/1.1\r\nHost: x\r\n\r\n");
+  ASSERT_EQ(rawStatus(answer), 411) << answer;
+  expectErrorBody(rawBody(answer), -100, "INVALID_REQUEST");
+  expectHealthy(*server_);
+}
+
+TEST(CastServerProcess, MetricsCountRequestsByRouteAndStatus) {
+  // Its own server, so that the counts start from zero however the tests are run.
+  ServerProcess server({});
+  auto client = server.client();
+  getJson(client, "/v1/version");
+  client.Get("/v1/robots/no_such_robot");
+  client.Get("/v1/nothing_here");
+  const auto res = client.Get("/metrics");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  const std::string& text = res->body;
+  for (const char* line :
+       {"cast_http_requests_total{method=\"GET\",route=\"/v1/version\",status=\"200\"} 1",
+        "cast_http_requests_total{method=\"GET\",route=\"/v1/robots/{id}\",status=\"404\"} 1",
+        "cast_http_requests_total{method=\"GET\",route=\"unmatched\",status=\"404\"} 1",
+        "cast_http_request_duration_seconds_count{method=\"GET\",route=\"/v1/version\"} 1",
+        "# TYPE cast_http_requests_total counter", "cast_uptime_seconds "}) {
+    EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
+  }
+}
+
+// A token from --token; the suite's server also keeps the default body limit.
+class CastServerWithToken : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    server_ = std::make_unique<ServerProcess>(std::vector<std::string>{"--token", "s3cret"});
+  }
+  static void TearDownTestSuite() { server_.reset(); }
+  static std::unique_ptr<ServerProcess> server_;
+};
+std::unique_ptr<ServerProcess> CastServerWithToken::server_;
+
+TEST_F(CastServerWithToken, RequestsNeedTheBearerToken) {
+  auto client = server_->client();
+  {
+    const auto res = client.Get("/v1/version");
+    expectError(res, 401, -105, "UNAUTHORIZED");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->get_header_value("WWW-Authenticate").rfind("Bearer", 0), 0u);
+  }
+  client.set_bearer_token_auth("wrong");
+  expectError(client.Get("/v1/version"), 401, -105, "UNAUTHORIZED");
+  expectError(client.Get("/metrics"), 401, -105, "UNAUTHORIZED");
+  client.set_bearer_token_auth("s3cret");
+  EXPECT_EQ(getJson(client, "/v1/version").at("version").is_string(), true);
+  EXPECT_EQ(getJson(client, "/v1/robots").at("robots").at(0).at("id"), "bar_lab");
+}
+
+TEST_F(CastServerWithToken, HealthStaysOpen) {
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServerWithToken, AuthIsCheckedBeforeTheBody) {
+  // No token and a huge announced body that never comes: 401, not 413 and not a timeout.
+  const std::string answer = rawExchange(
+      server_->port(), "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Length: 999999999\r\n\r\n");
+  ASSERT_EQ(rawStatus(answer), 401) << answer;
+  expectErrorBody(rawBody(answer), -105, "UNAUTHORIZED");
+  expectHealthy(*server_);
+}
+
+TEST(CastServerProcess, TokenFromTheEnvironment) {
+  ServerProcess server({}, std::string("from-env"));
+  auto client = server.client();
+  expectError(client.Get("/v1/version"), 401, -105, "UNAUTHORIZED");
+  client.set_bearer_token_auth("from-env");
+  EXPECT_TRUE(getJson(client, "/v1/version").contains("version"));
+}
+
+TEST(CastServerProcess, SigtermStopsCleanly) {
+  ServerProcess server({});
+  expectHealthy(server);
+  EXPECT_EQ(server.stop(), 0);
+}
+
+TEST(CastServerProcess, NonLoopbackHostWithoutTokenIsRefused) {
+  const auto err =
+      std::filesystem::temp_directory_path() / ("cast_server_err_" + std::to_string(::getpid()));
+  const std::string command = "env -u CAST_TOKEN " + std::string(CAST_SERVER) +
+                              " --host 0.0.0.0 --port 0 >/dev/null 2>" + err.string();
+  const int raw = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_EQ(WEXITSTATUS(raw), 2);
+  std::ifstream in(err);
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::filesystem::remove(err);
+  EXPECT_NE(text.str().find("without a token"), std::string::npos) << text.str();
+}
+
+TEST(CastServerProcess, BadArgumentsExitWithStatus2) {
+  for (const char* args : {"--port 70000", "--max-body-mb 0", "--bogus 1", "--port"}) {
+    const std::string command = std::string(CAST_SERVER) + " " + args + " >/dev/null 2>/dev/null";
+    const int raw = std::system(command.c_str());
+    ASSERT_TRUE(WIFEXITED(raw)) << args;
+    EXPECT_EQ(WEXITSTATUS(raw), 2) << args;
+  }
+}
+
+}  // namespace
