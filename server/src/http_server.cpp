@@ -215,7 +215,9 @@ struct HttpServer::Impl {
     // Without it cpp-httplib puts what() into a response header.
     http.set_exception_handler(
         [](const Request&, Response& res, std::exception_ptr) { send(res, internalError()); });
-    http.set_logger([this](const Request& req, const Response& res) {
+    // Recorded before the response is written (the logger runs after it, when the client may
+    // already have asked for /metrics).
+    http.set_post_routing_handler([this](const Request& req, Response& res) {
       const double seconds =
           t_trace.active ? std::chrono::duration<double>(Clock::now() - t_trace.start).count()
                          : 0.0;
