@@ -20,7 +20,7 @@ struct RrtOptions {
   double time_limit_s = 5.0;
   unsigned seed = 1;         ///< OMPL's process-wide seed, applied on the first call only
   double max_step_m = 0.01;  ///< largest robot-point motion between checked states
-  double range = 0.0;        ///< RRT-Connect extension length in joint space (0: OMPL's default)
+  double range = 0.5;  ///< RRT-Connect extension length in joint space (m, rad; 0: OMPL's default)
 };
 
 struct RrtResult {
