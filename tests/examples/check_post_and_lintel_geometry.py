@@ -352,7 +352,7 @@ def check_assembly(assembly, scene, placements, meshes, world):
         check(set(step) <= {"name", "maneuvers", "place"} and maneuvers, "%s: keys" % label)
         step_nails = [n for n in placements["nails"] if n["step"] == step.get("name")]
         done, picked = [], []
-        pending = None               # ("approach" | "withdraw", nail, pre-nail frame)
+        pending = None               # (stage of the nail in progress, nail, pre-nail frame)
         if placed:
             # robot1 let go of the last member it placed: it backs off along its tool's -z.
             m, where = maneuvers[0], "%s maneuver 0 (%s)" % (label, maneuvers[0].get("name"))
@@ -423,7 +423,7 @@ def check_assembly(assembly, scene, placements, meshes, world):
                     if group == "robot2":
                         # The staging pose STAGING above a nail's pre-nail pose.
                         down = translate(f, (0.0, 0.0, -STAGING))
-                        match = [("lower", n, down, True) for n in step_nails
+                        match = [("lower", n, down) for n in step_nails
                                  if pre_nail_matches(down, n)]
                         if check(len(match) == 1, "%s: robot2's goal is no staging pose of "
                                  "this step's nails" % where):
@@ -443,7 +443,7 @@ def check_assembly(assembly, scene, placements, meshes, world):
                     move[GROUP_JOINTS[group].index(joint)] = delta
                     tcp[group] = translate(tcp[group], move)
                 if pending is not None:
-                    kind, nail, pre, staged = pending
+                    kind, nail, pre = pending
                     member = nail["member"]
                     expected_allow = [member]
                     approach = nail["approach"]
@@ -458,7 +458,7 @@ def check_assembly(assembly, scene, placements, meshes, world):
                             check(ok and same_frame(tcp["robot2"], pre),
                                   "%s: the gun is not at nail %s's pre-nail pose"
                                   % (where, nail["id"]))
-                            pending = ("approach", nail, pre, staged)
+                            pending = ("approach", nail, pre)
                         else:
                             done.append(nail["id"])
                             pending = None
@@ -470,18 +470,14 @@ def check_assembly(assembly, scene, placements, meshes, world):
                         check(held is not None and held[0] == member
                               and same_frame(compose(tcp["robot1"], held[1]), places[member]),
                               "%s: %s is not held in place while nailed" % (where, member))
-                        pending = ("withdraw", nail, pre, staged)
+                        pending = ("withdraw", nail, pre)
                     else:
                         check(sc == dict(approach, delta=-approach["delta"]),
                               "%s: not nail %s's withdraw" % (where, nail["id"]))
                         check(ok and same_frame(tcp["robot2"], pre),
                               "%s: the gun is not back at nail %s's pre-nail pose"
                               % (where, nail["id"]))
-                        if staged:
-                            pending = ("raise", nail, pre, staged)
-                        else:
-                            done.append(nail["id"])
-                            pending = None
+                        pending = ("raise", nail, pre)
             if held is not None and "pick" not in m:
                 name = held[0]
                 now = compose(tcp["robot1"], held[1])
