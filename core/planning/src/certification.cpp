@@ -1,5 +1,7 @@
 #include "cast/planning/certification.hpp"
 
+#include "reach.hpp"
+
 #include "cast/robot/robot_spheres.hpp"
 
 #include <algorithm>
@@ -34,32 +36,6 @@ double extentAbout(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& X_LB
     extent = std::max(extent, (X_LB * c).norm());
   }
   return extent;
-}
-
-// Per stacked joint, how far a point of the robot can be from its axis: prismatic joints move
-// every point 1 m per m; for a revolute joint, along the tree from it, the joint offsets plus the
-// farthest body point from its link's origin.
-std::vector<double> reachPerJoint(const robot::RobotModel& model,
-                                  const std::vector<double>& link_extent) {
-  std::vector<double> reach(static_cast<std::size_t>(model.dof()), 1.0);
-  for (int q = 0; q < model.dof(); ++q) {
-    const robot::Joint& joint = model.actuatedJoint(q);
-    if (joint.type == robot::JointType::kPrismatic) continue;
-    double farthest = 0.0;
-    std::vector<std::pair<int, double>> stack{{joint.child_link, 0.0}};
-    while (!stack.empty()) {
-      const auto [link, travelled] = stack.back();
-      stack.pop_back();
-      farthest = std::max(farthest, travelled + link_extent[static_cast<std::size_t>(link)]);
-      for (const robot::Joint& child : model.joints()) {
-        if (child.parent_link == link) {
-          stack.emplace_back(child.child_link, travelled + child.X_PJ.translation().norm());
-        }
-      }
-    }
-    reach[static_cast<std::size_t>(q)] = farthest;
-  }
-  return reach;
 }
 
 bool allowed(const std::vector<std::string>& names, const std::string& name) {
@@ -213,7 +189,7 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
   }
-  const std::vector<double> reach = reachPerJoint(model, link_extent);
+  const std::vector<double> reach = internal::reachAlongTree(model, link_extent);
 
   robot::KinematicsWorkspace ws(model);
   geometry::DistanceOptions bounded;

@@ -1,5 +1,7 @@
 #include "ompl_subspace.hpp"
 
+#include "reach.hpp"
+
 #include <ompl/base/MotionValidator.h>
 #include <ompl/base/ScopedState.h>
 #include <ompl/datastructures/NearestNeighborsLinear.h>
@@ -74,26 +76,7 @@ std::vector<double> reachPerJoint(const costs::RobotCollisionModel& robot) {
       extent[l] = robot.boundCenter(link).norm() + robot.boundRadius(link);
     }
   }
-  std::vector<double> reach(static_cast<std::size_t>(model.dof()), 1.0);
-  for (int q = 0; q < model.dof(); ++q) {
-    const robot::Joint& joint = model.actuatedJoint(q);
-    if (joint.type == robot::JointType::kPrismatic) continue;
-    // Along the tree from the joint: the joint offsets travelled plus the link's extent.
-    double farthest = 0.0;
-    std::vector<std::pair<int, double>> stack{{joint.child_link, 0.0}};
-    while (!stack.empty()) {
-      const auto [link, travelled] = stack.back();
-      stack.pop_back();
-      farthest = std::max(farthest, travelled + extent[static_cast<std::size_t>(link)]);
-      for (const robot::Joint& child : model.joints()) {
-        if (child.parent_link == link) {
-          stack.emplace_back(child.child_link, travelled + child.X_PJ.translation().norm());
-        }
-      }
-    }
-    reach[static_cast<std::size_t>(q)] = farthest;
-  }
-  return reach;
+  return reachAlongTree(model, extent);
 }
 
 int stepsBetween(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
