@@ -7,6 +7,7 @@ add_library(cast_api
   src/robot_json.cpp
   src/frame_json.cpp
   src/plan_json.cpp
+  src/trajectory_formats.cpp
   src/assembly_json.cpp)
 add_library(cast::api ALIAS cast_api)
 target_include_directories(cast_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -4,6 +4,7 @@
 #include "cast/api/assembly_json.hpp"
 #include "cast/api/json_parse.hpp"
 #include "cast/api/plan_json.hpp"
+#include "cast/api/trajectory_formats.hpp"
 #include "cast/planning/assembly.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
 

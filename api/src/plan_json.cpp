@@ -3,6 +3,7 @@
 #include "cast/api/compas_mesh.hpp"
 #include "cast/api/frame_json.hpp"
 #include "cast/api/json_path.hpp"
+#include "cast/api/trajectory_formats.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -49,23 +50,6 @@ const std::string& stringOf(const json& value, const std::string& path) {
     invalid(path, "expected a non-empty string");
   }
   return value.get_ref<const std::string&>();
-}
-
-// compas_robots Joint type constants.
-int compasJointType(robot::JointType type) {
-  return type == robot::JointType::kPrismatic ? 2 : 0;  // PRISMATIC = 2, REVOLUTE = 0
-}
-
-json timeJson(double t) {
-  const double secs = std::floor(t);
-  return {{"secs", static_cast<long long>(secs)},
-          {"nsecs", static_cast<long long>(std::llround((t - secs) * 1e9))}};
-}
-
-json vectorJson(const Eigen::VectorXd& v) {
-  json out = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v[i]);
-  return out;
 }
 
 json clearanceJson(const planning::MeshClearance& c) {
@@ -294,40 +278,6 @@ PlanRequest planRequestFromJson(const json& request, const robot::RobotModel& mo
   return out;
 }
 
-json compasFabTrajectoryJson(const robot::RobotModel& model,
-                             const planning::TimedTrajectory& trajectory, double planning_time_s) {
-  json names = json::array();
-  json types = json::array();
-  for (int i = 0; i < model.dof(); ++i) {
-    names.push_back(model.actuatedJoint(i).name);
-    types.push_back(compasJointType(model.actuatedJoint(i).type));
-  }
-  json points = json::array();
-  for (const planning::TimedSample& s : trajectory.samples) {
-    points.push_back({{"joint_values", vectorJson(s.q)},
-                      {"joint_types", types},
-                      {"joint_names", names},
-                      {"velocities", vectorJson(s.qd)},
-                      {"accelerations", vectorJson(s.qdd)},
-                      {"effort", json::array()},
-                      {"time_from_start", timeJson(s.t)}});
-  }
-  json start = json::object();
-  if (!trajectory.samples.empty()) {
-    start = {{"joint_values", vectorJson(trajectory.samples.front().q)},
-             {"joint_types", types},
-             {"joint_names", names}};
-  }
-  return {{"dtype", "compas_fab.robots/JointTrajectory"},
-          {"data",
-           {{"points", std::move(points)},
-            {"joint_names", names},
-            {"start_configuration", std::move(start)},
-            {"fraction", 1.0},
-            {"planning_time", planning_time_s},
-            {"attributes", json::object()}}}};
-}
-
 ErrorCode planErrorCode(planning::PlanStatus status) {
   switch (status) {
     case planning::PlanStatus::kInvalidMotionPlan: return ErrorCode::kInvalidMotionPlan;
@@ -357,14 +307,14 @@ json planResultJson(const robot::RobotModel& model, const planning::PlanResult& 
                      {"message", result.message},
                      {"source", "planner"}}},
                    {"timing_ms", timing}};
-    if (result.goal.size() > 0) failed["goal"] = {{"joint_values", vectorJson(result.goal)}};
+    if (result.goal.size() > 0) failed["goal"] = {{"joint_values", jointVectorJson(result.goal)}};
     return failed;
   }
   const planning::Certificate& c = result.certificate;
   return {{"status", "succeeded"},
           {"trajectory", compasFabTrajectoryJson(model, result.trajectory, t.total_ms / 1000.0)},
           {"duration_s", result.trajectory.duration_s},
-          {"goal", {{"joint_values", vectorJson(result.goal)}}},
+          {"goal", {{"joint_values", jointVectorJson(result.goal)}}},
           {"timing_ms", timing},
           {"clearance_m",
            {{"obstacle", result.sphere_clearance.obstacle_m},

@@ -4,6 +4,7 @@
 #include "cast/api/api_error.hpp"
 #include "cast/api/json_parse.hpp"
 #include "cast/api/plan_json.hpp"
+#include "cast/api/trajectory_formats.hpp"
 #include "cast/robot/builtin_robots.hpp"
 
 #include <gtest/gtest.h>
@@ -226,7 +227,7 @@ TEST(PlanJson, RequestsAndTheirErrors) {
   EXPECT_EQ(rejected([&] { sceneReferenceFromJson(bad_revision); }).path(), "/revision");
 }
 
-TEST(PlanJson, TrajectoriesAndAnswers) {
+TEST(PlanJson, Answers) {
   planning::TimedTrajectory trajectory;
   for (int k = 0; k < 3; ++k) {
     planning::TimedSample s;
@@ -237,18 +238,6 @@ TEST(PlanJson, TrajectoriesAndAnswers) {
     trajectory.samples.push_back(s);
   }
   trajectory.duration_s = 2.5;
-  const json t = compasFabTrajectoryJson(barLab(), trajectory, 0.5);
-  EXPECT_EQ(t.at("dtype"), "compas_fab.robots/JointTrajectory");
-  const json& points = t.at("data").at("points");
-  ASSERT_EQ(points.size(), 3u);
-  EXPECT_EQ(points[1].at("time_from_start").at("secs"), 1);
-  EXPECT_EQ(points[1].at("time_from_start").at("nsecs"), 250000000);
-  EXPECT_EQ(points[2].at("joint_values").size(), 18u);
-  EXPECT_EQ(points[0].at("joint_types")[0], 2);  // bridge1_joint_EA_X is prismatic
-  EXPECT_EQ(points[0].at("joint_types")[3], 0);  // robot1_joint_1 is revolute
-  EXPECT_EQ(t.at("data").at("joint_names")[9], "bridge2_joint_EA_X");
-  EXPECT_DOUBLE_EQ(t.at("data").at("start_configuration").at("joint_values")[0], 0.0);
-  EXPECT_DOUBLE_EQ(t.at("data").at("planning_time"), 0.5);
 
   planning::PlanResult failed;
   failed.status = planning::PlanStatus::kGoalInCollision;
@@ -270,6 +259,7 @@ TEST(PlanJson, TrajectoriesAndAnswers) {
   ok.warnings = {"obstacle clearance 0.08 m is below the target 0.1 m"};
   const json success = planResultJson(barLab(), ok);
   EXPECT_EQ(success.at("status"), "succeeded");
+  EXPECT_EQ(success.at("trajectory"), compasFabTrajectoryJson(barLab(), trajectory, 0.0));
   EXPECT_DOUBLE_EQ(success.at("duration_s"), 2.5);
   EXPECT_DOUBLE_EQ(success.at("mesh_clearance_m").at("obstacle"), 0.12);
   EXPECT_EQ(success.at("warnings").size(), 1u);

@@ -72,18 +72,12 @@ SceneReference sceneReferenceFromJson(const nlohmann::json& request,
 PlanRequest planRequestFromJson(const nlohmann::json& request, const robot::RobotModel& model,
                                 const std::vector<std::string>& object_ids);
 
-/// compas_fab's JointTrajectory (compas 2.x envelope) of a timed trajectory: points with
-/// joint_values, joint_types, joint_names, velocities, accelerations, effort, time_from_start
-/// {secs, nsecs}; joint_names; start_configuration; fraction 1.0; planning_time (s); attributes.
-nlohmann::json compasFabTrajectoryJson(const robot::RobotModel& model,
-                                       const planning::TimedTrajectory& trajectory,
-                                       double planning_time_s);
-
-/// The body of a plan answer: on success {"status": "succeeded", "trajectory", "duration_s",
-/// "goal": {"joint_values"}, "timing_ms": {"ik","seed","optimize","certify","total"},
-/// "clearance_m": {"obstacle","self"} (sphere level), "mesh_clearance_m": {"obstacle","self",
-/// "arm"} (arm: the pairs of one arm only the meshes check), "closest": {"obstacle":
-/// {"distance_m","time_s","link","other"}, "self": {...}, "arm": {...}},
+/// The body of a plan answer: on success {"status": "succeeded", "trajectory" (compas_fab's
+/// JointTrajectory, trajectory_formats.hpp), "duration_s", "goal": {"joint_values"},
+/// "timing_ms": {"ik","seed","optimize","certify","total"}, "clearance_m": {"obstacle","self"}
+/// (sphere level), "mesh_clearance_m": {"obstacle","self","arm"} (arm: the pairs of one arm
+/// only the meshes check), "closest": {"obstacle": {"distance_m","time_s","link","other"},
+/// "self": {...}, "arm": {...}},
 /// "limits": {"velocity_usage","acceleration_usage"}, "iterations", "warnings"}; otherwise API.md's
 /// error {"error": {"code","name","message","source": "planner"}} with the timing (and the goal
 /// configuration when IK got that far).

@@ -1,0 +1,121 @@
+#pragma once
+// The encodings of a timed trajectory that GET /v1/plans/{id}/trajectory serves (API.md "Plans";
+// docs/API.md "Trajectory formats"), free of HTTP so that the CLI writes the same bytes:
+//  - compas_fab:  compas_fab's JointTrajectory in the compas 2.x envelope {"dtype", "data"};
+//  - compas_fab1: the same body in the compas 1.x envelope {"dtype", "value"};
+//  - rrc:         per robot, the MoveToJoints instructions of compas_rrc (degrees, millimetres,
+//                 mm/s, zones) and the sync points where the robots wait for each other;
+//  - csv:         one row per sample, t and the stacked joint values.
+// A served trajectory is first resampled at the client's rate (resampleTrajectory), then encoded.
+// Units in: SI (s, m, rad) as planned; units out: SI except in rrc (see rrcTrajectoryJson).
+
+#include "cast/planning/time_parameterization.hpp"
+#include "cast/robot/robot_model.hpp"
+
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+
+#include <string>
+#include <string_view>
+
+namespace cast::api {
+
+enum class TrajectoryFormat { kCompasFab, kCompasFab1, kRrc, kCsv };
+
+/// The format spelled "compas_fab", "compas_fab1", "rrc" or "csv" (exactly, lower case).
+/// @throws ApiError kInvalidRequest at `path` (the server's is "/query/format"): "expected one of
+///   compas_fab, compas_fab1, rrc, csv, got 'xml'" (the echo is cut after 64 characters).
+TrajectoryFormat trajectoryFormatFromString(std::string_view text, const std::string& path);
+
+/// The rates resampleTrajectory accepts, Hz.
+inline constexpr double kMinTrajectoryRateHz = 1.0;
+inline constexpr double kMaxTrajectoryRateHz = 1000.0;
+
+/// The same motion sampled at `rate_hz`: t = t_0 + n / rate_hz while t < t_end - 1e-9 (the grid
+/// timeParameterize uses), then the last input sample itself, so the first sample is the start,
+/// the last is the goal at the duration, and the last interval may be shorter than 1 / rate_hz.
+/// Between two input samples a and b, q and qd follow the cubic Hermite spline through
+/// (a.q, a.qd) and (b.q, b.qd) (planning::hermite), qdd is linear between a.qdd and b.qdd. The
+/// spline goes exactly through every input sample, so resampling at the input's own rate
+/// reproduces the input bit for bit; a cubic piece of the input is reproduced exactly at any
+/// rate. duration_s is the last sample's t; velocity_usage and acceleration_usage are copied.
+/// @throws ApiError kInvalidRequest at "/query/rate_hz" when rate_hz is not finite or outside
+///   [1, 1000] ("expected a rate in [1, 1000] Hz, got 0.5").
+/// @throws std::invalid_argument for no samples, samples of differing sizes or times that do
+///   not strictly increase.
+planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& trajectory,
+                                             double rate_hz);
+
+/// [v_0, v_1, ...]: joint values, velocities or accelerations as a JSON array.
+nlohmann::json jointVectorJson(const Eigen::VectorXd& v);
+
+/// compas_fab's JointTrajectory (compas 2.x envelope) of a timed trajectory:
+/// {"dtype": "compas_fab.robots/JointTrajectory", "data": {"points": [{"joint_values",
+/// "joint_types", "joint_names", "velocities", "accelerations", "effort": [], "time_from_start":
+/// {"secs", "nsecs"}}], "joint_names", "start_configuration": {"joint_values", "joint_types",
+/// "joint_names"}, "fraction": 1.0, "planning_time": planning_time_s, "attributes": {}}}.
+/// Joints in the stacked order; types are compas_robots' constants (REVOLUTE 0, PRISMATIC 2).
+nlohmann::json compasFabTrajectoryJson(const robot::RobotModel& model,
+                                       const planning::TimedTrajectory& trajectory,
+                                       double planning_time_s);
+
+/// The same JointTrajectory in the compas 1.x envelope (compas_fab 0.x/1.x):
+/// {"dtype": "compas_fab.robots/JointTrajectory", "value": {...the fields of the 2.x "data"...,
+/// "attached_collision_meshes": []}}.
+nlohmann::json compasFab1TrajectoryJson(const robot::RobotModel& model,
+                                        const planning::TimedTrajectory& trajectory,
+                                        double planning_time_s);
+
+struct RrcOptions {
+  /// The fly-by zone of every instruction but a robot's last (which is "FINE"): one of RAPID's
+  /// predefined zonedata names as compas_rrc spells them, "Z0", "Z1", "Z5", "Z10", "Z15", "Z20",
+  /// "Z30", "Z40", "Z50", "Z60", "Z80", "Z100", "Z150", "Z200", or "FINE" (stop at every point).
+  std::string zone = "Z5";
+};
+
+/// The trajectory as compas_rrc MoveToJoints instructions, one list per group (model.groups(),
+/// keyed by group name, namespace "rob1", "rob2", ... in group order):
+/// {"robots": {"robot1": {"namespace": "rob1", "instructions": [{"instruction": "MoveToJoints",
+///  "joints": [j1..j6 in degrees], "ext_axes": [EA_X, EA_Y, EA_Z in mm], "speed": mm/s,
+///  "zone": "Z5" | "FINE"}, ...]}, "robot2": {...}}, "sync": [{"name": "end", "instructions":
+///  {"robot1": i1, "robot2": i2}}]}.
+/// - Each group must be 3 prismatic gantry axes named *_EA_X, *_EA_Y, *_EA_Z and 6 revolute
+///   joints named *_1 .. *_6 (any order in the group: they are found by name and type), and
+///   have a tool (RobotModel::findToolOfGroup).
+/// - A group that moves gets one instruction per sample after the first (the first is the
+///   start, where the robot already is): instruction i goes to sample i + 1. Its zone is
+///   `options.zone`, the last one's "FINE". A group none of whose joints leaves its start value
+///   by more than 1e-6 (rad or m) gets a single "FINE" instruction at its final position, so
+///   every robot has a last instruction to synchronise on.
+/// - speed of the instruction to sample k: the larger of the tool centre point's and the
+///   gantry's (the robot base's: the Euclidean norm of the three axes' rates) mean linear speed
+///   from sample k - 1 to k, |p_k - p_{k-1}| / (t_k - t_{k-1}), with p_WT from forward kinematics
+///   of the stacked configuration (the TCP includes the gantry's motion). Rounded up to 0.1 mm/s
+///   (so it never holds the robot below the timed speed) and at least 1 mm/s; a still group's
+///   single instruction has 1 mm/s. Reorientation about a still TCP is limited by the
+///   controller's orientation speed, not by this value.
+/// - Rounding: joints to 1e-4 degrees, ext_axes to 0.01 mm (to nearest, no "-0").
+/// - sync: instruction indices (0-based into each robot's "instructions") at which all robots
+///   wait for each other: no robot starts the instruction after its named one before every
+///   robot has finished its named one. The only point is "end", every robot's last instruction:
+///   the trajectory is complete when both robots stand at the goal. The lists are written for
+///   the trajectory's own timing (instruction i of every moving robot ends at sample i + 1's t),
+///   so clients start all robots together.
+/// @throws ApiError kInvalidRequest at "/query/format" when a group does not have the shape
+///   above or has no tool (the format does not fit the robot).
+/// @throws std::invalid_argument for an unknown zone, no samples, samples that are not of size
+///   dof or times that do not strictly increase.
+nlohmann::json rrcTrajectoryJson(const robot::RobotModel& model,
+                                 const planning::TimedTrajectory& trajectory,
+                                 const RrcOptions& options = {});
+
+/// CSV: the header "t,<stacked joint names>" then one row per sample, t in s and the joint values
+/// (m, rad), each number in the shortest form that reads back to the same double
+/// (std::to_chars), "\n" after every line, no spaces. Names with ',', '"' or a line break are
+/// quoted as RFC 4180 says.
+/// @throws std::invalid_argument for no samples, samples that are not of size dof or times that
+///   do not strictly increase.
+std::string csvTrajectory(const robot::RobotModel& model,
+                          const planning::TimedTrajectory& trajectory);
+
+}  // namespace cast::api

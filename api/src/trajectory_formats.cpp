@@ -1,0 +1,348 @@
+#include "cast/api/trajectory_formats.hpp"
+
+#include "cast/api/api_error.hpp"
+#include "cast/robot/kinematics.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cast::api {
+namespace {
+
+using json = nlohmann::json;
+
+// The shortest text that reads back to the same double.
+std::string numberText(double x) {
+  std::array<char, 32> buffer{};
+  const auto [end, error] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), x);
+  if (error != std::errc()) throw std::logic_error("numberText: buffer too small");
+  return std::string(buffer.data(), end);
+}
+
+// compas_robots Joint type constants.
+int compasJointType(robot::JointType type) {
+  return type == robot::JointType::kPrismatic ? 2 : 0;  // PRISMATIC = 2, REVOLUTE = 0
+}
+
+json timeJson(double t) {
+  const double secs = std::floor(t);
+  return {{"secs", static_cast<long long>(secs)},
+          {"nsecs", static_cast<long long>(std::llround((t - secs) * 1e9))}};
+}
+
+// The body shared by both compas envelopes.
+json jointTrajectoryData(const robot::RobotModel& model,
+                         const planning::TimedTrajectory& trajectory, double planning_time_s) {
+  json names = json::array();
+  json types = json::array();
+  for (int i = 0; i < model.dof(); ++i) {
+    names.push_back(model.actuatedJoint(i).name);
+    types.push_back(compasJointType(model.actuatedJoint(i).type));
+  }
+  json points = json::array();
+  for (const planning::TimedSample& s : trajectory.samples) {
+    points.push_back({{"joint_values", jointVectorJson(s.q)},
+                      {"joint_types", types},
+                      {"joint_names", names},
+                      {"velocities", jointVectorJson(s.qd)},
+                      {"accelerations", jointVectorJson(s.qdd)},
+                      {"effort", json::array()},
+                      {"time_from_start", timeJson(s.t)}});
+  }
+  json start = json::object();
+  if (!trajectory.samples.empty()) {
+    start = {{"joint_values", jointVectorJson(trajectory.samples.front().q)},
+             {"joint_types", types},
+             {"joint_names", names}};
+  }
+  return {{"points", std::move(points)},
+          {"joint_names", names},
+          {"start_configuration", std::move(start)},
+          {"fraction", 1.0},
+          {"planning_time", planning_time_s},
+          {"attributes", json::object()}};
+}
+
+// Samples of `dof` values each (q, qd and qdd) at strictly increasing times, at least one.
+void checkSamples(const planning::TimedTrajectory& trajectory, Eigen::Index dof,
+                  const std::string& what) {
+  const std::vector<planning::TimedSample>& samples = trajectory.samples;
+  if (samples.empty()) throw std::invalid_argument(what + ": no samples");
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const planning::TimedSample& s = samples[k];
+    if (s.q.size() != dof || s.qd.size() != dof || s.qdd.size() != dof) {
+      throw std::invalid_argument(what + ": expected samples of " + std::to_string(dof) +
+                                  " joint values, got " + std::to_string(s.q.size()));
+    }
+    if (k > 0 && !(s.t > samples[k - 1].t)) {
+      throw std::invalid_argument(what + ": sample times must strictly increase");
+    }
+  }
+}
+
+bool endsWith(std::string_view text, std::string_view suffix) {
+  return text.size() >= suffix.size() && text.substr(text.size() - suffix.size()) == suffix;
+}
+
+// One group as an ABB arm on a three-axis gantry: stacked indices in RRC's order.
+struct RrcGroup {
+  std::string name;
+  std::string robot_namespace;
+  std::array<int, 3> ext_axes{};  // EA_X, EA_Y, EA_Z
+  std::array<int, 6> joints{};    // joint_1 .. joint_6
+  const robot::Tool* tool = nullptr;
+};
+
+[[noreturn]] void rrcDoesNotFit(const std::string& group, const std::string& why) {
+  throw ApiError(ErrorCode::kInvalidRequest, "/query/format",
+                 "the rrc format needs every group to be 3 prismatic gantry axes (*_EA_X, *_EA_Y, "
+                 "*_EA_Z) and 6 revolute joints (*_1 .. *_6) with a tool; group '" +
+                     group + "' " + why);
+}
+
+RrcGroup rrcGroup(const robot::RobotModel& model, const robot::Group& group, std::size_t index) {
+  RrcGroup out;
+  out.name = group.name;
+  out.robot_namespace = "rob" + std::to_string(index + 1);
+  std::array<bool, 9> seen{};
+  for (const int qi : group.q_indices) {
+    const robot::Joint& joint = model.actuatedJoint(qi);
+    int slot = -1;
+    if (joint.type == robot::JointType::kPrismatic) {
+      static constexpr std::array<std::string_view, 3> kAxes = {"_EA_X", "_EA_Y", "_EA_Z"};
+      for (int k = 0; k < 3; ++k) {
+        if (endsWith(joint.name, kAxes[static_cast<std::size_t>(k)])) slot = k;
+      }
+      if (slot >= 0) out.ext_axes[static_cast<std::size_t>(slot)] = qi;
+    } else if (joint.type == robot::JointType::kRevolute) {
+      const std::string& name = joint.name;
+      const std::size_t n = name.size();
+      if (n >= 2 && name[n - 2] == '_' && name[n - 1] >= '1' && name[n - 1] <= '6') {
+        slot = 3 + (name[n - 1] - '1');
+        out.joints[static_cast<std::size_t>(name[n - 1] - '1')] = qi;
+      }
+    }
+    if (slot < 0) rrcDoesNotFit(group.name, "has joint '" + joint.name + "'");
+    if (seen[static_cast<std::size_t>(slot)]) {
+      rrcDoesNotFit(group.name, "has two joints like '" + joint.name + "'");
+    }
+    seen[static_cast<std::size_t>(slot)] = true;
+  }
+  if (!std::all_of(seen.begin(), seen.end(), [](bool b) { return b; })) {
+    rrcDoesNotFit(group.name, "has " + std::to_string(group.q_indices.size()) + " joints");
+  }
+  out.tool = model.findToolOfGroup(group.name);
+  if (out.tool == nullptr) rrcDoesNotFit(group.name, "has no tool");
+  return out;
+}
+
+// To the nearest multiple of 1 / scale, never "-0".
+double roundTo(double x, double scale) {
+  const double r = std::round(x * scale) / scale;
+  return r == 0.0 ? 0.0 : r;
+}
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+constexpr double kStillTolerance = 1e-6;  // rad or m
+constexpr double kMinSpeedMmS = 1.0;
+
+json moveToJoints(const RrcGroup& group, const Eigen::VectorXd& q, double speed_mm_s,
+                  const std::string& zone) {
+  json joints = json::array();
+  for (const int qi : group.joints) joints.push_back(roundTo(q[qi] * kRadToDeg, 1e4));
+  json ext_axes = json::array();
+  for (const int qi : group.ext_axes) ext_axes.push_back(roundTo(q[qi] * 1000.0, 1e2));
+  return {{"instruction", "MoveToJoints"},
+          {"joints", std::move(joints)},
+          {"ext_axes", std::move(ext_axes)},
+          {"speed", speed_mm_s},
+          {"zone", zone}};
+}
+
+// Up to 0.1 mm/s (a hair of tolerance keeps 250.0000001 at 250), at least kMinSpeedMmS.
+double instructionSpeed(double speed_m_s) {
+  const double tenths = std::ceil(speed_m_s * 1e4 - 1e-6);
+  return std::max(kMinSpeedMmS, tenths / 10.0);
+}
+
+bool knownZone(const std::string& zone) {
+  static const std::array<const char*, 15> kZones = {"FINE", "Z0",  "Z1",   "Z5",   "Z10",
+                                                     "Z15",  "Z20", "Z30",  "Z40",  "Z50",
+                                                     "Z60",  "Z80", "Z100", "Z150", "Z200"};
+  return std::any_of(kZones.begin(), kZones.end(), [&](const char* z) { return zone == z; });
+}
+
+// RFC 4180: a field with a comma, a quote or a line break is quoted, quotes doubled.
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"') out.push_back('"');
+    out.push_back(c);
+  }
+  out.push_back('"');
+  return out;
+}
+
+}  // namespace
+
+TrajectoryFormat trajectoryFormatFromString(std::string_view text, const std::string& path) {
+  if (text == "compas_fab") return TrajectoryFormat::kCompasFab;
+  if (text == "compas_fab1") return TrajectoryFormat::kCompasFab1;
+  if (text == "rrc") return TrajectoryFormat::kRrc;
+  if (text == "csv") return TrajectoryFormat::kCsv;
+  constexpr std::size_t kEcho = 64;
+  const std::string echo =
+      text.size() > kEcho ? std::string(text.substr(0, kEcho)) + "..." : std::string(text);
+  throw ApiError(ErrorCode::kInvalidRequest, path,
+                 "expected one of compas_fab, compas_fab1, rrc, csv, got '" + echo + "'");
+}
+
+planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& trajectory,
+                                             double rate_hz) {
+  if (!std::isfinite(rate_hz) || rate_hz < kMinTrajectoryRateHz || rate_hz > kMaxTrajectoryRateHz) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/rate_hz",
+                   "expected a rate in [1, 1000] Hz, got " + numberText(rate_hz));
+  }
+  const std::vector<planning::TimedSample>& in = trajectory.samples;
+  if (in.empty()) throw std::invalid_argument("resampleTrajectory: no samples");
+  const Eigen::Index dof = in.front().q.size();
+  checkSamples(trajectory, dof, "resampleTrajectory");
+  planning::TimedTrajectory out;
+  out.duration_s = in.back().t;
+  out.velocity_usage = trajectory.velocity_usage;
+  out.acceleration_usage = trajectory.acceleration_usage;
+  const double t0 = in.front().t;
+  const double step = 1.0 / rate_hz;
+  Eigen::VectorXd x_a(2 * dof), x_b(2 * dof);
+  std::size_t k = 0;  // the input interval [in[k].t, in[k + 1].t) holding t
+  for (long n = 0;; ++n) {
+    const double t = t0 + static_cast<double>(n) * step;
+    if (t >= out.duration_s - 1e-9) break;
+    while (k + 2 < in.size() && in[k + 1].t <= t) ++k;
+    const planning::TimedSample& a = in[k];
+    const planning::TimedSample& b = in[k + 1];
+    const double dt = b.t - a.t;
+    const double tau = std::clamp(t - a.t, 0.0, dt);
+    x_a << a.q, a.qd;
+    x_b << b.q, b.qd;
+    planning::TimedSample s;
+    s.t = t;
+    planning::hermite(x_a, x_b, dt, tau, &s.q, &s.qd, nullptr);
+    const double w = tau / dt;
+    s.qdd = (1.0 - w) * a.qdd + w * b.qdd;
+    out.samples.push_back(std::move(s));
+  }
+  out.samples.push_back(in.back());
+  return out;
+}
+
+json jointVectorJson(const Eigen::VectorXd& v) {
+  json out = json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v[i]);
+  return out;
+}
+
+json compasFabTrajectoryJson(const robot::RobotModel& model,
+                             const planning::TimedTrajectory& trajectory, double planning_time_s) {
+  return {{"dtype", "compas_fab.robots/JointTrajectory"},
+          {"data", jointTrajectoryData(model, trajectory, planning_time_s)}};
+}
+
+json compasFab1TrajectoryJson(const robot::RobotModel& model,
+                              const planning::TimedTrajectory& trajectory, double planning_time_s) {
+  json value = jointTrajectoryData(model, trajectory, planning_time_s);
+  value["attached_collision_meshes"] = json::array();
+  return {{"dtype", "compas_fab.robots/JointTrajectory"}, {"value", std::move(value)}};
+}
+
+json rrcTrajectoryJson(const robot::RobotModel& model, const planning::TimedTrajectory& trajectory,
+                       const RrcOptions& options) {
+  if (!knownZone(options.zone)) {
+    throw std::invalid_argument("rrcTrajectoryJson: unknown zone '" + options.zone + "'");
+  }
+  checkSamples(trajectory, model.dof(), "rrcTrajectoryJson");
+  std::vector<RrcGroup> groups;
+  for (std::size_t g = 0; g < model.groups().size(); ++g) {
+    groups.push_back(rrcGroup(model, model.groups()[g], g));
+  }
+  const std::vector<planning::TimedSample>& samples = trajectory.samples;
+
+  // Tool centre points of every group at every sample.
+  robot::KinematicsWorkspace ws(model);
+  std::vector<std::vector<Eigen::Vector3d>> p_WT(groups.size());
+  for (const planning::TimedSample& s : samples) {
+    robot::forwardKinematics(model, ws, s.q);
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      const robot::Tool& tool = *groups[g].tool;
+      p_WT[g].push_back((ws.X_WL(tool.link) * tool.X_LT).translation());
+    }
+  }
+
+  json robots = json::object();
+  json last_instruction = json::object();
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const RrcGroup& group = groups[g];
+    const std::vector<int>& q_indices = model.groups()[g].q_indices;
+    bool moves = false;
+    for (const planning::TimedSample& s : samples) {
+      for (const int qi : q_indices) {
+        if (std::abs(s.q[qi] - samples.front().q[qi]) > kStillTolerance) moves = true;
+      }
+    }
+    json instructions = json::array();
+    if (!moves) {
+      instructions.push_back(moveToJoints(group, samples.back().q, kMinSpeedMmS, "FINE"));
+    } else {
+      for (std::size_t k = 1; k < samples.size(); ++k) {
+        const double dt = samples[k].t - samples[k - 1].t;
+        Eigen::Vector3d gantry;
+        for (std::size_t a = 0; a < 3; ++a) {
+          const int qi = group.ext_axes[a];
+          gantry[static_cast<Eigen::Index>(a)] = samples[k].q[qi] - samples[k - 1].q[qi];
+        }
+        const double tcp_m = (p_WT[g][k] - p_WT[g][k - 1]).norm();
+        const double speed = instructionSpeed(std::max(tcp_m, gantry.norm()) / dt);
+        const bool last = k + 1 == samples.size();
+        instructions.push_back(
+            moveToJoints(group, samples[k].q, speed, last ? std::string("FINE") : options.zone));
+      }
+    }
+    last_instruction[group.name] = instructions.size() - 1;
+    robots[group.name] = {{"namespace", group.robot_namespace},
+                          {"instructions", std::move(instructions)}};
+  }
+  json sync = json::array();
+  sync.push_back({{"name", "end"}, {"instructions", std::move(last_instruction)}});
+  return {{"robots", std::move(robots)}, {"sync", std::move(sync)}};
+}
+
+std::string csvTrajectory(const robot::RobotModel& model,
+                          const planning::TimedTrajectory& trajectory) {
+  checkSamples(trajectory, model.dof(), "csvTrajectory");
+  std::string out = "t";
+  for (int i = 0; i < model.dof(); ++i) {
+    out.push_back(',');
+    out += csvField(model.actuatedJoint(i).name);
+  }
+  out += "\n";
+  for (const planning::TimedSample& s : trajectory.samples) {
+    out += numberText(s.t);
+    for (Eigen::Index i = 0; i < s.q.size(); ++i) {
+      out.push_back(',');
+      out += numberText(s.q[i]);
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+}  // namespace cast::api
