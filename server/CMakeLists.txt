@@ -2,19 +2,29 @@
 # PRIVATE so that no other module sees it; only this module's .cpp files include <httplib.h>.
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
+find_package(OpenSSL REQUIRED)  # SHA-256 of stored meshes and cached fields
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+
 add_library(cast_server_lib
   src/server_options.cpp
   src/robot_catalog.cpp
   src/request_metrics.cpp
   src/reply.cpp
   src/robot_routes.cpp
+  src/ids.cpp
+  src/blobs.cpp
+  src/store.cpp
+  src/jobs.cpp
+  src/scene_service.cpp
+  src/plan_service.cpp
   src/http_server.cpp)
 add_library(cast::server ALIAS cast_server_lib)
 target_include_directories(cast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSION}")
 target_link_libraries(cast_server_lib
   PUBLIC cast::api cast::robot
-  PRIVATE PkgConfig::CPP_HTTPLIB Threads::Threads cast_warnings)
+  PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 OpenSSL::Crypto Threads::Threads
+          cast_warnings)
 
 add_executable(cast-server src/main.cpp)
 target_link_libraries(cast-server PRIVATE cast::server Threads::Threads cast_warnings)

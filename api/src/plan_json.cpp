@@ -282,6 +282,7 @@ ErrorCode planErrorCode(planning::PlanStatus status) {
   switch (status) {
     case planning::PlanStatus::kInvalidMotionPlan: return ErrorCode::kInvalidMotionPlan;
     case planning::PlanStatus::kTimedOut: return ErrorCode::kTimedOut;
+    case planning::PlanStatus::kPreempted: return ErrorCode::kPreempted;
     case planning::PlanStatus::kStartStateInCollision: return ErrorCode::kStartStateInCollision;
     case planning::PlanStatus::kGoalInCollision: return ErrorCode::kGoalInCollision;
     case planning::PlanStatus::kNoIkSolution: return ErrorCode::kNoIkSolution;

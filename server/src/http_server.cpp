@@ -1,16 +1,22 @@
 #include "cast/server/http_server.hpp"
 
+#include "cast/api/json_parse.hpp"
 #include "cast/server/request_metrics.hpp"
 #include "cast/server/robot_catalog.hpp"
+#include "plan_service.hpp"
 #include "reply.hpp"
 #include "robot_routes.hpp"
+#include "scene_service.hpp"
+#include "store.hpp"
 
 #include <httplib.h>
 
 #include <charconv>
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
+#include <thread>
 
 namespace cast::server {
 
@@ -33,8 +39,53 @@ thread_local RequestTrace t_trace;
 
 void send(Response& res, const Reply& reply) {
   res.status = reply.status;
+  for (const auto& [name, value] : reply.headers) res.set_header(name, value);
+  if (reply.text) {
+    res.set_content(*reply.text, reply.content_type);
+    return;
+  }
   res.set_content(reply.body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
                   "application/json");
+}
+
+nlohmann::json bodyJson(const Request& req) {
+  return api::parseJson(req.body);
+}
+
+// ?revision=r: a positive integer, or 0 (the latest) when absent.
+int revisionParameter(const Request& req) {
+  if (!req.has_param("revision")) return 0;
+  const std::string text = req.get_param_value("revision");
+  int value = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || ptr != end || value < 1) {
+    throw api::ApiError(ErrorCode::kInvalidRequest, "/query/revision",
+                        "expected a positive integer, got '" + text + "'");
+  }
+  return value;
+}
+
+std::optional<std::string> parameter(const Request& req, const char* name) {
+  if (!req.has_param(name)) return std::nullopt;
+  return req.get_param_value(name);
+}
+
+std::string sseEvent(const char* event, const nlohmann::json& data) {
+  return std::string("event: ") + event +
+         "\ndata: " + data.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n\n";
+}
+
+int workerCount(int requested) {
+  if (requested > 0) return requested;
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+std::filesystem::path dataDirectory(const std::string& dir) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) throw std::runtime_error("cannot create the data directory '" + dir + "'");
+  return dir;
 }
 
 // A rejection before the body was read (the connection closes after it: installGuards).
@@ -83,13 +134,30 @@ Reply libraryError(int status) {
 }  // namespace
 
 struct HttpServer::Impl {
-  explicit Impl(ServerOptions opts) : options(std::move(opts)) {}
+  explicit Impl(ServerOptions opts)
+      : options(std::move(opts)),
+        data_dir(dataDirectory(options.data_dir)),
+        store(data_dir / "cast.db"),
+        scenes(store, catalog, data_dir / "fields"),
+        plans(store, scenes, catalog,
+              {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {
+    const int interrupted = store.failInterruptedJobs();
+    if (interrupted > 0) {
+      std::cerr << "cast-server: " << interrupted
+                << " job(s) were interrupted by the last stop and are marked failed\n";
+    }
+    for (const std::string& id : catalog.ids()) store.putRobot(id, catalog.model(id)->dof());
+  }
 
   ServerOptions options;
   httplib::Server http;
   RobotCatalog catalog;
   RequestMetrics metrics;
   Clock::time_point started = Clock::now();
+  std::filesystem::path data_dir;
+  Store store;
+  SceneService scenes;
+  PlanService plans;
 
   double uptimeSeconds() const {
     return std::chrono::duration<double>(Clock::now() - started).count();
@@ -177,9 +245,46 @@ struct HttpServer::Impl {
                  joint_values = req.get_param_value("joint_values");
                return getRobotSpheres(catalog, req.matches[1].str(), joint_values);
              }));
-    http.Post("/v1/scenes", route("/v1/scenes", [](const Request&) {
-                return notImplemented("scenes arrive with persistence");
+    http.Post("/v1/scenes", route("/v1/scenes", [this](const Request& req) {
+                return scenes.create(bodyJson(req));
               }));
+    http.Get("/v1/scenes", route("/v1/scenes", [this](const Request&) { return scenes.list(); }));
+    http.Get(R"(/v1/scenes/([^/]+))", route("/v1/scenes/{id}", [this](const Request& req) {
+               return scenes.get(req.matches[1].str(), revisionParameter(req));
+             }));
+    http.Post(R"(/v1/scenes/([^/]+)/objects)",
+              route("/v1/scenes/{id}/objects", [this](const Request& req) {
+                return scenes.addObjects(req.matches[1].str(), bodyJson(req));
+              }));
+    http.Delete(R"(/v1/scenes/([^/]+)/objects/([^/]+))",
+                route("/v1/scenes/{id}/objects/{object_id}", [this](const Request& req) {
+                  return scenes.removeObject(req.matches[1].str(), req.matches[2].str());
+                }));
+    http.Post("/v1/plans", route("/v1/plans", [this](const Request& req) {
+                return plans.submitPlan(bodyJson(req));
+              }));
+    http.Get(R"(/v1/plans/([^/]+))", route("/v1/plans/{id}", [this](const Request& req) {
+               return plans.plan(req.matches[1].str());
+             }));
+    http.Get(R"(/v1/plans/([^/]+)/trajectory)",
+             route("/v1/plans/{id}/trajectory", [this](const Request& req) {
+               return plans.trajectory(req.matches[1].str(), parameter(req, "format"),
+                                       parameter(req, "rate_hz"));
+             }));
+    http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
+                return plans.submitAssembly(bodyJson(req));
+              }));
+    http.Get(R"(/v1/assemblies/([^/]+))", route("/v1/assemblies/{id}", [this](const Request& req) {
+               return plans.assembly(req.matches[1].str());
+             }));
+    http.Get(R"(/v1/jobs/([^/]+))", route("/v1/jobs/{id}", [this](const Request& req) {
+               return plans.job(req.matches[1].str());
+             }));
+    http.Delete(R"(/v1/jobs/([^/]+))", route("/v1/jobs/{id}", [this](const Request& req) {
+                  return plans.cancel(req.matches[1].str());
+                }));
+    http.Get(R"(/v1/jobs/([^/]+)/events)",
+             [this](const Request& req, Response& res) { jobEvents(req, res); });
     http.Post(R"(/v1/plans/([^/]+)/measurements)",
               route("/v1/plans/{id}/measurements", [](const Request&) {
                 return notImplemented("measurements arrive with the STEAP work");
@@ -191,14 +296,58 @@ struct HttpServer::Impl {
     http.Get("/metrics", [this](const Request&, Response& res) {
       t_trace.route = "/metrics";
       try {
-        res.set_content(metrics.prometheusText(uptimeSeconds()), "text/plain; version=0.0.4");
+        res.set_content(metrics.prometheusText(uptimeSeconds()) + plans.metricsText(),
+                        "text/plain; version=0.0.4");
       } catch (...) {
         send(res, internalError());
       }
     });
   }
 
+  // GET /v1/jobs/{id}/events: the job now, then on every change (a comment line every 10 s
+  // while nothing changes), "done" last. A finished job gets its "done" event alone.
+  void jobEvents(const Request& req, Response& res) {
+    t_trace.route = "/v1/jobs/{id}/events";
+    try {
+      const std::string id = req.matches[1].str();
+      std::shared_ptr<Job> live = plans.liveJob(id);
+      if (!live) {
+        res.set_content(sseEvent("done", plans.storedJob(id).toJson()), "text/event-stream");
+        return;
+      }
+      res.set_header("Cache-Control", "no-cache");
+      auto seen = std::make_shared<std::optional<std::uint64_t>>();
+      res.set_chunked_content_provider(
+          "text/event-stream", [live, seen](std::size_t, httplib::DataSink& sink) {
+            try {
+              const JobView view =
+                  *seen ? live->waitForChange(**seen, std::chrono::seconds(10)) : live->view();
+              std::string chunk;
+              if (*seen && view.version == **seen && !view.finished()) {
+                chunk = ": waiting\n\n";
+              } else {
+                *seen = view.version;
+                chunk = sseEvent(view.finished() ? "done" : "progress", view.toJson());
+              }
+              if (!sink.write(chunk.data(), chunk.size())) return false;
+              if (view.finished()) sink.done();
+              return true;
+            } catch (...) {
+              return false;  // an exception here would terminate the process
+            }
+          });
+    } catch (const api::ApiError& e) {
+      send(res, errorReply(e));
+    } catch (...) {
+      send(res, internalError());
+    }
+  }
+
   void installGuards() {
+    // Enough HTTP threads that waiting synchronous plans and event streams (up to the planning
+    // queue's size) leave room for health checks and quick reads.
+    const int threads = workerCount(options.workers) + options.max_queue + 8;
+    http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
     http.set_payload_max_length(options.max_body_bytes);
     // One request per connection. cpp-httplib 0.11.4 cannot close a connection from a handler,
     // and a request refused before its body was read leaves that body on the socket, where a

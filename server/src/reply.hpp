@@ -6,13 +6,24 @@
 
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace cast::server {
 
 struct Reply {
+  Reply() = default;
+  Reply(int status_code, nlohmann::json json_body)
+      : status(status_code), body(std::move(json_body)) {}
+
   int status = 200;
   nlohmann::json body;
+  /// When set, sent instead of `body` with `content_type` (CSV trajectories).
+  std::optional<std::string> text;
+  std::string content_type = "application/json";
+  std::vector<std::pair<std::string, std::string>> headers;  ///< e.g. Retry-After
 };
 
 /// "source" of an error body: "request" for what the client sent, "server" for the service

@@ -2,6 +2,7 @@
 
 #include "cast/api/api_error.hpp"
 #include "cast/robot/builtin_robots.hpp"
+#include "cast/robot/self_collision_pairs.hpp"
 
 #include <algorithm>
 
@@ -41,9 +42,20 @@ std::shared_ptr<const robot::RobotSpheres> RobotCatalog::spheres(const std::stri
     if (e.spheres) return e.spheres;
   }
   auto fitted = std::make_shared<const robot::RobotSpheres>(robot::fitRobotSpheres(*robot_model));
+  auto pairs = std::make_shared<const std::vector<std::pair<int, int>>>(
+      robot::selfCollisionPairs(*robot_model, *fitted));
   const std::lock_guard lock(mutex_);
+  e.pairs = std::move(pairs);
   e.spheres = fitted;
   return fitted;
+}
+
+std::shared_ptr<const std::vector<std::pair<int, int>>> RobotCatalog::selfPairs(
+    const std::string& id) {
+  spheres(id);
+  Entry& e = entry(id);
+  const std::lock_guard lock(mutex_);
+  return e.pairs;
 }
 
 }  // namespace cast::server

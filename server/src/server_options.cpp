@@ -36,10 +36,12 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& option = args[i];
     if (option != "--host" && option != "--port" && option != "--token" &&
-        option != "--max-body-mb") {
+        option != "--max-body-mb" && option != "--data-dir" && option != "--workers" &&
+        option != "--max-queue" && option != "--max-plan-s") {
       throw ServerUsageError("unknown argument '" + option +
-                             "' (usage: cast-server --host H --port P [--token T] "
-                             "[--max-body-mb M])");
+                             "' (usage: cast-server [--host H] [--port P] [--token T] "
+                             "[--max-body-mb M] [--data-dir D] [--workers N] [--max-queue Q] "
+                             "[--max-plan-s S])");
     }
     if (i + 1 >= args.size()) throw ServerUsageError(option + ": missing value");
     const std::string& value = args[++i];
@@ -50,6 +52,15 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
       options.port = static_cast<int>(parseInteger(option, value, 0, 65535));
     } else if (option == "--token") {
       options.token = value;
+    } else if (option == "--data-dir") {
+      if (value.empty()) throw ServerUsageError("--data-dir: empty");
+      options.data_dir = value;
+    } else if (option == "--workers") {
+      options.workers = static_cast<int>(parseInteger(option, value, 0, 256));
+    } else if (option == "--max-queue") {
+      options.max_queue = static_cast<int>(parseInteger(option, value, 0, 10000));
+    } else if (option == "--max-plan-s") {
+      options.max_plan_time_s = static_cast<double>(parseInteger(option, value, 1, 3600));
     } else {
       options.max_body_bytes = static_cast<std::size_t>(parseInteger(option, value, 1, 4096)) << 20;
     }

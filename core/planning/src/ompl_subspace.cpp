@@ -3,6 +3,7 @@
 #include "reach.hpp"
 
 #include <ompl/base/MotionValidator.h>
+#include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/base/ScopedState.h>
 #include <ompl/datastructures/NearestNeighborsLinear.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
@@ -172,8 +173,11 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
   setup_->setup();
 }
 
-ob::PlannerStatus SubspaceRrtConnect::solve(double time_limit_s) {
-  return setup_->solve(time_limit_s);
+ob::PlannerStatus SubspaceRrtConnect::solve(double time_limit_s, const std::atomic<bool>* cancel) {
+  if (cancel == nullptr) return setup_->solve(time_limit_s);
+  return setup_->solve(ob::plannerOrTerminationCondition(
+      ob::timedPlannerTerminationCondition(time_limit_s),
+      ob::PlannerTerminationCondition([cancel] { return cancel->load(); })));
 }
 
 og::PathGeometric& SubspaceRrtConnect::solutionPath() {

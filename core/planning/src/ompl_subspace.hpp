@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 
+#include <atomic>
 #include <memory>
 #include <vector>
 
@@ -59,7 +60,8 @@ class SubspaceRrtConnect {
   SubspaceRrtConnect(const SubspaceRrtConnect&) = delete;
   SubspaceRrtConnect& operator=(const SubspaceRrtConnect&) = delete;
 
-  ompl::base::PlannerStatus solve(double time_limit_s);
+  /// Searches until a solution, `time_limit_s`, or `cancel` (when given) becoming true.
+  ompl::base::PlannerStatus solve(double time_limit_s, const std::atomic<bool>* cancel = nullptr);
   /// The solution after an exact solve (states in the subspace).
   ompl::geometric::PathGeometric& solutionPath();
   /// The space information, with the dense motion validator (for OMPL's path simplifier).

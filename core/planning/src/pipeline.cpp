@@ -60,6 +60,7 @@ const char* planStatusName(PlanStatus status) {
     case PlanStatus::kPlanningFailed: return "PLANNING_FAILED";
     case PlanStatus::kInvalidMotionPlan: return "INVALID_MOTION_PLAN";
     case PlanStatus::kTimedOut: return "TIMED_OUT";
+    case PlanStatus::kPreempted: return "PREEMPTED";
     case PlanStatus::kStartStateInCollision: return "START_STATE_IN_COLLISION";
     case PlanStatus::kGoalInCollision: return "GOAL_IN_COLLISION";
     case PlanStatus::kNoIkSolution: return "NO_IK_SOLUTION";
@@ -83,6 +84,10 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     result.message = std::move(message);
     result.timing.total_ms = msSince(begin);
     return result;
+  };
+  auto cancelled = [&] { return options.cancel != nullptr && options.cancel->load(); };
+  auto report = [&](const char* stage, double fraction) {
+    if (options.progress) options.progress(stage, fraction);
   };
   if (start.size() != model.dof()) {
     throw std::invalid_argument("plan: expected a start of " + std::to_string(model.dof()) +
@@ -111,6 +116,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   }
 
   // Goal configuration: configurations as given, tool frames by IK (collision-free).
+  report("ik", 0.0);
   const auto ik_start = Clock::now();
   Eigen::VectorXd goal = start;
   for (const auto& [name, target] : goals) {
@@ -172,12 +178,16 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                   "the goal configuration is in collision: " + contact);
   }
 
+  if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled before the RRT seed");
+  report("seed", 0.1);
   const auto seed_start = Clock::now();
   RrtOptions rrt = options.rrt;
   rrt.time_limit_s = std::min(rrt.time_limit_s, options.time_limit_s);
+  rrt.cancel = options.cancel;
   const RrtResult seed = rrtConnect(robot, field, start, goal, rrt, active);
   result.timing.seed_ms = msSince(seed_start);
   if (!seed.success) {
+    if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled during the RRT seed");
     if (Clock::now() >= deadline) return finish(PlanStatus::kTimedOut, "RRT-Connect timed out");
     return finish(PlanStatus::kPlanningFailed, "RRT-Connect: " + seed.status);
   }
@@ -190,14 +200,21 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       fixed};
   GpmpOptions gpmp = options.gpmp;
   gpmp.optimizer.deadline = deadline;
+  gpmp.optimizer.cancel = options.cancel;
   std::optional<PlanResult> best;  // certified, best obstacle clearance so far
   std::string violation = "the optimizer failed";
-  for (int attempt = 0; attempt < options.attempts && Clock::now() < deadline; ++attempt) {
+  const double per_attempt = 0.8 / std::max(options.attempts, 1);
+  for (int attempt = 0; attempt < options.attempts && Clock::now() < deadline && !cancelled();
+       ++attempt) {
+    report("optimize", 0.2 + per_attempt * attempt);
     const auto optimize_start = Clock::now();
     const GpmpResult optimized = optimizeTrajectory(problem, gpmp);
     result.timing.optimize_ms += msSince(optimize_start);
     result.iterations += static_cast<int>(optimized.iterations.size());
-    if (optimized.status == graph::OptimizerStatus::kFailed) break;
+    if (optimized.status == graph::OptimizerStatus::kFailed ||
+        optimized.status == graph::OptimizerStatus::kCancelled) {
+      break;
+    }
     // The end priors hold the ends within sigma_fixed; the answer starts and ends exactly.
     std::vector<Eigen::VectorXd> states = optimized.states;
     states.front().setZero();
@@ -211,6 +228,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
     result.sphere_clearance =
         sphereClearance(robot, field, states, optimized.dt, 4 * gpmp.interpolation);
+    report("certify", 0.2 + per_attempt * (attempt + 0.75));
     const auto certify_start = Clock::now();
     result.certificate =
         scene.certifier->certify(robot, scene.certify, result.trajectory, options.certify);
@@ -227,6 +245,10 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     const double ramp = static_cast<double>(gpmp.margin_ramp_states) / (gpmp.support_states - 1);
     const double at = closest.time_s / std::max(result.trajectory.duration_s, 1e-9);
     if (closest.distance_m >= options.clearance_m || at <= ramp || at >= 1.0 - ramp) break;
+  }
+  if (cancelled()) {
+    result.trajectory = {};
+    return finish(PlanStatus::kPreempted, "cancelled");
   }
   if (best) {
     const PlanResult::Timing timing = result.timing;

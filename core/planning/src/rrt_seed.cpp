@@ -89,7 +89,7 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   const auto begin = std::chrono::steady_clock::now();
   internal::SubspaceRrtConnect rrt(robot, field, start, goal, options, std::move(joints));
   RrtResult result;
-  const ob::PlannerStatus status = rrt.solve(options.time_limit_s);
+  const ob::PlannerStatus status = rrt.solve(options.time_limit_s, options.cancel);
   result.status = status.asString();
   result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   if (result.success) {

@@ -25,7 +25,7 @@ bool sameSupport(const robot::RobotModel& model, int a, int b) {
 
 Workspace::Workspace(std::shared_ptr<const robot::RobotModel> robot, robot::RobotSpheres spheres,
                      std::vector<std::pair<int, int>> pairs, std::vector<WorkspaceObject> objects,
-                     WorkspaceOptions options)
+                     WorkspaceOptions options, std::shared_ptr<const geometry::DistanceField> field)
     : robot_(std::move(robot)),
       spheres_(std::move(spheres)),
       pairs_(std::move(pairs)),
@@ -41,10 +41,45 @@ Workspace::Workspace(std::shared_ptr<const robot::RobotModel> robot, robot::Robo
     const std::string id = object.id;
     objects_.emplace(id, std::move(object));
   }
+  if (field != nullptr) {
+    std::vector<std::string> ids;
+    for (const auto& [id, object] : objects_) ids.push_back(id);
+    std::vector<std::string> field_ids = field->objectIds();
+    std::sort(field_ids.begin(), field_ids.end());
+    if (field_ids != ids) {
+      throw std::invalid_argument("workspace: the given field is of other objects");
+    }
+    field_ = std::move(field);
+    return;
+  }
   const auto start = std::chrono::steady_clock::now();
   field_ = std::make_shared<const geometry::DistanceField>(
       geometry::DistanceField::build(std::move(field_objects), options_.field));
   field_build_ms_ = msSince(start);
+}
+
+double Workspace::addObject(WorkspaceObject object) {
+  if (objects_.count(object.id) != 0) {
+    throw std::invalid_argument("workspace: object '" + object.id + "' is already in the scene");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  field_ = std::make_shared<const geometry::DistanceField>(
+      field_->withObject({object.id, object.mesh_W}));
+  const double ms = msSince(start);
+  trees_[object.id] = std::make_shared<const geometry::MeshBvh>(object.mesh_W, object.id);
+  const std::string id = object.id;
+  objects_.emplace(id, std::move(object));
+  return ms;
+}
+
+double Workspace::removeObject(const std::string& id) {
+  object(id);  // throws for an unknown id
+  const auto start = std::chrono::steady_clock::now();
+  field_ = std::make_shared<const geometry::DistanceField>(field_->withoutObject(id));
+  const double ms = msSince(start);
+  trees_.erase(id);
+  objects_.erase(id);
+  return ms;
 }
 
 const WorkspaceObject& Workspace::object(const std::string& id) const {
@@ -93,27 +128,16 @@ CarriedObject Workspace::pick(const std::string& id, const std::string& link,
     }
     if (touching) carried.touching_links.push_back(l);
   }
-  field_ = std::make_shared<const geometry::DistanceField>(field_->withoutObject(id));
-  trees_.erase(id);
-  objects_.erase(id);
+  removeObject(id);
   return carried;
 }
 
 double Workspace::place(const CarriedObject& carried, const Eigen::VectorXd& q) {
-  if (objects_.count(carried.object) != 0) {
-    throw std::invalid_argument("place: object '" + carried.object + "' is already in the scene");
-  }
   robot::KinematicsWorkspace ws(*robot_);
   robot::forwardKinematics(*robot_, ws, q);
   WorkspaceObject placed{carried.object, {}, ws.X_WL(carried.link) * carried.X_LO};
   placed.mesh_W = geometry::transformed(carried.mesh_O, placed.X_WO);
-  const auto start = std::chrono::steady_clock::now();
-  field_ = std::make_shared<const geometry::DistanceField>(
-      field_->withObject({placed.id, placed.mesh_W}));
-  const double ms = msSince(start);
-  trees_[placed.id] = std::make_shared<const geometry::MeshBvh>(placed.mesh_W, placed.id);
-  objects_.emplace(placed.id, std::move(placed));
-  return ms;
+  return addObject(std::move(placed));
 }
 
 MotionScene Workspace::motionScene(std::span<const CarriedObject> carried,

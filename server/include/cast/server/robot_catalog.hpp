@@ -28,11 +28,15 @@ class RobotCatalog {
   /// callers wait for the one fit). @throws as model(), geometry::MeshError for broken meshes.
   std::shared_ptr<const robot::RobotSpheres> spheres(const std::string& id);
 
+  /// The self-collision link pairs of robot `id`'s sphere model (with it). @throws as spheres().
+  std::shared_ptr<const std::vector<std::pair<int, int>>> selfPairs(const std::string& id);
+
  private:
   struct Entry {
     std::mutex fit_mutex;  // held while fitting, so one fit per robot
     std::shared_ptr<const robot::RobotModel> model;
     std::shared_ptr<const robot::RobotSpheres> spheres;
+    std::shared_ptr<const std::vector<std::pair<int, int>>> pairs;
   };
   Entry& entry(const std::string& id);
 

@@ -1,6 +1,6 @@
 #pragma once
-// The command line of `cast-server` (API.md, "Service"): where to listen, the bearer token and
-// the request-body limit.
+// The command line of `cast-server` (API.md, "Service"): where to listen, the bearer token, the
+// request-body limit, where the data lives, and the planning pool.
 
 #include <cstddef>
 #include <optional>
@@ -25,15 +25,24 @@ struct ServerOptions {
   std::string token;
   /// Requests whose Content-Length exceeds this are refused with 413 before the body is read.
   std::size_t max_body_bytes = std::size_t{64} << 20;
+  /// The SQLite database (cast.db) and the field cache (fields/); created if missing.
+  std::string data_dir = "./cast-data";
+  /// Planning workers (0: one per hardware thread).
+  int workers = 0;
+  /// Plans and assemblies accepted beyond the busy workers; more -> 429.
+  int max_queue = 32;
+  /// Upper bound on every plan's options.time_limit_s.
+  double max_plan_time_s = 120.0;
 };
 
 /// True for "localhost", "::1" and any address in 127.0.0.0/8.
 bool isLoopbackHost(const std::string& host);
 
-/// Parses `--host H --port P [--token T] [--max-body-mb M]`; the token defaults to `env_token`
-/// (the CAST_TOKEN environment variable). @throws ServerUsageError for an unknown option, a
-/// missing value, a port outside 0..65535, a body limit outside 1..4096 MB, or a non-loopback
-/// host without a token.
+/// Parses `--host H --port P --token T --max-body-mb M --data-dir D --workers N --max-queue Q
+/// --max-plan-s S` (all optional); the token defaults to `env_token` (the CAST_TOKEN environment
+/// variable). @throws ServerUsageError for an unknown option, a missing value, a port outside
+/// 0..65535, a body limit outside 1..4096 MB, workers outside 0..256, a queue outside 0..10000,
+/// a plan time outside 1..3600 s, an empty data dir, or a non-loopback host without a token.
 ServerOptions parseServerOptions(std::span<const std::string> args,
                                  const std::optional<std::string>& env_token);
 

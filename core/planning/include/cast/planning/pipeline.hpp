@@ -18,6 +18,8 @@
 
 #include <Eigen/Geometry>
 
+#include <atomic>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -30,6 +32,7 @@ enum class PlanStatus {
   kPlanningFailed,         ///< MoveIt -1
   kInvalidMotionPlan,      ///< -2: certification failed after every attempt
   kTimedOut,               ///< -6: the time limit passed before a certified trajectory
+  kPreempted,              ///< -7: cancelled (PlanOptions::cancel) before a certified trajectory
   kStartStateInCollision,  ///< -10
   kGoalInCollision,        ///< -12
   kNoIkSolution,           ///< -31
@@ -73,6 +76,12 @@ struct PlanOptions {
   /// its start or goal (where stronger weights cannot help).
   int attempts = 3;
   double time_limit_s = 30.0;  ///< the whole plan: bounds the seed, the optimizer and the attempts
+  /// Checked between stages, by the RRT and by the optimizer: once true the plan stops with
+  /// kPreempted. Not owned; must outlive the call.
+  const std::atomic<bool>* cancel = nullptr;
+  /// Called as the plan enters a stage ("ik", "seed", "optimize", "certify") with the fraction of
+  /// the plan's work done so far (0..1, non-decreasing).
+  std::function<void(const std::string& stage, double fraction)> progress;
 };
 
 struct PlanResult {

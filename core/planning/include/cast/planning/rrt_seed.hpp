@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <atomic>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,8 @@ struct RrtOptions {
   unsigned seed = 1;         ///< OMPL's process-wide seed, applied on the first call only
   double max_step_m = 0.01;  ///< largest robot-point motion between checked states
   double range = 0.5;  ///< RRT-Connect extension length in joint space (m, rad; 0: OMPL's default)
+  /// The search stops (status "Timeout", no solution) once this becomes true.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 struct RrtResult {

@@ -50,17 +50,29 @@ struct WorkspaceOptions {
 
 class Workspace {
  public:
-  /// Builds the field of `objects`. @throws geometry::FieldError for bad field options,
-  ///   geometry::MeshError for an invalid mesh, std::invalid_argument for duplicate ids.
+  /// Builds the field of `objects`, or takes `field` when given (a field of exactly these
+  /// objects, such as one loaded from a cache). @throws geometry::FieldError for bad field
+  ///   options, geometry::MeshError for an invalid mesh, std::invalid_argument for duplicate ids
+  ///   or a given field of other objects.
   Workspace(std::shared_ptr<const robot::RobotModel> robot, robot::RobotSpheres spheres,
             std::vector<std::pair<int, int>> pairs, std::vector<WorkspaceObject> objects,
-            WorkspaceOptions options);
+            WorkspaceOptions options,
+            std::shared_ptr<const geometry::DistanceField> field = nullptr);
 
   const robot::RobotModel& robot() const { return *robot_; }
   const geometry::DistanceField& field() const { return *field_; }
   double fieldBuildMs() const { return field_build_ms_; }
   bool hasObject(const std::string& id) const { return objects_.count(id) != 0; }
   const WorkspaceObject& object(const std::string& id) const;
+  /// The static objects, by id.
+  const std::map<std::string, WorkspaceObject>& objects() const { return objects_; }
+
+  /// Adds a static object (incremental field update); returns the update time in ms.
+  /// @throws std::invalid_argument for a duplicate id, geometry::MeshError for an invalid mesh.
+  double addObject(WorkspaceObject object);
+  /// Removes static object `id` (incremental field update); returns the update time in ms.
+  /// @throws std::invalid_argument for an unknown id.
+  double removeObject(const std::string& id);
 
   /// Takes static object `id` out of the scene (incremental field update) and attaches it to
   /// `link`: at X_LO (object frame in the link frame) when given, else where it is relative to

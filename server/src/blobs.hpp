@@ -1,0 +1,36 @@
+#pragma once
+// The binary forms the store keeps (little-endian, versioned by a magic word) and the content
+// hash that names meshes and cached fields:
+//  - a mesh: "CASTMSH1", vertex count, triangle count (u64), vertices (3 f64 each), triangles
+//    (3 i32 each);
+//  - a timed trajectory: "CASTTRJ1", sample count, dof (u64), duration, velocity and acceleration
+//    usage (f64), then per sample t, q, qd, qdd (f64).
+// Decoding checks sizes and index ranges, so a damaged row is an error, never a wrong mesh.
+
+#include "cast/geometry/triangle_mesh.hpp"
+#include "cast/planning/time_parameterization.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace cast::server {
+
+/// A blob that does not decode.
+class BlobError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// SHA-256 of `bytes` as 64 lower-case hex digits.
+std::string sha256Hex(std::string_view bytes);
+
+std::string encodeMesh(const geometry::TriangleMesh& mesh);
+/// @throws BlobError for a wrong magic word, a size that does not match, or an index out of range.
+geometry::TriangleMesh decodeMesh(std::string_view blob);
+
+std::string encodeTrajectory(const planning::TimedTrajectory& trajectory);
+/// @throws BlobError as decodeMesh.
+planning::TimedTrajectory decodeTrajectory(std::string_view blob);
+
+}  // namespace cast::server

@@ -1,0 +1,107 @@
+#pragma once
+// Planning work off the HTTP threads: a fixed pool of workers fed by a bounded queue (full ->
+// the caller answers 429), and the live state of each job (state, progress, cancel flag) that
+// GET /v1/jobs/{id}, its server-sent events and synchronous plans wait on.
+
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace cast::server {
+
+/// A job as the API shows it: {"id", "kind", "state", "progress": {"stage", "fraction"},
+/// "plan"|"assembly", "cancel_requested"?, "error"?}.
+struct JobView {
+  std::string id;
+  std::string kind;    ///< "plan" or "assembly"
+  std::string target;  ///< the plan or assembly id
+  std::string state;   ///< queued, running, succeeded, failed, cancelled
+  std::string stage;
+  double fraction = 0.0;
+  bool cancel_requested = false;
+  nlohmann::json error;       ///< null unless failed or cancelled
+  std::uint64_t version = 0;  ///< grows with every change
+
+  bool finished() const { return state != "queued" && state != "running"; }
+  nlohmann::json toJson() const;
+};
+
+class Job {
+ public:
+  Job(std::string id, std::string kind, std::string target);
+
+  const std::string& id() const { return id_; }
+  /// The planner's cancel flag (PlanOptions::cancel).
+  const std::atomic<bool>* cancelFlag() const { return &cancel_; }
+
+  enum class CancelOutcome {
+    kCancelled,  ///< it was queued: now cancelled (the caller records it)
+    kRequested,  ///< it is running: it stops at the planner's next check
+    kFinished,   ///< it had already finished
+  };
+  /// Cancels a queued job at once, asks a running one to stop.
+  CancelOutcome cancel();
+  bool cancelRequested() const { return cancel_.load(); }
+  /// Queued -> running; false when it was cancelled while queued.
+  bool start();
+  void setProgress(const std::string& stage, double fraction);
+  void finish(const std::string& state, nlohmann::json error);
+
+  JobView view() const;
+  /// The view once its version exceeds `seen`, the job has finished, or `timeout` passed.
+  JobView waitForChange(std::uint64_t seen, std::chrono::milliseconds timeout) const;
+
+ private:
+  const std::string id_;
+  std::atomic<bool> cancel_{false};
+  mutable std::mutex mutex_;
+  mutable std::condition_variable changed_;
+  JobView view_;
+};
+
+class WorkerPool {
+ public:
+  /// `workers` threads; at most `workers + max_queue` tasks accepted and not yet finished.
+  WorkerPool(int workers, int max_queue);
+  /// Stops taking tasks, drops those not started, and joins the workers (running tasks finish).
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  /// Reserves room for one task; false when the queue is full. A reservation is used by
+  /// submit() or given back by release().
+  bool tryReserve();
+  void release();
+  /// Queues a task on a reservation. The task must not throw.
+  void submit(std::function<void()> task);
+
+  int workers() const { return static_cast<int>(threads_.size()); }
+  int queued() const;   ///< waiting for a worker
+  int running() const;  ///< on a worker now
+  /// A Retry-After hint in seconds for a refused request.
+  int retryAfterSeconds() const;
+
+ private:
+  void work();
+
+  const int capacity_;
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<std::function<void()>> tasks_;
+  int reserved_ = 0;  // accepted and not finished: reserved, queued or running
+  int running_ = 0;
+  double mean_task_s_ = 1.0;
+  bool stopping_ = false;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace cast::server

@@ -1,0 +1,439 @@
+#include "plan_service.hpp"
+
+#include "blobs.hpp"
+#include "cast/api/assembly_json.hpp"
+#include "cast/api/plan_json.hpp"
+#include "cast/api/trajectory_formats.hpp"
+#include "ids.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <charconv>
+#include <iostream>
+#include <sstream>
+
+namespace cast::server {
+
+namespace {
+
+using api::ApiError;
+using api::ErrorCode;
+using json = nlohmann::json;
+
+json errorJson(ErrorCode code, const std::string& message, const char* source) {
+  return errorBody(code, message, source).at("error");
+}
+
+// The plan's state from the planner's status.
+std::string planState(const planning::PlanResult& result) {
+  if (result.status == planning::PlanStatus::kSucceeded) return "succeeded";
+  if (result.status == planning::PlanStatus::kPreempted) return "cancelled";
+  return "failed";
+}
+
+// The stored result: the answer without its trajectory (kept as a blob), with "status" the
+// plan's state.
+json storedResult(const robot::RobotModel& model, const planning::PlanResult& result) {
+  json body = api::planResultJson(model, result);
+  body.erase("trajectory");
+  body["status"] = planState(result);
+  return body;
+}
+
+double planningTime(const json& result) {
+  if (result.is_object() && result.contains("timing_ms") && result.at("timing_ms").is_object() &&
+      result.at("timing_ms").contains("total")) {
+    return result.at("timing_ms").at("total").get<double>() / 1000.0;
+  }
+  return 0.0;
+}
+
+std::vector<std::string> objectIds(const planning::Workspace& workspace) {
+  std::vector<std::string> ids;
+  for (const auto& [id, object] : workspace.objects()) ids.push_back(id);
+  return ids;
+}
+
+double parseRate(const std::string& text) {
+  double value = 0.0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || ptr != end) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/rate_hz",
+                   "expected a number, got '" + text + "'");
+  }
+  return value;
+}
+
+}  // namespace
+
+PlanService::PlanService(Store& store, SceneService& scenes, RobotCatalog& catalog,
+                         PlanLimits limits)
+    : store_(store),
+      scenes_(scenes),
+      catalog_(catalog),
+      limits_(limits),
+      pool_(limits.workers, limits.max_queue) {}
+
+PlanService::~PlanService() {
+  const std::lock_guard lock(mutex_);
+  for (auto& [id, job] : live_) job->cancel();
+}
+
+std::shared_ptr<Job> PlanService::track(const std::string& id, const std::string& kind,
+                                        const std::string& target) {
+  auto job = std::make_shared<Job>(id, kind, target);
+  const std::lock_guard lock(mutex_);
+  live_[id] = job;
+  return job;
+}
+
+void PlanService::forget(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  live_.erase(id);
+}
+
+void PlanService::countFinished(const std::string& status) {
+  const std::lock_guard lock(mutex_);
+  ++finished_[status];
+}
+
+std::shared_ptr<Job> PlanService::liveJob(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  const auto it = live_.find(id);
+  return it == live_.end() ? nullptr : it->second;
+}
+
+Reply PlanService::overloaded() {
+  Reply reply{429, errorBody(ErrorCode::kOverloaded,
+                             "the planning queue is full (" +
+                                 std::to_string(limits_.workers + limits_.max_queue) +
+                                 " plans accepted and not finished); retry later",
+                             kSourceServer)};
+  reply.headers.emplace_back("Retry-After", std::to_string(pool_.retryAfterSeconds()));
+  return reply;
+}
+
+Reply PlanService::submitPlan(const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  const api::SceneReference reference = api::sceneReferenceFromJson(body);
+  std::shared_ptr<const planning::Workspace> workspace;
+  std::string robot;
+  int scene_revision = 0;
+  if (reference.inline_scene) {
+    robot = reference.inline_scene->robot.empty() ? "bar_lab" : reference.inline_scene->robot;
+    workspace = scenes_.build(*reference.inline_scene);
+  } else {
+    SceneService::Resolved resolved = scenes_.workspace(reference.id, reference.revision);
+    workspace = std::move(resolved.workspace);
+    robot = resolved.robot;
+    scene_revision = resolved.revision;
+  }
+  const auto model = catalog_.model(robot);
+  api::PlanRequest request = api::planRequestFromJson(body, *model, objectIds(*workspace));
+  request.options.time_limit_s = std::min(request.options.time_limit_s, limits_.max_time_limit_s);
+
+  if (!pool_.tryReserve()) return overloaded();
+  StoredPlan plan;
+  plan.id = newId("p_");
+  plan.robot = robot;
+  plan.scene = reference.inline_scene ? "" : reference.id;
+  plan.scene_revision = scene_revision;
+  plan.status = "queued";
+  plan.request = body;
+  const StoredJob stored_job{newId("j_"), "plan", plan.id, "queued", nullptr};
+  try {
+    store_.createPlan(plan, stored_job);
+  } catch (...) {
+    pool_.release();
+    throw;
+  }
+  std::shared_ptr<Job> job = track(stored_job.id, "plan", plan.id);
+  pool_.submit([this, job, stored_job, plan, workspace, model, request]() mutable {
+    if (!job->start()) {
+      forget(job->id());  // cancelled while queued; cancel() recorded it
+      return;
+    }
+    json error = nullptr;
+    try {
+      store_.startJob(stored_job);
+      planning::PlanOptions options = request.options;
+      options.cancel = job->cancelFlag();
+      options.progress = [&job](const std::string& stage, double fraction) {
+        job->setProgress(stage, fraction);
+      };
+      std::vector<planning::CarriedObject> carried;
+      std::shared_ptr<const planning::Workspace> scene = workspace;
+      if (!request.attached.empty()) {
+        auto copy = std::make_shared<planning::Workspace>(*workspace);
+        for (const api::AttachRequest& a : request.attached) {
+          carried.push_back(copy->pick(a.object, a.link, request.start, a.X_LO));
+        }
+        scene = std::move(copy);
+      }
+      std::vector<std::string> groups;
+      for (const auto& [name, goal] : request.goal) groups.push_back(name);
+      const planning::PlanResult result = planning::planMotion(
+          scene->motionScene(carried, groups, {}), request.start, request.goal, options);
+      plan.status = planState(result);
+      plan.result = storedResult(*model, result);
+      if (result.status == planning::PlanStatus::kSucceeded) {
+        plan.trajectory = encodeTrajectory(result.trajectory);
+      } else {
+        error = plan.result.at("error");
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "cast-server: plan " << plan.id << ": " << e.what() << "\n";
+      plan.status = "failed";
+      error = errorJson(ErrorCode::kInternalError, "internal error while planning", kSourceServer);
+      plan.result = {{"status", "failed"}, {"error", error}};
+      plan.trajectory.clear();
+    }
+    try {
+      store_.finishPlan(plan, stored_job.id, error);
+    } catch (const std::exception& e) {
+      std::cerr << "cast-server: storing plan " << plan.id << ": " << e.what() << "\n";
+      plan.status = "failed";
+      error = errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
+    }
+    countFinished(plan.status);
+    job->finish(plan.status, error);
+    forget(job->id());
+  });
+
+  if (body.contains("async") && body.at("async").is_boolean() && body.at("async").get<bool>()) {
+    return {202, {{"job", stored_job.id}, {"plan", plan.id}}};
+  }
+  JobView view = job->view();
+  while (!view.finished()) view = job->waitForChange(view.version, std::chrono::seconds(5));
+  Reply reply = this->plan(plan.id);
+  if (view.state != "succeeded") reply.status = 422;
+  return reply;
+}
+
+Reply PlanService::plan(const std::string& id) {
+  const std::optional<StoredPlan> stored = store_.plan(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
+  json body = stored->result.is_object() ? stored->result : json::object();
+  body["id"] = stored->id;
+  body["revision"] = stored->revision;
+  body["status"] = stored->status;
+  body["scene"] = stored->scene.empty()
+                      ? json(nullptr)
+                      : json{{"id", stored->scene}, {"revision", stored->scene_revision}};
+  if (!stored->trajectory.empty()) {
+    const auto model = catalog_.model(stored->robot);
+    body["trajectory"] = api::compasFabTrajectoryJson(*model, decodeTrajectory(stored->trajectory),
+                                                      planningTime(stored->result));
+  }
+  return {200, body};
+}
+
+Reply PlanService::trajectory(const std::string& id, const std::optional<std::string>& format,
+                              const std::optional<std::string>& rate_hz) {
+  const api::TrajectoryFormat kind =
+      api::trajectoryFormatFromString(format.value_or("compas_fab"), "/query/format");
+  const std::optional<StoredPlan> stored = store_.plan(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
+  if (stored->trajectory.empty()) {
+    return {409, errorBody(ErrorCode::kInvalidRequest,
+                           "plan '" + id + "' is " + stored->status + " and has no trajectory",
+                           kSourceRequest)};
+  }
+  const auto model = catalog_.model(stored->robot);
+  planning::TimedTrajectory trajectory = decodeTrajectory(stored->trajectory);
+  if (rate_hz) trajectory = api::resampleTrajectory(trajectory, parseRate(*rate_hz));
+  const double planning_time = planningTime(stored->result);
+  switch (kind) {
+    case api::TrajectoryFormat::kCompasFab:
+      return {200, api::compasFabTrajectoryJson(*model, trajectory, planning_time)};
+    case api::TrajectoryFormat::kCompasFab1:
+      return {200, api::compasFab1TrajectoryJson(*model, trajectory, planning_time)};
+    case api::TrajectoryFormat::kRrc: return {200, api::rrcTrajectoryJson(*model, trajectory)};
+    case api::TrajectoryFormat::kCsv: {
+      Reply reply;
+      reply.text = api::csvTrajectory(*model, trajectory);
+      reply.content_type = "text/csv";
+      return reply;
+    }
+  }
+  throw std::logic_error("unhandled trajectory format");
+}
+
+Reply PlanService::submitAssembly(const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  auto scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body));
+  const std::string robot = scene->robot.empty() ? "bar_lab" : scene->robot;
+  std::shared_ptr<const robot::RobotModel> model;
+  try {
+    model = catalog_.model(robot);
+  } catch (const ApiError& e) {
+    throw ApiError(e.code(), "/robot", e.detail());
+  }
+  std::vector<std::string> ids;
+  for (const api::SceneObject& o : scene->objects) ids.push_back(o.id);
+  auto task =
+      std::make_shared<planning::AssemblyTask>(api::assemblyTaskFromJson(body, *model, ids));
+  task->options.time_limit_s = std::min(task->options.time_limit_s, limits_.max_time_limit_s);
+
+  if (!pool_.tryReserve()) return overloaded();
+  StoredAssembly assembly{newId("a_"), "queued", body, nullptr};
+  const StoredJob stored_job{newId("j_"), "assembly", assembly.id, "queued", nullptr};
+  try {
+    store_.createAssembly(assembly, stored_job);
+  } catch (...) {
+    pool_.release();
+    throw;
+  }
+  std::shared_ptr<Job> job = track(stored_job.id, "assembly", assembly.id);
+  pool_.submit([this, job, stored_job, assembly, scene, task, model, robot]() mutable {
+    if (!job->start()) {
+      forget(job->id());
+      return;
+    }
+    json error = nullptr;
+    std::vector<StoredPlan> plans;
+    try {
+      store_.startJob(stored_job);
+      job->setProgress("building the field", 0.0);
+      std::shared_ptr<planning::Workspace> workspace = scenes_.build(std::move(*scene));
+      task->options.cancel = job->cancelFlag();
+      const planning::AssemblyResult result = planning::runAssembly(
+          *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {
+            job->setProgress(
+                text, total == 0 ? 1.0 : static_cast<double>(done) / static_cast<double>(total));
+          });
+      json out = api::assemblyResultJson(*model, *task, result);
+      out["field_build_ms"] = workspace->fieldBuildMs();
+      json& maneuvers = out.at("maneuvers");
+      for (std::size_t i = 0; i < result.maneuvers.size() && i < maneuvers.size(); ++i) {
+        const planning::PlanResult& p = result.maneuvers[i].plan;
+        if (p.status != planning::PlanStatus::kSucceeded) continue;
+        StoredPlan plan;
+        plan.id = newId("p_");
+        plan.robot = robot;
+        plan.status = "succeeded";
+        plan.request = {{"assembly", assembly.id}, {"maneuver", i}};
+        plan.result = storedResult(*model, p);
+        plan.trajectory = encodeTrajectory(p.trajectory);
+        maneuvers[i]["plan"] = plan.id;
+        plans.push_back(std::move(plan));
+      }
+      assembly.status = result.succeeded         ? "succeeded"
+                        : job->cancelRequested() ? "cancelled"
+                                                 : "failed";
+      assembly.result = std::move(out);
+      if (!result.succeeded) {
+        error =
+            errorJson(job->cancelRequested() ? ErrorCode::kPreempted : ErrorCode::kPlanningFailed,
+                      result.failure, "planner");
+      }
+    } catch (const ApiError& e) {
+      assembly.status = "failed";
+      error = errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error");
+      assembly.result = {{"status", "failed"}, {"error", error}};
+      plans.clear();
+    } catch (const std::exception& e) {
+      std::cerr << "cast-server: assembly " << assembly.id << ": " << e.what() << "\n";
+      assembly.status = "failed";
+      error = errorJson(ErrorCode::kInternalError, "internal error while planning the assembly",
+                        kSourceServer);
+      assembly.result = {{"status", "failed"}, {"error", error}};
+      plans.clear();
+    }
+    try {
+      store_.finishAssembly(assembly, plans, stored_job.id, error);
+    } catch (const std::exception& e) {
+      std::cerr << "cast-server: storing assembly " << assembly.id << ": " << e.what() << "\n";
+      assembly.status = "failed";
+      error = errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
+    }
+    countFinished(assembly.status);
+    job->finish(assembly.status, error);
+    forget(job->id());
+  });
+  return {202, {{"job", stored_job.id}, {"assembly", assembly.id}}};
+}
+
+Reply PlanService::assembly(const std::string& id) {
+  const std::optional<StoredAssembly> stored = store_.assembly(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown assembly '" + id + "'");
+  json body = {{"id", stored->id}, {"state", stored->status}};
+  if (!stored->result.is_null()) body["result"] = stored->result;
+  return {200, body};
+}
+
+JobView PlanService::storedJob(const std::string& id) {
+  const std::optional<StoredJob> stored = store_.job(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown job '" + id + "'");
+  JobView view;
+  view.id = stored->id;
+  view.kind = stored->kind;
+  view.target = stored->target;
+  view.state = stored->state;
+  view.stage = view.finished() ? "done" : stored->state;
+  view.fraction = stored->state == "succeeded" ? 1.0 : 0.0;
+  view.error = stored->error;
+  return view;
+}
+
+Reply PlanService::job(const std::string& id) {
+  if (const auto live = liveJob(id)) return {200, live->view().toJson()};
+  return {200, storedJob(id).toJson()};
+}
+
+Reply PlanService::cancel(const std::string& id) {
+  const auto live = liveJob(id);
+  if (!live) {
+    const JobView view = storedJob(id);  // 404 when unknown
+    return {409, errorBody(ErrorCode::kInvalidRequest,
+                           "job '" + id + "' has already finished (" + view.state + ")",
+                           kSourceRequest)};
+  }
+  switch (live->cancel()) {
+    case Job::CancelOutcome::kFinished: {
+      const JobView view = live->view();
+      return {409, errorBody(ErrorCode::kInvalidRequest,
+                             "job '" + id + "' has already finished (" + view.state + ")",
+                             kSourceRequest)};
+    }
+    case Job::CancelOutcome::kCancelled: {
+      // It never started: its task will skip it. Record the cancellation now.
+      const JobView view = live->view();
+      if (view.kind == "plan") {
+        StoredPlan plan;
+        plan.id = view.target;
+        plan.status = "cancelled";
+        plan.result = {{"status", "cancelled"}, {"error", view.error}};
+        store_.finishPlan(plan, id, view.error);
+      } else {
+        store_.finishAssembly({view.target, "cancelled", nullptr,
+                               json{{"status", "cancelled"}, {"error", view.error}}},
+                              {}, id, view.error);
+      }
+      countFinished("cancelled");
+      return {200, view.toJson()};
+    }
+    case Job::CancelOutcome::kRequested: break;
+  }
+  return {200, live->view().toJson()};
+}
+
+std::string PlanService::metricsText() {
+  std::ostringstream out;
+  out << "# HELP cast_queue_length Plans and assemblies waiting for a worker.\n"
+         "# TYPE cast_queue_length gauge\n"
+      << "cast_queue_length " << pool_.queued() << "\n"
+      << "# HELP cast_workers_busy Workers planning now.\n"
+         "# TYPE cast_workers_busy gauge\n"
+      << "cast_workers_busy " << pool_.running() << "\n"
+      << "# HELP cast_jobs_finished_total Plans and assemblies finished since start, by state.\n"
+         "# TYPE cast_jobs_finished_total counter\n";
+  const std::lock_guard lock(mutex_);
+  for (const auto& [status, count] : finished_) {
+    out << "cast_jobs_finished_total{state=\"" << status << "\"} " << count << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace cast::server

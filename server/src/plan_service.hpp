@@ -1,0 +1,76 @@
+#pragma once
+// Plans, assemblies and their jobs (API.md "Plans", "Assembly sequences"). A request is decoded
+// and checked on the HTTP thread, stored with its job (one transaction), then planned by a
+// worker of the bounded pool; a full pool is a 429 with Retry-After and nothing stored. The
+// result and the job's final state are written in one transaction. Synchronous plans are jobs
+// too: the request waits for its job.
+
+#include "cast/server/robot_catalog.hpp"
+#include "jobs.hpp"
+#include "reply.hpp"
+#include "scene_service.hpp"
+#include "store.hpp"
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+namespace cast::server {
+
+struct PlanLimits {
+  int workers = 2;
+  int max_queue = 32;
+  double max_time_limit_s = 120.0;  ///< caps every plan's options.time_limit_s
+};
+
+class PlanService {
+ public:
+  PlanService(Store& store, SceneService& scenes, RobotCatalog& catalog, PlanLimits limits);
+  /// Asks running jobs to stop and waits for the workers; queued jobs stay queued in the store
+  /// (failed at the next start).
+  ~PlanService();
+
+  /// POST /v1/plans: 200 / 422 (sync), 202 {"job", "plan"} (async), 429 when full.
+  Reply submitPlan(const nlohmann::json& body);
+  /// GET /v1/plans/{id}.
+  Reply plan(const std::string& id);
+  /// GET /v1/plans/{id}/trajectory?format=&rate_hz= (absent: as planned).
+  Reply trajectory(const std::string& id, const std::optional<std::string>& format,
+                   const std::optional<std::string>& rate_hz);
+  /// POST /v1/assemblies: 202 {"job", "assembly"}.
+  Reply submitAssembly(const nlohmann::json& body);
+  /// GET /v1/assemblies/{id}.
+  Reply assembly(const std::string& id);
+  /// GET /v1/jobs/{id}.
+  Reply job(const std::string& id);
+  /// DELETE /v1/jobs/{id}: 200 with the job, 409 when it had finished.
+  Reply cancel(const std::string& id);
+  /// A job that is queued or running in this process, for its event stream; else null.
+  std::shared_ptr<Job> liveJob(const std::string& id);
+  /// The view of a job from the store (a finished one, or one of an earlier process).
+  /// @throws api::ApiError kNotFound.
+  JobView storedJob(const std::string& id);
+
+  /// Prometheus lines: queue length, busy workers, plans finished by status.
+  std::string metricsText();
+
+ private:
+  std::shared_ptr<Job> track(const std::string& id, const std::string& kind,
+                             const std::string& target);
+  void forget(const std::string& id);
+  void countFinished(const std::string& status);
+  Reply overloaded();
+
+  Store& store_;
+  SceneService& scenes_;
+  RobotCatalog& catalog_;
+  PlanLimits limits_;
+  std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<Job>> live_;
+  std::map<std::string, long long> finished_;  // by status, since start
+  WorkerPool pool_;                            // last: destroyed (joined) first
+};
+
+}  // namespace cast::server

@@ -1,0 +1,365 @@
+#include "scene_service.hpp"
+
+#include "blobs.hpp"
+#include "cast/api/frame_json.hpp"
+#include "ids.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <iostream>
+#include <set>
+
+namespace cast::server {
+
+namespace {
+
+using api::ApiError;
+using api::ErrorCode;
+using json = nlohmann::json;
+
+constexpr std::size_t kCachedWorkspaces = 8;
+
+json vec3(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+Eigen::Vector3d vec3(const json& v) {
+  return {v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()};
+}
+
+// The stored form of the field options: what the node values depend on besides the objects.
+json fieldOptionsJson(const geometry::FieldOptions& options) {
+  json out = {{"cell_m", options.cell_m},
+              {"max_distance_m", options.max_distance_m},
+              {"margin_m", options.margin_m}};
+  if (options.region) {
+    out["min"] = vec3(options.region->min());
+    out["max"] = vec3(options.region->max());
+  }
+  return out;
+}
+
+geometry::FieldOptions fieldOptionsFromJson(const json& stored) {
+  geometry::FieldOptions options;
+  options.cell_m = stored.at("cell_m").get<double>();
+  options.max_distance_m = stored.at("max_distance_m").get<double>();
+  options.margin_m = stored.at("margin_m").get<double>();
+  if (stored.contains("min")) {
+    options.region = Eigen::AlignedBox3d(vec3(stored.at("min")), vec3(stored.at("max")));
+  }
+  return options;
+}
+
+json fieldSummary(const geometry::DistanceField& field) {
+  const Eigen::AlignedBox3d box = field.gridBox();
+  return {{"dims", json::array({field.dims().x(), field.dims().y(), field.dims().z()})},
+          {"cell_m", field.cellSize()},
+          {"min", vec3(box.min())},
+          {"max", vec3(box.max())}};
+}
+
+json objectsJson(const std::vector<StoredObject>& objects) {
+  json out = json::array();
+  for (const StoredObject& o : objects) {
+    out.push_back({{"id", o.id}, {"triangles", o.triangles}, {"frame", o.frame}});
+  }
+  return out;
+}
+
+double msSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+// Geometry failures of a scene as API errors.
+template <typename F>
+auto translatingGeometryErrors(F&& f) {
+  try {
+    return f();
+  } catch (const geometry::MeshError& e) {
+    throw ApiError(ErrorCode::kInvalidMesh, "/objects", e.what());
+  } catch (const geometry::FieldError& e) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/field", e.what());
+  }
+}
+
+}  // namespace
+
+json storedFrame(const Eigen::Isometry3d& X) {
+  return api::frameJson(X);
+}
+
+Eigen::Isometry3d frameFromStored(const json& frame) {
+  const Eigen::Vector3d x = vec3(frame.at("xaxis")).normalized();
+  const Eigen::Vector3d y = vec3(frame.at("yaxis")).normalized();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = x;
+  X.linear().col(1) = y;
+  X.linear().col(2) = x.cross(y);
+  X.translation() = vec3(frame.at("point"));
+  return X;
+}
+
+SceneService::SceneService(Store& store, RobotCatalog& catalog, std::filesystem::path field_dir)
+    : store_(store), catalog_(catalog), field_dir_(std::move(field_dir)) {
+  std::filesystem::create_directories(field_dir_);
+}
+
+std::string SceneService::fieldKey(
+    const json& field_options,
+    const std::map<std::string, planning::WorkspaceObject>& objects) const {
+  std::string text = field_options.dump();
+  for (const auto& [id, object] : objects) {  // sorted by id
+    text += '\n' + id + '\0' + sha256Hex(encodeMesh(object.mesh_W));
+  }
+  return sha256Hex(text);
+}
+
+void SceneService::saveField(const planning::Workspace& workspace, const json& field_options) {
+  const std::filesystem::path file =
+      field_dir_ / (fieldKey(field_options, workspace.objects()) + ".field");
+  if (std::filesystem::exists(file)) return;
+  try {
+    workspace.field().save(file);
+  } catch (const geometry::FieldError& e) {
+    // The cache is an optimization: a full disk costs a rebuild later, not this request.
+    std::cerr << "cast-server: " << e.what() << "\n";
+  }
+}
+
+SceneService::Built SceneService::buildWorkspace(const std::string& robot,
+                                                 std::vector<planning::WorkspaceObject> objects,
+                                                 const geometry::FieldOptions& field) {
+  const auto model = catalog_.model(robot);
+  const auto spheres = catalog_.spheres(robot);
+  const auto pairs = catalog_.selfPairs(robot);
+  planning::WorkspaceOptions options;
+  options.field = field;
+  const json field_json = fieldOptionsJson(field);
+  std::map<std::string, planning::WorkspaceObject> by_id;
+  std::vector<geometry::FieldObject> field_objects;
+  for (const planning::WorkspaceObject& o : objects) {
+    by_id.emplace(o.id, o);
+    field_objects.push_back({o.id, o.mesh_W});
+  }
+  const std::filesystem::path file = field_dir_ / (fieldKey(field_json, by_id) + ".field");
+  std::shared_ptr<const geometry::DistanceField> loaded;
+  if (std::filesystem::exists(file)) {
+    try {
+      loaded = std::make_shared<const geometry::DistanceField>(
+          geometry::DistanceField::load(file, std::move(field_objects), field));
+    } catch (const geometry::FieldError& e) {
+      std::cerr << "cast-server: rebuilding a cached field: " << e.what() << "\n";
+    }
+  }
+  Built built;
+  built.cached = loaded != nullptr;
+  built.workspace = std::make_shared<planning::Workspace>(model, *spheres, *pairs,
+                                                          std::move(objects), options, loaded);
+  if (!built.cached) saveField(*built.workspace, field_json);
+  return built;
+}
+
+std::shared_ptr<planning::Workspace> SceneService::build(api::Scene scene) {
+  const std::string robot = scene.robot.empty() ? "bar_lab" : scene.robot;
+  catalog_.model(robot);
+  std::vector<planning::WorkspaceObject> objects;
+  for (api::SceneObject& o : scene.objects) {
+    objects.push_back({o.id, std::move(o.mesh_W), o.X_WO});
+  }
+  return translatingGeometryErrors(
+      [&] { return buildWorkspace(robot, std::move(objects), scene.field).workspace; });
+}
+
+void SceneService::remember(const std::string& id, int revision,
+                            std::shared_ptr<const planning::Workspace> workspace) {
+  const std::lock_guard lock(cache_mutex_);
+  cache_.push_front({id, revision, std::move(workspace)});
+  while (cache_.size() > kCachedWorkspaces) cache_.pop_back();
+}
+
+std::shared_ptr<const planning::Workspace> SceneService::recall(const std::string& id,
+                                                                int revision) {
+  const std::lock_guard lock(cache_mutex_);
+  for (auto it = cache_.begin(); it != cache_.end(); ++it) {
+    if (it->id == id && it->revision == revision) {
+      cache_.splice(cache_.begin(), cache_, it);
+      return cache_.front().workspace;
+    }
+  }
+  return nullptr;
+}
+
+Reply SceneService::create(const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  api::Scene scene = api::sceneFromJson(body);
+  const std::string robot = scene.robot.empty() ? "bar_lab" : scene.robot;
+  try {
+    catalog_.model(robot);
+  } catch (const ApiError& e) {
+    throw ApiError(e.code(), "/robot", e.detail());
+  }
+  SceneRevision revision;
+  revision.scene = newId("s_");
+  revision.robot = robot;
+  revision.revision = 1;
+  revision.field = fieldOptionsJson(scene.field);
+  std::vector<NewMesh> meshes;
+  std::vector<planning::WorkspaceObject> objects;
+  json listed = json::array();
+  for (api::SceneObject& o : scene.objects) {
+    NewMesh mesh;
+    mesh.data = encodeMesh(o.mesh_W);
+    mesh.hash = sha256Hex(mesh.data);
+    mesh.triangles = o.mesh_W.triangleCount();
+    revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
+    listed.push_back({{"id", o.id}, {"triangles", mesh.triangles}});
+    meshes.push_back(std::move(mesh));
+    objects.push_back({o.id, std::move(o.mesh_W), o.X_WO});
+  }
+  const auto start = std::chrono::steady_clock::now();
+  Built built = translatingGeometryErrors(
+      [&] { return buildWorkspace(robot, std::move(objects), scene.field); });
+  const double build_ms = msSince(start);
+  {
+    const std::lock_guard lock(write_mutex_);
+    store_.putSceneRevision(revision, meshes);
+  }
+  json field = fieldSummary(built.workspace->field());
+  field["build_ms"] = build_ms;
+  field["cached"] = built.cached;
+  remember(revision.scene, 1, std::move(built.workspace));
+  return {201,
+          {{"id", revision.scene},
+           {"robot", robot},
+           {"revision", 1},
+           {"objects", listed},
+           {"field", field}}};
+}
+
+SceneService::Resolved SceneService::workspace(const std::string& id, int revision,
+                                               const std::string& path) {
+  const std::optional<SceneRevision> stored = store_.sceneRevision(id, revision);
+  if (!stored) {
+    throw ApiError(ErrorCode::kNotFound, path,
+                   revision == 0
+                       ? "unknown scene '" + id + "'"
+                       : "scene '" + id + "' has no revision " + std::to_string(revision));
+  }
+  if (auto cached = recall(id, stored->revision)) return {cached, stored->robot, stored->revision};
+  std::vector<planning::WorkspaceObject> objects;
+  for (const StoredObject& o : stored->objects) {
+    objects.push_back({o.id, decodeMesh(store_.mesh(o.mesh)), frameFromStored(o.frame)});
+  }
+  Built built =
+      buildWorkspace(stored->robot, std::move(objects), fieldOptionsFromJson(stored->field));
+  remember(id, stored->revision, built.workspace);
+  return {std::move(built.workspace), stored->robot, stored->revision};
+}
+
+Reply SceneService::writeRevision(const std::string& id, const SceneRevision& next_revision,
+                                  std::shared_ptr<planning::Workspace> next, double update_ms,
+                                  std::vector<NewMesh> meshes) {
+  try {
+    store_.putSceneRevision(next_revision, meshes);
+  } catch (const StoreConflict& e) {
+    return {409, errorBody(ErrorCode::kInvalidRequest, e.what(), kSourceRequest)};
+  }
+  saveField(*next, next_revision.field);
+  remember(id, next_revision.revision, std::move(next));
+  return {200,
+          {{"id", id},
+           {"revision", next_revision.revision},
+           {"objects", objectsJson(next_revision.objects)},
+           {"field", {{"update_ms", update_ms}}}}};
+}
+
+Reply SceneService::addObjects(const std::string& id, const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  json part = json::object();
+  if (body.contains("objects")) part["objects"] = body.at("objects");
+  if (body.contains("units")) part["units"] = body.at("units");
+  api::Scene added = api::sceneFromJson(part);
+  const std::lock_guard lock(write_mutex_);
+  const Resolved base = workspace(id, 0, "");
+  SceneRevision next_revision = *store_.sceneRevision(id, base.revision);
+  std::size_t triangles = 0;
+  for (const StoredObject& o : next_revision.objects) triangles += o.triangles;
+  for (std::size_t i = 0; i < added.objects.size(); ++i) {
+    const std::string& object_id = added.objects[i].id;
+    if (base.workspace->hasObject(object_id)) {
+      return {409, errorBody(ErrorCode::kInvalidObjectName,
+                             "object '" + object_id + "' is already in revision " +
+                                 std::to_string(base.revision) + " of scene '" + id + "'",
+                             kSourceRequest, "/objects/" + std::to_string(i) + "/id")};
+    }
+    triangles += added.objects[i].mesh_W.triangleCount();
+  }
+  if (triangles > api::SceneLimits{}.max_total_triangles) {
+    throw ApiError(ErrorCode::kInvalidMesh, "/objects",
+                   "the scene would exceed " +
+                       std::to_string(api::SceneLimits{}.max_total_triangles) +
+                       " triangles in total");
+  }
+  auto next = std::make_shared<planning::Workspace>(*base.workspace);
+  std::vector<NewMesh> meshes;
+  double update_ms = 0.0;
+  for (api::SceneObject& o : added.objects) {
+    NewMesh mesh;
+    mesh.data = encodeMesh(o.mesh_W);
+    mesh.hash = sha256Hex(mesh.data);
+    mesh.triangles = o.mesh_W.triangleCount();
+    next_revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
+    meshes.push_back(std::move(mesh));
+    update_ms += translatingGeometryErrors([&] {
+      return next->addObject({o.id, std::move(o.mesh_W), o.X_WO});
+    });
+  }
+  next_revision.revision = base.revision + 1;
+  return writeRevision(id, next_revision, std::move(next), update_ms, std::move(meshes));
+}
+
+Reply SceneService::removeObject(const std::string& id, const std::string& object_id) {
+  const std::lock_guard lock(write_mutex_);
+  const Resolved base = workspace(id, 0, "");
+  if (!base.workspace->hasObject(object_id)) {
+    throw ApiError(ErrorCode::kNotFound, "",
+                   "scene '" + id + "' revision " + std::to_string(base.revision) +
+                       " has no object '" + object_id + "'");
+  }
+  SceneRevision next_revision = *store_.sceneRevision(id, base.revision);
+  std::erase_if(next_revision.objects, [&](const StoredObject& o) { return o.id == object_id; });
+  auto next = std::make_shared<planning::Workspace>(*base.workspace);
+  const double update_ms = next->removeObject(object_id);
+  next_revision.revision = base.revision + 1;
+  return writeRevision(id, next_revision, std::move(next), update_ms, {});
+}
+
+Reply SceneService::get(const std::string& id, int revision) {
+  const std::optional<SceneRevision> stored = store_.sceneRevision(id, revision);
+  if (!stored) {
+    throw ApiError(ErrorCode::kNotFound, revision == 0 ? "" : "/query/revision",
+                   revision == 0
+                       ? "unknown scene '" + id + "'"
+                       : "scene '" + id + "' has no revision " + std::to_string(revision));
+  }
+  const Resolved resolved = workspace(id, stored->revision);
+  return {200,
+          {{"id", id},
+           {"robot", stored->robot},
+           {"revision", stored->revision},
+           {"latest_revision", stored->latest},
+           {"objects", objectsJson(stored->objects)},
+           {"field", fieldSummary(resolved.workspace->field())}}};
+}
+
+Reply SceneService::list() {
+  json scenes = json::array();
+  for (const SceneListing& s : store_.scenes()) {
+    scenes.push_back({{"id", s.id}, {"robot", s.robot}, {"revision", s.revision}});
+  }
+  return {200, {{"scenes", scenes}}};
+}
+
+}  // namespace cast::server

@@ -1,0 +1,88 @@
+#pragma once
+// Scenes (API.md "Scenes"): each revision is stored (store.hpp) before it is acknowledged, and
+// its workspace (robot spheres, distance field, mesh trees) is kept in memory for the plans that
+// follow. A new revision is the previous workspace plus or minus objects: only the affected part
+// of the field is rebuilt. Fields are also cached on disk, named by the SHA-256 of their options
+// and objects, so a restart or a repeated scene loads instead of building.
+
+#include "cast/api/scene_json.hpp"
+#include "cast/planning/workspace.hpp"
+#include "cast/server/robot_catalog.hpp"
+#include "reply.hpp"
+#include "store.hpp"
+
+#include <filesystem>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+namespace cast::server {
+
+class SceneService {
+ public:
+  /// Fields are cached under `field_dir` (created if missing).
+  SceneService(Store& store, RobotCatalog& catalog, std::filesystem::path field_dir);
+
+  /// POST /v1/scenes -> 201 {"id", "robot", "revision": 1, "objects", "field": {"dims",
+  /// "cell_m", "build_ms", "cached"}}.
+  Reply create(const nlohmann::json& body);
+  /// POST /v1/scenes/{id}/objects -> {"id", "revision", "objects", "field": {"update_ms"}};
+  /// 409 INVALID_OBJECT_NAME for an id already in the scene.
+  Reply addObjects(const std::string& id, const nlohmann::json& body);
+  /// DELETE /v1/scenes/{id}/objects/{object_id} -> as addObjects.
+  Reply removeObject(const std::string& id, const std::string& object_id);
+  /// GET /v1/scenes/{id}?revision=r (0 or absent: the latest).
+  Reply get(const std::string& id, int revision);
+  /// GET /v1/scenes -> {"scenes": [{"id", "robot", "revision"}]}.
+  Reply list();
+
+  struct Resolved {
+    std::shared_ptr<const planning::Workspace> workspace;
+    std::string robot;
+    int revision = 0;
+  };
+  /// The workspace of revision `revision` (0: the latest) of scene `id`.
+  /// @throws api::ApiError kNotFound (path `path`) for an unknown scene or revision.
+  Resolved workspace(const std::string& id, int revision, const std::string& path = "/scene");
+
+  /// A workspace of a scene that is not stored (inline scenes of plans, assemblies); its field
+  /// still goes through the disk cache. @throws api::ApiError for an unknown robot or bad field.
+  std::shared_ptr<planning::Workspace> build(api::Scene scene);
+
+ private:
+  struct Built {
+    std::shared_ptr<planning::Workspace> workspace;
+    bool cached = false;  // the field came from the disk cache
+  };
+  Built buildWorkspace(const std::string& robot, std::vector<planning::WorkspaceObject> objects,
+                       const geometry::FieldOptions& field);
+  std::string fieldKey(const nlohmann::json& field_options,
+                       const std::map<std::string, planning::WorkspaceObject>& objects) const;
+  void saveField(const planning::Workspace& workspace, const nlohmann::json& field_options);
+  void remember(const std::string& id, int revision,
+                std::shared_ptr<const planning::Workspace> workspace);
+  std::shared_ptr<const planning::Workspace> recall(const std::string& id, int revision);
+  Reply writeRevision(const std::string& id, const SceneRevision& base,
+                      std::shared_ptr<planning::Workspace> next, double update_ms,
+                      std::vector<NewMesh> meshes);
+
+  Store& store_;
+  RobotCatalog& catalog_;
+  std::filesystem::path field_dir_;
+  std::mutex write_mutex_;  // one scene change at a time
+  std::mutex cache_mutex_;
+  struct CacheEntry {
+    std::string id;
+    int revision;
+    std::shared_ptr<const planning::Workspace> workspace;
+  };
+  std::list<CacheEntry> cache_;  // most recently used first
+};
+
+/// {"point", "xaxis", "yaxis"} and the inverse: the stored form of an object's frame (metres).
+nlohmann::json storedFrame(const Eigen::Isometry3d& X);
+Eigen::Isometry3d frameFromStored(const nlohmann::json& frame);
+
+}  // namespace cast::server

@@ -1,0 +1,502 @@
+#include "store.hpp"
+
+#include <sqlite3.h>
+
+#include <chrono>
+
+namespace cast::server {
+
+namespace {
+
+using json = nlohmann::json;
+
+constexpr int kSchemaVersion = 1;
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS robots(id TEXT PRIMARY KEY, dof INTEGER NOT NULL,
+  created REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS meshes(hash TEXT PRIMARY KEY, triangles INTEGER NOT NULL,
+  data BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS scenes(id TEXT PRIMARY KEY, robot TEXT NOT NULL,
+  latest INTEGER NOT NULL, created REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS scene_revisions(scene TEXT NOT NULL REFERENCES scenes(id),
+  revision INTEGER NOT NULL, field TEXT NOT NULL, created REAL NOT NULL,
+  PRIMARY KEY(scene, revision));
+CREATE TABLE IF NOT EXISTS revision_objects(scene TEXT NOT NULL, revision INTEGER NOT NULL,
+  position INTEGER NOT NULL, object TEXT NOT NULL, mesh TEXT NOT NULL REFERENCES meshes(hash),
+  frame TEXT NOT NULL, PRIMARY KEY(scene, revision, object),
+  FOREIGN KEY(scene, revision) REFERENCES scene_revisions(scene, revision));
+CREATE TABLE IF NOT EXISTS plans(id TEXT NOT NULL, revision INTEGER NOT NULL,
+  robot TEXT NOT NULL, scene TEXT,
+  scene_revision INTEGER NOT NULL, status TEXT NOT NULL, request TEXT NOT NULL, result TEXT,
+  trajectory BLOB, created REAL NOT NULL, updated REAL NOT NULL, PRIMARY KEY(id, revision));
+CREATE TABLE IF NOT EXISTS assemblies(id TEXT PRIMARY KEY, status TEXT NOT NULL,
+  request TEXT NOT NULL, result TEXT, created REAL NOT NULL, updated REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS jobs(id TEXT PRIMARY KEY, kind TEXT NOT NULL, target TEXT NOT NULL,
+  state TEXT NOT NULL, error TEXT, created REAL NOT NULL, updated REAL NOT NULL);
+)sql";
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+std::string dump(const json& value) {
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+}  // namespace
+
+// A prepared statement; binds are 1-based, columns 0-based.
+struct Store::Statement {
+  Statement(sqlite3* connection, const char* sql) : db(connection) {
+    if (sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) != SQLITE_OK) fail("prepare");
+  }
+  ~Statement() { sqlite3_finalize(stmt); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  Statement& bind(int i, const std::string& text) {
+    check(sqlite3_bind_text(stmt, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT));
+    return *this;
+  }
+  Statement& bind(int i, const char* text) { return bind(i, std::string(text)); }
+  Statement& bind(int i, long long value) {
+    check(sqlite3_bind_int64(stmt, i, value));
+    return *this;
+  }
+  Statement& bind(int i, int value) { return bind(i, static_cast<long long>(value)); }
+  Statement& bind(int i, std::size_t value) { return bind(i, static_cast<long long>(value)); }
+  Statement& bind(int i, double value) {
+    check(sqlite3_bind_double(stmt, i, value));
+    return *this;
+  }
+  Statement& bindBlob(int i, const std::string& bytes) {
+    check(sqlite3_bind_blob64(stmt, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT));
+    return *this;
+  }
+  Statement& bindNullable(int i, const json& value) {
+    if (value.is_null()) {
+      check(sqlite3_bind_null(stmt, i));
+      return *this;
+    }
+    return bind(i, dump(value));
+  }
+
+  /// True while there is a row.
+  bool step() {
+    const int rc = sqlite3_step(stmt);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    fail("step");
+  }
+  void run() {
+    while (step()) {
+    }
+  }
+
+  std::string text(int column) const {
+    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt, column));
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt, column)))
+             : std::string();
+  }
+  std::string blob(int column) const {
+    const auto* p = static_cast<const char*>(sqlite3_column_blob(stmt, column));
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt, column)))
+             : std::string();
+  }
+  long long integer(int column) const { return sqlite3_column_int64(stmt, column); }
+  json jsonColumn(int column) const {
+    if (sqlite3_column_type(stmt, column) == SQLITE_NULL) return nullptr;
+    return json::parse(text(column));
+  }
+
+  void check(int rc) const {
+    if (rc != SQLITE_OK) fail("bind");
+  }
+  [[noreturn]] void fail(const char* what) const {
+    throw StoreError(std::string("database ") + what + ": " + sqlite3_errmsg(db));
+  }
+
+  sqlite3* db;
+  sqlite3_stmt* stmt = nullptr;
+};
+
+// BEGIN IMMEDIATE ... COMMIT; rolls back unless committed.
+class Store::Transaction {
+ public:
+  explicit Transaction(Store& store) : store_(store) { store_.exec("BEGIN IMMEDIATE"); }
+  ~Transaction() {
+    if (!committed_) sqlite3_exec(store_.db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  }
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  void commit() {
+    store_.exec("COMMIT");
+    committed_ = true;
+  }
+
+ private:
+  Store& store_;
+  bool committed_ = false;
+};
+
+Store::Store(const std::filesystem::path& file) {
+  if (sqlite3_open_v2(file.c_str(), &db_,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                      nullptr) != SQLITE_OK) {
+    const std::string why = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw StoreError("cannot open database '" + file.string() + "': " + why);
+  }
+  try {
+    sqlite3_busy_timeout(db_, 5000);
+    exec("PRAGMA journal_mode=WAL");
+    exec("PRAGMA synchronous=FULL");
+    exec("PRAGMA foreign_keys=ON");
+    Transaction transaction(*this);
+    exec(kSchema);
+    Statement version(db_, "SELECT value FROM meta WHERE key = 'schema'");
+    if (version.step()) {
+      if (version.text(0) != std::to_string(kSchemaVersion)) {
+        throw StoreError("database '" + file.string() + "' has schema " + version.text(0) +
+                         ", this server needs " + std::to_string(kSchemaVersion));
+      }
+    } else {
+      Statement(db_, "INSERT INTO meta(key, value) VALUES ('schema', ?)")
+          .bind(1, std::to_string(kSchemaVersion))
+          .run();
+    }
+    transaction.commit();
+  } catch (...) {
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw;
+  }
+}
+
+Store::~Store() {
+  sqlite3_close(db_);
+}
+
+void Store::exec(const char* sql) {
+  char* message = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+    const std::string why = message ? message : sqlite3_errmsg(db_);
+    sqlite3_free(message);
+    throw StoreError("database: " + why);
+  }
+}
+
+void Store::putRobot(const std::string& id, int dof) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  Statement(db_, "INSERT OR IGNORE INTO robots(id, dof, created) VALUES (?, ?, ?)")
+      .bind(1, id)
+      .bind(2, dof)
+      .bind(3, now())
+      .run();
+  transaction.commit();
+}
+
+int Store::failInterruptedJobs() {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  const json error = {{"code", -108},
+                      {"name", "INTERNAL_ERROR"},
+                      {"message", "the server stopped while this job was queued or running"},
+                      {"source", "server"}};
+  std::vector<std::pair<std::string, std::string>> interrupted;  // kind, target
+  {
+    Statement select(db_, "SELECT kind, target FROM jobs WHERE state IN ('queued', 'running')");
+    while (select.step()) interrupted.emplace_back(select.text(0), select.text(1));
+  }
+  const double t = now();
+  Statement(db_,
+            "UPDATE jobs SET state = 'failed', error = ?, updated = ? "
+            "WHERE state IN ('queued', 'running')")
+      .bind(1, dump(error))
+      .bind(2, t)
+      .run();
+  for (const auto& [kind, target] : interrupted) {
+    const char* sql = kind == "plan"
+                          ? "UPDATE plans SET status = 'failed', result = ?, updated = ? "
+                            "WHERE id = ? AND status IN ('queued', 'running')"
+                          : "UPDATE assemblies SET status = 'failed', result = ?, updated = ? "
+                            "WHERE id = ? AND status IN ('queued', 'running')";
+    Statement(db_, sql)
+        .bind(1, dump({{"status", "failed"}, {"error", error}}))
+        .bind(2, t)
+        .bind(3, target)
+        .run();
+  }
+  transaction.commit();
+  return static_cast<int>(interrupted.size());
+}
+
+bool Store::hasMesh(const std::string& hash) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_, "SELECT 1 FROM meshes WHERE hash = ?");
+  select.bind(1, hash);
+  return select.step();
+}
+
+std::string Store::mesh(const std::string& hash) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_, "SELECT data FROM meshes WHERE hash = ?");
+  select.bind(1, hash);
+  if (!select.step()) throw StoreError("mesh " + hash + " is not stored");
+  return select.blob(0);
+}
+
+void Store::putSceneRevision(const SceneRevision& revision, const std::vector<NewMesh>& meshes) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  const double t = now();
+  {
+    Statement latest(db_, "SELECT latest FROM scenes WHERE id = ?");
+    latest.bind(1, revision.scene);
+    const bool exists = latest.step();
+    if (revision.revision == 1 ? exists : (!exists || latest.integer(0) != revision.revision - 1)) {
+      throw StoreConflict("scene '" + revision.scene + "' changed meanwhile");
+    }
+  }
+  if (revision.revision == 1) {
+    Statement(db_, "INSERT INTO scenes(id, robot, latest, created) VALUES (?, ?, 1, ?)")
+        .bind(1, revision.scene)
+        .bind(2, revision.robot)
+        .bind(3, t)
+        .run();
+  } else {
+    Statement(db_, "UPDATE scenes SET latest = ? WHERE id = ?")
+        .bind(1, revision.revision)
+        .bind(2, revision.scene)
+        .run();
+  }
+  for (const NewMesh& mesh : meshes) {
+    Statement(db_, "INSERT OR IGNORE INTO meshes(hash, triangles, data) VALUES (?, ?, ?)")
+        .bind(1, mesh.hash)
+        .bind(2, mesh.triangles)
+        .bindBlob(3, mesh.data)
+        .run();
+  }
+  Statement(db_, "INSERT INTO scene_revisions(scene, revision, field, created) VALUES (?, ?, ?, ?)")
+      .bind(1, revision.scene)
+      .bind(2, revision.revision)
+      .bind(3, dump(revision.field))
+      .bind(4, t)
+      .run();
+  int position = 0;
+  for (const StoredObject& object : revision.objects) {
+    Statement(db_,
+              "INSERT INTO revision_objects(scene, revision, position, object, mesh, frame) "
+              "VALUES (?, ?, ?, ?, ?, ?)")
+        .bind(1, revision.scene)
+        .bind(2, revision.revision)
+        .bind(3, position++)
+        .bind(4, object.id)
+        .bind(5, object.mesh)
+        .bind(6, dump({{"frame", object.frame}, {"triangles", object.triangles}}))
+        .run();
+  }
+  transaction.commit();
+}
+
+std::optional<SceneRevision> Store::sceneRevision(const std::string& id, int revision) {
+  const std::lock_guard lock(mutex_);
+  SceneRevision out;
+  {
+    Statement scene(db_, "SELECT robot, latest FROM scenes WHERE id = ?");
+    scene.bind(1, id);
+    if (!scene.step()) return std::nullopt;
+    out.scene = id;
+    out.robot = scene.text(0);
+    out.latest = static_cast<int>(scene.integer(1));
+  }
+  out.revision = revision == 0 ? out.latest : revision;
+  {
+    Statement field(db_, "SELECT field FROM scene_revisions WHERE scene = ? AND revision = ?");
+    field.bind(1, id).bind(2, out.revision);
+    if (!field.step()) return std::nullopt;
+    out.field = field.jsonColumn(0);
+  }
+  Statement objects(db_,
+                    "SELECT object, mesh, frame FROM revision_objects WHERE scene = ? AND "
+                    "revision = ? ORDER BY position");
+  objects.bind(1, id).bind(2, out.revision);
+  while (objects.step()) {
+    const json extra = objects.jsonColumn(2);
+    out.objects.push_back({objects.text(0), objects.text(1), extra.at("frame"),
+                           extra.at("triangles").get<std::size_t>()});
+  }
+  return out;
+}
+
+std::vector<SceneListing> Store::scenes() {
+  const std::lock_guard lock(mutex_);
+  std::vector<SceneListing> out;
+  Statement select(db_, "SELECT id, robot, latest FROM scenes ORDER BY created, id");
+  while (select.step()) {
+    out.push_back({select.text(0), select.text(1), static_cast<int>(select.integer(2))});
+  }
+  return out;
+}
+
+void Store::insertPlan(const StoredPlan& plan) {
+  const double t = now();
+  Statement insert(db_,
+                   "INSERT INTO plans(id, revision, robot, scene, scene_revision, status, "
+                   "request, result, trajectory, created, updated) "
+                   "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  insert.bind(1, plan.id).bind(2, plan.revision).bind(3, plan.robot);
+  if (plan.scene.empty()) {
+    insert.check(sqlite3_bind_null(insert.stmt, 4));
+  } else {
+    insert.bind(4, plan.scene);
+  }
+  insert.bind(5, plan.scene_revision)
+      .bind(6, plan.status)
+      .bind(7, dump(plan.request))
+      .bindNullable(8, plan.result);
+  if (plan.trajectory.empty()) {
+    insert.check(sqlite3_bind_null(insert.stmt, 9));
+  } else {
+    insert.bindBlob(9, plan.trajectory);
+  }
+  insert.bind(10, t).bind(11, t).run();
+}
+
+void Store::updateJob(const std::string& id, const std::string& state, const json& error) {
+  Statement(db_, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE id = ?")
+      .bind(1, state)
+      .bindNullable(2, error)
+      .bind(3, now())
+      .bind(4, id)
+      .run();
+}
+
+void Store::createPlan(const StoredPlan& plan, const StoredJob& job) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  insertPlan(plan);
+  const double t = now();
+  Statement(db_,
+            "INSERT INTO jobs(id, kind, target, state, error, created, updated) "
+            "VALUES (?, ?, ?, ?, NULL, ?, ?)")
+      .bind(1, job.id)
+      .bind(2, job.kind)
+      .bind(3, job.target)
+      .bind(4, job.state)
+      .bind(5, t)
+      .bind(6, t)
+      .run();
+  transaction.commit();
+}
+
+void Store::createAssembly(const StoredAssembly& assembly, const StoredJob& job) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  const double t = now();
+  Statement(db_,
+            "INSERT INTO assemblies(id, status, request, result, created, updated) "
+            "VALUES (?, ?, ?, NULL, ?, ?)")
+      .bind(1, assembly.id)
+      .bind(2, assembly.status)
+      .bind(3, dump(assembly.request))
+      .bind(4, t)
+      .bind(5, t)
+      .run();
+  Statement(db_,
+            "INSERT INTO jobs(id, kind, target, state, error, created, updated) "
+            "VALUES (?, ?, ?, ?, NULL, ?, ?)")
+      .bind(1, job.id)
+      .bind(2, job.kind)
+      .bind(3, job.target)
+      .bind(4, job.state)
+      .bind(5, t)
+      .bind(6, t)
+      .run();
+  transaction.commit();
+}
+
+void Store::startJob(const StoredJob& job) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  updateJob(job.id, "running", nullptr);
+  const char* sql = job.kind == "plan"
+                        ? "UPDATE plans SET status = 'running', updated = ? WHERE id = ?"
+                        : "UPDATE assemblies SET status = 'running', updated = ? WHERE id = ?";
+  Statement(db_, sql).bind(1, now()).bind(2, job.target).run();
+  transaction.commit();
+}
+
+void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const json& error) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  Statement update(db_,
+                   "UPDATE plans SET status = ?, result = ?, trajectory = ?, updated = ? "
+                   "WHERE id = ? AND revision = ?");
+  update.bind(1, plan.status).bindNullable(2, plan.result);
+  if (plan.trajectory.empty()) {
+    update.check(sqlite3_bind_null(update.stmt, 3));
+  } else {
+    update.bindBlob(3, plan.trajectory);
+  }
+  update.bind(4, now()).bind(5, plan.id).bind(6, plan.revision).run();
+  if (!job_id.empty()) updateJob(job_id, plan.status, error);
+  transaction.commit();
+}
+
+void Store::finishAssembly(const StoredAssembly& assembly, const std::vector<StoredPlan>& plans,
+                           const std::string& job_id, const json& error) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  Statement(db_, "UPDATE assemblies SET status = ?, result = ?, updated = ? WHERE id = ?")
+      .bind(1, assembly.status)
+      .bindNullable(2, assembly.result)
+      .bind(3, now())
+      .bind(4, assembly.id)
+      .run();
+  for (const StoredPlan& plan : plans) insertPlan(plan);
+  updateJob(job_id, assembly.status, error);
+  transaction.commit();
+}
+
+std::optional<StoredPlan> Store::plan(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_,
+                   "SELECT revision, robot, scene, scene_revision, status, request, result, "
+                   "trajectory FROM plans WHERE id = ? ORDER BY revision DESC LIMIT 1");
+  select.bind(1, id);
+  if (!select.step()) return std::nullopt;
+  StoredPlan plan;
+  plan.id = id;
+  plan.revision = static_cast<int>(select.integer(0));
+  plan.robot = select.text(1);
+  plan.scene = select.text(2);
+  plan.scene_revision = static_cast<int>(select.integer(3));
+  plan.status = select.text(4);
+  plan.request = select.jsonColumn(5);
+  plan.result = select.jsonColumn(6);
+  plan.trajectory = select.blob(7);
+  return plan;
+}
+
+std::optional<StoredAssembly> Store::assembly(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_, "SELECT status, request, result FROM assemblies WHERE id = ?");
+  select.bind(1, id);
+  if (!select.step()) return std::nullopt;
+  return StoredAssembly{id, select.text(0), select.jsonColumn(1), select.jsonColumn(2)};
+}
+
+std::optional<StoredJob> Store::job(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_, "SELECT kind, target, state, error FROM jobs WHERE id = ?");
+  select.bind(1, id);
+  if (!select.step()) return std::nullopt;
+  return StoredJob{id, select.text(0), select.text(1), select.text(2), select.jsonColumn(3)};
+}
+
+}  // namespace cast::server

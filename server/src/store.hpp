@@ -1,0 +1,152 @@
+#pragma once
+// The server's durable state: one SQLite file (WAL, synchronous=FULL, a busy timeout, one
+// connection behind a mutex, so one writer). Every write that acknowledges a resource is one
+// BEGIN IMMEDIATE transaction, committed before the answer is sent: a scene revision with its
+// objects and new meshes, a plan with its job, a result with its job's final state. Meshes are
+// stored once, by the SHA-256 of their encoded form.
+//
+// Tables: robots, meshes, scenes, scene_revisions, revision_objects, plans (id, revision),
+// assemblies, jobs. Jobs queued or running when a process died are failed by
+// failInterruptedJobs() at the next start, with their plans and assemblies.
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+struct sqlite3;
+
+namespace cast::server {
+
+/// The database cannot be opened, is of another schema, or a statement failed.
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A write lost a race: the scene's latest revision is no longer the one it was based on.
+class StoreConflict : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
+
+struct StoredObject {
+  std::string id;
+  std::string mesh;      ///< SHA-256 of the encoded mesh (world frame, metres)
+  nlohmann::json frame;  ///< the object's frame in the world, as given (a COMPAS Frame's data)
+  std::size_t triangles = 0;
+};
+
+struct SceneRevision {
+  std::string scene;
+  std::string robot;
+  int revision = 1;
+  int latest = 1;        ///< filled in by reads
+  nlohmann::json field;  ///< the field options (server/src/scene_service.cpp's form)
+  std::vector<StoredObject> objects;
+};
+
+/// A mesh to store with a revision (encodeMesh; hash = sha256Hex of it).
+struct NewMesh {
+  std::string hash;
+  std::string data;
+  std::size_t triangles = 0;
+};
+
+struct SceneListing {
+  std::string id;
+  std::string robot;
+  int revision = 0;
+};
+
+/// Job and plan states: "queued", "running", "succeeded", "failed", "cancelled".
+struct StoredJob {
+  std::string id;
+  std::string kind;    ///< "plan" or "assembly"
+  std::string target;  ///< the plan or assembly id
+  std::string state;
+  nlohmann::json error;  ///< null unless failed or cancelled
+};
+
+struct StoredPlan {
+  std::string id;
+  int revision = 1;
+  std::string robot;
+  std::string scene;  ///< empty for an inline scene
+  int scene_revision = 0;
+  std::string status;
+  nlohmann::json request;
+  nlohmann::json result;   ///< the answer without its trajectory (null while queued or running)
+  std::string trajectory;  ///< encodeTrajectory; empty when there is none
+};
+
+struct StoredAssembly {
+  std::string id;
+  std::string status;
+  nlohmann::json request;
+  nlohmann::json result;  ///< null until finished
+};
+
+class Store {
+ public:
+  /// Opens or creates the database file (its directory must exist) and its schema.
+  /// @throws StoreError.
+  explicit Store(const std::filesystem::path& file);
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  /// Records a robot the server serves (id and dof), once.
+  void putRobot(const std::string& id, int dof);
+
+  /// Fails every job left queued or running (with its plan or assembly): the process that ran it
+  /// is gone. Returns how many.
+  int failInterruptedJobs();
+
+  /// Whether mesh `hash` is stored.
+  bool hasMesh(const std::string& hash);
+  /// The encoded mesh. @throws StoreError when absent.
+  std::string mesh(const std::string& hash);
+
+  /// Writes a revision (the first of a new scene when revision == 1) with its objects, and the
+  /// meshes it brings (those already stored are skipped). @throws StoreConflict when the scene's
+  /// latest revision is not revision - 1 (or the scene exists, for revision 1).
+  void putSceneRevision(const SceneRevision& revision, const std::vector<NewMesh>& meshes);
+  /// Revision `revision` of scene `id` (0: the latest), or nothing.
+  std::optional<SceneRevision> sceneRevision(const std::string& id, int revision);
+  std::vector<SceneListing> scenes();
+
+  /// A new plan (status "queued") and its job, in one transaction.
+  void createPlan(const StoredPlan& plan, const StoredJob& job);
+  /// A new assembly (status "queued") and its job, in one transaction.
+  void createAssembly(const StoredAssembly& assembly, const StoredJob& job);
+  /// The job and its plan or assembly become "running".
+  void startJob(const StoredJob& job);
+  /// The plan's result and its job's final state (`plan.status`), in one transaction.
+  void finishPlan(const StoredPlan& plan, const std::string& job_id, const nlohmann::json& error);
+  /// The assembly's result, the plans of its maneuvers, and its job's final state, in one
+  /// transaction.
+  void finishAssembly(const StoredAssembly& assembly, const std::vector<StoredPlan>& plans,
+                      const std::string& job_id, const nlohmann::json& error);
+
+  std::optional<StoredPlan> plan(const std::string& id);  ///< its latest revision
+  std::optional<StoredAssembly> assembly(const std::string& id);
+  std::optional<StoredJob> job(const std::string& id);
+
+ private:
+  struct Statement;
+  class Transaction;
+  void exec(const char* sql);
+  void insertPlan(const StoredPlan& plan);
+  void updateJob(const std::string& id, const std::string& state, const nlohmann::json& error);
+
+  std::mutex mutex_;
+  sqlite3* db_ = nullptr;
+};
+
+}  // namespace cast::server

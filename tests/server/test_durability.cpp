@@ -1,0 +1,149 @@
+// kill -9 at awkward moments, then a restart on the same data directory: every acknowledged scene
+// and plan is there, nothing half-made, and interrupted jobs are failed rather than left running.
+
+#include "scene_fixtures.hpp"
+
+#include <atomic>
+#include <mutex>
+#include <random>
+#include <set>
+
+namespace {
+
+using namespace cast_test;
+
+// A data directory that outlives the server processes of one test.
+class DataDir {
+ public:
+  DataDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "cast_kill_XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = pattern;
+  }
+  ~DataDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  std::vector<std::string> args() const { return {"--data-dir", path_}; }
+
+ private:
+  std::string path_;
+};
+
+TEST(Durability, KillDuringAPlanKeepsAcknowledgedWork) {
+  DataDir dir;
+  std::string scene, done_plan, running_plan, running_job;
+  json done_trajectory;
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    scene = createScene(client).at("id");
+    const auto added = postJson(client, "/v1/scenes/" + scene + "/objects",
+                                {{"objects", json::array({box("post", 6.0, 5.0, 0.5, 0.2)})}});
+    ASSERT_TRUE(added);
+    ASSERT_EQ(added->status, 200);
+    const auto res = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.3)));
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    const json plan = json::parse(res->body);
+    done_plan = plan.at("id");
+    done_trajectory = plan.at("trajectory");
+    const json accepted = json::parse(
+        postJson(client, "/v1/plans", planBody(scene, swappedBridgesGoal(), true, 60))->body);
+    running_plan = accepted.at("plan");
+    running_job = accepted.at("job");
+    waitForJob(client, running_job, [](const json& job) { return job.at("state") == "running"; });
+    server.kill9();
+  }
+  ServerProcess restarted(dir.args());
+  auto client = restarted.client();
+  const json stored_scene = getJson(client, "/v1/scenes/" + scene);
+  EXPECT_EQ(stored_scene.at("revision"), 2);
+  EXPECT_EQ(stored_scene.at("objects").size(), 2u);
+  EXPECT_EQ(getJson(client, "/v1/scenes/" + scene + "?revision=1").at("objects").size(), 1u);
+
+  const json plan = getJson(client, "/v1/plans/" + done_plan);
+  EXPECT_EQ(plan.at("status"), "succeeded");
+  EXPECT_EQ(plan.at("trajectory"), done_trajectory);
+  EXPECT_EQ(getJson(client, "/v1/plans/" + done_plan + "/trajectory"), done_trajectory);
+
+  const json interrupted = getJson(client, "/v1/plans/" + running_plan);
+  EXPECT_EQ(interrupted.at("status"), "failed");
+  EXPECT_FALSE(interrupted.contains("trajectory"));
+  const json job = getJson(client, "/v1/jobs/" + running_job);
+  EXPECT_EQ(job.at("state"), "failed");
+  EXPECT_NE(job.at("error").at("message").get<std::string>().find("stopped"), std::string::npos);
+
+  // The restarted server plans in the stored scene, whose field comes from the disk cache.
+  const auto res = postJson(client, "/v1/plans", planBody(scene, turnGoal(-0.3)));
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200) << res->body;
+  EXPECT_EQ(createScene(client).at("field").at("cached"), true);
+}
+
+json threeBoxes(int i) {
+  return {{"robot", "bar_lab"},
+          {"objects", json::array({box("a", 6.0 + 0.01 * i, 5.0, 0.3, 0.3),
+                                   box("b", 6.5, 5.5, 0.3, 0.3), box("c", 7.0, 5.0, 0.3, 0.3)})}};
+}
+
+TEST(Durability, KillDuringSceneUploadsLeavesNothingPartial) {
+  DataDir dir;
+  std::set<std::string> acknowledged;
+  {
+    ServerProcess server(dir.args());
+    {
+      // The first scene fits the robot's spheres (seconds); the uploads below are quick.
+      auto client = server.client();
+      acknowledged.insert(createScene(client, threeBoxes(-1)).at("id").get<std::string>());
+    }
+    std::mutex mutex;
+    std::atomic<bool> stop{false};
+    // Uploads of three-object scenes, one after another, while the server is killed.
+    std::thread uploader([&] {
+      auto client = server.client();
+      for (int i = 0; !stop; ++i) {
+        const auto res = postJson(client, "/v1/scenes", threeBoxes(i));
+        if (!res) break;
+        if (res->status == 201) {
+          const std::lock_guard lock(mutex);
+          acknowledged.insert(json::parse(res->body).at("id").get<std::string>());
+        }
+      }
+    });
+    // And one upload whose body never finishes arriving.
+    const std::string partial =
+        "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+        "Content-Length: 100000\r\n\r\n{\"robot\": \"bar_lab\", \"objects\": [";
+    std::thread stalled([&] { rawExchange(server.port(), partial); });
+    std::mt19937 random(std::random_device{}());
+    std::this_thread::sleep_for(
+        std::chrono::milliseconds(500 + std::uniform_int_distribution<int>(0, 1000)(random)));
+    server.kill9();
+    stop = true;
+    uploader.join();
+    stalled.join();
+  }
+  ASSERT_FALSE(acknowledged.empty());
+  ServerProcess restarted(dir.args());
+  auto client = restarted.client();
+  std::set<std::string> listed;
+  const json scenes = getJson(client, "/v1/scenes");  // (a temporary would dangle in the loop)
+  for (const json& s : scenes.at("scenes")) {
+    listed.insert(s.at("id").get<std::string>());
+  }
+  for (const std::string& id : acknowledged) {
+    EXPECT_EQ(listed.count(id), 1u)
+        << id << " of " << acknowledged.size() << " acknowledged, " << listed.size() << " listed";
+  }
+  // At most the one in flight committed without its answer arriving.
+  EXPECT_LE(listed.size(), acknowledged.size() + 1);
+  EXPECT_GT(acknowledged.size(), 1u);
+  for (const std::string& id : listed) {
+    const json scene = getJson(client, "/v1/scenes/" + id);
+    EXPECT_EQ(scene.at("revision"), 1) << id;
+    EXPECT_EQ(scene.at("objects").size(), 3u) << id;
+  }
+}
+
+}  // namespace
