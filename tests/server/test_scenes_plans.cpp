@@ -173,6 +173,13 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
   expectError(client.Get(("/v1/plans/" + id + "/trajectory?format=bogus").c_str()), 400, -100,
               "INVALID_REQUEST", "/query/format");
   expectError(client.Get("/v1/plans/p_nosuchplan"), 404, -104, "NOT_FOUND");
+
+  const auto metrics = client.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  for (const char* line : {"cast_jobs_finished_total{state=\"succeeded\"} 1\n",
+                           "cast_queue_length 0\n", "cast_workers_busy 0\n"}) {
+    EXPECT_NE(metrics->body.find(line), std::string::npos) << line << metrics->body;
+  }
 }
 
 TEST(Plans, BadRequestsAndFailedPlans) {

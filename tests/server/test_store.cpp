@@ -1,0 +1,171 @@
+// The server's storage layer on a real SQLite file: blob encodings, scene revisions and their
+// conflicts, and jobs interrupted by a dead process. (The rest of tests/server drives the binary.)
+
+#include "blobs.hpp"
+#include "store.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+namespace {
+
+using cast::server::BlobError;
+using cast::server::NewMesh;
+using cast::server::SceneRevision;
+using cast::server::Store;
+using cast::server::StoreConflict;
+using cast::server::StoredJob;
+using cast::server::StoredPlan;
+using nlohmann::json;
+
+class TempDb {
+ public:
+  TempDb() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "cast_store_XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    dir_ = pattern;
+  }
+  ~TempDb() {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir_, ignored);
+  }
+  std::filesystem::path file() const { return dir_ / "cast.db"; }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+cast::geometry::TriangleMesh triangle() {
+  cast::geometry::TriangleMesh mesh;
+  mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0.5}};
+  mesh.triangles = {{0, 1, 2}};
+  return mesh;
+}
+
+TEST(Blobs, Sha256MatchesTheStandardVector) {
+  EXPECT_EQ(cast::server::sha256Hex("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+TEST(Blobs, MeshesRoundTripAndDamageIsAnError) {
+  const std::string blob = cast::server::encodeMesh(triangle());
+  const cast::geometry::TriangleMesh back = cast::server::decodeMesh(blob);
+  ASSERT_EQ(back.vertices.size(), 3u);
+  EXPECT_EQ(back.vertices[2], Eigen::Vector3d(0, 1, 0.5));
+  EXPECT_EQ(back.triangles[0], (std::array<int, 3>{0, 1, 2}));
+  EXPECT_THROW(cast::server::decodeMesh(blob.substr(0, blob.size() - 1)), BlobError);
+  EXPECT_THROW(cast::server::decodeMesh("CASTTRJ1" + blob.substr(8)), BlobError);
+  std::string bad_index = blob;
+  bad_index[bad_index.size() - 4] = 7;  // the last index: 2 -> 7, out of range
+  EXPECT_THROW(cast::server::decodeMesh(bad_index), BlobError);
+}
+
+TEST(Blobs, TrajectoriesRoundTrip) {
+  cast::planning::TimedTrajectory trajectory;
+  for (int i = 0; i < 3; ++i) {
+    cast::planning::TimedSample s;
+    s.t = 0.5 * i;
+    s.q = Eigen::VectorXd::Constant(4, i);
+    s.qd = Eigen::VectorXd::Constant(4, -i);
+    s.qdd = Eigen::VectorXd::Constant(4, 0.25 * i);
+    trajectory.samples.push_back(s);
+  }
+  trajectory.duration_s = 1.0;
+  trajectory.velocity_usage = 0.7;
+  const std::string blob = cast::server::encodeTrajectory(trajectory);
+  const cast::planning::TimedTrajectory back = cast::server::decodeTrajectory(blob);
+  ASSERT_EQ(back.samples.size(), 3u);
+  EXPECT_EQ(back.samples[2].t, 1.0);
+  EXPECT_EQ(back.samples[2].qdd, trajectory.samples[2].qdd);
+  EXPECT_EQ(back.velocity_usage, 0.7);
+  EXPECT_THROW(cast::server::decodeTrajectory(blob.substr(0, 40)), BlobError);
+}
+
+SceneRevision revision(int number, std::vector<std::string> objects, const std::string& mesh) {
+  SceneRevision r;
+  r.scene = "s_test";
+  r.robot = "bar_lab";
+  r.revision = number;
+  r.field = {{"cell_m", 0.02}};
+  for (const std::string& id : objects) r.objects.push_back({id, mesh, {{"point", {0, 0, 0}}}, 1});
+  return r;
+}
+
+TEST(Store, SceneRevisionsAreOrderedAndConflictsRefused) {
+  TempDb db;
+  Store store(db.file());
+  const std::string data = cast::server::encodeMesh(triangle());
+  const NewMesh mesh{cast::server::sha256Hex(data), data, 1};
+  store.putSceneRevision(revision(1, {"b", "a"}, mesh.hash), {mesh});
+  EXPECT_TRUE(store.hasMesh(mesh.hash));
+  EXPECT_THROW(store.putSceneRevision(revision(1, {"c"}, mesh.hash), {}), StoreConflict);
+  EXPECT_THROW(store.putSceneRevision(revision(3, {"c"}, mesh.hash), {}), StoreConflict);
+  // The mesh is stored once; a revision naming an unknown mesh is refused (foreign key).
+  store.putSceneRevision(revision(2, {"b", "a", "c"}, mesh.hash), {mesh});
+  EXPECT_THROW(store.putSceneRevision(revision(3, {"d"}, "no-such-hash"), {}),
+               cast::server::StoreError);
+
+  const auto latest = store.sceneRevision("s_test", 0);
+  ASSERT_TRUE(latest);
+  EXPECT_EQ(latest->revision, 2);
+  EXPECT_EQ(latest->latest, 2);
+  ASSERT_EQ(latest->objects.size(), 3u);
+  EXPECT_EQ(latest->objects[0].id, "b");  // the order given
+  EXPECT_EQ(latest->objects[2].id, "c");
+  const auto first = store.sceneRevision("s_test", 1);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->objects.size(), 2u);
+  EXPECT_EQ(first->latest, 2);
+  EXPECT_FALSE(store.sceneRevision("s_test", 3));
+  EXPECT_FALSE(store.sceneRevision("s_other", 0));
+  EXPECT_EQ(cast::server::decodeMesh(store.mesh(mesh.hash)).triangles.size(), 1u);
+  ASSERT_EQ(store.scenes().size(), 1u);
+  EXPECT_EQ(store.scenes()[0].revision, 2);
+}
+
+TEST(Store, ResultsAndInterruptedJobs) {
+  TempDb db;
+  {
+    Store store(db.file());
+    StoredPlan done{"p_done", 1, "bar_lab", "", 0, "queued", {{"start", 1}}, nullptr, ""};
+    store.createPlan(done, {"j_done", "plan", "p_done", "queued", nullptr});
+    store.startJob({"j_done", "plan", "p_done", "running", nullptr});
+    done.status = "succeeded";
+    done.result = {{"status", "succeeded"}};
+    done.trajectory = "CASTTRJ1-bytes";
+    store.finishPlan(done, "j_done", nullptr);
+
+    StoredPlan running{"p_run", 1, "bar_lab", "", 0, "queued", {{"start", 2}}, nullptr, ""};
+    store.createPlan(running, {"j_run", "plan", "p_run", "queued", nullptr});
+    store.startJob({"j_run", "plan", "p_run", "running", nullptr});
+    StoredPlan queued{"p_wait", 1, "bar_lab", "", 0, "queued", {{"start", 3}}, nullptr, ""};
+    store.createPlan(queued, {"j_wait", "plan", "p_wait", "queued", nullptr});
+    // The process dies here.
+  }
+  Store store(db.file());
+  EXPECT_EQ(store.failInterruptedJobs(), 2);
+  EXPECT_EQ(store.failInterruptedJobs(), 0);
+  const auto done = store.plan("p_done");
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->status, "succeeded");
+  EXPECT_EQ(done->trajectory, "CASTTRJ1-bytes");
+  EXPECT_EQ(done->request, json({{"start", 1}}));
+  EXPECT_EQ(store.job("j_done")->state, "succeeded");
+  for (const char* id : {"p_run", "p_wait"}) {
+    const auto plan = store.plan(id);
+    ASSERT_TRUE(plan);
+    EXPECT_EQ(plan->status, "failed") << id;
+    EXPECT_EQ(plan->result.at("error").at("name"), "INTERNAL_ERROR") << id;
+    EXPECT_TRUE(plan->trajectory.empty()) << id;
+  }
+  const auto job = store.job("j_run");
+  ASSERT_TRUE(job);
+  EXPECT_EQ(job->state, "failed");
+  EXPECT_EQ(job->error.at("name"), "INTERNAL_ERROR");
+  EXPECT_FALSE(store.job("j_none"));
+  EXPECT_FALSE(store.plan("p_none"));
+}
+
+}  // namespace
