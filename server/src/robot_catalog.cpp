@@ -1,6 +1,7 @@
 #include "cast/server/robot_catalog.hpp"
 
 #include "cast/api/api_error.hpp"
+#include "cast/planning/certification.hpp"
 #include "cast/robot/builtin_robots.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
 
@@ -56,6 +57,20 @@ std::shared_ptr<const std::vector<std::pair<int, int>>> RobotCatalog::selfPairs(
   Entry& e = entry(id);
   const std::lock_guard lock(mutex_);
   return e.pairs;
+}
+
+std::shared_ptr<const planning::MeshCertifier> RobotCatalog::certifier(const std::string& id) {
+  const auto robot_model = model(id);
+  Entry& e = entry(id);
+  const std::lock_guard fit_lock(e.fit_mutex);
+  {
+    const std::lock_guard lock(mutex_);
+    if (e.certifier) return e.certifier;
+  }
+  auto built = std::make_shared<const planning::MeshCertifier>(robot_model);
+  const std::lock_guard lock(mutex_);
+  e.certifier = built;
+  return built;
 }
 
 }  // namespace cast::server

@@ -136,6 +136,7 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
   const auto pairs = catalog_.selfPairs(robot);
   planning::WorkspaceOptions options;
   options.field = field;
+  options.certifier = catalog_.certifier(robot);
   const json field_json = fieldOptionsJson(field);
   std::map<std::string, planning::WorkspaceObject> by_id;
   std::vector<geometry::FieldObject> field_objects;

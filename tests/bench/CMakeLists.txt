@@ -23,3 +23,12 @@ add_executable(bench_pipeline bench_pipeline.cpp)
 target_link_libraries(bench_pipeline PRIVATE cast::api cast::planning benchmark::benchmark
   cast_warnings)
 target_compile_definitions(bench_pipeline PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Request latencies of the real cast-server on loopback (health, scene creation, plans).
+pkg_check_modules(CPP_HTTPLIB_BENCH REQUIRED IMPORTED_TARGET cpp-httplib)
+add_executable(bench_server bench_server.cpp)
+target_link_libraries(bench_server PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmark::benchmark
+  nlohmann_json::nlohmann_json Threads::Threads cast_warnings)
+target_compile_definitions(bench_server PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CAST_SERVER="$<TARGET_FILE:cast-server>")
+add_dependencies(bench_server cast-server)

@@ -30,7 +30,11 @@ Workspace::Workspace(std::shared_ptr<const robot::RobotModel> robot, robot::Robo
       spheres_(std::move(spheres)),
       pairs_(std::move(pairs)),
       options_(std::move(options)),
-      certifier_(std::make_shared<const MeshCertifier>(robot_)) {
+      certifier_(options_.certifier ? options_.certifier
+                                    : std::make_shared<const MeshCertifier>(robot_)) {
+  if (&certifier_->robot() != robot_.get()) {
+    throw std::invalid_argument("workspace: the certifier is of another robot model");
+  }
   std::vector<geometry::FieldObject> field_objects;
   for (WorkspaceObject& object : objects) {
     if (objects_.count(object.id) != 0) {

@@ -11,6 +11,10 @@
 #include <string>
 #include <vector>
 
+namespace cast::planning {
+class MeshCertifier;
+}
+
 namespace cast::server {
 
 class RobotCatalog {
@@ -31,12 +35,17 @@ class RobotCatalog {
   /// The self-collision link pairs of robot `id`'s sphere model (with it). @throws as spheres().
   std::shared_ptr<const std::vector<std::pair<int, int>>> selfPairs(const std::string& id);
 
+  /// The mesh certifier of robot `id` (its link meshes loaded and checked once, on first use).
+  /// @throws as model(), geometry::MeshError.
+  std::shared_ptr<const planning::MeshCertifier> certifier(const std::string& id);
+
  private:
   struct Entry {
     std::mutex fit_mutex;  // held while fitting, so one fit per robot
     std::shared_ptr<const robot::RobotModel> model;
     std::shared_ptr<const robot::RobotSpheres> spheres;
     std::shared_ptr<const std::vector<std::pair<int, int>>> pairs;
+    std::shared_ptr<const planning::MeshCertifier> certifier;
   };
   Entry& entry(const std::string& id);
 

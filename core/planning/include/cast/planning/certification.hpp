@@ -79,6 +79,8 @@ class MeshCertifier {
   /// @throws geometry::MeshError when a collision mesh cannot be read.
   explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot);
 
+  const robot::RobotModel& robot() const { return *robot_; }
+
   /// `robot` is the motion's collision model (its self pairs include those of carried objects).
   /// @throws std::invalid_argument for a collision model of another robot, or for a carried mesh
   ///   on an unknown link.

@@ -46,6 +46,10 @@ struct WorkspaceOptions {
   geometry::FieldOptions field;
   geometry::SphereFitOptions carried_spheres;  ///< sphere fit of picked objects
   double touch_margin_m = 0.05;                ///< the self-collision epsilon
+  /// The robot's mesh certifier, shared between workspaces of one robot when given (it loads
+  /// and checks every link mesh: the costly part of a workspace without a field); built when
+  /// null. @pre built for the workspace's robot.
+  std::shared_ptr<const MeshCertifier> certifier;
 };
 
 class Workspace {

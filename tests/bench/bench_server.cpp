@@ -1,0 +1,235 @@
+// Request latencies of the real cast-server (Release) on loopback: the server is started once as
+// a child process (2 workers, a fresh data directory) and driven over HTTP with cpp-httplib's
+// client, one request per connection as the server serves them. Each benchmark makes a bounded
+// number of requests and reports the latency percentiles of its measured client:
+//   health/clients:N        GET /v1/health while N - 1 more clients hammer it too;
+//   health_during_plans     GET /v1/health while two clients keep both workers planning;
+//   scene_create/new_field  POST /v1/scenes of the example's scene, shifted each time (built);
+//   scene_create/cached     the same scene every time (the field comes from the disk cache);
+//   plan_sync               POST /v1/plans, a 0.4 rad turn of robot1 on a stored scene.
+// Counters: p50_ms, p99_ms, max_ms, and x_health_p50 (this p50 over health/clients:1's p50, the
+// in-process baseline: what an HTTP round trip costs here).
+
+#include <benchmark/benchmark.h>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+class Server {
+ public:
+  Server() {
+    ::signal(SIGPIPE, SIG_IGN);
+    std::string dir = (std::filesystem::temp_directory_path() / "cast_bench_XXXXXX").string();
+    if (::mkdtemp(dir.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    dir_ = dir;
+    std::vector<std::string> args = {CAST_SERVER, "--port",    "0", "--data-dir",
+                                     dir,         "--workers", "2"};
+    int out[2];
+    if (::pipe(out) != 0) throw std::runtime_error("pipe failed");
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      ::dup2(out[1], STDOUT_FILENO);
+      ::close(out[0]);
+      ::close(out[1]);
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    std::string line;
+    char c = 0;
+    while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
+    ::close(out[0]);
+    port_ = std::stoi(line.substr(line.rfind(':') + 1));
+  }
+  ~Server() {
+    ::kill(pid_, SIGTERM);
+    ::waitpid(pid_, nullptr, 0);
+    std::error_code ignored;
+    std::filesystem::remove_all(dir_, ignored);
+  }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(120, 0);
+    return c;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+  std::filesystem::path dir_;
+};
+
+json readJson(const std::string& file) {
+  std::ifstream in(std::string(CAST_SOURCE_DIR) + "/" + file);
+  return json::parse(in);
+}
+
+// The example's scene with every object moved by `dx` (new content: a new field).
+json shiftedScene(double dx) {
+  json scene = readJson("examples/post_and_lintel/scene.json");
+  for (json& object : scene.at("objects")) {
+    json frame = object.value(
+        "frame",
+        json{{"point", {0.0, 0.0, 0.0}}, {"xaxis", {1.0, 0.0, 0.0}}, {"yaxis", {0.0, 1.0, 0.0}}});
+    json& data = frame.contains("data") ? frame.at("data") : frame;
+    data.at("point").at(0) = data.at("point").at(0).get<double>() + dx;
+    object["frame"] = frame;
+  }
+  return scene;
+}
+
+json planBody(const std::string& scene, double delta) {
+  const json plan = readJson("examples/post_and_lintel/plan.json");
+  std::vector<double> q = plan.at("start").at("joint_values").get<std::vector<double>>();
+  std::vector<double> robot1(q.begin(), q.begin() + 9);
+  robot1[3] += delta;
+  return {{"scene", scene},
+          {"start", plan.at("start")},
+          {"goal", {{"robot1", {{"configuration", {{"joint_values", robot1}}}}}}},
+          {"options", {{"seed", 1}}}};
+}
+
+struct Fixture {
+  Server server;
+  std::string scene;  // for plans
+  double health_p50_ms = 0.0;
+  Fixture() {
+    auto c = server.client();
+    const auto res = c.Post("/v1/scenes", shiftedScene(0.0).dump(), "application/json");
+    if (!res || res->status != 201) throw std::runtime_error("cannot create the bench scene");
+    scene = json::parse(res->body).at("id");
+  }
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+  return v[std::min(i, v.size() - 1)];
+}
+
+void report(benchmark::State& state, const std::vector<double>& ms) {
+  state.counters["p50_ms"] = percentile(ms, 0.50);
+  state.counters["p99_ms"] = percentile(ms, 0.99);
+  state.counters["max_ms"] = percentile(ms, 1.0);
+  if (fixture().health_p50_ms > 0.0) {
+    state.counters["x_health_p50"] = percentile(ms, 0.50) / fixture().health_p50_ms;
+  }
+}
+
+// Runs `request` once per iteration, timing each; `background` clients run `load` meanwhile.
+template <typename Request, typename Load>
+std::vector<double> measure(benchmark::State& state, int background, Request request, Load load) {
+  fixture();  // the server is up and has fitted its spheres before anything is timed
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> others;
+  for (int i = 0; i < background; ++i) {
+    others.emplace_back([&, i] {
+      while (!stop) load(i);
+    });
+  }
+  std::vector<double> ms;
+  for (auto _ : state) {
+    const auto start = Clock::now();
+    if (!request()) state.SkipWithError("request failed");
+    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+  }
+  stop = true;
+  for (std::thread& t : others) t.join();
+  return ms;
+}
+
+bool health() {
+  auto c = fixture().server.client();
+  const auto res = c.Get("/v1/health");
+  return res && res->status == 200;
+}
+
+void BM_Health(benchmark::State& state) {
+  const int clients = static_cast<int>(state.range(0));
+  const auto ms = measure(state, clients - 1, health, [](int) { health(); });
+  if (clients == 1) fixture().health_p50_ms = percentile(ms, 0.5);
+  report(state, ms);
+}
+BENCHMARK(BM_Health)->ArgName("clients")->Arg(1)->Arg(8)->Iterations(2000)->UseRealTime();
+
+void BM_HealthDuringPlans(benchmark::State& state) {
+  const auto ms = measure(state, 2, health, [](int i) {
+    auto c = fixture().server.client();
+    c.Post("/v1/plans", planBody(fixture().scene, 0.3 + 0.1 * i).dump(), "application/json");
+  });
+  report(state, ms);
+}
+BENCHMARK(BM_HealthDuringPlans)->Iterations(1000)->UseRealTime();
+
+void BM_SceneCreate(benchmark::State& state) {
+  const bool cached = state.range(0) == 1;
+  int n = 0;
+  const auto ms = measure(
+      state, 0,
+      [&] {
+        auto c = fixture().server.client();
+        const auto res = c.Post("/v1/scenes", shiftedScene(cached ? 0.0 : 0.001 * ++n).dump(),
+                                "application/json");
+        return res && res->status == 201 &&
+               json::parse(res->body).at("field").at("cached").get<bool>() == cached;
+      },
+      [](int) {});
+  report(state, ms);
+}
+BENCHMARK(BM_SceneCreate)
+    ->ArgName("cached")
+    ->Arg(0)
+    ->Arg(1)
+    ->Iterations(20)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+void BM_PlanSync(benchmark::State& state) {
+  int n = 0;
+  const auto ms = measure(
+      state, 0,
+      [&] {
+        auto c = fixture().server.client();
+        const auto res = c.Post("/v1/plans", planBody(fixture().scene, 0.2 + 0.01 * ++n).dump(),
+                                "application/json");
+        return res && res->status == 200;
+      },
+      [](int) {});
+  report(state, ms);
+}
+BENCHMARK(BM_PlanSync)->Iterations(20)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
