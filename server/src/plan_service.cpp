@@ -48,6 +48,24 @@ double planningTime(const json& result) {
   return 0.0;
 }
 
+// A place in the worker pool, given back unless a task was submitted on it.
+class Reservation {
+ public:
+  explicit Reservation(WorkerPool& pool) : pool_(pool), held_(pool.tryReserve()) {}
+  ~Reservation() {
+    if (held_) pool_.release();
+  }
+  Reservation(const Reservation&) = delete;
+  Reservation& operator=(const Reservation&) = delete;
+  bool held() const { return held_; }
+  /// The caller submits a task on it next.
+  void use() { held_ = false; }
+
+ private:
+  WorkerPool& pool_;
+  bool held_;
+};
+
 std::vector<std::string> objectIds(const planning::Workspace& workspace) {
   std::vector<std::string> ids;
   for (const auto& [id, object] : workspace.objects()) ids.push_back(id);
@@ -116,6 +134,9 @@ Reply PlanService::overloaded() {
 
 Reply PlanService::submitPlan(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  // Room in the queue first: a full server refuses before decoding meshes or building fields.
+  Reservation reservation(pool_);
+  if (!reservation.held()) return overloaded();
   const api::SceneReference reference = api::sceneReferenceFromJson(body);
   std::shared_ptr<const planning::Workspace> workspace;
   std::string robot;
@@ -133,7 +154,6 @@ Reply PlanService::submitPlan(const json& body) {
   api::PlanRequest request = api::planRequestFromJson(body, *model, objectIds(*workspace));
   request.options.time_limit_s = std::min(request.options.time_limit_s, limits_.max_time_limit_s);
 
-  if (!pool_.tryReserve()) return overloaded();
   StoredPlan plan;
   plan.id = newId("p_");
   plan.robot = robot;
@@ -142,12 +162,8 @@ Reply PlanService::submitPlan(const json& body) {
   plan.status = "queued";
   plan.request = body;
   const StoredJob stored_job{newId("j_"), "plan", plan.id, "queued", nullptr};
-  try {
-    store_.createPlan(plan, stored_job);
-  } catch (...) {
-    pool_.release();
-    throw;
-  }
+  store_.createPlan(plan, stored_job);
+  reservation.use();
   std::shared_ptr<Job> job = track(stored_job.id, "plan", plan.id);
   pool_.submit([this, job, stored_job, plan, workspace, model, request]() mutable {
     if (!job->start()) {
@@ -262,6 +278,8 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
 
 Reply PlanService::submitAssembly(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  Reservation reservation(pool_);
+  if (!reservation.held()) return overloaded();
   auto scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body));
   const std::string robot = scene->robot.empty() ? "bar_lab" : scene->robot;
   std::shared_ptr<const robot::RobotModel> model;
@@ -276,15 +294,10 @@ Reply PlanService::submitAssembly(const json& body) {
       std::make_shared<planning::AssemblyTask>(api::assemblyTaskFromJson(body, *model, ids));
   task->options.time_limit_s = std::min(task->options.time_limit_s, limits_.max_time_limit_s);
 
-  if (!pool_.tryReserve()) return overloaded();
   StoredAssembly assembly{newId("a_"), "queued", body, nullptr};
   const StoredJob stored_job{newId("j_"), "assembly", assembly.id, "queued", nullptr};
-  try {
-    store_.createAssembly(assembly, stored_job);
-  } catch (...) {
-    pool_.release();
-    throw;
-  }
+  store_.createAssembly(assembly, stored_job);
+  reservation.use();
   std::shared_ptr<Job> job = track(stored_job.id, "assembly", assembly.id);
   pool_.submit([this, job, stored_job, assembly, scene, task, model, robot]() mutable {
     if (!job->start()) {
