@@ -21,6 +21,34 @@ std::vector<std::pair<std::string, json>> parseEvents(const std::string& stream)
   return events;
 }
 
+std::string base64(const std::string& bytes) {
+  static constexpr char kAlphabet[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < bytes.size(); i += 3) {
+    const std::size_t n = std::min<std::size_t>(3, bytes.size() - i);
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      v = (v << 8) | (k < n ? static_cast<unsigned char>(bytes[i + k]) : 0u);
+    }
+    for (std::size_t k = 0; k < 4; ++k) {
+      out += k <= n ? kAlphabet[(v >> (18 - 6 * k)) & 63] : '=';
+    }
+  }
+  return out;
+}
+
+// A binary STL of one triangle whose first vertex has x = NaN.
+std::string nanStl() {
+  std::string stl(80, '\0');
+  const std::uint32_t count = 1;
+  stl.append(reinterpret_cast<const char*>(&count), 4);
+  const float values[12] = {0, 0, 1, std::nanf(""), 0, 0, 1, 0, 0, 0, 1, 0};
+  stl.append(reinterpret_cast<const char*>(values), sizeof values);
+  stl.append(2, '\0');
+  return stl;
+}
+
 TEST(Scenes, RevisionsAddAndRemoveObjects) {
   ServerProcess server({});
   auto client = server.client();
@@ -118,6 +146,16 @@ TEST(Scenes, BadInputNamesTheField) {
   ASSERT_TRUE(stl);
   EXPECT_EQ(stl->status, 400) << stl->body;
   EXPECT_EQ(json::parse(stl->body).at("error").at("name"), "INVALID_MESH") << stl->body;
+  json nan = smallScene();
+  nan["objects"][0]["mesh"] = {{"format", "stl"}, {"data_base64", base64(nanStl())}};
+  const auto nan_mesh = postJson(client, "/v1/scenes", nan);
+  ASSERT_TRUE(nan_mesh);
+  EXPECT_EQ(nan_mesh->status, 400) << nan_mesh->body;
+  EXPECT_EQ(json::parse(nan_mesh->body).at("error").at("name"), "INVALID_MESH") << nan_mesh->body;
+  // Numbers beyond double range are refused by the parser.
+  expectError(
+      client.Post("/v1/scenes", R"({"robot": "bar_lab", "objects": [1e999]})", "application/json"),
+      400, -100, "INVALID_REQUEST");
   // Nothing was stored by the refused requests.
   EXPECT_TRUE(getJson(client, "/v1/scenes").at("scenes").empty());
   expectHealthy(server);
