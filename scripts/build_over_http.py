@@ -21,8 +21,8 @@ import statistics
 import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXAMPLE = os.path.join(ROOT, "examples", "post_and_lintel")
 sys.path.insert(0, os.path.join(ROOT, "clients", "python"))
 
 import cast_client  # noqa: E402  (after the path above)
@@ -112,7 +112,7 @@ def main(argv=None):
     parser.add_argument("--out", default=os.path.join(ROOT, "results", "post_and_lintel"))
     args = parser.parse_args(argv)
     client = cast_client.CastClient(args.url)
-    with open(os.path.join(HERE, "assembly.json")) as f:
+    with open(os.path.join(EXAMPLE, "assembly.json")) as f:
         assembly = json.load(f)
 
     started = time.time()
