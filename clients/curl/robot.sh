@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# GET /v1/robots/{id} -> {"id", "dof", "joints", "groups", "links", "tools", "spheres": {"count"}}
+# Usage: robot.sh [ROBOT_ID]      (default bar_lab)
+set -euo pipefail
+source "$(dirname "$0")/common.sh"
+cast_curl "/v1/robots/${1:-bar_lab}"
+echo
