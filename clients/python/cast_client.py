@@ -581,13 +581,13 @@ class CastClient(object):
                 payload = b""
             finally:
                 e.close()
-            raise CastError.from_response(e.code, payload, e.headers, method, url)
+            raise CastError.from_response(e.code, payload, e.headers, method, url) from None
         except urllib.error.URLError as e:
             raise CastConnectionError("cannot reach cast-server at %s: %s"
-                                      % (self.base_url, e.reason), method, url)
+                                      % (self.base_url, e.reason), method, url) from None
         except (socket.timeout, OSError, http.client.HTTPException) as e:
             raise CastConnectionError("request to cast-server failed: %s" % (e or type(e)),
-                                      method, url)
+                                      method, url) from None
 
     def _call(self, method, path, body=None, query=None, accept="application/json",
               text=False, timeout=None):

@@ -1,0 +1,914 @@
+#!/usr/bin/env python3
+"""Tests of clients/python/cast_client.py (stdlib unittest).
+
+The pure helpers are tested alone; the rest drives the real cast-server binary through the
+client: it is started on 127.0.0.1 with an ephemeral port and a temporary data directory, and
+stopped at the end.
+
+Usage: test_cast_client.py [CAST_SERVER] [unittest options]
+       (or the environment variable CAST_SERVER; without a binary the server tests are skipped)
+"""
+
+import copy
+import io
+import json
+import os
+import queue
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import unittest
+from unittest import mock
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
+EXAMPLE = os.path.join(REPO, "examples", "post_and_lintel")
+sys.path.insert(0, os.path.join(REPO, "clients", "python"))
+
+import cast_client  # noqa: E402
+from cast_client import (CastClient, CastConnectionError, CastError, configuration,  # noqa: E402
+                         joint_trajectory, mesh_from_file, parse_sse, rrc_instructions,
+                         scene_object, to_data)
+
+if __name__ == "__main__" and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
+    os.environ["CAST_SERVER"] = sys.argv.pop(1)  # before the skip decorators read it
+SERVER_BINARY = os.environ.get("CAST_SERVER")
+os.environ.pop("CAST_TOKEN", None)  # neither the client nor the servers here read a stray one
+
+
+def load_example(name):
+    with open(os.path.join(EXAMPLE, name)) as f:
+        return json.load(f)
+
+
+PLAN = load_example("plan.json")
+START = PLAN["start"]["joint_values"]
+GOAL = PLAN["goal"]
+OPTIONS = PLAN["options"]
+FENCE = load_example(os.path.join("meshes", "fence.json"))
+FENCE_FRAME = {"dtype": "compas.geometry/Frame",
+               "data": {"point": [6.5, 5.6, 0.0], "xaxis": [1.0, 0.0, 0.0],
+                        "yaxis": [0.0, 1.0, 0.0]}}
+# Coarse, so that building the field of the small test scene takes little time.
+SMALL_FIELD = {"cell_m": 0.05}
+
+
+# ----------------------------------------------------------------------------------------------
+# Small stand-ins for COMPAS objects
+
+
+class FakeCompas2(object):
+    """Like a compas 2.x Data object: __dtype__ and __data__ properties."""
+
+    def __init__(self, dtype, data):
+        self._dtype, self._data = dtype, data
+
+    @property
+    def __dtype__(self):
+        return self._dtype
+
+    @property
+    def __data__(self):
+        return self._data
+
+
+class FakeCompas1(object):
+    """Like a compas 1.x Data object: a dtype string and to_data()."""
+
+    def __init__(self, dtype, data):
+        self.dtype, self._data = dtype, data
+
+    def to_data(self):
+        return self._data
+
+
+class FakeArray(object):
+    """Like a numpy array: a dtype that is no string, and tolist()."""
+
+    dtype = object()
+    data = memoryview(b"")
+
+    def __init__(self, values):
+        self._values = values
+
+    def tolist(self):
+        return list(self._values)
+
+
+def fake_frame(point, cls=FakeCompas2):
+    return cls("compas.geometry/Frame",
+               {"point": list(point), "xaxis": [1.0, 0.0, 0.0], "yaxis": [0.0, 1.0, 0.0]})
+
+
+def fake_box(point, size, cls=FakeCompas2):
+    return cls("compas.geometry/Box", {"frame": fake_frame(point).__data__,
+                                       "xsize": size, "ysize": size, "zsize": size})
+
+
+def small_scene_objects():
+    """The fence of the example (as a COMPAS-like Mesh object), far from the robots' paths."""
+    return [{"id": "fence", "mesh": FakeCompas2(FENCE["dtype"], FENCE["data"]),
+             "frame": FENCE_FRAME}]
+
+
+# ----------------------------------------------------------------------------------------------
+# Pure helpers
+
+
+class ToDataTest(unittest.TestCase):
+
+    def test_compas2_object_becomes_a_data_envelope(self):
+        self.assertEqual(to_data(fake_frame([1, 2, 3])),
+                         {"dtype": "compas.geometry/Frame",
+                          "data": {"point": [1, 2, 3], "xaxis": [1.0, 0.0, 0.0],
+                                   "yaxis": [0.0, 1.0, 0.0]}})
+
+    def test_compas1_object_becomes_a_data_envelope(self):
+        envelope = to_data(fake_frame([1, 2, 3], FakeCompas1))
+        self.assertEqual(envelope["dtype"], "compas.geometry/Frame")
+        self.assertEqual(envelope["data"]["point"], [1, 2, 3])
+        self.assertNotIn("value", envelope)
+
+    def test_nested_objects_in_dicts_lists_and_tuples(self):
+        value = {"a": [fake_frame([0, 0, 1]), (1, 2)], "b": {"c": fake_box([0, 0, 0], 0.5)},
+                 "d": None, "e": True, "f": "text"}
+        data = to_data(value)
+        self.assertEqual(data["a"][0]["dtype"], "compas.geometry/Frame")
+        self.assertEqual(data["a"][1], [1, 2])
+        self.assertEqual(data["b"]["c"]["dtype"], "compas.geometry/Box")
+        self.assertEqual(data["b"]["c"]["data"]["xsize"], 0.5)
+        self.assertEqual((data["d"], data["e"], data["f"]), (None, True, "text"))
+        json.dumps(data)  # plain JSON all the way down
+
+    def test_nested_compas_objects_inside_data_are_converted(self):
+        outer = FakeCompas2("compas.geometry/Box", {"frame": fake_frame([0, 0, 0]),
+                                                     "xsize": 1, "ysize": 1, "zsize": 1})
+        data = to_data(outer)
+        self.assertEqual(data["data"]["frame"]["dtype"], "compas.geometry/Frame")
+
+    def test_array_like_becomes_a_list(self):
+        self.assertEqual(to_data(FakeArray([1.0, 2.0])), [1.0, 2.0])
+
+    def test_unsupported_value_raises_type_error(self):
+        with self.assertRaises(TypeError) as caught:
+            to_data(object())
+        self.assertIn("cannot send a object", str(caught.exception))
+
+    def test_configuration_from_values_array_or_compas(self):
+        self.assertEqual(configuration([1, 2]), {"joint_values": [1.0, 2.0]})
+        self.assertEqual(configuration((1, 2), ["a", "b"]),
+                         {"joint_values": [1.0, 2.0], "joint_names": ["a", "b"]})
+        self.assertEqual(configuration(FakeArray([3, 4])), {"joint_values": [3.0, 4.0]})
+        compas = FakeCompas2("compas_robots/Configuration",
+                             {"joint_values": [0.5], "joint_types": [0], "joint_names": ["j"]})
+        self.assertEqual(configuration(compas)["dtype"], "compas_robots/Configuration")
+        self.assertEqual(configuration({"joint_values": [1]}), {"joint_values": [1]})
+
+    def test_plan_body_wraps_frames_and_configurations_of_groups(self):
+        body = CastClient.plan_body("s_1", START, {
+            "robot1": fake_frame([3.75, 1.085, 1.095]),
+            "robot2": [0.0] * 9,
+            "robot3": {"frame": fake_frame([0, 0, 0])},
+            "robot4": {"dtype": "compas.geometry/Frame", "data": {}}}, revision=2,
+            options={"seed": 1}, attached=[{"object": "o", "link": "l",
+                                            "frame": fake_frame([0, 0, 0])}])
+        self.assertEqual(body["scene"], "s_1")
+        self.assertEqual(body["revision"], 2)
+        self.assertEqual(body["start"], {"joint_values": START})
+        self.assertEqual(body["goal"]["robot1"]["frame"]["dtype"], "compas.geometry/Frame")
+        self.assertEqual(body["goal"]["robot2"], {"configuration": {"joint_values": [0.0] * 9}})
+        self.assertEqual(body["goal"]["robot3"]["frame"]["dtype"], "compas.geometry/Frame")
+        self.assertEqual(body["goal"]["robot4"]["frame"]["dtype"], "compas.geometry/Frame")
+        self.assertEqual(body["attached"][0]["frame"]["dtype"], "compas.geometry/Frame")
+        self.assertNotIn("async", body)
+
+    def test_plan_body_full_configuration_goal_and_inline_scene(self):
+        body = CastClient.plan_body({"robot": "bar_lab", "objects": {"box": fake_box([0, 0, 0], 1)}},
+                                    START, START)
+        self.assertEqual(body["goal"], {"joint_values": START})
+        self.assertEqual(body["scene"]["objects"][0]["id"], "box")
+        self.assertEqual(body["scene"]["objects"][0]["mesh"]["dtype"], "compas.geometry/Box")
+
+
+class SceneObjectTest(unittest.TestCase):
+
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp()
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp)
+
+    def test_objects_as_dicts_tuples_or_a_mapping(self):
+        box = fake_box([0, 0, 0], 1)
+        from_dicts = cast_client._scene_objects([{"id": "a", "mesh": box,
+                                                  "frame": fake_frame([1, 0, 0])}])
+        from_tuples = cast_client._scene_objects([("a", box, fake_frame([1, 0, 0]))])
+        self.assertEqual(from_dicts, from_tuples)
+        self.assertEqual(from_dicts[0]["frame"]["data"]["point"], [1, 0, 0])
+        from_mapping = cast_client._scene_objects({"a": box, "b": box})
+        self.assertEqual([o["id"] for o in from_mapping], ["a", "b"])
+        single = cast_client._scene_objects({"id": "c", "mesh": box})
+        self.assertEqual([o["id"] for o in single], ["c"])
+        with self.assertRaises(TypeError):
+            cast_client._scene_objects([42])
+
+    def test_a_mesh_path_is_read_as_a_file(self):
+        path = os.path.join(self.tmp, "part.obj")
+        with open(path, "wb") as f:
+            f.write(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+        obj = scene_object("part", path)
+        self.assertEqual(obj["mesh"]["format"], "obj")
+        self.assertEqual(obj["mesh"]["data_base64"], "diAwIDAgMAp2IDEgMCAwCnYgMCAxIDAKZiAxIDIgMwo=")
+        self.assertNotIn("frame", obj)
+
+
+class MeshFromFileTest(unittest.TestCase):
+
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp()
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp)
+
+    def test_every_format_round_trips_base64(self):
+        import base64
+        payload = bytes(range(256)) * 3
+        for ext in ("stl", "obj", "ply", "gltf", "glb"):
+            path = os.path.join(self.tmp, "mesh." + ext.upper())
+            with open(path, "wb") as f:
+                f.write(payload)
+            mesh = mesh_from_file(path)
+            self.assertEqual(mesh["format"], ext)
+            self.assertEqual(base64.b64decode(mesh["data_base64"]), payload)
+
+    def test_format_override_and_real_stl(self):
+        stl = os.path.join(REPO, "meshes", "post_and_lintel", "column_left.stl")
+        self.assertEqual(mesh_from_file(stl)["format"], "stl")
+        path = os.path.join(self.tmp, "mesh.bin")
+        with open(path, "wb") as f:
+            f.write(b"x")
+        self.assertEqual(mesh_from_file(path, format="STL")["format"], "stl")
+
+    def test_unknown_format_is_refused(self):
+        path = os.path.join(self.tmp, "mesh.3ds")
+        with open(path, "wb") as f:
+            f.write(b"x")
+        with self.assertRaises(ValueError) as caught:
+            mesh_from_file(path)
+        self.assertIn("stl, obj, ply, gltf, glb", str(caught.exception))
+        with self.assertRaises(OSError):
+            mesh_from_file(os.path.join(self.tmp, "missing.stl"))
+
+
+class ParseSseTest(unittest.TestCase):
+
+    def test_events_from_a_byte_stream(self):
+        stream = io.BytesIO(
+            b"event: progress\n"
+            b"data: {\"state\": \"running\", \"progress\": {\"fraction\": 0.5}}\n"
+            b"\n"
+            b": a comment\n"
+            b"id: 7\n"
+            b"retry: 100\n"
+            b"event: done\r\n"
+            b"data: {\"state\": \"succeeded\"}\r\n"
+            b"\r\n")
+        self.assertEqual(list(parse_sse(stream)), [
+            ("progress", {"state": "running", "progress": {"fraction": 0.5}}),
+            ("done", {"state": "succeeded"})])
+
+    def test_default_event_multiline_and_text_data(self):
+        stream = io.BytesIO(b"data: first\ndata: second\n\n\n\nevent: x\ndata:{\"a\":1}\n")
+        self.assertEqual(list(parse_sse(stream)),
+                         [("message", "first\nsecond"), ("x", {"a": 1})])
+
+    def test_an_event_without_data_is_not_dispatched(self):
+        self.assertEqual(list(parse_sse(["event: progress\n", "\n"])), [])
+
+
+class CastErrorTest(unittest.TestCase):
+
+    def test_from_error_body(self):
+        body = {"error": {"code": -100, "name": "INVALID_REQUEST", "message": "expected 18",
+                          "source": "request", "path": "/start/joint_values"}}
+        e = CastError.from_response(400, json.dumps(body).encode(), {}, "POST", "http://x/v1")
+        self.assertEqual((e.status, e.code, e.name, e.path, e.source, e.message),
+                         (400, -100, "INVALID_REQUEST", "/start/joint_values", "request",
+                          "expected 18"))
+        self.assertIsNone(e.plan_id)
+        self.assertIsNone(e.retry_after)
+        self.assertEqual(str(e), "400 INVALID_REQUEST (-100) at /start/joint_values: "
+                                 "expected 18 [POST http://x/v1]")
+
+    def test_failed_plan_keeps_its_id(self):
+        body = {"id": "p_1", "status": "failed",
+                "error": {"code": -31, "name": "NO_IK_SOLUTION", "message": "m"}}
+        e = CastError.from_response(422, json.dumps(body).encode())
+        self.assertEqual((e.status, e.name, e.plan_id), (422, "NO_IK_SOLUTION", "p_1"))
+        self.assertEqual(e.body["status"], "failed")
+
+    def test_retry_after_and_a_body_that_is_no_json(self):
+        e = CastError.from_response(429, b"busy", {"Retry-After": "3"})
+        self.assertEqual((e.status, e.name, e.message, e.retry_after), (429, None, "busy", 3.0))
+        self.assertEqual(CastError.from_response(502, b"").message, "HTTP 502")
+
+    def test_connection_error_is_a_cast_error(self):
+        e = CastConnectionError("cannot reach", "GET", "http://x")
+        self.assertIsInstance(e, CastError)
+        self.assertEqual((e.status, e.name), (None, "CONNECTION_ERROR"))
+
+
+class ClientSetupTest(unittest.TestCase):
+
+    def test_base_url_forms(self):
+        self.assertEqual(CastClient().base_url, "http://127.0.0.1:8080")
+        self.assertEqual(CastClient("http://h:1/").base_url, "http://h:1")
+        self.assertEqual(CastClient("http://h:1/v1/").base_url, "http://h:1")
+        self.assertEqual(CastClient("h:1").base_url, "http://h:1")
+
+    def test_token_from_argument_or_environment(self):
+        with mock.patch.dict(os.environ, {"CAST_TOKEN": "from-env"}):
+            self.assertEqual(CastClient().token, "from-env")
+            self.assertEqual(CastClient(token="given").token, "given")
+        with mock.patch.dict(os.environ, {}, clear=True):
+            self.assertIsNone(CastClient().token)
+
+    def test_unknown_trajectory_format_is_refused_before_sending(self):
+        with self.assertRaises(ValueError):
+            CastClient("http://127.0.0.1:1").trajectory("p_1", format="yaml")
+
+    def test_connection_refused_is_wrapped(self):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        client = CastClient("http://127.0.0.1:%d" % port, timeout=5)
+        with self.assertRaises(CastConnectionError) as caught:
+            client.health()
+        self.assertIsNone(caught.exception.status)
+        self.assertIn("cannot reach cast-server at http://127.0.0.1:%d" % port,
+                      str(caught.exception))
+
+
+def trajectory_body(n=3, dof=2):
+    points = [{"joint_values": [0.1 * i] * dof, "joint_types": [0] * dof,
+               "joint_names": ["a", "b"][:dof], "velocities": [0.0] * dof,
+               "accelerations": [0.0] * dof, "effort": [],
+               "time_from_start": {"secs": i, "nsecs": 0}} for i in range(n)]
+    return {"dtype": "compas_fab.robots/JointTrajectory",
+            "data": {"points": points, "joint_names": ["a", "b"][:dof],
+                     "start_configuration": {"joint_values": [0.0] * dof,
+                                             "joint_types": [0] * dof,
+                                             "joint_names": ["a", "b"][:dof]},
+                     "fraction": 1.0, "planning_time": 0.5, "attributes": {}}}
+
+
+def fake_compas_fab(with_from_data_dunder):
+    """Modules compas_fab and compas_fab.robots whose JointTrajectory records its data."""
+    fab = type(sys)("compas_fab")
+    robots = type(sys)("compas_fab.robots")
+
+    class JointTrajectory(object):
+        def __init__(self, data):
+            self.data = data
+
+    if with_from_data_dunder:
+        JointTrajectory.__from_data__ = classmethod(lambda cls, data: cls(("1.x", data)))
+    else:
+        JointTrajectory.from_data = classmethod(lambda cls, data: cls(("0.x", data)))
+    robots.JointTrajectory = JointTrajectory
+    fab.robots = robots
+    return {"compas_fab": fab, "compas_fab.robots": robots}
+
+
+def fake_compas_rrc():
+    rrc = type(sys)("compas_rrc")
+
+    class Zone(object):
+        FINE = -1
+        Z1 = 1
+        Z5 = 5
+        Z10 = 10
+
+    class MoveToJoints(object):
+        def __init__(self, joints, ext_axes, speed, zone, feedback_level=0):
+            self.args = (joints, ext_axes, speed, zone)
+
+    rrc.Zone, rrc.MoveToJoints = Zone, MoveToJoints
+    return {"compas_rrc": rrc}
+
+
+RRC = {"robots": {
+    "robot1": {"namespace": "rob1", "instructions": [
+        {"instruction": "MoveToJoints", "joints": [0, 1, 2, 3, 4, 5], "ext_axes": [4000, 2000, 1000],
+         "speed": 250.0, "zone": "Z5"},
+        {"instruction": "MoveToJoints", "joints": [1, 1, 2, 3, 4, 5], "ext_axes": [4000, 2000, 1000],
+         "speed": 100.0, "zone": "FINE"}]},
+    "robot2": {"namespace": "rob2", "instructions": []}}, "sync": []}
+
+
+class CompasHelpersTest(unittest.TestCase):
+
+    def test_joint_trajectory_without_compas_fab_is_the_data_dict(self):
+        body = trajectory_body()
+        with mock.patch.dict(sys.modules, {"compas_fab": None, "compas_fab.robots": None}):
+            self.assertIs(joint_trajectory(body), body["data"])
+            self.assertIs(joint_trajectory({"id": "p_1", "trajectory": body}), body["data"])
+            self.assertIs(joint_trajectory(body["data"]), body["data"])
+            compas1 = {"dtype": body["dtype"], "value": body["data"]}
+            self.assertIs(joint_trajectory(compas1), body["data"])
+        with self.assertRaises(ValueError):
+            joint_trajectory({"nothing": 1})
+
+    def test_joint_trajectory_with_compas_fab_1x(self):
+        with mock.patch.dict(sys.modules, fake_compas_fab(True)):
+            version, data = joint_trajectory(trajectory_body()).data
+        self.assertEqual(version, "1.x")
+        self.assertEqual((data["planning_time"], data["attributes"]), (0.5, {}))
+        self.assertEqual(data["points"][2]["joint_values"], [0.2, 0.2])
+        self.assertEqual(data["points"][2]["time_from_start"], {"secs": 2, "nsecs": 0})
+        self.assertEqual(data["attached_collision_meshes"], [])
+
+    def test_joint_trajectory_with_compas_fab_0x_gets_complete_points(self):
+        body = trajectory_body()
+        del body["data"]["attributes"], body["data"]["planning_time"]
+        original = copy.deepcopy(body)
+        with mock.patch.dict(sys.modules, fake_compas_fab(False)):
+            version, data = joint_trajectory(body).data
+        self.assertEqual(version, "0.x")
+        point = data["points"][1]
+        self.assertEqual(point["values"], point["joint_values"])
+        self.assertEqual(point["types"], [0, 0])
+        self.assertEqual(point["effort"], [0.0, 0.0])  # 0.x checks its length
+        self.assertEqual(data["attached_collision_meshes"], [])
+        self.assertEqual(data["start_configuration"]["values"], [0.0, 0.0])
+        self.assertEqual(body, original)  # the caller's dict is left alone
+
+    def test_rrc_instructions_without_compas_rrc_are_dicts(self):
+        with mock.patch.dict(sys.modules, {"compas_rrc": None}):
+            instructions = rrc_instructions(RRC)
+        self.assertEqual(instructions, RRC["robots"]["robot1"]["instructions"])
+        self.assertIsNot(instructions[0], RRC["robots"]["robot1"]["instructions"][0])
+
+    def test_rrc_instructions_with_compas_rrc(self):
+        with mock.patch.dict(sys.modules, fake_compas_rrc()):
+            moves = rrc_instructions(RRC, robot="robot1")
+            self.assertEqual(rrc_instructions(RRC, robot="robot2"), [])
+        self.assertEqual([m.args for m in moves],
+                         [([0, 1, 2, 3, 4, 5], [4000, 2000, 1000], 250.0, 5),
+                          ([1, 1, 2, 3, 4, 5], [4000, 2000, 1000], 100.0, -1)])
+
+    def test_rrc_unknown_zone_and_robot(self):
+        body = copy.deepcopy(RRC)
+        body["robots"]["robot1"]["instructions"][0]["zone"] = "Z7"
+        with mock.patch.dict(sys.modules, fake_compas_rrc()):
+            with self.assertRaises(ValueError):
+                rrc_instructions(body)
+        with self.assertRaises(KeyError):
+            rrc_instructions(RRC, robot="robot3")
+
+
+# ----------------------------------------------------------------------------------------------
+# The real server
+
+
+class ServerProcess(object):
+    """One cast-server on 127.0.0.1 with an ephemeral port and a temporary data directory."""
+
+    def __init__(self, binary, token=None):
+        self.binary, self.token = binary, token
+        self.tmp = tempfile.mkdtemp(prefix="cast-client-test-")
+        self.url = None
+        self.process = None
+
+    def start(self, timeout=30.0):
+        args = [self.binary, "--host", "127.0.0.1", "--port", "0",
+                "--data-dir", os.path.join(self.tmp, "data")]
+        if self.token:
+            args += ["--token", self.token]
+        env = dict(os.environ)
+        env.pop("CAST_TOKEN", None)
+        self.log = open(os.path.join(self.tmp, "stderr.log"), "w+b")
+        self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self.log, env=env)
+        lines = queue.Queue()
+        threading.Thread(target=lambda: lines.put(self.process.stdout.readline()),
+                         daemon=True).start()
+        try:
+            line = lines.get(timeout=timeout).decode("utf-8", "replace").strip()
+        except queue.Empty:
+            line = ""
+        prefix = "cast-server: listening on "
+        if not line.startswith(prefix):
+            self.stop()
+            raise RuntimeError("cast-server did not start (%r): %s" % (line, self.stderr()))
+        self.url = line[len(prefix):]
+        return self
+
+    def stderr(self):
+        self.log.seek(0)
+        return self.log.read().decode("utf-8", "replace")
+
+    def stop(self):
+        if self.process is not None and self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        if self.process is not None:
+            self.process.stdout.close()
+            self.log.close()
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+SERVER = None
+
+
+def setUpModule():
+    global SERVER
+    if SERVER_BINARY:
+        SERVER = ServerProcess(SERVER_BINARY).start()
+
+
+def tearDownModule():
+    if SERVER is not None:
+        SERVER.stop()
+
+
+def needs_server(cls):
+    return unittest.skipUnless(SERVER_BINARY, "no cast-server binary (CAST_SERVER)")(cls)
+
+
+class ServerTestCase(unittest.TestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        cls.client = CastClient(SERVER.url, timeout=300)
+
+    def assertCastError(self, call, status, name=None, path=None):
+        """Runs call, which must raise CastError with this status (and name and path)."""
+        with self.assertRaises(CastError) as caught:
+            call()
+        e = caught.exception
+        self.assertEqual(e.status, status, str(e))
+        self.assertIsInstance(e.message, str)
+        if name is not None:
+            self.assertEqual(e.name, name, str(e))
+            self.assertEqual(e.code, {"NOT_FOUND": -104, "INVALID_REQUEST": -100,
+                                      "UNAUTHORIZED": -105}.get(name, e.code))
+        if path is not None:
+            self.assertEqual(e.path, path, str(e))
+        return e
+
+
+def small_scene(client):
+    return client.create_scene("bar_lab", small_scene_objects(), field=SMALL_FIELD)
+
+
+@needs_server
+class ServiceAndRobotTest(ServerTestCase):
+
+    def test_health_and_version(self):
+        health = self.client.health()
+        self.assertEqual(health["status"], "ok")
+        self.assertGreaterEqual(health["uptime_s"], 0.0)
+        self.assertEqual(self.client.version()["version"], health["version"])
+
+    def test_robots(self):
+        robots = self.client.robots()
+        self.assertEqual([r["id"] for r in robots], ["bar_lab"])
+        self.assertEqual(robots[0]["dof"], 18)
+        self.assertEqual(sorted(robots[0]["groups"]), ["robot1", "robot2"])
+        self.assertEqual([len(g) for g in robots[0]["groups"].values()], [9, 9])
+
+    def test_robot_and_spheres(self):
+        robot = self.client.robot("bar_lab")
+        self.assertEqual(len(robot["joints"]), 18)
+        spheres = self.client.spheres("bar_lab", START)
+        self.assertEqual(len(spheres), robot["spheres"]["count"])
+        for sphere in spheres[:5]:
+            self.assertEqual(len(sphere["center"]), 3)
+            self.assertGreater(sphere["radius"], 0.0)
+            self.assertIsInstance(sphere["link"], str)
+        as_config = self.client.spheres("bar_lab", {"joint_values": START})
+        self.assertEqual(as_config, spheres)
+
+    def test_spheres_bad_joint_count(self):
+        e = self.assertCastError(lambda: self.client.spheres("bar_lab", START[:17]), 400,
+                                 "INVALID_REQUEST", "/query/joint_values")
+        self.assertEqual(e.message, "expected 18 joint values, got 17")
+
+    def test_unknown_robot(self):
+        self.assertCastError(lambda: self.client.robot("no_such_robot"), 404, "NOT_FOUND")
+
+    def test_metrics(self):
+        self.client.health()
+        self.assertIn("cast_http_requests_total", self.client.metrics())
+
+
+@needs_server
+class SceneTest(ServerTestCase):
+
+    def test_scene_lifecycle(self):
+        created = small_scene(self.client)
+        scene_id = created["id"]
+        self.assertTrue(scene_id.startswith("s_"), scene_id)
+        self.assertEqual(created["revision"], 1)
+        self.assertEqual([o["id"] for o in created["objects"]], ["fence"])
+        self.assertEqual(created["objects"][0]["triangles"], 12)
+        self.assertEqual(len(created["field"]["dims"]), 3)
+        self.assertAlmostEqual(created["field"]["cell_m"], 0.05)
+
+        got = self.client.scene(scene_id)
+        self.assertEqual((got["id"], got["robot"], got["revision"]), (scene_id, "bar_lab", 1))
+        self.assertIn(scene_id, [s["id"] for s in self.client.scenes()])
+
+        added = self.client.add_objects(scene_id, [("crate", fake_box([5.0, 0.8, 0.15], 0.3))])
+        self.assertEqual(added["revision"], 2)
+        self.assertEqual(sorted(o["id"] for o in added["objects"]), ["crate", "fence"])
+        self.assertIn("update_ms", added["field"])
+
+        self.assertCastError(lambda: self.client.add_objects(
+            scene_id, [("crate", fake_box([5.0, 0.8, 0.15], 0.3))]), 409, "INVALID_OBJECT_NAME")
+
+        stl = os.path.join(REPO, "meshes", "post_and_lintel", "column_left.stl")
+        from_file = self.client.add_objects(scene_id, [{"id": "column", "mesh": stl,
+                                                        "frame": fake_frame([4.5, 0.8, 0.3])}])
+        self.assertEqual(from_file["revision"], 3)
+
+        removed = self.client.remove_object(scene_id, "crate")
+        self.assertEqual(removed["revision"], 4)
+        self.assertEqual(sorted(o["id"] for o in removed["objects"]), ["column", "fence"])
+
+        latest = self.client.scene(scene_id)
+        self.assertEqual((latest["revision"], latest["latest_revision"]), (4, 4))
+        first = self.client.scene(scene_id, revision=1)
+        self.assertEqual((first["revision"], first["latest_revision"]), (1, 4))
+        self.assertEqual([o["id"] for o in first["objects"]], ["fence"])
+
+    def test_unknown_scene_and_object(self):
+        self.assertCastError(lambda: self.client.scene("s_does_not_exist"), 404, "NOT_FOUND")
+        scene_id = small_scene(self.client)["id"]
+        self.assertCastError(lambda: self.client.remove_object(scene_id, "nothing"), 404,
+                             "NOT_FOUND")
+
+    def test_bad_mesh_is_refused_with_its_path(self):
+        bad = {"id": "bad", "mesh": {"format": "stl", "data_base64": "AAAA"}}
+        with self.assertRaises(CastError) as caught:
+            self.client.create_scene("bar_lab", [bad])
+        self.assertEqual(caught.exception.status, 400)
+        self.assertIn(caught.exception.name, ("INVALID_MESH", "INVALID_REQUEST"))
+        self.assertTrue((caught.exception.path or "").startswith("/objects/0/mesh"),
+                        str(caught.exception))
+
+
+@needs_server
+class PlanTest(ServerTestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        super(PlanTest, cls).setUpClass()
+        cls.scene_id = small_scene(cls.client)["id"]
+        cls.result = cls.client.plan(cls.scene_id, START, GOAL, options=OPTIONS)
+
+    def test_sync_plan(self):
+        result = self.result
+        self.assertEqual(result["status"], "succeeded", result.get("error"))
+        self.assertTrue(result["id"].startswith("p_"), result["id"])
+        self.assertEqual(result["scene"]["id"], self.scene_id)
+        self.assertGreater(result["duration_s"], 0.0)
+        for key in ("timing_ms", "clearance_m", "mesh_clearance_m", "iterations", "warnings"):
+            self.assertIn(key, result)
+        points = result["trajectory"]["data"]["points"]
+        self.assertEqual(result["trajectory"]["dtype"], "compas_fab.robots/JointTrajectory")
+        for a, b in zip(points[0]["joint_values"], START):
+            self.assertAlmostEqual(a, b, places=9)
+        stored = self.client.get_plan(result["id"])
+        self.assertEqual((stored["id"], stored["status"]), (result["id"], "succeeded"))
+        self.assertEqual(len(stored["trajectory"]["data"]["points"]), len(points))
+
+    def test_joint_trajectory_of_the_plan(self):
+        data = joint_trajectory(self.result)
+        if isinstance(data, dict):  # no compas_fab here
+            self.assertEqual(len(data["joint_names"]), 18)
+
+    def test_trajectory_compas_fab(self):
+        body = self.client.trajectory(self.result["id"])
+        self.assertEqual(body["dtype"], "compas_fab.robots/JointTrajectory")
+        data = body["data"]
+        self.assertEqual(len(data["joint_names"]), 18)
+        self.assertEqual(data["fraction"], 1.0)
+        times = [p["time_from_start"]["secs"] + 1e-9 * p["time_from_start"]["nsecs"]
+                 for p in data["points"]]
+        self.assertEqual(times[0], 0.0)
+        self.assertAlmostEqual(times[-1], self.result["duration_s"], places=6)
+        self.assertAlmostEqual(times[1], 1.0 / 50, places=6)  # the default rate_hz 50
+        slow = self.client.trajectory(self.result["id"], rate_hz=10)["data"]["points"]
+        self.assertLess(len(slow), len(data["points"]))
+
+    def test_trajectory_compas_fab1(self):
+        body = self.client.trajectory(self.result["id"], format="compas_fab1")
+        self.assertEqual(body["dtype"], "compas_fab.robots/JointTrajectory")
+        self.assertIn("value", body)
+        self.assertEqual(body["value"]["attached_collision_meshes"], [])
+        self.assertEqual(len(body["value"]["points"]),
+                         len(self.result["trajectory"]["data"]["points"]))
+
+    def test_trajectory_rrc(self):
+        body = self.client.trajectory(self.result["id"], format="rrc")
+        self.assertEqual(sorted(body["robots"]), ["robot1", "robot2"])
+        robot1 = body["robots"]["robot1"]
+        self.assertEqual(robot1["namespace"], "rob1")
+        self.assertTrue(robot1["instructions"])
+        for instruction in robot1["instructions"]:
+            self.assertEqual(instruction["instruction"], "MoveToJoints")
+            self.assertEqual(len(instruction["joints"]), 6)
+            self.assertEqual(len(instruction["ext_axes"]), 3)
+            self.assertGreater(instruction["speed"], 0.0)
+        self.assertEqual(robot1["instructions"][-1]["zone"], "FINE")
+        with mock.patch.dict(sys.modules, fake_compas_rrc()):
+            moves = rrc_instructions(body, "robot1")
+        self.assertEqual(len(moves), len(robot1["instructions"]))
+        self.assertEqual(moves[-1].args[3], -1)
+
+    def test_trajectory_csv(self):
+        text = self.client.trajectory(self.result["id"], format="csv")
+        lines = text.strip().splitlines()
+        header = [h.strip() for h in lines[0].split(",")]
+        self.assertEqual(header[0], "t")
+        self.assertEqual(header[1:], self.result["trajectory"]["data"]["joint_names"])
+        self.assertEqual(len(lines) - 1, len(self.result["trajectory"]["data"]["points"]))
+        first = [float(v) for v in lines[1].split(",")]
+        self.assertEqual(first[0], 0.0)
+        for a, b in zip(first[1:], START):
+            self.assertAlmostEqual(a, b, places=6)
+
+    def test_inline_scene_plan(self):
+        scene = {"robot": "bar_lab", "objects": small_scene_objects(), "field": SMALL_FIELD}
+        result = self.client.plan(scene, START, GOAL, options=OPTIONS)
+        self.assertEqual(result["status"], "succeeded")
+
+    def test_bad_joint_count(self):
+        e = self.assertCastError(
+            lambda: self.client.plan(self.scene_id, START[:17], GOAL, options=OPTIONS), 400,
+            "INVALID_REQUEST")
+        self.assertTrue((e.path or "").startswith("/start"), str(e))
+        self.assertIn("expected 18 joint values, got 17", e.message)
+
+    def test_unknown_scene(self):
+        self.assertCastError(lambda: self.client.plan("s_does_not_exist", START, GOAL), 404,
+                             "NOT_FOUND")
+
+    def test_unknown_plan(self):
+        self.assertCastError(lambda: self.client.get_plan("p_does_not_exist"), 404, "NOT_FOUND")
+        self.assertCastError(lambda: self.client.trajectory("p_does_not_exist"), 404,
+                             "NOT_FOUND")
+
+    def test_planning_failure_keeps_the_plan_id(self):
+        unreachable = {"robot1": {"frame": {"dtype": "compas.geometry/Frame", "data": {
+            "point": [50.0, 50.0, 50.0], "xaxis": [1, 0, 0], "yaxis": [0, 1, 0]}}}}
+        with self.assertRaises(CastError) as caught:
+            self.client.plan(self.scene_id, START, unreachable, options=OPTIONS)
+        e = caught.exception
+        self.assertEqual((e.status, e.name, e.code), (422, "NO_IK_SOLUTION", -31), str(e))
+        self.assertEqual(e.source, "planner")
+        self.assertTrue((e.plan_id or "").startswith("p_"), str(e))
+        stored = self.client.get_plan(e.plan_id)
+        self.assertEqual(stored["status"], "failed")
+        self.assertEqual(stored["error"]["name"], "NO_IK_SOLUTION")
+        self.assertCastError(lambda: self.client.trajectory(e.plan_id), 409)
+
+
+@needs_server
+class JobTest(ServerTestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        super(JobTest, cls).setUpClass()
+        cls.scene_id = small_scene(cls.client)["id"]
+
+    def submit(self, seed=1):
+        options = dict(OPTIONS, seed=seed)
+        return self.client.plan_async(self.scene_id, START, GOAL, options=options)
+
+    def test_async_plan_with_events(self):
+        submitted = self.submit()
+        self.assertTrue(submitted["job"].startswith("j_"), submitted)
+        self.assertTrue(submitted["plan"].startswith("p_"), submitted)
+        events = list(self.client.events(submitted["job"]))
+        self.assertTrue(events, "no events")
+        names = [name for name, _ in events]
+        self.assertEqual(names[-1], "done", names)
+        self.assertEqual(set(names[:-1]) - {"progress"}, set(), names)
+        done = events[-1][1]
+        self.assertEqual((done["id"], done["kind"], done["state"], done["plan"]),
+                         (submitted["job"], "plan", "succeeded", submitted["plan"]))
+        job = self.client.job(submitted["job"])
+        self.assertEqual(job["state"], "succeeded")
+        self.assertEqual(self.client.get_plan(submitted["plan"])["status"], "succeeded")
+        self.assertEqual(self.client.trajectory(submitted["plan"])["dtype"],
+                         "compas_fab.robots/JointTrajectory")
+
+    def test_wait_reports_progress(self):
+        submitted = self.submit(seed=2)
+        seen = []
+        job = self.client.wait(submitted["job"], on_progress=seen.append, timeout=300)
+        self.assertEqual(job["state"], "succeeded", job)
+        self.assertEqual(job["plan"], submitted["plan"])
+        for update in seen:
+            self.assertIn(update["state"], ("queued", "running", "succeeded"))
+            self.assertIn("progress", update)
+
+    def test_wait_falls_back_to_polling(self):
+        submitted = self.submit(seed=3)
+
+        def no_stream(job_id, timeout=None):
+            raise CastError("no events here", status=501, name="NOT_IMPLEMENTED")
+            yield  # a generator, like events()
+
+        with mock.patch.object(self.client, "events", no_stream):
+            job = self.client.wait(submitted["job"], timeout=300, poll_interval=0.1)
+        self.assertEqual(job["state"], "succeeded", job)
+
+    def test_cancel(self):
+        # More jobs than workers: the last one is still queued when it is cancelled.
+        submitted = [self.submit(seed=10 + i) for i in range(4)]
+        last = submitted[-1]
+        cancelled = self.client.cancel(last["job"])
+        self.assertEqual(cancelled["id"], last["job"])
+        self.assertIn(cancelled["state"], ("cancelled", "running"), cancelled)
+        final = self.client.wait(last["job"], timeout=300)
+        self.assertEqual(final["state"], "cancelled", final)
+        self.assertEqual(self.client.get_plan(last["plan"])["status"], "cancelled")
+        self.assertCastError(lambda: self.client.trajectory(last["plan"]), 409)
+        for other in submitted[:-1]:
+            self.assertIn(self.client.wait(other["job"], timeout=300)["state"],
+                          ("succeeded", "cancelled"))
+        # A finished job cannot be cancelled.
+        self.assertCastError(lambda: self.client.cancel(last["job"]), 409)
+
+    def test_unknown_job(self):
+        self.assertCastError(lambda: self.client.job("j_does_not_exist"), 404, "NOT_FOUND")
+        self.assertCastError(lambda: self.client.cancel("j_does_not_exist"), 404, "NOT_FOUND")
+        self.assertCastError(lambda: list(self.client.events("j_does_not_exist")), 404,
+                             "NOT_FOUND")
+        self.assertCastError(lambda: self.client.wait("j_does_not_exist"), 404, "NOT_FOUND")
+
+
+@needs_server
+class AssemblyTest(ServerTestCase):
+
+    def test_small_assembly(self):
+        assembly = load_example("assembly.json")
+        first = assembly["steps"][0]["maneuvers"]
+        small = {"robot": "bar_lab", "objects": small_scene_objects(), "field": SMALL_FIELD,
+                 "start": assembly["start"], "options": assembly["options"],
+                 "steps": [{"name": "reach and descend", "maneuvers": first[:2]}]}
+        self.assertEqual(first[1]["scripted"]["joint"], "robot1_joint_EA_Z")
+        seen = []
+        body = self.client.assemble(small, on_progress=seen.append, timeout=300)
+        self.assertEqual(body["state"], "succeeded", body)
+        result = body["result"]
+        self.assertEqual(result["status"], "succeeded")
+        maneuvers = result["maneuvers"]
+        self.assertEqual([m["name"] for m in maneuvers], [first[0]["name"], first[1]["name"]])
+        self.assertEqual([m["kind"] for m in maneuvers], ["planned", "scripted"])
+        self.assertEqual(len(result["steps"]), 1)
+        for maneuver in maneuvers:
+            rrc = self.client.trajectory(maneuver["plan"], format="rrc")
+            self.assertTrue(rrc["robots"]["robot1"]["instructions"])
+
+
+@needs_server
+class TokenTest(unittest.TestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = ServerProcess(SERVER_BINARY, token="s3cret").start()
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.stop()
+
+    def test_health_is_open(self):
+        self.assertEqual(CastClient(self.server.url).health()["status"], "ok")
+
+    def test_missing_and_wrong_token(self):
+        for token in (None, "wrong"):
+            with self.assertRaises(CastError) as caught:
+                CastClient(self.server.url, token=token).robots()
+            e = caught.exception
+            self.assertEqual((e.status, e.name, e.code), (401, "UNAUTHORIZED", -105), str(e))
+
+    def test_right_token_from_argument_or_environment(self):
+        self.assertEqual(CastClient(self.server.url, token="s3cret").robots()[0]["id"], "bar_lab")
+        with mock.patch.dict(os.environ, {"CAST_TOKEN": "s3cret"}):
+            self.assertIn("cast_http_requests_total", CastClient(self.server.url).metrics())
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
