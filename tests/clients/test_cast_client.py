@@ -478,8 +478,8 @@ class CompasHelpersTest(unittest.TestCase):
 class ServerProcess(object):
     """One cast-server on 127.0.0.1 with an ephemeral port and a temporary data directory."""
 
-    def __init__(self, binary, token=None):
-        self.binary, self.token = binary, token
+    def __init__(self, binary, token=None, extra=()):
+        self.binary, self.token, self.extra = binary, token, list(extra)
         self.tmp = tempfile.mkdtemp(prefix="cast-client-test-")
         self.url = None
         self.process = None
@@ -489,6 +489,7 @@ class ServerProcess(object):
                 "--data-dir", os.path.join(self.tmp, "data")]
         if self.token:
             args += ["--token", self.token]
+        args += self.extra
         env = dict(os.environ)
         env.pop("CAST_TOKEN", None)
         self.log = open(os.path.join(self.tmp, "stderr.log"), "w+b")
@@ -752,6 +753,15 @@ class PlanTest(ServerTestCase):
         result = self.client.plan(scene, START, GOAL, options=OPTIONS)
         self.assertEqual(result["status"], "succeeded")
 
+    def test_start_with_joint_names_in_any_order(self):
+        names = self.result["trajectory"]["data"]["joint_names"]
+        start = configuration(list(reversed(START)), list(reversed(names)))
+        result = self.client.plan(self.scene_id, start, GOAL, options=OPTIONS)
+        self.assertEqual(result["status"], "succeeded")
+        first = result["trajectory"]["data"]["points"][0]["joint_values"]
+        for a, b in zip(first, START):
+            self.assertAlmostEqual(a, b, places=9)
+
     def test_bad_joint_count(self):
         e = self.assertCastError(
             lambda: self.client.plan(self.scene_id, START[:17], GOAL, options=OPTIONS), 400,
@@ -881,6 +891,44 @@ class AssemblyTest(ServerTestCase):
         for maneuver in maneuvers:
             rrc = self.client.trajectory(maneuver["plan"], format="rrc")
             self.assertTrue(rrc["robots"]["robot1"]["instructions"])
+
+
+@needs_server
+class OverloadTest(unittest.TestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = ServerProcess(SERVER_BINARY, extra=["--workers", "1", "--max-queue", "1"])
+        cls.server.start()
+        cls.client = CastClient(cls.server.url, timeout=300)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.stop()
+
+    def test_a_full_queue_answers_429_with_retry_after(self):
+        scene_id = small_scene(self.client)["id"]
+        accepted, refused = [], None
+        for seed in range(6):  # one running and one queued fill it; plans take far longer
+            try:
+                accepted.append(self.client.plan_async(scene_id, START, GOAL,
+                                                       options=dict(OPTIONS, seed=seed)))
+            except CastError as e:
+                refused = e
+                break
+        self.assertIsNotNone(refused, "the queue never filled")
+        self.assertEqual((refused.status, refused.name, refused.code), (429, "OVERLOADED", -106))
+        self.assertIsNotNone(refused.retry_after)
+        self.assertGreaterEqual(refused.retry_after, 0.0)
+        self.assertEqual(len(accepted), 2)
+        for job in accepted:
+            try:
+                self.client.cancel(job["job"])
+            except CastError as e:  # it may have finished meanwhile
+                self.assertEqual(e.status, 409)
+        for job in accepted:
+            self.assertIn(self.client.wait(job["job"], timeout=300)["state"],
+                          ("cancelled", "succeeded"))
 
 
 @needs_server
