@@ -969,11 +969,15 @@ def _main(argv=None):
     except CastError as e:
         sys.stderr.write("cast_client: %s\n" % e)
         return 1
-    if isinstance(result, str):
-        sys.stdout.write(result)
-    else:
-        json.dump(result, sys.stdout, indent=1)
-        sys.stdout.write("\n")
+    try:
+        if isinstance(result, str):
+            sys.stdout.write(result)
+        else:
+            json.dump(result, sys.stdout, indent=1)
+            sys.stdout.write("\n")
+        sys.stdout.flush()
+    except BrokenPipeError:  # piped into head: quiet, also at the interpreter's final flush
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 
