@@ -2,7 +2,7 @@
 # POST /v1/assemblies -> 202 {"job", "assembly"}; follows the job's events, then prints
 # GET /v1/assemblies/{id} (the per-maneuver results; each maneuver's "plan" has a trajectory).
 # Usage: assembly.sh [ASSEMBLY_JSON]   (default examples/post_and_lintel/assembly.json: the
-#        whole post-and-lintel build, minutes on 2 cores)
+#        whole post-and-lintel build, about 30 s on 2 cores)
 set -euo pipefail
 here=$(dirname "$0")
 source "$here/common.sh"
