@@ -152,7 +152,15 @@ Reply PlanService::submitPlan(const json& body) {
   }
   const auto model = catalog_.model(robot);
   api::PlanRequest request = api::planRequestFromJson(body, *model, objectIds(*workspace));
-  request.options.time_limit_s = std::min(request.options.time_limit_s, limits_.max_time_limit_s);
+  std::string capped;  // a warning when the server's limit replaced the request's
+  if (request.options.time_limit_s > limits_.max_time_limit_s) {
+    std::ostringstream text;
+    text << "options.time_limit_s " << request.options.time_limit_s << " s is above this server's "
+         << limits_.max_time_limit_s << " s (--max-plan-s): planned with "
+         << limits_.max_time_limit_s << " s";
+    capped = text.str();
+    request.options.time_limit_s = limits_.max_time_limit_s;
+  }
 
   StoredPlan plan;
   plan.id = newId("p_");
@@ -165,7 +173,7 @@ Reply PlanService::submitPlan(const json& body) {
   store_.createPlan(plan, stored_job);
   reservation.use();
   std::shared_ptr<Job> job = track(stored_job.id, "plan", plan.id);
-  pool_.submit([this, job, stored_job, plan, workspace, model, request]() mutable {
+  pool_.submit([this, job, stored_job, plan, workspace, model, request, capped]() mutable {
     if (!job->start()) {
       forget(job->id());  // cancelled while queued; cancel() recorded it
       return;
@@ -193,6 +201,7 @@ Reply PlanService::submitPlan(const json& body) {
           scene->motionScene(carried, groups, {}), request.start, request.goal, options);
       plan.status = planState(result);
       plan.result = storedResult(*model, result);
+      if (!capped.empty()) plan.result["warnings"].push_back(capped);
       if (result.status == planning::PlanStatus::kSucceeded) {
         plan.trajectory = encodeTrajectory(result.trajectory);
       } else {

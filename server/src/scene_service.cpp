@@ -24,6 +24,11 @@ json vec3(const Eigen::Vector3d& v) {
   return json::array({v.x(), v.y(), v.z()});
 }
 
+// Grid bounds for answers: sums of cells carry float noise (2.5000000000000004); nanometres.
+json rounded(const Eigen::Vector3d& v) {
+  return vec3((v * 1e9).array().round() / 1e9);
+}
+
 Eigen::Vector3d vec3(const json& v) {
   return {v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()};
 }
@@ -55,8 +60,8 @@ json fieldSummary(const geometry::DistanceField& field) {
   const Eigen::AlignedBox3d box = field.gridBox();
   return {{"dims", json::array({field.dims().x(), field.dims().y(), field.dims().z()})},
           {"cell_m", field.cellSize()},
-          {"min", vec3(box.min())},
-          {"max", vec3(box.max())}};
+          {"min", rounded(box.min())},
+          {"max", rounded(box.max())}};
 }
 
 json objectsJson(const std::vector<StoredObject>& objects) {

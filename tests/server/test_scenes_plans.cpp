@@ -433,3 +433,29 @@ TEST(Assemblies, AnAssemblyRunsAsAJob) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace cast_test;
+
+TEST(Plans, TheServerCapsTheTimeLimitWithAWarning) {
+  ServerProcess server({"--max-plan-s", "5"});
+  auto client = server.client();
+  const std::string scene = createScene(client).at("id");
+  const auto res = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.3), false, 20.0));
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  const json warnings = json::parse(res->body).at("warnings");
+  ASSERT_EQ(warnings.size(), 1u) << res->body;
+  EXPECT_NE(warnings.at(0).get<std::string>().find("--max-plan-s"), std::string::npos);
+  // Field bounds are reported without float noise: whole multiples of nanometres.
+  const json field = getJson(client, "/v1/scenes/" + scene).at("field");
+  for (const char* key : {"min", "max"}) {
+    for (const json& v : field.at(key)) {
+      const double nm = v.get<double>() * 1e9;
+      EXPECT_NEAR(nm, std::round(nm), 1e-3) << field.dump();
+    }
+  }
+}
+
+}  // namespace
