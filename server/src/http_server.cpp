@@ -402,6 +402,9 @@ void HttpServer::serve() {
 }
 
 void HttpServer::stop() {
+  // Running plans would hold their HTTP threads (synchronous answers, event streams) until they
+  // finish: cancelled first, they end within the planner's next check.
+  impl_->plans.cancelAll();
   impl_->http.stop();
 }
 

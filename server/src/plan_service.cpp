@@ -94,8 +94,7 @@ PlanService::PlanService(Store& store, SceneService& scenes, RobotCatalog& catal
       pool_(limits.workers, limits.max_queue) {}
 
 PlanService::~PlanService() {
-  const std::lock_guard lock(mutex_);
-  for (auto& [id, job] : live_) job->cancel();
+  cancelAll();
 }
 
 std::shared_ptr<Job> PlanService::track(const std::string& id, const std::string& kind,
@@ -412,33 +411,47 @@ Reply PlanService::cancel(const std::string& id) {
                            "job '" + id + "' has already finished (" + view.state + ")",
                            kSourceRequest)};
   }
-  switch (live->cancel()) {
-    case Job::CancelOutcome::kFinished: {
-      const JobView view = live->view();
-      return {409, errorBody(ErrorCode::kInvalidRequest,
-                             "job '" + id + "' has already finished (" + view.state + ")",
-                             kSourceRequest)};
-    }
-    case Job::CancelOutcome::kCancelled: {
-      // It never started: its task will skip it. Record the cancellation now.
-      const JobView view = live->view();
-      if (view.kind == "plan") {
-        StoredPlan plan;
-        plan.id = view.target;
-        plan.status = "cancelled";
-        plan.result = {{"status", "cancelled"}, {"error", view.error}};
-        store_.finishPlan(plan, id, view.error);
-      } else {
-        store_.finishAssembly({view.target, "cancelled", nullptr,
-                               json{{"status", "cancelled"}, {"error", view.error}}},
-                              {}, id, view.error);
-      }
-      countFinished("cancelled");
-      return {200, view.toJson()};
-    }
-    case Job::CancelOutcome::kRequested: break;
+  if (cancelLive(*live) == Job::CancelOutcome::kFinished) {
+    return {409, errorBody(ErrorCode::kInvalidRequest,
+                           "job '" + id + "' has already finished (" + live->view().state + ")",
+                           kSourceRequest)};
   }
   return {200, live->view().toJson()};
+}
+
+Job::CancelOutcome PlanService::cancelLive(Job& job) {
+  const Job::CancelOutcome outcome = job.cancel();
+  if (outcome != Job::CancelOutcome::kCancelled) return outcome;
+  // It never started: its task will skip it. Record the cancellation now.
+  const JobView view = job.view();
+  if (view.kind == "plan") {
+    StoredPlan plan;
+    plan.id = view.target;
+    plan.status = "cancelled";
+    plan.result = {{"status", "cancelled"}, {"error", view.error}};
+    store_.finishPlan(plan, view.id, view.error);
+  } else {
+    store_.finishAssembly(
+        {view.target, "cancelled", nullptr, json{{"status", "cancelled"}, {"error", view.error}}},
+        {}, view.id, view.error);
+  }
+  countFinished("cancelled");
+  return outcome;
+}
+
+void PlanService::cancelAll() {
+  std::vector<std::shared_ptr<Job>> jobs;
+  {
+    const std::lock_guard lock(mutex_);
+    for (const auto& [id, job] : live_) jobs.push_back(job);
+  }
+  for (const auto& job : jobs) {
+    try {
+      cancelLive(*job);
+    } catch (const std::exception& e) {
+      std::cerr << "cast-server: cancelling job " << job->id() << ": " << e.what() << "\n";
+    }
+  }
 }
 
 std::string PlanService::metricsText() {

@@ -28,9 +28,12 @@ struct PlanLimits {
 class PlanService {
  public:
   PlanService(Store& store, SceneService& scenes, RobotCatalog& catalog, PlanLimits limits);
-  /// Asks running jobs to stop and waits for the workers; queued jobs stay queued in the store
-  /// (failed at the next start).
+  /// cancelAll(), then waits for the workers.
   ~PlanService();
+
+  /// Cancels every job of this process (a clean stop): queued ones at once, running ones at the
+  /// planner's next check; each ends "cancelled" in the store.
+  void cancelAll();
 
   /// POST /v1/plans: 200 / 422 (sync), 202 {"job", "plan"} (async), 429 when full.
   Reply submitPlan(const nlohmann::json& body);
@@ -62,6 +65,8 @@ class PlanService {
   void forget(const std::string& id);
   void countFinished(const std::string& status);
   Reply overloaded();
+  /// Job::cancel(), recording a queued job's cancellation in the store.
+  Job::CancelOutcome cancelLive(Job& job);
 
   Store& store_;
   SceneService& scenes_;

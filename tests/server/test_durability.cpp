@@ -147,3 +147,32 @@ TEST(Durability, KillDuringSceneUploadsLeavesNothingPartial) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace cast_test;
+
+TEST(Durability, SigtermCancelsRunningPlansAndExits) {
+  DataDir dir;
+  std::string plan, job;
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    const std::string scene = createScene(client).at("id");
+    const json accepted = json::parse(
+        postJson(client, "/v1/plans", planBody(scene, swappedBridgesGoal(), true, 60))->body);
+    plan = accepted.at("plan");
+    job = accepted.at("job");
+    waitForJob(client, job, [](const json& j) { return j.at("state") == "running"; });
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_EQ(server.stop(), 0);
+    // Well before the plan's 60 s limit (and its 5 s RRT limit).
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(4));
+  }
+  ServerProcess restarted(dir.args());
+  auto client = restarted.client();
+  EXPECT_EQ(getJson(client, "/v1/jobs/" + job).at("state"), "cancelled");
+  EXPECT_EQ(getJson(client, "/v1/plans/" + plan).at("status"), "cancelled");
+}
+
+}  // namespace

@@ -25,7 +25,8 @@ class HttpServer {
   /// Serves until stop(). @pre bind() succeeded.
   void serve();
 
-  /// Stops accepting and makes serve() return; safe to call from another thread.
+  /// Cancels the planning jobs, stops accepting and makes serve() return; safe to call from
+  /// another thread.
   void stop();
 
  private:
