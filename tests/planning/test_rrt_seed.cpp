@@ -57,6 +57,27 @@ TEST(RrtSeed, GoesAroundABoxAndTheMeshesAgree) {
   EXPECT_TRUE(certificate.collision_free) << certificate.violation;
 }
 
+TEST(RrtSeed, TheSameQueryAndSeedGiveTheSamePath) {
+  const auto robot = testing::barLabCollision();
+  const auto field = fieldOf(testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45}));
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  start[0] = 3.5;
+  goal[0] = 5.5;
+  goal[3] = 0.4;
+  RrtOptions seeded;
+  seeded.seed = 7;
+  const RrtResult first = rrtConnect(*robot, *field, start, goal, seeded);
+  // Other searches in between (another seed) do not change what seed 7 gives.
+  RrtOptions other;
+  other.seed = 8;
+  const RrtResult different = rrtConnect(*robot, *field, start, goal, other);
+  const RrtResult again = rrtConnect(*robot, *field, start, goal, seeded);
+  ASSERT_TRUE(first.success && again.success && different.success);
+  ASSERT_EQ(first.path.size(), again.path.size());
+  for (std::size_t i = 0; i < first.path.size(); ++i) EXPECT_EQ(first.path[i], again.path[i]);
+}
+
 TEST(RrtSeed, AStartInCollisionFails) {
   const auto robot = testing::barLabCollision();
   const auto field = fieldOf(testing::placedBox({0.6, 0.6, 0.6}, {5.47, 2.0, 1.5}));

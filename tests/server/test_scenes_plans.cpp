@@ -180,6 +180,14 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
   const std::size_t points = trajectory.at("data").at("points").size();
   EXPECT_GT(points, 2u);
 
+  // The same request, seed and scene revision: the same trajectory (a new plan).
+  const auto repeated = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.4)));
+  ASSERT_TRUE(repeated);
+  ASSERT_EQ(repeated->status, 200) << repeated->body;
+  const json again = json::parse(repeated->body);
+  EXPECT_NE(again.at("id"), id);
+  EXPECT_EQ(again.at("trajectory").at("data").at("points"), trajectory.at("data").at("points"));
+
   const json stored = getJson(client, "/v1/plans/" + id);
   EXPECT_EQ(stored.at("trajectory"), trajectory);
   EXPECT_EQ(stored.at("status"), "succeeded");
@@ -214,7 +222,7 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
 
   const auto metrics = client.Get("/metrics");
   ASSERT_TRUE(metrics);
-  for (const char* line : {"cast_jobs_finished_total{state=\"succeeded\"} 1\n",
+  for (const char* line : {"cast_jobs_finished_total{state=\"succeeded\"} 2\n",
                            "cast_queue_length 0\n", "cast_workers_busy 0\n"}) {
     EXPECT_NE(metrics->body.find(line), std::string::npos) << line << metrics->body;
   }

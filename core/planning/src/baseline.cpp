@@ -76,7 +76,7 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   // The seed's simplification up to its own deterministic pass (vertex reduction tries the
   // straight start-goal motion first, which shortcutPath's range ratio never does), then OMPL's
   // smoothing where the pipeline optimizes.
-  og::PathSimplifier simplifier(planner.spaceInformation());
+  internal::SeededPathSimplifier simplifier(planner.spaceInformation(), options.rrt.seed);
   simplifier.reduceVertices(path);
   simplifier.shortcutPath(path);
   simplifier.smoothBSpline(path);

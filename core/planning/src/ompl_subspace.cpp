@@ -65,7 +65,20 @@ class DenseMotionValidator final : public ob::MotionValidator {
   double step_;
 };
 
+// The uniform sampler of a real vector space, drawing from its own seeded generator.
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, unsigned seed) : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
 }  // namespace
+
+SeededPathSimplifier::SeededPathSimplifier(const ob::SpaceInformationPtr& si, unsigned seed)
+    : og::PathSimplifier(si) {
+  rng_.setLocalSeed(seed);
+}
 
 std::vector<double> reachPerJoint(const costs::RobotCollisionModel& robot) {
   const robot::RobotModel& model = robot.robot();
@@ -141,11 +154,8 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
   sub_ = Subspace{start, joints, {}};
   for (int j : joints) sub_.reach.push_back(full_reach_[static_cast<std::size_t>(j)]);
   const auto n = static_cast<unsigned>(joints.size());
-  static std::once_flag seeded;
-  std::call_once(seeded, [&] {
-    ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-    ompl::RNG::setSeed(options.seed);
-  });
+  static std::once_flag quiet;
+  std::call_once(quiet, [] { ompl::msg::setLogLevel(ompl::msg::LOG_WARN); });
 
   auto space = std::make_shared<ob::RealVectorStateSpace>(n);
   ob::RealVectorBounds bounds(n);
@@ -154,6 +164,9 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
     bounds.setHigh(i, model.actuatedJoint(joints[i]).limits.upper);
   }
   space->setBounds(bounds);
+  const unsigned seed = options.seed;
+  space->setStateSamplerAllocator(
+      [seed](const ob::StateSpace* s) { return std::make_shared<SeededSampler>(s, seed); });
   setup_ = std::make_unique<og::SimpleSetup>(space);
   const ob::SpaceInformationPtr& si = setup_->getSpaceInformation();
   setup_->setStateValidityChecker([&robot, &field, this](const ob::State* state) {

@@ -11,6 +11,7 @@
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 
 #include <Eigen/Core>
@@ -45,12 +46,20 @@ struct Subspace {
   Eigen::VectorXd active(const ompl::base::State* state) const;
 };
 
+/// OMPL's path simplifier with its own random numbers seeded: the same path and seed give the
+/// same shortcuts, whatever else the process has planned.
+class SeededPathSimplifier : public ompl::geometric::PathSimplifier {
+ public:
+  SeededPathSimplifier(const ompl::base::SpaceInformationPtr& si, unsigned seed);
+};
+
 /// One RRT-Connect query, set up and ready to solve. Holds references to `robot` and `field`,
 /// which must outlive it; neither copyable nor movable (OMPL's callbacks point into it).
 class SubspaceRrtConnect {
  public:
-  /// Plans in the subspace of `joints` (stacked indices; empty: all joints). Applies OMPL's
-  /// process-wide seed (options.seed) on the first construction in the process.
+  /// Plans in the subspace of `joints` (stacked indices; empty: all joints). Its state sampler
+  /// draws from its own generator seeded with options.seed, so the same query gives the same
+  /// tree (unless the time limit ends it).
   /// @throws std::invalid_argument for sizes that do not match the robot, start/goal outside the
   ///   limits, a joint index out of range, or a joint outside `joints` whose goal differs from its
   ///   start.

@@ -96,7 +96,7 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
     og::PathGeometric& path = rrt.solutionPath();
     // Light simplification: OMPL's vertex reduction and random shortcuts (checked with the same
     // dense motion validator), then the deterministic pass below.
-    og::PathSimplifier simplifier(rrt.spaceInformation());
+    internal::SeededPathSimplifier simplifier(rrt.spaceInformation(), options.seed);
     simplifier.reduceVertices(path);
     simplifier.shortcutPath(path);
     const std::vector<Eigen::VectorXd> raw = rrt.fullPath(path);

@@ -19,7 +19,7 @@ namespace cast::planning {
 
 struct RrtOptions {
   double time_limit_s = 5.0;
-  unsigned seed = 1;         ///< OMPL's process-wide seed, applied on the first call only
+  unsigned seed = 1;  ///< seeds this search's sampler and shortcuts: the same query, the same path
   double max_step_m = 0.01;  ///< largest robot-point motion between checked states
   double range = 0.5;  ///< RRT-Connect extension length in joint space (m, rad; 0: OMPL's default)
   /// The search stops (status "Timeout", no solution) once this becomes true.
