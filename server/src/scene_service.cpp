@@ -72,6 +72,24 @@ json objectsJson(const std::vector<StoredObject>& objects) {
   return out;
 }
 
+// Objects reaching beyond the field's grid: outside it the field knows them only by their
+// bounding boxes, and grid nodes near its border may not see them at all.
+json outsideWarnings(const planning::Workspace& workspace, const std::vector<std::string>& ids) {
+  json warnings = json::array();
+  const Eigen::AlignedBox3d grid = workspace.field().gridBox();
+  for (const std::string& id : ids) {
+    Eigen::AlignedBox3d bounds;
+    for (const Eigen::Vector3d& v : workspace.object(id).mesh_W.vertices) bounds.extend(v);
+    if (!grid.contains(bounds)) {
+      warnings.push_back("object '" + id +
+                         "' reaches beyond the distance field's region: the planner sees it only "
+                         "as its bounding box there (certification still checks its mesh); give "
+                         "the scene a larger \"field\" region");
+    }
+  }
+  return warnings;
+}
+
 double msSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
       .count();
@@ -206,6 +224,12 @@ Reply SceneService::create(const json& body) {
   } catch (const ApiError& e) {
     throw ApiError(e.code(), "/robot", e.detail());
   }
+  if (scene.objects.empty() && !scene.field.region) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/field",
+                   "a scene without objects needs a region for its distance field: "
+                   "\"field\": {\"min\": [x, y, z], \"max\": [x, y, z]} covering where objects "
+                   "will be added");
+  }
   SceneRevision revision;
   revision.scene = newId("s_");
   revision.robot = robot;
@@ -213,6 +237,7 @@ Reply SceneService::create(const json& body) {
   revision.field = fieldOptionsJson(scene.field);
   std::vector<NewMesh> meshes;
   std::vector<planning::WorkspaceObject> objects;
+  std::vector<std::string> ids;
   json listed = json::array();
   for (api::SceneObject& o : scene.objects) {
     NewMesh mesh;
@@ -221,6 +246,7 @@ Reply SceneService::create(const json& body) {
     mesh.triangles = o.mesh_W.triangleCount();
     revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
     listed.push_back({{"id", o.id}, {"triangles", mesh.triangles}});
+    ids.push_back(o.id);
     meshes.push_back(std::move(mesh));
     objects.push_back({o.id, std::move(o.mesh_W), o.X_WO});
   }
@@ -235,13 +261,15 @@ Reply SceneService::create(const json& body) {
   json field = fieldSummary(built.workspace->field());
   field["build_ms"] = build_ms;
   field["cached"] = built.cached;
+  json warnings = outsideWarnings(*built.workspace, ids);
   remember(revision.scene, 1, std::move(built.workspace));
   return {201,
           {{"id", revision.scene},
            {"robot", robot},
            {"revision", 1},
            {"objects", listed},
-           {"field", field}}};
+           {"field", field},
+           {"warnings", std::move(warnings)}}};
 }
 
 SceneService::Resolved SceneService::workspace(const std::string& id, int revision,
@@ -266,7 +294,7 @@ SceneService::Resolved SceneService::workspace(const std::string& id, int revisi
 
 Reply SceneService::writeRevision(const std::string& id, const SceneRevision& next_revision,
                                   std::shared_ptr<planning::Workspace> next, double update_ms,
-                                  std::vector<NewMesh> meshes) {
+                                  std::vector<NewMesh> meshes, json warnings) {
   try {
     store_.putSceneRevision(next_revision, meshes);
   } catch (const StoreConflict& e) {
@@ -278,7 +306,8 @@ Reply SceneService::writeRevision(const std::string& id, const SceneRevision& ne
           {{"id", id},
            {"revision", next_revision.revision},
            {"objects", objectsJson(next_revision.objects)},
-           {"field", {{"update_ms", update_ms}}}}};
+           {"field", {{"update_ms", update_ms}}},
+           {"warnings", std::move(warnings)}}};
 }
 
 Reply SceneService::addObjects(const std::string& id, const json& body) {
@@ -310,6 +339,7 @@ Reply SceneService::addObjects(const std::string& id, const json& body) {
   }
   auto next = std::make_shared<planning::Workspace>(*base.workspace);
   std::vector<NewMesh> meshes;
+  std::vector<std::string> ids;
   double update_ms = 0.0;
   for (api::SceneObject& o : added.objects) {
     NewMesh mesh;
@@ -318,12 +348,15 @@ Reply SceneService::addObjects(const std::string& id, const json& body) {
     mesh.triangles = o.mesh_W.triangleCount();
     next_revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
     meshes.push_back(std::move(mesh));
+    ids.push_back(o.id);
     update_ms += translatingGeometryErrors([&] {
       return next->addObject({o.id, std::move(o.mesh_W), o.X_WO});
     });
   }
   next_revision.revision = base.revision + 1;
-  return writeRevision(id, next_revision, std::move(next), update_ms, std::move(meshes));
+  json warnings = outsideWarnings(*next, ids);
+  return writeRevision(id, next_revision, std::move(next), update_ms, std::move(meshes),
+                       std::move(warnings));
 }
 
 Reply SceneService::removeObject(const std::string& id, const std::string& object_id) {
@@ -339,7 +372,7 @@ Reply SceneService::removeObject(const std::string& id, const std::string& objec
   auto next = std::make_shared<planning::Workspace>(*base.workspace);
   const double update_ms = next->removeObject(object_id);
   next_revision.revision = base.revision + 1;
-  return writeRevision(id, next_revision, std::move(next), update_ms, {});
+  return writeRevision(id, next_revision, std::move(next), update_ms, {}, json::array());
 }
 
 Reply SceneService::get(const std::string& id, int revision) {

@@ -26,10 +26,11 @@ class SceneService {
   SceneService(Store& store, RobotCatalog& catalog, std::filesystem::path field_dir);
 
   /// POST /v1/scenes -> 201 {"id", "robot", "revision": 1, "objects", "field": {"dims",
-  /// "cell_m", "build_ms", "cached"}}.
+  /// "cell_m", "build_ms", "cached"}, "warnings"}. A scene without objects needs a field region.
   Reply create(const nlohmann::json& body);
-  /// POST /v1/scenes/{id}/objects -> {"id", "revision", "objects", "field": {"update_ms"}};
-  /// 409 INVALID_OBJECT_NAME for an id already in the scene.
+  /// POST /v1/scenes/{id}/objects -> {"id", "revision", "objects", "field": {"update_ms"},
+  /// "warnings"} (an object reaching beyond the field's region); 409 INVALID_OBJECT_NAME for an
+  /// id already in the scene.
   Reply addObjects(const std::string& id, const nlohmann::json& body);
   /// DELETE /v1/scenes/{id}/objects/{object_id} -> as addObjects.
   Reply removeObject(const std::string& id, const std::string& object_id);
@@ -66,7 +67,7 @@ class SceneService {
   std::shared_ptr<const planning::Workspace> recall(const std::string& id, int revision);
   Reply writeRevision(const std::string& id, const SceneRevision& base,
                       std::shared_ptr<planning::Workspace> next, double update_ms,
-                      std::vector<NewMesh> meshes);
+                      std::vector<NewMesh> meshes, nlohmann::json warnings);
 
   Store& store_;
   RobotCatalog& catalog_;

@@ -467,3 +467,37 @@ TEST(Plans, TheServerCapsTheTimeLimitWithAWarning) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace cast_test;
+
+TEST(Scenes, AnEmptySceneNeedsARegionAndFarObjectsAreFlagged) {
+  ServerProcess server({});
+  auto client = server.client();
+  const auto refused =
+      postJson(client, "/v1/scenes", {{"robot", "bar_lab"}, {"objects", json::array()}});
+  expectError(refused, 400, -100, "INVALID_REQUEST", "/field");
+  ASSERT_TRUE(refused);
+  EXPECT_NE(refused->body.find("region"), std::string::npos) << refused->body;
+
+  const json created = createScene(client, {{"robot", "bar_lab"},
+                                            {"objects", json::array()},
+                                            {"field", {{"min", {5, 4, 0}}, {"max", {7, 6, 1}}}}});
+  EXPECT_TRUE(created.at("warnings").empty());
+  const std::string id = created.at("id");
+  const auto inside = postJson(client, "/v1/scenes/" + id + "/objects",
+                               {{"objects", json::array({box("near", 6.0, 5.0, 0.3, 0.3)})}});
+  ASSERT_TRUE(inside);
+  ASSERT_EQ(inside->status, 200) << inside->body;
+  EXPECT_TRUE(json::parse(inside->body).at("warnings").empty()) << inside->body;
+  const auto outside = postJson(client, "/v1/scenes/" + id + "/objects",
+                                {{"objects", json::array({box("far", 9.0, 5.0, 0.3, 0.3)})}});
+  ASSERT_TRUE(outside);
+  ASSERT_EQ(outside->status, 200) << outside->body;
+  const json warnings = json::parse(outside->body).at("warnings");
+  ASSERT_EQ(warnings.size(), 1u) << outside->body;
+  EXPECT_NE(warnings.at(0).get<std::string>().find("'far'"), std::string::npos);
+}
+
+}  // namespace
