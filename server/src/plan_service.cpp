@@ -225,9 +225,7 @@ Reply PlanService::submitPlan(const json& body) {
     forget(job->id());
   });
 
-  if (body.contains("async") && body.at("async").is_boolean() && body.at("async").get<bool>()) {
-    return {202, {{"job", stored_job.id}, {"plan", plan.id}}};
-  }
+  if (request.async) return {202, {{"job", stored_job.id}, {"plan", plan.id}}};
   JobView view = job->view();
   while (!view.finished()) view = job->waitForChange(view.version, std::chrono::seconds(5));
   Reply reply = this->plan(plan.id);
