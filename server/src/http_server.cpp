@@ -9,7 +9,10 @@
 #include "scene_service.hpp"
 #include "store.hpp"
 
+#include <fcntl.h>
 #include <httplib.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <charconv>
 #include <chrono>
@@ -88,6 +91,29 @@ std::filesystem::path dataDirectory(const std::string& dir) {
   return dir;
 }
 
+// An exclusive lock on DIR/cast.lock for the process's lifetime (the kernel drops it when the
+// process dies, kill -9 included): a second server on the same data would fail the first one's
+// running jobs as interrupted at its start.
+class DataDirLock {
+ public:
+  explicit DataDirLock(const std::filesystem::path& dir) {
+    const std::string file = (dir / "cast.lock").string();
+    fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("cannot open '" + file + "'");
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error("the data directory '" + dir.string() +
+                               "' is in use by another cast-server");
+    }
+  }
+  ~DataDirLock() { ::close(fd_); }
+  DataDirLock(const DataDirLock&) = delete;
+  DataDirLock& operator=(const DataDirLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 // A rejection before the body was read (the connection closes after it: installGuards).
 void reject(Response& res, int status, ErrorCode code, const std::string& message) {
   send(res, {status, errorBody(code, message, kSourceServer)});
@@ -137,6 +163,7 @@ struct HttpServer::Impl {
   explicit Impl(ServerOptions opts)
       : options(std::move(opts)),
         data_dir(dataDirectory(options.data_dir)),
+        data_lock(data_dir),
         store(data_dir / "cast.db"),
         scenes(store, catalog, data_dir / "fields"),
         plans(store, scenes, catalog,
@@ -155,6 +182,7 @@ struct HttpServer::Impl {
   RequestMetrics metrics;
   Clock::time_point started = Clock::now();
   std::filesystem::path data_dir;
+  DataDirLock data_lock;
   Store store;
   SceneService scenes;
   PlanService plans;

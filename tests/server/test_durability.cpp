@@ -176,3 +176,27 @@ TEST(Durability, SigtermCancelsRunningPlansAndExits) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace cast_test;
+
+TEST(Durability, ASecondServerOnTheSameDataIsRefused) {
+  DataDir dir;
+  ServerProcess first(dir.args());
+  const auto err =
+      std::filesystem::temp_directory_path() / ("cast_second_" + std::to_string(::getpid()));
+  const std::string command = std::string(CAST_SERVER) + " --port 0 --data-dir " +
+                              dir.args().at(1) + " >/dev/null 2>" + err.string();
+  const int raw = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_EQ(WEXITSTATUS(raw), 1);
+  std::ifstream in(err);
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::filesystem::remove(err);
+  EXPECT_NE(text.str().find("in use by another cast-server"), std::string::npos) << text.str();
+  expectHealthy(first);
+}
+
+}  // namespace
