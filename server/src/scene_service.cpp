@@ -139,9 +139,26 @@ std::string SceneService::fieldKey(
   return sha256Hex(text);
 }
 
+void SceneService::memoize(const std::string& key,
+                           std::shared_ptr<const geometry::DistanceField> field) {
+  const std::lock_guard lock(cache_mutex_);
+  std::erase_if(fields_, [&](const auto& entry) { return entry.first == key; });
+  fields_.emplace_front(key, std::move(field));
+  while (fields_.size() > kCachedWorkspaces) fields_.pop_back();
+}
+
+std::shared_ptr<const geometry::DistanceField> SceneService::memoized(const std::string& key) {
+  const std::lock_guard lock(cache_mutex_);
+  for (const auto& [k, field] : fields_) {
+    if (k == key) return field;
+  }
+  return nullptr;
+}
+
 void SceneService::saveField(const planning::Workspace& workspace, const json& field_options) {
-  const std::filesystem::path file =
-      field_dir_ / (fieldKey(field_options, workspace.objects()) + ".field");
+  const std::string key = fieldKey(field_options, workspace.objects());
+  memoize(key, workspace.sharedField());
+  const std::filesystem::path file = field_dir_ / (key + ".field");
   if (std::filesystem::exists(file)) return;
   try {
     workspace.field().save(file);
@@ -167,9 +184,11 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
     by_id.emplace(o.id, o);
     field_objects.push_back({o.id, o.mesh_W});
   }
-  const std::filesystem::path file = field_dir_ / (fieldKey(field_json, by_id) + ".field");
-  std::shared_ptr<const geometry::DistanceField> loaded;
-  if (std::filesystem::exists(file)) {
+  const std::string key = fieldKey(field_json, by_id);
+  const std::filesystem::path file = field_dir_ / (key + ".field");
+  // In memory (a recent scene of the same content), else on disk, else built.
+  std::shared_ptr<const geometry::DistanceField> loaded = memoized(key);
+  if (loaded == nullptr && std::filesystem::exists(file)) {
     try {
       loaded = std::make_shared<const geometry::DistanceField>(
           geometry::DistanceField::load(file, std::move(field_objects), field));
@@ -181,7 +200,11 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
   built.cached = loaded != nullptr;
   built.workspace = std::make_shared<planning::Workspace>(model, *spheres, *pairs,
                                                           std::move(objects), options, loaded);
-  if (!built.cached) saveField(*built.workspace, field_json);
+  if (built.cached) {
+    memoize(key, std::move(loaded));
+  } else {
+    saveField(*built.workspace, field_json);
+  }
   return built;
 }
 

@@ -55,13 +55,16 @@ class SceneService {
  private:
   struct Built {
     std::shared_ptr<planning::Workspace> workspace;
-    bool cached = false;  // the field came from the disk cache
+    bool cached = false;  // the field came from the cache (memory or disk)
   };
   Built buildWorkspace(const std::string& robot, std::vector<planning::WorkspaceObject> objects,
                        const geometry::FieldOptions& field);
   std::string fieldKey(const nlohmann::json& field_options,
                        const std::map<std::string, planning::WorkspaceObject>& objects) const;
+  /// Writes the workspace's field to the disk cache (unless there) and keeps it in memory.
   void saveField(const planning::Workspace& workspace, const nlohmann::json& field_options);
+  void memoize(const std::string& key, std::shared_ptr<const geometry::DistanceField> field);
+  std::shared_ptr<const geometry::DistanceField> memoized(const std::string& key);
   void remember(const std::string& id, int revision,
                 std::shared_ptr<const planning::Workspace> workspace);
   std::shared_ptr<const planning::Workspace> recall(const std::string& id, int revision);
@@ -80,6 +83,8 @@ class SceneService {
     std::shared_ptr<const planning::Workspace> workspace;
   };
   std::list<CacheEntry> cache_;  // most recently used first
+  // Recent fields by key, so that a scene of the same content reuses one without reading it.
+  std::list<std::pair<std::string, std::shared_ptr<const geometry::DistanceField>>> fields_;
 };
 
 /// {"point", "xaxis", "yaxis"} and the inverse: the stored form of an object's frame (metres).

@@ -5,7 +5,8 @@
 //   health/clients:N        GET /v1/health while N - 1 more clients hammer it too;
 //   health_during_plans     GET /v1/health while two clients keep both workers planning;
 //   scene_create/new_field  POST /v1/scenes of the example's scene, shifted each time (built);
-//   scene_create/cached     the same scene every time (the field comes from the disk cache);
+//   scene_create/cached     the same scene every time (the field comes from the cache: from
+//                           disk the first time, then from memory);
 //   plan_sync               POST /v1/plans, a 0.4 rad turn of robot1 on a stored scene.
 // Counters: p50_ms, p99_ms, max_ms, and x_health_p50 (this p50 over health/clients:1's p50, the
 // in-process baseline: what an HTTP round trip costs here).

@@ -515,12 +515,46 @@ void DistanceField::updateHash() {
 
 namespace {
 
-constexpr char kMagic[8] = {'C', 'A', 'S', 'T', 'S', 'D', 'F', '1'};
+// Version 2: the word-wise checksum below (version 1 files are rebuilt).
+constexpr char kMagic[8] = {'C', 'A', 'S', 'T', 'S', 'D', 'F', '2'};
+
+// The integrity check of a field file (corruption, not tampering): four independent
+// multiply-xorshift lanes over 8-byte words, so that tens of megabytes of nodes cost
+// milliseconds rather than the tens a byte-wise hash takes.
+class WordChecksum {
+ public:
+  void bytes(const void* data, std::size_t size) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    std::size_t i = 0;
+    for (; i + 32 <= size; i += 32) {
+      for (std::size_t k = 0; k < 4; ++k) {
+        std::uint64_t word;
+        std::memcpy(&word, p + i + 8 * k, sizeof word);
+        lanes_[k] = mix(lanes_[k] ^ word);
+      }
+    }
+    for (; i < size; ++i) lanes_[0] = mix(lanes_[0] ^ p[i]);
+    length_ += size;
+  }
+  std::uint64_t digest() const {
+    std::uint64_t h = length_;
+    for (std::uint64_t lane : lanes_) h = mix(h ^ lane);
+    return h;
+  }
+
+ private:
+  static std::uint64_t mix(std::uint64_t x) {
+    x *= 0x9e3779b97f4a7c15ULL;
+    return x ^ (x >> 29);
+  }
+  std::uint64_t lanes_[4] = {1, 2, 3, 4};
+  std::uint64_t length_ = 0;
+};
 
 std::uint64_t valuesChecksum(
     const std::vector<float>& values,
     const std::vector<std::shared_ptr<const DistanceField::ObjectRecord>>& objects) {
-  Fnv1a h;
+  WordChecksum h;
   h.bytes(values.data(), values.size() * sizeof(float));
   for (const auto& record : objects) h.bytes(record->inside.data(), record->inside.size());
   return h.digest();

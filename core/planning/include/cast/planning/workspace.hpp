@@ -65,6 +65,7 @@ class Workspace {
 
   const robot::RobotModel& robot() const { return *robot_; }
   const geometry::DistanceField& field() const { return *field_; }
+  const std::shared_ptr<const geometry::DistanceField>& sharedField() const { return field_; }
   double fieldBuildMs() const { return field_build_ms_; }
   bool hasObject(const std::string& id) const { return objects_.count(id) != 0; }
   const WorkspaceObject& object(const std::string& id) const;
