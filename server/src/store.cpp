@@ -376,10 +376,7 @@ void Store::updateJob(const std::string& id, const std::string& state, const jso
       .run();
 }
 
-void Store::createPlan(const StoredPlan& plan, const StoredJob& job) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  insertPlan(plan);
+void Store::insertJob(const StoredJob& job) {
   const double t = now();
   Statement(db_,
             "INSERT INTO jobs(id, kind, target, state, error, created, updated) "
@@ -391,6 +388,13 @@ void Store::createPlan(const StoredPlan& plan, const StoredJob& job) {
       .bind(5, t)
       .bind(6, t)
       .run();
+}
+
+void Store::createPlan(const StoredPlan& plan, const StoredJob& job) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  insertPlan(plan);
+  insertJob(job);
   transaction.commit();
 }
 
@@ -407,16 +411,7 @@ void Store::createAssembly(const StoredAssembly& assembly, const StoredJob& job)
       .bind(4, t)
       .bind(5, t)
       .run();
-  Statement(db_,
-            "INSERT INTO jobs(id, kind, target, state, error, created, updated) "
-            "VALUES (?, ?, ?, ?, NULL, ?, ?)")
-      .bind(1, job.id)
-      .bind(2, job.kind)
-      .bind(3, job.target)
-      .bind(4, job.state)
-      .bind(5, t)
-      .bind(6, t)
-      .run();
+  insertJob(job);
   transaction.commit();
 }
 

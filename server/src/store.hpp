@@ -143,6 +143,7 @@ class Store {
   class Transaction;
   void exec(const char* sql);
   void insertPlan(const StoredPlan& plan);
+  void insertJob(const StoredJob& job);
   void updateJob(const std::string& id, const std::string& state, const nlohmann::json& error);
 
   std::mutex mutex_;
