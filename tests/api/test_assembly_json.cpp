@@ -2,6 +2,7 @@
 // joint of a group, placing what is not carried, picking twice, unknown ids) is caught with its
 // JSON pointer before anything runs.
 
+#include "api_error_of.hpp"
 #include "cast/api/api_error.hpp"
 #include "cast/api/assembly_json.hpp"
 #include "cast/api/json_parse.hpp"
@@ -38,13 +39,7 @@ const std::vector<std::string> kIds = {
     "column_left", "column_right", "beam",       "building_column", "fence"};
 
 ApiError rejected(const json& value) {
-  try {
-    assemblyTaskFromJson(value, barLab(), kIds);
-  } catch (const ApiError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "expected an ApiError";
-  return ApiError(ErrorCode::kPlanningFailed, "", "");
+  return testing::apiErrorOf([&] { assemblyTaskFromJson(value, barLab(), kIds); });
 }
 
 TEST(AssemblyJson, TheExampleDecodes) {

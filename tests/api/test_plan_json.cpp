@@ -1,6 +1,7 @@
 // Plan requests and answers as JSON: configurations in every accepted shape, goals, options,
 // attached objects, each malformed field by its JSON pointer and code, and the encodings.
 
+#include "api_error_of.hpp"
 #include "cast/api/api_error.hpp"
 #include "cast/api/json_parse.hpp"
 #include "cast/api/plan_json.hpp"
@@ -36,13 +37,7 @@ json values(int n, double first = 0.0) {
 
 template <typename F>
 ApiError rejected(F&& f) {
-  try {
-    f();
-  } catch (const ApiError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "expected an ApiError";
-  return ApiError(ErrorCode::kPlanningFailed, "", "");
+  return testing::apiErrorOf(std::forward<F>(f));
 }
 
 json frame(double x, double y, double z) {

@@ -1,5 +1,6 @@
 // Scenes from JSON: frames, units, the field box, and every malformed input by its JSON pointer.
 
+#include "api_error_of.hpp"
 #include "cast/api/api_error.hpp"
 #include "cast/api/json_parse.hpp"
 #include "cast/api/scene_json.hpp"
@@ -34,13 +35,7 @@ nlohmann::json validScene() {
 }
 
 ApiError rejected(const nlohmann::json& scene) {
-  try {
-    sceneFromJson(scene);
-  } catch (const ApiError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "scene accepted: " << scene.dump();
-  return ApiError(ErrorCode::kPlanningFailed, "", "");
+  return testing::apiErrorOf([&] { sceneFromJson(scene); });
 }
 
 TEST(SceneJson, PlacesObjectsByTheirFrames) {

@@ -2,6 +2,7 @@
 // the format names, resampling (endpoints, grid, exact reproduction, agreement with the timed
 // path), both compas_fab envelopes, the rrc instructions (units, zones, speeds, sync) and CSV.
 
+#include "api_error_of.hpp"
 #include "cast/api/api_error.hpp"
 #include "cast/api/trajectory_formats.hpp"
 #include "cast/planning/gpmp.hpp"
@@ -31,13 +32,7 @@ const robot::RobotModel& barLab() {
 
 template <typename F>
 ApiError rejected(F&& f) {
-  try {
-    f();
-  } catch (const ApiError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "expected an ApiError";
-  return ApiError(ErrorCode::kPlanningFailed, "", "");
+  return testing::apiErrorOf(std::forward<F>(f));
 }
 
 // Both robots inside the cell, arms bent, within every limit.
