@@ -417,23 +417,24 @@ def _trajectory_data(body):
                      "\"points\"")
 
 
-def _point_data(point):
-    point = dict(point)
-    values = point.get("joint_values") or point.get("values") or []
-    types = point.get("joint_types") or point.get("types") or []
-    point["joint_values"] = point["values"] = values  # compas_fab 1.x reads joint_*, 0.x both
-    point["joint_types"] = point["types"] = types
-    for key in ("velocities", "accelerations", "effort"):  # 0.x checks their lengths
-        if not point.get(key) and "time_from_start" in point:
-            point[key] = [0.0] * len(values)
-    return point
+_CONFIGURATION_KEYS = ("joint_values", "joint_types", "joint_names")
+
+
+def _configuration_data(config):
+    """A Configuration's data with exactly its three keys: compas_robots builds it with
+    cls(**data), so any other key (e.g. compas 0.x's "values") is a TypeError."""
+    config = dict(config)
+    config.setdefault("joint_values", config.get("values") or [])
+    config.setdefault("joint_types", config.get("types") or [])
+    config.setdefault("joint_names", [])
+    return dict((key, config[key]) for key in _CONFIGURATION_KEYS)
 
 
 def _compas_fab_data(data):
+    """Trajectory data as both compas_fab 1.x (__from_data__) and 0.28 (from_data) read it."""
     data = dict(data)
-    data["points"] = [_point_data(p) for p in data.get("points") or []]
     if isinstance(data.get("start_configuration"), dict):
-        data["start_configuration"] = _point_data(data["start_configuration"])
+        data["start_configuration"] = _configuration_data(data["start_configuration"])
     data.setdefault("joint_names", [])
     data.setdefault("attributes", {})
     data.setdefault("planning_time", -1)
@@ -501,7 +502,7 @@ def rrc_instructions(rrc_body, robot="robot1"):
                        % (robot, ", ".join(sorted(robots))))
     instructions = robots[robot].get("instructions") or []
     try:
-        import compas_rrc
+        from compas_rrc.motion import MoveToJoints, Zone
     except ImportError:
         return [dict(i) for i in instructions]
     result = []
@@ -509,9 +510,9 @@ def rrc_instructions(rrc_body, robot="robot1"):
         if instruction.get("instruction", "MoveToJoints") != "MoveToJoints":
             result.append(dict(instruction))
             continue
-        result.append(compas_rrc.MoveToJoints(
+        result.append(MoveToJoints(
             list(instruction["joints"]), list(instruction.get("ext_axes") or []),
-            instruction["speed"], _rrc_zone(compas_rrc.Zone, instruction.get("zone"))))
+            instruction["speed"], _rrc_zone(Zone, instruction.get("zone"))))
     return result
 
 

@@ -7,6 +7,18 @@ add_test(NAME python_client
 set_tests_properties(python_client PROPERTIES
   ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" TIMEOUT 900)
 
+# The client with the real COMPAS trees (compas 2.x and 1.x): they need Debian's python3-numpy and
+# friends, so Debian's interpreter; the trees are found through CAST_COMPAS_ROOT (.ci/run sets it).
+# Without them the script says why and exits 77: ctest reports the test as skipped.
+set(CAST_COMPAS_PYTHON /usr/bin/python3 CACHE FILEPATH
+    "The Python that has Debian's python3-numpy etc., for the real-COMPAS client tests")
+foreach(tree compas2 compas1)
+  add_test(NAME python_client_${tree}
+    COMMAND ${CAST_COMPAS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_real_compas.py ${tree})
+  set_tests_properties(python_client_${tree} PROPERTIES
+    ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" SKIP_RETURN_CODE 77 TIMEOUT 600)
+endforeach()
+
 add_test(NAME curl_scripts
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_curl_scripts.sh $<TARGET_FILE:cast-server>)
 set_tests_properties(curl_scripts PROPERTIES TIMEOUT 600)

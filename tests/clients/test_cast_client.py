@@ -9,17 +9,13 @@ Usage: test_cast_client.py [CAST_SERVER] [unittest options]
        (or the environment variable CAST_SERVER; without a binary the server tests are skipped)
 """
 
-import copy
 import io
 import json
 import os
-import queue
 import shutil
 import socket
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 import unittest
 from unittest import mock
@@ -28,8 +24,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 EXAMPLE = os.path.join(REPO, "examples", "post_and_lintel")
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
+sys.path.insert(0, HERE)
 
 import cast_client  # noqa: E402
+from server_process import ServerProcess  # noqa: E402
 from cast_client import (CastClient, CastConnectionError, CastError, configuration,  # noqa: E402
                          joint_trajectory, mesh_from_file, parse_sse, rrc_instructions,
                          scene_object, to_data)
@@ -57,62 +55,19 @@ FENCE_FRAME = {"dtype": "compas.geometry/Frame",
 SMALL_FIELD = {"cell_m": 0.05}
 
 
-# ----------------------------------------------------------------------------------------------
-# Small stand-ins for COMPAS objects
+def frame_data(point):
+    return {"dtype": "compas.geometry/Frame",
+            "data": {"point": list(point), "xaxis": [1.0, 0.0, 0.0], "yaxis": [0.0, 1.0, 0.0]}}
 
 
-class FakeCompas2(object):
-    """Like a compas 2.x Data object: __dtype__ and __data__ properties."""
-
-    def __init__(self, dtype, data):
-        self._dtype, self._data = dtype, data
-
-    @property
-    def __dtype__(self):
-        return self._dtype
-
-    @property
-    def __data__(self):
-        return self._data
-
-
-class FakeCompas1(object):
-    """Like a compas 1.x Data object: a dtype string and to_data()."""
-
-    def __init__(self, dtype, data):
-        self.dtype, self._data = dtype, data
-
-    def to_data(self):
-        return self._data
-
-
-class FakeArray(object):
-    """Like a numpy array: a dtype that is no string, and tolist()."""
-
-    dtype = object()
-    data = memoryview(b"")
-
-    def __init__(self, values):
-        self._values = values
-
-    def tolist(self):
-        return list(self._values)
-
-
-def fake_frame(point, cls=FakeCompas2):
-    return cls("compas.geometry/Frame",
-               {"point": list(point), "xaxis": [1.0, 0.0, 0.0], "yaxis": [0.0, 1.0, 0.0]})
-
-
-def fake_box(point, size, cls=FakeCompas2):
-    return cls("compas.geometry/Box", {"frame": fake_frame(point).__data__,
-                                       "xsize": size, "ysize": size, "zsize": size})
+def box_data(point, size):
+    return {"dtype": "compas.geometry/Box", "data": {"frame": frame_data(point)["data"],
+                                                    "xsize": size, "ysize": size, "zsize": size}}
 
 
 def small_scene_objects():
-    """The fence of the example (as a COMPAS-like Mesh object), far from the robots' paths."""
-    return [{"id": "fence", "mesh": FakeCompas2(FENCE["dtype"], FENCE["data"]),
-             "frame": FENCE_FRAME}]
+    """The fence of the example (its COMPAS Mesh envelope), far from the robots' paths."""
+    return [{"id": "fence", "mesh": FENCE, "frame": FENCE_FRAME}]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -121,61 +76,35 @@ def small_scene_objects():
 
 class ToDataTest(unittest.TestCase):
 
-    def test_compas2_object_becomes_a_data_envelope(self):
-        self.assertEqual(to_data(fake_frame([1, 2, 3])),
-                         {"dtype": "compas.geometry/Frame",
-                          "data": {"point": [1, 2, 3], "xaxis": [1.0, 0.0, 0.0],
-                                   "yaxis": [0.0, 1.0, 0.0]}})
+    # COMPAS objects, numpy arrays: tests/clients/test_real_compas.py, with the real packages.
 
-    def test_compas1_object_becomes_a_data_envelope(self):
-        envelope = to_data(fake_frame([1, 2, 3], FakeCompas1))
-        self.assertEqual(envelope["dtype"], "compas.geometry/Frame")
-        self.assertEqual(envelope["data"]["point"], [1, 2, 3])
-        self.assertNotIn("value", envelope)
-
-    def test_nested_objects_in_dicts_lists_and_tuples(self):
-        value = {"a": [fake_frame([0, 0, 1]), (1, 2)], "b": {"c": fake_box([0, 0, 0], 0.5)},
-                 "d": None, "e": True, "f": "text"}
+    def test_dicts_lists_and_tuples_are_walked(self):
+        value = {"a": [frame_data([0, 0, 1]), (1, 2)], "b": {"c": box_data([0, 0, 0], 0.5)},
+                 "d": None, "e": True, "f": "text", 3: 1.5}
         data = to_data(value)
-        self.assertEqual(data["a"][0]["dtype"], "compas.geometry/Frame")
-        self.assertEqual(data["a"][1], [1, 2])
-        self.assertEqual(data["b"]["c"]["dtype"], "compas.geometry/Box")
-        self.assertEqual(data["b"]["c"]["data"]["xsize"], 0.5)
-        self.assertEqual((data["d"], data["e"], data["f"]), (None, True, "text"))
-        json.dumps(data)  # plain JSON all the way down
-
-    def test_nested_compas_objects_inside_data_are_converted(self):
-        outer = FakeCompas2("compas.geometry/Box", {"frame": fake_frame([0, 0, 0]),
-                                                     "xsize": 1, "ysize": 1, "zsize": 1})
-        data = to_data(outer)
-        self.assertEqual(data["data"]["frame"]["dtype"], "compas.geometry/Frame")
-
-    def test_array_like_becomes_a_list(self):
-        self.assertEqual(to_data(FakeArray([1.0, 2.0])), [1.0, 2.0])
+        self.assertEqual(data["a"], [frame_data([0, 0, 1]), [1, 2]])
+        self.assertEqual(data["b"]["c"], box_data([0, 0, 0], 0.5))
+        self.assertEqual((data["d"], data["e"], data["f"], data["3"]), (None, True, "text", 1.5))
 
     def test_unsupported_value_raises_type_error(self):
         with self.assertRaises(TypeError) as caught:
             to_data(object())
         self.assertIn("cannot send a object", str(caught.exception))
 
-    def test_configuration_from_values_array_or_compas(self):
+    def test_configuration_from_values(self):
         self.assertEqual(configuration([1, 2]), {"joint_values": [1.0, 2.0]})
         self.assertEqual(configuration((1, 2), ["a", "b"]),
                          {"joint_values": [1.0, 2.0], "joint_names": ["a", "b"]})
-        self.assertEqual(configuration(FakeArray([3, 4])), {"joint_values": [3.0, 4.0]})
-        compas = FakeCompas2("compas_robots/Configuration",
-                             {"joint_values": [0.5], "joint_types": [0], "joint_names": ["j"]})
-        self.assertEqual(configuration(compas)["dtype"], "compas_robots/Configuration")
         self.assertEqual(configuration({"joint_values": [1]}), {"joint_values": [1]})
 
     def test_plan_body_wraps_frames_and_configurations_of_groups(self):
         body = CastClient.plan_body("s_1", START, {
-            "robot1": fake_frame([3.75, 1.085, 1.095]),
+            "robot1": frame_data([3.75, 1.085, 1.095]),
             "robot2": [0.0] * 9,
-            "robot3": {"frame": fake_frame([0, 0, 0])},
+            "robot3": {"frame": frame_data([0, 0, 0])},
             "robot4": {"dtype": "compas.geometry/Frame", "data": {}}}, revision=2,
             options={"seed": 1}, attached=[{"object": "o", "link": "l",
-                                            "frame": fake_frame([0, 0, 0])}])
+                                            "frame": frame_data([0, 0, 0])}])
         self.assertEqual(body["scene"], "s_1")
         self.assertEqual(body["revision"], 2)
         self.assertEqual(body["start"], {"joint_values": START})
@@ -187,7 +116,7 @@ class ToDataTest(unittest.TestCase):
         self.assertNotIn("async", body)
 
     def test_plan_body_full_configuration_goal_and_inline_scene(self):
-        body = CastClient.plan_body({"robot": "bar_lab", "objects": {"box": fake_box([0, 0, 0], 1)}},
+        body = CastClient.plan_body({"robot": "bar_lab", "objects": {"box": box_data([0, 0, 0], 1)}},
                                     START, START)
         self.assertEqual(body["goal"], {"joint_values": START})
         self.assertEqual(body["scene"]["objects"][0]["id"], "box")
@@ -203,10 +132,10 @@ class SceneObjectTest(unittest.TestCase):
         shutil.rmtree(self.tmp)
 
     def test_objects_as_dicts_tuples_or_a_mapping(self):
-        box = fake_box([0, 0, 0], 1)
+        box = box_data([0, 0, 0], 1)
         from_dicts = cast_client._scene_objects([{"id": "a", "mesh": box,
-                                                  "frame": fake_frame([1, 0, 0])}])
-        from_tuples = cast_client._scene_objects([("a", box, fake_frame([1, 0, 0]))])
+                                                  "frame": frame_data([1, 0, 0])}])
+        from_tuples = cast_client._scene_objects([("a", box, frame_data([1, 0, 0]))])
         self.assertEqual(from_dicts, from_tuples)
         self.assertEqual(from_dicts[0]["frame"]["data"]["point"], [1, 0, 0])
         from_mapping = cast_client._scene_objects({"a": box, "b": box})
@@ -366,41 +295,6 @@ def trajectory_body(n=3, dof=2):
                      "fraction": 1.0, "planning_time": 0.5, "attributes": {}}}
 
 
-def fake_compas_fab(with_from_data_dunder):
-    """Modules compas_fab and compas_fab.robots whose JointTrajectory records its data."""
-    fab = type(sys)("compas_fab")
-    robots = type(sys)("compas_fab.robots")
-
-    class JointTrajectory(object):
-        def __init__(self, data):
-            self.data = data
-
-    if with_from_data_dunder:
-        JointTrajectory.__from_data__ = classmethod(lambda cls, data: cls(("1.x", data)))
-    else:
-        JointTrajectory.from_data = classmethod(lambda cls, data: cls(("0.x", data)))
-    robots.JointTrajectory = JointTrajectory
-    fab.robots = robots
-    return {"compas_fab": fab, "compas_fab.robots": robots}
-
-
-def fake_compas_rrc():
-    rrc = type(sys)("compas_rrc")
-
-    class Zone(object):
-        FINE = -1
-        Z1 = 1
-        Z5 = 5
-        Z10 = 10
-
-    class MoveToJoints(object):
-        def __init__(self, joints, ext_axes, speed, zone, feedback_level=0):
-            self.args = (joints, ext_axes, speed, zone)
-
-    rrc.Zone, rrc.MoveToJoints = Zone, MoveToJoints
-    return {"compas_rrc": rrc}
-
-
 RRC = {"robots": {
     "robot1": {"namespace": "rob1", "instructions": [
         {"instruction": "MoveToJoints", "joints": [0, 1, 2, 3, 4, 5], "ext_axes": [4000, 2000, 1000],
@@ -423,107 +317,19 @@ class CompasHelpersTest(unittest.TestCase):
         with self.assertRaises(ValueError):
             joint_trajectory({"nothing": 1})
 
-    def test_joint_trajectory_with_compas_fab_1x(self):
-        with mock.patch.dict(sys.modules, fake_compas_fab(True)):
-            version, data = joint_trajectory(trajectory_body()).data
-        self.assertEqual(version, "1.x")
-        self.assertEqual((data["planning_time"], data["attributes"]), (0.5, {}))
-        self.assertEqual(data["points"][2]["joint_values"], [0.2, 0.2])
-        self.assertEqual(data["points"][2]["time_from_start"], {"secs": 2, "nsecs": 0})
-        self.assertEqual(data["attached_collision_meshes"], [])
-
-    def test_joint_trajectory_with_compas_fab_0x_gets_complete_points(self):
-        body = trajectory_body()
-        del body["data"]["attributes"], body["data"]["planning_time"]
-        original = copy.deepcopy(body)
-        with mock.patch.dict(sys.modules, fake_compas_fab(False)):
-            version, data = joint_trajectory(body).data
-        self.assertEqual(version, "0.x")
-        point = data["points"][1]
-        self.assertEqual(point["values"], point["joint_values"])
-        self.assertEqual(point["types"], [0, 0])
-        self.assertEqual(point["effort"], [0.0, 0.0])  # 0.x checks its length
-        self.assertEqual(data["attached_collision_meshes"], [])
-        self.assertEqual(data["start_configuration"]["values"], [0.0, 0.0])
-        self.assertEqual(body, original)  # the caller's dict is left alone
-
     def test_rrc_instructions_without_compas_rrc_are_dicts(self):
         with mock.patch.dict(sys.modules, {"compas_rrc": None}):
             instructions = rrc_instructions(RRC)
         self.assertEqual(instructions, RRC["robots"]["robot1"]["instructions"])
         self.assertIsNot(instructions[0], RRC["robots"]["robot1"]["instructions"][0])
 
-    def test_rrc_instructions_with_compas_rrc(self):
-        with mock.patch.dict(sys.modules, fake_compas_rrc()):
-            moves = rrc_instructions(RRC, robot="robot1")
-            self.assertEqual(rrc_instructions(RRC, robot="robot2"), [])
-        self.assertEqual([m.args for m in moves],
-                         [([0, 1, 2, 3, 4, 5], [4000, 2000, 1000], 250.0, 5),
-                          ([1, 1, 2, 3, 4, 5], [4000, 2000, 1000], 100.0, -1)])
-
-    def test_rrc_unknown_zone_and_robot(self):
-        body = copy.deepcopy(RRC)
-        body["robots"]["robot1"]["instructions"][0]["zone"] = "Z7"
-        with mock.patch.dict(sys.modules, fake_compas_rrc()):
-            with self.assertRaises(ValueError):
-                rrc_instructions(body)
+    def test_rrc_unknown_robot(self):
         with self.assertRaises(KeyError):
             rrc_instructions(RRC, robot="robot3")
 
 
 # ----------------------------------------------------------------------------------------------
 # The real server
-
-
-class ServerProcess(object):
-    """One cast-server on 127.0.0.1 with an ephemeral port and a temporary data directory."""
-
-    def __init__(self, binary, token=None, extra=()):
-        self.binary, self.token, self.extra = binary, token, list(extra)
-        self.tmp = tempfile.mkdtemp(prefix="cast-client-test-")
-        self.url = None
-        self.process = None
-
-    def start(self, timeout=30.0):
-        args = [self.binary, "--host", "127.0.0.1", "--port", "0",
-                "--data-dir", os.path.join(self.tmp, "data")]
-        if self.token:
-            args += ["--token", self.token]
-        args += self.extra
-        env = dict(os.environ)
-        env.pop("CAST_TOKEN", None)
-        self.log = open(os.path.join(self.tmp, "stderr.log"), "w+b")
-        self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self.log, env=env)
-        lines = queue.Queue()
-        threading.Thread(target=lambda: lines.put(self.process.stdout.readline()),
-                         daemon=True).start()
-        try:
-            line = lines.get(timeout=timeout).decode("utf-8", "replace").strip()
-        except queue.Empty:
-            line = ""
-        prefix = "cast-server: listening on "
-        if not line.startswith(prefix):
-            self.stop()
-            raise RuntimeError("cast-server did not start (%r): %s" % (line, self.stderr()))
-        self.url = line[len(prefix):]
-        return self
-
-    def stderr(self):
-        self.log.seek(0)
-        return self.log.read().decode("utf-8", "replace")
-
-    def stop(self):
-        if self.process is not None and self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-        if self.process is not None:
-            self.process.stdout.close()
-            self.log.close()
-        shutil.rmtree(self.tmp, ignore_errors=True)
 
 
 SERVER = None
@@ -628,17 +434,17 @@ class SceneTest(ServerTestCase):
         self.assertEqual((got["id"], got["robot"], got["revision"]), (scene_id, "bar_lab", 1))
         self.assertIn(scene_id, [s["id"] for s in self.client.scenes()])
 
-        added = self.client.add_objects(scene_id, [("crate", fake_box([5.0, 0.8, 0.15], 0.3))])
+        added = self.client.add_objects(scene_id, [("crate", box_data([5.0, 0.8, 0.15], 0.3))])
         self.assertEqual(added["revision"], 2)
         self.assertEqual(sorted(o["id"] for o in added["objects"]), ["crate", "fence"])
         self.assertIn("update_ms", added["field"])
 
         self.assertCastError(lambda: self.client.add_objects(
-            scene_id, [("crate", fake_box([5.0, 0.8, 0.15], 0.3))]), 409, "INVALID_OBJECT_NAME")
+            scene_id, [("crate", box_data([5.0, 0.8, 0.15], 0.3))]), 409, "INVALID_OBJECT_NAME")
 
         stl = os.path.join(REPO, "meshes", "post_and_lintel", "column_left.stl")
         from_file = self.client.add_objects(scene_id, [{"id": "column", "mesh": stl,
-                                                        "frame": fake_frame([4.5, 0.8, 0.3])}])
+                                                        "frame": frame_data([4.5, 0.8, 0.3])}])
         self.assertEqual(from_file["revision"], 3)
 
         removed = self.client.remove_object(scene_id, "crate")
@@ -692,10 +498,10 @@ class PlanTest(ServerTestCase):
         self.assertEqual((stored["id"], stored["status"]), (result["id"], "succeeded"))
         self.assertEqual(len(stored["trajectory"]["data"]["points"]), len(points))
 
-    def test_joint_trajectory_of_the_plan(self):
-        data = joint_trajectory(self.result)
-        if isinstance(data, dict):  # no compas_fab here
-            self.assertEqual(len(data["joint_names"]), 18)
+    def test_joint_trajectory_of_the_plan_without_compas_fab(self):
+        with mock.patch.dict(sys.modules, {"compas_fab": None, "compas_fab.robots": None}):
+            data = joint_trajectory(self.result)
+        self.assertEqual(len(data["joint_names"]), 18)
 
     def test_trajectory_compas_fab(self):
         body = self.client.trajectory(self.result["id"])
@@ -731,10 +537,6 @@ class PlanTest(ServerTestCase):
             self.assertEqual(len(instruction["ext_axes"]), 3)
             self.assertGreater(instruction["speed"], 0.0)
         self.assertEqual(robot1["instructions"][-1]["zone"], "FINE")
-        with mock.patch.dict(sys.modules, fake_compas_rrc()):
-            moves = rrc_instructions(body, "robot1")
-        self.assertEqual(len(moves), len(robot1["instructions"]))
-        self.assertEqual(moves[-1].args[3], -1)
 
     def test_trajectory_csv(self):
         text = self.client.trajectory(self.result["id"], format="csv")

@@ -1,0 +1,302 @@
+#!/usr/bin/env python3
+"""Tests of clients/python/cast_client.py with the real COMPAS packages.
+
+Every client path that reads or writes a COMPAS type is run here with an unmodified upstream
+tree: `compas2` (compas 2.0.4, compas_robots, compas_fab 1.1.4, compas_rrc 2.0.0) or `compas1`
+(compas 1.17.5, compas_fab 0.28). The trees live beside the project, not in it: they are found
+under the directory CAST_COMPAS_ROOT names (.ci/run sets it to ../shared/compas), and need
+Debian's python3-numpy, -scipy, -networkx, -jsonschema, -matplotlib (scripts/setup installs them
+for /usr/bin/python3). The server tests drive the real cast-server (CAST_SERVER).
+
+Usage: test_real_compas.py compas2|compas1 [unittest options]
+
+Without the tree or its packages the script says why and exits with 77, which ctest reports as
+skipped.
+"""
+
+import json
+import os
+import sys
+import types
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
+EXAMPLE = os.path.join(REPO, "examples", "post_and_lintel")
+SKIP = 77
+
+
+def skip(reason):
+    print("test_real_compas: SKIPPED: %s" % reason)
+    sys.exit(SKIP)
+
+
+TREE = sys.argv.pop(1) if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else None
+if TREE not in ("compas2", "compas1"):
+    sys.exit("usage: test_real_compas.py compas2|compas1 [unittest options]")
+ROOT = os.environ.get("CAST_COMPAS_ROOT")
+if not ROOT:
+    skip("CAST_COMPAS_ROOT is not set (the directory holding compas2/ and compas1/)")
+TREE_PATH = os.path.join(ROOT, TREE)
+if not os.path.isdir(TREE_PATH):
+    skip("no COMPAS tree at %s" % TREE_PATH)
+sys.path.insert(0, TREE_PATH)
+sys.path.insert(0, os.path.join(REPO, "clients", "python"))
+sys.path.insert(0, HERE)
+
+
+def register_empty_packages(names):
+    """compas_rrc's and compas_fab.backends' __init__ import roslibpy and pybullet, which cannot
+    be installed here: their packages are registered empty (with the real __path__), so that the
+    real submodules (compas_rrc.motion, ...) import."""
+    for name in names:
+        module = types.ModuleType(name)
+        module.__path__ = [os.path.join(TREE_PATH, *name.split("."))]
+        sys.modules[name] = module
+
+
+try:
+    import numpy  # noqa: F401  (the trees need it; a clear skip rather than an ImportError)
+    import compas
+    from compas.geometry import Box, Frame
+    from compas.datastructures import Mesh
+    if TREE == "compas2":
+        from compas.geometry import Transformation
+        from compas_robots import Configuration
+        register_empty_packages(["compas_fab.backends", "compas_fab.backends.ros", "compas_rrc"])
+        from compas_rrc.motion import MoveToJoints, Zone
+    else:
+        from compas.robots import Configuration
+        MoveToJoints = Zone = Transformation = None
+    from compas_fab.robots import JointTrajectory
+except ImportError as e:
+    skip("the %s tree does not import (%s): install python3-numpy python3-scipy "
+         "python3-networkx python3-jsonschema python3-matplotlib" % (TREE, e))
+
+import cast_client  # noqa: E402
+from cast_client import (CastClient, configuration, joint_trajectory,  # noqa: E402
+                         rrc_instructions, to_data)
+from server_process import ServerProcess  # noqa: E402
+
+SERVER_BINARY = os.environ.get("CAST_SERVER")
+COMPAS2 = TREE == "compas2"
+
+
+def load_example(name):
+    with open(os.path.join(EXAMPLE, name)) as f:
+        return json.load(f)
+
+
+PLAN = load_example("plan.json")
+START = PLAN["start"]["joint_values"]
+OPTIONS = PLAN["options"]
+GOAL_POINT = PLAN["goal"]["robot1"]["frame"]["data"]["point"]
+FENCE = load_example(os.path.join("meshes", "fence.json"))
+
+
+def frame(point):
+    return Frame(point, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+
+
+def box(point, size):
+    if COMPAS2:
+        return Box(size, size, size, frame=frame(point))
+    return Box(frame(point), size, size, size)
+
+
+def fence_mesh():
+    """The example's fence as a real COMPAS Mesh (read from its COMPAS JSON)."""
+    data = FENCE["data"] if "data" in FENCE else FENCE["value"]
+    if COMPAS2:
+        return Mesh.__from_data__(data)
+    return Mesh.from_data(data)
+
+
+def goal_frame():
+    f = PLAN["goal"]["robot1"]["frame"]["data"]
+    return Frame(f["point"], f["xaxis"], f["yaxis"])
+
+
+def dtype_of(obj):
+    return obj.__dtype__ if COMPAS2 else obj.dtype
+
+
+class ToDataTest(unittest.TestCase):
+    """What the client sends for real COMPAS objects."""
+
+    def test_frame_box_and_mesh_become_data_envelopes(self):
+        envelope = to_data(frame([1, 2, 3]))
+        self.assertEqual(envelope["dtype"], "compas.geometry/Frame")
+        self.assertEqual(envelope["data"]["point"], [1.0, 2.0, 3.0])
+        self.assertNotIn("value", envelope)
+        b = to_data(box([0, 0, 1], 0.5))
+        self.assertEqual(b["dtype"], "compas.geometry/Box")
+        self.assertEqual([b["data"][k] for k in ("xsize", "ysize", "zsize")], [0.5] * 3)
+        m = to_data(fence_mesh())
+        self.assertEqual(m["dtype"], "compas.datastructures/Mesh")
+        self.assertEqual(len(m["data"]["face"]), len(fence_mesh().face))
+        json.dumps([envelope, b, m])  # plain JSON all the way down
+
+    def test_nested_objects_and_numpy_arrays(self):
+        data = to_data({"a": [frame([0, 0, 1]), (1, 2)], "b": numpy.array([1.5, 2.5]),
+                        "c": numpy.float64(0.25)})
+        self.assertEqual(data["a"][0]["dtype"], "compas.geometry/Frame")
+        self.assertEqual(data["a"][1], [1, 2])
+        self.assertEqual(data["b"], [1.5, 2.5])
+        self.assertEqual(data["c"], 0.25)
+        json.dumps(data)
+
+    def test_configuration_from_a_real_configuration_and_an_array(self):
+        config = Configuration([0.5, 1.0], [0, 2], ["a", "b"])
+        sent = configuration(config)
+        self.assertEqual(sent["dtype"], dtype_of(config))
+        self.assertEqual(sent["data"]["joint_values"], [0.5, 1.0])
+        self.assertEqual(configuration(numpy.array([3, 4])), {"joint_values": [3.0, 4.0]})
+
+    def test_plan_body_wraps_real_frames_and_configurations(self):
+        body = CastClient.plan_body("s_1", numpy.array(START), {
+            "robot1": goal_frame(), "robot2": Configuration([0.0] * 9, [0] * 9)},
+            attached=[{"object": "o", "link": "l", "frame": frame([0, 0, 0])}])
+        self.assertEqual(body["start"], {"joint_values": START})
+        self.assertEqual(body["goal"]["robot1"]["frame"]["dtype"], "compas.geometry/Frame")
+        self.assertEqual(body["goal"]["robot2"]["configuration"]["data"]["joint_values"],
+                         [0.0] * 9)
+        self.assertEqual(body["attached"][0]["frame"]["dtype"], "compas.geometry/Frame")
+
+
+class JointTrajectoryTest(unittest.TestCase):
+    """joint_trajectory() into the real compas_fab classes, on data in the server's shape."""
+
+    def body(self):
+        names = ["j1", "j2"]
+        points = [{"joint_values": [0.1 * i, 0.2 * i], "joint_types": [0, 2], "joint_names": names,
+                   "velocities": [0.0, 0.0], "accelerations": [0.0, 0.0], "effort": [],
+                   "time_from_start": {"secs": i, "nsecs": 500000000}} for i in range(3)]
+        return {"dtype": "compas_fab.robots/JointTrajectory",
+                "data": {"points": points, "joint_names": names,
+                         "start_configuration": {"joint_values": [0.0, 0.0],
+                                                 "joint_types": [0, 2], "joint_names": names},
+                         "fraction": 1.0, "planning_time": 0.5, "attributes": {}}}
+
+    def test_a_real_joint_trajectory_with_its_start_configuration(self):
+        trajectory = joint_trajectory(self.body())
+        self.assertIsInstance(trajectory, JointTrajectory)
+        self.assertEqual(len(trajectory.points), 3)
+        self.assertEqual(list(trajectory.points[2].joint_values), [0.2, 0.4])
+        self.assertAlmostEqual(trajectory.points[2].time_from_start.seconds, 2.5)
+        self.assertEqual(list(trajectory.start_configuration.joint_values), [0.0, 0.0])
+        self.assertEqual(list(trajectory.start_configuration.joint_types), [0, 2])
+        self.assertEqual(list(trajectory.joint_names), ["j1", "j2"])
+        self.assertEqual(trajectory.fraction, 1.0)
+
+    def test_a_start_configuration_with_compas_0x_keys(self):
+        body = self.body()
+        body["data"]["start_configuration"] = {"values": [0.5, 0.5], "types": [0, 2]}
+        trajectory = joint_trajectory(body)
+        self.assertEqual(list(trajectory.start_configuration.joint_values), [0.5, 0.5])
+
+    def test_the_callers_dict_is_left_alone(self):
+        body = self.body()
+        original = json.dumps(body, sort_keys=True)
+        joint_trajectory(body)
+        self.assertEqual(json.dumps(body, sort_keys=True), original)
+
+
+RRC = {"robots": {
+    "robot1": {"namespace": "rob1", "instructions": [
+        {"instruction": "MoveToJoints", "joints": [0, 1, 2, 3, 4, 5], "ext_axes": [4000, 2000, 1000],
+         "speed": 250.0, "zone": "Z5"},
+        {"instruction": "MoveToJoints", "joints": [1, 1, 2, 3, 4, 5], "ext_axes": [4000, 2000, 1000],
+         "speed": 100.0, "zone": "FINE"}]},
+    "robot2": {"namespace": "rob2", "instructions": []}}, "sync": []}
+
+
+@unittest.skipUnless(COMPAS2, "compas_rrc 2.0.0 is in the compas2 tree only")
+class RrcInstructionsTest(unittest.TestCase):
+
+    def test_real_move_to_joints_with_zones(self):
+        moves = rrc_instructions(RRC, robot="robot1")
+        self.assertEqual(rrc_instructions(RRC, robot="robot2"), [])
+        self.assertEqual([type(m) for m in moves], [MoveToJoints, MoveToJoints])
+        # compas_rrc's message: 6 joints, 6 external axes (padded), speed, zone
+        self.assertEqual(moves[0].float_values,
+                         [0, 1, 2, 3, 4, 5, 4000, 2000, 1000, 0, 0, 0, 250.0, Zone.Z5])
+        self.assertEqual(moves[1].float_values[-1], Zone.FINE)
+
+    def test_an_unknown_zone_is_refused(self):
+        body = json.loads(json.dumps(RRC))
+        body["robots"]["robot1"]["instructions"][0]["zone"] = "Z7"
+        with self.assertRaises(ValueError):
+            rrc_instructions(body)
+
+
+SERVER = None
+
+
+def setUpModule():
+    global SERVER
+    if SERVER_BINARY:
+        SERVER = ServerProcess(SERVER_BINARY).start()
+
+
+def tearDownModule():
+    if SERVER is not None:
+        SERVER.stop()
+
+
+@unittest.skipUnless(SERVER_BINARY, "no cast-server binary (CAST_SERVER)")
+class ServerTest(unittest.TestCase):
+    """A scene of real COMPAS objects and a plan on the real server, read back with compas_fab."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.client = CastClient(SERVER.url, timeout=300)
+        fence_frame = frame([6.5, 5.6, 0.0])
+        cls.scene = cls.client.create_scene(
+            "bar_lab", [("fence", fence_mesh(), fence_frame), ("crate", box([1.0, 6.5, 0.3], 0.4))],
+            field={"cell_m": 0.05})
+        start = Configuration(START, [0] * len(START))
+        cls.result = cls.client.plan(cls.scene["id"], start, {"robot1": goal_frame()},
+                                     options=OPTIONS)
+
+    def test_the_scene_holds_both_objects(self):
+        scene = self.client.scene(self.scene["id"])
+        self.assertEqual(sorted(o["id"] for o in scene["objects"]), ["crate", "fence"])
+
+    def test_the_plan_becomes_a_real_joint_trajectory(self):
+        self.assertEqual(self.result["status"], "succeeded", self.result.get("error"))
+        trajectory = joint_trajectory(self.result)
+        self.assertIsInstance(trajectory, JointTrajectory)
+        points = self.result["trajectory"]["data"]["points"]
+        self.assertEqual(len(trajectory.points), len(points))
+        self.assertEqual(len(trajectory.joint_names), 18)
+        for a, b in zip(trajectory.start_configuration.joint_values, START):
+            self.assertAlmostEqual(a, b, places=9)
+        self.assertAlmostEqual(trajectory.time_from_start, self.result["duration_s"], places=6)
+
+    def test_the_format_of_this_compas_version(self):
+        fmt = "compas_fab" if COMPAS2 else "compas_fab1"
+        body = self.client.trajectory(self.result["id"], format=fmt, rate_hz=10)
+        trajectory = joint_trajectory(body)
+        self.assertIsInstance(trajectory, JointTrajectory)
+        times = [p.time_from_start.seconds for p in trajectory.points]
+        self.assertEqual(times[0], 0.0)
+        self.assertAlmostEqual(times[1], 0.1, places=6)
+        self.assertTrue(all(b > a for a, b in zip(times, times[1:])))
+        if COMPAS2:  # the compas 2.x classes read their own output back
+            again = JointTrajectory.__from_data__(trajectory.__data__)
+            self.assertEqual(len(again.points), len(trajectory.points))
+
+    @unittest.skipUnless(COMPAS2, "compas_rrc 2.0.0 is in the compas2 tree only")
+    def test_rrc_instructions_of_the_plan(self):
+        body = self.client.trajectory(self.result["id"], format="rrc")
+        for robot in ("robot1", "robot2"):
+            moves = rrc_instructions(body, robot)
+            self.assertEqual(len(moves), len(body["robots"][robot]["instructions"]))
+            self.assertTrue(all(isinstance(m, MoveToJoints) for m in moves))
+        self.assertEqual(rrc_instructions(body, "robot1")[-1].float_values[-1], Zone.FINE)
+
+
+if __name__ == "__main__":
+    print("test_real_compas: %s from %s (compas %s)" % (TREE, TREE_PATH, compas.__version__))
+    unittest.main()
