@@ -82,6 +82,7 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   simplifier.smoothBSpline(path);
   const std::vector<Eigen::VectorXd> waypoints = planner.fullPath(path);
   result.timing.optimize_ms = msSince(simplify_start);
+  result.seed_length = pathLength(waypoints);
 
   const int support_states = options.gpmp.support_states;
   const double dt = options.gpmp.duration_s / (support_states - 1);

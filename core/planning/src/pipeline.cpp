@@ -191,6 +191,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     if (Clock::now() >= deadline) return finish(PlanStatus::kTimedOut, "RRT-Connect timed out");
     return finish(PlanStatus::kPlanningFailed, "RRT-Connect: " + seed.status);
   }
+  result.seed_length = pathLength(seed.path);
 
   GpmpProblem problem{scene.robot,
                       scene.field,

@@ -119,6 +119,12 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   return result;
 }
 
+double pathLength(const std::vector<Eigen::VectorXd>& path) {
+  double length = 0.0;
+  for (std::size_t i = 1; i < path.size(); ++i) length += (path[i] - path[i - 1]).norm();
+  return length;
+}
+
 std::vector<Eigen::VectorXd> resamplePath(const std::vector<Eigen::VectorXd>& path,
                                           int support_states, double duration_s) {
   if (path.size() < 2 || support_states < 2 || !(duration_s > 0.0)) {

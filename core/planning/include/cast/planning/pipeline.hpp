@@ -92,6 +92,9 @@ struct PlanResult {
   SphereClearance sphere_clearance;
   Certificate certificate;
   int iterations = 0;
+  /// Joint-space length (Euclidean norm over the stacked joints, m and rad alike) of the seed
+  /// path the optimizer starts from (after its shortcutting); 0 without a seed.
+  double seed_length = 0.0;
   std::vector<std::string> warnings;
   struct Timing {
     double ik_ms = 0.0, seed_ms = 0.0, optimize_ms = 0.0, certify_ms = 0.0, total_ms = 0.0;

@@ -50,6 +50,10 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
                      const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                      const RrtOptions& options = {}, std::vector<int> joints = {});
 
+/// Sum of the joint-space distances (Euclidean norm, m and rad alike) between consecutive
+/// configurations.
+double pathLength(const std::vector<Eigen::VectorXd>& path);
+
 /// N support states [q; qdot] along `path` at constant speed over `duration_s` (arc length in
 /// joint space), with velocities from the path direction; zero velocity at both ends.
 std::vector<Eigen::VectorXd> resamplePath(const std::vector<Eigen::VectorXd>& path,
