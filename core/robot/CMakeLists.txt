@@ -4,7 +4,8 @@ add_library(cast_robot
   src/kinematics.cpp
   src/builtin_robots.cpp
   src/robot_spheres.cpp
-  src/self_collision_pairs.cpp)
+  src/self_collision_pairs.cpp
+  src/motion_bounds.cpp)
 add_library(cast::robot ALIAS cast_robot)
 target_include_directories(cast_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_robot

@@ -1,0 +1,72 @@
+#include "cast/robot/motion_bounds.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace cast::robot {
+
+MotionBounds::MotionBounds(const RobotModel& model, std::span<const double> link_extent) {
+  const std::span<const Link> links = model.links();
+  if (link_extent.size() != links.size()) {
+    throw std::invalid_argument("MotionBounds: expected " + std::to_string(links.size()) +
+                                " link extents, got " + std::to_string(link_extent.size()));
+  }
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    if (!(link_extent[l] >= 0.0) || !std::isfinite(link_extent[l])) {
+      throw std::invalid_argument("MotionBounds: the extent of link '" + links[l].name +
+                                  "' must be finite and >= 0, got " +
+                                  std::to_string(link_extent[l]));
+    }
+  }
+  const std::span<const Joint> joints = model.joints();
+  terms_.resize(links.size());
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    // Walk from the link up to the root: `offsets` is the length of the joint offsets between the
+    // current joint's frame origin and the link's origin.
+    double offsets = 0.0;
+    for (int link = static_cast<int>(l); links[static_cast<std::size_t>(link)].parent_joint >= 0;) {
+      const Joint& joint = joints[static_cast<std::size_t>(links[link].parent_joint)];
+      if (joint.actuated()) {
+        const double reach =
+            joint.type == JointType::kPrismatic ? 1.0 : offsets + link_extent[l];
+        terms_[l].push_back({joint.q_index, reach});
+      }
+      offsets += joint.X_PJ.translation().norm();
+      link = joint.parent_link;
+    }
+    std::sort(terms_[l].begin(), terms_[l].end(),
+              [](const Term& a, const Term& b) { return a.q < b.q; });
+  }
+}
+
+double MotionBounds::link(int link, const Eigen::Ref<const Eigen::VectorXd>& delta) const {
+  double bound = 0.0;
+  for (const Term& term : terms(link)) bound += std::abs(delta[term.q]) * term.reach;
+  return bound;
+}
+
+double MotionBounds::pair(int link_a, int link_b,
+                          const Eigen::Ref<const Eigen::VectorXd>& delta) const {
+  // Both term lists are sorted by joint: a merge that leaves out the joints they share.
+  const std::span<const Term> a = terms(link_a);
+  const std::span<const Term> b = terms(link_b);
+  double bound = 0.0;
+  std::size_t i = 0, k = 0;
+  while (i < a.size() || k < b.size()) {
+    if (k == b.size() || (i < a.size() && a[i].q < b[k].q)) {
+      bound += std::abs(delta[a[i].q]) * a[i].reach;
+      ++i;
+    } else if (i == a.size() || b[k].q < a[i].q) {
+      bound += std::abs(delta[b[k].q]) * b[k].reach;
+      ++k;
+    } else {  // a joint under both: it moves them together
+      ++i;
+      ++k;
+    }
+  }
+  return bound;
+}
+
+}  // namespace cast::robot
