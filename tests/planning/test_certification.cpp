@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 namespace cast::planning {
 namespace {
 
@@ -136,6 +138,42 @@ TEST(Certification, AllowedContactsAndCarriedObjects) {
   EXPECT_NE(c.violation.find("post touches 'crate'"), std::string::npos) << c.violation;
   carrying.allow_contact = {"post"};
   EXPECT_TRUE(certifier.certify(*testing::barLabCollision(), carrying, sweep(3.5, 5.5)).passed());
+}
+
+TEST(Certification, TheToleranceKeepsTheMinimaAndSavesExactDistances) {
+  // A long sweep over the lower crate with the wrist turning (its own pairs hold the arm minimum),
+  // certified with the default tolerance and with none: the minima agree within the tolerance
+  // (never below the exact ones), with far fewer exact distances.
+  const auto robot = testing::barLab();
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  start[0] = 3.5;
+  goal[0] = 6.5;
+  goal[6] += 2.0;  // robot1_joint_4
+  goal[8] += 3.0;  // robot1_joint_6
+  goal[12] -= 0.5;  // robot2_joint_1
+  const TimedTrajectory trajectory =
+      timeParameterize(*robot, straightLine(start, goal, 8, 8.0), 8.0 / 7);
+  const MeshCertifier certifier(robot);
+  const CertifyScene scene =
+      sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.05}));
+  CertifyOptions exact;
+  exact.tolerance_m = 0.0;
+  const Certificate reference = certifier.certify(*testing::barLabCollision(), scene, trajectory,
+                                                  exact);
+  const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+  ASSERT_TRUE(reference.passed() && c.passed()) << reference.violation << c.violation;
+  EXPECT_EQ(c.tolerance_m, 1e-3);
+  EXPECT_EQ(c.configurations, reference.configurations);
+  for (const auto& [name, ours, truth] :
+       {std::tuple{"obstacle", c.obstacle, reference.obstacle},
+        std::tuple{"self", c.self, reference.self}, std::tuple{"arm", c.arm, reference.arm}}) {
+    EXPECT_GE(ours.distance_m, truth.distance_m) << name;
+    EXPECT_LE(ours.distance_m, truth.distance_m + c.tolerance_m) << name;
+  }
+  EXPECT_LT(reference.arm.distance_m, 0.05);  // the wrist pair is close: the case that matters
+  EXPECT_LT(2 * c.exact_queries, reference.exact_queries)
+      << c.exact_queries << " vs " << reference.exact_queries;
 }
 
 }  // namespace

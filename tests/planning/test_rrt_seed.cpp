@@ -32,7 +32,7 @@ TEST(RrtSeed, GoesAroundABoxAndTheMeshesAgree) {
   ASSERT_TRUE(sphereStateValid(*robot, *field, goal));
 
   const RrtResult result = rrtConnect(*robot, *field, start, goal);
-  ASSERT_TRUE(result.success) << result.status;
+  ASSERT_TRUE(result.success) << result.message;
   ASSERT_GE(result.path.size(), 2u);
   EXPECT_EQ(result.path.front(), start);
   EXPECT_EQ(result.path.back(), goal);

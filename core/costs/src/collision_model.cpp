@@ -1,6 +1,9 @@
 #include "cast/costs/collision_model.hpp"
 
+#include <algorithm>
+#include <span>
 #include <stdexcept>
+#include <tuple>
 #include <string>
 
 namespace cast::costs {
@@ -12,13 +15,49 @@ std::vector<robot::LinkPoint> centres(const robot::RobotSpheres& spheres) {
   return points;
 }
 
+// Per link: the bounding sphere of its spheres, centred on the mean of their centres.
+std::pair<std::vector<Eigen::Vector3d>, std::vector<double>> boundingSpheres(
+    std::size_t link_count, std::span<const robot::LinkSphere> spheres) {
+  std::vector<Eigen::Vector3d> centre(link_count, Eigen::Vector3d::Zero());
+  std::vector<double> radius(link_count, 0.0);
+  std::vector<int> count(link_count, 0);
+  for (const robot::LinkSphere& s : spheres) {
+    centre[static_cast<std::size_t>(s.link)] += s.sphere.center;
+    ++count[static_cast<std::size_t>(s.link)];
+  }
+  for (std::size_t l = 0; l < link_count; ++l) {
+    if (count[l] > 0) centre[l] /= count[l];
+  }
+  for (const robot::LinkSphere& s : spheres) {
+    const auto l = static_cast<std::size_t>(s.link);
+    radius[l] = std::max(radius[l], (s.sphere.center - centre[l]).norm() + s.sphere.radius);
+  }
+  return {std::move(centre), std::move(radius)};
+}
+
+// Per link: the farthest sphere centre or bounding-sphere centre from the link's origin.
+std::vector<double> centreExtents(std::span<const robot::LinkSphere> spheres,
+                                  const std::vector<Eigen::Vector3d>& bound_centre) {
+  std::vector<double> extent(bound_centre.size(), 0.0);
+  for (const robot::LinkSphere& s : spheres) {
+    const auto l = static_cast<std::size_t>(s.link);
+    extent[l] = std::max({extent[l], s.sphere.center.norm(), bound_centre[l].norm()});
+  }
+  return extent;
+}
+
 }  // namespace
 
 RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel> robot,
                                          robot::RobotSpheres spheres,
                                          std::vector<std::pair<int, int>> pairs,
                                          std::vector<bool> moving_links)
-    : robot_(std::move(robot)), spheres_(std::move(spheres)), points_(*robot_, centres(spheres_)) {
+    : robot_(std::move(robot)),
+      spheres_(std::move(spheres)),
+      points_(*robot_, centres(spheres_)),
+      motion_bounds_(*robot_,
+                     centreExtents(spheres_.spheres(),
+                                   boundingSpheres(robot_->links().size(), spheres_.spheres()).first)) {
   const std::size_t link_count = robot_->links().size();
   if (moving_links.empty()) moving_links.assign(link_count, true);
   if (moving_links.size() != link_count) {
@@ -32,24 +71,14 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
     if (first[link] < 0) first[link] = static_cast<int>(k);
     ++count[link];
     if (robot_->links()[link].only_meets.empty() && moving_links[link]) {
+      if (obstacle_links_.empty() || obstacle_links_.back().link != link) {
+        obstacle_links_.push_back({link, static_cast<int>(k), 0});
+      }
+      ++obstacle_links_.back().count;
       obstacle_spheres_.push_back(static_cast<int>(k));
     }
   }
-  // Bounding spheres: centred on the mean of the sphere centres.
-  bound_center_.assign(link_count, Eigen::Vector3d::Zero());
-  bound_radius_.assign(link_count, 0.0);
-  for (std::size_t l = 0; l < link_count; ++l) {
-    if (count[l] == 0) continue;
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (int k = first[l]; k < first[l] + count[l]; ++k) c += all[k].sphere.center;
-    c /= count[l];
-    double r = 0.0;
-    for (int k = first[l]; k < first[l] + count[l]; ++k) {
-      r = std::max(r, (all[k].sphere.center - c).norm() + all[k].sphere.radius);
-    }
-    bound_center_[l] = c;
-    bound_radius_[l] = r;
-  }
+  std::tie(bound_center_, bound_radius_) = boundingSpheres(link_count, all);
   for (const auto& [a, b] : pairs) {
     if (count[a] == 0 || count[b] == 0) {
       throw std::invalid_argument("RobotCollisionModel: link pair (" + robot_->links()[a].name +

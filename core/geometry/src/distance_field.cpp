@@ -489,6 +489,26 @@ std::vector<std::string> DistanceField::objectIds() const {
   return ids;
 }
 
+std::string DistanceField::nearestObject(const Eigen::Vector3d& p) const {
+  std::string nearest;
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& record : objects_) {
+    const double d = record->tree.distance(p, best);
+    if (d < best) {
+      best = d;
+      nearest = record->id;
+    }
+  }
+  for (const Plane& plane : options_.planes) {
+    const double d = std::abs(plane.normal.dot(p) - plane.offset);
+    if (d < best) {
+      best = d;
+      nearest = plane.normal == Plane::floor().normal && plane.offset == 0.0 ? "floor" : "plane";
+    }
+  }
+  return nearest;
+}
+
 void DistanceField::updateHash() {
   Fnv1a h;
   constexpr std::uint32_t kFormat = 1;

@@ -59,16 +59,17 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   }
 
   const auto seed_start = Clock::now();
-  RrtOptions rrt = options.rrt;
-  rrt.time_limit_s = std::min(rrt.time_limit_s, options.time_limit_s);
+  const RrtOptions rrt = internal::seedOptions(
+      options, begin + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(std::max(options.time_limit_s, 0.0))));
   internal::SubspaceRrtConnect planner(robot, field, start, goal, rrt, std::move(joints));
-  const ob::PlannerStatus status = planner.solve(rrt.time_limit_s);
+  const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.cancel);
   result.timing.seed_ms = msSince(seed_start);
   if (status != ob::PlannerStatus::EXACT_SOLUTION) {
-    if (msSince(begin) >= options.time_limit_s * 1000.0) {
-      return finish(PlanStatus::kTimedOut, "RRT-Connect timed out");
-    }
-    return finish(PlanStatus::kPlanningFailed, "RRT-Connect: " + status.asString());
+    const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;
+    return finish(out_of_time ? PlanStatus::kTimedOut : PlanStatus::kPlanningFailed,
+                  "RRT-Connect: no path found in " + std::to_string(msSince(seed_start) / 1000.0) +
+                      " s");
   }
 
   const auto simplify_start = Clock::now();

@@ -1,12 +1,13 @@
 #include "cast/planning/certification.hpp"
 
-#include "reach.hpp"
-
+#include "cast/robot/motion_bounds.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <limits>
+#include <queue>
 #include <span>
 #include <sstream>
 #include <stdexcept>
@@ -24,7 +25,6 @@ struct Body {
   const std::string* name = nullptr;
   Eigen::Vector3d centre_L = Eigen::Vector3d::Zero();  // bounding sphere, in the link frame
   double radius = 0.0;
-  std::size_t id = 0;
 };
 
 double extentAbout(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& X_LB) {
@@ -40,6 +40,32 @@ double extentAbout(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& X_LB
 
 bool allowed(const std::vector<std::string>& names, const std::string& name) {
   return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+// Positions, velocities and accelerations at every sample (what the controller receives).
+void checkLimits(const robot::RobotModel& model, const std::vector<TimedSample>& samples,
+                 const CertifyOptions& options, Certificate& out) {
+  const double slack = 1.0 + options.limit_tolerance;
+  for (const TimedSample& s : samples) {
+    for (int q = 0; q < model.dof() && out.within_limits; ++q) {
+      const robot::Joint& joint = model.actuatedJoint(q);
+      std::ostringstream text;
+      text << "t = " << s.t << " s: " << joint.name << ' ';
+      if (s.q[q] < joint.limits.lower - 1e-9 || s.q[q] > joint.limits.upper + 1e-9) {
+        text << "position " << s.q[q] << " is outside [" << joint.limits.lower << ", "
+             << joint.limits.upper << "]";
+      } else if (std::abs(s.qd[q]) > slack * joint.limits.velocity) {
+        text << "velocity " << std::abs(s.qd[q]) << " exceeds the limit " << joint.limits.velocity;
+      } else if (std::abs(s.qdd[q]) > slack * joint.limits.acceleration) {
+        text << "acceleration " << std::abs(s.qdd[q]) << " exceeds the limit "
+             << joint.limits.acceleration;
+      } else {
+        continue;
+      }
+      out.within_limits = false;
+      if (out.violation.empty()) out.violation = text.str();
+    }
+  }
 }
 
 }  // namespace
@@ -120,6 +146,221 @@ std::string MeshCertifier::armContact(const Eigen::VectorXd& q) const {
   return "";
 }
 
+namespace {
+
+// The dense configurations of a trajectory: between consecutive samples the joints are
+// interpolated in sub-steps so that no body moves more than max_step_m.
+struct DenseConfigurations {
+  std::vector<Eigen::VectorXd> q;
+  std::vector<double> t;
+  std::vector<Eigen::VectorXd> travel;  // per configuration: each joint's |dq| summed from the start
+
+  std::size_t size() const { return q.size(); }
+};
+
+DenseConfigurations densify(const std::vector<TimedSample>& samples,
+                            const robot::MotionBounds& bounds, const std::vector<int>& body_links,
+                            double max_step) {
+  DenseConfigurations out;
+  out.q.push_back(samples.front().q);
+  out.t.push_back(samples.front().t);
+  out.travel.push_back(Eigen::VectorXd::Zero(samples.front().q.size()));
+  for (std::size_t k = 1; k < samples.size(); ++k) {
+    const Eigen::VectorXd delta = samples[k].q - samples[k - 1].q;
+    double motion = 0.0;
+    for (int link : body_links) motion = std::max(motion, bounds.link(link, delta));
+    const int steps = std::max(1, static_cast<int>(std::ceil(motion / max_step)));
+    const Eigen::VectorXd step = delta.cwiseAbs() / steps;
+    for (int s = 1; s <= steps; ++s) {
+      const double f = static_cast<double>(s) / steps;
+      out.q.push_back(samples[k - 1].q + f * delta);
+      out.t.push_back(samples[k - 1].t + f * (samples[k].t - samples[k - 1].t));
+      out.travel.push_back(out.travel.back() + step);
+    }
+  }
+  return out;
+}
+
+// One distance the certificate bounds along the trajectory: a body against a scene obstacle,
+// the floor, or another body.
+struct Query {
+  const Body* body = nullptr;
+  const Body* other = nullptr;                  // a self pair
+  const geometry::MeshBvh* obstacle = nullptr;  // a scene object; neither: the floor
+  MeshClearance* category = nullptr;
+};
+
+// The search for each category's minimum over the dense configurations (branch and bound on the
+// configuration index). A query's distance at configuration k is d_k; between i < j it is at
+// least max(d_i - m, d_j - m') for the motion bounds m, m' of that query's bodies from i and to
+// j, so over the whole interval at least (d_i + d_j - m_ij) / 2 (m_ij: the bound from i to j).
+// An interval whose lower bound is positive and at least its category's minimum so far less the
+// tolerance can neither touch nor lower that minimum by more than the tolerance, and is dropped;
+// any other is split at its middle configuration, down to neighbours. Intervals are taken lowest
+// lower bound first, so the minima are found early and prune the rest. A distance is computed
+// exactly (FCL) only up to what its intervals need to be dropped: beyond that it is a lower bound.
+class Search {
+ public:
+  Search(const robot::RobotModel& model, const robot::MotionBounds& bounds,
+         const DenseConfigurations& dense, const CertifyOptions& options, Certificate& out)
+      : model_(model), bounds_(bounds), dense_(dense), options_(options), out_(out), ws_(model) {}
+
+  void add(Query query) { queries_.push_back(query); }
+
+  void run() {
+    const std::size_t last = dense_.size() - 1;
+    std::vector<double> first(queries_.size());
+    for (std::size_t i = 0; i < queries_.size(); ++i) {
+      // Enough for the whole trajectory to be dropped at once if both ends are that far.
+      const Query& query = queries_[i];
+      first[i] = distance(i, 0, dropBelow(query) + 0.5 * motion(query, 0, last));
+    }
+    if (last == 0) return;
+    for (std::size_t i = 0; i < queries_.size(); ++i) {
+      const Query& query = queries_[i];
+      const double m = motion(query, 0, last);
+      const double d_last = distance(i, last, 2.0 * dropBelow(query) + m - first[i]);
+      push({i, 0, last, first[i], d_last, 0.0});
+    }
+    while (!open_.empty()) {
+      const Interval interval = open_.top();
+      open_.pop();
+      if (dropped(interval)) continue;
+      const Query& query = queries_[interval.query];
+      const std::size_t middle = (interval.from + interval.to) / 2;
+      // Enough for both halves to be dropped.
+      const double floor = 2.0 * dropBelow(query);
+      const double wanted =
+          std::max(floor + motion(query, interval.from, middle) - interval.d_from,
+                   floor + motion(query, middle, interval.to) - interval.d_to);
+      const double d = distance(interval.query, middle, wanted);
+      push({interval.query, interval.from, middle, interval.d_from, d, 0.0});
+      push({interval.query, middle, interval.to, d, interval.d_to, 0.0});
+    }
+  }
+
+ private:
+  struct Interval {
+    std::size_t query, from, to;
+    double d_from, d_to;  // lower bounds of the distance at both ends
+    double lower;         // ... and over the whole interval
+    bool operator<(const Interval& other) const { return lower > other.lower; }  // min-heap
+  };
+
+  // Clearances beyond the report limit are reported as the limit.
+  double minimum(const Query& query) const {
+    return std::min(options_.report_limit_m, query.category->distance_m);
+  }
+  // At or above this (and above zero) a distance cannot touch or lower its category's minimum by
+  // more than the tolerance.
+  double dropBelow(const Query& query) const {
+    return std::max(kContact_m, minimum(query) - options_.tolerance_m);
+  }
+
+  double motion(const Query& query, std::size_t from, std::size_t to) const {
+    const Eigen::VectorXd delta = dense_.travel[to] - dense_.travel[from];
+    const int link = query.body->link;
+    if (query.other == nullptr) return bounds_.link(link, delta);
+    return bounds_.pair(link, query.other->link, delta);
+  }
+
+  bool dropped(const Interval& interval) const {
+    return interval.to - interval.from <= 1 ||
+           interval.lower >= dropBelow(queries_[interval.query]);
+  }
+
+  void push(Interval interval) {
+    const double m = motion(queries_[interval.query], interval.from, interval.to);
+    interval.lower = 0.5 * (interval.d_from + interval.d_to - m);
+    if (!dropped(interval)) open_.push(interval);
+  }
+
+  void kinematicsAt(std::size_t k) {
+    if (ws_at_ == k) return;
+    robot::forwardKinematics(model_, ws_, dense_.q[k]);
+    ws_at_ = k;
+  }
+
+  // A lower bound of the query's distance at configuration k: exact when below the category's
+  // minimum or below `wanted` (what the caller's intervals need), else at least the larger of the
+  // two. Notes the category's minimum and any contact.
+  double distance(std::size_t index, std::size_t k, double wanted) {
+    const Query& query = queries_[index];
+    kinematicsAt(k);
+    const Body& body = *query.body;
+    const Eigen::Isometry3d X_WB = ws_.X_WL(body.link) * body.X_LB;
+    if (query.other == nullptr && query.obstacle == nullptr) {
+      const auto floor = geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
+      const double d = std::max(floor.signed_distance, 0.0);
+      note(query, std::min(d, options_.report_limit_m), floor.in_collision(), k);
+      return d;
+    }
+    // Below the minimum a distance is noted; below `wanted` it lets intervals be dropped. FCL
+    // prunes every bounding-volume pair farther apart than the bound (its cost grows with it).
+    const double bound = std::max({minimum(query), wanted, kContact_m});
+    const Eigen::Vector3d centre = ws_.X_WL(body.link) * body.centre_L;
+    // Broad phase: bounding spheres (boxes) apart by at least the bound.
+    const double apart =
+        query.other != nullptr
+            ? (centre - ws_.X_WL(query.other->link) * query.other->centre_L).norm() -
+                  body.radius - query.other->radius
+            : query.obstacle->localBounds().exteriorDistance(centre) - body.radius;
+    if (apart >= bound) {
+      if (apart >= options_.report_limit_m) note(query, options_.report_limit_m, false, k);
+      return apart;
+    }
+    geometry::DistanceOptions bounded;
+    bounded.distance_bound = bound;
+    const auto r = query.other != nullptr
+                       ? geometry::meshDistance(*body.mesh, X_WB, *query.other->mesh,
+                                                ws_.X_WL(query.other->link) * query.other->X_LB,
+                                                bounded)
+                       : geometry::meshDistance(*body.mesh, X_WB, *query.obstacle,
+                                                Eigen::Isometry3d::Identity(), bounded);
+    ++out_.exact_queries;
+    // Beyond the bound the distance is at least the minimum: it is not noted, unless it is past
+    // the report limit.
+    if (!r.beyond_bound || r.distance >= options_.report_limit_m) {
+      note(query, std::min(r.distance, options_.report_limit_m), r.in_collision, k);
+    }
+    return r.distance;
+  }
+
+  void note(const Query& query, double distance, bool contact, std::size_t k) {
+    const std::string& name = *query.body->name;
+    const std::string& other = query.other != nullptr    ? *query.other->name
+                               : query.obstacle != nullptr ? query.obstacle->name()
+                                                           : kFloor;
+    const double t = dense_.t[k];
+    MeshClearance& best = *query.category;
+    if (distance < best.distance_m) best = {distance, t, name, other};
+    // The earliest contact found names the violation.
+    if (contact && (out_.collision_free || t < first_contact_t_)) {
+      out_.collision_free = false;
+      first_contact_t_ = t;
+      std::ostringstream text;
+      text << "t = " << t << " s: " << name << " touches '" << other << "'";
+      out_.violation = text.str();
+    }
+  }
+
+  // FCL's bound must be positive; a distance below this counts as contact.
+  static constexpr double kContact_m = 1e-6;
+  static inline const std::string kFloor = "floor";
+  const robot::RobotModel& model_;
+  const robot::MotionBounds& bounds_;
+  const DenseConfigurations& dense_;
+  const CertifyOptions& options_;
+  Certificate& out_;
+  robot::KinematicsWorkspace ws_;
+  std::size_t ws_at_ = static_cast<std::size_t>(-1);
+  std::vector<Query> queries_;
+  std::priority_queue<Interval> open_;
+  double first_contact_t_ = 0.0;
+};
+
+}  // namespace
+
 Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
                                    const CertifyScene& scene, const TimedTrajectory& trajectory,
                                    const CertifyOptions& options) const {
@@ -127,8 +368,14 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   if (&robot.robot() != robot_.get()) {
     throw std::invalid_argument("certify: the collision model is of another robot");
   }
+  if (!(options.max_step_m > 0.0) || !(options.tolerance_m >= 0.0) ||
+      !(options.report_limit_m > 0.0)) {
+    throw std::invalid_argument(
+        "certify: max_step_m and report_limit_m must be positive, tolerance_m >= 0");
+  }
   const std::size_t link_count = model.links().size();
   Certificate out;
+  out.tolerance_m = options.tolerance_m;
   const auto& samples = trajectory.samples;
   if (samples.empty()) return out;
 
@@ -148,21 +395,21 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     }
   }
 
-  // Bodies, grouped by link.
-  std::vector<std::vector<Body>> bodies(link_count);
+  // Bodies: link meshes and carried objects, with their extents about their link's origin.
+  std::vector<Body> bodies;
   std::vector<double> link_extent(link_count, 0.0);
-  auto add = [&](Body body) {
-    body.extent = extentAbout(body.mesh->localBounds(), body.X_LB);
-    body.centre_L = body.X_LB * body.mesh->localBounds().center();
-    body.radius = 0.5 * body.mesh->localBounds().diagonal().norm();
-    const auto l = static_cast<std::size_t>(body.link);
-    link_extent[l] = std::max(link_extent[l], body.extent);
-    bodies[l].push_back(body);
+  auto add = [&](int link, const geometry::MeshBvh* mesh, const Eigen::Isometry3d& X_LB) {
+    Body body{link, mesh, X_LB, extentAbout(mesh->localBounds(), X_LB), &mesh->name()};
+    body.centre_L = X_LB * mesh->localBounds().center();
+    body.radius = 0.5 * mesh->localBounds().diagonal().norm();
+    link_extent[static_cast<std::size_t>(link)] =
+        std::max(link_extent[static_cast<std::size_t>(link)], body.extent);
+    bodies.push_back(body);
   };
   for (std::size_t l = 0; l < link_count; ++l) {
     const auto& mesh = link_meshes_[l];
     if (mesh && !allowed(scene.allow_contact, mesh->name())) {
-      add({static_cast<int>(l), mesh.get(), Eigen::Isometry3d::Identity(), 0.0, &mesh->name()});
+      add(static_cast<int>(l), mesh.get(), Eigen::Isometry3d::Identity());
     }
   }
   for (const CarriedMesh& carried : scene.carried) {
@@ -170,162 +417,48 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
       throw std::invalid_argument("certify: a carried mesh needs a link of the robot and a mesh");
     }
     if (allowed(scene.allow_contact, carried.mesh->name())) continue;
-    add({carried.link, carried.mesh.get(), carried.X_LO, 0.0, &carried.mesh->name()});
+    add(carried.link, carried.mesh.get(), carried.X_LO);
   }
-  // Self pairs: the motion's, and the non-adjacent pairs of one arm.
-  // (link a, link b, whether only the meshes check it: reported as `arm`, not `self`)
-  std::vector<std::tuple<int, int, bool>> pairs;
-  for (const auto& pair : robot.pairs()) {
-    pairs.emplace_back(std::min(pair.link_a, pair.link_b), std::max(pair.link_a, pair.link_b),
-                       false);
-  }
-  for (const auto& [a, b] : arm_pairs_) {
-    const bool seen = std::any_of(pairs.begin(), pairs.end(), [&](const auto& p) {
-      return std::get<0>(p) == a && std::get<1>(p) == b;
-    });
-    if (!seen) pairs.emplace_back(a, b, true);
-  }
+  const robot::MotionBounds bounds(model, link_extent);
+  std::vector<int> body_links;
+  for (const Body& body : bodies) body_links.push_back(body.link);
+  const DenseConfigurations dense = densify(samples, bounds, body_links, options.max_step_m);
+  out.configurations = dense.size();
+  Search search(model, bounds, dense, options, out);
   std::vector<const geometry::MeshBvh*> obstacles;
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
   }
-  const std::vector<double> reach = internal::reachAlongTree(model, link_extent);
-
-  robot::KinematicsWorkspace ws(model);
-  geometry::DistanceOptions bounded;
-  bounded.distance_bound = options.report_limit_m;
-  auto note = [&](MeshClearance& best, double d, double t, const std::string& body,
-                  const std::string& other) {
-    if (d < best.distance_m) best = {d, t, body, other};
-  };
-  auto fail = [&](double t, const std::string& body, const std::string& other) {
-    if (!out.collision_free) return;
-    out.collision_free = false;
-    std::ostringstream text;
-    text << "t = " << t << " s: " << body << " touches '" << other << "'";
-    if (out.violation.empty()) out.violation = text.str();
-  };
-  // Temporal coherence: only the minimum of each category is reported, so a distance d found
-  // when the robot had travelled M (the running sum of the point-motion bounds) is still at least
-  // d - (M_now - M) (one body moving) or d - 2 (M_now - M) (two): while that exceeds the minimum
-  // so far, the exact distance is not needed (and cannot be a contact).
-  std::size_t body_count = 0;
-  for (auto& link_bodies : bodies) {
-    for (Body& body : link_bodies) body.id = body_count++;
+  for (const Body& body : bodies) {
+    if (!link_moves[static_cast<std::size_t>(body.link)]) continue;
+    search.add({&body, nullptr, nullptr, &out.obstacle});  // the floor
+    for (const geometry::MeshBvh* o : obstacles) search.add({&body, nullptr, o, &out.obstacle});
   }
-  struct Last {
-    double distance = -1.0;  // none yet
-    double travelled = 0.0;
-  };
-  const std::size_t targets = obstacles.size() + 1;  // and the floor
-  std::vector<Last> last_obstacle(body_count * targets);
-  std::vector<Last> last_pair(body_count * body_count);
-  double travelled = 0.0;
-  auto skip = [&](const Last& last, double factor, const MeshClearance& best) {
-    return last.distance >= 0.0 &&
-           last.distance - factor * (travelled - last.travelled) > best.distance_m;
-  };
-  auto check = [&](const Eigen::VectorXd& q, double t) {
-    ++out.configurations;
-    robot::forwardKinematics(model, ws, q);
-    for (std::size_t l = 0; l < link_count; ++l) {
-      if (!link_moves[l]) continue;
-      for (const Body& body : bodies[l]) {
-        const Eigen::Isometry3d X = ws.X_WL(body.link) * body.X_LB;
-        Last& floor_last = last_obstacle[body.id * targets + obstacles.size()];
-        if (!skip(floor_last, 1.0, out.obstacle)) {
-          const auto floor = geometry::planeDistance(*body.mesh, X, geometry::Plane::floor());
-          note(out.obstacle, std::max(floor.signed_distance, 0.0), t, *body.name, "floor");
-          if (floor.in_collision()) fail(t, *body.name, "floor");
-          floor_last = {std::max(floor.signed_distance, 0.0), travelled};
-        }
-        const Eigen::Vector3d centre = ws.X_WL(body.link) * body.centre_L;
-        for (std::size_t o = 0; o < obstacles.size(); ++o) {
-          const geometry::MeshBvh* object = obstacles[o];
-          Last& last = last_obstacle[body.id * targets + o];
-          if (skip(last, 1.0, out.obstacle)) continue;
-          // Broad phase: farther than the report limit needs no exact distance.
-          const double apart = object->localBounds().exteriorDistance(centre) - body.radius;
-          if (apart >= options.report_limit_m) {
-            note(out.obstacle, options.report_limit_m, t, *body.name, object->name());
-            last = {apart, travelled};
-            continue;
-          }
-          const auto r = geometry::meshDistance(*body.mesh, X, *object,
-                                                Eigen::Isometry3d::Identity(), bounded);
-          note(out.obstacle, r.distance, t, *body.name, object->name());
-          if (r.in_collision) fail(t, *body.name, object->name());
-          last = {r.distance, travelled};
-        }
-      }
+  // Self pairs: the motion's, then the non-adjacent pairs of one arm that only the meshes check
+  // (reported as `arm`). Pairs of two links that stand still cannot change.
+  std::vector<std::pair<int, int>> self;
+  for (const auto& pair : robot.pairs()) {
+    self.emplace_back(std::min(pair.link_a, pair.link_b), std::max(pair.link_a, pair.link_b));
+  }
+  auto addPair = [&](int a, int b, MeshClearance& category) {
+    if (!link_moves[static_cast<std::size_t>(a)] && !link_moves[static_cast<std::size_t>(b)]) {
+      return;
     }
-    for (const auto& [link_a, link_b, arm_only] : pairs) {
-      MeshClearance& category = arm_only ? out.arm : out.self;
-      const auto a = static_cast<std::size_t>(link_a);
-      const auto b = static_cast<std::size_t>(link_b);
-      if (!link_moves[a] && !link_moves[b]) continue;
-      for (const Body& body_a : bodies[a]) {
-        for (const Body& body_b : bodies[b]) {
-          Last& last = last_pair[body_a.id * body_count + body_b.id];
-          if (skip(last, 2.0, category)) continue;
-          const double apart =
-              (ws.X_WL(link_a) * body_a.centre_L - ws.X_WL(link_b) * body_b.centre_L).norm() -
-              body_a.radius - body_b.radius;
-          if (apart >= options.report_limit_m) {
-            note(category, options.report_limit_m, t, *body_a.name, *body_b.name);
-            last = {apart, travelled};
-            continue;
-          }
-          const auto r =
-              geometry::meshDistance(*body_a.mesh, ws.X_WL(link_a) * body_a.X_LB, *body_b.mesh,
-                                     ws.X_WL(link_b) * body_b.X_LB, bounded);
-          note(category, r.distance, t, *body_a.name, *body_b.name);
-          if (r.in_collision) fail(t, *body_a.name, *body_b.name);
-          last = {r.distance, travelled};
-        }
+    for (const Body& body_a : bodies) {
+      if (body_a.link != a) continue;
+      for (const Body& body_b : bodies) {
+        if (body_b.link == b) search.add({&body_a, &body_b, nullptr, &category});
       }
     }
   };
-  for (std::size_t k = 0; k < samples.size(); ++k) {
-    if (k == 0) {
-      check(samples[0].q, samples[0].t);
-      continue;
-    }
-    const Eigen::VectorXd delta = samples[k].q - samples[k - 1].q;
-    double motion = 0.0;  // bound on the largest point motion between the two samples
-    for (int q = 0; q < model.dof(); ++q) {
-      motion += std::abs(delta[q]) * reach[static_cast<std::size_t>(q)];
-    }
-    const int steps = std::max(1, static_cast<int>(std::ceil(motion / options.max_step_m)));
-    for (int s = 1; s <= steps; ++s) {
-      const double f = static_cast<double>(s) / steps;
-      travelled += motion / steps;
-      check(samples[k - 1].q + f * delta, samples[k - 1].t + f * (samples[k].t - samples[k - 1].t));
+  for (const auto& [a, b] : self) addPair(a, b, out.self);
+  for (const auto& [a, b] : arm_pairs_) {
+    if (std::find(self.begin(), self.end(), std::make_pair(a, b)) == self.end()) {
+      addPair(a, b, out.arm);
     }
   }
-
-  // Limits at every sample (what the controller receives).
-  for (const TimedSample& s : samples) {
-    for (int q = 0; q < model.dof() && out.within_limits; ++q) {
-      const robot::Joint& joint = model.actuatedJoint(q);
-      const double slack = 1.0 + options.limit_tolerance;
-      std::ostringstream text;
-      text << "t = " << s.t << " s: " << joint.name << ' ';
-      if (s.q[q] < joint.limits.lower - 1e-9 || s.q[q] > joint.limits.upper + 1e-9) {
-        text << "position " << s.q[q] << " is outside [" << joint.limits.lower << ", "
-             << joint.limits.upper << "]";
-      } else if (std::abs(s.qd[q]) > slack * joint.limits.velocity) {
-        text << "velocity " << std::abs(s.qd[q]) << " exceeds the limit " << joint.limits.velocity;
-      } else if (std::abs(s.qdd[q]) > slack * joint.limits.acceleration) {
-        text << "acceleration " << std::abs(s.qdd[q]) << " exceeds the limit "
-             << joint.limits.acceleration;
-      } else {
-        continue;
-      }
-      out.within_limits = false;
-      if (out.violation.empty()) out.violation = text.str();
-    }
-  }
+  search.run();
+  checkLimits(model, samples, options, out);
   return out;
 }
 

@@ -1,8 +1,7 @@
 #include "ompl_subspace.hpp"
 
-#include "reach.hpp"
-
 #include <ompl/base/MotionValidator.h>
+#include <ompl/base/PlannerData.h>
 #include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/base/ScopedState.h>
 #include <ompl/datastructures/NearestNeighborsLinear.h>
@@ -21,48 +20,36 @@ namespace ob = ompl::base;
 namespace og = ompl::geometric;
 namespace {
 
-class DenseMotionValidator final : public ob::MotionValidator {
+// Motions checked continuously by the query's SphereChecker (conservative advancement).
+class AdvancingMotionValidator final : public ob::MotionValidator {
  public:
-  DenseMotionValidator(const ob::SpaceInformationPtr& si, const Subspace& sub, double step)
-      : ob::MotionValidator(si), sub_(sub), step_(step) {}
+  AdvancingMotionValidator(const ob::SpaceInformationPtr& si, const Subspace& sub,
+                           SphereChecker& checker)
+      : ob::MotionValidator(si), sub_(sub), checker_(checker) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const int steps = stepsBetween(sub_.active(s1), sub_.active(s2), sub_.reach, step_);
-    ob::State* probe = si_->allocState();
-    bool valid = true;
-    for (int s = 1; s <= steps && valid; ++s) {
-      si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(s) / steps, probe);
-      valid = si_->isValid(probe);
-    }
-    si_->freeState(probe);
+    const bool valid = checker_.motionValid(sub_.full(s1), sub_.full(s2));
     valid ? ++valid_ : ++invalid_;
     return valid;
   }
 
   bool checkMotion(const ob::State* s1, const ob::State* s2,
                    std::pair<ob::State*, double>& last_valid) const override {
-    const int steps = stepsBetween(sub_.active(s1), sub_.active(s2), sub_.reach, step_);
-    ob::State* probe = si_->allocState();
-    for (int s = 1; s <= steps; ++s) {
-      si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(s) / steps, probe);
-      if (!si_->isValid(probe)) {
-        last_valid.second = static_cast<double>(s - 1) / steps;
-        if (last_valid.first != nullptr) {
-          si_->getStateSpace()->interpolate(s1, s2, last_valid.second, last_valid.first);
-        }
-        si_->freeState(probe);
-        ++invalid_;
-        return false;
+    double s = 0.0;
+    const bool valid = checker_.motionValid(sub_.full(s1), sub_.full(s2), &s);
+    if (!valid) {
+      last_valid.second = s;
+      if (last_valid.first != nullptr) {
+        si_->getStateSpace()->interpolate(s1, s2, s, last_valid.first);
       }
     }
-    si_->freeState(probe);
-    ++valid_;
-    return true;
+    valid ? ++valid_ : ++invalid_;
+    return valid;
   }
 
  private:
   const Subspace& sub_;
-  double step_;
+  SphereChecker& checker_;  // OMPL's checks are const; the checker's working memory is not
 };
 
 // The uniform sampler of a real vector space, drawing from its own seeded generator.
@@ -80,38 +67,6 @@ SeededPathSimplifier::SeededPathSimplifier(const ob::SpaceInformationPtr& si, un
   rng_.setLocalSeed(seed);
 }
 
-std::vector<double> reachPerJoint(const costs::RobotCollisionModel& robot) {
-  const robot::RobotModel& model = robot.robot();
-  // The farthest sphere surface of each link from its origin.
-  std::vector<double> extent(model.links().size(), 0.0);
-  for (std::size_t l = 0; l < extent.size(); ++l) {
-    const int link = static_cast<int>(l);
-    if (robot.boundRadius(link) > 0.0) {
-      extent[l] = robot.boundCenter(link).norm() + robot.boundRadius(link);
-    }
-  }
-  return reachAlongTree(model, extent);
-}
-
-int stepsBetween(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                 const std::vector<double>& reach, double max_step) {
-  double motion = 0.0;
-  for (Eigen::Index q = 0; q < a.size(); ++q) motion += std::abs(b[q] - a[q]) * reach[q];
-  return std::max(1, static_cast<int>(std::ceil(motion / max_step)));
-}
-
-bool motionValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
-                 const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                 const std::vector<double>& reach, double max_step) {
-  const int steps = stepsBetween(a, b, reach, max_step);
-  for (int s = 1; s <= steps; ++s) {
-    if (!sphereStateValid(robot, field, a + (b - a) * (static_cast<double>(s) / steps))) {
-      return false;
-    }
-  }
-  return true;
-}
-
 Eigen::VectorXd Subspace::full(const ob::State* state) const {
   const auto* values = state->as<ob::RealVectorStateSpace::StateType>()->values;
   Eigen::VectorXd q = base;
@@ -127,7 +82,8 @@ Eigen::VectorXd Subspace::active(const ob::State* state) const {
 SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
                                        const geometry::DistanceField& field,
                                        const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                                       const RrtOptions& options, std::vector<int> joints) {
+                                       const RrtOptions& options, std::vector<int> joints)
+    : checker_(robot, field) {
   const robot::RobotModel& model = robot.robot();
   const int dof = model.dof();
   if (start.size() != dof || goal.size() != dof) {
@@ -150,9 +106,7 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
       throw std::invalid_argument("RRT: a joint outside the planning subspace must keep its value");
     }
   }
-  full_reach_ = reachPerJoint(robot);
-  sub_ = Subspace{start, joints, {}};
-  for (int j : joints) sub_.reach.push_back(full_reach_[static_cast<std::size_t>(j)]);
+  sub_ = Subspace{start, joints};
   const auto n = static_cast<unsigned>(joints.size());
   static std::once_flag quiet;
   std::call_once(quiet, [] { ompl::msg::setLogLevel(ompl::msg::LOG_WARN); });
@@ -169,10 +123,9 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
       [seed](const ob::StateSpace* s) { return std::make_shared<SeededSampler>(s, seed); });
   setup_ = std::make_unique<og::SimpleSetup>(space);
   const ob::SpaceInformationPtr& si = setup_->getSpaceInformation();
-  setup_->setStateValidityChecker([&robot, &field, this](const ob::State* state) {
-    return sphereStateValid(robot, field, sub_.full(state));
-  });
-  si->setMotionValidator(std::make_shared<DenseMotionValidator>(si, sub_, options.max_step_m));
+  setup_->setStateValidityChecker(
+      [this](const ob::State* state) { return checker_.valid(sub_.full(state)); });
+  si->setMotionValidator(std::make_shared<AdvancingMotionValidator>(si, sub_, checker_));
   ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
   for (unsigned i = 0; i < n; ++i) {
     s[i] = start[joints[i]];
@@ -199,6 +152,12 @@ og::PathGeometric& SubspaceRrtConnect::solutionPath() {
 
 const ob::SpaceInformationPtr& SubspaceRrtConnect::spaceInformation() const {
   return setup_->getSpaceInformation();
+}
+
+std::size_t SubspaceRrtConnect::treeStates() const {
+  ob::PlannerData data(setup_->getSpaceInformation());
+  setup_->getPlanner()->getPlannerData(data);
+  return data.numVertices();
 }
 
 std::vector<Eigen::VectorXd> SubspaceRrtConnect::fullPath(const og::PathGeometric& path) const {

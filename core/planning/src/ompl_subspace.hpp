@@ -1,9 +1,8 @@
 #pragma once
 // Private to cast_planning (OMPL stays out of the public headers): OMPL RRT-Connect in the
 // subspace of the joints that move, shared by the RRT seed (rrt_seed.cpp) and the OMPL baseline
-// (baseline.cpp). Bounds = the joint limits; a state is valid when sphereStateValid holds for the
-// full configuration (the other joints at their start values); a motion is valid when states
-// along it, spaced so that no robot point moves more than max_step_m, are valid.
+// (baseline.cpp). Bounds = the joint limits; states and motions are checked on the full
+// configuration (the other joints at their start values) by one SphereChecker.
 
 #include "cast/planning/rrt_seed.hpp"
 
@@ -17,30 +16,16 @@
 #include <Eigen/Core>
 
 #include <atomic>
+#include <cstddef>
 #include <memory>
 #include <vector>
 
 namespace cast::planning::internal {
 
-/// How far a point of the robot's spheres (carried objects included) can be from each joint's
-/// axis, per stacked joint: prismatic 1 m per m; revolute, along the tree from the joint, the
-/// joint offsets plus the farthest sphere surface of a link from its origin.
-std::vector<double> reachPerJoint(const costs::RobotCollisionModel& robot);
-
-/// Checked steps between configurations a and b so that no robot point moves more than max_step.
-int stepsBetween(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                 const std::vector<double>& reach, double max_step);
-
-/// Whether the straight joint-space motion from a to b is valid (full configurations).
-bool motionValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
-                 const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                 const std::vector<double>& reach, double max_step);
-
 /// The planning subspace: OMPL states hold the active joints; the rest keep the start's values.
 struct Subspace {
-  Eigen::VectorXd base;       ///< full configuration (the start)
-  std::vector<int> joints;    ///< active stacked indices
-  std::vector<double> reach;  ///< per active joint
+  Eigen::VectorXd base;     ///< full configuration (the start)
+  std::vector<int> joints;  ///< active stacked indices
 
   Eigen::VectorXd full(const ompl::base::State* state) const;
   Eigen::VectorXd active(const ompl::base::State* state) const;
@@ -73,15 +58,17 @@ class SubspaceRrtConnect {
   ompl::base::PlannerStatus solve(double time_limit_s, const std::atomic<bool>* cancel = nullptr);
   /// The solution after an exact solve (states in the subspace).
   ompl::geometric::PathGeometric& solutionPath();
-  /// The space information, with the dense motion validator (for OMPL's path simplifier).
+  /// The space information, with the motion validator (for OMPL's path simplifier).
   const ompl::base::SpaceInformationPtr& spaceInformation() const;
   /// The path's states as full configurations.
   std::vector<Eigen::VectorXd> fullPath(const ompl::geometric::PathGeometric& path) const;
-  /// Per stacked joint, as reachPerJoint.
-  const std::vector<double>& fullReach() const { return full_reach_; }
+  /// The checker behind the state and motion checks.
+  SphereChecker& checker() { return checker_; }
+  /// States in both trees (after solve).
+  std::size_t treeStates() const;
 
  private:
-  std::vector<double> full_reach_;
+  SphereChecker checker_;
   Subspace sub_;
   std::unique_ptr<ompl::geometric::SimpleSetup> setup_;
 };

@@ -54,6 +54,21 @@ bool keepsRailOrder(const costs::RobotCollisionModel& robot, const Eigen::Vector
 
 }  // namespace
 
+namespace internal {
+
+RrtOptions seedOptions(const PlanOptions& options, std::chrono::steady_clock::time_point deadline) {
+  RrtOptions rrt = options.rrt;
+  const double remaining =
+      std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+  rrt.time_limit_s =
+      std::max(0.0, remaining - std::min(kLaterStagesShare * options.time_limit_s,
+                                         kLaterStagesMax_s));
+  rrt.cancel = options.cancel;
+  return rrt;
+}
+
+}  // namespace internal
+
 const char* planStatusName(PlanStatus status) {
   switch (status) {
     case PlanStatus::kSucceeded: return "SUCCEEDED";
@@ -181,15 +196,14 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled before the RRT seed");
   report("seed", 0.1);
   const auto seed_start = Clock::now();
-  RrtOptions rrt = options.rrt;
-  rrt.time_limit_s = std::min(rrt.time_limit_s, options.time_limit_s);
-  rrt.cancel = options.cancel;
+  const RrtOptions rrt = internal::seedOptions(options, deadline);
   const RrtResult seed = rrtConnect(robot, field, start, goal, rrt, active);
   result.timing.seed_ms = msSince(seed_start);
   if (!seed.success) {
     if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled during the RRT seed");
-    if (Clock::now() >= deadline) return finish(PlanStatus::kTimedOut, "RRT-Connect timed out");
-    return finish(PlanStatus::kPlanningFailed, "RRT-Connect: " + seed.status);
+    const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;
+    return finish(out_of_time ? PlanStatus::kTimedOut : PlanStatus::kPlanningFailed,
+                  "RRT-Connect: " + seed.message);
   }
   result.seed_length = pathLength(seed.path);
 

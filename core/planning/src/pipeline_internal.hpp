@@ -4,6 +4,7 @@
 
 #include "cast/planning/pipeline.hpp"
 
+#include <chrono>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -16,6 +17,15 @@ inline void checkScene(const MotionScene& scene) {
     throw std::invalid_argument("plan: the motion scene needs a robot, a field and a certifier");
   }
 }
+
+/// The RRT seed's budget is the plan's time limit less what the later stages (optimization,
+/// timing, certification) are kept: this share of the limit, at most kLaterStagesMax_s.
+inline constexpr double kLaterStagesShare = 0.25;
+inline constexpr double kLaterStagesMax_s = 2.0;
+
+/// options.rrt with the seed's budget (until `deadline`, less the later stages' share) and the
+/// plan's cancel flag.
+RrtOptions seedOptions(const PlanOptions& options, std::chrono::steady_clock::time_point deadline);
 
 /// The warning of a certified plan that misses the clearance target.
 inline std::string clearanceWarning(const Certificate& c, double target) {

@@ -5,6 +5,7 @@
 // per link for the broad phase. Per-thread working memory lives in a KinematicsPool.
 
 #include "cast/robot/kinematics.hpp"
+#include "cast/robot/motion_bounds.hpp"
 #include "cast/robot/robot_model.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
@@ -36,6 +37,11 @@ class RobotCollisionModel {
   }
   /// Spheres on moving links that can meet obstacles (Link::only_meets empty).
   const std::vector<int>& obstacleSpheres() const { return obstacle_spheres_; }
+  /// obstacleSpheres() by link: spheres [first, first + count) are link's.
+  struct LinkSpheres {
+    int link, first, count;
+  };
+  const std::vector<LinkSpheres>& obstacleLinks() const { return obstacle_links_; }
 
   struct LinkPair {
     int link_a, link_b;
@@ -47,15 +53,20 @@ class RobotCollisionModel {
   /// Bounding sphere of a link's spheres, centre in the link frame (radius 0 if none).
   const Eigen::Vector3d& boundCenter(int link) const { return bound_center_[link]; }
   double boundRadius(int link) const { return bound_radius_[link]; }
+  /// How far the sphere centres and the links' bounding-sphere centres can move along a straight
+  /// joint motion (each link's extent: the farthest of those centres from its origin).
+  const robot::MotionBounds& motionBounds() const { return motion_bounds_; }
 
  private:
   std::shared_ptr<const robot::RobotModel> robot_;
   robot::RobotSpheres spheres_;
   robot::PointSet points_;
   std::vector<int> obstacle_spheres_;
+  std::vector<LinkSpheres> obstacle_links_;
   std::vector<LinkPair> pairs_;
   std::vector<Eigen::Vector3d> bound_center_;
   std::vector<double> bound_radius_;
+  robot::MotionBounds motion_bounds_;
 };
 
 /// Per-thread kinematics for the costs: FK and all sphere centres with their Jacobians, cached

@@ -1,8 +1,8 @@
 #pragma once
 // Certifying a timed trajectory on the exact meshes (FCL) and the joint limits, independently of
-// the optimizer's spheres and field. Configurations are checked densely: between consecutive
-// samples the joints are interpolated in sub-steps so that no point of the robot (or of an object
-// it carries) moves more than `max_step_m`. Checked:
+// the optimizer's spheres and field, over dense configurations: between consecutive samples the
+// joints are interpolated in sub-steps so that no point of the robot (or of an object it carries)
+// moves more than `max_step_m`. Checked:
 //  - obstacle clearance: every moving body (link collision mesh or carried object) against every
 //    scene obstacle and the floor. Links that do not move in the trajectory are not checked
 //    against the static scene: their distances to it cannot change;
@@ -16,6 +16,19 @@
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
 // obstacle, self and arm clearance with where it occurs; any contact or broken limit fails.
+//
+// The search. The dense configurations are not all checked: each body pair (a body against an
+// obstacle, the floor or another body) is bounded between configurations by its own motion bound
+// (robot::MotionBounds: a body against the static scene moves by its link's bound; two bodies by
+// their relative motion, so the joints under both do not count). Knowing the distances d_i and
+// d_j at configurations i < j, every configuration between them is at least
+// (d_i + d_j - m_ij) / 2 away, m_ij the motion bound from i to j. A stretch whose bound is
+// positive and at least the running minimum of its category plus `tolerance_m` can neither
+// touch nor lower the minimum by more than the tolerance, and is dropped; any other is split
+// (branch and bound, lowest bound first) down to neighbouring configurations. So the reported
+// minima are at most tolerance_m above the true minima over the dense configurations, a pair
+// that could touch there is always computed, and where a stretch is dropped its pair is clear
+// continuously, not only at the configurations.
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
@@ -35,6 +48,9 @@ struct CertifyOptions {
   /// Clearances beyond this are reported as this (bounding spheres and FCL stop early): the
   /// figures that matter are the small ones.
   double report_limit_m = 0.5;
+  /// How far above the true minimum (over the dense configurations) a reported minimum may be:
+  /// the slack that lets the search drop stretches near, but not below, the minimum.
+  double tolerance_m = 1e-3;
   double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
 };
 
@@ -54,7 +70,9 @@ struct Certificate {
   /// The first problem found: "t = 1.24 s: robot1_gripper touches 'table'" or
   /// "t = 0.5 s: robot1_joint_2 acceleration 3.2 exceeds the limit 3".
   std::string violation;
-  std::size_t configurations = 0;
+  std::size_t configurations = 0;  ///< dense configurations covered
+  std::size_t exact_queries = 0;   ///< mesh-mesh distances computed (FCL)
+  double tolerance_m = 0.0;        ///< CertifyOptions::tolerance_m of this certificate
 
   bool passed() const { return collision_free && within_limits; }
 };
@@ -82,8 +100,9 @@ class MeshCertifier {
   const robot::RobotModel& robot() const { return *robot_; }
 
   /// `robot` is the motion's collision model (its self pairs include those of carried objects).
-  /// @throws std::invalid_argument for a collision model of another robot, or for a carried mesh
-  ///   on an unknown link.
+  /// Thread-safe: the certifier is immutable, every call keeps its own working memory.
+  /// @throws std::invalid_argument for a collision model of another robot, a carried mesh on an
+  ///   unknown link, or a non-positive max_step_m or report_limit_m or negative tolerance_m.
   Certificate certify(const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                       const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
 

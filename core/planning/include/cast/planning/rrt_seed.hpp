@@ -1,26 +1,27 @@
 #pragma once
 // The RRT-Connect seed (OMPL 1.5, Kuffner & LaValle 2000) in the stacked configuration space:
-// bounds = joint limits; a state is valid when every obstacle-facing sphere clears the field
-// (less its interpolation bound) and no self-collision sphere pair overlaps; a motion is valid
-// when states along it, spaced so that no robot point moves more than max_step_m, are valid.
-// Only an exact solution counts (OMPL's APPROXIMATE_SOLUTION is a failure). The path is
-// shortcut lightly and deterministically, then resampled into GP support states.
+// bounds = joint limits; states and motions are checked by a SphereChecker (states against the
+// field and the self pairs; motions continuously, by conservative advancement). Only an exact
+// solution counts (OMPL's APPROXIMATE_SOLUTION is a failure). The path is shortcut lightly and
+// deterministically, then resampled into GP support states.
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
+#include "cast/planning/sphere_checker.hpp"
 
 #include <Eigen/Core>
 
 #include <atomic>
+#include <cstddef>
 #include <string>
 #include <vector>
 
 namespace cast::planning {
 
 struct RrtOptions {
+  /// The search's budget; planMotion sets it from the plan's time limit.
   double time_limit_s = 5.0;
   unsigned seed = 1;  ///< seeds this search's sampler and shortcuts: the same query, the same path
-  double max_step_m = 0.01;  ///< largest robot-point motion between checked states
   double range = 0.5;  ///< RRT-Connect extension length in joint space (m, rad; 0: OMPL's default)
   /// The search stops (status "Timeout", no solution) once this becomes true.
   const std::atomic<bool>* cancel = nullptr;
@@ -28,19 +29,14 @@ struct RrtOptions {
 
 struct RrtResult {
   bool success = false;
-  std::string status;                 ///< OMPL's status ("Exact solution", "Timeout", ...)
+  /// Without a path, what happened in words: "no path found in 5.0 s (12004 states explored);
+  /// most often blocked: robot2_link_4 and the scene near 'wall': 412 times, 0.081 m deep".
+  std::string message;
   std::vector<Eigen::VectorXd> path;  ///< configurations from start to goal, shortcut
   double planning_ms = 0.0;
+  std::size_t states = 0;        ///< states in both trees
+  std::size_t state_checks = 0;  ///< sphere-model evaluations (states and motion steps)
 };
-
-/// Whether configuration q is collision-free (the RRT's validity test).
-bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
-                      const Eigen::VectorXd& q);
-
-/// Why q is not valid, for messages: "robot2_nailgun reaches 0.031 m into the scene" or
-/// "robot2_nailgun overlaps robot1_tool0 by 0.012 m" (the deepest conflict); empty when valid.
-std::string sphereConflict(const costs::RobotCollisionModel& robot,
-                           const geometry::DistanceField& field, const Eigen::VectorXd& q);
 
 /// Plans in the subspace of `joints` (stacked indices; empty: all joints); the other joints keep
 /// their start values, which must equal their goal values.

@@ -1,0 +1,100 @@
+#pragma once
+// The sphere model of one motion against the scene's distance field and against itself: the
+// RRT seed's state and motion checks, and the start, goal and IK checks of the pipeline.
+//
+// A state is valid when every obstacle-facing sphere clears the field less its interpolation
+// bound (a lower bound of the true distance, so interpolation never hides an obstacle) and no
+// sphere pair of the self-collision link pairs overlaps. Each link is tried first as one bounding
+// sphere (its spheres' hull): a link whose bounding sphere is clear needs none of its spheres.
+//
+// A motion (the straight joint-space segment q(s) = a + s (b - a)) is checked by conservative
+// advancement: at s, every sphere's clearance c (to the field, or the gap of a sphere pair) is
+// known, and no sphere centre moves faster than the motion bound M of its link (of its pair's
+// relative motion, for a pair) per unit s (robot::MotionBounds), so the segment up to s + c / M
+// is free; the next check is there. Far from obstacles one step covers the whole segment; near
+// them the steps shrink with the clearance. The motion is valid when the steps reach s = 1 with
+// every clearance at least kMotionClearance_m (a motion that grazes a sphere cannot be proven
+// free in finitely many steps). Unlike checks at fixed spacing, nothing between the checks is
+// left unproven.
+//
+// Not thread-safe: a checker owns the working memory of one thread (one per RRT query). The
+// robot model and field it refers to must outlive it.
+
+#include "cast/costs/collision_model.hpp"
+#include "cast/geometry/distance_field.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace cast::planning {
+
+class SphereChecker {
+ public:
+  /// The least sphere clearance (m) a valid motion keeps at its checks.
+  static constexpr double kMotionClearance_m = 1e-4;
+  /// A motion needing more checks than this is refused (fail closed).
+  static constexpr int kMaxMotionChecks = 100000;
+
+  SphereChecker(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field);
+
+  /// Whether configuration q (all dof joints) is collision-free.
+  bool valid(const Eigen::VectorXd& q);
+  /// Whether the straight motion from a to b is collision-free throughout. On failure,
+  /// `last_valid` (when given) is set to the s in [0, 1) up to which it is proven free.
+  bool motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                   double* last_valid = nullptr);
+
+  /// Why q is not valid: "robot2_nailgun reaches 0.031 m into the scene (near 'wall')" or
+  /// "robot2_nailgun overlaps robot1_tool0 by 0.012 m", the deepest conflict; empty when valid.
+  std::string conflict(const Eigen::VectorXd& q);
+
+  /// What has blocked this checker's states and motions so far: the pair that blocked most
+  /// often, with how often and how deep ("robot2_link_4 and the scene near 'wall': 412 times,
+  /// 0.081 m deep"); empty when nothing was blocked.
+  std::string blockingSummary() const;
+  std::size_t stateChecks() const { return state_checks_; }
+
+ private:
+  // A conflict: a link against the scene (other < 0) or against another link.
+  struct Block {
+    int link = -1, other = -1;
+    std::size_t count = 0;
+    double depth = 0.0;
+    Eigen::Vector3d where = Eigen::Vector3d::Zero();  // a sphere centre, for the scene's name
+  };
+
+  void kinematics(const Eigen::VectorXd& q);
+  const Eigen::Vector3d& centre(int sphere);
+  Eigen::Vector3d boundCentre(int link) const;
+  double fieldClearance(const Eigen::Vector3d& p_W) const;
+  // The least clearance of link's spheres (its obstacle spheres [first, first + count)).
+  double sphereClearance(const costs::RobotCollisionModel::LinkSpheres& link, int* deepest);
+  // The least gap between the sphere pairs of a link pair.
+  double pairGap(const costs::RobotCollisionModel::LinkPair& pair);
+  void noteBlock(int link, int other, double depth, const Eigen::Vector3d& where);
+
+  const costs::RobotCollisionModel& robot_;
+  const geometry::DistanceField& field_;
+  double field_bound_;  // the field's interpolation bound
+  robot::KinematicsWorkspace ws_;
+  std::vector<Eigen::Vector3d> centre_W_;  // sphere centres, computed per link when needed
+  std::vector<unsigned> centre_epoch_;     // per link: the epoch its centres were computed at
+  unsigned epoch_ = 0;                     // one per kinematics() call
+  std::vector<int> link_first_, link_count_;  // per link: its spheres (contiguous)
+  std::vector<double> link_rate_, pair_rate_;  // per unit s of the current motion
+  std::vector<Block> blocks_;
+  std::size_t state_checks_ = 0;
+};
+
+/// SphereChecker(robot, field).valid(q).
+bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
+                      const Eigen::VectorXd& q);
+
+/// SphereChecker(robot, field).conflict(q).
+std::string sphereConflict(const costs::RobotCollisionModel& robot,
+                           const geometry::DistanceField& field, const Eigen::VectorXd& q);
+
+}  // namespace cast::planning

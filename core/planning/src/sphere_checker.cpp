@@ -1,0 +1,241 @@
+#include "cast/planning/sphere_checker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace cast::planning {
+
+SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
+                             const geometry::DistanceField& field)
+    : robot_(robot),
+      field_(field),
+      field_bound_(field.interpolationBound()),
+      ws_(robot.robot()),
+      centre_W_(robot.spheres().spheres().size(), Eigen::Vector3d::Zero()),
+      centre_epoch_(robot.robot().links().size(), 0),
+      link_first_(robot.robot().links().size(), 0),
+      link_count_(robot.robot().links().size(), 0),
+      link_rate_(robot.obstacleLinks().size(), 0.0),
+      pair_rate_(robot.pairs().size(), 0.0) {
+  const auto spheres = robot.spheres().spheres();  // grouped by link
+  for (std::size_t k = 0; k < spheres.size(); ++k) {
+    const auto l = static_cast<std::size_t>(spheres[k].link);
+    if (link_count_[l]++ == 0) link_first_[l] = static_cast<int>(k);
+  }
+}
+
+void SphereChecker::kinematics(const Eigen::VectorXd& q) {
+  robot::forwardKinematics(robot_.robot(), ws_, q);
+  if (++epoch_ == 0) {  // wrapped: no link may look computed
+    std::fill(centre_epoch_.begin(), centre_epoch_.end(), 0u);
+    epoch_ = 1;
+  }
+}
+
+const Eigen::Vector3d& SphereChecker::centre(int sphere) {
+  const auto spheres = robot_.spheres().spheres();
+  const int link = spheres[static_cast<std::size_t>(sphere)].link;
+  const auto l = static_cast<std::size_t>(link);
+  if (centre_epoch_[l] != epoch_) {  // the whole link at once
+    centre_epoch_[l] = epoch_;
+    const Eigen::Isometry3d& X_WL = ws_.X_WL(link);
+    for (int k = link_first_[l]; k < link_first_[l] + link_count_[l]; ++k) {
+      centre_W_[static_cast<std::size_t>(k)] = X_WL * spheres[static_cast<std::size_t>(k)].sphere.center;
+    }
+  }
+  return centre_W_[static_cast<std::size_t>(sphere)];
+}
+
+Eigen::Vector3d SphereChecker::boundCentre(int link) const {
+  return ws_.X_WL(link) * robot_.boundCenter(link);
+}
+
+double SphereChecker::fieldClearance(const Eigen::Vector3d& p_W) const {
+  return field_.distance(p_W) - field_bound_;
+}
+
+double SphereChecker::sphereClearance(const costs::RobotCollisionModel::LinkSpheres& link,
+                                      int* deepest) {
+  double least = std::numeric_limits<double>::infinity();
+  for (int k = link.first; k < link.first + link.count; ++k) {
+    const double c = fieldClearance(centre(k)) - robot_.radius(k);
+    if (c < least) {
+      least = c;
+      *deepest = k;
+    }
+  }
+  return least;
+}
+
+double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair) {
+  double least = std::numeric_limits<double>::infinity();
+  for (int s = pair.first_a; s < pair.first_a + pair.count_a; ++s) {
+    const Eigen::Vector3d& cs = centre(s);
+    for (int t = pair.first_b; t < pair.first_b + pair.count_b; ++t) {
+      least = std::min(least, (cs - centre(t)).norm() - robot_.radius(s) - robot_.radius(t));
+    }
+  }
+  return least;
+}
+
+void SphereChecker::noteBlock(int link, int other, double depth, const Eigen::Vector3d& where) {
+  auto it = std::find_if(blocks_.begin(), blocks_.end(),
+                         [&](const Block& b) { return b.link == link && b.other == other; });
+  if (it == blocks_.end()) {
+    blocks_.push_back({link, other});
+    it = blocks_.end() - 1;
+  }
+  ++it->count;
+  if (depth > it->depth || it->count == 1) {
+    it->depth = depth;
+    it->where = where;
+  }
+}
+
+bool SphereChecker::valid(const Eigen::VectorXd& q) {
+  ++state_checks_;
+  kinematics(q);
+  for (const auto& link : robot_.obstacleLinks()) {
+    if (fieldClearance(boundCentre(link.link)) >= robot_.boundRadius(link.link)) continue;
+    int deepest = -1;
+    const double c = sphereClearance(link, &deepest);
+    if (c < 0.0) {
+      noteBlock(link.link, -1, -c, centre(deepest));
+      return false;
+    }
+  }
+  for (const auto& pair : robot_.pairs()) {
+    if ((boundCentre(pair.link_a) - boundCentre(pair.link_b)).norm() >=
+        robot_.boundRadius(pair.link_a) + robot_.boundRadius(pair.link_b)) {
+      continue;
+    }
+    const double gap = pairGap(pair);
+    if (gap < 0.0) {
+      noteBlock(pair.link_a, pair.link_b, -gap, Eigen::Vector3d::Zero());
+      return false;
+    }
+  }
+  return true;
+}
+
+bool SphereChecker::motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                                double* last_valid) {
+  const Eigen::VectorXd delta = b - a;
+  const robot::MotionBounds& bounds = robot_.motionBounds();
+  const auto& links = robot_.obstacleLinks();
+  const auto& pairs = robot_.pairs();
+  for (std::size_t i = 0; i < links.size(); ++i) link_rate_[i] = bounds.link(links[i].link, delta);
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    pair_rate_[i] = bounds.pair(pairs[i].link_a, pairs[i].link_b, delta);
+  }
+  // A clearance c with motion rate m leaves the segment free for c / m; a clearance too small
+  // to advance by (or negative) fails the motion, except for bodies that do not move.
+  auto blocked = [](double c, double rate) {
+    return rate > 0.0 ? c < kMotionClearance_m : c < 0.0;
+  };
+  double s = 0.0;
+  for (int checks = 0; checks < kMaxMotionChecks; ++checks) {
+    ++state_checks_;
+    kinematics(a + s * delta);
+    double step = 1.0 - s;  // shrinks to what every clearance allows
+    bool free = true;
+    for (std::size_t i = 0; i < links.size() && free; ++i) {
+      const int link = links[i].link;
+      const double rate = link_rate_[i];
+      const double coarse = fieldClearance(boundCentre(link)) - robot_.boundRadius(link);
+      if (coarse >= step * rate && coarse >= 0.0) continue;
+      int deepest = -1;
+      const double c = sphereClearance(links[i], &deepest);
+      if (blocked(c, rate)) {
+        noteBlock(link, -1, std::max(-c, 0.0), centre(deepest));
+        free = false;
+      } else if (rate > 0.0) {
+        step = std::min(step, c / rate);
+      }
+    }
+    for (std::size_t i = 0; i < pairs.size() && free; ++i) {
+      const auto& pair = pairs[i];
+      const double rate = pair_rate_[i];
+      const double coarse = (boundCentre(pair.link_a) - boundCentre(pair.link_b)).norm() -
+                            robot_.boundRadius(pair.link_a) - robot_.boundRadius(pair.link_b);
+      if (coarse >= step * rate && coarse >= 0.0) continue;
+      const double gap = pairGap(pair);
+      if (blocked(gap, rate)) {
+        noteBlock(pair.link_a, pair.link_b, std::max(-gap, 0.0), Eigen::Vector3d::Zero());
+        free = false;
+      } else if (rate > 0.0) {
+        step = std::min(step, gap / rate);
+      }
+    }
+    if (!free) {
+      if (last_valid != nullptr) *last_valid = s;
+      return false;
+    }
+    s += step;
+    if (s >= 1.0) return true;
+  }
+  if (last_valid != nullptr) *last_valid = s;
+  return false;
+}
+
+std::string SphereChecker::conflict(const Eigen::VectorXd& q) {
+  kinematics(q);
+  const auto links = robot_.robot().links();
+  double deepest = 0.0;
+  std::string text;
+  for (const auto& link : robot_.obstacleLinks()) {
+    int k = -1;
+    const double depth = -sphereClearance(link, &k);
+    if (depth > deepest) {
+      deepest = depth;
+      std::ostringstream out;
+      out << links[link.link].name << " reaches " << depth << " m into the scene";
+      const std::string near = field_.nearestObject(centre(k));
+      if (!near.empty()) out << " (near '" << near << "')";
+      text = out.str();
+    }
+  }
+  for (const auto& pair : robot_.pairs()) {
+    const double depth = -pairGap(pair);
+    if (depth > deepest) {
+      deepest = depth;
+      std::ostringstream out;
+      out << links[pair.link_a].name << " overlaps " << links[pair.link_b].name << " by " << depth
+          << " m";
+      text = out.str();
+    }
+  }
+  return text;
+}
+
+std::string SphereChecker::blockingSummary() const {
+  if (blocks_.empty()) return "";
+  const Block& most = *std::max_element(blocks_.begin(), blocks_.end(),
+                                        [](const Block& x, const Block& y) { return x.count < y.count; });
+  const auto links = robot_.robot().links();
+  std::ostringstream out;
+  out << links[most.link].name << " and ";
+  if (most.other < 0) {
+    const std::string near = field_.nearestObject(most.where);
+    out << "the scene" << (near.empty() ? "" : " near '" + near + "'");
+  } else {
+    out << links[most.other].name;
+  }
+  out << ": " << most.count << (most.count == 1 ? " time, " : " times, ") << most.depth
+      << " m deep";
+  return out.str();
+}
+
+bool sphereStateValid(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
+                      const Eigen::VectorXd& q) {
+  return SphereChecker(robot, field).valid(q);
+}
+
+std::string sphereConflict(const costs::RobotCollisionModel& robot,
+                           const geometry::DistanceField& field, const Eigen::VectorXd& q) {
+  return SphereChecker(robot, field).conflict(q);
+}
+
+}  // namespace cast::planning
