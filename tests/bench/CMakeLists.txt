@@ -32,3 +32,8 @@ target_link_libraries(bench_server PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmar
 target_compile_definitions(bench_server PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CAST_SERVER="$<TARGET_FILE:cast-server>")
 add_dependencies(bench_server cast-server)
+
+# The pipeline and the OMPL baseline on generated problems (six scene families, 108 problems;
+# tests/support/motion_problems.hpp), each certified plan re-checked independently.
+add_executable(bench_motion bench_motion.cpp)
+target_link_libraries(bench_motion PRIVATE cast_motion_problems benchmark::benchmark cast_warnings)

@@ -3,8 +3,8 @@
 // every link mesh against the scene, the floor and the other arm.
 
 #include "cast/planning/pipeline.hpp"
-#include "cast/robot/robot_spheres.hpp"
 #include "support/meshes.hpp"
+#include "support/motion_problems.hpp"
 #include "support/workspace_fixture.hpp"
 
 #include <gtest/gtest.h>
@@ -24,70 +24,9 @@ Workspace& crateWorkspace() {
   return workspace;
 }
 
-// Every link mesh of the robot, in its link frame, with its name.
-struct LinkMesh {
-  int link;
-  std::string name;
-  std::unique_ptr<geometry::MeshBvh> mesh;
-};
-
-const std::vector<LinkMesh>& linkMeshes() {
-  static const std::vector<LinkMesh> meshes = [] {
-    const auto& model = *testing::barLab();
-    std::vector<LinkMesh> out;
-    for (int l = 0; l < static_cast<int>(model.links().size()); ++l) {
-      if (model.links()[l].collision_meshes.empty() || model.supportingJoints(l).empty()) continue;
-      out.push_back({l, model.links()[l].name,
-                     std::make_unique<geometry::MeshBvh>(robot::linkCollisionMesh(model, l),
-                                                         model.links()[l].name)});
-    }
-    return out;
-  }();
-  return meshes;
-}
-
-// The first contact along the trajectory ("" if none): joints interpolated between samples so
-// that no joint moves more than 0.003 (rad or m) per check.
-std::string independentContact(const TimedTrajectory& trajectory) {
-  const auto& model = *testing::barLab();
-  const geometry::MeshBvh box(crate(), "crate");
-  robot::KinematicsWorkspace ws(model);
-  geometry::DistanceOptions contact_only;  // all that matters here is whether they touch
-  contact_only.distance_bound = 0.01;
-  auto check = [&](const Eigen::VectorXd& q) -> std::string {
-    robot::forwardKinematics(model, ws, q);
-    for (const LinkMesh& a : linkMeshes()) {
-      const Eigen::Isometry3d& X = ws.X_WL(a.link);
-      if (geometry::planeDistance(*a.mesh, X, geometry::Plane::floor()).in_collision()) {
-        return a.name + " / floor";
-      }
-      if (geometry::meshDistance(*a.mesh, X, box, Eigen::Isometry3d::Identity(), contact_only)
-              .in_collision) {
-        return a.name + " / crate";
-      }
-      if (a.name.rfind("robot1_", 0) != 0) continue;
-      for (const LinkMesh& b : linkMeshes()) {
-        if (b.name.rfind("robot2_", 0) != 0) continue;
-        if (geometry::meshDistance(*a.mesh, X, *b.mesh, ws.X_WL(b.link), contact_only)
-                .in_collision) {
-          return a.name + " / " + b.name;
-        }
-      }
-    }
-    return "";
-  };
-  const auto& samples = trajectory.samples;
-  for (std::size_t k = 0; k < samples.size(); ++k) {
-    const Eigen::VectorXd delta = k == 0 ? Eigen::VectorXd::Zero(model.dof())
-                                         : Eigen::VectorXd(samples[k].q - samples[k - 1].q);
-    const int steps = std::max(1, static_cast<int>(std::ceil(delta.cwiseAbs().maxCoeff() / 0.003)));
-    for (int s = 1; s <= steps; ++s) {
-      const Eigen::VectorXd q = samples[k].q - delta * (1.0 - static_cast<double>(s) / steps);
-      const std::string contact = check(q);
-      if (!contact.empty()) return "t = " + std::to_string(samples[k].t) + ": " + contact;
-    }
-  }
-  return "";
+const testing::DenseMeshCheck& independentCheck() {
+  static const testing::DenseMeshCheck check(testing::barLab(), {{"crate", crate()}});
+  return check;
 }
 
 // A random collision-free configuration of `group` near the work area.
@@ -127,7 +66,7 @@ TEST(PlannerStatistics, RandomTransitsOfOneArmAroundACrate) {
         planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(goal)}}, options);
     if (result.status != PlanStatus::kSucceeded) continue;
     ++succeeded;
-    EXPECT_EQ(independentContact(result.trajectory), "") << "trial " << trial;
+    EXPECT_EQ(independentCheck().firstContact(result.trajectory), "") << "trial " << trial;
     EXPECT_LT((result.trajectory.samples.back().q.head(9) - goal).cwiseAbs().maxCoeff(), 1e-6);
   }
   EXPECT_GE(succeeded, trials - 1) << succeeded << " of " << trials;
@@ -157,7 +96,7 @@ TEST(PlannerStatistics, RandomTransitsOfBothArms) {
       continue;
     }
     ++succeeded;
-    EXPECT_EQ(independentContact(result.trajectory), "") << "trial " << trial;
+    EXPECT_EQ(independentCheck().firstContact(result.trajectory), "") << "trial " << trial;
   }
   EXPECT_GE(succeeded, trials / 2) << succeeded << " of " << trials;
 }
