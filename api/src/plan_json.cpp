@@ -324,6 +324,7 @@ json planResultJson(const robot::RobotModel& model, const planning::PlanResult& 
            {{"obstacle", c.obstacle.distance_m},
             {"self", c.self.distance_m},
             {"arm", c.arm.distance_m}}},
+          {"mesh_clearance_tolerance_m", c.tolerance_m},
           {"closest",
            {{"obstacle", clearanceJson(c.obstacle)},
             {"self", clearanceJson(c.self)},

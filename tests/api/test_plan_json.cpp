@@ -251,12 +251,14 @@ TEST(PlanJson, Answers) {
   ok.trajectory = trajectory;
   ok.goal = trajectory.samples.back().q;
   ok.certificate.obstacle.distance_m = 0.12;
+  ok.certificate.tolerance_m = 0.001;
   ok.warnings = {"obstacle clearance 0.08 m is below the target 0.1 m"};
   const json success = planResultJson(barLab(), ok);
   EXPECT_EQ(success.at("status"), "succeeded");
   EXPECT_EQ(success.at("trajectory"), compasFabTrajectoryJson(barLab(), trajectory, 0.0));
   EXPECT_DOUBLE_EQ(success.at("duration_s"), 2.5);
   EXPECT_DOUBLE_EQ(success.at("mesh_clearance_m").at("obstacle"), 0.12);
+  EXPECT_DOUBLE_EQ(success.at("mesh_clearance_tolerance_m"), 0.001);
   EXPECT_EQ(success.at("warnings").size(), 1u);
   for (const char* key : {"ik", "seed", "optimize", "certify", "total"}) {
     EXPECT_TRUE(success.at("timing_ms").contains(key)) << key;

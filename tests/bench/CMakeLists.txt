@@ -8,6 +8,12 @@ add_executable(bench_geometry bench_geometry.cpp)
 target_link_libraries(bench_geometry PRIVATE cast::api benchmark::benchmark cast_warnings)
 target_compile_definitions(bench_geometry PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# The seed's state and motion checks against what they replaced.
+add_executable(bench_checks bench_checks.cpp)
+target_link_libraries(bench_checks PRIVATE cast::api cast::planning benchmark::benchmark
+  cast_warnings)
+target_compile_definitions(bench_checks PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 add_executable(bench_optimizer bench_optimizer.cpp)
 target_link_libraries(bench_optimizer PRIVATE cast::api cast::planning benchmark::benchmark
   cast_warnings)

@@ -14,20 +14,23 @@ SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
       field_bound_(field.interpolationBound()),
       ws_(robot.robot()),
       centre_W_(robot.spheres().spheres().size(), Eigen::Vector3d::Zero()),
-      centre_epoch_(robot.robot().links().size(), 0),
-      link_first_(robot.robot().links().size(), 0),
-      link_count_(robot.robot().links().size(), 0),
+      centre_epoch_(robot.spheres().spheres().size(), 0),
+      bound_W_(robot.robot().links().size(), Eigen::Vector3d::Zero()),
       link_rate_(robot.obstacleLinks().size(), 0.0),
       pair_rate_(robot.pairs().size(), 0.0) {
-  const auto spheres = robot.spheres().spheres();  // grouped by link
-  for (std::size_t k = 0; k < spheres.size(); ++k) {
-    const auto l = static_cast<std::size_t>(spheres[k].link);
-    if (link_count_[l]++ == 0) link_first_[l] = static_cast<int>(k);
+  for (const robot::LinkSphere& s : robot.spheres().spheres()) {  // grouped by link
+    if (sphere_links_.empty() || sphere_links_.back() != s.link) sphere_links_.push_back(s.link);
+  }
+  for (const auto& pair : robot.pairs()) {
+    pair_reach_.push_back(robot.boundRadius(pair.link_a) + robot.boundRadius(pair.link_b));
   }
 }
 
 void SphereChecker::kinematics(const Eigen::VectorXd& q) {
   robot::forwardKinematics(robot_.robot(), ws_, q);
+  for (const int link : sphere_links_) {
+    bound_W_[static_cast<std::size_t>(link)] = ws_.X_WL(link) * robot_.boundCenter(link);
+  }
   if (++epoch_ == 0) {  // wrapped: no link may look computed
     std::fill(centre_epoch_.begin(), centre_epoch_.end(), 0u);
     epoch_ = 1;
@@ -35,21 +38,17 @@ void SphereChecker::kinematics(const Eigen::VectorXd& q) {
 }
 
 const Eigen::Vector3d& SphereChecker::centre(int sphere) {
-  const auto spheres = robot_.spheres().spheres();
-  const int link = spheres[static_cast<std::size_t>(sphere)].link;
-  const auto l = static_cast<std::size_t>(link);
-  if (centre_epoch_[l] != epoch_) {  // the whole link at once
-    centre_epoch_[l] = epoch_;
-    const Eigen::Isometry3d& X_WL = ws_.X_WL(link);
-    for (int k = link_first_[l]; k < link_first_[l] + link_count_[l]; ++k) {
-      centre_W_[static_cast<std::size_t>(k)] = X_WL * spheres[static_cast<std::size_t>(k)].sphere.center;
-    }
+  const auto k = static_cast<std::size_t>(sphere);
+  if (centre_epoch_[k] != epoch_) {
+    centre_epoch_[k] = epoch_;
+    const auto& s = robot_.spheres().spheres()[k];
+    centre_W_[k] = ws_.X_WL(s.link) * s.sphere.center;
   }
-  return centre_W_[static_cast<std::size_t>(sphere)];
+  return centre_W_[k];
 }
 
-Eigen::Vector3d SphereChecker::boundCentre(int link) const {
-  return ws_.X_WL(link) * robot_.boundCenter(link);
+const Eigen::Vector3d& SphereChecker::boundCentre(int link) const {
+  return bound_W_[static_cast<std::size_t>(link)];
 }
 
 double SphereChecker::fieldClearance(const Eigen::Vector3d& p_W) const {
@@ -69,12 +68,32 @@ double SphereChecker::sphereClearance(const costs::RobotCollisionModel::LinkSphe
   return least;
 }
 
-double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair) {
+double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair, double stop_below) {
+  // Each sphere first against the other link's bounding sphere, in its own link's frame (no
+  // transform): a lower bound of its gaps. Only spheres that can come closer than the least gap
+  // so far take part in the sphere pairs.
+  const auto spheres = robot_.spheres().spheres();
+  const Eigen::Isometry3d& X_WA = ws_.X_WL(pair.link_a);
+  const Eigen::Isometry3d& X_WB = ws_.X_WL(pair.link_b);
+  const Eigen::Vector3d bound_b_A = X_WA.linear().transpose() *
+                                    (boundCentre(pair.link_b) - X_WA.translation());
+  const Eigen::Vector3d bound_a_B = X_WB.linear().transpose() *
+                                    (boundCentre(pair.link_a) - X_WB.translation());
+  const double radius_a = robot_.boundRadius(pair.link_a);
+  const double radius_b = robot_.boundRadius(pair.link_b);
+  near_b_.clear();
+  for (int t = pair.first_b; t < pair.first_b + pair.count_b; ++t) {
+    const auto& sphere = spheres[static_cast<std::size_t>(t)].sphere;
+    near_b_.push_back({t, (sphere.center - bound_a_B).norm() - sphere.radius - radius_a});
+  }
   double least = std::numeric_limits<double>::infinity();
-  for (int s = pair.first_a; s < pair.first_a + pair.count_a; ++s) {
+  for (int s = pair.first_a; s < pair.first_a + pair.count_a && least >= stop_below; ++s) {
+    const auto& sphere = spheres[static_cast<std::size_t>(s)].sphere;
+    if ((sphere.center - bound_b_A).norm() - sphere.radius - radius_b >= least) continue;
     const Eigen::Vector3d& cs = centre(s);
-    for (int t = pair.first_b; t < pair.first_b + pair.count_b; ++t) {
-      least = std::min(least, (cs - centre(t)).norm() - robot_.radius(s) - robot_.radius(t));
+    for (const auto& [t, lower] : near_b_) {
+      if (lower >= least) continue;
+      least = std::min(least, (cs - centre(t)).norm() - sphere.radius - robot_.radius(t));
     }
   }
   return least;
@@ -106,12 +125,16 @@ bool SphereChecker::valid(const Eigen::VectorXd& q) {
       return false;
     }
   }
-  for (const auto& pair : robot_.pairs()) {
-    if ((boundCentre(pair.link_a) - boundCentre(pair.link_b)).norm() >=
-        robot_.boundRadius(pair.link_a) + robot_.boundRadius(pair.link_b)) {
+  const auto& pairs = robot_.pairs();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const auto& pair = pairs[i];
+    const double reach = pair_reach_[i];
+    if ((bound_W_[static_cast<std::size_t>(pair.link_a)] -
+         bound_W_[static_cast<std::size_t>(pair.link_b)])
+            .squaredNorm() >= reach * reach) {
       continue;
     }
-    const double gap = pairGap(pair);
+    const double gap = pairGap(pair, 0.0);
     if (gap < 0.0) {
       noteBlock(pair.link_a, pair.link_b, -gap, Eigen::Vector3d::Zero());
       return false;
@@ -161,7 +184,7 @@ bool SphereChecker::motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd&
       const double coarse = (boundCentre(pair.link_a) - boundCentre(pair.link_b)).norm() -
                             robot_.boundRadius(pair.link_a) - robot_.boundRadius(pair.link_b);
       if (coarse >= step * rate && coarse >= 0.0) continue;
-      const double gap = pairGap(pair);
+      const double gap = pairGap(pair, rate > 0.0 ? kMotionClearance_m : 0.0);
       if (blocked(gap, rate)) {
         noteBlock(pair.link_a, pair.link_b, std::max(-gap, 0.0), Eigen::Vector3d::Zero());
         free = false;
@@ -198,7 +221,7 @@ std::string SphereChecker::conflict(const Eigen::VectorXd& q) {
     }
   }
   for (const auto& pair : robot_.pairs()) {
-    const double depth = -pairGap(pair);
+    const double depth = -pairGap(pair, -std::numeric_limits<double>::infinity());
     if (depth > deepest) {
       deepest = depth;
       std::ostringstream out;

@@ -27,6 +27,7 @@
 
 #include <cstddef>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cast::planning {
@@ -68,22 +69,26 @@ class SphereChecker {
 
   void kinematics(const Eigen::VectorXd& q);
   const Eigen::Vector3d& centre(int sphere);
-  Eigen::Vector3d boundCentre(int link) const;
+  const Eigen::Vector3d& boundCentre(int link) const;
   double fieldClearance(const Eigen::Vector3d& p_W) const;
   // The least clearance of link's spheres (its obstacle spheres [first, first + count)).
   double sphereClearance(const costs::RobotCollisionModel::LinkSpheres& link, int* deepest);
-  // The least gap between the sphere pairs of a link pair.
-  double pairGap(const costs::RobotCollisionModel::LinkPair& pair);
+  // The least gap between the sphere pairs of a link pair; it may stop early, with any gap found
+  // below `stop_below`.
+  double pairGap(const costs::RobotCollisionModel::LinkPair& pair, double stop_below);
   void noteBlock(int link, int other, double depth, const Eigen::Vector3d& where);
 
   const costs::RobotCollisionModel& robot_;
   const geometry::DistanceField& field_;
   double field_bound_;  // the field's interpolation bound
   robot::KinematicsWorkspace ws_;
-  std::vector<Eigen::Vector3d> centre_W_;  // sphere centres, computed per link when needed
-  std::vector<unsigned> centre_epoch_;     // per link: the epoch its centres were computed at
+  std::vector<Eigen::Vector3d> centre_W_;  // sphere centres, computed when needed
+  std::vector<unsigned> centre_epoch_;     // per sphere: the epoch its centre was computed at
   unsigned epoch_ = 0;                     // one per kinematics() call
-  std::vector<int> link_first_, link_count_;  // per link: its spheres (contiguous)
+  std::vector<Eigen::Vector3d> bound_W_;   // per link: its bounding sphere's centre
+  std::vector<int> sphere_links_;             // the links with spheres
+  std::vector<double> pair_reach_;            // per pair: the sum of its bounding radii
+  std::vector<std::pair<int, double>> near_b_;  // pairGap's spheres of link b, with lower bounds
   std::vector<double> link_rate_, pair_rate_;  // per unit s of the current motion
   std::vector<Block> blocks_;
   std::size_t state_checks_ = 0;
