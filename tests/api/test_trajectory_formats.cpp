@@ -143,24 +143,15 @@ TEST(TrajectoryFormats, ResamplingKeepsTheEndsAndTheGrid) {
 }
 
 TEST(TrajectoryFormats, ResamplingFollowsTheTimedPathContinuously) {
-  // The same path timed directly at 200 Hz. The timed path is one cubic per pair of support
-  // states (knots at duration * j / 5 here); between two 50 Hz samples inside one cubic, the
-  // Hermite spline through their q and qd is that cubic and its qdd is linear, so the resampled
-  // values are the path's own. Across a knot (qdd jumps there) they stay close.
+  // The same path timed directly at 200 Hz. Between two 50 Hz samples the Hermite spline through
+  // their q and qd follows the timed path closely (the path is smooth; its path acceleration is
+  // piecewise constant, so qdd is followed less closely than q and qd).
   const Eigen::VectorXd start = startConfiguration();
   const Eigen::VectorXd goal = bothRobotsGoal();
   const planning::TimedTrajectory at50 = restToRest(start, goal, 50.0);
   const planning::TimedTrajectory at200 = restToRest(start, goal, 200.0);
   const planning::TimedTrajectory resampled = resampleTrajectory(at50, 200.0);
   ASSERT_EQ(resampled.samples.size(), at200.samples.size());
-  const double duration = at50.duration_s;
-  auto straddlesKnot = [&](double t) {
-    for (int j = 1; j < 5; ++j) {
-      const double knot = duration * j / 5.0;
-      if (std::abs(t - knot) < 0.02 + 1e-9) return true;  // within one 50 Hz interval
-    }
-    return false;
-  };
   double qdd_peak = 0.0;
   double qd_peak = 0.0;
   int inside = 0;
@@ -168,20 +159,12 @@ TEST(TrajectoryFormats, ResamplingFollowsTheTimedPathContinuously) {
     const planning::TimedSample& r = resampled.samples[k];
     const planning::TimedSample& p = at200.samples[k];
     EXPECT_NEAR(r.t, p.t, 1e-12);
-    const double q_error = (r.q - p.q).cwiseAbs().maxCoeff();
-    const double qd_error = (r.qd - p.qd).cwiseAbs().maxCoeff();
-    const double qdd_error = (r.qdd - p.qdd).cwiseAbs().maxCoeff();
-    if (straddlesKnot(p.t)) {
-      EXPECT_LT(q_error, 1e-5) << p.t;
-      EXPECT_LT(qd_error, 5e-3) << p.t;
-    } else {
-      ++inside;
-      EXPECT_LT(q_error, 1e-9) << p.t;
-      EXPECT_LT(qd_error, 1e-8) << p.t;
-      EXPECT_LT(qdd_error, 1e-6) << p.t;
-    }
     qdd_peak = std::max(qdd_peak, p.qdd.cwiseAbs().maxCoeff());
     qd_peak = std::max(qd_peak, p.qd.cwiseAbs().maxCoeff());
+    EXPECT_LT((r.q - p.q).cwiseAbs().maxCoeff(), 1e-5) << p.t;
+    EXPECT_LT((r.qd - p.qd).cwiseAbs().maxCoeff(), 1e-3) << p.t;
+    // Away from the steps of the path acceleration the acceleration agrees too.
+    if ((r.qdd - p.qdd).cwiseAbs().maxCoeff() < 1e-3) ++inside;
   }
   EXPECT_GT(inside, static_cast<int>(at200.samples.size()) / 2);
   ASSERT_GT(qdd_peak, 0.1);  // the path does accelerate
@@ -326,23 +309,34 @@ TEST(TrajectoryFormats, RrcInstructionsInDegreesAndMillimetres) {
 }
 
 TEST(TrajectoryFormats, RrcSpeedOfAKnownGantryMove) {
-  // robot1's Y carriage moves 0.5 m at constant speed (straightLine keeps the velocity at every
-  // support state): at 0.25 x 1 m/s that takes 2 s, and both the TCP and the gantry move at
-  // 250 mm/s in every segment.
+  // robot1's Y carriage moves 0.5 m from rest to rest: at 0.25 x 1 m/s and 0.25 x 1 m/s^2 it
+  // accelerates for 1 s over 0.125 m, cruises 0.25 m in 1 s and brakes for 1 s: 3 s, and both the
+  // TCP and the gantry move at 250 mm/s in every cruising segment.
   const Eigen::VectorXd start = startConfiguration();
   Eigen::VectorXd goal = start;
   goal[1] += 0.5;  // robot1_joint_EA_Y
   const planning::TimedTrajectory trajectory =
       planning::timeParameterize(barLab(), planning::straightLine(start, goal, 5, 4.0), 1.0);
-  ASSERT_NEAR(trajectory.duration_s, 2.0, 1e-9);
-  const json rrc = rrcTrajectoryJson(barLab(), resampleTrajectory(trajectory, 10.0));
+  ASSERT_NEAR(trajectory.duration_s, 3.0, 0.05);
+  const planning::TimedTrajectory at10 = resampleTrajectory(trajectory, 10.0);
+  const json rrc = rrcTrajectoryJson(barLab(), at10);
   const json& moves = rrc.at("robots").at("robot1").at("instructions");
-  ASSERT_EQ(moves.size(), 20u);  // 10 Hz over 2 s
-  for (const json& move : moves) EXPECT_DOUBLE_EQ(move.at("speed"), 250.0);
-  EXPECT_DOUBLE_EQ(moves[9].at("ext_axes")[1], 3250.0);  // halfway at t = 1 s
+  ASSERT_EQ(moves.size(), at10.samples.size() - 1);
+  // Each segment's speed is what it covers in its 0.1 s (rounded up to 0.1 mm/s): about
+  // 250 mm/s while cruising (the timing keeps 1 % inside the limits), never more.
+  int cruising = 0;
+  for (std::size_t i = 0; i < moves.size(); ++i) {
+    const double covered = 1e3 * (at10.samples[i + 1].q[1] - at10.samples[i].q[1]);
+    const double dt = at10.samples[i + 1].t - at10.samples[i].t;
+    const double speed = moves[i].at("speed").get<double>();
+    EXPECT_GE(speed, covered / dt - 1e-6) << i;
+    EXPECT_LE(speed, 250.0 + 0.1) << i;
+    if (speed >= 245.0) ++cruising;
+  }
+  EXPECT_GE(cruising, 8);  // about 1 s of cruising at 10 Hz
   EXPECT_DOUBLE_EQ(moves.back().at("ext_axes")[1], 3500.0);
   EXPECT_EQ(rrc.at("robots").at("robot2").at("instructions").size(), 1u);
-  EXPECT_EQ(rrc.at("sync")[0].at("instructions").at("robot1"), 19);
+  EXPECT_EQ(rrc.at("sync")[0].at("instructions").at("robot1"), moves.size() - 1);
 }
 
 TEST(TrajectoryFormats, RrcSpeedsNeverHoldTheRobotsBack) {

@@ -1,5 +1,6 @@
 // Timing planned paths: the Hermite path is the GP mean, samples start at the start and end at
-// the goal with strictly increasing times, and the limits hold with one of them reached.
+// the goal with strictly increasing times, the limits hold with one of them reached, the timing
+// is time-optimal where that is known in closed form, and the samples stay on the path.
 
 #include "cast/gp/gp_prior.hpp"
 #include "cast/planning/gpmp.hpp"
@@ -85,27 +86,63 @@ TEST(TimeParameterization, SamplesStayWithinLimitsFromStartToGoal) {
     }
     EXPECT_LE(velocity, 1.0 + 1e-9);
     EXPECT_LE(acceleration, 1.0 + 1e-9);
-    // The binding limit is reached (up to the sampling of the trajectory).
-    EXPECT_NEAR(std::max(timed.velocity_usage, timed.acceleration_usage), 1.0, 1e-9);
-    EXPECT_GT(std::max(velocity, acceleration), 0.9);
+    // Time-optimal: the binding limit is reached (up to the grid's margin).
+    EXPECT_LE(std::max(timed.velocity_usage, timed.acceleration_usage), 1.0 + 1e-9);
+    EXPECT_GT(std::max(velocity, acceleration), 0.98);
   }
 }
 
-TEST(TimeParameterization, AStraightLineIsTimedByItsSlowestJoint) {
+TEST(TimeParameterization, AStraightLineIsTimeOptimalFromRestToRest) {
   const auto model = testing::barLab();
   Eigen::VectorXd start = Eigen::VectorXd::Zero(18);
   Eigen::VectorXd goal = start;
   goal[0] = 2.0;  // bridge1 moves 2 m
-  const auto states = straightLine(start, goal, 11, 10.0);
   TimingOptions options;
   options.speed_scale = 0.5;
-  const TimedTrajectory timed = timeParameterize(*model, states, 1.0, options);
-  // straightLine keeps the constant velocity at every state, so the path is exactly linear:
-  // 2 m at 0.5 x 1 m/s takes 4 s (the acceleration is zero).
-  EXPECT_NEAR(timed.duration_s, 4.0, 1e-9);
+  // Accelerate at 0.5 m/s^2 to 0.5 m/s, cruise, brake: 2 / 0.5 + 0.5 / 0.5 = 5 s, whatever the
+  // path's own timing (a constant-velocity line, or a cubic through two states at rest).
+  std::vector<Eigen::VectorXd> at_rest(2, Eigen::VectorXd::Zero(36));
+  at_rest[1].head(18) = goal;
+  for (const auto& states : {straightLine(start, goal, 11, 10.0), at_rest}) {
+    const double dt = 10.0 / (static_cast<double>(states.size()) - 1);
+    const TimedTrajectory timed = timeParameterize(*model, states, dt, options);
+    EXPECT_GE(timed.duration_s, 5.0 - 1e-9);
+    EXPECT_LE(timed.duration_s, 5.0 * 1.015) << states.size() << " states";
+    EXPECT_LE(timed.velocity_usage, 1.0 + 1e-9);
+    EXPECT_LE(timed.acceleration_usage, 1.0 + 1e-9);
+    EXPECT_EQ(timed.samples.front().qd.norm(), 0.0);
+    EXPECT_EQ(timed.samples.back().qd.norm(), 0.0);
+    double cruise = 0.0;
+    for (const TimedSample& s : timed.samples) cruise = std::max(cruise, s.qd[0]);
+    EXPECT_GT(cruise, 0.49);
+    EXPECT_LE(cruise, 0.5 + 1e-9);
+  }
+  const auto states = straightLine(start, goal, 11, 10.0);
   EXPECT_THROW(timeParameterize(*model, {states[0]}, 1.0), std::invalid_argument);
   options.speed_scale = 1.5;
   EXPECT_THROW(timeParameterize(*model, states, 1.0, options), std::invalid_argument);
+}
+
+TEST(TimeParameterization, TheTimedPathIsTheGivenPath) {
+  // Time-optimal timing changes only how fast the path is followed: every sample lies on the
+  // Hermite path of the states.
+  const auto model = testing::barLab();
+  std::mt19937 rng(21);
+  const auto states = velocitiesFromPositions(wigglyStates(6, rng), 0.5);
+  const TimedTrajectory timed = timeParameterize(*model, states, 0.5);
+  for (std::size_t k = 0; k < timed.samples.size(); k += 37) {
+    const Eigen::VectorXd& q = timed.samples[k].q;
+    // The nearest point of the path, by a fine search over it.
+    double nearest = 1e9;
+    for (std::size_t i = 0; i + 1 < states.size(); ++i) {
+      for (int j = 0; j <= 2000; ++j) {
+        Eigen::VectorXd p;
+        hermite(states[i], states[i + 1], 0.5, 0.5 * j / 2000.0, &p, nullptr, nullptr);
+        nearest = std::min(nearest, (p - q).norm());
+      }
+    }
+    EXPECT_LT(nearest, 5e-3) << "t = " << timed.samples[k].t;
+  }
 }
 
 TEST(TimeParameterization, ThePathStaysWithinThePositionLimits) {

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
+#include <utility>
 
 namespace cast::planning {
 
@@ -104,6 +106,110 @@ std::vector<Eigen::VectorXd> keepWithinLimits(const robot::RobotModel& model,
   return states;
 }
 
+namespace {
+
+// Grid points per support interval, on average: the limits are kept at the grid points.
+constexpr std::size_t kGridPerInterval = 8;
+// Grid points of a path at least.
+constexpr std::size_t kMinGrid = 64;
+// The fraction of the limits kept at the grid points: room for what happens between them.
+constexpr double kGridMargin = 0.99;
+// The largest path speed (GP seconds per second), where no joint limits it (the path rests).
+constexpr double kMaxPathSpeed = 1e4;
+
+// One linear constraint a x + b u <= c on an interval's (x, u): x = sdot^2 at its start, u = sddot
+// over it.
+struct Halfplane {
+  double a, b, c;
+};
+
+// The interval [lo, hi] of x for which some u satisfies every constraint (Fourier-Motzkin
+// elimination of u); empty when lo > hi.
+std::pair<double, double> feasibleX(const std::vector<Halfplane>& constraints) {
+  double lo = 0.0, hi = std::numeric_limits<double>::infinity();
+  std::vector<const Halfplane*> upper, lower;  // u <= (c - a x) / b, u >= (c - a x) / b
+  for (const Halfplane& h : constraints) {
+    if (h.b > 0.0) {
+      upper.push_back(&h);
+    } else if (h.b < 0.0) {
+      lower.push_back(&h);
+    } else if (h.a > 0.0) {
+      hi = std::min(hi, h.c / h.a);
+    } else if (h.a < 0.0) {
+      lo = std::max(lo, h.c / h.a);
+    } else if (h.c < 0.0) {
+      return {1.0, 0.0};
+    }
+  }
+  // (c_l - a_l x) / b_l <= (c_k - a_k x) / b_k, with b_l < 0 < b_k: multiply by b_k (-b_l) > 0.
+  for (const Halfplane* k : upper) {
+    for (const Halfplane* l : lower) {
+      const double a = k->a * (-l->b) + l->a * k->b;  // a x <= c
+      const double c = k->c * (-l->b) + l->c * k->b;
+      if (a > 0.0) {
+        hi = std::min(hi, c / a);
+      } else if (a < 0.0) {
+        lo = std::max(lo, c / a);
+      } else if (c < 0.0) {
+        return {1.0, 0.0};
+      }
+    }
+  }
+  return {lo, hi};
+}
+
+// The largest u that satisfies every constraint at x (the smallest upper bound), or the largest
+// lower bound when rounding leaves them crossed.
+double largestU(const std::vector<Halfplane>& constraints, double x) {
+  double upper = std::numeric_limits<double>::infinity();
+  double lower = -std::numeric_limits<double>::infinity();
+  for (const Halfplane& h : constraints) {
+    if (h.b > 0.0) upper = std::min(upper, (h.c - h.a * x) / h.b);
+    if (h.b < 0.0) lower = std::max(lower, (h.c - h.a * x) / h.b);
+  }
+  return std::max(upper, lower);
+}
+
+// The grid of timeParameterize: path parameters from 0 to the end, spaced evenly in time at full
+// speed within each support interval, every support state one of them.
+std::vector<double> pathGrid(const std::vector<Eigen::VectorXd>& states, double dt,
+                             const Eigen::VectorXd& v_max) {
+  constexpr int kTable = 64;  // samples of each interval's length
+  const std::size_t intervals = states.size() - 1;
+  std::vector<std::vector<double>> length(intervals, std::vector<double>(kTable + 1, 0.0));
+  double total = 0.0;
+  Eigen::VectorXd d1;
+  for (std::size_t k = 0; k < intervals; ++k) {
+    double previous = 0.0;
+    for (int i = 0; i <= kTable; ++i) {
+      hermite(states[k], states[k + 1], dt, dt * i / kTable, nullptr, &d1, nullptr);
+      const double speed = d1.cwiseQuotient(v_max).norm();
+      if (i > 0) length[k][i] = length[k][i - 1] + 0.5 * (previous + speed) * dt / kTable;
+      previous = speed;
+    }
+    total += length[k].back();
+  }
+  std::vector<double> s{0.0};
+  const double budget = static_cast<double>(std::max(intervals * kGridPerInterval, kMinGrid));
+  for (std::size_t k = 0; k < intervals; ++k) {
+    const std::vector<double>& table = length[k];
+    const double share = total > 0.0 ? table.back() / total : 1.0 / static_cast<double>(intervals);
+    const int points = std::max(2, static_cast<int>(std::lround(budget * share)));
+    int i = 0;
+    for (int p = 1; p < points; ++p) {
+      const double target = table.back() * p / points;
+      while (i + 1 < kTable && table[i + 1] < target) ++i;
+      const double span = table[i + 1] - table[i];
+      const double f = span > 0.0 ? (target - table[i]) / span : 0.0;
+      s.push_back(dt * (static_cast<double>(k) + (i + f) / kTable));
+    }
+    s.push_back(dt * static_cast<double>(k + 1));
+  }
+  return s;
+}
+
+}  // namespace
+
 TimedTrajectory timeParameterize(const robot::RobotModel& model,
                                  const std::vector<Eigen::VectorXd>& input, double dt,
                                  const TimingOptions& options) {
@@ -124,59 +230,161 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     v_max[i] = options.speed_scale * model.actuatedJoint(i).limits.velocity;
     a_max[i] = options.speed_scale * model.actuatedJoint(i).limits.acceleration;
   }
+  // The limits the grid keeps: a little inside, for what happens between grid points.
+  const Eigen::VectorXd v_grid = kGridMargin * v_max;
+  const Eigen::VectorXd a_grid = kGridMargin * a_max;
 
-  // Peak velocity and acceleration ratios of the path in its own time.
-  double velocity_ratio = 0.0;
-  double acceleration_ratio = 0.0;
-  Eigen::VectorXd qd, qdd0, qdd1;
-  for (std::size_t k = 0; k + 1 < states.size(); ++k) {
-    hermite(states[k], states[k + 1], dt, 0.0, nullptr, nullptr, &qdd0);
-    hermite(states[k], states[k + 1], dt, dt, nullptr, nullptr, &qdd1);
-    acceleration_ratio =
-        std::max({acceleration_ratio, (qdd0.cwiseAbs().cwiseQuotient(a_max)).maxCoeff(),
-                  (qdd1.cwiseAbs().cwiseQuotient(a_max)).maxCoeff()});
-    for (int i = 0; i < dof; ++i) {
-      // Velocity extremes: the interval ends and where the (linear) acceleration crosses zero.
-      std::vector<double> taus = {0.0, dt};
-      if (qdd0[i] != qdd1[i]) {
-        const double root = dt * qdd0[i] / (qdd0[i] - qdd1[i]);
-        if (root > 0.0 && root < dt) taus.push_back(root);
+  // The grid over the path parameter s (GP time). Points are spaced evenly in time at full
+  // speed (the length of q' / v_max), about kGridPerInterval per support interval on average, and
+  // every support state is one: near a rest the path's own speed |q'| vanishes, and points evenly
+  // in s would leave the start and the end too coarse. At each point the path's q' = dq/ds
+  // (continuous) and, at both ends and the middle of each grid interval, q'' = d2q/ds2 from that
+  // interval's own cubic (q'' jumps at the support states).
+  const std::vector<double> s = pathGrid(states, dt, v_max);
+  const std::size_t intervals = states.size() - 1;
+  const std::size_t n = s.size();
+  std::vector<Eigen::VectorXd> d1(n), d2_from(n - 1), d2_to(n - 1), d1_mid(n - 1), d2_mid(n - 1);
+  Eigen::VectorXd unused;
+  for (std::size_t g = 0; g + 1 < n; ++g) {
+    // The grid interval's cubic: the support interval holding its middle.
+    const double middle = 0.5 * (s[g] + s[g + 1]);
+    const std::size_t k = std::min(static_cast<std::size_t>(middle / dt), intervals - 1);
+    const double from = dt * static_cast<double>(k);
+    const double tau = std::clamp(s[g] - from, 0.0, dt);
+    const double tau_to = std::clamp(s[g + 1] - from, 0.0, dt);
+    hermite(states[k], states[k + 1], dt, tau, nullptr, &d1[g], &d2_from[g]);
+    hermite(states[k], states[k + 1], dt, tau_to, nullptr, &unused, &d2_to[g]);
+    hermite(states[k], states[k + 1], dt, 0.5 * (tau + tau_to), nullptr, &d1_mid[g], &d2_mid[g]);
+    if (g + 2 == n) d1[g + 1] = unused;
+  }
+  // x = sdot^2 at grid point g is at most this (joint velocities |q'| sdot <= v).
+  auto velocityCap = [&](std::size_t g) {
+    double cap = kMaxPathSpeed * kMaxPathSpeed;
+    for (int j = 0; j < dof; ++j) {
+      if (d1[g][j] != 0.0) cap = std::min(cap, std::pow(v_grid[j] / d1[g][j], 2));
+    }
+    return cap;
+  };
+  std::vector<double> cap(n);
+  for (std::size_t g = 0; g < n; ++g) cap[g] = velocityCap(g);
+  // The constraints of interval g in (x_g, u): accelerations q' u + q'' x within the limits and
+  // velocities |q'| sqrt(x) within theirs at both of its ends and its middle (x = x_g + 2 d u at
+  // distance d along it), and x_{g+1} in [lo, hi].
+  std::vector<Halfplane> constraints;
+  auto build = [&](std::size_t g, double lo, double hi) {
+    const double delta = s[g + 1] - s[g];
+    constraints.clear();
+    for (int j = 0; j < dof; ++j) {
+      for (const double sign : {1.0, -1.0}) {
+        constraints.push_back({sign * d2_from[g][j], sign * d1[g][j], a_grid[j]});
+        constraints.push_back({sign * d2_to[g][j],
+                               sign * (d1[g + 1][j] + 2 * delta * d2_to[g][j]), a_grid[j]});
+        constraints.push_back({sign * d2_mid[g][j],
+                               sign * (d1_mid[g][j] + delta * d2_mid[g][j]), a_grid[j]});
       }
-      for (double tau : taus) {
-        hermite(states[k], states[k + 1], dt, tau, nullptr, &qd, nullptr);
-        velocity_ratio = std::max(velocity_ratio, std::abs(qd[i]) / v_max[i]);
+      if (d1_mid[g][j] != 0.0) {
+        constraints.push_back({1.0, delta, std::pow(v_grid[j] / d1_mid[g][j], 2)});
       }
     }
-  }
-  // Time scale c >= both ratios' needs: velocity scales by 1/c, acceleration by 1/c^2.
-  double c = std::max(velocity_ratio, std::sqrt(acceleration_ratio));
-  if (!(c > 0.0)) c = 1.0;  // a motionless path keeps its time
-  const double total = dt * static_cast<double>(states.size() - 1);
-
-  TimedTrajectory out;
-  out.duration_s = c * total;
-  out.velocity_usage = velocity_ratio / c;
-  out.acceleration_usage = acceleration_ratio / (c * c);
-  const double step = 1.0 / options.rate_hz;
-  auto sample = [&](double t) {
-    const double t_path = std::min(t / c, total);
-    const auto k = std::min(static_cast<std::size_t>(t_path / dt), states.size() - 2);
-    const double tau = std::clamp(t_path - dt * static_cast<double>(k), 0.0, dt);
-    TimedSample s;
-    s.t = t;
-    hermite(states[k], states[k + 1], dt, tau, &s.q, &s.qd, &s.qdd);
-    s.qd /= c;
-    s.qdd /= c * c;
-    return s;
+    constraints.push_back({1.0, 0.0, cap[g]});
+    constraints.push_back({1.0, 2 * delta, std::min(cap[g + 1], hi)});
+    constraints.push_back({-1.0, -2 * delta, -lo});
   };
-  for (long n = 0;; ++n) {
-    const double t = static_cast<double>(n) * step;
-    if (t >= out.duration_s - 1e-9) break;
-    out.samples.push_back(sample(t));
+
+  // The path speeds at an end that leave the robot at rest there: only zero, unless the path
+  // itself rests there (q' = 0, as the planner's paths do): then any speed whose acceleration
+  // q'' sdot^2 keeps the limits. Forcing sdot = 0 where q' = 0 would start and stop twice as
+  // slowly as the robot can.
+  auto restingSpeeds = [&](const Eigen::VectorXd& q1, const Eigen::VectorXd& q2) {
+    if (q1.cwiseAbs().maxCoeff() > 0.0) return 0.0;
+    double most = kMaxPathSpeed * kMaxPathSpeed;
+    for (int j = 0; j < dof; ++j) {
+      if (q2[j] != 0.0) most = std::min(most, a_grid[j] / std::abs(q2[j]));
+    }
+    return most;
+  };
+  // Backward: the controllable sets [lo_g, hi_g], from which the goal is reached at rest.
+  std::vector<double> lo(n, 0.0), hi(n, 0.0);
+  hi.back() = restingSpeeds(d1.back(), d2_to.back());
+  for (std::size_t g = n - 1; g-- > 0;) {
+    build(g, lo[g + 1], hi[g + 1]);
+    const auto [l, h] = feasibleX(constraints);
+    if (!(l <= h + 1e-9 * (1.0 + std::abs(h)))) {
+      throw std::logic_error("timing: no feasible path speed (the limits cannot hold)");
+    }
+    lo[g] = std::max(0.0, std::min(l, h));
+    hi[g] = std::max(lo[g], h);
   }
-  TimedSample last = sample(out.duration_s);
-  last.q = states.back().head(dof);  // exactly the goal
-  out.samples.push_back(std::move(last));
+  // Forward: from rest, the largest acceleration that stays controllable.
+  std::vector<double> x(n, 0.0), u(n - 1, 0.0);
+  x.front() = std::clamp(restingSpeeds(d1.front(), d2_from.front()), lo.front(), hi.front());
+  for (std::size_t g = 0; g + 1 < n; ++g) {
+    build(g, lo[g + 1], hi[g + 1]);
+    const double delta = s[g + 1] - s[g];
+    u[g] = largestU(constraints, x[g]);
+    x[g + 1] = std::clamp(x[g] + 2 * delta * u[g], lo[g + 1], hi[g + 1]);
+    u[g] = (x[g + 1] - x[g]) / (2 * delta);  // what the clamp kept
+  }
+
+  // Times at the grid points: constant sddot over each interval.
+  std::vector<double> t(n, 0.0);
+  for (std::size_t g = 0; g + 1 < n; ++g) {
+    const double speed_sum = std::sqrt(x[g]) + std::sqrt(x[g + 1]);
+    t[g + 1] = t[g] + (speed_sum > 0.0 ? 2 * (s[g + 1] - s[g]) / speed_sum : 0.0);
+  }
+
+  // Samples at rate_hz. Between grid points the limits can be exceeded a little: time is then
+  // stretched uniformly by the smallest factor c that keeps every sample within them (velocities
+  // scale by 1/c, accelerations by 1/c^2).
+  std::size_t g = 0;
+  auto sampleAt = [&](double path_time, double c) {
+    if (path_time < t[g]) g = 0;
+    while (g + 2 < n && t[g + 1] <= path_time) ++g;
+    const double local = std::clamp(path_time - t[g], 0.0, t[g + 1] - t[g]);
+    const double sdot0 = std::sqrt(x[g]);
+    const double path = std::min(s[g] + sdot0 * local + 0.5 * u[g] * local * local, s.back());
+    const double sdot = std::max(0.0, sdot0 + u[g] * local);
+    const std::size_t k = std::min(static_cast<std::size_t>(path / dt), intervals - 1);
+    const double tau = std::clamp(path - dt * static_cast<double>(k), 0.0, dt);
+    TimedSample sample;
+    sample.t = c * path_time;
+    Eigen::VectorXd q1, q2;
+    hermite(states[k], states[k + 1], dt, tau, &sample.q, &q1, &q2);
+    sample.qd = q1 * (sdot / c);
+    sample.qdd = (q1 * u[g] + q2 * (sdot * sdot)) / (c * c);
+    return sample;
+  };
+  auto sampled = [&](double c) {
+    TimedTrajectory out;
+    out.duration_s = c * t.back();
+    const double step = 1.0 / options.rate_hz;
+    for (long i = 0;; ++i) {
+      const double time = static_cast<double>(i) * step;
+      if (time >= out.duration_s - 1e-9) break;
+      out.samples.push_back(sampleAt(time / c, c));
+    }
+    TimedSample last = sampleAt(t.back(), c);
+    last.t = out.duration_s;
+    last.q = states.back().head(dof);  // exactly the goal, at rest
+    last.qd.setZero();
+    out.samples.push_back(std::move(last));
+    for (const TimedSample& sample : out.samples) {
+      out.velocity_usage =
+          std::max(out.velocity_usage, sample.qd.cwiseAbs().cwiseQuotient(v_max).maxCoeff());
+      out.acceleration_usage =
+          std::max(out.acceleration_usage, sample.qdd.cwiseAbs().cwiseQuotient(a_max).maxCoeff());
+    }
+    return out;
+  };
+  double c = 1.0;
+  TimedTrajectory out = sampled(c);
+  // Samples at the stretched times fall elsewhere on the path: a few rounds settle it.
+  for (int round = 0; round < 8; ++round) {
+    const double excess = std::max(out.velocity_usage, std::sqrt(out.acceleration_usage));
+    if (excess <= 1.0) break;
+    c *= excess * (1.0 + 1e-9);
+    out = sampled(c);
+  }
   return out;
 }
 

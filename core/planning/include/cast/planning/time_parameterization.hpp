@@ -1,11 +1,22 @@
 #pragma once
 // Timing a planned path within the robot's limits. The path is the GP trajectory's mean between
 // support states, which for the constant-velocity prior is the cubic Hermite spline through the
-// support states' positions and velocities. Retiming scales time uniformly by the smallest
-// factor that keeps every joint within speed_scale x its velocity and acceleration limits (exact:
-// on a cubic the acceleration is linear and the velocity quadratic, so their extremes are found
-// in closed form), then samples at rate_hz.
-
+// support states' positions and velocities; timing keeps that shape and chooses only how fast it
+// is followed.
+//
+// Time-optimal path parameterization by reachability analysis (TOPP-RA, Pham & Pham 2018): with
+// path parameter s (GP time), x = sdot^2 and u = sddot, a joint's velocity is q' sdot and its
+// acceleration q' u + q'' x, so the limits are linear in (x, u) at each point of a grid over s.
+// A backward pass computes the speeds from which the goal can still be reached at rest (each a
+// two-variable linear program, solved by eliminating u), a forward pass takes from the start the
+// largest acceleration that stays within them: O(grid points x joints^2). The grid has about
+// 8 points per support interval (at least 64), spaced evenly in time at full speed, with every
+// support state a point; the limits are kept at the ends and the middle of every grid interval
+// at 99 % of speed_scale x the joint limits. Where the robot rests at an end and the path's own
+// speed q' is zero there (the planner's paths), the path speed there is free (the robot is at rest
+// whatever it is), which lets a move start and stop at full acceleration. The result is sampled
+// at rate_hz; should a sample between grid points still exceed a limit, time is stretched
+// uniformly until none does.
 #include "cast/robot/robot_model.hpp"
 
 #include <Eigen/Core>
@@ -29,7 +40,8 @@ struct TimedSample {
 struct TimedTrajectory {
   std::vector<TimedSample> samples;  ///< first = start, last = goal, strictly increasing t
   double duration_s = 0.0;
-  /// Peak |qd| / (scale * v_max) and |qdd| / (scale * a_max) over the trajectory (<= 1).
+  /// Peak |qd| / (scale * v_max) and |qdd| / (scale * a_max) over the samples (<= 1; about 0.99
+  /// for the limit that binds).
   double velocity_usage = 0.0;
   double acceleration_usage = 0.0;
 };
@@ -54,7 +66,7 @@ std::vector<Eigen::VectorXd> keepWithinLimits(const robot::RobotModel& model,
 std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd> states,
                                                      double dt);
 
-/// The path stays within the position limits (keepWithinLimits).
+/// The path stays within the position limits (keepWithinLimits). Starts and ends at rest.
 /// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
 ///   a speed scale outside (0, 1] or a non-positive rate.
 TimedTrajectory timeParameterize(const robot::RobotModel& model,
