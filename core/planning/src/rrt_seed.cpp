@@ -21,6 +21,18 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   const auto begin = std::chrono::steady_clock::now();
   internal::SubspaceRrtConnect rrt(robot, field, start, goal, options, std::move(joints));
   RrtResult result;
+  auto elapsedMs = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin)
+        .count();
+  };
+  if (rrt.checker().motionValid(start, goal)) {  // nothing in the way: no search
+    result.success = true;
+    result.path = {start, goal};
+    result.states = 2;
+    result.state_checks = rrt.checker().stateChecks();
+    result.planning_ms = elapsedMs();
+    return result;
+  }
   const ob::PlannerStatus status = rrt.solve(options.time_limit_s, options.cancel);
   result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   result.states = rrt.treeStates();
@@ -43,8 +55,7 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
       i = j;
     }
   }
-  result.planning_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+  result.planning_ms = elapsedMs();
   result.state_checks = rrt.checker().stateChecks();
   if (!result.success) {
     std::ostringstream text;

@@ -1,9 +1,10 @@
 #pragma once
 // The RRT-Connect seed (OMPL 1.5, Kuffner & LaValle 2000) in the stacked configuration space:
 // bounds = joint limits; states and motions are checked by a SphereChecker (states against the
-// field and the self pairs; motions continuously, by conservative advancement). Only an exact
-// solution counts (OMPL's APPROXIMATE_SOLUTION is a failure). The path is shortcut lightly and
-// deterministically, then resampled into GP support states.
+// field and the self pairs; motions continuously, by conservative advancement). A straight motion
+// from start to goal that is valid is the path, without a search. Only an exact solution counts
+// (OMPL's APPROXIMATE_SOLUTION is a failure). The path is shortcut lightly and deterministically,
+// then resampled into GP support states.
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
@@ -22,7 +23,10 @@ struct RrtOptions {
   /// The search's budget; planMotion sets it from the plan's time limit.
   double time_limit_s = 5.0;
   unsigned seed = 1;  ///< seeds this search's sampler and shortcuts: the same query, the same path
-  double range = 0.5;  ///< RRT-Connect extension length in joint space (m, rad; 0: OMPL's default)
+  /// RRT-Connect's extension length in joint space (m, rad; 0: OMPL's default). 1.0 was the
+  /// fastest of 0.5, 1 and 2 on scripts/bench motion (conservative advancement makes long free
+  /// edges cheap).
+  double range = 1.0;
   /// The search stops (status "Timeout", no solution) once this becomes true.
   const std::atomic<bool>* cancel = nullptr;
 };
