@@ -82,6 +82,8 @@ struct RunFigures {
   double mesh_clearance_m = 0.0, self_clearance_m = 0.0;
   bool clear = false;  // meets the clearance target
   std::string status;
+  double seed_length = 0.0;                     // PlanResult::seed_length
+  planning::CostTerms initial_costs, final_costs;  // the pipeline's optimizer
 };
 
 struct Recorded {
@@ -156,6 +158,9 @@ RunFigures figuresOf(const planning::PlanResult& plan, const planning::PlanOptio
     f.mesh_clearance_m = plan.certificate.obstacle.distance_m;
     f.self_clearance_m = plan.certificate.self.distance_m;
     f.clear = f.mesh_clearance_m >= std::min(kClearanceTargetM, end_clearance_m) - kClearanceSlackM;
+    f.seed_length = plan.seed_length;
+    f.initial_costs = plan.initial_costs;
+    f.final_costs = plan.final_costs;
   }
   return f;
 }
@@ -436,6 +441,39 @@ void printTables(const Recorded& recorded) {
               << cell(&RunFigures::peak_jerk, true, 1) << " | "
               << cell(&RunFigures::mesh_clearance_m, true, 3) << " | "
               << fixed(m.end_clearance_m, 3) << " |\n";
+  }
+  // The optimizer's effect per maneuver: path length against the seed's, and the cost terms
+  // before and after (the pipeline's first certified run).
+  std::cout << "\n## Optimizer: path length against the seed and cost terms (pipeline, first "
+               "certified run)\n\n"
+               "| maneuver | seed length | optimized length | optimized / seed | prior before -> "
+               "after | obstacle before -> after | self before -> after | mesh clearance (m) |\n"
+               "|---|---|---|---|---|---|---|---|\n";
+  std::vector<double> ratios;
+  for (const RecordedManeuver& m : recorded.maneuvers) {
+    const auto it = figures()[kPipeline].find(m.label);
+    if (it == figures()[kPipeline].end()) continue;
+    const auto run = std::find_if(it->second.begin(), it->second.end(),
+                                  [](const RunFigures& f) { return f.success; });
+    if (run == it->second.end() || run->seed_length <= 0.0) continue;
+    const double ratio = run->path_length / run->seed_length;
+    ratios.push_back(ratio);
+    auto change = [](double before, double after) {
+      return fixed(before, 4) + " -> " + fixed(after, 4);
+    };
+    std::cout << "| " << m.label << " | " << fixed(run->seed_length, 3) << " | "
+              << fixed(run->path_length, 3) << " | " << fixed(ratio, 2) << " | "
+              << change(run->initial_costs.prior, run->final_costs.prior) << " | "
+              << change(run->initial_costs.obstacle, run->final_costs.obstacle) << " | "
+              << change(run->initial_costs.self, run->final_costs.self) << " | "
+              << fixed(run->mesh_clearance_m, 3) << " |\n";
+  }
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    std::cout << "\nOptimized / seed path length over " << ratios.size()
+              << " maneuvers: median " << fixed(median(ratios), 2) << ", p95 "
+              << fixed(ratios[std::min(ratios.size() - 1, (ratios.size() * 95 + 99) / 100 - 1)], 2)
+              << ", max " << fixed(ratios.back(), 2) << "\n";
   }
   // Why the failed runs failed (first message per maneuver and method).
   bool header = false;

@@ -1,5 +1,6 @@
 // The GPMP trajectory optimizer on bar_lab: it clears a box placed on the straight line, keeps
-// two arms commanded through each other apart, and is deterministic across thread counts.
+// two arms commanded through each other apart, keeps a short move between two close ends short,
+// and is deterministic across thread counts.
 // Clearances are re-checked independently along the interpolated trajectory.
 
 #include "cast/planning/gpmp.hpp"
@@ -55,6 +56,34 @@ TEST(Gpmp, ClearsABoxOnTheStraightLine) {
   // The end points stay put.
   EXPECT_LT((result.states.front().head(18) - problem.start).norm(), 1e-3);
   EXPECT_LT((result.states.back().head(18) - problem.goal).norm(), 1e-3);
+}
+
+double jointPathLength(const std::vector<Eigen::VectorXd>& states) {
+  double length = 0.0;
+  for (std::size_t i = 1; i < states.size(); ++i) {
+    length += (states[i].head(18) - states[i - 1].head(18)).norm();
+  }
+  return length;
+}
+
+TEST(Gpmp, AShortMoveBetweenCloseEndsStaysShort) {
+  // robot1's gripper 4 cm along y just above a box, both ends inside the obstacle margin: the
+  // margin cannot be met near either end, and a detour would not raise the clearance the ends
+  // have. The optimized path stays within 1.2x the straight one; with margins that grow as fast
+  // as the robot moves (margin_growth 1) it swings out.
+  GpmpProblem problem;
+  problem.robot = testing::barLabCollision();
+  problem.start = testing::reachingDown();  // TCP near (5.47, 2.0, 1.56), jaws down to ~1.53
+  problem.goal = problem.start;
+  problem.goal[1] += 0.04;
+  problem.field = field({{"box", testing::placedBox({0.6, 0.6, 0.3}, {5.47, 2.02, 1.32})}});
+  GpmpOptions options;
+  const double straight = (problem.goal - problem.start).norm();
+  const GpmpResult result = optimizeTrajectory(problem, options);
+  EXPECT_LT(result.initial_terms.obstacle, 1.0);  // the margins are what the ends can keep
+  EXPECT_LE(jointPathLength(result.states), 1.2 * straight);
+  options.margin_growth = 1.0;
+  EXPECT_GT(jointPathLength(optimizeTrajectory(problem, options).states), 1.2 * straight);
 }
 
 TEST(Gpmp, TwoArmsCommandedThroughEachOtherStayApart) {

@@ -4,6 +4,7 @@
 #include "cast/costs/cost_factors.hpp"
 #include "cast/gp/gp_prior.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -40,7 +41,8 @@ void checkOptions(const GpmpProblem& problem, const GpmpOptions& o) {
     throw std::invalid_argument("GPMP: need support_states >= 2 and interpolation >= 0");
   }
   for (double v : {o.duration_s, o.sigma_obstacle, o.sigma_self, o.qc, o.sigma_fixed,
-                   o.sigma_limits, o.sigma_velocity, o.velocity_scale}) {
+                   o.sigma_limits, o.sigma_velocity, o.velocity_scale, o.interpolation_spacing_m,
+                   o.margin_growth}) {
     if (!(v > 0.0) || !std::isfinite(v)) {
       throw std::invalid_argument("GPMP: durations, densities and sigmas must be positive");
     }
@@ -100,6 +102,22 @@ double endSelfClearance(const costs::RobotCollisionModel& robot, const Eigen::Ve
   return clearance;
 }
 
+// Interpolated cost points per interval: enough that no robot point moves more than `spacing`
+// between them along `states` (the largest motion bound of an interval), at most `most`.
+int interpolationFor(const costs::RobotCollisionModel& robot,
+                     const std::vector<Eigen::VectorXd>& states, double spacing, int most) {
+  const int dof = robot.robot().dof();
+  double motion = 0.0;
+  for (std::size_t i = 0; i + 1 < states.size(); ++i) {
+    const Eigen::VectorXd delta = states[i + 1].head(dof) - states[i].head(dof);
+    for (const auto& link : robot.obstacleLinks()) {
+      motion = std::max(motion, robot.motionBounds().link(link.link, delta));
+    }
+  }
+  const double needed = std::ceil(motion / spacing) - 1.0;
+  return static_cast<int>(std::clamp(needed, 0.0, static_cast<double>(most)));
+}
+
 }  // namespace
 
 std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
@@ -125,16 +143,35 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   const int n = options.support_states;
   const double dt = options.duration_s / (n - 1);
   const int threads = threadCount(options.threads);
+  graph::Values initial = problem.initial.empty()
+                              ? straightLine(problem.start, problem.goal, n, options.duration_s)
+                              : problem.initial;
+  const int interpolation = interpolationFor(*problem.robot, initial,
+                                             options.interpolation_spacing_m, options.interpolation);
 
   auto pool = std::make_shared<costs::KinematicsPool>(problem.robot, threads);
   // The collision margins per support state: epsilon, except near a start or goal closer than
-  // epsilon to an obstacle (or to itself), where the margin ramps up from that end's clearance
-  // (quantized down to 5 mm; one cost per distinct margin).
-  const double ramp = std::max(1, options.margin_ramp_states);
+  // epsilon to an obstacle (or to itself), where the margin grows from that end's clearance by
+  // margin_growth times the robot's motion from that end (the largest link motion bound summed
+  // along the initial trajectory). A clearance can grow no faster than the robot moves, and a
+  // detour that buys it lengthens the path: a short move between two close ends keeps a margin
+  // close to theirs instead of swinging out and back. Quantized down to 5 mm (one cost per
+  // distinct margin).
+  std::vector<double> from_start(static_cast<std::size_t>(n), 0.0);
+  for (int i = 1; i < n; ++i) {
+    const Eigen::VectorXd delta = initial[i].head(dof) - initial[i - 1].head(dof);
+    double motion = 0.0;
+    for (const auto& link : problem.robot->obstacleLinks()) {
+      motion = std::max(motion, problem.robot->motionBounds().link(link.link, delta));
+    }
+    from_start[static_cast<std::size_t>(i)] = from_start[static_cast<std::size_t>(i - 1)] + motion;
+  }
   auto margins = [&](double eps, double c_start, double c_goal) {
     std::vector<double> out;
     for (int i = 0; i < n; ++i) {
-      const double e = std::min({eps, c_start + eps * i / ramp, c_goal + eps * (n - 1 - i) / ramp});
+      const double moved = from_start[static_cast<std::size_t>(i)];
+      const double e = std::min({eps, c_start + options.margin_growth * moved,
+                                 c_goal + options.margin_growth * (from_start.back() - moved)});
       out.push_back(std::min(eps, 0.005 * std::floor(std::max(e, 0.0) / 0.005)));
     }
     return out;
@@ -191,38 +228,48 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   start_state.head(dof) = problem.start;
   Eigen::VectorXd goal_state = Eigen::VectorXd::Zero(2 * dof);
   goal_state.head(dof) = problem.goal;
-  graph.add(std::make_shared<gp::StatePriorFactor>(0, start_state, fixed_noise));
-  graph.add(std::make_shared<gp::StatePriorFactor>(n - 1, goal_state, fixed_noise));
+  std::vector<double CostTerms::*> term_of;  // per factor, in graph order
+  auto add = [&](double CostTerms::*term, std::shared_ptr<const graph::Factor> factor) {
+    graph.add(std::move(factor));
+    term_of.push_back(term);
+  };
+  add(&CostTerms::ends, std::make_shared<gp::StatePriorFactor>(0, start_state, fixed_noise));
+  add(&CostTerms::ends, std::make_shared<gp::StatePriorFactor>(n - 1, goal_state, fixed_noise));
   // Factors in time order: the solver sees a chain.
   for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
     if (has_obstacle) {
-      graph.add(std::make_shared<costs::UnaryCostFactor>(obstacle_at[static_cast<std::size_t>(i)],
-                                                         i, obstacle_noise));
+      add(&CostTerms::obstacle,
+          std::make_shared<costs::UnaryCostFactor>(obstacle_at[k], i, obstacle_noise));
     }
     if (has_self) {
-      graph.add(std::make_shared<costs::UnaryCostFactor>(self_at[static_cast<std::size_t>(i)], i,
-                                                         self_noise));
+      add(&CostTerms::self, std::make_shared<costs::UnaryCostFactor>(self_at[k], i, self_noise));
     }
-    graph.add(std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
-    graph.add(std::make_shared<costs::VelocityLimitFactor>(i, v_max, velocity_noise));
+    add(&CostTerms::limits, std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
+    add(&CostTerms::limits, std::make_shared<costs::VelocityLimitFactor>(i, v_max, velocity_noise));
     if (i + 1 == n) break;
-    graph.add(std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
-    for (int k = 1; k <= options.interpolation; ++k) {
-      const auto interpolation = gp::GpInterpolation::at(dt * k / (options.interpolation + 1), dt);
+    add(&CostTerms::prior, std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
+    for (int j = 1; j <= interpolation; ++j) {
+      const auto at = gp::GpInterpolation::at(dt * j / (interpolation + 1), dt);
       if (has_obstacle) {
-        graph.add(std::make_shared<costs::InterpolatedCostFactor>(lowerOf(obstacle_at, i), i, i + 1,
-                                                                  interpolation, obstacle_noise));
+        add(&CostTerms::obstacle, std::make_shared<costs::InterpolatedCostFactor>(
+                                      lowerOf(obstacle_at, i), i, i + 1, at, obstacle_noise));
       }
       if (has_self) {
-        graph.add(std::make_shared<costs::InterpolatedCostFactor>(lowerOf(self_at, i), i, i + 1,
-                                                                  interpolation, self_noise));
+        add(&CostTerms::self, std::make_shared<costs::InterpolatedCostFactor>(
+                                  lowerOf(self_at, i), i, i + 1, at, self_noise));
       }
     }
   }
+  // Each term's share of the error 0.5 |W e|^2 at some values.
+  auto termsAt = [&](const graph::Values& values) {
+    CostTerms terms;
+    for (std::size_t f = 0; f < graph.factors().size(); ++f) {
+      terms.*term_of[f] += graph.factors()[f]->weightedError(values, graph::EvalContext{});
+    }
+    return terms;
+  };
 
-  graph::Values initial = problem.initial.empty()
-                              ? straightLine(problem.start, problem.goal, n, options.duration_s)
-                              : problem.initial;
   const Eigen::VectorXd lower = robot.lowerLimits();
   const Eigen::VectorXd upper = robot.upperLimits();
   graph::OptimizerOptions optimizer = options.optimizer;
@@ -240,7 +287,10 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   optimizer.project(initial);
 
   GpmpResult result;
+  result.obstacle_margins = obstacle_margin;
+  result.initial_terms = termsAt(initial);
   result.dt = dt;
+  result.interpolation = interpolation;
   result.setup_ms = msSince(setup_start);
   const auto optimize_start = std::chrono::steady_clock::now();
   graph::OptimizerResult solved = graph::optimize(graph, std::move(initial), optimizer);
@@ -250,6 +300,7 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   result.initial_error = solved.initial_error;
   result.final_error = solved.final_error;
   result.iterations = std::move(solved.iterations);
+  result.final_terms = termsAt(result.states);
   return result;
 }
 

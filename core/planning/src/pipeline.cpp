@@ -241,8 +241,10 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     // positions, so that it accelerates only where the path bends.
     states = velocitiesFromPositions(std::move(states), optimized.dt);
     result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
+    result.initial_costs = optimized.initial_terms;
+    result.final_costs = optimized.final_terms;
     result.sphere_clearance =
-        sphereClearance(robot, field, states, optimized.dt, 4 * gpmp.interpolation);
+        sphereClearance(robot, field, states, optimized.dt, 4 * optimized.interpolation + 3);
     report("certify", 0.2 + per_attempt * (attempt + 0.75));
     const auto certify_start = Clock::now();
     result.certificate =
@@ -256,10 +258,14 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     }
     const MeshClearance& closest = result.certificate.obstacle;
     if (!best || closest.distance_m > best->certificate.obstacle.distance_m) best = result;
-    // Where the optimizer's margin ramps up from a close start or goal, weights cannot help.
-    const double ramp = static_cast<double>(gpmp.margin_ramp_states) / (gpmp.support_states - 1);
-    const double at = closest.time_s / std::max(result.trajectory.duration_s, 1e-9);
-    if (closest.distance_m >= options.clearance_m || at <= ramp || at >= 1.0 - ramp) break;
+    // Where the optimizer's margin grows from a close start or goal, weights cannot help (the
+    // support state nearest the closest point, by its share of the duration).
+    const double at =
+        std::clamp(closest.time_s / std::max(result.trajectory.duration_s, 1e-9), 0.0, 1.0);
+    const auto nearest = static_cast<std::size_t>(
+        std::lround(at * static_cast<double>(optimized.obstacle_margins.size() - 1)));
+    const bool end_limited = optimized.obstacle_margins[nearest] < gpmp.epsilon_obstacle_m;
+    if (closest.distance_m >= options.clearance_m || end_limited) break;
   }
   if (cancelled()) {
     result.trajectory = {};

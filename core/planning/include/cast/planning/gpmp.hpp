@@ -3,9 +3,11 @@
 // support states x_i = [q_i; qdot_i] of the whole stacked robot, with
 //  - start and goal priors (configuration and zero velocity, sigma_fixed),
 //  - the constant-velocity GP prior between consecutive states (Qc = qc I),
-//  - obstacle and self-collision hinge costs at every support state and at `interpolation`
-//    GP-interpolated points inside every interval (the obstacle margin ramps up from a start or
-//    goal that is closer to an obstacle than the margin),
+//  - obstacle and self-collision hinge costs at every support state and at K GP-interpolated
+//    points inside every interval (the margins grow from a start or goal that is closer to an
+//    obstacle than the margin with the robot's motion from it, GpmpOptions::margin_growth). K is what the initial trajectory needs for no robot
+//    point to move more than `interpolation_spacing_m` between cost points (the largest motion
+//    bound of an interval, robot::MotionBounds), at most `interpolation`,
 //  - joint-limit hinges at support states (and projection of every iterate into the limits),
 //    velocity-limit hinges at support states,
 // optimized by Levenberg-Marquardt (core/graph). Times: dt = duration / (N - 1).
@@ -22,14 +24,27 @@
 namespace cast::planning {
 
 struct GpmpOptions {
-  int support_states = 41;           ///< N
-  int interpolation = 5;             ///< K interpolated cost points per interval
+  // LM's damping starts at 1e-5 (GTSAM's default; 3 iterations instead of 5 on a free transit,
+  // and the lowest final costs of six schedules on scripts/bench motion) and never drops below it
+  // (without the floor, hinge costs sent near Gauss-Newton steps back and forth: a two-arm
+  // crossing took 100 iterations). lambda * I instead of Marquardt's diag(J^T J) took as many
+  // iterations and more time.
+  GpmpOptions() {
+    optimizer.initial_lambda = 1e-5;
+    optimizer.min_lambda = 1e-5;
+  }
+  int support_states = 41;  ///< N
+  int interpolation = 5;    ///< the most interpolated cost points per interval
+  double interpolation_spacing_m = 0.05;  ///< the robot motion between cost points, at most
   double duration_s = 10.0;          ///< T
   double epsilon_obstacle_m = 0.10;  ///< obstacle hinge: d_safe = r + epsilon
-  /// Near a start or goal closer than epsilon to an obstacle the margin ramps linearly from that
-  /// end's sphere clearance to epsilon over this many support states (a margin the end itself
-  /// cannot keep would only bend the path next to it).
-  int margin_ramp_states = 8;
+  /// Near a start or goal closer than epsilon to an obstacle (or to itself) the margin grows from
+  /// that end's sphere clearance by this fraction of the robot's motion from it (its largest link
+  /// motion bound along the initial trajectory), up to epsilon: a margin the ends cannot keep
+  /// would only bend the path next to them. 0.2: a detour that buys the margin costs at most
+  /// about 1.2x the path's length (the bound can overstate the motion up to 3x; see
+  /// docs/optimizer.md).
+  double margin_growth = 0.2;
   double epsilon_self_m = 0.05;  ///< self-collision hinge: d_safe = r_a + r_b + epsilon
   double sigma_obstacle = 0.02;
   double sigma_self = 0.02;
@@ -55,12 +70,26 @@ struct GpmpProblem {
   std::vector<int> fixed_joints;
 };
 
+/// The error 0.5 |W e|^2 of the optimizer's factors, by term.
+struct CostTerms {
+  double prior = 0.0;     ///< the GP prior between support states (smoothness)
+  double obstacle = 0.0;  ///< obstacle hinges, at support states and interpolated
+  double self = 0.0;      ///< self-collision hinges, likewise
+  double limits = 0.0;    ///< joint position and velocity limit hinges
+  double ends = 0.0;      ///< the start and goal priors
+  double total() const { return prior + obstacle + self + limits + ends; }
+};
+
 struct GpmpResult {
   std::vector<Eigen::VectorXd> states;  ///< N support states [q; qdot]
   double dt = 0.0;
+  int interpolation = 0;  ///< K, the interpolated cost points per interval used
+  std::vector<double> obstacle_margins;  ///< per support state (m)
   graph::OptimizerStatus status = graph::OptimizerStatus::kFailed;
   double initial_error = 0.0;
   double final_error = 0.0;
+  CostTerms initial_terms;  ///< at the initial trajectory (projected into the limits)
+  CostTerms final_terms;    ///< at the result
   std::vector<graph::IterationReport> iterations;
   double setup_ms = 0.0;  ///< building the graph
   double optimize_ms = 0.0;
@@ -71,7 +100,7 @@ std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Ei
                                           int support_states, double duration_s);
 
 /// @throws std::invalid_argument for sizes that do not match the robot, N < 2, K < 0, or
-///   non-positive durations and sigmas.
+///   non-positive durations, spacings and sigmas.
 GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& options = {});
 
 /// Smallest clearances along the GP-interpolated trajectory (support states plus `samples`

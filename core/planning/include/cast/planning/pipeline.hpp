@@ -95,6 +95,8 @@ struct PlanResult {
   /// Joint-space length (Euclidean norm over the stacked joints, m and rad alike) of the seed
   /// path the optimizer starts from (after its shortcutting); 0 without a seed.
   double seed_length = 0.0;
+  /// The optimizer's cost terms before and after the optimization that gave the trajectory.
+  CostTerms initial_costs, final_costs;
   std::vector<std::string> warnings;
   struct Timing {
     double ik_ms = 0.0, seed_ms = 0.0, optimize_ms = 0.0, certify_ms = 0.0, total_ms = 0.0;
