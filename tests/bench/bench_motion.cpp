@@ -11,8 +11,9 @@
 // One benchmark entry per family and method, one iteration over the family's problems (its time:
 // the wall time of the plans, the check left out); its counters: problems, success (certified /
 // problems, all of which have valid ends), rejected (certified plans the independent check finds in
-// contact), total_ms / seed_ms / optimize_ms / certify_ms medians and p95 (PlanResult::timing, over
-// every problem), and over the certified plans: clearance_m (median, min of the certificate's mesh
+// contact), total_ms / seed_ms / search_ms / optimize_ms / certify_ms medians and p95 over every
+// problem (PlanResult::timing; search_ms is the seed's RRT-Connect or direct motion without its
+// simplification; for the baseline both are RRT-Connect), and over the certified plans: clearance_m (median, min of the certificate's mesh
 // obstacle clearance), duration_s and length (medians; the joint-space length of the timed
 // trajectory), length_ratio (median, p95, max of that length over PlanResult::seed_length). After
 // the benchmarks a markdown summary with the targets, the failures and any rejections goes to
@@ -144,13 +145,14 @@ Run runOf(const testing::ProblemScene& scene, const testing::MotionProblem& prob
 struct Figures {
   int problems = 0, certified = 0, rejected = 0;
   int certified_in_time = 0;                                          // within the time limit
-  std::vector<double> total_ms, seed_ms, optimize_ms, certify_ms;     // every run
+  std::vector<double> total_ms, seed_ms, search_ms, optimize_ms, certify_ms;  // every run
   std::vector<double> clearance_m, duration_s, length, length_ratio;  // certified runs
 
   void add(const Run& run) {
     ++problems;
     total_ms.push_back(run.timing.total_ms);
     seed_ms.push_back(run.timing.seed_ms);
+    search_ms.push_back(run.timing.search_ms);
     optimize_ms.push_back(run.timing.optimize_ms);
     certify_ms.push_back(run.timing.certify_ms);
     if (!run.certified()) return;
@@ -196,6 +198,8 @@ void benchmarkFamily(benchmark::State& state, const testing::ProblemFamily& fami
   state.counters["total_ms_p95"] = percentile(f.total_ms, 95);
   state.counters["seed_ms_median"] = median(f.seed_ms);
   state.counters["seed_ms_p95"] = percentile(f.seed_ms, 95);
+  state.counters["search_ms_median"] = median(f.search_ms);
+  state.counters["search_ms_p95"] = percentile(f.search_ms, 95);
   state.counters["optimize_ms_median"] = median(f.optimize_ms);
   state.counters["optimize_ms_p95"] = percentile(f.optimize_ms, 95);
   state.counters["certify_ms_median"] = median(f.certify_ms);
@@ -257,10 +261,10 @@ void printResults(const std::vector<testing::ProblemFamily>& families) {
             << " s; stage times over every problem, trajectory figures over the certified "
                "plans)\n\n"
                "| family | method | certified | rejected by the independent check | total ms "
-               "median / p95 | seed ms median / p95 | optimize ms median / p95 | certify ms "
-               "median / p95 | clearance m median / min | duration s median | path length "
-               "median | length / seed median / p95 / max |\n"
-               "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+               "median / p95 | seed ms median / p95 | of it RRT-Connect ms median / p95 | "
+               "optimize ms median / p95 | certify ms median / p95 | clearance m median / min | "
+               "duration s median | path length median | length / seed median / p95 / max |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   auto row = [](const std::string& family, const std::string& method, const Figures& f) {
     auto pair = [](const std::vector<double>& v, int digits) {
       return fixed(median(v), digits) + " / " + fixed(percentile(v, 95), digits);
@@ -268,7 +272,7 @@ void printResults(const std::vector<testing::ProblemFamily>& families) {
     std::cout << "| " << family << " | " << method << " | " << f.certified << "/" << f.problems
               << " (" << percent(f.certified, f.problems) << ") | " << f.rejected << " | "
               << pair(f.total_ms, 0) << " | " << pair(f.seed_ms, 1) << " | "
-              << pair(f.optimize_ms, 0) << " | " << pair(f.certify_ms, 0) << " | "
+              << pair(f.search_ms, 1) << " | " << pair(f.optimize_ms, 0) << " | " << pair(f.certify_ms, 0) << " | "
               << fixed(median(f.clearance_m), 3) << " / " << fixed(minimum(f.clearance_m), 3)
               << " | " << fixed(median(f.duration_s), 2) << " | " << fixed(median(f.length), 2)
               << " | " << pair(f.length_ratio, 2) << " / "
@@ -309,7 +313,11 @@ void printResults(const std::vector<testing::ProblemFamily>& families) {
       [](const Figures& f) { return fixed(percentile(f.total_ms, 95), 0) + " ms"; },
       [](const Figures& f) { return percentile(f.total_ms, 95) <= kP95TotalTargetMs; });
   target(
-      "median RRT-Connect (seed_ms) <= 5 ms",
+      "median RRT-Connect (the seed's search: timing.search_ms) <= 5 ms",
+      [](const Figures& f) { return fixed(median(f.search_ms), 1) + " ms"; },
+      [](const Figures& f) { return median(f.search_ms) <= kMedianSeedTargetMs; });
+  target(
+      "(median seed with its simplification: timing.seed_ms)",
       [](const Figures& f) { return fixed(median(f.seed_ms), 1) + " ms"; },
       [](const Figures& f) { return median(f.seed_ms) <= kMedianSeedTargetMs; });
   target(

@@ -64,7 +64,7 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
                            std::chrono::duration<double>(std::max(options.time_limit_s, 0.0))));
   internal::SubspaceRrtConnect planner(robot, field, start, goal, rrt, std::move(joints));
   const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.cancel);
-  result.timing.seed_ms = msSince(seed_start);
+  result.timing.seed_ms = result.timing.search_ms = msSince(seed_start);
   if (status != ob::PlannerStatus::EXACT_SOLUTION) {
     const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;
     return finish(out_of_time ? PlanStatus::kTimedOut : PlanStatus::kPlanningFailed,

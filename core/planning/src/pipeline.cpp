@@ -199,6 +199,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   const RrtOptions rrt = internal::seedOptions(options, deadline);
   const RrtResult seed = rrtConnect(robot, field, start, goal, rrt, active);
   result.timing.seed_ms = msSince(seed_start);
+  result.timing.search_ms = seed.search_ms;
   if (!seed.success) {
     if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled during the RRT seed");
     const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;

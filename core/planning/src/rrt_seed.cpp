@@ -30,10 +30,11 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
     result.path = {start, goal};
     result.states = 2;
     result.state_checks = rrt.checker().stateChecks();
-    result.planning_ms = elapsedMs();
+    result.planning_ms = result.search_ms = elapsedMs();
     return result;
   }
   const ob::PlannerStatus status = rrt.solve(options.time_limit_s, options.cancel);
+  result.search_ms = elapsedMs();
   result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   result.states = rrt.treeStates();
   if (result.success) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <sstream>
 
@@ -21,8 +22,44 @@ SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
   for (const robot::LinkSphere& s : robot.spheres().spheres()) {  // grouped by link
     if (sphere_links_.empty() || sphere_links_.back() != s.link) sphere_links_.push_back(s.link);
   }
+  const robot::RobotModel& model = robot.robot();
+  chain_.resize(model.links().size());
+  for (std::size_t l = 0; l < chain_.size(); ++l) {
+    const auto terms = robot.motionBounds().terms(static_cast<int>(l));
+    for (const int q : model.supportingJoints(static_cast<int>(l))) {
+      const auto term = std::find_if(terms.begin(), terms.end(),
+                                     [q](const robot::MotionBounds::Term& t) { return t.q == q; });
+      chain_[l].push_back({q, model.actuatedJoint(q).type == robot::JointType::kPrismatic,
+                           term->reach});
+    }
+  }
   for (const auto& pair : robot.pairs()) {
     pair_reach_.push_back(robot.boundRadius(pair.link_a) + robot.boundRadius(pair.link_b));
+    const auto& a = chain_[static_cast<std::size_t>(pair.link_a)];
+    const auto& b = chain_[static_cast<std::size_t>(pair.link_b)];
+    std::size_t shared = 0;
+    while (shared < a.size() && shared < b.size() && a[shared].q == b[shared].q) ++shared;
+    pair_shared_.push_back(shared);
+  }
+}
+
+void SphereChecker::localMotion(int link, std::size_t shared, const Eigen::VectorXd& delta,
+                                double* A, double* B) const {
+  const auto& chain = chain_[static_cast<std::size_t>(link)];
+  const Eigen::Vector3d& centre = boundCentre(link);
+  const double radius = robot_.boundRadius(link);
+  double later = 0.0;  // the worst-case motion per unit s of the joints after this one
+  for (std::size_t i = chain.size(); i-- > shared;) {
+    const ChainJoint& joint = chain[i];
+    const double rate = std::abs(delta[joint.q]);
+    if (joint.prismatic) {
+      *A += rate;
+    } else {
+      const double rho = ws_.axis_W(joint.q).cross(centre - ws_.origin_W(joint.q)).norm() + radius;
+      *A += rate * rho;
+      *B += rate * later;
+    }
+    later += rate * joint.reach;
   }
 }
 
@@ -143,6 +180,16 @@ bool SphereChecker::valid(const Eigen::VectorXd& q) {
   return true;
 }
 
+namespace {
+
+// The largest h >= 0 with A h + B h^2 / 2 <= c (A, B, c >= 0).
+double advance(double c, double A, double B) {
+  const double root = A + std::sqrt(A * A + 2.0 * B * c);
+  return root > 0.0 ? 2.0 * c / root : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
 bool SphereChecker::motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                                 double* last_valid) {
   const Eigen::VectorXd delta = b - a;
@@ -175,7 +222,9 @@ bool SphereChecker::motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd&
         noteBlock(link, -1, std::max(-c, 0.0), centre(deepest));
         free = false;
       } else if (rate > 0.0) {
-        step = std::min(step, c / rate);
+        double A = 0.0, B = 0.0;
+        localMotion(link, 0, delta, &A, &B);
+        step = std::min(step, std::max(c / rate, advance(c, A, B)));
       }
     }
     for (std::size_t i = 0; i < pairs.size() && free; ++i) {
@@ -189,7 +238,10 @@ bool SphereChecker::motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd&
         noteBlock(pair.link_a, pair.link_b, std::max(-gap, 0.0), Eigen::Vector3d::Zero());
         free = false;
       } else if (rate > 0.0) {
-        step = std::min(step, gap / rate);
+        double A = 0.0, B = 0.0;
+        localMotion(pair.link_a, pair_shared_[i], delta, &A, &B);
+        localMotion(pair.link_b, pair_shared_[i], delta, &A, &B);
+        step = std::min(step, std::max(gap / rate, advance(gap, A, B)));
       }
     }
     if (!free) {

@@ -100,6 +100,7 @@ struct PlanResult {
   std::vector<std::string> warnings;
   struct Timing {
     double ik_ms = 0.0, seed_ms = 0.0, optimize_ms = 0.0, certify_ms = 0.0, total_ms = 0.0;
+    double search_ms = 0.0;  ///< of seed_ms, the search itself (RRT-Connect, or the direct motion)
   } timing;
 };
 

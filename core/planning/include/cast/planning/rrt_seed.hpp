@@ -37,8 +37,9 @@ struct RrtResult {
   /// most often blocked: robot2_link_4 and the scene near 'wall': 412 times, 0.081 m deep".
   std::string message;
   std::vector<Eigen::VectorXd> path;  ///< configurations from start to goal, shortcut
-  double planning_ms = 0.0;
-  std::size_t states = 0;        ///< states in both trees
+  double planning_ms = 0.0;  ///< the whole call
+  double search_ms = 0.0;    ///< of it, the search (the direct motion, or RRT-Connect)
+  std::size_t states = 0;    ///< states in both trees
   std::size_t state_checks = 0;  ///< sphere-model evaluations (states and motion steps)
 };
 

@@ -11,7 +11,11 @@
 // advancement: at s, every sphere's clearance c (to the field, or the gap of a sphere pair) is
 // known, and no sphere centre moves faster than the motion bound M of its link (of its pair's
 // relative motion, for a pair) per unit s (robot::MotionBounds), so the segment up to s + c / M
-// is free; the next check is there. Far from obstacles one step covers the whole segment; near
+// is free; the next check is there. Near obstacles the step also uses the link's geometry at s: a
+// revolute joint j moves a point at distance rho_j from its axis by |dq_j| rho_j per unit s, and
+// rho_j grows at most by the motion of the joints after j, so a link moves at most A h + B h^2 / 2
+// over a step h (A from the rho_j now, B from the worst-case reaches); the larger of the two steps
+// is taken. Far from obstacles one step covers the whole segment; near
 // them the steps shrink with the clearance. The motion is valid when the steps reach s = 1 with
 // every clearance at least kMotionClearance_m (a motion that grazes a sphere cannot be proven
 // free in finitely many steps). Unlike checks at fixed spacing, nothing between the checks is
@@ -73,6 +77,10 @@ class SphereChecker {
   double fieldClearance(const Eigen::Vector3d& p_W) const;
   // The least clearance of link's spheres (its obstacle spheres [first, first + count)).
   double sphereClearance(const costs::RobotCollisionModel::LinkSpheres& link, int* deepest);
+  // The largest step h with A h + B h^2 / 2 <= c for the link's motion along delta at the current
+  // configuration, leaving out the first `shared` joints of its chain (a pair's common joints).
+  void localMotion(int link, std::size_t shared, const Eigen::VectorXd& delta, double* A,
+                   double* B) const;
   // The least gap between the sphere pairs of a link pair; it may stop early, with any gap found
   // below `stop_below`.
   double pairGap(const costs::RobotCollisionModel::LinkPair& pair, double stop_below);
@@ -88,6 +96,13 @@ class SphereChecker {
   std::vector<Eigen::Vector3d> bound_W_;   // per link: its bounding sphere's centre
   std::vector<int> sphere_links_;             // the links with spheres
   std::vector<double> pair_reach_;            // per pair: the sum of its bounding radii
+  std::vector<std::size_t> pair_shared_;      // per pair: the joints its links' chains share
+  struct ChainJoint {
+    int q;
+    bool prismatic;
+    double reach;  // the worst-case reach (robot::MotionBounds)
+  };
+  std::vector<std::vector<ChainJoint>> chain_;  // per link: its supporting joints, root first
   std::vector<std::pair<int, double>> near_b_;  // pairGap's spheres of link b, with lower bounds
   std::vector<double> link_rate_, pair_rate_;  // per unit s of the current motion
   std::vector<Block> blocks_;
