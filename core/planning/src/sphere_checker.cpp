@@ -33,6 +33,39 @@ SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
                            term->reach});
     }
   }
+  // A link's group: the first whose joints include every joint under the link (-1: none).
+  const auto groups = model.groups();
+  auto groupOf = [&](int link) {
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      const auto& joints = groups[g].q_indices;
+      const auto support = model.supportingJoints(link);
+      if (!support.empty() && std::all_of(support.begin(), support.end(), [&](int q) {
+            return std::find(joints.begin(), joints.end(), q) != joints.end();
+          })) {
+        return static_cast<int>(g);
+      }
+    }
+    return -1;
+  };
+  group_links_.resize(groups.size());
+  for (const int link : sphere_links_) {
+    if (const int g = groupOf(link); g >= 0) group_links_[static_cast<std::size_t>(g)].push_back(link);
+  }
+  group_centre_.assign(groups.size(), Eigen::Vector3d::Zero());
+  group_radius_.assign(groups.size(), 0.0);
+  for (std::size_t i = 0; i < robot.pairs().size(); ++i) {
+    const auto& pair = robot.pairs()[i];
+    const int ga = groupOf(pair.link_a), gb = groupOf(pair.link_b);
+    if (ga < 0 || gb < 0 || ga == gb) {
+      group_pairs_.push_back(i);
+      continue;
+    }
+    auto run = std::find_if(pair_runs_.begin(), pair_runs_.end(), [&](const PairRun& r) {
+      return r.link == pair.link_a && r.group == gb;
+    });
+    if (run == pair_runs_.end()) run = pair_runs_.insert(pair_runs_.end(), {pair.link_a, gb, {}});
+    run->pairs.push_back(i);
+  }
   for (const auto& pair : robot.pairs()) {
     pair_reach_.push_back(robot.boundRadius(pair.link_a) + robot.boundRadius(pair.link_b));
     const auto& a = chain_[static_cast<std::size_t>(pair.link_a)];
@@ -105,10 +138,11 @@ double SphereChecker::sphereClearance(const costs::RobotCollisionModel::LinkSphe
   return least;
 }
 
-double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair, double stop_below) {
+double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair, double cap,
+                              double stop_below) {
   // Each sphere first against the other link's bounding sphere, in its own link's frame (no
-  // transform): a lower bound of its gaps. Only spheres that can come closer than the least gap
-  // so far take part in the sphere pairs.
+  // transform): a lower bound of its gaps. Only spheres that can come below the least gap so far
+  // (at first the cap) take part in the sphere pairs.
   const auto spheres = robot_.spheres().spheres();
   const Eigen::Isometry3d& X_WA = ws_.X_WL(pair.link_a);
   const Eigen::Isometry3d& X_WB = ws_.X_WL(pair.link_b);
@@ -121,9 +155,10 @@ double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair, 
   near_b_.clear();
   for (int t = pair.first_b; t < pair.first_b + pair.count_b; ++t) {
     const auto& sphere = spheres[static_cast<std::size_t>(t)].sphere;
-    near_b_.push_back({t, (sphere.center - bound_a_B).norm() - sphere.radius - radius_a});
+    const double lower = (sphere.center - bound_a_B).norm() - sphere.radius - radius_a;
+    if (lower < cap) near_b_.push_back({t, lower});
   }
-  double least = std::numeric_limits<double>::infinity();
+  double least = cap;
   for (int s = pair.first_a; s < pair.first_a + pair.count_a && least >= stop_below; ++s) {
     const auto& sphere = spheres[static_cast<std::size_t>(s)].sphere;
     if ((sphere.center - bound_b_A).norm() - sphere.radius - radius_b >= least) continue;
@@ -162,20 +197,38 @@ bool SphereChecker::valid(const Eigen::VectorXd& q) {
       return false;
     }
   }
-  const auto& pairs = robot_.pairs();
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const auto& pair = pairs[i];
+  // The groups' bounding spheres, around the mean of their links' bounding centres.
+  for (std::size_t g = 0; g < group_links_.size(); ++g) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const int link : group_links_[g]) centre += boundCentre(link);
+    if (!group_links_[g].empty()) centre /= static_cast<double>(group_links_[g].size());
+    double radius = 0.0;
+    for (const int link : group_links_[g]) {
+      radius = std::max(radius, (boundCentre(link) - centre).norm() + robot_.boundRadius(link));
+    }
+    group_centre_[g] = centre;
+    group_radius_[g] = radius;
+  }
+  auto pairValid = [&](std::size_t i) {
+    const auto& pair = robot_.pairs()[i];
     const double reach = pair_reach_[i];
-    if ((bound_W_[static_cast<std::size_t>(pair.link_a)] -
-         bound_W_[static_cast<std::size_t>(pair.link_b)])
-            .squaredNorm() >= reach * reach) {
-      continue;
+    if ((boundCentre(pair.link_a) - boundCentre(pair.link_b)).squaredNorm() >= reach * reach) {
+      return true;
     }
-    const double gap = pairGap(pair, 0.0);
-    if (gap < 0.0) {
-      noteBlock(pair.link_a, pair.link_b, -gap, Eigen::Vector3d::Zero());
-      return false;
+    const double gap = pairGap(pair, 0.0, 0.0);
+    if (gap < 0.0) noteBlock(pair.link_a, pair.link_b, -gap, Eigen::Vector3d::Zero());
+    return gap >= 0.0;
+  };
+  for (const PairRun& run : pair_runs_) {
+    const auto g = static_cast<std::size_t>(run.group);
+    const double reach = robot_.boundRadius(run.link) + group_radius_[g];
+    if ((boundCentre(run.link) - group_centre_[g]).squaredNorm() >= reach * reach) continue;
+    for (const std::size_t i : run.pairs) {
+      if (!pairValid(i)) return false;
     }
+  }
+  for (const std::size_t i : group_pairs_) {
+    if (!pairValid(i)) return false;
   }
   return true;
 }
@@ -233,7 +286,9 @@ bool SphereChecker::motionValid(const Eigen::VectorXd& a, const Eigen::VectorXd&
       const double coarse = (boundCentre(pair.link_a) - boundCentre(pair.link_b)).norm() -
                             robot_.boundRadius(pair.link_a) - robot_.boundRadius(pair.link_b);
       if (coarse >= step * rate && coarse >= 0.0) continue;
-      const double gap = pairGap(pair, rate > 0.0 ? kMotionClearance_m : 0.0);
+      // Gaps at or above what this step needs do not shorten it.
+      const double gap = pairGap(pair, std::max(step * rate, kMotionClearance_m),
+                                 rate > 0.0 ? kMotionClearance_m : 0.0);
       if (blocked(gap, rate)) {
         noteBlock(pair.link_a, pair.link_b, std::max(-gap, 0.0), Eigen::Vector3d::Zero());
         free = false;
@@ -273,7 +328,7 @@ std::string SphereChecker::conflict(const Eigen::VectorXd& q) {
     }
   }
   for (const auto& pair : robot_.pairs()) {
-    const double depth = -pairGap(pair, -std::numeric_limits<double>::infinity());
+    const double depth = -pairGap(pair, 0.0, -std::numeric_limits<double>::infinity());
     if (depth > deepest) {
       deepest = depth;
       std::ostringstream out;

@@ -5,7 +5,9 @@
 // A state is valid when every obstacle-facing sphere clears the field less its interpolation
 // bound (a lower bound of the true distance, so interpolation never hides an obstacle) and no
 // sphere pair of the self-collision link pairs overlaps. Each link is tried first as one bounding
-// sphere (its spheres' hull): a link whose bounding sphere is clear needs none of its spheres.
+// sphere (its spheres' hull): a link whose bounding sphere is clear needs none of its spheres;
+// for pairs across two groups (the arms), a link is tried first against the other group's
+// bounding sphere.
 //
 // A motion (the straight joint-space segment q(s) = a + s (b - a)) is checked by conservative
 // advancement: at s, every sphere's clearance c (to the field, or the gap of a sphere pair) is
@@ -81,9 +83,9 @@ class SphereChecker {
   // configuration, leaving out the first `shared` joints of its chain (a pair's common joints).
   void localMotion(int link, std::size_t shared, const Eigen::VectorXd& delta, double* A,
                    double* B) const;
-  // The least gap between the sphere pairs of a link pair; it may stop early, with any gap found
-  // below `stop_below`.
-  double pairGap(const costs::RobotCollisionModel::LinkPair& pair, double stop_below);
+  // The least gap between the sphere pairs of a link pair when it is below `cap`, else `cap`; it
+  // may stop early, with any gap found below `stop_below`.
+  double pairGap(const costs::RobotCollisionModel::LinkPair& pair, double cap, double stop_below);
   void noteBlock(int link, int other, double depth, const Eigen::Vector3d& where);
 
   const costs::RobotCollisionModel& robot_;
@@ -97,6 +99,17 @@ class SphereChecker {
   std::vector<int> sphere_links_;             // the links with spheres
   std::vector<double> pair_reach_;            // per pair: the sum of its bounding radii
   std::vector<std::size_t> pair_shared_;      // per pair: the joints its links' chains share
+  // The pairs of one link with the links of another group, tried together against that group's
+  // bounding sphere; the pairs within a group alone.
+  struct PairRun {
+    int link = -1, group = -1;
+    std::vector<std::size_t> pairs;
+  };
+  std::vector<PairRun> pair_runs_;
+  std::vector<std::size_t> group_pairs_;
+  std::vector<std::vector<int>> group_links_;  // per group: its links with spheres
+  std::vector<Eigen::Vector3d> group_centre_;   // per group, after kinematics()
+  std::vector<double> group_radius_;
   struct ChainJoint {
     int q;
     bool prismatic;
