@@ -137,6 +137,13 @@ Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
                          " triangles in total");
     }
     out.mesh_W = geometry::transformed(imported.mesh, out.X_WO);
+    try {
+      geometry::checkWithinWorld(out.mesh_W, id);
+    } catch (const geometry::MeshError& e) {
+      throw ApiError(ErrorCode::kInvalidMesh,
+                     jsonPointerChild(object_path, object.contains("frame") ? "frame" : "mesh"),
+                     std::string(e.what()) + " once placed");
+    }
     out.degenerate_dropped = imported.cleanup.degenerate_dropped;
     scene.objects.push_back(std::move(out));
   }

@@ -118,6 +118,31 @@ TEST(SceneJson, MeshContentErrorsAreInvalidMesh) {
   EXPECT_EQ(e.path().rfind("/objects/1/mesh", 0), 0u) << e.path();
 }
 
+TEST(SceneJson, GeometryBeyondTheWorldBoundIsRefused) {
+  // A box 1e12 m long across the cell (it once went unseen by the field and the certificate).
+  nlohmann::json scene = validScene();
+  scene["objects"][1]["mesh"] = box(1e12, 0.2, 0.2);
+  ApiError e = rejected(scene);
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidMesh);
+  EXPECT_EQ(e.path(), "/objects/1/mesh/data");
+  EXPECT_NE(e.detail().find("within 1000 m (the world bound)"), std::string::npos) << e.detail();
+  EXPECT_NE(e.detail().find("mesh 'post'"), std::string::npos) << e.detail();
+  // A small box placed 2 km away: refused at its frame.
+  scene = validScene();
+  scene["objects"][0]["frame"] = frame(2000, 3.65, 1.5);
+  e = rejected(scene);
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidMesh);
+  EXPECT_EQ(e.path(), "/objects/0/frame");
+  EXPECT_NE(e.detail().find("once placed"), std::string::npos) << e.detail();
+  // Millimetres are scaled before the bound: a 2 km box in mm is 2 m.
+  scene = validScene();
+  scene["units"] = "mm";
+  scene["objects"][0]["mesh"] = box(2000, 140, 90);
+  scene["objects"][0]["frame"] = frame(6500, 3650, 1500);
+  scene["objects"][1]["mesh"] = box(90, 90, 600);
+  EXPECT_NO_THROW(sceneFromJson(scene));
+}
+
 TEST(ParseJson, RejectsMalformedAndDeepInput) {
   EXPECT_EQ(parseJson("{\"a\": [1, 2]}").at("a").size(), 2u);
   try {

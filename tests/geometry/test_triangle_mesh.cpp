@@ -60,6 +60,28 @@ TEST(ValidateMesh, RejectsEachViolation) {
   TriangleMesh two = triangle();
   two.triangles.push_back({0, 2, 1});
   EXPECT_EQ(rejectedKind(two, MeshLimits{1}), MeshError::Kind::kTooLarge);
+
+  TriangleMesh far = triangle();
+  far.vertices[2].z() = -(kWorldBound_m + 1.0);
+  EXPECT_EQ(rejectedKind(far), MeshError::Kind::kOutOfBounds);
+}
+
+TEST(ValidateMesh, TheWorldBoundNamesTheObjectAndTheVertex) {
+  TriangleMesh at_bound = triangle();
+  at_bound.vertices[1].x() = kWorldBound_m;
+  EXPECT_NO_THROW(checkWithinWorld(at_bound, "post"));
+  TriangleMesh beyond = triangle();
+  beyond.vertices[1].x() = 5e11;
+  try {
+    checkWithinWorld(beyond, "beam");
+    FAIL() << "a vertex 5e11 m away was accepted";
+  } catch (const MeshError& e) {
+    EXPECT_EQ(e.kind(), MeshError::Kind::kOutOfBounds);
+    EXPECT_EQ(e.object(), "beam");
+    EXPECT_EQ(std::string(e.what()),
+              "mesh 'beam': vertex 1 lies 5e+11 m from the origin along an axis; every vertex "
+              "must be within 1000 m (the world bound)");
+  }
 }
 
 TEST(TriangleMesh, BoxIsClosedOutwardAndHasTheRightArea) {

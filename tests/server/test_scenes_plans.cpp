@@ -152,6 +152,19 @@ TEST(Scenes, BadInputNamesTheField) {
   ASSERT_TRUE(nan_mesh);
   EXPECT_EQ(nan_mesh->status, 400) << nan_mesh->body;
   EXPECT_EQ(json::parse(nan_mesh->body).at("error").at("name"), "INVALID_MESH") << nan_mesh->body;
+  // A box 1e12 m long through the example's goal (it was once certified "succeeded" with the goal
+  // inside it): refused by the world bound, naming the object.
+  json huge = {{"robot", "bar_lab"},
+               {"objects", json::array({box("beam", 5.0, 1.085, 1.095, 0.2)})},
+               {"field", {{"cell_m", 0.05}, {"min", {2.7, 0.7, 0}}, {"max", {7.7, 4.4, 2.5}}}}};
+  huge["objects"][0]["mesh"]["data"]["xsize"] = 1e12;
+  const auto huge_box = postJson(client, "/v1/scenes", huge);
+  ASSERT_TRUE(huge_box);
+  EXPECT_EQ(huge_box->status, 400) << huge_box->body;
+  const json huge_error = json::parse(huge_box->body).at("error");
+  EXPECT_EQ(huge_error.at("name"), "INVALID_MESH") << huge_box->body;
+  EXPECT_EQ(huge_error.at("path"), "/objects/0/mesh/data") << huge_box->body;
+  EXPECT_NE(huge_error.at("message").get<std::string>().find("mesh 'beam'"), std::string::npos);
   // Numbers beyond double range are refused by the parser.
   expectError(
       client.Post("/v1/scenes", R"({"robot": "bar_lab", "objects": [1e999]})", "application/json"),

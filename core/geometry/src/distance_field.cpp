@@ -293,6 +293,11 @@ void checkObject(const FieldObject& object) {
       }
     }
   }
+  try {
+    checkWithinWorld(object.mesh, object.id);
+  } catch (const MeshError& e) {
+    throw FieldError(std::string("field: ") + e.what());
+  }
 }
 
 void checkOptions(const FieldOptions& options) {

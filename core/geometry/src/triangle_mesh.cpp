@@ -1,5 +1,6 @@
 #include "cast/geometry/triangle_mesh.hpp"
 
+#include <sstream>
 #include <utility>
 
 namespace cast::geometry {
@@ -8,6 +9,18 @@ MeshError::MeshError(Kind kind, std::string object, const std::string& message)
     : std::runtime_error("mesh '" + object + "': " + message),
       kind_(kind),
       object_(std::move(object)) {}
+
+void checkWithinWorld(const TriangleMesh& mesh, std::string_view object) {
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const double farthest = mesh.vertices[i].cwiseAbs().maxCoeff();
+    if (!(farthest <= kWorldBound_m)) {
+      std::ostringstream text;
+      text << "vertex " << i << " lies " << farthest << " m from the origin along an axis; every "
+           << "vertex must be within " << kWorldBound_m << " m (the world bound)";
+      throw MeshError(MeshError::Kind::kOutOfBounds, std::string(object), text.str());
+    }
+  }
+}
 
 MeshCleanup validateMesh(TriangleMesh& mesh, std::string_view object, const MeshLimits& limits) {
   const std::string name(object);
@@ -22,6 +35,7 @@ MeshCleanup validateMesh(TriangleMesh& mesh, std::string_view object, const Mesh
                       "vertex " + std::to_string(i) + " has a non-finite coordinate");
     }
   }
+  checkWithinWorld(mesh, object);
   const auto vertex_count = static_cast<long long>(mesh.vertices.size());
   MeshCleanup cleanup;
   std::vector<std::array<int, 3>> kept;

@@ -66,11 +66,14 @@ double Workspace::addObject(WorkspaceObject object) {
   if (objects_.count(object.id) != 0) {
     throw std::invalid_argument("workspace: object '" + object.id + "' is already in the scene");
   }
+  // The tree first: it validates the mesh (finite, within the world bound) before the field
+  // spends time on it.
+  auto tree = std::make_shared<const geometry::MeshBvh>(object.mesh_W, object.id);
   const auto start = std::chrono::steady_clock::now();
   field_ = std::make_shared<const geometry::DistanceField>(
       field_->withObject({object.id, object.mesh_W}));
   const double ms = msSince(start);
-  trees_[object.id] = std::make_shared<const geometry::MeshBvh>(object.mesh_W, object.id);
+  trees_[object.id] = std::move(tree);
   const std::string id = object.id;
   objects_.emplace(id, std::move(object));
   return ms;

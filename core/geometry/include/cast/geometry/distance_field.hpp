@@ -77,10 +77,12 @@ class FieldError : public std::runtime_error {
 class DistanceField {
  public:
   /// Builds the field of `objects`. @throws FieldError for bad options (non-positive or
-  /// non-finite sizes, more than max_nodes nodes, an empty automatic region) or duplicate ids.
+  /// non-finite sizes, more than max_nodes nodes, an empty automatic region), duplicate ids, or an
+  /// object that is no valid mesh or reaches beyond kWorldBound_m.
   static DistanceField build(std::vector<FieldObject> objects, const FieldOptions& options);
 
-  /// This field plus one object (incremental). @throws FieldError for a duplicate id.
+  /// This field plus one object (incremental). @throws FieldError for a duplicate id or an object
+  /// build() would refuse.
   DistanceField withObject(FieldObject object) const;
   /// This field without object `id` (rebuilds its neighbourhood). @throws FieldError if unknown.
   DistanceField withoutObject(std::string_view id) const;

@@ -34,6 +34,7 @@ class MeshError : public std::runtime_error {
     kParseFailed,        ///< the bytes are not a valid file of the given format
     kExternalReference,  ///< the file refers to a second file (OBJ mtllib, glTF uri)
     kInvalidStructure,   ///< malformed COMPAS data, a face with < 3 vertices, bad box size, ...
+    kOutOfBounds,        ///< a vertex beyond kWorldBound_m
   };
 
   MeshError(Kind kind, std::string object, const std::string& message);
@@ -46,6 +47,14 @@ class MeshError : public std::runtime_error {
   std::string object_;
 };
 
+/// How far from the origin (m, per coordinate) a vertex may lie, in its own frame and placed in
+/// the cell. Distances between meshes lose precision with the size of their coordinates (FCL fits
+/// its bounding volumes to the vertices' covariance, about coordinate^2; the exact distances work
+/// with products of edge lengths): within 1 km they stay well below 0.1 mm, while an object 1e12 m
+/// long went unseen by the field and the certificate. A cell is tens of metres; nothing in it needs
+/// more.
+inline constexpr double kWorldBound_m = 1000.0;
+
 struct MeshLimits {
   std::size_t max_triangles = 2'000'000;
 };
@@ -55,9 +64,13 @@ struct MeshCleanup {
   std::size_t degenerate_dropped = 0;  ///< zero-area triangles (repeated or collinear vertices)
 };
 
-/// Checks a freshly imported mesh: every coordinate finite, every index in range, the triangle
-/// cap; drops degenerate triangles. @throws MeshError naming `object`.
+/// Checks a freshly imported mesh: every coordinate finite and within kWorldBound_m, every index
+/// in range, the triangle cap; drops degenerate triangles. @throws MeshError naming `object`.
 MeshCleanup validateMesh(TriangleMesh& mesh, std::string_view object, const MeshLimits& limits);
+
+/// Every vertex within kWorldBound_m of the origin (e.g. after placing a mesh by its frame).
+/// @throws MeshError (kOutOfBounds) naming `object` and the vertex.
+void checkWithinWorld(const TriangleMesh& mesh, std::string_view object);
 
 /// The mesh with every vertex mapped through X (e.g. an object's frame, a scale).
 TriangleMesh transformed(const TriangleMesh& mesh, const Eigen::Isometry3d& X);
