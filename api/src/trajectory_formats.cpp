@@ -214,6 +214,14 @@ planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& tr
   }
   const std::vector<planning::TimedSample>& in = trajectory.samples;
   if (in.empty()) throw std::invalid_argument("resampleTrajectory: no samples");
+  const double duration = in.back().t - in.front().t;
+  if (std::ceil(duration * rate_hz) + 1.0 > static_cast<double>(kMaxTrajectorySamples)) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/rate_hz",
+                   "at most " + numberText(std::floor((kMaxTrajectorySamples - 1) / duration)) +
+                       " Hz for this " + numberText(duration) + " s trajectory (" +
+                       std::to_string(kMaxTrajectorySamples) + " samples), got " +
+                       numberText(rate_hz));
+  }
   const Eigen::Index dof = in.front().q.size();
   checkSamples(trajectory, dof, "resampleTrajectory");
   planning::TimedTrajectory out;

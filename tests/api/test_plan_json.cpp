@@ -9,6 +9,8 @@
 #include "cast/robot/builtin_robots.hpp"
 
 #include <gtest/gtest.h>
+
+#include <tuple>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -182,6 +184,29 @@ TEST(PlanJson, OptionsAreCheckedAndApplied) {
     EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest) << key;
     EXPECT_EQ(e.path(), "/options/" + key);
   }
+}
+
+TEST(PlanJson, OptionsThatMultiplyWorkOrMemoryAreBounded) {
+  // Each bound named with the value (a speed scale of 1e-7 once grew the server by 240 MB/s).
+  for (const auto& [key, value, expected] : std::vector<std::tuple<std::string, json, std::string>>{
+           {"speed_scale", 1e-7, "expected a number in [0.01, 1.0], got 1e-07"},
+           {"rate_hz", 0.5, "expected a number in [1.0, 1000.0], got 0.5"},
+           {"rate_hz", 5000, "expected a number in [1.0, 1000.0], got 5000.0"},
+           {"duration_s", 1e9, "expected a number in [0.1, 3600.0], got 1000000000.0"},
+           {"clearance_m", 5, "expected a number in [0.0, 1.0], got 5.0"},
+           {"sigma_obs", 1e-300, "expected a number in [1e-06, 1000.0], got 1e-300"}}) {
+    const ApiError e = rejected([&] { planOptionsFromJson({{key, value}}, "/options"); });
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest) << key;
+    EXPECT_EQ(e.path(), "/options/" + key);
+    EXPECT_EQ(e.detail(), expected) << key;
+  }
+  const ApiError points = rejected([&] {
+    planOptionsFromJson({{"support_states", 1000}, {"interpolation", 100}}, "/options");
+  });
+  EXPECT_EQ(points.path(), "/options/interpolation");
+  EXPECT_EQ(points.detail(),
+            "support_states x (interpolation + 1) must be at most 20000, got 1000 x 101");
+  EXPECT_NO_THROW(planOptionsFromJson({{"support_states", 1000}, {"interpolation", 19}}, "/o"));
 }
 
 TEST(PlanJson, RequestsAndTheirErrors) {

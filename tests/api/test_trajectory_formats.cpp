@@ -142,6 +142,18 @@ TEST(TrajectoryFormats, ResamplingKeepsTheEndsAndTheGrid) {
   }
 }
 
+TEST(TrajectoryFormats, ResamplingIsBoundedInSamples) {
+  // A 600 s trajectory (two samples are enough to resample) at 1000 Hz would be 600001 samples.
+  planning::TimedTrajectory long_one;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(18);
+  long_one.samples = {{0.0, zero, zero, zero}, {600.0, zero, zero, zero}};
+  long_one.duration_s = 600.0;
+  const ApiError e = rejected([&] { resampleTrajectory(long_one, 1000.0); });
+  EXPECT_EQ(e.path(), "/query/rate_hz");
+  EXPECT_EQ(e.detail(), "at most 333 Hz for this 600 s trajectory (200000 samples), got 1000");
+  EXPECT_EQ(resampleTrajectory(long_one, 333.0).samples.size(), 199801u);
+}
+
 TEST(TrajectoryFormats, ResamplingFollowsTheTimedPathContinuously) {
   // The same path timed directly at 200 Hz. Between two 50 Hz samples the Hermite spline through
   // their q and qd follows the timed path closely (the path is smooth; its path acceleration is

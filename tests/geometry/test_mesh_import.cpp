@@ -285,6 +285,24 @@ TEST(MeshImport, Gltf1WithEmbeddedBuffer) {
   EXPECT_TRUE(bounds(m.mesh).max().isApprox(Eigen::Vector3d(4, 1, 0)));
 }
 
+TEST(MeshImport, GlbLengthsAreCheckedBeforeAssimpAllocatesThem) {
+  // 22 bytes whose header claims a ~4 GiB JSON chunk (assimp once allocated 4.5 GB for it).
+  std::vector<std::byte> hostile = testing::bytesOf(std::string("glTF\x02\0\0\0\x16\0\0\0"
+                                                                  "\xf0\xff\xff\xff" "JSON\0\0", 22));
+  MeshError e = importError(hostile, MeshFormat::kGlb);
+  EXPECT_EQ(e.kind(), Kind::kParseFailed);
+  EXPECT_NE(std::string(e.what()).find("a chunk at byte 12 claims 4294967280 bytes, 2 remain"),
+            std::string::npos)
+      << e.what();
+  // A total length that is not the input's.
+  std::vector<std::byte> lying =
+      testing::glb(testing::gltfSquareJson(""), testing::gltfSquareBuffer());
+  lying[8] = std::byte{0xff};
+  e = importError(lying, MeshFormat::kGlb);
+  EXPECT_NE(std::string(e.what()).find("the header claims"), std::string::npos) << e.what();
+  EXPECT_EQ(importError(std::string("glTF"), MeshFormat::kGlb).kind(), Kind::kParseFailed);
+}
+
 TEST(MeshImport, FormatComesFromTheCallerNeverFromTheContent) {
   const std::string gltf = testing::gltfSquareJson(testing::dataUri(testing::gltfSquareBuffer()));
   EXPECT_EQ(importError(gltf, MeshFormat::kStl).kind(), Kind::kParseFailed);

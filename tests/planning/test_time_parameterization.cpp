@@ -123,6 +123,30 @@ TEST(TimeParameterization, AStraightLineIsTimeOptimalFromRestToRest) {
   EXPECT_THROW(timeParameterize(*model, states, 1.0, options), std::invalid_argument);
 }
 
+TEST(TimeParameterization, TooManySamplesAreRefusedBeforeSampling) {
+  const auto model = testing::barLab();
+  Eigen::VectorXd goal = Eigen::VectorXd::Zero(18);
+  goal[0] = 2.0;  // 5 s at half speed
+  TimingOptions options;
+  options.speed_scale = 0.5;
+  options.rate_hz = 1000.0;
+  options.max_samples = 1000;
+  try {
+    timeParameterize(*model, straightLine(Eigen::VectorXd::Zero(18), goal, 11, 10.0), 1.0, options);
+    FAIL() << "5 s at 1000 Hz fit into 1000 samples";
+  } catch (const TooManySamples& e) {
+    EXPECT_NE(std::string(e.what()).find("samples at 1000 Hz, more than 1000: lower rate_hz or "
+                                         "raise speed_scale"),
+              std::string::npos)
+        << e.what();
+  }
+  options.max_samples = 6000;
+  EXPECT_LE(timeParameterize(*model, straightLine(Eigen::VectorXd::Zero(18), goal, 11, 10.0), 1.0,
+                             options)
+                .samples.size(),
+            6000u);
+}
+
 TEST(TimeParameterization, TheTimedPathIsTheGivenPath) {
   // Time-optimal timing changes only how fast the path is followed: every sample lies on the
   // Hermite path of the states.

@@ -227,6 +227,46 @@ bool looksLikeAsciiStl(std::string_view text) {
   return text.find('\0') == std::string_view::npos;  // binary STLs are full of zero bytes
 }
 
+std::uint32_t littleEndian32(std::span<const std::byte> bytes, std::size_t at) {
+  std::array<unsigned char, 4> b{};
+  std::memcpy(b.data(), bytes.data() + at, b.size());
+  return std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 | std::uint32_t{b[2]} << 16 |
+         std::uint32_t{b[3]} << 24;
+}
+
+// A GLB's header and chunk lengths against the bytes themselves, before assimp allocates what
+// they claim (a 22-byte file claiming a 4 GiB JSON chunk once took 4.5 GB).
+void checkGlb(std::span<const std::byte> bytes, const std::string& object) {
+  auto refuse = [&](const std::string& why) {
+    throw MeshError(Kind::kParseFailed, object, "not a valid GLB file: " + why);
+  };
+  constexpr std::uint32_t kMagic = 0x46546C67;  // "glTF"
+  if (bytes.size() < 12 || littleEndian32(bytes, 0) != kMagic) {
+    refuse("no 'glTF' header (" + std::to_string(bytes.size()) + " bytes)");
+  }
+  const std::uint32_t version = littleEndian32(bytes, 4);
+  const std::uint32_t length = littleEndian32(bytes, 8);
+  if (length != bytes.size()) {
+    refuse("the header claims " + std::to_string(length) + " bytes, the input has " +
+           std::to_string(bytes.size()));
+  }
+  if (version == 1) {  // glTF 1 binary: one JSON content of contentLength after 20 bytes
+    if (bytes.size() < 20 || 20 + std::uint64_t{littleEndian32(bytes, 12)} > bytes.size()) {
+      refuse("its content length exceeds the input");
+    }
+    return;
+  }
+  for (std::size_t at = 12; at < bytes.size();) {  // glTF 2: chunks of (length, type, data)
+    if (at + 8 > bytes.size()) refuse("a truncated chunk header at byte " + std::to_string(at));
+    const std::uint64_t chunk = littleEndian32(bytes, at);
+    if (at + 8 + chunk > bytes.size()) {
+      refuse("a chunk at byte " + std::to_string(at) + " claims " + std::to_string(chunk) +
+             " bytes, " + std::to_string(bytes.size() - at - 8) + " remain");
+    }
+    at += 8 + static_cast<std::size_t>(chunk);
+  }
+}
+
 void checkStl(std::span<const std::byte> bytes, const std::string& object,
               const MeshLimits& limits) {
   constexpr std::size_t kHeader = 84;
@@ -587,6 +627,7 @@ ImportedMesh importMesh(std::span<const std::byte> bytes, MeshFormat format,
   if (bytes.empty()) throw MeshError(Kind::kParseFailed, name, "the input is empty (0 bytes)");
   if (format == MeshFormat::kStl) checkStl(bytes, name, options.limits);
   if (format == MeshFormat::kPly) checkPly(bytes, name, options.limits);
+  if (format == MeshFormat::kGlb) checkGlb(bytes, name);
 
   audit.served_name = servedName(format);
   Assimp::Importer importer;

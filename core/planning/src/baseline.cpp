@@ -89,7 +89,11 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   const double dt = options.gpmp.duration_s / (support_states - 1);
   const std::vector<Eigen::VectorXd> states =
       velocitiesFromPositions(resamplePath(waypoints, support_states, options.gpmp.duration_s), dt);
-  result.trajectory = timeParameterize(model, states, dt, options.timing);
+  try {
+    result.trajectory = timeParameterize(model, states, dt, options.timing);
+  } catch (const TooManySamples& e) {
+    return finish(PlanStatus::kInvalidMotionPlan, e.what());
+  }
   result.sphere_clearance =
       sphereClearance(robot, field, states, dt, 4 * options.gpmp.interpolation);
   const auto certify_start = Clock::now();

@@ -241,7 +241,11 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     // weak next to the collision costs): the timed path takes its knot velocities from the
     // positions, so that it accelerates only where the path bends.
     states = velocitiesFromPositions(std::move(states), optimized.dt);
-    result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
+    try {
+      result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
+    } catch (const TooManySamples& e) {
+      return finish(PlanStatus::kInvalidMotionPlan, e.what());
+    }
     result.initial_costs = optimized.initial_terms;
     result.final_costs = optimized.final_terms;
     result.sphere_clearance =
@@ -322,7 +326,11 @@ PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start
   Eigen::VectorXd b = Eigen::VectorXd::Zero(2 * dof);
   a.head(dof) = start;
   b.head(dof) = goal;
-  result.trajectory = timeParameterize(model, {a, b}, 1.0, options.timing);
+  try {
+    result.trajectory = timeParameterize(model, {a, b}, 1.0, options.timing);
+  } catch (const TooManySamples& e) {
+    return finish(PlanStatus::kInvalidMotionPlan, e.what());
+  }
   result.sphere_clearance = sphereClearance(*scene.robot, *scene.field, {a, b}, 1.0, 20);
   const auto certify_start = Clock::now();
   result.certificate =

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -357,6 +358,14 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   auto sampled = [&](double c) {
     TimedTrajectory out;
     out.duration_s = c * t.back();
+    const double needed = std::ceil(out.duration_s * options.rate_hz) + 1.0;
+    if (!(needed <= static_cast<double>(options.max_samples))) {
+      std::ostringstream text;
+      text << "the " << out.duration_s << " s trajectory needs " << needed << " samples at "
+           << options.rate_hz << " Hz, more than " << options.max_samples
+           << ": lower rate_hz or raise speed_scale";
+      throw TooManySamples(text.str());
+    }
     const double step = 1.0 / options.rate_hz;
     for (long i = 0;; ++i) {
       const double time = static_cast<double>(i) * step;

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
 
+#include <cstddef>
 #include <string>
 #include <string_view>
 
@@ -30,6 +31,8 @@ TrajectoryFormat trajectoryFormatFromString(std::string_view text, const std::st
 /// The rates resampleTrajectory accepts, Hz.
 inline constexpr double kMinTrajectoryRateHz = 1.0;
 inline constexpr double kMaxTrajectoryRateHz = 1000.0;
+/// The most samples a resampled trajectory may have (a long plan at a high rate is refused).
+inline constexpr std::size_t kMaxTrajectorySamples = 200'000;
 
 /// The same motion sampled at `rate_hz`: t = t_0 + n / rate_hz while t < t_end - 1e-9 (the grid
 /// timeParameterize uses), then the last input sample itself, so the first sample is the start,
@@ -40,7 +43,9 @@ inline constexpr double kMaxTrajectoryRateHz = 1000.0;
 /// reproduces the input bit for bit; a cubic piece of the input is reproduced exactly at any
 /// rate. duration_s is the last sample's t; velocity_usage and acceleration_usage are copied.
 /// @throws ApiError kInvalidRequest at "/query/rate_hz" when rate_hz is not finite or outside
-///   [1, 1000] ("expected a rate in [1, 1000] Hz, got 0.5").
+///   [1, 1000] ("expected a rate in [1, 1000] Hz, got 0.5"), or would give more than
+///   kMaxTrajectorySamples samples ("at most 333 Hz for this 600 s trajectory (200000 samples),
+///   got 1000").
 /// @throws std::invalid_argument for no samples, samples of differing sizes or times that do
 ///   not strictly increase.
 planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& trajectory,

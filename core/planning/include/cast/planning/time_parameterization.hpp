@@ -21,6 +21,8 @@
 
 #include <Eigen/Core>
 
+#include <cstddef>
+#include <stdexcept>
 #include <vector>
 
 namespace cast::planning {
@@ -28,6 +30,15 @@ namespace cast::planning {
 struct TimingOptions {
   double speed_scale = 0.25;  ///< fraction of the velocity and acceleration limits
   double rate_hz = 50.0;
+  /// The most samples a trajectory may have (memory: 3 x dof doubles each); a longer one is
+  /// refused before it is sampled.
+  std::size_t max_samples = 200'000;
+};
+
+/// A trajectory that would need more than TimingOptions::max_samples samples.
+class TooManySamples : public std::length_error {
+ public:
+  using std::length_error::length_error;
 };
 
 struct TimedSample {
@@ -69,6 +80,8 @@ std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd
 /// The path stays within the position limits (keepWithinLimits). Starts and ends at rest.
 /// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
 ///   a speed scale outside (0, 1] or a non-positive rate.
+/// @throws TooManySamples when the duration at rate_hz needs more than max_samples samples
+///   ("the 5000 s trajectory needs 250001 samples at 50 Hz, more than 200000: ...").
 TimedTrajectory timeParameterize(const robot::RobotModel& model,
                                  const std::vector<Eigen::VectorXd>& states, double dt,
                                  const TimingOptions& options = {});
