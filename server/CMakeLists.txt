@@ -17,6 +17,7 @@ add_library(cast_server_lib
   src/jobs.cpp
   src/scene_service.cpp
   src/plan_service.cpp
+  src/connections.cpp
   src/http_server.cpp)
 add_library(cast::server ALIAS cast_server_lib)
 target_include_directories(cast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

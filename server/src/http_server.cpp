@@ -3,6 +3,7 @@
 #include "cast/api/json_parse.hpp"
 #include "cast/server/request_metrics.hpp"
 #include "cast/server/robot_catalog.hpp"
+#include "connections.hpp"
 #include "plan_service.hpp"
 #include "reply.hpp"
 #include "robot_routes.hpp"
@@ -10,10 +11,10 @@
 #include "store.hpp"
 
 #include <fcntl.h>
-#include <httplib.h>
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <charconv>
 #include <chrono>
 #include <filesystem>
@@ -84,6 +85,19 @@ int workerCount(int requested) {
   return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
+// Enough HTTP threads that waiting synchronous plans (at most the planning pool and its queue)
+// and event streams (capped) still leave 8 for health checks and quick reads.
+int httpThreads(const ServerOptions& options) {
+  return workerCount(options.workers) + options.max_queue + options.max_event_streams + 8;
+}
+
+ConnectionLimits connectionLimits(const ServerOptions& options) {
+  ConnectionLimits limits;
+  limits.header_timeout = std::chrono::seconds(options.header_timeout_s);
+  limits.body_timeout = std::chrono::seconds(options.body_timeout_s);
+  return limits;
+}
+
 std::filesystem::path dataDirectory(const std::string& dir) {
   std::error_code error;
   std::filesystem::create_directories(dir, error);
@@ -114,7 +128,28 @@ class DataDirLock {
   int fd_ = -1;
 };
 
-// A rejection before the body was read (the connection closes after it: installGuards).
+// One of the --max-event-streams open event streams, given back when the stream's response is
+// gone (the content provider that holds it is destroyed).
+class EventStreamSlot {
+ public:
+  static std::shared_ptr<EventStreamSlot> take(std::atomic<int>& open, int limit) {
+    if (open.fetch_add(1) >= limit) {
+      open.fetch_sub(1);
+      return nullptr;
+    }
+    return std::shared_ptr<EventStreamSlot>(new EventStreamSlot(open));
+  }
+  ~EventStreamSlot() { open_.fetch_sub(1); }
+  EventStreamSlot(const EventStreamSlot&) = delete;
+  EventStreamSlot& operator=(const EventStreamSlot&) = delete;
+
+ private:
+  explicit EventStreamSlot(std::atomic<int>& open) : open_(open) {}
+  std::atomic<int>& open_;
+};
+
+// A rejection before the body was read (every connection serves one request and closes:
+// connections.hpp).
 void reject(Response& res, int status, ErrorCode code, const std::string& message) {
   send(res, {status, errorBody(code, message, kSourceServer)});
 }
@@ -162,6 +197,7 @@ Reply libraryError(int status) {
 struct HttpServer::Impl {
   explicit Impl(ServerOptions opts)
       : options(std::move(opts)),
+        http(connectionLimits(options), httpThreads(options)),
         data_dir(dataDirectory(options.data_dir)),
         data_lock(data_dir),
         store(data_dir / "cast.db"),
@@ -177,7 +213,7 @@ struct HttpServer::Impl {
   }
 
   ServerOptions options;
-  httplib::Server http;
+  GuardedHttpServer http;
   RobotCatalog catalog;
   RequestMetrics metrics;
   Clock::time_point started = Clock::now();
@@ -186,6 +222,7 @@ struct HttpServer::Impl {
   Store store;
   SceneService scenes;
   PlanService plans;
+  std::atomic<int> event_streams{0};
 
   double uptimeSeconds() const {
     return std::chrono::duration<double>(Clock::now() - started).count();
@@ -333,7 +370,8 @@ struct HttpServer::Impl {
   }
 
   // GET /v1/jobs/{id}/events: the job now, then on every change (a comment line every 10 s
-  // while nothing changes), "done" last. A finished job gets its "done" event alone.
+  // while nothing changes), "done" last. A finished job gets its "done" event alone. Streams are
+  // capped (--max-event-streams; 429 beyond) and end within a second of the client leaving.
   void jobEvents(const Request& req, Response& res) {
     t_trace.route = "/v1/jobs/{id}/events";
     try {
@@ -343,21 +381,41 @@ struct HttpServer::Impl {
         res.set_content(sseEvent("done", plans.storedJob(id).toJson()), "text/event-stream");
         return;
       }
+      auto slot = EventStreamSlot::take(event_streams, options.max_event_streams);
+      if (!slot) {
+        Reply busy{429, errorBody(ErrorCode::kOverloaded,
+                                  std::to_string(options.max_event_streams) +
+                                      " event streams are open (--max-event-streams); poll "
+                                      "GET /v1/jobs/{id} or retry later",
+                                  kSourceServer)};
+        busy.headers.emplace_back("Retry-After", "5");
+        send(res, busy);
+        return;
+      }
       res.set_header("Cache-Control", "no-cache");
-      auto seen = std::make_shared<std::optional<std::uint64_t>>();
+      struct Progress {
+        std::optional<std::uint64_t> seen;
+        Clock::time_point last_write;
+      };
+      auto progress = std::make_shared<Progress>();
       res.set_chunked_content_provider(
-          "text/event-stream", [live, seen](std::size_t, httplib::DataSink& sink) {
+          "text/event-stream",
+          [live, progress, slot](std::size_t, httplib::DataSink& sink) {
             try {
+              Progress& p = *progress;
               const JobView view =
-                  *seen ? live->waitForChange(**seen, std::chrono::seconds(10)) : live->view();
+                  p.seen ? live->waitForChange(*p.seen, std::chrono::seconds(1)) : live->view();
               std::string chunk;
-              if (*seen && view.version == **seen && !view.finished()) {
+              if (p.seen && view.version == *p.seen && !view.finished()) {
+                if (GuardedHttpServer::peerClosed()) return false;
+                if (Clock::now() - p.last_write < std::chrono::seconds(10)) return true;
                 chunk = ": waiting\n\n";
               } else {
-                *seen = view.version;
+                p.seen = view.version;
                 chunk = sseEvent(view.finished() ? "done" : "progress", view.toJson());
               }
               if (!sink.write(chunk.data(), chunk.size())) return false;
+              p.last_write = Clock::now();
               if (view.finished()) sink.done();
               return true;
             } catch (...) {
@@ -372,20 +430,18 @@ struct HttpServer::Impl {
   }
 
   void installGuards() {
-    // Enough HTTP threads that waiting synchronous plans and event streams (up to the planning
-    // queue's size) leave room for health checks and quick reads.
-    const int threads = workerCount(options.workers) + options.max_queue + 8;
-    http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
     http.set_payload_max_length(options.max_body_bytes);
-    // One request per connection. cpp-httplib 0.11.4 cannot close a connection from a handler,
-    // and a request refused before its body was read leaves that body on the socket, where a
-    // kept-alive connection would parse it as the next request. Planning requests are long, so
-    // losing keep-alive costs little.
-    http.set_keep_alive_max_count(1);
     http.set_pre_routing_handler(httplib::Server::HandlerWithResponse(
         [this](const Request& req, Response& res) { return admit(req, res); }));
-    http.set_error_handler(httplib::Server::HandlerWithResponse([](const Request&, Response& res) {
+    http.set_error_handler(httplib::Server::HandlerWithResponse([this](const Request&,
+                                                                       Response& res) {
       if (!res.body.empty()) return HandlerResponse::Unhandled;
+      if (GuardedHttpServer::bodyTimedOut()) {
+        reject(res, 408, ErrorCode::kInvalidRequest,
+               "request body not complete within " + std::to_string(options.body_timeout_s) +
+                   " s (--body-timeout-s)");
+        return HandlerResponse::Handled;
+      }
       send(res, libraryError(res.status));
       return HandlerResponse::Handled;
     }));
@@ -422,6 +478,7 @@ int HttpServer::bind() {
   if (port <= 0) {
     throw std::runtime_error("cannot listen on " + o.host + ":" + std::to_string(o.port));
   }
+  impl_->http.widenBacklog();
   return port;
 }
 
@@ -433,7 +490,7 @@ void HttpServer::stop() {
   // Running plans would hold their HTTP threads (synchronous answers, event streams) until they
   // finish: cancelled first, they end within the planner's next check.
   impl_->plans.cancelAll();
-  impl_->http.stop();
+  impl_->http.shutdown();
 }
 
 }  // namespace cast::server

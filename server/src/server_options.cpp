@@ -37,11 +37,13 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
     const std::string& option = args[i];
     if (option != "--host" && option != "--port" && option != "--token" &&
         option != "--max-body-mb" && option != "--data-dir" && option != "--workers" &&
-        option != "--max-queue" && option != "--max-plan-s") {
+        option != "--max-queue" && option != "--max-plan-s" && option != "--header-timeout-s" &&
+        option != "--body-timeout-s" && option != "--max-event-streams") {
       throw ServerUsageError("unknown argument '" + option +
                              "' (usage: cast-server [--host H] [--port P] [--token T] "
                              "[--max-body-mb M] [--data-dir D] [--workers N] [--max-queue Q] "
-                             "[--max-plan-s S])");
+                             "[--max-plan-s S] [--header-timeout-s S] [--body-timeout-s S] "
+                             "[--max-event-streams N])");
     }
     if (i + 1 >= args.size()) throw ServerUsageError(option + ": missing value");
     const std::string& value = args[++i];
@@ -61,6 +63,12 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
       options.max_queue = static_cast<int>(parseInteger(option, value, 0, 10000));
     } else if (option == "--max-plan-s") {
       options.max_plan_time_s = static_cast<double>(parseInteger(option, value, 1, 3600));
+    } else if (option == "--header-timeout-s") {
+      options.header_timeout_s = static_cast<int>(parseInteger(option, value, 1, 600));
+    } else if (option == "--body-timeout-s") {
+      options.body_timeout_s = static_cast<int>(parseInteger(option, value, 1, 3600));
+    } else if (option == "--max-event-streams") {
+      options.max_event_streams = static_cast<int>(parseInteger(option, value, 1, 1000));
     } else {
       options.max_body_bytes = static_cast<std::size_t>(parseInteger(option, value, 1, 4096)) << 20;
     }

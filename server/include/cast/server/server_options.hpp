@@ -33,16 +33,24 @@ struct ServerOptions {
   int max_queue = 32;
   /// Upper bound on every plan's options.time_limit_s.
   double max_plan_time_s = 120.0;
+  /// A request's header block must arrive within this (408 after it).
+  int header_timeout_s = 10;
+  /// A request's whole body must arrive within this once its headers are in (408 after it).
+  int body_timeout_s = 60;
+  /// Open job event streams (SSE); one more gets 429.
+  int max_event_streams = 32;
 };
 
 /// True for "localhost", "::1" and any address in 127.0.0.0/8.
 bool isLoopbackHost(const std::string& host);
 
 /// Parses `--host H --port P --token T --max-body-mb M --data-dir D --workers N --max-queue Q
-/// --max-plan-s S` (all optional); the token defaults to `env_token` (the CAST_TOKEN environment
-/// variable). @throws ServerUsageError for an unknown option, a missing value, a port outside
-/// 0..65535, a body limit outside 1..4096 MB, workers outside 0..256, a queue outside 0..10000,
-/// a plan time outside 1..3600 s, an empty data dir, or a non-loopback host without a token.
+/// --max-plan-s S --header-timeout-s S --body-timeout-s S --max-event-streams N` (all optional);
+/// the token defaults to `env_token` (the CAST_TOKEN environment variable). @throws
+/// ServerUsageError for an unknown option, a missing value, a port outside 0..65535, a body limit
+/// outside 1..4096 MB, workers outside 0..256, a queue outside 0..10000, a plan time outside
+/// 1..3600 s, a header timeout outside 1..600 s, a body timeout outside 1..3600 s, event streams
+/// outside 1..1000, an empty data dir, or a non-loopback host without a token.
 ServerOptions parseServerOptions(std::span<const std::string> args,
                                  const std::optional<std::string>& env_token);
 
