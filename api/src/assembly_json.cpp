@@ -80,7 +80,7 @@ json withoutTrajectory(json plan) {
 }  // namespace
 
 Scene assemblySceneFromJson(const json& value, const SceneLimits& limits) {
-  return sceneFromJson(value, "", limits);
+  return sceneFromJson(value, "", limits, {"start", "options", "steps"});
 }
 
 planning::AssemblyTask assemblyTaskFromJson(const json& value, const robot::RobotModel& model,

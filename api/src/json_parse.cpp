@@ -1,9 +1,11 @@
 #include "cast/api/json_parse.hpp"
 
 #include "cast/api/api_error.hpp"
+#include "cast/api/json_path.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <string>
 
 namespace cast::api {
@@ -28,6 +30,19 @@ nlohmann::json parseJson(std::string_view text, int max_depth) {
                        std::string(e.what()).substr(std::string(e.what()).find(':') + 2));
   } catch (const nlohmann::json::exception&) {  // e.g. a number too large for a double
     throw ApiError(ErrorCode::kInvalidRequest, "", "malformed JSON: a number is out of range");
+  }
+}
+
+void rejectUnknownFields(const nlohmann::json& object, const std::string& path,
+                         const std::vector<std::string_view>& known) {
+  for (const auto& [key, value] : object.items()) {
+    if (std::find(known.begin(), known.end(), key) != known.end()) continue;
+    std::string expected;
+    for (const std::string_view name : known) {
+      expected += (expected.empty() ? "" : ", ") + std::string(name);
+    }
+    throw ApiError(ErrorCode::kInvalidRequest, jsonPointerChild(path, key),
+                   "unknown field '" + key + "' (expected one of: " + expected + ")");
   }
 }
 

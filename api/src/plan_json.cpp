@@ -2,6 +2,7 @@
 
 #include "cast/api/compas_mesh.hpp"
 #include "cast/api/frame_json.hpp"
+#include "cast/api/json_parse.hpp"
 #include "cast/api/json_path.hpp"
 #include "cast/api/trajectory_formats.hpp"
 
@@ -241,11 +242,8 @@ SceneReference sceneReferenceFromJson(const json& request, const SceneLimits& li
 PlanRequest planRequestFromJson(const json& request, const robot::RobotModel& model,
                                 const std::vector<std::string>& object_ids) {
   if (!request.is_object()) invalid("", "expected a plan request object");
-  static const std::set<std::string> known = {"scene",    "revision", "start", "goal",
-                                              "attached", "options",  "async"};
-  for (const auto& [key, v] : request.items()) {
-    if (known.count(key) == 0) invalid(jsonPointerChild("", key), "unknown field '" + key + "'");
-  }
+  rejectUnknownFields(request, "",
+                      {"scene", "revision", "start", "goal", "attached", "options", "async"});
   PlanRequest out;
   const json* start = member(request, "start");
   if (start == nullptr) invalid("/start", "is required (a configuration)");

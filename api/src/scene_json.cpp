@@ -2,6 +2,7 @@
 
 #include "cast/api/api_error.hpp"
 #include "cast/api/compas_mesh.hpp"
+#include "cast/api/json_parse.hpp"
 #include "cast/api/json_path.hpp"
 
 #include <nlohmann/json.hpp>
@@ -36,12 +37,30 @@ Eigen::Vector3d point3(const nlohmann::json& value, const std::string& path) {
   return p;
 }
 
+// Ids name objects in URLs (DELETE /v1/scenes/{id}/objects/{object_id}) and in messages.
+void checkObjectId(const std::string& id, const std::string& path) {
+  constexpr std::size_t kMaxIdLength = 256;
+  if (id.size() > kMaxIdLength) {
+    throw invalid(path, "expected an id of at most " + std::to_string(kMaxIdLength) + " bytes");
+  }
+  for (const char c : id) {
+    if (c == '/') {
+      throw invalid(path, "an object id may not contain '/' (ids are path segments of "
+                          "/v1/scenes/{id}/objects/{object_id}), got '" + id + "'");
+    }
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      throw invalid(path, "an object id may not contain control characters");
+    }
+  }
+}
+
 geometry::FieldOptions fieldOptions(const nlohmann::json& scene, const std::string& path) {
   geometry::FieldOptions options;
   if (!scene.contains("field")) return options;
   const std::string field_path = jsonPointerChild(path, "field");
   const nlohmann::json& field = scene.at("field");
   if (!field.is_object()) throw invalid(field_path, "expected an object");
+  rejectUnknownFields(field, field_path, {"cell_m", "max_distance_m", "min", "max"});
   if (field.contains("cell_m")) {
     options.cell_m = positiveNumber(field.at("cell_m"), jsonPointerChild(field_path, "cell_m"));
   }
@@ -77,8 +96,11 @@ std::vector<geometry::FieldObject> Scene::fieldObjects() const {
 }
 
 Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
-                    const SceneLimits& limits) {
+                    const SceneLimits& limits, const std::vector<std::string_view>& also_known) {
   if (!value.is_object()) throw invalid(path, "expected a scene object");
+  std::vector<std::string_view> known = {"robot", "units", "field", "objects"};
+  known.insert(known.end(), also_known.begin(), also_known.end());
+  rejectUnknownFields(value, path, known);
   Scene scene;
   if (value.contains("robot")) {
     if (!value.at("robot").is_string() || value.at("robot").get<std::string>().empty()) {
@@ -113,12 +135,14 @@ Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
     const std::string object_path = jsonPointerChild(objects_path, i);
     const nlohmann::json& object = objects.at(i);
     if (!object.is_object()) throw invalid(object_path, "expected an object");
+    rejectUnknownFields(object, object_path, {"id", "mesh", "frame"});
     const std::string id_path = jsonPointerChild(object_path, "id");
     if (!object.contains("id") || !object.at("id").is_string() ||
         object.at("id").get<std::string>().empty()) {
       throw invalid(id_path, "expected a non-empty string id");
     }
     const std::string id = object.at("id").get<std::string>();
+    checkObjectId(id, id_path);
     if (!ids.insert(id).second) throw invalid(id_path, "duplicate object id '" + id + "'");
     if (!object.contains("mesh")) throw invalid(jsonPointerChild(object_path, "mesh"), "missing");
 

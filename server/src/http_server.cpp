@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
 #include <charconv>
 #include <chrono>
 #include <filesystem>
@@ -162,6 +163,22 @@ Reply notImplemented(const std::string& what) {
   return {501, errorBody(ErrorCode::kNotImplemented, what, kSourceServer)};
 }
 
+std::string asciiLower(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
+
+// The credentials of "Bearer <token>": the scheme is case-insensitive (RFC 7235 2.1), one or more
+// spaces follow it. Empty for any other scheme.
+std::string bearerCredentials(const std::string& authorization) {
+  const std::size_t space = authorization.find(' ');
+  if (space == std::string::npos || asciiLower(authorization.substr(0, space)) != "bearer") {
+    return {};
+  }
+  const std::size_t start = authorization.find_first_not_of(' ', space);
+  return start == std::string::npos ? std::string() : authorization.substr(start);
+}
+
 // Constant-time in the token's length, so the comparison does not leak a matching prefix.
 bool sameSecret(const std::string& given, const std::string& expected) {
   if (given.size() != expected.size()) return false;
@@ -253,7 +270,7 @@ struct HttpServer::Impl {
     t_trace = {Clock::now(), "unmatched", true};
     const bool open_route = req.method == "GET" && req.path == "/v1/health";
     if (!options.token.empty() && !open_route &&
-        !sameSecret(req.get_header_value("Authorization"), "Bearer " + options.token)) {
+        !sameSecret(bearerCredentials(req.get_header_value("Authorization")), options.token)) {
       res.set_header("WWW-Authenticate", "Bearer realm=\"cast\"");
       reject(res, 401, ErrorCode::kUnauthorized,
              req.has_header("Authorization") ? "wrong bearer token"
@@ -264,6 +281,25 @@ struct HttpServer::Impl {
       reject(res, 411, ErrorCode::kInvalidRequest,
              "Transfer-Encoding bodies are not accepted; send the body with Content-Length");
       return HandlerResponse::Handled;
+    }
+    const std::string content_type = req.get_header_value("Content-Type");
+    if (asciiLower(content_type).rfind("multipart/", 0) == 0) {
+      reject(res, 415, ErrorCode::kInvalidRequest,
+             "Content-Type '" + content_type +
+                 "' is not accepted: send the body as application/json (meshes inside it, as "
+                 "COMPAS JSON or base64 files)");
+      return HandlerResponse::Handled;
+    }
+    if (req.get_header_value_count("Content-Length") > 1) {
+      const auto [first, last] = req.headers.equal_range("Content-Length");
+      for (auto it = first; it != last; ++it) {
+        if (it->second != first->second) {
+          reject(res, 400, ErrorCode::kInvalidRequest,
+                 "conflicting Content-Length headers ('" + first->second + "' and '" +
+                     it->second + "')");
+          return HandlerResponse::Handled;
+        }
+      }
     }
     if (!req.has_header("Content-Length")) {
       if (req.method == "POST" || req.method == "PUT" || req.method == "PATCH") {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <queue>
 
 namespace cast::server {
 
@@ -83,8 +84,9 @@ JobView Job::waitForChange(std::uint64_t seen, std::chrono::milliseconds timeout
   return view_;
 }
 
-WorkerPool::WorkerPool(int workers, int max_queue) : capacity_(workers + max_queue) {
-  for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
+WorkerPool::WorkerPool(int workers, int max_queue)
+    : capacity_(workers + max_queue), running_since_(static_cast<std::size_t>(workers)) {
+  for (int i = 0; i < workers; ++i) threads_.emplace_back([this, i] { work(i); });
 }
 
 WorkerPool::~WorkerPool() {
@@ -127,16 +129,34 @@ int WorkerPool::running() const {
   return running_;
 }
 
-int WorkerPool::retryAfterSeconds() const {
+int WorkerPool::retryAfterSeconds() {
   const std::lock_guard lock(mutex_);
-  // The time for the queue ahead to drain through the workers, at least a second.
-  const double waiting = static_cast<double>(tasks_.size() + 1);
-  const double s =
-      mean_task_s_ * waiting / static_cast<double>(std::max<std::size_t>(threads_.size(), 1));
-  return static_cast<int>(std::clamp(std::ceil(s), 1.0, 600.0));
+  const auto now = std::chrono::steady_clock::now();
+  // When each worker is expected to finish its current task (an idle one: now).
+  std::priority_queue<double, std::vector<double>, std::greater<>> finishes;
+  for (const auto& since : running_since_) {
+    double remaining = 0.0;
+    if (since) {
+      const double elapsed = std::chrono::duration<double>(now - *since).count();
+      remaining = elapsed < mean_task_s_ ? mean_task_s_ - elapsed : elapsed;
+    }
+    finishes.push(remaining);
+  }
+  if (finishes.empty()) return 1;
+  // Every finish frees a place, and the worker goes on with the next task (queued, or one of the
+  // refused clients'). This refusal is told the place after those promised since the last freed.
+  const int place = std::min(++refusals_since_free_, 1000);
+  double t = 0.0;
+  for (int k = 0; k < place; ++k) {
+    t = finishes.top();
+    finishes.pop();
+    finishes.push(t + mean_task_s_);
+  }
+  // Late rather than early: a retry before the place frees is refused again.
+  return static_cast<int>(std::clamp(std::ceil(1.1 * t + 0.5), 1.0, 600.0));
 }
 
-void WorkerPool::work() {
+void WorkerPool::work(int worker) {
   for (;;) {
     std::function<void()> task;
     {
@@ -146,6 +166,7 @@ void WorkerPool::work() {
       task = std::move(tasks_.front());
       tasks_.pop_front();
       ++running_;
+      running_since_[static_cast<std::size_t>(worker)] = std::chrono::steady_clock::now();
     }
     const auto start = std::chrono::steady_clock::now();
     task();
@@ -154,7 +175,10 @@ void WorkerPool::work() {
     const std::lock_guard lock(mutex_);
     --running_;
     --reserved_;
-    mean_task_s_ = 0.8 * mean_task_s_ + 0.2 * s;
+    running_since_[static_cast<std::size_t>(worker)].reset();
+    mean_task_s_ = any_finished_ ? 0.8 * mean_task_s_ + 0.2 * s : s;
+    any_finished_ = true;
+    refusals_since_free_ = 0;
   }
 }
 

@@ -12,6 +12,7 @@
 #include <deque>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -87,11 +88,14 @@ class WorkerPool {
   int workers() const { return static_cast<int>(threads_.size()); }
   int queued() const;   ///< waiting for a worker
   int running() const;  ///< on a worker now
-  /// A Retry-After hint in seconds for a refused request.
-  int retryAfterSeconds() const;
+  /// A Retry-After hint in seconds for a refused request: when a place is expected to free up
+  /// for it. The running tasks' remaining times are estimated from the mean task time (or, past
+  /// it, as long again as they have run); refusals since the last place freed are told the
+  /// following places in turn, so that refused clients do not all retry into the same one.
+  int retryAfterSeconds();
 
  private:
-  void work();
+  void work(int worker);
 
   const int capacity_;
   mutable std::mutex mutex_;
@@ -99,7 +103,10 @@ class WorkerPool {
   std::deque<std::function<void()>> tasks_;
   int reserved_ = 0;  // accepted and not finished: reserved, queued or running
   int running_ = 0;
-  double mean_task_s_ = 1.0;
+  std::vector<std::optional<std::chrono::steady_clock::time_point>> running_since_;  // per worker
+  double mean_task_s_ = 1.0;  // of finished tasks, recent ones weighed more
+  bool any_finished_ = false;
+  int refusals_since_free_ = 0;
   bool stopping_ = false;
   std::vector<std::thread> threads_;
 };

@@ -5,6 +5,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <sstream>
 #include <vector>
 
 namespace cast::server {
@@ -68,6 +69,16 @@ Reply getRobotSpheres(RobotCatalog& catalog, const std::string& id,
   const auto model = catalog.model(id);
   const Eigen::VectorXd q = joint_values ? parseJointValuesParameter(*joint_values, model->dof())
                                          : Eigen::VectorXd::Zero(model->dof());
+  for (int i = 0; i < model->dof(); ++i) {
+    const robot::Joint& joint = model->actuatedJoint(i);
+    if (q[i] < joint.limits.lower || q[i] > joint.limits.upper) {
+      std::ostringstream message;
+      message << "joint '" << joint.name << "' takes values in [" << joint.limits.lower << ", "
+              << joint.limits.upper << "], got " << q[i];
+      throw api::ApiError(api::ErrorCode::kInvalidRequest,
+                          std::string(kJointValuesPath) + "/" + std::to_string(i), message.str());
+    }
+  }
   const auto spheres = catalog.spheres(id);
   robot::KinematicsWorkspace ws(*model);
   robot::forwardKinematics(*model, ws, q);

@@ -2,6 +2,7 @@
 
 #include "blobs.hpp"
 #include "cast/api/frame_json.hpp"
+#include "cast/api/json_parse.hpp"
 #include "ids.hpp"
 
 #include <nlohmann/json.hpp>
@@ -335,6 +336,7 @@ Reply SceneService::writeRevision(const std::string& id, const SceneRevision& ne
 
 Reply SceneService::addObjects(const std::string& id, const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  api::rejectUnknownFields(body, "", {"objects", "units"});
   json part = json::object();
   if (body.contains("objects")) part["objects"] = body.at("objects");
   if (body.contains("units")) part["units"] = body.at("units");

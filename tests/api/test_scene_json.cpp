@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace cast::api {
 namespace {
@@ -108,6 +109,43 @@ TEST(SceneJson, MalformedScenesNameTheField) {
     EXPECT_EQ(e.path(), c.path);
     EXPECT_EQ(e.detail(), c.message);
   }
+}
+
+TEST(SceneJson, UnknownFieldsAreRefusedWhereverTheyAre) {
+  nlohmann::json scene = validScene();
+  scene["colour"] = "red";
+  ApiError e = rejected(scene);
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest);
+  EXPECT_EQ(e.path(), "/colour");
+  EXPECT_EQ(e.detail(), "unknown field 'colour' (expected one of: robot, units, field, objects)");
+
+  scene = validScene();
+  scene["objects"][1]["fram"] = frame(1, 2, 3);  // a typo: the object would sit at the origin
+  e = rejected(scene);
+  EXPECT_EQ(e.path(), "/objects/1/fram");
+
+  scene = validScene();
+  scene["field"]["cell"] = 0.01;
+  e = rejected(scene);
+  EXPECT_EQ(e.path(), "/field/cell");
+  // A caller that reads more fields itself names them.
+  scene = validScene();
+  scene["steps"] = nlohmann::json::array();
+  EXPECT_NO_THROW(sceneFromJson(scene, "", {}, {"steps"}));
+}
+
+TEST(SceneJson, ObjectIdsAreUrlPathSegments) {
+  for (const std::string& bad :
+       std::vector<std::string>{"a/b", "/", "tab\there", std::string(257, 'x')}) {
+    nlohmann::json scene = validScene();
+    scene["objects"][0]["id"] = bad;
+    const ApiError e = rejected(scene);
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest) << bad;
+    EXPECT_EQ(e.path(), "/objects/0/id") << bad;
+  }
+  nlohmann::json scene = validScene();
+  scene["objects"][0]["id"] = "beam #1 (oak), 1.2 m";
+  EXPECT_EQ(sceneFromJson(scene).objects[0].id, "beam #1 (oak), 1.2 m");
 }
 
 TEST(SceneJson, MeshContentErrorsAreInvalidMesh) {

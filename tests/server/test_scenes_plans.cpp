@@ -169,9 +169,33 @@ TEST(Scenes, BadInputNamesTheField) {
   expectError(
       client.Post("/v1/scenes", R"({"robot": "bar_lab", "objects": [1e999]})", "application/json"),
       400, -100, "INVALID_REQUEST");
+  // Unknown fields are refused like a plan request's, and ids that cannot be path segments.
+  json typo = smallScene();
+  typo["feild"] = {{"cell_m", 0.05}};
+  expectError(postJson(client, "/v1/scenes", typo), 400, -100, "INVALID_REQUEST", "/feild");
+  json slash = smallScene();
+  slash["objects"][0]["id"] = "rack/shelf";
+  expectError(postJson(client, "/v1/scenes", slash), 400, -100, "INVALID_REQUEST",
+              "/objects/0/id");
   // Nothing was stored by the refused requests.
   EXPECT_TRUE(getJson(client, "/v1/scenes").at("scenes").empty());
   expectHealthy(server);
+}
+
+TEST(Scenes, AnyAcceptedObjectIdCanBeRemoved) {
+  ServerProcess server({});
+  auto client = server.client();
+  json scene = smallScene();
+  scene["objects"][0]["id"] = "crate #1 (oak)?";
+  const std::string id = createScene(client, scene).at("id");
+  expectError(postJson(client, "/v1/scenes/" + id + "/objects",
+                       {{"objects", json::array({box("b", 6, 6, 0.3, 0.2)})}, {"unit", "mm"}}),
+              400, -100, "INVALID_REQUEST", "/unit");
+  const auto removed =
+      client.Delete(("/v1/scenes/" + id + "/objects/crate%20%231%20%28oak%29%3F").c_str());
+  ASSERT_TRUE(removed);
+  EXPECT_EQ(removed->status, 200) << removed->body;
+  EXPECT_TRUE(getJson(client, "/v1/scenes/" + id).at("objects").empty());
 }
 
 TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
@@ -403,6 +427,40 @@ TEST(Plans, SixteenConcurrentPlansAreAllAnswered) {
   EXPECT_EQ(succeeded + refused, 16);
   EXPECT_GE(succeeded, 1);
   expectHealthy(server);
+}
+
+TEST(Plans, RetryAfterIsWhenAPlaceFreesUp) {
+  ServerProcess server({"--workers", "1", "--max-queue", "0"});
+  auto client = server.client();
+  const std::string scene = createScene(client).at("id");
+  // One search that runs to its 2 s limit teaches the server how long such plans take.
+  const json slow = planBody(scene, swappedBridgesGoal(), true, 2.0);
+  const auto first = postJson(client, "/v1/plans", slow);
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 202) << first->body;
+  const std::string first_job = json::parse(first->body).at("job");
+  ASSERT_EQ(client.Get(("/v1/jobs/" + first_job + "/events").c_str())->status, 200);
+
+  const auto running = postJson(client, "/v1/plans", slow);
+  ASSERT_TRUE(running);
+  ASSERT_EQ(running->status, 202) << running->body;
+  // Three refused clients are told three successive places, not all the same one.
+  std::vector<int> waits;
+  for (int i = 0; i < 3; ++i) {
+    const auto refused = postJson(client, "/v1/plans", slow);
+    ASSERT_TRUE(refused);
+    ASSERT_EQ(refused->status, 429) << refused->body;
+    waits.push_back(std::stoi(refused->get_header_value("Retry-After")));
+  }
+  EXPECT_LT(waits[0], waits[1]);
+  EXPECT_LT(waits[1], waits[2]);
+  // The first one, retrying when told, gets in.
+  std::this_thread::sleep_for(std::chrono::seconds(waits[0]));
+  const auto retried = postJson(client, "/v1/plans", slow);
+  ASSERT_TRUE(retried);
+  EXPECT_EQ(retried->status, 202) << retried->body;
+  const std::string retried_job = json::parse(retried->body).value("job", "");
+  if (!retried_job.empty()) client.Delete(("/v1/jobs/" + retried_job).c_str());
 }
 
 TEST(Assemblies, AnAssemblyRunsAsAJob) {

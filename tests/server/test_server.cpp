@@ -101,7 +101,8 @@ TEST_F(CastServer, BadJointValuesNameTheQueryParameter) {
               "/query/joint_values");
   expectError(client.Get(base.c_str()), 400, -100, "INVALID_REQUEST", "/query/joint_values");
   std::vector<std::string> values(18, "0");
-  for (const char* bad : {"abc", "nan", "inf", "-inf", "1e999", "", "1.5x"}) {
+  // Not numbers, and numbers outside joint 3's limits (robot1_joint_1, +-2.967 rad).
+  for (const char* bad : {"abc", "nan", "inf", "-inf", "1e999", "", "1.5x", "1e308", "-3"}) {
     values[3] = bad;
     std::string text;
     for (std::size_t i = 0; i < values.size(); ++i) text += (i ? "," : "") + values[i];
@@ -151,6 +152,36 @@ TEST_F(CastServer, OversizedBodyIsRefusedBeforeItIsRead) {
       client.Post("/v1/plans/p_1/measurements", std::string(1u << 20, ' '), "application/json");
   ASSERT_TRUE(at_limit);
   EXPECT_EQ(at_limit->status, 501);
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, ConflictingContentLengthsAreRefused) {
+  const std::string answer = rawExchange(
+      server_->port(),
+      "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+      "Content-Length: 2\r\nContent-Length: 40\r\n\r\n{}");
+  ASSERT_EQ(rawStatus(answer), 400) << answer;
+  expectErrorBody(rawBody(answer), -100, "INVALID_REQUEST");
+  EXPECT_EQ(rawBody(answer).at("error").at("message"),
+            "conflicting Content-Length headers ('2' and '40')");
+  // The same length twice is one length (RFC 7230 3.3.2).
+  const std::string same = rawExchange(
+      server_->port(),
+      "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+      "Content-Length: 2\r\nContent-Length: 2\r\n\r\n{}");
+  EXPECT_EQ(rawStatus(same), 400) << same;  // reaches the route: {} is not a scene
+  EXPECT_EQ(rawBody(same).at("error").at("source"), "request");
+  expectHealthy(*server_);
+}
+
+TEST_F(CastServer, MultipartBodiesAreRefusedByName) {
+  auto client = server_->client();
+  httplib::MultipartFormDataItems items = {{"scene", "{}", "", "application/json"}};
+  const auto res = client.Post("/v1/scenes", items);
+  expectError(res, 415, -100, "INVALID_REQUEST");
+  ASSERT_TRUE(res);
+  EXPECT_NE(res->body.find("multipart/form-data"), std::string::npos) << res->body;
+  EXPECT_NE(res->body.find("application/json"), std::string::npos) << res->body;
   expectHealthy(*server_);
 }
 
@@ -219,6 +250,20 @@ TEST_F(CastServerWithToken, RequestsNeedTheBearerToken) {
   client.set_bearer_token_auth("s3cret");
   EXPECT_EQ(getJson(client, "/v1/version").at("version").is_string(), true);
   EXPECT_EQ(getJson(client, "/v1/robots").at("robots").at(0).at("id"), "bar_lab");
+}
+
+TEST_F(CastServerWithToken, TheSchemeIsCaseInsensitive) {
+  const auto status = [&](const std::string& authorization) {
+    return rawStatus(rawExchange(server_->port(), "GET /v1/version HTTP/1.1\r\nHost: x\r\n"
+                                                  "Authorization: " + authorization +
+                                                      "\r\n\r\n"));
+  };
+  EXPECT_EQ(status("bearer s3cret"), 200);
+  EXPECT_EQ(status("BEARER s3cret"), 200);
+  EXPECT_EQ(status("Bearer   s3cret"), 200);
+  EXPECT_EQ(status("Basic s3cret"), 401);
+  EXPECT_EQ(status("bearer s3cre"), 401);
+  EXPECT_EQ(status("bearers3cret"), 401);
 }
 
 TEST_F(CastServerWithToken, HealthStaysOpen) {

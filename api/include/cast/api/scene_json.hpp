@@ -13,6 +13,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace cast::api {
@@ -39,10 +40,13 @@ struct SceneLimits {
   std::size_t max_total_triangles = 4'000'000;
 };
 
+/// `value` has "robot", "units", "field" and "objects", and the fields of `also_known` that the
+/// caller reads itself (an assembly's steps).
 /// @throws ApiError: kInvalidRequest with the JSON pointer of the field (below `path`) for a
-///   malformed scene (missing or mistyped field, duplicate or empty id, unknown units, bad
-///   field box), kInvalidMesh for mesh content.
+///   malformed scene (missing, mistyped or unknown field, duplicate or empty id, an id with '/'
+///   or a control character, unknown units, bad field box), kInvalidMesh for mesh content.
 Scene sceneFromJson(const nlohmann::json& value, const std::string& path = "",
-                    const SceneLimits& limits = {});
+                    const SceneLimits& limits = {},
+                    const std::vector<std::string_view>& also_known = {});
 
 }  // namespace cast::api
