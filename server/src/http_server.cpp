@@ -218,7 +218,9 @@ struct HttpServer::Impl {
         data_dir(dataDirectory(options.data_dir)),
         data_lock(data_dir),
         store(data_dir / "cast.db"),
-        scenes(store, catalog, data_dir / "fields"),
+        scenes(store, catalog,
+               {data_dir / "fields", std::uintmax_t{options.max_cache_mb} << 20,
+                (options.max_field_mb << 20) / sizeof(float)}),
         plans(store, scenes, catalog,
               {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {
     const int interrupted = store.failInterruptedJobs();
@@ -255,6 +257,12 @@ struct HttpServer::Impl {
         send(res, handler(req));
       } catch (const api::ApiError& e) {
         send(res, errorReply(e));
+      } catch (const StoreFull& e) {
+        std::cerr << "cast-server: " << req.method << " " << req.path << ": " << e.what() << "\n";
+        send(res, {507, errorBody(ErrorCode::kInternalError,
+                                  "the server's disk is full: nothing of this request was stored; "
+                                  "free space in the data directory and retry",
+                                  kSourceServer)});
       } catch (const std::exception& e) {
         std::cerr << "cast-server: " << req.method << " " << req.path << ": " << e.what() << "\n";
         send(res, internalError());

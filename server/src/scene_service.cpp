@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <set>
@@ -125,9 +126,45 @@ Eigen::Isometry3d frameFromStored(const json& frame) {
   return X;
 }
 
-SceneService::SceneService(Store& store, RobotCatalog& catalog, std::filesystem::path field_dir)
-    : store_(store), catalog_(catalog), field_dir_(std::move(field_dir)) {
-  std::filesystem::create_directories(field_dir_);
+SceneService::SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits)
+    : store_(store), catalog_(catalog), limits_(std::move(limits)) {
+  std::filesystem::create_directories(limits_.dir);
+  // Temporaries of a save that a crash or a full disk interrupted: this server holds the data
+  // directory's lock, so none is being written.
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(limits_.dir, ec)) {
+    if (entry.path().filename().string().find(".field.tmp.") != std::string::npos) {
+      std::filesystem::remove(entry.path(), ec);
+    }
+  }
+  evictFields({});
+}
+
+void SceneService::evictFields(const std::filesystem::path& keep) {
+  const std::lock_guard lock(eviction_mutex_);
+  struct CacheFile {
+    std::filesystem::path path;
+    std::uintmax_t bytes;
+    std::filesystem::file_time_type used;
+  };
+  std::vector<CacheFile> files;
+  std::uintmax_t total = 0;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(limits_.dir, ec)) {
+    if (entry.path().extension() != ".field") continue;
+    const std::uintmax_t bytes = entry.file_size(ec);
+    if (ec) continue;
+    files.push_back({entry.path(), bytes, entry.last_write_time(ec)});
+    total += bytes;
+  }
+  std::sort(files.begin(), files.end(), [&](const CacheFile& a, const CacheFile& b) {
+    if ((a.path == keep) != (b.path == keep)) return b.path == keep;
+    return a.used < b.used;
+  });
+  for (const CacheFile& file : files) {
+    if (total <= limits_.max_cache_bytes) break;
+    if (std::filesystem::remove(file.path, ec)) total -= file.bytes;
+  }
 }
 
 std::string SceneService::fieldKey(
@@ -159,14 +196,15 @@ std::shared_ptr<const geometry::DistanceField> SceneService::memoized(const std:
 void SceneService::saveField(const planning::Workspace& workspace, const json& field_options) {
   const std::string key = fieldKey(field_options, workspace.objects());
   memoize(key, workspace.sharedField());
-  const std::filesystem::path file = field_dir_ / (key + ".field");
-  if (std::filesystem::exists(file)) return;
+  const std::filesystem::path file = limits_.dir / (key + ".field");
+  if (limits_.max_cache_bytes == 0 || std::filesystem::exists(file)) return;
   try {
     workspace.field().save(file);
   } catch (const geometry::FieldError& e) {
     // The cache is an optimization: a full disk costs a rebuild later, not this request.
     std::cerr << "cast-server: " << e.what() << "\n";
   }
+  evictFields(file);
 }
 
 SceneService::Built SceneService::buildWorkspace(const std::string& robot,
@@ -177,6 +215,7 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
   const auto pairs = catalog_.selfPairs(robot);
   planning::WorkspaceOptions options;
   options.field = field;
+  options.field.max_nodes = limits_.max_nodes;
   options.certifier = catalog_.certifier(robot);
   const json field_json = fieldOptionsJson(field);
   std::map<std::string, planning::WorkspaceObject> by_id;
@@ -186,13 +225,15 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
     field_objects.push_back({o.id, o.mesh_W});
   }
   const std::string key = fieldKey(field_json, by_id);
-  const std::filesystem::path file = field_dir_ / (key + ".field");
+  const std::filesystem::path file = limits_.dir / (key + ".field");
   // In memory (a recent scene of the same content), else on disk, else built.
   std::shared_ptr<const geometry::DistanceField> loaded = memoized(key);
   if (loaded == nullptr && std::filesystem::exists(file)) {
     try {
       loaded = std::make_shared<const geometry::DistanceField>(
-          geometry::DistanceField::load(file, std::move(field_objects), field));
+          geometry::DistanceField::load(file, std::move(field_objects), options.field));
+      std::error_code ec;  // used now: the last to be evicted
+      std::filesystem::last_write_time(file, std::filesystem::file_time_type::clock::now(), ec);
     } catch (const geometry::FieldError& e) {
       std::cerr << "cast-server: rebuilding a cached field: " << e.what() << "\n";
     }

@@ -12,6 +12,8 @@
 #include "store.hpp"
 
 #include <filesystem>
+#include <cstddef>
+#include <cstdint>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -22,8 +24,16 @@ namespace cast::server {
 
 class SceneService {
  public:
-  /// Fields are cached under `field_dir` (created if missing).
-  SceneService(Store& store, RobotCatalog& catalog, std::filesystem::path field_dir);
+  /// Where fields are cached on disk and how much they may take.
+  struct FieldLimits {
+    /// Fields are cached under `dir` (created if missing; partial files of a crash are removed).
+    std::filesystem::path dir;
+    /// The least recently used cache files go beyond this many bytes; 0 keeps none on disk.
+    std::uintmax_t max_cache_bytes = std::uintmax_t{2048} << 20;
+    /// A scene's field may have at most this many nodes (4 bytes each).
+    std::size_t max_nodes = std::size_t{32} << 20;
+  };
+  SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits);
 
   /// POST /v1/scenes -> 201 {"id", "robot", "revision": 1, "objects", "field": {"dims",
   /// "cell_m", "build_ms", "cached"}, "warnings"}. A scene without objects needs a field region.
@@ -63,6 +73,8 @@ class SceneService {
                        const std::map<std::string, planning::WorkspaceObject>& objects) const;
   /// Writes the workspace's field to the disk cache (unless there) and keeps it in memory.
   void saveField(const planning::Workspace& workspace, const nlohmann::json& field_options);
+  /// Removes the least recently used cache files beyond max_cache_bytes, `keep` last.
+  void evictFields(const std::filesystem::path& keep);
   void memoize(const std::string& key, std::shared_ptr<const geometry::DistanceField> field);
   std::shared_ptr<const geometry::DistanceField> memoized(const std::string& key);
   void remember(const std::string& id, int revision,
@@ -74,8 +86,9 @@ class SceneService {
 
   Store& store_;
   RobotCatalog& catalog_;
-  std::filesystem::path field_dir_;
-  std::mutex write_mutex_;  // one scene change at a time
+  FieldLimits limits_;
+  std::mutex write_mutex_;
+  std::mutex eviction_mutex_;  // one scene change at a time
   std::mutex cache_mutex_;
   struct CacheEntry {
     std::string id;

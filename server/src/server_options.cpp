@@ -38,12 +38,13 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
     if (option != "--host" && option != "--port" && option != "--token" &&
         option != "--max-body-mb" && option != "--data-dir" && option != "--workers" &&
         option != "--max-queue" && option != "--max-plan-s" && option != "--header-timeout-s" &&
-        option != "--body-timeout-s" && option != "--max-event-streams") {
+        option != "--body-timeout-s" && option != "--max-event-streams" &&
+        option != "--max-cache-mb" && option != "--max-field-mb") {
       throw ServerUsageError("unknown argument '" + option +
                              "' (usage: cast-server [--host H] [--port P] [--token T] "
                              "[--max-body-mb M] [--data-dir D] [--workers N] [--max-queue Q] "
                              "[--max-plan-s S] [--header-timeout-s S] [--body-timeout-s S] "
-                             "[--max-event-streams N])");
+                             "[--max-event-streams N] [--max-cache-mb M] [--max-field-mb M])");
     }
     if (i + 1 >= args.size()) throw ServerUsageError(option + ": missing value");
     const std::string& value = args[++i];
@@ -69,6 +70,10 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
       options.body_timeout_s = static_cast<int>(parseInteger(option, value, 1, 3600));
     } else if (option == "--max-event-streams") {
       options.max_event_streams = static_cast<int>(parseInteger(option, value, 1, 1000));
+    } else if (option == "--max-cache-mb") {
+      options.max_cache_mb = static_cast<std::size_t>(parseInteger(option, value, 0, 1000000));
+    } else if (option == "--max-field-mb") {
+      options.max_field_mb = static_cast<std::size_t>(parseInteger(option, value, 1, 4096));
     } else {
       options.max_body_bytes = static_cast<std::size_t>(parseInteger(option, value, 1, 4096)) << 20;
     }

@@ -8,6 +8,13 @@ namespace cast::server {
 
 namespace {
 
+// SQLITE_FULL as StoreFull (the HTTP layer answers 507), anything else as StoreError.
+[[noreturn]] void throwStoreError(sqlite3* db, const std::string& message) {
+  if ((sqlite3_extended_errcode(db) & 0xff) == SQLITE_FULL) throw StoreFull(message);
+  throw StoreError(message);
+}
+
+
 using json = nlohmann::json;
 
 constexpr int kSchemaVersion = 1;
@@ -115,7 +122,7 @@ struct Store::Statement {
     if (rc != SQLITE_OK) fail("bind");
   }
   [[noreturn]] void fail(const char* what) const {
-    throw StoreError(std::string("database ") + what + ": " + sqlite3_errmsg(db));
+    throwStoreError(db, std::string("database ") + what + ": " + sqlite3_errmsg(db));
   }
 
   sqlite3* db;
@@ -185,7 +192,7 @@ void Store::exec(const char* sql) {
   if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
     const std::string why = message ? message : sqlite3_errmsg(db_);
     sqlite3_free(message);
-    throw StoreError("database: " + why);
+    throwStoreError(db_, "database: " + why);
   }
 }
 

@@ -29,6 +29,12 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The disk (or the database's quota) is full: nothing of the failed write was stored.
+class StoreFull : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
+
 /// A write lost a race: the scene's latest revision is no longer the one it was based on.
 class StoreConflict : public StoreError {
  public:

@@ -11,7 +11,9 @@
 #include <deque>
 #include <fstream>
 #include <functional>
+#include <iomanip>
 #include <map>
+#include <sstream>
 #include <thread>
 #include <utility>
 
@@ -361,20 +363,20 @@ DistanceField DistanceField::emptyGrid(const std::vector<FieldObject>& objects,
     total *= std::max(2.0, std::ceil((region.max()[a] - field.origin_[a]) / h - 1e-9) + 1.0);
   }
   if (!(total <= static_cast<double>(options.max_nodes))) {
-    throw FieldError("field: the region needs " + std::to_string(static_cast<long double>(total)) +
-                     " nodes, more than max_nodes (" + std::to_string(options.max_nodes) +
-                     "); use a larger cell or a smaller region");
+    constexpr double kMiB = 1024.0 * 1024.0;
+    std::ostringstream message;
+    message << std::setprecision(3) << "field: the region needs " << total << " nodes ("
+            << total * sizeof(float) / kMiB << " MiB), more than the limit of "
+            << static_cast<double>(options.max_nodes) << " ("
+            << static_cast<double>(options.max_nodes) * sizeof(float) / kMiB
+            << " MiB); use a larger cell_m or a smaller region";
+    throw FieldError(message.str());
   }
   std::size_t count = 1;
   for (int a = 0; a < 3; ++a) {
     const double cells = std::ceil((region.max()[a] - field.origin_[a]) / h - 1e-9);
     field.dims_[a] = std::max(2, static_cast<int>(cells) + 1);
     count *= static_cast<std::size_t>(field.dims_[a]);
-  }
-  if (count > options.max_nodes) {
-    throw FieldError("field: the region needs " + std::to_string(count) + " nodes, more than " +
-                     "max_nodes (" + std::to_string(options.max_nodes) + "); use a larger cell " +
-                     "or a smaller region");
   }
   field.values_.assign(count, static_cast<float>(options.max_distance_m));
   return field;
@@ -606,6 +608,16 @@ void DistanceField::save(const std::filesystem::path& file) const {
   static std::atomic<unsigned> counter{0};
   const std::filesystem::path temp =
       file.string() + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  std::error_code ec;
+  // Whatever fails below (a full disk), no partial temporary stays behind.
+  struct RemoveUnlessRenamed {
+    const std::filesystem::path& path;
+    bool renamed = false;
+    ~RemoveUnlessRenamed() {
+      std::error_code ignored;
+      if (!renamed) std::filesystem::remove(path, ignored);
+    }
+  } cleanup{temp};
   {
     std::ofstream out(temp, std::ios::binary | std::ios::trunc);
     if (!out) throw FieldError("field file '" + file.string() + "': cannot write");
@@ -625,14 +637,12 @@ void DistanceField::save(const std::filesystem::path& file) const {
     }
     put(out, valuesChecksum(values_, objects_));
     out.write(kMagic, sizeof(kMagic));  // trailer: a complete file ends with it
-    if (!out) throw FieldError("field file '" + file.string() + "': write failed");
+    out.flush();
+    if (!out) throw FieldError("field file '" + file.string() + "': write failed (disk full?)");
   }
-  std::error_code ec;
   std::filesystem::rename(temp, file, ec);
-  if (ec) {
-    std::filesystem::remove(temp, ec);
-    throw FieldError("field file '" + file.string() + "': cannot rename into place");
-  }
+  if (ec) throw FieldError("field file '" + file.string() + "': cannot rename into place");
+  cleanup.renamed = true;
 }
 
 DistanceField DistanceField::load(const std::filesystem::path& file,

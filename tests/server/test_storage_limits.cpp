@@ -1,0 +1,149 @@
+// What the server keeps on disk and in memory per scene: the field cache's size bound (least
+// recently used files go), the field's node bound, leftovers of interrupted saves, and a full disk
+// (a small tmpfs, where the machine lets the test mount one).
+
+#include "scene_fixtures.hpp"
+
+#include <sys/mount.h>
+
+namespace {
+
+using namespace cast_test;
+namespace fs = std::filesystem;
+
+// A scene of one box with a small explicit field (61 x 61 x 41 nodes, about 0.6 MB on disk).
+json boxScene(double x) {
+  return {{"robot", "bar_lab"},
+          {"objects", json::array({box("crate", x, 5.5, 0.3, 0.4)})},
+          {"field", {{"cell_m", 0.05}, {"min", {x - 1.5, 4.0, 0.0}}, {"max", {x + 1.5, 7.0, 2.0}}}}};
+}
+
+std::vector<fs::path> filesIn(const fs::path& dir, const std::string& containing) {
+  std::vector<fs::path> found;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().filename().string().find(containing) != std::string::npos) {
+      found.push_back(entry.path());
+    }
+  }
+  return found;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (fs::temp_directory_path() / "cast_storage_XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = pattern;
+  }
+  ~TempDir() {
+    std::error_code ignored;
+    fs::remove_all(path_, ignored);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+TEST(FieldCache, LeastRecentlyUsedFilesGoBeyondTheLimit) {
+  TempDir data;
+  fs::create_directories(data.path() / "fields");
+  // A temporary that a crash left behind is removed at the start.
+  std::ofstream(data.path() / "fields" / "abc.field.tmp.123.0") << "partial";
+  ServerProcess server({"--data-dir", data.path().string(), "--max-cache-mb", "1"});
+  const fs::path fields = data.path() / "fields";
+  EXPECT_TRUE(filesIn(fields, ".tmp.").empty());
+
+  auto client = server.client();
+  createScene(client, boxScene(5.0));
+  const std::vector<fs::path> first = filesIn(fields, ".field");
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_LT(fs::file_size(first[0]), std::uintmax_t{1} << 20);
+  // A second field takes the cache past 1 MB: the older one goes.
+  createScene(client, boxScene(8.0));
+  const std::vector<fs::path> second = filesIn(fields, ".field");
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_NE(second[0], first[0]);
+}
+
+TEST(FieldCache, NothingOnDiskWithALimitOfZero) {
+  TempDir data;
+  ServerProcess server({"--data-dir", data.path().string(), "--max-cache-mb", "0"});
+  auto client = server.client();
+  EXPECT_EQ(createScene(client, boxScene(5.0)).at("field").at("cached"), false);
+  EXPECT_TRUE(filesIn(data.path() / "fields", ".field").empty());
+  // The same content again comes from memory.
+  EXPECT_EQ(createScene(client, boxScene(5.0)).at("field").at("cached"), true);
+}
+
+TEST(FieldCache, AFieldLargerThanTheLimitIsRefused) {
+  ServerProcess server({"--max-field-mb", "1"});
+  auto client = server.client();
+  json scene = boxScene(5.0);
+  scene["field"] = {{"cell_m", 0.016}, {"min", {0, 0, 0}}, {"max", {10, 10, 2.5}}};
+  const auto res = postJson(client, "/v1/scenes", scene);
+  expectError(res, 400, -100, "INVALID_REQUEST", "/field");
+  ASSERT_TRUE(res);
+  EXPECT_NE(res->body.find("use a larger cell_m or a smaller region"), std::string::npos)
+      << res->body;
+  EXPECT_TRUE(getJson(client, "/v1/scenes").at("scenes").empty());
+  expectHealthy(server);
+}
+
+// Fills the file system of `dir` to the last byte; the filler is removed with the directory.
+void fillDisk(const fs::path& dir) {
+  std::ofstream filler(dir / "filler", std::ios::binary);
+  const std::string block(64 * 1024, 'x');
+  while (filler.write(block.data(), static_cast<std::streamsize>(block.size()))) filler.flush();
+  // Then byte by byte, so that not even a small write fits.
+  filler.clear();
+  while (filler.put('x')) filler.flush();
+}
+
+TEST(DiskFull, IsSaidAndLeavesNothingHalfWritten) {
+  TempDir mount_point;
+  if (::mount("tmpfs", mount_point.path().c_str(), "tmpfs", 0, "size=6m") != 0) {
+    GTEST_SKIP() << "cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN): "
+                 << std::strerror(errno);
+  }
+  struct Unmount {
+    const fs::path& path;
+    ~Unmount() { ::umount2(path.c_str(), MNT_DETACH); }
+  } unmount{mount_point.path()};
+  const fs::path data = mount_point.path() / "data";
+  std::string first_scene;
+  {
+    ServerProcess server({"--data-dir", data.string()});
+    auto client = server.client();
+    first_scene = createScene(client, boxScene(5.0)).at("id");
+    fillDisk(mount_point.path());
+
+    const auto full = postJson(client, "/v1/scenes", boxScene(8.0));
+    ASSERT_TRUE(full);
+    EXPECT_EQ(full->status, 507) << full->body;
+    const json error = json::parse(full->body).at("error");
+    EXPECT_EQ(error.at("source"), "server");
+    EXPECT_NE(error.at("message").get<std::string>().find("disk is full"), std::string::npos)
+        << full->body;
+    EXPECT_TRUE(filesIn(data / "fields", ".tmp.").empty());
+    const json scenes = getJson(client, "/v1/scenes").at("scenes");
+    ASSERT_EQ(scenes.size(), 1u);
+    EXPECT_EQ(scenes[0].at("id"), first_scene);
+    expectHealthy(server);
+    EXPECT_EQ(server.stop(), 0);
+  }
+  // It starts again on the full disk and serves what it has.
+  {
+    ServerProcess server({"--data-dir", data.string()});
+    auto client = server.client();
+    const json scenes = getJson(client, "/v1/scenes").at("scenes");
+    ASSERT_EQ(scenes.size(), 1u);
+    EXPECT_EQ(scenes[0].at("id"), first_scene);
+    // Once there is room again, writes succeed.
+    fs::remove(mount_point.path() / "filler");
+    createScene(client, boxScene(8.0));
+    EXPECT_EQ(getJson(client, "/v1/scenes").at("scenes").size(), 2u);
+  }
+}
+
+}  // namespace
