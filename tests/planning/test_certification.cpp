@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <tuple>
 
 namespace cast::planning {
@@ -174,6 +176,46 @@ TEST(Certification, TheToleranceKeepsTheMinimaAndSavesExactDistances) {
   EXPECT_LT(reference.arm.distance_m, 0.05);  // the wrist pair is close: the case that matters
   EXPECT_LT(2 * c.exact_queries, reference.exact_queries)
       << c.exact_queries << " vs " << reference.exact_queries;
+}
+
+TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
+  // The long sweep with the wrist turning needs hundreds of exact distances; stopped at once, it
+  // computes at most the 16 between two looks at the clock, and does not pass.
+  const auto robot = testing::barLab();
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  start[0] = 3.5;
+  goal[0] = 6.5;
+  goal[8] += 3.0;  // robot1_joint_6
+  const TimedTrajectory trajectory =
+      timeParameterize(*robot, straightLine(start, goal, 8, 8.0), 8.0 / 7);
+  const MeshCertifier certifier(robot);
+  const CertifyScene scene =
+      sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.05}));
+  const Certificate whole = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+  ASSERT_TRUE(whole.passed()) << whole.violation;
+  EXPECT_EQ(whole.ended, Certificate::Ended::kComplete);
+  ASSERT_GT(whole.exact_queries, 32u);
+
+  CertifyOptions late;
+  late.deadline = std::chrono::steady_clock::now();
+  const Certificate timed_out = certifier.certify(*testing::barLabCollision(), scene, trajectory,
+                                                  late);
+  EXPECT_FALSE(timed_out.passed());
+  EXPECT_EQ(timed_out.ended, Certificate::Ended::kAtDeadline);
+  EXPECT_LE(timed_out.exact_queries, 16u);
+  EXPECT_NE(timed_out.violation.find("certification stopped at the time limit"), std::string::npos)
+      << timed_out.violation;
+
+  const std::atomic<bool> cancel = true;
+  CertifyOptions cancelled;
+  cancelled.cancel = &cancel;
+  const Certificate stopped = certifier.certify(*testing::barLabCollision(), scene, trajectory,
+                                                cancelled);
+  EXPECT_FALSE(stopped.passed());
+  EXPECT_EQ(stopped.ended, Certificate::Ended::kCancelled);
+  EXPECT_LE(stopped.exact_queries, 16u);
+  EXPECT_NE(stopped.violation.find("a cancel"), std::string::npos) << stopped.violation;
 }
 
 }  // namespace

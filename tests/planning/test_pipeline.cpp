@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 namespace cast::planning {
 namespace {
 
@@ -90,6 +92,26 @@ TEST(Pipeline, FailureStatuses) {
   EXPECT_NE(no_ik.message.find("best residual"), std::string::npos) << no_ik.message;
   EXPECT_STREQ(planStatusName(PlanStatus::kInvalidMotionPlan), "INVALID_MOTION_PLAN");
   EXPECT_THROW(planMotion(scene, start, {{"robot3", GroupGoal{}}}), std::invalid_argument);
+}
+
+TEST(Pipeline, ACancelDuringCertificationStopsIt) {
+  const MotionScene scene = robot1Scene();
+  const Eigen::VectorXd start = startConfiguration();
+  Eigen::VectorXd robot1 = start.head(9);
+  robot1[0] = 5.5;
+  std::atomic<bool> cancel = false;
+  PlanOptions options;
+  options.cancel = &cancel;
+  // The cancel comes as certification starts: it must stop there, not after it.
+  options.progress = [&](const std::string& stage, double) {
+    if (stage == "certify") cancel = true;
+  };
+  const PlanResult result =
+      planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}}, options);
+  EXPECT_EQ(result.status, PlanStatus::kPreempted) << result.message;
+  EXPECT_EQ(result.certificate.ended, Certificate::Ended::kCancelled);
+  EXPECT_LE(result.certificate.exact_queries, 16u);
+  EXPECT_TRUE(result.trajectory.samples.empty());
 }
 
 TEST(Pipeline, ScriptedMovesAreCertifiedNotOptimized) {

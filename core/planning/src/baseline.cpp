@@ -59,9 +59,8 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   }
 
   const auto seed_start = Clock::now();
-  const RrtOptions rrt = internal::seedOptions(
-      options, begin + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(std::max(options.time_limit_s, 0.0))));
+  const auto deadline = internal::planDeadline(options, begin);
+  const RrtOptions rrt = internal::seedOptions(options, deadline);
   internal::SubspaceRrtConnect planner(robot, field, start, goal, rrt, std::move(joints));
   const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.cancel);
   result.timing.seed_ms = result.timing.search_ms = msSince(seed_start);
@@ -97,12 +96,13 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   result.sphere_clearance =
       sphereClearance(robot, field, states, dt, 4 * options.gpmp.interpolation);
   const auto certify_start = Clock::now();
-  result.certificate =
-      scene.certifier->certify(robot, scene.certify, result.trajectory, options.certify);
+  result.certificate = scene.certifier->certify(robot, scene.certify, result.trajectory,
+                                                internal::certifyOptions(options, deadline));
   result.timing.certify_ms = msSince(certify_start);
   if (!result.certificate.passed()) {
     result.trajectory = {};
-    return finish(PlanStatus::kInvalidMotionPlan, result.certificate.violation);
+    return finish(internal::failedCertificateStatus(result.certificate),
+                  result.certificate.violation);
   }
   if (result.certificate.obstacle.distance_m < options.clearance_m) {
     result.warnings.push_back(internal::clearanceWarning(result.certificate, options.clearance_m));

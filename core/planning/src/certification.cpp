@@ -211,18 +211,21 @@ class Search {
     const std::size_t last = dense_.size() - 1;
     std::vector<double> first(queries_.size());
     for (std::size_t i = 0; i < queries_.size(); ++i) {
+      if (stopping()) return;
       // Enough for the whole trajectory to be dropped at once if both ends are that far.
       const Query& query = queries_[i];
       first[i] = distance(i, 0, dropBelow(query) + 0.5 * motion(query, 0, last));
     }
     if (last == 0) return;
     for (std::size_t i = 0; i < queries_.size(); ++i) {
+      if (stopping()) return;
       const Query& query = queries_[i];
       const double m = motion(query, 0, last);
       const double d_last = distance(i, last, 2.0 * dropBelow(query) + m - first[i]);
       push({i, 0, last, first[i], d_last, 0.0});
     }
     while (!open_.empty()) {
+      if (stopping()) return;
       const Interval interval = open_.top();
       open_.pop();
       if (dropped(interval)) continue;
@@ -246,6 +249,27 @@ class Search {
     double lower;         // ... and over the whole interval
     bool operator<(const Interval& other) const { return lower > other.lower; }  // min-heap
   };
+
+  // True once the deadline has passed or a cancel came (then noted in the certificate). Looked at
+  // every 16 steps, each at most one exact distance (well under a millisecond).
+  bool stopping() {
+    using Ended = Certificate::Ended;
+    if (out_.ended != Ended::kComplete) return true;
+    if ((++steps_ & 15u) != 0) return false;
+    if (options_.cancel != nullptr && options_.cancel->load()) {
+      out_.ended = Ended::kCancelled;
+    } else if (std::chrono::steady_clock::now() >= options_.deadline) {
+      out_.ended = Ended::kAtDeadline;
+    } else {
+      return false;
+    }
+    if (out_.violation.empty()) {
+      out_.violation = std::string("certification stopped at ") +
+                       (out_.ended == Ended::kCancelled ? "a cancel" : "the time limit") +
+                       " after " + std::to_string(out_.exact_queries) + " exact distances";
+    }
+    return true;
+  }
 
   // Clearances beyond the report limit are reported as the limit.
   double minimum(const Query& query) const {
@@ -357,6 +381,7 @@ class Search {
   std::vector<Query> queries_;
   std::priority_queue<Interval> open_;
   double first_contact_t_ = 0.0;
+  unsigned steps_ = 0;
 };
 
 }  // namespace

@@ -87,9 +87,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
   internal::checkScene(scene);
   const auto begin = Clock::now();
-  const auto deadline =
-      begin + std::chrono::duration_cast<Clock::duration>(
-                  std::chrono::duration<double>(std::max(options.time_limit_s, 0.0)));
+  const auto deadline = internal::planDeadline(options, begin);
   const costs::RobotCollisionModel& robot = *scene.robot;
   const geometry::DistanceField& field = *scene.field;
   const robot::RobotModel& model = robot.robot();
@@ -217,6 +215,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   GpmpOptions gpmp = options.gpmp;
   gpmp.optimizer.deadline = deadline;
   gpmp.optimizer.cancel = options.cancel;
+  const CertifyOptions certify = internal::certifyOptions(options, deadline);
   std::optional<PlanResult> best;  // certified, best obstacle clearance so far
   std::string violation = "the optimizer failed";
   const double per_attempt = 0.8 / std::max(options.attempts, 1);
@@ -252,8 +251,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
         sphereClearance(robot, field, states, optimized.dt, 4 * optimized.interpolation + 3);
     report("certify", 0.2 + per_attempt * (attempt + 0.75));
     const auto certify_start = Clock::now();
-    result.certificate =
-        scene.certifier->certify(robot, scene.certify, result.trajectory, options.certify);
+    result.certificate = scene.certifier->certify(robot, scene.certify, result.trajectory, certify);
     result.timing.certify_ms += msSince(certify_start);
     gpmp.sigma_obstacle *= 0.5;
     gpmp.sigma_self *= 0.5;
@@ -300,6 +298,7 @@ PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start
                           double delta, const PlanOptions& options) {
   internal::checkScene(scene);
   const auto begin = Clock::now();
+  const auto deadline = internal::planDeadline(options, begin);
   const robot::RobotModel& model = scene.robot->robot();
   if (start.size() != model.dof() || joint < 0 || joint >= model.dof()) {
     throw std::invalid_argument("scripted move: wrong start size or joint index");
@@ -334,11 +333,13 @@ PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start
   result.sphere_clearance = sphereClearance(*scene.robot, *scene.field, {a, b}, 1.0, 20);
   const auto certify_start = Clock::now();
   result.certificate =
-      scene.certifier->certify(*scene.robot, scene.certify, result.trajectory, options.certify);
+      scene.certifier->certify(*scene.robot, scene.certify, result.trajectory,
+                               internal::certifyOptions(options, deadline));
   result.timing.certify_ms = msSince(certify_start);
   if (!result.certificate.passed()) {
     result.trajectory = {};
-    return finish(PlanStatus::kInvalidMotionPlan, result.certificate.violation);
+    return finish(internal::failedCertificateStatus(result.certificate),
+                  result.certificate.violation);
   }
   return finish(PlanStatus::kSucceeded, "");
 }

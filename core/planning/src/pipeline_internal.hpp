@@ -4,6 +4,7 @@
 
 #include "cast/planning/pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 #include <stdexcept>
@@ -18,6 +19,13 @@ inline void checkScene(const MotionScene& scene) {
   }
 }
 
+/// When a plan that began at `begin` must end: its options.time_limit_s later.
+inline std::chrono::steady_clock::time_point planDeadline(
+    const PlanOptions& options, std::chrono::steady_clock::time_point begin) {
+  return begin + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                     std::chrono::duration<double>(std::max(options.time_limit_s, 0.0)));
+}
+
 /// The RRT seed's budget is the plan's time limit less what the later stages (optimization,
 /// timing, certification) are kept: this share of the limit, at most kLaterStagesMax_s.
 inline constexpr double kLaterStagesShare = 0.25;
@@ -26,6 +34,25 @@ inline constexpr double kLaterStagesMax_s = 2.0;
 /// options.rrt with the seed's budget (until `deadline`, less the later stages' share) and the
 /// plan's cancel flag.
 RrtOptions seedOptions(const PlanOptions& options, std::chrono::steady_clock::time_point deadline);
+
+/// options.certify with the plan's deadline and cancel flag.
+inline CertifyOptions certifyOptions(const PlanOptions& options,
+                                     std::chrono::steady_clock::time_point deadline) {
+  CertifyOptions certify = options.certify;
+  certify.deadline = deadline;
+  certify.cancel = options.cancel;
+  return certify;
+}
+
+/// The status of a plan whose only candidate failed certification.
+inline PlanStatus failedCertificateStatus(const Certificate& c) {
+  switch (c.ended) {
+    case Certificate::Ended::kCancelled: return PlanStatus::kPreempted;
+    case Certificate::Ended::kAtDeadline: return PlanStatus::kTimedOut;
+    case Certificate::Ended::kComplete: break;
+  }
+  return PlanStatus::kInvalidMotionPlan;
+}
 
 /// The warning of a certified plan that misses the clearance target.
 inline std::string clearanceWarning(const Certificate& c, double target) {

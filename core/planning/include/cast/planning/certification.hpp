@@ -36,6 +36,8 @@
 
 #include <Eigen/Geometry>
 
+#include <atomic>
+#include <chrono>
 #include <limits>
 #include <memory>
 #include <string>
@@ -52,6 +54,10 @@ struct CertifyOptions {
   /// the slack that lets the search drop stretches near, but not below, the minimum.
   double tolerance_m = 1e-3;
   double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
+  /// The search stops at this time, or once *cancel is true (checked every few distances, well
+  /// within 50 ms): the certificate then does not pass (Certificate::ended).
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 struct MeshClearance {
@@ -73,8 +79,11 @@ struct Certificate {
   std::size_t configurations = 0;  ///< dense configurations covered
   std::size_t exact_queries = 0;   ///< mesh-mesh distances computed (FCL)
   double tolerance_m = 0.0;        ///< CertifyOptions::tolerance_m of this certificate
+  /// Whether the search ran to its end; if not, `violation` says where it stopped.
+  enum class Ended { kComplete, kAtDeadline, kCancelled };
+  Ended ended = Ended::kComplete;
 
-  bool passed() const { return collision_free && within_limits; }
+  bool passed() const { return collision_free && within_limits && ended == Ended::kComplete; }
 };
 
 /// An object carried by a link during one motion.
