@@ -19,6 +19,16 @@ endif()
 
 option(CAST_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CAST_BUILD_BENCHMARKS "Build the Google Benchmark suites" ON)
+# The fuzz preset (clang): everything instrumented for libFuzzer, with ASan and UBSan.
+option(CAST_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
+if(CAST_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CAST_FUZZ needs clang (the fuzz preset sets it)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -30,7 +40,7 @@ pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom tinyxml console_bridg
 add_library(cast_warnings INTERFACE)
 target_compile_options(cast_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
   -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Wunused -Woverloaded-virtual
-  -Wconversion -Wno-sign-conversion -Werror)
+  -Wconversion -Wno-sign-conversion $<$<NOT:$<BOOL:${CAST_FUZZ}>>:-Werror>)
 
 # Where the embedded robot cells live (URDF + collision meshes). CAST_ROBOTS_DIR in the
 # environment overrides it at run time, e.g. for an installed copy.
@@ -44,4 +54,7 @@ add_subdirectory(server)
 if(CAST_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CAST_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -295,6 +295,14 @@ Reply SceneService::create(const json& body) {
                    "\"field\": {\"min\": [x, y, z], \"max\": [x, y, z]} covering where objects "
                    "will be added");
   }
+  // The region is fixed for the scene's life: stored resolved, so that every revision rebuilds
+  // (after a restart or an eviction) the grid that its first one had.
+  if (!scene.field.region) {
+    Eigen::AlignedBox3d bounds;
+    for (const api::SceneObject& o : scene.objects) bounds.extend(geometry::bounds(o.mesh_W));
+    scene.field.region = translatingGeometryErrors(
+        [&] { return geometry::DistanceField::automaticRegion(bounds, scene.field); });
+  }
   SceneRevision revision;
   revision.scene = newId("s_");
   revision.robot = robot;

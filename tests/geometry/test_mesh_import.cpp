@@ -614,6 +614,18 @@ end_header
   EXPECT_EQ(capped.kind(), Kind::kTooLarge) << capped.what();
 }
 
+TEST(MeshImportRejects, FacesWithoutVerticesBeforeAssimpAbortsOnThem) {
+  // Found by scripts/fuzz: a face count that is no number leaves a face of 0 indices, on which
+  // assimp 5.2.5's Triangulate fails its own assertion and aborts the whole process.
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n\x1e 0 3 2\n3 1 2 3\n";
+  const MeshError e = importError(ply, MeshFormat::kPly);
+  EXPECT_EQ(e.kind(), Kind::kParseFailed) << e.what();
+  EXPECT_NE(std::string(e.what()).find("has no vertices"), std::string::npos) << e.what();
+}
+
 TEST(MeshImportRejects, GarbageInEveryFormat) {
   const std::string garbage = "\x01\x02 this is not a mesh \xff\xfe";
   for (MeshFormat f : {MeshFormat::kStl, MeshFormat::kObj, MeshFormat::kPly, MeshFormat::kGltf,

@@ -94,6 +94,7 @@ class ServerProcess {
   }
 
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
 
   /// SIGTERM, then the exit status (-1 when it did not exit normally).
   int stop() {

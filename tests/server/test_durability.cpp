@@ -81,6 +81,31 @@ TEST(Durability, KillDuringAPlanKeepsAcknowledgedWork) {
   EXPECT_EQ(createScene(client).at("field").at("cached"), true);
 }
 
+TEST(Durability, ARevisionKeepsItsFieldGridAcrossARestart) {
+  // The first revision's automatic region is the scene's for life: a later revision with an
+  // object beyond it is rebuilt after a restart on the same grid, not on a grid of its own.
+  DataDir dir;
+  std::string scene;
+  json before;
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    scene = createScene(client).at("id");
+    const auto added = postJson(client, "/v1/scenes/" + scene + "/objects",
+                                {{"objects", json::array({box("far", 9.0, 2.0, 0.5, 0.3)})}});
+    ASSERT_TRUE(added);
+    ASSERT_EQ(added->status, 200) << added->body;
+    EXPECT_EQ(json::parse(added->body).at("warnings").size(), 1u);  // beyond the region
+    before = getJson(client, "/v1/scenes/" + scene + "?revision=2").at("field");
+  }
+  ServerProcess restarted(dir.args());
+  auto client = restarted.client();
+  const json after = getJson(client, "/v1/scenes/" + scene + "?revision=2").at("field");
+  EXPECT_EQ(after.at("dims"), before.at("dims"));
+  EXPECT_EQ(after.at("min"), before.at("min"));
+  EXPECT_EQ(after.at("max"), before.at("max"));
+}
+
 json threeBoxes(int i) {
   return {{"robot", "bar_lab"},
           {"objects", json::array({box("a", 6.0 + 0.01 * i, 5.0, 0.3, 0.3),

@@ -325,6 +325,22 @@ void checkOptions(const FieldOptions& options) {
 
 }  // namespace
 
+Eigen::AlignedBox3d DistanceField::automaticRegion(const Eigen::AlignedBox3d& object_bounds,
+                                                   const FieldOptions& options) {
+  if (object_bounds.isEmpty()) throw FieldError("field: no objects and no region given");
+  Eigen::AlignedBox3d region = object_bounds;
+  region.min().array() -= options.margin_m;
+  region.max().array() += options.margin_m;
+  // Nothing lies below the floor: keep one cell under it.
+  for (const Plane& plane : options.planes) {
+    if (plane.normal == Eigen::Vector3d::UnitZ()) {
+      region.min().z() = std::max(region.min().z(), plane.offset - options.cell_m);
+    }
+  }
+  if (region.isEmpty()) throw FieldError("field: the objects lie below the floor");
+  return region;
+}
+
 DistanceField DistanceField::emptyGrid(const std::vector<FieldObject>& objects,
                                        const FieldOptions& options) {
   checkOptions(options);
@@ -340,17 +356,9 @@ DistanceField DistanceField::emptyGrid(const std::vector<FieldObject>& objects,
   if (options.region) {
     region = *options.region;
   } else {
-    for (const FieldObject& object : objects) region.extend(bounds(object.mesh));
-    if (region.isEmpty()) throw FieldError("field: no objects and no region given");
-    region.min().array() -= options.margin_m;
-    region.max().array() += options.margin_m;
-    // Nothing lies below the floor: keep one cell under it.
-    for (const Plane& plane : options.planes) {
-      if (plane.normal == Eigen::Vector3d::UnitZ()) {
-        region.min().z() = std::max(region.min().z(), plane.offset - options.cell_m);
-      }
-    }
-    if (region.isEmpty()) throw FieldError("field: the objects lie below the floor");
+    Eigen::AlignedBox3d object_bounds;
+    for (const FieldObject& object : objects) object_bounds.extend(bounds(object.mesh));
+    region = automaticRegion(object_bounds, options);
   }
 
   DistanceField field;

@@ -489,6 +489,12 @@ void checkRawMeshes(const aiScene& scene, const std::string& object) {
       if (face.mNumIndices > 0 && face.mIndices == nullptr) {
         throw MeshError(Kind::kParseFailed, object, "face " + std::to_string(f) + " has no data");
       }
+      // assimp's Triangulate miscounts such faces and aborts the process on its own assertion
+      // (found by scripts/fuzz: a PLY face whose count is not a number).
+      if (face.mNumIndices == 0) {
+        throw MeshError(Kind::kParseFailed, object,
+                        "face " + std::to_string(f) + where + " has no vertices");
+      }
       for (unsigned k = 0; k < face.mNumIndices; ++k) {
         if (face.mIndices[k] >= mesh->mNumVertices) {
           throw MeshError(Kind::kIndexOutOfRange, object,

@@ -81,6 +81,13 @@ class DistanceField {
   /// object that is no valid mesh or reaches beyond kWorldBound_m.
   static DistanceField build(std::vector<FieldObject> objects, const FieldOptions& options);
 
+  /// The region build() gives a field without options.region: the objects' bounds grown by
+  /// margin_m, kept one cell above the floor planes. A caller that stores a field's options
+  /// stores this region with them, so that the same objects, or more added later, rebuild the
+  /// same grid. @throws FieldError for empty bounds or objects below the floor.
+  static Eigen::AlignedBox3d automaticRegion(const Eigen::AlignedBox3d& object_bounds,
+                                             const FieldOptions& options);
+
   /// This field plus one object (incremental). @throws FieldError for a duplicate id or an object
   /// build() would refuse.
   DistanceField withObject(FieldObject object) const;
