@@ -21,7 +21,8 @@ add_library(cast_server_lib
   src/http_server.cpp)
 add_library(cast::server ALIAS cast_server_lib)
 target_include_directories(cast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSION}"
+  CAST_MESH_IMPORT="$<TARGET_FILE:cast-mesh-import>")
 target_link_libraries(cast_server_lib
   PUBLIC cast::api cast::robot
   PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 OpenSSL::Crypto Threads::Threads
@@ -29,3 +30,4 @@ target_link_libraries(cast_server_lib
 
 add_executable(cast-server src/main.cpp)
 target_link_libraries(cast-server PRIVATE cast::server Threads::Threads cast_warnings)
+add_dependencies(cast-server cast-mesh-import)

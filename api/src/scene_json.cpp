@@ -131,6 +131,7 @@ Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
   geometry::ImportOptions import;
   import.scale = scale;
   import.limits = limits.per_mesh;
+  import.isolation = limits.isolation;
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const std::string object_path = jsonPointerChild(objects_path, i);
     const nlohmann::json& object = objects.at(i);

@@ -4,6 +4,7 @@ find_package(assimp REQUIRED)
 add_library(cast_geometry
   src/triangle_mesh.cpp
   src/mesh_import.cpp
+  src/mesh_import_isolated.cpp
   src/triangle_tree.cpp
   src/distance_field.cpp
   src/sphere_model.cpp
@@ -14,3 +15,7 @@ target_include_directories(cast_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(cast_geometry
   PUBLIC Eigen3::Eigen
   PRIVATE cast_warnings Threads::Threads fcl assimp::assimp)
+
+# The child of isolated imports (ImportIsolation): cast-server runs it for every mesh file.
+add_executable(cast-mesh-import tools/cast_mesh_import.cpp)
+target_link_libraries(cast-mesh-import PRIVATE cast::geometry cast_warnings)

@@ -17,6 +17,7 @@
 #include <atomic>
 #include <cctype>
 #include <charconv>
+#include <cstdlib>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -90,6 +91,21 @@ int workerCount(int requested) {
 // and event streams (capped) still leave 8 for health checks and quick reads.
 int httpThreads(const ServerOptions& options) {
   return workerCount(options.workers) + options.max_queue + options.max_event_streams + 8;
+}
+
+// Mesh files are imported by cast-mesh-import (built beside this server; CAST_MESH_IMPORT in the
+// environment overrides where it is) in a child process with --import-mb and --import-s.
+api::SceneLimits sceneDecoding(const ServerOptions& options) {
+  api::SceneLimits limits;
+  const char* helper = std::getenv("CAST_MESH_IMPORT");
+  limits.isolation.helper = helper != nullptr && *helper != '\0' ? helper : CAST_MESH_IMPORT;
+  if (::access(limits.isolation.helper.c_str(), X_OK) != 0) {
+    throw std::runtime_error("the mesh importer '" + limits.isolation.helper.string() +
+                             "' is missing or not executable (set CAST_MESH_IMPORT)");
+  }
+  limits.isolation.memory_mb = options.import_mb;
+  limits.isolation.time_limit_s = options.import_s;
+  return limits;
 }
 
 ConnectionLimits connectionLimits(const ServerOptions& options) {
@@ -220,7 +236,8 @@ struct HttpServer::Impl {
         store(data_dir / "cast.db"),
         scenes(store, catalog,
                {data_dir / "fields", std::uintmax_t{options.max_cache_mb} << 20,
-                (options.max_field_mb << 20) / sizeof(float)}),
+                (options.max_field_mb << 20) / sizeof(float)},
+               sceneDecoding(options)),
         plans(store, scenes, catalog,
               {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {
     const int interrupted = store.failInterruptedJobs();
@@ -534,6 +551,7 @@ void HttpServer::stop() {
   // Running plans would hold their HTTP threads (synchronous answers, event streams) until they
   // finish: cancelled first, they end within the planner's next check.
   impl_->plans.cancelAll();
+  impl_->scenes.stop();
   impl_->http.shutdown();
 }
 

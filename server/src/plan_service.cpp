@@ -136,7 +136,7 @@ Reply PlanService::submitPlan(const json& body) {
   // Room in the queue first: a full server refuses before decoding meshes or building fields.
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
-  const api::SceneReference reference = api::sceneReferenceFromJson(body);
+  const api::SceneReference reference = api::sceneReferenceFromJson(body, scenes_.decoding());
   std::shared_ptr<const planning::Workspace> workspace;
   std::string robot;
   int scene_revision = 0;
@@ -286,7 +286,7 @@ Reply PlanService::submitAssembly(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
-  auto scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body));
+  auto scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body, scenes_.decoding()));
   const std::string robot = scene->robot.empty() ? "bar_lab" : scene->robot;
   std::shared_ptr<const robot::RobotModel> model;
   try {

@@ -126,8 +126,10 @@ Eigen::Isometry3d frameFromStored(const json& frame) {
   return X;
 }
 
-SceneService::SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits)
-    : store_(store), catalog_(catalog), limits_(std::move(limits)) {
+SceneService::SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits,
+                           api::SceneLimits decoding)
+    : store_(store), catalog_(catalog), limits_(std::move(limits)), decoding_(std::move(decoding)) {
+  decoding_.isolation.cancel = &stopping_;
   std::filesystem::create_directories(limits_.dir);
   // Temporaries of a save that a crash or a full disk interrupted: this server holds the data
   // directory's lock, so none is being written.
@@ -282,7 +284,7 @@ std::shared_ptr<const planning::Workspace> SceneService::recall(const std::strin
 
 Reply SceneService::create(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
-  api::Scene scene = api::sceneFromJson(body);
+  api::Scene scene = api::sceneFromJson(body, "", decoding_);
   const std::string robot = scene.robot.empty() ? "bar_lab" : scene.robot;
   try {
     catalog_.model(robot);
@@ -389,7 +391,7 @@ Reply SceneService::addObjects(const std::string& id, const json& body) {
   json part = json::object();
   if (body.contains("objects")) part["objects"] = body.at("objects");
   if (body.contains("units")) part["units"] = body.at("units");
-  api::Scene added = api::sceneFromJson(part);
+  api::Scene added = api::sceneFromJson(part, "", decoding_);
   const std::lock_guard lock(write_mutex_);
   const Resolved base = workspace(id, 0, "");
   SceneRevision next_revision = *store_.sceneRevision(id, base.revision);

@@ -12,6 +12,7 @@
 #include "store.hpp"
 
 #include <filesystem>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <list>
@@ -33,7 +34,10 @@ class SceneService {
     /// A scene's field may have at most this many nodes (4 bytes each).
     std::size_t max_nodes = std::size_t{32} << 20;
   };
-  SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits);
+  /// `decoding`: how scene JSON is decoded (mesh files in a child process, with its limits); its
+  /// isolation.cancel is set to this service's stop flag.
+  SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits,
+               api::SceneLimits decoding);
 
   /// POST /v1/scenes -> 201 {"id", "robot", "revision": 1, "objects", "field": {"dims",
   /// "cell_m", "build_ms", "cached"}, "warnings"}. A scene without objects needs a field region.
@@ -48,6 +52,11 @@ class SceneService {
   Reply get(const std::string& id, int revision);
   /// GET /v1/scenes -> {"scenes": [{"id", "robot", "revision"}]}.
   Reply list();
+
+  /// How every scene in a request is decoded (plans' inline scenes and assemblies too).
+  const api::SceneLimits& decoding() const { return decoding_; }
+  /// Kills running mesh imports and fails later ones (the server is stopping).
+  void stop() { stopping_ = true; }
 
   struct Resolved {
     std::shared_ptr<const planning::Workspace> workspace;
@@ -87,6 +96,8 @@ class SceneService {
   Store& store_;
   RobotCatalog& catalog_;
   FieldLimits limits_;
+  std::atomic<bool> stopping_{false};
+  api::SceneLimits decoding_;
   std::mutex write_mutex_;
   std::mutex eviction_mutex_;  // one scene change at a time
   std::mutex cache_mutex_;

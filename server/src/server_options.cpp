@@ -39,12 +39,14 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
         option != "--max-body-mb" && option != "--data-dir" && option != "--workers" &&
         option != "--max-queue" && option != "--max-plan-s" && option != "--header-timeout-s" &&
         option != "--body-timeout-s" && option != "--max-event-streams" &&
-        option != "--max-cache-mb" && option != "--max-field-mb") {
+        option != "--max-cache-mb" && option != "--max-field-mb" && option != "--import-mb" &&
+        option != "--import-s") {
       throw ServerUsageError("unknown argument '" + option +
                              "' (usage: cast-server [--host H] [--port P] [--token T] "
                              "[--max-body-mb M] [--data-dir D] [--workers N] [--max-queue Q] "
                              "[--max-plan-s S] [--header-timeout-s S] [--body-timeout-s S] "
-                             "[--max-event-streams N] [--max-cache-mb M] [--max-field-mb M])");
+                             "[--max-event-streams N] [--max-cache-mb M] [--max-field-mb M] "
+                             "[--import-mb M] [--import-s S])");
     }
     if (i + 1 >= args.size()) throw ServerUsageError(option + ": missing value");
     const std::string& value = args[++i];
@@ -74,6 +76,10 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
       options.max_cache_mb = static_cast<std::size_t>(parseInteger(option, value, 0, 1000000));
     } else if (option == "--max-field-mb") {
       options.max_field_mb = static_cast<std::size_t>(parseInteger(option, value, 1, 4096));
+    } else if (option == "--import-mb") {
+      options.import_mb = static_cast<std::size_t>(parseInteger(option, value, 64, 65536));
+    } else if (option == "--import-s") {
+      options.import_s = static_cast<int>(parseInteger(option, value, 1, 600));
     } else {
       options.max_body_bytes = static_cast<std::size_t>(parseInteger(option, value, 1, 4096)) << 20;
     }

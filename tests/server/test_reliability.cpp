@@ -193,6 +193,47 @@ TEST(Reliability, HostileRequestsGetTypedAnswersWithBoundedMemory) {
   EXPECT_EQ(getJson(client, "/v1/scenes"), scenes_before);
 }
 
+// A binary STL of n small triangles in rows.
+std::string binaryStl(std::uint32_t n) {
+  std::string stl(80, '\0');
+  stl.append(reinterpret_cast<const char*>(&n), 4);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const float x = static_cast<float>(i % 500) * 0.01f;
+    const float y = static_cast<float>(i / 500) * 0.01f;
+    const float values[12] = {0, 0, 1, x, y, 0, x + 0.01f, y, 0, x, y + 0.01f, 0};
+    stl.append(reinterpret_cast<const char*>(values), sizeof values);
+    stl.append(2, '\0');
+  }
+  return stl;
+}
+
+TEST(Reliability, AMeshImportBeyondItsLimitsCostsOnlyItsChildProcess) {
+  // Mesh files are imported in a child process with --import-mb of address space: 200000
+  // triangles need more than 64 MB there. The server answers typed and its memory stays put.
+  ServerProcess server({"--import-mb", "64"});
+  auto client = server.client();
+  const json scene = sceneWithMesh(fileMesh("stl", binaryStl(200000)));
+  resetPeakRss(server.pid());
+  const double before_mb = peakRssMb(server.pid());
+  const auto res = postJson(client, "/v1/scenes", scene);
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400) << res->body;
+  const json error = json::parse(res->body).at("error");
+  EXPECT_EQ(error.at("name"), "INVALID_MESH");
+  const std::string message = error.at("message");
+  EXPECT_TRUE(message.find("bad_alloc") != message.npos ||
+              message.find("memory limit") != message.npos ||
+              message.find("isolated importer crashed") != message.npos)
+      << message;
+  // The server held the request body and its decoded bytes (a few times 7 MB), not the import.
+  EXPECT_LT(peakRssMb(server.pid()), before_mb + 128.0);
+  expectHealthy(server);
+  // A file within the limit imports.
+  const auto fine = postJson(client, "/v1/scenes", sceneWithMesh(fileMesh("stl", binaryStl(2000))));
+  ASSERT_TRUE(fine);
+  EXPECT_EQ(fine->status, 201) << fine->body;
+}
+
 // What one acknowledged write promised: the scene's objects (id and triangles) at a revision.
 using Promised = std::map<std::pair<std::string, int>, json>;
 

@@ -1,5 +1,7 @@
 #include "cast/geometry/mesh_import.hpp"
 
+#include "mesh_import_isolated.hpp"
+
 #include <assimp/BaseImporter.h>
 #include <assimp/importerdesc.h>
 #include <assimp/material.h>
@@ -631,6 +633,7 @@ ImportedMesh importMesh(std::span<const std::byte> bytes, MeshFormat format,
                         std::to_string(options.max_bytes) + " bytes");
   }
   if (bytes.empty()) throw MeshError(Kind::kParseFailed, name, "the input is empty (0 bytes)");
+  if (!options.isolation.helper.empty()) return internal::importIsolated(bytes, format, name, options);
   if (format == MeshFormat::kStl) checkStl(bytes, name, options.limits);
   if (format == MeshFormat::kPly) checkPly(bytes, name, options.limits);
   if (format == MeshFormat::kGlb) checkGlb(bytes, name);

@@ -38,6 +38,8 @@ struct SceneLimits {
   geometry::MeshLimits per_mesh;  ///< triangle cap of one object
   std::size_t max_objects = 1000;
   std::size_t max_total_triangles = 4'000'000;
+  /// Mesh files are imported in a child process when its helper is set (the server's way).
+  geometry::ImportIsolation isolation;
 };
 
 /// `value` has "robot", "units", "field" and "objects", and the fields of `also_known` that the

@@ -31,6 +31,7 @@
 
 #include "cast/geometry/triangle_mesh.hpp"
 
+#include <atomic>
 #include <cstddef>
 #include <filesystem>
 #include <optional>
@@ -47,10 +48,24 @@ enum class MeshFormat { kStl, kObj, kPly, kGltf, kGlb };
 std::optional<MeshFormat> meshFormatFromName(std::string_view name);
 std::string_view meshFormatName(MeshFormat format);
 
+/// Importing in a child process, the server's way: assimp's crashes, its aborting assertions and
+/// runaway allocations or loops then end the child (and the import, with a MeshError), never the
+/// caller. The child is `helper` (the cast-mesh-import executable), which sets its own memory and
+/// CPU limits, reads the bytes on stdin and writes the mesh or the MeshError on stdout; the
+/// caller re-validates what comes back.
+struct ImportIsolation {
+  std::filesystem::path helper;  ///< empty: import in this process
+  std::size_t memory_mb = 2048;  ///< the child's address space
+  double time_limit_s = 30.0;    ///< wall clock (and, rounded up, the child's CPU limit)
+  /// Checked every 50 ms: once true the child is killed and the import fails (a server stop).
+  const std::atomic<bool>* cancel = nullptr;
+};
+
 struct ImportOptions {
   double scale = 1.0;  ///< applied to every coordinate (mm -> m: 0.001)
   MeshLimits limits;
   std::size_t max_bytes = 256u << 20;  ///< input size cap, checked before parsing
+  ImportIsolation isolation;
 };
 
 struct ImportedMesh {
@@ -76,11 +91,19 @@ struct ImportAudit {
 ///   the triangle cap), kParseFailed (assimp's error text, a truncated binary STL, a PLY header
 ///   declaring more elements than its bytes hold, `scale` not finite and positive ...),
 ///   kExternalReference (names the first refused path), kNonFinite, kIndexOutOfRange (also when
-///   assimp's OBJ reader reports an index out of range), kEmpty.
+///   assimp's OBJ reader reports an index out of range), kEmpty; isolated, also kParseFailed when
+///   the child crashed or could not run, kTooLarge when it ran out of its memory or time, and
+///   kParseFailed "cancelled" on a cancel.
 ImportedMesh importMesh(std::span<const std::byte> bytes, MeshFormat format,
                         std::string_view object, const ImportOptions& options = {});
 
-/// As above, reporting the IO requests in `audit`.
+/// The child's side of an isolated import (the cast-mesh-import executable's main): argv is
+/// FORMAT OBJECT MAX_BYTES MAX_TRIANGLES MEMORY_MB CPU_S; the bytes come on stdin; the answer goes
+/// to stdout. Returns the exit status.
+int runMeshImportChild(int argc, char** argv);
+
+/// As above, reporting the IO requests in `audit` (in this process only: an isolated import
+/// leaves it empty).
 ImportedMesh importMesh(std::span<const std::byte> bytes, MeshFormat format,
                         std::string_view object, const ImportOptions& options, ImportAudit& audit);
 
