@@ -626,6 +626,20 @@ TEST(MeshImportRejects, FacesWithoutVerticesBeforeAssimpAbortsOnThem) {
   EXPECT_NE(std::string(e.what()).find("has no vertices"), std::string::npos) << e.what();
 }
 
+TEST(MeshImportRejects, AnEndHeaderLineWithMoreOnIt) {
+  // Found by scripts/fuzz: assimp 5.2.5 took "end_headeroperty ..." for another header line and
+  // read the binary body past its end (a segfault).
+  std::vector<std::byte> ply = bytesOf(
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\nproperty list uchar int "
+      "vertex_indices\nend_headeroperty float x\nproperty float y\nel");
+  for (int i = 0; i < 9; ++i) testing::appendFloat(ply, 0.f);
+  const MeshError e = importError(ply, MeshFormat::kPly);
+  EXPECT_EQ(e.kind(), Kind::kParseFailed);
+  EXPECT_NE(std::string(e.what()).find("'end_header' alone on its line"), std::string::npos)
+      << e.what();
+}
+
 TEST(MeshImportRejects, GarbageInEveryFormat) {
   const std::string garbage = "\x01\x02 this is not a mesh \xff\xfe";
   for (MeshFormat f : {MeshFormat::kStl, MeshFormat::kObj, MeshFormat::kPly, MeshFormat::kGltf,

@@ -360,6 +360,12 @@ void checkPly(std::span<const std::byte> bytes, const std::string& object,
   if (text.substr(0, 3) != "ply" || marker == std::string_view::npos) {
     fail("expected a header from 'ply' to 'end_header'");
   }
+  // 'end_header' alone on its line: assimp reads "end_headerX" as another header line, and so
+  // the bytes after it differently from this check (found by scripts/fuzz: it crashed assimp).
+  const std::string_view after = text.substr(marker + 11);
+  if (after.rfind("\n", 0) != 0 && after.rfind("\r\n", 0) != 0) {
+    fail("expected 'end_header' alone on its line");
+  }
   const std::size_t header_end = std::min(text.find('\n', marker + 1), text.size() - 1) + 1;
   const std::size_t body = text.size() - header_end;
 
