@@ -4,6 +4,8 @@
 // number of requests and reports the latency percentiles of its measured client:
 //   health/clients:N        GET /v1/health while N - 1 more clients hammer it too;
 //   health_during_plans     GET /v1/health while two clients keep both workers planning;
+//   health_slow_clients     GET /v1/health while 50 connections send their headers a line every
+//                           100 ms and never finish (each waits on the server's gate thread);
 //   scene_create/new_field  POST /v1/scenes of the example's scene, shifted each time (built);
 //   scene_create/cached     the same scene every time (the field comes from the cache: from
 //                           disk the first time, then from memory);
@@ -15,9 +17,12 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,6 +32,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -73,6 +79,7 @@ class Server {
     std::error_code ignored;
     std::filesystem::remove_all(dir_, ignored);
   }
+  int port() const { return port_; }
   httplib::Client client() const {
     httplib::Client c("127.0.0.1", port_);
     c.set_read_timeout(120, 0);
@@ -182,7 +189,48 @@ void BM_Health(benchmark::State& state) {
   if (clients == 1) fixture().health_p50_ms = percentile(ms, 0.5);
   report(state, ms);
 }
-BENCHMARK(BM_Health)->ArgName("clients")->Arg(1)->Arg(8)->Iterations(2000)->UseRealTime();
+BENCHMARK(BM_Health)
+    ->ArgName("clients")
+    ->Arg(1)
+    ->Arg(8)
+    ->Arg(32)
+    ->Iterations(2000)
+    ->UseRealTime();
+
+// A connection that sends a request line and then a header line now and then, never the end.
+class SlowClient {
+ public:
+  explicit SlowClient(int port) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+      throw std::runtime_error("connect failed");
+    }
+    send("GET /v1/health HTTP/1.1\r\nHost: x\r\n");
+  }
+  ~SlowClient() { ::close(fd_); }
+  SlowClient(const SlowClient&) = delete;
+  SlowClient& operator=(const SlowClient&) = delete;
+  void send(const std::string& text) { ::send(fd_, text.data(), text.size(), MSG_NOSIGNAL); }
+
+ private:
+  int fd_ = -1;
+};
+
+void BM_HealthSlowClients(benchmark::State& state) {
+  fixture();
+  std::vector<std::unique_ptr<SlowClient>> slow;
+  for (int i = 0; i < 50; ++i) slow.push_back(std::make_unique<SlowClient>(fixture().server.port()));
+  const auto ms = measure(state, 1, health, [&](int) {
+    for (auto& client : slow) client->send("X-Slow: 1\r\n");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  });
+  report(state, ms);
+}
+BENCHMARK(BM_HealthSlowClients)->Iterations(1000)->UseRealTime();
 
 void BM_HealthDuringPlans(benchmark::State& state) {
   const auto ms = measure(state, 2, health, [](int i) {

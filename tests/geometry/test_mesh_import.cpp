@@ -615,12 +615,12 @@ end_header
 }
 
 TEST(MeshImportRejects, FacesWithoutVerticesBeforeAssimpAbortsOnThem) {
-  // Found by scripts/fuzz: a face count that is no number leaves a face of 0 indices, on which
-  // assimp 5.2.5's Triangulate fails its own assertion and aborts the whole process.
+  // Found by scripts/fuzz (a face count that was no number): on a face of 0 indices assimp
+  // 5.2.5's Triangulate fails its own assertion and aborts the whole process.
   const std::string ply =
       "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
       "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
-      "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n\x1e 0 3 2\n3 1 2 3\n";
+      "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n0\n3 0 1 3\n3 1 2 3\n";
   const MeshError e = importError(ply, MeshFormat::kPly);
   EXPECT_EQ(e.kind(), Kind::kParseFailed) << e.what();
   EXPECT_NE(std::string(e.what()).find("has no vertices"), std::string::npos) << e.what();
@@ -638,6 +638,29 @@ TEST(MeshImportRejects, AnEndHeaderLineWithMoreOnIt) {
   EXPECT_EQ(e.kind(), Kind::kParseFailed);
   EXPECT_NE(std::string(e.what()).find("'end_header' alone on its line"), std::string::npos)
       << e.what();
+}
+
+TEST(MeshImportRejects, AsciiPlyListCountsTheFileCannotHold) {
+  // Found by scripts/fuzz: assimp 5.2.5 allocated for this face's count (11 GB).
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n";
+  const MeshError count = importError(head + "3 0 1 2\n0333333333333333 0 1\n", MeshFormat::kPly);
+  EXPECT_EQ(count.kind(), Kind::kParseFailed);
+  EXPECT_NE(std::string(count.what()).find("'face' 1 has a list count '0333333333333333'"),
+            std::string::npos)
+      << count.what();
+  const MeshError control = importError(head + "3 0 1 2\b3 0 2 1\n", MeshFormat::kPly);
+  EXPECT_NE(std::string(control.what()).find("holds the byte 8"), std::string::npos)
+      << control.what();
+  const MeshError short_body = importError(head + "3 0 1 2\n3 0 2\n", MeshFormat::kPly);
+  EXPECT_NE(std::string(short_body.what()).find("ends before"), std::string::npos)
+      << short_body.what();
+  // The same file with sane counts imports.
+  EXPECT_EQ(importMesh(bytesOf(head + "3 0 1 2\n3 0 2 1\n"), MeshFormat::kPly, "part")
+                .mesh.triangleCount(),
+            2u);
 }
 
 TEST(MeshImportRejects, GarbageInEveryFormat) {

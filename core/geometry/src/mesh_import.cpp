@@ -350,6 +350,47 @@ std::optional<std::size_t> plyTypeSize(std::string_view type) {
 // at least its binary size, or 2 characters in ASCII), and the face and vertex counts by the
 // triangle cap. A header line this does not understand is rejected rather than left to assimp:
 // an unchecked count is what makes assimp allocate without bound.
+// An ASCII PLY body walked as its header describes it (found by scripts/fuzz: assimp 5.2.5 trusts
+// a list's count, and a face line "0333333333 0 1" made it allocate 11 GB): printable bytes and
+// whitespace only; each list count an integer no larger than the values that follow it.
+template <typename Element, typename Fail>
+void checkPlyAsciiBody(std::string_view body, const std::vector<Element>& elements,
+                       const Fail& fail) {
+  for (std::size_t i = 0; i < body.size(); ++i) {
+    const auto c = static_cast<unsigned char>(body[i]);
+    if ((c < 0x20 || c > 0x7e) && c != '\t' && c != '\n' && c != '\r') {
+      fail("the ASCII body holds the byte " + std::to_string(c) + " at offset " +
+           std::to_string(i));
+    }
+  }
+  std::size_t at = 0;
+  const auto next = [&]() -> std::string_view {
+    while (at < body.size() && std::isspace(static_cast<unsigned char>(body[at]))) ++at;
+    const std::size_t start = at;
+    while (at < body.size() && !std::isspace(static_cast<unsigned char>(body[at]))) ++at;
+    if (start == at) fail("the ASCII body ends before the elements its header declares");
+    return body.substr(start, at - start);
+  };
+  for (const Element& element : elements) {
+    for (std::uint64_t n = 0; n < element.count; ++n) {
+      for (const bool list : element.lists) {
+        const std::string_view token = next();
+        if (!list) continue;
+        std::uint64_t count = 0;
+        const auto [end, error] =
+            std::from_chars(token.data(), token.data() + token.size(), count);
+        // Each value takes at least two bytes (a digit and a separator).
+        if (error != std::errc() || end != token.data() + token.size() ||
+            count > (body.size() - at) / 2 + 1) {
+          fail("'" + element.name + "' " + std::to_string(n) + " has a list count '" +
+               std::string(token.substr(0, 40)) + "' that the rest of the file cannot hold");
+        }
+        for (std::uint64_t k = 0; k < count; ++k) next();
+      }
+    }
+  }
+}
+
 void checkPly(std::span<const std::byte> bytes, const std::string& object,
               const MeshLimits& limits) {
   const std::string_view text = asText(bytes);
@@ -373,6 +414,7 @@ void checkPly(std::span<const std::byte> bytes, const std::string& object,
     std::string name;
     std::uint64_t count = 0;
     std::size_t min_bytes = 0;
+    std::vector<bool> lists;  // per property: a list (a count, then that many values)
   };
   std::vector<Element> elements;
   bool ascii = true;
@@ -408,6 +450,7 @@ void checkPly(std::span<const std::byte> bytes, const std::string& object,
       const std::optional<std::size_t> size = plyTypeSize(list ? w[2] : w[1]);
       if (!size || (list && !plyTypeSize(w[3]))) bad();
       elements.back().min_bytes += ascii ? 2 : *size;
+      elements.back().lists.push_back(list);
     } else {
       bad();
     }
@@ -438,6 +481,7 @@ void checkPly(std::span<const std::byte> bytes, const std::string& object,
                           " for at most " + std::to_string(limits.max_triangles) + " triangles");
     }
   }
+  if (ascii) checkPlyAsciiBody(text.substr(header_end), elements, fail);
 }
 
 // ---------------------------------------------------------------------------------------------
