@@ -206,6 +206,55 @@ TrajectoryFormat trajectoryFormatFromString(std::string_view text, const std::st
                  "expected one of compas_fab, compas_fab1, rrc, csv, got '" + echo + "'");
 }
 
+namespace {
+
+// The sample at time t of the interval from a to b (see resampleTrajectory).
+planning::TimedSample sampleBetween(const planning::TimedSample& a, const planning::TimedSample& b,
+                                    double t) {
+  const Eigen::Index dof = a.q.size();
+  Eigen::VectorXd x_a(2 * dof), x_b(2 * dof);
+  x_a << a.q, a.qd;
+  x_b << b.q, b.qd;
+  const double dt = b.t - a.t;
+  const double tau = std::clamp(t - a.t, 0.0, dt);
+  planning::TimedSample s;
+  s.t = t;
+  planning::hermite(x_a, x_b, dt, tau, &s.q, &s.qd, nullptr);
+  const double w = tau / dt;
+  s.qdd = (1.0 - w) * a.qdd + w * b.qdd;
+  return s;
+}
+
+}  // namespace
+
+planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& trajectory,
+                                           double from_s, double to_s) {
+  const std::vector<planning::TimedSample>& in = trajectory.samples;
+  if (in.empty()) throw std::invalid_argument("trajectoryWindow: no samples");
+  checkSamples(trajectory, in.front().q.size(), "trajectoryWindow");
+  if (!std::isfinite(from_s) || from_s < in.front().t || from_s >= in.back().t) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/from_s",
+                   "expected a time in [" + numberText(in.front().t) + ", " +
+                       numberText(in.back().t) + ") s, got " + numberText(from_s));
+  }
+  if (!std::isfinite(to_s) || to_s <= from_s) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/to_s",
+                   "expected a time after from_s (" + numberText(from_s) + " s), got " +
+                       numberText(to_s));
+  }
+  to_s = std::min(to_s, in.back().t);
+  planning::TimedTrajectory out = trajectory;
+  out.samples.clear();
+  for (std::size_t k = 0; k + 1 < in.size(); ++k) {
+    const planning::TimedSample& a = in[k];
+    const planning::TimedSample& b = in[k + 1];
+    if (b.t <= from_s || a.t >= to_s) continue;
+    if (out.samples.empty()) out.samples.push_back(a.t == from_s ? a : sampleBetween(a, b, from_s));
+    out.samples.push_back(b.t <= to_s ? b : sampleBetween(a, b, to_s));
+  }
+  return out;
+}
+
 planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& trajectory,
                                              double rate_hz) {
   if (!std::isfinite(rate_hz) || rate_hz < kMinTrajectoryRateHz || rate_hz > kMaxTrajectoryRateHz) {
@@ -230,24 +279,12 @@ planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& tr
   out.acceleration_usage = trajectory.acceleration_usage;
   const double t0 = in.front().t;
   const double step = 1.0 / rate_hz;
-  Eigen::VectorXd x_a(2 * dof), x_b(2 * dof);
   std::size_t k = 0;  // the input interval [in[k].t, in[k + 1].t) holding t
   for (long n = 0;; ++n) {
     const double t = t0 + static_cast<double>(n) * step;
     if (t >= out.duration_s - 1e-9) break;
     while (k + 2 < in.size() && in[k + 1].t <= t) ++k;
-    const planning::TimedSample& a = in[k];
-    const planning::TimedSample& b = in[k + 1];
-    const double dt = b.t - a.t;
-    const double tau = std::clamp(t - a.t, 0.0, dt);
-    x_a << a.q, a.qd;
-    x_b << b.q, b.qd;
-    planning::TimedSample s;
-    s.t = t;
-    planning::hermite(x_a, x_b, dt, tau, &s.q, &s.qd, nullptr);
-    const double w = tau / dt;
-    s.qdd = (1.0 - w) * a.qdd + w * b.qdd;
-    out.samples.push_back(std::move(s));
+    out.samples.push_back(sampleBetween(in[k], in[k + 1], t));
   }
   out.samples.push_back(in.back());
   return out;

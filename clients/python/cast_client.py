@@ -780,7 +780,7 @@ class CastClient(object):
         is "queued", "running", "succeeded", "failed" or "cancelled")."""
         return self._get("/v1/plans/" + self._id(plan_id))
 
-    def trajectory(self, plan_id, format="compas_fab", rate_hz=None):
+    def trajectory(self, plan_id, format="compas_fab", rate_hz=None, from_s=None, to_s=None):
         """GET /v1/plans/{id}/trajectory in one format.
 
         Parameters
@@ -791,6 +791,9 @@ class CastClient(object):
             rrc_instructions()) or "csv".
         rate_hz : float, optional
             Resampling rate (default: the plan's, 50).
+        from_s, to_s : float, optional
+            Only this part (execution time; default: from the start, to the end), for reading a
+            long trajectory in pages: at a given rate, each answer holds at most 200000 samples.
 
         Returns
         -------
@@ -800,7 +803,7 @@ class CastClient(object):
             raise ValueError("format must be one of %s, got %r"
                              % (", ".join(TRAJECTORY_FORMATS), format))
         path = "/v1/plans/%s/trajectory" % self._id(plan_id)
-        query = {"format": format, "rate_hz": rate_hz}
+        query = {"format": format, "rate_hz": rate_hz, "from_s": from_s, "to_s": to_s}
         if format == "csv":
             return self._call("GET", path, query=query, accept="text/csv", text=True)
         return self._get(path, query)

@@ -395,7 +395,8 @@ struct HttpServer::Impl {
     http.Get(R"(/v1/plans/([^/]+)/trajectory)",
              route("/v1/plans/{id}/trajectory", [this](const Request& req) {
                return plans.trajectory(req.matches[1].str(), parameter(req, "format"),
-                                       parameter(req, "rate_hz"));
+                                       parameter(req, "rate_hz"),
+                                       {parameter(req, "from_s"), parameter(req, "to_s")});
              }));
     http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
                 return plans.submitAssembly(bodyJson(req));

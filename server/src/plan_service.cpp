@@ -72,13 +72,14 @@ std::vector<std::string> objectIds(const planning::Workspace& workspace) {
   return ids;
 }
 
-double parseRate(const std::string& text) {
+// A query parameter that must be a number (its range is checked where it is used).
+double queryNumber(const std::string& text, const char* name) {
   double value = 0.0;
   const char* end = text.data() + text.size();
   const auto [ptr, ec] = std::from_chars(text.data(), end, value);
   if (text.empty() || ec != std::errc() || ptr != end) {
-    throw ApiError(ErrorCode::kInvalidRequest, "/query/rate_hz",
-                   "expected a number, got '" + text + "'");
+    throw ApiError(ErrorCode::kInvalidRequest, std::string("/query/") + name,
+                   "expected a number, got '" + text.substr(0, 64) + "'");
   }
   return value;
 }
@@ -252,7 +253,8 @@ Reply PlanService::plan(const std::string& id) {
 }
 
 Reply PlanService::trajectory(const std::string& id, const std::optional<std::string>& format,
-                              const std::optional<std::string>& rate_hz) {
+                              const std::optional<std::string>& rate_hz,
+                              const TrajectoryWindow& window) {
   const api::TrajectoryFormat kind =
       api::trajectoryFormatFromString(format.value_or("compas_fab"), "/query/format");
   const std::optional<StoredPlan> stored = store_.plan(id);
@@ -264,7 +266,12 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
   }
   const auto model = catalog_.model(stored->robot);
   planning::TimedTrajectory trajectory = decodeTrajectory(stored->trajectory);
-  if (rate_hz) trajectory = api::resampleTrajectory(trajectory, parseRate(*rate_hz));
+  if (window.from_s || window.to_s) {
+    trajectory = api::trajectoryWindow(
+        trajectory, window.from_s ? queryNumber(*window.from_s, "from_s") : trajectory.samples[0].t,
+        window.to_s ? queryNumber(*window.to_s, "to_s") : trajectory.samples.back().t);
+  }
+  if (rate_hz) trajectory = api::resampleTrajectory(trajectory, queryNumber(*rate_hz, "rate_hz"));
   const double planning_time = planningTime(stored->result);
   switch (kind) {
     case api::TrajectoryFormat::kCompasFab:

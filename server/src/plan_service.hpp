@@ -39,9 +39,15 @@ class PlanService {
   Reply submitPlan(const nlohmann::json& body);
   /// GET /v1/plans/{id}.
   Reply plan(const std::string& id);
-  /// GET /v1/plans/{id}/trajectory?format=&rate_hz= (absent: as planned).
+  /// ?from_s=&to_s= of a trajectory request (absent: its start, its end).
+  struct TrajectoryWindow {
+    std::optional<std::string> from_s;
+    std::optional<std::string> to_s;
+  };
+  /// GET /v1/plans/{id}/trajectory?format=&rate_hz=&from_s=&to_s= (absent: as planned, whole):
+  /// the window first, then the rate, so that a long trajectory is read in pages.
   Reply trajectory(const std::string& id, const std::optional<std::string>& format,
-                   const std::optional<std::string>& rate_hz);
+                   const std::optional<std::string>& rate_hz, const TrajectoryWindow& window);
   /// POST /v1/assemblies: 202 {"job", "assembly"}.
   Reply submitAssembly(const nlohmann::json& body);
   /// GET /v1/assemblies/{id}.

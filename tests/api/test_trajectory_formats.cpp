@@ -154,6 +154,42 @@ TEST(TrajectoryFormats, ResamplingIsBoundedInSamples) {
   EXPECT_EQ(resampleTrajectory(long_one, 333.0).samples.size(), 199801u);
 }
 
+TEST(TrajectoryFormats, WindowsPageATrajectory) {
+  const planning::TimedTrajectory whole = restToRest(startConfiguration(), robot1Goal());
+  const double end = whole.samples.back().t;
+  ASSERT_GT(end, 2.0);
+  // Two pages at 100 Hz, split at 1.005 s (between the 50 Hz samples), are the whole at 100 Hz.
+  const planning::TimedTrajectory all = resampleTrajectory(whole, 100.0);
+  const planning::TimedTrajectory first = resampleTrajectory(trajectoryWindow(whole, 0.0, 1.005), 100.0);
+  const planning::TimedTrajectory second =
+      resampleTrajectory(trajectoryWindow(whole, 1.01, end + 5.0), 100.0);
+  EXPECT_NEAR(first.samples.front().t, 0.0, 1e-12);
+  EXPECT_NEAR(first.samples.back().t, 1.005, 1e-12);
+  EXPECT_NEAR(second.samples.front().t, 1.01, 1e-12);
+  EXPECT_NEAR(second.samples.back().t, end, 1e-12);  // to_s past the end: the end
+  // Every 100 Hz sample of the whole is on one of the pages, with the same values.
+  std::vector<planning::TimedSample> paged = first.samples;
+  paged.pop_back();  // 1.005 s: off the 100 Hz grid
+  paged.insert(paged.end(), second.samples.begin(), second.samples.end());
+  ASSERT_EQ(paged.size(), all.samples.size());
+  for (std::size_t i = 0; i < paged.size(); ++i) {
+    EXPECT_NEAR(paged[i].t, all.samples[i].t, 1e-9) << i;
+    EXPECT_LT((paged[i].q - all.samples[i].q).norm(), 1e-9) << i;
+    EXPECT_LT((paged[i].qd - all.samples[i].qd).norm(), 1e-9) << i;
+  }
+  EXPECT_EQ(rejected([&] { trajectoryWindow(whole, -1.0, 2.0); }).path(), "/query/from_s");
+  EXPECT_EQ(rejected([&] { trajectoryWindow(whole, end, end + 1.0); }).path(), "/query/from_s");
+  EXPECT_EQ(rejected([&] { trajectoryWindow(whole, 1.0, 1.0); }).path(), "/query/to_s");
+
+  // A 600 s trajectory that cannot be had at 1000 Hz whole comes in 100 s pages.
+  planning::TimedTrajectory long_one;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(18);
+  long_one.samples = {{0.0, zero, zero, zero}, {600.0, zero, zero, zero}};
+  long_one.duration_s = 600.0;
+  EXPECT_EQ(resampleTrajectory(trajectoryWindow(long_one, 100.0, 200.0), 1000.0).samples.size(),
+            100001u);
+}
+
 TEST(TrajectoryFormats, ResamplingFollowsTheTimedPathContinuously) {
   // The same path timed directly at 200 Hz. Between two 50 Hz samples the Hermite spline through
   // their q and qd follows the timed path closely (the path is smooth; its path acceleration is

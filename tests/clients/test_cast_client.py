@@ -516,6 +516,11 @@ class PlanTest(ServerTestCase):
         self.assertAlmostEqual(times[1], 1.0 / 50, places=6)  # the default rate_hz 50
         slow = self.client.trajectory(self.result["id"], rate_hz=10)["data"]["points"]
         self.assertLess(len(slow), len(data["points"]))
+        # A page: from 0.2 s to 0.5 s at 10 Hz is 4 points.
+        page = self.client.trajectory(self.result["id"], rate_hz=10, from_s=0.2,
+                                      to_s=0.5)["data"]["points"]
+        self.assertEqual([p["time_from_start"]["nsecs"] for p in page],
+                         [200000000, 300000000, 400000000, 500000000])
 
     def test_trajectory_compas_fab1(self):
         body = self.client.trajectory(self.result["id"], format="compas_fab1")

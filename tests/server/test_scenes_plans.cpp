@@ -225,6 +225,17 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
 
   const json coarse = getJson(client, "/v1/plans/" + id + "/trajectory?rate_hz=5");
   EXPECT_LT(coarse.at("data").at("points").size(), points);
+  // A page: the points from 0.5 s to 1 s at 10 Hz.
+  const json page =
+      getJson(client, "/v1/plans/" + id + "/trajectory?from_s=0.5&to_s=1&rate_hz=10");
+  const json& page_points = page.at("data").at("points");
+  ASSERT_EQ(page_points.size(), 6u) << page.dump();
+  EXPECT_EQ(page_points.front().at("time_from_start").at("nsecs"), 500000000);
+  EXPECT_EQ(page_points.back().at("time_from_start").at("secs"), 1);
+  expectError(client.Get(("/v1/plans/" + id + "/trajectory?from_s=-1").c_str()), 400, -100,
+              "INVALID_REQUEST", "/query/from_s");
+  expectError(client.Get(("/v1/plans/" + id + "/trajectory?from_s=0.5&to_s=x").c_str()), 400,
+              -100, "INVALID_REQUEST", "/query/to_s");
   expectError(client.Get(("/v1/plans/" + id + "/trajectory?format=bogus").c_str()), 400, -100,
               "INVALID_REQUEST", "/query/format");
   expectError(client.Get("/v1/plans/p_nosuchplan"), 404, -104, "NOT_FOUND");

@@ -51,6 +51,15 @@ inline constexpr std::size_t kMaxTrajectorySamples = 200'000;
 planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& trajectory,
                                              double rate_hz);
 
+/// The part of a trajectory from from_s to to_s (execution time, as its samples' t; to_s beyond
+/// the end means the end): the samples inside, with samples interpolated as resampleTrajectory
+/// does at from_s and to_s where they fall between two. For paging a long trajectory (each page
+/// within kMaxTrajectorySamples at the client's rate). duration_s and the usages are kept.
+/// @throws ApiError kInvalidRequest at "/query/from_s" (not finite, or outside [t_0, t_end)) or
+///   "/query/to_s" (not after from_s); std::invalid_argument as resampleTrajectory.
+planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& trajectory,
+                                           double from_s, double to_s);
+
 /// [v_0, v_1, ...]: joint values, velocities or accelerations as a JSON array.
 nlohmann::json jointVectorJson(const Eigen::VectorXd& v);
 
