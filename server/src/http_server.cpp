@@ -236,7 +236,7 @@ struct HttpServer::Impl {
         store(data_dir / "cast.db"),
         scenes(store, catalog,
                {data_dir / "fields", std::uintmax_t{options.max_cache_mb} << 20,
-                (options.max_field_mb << 20) / sizeof(float)},
+                (options.max_field_mb << 20) / sizeof(float), workerCount(options.workers)},
                sceneDecoding(options)),
         plans(store, scenes, catalog,
               {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {

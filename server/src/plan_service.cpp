@@ -143,7 +143,7 @@ Reply PlanService::submitPlan(const json& body) {
   int scene_revision = 0;
   if (reference.inline_scene) {
     robot = reference.inline_scene->robot.empty() ? "bar_lab" : reference.inline_scene->robot;
-    workspace = scenes_.build(*reference.inline_scene);
+    workspace = scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kRefuse);
   } else {
     SceneService::Resolved resolved = scenes_.workspace(reference.id, reference.revision);
     workspace = std::move(resolved.workspace);
@@ -322,7 +322,8 @@ Reply PlanService::submitAssembly(const json& body) {
     try {
       store_.startJob(stored_job);
       job->setProgress("building the field", 0.0);
-      std::shared_ptr<planning::Workspace> workspace = scenes_.build(std::move(*scene));
+      std::shared_ptr<planning::Workspace> workspace =
+          scenes_.build(std::move(*scene), SceneService::WhenBusy::kWait);
       task->options.cancel = job->cancelFlag();
       const planning::AssemblyResult result = planning::runAssembly(
           *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {

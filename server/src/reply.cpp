@@ -41,8 +41,12 @@ int httpStatus(ErrorCode code) {
 Reply errorReply(const api::ApiError& error) {
   const int status = httpStatus(error.code());
   const bool service = status == 401 || status == 429 || status >= 500;
-  return {status, errorBody(error.code(), error.detail(), service ? kSourceServer : kSourceRequest,
-                            error.path())};
+  Reply reply{status, errorBody(error.code(), error.detail(),
+                                service ? kSourceServer : kSourceRequest, error.path())};
+  if (const auto* later = dynamic_cast<const RetryLater*>(&error)) {
+    reply.headers.emplace_back("Retry-After", std::to_string(later->retryAfterSeconds()));
+  }
+  return reply;
 }
 
 }  // namespace cast::server

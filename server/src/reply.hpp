@@ -26,6 +26,17 @@ struct Reply {
   std::vector<std::pair<std::string, std::string>> headers;  ///< e.g. Retry-After
 };
 
+/// An overload refusal (429 OVERLOADED, source "server") with its Retry-After in seconds.
+class RetryLater : public api::ApiError {
+ public:
+  RetryLater(const std::string& message, int retry_after_s)
+      : api::ApiError(api::ErrorCode::kOverloaded, "", message), retry_after_s_(retry_after_s) {}
+  int retryAfterSeconds() const { return retry_after_s_; }
+
+ private:
+  int retry_after_s_;
+};
+
 /// "source" of an error body: "request" for what the client sent, "server" for the service
 /// (auth, limits, routes, faults).
 inline constexpr const char* kSourceRequest = "request";

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <iostream>
 #include <set>
 
@@ -211,7 +212,8 @@ void SceneService::saveField(const planning::Workspace& workspace, const json& f
 
 SceneService::Built SceneService::buildWorkspace(const std::string& robot,
                                                  std::vector<planning::WorkspaceObject> objects,
-                                                 const geometry::FieldOptions& field) {
+                                                 const geometry::FieldOptions& field,
+                                                 WhenBusy busy) {
   const auto model = catalog_.model(robot);
   const auto spheres = catalog_.spheres(robot);
   const auto pairs = catalog_.selfPairs(robot);
@@ -242,8 +244,39 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
   }
   Built built;
   built.cached = loaded != nullptr;
-  built.workspace = std::make_shared<planning::Workspace>(model, *spheres, *pairs,
-                                                          std::move(objects), options, loaded);
+  if (built.cached) {
+    built.workspace = std::make_shared<planning::Workspace>(model, *spheres, *pairs,
+                                                            std::move(objects), options, loaded);
+  } else {
+    // A build takes every core and up to --max-field-mb: a bounded number at once.
+    {
+      std::unique_lock lock(builds_mutex_);
+      if (busy == WhenBusy::kWait) {
+        build_ended_.wait(lock, [&] { return builds_ < limits_.max_builds; });
+      } else if (builds_ >= limits_.max_builds) {
+        throw RetryLater(std::to_string(builds_) + " distance fields are being built (at most " +
+                             std::to_string(limits_.max_builds) + " at once); retry later",
+                         static_cast<int>(std::clamp(std::ceil(1.1 * mean_build_s_ + 0.5), 1.0,
+                                                     600.0)));
+      }
+      ++builds_;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    struct Release {
+      SceneService& service;
+      std::chrono::steady_clock::time_point start;
+      ~Release() {
+        const std::lock_guard lock(service.builds_mutex_);
+        --service.builds_;
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        service.mean_build_s_ = 0.7 * service.mean_build_s_ + 0.3 * s;
+        service.build_ended_.notify_one();
+      }
+    } release{*this, start};
+    built.workspace = std::make_shared<planning::Workspace>(model, *spheres, *pairs,
+                                                            std::move(objects), options, loaded);
+  }
   if (built.cached) {
     memoize(key, std::move(loaded));
   } else {
@@ -252,7 +285,7 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
   return built;
 }
 
-std::shared_ptr<planning::Workspace> SceneService::build(api::Scene scene) {
+std::shared_ptr<planning::Workspace> SceneService::build(api::Scene scene, WhenBusy busy) {
   const std::string robot = scene.robot.empty() ? "bar_lab" : scene.robot;
   catalog_.model(robot);
   std::vector<planning::WorkspaceObject> objects;
@@ -260,7 +293,7 @@ std::shared_ptr<planning::Workspace> SceneService::build(api::Scene scene) {
     objects.push_back({o.id, std::move(o.mesh_W), o.X_WO});
   }
   return translatingGeometryErrors(
-      [&] { return buildWorkspace(robot, std::move(objects), scene.field).workspace; });
+      [&] { return buildWorkspace(robot, std::move(objects), scene.field, busy).workspace; });
 }
 
 void SceneService::remember(const std::string& id, int revision,
@@ -327,7 +360,7 @@ Reply SceneService::create(const json& body) {
   }
   const auto start = std::chrono::steady_clock::now();
   Built built = translatingGeometryErrors(
-      [&] { return buildWorkspace(robot, std::move(objects), scene.field); });
+      [&] { return buildWorkspace(robot, std::move(objects), scene.field, WhenBusy::kRefuse); });
   const double build_ms = msSince(start);
   {
     const std::lock_guard lock(write_mutex_);
@@ -362,7 +395,8 @@ SceneService::Resolved SceneService::workspace(const std::string& id, int revisi
     objects.push_back({o.id, decodeMesh(store_.mesh(o.mesh)), frameFromStored(o.frame)});
   }
   Built built =
-      buildWorkspace(stored->robot, std::move(objects), fieldOptionsFromJson(stored->field));
+      buildWorkspace(stored->robot, std::move(objects), fieldOptionsFromJson(stored->field),
+                     WhenBusy::kWait);
   remember(id, stored->revision, built.workspace);
   return {std::move(built.workspace), stored->robot, stored->revision};
 }

@@ -13,6 +13,7 @@
 
 #include <filesystem>
 #include <atomic>
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <list>
@@ -33,6 +34,9 @@ class SceneService {
     std::uintmax_t max_cache_bytes = std::uintmax_t{2048} << 20;
     /// A scene's field may have at most this many nodes (4 bytes each).
     std::size_t max_nodes = std::size_t{32} << 20;
+    /// Fields built at once (each uses every core); one more request that needs a new field
+    /// gets 429 with Retry-After.
+    int max_builds = 2;
   };
   /// `decoding`: how scene JSON is decoded (mesh files in a child process, with its limits); its
   /// isolation.cancel is set to this service's stop flag.
@@ -67,9 +71,16 @@ class SceneService {
   /// @throws api::ApiError kNotFound (path `path`) for an unknown scene or revision.
   Resolved workspace(const std::string& id, int revision, const std::string& path = "/scene");
 
+  /// What a request that needs a new field does while FieldLimits::max_builds are being built.
+  enum class WhenBusy {
+    kRefuse,  ///< RetryLater (429): requests that bring new content (scenes, inline scenes)
+    kWait,    ///< wait for a build to end: jobs, and stored revisions rebuilt after a restart
+  };
+
   /// A workspace of a scene that is not stored (inline scenes of plans, assemblies); its field
-  /// still goes through the disk cache. @throws api::ApiError for an unknown robot or bad field.
-  std::shared_ptr<planning::Workspace> build(api::Scene scene);
+  /// still goes through the disk cache. @throws api::ApiError for an unknown robot or bad field,
+  /// RetryLater when busy and `busy` is kRefuse.
+  std::shared_ptr<planning::Workspace> build(api::Scene scene, WhenBusy busy);
 
  private:
   struct Built {
@@ -77,7 +88,7 @@ class SceneService {
     bool cached = false;  // the field came from the cache (memory or disk)
   };
   Built buildWorkspace(const std::string& robot, std::vector<planning::WorkspaceObject> objects,
-                       const geometry::FieldOptions& field);
+                       const geometry::FieldOptions& field, WhenBusy busy);
   std::string fieldKey(const nlohmann::json& field_options,
                        const std::map<std::string, planning::WorkspaceObject>& objects) const;
   /// Writes the workspace's field to the disk cache (unless there) and keeps it in memory.
@@ -97,6 +108,10 @@ class SceneService {
   RobotCatalog& catalog_;
   FieldLimits limits_;
   std::atomic<bool> stopping_{false};
+  std::mutex builds_mutex_;
+  std::condition_variable build_ended_;
+  int builds_ = 0;             // fields being built now
+  double mean_build_s_ = 1.0;  // of recent builds, for Retry-After
   api::SceneLimits decoding_;
   std::mutex write_mutex_;
   std::mutex eviction_mutex_;  // one scene change at a time

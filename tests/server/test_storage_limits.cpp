@@ -6,6 +6,8 @@
 
 #include <sys/mount.h>
 
+#include <atomic>
+
 namespace {
 
 using namespace cast_test;
@@ -87,6 +89,49 @@ TEST(FieldCache, AFieldLargerThanTheLimitIsRefused) {
   EXPECT_NE(res->body.find("use a larger cell_m or a smaller region"), std::string::npos)
       << res->body;
   EXPECT_TRUE(getJson(client, "/v1/scenes").at("scenes").empty());
+  expectHealthy(server);
+}
+
+TEST(FieldCache, NewFieldsBeyondTheBuildLimitGet429WithRetryAfter) {
+  // One worker: one field built at a time. While a 31 M-node field builds, requests that need
+  // a new field are refused with 429 and Retry-After; once it is done they are served.
+  ServerProcess server({"--workers", "1"});
+  json big = boxScene(5.0);
+  big["field"] = {{"cell_m", 0.02}, {"min", {0, 0, 0}}, {"max", {10, 10, 2.5}}};
+  std::atomic<int> big_status = 0;
+  std::atomic<bool> big_started = false;
+  std::thread builder([&] {
+    auto client = server.client();
+    client.set_read_timeout(300, 0);
+    big_started = true;
+    // (Should a small build below have got in first, the big one is refused too: it retries.)
+    httplib::Result res = postJson(client, "/v1/scenes", big);
+    while (res && res->status == 429) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      res = postJson(client, "/v1/scenes", big);
+    }
+    big_status = res ? res->status : -1;
+  });
+  while (!big_started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto client = server.client();
+  int refused = 0;
+  for (int i = 0; big_status == 0 && refused == 0; ++i) {
+    const auto res = postJson(client, "/v1/scenes", boxScene(3.0 + 0.01 * i));
+    ASSERT_TRUE(res);
+    if (res->status == 429) {
+      ++refused;
+      expectError(res, 429, -106, "OVERLOADED");
+      EXPECT_GE(std::stoi(res->get_header_value("Retry-After")), 1);
+      EXPECT_NE(res->body.find("distance fields are being built"), std::string::npos);
+    } else {
+      EXPECT_EQ(res->status, 201) << res->body;
+    }
+  }
+  builder.join();
+  EXPECT_EQ(big_status, 201);
+  EXPECT_EQ(refused, 1);
+  EXPECT_EQ(postJson(client, "/v1/scenes", boxScene(8.5))->status, 201);
   expectHealthy(server);
 }
 
