@@ -34,8 +34,27 @@ nlohmann::json robotJson(const robot::RobotModel& model) {
                          {"link", model.links()[tool.link].name},
                          {"tcp", frameJson(tool.X_LT)}};
   }
+  nlohmann::json cables = nlohmann::json::array();
+  for (const robot::Cable& cable : model.cables()) {
+    nlohmann::json inputs = nlohmann::json::array();
+    for (int q : cable.inputs) inputs.push_back(model.actuatedJoint(q).name);
+    const auto attachment = [&](int link, const Eigen::Vector3d& p) {
+      return nlohmann::json{{"link", model.links()[link].name}, {"point", {p.x(), p.y(), p.z()}}};
+    };
+    cables.push_back({{"name", cable.name},
+                      {"group", cable.group},
+                      {"attach", {attachment(cable.link_a, cable.p_a),
+                                  attachment(cable.link_b, cable.p_b)}},
+                      {"frame", model.links()[cable.frame_link].name},
+                      {"inputs", std::move(inputs)},
+                      {"rest_length_m", cable.rest_length_m},
+                      {"radius_m", cable.radius_m},
+                      {"mass_per_m_kg", cable.mass_per_m_kg},
+                      {"bending_stiffness_Nm2", cable.bending_stiffness_Nm2}});
+  }
   return {{"id", model.name()},          {"dof", model.dof()},        {"joints", std::move(joints)},
-          {"groups", std::move(groups)}, {"links", std::move(links)}, {"tools", std::move(tools)}};
+          {"groups", std::move(groups)}, {"links", std::move(links)}, {"tools", std::move(tools)},
+          {"cables", std::move(cables)}};
 }
 
 nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,

@@ -115,6 +115,34 @@ TEST(BarLabModel, SupportOfAToolIsItsOwnGroup) {
   EXPECT_TRUE(model->supportingJoints(*model->findLink("x_rail")).empty());
 }
 
+TEST(BarLabModel, EachArmCarriesItsCableHousing) {
+  // ROBOT.md: link_3 (0.10, 0, 0.05) to link_6 (0, 0, 0.10), predicted in link_1 from joints
+  // 2..6; rest length 1.25 m, radius 0.04 m.
+  const auto barlab = testing::barLab();
+  const RobotModel& model = *barlab;
+  ASSERT_EQ(model.cables().size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    const Cable& cable = model.cables()[static_cast<std::size_t>(k)];
+    const std::string r = "robot" + std::to_string(k + 1);
+    EXPECT_EQ(cable.name, r + "_cable");
+    EXPECT_EQ(cable.group, r);
+    EXPECT_EQ(model.links()[static_cast<std::size_t>(cable.link_a)].name, r + "_link_3");
+    EXPECT_TRUE(cable.p_a.isApprox(Eigen::Vector3d(0.10, 0.0, 0.05)));
+    EXPECT_EQ(model.links()[static_cast<std::size_t>(cable.link_b)].name, r + "_link_6");
+    EXPECT_TRUE(cable.p_b.isApprox(Eigen::Vector3d(0.0, 0.0, 0.10)));
+    EXPECT_EQ(model.links()[static_cast<std::size_t>(cable.frame_link)].name, r + "_link_1");
+    ASSERT_EQ(cable.inputs.size(), 5u);
+    for (int j = 0; j < 5; ++j) {
+      EXPECT_EQ(model.actuatedJoint(cable.inputs[static_cast<std::size_t>(j)]).name,
+                r + "_joint_" + std::to_string(j + 2));
+    }
+    EXPECT_DOUBLE_EQ(cable.rest_length_m, 1.25);
+    EXPECT_DOUBLE_EQ(cable.radius_m, 0.04);
+    EXPECT_GT(cable.mass_per_m_kg, 0.0);
+    EXPECT_GT(cable.bending_stiffness_Nm2, 0.0);
+  }
+}
+
 TEST(BarLabModel, WithinLimitsChecksEveryValue) {
   const auto model = testing::barLab();
   Eigen::VectorXd q = Eigen::VectorXd::Zero(18);

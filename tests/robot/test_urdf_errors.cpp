@@ -272,6 +272,61 @@ TEST_F(UrdfErrors, CastBlockGroupsToolsAndAccelerations) {
   EXPECT_STREQ(e.what(), "URDF acceleration of joint 'j1': given twice");
 }
 
+TEST_F(UrdfErrors, CablesNameTheirAttachmentsInputsAndParameters) {
+  const std::string tree = kLinks + revolute("j1", "a", "b") + revolute("j2", "b", "c");
+  const std::string group = "<group name='arm'><joint name='j1'/><joint name='j2'/></group>";
+  const auto cable = [&](const std::string& attributes, const std::string& children) {
+    return tree + "<cast>" + group + "<cable name='hose' group='arm' frame='a' " + attributes +
+           ">" + children + "</cable></cast>";
+  };
+  const std::string numbers =
+      "rest_length='1.25' radius='0.04' mass_per_m='1.5' bending_stiffness='0'";
+  const std::string ends =
+      "<attach link='b' xyz='0.1 0 0.05'/><attach link='c' xyz='0 0 0.1'/>";
+  const auto model = loadRobotModelFile(write(cable(numbers, ends + "<input joint='j2'/>")));
+  ASSERT_EQ(model->cables().size(), 1u);
+  const Cable& hose = model->cables()[0];
+  EXPECT_EQ(hose.name, "hose");
+  EXPECT_EQ(hose.group, "arm");
+  EXPECT_EQ(hose.frame_link, 0);
+  EXPECT_EQ(hose.link_a, 1);
+  EXPECT_TRUE(hose.p_a.isApprox(Eigen::Vector3d(0.1, 0, 0.05)));
+  EXPECT_EQ(hose.link_b, 2);
+  EXPECT_EQ(hose.inputs, (std::vector<int>{1}));
+  EXPECT_DOUBLE_EQ(hose.rest_length_m, 1.25);
+  EXPECT_DOUBLE_EQ(hose.bending_stiffness_Nm2, 0.0);  // a chain: allowed
+
+  auto e = rejected(cable("rest_length='-1' radius='0.04' mass_per_m='1.5' bending_stiffness='0'",
+                          ends + "<input joint='j2'/>"));
+  EXPECT_EQ(e.kind(), Kind::kInvalidCastBlock);
+  EXPECT_STREQ(e.what(),
+               "URDF cable 'hose': rest_length=\"-1\" must be a positive finite number");
+  e = rejected(cable("rest_length='1' radius='nan' mass_per_m='1.5' bending_stiffness='0'",
+                     ends + "<input joint='j2'/>"));
+  EXPECT_NE(std::string(e.what()).find("radius"), std::string::npos) << e.what();
+  e = rejected(cable("rest_length='1' radius='0.04' mass_per_m='1.5'", ends + "<input joint='j2'/>"));
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': missing attribute 'bending_stiffness'");
+  e = rejected(cable(numbers, "<attach link='b' xyz='0 0 0'/><input joint='j2'/>"));
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': needs two <attach link xyz>");
+  e = rejected(cable(numbers, ends + "<attach link='a' xyz='0 0 0'/><input joint='j2'/>"));
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': has three <attach>");
+  e = rejected(cable(numbers, "<attach link='z' xyz='0 0 0'/><attach link='c' xyz='0 0 0'/>"
+                              "<input joint='j2'/>"));
+  EXPECT_EQ(e.kind(), Kind::kUnknownLink);
+  e = rejected(cable(numbers, ends));
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': needs at least one <input joint>");
+  e = rejected(cable(numbers, ends + "<input joint='j2'/><input joint='j2'/>"));
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': lists input joint 'j2' twice");
+  e = rejected(tree + "<cast><group name='arm'><joint name='j1'/></group><cable name='hose' "
+                      "group='arm' frame='a' " + numbers + ">" + ends +
+               "<input joint='j2'/></cable></cast>");
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': input joint 'j2' is not in group 'arm'");
+  e = rejected(tree + "<cast><cable name='hose' group='arm' frame='a' " + numbers + ">" + ends +
+               "<input joint='j2'/></cable>" + group + "</cast>");
+  EXPECT_NE(std::string(e.what()).find("define groups before cables"), std::string::npos)
+      << e.what();
+}
+
 TEST_F(UrdfErrors, TcpAcceptsAnyWhitespace) {
   const auto model = loadRobotModelFile(
       write(kLinks + revolute("j1", "a", "b") + revolute("j2", "b", "c") +

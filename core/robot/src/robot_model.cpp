@@ -17,12 +17,14 @@ std::string_view jointTypeName(JointType type) {
 }
 
 RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints,
-                       std::vector<Group> groups, std::vector<Tool> tools)
+                       std::vector<Group> groups, std::vector<Tool> tools,
+                       std::vector<Cable> cables)
     : name_(std::move(name)),
       links_(std::move(links)),
       joints_(std::move(joints)),
       groups_(std::move(groups)),
-      tools_(std::move(tools)) {
+      tools_(std::move(tools)),
+      cables_(std::move(cables)) {
   // The loader establishes these; a violation is a programming error, not bad input.
   if (links_.empty() || links_[0].parent_joint != -1) {
     throw std::logic_error("RobotModel: link 0 must be the root");

@@ -304,6 +304,7 @@ struct Parts {
   std::vector<Joint> joints;
   std::vector<Group> groups;
   std::vector<Tool> tools;
+  std::vector<Cable> cables;
   std::vector<int> accelerations_given;  // stacked indices with an <acceleration> entry
 
   int actuatedJoint(const std::string& name, const std::string& element) const {
@@ -415,6 +416,79 @@ void readAcceleration(const TiXmlElement* e, Parts& parts) {
   joint.limits.acceleration = limit;
 }
 
+// A number attribute of a <cable>: finite, and positive (or, with allow_zero, not negative).
+double cableNumber(const TiXmlElement* e, const char* name, const std::string& element,
+                   bool allow_zero = false) {
+  const std::string text = requiredAttribute(e, name, element);
+  double value = 0.0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value) ||
+      value < 0.0 || (value == 0.0 && !allow_zero)) {
+    throw UrdfError(Kind::kInvalidCastBlock, element,
+                    std::string(name) + "=\"" + text + "\" must be a " +
+                        (allow_zero ? "non-negative" : "positive") + " finite number");
+  }
+  return value;
+}
+
+// <cable name group frame rest_length radius mass_per_m bending_stiffness>: two <attach link xyz>
+// and the <input joint> list, all on the cable's group (docs/robot-model.md).
+void readCable(const TiXmlElement* e, Parts& parts) {
+  Cable cable;
+  cable.name = requiredAttribute(e, "name", "<cast><cable>");
+  const std::string element = quoted("cable", cable.name);
+  for (const Cable& existing : parts.cables) {
+    if (existing.name == cable.name) throw UrdfError(Kind::kDuplicateName, element, "defined twice");
+  }
+  cable.group = requiredAttribute(e, "group", element);
+  const auto group = std::find_if(parts.groups.begin(), parts.groups.end(),
+                                  [&](const Group& g) { return g.name == cable.group; });
+  if (group == parts.groups.end()) {
+    throw UrdfError(Kind::kInvalidCastBlock, element,
+                    "group '" + cable.group + "' is not defined (define groups before cables)");
+  }
+  cable.frame_link = parts.link(requiredAttribute(e, "frame", element), element);
+  cable.rest_length_m = cableNumber(e, "rest_length", element);
+  cable.radius_m = cableNumber(e, "radius", element);
+  cable.mass_per_m_kg = cableNumber(e, "mass_per_m", element);
+  cable.bending_stiffness_Nm2 = cableNumber(e, "bending_stiffness", element, true);
+  int attachments = 0;
+  for (const TiXmlElement* c = e->FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
+    if (c->ValueStr() == "attach") {
+      if (attachments == 2) throw UrdfError(Kind::kInvalidCastBlock, element, "has three <attach>");
+      const int link = parts.link(requiredAttribute(c, "link", element), element);
+      const Eigen::Vector3d p = parseVector3(requiredAttribute(c, "xyz", element), element,
+                                             "attach xyz");
+      (attachments == 0 ? cable.link_a : cable.link_b) = link;
+      (attachments == 0 ? cable.p_a : cable.p_b) = p;
+      ++attachments;
+    } else if (c->ValueStr() == "input") {
+      const int q = parts.actuatedJoint(requiredAttribute(c, "joint", element), element);
+      if (std::find(group->q_indices.begin(), group->q_indices.end(), q) ==
+          group->q_indices.end()) {
+        throw UrdfError(Kind::kInvalidCastBlock, element,
+                        "input joint '" + parts.jointAt(q).name + "' is not in group '" +
+                            cable.group + "'");
+      }
+      if (std::find(cable.inputs.begin(), cable.inputs.end(), q) != cable.inputs.end()) {
+        throw UrdfError(Kind::kInvalidCastBlock, element,
+                        "lists input joint '" + parts.jointAt(q).name + "' twice");
+      }
+      cable.inputs.push_back(q);
+    } else {
+      throw UrdfError(Kind::kInvalidCastBlock, element,
+                      "unexpected <" + c->ValueStr() + "> (a cable has <attach> and <input>)");
+    }
+  }
+  if (attachments != 2) {
+    throw UrdfError(Kind::kInvalidCastBlock, element, "needs two <attach link xyz>");
+  }
+  if (cable.inputs.empty()) {
+    throw UrdfError(Kind::kInvalidCastBlock, element, "needs at least one <input joint>");
+  }
+  parts.cables.push_back(std::move(cable));
+}
+
 void readSphereBudget(const TiXmlElement* e, Parts& parts) {
   const std::string link_name = requiredAttribute(e, "link", "<cast><spheres>");
   const std::string element = "spheres of link '" + link_name + "'";
@@ -451,9 +525,12 @@ void readCastBlock(const TiXmlElement* cast, Parts& parts) {
       readAcceleration(e, parts);
     } else if (tag == "spheres") {
       readSphereBudget(e, parts);
+    } else if (tag == "cable") {
+      readCable(e, parts);
     } else {
       throw UrdfError(Kind::kInvalidCastBlock, "<cast>",
-                      "unexpected <" + tag + "> (expected group, tool, acceleration or spheres)");
+                      "unexpected <" + tag +
+                          "> (expected group, tool, acceleration, spheres or cable)");
     }
   }
 }
@@ -564,7 +641,7 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
 
   return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"), std::move(parts.links),
                                             std::move(parts.joints), std::move(parts.groups),
-                                            std::move(parts.tools));
+                                            std::move(parts.tools), std::move(parts.cables));
 }
 
 }  // namespace cast::robot

@@ -370,5 +370,23 @@
     <spheres link="robot2_nailgun" budget="26"/>
     <spheres link="robot2_link_6" budget="4"/>
     <spheres link="bridge2" budget="20" only_meets="bridge1"/>
+    <cable name="robot1_cable" group="robot1" frame="robot1_link_1" rest_length="1.25" radius="0.04" mass_per_m="1.5" bending_stiffness="0.6">
+      <attach link="robot1_link_3" xyz="0.1 0 0.05"/>
+      <attach link="robot1_link_6" xyz="0 0 0.1"/>
+      <input joint="robot1_joint_2"/>
+      <input joint="robot1_joint_3"/>
+      <input joint="robot1_joint_4"/>
+      <input joint="robot1_joint_5"/>
+      <input joint="robot1_joint_6"/>
+    </cable>
+    <cable name="robot2_cable" group="robot2" frame="robot2_link_1" rest_length="1.25" radius="0.04" mass_per_m="1.5" bending_stiffness="0.6">
+      <attach link="robot2_link_3" xyz="0.1 0 0.05"/>
+      <attach link="robot2_link_6" xyz="0 0 0.1"/>
+      <input joint="robot2_joint_2"/>
+      <input joint="robot2_joint_3"/>
+      <input joint="robot2_joint_4"/>
+      <input joint="robot2_joint_5"/>
+      <input joint="robot2_joint_6"/>
+    </cable>
   </cast>
 </robot>

@@ -214,6 +214,13 @@ def tool_geometry():
 
 GANTRY_VELOCITY = 1.0
 GANTRY_ACCELERATION = 1.0
+# Cable housings: length and radius from ROBOT.md; 1.5 kg/m and EI = 0.6 N m^2 are assumptions for
+# a 80 mm dress-pack hose with its cables (docs/robot-model.md).
+CABLE_REST_LENGTH = 1.25
+CABLE_RADIUS = 0.04
+CABLE_MASS_PER_M = 1.5
+CABLE_BENDING_STIFFNESS = 0.6
+
 ARM_JOINTS = [  # name suffix, axis, origin xyz, lower, upper, velocity, acceleration
     ("1", "0 0 1", "0 0 0", -2.96706, 2.96706, 2.618, 3.0),
     ("2", "0 1 0", "0.32 0 0.68", -1.13446, 2.44346, 2.618, 3.0),
@@ -318,6 +325,18 @@ def urdf_text(mesh_links):
         out.append('    <spheres link="%s_link_6" budget="4"/>' % r)
         out.append('    <spheres link="bridge%d" budget="20" only_meets="bridge%d"/>'
                    % (k, 3 - k))
+    # The cable housings (ROBOT.md): from the upper arm (link_3) to the wrist (link_6), predicted
+    # in link_1's frame from joints 2..6. Mass and stiffness are ours (docs/robot-model.md).
+    for k in (1, 2):
+        r = "robot%d" % k
+        out.append('    <cable name="%s_cable" group="%s" frame="%s_link_1" rest_length="%r" '
+                   'radius="%r" mass_per_m="%r" bending_stiffness="%r">'
+                   % (r, r, r, CABLE_REST_LENGTH, CABLE_RADIUS, CABLE_MASS_PER_M,
+                      CABLE_BENDING_STIFFNESS))
+        out.append('      <attach link="%s_link_3" xyz="0.1 0 0.05"/>' % r)
+        out.append('      <attach link="%s_link_6" xyz="0 0 0.1"/>' % r)
+        out += ['      <input joint="%s_joint_%d"/>' % (r, j) for j in range(2, 7)]
+        out.append("    </cable>")
     out.append("  </cast>")
     out.append("</robot>")
     return "\n".join(out) + "\n"

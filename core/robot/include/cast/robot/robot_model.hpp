@@ -83,12 +83,29 @@ struct Tool {
   Eigen::Isometry3d X_LT = Eigen::Isometry3d::Identity();
 };
 
+/// A cable housing carried by one arm (ROBOT.md, "Cable housings"): pinned at two points of the
+/// arm's links, its rested shape predicted in the frame of `frame_link` from the joints `inputs`.
+struct Cable {
+  std::string name;
+  std::string group;  ///< the arm that carries it
+  int link_a = -1;    ///< first attachment: a link and a point in its frame
+  Eigen::Vector3d p_a = Eigen::Vector3d::Zero();
+  int link_b = -1;  ///< second attachment
+  Eigen::Vector3d p_b = Eigen::Vector3d::Zero();
+  int frame_link = -1;      ///< the prediction frame
+  std::vector<int> inputs;  ///< stacked indices of the prediction's inputs, in order
+  double rest_length_m = 0.0;
+  double radius_m = 0.0;
+  double mass_per_m_kg = 0.0;
+  double bending_stiffness_Nm2 = 0.0;  ///< EI; 0 is a chain with no bending resistance
+};
+
 /// The immutable robot model. Links are stored parents-before-children (link 0 is the root), so
 /// one forward pass over links() evaluates the whole tree.
 class RobotModel {
  public:
   RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints,
-             std::vector<Group> groups, std::vector<Tool> tools);
+             std::vector<Group> groups, std::vector<Tool> tools, std::vector<Cable> cables = {});
 
   const std::string& name() const { return name_; }
   /// Number of actuated joints = size of the stacked configuration.
@@ -98,6 +115,7 @@ class RobotModel {
   std::span<const Joint> joints() const { return joints_; }
   std::span<const Group> groups() const { return groups_; }
   std::span<const Tool> tools() const { return tools_; }
+  std::span<const Cable> cables() const { return cables_; }
 
   /// The actuated joint at stacked index i (0 <= i < dof()).
   const Joint& actuatedJoint(int q_index) const { return joints_[actuated_[q_index]]; }
@@ -123,6 +141,7 @@ class RobotModel {
   std::vector<Joint> joints_;
   std::vector<Group> groups_;
   std::vector<Tool> tools_;
+  std::vector<Cable> cables_;
   std::vector<int> actuated_;              // joint index of each stacked coordinate
   std::vector<std::vector<int>> support_;  // per link: supporting stacked indices
 };
