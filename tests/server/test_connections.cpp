@@ -72,25 +72,27 @@ TEST(Connections, HealthAnswersWhileFiftyClientsTrickleTheirHeaders) {
     slow.push_back(std::make_unique<RawConnection>(server.port()));
     ASSERT_TRUE(slow.back()->send("GET /v1/health HTTP/1.1\r\nHost: x\r\n"));
   }
-  // The slow clients keep sending a header line every 100 ms, never the blank line, while
-  // health is asked: each health request must be answered (a client that gives up after 3 s).
+  // The slow clients send a header line every 100 ms, never the blank line, for 50 rounds (well
+  // inside the 6 s header deadline) or until health has answered. Health must answer while they
+  // are still at it; a server whose threads they hold answers only after they stop.
+  std::atomic<bool> answered = false;
   std::atomic<bool> trickling = true;
   std::thread trickle([&] {
-    while (trickling) {
+    for (int round = 0; round < 50 && !answered; ++round) {
       for (auto& connection : slow) connection->send("X-Slow: 1\r\n");
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
+    trickling = false;
   });
-  int answered = 0;
-  for (int i = 0; i < 5; ++i) {
-    httplib::Client client("127.0.0.1", server.port());
-    client.set_read_timeout(3, 0);
-    const auto res = client.Get("/v1/health");
-    if (res && res->status == 200) ++answered;
-  }
-  trickling = false;
+  httplib::Client health("127.0.0.1", server.port());
+  health.set_read_timeout(60, 0);
+  const auto res = health.Get("/v1/health");
+  const bool during_trickle = trickling;
+  answered = true;
   trickle.join();
-  EXPECT_EQ(answered, 5);
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_TRUE(during_trickle) << "health answered only after the slow clients stopped";
   // Past the header deadline each of them gets a typed 408 and is closed.
   for (auto& connection : slow) {
     const std::string answer = connection->read(std::chrono::seconds(15));
