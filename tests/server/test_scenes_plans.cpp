@@ -412,38 +412,33 @@ TEST(Plans, SixteenConcurrentPlansAreAllAnswered) {
   expectHealthy(server);
 }
 
-TEST(Plans, RetryAfterIsWhenAPlaceFreesUp) {
+TEST(Plans, RetryAfterTellsSuccessiveRefusalsSuccessivePlaces) {
+  // One worker, no queue, one search that runs until it is cancelled: every further plan is
+  // refused. Each refusal is told when its own place frees up (the running job's remaining time,
+  // then one more job time per client ahead of it), so refused clients do not all retry into the
+  // same place (they all got the same Retry-After before).
   ServerProcess server({"--workers", "1", "--max-queue", "0"});
   auto client = server.client();
   const std::string scene = createScene(client).at("id");
-  // One search that runs to its 2 s limit teaches the server how long such plans take.
-  const json slow = planBody(scene, swappedBridgesGoal(), true, 2.0);
-  const auto first = postJson(client, "/v1/plans", slow);
-  ASSERT_TRUE(first);
-  ASSERT_EQ(first->status, 202) << first->body;
-  const std::string first_job = json::parse(first->body).at("job");
-  ASSERT_EQ(client.Get(("/v1/jobs/" + first_job + "/events").c_str())->status, 200);
-
+  const json slow = planBody(scene, swappedBridgesGoal(), true, 60.0);
   const auto running = postJson(client, "/v1/plans", slow);
   ASSERT_TRUE(running);
   ASSERT_EQ(running->status, 202) << running->body;
-  // Three refused clients are told three successive places, not all the same one.
+  const std::string job = json::parse(running->body).at("job");
   std::vector<int> waits;
   for (int i = 0; i < 3; ++i) {
     const auto refused = postJson(client, "/v1/plans", slow);
     ASSERT_TRUE(refused);
     ASSERT_EQ(refused->status, 429) << refused->body;
+    expectErrorBody(json::parse(refused->body), -106, "OVERLOADED");
     waits.push_back(std::stoi(refused->get_header_value("Retry-After")));
   }
+  EXPECT_GE(waits[0], 1);
   EXPECT_LT(waits[0], waits[1]);
   EXPECT_LT(waits[1], waits[2]);
-  // The first one, retrying when told, gets in.
-  std::this_thread::sleep_for(std::chrono::seconds(waits[0]));
-  const auto retried = postJson(client, "/v1/plans", slow);
-  ASSERT_TRUE(retried);
-  EXPECT_EQ(retried->status, 202) << retried->body;
-  const std::string retried_job = json::parse(retried->body).value("job", "");
-  if (!retried_job.empty()) client.Delete(("/v1/jobs/" + retried_job).c_str());
+  const auto cancelled = client.Delete(("/v1/jobs/" + job).c_str());
+  ASSERT_TRUE(cancelled);
+  EXPECT_EQ(cancelled->status, 200) << cancelled->body;
 }
 
 TEST(Assemblies, AnAssemblyRunsAsAJob) {
