@@ -3,5 +3,6 @@ add_executable(cast
   arguments.cpp
   robot_commands.cpp
   geometry_commands.cpp
-  plan_commands.cpp)
-target_link_libraries(cast PRIVATE cast::api cast::planning cast::robot cast_warnings)
+  plan_commands.cpp
+  cable_commands.cpp)
+target_link_libraries(cast PRIVATE cast::api cast::planning cast::robot cast::cable cast_warnings)

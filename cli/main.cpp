@@ -3,6 +3,7 @@
 // failures with status 1. See docs/CLI.md.
 
 #include "arguments.hpp"
+#include "cable_commands.hpp"
 #include "geometry_commands.hpp"
 #include "plan_commands.hpp"
 #include "robot_commands.hpp"
@@ -29,6 +30,10 @@ commands:
   assemble ASSEMBLY.json [--format json|table] [--out DIR]
                                               run an assembly sequence; --out writes each
                                               maneuver's compas_fab trajectory to DIR
+  cable simulate [--robot ...] --arm GROUP [--samples 4096] [--seed 1] [--nodes 10] --out FILE
+                                              rest shapes of an arm's cable housing (XPBD)
+  cable train DATA [--hidden 32,32] [--seed 1] [--out FILE]
+                                              train the housing's network on simulated data
   help                                        this text
 
 See docs/CLI.md for the output formats.
@@ -48,6 +53,11 @@ int dispatch(const std::vector<std::string>& args) {
       throw UsageError("robot: expected 'robot show' (try 'cast help')");
     }
     return cast::cli::runRobotShow(rest.subspan(1));
+  }
+  if (command == "cable") {
+    if (!rest.empty() && rest[0] == "simulate") return cast::cli::runCableSimulate(rest.subspan(1));
+    if (!rest.empty() && rest[0] == "train") return cast::cli::runCableTrain(rest.subspan(1));
+    throw UsageError("cable: expected 'cable simulate' or 'cable train' (try 'cast help')");
   }
   if (command == "fk") return cast::cli::runForwardKinematics(rest);
   if (command == "spheres") return cast::cli::runSpheres(rest);

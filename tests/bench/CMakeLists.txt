@@ -43,3 +43,8 @@ add_dependencies(bench_server cast-server)
 # tests/support/motion_problems.hpp), each certified plan re-checked independently.
 add_executable(bench_motion bench_motion.cpp)
 target_link_libraries(bench_motion PRIVATE cast_motion_problems benchmark::benchmark cast_warnings)
+
+# The cable networks' ablation (trains 18 models on scripts/cable's data, then times them).
+add_executable(bench_cable bench_cable.cpp)
+target_link_libraries(bench_cable PRIVATE cast::cable benchmark::benchmark cast_warnings)
+target_compile_definitions(bench_cable PRIVATE CAST_BINARY_DIR="${PROJECT_BINARY_DIR}")

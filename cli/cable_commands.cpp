@@ -1,0 +1,191 @@
+#include "cable_commands.hpp"
+
+#include "arguments.hpp"
+#include "cast/cable/cable_dataset.hpp"
+#include "cast/cable/cable_simulation.hpp"
+#include "cast/cable/cable_training.hpp"
+#include "cast/robot/builtin_robots.hpp"
+#include "cast/robot/robot_spheres.hpp"
+#include "cast/robot/self_collision_pairs.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+
+namespace cast::cli {
+namespace {
+
+int positiveInteger(const Arguments& arguments, const std::string& option, int fallback) {
+  const std::optional<std::string> text = arguments.value(option);
+  if (!text) return fallback;
+  std::size_t used = 0;
+  int value = 0;
+  try {
+    value = std::stoi(*text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text->size() || value < 0) {
+    throw UsageError("--" + option + ": expected a non-negative integer, got '" + *text + "'");
+  }
+  return value;
+}
+
+int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
+  std::string known;
+  for (std::size_t c = 0; c < model.cables().size(); ++c) {
+    if (model.cables()[c].group == group) return static_cast<int>(c);
+    known += (known.empty() ? "" : ", ") + model.cables()[c].group;
+  }
+  throw UsageError("--arm: " + model.name() + " has no cable on '" + group + "' (cables on: " +
+                   (known.empty() ? "none" : known) + ")");
+}
+
+}  // namespace
+
+int runCableSimulate(std::span<const std::string> args) {
+  const Arguments arguments(args, {"robot", "arm", "samples", "seed", "nodes", "threads", "out"});
+  if (!arguments.positionals().empty()) {
+    throw UsageError("cable simulate: unexpected argument '" + arguments.positionals().front() +
+                     "'");
+  }
+  const std::optional<std::string> arm = arguments.value("arm");
+  if (!arm) throw UsageError("cable simulate: --arm GROUP is required (e.g. robot1)");
+  const std::optional<std::string> out = arguments.value("out");
+  if (!out) throw UsageError("cable simulate: --out FILE is required");
+  const auto model = loadRobotArgument(arguments.value("robot"));
+  const int cable = cableOfGroup(*model, *arm);
+  cable::GenerationOptions options;
+  options.samples = positiveInteger(arguments, "samples", options.samples);
+  options.seed = static_cast<std::uint64_t>(positiveInteger(arguments, "seed", 1));
+  options.nodes = positiveInteger(arguments, "nodes", options.nodes);
+  options.threads = positiveInteger(arguments, "threads", 0);
+  if (options.samples < 1) throw UsageError("--samples: expected at least 1");
+  if (options.nodes < 3 || options.nodes > 64) throw UsageError("--nodes: expected 3..64");
+
+  std::cerr << "cast: fitting spheres and self-collision pairs of " << model->name() << "...\n";
+  const robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
+  const cable::CableSimulator simulator(model, spheres, robot::selfCollisionPairs(*model, spheres),
+                                        cable);
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start;
+  cable::GenerationReport report;
+  const cable::CableDataset data = cable::generateDataset(
+      simulator, model->name(), options, report, [&](int done) {
+        const auto now = std::chrono::steady_clock::now();
+        if (done < options.samples && now - last < std::chrono::seconds(1)) return;
+        last = now;
+        const double elapsed = std::chrono::duration<double>(now - start).count();
+        std::fprintf(stderr, "\rcast: cable simulate %s: %d/%d samples (%.0f%%), %.1f s",
+                     simulator.cable().name.c_str(), done, options.samples,
+                     100.0 * done / options.samples, elapsed);
+        if (done == options.samples) std::fprintf(stderr, "\n");
+      });
+  cable::writeDataset(*out, data);
+
+  int frames_max = 0;
+  double frames_sum = 0.0;
+  for (int frames : data.frames) {
+    frames_max = std::max(frames_max, frames);
+    frames_sum += frames;
+  }
+  nlohmann::json summary = {
+      {"robot", model->name()},
+      {"cable", simulator.cable().name},
+      {"file", *out},
+      {"fingerprint", cable::fileFingerprint(*out)},
+      {"samples", options.samples},
+      {"seed", options.seed},
+      {"nodes", options.nodes},
+      {"particles", data.particles},
+      {"rejected_self_colliding", report.rejected_self_colliding},
+      {"not_rested", report.not_rested},
+      {"frames_mean", frames_sum / options.samples},
+      {"frames_max", frames_max},
+      {"ms_per_sample", 1e3 * report.simulate_s / options.samples},
+      {"wall_s", report.wall_s},
+  };
+  std::cout << summary.dump(2) << "\n";
+  return 0;
+}
+
+int runCableTrain(std::span<const std::string> args) {
+  const Arguments arguments(args, {"hidden", "seed", "epochs", "patience", "out"});
+  if (arguments.positionals().size() != 1) {
+    throw UsageError("cable train: expected one DATA file (from 'cast cable simulate')");
+  }
+  const std::filesystem::path data_file = arguments.positionals().front();
+  cable::CableDataset data;
+  try {
+    data = cable::readDataset(data_file);
+  } catch (const cable::CableFileError& error) {
+    throw UsageError(error.what());
+  }
+  const auto model = robot::loadBuiltinRobot(data.robot);
+  cable::TrainingOptions options;
+  if (const std::optional<std::string> hidden = arguments.value("hidden")) {
+    options.hidden.clear();
+    std::stringstream widths(*hidden);
+    for (std::string width; std::getline(widths, width, ',');) {
+      std::size_t used = 0;
+      int value = 0;
+      try {
+        value = std::stoi(width, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != width.size() || value < 1 || value > 1024) {
+        throw UsageError("--hidden: expected widths 1..1024 separated by commas, got '" + *hidden + "'");
+      }
+      options.hidden.push_back(value);
+    }
+  }
+  options.seed = static_cast<std::uint64_t>(positiveInteger(arguments, "seed", 1));
+  options.max_epochs = positiveInteger(arguments, "epochs", options.max_epochs);
+  options.patience = positiveInteger(arguments, "patience", options.patience);
+  if (options.max_epochs < 1) throw UsageError("--epochs: expected at least 1");
+  const std::filesystem::path out =
+      arguments.value("out").value_or((robot::builtinRobotsDir() / data.robot / (data.cable + ".cable")).string());
+
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start;
+  const cable::CableModel trained = cable::trainCableModel(
+      data, cable::fileFingerprint(data_file), *model, options,
+      [&](const cable::TrainingProgress& p) {
+        const auto now = std::chrono::steady_clock::now();
+        if (now - last < std::chrono::seconds(1)) return;
+        last = now;
+        std::fprintf(stderr, "\rcast: cable train %s: epoch %d, training RMSE %.2f cm, validation RMSE %.2f cm (best %.2f cm)   ",
+                     data.cable.c_str(), p.epoch, 100.0 * std::sqrt(p.train_loss), 100.0 * std::sqrt(p.validation_loss),
+                     100.0 * std::sqrt(p.best_validation_loss));
+      });
+  std::fprintf(stderr, "\n");
+  cable::writeCableModel(out, trained);
+  const cable::CableModelFigures& f = trained.figures();
+  nlohmann::json summary = {
+      {"cable", trained.cable()},
+      {"file", out.string()},
+      {"data", f.data_fingerprint},
+      {"hidden", trained.network().hiddenWidths()},
+      {"nodes", trained.basis().nodes()},
+      {"samples", {{"train", f.train_samples}, {"validation", f.validation_samples}, {"test", f.test_samples}}},
+      {"epochs", f.epochs},
+      {"best_epoch", f.best_epoch},
+      {"train_rmse_m", f.train_rmse_m},
+      {"test_rmse_m", f.test_rmse_m},
+      {"test_p99_m", f.test_p99_m},
+      {"test_max_m", f.test_max_m},
+      {"fit_rmse_m", f.fit_rmse_m},
+      {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()},
+  };
+  std::cout << summary.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace cast::cli

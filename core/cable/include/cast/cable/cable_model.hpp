@@ -1,0 +1,96 @@
+#pragma once
+// The learned model of one housing's rest shape (the seed paper's cable network): an MLP from
+// the cable's inputs, scaled to [-1, 1] by their joint limits, to the N - 2 interior Chebyshev
+// nodal residuals (3 each, prediction frame, relative to the chord; chebyshev.hpp), with the
+// figures it was validated with. The planner loads the committed file of each cable,
+// <robots dir>/<robot>/<cable name>.cable (loadCableModels).
+//
+// File format (text, versioned):
+//   cast-cable-model 1
+//   robot <id> / cable <name> / inputs <joint>... / input_lower <v>... / input_upper <v>...
+//   nodes <N> / hidden <width>... / activation tanh
+//   data <fingerprint> / samples <train> <validation> <test> / seed <s> / epochs <run> <kept>
+//   train_rmse_m / test_rmse_m / test_p99_m / test_max_m / fit_rmse_m <metres>
+//   then per layer: "layer <rows> <cols>", <rows> lines of weights, "bias <rows values>".
+//
+// Thread-safety: immutable; evaluation takes the caller's MlpWorkspace.
+
+#include "cast/cable/chebyshev.hpp"
+#include "cast/cable/mlp.hpp"
+#include "cast/robot/robot_model.hpp"
+
+#include <Eigen/Core>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cast::cable {
+
+/// How the model was made and how well it predicts held-out simulations (metres).
+struct CableModelFigures {
+  std::string data_fingerprint;
+  int train_samples = 0;
+  int validation_samples = 0;
+  int test_samples = 0;
+  std::uint64_t seed = 0;
+  int epochs = 0;
+  int best_epoch = 0;
+  double train_rmse_m = 0.0;  ///< of points along the cable against the simulated chain
+  double test_rmse_m = 0.0;
+  double test_p99_m = 0.0;  ///< 99th percentile of any cable point's error on the test set
+  double test_max_m = 0.0;
+  double fit_rmse_m = 0.0;  ///< the Chebyshev fit's own error (the floor of the above)
+};
+
+class CableModel {
+ public:
+  /// @throws std::invalid_argument when the sizes disagree (inputs, limits, network, nodes).
+  CableModel(std::string robot, std::string cable, std::vector<std::string> input_names,
+             Eigen::VectorXd input_lower, Eigen::VectorXd input_upper, int nodes, Mlp network,
+             CableModelFigures figures);
+
+  const std::string& robot() const { return robot_; }
+  const std::string& cable() const { return cable_; }
+  const std::vector<std::string>& inputNames() const { return input_names_; }
+  const Eigen::VectorXd& inputLower() const { return lower_; }
+  const Eigen::VectorXd& inputUpper() const { return upper_; }
+  const ChebyshevBasis& basis() const { return basis_; }
+  const Mlp& network() const { return network_; }
+  const CableModelFigures& figures() const { return figures_; }
+
+  /// The inputs as the network sees them: 2 (v - lower) / (upper - lower) - 1.
+  Eigen::VectorXd scaled(const Eigen::Ref<const Eigen::VectorXd>& inputs) const;
+
+  /// Nodal residuals for joint values `inputs`: rho (3(N-2), node by node, x y z) and, when
+  /// `jacobian` is not null, d rho / d inputs (3(N-2) x inputs, the scaling included).
+  void residuals(const Eigen::Ref<const Eigen::VectorXd>& inputs, Eigen::Ref<Eigen::VectorXd> rho,
+                 Eigen::MatrixXd* jacobian, MlpWorkspace& ws) const;
+
+ private:
+  std::string robot_;
+  std::string cable_;
+  std::vector<std::string> input_names_;
+  Eigen::VectorXd lower_;
+  Eigen::VectorXd upper_;
+  Eigen::VectorXd scale_;  // 2 / (upper - lower)
+  ChebyshevBasis basis_;
+  Mlp network_;
+  CableModelFigures figures_;
+};
+
+/// @throws CableFileError (cable_dataset.hpp) when it cannot be written (written to a temporary
+/// and renamed).
+void writeCableModel(const std::filesystem::path& file, const CableModel& model);
+
+/// @throws CableFileError naming the file and line for another format, version or a bad value.
+CableModel readCableModel(const std::filesystem::path& file);
+
+/// The models of every cable of `robot`, in RobotModel::cables() order, from
+/// `dir`/<cable name>.cable, each checked against the cable (robot id, input joints).
+/// @throws CableFileError when one is missing, unreadable or does not match its cable.
+std::vector<std::shared_ptr<const CableModel>> loadCableModels(const robot::RobotModel& robot,
+                                                               const std::filesystem::path& dir);
+
+}  // namespace cast::cable

@@ -1,0 +1,194 @@
+#include "cast/cable/cable_dataset.hpp"
+
+#include "cast/cable/chebyshev.hpp"
+#include "cast/cable/mlp_training.hpp"
+#include "text_file.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+namespace cast::cable {
+namespace {
+
+constexpr const char* kMagic = "cast-cable-data";
+constexpr int kVersion = 1;
+
+}  // namespace
+
+CableDataset generateDataset(const CableSimulator& simulator, const std::string& robot_id,
+                             const GenerationOptions& options, GenerationReport& report,
+                             const std::function<void(int done)>& progress) {
+  if (options.samples < 1) throw std::invalid_argument("samples must be at least 1");
+  const ChebyshevBasis basis(options.nodes);
+  const robot::RobotModel& model = simulator.model();
+  const robot::Cable& cable = simulator.cable();
+  const auto start = std::chrono::steady_clock::now();
+
+  CableDataset data;
+  data.robot = robot_id;
+  data.cable = cable.name;
+  for (int index : cable.inputs) data.input_names.push_back(model.actuatedJoint(index).name);
+  data.particles = simulator.settings().particles;
+  data.nodes = options.nodes;
+  data.seed = options.seed;
+  const int n_in = static_cast<int>(cable.inputs.size());
+  data.inputs.resize(n_in, options.samples);
+
+  // Draw in order on one thread: the data does not depend on the thread count.
+  report = {};
+  SplitMix64 rng(options.seed);
+  robot::KinematicsWorkspace ws(model);
+  Eigen::VectorXd inputs(n_in);
+  for (int k = 0; k < options.samples;) {
+    for (int i = 0; i < n_in; ++i) {
+      const robot::JointLimits& limits = model.actuatedJoint(cable.inputs[i]).limits;
+      inputs[i] = limits.lower + (limits.upper - limits.lower) * rng.uniform();
+    }
+    if (simulator.selfColliding(inputs, ws)) {
+      ++report.rejected_self_colliding;
+      continue;
+    }
+    data.inputs.col(k++) = inputs;
+  }
+
+  data.chains.resize(options.samples);
+  data.residuals.resize(options.samples);
+  data.frames.resize(options.samples);
+  data.rested.resize(options.samples);
+  const int threads = std::max(
+      1, std::min(options.samples, options.threads > 0
+                                       ? options.threads
+                                       : static_cast<int>(std::thread::hardware_concurrency())));
+  std::atomic<int> next{0};
+  std::mutex progress_mutex;
+  int done = 0;
+  std::vector<double> busy(threads, 0.0);
+  std::exception_ptr failure;
+  auto work = [&](int thread) {
+    robot::KinematicsWorkspace thread_ws(model);
+    for (int k = next++; k < options.samples; k = next++) {
+      try {
+      const auto begin = std::chrono::steady_clock::now();
+      const CableRest rest = simulator.rest(data.inputs.col(k), thread_ws);
+      data.chains[k] = rest.chain_F;
+      data.residuals[k] = fitNodalResiduals(basis, rest.chain_F);
+      data.frames[k] = rest.rod.frames;
+      data.rested[k] = rest.rod.rested;
+      busy[thread] += std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+      } catch (...) {
+        std::lock_guard lock(progress_mutex);
+        if (!failure) failure = std::current_exception();
+        next = options.samples;
+        return;
+      }
+      std::lock_guard lock(progress_mutex);
+      ++done;
+      if (progress) progress(done);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (std::thread& thread : pool) thread.join();
+  if (failure) std::rethrow_exception(failure);
+  for (int k = 0; k < options.samples; ++k) report.not_rested += data.rested[k] ? 0 : 1;
+  for (double seconds : busy) report.simulate_s += seconds;
+  report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return data;
+}
+
+void writeDataset(const std::filesystem::path& file, const CableDataset& data) {
+  text_file::writeAtomically(file, [&](std::ostream& out) {
+    out << kMagic << " " << kVersion << "\n"
+        << "robot " << data.robot << "\n"
+        << "cable " << data.cable << "\n"
+        << "inputs";
+    for (const std::string& name : data.input_names) out << " " << name;
+    out << "\nparticles " << data.particles << "\nnodes " << data.nodes << "\nseed " << data.seed
+        << "\nsamples " << data.samples() << "\n";
+    out << std::setprecision(17);
+    for (int k = 0; k < data.samples(); ++k) {
+      for (Eigen::Index i = 0; i < data.inputs.rows(); ++i) out << data.inputs(i, k) << " ";
+      out << int{data.rested[k]} << " " << data.frames[k];
+      for (const Eigen::Matrix3Xd* points : {&data.chains[k], &data.residuals[k]}) {
+        for (Eigen::Index c = 0; c < points->cols(); ++c) {
+          out << " " << (*points)(0, c) << " " << (*points)(1, c) << " " << (*points)(2, c);
+        }
+      }
+      out << "\n";
+    }
+  });
+}
+
+CableDataset readDataset(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw CableFileError("cannot read cable data " + file.string());
+  text_file::LineReader reader(in, file);
+  if (reader.value<int>(kMagic) != kVersion) {
+    reader.fail("unsupported cable data version (this build reads version 1)");
+  }
+  CableDataset data;
+  data.robot = reader.value<std::string>("robot");
+  data.cable = reader.value<std::string>("cable");
+  {
+    std::istringstream fields = reader.next("inputs");
+    for (std::string name; fields >> name;) data.input_names.push_back(name);
+    if (data.input_names.empty()) reader.fail("'inputs' names no joint");
+  }
+  data.particles = reader.value<int>("particles");
+  data.nodes = reader.value<int>("nodes");
+  data.seed = reader.value<std::uint64_t>("seed");
+  const int samples = reader.value<int>("samples");
+  if (data.particles < 3 || data.nodes < 3 || data.nodes > 64 || samples < 0) {
+    reader.fail("particles and nodes (at most 64) must be at least 3, samples not negative");
+  }
+  const int n_in = static_cast<int>(data.input_names.size());
+  data.inputs.resize(n_in, samples);
+  data.chains.resize(samples);
+  data.residuals.resize(samples);
+  data.frames.resize(samples);
+  data.rested.resize(samples);
+  const std::size_t numbers = static_cast<std::size_t>(n_in + 2 + 3 * data.particles + 3 * (data.nodes - 2));
+  for (int k = 0; k < samples; ++k) {
+    std::istringstream fields = reader.plain();
+    const std::vector<double> v = reader.values<double>(fields, numbers, "sample " + std::to_string(k + 1));
+    std::size_t at = 0;
+    for (int i = 0; i < n_in; ++i) data.inputs(i, k) = v[at++];
+    data.rested[k] = v[at++] != 0.0;
+    data.frames[k] = static_cast<int>(v[at++]);
+    data.chains[k].resize(3, data.particles);
+    for (int c = 0; c < data.particles; ++c) {
+      for (int r = 0; r < 3; ++r) data.chains[k](r, c) = v[at++];
+    }
+    data.residuals[k].resize(3, data.nodes - 2);
+    for (int c = 0; c < data.nodes - 2; ++c) {
+      for (int r = 0; r < 3; ++r) data.residuals[k](r, c) = v[at++];
+    }
+  }
+  return data;
+}
+
+std::string fileFingerprint(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw CableFileError("cannot read " + file.string());
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
+  char buffer[1 << 16];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      hash ^= static_cast<unsigned char>(buffer[i]);
+      hash *= 0x100000001b3ULL;
+    }
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, "fnv1a64:%016llx", static_cast<unsigned long long>(hash));
+  return text;
+}
+
+}  // namespace cast::cable

@@ -1,0 +1,92 @@
+#include "cast/cable/mlp.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace cast::cable {
+
+Mlp::Mlp(std::vector<MlpLayer> layers) : layers_(std::move(layers)) {
+  if (layers_.empty()) throw std::invalid_argument("a network needs at least one layer");
+  for (std::size_t k = 0; k < layers_.size(); ++k) {
+    const MlpLayer& layer = layers_[k];
+    const std::string name = "network layer " + std::to_string(k + 1);
+    if (layer.weights.rows() < 1 || layer.weights.cols() < 1 ||
+        layer.bias.size() != layer.weights.rows()) {
+      throw std::invalid_argument(name + " has inconsistent weight and bias sizes");
+    }
+    if (k > 0 && layer.weights.cols() != layers_[k - 1].weights.rows()) {
+      throw std::invalid_argument(name + " takes " + std::to_string(layer.weights.cols()) +
+                                  " inputs but the layer before gives " +
+                                  std::to_string(layers_[k - 1].weights.rows()));
+    }
+    if (!layer.weights.allFinite() || !layer.bias.allFinite()) {
+      throw std::invalid_argument(name + " holds a non-finite value");
+    }
+  }
+}
+
+std::vector<int> Mlp::hiddenWidths() const {
+  std::vector<int> widths;
+  for (std::size_t k = 0; k + 1 < layers_.size(); ++k) {
+    widths.push_back(static_cast<int>(layers_[k].weights.rows()));
+  }
+  return widths;
+}
+
+void Mlp::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y,
+                   Eigen::MatrixXd* jacobian, MlpWorkspace& ws) const {
+  const std::size_t hidden = layers_.size() - 1;
+  ws.activations.resize(hidden);
+  if (jacobian != nullptr) ws.jacobians.resize(hidden);
+  const Eigen::VectorXd* input = nullptr;
+  for (std::size_t k = 0; k < hidden; ++k) {
+    const MlpLayer& layer = layers_[k];
+    Eigen::VectorXd& h = ws.activations[k];
+    if (k == 0) {
+      h.noalias() = layer.weights * x;
+    } else {
+      h.noalias() = layer.weights * *input;
+    }
+    h = (h + layer.bias).array().tanh().matrix();
+    if (jacobian != nullptr) {
+      // d h_k / d x = diag(1 - h_k^2) W_k d h_k-1 / d x
+      Eigen::MatrixXd& J = ws.jacobians[k];
+      if (k == 0) {
+        J = layer.weights;
+      } else {
+        J.noalias() = layer.weights * ws.jacobians[k - 1];
+      }
+      J.array().colwise() *= (1.0 - h.array().square());
+    }
+    input = &h;
+  }
+  const MlpLayer& last = layers_.back();
+  if (hidden == 0) {
+    y.noalias() = last.weights * x;
+  } else {
+    y.noalias() = last.weights * *input;
+  }
+  y += last.bias;
+  if (jacobian != nullptr) {
+    if (hidden == 0) {
+      *jacobian = last.weights;
+    } else {
+      jacobian->noalias() = last.weights * ws.jacobians[hidden - 1];
+    }
+  }
+}
+
+void Mlp::evaluateBatch(const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, MlpWorkspace& ws) const {
+  const std::size_t hidden = layers_.size() - 1;
+  ws.batch.resize(hidden);
+  for (std::size_t k = 0; k < hidden; ++k) {
+    Eigen::MatrixXd& H = ws.batch[k];
+    H.noalias() = layers_[k].weights * (k == 0 ? X : ws.batch[k - 1]);
+    H.colwise() += layers_[k].bias;
+    H = H.array().tanh().matrix();
+  }
+  Y.noalias() = layers_.back().weights * (hidden == 0 ? X : ws.batch[hidden - 1]);
+  Y.colwise() += layers_.back().bias;
+}
+
+}  // namespace cast::cable
