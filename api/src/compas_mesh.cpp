@@ -27,6 +27,7 @@ using Kind = geometry::MeshError::Kind;
 constexpr std::string_view kMeshDtype = "compas.datastructures/Mesh";
 constexpr std::string_view kBoxDtype = "compas.geometry/Box";
 constexpr std::string_view kFrameDtype = "compas.geometry/Frame";
+constexpr std::string_view kTransformationDtype = "compas.geometry/Transformation";
 
 constexpr std::string_view kMeshShapes =
     "a COMPAS Mesh or Box ({\"dtype\", \"data\"} or {\"dtype\", \"value\"} or the bare data), or "
@@ -270,36 +271,93 @@ geometry::ImportedMesh embeddedFile(const json& value, const std::string& path,
   }
 }
 
+// A COMPAS Transformation's 4 x 4 row-major matrix as a rigid pose.
+Eigen::Isometry3d rigidTransformation(const json& data, const std::string& path) {
+  const std::string matrix_path = jsonPointerChild(path, "matrix");
+  const json& rows = required(data, path, "matrix", "a 4 x 4 matrix (rows)");
+  if (!rows.is_array() || rows.size() != 4) {
+    invalidRequest(matrix_path, "expected a 4 x 4 matrix (4 rows of 4 numbers)");
+  }
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r) {
+    const json& row = rows.at(static_cast<std::size_t>(r));
+    const std::string row_path = jsonPointerChild(matrix_path, std::to_string(r));
+    if (!row.is_array() || row.size() != 4) invalidRequest(row_path, "expected 4 numbers");
+    for (int c = 0; c < 4; ++c) {
+      M(r, c) = finiteNumber(row.at(static_cast<std::size_t>(c)),
+                             jsonPointerChild(row_path, std::to_string(c)));
+    }
+  }
+  constexpr double kTolerance = 1e-6;
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > kTolerance) {
+    invalidRequest(matrix_path, "expected a rigid transformation: the last row must be 0 0 0 1 "
+                                "(a projection is not a pose)");
+  }
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > kTolerance ||
+      R.determinant() < 0.0) {
+    invalidRequest(matrix_path, "expected a rigid transformation (a rotation and a translation), "
+                                "got scale, shear or a reflection");
+  }
+  // Re-orthonormalize what passed the tolerance so the pose is exactly rigid.
+  const Eigen::Matrix3d rotation = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = rotation;
+  X.translation() = M.topRightCorner<3, 1>();
+  return X;
+}
+
 }  // namespace
 
 CompasData compasData(const json& value, const std::string& path,
                       std::initializer_list<std::string_view> dtypes, const std::string& what) {
   if (!value.is_object()) invalidRequest(path, "expected " + what + ", " + got(value));
-  if (!value.contains("dtype")) return {&value, path};
+  if (!value.contains("dtype")) return {&value, path, {}};
   const json& dtype = value.at("dtype");
   const std::string dtype_path = jsonPointerChild(path, "dtype");
   if (!dtype.is_string()) invalidRequest(dtype_path, "expected a string, " + got(dtype));
   const auto& name = dtype.get_ref<const std::string&>();
-  if (std::find(dtypes.begin(), dtypes.end(), name) == dtypes.end()) {
+  auto known = [&](const std::string& candidate) -> std::string_view {
+    const auto found = std::find(dtypes.begin(), dtypes.end(), candidate);
+    return found == dtypes.end() ? std::string_view() : *found;
+  };
+  std::string_view decoded = known(name);
+  if (decoded.empty() && value.contains("inheritance")) {
+    const json& bases = value.at("inheritance");
+    const std::string bases_path = jsonPointerChild(path, "inheritance");
+    if (!bases.is_array()) invalidRequest(bases_path, "expected an array of dtypes, " + got(bases));
+    for (const json& base : bases) {
+      if (!base.is_string()) invalidRequest(bases_path, "expected an array of dtypes (strings)");
+      decoded = known(base.get_ref<const std::string&>());
+      if (!decoded.empty()) break;
+    }
+  }
+  if (decoded.empty()) {
     std::string expected;
     for (std::string_view d : dtypes) {
       expected += (expected.empty() ? "\"" : " or \"") + std::string(d) + "\"";
     }
-    invalidRequest(dtype_path, "expected " + expected + ", got \"" + name + "\"");
+    invalidRequest(dtype_path, "expected " + expected + ", got \"" + name +
+                                   "\" (a subclass is accepted when its \"inheritance\" names one)");
   }
   for (const char* key : {"data", "value"}) {
     if (!value.contains(key)) continue;
     const json& data = value.at(key);
     const std::string data_path = jsonPointerChild(path, key);
     if (!data.is_object()) invalidRequest(data_path, "expected an object, " + got(data));
-    return {&data, data_path};
+    return {&data, data_path, decoded};
   }
   invalidRequest(path, "expected \"data\" (compas 2.x) or \"value\" (compas 1.x) with \"dtype\"");
 }
 
 Eigen::Isometry3d compasFrameFromJson(const json& value, const std::string& path) {
   const CompasData frame =
-      compasData(value, path, {kFrameDtype}, "a COMPAS Frame {\"point\", \"xaxis\", \"yaxis\"}");
+      compasData(value, path, {kFrameDtype, kTransformationDtype},
+                 "a COMPAS Frame {\"point\", \"xaxis\", \"yaxis\"} or Transformation {\"matrix\"}");
+  if (frame.dtype == kTransformationDtype ||
+      (frame.dtype.empty() && frame.data->contains("matrix") && !frame.data->contains("point"))) {
+    return rigidTransformation(*frame.data, frame.path);
+  }
   const Eigen::Vector3d point = vector3(*frame.data, frame.path, "point");
   const Eigen::Vector3d xaxis = vector3(*frame.data, frame.path, "xaxis");
   const Eigen::Vector3d yaxis = vector3(*frame.data, frame.path, "yaxis");
@@ -336,7 +394,7 @@ geometry::ImportedMesh meshFromJson(const json& value, const std::string& path,
   }
   if (value.contains("dtype")) {
     const CompasData data = compasData(value, path, {kMeshDtype, kBoxDtype}, "a mesh");
-    return value.at("dtype").get_ref<const std::string&>() == kBoxDtype
+    return data.dtype == kBoxDtype
                ? compasBox(*data.data, data.path, object, options)
                : compasMesh(*data.data, data.path, object, options);
   }

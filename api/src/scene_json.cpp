@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <set>
+#include <utility>
 
 namespace cast::api {
 namespace {
@@ -54,7 +55,9 @@ void checkObjectId(const std::string& id, const std::string& path) {
   }
 }
 
-geometry::FieldOptions fieldOptions(const nlohmann::json& scene, const std::string& path) {
+// `scale` (the scene's units) applies to the region; cell_m and max_distance_m are metres by name.
+geometry::FieldOptions fieldOptions(const nlohmann::json& scene, const std::string& path,
+                                    double scale) {
   geometry::FieldOptions options;
   if (!scene.contains("field")) return options;
   const std::string field_path = jsonPointerChild(path, "field");
@@ -76,10 +79,19 @@ geometry::FieldOptions fieldOptions(const nlohmann::json& scene, const std::stri
                   "min and max are given together");
   }
   if (has_min) {
-    const Eigen::Vector3d lo = point3(field.at("min"), jsonPointerChild(field_path, "min"));
-    const Eigen::Vector3d hi = point3(field.at("max"), jsonPointerChild(field_path, "max"));
+    const Eigen::Vector3d lo = scale * point3(field.at("min"), jsonPointerChild(field_path, "min"));
+    const Eigen::Vector3d hi = scale * point3(field.at("max"), jsonPointerChild(field_path, "max"));
     if ((hi.array() <= lo.array()).any()) {
       throw invalid(jsonPointerChild(field_path, "max"), "expected max > min in x, y and z");
+    }
+    for (const auto& [corner, key] : {std::pair{lo, "min"}, std::pair{hi, "max"}}) {
+      if (corner.cwiseAbs().maxCoeff() > geometry::kWorldBound_m) {
+        throw invalid(jsonPointerChild(field_path, key),
+                      std::string("beyond the world bound of 1000 m") +
+                          (scale == 1.0 ? " (millimetres? set \"units\": \"mm\": it applies to the "
+                                          "region too)"
+                                        : ""));
+      }
     }
     options.region = Eigen::AlignedBox3d(lo, hi);
   }
@@ -117,7 +129,7 @@ Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
       throw invalid(jsonPointerChild(path, "units"), "expected \"m\" or \"mm\"");
     }
   }
-  scene.field = fieldOptions(value, path);
+  scene.field = fieldOptions(value, path, scale);
 
   const std::string objects_path = jsonPointerChild(path, "objects");
   if (!value.contains("objects")) throw invalid(objects_path, "missing (a list of objects)");

@@ -196,14 +196,14 @@ std::string csvField(const std::string& text) {
 
 TrajectoryFormat trajectoryFormatFromString(std::string_view text, const std::string& path) {
   if (text == "compas_fab") return TrajectoryFormat::kCompasFab;
-  if (text == "compas_fab1") return TrajectoryFormat::kCompasFab1;
+  if (text == "compas_fab_0.28" || text == "compas_fab1") return TrajectoryFormat::kCompasFab028;
   if (text == "rrc") return TrajectoryFormat::kRrc;
   if (text == "csv") return TrajectoryFormat::kCsv;
   constexpr std::size_t kEcho = 64;
   const std::string echo =
       text.size() > kEcho ? std::string(text.substr(0, kEcho)) + "..." : std::string(text);
   throw ApiError(ErrorCode::kInvalidRequest, path,
-                 "expected one of compas_fab, compas_fab1, rrc, csv, got '" + echo + "'");
+                 "expected one of compas_fab, compas_fab_0.28, rrc, csv, got '" + echo + "'");
 }
 
 namespace {
@@ -302,7 +302,7 @@ json compasFabTrajectoryJson(const robot::RobotModel& model,
           {"data", jointTrajectoryData(model, trajectory, planning_time_s)}};
 }
 
-json compasFab1TrajectoryJson(const robot::RobotModel& model,
+json compasFab028TrajectoryJson(const robot::RobotModel& model,
                               const planning::TimedTrajectory& trajectory, double planning_time_s) {
   json value = jointTrajectoryData(model, trajectory, planning_time_s);
   value["attached_collision_meshes"] = json::array();

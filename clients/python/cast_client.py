@@ -42,6 +42,7 @@ __all__ = [
     "parse_sse",
     "joint_trajectory",
     "rrc_instructions",
+    "rrc_send",
     "TERMINAL_STATES",
 ]
 
@@ -50,7 +51,8 @@ __version__ = "0.1.0"
 DEFAULT_URL = "http://127.0.0.1:8080"
 DEFAULT_TIMEOUT_S = 120.0
 MESH_FORMATS = ("stl", "obj", "ply", "gltf", "glb")
-TRAJECTORY_FORMATS = ("compas_fab", "compas_fab1", "rrc", "csv")
+# "compas_fab1" is the old name of "compas_fab_0.28" (the server accepts both).
+TRAJECTORY_FORMATS = ("compas_fab", "compas_fab_0.28", "compas_fab1", "rrc", "csv")
 # A job in one of these states changes no more.
 TERMINAL_STATES = ("succeeded", "failed", "cancelled")
 
@@ -447,7 +449,7 @@ def joint_trajectory(body):
     """A compas_fab JointTrajectory from a plan body or a trajectory answer.
 
     `body` is the answer of plan()/get_plan() (its "trajectory"), of trajectory() in the
-    compas_fab or compas_fab1 format, or their data dict. With compas_fab importable the result is
+    compas_fab or compas_fab_0.28 format, or their data dict. With compas_fab importable the result is
     a compas_fab.robots.JointTrajectory (compas_fab 1.x: `JointTrajectory.__from_data__`; 0.x:
     `JointTrajectory.from_data`); without it, the data dict itself.
     """
@@ -514,6 +516,81 @@ def rrc_instructions(rrc_body, robot="robot1"):
             list(instruction["joints"]), list(instruction.get("ext_axes") or []),
             instruction["speed"], _rrc_zone(Zone, instruction.get("zone"))))
     return result
+
+
+def _request_done_feedback(instruction):
+    # compas_rrc answers (and resolves the send() future) only for feedback_level > 0; 1 is
+    # FeedbackLevel.DONE: "the robot has executed the procedure".
+    if isinstance(instruction, dict):
+        instruction["feedback_level"] = 1
+    else:
+        instruction.feedback_level = 1
+
+
+def rrc_send(rrc_body, clients, timeout=None):
+    """Sends every robot's instructions of an rrc trajectory, keeping its sync points.
+
+    compas_rrc 2.0.0 has no instruction that makes two robots wait for each other, so the sync
+    points are kept here: for each point of rrc_body["sync"] in order, every robot's instructions
+    up to its named one are sent at once (send(), non-blocking; the named one with completion
+    feedback), then this waits until every robot reports its named one done before sending the
+    instructions after it. The instructions before a point stream without waiting, so the robots
+    fly through their zones as planned.
+
+    Parameters
+    ----------
+    rrc_body : dict
+        The answer of trajectory(plan_id, format="rrc").
+    clients : dict
+        A compas_rrc.AbbClient (or anything with send(instruction) -> future with result(timeout))
+        per robot, e.g. {"robot1": AbbClient(ros, "/rob1"), "robot2": AbbClient(ros, "/rob2")}.
+    timeout : float, optional
+        Seconds to wait for each robot at each sync point (default: no limit); compas_rrc raises
+        its TimeoutException when exceeded.
+
+    Returns
+    -------
+    dict
+        The number of instructions sent per robot.
+
+    Raises
+    ------
+    ValueError
+        When the robots of `clients` and of the body differ, or a sync point names an index out of
+        range or before the previous point's.
+    """
+    robots = sorted(rrc_body.get("robots", {}))
+    if sorted(clients) != robots:
+        raise ValueError("rrc_send: clients for %s, the trajectory has %s"
+                         % (", ".join(sorted(clients)) or "none", ", ".join(robots) or "none"))
+    instructions = dict((robot, rrc_instructions(rrc_body, robot)) for robot in robots)
+    sent = dict((robot, 0) for robot in robots)
+    points = list(rrc_body.get("sync") or [])
+    for point in points:
+        name = point.get("name", "?")
+        targets = point.get("instructions") or {}
+        for robot in robots:
+            if robot not in targets:
+                raise ValueError("rrc_send: sync point %r names no instruction of %s" % (name, robot))
+            index = targets[robot]
+            if not isinstance(index, int) or not sent[robot] <= index < len(instructions[robot]):
+                raise ValueError("rrc_send: sync point %r: %s index %r outside [%d, %d)"
+                                 % (name, robot, index, sent[robot], len(instructions[robot])))
+        futures = {}
+        for robot in robots:
+            index = targets[robot]
+            _request_done_feedback(instructions[robot][index])
+            for k in range(sent[robot], index + 1):
+                future = clients[robot].send(instructions[robot][k])
+            futures[robot] = future
+            sent[robot] = index + 1
+        for robot in robots:
+            futures[robot].result(timeout)
+    for robot in robots:  # whatever follows the last point
+        for k in range(sent[robot], len(instructions[robot])):
+            clients[robot].send(instructions[robot][k])
+        sent[robot] = len(instructions[robot])
+    return sent
 
 
 # ----------------------------------------------------------------------------------------------
@@ -786,8 +863,9 @@ class CastClient(object):
         Parameters
         ----------
         format : str
-            "compas_fab" (compas 2.x JointTrajectory envelope), "compas_fab1" (compas 1.x
-            envelope), "rrc" (per-robot compas_rrc MoveToJoints instructions, see
+            "compas_fab" (compas 2.x JointTrajectory envelope, read by compas_fab 1.x),
+            "compas_fab_0.28" (the compas 1.x envelope, read by compas_fab 0.28 and older;
+            "compas_fab1" is its old name), "rrc" (per-robot compas_rrc MoveToJoints instructions, see
             rrc_instructions()) or "csv".
         rate_hz : float, optional
             Resampling rate (default: the plan's, 50).

@@ -276,8 +276,8 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
   switch (kind) {
     case api::TrajectoryFormat::kCompasFab:
       return {200, api::compasFabTrajectoryJson(*model, trajectory, planning_time)};
-    case api::TrajectoryFormat::kCompasFab1:
-      return {200, api::compasFab1TrajectoryJson(*model, trajectory, planning_time)};
+    case api::TrajectoryFormat::kCompasFab028:
+      return {200, api::compasFab028TrajectoryJson(*model, trajectory, planning_time)};
     case api::TrajectoryFormat::kRrc: return {200, api::rrcTrajectoryJson(*model, trajectory)};
     case api::TrajectoryFormat::kCsv: {
       Reply reply;

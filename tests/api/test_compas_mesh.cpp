@@ -280,6 +280,78 @@ TEST(CompasFrame, OrthonormalizesAndAcceptsEveryEnvelope) {
   EXPECT_NEAR(X.linear().determinant(), 1.0, 1e-15);
 }
 
+// A COMPAS Transformation (row-major, translation in the last column) is a frame too.
+json transformation(const Eigen::Isometry3d& X) {
+  json rows = json::array();
+  for (int r = 0; r < 4; ++r) {
+    json row = json::array();
+    for (int c = 0; c < 4; ++c) row.push_back(X.matrix()(r, c));
+    rows.push_back(row);
+  }
+  return {{"matrix", rows}};
+}
+
+TEST(CompasFrame, AcceptsARigidTransformationInEveryEnvelope) {
+  Eigen::Isometry3d X_expected = Eigen::Isometry3d::Identity();
+  X_expected.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X_expected.translation() = Eigen::Vector3d(0.5, -1.0, 2.0);
+  const json bare = transformation(X_expected);
+  for (const json& value :
+       {bare, json{{"dtype", "compas.geometry/Transformation"}, {"data", bare}},
+        json{{"dtype", "compas.geometry/Transformation"}, {"value", bare}}}) {
+    const Eigen::Isometry3d X = compasFrameFromJson(value, "/frame");
+    EXPECT_TRUE(X.matrix().isApprox(X_expected.matrix(), 1e-12)) << value.dump();
+  }
+}
+
+TEST(CompasFrame, RefusesTransformationsThatAreNoPose) {
+  const auto detail = [](const json& value) {
+    try {
+      compasFrameFromJson(value, "/goal/frame");
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.path().rfind("/goal/frame/data/matrix", 0), 0u) << e.path();
+      return e.detail();
+    }
+    ADD_FAILURE() << "accepted " << value.dump();
+    return std::string();
+  };
+  const auto envelope = [](const json& data) {
+    return json{{"dtype", "compas.geometry/Transformation"}, {"data", data}};
+  };
+  Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
+  scaled.linear() *= 2.0;
+  EXPECT_NE(detail(envelope(transformation(scaled))).find("got scale, shear or a reflection"),
+            std::string::npos);
+  Eigen::Isometry3d mirrored = Eigen::Isometry3d::Identity();
+  mirrored.linear()(2, 2) = -1.0;
+  EXPECT_NE(detail(envelope(transformation(mirrored))).find("reflection"), std::string::npos);
+  json projective = transformation(Eigen::Isometry3d::Identity());
+  projective["matrix"][3][0] = 0.1;
+  EXPECT_NE(detail(envelope(projective)).find("the last row must be 0 0 0 1"), std::string::npos);
+  EXPECT_NE(detail(envelope({{"matrix", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}})).find("4 x 4"),
+            std::string::npos);
+}
+
+TEST(CompasFrame, AcceptsSubclassesByTheirInheritance) {
+  const json data = frame({1, 2, 3}, {1, 0, 0}, {0, 1, 0});
+  const json subclass = {{"dtype", "my_tools/TimberFrame"},
+                         {"inheritance", {"compas.geometry/Frame", "compas.data/Data"}},
+                         {"data", data}};
+  EXPECT_EQ(compasFrameFromJson(subclass, "/f").translation(), Eigen::Vector3d(1, 2, 3));
+  const json unrelated = {{"dtype", "my_tools/Beam"}, {"inheritance", {"compas.data/Data"}},
+                          {"data", data}};
+  try {
+    compasFrameFromJson(unrelated, "/f");
+    FAIL() << "accepted";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.path(), "/f/dtype");
+    EXPECT_NE(e.detail().find("got \"my_tools/Beam\" (a subclass is accepted when its "
+                              "\"inheritance\" names one)"),
+              std::string::npos)
+        << e.detail();
+  }
+}
+
 TEST(CompasFrame, BadFrames) {
   const auto expectFrameError = [](const json& value, const std::string& path,
                                    const std::string& part) {

@@ -53,15 +53,31 @@ TEST(SceneJson, PlacesObjectsByTheirFrames) {
   EXPECT_EQ(scene.fieldObjects().size(), 2u);
 }
 
-TEST(SceneJson, MillimetreUnitsScaleMeshesAndFrames) {
+TEST(SceneJson, MillimetreUnitsScaleMeshesFramesAndTheFieldRegion) {
   nlohmann::json scene = validScene();
   scene["units"] = "mm";
   scene["objects"][0]["mesh"] = box(1200, 140, 90);
   scene["objects"][0]["frame"] = frame(6500, 3650, 1500);
+  scene["field"]["min"] = {5000, 2000, 0};
+  scene["field"]["max"] = {8000, 5000, 2000};
   const Scene decoded = sceneFromJson(scene);
   const Eigen::AlignedBox3d beam = geometry::bounds(decoded.objects[0].mesh_W);
   EXPECT_TRUE(beam.max().isApprox(Eigen::Vector3d(6.5 + 0.07, 3.65 + 0.6, 1.5 + 0.045)));
-  EXPECT_DOUBLE_EQ(decoded.field.cell_m, 0.05);  // the field block is always metres
+  ASSERT_TRUE(decoded.field.region.has_value());
+  EXPECT_TRUE(decoded.field.region->min().isApprox(Eigen::Vector3d(5, 2, 0)));
+  EXPECT_TRUE(decoded.field.region->max().isApprox(Eigen::Vector3d(8, 5, 2)));
+  // cell_m and max_distance_m say their unit in their names.
+  EXPECT_DOUBLE_EQ(decoded.field.cell_m, 0.05);
+}
+
+TEST(SceneJson, ARegionInMillimetresWithoutTheUnitsSaysSo) {
+  nlohmann::json scene = validScene();
+  scene["field"]["min"] = {5000, 2000, 0};
+  scene["field"]["max"] = {8000, 5000, 2000};
+  const ApiError e = rejected(scene);
+  EXPECT_EQ(e.path(), "/field/min");
+  EXPECT_EQ(e.detail(), "beyond the world bound of 1000 m (millimetres? set \"units\": \"mm\": "
+                        "it applies to the region too)");
 }
 
 TEST(SceneJson, MalformedScenesNameTheField) {

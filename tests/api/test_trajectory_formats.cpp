@@ -81,24 +81,27 @@ std::vector<double> numbers(const json& array) {
 TEST(TrajectoryFormats, FormatNamesAndTheErrorForOthers) {
   EXPECT_EQ(trajectoryFormatFromString("compas_fab", "/query/format"),
             TrajectoryFormat::kCompasFab);
+  EXPECT_EQ(trajectoryFormatFromString("compas_fab_0.28", "/query/format"),
+            TrajectoryFormat::kCompasFab028);
+  // The old name of the compas 1.x envelope stays an alias.
   EXPECT_EQ(trajectoryFormatFromString("compas_fab1", "/query/format"),
-            TrajectoryFormat::kCompasFab1);
+            TrajectoryFormat::kCompasFab028);
   EXPECT_EQ(trajectoryFormatFromString("rrc", "/query/format"), TrajectoryFormat::kRrc);
   EXPECT_EQ(trajectoryFormatFromString("csv", "/query/format"), TrajectoryFormat::kCsv);
 
   const ApiError xml = rejected([] { trajectoryFormatFromString("xml", "/query/format"); });
   EXPECT_EQ(xml.code(), ErrorCode::kInvalidRequest);
   EXPECT_EQ(xml.path(), "/query/format");
-  EXPECT_EQ(xml.detail(), "expected one of compas_fab, compas_fab1, rrc, csv, got 'xml'");
+  EXPECT_EQ(xml.detail(), "expected one of compas_fab, compas_fab_0.28, rrc, csv, got 'xml'");
   // Exact spelling only.
   EXPECT_EQ(rejected([] { trajectoryFormatFromString("CSV", "/f"); }).detail(),
-            "expected one of compas_fab, compas_fab1, rrc, csv, got 'CSV'");
+            "expected one of compas_fab, compas_fab_0.28, rrc, csv, got 'CSV'");
   EXPECT_EQ(rejected([] { trajectoryFormatFromString("", "/f"); }).path(), "/f");
   // A long value is echoed cut after 64 characters.
   const std::string long_text(200, 'x');
   EXPECT_EQ(
       rejected([&] { trajectoryFormatFromString(long_text, "/f"); }).detail(),
-      "expected one of compas_fab, compas_fab1, rrc, csv, got '" + std::string(64, 'x') + "...'");
+      "expected one of compas_fab, compas_fab_0.28, rrc, csv, got '" + std::string(64, 'x') + "...'");
 }
 
 TEST(TrajectoryFormats, ResamplingAtTheInputsRateReproducesIt) {
@@ -284,7 +287,7 @@ TEST(TrajectoryFormats, CompasFabInBothEnvelopes) {
   EXPECT_NEAR(last_time.at("secs").get<double>() + last_time.at("nsecs").get<double>() * 1e-9, end,
               1e-9);
 
-  const json v1 = compasFab1TrajectoryJson(barLab(), trajectory, 0.5);
+  const json v1 = compasFab028TrajectoryJson(barLab(), trajectory, 0.5);
   EXPECT_EQ(v1.at("dtype"), "compas_fab.robots/JointTrajectory");
   EXPECT_FALSE(v1.contains("data"));
   const json& value = v1.at("value");

@@ -522,13 +522,15 @@ class PlanTest(ServerTestCase):
         self.assertEqual([p["time_from_start"]["nsecs"] for p in page],
                          [200000000, 300000000, 400000000, 500000000])
 
-    def test_trajectory_compas_fab1(self):
-        body = self.client.trajectory(self.result["id"], format="compas_fab1")
+    def test_trajectory_compas_fab_0_28(self):
+        body = self.client.trajectory(self.result["id"], format="compas_fab_0.28")
         self.assertEqual(body["dtype"], "compas_fab.robots/JointTrajectory")
         self.assertIn("value", body)
         self.assertEqual(body["value"]["attached_collision_meshes"], [])
         self.assertEqual(len(body["value"]["points"]),
                          len(self.result["trajectory"]["data"]["points"]))
+        # The old name is an alias of the same encoding.
+        self.assertEqual(self.client.trajectory(self.result["id"], format="compas_fab1"), body)
 
     def test_trajectory_rrc(self):
         body = self.client.trajectory(self.result["id"], format="rrc")

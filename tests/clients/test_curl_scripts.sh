@@ -117,7 +117,7 @@ check "plan.sh" expect 'd["status"] == "succeeded"' <"$tmp/plan"
 check "get_plan.sh" run "$curl_dir/get_plan.sh" "$plan_id" 'd["status"] == "succeeded"'
 check "trajectory.sh compas_fab" run "$curl_dir/trajectory.sh" "$plan_id" \
   'd["dtype"] == "compas_fab.robots/JointTrajectory" and len(d["data"]["points"]) > 1'
-check "trajectory.sh compas_fab1" run "$curl_dir/trajectory.sh" "$plan_id" compas_fab1 \
+check "trajectory.sh compas_fab_0.28" run "$curl_dir/trajectory.sh" "$plan_id" compas_fab_0.28 \
   '"value" in d'
 check "trajectory.sh rrc 10 Hz" run "$curl_dir/trajectory.sh" "$plan_id" rrc 10 \
   'd["robots"]["robot1"]["instructions"][-1]["zone"] == "FINE"'

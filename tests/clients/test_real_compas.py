@@ -58,16 +58,16 @@ def register_empty_packages(names):
 try:
     import numpy  # noqa: F401  (the trees need it; a clear skip rather than an ImportError)
     import compas
-    from compas.geometry import Box, Frame
+    from compas.geometry import Box, Frame, Transformation
     from compas.datastructures import Mesh
     if TREE == "compas2":
-        from compas.geometry import Transformation
         from compas_robots import Configuration
         register_empty_packages(["compas_fab.backends", "compas_fab.backends.ros", "compas_rrc"])
         from compas_rrc.motion import MoveToJoints, Zone
+        from compas_rrc.common import FutureResult
     else:
         from compas.robots import Configuration
-        MoveToJoints = Zone = Transformation = None
+        MoveToJoints = Zone = FutureResult = None
     from compas_fab.robots import JointTrajectory
 except ImportError as e:
     skip("the %s tree does not import (%s): install python3-numpy python3-scipy "
@@ -75,7 +75,7 @@ except ImportError as e:
 
 import cast_client  # noqa: E402
 from cast_client import (CastClient, configuration, joint_trajectory,  # noqa: E402
-                         rrc_instructions, to_data)
+                         rrc_instructions, rrc_send, to_data)
 from server_process import ServerProcess  # noqa: E402
 
 SERVER_BINARY = os.environ.get("CAST_SERVER")
@@ -230,6 +230,89 @@ class RrcInstructionsTest(unittest.TestCase):
             rrc_instructions(body)
 
 
+class SimulatedController(object):
+    """Stands in for one robot's compas_rrc AbbClient (the hardware is what we simulate): send()
+    queues the instruction like the real client, a controller thread executes the queue in order,
+    one instruction every `step_s`, and resolves the real FutureResult of an instruction that
+    asked for feedback. It records when each instruction started and ended."""
+
+    def __init__(self, step_s):
+        import queue
+        import threading
+        self.step_s = step_s
+        self.queue = queue.Queue()
+        self.log = []  # (instruction, started, ended)
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def send(self, instruction):
+        future = FutureResult() if instruction.feedback_level > 0 else None
+        self.queue.put((instruction, future))
+        return future
+
+    def _run(self):
+        import time
+        while True:
+            instruction, future = self.queue.get()
+            if instruction is None:
+                return
+            started = time.monotonic()
+            time.sleep(self.step_s)
+            self.log.append((instruction, started, time.monotonic()))
+            if future is not None:
+                future._set_result("done")
+
+    def stop(self):
+        self.queue.put((None, None))
+        self.thread.join()
+
+
+def moves(count, first):
+    return [{"instruction": "MoveToJoints", "joints": [first + k, 0, 0, 0, 0, 0],
+             "ext_axes": [0, 0, 0], "speed": 100.0, "zone": "Z5"} for k in range(count)]
+
+
+@unittest.skipUnless(COMPAS2, "compas_rrc 2.0.0 is in the compas2 tree only")
+class RrcSendTest(unittest.TestCase):
+    """rrc_send keeps the sync points with the real compas_rrc instructions and futures."""
+
+    def test_no_robot_passes_a_sync_point_before_both_reach_it(self):
+        body = {"robots": {"robot1": {"instructions": moves(6, 0)},
+                           "robot2": {"instructions": moves(4, 100)}},
+                "sync": [{"name": "handover", "instructions": {"robot1": 2, "robot2": 0}},
+                         {"name": "end", "instructions": {"robot1": 5, "robot2": 3}}]}
+        # robot2 is slow: robot1 must wait for it at the handover.
+        clients = {"robot1": SimulatedController(0.01), "robot2": SimulatedController(0.08)}
+        try:
+            sent = rrc_send(body, clients, timeout=10)
+        finally:
+            for c in clients.values():
+                c.stop()
+        self.assertEqual(sent, {"robot1": 6, "robot2": 4})
+        log1, log2 = clients["robot1"].log, clients["robot2"].log
+        self.assertEqual([m.float_values[0] for m, _, _ in log1], [0, 1, 2, 3, 4, 5])
+        self.assertEqual([m.float_values[0] for m, _, _ in log2], [100, 101, 102, 103])
+        handover_done = max(log1[2][2], log2[0][2])
+        self.assertGreaterEqual(log1[3][1], handover_done)  # robot1 waited for robot2
+        self.assertGreaterEqual(log2[1][1], handover_done)
+        # The sync instructions asked for completion feedback, the others did not.
+        self.assertEqual([m.feedback_level for m, _, _ in log1], [0, 0, 1, 0, 0, 1])
+
+    def test_mismatched_robots_and_bad_indices_are_refused(self):
+        body = {"robots": {"robot1": {"instructions": moves(2, 0)},
+                           "robot2": {"instructions": moves(2, 0)}},
+                "sync": [{"name": "end", "instructions": {"robot1": 1, "robot2": 2}}]}
+        with self.assertRaisesRegex(ValueError, "clients for robot1, the trajectory has robot1, robot2"):
+            rrc_send(body, {"robot1": None})
+        clients = {"robot1": SimulatedController(0.0), "robot2": SimulatedController(0.0)}
+        try:
+            with self.assertRaisesRegex(ValueError, "robot2 index 2 outside"):
+                rrc_send(body, clients)
+        finally:
+            for c in clients.values():
+                c.stop()
+
+
 SERVER = None
 
 
@@ -263,6 +346,17 @@ class ServerTest(unittest.TestCase):
         scene = self.client.scene(self.scene["id"])
         self.assertEqual(sorted(o["id"] for o in scene["objects"]), ["crate", "fence"])
 
+    def test_a_transformation_places_an_object_as_its_frame_does(self):
+        placed = Frame([2.0, 6.0, 0.5], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0])
+        scene = self.client.create_scene(
+            "bar_lab", [("crate", box([0.0, 0.0, 0.0], 0.3), Transformation.from_frame(placed))],
+            field={"cell_m": 0.1})
+        (crate,) = self.client.scene(scene["id"])["objects"]
+        for key, expected in (("point", [2.0, 6.0, 0.5]), ("xaxis", [0.0, 1.0, 0.0]),
+                              ("yaxis", [-1.0, 0.0, 0.0])):
+            for a, b in zip(crate["frame"][key], expected):
+                self.assertAlmostEqual(a, b, places=9)
+
     def test_the_plan_becomes_a_real_joint_trajectory(self):
         self.assertEqual(self.result["status"], "succeeded", self.result.get("error"))
         trajectory = joint_trajectory(self.result)
@@ -275,7 +369,7 @@ class ServerTest(unittest.TestCase):
         self.assertAlmostEqual(trajectory.time_from_start, self.result["duration_s"], places=6)
 
     def test_the_format_of_this_compas_version(self):
-        fmt = "compas_fab" if COMPAS2 else "compas_fab1"
+        fmt = "compas_fab" if COMPAS2 else "compas_fab_0.28"
         body = self.client.trajectory(self.result["id"], format=fmt, rate_hz=10)
         trajectory = joint_trajectory(body)
         self.assertIsInstance(trajectory, JointTrajectory)
@@ -286,6 +380,20 @@ class ServerTest(unittest.TestCase):
         if COMPAS2:  # the compas 2.x classes read their own output back
             again = JointTrajectory.__from_data__(trajectory.__data__)
             self.assertEqual(len(again.points), len(trajectory.points))
+
+    @unittest.skipUnless(COMPAS2, "compas_rrc 2.0.0 is in the compas2 tree only")
+    def test_the_plan_is_sent_to_both_robots_and_ends_together(self):
+        body = self.client.trajectory(self.result["id"], format="rrc", rate_hz=5)
+        clients = {"robot1": SimulatedController(0.0), "robot2": SimulatedController(0.0)}
+        try:
+            sent = rrc_send(body, clients, timeout=30)
+        finally:
+            for c in clients.values():
+                c.stop()
+        for robot in ("robot1", "robot2"):
+            self.assertEqual(sent[robot], len(body["robots"][robot]["instructions"]))
+            self.assertEqual(len(clients[robot].log), sent[robot])
+            self.assertEqual(clients[robot].log[-1][0].feedback_level, 1)  # waited for at "end"
 
     @unittest.skipUnless(COMPAS2, "compas_rrc 2.0.0 is in the compas2 tree only")
     def test_rrc_instructions_of_the_plan(self):

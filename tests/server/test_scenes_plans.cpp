@@ -203,9 +203,11 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
   EXPECT_EQ(getJson(client, "/v1/plans/" + id + "/trajectory"), trajectory);
   EXPECT_EQ(getJson(client, "/v1/plans/" + id + "/trajectory?format=compas_fab"), trajectory);
 
-  const json v1 = getJson(client, "/v1/plans/" + id + "/trajectory?format=compas_fab1");
+  const json v1 = getJson(client, "/v1/plans/" + id + "/trajectory?format=compas_fab_0.28");
   EXPECT_EQ(v1.at("value").at("points").size(), points);
   EXPECT_TRUE(v1.at("value").at("attached_collision_meshes").empty());
+  // The format's old name, an alias.
+  EXPECT_EQ(getJson(client, "/v1/plans/" + id + "/trajectory?format=compas_fab1"), v1);
 
   const json rrc = getJson(client, "/v1/plans/" + id + "/trajectory?format=rrc");
   const json& instructions = rrc.at("robots").at("robot1").at("instructions");

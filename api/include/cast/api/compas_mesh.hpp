@@ -39,22 +39,29 @@
 namespace cast::api {
 
 /// The data dict of a COMPAS value: the "data" (2.x) or "value" (1.x) of an envelope with a
-/// "dtype" (which must be one of `dtypes`), else the value itself.
+/// "dtype", else the value itself. The dtype must be one of `dtypes`, or name a subclass whose
+/// "inheritance" (the dtypes of its bases, nearest first, as compas 2.x writes for user
+/// subclasses) contains one: the first of those is the one decoded.
 /// @throws ApiError kInvalidRequest at `path` (not an object; `what` says what was expected) or
 ///   at "/dtype".
 struct CompasData {
   const nlohmann::json* data = nullptr;
-  std::string path;  ///< of *data
+  std::string path;     ///< of *data
+  std::string_view dtype;  ///< the entry of `dtypes` decoded; empty for bare data
 };
 CompasData compasData(const nlohmann::json& value, const std::string& path,
                       std::initializer_list<std::string_view> dtypes, const std::string& what);
 
 /// A COMPAS Frame (bare or in either envelope, dtype "compas.geometry/Frame") as the pose of
 /// the frame: translation = point, rotation columns = xaxis normalized, yaxis orthonormalized
-/// against it (Gram-Schmidt), their cross product. The point is in the request's units (the
-/// caller scales it).
+/// against it (Gram-Schmidt), their cross product. Or a rigid COMPAS Transformation (dtype
+/// "compas.geometry/Transformation", or bare {"matrix"}: 4 x 4, row-major, the translation in
+/// the last column), the pose it maps the world frame to. The point or translation is in the
+/// request's units (the caller scales it).
 /// @throws ApiError kInvalidRequest at `path` + "/point", "/xaxis", "/yaxis" (not 3 finite
-///   numbers, a zero axis, yaxis parallel to xaxis) or "/dtype".
+///   numbers, a zero axis, yaxis parallel to xaxis), + "/matrix" (not 4 x 4 finite numbers, a
+///   last row other than 0 0 0 1, a rotation part that is not orthonormal with determinant 1
+///   within 1e-6: scale, shear, reflection or projection) or "/dtype".
 Eigen::Isometry3d compasFrameFromJson(const nlohmann::json& value, const std::string& path);
 
 /// Decodes a mesh value at JSON pointer `path` for scene object `object` (named in mesh error

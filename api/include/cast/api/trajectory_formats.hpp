@@ -2,7 +2,8 @@
 // The encodings of a timed trajectory that GET /v1/plans/{id}/trajectory serves (API.md "Plans";
 // docs/API.md "Trajectory formats"), free of HTTP so that the CLI writes the same bytes:
 //  - compas_fab:  compas_fab's JointTrajectory in the compas 2.x envelope {"dtype", "data"};
-//  - compas_fab1: the same body in the compas 1.x envelope {"dtype", "value"};
+//  - compas_fab_0.28: the same body in the compas 1.x envelope {"dtype", "value"}, which only
+//    compas_fab 0.28 and older read ("compas_fab1" is its old name, still accepted);
 //  - rrc:         per robot, the MoveToJoints instructions of compas_rrc (degrees, millimetres,
 //                 mm/s, zones) and the sync points where the robots wait for each other;
 //  - csv:         one row per sample, t and the stacked joint values.
@@ -21,11 +22,12 @@
 
 namespace cast::api {
 
-enum class TrajectoryFormat { kCompasFab, kCompasFab1, kRrc, kCsv };
+enum class TrajectoryFormat { kCompasFab, kCompasFab028, kRrc, kCsv };
 
-/// The format spelled "compas_fab", "compas_fab1", "rrc" or "csv" (exactly, lower case).
+/// The format spelled "compas_fab", "compas_fab_0.28" (or its old name "compas_fab1"), "rrc" or
+/// "csv" (exactly, lower case).
 /// @throws ApiError kInvalidRequest at `path` (the server's is "/query/format"): "expected one of
-///   compas_fab, compas_fab1, rrc, csv, got 'xml'" (the echo is cut after 64 characters).
+///   compas_fab, compas_fab_0.28, rrc, csv, got 'xml'" (the echo is cut after 64 characters).
 TrajectoryFormat trajectoryFormatFromString(std::string_view text, const std::string& path);
 
 /// The rates resampleTrajectory accepts, Hz.
@@ -73,10 +75,11 @@ nlohmann::json compasFabTrajectoryJson(const robot::RobotModel& model,
                                        const planning::TimedTrajectory& trajectory,
                                        double planning_time_s);
 
-/// The same JointTrajectory in the compas 1.x envelope (compas_fab 0.x/1.x):
+/// The same JointTrajectory in the compas 1.x envelope, which compas_fab 0.28 and older read
+/// (compas_fab 1.x reads the 2.x envelope of compasFabTrajectoryJson):
 /// {"dtype": "compas_fab.robots/JointTrajectory", "value": {...the fields of the 2.x "data"...,
 /// "attached_collision_meshes": []}}.
-nlohmann::json compasFab1TrajectoryJson(const robot::RobotModel& model,
+nlohmann::json compasFab028TrajectoryJson(const robot::RobotModel& model,
                                         const planning::TimedTrajectory& trajectory,
                                         double planning_time_s);
 
