@@ -1,6 +1,8 @@
 #include "cast/api/trajectory_formats.hpp"
 
 #include "cast/api/api_error.hpp"
+#include "cast/api/frame_json.hpp"
+#include "cast/api/robot_json.hpp"
 #include "cast/robot/kinematics.hpp"
 
 #include <nlohmann/json.hpp>
@@ -9,7 +11,9 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -253,6 +257,64 @@ planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& traj
     out.samples.push_back(b.t <= to_s ? b : sampleBetween(a, b, to_s));
   }
   return out;
+}
+
+nlohmann::json trajectoryPosesJson(const robot::RobotModel& model,
+                                   const planning::TimedTrajectory& trajectory,
+                                   const std::string& times_text, std::span<const int> links) {
+  const std::vector<planning::TimedSample>& in = trajectory.samples;
+  if (in.empty()) throw std::invalid_argument("trajectoryPosesJson: no samples");
+  checkSamples(trajectory, in.front().q.size(), "trajectoryPosesJson");
+  std::vector<double> times;
+  std::stringstream list(times_text);
+  for (std::string item; std::getline(list, item, ',');) {
+    if (times.size() == kMaxPoseTimes) {
+      throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
+                     "at most " + std::to_string(kMaxPoseTimes) + " times per request");
+    }
+    char* end = nullptr;
+    const double t = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(t)) {
+      throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
+                     "expected times in seconds separated by commas, got '" +
+                         item.substr(0, 64) + "'");
+    }
+    if (t < in.front().t || t > in.back().t) {
+      throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
+                     "expected times in [" + numberText(in.front().t) + ", " +
+                         numberText(in.back().t) + "] s, got " + numberText(t));
+    }
+    times.push_back(t);
+  }
+  if (times.empty()) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
+                   "required: one or more times in seconds, e.g. t=0,1.5");
+  }
+  std::vector<int> selected(links.begin(), links.end());
+  if (selected.empty()) {
+    for (std::size_t l = 0; l < model.links().size(); ++l) selected.push_back(static_cast<int>(l));
+  }
+  robot::KinematicsWorkspace ws(model);
+  nlohmann::json poses = nlohmann::json::array();
+  for (const double t : times) {
+    // The sample at t: the interval holding it (the last one for t_end), interpolated.
+    std::size_t k = 0;
+    while (k + 2 < in.size() && in[k + 1].t <= t) ++k;
+    const planning::TimedSample sample =
+        t == in[k].t ? in[k] : (t == in[k + 1].t ? in[k + 1] : sampleBetween(in[k], in[k + 1], t));
+    robot::forwardKinematics(model, ws, sample.q);
+    nlohmann::json pose = linkPosesJson(model, ws, selected);
+    nlohmann::json tools = nlohmann::json::object();
+    for (const robot::Tool& tool : model.tools()) {
+      const Eigen::Isometry3d X_WT = ws.X_WL(tool.link) * tool.X_LT;
+      tools[tool.name] = {{"matrix", matrixJson(X_WT)}, {"frame", frameJson(X_WT)}};
+    }
+    pose["t"] = t;
+    pose["joint_values"] = jointVectorJson(sample.q);
+    pose["tools"] = std::move(tools);
+    poses.push_back(std::move(pose));
+  }
+  return {{"poses", std::move(poses)}};
 }
 
 planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& trajectory,

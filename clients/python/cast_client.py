@@ -857,6 +857,29 @@ class CastClient(object):
         is "queued", "running", "succeeded", "failed" or "cancelled")."""
         return self._get("/v1/plans/" + self._id(plan_id))
 
+    def poses(self, plan_id, times, links=None):
+        """GET /v1/plans/{id}/poses: the robot posed at `times` (s), for drawing it.
+
+        Parameters
+        ----------
+        times : float or list of float
+            Execution times within [0, duration], at most 1000.
+        links : list of str, optional
+            Link names (default: every link).
+
+        Returns
+        -------
+        list
+            One {"t", "joint_values", "links": {name: {"matrix", "frame"}}, "tools": {...}} per
+            time, in the world frame (m).
+        """
+        if isinstance(times, (int, float)):
+            times = [times]
+        query = {"t": ",".join(repr(float(t)) for t in times)}
+        if links:
+            query["links"] = ",".join(links)
+        return self._get("/v1/plans/" + self._id(plan_id) + "/poses", query)["poses"]
+
     def trajectory(self, plan_id, format="compas_fab", rate_hz=None, from_s=None, to_s=None):
         """GET /v1/plans/{id}/trajectory in one format.
 

@@ -398,6 +398,11 @@ struct HttpServer::Impl {
                                        parameter(req, "rate_hz"),
                                        {parameter(req, "from_s"), parameter(req, "to_s")});
              }));
+    http.Get(R"(/v1/plans/([^/]+)/poses)",
+             route("/v1/plans/{id}/poses", [this](const Request& req) {
+               return plans.poses(req.matches[1].str(), parameter(req, "t"),
+                                  parameter(req, "links"));
+             }));
     http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
                 return plans.submitAssembly(bodyJson(req));
               }));

@@ -289,6 +289,32 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
   throw std::logic_error("unhandled trajectory format");
 }
 
+Reply PlanService::poses(const std::string& id, const std::optional<std::string>& times,
+                         const std::optional<std::string>& links) {
+  const std::optional<StoredPlan> stored = store_.plan(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
+  if (stored->trajectory.empty()) {
+    return {409, errorBody(ErrorCode::kInvalidRequest,
+                           "plan '" + id + "' is " + stored->status + " and has no trajectory",
+                           kSourceRequest)};
+  }
+  const auto model = catalog_.model(stored->robot);
+  std::vector<int> selected;
+  if (links) {
+    std::stringstream list(*links);
+    for (std::string name; std::getline(list, name, ',');) {
+      const std::optional<int> link = model->findLink(name);
+      if (!link) {
+        throw ApiError(ErrorCode::kInvalidRequest, "/query/links",
+                       "unknown link '" + name.substr(0, 64) + "' of " + stored->robot);
+      }
+      selected.push_back(*link);
+    }
+  }
+  return {200, api::trajectoryPosesJson(*model, decodeTrajectory(stored->trajectory),
+                                        times.value_or(""), selected)};
+}
+
 Reply PlanService::submitAssembly(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
   Reservation reservation(pool_);

@@ -46,6 +46,9 @@ class PlanService {
   };
   /// GET /v1/plans/{id}/trajectory?format=&rate_hz=&from_s=&to_s= (absent: as planned, whole):
   /// the window first, then the rate, so that a long trajectory is read in pages.
+  /// GET /v1/plans/{id}/poses?t=...&links=...: link and tool poses at those times.
+  Reply poses(const std::string& id, const std::optional<std::string>& times,
+              const std::optional<std::string>& links);
   Reply trajectory(const std::string& id, const std::optional<std::string>& format,
                    const std::optional<std::string>& rate_hz, const TrajectoryWindow& window);
   /// POST /v1/assemblies: 202 {"job", "assembly"}.

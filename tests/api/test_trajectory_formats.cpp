@@ -11,6 +11,9 @@
 #include "support/bar_lab.hpp"
 
 #include <gtest/gtest.h>
+
+#include <iomanip>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -191,6 +194,54 @@ TEST(TrajectoryFormats, WindowsPageATrajectory) {
   long_one.duration_s = 600.0;
   EXPECT_EQ(resampleTrajectory(trajectoryWindow(long_one, 100.0, 200.0), 1000.0).samples.size(),
             100001u);
+}
+
+std::string exactText(double x) {
+  std::ostringstream out;
+  out << std::setprecision(17) << x;
+  return out.str();
+}
+
+TEST(TrajectoryFormats, PosesAtTimesAreTheForwardKinematicsOfTheResampledPath) {
+  const planning::TimedTrajectory whole = restToRest(startConfiguration(), bothRobotsGoal());
+  const double end = whole.samples.back().t;
+  const robot::RobotModel& model = barLab();
+  const int gripper = *model.findLink("robot1_gripper");
+  const std::vector<int> links = {gripper};
+  // 0.37 s lies between the 50 Hz samples: the pose is that of the 1000 Hz resampling there.
+  const json poses =
+      trajectoryPosesJson(model, whole, "0,0.37," + exactText(end), links).at("poses");
+  ASSERT_EQ(poses.size(), 3u);
+  const planning::TimedTrajectory fine = resampleTrajectory(whole, 1000.0);
+  const std::vector<std::pair<double, Eigen::VectorXd>> expected = {
+      {0.0, whole.samples.front().q}, {0.37, fine.samples[370].q}, {end, whole.samples.back().q}};
+  robot::KinematicsWorkspace ws(model);
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    const json& pose = poses[i];
+    EXPECT_DOUBLE_EQ(pose.at("t").get<double>(), expected[i].first);
+    const std::vector<double> q = numbers(pose.at("joint_values"));
+    EXPECT_LT((Eigen::Map<const Eigen::VectorXd>(q.data(), 18) - expected[i].second).norm(), 1e-9);
+    robot::forwardKinematics(model, ws, expected[i].second);
+    const std::vector<double> point = numbers(pose.at("links").at("robot1_gripper").at("frame").at("point"));
+    EXPECT_LT((Eigen::Map<const Eigen::Vector3d>(point.data()) - ws.X_WL(gripper).translation()).norm(), 1e-9);
+    EXPECT_EQ(pose.at("links").size(), 1u);  // only the links asked for
+    const robot::Tool& tool = model.tools().front();
+    const std::vector<double> tcp = numbers(pose.at("tools").at(tool.name).at("frame").at("point"));
+    EXPECT_LT((Eigen::Map<const Eigen::Vector3d>(tcp.data()) - (ws.X_WL(tool.link) * tool.X_LT).translation()).norm(), 1e-9);
+  }
+  // Every link when none are named.
+  EXPECT_EQ(trajectoryPosesJson(model, whole, "1", {}).at("poses")[0].at("links").size(),
+            model.links().size());
+  // Bad times, named at /query/t.
+  for (const std::string& bad : {std::string(""), std::string("1,x"), std::string("-1"),
+                                 exactText(end + 1.0), std::string("1,,2")}) {
+    const ApiError e = rejected([&] { trajectoryPosesJson(model, whole, bad, links); });
+    EXPECT_EQ(e.path(), "/query/t") << bad;
+  }
+  std::string many = "0";
+  for (std::size_t i = 0; i < kMaxPoseTimes; ++i) many += ",0";
+  EXPECT_EQ(rejected([&] { trajectoryPosesJson(model, whole, many, links); }).detail(),
+            "at most 1000 times per request");
 }
 
 TEST(TrajectoryFormats, ResamplingFollowsTheTimedPathContinuously) {

@@ -522,6 +522,19 @@ class PlanTest(ServerTestCase):
         self.assertEqual([p["time_from_start"]["nsecs"] for p in page],
                          [200000000, 300000000, 400000000, 500000000])
 
+    def test_poses_at_times(self):
+        points = self.result["trajectory"]["data"]["points"]
+        poses = self.client.poses(self.result["id"], [0.0, 0.5], links=["robot1_tool0"])
+        self.assertEqual([p["t"] for p in poses], [0.0, 0.5])
+        self.assertEqual(poses[0]["joint_values"], points[0]["joint_values"])
+        self.assertEqual(list(poses[0]["links"]), ["robot1_tool0"])
+        self.assertEqual(sorted(poses[1]["tools"]), ["nail_gun", "timber_gripper"])
+        self.assertEqual(len(self.client.poses(self.result["id"], 0.25)[0]["links"]),
+                         len(self.client.robot("bar_lab")["links"]))
+        with self.assertRaises(cast_client.CastError) as caught:
+            self.client.poses(self.result["id"], [1e6])
+        self.assertEqual(caught.exception.path, "/query/t")
+
     def test_trajectory_compas_fab_0_28(self):
         body = self.client.trajectory(self.result["id"], format="compas_fab_0.28")
         self.assertEqual(body["dtype"], "compas_fab.robots/JointTrajectory")

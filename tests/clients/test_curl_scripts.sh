@@ -119,6 +119,8 @@ check "trajectory.sh compas_fab" run "$curl_dir/trajectory.sh" "$plan_id" \
   'd["dtype"] == "compas_fab.robots/JointTrajectory" and len(d["data"]["points"]) > 1'
 check "trajectory.sh compas_fab_0.28" run "$curl_dir/trajectory.sh" "$plan_id" compas_fab_0.28 \
   '"value" in d'
+check "poses.sh at 0 and 0.5 s" run "$curl_dir/poses.sh" "$plan_id" 0,0.5 robot1_tool0 \
+  'len(d["poses"]) == 2 and list(d["poses"][1]["links"]) == ["robot1_tool0"]'
 check "trajectory.sh rrc 10 Hz" run "$curl_dir/trajectory.sh" "$plan_id" rrc 10 \
   'd["robots"]["robot1"]["instructions"][-1]["zone"] == "FINE"'
 "$curl_dir/trajectory.sh" "$plan_id" csv >"$tmp/csv"

@@ -242,6 +242,30 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
               "INVALID_REQUEST", "/query/format");
   expectError(client.Get("/v1/plans/p_nosuchplan"), 404, -104, "NOT_FOUND");
 
+  // Poses for drawing: at the start and the end, the trajectory's own first and last joint values.
+  const json& first_point = trajectory.at("data").at("points").front();
+  const json& last_point = trajectory.at("data").at("points").back();
+  const double end_s = last_point.at("time_from_start").at("secs").get<double>() +
+                       1e-9 * last_point.at("time_from_start").at("nsecs").get<double>();
+  const json poses = getJson(client, "/v1/plans/" + id + "/poses?t=0,0.5&links=robot1_link_6");
+  ASSERT_EQ(poses.at("poses").size(), 2u) << poses.dump();
+  EXPECT_EQ(poses.at("poses")[0].at("joint_values"), first_point.at("joint_values"));
+  EXPECT_EQ(poses.at("poses")[0].at("links").size(), 1u);
+  EXPECT_TRUE(poses.at("poses")[1].at("tools").contains("timber_gripper"));
+  EXPECT_TRUE(poses.at("poses")[1].at("tools").contains("nail_gun"));
+  const json at_end = getJson(client, "/v1/plans/" + id + "/poses?t=" + std::to_string(end_s * 0.999999));
+  for (std::size_t j = 0; j < 18; ++j) {
+    EXPECT_NEAR(at_end.at("poses")[0].at("joint_values")[j].get<double>(),
+                last_point.at("joint_values")[j].get<double>(), 1e-4);
+  }
+  expectError(client.Get(("/v1/plans/" + id + "/poses").c_str()), 400, -100, "INVALID_REQUEST",
+              "/query/t");
+  expectError(client.Get(("/v1/plans/" + id + "/poses?t=1e6").c_str()), 400, -100,
+              "INVALID_REQUEST", "/query/t");
+  expectError(client.Get(("/v1/plans/" + id + "/poses?t=0&links=no_link").c_str()), 400, -100,
+              "INVALID_REQUEST", "/query/links");
+  expectError(client.Get("/v1/plans/p_nosuchplan/poses?t=0"), 404, -104, "NOT_FOUND");
+
   const auto metrics = client.Get("/metrics");
   ASSERT_TRUE(metrics);
   for (const char* line : {"cast_jobs_finished_total{state=\"succeeded\"} 2\n",

@@ -17,6 +17,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstddef>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -61,6 +62,21 @@ planning::TimedTrajectory resampleTrajectory(const planning::TimedTrajectory& tr
 ///   "/query/to_s" (not after from_s); std::invalid_argument as resampleTrajectory.
 planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& trajectory,
                                            double from_s, double to_s);
+
+/// The most times one poses request may ask for.
+inline constexpr std::size_t kMaxPoseTimes = 1000;
+
+/// Poses of the robot along a trajectory, for drawing it (Grasshopper, the viewer):
+/// {"poses": [{"t", "joint_values": [dof], "links": {name: {"matrix", "frame"}}, "tools": {name:
+/// {"matrix", "frame"}}}]} in the world frame (m), one entry per time in `times` (execution time,
+/// as the samples' t), interpolated as resampleTrajectory does; `links` (link indices) selects
+/// the links, all of them when empty. `times_text` is the query "t=1.5,3" as given.
+/// @throws ApiError kInvalidRequest at "/query/t" for no times, more than kMaxPoseTimes, a value
+///   that is no finite number or a time outside [t_0, t_end] ("expected times in [0, 4.2] s, got
+///   5"), std::invalid_argument as resampleTrajectory.
+nlohmann::json trajectoryPosesJson(const robot::RobotModel& model,
+                                   const planning::TimedTrajectory& trajectory,
+                                   const std::string& times_text, std::span<const int> links);
 
 /// [v_0, v_1, ...]: joint values, velocities or accelerations as a JSON array.
 nlohmann::json jointVectorJson(const Eigen::VectorXd& v);
