@@ -720,6 +720,19 @@ class CastClient(object):
         """GET /v1/robots/{id} -> {"id", "dof", "joints", "groups", "links", "tools", "spheres"}."""
         return self._get("/v1/robots/" + self._id(robot_id))
 
+    def robot_meshes(self, robot_id="bar_lab", links=None):
+        """GET /v1/robots/{id}/meshes -> {link name: mesh}, each link's collision mesh in its own
+        frame (m): a compas.datastructures.Mesh when compas is importable, else
+        {"vertices", "faces"}. Pose them with poses(); `links` (names) selects some."""
+        query = {"links": ",".join(links)} if links else None
+        meshes = self._get("/v1/robots/%s/meshes" % self._id(robot_id), query)["links"]
+        try:
+            from compas.datastructures import Mesh
+        except ImportError:
+            return meshes
+        return dict((name, Mesh.from_vertices_and_faces(m["vertices"], m["faces"]))
+                    for name, m in meshes.items())
+
     def spheres(self, robot_id, joint_values):
         """GET /v1/robots/{id}/spheres -> [{"link", "center": [x, y, z], "radius"}].
 

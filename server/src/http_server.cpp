@@ -364,6 +364,10 @@ struct HttpServer::Impl {
     http.Get(R"(/v1/robots/([^/]+))", route("/v1/robots/{id}", [this](const Request& req) {
                return getRobot(catalog, req.matches[1].str());
              }));
+    http.Get(R"(/v1/robots/([^/]+)/meshes)",
+             route("/v1/robots/{id}/meshes", [this](const Request& req) {
+               return getRobotMeshes(catalog, req.matches[1].str(), parameter(req, "links"));
+             }));
     http.Get(R"(/v1/robots/([^/]+)/spheres)",
              route("/v1/robots/{id}/spheres", [this](const Request& req) {
                std::optional<std::string> joint_values;

@@ -2,6 +2,7 @@
 
 #include "cast/api/robot_json.hpp"
 #include "cast/robot/kinematics.hpp"
+#include "cast/robot/robot_spheres.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -30,6 +31,39 @@ Reply getRobot(RobotCatalog& catalog, const std::string& id) {
   nlohmann::json body = api::robotJson(*catalog.model(id));
   body["spheres"] = {{"count", catalog.spheres(id)->spheres().size()}};
   return {200, std::move(body)};
+}
+
+Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
+                     const std::optional<std::string>& links) {
+  const auto model = catalog.model(id);
+  std::vector<int> selected;
+  if (links) {
+    std::stringstream list(*links);
+    for (std::string name; std::getline(list, name, ',');) {
+      const std::optional<int> link = model->findLink(name);
+      if (!link || model->links()[*link].collision_meshes.empty()) {
+        throw api::ApiError(api::ErrorCode::kInvalidRequest, "/query/links",
+                            (link ? "link '" + name + "' of " + id + " has no collision mesh"
+                                  : "unknown link '" + name.substr(0, 64) + "' of " + id));
+      }
+      selected.push_back(*link);
+    }
+  } else {
+    for (std::size_t l = 0; l < model->links().size(); ++l) {
+      if (!model->links()[l].collision_meshes.empty()) selected.push_back(static_cast<int>(l));
+    }
+  }
+  nlohmann::json meshes = nlohmann::json::object();
+  for (int link : selected) {
+    const geometry::TriangleMesh mesh = robot::linkCollisionMesh(*model, link);
+    nlohmann::json vertices = nlohmann::json::array();
+    for (const Eigen::Vector3d& v : mesh.vertices) vertices.push_back({v.x(), v.y(), v.z()});
+    nlohmann::json faces = nlohmann::json::array();
+    for (const auto& t : mesh.triangles) faces.push_back({t[0], t[1], t[2]});
+    meshes[model->links()[link].name] = {{"vertices", std::move(vertices)},
+                                         {"faces", std::move(faces)}};
+  }
+  return {200, {{"links", std::move(meshes)}}};
 }
 
 Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof) {

@@ -1,5 +1,6 @@
 #pragma once
-// The robot resources of API.md: GET /v1/robots, /v1/robots/{id}, /v1/robots/{id}/spheres.
+// The robot resources of API.md: GET /v1/robots, /v1/robots/{id}, /v1/robots/{id}/spheres,
+// /v1/robots/{id}/meshes.
 
 #include "cast/server/robot_catalog.hpp"
 #include "reply.hpp"
@@ -23,6 +24,13 @@ Reply getRobot(RobotCatalog& catalog, const std::string& id);
 /// is not a finite number).
 Reply getRobotSpheres(RobotCatalog& catalog, const std::string& id,
                       const std::optional<std::string>& joint_values);
+
+/// {"links": {name: {"vertices": [[x, y, z]], "faces": [[i, j, k]]}}}: the collision mesh of each
+/// link that has one (or of the links named in `links`, "a,b"), in the link's own frame (m,
+/// scale and origin applied; pose it with /v1/plans/{id}/poses). @throws api::ApiError
+/// kNotFound, kInvalidRequest at "/query/links" for an unknown link or one without meshes.
+Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
+                     const std::optional<std::string>& links);
 
 /// Parses the joint_values query parameter. @throws as getRobotSpheres.
 Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof);

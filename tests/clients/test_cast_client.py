@@ -404,6 +404,14 @@ class ServiceAndRobotTest(ServerTestCase):
         as_config = self.client.spheres("bar_lab", {"joint_values": START})
         self.assertEqual(as_config, spheres)
 
+    def test_robot_meshes_without_compas(self):
+        meshes = self.client.robot_meshes("bar_lab", links=["robot2_link_4"])
+        self.assertEqual(list(meshes), ["robot2_link_4"])
+        mesh = meshes["robot2_link_4"]
+        self.assertTrue(all(len(f) == 3 and max(f) < len(mesh["vertices"]) for f in mesh["faces"]))
+        self.assertCastError(lambda: self.client.robot_meshes("bar_lab", links=["nope"]), 400,
+                             "INVALID_REQUEST", "/query/links")
+
     def test_spheres_bad_joint_count(self):
         e = self.assertCastError(lambda: self.client.spheres("bar_lab", START[:17]), 400,
                                  "INVALID_REQUEST", "/query/joint_values")

@@ -357,6 +357,15 @@ class ServerTest(unittest.TestCase):
             for a, b in zip(crate["frame"][key], expected):
                 self.assertAlmostEqual(a, b, places=9)
 
+    def test_link_meshes_become_real_meshes(self):
+        meshes = self.client.robot_meshes("bar_lab", links=["robot1_link_4", "robot2_nailgun"])
+        self.assertEqual(sorted(meshes), ["robot1_link_4", "robot2_nailgun"])
+        for mesh in meshes.values():
+            self.assertIsInstance(mesh, Mesh)
+            self.assertGreater(mesh.number_of_faces(), 10)
+        xs = [meshes["robot1_link_4"].vertex_coordinates(v)[0] for v in meshes["robot1_link_4"].vertices()]
+        self.assertAlmostEqual(max(xs), 0.825, places=2)  # the forearm capsule, in its own frame
+
     def test_the_plan_becomes_a_real_joint_trajectory(self):
         self.assertEqual(self.result["status"], "succeeded", self.result.get("error"))
         trajectory = joint_trajectory(self.result)

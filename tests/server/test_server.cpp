@@ -81,6 +81,34 @@ TEST_F(CastServer, RobotDetailAndSpheres) {
   EXPECT_GT(robot1_moved, 0);
 }
 
+TEST_F(CastServer, RobotLinkMeshesInTheirOwnFrames) {
+  auto client = server_->client();
+  const json all = getJson(client, "/v1/robots/bar_lab/meshes").at("links");
+  ASSERT_TRUE(all.contains("robot1_link_4"));
+  for (const auto& [name, mesh] : all.items()) {
+    ASSERT_FALSE(mesh.at("faces").empty()) << name;
+    const std::size_t vertices = mesh.at("vertices").size();
+    for (const json& face : mesh.at("faces")) {
+      ASSERT_EQ(face.size(), 3u);
+      for (const json& index : face) EXPECT_LT(index.get<std::size_t>(), vertices) << name;
+    }
+  }
+  // robot1_link_4 is the forearm capsule from x = 0.12 to 0.705 with radius 0.12 (generate.py):
+  // in its own frame, whatever the robot's pose.
+  const json forearm = getJson(client, "/v1/robots/bar_lab/meshes?links=robot1_link_4").at("links");
+  ASSERT_EQ(forearm.size(), 1u);
+  double x_min = 1e9, x_max = -1e9;
+  for (const json& v : forearm.at("robot1_link_4").at("vertices")) {
+    x_min = std::min(x_min, v[0].get<double>());
+    x_max = std::max(x_max, v[0].get<double>());
+  }
+  EXPECT_NEAR(x_min, 0.0, 0.01);
+  EXPECT_NEAR(x_max, 0.825, 0.01);
+  expectError(client.Get("/v1/robots/bar_lab/meshes?links=nope"), 400, -100, "INVALID_REQUEST",
+              "/query/links");
+  expectError(client.Get("/v1/robots/no_such_robot/meshes"), 404, -104, "NOT_FOUND");
+}
+
 TEST_F(CastServer, UnknownRobotIsNotFound) {
   auto client = server_->client();
   expectError(client.Get("/v1/robots/no_such_robot"), 404, -104, "NOT_FOUND");
