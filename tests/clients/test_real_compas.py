@@ -313,6 +313,250 @@ class RrcSendTest(unittest.TestCase):
                 c.stop()
 
 
+# -- Grasshopper components (clients/grasshopper) -------------------------------------------------
+# Rhino and Grasshopper are not here: thin stand-ins take their place and only record what would
+# be drawn and said. The components, cast_gh, the client, compas and the server are real.
+
+GH_DIR = os.path.join(REPO, "clients", "grasshopper")
+
+
+class Drawn(object):
+    """What compas_rhino would have turned into Rhino geometry."""
+
+    def __init__(self, kind, item):
+        self.kind, self.item = kind, item
+
+
+class RhinoPlane(object):
+    def __init__(self, origin, xaxis, yaxis):
+        self.Origin, self.XAxis, self.YAxis = origin, xaxis, yaxis
+
+
+class RhinoMesh(object):
+    def __init__(self, vertices, faces):
+        self.vertices, self.faces = vertices, faces
+
+
+def install_rhino_stand_ins():
+    grasshopper = types.ModuleType("Grasshopper")
+    kernel = types.SimpleNamespace(
+        GH_ScriptInstance=type("GH_ScriptInstance", (object,), {}),
+        GH_RuntimeMessageLevel=types.SimpleNamespace(Remark="Remark", Warning="Warning",
+                                                      Error="Error"))
+    grasshopper.Kernel = kernel
+    sys.modules["Grasshopper"] = grasshopper
+    sticky = types.ModuleType("scriptcontext")
+    sticky.sticky = {}
+    sys.modules["scriptcontext"] = sticky
+    compas_rhino = types.ModuleType("compas_rhino")
+    conversions = types.ModuleType("compas_rhino.conversions")
+    conversions.mesh_to_rhino = lambda mesh: Drawn("mesh", mesh)
+    conversions.polyline_to_rhino = lambda polyline: Drawn("polyline", polyline)
+    conversions.frame_to_rhino_plane = lambda frame: Drawn("plane", frame)
+    conversions.plane_to_compas_frame = lambda p: Frame(p.Origin, p.XAxis, p.YAxis)
+    conversions.mesh_to_compas = lambda m: Mesh.from_vertices_and_faces(m.vertices, m.faces)
+    compas_rhino.conversions = conversions
+    sys.modules["compas_rhino"] = compas_rhino
+    sys.modules["compas_rhino.conversions"] = conversions
+    if GH_DIR not in sys.path:
+        sys.path.insert(0, GH_DIR)
+
+
+class Component(object):
+    """One component instance as Grasshopper would hold it: its code.py run with a ghenv whose
+    Component records the runtime messages (the balloon) by level."""
+    count = 0
+
+    def __init__(self, name):
+        Component.count += 1
+        self.messages = []
+        recorder = self
+        component = types.SimpleNamespace(
+            InstanceGuid="guid-%d" % Component.count,
+            AddRuntimeMessage=lambda level, text: recorder.messages.append((level, text)))
+        scope = {"ghenv": types.SimpleNamespace(Component=component), "__name__": name}
+        with open(os.path.join(GH_DIR, "components", name, "code.py")) as f:
+            exec(compile(f.read(), name + "/code.py", "exec"), scope)
+        base = sys.modules["Grasshopper"].Kernel.GH_ScriptInstance
+        (cls,) = [v for v in scope.values() if isinstance(v, type) and issubclass(v, base) and v is not base]
+        self.instance = cls()
+        with open(os.path.join(GH_DIR, "components", name, "metadata.json")) as f:
+            self.metadata = json.load(f)
+
+    def run(self, *inputs):
+        self.messages = []
+        declared = self.metadata["ghpython"]["inputParameters"]
+        assert len(inputs) == len(declared), "%d inputs, metadata declares %d" % (len(inputs), len(declared))
+        outputs = self.instance.RunScript(*inputs)
+        assert len(outputs) == len(self.metadata["ghpython"]["outputParameters"])
+        return outputs
+
+    def said(self, level):
+        return [text for lvl, text in self.messages if lvl == level]
+
+
+@unittest.skipUnless(SERVER_BINARY and COMPAS2, "the components are for Rhino 8 (compas 2.x)")
+class GrasshopperTest(unittest.TestCase):
+    """Each component's RunScript with the real compas, client and server."""
+
+    @classmethod
+    def setUpClass(cls):
+        install_rhino_stand_ins()
+        cls.settings = Component("CAST_Settings").run(SERVER.url, None, False)[0]
+
+    def test_every_component_declares_what_its_run_script_takes(self):
+        import inspect
+        for name in sorted(os.listdir(os.path.join(GH_DIR, "components"))):
+            component = Component(name)
+            parameters = list(inspect.signature(component.instance.RunScript).parameters)
+            declared = [p["name"] for p in component.metadata["ghpython"]["inputParameters"]]
+            self.assertEqual(parameters, declared, name)
+            self.assertTrue(os.path.isfile(os.path.join(GH_DIR, "components", name, "icon.png")))
+
+    def test_settings_check_the_server_and_say_when_it_is_not_there(self):
+        settings = Component("CAST_Settings")
+        config, health = settings.run(SERVER.url, None, True)
+        self.assertEqual(health["status"], "ok")
+        self.assertIn("cast-server", settings.said("Remark")[0])
+        _, health = settings.run("http://127.0.0.1:9", None, True)
+        self.assertIsNone(health)
+        self.assertEqual(len(settings.said("Error")), 1)
+
+    def test_scene_from_rhino_and_compas_meshes_then_changed(self):
+        scene = Component("CAST_Scene")
+        self.assertEqual(scene.run(self.settings, None, ["a"], [box([0, 0, 0], 0.3)], [], [],
+                                   None, False), (None, None, None))
+        self.assertIn("set update", scene.said("Remark")[0])
+        rhino_box = RhinoMesh([[0, 0, 0], [0.4, 0, 0], [0.4, 0.4, 0], [0, 0.4, 0]],
+                              [[0, 1, 2], [0, 2, 3]])
+        plane = RhinoPlane([1.0, 6.0, 0.2], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        scene_id, revision, objects = scene.run(
+            self.settings, None, ["crate", "sheet"], [box([0, 0, 0], 0.3), rhino_box],
+            [Frame([1.0, 6.5, 0.3], [1, 0, 0], [0, 1, 0]), plane], [], None, True)
+        self.assertEqual((revision, sorted(objects)), (1, ["crate", "sheet"]))
+        # The same inputs again: cached, no new revision.
+        self.assertEqual(scene.run(self.settings, None, ["crate", "sheet"],
+                                   [box([0, 0, 0], 0.3), rhino_box],
+                                   [Frame([1.0, 6.5, 0.3], [1, 0, 0], [0, 1, 0]), plane], [], None,
+                                   True)[1], 1)
+        change = Component("CAST_Scene")
+        _, revision, objects = change.run(self.settings, scene_id, ["post"],
+                                          [box([2.0, 6.0, 0.5], 0.2)], [], ["sheet"], None, True)
+        self.assertEqual(revision, 3)  # one revision to add, one to remove
+        self.assertEqual(sorted(objects), ["crate", "post"])
+        bad = Component("CAST_Scene")
+        self.assertEqual(bad.run(self.settings, None, ["a", "b"], [box([0, 0, 0], 0.3)], [], [],
+                                 None, True), (None, None, None))
+        self.assertIn("one item per object", bad.said("Error")[0])
+
+    def plan(self):
+        scene_id = self.client_scene()
+        planner = Component("CAST_PlanMotion")
+        outputs = planner.run(self.settings, scene_id, START, goal_frame(), None, OPTIONS, True)
+        return planner, outputs
+
+    def client_scene(self):
+        if not hasattr(GrasshopperTest, "_scene"):
+            client = CastClient(SERVER.url, timeout=300)
+            GrasshopperTest._scene = client.create_scene(
+                "bar_lab", [("fence", fence_mesh(), frame([6.5, 5.6, 0.0]))],
+                field={"cell_m": 0.05})["id"]
+        return GrasshopperTest._scene
+
+    def planned(self):
+        if not hasattr(GrasshopperTest, "_plan"):
+            GrasshopperTest._plan = self.plan()
+        return GrasshopperTest._plan
+
+    def test_plan_motion_plans_once_and_keeps_it(self):
+        planner = Component("CAST_PlanMotion")
+        self.assertEqual(planner.run(self.settings, self.client_scene(), START, goal_frame(), None,
+                                     OPTIONS, False), (None, None, None, None))
+        self.assertIn("set compute", planner.said("Remark")[0])
+        _, (plan_id, trajectory, duration, clearance) = self.planned()
+        self.assertTrue(plan_id.startswith("p_"))
+        self.assertIsInstance(trajectory, JointTrajectory)
+        self.assertGreater(duration, 0.0)
+        self.assertGreater(clearance, 0.0)
+        planner, _ = self.planned()
+        again = planner.run(self.settings, self.client_scene(), START, goal_frame(), None, OPTIONS,
+                            True)
+        self.assertEqual(again[0], plan_id)  # cached: the same plan, not a new one
+        self.assertEqual(planner.run(self.settings, self.client_scene(), START, goal_frame(), None,
+                                     OPTIONS, False)[0], plan_id)
+
+    def test_plan_motion_is_red_with_the_servers_message(self):
+        planner = Component("CAST_PlanMotion")
+        unreachable = Frame([40.0, 40.0, 1.0], [1, 0, 0], [0, 1, 0])
+        self.assertEqual(planner.run(self.settings, self.client_scene(), START, unreachable, None,
+                                     OPTIONS, True), (None, None, None, None))
+        (error,) = planner.said("Error")
+        self.assertTrue(error.split(":")[0] in ("NO_IK_SOLUTION", "INVALID_MOTION_PLAN",
+                                                 "PLANNING_FAILED"), error)
+
+    def test_trajectory_poses_the_link_meshes_and_draws_the_tool_paths(self):
+        _, (plan_id, _, duration, _) = self.planned()
+        viewer = Component("CAST_Trajectory")
+        meshes, paths, clearance, t_s = viewer.run(self.settings, plan_id, 0.5)
+        self.assertAlmostEqual(t_s, 0.5 * duration, places=9)
+        client = CastClient(SERVER.url)
+        link_meshes = client.robot_meshes("bar_lab")
+        self.assertEqual(len(meshes), len(link_meshes))
+        self.assertTrue(all(m.kind == "mesh" for m in meshes))
+        # The forearm is drawn where the server's pose at t puts it.
+        names = sorted(link_meshes)
+        drawn = meshes[names.index("robot1_link_4")].item
+        (pose,) = client.poses(plan_id, [t_s], links=["robot1_link_4"])
+        expected = link_meshes["robot1_link_4"].transformed(
+            Transformation.from_matrix(pose["links"]["robot1_link_4"]["matrix"]))
+        for a, b in zip(drawn.vertex_coordinates(0), expected.vertex_coordinates(0)):
+            self.assertAlmostEqual(a, b, places=9)
+        self.assertEqual([p.kind for p in paths], ["polyline", "polyline"])
+        self.assertEqual(len(paths[0].item.points), 60)
+        self.assertIn("obstacle", clearance)
+
+    def test_rrc_send_gives_both_robots_instructions_and_sends_them(self):
+        _, (plan_id, _, _, _) = self.planned()
+        sender = Component("CAST_RRCSend")
+        robot1, robot2, sync, sent = sender.run(self.settings, plan_id, 5, None, None, False)
+        self.assertTrue(all(isinstance(m, MoveToJoints) for m in robot1 + robot2))
+        self.assertEqual(sync, ["end: robot1 #%d, robot2 #%d" % (len(robot1) - 1, len(robot2) - 1)])
+        self.assertIsNone(sent)
+        sender.run(self.settings, plan_id, 5, None, None, True)
+        self.assertIn("connect a compas_rrc AbbClient", sender.said("Error")[0])
+        controllers = [SimulatedController(0.0), SimulatedController(0.0)]
+        try:
+            _, _, _, sent = sender.run(self.settings, plan_id, 5, controllers[0], controllers[1],
+                                       True)
+        finally:
+            for c in controllers:
+                c.stop()
+        self.assertEqual(sent, [len(robot1), len(robot2)])
+
+    def test_assembly_runs_as_a_job_and_lists_its_maneuvers(self):
+        assembly = {"robot": "bar_lab", "objects": [], "field": {"min": [0, 0, 0], "max": [12, 9, 3.5],
+                                                                 "cell_m": 0.1},
+                    "start": {"joint_values": START},
+                    "steps": [{"name": "turn", "maneuvers": [
+                        {"name": "wrist", "scripted": {"group": "robot1", "joint": "robot1_joint_6",
+                                                       "delta": 0.2}}]}]}
+        runner = Component("CAST_Assembly")
+        assembly_id, state, lines, plans = runner.run(self.settings, json.dumps(assembly), True)
+        self.assertTrue(assembly_id and assembly_id.startswith("a_"), runner.messages)
+        # Poll as a Grasshopper Timer would, until the job is over.
+        import time
+        for _ in range(600):
+            assembly_id, state, lines, plans = runner.run(self.settings, json.dumps(assembly),
+                                                          False)
+            if state in ("succeeded", "failed", "cancelled"):
+                break
+            time.sleep(0.1)
+        self.assertEqual(state, "succeeded", runner.messages)
+        self.assertEqual(lines, ["turn / wrist: succeeded"])
+        self.assertEqual(len(plans), 1)  # its trajectory is a plan, as a planned one's
+        self.assertTrue(plans[0].startswith("p_"))
+
+
 SERVER = None
 
 
