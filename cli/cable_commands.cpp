@@ -12,11 +12,11 @@
 
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <sstream>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
+#include <sstream>
 
 namespace cast::cli {
 namespace {
@@ -43,8 +43,8 @@ int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
     if (model.cables()[c].group == group) return static_cast<int>(c);
     known += (known.empty() ? "" : ", ") + model.cables()[c].group;
   }
-  throw UsageError("--arm: " + model.name() + " has no cable on '" + group + "' (cables on: " +
-                   (known.empty() ? "none" : known) + ")");
+  throw UsageError("--arm: " + model.name() + " has no cable on '" + group +
+                   "' (cables on: " + (known.empty() ? "none" : known) + ")");
 }
 
 }  // namespace
@@ -76,8 +76,8 @@ int runCableSimulate(std::span<const std::string> args) {
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
   cable::GenerationReport report;
-  const cable::CableDataset data = cable::generateDataset(
-      simulator, model->name(), options, report, [&](int done) {
+  const cable::CableDataset data =
+      cable::generateDataset(simulator, model->name(), options, report, [&](int done) {
         const auto now = std::chrono::steady_clock::now();
         if (done < options.samples && now - last < std::chrono::seconds(1)) return;
         last = now;
@@ -141,7 +141,8 @@ int runCableTrain(std::span<const std::string> args) {
         used = 0;
       }
       if (used != width.size() || value < 1 || value > 1024) {
-        throw UsageError("--hidden: expected widths 1..1024 separated by commas, got '" + *hidden + "'");
+        throw UsageError("--hidden: expected widths 1..1024 separated by commas, got '" + *hidden +
+                         "'");
       }
       options.hidden.push_back(value);
     }
@@ -150,8 +151,8 @@ int runCableTrain(std::span<const std::string> args) {
   options.max_epochs = positiveInteger(arguments, "epochs", options.max_epochs);
   options.patience = positiveInteger(arguments, "patience", options.patience);
   if (options.max_epochs < 1) throw UsageError("--epochs: expected at least 1");
-  const std::filesystem::path out =
-      arguments.value("out").value_or((robot::builtinRobotsDir() / data.robot / (data.cable + ".cable")).string());
+  const std::filesystem::path out = arguments.value("out").value_or(
+      (robot::builtinRobotsDir() / data.robot / (data.cable + ".cable")).string());
 
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
@@ -161,8 +162,11 @@ int runCableTrain(std::span<const std::string> args) {
         const auto now = std::chrono::steady_clock::now();
         if (now - last < std::chrono::seconds(1)) return;
         last = now;
-        std::fprintf(stderr, "\rcast: cable train %s: epoch %d, training RMSE %.2f cm, validation RMSE %.2f cm (best %.2f cm)   ",
-                     data.cable.c_str(), p.epoch, 100.0 * std::sqrt(p.train_loss), 100.0 * std::sqrt(p.validation_loss),
+        std::fprintf(stderr,
+                     "\rcast: cable train %s: epoch %d, training RMSE %.2f cm, validation RMSE "
+                     "%.2f cm (best %.2f cm)   ",
+                     data.cable.c_str(), p.epoch, 100.0 * std::sqrt(p.train_loss),
+                     100.0 * std::sqrt(p.validation_loss),
                      100.0 * std::sqrt(p.best_validation_loss));
       });
   std::fprintf(stderr, "\n");
@@ -174,7 +178,10 @@ int runCableTrain(std::span<const std::string> args) {
       {"data", f.data_fingerprint},
       {"hidden", trained.network().hiddenWidths()},
       {"nodes", trained.basis().nodes()},
-      {"samples", {{"train", f.train_samples}, {"validation", f.validation_samples}, {"test", f.test_samples}}},
+      {"samples",
+       {{"train", f.train_samples},
+        {"validation", f.validation_samples},
+        {"test", f.test_samples}}},
       {"epochs", f.epochs},
       {"best_epoch", f.best_epoch},
       {"train_rmse_m", f.train_rmse_m},

@@ -1,5 +1,6 @@
 #pragma once
-// `cast cable simulate` and `cast cable train`: the cable model's data and training (docs/cable.md).
+// `cast cable simulate` and `cast cable train`: the cable model's data and training
+// (docs/cable.md).
 
 #include <span>
 #include <string>

@@ -106,43 +106,46 @@ int main(int argc, char** argv) {
   for (const Trained& t : trained) {
     const std::string name = "Cable/" + t.arm + "/" + label(t.hidden);
     const cable::Mlp& network = t.model->network();
-    benchmark::RegisterBenchmark((name + "/batch4096").c_str(), [&t, &network](benchmark::State& state) {
-      cable::MlpWorkspace ws;
-      Eigen::MatrixXd Y;
-      for (auto _ : state) {
-        network.evaluateBatch(t.batch, Y, ws);
-        benchmark::DoNotOptimize(Y.data());
-      }
-      state.SetItemsProcessed(state.iterations() * 4096);
-    });
-    benchmark::RegisterBenchmark((name + "/single").c_str(), [&t, &network](benchmark::State& state) {
-      cable::MlpWorkspace ws;
-      Eigen::VectorXd y(network.outputs());
-      Eigen::Index k = 0;
-      for (auto _ : state) {
-        network.evaluate(t.batch.col(k), y, nullptr, ws);
-        benchmark::DoNotOptimize(y.data());
-        k = (k + 1) % t.batch.cols();
-      }
-    });
-    benchmark::RegisterBenchmark((name + "/single_jacobian").c_str(), [&t, &network](benchmark::State& state) {
-      cable::MlpWorkspace ws;
-      Eigen::VectorXd y(network.outputs());
-      Eigen::MatrixXd J;
-      Eigen::Index k = 0;
-      for (auto _ : state) {
-        network.evaluate(t.batch.col(k), y, &J, ws);
-        benchmark::DoNotOptimize(J.data());
-        k = (k + 1) % t.batch.cols();
-      }
-    });
+    benchmark::RegisterBenchmark((name + "/batch4096").c_str(),
+                                 [&t, &network](benchmark::State& state) {
+                                   cable::MlpWorkspace ws;
+                                   Eigen::MatrixXd Y;
+                                   for (auto _ : state) {
+                                     network.evaluateBatch(t.batch, Y, ws);
+                                     benchmark::DoNotOptimize(Y.data());
+                                   }
+                                   state.SetItemsProcessed(state.iterations() * 4096);
+                                 });
+    benchmark::RegisterBenchmark((name + "/single").c_str(),
+                                 [&t, &network](benchmark::State& state) {
+                                   cable::MlpWorkspace ws;
+                                   Eigen::VectorXd y(network.outputs());
+                                   Eigen::Index k = 0;
+                                   for (auto _ : state) {
+                                     network.evaluate(t.batch.col(k), y, nullptr, ws);
+                                     benchmark::DoNotOptimize(y.data());
+                                     k = (k + 1) % t.batch.cols();
+                                   }
+                                 });
+    benchmark::RegisterBenchmark((name + "/single_jacobian").c_str(),
+                                 [&t, &network](benchmark::State& state) {
+                                   cable::MlpWorkspace ws;
+                                   Eigen::VectorXd y(network.outputs());
+                                   Eigen::MatrixXd J;
+                                   Eigen::Index k = 0;
+                                   for (auto _ : state) {
+                                     network.evaluate(t.batch.col(k), y, &J, ws);
+                                     benchmark::DoNotOptimize(J.data());
+                                     k = (k + 1) % t.batch.cols();
+                                   }
+                                 });
   }
   Collector collector;
   benchmark::RunSpecifiedBenchmarks(&collector);
 
   std::printf("\nTable I: prediction errors of points along the cable (cm), test split\n");
-  std::printf("%-7s %-9s %8s %8s %8s %8s %7s %8s\n", "arm", "hidden", "train", "test", "p99",
-              "max", "epochs", "train_s");
+  std::printf("%-7s %-9s %8s %8s %8s %8s %7s %8s\n", "arm", "hidden", "train", "test", "p99", "max",
+              "epochs", "train_s");
   for (const Trained& t : trained) {
     const cable::CableModelFigures& f = t.model->figures();
     std::printf("%-7s %-9s %8.2f %8.2f %8.2f %8.2f %7d %8.1f\n", t.arm.c_str(),

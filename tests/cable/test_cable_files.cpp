@@ -56,8 +56,9 @@ TEST_F(BarLabCables, RestShapesRunBetweenTheAttachmentsAtTheirLength) {
     robot::forwardKinematics(model, ws, sim.configuration(inputs));
     const Eigen::Isometry3d X_FW = ws.X_WL(c.frame_link).inverse();
     EXPECT_LT((rest.chain_F.col(0) - X_FW * (ws.X_WL(c.link_a) * c.p_a)).norm(), 1e-12);
-    EXPECT_LT((rest.chain_F.col(rest.chain_F.cols() - 1) - X_FW * (ws.X_WL(c.link_b) * c.p_b)).norm(),
-              1e-12);
+    EXPECT_LT(
+        (rest.chain_F.col(rest.chain_F.cols() - 1) - X_FW * (ws.X_WL(c.link_b) * c.p_b)).norm(),
+        1e-12);
     EXPECT_NEAR(polylineLength(rest.chain_F), c.rest_length_m, 0.005 * c.rest_length_m);
   }
 }
@@ -87,7 +88,8 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
   robot::KinematicsWorkspace ws(*testing::barLab());
   for (int k = 0; k < data.samples(); ++k) {
     for (int i = 0; i < 5; ++i) {
-      const robot::JointLimits& limits = testing::barLab()->actuatedJoint(sim.cable().inputs[i]).limits;
+      const robot::JointLimits& limits =
+          testing::barLab()->actuatedJoint(sim.cable().inputs[i]).limits;
       EXPECT_GE(data.inputs(i, k), limits.lower);
       EXPECT_LE(data.inputs(i, k), limits.upper);
     }

@@ -16,7 +16,8 @@ Mlp randomNetwork(std::vector<int> widths, std::uint64_t seed) {
   std::vector<MlpLayer> layers;
   for (std::size_t k = 1; k < widths.size(); ++k) {
     MlpLayer layer{Eigen::MatrixXd(widths[k], widths[k - 1]), Eigen::VectorXd(widths[k])};
-    for (Eigen::Index i = 0; i < layer.weights.size(); ++i) layer.weights.data()[i] = 2.0 * rng.uniform() - 1.0;
+    for (Eigen::Index i = 0; i < layer.weights.size(); ++i)
+      layer.weights.data()[i] = 2.0 * rng.uniform() - 1.0;
     for (Eigen::Index i = 0; i < layer.bias.size(); ++i) layer.bias[i] = rng.uniform() - 0.5;
     layers.push_back(std::move(layer));
   }
@@ -95,9 +96,8 @@ TEST(MlpTraining, RecoversASmoothFunction) {
   options.hidden = {16, 16};
   options.max_epochs = 300;
   const TrainingResult result = trainMlp(train, validation, metric, options);
-  const double variance = metricLoss(Mlp({{Eigen::MatrixXd::Zero(2, 3),
-                                           test.targets.rowwise().mean()}}),
-                                     test, metric);
+  const double variance =
+      metricLoss(Mlp({{Eigen::MatrixXd::Zero(2, 3), test.targets.rowwise().mean()}}), test, metric);
   const double loss = metricLoss(result.network, test, metric);
   EXPECT_LT(loss, 1e-3 * variance) << "test loss " << loss << " against the variance " << variance;
   EXPECT_GE(result.best_epoch, 1);

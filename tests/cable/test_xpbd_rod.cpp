@@ -72,12 +72,9 @@ struct EndPair {
 
 std::vector<EndPair> endPairs() {
   return {
-      {"level", {0.8, 0.0, 0.0}},
-      {"deep sag", {0.3, 0.0, 0.0}},
-      {"rising", {0.6, 0.0, 0.4}},
-      {"steep falling", {0.2, 0.0, -0.9}},
-      {"diagonal", {0.5, 0.5, 0.3}},
-      {"almost taut (chord 0.992 L)", {1.24, 0.0, 0.0}},
+      {"level", {0.8, 0.0, 0.0}},    {"deep sag", {0.3, 0.0, 0.0}},
+      {"rising", {0.6, 0.0, 0.4}},   {"steep falling", {0.2, 0.0, -0.9}},
+      {"diagonal", {0.5, 0.5, 0.3}}, {"almost taut (chord 0.992 L)", {1.24, 0.0, 0.0}},
   };
 }
 
@@ -101,7 +98,9 @@ TEST(XpbdRod, ChainWithoutBendingRestsOnTheAnalyticCatenary) {
   }
 }
 
-double lowestPoint(const RodRest& rest) { return rest.points.row(2).minCoeff(); }
+double lowestPoint(const RodRest& rest) {
+  return rest.points.row(2).minCoeff();
+}
 
 TEST(XpbdRod, StifferRodsSagLess) {
   const Eigen::Vector3d a(0, 0, 0), b(0.7, 0.0, 0.0);
@@ -157,8 +156,10 @@ TEST(XpbdRod, LeavesTheSpheresThatHoldItsEndsWithoutStretching) {
     const double s = kLength * i / (n - 1);
     for (const geometry::Sphere& sphere : obstacles) {
       const double reach = sphere.radius + rod.radius_m;
-      const double way_out_a = (sphere.center - a).norm() < reach ? reach + (sphere.center - a).norm() : 0.0;
-      const double way_out_b = (sphere.center - b).norm() < reach ? reach + (sphere.center - b).norm() : 0.0;
+      const double way_out_a =
+          (sphere.center - a).norm() < reach ? reach + (sphere.center - a).norm() : 0.0;
+      const double way_out_b =
+          (sphere.center - b).norm() < reach ? reach + (sphere.center - b).norm() : 0.0;
       if (s <= way_out_a + 0.03 || kLength - s <= way_out_b + 0.03) continue;
       EXPECT_GE((rest.points.col(i) - sphere.center).norm(), reach - 1e-3) << "particle " << i;
     }

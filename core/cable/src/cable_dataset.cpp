@@ -8,11 +8,11 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
-#include <mutex>
-#include <thread>
 #include <fstream>
 #include <iomanip>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 namespace cast::cable {
 namespace {
@@ -75,13 +75,14 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
     robot::KinematicsWorkspace thread_ws(model);
     for (int k = next++; k < options.samples; k = next++) {
       try {
-      const auto begin = std::chrono::steady_clock::now();
-      const CableRest rest = simulator.rest(data.inputs.col(k), thread_ws);
-      data.chains[k] = rest.chain_F;
-      data.residuals[k] = fitNodalResiduals(basis, rest.chain_F);
-      data.frames[k] = rest.rod.frames;
-      data.rested[k] = rest.rod.rested;
-      busy[thread] += std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+        const auto begin = std::chrono::steady_clock::now();
+        const CableRest rest = simulator.rest(data.inputs.col(k), thread_ws);
+        data.chains[k] = rest.chain_F;
+        data.residuals[k] = fitNodalResiduals(basis, rest.chain_F);
+        data.frames[k] = rest.rod.frames;
+        data.rested[k] = rest.rod.rested;
+        busy[thread] +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
       } catch (...) {
         std::lock_guard lock(progress_mutex);
         if (!failure) failure = std::current_exception();
@@ -155,10 +156,12 @@ CableDataset readDataset(const std::filesystem::path& file) {
   data.residuals.resize(samples);
   data.frames.resize(samples);
   data.rested.resize(samples);
-  const std::size_t numbers = static_cast<std::size_t>(n_in + 2 + 3 * data.particles + 3 * (data.nodes - 2));
+  const std::size_t numbers =
+      static_cast<std::size_t>(n_in + 2 + 3 * data.particles + 3 * (data.nodes - 2));
   for (int k = 0; k < samples; ++k) {
     std::istringstream fields = reader.plain();
-    const std::vector<double> v = reader.values<double>(fields, numbers, "sample " + std::to_string(k + 1));
+    const std::vector<double> v =
+        reader.values<double>(fields, numbers, "sample " + std::to_string(k + 1));
     std::size_t at = 0;
     for (int i = 0; i < n_in; ++i) data.inputs(i, k) = v[at++];
     data.rested[k] = v[at++] != 0.0;

@@ -39,7 +39,8 @@ CableModel::CableModel(std::string robot, std::string cable, std::vector<std::st
                                 " inputs, but the limits or the network disagree");
   }
   if (!((upper_ - lower_).array() > 0.0).all()) {
-    throw std::invalid_argument("cable model '" + cable_ + "': every input_upper must exceed its input_lower");
+    throw std::invalid_argument("cable model '" + cable_ +
+                                "': every input_upper must exceed its input_lower");
   }
   if (network_.outputs() != 3 * basis_.interiorNodes()) {
     throw std::invalid_argument("cable model '" + cable_ + "': the network gives " +
@@ -76,8 +77,8 @@ void writeCableModel(const std::filesystem::path& file, const CableModel& model)
     out << "\nactivation tanh\ndata " << f.data_fingerprint << "\nsamples " << f.train_samples
         << " " << f.validation_samples << " " << f.test_samples << "\nseed " << f.seed
         << "\nepochs " << f.epochs << " " << f.best_epoch << "\ntrain_rmse_m " << f.train_rmse_m
-        << "\ntest_rmse_m " << f.test_rmse_m << "\ntest_p99_m " << f.test_p99_m
-        << "\ntest_max_m " << f.test_max_m << "\nfit_rmse_m " << f.fit_rmse_m << "\n";
+        << "\ntest_rmse_m " << f.test_rmse_m << "\ntest_p99_m " << f.test_p99_m << "\ntest_max_m "
+        << f.test_max_m << "\nfit_rmse_m " << f.fit_rmse_m << "\n";
     for (const MlpLayer& layer : model.network().layers()) {
       out << "layer " << layer.weights.rows() << " " << layer.weights.cols() << "\n";
       for (Eigen::Index r = 0; r < layer.weights.rows(); ++r) {
@@ -109,9 +110,11 @@ CableModel readCableModel(const std::filesystem::path& file) {
     if (inputs.empty()) reader.fail("'inputs' names no joint");
   }
   std::istringstream lower_fields = reader.next("input_lower");
-  const Eigen::VectorXd lower = toVector(reader.values<double>(lower_fields, inputs.size(), "input_lower"));
+  const Eigen::VectorXd lower =
+      toVector(reader.values<double>(lower_fields, inputs.size(), "input_lower"));
   std::istringstream upper_fields = reader.next("input_upper");
-  const Eigen::VectorXd upper = toVector(reader.values<double>(upper_fields, inputs.size(), "input_upper"));
+  const Eigen::VectorXd upper =
+      toVector(reader.values<double>(upper_fields, inputs.size(), "input_upper"));
   const int nodes = reader.value<int>("nodes");
   if (nodes < 3 || nodes > 64) reader.fail("nodes must be between 3 and 64");
   std::vector<int> hidden;
@@ -161,7 +164,8 @@ CableModel readCableModel(const std::filesystem::path& file) {
     MlpLayer layer{Eigen::MatrixXd(width, fan_in), Eigen::VectorXd(width)};
     for (Eigen::Index r = 0; r < width; ++r) {
       std::istringstream row = reader.plain();
-      const std::vector<double> values = reader.values<double>(row, static_cast<std::size_t>(fan_in), "weights");
+      const std::vector<double> values =
+          reader.values<double>(row, static_cast<std::size_t>(fan_in), "weights");
       layer.weights.row(r) = toVector(values).transpose();
     }
     std::istringstream bias = reader.next("bias");

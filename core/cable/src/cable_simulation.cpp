@@ -24,8 +24,8 @@ CableSimulator::CableSimulator(std::shared_ptr<const robot::RobotModel> model,
                                XpbdSettings settings)
     : model_(std::move(model)), cable_(cable), settings_(std::move(settings)) {
   if (cable < 0 || cable >= static_cast<int>(model_->cables().size())) {
-    throw std::invalid_argument("cable index " + std::to_string(cable) + " out of range: " +
-                                model_->name() + " has " +
+    throw std::invalid_argument("cable index " + std::to_string(cable) +
+                                " out of range: " + model_->name() + " has " +
                                 std::to_string(model_->cables().size()) + " cables");
   }
   const int frame = this->cable().frame_link;
@@ -37,7 +37,8 @@ CableSimulator::CableSimulator(std::shared_ptr<const robot::RobotModel> model,
     for (std::size_t i = 0; i < obstacles_.size(); ++i) {
       if (obstacles_[i].link != a) continue;
       for (std::size_t j = 0; j < obstacles_.size(); ++j) {
-        if (obstacles_[j].link == b) sphere_pairs_.emplace_back(static_cast<int>(i), static_cast<int>(j));
+        if (obstacles_[j].link == b)
+          sphere_pairs_.emplace_back(static_cast<int>(i), static_cast<int>(j));
       }
     }
   }
@@ -60,7 +61,8 @@ Eigen::VectorXd CableSimulator::configuration(const Eigen::VectorXd& inputs) con
     const robot::JointLimits& limits = model_->actuatedJoint(i).limits;
     q[i] = std::clamp(0.0, limits.lower, limits.upper);
   }
-  for (std::size_t k = 0; k < c.inputs.size(); ++k) q[c.inputs[k]] = inputs[static_cast<Eigen::Index>(k)];
+  for (std::size_t k = 0; k < c.inputs.size(); ++k)
+    q[c.inputs[k]] = inputs[static_cast<Eigen::Index>(k)];
   return q;
 }
 
@@ -77,7 +79,8 @@ bool CableSimulator::selfColliding(const Eigen::VectorXd& inputs,
   return false;
 }
 
-CableRest CableSimulator::rest(const Eigen::VectorXd& inputs, robot::KinematicsWorkspace& ws) const {
+CableRest CableSimulator::rest(const Eigen::VectorXd& inputs,
+                               robot::KinematicsWorkspace& ws) const {
   robot::forwardKinematics(*model_, ws, configuration(inputs));
   const robot::Cable& c = cable();
   const Eigen::Vector3d p_a = ws.X_WL(c.link_a) * c.p_a;

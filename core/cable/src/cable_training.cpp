@@ -36,7 +36,8 @@ void appendDistances(const Eigen::MatrixXd& W, const Eigen::Matrix3Xd& chain,
 
 Eigen::MatrixXd gather(const Eigen::MatrixXd& columns, const std::vector<int>& samples) {
   Eigen::MatrixXd out(columns.rows(), static_cast<Eigen::Index>(samples.size()));
-  for (std::size_t k = 0; k < samples.size(); ++k) out.col(static_cast<Eigen::Index>(k)) = columns.col(samples[k]);
+  for (std::size_t k = 0; k < samples.size(); ++k)
+    out.col(static_cast<Eigen::Index>(k)) = columns.col(samples[k]);
   return out;
 }
 
@@ -58,7 +59,8 @@ DatasetSplit splitDataset(const CableDataset& data, std::uint64_t seed) {
   split.validation.assign(order.begin(), order.begin() + held_out);
   split.test.assign(order.begin() + held_out, order.begin() + 2 * held_out);
   split.train.assign(order.begin() + 2 * held_out, order.end());
-  for (auto* part : {&split.train, &split.validation, &split.test}) std::sort(part->begin(), part->end());
+  for (auto* part : {&split.train, &split.validation, &split.test})
+    std::sort(part->begin(), part->end());
   return split;
 }
 
@@ -96,13 +98,15 @@ CableModel trainCableModel(const CableDataset& data, const std::string& data_fin
                            const robot::RobotModel& robot, const TrainingOptions& options,
                            const std::function<void(const TrainingProgress&)>& progress) {
   if (data.robot != robot.name()) {
-    throw std::invalid_argument("the data is of robot '" + data.robot + "', not '" + robot.name() + "'");
+    throw std::invalid_argument("the data is of robot '" + data.robot + "', not '" + robot.name() +
+                                "'");
   }
   const robot::Cable* cable = nullptr;
   for (const robot::Cable& c : robot.cables()) {
     if (c.name == data.cable) cable = &c;
   }
-  if (cable == nullptr) throw std::invalid_argument(robot.name() + " has no cable '" + data.cable + "'");
+  if (cable == nullptr)
+    throw std::invalid_argument(robot.name() + " has no cable '" + data.cable + "'");
   const auto n_in = static_cast<Eigen::Index>(cable->inputs.size());
   if (static_cast<Eigen::Index>(data.input_names.size()) != n_in) {
     throw std::invalid_argument("the data's inputs differ from cable '" + cable->name + "'");

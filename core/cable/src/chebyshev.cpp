@@ -49,8 +49,8 @@ Eigen::MatrixXd ChebyshevBasis::interiorWeightMatrix(int samples) const {
 Eigen::Matrix3Xd fitNodalResiduals(const ChebyshevBasis& basis, const Eigen::Matrix3Xd& points) {
   const int n = static_cast<int>(points.cols());
   if (n < basis.nodes()) {
-    throw std::invalid_argument("a chain of " + std::to_string(n) +
-                                " points cannot fit " + std::to_string(basis.nodes()) + " nodes");
+    throw std::invalid_argument("a chain of " + std::to_string(n) + " points cannot fit " +
+                                std::to_string(basis.nodes()) + " nodes");
   }
   const Eigen::MatrixXd W = basis.interiorWeightMatrix(n);
   Eigen::MatrixXd residual(n, 3);

@@ -143,8 +143,8 @@ TrainingResult trainMlp(const TrainingSet& train, const TrainingSet& validation,
                         Eigen::Ref<Eigen::MatrixXd> v, const Eigen::Ref<const Eigen::MatrixXd>& g) {
         m = kBeta1 * m + (1.0 - kBeta1) * g;
         v = kBeta2 * v + (1.0 - kBeta2) * g.cwiseAbs2();
-        value.array() -= rate * (m.array() / correction1) /
-                         ((v.array() / correction2).sqrt() + kEpsilon);
+        value.array() -=
+            rate * (m.array() / correction1) / ((v.array() / correction2).sqrt() + kEpsilon);
       };
       for (std::size_t k = 0; k < depth; ++k) {
         update(layers[k].weights, adam.first[k].weights, adam.second[k].weights,

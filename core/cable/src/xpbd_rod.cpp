@@ -64,7 +64,8 @@ struct ContactCandidates {
 
 double polylineLength(const Eigen::Matrix3Xd& points) {
   double length = 0.0;
-  for (Eigen::Index k = 1; k < points.cols(); ++k) length += (points.col(k) - points.col(k - 1)).norm();
+  for (Eigen::Index k = 1; k < points.cols(); ++k)
+    length += (points.col(k) - points.col(k - 1)).norm();
   return length;
 }
 

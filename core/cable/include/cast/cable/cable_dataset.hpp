@@ -35,8 +35,8 @@ struct CableDataset {
   int particles = 0;
   int nodes = 0;
   std::uint64_t seed = 0;
-  Eigen::MatrixXd inputs;                ///< inputs x samples (joint values, rad or m)
-  std::vector<Eigen::Matrix3Xd> chains;  ///< per sample, 3 x particles, prediction frame
+  Eigen::MatrixXd inputs;                   ///< inputs x samples (joint values, rad or m)
+  std::vector<Eigen::Matrix3Xd> chains;     ///< per sample, 3 x particles, prediction frame
   std::vector<Eigen::Matrix3Xd> residuals;  ///< per sample, 3 x (nodes - 2), prediction frame
   std::vector<int> frames;                  ///< simulated frames per sample
   std::vector<unsigned char> rested;        ///< 0 when the frame cap stopped it

@@ -36,9 +36,8 @@ class CableSimulator {
   /// `pairs` are the model's self-collision pairs (robot/self_collision_pairs.hpp); only those
   /// with both links at or below the prediction frame are used.
   /// @throws std::invalid_argument for a cable index out of range.
-  CableSimulator(std::shared_ptr<const robot::RobotModel> model,
-                 const robot::RobotSpheres& spheres, std::vector<std::pair<int, int>> pairs,
-                 int cable, XpbdSettings settings = {});
+  CableSimulator(std::shared_ptr<const robot::RobotModel> model, const robot::RobotSpheres& spheres,
+                 std::vector<std::pair<int, int>> pairs, int cable, XpbdSettings settings = {});
 
   const robot::RobotModel& model() const { return *model_; }
   const robot::Cable& cable() const { return model_->cables()[cable_]; }
@@ -60,8 +59,8 @@ class CableSimulator {
   std::shared_ptr<const robot::RobotModel> model_;
   int cable_ = -1;
   XpbdSettings settings_;
-  std::vector<robot::LinkSphere> obstacles_;           // the arm's spheres, link frames
-  std::vector<std::pair<int, int>> sphere_pairs_;      // indices into obstacles_
+  std::vector<robot::LinkSphere> obstacles_;       // the arm's spheres, link frames
+  std::vector<std::pair<int, int>> sphere_pairs_;  // indices into obstacles_
 };
 
 }  // namespace cast::cable

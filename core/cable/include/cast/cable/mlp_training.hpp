@@ -42,8 +42,8 @@ struct TrainingProgress {
 
 struct TrainingResult {
   Mlp network;
-  int epochs = 0;        ///< epochs run
-  int best_epoch = 0;    ///< the epoch whose weights were kept
+  int epochs = 0;      ///< epochs run
+  int best_epoch = 0;  ///< the epoch whose weights were kept
   double best_validation_loss = 0.0;
 };
 

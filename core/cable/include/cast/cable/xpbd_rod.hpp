@@ -48,7 +48,7 @@ struct RodParameters {
 struct XpbdSettings {
   int particles = 48;
   double substep_s = 1e-4;
-  int substeps = 200;       ///< per frame; the rest test looks at whole frames
+  int substeps = 200;  ///< per frame; the rest test looks at whole frames
   double damping_per_s = 8.0;
   double stretch_compliance = 0.0;  ///< m/N; 0 is inextensible
   double rest_step_m = 1e-4;        ///< at rest when no particle moves more per frame
@@ -58,9 +58,9 @@ struct XpbdSettings {
 
 /// A relaxed rod.
 struct RodRest {
-  Eigen::Matrix3Xd points;  ///< 3 x particles, from the first attachment to the second
-  int frames = 0;           ///< frames simulated
-  bool rested = false;      ///< false: stopped by max_frames
+  Eigen::Matrix3Xd points;         ///< 3 x particles, from the first attachment to the second
+  int frames = 0;                  ///< frames simulated
+  bool rested = false;             ///< false: stopped by max_frames
   double last_frame_step_m = 0.0;  ///< the largest particle motion in the last frame
 };
 
