@@ -4,6 +4,7 @@
 #include "cast/api/assembly_json.hpp"
 #include "cast/api/json_parse.hpp"
 #include "cast/api/plan_json.hpp"
+#include "cast/api/plots_svg.hpp"
 #include "cast/api/trajectory_formats.hpp"
 #include "cast/planning/assembly.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
@@ -238,7 +239,7 @@ int runPlan(std::span<const std::string> args) {
 }
 
 int runAssemble(std::span<const std::string> args) {
-  const Arguments arguments(args, {"format", "out"});
+  const Arguments arguments(args, {"format", "out", "plots"});
   if (arguments.positionals().size() != 1) {
     throw UsageError("assemble: expected one ASSEMBLY.json");
   }
@@ -270,6 +271,23 @@ int runAssemble(std::span<const std::string> args) {
       });
   if (const std::optional<std::string> out = arguments.value("out")) {
     writeTrajectories(*out, *model, task, result);
+  }
+  if (const std::optional<std::string> plots = arguments.value("plots")) {
+    std::vector<api::PlotManeuver> maneuvers;
+    for (const planning::ManeuverResult& m : result.maneuvers) {
+      if (m.plan.trajectory.samples.empty()) continue;
+      maneuvers.push_back({task.steps[m.step].name + " / " + m.name, &m.plan.trajectory,
+                           !m.scripted, m.plan.certificate.obstacle.distance_m,
+                           m.plan.certificate.self.distance_m});
+    }
+    try {
+      for (const std::filesystem::path& written :
+           api::writeAssemblyPlots(*model, maneuvers, task.options.clearance_m, *plots)) {
+        progress("wrote " + written.string());
+      }
+    } catch (const std::runtime_error& e) {
+      throw UsageError(std::string("--plots: ") + e.what());
+    }
   }
   if (format == "table") {
     printTables(task, result, field_build_ms);
