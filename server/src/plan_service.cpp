@@ -84,6 +84,21 @@ double queryNumber(const std::string& text, const char* name) {
   return value;
 }
 
+// The stored plan `id` with its trajectory: 404 for an unknown plan; `*conflict` is set to the
+// 409 answer (and nullopt returned) when the plan has no trajectory.
+std::optional<StoredPlan> planWithTrajectory(Store& store, const std::string& id,
+                                             Reply* conflict) {
+  std::optional<StoredPlan> stored = store.plan(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
+  if (stored->trajectory.empty()) {
+    *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
+                                "plan '" + id + "' is " + stored->status + " and has no trajectory",
+                                kSourceRequest)};
+    return std::nullopt;
+  }
+  return stored;
+}
+
 }  // namespace
 
 PlanService::PlanService(Store& store, SceneService& scenes, RobotCatalog& catalog,
@@ -257,13 +272,9 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
                               const TrajectoryWindow& window) {
   const api::TrajectoryFormat kind =
       api::trajectoryFormatFromString(format.value_or("compas_fab"), "/query/format");
-  const std::optional<StoredPlan> stored = store_.plan(id);
-  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
-  if (stored->trajectory.empty()) {
-    return {409, errorBody(ErrorCode::kInvalidRequest,
-                           "plan '" + id + "' is " + stored->status + " and has no trajectory",
-                           kSourceRequest)};
-  }
+  Reply conflict;
+  const std::optional<StoredPlan> stored = planWithTrajectory(store_, id, &conflict);
+  if (!stored) return conflict;
   const auto model = catalog_.model(stored->robot);
   planning::TimedTrajectory trajectory = decodeTrajectory(stored->trajectory);
   if (window.from_s || window.to_s) {
@@ -291,13 +302,9 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
 
 Reply PlanService::poses(const std::string& id, const std::optional<std::string>& times,
                          const std::optional<std::string>& links) {
-  const std::optional<StoredPlan> stored = store_.plan(id);
-  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
-  if (stored->trajectory.empty()) {
-    return {409, errorBody(ErrorCode::kInvalidRequest,
-                           "plan '" + id + "' is " + stored->status + " and has no trajectory",
-                           kSourceRequest)};
-  }
+  Reply conflict;
+  const std::optional<StoredPlan> stored = planWithTrajectory(store_, id, &conflict);
+  if (!stored) return conflict;
   const auto model = catalog_.model(stored->robot);
   std::vector<int> selected;
   if (links) {

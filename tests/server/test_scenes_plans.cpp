@@ -311,6 +311,8 @@ TEST(Plans, BadRequestsAndFailedPlans) {
   EXPECT_FALSE(getJson(client, "/v1/plans/" + id).contains("trajectory"));
   expectError(client.Get(("/v1/plans/" + id + "/trajectory").c_str()), 409, -100,
               "INVALID_REQUEST");
+  expectError(client.Get(("/v1/plans/" + id + "/poses?t=0").c_str()), 409, -100,
+              "INVALID_REQUEST");
   expectHealthy(server);
 }
 
