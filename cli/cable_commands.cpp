@@ -66,7 +66,10 @@ int runCableSimulate(std::span<const std::string> args) {
   options.seed = static_cast<std::uint64_t>(positiveInteger(arguments, "seed", 1));
   options.nodes = positiveInteger(arguments, "nodes", options.nodes);
   options.threads = positiveInteger(arguments, "threads", 0);
-  if (options.samples < 1) throw UsageError("--samples: expected at least 1");
+  if (options.samples < 1 || options.samples > 1'000'000) {
+    throw UsageError("--samples: expected 1..1000000");
+  }
+  if (options.threads > 1024) throw UsageError("--threads: expected 0..1024");
   if (options.nodes < 3 || options.nodes > 64) throw UsageError("--nodes: expected 3..64");
 
   std::cerr << "cast: fitting spheres and self-collision pairs of " << model->name() << "...\n";
@@ -150,7 +153,9 @@ int runCableTrain(std::span<const std::string> args) {
   options.seed = static_cast<std::uint64_t>(positiveInteger(arguments, "seed", 1));
   options.max_epochs = positiveInteger(arguments, "epochs", options.max_epochs);
   options.patience = positiveInteger(arguments, "patience", options.patience);
-  if (options.max_epochs < 1) throw UsageError("--epochs: expected at least 1");
+  if (options.max_epochs < 1 || options.max_epochs > 1'000'000) {
+    throw UsageError("--epochs: expected 1..1000000");
+  }
   const std::filesystem::path out = arguments.value("out").value_or(
       (robot::builtinRobotsDir() / data.robot / (data.cable + ".cable")).string());
 

@@ -149,6 +149,25 @@ TEST_F(BarLabCables, BrokenFilesNameTheirLine) {
     out << "cast-cable-data 2\n";
   }
   EXPECT_THROW(readDataset(file), CableFileError);
+  // A damaged header is refused before anything is allocated for it.
+  {
+    std::ofstream out(file);
+    out << "cast-cable-data 1\nrobot bar_lab\ncable c\ninputs a\nparticles 48\nnodes 10\n"
+        << "seed 1\nsamples 999999999999\n";
+  }
+  EXPECT_THROW(readDataset(file), CableFileError);
+  {
+    std::ofstream out(file);
+    out << "cast-cable-data 1\nrobot bar_lab\ncable c\ninputs a\nparticles 48\nnodes 10\n"
+        << "seed 1\nsamples 2000000000\n";
+  }
+  try {
+    readDataset(file);
+    FAIL() << "accepted";
+  } catch (const CableFileError& error) {
+    EXPECT_NE(std::string(error.what()).find("samples 0..10000000"), std::string::npos)
+        << error.what();
+  }
   // A model directory without the cable's file.
   try {
     loadCableModels(*testing::barLab(), temporary("empty"));

@@ -118,6 +118,18 @@ TEST(CastCli, UnknownLink) {
                    "unknown link 'robot3_tool0'");
 }
 
+TEST(CastCli, CableCommandsCheckTheirArguments) {
+  expectUsageError(cast("cable simulate --arm robot3 --out /tmp/x"),
+                   "bar_lab has no cable on 'robot3' (cables on: robot1, robot2)");
+  expectUsageError(cast("cable simulate --arm robot1 --samples 2000000 --out /tmp/x"),
+                   "--samples: expected 1..1000000");
+  expectUsageError(cast("cable simulate --arm robot1 --samples ten --out /tmp/x"),
+                   "--samples: expected a non-negative integer, got 'ten'");
+  expectUsageError(cast("cable simulate --arm robot1"), "--out FILE is required");
+  expectUsageError(cast("cable train /nonexistent/data.txt"), "cannot read cable data");
+  expectUsageError(cast("cable fly"), "expected 'cable simulate' or 'cable train'");
+}
+
 TEST(CastCli, UnknownRobot) {
   expectUsageError(cast("robot show --robot kuka_lab"),
                    "unknown robot 'kuka_lab' (known: bar_lab)");

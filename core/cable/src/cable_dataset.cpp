@@ -147,8 +147,10 @@ CableDataset readDataset(const std::filesystem::path& file) {
   data.nodes = reader.value<int>("nodes");
   data.seed = reader.value<std::uint64_t>("seed");
   const int samples = reader.value<int>("samples");
-  if (data.particles < 3 || data.nodes < 3 || data.nodes > 64 || samples < 0) {
-    reader.fail("particles and nodes (at most 64) must be at least 3, samples not negative");
+  // Bounded before anything is allocated for them: a damaged header must not exhaust memory.
+  if (data.particles < 3 || data.particles > 10'000 || data.nodes < 3 || data.nodes > 64 ||
+      samples < 0 || samples > 10'000'000) {
+    reader.fail("expected particles 3..10000, nodes 3..64 and samples 0..10000000");
   }
   const int n_in = static_cast<int>(data.input_names.size());
   data.inputs.resize(n_in, samples);
