@@ -12,6 +12,7 @@ add_library(cast_graph
   src/linearizer.cpp
   src/cholmod_solver.cpp
   src/block_tridiagonal_solver.cpp
+  src/incremental_solver.cpp
   src/worker_team.cpp)
 add_library(cast::graph ALIAS cast_graph)
 target_include_directories(cast_graph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

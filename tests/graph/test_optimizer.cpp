@@ -252,7 +252,7 @@ TEST(Optimizer, DeadlineInThePastStopsBeforeTheFirstIteration) {
   const FactorGraph graph = rosenbrockChain(2);
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   OptimizerOptions options;
-  options.deadline = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  options.termination.deadline = std::chrono::steady_clock::now() - std::chrono::seconds(1);
   const OptimizerResult result = optimize(graph, initial, options);
   EXPECT_EQ(result.status, OptimizerStatus::kDeadline);
   EXPECT_TRUE(result.iterations.empty());
@@ -264,11 +264,11 @@ TEST(Optimizer, DeadlinePassedDuringAnIterationStopsAfterIt) {
   const FactorGraph graph = rosenbrockChain(2);
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   OptimizerOptions options;
-  options.deadline = std::chrono::steady_clock::now() + std::chrono::hours(1);
+  options.termination.deadline = std::chrono::steady_clock::now() + std::chrono::hours(1);
   int calls = 0;
   OptimizerOptions* self = &options;
   options.project = [&](Values&) {
-    if (++calls == 1) self->deadline = std::chrono::steady_clock::now();  // now passes
+    if (++calls == 1) self->termination.deadline = std::chrono::steady_clock::now();  // now passes
   };
   const OptimizerResult result = optimize(graph, initial, options);
   EXPECT_EQ(result.status, OptimizerStatus::kDeadline);
@@ -280,7 +280,7 @@ TEST(Optimizer, CancelFlagStopsAtTheNextCheck) {
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   std::atomic<bool> cancel{true};
   OptimizerOptions options;
-  options.cancel = &cancel;
+  options.termination.cancel = &cancel;
   const OptimizerResult before = optimize(graph, initial, options);
   EXPECT_EQ(before.status, OptimizerStatus::kCancelled);
   EXPECT_TRUE(before.iterations.empty());

@@ -198,7 +198,7 @@ TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
   ASSERT_GT(whole.exact_queries, 32u);
 
   CertifyOptions late;
-  late.deadline = std::chrono::steady_clock::now();
+  late.termination.deadline = std::chrono::steady_clock::now();
   const Certificate timed_out = certifier.certify(*testing::barLabCollision(), scene, trajectory,
                                                   late);
   EXPECT_FALSE(timed_out.passed());
@@ -209,7 +209,7 @@ TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
 
   const std::atomic<bool> cancel = true;
   CertifyOptions cancelled;
-  cancelled.cancel = &cancel;
+  cancelled.termination.cancel = &cancel;
   const Certificate stopped = certifier.certify(*testing::barLabCollision(), scene, trajectory,
                                                 cancelled);
   EXPECT_FALSE(stopped.passed());

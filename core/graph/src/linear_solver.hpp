@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include <memory>
+#include <vector>
 
 namespace cast::graph::internal {
 
@@ -44,6 +45,38 @@ struct CholmodOptions {
 /// The system must outlive the solver. @throws std::runtime_error if CHOLMOD fails.
 std::unique_ptr<LinearSolver> makeCholmodSolver(const BlockSystem& system,
                                                 const CholmodOptions& options = {});
+
+/// The dense block-tridiagonal Cholesky A = R^T R, R block upper bidiagonal (R_kk upper
+/// triangular, R_k,k+1 dense), eliminating forward in time:
+///   R_kk^T R_kk = A_kk - R_k-1,k^T R_k-1,k,   R_k,k+1 = R_kk^{-T} A_k,k+1.
+/// Blocks before `from` depend only on A's blocks before `from`, so after a change of A at or
+/// after block `from` (and of b at or after `from`) factorize(values, from) and solve(b, x, from)
+/// redo only the suffix: the incremental update of iSAM2 on a chain (the goal is the root).
+/// Memory is allocated at construction; factorizing and solving do not allocate.
+class BlockTridiagonalSolver final : public LinearSolver {
+ public:
+  /// The system must outlive the solver. @throws std::invalid_argument unless
+  /// system.isBlockTridiagonal().
+  explicit BlockTridiagonalSolver(const BlockSystem& system);
+
+  bool factorize(const Eigen::VectorXd& values) override { return factorize(values, 0); }
+  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) override { solve(b, x, 0); }
+
+  /// Re-eliminates blocks from..N-1; blocks before `from` keep their last factorization (which
+  /// must have succeeded). Returns false if A is not positive definite; the factorization from
+  /// `from` on is then invalid.
+  bool factorize(const Eigen::VectorXd& values, int from);
+  /// The forward substitution R^T y = b from block `from` on (y before it kept from the last
+  /// solve), then the whole back substitution R x = y.
+  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x, int from);
+
+ private:
+  const BlockSystem& system_;
+  std::vector<Eigen::MatrixXd> diagonal_;  // R_kk in the upper triangle
+  std::vector<Eigen::MatrixXd> coupling_;  // R_k,k+1
+  std::vector<int> coupling_block_;        // block (k, k+1) in the system, -1 if absent
+  Eigen::VectorXd forward_;                // y of the last solve
+};
 
 /// Preallocates the dense blocks. The system must outlive the solver.
 /// @throws std::invalid_argument unless system.isBlockTridiagonal().

@@ -30,74 +30,13 @@ void contiguousRanges(const std::vector<double>& costs, int parts, std::vector<i
 
 Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int threads)
     : graph_(graph), system_(system), team_(threads) {
-  const auto& factors = graph.factors();
-  const int factor_count = static_cast<int>(factors.size());
-  plans_.resize(factors.size());
-  factor_errors_.resize(factors.size());
   block_terms_.resize(system.blocks().size());
   gradient_terms_.resize(static_cast<std::size_t>(graph.variableCount()));
-
-  std::map<std::vector<int>, int> shape_ids;  // (dim, sizes in key order) -> shape
-  std::vector<std::vector<int>> shapes;
-  int max_dim = 0;
-  int max_cols = 0;
-  std::vector<double> factor_costs(factors.size());
-  for (int f = 0; f < factor_count; ++f) {
-    const Factor& factor = *factors[f];
-    const auto& keys = factor.keys();
-    FactorPlan& plan = plans_[f];
-    plan.dim = factor.dim();
-
-    // Columns of J_f in increasing key order, so that J_f^T J_f's upper triangle holds the
-    // upper blocks (i < j) of the system.
-    std::vector<int> order(keys.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return keys[a] < keys[b]; });
-    plan.column_offsets.resize(keys.size());
-    for (const int k : order) {
-      plan.column_offsets[k] = plan.cols;
-      plan.cols += graph.variableSize(keys[k]);
-    }
-    plan.hessian.setZero(plan.cols, plan.cols);
-    plan.gradient.setZero(plan.cols);
-
-    std::vector<int> shape{plan.dim};
-    for (const int key : keys) shape.push_back(graph.variableSize(key));
-    const auto [it, inserted] = shape_ids.try_emplace(shape, static_cast<int>(shapes.size()));
-    if (inserted) shapes.push_back(shape);
-    plan.shape = it->second;
-    max_dim = std::max(max_dim, plan.dim);
-    max_cols = std::max(max_cols, plan.cols);
-    // A first guess (evaluation, whitening and J^T J with all rows kept); measured times
-    // replace it after the first linearization.
-    factor_costs[f] = static_cast<double>(plan.dim) * plan.cols * (1.0 + 0.5 * plan.cols);
-
-    for (std::size_t a = 0; a < keys.size(); ++a) {
-      gradient_terms_[keys[a]].push_back({f, plan.column_offsets[a], 0});
-      for (std::size_t b = 0; b < keys.size(); ++b) {
-        if (keys[a] > keys[b]) continue;
-        const int block = system.blockIndex(keys[a], keys[b]);
-        block_terms_[block].push_back({f, plan.column_offsets[a], plan.column_offsets[b]});
-      }
-    }
-  }
-
   scratch_.resize(static_cast<std::size_t>(team_.size()));
-  for (Scratch& s : scratch_) {
-    s.jacobians.resize(shapes.size());
-    for (std::size_t id = 0; id < shapes.size(); ++id) {
-      for (std::size_t k = 1; k < shapes[id].size(); ++k) {
-        s.jacobians[id].push_back(Eigen::MatrixXd::Zero(shapes[id][0], shapes[id][k]));
-      }
-    }
-    s.J.setZero(max_dim, max_cols);
-    s.r.setZero(max_dim);
-    s.rows.resize(static_cast<std::size_t>(max_dim));
-    s.row_sums.setZero(max_dim);
-  }
+  const int factor_count = static_cast<int>(graph.factors().size());
+  for (int f = 0; f < factor_count; ++f) planFactor(f);
+  contiguousRanges(factor_seconds_, team_.size(), factor_ranges_);
 
-  contiguousRanges(factor_costs, team_.size(), factor_ranges_);
-  factor_seconds_.resize(factors.size());
   std::vector<double> block_costs(system.blocks().size());
   for (std::size_t b = 0; b < block_costs.size(); ++b) {
     const auto& block = system.blocks()[b];
@@ -112,6 +51,80 @@ Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int 
                    static_cast<double>(std::max<std::size_t>(1, gradient_terms_[k].size()));
   }
   contiguousRanges(key_costs, team_.size(), key_ranges_);
+}
+
+void Linearizer::planFactor(int f) {
+  const Factor& factor = *graph_.factors()[f];
+  const auto& keys = factor.keys();
+  for (const int a : keys) {
+    for (const int b : keys) {
+      if (a <= b && system_.blockIndex(a, b) < 0) {
+        throw std::invalid_argument("factor " + std::to_string(f) + " couples variables " +
+                                    std::to_string(a) + " and " + std::to_string(b) +
+                                    ", which the graph's pattern does not");
+      }
+    }
+  }
+  plans_.emplace_back();
+  FactorPlan& plan = plans_.back();
+  plan.dim = factor.dim();
+
+  // Columns of J_f in increasing key order, so that J_f^T J_f's upper triangle holds the
+  // upper blocks (i < j) of the system.
+  std::vector<int> order(keys.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return keys[a] < keys[b]; });
+  plan.column_offsets.resize(keys.size());
+  for (const int k : order) {
+    plan.column_offsets[k] = plan.cols;
+    plan.cols += graph_.variableSize(keys[k]);
+  }
+  plan.hessian.setZero(plan.cols, plan.cols);
+  plan.gradient.setZero(plan.cols);
+
+  std::vector<int> shape{plan.dim};
+  for (const int key : keys) shape.push_back(graph_.variableSize(key));
+  const auto [it, inserted] = shape_ids_.try_emplace(shape, static_cast<int>(shapes_.size()));
+  plan.shape = it->second;
+  if (inserted) shapes_.push_back(shape);
+  for (Scratch& s : scratch_) {
+    if (inserted) {
+      s.jacobians.emplace_back();
+      for (std::size_t k = 1; k < shape.size(); ++k) {
+        s.jacobians.back().push_back(Eigen::MatrixXd::Zero(shape[0], shape[k]));
+      }
+    }
+    if (s.J.rows() < plan.dim || s.J.cols() < plan.cols) {
+      s.J.setZero(std::max<Eigen::Index>(s.J.rows(), plan.dim),
+                  std::max<Eigen::Index>(s.J.cols(), plan.cols));
+    }
+    if (s.r.size() < plan.dim) {
+      s.r.setZero(plan.dim);
+      s.rows.resize(static_cast<std::size_t>(plan.dim));
+      s.row_sums.setZero(plan.dim);
+    }
+  }
+  // A first guess of its cost (evaluation, whitening and J^T J with all rows kept); measured
+  // times replace it after its first linearization.
+  factor_seconds_.push_back(1e-9 * plan.dim * plan.cols * (1.0 + 0.5 * plan.cols));
+  factor_errors_.push_back(0.0);
+
+  for (std::size_t a = 0; a < keys.size(); ++a) {
+    gradient_terms_[keys[a]].push_back({f, plan.column_offsets[a], 0});
+    for (std::size_t b = 0; b < keys.size(); ++b) {
+      if (keys[a] > keys[b]) continue;
+      const int block = system_.blockIndex(keys[a], keys[b]);
+      block_terms_[block].push_back({f, plan.column_offsets[a], plan.column_offsets[b]});
+    }
+  }
+}
+
+void Linearizer::addFactor(int f) {
+  if (f != static_cast<int>(plans_.size()) || f >= static_cast<int>(graph_.factors().size())) {
+    throw std::logic_error("Linearizer::addFactor: factors must be added in graph order");
+  }
+  planFactor(f);
+  contiguousRanges(factor_seconds_, team_.size(), factor_ranges_);
 }
 
 double Linearizer::error(const Values& values) {
@@ -212,35 +225,72 @@ Linearizer::Linearization Linearizer::linearize(const Values& values) {
   return result;
 }
 
+void Linearizer::assembleBlock(Eigen::VectorXd& hessian, int b) const {
+  auto target = system_.block(hessian, b);
+  const auto& terms = block_terms_[b];
+  if (terms.empty()) {
+    target.setZero();
+    return;
+  }
+  const auto rows = target.rows();
+  const auto cols = target.cols();
+  target = plans_[terms[0].factor].hessian.block(terms[0].row, terms[0].col, rows, cols);
+  for (std::size_t i = 1; i < terms.size(); ++i) {
+    target += plans_[terms[i].factor].hessian.block(terms[i].row, terms[i].col, rows, cols);
+  }
+}
+
+void Linearizer::assembleGradient(Eigen::VectorXd& gradient, int k) const {
+  auto target = gradient.segment(system_.variableOffset(k), system_.variableSize(k));
+  const auto& terms = gradient_terms_[k];
+  if (terms.empty()) {
+    target.setZero();
+    return;
+  }
+  target = plans_[terms[0].factor].gradient.segment(terms[0].row, target.size());
+  for (std::size_t i = 1; i < terms.size(); ++i) {
+    target += plans_[terms[i].factor].gradient.segment(terms[i].row, target.size());
+  }
+}
+
 void Linearizer::assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient) {
   team_.run([&](int t) {
-    for (int b = block_ranges_[t]; b < block_ranges_[t + 1]; ++b) {
-      auto target = system_.block(hessian, b);
-      const auto& terms = block_terms_[b];
-      if (terms.empty()) {
-        target.setZero();
-        continue;
-      }
-      const auto rows = target.rows();
-      const auto cols = target.cols();
-      target = plans_[terms[0].factor].hessian.block(terms[0].row, terms[0].col, rows, cols);
-      for (std::size_t i = 1; i < terms.size(); ++i) {
-        target += plans_[terms[i].factor].hessian.block(terms[i].row, terms[i].col, rows, cols);
-      }
-    }
-    for (int k = key_ranges_[t]; k < key_ranges_[t + 1]; ++k) {
-      auto target = gradient.segment(system_.variableOffset(k), system_.variableSize(k));
-      const auto& terms = gradient_terms_[k];
-      if (terms.empty()) {
-        target.setZero();
-        continue;
-      }
-      target = plans_[terms[0].factor].gradient.segment(terms[0].row, target.size());
-      for (std::size_t i = 1; i < terms.size(); ++i) {
-        target += plans_[terms[i].factor].gradient.segment(terms[i].row, target.size());
+    for (int b = block_ranges_[t]; b < block_ranges_[t + 1]; ++b) assembleBlock(hessian, b);
+    for (int k = key_ranges_[t]; k < key_ranges_[t + 1]; ++k) assembleGradient(gradient, k);
+  });
+}
+
+Linearizer::Linearization Linearizer::linearize(const Values& values,
+                                                const std::vector<int>& factors) {
+  subset_costs_.resize(factors.size());
+  for (std::size_t i = 0; i < factors.size(); ++i) subset_costs_[i] = factor_seconds_[factors[i]];
+  const int parts = std::max(1, std::min(team_.size(), static_cast<int>(factors.size())));
+  contiguousRanges(subset_costs_, parts, subset_ranges_);
+  const bool balance = team_.size() > 1;
+  team_.run([&](int t) {
+    if (t >= parts) return;
+    Scratch& s = scratch_[t];
+    for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
+      const int f = factors[i];
+      const auto start = balance ? Clock::now() : Clock::time_point{};
+      linearizeFactor(f, values, s, t);
+      if (balance) {
+        factor_seconds_[f] = std::chrono::duration<double>(Clock::now() - start).count();
       }
     }
   });
+  Linearization result;
+  for (const int f : factors) {
+    result.finite = result.finite && plans_[f].finite;
+    result.active_rows += plans_[f].active_rows;
+  }
+  return result;
+}
+
+void Linearizer::assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient,
+                          const std::vector<int>& blocks, const std::vector<int>& keys) {
+  for (const int b : blocks) assembleBlock(hessian, b);
+  for (const int k : keys) assembleGradient(gradient, k);
 }
 
 }  // namespace cast::graph::internal

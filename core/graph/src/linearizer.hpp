@@ -1,8 +1,8 @@
 #pragma once
 // Parallel, deterministic linearization of a factor graph into the normal equations of a
-// BlockSystem. One Linearizer serves one optimize() call: every buffer is allocated by the
-// constructor, so that an iteration allocates nothing beyond the error vectors that
-// Factor::error returns.
+// BlockSystem. One Linearizer serves one optimize() call or one incremental solver: every buffer
+// is allocated by the constructor (or by addFactor), so that an iteration allocates nothing
+// beyond the error vectors that Factor::error returns.
 //
 // linearize(x) evaluates each factor (threads take contiguous ranges of factors of about equal
 // cost, measured at the previous linearization; EvalContext::thread = their index) into zero-filled
@@ -11,6 +11,10 @@
 // J_f^T r_f in its own buffer. assemble() adds those buffers into the values array: threads own
 // contiguous ranges of blocks and sum each block's contributions in factor order, so every entry is
 // the same sum of the same terms in the same order for any thread count (bit-identical results).
+//
+// The incremental solver also linearizes a subset of the factors and re-assembles only the blocks
+// and gradient segments they touch (each again summed over all of its factors in factor order, so
+// an incremental assembly is bit-identical to a full one at the same linearizations).
 
 #include "block_system.hpp"
 #include "worker_team.hpp"
@@ -21,6 +25,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <vector>
 
 namespace cast::graph::internal {
@@ -51,6 +56,15 @@ class Linearizer {
   /// last linearize(). Both must already have their sizes.
   void assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient);
 
+  /// Registers factor graph.factors()[f] added after construction; factors are added in graph
+  /// order. @throws std::invalid_argument if it couples two variables the pattern does not.
+  void addFactor(int f);
+  /// Linearizes the listed factors only (distinct indices), in parallel.
+  Linearization linearize(const Values& values, const std::vector<int>& factors);
+  /// Re-assembles the listed blocks (indices into system.blocks()) and gradient segments (keys).
+  void assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient,
+                const std::vector<int>& blocks, const std::vector<int>& keys);
+
  private:
   struct FactorPlan {
     int dim = 0;
@@ -77,6 +91,9 @@ class Linearizer {
   };
 
   void linearizeFactor(int f, const Values& values, Scratch& scratch, int thread);
+  void planFactor(int f);  // the plan, shape, scratch sizes and contributions of factor f
+  void assembleBlock(Eigen::VectorXd& hessian, int b) const;
+  void assembleGradient(Eigen::VectorXd& gradient, int k) const;
 
   const FactorGraph& graph_;
   const BlockSystem& system_;
@@ -90,6 +107,10 @@ class Linearizer {
   std::vector<int> key_ranges_;                            // threads + 1
   std::vector<double> factor_errors_;
   std::vector<double> factor_seconds_;  // measured linearization time, for the next split
+  std::map<std::vector<int>, int> shape_ids_;  // (dim, sizes in key order) -> shape
+  std::vector<std::vector<int>> shapes_;
+  std::vector<double> subset_costs_;  // linearize(values, factors): the split of a subset
+  std::vector<int> subset_ranges_;
 };
 
 }  // namespace cast::graph::internal

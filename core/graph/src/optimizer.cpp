@@ -5,9 +5,11 @@
 #include "linearizer.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -84,8 +86,8 @@ OptimizerResult optimize(const FactorGraph& graph, Values initial,
   graph.checkValues(initial);
   checkOptions(options);
   const bool lm = options.method == OptimizerOptions::Method::kLevenbergMarquardt;
-  auto cancelled = [&] { return options.cancel != nullptr && options.cancel->load(); };
-  auto pastDeadline = [&] { return options.deadline && Clock::now() >= *options.deadline; };
+  auto cancelled = [&] { return options.termination.cancelled(); };
+  auto pastDeadline = [&] { return options.termination.pastDeadline(); };
 
   const auto setup_start = Clock::now();
   const internal::BlockSystem system(graph.variableSizes(), factorKeys(graph));

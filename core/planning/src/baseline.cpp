@@ -62,7 +62,7 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   const auto deadline = internal::planDeadline(options, begin);
   const RrtOptions rrt = internal::seedOptions(options, deadline);
   internal::SubspaceRrtConnect planner(robot, field, start, goal, rrt, std::move(joints));
-  const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.cancel);
+  const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.termination);
   result.timing.seed_ms = result.timing.search_ms = msSince(seed_start);
   if (status != ob::PlannerStatus::EXACT_SOLUTION) {
     const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;

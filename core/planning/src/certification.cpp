@@ -256,9 +256,9 @@ class Search {
     using Ended = Certificate::Ended;
     if (out_.ended != Ended::kComplete) return true;
     if ((++steps_ & 15u) != 0) return false;
-    if (options_.cancel != nullptr && options_.cancel->load()) {
+    if (options_.termination.cancelled()) {
       out_.ended = Ended::kCancelled;
-    } else if (std::chrono::steady_clock::now() >= options_.deadline) {
+    } else if (options_.termination.pastDeadline()) {
       out_.ended = Ended::kAtDeadline;
     } else {
       return false;

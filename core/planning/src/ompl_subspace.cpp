@@ -139,11 +139,13 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
   setup_->setup();
 }
 
-ob::PlannerStatus SubspaceRrtConnect::solve(double time_limit_s, const std::atomic<bool>* cancel) {
-  if (cancel == nullptr) return setup_->solve(time_limit_s);
+ob::PlannerStatus SubspaceRrtConnect::solve(double time_limit_s,
+                                            const graph::Termination& termination) {
+  const double limit = std::min(time_limit_s, termination.secondsLeft(time_limit_s));
+  if (termination.cancel == nullptr) return setup_->solve(limit);
   return setup_->solve(ob::plannerOrTerminationCondition(
-      ob::timedPlannerTerminationCondition(time_limit_s),
-      ob::PlannerTerminationCondition([cancel] { return cancel->load(); })));
+      ob::timedPlannerTerminationCondition(limit),
+      ob::PlannerTerminationCondition([&termination] { return termination.cancelled(); })));
 }
 
 og::PathGeometric& SubspaceRrtConnect::solutionPath() {

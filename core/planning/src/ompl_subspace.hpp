@@ -15,7 +15,6 @@
 
 #include <Eigen/Core>
 
-#include <atomic>
 #include <cstddef>
 #include <memory>
 #include <vector>
@@ -54,8 +53,9 @@ class SubspaceRrtConnect {
   SubspaceRrtConnect(const SubspaceRrtConnect&) = delete;
   SubspaceRrtConnect& operator=(const SubspaceRrtConnect&) = delete;
 
-  /// Searches until a solution, `time_limit_s`, or `cancel` (when given) becoming true.
-  ompl::base::PlannerStatus solve(double time_limit_s, const std::atomic<bool>* cancel = nullptr);
+  /// Searches until a solution. Runs for at most time_limit_s, less if the termination's deadline comes first, or until its
+  /// cancel flag is set.
+  ompl::base::PlannerStatus solve(double time_limit_s, const graph::Termination& termination = {});
   /// The solution after an exact solve (states in the subspace).
   ompl::geometric::PathGeometric& solutionPath();
   /// The space information, with the motion validator (for OMPL's path simplifier).

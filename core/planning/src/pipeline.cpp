@@ -63,7 +63,7 @@ RrtOptions seedOptions(const PlanOptions& options, std::chrono::steady_clock::ti
   rrt.time_limit_s =
       std::max(0.0, remaining - std::min(kLaterStagesShare * options.time_limit_s,
                                          kLaterStagesMax_s));
-  rrt.cancel = options.cancel;
+  rrt.termination = {deadline, options.cancel};
   return rrt;
 }
 
@@ -213,8 +213,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       resamplePath(seed.path, options.gpmp.support_states, options.gpmp.duration_s),
                       fixed};
   GpmpOptions gpmp = options.gpmp;
-  gpmp.optimizer.deadline = deadline;
-  gpmp.optimizer.cancel = options.cancel;
+  gpmp.optimizer.termination = {deadline, options.cancel};
   const CertifyOptions certify = internal::certifyOptions(options, deadline);
   std::optional<PlanResult> best;  // certified, best obstacle clearance so far
   std::string violation = "the optimizer failed";

@@ -39,8 +39,7 @@ RrtOptions seedOptions(const PlanOptions& options, std::chrono::steady_clock::ti
 inline CertifyOptions certifyOptions(const PlanOptions& options,
                                      std::chrono::steady_clock::time_point deadline) {
   CertifyOptions certify = options.certify;
-  certify.deadline = deadline;
-  certify.cancel = options.cancel;
+  certify.termination = {deadline, options.cancel};
   return certify;
 }
 

@@ -33,7 +33,7 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
     result.planning_ms = result.search_ms = elapsedMs();
     return result;
   }
-  const ob::PlannerStatus status = rrt.solve(options.time_limit_s, options.cancel);
+  const ob::PlannerStatus status = rrt.solve(options.time_limit_s, options.termination);
   result.search_ms = elapsedMs();
   result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   result.states = rrt.treeStates();

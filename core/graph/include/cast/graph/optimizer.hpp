@@ -31,11 +31,9 @@
 // iterate (the initial values when none was accepted) and final_error its error.
 
 #include "cast/graph/factor_graph.hpp"
+#include "cast/graph/termination.hpp"
 
-#include <atomic>
-#include <chrono>
 #include <functional>
-#include <optional>
 #include <vector>
 
 namespace cast::graph {
@@ -59,12 +57,11 @@ struct OptimizerOptions {
   double max_lambda = 1e10;
   double min_lambda = 0.0;  ///< lambda is not divided below this
   int threads = 0;          ///< 0: all hardware threads; the result does not depend on it
-  /// Stop (status kDeadline) after the iteration that passes this time; a deadline already past
-  /// at the start stops before the first linearization. Also checked between LM retries.
-  std::optional<std::chrono::steady_clock::time_point> deadline;
-  /// Stop (status kCancelled) at the next check when this becomes true: before each
-  /// linearization and before each linear solve.
-  const std::atomic<bool>* cancel = nullptr;
+  /// Stop with kDeadline after the iteration that passes the deadline (a deadline already past
+  /// at the start stops before the first linearization; also checked between LM retries), and
+  /// with kCancelled at the next check once the cancel flag is set (before each linearization and
+  /// before each linear solve).
+  Termination termination;
   /// Applied to every candidate before it is evaluated (e.g. projection into joint limits). Not
   /// applied to the initial values. Must keep every variable's size.
   std::function<void(Values&)> project;

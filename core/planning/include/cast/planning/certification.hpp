@@ -32,12 +32,11 @@
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
+#include "cast/graph/termination.hpp"
 #include "cast/planning/time_parameterization.hpp"
 
 #include <Eigen/Geometry>
 
-#include <atomic>
-#include <chrono>
 #include <limits>
 #include <memory>
 #include <string>
@@ -54,10 +53,9 @@ struct CertifyOptions {
   /// the slack that lets the search drop stretches near, but not below, the minimum.
   double tolerance_m = 1e-3;
   double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
-  /// The search stops at this time, or once *cancel is true (checked every few distances, well
-  /// within 50 ms): the certificate then does not pass (Certificate::ended).
-  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
-  const std::atomic<bool>* cancel = nullptr;
+  /// The search stops at the deadline or once the cancel flag is set (checked every few
+  /// distances, well within 50 ms): the certificate then does not pass (Certificate::ended).
+  graph::Termination termination;
 };
 
 struct MeshClearance {

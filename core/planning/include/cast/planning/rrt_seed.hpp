@@ -8,11 +8,11 @@
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
+#include "cast/graph/termination.hpp"
 #include "cast/planning/sphere_checker.hpp"
 
 #include <Eigen/Core>
 
-#include <atomic>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -27,8 +27,9 @@ struct RrtOptions {
   /// fastest of 0.5, 1 and 2 on scripts/bench motion (conservative advancement makes long free
   /// edges cheap).
   double range = 1.0;
-  /// The search stops (status "Timeout", no solution) once this becomes true.
-  const std::atomic<bool>* cancel = nullptr;
+  /// The search also stops (status "Timeout", no solution) at the termination's deadline or
+  /// once its cancel flag is set.
+  graph::Termination termination;
 };
 
 struct RrtResult {

@@ -1,0 +1,90 @@
+#pragma once
+// Incremental Gauss-Newton on a chain-structured factor graph: iSAM2 (Kaess et al. 2012) where
+// the Bayes tree is a path. Variables in time order are eliminated forward (the block-tridiagonal
+// Cholesky), so the last variable is the root and a factor touching variable k changes only the
+// conditionals of k..N-1: adding it re-eliminates that suffix, nothing before it.
+//
+// The solver keeps a linearization point theta (per variable), every factor's linearization at
+// theta, the assembled normal equations, their factorization and the step delta that solves them;
+// the estimate is theta + delta. An update:
+//   1. adds the new factors (linearized at theta);
+//   2. fluid relinearization: every variable whose step exceeds the threshold in some entry
+//      moves its linearization point (theta_k += delta_k) and its factors are relinearized;
+//   3. re-assembles the blocks those factors touch, re-eliminates from the lowest one, solves;
+//   4. repeats 2-3 (a pass each) until no variable needs relinearization (converged) or the pass
+//      cap, the deadline or a cancel stops it. Each pass is one Gauss-Newton step whose work is
+//      the factors that moved and the suffix they touch.
+// With a threshold of 0 every pass relinearizes every variable that moved, i.e. batch
+// Gauss-Newton; larger thresholds trade accuracy of nonlinear factors for time, as in iSAM2.
+//
+// Fixed variables (e.g. the executed past) keep their estimate: their step is zero, so the
+// others are solved with them held constant.
+
+#include "cast/graph/factor_graph.hpp"
+#include "cast/graph/optimizer.hpp"
+#include "cast/graph/termination.hpp"
+
+#include <memory>
+#include <vector>
+
+namespace cast::graph {
+
+struct IncrementalOptions {
+  /// A variable is relinearized when an entry of its step exceeds this (iSAM2's
+  /// relinearizeThreshold, in the variables' units: rad, m, rad/s, m/s).
+  double relinearize_threshold = 1e-3;
+  int max_passes = 10;  ///< Gauss-Newton passes per update, at least 1
+  int threads = 0;      ///< 0: all hardware threads; the result does not depend on it
+};
+
+struct IncrementalReport {
+  /// kConverged: no variable needs relinearization; kMaxIterations: the pass cap came first;
+  /// kDeadline, kCancelled: stopped before a pass (what is not yet folded in is kept for the next
+  /// update); kFailed: a non-finite linearization or a system that is not positive definite (the
+  /// estimate stays that of the last pass that succeeded).
+  OptimizerStatus status = OptimizerStatus::kConverged;
+  int passes = 0;
+  int relinearized = 0;  ///< factor linearizations over all passes (new factors included)
+  int first_key = 0;     ///< the lowest variable re-eliminated (variableCount() if none)
+  double linearize_ms = 0.0;
+  double solve_ms = 0.0;  ///< assembly, factorization and substitution
+  double total_ms = 0.0;
+};
+
+class IncrementalSolver {
+ public:
+  /// Linearizes every factor at `initial` and runs a first update (so the estimate is
+  /// `initial` refined by Gauss-Newton; report()).
+  /// @throws std::invalid_argument if the graph is not a chain (a factor touching two variables
+  /// that are not consecutive), if `initial` does not match it, or for bad options.
+  IncrementalSolver(FactorGraph graph, Values initial, const IncrementalOptions& options = {});
+  ~IncrementalSolver();
+  IncrementalSolver(IncrementalSolver&&) noexcept;
+  IncrementalSolver& operator=(IncrementalSolver&&) noexcept;
+
+  /// Adds the factors and folds them in.
+  /// @throws std::invalid_argument for a null factor or one whose keys are unknown or not one
+  /// variable or two consecutive ones; nothing is added then.
+  IncrementalReport update(const std::vector<std::shared_ptr<const Factor>>& factors = {},
+                           const Termination& termination = {});
+
+  /// Holds variables first..last-1 at their current estimate from the next update on (the step
+  /// of a fixed variable is zero; fixing is permanent). @throws std::out_of_range for keys
+  /// outside the graph.
+  void fix(int first, int last);
+  bool fixed(int key) const;
+
+  const FactorGraph& graph() const;
+  /// theta + delta after the last update.
+  const Values& estimate() const;
+  /// The report of the construction's first update.
+  const IncrementalReport& initialReport() const;
+  /// The graph's error at the estimate (evaluates every factor).
+  double error() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace cast::graph
