@@ -33,6 +33,8 @@ class LinearFactor final : public Factor {
     return e;
   }
 
+  bool linear() const override { return true; }
+
   const std::vector<Eigen::MatrixXd>& A() const { return A_; }
   const Eigen::VectorXd& b() const { return b_; }
 

@@ -109,6 +109,8 @@ IncrementalOptions exact() {
 TEST(IncrementalSolver, LinearChainMatchesTheBatchSolveAfterEachMeasurement) {
   const int n = 20;
   IncrementalSolver solver(chain(n, false), initialValues(n), exact());
+  EXPECT_EQ(largestDifference(solver.estimate(), initialValues(n)), 0.0);  // no step yet
+  EXPECT_EQ(solver.update().status, OptimizerStatus::kConverged);
   EXPECT_LT(largestDifference(solver.estimate(), batch(solver.graph(), initialValues(n))), 1e-9);
   for (const int k : {3, 11, 17}) {
     const IncrementalReport report = solver.update({measurement(k)});
@@ -122,7 +124,7 @@ TEST(IncrementalSolver, LinearChainMatchesTheBatchSolveAfterEachMeasurement) {
 TEST(IncrementalSolver, NonlinearChainMatchesTheConvergedBatchSolve) {
   const int n = 25;
   IncrementalSolver solver(chain(n, true), initialValues(n), exact());
-  EXPECT_EQ(solver.initialReport().status, OptimizerStatus::kConverged);
+  EXPECT_EQ(solver.update().status, OptimizerStatus::kConverged);
   EXPECT_LT(largestDifference(solver.estimate(), batch(solver.graph(), initialValues(n))), 1e-6);
   const double before = solver.error();
   const Values previous = solver.estimate();
@@ -143,6 +145,7 @@ TEST(IncrementalSolver, AFactorAtKReEliminatesOnlyFromK) {
   IncrementalOptions options;
   options.relinearize_threshold = 10.0;
   IncrementalSolver solver(chain(n, false), initialValues(n), options);
+  solver.update();
   for (const int k : {25, 12, 4}) {
     const IncrementalReport report = solver.update({measurement(k)});
     EXPECT_EQ(report.status, OptimizerStatus::kConverged);
@@ -157,6 +160,7 @@ TEST(IncrementalSolver, FixedVariablesKeepTheirEstimateAndTheRestIsTheConstraine
   const int n = 20;
   const int past = 8;
   IncrementalSolver solver(chain(n, true), initialValues(n), exact());
+  solver.update();
   const Values before = solver.estimate();
   solver.fix(0, past);
   EXPECT_TRUE(solver.fixed(past - 1));
@@ -181,6 +185,8 @@ TEST(IncrementalSolver, ResultsDoNotDependOnTheThreadCount) {
   two.threads = 2;
   IncrementalSolver a(chain(n, true), initialValues(n), one);
   IncrementalSolver b(chain(n, true), initialValues(n), two);
+  a.update();
+  b.update();
   for (const int k : {5, 30}) {
     a.update({measurement(k)});
     b.update({measurement(k)});
@@ -217,6 +223,7 @@ TEST(IncrementalSolver, ACancelledUpdateKeepsItsFactorsForTheNextOne) {
   IncrementalOptions options;
   options.relinearize_threshold = 10.0;  // linear: one pass folds a measurement in
   IncrementalSolver solver(chain(n, false), initialValues(n), options);
+  solver.update();
   const Values before = solver.estimate();
   const std::atomic<bool> cancel = true;
   Termination stop;

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -15,6 +17,15 @@ namespace cast::graph {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// The damping of a step that would raise the error: Marquardt's lambda diag(J^T J), the diagonal
+// clamped below as in the batch optimizer, starting at the planner's floor.
+constexpr double kFirstLambda = 1e-5;
+constexpr double kLambdaFactor = 10.0;
+constexpr double kMaxLambda = 1e10;
+constexpr double kMinDiagonal = 1e-6;
+// An error increase up to this fraction of the error is round-off.
+constexpr double kRoundOff = 64.0 * std::numeric_limits<double>::epsilon();
 
 double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
@@ -61,20 +72,43 @@ struct IncrementalSolver::State {
     hessian.setZero(system->nonZeros());
     gradient.setZero(system->dimension());
     step.setZero(system->dimension());
-    delta.setZero(system->dimension());
     estimate = theta;
+    candidate = theta;
+    damped.setZero(system->nonZeros());
+    rhs.setZero(system->dimension());
     fixed.assign(static_cast<std::size_t>(count), 0);
     fixing.assign(static_cast<std::size_t>(count), 0);
+    moved.assign(static_cast<std::size_t>(count), 0);
     factors_of.resize(static_cast<std::size_t>(count));
     block_dirty.assign(system->blocks().size(), 0);
     key_dirty.assign(static_cast<std::size_t>(count), 0);
     for (int f = 0; f < static_cast<int>(graph.factors().size()); ++f) noteFactor(f);
+    // The estimate starts at `initial`: linearize and factorize there, take no step yet.
+    new_factors.clear();
+    linearizer->evaluate(estimate, dirty_factors);
+    for (int f = 0; f < static_cast<int>(errors.size()); ++f)
+      errors[f] = linearizer->factorError(f);
+    IncrementalReport unused;
+    const int first = relinearizeDirty(unused);
     invalid_from = 0;
+    if (first >= 0 && solver->factorize(hessian, 0)) {
+      invalid_from = graph.variableCount();
+      solver->solve(gradient, step, 0);  // the forward substitution the first update builds on
+    }
+  }
+
+  int firstFree() const {
+    int k = 0;
+    while (k < graph.variableCount() && fixed[k]) ++k;
+    return k;
   }
 
   void noteFactor(int f) {
     for (const int k : graph.factors()[f]->keys()) factors_of[k].push_back(f);
     factor_dirty.push_back(0);
+    factor_changed.push_back(0);
+    errors.push_back(0.0);
+    new_factors.push_back(f);
     markDirty(f);
   }
 
@@ -84,47 +118,88 @@ struct IncrementalSolver::State {
     dirty_factors.push_back(f);
   }
 
-  Eigen::Ref<Eigen::VectorXd> deltaOf(int k) {
-    return delta.segment(system->variableOffset(k), system->variableSize(k));
-  }
-
-  bool needsRelinearization(int k) {
+  // Fluid relinearization: moved beyond the threshold, and some nonlinear factor on the variable
+  // is active at the linearization point or at the estimate (a factor that is linear, or a hinge
+  // inactive at both, has the same linearization at both points).
+  bool needsRelinearization(int k) const {
     if (fixing[k]) return true;
     if (fixed[k]) return false;
-    const auto d = deltaOf(k);
-    return d.size() > 0 && d.cwiseAbs().maxCoeff() > options.relinearize_threshold;
+    if ((estimate[k] - theta[k]).cwiseAbs().maxCoeff() <= options.relinearize_threshold) {
+      return false;
+    }
+    return std::any_of(factors_of[k].begin(), factors_of[k].end(), [&](int f) {
+      return !graph.factors()[f]->linear() && (linearizer->activeRows(f) > 0 || errors[f] > 0.0);
+    });
   }
 
   // Moves the linearization point of the variables that need it and marks their factors.
+  // A factor whose variables are all fixed no longer contributes to the system (its blocks are
+  // overridden), so it is not relinearized.
   void relinearize() {
     for (int k = 0; k < graph.variableCount(); ++k) {
-      if (!needsRelinearization(k)) continue;
-      theta[k] += deltaOf(k);
-      deltaOf(k).setZero();
-      if (fixing[k]) {
-        fixing[k] = 0;
-        fixed[k] = 1;
-      }
-      for (const int f : factors_of[k]) markDirty(f);
-      // A newly fixed variable's rows and columns change even where no factor's does.
+      if (!fixing[k]) continue;
+      fixing[k] = 0;
+      fixed[k] = 1;
+      // A newly fixed variable's rows and columns change even where no factor's does (the
+      // coupling to a fixed predecessor is zero already).
       for (const int other : {k - 1, k, k + 1}) {
-        if (other < 0 || other >= graph.variableCount()) continue;
+        if (other < 0 || other >= graph.variableCount() || (other == k - 1 && fixed[other])) {
+          continue;
+        }
         const int b = system->blockIndex(std::min(k, other), std::max(k, other));
         if (b >= 0) dirty_blocks_pending.push_back(b);
+      }
+      dirty_keys_pending.push_back(k);
+      moved[k] = estimate[k] != theta[k];
+    }
+    for (int k = 0; k < graph.variableCount(); ++k) {
+      if (!fixed[k]) moved[k] = needsRelinearization(k);
+      if (!moved[k]) continue;
+      moved[k] = 0;
+      moveLinearizationPoint(k);
+    }
+  }
+
+  void moveLinearizationPoint(int k) {
+    theta[k] = estimate[k];
+    for (const int f : factors_of[k]) {
+      const auto& keys = graph.factors()[f]->keys();
+      if (std::any_of(keys.begin(), keys.end(), [&](int key) { return !fixed[key]; })) {
+        markDirty(f);
       }
     }
   }
 
-  // One Gauss-Newton pass over the dirty factors. Returns false on a non-finite linearization or
-  // a system that is not positive definite.
-  bool pass(IncrementalReport& report) {
-    const auto linearize_start = Clock::now();
-    const auto linearization = linearizer->linearize(theta, dirty_factors);
-    report.linearize_ms += msSince(linearize_start);
-    report.relinearized += static_cast<int>(dirty_factors.size());
-    if (!linearization.finite) return false;
-
-    const auto solve_start = Clock::now();
+  // Re-linearizes and re-assembles what is dirty; returns the lowest block that changed, or -1
+  // for a non-finite linearization.
+  //
+  // A nonlinear factor relinearized where one of its variables' linearization points moved and
+  // another's did not is linearized at a mixed point, which may make it active although it is
+  // inactive at the estimate (a hinge next to an obstacle the estimate has left). Its model would
+  // then pull the estimate for nothing. So the relinearization is closed: the other variables of
+  // an active relinearized factor that moved beyond the threshold move their points too.
+  int relinearizeDirty(IncrementalReport& report) {
+    std::vector<int> linearized;
+    while (!dirty_factors.empty()) {
+      const auto linearize_start = Clock::now();
+      const auto linearization = linearizer->linearize(theta, dirty_factors);
+      report.linearize_ms += msSince(linearize_start);
+      report.relinearized += static_cast<int>(dirty_factors.size());
+      if (!linearization.finite) return -1;
+      std::vector<int> batch;
+      batch.swap(dirty_factors);
+      for (const int f : batch) factor_dirty[f] = 0;
+      for (const int f : batch) {
+        linearized.push_back(f);
+        if (graph.factors()[f]->linear() || linearizer->activeRows(f) == 0) continue;
+        for (const int k : graph.factors()[f]->keys()) {
+          if (!fixed[k] &&
+              (estimate[k] - theta[k]).cwiseAbs().maxCoeff() > options.relinearize_threshold) {
+            moveLinearizationPoint(k);  // marks its factors (this one again) for the next round
+          }
+        }
+      }
+    }
     std::vector<int> blocks, keys;
     auto addBlock = [&](int b) {
       if (!block_dirty[b]) {
@@ -134,7 +209,14 @@ struct IncrementalSolver::State {
     };
     for (const int b : dirty_blocks_pending) addBlock(b);
     dirty_blocks_pending.clear();
-    for (const int f : dirty_factors) {
+    for (const int k : dirty_keys_pending) {
+      if (!key_dirty[k]) {
+        key_dirty[k] = 1;
+        keys.push_back(k);
+      }
+    }
+    dirty_keys_pending.clear();
+    for (const int f : linearized) {
       const auto& fk = graph.factors()[f]->keys();
       for (const int a : fk) {
         if (!key_dirty[a]) {
@@ -145,11 +227,9 @@ struct IncrementalSolver::State {
           if (a <= b) addBlock(system->blockIndex(a, b));
         }
       }
-      factor_dirty[f] = 0;
     }
-    dirty_factors.clear();
     linearizer->assemble(hessian, gradient, blocks, keys);
-    int first = invalid_from;
+    int first = graph.variableCount();
     for (const int b : blocks) {
       block_dirty[b] = 0;
       const auto& block = system->blocks()[b];
@@ -167,28 +247,136 @@ struct IncrementalSolver::State {
       key_dirty[k] = 0;
       if (fixed[k]) gradient.segment(system->variableOffset(k), system->variableSize(k)).setZero();
     }
-    report.first_key = std::min(report.first_key, first);
-    if (!solver->factorize(hessian, first)) {
-      invalid_from = first;
-      report.solve_ms += msSince(solve_start);
+    return first;
+  }
+
+  // Factorizes the damped system from block `from` and solves it into `candidate`. The damping
+  // pulls towards the estimate, not the linearization point (they differ for variables that were
+  // not relinearized): the step minimizes the model plus lambda |D (theta + dx - estimate)|^2,
+  //   (H + lambda D) dx = -g + lambda D (estimate - theta),
+  // so that a heavily damped step stays at the estimate. Fixed variables are not damped: their
+  // blocks are the identity without coupling, so a fixed prefix's factorization does not depend
+  // on lambda and is kept when lambda changes. On return `from` is the first block re-eliminated.
+  bool solveDamped(int& from) {
+    if (lambda != factored_lambda) from = std::min(from, firstFree());
+    from = std::min(from, invalid_from);
+    damped = hessian;
+    rhs = gradient;
+    if (lambda > 0.0) {
+      const auto& diagonal = system->diagonalPositions();
+      for (int k = firstFree(); k < graph.variableCount(); ++k) {
+        if (fixed[k]) continue;
+        const int offset = system->variableOffset(k);
+        for (int i = 0; i < system->variableSize(k); ++i) {
+          const std::int64_t p = diagonal[static_cast<std::size_t>(offset + i)];
+          const double d = lambda * std::max(hessian[p], kMinDiagonal);
+          damped[p] += d;
+          rhs[offset + i] -= d * (estimate[k][i] - theta[k][i]);
+        }
+      }
+    }
+    if (!solver->factorize(damped, from)) {
+      invalid_from = std::min(invalid_from, from);
       return false;
     }
-    solver->solve(gradient, step, first);
-    delta = -step;
     invalid_from = graph.variableCount();
-    report.solve_ms += msSince(solve_start);
-    for (int k = 0; k < graph.variableCount(); ++k) estimate[k] = theta[k] + deltaOf(k);
+    factored_lambda = lambda;
+    // The forward substitution before `from` is kept only if neither this right-hand side nor the
+    // last one carried the damping term.
+    const int solve_from = lambda > 0.0 || solved_lambda > 0.0 ? std::min(from, firstFree()) : from;
+    solver->solve(rhs, step, solve_from);
+    solved_lambda = lambda;
+    for (int k = 0; k < graph.variableCount(); ++k) {
+      candidate[k] = theta[k] - step.segment(system->variableOffset(k), system->variableSize(k));
+    }
     return true;
+  }
+
+  // The graph's error at `candidate`: the factors whose variables differ from the estimate are
+  // evaluated (into the linearizer's errors), the others keep theirs.
+  double candidateError() {
+    changed_factors.clear();
+    for (int k = 0; k < graph.variableCount(); ++k) {
+      if (candidate[k] == estimate[k]) continue;
+      for (const int f : factors_of[k]) {
+        if (!factor_changed[f]) {
+          factor_changed[f] = 1;
+          changed_factors.push_back(f);
+        }
+      }
+    }
+    linearizer->evaluate(candidate, changed_factors);
+    double sum = 0.0;  // in factor order
+    for (int f = 0; f < static_cast<int>(errors.size()); ++f) {
+      sum += factor_changed[f] ? linearizer->factorError(f) : errors[f];
+    }
+    return sum;
+  }
+
+  void acceptCandidate(double error) {
+    for (const int f : changed_factors) errors[f] = linearizer->factorError(f);
+    std::swap(estimate, candidate);
+    current_error = error;
+  }
+
+  void clearChanged() {
+    for (const int f : changed_factors) factor_changed[f] = 0;
+    changed_factors.clear();
+  }
+
+  // One pass: relinearize, then Gauss-Newton, damped (Levenberg-Marquardt) only while a step
+  // would raise the error. Returns false on a failure (non-finite linearization, or no positive
+  // definite system even at the largest damping).
+  bool pass(IncrementalReport& report, bool& stalled) {
+    const int first = relinearizeDirty(report);
+    if (first < 0) return false;
+    const auto solve_start = Clock::now();
+    bool ok = true;
+    for (;;) {
+      int from = first;
+      const bool solved = solveDamped(from);
+      report.first_key = std::min(report.first_key, from);
+      if (solved) {
+        const double error = candidateError();
+        const bool better =
+            std::isfinite(error) && error <= current_error + kRoundOff * current_error;
+        if (better) {
+          acceptCandidate(error);
+          clearChanged();
+          lambda = lambda / kLambdaFactor < kFirstLambda ? 0.0 : lambda / kLambdaFactor;
+          break;
+        }
+        clearChanged();
+      }
+      lambda = lambda == 0.0 ? kFirstLambda : lambda * kLambdaFactor;
+      if (lambda > kMaxLambda) {
+        // No step lowers the error: a minimum to working precision (if the systems were
+        // positive definite), else a failure.
+        ok = solved;
+        stalled = true;
+        break;
+      }
+    }
+    report.solve_ms += msSince(solve_start);
+    return ok;
   }
 
   IncrementalReport update(const Termination& termination) {
     const auto start = Clock::now();
     IncrementalReport report;
     report.first_key = graph.variableCount();
+    // The new factors' errors at the estimate.
+    linearizer->evaluate(estimate, new_factors);
+    for (const int f : new_factors) errors[f] = linearizer->factorError(f);
+    new_factors.clear();
+    current_error = 0.0;
+    for (const double e : errors) current_error += e;
+    bool stalled = false;
+    lambda = 0.0;  // Gauss-Newton first: a linear(ized) update needs no damping
     for (;;) {
-      bool needed = !dirty_factors.empty() || invalid_from < graph.variableCount();
+      bool needed = unsolved || !dirty_factors.empty() || invalid_from < graph.variableCount();
       for (int k = 0; k < graph.variableCount() && !needed; ++k) needed = needsRelinearization(k);
-      if (!needed) {
+      if (!needed || stalled) {
         report.status = OptimizerStatus::kConverged;
         break;
       }
@@ -206,7 +394,8 @@ struct IncrementalSolver::State {
       }
       relinearize();
       ++report.passes;
-      if (!pass(report)) {
+      unsolved = false;
+      if (!pass(report, stalled)) {
         report.status = OptimizerStatus::kFailed;
         break;
       }
@@ -220,23 +409,32 @@ struct IncrementalSolver::State {
   std::unique_ptr<internal::BlockSystem> system;
   std::unique_ptr<internal::Linearizer> linearizer;
   std::unique_ptr<internal::BlockTridiagonalSolver> solver;
-  Values theta;     // linearization point
-  Values estimate;  // theta + delta
-  Eigen::VectorXd delta, step, hessian, gradient;
+  Values theta;      // linearization point
+  Values estimate;   // theta + the accepted step
+  Values candidate;  // of a pass, before it is accepted
+  Eigen::VectorXd step, hessian, damped, gradient, rhs;
+  std::vector<double> errors;  // per factor, at the estimate
+  double current_error = 0.0;
+  std::vector<int> new_factors;  // added since the last update, errors not yet evaluated
+  std::vector<char> factor_changed;
+  std::vector<int> changed_factors;
+  double factored_lambda = 0.0;  // the damping of the kept factorization
+  double solved_lambda = 0.0;    // the damping of the kept forward substitution
+  double lambda = 0.0;           // of the current update: kept across its passes, as in LM
+  bool unsolved = true;          // the system changed since the last pass (construction)
+  std::vector<char> moved;       // relinearize(): per key
   std::vector<char> fixed, fixing;
   std::vector<std::vector<int>> factors_of;  // per key, in factor order
   std::vector<char> factor_dirty, block_dirty, key_dirty;
   std::vector<int> dirty_factors;
   std::vector<int> dirty_blocks_pending;  // blocks of newly fixed variables
+  std::vector<int> dirty_keys_pending;    // newly fixed variables
   int invalid_from = 0;                   // the factorization is not valid from this block on
-  IncrementalReport initial_report;
 };
 
 IncrementalSolver::IncrementalSolver(FactorGraph graph, Values initial,
                                      const IncrementalOptions& options)
-    : state_(std::make_unique<State>(std::move(graph), std::move(initial), options)) {
-  state_->initial_report = state_->update({});
-}
+    : state_(std::make_unique<State>(std::move(graph), std::move(initial), options)) {}
 
 IncrementalSolver::~IncrementalSolver() = default;
 IncrementalSolver::IncrementalSolver(IncrementalSolver&&) noexcept = default;
@@ -292,9 +490,6 @@ const FactorGraph& IncrementalSolver::graph() const {
 }
 const Values& IncrementalSolver::estimate() const {
   return state_->estimate;
-}
-const IncrementalReport& IncrementalSolver::initialReport() const {
-  return state_->initial_report;
 }
 double IncrementalSolver::error() const {
   return state_->graph.error(state_->estimate);

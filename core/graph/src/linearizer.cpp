@@ -260,12 +260,28 @@ void Linearizer::assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient) {
   });
 }
 
-Linearizer::Linearization Linearizer::linearize(const Values& values,
-                                                const std::vector<int>& factors) {
+int Linearizer::splitSubset(const std::vector<int>& factors) {
   subset_costs_.resize(factors.size());
   for (std::size_t i = 0; i < factors.size(); ++i) subset_costs_[i] = factor_seconds_[factors[i]];
   const int parts = std::max(1, std::min(team_.size(), static_cast<int>(factors.size())));
   contiguousRanges(subset_costs_, parts, subset_ranges_);
+  return parts;
+}
+
+void Linearizer::evaluate(const Values& values, const std::vector<int>& factors) {
+  const int parts = splitSubset(factors);
+  team_.run([&](int t) {
+    if (t >= parts) return;
+    const EvalContext ctx{t};
+    for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
+      factor_errors_[factors[i]] = graph_.factors()[factors[i]]->weightedError(values, ctx);
+    }
+  });
+}
+
+Linearizer::Linearization Linearizer::linearize(const Values& values,
+                                                const std::vector<int>& factors) {
+  const int parts = splitSubset(factors);
   const bool balance = team_.size() > 1;
   team_.run([&](int t) {
     if (t >= parts) return;

@@ -61,6 +61,12 @@ class Linearizer {
   void addFactor(int f);
   /// Linearizes the listed factors only (distinct indices), in parallel.
   Linearization linearize(const Values& values, const std::vector<int>& factors);
+  /// Evaluates the listed factors' errors 0.5 |W e|^2 at `values`, in parallel; factorError(f)
+  /// then holds each.
+  void evaluate(const Values& values, const std::vector<int>& factors);
+  double factorError(int f) const { return factor_errors_[f]; }
+  /// Rows of factor f kept at its last linearization (0: it contributed nothing).
+  int activeRows(int f) const { return plans_[f].active_rows; }
   /// Re-assembles the listed blocks (indices into system.blocks()) and gradient segments (keys).
   void assemble(Eigen::VectorXd& hessian, Eigen::VectorXd& gradient,
                 const std::vector<int>& blocks, const std::vector<int>& keys);
@@ -94,6 +100,8 @@ class Linearizer {
   void planFactor(int f);  // the plan, shape, scratch sizes and contributions of factor f
   void assembleBlock(Eigen::VectorXd& hessian, int b) const;
   void assembleGradient(Eigen::VectorXd& gradient, int k) const;
+  // Splits `factors` by their measured costs into subset_ranges_; returns the parts used.
+  int splitSubset(const std::vector<int>& factors);
 
   const FactorGraph& graph_;
   const BlockSystem& system_;

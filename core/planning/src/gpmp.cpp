@@ -135,9 +135,8 @@ std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Ei
   return states;
 }
 
-GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& options) {
+GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options) {
   checkOptions(problem, options);
-  const auto setup_start = std::chrono::steady_clock::now();
   const robot::RobotModel& robot = problem.robot->robot();
   const int dof = robot.dof();
   const int n = options.support_states;
@@ -222,16 +221,16 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
   }
   const Eigen::VectorXd qc = Eigen::VectorXd::Constant(dof, options.qc);
 
-  graph::FactorGraph graph;
+  GpmpGraph out;
+  graph::FactorGraph& graph = out.graph;
   for (int i = 0; i < n; ++i) graph.addVariable(2 * dof);
   Eigen::VectorXd start_state = Eigen::VectorXd::Zero(2 * dof);
   start_state.head(dof) = problem.start;
   Eigen::VectorXd goal_state = Eigen::VectorXd::Zero(2 * dof);
   goal_state.head(dof) = problem.goal;
-  std::vector<double CostTerms::*> term_of;  // per factor, in graph order
   auto add = [&](double CostTerms::*term, std::shared_ptr<const graph::Factor> factor) {
     graph.add(std::move(factor));
-    term_of.push_back(term);
+    out.term_of.push_back(term);
   };
   add(&CostTerms::ends, std::make_shared<gp::StatePriorFactor>(0, start_state, fixed_noise));
   add(&CostTerms::ends, std::make_shared<gp::StatePriorFactor>(n - 1, goal_state, fixed_noise));
@@ -261,21 +260,10 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
       }
     }
   }
-  // Each term's share of the error 0.5 |W e|^2 at some values.
-  auto termsAt = [&](const graph::Values& values) {
-    CostTerms terms;
-    for (std::size_t f = 0; f < graph.factors().size(); ++f) {
-      terms.*term_of[f] += graph.factors()[f]->weightedError(values, graph::EvalContext{});
-    }
-    return terms;
-  };
-
   const Eigen::VectorXd lower = robot.lowerLimits();
   const Eigen::VectorXd upper = robot.upperLimits();
-  graph::OptimizerOptions optimizer = options.optimizer;
-  optimizer.threads = threads;
-  optimizer.project = [lower, upper, dof, fixed = problem.fixed_joints,
-                       start = problem.start](graph::Values& values) {
+  out.project = [lower, upper, dof, fixed = problem.fixed_joints,
+                 start = problem.start](graph::Values& values) {
     for (Eigen::VectorXd& x : values) {
       x.head(dof) = x.head(dof).cwiseMax(lower).cwiseMin(upper);
       for (int j : fixed) {
@@ -284,23 +272,50 @@ GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& opt
       }
     }
   };
-  optimizer.project(initial);
+  out.project(initial);
+  out.initial = std::move(initial);
+  out.dt = dt;
+  out.interpolation = interpolation;
+  out.obstacle_margins = obstacle_margin;
+  out.threads = threads;
+  return out;
+}
+
+CostTerms GpmpGraph::terms(const graph::FactorGraph& g, const graph::Values& values) const {
+  CostTerms terms;
+  for (std::size_t f = 0; f < g.factors().size(); ++f) {
+    const double e = g.factors()[f]->weightedError(values, graph::EvalContext{});
+    if (f < term_of.size()) {
+      terms.*term_of[f] += e;
+    } else {
+      terms.measurements += e;
+    }
+  }
+  return terms;
+}
+
+GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& options) {
+  const auto setup_start = std::chrono::steady_clock::now();
+  GpmpGraph built = buildGpmpGraph(problem, options);
+  graph::OptimizerOptions optimizer = options.optimizer;
+  optimizer.threads = built.threads;
+  optimizer.project = built.project;
 
   GpmpResult result;
-  result.obstacle_margins = obstacle_margin;
-  result.initial_terms = termsAt(initial);
-  result.dt = dt;
-  result.interpolation = interpolation;
+  result.obstacle_margins = built.obstacle_margins;
+  result.initial_terms = built.terms(built.graph, built.initial);
+  result.dt = built.dt;
+  result.interpolation = built.interpolation;
   result.setup_ms = msSince(setup_start);
   const auto optimize_start = std::chrono::steady_clock::now();
-  graph::OptimizerResult solved = graph::optimize(graph, std::move(initial), optimizer);
+  graph::OptimizerResult solved = graph::optimize(built.graph, std::move(built.initial), optimizer);
   result.optimize_ms = msSince(optimize_start);
   result.states = std::move(solved.values);
   result.status = solved.status;
   result.initial_error = solved.initial_error;
   result.final_error = solved.final_error;
   result.iterations = std::move(solved.iterations);
-  result.final_terms = termsAt(result.states);
+  result.final_terms = built.terms(built.graph, result.states);
   return result;
 }
 

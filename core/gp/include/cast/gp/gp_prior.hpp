@@ -31,6 +31,7 @@ class GpPriorFactor final : public graph::Factor {
   GpPriorFactor(int key_i, int key_j, const Eigen::VectorXd& qc, double dt);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
+  bool linear() const override { return true; }
 
  private:
   int dof_;
@@ -43,6 +44,7 @@ class StatePriorFactor final : public graph::Factor {
   StatePriorFactor(int key, Eigen::VectorXd target, std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
+  bool linear() const override { return true; }
 
  private:
   Eigen::VectorXd target_;

@@ -47,6 +47,11 @@ class Factor {
   virtual Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
                                 const EvalContext& ctx) const = 0;
 
+  /// True when the error is affine in the values (a constant Jacobian: priors, the GP prior,
+  /// measurements). The incremental solver then knows that relinearizing it cannot change the
+  /// answer, so a variable whose other factors are inactive hinges need not be relinearized.
+  virtual bool linear() const { return false; }
+
   /// 0.5 |W e|^2. @throws std::logic_error if error() returns a vector of a size other than dim().
   double weightedError(const Values& values, const EvalContext& ctx) const;
 

@@ -5,17 +5,26 @@
 // conditionals of k..N-1: adding it re-eliminates that suffix, nothing before it.
 //
 // The solver keeps a linearization point theta (per variable), every factor's linearization at
-// theta, the assembled normal equations, their factorization and the step delta that solves them;
-// the estimate is theta + delta. An update:
+// theta, the assembled normal equations, their factorization, every factor's error at the
+// estimate, and the estimate itself (theta plus the last accepted step). An update:
 //   1. adds the new factors (linearized at theta);
-//   2. fluid relinearization: every variable whose step exceeds the threshold in some entry
-//      moves its linearization point (theta_k += delta_k) and its factors are relinearized;
-//   3. re-assembles the blocks those factors touch, re-eliminates from the lowest one, solves;
+//   2. fluid relinearization: every variable whose estimate is further than the threshold from
+//      its linearization point (in some entry) moves theta there, and its factors are
+//      relinearized; unless every factor on it is linear (Factor::linear) or a hinge inactive at
+//      both points, whose linearization would be the same (exact, and on a free transit it
+//      leaves every obstacle factor alone);
+//   3. re-assembles the blocks those factors touch, re-eliminates from the lowest one and solves
+//      (Gauss-Newton). The step is accepted if it does not raise the graph's error, evaluated on
+//      the factors whose variables it moves. Otherwise it is damped as in Levenberg-Marquardt
+//      (lambda diag(J^T J), from 1e-5 up by 10x, each a full re-elimination) until it does; at
+//      the largest damping the estimate stays (a minimum to working precision), as the batch
+//      optimizer does. Hinge costs need this: an undamped step from a converged plan can jump
+//      deep into an obstacle margin the linearization did not see;
 //   4. repeats 2-3 (a pass each) until no variable needs relinearization (converged) or the pass
-//      cap, the deadline or a cancel stops it. Each pass is one Gauss-Newton step whose work is
-//      the factors that moved and the suffix they touch.
+//      cap, the deadline or a cancel stops it.
 // With a threshold of 0 every pass relinearizes every variable that moved, i.e. batch
-// Gauss-Newton; larger thresholds trade accuracy of nonlinear factors for time, as in iSAM2.
+// Gauss-Newton (damped where needed); larger thresholds trade accuracy on nonlinear factors for
+// time, as in iSAM2.
 //
 // Fixed variables (e.g. the executed past) keep their estimate: their step is zero, so the
 // others are solved with them held constant.
@@ -53,8 +62,10 @@ struct IncrementalReport {
 
 class IncrementalSolver {
  public:
-  /// Linearizes every factor at `initial` and runs a first update (so the estimate is
-  /// `initial` refined by Gauss-Newton; report()).
+  /// The estimate starts at `initial` (a converged plan stays as it is until an update): every
+  /// factor is linearized there and the system factorized, so that the first update re-eliminates
+  /// only what its factors touch. A graph whose system is not positive definite there fails at
+  /// the first update.
   /// @throws std::invalid_argument if the graph is not a chain (a factor touching two variables
   /// that are not consecutive), if `initial` does not match it, or for bad options.
   IncrementalSolver(FactorGraph graph, Values initial, const IncrementalOptions& options = {});
@@ -75,10 +86,8 @@ class IncrementalSolver {
   bool fixed(int key) const;
 
   const FactorGraph& graph() const;
-  /// theta + delta after the last update.
+  /// The estimate after the last update (theta plus the accepted step).
   const Values& estimate() const;
-  /// The report of the construction's first update.
-  const IncrementalReport& initialReport() const;
   /// The graph's error at the estimate (evaluates every factor).
   double error() const;
 

@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -77,7 +78,8 @@ struct CostTerms {
   double self = 0.0;      ///< self-collision hinges, likewise
   double limits = 0.0;    ///< joint position and velocity limit hinges
   double ends = 0.0;      ///< the start and goal priors
-  double total() const { return prior + obstacle + self + limits + ends; }
+  double measurements = 0.0;  ///< execution: the measurement factors (TrajectoryEstimator)
+  double total() const { return prior + obstacle + self + limits + ends + measurements; }
 };
 
 struct GpmpResult {
@@ -94,6 +96,27 @@ struct GpmpResult {
   double setup_ms = 0.0;  ///< building the graph
   double optimize_ms = 0.0;
 };
+
+/// The factor graph optimizeTrajectory solves (shared with the execution estimator, which adds
+/// measurements to it): the factors in time order, a chain.
+struct GpmpGraph {
+  graph::FactorGraph graph;
+  graph::Values initial;  ///< problem.initial or the straight line, projected
+  double dt = 0.0;
+  int interpolation = 0;  ///< K
+  std::vector<double> obstacle_margins;  ///< per support state (m)
+  int threads = 1;                       ///< resolved from GpmpOptions::threads
+  /// Into the joint limits, with the fixed joints at their start values and at rest.
+  std::function<void(graph::Values&)> project;
+  /// The term of each of the graph's factors, in graph order.
+  std::vector<double CostTerms::*> term_of;
+  /// The error of `g` (this graph, possibly with factors added after term_of's) at `values`, by
+  /// term; the added factors count as measurements.
+  CostTerms terms(const graph::FactorGraph& g, const graph::Values& values) const;
+};
+
+/// @throws std::invalid_argument as optimizeTrajectory does.
+GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options);
 
 /// N support states on the straight line from start to goal at constant velocity.
 std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,

@@ -1,0 +1,67 @@
+#pragma once
+// The estimator of a motion during its execution (STEAP, Mukadam et al. 2017): the optimizer's
+// own factor graph of the plan (GP prior, obstacle, self-collision and limit costs; buildGpmpGraph)
+// at the plan's support states, kept with its factorization by an IncrementalSolver, taking joint
+// measurements at any time. A measurement at GP time t between support states i and i+1 is a
+// GP-interpolated factor on both (at a support state, a unary one), so folding it in
+// re-eliminates states i..N-1 only. The executed past can be fixed: the states before a time then
+// keep their estimate and only the rest of the motion is re-solved.
+//
+// Times here are GP times (s from the plan's start on the optimizer's clock, 0 .. duration());
+// the execution layer maps execution time onto them through the plan's timing.
+
+#include "cast/graph/incremental_solver.hpp"
+#include "cast/planning/gpmp.hpp"
+
+#include <Eigen/Core>
+
+#include <vector>
+
+namespace cast::planning {
+
+/// Some or all joints measured at one time.
+struct JointMeasurement {
+  double time_s = 0.0;       ///< GP time, in [0, duration]
+  std::vector<int> joints;   ///< stacked joint indices; empty: every joint, in order
+  Eigen::VectorXd q;         ///< one value per measured joint
+  Eigen::VectorXd sigma_q;   ///< standard deviation per measured joint (> 0)
+  Eigen::VectorXd qd;        ///< empty, or one velocity per measured joint
+  Eigen::VectorXd sigma_qd;  ///< with qd: standard deviation per measured joint (> 0)
+};
+
+class TrajectoryEstimator {
+ public:
+  /// The graph optimizeTrajectory builds for `problem` and `options`, at `states` (the plan's
+  /// optimized support states; options.support_states of them).
+  /// @throws std::invalid_argument as buildGpmpGraph does, or for states that do not match.
+  TrajectoryEstimator(const GpmpProblem& problem, const GpmpOptions& options,
+                      std::vector<Eigen::VectorXd> states,
+                      const graph::IncrementalOptions& incremental = {});
+
+  /// Folds the measurements in (one incremental update).
+  /// @throws std::invalid_argument for a measurement whose time is outside [0, duration], whose
+  /// joints are out of range or repeated, whose sizes disagree, or whose values or sigmas are not
+  /// finite (sigmas also positive); the message names the measurement and field, and nothing is
+  /// added.
+  graph::IncrementalReport add(const std::vector<JointMeasurement>& measurements,
+                               const graph::Termination& termination = {});
+
+  /// Holds the support states strictly before GP time t at their current estimate from the next
+  /// update on (the executed past).
+  void fixBefore(double time_s);
+
+  const graph::Values& states() const { return solver_.estimate(); }
+  double dt() const { return built_.dt; }
+  double duration() const { return built_.dt * (static_cast<double>(states().size()) - 1.0); }
+  int interpolation() const { return built_.interpolation; }
+  /// The graph's error at the estimate, by term (measurements included).
+  CostTerms terms() const;
+  const graph::IncrementalSolver& solver() const { return solver_; }
+
+ private:
+  GpmpGraph built_;
+  int dof_ = 0;
+  graph::IncrementalSolver solver_;
+};
+
+}  // namespace cast::planning

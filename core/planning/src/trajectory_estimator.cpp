@@ -1,0 +1,97 @@
+#include "cast/planning/trajectory_estimator.hpp"
+
+#include "cast/gp/measurement_factor.hpp"
+
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+namespace cast::planning {
+namespace {
+
+graph::IncrementalSolver makeSolver(const GpmpGraph& built, std::vector<Eigen::VectorXd> states,
+                                    graph::IncrementalOptions options) {
+  built.graph.checkValues(states);
+  options.threads = built.threads;  // the cost factors' kinematics pool has that many slots
+  return graph::IncrementalSolver(built.graph, std::move(states), options);
+}
+
+}  // namespace
+
+TrajectoryEstimator::TrajectoryEstimator(const GpmpProblem& problem, const GpmpOptions& options,
+                                         std::vector<Eigen::VectorXd> states,
+                                         const graph::IncrementalOptions& incremental)
+    : built_(buildGpmpGraph(problem, options)),
+      dof_(problem.robot->robot().dof()),
+      solver_(makeSolver(built_, std::move(states), incremental)) {}
+
+graph::IncrementalReport TrajectoryEstimator::add(const std::vector<JointMeasurement>& measurements,
+                                                  const graph::Termination& termination) {
+  const int n = static_cast<int>(states().size());
+  std::vector<std::shared_ptr<const graph::Factor>> factors;
+  for (std::size_t m = 0; m < measurements.size(); ++m) {
+    const JointMeasurement& z = measurements[m];
+    const std::string where = "measurement " + std::to_string(m) + ": ";
+    auto bad = [&](const std::string& what) { throw std::invalid_argument(where + what); };
+    if (!std::isfinite(z.time_s) || z.time_s < 0.0 || z.time_s > duration()) {
+      bad("time_s must be within the plan's [0, " + std::to_string(duration()) + "] s");
+    }
+    std::vector<int> joints = z.joints;
+    if (joints.empty()) {
+      joints.resize(static_cast<std::size_t>(dof_));
+      std::iota(joints.begin(), joints.end(), 0);
+    }
+    const auto count = static_cast<Eigen::Index>(joints.size());
+    if (z.q.size() != count) bad("q needs one value per measured joint");
+    if (z.sigma_q.size() != count) bad("sigma_q needs one value per measured joint");
+    const bool velocities = z.qd.size() > 0;
+    if (velocities && (z.qd.size() != count || z.sigma_qd.size() != count)) {
+      bad("qd and sigma_qd need one value per measured joint");
+    }
+    if (!velocities && z.sigma_qd.size() > 0) bad("sigma_qd without qd");
+    Eigen::VectorXd values(velocities ? 2 * count : count);
+    Eigen::VectorXd sigmas(values.size());
+    values.head(count) = z.q;
+    sigmas.head(count) = z.sigma_q;
+    if (velocities) {
+      values.tail(count) = z.qd;
+      sigmas.tail(count) = z.sigma_qd;
+    }
+    if (!sigmas.allFinite() || (sigmas.array() <= 0.0).any()) {
+      bad("every sigma must be positive and finite");
+    }
+    const auto noise = graph::NoiseModel::diagonal(sigmas);
+    // The interval it falls in; at (or within 1 ns of) a support state, that state.
+    const double position = z.time_s / dt();
+    const int nearest = static_cast<int>(std::lround(position));
+    try {
+      if (std::abs(position - nearest) * dt() < 1e-9) {
+        factors.push_back(std::make_shared<gp::JointMeasurementFactor>(
+            std::min(nearest, n - 1), dof_, joints, values, velocities, noise));
+      } else {
+        const int i = std::min(static_cast<int>(std::floor(position)), n - 2);
+        const auto at = gp::GpInterpolation::at(z.time_s - i * dt(), dt());
+        factors.push_back(std::make_shared<gp::JointMeasurementFactor>(i, at, dof_, joints, values,
+                                                                       velocities, noise));
+      }
+    } catch (const std::invalid_argument& e) {
+      bad(e.what());
+    }
+  }
+  return solver_.update(factors, termination);
+}
+
+void TrajectoryEstimator::fixBefore(double time_s) {
+  const int n = static_cast<int>(states().size());
+  if (!(time_s > 0.0)) return;
+  // States at times < t: i dt < t.
+  const int last = std::min(n, static_cast<int>(std::ceil(time_s / dt() - 1e-12)));
+  solver_.fix(0, last);
+}
+
+CostTerms TrajectoryEstimator::terms() const {
+  return built_.terms(solver_.graph(), solver_.estimate());
+}
+
+}  // namespace cast::planning

@@ -1,0 +1,216 @@
+// The execution estimator on bar_lab with a box next to robot1's path (obstacle costs active, so
+// the graph is nonlinear): its incremental answer equals a batch re-solve of the same graph, the
+// executed past stays exactly where it was, a measurement between support states pulls the GP
+// interpolation at its time, and bad measurements are refused by field without changing the graph.
+
+#include "cast/planning/trajectory_estimator.hpp"
+
+#include "cast/gp/gp_prior.hpp"
+
+#include "support/collision_fixture.hpp"
+#include "support/meshes.hpp"
+
+#include <gtest/gtest.h>
+
+namespace cast::planning {
+namespace {
+
+GpmpProblem boxBesideThePath() {
+  GpmpProblem problem;
+  problem.robot = testing::barLabCollision();
+  problem.start = testing::reachingDown();
+  problem.goal = problem.start;
+  problem.start[0] = 3.5;
+  problem.goal[0] = 5.5;
+  geometry::FieldOptions field;
+  field.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  problem.field = std::make_shared<const geometry::DistanceField>(geometry::DistanceField::build(
+      {{"box", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}}, field));
+  return problem;
+}
+
+// Converged tightly, so that the plan is a minimum of its graph (the planner's own tolerance
+// leaves it on a slope that a re-solve would keep descending).
+GpmpOptions tight() {
+  GpmpOptions options;
+  options.optimizer.relative_decrease = 1e-12;
+  options.optimizer.max_iterations = 2000;
+  return options;
+}
+
+struct Planned {
+  GpmpProblem problem = boxBesideThePath();
+  GpmpOptions options = tight();
+  GpmpResult result = optimizeTrajectory(problem, options);
+};
+
+const Planned& planned() {
+  static const Planned p;
+  return p;
+}
+
+// robot1's gantry x (joint 0) measured `offset` off the plan at GP time t.
+JointMeasurement gantryOff(const TrajectoryEstimator& estimator, double t, double offset,
+                           double sigma = 0.01) {
+  const int i = static_cast<int>(t / estimator.dt());
+  const auto at = gp::GpInterpolation::at(t - i * estimator.dt(), estimator.dt());
+  const Eigen::VectorXd q = at.configuration(estimator.states()[i], estimator.states()[i + 1]);
+  JointMeasurement z;
+  z.time_s = t;
+  z.joints = {0};
+  z.q = Eigen::VectorXd::Constant(1, q[0] + offset);
+  z.sigma_q = Eigen::VectorXd::Constant(1, sigma);
+  return z;
+}
+
+double largestDifference(const graph::Values& a, const graph::Values& b) {
+  double worst = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    worst = std::max(worst, (a[k] - b[k]).cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+graph::OptimizerOptions batchOptions(int iterations) {
+  graph::OptimizerOptions batch;
+  batch.max_iterations = iterations;
+  batch.relative_decrease = 1e-15;
+  batch.absolute_decrease = 0.0;
+  batch.initial_lambda = 1e-5;
+  return batch;
+}
+
+TEST(TrajectoryEstimator, OnAFreeTransitOneIncrementalPassEqualsTheBatchReSolve) {
+  // The box well below the path: no hinge is active, the graph is linear where it matters.
+  GpmpProblem problem = boxBesideThePath();
+  geometry::FieldOptions field;
+  field.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  problem.field = std::make_shared<const geometry::DistanceField>(geometry::DistanceField::build(
+      {{"box", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 0.3})}}, field));
+  const GpmpResult plan = optimizeTrajectory(problem, tight());
+  ASSERT_EQ(plan.final_terms.obstacle, 0.0);
+  TrajectoryEstimator estimator(problem, tight(), plan.states);
+  const graph::Values before = estimator.states();
+  const graph::IncrementalReport report = estimator.add({gantryOff(estimator, 3.3, 0.05)});
+  EXPECT_EQ(report.status, graph::OptimizerStatus::kConverged);
+  EXPECT_EQ(report.relinearized, 1);  // only the measurement: nothing moved past the threshold
+  const graph::OptimizerResult reference =
+      graph::optimize(estimator.solver().graph(), before, batchOptions(200));
+  EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-6);
+  EXPECT_NEAR(estimator.solver().error(), reference.final_error, 1e-6 * reference.final_error);
+  EXPECT_LT(estimator.solver().error(), estimator.solver().graph().error(before));
+}
+
+TEST(TrajectoryEstimator, NearAnObstacleTheIncrementalCostMatchesTheBatchReSolve) {
+  const Planned& p = planned();
+  ASSERT_EQ(p.result.status, graph::OptimizerStatus::kConverged);
+  ASSERT_GT(p.result.final_terms.obstacle, 0.0);  // the box is close: a nonlinear graph
+  graph::IncrementalOptions options;
+  options.relinearize_threshold = 1e-6;
+  options.max_passes = 150;
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states, options);
+  const graph::Values before = estimator.states();
+  const double t = 3.3;  // between support states 13 and 14
+  const graph::IncrementalReport report = estimator.add({gantryOff(estimator, t, 0.05)});
+  EXPECT_NE(report.status, graph::OptimizerStatus::kFailed);
+  EXPECT_GT(report.passes, 1);     // relinearized: the obstacle costs are nonlinear
+  EXPECT_EQ(report.first_key, 0);  // the past is free: everything moves
+  // Both creep down the same flat valley (the GP prior's weak directions; neither has met its
+  // stopping rule after 150 steps): the incremental cost is at least as low as the batch one (to
+  // 1e-6) and the states are within 1 mm of each other.
+  const graph::OptimizerResult reference =
+      graph::optimize(estimator.solver().graph(), before, batchOptions(150));
+  EXPECT_LE(estimator.solver().error(), reference.final_error * (1.0 + 1e-6));
+  EXPECT_GT(estimator.solver().error(), reference.final_error * (1.0 - 1e-3));
+  EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-3);
+  // The cost fell from where the measurement found the trajectory.
+  EXPECT_LT(estimator.solver().error(), estimator.solver().graph().error(before));
+  EXPECT_GT(estimator.terms().measurements, 0.0);
+}
+
+TEST(TrajectoryEstimator, TheFixedPastIsUntouchedAndTheRestFollowsTheMeasurement) {
+  const Planned& p = planned();
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
+  const graph::Values before = estimator.states();
+  const double t = 5.1;  // between states 20 and 21
+  estimator.fixBefore(t);
+  const graph::IncrementalReport report = estimator.add({gantryOff(estimator, t, 0.05, 1e-4)});
+  EXPECT_NE(report.status, graph::OptimizerStatus::kFailed);
+  EXPECT_EQ(report.first_key, 0);  // the newly fixed states 0..20 become identity blocks
+  for (int k = 0; k <= 20; ++k) EXPECT_EQ(estimator.states()[k], before[k]) << "state " << k;
+  // The interpolated trajectory passes through the (precise) measurement: state 20 is held, so
+  // state 21 moves to make up the 5 cm at t.
+  const auto at = gp::GpInterpolation::at(t - 20 * estimator.dt(), estimator.dt());
+  const Eigen::VectorXd q = at.configuration(estimator.states()[20], estimator.states()[21]);
+  const Eigen::VectorXd planned_q = at.configuration(before[20], before[21]);
+  EXPECT_NEAR(q[0] - planned_q[0], 0.05, 2e-3);
+  EXPECT_GT(std::abs(estimator.states()[21][0] - before[21][0]), 0.05);
+  // The goal prior still holds the end.
+  EXPECT_LT((estimator.states().back().head(18) - p.problem.goal).norm(), 1e-3);
+
+  // Later: states 21..28 join the past; a measurement between 28 and 29 re-eliminates from 21,
+  // the first newly fixed state, and leaves everything before 29 where it was.
+  const graph::Values middle = estimator.states();
+  const double later = 7.1;
+  estimator.fixBefore(later);
+  const graph::IncrementalReport next = estimator.add({gantryOff(estimator, later, 0.02, 1e-3)});
+  EXPECT_NE(next.status, graph::OptimizerStatus::kFailed);
+  EXPECT_EQ(next.first_key, 21);
+  for (int k = 0; k <= 28; ++k) EXPECT_EQ(estimator.states()[k], middle[k]) << "state " << k;
+  EXPECT_NE(estimator.states()[29], middle[29]);
+}
+
+TEST(TrajectoryEstimator, BadMeasurementsAreRefusedByFieldAndNothingIsAdded) {
+  const Planned& p = planned();
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
+  const std::size_t factors = estimator.solver().graph().factors().size();
+  const JointMeasurement good = gantryOff(estimator, 2.0, 0.01);
+  auto refused = [&](JointMeasurement bad, const std::string& field) {
+    try {
+      estimator.add({good, bad});
+      ADD_FAILURE() << "accepted a measurement with a bad " << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("measurement 1: " + field), std::string::npos)
+          << e.what();
+    }
+    EXPECT_EQ(estimator.solver().graph().factors().size(), factors);
+  };
+  JointMeasurement late = good;
+  late.time_s = estimator.duration() + 0.5;
+  refused(late, "time_s");
+  JointMeasurement short_q = good;
+  short_q.q = Eigen::VectorXd(0);
+  refused(short_q, "q ");
+  JointMeasurement zero_sigma = good;
+  zero_sigma.sigma_q[0] = 0.0;
+  refused(zero_sigma, "every sigma");
+  JointMeasurement wrong_joint = good;
+  wrong_joint.joints = {18};
+  refused(wrong_joint, "joint measurement: joint indices");
+  JointMeasurement lone_sigma = good;
+  lone_sigma.sigma_qd = Eigen::VectorXd::Constant(1, 0.1);
+  refused(lone_sigma, "sigma_qd");
+  EXPECT_THROW(TrajectoryEstimator(p.problem, p.options, {p.result.states.front()}),
+               std::invalid_argument);
+}
+
+TEST(TrajectoryEstimator, AllJointsWithVelocitiesAtASupportStateIsAUnaryFactor) {
+  const Planned& p = planned();
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
+  const int k = 30;
+  estimator.fixBefore(k * estimator.dt());
+  estimator.add({});  // the past 0..29 is held from here on
+  JointMeasurement z;
+  z.time_s = k * estimator.dt();
+  z.q = estimator.states()[k].head(18);
+  z.qd = estimator.states()[k].tail(18);
+  z.sigma_q = Eigen::VectorXd::Constant(18, 1e-3);
+  z.sigma_qd = Eigen::VectorXd::Constant(18, 1e-2);
+  const graph::IncrementalReport report = estimator.add({z});
+  EXPECT_EQ(report.first_key, k);  // unary on state 30: nothing before it is re-eliminated
+  for (int i = 0; i < k; ++i) EXPECT_EQ(estimator.states()[i], p.result.states[i]);
+  EXPECT_EQ(estimator.solver().graph().factors().back()->keys(), std::vector<int>{k});
+}
+
+}  // namespace
+}  // namespace cast::planning
