@@ -48,3 +48,9 @@ target_link_libraries(bench_motion PRIVATE cast_motion_problems benchmark::bench
 add_executable(bench_cable bench_cable.cpp)
 target_link_libraries(bench_cable PRIVATE cast::cable benchmark::benchmark cast_warnings)
 target_compile_definitions(bench_cable PRIVATE CAST_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# Execution: the incremental estimator's update against a warm-started batch re-solve.
+add_executable(bench_execution bench_execution.cpp)
+target_link_libraries(bench_execution PRIVATE cast::api cast::planning benchmark::benchmark
+  cast_warnings)
+target_compile_definitions(bench_execution PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

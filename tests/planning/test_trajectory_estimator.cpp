@@ -2,10 +2,13 @@
 // the graph is nonlinear): its incremental answer equals a batch re-solve of the same graph, the
 // executed past stays exactly where it was, a measurement between support states pulls the GP
 // interpolation at its time, and bad measurements are refused by field without changing the graph.
+// The re-planned remainder starts where and as fast as asked, ends at the goal, and is refused
+// when it would pass through an obstacle.
 
 #include "cast/planning/trajectory_estimator.hpp"
 
 #include "cast/gp/gp_prior.hpp"
+#include "cast/planning/replanning.hpp"
 
 #include "support/collision_fixture.hpp"
 #include "support/meshes.hpp"
@@ -210,6 +213,68 @@ TEST(TrajectoryEstimator, AllJointsWithVelocitiesAtASupportStateIsAUnaryFactor) 
   EXPECT_EQ(report.first_key, k);  // unary on state 30: nothing before it is re-eliminated
   for (int i = 0; i < k; ++i) EXPECT_EQ(estimator.states()[i], p.result.states[i]);
   EXPECT_EQ(estimator.solver().graph().factors().back()->keys(), std::vector<int>{k});
+}
+
+TEST(Remainder, FromMidMotionItStartsThereAtTheGivenSpeedAndEndsAtTheGoal) {
+  const Planned& p = planned();
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
+  const double s0 = 4.3;
+  const Remainder rest =
+      planRemainder(*p.problem.robot, *p.problem.field, estimator, s0, 1.0, TimingOptions{});
+  EXPECT_TRUE(rest.checked) << rest.violation;
+  EXPECT_GT(rest.obstacle_m, 0.0);
+  const auto& samples = rest.trajectory.samples;
+  ASSERT_GE(samples.size(), 2u);
+  const int i = static_cast<int>(s0 / estimator.dt());
+  const Eigen::VectorXd x0 = gp::GpInterpolation::at(s0 - i * estimator.dt(), estimator.dt())
+                                 .state(estimator.states()[i], estimator.states()[i + 1]);
+  EXPECT_LT((samples.front().q - x0.head(18)).norm(), 1e-9);
+  EXPECT_DOUBLE_EQ(samples.front().s, s0);
+  // Under way: the robot moves along the GP's velocity, at path speed 1 or less (as much of it
+  // as the timing's limits allow).
+  const Eigen::VectorXd v = x0.tail(18);
+  const double speed = samples.front().qd.dot(v) / v.squaredNorm();
+  EXPECT_GT(speed, 0.1);
+  EXPECT_LE(speed, 1.0 + 1e-9);
+  EXPECT_LT((samples.front().qd - speed * v).norm(), 1e-6 * v.norm());
+  EXPECT_LT((samples.back().q - p.problem.goal).norm(), 1e-3);
+  EXPECT_EQ(samples.back().qd.norm(), 0.0);
+  for (std::size_t k = 1; k < samples.size(); ++k) {
+    EXPECT_GT(samples[k].t, samples[k - 1].t);
+    EXPECT_GE(samples[k].s, samples[k - 1].s);
+  }
+  EXPECT_NEAR(samples.back().s, estimator.duration(), 1e-9);
+  EXPECT_THROW(planRemainder(*p.problem.robot, *p.problem.field, estimator, estimator.duration(),
+                             0.0, TimingOptions{}),
+               std::invalid_argument);
+}
+
+TEST(Remainder, ThroughAnObstacleItIsRefusedWithTheLinkThatWouldHitIt) {
+  const Planned& p = planned();
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
+  // The same motion checked against a scene with a box where robot1's tool passes at the end.
+  robot::KinematicsWorkspace ws(p.problem.robot->robot());
+  robot::forwardKinematics(p.problem.robot->robot(), ws, p.problem.goal);
+  const auto links = p.problem.robot->robot().links();
+  int tool = -1;
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    if (links[l].name == "robot1_tool0") tool = static_cast<int>(l);
+  }
+  ASSERT_GE(tool, 0);
+  const Eigen::Vector3d at = ws.X_WL(tool).translation();
+  geometry::FieldOptions options;
+  options.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  const geometry::DistanceField blocked =
+      geometry::DistanceField::build({{"block", testing::placedBox({0.3, 0.3, 0.3}, at)}}, options);
+  const Remainder rest = planRemainder(*p.problem.robot, blocked, estimator, 6.0, 0.0, {});
+  EXPECT_FALSE(rest.checked);
+  EXPECT_NE(rest.violation.find("robot1_"), std::string::npos) << rest.violation;
+  EXPECT_NE(rest.violation.find("of the scene"), std::string::npos) << rest.violation;
+  // The check stops at the first sample it cannot prove free, which is closer than any sample of
+  // the free remainder from the same start.
+  const Remainder free = planRemainder(*p.problem.robot, *p.problem.field, estimator, 6.0, 0.0, {});
+  EXPECT_TRUE(free.checked) << free.violation;
+  EXPECT_LT(rest.obstacle_m, free.obstacle_m);
 }
 
 }  // namespace

@@ -337,7 +337,9 @@ struct IncrementalSolver::State {
       const bool solved = solveDamped(from);
       report.first_key = std::min(report.first_key, from);
       if (solved) {
+        const auto evaluate_start = Clock::now();
         const double error = candidateError();
+        report.evaluate_ms += msSince(evaluate_start);
         const bool better =
             std::isfinite(error) && error <= current_error + kRoundOff * current_error;
         if (better) {

@@ -222,8 +222,11 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     }
   }
   if (!(dt > 0.0) || !(options.speed_scale > 0.0) || options.speed_scale > 1.0 ||
-      !(options.rate_hz > 0.0)) {
-    throw std::invalid_argument("timing: need dt > 0, 0 < speed_scale <= 1 and rate_hz > 0");
+      !(options.rate_hz > 0.0) || !(options.start_path_speed >= 0.0) ||
+      !std::isfinite(options.start_path_speed)) {
+    throw std::invalid_argument(
+        "timing: need dt > 0, 0 < speed_scale <= 1, rate_hz > 0 and a finite start_path_speed "
+        ">= 0");
   }
   const std::vector<Eigen::VectorXd> states = keepWithinLimits(model, input, dt);
   Eigen::VectorXd v_max(dof), a_max(dof);
@@ -318,7 +321,10 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   }
   // Forward: from rest, the largest acceleration that stays controllable.
   std::vector<double> x(n, 0.0), u(n - 1, 0.0);
-  x.front() = std::clamp(restingSpeeds(d1.front(), d2_from.front()), lo.front(), hi.front());
+  const double start_x = options.start_path_speed > 0.0
+                            ? options.start_path_speed * options.start_path_speed
+                            : restingSpeeds(d1.front(), d2_from.front());
+  x.front() = std::clamp(start_x, lo.front(), hi.front());
   for (std::size_t g = 0; g + 1 < n; ++g) {
     build(g, lo[g + 1], hi[g + 1]);
     const double delta = s[g + 1] - s[g];
@@ -349,6 +355,7 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     const double tau = std::clamp(path - dt * static_cast<double>(k), 0.0, dt);
     TimedSample sample;
     sample.t = c * path_time;
+    sample.s = path;
     Eigen::VectorXd q1, q2;
     hermite(states[k], states[k + 1], dt, tau, &sample.q, &q1, &q2);
     sample.qd = q1 * (sdot / c);

@@ -56,7 +56,8 @@ struct IncrementalReport {
   int relinearized = 0;  ///< factor linearizations over all passes (new factors included)
   int first_key = 0;     ///< the lowest variable re-eliminated (variableCount() if none)
   double linearize_ms = 0.0;
-  double solve_ms = 0.0;  ///< assembly, factorization and substitution
+  double solve_ms = 0.0;  ///< assembly, factorization, substitution and the step's check
+  double evaluate_ms = 0.0;  ///< of solve_ms: the errors of the factors a step moves
   double total_ms = 0.0;
 };
 

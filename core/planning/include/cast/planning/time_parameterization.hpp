@@ -33,6 +33,10 @@ struct TimingOptions {
   /// The most samples a trajectory may have (memory: 3 x dof doubles each); a longer one is
   /// refused before it is sampled.
   std::size_t max_samples = 200'000;
+  /// The path speed at the start (GP seconds per second; 0: from rest). Execution re-times the
+  /// rest of a motion that is under way: it starts at the speed the robot has, or the largest one
+  /// from which the goal can still be reached at rest within the limits, if that is lower.
+  double start_path_speed = 0.0;
 };
 
 /// A trajectory that would need more than TimingOptions::max_samples samples.
@@ -46,6 +50,7 @@ struct TimedSample {
   Eigen::VectorXd q;
   Eigen::VectorXd qd;
   Eigen::VectorXd qdd;
+  double s = 0.0;  ///< the path parameter there: GP time (s) along the support states
 };
 
 struct TimedTrajectory {
@@ -77,7 +82,8 @@ std::vector<Eigen::VectorXd> keepWithinLimits(const robot::RobotModel& model,
 std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd> states,
                                                      double dt);
 
-/// The path stays within the position limits (keepWithinLimits). Starts and ends at rest.
+/// The path stays within the position limits (keepWithinLimits). Starts at rest (or at
+/// options.start_path_speed) and ends at rest.
 /// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
 ///   a speed scale outside (0, 1] or a non-positive rate.
 /// @throws TooManySamples when the duration at rate_hz needs more than max_samples samples

@@ -1,0 +1,141 @@
+#include "cast/planning/replanning.hpp"
+
+#include "cast/gp/gp_prior.hpp"
+#include "cast/robot/kinematics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace cast::planning {
+namespace {
+
+// The state of the estimator's GP trajectory at GP time s.
+Eigen::VectorXd stateAt(const TrajectoryEstimator& estimator, double s) {
+  const auto& states = estimator.states();
+  const double dt = estimator.dt();
+  const int last = static_cast<int>(states.size()) - 1;
+  const int i = std::clamp(static_cast<int>(std::floor(s / dt)), 0, last - 1);
+  const double tau = std::clamp(s - i * dt, 0.0, dt);
+  return gp::GpInterpolation::at(tau, dt).state(states[i], states[i + 1]);
+}
+
+class ConservativeCheck {
+ public:
+  ConservativeCheck(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field)
+      : robot_(robot), field_(field), ws_(robot.robot()) {}
+
+  // The clearances at q must exceed what the robot can move by `travel` (per joint, >= 0).
+  // Returns an empty string when they do, else what failed.
+  std::string at(const Eigen::VectorXd& q, const Eigen::VectorXd& travel, Remainder& out) {
+    robot::forwardKinematics(robot_.robot(), ws_, q);
+    const auto spheres = robot_.spheres().spheres();
+    const double bound = field_.interpolationBound();
+    const robot::MotionBounds& motion = robot_.motionBounds();
+    auto centre = [&](int k) {
+      const auto& s = spheres[static_cast<std::size_t>(k)];
+      return Eigen::Vector3d(ws_.X_WL(s.link) * s.sphere.center);
+    };
+    const auto links = robot_.robot().links();
+    for (const auto& link : robot_.obstacleLinks()) {
+      const double margin = motion.link(link.link, travel);
+      for (int sphere = link.first; sphere < link.first + link.count; ++sphere) {
+        const double clearance = field_.distance(centre(sphere)) - bound - robot_.radius(sphere);
+        out.obstacle_m = std::min(out.obstacle_m, clearance);
+        if (clearance <= margin) {
+          std::ostringstream text;
+          text << links[static_cast<std::size_t>(link.link)].name << " comes within " << clearance
+               << " m of the scene, less than the " << margin
+               << " m it can move before the next sample";
+          return text.str();
+        }
+      }
+    }
+    for (const auto& pair : robot_.pairs()) {
+      const double margin = motion.pair(pair.link_a, pair.link_b, travel);
+      for (int a = pair.first_a; a < pair.first_a + pair.count_a; ++a) {
+        for (int b = pair.first_b; b < pair.first_b + pair.count_b; ++b) {
+          const double gap = (centre(a) - centre(b)).norm() - robot_.radius(a) - robot_.radius(b);
+          out.self_m = std::min(out.self_m, gap);
+          if (gap <= margin) {
+            std::ostringstream text;
+            text << links[static_cast<std::size_t>(pair.link_a)].name << " and "
+                 << links[static_cast<std::size_t>(pair.link_b)].name << " come within " << gap
+                 << " m, less than the " << margin << " m they can close before the next sample";
+            return text.str();
+          }
+        }
+      }
+    }
+    return {};
+  }
+
+ private:
+  const costs::RobotCollisionModel& robot_;
+  const geometry::DistanceField& field_;
+  robot::KinematicsWorkspace ws_;
+};
+
+}  // namespace
+
+Remainder planRemainder(const costs::RobotCollisionModel& robot,
+                        const geometry::DistanceField& field, const TrajectoryEstimator& estimator,
+                        double start_gp_s, double start_path_speed, const TimingOptions& timing) {
+  const double duration = estimator.duration();
+  if (!std::isfinite(start_gp_s) || start_gp_s < 0.0 || start_gp_s >= duration) {
+    throw std::invalid_argument("remainder: the start must be within the motion's [0, " +
+                                std::to_string(duration) + ") s");
+  }
+  // The rest on a uniform GP grid about as fine as the plan's.
+  const int intervals =
+      std::max(2, static_cast<int>(std::ceil((duration - start_gp_s) / estimator.dt() - 1e-9)));
+  const double dt = (duration - start_gp_s) / intervals;
+  std::vector<Eigen::VectorXd> states;
+  for (int i = 0; i <= intervals; ++i) states.push_back(stateAt(estimator, start_gp_s + i * dt));
+  TimingOptions options = timing;
+  options.start_path_speed = start_path_speed;
+
+  Remainder out;
+  out.start_gp_s = start_gp_s;
+  out.obstacle_m = std::numeric_limits<double>::infinity();
+  out.self_m = std::numeric_limits<double>::infinity();
+  out.trajectory = timeParameterize(robot.robot(), states, dt, options);
+  for (TimedSample& sample : out.trajectory.samples) sample.s = start_gp_s + sample.s;
+
+  const robot::RobotModel& model = robot.robot();
+  const int dof = model.dof();
+  Eigen::VectorXd a_max(dof);
+  for (int j = 0; j < dof; ++j) {
+    a_max[j] = options.speed_scale * model.actuatedJoint(j).limits.acceleration;
+  }
+  const double slack = 1.0 + 1e-6;
+  if (out.trajectory.velocity_usage > slack || out.trajectory.acceleration_usage > slack) {
+    out.violation = "the timing exceeds the velocity or acceleration limits";
+    return out;
+  }
+  const Eigen::VectorXd lower = model.lowerLimits();
+  const Eigen::VectorXd upper = model.upperLimits();
+  ConservativeCheck check(robot, field);
+  const auto& samples = out.trajectory.samples;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const TimedSample& sample = samples[i];
+    if ((sample.q.array() < lower.array() - 1e-9).any() ||
+        (sample.q.array() > upper.array() + 1e-9).any()) {
+      out.violation = "outside the joint limits at " + std::to_string(sample.t) + " s";
+      return out;
+    }
+    const double h = i + 1 < samples.size() ? samples[i + 1].t - sample.t : 0.0;
+    const Eigen::VectorXd travel = h * sample.qd.cwiseAbs() + 0.5 * h * h * a_max;
+    std::string failed = check.at(sample.q, travel, out);
+    if (!failed.empty()) {
+      out.violation = failed + " at " + std::to_string(sample.t) + " s";
+      return out;
+    }
+  }
+  out.checked = true;
+  return out;
+}
+
+}  // namespace cast::planning

@@ -1,0 +1,159 @@
+// Execution (Release): folding a measurement into a converged plan. The graph is bench_optimizer's
+// free transit (N = 41, K = 5, the whole 18-DoF bar_lab, converged with the planner's defaults);
+// the measurement moves bridge1_joint_EA_X by 5 cm at support state k = 5, 20 or 35 (sigma
+// 0.01 m), with the past free. Compared in the same run:
+//   - EstimatorUpdate: TrajectoryEstimator::add, the incremental update (the estimator is built
+//     outside the timed region, as a live execution keeps it);
+//   - BatchReSolve: Levenberg-Marquardt on the same graph with the measurement, warm-started at
+//     the plan, with the planner's settings.
+// Counters: cpu_ms (the process's CPU time per update, the figure GTSAM's iSAM2 was measured in
+// on this machine type: 16 / 3.2 / 1.0 ms at k = 5 / 20 / 35), the passes and factor
+// relinearizations of an update, and cost_rel, the update's cost relative to a batch solve of the
+// same graph converged to 1e-12 (0 is exact; the target is |cost_rel| <= 1e-6).
+
+#include "bench_transit.hpp"
+
+#include "cast/gp/measurement_factor.hpp"
+#include "cast/planning/trajectory_estimator.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <ctime>
+#include <map>
+#include <stdexcept>
+
+namespace {
+
+using namespace cast;
+
+struct Converged {
+  planning::GpmpOptions options;
+  std::vector<Eigen::VectorXd> states;
+  int joint = -1;  // bridge1_joint_EA_X
+};
+
+const Converged& converged(int threads) {
+  static std::map<int, Converged> cache;
+  auto [it, inserted] = cache.try_emplace(threads);
+  Converged& c = it->second;
+  if (inserted) {
+    const planning::GpmpProblem& problem = bench::transitProblem(false);
+    c.options.threads = threads;
+    const planning::GpmpResult plan = planning::optimizeTrajectory(problem, c.options);
+    if (plan.status != graph::OptimizerStatus::kConverged) {
+      throw std::runtime_error("the transit did not converge");
+    }
+    c.states = plan.states;
+    const robot::RobotModel& model = problem.robot->robot();
+    for (int i = 0; i < model.dof(); ++i) {
+      if (model.actuatedJoint(i).name == "bridge1_joint_EA_X") c.joint = i;
+    }
+  }
+  return c;
+}
+
+planning::JointMeasurement gantryMoved(const Converged& c, int k, double dt) {
+  planning::JointMeasurement z;
+  z.time_s = k * dt;
+  z.joints = {c.joint};
+  z.q = Eigen::VectorXd::Constant(1, c.states[static_cast<std::size_t>(k)][c.joint] + 0.05);
+  z.sigma_q = Eigen::VectorXd::Constant(1, 0.01);
+  return z;
+}
+
+double processCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
+
+// The same graph as the estimator's after the update, solved by LM from the plan.
+graph::OptimizerResult batchSolve(const Converged& c, int k, const graph::OptimizerOptions& lm,
+                                  double* dt_out = nullptr) {
+  const planning::GpmpProblem& problem = bench::transitProblem(false);
+  planning::GpmpGraph built = planning::buildGpmpGraph(problem, c.options);
+  const planning::JointMeasurement z = gantryMoved(c, k, built.dt);
+  built.graph.add(
+      std::make_shared<gp::JointMeasurementFactor>(k, problem.robot->robot().dof(), z.joints, z.q,
+                                                   false, graph::NoiseModel::diagonal(z.sigma_q)));
+  graph::OptimizerOptions options = lm;
+  options.threads = built.threads;
+  options.project = built.project;
+  if (dt_out != nullptr) *dt_out = built.dt;
+  return graph::optimize(built.graph, c.states, options);
+}
+
+double reconvergedCost(const Converged& c, int k) {
+  graph::OptimizerOptions tight = c.options.optimizer;
+  tight.relative_decrease = 1e-12;
+  tight.absolute_decrease = 0.0;
+  tight.max_iterations = 1000;
+  return batchSolve(c, k, tight).final_error;
+}
+
+void BM_EstimatorUpdate(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  const Converged& c = converged(static_cast<int>(state.range(1)));
+  const planning::GpmpProblem& problem = bench::transitProblem(false);
+  double cpu = 0.0, cost = 0.0;
+  int passes = 0, relinearized = 0, first_key = 0;
+  double linearize_ms = 0.0, solve_ms = 0.0, evaluate_ms = 0.0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    planning::TrajectoryEstimator estimator(problem, c.options, c.states);
+    const planning::JointMeasurement z = gantryMoved(c, k, estimator.dt());
+    state.ResumeTiming();
+    const double cpu_start = processCpuMs();
+    const graph::IncrementalReport report = estimator.add({z});
+    cpu += processCpuMs() - cpu_start;
+    state.PauseTiming();
+    if (report.status == graph::OptimizerStatus::kFailed) state.SkipWithError("update failed");
+    passes = report.passes;
+    relinearized = report.relinearized;
+    first_key = report.first_key;
+    linearize_ms = report.linearize_ms;
+    solve_ms = report.solve_ms;
+    evaluate_ms = report.evaluate_ms;
+    cost = estimator.solver().error();
+    state.ResumeTiming();
+  }
+  const double reference = reconvergedCost(c, k);
+  state.counters["cpu_ms"] = cpu / static_cast<double>(state.iterations());
+  state.counters["passes"] = passes;
+  state.counters["relinearized"] = relinearized;
+  state.counters["first_key"] = first_key;
+  state.counters["linearize_ms"] = linearize_ms;
+  state.counters["solve_ms"] = solve_ms;
+  state.counters["evaluate_ms"] = evaluate_ms;
+  state.counters["cost_rel"] = (cost - reference) / reference;
+}
+BENCHMARK(BM_EstimatorUpdate)
+    ->ArgNames({"k", "threads"})
+    ->ArgsProduct({{5, 20, 35}, {1, 2}})
+    ->Unit(benchmark::kMillisecond);
+
+void BM_BatchReSolve(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  const Converged& c = converged(static_cast<int>(state.range(1)));
+  double cpu = 0.0, cost = 0.0;
+  std::size_t iterations = 0;
+  for (auto _ : state) {
+    const double cpu_start = processCpuMs();
+    const graph::OptimizerResult result = batchSolve(c, k, c.options.optimizer);
+    cpu += processCpuMs() - cpu_start;
+    cost = result.final_error;
+    iterations = result.iterations.size();
+  }
+  const double reference = reconvergedCost(c, k);
+  state.counters["cpu_ms"] = cpu / static_cast<double>(state.iterations());
+  state.counters["iterations"] = static_cast<double>(iterations);
+  state.counters["cost_rel"] = (cost - reference) / reference;
+}
+BENCHMARK(BM_BatchReSolve)
+    ->ArgNames({"k", "threads"})
+    ->ArgsProduct({{5, 20, 35}, {1, 2}})
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
