@@ -17,6 +17,7 @@ add_library(cast_server_lib
   src/jobs.cpp
   src/scene_service.cpp
   src/plan_service.cpp
+  src/execution_service.cpp
   src/connections.cpp
   src/http_server.cpp)
 add_library(cast::server ALIAS cast_server_lib)

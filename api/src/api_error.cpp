@@ -22,8 +22,9 @@ const char* errorName(ErrorCode code) {
     case ErrorCode::kNotFound: return "NOT_FOUND";
     case ErrorCode::kUnauthorized: return "UNAUTHORIZED";
     case ErrorCode::kOverloaded: return "OVERLOADED";
-    case ErrorCode::kNotImplemented: return "NOT_IMPLEMENTED";
     case ErrorCode::kInternalError: return "INTERNAL_ERROR";
+    case ErrorCode::kMeasurementOutOfOrder: return "MEASUREMENT_OUT_OF_ORDER";
+    case ErrorCode::kMeasurementFarFromPlan: return "MEASUREMENT_FAR_FROM_PLAN";
   }
   return "UNKNOWN";
 }

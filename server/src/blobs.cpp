@@ -11,7 +11,9 @@ namespace cast::server {
 namespace {
 
 constexpr std::string_view kMeshMagic = "CASTMSH1";
-constexpr std::string_view kTrajectoryMagic = "CASTTRJ1";
+// Version 2 adds each sample's GP time s; version 1 blobs (schema 1 plans) still decode (s = 0).
+constexpr std::string_view kTrajectoryMagic1 = "CASTTRJ1";
+constexpr std::string_view kTrajectoryMagic = "CASTTRJ2";
 
 template <typename T>
 void put(std::string& out, T value) {
@@ -111,6 +113,7 @@ std::string encodeTrajectory(const planning::TimedTrajectory& trajectory) {
   put<double>(out, trajectory.acceleration_usage);
   for (const planning::TimedSample& s : trajectory.samples) {
     put<double>(out, s.t);
+    put<double>(out, s.s);
     for (const Eigen::VectorXd* v : {&s.q, &s.qd, &s.qdd}) {
       if (static_cast<std::size_t>(v->size()) != dof) {
         throw std::invalid_argument("encodeTrajectory: samples of different sizes");
@@ -122,20 +125,22 @@ std::string encodeTrajectory(const planning::TimedTrajectory& trajectory) {
 }
 
 planning::TimedTrajectory decodeTrajectory(std::string_view blob) {
-  Reader in(blob, kTrajectoryMagic, "trajectory");
+  const bool with_s = blob.substr(0, kTrajectoryMagic.size()) == kTrajectoryMagic;
+  Reader in(blob, with_s ? kTrajectoryMagic : kTrajectoryMagic1, "trajectory");
   const auto n = in.get<std::uint64_t>();
   const auto dof = in.get<std::uint64_t>();
   planning::TimedTrajectory trajectory;
   trajectory.duration_s = in.get<double>();
   trajectory.velocity_usage = in.get<double>();
   trajectory.acceleration_usage = in.get<double>();
-  const std::uint64_t per_sample = 8 * (1 + 3 * dof);
+  const std::uint64_t per_sample = 8 * ((with_s ? 2 : 1) + 3 * dof);
   if (dof > 4096 || n > in.remaining() / per_sample || n * per_sample != in.remaining()) {
     in.fail("sizes do not match");
   }
   trajectory.samples.resize(n);
   for (planning::TimedSample& s : trajectory.samples) {
     s.t = in.get<double>();
+    if (with_s) s.s = in.get<double>();
     for (Eigen::VectorXd* v : {&s.q, &s.qd, &s.qdd}) {
       v->resize(static_cast<Eigen::Index>(dof));
       for (Eigen::Index i = 0; i < v->size(); ++i) (*v)[i] = in.get<double>();

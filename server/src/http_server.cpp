@@ -4,6 +4,7 @@
 #include "cast/server/request_metrics.hpp"
 #include "cast/server/robot_catalog.hpp"
 #include "connections.hpp"
+#include "execution_service.hpp"
 #include "plan_service.hpp"
 #include "reply.hpp"
 #include "robot_routes.hpp"
@@ -175,10 +176,6 @@ Reply internalError() {
   return {500, errorBody(ErrorCode::kInternalError, "internal server error", kSourceServer)};
 }
 
-Reply notImplemented(const std::string& what) {
-  return {501, errorBody(ErrorCode::kNotImplemented, what, kSourceServer)};
-}
-
 std::string asciiLower(std::string text) {
   for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return text;
@@ -258,6 +255,7 @@ struct HttpServer::Impl {
   Store store;
   SceneService scenes;
   PlanService plans;
+  ExecutionService executions{store, plans};
   std::atomic<int> event_streams{0};
 
   double uptimeSeconds() const {
@@ -421,13 +419,23 @@ struct HttpServer::Impl {
                 }));
     http.Get(R"(/v1/jobs/([^/]+)/events)",
              [this](const Request& req, Response& res) { jobEvents(req, res); });
-    http.Post(R"(/v1/plans/([^/]+)/measurements)",
-              route("/v1/plans/{id}/measurements", [](const Request&) {
-                return notImplemented("measurements arrive with the STEAP work");
+    http.Post(R"(/v1/plans/([^/]+)/executions)",
+              route("/v1/plans/{id}/executions", [this](const Request& req) {
+                return executions.start(req.matches[1].str(), parameter(req, "format"));
               }));
-    http.Get(R"(/v1/plans/([^/]+)/events)", route("/v1/plans/{id}/events", [](const Request&) {
-               return notImplemented("plan events arrive with the STEAP work (measurements)");
+    http.Post(R"(/v1/executions/([^/]+)/measurements)",
+              route("/v1/executions/{id}/measurements", [this](const Request& req) {
+                return executions.measure(req.matches[1].str(), bodyJson(req),
+                                          parameter(req, "format"));
+              }));
+    http.Get(R"(/v1/executions/([^/]+))",
+             route("/v1/executions/{id}", [this](const Request& req) {
+               return executions.status(req.matches[1].str());
              }));
+    http.Delete(R"(/v1/executions/([^/]+))",
+                route("/v1/executions/{id}", [this](const Request& req) {
+                  return executions.end(req.matches[1].str());
+                }));
     // Prometheus text, not JSON: handled outside route()'s Reply, with the same fault guard.
     http.Get("/metrics", [this](const Request&, Response& res) {
       t_trace.route = "/metrics";

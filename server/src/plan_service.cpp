@@ -2,6 +2,7 @@
 
 #include "blobs.hpp"
 #include "cast/api/assembly_json.hpp"
+#include "cast/api/execution_json.hpp"
 #include "cast/api/plan_json.hpp"
 #include "cast/api/trajectory_formats.hpp"
 #include "ids.hpp"
@@ -219,6 +220,7 @@ Reply PlanService::submitPlan(const json& body) {
       if (!capped.empty()) plan.result["warnings"].push_back(capped);
       if (result.status == planning::PlanStatus::kSucceeded) {
         plan.trajectory = encodeTrajectory(result.trajectory);
+        plan.optimized = api::optimizedJson(result.optimized);
       } else {
         error = plan.result.at("error");
       }
@@ -320,6 +322,63 @@ Reply PlanService::poses(const std::string& id, const std::optional<std::string>
   }
   return {200, api::trajectoryPosesJson(*model, decodeTrajectory(stored->trajectory),
                                         times.value_or(""), selected)};
+}
+
+std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std::string& id,
+                                                                     Reply* conflict) {
+  Reply no_trajectory;
+  const std::optional<StoredPlan> stored = planWithTrajectory(store_, id, &no_trajectory);
+  if (!stored) {
+    *conflict = no_trajectory;
+    return std::nullopt;
+  }
+  if (stored->optimized.is_null() || stored->request.contains("assembly")) {
+    *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
+                                "plan '" + id +
+                                    "' cannot be executed with measurements: only plans of POST "
+                                    "/v1/plans made by this server version keep the optimized "
+                                    "states an execution needs",
+                                kSourceRequest)};
+    return std::nullopt;
+  }
+  // The plan's motion scene, rebuilt as the plan was made: its scene revision (or inline scene)
+  // and request, with the objects it carries.
+  const api::SceneReference reference =
+      api::sceneReferenceFromJson(stored->request, scenes_.decoding());
+  std::shared_ptr<const planning::Workspace> workspace =
+      reference.inline_scene
+          ? scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kWait)
+          : scenes_.workspace(stored->scene, stored->scene_revision).workspace;
+  ExecutionBasis basis;
+  basis.model = catalog_.model(stored->robot);
+  const api::PlanRequest request =
+      api::planRequestFromJson(stored->request, *basis.model, objectIds(*workspace));
+  std::vector<planning::CarriedObject> carried;
+  std::shared_ptr<const planning::Workspace> scene = workspace;
+  if (!request.attached.empty()) {
+    auto copy = std::make_shared<planning::Workspace>(*workspace);
+    for (const api::AttachRequest& a : request.attached) {
+      carried.push_back(copy->pick(a.object, a.link, request.start, a.X_LO));
+    }
+    scene = std::move(copy);
+  }
+  std::vector<std::string> groups;
+  for (const auto& [name, goal] : request.goal) groups.push_back(name);
+  basis.scene = scene->motionScene(carried, groups, {});
+  const planning::PlanResult::Optimized optimized =
+      api::optimizedFromJson(stored->optimized, basis.model->dof());
+  basis.problem.robot = basis.scene.robot;
+  basis.problem.field = basis.scene.field;
+  basis.problem.start = optimized.states.front().head(basis.model->dof());
+  basis.problem.goal = optimized.states.back().head(basis.model->dof());
+  basis.problem.fixed_joints = optimized.fixed_joints;
+  basis.gpmp = request.options.gpmp;
+  basis.gpmp.sigma_obstacle = optimized.sigma_obstacle;
+  basis.gpmp.sigma_self = optimized.sigma_self;
+  basis.timing = request.options.timing;
+  basis.states = optimized.states;
+  basis.workspace = scene;
+  return basis;
 }
 
 Reply PlanService::submitAssembly(const json& body) {

@@ -51,6 +51,22 @@ class PlanService {
               const std::optional<std::string>& links);
   Reply trajectory(const std::string& id, const std::optional<std::string>& format,
                    const std::optional<std::string>& rate_hz, const TrajectoryWindow& window);
+  /// What an execution of a stored plan is built on: the plan's motion scene rebuilt from its
+  /// stored request and scene revision, the optimizer's problem and options of the attempt that
+  /// gave its trajectory, and its support states.
+  struct ExecutionBasis {
+    std::shared_ptr<const robot::RobotModel> model;
+    std::shared_ptr<const planning::Workspace> workspace;  ///< keeps the scene alive
+    planning::MotionScene scene;
+    planning::GpmpProblem problem;
+    planning::GpmpOptions gpmp;
+    planning::TimingOptions timing;
+    std::vector<Eigen::VectorXd> states;
+  };
+  /// @throws api::ApiError kNotFound for an unknown plan; nothing (and *conflict set to the 409)
+  /// for a plan without a trajectory or without optimized states (scripted moves, assembly
+  /// maneuvers, plans stored by an older server).
+  std::optional<ExecutionBasis> executionBasis(const std::string& id, Reply* conflict);
   /// POST /v1/assemblies: 202 {"job", "assembly"}.
   Reply submitAssembly(const nlohmann::json& body);
   /// GET /v1/assemblies/{id}.

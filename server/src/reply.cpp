@@ -25,8 +25,9 @@ int httpStatus(ErrorCode code) {
     case ErrorCode::kUnauthorized: return 401;
     case ErrorCode::kNotFound: return 404;
     case ErrorCode::kOverloaded: return 429;
-    case ErrorCode::kNotImplemented: return 501;
     case ErrorCode::kInternalError: return 500;
+    case ErrorCode::kMeasurementOutOfOrder: return 409;
+    case ErrorCode::kMeasurementFarFromPlan: return 422;
     case ErrorCode::kPlanningFailed:
     case ErrorCode::kInvalidMotionPlan:
     case ErrorCode::kTimedOut:

@@ -46,7 +46,8 @@ inline constexpr const char* kSourceServer = "server";
 nlohmann::json errorBody(api::ErrorCode code, const std::string& message, const char* source,
                          const std::string& path = {});
 
-/// The HTTP status of an API error code: 400 request shape, 401, 404, 422 planning, 429, 501, 500.
+/// The HTTP status of an API error code: 400 request shape, 401, 404, 409 (measurements
+/// out of order), 422 planning (and measurements far from the plan), 429, 500.
 int httpStatus(api::ErrorCode code);
 
 /// An ApiError as a Reply (status from httpStatus, source "request" unless an auth/overload/

@@ -3,6 +3,7 @@
 #include <sqlite3.h>
 
 #include <chrono>
+#include <cstdlib>
 
 namespace cast::server {
 
@@ -17,7 +18,7 @@ namespace {
 
 using json = nlohmann::json;
 
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -43,6 +44,24 @@ CREATE TABLE IF NOT EXISTS assemblies(id TEXT PRIMARY KEY, status TEXT NOT NULL,
 CREATE TABLE IF NOT EXISTS jobs(id TEXT PRIMARY KEY, kind TEXT NOT NULL, target TEXT NOT NULL,
   state TEXT NOT NULL, error TEXT, created REAL NOT NULL, updated REAL NOT NULL);
 )sql";
+
+// Schema 2 (executions): what each migration adds to the schema before it, in order. A new
+// database gets schema 1 and then every migration, so old and new files end alike.
+constexpr const char* kMigrations[] = {
+    // 1 -> 2: a plan's optimized support states; executions, their measurements and remainders.
+    R"sql(
+ALTER TABLE plans ADD COLUMN optimized TEXT;
+CREATE TABLE executions(id TEXT PRIMARY KEY, plan TEXT NOT NULL, state TEXT NOT NULL,
+  created REAL NOT NULL, updated REAL NOT NULL);
+CREATE TABLE execution_measurements(execution TEXT NOT NULL REFERENCES executions(id),
+  batch INTEGER NOT NULL, measurements TEXT NOT NULL, created REAL NOT NULL,
+  PRIMARY KEY(execution, batch));
+CREATE TABLE execution_remainders(execution TEXT NOT NULL REFERENCES executions(id),
+  revision INTEGER NOT NULL, batch INTEGER NOT NULL, start_s REAL NOT NULL,
+  start_gp_s REAL NOT NULL, trajectory BLOB NOT NULL, report TEXT NOT NULL,
+  created REAL NOT NULL, PRIMARY KEY(execution, revision));
+)sql",
+};
 
 double now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -164,17 +183,23 @@ Store::Store(const std::filesystem::path& file) {
     exec("PRAGMA foreign_keys=ON");
     Transaction transaction(*this);
     exec(kSchema);
-    Statement version(db_, "SELECT value FROM meta WHERE key = 'schema'");
-    if (version.step()) {
-      if (version.text(0) != std::to_string(kSchemaVersion)) {
-        throw StoreError("database '" + file.string() + "' has schema " + version.text(0) +
-                         ", this server needs " + std::to_string(kSchemaVersion));
+    int schema = 1;
+    {
+      Statement version(db_, "SELECT value FROM meta WHERE key = 'schema'");
+      if (version.step()) {
+        schema = std::atoi(version.text(0).c_str());
+        if (schema < 1 || schema > kSchemaVersion) {
+          throw StoreError("database '" + file.string() + "' has schema " + version.text(0) +
+                           ", this server reads schemas 1 to " + std::to_string(kSchemaVersion));
+        }
+      } else {
+        Statement(db_, "INSERT INTO meta(key, value) VALUES ('schema', '1')").run();
       }
-    } else {
-      Statement(db_, "INSERT INTO meta(key, value) VALUES ('schema', ?)")
-          .bind(1, std::to_string(kSchemaVersion))
-          .run();
     }
+    for (; schema < kSchemaVersion; ++schema) exec(kMigrations[schema - 1]);
+    Statement(db_, "UPDATE meta SET value = ? WHERE key = 'schema'")
+        .bind(1, std::to_string(kSchemaVersion))
+        .run();
     transaction.commit();
   } catch (...) {
     sqlite3_close(db_);
@@ -354,8 +379,8 @@ void Store::insertPlan(const StoredPlan& plan) {
   const double t = now();
   Statement insert(db_,
                    "INSERT INTO plans(id, revision, robot, scene, scene_revision, status, "
-                   "request, result, trajectory, created, updated) "
-                   "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+                   "request, result, trajectory, created, updated, optimized) "
+                   "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   insert.bind(1, plan.id).bind(2, plan.revision).bind(3, plan.robot);
   if (plan.scene.empty()) {
     insert.check(sqlite3_bind_null(insert.stmt, 4));
@@ -371,7 +396,7 @@ void Store::insertPlan(const StoredPlan& plan) {
   } else {
     insert.bindBlob(9, plan.trajectory);
   }
-  insert.bind(10, t).bind(11, t).run();
+  insert.bind(10, t).bind(11, t).bindNullable(12, plan.optimized).run();
 }
 
 void Store::updateJob(const std::string& id, const std::string& state, const json& error) {
@@ -437,15 +462,16 @@ void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const 
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
   Statement update(db_,
-                   "UPDATE plans SET status = ?, result = ?, trajectory = ?, updated = ? "
-                   "WHERE id = ? AND revision = ?");
+                   "UPDATE plans SET status = ?, result = ?, trajectory = ?, updated = ?, "
+                   "optimized = ? WHERE id = ? AND revision = ?");
   update.bind(1, plan.status).bindNullable(2, plan.result);
   if (plan.trajectory.empty()) {
     update.check(sqlite3_bind_null(update.stmt, 3));
   } else {
     update.bindBlob(3, plan.trajectory);
   }
-  update.bind(4, now()).bind(5, plan.id).bind(6, plan.revision).run();
+  update.bind(4, now()).bindNullable(5, plan.optimized).bind(6, plan.id).bind(7, plan.revision);
+  update.run();
   if (!job_id.empty()) updateJob(job_id, plan.status, error);
   transaction.commit();
 }
@@ -469,7 +495,7 @@ std::optional<StoredPlan> Store::plan(const std::string& id) {
   const std::lock_guard lock(mutex_);
   Statement select(db_,
                    "SELECT revision, robot, scene, scene_revision, status, request, result, "
-                   "trajectory FROM plans WHERE id = ? ORDER BY revision DESC LIMIT 1");
+                   "trajectory, optimized FROM plans WHERE id = ? ORDER BY revision DESC LIMIT 1");
   select.bind(1, id);
   if (!select.step()) return std::nullopt;
   StoredPlan plan;
@@ -482,6 +508,7 @@ std::optional<StoredPlan> Store::plan(const std::string& id) {
   plan.request = select.jsonColumn(5);
   plan.result = select.jsonColumn(6);
   plan.trajectory = select.blob(7);
+  plan.optimized = select.jsonColumn(8);
   return plan;
 }
 
@@ -499,6 +526,98 @@ std::optional<StoredJob> Store::job(const std::string& id) {
   select.bind(1, id);
   if (!select.step()) return std::nullopt;
   return StoredJob{id, select.text(0), select.text(1), select.text(2), select.jsonColumn(3)};
+}
+
+void Store::createExecution(const StoredExecution& execution, const StoredRemainder& first) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  const double t = now();
+  Statement(db_, "INSERT INTO executions(id, plan, state, created, updated) VALUES (?, ?, ?, ?, ?)")
+      .bind(1, execution.id)
+      .bind(2, execution.plan)
+      .bind(3, execution.state)
+      .bind(4, t)
+      .bind(5, t)
+      .run();
+  insertRemainder(execution.id, first);
+  transaction.commit();
+}
+
+void Store::insertRemainder(const std::string& execution, const StoredRemainder& remainder) {
+  Statement(db_,
+            "INSERT INTO execution_remainders(execution, revision, batch, start_s, start_gp_s, "
+            "trajectory, report, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, execution)
+      .bind(2, remainder.revision)
+      .bind(3, remainder.batch)
+      .bind(4, remainder.start_s)
+      .bind(5, remainder.start_gp_s)
+      .bindBlob(6, remainder.trajectory)
+      .bind(7, dump(remainder.report))
+      .bind(8, now())
+      .run();
+}
+
+void Store::addMeasurements(const std::string& execution, int batch, const json& measurements,
+                            const std::optional<StoredRemainder>& remainder) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  const double t = now();
+  Statement(db_,
+            "INSERT INTO execution_measurements(execution, batch, measurements, created) "
+            "VALUES (?, ?, ?, ?)")
+      .bind(1, execution)
+      .bind(2, batch)
+      .bind(3, dump(measurements))
+      .bind(4, t)
+      .run();
+  if (remainder) insertRemainder(execution, *remainder);
+  Statement(db_, "UPDATE executions SET updated = ? WHERE id = ?").bind(1, t).bind(2, execution).run();
+  transaction.commit();
+}
+
+void Store::endExecution(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  Statement(db_, "UPDATE executions SET state = 'ended', updated = ? WHERE id = ?")
+      .bind(1, now())
+      .bind(2, id)
+      .run();
+}
+
+std::optional<StoredExecution> Store::execution(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_, "SELECT plan, state FROM executions WHERE id = ?");
+  select.bind(1, id);
+  if (!select.step()) return std::nullopt;
+  return StoredExecution{id, select.text(0), select.text(1)};
+}
+
+std::vector<json> Store::measurementBatches(const std::string& execution) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_,
+                   "SELECT measurements FROM execution_measurements WHERE execution = ? "
+                   "ORDER BY batch");
+  select.bind(1, execution);
+  std::vector<json> batches;
+  while (select.step()) batches.push_back(select.jsonColumn(0));
+  return batches;
+}
+
+std::optional<StoredRemainder> Store::latestRemainder(const std::string& execution) {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_,
+                   "SELECT revision, batch, start_s, start_gp_s, trajectory, report FROM "
+                   "execution_remainders WHERE execution = ? ORDER BY revision DESC LIMIT 1");
+  select.bind(1, execution);
+  if (!select.step()) return std::nullopt;
+  StoredRemainder remainder;
+  remainder.revision = static_cast<int>(select.integer(0));
+  remainder.batch = static_cast<int>(select.integer(1));
+  remainder.start_s = sqlite3_column_double(select.stmt, 2);
+  remainder.start_gp_s = sqlite3_column_double(select.stmt, 3);
+  remainder.trajectory = select.blob(4);
+  remainder.report = select.jsonColumn(5);
+  return remainder;
 }
 
 }  // namespace cast::server

@@ -6,7 +6,8 @@
 // stored once, by the SHA-256 of their encoded form.
 //
 // Tables: robots, meshes, scenes, scene_revisions, revision_objects, plans (id, revision),
-// assemblies, jobs. Jobs queued or running when a process died are failed by
+// assemblies, jobs, executions, execution_measurements, execution_remainders. Schema 2; a file
+// of schema 1 is migrated when opened (kMigrations in store.cpp). Jobs queued or running when a process died are failed by
 // failInterruptedJobs() at the next start, with their plans and assemblies.
 
 #include <nlohmann/json.hpp>
@@ -89,6 +90,9 @@ struct StoredPlan {
   nlohmann::json request;
   nlohmann::json result;   ///< the answer without its trajectory (null while queued or running)
   std::string trajectory;  ///< encodeTrajectory; empty when there is none
+  /// What an execution rebuilds the estimator from (PlanResult::optimized as JSON); null for
+  /// scripted moves and plans of schema 1.
+  nlohmann::json optimized;
 };
 
 struct StoredAssembly {
@@ -96,6 +100,23 @@ struct StoredAssembly {
   std::string status;
   nlohmann::json request;
   nlohmann::json result;  ///< null until finished
+};
+
+/// An execution of a plan: "running" until DELETE ends it ("ended").
+struct StoredExecution {
+  std::string id;
+  std::string plan;
+  std::string state;
+};
+
+/// A remainder offered to an execution: from execution time start_s (GP time start_gp_s) on.
+struct StoredRemainder {
+  int revision = 1;  ///< 1: the one offered at the start
+  int batch = 0;     ///< the measurement batches folded in before it (0 at the start)
+  double start_s = 0.0;
+  double start_gp_s = 0.0;
+  std::string trajectory;  ///< encodeTrajectory (samples from t = 0, their GP times kept)
+  nlohmann::json report;   ///< what the answer said about it (clearance, update time, ...)
 };
 
 class Store {
@@ -140,6 +161,19 @@ class Store {
   void finishAssembly(const StoredAssembly& assembly, const std::vector<StoredPlan>& plans,
                       const std::string& job_id, const nlohmann::json& error);
 
+  /// A new execution with the remainder offered at its start, in one transaction.
+  void createExecution(const StoredExecution& execution, const StoredRemainder& first);
+  /// Measurement batch `batch` (1, 2, ...; the measurements as accepted) and, when the update
+  /// offered one, its remainder, in one transaction.
+  void addMeasurements(const std::string& execution, int batch, const nlohmann::json& measurements,
+                       const std::optional<StoredRemainder>& remainder);
+  void endExecution(const std::string& id);
+  std::optional<StoredExecution> execution(const std::string& id);
+  /// The execution's measurement batches in order (batch 1 first).
+  std::vector<nlohmann::json> measurementBatches(const std::string& execution);
+  /// The latest remainder offered to the execution.
+  std::optional<StoredRemainder> latestRemainder(const std::string& execution);
+
   std::optional<StoredPlan> plan(const std::string& id);  ///< its latest revision
   std::optional<StoredAssembly> assembly(const std::string& id);
   std::optional<StoredJob> job(const std::string& id);
@@ -149,6 +183,7 @@ class Store {
   class Transaction;
   void exec(const char* sql);
   void insertPlan(const StoredPlan& plan);
+  void insertRemainder(const std::string& execution, const StoredRemainder& remainder);
   void insertJob(const StoredJob& job);
   void updateJob(const std::string& id, const std::string& state, const nlohmann::json& error);
 

@@ -34,6 +34,24 @@ namespace cast_test {
 using nlohmann::json;
 
 // One cast-server child process; its first stdout line carries the port.
+// A data directory that outlives the server processes of one test.
+class DataDir {
+ public:
+  DataDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "cast_kill_XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = pattern;
+  }
+  ~DataDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  std::vector<std::string> args() const { return {"--data-dir", path_}; }
+
+ private:
+  std::string path_;
+};
+
 class ServerProcess {
  public:
   explicit ServerProcess(std::vector<std::string> extra_args,

@@ -12,24 +12,6 @@ namespace {
 
 using namespace cast_test;
 
-// A data directory that outlives the server processes of one test.
-class DataDir {
- public:
-  DataDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "cast_kill_XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~DataDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  std::vector<std::string> args() const { return {"--data-dir", path_}; }
-
- private:
-  std::string path_;
-};
-
 TEST(Durability, KillDuringAPlanKeepsAcknowledgedWork) {
   DataDir dir;
   std::string scene, done_plan, running_plan, running_job;

@@ -148,19 +148,6 @@ TEST_F(CastServer, UnknownRouteIsNotFoundWithErrorBody) {
   expectHealthy(*server_);
 }
 
-TEST_F(CastServer, ReservedRoutesAreNotImplemented) {
-  auto client = server_->client();
-  {
-    const auto res =
-        client.Post("/v1/plans/p_1/measurements", R"({"measurements": []})", "application/json");
-    expectError(res, 501, -107, "NOT_IMPLEMENTED");
-    ASSERT_TRUE(res);
-    EXPECT_NE(res->body.find("STEAP"), std::string::npos) << res->body;
-  }
-  expectError(client.Get("/v1/plans/p_1/events"), 501, -107, "NOT_IMPLEMENTED");
-  expectHealthy(*server_);
-}
-
 TEST_F(CastServer, OversizedBodyIsRefusedBeforeItIsRead) {
   // Only the headers are sent: a 413 proves the server answered without waiting for the body.
   const std::string answer =
@@ -173,13 +160,13 @@ TEST_F(CastServer, OversizedBodyIsRefusedBeforeItIsRead) {
   // And through a client that sends the whole body.
   auto client = server_->client();
   const std::string body((1u << 20) + 1, ' ');
-  const auto res = client.Post("/v1/plans/p_1/measurements", body, "application/json");
+  const auto res = client.Post("/v1/executions/e_1/measurements", body, "application/json");
   if (res) expectError(res, 413, -100, "INVALID_REQUEST");
-  // Exactly at the limit passes the guard and reaches the route.
-  const auto at_limit =
-      client.Post("/v1/plans/p_1/measurements", std::string(1u << 20, ' '), "application/json");
+  // Exactly at the limit passes the guard and reaches the route (which finds no JSON in it).
+  const auto at_limit = client.Post("/v1/executions/e_1/measurements", std::string(1u << 20, ' '),
+                                    "application/json");
   ASSERT_TRUE(at_limit);
-  EXPECT_EQ(at_limit->status, 501);
+  EXPECT_EQ(at_limit->status, 400);
   expectHealthy(*server_);
 }
 

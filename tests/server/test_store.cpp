@@ -5,6 +5,7 @@
 #include "store.hpp"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -18,6 +19,9 @@ using cast::server::Store;
 using cast::server::StoreConflict;
 using cast::server::StoredJob;
 using cast::server::StoredPlan;
+using cast::server::StoredRemainder;
+using cast::server::StoreError;
+namespace planning = cast::planning;
 using nlohmann::json;
 
 class TempDb {
@@ -129,7 +133,7 @@ TEST(Store, ResultsAndInterruptedJobs) {
   TempDb db;
   {
     Store store(db.file());
-    StoredPlan done{"p_done", 1, "bar_lab", "", 0, "queued", {{"start", 1}}, nullptr, ""};
+    StoredPlan done{"p_done", 1, "bar_lab", "", 0, "queued", {{"start", 1}}, nullptr, "", nullptr};
     store.createPlan(done, {"j_done", "plan", "p_done", "queued", nullptr});
     store.startJob({"j_done", "plan", "p_done", "running", nullptr});
     done.status = "succeeded";
@@ -137,10 +141,10 @@ TEST(Store, ResultsAndInterruptedJobs) {
     done.trajectory = "CASTTRJ1-bytes";
     store.finishPlan(done, "j_done", nullptr);
 
-    StoredPlan running{"p_run", 1, "bar_lab", "", 0, "queued", {{"start", 2}}, nullptr, ""};
+    StoredPlan running{"p_run", 1, "bar_lab", "", 0, "queued", {{"start", 2}}, nullptr, "", nullptr};
     store.createPlan(running, {"j_run", "plan", "p_run", "queued", nullptr});
     store.startJob({"j_run", "plan", "p_run", "running", nullptr});
-    StoredPlan queued{"p_wait", 1, "bar_lab", "", 0, "queued", {{"start", 3}}, nullptr, ""};
+    StoredPlan queued{"p_wait", 1, "bar_lab", "", 0, "queued", {{"start", 3}}, nullptr, "", nullptr};
     store.createPlan(queued, {"j_wait", "plan", "p_wait", "queued", nullptr});
     // The process dies here.
   }
@@ -166,6 +170,74 @@ TEST(Store, ResultsAndInterruptedJobs) {
   EXPECT_EQ(job->error.at("name"), "INTERNAL_ERROR");
   EXPECT_FALSE(store.job("j_none"));
   EXPECT_FALSE(store.plan("p_none"));
+}
+
+// A schema 1 file (the tables before executions) is migrated when opened, and keeps its plans.
+TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
+  TempDb db;
+  {
+    Store store(db.file());
+    StoredPlan old{"p_old", 1, "bar_lab", "", 0, "queued", {{"start", 1}}, nullptr, "", nullptr};
+    store.createPlan(old, {"j_old", "plan", "p_old", "queued", nullptr});
+  }
+  {  // Back to schema 1 as an older server left it.
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.file().c_str(), &raw), SQLITE_OK);
+    const char* downgrade =
+        "DROP TABLE execution_remainders; DROP TABLE execution_measurements; "
+        "DROP TABLE executions; ALTER TABLE plans DROP COLUMN optimized; "
+        "UPDATE meta SET value = '1' WHERE key = 'schema';";
+    ASSERT_EQ(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(raw);
+    sqlite3_close(raw);
+  }
+  Store store(db.file());
+  const auto old = store.plan("p_old");
+  ASSERT_TRUE(old);
+  EXPECT_EQ(old->request, json({{"start", 1}}));
+  EXPECT_TRUE(old->optimized.is_null());
+  // The new tables work.
+  StoredRemainder first;
+  first.trajectory = "CASTTRJ2-bytes";
+  first.report = json::object();
+  store.createExecution({"e_1", "p_old", "running"}, first);
+  StoredRemainder second = first;
+  second.revision = 2;
+  second.batch = 1;
+  second.start_s = 1.5;
+  second.start_gp_s = 1.2;
+  second.report = {{"replanned", true}};
+  store.addMeasurements("e_1", 1, {{"measurements", {{{"t", 1.5}}}}}, second);
+  store.addMeasurements("e_1", 2, {{"measurements", {{{"t", 1.7}}}}}, std::nullopt);
+  EXPECT_THROW(store.addMeasurements("e_1", 2, json::object(), std::nullopt), StoreError);
+  ASSERT_EQ(store.measurementBatches("e_1").size(), 2u);
+  EXPECT_EQ(store.measurementBatches("e_1")[1].at("measurements")[0].at("t"), 1.7);
+  const auto latest = store.latestRemainder("e_1");
+  ASSERT_TRUE(latest);
+  EXPECT_EQ(latest->revision, 2);
+  EXPECT_DOUBLE_EQ(latest->start_gp_s, 1.2);
+  EXPECT_EQ(latest->report.at("replanned"), true);
+  store.endExecution("e_1");
+  EXPECT_EQ(store.execution("e_1")->state, "ended");
+  EXPECT_FALSE(store.execution("e_2"));
+}
+
+// A trajectory blob keeps each sample's GP time; one written before (version 1) still reads.
+TEST(Blobs, TrajectoriesKeepTheirGpTimes) {
+  planning::TimedTrajectory trajectory;
+  trajectory.duration_s = 1.0;
+  for (int i = 0; i < 3; ++i) {
+    planning::TimedSample sample;
+    sample.t = 0.5 * i;
+    sample.s = 0.7 * i;
+    sample.q = sample.qd = sample.qdd = Eigen::VectorXd::Constant(2, i);
+    trajectory.samples.push_back(sample);
+  }
+  const std::string blob = cast::server::encodeTrajectory(trajectory);
+  const planning::TimedTrajectory back = cast::server::decodeTrajectory(blob);
+  ASSERT_EQ(back.samples.size(), 3u);
+  EXPECT_EQ(back.samples[2].s, 1.4);
+  EXPECT_EQ(back.samples[2].q, trajectory.samples[2].q);
 }
 
 }  // namespace

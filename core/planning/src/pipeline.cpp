@@ -244,6 +244,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     } catch (const TooManySamples& e) {
       return finish(PlanStatus::kInvalidMotionPlan, e.what());
     }
+    result.optimized = {states, gpmp.sigma_obstacle, gpmp.sigma_self, fixed};
     result.initial_costs = optimized.initial_terms;
     result.final_costs = optimized.final_terms;
     result.sphere_clearance =

@@ -26,10 +26,13 @@ enum class ErrorCode : int {
   kNotFound = -104,
   kUnauthorized = -105,
   kOverloaded = -106,
-  /// A reserved route whose feature has not arrived yet (HTTP 501).
-  kNotImplemented = -107,
   /// An unexpected server fault (HTTP 500); the message never carries internals.
   kInternalError = -108,
+  /// A measurement at or before the execution's last one (HTTP 409).
+  kMeasurementOutOfOrder = -109,
+  /// A measurement too far from the trajectory being executed, or in collision: a collision, the
+  /// wrong robot or the wrong plan; it is not folded in (HTTP 422).
+  kMeasurementFarFromPlan = -110,
 };
 
 /// "INVALID_REQUEST", "INVALID_MESH", ...

@@ -98,6 +98,16 @@ struct PlanResult {
   /// The optimizer's cost terms before and after the optimization that gave the trajectory.
   CostTerms initial_costs, final_costs;
   std::vector<std::string> warnings;
+  /// What execution rebuilds the optimizer's graph from (TrajectoryEstimator): the support states
+  /// the trajectory was timed from (positions optimized, velocities from the positions, ends
+  /// exact), the attempt's collision sigmas, and the joints held at their start. Empty for
+  /// scripted moves.
+  struct Optimized {
+    std::vector<Eigen::VectorXd> states;
+    double sigma_obstacle = 0.0;
+    double sigma_self = 0.0;
+    std::vector<int> fixed_joints;
+  } optimized;
   struct Timing {
     double ik_ms = 0.0, seed_ms = 0.0, optimize_ms = 0.0, certify_ms = 0.0, total_ms = 0.0;
     double search_ms = 0.0;  ///< of seed_ms, the search itself (RRT-Connect, or the direct motion)

@@ -1,0 +1,149 @@
+// Executions over HTTP on the real server: a plan is executed with streamed measurements; each
+// accepted batch re-plans the rest; times that do not increase and measurements far from the
+// plan are refused with typed errors and leave no trace; after a restart the execution resumes
+// from its stored plan and measurements with the same estimate; DELETE ends it.
+
+#include "scene_fixtures.hpp"
+
+#include <cmath>
+
+namespace {
+
+using namespace cast_test;
+
+// The configuration of a compas_fab trajectory at time t (the nearest point at or before it).
+std::vector<double> configurationAt(const json& trajectory, double t) {
+  std::vector<double> q;
+  const json& data = trajectory.contains("data") ? trajectory.at("data") : trajectory;
+  for (const json& point : data.at("points")) {
+    const double at = point.at("time_from_start").at("secs").get<double>() +
+                      1e-9 * point.at("time_from_start").at("nsecs").get<double>();
+    if (at > t + 1e-9 && !q.empty()) break;
+    q = point.at("joint_values").get<std::vector<double>>();
+  }
+  return q;
+}
+
+// The time of the trajectory's last point at or before t.
+double sampleTimeNear(const json& trajectory, double t) {
+  double found = 0.0;
+  for (const json& point : trajectory.at("data").at("points")) {
+    const double at = point.at("time_from_start").at("secs").get<double>() +
+                      1e-9 * point.at("time_from_start").at("nsecs").get<double>();
+    if (at > t) break;
+    found = at;
+  }
+  return found;
+}
+
+json measurement(double t, std::vector<double> q) {
+  return {{"measurements", json::array({{{"t", t}, {"joint_values", q}}})}};
+}
+
+TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
+  DataDir dir;
+  std::string execution;
+  json estimate;
+  json first_remainder;
+  json offered;  // the remainder offered by the last update
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    const std::string scene = createScene(client).at("id");
+    const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.4)));
+    ASSERT_TRUE(planned);
+    ASSERT_EQ(planned->status, 200) << planned->body;
+    const std::string plan = json::parse(planned->body).at("id");
+
+    const auto started = client.Post(("/v1/plans/" + plan + "/executions").c_str());
+    ASSERT_TRUE(started);
+    ASSERT_EQ(started->status, 201) << started->body;
+    const json start = json::parse(started->body);
+    execution = start.at("execution");
+    first_remainder = start.at("remainder");
+    EXPECT_EQ(first_remainder.at("revision"), 1);
+    const double duration = first_remainder.at("duration_s");
+    ASSERT_GT(duration, 0.5);
+
+    // robot1's first axis (stacked joint 3) lags the plan by 0.01 rad at a quarter of the way.
+    const double t1 = sampleTimeNear(first_remainder.at("trajectory"), 0.25 * duration);
+    std::vector<double> q1 = configurationAt(first_remainder.at("trajectory"), t1);
+    q1[3] -= 0.01;
+    const auto updated =
+        postJson(client, "/v1/executions/" + execution + "/measurements", measurement(t1, q1));
+    ASSERT_TRUE(updated);
+    ASSERT_EQ(updated->status, 200) << updated->body;
+    const json update = json::parse(updated->body);
+    EXPECT_EQ(update.at("batch"), 1);
+    EXPECT_EQ(update.at("replanned"), true) << update.dump();
+    EXPECT_EQ(update.at("remainder").at("revision"), 2);
+    offered = update.at("remainder");
+    EXPECT_DOUBLE_EQ(update.at("remainder").at("start_s").get<double>(), t1);
+    EXPECT_NEAR(update.at("deviation").at("max").get<double>(), 0.01, 1e-6);
+    EXPECT_EQ(update.at("deviation").at("joint"), "robot1_joint_1");
+    EXPECT_GT(update.at("clearance_m").at("obstacle").get<double>(), 0.0);
+    EXPECT_GT(update.at("update_ms").get<double>(), 0.0);
+    // The rest starts where the estimate is, between the plan and the measurement.
+    const std::vector<double> rest0 = configurationAt(update.at("remainder").at("trajectory"), 0.0);
+    EXPECT_LT(rest0[3], configurationAt(first_remainder.at("trajectory"), t1)[3]);
+    EXPECT_GT(rest0[3], q1[3] - 1e-3);
+
+    // Refused, and nothing stored: a time at or before the last one, a measurement far off.
+    expectError(
+        postJson(client, "/v1/executions/" + execution + "/measurements", measurement(t1, q1)), 409,
+        -109, "MEASUREMENT_OUT_OF_ORDER");
+    std::vector<double> far = q1;
+    far[0] += 0.6;  // bridge1 60 cm away from where the plan has it
+    expectError(postJson(client, "/v1/executions/" + execution + "/measurements",
+                         measurement(t1 + 0.1, far)),
+                422, -110, "MEASUREMENT_FAR_FROM_PLAN");
+    expectError(
+        postJson(client, "/v1/executions/" + execution + "/measurements",
+                 json{{"measurements",
+                       json::array({{{"t", t1 + 0.1}, {"joint_values", q1}, {"sigma", -1.0}}})}}),
+        400, -100, "INVALID_REQUEST");
+    const json status = getJson(client, "/v1/executions/" + execution);
+    EXPECT_EQ(status.at("batches"), 1);
+    EXPECT_EQ(status.at("state"), "running");
+    estimate = status.at("estimate");
+  }  // the server stops
+
+  ServerProcess restarted(dir.args());
+  auto client = restarted.client();
+  const json status = getJson(client, "/v1/executions/" + execution);
+  EXPECT_EQ(status.at("batches"), 1);
+  EXPECT_EQ(status.at("remainder").at("revision"), 2);
+  EXPECT_EQ(status.at("estimate"), estimate);  // replayed to the same numbers
+  const double t2 = status.at("t_last").get<double>() + 0.5;
+  // Where the remainder offered before the restart has the robot then.
+  std::vector<double> q2 =
+      configurationAt(offered.at("trajectory"), t2 - offered.at("start_s").get<double>());
+  const auto next =
+      postJson(client, "/v1/executions/" + execution + "/measurements", measurement(t2, q2));
+  ASSERT_TRUE(next);
+  ASSERT_EQ(next->status, 200) << next->body;
+  EXPECT_EQ(json::parse(next->body).at("batch"), 2);
+
+  const auto ended = client.Delete(("/v1/executions/" + execution).c_str());
+  ASSERT_TRUE(ended);
+  EXPECT_EQ(ended->status, 200);
+  EXPECT_EQ(json::parse(ended->body).at("state"), "ended");
+  expectError(client.Delete(("/v1/executions/" + execution).c_str()), 409, -100, "INVALID_REQUEST");
+  expectError(
+      postJson(client, "/v1/executions/" + execution + "/measurements", measurement(t2 + 1.0, q2)),
+      409, -100, "INVALID_REQUEST");
+  expectHealthy(restarted);
+}
+
+TEST(Executions, UnknownPlansAndExecutionsAreNotFound) {
+  ServerProcess server({});
+  auto client = server.client();
+  expectError(client.Post("/v1/plans/p_none/executions"), 404, -104, "NOT_FOUND");
+  expectError(client.Get("/v1/executions/e_none"), 404, -104, "NOT_FOUND");
+  expectError(postJson(client, "/v1/executions/e_none/measurements", measurement(1.0, {})), 404,
+              -104, "NOT_FOUND");
+  expectError(client.Delete("/v1/executions/e_none"), 404, -104, "NOT_FOUND");
+  expectHealthy(server);
+}
+
+}  // namespace
