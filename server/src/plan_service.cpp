@@ -73,6 +73,30 @@ std::vector<std::string> objectIds(const planning::Workspace& workspace) {
   return ids;
 }
 
+// A plan's motion scene: the workspace with the objects the request carries picked up (a copy
+// when there are any), and the groups its goal moves.
+struct PlanScene {
+  std::shared_ptr<const planning::Workspace> workspace;
+  planning::MotionScene motion;
+};
+PlanScene planScene(std::shared_ptr<const planning::Workspace> workspace,
+                    const api::PlanRequest& request) {
+  std::vector<planning::CarriedObject> carried;
+  if (!request.attached.empty()) {
+    auto copy = std::make_shared<planning::Workspace>(*workspace);
+    for (const api::AttachRequest& a : request.attached) {
+      carried.push_back(copy->pick(a.object, a.link, request.start, a.X_LO));
+    }
+    workspace = std::move(copy);
+  }
+  std::vector<std::string> groups;
+  for (const auto& [name, goal] : request.goal) groups.push_back(name);
+  PlanScene out;
+  out.motion = workspace->motionScene(carried, groups, {});
+  out.workspace = std::move(workspace);
+  return out;
+}
+
 // A query parameter that must be a number (its range is checked where it is used).
 double queryNumber(const std::string& text, const char* name) {
   double value = 0.0;
@@ -202,19 +226,9 @@ Reply PlanService::submitPlan(const json& body) {
       options.progress = [&job](const std::string& stage, double fraction) {
         job->setProgress(stage, fraction);
       };
-      std::vector<planning::CarriedObject> carried;
-      std::shared_ptr<const planning::Workspace> scene = workspace;
-      if (!request.attached.empty()) {
-        auto copy = std::make_shared<planning::Workspace>(*workspace);
-        for (const api::AttachRequest& a : request.attached) {
-          carried.push_back(copy->pick(a.object, a.link, request.start, a.X_LO));
-        }
-        scene = std::move(copy);
-      }
-      std::vector<std::string> groups;
-      for (const auto& [name, goal] : request.goal) groups.push_back(name);
-      const planning::PlanResult result = planning::planMotion(
-          scene->motionScene(carried, groups, {}), request.start, request.goal, options);
+      const PlanScene scene = planScene(workspace, request);
+      const planning::PlanResult result =
+          planning::planMotion(scene.motion, request.start, request.goal, options);
       plan.status = planState(result);
       plan.result = storedResult(*model, result);
       if (!capped.empty()) plan.result["warnings"].push_back(capped);
@@ -353,18 +367,8 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
   basis.model = catalog_.model(stored->robot);
   const api::PlanRequest request =
       api::planRequestFromJson(stored->request, *basis.model, objectIds(*workspace));
-  std::vector<planning::CarriedObject> carried;
-  std::shared_ptr<const planning::Workspace> scene = workspace;
-  if (!request.attached.empty()) {
-    auto copy = std::make_shared<planning::Workspace>(*workspace);
-    for (const api::AttachRequest& a : request.attached) {
-      carried.push_back(copy->pick(a.object, a.link, request.start, a.X_LO));
-    }
-    scene = std::move(copy);
-  }
-  std::vector<std::string> groups;
-  for (const auto& [name, goal] : request.goal) groups.push_back(name);
-  basis.scene = scene->motionScene(carried, groups, {});
+  PlanScene scene = planScene(workspace, request);
+  basis.scene = std::move(scene.motion);
   const planning::PlanResult::Optimized optimized =
       api::optimizedFromJson(stored->optimized, basis.model->dof());
   basis.problem.robot = basis.scene.robot;
@@ -377,7 +381,7 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
   basis.gpmp.sigma_self = optimized.sigma_self;
   basis.timing = request.options.timing;
   basis.states = optimized.states;
-  basis.workspace = scene;
+  basis.workspace = std::move(scene.workspace);
   return basis;
 }
 
