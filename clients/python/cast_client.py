@@ -24,6 +24,7 @@ plain dicts pass through unchanged. Mesh files are sent with mesh_from_file().
 import base64
 import http.client
 import json
+import math
 import os
 import socket
 import time
@@ -593,6 +594,63 @@ def rrc_send(rrc_body, clients, timeout=None):
     return sent
 
 
+def measurement_from_rrc(t, robot_joints, external_axes, joint_names, sigma=None):
+    """A measurement for execute() from compas_rrc joint feedback of one robot.
+
+    compas_rrc's GetJoints answers the arm's six joints in degrees (RobotJoints) and the external
+    axes in mm (ExternalAxes: the gantry's X, Y and Z). This turns them into the group's joint
+    values in radians and metres, in the group's order: a joint named ..._EA_X, _EA_Y or _EA_Z
+    takes external axis 1, 2 or 3, and one ending in _1 .. _6 takes that arm joint (the same
+    mapping as the rrc trajectory format).
+
+    Parameters
+    ----------
+    t : float
+        Execution time (s from the execution's start).
+    robot_joints : compas_rrc.RobotJoints or sequence of 6 floats (degrees)
+    external_axes : compas_rrc.ExternalAxes or sequence of floats (mm)
+    joint_names : list of str
+        The group's joints in order, e.g. client.robots()["robots"][0]["groups"]["robot1"].
+    sigma : float or list, optional
+        The measurement's standard deviation (rad or m); the server's defaults otherwise.
+
+    Returns
+    -------
+    dict
+        {"t", "joint_values", "sigma"?}; add the group measured, e.g.
+        dict(measurement_from_rrc(...), group="robot1"), unless it is the whole robot.
+
+    Raises
+    ------
+    ValueError
+        For a joint name that fits neither kind, or too few values.
+    """
+    joints = [float(v) for v in (getattr(robot_joints, "values", None) or robot_joints)]
+    axes = [float(v) for v in (getattr(external_axes, "values", None) or external_axes)]
+    values = []
+    for name in joint_names:
+        axis = next((k for k, suffix in enumerate(("_EA_X", "_EA_Y", "_EA_Z"))
+                     if name.endswith(suffix)), None)
+        if axis is not None:
+            if axis >= len(axes):
+                raise ValueError("measurement_from_rrc: %s needs external axis %d, got %d axes"
+                                 % (name, axis + 1, len(axes)))
+            values.append(axes[axis] / 1000.0)
+        elif len(name) >= 2 and name[-2] == "_" and name[-1] in "123456":
+            k = int(name[-1]) - 1
+            if k >= len(joints):
+                raise ValueError("measurement_from_rrc: %s needs robot joint %d, got %d"
+                                 % (name, k + 1, len(joints)))
+            values.append(math.radians(joints[k]))
+        else:
+            raise ValueError("measurement_from_rrc: joint %r is neither a gantry axis (_EA_X, "
+                             "_EA_Y, _EA_Z) nor an arm joint (_1 .. _6)" % name)
+    out = {"t": float(t), "joint_values": values}
+    if sigma is not None:
+        out["sigma"] = sigma
+    return out
+
+
 # ----------------------------------------------------------------------------------------------
 # The client
 
@@ -694,6 +752,9 @@ class CastClient(object):
 
     @staticmethod
     def _id(value):
+        """An id for a path: a string, or an answer that carries one (a plan, an execution)."""
+        if isinstance(value, dict):
+            value = value.get("id", value.get("execution"))
         return urllib.parse.quote(str(value), safe="")
 
     # -- service ------------------------------------------------------------------------------
@@ -921,6 +982,82 @@ class CastClient(object):
         if format == "csv":
             return self._call("GET", path, query=query, accept="text/csv", text=True)
         return self._get(path, query)
+
+    # -- executions ---------------------------------------------------------------------------
+
+    def start_execution(self, plan_id, format="compas_fab"):
+        """POST /v1/plans/{id}/executions -> {"execution", "plan", "state", "remainder"}: the
+        plan's trajectory is the first remainder (revision 1, from t = 0)."""
+        return self._call("POST", "/v1/plans/%s/executions" % self._id(plan_id), body={},
+                          query={"format": format})
+
+    def measure(self, execution_id, measurements, format="compas_fab"):
+        """POST /v1/executions/{id}/measurements: one measurement dict or a list of them (one
+        batch) -> the update (API.md "Executions"): "replanned", "refused", "deviation",
+        "clearance_m", "update_ms" and the "remainder" to execute from its "start_s".
+
+        Raises CastError 409 MEASUREMENT_OUT_OF_ORDER, 422 MEASUREMENT_FAR_FROM_PLAN."""
+        batch = measurements if isinstance(measurements, list) else [measurements]
+        return self._call("POST", "/v1/executions/%s/measurements" % self._id(execution_id),
+                          body={"measurements": to_data(batch)}, query={"format": format})
+
+    def execution(self, execution_id):
+        """GET /v1/executions/{id} -> its state, batches, current remainder and estimate."""
+        return self._get("/v1/executions/" + self._id(execution_id))
+
+    def end_execution(self, execution_id):
+        """DELETE /v1/executions/{id}: ends it (CastError 409 when it had ended)."""
+        return self._call("DELETE", "/v1/executions/" + self._id(execution_id))
+
+    def execute(self, plan_id, measurements, on_update=None, format="compas_fab", end=True):
+        """Executes a plan with streamed measurements.
+
+        Parameters
+        ----------
+        plan_id : str or dict
+            The plan (or its answer).
+        measurements : iterable or callable
+            Either an iterable of measurements (dicts as in API.md, or lists of them, each list
+            one batch), or a callable `next_measurements(remainder)` called with the remainder
+            being executed (the start's, then each update's) that returns the next measurement
+            or batch, or None to stop. Measurement times are execution times.
+        on_update : callable, optional
+            Called with every update's answer.
+        end : bool
+            End the execution (DELETE) when the measurements stop (also after an error).
+
+        Returns
+        -------
+        dict
+            {"execution": id, "updates": [answers], "remainder": the last remainder offered}.
+        """
+        started = self.start_execution(plan_id, format=format)
+        execution_id = started["execution"]
+        remainder = started["remainder"]
+        updates = []
+
+        def batches():
+            if callable(measurements):
+                while True:
+                    batch = measurements(remainder)
+                    if batch is None:
+                        return
+                    yield batch
+            else:
+                for batch in measurements:
+                    yield batch
+
+        try:
+            for batch in batches():
+                update = self.measure(execution_id, batch, format=format)
+                remainder = update["remainder"]
+                updates.append(update)
+                if on_update is not None:
+                    on_update(update)
+        finally:
+            if end:
+                self.end_execution(execution_id)
+        return {"execution": execution_id, "updates": updates, "remainder": remainder}
 
     # -- jobs ---------------------------------------------------------------------------------
 

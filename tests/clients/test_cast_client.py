@@ -11,6 +11,7 @@ Usage: test_cast_client.py [CAST_SERVER] [unittest options]
 
 import io
 import json
+import math
 import os
 import shutil
 import socket
@@ -29,8 +30,8 @@ sys.path.insert(0, HERE)
 import cast_client  # noqa: E402
 from server_process import ServerProcess  # noqa: E402
 from cast_client import (CastClient, CastConnectionError, CastError, configuration,  # noqa: E402
-                         joint_trajectory, mesh_from_file, parse_sse, rrc_instructions,
-                         scene_object, to_data)
+                         joint_trajectory, measurement_from_rrc, mesh_from_file, parse_sse,
+                         rrc_instructions, scene_object, to_data)
 
 if __name__ == "__main__" and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
     os.environ["CAST_SERVER"] = sys.argv.pop(1)  # before the skip decorators read it
@@ -304,6 +305,30 @@ RRC = {"robots": {
     "robot2": {"namespace": "rob2", "instructions": []}}, "sync": []}
 
 
+class MeasurementFromRrcTest(unittest.TestCase):
+
+    NAMES = ["bridge1_joint_EA_X", "robot1_joint_EA_Y", "robot1_joint_EA_Z"] + [
+        "robot1_joint_%d" % k for k in range(1, 7)]
+
+    def test_degrees_and_millimetres_become_radians_and_metres_in_group_order(self):
+        m = measurement_from_rrc(1.5, [90, 0, -45, 0, 30, 180], [4000, 250.5, -1200],
+                                 self.NAMES, sigma=0.001)
+        self.assertEqual(m["t"], 1.5)
+        self.assertEqual(m["sigma"], 0.001)
+        expected = [4.0, 0.2505, -1.2, math.pi / 2, 0.0, -math.pi / 4, 0.0, math.pi / 6, math.pi]
+        for a, b in zip(m["joint_values"], expected):
+            self.assertAlmostEqual(a, b, places=12)
+        shuffled = measurement_from_rrc(0.0, range(1, 7), [1, 2, 3], list(reversed(self.NAMES)))
+        self.assertAlmostEqual(shuffled["joint_values"][0], math.radians(6), places=12)
+        self.assertAlmostEqual(shuffled["joint_values"][-1], 0.001, places=12)
+
+    def test_unknown_joints_and_missing_axes_are_refused(self):
+        with self.assertRaises(ValueError):
+            measurement_from_rrc(0.0, [0] * 6, [0, 0, 0], ["robot1_gripper"])
+        with self.assertRaises(ValueError):
+            measurement_from_rrc(0.0, [0] * 6, [0], self.NAMES)
+
+
 class CompasHelpersTest(unittest.TestCase):
 
     def test_joint_trajectory_without_compas_fab_is_the_data_dict(self):
@@ -482,6 +507,67 @@ class SceneTest(ServerTestCase):
 
 
 @needs_server
+class ExecutionTest(ServerTestCase):
+
+    @classmethod
+    def setUpClass(cls):
+        super(ExecutionTest, cls).setUpClass()
+        cls.plan = cls.client.plan(small_scene(cls.client)["id"], START, GOAL, options=OPTIONS)
+
+    @staticmethod
+    def point_at(remainder, t):
+        """The remainder's configuration at execution time t (its last point at or before)."""
+        q = None
+        for p in remainder["trajectory"]["data"]["points"]:
+            at = remainder["start_s"] + p["time_from_start"]["secs"] + \
+                1e-9 * p["time_from_start"]["nsecs"]
+            if at > t + 1e-9 and q is not None:
+                break
+            q = (at, list(p["joint_values"]))
+        return q
+
+    def test_execute_with_a_callback_replans_and_ends(self):
+        self.assertEqual(self.plan["status"], "succeeded", self.plan.get("error"))
+        duration = self.plan["duration_s"]
+        sent = []
+
+        def next_measurement(remainder):
+            if len(sent) == 2:
+                return None
+            t, q = self.point_at(remainder, (len(sent) + 1) * duration / 3.0)
+            q[3] -= 0.005  # robot1's first axis lags a little
+            sent.append(t)
+            return {"t": t, "joint_values": q}
+
+        seen = []
+        result = self.client.execute(self.plan, next_measurement, on_update=seen.append)
+        self.assertEqual(len(result["updates"]), 2)
+        self.assertEqual(seen, result["updates"])
+        self.assertEqual([u["batch"] for u in result["updates"]], [1, 2])
+        for update in result["updates"]:
+            self.assertIn("replanned", update)
+            self.assertGreater(update["update_ms"], 0.0)
+            self.assertAlmostEqual(update["deviation"]["max"], 0.005, places=6)
+        self.assertEqual(self.client.execution(result["execution"])["state"], "ended")
+
+    def test_execute_an_iterator_and_refusals(self):
+        started = self.client.start_execution(self.plan)
+        execution = started["execution"]
+        t, q = self.point_at(started["remainder"], 0.5 * self.plan["duration_s"])
+        update = self.client.measure(execution, {"t": t, "joint_values": q})
+        self.assertEqual(update["batch"], 1)
+        self.assertCastError(lambda: self.client.measure(execution, {"t": t, "joint_values": q}),
+                             409, "MEASUREMENT_OUT_OF_ORDER", "/measurements/0/t")
+        far = list(q)
+        far[0] += 1.0
+        self.assertCastError(
+            lambda: self.client.measure(execution, {"t": t + 0.1, "joint_values": far}), 422,
+            "MEASUREMENT_FAR_FROM_PLAN", "/measurements/0/joint_values")
+        self.assertEqual(self.client.execution(execution)["batches"], 1)
+        self.client.end_execution(execution)
+        self.assertCastError(lambda: self.client.end_execution(execution), 409)
+
+
 class PlanTest(ServerTestCase):
 
     @classmethod

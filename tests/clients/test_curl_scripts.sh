@@ -126,6 +126,21 @@ check "trajectory.sh rrc 10 Hz" run "$curl_dir/trajectory.sh" "$plan_id" rrc 10 
 "$curl_dir/trajectory.sh" "$plan_id" csv >"$tmp/csv"
 check "trajectory.sh csv" grep -q '^t,' "$tmp/csv"
 
+"$curl_dir/execute.sh" "$plan_id" >"$tmp/execution"
+execution_id=$(field execution <"$tmp/execution")
+check "execute.sh" expect 'd["remainder"]["revision"] == 1' <"$tmp/execution"
+python3 -c 'import json,sys; d=json.load(sys.stdin)["remainder"]["trajectory"]["data"]["points"][5]
+print("%.9f" % (d["time_from_start"]["secs"] + 1e-9 * d["time_from_start"]["nsecs"]),
+      ",".join(repr(v) for v in d["joint_values"]))' <"$tmp/execution" >"$tmp/point"
+read -r t_point q_point <"$tmp/point"
+check "measure.sh" run "$curl_dir/measure.sh" "$execution_id" "$t_point" "$q_point" \
+  'd["batch"] == 1 and "remainder" in d'
+check "measure.sh at the same time fails (409)" fails "$curl_dir/measure.sh" "$execution_id" \
+  "$t_point" "$q_point"
+check "execution.sh" run "$curl_dir/execution.sh" "$execution_id" 'd["batches"] == 1'
+check "execution.sh end" run "$curl_dir/execution.sh" "$execution_id" end \
+  'd["state"] == "ended"'
+
 "$curl_dir/plan_async.sh" "$scene_id" >"$tmp/async"
 check "plan_async.sh: events end with done" grep -q '^event: done' "$tmp/async"
 check "plan_async.sh: the job succeeded" last_line "$tmp/async" 'd["state"] == "succeeded"'
