@@ -9,6 +9,7 @@ namespace cast::api {
 namespace {
 
 using json = nlohmann::json;
+using planning::ExecutionMeasurement;
 
 [[noreturn]] void bad(const std::string& path, const std::string& what) {
   throw ApiError(ErrorCode::kInvalidRequest, path, what);
@@ -51,7 +52,7 @@ ExecutionMeasurement measurementFromJson(const json& m, const std::string& path,
           "sigma, sigma_velocity)");
     }
   }
-  ExecutionMeasurement out;
+  planning::ExecutionMeasurement out;
   if (!m.contains("t") || !m.at("t").is_number() || !std::isfinite(m.at("t").get<double>()) ||
       m.at("t").get<double>() < 0.0) {
     bad(path + "/t", "expected the execution time in s (a finite number >= 0)");
@@ -98,10 +99,10 @@ ExecutionMeasurement measurementFromJson(const json& m, const std::string& path,
 
 }  // namespace
 
-std::vector<ExecutionMeasurement> measurementsFromJson(const json& body,
-                                                       const robot::RobotModel& model) {
+std::vector<planning::ExecutionMeasurement> measurementsFromJson(const json& body,
+                                                                 const robot::RobotModel& model) {
   if (!body.is_object()) bad("", "expected a JSON object");
-  std::vector<ExecutionMeasurement> out;
+  std::vector<planning::ExecutionMeasurement> out;
   if (!body.contains("measurements")) {
     out.push_back(measurementFromJson(body, "", model));
     return out;

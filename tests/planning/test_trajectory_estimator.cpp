@@ -8,6 +8,7 @@
 #include "cast/planning/trajectory_estimator.hpp"
 
 #include "cast/gp/gp_prior.hpp"
+#include "cast/planning/execution.hpp"
 #include "cast/planning/replanning.hpp"
 
 #include "support/collision_fixture.hpp"
@@ -275,6 +276,56 @@ TEST(Remainder, ThroughAnObstacleItIsRefusedWithTheLinkThatWouldHitIt) {
   const Remainder free = planRemainder(*p.problem.robot, *p.problem.field, estimator, 6.0, 0.0, {});
   EXPECT_TRUE(free.checked) << free.violation;
   EXPECT_LT(rest.obstacle_m, free.obstacle_m);
+}
+
+TEST(MotionExecution, ARefusedBatchChangesNothingAndAnAcceptedOneReplans) {
+  const Planned& p = planned();
+  const TimedTrajectory first =
+      timeParameterize(p.problem.robot->robot(), p.result.states, p.result.dt, {});
+  MotionExecution execution(p.problem, p.options, p.result.states, {}, first);
+  const graph::Values before = execution.estimator().states();
+  auto at = [&](double t, double lag) {
+    ExecutionMeasurement m;
+    m.t = t;
+    for (int j = 0; j < 18; ++j) m.joints.push_back(j);
+    m.q = execution.plannedAt(t);
+    m.q[0] -= lag;
+    m.sigma_q = Eigen::VectorXd::Constant(18, 5e-4);
+    return m;
+  };
+  const double t = 0.4 * first.duration_s;
+  try {
+    execution.apply({at(t, 0.0), at(t, 0.0)});
+    ADD_FAILURE() << "accepted a batch with a repeated time";
+  } catch (const MeasurementRefused& e) {
+    EXPECT_EQ(e.reason(), MeasurementRefused::Reason::kOutOfOrder);
+    EXPECT_EQ(e.index(), 1u);
+  }
+  try {
+    execution.apply({at(t, 0.3)});
+    ADD_FAILURE() << "accepted a measurement 0.3 m off";
+  } catch (const MeasurementRefused& e) {
+    EXPECT_EQ(e.reason(), MeasurementRefused::Reason::kFarFromPlan);
+    EXPECT_NE(std::string(e.what()).find("bridge1_joint_EA_X"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(execution.batches(), 0);
+  EXPECT_EQ(execution.revision(), 1);
+  for (std::size_t k = 0; k < before.size(); ++k) {
+    EXPECT_EQ(execution.estimator().states()[k], before[k]);
+  }
+
+  const Eigen::VectorXd planned_then = execution.plannedAt(t);
+  const ExecutionUpdate update = execution.apply({at(t, 0.01)});
+  EXPECT_EQ(update.batch, 1);
+  EXPECT_NEAR(update.deviation, 0.01, 1e-12);
+  EXPECT_EQ(update.deviation_joint, 0);
+  EXPECT_TRUE(update.replanned) << update.refused;
+  EXPECT_EQ(execution.revision(), 2);
+  EXPECT_DOUBLE_EQ(execution.offeredStart(), t);
+  // The new remainder starts at the estimate, close to the (precise) measurement.
+  const Eigen::VectorXd now = execution.plannedAt(t);
+  EXPECT_NEAR(now[0], planned_then[0] - 0.01, 2e-3);
+  EXPECT_THROW(execution.apply({at(t, 0.0)}), MeasurementRefused);  // not after the last
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 // kSigmaVelocity for velocities. At most kMaxBatch measurements.
 
 #include "cast/api/api_error.hpp"
+#include "cast/planning/execution.hpp"
 #include "cast/planning/pipeline.hpp"
 #include "cast/robot/robot_model.hpp"
 
@@ -26,17 +27,10 @@ inline constexpr double kSigmaPrismatic = 5e-4;  ///< m
 inline constexpr double kSigmaVelocity = 1e-2;   ///< rad/s or m/s
 inline constexpr std::size_t kMaxBatch = 1000;
 
-struct ExecutionMeasurement {
-  double t = 0.0;           ///< execution time (s)
-  std::vector<int> joints;  ///< stacked indices, as measured
-  Eigen::VectorXd q, sigma_q;
-  Eigen::VectorXd qd, sigma_qd;  ///< empty without velocities
-};
-
 /// @throws ApiError kInvalidRequest with the field's JSON pointer ("/measurements/2/sigma"), or
 /// kInvalidGroupName, or kMeasurementOutOfOrder for times that do not increase within the batch.
-std::vector<ExecutionMeasurement> measurementsFromJson(const nlohmann::json& body,
-                                                       const robot::RobotModel& model);
+std::vector<planning::ExecutionMeasurement> measurementsFromJson(const nlohmann::json& body,
+                                                                 const robot::RobotModel& model);
 
 nlohmann::json optimizedJson(const planning::PlanResult::Optimized& optimized);
 /// @throws ApiError kInvalidRequest (path "/optimized/...") for a malformed stored value.

@@ -1,0 +1,105 @@
+#pragma once
+// One motion being executed: the estimator of the plan and the remainder being executed, folding
+// measurement batches in (what an execution of cast-server runs per batch, and what
+// scripts/bench execution times). A batch, at execution times t (s from the execution's start):
+//   1. is checked: times after the last measurement, every measured joint within max_deviation
+//      of the remainder being executed at its time, the measured configuration collision-free
+//      (sphere model); a refused batch changes nothing;
+//   2. maps each t to GP time through the timing of the remainder being executed
+//      (TimedSample::s, linear between samples);
+//   3. fixes the states before the first measurement's GP time (the executed past) and folds the
+//      batch into the estimator (one incremental update);
+//   4. re-plans the rest from the last measurement's GP time at the robot's path speed there,
+//      checked conservatively (planRemainder); a checked remainder replaces the one being
+//      executed from the last measurement's time on, a failed check keeps it.
+
+#include "cast/planning/replanning.hpp"
+#include "cast/planning/trajectory_estimator.hpp"
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cast::planning {
+
+/// A batch refused before it touched anything. `index` is the measurement's position in it.
+class MeasurementRefused : public std::invalid_argument {
+ public:
+  enum class Reason {
+    kOutOfOrder,  ///< at or before the last measurement
+    kFarFromPlan  ///< beyond max_deviation, or in collision
+  };
+  MeasurementRefused(Reason reason, std::size_t index, const std::string& message)
+      : std::invalid_argument(message), reason_(reason), index_(index) {}
+  Reason reason() const { return reason_; }
+  std::size_t index() const { return index_; }
+
+ private:
+  Reason reason_;
+  std::size_t index_;
+};
+
+/// Some or all joints measured at execution time t.
+struct ExecutionMeasurement {
+  double t = 0.0;
+  std::vector<int> joints;  ///< stacked indices
+  Eigen::VectorXd q, sigma_q;
+  Eigen::VectorXd qd, sigma_qd;  ///< empty without velocities
+};
+
+struct ExecutionUpdate {
+  int batch = 0;  ///< 1, 2, ...
+  double t_now = 0.0;
+  double s_now = 0.0;      ///< its GP time
+  double deviation = 0.0;  ///< the largest |measured - executed| of the batch (rad or m)
+  int deviation_joint = -1;
+  graph::IncrementalReport estimator;
+  double estimator_ms = 0.0;
+  double update_ms = 0.0;  ///< the whole update: checks, estimator, re-planning
+  bool replanned = false;
+  std::string refused;                    ///< why no remainder was offered (empty when replanned)
+  double obstacle_m = 0.0, self_m = 0.0;  ///< the re-planned remainder's check (replanning.hpp)
+};
+
+class MotionExecution {
+ public:
+  /// `first` is the remainder executed from t = 0 (the plan's certified trajectory, timed from
+  /// `states`, its samples carrying their GP times).
+  /// @throws std::invalid_argument as TrajectoryEstimator, or for a `first` without samples.
+  MotionExecution(GpmpProblem problem, const GpmpOptions& options,
+                  std::vector<Eigen::VectorXd> states, TimingOptions timing, TimedTrajectory first,
+                  double max_deviation = 0.25);
+
+  /// @throws MeasurementRefused (nothing changes), std::invalid_argument for a malformed
+  /// measurement (as TrajectoryEstimator::add).
+  ExecutionUpdate apply(const std::vector<ExecutionMeasurement>& batch, bool check = true);
+
+  const TrajectoryEstimator& estimator() const { return estimator_; }
+  /// The remainder being executed and the execution time its first sample is at.
+  const TimedTrajectory& offered() const { return offered_; }
+  double offeredStart() const { return offered_start_; }
+  int revision() const { return revision_; }  ///< 1 for `first`, +1 per offered remainder
+  int batches() const { return batches_; }
+  /// The last measurement's time (-inf before the first).
+  double lastTime() const { return last_t_; }
+  /// The configuration of the remainder being executed at execution time t (linear between
+  /// samples; its first or last configuration outside it).
+  Eigen::VectorXd plannedAt(double t) const;
+
+ private:
+  GpmpProblem problem_;
+  TimingOptions timing_;
+  TrajectoryEstimator estimator_;
+  TimedTrajectory offered_;
+  double offered_start_ = 0.0;
+  int revision_ = 1;
+  int batches_ = 0;
+  double last_t_;
+  double max_deviation_;
+};
+
+}  // namespace cast::planning

@@ -1,0 +1,138 @@
+#include "cast/planning/execution.hpp"
+
+#include "cast/planning/sphere_checker.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace cast::planning {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// Where the remainder is at time t from its start: configuration, GP time and path speed ds/dt.
+struct Point {
+  Eigen::VectorXd q;
+  double s = 0.0;
+  double path_speed = 0.0;
+};
+
+Point pointAt(const TimedTrajectory& trajectory, double t) {
+  const auto& samples = trajectory.samples;
+  if (t <= samples.front().t) return {samples.front().q, samples.front().s, 0.0};
+  if (t >= samples.back().t) return {samples.back().q, samples.back().s, 0.0};
+  const auto next = std::upper_bound(samples.begin(), samples.end(), t,
+                                     [](double time, const TimedSample& s) { return time < s.t; });
+  const TimedSample& b = *next;
+  const TimedSample& a = *(next - 1);
+  const double w = (t - a.t) / (b.t - a.t);
+  return {(1.0 - w) * a.q + w * b.q, (1.0 - w) * a.s + w * b.s, (b.s - a.s) / (b.t - a.t)};
+}
+
+}  // namespace
+
+MotionExecution::MotionExecution(GpmpProblem problem, const GpmpOptions& options,
+                                 std::vector<Eigen::VectorXd> states, TimingOptions timing,
+                                 TimedTrajectory first, double max_deviation)
+    : problem_(std::move(problem)),
+      timing_(timing),
+      estimator_(problem_, options, std::move(states)),
+      offered_(std::move(first)),
+      last_t_(-std::numeric_limits<double>::infinity()),
+      max_deviation_(max_deviation) {
+  if (offered_.samples.empty()) {
+    throw std::invalid_argument("execution: the first remainder has no samples");
+  }
+}
+
+Eigen::VectorXd MotionExecution::plannedAt(double t) const {
+  return pointAt(offered_, t - offered_start_).q;
+}
+
+ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& batch, bool check) {
+  const auto start = Clock::now();
+  if (batch.empty()) throw std::invalid_argument("execution: an empty batch");
+  const robot::RobotModel& model = problem_.robot->robot();
+  ExecutionUpdate out;
+  std::vector<JointMeasurement> folded;
+  SphereChecker checker(*problem_.robot, *problem_.field);
+  double previous = last_t_;
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    const ExecutionMeasurement& m = batch[i];
+    if (!(m.t > previous)) {
+      throw MeasurementRefused(MeasurementRefused::Reason::kOutOfOrder, i,
+                               "times must increase: " + std::to_string(m.t) +
+                                   " s is not after the measurement at " +
+                                   std::to_string(previous) + " s");
+    }
+    previous = m.t;
+    const Point planned = pointAt(offered_, m.t - offered_start_);
+    Eigen::VectorXd q = planned.q;
+    for (std::size_t k = 0; k < m.joints.size(); ++k) {
+      const int j = m.joints[k];
+      const double off = std::abs(m.q[static_cast<Eigen::Index>(k)] - planned.q[j]);
+      if (off > out.deviation) {
+        out.deviation = off;
+        out.deviation_joint = j;
+      }
+      q[j] = m.q[static_cast<Eigen::Index>(k)];
+    }
+    if (check && out.deviation > max_deviation_) {
+      std::ostringstream text;
+      text << model.actuatedJoint(out.deviation_joint).name << " is " << out.deviation
+           << " from the trajectory being executed (more than " << max_deviation_
+           << "): a collision, the wrong robot or the wrong plan? Not folded in";
+      throw MeasurementRefused(MeasurementRefused::Reason::kFarFromPlan, i, text.str());
+    }
+    if (check && !checker.valid(q)) {
+      throw MeasurementRefused(
+          MeasurementRefused::Reason::kFarFromPlan, i,
+          "the measured configuration is in collision: " + checker.conflict(q));
+    }
+    JointMeasurement z;
+    z.time_s = std::min(planned.s, estimator_.duration());
+    z.joints = m.joints;
+    z.q = m.q;
+    z.sigma_q = m.sigma_q;
+    z.qd = m.qd;
+    z.sigma_qd = m.sigma_qd;
+    folded.push_back(std::move(z));
+  }
+  out.t_now = batch.back().t;
+  const Point now = pointAt(offered_, out.t_now - offered_start_);
+  out.s_now = now.s;
+  const auto estimator_start = Clock::now();
+  estimator_.fixBefore(folded.front().time_s);
+  out.estimator = estimator_.add(folded);
+  out.estimator_ms = msSince(estimator_start);
+  if (now.s >= estimator_.duration() - 1e-9) {
+    out.refused = "the motion has ended: nothing remains to re-plan";
+  } else {
+    Remainder rest =
+        planRemainder(*problem_.robot, *problem_.field, estimator_, now.s, now.path_speed, timing_);
+    out.obstacle_m = rest.obstacle_m;
+    out.self_m = rest.self_m;
+    if (rest.checked) {
+      offered_ = std::move(rest.trajectory);
+      offered_start_ = out.t_now;
+      ++revision_;
+      out.replanned = true;
+    } else {
+      out.refused = rest.violation;
+    }
+  }
+  ++batches_;
+  out.batch = batches_;
+  last_t_ = out.t_now;
+  out.update_ms = msSince(start);
+  return out;
+}
+
+}  // namespace cast::planning
