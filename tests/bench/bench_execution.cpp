@@ -6,6 +6,10 @@
 //     outside the timed region, as a live execution keeps it);
 //   - BatchReSolve: Levenberg-Marquardt on the same graph with the measurement, warm-started at
 //     the plan, with the planner's settings.
+// And the whole update of an execution (MotionExecution::apply: checks, estimator, re-planned
+// and checked remainder), streamed from the simulated cell at 10 and 50 Hz along the same plan
+// timed as the planner times it: ExecutionUpdate reports the median and p99 update time of the
+// measurements in the first, middle and last third of the motion.
 // Counters: cpu_ms (the process's CPU time per update, the figure GTSAM's iSAM2 was measured in
 // on this machine type: 16 / 3.2 / 1.0 ms at k = 5 / 20 / 35), the passes and factor
 // relinearizations of an update, and cost_rel, the update's cost relative to a batch solve of the
@@ -14,10 +18,14 @@
 #include "bench_transit.hpp"
 
 #include "cast/gp/measurement_factor.hpp"
+#include "cast/planning/execution.hpp"
+#include "cast/planning/simulated_cell.hpp"
 #include "cast/planning/trajectory_estimator.hpp"
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
 #include <ctime>
 #include <map>
 #include <stdexcept>
@@ -153,6 +161,62 @@ BENCHMARK(BM_BatchReSolve)
     ->ArgNames({"k", "threads"})
     ->ArgsProduct({{5, 20, 35}, {1, 2}})
     ->Unit(benchmark::kMillisecond);
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto n = static_cast<double>(v.size());
+  return v[static_cast<std::size_t>(std::min(n - 1.0, std::floor(q * n)))];
+}
+
+void BM_ExecutionUpdate(benchmark::State& state) {
+  const double rate = static_cast<double>(state.range(0));
+  const Converged& c = converged(1);
+  const planning::GpmpProblem& problem = bench::transitProblem(false);
+  const robot::RobotModel& model = problem.robot->robot();
+  // The plan as the pipeline hands it out: ends exact, knot velocities from the positions.
+  std::vector<Eigen::VectorXd> states = c.states;
+  const int dof = model.dof();
+  states.front().tail(dof).setZero();
+  states.back().tail(dof).setZero();
+  const double dt = c.options.duration_s / (c.options.support_states - 1);
+  states = planning::velocitiesFromPositions(std::move(states), dt);
+  const planning::TimingOptions timing;
+  const planning::TimedTrajectory first = planning::timeParameterize(model, states, dt, timing);
+  std::vector<double> phases[3];
+  int replanned = 0, refused = 0;
+  std::vector<double> estimator_ms, passes;
+  for (auto _ : state) {
+    state.PauseTiming();
+    planning::MotionExecution execution(problem, c.options, states, timing, first);
+    planning::SimulatedCell cell(model, states.front().head(dof));
+    state.ResumeTiming();
+    for (double t = 1.0 / rate; t < first.duration_s; t += 1.0 / rate) {
+      planning::ExecutionMeasurement m;
+      m.t = t;
+      for (int j = 0; j < dof; ++j) m.joints.push_back(j);
+      m.q = cell.advance(t, [&](double time) { return execution.plannedAt(time); });
+      m.sigma_q = Eigen::VectorXd::Constant(dof, 5e-4);
+      const planning::ExecutionUpdate update = execution.apply({m});
+      const int phase = std::min(2, static_cast<int>(3.0 * t / first.duration_s));
+      phases[phase].push_back(update.update_ms);
+      estimator_ms.push_back(update.estimator_ms);
+      passes.push_back(update.estimator.passes);
+      replanned += update.replanned ? 1 : 0;
+      refused += update.replanned ? 0 : 1;
+    }
+  }
+  const char* names[] = {"early", "mid", "late"};
+  for (int p = 0; p < 3; ++p) {
+    state.counters[std::string(names[p]) + "_median_ms"] = quantile(phases[p], 0.5);
+    state.counters[std::string(names[p]) + "_p99_ms"] = quantile(phases[p], 0.99);
+  }
+  state.counters["estimator_median_ms"] = quantile(estimator_ms, 0.5);
+  state.counters["passes_median"] = quantile(passes, 0.5);
+  state.counters["replanned"] = replanned / static_cast<double>(state.iterations());
+  state.counters["refused"] = refused / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_ExecutionUpdate)->ArgNames({"hz"})->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -25,28 +25,40 @@ Eigen::VectorXd stateAt(const TrajectoryEstimator& estimator, double s) {
 class ConservativeCheck {
  public:
   ConservativeCheck(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field)
-      : robot_(robot), field_(field), ws_(robot.robot()) {}
+      : robot_(robot),
+        field_(field),
+        ws_(robot.robot()),
+        centres_(robot.spheres().spheres().size()),
+        bounds_(robot.robot().links().size()) {}
 
   // The clearances at q must exceed what the robot can move by `travel` (per joint, >= 0).
-  // Returns an empty string when they do, else what failed.
+  // Returns an empty string when they do, else what failed. A link (a pair) whose bounding
+  // sphere clears the margin needs none of its spheres.
   std::string at(const Eigen::VectorXd& q, const Eigen::VectorXd& travel, Remainder& out) {
     robot::forwardKinematics(robot_.robot(), ws_, q);
     const auto spheres = robot_.spheres().spheres();
+    for (std::size_t k = 0; k < spheres.size(); ++k) {
+      centres_[k] = ws_.X_WL(spheres[k].link) * spheres[k].sphere.center;
+    }
+    const auto links = robot_.robot().links();
+    for (std::size_t l = 0; l < links.size(); ++l) {
+      bounds_[l] = ws_.X_WL(static_cast<int>(l)) * robot_.boundCenter(static_cast<int>(l));
+    }
     const double bound = field_.interpolationBound();
     const robot::MotionBounds& motion = robot_.motionBounds();
-    auto centre = [&](int k) {
-      const auto& s = spheres[static_cast<std::size_t>(k)];
-      return Eigen::Vector3d(ws_.X_WL(s.link) * s.sphere.center);
-    };
-    const auto links = robot_.robot().links();
     for (const auto& link : robot_.obstacleLinks()) {
       const double margin = motion.link(link.link, travel);
+      const auto l = static_cast<std::size_t>(link.link);
+      const double coarse = field_.distance(bounds_[l]) - bound - robot_.boundRadius(link.link);
+      if (coarse > margin && coarse >= out.obstacle_m) continue;
       for (int sphere = link.first; sphere < link.first + link.count; ++sphere) {
-        const double clearance = field_.distance(centre(sphere)) - bound - robot_.radius(sphere);
+        const double clearance =
+            field_.distance(centres_[static_cast<std::size_t>(sphere)]) - bound -
+            robot_.radius(sphere);
         out.obstacle_m = std::min(out.obstacle_m, clearance);
         if (clearance <= margin) {
           std::ostringstream text;
-          text << links[static_cast<std::size_t>(link.link)].name << " comes within " << clearance
+          text << links[l].name << " comes within " << clearance
                << " m of the scene, less than the " << margin
                << " m it can move before the next sample";
           return text.str();
@@ -55,14 +67,21 @@ class ConservativeCheck {
     }
     for (const auto& pair : robot_.pairs()) {
       const double margin = motion.pair(pair.link_a, pair.link_b, travel);
+      const auto la = static_cast<std::size_t>(pair.link_a);
+      const auto lb = static_cast<std::size_t>(pair.link_b);
+      const double coarse = (bounds_[la] - bounds_[lb]).norm() - robot_.boundRadius(pair.link_a) -
+                            robot_.boundRadius(pair.link_b);
+      if (coarse > margin && coarse >= out.self_m) continue;
       for (int a = pair.first_a; a < pair.first_a + pair.count_a; ++a) {
         for (int b = pair.first_b; b < pair.first_b + pair.count_b; ++b) {
-          const double gap = (centre(a) - centre(b)).norm() - robot_.radius(a) - robot_.radius(b);
+          const double gap = (centres_[static_cast<std::size_t>(a)] -
+                              centres_[static_cast<std::size_t>(b)])
+                                 .norm() -
+                             robot_.radius(a) - robot_.radius(b);
           out.self_m = std::min(out.self_m, gap);
           if (gap <= margin) {
             std::ostringstream text;
-            text << links[static_cast<std::size_t>(pair.link_a)].name << " and "
-                 << links[static_cast<std::size_t>(pair.link_b)].name << " come within " << gap
+            text << links[la].name << " and " << links[lb].name << " come within " << gap
                  << " m, less than the " << margin << " m they can close before the next sample";
             return text.str();
           }
@@ -76,6 +95,8 @@ class ConservativeCheck {
   const costs::RobotCollisionModel& robot_;
   const geometry::DistanceField& field_;
   robot::KinematicsWorkspace ws_;
+  std::vector<Eigen::Vector3d> centres_;  // per sphere, at the sample
+  std::vector<Eigen::Vector3d> bounds_;   // per link: its bounding sphere's centre
 };
 
 }  // namespace
