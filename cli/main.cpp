@@ -27,11 +27,13 @@ commands:
                                               a scene's signed distance field at points
   plan REQUEST.json                           plan one motion (API.md's plan request, inline
                                               scene); prints the plan answer
-  assemble ASSEMBLY.json [--format json|table] [--out DIR] [--plots DIR]
+  assemble ASSEMBLY.json [--format json|table] [--out DIR] [--plots DIR] [--execute HZ]
                                               run an assembly sequence; --out writes each
                                               maneuver's compas_fab trajectory to DIR, --plots
                                               the SVG plots (joints, velocities, clearance,
-                                              tool paths) to DIR
+                                              tool paths) to DIR, --execute executes every
+                                              planned maneuver on the simulated cell with
+                                              measurements at HZ (tables: --format table)
   cable simulate [--robot ...] --arm GROUP [--samples 4096] [--seed 1] [--nodes 10] --out FILE
                                               rest shapes of an arm's cable housing (XPBD)
   cable train DATA [--hidden 32,32] [--seed 1] [--out FILE]

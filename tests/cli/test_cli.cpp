@@ -307,6 +307,25 @@ TEST(CastCli, AssembleTheFirstStepOfTheExample) {
   std::filesystem::remove_all(out_dir);
 }
 
+TEST(CastCli, AssembleExecutesOnTheSimulatedCell) {
+  nlohmann::json assembly = readJson(kExample + "assembly.json");
+  nlohmann::json step = assembly["steps"][0];
+  step["maneuvers"] = nlohmann::json::array({step["maneuvers"][0]});
+  step.erase("place");
+  assembly["steps"] = nlohmann::json::array({step});
+  const std::string file = writeTemp("cast_cli_execute", assembly);
+  const CliResult run = cast("assemble " + file + " --format table --execute 5");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const auto table =
+      run.out.find("## Execution on the simulated cell (every joint measured at 5 Hz");
+  ASSERT_NE(table, std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("| 1 | left column | reach column_left | ", table), std::string::npos)
+      << run.out;
+  EXPECT_NE(run.out.find("| left column | 1 | ", table), std::string::npos) << run.out;
+  expectUsageError(cast("assemble " + file + " --execute 0"), "--execute");
+  expectUsageError(cast("assemble " + file + " --execute fast"), "--execute");
+}
+
 TEST(CastCli, AssembleReportsJsonAndFailures) {
   nlohmann::json assembly = readJson(kExample + "assembly.json");
   nlohmann::json step = assembly["steps"][0];

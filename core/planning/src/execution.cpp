@@ -13,6 +13,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The measurements' standard deviation (rad or m): the server's default (docs/execution.md).
+constexpr double kSimulatedSigma = 5e-4;
+
 double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
@@ -132,6 +135,64 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
   out.batch = batches_;
   last_t_ = out.t_now;
   out.update_ms = msSince(start);
+  return out;
+}
+
+ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& plan,
+                                   const PlanOptions& options, double rate_hz,
+                                   const CellOptions& cell_options) {
+  if (plan.optimized.states.size() < 2) {
+    throw std::invalid_argument("simulated execution: the plan has no optimized states");
+  }
+  if (!(rate_hz >= 1.0 && rate_hz <= 1000.0)) {
+    throw std::invalid_argument("simulated execution: the rate must be within 1-1000 Hz");
+  }
+  const robot::RobotModel& model = scene.robot->robot();
+  const int dof = model.dof();
+  GpmpProblem problem;
+  problem.robot = scene.robot;
+  problem.field = scene.field;
+  problem.start = plan.optimized.states.front().head(dof);
+  problem.goal = plan.optimized.states.back().head(dof);
+  problem.fixed_joints = plan.optimized.fixed_joints;
+  GpmpOptions gpmp = options.gpmp;
+  gpmp.sigma_obstacle = plan.optimized.sigma_obstacle;
+  gpmp.sigma_self = plan.optimized.sigma_self;
+  MotionExecution execution(problem, gpmp, plan.optimized.states, options.timing, plan.trajectory);
+  SimulatedCell cell(model, problem.start, cell_options);
+  ExecutionSummary out;
+  std::vector<double> times;
+  std::vector<Eigen::VectorXd> executed;
+  const double duration = plan.trajectory.duration_s;
+  for (double t = 1.0 / rate_hz; t < duration; t += 1.0 / rate_hz) {
+    ExecutionMeasurement m;
+    m.t = t;
+    for (int j = 0; j < dof; ++j) m.joints.push_back(j);
+    m.q = cell.advance(t, [&](double time) { return execution.plannedAt(time); });
+    m.sigma_q = Eigen::VectorXd::Constant(dof, kSimulatedSigma);
+    Eigen::VectorXd state = Eigen::VectorXd::Zero(2 * dof);
+    state.head(dof) = cell.actual();
+    executed.push_back(state);
+    const ExecutionUpdate update = execution.apply({m});
+    times.push_back(update.update_ms);
+    out.deviation_before += update.deviation;
+    out.deviation_after += (m.q - execution.plannedAt(t)).cwiseAbs().maxCoeff();
+    ++out.updates;
+    if (update.replanned) ++out.replanned;
+    if (!update.replanned && update.refused.find("has ended") == std::string::npos) {
+      if (out.refused++ == 0) out.first_refusal = update.refused;
+    }
+  }
+  if (out.updates > 0) {
+    out.deviation_before /= out.updates;
+    out.deviation_after /= out.updates;
+    std::sort(times.begin(), times.end());
+    const auto n = static_cast<double>(times.size());
+    out.update_median_ms = times[times.size() / 2];
+    out.update_p99_ms = times[static_cast<std::size_t>(std::min(n - 1.0, std::floor(0.99 * n)))];
+    out.executed_obstacle_m =
+        sphereClearance(*scene.robot, *scene.field, executed, 1.0, 0).obstacle_m;
+  }
   return out;
 }
 

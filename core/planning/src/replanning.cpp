@@ -115,6 +115,7 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
   const double dt = (duration - start_gp_s) / intervals;
   std::vector<Eigen::VectorXd> states;
   for (int i = 0; i <= intervals; ++i) states.push_back(stateAt(estimator, start_gp_s + i * dt));
+  estimator.project(states);
   TimingOptions options = timing;
   options.start_path_speed = start_path_speed;
 

@@ -13,7 +13,9 @@
 //      checked conservatively (planRemainder); a checked remainder replaces the one being
 //      executed from the last measurement's time on, a failed check keeps it.
 
+#include "cast/planning/pipeline.hpp"
 #include "cast/planning/replanning.hpp"
+#include "cast/planning/simulated_cell.hpp"
 #include "cast/planning/trajectory_estimator.hpp"
 
 #include <Eigen/Core>
@@ -101,5 +103,28 @@ class MotionExecution {
   double last_t_;
   double max_deviation_;
 };
+
+/// A planned motion executed on the simulated cell with every joint measured at `rate_hz`.
+struct ExecutionSummary {
+  int updates = 0;
+  int replanned = 0;  ///< remainders offered
+  int refused = 0;    ///< updates whose remainder failed its check (the previous one kept)
+  std::string first_refusal;  ///< why the first of them failed
+  double update_median_ms = 0.0, update_p99_ms = 0.0;
+  /// The largest |measured - executed| joint difference (rad or m) of each update, before it
+  /// (against the remainder being executed) and after it (against the estimate it offered),
+  /// averaged over the updates.
+  double deviation_before = 0.0, deviation_after = 0.0;
+  /// The least sphere clearance (field distance less the radius) of what the cell actually did,
+  /// at the reports.
+  double executed_obstacle_m = 0.0;
+};
+
+/// Executes `plan` (a succeeded planMotion result with its optimized states) in `scene` with
+/// `options`' optimizer and timing. @throws std::invalid_argument for a plan without optimized
+/// states or a rate outside 1-1000 Hz.
+ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& plan,
+                                   const PlanOptions& options, double rate_hz,
+                                   const CellOptions& cell = {});
 
 }  // namespace cast::planning

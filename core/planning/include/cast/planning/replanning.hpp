@@ -1,7 +1,8 @@
 #pragma once
 // The rest of a motion under way, re-planned from the execution estimate: the GP trajectory from
-// GP time s0 to the goal (TrajectoryEstimator's states), re-timed within the limits from the
-// robot's current path speed, and checked conservatively before it may be offered:
+// GP time s0 to the goal (TrajectoryEstimator's states, projected into the joint limits as the
+// optimizer projects), re-timed within the limits from the robot's current path speed, and
+// checked conservatively before it may be offered:
 //   - at every sample, every obstacle-facing sphere clears the field less its interpolation bound
 //     (a lower bound of the distance to the scene's meshes, which the spheres contain) by more
 //     than its link can move before the next sample, and every sphere pair of the self-collision

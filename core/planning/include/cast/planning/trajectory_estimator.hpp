@@ -54,6 +54,9 @@ class TrajectoryEstimator {
   double dt() const { return built_.dt; }
   double duration() const { return built_.dt * (static_cast<double>(states().size()) - 1.0); }
   int interpolation() const { return built_.interpolation; }
+  /// Into the joint limits, with the held joints at their start values and at rest (the
+  /// optimizer's projection): the estimate's soft limit costs may leave them a little.
+  void project(std::vector<Eigen::VectorXd>& states) const { built_.project(states); }
   /// The graph's error at the estimate, by term (measurements included).
   CostTerms terms() const;
   const graph::IncrementalSolver& solver() const { return solver_; }
