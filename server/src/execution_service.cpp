@@ -89,7 +89,8 @@ struct ExecutionService::Execution {
                    {"replanned", update.replanned},
                    {"refused", update.replanned ? json(nullptr) : json(update.refused)},
                    {"update_ms", update.update_ms},
-                   {"estimator_ms", update.estimator_ms}};
+                   {"estimator_ms", update.estimator_ms},
+        {"replan_ms", update.replan_ms}};
     if (update.replanned || !update.refused.empty()) {
       report["clearance_m"] = {{"obstacle", update.obstacle_m}, {"self", update.self_m}};
     }

@@ -106,6 +106,7 @@ void BM_EstimatorUpdate(benchmark::State& state) {
   double cpu = 0.0, cost = 0.0;
   int passes = 0, relinearized = 0, first_key = 0;
   double linearize_ms = 0.0, solve_ms = 0.0, evaluate_ms = 0.0;
+  int skipped = 0;
   for (auto _ : state) {
     state.PauseTiming();
     planning::TrajectoryEstimator estimator(problem, c.options, c.states);
@@ -122,6 +123,7 @@ void BM_EstimatorUpdate(benchmark::State& state) {
     linearize_ms = report.linearize_ms;
     solve_ms = report.solve_ms;
     evaluate_ms = report.evaluate_ms;
+    skipped = report.skipped;
     cost = estimator.solver().error();
     state.ResumeTiming();
   }
@@ -133,6 +135,7 @@ void BM_EstimatorUpdate(benchmark::State& state) {
   state.counters["linearize_ms"] = linearize_ms;
   state.counters["solve_ms"] = solve_ms;
   state.counters["evaluate_ms"] = evaluate_ms;
+  state.counters["skipped"] = skipped;
   state.counters["cost_rel"] = (cost - reference) / reference;
 }
 BENCHMARK(BM_EstimatorUpdate)
@@ -185,7 +188,7 @@ void BM_ExecutionUpdate(benchmark::State& state) {
   const planning::TimedTrajectory first = planning::timeParameterize(model, states, dt, timing);
   std::vector<double> phases[3];
   int replanned = 0, refused = 0;
-  std::vector<double> estimator_ms, passes;
+  std::vector<double> estimator_ms, replan_ms, passes, phase_estimator[3], phase_passes[3];
   for (auto _ : state) {
     state.PauseTiming();
     planning::MotionExecution execution(problem, c.options, states, timing, first);
@@ -201,6 +204,9 @@ void BM_ExecutionUpdate(benchmark::State& state) {
       const int phase = std::min(2, static_cast<int>(3.0 * t / first.duration_s));
       phases[phase].push_back(update.update_ms);
       estimator_ms.push_back(update.estimator_ms);
+      replan_ms.push_back(update.replan_ms);
+      phase_estimator[phase].push_back(update.estimator_ms);
+      phase_passes[phase].push_back(update.estimator.passes);
       passes.push_back(update.estimator.passes);
       replanned += update.replanned ? 1 : 0;
       refused += update.replanned ? 0 : 1;
@@ -210,8 +216,11 @@ void BM_ExecutionUpdate(benchmark::State& state) {
   for (int p = 0; p < 3; ++p) {
     state.counters[std::string(names[p]) + "_median_ms"] = quantile(phases[p], 0.5);
     state.counters[std::string(names[p]) + "_p99_ms"] = quantile(phases[p], 0.99);
+    state.counters[std::string(names[p]) + "_estimator_ms"] = quantile(phase_estimator[p], 0.5);
+    state.counters[std::string(names[p]) + "_passes"] = quantile(phase_passes[p], 0.5);
   }
   state.counters["estimator_median_ms"] = quantile(estimator_ms, 0.5);
+  state.counters["replan_median_ms"] = quantile(replan_ms, 0.5);
   state.counters["passes_median"] = quantile(passes, 0.5);
   state.counters["replanned"] = replanned / static_cast<double>(state.iterations());
   state.counters["refused"] = refused / static_cast<double>(state.iterations());

@@ -75,6 +75,32 @@ TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
   EXPECT_GT(floor_active, 0);
 }
 
+// Every cost's zero radius: zero where a hinge is active; where all are inactive, no
+// configuration within it (random ones, and two corners of the box) has a non-zero residual.
+TEST_F(Costs, ZeroRadiiHoldEverywhereWithinThem) {
+  const auto field = fieldWithBox({5.47, 2.0, 1.05});
+  const ObstacleCost obstacle(model_, field, pool_, 0.10);
+  const SelfCollisionCost self(model_, pool_, 0.05);
+  const JointLimitCost limits(model_->robot(), 0.0);
+  const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
+  EXPECT_EQ(near.zeroRadius(testing::reachingDown(), 0), 0.0);  // active there
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (const ConfigurationCost* cost :
+       std::initializer_list<const ConfigurationCost*>{&obstacle, &self, &limits}) {
+    const Eigen::VectorXd q = testing::reachingDown();
+    const double radius = cost->zeroRadius(q, 0);
+    ASSERT_GT(radius, 0.0);
+    Eigen::VectorXd e(cost->dim());
+    for (int trial = 0; trial < 200; ++trial) {
+      Eigen::VectorXd step(q.size());
+      for (auto& v : step) v = trial < 2 ? (trial == 0 ? 1.0 : -1.0) : unit(rng);
+      cost->evaluate(q + radius * step, e, nullptr, 0);
+      EXPECT_EQ(e.norm(), 0.0) << "trial " << trial;
+    }
+  }
+}
+
 TEST_F(Costs, ObstacleResidualsAreTheHingesGroupedByLink) {
   const auto field = fieldWithBox({5.47, 2.0, 1.25});
   const ObstacleCost cost(model_, field, pool_, 0.10);

@@ -98,6 +98,7 @@ TEST(TrajectoryEstimator, OnAFreeTransitOneIncrementalPassEqualsTheBatchReSolve)
   const graph::IncrementalReport report = estimator.add({gantryOff(estimator, 3.3, 0.05)});
   EXPECT_EQ(report.status, graph::OptimizerStatus::kConverged);
   EXPECT_EQ(report.relinearized, 1);  // only the measurement: nothing moved past the threshold
+  EXPECT_GT(report.skipped, 0);  // hinges the step left within their zero radius
   const graph::OptimizerResult reference =
       graph::optimize(estimator.solver().graph(), before, batchOptions(200));
   EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-6);

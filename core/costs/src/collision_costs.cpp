@@ -1,6 +1,8 @@
 #include "cast/costs/collision_costs.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <utility>
 
@@ -32,12 +34,36 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
       pool_(std::move(pool)),
       epsilon_(epsilon) {
   int last_link = -1;
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(model_->robot().dof());
   for (int k : model_->obstacleSpheres()) {
     const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
-    if (link != last_link) rows_.emplace_back();
+    if (link != last_link) {
+      rows_.emplace_back();
+      row_speed_.push_back(model_->motionBounds().link(link, ones));
+    }
     rows_.back().push_back(k);
     last_link = link;
   }
+}
+
+// The interpolated field changes by at most the cell's finite differences along each axis (each
+// at most 1 for a distance), so by at most sqrt(3) per metre in any direction.
+constexpr double kFieldLipschitz = 1.7320508075688772;
+
+double ObstacleCost::zeroRadius(const Eigen::VectorXd& q, int thread) const {
+  const KinematicsPool::Slot& slot = pool_->at(thread, q);
+  double radius = std::numeric_limits<double>::infinity();
+  for (std::size_t row = 0; row < rows_.size(); ++row) {
+    double slack = std::numeric_limits<double>::infinity();
+    for (int k : rows_[row]) {
+      const double d = field_->distance(slot.points.p_WQ.col(k)) - field_->interpolationBound();
+      slack = std::min(slack, d - model_->radius(k) - epsilon_);
+    }
+    if (!(slack > 0.0)) return 0.0;
+    if (row_speed_[row] > 0.0)
+      radius = std::min(radius, slack / (kFieldLipschitz * row_speed_[row]));
+  }
+  return radius;
 }
 
 void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
@@ -73,11 +99,41 @@ SelfCollisionCost::SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> 
     : model_(std::move(model)), pool_(std::move(pool)), epsilon_(epsilon) {
   int last_link = -1;
   const auto& pairs = model_->pairs();
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(model_->robot().dof());
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     if (pairs[p].link_a != last_link) rows_.emplace_back();
     rows_.back().push_back(static_cast<int>(p));
     last_link = pairs[p].link_a;
+    pair_speed_.push_back(model_->motionBounds().pair(pairs[p].link_a, pairs[p].link_b, ones));
   }
+}
+
+double SelfCollisionCost::zeroRadius(const Eigen::VectorXd& q, int thread) const {
+  const KinematicsPool::Slot& slot = pool_->at(thread, q);
+  double radius = std::numeric_limits<double>::infinity();
+  const auto& pairs = model_->pairs();
+  for (std::size_t index = 0; index < pairs.size(); ++index) {
+    const RobotCollisionModel::LinkPair& p = pairs[index];
+    // The bounding spheres' gap bounds every sphere pair's from below; the spheres only when
+    // that is not enough.
+    const Eigen::Vector3d ba = slot.ws.X_WL(p.link_a) * model_->boundCenter(p.link_a);
+    const Eigen::Vector3d bb = slot.ws.X_WL(p.link_b) * model_->boundCenter(p.link_b);
+    double slack =
+        (ba - bb).norm() - model_->boundRadius(p.link_a) - model_->boundRadius(p.link_b) - epsilon_;
+    const double speed = pair_speed_[index];
+    if (!(slack > 0.0) || (speed > 0.0 && slack / speed < radius)) {
+      slack = std::numeric_limits<double>::infinity();
+      for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
+        for (int t = p.first_b; t < p.first_b + p.count_b; ++t) {
+          slack = std::min(slack, (slot.points.p_WQ.col(s) - slot.points.p_WQ.col(t)).norm() -
+                                      model_->radius(s) - model_->radius(t) - epsilon_);
+        }
+      }
+    }
+    if (!(slack > 0.0)) return 0.0;
+    if (speed > 0.0) radius = std::min(radius, slack / speed);
+  }
+  return radius;
 }
 
 void SelfCollisionCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
@@ -128,6 +184,11 @@ JointLimitCost::JointLimitCost(const robot::RobotModel& model, double margin)
   if ((lower_.array() > upper_.array()).any()) {
     throw std::invalid_argument("JointLimitCost: the margin leaves no range for a joint");
   }
+}
+
+double JointLimitCost::zeroRadius(const Eigen::VectorXd& q, int) const {
+  const double slack = std::min((q - lower_).minCoeff(), (upper_ - q).minCoeff());
+  return slack > 0.0 ? slack : 0.0;
 }
 
 void JointLimitCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,

@@ -1,5 +1,6 @@
 #include "cast/costs/cost_factors.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <utility>
 
@@ -25,6 +26,11 @@ Eigen::VectorXd UnaryCostFactor::error(const graph::Values& values, std::vector<
   (*H)[0].leftCols(d) = J;
   (*H)[0].rightCols(x.size() - d).setZero();
   return e;
+}
+
+double UnaryCostFactor::zeroRadius(const graph::Values& values,
+                                   const graph::EvalContext& ctx) const {
+  return cost_->zeroRadius(values[keys()[0]].head(cost_->dof()), ctx.thread);
 }
 
 InterpolatedCostFactor::InterpolatedCostFactor(std::shared_ptr<const ConfigurationCost> cost,
@@ -60,6 +66,25 @@ Eigen::VectorXd InterpolatedCostFactor::error(const graph::Values& values,
   (*H)[1].leftCols(d) = P(0, 0) * J;
   (*H)[1].rightCols(d) = P(0, 1) * J;
   return e;
+}
+
+double InterpolatedCostFactor::zeroRadius(const graph::Values& values,
+                                          const graph::EvalContext& ctx) const {
+  // q(tau) moves by at most (|lambda00| + |lambda01| + |psi00| + |psi01|) r when every entry of
+  // both states moves by at most r.
+  const Eigen::Matrix2d& L = interpolation_.lambda;
+  const Eigen::Matrix2d& P = interpolation_.psi;
+  const double gain = std::abs(L(0, 0)) + std::abs(L(0, 1)) + std::abs(P(0, 0)) + std::abs(P(0, 1));
+  const Eigen::VectorXd q = interpolation_.configuration(values[keys()[0]], values[keys()[1]]);
+  const double radius = cost_->zeroRadius(q, ctx.thread);
+  return gain > 0.0 ? radius / gain : radius;
+}
+
+double VelocityLimitFactor::zeroRadius(const graph::Values& values,
+                                       const graph::EvalContext&) const {
+  const Eigen::VectorXd qdot = values[keys()[0]].tail(v_max_.size());
+  const double slack = (v_max_ - qdot.cwiseAbs()).minCoeff();
+  return slack > 0.0 ? slack : 0.0;
 }
 
 VelocityLimitFactor::VelocityLimitFactor(int key, Eigen::VectorXd v_max,

@@ -88,6 +88,11 @@ struct IncrementalSolver::State {
     linearizer->evaluate(estimate, dirty_factors);
     for (int f = 0; f < static_cast<int>(errors.size()); ++f)
       errors[f] = linearizer->factorError(f);
+    std::vector<int> zero;
+    for (const int f : dirty_factors) {
+      if (errors[f] == 0.0 && !graph.factors()[f]->linear()) zero.push_back(f);
+    }
+    noteZeroRadii(estimate, zero);
     IncrementalReport unused;
     const int first = relinearizeDirty(unused);
     invalid_from = 0;
@@ -108,6 +113,9 @@ struct IncrementalSolver::State {
     factor_dirty.push_back(0);
     factor_changed.push_back(0);
     errors.push_back(0.0);
+    candidate_errors.push_back(0.0);
+    zero_radius.push_back(0.0);
+    zero_at.emplace_back();
     new_factors.push_back(f);
     markDirty(f);
   }
@@ -293,7 +301,8 @@ struct IncrementalSolver::State {
   }
 
   // The graph's error at `candidate`: the factors whose variables differ from the estimate are
-  // evaluated (into the linearizer's errors), the others keep theirs.
+  // evaluated, except those the step leaves within their zero radius (Factor::zeroRadius, known
+  // from an earlier evaluation: exactly zero there); the others keep their errors.
   double candidateError() {
     changed_factors.clear();
     for (int k = 0; k < graph.variableCount(); ++k) {
@@ -305,16 +314,64 @@ struct IncrementalSolver::State {
         }
       }
     }
-    linearizer->evaluate(candidate, changed_factors);
+    to_evaluate.clear();
+    for (const int f : changed_factors) {
+      if (withinZeroRadius(f)) {
+        candidate_errors[f] = 0.0;
+        ++skipped;
+      } else {
+        to_evaluate.push_back(f);
+      }
+    }
+    linearizer->evaluate(candidate, to_evaluate);
+    to_bound.clear();
+    for (const int f : to_evaluate) {
+      candidate_errors[f] = linearizer->factorError(f);
+      if (candidate_errors[f] == 0.0 && !graph.factors()[f]->linear()) to_bound.push_back(f);
+    }
+    noteZeroRadii(candidate, to_bound);
     double sum = 0.0;  // in factor order
     for (int f = 0; f < static_cast<int>(errors.size()); ++f) {
-      sum += factor_changed[f] ? linearizer->factorError(f) : errors[f];
+      sum += factor_changed[f] ? candidate_errors[f] : errors[f];
     }
     return sum;
   }
 
+  // Whether `candidate` is within factor f's recorded zero radius.
+  bool withinZeroRadius(int f) const {
+    const double radius = zero_radius[f];
+    if (!(radius > 0.0)) return false;
+    const Eigen::VectorXd& at = zero_at[f];
+    Eigen::Index offset = 0;
+    for (const int k : graph.factors()[f]->keys()) {
+      const Eigen::Index n = candidate[k].size();
+      if ((candidate[k] - at.segment(offset, n)).cwiseAbs().maxCoeff() > radius) return false;
+      offset += n;
+    }
+    return true;
+  }
+
+  // Records the zero radii of factors whose error is zero at `values`.
+  void noteZeroRadii(const Values& values, const std::vector<int>& factors) {
+    if (factors.empty()) return;
+    linearizer->zeroRadii(values, factors);
+    for (const int f : factors) {
+      zero_radius[f] = linearizer->factorRadius(f);
+      if (zero_radius[f] <= 0.0) continue;
+      Eigen::VectorXd& at = zero_at[f];
+      Eigen::Index size = 0;
+      for (const int k : graph.factors()[f]->keys()) size += values[k].size();
+      at.resize(size);
+      Eigen::Index offset = 0;
+      for (const int k : graph.factors()[f]->keys()) {
+        at.segment(offset, values[k].size()) = values[k];
+        offset += values[k].size();
+      }
+    }
+  }
+
   void acceptCandidate(double error) {
-    for (const int f : changed_factors) errors[f] = linearizer->factorError(f);
+    for (const int f : changed_factors) errors[f] = candidate_errors[f];
     std::swap(estimate, candidate);
     current_error = error;
   }
@@ -367,6 +424,7 @@ struct IncrementalSolver::State {
     const auto start = Clock::now();
     IncrementalReport report;
     report.first_key = graph.variableCount();
+    const long skipped_before = skipped;
     // The new factors' errors at the estimate.
     linearizer->evaluate(estimate, new_factors);
     for (const int f : new_factors) errors[f] = linearizer->factorError(f);
@@ -402,6 +460,7 @@ struct IncrementalSolver::State {
         break;
       }
     }
+    report.skipped = static_cast<int>(skipped - skipped_before);
     report.total_ms = msSince(start);
     return report;
   }
@@ -415,7 +474,14 @@ struct IncrementalSolver::State {
   Values estimate;   // theta + the accepted step
   Values candidate;  // of a pass, before it is accepted
   Eigen::VectorXd step, hessian, damped, gradient, rhs;
-  std::vector<double> errors;  // per factor, at the estimate
+  std::vector<double> errors;            // per factor, at the estimate
+  std::vector<double> candidate_errors;  // per factor, at the candidate (changed factors)
+  // Per factor: a point of its variables (concatenated) and a radius around it within which its
+  // error is exactly zero (0: none known).
+  std::vector<double> zero_radius;
+  std::vector<Eigen::VectorXd> zero_at;
+  std::vector<int> to_evaluate, to_bound;
+  long skipped = 0;  // evaluations skipped by zero radii (for the report)
   double current_error = 0.0;
   std::vector<int> new_factors;  // added since the last update, errors not yet evaluated
   std::vector<char> factor_changed;

@@ -65,6 +65,10 @@ class Linearizer {
   /// then holds each.
   void evaluate(const Values& values, const std::vector<int>& factors);
   double factorError(int f) const { return factor_errors_[f]; }
+  /// Computes the listed factors' Factor::zeroRadius at `values`, in parallel; factorRadius(f)
+  /// then holds each.
+  void zeroRadii(const Values& values, const std::vector<int>& factors);
+  double factorRadius(int f) const { return factor_radii_[f]; }
   /// Rows of factor f kept at its last linearization (0: it contributed nothing).
   int activeRows(int f) const { return plans_[f].active_rows; }
   /// Re-assembles the listed blocks (indices into system.blocks()) and gradient segments (keys).
@@ -114,6 +118,7 @@ class Linearizer {
   std::vector<int> block_ranges_;                          // threads + 1
   std::vector<int> key_ranges_;                            // threads + 1
   std::vector<double> factor_errors_;
+  std::vector<double> factor_radii_;
   std::vector<double> factor_seconds_;  // measured linearization time, for the next split
   std::map<std::vector<int>, int> shape_ids_;  // (dim, sizes in key order) -> shape
   std::vector<std::vector<int>> shapes_;

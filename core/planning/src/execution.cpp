@@ -39,6 +39,19 @@ Point pointAt(const TimedTrajectory& trajectory, double t) {
   return {(1.0 - w) * a.q + w * b.q, (1.0 - w) * a.s + w * b.s, (b.s - a.s) / (b.t - a.t)};
 }
 
+// The estimator of an execution relinearizes a state once it moved 1 cm or 10 mrad from its
+// linearization point (iSAM2's default is 0.1). Measured on scripts/bench execution at 10 Hz:
+// with the optimizer's 1e-3 every update relinearized the active hinges of the whole rest of the
+// motion (2-6 passes, up to 27 ms); the remainder's check, not the last digit of the estimate,
+// keeps the robot safe.
+constexpr double kRelinearizeThreshold = 0.01;
+
+graph::IncrementalOptions incrementalOptions() {
+  graph::IncrementalOptions options;
+  options.relinearize_threshold = kRelinearizeThreshold;
+  return options;
+}
+
 }  // namespace
 
 MotionExecution::MotionExecution(GpmpProblem problem, const GpmpOptions& options,
@@ -46,7 +59,7 @@ MotionExecution::MotionExecution(GpmpProblem problem, const GpmpOptions& options
                                  TimedTrajectory first, double max_deviation)
     : problem_(std::move(problem)),
       timing_(timing),
-      estimator_(problem_, options, std::move(states)),
+      estimator_(problem_, options, std::move(states), incrementalOptions()),
       offered_(std::move(first)),
       last_t_(-std::numeric_limits<double>::infinity()),
       max_deviation_(max_deviation) {
@@ -118,8 +131,10 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
   if (now.s >= estimator_.duration() - 1e-9) {
     out.refused = "the motion has ended: nothing remains to re-plan";
   } else {
+    const auto replan_start = Clock::now();
     Remainder rest =
         planRemainder(*problem_.robot, *problem_.field, estimator_, now.s, now.path_speed, timing_);
+    out.replan_ms = msSince(replan_start);
     out.obstacle_m = rest.obstacle_m;
     out.self_m = rest.self_m;
     if (rest.checked) {

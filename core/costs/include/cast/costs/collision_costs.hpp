@@ -31,6 +31,7 @@ class ObstacleCost final : public ConfigurationCost {
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
+  double zeroRadius(const Eigen::VectorXd& q, int thread) const override;
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
@@ -38,6 +39,7 @@ class ObstacleCost final : public ConfigurationCost {
   std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its obstacle spheres
+  std::vector<double> row_speed_;       // per row: how fast its link moves, m per unit |dq|_inf
 };
 
 class SelfCollisionCost final : public ConfigurationCost {
@@ -49,12 +51,14 @@ class SelfCollisionCost final : public ConfigurationCost {
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
+  double zeroRadius(const Eigen::VectorXd& q, int thread) const override;
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
   std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its link pairs
+  std::vector<double> pair_speed_;      // per link pair: how fast its gap can close per |dq|_inf
 };
 
 class JointLimitCost final : public ConfigurationCost {
@@ -65,6 +69,7 @@ class JointLimitCost final : public ConfigurationCost {
   int dof() const override { return static_cast<int>(lower_.size()); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
+  double zeroRadius(const Eigen::VectorXd& q, int thread) const override;
 
  private:
   Eigen::VectorXd lower_;

@@ -20,6 +20,7 @@ class UnaryCostFactor final : public graph::Factor {
                   std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
+  double zeroRadius(const graph::Values& values, const graph::EvalContext& ctx) const override;
 
  private:
   std::shared_ptr<const ConfigurationCost> cost_;
@@ -32,6 +33,7 @@ class InterpolatedCostFactor final : public graph::Factor {
                          std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
+  double zeroRadius(const graph::Values& values, const graph::EvalContext& ctx) const override;
 
  private:
   std::shared_ptr<const ConfigurationCost> cost_;
@@ -45,6 +47,7 @@ class VelocityLimitFactor final : public graph::Factor {
                       std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
+  double zeroRadius(const graph::Values& values, const graph::EvalContext& ctx) const override;
 
  private:
   Eigen::VectorXd v_max_;

@@ -52,6 +52,16 @@ class Factor {
   /// answer, so a variable whose other factors are inactive hinges need not be relinearized.
   virtual bool linear() const { return false; }
 
+  /// Hinge factors: a radius r >= 0 such that the error is exactly zero at every values' whose
+  /// keys' variables each differ from `values` by at most r in every entry; 0 when the error is
+  /// not zero there or the factor cannot tell (the default). The incremental solver skips
+  /// evaluating a factor that a step leaves within its radius.
+  virtual double zeroRadius(const Values& values, const EvalContext& ctx) const {
+    (void)values;
+    (void)ctx;
+    return 0.0;
+  }
+
   /// 0.5 |W e|^2. @throws std::logic_error if error() returns a vector of a size other than dim().
   double weightedError(const Values& values, const EvalContext& ctx) const;
 

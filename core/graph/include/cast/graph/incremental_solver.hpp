@@ -15,7 +15,8 @@
 //      leaves every obstacle factor alone);
 //   3. re-assembles the blocks those factors touch, re-eliminates from the lowest one and solves
 //      (Gauss-Newton). The step is accepted if it does not raise the graph's error, evaluated on
-//      the factors whose variables it moves. Otherwise it is damped as in Levenberg-Marquardt
+//      the factors whose variables it moves (a hinge the step leaves within the zero radius
+//      known from its last evaluation is exactly zero, not evaluated). Otherwise it is damped as in Levenberg-Marquardt
 //      (lambda diag(J^T J), from 1e-5 up by 10x, each a full re-elimination) until it does; at
 //      the largest damping the estimate stays (a minimum to working precision), as the batch
 //      optimizer does. Hinge costs need this: an undamped step from a converged plan can jump
@@ -54,6 +55,7 @@ struct IncrementalReport {
   OptimizerStatus status = OptimizerStatus::kConverged;
   int passes = 0;
   int relinearized = 0;  ///< factor linearizations over all passes (new factors included)
+  int skipped = 0;  ///< factor evaluations a zero radius made unnecessary (Factor::zeroRadius)
   int first_key = 0;     ///< the lowest variable re-eliminated (variableCount() if none)
   double linearize_ms = 0.0;
   double solve_ms = 0.0;  ///< assembly, factorization, substitution and the step's check

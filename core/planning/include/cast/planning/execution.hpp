@@ -61,6 +61,7 @@ struct ExecutionUpdate {
   int deviation_joint = -1;
   graph::IncrementalReport estimator;
   double estimator_ms = 0.0;
+  double replan_ms = 0.0;  ///< re-timing and checking the remainder
   double update_ms = 0.0;  ///< the whole update: checks, estimator, re-planning
   bool replanned = false;
   std::string refused;                    ///< why no remainder was offered (empty when replanned)
