@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+
 namespace cast::server {
 namespace {
 
@@ -49,12 +51,24 @@ struct ExecutionService::Execution {
                kMaxDeviation) {}
 
   std::mutex mutex;
+  std::condition_variable changed;
   std::string id;
   std::string plan;
   PlanService::ExecutionBasis basis;
   planning::MotionExecution motion;
   bool ended = false;
   json last_update;
+  json certificate;  // of the newest remainder certified so far
+  Event last_event;
+
+  // With `mutex` held: a new version for the event streams.
+  void publish(const std::string& name, json data) {
+    ++last_event.version;
+    last_event.name = name;
+    last_event.data = std::move(data);
+    last_event.ended = ended;
+    changed.notify_all();
+  }
 
   // Folds one batch in (`check`: refuse measurements far from the plan; not when replaying).
   // Returns the update's report and, when one was offered, the new remainder to store.
@@ -90,7 +104,7 @@ struct ExecutionService::Execution {
                    {"refused", update.replanned ? json(nullptr) : json(update.refused)},
                    {"update_ms", update.update_ms},
                    {"estimator_ms", update.estimator_ms},
-        {"replan_ms", update.replan_ms}};
+                   {"replan_ms", update.replan_ms}};
     if (update.replanned || !update.refused.empty()) {
       report["clearance_m"] = {{"obstacle", update.obstacle_m}, {"self", update.self_m}};
     }
@@ -117,9 +131,75 @@ struct ExecutionService::Execution {
 };
 
 ExecutionService::ExecutionService(Store& store, PlanService& plans)
-    : store_(store), plans_(plans) {}
+    : store_(store), plans_(plans), certifier_([this] { certifyLoop(); }) {}
 
-ExecutionService::~ExecutionService() = default;
+ExecutionService::~ExecutionService() {
+  stopping_ = true;
+  queue_changed_.notify_all();
+  certifier_.join();
+}
+
+void ExecutionService::offerForCertificate(const std::shared_ptr<Execution>& execution) {
+  const std::lock_guard lock(queue_mutex_);
+  if (std::find(queue_.begin(), queue_.end(), execution) == queue_.end()) {
+    queue_.push_back(execution);
+  }
+  queue_changed_.notify_one();
+}
+
+void ExecutionService::certifyLoop() {
+  for (;;) {
+    std::shared_ptr<Execution> execution;
+    {
+      std::unique_lock lock(queue_mutex_);
+      queue_changed_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      execution = queue_.front();
+      queue_.pop_front();
+    }
+    planning::TimedTrajectory trajectory;
+    int revision = 0;
+    {
+      const std::lock_guard lock(execution->mutex);
+      trajectory = execution->motion.offered();
+      revision = execution->motion.revision();
+    }
+    json certificate;
+    try {
+      planning::CertifyOptions options;
+      options.termination.cancel = &stopping_;
+      const planning::MotionScene& scene = execution->basis.scene;
+      const planning::Certificate c =
+          scene.certifier->certify(*scene.robot, scene.certify, trajectory, options);
+      if (stopping_) return;
+      certificate = {{"revision", revision},
+                     {"passed", c.passed()},
+                     {"obstacle_m", c.obstacle.distance_m},
+                     {"self_m", c.self.distance_m},
+                     {"closest", {{"link", c.obstacle.link}, {"other", c.obstacle.other}}},
+                     {"violation", c.passed() ? json(nullptr) : json(c.violation)}};
+    } catch (const std::exception& e) {
+      certificate = {{"revision", revision}, {"passed", false}, {"violation", e.what()}};
+    }
+    const std::lock_guard lock(execution->mutex);
+    execution->certificate = certificate;
+    execution->publish("certificate", certificate);
+  }
+}
+
+ExecutionService::Event ExecutionService::waitForEvent(const std::string& id,
+                                                       std::optional<std::uint64_t> seen,
+                                                       std::chrono::milliseconds timeout) {
+  const std::shared_ptr<Execution> execution = find(id);
+  std::unique_lock lock(execution->mutex);
+  if (seen) {
+    execution->changed.wait_for(lock, timeout,
+                                [&] { return execution->last_event.version != *seen; });
+  }
+  Event event = execution->last_event;
+  event.ended = execution->ended;
+  return event;
+}
 
 Reply ExecutionService::start(const std::string& plan, const std::optional<std::string>& format) {
   const api::TrajectoryFormat kind = formatOf(format);
@@ -134,6 +214,8 @@ Reply ExecutionService::start(const std::string& plan, const std::optional<std::
   first.trajectory = encodeTrajectory(execution->motion.offered());
   first.report = json::object();
   store_.createExecution({execution->id, plan, "running"}, first);
+  execution->certificate = {{"revision", 1}, {"passed", true}, {"source", "the plan"}};
+  execution->last_event = {0, "started", {{"execution", execution->id}, {"plan", plan}}, false};
   {
     const std::lock_guard lock(mutex_);
     live_[execution->id] = execution;
@@ -187,6 +269,8 @@ Reply ExecutionService::measure(const std::string& id, const json& body,
   json stored_batch = body.contains("measurements") ? body : json{{"measurements", {body}}};
   store_.addMeasurements(id, execution->motion.batches(), stored_batch, offered);
   report["execution"] = id;
+  execution->publish("update", report);
+  if (offered) offerForCertificate(execution);
   report["remainder"] = execution->remainderJson(kind);
   return {200, report};
 }
@@ -202,7 +286,8 @@ Reply ExecutionService::status(const std::string& id) {
                 {{"revision", execution->motion.revision()},
                  {"start_s", execution->motion.offeredStart()},
                  {"duration_s", execution->motion.offered().duration_s}}},
-               {"last_update", execution->last_update}};
+               {"last_update", execution->last_update},
+               {"certificate", execution->certificate}};
   if (execution->motion.batches() > 0) body["t_last"] = execution->motion.lastTime();
   json states = json::array();
   for (const Eigen::VectorXd& x : execution->motion.estimator().states()) {
@@ -221,6 +306,7 @@ Reply ExecutionService::end(const std::string& id) {
   }
   store_.endExecution(id);
   execution->ended = true;
+  execution->publish("ended", {{"execution", id}, {"batches", execution->motion.batches()}});
   return {200, {{"execution", id}, {"state", "ended"}, {"batches", execution->motion.batches()}}};
 }
 

@@ -6,6 +6,10 @@
 // motion is re-planned and checked conservatively (planning::planRemainder). Only a checked
 // remainder is offered; a failed check keeps the previous one and the answer says why.
 //
+// The mesh-level certificate of each offered remainder (planning::MeshCertifier, as for plans)
+// follows in the background, one at a time, the newest remainder of an execution first; it shows
+// in the status and the events.
+//
 // Durable: every accepted batch, and the remainder it led to, is one transaction. After a
 // restart an execution is rebuilt on first use from its plan and replays its batches in order,
 // reaching the same estimate (every step is deterministic and thread-count independent).
@@ -16,11 +20,17 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 
 namespace cast::server {
 
@@ -45,14 +55,35 @@ class ExecutionService {
   /// DELETE /v1/executions/{id}: ends it (200); 409 when it had ended.
   Reply end(const std::string& id);
 
+  /// What an event stream sees: the execution's version (one per update, certificate or end)
+  /// and the event that made it ("update", "certificate" or "ended", its data).
+  struct Event {
+    std::uint64_t version = 0;
+    std::string name;
+    nlohmann::json data;
+    bool ended = false;
+  };
+  /// The latest event once the version differs from `seen` (or `timeout` passed: then the same
+  /// version). @throws api::ApiError kNotFound.
+  Event waitForEvent(const std::string& id, std::optional<std::uint64_t> seen,
+                     std::chrono::milliseconds timeout);
+
  private:
   struct Execution;
   std::shared_ptr<Execution> find(const std::string& id);
+  void offerForCertificate(const std::shared_ptr<Execution>& execution);
+  void certifyLoop();
 
   Store& store_;
   PlanService& plans_;
   std::mutex mutex_;
   std::map<std::string, std::shared_ptr<Execution>> live_;
+  // The background certificates: executions whose newest remainder awaits one.
+  std::mutex queue_mutex_;
+  std::condition_variable queue_changed_;
+  std::deque<std::shared_ptr<Execution>> queue_;
+  std::atomic<bool> stopping_{false};
+  std::thread certifier_;  // last: started after, joined before, everything above
 };
 
 }  // namespace cast::server

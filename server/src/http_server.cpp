@@ -432,6 +432,8 @@ struct HttpServer::Impl {
              route("/v1/executions/{id}", [this](const Request& req) {
                return executions.status(req.matches[1].str());
              }));
+    http.Get(R"(/v1/executions/([^/]+)/events)",
+             [this](const Request& req, Response& res) { executionEvents(req, res); });
     http.Delete(R"(/v1/executions/([^/]+))",
                 route("/v1/executions/{id}", [this](const Request& req) {
                   return executions.end(req.matches[1].str());
@@ -496,6 +498,61 @@ struct HttpServer::Impl {
               if (!sink.write(chunk.data(), chunk.size())) return false;
               p.last_write = Clock::now();
               if (view.finished()) sink.done();
+              return true;
+            } catch (...) {
+              return false;  // an exception here would terminate the process
+            }
+          });
+    } catch (const api::ApiError& e) {
+      send(res, errorReply(e));
+    } catch (...) {
+      send(res, internalError());
+    }
+  }
+
+  // Server-sent events of an execution: its latest event at once ("started", "update",
+  // "certificate"), then each new one, a comment every 10 s while nothing changes, and "ended"
+  // (after which the stream ends) once DELETE ended it.
+  void executionEvents(const Request& req, Response& res) {
+    t_trace.route = "/v1/executions/{id}/events";
+    try {
+      const std::string id = req.matches[1].str();
+      executions.waitForEvent(id, std::nullopt, std::chrono::milliseconds(0));  // 404 first
+      auto slot = EventStreamSlot::take(event_streams, options.max_event_streams);
+      if (!slot) {
+        Reply busy{429, errorBody(ErrorCode::kOverloaded,
+                                  std::to_string(options.max_event_streams) +
+                                      " event streams are open (--max-event-streams); poll "
+                                      "GET /v1/executions/{id} or retry later",
+                                  kSourceServer)};
+        busy.headers.emplace_back("Retry-After", "5");
+        send(res, busy);
+        return;
+      }
+      res.set_header("Cache-Control", "no-cache");
+      struct Progress {
+        std::optional<std::uint64_t> seen;
+        Clock::time_point last_write;
+      };
+      auto progress = std::make_shared<Progress>();
+      res.set_chunked_content_provider(
+          "text/event-stream", [this, id, progress, slot](std::size_t, httplib::DataSink& sink) {
+            try {
+              Progress& p = *progress;
+              const ExecutionService::Event event =
+                  executions.waitForEvent(id, p.seen, std::chrono::seconds(1));
+              std::string chunk;
+              if (p.seen && event.version == *p.seen && !event.ended) {
+                if (GuardedHttpServer::peerClosed()) return false;
+                if (Clock::now() - p.last_write < std::chrono::seconds(10)) return true;
+                chunk = ": waiting\n\n";
+              } else {
+                p.seen = event.version;
+                chunk = sseEvent(event.ended ? "ended" : event.name.c_str(), event.data);
+              }
+              if (!sink.write(chunk.data(), chunk.size())) return false;
+              p.last_write = Clock::now();
+              if (event.ended) sink.done();
               return true;
             } catch (...) {
               return false;  // an exception here would terminate the process

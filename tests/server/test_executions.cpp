@@ -1,11 +1,14 @@
 // Executions over HTTP on the real server: a plan is executed with streamed measurements; each
 // accepted batch re-plans the rest; times that do not increase and measurements far from the
-// plan are refused with typed errors and leave no trace; after a restart the execution resumes
-// from its stored plan and measurements with the same estimate; DELETE ends it.
+// plan are refused with typed errors and leave no trace; the mesh certificate of a new remainder
+// follows in the background; after a restart the execution resumes from its stored plan and
+// measurements with the same estimate; DELETE ends it, and its event stream says so.
 
 #include "scene_fixtures.hpp"
 
+#include <chrono>
 #include <cmath>
+#include <thread>
 
 namespace {
 
@@ -102,7 +105,16 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
                  json{{"measurements",
                        json::array({{{"t", t1 + 0.1}, {"joint_values", q1}, {"sigma", -1.0}}})}}),
         400, -100, "INVALID_REQUEST");
-    const json status = getJson(client, "/v1/executions/" + execution);
+    // The mesh certificate of remainder 2 follows in the background.
+    json status = getJson(client, "/v1/executions/" + execution);
+    for (int i = 0; i < 600 && status.at("certificate").at("revision") != 2; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      status = getJson(client, "/v1/executions/" + execution);
+    }
+    const json& certificate = status.at("certificate");
+    ASSERT_EQ(certificate.at("revision"), 2) << status.dump();
+    EXPECT_TRUE(certificate.at("passed").get<bool>()) << certificate.dump();
+    EXPECT_GT(certificate.at("obstacle_m").get<double>(), 0.0);
     EXPECT_EQ(status.at("batches"), 1);
     EXPECT_EQ(status.at("state"), "running");
     estimate = status.at("estimate");
@@ -129,6 +141,11 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
   EXPECT_EQ(ended->status, 200);
   EXPECT_EQ(json::parse(ended->body).at("state"), "ended");
   expectError(client.Delete(("/v1/executions/" + execution).c_str()), 409, -100, "INVALID_REQUEST");
+  // The events of an ended execution: its end, and the stream closes.
+  const auto events = client.Get(("/v1/executions/" + execution + "/events").c_str());
+  ASSERT_TRUE(events);
+  EXPECT_EQ(events->status, 200);
+  EXPECT_EQ(events->body.rfind("event: ended\n", 0), 0u) << events->body;
   expectError(
       postJson(client, "/v1/executions/" + execution + "/measurements", measurement(t2 + 1.0, q2)),
       409, -100, "INVALID_REQUEST");
