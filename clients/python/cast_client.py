@@ -1005,6 +1005,21 @@ class CastClient(object):
         """GET /v1/executions/{id} -> its state, batches, current remainder and estimate."""
         return self._get("/v1/executions/" + self._id(execution_id))
 
+    def execution_events(self, execution_id, timeout=None):
+        """GET /v1/executions/{id}/events: yields (event, data) as they come: "started",
+        "update" (an update's answer), "certificate" (a remainder's mesh certificate), and
+        finally "ended", after which the generator ends."""
+        response = self._open("GET", "/v1/executions/%s/events" % self._id(execution_id),
+                              accept="text/event-stream", timeout=timeout)
+        try:
+            for item in parse_sse(response):
+                yield item
+        except (socket.timeout, OSError, http.client.HTTPException) as e:
+            raise CastConnectionError("the event stream of execution %s broke: %s"
+                                      % (execution_id, e), "GET", response.geturl())
+        finally:
+            response.close()
+
     def end_execution(self, execution_id):
         """DELETE /v1/executions/{id}: ends it (CastError 409 when it had ended)."""
         return self._call("DELETE", "/v1/executions/" + self._id(execution_id))

@@ -566,6 +566,8 @@ class ExecutionTest(ServerTestCase):
         self.assertEqual(self.client.execution(execution)["batches"], 1)
         self.client.end_execution(execution)
         self.assertCastError(lambda: self.client.end_execution(execution), 409)
+        events = list(self.client.execution_events(execution))
+        self.assertEqual([name for name, _ in events], ["ended"])
 
 
 class PlanTest(ServerTestCase):

@@ -140,6 +140,8 @@ check "measure.sh at the same time fails (409)" fails "$curl_dir/measure.sh" "$e
 check "execution.sh" run "$curl_dir/execution.sh" "$execution_id" 'd["batches"] == 1'
 check "execution.sh end" run "$curl_dir/execution.sh" "$execution_id" end \
   'd["state"] == "ended"'
+"$curl_dir/execution.sh" "$execution_id" events >"$tmp/execution_events"
+check "execution.sh events of an ended execution" grep -q '^event: ended' "$tmp/execution_events"
 
 "$curl_dir/plan_async.sh" "$scene_id" >"$tmp/async"
 check "plan_async.sh: events end with done" grep -q '^event: done' "$tmp/async"
