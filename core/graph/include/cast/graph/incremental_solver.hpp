@@ -16,11 +16,12 @@
 //   3. re-assembles the blocks those factors touch, re-eliminates from the lowest one and solves
 //      (Gauss-Newton). The step is accepted if it does not raise the graph's error, evaluated on
 //      the factors whose variables it moves (a hinge the step leaves within the zero radius
-//      known from its last evaluation is exactly zero, not evaluated). Otherwise it is damped as in Levenberg-Marquardt
-//      (lambda diag(J^T J), from 1e-5 up by 10x, each a full re-elimination) until it does; at
-//      the largest damping the estimate stays (a minimum to working precision), as the batch
-//      optimizer does. Hinge costs need this: an undamped step from a converged plan can jump
-//      deep into an obstacle margin the linearization did not see;
+//      known from its last evaluation is exactly zero, not evaluated). Otherwise it is damped as
+//      in Levenberg-Marquardt, towards the estimate (lambda diag(J^T J), from 1e-5 up by 10x,
+//      each re-eliminating every free variable) until it does; at the largest damping the
+//      estimate stays (a minimum to working precision), as the batch optimizer does. Hinge costs
+//      need this: an undamped step from a converged plan can jump deep into an obstacle margin
+//      the linearization did not see;
 //   4. repeats 2-3 (a pass each) until no variable needs relinearization (converged) or the pass
 //      cap, the deadline or a cancel stops it.
 // With a threshold of 0 every pass relinearizes every variable that moved, i.e. batch
@@ -40,8 +41,9 @@
 namespace cast::graph {
 
 struct IncrementalOptions {
-  /// A variable is relinearized when an entry of its step exceeds this (iSAM2's
-  /// relinearizeThreshold, in the variables' units: rad, m, rad/s, m/s).
+  /// A variable is relinearized when an entry of its estimate is further than this from its
+  /// linearization point (iSAM2's relinearizeThreshold, in the variables' units: rad, m, rad/s,
+  /// m/s).
   double relinearize_threshold = 1e-3;
   int max_passes = 10;  ///< Gauss-Newton passes per update, at least 1
   int threads = 0;      ///< 0: all hardware threads; the result does not depend on it
@@ -55,10 +57,10 @@ struct IncrementalReport {
   OptimizerStatus status = OptimizerStatus::kConverged;
   int passes = 0;
   int relinearized = 0;  ///< factor linearizations over all passes (new factors included)
-  int skipped = 0;  ///< factor evaluations a zero radius made unnecessary (Factor::zeroRadius)
+  int skipped = 0;       ///< factor evaluations a zero radius made unnecessary (Factor::zeroRadius)
   int first_key = 0;     ///< the lowest variable re-eliminated (variableCount() if none)
   double linearize_ms = 0.0;
-  double solve_ms = 0.0;  ///< assembly, factorization, substitution and the step's check
+  double solve_ms = 0.0;     ///< assembly, factorization, substitution and the step's check
   double evaluate_ms = 0.0;  ///< of solve_ms: the errors of the factors a step moves
   double total_ms = 0.0;
 };
