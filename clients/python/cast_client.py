@@ -1009,16 +1009,8 @@ class CastClient(object):
         """GET /v1/executions/{id}/events: yields (event, data) as they come: "started",
         "update" (an update's answer), "certificate" (a remainder's mesh certificate), and
         finally "ended", after which the generator ends."""
-        response = self._open("GET", "/v1/executions/%s/events" % self._id(execution_id),
-                              accept="text/event-stream", timeout=timeout)
-        try:
-            for item in parse_sse(response):
-                yield item
-        except (socket.timeout, OSError, http.client.HTTPException) as e:
-            raise CastConnectionError("the event stream of execution %s broke: %s"
-                                      % (execution_id, e), "GET", response.geturl())
-        finally:
-            response.close()
+        return self._event_stream("/v1/executions/%s/events" % self._id(execution_id),
+                                  "execution %s" % execution_id, timeout)
 
     def end_execution(self, execution_id):
         """DELETE /v1/executions/{id}: ends it (CastError 409 when it had ended)."""
@@ -1093,14 +1085,18 @@ class CastClient(object):
         ("done", job dict); the generator ends when the server closes the stream. `timeout`
         (default: the client's) bounds the wait for each line.
         """
-        response = self._open("GET", "/v1/jobs/%s/events" % self._id(job_id),
-                              accept="text/event-stream", timeout=timeout)
+        return self._event_stream("/v1/jobs/%s/events" % self._id(job_id), "job %s" % job_id,
+                                  timeout)
+
+    def _event_stream(self, path, what, timeout):
+        # The request is made at the first next(), like the generators these calls were.
+        response = self._open("GET", path, accept="text/event-stream", timeout=timeout)
         try:
             for item in parse_sse(response):
                 yield item
         except (socket.timeout, OSError, http.client.HTTPException) as e:
-            raise CastConnectionError("the event stream of job %s broke: %s" % (job_id, e),
-                                      "GET", response.geturl())
+            raise CastConnectionError("the event stream of %s broke: %s" % (what, e), "GET",
+                                      response.geturl())
         finally:
             response.close()
 

@@ -201,8 +201,32 @@ ExecutionService::Event ExecutionService::waitForEvent(const std::string& id,
   return event;
 }
 
+bool ExecutionService::makeRoom() {
+  for (auto it = live_.begin(); it != live_.end() && live_.size() >= kMaxLive;) {
+    bool ended = false;
+    {
+      const std::lock_guard lock(it->second->mutex);
+      ended = it->second->ended;
+    }
+    it = ended ? live_.erase(it) : std::next(it);
+  }
+  return live_.size() < kMaxLive;
+}
+
 Reply ExecutionService::start(const std::string& plan, const std::optional<std::string>& format) {
   const api::TrajectoryFormat kind = formatOf(format);
+  {
+    const std::lock_guard lock(mutex_);
+    if (!makeRoom()) {
+      Reply busy{429, errorBody(ErrorCode::kOverloaded,
+                                std::to_string(kMaxLive) +
+                                    " executions are running; end one (DELETE "
+                                    "/v1/executions/{id}) or retry later",
+                                kSourceServer)};
+      busy.headers.emplace_back("Retry-After", "5");
+      return busy;
+    }
+  }
   Reply conflict;
   std::optional<PlanService::ExecutionBasis> basis = plans_.executionBasis(plan, &conflict);
   if (!basis) return conflict;
@@ -247,6 +271,7 @@ std::shared_ptr<ExecutionService::Execution> ExecutionService::find(const std::s
     execution->apply(api::measurementsFromJson(batch, *execution->basis.model), false, &unused);
   }
   const std::lock_guard lock(mutex_);
+  makeRoom();  // a rebuilt execution is held even when only running ones are (reads must work)
   const auto [it, inserted] = live_.try_emplace(id, execution);
   return it->second;  // another request may have rebuilt it first
 }

@@ -39,12 +39,16 @@ class ExecutionService {
   /// A measurement whose joints are further than this from the trajectory being executed (rad
   /// or m, any joint) is refused as far from the plan (422).
   static constexpr double kMaxDeviation = 0.25;
+  /// Executions held in memory at once (each keeps its plan's estimator and scene, a few MB):
+  /// ended ones make room first; beyond it a new execution is 429.
+  static constexpr std::size_t kMaxLive = 32;
 
   ExecutionService(Store& store, PlanService& plans);
   ~ExecutionService();
 
   /// POST /v1/plans/{id}/executions: 201 with the execution and the plan's trajectory as the
-  /// first remainder; 404 unknown plan, 409 a plan that cannot be executed.
+  /// first remainder; 404 unknown plan, 409 a plan that cannot be executed, 429 when kMaxLive
+  /// executions are running.
   Reply start(const std::string& plan, const std::optional<std::string>& format);
   /// POST /v1/executions/{id}/measurements?format=: 200 with the update; 404, 409 (ended, or
   /// times not after the last measurement), 422 (far from the plan or in collision).
@@ -71,6 +75,9 @@ class ExecutionService {
  private:
   struct Execution;
   std::shared_ptr<Execution> find(const std::string& id);
+  // With mutex_ held: drops ended executions from memory until there is room for one more;
+  // false when every held one is running.
+  bool makeRoom();
   void offerForCertificate(const std::shared_ptr<Execution>& execution);
   void certifyLoop();
 

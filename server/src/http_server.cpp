@@ -18,8 +18,8 @@
 #include <atomic>
 #include <cctype>
 #include <charconv>
-#include <cstdlib>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <stdexcept>
@@ -318,8 +318,8 @@ struct HttpServer::Impl {
       for (auto it = first; it != last; ++it) {
         if (it->second != first->second) {
           reject(res, 400, ErrorCode::kInvalidRequest,
-                 "conflicting Content-Length headers ('" + first->second + "' and '" +
-                     it->second + "')");
+                 "conflicting Content-Length headers ('" + first->second + "' and '" + it->second +
+                     "')");
           return HandlerResponse::Handled;
         }
       }
@@ -400,11 +400,10 @@ struct HttpServer::Impl {
                                        parameter(req, "rate_hz"),
                                        {parameter(req, "from_s"), parameter(req, "to_s")});
              }));
-    http.Get(R"(/v1/plans/([^/]+)/poses)",
-             route("/v1/plans/{id}/poses", [this](const Request& req) {
-               return plans.poses(req.matches[1].str(), parameter(req, "t"),
-                                  parameter(req, "links"));
-             }));
+    http.Get(
+        R"(/v1/plans/([^/]+)/poses)", route("/v1/plans/{id}/poses", [this](const Request& req) {
+          return plans.poses(req.matches[1].str(), parameter(req, "t"), parameter(req, "links"));
+        }));
     http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
                 return plans.submitAssembly(bodyJson(req));
               }));
@@ -428,16 +427,14 @@ struct HttpServer::Impl {
                 return executions.measure(req.matches[1].str(), bodyJson(req),
                                           parameter(req, "format"));
               }));
-    http.Get(R"(/v1/executions/([^/]+))",
-             route("/v1/executions/{id}", [this](const Request& req) {
+    http.Get(R"(/v1/executions/([^/]+))", route("/v1/executions/{id}", [this](const Request& req) {
                return executions.status(req.matches[1].str());
              }));
     http.Get(R"(/v1/executions/([^/]+)/events)",
              [this](const Request& req, Response& res) { executionEvents(req, res); });
     http.Delete(R"(/v1/executions/([^/]+))",
-                route("/v1/executions/{id}", [this](const Request& req) {
-                  return executions.end(req.matches[1].str());
-                }));
+                route("/v1/executions/{id}",
+                      [this](const Request& req) { return executions.end(req.matches[1].str()); }));
     // Prometheus text, not JSON: handled outside route()'s Reply, with the same fault guard.
     http.Get("/metrics", [this](const Request&, Response& res) {
       t_trace.route = "/metrics";
@@ -453,6 +450,61 @@ struct HttpServer::Impl {
   // GET /v1/jobs/{id}/events: the job now, then on every change (a comment line every 10 s
   // while nothing changes), "done" last. A finished job gets its "done" event alone. Streams are
   // capped (--max-event-streams; 429 beyond) and end within a second of the client leaving.
+  // One server-sent event as a stream sees it.
+  struct StreamEvent {
+    std::uint64_t version = 0;
+    std::string name;
+    nlohmann::json data;
+    bool last = false;  // the stream ends after it
+  };
+
+  // Streams events from `poll(seen)` (the latest event, waiting up to about a second for one
+  // newer than `seen` when given): the latest at once, then each new one, a comment every 10 s
+  // while nothing changes, until the last. At most --max-event-streams at once (429 beyond,
+  // naming `status_route` to poll instead).
+  template <typename Poll>
+  void streamEvents(Response& res, const std::string& status_route, Poll poll) {
+    auto slot = EventStreamSlot::take(event_streams, options.max_event_streams);
+    if (!slot) {
+      Reply busy{429, errorBody(ErrorCode::kOverloaded,
+                                std::to_string(options.max_event_streams) +
+                                    " event streams are open (--max-event-streams); poll " +
+                                    status_route + " or retry later",
+                                kSourceServer)};
+      busy.headers.emplace_back("Retry-After", "5");
+      send(res, busy);
+      return;
+    }
+    res.set_header("Cache-Control", "no-cache");
+    struct Progress {
+      std::optional<std::uint64_t> seen;
+      Clock::time_point last_write;
+    };
+    auto progress = std::make_shared<Progress>();
+    res.set_chunked_content_provider(
+        "text/event-stream", [poll, progress, slot](std::size_t, httplib::DataSink& sink) {
+          try {
+            Progress& p = *progress;
+            const StreamEvent event = poll(p.seen);
+            std::string chunk;
+            if (p.seen && event.version == *p.seen && !event.last) {
+              if (GuardedHttpServer::peerClosed()) return false;
+              if (Clock::now() - p.last_write < std::chrono::seconds(10)) return true;
+              chunk = ": waiting\n\n";
+            } else {
+              p.seen = event.version;
+              chunk = sseEvent(event.name.c_str(), event.data);
+            }
+            if (!sink.write(chunk.data(), chunk.size())) return false;
+            p.last_write = Clock::now();
+            if (event.last) sink.done();
+            return true;
+          } catch (...) {
+            return false;  // an exception here would terminate the process
+          }
+        });
+  }
+
   void jobEvents(const Request& req, Response& res) {
     t_trace.route = "/v1/jobs/{id}/events";
     try {
@@ -462,47 +514,12 @@ struct HttpServer::Impl {
         res.set_content(sseEvent("done", plans.storedJob(id).toJson()), "text/event-stream");
         return;
       }
-      auto slot = EventStreamSlot::take(event_streams, options.max_event_streams);
-      if (!slot) {
-        Reply busy{429, errorBody(ErrorCode::kOverloaded,
-                                  std::to_string(options.max_event_streams) +
-                                      " event streams are open (--max-event-streams); poll "
-                                      "GET /v1/jobs/{id} or retry later",
-                                  kSourceServer)};
-        busy.headers.emplace_back("Retry-After", "5");
-        send(res, busy);
-        return;
-      }
-      res.set_header("Cache-Control", "no-cache");
-      struct Progress {
-        std::optional<std::uint64_t> seen;
-        Clock::time_point last_write;
-      };
-      auto progress = std::make_shared<Progress>();
-      res.set_chunked_content_provider(
-          "text/event-stream",
-          [live, progress, slot](std::size_t, httplib::DataSink& sink) {
-            try {
-              Progress& p = *progress;
-              const JobView view =
-                  p.seen ? live->waitForChange(*p.seen, std::chrono::seconds(1)) : live->view();
-              std::string chunk;
-              if (p.seen && view.version == *p.seen && !view.finished()) {
-                if (GuardedHttpServer::peerClosed()) return false;
-                if (Clock::now() - p.last_write < std::chrono::seconds(10)) return true;
-                chunk = ": waiting\n\n";
-              } else {
-                p.seen = view.version;
-                chunk = sseEvent(view.finished() ? "done" : "progress", view.toJson());
-              }
-              if (!sink.write(chunk.data(), chunk.size())) return false;
-              p.last_write = Clock::now();
-              if (view.finished()) sink.done();
-              return true;
-            } catch (...) {
-              return false;  // an exception here would terminate the process
-            }
-          });
+      streamEvents(res, "GET /v1/jobs/{id}", [live](std::optional<std::uint64_t> seen) {
+        const JobView view =
+            seen ? live->waitForChange(*seen, std::chrono::seconds(1)) : live->view();
+        return StreamEvent{view.version, view.finished() ? "done" : "progress", view.toJson(),
+                           view.finished()};
+      });
     } catch (const api::ApiError& e) {
       send(res, errorReply(e));
     } catch (...) {
@@ -510,54 +527,19 @@ struct HttpServer::Impl {
     }
   }
 
-  // Server-sent events of an execution: its latest event at once ("started", "update",
-  // "certificate"), then each new one, a comment every 10 s while nothing changes, and "ended"
-  // (after which the stream ends) once DELETE ended it.
+  // An execution's events: "started", "update" (an update's answer), "certificate", and "ended"
+  // once DELETE ended it (the stream then ends).
   void executionEvents(const Request& req, Response& res) {
     t_trace.route = "/v1/executions/{id}/events";
     try {
       const std::string id = req.matches[1].str();
       executions.waitForEvent(id, std::nullopt, std::chrono::milliseconds(0));  // 404 first
-      auto slot = EventStreamSlot::take(event_streams, options.max_event_streams);
-      if (!slot) {
-        Reply busy{429, errorBody(ErrorCode::kOverloaded,
-                                  std::to_string(options.max_event_streams) +
-                                      " event streams are open (--max-event-streams); poll "
-                                      "GET /v1/executions/{id} or retry later",
-                                  kSourceServer)};
-        busy.headers.emplace_back("Retry-After", "5");
-        send(res, busy);
-        return;
-      }
-      res.set_header("Cache-Control", "no-cache");
-      struct Progress {
-        std::optional<std::uint64_t> seen;
-        Clock::time_point last_write;
-      };
-      auto progress = std::make_shared<Progress>();
-      res.set_chunked_content_provider(
-          "text/event-stream", [this, id, progress, slot](std::size_t, httplib::DataSink& sink) {
-            try {
-              Progress& p = *progress;
-              const ExecutionService::Event event =
-                  executions.waitForEvent(id, p.seen, std::chrono::seconds(1));
-              std::string chunk;
-              if (p.seen && event.version == *p.seen && !event.ended) {
-                if (GuardedHttpServer::peerClosed()) return false;
-                if (Clock::now() - p.last_write < std::chrono::seconds(10)) return true;
-                chunk = ": waiting\n\n";
-              } else {
-                p.seen = event.version;
-                chunk = sseEvent(event.ended ? "ended" : event.name.c_str(), event.data);
-              }
-              if (!sink.write(chunk.data(), chunk.size())) return false;
-              p.last_write = Clock::now();
-              if (event.ended) sink.done();
-              return true;
-            } catch (...) {
-              return false;  // an exception here would terminate the process
-            }
-          });
+      streamEvents(res, "GET /v1/executions/{id}", [this, id](std::optional<std::uint64_t> seen) {
+        const ExecutionService::Event event =
+            executions.waitForEvent(id, seen, std::chrono::seconds(1));
+        return StreamEvent{event.version, event.ended ? "ended" : event.name, event.data,
+                           event.ended};
+      });
     } catch (const api::ApiError& e) {
       send(res, errorReply(e));
     } catch (...) {
@@ -569,18 +551,18 @@ struct HttpServer::Impl {
     http.set_payload_max_length(options.max_body_bytes);
     http.set_pre_routing_handler(httplib::Server::HandlerWithResponse(
         [this](const Request& req, Response& res) { return admit(req, res); }));
-    http.set_error_handler(httplib::Server::HandlerWithResponse([this](const Request&,
-                                                                       Response& res) {
-      if (!res.body.empty()) return HandlerResponse::Unhandled;
-      if (GuardedHttpServer::bodyTimedOut()) {
-        reject(res, 408, ErrorCode::kInvalidRequest,
-               "request body not complete within " + std::to_string(options.body_timeout_s) +
-                   " s (--body-timeout-s)");
-        return HandlerResponse::Handled;
-      }
-      send(res, libraryError(res.status));
-      return HandlerResponse::Handled;
-    }));
+    http.set_error_handler(
+        httplib::Server::HandlerWithResponse([this](const Request&, Response& res) {
+          if (!res.body.empty()) return HandlerResponse::Unhandled;
+          if (GuardedHttpServer::bodyTimedOut()) {
+            reject(res, 408, ErrorCode::kInvalidRequest,
+                   "request body not complete within " + std::to_string(options.body_timeout_s) +
+                       " s (--body-timeout-s)");
+            return HandlerResponse::Handled;
+          }
+          send(res, libraryError(res.status));
+          return HandlerResponse::Handled;
+        }));
     // Without it cpp-httplib puts what() into a response header.
     http.set_exception_handler(
         [](const Request&, Response& res, std::exception_ptr) { send(res, internalError()); });

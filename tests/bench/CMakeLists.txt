@@ -51,6 +51,6 @@ target_compile_definitions(bench_cable PRIVATE CAST_BINARY_DIR="${PROJECT_BINARY
 
 # Execution: the incremental estimator's update against a warm-started batch re-solve.
 add_executable(bench_execution bench_execution.cpp)
-target_link_libraries(bench_execution PRIVATE cast::api cast::planning benchmark::benchmark
-  cast_warnings)
+target_link_libraries(bench_execution PRIVATE cast::api cast::planning cast_motion_problems
+  benchmark::benchmark cast_warnings)
 target_compile_definitions(bench_execution PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

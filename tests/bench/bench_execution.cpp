@@ -10,12 +10,17 @@
 // and checked remainder), streamed from the simulated cell at 10 and 50 Hz along the same plan
 // timed as the planner times it: ExecutionUpdate reports the median and p99 update time of the
 // measurements in the first, middle and last third of the motion.
+// And executions of the generated problems of bench_motion (support/motion_problems.hpp: six
+// families, 4 problems each): every certified plan executed on the simulated cell at 10 Hz
+// (planning::simulateExecution); GeneratedProblems reports the median and p99 over the plans of
+// their median update times, and the remainders offered and refused per update.
 // Counters: cpu_ms (the process's CPU time per update, the figure GTSAM's iSAM2 was measured in
 // on this machine type: 16 / 3.2 / 1.0 ms at k = 5 / 20 / 35), the passes and factor
 // relinearizations of an update, and cost_rel, the update's cost relative to a batch solve of the
 // same graph converged to 1e-12 (0 is exact; the target is |cost_rel| <= 1e-6).
 
 #include "bench_transit.hpp"
+#include "support/motion_problems.hpp"
 
 #include "cast/gp/measurement_factor.hpp"
 #include "cast/planning/execution.hpp"
@@ -226,6 +231,45 @@ void BM_ExecutionUpdate(benchmark::State& state) {
   state.counters["refused"] = refused / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_ExecutionUpdate)->ArgNames({"hz"})->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond);
+
+void BM_GeneratedProblems(benchmark::State& state) {
+  std::vector<double> medians, p99s;
+  double offered = 0.0, refused = 0.0, updates = 0.0;
+  int executed = 0, plans = 0;
+  for (auto _ : state) {
+    for (const std::string& name : testing::motionFamilies()) {
+      testing::ProblemOptions generate;
+      generate.problems = 4;
+      const testing::ProblemFamily family = testing::generateFamily(name, generate);
+      for (const testing::MotionProblem& problem : family.problems) {
+        const testing::ProblemScene& scene = family.scenes[problem.scene];
+        const planning::MotionScene motion = scene.workspace->motionScene({}, problem.groups, {});
+        planning::PlanOptions options;
+        options.time_limit_s = 10.0;
+        const planning::PlanResult plan = planning::planMotion(
+            motion, problem.start, problem.groupGoals(scene.workspace->robot()), options);
+        ++plans;
+        if (plan.status != planning::PlanStatus::kSucceeded) continue;
+        const planning::ExecutionSummary e =
+            planning::simulateExecution(motion, plan, options, 10.0);
+        ++executed;
+        medians.push_back(e.update_median_ms);
+        p99s.push_back(e.update_p99_ms);
+        offered += e.replanned;
+        refused += e.refused;
+        updates += e.updates;
+      }
+    }
+  }
+  state.counters["plans"] = plans;
+  state.counters["executed"] = executed;
+  state.counters["update_median_ms"] = quantile(medians, 0.5);
+  state.counters["update_p99_of_medians_ms"] = quantile(medians, 0.99);
+  state.counters["update_p99_median_ms"] = quantile(p99s, 0.5);
+  state.counters["offered_per_update"] = updates > 0 ? offered / updates : 0.0;
+  state.counters["refused_per_update"] = updates > 0 ? refused / updates : 0.0;
+}
+BENCHMARK(BM_GeneratedProblems)->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

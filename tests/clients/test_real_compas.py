@@ -15,6 +15,7 @@ skipped.
 """
 
 import json
+import math
 import os
 import sys
 import types
@@ -64,10 +65,10 @@ try:
         from compas_robots import Configuration
         register_empty_packages(["compas_fab.backends", "compas_fab.backends.ros", "compas_rrc"])
         from compas_rrc.motion import MoveToJoints, Zone
-        from compas_rrc.common import FutureResult
+        from compas_rrc.common import ExternalAxes, FutureResult, RobotJoints
     else:
         from compas.robots import Configuration
-        MoveToJoints = Zone = FutureResult = None
+        MoveToJoints = Zone = FutureResult = RobotJoints = ExternalAxes = None
     from compas_fab.robots import JointTrajectory
 except ImportError as e:
     skip("the %s tree does not import (%s): install python3-numpy python3-scipy "
@@ -222,6 +223,18 @@ class RrcInstructionsTest(unittest.TestCase):
         self.assertEqual(moves[0].float_values,
                          [0, 1, 2, 3, 4, 5, 4000, 2000, 1000, 0, 0, 0, 250.0, Zone.Z5])
         self.assertEqual(moves[1].float_values[-1], Zone.FINE)
+
+    def test_measurement_from_real_joint_feedback(self):
+        # What compas_rrc's GetJoints answers: the arm in degrees, six external axes in mm.
+        names = ["bridge1_joint_EA_X", "robot1_joint_EA_Y", "robot1_joint_EA_Z"] + [
+            "robot1_joint_%d" % k for k in range(1, 7)]
+        m = cast_client.measurement_from_rrc(
+            2.5, RobotJoints(90, 0, 0, 0, -45, 180), ExternalAxes(4000, 2000, 1000, 0, 0, 0),
+            names)
+        self.assertEqual(m["t"], 2.5)
+        expected = [4.0, 2.0, 1.0, math.pi / 2, 0, 0, 0, -math.pi / 4, math.pi]
+        for a, b in zip(m["joint_values"], expected):
+            self.assertAlmostEqual(a, b, places=12)
 
     def test_an_unknown_zone_is_refused(self):
         body = json.loads(json.dumps(RRC))

@@ -152,6 +152,31 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
   expectHealthy(restarted);
 }
 
+TEST(Executions, RunningExecutionsAreBoundedAndEndingOneMakesRoom) {
+  ServerProcess server({});
+  auto client = server.client();
+  const std::string scene = createScene(client).at("id");
+  const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.2)));
+  ASSERT_TRUE(planned);
+  ASSERT_EQ(planned->status, 200) << planned->body;
+  const std::string path = "/v1/plans/" + json::parse(planned->body).at("id").get<std::string>() +
+                           "/executions";
+  std::string first;
+  for (int i = 0; i < 32; ++i) {
+    const auto started = client.Post(path.c_str());
+    ASSERT_TRUE(started);
+    ASSERT_EQ(started->status, 201) << started->body;
+    if (i == 0) first = json::parse(started->body).at("execution");
+  }
+  expectError(client.Post(path.c_str()), 429, -106, "OVERLOADED");
+  ASSERT_EQ(client.Delete(("/v1/executions/" + first).c_str())->status, 200);
+  const auto again = client.Post(path.c_str());
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 201) << again->body;
+  EXPECT_EQ(getJson(client, "/v1/executions/" + first).at("state"), "ended");  // still readable
+  expectHealthy(server);
+}
+
 TEST(Executions, UnknownPlansAndExecutionsAreNotFound) {
   ServerProcess server({});
   auto client = server.client();
