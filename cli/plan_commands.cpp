@@ -116,7 +116,8 @@ void printExecution(const planning::AssemblyTask& task, const planning::Assembly
             << " Hz; gantry lag, sway and encoder noise: docs/execution.md)\n\n"
                "| # | step | maneuver | updates | update median (ms) | update p99 (ms) | "
                "deviation before (mm or mrad) | after | remainders offered | refused | "
-               "executed obstacle (m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+               "measurements flagged | executed obstacle (m) |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   std::map<std::size_t, std::vector<double>> per_step;
   for (const auto& [index, e] : executed.maneuvers) {
     const planning::ManeuverResult& m = result.maneuvers[index];
@@ -125,12 +126,18 @@ void printExecution(const planning::AssemblyTask& task, const planning::Assembly
               << e.updates << " | " << fixed(e.update_median_ms, 1) << " | "
               << fixed(e.update_p99_ms, 1) << " | " << fixed(1000.0 * e.deviation_before, 2)
               << " | " << fixed(1000.0 * e.deviation_after, 2) << " | " << e.replanned << " | "
-              << e.refused << " | " << fixed(e.executed_obstacle_m, 3) << " |\n";
+              << e.refused << " | " << e.flagged << " | " << fixed(e.executed_obstacle_m, 3)
+              << " |\n";
   }
   for (const auto& [index, e] : executed.maneuvers) {
-    if (e.refused == 0) continue;
-    std::cout << "\nManeuver " << index + 1 << ", the first refused remainder: " << e.first_refusal
-              << ".";
+    if (e.refused > 0) {
+      std::cout << "\nManeuver " << index + 1
+                << ", the first refused remainder: " << e.first_refusal << ".";
+    }
+    if (e.flagged > 0) {
+      std::cout << "\nManeuver " << index + 1 << ", the first flagged measurement: " << e.first_flag
+                << ".";
+    }
   }
   std::cout << "\n\n## Update time per member (ms; the seed paper's Table III, third column)\n\n"
                "| member | planned maneuvers executed | mean of their median update times |\n"

@@ -234,7 +234,7 @@ BENCHMARK(BM_ExecutionUpdate)->ArgNames({"hz"})->Arg(10)->Arg(50)->Unit(benchmar
 
 void BM_GeneratedProblems(benchmark::State& state) {
   std::vector<double> medians, p99s;
-  double offered = 0.0, refused = 0.0, updates = 0.0;
+  double offered = 0.0, refused = 0.0, updates = 0.0, flagged = 0.0;
   int executed = 0, plans = 0;
   for (auto _ : state) {
     for (const std::string& name : testing::motionFamilies()) {
@@ -257,6 +257,7 @@ void BM_GeneratedProblems(benchmark::State& state) {
         p99s.push_back(e.update_p99_ms);
         offered += e.replanned;
         refused += e.refused;
+        flagged += e.flagged;
         updates += e.updates;
       }
     }
@@ -268,6 +269,7 @@ void BM_GeneratedProblems(benchmark::State& state) {
   state.counters["update_p99_median_ms"] = quantile(p99s, 0.5);
   state.counters["offered_per_update"] = updates > 0 ? offered / updates : 0.0;
   state.counters["refused_per_update"] = updates > 0 ? refused / updates : 0.0;
+  state.counters["flagged"] = flagged;
 }
 BENCHMARK(BM_GeneratedProblems)->Iterations(1)->Unit(benchmark::kSecond);
 

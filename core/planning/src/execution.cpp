@@ -188,7 +188,13 @@ ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& p
     Eigen::VectorXd state = Eigen::VectorXd::Zero(2 * dof);
     state.head(dof) = cell.actual();
     executed.push_back(state);
-    const ExecutionUpdate update = execution.apply({m});
+    ExecutionUpdate update;
+    try {
+      update = execution.apply({m});
+    } catch (const MeasurementRefused& e) {
+      if (out.flagged++ == 0) out.first_flag = e.what();
+      continue;
+    }
     times.push_back(update.update_ms);
     out.deviation_before += update.deviation;
     out.deviation_after += (m.q - execution.plannedAt(t)).cwiseAbs().maxCoeff();

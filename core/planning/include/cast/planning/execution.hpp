@@ -111,6 +111,10 @@ struct ExecutionSummary {
   int replanned = 0;  ///< remainders offered
   int refused = 0;    ///< updates whose remainder failed its check (the previous one kept)
   std::string first_refusal;  ///< why the first of them failed
+  /// Measurements refused as far from the plan or in collision (MeasurementRefused: the cell's
+  /// lag or sway took it into the sphere model's margin), not folded in.
+  int flagged = 0;
+  std::string first_flag;
   double update_median_ms = 0.0, update_p99_ms = 0.0;
   /// The largest |measured - executed| joint difference (rad or m) of each update, before it
   /// (against the remainder being executed) and after it (against the estimate it offered),
