@@ -28,16 +28,20 @@ Maneuver scripted(const std::string& name, int joint, double delta,
   return m;
 }
 
-TEST(Assembly, PicksCarriesAndPlaces) {
-  const Eigen::VectorXd start = testing::reachingDown();
-  const Eigen::Vector3d centre = barCentre(start);
-  const Eigen::Vector3d stand_centre = centre - Eigen::Vector3d(0, 0, 0.03 + 0.25);
-  Workspace workspace =
-      testing::barLabWorkspace({{"bar", testing::placedBox({0.3, 0.06, 0.06}, centre)},
-                                {"stand", testing::placedBox({0.2, 0.2, 0.5}, stand_centre)}});
-
+// Robot1 lifts a bar off its stand, carries it 0.8 m along -y, lowers it and puts it down.
+struct BarMove {
+  Eigen::Vector3d centre;
+  std::vector<std::pair<std::string, geometry::TriangleMesh>> objects;
   AssemblyTask task;
-  task.start = start;
+};
+BarMove moveTheBar() {
+  BarMove out;
+  const Eigen::VectorXd start = testing::reachingDown();
+  out.centre = barCentre(start);
+  const Eigen::Vector3d stand_centre = out.centre - Eigen::Vector3d(0, 0, 0.03 + 0.25);
+  out.objects = {{"bar", testing::placedBox({0.3, 0.06, 0.06}, out.centre)},
+                 {"stand", testing::placedBox({0.2, 0.2, 0.5}, stand_centre)}};
+  out.task.start = start;
   AssemblyStep step;
   step.name = "move the bar";
   Maneuver lift = scripted("lift", 2, 0.2, {"stand"});
@@ -52,7 +56,15 @@ TEST(Assembly, PicksCarriesAndPlaces) {
   step.maneuvers.push_back(carry);
   step.maneuvers.push_back(scripted("lower", 2, -0.2));
   step.place = {"bar"};
-  task.steps.push_back(step);
+  out.task.steps.push_back(step);
+  return out;
+}
+
+TEST(Assembly, PicksCarriesAndPlaces) {
+  const BarMove move = moveTheBar();
+  const Eigen::Vector3d& centre = move.centre;
+  const AssemblyTask& task = move.task;
+  Workspace workspace = testing::barLabWorkspace(move.objects);
 
   std::vector<std::string> progress;
   int observed = 0;
@@ -86,6 +98,69 @@ TEST(Assembly, PicksCarriesAndPlaces) {
   EXPECT_GT(result.steps[0].offline_generation_s, 0.0);
   EXPECT_GT(result.steps[0].mesh_obstacle_m, 0.0);
   EXPECT_GE(result.steps[0].place_update_ms, 0.0);
+}
+
+// What a maneuver's scene is made of, to compare a replayed one with the one planned in.
+struct SceneFacts {
+  std::size_t spheres = 0;
+  std::vector<std::string> obstacles;
+  std::vector<std::string> carried;
+  std::vector<double> distances;  // of the field at fixed points
+  std::vector<std::string> allow_contact;
+};
+SceneFacts factsOf(const MotionScene& scene, const Eigen::Vector3d& centre) {
+  SceneFacts facts;
+  facts.spheres = scene.robot->spheres().spheres().size();
+  for (const auto& tree : scene.certify.obstacles) facts.obstacles.push_back(tree->name());
+  for (const CarriedMesh& c : scene.certify.carried) facts.carried.push_back(c.mesh->name());
+  for (const Eigen::Vector3d& offset :
+       {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, -0.8, 0), Eigen::Vector3d(0, -0.4, 0.3)}) {
+    facts.distances.push_back(scene.field->distance(centre + offset));
+  }
+  facts.allow_contact = scene.certify.allow_contact;
+  return facts;
+}
+
+TEST(Assembly, ReplayRebuildsEachManeuversSceneWithoutPlanning) {
+  BarMove move = moveTheBar();
+  AssemblyStep after;  // a step after the place: its scene has the bar back in the field
+  after.name = "after";
+  after.maneuvers.push_back(scripted("nudge", 1, 0.05));
+  move.task.steps.push_back(after);
+  Workspace planned_in = testing::barLabWorkspace(move.objects);
+  std::vector<SceneFacts> planned;
+  const AssemblyResult result =
+      runAssembly(planned_in, move.task, {},
+                  [&](const ManeuverResult&, const MotionScene& scene, const Eigen::VectorXd&) {
+                    planned.push_back(factsOf(scene, move.centre));
+                  });
+  ASSERT_TRUE(result.succeeded) << result.failure;
+  ASSERT_EQ(result.maneuvers.size(), 4u);
+  std::vector<Eigen::VectorXd> starts;
+  for (const ManeuverResult& m : result.maneuvers) {
+    starts.push_back(m.plan.trajectory.samples.front().q);
+  }
+  for (std::size_t i = 0; i < starts.size(); ++i) {
+    Workspace fresh = testing::barLabWorkspace(move.objects);
+    const SceneFacts replayed = factsOf(replayAssembly(fresh, move.task, starts, i), move.centre);
+    EXPECT_EQ(replayed.spheres, planned[i].spheres) << "maneuver " << i;
+    EXPECT_EQ(replayed.obstacles, planned[i].obstacles) << "maneuver " << i;
+    EXPECT_EQ(replayed.carried, planned[i].carried) << "maneuver " << i;
+    EXPECT_EQ(replayed.allow_contact, planned[i].allow_contact) << "maneuver " << i;
+    for (std::size_t k = 0; k < replayed.distances.size(); ++k) {
+      EXPECT_NEAR(replayed.distances[k], planned[i].distances[k], 1e-12) << "maneuver " << i;
+    }
+  }
+  // The bar is carried in the first three and back in the scene, 0.8 m along -y, in the last.
+  EXPECT_EQ(planned[2].carried, std::vector<std::string>{"bar"});
+  EXPECT_TRUE(planned[3].carried.empty());
+  EXPECT_LT(planned[3].distances[1], 0.0);
+  EXPECT_GT(planned[0].distances[1], 0.0);
+
+  Workspace fresh = testing::barLabWorkspace(move.objects);
+  EXPECT_THROW(replayAssembly(fresh, move.task, starts, 4), std::invalid_argument);
+  EXPECT_THROW(replayAssembly(fresh, move.task, std::span(starts).first(2), 2),
+               std::invalid_argument);
 }
 
 TEST(Assembly, StopsAtTheFirstFailureAndNamesIt) {

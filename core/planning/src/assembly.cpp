@@ -1,6 +1,8 @@
 #include "cast/planning/assembly.hpp"
 
 #include <algorithm>
+#include <functional>
+#include <optional>
 #include <stdexcept>
 
 namespace cast::planning {
@@ -71,58 +73,31 @@ StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>
   return s;
 }
 
-}  // namespace
+// The task's maneuvers in order, each maneuver's pick done in `workspace` before it and each
+// step's places after its last maneuver. `visit(step, index, maneuver, scene, start)` returns the
+// configuration the maneuver ended at, or nullopt to stop the walk there; `placed(step, ms)` is
+// told each step's field update time once its places are done.
+using ManeuverVisit = std::function<std::optional<Eigen::VectorXd>(
+    std::size_t, std::size_t, const Maneuver&, const MotionScene&, const Eigen::VectorXd&)>;
 
-AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
-                           const AssemblyProgress& progress, const AssemblyObserver& observer) {
-  const robot::RobotModel& model = workspace.robot();
-  if (task.start.size() != model.dof()) {
-    throw std::invalid_argument("assembly: expected a start of " + std::to_string(model.dof()) +
-                                " joint values");
-  }
-  std::size_t total = 0;
-  for (const AssemblyStep& step : task.steps) total += step.maneuvers.size();
-  AssemblyResult result;
+void walkAssembly(Workspace& workspace, const AssemblyTask& task, const ManeuverVisit& visit,
+                  const std::function<void(std::size_t, double)>& placed) {
   Eigen::VectorXd q = task.start;
   std::vector<CarriedObject> carried;
-  std::size_t done = 0;
   for (std::size_t s = 0; s < task.steps.size(); ++s) {
     const AssemblyStep& step = task.steps[s];
     for (std::size_t m = 0; m < step.maneuvers.size(); ++m) {
       const Maneuver& maneuver = step.maneuvers[m];
-      if (progress) progress(done, total, step.name + ": " + maneuver.name);
-      ++done;
       if (maneuver.pick) {
         carried.push_back(workspace.pick(maneuver.pick->object, maneuver.pick->link, q));
       }
       const MotionScene scene =
           workspace.motionScene(carried, movingGroups(maneuver), maneuver.allow_contact);
-      ManeuverResult out{s, maneuver.name, maneuver.scripted.has_value(), {}};
-      if (maneuver.scripted) {
-        out.plan = scriptedMotion(scene, q, maneuver.scripted->joint, maneuver.scripted->delta,
-                                  task.options);
-      } else {
-        std::map<std::string, GroupGoal> goal = maneuver.goal;
-        for (auto& [group, target] : goal) {
-          if (target.tcp_frame) target.joint_bounds = roomFor(model, task, s, m, group);
-        }
-        out.plan = planMotion(scene, q, goal, task.options);
-      }
-      const bool ok = out.plan.status == PlanStatus::kSucceeded;
-      if (observer) observer(out, scene, q);
-      if (ok) q = out.plan.trajectory.samples.back().q;
-      result.maneuvers.push_back(std::move(out));
-      if (!ok) {
-        const PlanResult& failed = result.maneuvers.back().plan;
-        result.failure = "step '" + step.name + "', maneuver '" + maneuver.name +
-                         "': " + planStatusName(failed.status) + ": " + failed.message;
-        result.steps.push_back(summarize(step.name, result.maneuvers, s));
-        result.final_configuration = q;
-        if (progress) progress(done, total, "failed: " + result.failure);
-        return result;
-      }
+      std::optional<Eigen::VectorXd> end = visit(s, m, maneuver, scene, q);
+      if (!end) return;
+      q = std::move(*end);
     }
-    StepSummary summary = summarize(step.name, result.maneuvers, s);
+    double place_ms = 0.0;
     for (const std::string& id : step.place) {
       const auto it = std::find_if(carried.begin(), carried.end(),
                                    [&](const CarriedObject& c) { return c.object == id; });
@@ -130,15 +105,98 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
         throw std::invalid_argument("assembly: step '" + step.name + "' places '" + id +
                                     "', which is not carried");
       }
-      summary.place_update_ms += workspace.place(*it, q);
+      place_ms += workspace.place(*it, q);
       carried.erase(it);
     }
-    result.steps.push_back(summary);
+    placed(s, place_ms);
   }
+}
+
+void checkStart(const robot::RobotModel& model, const AssemblyTask& task) {
+  if (task.start.size() != model.dof()) {
+    throw std::invalid_argument("assembly: expected a start of " + std::to_string(model.dof()) +
+                                " joint values");
+  }
+}
+
+}  // namespace
+
+AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
+                           const AssemblyProgress& progress, const AssemblyObserver& observer) {
+  const robot::RobotModel& model = workspace.robot();
+  checkStart(model, task);
+  std::size_t total = 0;
+  for (const AssemblyStep& step : task.steps) total += step.maneuvers.size();
+  AssemblyResult result;
+  result.final_configuration = task.start;
+  std::size_t done = 0;
+  const auto visit = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
+                         const MotionScene& scene,
+                         const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
+    const AssemblyStep& step = task.steps[s];
+    if (progress) progress(done, total, step.name + ": " + maneuver.name);
+    ++done;
+    ManeuverResult out{s, maneuver.name, maneuver.scripted.has_value(), {}};
+    if (maneuver.scripted) {
+      out.plan = scriptedMotion(scene, q, maneuver.scripted->joint, maneuver.scripted->delta,
+                                task.options);
+    } else {
+      std::map<std::string, GroupGoal> goal = maneuver.goal;
+      for (auto& [group, target] : goal) {
+        if (target.tcp_frame) target.joint_bounds = roomFor(model, task, s, m, group);
+      }
+      out.plan = planMotion(scene, q, goal, task.options);
+    }
+    const bool ok = out.plan.status == PlanStatus::kSucceeded;
+    if (observer) observer(out, scene, q);
+    result.maneuvers.push_back(std::move(out));
+    if (!ok) {
+      const PlanResult& failed = result.maneuvers.back().plan;
+      result.failure = "step '" + step.name + "', maneuver '" + maneuver.name +
+                       "': " + planStatusName(failed.status) + ": " + failed.message;
+      result.steps.push_back(summarize(step.name, result.maneuvers, s));
+      if (progress) progress(done, total, "failed: " + result.failure);
+      return std::nullopt;
+    }
+    result.final_configuration = result.maneuvers.back().plan.trajectory.samples.back().q;
+    return result.final_configuration;
+  };
+  const auto placed = [&](std::size_t s, double place_ms) {
+    StepSummary summary = summarize(task.steps[s].name, result.maneuvers, s);
+    summary.place_update_ms = place_ms;
+    result.steps.push_back(summary);
+  };
+  walkAssembly(workspace, task, visit, placed);
+  if (!result.failure.empty()) return result;
   result.succeeded = true;
-  result.final_configuration = q;
   if (progress) progress(done, total, "done");
   return result;
+}
+
+MotionScene replayAssembly(Workspace& workspace, const AssemblyTask& task,
+                           std::span<const Eigen::VectorXd> starts, std::size_t index) {
+  checkStart(workspace.robot(), task);
+  if (starts.size() <= index) {
+    throw std::invalid_argument("assembly replay: maneuver " + std::to_string(index) +
+                                " needs the starts of maneuvers 0-" + std::to_string(index) +
+                                ", got " + std::to_string(starts.size()));
+  }
+  std::optional<MotionScene> found;
+  std::size_t k = 0;
+  const auto visit = [&](std::size_t, std::size_t, const Maneuver&, const MotionScene& scene,
+                         const Eigen::VectorXd&) -> std::optional<Eigen::VectorXd> {
+    if (k == index) {
+      found = scene;
+      return std::nullopt;
+    }
+    return starts[++k];
+  };
+  walkAssembly(workspace, task, visit, [](std::size_t, double) {});
+  if (!found) {
+    throw std::invalid_argument("assembly replay: the task has no maneuver " +
+                                std::to_string(index));
+  }
+  return *found;
 }
 
 }  // namespace cast::planning

@@ -12,6 +12,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -89,5 +90,15 @@ using AssemblyObserver =
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
                            const AssemblyProgress& progress = {},
                            const AssemblyObserver& observer = {});
+
+/// The scene maneuver `index` (counted over all steps, as AssemblyResult::maneuvers) was planned
+/// in, rebuilt without planning: the task's picks and places up to it replayed in `workspace`
+/// (the task's initial workspace, which they change), with `starts[k]` the configuration
+/// maneuver k started from (its trajectory's first sample) for k = 0..index. What an execution of
+/// a stored assembly maneuver is built on.
+/// @throws std::invalid_argument as runAssembly, for fewer than index + 1 starts, or for an index
+///   beyond the task.
+MotionScene replayAssembly(Workspace& workspace, const AssemblyTask& task,
+                           std::span<const Eigen::VectorXd> starts, std::size_t index);
 
 }  // namespace cast::planning
