@@ -111,8 +111,7 @@ double queryNumber(const std::string& text, const char* name) {
 
 // The stored plan `id` with its trajectory: 404 for an unknown plan; `*conflict` is set to the
 // 409 answer (and nullopt returned) when the plan has no trajectory.
-std::optional<StoredPlan> planWithTrajectory(Store& store, const std::string& id,
-                                             Reply* conflict) {
+std::optional<StoredPlan> planWithTrajectory(Store& store, const std::string& id, Reply* conflict) {
   std::optional<StoredPlan> stored = store.plan(id);
   if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
   if (stored->trajectory.empty()) {
@@ -339,36 +338,43 @@ Reply PlanService::poses(const std::string& id, const std::optional<std::string>
 }
 
 std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std::string& id,
-                                                                     Reply* conflict) {
+                                                                       Reply* conflict) {
   Reply no_trajectory;
   const std::optional<StoredPlan> stored = planWithTrajectory(store_, id, &no_trajectory);
   if (!stored) {
     *conflict = no_trajectory;
     return std::nullopt;
   }
-  if (stored->optimized.is_null() || stored->request.contains("assembly")) {
+  if (stored->optimized.is_null()) {
     *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
                                 "plan '" + id +
-                                    "' cannot be executed with measurements: only plans of POST "
-                                    "/v1/plans made by this server version keep the optimized "
-                                    "states an execution needs",
+                                    "' cannot be executed with measurements: it keeps no "
+                                    "optimized states (a scripted move, or a plan stored by an "
+                                    "older server version)",
                                 kSourceRequest)};
     return std::nullopt;
   }
-  // The plan's motion scene, rebuilt as the plan was made: its scene revision (or inline scene)
-  // and request, with the objects it carries.
-  const api::SceneReference reference =
-      api::sceneReferenceFromJson(stored->request, scenes_.decoding());
-  std::shared_ptr<const planning::Workspace> workspace =
-      reference.inline_scene
-          ? scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kWait)
-          : scenes_.workspace(stored->scene, stored->scene_revision).workspace;
   ExecutionBasis basis;
   basis.model = catalog_.model(stored->robot);
-  const api::PlanRequest request =
-      api::planRequestFromJson(stored->request, *basis.model, objectIds(*workspace));
-  PlanScene scene = planScene(workspace, request);
-  basis.scene = std::move(scene.motion);
+  planning::PlanOptions options;
+  if (stored->request.contains("assembly")) {
+    options = replayedManeuver(*stored, *basis.model, basis);
+  } else {
+    // The plan's motion scene, rebuilt as the plan was made: its scene revision (or inline
+    // scene) and request, with the objects it carries.
+    const api::SceneReference reference =
+        api::sceneReferenceFromJson(stored->request, scenes_.decoding());
+    std::shared_ptr<const planning::Workspace> workspace =
+        reference.inline_scene
+            ? scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kWait)
+            : scenes_.workspace(stored->scene, stored->scene_revision).workspace;
+    const api::PlanRequest request =
+        api::planRequestFromJson(stored->request, *basis.model, objectIds(*workspace));
+    PlanScene scene = planScene(workspace, request);
+    basis.scene = std::move(scene.motion);
+    basis.workspace = std::move(scene.workspace);
+    options = request.options;
+  }
   const planning::PlanResult::Optimized optimized =
       api::optimizedFromJson(stored->optimized, basis.model->dof());
   basis.problem.robot = basis.scene.robot;
@@ -376,13 +382,45 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
   basis.problem.start = optimized.states.front().head(basis.model->dof());
   basis.problem.goal = optimized.states.back().head(basis.model->dof());
   basis.problem.fixed_joints = optimized.fixed_joints;
-  basis.gpmp = request.options.gpmp;
+  basis.gpmp = options.gpmp;
   basis.gpmp.sigma_obstacle = optimized.sigma_obstacle;
   basis.gpmp.sigma_self = optimized.sigma_self;
-  basis.timing = request.options.timing;
+  basis.timing = options.timing;
   basis.states = optimized.states;
-  basis.workspace = std::move(scene.workspace);
   return basis;
+}
+
+planning::PlanOptions PlanService::replayedManeuver(const StoredPlan& plan,
+                                                    const robot::RobotModel& model,
+                                                    ExecutionBasis& basis) {
+  const std::string assembly_id = plan.request.at("assembly").get<std::string>();
+  const std::size_t index = plan.request.at("maneuver").get<std::size_t>();
+  const std::optional<StoredAssembly> assembly = store_.assembly(assembly_id);
+  if (!assembly || !assembly->result.contains("maneuvers")) {
+    throw std::runtime_error("plan '" + plan.id + "': its assembly '" + assembly_id +
+                             "' is missing or has no result");
+  }
+  // Where each maneuver up to this one started: the first sample of its stored trajectory.
+  const json& maneuvers = assembly->result.at("maneuvers");
+  std::vector<Eigen::VectorXd> starts;
+  for (std::size_t k = 0; k <= index; ++k) {
+    const std::string id = k < maneuvers.size() ? maneuvers[k].value("plan", "") : "";
+    const std::optional<StoredPlan> earlier = id.empty() ? std::nullopt : store_.plan(id);
+    if (!earlier || earlier->trajectory.empty()) {
+      throw std::runtime_error("plan '" + plan.id + "': maneuver " + std::to_string(k) +
+                               " of its assembly has no stored trajectory");
+    }
+    starts.push_back(decodeTrajectory(earlier->trajectory).samples.front().q);
+  }
+  api::Scene scene = api::assemblySceneFromJson(assembly->request, scenes_.decoding());
+  std::vector<std::string> ids;
+  for (const api::SceneObject& o : scene.objects) ids.push_back(o.id);
+  const planning::AssemblyTask task = api::assemblyTaskFromJson(assembly->request, model, ids);
+  std::shared_ptr<planning::Workspace> workspace =
+      scenes_.build(std::move(scene), SceneService::WhenBusy::kWait);
+  basis.scene = planning::replayAssembly(*workspace, task, starts, index);
+  basis.workspace = std::move(workspace);
+  return task.options;
 }
 
 Reply PlanService::submitAssembly(const json& body) {
@@ -439,6 +477,7 @@ Reply PlanService::submitAssembly(const json& body) {
         plan.request = {{"assembly", assembly.id}, {"maneuver", i}};
         plan.result = storedResult(*model, p);
         plan.trajectory = encodeTrajectory(p.trajectory);
+        if (!result.maneuvers[i].scripted) plan.optimized = api::optimizedJson(p.optimized);
         maneuvers[i]["plan"] = plan.id;
         plans.push_back(std::move(plan));
       }

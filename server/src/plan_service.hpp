@@ -63,9 +63,11 @@ class PlanService {
     planning::TimingOptions timing;
     std::vector<Eigen::VectorXd> states;
   };
+  /// A maneuver of a stored assembly is rebuilt from the assembly: its scene, then the picks and
+  /// places up to the maneuver replayed from where each earlier maneuver started.
   /// @throws api::ApiError kNotFound for an unknown plan; nothing (and *conflict set to the 409)
-  /// for a plan without a trajectory or without optimized states (scripted moves, assembly
-  /// maneuvers, plans stored by an older server).
+  /// for a plan without a trajectory or without optimized states (scripted moves, plans stored
+  /// by an older server).
   std::optional<ExecutionBasis> executionBasis(const std::string& id, Reply* conflict);
   /// POST /v1/assemblies: 202 {"job", "assembly"}.
   Reply submitAssembly(const nlohmann::json& body);
@@ -92,6 +94,11 @@ class PlanService {
   Reply overloaded();
   /// Job::cancel(), recording a queued job's cancellation in the store.
   Job::CancelOutcome cancelLive(Job& job);
+  /// Fills basis.scene and basis.workspace for `plan`, a maneuver of a stored assembly, and
+  /// returns the assembly's plan options. @throws std::runtime_error when the assembly or an
+  /// earlier maneuver's trajectory is missing from the store.
+  planning::PlanOptions replayedManeuver(const StoredPlan& plan, const robot::RobotModel& model,
+                                         ExecutionBasis& basis);
 
   Store& store_;
   SceneService& scenes_;

@@ -159,8 +159,8 @@ TEST(Executions, RunningExecutionsAreBoundedAndEndingOneMakesRoom) {
   const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.2)));
   ASSERT_TRUE(planned);
   ASSERT_EQ(planned->status, 200) << planned->body;
-  const std::string path = "/v1/plans/" + json::parse(planned->body).at("id").get<std::string>() +
-                           "/executions";
+  const std::string path =
+      "/v1/plans/" + json::parse(planned->body).at("id").get<std::string>() + "/executions";
   std::string first;
   for (int i = 0; i < 32; ++i) {
     const auto started = client.Post(path.c_str());
@@ -174,6 +174,61 @@ TEST(Executions, RunningExecutionsAreBoundedAndEndingOneMakesRoom) {
   ASSERT_TRUE(again);
   EXPECT_EQ(again->status, 201) << again->body;
   EXPECT_EQ(getJson(client, "/v1/executions/" + first).at("state"), "ended");  // still readable
+  expectHealthy(server);
+}
+
+TEST(Executions, AnAssemblyManeuverIsExecutedInTheSceneItWasPlannedIn) {
+  // A scripted lift, then a planned turn from where the lift ended: the turn's execution is
+  // rebuilt from the stored assembly (its scene, the maneuvers before it replayed).
+  ServerProcess server({});
+  auto client = server.client();
+  json assembly = smallScene();
+  assembly["start"] = startJson();
+  assembly["options"] = {{"seed", 1}};
+  assembly["steps"] = json::array(
+      {{{"name", "lift and turn"},
+        {"maneuvers",
+         json::array({{{"name", "lift"},
+                       {"scripted",
+                        {{"group", "robot1"}, {"joint", "robot1_joint_EA_Z"}, {"delta", -0.05}}}},
+                      {{"name", "turn robot1"}, {"goal", turnGoal(0.3)}}})}}});
+  const auto accepted = postJson(client, "/v1/assemblies", assembly);
+  ASSERT_TRUE(accepted);
+  ASSERT_EQ(accepted->status, 202) << accepted->body;
+  const json ids = json::parse(accepted->body);
+  ASSERT_EQ(waitUntilFinished(client, ids.at("job")).at("state"), "succeeded");
+  const json maneuvers = getJson(client, "/v1/assemblies/" + ids.at("assembly").get<std::string>())
+                             .at("result")
+                             .at("maneuvers");
+  ASSERT_EQ(maneuvers.size(), 2u);
+  const std::string lift = maneuvers.at(0).at("plan");
+  const std::string turn = maneuvers.at(1).at("plan");
+
+  const auto refused = client.Post(("/v1/plans/" + lift + "/executions").c_str());
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 409) << refused->body;
+  EXPECT_NE(refused->body.find("scripted move"), std::string::npos) << refused->body;
+
+  const auto started = client.Post(("/v1/plans/" + turn + "/executions").c_str());
+  ASSERT_TRUE(started);
+  ASSERT_EQ(started->status, 201) << started->body;
+  const json start = json::parse(started->body);
+  const json& trajectory = start.at("remainder").at("trajectory");
+  // The turn starts where the lift ended: robot1's z axis (stacked joint 2) 5 cm lower.
+  EXPECT_NEAR(configurationAt(trajectory, 0.0)[2], startValues()[2] - 0.05, 1e-9);
+  const double t =
+      sampleTimeNear(trajectory, 0.5 * start.at("remainder").at("duration_s").get<double>());
+  std::vector<double> q = configurationAt(trajectory, t);
+  q[3] += 0.005;
+  const auto updated = postJson(
+      client, "/v1/executions/" + start.at("execution").get<std::string>() + "/measurements",
+      measurement(t, q));
+  ASSERT_TRUE(updated);
+  ASSERT_EQ(updated->status, 200) << updated->body;
+  const json update = json::parse(updated->body);
+  EXPECT_TRUE(update.at("replanned").get<bool>()) << update.dump();
+  EXPECT_EQ(update.at("remainder").at("revision"), 2);
+  EXPECT_GT(update.at("clearance_m").at("obstacle").get<double>(), 0.0);
   expectHealthy(server);
 }
 
