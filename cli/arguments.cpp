@@ -5,6 +5,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 
 namespace cast::cli {
 
@@ -89,6 +90,15 @@ Eigen::VectorXd parseJointValues(const std::string& text, int dof) {
     q[i] = value;
   }
   return q;
+}
+
+double parseRate(const std::string& text, const std::string& option) {
+  char* end = nullptr;
+  const double rate = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || !(rate >= 1.0) || rate > 1000.0) {
+    throw UsageError(option + ": expected a rate in Hz within 1-1000, got '" + text + "'");
+  }
+  return rate;
 }
 
 }  // namespace cast::cli

@@ -45,4 +45,8 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(const std::optional<s
 /// joint values, got 17").
 Eigen::VectorXd parseJointValues(const std::string& text, int dof);
 
+/// A rate in Hz within 1-1000. @throws UsageError ("--rate: expected a rate in Hz within 1-1000,
+/// got 'fast'").
+double parseRate(const std::string& text, const std::string& option);
+
 }  // namespace cast::cli

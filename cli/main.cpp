@@ -4,6 +4,7 @@
 
 #include "arguments.hpp"
 #include "cable_commands.hpp"
+#include "execute_command.hpp"
 #include "geometry_commands.hpp"
 #include "plan_commands.hpp"
 #include "robot_commands.hpp"
@@ -34,6 +35,10 @@ commands:
                                               tool paths) to DIR, --execute executes every
                                               planned maneuver on the simulated cell with
                                               measurements at HZ (tables: --format table)
+  execute --url URL (--assembly ID | PLAN...) [--rate 10] [--seed 1] [--format json|table]
+          [--token T] [--robot ...]
+                                              execute stored plans of a running cast-server on
+                                              the simulated cell, streaming its measurements
   cable simulate [--robot ...] --arm GROUP [--samples 4096] [--seed 1] [--nodes 10] --out FILE
                                               rest shapes of an arm's cable housing (XPBD)
   cable train DATA [--hidden 32,32] [--seed 1] [--out FILE]
@@ -68,6 +73,7 @@ int dispatch(const std::vector<std::string>& args) {
   if (command == "field") return cast::cli::runField(rest);
   if (command == "plan") return cast::cli::runPlan(rest);
   if (command == "assemble") return cast::cli::runAssemble(rest);
+  if (command == "execute") return cast::cli::runExecute(rest);
   throw UsageError("unknown command '" + command + "' (try 'cast help')");
 }
 

@@ -9,6 +9,7 @@
 #include "cast/planning/assembly.hpp"
 #include "cast/planning/execution.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
+#include "execution_tables.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -101,53 +102,6 @@ std::string fixed(double value, int digits) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.*f", digits, value);
   return buffer;
-}
-
-// The simulated execution of the planned maneuvers (--execute HZ), by maneuver index.
-struct Executed {
-  double rate_hz = 0.0;
-  std::map<std::size_t, planning::ExecutionSummary> maneuvers;
-};
-
-void printExecution(const planning::AssemblyTask& task, const planning::AssemblyResult& result,
-                    const Executed& executed) {
-  std::cout << "\n## Execution on the simulated cell (every joint measured at "
-            << fixed(executed.rate_hz, 0)
-            << " Hz; gantry lag, sway and encoder noise: docs/execution.md)\n\n"
-               "| # | step | maneuver | updates | update median (ms) | update p99 (ms) | "
-               "deviation before (mm or mrad) | after | remainders offered | refused | "
-               "measurements flagged | executed obstacle (m) |\n"
-               "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-  std::map<std::size_t, std::vector<double>> per_step;
-  for (const auto& [index, e] : executed.maneuvers) {
-    const planning::ManeuverResult& m = result.maneuvers[index];
-    per_step[m.step].push_back(e.update_median_ms);
-    std::cout << "| " << index + 1 << " | " << task.steps[m.step].name << " | " << m.name << " | "
-              << e.updates << " | " << fixed(e.update_median_ms, 1) << " | "
-              << fixed(e.update_p99_ms, 1) << " | " << fixed(1000.0 * e.deviation_before, 2)
-              << " | " << fixed(1000.0 * e.deviation_after, 2) << " | " << e.replanned << " | "
-              << e.refused << " | " << e.flagged << " | " << fixed(e.executed_obstacle_m, 3)
-              << " |\n";
-  }
-  for (const auto& [index, e] : executed.maneuvers) {
-    if (e.refused > 0) {
-      std::cout << "\nManeuver " << index + 1
-                << ", the first refused remainder: " << e.first_refusal << ".";
-    }
-    if (e.flagged > 0) {
-      std::cout << "\nManeuver " << index + 1 << ", the first flagged measurement: " << e.first_flag
-                << ".";
-    }
-  }
-  std::cout << "\n\n## Update time per member (ms; the seed paper's Table III, third column)\n\n"
-               "| member | planned maneuvers executed | mean of their median update times |\n"
-               "|---|---|---|\n";
-  for (const auto& [step, medians] : per_step) {
-    double sum = 0.0;
-    for (const double v : medians) sum += v;
-    std::cout << "| " << task.steps[step].name << " | " << medians.size() << " | "
-              << fixed(sum / static_cast<double>(medians.size()), 1) << " |\n";
-  }
 }
 
 void printTables(const planning::AssemblyTask& task, const planning::AssemblyResult& result,
@@ -309,15 +263,11 @@ int runAssemble(std::span<const std::string> args) {
   } catch (const api::ApiError& e) {
     throw UsageError(file + ": " + e.what());
   }
-  Executed executed;
+  double execute_hz = 0.0;
   if (const std::optional<std::string> rate = arguments.value("execute")) {
-    char* end = nullptr;
-    executed.rate_hz = std::strtod(rate->c_str(), &end);
-    if (end == rate->c_str() || *end != '\0' || !(executed.rate_hz >= 1.0) ||
-        executed.rate_hz > 1000.0) {
-      throw UsageError("--execute: expected a rate in Hz within 1-1000, got '" + *rate + "'");
-    }
+    execute_hz = parseRate(*rate, "--execute");
   }
+  std::vector<ExecutedManeuver> executed;
   auto workspace = buildWorkspace(model, std::move(scene), file);
   const double field_build_ms = workspace->fieldBuildMs();
   const auto start = std::chrono::steady_clock::now();
@@ -333,12 +283,12 @@ int runAssemble(std::span<const std::string> args) {
       [&](const planning::ManeuverResult& m, const planning::MotionScene& motion,
           const Eigen::VectorXd&) {
         const std::size_t index = maneuver_index++;
-        if (executed.rate_hz == 0.0 || m.scripted ||
-            m.plan.status != planning::PlanStatus::kSucceeded) {
+        if (execute_hz == 0.0 || m.scripted || m.plan.status != planning::PlanStatus::kSucceeded) {
           return;
         }
-        executed.maneuvers[index] =
-            planning::simulateExecution(motion, m.plan, task.options, executed.rate_hz);
+        executed.push_back({index + 1, task.steps[m.step].name, m.name,
+                            planning::simulateExecution(motion, m.plan, task.options, execute_hz),
+                            std::nullopt});
       });
   if (const std::optional<std::string> out = arguments.value("out")) {
     writeTrajectories(*out, *model, task, result);
@@ -362,7 +312,7 @@ int runAssemble(std::span<const std::string> args) {
   }
   if (format == "table") {
     printTables(task, result, field_build_ms);
-    if (executed.rate_hz > 0.0) printExecution(task, result, executed);
+    if (execute_hz > 0.0) printExecutionTables(std::cout, execute_hz, "in this process", executed);
   } else {
     json body = api::assemblyResultJson(*model, task, result);
     body["field_build_ms"] = field_build_ms;

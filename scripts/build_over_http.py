@@ -110,6 +110,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--url", default=os.environ.get("CAST_URL", cast_client.DEFAULT_URL))
     parser.add_argument("--out", default=os.path.join(ROOT, "results", "post_and_lintel"))
+    parser.add_argument("--id-file", help="write the assembly's id here (for cast execute)")
     args = parser.parse_args(argv)
     client = cast_client.CastClient(args.url)
     with open(os.path.join(EXAMPLE, "assembly.json")) as f:
@@ -134,6 +135,9 @@ def main(argv=None):
                 body.get("state"), json.dumps(result)))
             return 2
         print_tables(result)
+        if args.id_file:
+            with open(args.id_file, "w") as f:
+                f.write(body["id"] + "\n")
         written = write_trajectories(client, result, args.out)
     except cast_client.CastError as e:
         sys.stderr.write("cast: %s\n" % e)

@@ -100,6 +100,7 @@ struct ExecutionService::Execution {
                      {"relinearized", update.estimator.relinearized},
                      {"first_state", update.estimator.first_key},
                      {"ms", update.estimator.total_ms}}},
+                   {"measured_clearance_m", {{"obstacle", update.measured_obstacle_m}}},
                    {"replanned", update.replanned},
                    {"refused", update.replanned ? json(nullptr) : json(update.refused)},
                    {"update_ms", update.update_ms},
@@ -218,11 +219,11 @@ Reply ExecutionService::start(const std::string& plan, const std::optional<std::
   {
     const std::lock_guard lock(mutex_);
     if (!makeRoom()) {
-      Reply busy{429, errorBody(ErrorCode::kOverloaded,
-                                std::to_string(kMaxLive) +
-                                    " executions are running; end one (DELETE "
-                                    "/v1/executions/{id}) or retry later",
-                                kSourceServer)};
+      Reply busy{429,
+                 errorBody(ErrorCode::kOverloaded,
+                           std::to_string(kMaxLive) + " executions are running; end one (DELETE "
+                                                      "/v1/executions/{id}) or retry later",
+                           kSourceServer)};
       busy.headers.emplace_back("Retry-After", "5");
       return busy;
     }

@@ -13,7 +13,9 @@
 namespace cast::planning {
 namespace {
 
-const robot::RobotModel& model() { return testing::barLabCollision()->robot(); }
+const robot::RobotModel& model() {
+  return testing::barLabCollision()->robot();
+}
 
 TEST(SimulatedCell, WithoutLagSwayAndNoiseItReadsItsCommand) {
   CellOptions ideal;
@@ -47,6 +49,30 @@ TEST(SimulatedCell, TheGantryLagsFirstOrderAndTheArmDoesNot) {
   EXPECT_DOUBLE_EQ(at_tau[3] - start[3], 1.0);
   const Eigen::VectorXd later = cell.advance(10 * lag.gantry_lag_s, step);
   EXPECT_NEAR(later[0] - start[0], 1.0, 1e-4);
+}
+
+TEST(SimulatedCell, AGantryReCommandedFromWhereItIsKeepsItsSpeed) {
+  // A ramp at 0.5 m/s, commanded afresh every 0.1 s from where the carriage is (as each
+  // re-planned remainder starts at the estimate): the feedforward keeps the speed (a pure lag
+  // reset the lead every time and moved at 43 % of it).
+  CellOptions lag;
+  lag.vibration_rad = lag.vibration_m = lag.noise_rad = lag.noise_m = 0.0;
+  const Eigen::VectorXd start = testing::reachingDown();
+  SimulatedCell cell(model(), start, lag);
+  const double speed = 0.5;
+  double from_t = 0.0;
+  Eigen::VectorXd from_q = start;
+  for (int k = 1; k <= 20; ++k) {
+    const double t = 0.1 * k;
+    const Eigen::VectorXd q = cell.advance(t, [&](double time) {
+      Eigen::VectorXd c = from_q;
+      c[0] += speed * (time - from_t);
+      return c;
+    });
+    from_t = t;
+    from_q = q;
+  }
+  EXPECT_NEAR(cell.actual()[0] - start[0], speed * 2.0, 1e-9);
 }
 
 TEST(SimulatedCell, EncoderNoiseHasItsSigmaAndTheSeedFixesIt) {

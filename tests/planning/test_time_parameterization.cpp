@@ -123,6 +123,25 @@ TEST(TimeParameterization, AStraightLineIsTimeOptimalFromRestToRest) {
   EXPECT_THROW(timeParameterize(*model, states, 1.0, options), std::invalid_argument);
 }
 
+TEST(TimeParameterization, AnEndThatRestsOnlyNearlyIsTimedAsAtRest) {
+  // An estimate's goal rests to 1e-9 (an execution's remainder): timed as if it moved there, its
+  // end had to be reached at zero path speed, and a remainder crawled for 2.9e7 s.
+  const auto model = testing::barLab();
+  std::vector<Eigen::VectorXd> states(2, Eigen::VectorXd::Zero(36));
+  states[1][0] = 2.0;
+  TimingOptions options;
+  options.speed_scale = 0.5;
+  const TimedTrajectory exact = timeParameterize(*model, states, 10.0, options);
+  for (const double nearly : {1e-9, -1e-9}) {
+    std::vector<Eigen::VectorXd> estimate = states;
+    estimate[1][18] = nearly;
+    estimate[0][18 + 4] = nearly;
+    const TimedTrajectory timed = timeParameterize(*model, estimate, 10.0, options);
+    EXPECT_NEAR(timed.duration_s, exact.duration_s, 1e-6 * exact.duration_s) << nearly;
+    EXPECT_LE(timed.samples.back().qd.cwiseAbs().maxCoeff(), 1e-6);
+  }
+}
+
 TEST(TimeParameterization, TooManySamplesAreRefusedBeforeSampling) {
   const auto model = testing::barLab();
   Eigen::VectorXd goal = Eigen::VectorXd::Zero(18);

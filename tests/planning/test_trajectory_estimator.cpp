@@ -98,7 +98,7 @@ TEST(TrajectoryEstimator, OnAFreeTransitOneIncrementalPassEqualsTheBatchReSolve)
   const graph::IncrementalReport report = estimator.add({gantryOff(estimator, 3.3, 0.05)});
   EXPECT_EQ(report.status, graph::OptimizerStatus::kConverged);
   EXPECT_EQ(report.relinearized, 1);  // only the measurement: nothing moved past the threshold
-  EXPECT_GT(report.skipped, 0);  // hinges the step left within their zero radius
+  EXPECT_GT(report.skipped, 0);       // hinges the step left within their zero radius
   const graph::OptimizerResult reference =
       graph::optimize(estimator.solver().graph(), before, batchOptions(200));
   EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-6);
@@ -232,13 +232,14 @@ TEST(Remainder, FromMidMotionItStartsThereAtTheGivenSpeedAndEndsAtTheGoal) {
                                  .state(estimator.states()[i], estimator.states()[i + 1]);
   EXPECT_LT((samples.front().q - x0.head(18)).norm(), 1e-9);
   EXPECT_DOUBLE_EQ(samples.front().s, s0);
-  // Under way: the robot moves along the GP's velocity, at path speed 1 or less (as much of it
-  // as the timing's limits allow).
+  // Under way: the robot moves along the path's tangent, at path speed 1 or less (as much of it
+  // as the timing's limits allow). The first knot's velocity is the positions' central
+  // difference across the start (as every knot's), within O(dt^2) of the GP's velocity.
   const Eigen::VectorXd v = x0.tail(18);
   const double speed = samples.front().qd.dot(v) / v.squaredNorm();
   EXPECT_GT(speed, 0.1);
   EXPECT_LE(speed, 1.0 + 1e-9);
-  EXPECT_LT((samples.front().qd - speed * v).norm(), 1e-6 * v.norm());
+  EXPECT_LT((samples.front().qd - speed * v).norm(), 1e-3 * speed * v.norm());
   EXPECT_LT((samples.back().q - p.problem.goal).norm(), 1e-3);
   EXPECT_EQ(samples.back().qd.norm(), 0.0);
   for (std::size_t k = 1; k < samples.size(); ++k) {
@@ -277,6 +278,71 @@ TEST(Remainder, ThroughAnObstacleItIsRefusedWithTheLinkThatWouldHitIt) {
   const Remainder free = planRemainder(*p.problem.robot, *p.problem.field, estimator, 6.0, 0.0, {});
   EXPECT_TRUE(free.checked) << free.violation;
   EXPECT_LT(rest.obstacle_m, free.obstacle_m);
+}
+
+// The plan as the planner leaves it: its optimizer stopped after a few iterations, not at a
+// minimum of the graph, and timed like planMotion's (knot velocities from the positions).
+struct Unconverged {
+  GpmpProblem problem = boxBesideThePath();
+  GpmpOptions options;
+  std::vector<Eigen::VectorXd> states;
+  double dt = 0.0;
+  Unconverged() {
+    options.optimizer.max_iterations = 3;
+    const GpmpResult result = optimizeTrajectory(problem, options);
+    dt = result.dt;
+    states = velocitiesFromPositions(result.states, dt);
+  }
+};
+
+TEST(TrajectoryEstimator, WithThePlanPriorAMeasurementOnThePlanLeavesItNearlyWhereItIs) {
+  const Unconverged plan;
+  // robot1's gantry measured exactly where the plan has it, mid-motion.
+  auto drift = [&](const PlanPrior& prior) {
+    TrajectoryEstimator estimator(plan.problem, plan.options, plan.states, {}, prior);
+    estimator.fixBefore(3.3);
+    estimator.add({gantryOff(estimator, 3.3, 0.0, 5e-4)});
+    double worst = 0.0;
+    for (std::size_t k = 14; k < plan.states.size(); ++k) {
+      worst =
+          std::max(worst, (estimator.states()[k] - plan.states[k]).head(18).cwiseAbs().maxCoeff());
+    }
+    return worst;
+  };
+  const double free = drift({});
+  const double tied = drift({0.01, 0.05});
+  // Without the prior the update carries on optimizing the rest of the motion.
+  EXPECT_GT(free, 0.01);
+  EXPECT_LT(tied, 0.25 * free);
+  EXPECT_THROW(TrajectoryEstimator(plan.problem, plan.options, plan.states, {}, {0.01, 0.0}),
+               std::invalid_argument);
+  EXPECT_THROW(TrajectoryEstimator(plan.problem, plan.options, plan.states, {}, {-1.0, 0.05}),
+               std::invalid_argument);
+}
+
+TEST(MotionExecution, MeasurementsOnThePlanKeepItsPace) {
+  // Every joint measured exactly where the remainder being executed has it, at 10 Hz: every
+  // offered remainder ends about when the plan does (a 0.7 s approach once took 59 s).
+  const Unconverged plan;
+  const TimedTrajectory first =
+      timeParameterize(plan.problem.robot->robot(), plan.states, plan.dt, {});
+  MotionExecution execution(plan.problem, plan.options, plan.states, {}, first);
+  int offered = 0;
+  double latest_end = 0.0;
+  for (double t = 0.1; t < execution.offeredStart() + execution.offered().duration_s; t += 0.1) {
+    ExecutionMeasurement m;
+    m.t = t;
+    for (int j = 0; j < 18; ++j) m.joints.push_back(j);
+    m.q = execution.plannedAt(t);
+    m.sigma_q = Eigen::VectorXd::Constant(18, 5e-4);
+    const ExecutionUpdate update = execution.apply({m});
+    EXPECT_LT(update.deviation, 1e-12);
+    if (!update.replanned) continue;
+    ++offered;
+    latest_end = std::max(latest_end, execution.offeredStart() + execution.offered().duration_s);
+  }
+  EXPECT_GT(offered, 10);
+  EXPECT_LE(latest_end, 1.1 * first.duration_s) << "planned " << first.duration_s << " s";
 }
 
 TEST(MotionExecution, ARefusedBatchChangesNothingAndAnAcceptedOneReplans) {

@@ -9,6 +9,7 @@ cast_add_test(server_tests SOURCES ${server_test_sources}
   LIBS cast::server PkgConfig::CPP_HTTPLIB_CLIENT PkgConfig::SQLITE3_CLIENT nlohmann_json::nlohmann_json
   Threads::Threads)
 target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+# `cast execute` (the CLI) is driven against the server too: it is the cell side of executions.
 target_compile_definitions(server_tests PRIVATE CAST_SERVER="$<TARGET_FILE:cast-server>"
-  CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(server_tests cast-server)
+  CAST_CLI="$<TARGET_FILE:cast>" CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(server_tests cast-server cast)

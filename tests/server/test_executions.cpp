@@ -6,8 +6,14 @@
 
 #include "scene_fixtures.hpp"
 
+#include <sys/wait.h>
+
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 namespace {
@@ -229,6 +235,81 @@ TEST(Executions, AnAssemblyManeuverIsExecutedInTheSceneItWasPlannedIn) {
   EXPECT_TRUE(update.at("replanned").get<bool>()) << update.dump();
   EXPECT_EQ(update.at("remainder").at("revision"), 2);
   EXPECT_GT(update.at("clearance_m").at("obstacle").get<double>(), 0.0);
+  expectHealthy(server);
+}
+
+// `cast ARGS` run to its end: exit status, stdout, stderr.
+struct CliRun {
+  int status = -1;
+  std::string out, err;
+};
+CliRun castCli(const std::string& args) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string tag = std::to_string(::getpid());
+  const auto out = dir / ("cast_execute_out_" + tag);
+  const auto err = dir / ("cast_execute_err_" + tag);
+  const std::string command =
+      std::string(CAST_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
+  CliRun run;
+  const int raw = std::system(command.c_str());
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  for (auto [file, text] : {std::pair{out, &run.out}, std::pair{err, &run.err}}) {
+    std::ifstream in(file);
+    std::ostringstream read;
+    read << in.rdbuf();
+    *text = read.str();
+    std::filesystem::remove(file);
+  }
+  return run;
+}
+
+TEST(Executions, CastExecuteStreamsTheSimulatedCellsMeasurementsToTheServer) {
+  ServerProcess server({});
+  auto client = server.client();
+  const std::string scene = createScene(client).at("id");
+  const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.4)));
+  ASSERT_TRUE(planned);
+  ASSERT_EQ(planned->status, 200) << planned->body;
+  const json plan = json::parse(planned->body);
+  const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
+
+  const CliRun run = castCli("execute --url " + url + " --rate 20 --format json " +
+                             plan.at("id").get<std::string>());
+  ASSERT_EQ(run.status, 0) << run.err;
+  const json answer = json::parse(run.out);
+  EXPECT_EQ(answer.at("rate_hz"), 20.0);
+  ASSERT_EQ(answer.at("maneuvers").size(), 1u);
+  const json& m = answer.at("maneuvers").at(0);
+  EXPECT_NEAR(m.at("planned_s").get<double>(), plan.at("duration_s").get<double>(), 1e-6);
+  // One report every 1/20 s until the motion ended, each folded in or flagged.
+  const int reports = m.at("updates").get<int>() + m.at("measurements_flagged").get<int>();
+  EXPECT_NEAR(reports, std::floor(m.at("executed_s").get<double>() * 20.0 + 1e-9), 1.0);
+  EXPECT_GE(m.at("executed_s").get<double>(), 0.9 * m.at("planned_s").get<double>());
+  EXPECT_GT(m.at("updates").get<int>(), 10);
+  EXPECT_GE(m.at("remainders_offered").get<int>(), 1);
+  EXPECT_GT(m.at("executed_obstacle_m").get<double>(), 0.0);
+  EXPECT_GT(m.at("update_median_ms").get<double>(), 0.0);
+  EXPECT_GE(m.at("round_trip_median_ms").get<double>(), m.at("update_median_ms").get<double>());
+  // The execution was ended, and its measurements are on the server.
+  const json execution = getJson(client, "/v1/executions/" + m.at("execution").get<std::string>());
+  EXPECT_EQ(execution.at("state"), "ended");
+  EXPECT_EQ(execution.at("batches"), m.at("updates"));
+
+  // Bad arguments are usage errors (2); a server that is not there is a failure (1) saying so.
+  const CliRun no_url = castCli("execute p_x");
+  EXPECT_EQ(no_url.status, 2);
+  EXPECT_NE(no_url.err.find("--url"), std::string::npos) << no_url.err;
+  const CliRun bad_rate = castCli("execute --url " + url + " --rate 0 p_x");
+  EXPECT_EQ(bad_rate.status, 2);
+  EXPECT_NE(bad_rate.err.find("--rate: expected a rate in Hz within 1-1000, got '0'"),
+            std::string::npos)
+      << bad_rate.err;
+  const CliRun unknown = castCli("execute --url " + url + " p_nosuchplan");
+  EXPECT_EQ(unknown.status, 1);
+  EXPECT_NE(unknown.err.find("404"), std::string::npos) << unknown.err;
+  const CliRun away = castCli("execute --url http://127.0.0.1:1 p_x");
+  EXPECT_EQ(away.status, 1);
+  EXPECT_NE(away.err.find("cannot reach cast-server"), std::string::npos) << away.err;
   expectHealthy(server);
 }
 

@@ -46,6 +46,11 @@ Point pointAt(const TimedTrajectory& trajectory, double t) {
 // keeps the robot safe.
 constexpr double kRelinearizeThreshold = 0.01;
 
+// The estimate's tie to the plan it executes (PlanPrior): 1 cm or 10 mrad, 0.05 per s. A
+// measurement (sigma 5e-4) moves the estimate near it; further on the plan takes over within a
+// few support states.
+constexpr PlanPrior kPlanPrior{0.01, 0.05};
+
 graph::IncrementalOptions incrementalOptions() {
   graph::IncrementalOptions options;
   options.relinearize_threshold = kRelinearizeThreshold;
@@ -59,7 +64,7 @@ MotionExecution::MotionExecution(GpmpProblem problem, const GpmpOptions& options
                                  TimedTrajectory first, double max_deviation)
     : problem_(std::move(problem)),
       timing_(timing),
-      estimator_(problem_, options, std::move(states), incrementalOptions()),
+      estimator_(problem_, options, std::move(states), incrementalOptions(), kPlanPrior),
       offered_(std::move(first)),
       last_t_(-std::numeric_limits<double>::infinity()),
       max_deviation_(max_deviation) {
@@ -80,6 +85,7 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
   std::vector<JointMeasurement> folded;
   SphereChecker checker(*problem_.robot, *problem_.field);
   double previous = last_t_;
+  double measured_obstacle = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < batch.size(); ++i) {
     const ExecutionMeasurement& m = batch[i];
     if (!(m.t > previous)) {
@@ -112,6 +118,11 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
           MeasurementRefused::Reason::kFarFromPlan, i,
           "the measured configuration is in collision: " + checker.conflict(q));
     }
+    Eigen::VectorXd state = Eigen::VectorXd::Zero(2 * q.size());
+    state.head(q.size()) = q;
+    measured_obstacle =
+        std::min(measured_obstacle,
+                 sphereClearance(*problem_.robot, *problem_.field, {state}, 1.0, 0).obstacle_m);
     JointMeasurement z;
     z.time_s = std::min(planned.s, estimator_.duration());
     z.joints = m.joints;
@@ -121,11 +132,16 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
     z.sigma_qd = m.sigma_qd;
     folded.push_back(std::move(z));
   }
+  out.measured_obstacle_m = measured_obstacle;
   out.t_now = batch.back().t;
   const Point now = pointAt(offered_, out.t_now - offered_start_);
   out.s_now = now.s;
   const auto estimator_start = Clock::now();
-  estimator_.fixBefore(folded.front().time_s);
+  // The executed past: the states before the interval of the first measurement. Its interval's
+  // first state stays free: held at the plan, a state just before a measurement would leave the
+  // estimate there (the GP interpolation weighs the next state little) at the plan, not at the
+  // robot, now that the plan prior keeps the rest from moving to explain it.
+  estimator_.fixBefore(folded.front().time_s - estimator_.dt());
   out.estimator = estimator_.add(folded);
   out.estimator_ms = msSince(estimator_start);
   if (now.s >= estimator_.duration() - 1e-9) {
@@ -153,17 +169,84 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
   return out;
 }
 
+namespace {
+
+class InProcessLink final : public ExecutionLink {
+ public:
+  explicit InProcessLink(MotionExecution& execution) : execution_(execution) {}
+  Eigen::VectorXd plannedAt(double t) const override { return execution_.plannedAt(t); }
+  double endTime() const override {
+    return execution_.offeredStart() + execution_.offered().duration_s;
+  }
+  ExecutionUpdate apply(const ExecutionMeasurement& measurement) override {
+    return execution_.apply({measurement});
+  }
+
+ private:
+  MotionExecution& execution_;
+};
+
+}  // namespace
+
+ExecutionSummary runSimulatedCell(ExecutionLink& link, const robot::RobotModel& model,
+                                  const Eigen::VectorXd& start, double rate_hz,
+                                  const CellOptions& cell_options) {
+  if (!(rate_hz >= 1.0 && rate_hz <= 1000.0)) {
+    throw std::invalid_argument("simulated execution: the rate must be within 1-1000 Hz, got " +
+                                std::to_string(rate_hz));
+  }
+  const int dof = model.dof();
+  SimulatedCell cell(model, start, cell_options);
+  ExecutionSummary out;
+  out.executed_obstacle_m = std::numeric_limits<double>::infinity();
+  out.planned_s = link.endTime();
+  std::vector<double> times;
+  for (int n = 1;; ++n) {
+    const double t = n / rate_hz;
+    if (t >= link.endTime()) break;
+    ExecutionMeasurement m;
+    m.t = t;
+    for (int j = 0; j < dof; ++j) m.joints.push_back(j);
+    m.q = cell.advance(t, [&](double time) { return link.plannedAt(time); });
+    m.sigma_q = Eigen::VectorXd::Constant(dof, kSimulatedSigma);
+    out.executed_s = t;
+    ExecutionUpdate update;
+    try {
+      update = link.apply(m);
+    } catch (const MeasurementRefused& e) {
+      if (out.flagged++ == 0) out.first_flag = e.what();
+      continue;
+    }
+    times.push_back(update.update_ms);
+    out.deviation_before += update.deviation;
+    out.deviation_after += (m.q - link.plannedAt(t)).cwiseAbs().maxCoeff();
+    out.executed_obstacle_m = std::min(out.executed_obstacle_m, update.measured_obstacle_m);
+    ++out.updates;
+    if (update.replanned) ++out.replanned;
+    if (!update.replanned && update.refused.find("has ended") == std::string::npos) {
+      if (out.refused++ == 0) out.first_refusal = update.refused;
+    }
+  }
+  if (out.updates == 0) {
+    out.executed_obstacle_m = 0.0;
+    return out;
+  }
+  out.deviation_before /= out.updates;
+  out.deviation_after /= out.updates;
+  std::sort(times.begin(), times.end());
+  const auto n = static_cast<double>(times.size());
+  out.update_median_ms = times[times.size() / 2];
+  out.update_p99_ms = times[static_cast<std::size_t>(std::min(n - 1.0, std::floor(0.99 * n)))];
+  return out;
+}
+
 ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& plan,
                                    const PlanOptions& options, double rate_hz,
-                                   const CellOptions& cell_options) {
+                                   const CellOptions& cell) {
   if (plan.optimized.states.size() < 2) {
     throw std::invalid_argument("simulated execution: the plan has no optimized states");
   }
-  if (!(rate_hz >= 1.0 && rate_hz <= 1000.0)) {
-    throw std::invalid_argument("simulated execution: the rate must be within 1-1000 Hz");
-  }
-  const robot::RobotModel& model = scene.robot->robot();
-  const int dof = model.dof();
+  const int dof = scene.robot->robot().dof();
   GpmpProblem problem;
   problem.robot = scene.robot;
   problem.field = scene.field;
@@ -174,47 +257,8 @@ ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& p
   gpmp.sigma_obstacle = plan.optimized.sigma_obstacle;
   gpmp.sigma_self = plan.optimized.sigma_self;
   MotionExecution execution(problem, gpmp, plan.optimized.states, options.timing, plan.trajectory);
-  SimulatedCell cell(model, problem.start, cell_options);
-  ExecutionSummary out;
-  std::vector<double> times;
-  std::vector<Eigen::VectorXd> executed;
-  const double duration = plan.trajectory.duration_s;
-  for (double t = 1.0 / rate_hz; t < duration; t += 1.0 / rate_hz) {
-    ExecutionMeasurement m;
-    m.t = t;
-    for (int j = 0; j < dof; ++j) m.joints.push_back(j);
-    m.q = cell.advance(t, [&](double time) { return execution.plannedAt(time); });
-    m.sigma_q = Eigen::VectorXd::Constant(dof, kSimulatedSigma);
-    Eigen::VectorXd state = Eigen::VectorXd::Zero(2 * dof);
-    state.head(dof) = cell.actual();
-    executed.push_back(state);
-    ExecutionUpdate update;
-    try {
-      update = execution.apply({m});
-    } catch (const MeasurementRefused& e) {
-      if (out.flagged++ == 0) out.first_flag = e.what();
-      continue;
-    }
-    times.push_back(update.update_ms);
-    out.deviation_before += update.deviation;
-    out.deviation_after += (m.q - execution.plannedAt(t)).cwiseAbs().maxCoeff();
-    ++out.updates;
-    if (update.replanned) ++out.replanned;
-    if (!update.replanned && update.refused.find("has ended") == std::string::npos) {
-      if (out.refused++ == 0) out.first_refusal = update.refused;
-    }
-  }
-  if (out.updates > 0) {
-    out.deviation_before /= out.updates;
-    out.deviation_after /= out.updates;
-    std::sort(times.begin(), times.end());
-    const auto n = static_cast<double>(times.size());
-    out.update_median_ms = times[times.size() / 2];
-    out.update_p99_ms = times[static_cast<std::size_t>(std::min(n - 1.0, std::floor(0.99 * n)))];
-    out.executed_obstacle_m =
-        sphereClearance(*scene.robot, *scene.field, executed, 1.0, 0).obstacle_m;
-  }
-  return out;
+  InProcessLink link(execution);
+  return runSimulatedCell(link, scene.robot->robot(), problem.start, rate_hz, cell);
 }
 
 }  // namespace cast::planning

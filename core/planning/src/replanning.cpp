@@ -52,9 +52,8 @@ class ConservativeCheck {
       const double coarse = field_.distance(bounds_[l]) - bound - robot_.boundRadius(link.link);
       if (coarse > margin && coarse >= out.obstacle_m) continue;
       for (int sphere = link.first; sphere < link.first + link.count; ++sphere) {
-        const double clearance =
-            field_.distance(centres_[static_cast<std::size_t>(sphere)]) - bound -
-            robot_.radius(sphere);
+        const double clearance = field_.distance(centres_[static_cast<std::size_t>(sphere)]) -
+                                 bound - robot_.radius(sphere);
         out.obstacle_m = std::min(out.obstacle_m, clearance);
         if (clearance <= margin) {
           std::ostringstream text;
@@ -74,10 +73,10 @@ class ConservativeCheck {
       if (coarse > margin && coarse >= out.self_m) continue;
       for (int a = pair.first_a; a < pair.first_a + pair.count_a; ++a) {
         for (int b = pair.first_b; b < pair.first_b + pair.count_b; ++b) {
-          const double gap = (centres_[static_cast<std::size_t>(a)] -
-                              centres_[static_cast<std::size_t>(b)])
-                                 .norm() -
-                             robot_.radius(a) - robot_.radius(b);
+          const double gap =
+              (centres_[static_cast<std::size_t>(a)] - centres_[static_cast<std::size_t>(b)])
+                  .norm() -
+              robot_.radius(a) - robot_.radius(b);
           out.self_m = std::min(out.self_m, gap);
           if (gap <= margin) {
             std::ostringstream text;
@@ -116,6 +115,18 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
   std::vector<Eigen::VectorXd> states;
   for (int i = 0; i <= intervals; ++i) states.push_back(stateAt(estimator, start_gp_s + i * dt));
   estimator.project(states);
+  // Timed as the plan was (planMotion): interior knot velocities from the positions, the goal at
+  // rest. The estimator's own velocity states are loosely tied to its positions, and its goal
+  // rests only nearly: timed with them, remainders came out up to 1.7x slower than the plan.
+  states = velocitiesFromPositions(std::move(states), dt);
+  const Eigen::Index n_joints = states.front().size() / 2;
+  states.back().tail(n_joints).setZero();
+  // The first knot's too, across the start on the estimate: with the estimator's velocity there
+  // the first interval bent, and every re-plan braked in it (a 0.7 s motion took 59 s).
+  const double back = std::max(0.0, start_gp_s - dt);
+  states.front().tail(n_joints) =
+      (states[1].head(n_joints) - stateAt(estimator, back).head(n_joints)) /
+      (start_gp_s + dt - back);
   TimingOptions options = timing;
   options.start_path_speed = start_path_speed;
 
@@ -123,7 +134,12 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
   out.start_gp_s = start_gp_s;
   out.obstacle_m = std::numeric_limits<double>::infinity();
   out.self_m = std::numeric_limits<double>::infinity();
-  out.trajectory = timeParameterize(robot.robot(), states, dt, options);
+  try {
+    out.trajectory = timeParameterize(robot.robot(), states, dt, options);
+  } catch (const TimingFailed& e) {
+    out.violation = std::string("the rest cannot be timed: ") + e.what();
+    return out;
+  }
   for (TimedSample& sample : out.trajectory.samples) sample.s = start_gp_s + sample.s;
 
   const robot::RobotModel& model = robot.robot();

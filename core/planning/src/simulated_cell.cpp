@@ -61,12 +61,14 @@ Eigen::VectorXd SimulatedCell::advance(double t,
   Eigen::VectorXd target = command(t);
   while (t_ < t) {
     const double h = std::min(kStep_s, t - t_);
+    const Eigen::VectorXd before = command(t_);  // the feedforward: the same command's slope
     t_ += h;
     target = command(t_);
     for (Eigen::Index j = 0; j < lagged_.size(); ++j) {
       if (!prismatic_[static_cast<std::size_t>(j)]) continue;
       lagged_[j] = options_.gantry_lag_s > 0.0
-                       ? lagged_[j] + (target[j] - lagged_[j]) * (h / options_.gantry_lag_s)
+                       ? lagged_[j] + (target[j] - before[j]) +
+                             (before[j] - lagged_[j]) * (h / options_.gantry_lag_s)
                        : target[j];
     }
   }

@@ -117,6 +117,8 @@ constexpr std::size_t kMinGrid = 64;
 constexpr double kGridMargin = 0.99;
 // The largest path speed (GP seconds per second), where no joint limits it (the path rests).
 constexpr double kMaxPathSpeed = 1e4;
+// A joint moving below this fraction of its velocity limit is at rest (restingSpeeds).
+constexpr double kRestingVelocity = 1e-6;
 
 // One linear constraint a x + b u <= c on an interval's (x, u): x = sdot^2 at its start, u = sddot
 // over it.
@@ -281,10 +283,10 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     for (int j = 0; j < dof; ++j) {
       for (const double sign : {1.0, -1.0}) {
         constraints.push_back({sign * d2_from[g][j], sign * d1[g][j], a_grid[j]});
-        constraints.push_back({sign * d2_to[g][j],
-                               sign * (d1[g + 1][j] + 2 * delta * d2_to[g][j]), a_grid[j]});
-        constraints.push_back({sign * d2_mid[g][j],
-                               sign * (d1_mid[g][j] + delta * d2_mid[g][j]), a_grid[j]});
+        constraints.push_back(
+            {sign * d2_to[g][j], sign * (d1[g + 1][j] + 2 * delta * d2_to[g][j]), a_grid[j]});
+        constraints.push_back(
+            {sign * d2_mid[g][j], sign * (d1_mid[g][j] + delta * d2_mid[g][j]), a_grid[j]});
       }
       if (d1_mid[g][j] != 0.0) {
         constraints.push_back({1.0, delta, std::pow(v_grid[j] / d1_mid[g][j], 2)});
@@ -298,12 +300,19 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   // The path speeds at an end that leave the robot at rest there: only zero, unless the path
   // itself rests there (q' = 0, as the planner's paths do): then any speed whose acceleration
   // q'' sdot^2 keeps the limits. Forcing sdot = 0 where q' = 0 would start and stop twice as
-  // slowly as the robot can.
+  // slowly as the robot can. An estimate's end (an execution's remainder) rests only nearly
+  // (q' ~ 1e-8): at rest means every joint below kRestingVelocity of its limit at that speed.
+  // Taken as moving, its end would have to be reached at sdot = 0 past a curved last stretch
+  // that the forward pass may enter at sdot = 0 too: an interval crawled at zero speed (a
+  // 2.9e7 s remainder, found executing the post-and-lintel build).
   auto restingSpeeds = [&](const Eigen::VectorXd& q1, const Eigen::VectorXd& q2) {
-    if (q1.cwiseAbs().maxCoeff() > 0.0) return 0.0;
     double most = kMaxPathSpeed * kMaxPathSpeed;
     for (int j = 0; j < dof; ++j) {
       if (q2[j] != 0.0) most = std::min(most, a_grid[j] / std::abs(q2[j]));
+    }
+    const double sdot = std::sqrt(most);
+    for (int j = 0; j < dof; ++j) {
+      if (std::abs(q1[j]) * sdot > kRestingVelocity * v_grid[j]) return 0.0;
     }
     return most;
   };
@@ -314,7 +323,7 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     build(g, lo[g + 1], hi[g + 1]);
     const auto [l, h] = feasibleX(constraints);
     if (!(l <= h + 1e-9 * (1.0 + std::abs(h)))) {
-      throw std::logic_error("timing: no feasible path speed (the limits cannot hold)");
+      throw TimingFailed("timing: no feasible path speed (the limits cannot hold)");
     }
     lo[g] = std::max(0.0, std::min(l, h));
     hi[g] = std::max(lo[g], h);
@@ -322,8 +331,8 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   // Forward: from rest, the largest acceleration that stays controllable.
   std::vector<double> x(n, 0.0), u(n - 1, 0.0);
   const double start_x = options.start_path_speed > 0.0
-                            ? options.start_path_speed * options.start_path_speed
-                            : restingSpeeds(d1.front(), d2_from.front());
+                             ? options.start_path_speed * options.start_path_speed
+                             : restingSpeeds(d1.front(), d2_from.front());
   x.front() = std::clamp(start_x, lo.front(), hi.front());
   for (std::size_t g = 0; g + 1 < n; ++g) {
     build(g, lo[g + 1], hi[g + 1]);
@@ -337,7 +346,12 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   std::vector<double> t(n, 0.0);
   for (std::size_t g = 0; g + 1 < n; ++g) {
     const double speed_sum = std::sqrt(x[g]) + std::sqrt(x[g + 1]);
-    t[g + 1] = t[g] + (speed_sum > 0.0 ? 2 * (s[g + 1] - s[g]) / speed_sum : 0.0);
+    if (!(speed_sum > 0.0)) {
+      std::ostringstream text;
+      text << "timing: the path speed vanishes between s = " << s[g] << " and " << s[g + 1];
+      throw TimingFailed(text.str());
+    }
+    t[g + 1] = t[g] + 2 * (s[g + 1] - s[g]) / speed_sum;
   }
 
   // Samples at rate_hz. Between grid points the limits can be exceeded a little: time is then

@@ -1,5 +1,6 @@
 #include "cast/planning/trajectory_estimator.hpp"
 
+#include "cast/gp/gp_prior.hpp"
 #include "cast/gp/measurement_factor.hpp"
 
 #include <cmath>
@@ -17,12 +18,40 @@ graph::IncrementalSolver makeSolver(const GpmpGraph& built, std::vector<Eigen::V
   return graph::IncrementalSolver(built.graph, std::move(states), options);
 }
 
+// The graph with `plan`'s prior on every interior state at `states` (the plan's).
+GpmpGraph withPlanPrior(GpmpGraph built, const std::vector<Eigen::VectorXd>& states,
+                        const PlanPrior& plan) {
+  const bool valid = std::isfinite(plan.sigma_q) && std::isfinite(plan.sigma_qd) &&
+                     plan.sigma_q >= 0.0 && plan.sigma_qd >= 0.0 &&
+                     (plan.sigma_q > 0.0) == (plan.sigma_qd > 0.0);
+  if (!valid) {
+    throw std::invalid_argument(
+        "PlanPrior: sigma_q and sigma_qd must both be positive (or both "
+        "0, no prior), got " +
+        std::to_string(plan.sigma_q) + " and " + std::to_string(plan.sigma_qd));
+  }
+  if (plan.sigma_q == 0.0) return built;
+  built.graph.checkValues(states);
+  const Eigen::Index dof = states.front().size() / 2;
+  Eigen::VectorXd sigmas(2 * dof);
+  sigmas << Eigen::VectorXd::Constant(dof, plan.sigma_q),
+      Eigen::VectorXd::Constant(dof, plan.sigma_qd);
+  const auto noise = graph::NoiseModel::diagonal(sigmas);
+  for (int i = 1; i + 1 < static_cast<int>(states.size()); ++i) {
+    built.graph.add(
+        std::make_shared<gp::StatePriorFactor>(i, states[static_cast<std::size_t>(i)], noise));
+    built.term_of.push_back(&CostTerms::plan);
+  }
+  return built;
+}
+
 }  // namespace
 
 TrajectoryEstimator::TrajectoryEstimator(const GpmpProblem& problem, const GpmpOptions& options,
                                          std::vector<Eigen::VectorXd> states,
-                                         const graph::IncrementalOptions& incremental)
-    : built_(buildGpmpGraph(problem, options)),
+                                         const graph::IncrementalOptions& incremental,
+                                         const PlanPrior& plan)
+    : built_(withPlanPrior(buildGpmpGraph(problem, options), states, plan)),
       dof_(problem.robot->robot().dof()),
       solver_(makeSolver(built_, std::move(states), incremental)) {}
 

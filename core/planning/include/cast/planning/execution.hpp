@@ -7,8 +7,10 @@
 //      (sphere model); a refused batch changes nothing;
 //   2. maps each t to GP time through the timing of the remainder being executed
 //      (TimedSample::s, linear between samples);
-//   3. fixes the states before the first measurement's GP time (the executed past) and folds the
-//      batch into the estimator (one incremental update);
+//   3. fixes the states before the support interval of the first measurement (the executed past)
+//      and folds the batch into the estimator (one incremental update), whose plan prior
+//      (PlanPrior, 1 cm / 0.05 per s) keeps the rest of the motion on the plan where the
+//      measurements do not move it;
 //   4. re-plans the rest from the last measurement's GP time at the robot's path speed there,
 //      checked conservatively (planRemainder); a checked remainder replaces the one being
 //      executed from the last measurement's time on, a failed check keeps it.
@@ -66,6 +68,10 @@ struct ExecutionUpdate {
   bool replanned = false;
   std::string refused;                    ///< why no remainder was offered (empty when replanned)
   double obstacle_m = 0.0, self_m = 0.0;  ///< the re-planned remainder's check (replanning.hpp)
+  /// The least sphere clearance (field distance less the radius) of the batch's measured
+  /// configurations (unmeasured joints where the remainder being executed has them): how close
+  /// what was executed came.
+  double measured_obstacle_m = 0.0;
 };
 
 class MotionExecution {
@@ -105,11 +111,11 @@ class MotionExecution {
   double max_deviation_;
 };
 
-/// A planned motion executed on the simulated cell with every joint measured at `rate_hz`.
+/// A motion executed on the simulated cell with every joint measured at `rate_hz`.
 struct ExecutionSummary {
   int updates = 0;
-  int replanned = 0;  ///< remainders offered
-  int refused = 0;    ///< updates whose remainder failed its check (the previous one kept)
+  int replanned = 0;          ///< remainders offered
+  int refused = 0;            ///< updates whose remainder failed its check (the previous one kept)
   std::string first_refusal;  ///< why the first of them failed
   /// Measurements refused as far from the plan or in collision (MeasurementRefused: the cell's
   /// lag or sway took it into the sphere model's margin), not folded in.
@@ -117,17 +123,39 @@ struct ExecutionSummary {
   std::string first_flag;
   double update_median_ms = 0.0, update_p99_ms = 0.0;
   /// The largest |measured - executed| joint difference (rad or m) of each update, before it
-  /// (against the remainder being executed) and after it (against the estimate it offered),
+  /// (against the remainder being executed) and after it (against the remainder it left),
   /// averaged over the updates.
   double deviation_before = 0.0, deviation_after = 0.0;
-  /// The least sphere clearance (field distance less the radius) of what the cell actually did,
-  /// at the reports.
+  /// The least ExecutionUpdate::measured_obstacle_m over the updates.
   double executed_obstacle_m = 0.0;
+  double planned_s = 0.0;   ///< the first remainder's duration (the plan's)
+  double executed_s = 0.0;  ///< execution time of the last report: how long it took
 };
 
+/// The planner's side of one execution as the simulated cell meets it: a MotionExecution in
+/// this process, or an execution of cast-server over HTTP (`cast execute`).
+class ExecutionLink {
+ public:
+  virtual ~ExecutionLink() = default;
+  /// The configuration of the remainder being executed at execution time t.
+  virtual Eigen::VectorXd plannedAt(double t) const = 0;
+  /// The execution time the remainder being executed ends at.
+  virtual double endTime() const = 0;
+  /// Folds one measurement in. @throws MeasurementRefused for one refused as far from the plan.
+  virtual ExecutionUpdate apply(const ExecutionMeasurement& measurement) = 0;
+};
+
+/// Runs the simulated cell from rest at `start`, commanded by the link's remainder, and reports
+/// every joint at `rate_hz` (sigma as the server's default) until the remainder ends; refused
+/// measurements are counted (ExecutionSummary::flagged), not fatal.
+/// @throws std::invalid_argument for a rate outside 1-1000 Hz, or as SimulatedCell.
+ExecutionSummary runSimulatedCell(ExecutionLink& link, const robot::RobotModel& model,
+                                  const Eigen::VectorXd& start, double rate_hz,
+                                  const CellOptions& cell = {});
+
 /// Executes `plan` (a succeeded planMotion result with its optimized states) in `scene` with
-/// `options`' optimizer and timing. @throws std::invalid_argument for a plan without optimized
-/// states or a rate outside 1-1000 Hz.
+/// `options`' optimizer and timing, in this process (runSimulatedCell on a MotionExecution).
+/// @throws std::invalid_argument for a plan without optimized states, or as runSimulatedCell.
 ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& plan,
                                    const PlanOptions& options, double rate_hz,
                                    const CellOptions& cell = {});

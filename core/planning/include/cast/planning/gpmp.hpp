@@ -5,9 +5,10 @@
 //  - the constant-velocity GP prior between consecutive states (Qc = qc I),
 //  - obstacle and self-collision hinge costs at every support state and at K GP-interpolated
 //    points inside every interval (the margins grow from a start or goal that is closer to an
-//    obstacle than the margin with the robot's motion from it, GpmpOptions::margin_growth). K is what the initial trajectory needs for no robot
-//    point to move more than `interpolation_spacing_m` between cost points (the largest motion
-//    bound of an interval, robot::MotionBounds), at most `interpolation`,
+//    obstacle than the margin with the robot's motion from it, GpmpOptions::margin_growth). K is
+//    what the initial trajectory needs for no robot point to move more than
+//    `interpolation_spacing_m` between cost points (the largest motion bound of an interval,
+//    robot::MotionBounds), at most `interpolation`,
 //  - joint-limit hinges at support states (and projection of every iterate into the limits),
 //    velocity-limit hinges at support states,
 // optimized by Levenberg-Marquardt (core/graph). Times: dt = duration / (N - 1).
@@ -34,11 +35,11 @@ struct GpmpOptions {
     optimizer.initial_lambda = 1e-5;
     optimizer.min_lambda = 1e-5;
   }
-  int support_states = 41;  ///< N
-  int interpolation = 5;    ///< the most interpolated cost points per interval
+  int support_states = 41;                ///< N
+  int interpolation = 5;                  ///< the most interpolated cost points per interval
   double interpolation_spacing_m = 0.05;  ///< the robot motion between cost points, at most
-  double duration_s = 10.0;          ///< T
-  double epsilon_obstacle_m = 0.10;  ///< obstacle hinge: d_safe = r + epsilon
+  double duration_s = 10.0;               ///< T
+  double epsilon_obstacle_m = 0.10;       ///< obstacle hinge: d_safe = r + epsilon
   /// Near a start or goal closer than epsilon to an obstacle (or to itself) the margin grows from
   /// that end's sphere clearance by this fraction of the robot's motion from it (its largest link
   /// motion bound along the initial trajectory), up to epsilon: a margin the ends cannot keep
@@ -73,19 +74,20 @@ struct GpmpProblem {
 
 /// The error 0.5 |W e|^2 of the optimizer's factors, by term.
 struct CostTerms {
-  double prior = 0.0;     ///< the GP prior between support states (smoothness)
-  double obstacle = 0.0;  ///< obstacle hinges, at support states and interpolated
-  double self = 0.0;      ///< self-collision hinges, likewise
-  double limits = 0.0;    ///< joint position and velocity limit hinges
-  double ends = 0.0;      ///< the start and goal priors
+  double prior = 0.0;         ///< the GP prior between support states (smoothness)
+  double obstacle = 0.0;      ///< obstacle hinges, at support states and interpolated
+  double self = 0.0;          ///< self-collision hinges, likewise
+  double limits = 0.0;        ///< joint position and velocity limit hinges
+  double ends = 0.0;          ///< the start and goal priors
   double measurements = 0.0;  ///< execution: the measurement factors (TrajectoryEstimator)
-  double total() const { return prior + obstacle + self + limits + ends + measurements; }
+  double plan = 0.0;          ///< execution: the prior tying the estimate to the plan (PlanPrior)
+  double total() const { return prior + obstacle + self + limits + ends + measurements + plan; }
 };
 
 struct GpmpResult {
   std::vector<Eigen::VectorXd> states;  ///< N support states [q; qdot]
   double dt = 0.0;
-  int interpolation = 0;  ///< K, the interpolated cost points per interval used
+  int interpolation = 0;                 ///< K, the interpolated cost points per interval used
   std::vector<double> obstacle_margins;  ///< per support state (m)
   graph::OptimizerStatus status = graph::OptimizerStatus::kFailed;
   double initial_error = 0.0;
@@ -103,7 +105,7 @@ struct GpmpGraph {
   graph::FactorGraph graph;
   graph::Values initial;  ///< problem.initial or the straight line, projected
   double dt = 0.0;
-  int interpolation = 0;  ///< K
+  int interpolation = 0;                 ///< K
   std::vector<double> obstacle_margins;  ///< per support state (m)
   int threads = 1;                       ///< resolved from GpmpOptions::threads
   /// Into the joint limits, with the fixed joints at their start values and at rest.

@@ -40,8 +40,9 @@ struct Remainder {
 
 /// Re-plans and checks the rest of `estimator`'s trajectory from GP time `start_gp_s`, starting
 /// at `start_path_speed` (GP seconds per second, as the robot moves now; 0 from rest).
+/// A rest that cannot be timed (TimingFailed) is not checked: `violation` says why.
 /// @throws std::invalid_argument for a start outside [0, duration) or options timeParameterize
-/// refuses; TooManySamples as timeParameterize.
+/// refuses.
 Remainder planRemainder(const costs::RobotCollisionModel& robot,
                         const geometry::DistanceField& field, const TrajectoryEstimator& estimator,
                         double start_gp_s, double start_path_speed, const TimingOptions& timing);

@@ -2,8 +2,12 @@
 // A simulated heavy cell for executions (only the robot hardware is simulated): it follows the
 // commanded joint trajectory the way a gantry cell with heavy arms does, and reports its joints
 // as their encoders would.
-//   - Gantry lag: every prismatic axis follows its command through a first-order lag,
-//     x' = (command - x) / gantry_lag_s (servo lag of a heavy carriage; 0.08 s by default).
+//   - Gantry lag: every prismatic axis follows its command through a first-order position loop
+//     with velocity feedforward, x' = command' + (command - x) / gantry_lag_s (a heavy
+//     carriage's servo, 0.08 s by default): it lags where the command accelerates or jumps. The
+//     feedforward is how industrial drives run; without it, every re-planned remainder (which
+//     starts where the robot is) reset the servo's lead, and a gantry re-planned at 10 Hz moved
+//     at under half its commanded speed.
 //   - Vibration: a low-frequency sway on every joint (the structure's first mode, 2.5 Hz),
 //     amplitude vibration_rad on revolute joints and vibration_m on prismatic ones, its phase
 //     per joint from the seed.

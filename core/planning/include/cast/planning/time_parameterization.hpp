@@ -39,10 +39,16 @@ struct TimingOptions {
   double start_path_speed = 0.0;
 };
 
-/// A trajectory that would need more than TimingOptions::max_samples samples.
-class TooManySamples : public std::length_error {
+/// A path that cannot be timed: no path speed keeps the limits, or it vanishes along the way.
+class TimingFailed : public std::runtime_error {
  public:
-  using std::length_error::length_error;
+  using std::runtime_error::runtime_error;
+};
+
+/// A trajectory that would need more than TimingOptions::max_samples samples.
+class TooManySamples : public TimingFailed {
+ public:
+  using TimingFailed::TimingFailed;
 };
 
 struct TimedSample {
@@ -87,7 +93,8 @@ std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd
 /// @throws std::invalid_argument for fewer than 2 states, states of the wrong size, dt <= 0,
 ///   a speed scale outside (0, 1] or a non-positive rate.
 /// @throws TooManySamples when the duration at rate_hz needs more than max_samples samples
-///   ("the 5000 s trajectory needs 250001 samples at 50 Hz, more than 200000: ...").
+///   ("the 5000 s trajectory needs 250001 samples at 50 Hz, more than 200000: ..."), and
+///   TimingFailed when no path speed keeps the limits or the speed vanishes before the end.
 TimedTrajectory timeParameterize(const robot::RobotModel& model,
                                  const std::vector<Eigen::VectorXd>& states, double dt,
                                  const TimingOptions& options = {});

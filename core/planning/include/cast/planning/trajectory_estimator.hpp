@@ -29,14 +29,30 @@ struct JointMeasurement {
   Eigen::VectorXd sigma_qd;  ///< with qd: standard deviation per measured joint (> 0)
 };
 
+/// A unary prior on every interior support state at its planned value (e = x_i - plan_i), with
+/// these standard deviations (rad or m, and per s); 0 for none. The planner stops its optimizer
+/// after a bounded number of iterations (PlanOptions), so a plan is seldom a minimum of its own
+/// graph: without this prior every update carried on optimizing the rest of the motion, away
+/// from the plan the robot executes (on the post-and-lintel build, out-and-back detours of 24 cm
+/// that made a 0.7 s approach take 59 s). With it the plan is the estimate's mean, as a GP prior
+/// centred on the nominal trajectory: measurements move the estimate near them, and the rest
+/// rejoins the plan.
+struct PlanPrior {
+  double sigma_q = 0.0;
+  double sigma_qd = 0.0;
+};
+
 class TrajectoryEstimator {
  public:
   /// The graph optimizeTrajectory builds for `problem` and `options`, at `states` (the plan's
-  /// optimized support states; options.support_states of them).
-  /// @throws std::invalid_argument as buildGpmpGraph does, or for states that do not match.
+  /// optimized support states; options.support_states of them), with `plan`'s prior at them
+  /// when it has sigmas.
+  /// @throws std::invalid_argument as buildGpmpGraph does, for states that do not match, or for
+  ///   a negative or non-finite PlanPrior sigma (or only one of them positive).
   TrajectoryEstimator(const GpmpProblem& problem, const GpmpOptions& options,
                       std::vector<Eigen::VectorXd> states,
-                      const graph::IncrementalOptions& incremental = {});
+                      const graph::IncrementalOptions& incremental = {},
+                      const PlanPrior& plan = {});
 
   /// Folds the measurements in (one incremental update).
   /// @throws std::invalid_argument for a measurement whose time is outside [0, duration], whose
