@@ -259,18 +259,16 @@ planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& traj
   return out;
 }
 
-nlohmann::json trajectoryPosesJson(const robot::RobotModel& model,
-                                   const planning::TimedTrajectory& trajectory,
-                                   const std::string& times_text, std::span<const int> links) {
+std::vector<double> trajectoryTimes(const planning::TimedTrajectory& trajectory,
+                                    const std::string& times_text, std::size_t max_times) {
   const std::vector<planning::TimedSample>& in = trajectory.samples;
-  if (in.empty()) throw std::invalid_argument("trajectoryPosesJson: no samples");
-  checkSamples(trajectory, in.front().q.size(), "trajectoryPosesJson");
+  if (in.empty()) throw std::invalid_argument("trajectoryTimes: no samples");
   std::vector<double> times;
   std::stringstream list(times_text);
   for (std::string item; std::getline(list, item, ',');) {
-    if (times.size() == kMaxPoseTimes) {
+    if (times.size() == max_times) {
       throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
-                     "at most " + std::to_string(kMaxPoseTimes) + " times per request");
+                     "at most " + std::to_string(max_times) + " times per request");
     }
     char* end = nullptr;
     const double t = std::strtod(item.c_str(), &end);
@@ -290,6 +288,26 @@ nlohmann::json trajectoryPosesJson(const robot::RobotModel& model,
     throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
                    "required: one or more times in seconds, e.g. t=0,1.5");
   }
+  return times;
+}
+
+planning::TimedSample trajectorySampleAt(const planning::TimedTrajectory& trajectory, double t) {
+  const std::vector<planning::TimedSample>& in = trajectory.samples;
+  if (in.empty()) throw std::invalid_argument("trajectorySampleAt: no samples");
+  if (in.size() == 1) return in.front();
+  // The interval holding t (the last one for t_end), interpolated.
+  std::size_t k = 0;
+  while (k + 2 < in.size() && in[k + 1].t <= t) ++k;
+  return t == in[k].t ? in[k] : (t == in[k + 1].t ? in[k + 1] : sampleBetween(in[k], in[k + 1], t));
+}
+
+nlohmann::json trajectoryPosesJson(const robot::RobotModel& model,
+                                   const planning::TimedTrajectory& trajectory,
+                                   const std::string& times_text, std::span<const int> links) {
+  const std::vector<planning::TimedSample>& in = trajectory.samples;
+  if (in.empty()) throw std::invalid_argument("trajectoryPosesJson: no samples");
+  checkSamples(trajectory, in.front().q.size(), "trajectoryPosesJson");
+  const std::vector<double> times = trajectoryTimes(trajectory, times_text, kMaxPoseTimes);
   std::vector<int> selected(links.begin(), links.end());
   if (selected.empty()) {
     for (std::size_t l = 0; l < model.links().size(); ++l) selected.push_back(static_cast<int>(l));
@@ -297,11 +315,7 @@ nlohmann::json trajectoryPosesJson(const robot::RobotModel& model,
   robot::KinematicsWorkspace ws(model);
   nlohmann::json poses = nlohmann::json::array();
   for (const double t : times) {
-    // The sample at t: the interval holding it (the last one for t_end), interpolated.
-    std::size_t k = 0;
-    while (k + 2 < in.size() && in[k + 1].t <= t) ++k;
-    const planning::TimedSample sample =
-        t == in[k].t ? in[k] : (t == in[k + 1].t ? in[k + 1] : sampleBetween(in[k], in[k + 1], t));
+    const planning::TimedSample sample = trajectorySampleAt(trajectory, t);
     robot::forwardKinematics(model, ws, sample.q);
     nlohmann::json pose = linkPosesJson(model, ws, selected);
     nlohmann::json tools = nlohmann::json::object();

@@ -16,6 +16,9 @@
 namespace cast::planning {
 namespace {
 
+// What the floor is called in clearances and violations.
+const std::string kFloorName = "floor";
+
 // A rigid piece of the robot: a link's collision mesh or a carried object.
 struct Body {
   int link = -1;
@@ -354,7 +357,7 @@ class Search {
     const std::string& name = *query.body->name;
     const std::string& other = query.other != nullptr    ? *query.other->name
                                : query.obstacle != nullptr ? query.obstacle->name()
-                                                           : kFloor;
+                                                           : kFloorName;
     const double t = dense_.t[k];
     MeshClearance& best = *query.category;
     if (distance < best.distance_m) best = {distance, t, name, other};
@@ -370,7 +373,6 @@ class Search {
 
   // FCL's bound must be positive; a distance below this counts as contact.
   static constexpr double kContact_m = 1e-6;
-  static inline const std::string kFloor = "floor";
   const robot::RobotModel& model_;
   const robot::MotionBounds& bounds_;
   const DenseConfigurations& dense_;
@@ -384,26 +386,29 @@ class Search {
   unsigned steps_ = 0;
 };
 
-}  // namespace
+// The body pairs a trajectory's certificate checks. Obstacles: every body of a link that moves
+// in the trajectory against the floor and every scene obstacle. Self: the motion's pairs, then the
+// non-adjacent pairs of one arm that only the meshes check, unless both links stand still.
+// Bodies named in allow_contact are left out.
+enum class Category { kObstacle, kSelf, kArm };
+struct PairQuery {
+  const Body* body = nullptr;
+  const Body* other = nullptr;                  // a self pair
+  const geometry::MeshBvh* obstacle = nullptr;  // a scene object; neither: the floor
+  Category category = Category::kObstacle;
+};
+struct CheckedPairs {
+  std::vector<Body> bodies;
+  std::vector<double> link_extent;  // by link: its bodies' farthest point from its origin
+  std::vector<PairQuery> queries;   // point into `bodies` (kept in place once built)
+};
 
-Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
-                                   const CertifyScene& scene, const TimedTrajectory& trajectory,
-                                   const CertifyOptions& options) const {
-  const robot::RobotModel& model = *robot_;
-  if (&robot.robot() != robot_.get()) {
-    throw std::invalid_argument("certify: the collision model is of another robot");
-  }
-  if (!(options.max_step_m > 0.0) || !(options.tolerance_m >= 0.0) ||
-      !(options.report_limit_m > 0.0)) {
-    throw std::invalid_argument(
-        "certify: max_step_m and report_limit_m must be positive, tolerance_m >= 0");
-  }
+CheckedPairs checkedPairs(const robot::RobotModel& model,
+                          const std::vector<std::shared_ptr<const geometry::MeshBvh>>& link_meshes,
+                          const std::vector<std::pair<int, int>>& arm_pairs,
+                          const costs::RobotCollisionModel& robot, const CertifyScene& scene,
+                          const std::vector<TimedSample>& samples) {
   const std::size_t link_count = model.links().size();
-  Certificate out;
-  out.tolerance_m = options.tolerance_m;
-  const auto& samples = trajectory.samples;
-  if (samples.empty()) return out;
-
   // Which joints, and so which links, move.
   std::vector<bool> joint_moves(static_cast<std::size_t>(model.dof()), false);
   for (const TimedSample& s : samples) {
@@ -421,18 +426,19 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   }
 
   // Bodies: link meshes and carried objects, with their extents about their link's origin.
-  std::vector<Body> bodies;
-  std::vector<double> link_extent(link_count, 0.0);
+  CheckedPairs out;
+  std::vector<Body>& bodies = out.bodies;
+  out.link_extent.assign(link_count, 0.0);
   auto add = [&](int link, const geometry::MeshBvh* mesh, const Eigen::Isometry3d& X_LB) {
     Body body{link, mesh, X_LB, extentAbout(mesh->localBounds(), X_LB), &mesh->name()};
     body.centre_L = X_LB * mesh->localBounds().center();
     body.radius = 0.5 * mesh->localBounds().diagonal().norm();
-    link_extent[static_cast<std::size_t>(link)] =
-        std::max(link_extent[static_cast<std::size_t>(link)], body.extent);
+    out.link_extent[static_cast<std::size_t>(link)] =
+        std::max(out.link_extent[static_cast<std::size_t>(link)], body.extent);
     bodies.push_back(body);
   };
   for (std::size_t l = 0; l < link_count; ++l) {
-    const auto& mesh = link_meshes_[l];
+    const auto& mesh = link_meshes[l];
     if (mesh && !allowed(scene.allow_contact, mesh->name())) {
       add(static_cast<int>(l), mesh.get(), Eigen::Isometry3d::Identity());
     }
@@ -444,46 +450,141 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     if (allowed(scene.allow_contact, carried.mesh->name())) continue;
     add(carried.link, carried.mesh.get(), carried.X_LO);
   }
-  const robot::MotionBounds bounds(model, link_extent);
-  std::vector<int> body_links;
-  for (const Body& body : bodies) body_links.push_back(body.link);
-  const DenseConfigurations dense = densify(samples, bounds, body_links, options.max_step_m);
-  out.configurations = dense.size();
-  Search search(model, bounds, dense, options, out);
   std::vector<const geometry::MeshBvh*> obstacles;
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
   }
   for (const Body& body : bodies) {
     if (!link_moves[static_cast<std::size_t>(body.link)]) continue;
-    search.add({&body, nullptr, nullptr, &out.obstacle});  // the floor
-    for (const geometry::MeshBvh* o : obstacles) search.add({&body, nullptr, o, &out.obstacle});
+    out.queries.push_back({&body, nullptr, nullptr, Category::kObstacle});  // the floor
+    for (const geometry::MeshBvh* o : obstacles) {
+      out.queries.push_back({&body, nullptr, o, Category::kObstacle});
+    }
   }
-  // Self pairs: the motion's, then the non-adjacent pairs of one arm that only the meshes check
-  // (reported as `arm`). Pairs of two links that stand still cannot change.
+  // Pairs of two links that stand still cannot change.
   std::vector<std::pair<int, int>> self;
   for (const auto& pair : robot.pairs()) {
     self.emplace_back(std::min(pair.link_a, pair.link_b), std::max(pair.link_a, pair.link_b));
   }
-  auto addPair = [&](int a, int b, MeshClearance& category) {
+  auto addPair = [&](int a, int b, Category category) {
     if (!link_moves[static_cast<std::size_t>(a)] && !link_moves[static_cast<std::size_t>(b)]) {
       return;
     }
     for (const Body& body_a : bodies) {
       if (body_a.link != a) continue;
       for (const Body& body_b : bodies) {
-        if (body_b.link == b) search.add({&body_a, &body_b, nullptr, &category});
+        if (body_b.link == b) out.queries.push_back({&body_a, &body_b, nullptr, category});
       }
     }
   };
-  for (const auto& [a, b] : self) addPair(a, b, out.self);
-  for (const auto& [a, b] : arm_pairs_) {
+  for (const auto& [a, b] : self) addPair(a, b, Category::kSelf);
+  for (const auto& [a, b] : arm_pairs) {
     if (std::find(self.begin(), self.end(), std::make_pair(a, b)) == self.end()) {
-      addPair(a, b, out.arm);
+      addPair(a, b, Category::kArm);
     }
+  }
+  return out;
+}
+
+}  // namespace
+
+Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
+                                   const CertifyScene& scene, const TimedTrajectory& trajectory,
+                                   const CertifyOptions& options) const {
+  const robot::RobotModel& model = *robot_;
+  if (&robot.robot() != robot_.get()) {
+    throw std::invalid_argument("certify: the collision model is of another robot");
+  }
+  if (!(options.max_step_m > 0.0) || !(options.tolerance_m >= 0.0) ||
+      !(options.report_limit_m > 0.0)) {
+    throw std::invalid_argument(
+        "certify: max_step_m and report_limit_m must be positive, tolerance_m >= 0");
+  }
+  Certificate out;
+  out.tolerance_m = options.tolerance_m;
+  const auto& samples = trajectory.samples;
+  if (samples.empty()) return out;
+
+  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, samples);
+  const robot::MotionBounds bounds(model, pairs.link_extent);
+  std::vector<int> body_links;
+  for (const Body& body : pairs.bodies) body_links.push_back(body.link);
+  const DenseConfigurations dense = densify(samples, bounds, body_links, options.max_step_m);
+  out.configurations = dense.size();
+  Search search(model, bounds, dense, options, out);
+  for (const PairQuery& q : pairs.queries) {
+    MeshClearance* category = q.category == Category::kObstacle ? &out.obstacle
+                              : q.category == Category::kSelf   ? &out.self
+                                                                : &out.arm;
+    search.add({q.body, q.other, q.obstacle, category});
   }
   search.run();
   checkLimits(model, samples, options, out);
+  return out;
+}
+
+std::vector<ConfigurationClearance> MeshCertifier::clearances(
+    const costs::RobotCollisionModel& robot, const CertifyScene& scene,
+    const TimedTrajectory& trajectory, std::span<const Eigen::VectorXd> configurations,
+    double report_limit_m) const {
+  const robot::RobotModel& model = *robot_;
+  if (&robot.robot() != robot_.get()) {
+    throw std::invalid_argument("clearances: the collision model is of another robot");
+  }
+  if (!(report_limit_m > 0.0)) {
+    throw std::invalid_argument("clearances: report_limit_m must be positive");
+  }
+  std::vector<ConfigurationClearance> out(configurations.size());
+  if (trajectory.samples.empty()) return out;
+  const CheckedPairs pairs =
+      checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, trajectory.samples);
+  robot::KinematicsWorkspace ws(model);
+  for (std::size_t k = 0; k < configurations.size(); ++k) {
+    if (configurations[k].size() != model.dof()) {
+      throw std::invalid_argument("clearances: configuration " + std::to_string(k) + " has " +
+                                  std::to_string(configurations[k].size()) +
+                                  " joint values, expected " + std::to_string(model.dof()));
+    }
+    robot::forwardKinematics(model, ws, configurations[k]);
+    ConfigurationClearance& at = out[k];
+    for (const PairQuery& q : pairs.queries) {
+      ClosestPair& best = q.category == Category::kObstacle ? at.obstacle
+                          : q.category == Category::kSelf   ? at.self
+                                                            : at.arm;
+      const Body& body = *q.body;
+      const Eigen::Isometry3d X_WB = ws.X_WL(body.link) * body.X_LB;
+      const std::string& other_name = q.other != nullptr      ? *q.other->name
+                                      : q.obstacle != nullptr ? q.obstacle->name()
+                                                              : kFloorName;
+      const double bound = std::min(best.distance_m, report_limit_m);
+      if (q.other == nullptr && q.obstacle == nullptr) {
+        const auto floor = geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
+        const double d = std::max(floor.signed_distance, 0.0);
+        if (d < bound) best = {d, *body.name, other_name, floor.p_WA, floor.p_WP};
+        continue;
+      }
+      // Bounding spheres (boxes) at least `bound` apart cannot give the minimum.
+      const Eigen::Vector3d centre = ws.X_WL(body.link) * body.centre_L;
+      const double apart = q.other != nullptr
+                               ? (centre - ws.X_WL(q.other->link) * q.other->centre_L).norm() -
+                                     body.radius - q.other->radius
+                               : q.obstacle->localBounds().exteriorDistance(centre) - body.radius;
+      if (apart >= bound) continue;
+      geometry::DistanceOptions bounded;
+      bounded.distance_bound = bound;
+      const auto r = q.other != nullptr
+                         ? geometry::meshDistance(*body.mesh, X_WB, *q.other->mesh,
+                                                  ws.X_WL(q.other->link) * q.other->X_LB, bounded)
+                         : geometry::meshDistance(*body.mesh, X_WB, *q.obstacle,
+                                                  Eigen::Isometry3d::Identity(), bounded);
+      if (r.beyond_bound) continue;
+      const double d = r.in_collision ? 0.0 : r.distance;
+      if (d < bound) best = {d, *body.name, other_name, r.p_WA, r.p_WB};
+    }
+    for (ClosestPair* pair : {&at.obstacle, &at.self, &at.arm}) {
+      pair->distance_m = std::min(pair->distance_m, report_limit_m);
+    }
+  }
   return out;
 }
 

@@ -20,6 +20,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace cast::api {
 
@@ -65,6 +66,17 @@ planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& traj
 
 /// The most times one poses request may ask for.
 inline constexpr std::size_t kMaxPoseTimes = 1000;
+
+/// The times of a query "t=1.5,3" (execution time, as the samples' t), in the order given.
+/// @throws ApiError kInvalidRequest at "/query/t" for no times, more than `max_times`, a value
+///   that is no finite number or a time outside [t_0, t_end] ("expected times in [0, 4.2] s, got
+///   5"); std::invalid_argument for a trajectory without samples.
+std::vector<double> trajectoryTimes(const planning::TimedTrajectory& trajectory,
+                                    const std::string& times_text, std::size_t max_times);
+
+/// The trajectory's sample at t in [t_0, t_end], interpolated as resampleTrajectory does (the
+/// samples themselves at their times). @throws std::invalid_argument without samples.
+planning::TimedSample trajectorySampleAt(const planning::TimedTrajectory& trajectory, double t);
 
 /// Poses of the robot along a trajectory, for drawing it (Grasshopper, the viewer):
 /// {"poses": [{"t", "joint_values": [dof], "links": {name: {"matrix", "frame"}}, "tools": {name:

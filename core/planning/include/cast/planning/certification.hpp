@@ -39,6 +39,7 @@
 
 #include <limits>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,25 @@ struct Certificate {
   bool passed() const { return collision_free && within_limits && ended == Ended::kComplete; }
 };
 
+/// The closest pair of one category at one configuration and its witness points.
+struct ClosestPair {
+  /// Exact mesh distance (m), 0 for touching meshes, capped at the report limit.
+  double distance_m = std::numeric_limits<double>::infinity();
+  std::string link;   ///< robot link or carried object; empty when no pair is within the limit
+  std::string other;  ///< scene object, "floor", or the other link / carried object
+  /// The nearest points of `link` and `other`, world frame (m); NaN when not known (no pair
+  /// within the limit, or touching meshes, for which FCL gives no witness).
+  Eigen::Vector3d p_W_link = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d p_W_other = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+};
+
+/// The clearances at one configuration, in the certificate's categories.
+struct ConfigurationClearance {
+  ClosestPair obstacle;
+  ClosestPair self;
+  ClosestPair arm;
+};
+
 /// An object carried by a link during one motion.
 struct CarriedMesh {
   int link = -1;
@@ -112,6 +132,20 @@ class MeshCertifier {
   ///   unknown link, or a non-positive max_step_m or report_limit_m or negative tolerance_m.
   Certificate certify(const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                       const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
+
+  /// The exact mesh clearances at `configurations` (stacked joint values, e.g. the trajectory at
+  /// chosen times), over the body pairs certify() checks for `trajectory` (so links that stand
+  /// still in it are not measured against the static scene): for drawing a clearance curve and
+  /// the closest pair. Each category's minimum is exact up to `report_limit_m` (beyond it the
+  /// limit, without a pair). Costs one mesh-mesh distance per pair that its bounding spheres do
+  /// not rule out, per configuration. Thread-safe as certify().
+  /// @throws std::invalid_argument as certify() for the model and scene, for a non-positive
+  ///   report_limit_m, or for a configuration of the wrong size.
+  std::vector<ConfigurationClearance> clearances(const costs::RobotCollisionModel& robot,
+                                                 const CertifyScene& scene,
+                                                 const TimedTrajectory& trajectory,
+                                                 std::span<const Eigen::VectorXd> configurations,
+                                                 double report_limit_m = 0.5) const;
 
   /// The first contact between non-adjacent links of one arm at q ("robot1_link_4 touches
   /// 'robot1_link_6'"), or empty: the pairs the sphere model cannot see (they touch within its
