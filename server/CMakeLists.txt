@@ -19,11 +19,12 @@ add_library(cast_server_lib
   src/plan_service.cpp
   src/execution_service.cpp
   src/connections.cpp
+  src/viewer_files.cpp
   src/http_server.cpp)
 add_library(cast::server ALIAS cast_server_lib)
 target_include_directories(cast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSION}"
-  CAST_MESH_IMPORT="$<TARGET_FILE:cast-mesh-import>")
+  CAST_MESH_IMPORT="$<TARGET_FILE:cast-mesh-import>" CAST_VIEWER_DIR="${CAST_VIEWER_DIR}")
 target_link_libraries(cast_server_lib
   PUBLIC cast::api cast::robot
   PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 OpenSSL::Crypto Threads::Threads
@@ -31,4 +32,4 @@ target_link_libraries(cast_server_lib
 
 add_executable(cast-server src/main.cpp)
 target_link_libraries(cast-server PRIVATE cast::server Threads::Threads cast_warnings)
-add_dependencies(cast-server cast-mesh-import)
+add_dependencies(cast-server cast-mesh-import cast_viewer)

@@ -67,6 +67,14 @@ nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::Kinema
   return {{"links", std::move(poses)}};
 }
 
+nlohmann::json drawingMeshJson(const geometry::TriangleMesh& mesh) {
+  nlohmann::json vertices = nlohmann::json::array();
+  for (const Eigen::Vector3d& v : mesh.vertices) vertices.push_back({v.x(), v.y(), v.z()});
+  nlohmann::json faces = nlohmann::json::array();
+  for (const auto& t : mesh.triangles) faces.push_back({t[0], t[1], t[2]});
+  return {{"vertices", std::move(vertices)}, {"faces", std::move(faces)}};
+}
+
 nlohmann::json spheresJson(const robot::RobotModel& model, const robot::RobotSpheres& spheres,
                            const robot::KinematicsWorkspace& ws) {
   nlohmann::json list = nlohmann::json::array();

@@ -10,6 +10,7 @@
 #include "robot_routes.hpp"
 #include "scene_service.hpp"
 #include "store.hpp"
+#include "viewer_files.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -258,6 +259,11 @@ struct HttpServer::Impl {
   ExecutionService executions{store, plans};
   std::atomic<int> event_streams{0};
 
+  std::filesystem::path viewerDirectory() const {
+    return options.viewer_dir.empty() ? std::filesystem::path(CAST_VIEWER_DIR)
+                                      : std::filesystem::path(options.viewer_dir);
+  }
+
   double uptimeSeconds() const {
     return std::chrono::duration<double>(Clock::now() - started).count();
   }
@@ -291,7 +297,11 @@ struct HttpServer::Impl {
   // Auth and body limits, before cpp-httplib reads the body.
   HandlerResponse admit(const Request& req, Response& res) {
     t_trace = {Clock::now(), "unmatched", true};
-    const bool open_route = req.method == "GET" && req.path == "/v1/health";
+    // The viewer's static files hold no data: a browser loads them without the token and the
+    // page sends it with every API call (docs/viewer.md).
+    const bool open_route =
+        req.method == "GET" &&
+        (req.path == "/v1/health" || req.path == "/viewer" || req.path.rfind("/viewer/", 0) == 0);
     if (!options.token.empty() && !open_route &&
         !sameSecret(bearerCredentials(req.get_header_value("Authorization")), options.token)) {
       res.set_header("WWW-Authenticate", "Bearer realm=\"cast\"");
@@ -404,6 +414,18 @@ struct HttpServer::Impl {
         R"(/v1/plans/([^/]+)/poses)", route("/v1/plans/{id}/poses", [this](const Request& req) {
           return plans.poses(req.matches[1].str(), parameter(req, "t"), parameter(req, "links"));
         }));
+    http.Get(R"(/v1/plans/([^/]+)/scene)",
+             route("/v1/plans/{id}/scene",
+                   [this](const Request& req) { return plans.scene(req.matches[1].str()); }));
+    http.Get(R"(/v1/plans/([^/]+)/clearance)",
+             route("/v1/plans/{id}/clearance", [this](const Request& req) {
+               return plans.clearance(req.matches[1].str(), parameter(req, "t"));
+             }));
+    http.Get(R"(/v1/scenes/([^/]+)/field)",
+             route("/v1/scenes/{id}/field", [this](const Request& req) {
+               return scenes.fieldSlice(req.matches[1].str(), revisionParameter(req),
+                                        parameter(req, "z"));
+             }));
     http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
                 return plans.submitAssembly(bodyJson(req));
               }));
@@ -435,6 +457,13 @@ struct HttpServer::Impl {
     http.Delete(R"(/v1/executions/([^/]+))",
                 route("/v1/executions/{id}",
                       [this](const Request& req) { return executions.end(req.matches[1].str()); }));
+    http.Get("/viewer", [](const Request&, Response& res) {
+      t_trace.route = "/viewer/";
+      res.set_redirect("/viewer/", 301);
+    });
+    http.Get(R"(/viewer/(.*))", route("/viewer/", [this](const Request& req) {
+               return viewerFile(viewerDirectory(), req.matches[1].str());
+             }));
     // Prometheus text, not JSON: handled outside route()'s Reply, with the same fault guard.
     http.Get("/metrics", [this](const Request&, Response& res) {
       t_trace.route = "/metrics";

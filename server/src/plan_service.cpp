@@ -3,7 +3,9 @@
 #include "blobs.hpp"
 #include "cast/api/assembly_json.hpp"
 #include "cast/api/execution_json.hpp"
+#include "cast/api/frame_json.hpp"
 #include "cast/api/plan_json.hpp"
+#include "cast/api/robot_json.hpp"
 #include "cast/api/trajectory_formats.hpp"
 #include "ids.hpp"
 
@@ -78,6 +80,7 @@ std::vector<std::string> objectIds(const planning::Workspace& workspace) {
 struct PlanScene {
   std::shared_ptr<const planning::Workspace> workspace;
   planning::MotionScene motion;
+  std::vector<planning::CarriedObject> carried;
 };
 PlanScene planScene(std::shared_ptr<const planning::Workspace> workspace,
                     const api::PlanRequest& request) {
@@ -94,19 +97,8 @@ PlanScene planScene(std::shared_ptr<const planning::Workspace> workspace,
   PlanScene out;
   out.motion = workspace->motionScene(carried, groups, {});
   out.workspace = std::move(workspace);
+  out.carried = std::move(carried);
   return out;
-}
-
-// A query parameter that must be a number (its range is checked where it is used).
-double queryNumber(const std::string& text, const char* name) {
-  double value = 0.0;
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  if (text.empty() || ec != std::errc() || ptr != end) {
-    throw ApiError(ErrorCode::kInvalidRequest, std::string("/query/") + name,
-                   "expected a number, got '" + text.substr(0, 64) + "'");
-  }
-  return value;
 }
 
 // The stored plan `id` with its trajectory: 404 for an unknown plan; `*conflict` is set to the
@@ -270,6 +262,7 @@ Reply PlanService::plan(const std::string& id) {
   if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
   json body = stored->result.is_object() ? stored->result : json::object();
   body["id"] = stored->id;
+  body["robot"] = stored->robot;
   body["revision"] = stored->revision;
   body["status"] = stored->status;
   body["scene"] = stored->scene.empty()
@@ -338,6 +331,118 @@ Reply PlanService::poses(const std::string& id, const std::optional<std::string>
                                         times.value_or(""), selected)};
 }
 
+namespace {
+
+// A plan of an assembly's maneuver (its request names the assembly).
+bool isManeuver(const StoredPlan& stored) {
+  return stored.request.contains("assembly");
+}
+
+}  // namespace
+
+// The motion scene a plan of POST /v1/plans was made in, rebuilt from its stored request and
+// scene revision (or inline scene), with the objects it carries.
+struct PlanService::RebuiltPlan {
+  std::shared_ptr<const robot::RobotModel> model;
+  api::PlanRequest request;
+  PlanScene scene;
+};
+
+PlanService::RebuiltPlan PlanService::rebuildPlan(const StoredPlan& stored) {
+  const api::SceneReference reference =
+      api::sceneReferenceFromJson(stored.request, scenes_.decoding());
+  std::shared_ptr<const planning::Workspace> workspace =
+      reference.inline_scene ? scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kWait)
+                             : scenes_.workspace(stored.scene, stored.scene_revision).workspace;
+  RebuiltPlan out;
+  out.model = catalog_.model(stored.robot);
+  out.request = api::planRequestFromJson(stored.request, *out.model, objectIds(*workspace));
+  out.scene = planScene(workspace, out.request);
+  return out;
+}
+
+std::optional<StoredPlan> PlanService::planWithScene(const std::string& id, Reply* conflict) {
+  std::optional<StoredPlan> stored = planWithTrajectory(store_, id, conflict);
+  if (stored && isManeuver(*stored)) {
+    *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
+                                "plan '" + id +
+                                    "' is a maneuver of an assembly, whose scene at that maneuver "
+                                    "is not kept: the scene and clearance of plans of POST "
+                                    "/v1/plans are served",
+                                kSourceRequest)};
+    return std::nullopt;
+  }
+  return stored;
+}
+
+Reply PlanService::scene(const std::string& id) {
+  Reply conflict;
+  const std::optional<StoredPlan> stored = planWithScene(id, &conflict);
+  if (!stored) return conflict;
+  const RebuiltPlan rebuilt = rebuildPlan(*stored);
+  json objects = json::array();
+  for (const auto& [object_id, object] : rebuilt.scene.workspace->objects()) {
+    json entry = api::drawingMeshJson(object.mesh_W);
+    entry["id"] = object_id;
+    objects.push_back(std::move(entry));
+  }
+  json carried = json::array();
+  for (const planning::CarriedObject& c : rebuilt.scene.carried) {
+    json entry = api::drawingMeshJson(c.mesh_O);
+    entry["id"] = c.object;
+    entry["link"] = rebuilt.model->links()[c.link].name;
+    entry["X_LO"] = api::matrixJson(c.X_LO);
+    carried.push_back(std::move(entry));
+  }
+  return {200,
+          {{"robot", stored->robot},
+           {"scene", stored->scene.empty()
+                         ? json(nullptr)
+                         : json{{"id", stored->scene}, {"revision", stored->scene_revision}}},
+           {"objects", std::move(objects)},
+           {"carried", std::move(carried)}}};
+}
+
+namespace {
+
+json pointJson(const Eigen::Vector3d& p) {
+  if (!p.allFinite()) return nullptr;
+  return {p.x(), p.y(), p.z()};
+}
+
+json closestPairJson(const planning::ClosestPair& pair) {
+  return {{"distance_m", pair.distance_m},
+          {"link", pair.link.empty() ? json(nullptr) : json(pair.link)},
+          {"other", pair.other.empty() ? json(nullptr) : json(pair.other)},
+          {"p_link", pointJson(pair.p_W_link)},
+          {"p_other", pointJson(pair.p_W_other)}};
+}
+
+}  // namespace
+
+Reply PlanService::clearance(const std::string& id, const std::optional<std::string>& times) {
+  Reply conflict;
+  const std::optional<StoredPlan> stored = planWithScene(id, &conflict);
+  if (!stored) return conflict;
+  const planning::TimedTrajectory trajectory = decodeTrajectory(stored->trajectory);
+  const std::vector<double> at =
+      api::trajectoryTimes(trajectory, times.value_or(""), kMaxClearanceTimes);
+  const RebuiltPlan rebuilt = rebuildPlan(*stored);
+  std::vector<Eigen::VectorXd> configurations;
+  for (const double t : at) configurations.push_back(api::trajectorySampleAt(trajectory, t).q);
+  const planning::MotionScene& motion = rebuilt.scene.motion;
+  const std::vector<planning::ConfigurationClearance> clearances =
+      motion.certifier->clearances(*motion.robot, motion.certify, trajectory, configurations);
+  json entries = json::array();
+  for (std::size_t k = 0; k < at.size(); ++k) {
+    entries.push_back({{"t", at[k]},
+                       {"obstacle", closestPairJson(clearances[k].obstacle)},
+                       {"self", closestPairJson(clearances[k].self)},
+                       {"arm", closestPairJson(clearances[k].arm)}});
+  }
+  return {200, {{"clearance", std::move(entries)}, {"report_limit_m", 0.5}, {"cable", nullptr}}};
+}
+
 std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std::string& id,
                                                                      Reply* conflict) {
   Reply no_trajectory;
@@ -346,7 +451,7 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
     *conflict = no_trajectory;
     return std::nullopt;
   }
-  if (stored->optimized.is_null() || stored->request.contains("assembly")) {
+  if (stored->optimized.is_null() || isManeuver(*stored)) {
     *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
                                 "plan '" + id +
                                     "' cannot be executed with measurements: only plans of POST "
@@ -355,19 +460,11 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
                                 kSourceRequest)};
     return std::nullopt;
   }
-  // The plan's motion scene, rebuilt as the plan was made: its scene revision (or inline scene)
-  // and request, with the objects it carries.
-  const api::SceneReference reference =
-      api::sceneReferenceFromJson(stored->request, scenes_.decoding());
-  std::shared_ptr<const planning::Workspace> workspace =
-      reference.inline_scene
-          ? scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kWait)
-          : scenes_.workspace(stored->scene, stored->scene_revision).workspace;
+  RebuiltPlan rebuilt = rebuildPlan(*stored);
   ExecutionBasis basis;
-  basis.model = catalog_.model(stored->robot);
-  const api::PlanRequest request =
-      api::planRequestFromJson(stored->request, *basis.model, objectIds(*workspace));
-  PlanScene scene = planScene(workspace, request);
+  basis.model = rebuilt.model;
+  const api::PlanRequest& request = rebuilt.request;
+  PlanScene& scene = rebuilt.scene;
   basis.scene = std::move(scene.motion);
   const planning::PlanResult::Optimized optimized =
       api::optimizedFromJson(stored->optimized, basis.model->dof());

@@ -67,6 +67,21 @@ class PlanService {
   /// for a plan without a trajectory or without optimized states (scripted moves, assembly
   /// maneuvers, plans stored by an older server).
   std::optional<ExecutionBasis> executionBasis(const std::string& id, Reply* conflict);
+  /// GET /v1/plans/{id}/scene: what the plan was certified against, for drawing it: {"robot",
+  /// "scene": {"id", "revision"} | null, "objects": [{"id", "vertices", "faces"}] (world frame,
+  /// m, the objects it carries left out), "carried": [{"id", "link", "X_LO": 4 x 4, "vertices",
+  /// "faces"}] (object frame; X_LO its pose in the link's frame)}. 404 unknown plan, 409 a plan
+  /// without a trajectory or an assembly's maneuver (its scene is not kept).
+  Reply scene(const std::string& id);
+  /// The most times of one clearance request.
+  static constexpr std::size_t kMaxClearanceTimes = 200;
+  /// GET /v1/plans/{id}/clearance?t=...: the exact mesh clearances at those times
+  /// (planning::MeshCertifier::clearances over the pairs the plan's certificate checks), each
+  /// category with its closest pair: {"clearance": [{"t", "obstacle"|"self"|"arm": {"distance_m",
+  /// "link", "other", "p_link", "p_other"}}], "report_limit_m": 0.5, "cable": null} (the cable
+  /// model is not in plans). 400 at /query/t as poses() (at most kMaxClearanceTimes); 404, 409
+  /// as scene().
+  Reply clearance(const std::string& id, const std::optional<std::string>& times);
   /// POST /v1/assemblies: 202 {"job", "assembly"}.
   Reply submitAssembly(const nlohmann::json& body);
   /// GET /v1/assemblies/{id}.
@@ -85,6 +100,12 @@ class PlanService {
   std::string metricsText();
 
  private:
+  struct RebuiltPlan;
+  /// The motion scene of a plan of POST /v1/plans, rebuilt as it was planned.
+  RebuiltPlan rebuildPlan(const StoredPlan& stored);
+  /// The stored plan with a trajectory and a kept scene; else nullopt and *conflict the 409.
+  /// @throws api::ApiError kNotFound.
+  std::optional<StoredPlan> planWithScene(const std::string& id, Reply* conflict);
   std::shared_ptr<Job> track(const std::string& id, const std::string& kind,
                              const std::string& target);
   void forget(const std::string& id);

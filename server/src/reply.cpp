@@ -1,5 +1,7 @@
 #include "reply.hpp"
 
+#include <charconv>
+
 namespace cast::server {
 
 using api::ErrorCode;
@@ -48,6 +50,17 @@ Reply errorReply(const api::ApiError& error) {
     reply.headers.emplace_back("Retry-After", std::to_string(later->retryAfterSeconds()));
   }
   return reply;
+}
+
+double queryNumber(const std::string& text, const char* name) {
+  double value = 0.0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || ptr != end) {
+    throw api::ApiError(ErrorCode::kInvalidRequest, std::string("/query/") + name,
+                        "expected a number, got '" + text.substr(0, 64) + "'");
+  }
+  return value;
 }
 
 }  // namespace cast::server

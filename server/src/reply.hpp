@@ -50,6 +50,11 @@ nlohmann::json errorBody(api::ErrorCode code, const std::string& message, const 
 /// out of order), 422 planning (and measurements far from the plan), 429, 500.
 int httpStatus(api::ErrorCode code);
 
+/// A query parameter `name` that must be a number (its range is checked where it is used;
+/// "inf" and "nan" parse, so check finiteness there too).
+/// @throws api::ApiError kInvalidRequest at "/query/<name>": "expected a number, got 'x'".
+double queryNumber(const std::string& text, const char* name);
+
 /// An ApiError as a Reply (status from httpStatus, source "request" unless an auth/overload/
 /// not-implemented/internal code).
 Reply errorReply(const api::ApiError& error);

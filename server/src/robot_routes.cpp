@@ -55,13 +55,8 @@ Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
   }
   nlohmann::json meshes = nlohmann::json::object();
   for (int link : selected) {
-    const geometry::TriangleMesh mesh = robot::linkCollisionMesh(*model, link);
-    nlohmann::json vertices = nlohmann::json::array();
-    for (const Eigen::Vector3d& v : mesh.vertices) vertices.push_back({v.x(), v.y(), v.z()});
-    nlohmann::json faces = nlohmann::json::array();
-    for (const auto& t : mesh.triangles) faces.push_back({t[0], t[1], t[2]});
-    meshes[model->links()[link].name] = {{"vertices", std::move(vertices)},
-                                         {"faces", std::move(faces)}};
+    meshes[model->links()[link].name] =
+        api::drawingMeshJson(robot::linkCollisionMesh(*model, link));
   }
   return {200, {{"links", std::move(meshes)}}};
 }

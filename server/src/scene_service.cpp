@@ -12,6 +12,7 @@
 #include <cmath>
 #include <iostream>
 #include <set>
+#include <sstream>
 
 namespace cast::server {
 
@@ -509,6 +510,52 @@ Reply SceneService::list() {
     scenes.push_back({{"id", s.id}, {"robot", s.robot}, {"revision", s.revision}});
   }
   return {200, {{"scenes", scenes}}};
+}
+
+Reply SceneService::fieldSlice(const std::string& id, int revision,
+                               const std::optional<std::string>& z_text) {
+  const std::optional<SceneRevision> stored = store_.sceneRevision(id, revision);
+  if (!stored) {
+    throw ApiError(ErrorCode::kNotFound, revision == 0 ? "" : "/query/revision",
+                   revision == 0
+                       ? "unknown scene '" + id + "'"
+                       : "scene '" + id + "' has no revision " + std::to_string(revision));
+  }
+  const geometry::DistanceField& field = workspace(id, stored->revision).workspace->field();
+  const Eigen::Vector3d min = field.origin();
+  const Eigen::Vector3d max =
+      min + field.cellSize() * (field.dims() - Eigen::Vector3i::Ones()).cast<double>();
+  if (!z_text) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/z",
+                   "required: the slice's height in m, e.g. z=0.5");
+  }
+  const double z = queryNumber(*z_text, "z");
+  if (!(z >= min.z() && z <= max.z())) {
+    std::ostringstream message;
+    message << "expected a height within the field's region [" << min.z() << ", " << max.z()
+            << "] m, got " << z;
+    throw ApiError(ErrorCode::kInvalidRequest, "/query/z", message.str());
+  }
+  const int stride = std::max(
+      1, (std::max(field.dims().x(), field.dims().y()) + kMaxSliceNodes - 1) / kMaxSliceNodes);
+  const int nx = (field.dims().x() - 1) / stride + 1;
+  const int ny = (field.dims().y() - 1) / stride + 1;
+  const double step = stride * field.cellSize();
+  json distances = json::array();
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      distances.push_back(field.distance({min.x() + i * step, min.y() + j * step, z}));
+    }
+  }
+  return {200,
+          {{"id", id},
+           {"revision", stored->revision},
+           {"z", z},
+           {"min", {min.x(), min.y()}},
+           {"cell_m", step},
+           {"dims", {nx, ny}},
+           {"max_distance_m", field.options().max_distance_m},
+           {"distances", std::move(distances)}}};
 }
 
 }  // namespace cast::server

@@ -11,11 +11,11 @@
 #include "reply.hpp"
 #include "store.hpp"
 
-#include <filesystem>
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -56,6 +56,15 @@ class SceneService {
   Reply get(const std::string& id, int revision);
   /// GET /v1/scenes -> {"scenes": [{"id", "robot", "revision"}]}.
   Reply list();
+  /// The most nodes along each axis of a field slice (the field's own nodes, every n-th).
+  static constexpr int kMaxSliceNodes = 256;
+  /// GET /v1/scenes/{id}/field?z=&revision= -> {"id", "revision", "z", "min": [x, y], "cell_m",
+  /// "dims": [nx, ny], "max_distance_m", "distances": [nx * ny, x fastest]}: the signed distance
+  /// field (m) on the horizontal plane at height z (m, world frame), at the field's nodes in x and
+  /// y (every n-th, so that neither axis exceeds kMaxSliceNodes), interpolated in z.
+  /// @throws api::ApiError kInvalidRequest at "/query/z" for a missing value, a non-number or a
+  ///   height outside the field's region; kNotFound as get().
+  Reply fieldSlice(const std::string& id, int revision, const std::optional<std::string>& z);
 
   /// How every scene in a request is decoded (plans' inline scenes and assemblies too).
   const api::SceneLimits& decoding() const { return decoding_; }

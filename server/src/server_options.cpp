@@ -40,13 +40,13 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
         option != "--max-queue" && option != "--max-plan-s" && option != "--header-timeout-s" &&
         option != "--body-timeout-s" && option != "--max-event-streams" &&
         option != "--max-cache-mb" && option != "--max-field-mb" && option != "--import-mb" &&
-        option != "--import-s") {
+        option != "--import-s" && option != "--viewer-dir") {
       throw ServerUsageError("unknown argument '" + option +
                              "' (usage: cast-server [--host H] [--port P] [--token T] "
                              "[--max-body-mb M] [--data-dir D] [--workers N] [--max-queue Q] "
                              "[--max-plan-s S] [--header-timeout-s S] [--body-timeout-s S] "
                              "[--max-event-streams N] [--max-cache-mb M] [--max-field-mb M] "
-                             "[--import-mb M] [--import-s S])");
+                             "[--import-mb M] [--import-s S] [--viewer-dir DIR])");
     }
     if (i + 1 >= args.size()) throw ServerUsageError(option + ": missing value");
     const std::string& value = args[++i];
@@ -78,6 +78,9 @@ ServerOptions parseServerOptions(std::span<const std::string> args,
       options.max_field_mb = static_cast<std::size_t>(parseInteger(option, value, 1, 4096));
     } else if (option == "--import-mb") {
       options.import_mb = static_cast<std::size_t>(parseInteger(option, value, 64, 65536));
+    } else if (option == "--viewer-dir") {
+      if (value.empty()) throw ServerUsageError("--viewer-dir: empty");
+      options.viewer_dir = value;
     } else if (option == "--import-s") {
       options.import_s = static_cast<int>(parseInteger(option, value, 1, 600));
     } else {

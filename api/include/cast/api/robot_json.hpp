@@ -24,6 +24,9 @@ nlohmann::json robotJson(const robot::RobotModel& model);
 nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,
                              std::span<const int> links);
 
+/// {"vertices": [[x, y, z]], "faces": [[i, j, k]]}: a mesh for drawing (its own frame, m).
+nlohmann::json drawingMeshJson(const geometry::TriangleMesh& mesh);
+
 /// {"spheres": [{"link", "center": [x,y,z], "radius"}]} in the world frame at the poses in `ws`
 /// (API.md's GET /v1/robots/{id}/spheres).
 nlohmann::json spheresJson(const robot::RobotModel& model, const robot::RobotSpheres& spheres,

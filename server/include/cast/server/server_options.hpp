@@ -46,6 +46,9 @@ struct ServerOptions {
   /// Each mesh file is imported in a child process with this much memory and time.
   std::size_t import_mb = 2048;
   int import_s = 30;
+  /// The browser viewer's files, served at /viewer/ (empty: the build's staged copy,
+  /// CAST_VIEWER_DIR; docs/viewer.md).
+  std::string viewer_dir;
 };
 
 /// True for "localhost", "::1" and any address in 127.0.0.0/8.
@@ -53,14 +56,14 @@ bool isLoopbackHost(const std::string& host);
 
 /// Parses `--host H --port P --token T --max-body-mb M --data-dir D --workers N --max-queue Q
 /// --max-plan-s S --header-timeout-s S --body-timeout-s S --max-event-streams N --max-cache-mb M
-/// --max-field-mb M --import-mb M --import-s S` (all optional);
+/// --max-field-mb M --import-mb M --import-s S --viewer-dir DIR` (all optional);
 /// the token defaults to `env_token` (the CAST_TOKEN environment variable). @throws
 /// ServerUsageError for an unknown option, a missing value, a port outside 0..65535, a body limit
 /// outside 1..4096 MB, workers outside 0..256, a queue outside 0..10000, a plan time outside
 /// 1..3600 s, a header timeout outside 1..600 s, a body timeout outside 1..3600 s, event streams
 /// outside 1..1000, a cache outside 0..1000000 MB, a field outside 1..4096 MB, an import memory
-/// outside 64..65536 MB, an import time outside 1..600 s, an empty data dir, or a non-loopback
-/// host without a token.
+/// outside 64..65536 MB, an import time outside 1..600 s, an empty data or viewer dir, or a
+/// non-loopback host without a token.
 ServerOptions parseServerOptions(std::span<const std::string> args,
                                  const std::optional<std::string>& env_token);
 
