@@ -49,6 +49,9 @@ set(CAST_ROBOTS_DIR "${PROJECT_SOURCE_DIR}/meshes/robots")
 add_subdirectory(core)
 add_subdirectory(api)
 add_subdirectory(cli)
+# The browser viewer's staged files, served by cast-server at /viewer/ (clients/viewer/).
+set(CAST_VIEWER_DIR "${PROJECT_BINARY_DIR}/viewer")
+add_subdirectory(clients/viewer)
 add_subdirectory(server)
 
 if(CAST_BUILD_TESTS)
