@@ -4,7 +4,6 @@
 
 #include "scene_fixtures.hpp"
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
 
 namespace {
@@ -61,8 +60,7 @@ TEST(Viewer, ServesItsFilesWithoutTheTokenAndNothingElse) {
   ASSERT_TRUE(bare);
   EXPECT_EQ(bare->status, 301);
   EXPECT_EQ(bare->get_header_value("Location"), "/viewer/");
-  for (const auto& [file, type] :
-       std::vector<std::pair<std::string, std::string>>{
+  for (const auto& [file, type] : std::vector<std::pair<std::string, std::string>>{
            {"index.html", "text/html; charset=utf-8"},
            {"viewer.js", "text/javascript; charset=utf-8"},
            {"viewer.css", "text/css; charset=utf-8"},
@@ -77,12 +75,12 @@ TEST(Viewer, ServesItsFilesWithoutTheTokenAndNothingElse) {
   expectError(client.Get("/v1/scenes"), 401, -105, "UNAUTHORIZED");
 
   // Sent as raw bytes: clients would normalize the dots away.
-  for (const std::string& target :
+  for (const char* target :
        {"/viewer/../secret.html", "/viewer/%2e%2e/secret.html", "/viewer/%2E%2E%2Fsecret.html",
-        "/viewer/vendor/../../secret.html", "/viewer/..%2f..%2fsecret.html",
-        "/viewer//etc/passwd", "/viewer/%2Fetc%2Fpasswd", "/viewer/./index.html",
-        "/viewer/link.html", "/viewer/.hidden.js", "/viewer/notes.txt", "/viewer/missing.js",
-        "/viewer/vendor/", "/viewer/vendor", "/viewer/index.html%00.js"}) {
+        "/viewer/vendor/../../secret.html", "/viewer/..%2f..%2fsecret.html", "/viewer//etc/passwd",
+        "/viewer/%2Fetc%2Fpasswd", "/viewer/./index.html", "/viewer/link.html",
+        "/viewer/.hidden.js", "/viewer/notes.txt", "/viewer/missing.js", "/viewer/vendor/",
+        "/viewer/vendor", "/viewer/index.html%00.js"}) {
     const std::string answer = rawGet(server.port(), target);
     EXPECT_EQ(rawStatus(answer), 404) << target << "\n" << answer.substr(0, 300);
     EXPECT_EQ(answer.find("outside the viewer directory"), std::string::npos) << target;
@@ -119,8 +117,8 @@ TEST(Viewer, FieldSliceOfASceneRevision) {
   const int j = static_cast<int>(std::lround((5.5 - y0) / cell));
   ASSERT_TRUE(i >= 0 && i < nx && j >= 0 && j < ny);
   EXPECT_LT(slice.at("distances").at(i + nx * j).get<double>(), 0.0);
-  // A corner of the region is as far as the field looks.
-  EXPECT_NEAR(slice.at("distances").at(0).get<double>(), slice.at("max_distance_m"), 1e-6);
+  // A corner of the region is nearer the floor, 0.3 m below, than the crate.
+  EXPECT_NEAR(slice.at("distances").at(0).get<double>(), 0.3, 1e-6);
 
   expectError(client.Get(("/v1/scenes/" + id + "/field").c_str()), 400, -100, "INVALID_REQUEST",
               "/query/z");
@@ -165,7 +163,8 @@ TEST(Viewer, APlansSceneAndClearanceOverTime) {
   const int count = 9;
   std::string times;
   for (int k = 0; k < count; ++k) {
-    times += (k ? "," : "") + json(duration * k / (count - 1)).dump();
+    if (k > 0) times += ',';
+    times += json(duration * k / (count - 1)).dump();
   }
   const json clearance = getJson(client, "/v1/plans/" + id + "/clearance?t=" + times);
   EXPECT_TRUE(clearance.at("cable").is_null());
@@ -184,12 +183,13 @@ TEST(Viewer, APlansSceneAndClearanceOverTime) {
       EXPECT_GE(d, certified.at(category).get<double>() - tolerance) << category << entry.dump();
       if (d < 0.5) {
         // The witness points are that far apart.
-        Eigen::Vector3d a, b;
+        double squared = 0.0;
         for (int c = 0; c < 3; ++c) {
-          a[c] = pair.at("p_link").at(c);
-          b[c] = pair.at("p_other").at(c);
+          const double delta =
+              pair.at("p_link").at(c).get<double>() - pair.at("p_other").at(c).get<double>();
+          squared += delta * delta;
         }
-        EXPECT_NEAR((a - b).norm(), d, 1e-6) << entry.dump();
+        EXPECT_NEAR(std::sqrt(squared), d, 1e-6) << entry.dump();
         EXPECT_FALSE(pair.at("link").get<std::string>().empty());
       }
     }
@@ -198,8 +198,8 @@ TEST(Viewer, APlansSceneAndClearanceOverTime) {
   }
   EXPECT_LT(lowest_self, 0.5);  // links of one arm are close: a pair is named
 
-  expectError(client.Get(("/v1/plans/" + id + "/clearance").c_str()), 400, -100,
-              "INVALID_REQUEST", "/query/t");
+  expectError(client.Get(("/v1/plans/" + id + "/clearance").c_str()), 400, -100, "INVALID_REQUEST",
+              "/query/t");
   expectError(client.Get(("/v1/plans/" + id + "/clearance?t=-1").c_str()), 400, -100,
               "INVALID_REQUEST", "/query/t");
   std::string too_many = "0";
