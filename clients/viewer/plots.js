@@ -98,7 +98,7 @@ export function jointPanels(container, { times, values, lower, upper, names }) {
  */
 export function clearancePlot(container, { duration, series, target_m }) {
   container.replaceChildren();
-  const width = 480, height = 170;
+  const width = 480, height = 140;
   let highest = target_m;
   for (const s of series) for (const v of s.values) highest = Math.max(highest, v);
   const a = axes(width, height, { left: 34, right: 8, top: 8, bottom: 18 }, 0, duration, 0,
@@ -127,11 +127,14 @@ export function toolPaths(container, { paths }) {
   const xs = paths.flatMap((p) => p.points.map((q) => q[0]));
   const ys = paths.flatMap((p) => p.points.map((q) => q[1]));
   const x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
-  const span = Math.max(x1 - x0, y1 - y0, 1e-3);
-  const width = 480, height = Math.min(300, Math.max(120, (480 * (y1 - y0 + 0.2 * span)) / (1.2 * span)));
-  const scale = Math.min((width - 20) / (x1 - x0 + 1e-3), (height - 30) / (y1 - y0 + 1e-3));
-  const px = (x) => 10 + (x - x0) * scale;
-  const py = (y) => height - 20 - (y - y0) * scale;
+  // Equal scales on x and y, a margin of 5 % of the larger span around the paths.
+  const pad = 0.05 * Math.max(x1 - x0, y1 - y0, 0.1);
+  const xspan = x1 - x0 + 2 * pad, yspan = y1 - y0 + 2 * pad;
+  const width = 480;
+  const scale = Math.min((width - 20) / xspan, 150 / yspan);
+  const height = yspan * scale + 30;
+  const px = (x) => 10 + (x - x0 + pad) * scale;
+  const py = (y) => height - 20 - (y - y0 + pad) * scale;
   const svg = svgBox(container, width, height, "tool paths");
   const dots = [];
   paths.forEach((path, k) => {

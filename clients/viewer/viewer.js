@@ -415,7 +415,12 @@ async function drawField() {
   const sceneId = $("scene").value || state.scene?.id;
   if (!$("show-field").checked || !sceneId) return;
   const revision = $("revision").value ? `&revision=${$("revision").value}` : "";
-  const z = Number($("field-z").value);
+  // The slider spans the field's region (its nodes' heights).
+  const info = await getJson(`/v1/scenes/${encodeURIComponent(sceneId)}?${revision.slice(1)}`);
+  const [zmin, zmax] = [info.field.min[2] + 1e-6, info.field.max[2] - 1e-6]; // inside, rounded
+  $("field-z").min = String(zmin);
+  $("field-z").max = String(zmax);
+  const z = Math.min(Math.max(Number($("field-z").value), zmin), zmax);
   const slice = await getJson(`/v1/scenes/${encodeURIComponent(sceneId)}/field?z=${z}${revision}`);
   const [nx, ny] = slice.dims;
   const pixels = new Uint8Array(nx * ny * 4);

@@ -110,7 +110,7 @@ async function main() {
     const consoleErrors = [];
     page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(m.text()); });
     page.on("pageerror", (e) => consoleErrors.push(String(e)));
-    await page.goto(`${url}/viewer/?plan=${plan.id}&token=${TOKEN}&field=1&z=0.5`,
+    await page.goto(`${url}/viewer/?plan=${plan.id}&token=${TOKEN}&field=1&z=0.3`,
                     { waitUntil: "load" });
     const ready = await page.evaluate(() => window.castViewer.ready);
     const error = await page.evaluate(() => window.castViewer.error);
