@@ -120,7 +120,8 @@ async function loadRobot(id) {
 }
 
 async function fetchPoses(times) {
-  const links = [...view.links.keys()].join(",");
+  // The drawn links and those the carried members hang on.
+  const links = [...new Set([...view.links.keys(), ...view.carried.map((c) => c.link)])].join(",");
   return batched(times, POSE_BATCH, async (batch) => {
     const answer = await getJson(`/v1/plans/${state.planId}/poses?t=${timesParameter(batch)}` +
                                  `&links=${encodeURIComponent(links)}`);
@@ -583,6 +584,7 @@ window.castViewer = {
   /** Each posed link's world matrix, 4 x 4 row-major (m). */
   linkMatrices: () => Object.fromEntries([...view.links].map(([name, m]) => [name,
                                                                              rowsOf(m.matrix)])),
+  objectNames: () => view.objects.children.map((mesh) => mesh.name),
   carriedMatrices: () => Object.fromEntries(view.carried.map((c) => [c.mesh.name,
                                                                      rowsOf(c.mesh.matrix)])),
   plotPointCounts: () => ({

@@ -3,7 +3,7 @@
 // a scene and a quick plan through the API, opens /viewer/?plan=..., sets t = T/2 and checks that
 // every drawn link's matrix is the server's forward kinematics at T/2 (GET .../poses, 1e-6), that
 // every plot series has its number of points, and that the closest pair is labelled; then writes
-// a screenshot for a person to look at.
+// a screenshot for a person to look at. The plan carries a post: it is drawn where its link is.
 // Usage: node test_viewer.cjs CAST_SERVER SOURCE_DIR SCREENSHOT.png
 // Exit 77 (skipped) when Chromium or puppeteer-core is missing, saying which.
 "use strict";
@@ -68,8 +68,8 @@ async function api(url, method, route, body) {
   return JSON.parse(text);
 }
 
-// A crate near robot1's gripper and a short turn of robot1's first axis (tests/server's quick plan).
-function planRequest(sceneId) {
+// A short turn of robot1's first axis (tests/server's quick plan), carrying `attached`.
+function planRequest(sceneId, attached = []) {
   const example = JSON.parse(fs.readFileSync(
     path.join(sourceDir, "examples/post_and_lintel/plan.json"), "utf8"));
   const start = example.start.joint_values;
@@ -78,25 +78,45 @@ function planRequest(sceneId) {
   return {
     scene: sceneId, start: { joint_values: start },
     goal: { robot1: { configuration: { joint_values: robot1 } } },
-    options: { seed: 1, time_limit_s: 30 },
+    attached, options: { seed: 1, time_limit_s: 30 },
   };
 }
 
-const crate = {
-  robot: "bar_lab",
-  objects: [{ id: "crate", mesh: { dtype: "compas.geometry/Box", data: {
-    frame: { point: [6.5, 5.5, 0.3], xaxis: [1, 0, 0], yaxis: [0, 1, 0] },
-    xsize: 0.4, ysize: 0.4, zsize: 0.4 } } }],
-};
+function box(id, [x, y, z], size) {
+  return { id, mesh: { dtype: "compas.geometry/Box", data: {
+    frame: { point: [x, y, z], xaxis: [1, 0, 0], yaxis: [0, 1, 0] },
+    xsize: size, ysize: size, zsize: size } } };
+}
+
+function multiply(a, b) {
+  return a.map((row) => [0, 1, 2, 3].map((c) => row.reduce((sum, v, k) => sum + v * b[k][c], 0)));
+}
+
+function largestDifference(a, b) {
+  let worst = 0;
+  for (let r = 0; r < 4; ++r) {
+    for (let c = 0; c < 4; ++c) worst = Math.max(worst, Math.abs(a[r][c] - b[r][c]));
+  }
+  return worst;
+}
 
 async function main() {
   const dataDir = fs.mkdtempSync(path.join(os.tmpdir(), "cast-viewer-test-"));
   const { child, url } = await startServer(path.join(dataDir, "data"));
   let browser = null;
   try {
-    const scene = await api(url, "POST", "/v1/scenes", crate);
-    const plan = await api(url, "POST", "/v1/plans", planRequest(scene.id));
-    check(plan.status === "succeeded", `plan ${plan.id} succeeded`);
+    // Where robot1's tool flange starts (from a first plan), then a scene with a crate and a
+    // small post just below the flange, which the plan shown carries.
+    const crate = box("crate", [6.5, 5.5, 0.3], 0.4);
+    const first = await api(url, "POST", "/v1/scenes", { robot: "bar_lab", objects: [crate] });
+    const probe = await api(url, "POST", "/v1/plans", planRequest(first.id));
+    const flange = (await api(url, "GET", `/v1/plans/${probe.id}/poses?t=0&links=robot1_tool0`))
+      .poses[0].links.robot1_tool0.matrix;
+    const post = box("post", [flange[0][3], flange[1][3], flange[2][3] - 0.15], 0.06);
+    const scene = await api(url, "POST", "/v1/scenes", { robot: "bar_lab", objects: [crate, post] });
+    const plan = await api(url, "POST", "/v1/plans", planRequest(
+      scene.id, [{ object: "post", link: "robot1_tool0" }]));
+    check(plan.status === "succeeded", `plan ${plan.id} (carrying the post) succeeded`);
     const samples = plan.trajectory.data.points.length;
 
     browser = await puppeteer.launch({
@@ -127,14 +147,18 @@ async function main() {
     check(names.length > 10, `${names.length} link meshes drawn`);
     let worst = 0;
     for (const name of names) {
-      const expected = server.poses[0].links[name].matrix;
-      for (let r = 0; r < 4; ++r) {
-        for (let c = 0; c < 4; ++c) {
-          worst = Math.max(worst, Math.abs(drawn[name][r][c] - expected[r][c]));
-        }
-      }
+      worst = Math.max(worst, largestDifference(drawn[name], server.poses[0].links[name].matrix));
     }
     check(worst <= 1e-6, `links posed at t = T/2 as the server's FK (largest difference ${worst})`);
+    const carried = await page.evaluate(() => window.castViewer.carriedMatrices());
+    const planScene = await api(url, "GET", `/v1/plans/${plan.id}/scene`);
+    check(planScene.carried.length === 1 && carried.post !== undefined &&
+          largestDifference(carried.post, multiply(server.poses[0].links.robot1_tool0.matrix,
+                                                   planScene.carried[0].X_LO)) <= 1e-6,
+          "the carried post is drawn at its link's pose at T/2 times X_LO");
+    const objects = await page.evaluate(() => window.castViewer.objectNames());
+    check(JSON.stringify(objects) === JSON.stringify(["crate"]),
+          `the scene's objects without the carried one are drawn (${objects})`);
 
     const counts = await page.evaluate(() => window.castViewer.plotPointCounts());
     const clearanceTimes = Math.min(101, samples);
