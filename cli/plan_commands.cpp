@@ -28,6 +28,9 @@ namespace {
 using json = nlohmann::json;
 
 constexpr int kPlanningFailed = 3;
+// Times per planned maneuver of the clearance curve of `assemble --plots` (exact mesh distances
+// at each: a bounded cost per maneuver).
+constexpr std::size_t kPlotClearanceTimes = 21;
 
 json readJsonFile(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
@@ -322,6 +325,8 @@ int runAssemble(std::span<const std::string> args) {
   const double field_build_ms = workspace->fieldBuildMs();
   const auto start = std::chrono::steady_clock::now();
   std::size_t maneuver_index = 0;
+  const std::optional<std::string> plots = arguments.value("plots");
+  std::map<std::size_t, std::vector<api::PlotClearance>> clearances;  // by maneuver index
   const planning::AssemblyResult result = planning::runAssembly(
       *workspace, task,
       [&](std::size_t done, std::size_t total, const std::string& text) {
@@ -333,23 +338,26 @@ int runAssemble(std::span<const std::string> args) {
       [&](const planning::ManeuverResult& m, const planning::MotionScene& motion,
           const Eigen::VectorXd&) {
         const std::size_t index = maneuver_index++;
-        if (executed.rate_hz == 0.0 || m.scripted ||
-            m.plan.status != planning::PlanStatus::kSucceeded) {
-          return;
+        if (m.scripted || m.plan.status != planning::PlanStatus::kSucceeded) return;
+        if (plots) {
+          clearances[index] =
+              api::maneuverClearances(motion, m.plan.trajectory, kPlotClearanceTimes);
         }
+        if (executed.rate_hz == 0.0) return;
         executed.maneuvers[index] =
             planning::simulateExecution(motion, m.plan, task.options, executed.rate_hz);
       });
   if (const std::optional<std::string> out = arguments.value("out")) {
     writeTrajectories(*out, *model, task, result);
   }
-  if (const std::optional<std::string> plots = arguments.value("plots")) {
+  if (plots) {
     std::vector<api::PlotManeuver> maneuvers;
-    for (const planning::ManeuverResult& m : result.maneuvers) {
+    for (std::size_t i = 0; i < result.maneuvers.size(); ++i) {
+      const planning::ManeuverResult& m = result.maneuvers[i];
       if (m.plan.trajectory.samples.empty()) continue;
       maneuvers.push_back({task.steps[m.step].name + " / " + m.name, &m.plan.trajectory,
                            !m.scripted, m.plan.certificate.obstacle.distance_m,
-                           m.plan.certificate.self.distance_m});
+                           m.plan.certificate.self.distance_m, clearances[i]});
     }
     try {
       for (const std::filesystem::path& written :

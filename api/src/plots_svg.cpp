@@ -1,5 +1,6 @@
 #include "cast/api/plots_svg.hpp"
 
+#include "cast/api/trajectory_formats.hpp"
 #include "cast/robot/kinematics.hpp"
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -145,21 +147,51 @@ std::string jointPlotSvg(const robot::RobotModel& model, std::span<const PlotMan
   return svg.str();
 }
 
+std::vector<PlotClearance> maneuverClearances(const planning::MotionScene& scene,
+                                              const planning::TimedTrajectory& trajectory,
+                                              std::size_t times) {
+  if (times < 2 || trajectory.samples.empty() || !scene.certifier || !scene.robot) {
+    throw std::invalid_argument(
+        "maneuverClearances: needs 2 or more times, samples, a certifier and a collision model");
+  }
+  const double start = trajectory.samples.front().t;
+  const double duration = trajectory.samples.back().t - start;
+  std::vector<double> at;
+  std::vector<Eigen::VectorXd> configurations;
+  for (std::size_t k = 0; k < times; ++k) {
+    const double t =
+        k + 1 == times ? trajectory.samples.back().t
+                       : start + duration * static_cast<double>(k) / static_cast<double>(times - 1);
+    at.push_back(t - start);
+    configurations.push_back(trajectorySampleAt(trajectory, t).q);
+  }
+  const std::vector<planning::ConfigurationClearance> clearances =
+      scene.certifier->clearances(*scene.robot, scene.certify, trajectory, configurations);
+  std::vector<PlotClearance> out;
+  for (std::size_t k = 0; k < times; ++k) {
+    out.push_back({at[k], clearances[k].obstacle.distance_m, clearances[k].self.distance_m,
+                   clearances[k].arm.distance_m});
+  }
+  return out;
+}
+
 std::string clearancePlotSvg(std::span<const PlotManeuver> maneuvers, double target_m) {
   constexpr double kW = 900.0, kH = 320.0, kLeft = 50.0, kTop = 30.0;
   double duration = 0.0, highest = target_m;
   for (const PlotManeuver& m : maneuvers) {
     if (m.trajectory == nullptr) throw std::invalid_argument("plot maneuver without a trajectory");
     if (!m.trajectory->samples.empty()) duration += m.trajectory->samples.back().t;
-    if (m.planned) highest = std::max({highest, m.obstacle_m, m.self_m});
+    for (const PlotClearance& c : m.clearance) {
+      highest = std::max({highest, c.obstacle_m, c.self_m, c.arm_m});
+    }
   }
   const Axes a = padded(kLeft, kTop, kW - kLeft - 20.0, kH - kTop - 30.0, 0.0, duration, 0.0,
                         std::min(highest, 1.0));
   std::ostringstream svg;
   svg << header(kW, kH, "clearance");
-  svg << "<text x=\"" << kLeft << "\" y=\"16\">Certified minimum mesh clearance per planned "
-      << "maneuver (m) over the build's time (s): obstacle blue, self green; target "
-      << number(target_m) << " m dashed</text>\n";
+  svg << "<text x=\"" << kLeft << "\" y=\"16\">Exact mesh clearance of each planned maneuver (m) "
+      << "over the build's time (s): obstacle blue, self green, arm purple; target "
+      << number(target_m) << " m dashed; cable: not modelled</text>\n";
   frame(svg, a, "");
   dashed(svg, a.px(0.0), a.py(target_m), a.px(duration), a.py(target_m), "#d62728");
   for (const double value : {0.0, target_m, a.ymax}) {
@@ -170,19 +202,29 @@ std::string clearancePlotSvg(std::span<const PlotManeuver> maneuvers, double tar
       << "\" text-anchor=\"end\">" << number(duration) << " s</text>\n";
   double offset = 0.0;
   for (const PlotManeuver& m : maneuvers) {
-    const double end =
-        offset + (m.trajectory->samples.empty() ? 0.0 : m.trajectory->samples.back().t);
-    if (m.planned) {
-      for (const auto& [value, color] :
-           {std::pair{m.obstacle_m, "#1f77b4"}, std::pair{m.self_m, "#2ca02c"}}) {
-        const double y = a.py(std::clamp(value, a.ymin, a.ymax));
-        svg << "<line x1=\"" << number(a.px(offset)) << "\" y1=\"" << number(y) << "\" x2=\""
-            << number(a.px(end)) << "\" y2=\"" << number(y) << "\" stroke=\"" << color
-            << "\" stroke-width=\"3\" class=\"clearance\"><title>" << escape(m.label) << ": "
-            << number(value) << " m</title></line>\n";
+    if (m.planned && !m.clearance.empty()) {
+      struct Curve {
+        double PlotClearance::*value;
+        const char* color;
+        const char* name;
+        std::optional<double> certified;  // the certificate's minimum, when the maneuver has it
+      };
+      for (const Curve& curve :
+           {Curve{&PlotClearance::obstacle_m, "#1f77b4", "obstacle", m.obstacle_m},
+            Curve{&PlotClearance::self_m, "#2ca02c", "self", m.self_m},
+            Curve{&PlotClearance::arm_m, "#9467bd", "arm", std::nullopt}}) {
+        svg << "<polyline fill=\"none\" stroke=\"" << curve.color
+            << "\" stroke-width=\"1.5\" class=\"clearance\" points=\"";
+        for (const PlotClearance& c : m.clearance) {
+          svg << number(a.px(offset + c.t)) << ","
+              << number(a.py(std::clamp(c.*curve.value, a.ymin, a.ymax))) << " ";
+        }
+        svg << "\"><title>" << escape(m.label) << ": " << curve.name;
+        if (curve.certified) svg << ", certified minimum " << number(*curve.certified) << " m";
+        svg << "</title></polyline>\n";
       }
     }
-    offset = end;
+    if (!m.trajectory->samples.empty()) offset += m.trajectory->samples.back().t;
   }
   svg << "</svg>\n";
   return svg.str();

@@ -486,21 +486,26 @@ Reply SceneService::removeObject(const std::string& id, const std::string& objec
   return writeRevision(id, next_revision, std::move(next), update_ms, {}, json::array());
 }
 
-Reply SceneService::get(const std::string& id, int revision) {
-  const std::optional<SceneRevision> stored = store_.sceneRevision(id, revision);
+SceneRevision SceneService::storedRevision(const std::string& id, int revision) {
+  std::optional<SceneRevision> stored = store_.sceneRevision(id, revision);
   if (!stored) {
     throw ApiError(ErrorCode::kNotFound, revision == 0 ? "" : "/query/revision",
                    revision == 0
                        ? "unknown scene '" + id + "'"
                        : "scene '" + id + "' has no revision " + std::to_string(revision));
   }
-  const Resolved resolved = workspace(id, stored->revision);
+  return std::move(*stored);
+}
+
+Reply SceneService::get(const std::string& id, int revision) {
+  const SceneRevision stored = storedRevision(id, revision);
+  const Resolved resolved = workspace(id, stored.revision);
   return {200,
           {{"id", id},
-           {"robot", stored->robot},
-           {"revision", stored->revision},
-           {"latest_revision", stored->latest},
-           {"objects", objectsJson(stored->objects)},
+           {"robot", stored.robot},
+           {"revision", stored.revision},
+           {"latest_revision", stored.latest},
+           {"objects", objectsJson(stored.objects)},
            {"field", fieldSummary(resolved.workspace->field())}}};
 }
 
@@ -514,14 +519,8 @@ Reply SceneService::list() {
 
 Reply SceneService::fieldSlice(const std::string& id, int revision,
                                const std::optional<std::string>& z_text) {
-  const std::optional<SceneRevision> stored = store_.sceneRevision(id, revision);
-  if (!stored) {
-    throw ApiError(ErrorCode::kNotFound, revision == 0 ? "" : "/query/revision",
-                   revision == 0
-                       ? "unknown scene '" + id + "'"
-                       : "scene '" + id + "' has no revision " + std::to_string(revision));
-  }
-  const geometry::DistanceField& field = workspace(id, stored->revision).workspace->field();
+  const SceneRevision stored = storedRevision(id, revision);
+  const geometry::DistanceField& field = workspace(id, stored.revision).workspace->field();
   const Eigen::Vector3d min = field.origin();
   const Eigen::Vector3d max =
       min + field.cellSize() * (field.dims() - Eigen::Vector3i::Ones()).cast<double>();
@@ -549,7 +548,7 @@ Reply SceneService::fieldSlice(const std::string& id, int revision,
   }
   return {200,
           {{"id", id},
-           {"revision", stored->revision},
+           {"revision", stored.revision},
            {"z", z},
            {"min", {min.x(), min.y()}},
            {"cell_m", step},

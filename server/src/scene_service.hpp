@@ -92,6 +92,9 @@ class SceneService {
   std::shared_ptr<planning::Workspace> build(api::Scene scene, WhenBusy busy);
 
  private:
+  /// Revision `revision` (0: the latest) of scene `id` as stored.
+  /// @throws api::ApiError kNotFound (at /query/revision for a missing revision).
+  SceneRevision storedRevision(const std::string& id, int revision);
   struct Built {
     std::shared_ptr<planning::Workspace> workspace;
     bool cached = false;  // the field came from the cache (memory or disk)

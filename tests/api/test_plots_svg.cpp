@@ -1,5 +1,5 @@
 // The assembly plots: one polyline per joint and per tool with a point per sample, the limit and
-// target lines, one clearance segment per planned maneuver and clearance kind.
+// target lines, one clearance curve per planned maneuver and clearance kind.
 
 #include "cast/api/plots_svg.hpp"
 #include "support/bar_lab.hpp"
@@ -51,8 +51,14 @@ planning::TimedTrajectory ramp(int samples, double duration, double offset) {
 TEST(PlotsSvg, EveryJointAndToolHasAPointPerSample) {
   const robot::RobotModel& model = *testing::barLab();
   const planning::TimedTrajectory a = ramp(11, 2.0, 1.0), b = ramp(5, 1.0, 0.5);
-  const std::vector<PlotManeuver> maneuvers = {{"step / carry", &a, true, 0.12, 0.3},
-                                               {"step / turn", &b, false, 0.0, 0.0}};
+  const std::vector<PlotManeuver> maneuvers = {
+      {"step / carry",
+       &a,
+       true,
+       0.12,
+       0.3,
+       {{0.0, 0.2, 0.3, 0.4}, {1.0, 0.12, 0.35, 0.4}, {2.0, 0.25, 0.3, 0.45}}},
+      {"step / turn", &b, false, 0.0, 0.0, {}}};
   for (const JointQuantity quantity : {JointQuantity::kPosition, JointQuantity::kVelocity}) {
     const std::string svg = jointPlotSvg(model, maneuvers, quantity);
     EXPECT_EQ(count(svg, "class=\"joint\""), static_cast<std::size_t>(model.dof()));
@@ -66,15 +72,18 @@ TEST(PlotsSvg, EveryJointAndToolHasAPointPerSample) {
   EXPECT_NE(paths.find("timber_gripper"), std::string::npos);
 
   const std::string clearance = clearancePlotSvg(maneuvers, 0.10);
-  EXPECT_EQ(count(clearance, "class=\"clearance\""), 2u);  // the planned one: obstacle and self
-  EXPECT_EQ(count(clearance, "class=\"limit\""), 1u);      // the target
-  EXPECT_NE(clearance.find("step / carry: 0.12 m"), std::string::npos);
+  // The planned one: obstacle, self and arm, a point per clearance time.
+  EXPECT_EQ(count(clearance, "class=\"clearance\""), 3u);
+  for (std::size_t n : pointCounts(clearance)) EXPECT_EQ(n, 3u);
+  EXPECT_EQ(count(clearance, "class=\"limit\""), 1u);  // the target
+  EXPECT_NE(clearance.find("step / carry: obstacle, certified minimum 0.12 m"), std::string::npos);
+  EXPECT_NE(clearance.find("cable: not modelled"), std::string::npos);
 }
 
 TEST(PlotsSvg, WritesTheFourFilesAndRefusesWrongSizes) {
   const robot::RobotModel& model = *testing::barLab();
   const planning::TimedTrajectory a = ramp(4, 1.0, 1.0);
-  const std::vector<PlotManeuver> maneuvers = {{"m", &a, true, 0.2, 0.2}};
+  const std::vector<PlotManeuver> maneuvers = {{"m", &a, true, 0.2, 0.2, {{0.0, 0.2, 0.3, 0.4}}}};
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("cast_plots_" + std::to_string(::getpid()));
   const auto written = writeAssemblyPlots(model, maneuvers, 0.1, dir);
@@ -84,7 +93,7 @@ TEST(PlotsSvg, WritesTheFourFilesAndRefusesWrongSizes) {
 
   planning::TimedTrajectory bad = a;
   bad.samples[1].q.resize(17);
-  const std::vector<PlotManeuver> wrong = {{"bad", &bad, true, 0.2, 0.2}};
+  const std::vector<PlotManeuver> wrong = {{"bad", &bad, true, 0.2, 0.2, {}}};
   EXPECT_THROW(jointPlotSvg(model, wrong, JointQuantity::kPosition), std::invalid_argument);
 }
 

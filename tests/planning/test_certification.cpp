@@ -61,6 +61,51 @@ TEST(Certification, FreeSweepReportsTheExactClearance) {
   EXPECT_GE(c.configurations, trajectory.samples.size());
 }
 
+TEST(Certification, ClearancesAtConfigurationsMatchTheCertificate) {
+  // The sweep over the lower crate: at the configuration where the certificate found its
+  // obstacle minimum the clearance is that minimum, with the same pair and witness points that far
+  // apart; at every sample it is no lower than the certificate's minima (less the tolerance).
+  const MeshCertifier certifier(testing::barLab());
+  const CertifyScene scene =
+      sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.05}));
+  const TimedTrajectory trajectory = sweep(3.5, 5.5);
+  CertifyOptions exact;
+  exact.tolerance_m = 0.0;
+  const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory, exact);
+  ASSERT_TRUE(c.passed()) << c.violation;
+  std::vector<Eigen::VectorXd> configurations;
+  for (const TimedSample& s : trajectory.samples) configurations.push_back(s.q);
+  // The configuration of the obstacle minimum: x of bridge1 is linear in time along the sweep.
+  const double f = c.obstacle.time_s / trajectory.samples.back().t;
+  Eigen::VectorXd at_minimum = trajectory.samples.front().q;
+  at_minimum[0] = 3.5 + f * 2.0;
+  configurations.push_back(at_minimum);
+  const std::vector<ConfigurationClearance> clearances =
+      certifier.clearances(*testing::barLabCollision(), scene, trajectory, configurations);
+  ASSERT_EQ(clearances.size(), configurations.size());
+  for (const ConfigurationClearance& k : clearances) {
+    EXPECT_GE(k.obstacle.distance_m, c.obstacle.distance_m - 1e-9);
+    EXPECT_GE(k.self.distance_m, c.self.distance_m - 1e-9);
+    EXPECT_GE(k.arm.distance_m, c.arm.distance_m - 1e-9);
+    for (const ClosestPair* pair : {&k.obstacle, &k.self, &k.arm}) {
+      if (pair->distance_m >= 0.5) continue;
+      EXPECT_FALSE(pair->link.empty());
+      EXPECT_NEAR((pair->p_W_link - pair->p_W_other).norm(), pair->distance_m, 1e-6);
+    }
+  }
+  const ClosestPair& lowest = clearances.back().obstacle;
+  EXPECT_NEAR(lowest.distance_m, c.obstacle.distance_m, 2e-3);
+  EXPECT_EQ(lowest.link, "robot1_gripper");
+  EXPECT_EQ(lowest.other, "crate");
+  // The crate's top is at z 1.2: the witness point on it is there, the gripper's above it.
+  EXPECT_NEAR(lowest.p_W_other.z(), 1.2, 1e-6);
+  EXPECT_NEAR(lowest.p_W_link.z() - lowest.p_W_other.z(), lowest.distance_m, 1e-6);
+
+  EXPECT_THROW(certifier.clearances(*testing::barLabCollision(), scene, trajectory,
+                                    std::vector<Eigen::VectorXd>{Eigen::VectorXd::Zero(17)}),
+               std::invalid_argument);
+}
+
 TEST(Certification, StepsAreDenseEnoughForFastMotions) {
   // A fast joint-1 swing between two samples far apart is subdivided.
   const auto robot = testing::barLab();
