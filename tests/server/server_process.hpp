@@ -34,7 +34,7 @@ namespace cast_test {
 using nlohmann::json;
 
 // One cast-server child process; its first stdout line carries the port.
-// A data directory that outlives the server processes of one test.
+// A data directory that outlives the server processes of one test (or any temporary directory).
 class DataDir {
  public:
   DataDir() {
@@ -47,6 +47,7 @@ class DataDir {
     std::filesystem::remove_all(path_, ignored);
   }
   std::vector<std::string> args() const { return {"--data-dir", path_}; }
+  const std::string& path() const { return path_; }
 
  private:
   std::string path_;

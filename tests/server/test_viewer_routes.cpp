@@ -15,9 +15,6 @@ using namespace cast_test;
 class ViewerFiles {
  public:
   ViewerFiles() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "cast_viewer_XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    root_ = pattern;
     std::filesystem::create_directories(root_ / "site" / "vendor");
     write("site/index.html", "<!doctype html><title>viewer</title>");
     write("site/viewer.js", "export const a = 1;");
@@ -29,17 +26,14 @@ class ViewerFiles {
     write("secret.html", "outside the viewer directory");
     std::filesystem::create_symlink(root_ / "secret.html", root_ / "site" / "link.html");
   }
-  ~ViewerFiles() {
-    std::error_code ignored;
-    std::filesystem::remove_all(root_, ignored);
-  }
   std::string site() const { return (root_ / "site").string(); }
 
  private:
   void write(const std::string& name, const std::string& text) {
     std::ofstream(root_ / name) << text;
   }
-  std::filesystem::path root_;
+  DataDir dir_;  // a temporary directory, removed with it
+  std::filesystem::path root_ = dir_.path();
 };
 
 std::string rawGet(int port, const std::string& target) {
