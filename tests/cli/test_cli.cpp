@@ -317,7 +317,8 @@ TEST(CastCli, AssembleExecutesOnTheSimulatedCell) {
   const CliResult run = cast("assemble " + file + " --format table --execute 5");
   ASSERT_EQ(run.status, 0) << run.err;
   const auto table =
-      run.out.find("## Execution on the simulated cell (every joint measured at 5 Hz");
+      run.out.find("## Execution on the simulated cell (planner in this process; every joint "
+                   "measured at 5 Hz");
   ASSERT_NE(table, std::string::npos) << run.out;
   EXPECT_NE(run.out.find("| 1 | left column | reach column_left | ", table), std::string::npos)
       << run.out;
