@@ -141,8 +141,8 @@ async function fetchClearance(times) {
   });
 }
 
-// The plan's objects and carried members; null (and nothing drawn) for an assembly's maneuver,
-// whose scene the server does not keep.
+// The plan's objects and carried members (an assembly's maneuver: its scene at that maneuver, which
+// the server replays from the assembly); null (and nothing drawn) when the server has none.
 async function loadPlanScene() {
   clear(view.objects);
   for (const c of view.carried) view.scene.remove(c.mesh);
@@ -260,7 +260,7 @@ function drawPlots() {
   });
   $("clearance-legend").innerHTML =
     (c ? categories.map(([name, color]) => `<span style="--c:${color}">${name}</span>`).join("")
-       : "<em>obstacle, self, arm: not kept for an assembly's maneuvers</em>") +
+       : "<em>obstacle, self, arm: no scene for this plan</em>") +
     `<span style="--c:#d62728">target ${CLEARANCE_TARGET_M} m</span>` +
     "<em>cable: not modelled</em>";
   const tools = Object.keys(state.samplePoses[0].tools);

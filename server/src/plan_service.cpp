@@ -339,44 +339,37 @@ bool isManeuver(const StoredPlan& stored) {
 
 }  // namespace
 
-// The motion scene a plan of POST /v1/plans was made in, rebuilt from its stored request and
-// scene revision (or inline scene), with the objects it carries.
+// The motion scene a plan was made in, with the objects it carries, and its plan options: for a
+// plan of POST /v1/plans rebuilt from its stored request and scene revision (or inline scene),
+// for a maneuver of an assembly replayed from the stored assembly (replayedManeuver).
 struct PlanService::RebuiltPlan {
   std::shared_ptr<const robot::RobotModel> model;
-  api::PlanRequest request;
+  planning::PlanOptions options;
   PlanScene scene;
 };
 
 PlanService::RebuiltPlan PlanService::rebuildPlan(const StoredPlan& stored) {
+  RebuiltPlan out;
+  out.model = catalog_.model(stored.robot);
+  if (isManeuver(stored)) {
+    replayedManeuver(stored, out);
+    return out;
+  }
   const api::SceneReference reference =
       api::sceneReferenceFromJson(stored.request, scenes_.decoding());
   std::shared_ptr<const planning::Workspace> workspace =
       reference.inline_scene ? scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kWait)
                              : scenes_.workspace(stored.scene, stored.scene_revision).workspace;
-  RebuiltPlan out;
-  out.model = catalog_.model(stored.robot);
-  out.request = api::planRequestFromJson(stored.request, *out.model, objectIds(*workspace));
-  out.scene = planScene(workspace, out.request);
+  const api::PlanRequest request =
+      api::planRequestFromJson(stored.request, *out.model, objectIds(*workspace));
+  out.options = request.options;
+  out.scene = planScene(workspace, request);
   return out;
-}
-
-std::optional<StoredPlan> PlanService::planWithScene(const std::string& id, Reply* conflict) {
-  std::optional<StoredPlan> stored = planWithTrajectory(store_, id, conflict);
-  if (stored && isManeuver(*stored)) {
-    *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
-                                "plan '" + id +
-                                    "' is a maneuver of an assembly, whose scene at that maneuver "
-                                    "is not kept: the scene and clearance of plans of POST "
-                                    "/v1/plans are served",
-                                kSourceRequest)};
-    return std::nullopt;
-  }
-  return stored;
 }
 
 Reply PlanService::scene(const std::string& id) {
   Reply conflict;
-  const std::optional<StoredPlan> stored = planWithScene(id, &conflict);
+  const std::optional<StoredPlan> stored = planWithTrajectory(store_, id, &conflict);
   if (!stored) return conflict;
   const RebuiltPlan rebuilt = rebuildPlan(*stored);
   json objects = json::array();
@@ -421,7 +414,7 @@ json closestPairJson(const planning::ClosestPair& pair) {
 
 Reply PlanService::clearance(const std::string& id, const std::optional<std::string>& times) {
   Reply conflict;
-  const std::optional<StoredPlan> stored = planWithScene(id, &conflict);
+  const std::optional<StoredPlan> stored = planWithTrajectory(store_, id, &conflict);
   if (!stored) return conflict;
   const planning::TimedTrajectory trajectory = decodeTrajectory(stored->trajectory);
   const std::vector<double> at =
@@ -459,17 +452,12 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
                                 kSourceRequest)};
     return std::nullopt;
   }
+  RebuiltPlan rebuilt = rebuildPlan(*stored);
   ExecutionBasis basis;
-  basis.model = catalog_.model(stored->robot);
-  planning::PlanOptions options;
-  if (isManeuver(*stored)) {
-    options = replayedManeuver(*stored, *basis.model, basis);
-  } else {
-    RebuiltPlan rebuilt = rebuildPlan(*stored);
-    basis.scene = std::move(rebuilt.scene.motion);
-    basis.workspace = std::move(rebuilt.scene.workspace);
-    options = rebuilt.request.options;
-  }
+  basis.model = rebuilt.model;
+  basis.scene = std::move(rebuilt.scene.motion);
+  basis.workspace = std::move(rebuilt.scene.workspace);
+  const planning::PlanOptions& options = rebuilt.options;
   const planning::PlanResult::Optimized optimized =
       api::optimizedFromJson(stored->optimized, basis.model->dof());
   basis.problem.robot = basis.scene.robot;
@@ -485,9 +473,7 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
   return basis;
 }
 
-planning::PlanOptions PlanService::replayedManeuver(const StoredPlan& plan,
-                                                    const robot::RobotModel& model,
-                                                    ExecutionBasis& basis) {
+void PlanService::replayedManeuver(const StoredPlan& plan, RebuiltPlan& out) {
   const std::string assembly_id = plan.request.at("assembly").get<std::string>();
   const std::size_t index = plan.request.at("maneuver").get<std::size_t>();
   const std::optional<StoredAssembly> assembly = store_.assembly(assembly_id);
@@ -510,12 +496,14 @@ planning::PlanOptions PlanService::replayedManeuver(const StoredPlan& plan,
   api::Scene scene = api::assemblySceneFromJson(assembly->request, scenes_.decoding());
   std::vector<std::string> ids;
   for (const api::SceneObject& o : scene.objects) ids.push_back(o.id);
-  const planning::AssemblyTask task = api::assemblyTaskFromJson(assembly->request, model, ids);
+  const planning::AssemblyTask task = api::assemblyTaskFromJson(assembly->request, *out.model, ids);
   std::shared_ptr<planning::Workspace> workspace =
       scenes_.build(std::move(scene), SceneService::WhenBusy::kWait);
-  basis.scene = planning::replayAssembly(*workspace, task, starts, index);
-  basis.workspace = std::move(workspace);
-  return task.options;
+  planning::ReplayedManeuver replayed = planning::replayAssembly(*workspace, task, starts, index);
+  out.scene.motion = std::move(replayed.motion);
+  out.scene.carried = std::move(replayed.carried);
+  out.scene.workspace = std::move(workspace);
+  out.options = task.options;
 }
 
 Reply PlanService::submitAssembly(const json& body) {

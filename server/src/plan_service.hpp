@@ -103,11 +103,9 @@ class PlanService {
 
  private:
   struct RebuiltPlan;
-  /// The motion scene of a plan of POST /v1/plans, rebuilt as it was planned.
+  /// The motion scene of a stored plan (of POST /v1/plans or an assembly's maneuver), rebuilt as
+  /// it was planned. @throws std::runtime_error as replayedManeuver.
   RebuiltPlan rebuildPlan(const StoredPlan& stored);
-  /// The stored plan with a trajectory and a kept scene; else nullopt and *conflict the 409.
-  /// @throws api::ApiError kNotFound.
-  std::optional<StoredPlan> planWithScene(const std::string& id, Reply* conflict);
   std::shared_ptr<Job> track(const std::string& id, const std::string& kind,
                              const std::string& target);
   void forget(const std::string& id);
@@ -115,11 +113,11 @@ class PlanService {
   Reply overloaded();
   /// Job::cancel(), recording a queued job's cancellation in the store.
   Job::CancelOutcome cancelLive(Job& job);
-  /// Fills basis.scene and basis.workspace for `plan`, a maneuver of a stored assembly, and
-  /// returns the assembly's plan options. @throws std::runtime_error when the assembly or an
-  /// earlier maneuver's trajectory is missing from the store.
-  planning::PlanOptions replayedManeuver(const StoredPlan& plan, const robot::RobotModel& model,
-                                         ExecutionBasis& basis);
+  /// Fills out.scene and out.options for `plan`, a maneuver of a stored assembly: the
+  /// assembly's scene, then the picks and places up to the maneuver replayed from where each
+  /// earlier maneuver started. @throws std::runtime_error when the assembly or an earlier
+  /// maneuver's trajectory is missing from the store.
+  void replayedManeuver(const StoredPlan& plan, RebuiltPlan& out);
 
   Store& store_;
   SceneService& scenes_;

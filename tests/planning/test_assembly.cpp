@@ -142,7 +142,9 @@ TEST(Assembly, ReplayRebuildsEachManeuversSceneWithoutPlanning) {
   }
   for (std::size_t i = 0; i < starts.size(); ++i) {
     Workspace fresh = testing::barLabWorkspace(move.objects);
-    const SceneFacts replayed = factsOf(replayAssembly(fresh, move.task, starts, i), move.centre);
+    const ReplayedManeuver replay = replayAssembly(fresh, move.task, starts, i);
+    const SceneFacts replayed = factsOf(replay.motion, move.centre);
+    EXPECT_EQ(replay.carried.size(), planned[i].carried.size()) << "maneuver " << i;
     EXPECT_EQ(replayed.spheres, planned[i].spheres) << "maneuver " << i;
     EXPECT_EQ(replayed.obstacles, planned[i].obstacles) << "maneuver " << i;
     EXPECT_EQ(replayed.carried, planned[i].carried) << "maneuver " << i;

@@ -210,6 +210,13 @@ TEST(Executions, AnAssemblyManeuverIsExecutedInTheSceneItWasPlannedIn) {
   const std::string lift = maneuvers.at(0).at("plan");
   const std::string turn = maneuvers.at(1).at("plan");
 
+  // The turn's scene, replayed: the scene's objects, nothing carried; its clearance over time.
+  const json scene = getJson(client, "/v1/plans/" + turn + "/scene");
+  EXPECT_EQ(scene.at("objects").size(), smallScene().at("objects").size()) << scene.dump();
+  EXPECT_TRUE(scene.at("carried").empty());
+  const json clearance = getJson(client, "/v1/plans/" + turn + "/clearance?t=0");
+  EXPECT_GT(clearance.at("clearance").at(0).at("obstacle").at("distance_m").get<double>(), 0.0);
+
   const auto refused = client.Post(("/v1/plans/" + lift + "/executions").c_str());
   ASSERT_TRUE(refused);
   EXPECT_EQ(refused->status, 409) << refused->body;

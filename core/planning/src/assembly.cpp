@@ -74,11 +74,12 @@ StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>
 }
 
 // The task's maneuvers in order, each maneuver's pick done in `workspace` before it and each
-// step's places after its last maneuver. `visit(step, index, maneuver, scene, start)` returns the
-// configuration the maneuver ended at, or nullopt to stop the walk there; `placed(step, ms)` is
-// told each step's field update time once its places are done.
+// step's places after its last maneuver. `visit(step, index, maneuver, scene, carried, start)`
+// returns the configuration the maneuver ended at, or nullopt to stop the walk there;
+// `placed(step, ms)` is told each step's field update time once its places are done.
 using ManeuverVisit = std::function<std::optional<Eigen::VectorXd>(
-    std::size_t, std::size_t, const Maneuver&, const MotionScene&, const Eigen::VectorXd&)>;
+    std::size_t, std::size_t, const Maneuver&, const MotionScene&,
+    const std::vector<CarriedObject>&, const Eigen::VectorXd&)>;
 
 void walkAssembly(Workspace& workspace, const AssemblyTask& task, const ManeuverVisit& visit,
                   const std::function<void(std::size_t, double)>& placed) {
@@ -93,7 +94,7 @@ void walkAssembly(Workspace& workspace, const AssemblyTask& task, const Maneuver
       }
       const MotionScene scene =
           workspace.motionScene(carried, movingGroups(maneuver), maneuver.allow_contact);
-      std::optional<Eigen::VectorXd> end = visit(s, m, maneuver, scene, q);
+      std::optional<Eigen::VectorXd> end = visit(s, m, maneuver, scene, carried, q);
       if (!end) return;
       q = std::move(*end);
     }
@@ -131,7 +132,7 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   result.final_configuration = task.start;
   std::size_t done = 0;
   const auto visit = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
-                         const MotionScene& scene,
+                         const MotionScene& scene, const std::vector<CarriedObject>&,
                          const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
     const AssemblyStep& step = task.steps[s];
     if (progress) progress(done, total, step.name + ": " + maneuver.name);
@@ -173,20 +174,21 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   return result;
 }
 
-MotionScene replayAssembly(Workspace& workspace, const AssemblyTask& task,
-                           std::span<const Eigen::VectorXd> starts, std::size_t index) {
+ReplayedManeuver replayAssembly(Workspace& workspace, const AssemblyTask& task,
+                                std::span<const Eigen::VectorXd> starts, std::size_t index) {
   checkStart(workspace.robot(), task);
   if (starts.size() <= index) {
     throw std::invalid_argument("assembly replay: maneuver " + std::to_string(index) +
                                 " needs the starts of maneuvers 0-" + std::to_string(index) +
                                 ", got " + std::to_string(starts.size()));
   }
-  std::optional<MotionScene> found;
+  std::optional<ReplayedManeuver> found;
   std::size_t k = 0;
   const auto visit = [&](std::size_t, std::size_t, const Maneuver&, const MotionScene& scene,
+                         const std::vector<CarriedObject>& carried,
                          const Eigen::VectorXd&) -> std::optional<Eigen::VectorXd> {
     if (k == index) {
-      found = scene;
+      found = ReplayedManeuver{scene, carried};
       return std::nullopt;
     }
     return starts[++k];
@@ -196,7 +198,7 @@ MotionScene replayAssembly(Workspace& workspace, const AssemblyTask& task,
     throw std::invalid_argument("assembly replay: the task has no maneuver " +
                                 std::to_string(index));
   }
-  return *found;
+  return std::move(*found);
 }
 
 }  // namespace cast::planning

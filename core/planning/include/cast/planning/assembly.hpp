@@ -91,14 +91,20 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
                            const AssemblyProgress& progress = {},
                            const AssemblyObserver& observer = {});
 
+/// The scene of one maneuver and the objects carried in it.
+struct ReplayedManeuver {
+  MotionScene motion;
+  std::vector<CarriedObject> carried;
+};
+
 /// The scene maneuver `index` (counted over all steps, as AssemblyResult::maneuvers) was planned
 /// in, rebuilt without planning: the task's picks and places up to it replayed in `workspace`
 /// (the task's initial workspace, which they change), with `starts[k]` the configuration
-/// maneuver k started from (its trajectory's first sample) for k = 0..index. What an execution of
-/// a stored assembly maneuver is built on.
+/// maneuver k started from (its trajectory's first sample) for k = 0..index. What an execution,
+/// the scene and the clearance of a stored assembly maneuver are built on.
 /// @throws std::invalid_argument as runAssembly, for fewer than index + 1 starts, or for an index
 ///   beyond the task.
-MotionScene replayAssembly(Workspace& workspace, const AssemblyTask& task,
-                           std::span<const Eigen::VectorXd> starts, std::size_t index);
+ReplayedManeuver replayAssembly(Workspace& workspace, const AssemblyTask& task,
+                                std::span<const Eigen::VectorXd> starts, std::size_t index);
 
 }  // namespace cast::planning
