@@ -143,7 +143,9 @@ export function toolPaths(container, { paths }) {
       class: "series", fill: "none", stroke: color, "stroke-width": 1.5, "data-tool": path.name,
       points: path.points.map((q) => `${fixed(px(q[0]))},${fixed(py(q[1]))}`).join(" "),
     }, svg);
-    element("text", { x: 10 + 150 * k, y: height - 5, fill: color }, svg).textContent = path.name;
+    // The style attribute: the stylesheet's text fill would override a fill attribute.
+    element("text", { x: 10 + 150 * k, y: height - 5, style: `fill: ${color}` }, svg).textContent =
+      path.name;
     dots.push(element("circle", { r: 3.5, fill: color, stroke: "#000" }, svg));
   });
   return (index) => {

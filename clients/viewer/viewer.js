@@ -307,7 +307,9 @@ function drawClosest(entry) {
   label.hidden = true;
   view.closestPoint = null;
   if (!entry || !$("show-closest").checked) return;
-  const pair = [entry.obstacle, entry.self, entry.arm]
+  // Obstacle or self, the clearances the 0.10 m target is about; the arm's own non-adjacent links
+  // sit about 2 cm apart by construction and would always win (their curve is in the plot).
+  const pair = [entry.obstacle, entry.self]
     .reduce((best, p) => (p.distance_m < best.distance_m ? p : best));
   if (!pair.p_link || !pair.p_other) return;
   const a = new THREE.Vector3(...pair.p_link), b = new THREE.Vector3(...pair.p_other);
