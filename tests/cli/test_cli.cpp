@@ -1,5 +1,7 @@
 // The `cast` binary, run as a user runs it: JSON on stdout, exit status, one line on stderr.
 
+#include "support/command.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -14,11 +16,7 @@
 
 namespace {
 
-struct CliResult {
-  int status = -1;
-  std::string out;
-  std::string err;
-};
+using CliResult = cast::testing::CommandRun;
 
 std::string slurp(const std::filesystem::path& path) {
   std::ifstream in(path);
@@ -28,20 +26,7 @@ std::string slurp(const std::filesystem::path& path) {
 }
 
 CliResult cast(const std::string& args) {
-  const auto dir = std::filesystem::temp_directory_path();
-  const std::string tag = std::to_string(::getpid());
-  const auto out = dir / ("cast_cli_out_" + tag);
-  const auto err = dir / ("cast_cli_err_" + tag);
-  const std::string command =
-      std::string(CAST_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
-  CliResult run;
-  const int raw = std::system(command.c_str());
-  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  run.out = slurp(out);
-  run.err = slurp(err);
-  std::filesystem::remove(out);
-  std::filesystem::remove(err);
-  return run;
+  return cast::testing::runCommand(std::string(CAST_CLI) + " " + args);
 }
 
 std::string zeros(int n) {
@@ -316,9 +301,9 @@ TEST(CastCli, AssembleExecutesOnTheSimulatedCell) {
   const std::string file = writeTemp("cast_cli_execute", assembly);
   const CliResult run = cast("assemble " + file + " --format table --execute 5");
   ASSERT_EQ(run.status, 0) << run.err;
-  const auto table =
-      run.out.find("## Execution on the simulated cell (planner in this process; every joint "
-                   "measured at 5 Hz");
+  const auto table = run.out.find(
+      "## Execution on the simulated cell (planner in this process; every joint "
+      "measured at 5 Hz");
   ASSERT_NE(table, std::string::npos) << run.out;
   EXPECT_NE(run.out.find("| 1 | left column | reach column_left | ", table), std::string::npos)
       << run.out;

@@ -101,6 +101,24 @@ inline json createScene(httplib::Client& client, const json& scene = smallScene(
   return json::parse(res->body);
 }
 
+/// A synchronous plan of robot1 turning by `delta` in `scene`: the plan answer (status 200).
+inline json planTurn(httplib::Client& client, const std::string& scene, double delta) {
+  const auto res = postJson(client, "/v1/plans", planBody(scene, turnGoal(delta)));
+  if (!res || res->status != 200) {
+    throw std::runtime_error("the turn plan failed: " + (res ? res->body : "no response"));
+  }
+  return json::parse(res->body);
+}
+
+/// An assembly body in smallScene() from the example's start, seed 1, with these steps.
+inline json assemblyBody(const json& steps) {
+  json assembly = smallScene();
+  assembly["start"] = startJson();
+  assembly["options"] = {{"seed", 1}};
+  assembly["steps"] = steps;
+  return assembly;
+}
+
 /// Polls GET /v1/jobs/{id} until `done(job)` or 60 s.
 template <typename Done>
 json waitForJob(httplib::Client& client, const std::string& id, Done done) {

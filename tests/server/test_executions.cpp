@@ -5,20 +5,17 @@
 // measurements with the same estimate; DELETE ends it, and its event stream says so.
 
 #include "scene_fixtures.hpp"
-
-#include <sys/wait.h>
+#include "support/command.hpp"
 
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 namespace {
 
 using namespace cast_test;
+using cast::testing::CommandRun;
+using cast::testing::runCommand;
 
 // The configuration of a compas_fab trajectory at time t (the nearest point at or before it).
 std::vector<double> configurationAt(const json& trajectory, double t) {
@@ -188,16 +185,13 @@ TEST(Executions, AnAssemblyManeuverIsExecutedInTheSceneItWasPlannedIn) {
   // rebuilt from the stored assembly (its scene, the maneuvers before it replayed).
   ServerProcess server({});
   auto client = server.client();
-  json assembly = smallScene();
-  assembly["start"] = startJson();
-  assembly["options"] = {{"seed", 1}};
-  assembly["steps"] = json::array(
+  const json assembly = assemblyBody(json::array(
       {{{"name", "lift and turn"},
         {"maneuvers",
          json::array({{{"name", "lift"},
                        {"scripted",
                         {{"group", "robot1"}, {"joint", "robot1_joint_EA_Z"}, {"delta", -0.05}}}},
-                      {{"name", "turn robot1"}, {"goal", turnGoal(0.3)}}})}}});
+                      {{"name", "turn robot1"}, {"goal", turnGoal(0.3)}}})}}}));
   const auto accepted = postJson(client, "/v1/assemblies", assembly);
   ASSERT_TRUE(accepted);
   ASSERT_EQ(accepted->status, 202) << accepted->body;
@@ -245,43 +239,18 @@ TEST(Executions, AnAssemblyManeuverIsExecutedInTheSceneItWasPlannedIn) {
   expectHealthy(server);
 }
 
-// `cast ARGS` run to its end: exit status, stdout, stderr.
-struct CliRun {
-  int status = -1;
-  std::string out, err;
-};
-CliRun castCli(const std::string& args) {
-  const auto dir = std::filesystem::temp_directory_path();
-  const std::string tag = std::to_string(::getpid());
-  const auto out = dir / ("cast_execute_out_" + tag);
-  const auto err = dir / ("cast_execute_err_" + tag);
-  const std::string command =
-      std::string(CAST_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
-  CliRun run;
-  const int raw = std::system(command.c_str());
-  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  for (auto [file, text] : {std::pair{out, &run.out}, std::pair{err, &run.err}}) {
-    std::ifstream in(file);
-    std::ostringstream read;
-    read << in.rdbuf();
-    *text = read.str();
-    std::filesystem::remove(file);
-  }
-  return run;
+CommandRun castCli(const std::string& args) {
+  return runCommand(std::string(CAST_CLI) + " " + args);
 }
 
 TEST(Executions, CastExecuteStreamsTheSimulatedCellsMeasurementsToTheServer) {
   ServerProcess server({});
   auto client = server.client();
-  const std::string scene = createScene(client).at("id");
-  const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.4)));
-  ASSERT_TRUE(planned);
-  ASSERT_EQ(planned->status, 200) << planned->body;
-  const json plan = json::parse(planned->body);
+  const json plan = planTurn(client, createScene(client).at("id"), 0.4);
   const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
 
-  const CliRun run = castCli("execute --url " + url + " --rate 20 --format json " +
-                             plan.at("id").get<std::string>());
+  const CommandRun run = castCli("execute --url " + url + " --rate 20 --format json " +
+                                 plan.at("id").get<std::string>());
   ASSERT_EQ(run.status, 0) << run.err;
   const json answer = json::parse(run.out);
   EXPECT_EQ(answer.at("rate_hz"), 20.0);
@@ -303,18 +272,18 @@ TEST(Executions, CastExecuteStreamsTheSimulatedCellsMeasurementsToTheServer) {
   EXPECT_EQ(execution.at("batches"), m.at("updates"));
 
   // Bad arguments are usage errors (2); a server that is not there is a failure (1) saying so.
-  const CliRun no_url = castCli("execute p_x");
+  const CommandRun no_url = castCli("execute p_x");
   EXPECT_EQ(no_url.status, 2);
   EXPECT_NE(no_url.err.find("--url"), std::string::npos) << no_url.err;
-  const CliRun bad_rate = castCli("execute --url " + url + " --rate 0 p_x");
+  const CommandRun bad_rate = castCli("execute --url " + url + " --rate 0 p_x");
   EXPECT_EQ(bad_rate.status, 2);
   EXPECT_NE(bad_rate.err.find("--rate: expected a rate in Hz within 1-1000, got '0'"),
             std::string::npos)
       << bad_rate.err;
-  const CliRun unknown = castCli("execute --url " + url + " p_nosuchplan");
+  const CommandRun unknown = castCli("execute --url " + url + " p_nosuchplan");
   EXPECT_EQ(unknown.status, 1);
   EXPECT_NE(unknown.err.find("404"), std::string::npos) << unknown.err;
-  const CliRun away = castCli("execute --url http://127.0.0.1:1 p_x");
+  const CommandRun away = castCli("execute --url http://127.0.0.1:1 p_x");
   EXPECT_EQ(away.status, 1);
   EXPECT_NE(away.err.find("cannot reach cast-server"), std::string::npos) << away.err;
   expectHealthy(server);

@@ -147,8 +147,7 @@ TEST(Scenes, BadInputNamesTheField) {
   expectError(postJson(client, "/v1/scenes", typo), 400, -100, "INVALID_REQUEST", "/feild");
   json slash = smallScene();
   slash["objects"][0]["id"] = "rack/shelf";
-  expectError(postJson(client, "/v1/scenes", slash), 400, -100, "INVALID_REQUEST",
-              "/objects/0/id");
+  expectError(postJson(client, "/v1/scenes", slash), 400, -100, "INVALID_REQUEST", "/objects/0/id");
   // Nothing was stored by the refused requests.
   EXPECT_TRUE(getJson(client, "/v1/scenes").at("scenes").empty());
   expectHealthy(server);
@@ -228,16 +227,15 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
   const json coarse = getJson(client, "/v1/plans/" + id + "/trajectory?rate_hz=5");
   EXPECT_LT(coarse.at("data").at("points").size(), points);
   // A page: the points from 0.5 s to 1 s at 10 Hz.
-  const json page =
-      getJson(client, "/v1/plans/" + id + "/trajectory?from_s=0.5&to_s=1&rate_hz=10");
+  const json page = getJson(client, "/v1/plans/" + id + "/trajectory?from_s=0.5&to_s=1&rate_hz=10");
   const json& page_points = page.at("data").at("points");
   ASSERT_EQ(page_points.size(), 6u) << page.dump();
   EXPECT_EQ(page_points.front().at("time_from_start").at("nsecs"), 500000000);
   EXPECT_EQ(page_points.back().at("time_from_start").at("secs"), 1);
   expectError(client.Get(("/v1/plans/" + id + "/trajectory?from_s=-1").c_str()), 400, -100,
               "INVALID_REQUEST", "/query/from_s");
-  expectError(client.Get(("/v1/plans/" + id + "/trajectory?from_s=0.5&to_s=x").c_str()), 400,
-              -100, "INVALID_REQUEST", "/query/to_s");
+  expectError(client.Get(("/v1/plans/" + id + "/trajectory?from_s=0.5&to_s=x").c_str()), 400, -100,
+              "INVALID_REQUEST", "/query/to_s");
   expectError(client.Get(("/v1/plans/" + id + "/trajectory?format=bogus").c_str()), 400, -100,
               "INVALID_REQUEST", "/query/format");
   expectError(client.Get("/v1/plans/p_nosuchplan"), 404, -104, "NOT_FOUND");
@@ -253,7 +251,8 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
   EXPECT_EQ(poses.at("poses")[0].at("links").size(), 1u);
   EXPECT_TRUE(poses.at("poses")[1].at("tools").contains("timber_gripper"));
   EXPECT_TRUE(poses.at("poses")[1].at("tools").contains("nail_gun"));
-  const json at_end = getJson(client, "/v1/plans/" + id + "/poses?t=" + std::to_string(end_s * 0.999999));
+  const json at_end =
+      getJson(client, "/v1/plans/" + id + "/poses?t=" + std::to_string(end_s * 0.999999));
   for (std::size_t j = 0; j < 18; ++j) {
     EXPECT_NEAR(at_end.at("poses")[0].at("joint_values")[j].get<double>(),
                 last_point.at("joint_values")[j].get<double>(), 1e-4);
@@ -311,8 +310,7 @@ TEST(Plans, BadRequestsAndFailedPlans) {
   EXPECT_FALSE(getJson(client, "/v1/plans/" + id).contains("trajectory"));
   expectError(client.Get(("/v1/plans/" + id + "/trajectory").c_str()), 409, -100,
               "INVALID_REQUEST");
-  expectError(client.Get(("/v1/plans/" + id + "/poses?t=0").c_str()), 409, -100,
-              "INVALID_REQUEST");
+  expectError(client.Get(("/v1/plans/" + id + "/poses?t=0").c_str()), 409, -100, "INVALID_REQUEST");
   expectHealthy(server);
 }
 
@@ -472,17 +470,14 @@ TEST(Plans, RetryAfterTellsSuccessiveRefusalsSuccessivePlaces) {
 TEST(Assemblies, AnAssemblyRunsAsAJob) {
   ServerProcess server({});
   auto client = server.client();
-  json assembly = smallScene();
-  assembly["start"] = startJson();
-  assembly["options"] = {{"seed", 1}};
-  assembly["steps"] = json::array(
+  json assembly = assemblyBody(json::array(
       {{{"name", "turn"},
         {"maneuvers",
          json::array(
              {{{"name", "turn robot1"}, {"goal", turnGoal(0.3)}},
               {{"name", "lift"},
                {"scripted",
-                {{"group", "robot1"}, {"joint", "robot1_joint_EA_Z"}, {"delta", -0.05}}}}})}}});
+                {{"group", "robot1"}, {"joint", "robot1_joint_EA_Z"}, {"delta", -0.05}}}}})}}}));
   const auto res = postJson(client, "/v1/assemblies", assembly);
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 202) << res->body;
