@@ -75,27 +75,37 @@ TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
   EXPECT_GT(floor_active, 0);
 }
 
-// Every cost's zero radius: zero where a hinge is active; where all are inactive, no
-// configuration within it (random ones, and two corners of the box) has a non-zero residual.
-TEST_F(Costs, ZeroRadiiHoldEverywhereWithinThem) {
+// Every cost's zero region: none where a hinge is active; where all are inactive, no
+// configuration on its boundary (random directions scaled onto it, and every vertex of the
+// weighted L1 ball: one joint moved alone) has a non-zero residual.
+TEST_F(Costs, ZeroRegionsHoldEverywhereWithinThem) {
   const auto field = fieldWithBox({5.47, 2.0, 1.05});
   const ObstacleCost obstacle(model_, field, pool_, 0.10);
   const SelfCollisionCost self(model_, pool_, 0.05);
   const JointLimitCost limits(model_->robot(), 0.0);
   const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
-  EXPECT_EQ(near.zeroRadius(testing::reachingDown(), 0), 0.0);  // active there
+  Eigen::VectorXd weights(near.dof());
+  EXPECT_FALSE(near.zeroRegion(testing::reachingDown(), 0, weights));  // active there
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (const ConfigurationCost* cost :
        std::initializer_list<const ConfigurationCost*>{&obstacle, &self, &limits}) {
     const Eigen::VectorXd q = testing::reachingDown();
-    const double radius = cost->zeroRadius(q, 0);
-    ASSERT_GT(radius, 0.0);
+    ASSERT_TRUE(cost->zeroRegion(q, 0, weights));
+    ASSERT_TRUE((weights.array() >= 0.0).all() && weights.allFinite());
     Eigen::VectorXd e(cost->dim());
+    for (int joint = 0; joint < q.size(); ++joint) {
+      Eigen::VectorXd moved = q;
+      // A joint the cost does not depend on may move by any amount: 1 (rad or m) here.
+      moved[joint] += weights[joint] > 0.0 ? 1.0 / weights[joint] : 1.0;
+      cost->evaluate(moved, e, nullptr, 0);
+      EXPECT_EQ(e.norm(), 0.0) << "joint " << joint;
+    }
     for (int trial = 0; trial < 200; ++trial) {
       Eigen::VectorXd step(q.size());
-      for (auto& v : step) v = trial < 2 ? (trial == 0 ? 1.0 : -1.0) : unit(rng);
-      cost->evaluate(q + radius * step, e, nullptr, 0);
+      for (auto& v : step) v = unit(rng);
+      step /= weights.dot(step.cwiseAbs());
+      cost->evaluate(q + step, e, nullptr, 0);
       EXPECT_EQ(e.norm(), 0.0) << "trial " << trial;
     }
   }
@@ -202,6 +212,54 @@ TEST_F(Costs, FactorAdaptersChainTheJacobian) {
       }
     }
   }
+}
+
+// The adapters' zero regions over the states' entries: none where the error is not zero; where
+// it is, random steps of both states scaled onto the region's boundary keep it zero, and the
+// velocity entries a unary cost does not read weigh nothing.
+TEST_F(Costs, FactorZeroRegionsHoldOnTheirBoundary) {
+  const int dof = 18;
+  auto cost =
+      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.05}), pool_, 0.10);
+  const auto noise = graph::NoiseModel::isotropic(cost->dim(), 0.02);
+  const UnaryCostFactor unary(cost, 0, noise);
+  const InterpolatedCostFactor interpolated(cost, 0, 1, gp::GpInterpolation::at(0.1, 0.25), noise);
+  const VelocityLimitFactor velocity(0, Eigen::VectorXd::Constant(dof, 1.0),
+                                     graph::NoiseModel::isotropic(dof, 0.01));
+  Eigen::VectorXd x(2 * dof);
+  x << testing::reachingDown(), Eigen::VectorXd::Constant(dof, 0.3);
+  const graph::Values values = {x, x};
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (const graph::Factor* factor :
+       std::vector<const graph::Factor*>{&unary, &interpolated, &velocity}) {
+    const auto n = static_cast<Eigen::Index>(2 * dof * factor->keys().size());
+    Eigen::VectorXd weights(n);
+    ASSERT_TRUE(factor->zeroRegion(values, {}, weights));
+    ASSERT_TRUE((weights.array() >= 0.0).all() && weights.allFinite());
+    for (Eigen::Index i = 0; i < n; ++i) {  // the vertices: one entry moved alone
+      graph::Values moved = values;
+      moved[static_cast<std::size_t>(i / (2 * dof))][i % (2 * dof)] +=
+          weights[i] > 0.0 ? 1.0 / weights[i] : 1.0;
+      EXPECT_EQ(factor->error(moved, nullptr, {}).norm(), 0.0) << "entry " << i;
+    }
+    for (int trial = 0; trial < 100; ++trial) {
+      Eigen::VectorXd step(n);
+      for (auto& v : step) v = unit(rng);
+      step /= weights.dot(step.cwiseAbs());
+      graph::Values moved = values;
+      for (std::size_t k = 0; k < factor->keys().size(); ++k) {
+        moved[k] += step.segment(static_cast<Eigen::Index>(2 * dof * k), 2 * dof);
+      }
+      EXPECT_EQ(factor->error(moved, nullptr, {}).norm(), 0.0) << trial;
+    }
+  }
+  Eigen::VectorXd weights(2 * dof);
+  ASSERT_TRUE(unary.zeroRegion(values, {}, weights));
+  EXPECT_EQ(weights.tail(dof).norm(), 0.0);
+  graph::Values fast = values;
+  fast[0][dof + 3] = 1.2;  // over its limit
+  EXPECT_FALSE(velocity.zeroRegion(fast, {}, weights));
 }
 
 TEST_F(Costs, VelocityLimitHinge) {

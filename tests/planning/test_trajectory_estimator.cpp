@@ -16,6 +16,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace cast::planning {
 namespace {
 
@@ -98,7 +100,7 @@ TEST(TrajectoryEstimator, OnAFreeTransitOneIncrementalPassEqualsTheBatchReSolve)
   const graph::IncrementalReport report = estimator.add({gantryOff(estimator, 3.3, 0.05)});
   EXPECT_EQ(report.status, graph::OptimizerStatus::kConverged);
   EXPECT_EQ(report.relinearized, 1);  // only the measurement: nothing moved past the threshold
-  EXPECT_GT(report.skipped, 0);       // hinges the step left within their zero radius
+  EXPECT_GT(report.skipped, 0);       // hinges the step left within their zero region
   const graph::OptimizerResult reference =
       graph::optimize(estimator.solver().graph(), before, batchOptions(200));
   EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-6);
@@ -278,6 +280,46 @@ TEST(Remainder, ThroughAnObstacleItIsRefusedWithTheLinkThatWouldHitIt) {
   const Remainder free = planRemainder(*p.problem.robot, *p.problem.field, estimator, 6.0, 0.0, {});
   EXPECT_TRUE(free.checked) << free.violation;
   EXPECT_LT(rest.obstacle_m, free.obstacle_m);
+}
+
+// The check skips samples whose safety an earlier sample's clearances already prove
+// (conservative advancement), never one it cannot: a small block where robot1's tool passes in
+// the first half of a long remainder, clear of its first and last samples, is caught.
+TEST(Remainder, ASmallObstacleBetweenCheckedSamplesIsStillCaught) {
+  const Planned& p = planned();
+  TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
+  const Remainder free = planRemainder(*p.problem.robot, *p.problem.field, estimator, 1.0, 0.0, {});
+  ASSERT_TRUE(free.checked) << free.violation;
+  const auto& samples = free.trajectory.samples;
+  ASSERT_GT(samples.size(), 20u);
+  const costs::RobotCollisionModel& robot = *p.problem.robot;
+  robot::KinematicsWorkspace ws(robot.robot());
+  const auto links = robot.robot().links();
+  int tool = -1;
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    if (links[l].name == "robot1_tool0") tool = static_cast<int>(l);
+  }
+  ASSERT_GE(tool, 0);
+  robot::forwardKinematics(robot.robot(), ws, samples[samples.size() / 4].q);
+  geometry::FieldOptions options;
+  options.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  const geometry::DistanceField blocked = geometry::DistanceField::build(
+      {{"block", testing::placedBox({0.05, 0.05, 0.05}, ws.X_WL(tool).translation())}}, options);
+  // The least sphere clearance to the block at q (the floor is farther).
+  auto clearance = [&](const Eigen::VectorXd& q) {
+    robot::forwardKinematics(robot.robot(), ws, q);
+    double least = std::numeric_limits<double>::infinity();
+    for (const auto& sphere : robot.spheres().spheres()) {
+      least = std::min(least, blocked.distance(ws.X_WL(sphere.link) * sphere.sphere.center) -
+                                  blocked.interpolationBound() - sphere.sphere.radius);
+    }
+    return least;
+  };
+  ASSERT_GT(clearance(samples.front().q), 0.1);
+  ASSERT_GT(clearance(samples.back().q), 0.1);
+  const Remainder rest = planRemainder(*p.problem.robot, blocked, estimator, 1.0, 0.0, {});
+  EXPECT_FALSE(rest.checked);
+  EXPECT_NE(rest.violation.find("robot1_"), std::string::npos) << rest.violation;
 }
 
 // The plan as the planner leaves it: its optimizer stopped after a few iterations, not at a

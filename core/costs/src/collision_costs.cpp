@@ -34,12 +34,11 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
       pool_(std::move(pool)),
       epsilon_(epsilon) {
   int last_link = -1;
-  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(model_->robot().dof());
   for (int k : model_->obstacleSpheres()) {
     const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
     if (link != last_link) {
       rows_.emplace_back();
-      row_speed_.push_back(model_->motionBounds().link(link, ones));
+      row_link_.push_back(link);
     }
     rows_.back().push_back(k);
     last_link = link;
@@ -50,25 +49,30 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
 // at most 1 for a distance), so by at most sqrt(3) per metre in any direction.
 constexpr double kFieldLipschitz = 1.7320508075688772;
 
-double ObstacleCost::zeroRadius(const Eigen::VectorXd& q, int thread) const {
-  const KinematicsPool::Slot& slot = pool_->at(thread, q);
-  double radius = std::numeric_limits<double>::infinity();
+bool ObstacleCost::zeroRegion(const Eigen::VectorXd& q, int thread,
+                              Eigen::Ref<Eigen::VectorXd> weights) const {
+  // A sphere of row r moves by at most sum_j reach_rj |dq_j| and the field changes by at most
+  // sqrt(3) per metre, so the row stays zero while that times sqrt(3) is within its slack; the
+  // largest reach / slack per joint over the rows bounds them all.
+  const KinematicsPool::Slot& slot = pool_->at(thread, q, false);
+  weights.setZero();
   for (std::size_t row = 0; row < rows_.size(); ++row) {
     double slack = std::numeric_limits<double>::infinity();
     for (int k : rows_[row]) {
       const double d = field_->distance(slot.points.p_WQ.col(k)) - field_->interpolationBound();
       slack = std::min(slack, d - model_->radius(k) - epsilon_);
     }
-    if (!(slack > 0.0)) return 0.0;
-    if (row_speed_[row] > 0.0)
-      radius = std::min(radius, slack / (kFieldLipschitz * row_speed_[row]));
+    if (!(slack > 0.0)) return false;
+    for (const robot::MotionBounds::Term& term : model_->motionBounds().terms(row_link_[row])) {
+      weights[term.q] = std::max(weights[term.q], kFieldLipschitz * term.reach / slack);
+    }
   }
-  return radius;
+  return true;
 }
 
 void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
                             Eigen::MatrixXd* J, int thread) const {
-  const KinematicsPool::Slot& slot = pool_->at(thread, q);
+  const KinematicsPool::Slot& slot = pool_->at(thread, q, J != nullptr);
   const robot::RobotModel& robot = model_->robot();
   if (J != nullptr) J->setZero(dim(), dof());
   Eigen::Vector3d gradient;
@@ -99,29 +103,35 @@ SelfCollisionCost::SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> 
     : model_(std::move(model)), pool_(std::move(pool)), epsilon_(epsilon) {
   int last_link = -1;
   const auto& pairs = model_->pairs();
-  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(model_->robot().dof());
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     if (pairs[p].link_a != last_link) rows_.emplace_back();
     rows_.back().push_back(static_cast<int>(p));
     last_link = pairs[p].link_a;
-    pair_speed_.push_back(model_->motionBounds().pair(pairs[p].link_a, pairs[p].link_b, ones));
+    pair_terms_.push_back(model_->motionBounds().pairTerms(pairs[p].link_a, pairs[p].link_b));
   }
 }
 
-double SelfCollisionCost::zeroRadius(const Eigen::VectorXd& q, int thread) const {
-  const KinematicsPool::Slot& slot = pool_->at(thread, q);
-  double radius = std::numeric_limits<double>::infinity();
+bool SelfCollisionCost::zeroRegion(const Eigen::VectorXd& q, int thread,
+                                   Eigen::Ref<Eigen::VectorXd> weights) const {
+  // A pair's gap closes by at most sum_j reach_j |dq_j| over the joints that move its links
+  // relative to each other; as for the obstacles, the largest reach / slack per joint bounds
+  // every pair.
+  const KinematicsPool::Slot& slot = pool_->at(thread, q, false);
+  weights.setZero();
   const auto& pairs = model_->pairs();
   for (std::size_t index = 0; index < pairs.size(); ++index) {
     const RobotCollisionModel::LinkPair& p = pairs[index];
+    const auto& terms = pair_terms_[index];
     // The bounding spheres' gap bounds every sphere pair's from below; the spheres only when
-    // that is not enough.
+    // that gap would raise a weight.
     const Eigen::Vector3d ba = slot.ws.X_WL(p.link_a) * model_->boundCenter(p.link_a);
     const Eigen::Vector3d bb = slot.ws.X_WL(p.link_b) * model_->boundCenter(p.link_b);
     double slack =
         (ba - bb).norm() - model_->boundRadius(p.link_a) - model_->boundRadius(p.link_b) - epsilon_;
-    const double speed = pair_speed_[index];
-    if (!(slack > 0.0) || (speed > 0.0 && slack / speed < radius)) {
+    const bool limiting = !(slack > 0.0) || std::any_of(terms.begin(), terms.end(), [&](auto& t) {
+      return t.reach / slack > weights[t.q];
+    });
+    if (limiting) {
       slack = std::numeric_limits<double>::infinity();
       for (int s = p.first_a; s < p.first_a + p.count_a; ++s) {
         for (int t = p.first_b; t < p.first_b + p.count_b; ++t) {
@@ -130,15 +140,17 @@ double SelfCollisionCost::zeroRadius(const Eigen::VectorXd& q, int thread) const
         }
       }
     }
-    if (!(slack > 0.0)) return 0.0;
-    if (speed > 0.0) radius = std::min(radius, slack / speed);
+    if (!(slack > 0.0)) return false;
+    for (const robot::MotionBounds::Term& term : terms) {
+      weights[term.q] = std::max(weights[term.q], term.reach / slack);
+    }
   }
-  return radius;
+  return true;
 }
 
 void SelfCollisionCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
                                  Eigen::MatrixXd* J, int thread) const {
-  const KinematicsPool::Slot& slot = pool_->at(thread, q);
+  const KinematicsPool::Slot& slot = pool_->at(thread, q, J != nullptr);
   const robot::RobotModel& robot = model_->robot();
   const robot::PointSet& points = model_->points();
   if (J != nullptr) J->setZero(dim(), dof());
@@ -186,9 +198,15 @@ JointLimitCost::JointLimitCost(const robot::RobotModel& model, double margin)
   }
 }
 
-double JointLimitCost::zeroRadius(const Eigen::VectorXd& q, int) const {
-  const double slack = std::min((q - lower_).minCoeff(), (upper_ - q).minCoeff());
-  return slack > 0.0 ? slack : 0.0;
+bool JointLimitCost::zeroRegion(const Eigen::VectorXd& q, int,
+                                Eigen::Ref<Eigen::VectorXd> weights) const {
+  // Each joint may move by its slack: the sum of the moves over the slacks <= 1 keeps every one
+  // within its own (the slacks shrunk by a relative 1e-9, so that a move onto the boundary does
+  // not cross it by round-off).
+  const Eigen::VectorXd slack = (q - lower_).cwiseMin(upper_ - q);
+  if (!(slack.minCoeff() > 0.0)) return false;
+  weights = (1.0 + 1e-9) * slack.cwiseInverse();
+  return true;
 }
 
 void JointLimitCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,

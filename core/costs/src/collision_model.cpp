@@ -98,17 +98,21 @@ KinematicsPool::KinematicsPool(std::shared_ptr<const RobotCollisionModel> model,
   }
 }
 
-const KinematicsPool::Slot& KinematicsPool::at(int thread, const Eigen::VectorXd& q) {
+const KinematicsPool::Slot& KinematicsPool::at(int thread, const Eigen::VectorXd& q,
+                                               bool jacobians) {
   if (thread < 0 || thread >= threads()) {
     throw std::out_of_range("KinematicsPool: thread " + std::to_string(thread) + " of " +
                             std::to_string(threads()));
   }
   Slot& slot = slots_[static_cast<std::size_t>(thread)];
-  if (!slot.valid || slot.q.size() != q.size() || slot.q != q) {
-    robot::forwardKinematics(model_->robot(), slot.ws, q);
-    robot::computePointKinematics(model_->robot(), slot.ws, model_->points(), slot.points);
+  const bool same = slot.valid && slot.q.size() == q.size() && slot.q == q;
+  if (!same) robot::forwardKinematics(model_->robot(), slot.ws, q);
+  if (!same || (jacobians && !slot.jacobians)) {
+    robot::computePointKinematics(model_->robot(), slot.ws, model_->points(), slot.points,
+                                  jacobians);
     slot.q = q;
     slot.valid = true;
+    slot.jacobians = jacobians;
   }
   return slot;
 }

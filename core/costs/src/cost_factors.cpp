@@ -28,9 +28,11 @@ Eigen::VectorXd UnaryCostFactor::error(const graph::Values& values, std::vector<
   return e;
 }
 
-double UnaryCostFactor::zeroRadius(const graph::Values& values,
-                                   const graph::EvalContext& ctx) const {
-  return cost_->zeroRadius(values[keys()[0]].head(cost_->dof()), ctx.thread);
+bool UnaryCostFactor::zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
+                                 Eigen::Ref<Eigen::VectorXd> weights) const {
+  const int d = cost_->dof();
+  weights.tail(weights.size() - d).setZero();  // the velocities do not enter
+  return cost_->zeroRegion(values[keys()[0]].head(d), ctx.thread, weights.head(d));
 }
 
 InterpolatedCostFactor::InterpolatedCostFactor(std::shared_ptr<const ConfigurationCost> cost,
@@ -68,23 +70,34 @@ Eigen::VectorXd InterpolatedCostFactor::error(const graph::Values& values,
   return e;
 }
 
-double InterpolatedCostFactor::zeroRadius(const graph::Values& values,
-                                          const graph::EvalContext& ctx) const {
-  // q(tau) moves by at most (|lambda00| + |lambda01| + |psi00| + |psi01|) r when every entry of
-  // both states moves by at most r.
+bool InterpolatedCostFactor::zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
+                                        Eigen::Ref<Eigen::VectorXd> weights) const {
+  // Joint j of q(tau) moves by at most |lambda00| |dq_i,j| + |lambda01| |dqdot_i,j| +
+  // |psi00| |dq_j,j| + |psi01| |dqdot_j,j|, so the cost's weights scaled by those gains bound
+  // the same sum over the states' entries.
+  const int d = cost_->dof();
+  const Eigen::VectorXd q = interpolation_.configuration(values[keys()[0]], values[keys()[1]]);
+  Eigen::VectorXd w(d);
+  if (!cost_->zeroRegion(q, ctx.thread, w)) return false;
   const Eigen::Matrix2d& L = interpolation_.lambda;
   const Eigen::Matrix2d& P = interpolation_.psi;
-  const double gain = std::abs(L(0, 0)) + std::abs(L(0, 1)) + std::abs(P(0, 0)) + std::abs(P(0, 1));
-  const Eigen::VectorXd q = interpolation_.configuration(values[keys()[0]], values[keys()[1]]);
-  const double radius = cost_->zeroRadius(q, ctx.thread);
-  return gain > 0.0 ? radius / gain : radius;
+  const double gains[] = {std::abs(L(0, 0)), std::abs(L(0, 1)), std::abs(P(0, 0)),
+                          std::abs(P(0, 1))};
+  for (int part = 0; part < 4; ++part) weights.segment(part * d, d) = gains[part] * w;
+  return true;
 }
 
-double VelocityLimitFactor::zeroRadius(const graph::Values& values,
-                                       const graph::EvalContext&) const {
-  const Eigen::VectorXd qdot = values[keys()[0]].tail(v_max_.size());
-  const double slack = (v_max_ - qdot.cwiseAbs()).minCoeff();
-  return slack > 0.0 ? slack : 0.0;
+bool VelocityLimitFactor::zeroRegion(const graph::Values& values, const graph::EvalContext&,
+                                     Eigen::Ref<Eigen::VectorXd> weights) const {
+  // Each joint's velocity may move by its slack: the sum of the moves over the slacks <= 1
+  // keeps every one within its own (shrunk by a relative 1e-9 against round-off, as for the
+  // joint limits).
+  const auto d = v_max_.size();
+  const Eigen::VectorXd slack = v_max_ - values[keys()[0]].tail(d).cwiseAbs();
+  if (!(slack.minCoeff() > 0.0)) return false;
+  weights.head(weights.size() - d).setZero();
+  weights.tail(d) = (1.0 + 1e-9) * slack.cwiseInverse();
+  return true;
 }
 
 VelocityLimitFactor::VelocityLimitFactor(int key, Eigen::VectorXd v_max,

@@ -92,7 +92,7 @@ struct IncrementalSolver::State {
     for (const int f : dirty_factors) {
       if (errors[f] == 0.0 && !graph.factors()[f]->linear()) zero.push_back(f);
     }
-    noteZeroRadii(estimate, zero);
+    noteZeroRegions(estimate, zero);
     IncrementalReport unused;
     const int first = relinearizeDirty(unused);
     invalid_from = 0;
@@ -114,7 +114,6 @@ struct IncrementalSolver::State {
     factor_changed.push_back(0);
     errors.push_back(0.0);
     candidate_errors.push_back(0.0);
-    zero_radius.push_back(0.0);
     zero_at.emplace_back();
     new_factors.push_back(f);
     markDirty(f);
@@ -301,7 +300,7 @@ struct IncrementalSolver::State {
   }
 
   // The graph's error at `candidate`: the factors whose variables differ from the estimate are
-  // evaluated, except those the step leaves within their zero radius (Factor::zeroRadius, known
+  // evaluated, except those the step leaves within their zero region (Factor::zeroRegion, known
   // from an earlier evaluation: exactly zero there); the others keep their errors.
   double candidateError() {
     changed_factors.clear();
@@ -316,7 +315,7 @@ struct IncrementalSolver::State {
     }
     to_evaluate.clear();
     for (const int f : changed_factors) {
-      if (withinZeroRadius(f)) {
+      if (withinZeroRegion(f)) {
         candidate_errors[f] = 0.0;
         ++skipped;
       } else {
@@ -329,7 +328,7 @@ struct IncrementalSolver::State {
       candidate_errors[f] = linearizer->factorError(f);
       if (candidate_errors[f] == 0.0 && !graph.factors()[f]->linear()) to_bound.push_back(f);
     }
-    noteZeroRadii(candidate, to_bound);
+    noteZeroRegions(candidate, to_bound);
     double sum = 0.0;  // in factor order
     for (int f = 0; f < static_cast<int>(errors.size()); ++f) {
       sum += factor_changed[f] ? candidate_errors[f] : errors[f];
@@ -337,31 +336,29 @@ struct IncrementalSolver::State {
     return sum;
   }
 
-  // Whether `candidate` is within factor f's recorded zero radius.
-  bool withinZeroRadius(int f) const {
-    const double radius = zero_radius[f];
-    if (!(radius > 0.0)) return false;
+  // Whether `candidate` is within factor f's recorded zero region: sum w_i |x_i - at_i| <= 1.
+  bool withinZeroRegion(int f) const {
+    const Eigen::VectorXd* weights = linearizer->zeroRegion(f);
+    if (weights == nullptr) return false;
     const Eigen::VectorXd& at = zero_at[f];
+    double sum = 0.0;
     Eigen::Index offset = 0;
     for (const int k : graph.factors()[f]->keys()) {
       const Eigen::Index n = candidate[k].size();
-      if ((candidate[k] - at.segment(offset, n)).cwiseAbs().maxCoeff() > radius) return false;
+      sum += weights->segment(offset, n).dot((candidate[k] - at.segment(offset, n)).cwiseAbs());
       offset += n;
     }
-    return true;
+    return sum <= 1.0;  // false for a non-finite sum
   }
 
-  // Records the zero radii of factors whose error is zero at `values`.
-  void noteZeroRadii(const Values& values, const std::vector<int>& factors) {
+  // Records the zero regions of factors whose error is zero at `values`.
+  void noteZeroRegions(const Values& values, const std::vector<int>& factors) {
     if (factors.empty()) return;
-    linearizer->zeroRadii(values, factors);
+    linearizer->zeroRegions(values, factors);
     for (const int f : factors) {
-      zero_radius[f] = linearizer->factorRadius(f);
-      if (zero_radius[f] <= 0.0) continue;
+      if (linearizer->zeroRegion(f) == nullptr) continue;
       Eigen::VectorXd& at = zero_at[f];
-      Eigen::Index size = 0;
-      for (const int k : graph.factors()[f]->keys()) size += values[k].size();
-      at.resize(size);
+      at.resize(linearizer->zeroRegion(f)->size());
       Eigen::Index offset = 0;
       for (const int k : graph.factors()[f]->keys()) {
         at.segment(offset, values[k].size()) = values[k];
@@ -476,12 +473,11 @@ struct IncrementalSolver::State {
   Eigen::VectorXd step, hessian, damped, gradient, rhs;
   std::vector<double> errors;            // per factor, at the estimate
   std::vector<double> candidate_errors;  // per factor, at the candidate (changed factors)
-  // Per factor: a point of its variables (concatenated) and a radius around it within which its
-  // error is exactly zero (0: none known).
-  std::vector<double> zero_radius;
+  // Per factor: the point of its variables (concatenated) around which the linearizer holds its
+  // zero region (Linearizer::zeroRegion; none known where that is null).
   std::vector<Eigen::VectorXd> zero_at;
   std::vector<int> to_evaluate, to_bound;
-  long skipped = 0;  // evaluations skipped by zero radii (for the report)
+  long skipped = 0;  // evaluations skipped by zero regions (for the report)
   double current_error = 0.0;
   std::vector<int> new_factors;  // added since the last update, errors not yet evaluated
   std::vector<char> factor_changed;

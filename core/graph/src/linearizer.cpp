@@ -108,7 +108,8 @@ void Linearizer::planFactor(int f) {
   // times replace it after its first linearization.
   factor_seconds_.push_back(1e-9 * plan.dim * plan.cols * (1.0 + 0.5 * plan.cols));
   factor_errors_.push_back(0.0);
-  factor_radii_.push_back(0.0);
+  region_weights_.emplace_back();
+  has_region_.push_back(0);
 
   for (std::size_t a = 0; a < keys.size(); ++a) {
     gradient_terms_[keys[a]].push_back({f, plan.column_offsets[a], 0});
@@ -280,13 +281,18 @@ void Linearizer::evaluate(const Values& values, const std::vector<int>& factors)
   });
 }
 
-void Linearizer::zeroRadii(const Values& values, const std::vector<int>& factors) {
+void Linearizer::zeroRegions(const Values& values, const std::vector<int>& factors) {
   const int parts = splitSubset(factors);
   team_.run([&](int t) {
     if (t >= parts) return;
     const EvalContext ctx{t};
     for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
-      factor_radii_[factors[i]] = graph_.factors()[factors[i]]->zeroRadius(values, ctx);
+      const int f = factors[i];
+      const Factor& factor = *graph_.factors()[f];
+      Eigen::Index size = 0;
+      for (const int k : factor.keys()) size += values[k].size();
+      region_weights_[f].resize(size);
+      has_region_[f] = factor.zeroRegion(values, ctx, region_weights_[f]) ? 1 : 0;
     }
   });
 }

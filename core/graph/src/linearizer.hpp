@@ -65,10 +65,12 @@ class Linearizer {
   /// then holds each.
   void evaluate(const Values& values, const std::vector<int>& factors);
   double factorError(int f) const { return factor_errors_[f]; }
-  /// Computes the listed factors' Factor::zeroRadius at `values`, in parallel; factorRadius(f)
-  /// then holds each.
-  void zeroRadii(const Values& values, const std::vector<int>& factors);
-  double factorRadius(int f) const { return factor_radii_[f]; }
+  /// Computes the listed factors' Factor::zeroRegion at `values`, in parallel; zeroRegion(f)
+  /// then holds each: its weights, or null when the factor gave none.
+  void zeroRegions(const Values& values, const std::vector<int>& factors);
+  const Eigen::VectorXd* zeroRegion(int f) const {
+    return has_region_[f] ? &region_weights_[f] : nullptr;
+  }
   /// Rows of factor f kept at its last linearization (0: it contributed nothing).
   int activeRows(int f) const { return plans_[f].active_rows; }
   /// Re-assembles the listed blocks (indices into system.blocks()) and gradient segments (keys).
@@ -118,7 +120,8 @@ class Linearizer {
   std::vector<int> block_ranges_;                          // threads + 1
   std::vector<int> key_ranges_;                            // threads + 1
   std::vector<double> factor_errors_;
-  std::vector<double> factor_radii_;
+  std::vector<Eigen::VectorXd> region_weights_;  // per factor, valid where has_region_
+  std::vector<char> has_region_;
   std::vector<double> factor_seconds_;  // measured linearization time, for the next split
   std::map<std::vector<int>, int> shape_ids_;  // (dim, sizes in key order) -> shape
   std::vector<std::vector<int>> shapes_;

@@ -22,6 +22,10 @@ Eigen::VectorXd stateAt(const TrajectoryEstimator& estimator, double s) {
   return gp::GpInterpolation::at(tau, dt).state(states[i], states[i + 1]);
 }
 
+// The sphere-level check of a remainder, by conservative advancement: the clearances at a
+// sample (per obstacle link and per self-collision pair) also cover the samples after it for as
+// long as what the robot can move since it stays below them, so only the sample where that runs
+// out is checked next.
 class ConservativeCheck {
  public:
   ConservativeCheck(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field)
@@ -29,11 +33,14 @@ class ConservativeCheck {
         field_(field),
         ws_(robot.robot()),
         centres_(robot.spheres().spheres().size()),
-        bounds_(robot.robot().links().size()) {}
+        bounds_(robot.robot().links().size()),
+        link_clearance_(robot.obstacleLinks().size()),
+        pair_clearance_(robot.pairs().size()) {}
 
-  // The clearances at q must exceed what the robot can move by `travel` (per joint, >= 0).
-  // Returns an empty string when they do, else what failed. A link (a pair) whose bounding
-  // sphere clears the margin needs none of its spheres.
+  // The clearances at q, which must exceed what the robot can move by `travel` (per joint,
+  // >= 0). Returns an empty string when they do, else what failed. A link (a pair) whose bounding
+  // sphere clears the margin and is no nearer than the least clearance so far needs none of its
+  // spheres: its bounding sphere's clearance is the lower bound kept.
   std::string at(const Eigen::VectorXd& q, const Eigen::VectorXd& travel, Remainder& out) {
     robot::forwardKinematics(robot_.robot(), ws_, q);
     const auto spheres = robot_.spheres().spheres();
@@ -46,48 +53,75 @@ class ConservativeCheck {
     }
     const double bound = field_.interpolationBound();
     const robot::MotionBounds& motion = robot_.motionBounds();
-    for (const auto& link : robot_.obstacleLinks()) {
+    const auto& obstacle_links = robot_.obstacleLinks();
+    for (std::size_t index = 0; index < obstacle_links.size(); ++index) {
+      const auto& link = obstacle_links[index];
       const double margin = motion.link(link.link, travel);
       const auto l = static_cast<std::size_t>(link.link);
-      const double coarse = field_.distance(bounds_[l]) - bound - robot_.boundRadius(link.link);
-      if (coarse > margin && coarse >= out.obstacle_m) continue;
+      double& clearance = link_clearance_[index];
+      clearance = field_.distance(bounds_[l]) - bound - robot_.boundRadius(link.link);
+      if (clearance > margin && clearance >= out.obstacle_m) continue;
+      clearance = std::numeric_limits<double>::infinity();
       for (int sphere = link.first; sphere < link.first + link.count; ++sphere) {
-        const double clearance = field_.distance(centres_[static_cast<std::size_t>(sphere)]) -
-                                 bound - robot_.radius(sphere);
-        out.obstacle_m = std::min(out.obstacle_m, clearance);
-        if (clearance <= margin) {
-          std::ostringstream text;
-          text << links[l].name << " comes within " << clearance
-               << " m of the scene, less than the " << margin
-               << " m it can move before the next sample";
-          return text.str();
-        }
+        clearance =
+            std::min(clearance, field_.distance(centres_[static_cast<std::size_t>(sphere)]) -
+                                    bound - robot_.radius(sphere));
+      }
+      out.obstacle_m = std::min(out.obstacle_m, clearance);
+      if (clearance <= margin) {
+        std::ostringstream text;
+        text << links[l].name << " comes within " << clearance << " m of the scene, less than the "
+             << margin << " m it can move before the next sample";
+        return text.str();
       }
     }
-    for (const auto& pair : robot_.pairs()) {
+    const auto& pairs = robot_.pairs();
+    for (std::size_t index = 0; index < pairs.size(); ++index) {
+      const auto& pair = pairs[index];
       const double margin = motion.pair(pair.link_a, pair.link_b, travel);
       const auto la = static_cast<std::size_t>(pair.link_a);
       const auto lb = static_cast<std::size_t>(pair.link_b);
-      const double coarse = (bounds_[la] - bounds_[lb]).norm() - robot_.boundRadius(pair.link_a) -
-                            robot_.boundRadius(pair.link_b);
-      if (coarse > margin && coarse >= out.self_m) continue;
+      double& gap = pair_clearance_[index];
+      gap = (bounds_[la] - bounds_[lb]).norm() - robot_.boundRadius(pair.link_a) -
+            robot_.boundRadius(pair.link_b);
+      if (gap > margin && gap >= out.self_m) continue;
+      gap = std::numeric_limits<double>::infinity();
       for (int a = pair.first_a; a < pair.first_a + pair.count_a; ++a) {
         for (int b = pair.first_b; b < pair.first_b + pair.count_b; ++b) {
-          const double gap =
-              (centres_[static_cast<std::size_t>(a)] - centres_[static_cast<std::size_t>(b)])
-                  .norm() -
-              robot_.radius(a) - robot_.radius(b);
-          out.self_m = std::min(out.self_m, gap);
-          if (gap <= margin) {
-            std::ostringstream text;
-            text << links[la].name << " and " << links[lb].name << " come within " << gap
-                 << " m, less than the " << margin << " m they can close before the next sample";
-            return text.str();
-          }
+          gap = std::min(
+              gap, (centres_[static_cast<std::size_t>(a)] - centres_[static_cast<std::size_t>(b)])
+                           .norm() -
+                       robot_.radius(a) - robot_.radius(b));
         }
+      }
+      out.self_m = std::min(out.self_m, gap);
+      if (gap <= margin) {
+        std::ostringstream text;
+        text << links[la].name << " and " << links[lb].name << " come within " << gap
+             << " m, less than the " << margin << " m they can close before the next sample";
+        return text.str();
       }
     }
     return {};
+  }
+
+  // Whether the clearances of the last at() exceed what the robot can move by `travel`.
+  bool covers(const Eigen::VectorXd& travel) const {
+    const robot::MotionBounds& motion = robot_.motionBounds();
+    const auto& obstacle_links = robot_.obstacleLinks();
+    for (std::size_t index = 0; index < obstacle_links.size(); ++index) {
+      if (!(motion.link(obstacle_links[index].link, travel) < link_clearance_[index])) {
+        return false;
+      }
+    }
+    const auto& pairs = robot_.pairs();
+    for (std::size_t index = 0; index < pairs.size(); ++index) {
+      if (!(motion.pair(pairs[index].link_a, pairs[index].link_b, travel) <
+            pair_clearance_[index])) {
+        return false;
+      }
+    }
+    return true;
   }
 
  private:
@@ -96,6 +130,8 @@ class ConservativeCheck {
   robot::KinematicsWorkspace ws_;
   std::vector<Eigen::Vector3d> centres_;  // per sphere, at the sample
   std::vector<Eigen::Vector3d> bounds_;   // per link: its bounding sphere's centre
+  std::vector<double> link_clearance_;    // per obstacle link, at the sample (a lower bound)
+  std::vector<double> pair_clearance_;    // per self-collision pair, at the sample
 };
 
 }  // namespace
@@ -155,22 +191,38 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
   }
   const Eigen::VectorXd lower = model.lowerLimits();
   const Eigen::VectorXd upper = model.upperLimits();
-  ConservativeCheck check(robot, field);
   const auto& samples = out.trajectory.samples;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const TimedSample& sample = samples[i];
+  for (const TimedSample& sample : samples) {
     if ((sample.q.array() < lower.array() - 1e-9).any() ||
         (sample.q.array() > upper.array() + 1e-9).any()) {
       out.violation = "outside the joint limits at " + std::to_string(sample.t) + " s";
       return out;
     }
-    const double h = i + 1 < samples.size() ? samples[i + 1].t - sample.t : 0.0;
-    const Eigen::VectorXd travel = h * sample.qd.cwiseAbs() + 0.5 * h * h * a_max;
-    std::string failed = check.at(sample.q, travel, out);
+  }
+  // What each joint can move from sample i to the next: h |qd_i| + h^2 a_max / 2 bounds its
+  // path length over the interval.
+  auto travel = [&](std::size_t i) -> Eigen::VectorXd {
+    const double h = i + 1 < samples.size() ? samples[i + 1].t - samples[i].t : 0.0;
+    return h * samples[i].qd.cwiseAbs() + 0.5 * h * h * a_max;
+  };
+  ConservativeCheck check(robot, field);
+  for (std::size_t i = 0; i < samples.size();) {
+    Eigen::VectorXd moved = travel(i);
+    const std::string failed = check.at(samples[i].q, moved, out);
     if (!failed.empty()) {
-      out.violation = failed + " at " + std::to_string(sample.t) + " s";
+      out.violation = failed + " at " + std::to_string(samples[i].t) + " s";
       return out;
     }
+    // The clearances at i cover every interval up to `next` whose travel, summed from i, they
+    // still exceed; the last sample is always checked.
+    std::size_t next = i + 1;
+    while (next + 1 < samples.size()) {
+      const Eigen::VectorXd further = moved + travel(next);
+      if (!check.covers(further)) break;
+      moved = further;
+      ++next;
+    }
+    i = next;
   }
   out.checked = true;
   return out;

@@ -113,11 +113,12 @@ PointKinematics::PointKinematics(const PointSet& set)
 }
 
 void computePointKinematics(const RobotModel& model, const KinematicsWorkspace& ws,
-                            const PointSet& set, PointKinematics& out) {
+                            const PointSet& set, PointKinematics& out, bool jacobians) {
   const std::span<const LinkPoint> points = set.points();
   for (std::size_t k = 0; k < points.size(); ++k) {
     const Eigen::Vector3d p_WQ = ws.X_WL(points[k].link) * points[k].p_LQ;
     out.p_WQ.col(static_cast<Eigen::Index>(k)) = p_WQ;
+    if (!jacobians) continue;
     int column = set.columnOffset(k);
     for (int q : model.supportingJoints(points[k].link)) {
       out.J_WQ_compact.col(column++) = pointColumn(ws, q, p_WQ);

@@ -47,26 +47,40 @@ double MotionBounds::link(int link, const Eigen::Ref<const Eigen::VectorXd>& del
   return bound;
 }
 
-double MotionBounds::pair(int link_a, int link_b,
-                          const Eigen::Ref<const Eigen::VectorXd>& delta) const {
-  // Both term lists are sorted by joint: a merge that leaves out the joints they share.
-  const std::span<const Term> a = terms(link_a);
-  const std::span<const Term> b = terms(link_b);
-  double bound = 0.0;
+namespace {
+
+// Visits the terms of the joints that support one of two links but not both: a merge of the
+// two sorted term lists that leaves out the joints they share (those move both links together).
+template <typename Visit>
+void visitPairTerms(std::span<const MotionBounds::Term> a, std::span<const MotionBounds::Term> b,
+                    Visit&& visit) {
   std::size_t i = 0, k = 0;
   while (i < a.size() || k < b.size()) {
     if (k == b.size() || (i < a.size() && a[i].q < b[k].q)) {
-      bound += std::abs(delta[a[i].q]) * a[i].reach;
-      ++i;
+      visit(a[i++]);
     } else if (i == a.size() || b[k].q < a[i].q) {
-      bound += std::abs(delta[b[k].q]) * b[k].reach;
-      ++k;
-    } else {  // a joint under both: it moves them together
+      visit(b[k++]);
+    } else {
       ++i;
       ++k;
     }
   }
+}
+
+}  // namespace
+
+double MotionBounds::pair(int link_a, int link_b,
+                          const Eigen::Ref<const Eigen::VectorXd>& delta) const {
+  double bound = 0.0;
+  visitPairTerms(terms(link_a), terms(link_b),
+                 [&](const Term& term) { bound += std::abs(delta[term.q]) * term.reach; });
   return bound;
+}
+
+std::vector<MotionBounds::Term> MotionBounds::pairTerms(int link_a, int link_b) const {
+  std::vector<Term> out;
+  visitPairTerms(terms(link_a), terms(link_b), [&](const Term& term) { out.push_back(term); });
+  return out;
 }
 
 }  // namespace cast::robot

@@ -31,7 +31,8 @@ class ObstacleCost final : public ConfigurationCost {
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
-  double zeroRadius(const Eigen::VectorXd& q, int thread) const override;
+  bool zeroRegion(const Eigen::VectorXd& q, int thread,
+                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
@@ -39,7 +40,7 @@ class ObstacleCost final : public ConfigurationCost {
   std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its obstacle spheres
-  std::vector<double> row_speed_;       // per row: how fast its link moves, m per unit |dq|_inf
+  std::vector<int> row_link_;           // per row: its link
 };
 
 class SelfCollisionCost final : public ConfigurationCost {
@@ -51,14 +52,16 @@ class SelfCollisionCost final : public ConfigurationCost {
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
-  double zeroRadius(const Eigen::VectorXd& q, int thread) const override;
+  bool zeroRegion(const Eigen::VectorXd& q, int thread,
+                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
   std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its link pairs
-  std::vector<double> pair_speed_;      // per link pair: how fast its gap can close per |dq|_inf
+  // Per link pair: how fast each joint can close its gap (m per m or rad; robot::MotionBounds).
+  std::vector<std::vector<robot::MotionBounds::Term>> pair_terms_;
 };
 
 class JointLimitCost final : public ConfigurationCost {
@@ -69,7 +72,8 @@ class JointLimitCost final : public ConfigurationCost {
   int dof() const override { return static_cast<int>(lower_.size()); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                 int thread) const override;
-  double zeroRadius(const Eigen::VectorXd& q, int thread) const override;
+  bool zeroRegion(const Eigen::VectorXd& q, int thread,
+                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   Eigen::VectorXd lower_;

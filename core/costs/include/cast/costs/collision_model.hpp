@@ -69,9 +69,10 @@ class RobotCollisionModel {
   robot::MotionBounds motion_bounds_;
 };
 
-/// Per-thread kinematics for the costs: FK and all sphere centres with their Jacobians, cached
-/// for the last configuration each thread evaluated (obstacle and self-collision costs at the
-/// same configuration share one evaluation).
+/// Per-thread kinematics for the costs: FK and all sphere centres, with their Jacobians when
+/// asked, cached for the last configuration each thread evaluated (obstacle and self-collision
+/// costs at the same configuration share one evaluation; an error-only evaluation computes no
+/// Jacobians).
 class KinematicsPool {
  public:
   KinematicsPool(std::shared_ptr<const RobotCollisionModel> model, int threads);
@@ -81,12 +82,13 @@ class KinematicsPool {
     robot::PointKinematics points;
     Eigen::VectorXd q;
     bool valid = false;
+    bool jacobians = false;  // points.J_WQ_compact holds the Jacobians at q
   };
 
-  /// The thread's slot evaluated at q. A pool serves one optimization at a time: every factor
-  /// sharing it must be evaluated with distinct thread indices at any moment.
-  /// @throws std::out_of_range unless 0 <= thread < threads().
-  const Slot& at(int thread, const Eigen::VectorXd& q);
+  /// The thread's slot evaluated at q, with the sphere centres' Jacobians if `jacobians`. A pool
+  /// serves one optimization at a time: every factor sharing it must be evaluated with distinct
+  /// thread indices at any moment. @throws std::out_of_range unless 0 <= thread < threads().
+  const Slot& at(int thread, const Eigen::VectorXd& q, bool jacobians);
   int threads() const { return static_cast<int>(slots_.size()); }
 
  private:

@@ -19,13 +19,16 @@ class ConfigurationCost {
   /// thread count); results never depend on it.
   virtual void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
                         int thread) const = 0;
-  /// Hinge costs: a radius r >= 0 such that e(q') = 0 for every q' with |q' - q|_inf <= r,
-  /// from the clearance at q and a bound on how fast it can shrink; 0 when e(q) is not zero or
-  /// the cost cannot tell (the default). Lets the incremental solver skip evaluations.
-  virtual double zeroRadius(const Eigen::VectorXd& q, int thread) const {
+  /// Hinge costs: weights w >= 0 (dof() of them) such that e(q') = 0 for every q' with
+  /// sum_j w_j |q'_j - q_j| <= 1, from the clearance at q and how fast each joint can shrink it;
+  /// false when e(q) is not zero or the cost cannot tell (the default). `weights` arrives sized
+  /// dof(). Lets the incremental solver skip evaluations (graph::Factor::zeroRegion).
+  virtual bool zeroRegion(const Eigen::VectorXd& q, int thread,
+                          Eigen::Ref<Eigen::VectorXd> weights) const {
     (void)q;
     (void)thread;
-    return 0.0;
+    (void)weights;
+    return false;
   }
 };
 

@@ -20,7 +20,8 @@ class UnaryCostFactor final : public graph::Factor {
                   std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
-  double zeroRadius(const graph::Values& values, const graph::EvalContext& ctx) const override;
+  bool zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
+                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   std::shared_ptr<const ConfigurationCost> cost_;
@@ -33,7 +34,8 @@ class InterpolatedCostFactor final : public graph::Factor {
                          std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
-  double zeroRadius(const graph::Values& values, const graph::EvalContext& ctx) const override;
+  bool zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
+                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   std::shared_ptr<const ConfigurationCost> cost_;
@@ -47,7 +49,8 @@ class VelocityLimitFactor final : public graph::Factor {
                       std::shared_ptr<const graph::NoiseModel> noise);
   Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
                         const graph::EvalContext& ctx) const override;
-  double zeroRadius(const graph::Values& values, const graph::EvalContext& ctx) const override;
+  bool zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
+                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   Eigen::VectorXd v_max_;

@@ -52,14 +52,19 @@ class Factor {
   /// answer, so a variable whose other factors are inactive hinges need not be relinearized.
   virtual bool linear() const { return false; }
 
-  /// Hinge factors: a radius r >= 0 such that the error is exactly zero at every values' whose
-  /// keys' variables each differ from `values` by at most r in every entry; 0 when the error is
-  /// not zero there or the factor cannot tell (the default). The incremental solver skips
-  /// evaluating a factor that a step leaves within its radius.
-  virtual double zeroRadius(const Values& values, const EvalContext& ctx) const {
+  /// Hinge factors: a region around `values` in which the error is exactly zero, as weights
+  /// w >= 0, one per entry of the factor's variables (concatenated in keys() order): the error
+  /// is zero at every values' with sum_i w_i |values'_i - values_i| <= 1 (a weighted L1 ball, so
+  /// a step that moves one joint a lot and the others little can stay inside; a weight of 0: the
+  /// error does not depend on that entry). Returns false, leaving `weights` unspecified, when the
+  /// error is not zero at `values` or the factor cannot tell (the default). `weights` arrives
+  /// sized. The incremental solver skips evaluating a factor that a step leaves in its region.
+  virtual bool zeroRegion(const Values& values, const EvalContext& ctx,
+                          Eigen::Ref<Eigen::VectorXd> weights) const {
     (void)values;
     (void)ctx;
-    return 0.0;
+    (void)weights;
+    return false;
   }
 
   /// 0.5 |W e|^2. @throws std::logic_error if error() returns a vector of a size other than dim().

@@ -15,7 +15,7 @@
 //      leaves every obstacle factor alone);
 //   3. re-assembles the blocks those factors touch, re-eliminates from the lowest one and solves
 //      (Gauss-Newton). The step is accepted if it does not raise the graph's error, evaluated on
-//      the factors whose variables it moves (a hinge the step leaves within the zero radius
+//      the factors whose variables it moves (a hinge the step leaves within the zero region
 //      known from its last evaluation is exactly zero, not evaluated). Otherwise it is damped as
 //      in Levenberg-Marquardt, towards the estimate (lambda diag(J^T J), from 1e-5 up by 10x,
 //      each re-eliminating every free variable) until it does; at the largest damping the
@@ -57,7 +57,7 @@ struct IncrementalReport {
   OptimizerStatus status = OptimizerStatus::kConverged;
   int passes = 0;
   int relinearized = 0;  ///< factor linearizations over all passes (new factors included)
-  int skipped = 0;       ///< factor evaluations a zero radius made unnecessary (Factor::zeroRadius)
+  int skipped = 0;       ///< factor evaluations a zero region made unnecessary (Factor::zeroRegion)
   int first_key = 0;     ///< the lowest variable re-eliminated (variableCount() if none)
   double linearize_ms = 0.0;
   double solve_ms = 0.0;     ///< assembly, factorization, substitution and the step's check

@@ -9,7 +9,10 @@
 //     link pairs (the two arms, the gantries' bridges) is apart by more than their relative
 //     motion can close. The motion between samples is bounded by robot::MotionBounds with each
 //     joint's travel h |qd| + h^2 a_max / 2 (h the sample spacing, a_max the timing's acceleration
-//     limit), so nothing between samples is left unproven;
+//     limit), so nothing between samples is left unproven. By conservative advancement: the
+//     clearances at a checked sample also prove the samples after it while the travel summed
+//     since it stays below them (per link and per pair), so far from obstacles most samples need
+//     no check of their own;
 //   - every sample is within the position limits, and the timing's velocity and acceleration
 //     usage is at most 1.
 // An unchecked remainder is never offered: the caller keeps the previous one when this fails.
@@ -32,8 +35,9 @@ struct Remainder {
   double start_gp_s = 0.0;  ///< s0
   bool checked = false;     ///< passed every check below
   std::string violation;    ///< the first check that failed ("sphere robot1_link_4 ... at 1.32 s")
-  /// The least sphere clearance to the field (less its interpolation bound) over the samples,
-  /// and the least gap of a self-collision sphere pair, before the motion margins (m).
+  /// The least sphere clearance to the field (less its interpolation bound) over the checked
+  /// samples, and the least gap of a self-collision sphere pair, before the motion margins (m).
+  /// Near an obstacle every sample is checked (a clearance covers about one interval there).
   double obstacle_m = 0.0;
   double self_m = 0.0;
 };

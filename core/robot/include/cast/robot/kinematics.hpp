@@ -98,10 +98,11 @@ struct PointKinematics {
   Eigen::Matrix3Xd J_WQ_compact;
 };
 
-/// Positions and compact Jacobians of every point of `set`.
+/// Positions and, when `jacobians` is true, compact Jacobians of every point of `set` (the
+/// Jacobians are left as they were otherwise: an error-only evaluation needs none).
 /// @pre forwardKinematics ran on `ws`; `out` was built for `set`.
 void computePointKinematics(const RobotModel& model, const KinematicsWorkspace& ws,
-                            const PointSet& set, PointKinematics& out);
+                            const PointSet& set, PointKinematics& out, bool jacobians = true);
 
 /// Point k's Jacobian expanded to dense 3 x dof (zeros in non-supporting columns).
 Eigen::Matrix3Xd denseJacobian(const RobotModel& model, const PointSet& set,

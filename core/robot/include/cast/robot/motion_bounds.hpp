@@ -50,6 +50,9 @@ class MotionBounds {
   /// Largest change (m) of the distance between a body on `link_a` and one on `link_b` along
   /// q_a -> q_a + delta (their relative motion). @pre delta has dof() entries.
   double pair(int link_a, int link_b, const Eigen::Ref<const Eigen::VectorXd>& delta) const;
+  /// The terms of that relative motion: the joints that support one of the links but not both,
+  /// by stacked index (pair(a, b, delta) = sum |delta_q| reach over them).
+  std::vector<Term> pairTerms(int link_a, int link_b) const;
 
  private:
   std::vector<std::vector<Term>> terms_;  // per link, sorted by q
