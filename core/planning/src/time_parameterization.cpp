@@ -126,40 +126,136 @@ struct Halfplane {
   double a, b, c;
 };
 
-// The interval [lo, hi] of x for which some u satisfies every constraint (Fourier-Motzkin
-// elimination of u); empty when lo > hi.
-std::pair<double, double> feasibleX(const std::vector<Halfplane>& constraints) {
-  double lo = 0.0, hi = std::numeric_limits<double>::infinity();
-  std::vector<const Halfplane*> upper, lower;  // u <= (c - a x) / b, u >= (c - a x) / b
-  for (const Halfplane& h : constraints) {
-    if (h.b > 0.0) {
-      upper.push_back(&h);
-    } else if (h.b < 0.0) {
-      lower.push_back(&h);
-    } else if (h.a > 0.0) {
-      hi = std::min(hi, h.c / h.a);
-    } else if (h.a < 0.0) {
-      lo = std::max(lo, h.c / h.a);
-    } else if (h.c < 0.0) {
-      return {1.0, 0.0};
+// A bound on u as a function of x: u <= alpha + beta x (an upper bound) or u >= it (a lower).
+struct Line {
+  double alpha, beta;
+  double at(double x) const { return alpha + beta * x; }
+};
+
+// The lines that attain min_k alpha_k + beta_k x somewhere, left to right (decreasing slope),
+// into `hull` (a convex hull of the lines' duals); `lines` is reordered.
+void lowerEnvelope(std::vector<Line>& lines, std::vector<Line>& hull) {
+  std::sort(lines.begin(), lines.end(), [](const Line& p, const Line& q) {
+    return p.beta > q.beta || (p.beta == q.beta && p.alpha < q.alpha);
+  });
+  hull.clear();
+  // Where line q starts to undercut line p (p.beta > q.beta).
+  auto crossing = [](const Line& p, const Line& q) {
+    return (q.alpha - p.alpha) / (p.beta - q.beta);
+  };
+  for (const Line& line : lines) {
+    if (!hull.empty() && hull.back().beta == line.beta) continue;  // a higher parallel line
+    while (hull.size() >= 2 &&
+           crossing(hull[hull.size() - 2], line) <= crossing(hull[hull.size() - 2], hull.back())) {
+      hull.pop_back();
     }
+    hull.push_back(line);
   }
-  // (c_l - a_l x) / b_l <= (c_k - a_k x) / b_k, with b_l < 0 < b_k: multiply by b_k (-b_l) > 0.
-  for (const Halfplane* k : upper) {
-    for (const Halfplane* l : lower) {
-      const double a = k->a * (-l->b) + l->a * k->b;  // a x <= c
-      const double c = k->c * (-l->b) + l->c * k->b;
-      if (a > 0.0) {
-        hi = std::min(hi, c / a);
-      } else if (a < 0.0) {
-        lo = std::max(lo, c / a);
-      } else if (c < 0.0) {
+}
+
+// The interval [lo, hi] of x >= 0 for which some u satisfies every constraint; empty when
+// lo > hi, by about how much a pairwise (Fourier-Motzkin) elimination of u would say, so that a
+// set that round-off left empty can be told from one that is. The upper bounds on u form a
+// concave envelope U(x), the lower ones a convex L(x), and the feasible x are where the concave
+// g = U - L >= 0 within the bounds on x alone: found from g at the envelopes' breakpoints,
+// O(m log m) in the constraints instead of the m^2 / 4 pairs.
+class FeasibleX {
+ public:
+  std::pair<double, double> operator()(const std::vector<Halfplane>& constraints) {
+    double lo = 0.0, hi = std::numeric_limits<double>::infinity();
+    upper_.clear();
+    lower_.clear();
+    for (const Halfplane& h : constraints) {
+      if (h.b > 0.0) {
+        upper_.push_back({h.c / h.b, -h.a / h.b});
+      } else if (h.b < 0.0) {
+        lower_.push_back({-h.c / h.b, h.a / h.b});  // negated: L = -min(-lines)
+      } else if (h.a > 0.0) {
+        hi = std::min(hi, h.c / h.a);
+      } else if (h.a < 0.0) {
+        lo = std::max(lo, h.c / h.a);
+      } else if (h.c < 0.0) {
         return {1.0, 0.0};
       }
     }
+    if (upper_.empty() || lower_.empty() || lo > hi) return {lo, hi};
+    lowerEnvelope(upper_, u_hull_);
+    lowerEnvelope(lower_, l_hull_);
+    // The points where g may bend, within [lo, hi], and g there.
+    points_.assign({lo});
+    for (const std::vector<Line>* hull : {&u_hull_, &l_hull_}) {
+      for (std::size_t i = 0; i + 1 < hull->size(); ++i) {
+        const Line& p = (*hull)[i];
+        const Line& q = (*hull)[i + 1];
+        const double x = (q.alpha - p.alpha) / (p.beta - q.beta);
+        if (x > lo && x < hi) points_.push_back(x);
+      }
+    }
+    if (std::isfinite(hi)) points_.push_back(hi);
+    std::sort(points_.begin(), points_.end());
+    points_.erase(std::unique(points_.begin(), points_.end()), points_.end());
+    values_.resize(points_.size());
+    for (std::size_t i = 0; i < points_.size(); ++i) values_[i] = g(points_[i]);
+    // Right of the last point (hi infinite): g's slope there.
+    const double tail = std::isfinite(hi) ? 0.0 : u_hull_.back().beta + l_hull_.back().beta;
+    const std::size_t last = points_.size() - 1;
+    const auto best = static_cast<std::size_t>(std::max_element(values_.begin(), values_.end()) -
+                                               values_.begin());
+    if (values_[best] < 0.0 && !(best == last && tail > 0.0)) {
+      // Empty: the gap between the roots of g's two sides around its maximum, which is what
+      // the pairwise elimination reports (-g / slope on each side; infinite for a flat side).
+      const double deficit = -values_[best];
+      const double left = best > 0 ? slope(best - 1) : 0.0;
+      const double right = best < last ? slope(best) : tail;
+      const double from =
+          left > 0.0 ? points_[best] + deficit / left : std::numeric_limits<double>::infinity();
+      const double to =
+          right < 0.0 ? points_[best] - deficit / -right : -std::numeric_limits<double>::infinity();
+      return {best > 0 ? from : points_[best], best < last || !std::isfinite(hi) ? to : hi};
+    }
+    double from = points_.front();
+    if (values_.front() < 0.0) {
+      std::size_t i = 1;
+      while (i <= last && values_[i] < 0.0) ++i;
+      from = i <= last ? root(i - 1) : points_[last] - values_[last] / tail;
+    }
+    double to = std::numeric_limits<double>::infinity();
+    if (std::isfinite(hi) || tail < 0.0 || values_[last] < 0.0) {
+      std::size_t i = last;
+      if (values_[last] >= 0.0) {
+        to = std::isfinite(hi) ? hi : points_[last] + values_[last] / -tail;
+      } else {
+        while (values_[i] < 0.0) --i;  // some value is >= 0 (the maximum)
+        to = root(i);
+      }
+    }
+    return {from, to};
   }
-  return {lo, hi};
-}
+
+ private:
+  // U - L (L's lines are stored negated), 0 within round-off of it: where an upper and a lower
+  // bound are one line (an equality, e.g. x at the end of an interval held at 0), g is 0 along it
+  // and its sign is noise.
+  double g(double x) const {
+    double u = std::numeric_limits<double>::infinity(), l = u;
+    for (const Line& line : u_hull_) u = std::min(u, line.at(x));
+    for (const Line& line : l_hull_) l = std::min(l, line.at(x));
+    const double value = u + l;
+    return std::abs(value) <= 1e-12 * (std::abs(u) + std::abs(l)) ? 0.0 : value;
+  }
+  // g's slope between points i and i + 1, and where it is zero there.
+  double slope(std::size_t i) const {
+    return (values_[i + 1] - values_[i]) / (points_[i + 1] - points_[i]);
+  }
+  double root(std::size_t i) const {
+    const double span = values_[i] - values_[i + 1];
+    return span != 0.0 ? points_[i] + (points_[i + 1] - points_[i]) * values_[i] / span
+                       : points_[i];
+  }
+
+  std::vector<Line> upper_, lower_, u_hull_, l_hull_;
+  std::vector<double> points_, values_;
+};
 
 // The largest u that satisfies every constraint at x (the smallest upper bound), or the largest
 // lower bound when rounding leaves them crossed.
@@ -317,6 +413,7 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     return most;
   };
   // Backward: the controllable sets [lo_g, hi_g], from which the goal is reached at rest.
+  FeasibleX feasibleX;
   std::vector<double> lo(n, 0.0), hi(n, 0.0);
   hi.back() = restingSpeeds(d1.back(), d2_to.back());
   for (std::size_t g = n - 1; g-- > 0;) {

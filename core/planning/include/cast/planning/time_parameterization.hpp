@@ -8,8 +8,9 @@
 // path parameter s (GP time), x = sdot^2 and u = sddot, a joint's velocity is q' sdot and its
 // acceleration q' u + q'' x, so the limits are linear in (x, u) at each point of a grid over s.
 // A backward pass computes the speeds from which the goal can still be reached at rest (each a
-// two-variable linear program, solved by eliminating u), a forward pass takes from the start the
-// largest acceleration that stays within them: O(grid points x joints^2). The grid has about
+// two-variable linear program, solved by eliminating u: the envelopes of u's upper and lower
+// bounds), a forward pass takes from the start the largest acceleration that stays within them:
+// O(grid points x joints log joints). The grid has about
 // 8 points per support interval (at least 64), spaced evenly in time at full speed, with every
 // support state a point; the limits are kept at the ends and the middle of every grid interval
 // at 99 % of speed_scale x the joint limits. Where the robot rests at an end and the path's own
