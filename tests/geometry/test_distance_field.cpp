@@ -270,6 +270,43 @@ TEST(DistanceField, OutsideTheGridTheAnswerIsAConservativeLowerBound) {
   EXPECT_TRUE(gradient.isApprox(Eigen::Vector3d(-1, 0, 0)));
 }
 
+// lowerBoundNear holds at random points of balls inside the grid (near and inside a box, with
+// the floor), wholly outside it, and refuses a ball across its edge.
+TEST(DistanceField, LowerBoundNearHoldsOverTheBall) {
+  FieldOptions o = options(0.05, 0.5);
+  o.planes = {Plane{}};
+  o.region = Eigen::AlignedBox3d(Eigen::Vector3d(-1, -1, 0), Eigen::Vector3d(1, 1, 2));
+  const auto field =
+      DistanceField::build({{"box", testing::placedBox({0.4, 0.3, 0.5}, {0.1, 0, 0.8})}}, o);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int inside = 0, outside = 0, tight = 0;
+  for (int n = 0; n < 400; ++n) {
+    const double spread = n % 2 == 0 ? 0.8 : 2.5;  // half the centres within the grid
+    const Eigen::Vector3d p(spread * unit(rng), spread * unit(rng), 1.0 + spread * unit(rng));
+    const double radius = 0.2 * (1.0 + unit(rng));
+    const double bound = field.lowerBoundNear(p, radius);
+    const Eigen::AlignedBox3d grid = field.gridBox();
+    const bool in = grid.contains(Eigen::AlignedBox3d(p.array() - radius, p.array() + radius));
+    if (!in && grid.exteriorDistance(p) <= radius) {
+      EXPECT_EQ(bound, -std::numeric_limits<double>::infinity()) << p.transpose();
+      continue;
+    }
+    (in ? inside : outside) += 1;
+    double least = std::numeric_limits<double>::infinity();
+    for (int m = 0; m < 200; ++m) {
+      Eigen::Vector3d step(unit(rng), unit(rng), unit(rng));
+      if (step.norm() > 1.0) continue;
+      least = std::min(least, field.distance(p + radius * step));
+    }
+    EXPECT_LE(bound, least + 1e-12) << p.transpose() << " r " << radius;
+    if (least - bound < 2.0 * radius + 2.0 * field.interpolationBound()) ++tight;
+  }
+  EXPECT_GT(inside, 50);
+  EXPECT_GT(outside, 50);
+  EXPECT_EQ(tight, inside + outside);  // not vacuous: within what the ball can span
+}
+
 TEST(DistanceField, FloorPlaneCombinesWithTheGrid) {
   FieldOptions o = options(0.05, 0.5);
   o.planes = {Plane{}};

@@ -43,6 +43,16 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
     rows_.back().push_back(k);
     last_link = link;
   }
+  for (std::size_t row = 0; row < rows_.size(); ++row) {
+    double reach = 0.0, radius = 0.0;
+    for (int k : rows_[row]) {
+      const robot::LinkPoint& point = model_->points().points()[static_cast<std::size_t>(k)];
+      reach = std::max(reach, (point.p_LQ - model_->boundCenter(row_link_[row])).norm());
+      radius = std::max(radius, model_->radius(k));
+    }
+    row_reach_.push_back(reach);
+    row_radius_.push_back(radius);
+  }
 }
 
 // The interpolated field changes by at most the cell's finite differences along each axis (each
@@ -76,20 +86,28 @@ void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd
   const robot::RobotModel& robot = model_->robot();
   if (J != nullptr) J->setZero(dim(), dof());
   Eigen::Vector3d gradient;
+  const double bound = field_->interpolationBound();
   for (std::size_t row = 0; row < rows_.size(); ++row) {
     const auto r = static_cast<Eigen::Index>(row);
+    // A link whose sphere centres all lie where the field is provably beyond every hinge's reach
+    // is zero without a query per sphere (the same value: its hinges are all inactive).
+    const int link = row_link_[row];
+    if (field_->lowerBoundNear(slot.ws.X_WL(link) * model_->boundCenter(link), row_reach_[row]) -
+            bound >=
+        row_radius_[row] + epsilon_) {
+      finishRow(e, J, r, 0.0);
+      continue;
+    }
     double sum_squares = 0.0;
     for (int k : rows_[row]) {
       const Eigen::Vector3d c = slot.points.p_WQ.col(k);
       // Conservative: the interpolated field may overstate the distance by up to its bound.
-      const double d =
-          field_->distance(c, J != nullptr ? &gradient : nullptr) - field_->interpolationBound();
+      const double d = field_->distance(c, J != nullptr ? &gradient : nullptr) - bound;
       const double hinge = model_->radius(k) + epsilon_ - d;
       if (hinge <= 0.0) continue;
       sum_squares += hinge * hinge;
       if (J == nullptr) continue;
       int column = model_->points().columnOffset(static_cast<std::size_t>(k));
-      const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
       for (int qi : robot.supportingJoints(link)) {
         (*J)(r, qi) -= hinge * gradient.dot(slot.points.J_WQ_compact.col(column++));
       }

@@ -431,6 +431,19 @@ DistanceField DistanceField::withoutObject(std::string_view id) const {
   return next;
 }
 
+double DistanceField::lowerBoundNear(const Eigen::Vector3d& p, double radius) const {
+  const double d = distance(p);
+  if (!std::isfinite(d) || !(radius >= 0.0)) return -std::numeric_limits<double>::infinity();
+  const Eigen::AlignedBox3d grid = gridBox();
+  const bool inside = ((p.array() - radius) >= grid.min().array()).all() &&
+                      ((p.array() + radius) <= grid.max().array()).all();
+  if (inside) {
+    return std::max(d - 2.0 * interpolationBound() - radius, d - 1.7320508075688772 * radius);
+  }
+  if (grid.exteriorDistance(p) > radius) return d - radius;
+  return -std::numeric_limits<double>::infinity();
+}
+
 double DistanceField::distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient) const {
   if (!p.allFinite()) {  // fail closed: a NaN position is never free space
     if (gradient != nullptr) gradient->setZero();

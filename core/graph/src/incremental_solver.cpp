@@ -85,14 +85,14 @@ struct IncrementalSolver::State {
     for (int f = 0; f < static_cast<int>(graph.factors().size()); ++f) noteFactor(f);
     // The estimate starts at `initial`: linearize and factorize there, take no step yet.
     new_factors.clear();
-    linearizer->evaluate(estimate, dirty_factors);
+    linearizer->evaluate(estimate, dirty_factors, true);
     for (int f = 0; f < static_cast<int>(errors.size()); ++f)
       errors[f] = linearizer->factorError(f);
     std::vector<int> zero;
     for (const int f : dirty_factors) {
       if (errors[f] == 0.0 && !graph.factors()[f]->linear()) zero.push_back(f);
     }
-    noteZeroRegions(estimate, zero);
+    noteZeroPoints(estimate, zero);
     IncrementalReport unused;
     const int first = relinearizeDirty(unused);
     invalid_from = 0;
@@ -322,13 +322,13 @@ struct IncrementalSolver::State {
         to_evaluate.push_back(f);
       }
     }
-    linearizer->evaluate(candidate, to_evaluate);
+    linearizer->evaluate(candidate, to_evaluate, true);
     to_bound.clear();
     for (const int f : to_evaluate) {
       candidate_errors[f] = linearizer->factorError(f);
       if (candidate_errors[f] == 0.0 && !graph.factors()[f]->linear()) to_bound.push_back(f);
     }
-    noteZeroRegions(candidate, to_bound);
+    noteZeroPoints(candidate, to_bound);
     double sum = 0.0;  // in factor order
     for (int f = 0; f < static_cast<int>(errors.size()); ++f) {
       sum += factor_changed[f] ? candidate_errors[f] : errors[f];
@@ -351,10 +351,9 @@ struct IncrementalSolver::State {
     return sum <= 1.0;  // false for a non-finite sum
   }
 
-  // Records the zero regions of factors whose error is zero at `values`.
-  void noteZeroRegions(const Values& values, const std::vector<int>& factors) {
-    if (factors.empty()) return;
-    linearizer->zeroRegions(values, factors);
+  // Records where the zero regions of factors whose error the linearizer found zero at `values`
+  // (and computed their regions) are centred.
+  void noteZeroPoints(const Values& values, const std::vector<int>& factors) {
     for (const int f : factors) {
       if (linearizer->zeroRegion(f) == nullptr) continue;
       Eigen::VectorXd& at = zero_at[f];

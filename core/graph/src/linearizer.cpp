@@ -270,18 +270,8 @@ int Linearizer::splitSubset(const std::vector<int>& factors) {
   return parts;
 }
 
-void Linearizer::evaluate(const Values& values, const std::vector<int>& factors) {
-  const int parts = splitSubset(factors);
-  team_.run([&](int t) {
-    if (t >= parts) return;
-    const EvalContext ctx{t};
-    for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
-      factor_errors_[factors[i]] = graph_.factors()[factors[i]]->weightedError(values, ctx);
-    }
-  });
-}
-
-void Linearizer::zeroRegions(const Values& values, const std::vector<int>& factors) {
+void Linearizer::evaluate(const Values& values, const std::vector<int>& factors,
+                          bool zero_regions) {
   const int parts = splitSubset(factors);
   team_.run([&](int t) {
     if (t >= parts) return;
@@ -289,6 +279,8 @@ void Linearizer::zeroRegions(const Values& values, const std::vector<int>& facto
     for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
       const int f = factors[i];
       const Factor& factor = *graph_.factors()[f];
+      factor_errors_[f] = factor.weightedError(values, ctx);
+      if (!zero_regions || factor_errors_[f] != 0.0 || factor.linear()) continue;
       Eigen::Index size = 0;
       for (const int k : factor.keys()) size += values[k].size();
       region_weights_[f].resize(size);

@@ -62,12 +62,13 @@ class Linearizer {
   /// Linearizes the listed factors only (distinct indices), in parallel.
   Linearization linearize(const Values& values, const std::vector<int>& factors);
   /// Evaluates the listed factors' errors 0.5 |W e|^2 at `values`, in parallel; factorError(f)
-  /// then holds each.
-  void evaluate(const Values& values, const std::vector<int>& factors);
+  /// then holds each. With `zero_regions`, a nonlinear factor whose error is zero also gets its
+  /// Factor::zeroRegion there, in the same pass (its costs' kinematics are still cached):
+  /// zeroRegion(f) then holds its weights, or null when it gave none; the other factors keep
+  /// theirs.
+  void evaluate(const Values& values, const std::vector<int>& factors, bool zero_regions = false);
   double factorError(int f) const { return factor_errors_[f]; }
-  /// Computes the listed factors' Factor::zeroRegion at `values`, in parallel; zeroRegion(f)
-  /// then holds each: its weights, or null when the factor gave none.
-  void zeroRegions(const Values& values, const std::vector<int>& factors);
+  /// The zero region of factor f from the last evaluate() that computed one (null: none).
   const Eigen::VectorXd* zeroRegion(int f) const {
     return has_region_[f] ? &region_weights_[f] : nullptr;
   }

@@ -41,6 +41,8 @@ class ObstacleCost final : public ConfigurationCost {
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its obstacle spheres
   std::vector<int> row_link_;           // per row: its link
+  std::vector<double> row_reach_;       // per row: its farthest centre from the link's bound centre
+  std::vector<double> row_radius_;      // per row: its largest sphere
 };
 
 class SelfCollisionCost final : public ConfigurationCost {

@@ -98,6 +98,13 @@ class DistanceField {
   double distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient = nullptr) const;
   /// How far an interpolated value can exceed the true distance: sqrt(3)/2 * cell_m.
   double interpolationBound() const { return 0.8660254037844386 * options_.cell_m; }
+  /// A lower bound of distance(x) (the field's value, not the true distance) for every x within
+  /// `radius` of p, from one query at p (d = distance(p)). Inside the grid the interpolation is
+  /// within interpolationBound() of the 1-Lipschitz true distance on both sides, and is itself
+  /// sqrt(3)-Lipschitz: max(d - 2 bound - radius, d - sqrt(3) radius). Wholly outside the grid
+  /// boxes and planes are 1-Lipschitz: d - radius. -infinity for a ball across the grid's edge
+  /// (the two sides do not bound each other) and for a non-finite p.
+  double lowerBoundNear(const Eigen::Vector3d& p, double radius) const;
 
   /// Grid geometry: node (i, j, k) sits at origin() + cellSize() * (i, j, k).
   const Eigen::Vector3i& dims() const { return dims_; }
