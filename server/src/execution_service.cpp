@@ -39,6 +39,11 @@ api::TrajectoryFormat formatOf(const std::optional<std::string>& format) {
   return kind;
 }
 
+// The certificate of revision 1, the plan's own trajectory.
+json planCertificate() {
+  return {{"revision", 1}, {"passed", true}, {"source", "the plan"}};
+}
+
 }  // namespace
 
 struct ExecutionService::Execution {
@@ -239,7 +244,7 @@ Reply ExecutionService::start(const std::string& plan, const std::optional<std::
   first.trajectory = encodeTrajectory(execution->motion.offered());
   first.report = json::object();
   store_.createExecution({execution->id, plan, "running"}, first);
-  execution->certificate = {{"revision", 1}, {"passed", true}, {"source", "the plan"}};
+  execution->certificate = planCertificate();
   execution->last_event = {0, "started", {{"execution", execution->id}, {"plan", plan}}, false};
   {
     const std::lock_guard lock(mutex_);
@@ -271,10 +276,20 @@ std::shared_ptr<ExecutionService::Execution> ExecutionService::find(const std::s
     std::optional<StoredRemainder> unused;
     execution->apply(api::measurementsFromJson(batch, *execution->basis.model), false, &unused);
   }
-  const std::lock_guard lock(mutex_);
-  makeRoom();  // a rebuilt execution is held even when only running ones are (reads must work)
-  const auto [it, inserted] = live_.try_emplace(id, execution);
-  return it->second;  // another request may have rebuilt it first
+  // The certificate is not stored: the plan's stands for revision 1, a later remainder (the
+  // same trajectory as before the restart) is certified again in the background.
+  const bool replanned = execution->motion.revision() > 1;
+  if (!replanned) execution->certificate = planCertificate();
+  std::shared_ptr<Execution> held;
+  {
+    const std::lock_guard lock(mutex_);
+    makeRoom();  // a rebuilt execution is held even when only running ones are (reads must work)
+    const auto [it, inserted] = live_.try_emplace(id, execution);
+    if (!inserted) return it->second;  // another request rebuilt it first
+    held = it->second;
+  }
+  if (replanned) offerForCertificate(held);
+  return held;
 }
 
 Reply ExecutionService::measure(const std::string& id, const json& body,

@@ -50,6 +50,7 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
   DataDir dir;
   std::string execution;
   json estimate;
+  json certified;  // remainder 2's certificate, before the restart
   json first_remainder;
   json offered;  // the remainder offered by the last update
   {
@@ -115,6 +116,7 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
       status = getJson(client, "/v1/executions/" + execution);
     }
     const json& certificate = status.at("certificate");
+    certified = certificate;
     ASSERT_EQ(certificate.at("revision"), 2) << status.dump();
     EXPECT_TRUE(certificate.at("passed").get<bool>()) << certificate.dump();
     EXPECT_GT(certificate.at("obstacle_m").get<double>(), 0.0);
@@ -125,10 +127,17 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
 
   ServerProcess restarted(dir.args());
   auto client = restarted.client();
-  const json status = getJson(client, "/v1/executions/" + execution);
+  json status = getJson(client, "/v1/executions/" + execution);
   EXPECT_EQ(status.at("batches"), 1);
   EXPECT_EQ(status.at("remainder").at("revision"), 2);
   EXPECT_EQ(status.at("estimate"), estimate);  // replayed to the same numbers
+  // Remainder 2's certificate is not stored: it is certified again, to the same answer.
+  for (int i = 0; i < 600 && !status.at("certificate").is_object(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    status = getJson(client, "/v1/executions/" + execution);
+  }
+  ASSERT_TRUE(status.at("certificate").is_object()) << status.dump();
+  EXPECT_EQ(status.at("certificate"), certified) << status.dump();
   const double t2 = status.at("t_last").get<double>() + 0.5;
   // Where the remainder offered before the restart has the robot then.
   std::vector<double> q2 =
