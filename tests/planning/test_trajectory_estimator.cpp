@@ -283,8 +283,9 @@ TEST(Remainder, ThroughAnObstacleItIsRefusedWithTheLinkThatWouldHitIt) {
 }
 
 // The check skips samples whose safety an earlier sample's clearances already prove
-// (conservative advancement), never one it cannot: a small block where robot1's tool passes in
-// the first half of a long remainder, clear of its first and last samples, is caught.
+// (conservative advancement) and proves sparse ones along the path between them, never what it
+// cannot: a small block where robot1's tool passes in the first half of a long remainder, clear
+// of its first and last samples, is caught.
 TEST(Remainder, ASmallObstacleBetweenCheckedSamplesIsStillCaught) {
   const Planned& p = planned();
   TrajectoryEstimator estimator(p.problem, p.options, p.result.states);
@@ -320,6 +321,16 @@ TEST(Remainder, ASmallObstacleBetweenCheckedSamplesIsStillCaught) {
   const Remainder rest = planRemainder(*p.problem.robot, blocked, estimator, 1.0, 0.0, {});
   EXPECT_FALSE(rest.checked);
   EXPECT_NE(rest.violation.find("robot1_"), std::string::npos) << rest.violation;
+  // Sampled at 2 Hz, an interval's time-based travel is far more than the clearance near the
+  // box beside the path: the intervals are proven along the path in pieces instead, and the
+  // block is still caught.
+  TimingOptions sparse;
+  sparse.rate_hz = 2.0;
+  const Remainder coarse =
+      planRemainder(*p.problem.robot, *p.problem.field, estimator, 1.0, 0.0, sparse);
+  EXPECT_TRUE(coarse.checked) << coarse.violation;
+  EXPECT_LT(coarse.trajectory.samples.size(), samples.size() / 10);
+  EXPECT_FALSE(planRemainder(*p.problem.robot, blocked, estimator, 1.0, 0.0, sparse).checked);
 }
 
 // The plan as the planner leaves it: its optimizer stopped after a few iterations, not at a

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -163,6 +164,9 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
   states.front().tail(n_joints) =
       (states[1].head(n_joints) - stateAt(estimator, back).head(n_joints)) /
       (start_gp_s + dt - back);
+  // The path the timing follows (timeParameterize keeps it within the position limits the same
+  // way; again it changes nothing): the refinement below evaluates it between samples.
+  states = keepWithinLimits(robot.robot(), std::move(states), dt);
   TimingOptions options = timing;
   options.start_path_speed = start_path_speed;
 
@@ -205,10 +209,58 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
     const double h = i + 1 < samples.size() ? samples[i + 1].t - samples[i].t : 0.0;
     return h * samples[i].qd.cwiseAbs() + 0.5 * h * h * a_max;
   };
+  // Between samples, along the path itself (local GP time from s0): its configuration, and per
+  // joint a bound on its path length from a to b (a <= b): on each cubic piece
+  // (b - a) |q'(a)| + (b - a)^2 max(|q''(a)|, |q''(b)|) / 2, q'' being linear there.
+  const std::size_t pieces = states.size() - 1;
+  auto piece = [&](double s) {
+    auto k = static_cast<std::size_t>(std::max(0.0, s) / dt);
+    if (dt * static_cast<double>(k + 1) <= s) ++k;
+    return std::min(k, pieces - 1);
+  };
+  auto configuration = [&](double s) {
+    const std::size_t k = piece(s);
+    Eigen::VectorXd q;
+    hermite(states[k], states[k + 1], dt, std::clamp(s - dt * static_cast<double>(k), 0.0, dt), &q,
+            nullptr, nullptr);
+    return q;
+  };
+  auto pathTravel = [&](double a, double b) {
+    Eigen::VectorXd total = Eigen::VectorXd::Zero(dof);
+    Eigen::VectorXd d1, d2_a, d2_b;
+    while (a < b) {
+      const std::size_t k = piece(a);
+      const double from = dt * static_cast<double>(k);
+      const double end = k + 1 == pieces ? b : std::min(b, from + dt);
+      hermite(states[k], states[k + 1], dt, a - from, nullptr, &d1, &d2_a);
+      hermite(states[k], states[k + 1], dt, end - from, nullptr, nullptr, &d2_b);
+      const double h = end - a;
+      total += h * d1.cwiseAbs() + 0.5 * h * h * d2_a.cwiseAbs().cwiseMax(d2_b.cwiseAbs());
+      a = end;
+    }
+    return total;
+  };
   ConservativeCheck check(robot, field);
+  // Near contact a sample's clearances may not cover the time-based travel to the next sample,
+  // a loose bound: the interval is then proven along the path in halves, down to 64 pieces, each
+  // start clearing the path length of its piece.
+  std::function<std::string(double, double, int)> prove = [&](double a, double b, int depth) {
+    std::string failed = check.at(configuration(a), pathTravel(a, b), out);
+    if (failed.empty() || depth == 0) return failed;
+    const double middle = 0.5 * (a + b);
+    failed = prove(a, middle, depth - 1);
+    return failed.empty() ? prove(middle, b, depth - 1) : failed;
+  };
   for (std::size_t i = 0; i < samples.size();) {
     Eigen::VectorXd moved = travel(i);
-    const std::string failed = check.at(samples[i].q, moved, out);
+    std::string failed = check.at(samples[i].q, moved, out);
+    if (!failed.empty() && i + 1 < samples.size()) {
+      failed = prove(samples[i].s - start_gp_s, samples[i + 1].s - start_gp_s, 6);
+      if (failed.empty()) {  // proven in pieces: no advancement from it
+        ++i;
+        continue;
+      }
+    }
     if (!failed.empty()) {
       out.violation = failed + " at " + std::to_string(samples[i].t) + " s";
       return out;

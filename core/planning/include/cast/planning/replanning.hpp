@@ -12,7 +12,10 @@
 //     limit), so nothing between samples is left unproven. By conservative advancement: the
 //     clearances at a checked sample also prove the samples after it while the travel summed
 //     since it stays below them (per link and per pair), so far from obstacles most samples need
-//     no check of their own;
+//     no check of their own. Near contact, where a sample's clearances do not cover the travel
+//     to the next, that interval is proven along the path in halves (down to 64 pieces), each
+//     piece's start clearing a bound on the path length of its piece (from the cubic's q' and
+//     q'');
 //   - every sample is within the position limits, and the timing's velocity and acceleration
 //     usage is at most 1.
 // An unchecked remainder is never offered: the caller keeps the previous one when this fails.
