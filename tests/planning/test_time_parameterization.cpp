@@ -166,26 +166,45 @@ TEST(TimeParameterization, TooManySamplesAreRefusedBeforeSampling) {
             6000u);
 }
 
+// Under way (a remainder: moving at the start, at a given path speed), samples between grid
+// points can bind the limits harder than the grid: the stretch rounds must still end within
+// every limit.
+TEST(TimeParameterization, UnderWayTheStretchEndsWithinTheLimits) {
+  const auto model = testing::barLab();
+  std::mt19937 rng(31);
+  std::normal_distribution<double> velocity(0.0, 0.3);
+  std::uniform_real_distribution<double> speed(0.05, 1.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    auto states = wigglyStates(40, rng);
+    for (int j = 18; j < 36; ++j) states.front()[j] = velocity(rng);
+    TimingOptions options;
+    options.start_path_speed = speed(rng);
+    const TimedTrajectory timed = timeParameterize(*model, states, 0.5, options);
+    EXPECT_LE(timed.velocity_usage, 1.0) << trial;
+    EXPECT_LE(timed.acceleration_usage, 1.0) << trial;
+  }
+}
+
 TEST(TimeParameterization, TheTimedPathIsTheGivenPath) {
-  // Time-optimal timing changes only how fast the path is followed: every sample lies on the
-  // Hermite path of the states.
+  // Time-optimal timing changes only how fast the path is followed: every sample is the Hermite
+  // path of the states (kept within the position limits, as the timing keeps them) at its own
+  // path parameter, and the path parameter only moves forward.
   const auto model = testing::barLab();
   std::mt19937 rng(21);
-  const auto states = velocitiesFromPositions(wigglyStates(6, rng), 0.5);
-  const TimedTrajectory timed = timeParameterize(*model, states, 0.5);
-  for (std::size_t k = 0; k < timed.samples.size(); k += 37) {
-    const Eigen::VectorXd& q = timed.samples[k].q;
-    // The nearest point of the path, by a fine search over it.
-    double nearest = 1e9;
-    for (std::size_t i = 0; i + 1 < states.size(); ++i) {
-      for (int j = 0; j <= 2000; ++j) {
-        Eigen::VectorXd p;
-        hermite(states[i], states[i + 1], 0.5, 0.5 * j / 2000.0, &p, nullptr, nullptr);
-        nearest = std::min(nearest, (p - q).norm());
-      }
-    }
-    EXPECT_LT(nearest, 5e-3) << "t = " << timed.samples[k].t;
+  const double dt = 0.5;
+  const auto states = velocitiesFromPositions(wigglyStates(6, rng), dt);
+  const auto path = keepWithinLimits(*model, states, dt);
+  const TimedTrajectory timed = timeParameterize(*model, states, dt);
+  double last_s = 0.0;
+  for (const TimedSample& sample : timed.samples) {
+    EXPECT_GE(sample.s, last_s);
+    last_s = sample.s;
+    const auto k = std::min(static_cast<std::size_t>(sample.s / dt), path.size() - 2);
+    Eigen::VectorXd p;
+    hermite(path[k], path[k + 1], dt, sample.s - dt * static_cast<double>(k), &p, nullptr, nullptr);
+    EXPECT_LT((p - sample.q).norm(), 1e-9) << "t = " << sample.t;
   }
+  EXPECT_NEAR(last_s, dt * static_cast<double>(states.size() - 1), 1e-9);
 }
 
 TEST(TimeParameterization, ThePathStaysWithinThePositionLimits) {

@@ -505,11 +505,14 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   };
   double c = 1.0;
   TimedTrajectory out = sampled(c);
-  // Samples at the stretched times fall elsewhere on the path: a few rounds settle it.
+  // Samples at the stretched times fall elsewhere on the path, where the limits may bind a
+  // little harder: each round stretches 1e-4 more than the samples ask, so a few settle it (by
+  // the exact excess alone, 8 rounds still left 1e-5 over in about 0.1 % of an execution's
+  // re-timed remainders).
   for (int round = 0; round < 8; ++round) {
     const double excess = std::max(out.velocity_usage, std::sqrt(out.acceleration_usage));
     if (excess <= 1.0) break;
-    c *= excess * (1.0 + 1e-9);
+    c *= excess * (1.0 + 1e-4);
     out = sampled(c);
   }
   return out;
