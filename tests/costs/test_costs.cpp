@@ -111,6 +111,69 @@ TEST_F(Costs, ZeroRegionsHoldEverywhereWithinThem) {
   }
 }
 
+// Across the grid's edge the field's values do not bound each other: outside it the value is
+// the distance to an object's bounding box. With the grid's face 3 cm beyond a sphere and a
+// bounding box that covers everything past that face (two bars as one object, on opposite
+// corners), the obstacle cost's zero region still holds at every vertex and on random points of
+// its boundary.
+TEST_F(Costs, ZeroRegionsHoldAcrossTheGridsEdge) {
+  const Eigen::VectorXd q = testing::reachingDown();
+  const Eigen::Matrix3Xd& centres = pool_->at(0, q, false).points.p_WQ;
+  Eigen::AlignedBox3d robot;
+  int farthest = -1;  // the obstacle sphere farthest along +x
+  for (const int k : model_->obstacleSpheres()) {
+    robot.extend(Eigen::Vector3d(centres.col(k)));
+    if (farthest < 0 || centres(0, k) > centres(0, farthest)) farthest = k;
+  }
+  geometry::FieldOptions options;
+  options.cell_m = 0.1;
+  options.max_distance_m = 2.0;
+  options.planes.clear();
+  Eigen::AlignedBox3d region(robot.min().array() - 1.5, robot.max().array() + 1.5);
+  region.max().x() = centres(0, farthest) + 0.03;
+  options.region = region;
+  geometry::TriangleMesh bars = testing::placedBox({0.1, 0.1, 0.1}, region.min().array() + 0.1);
+  const geometry::TriangleMesh beyond = testing::placedBox(
+      {0.1, 0.1, 0.1},
+      Eigen::Vector3d(region.max().x() + 1.0, region.max().y() + 1.0, region.max().z() + 1.0));
+  const auto offset = static_cast<int>(bars.vertices.size());
+  bars.vertices.insert(bars.vertices.end(), beyond.vertices.begin(), beyond.vertices.end());
+  for (const auto& t : beyond.triangles) {
+    bars.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+  }
+  const ObstacleCost cost(model_,
+                          std::make_shared<const geometry::DistanceField>(
+                              geometry::DistanceField::build({{"bars", bars}}, options)),
+                          pool_, 0.10);
+  Eigen::VectorXd e(cost.dim());
+  cost.evaluate(q, e, nullptr, 0);
+  ASSERT_EQ(e.norm(), 0.0);
+  Eigen::VectorXd weights(cost.dof());
+  ASSERT_TRUE(cost.zeroRegion(q, 0, weights));
+  // Not vacuous: the sphere by the face may move only to it (the grid's face as snapped to its
+  // cells; beyond, the bounding box).
+  const geometry::DistanceField& field = *cost.field();
+  const double to_face = field.gridBox().max().x() - centres(0, farthest);
+  ASSERT_LT(to_face, 0.2);
+  EXPECT_LE(field.freeRadius(centres.col(farthest),
+                             model_->radius(farthest) + 0.10 + field.interpolationBound()),
+            to_face);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int joint = 0; joint < q.size(); ++joint) {
+    Eigen::VectorXd moved = q;
+    moved[joint] += weights[joint] > 0.0 ? 1.0 / weights[joint] : 1.0;
+    cost.evaluate(moved, e, nullptr, 0);
+    EXPECT_EQ(e.norm(), 0.0) << "joint " << joint;
+  }
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::VectorXd step(q.size());
+    for (auto& v : step) v = unit(rng);
+    cost.evaluate(q + step / weights.dot(step.cwiseAbs()), e, nullptr, 0);
+    EXPECT_EQ(e.norm(), 0.0) << "trial " << trial;
+  }
+}
+
 TEST_F(Costs, ObstacleResidualsAreTheHingesGroupedByLink) {
   const auto field = fieldWithBox({5.47, 2.0, 1.25});
   const ObstacleCost cost(model_, field, pool_, 0.10);

@@ -270,41 +270,53 @@ TEST(DistanceField, OutsideTheGridTheAnswerIsAConservativeLowerBound) {
   EXPECT_TRUE(gradient.isApprox(Eigen::Vector3d(-1, 0, 0)));
 }
 
-// lowerBoundNear holds at random points of balls inside the grid (near and inside a box, with
-// the floor), wholly outside it, and refuses a ball across its edge.
-TEST(DistanceField, LowerBoundNearHoldsOverTheBall) {
+// freeRadius holds at random points of its ball, for centres inside the grid (near and inside a
+// non-convex object, whose bounding box outside the grid is far below its true distance, with the
+// floor), outside it, and for balls across its edge.
+TEST(DistanceField, TheFreeRadiusHoldsOverItsBall) {
   FieldOptions o = options(0.05, 0.5);
   o.planes = {Plane{}};
   o.region = Eigen::AlignedBox3d(Eigen::Vector3d(-1, -1, 0), Eigen::Vector3d(1, 1, 2));
-  const auto field =
-      DistanceField::build({{"box", testing::placedBox({0.4, 0.3, 0.5}, {0.1, 0, 0.8})}}, o);
+  // Two bars as one object: its bounding box spans the empty space between them, and one bar
+  // leaves the grid.
+  TriangleMesh bars = testing::placedBox({0.2, 0.2, 1.0}, {-0.6, 0, 1.0});
+  const TriangleMesh other = testing::placedBox({0.2, 0.2, 1.0}, {1.2, 0, 1.0});
+  const auto offset = static_cast<int>(bars.vertices.size());
+  bars.vertices.insert(bars.vertices.end(), other.vertices.begin(), other.vertices.end());
+  for (const auto& t : other.triangles) {
+    bars.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+  }
+  const auto field = DistanceField::build({{"bars", bars}}, o);
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  int inside = 0, outside = 0, tight = 0;
-  for (int n = 0; n < 400; ++n) {
-    const double spread = n % 2 == 0 ? 0.8 : 2.5;  // half the centres within the grid
+  int inside = 0, outside = 0, across = 0;
+  for (int n = 0; n < 600; ++n) {
+    const double spread = n % 2 == 0 ? 0.9 : 2.0;  // half the centres within the grid
     const Eigen::Vector3d p(spread * unit(rng), spread * unit(rng), 1.0 + spread * unit(rng));
-    const double radius = 0.2 * (1.0 + unit(rng));
-    const double bound = field.lowerBoundNear(p, radius);
-    const Eigen::AlignedBox3d grid = field.gridBox();
-    const bool in = grid.contains(Eigen::AlignedBox3d(p.array() - radius, p.array() + radius));
-    if (!in && grid.exteriorDistance(p) <= radius) {
-      EXPECT_EQ(bound, -std::numeric_limits<double>::infinity()) << p.transpose();
+    const double level = 0.15 * (1.0 + unit(rng));
+    const double radius = field.freeRadius(p, level);
+    if (!(radius > 0.0)) {
+      EXPECT_LE(field.distance(p), level) << p.transpose();
       continue;
     }
-    (in ? inside : outside) += 1;
-    double least = std::numeric_limits<double>::infinity();
-    for (int m = 0; m < 200; ++m) {
+    const Eigen::AlignedBox3d grid = field.gridBox();
+    const Eigen::AlignedBox3d ball(p.array() - radius, p.array() + radius);
+    if (grid.contains(ball)) {
+      ++inside;
+    } else if (grid.exteriorDistance(p) > radius) {
+      ++outside;
+    } else {
+      ++across;
+    }
+    for (int m = 0; m < 300; ++m) {
       Eigen::Vector3d step(unit(rng), unit(rng), unit(rng));
       if (step.norm() > 1.0) continue;
-      least = std::min(least, field.distance(p + radius * step));
+      EXPECT_GE(field.distance(p + radius * step), level) << p.transpose() << " r " << radius;
     }
-    EXPECT_LE(bound, least + 1e-12) << p.transpose() << " r " << radius;
-    if (least - bound < 2.0 * radius + 2.0 * field.interpolationBound()) ++tight;
   }
   EXPECT_GT(inside, 50);
   EXPECT_GT(outside, 50);
-  EXPECT_EQ(tight, inside + outside);  // not vacuous: within what the ball can span
+  EXPECT_GT(across, 20);
 }
 
 TEST(DistanceField, FloorPlaneCombinesWithTheGrid) {

@@ -331,6 +331,13 @@ TEST(Remainder, ASmallObstacleBetweenCheckedSamplesIsStillCaught) {
   EXPECT_TRUE(coarse.checked) << coarse.violation;
   EXPECT_LT(coarse.trajectory.samples.size(), samples.size() / 10);
   EXPECT_FALSE(planRemainder(*p.problem.robot, blocked, estimator, 1.0, 0.0, sparse).checked);
+  // From other starts the pieces fall across other support knots (a knot once stalled the path
+  // length's walk from piece to piece).
+  for (const double s0 : {0.4, 1.3, 1.7, 2.2, 2.9, 3.6}) {
+    const Remainder from =
+        planRemainder(*p.problem.robot, *p.problem.field, estimator, s0, 0.0, sparse);
+    EXPECT_TRUE(from.checked) << s0 << ": " << from.violation;
+  }
 }
 
 // The plan as the planner leaves it: its optimizer stopped after a few iterations, not at a

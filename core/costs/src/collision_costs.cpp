@@ -55,28 +55,26 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
   }
 }
 
-// The interpolated field changes by at most the cell's finite differences along each axis (each
-// at most 1 for a distance), so by at most sqrt(3) per metre in any direction.
-constexpr double kFieldLipschitz = 1.7320508075688772;
-
 bool ObstacleCost::zeroRegion(const Eigen::VectorXd& q, int thread,
                               Eigen::Ref<Eigen::VectorXd> weights) const {
-  // A sphere of row r moves by at most sum_j reach_rj |dq_j| and the field changes by at most
-  // sqrt(3) per metre, so the row stays zero while that times sqrt(3) is within its slack; the
-  // largest reach / slack per joint over the rows bounds them all.
+  // A sphere of row r moves by at most sum_j reach_rj |dq_j|, and its hinge stays zero while it
+  // moves less than the field's free radius at its level (radius + epsilon + interpolation
+  // bound); the largest reach / free radius per joint over the rows bounds them all.
   const KinematicsPool::Slot& slot = pool_->at(thread, q, false);
+  const double bound = field_->interpolationBound();
   weights.setZero();
   for (std::size_t row = 0; row < rows_.size(); ++row) {
-    double slack = std::numeric_limits<double>::infinity();
+    double free = std::numeric_limits<double>::infinity();
     for (int k : rows_[row]) {
-      const double d = field_->distance(slot.points.p_WQ.col(k)) - field_->interpolationBound();
-      slack = std::min(slack, d - model_->radius(k) - epsilon_);
+      free = std::min(
+          free, field_->freeRadius(slot.points.p_WQ.col(k), model_->radius(k) + epsilon_ + bound));
     }
-    if (!(slack > 0.0)) return false;
+    if (!(free > 0.0)) return false;
     for (const robot::MotionBounds::Term& term : model_->motionBounds().terms(row_link_[row])) {
-      weights[term.q] = std::max(weights[term.q], kFieldLipschitz * term.reach / slack);
+      weights[term.q] = std::max(weights[term.q], term.reach / free);
     }
   }
+  weights *= 1.0 + 1e-9;  // a move onto the boundary does not cross it by round-off
   return true;
 }
 
@@ -92,9 +90,9 @@ void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd
     // A link whose sphere centres all lie where the field is provably beyond every hinge's reach
     // is zero without a query per sphere (the same value: its hinges are all inactive).
     const int link = row_link_[row];
-    if (field_->lowerBoundNear(slot.ws.X_WL(link) * model_->boundCenter(link), row_reach_[row]) -
-            bound >=
-        row_radius_[row] + epsilon_) {
+    const double free = field_->freeRadius(slot.ws.X_WL(link) * model_->boundCenter(link),
+                                           row_radius_[row] + epsilon_ + bound);
+    if (free > 0.0 && free >= row_reach_[row]) {
       finishRow(e, J, r, 0.0);
       continue;
     }
@@ -163,6 +161,7 @@ bool SelfCollisionCost::zeroRegion(const Eigen::VectorXd& q, int thread,
       weights[term.q] = std::max(weights[term.q], term.reach / slack);
     }
   }
+  weights *= 1.0 + 1e-9;  // as for the obstacles
   return true;
 }
 

@@ -431,17 +431,51 @@ DistanceField DistanceField::withoutObject(std::string_view id) const {
   return next;
 }
 
-double DistanceField::lowerBoundNear(const Eigen::Vector3d& p, double radius) const {
+double DistanceField::freeRadius(const Eigen::Vector3d& p, double level) const {
   const double d = distance(p);
-  if (!std::isfinite(d) || !(radius >= 0.0)) return -std::numeric_limits<double>::infinity();
+  if (!(d > level)) return 0.0;
+  constexpr double kSpare = 1e-9;  // the grid's faces, against rounding
   const Eigen::AlignedBox3d grid = gridBox();
-  const bool inside = ((p.array() - radius) >= grid.min().array()).all() &&
-                      ((p.array() + radius) <= grid.max().array()).all();
-  if (inside) {
-    return std::max(d - 2.0 * interpolationBound() - radius, d - 1.7320508075688772 * radius);
+  const double bound = interpolationBound();
+  if (grid.contains(p)) {
+    // Within the grid: sqrt(3)-Lipschitz, or within 2 bounds of the 1-Lipschitz truth.
+    const double within = std::max((d - level) / 1.7320508075688772, d - 2.0 * bound - level);
+    const double edge =
+        std::max(0.0, std::min((p - grid.min()).minCoeff(), (grid.max() - p).minCoeff()) - kSpare);
+    if (within <= edge) return within;
+    // Across the edge: the boxes and planes, 1-Lipschitz, from p.
+    return std::min(within, std::max(edge, outsideDistance(p) - level));
   }
-  if (grid.exteriorDistance(p) > radius) return d - radius;
-  return -std::numeric_limits<double>::infinity();
+  // Outside: 1-Lipschitz; into the grid the interpolation is at most a bound below the truth,
+  // which is at least the (truncated) value here.
+  const double without = d - level;
+  const double edge = std::max(0.0, grid.exteriorDistance(p) - kSpare);
+  if (without <= edge) return without;
+  return std::min(without, std::max(edge, std::min(d, options_.max_distance_m) - bound - level));
+}
+
+double DistanceField::outsideDistance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient) const {
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  for (const auto& record : objects_) {
+    const double d = boxDistance(record->bounds, p, gradient != nullptr ? &g : nullptr);
+    if (d < best) {
+      best = d;
+      if (gradient != nullptr) *gradient = g;
+    }
+  }
+  for (const Plane& plane : options_.planes) {
+    const double d = plane.normal.dot(p) - plane.offset;
+    if (d < best) {
+      best = d;
+      if (gradient != nullptr) *gradient = plane.normal;
+    }
+  }
+  if (!std::isfinite(best)) {  // no objects, no planes: nothing is near
+    if (gradient != nullptr) gradient->setZero();
+    return options_.max_distance_m;
+  }
+  return best;
 }
 
 double DistanceField::distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient) const {
@@ -483,15 +517,9 @@ double DistanceField::distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradie
       gradient->z() = (c1 - c0) * inv_h;
     }
   } else {
-    // Outside the grid: the distance to the nearest object bounding box is a lower bound.
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (const auto& record : objects_) {
-      const double d = boxDistance(record->bounds, p, gradient != nullptr ? &g : nullptr);
-      if (d < best) {
-        best = d;
-        if (gradient != nullptr) *gradient = g;
-      }
-    }
+    // Outside the grid: the distance to the nearest object bounding box (a lower bound), and the
+    // planes.
+    return outsideDistance(p, gradient);
   }
   for (const Plane& plane : options_.planes) {
     const double d = plane.normal.dot(p) - plane.offset;
@@ -499,10 +527,6 @@ double DistanceField::distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradie
       best = d;
       if (gradient != nullptr) *gradient = plane.normal;
     }
-  }
-  if (!std::isfinite(best)) {  // no objects, no planes, outside the grid: nothing is near
-    if (gradient != nullptr) gradient->setZero();
-    return options_.max_distance_m;
   }
   return best;
 }

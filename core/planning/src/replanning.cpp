@@ -228,12 +228,15 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
   auto pathTravel = [&](double a, double b) {
     Eigen::VectorXd total = Eigen::VectorXd::Zero(dof);
     Eigen::VectorXd d1, d2_a, d2_b;
-    while (a < b) {
-      const std::size_t k = piece(a);
+    // Piece by piece, k stepped explicitly: re-deriving it from a knot can give the piece that
+    // ends there again (dt (k + 1) rounds above dt k + dt), and no progress.
+    for (std::size_t k = piece(a); a < b && k < pieces; ++k) {
       const double from = dt * static_cast<double>(k);
       const double end = k + 1 == pieces ? b : std::min(b, from + dt);
-      hermite(states[k], states[k + 1], dt, a - from, nullptr, &d1, &d2_a);
-      hermite(states[k], states[k + 1], dt, end - from, nullptr, nullptr, &d2_b);
+      if (end <= a) continue;
+      hermite(states[k], states[k + 1], dt, std::clamp(a - from, 0.0, dt), nullptr, &d1, &d2_a);
+      hermite(states[k], states[k + 1], dt, std::clamp(end - from, 0.0, dt), nullptr, nullptr,
+              &d2_b);
       const double h = end - a;
       total += h * d1.cwiseAbs() + 0.5 * h * h * d2_a.cwiseAbs().cwiseMax(d2_b.cwiseAbs());
       a = end;

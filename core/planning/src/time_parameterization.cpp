@@ -158,7 +158,8 @@ void lowerEnvelope(std::vector<Line>& lines, std::vector<Line>& hull) {
 // set that round-off left empty can be told from one that is. The upper bounds on u form a
 // concave envelope U(x), the lower ones a convex L(x), and the feasible x are where the concave
 // g = U - L >= 0 within the bounds on x alone: found from g at the envelopes' breakpoints,
-// O(m log m) in the constraints instead of the m^2 / 4 pairs.
+// O(m log m + h^2) for m constraints and envelopes of h lines (a few), instead of the m^2 / 4
+// pairs.
 class FeasibleX {
  public:
   std::pair<double, double> operator()(const std::vector<Halfplane>& constraints) {
@@ -201,17 +202,26 @@ class FeasibleX {
     const std::size_t last = points_.size() - 1;
     const auto best = static_cast<std::size_t>(std::max_element(values_.begin(), values_.end()) -
                                                values_.begin());
-    if (values_[best] < 0.0 && !(best == last && tail > 0.0)) {
-      // Empty: the gap between the roots of g's two sides around its maximum, which is what
-      // the pairwise elimination reports (-g / slope on each side; infinite for a flat side).
+    const bool open_right = !std::isfinite(hi);
+    if (values_[best] < 0.0 && !(best == last && open_right && tail > 0.0)) {
+      // Empty: the gap between the roots of g's two sides around its maximum, at most what the
+      // pairwise elimination reports (-g / slope on each side; infinite for a flat side). At a
+      // bound on x alone that side ends at the bound; should both, the set is a single point
+      // where g < 0, empty by an unknown amount.
       const double deficit = -values_[best];
+      const double infinity = std::numeric_limits<double>::infinity();
       const double left = best > 0 ? slope(best - 1) : 0.0;
       const double right = best < last ? slope(best) : tail;
-      const double from =
-          left > 0.0 ? points_[best] + deficit / left : std::numeric_limits<double>::infinity();
-      const double to =
-          right < 0.0 ? points_[best] - deficit / -right : -std::numeric_limits<double>::infinity();
-      return {best > 0 ? from : points_[best], best < last || !std::isfinite(hi) ? to : hi};
+      const bool left_bound = best == 0;
+      const bool right_bound = best == last && !open_right;
+      if (left_bound && right_bound) return {points_[best], -infinity};
+      const double from = left_bound   ? points_[best]
+                          : left > 0.0 ? points_[best] + deficit / left
+                                       : infinity;
+      const double to = right_bound   ? points_[best]
+                        : right < 0.0 ? points_[best] - deficit / -right
+                                      : -infinity;
+      return {from, to};
     }
     double from = points_.front();
     if (values_.front() < 0.0) {
@@ -220,14 +230,14 @@ class FeasibleX {
       from = i <= last ? root(i - 1) : points_[last] - values_[last] / tail;
     }
     double to = std::numeric_limits<double>::infinity();
-    if (std::isfinite(hi) || tail < 0.0 || values_[last] < 0.0) {
+    if (open_right && (tail > 0.0 || (tail == 0.0 && values_[last] >= 0.0))) {
+      // g grows (or stays >= 0) without end: the set is open to the right.
+    } else if (values_[last] >= 0.0) {
+      to = open_right ? points_[last] + values_[last] / -tail : hi;
+    } else {
       std::size_t i = last;
-      if (values_[last] >= 0.0) {
-        to = std::isfinite(hi) ? hi : points_[last] + values_[last] / -tail;
-      } else {
-        while (values_[i] < 0.0) --i;  // some value is >= 0 (the maximum)
-        to = root(i);
-      }
+      while (values_[i] < 0.0) --i;  // stops at the maximum, which is >= 0 here
+      to = root(i);
     }
     return {from, to};
   }

@@ -27,6 +27,7 @@ class ObstacleCost final : public ConfigurationCost {
                std::shared_ptr<const geometry::DistanceField> field,
                std::shared_ptr<KinematicsPool> pool, double epsilon);
   double epsilon() const { return epsilon_; }
+  const std::shared_ptr<const geometry::DistanceField>& field() const { return field_; }
   int dim() const override { return static_cast<int>(rows_.size()); }
   int dof() const override { return model_->robot().dof(); }
   void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,

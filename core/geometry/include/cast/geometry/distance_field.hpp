@@ -98,13 +98,14 @@ class DistanceField {
   double distance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient = nullptr) const;
   /// How far an interpolated value can exceed the true distance: sqrt(3)/2 * cell_m.
   double interpolationBound() const { return 0.8660254037844386 * options_.cell_m; }
-  /// A lower bound of distance(x) (the field's value, not the true distance) for every x within
-  /// `radius` of p, from one query at p (d = distance(p)). Inside the grid the interpolation is
-  /// within interpolationBound() of the 1-Lipschitz true distance on both sides, and is itself
-  /// sqrt(3)-Lipschitz: max(d - 2 bound - radius, d - sqrt(3) radius). Wholly outside the grid
-  /// boxes and planes are 1-Lipschitz: d - radius. -infinity for a ball across the grid's edge
-  /// (the two sides do not bound each other) and for a non-finite p.
-  double lowerBoundNear(const Eigen::Vector3d& p, double radius) const;
+  /// A radius around p within which distance(x) (the field's value, not the true distance) is
+  /// at least `level`: 0 when distance(p) is not above it. Inside the grid the interpolation is
+  /// within interpolationBound() of the 1-Lipschitz true distance on both sides and itself
+  /// sqrt(3)-Lipschitz; outside it boxes and planes are 1-Lipschitz. A ball that reaches across
+  /// the grid's edge is bounded on the far side too: entering the grid, by the true distance it
+  /// bounds from below (less the interpolation bound); leaving it, by the boxes and planes
+  /// evaluated at p. Conservative by design, from one query at p.
+  double freeRadius(const Eigen::Vector3d& p, double level) const;
 
   /// Grid geometry: node (i, j, k) sits at origin() + cellSize() * (i, j, k).
   const Eigen::Vector3i& dims() const { return dims_; }
@@ -138,6 +139,9 @@ class DistanceField {
 
  private:
   DistanceField() = default;
+  /// The value outside the grid at p (anywhere): the least of the objects' bounding-box
+  /// distances and the planes, max_distance_m when there are neither.
+  double outsideDistance(const Eigen::Vector3d& p, Eigen::Vector3d* gradient = nullptr) const;
   /// Checks options and ids, resolves the region, allocates the grid at +max_distance_m.
   static DistanceField emptyGrid(const std::vector<FieldObject>& objects,
                                  const FieldOptions& options);
