@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <string>
+#include <string_view>
 
 namespace cast::api {
 namespace {
@@ -13,6 +14,11 @@ using planning::ExecutionMeasurement;
 
 [[noreturn]] void bad(const std::string& path, const std::string& what) {
   throw ApiError(ErrorCode::kInvalidRequest, path, what);
+}
+
+// A cost term's sigma in a stored plan's "optimized" record.
+std::string sigmaKey(std::string_view term) {
+  return "sigma_" + std::string(term);
 }
 
 Eigen::VectorXd numbers(const json& value, const std::string& path, std::size_t count) {
@@ -130,10 +136,12 @@ json optimizedJson(const planning::PlanResult::Optimized& optimized) {
   for (const Eigen::VectorXd& x : optimized.states) {
     states.push_back(std::vector<double>(x.data(), x.data() + x.size()));
   }
-  return {{"states", states},
-          {"sigma_obstacle", optimized.sigma_obstacle},
-          {"sigma_self", optimized.sigma_self},
-          {"fixed_joints", optimized.fixed_joints}};
+  json out = {{"states", states}, {"fixed_joints", optimized.fixed_joints}};
+  const auto& terms = planning::costTerms();
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    out[sigmaKey(terms[k].name)] = optimized.sigmas.values()[k];
+  }
+  return out;
 }
 
 planning::PlanResult::Optimized optimizedFromJson(const json& value, int dof) {
@@ -147,13 +155,16 @@ planning::PlanResult::Optimized optimizedFromJson(const json& value, int dof) {
     out.states.push_back(numbers(states[i], "/optimized/states/" + std::to_string(i),
                                  2 * static_cast<std::size_t>(dof)));
   }
-  for (const char* key : {"sigma_obstacle", "sigma_self"}) {
-    if (!value.contains(key) || !value.at(key).is_number() || !(value.at(key).get<double>() > 0)) {
-      bad(std::string("/optimized/") + key, "expected a positive number");
+  // Each term's sigma as the plan's attempt had it; a term the plan predates keeps its default.
+  for (const planning::CostTerm& term : planning::costTerms()) {
+    const std::string key = sigmaKey(term.name);
+    if (!value.contains(key)) continue;
+    const json& sigma = value.at(key);
+    if (!sigma.is_number() || !(sigma.get<double>() > 0) || !std::isfinite(sigma.get<double>())) {
+      bad("/optimized/" + key, "expected a positive number");
     }
+    out.sigmas.set(term.name, sigma.get<double>());
   }
-  out.sigma_obstacle = value.at("sigma_obstacle").get<double>();
-  out.sigma_self = value.at("sigma_self").get<double>();
   if (!value.contains("fixed_joints") || !value.at("fixed_joints").is_array()) {
     bad("/optimized/fixed_joints", "expected an array of joint indices");
   }

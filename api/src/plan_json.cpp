@@ -187,9 +187,9 @@ planning::PlanOptions planOptionsFromJson(const json& value, const std::string& 
     } else if (key == "clearance_m") {
       o.clearance_m = numberIn(v, p, 0.0, 1.0);
     } else if (key == "sigma_obs") {
-      o.gpmp.sigma_obstacle = numberIn(v, p, 1e-6, 1e3);
+      o.gpmp.sigmas.set("obstacle", numberIn(v, p, 1e-6, 1e3));
     } else if (key == "sigma_self") {
-      o.gpmp.sigma_self = numberIn(v, p, 1e-6, 1e3);
+      o.gpmp.sigmas.set("self", numberIn(v, p, 1e-6, 1e3));
     } else if (key == "speed_scale") {
       // Below 0.01 a motion takes over 100 times as long as at the limits: its samples grow too.
       o.timing.speed_scale = numberIn(v, p, 0.01, 1.0);
@@ -349,6 +349,8 @@ json planResultJson(const robot::RobotModel& model, const planning::PlanResult& 
            {{"velocity_usage", result.trajectory.velocity_usage},
             {"acceleration_usage", result.trajectory.acceleration_usage}}},
           {"iterations", result.iterations},
+          {"costs",
+           {{"initial", result.initial_costs.byTerm()}, {"final", result.final_costs.byTerm()}}},
           {"certified_configurations", c.configurations},
           {"warnings", result.warnings}};
 }

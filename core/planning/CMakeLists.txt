@@ -1,6 +1,7 @@
 find_package(ompl 1.5 REQUIRED)
 
-add_library(cast_planning src/gpmp.cpp src/inverse_kinematics.cpp src/time_parameterization.cpp
+add_library(cast_planning src/gpmp.cpp src/cost_terms.cpp src/cost_terms/obstacle_term.cpp
+  src/cost_terms/self_collision_term.cpp src/cost_terms/limit_terms.cpp src/inverse_kinematics.cpp src/time_parameterization.cpp
   src/certification.cpp src/sphere_checker.cpp src/ompl_subspace.cpp src/rrt_seed.cpp src/baseline.cpp src/pipeline.cpp
   src/workspace.cpp src/assembly.cpp src/trajectory_estimator.cpp src/replanning.cpp src/execution.cpp
   src/simulated_cell.cpp)

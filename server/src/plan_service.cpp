@@ -466,8 +466,7 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
   basis.problem.goal = optimized.states.back().head(basis.model->dof());
   basis.problem.fixed_joints = optimized.fixed_joints;
   basis.gpmp = options.gpmp;
-  basis.gpmp.sigma_obstacle = optimized.sigma_obstacle;
-  basis.gpmp.sigma_self = optimized.sigma_self;
+  basis.gpmp.sigmas = optimized.sigmas;
   basis.timing = options.timing;
   basis.states = optimized.states;
   return basis;

@@ -166,8 +166,8 @@ TEST(PlanJson, OptionsAreCheckedAndApplied) {
   EXPECT_EQ(o.gpmp.interpolation, 3);
   EXPECT_DOUBLE_EQ(o.clearance_m, 0.05);
   EXPECT_DOUBLE_EQ(o.gpmp.epsilon_obstacle_m, 0.05);  // the target is the optimizer's margin
-  EXPECT_DOUBLE_EQ(o.gpmp.sigma_obstacle, 0.01);
-  EXPECT_DOUBLE_EQ(o.gpmp.sigma_self, 0.03);
+  EXPECT_DOUBLE_EQ(o.gpmp.sigmas["obstacle"], 0.01);
+  EXPECT_DOUBLE_EQ(o.gpmp.sigmas["self"], 0.03);
   EXPECT_DOUBLE_EQ(o.timing.speed_scale, 0.5);
   EXPECT_DOUBLE_EQ(o.timing.rate_hz, 100.0);
   EXPECT_EQ(o.rrt.seed, 7u);

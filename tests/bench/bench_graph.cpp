@@ -51,8 +51,12 @@ class PriorLikeFactor final : public Factor {
         A_(randomMatrix(kSize, kSize, rng)),
         B_(randomMatrix(kSize, kSize, rng)),
         c_(randomMatrix(kSize, 1, rng)) {}
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     if (H != nullptr) {
       (*H)[0] = A_;
       (*H)[1] = B_;
@@ -73,8 +77,12 @@ class HingeLikeFactor final : public Factor {
       : Factor({i}, NoiseModel::isotropic(kHingeRows, 0.05)),
         a_(randomMatrix(kHingeRows, kDof, rng)),
         c_(randomMatrix(kHingeRows, 1, rng)) {}
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     Eigen::VectorXd e = Eigen::VectorXd::Zero(kHingeRows);
     const auto q = values[keys()[0]].head(kDof);
     for (int r = 0; r < kHingeRows; r += 10) {

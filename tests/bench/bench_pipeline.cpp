@@ -83,7 +83,7 @@ struct RunFigures {
   bool clear = false;  // meets the clearance target
   std::string status;
   double seed_length = 0.0;                     // PlanResult::seed_length
-  planning::CostTerms initial_costs, final_costs;  // the pipeline's optimizer
+  planning::CostReport initial_costs, final_costs;  // the pipeline's optimizer
 };
 
 struct Recorded {
@@ -463,9 +463,9 @@ void printTables(const Recorded& recorded) {
     };
     std::cout << "| " << m.label << " | " << fixed(run->seed_length, 3) << " | "
               << fixed(run->path_length, 3) << " | " << fixed(ratio, 2) << " | "
-              << change(run->initial_costs.prior, run->final_costs.prior) << " | "
-              << change(run->initial_costs.obstacle, run->final_costs.obstacle) << " | "
-              << change(run->initial_costs.self, run->final_costs.self) << " | "
+              << change(run->initial_costs["prior"], run->final_costs["prior"]) << " | "
+              << change(run->initial_costs["obstacle"], run->final_costs["obstacle"]) << " | "
+              << change(run->initial_costs["self"], run->final_costs["self"]) << " | "
               << fixed(run->mesh_clearance_m, 3) << " |\n";
   }
   if (!ratios.empty()) {

@@ -4,6 +4,7 @@
 #include "cast/costs/collision_costs.hpp"
 #include "cast/costs/cost_factors.hpp"
 #include "support/collision_fixture.hpp"
+#include "support/factor_testing.hpp"
 #include "support/finite_difference.hpp"
 #include "support/meshes.hpp"
 
@@ -29,13 +30,14 @@ std::shared_ptr<const geometry::DistanceField> fieldWithBox(const Eigen::Vector3
 // Max abs difference between the analytic and the numeric Jacobian of `cost` at q.
 double jacobianError(const ConfigurationCost& cost, const Eigen::VectorXd& q, int* active) {
   Eigen::VectorXd e(cost.dim());
-  Eigen::MatrixXd J;
-  cost.evaluate(q, e, &J, 0);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Constant(cost.dim(), cost.dof(), 7.0);  // overwritten
+  graph::BlockRef J_ref = J;
+  cost.evaluate(q, e, &J_ref, nullptr);
   *active = static_cast<int>((e.array() != 0.0).count());
   const Eigen::MatrixXd numeric = testing::centralDifferences(
       [&](const Eigen::VectorXd& x) {
         Eigen::VectorXd out(cost.dim());
-        cost.evaluate(x, out, nullptr, 0);
+        cost.evaluate(x, out, nullptr, nullptr);
         return out;
       },
       q, kStep);
@@ -45,20 +47,21 @@ double jacobianError(const ConfigurationCost& cost, const Eigen::VectorXd& q, in
 class Costs : public ::testing::Test {
  protected:
   std::shared_ptr<const RobotCollisionModel> model_ = testing::barLabCollision();
-  std::shared_ptr<KinematicsPool> pool_ = std::make_shared<KinematicsPool>(model_, 2);
+  CostWorkspace workspace_{model_};
 };
 
 TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
   // A box just under robot1's tool: some spheres inside the margin.
-  const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
+  const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), 0.10);
   int active = 0;
   EXPECT_LE(jacobianError(near, testing::reachingDown(), &active), kTolerance);
   EXPECT_GT(active, 0);
   // Far away: every hinge inactive, zero residual and Jacobian.
-  const ObstacleCost far(model_, fieldWithBox({12.0, 6.5, 1.0}), pool_, 0.10);
+  const ObstacleCost far(model_, fieldWithBox({12.0, 6.5, 1.0}), 0.10);
   Eigen::VectorXd e(far.dim());
-  Eigen::MatrixXd J;
-  far.evaluate(testing::reachingDown(), e, &J, 0);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Ones(far.dim(), far.dof());
+  graph::BlockRef J_ref = J;
+  far.evaluate(testing::reachingDown(), e, &J_ref, &workspace_);
   EXPECT_EQ(e.norm(), 0.0);
   EXPECT_EQ(J.norm(), 0.0);
   // One residual row per link with obstacle-facing spheres.
@@ -80,32 +83,32 @@ TEST_F(Costs, ObstacleJacobianOnActiveAndInactiveBranches) {
 // weighted L1 ball: one joint moved alone) has a non-zero residual.
 TEST_F(Costs, ZeroRegionsHoldEverywhereWithinThem) {
   const auto field = fieldWithBox({5.47, 2.0, 1.05});
-  const ObstacleCost obstacle(model_, field, pool_, 0.10);
-  const SelfCollisionCost self(model_, pool_, 0.05);
+  const ObstacleCost obstacle(model_, field, 0.10);
+  const SelfCollisionCost self(model_, 0.05);
   const JointLimitCost limits(model_->robot(), 0.0);
-  const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), pool_, 0.10);
+  const ObstacleCost near(model_, fieldWithBox({5.47, 2.0, 1.25}), 0.10);
   Eigen::VectorXd weights(near.dof());
-  EXPECT_FALSE(near.zeroRegion(testing::reachingDown(), 0, weights));  // active there
+  EXPECT_FALSE(near.zeroRegion(testing::reachingDown(), &workspace_, weights));  // active there
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (const ConfigurationCost* cost :
        std::initializer_list<const ConfigurationCost*>{&obstacle, &self, &limits}) {
     const Eigen::VectorXd q = testing::reachingDown();
-    ASSERT_TRUE(cost->zeroRegion(q, 0, weights));
+    ASSERT_TRUE(cost->zeroRegion(q, &workspace_, weights));
     ASSERT_TRUE((weights.array() >= 0.0).all() && weights.allFinite());
     Eigen::VectorXd e(cost->dim());
     for (int joint = 0; joint < q.size(); ++joint) {
       Eigen::VectorXd moved = q;
       // A joint the cost does not depend on may move by any amount: 1 (rad or m) here.
       moved[joint] += weights[joint] > 0.0 ? 1.0 / weights[joint] : 1.0;
-      cost->evaluate(moved, e, nullptr, 0);
+      cost->evaluate(moved, e, nullptr, &workspace_);
       EXPECT_EQ(e.norm(), 0.0) << "joint " << joint;
     }
     for (int trial = 0; trial < 200; ++trial) {
       Eigen::VectorXd step(q.size());
       for (auto& v : step) v = unit(rng);
       step /= weights.dot(step.cwiseAbs());
-      cost->evaluate(q + step, e, nullptr, 0);
+      cost->evaluate(q + step, e, nullptr, &workspace_);
       EXPECT_EQ(e.norm(), 0.0) << "trial " << trial;
     }
   }
@@ -118,7 +121,7 @@ TEST_F(Costs, ZeroRegionsHoldEverywhereWithinThem) {
 // its boundary.
 TEST_F(Costs, ZeroRegionsHoldAcrossTheGridsEdge) {
   const Eigen::VectorXd q = testing::reachingDown();
-  const Eigen::Matrix3Xd& centres = pool_->at(0, q, false).points.p_WQ;
+  const Eigen::Matrix3Xd centres = workspace_.at(*model_, q, false).points.p_WQ;  // a copy
   Eigen::AlignedBox3d robot;
   int farthest = -1;  // the obstacle sphere farthest along +x
   for (const int k : model_->obstacleSpheres()) {
@@ -144,12 +147,12 @@ TEST_F(Costs, ZeroRegionsHoldAcrossTheGridsEdge) {
   const ObstacleCost cost(model_,
                           std::make_shared<const geometry::DistanceField>(
                               geometry::DistanceField::build({{"bars", bars}}, options)),
-                          pool_, 0.10);
+                          0.10);
   Eigen::VectorXd e(cost.dim());
-  cost.evaluate(q, e, nullptr, 0);
+  cost.evaluate(q, e, nullptr, &workspace_);
   ASSERT_EQ(e.norm(), 0.0);
   Eigen::VectorXd weights(cost.dof());
-  ASSERT_TRUE(cost.zeroRegion(q, 0, weights));
+  ASSERT_TRUE(cost.zeroRegion(q, &workspace_, weights));
   // Not vacuous: the sphere by the face may move only to it (the grid's face as snapped to its
   // cells; beyond, the bounding box).
   const geometry::DistanceField& field = *cost.field();
@@ -163,23 +166,23 @@ TEST_F(Costs, ZeroRegionsHoldAcrossTheGridsEdge) {
   for (int joint = 0; joint < q.size(); ++joint) {
     Eigen::VectorXd moved = q;
     moved[joint] += weights[joint] > 0.0 ? 1.0 / weights[joint] : 1.0;
-    cost.evaluate(moved, e, nullptr, 0);
+    cost.evaluate(moved, e, nullptr, &workspace_);
     EXPECT_EQ(e.norm(), 0.0) << "joint " << joint;
   }
   for (int trial = 0; trial < 200; ++trial) {
     Eigen::VectorXd step(q.size());
     for (auto& v : step) v = unit(rng);
-    cost.evaluate(q + step / weights.dot(step.cwiseAbs()), e, nullptr, 0);
+    cost.evaluate(q + step / weights.dot(step.cwiseAbs()), e, nullptr, &workspace_);
     EXPECT_EQ(e.norm(), 0.0) << "trial " << trial;
   }
 }
 
 TEST_F(Costs, ObstacleResidualsAreTheHingesGroupedByLink) {
   const auto field = fieldWithBox({5.47, 2.0, 1.25});
-  const ObstacleCost cost(model_, field, pool_, 0.10);
+  const ObstacleCost cost(model_, field, 0.10);
   const Eigen::VectorXd q = testing::reachingDown();
   Eigen::VectorXd e(cost.dim());
-  cost.evaluate(q, e, nullptr, 1);
+  cost.evaluate(q, e, nullptr, &workspace_);
   // |e|^2 is the per-sphere sum of squared hinges (GPMP2's cost), computed here directly.
   robot::KinematicsWorkspace ws(model_->robot());
   robot::forwardKinematics(model_->robot(), ws, q);
@@ -202,7 +205,7 @@ TEST_F(Costs, ObstacleResidualsAreTheHingesGroupedByLink) {
 }
 
 TEST_F(Costs, SelfCollisionJacobianOnActiveAndInactiveBranches) {
-  const SelfCollisionCost cost(model_, pool_, 0.05);
+  const SelfCollisionCost cost(model_, 0.05);
   ASSERT_GT(cost.dim(), 0);
   // Bring robot2 next to robot1 so the arms overlap: bridges 1.2 m apart, arms reaching across.
   Eigen::VectorXd close = testing::reachingDown();
@@ -215,8 +218,9 @@ TEST_F(Costs, SelfCollisionJacobianOnActiveAndInactiveBranches) {
   apart.segment<3>(0) << 3.0, 2.0, 1.0;
   apart.segment<3>(9) << 8.0, 5.0, 1.0;
   Eigen::VectorXd e(cost.dim());
-  Eigen::MatrixXd J;
-  cost.evaluate(apart, e, &J, 0);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Ones(cost.dim(), cost.dof());
+  graph::BlockRef J_ref = J;
+  cost.evaluate(apart, e, &J_ref, &workspace_);
   EXPECT_EQ(e.norm(), 0.0);
   EXPECT_EQ(J.norm(), 0.0);
 }
@@ -230,7 +234,7 @@ TEST_F(Costs, JointLimitJacobianOnBothSidesAndInside) {
   q[4] = 2.6;   // above robot1_joint_2's upper limit (2.44346)
   q[9] = -0.2;  // below bridge2's lower limit (0)
   Eigen::VectorXd e(cost.dim());
-  cost.evaluate(q, e, nullptr, 0);
+  cost.evaluate(q, e, nullptr, &workspace_);
   EXPECT_NEAR(e[4], 2.6 - (2.44346 - 0.01), 1e-12);
   EXPECT_NEAR(e[9], -0.2 - 0.01, 1e-12);
   EXPECT_LE(jacobianError(cost, q, &active), 1e-7);
@@ -240,7 +244,7 @@ TEST_F(Costs, JointLimitJacobianOnBothSidesAndInside) {
 TEST_F(Costs, FactorAdaptersChainTheJacobian) {
   // The box sits where robot1's tool passes, so both adapters see active rows at every sample.
   auto cost =
-      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.35}), pool_, 0.10);
+      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.35}), 0.10);
   const auto noise = graph::NoiseModel::isotropic(cost->dim(), 0.02);
   const int dof = 18;
   std::mt19937 rng(8);
@@ -256,23 +260,11 @@ TEST_F(Costs, FactorAdaptersChainTheJacobian) {
     const InterpolatedCostFactor interpolated(cost, 0, 1, gp::GpInterpolation::at(0.1, 0.25),
                                               noise);
     for (const graph::Factor* factor : std::vector<const graph::Factor*>{&unary, &interpolated}) {
-      std::vector<Eigen::MatrixXd> H;
-      for (std::size_t k = 0; k < factor->keys().size(); ++k) {
-        H.emplace_back(factor->dim(), 2 * dof);
-      }
-      const Eigen::VectorXd e = factor->error(values, &H, {});
+      const Eigen::VectorXd e = factor->error(values);
       ASSERT_GT((e.array() != 0.0).count(), 0) << "trial " << trial;  // not a vacuous check
-      for (std::size_t k = 0; k < factor->keys().size(); ++k) {
-        const Eigen::MatrixXd numeric = testing::centralDifferences(
-            [&](const Eigen::VectorXd& x) {
-              graph::Values v = values;
-              v[k] = x;
-              return factor->error(v, nullptr, {});
-            },
-            values[k], kStep);
-        EXPECT_LE((numeric - H[k]).cwiseAbs().maxCoeff(), kTolerance) << trial << " " << k;
-        EXPECT_GT(H[k].cwiseAbs().maxCoeff(), 0.0);
-      }
+      EXPECT_CORRECT_FACTOR_JACOBIANS(*factor, values, kStep, kTolerance);
+      // With the evaluation's workspace the same numbers (its kinematics cache and buffers).
+      EXPECT_EQ(factor->error(values, nullptr, {&workspace_}), e);
     }
   }
 }
@@ -283,7 +275,7 @@ TEST_F(Costs, FactorAdaptersChainTheJacobian) {
 TEST_F(Costs, FactorZeroRegionsHoldOnTheirBoundary) {
   const int dof = 18;
   auto cost =
-      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.05}), pool_, 0.10);
+      std::make_shared<const ObstacleCost>(model_, fieldWithBox({5.47, 2.0, 1.05}), 0.10);
   const auto noise = graph::NoiseModel::isotropic(cost->dim(), 0.02);
   const UnaryCostFactor unary(cost, 0, noise);
   const InterpolatedCostFactor interpolated(cost, 0, 1, gp::GpInterpolation::at(0.1, 0.25), noise);
@@ -333,14 +325,11 @@ TEST_F(Costs, VelocityLimitHinge) {
   x[dof + 2] = 1.5;
   x[dof + 5] = -2.0;
   x[dof + 7] = 0.9;
-  std::vector<Eigen::MatrixXd> H = {Eigen::MatrixXd(dof, 2 * dof)};
-  const Eigen::VectorXd e = factor.error({x}, &H, {});
+  const Eigen::VectorXd e = factor.error({x});
   EXPECT_NEAR(e[2], 0.5, 1e-12);
   EXPECT_NEAR(e[5], -1.0, 1e-12);
   EXPECT_EQ(e[7], 0.0);
-  const Eigen::MatrixXd numeric = testing::centralDifferences(
-      [&](const Eigen::VectorXd& y) { return factor.error({y}, nullptr, {}); }, x);
-  EXPECT_LE((numeric - H[0]).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_CORRECT_FACTOR_JACOBIANS(factor, graph::Values{x}, 1e-6, 1e-9);
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 // The constant-velocity GP prior and interpolation.
 
 #include "cast/gp/gp_prior.hpp"
-#include "support/finite_difference.hpp"
+#include "support/factor_testing.hpp"
 
 #include <gtest/gtest.h>
 
@@ -37,19 +37,12 @@ TEST(GpPrior, ZeroErrorForConstantVelocityAndJacobiansMatchFiniteDifferences) {
   EXPECT_LT(factor.error(constant_velocity, nullptr, {}).norm(), 1e-12);
 
   const graph::Values values = {randomState(dof, rng), randomState(dof, rng)};
-  std::vector<Eigen::MatrixXd> H = {Eigen::MatrixXd(2 * dof, 2 * dof),
-                                    Eigen::MatrixXd(2 * dof, 2 * dof)};
-  factor.error(values, &H, {});
-  for (int k = 0; k < 2; ++k) {
-    const Eigen::MatrixXd numeric = testing::centralDifferences(
-        [&](const Eigen::VectorXd& x) {
-          graph::Values v = values;
-          v[static_cast<std::size_t>(k)] = x;
-          return factor.error(v, nullptr, {});
-        },
-        values[static_cast<std::size_t>(k)]);
-    EXPECT_LT((numeric - H[static_cast<std::size_t>(k)]).cwiseAbs().maxCoeff(), 1e-8);
-  }
+  EXPECT_CORRECT_FACTOR_JACOBIANS(factor, values, 1e-6, 1e-8);
+  std::vector<Eigen::MatrixXd> H = {Eigen::MatrixXd::Constant(2 * dof, 2 * dof, 7.0),
+                                    Eigen::MatrixXd::Constant(2 * dof, 2 * dof, 7.0)};
+  factor.error(values, &H);  // every entry written: Phi(dt) and -I
+  EXPECT_EQ(H[0], transition(dof, dt));
+  EXPECT_EQ(H[1], -Eigen::MatrixXd::Identity(2 * dof, 2 * dof));
 }
 
 TEST(GpInterpolation, ReproducesEndStatesAndConstantVelocityMotionExactly) {
@@ -79,11 +72,7 @@ TEST(StatePrior, JacobianMatchesFiniteDifferences) {
                                graph::NoiseModel::isotropic(6, 0.1));
   std::mt19937 rng(6);
   const graph::Values values = {randomState(3, rng)};
-  std::vector<Eigen::MatrixXd> H = {Eigen::MatrixXd(6, 6)};
-  prior.error(values, &H, {});
-  const Eigen::MatrixXd numeric = testing::centralDifferences(
-      [&](const Eigen::VectorXd& x) { return prior.error({x}, nullptr, {}); }, values[0]);
-  EXPECT_LT((numeric - H[0]).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_CORRECT_FACTOR_JACOBIANS(prior, values, 1e-6, 1e-8);
 }
 
 TEST(StatePrior, ErrorAndJacobian) {

@@ -4,7 +4,7 @@
 
 #include "cast/gp/measurement_factor.hpp"
 
-#include "support/finite_difference.hpp"
+#include "support/factor_testing.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,6 +14,7 @@ namespace {
 
 using namespace cast;
 using gp::GpInterpolation;
+using gp::InterpolatedJointMeasurementFactor;
 using gp::JointMeasurementFactor;
 
 Eigen::VectorXd randomState(int dof, std::mt19937& rng) {
@@ -23,23 +24,18 @@ Eigen::VectorXd randomState(int dof, std::mt19937& rng) {
   return x;
 }
 
-void expectJacobiansMatch(const JointMeasurementFactor& factor, const graph::Values& values) {
-  std::vector<Eigen::MatrixXd> H;
+// The whole-factor check, and the same blocks when they arrive filled with garbage (the factor
+// writes every entry, so it works outside a solver too).
+void expectJacobiansMatch(const graph::Factor& factor, const graph::Values& values) {
+  EXPECT_CORRECT_FACTOR_JACOBIANS(factor, values, 1e-6, 1e-8);
+  std::vector<Eigen::MatrixXd> zeroed, filled;
   for (const int key : factor.keys()) {
-    H.push_back(Eigen::MatrixXd::Constant(factor.dim(), values[key].size(), 7.0));  // not zeroed
+    zeroed.push_back(Eigen::MatrixXd::Zero(factor.dim(), values[key].size()));
+    filled.push_back(Eigen::MatrixXd::Constant(factor.dim(), values[key].size(), 7.0));
   }
-  factor.error(values, &H, {});
-  for (std::size_t k = 0; k < factor.keys().size(); ++k) {
-    const int key = factor.keys()[k];
-    const Eigen::MatrixXd numeric = cast::testing::centralDifferences(
-        [&](const Eigen::VectorXd& x) {
-          graph::Values v = values;
-          v[key] = x;
-          return factor.error(v, nullptr, {});
-        },
-        values[key]);
-    EXPECT_LT((numeric - H[k]).cwiseAbs().maxCoeff(), 1e-8) << "key " << key;
-  }
+  factor.error(values, &zeroed);
+  factor.error(values, &filled);
+  for (std::size_t k = 0; k < zeroed.size(); ++k) EXPECT_EQ(zeroed[k], filled[k]) << k;
 }
 
 TEST(JointMeasurementFactor, AtASupportStateItMeasuresThatState) {
@@ -67,13 +63,13 @@ TEST(JointMeasurementFactor, BetweenStatesItMeasuresTheGpInterpolation) {
   const Eigen::VectorXd x = at.state(values[0], values[1]);
   const std::vector<int> joints = {1, 2};
   const Eigen::VectorXd positions = (Eigen::VectorXd(2) << x[1], x[2]).finished();
-  const JointMeasurementFactor only_q(0, at, dof, joints, positions, false,
+  const InterpolatedJointMeasurementFactor only_q(0, at, dof, joints, positions, false,
                                       graph::NoiseModel::diagonal(Eigen::Vector2d(0.01, 0.02)));
   EXPECT_LT(only_q.error(values, nullptr, {}).norm(), 1e-14);
   EXPECT_EQ(only_q.keys(), (std::vector<int>{0, 1}));
   const Eigen::VectorXd both =
       (Eigen::VectorXd(4) << x[1], x[2], x[dof + 1], x[dof + 2]).finished();
-  const JointMeasurementFactor with_qd(0, at, dof, joints, both, true,
+  const InterpolatedJointMeasurementFactor with_qd(0, at, dof, joints, both, true,
                                        graph::NoiseModel::isotropic(4, 0.01));
   EXPECT_LT(with_qd.error(values, nullptr, {}).norm(), 1e-14);
   graph::Values moved = values;

@@ -23,8 +23,12 @@ class LinearFactor final : public Factor {
                std::shared_ptr<const NoiseModel> noise)
       : Factor(std::move(keys), std::move(noise)), A_(std::move(A)), b_(std::move(b)) {}
 
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     Eigen::VectorXd e = -b_;
     for (std::size_t k = 0; k < keys().size(); ++k) {
       e.noalias() += A_[k] * values[keys()[k]];
@@ -49,8 +53,12 @@ class RosenbrockFactor final : public Factor {
  public:
   RosenbrockFactor(int x, int y) : Factor({x, y}, NoiseModel::isotropic(2, 1.0)) {}
 
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     const double x = values[keys()[0]][0];
     const double y = values[keys()[1]][0];
     if (H != nullptr) {
@@ -69,8 +77,12 @@ class HingeFactor final : public Factor {
               std::shared_ptr<const NoiseModel> noise)
       : Factor({key}, std::move(noise)), a_(std::move(a)), c_(std::move(c)) {}
 
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     Eigen::VectorXd e(dim());
     const Eigen::VectorXd& x = values[keys()[0]];
     for (int r = 0; r < dim(); ++r) {
@@ -94,8 +106,12 @@ class PaddedFactor final : public Factor {
                std::shared_ptr<const NoiseModel> noise)
       : Factor(inner->keys(), std::move(noise)), inner_(std::move(inner)), rows_(std::move(rows)) {}
 
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext& ctx) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext& ctx) const {
     std::vector<Eigen::MatrixXd> inner_H;
     if (H != nullptr) {
       for (const int key : keys()) {
@@ -131,8 +147,12 @@ class NonFiniteFactor final : public Factor {
         where_(where),
         threshold_(threshold) {}
 
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     const Eigen::VectorXd& x = values[keys()[0]];
     Eigen::VectorXd e = x - target_;
     if (H != nullptr) {

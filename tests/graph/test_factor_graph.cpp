@@ -1,10 +1,11 @@
 #include "cast/graph/factor_graph.hpp"
 
 #include "graph_test_factors.hpp"
-#include "support/finite_difference.hpp"
+#include "support/factor_testing.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <string>
 
@@ -80,22 +81,38 @@ TEST(FactorGraph, ErrorSumsFactorsAndChecksValues) {
       "values[1] has size 3, expected 2");
 }
 
-// The test factors' own Jacobians, with the project's finite-difference helper.
+// The test factors' own Jacobians, with the whole-factor check every factor's test uses.
 TEST(TestFactors, RosenbrockJacobianMatchesCentralDifferences) {
   const RosenbrockFactor factor(0, 1);
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> coordinate(-2.0, 2.0);
   for (int trial = 0; trial < 10; ++trial) {
-    const Eigen::Vector2d xy(coordinate(rng), coordinate(rng));
-    auto f = [&](const Eigen::VectorXd& p) {
-      return factor.error({p.head(1), p.tail(1)}, nullptr, EvalContext{});
-    };
-    std::vector<Eigen::MatrixXd> H{Eigen::MatrixXd(2, 1), Eigen::MatrixXd(2, 1)};
-    factor.error({xy.head(1), xy.tail(1)}, &H, EvalContext{});
-    Eigen::MatrixXd analytic(2, 2);
-    analytic << H[0], H[1];
-    EXPECT_LT((analytic - cast::testing::centralDifferences(f, xy)).cwiseAbs().maxCoeff(), 1e-7);
+    const Values values{Eigen::VectorXd::Constant(1, coordinate(rng)),
+                        Eigen::VectorXd::Constant(1, coordinate(rng))};
+    EXPECT_CORRECT_FACTOR_JACOBIANS(factor, values, 1e-6, 1e-7);
   }
+}
+
+// The check fails where it should: a factor whose Jacobian is off by 1e-3 in one entry.
+TEST(FactorTesting, AWrongJacobianFailsTheCheck) {
+  class Skewed final : public cast::graph::UnaryFactor {
+   public:
+    Skewed() : UnaryFactor(0, NoiseModel::isotropic(2, 1.0)) {}
+
+   private:
+    void evaluateError(const cast::graph::StateRef& x, Eigen::Ref<Eigen::VectorXd> e,
+                       cast::graph::BlockRef* H, const EvalContext&) const override {
+      e << x[0] * x[1], std::sin(x[1]);
+      if (H == nullptr) return;
+      (*H) << x[1], x[0], 0.0, std::cos(x[1]) + 1e-3;
+    }
+  };
+  const Skewed factor;
+  const Values values{Eigen::Vector2d(0.3, -0.7)};
+  const ::testing::AssertionResult result = cast::testing::factorJacobiansMatch(factor, values);
+  EXPECT_FALSE(result);
+  EXPECT_NE(std::string(result.message()).find("entry (1, 1)"), std::string::npos)
+      << result.message();
 }
 
 }  // namespace

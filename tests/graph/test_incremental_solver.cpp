@@ -24,8 +24,12 @@ class RangeFactor final : public Factor {
  public:
   RangeFactor(int key, Eigen::Vector3d centre, double range, double sigma)
       : Factor({key}, NoiseModel::isotropic(1, sigma)), centre_(centre), range_(range) {}
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const EvalContext&) const {
     const Eigen::Vector3d d = values[keys()[0]] - centre_;
     const double n = d.norm();
     if (H != nullptr) (*H)[0] = (d / n).transpose();

@@ -365,8 +365,12 @@ class SineFactor final : public cast::graph::Factor {
  public:
   SineFactor(int a, int b, std::shared_ptr<const NoiseModel> noise)
       : Factor({a, b}, std::move(noise)) {}
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const cast::graph::EvalContext&) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const cast::graph::EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const cast::graph::EvalContext&) const {
     const Eigen::VectorXd& x = values[keys()[0]];
     const Eigen::VectorXd& y = values[keys()[1]];
     if (H != nullptr) {
@@ -492,11 +496,11 @@ TEST(Optimizer, GaussNewtonDivergesWhereLevenbergMarquardtConverges) {
   class Atan final : public cast::graph::Factor {
    public:
     Atan() : Factor({0}, NoiseModel::isotropic(1, 1.0)) {}
-    Eigen::VectorXd error(const Values& v, std::vector<Eigen::MatrixXd>* H,
-                          const cast::graph::EvalContext&) const override {
+    void evaluate(const Values& v, Eigen::Ref<Eigen::VectorXd> e, std::vector<Eigen::MatrixXd>* H,
+                  const cast::graph::EvalContext&) const override {
       const double x = v[0][0];
       if (H != nullptr) (*H)[0](0, 0) = 1.0 / (1.0 + x * x);
-      return Eigen::VectorXd::Constant(1, std::atan(x));
+      e[0] = std::atan(x);
     }
   };
   FactorGraph graph;
@@ -557,18 +561,21 @@ TEST(Optimizer, BadInputsThrow) {
 // Factors that break their contract, or throw.
 class BrokenFactor final : public cast::graph::Factor {
  public:
-  enum class How { kWrongErrorSize, kResizesJacobian, kThrows };
+  enum class How { kResizesJacobian, kThrows };
   BrokenFactor(int key, How how) : Factor({key}, NoiseModel::isotropic(2, 1.0)), how_(how) {}
-  Eigen::VectorXd error(const Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const cast::graph::EvalContext& ctx) const override {
+  void evaluate(const Values& values, Eigen::Ref<Eigen::VectorXd> e,
+                std::vector<Eigen::MatrixXd>* H, const cast::graph::EvalContext& ctx) const override {
+    e = errorOf(values, H, ctx);
+  }
+  Eigen::VectorXd errorOf(const Values& values, std::vector<Eigen::MatrixXd>* H,
+                          const cast::graph::EvalContext&) const {
     if (how_ == How::kThrows && H != nullptr) {
-      throw std::runtime_error("factor failed on thread " + std::to_string(ctx.thread));
+      throw std::runtime_error("factor at key " + std::to_string(keys()[0]) + " failed");
     }
     if (H != nullptr) {
       (*H)[0].setIdentity();
       if (how_ == How::kResizesJacobian) (*H)[0].resize(3, 2);
     }
-    if (how_ == How::kWrongErrorSize && H != nullptr) return Eigen::VectorXd::Zero(3);
     return values[keys()[0]] - Eigen::Vector2d(1.0, 1.0);
   }
 
@@ -578,7 +585,8 @@ class BrokenFactor final : public cast::graph::Factor {
 
 TEST(Optimizer, BrokenFactorsThrowNamingTheFactor) {
   using How = BrokenFactor::How;
-  for (const How how : {How::kWrongErrorSize, How::kResizesJacobian}) {
+  // (An error of the wrong size cannot be written: evaluate() fills a buffer of dim() entries.)
+  for (const How how : {How::kResizesJacobian}) {
     FactorGraph graph;
     graph.addVariable(2);
     graph.add(std::make_shared<BrokenFactor>(0, how));
@@ -588,8 +596,7 @@ TEST(Optimizer, BrokenFactorsThrowNamingTheFactor) {
     } catch (const std::logic_error& e) {
       const std::string text = e.what();
       EXPECT_NE(text.find("factor 0"), std::string::npos) << text;
-      EXPECT_NE(text.find(how == How::kWrongErrorSize ? "expected dim() = 2" : "resized"),
-                std::string::npos)
+      EXPECT_NE(text.find("resized"), std::string::npos)
           << text;
     }
   }
@@ -605,7 +612,7 @@ TEST(Optimizer, BrokenFactorsThrowNamingTheFactor) {
     optimize(graph, Values(8, Eigen::Vector2d::Zero()), options);
     FAIL() << "expected std::runtime_error";
   } catch (const std::runtime_error& e) {
-    EXPECT_STREQ(e.what(), "factor failed on thread 0");  // the lowest thread's exception
+    EXPECT_STREQ(e.what(), "factor at key 0 failed");  // the lowest thread's (its factors first)
   }
 }
 

@@ -5,6 +5,7 @@
 
 #include "cast/planning/gpmp.hpp"
 #include "support/collision_fixture.hpp"
+#include "support/gpmp_fixtures.hpp"
 #include "support/meshes.hpp"
 
 #include <gtest/gtest.h>
@@ -24,16 +25,7 @@ std::shared_ptr<const geometry::DistanceField> field(std::vector<geometry::Field
       geometry::DistanceField::build(std::move(objects), options));
 }
 
-GpmpProblem boxOnTheLine() {
-  GpmpProblem problem;
-  problem.robot = testing::barLabCollision();
-  problem.start = testing::reachingDown();
-  problem.goal = problem.start;
-  problem.start[0] = 3.5;  // robot1's TCP from x 4.97 ...
-  problem.goal[0] = 5.5;   // ... to 6.97 at z 1.56, through the box's top
-  problem.field = field({{"box", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}});
-  return problem;
-}
+using testing::boxOnTheLine;
 
 TEST(Gpmp, ClearsABoxOnTheStraightLine) {
   const GpmpProblem problem = boxOnTheLine();
@@ -80,7 +72,7 @@ TEST(Gpmp, AShortMoveBetweenCloseEndsStaysShort) {
   GpmpOptions options;
   const double straight = (problem.goal - problem.start).norm();
   const GpmpResult result = optimizeTrajectory(problem, options);
-  EXPECT_LT(result.initial_terms.obstacle, 1.0);  // the margins are what the ends can keep
+  EXPECT_LT(result.initial_terms["obstacle"], 1.0);  // the margins are what the ends can keep
   EXPECT_LE(jointPathLength(result.states), 1.2 * straight);
   options.margin_growth = 1.0;
   EXPECT_GT(jointPathLength(optimizeTrajectory(problem, options).states), 1.2 * straight);
@@ -147,8 +139,17 @@ TEST(Gpmp, RejectsMalformedProblems) {
   options.support_states = 1;
   EXPECT_EQ(message(problem, options), "GPMP: need support_states >= 2 and interpolation >= 0");
   options = {};
-  options.sigma_obstacle = 0.0;
-  EXPECT_EQ(message(problem, options), "GPMP: durations, densities and sigmas must be positive");
+  options.qc = 0.0;
+  EXPECT_EQ(message(problem, options), "GPMP: qc must be positive and finite, got 0.000000");
+  options = {};
+  try {
+    options.sigmas.set("obstacle", -1.0);
+    ADD_FAILURE() << "a negative sigma was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "the sigma of cost term 'obstacle' must be positive and finite, got -1.000000");
+  }
+  EXPECT_THROW(options.sigmas.set("no_such_term", 0.1), std::invalid_argument);
   problem.initial = {Eigen::VectorXd::Zero(36)};
   EXPECT_EQ(message(problem, {}), "GPMP: the initial trajectory needs support_states states");
 }

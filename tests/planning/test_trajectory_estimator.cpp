@@ -12,6 +12,7 @@
 #include "cast/planning/replanning.hpp"
 
 #include "support/collision_fixture.hpp"
+#include "support/gpmp_fixtures.hpp"
 #include "support/meshes.hpp"
 
 #include <gtest/gtest.h>
@@ -21,19 +22,7 @@
 namespace cast::planning {
 namespace {
 
-GpmpProblem boxBesideThePath() {
-  GpmpProblem problem;
-  problem.robot = testing::barLabCollision();
-  problem.start = testing::reachingDown();
-  problem.goal = problem.start;
-  problem.start[0] = 3.5;
-  problem.goal[0] = 5.5;
-  geometry::FieldOptions field;
-  field.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
-  problem.field = std::make_shared<const geometry::DistanceField>(geometry::DistanceField::build(
-      {{"box", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45})}}, field));
-  return problem;
-}
+using testing::boxOnTheLine;
 
 // Converged tightly, so that the plan is a minimum of its graph (the planner's own tolerance
 // leaves it on a slope that a re-solve would keep descending).
@@ -45,7 +34,7 @@ GpmpOptions tight() {
 }
 
 struct Planned {
-  GpmpProblem problem = boxBesideThePath();
+  GpmpProblem problem = boxOnTheLine();
   GpmpOptions options = tight();
   GpmpResult result = optimizeTrajectory(problem, options);
 };
@@ -88,13 +77,13 @@ graph::OptimizerOptions batchOptions(int iterations) {
 
 TEST(TrajectoryEstimator, OnAFreeTransitOneIncrementalPassEqualsTheBatchReSolve) {
   // The box well below the path: no hinge is active, the graph is linear where it matters.
-  GpmpProblem problem = boxBesideThePath();
+  GpmpProblem problem = boxOnTheLine();
   geometry::FieldOptions field;
   field.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
   problem.field = std::make_shared<const geometry::DistanceField>(geometry::DistanceField::build(
       {{"box", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 0.3})}}, field));
   const GpmpResult plan = optimizeTrajectory(problem, tight());
-  ASSERT_EQ(plan.final_terms.obstacle, 0.0);
+  ASSERT_EQ(plan.final_terms["obstacle"], 0.0);
   TrajectoryEstimator estimator(problem, tight(), plan.states);
   const graph::Values before = estimator.states();
   const graph::IncrementalReport report = estimator.add({gantryOff(estimator, 3.3, 0.05)});
@@ -111,7 +100,7 @@ TEST(TrajectoryEstimator, OnAFreeTransitOneIncrementalPassEqualsTheBatchReSolve)
 TEST(TrajectoryEstimator, NearAnObstacleTheIncrementalCostMatchesTheBatchReSolve) {
   const Planned& p = planned();
   ASSERT_EQ(p.result.status, graph::OptimizerStatus::kConverged);
-  ASSERT_GT(p.result.final_terms.obstacle, 0.0);  // the box is close: a nonlinear graph
+  ASSERT_GT(p.result.final_terms["obstacle"], 0.0);  // the box is close: a nonlinear graph
   graph::IncrementalOptions options;
   options.relinearize_threshold = 1e-6;
   options.max_passes = 150;
@@ -132,7 +121,7 @@ TEST(TrajectoryEstimator, NearAnObstacleTheIncrementalCostMatchesTheBatchReSolve
   EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-3);
   // The cost fell from where the measurement found the trajectory.
   EXPECT_LT(estimator.solver().error(), estimator.solver().graph().error(before));
-  EXPECT_GT(estimator.terms().measurements, 0.0);
+  EXPECT_GT(estimator.terms()["measurements"], 0.0);
 }
 
 TEST(TrajectoryEstimator, TheFixedPastIsUntouchedAndTheRestFollowsTheMeasurement) {
@@ -343,7 +332,7 @@ TEST(Remainder, ASmallObstacleBetweenCheckedSamplesIsStillCaught) {
 // The plan as the planner leaves it: its optimizer stopped after a few iterations, not at a
 // minimum of the graph, and timed like planMotion's (knot velocities from the positions).
 struct Unconverged {
-  GpmpProblem problem = boxBesideThePath();
+  GpmpProblem problem = boxOnTheLine();
   GpmpOptions options;
   std::vector<Eigen::VectorXd> states;
   double dt = 0.0;

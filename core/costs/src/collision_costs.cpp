@@ -11,7 +11,7 @@ namespace cast::costs {
 namespace {
 
 // Finishes a grouped residual: e = sqrt(sum h^2), J row = sum(h grad h) / e.
-void finishRow(Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J, Eigen::Index row,
+void finishRow(Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J, Eigen::Index row,
                double sum_squares) {
   const double value = std::sqrt(sum_squares);
   e[row] = value;
@@ -27,12 +27,8 @@ void finishRow(Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J, Eigen::Index r
 }  // namespace
 
 ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
-                           std::shared_ptr<const geometry::DistanceField> field,
-                           std::shared_ptr<KinematicsPool> pool, double epsilon)
-    : model_(std::move(model)),
-      field_(std::move(field)),
-      pool_(std::move(pool)),
-      epsilon_(epsilon) {
+                           std::shared_ptr<const geometry::DistanceField> field, double epsilon)
+    : model_(std::move(model)), field_(std::move(field)), epsilon_(epsilon) {
   int last_link = -1;
   for (int k : model_->obstacleSpheres()) {
     const int link = model_->points().points()[static_cast<std::size_t>(k)].link;
@@ -55,12 +51,13 @@ ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
   }
 }
 
-bool ObstacleCost::zeroRegion(const Eigen::VectorXd& q, int thread,
+bool ObstacleCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace,
                               Eigen::Ref<Eigen::VectorXd> weights) const {
   // A sphere of row r moves by at most sum_j reach_rj |dq_j|, and its hinge stays zero while it
   // moves less than the field's free radius at its level (radius + epsilon + interpolation
   // bound); the largest reach / free radius per joint over the rows bounds them all.
-  const KinematicsPool::Slot& slot = pool_->at(thread, q, false);
+  std::unique_ptr<CostWorkspace> local;
+  const auto& slot = CostWorkspace::of(workspace, model_, local).at(*model_, q, false);
   const double bound = field_->interpolationBound();
   weights.setZero();
   for (std::size_t row = 0; row < rows_.size(); ++row) {
@@ -78,11 +75,12 @@ bool ObstacleCost::zeroRegion(const Eigen::VectorXd& q, int thread,
   return true;
 }
 
-void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
-                            Eigen::MatrixXd* J, int thread) const {
-  const KinematicsPool::Slot& slot = pool_->at(thread, q, J != nullptr);
+void ObstacleCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e,
+                            graph::BlockRef* J, graph::Workspace* workspace) const {
+  std::unique_ptr<CostWorkspace> local;
+  const auto& slot = CostWorkspace::of(workspace, model_, local).at(*model_, q, J != nullptr);
   const robot::RobotModel& robot = model_->robot();
-  if (J != nullptr) J->setZero(dim(), dof());
+  if (J != nullptr) J->setZero();
   Eigen::Vector3d gradient;
   const double bound = field_->interpolationBound();
   for (std::size_t row = 0; row < rows_.size(); ++row) {
@@ -115,8 +113,8 @@ void ObstacleCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd
 }
 
 SelfCollisionCost::SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model,
-                                     std::shared_ptr<KinematicsPool> pool, double epsilon)
-    : model_(std::move(model)), pool_(std::move(pool)), epsilon_(epsilon) {
+                                     double epsilon)
+    : model_(std::move(model)), epsilon_(epsilon) {
   int last_link = -1;
   const auto& pairs = model_->pairs();
   for (std::size_t p = 0; p < pairs.size(); ++p) {
@@ -127,12 +125,13 @@ SelfCollisionCost::SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> 
   }
 }
 
-bool SelfCollisionCost::zeroRegion(const Eigen::VectorXd& q, int thread,
+bool SelfCollisionCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace,
                                    Eigen::Ref<Eigen::VectorXd> weights) const {
   // A pair's gap closes by at most sum_j reach_j |dq_j| over the joints that move its links
   // relative to each other; as for the obstacles, the largest reach / slack per joint bounds
   // every pair.
-  const KinematicsPool::Slot& slot = pool_->at(thread, q, false);
+  std::unique_ptr<CostWorkspace> local;
+  const auto& slot = CostWorkspace::of(workspace, model_, local).at(*model_, q, false);
   weights.setZero();
   const auto& pairs = model_->pairs();
   for (std::size_t index = 0; index < pairs.size(); ++index) {
@@ -165,12 +164,13 @@ bool SelfCollisionCost::zeroRegion(const Eigen::VectorXd& q, int thread,
   return true;
 }
 
-void SelfCollisionCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
-                                 Eigen::MatrixXd* J, int thread) const {
-  const KinematicsPool::Slot& slot = pool_->at(thread, q, J != nullptr);
+void SelfCollisionCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e,
+                                 graph::BlockRef* J, graph::Workspace* workspace) const {
+  std::unique_ptr<CostWorkspace> local;
+  const auto& slot = CostWorkspace::of(workspace, model_, local).at(*model_, q, J != nullptr);
   const robot::RobotModel& robot = model_->robot();
   const robot::PointSet& points = model_->points();
-  if (J != nullptr) J->setZero(dim(), dof());
+  if (J != nullptr) J->setZero();
   const auto& pairs = model_->pairs();
   for (std::size_t row = 0; row < rows_.size(); ++row) {
     const auto r = static_cast<Eigen::Index>(row);
@@ -215,22 +215,22 @@ JointLimitCost::JointLimitCost(const robot::RobotModel& model, double margin)
   }
 }
 
-bool JointLimitCost::zeroRegion(const Eigen::VectorXd& q, int,
+bool JointLimitCost::zeroRegion(const graph::StateRef& q, graph::Workspace*,
                                 Eigen::Ref<Eigen::VectorXd> weights) const {
   // Each joint may move by its slack: the sum of the moves over the slacks <= 1 keeps every one
   // within its own (the slacks shrunk by a relative 1e-9, so that a move onto the boundary does
   // not cross it by round-off).
-  const Eigen::VectorXd slack = (q - lower_).cwiseMin(upper_ - q);
-  if (!(slack.minCoeff() > 0.0)) return false;
-  weights = (1.0 + 1e-9) * slack.cwiseInverse();
+  weights = (q - lower_).cwiseMin(upper_ - q);  // the slacks
+  if (!(weights.minCoeff() > 0.0)) return false;
+  weights = (1.0 + 1e-9) * weights.cwiseInverse();
   return true;
 }
 
-void JointLimitCost::evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e,
-                              Eigen::MatrixXd* J, int) const {
+void JointLimitCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e,
+                              graph::BlockRef* J, graph::Workspace*) const {
   e = q - q.cwiseMax(lower_).cwiseMin(upper_);
   if (J != nullptr) {
-    J->setZero(dim(), dof());
+    J->setZero();
     for (Eigen::Index i = 0; i < q.size(); ++i) {
       if (q[i] > upper_[i] || q[i] < lower_[i]) (*J)(i, i) = 1.0;
     }

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <span>
 #include <stdexcept>
-#include <tuple>
 #include <string>
+#include <tuple>
 
 namespace cast::costs {
 namespace {
@@ -55,9 +55,10 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
     : robot_(std::move(robot)),
       spheres_(std::move(spheres)),
       points_(*robot_, centres(spheres_)),
-      motion_bounds_(*robot_,
-                     centreExtents(spheres_.spheres(),
-                                   boundingSpheres(robot_->links().size(), spheres_.spheres()).first)) {
+      motion_bounds_(
+          *robot_,
+          centreExtents(spheres_.spheres(),
+                        boundingSpheres(robot_->links().size(), spheres_.spheres()).first)) {
   const std::size_t link_count = robot_->links().size();
   if (moving_links.empty()) moving_links.assign(link_count, true);
   if (moving_links.size() != link_count) {
@@ -90,31 +91,48 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
   }
 }
 
-KinematicsPool::KinematicsPool(std::shared_ptr<const RobotCollisionModel> model, int threads)
-    : model_(std::move(model)) {
-  for (int t = 0; t < std::max(threads, 1); ++t) {
-    slots_.push_back({robot::KinematicsWorkspace(model_->robot()),
-                      robot::PointKinematics(model_->points()), Eigen::VectorXd(), false});
+CostWorkspace::CostWorkspace(std::shared_ptr<const RobotCollisionModel> model)
+    : model_(std::move(model)),
+      kinematics_{robot::KinematicsWorkspace(model_->robot()),
+                  robot::PointKinematics(model_->points())},
+      configuration_(model_->robot().dof()),
+      weights_(model_->robot().dof()) {}
+
+const CostWorkspace::Kinematics& CostWorkspace::at(const RobotCollisionModel& model,
+                                                   const Eigen::Ref<const Eigen::VectorXd>& q,
+                                                   bool jacobians) {
+  if (&model != model_.get()) {
+    throw std::logic_error("CostWorkspace: made for another collision model");
   }
+  const bool same = valid_ && q_.size() == q.size() && q_ == q;
+  if (!same) robot::forwardKinematics(model_->robot(), kinematics_.ws, q);
+  if (!same || (jacobians && !jacobians_)) {
+    robot::computePointKinematics(model_->robot(), kinematics_.ws, model_->points(),
+                                  kinematics_.points, jacobians);
+    q_ = q;
+    valid_ = true;
+    jacobians_ = jacobians;
+  }
+  return kinematics_;
 }
 
-const KinematicsPool::Slot& KinematicsPool::at(int thread, const Eigen::VectorXd& q,
-                                               bool jacobians) {
-  if (thread < 0 || thread >= threads()) {
-    throw std::out_of_range("KinematicsPool: thread " + std::to_string(thread) + " of " +
-                            std::to_string(threads()));
+CostWorkspace& CostWorkspace::of(graph::Workspace* workspace,
+                                 const std::shared_ptr<const RobotCollisionModel>& model,
+                                 std::unique_ptr<CostWorkspace>& local) {
+  if (workspace != nullptr) {
+    auto* own = dynamic_cast<CostWorkspace*>(workspace);
+    if (own == nullptr) throw std::logic_error("cost factors need a CostWorkspace");
+    return *own;
   }
-  Slot& slot = slots_[static_cast<std::size_t>(thread)];
-  const bool same = slot.valid && slot.q.size() == q.size() && slot.q == q;
-  if (!same) robot::forwardKinematics(model_->robot(), slot.ws, q);
-  if (!same || (jacobians && !slot.jacobians)) {
-    robot::computePointKinematics(model_->robot(), slot.ws, model_->points(), slot.points,
-                                  jacobians);
-    slot.q = q;
-    slot.valid = true;
-    slot.jacobians = jacobians;
-  }
-  return slot;
+  if (!local) local = std::make_unique<CostWorkspace>(model);
+  return *local;
+}
+
+std::function<std::unique_ptr<graph::Workspace>()> workspaceFactory(
+    std::shared_ptr<const RobotCollisionModel> model) {
+  return [model = std::move(model)]() -> std::unique_ptr<graph::Workspace> {
+    return std::make_unique<CostWorkspace>(model);
+  };
 }
 
 }  // namespace cast::costs

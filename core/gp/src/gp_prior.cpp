@@ -57,38 +57,36 @@ Eigen::MatrixXd processInformation(const Eigen::VectorXd& qc, double dt) {
 }
 
 GpPriorFactor::GpPriorFactor(int key_i, int key_j, const Eigen::VectorXd& qc, double dt)
-    : graph::Factor({key_i, key_j}, graph::NoiseModel::information(processInformation(qc, dt))),
+    : graph::BinaryFactor(key_i, key_j, graph::NoiseModel::information(processInformation(qc, dt))),
       dof_(static_cast<int>(qc.size())),
       dt_(dt) {}
 
-Eigen::VectorXd GpPriorFactor::error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
-                                     const graph::EvalContext&) const {
-  const Eigen::VectorXd& x_i = values[keys()[0]];
-  const Eigen::VectorXd& x_j = values[keys()[1]];
+void GpPriorFactor::evaluateError(const graph::StateRef& x_i, const graph::StateRef& x_j,
+                                  Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* H_i,
+                                  graph::BlockRef* H_j, const graph::EvalContext&) const {
   const auto d = dof_;
-  Eigen::VectorXd e(2 * d);
   e.head(d) = x_i.head(d) + dt_ * x_i.tail(d) - x_j.head(d);
   e.tail(d) = x_i.tail(d) - x_j.tail(d);
-  if (H != nullptr) {
-    (*H)[0] = transition(d, dt_);
-    (*H)[1] = -Eigen::MatrixXd::Identity(2 * d, 2 * d);
+  if (H_i != nullptr) {
+    H_i->setIdentity();  // Phi(dt)
+    H_i->topRightCorner(d, d).diagonal().setConstant(dt_);
+    H_j->setZero();
+    H_j->diagonal().setConstant(-1.0);
   }
-  return e;
 }
 
 StatePriorFactor::StatePriorFactor(int key, Eigen::VectorXd target,
                                    std::shared_ptr<const graph::NoiseModel> noise)
-    : graph::Factor({key}, std::move(noise)), target_(std::move(target)) {
+    : graph::UnaryFactor(key, std::move(noise)), target_(std::move(target)) {
   if (target_.size() != dim()) {
     throw std::invalid_argument("StatePriorFactor: target and noise sizes differ");
   }
 }
 
-Eigen::VectorXd StatePriorFactor::error(const graph::Values& values,
-                                        std::vector<Eigen::MatrixXd>* H,
-                                        const graph::EvalContext&) const {
-  if (H != nullptr) (*H)[0] = Eigen::MatrixXd::Identity(dim(), dim());
-  return values[keys()[0]] - target_;
+void StatePriorFactor::evaluateError(const graph::StateRef& x, Eigen::Ref<Eigen::VectorXd> e,
+                                     graph::BlockRef* H_x, const graph::EvalContext&) const {
+  if (H_x != nullptr) H_x->setIdentity();
+  e = x - target_;
 }
 
 GpInterpolation GpInterpolation::at(double tau, double dt) {
@@ -120,9 +118,17 @@ Eigen::VectorXd GpInterpolation::state(const Eigen::VectorXd& x_i,
 
 Eigen::VectorXd GpInterpolation::configuration(const Eigen::VectorXd& x_i,
                                                const Eigen::VectorXd& x_j) const {
+  Eigen::VectorXd q(x_i.size() / 2);
+  configurationInto(x_i, x_j, q);
+  return q;
+}
+
+void GpInterpolation::configurationInto(const Eigen::Ref<const Eigen::VectorXd>& x_i,
+                                        const Eigen::Ref<const Eigen::VectorXd>& x_j,
+                                        Eigen::Ref<Eigen::VectorXd> q) const {
   const auto d = x_i.size() / 2;
-  return lambda(0, 0) * x_i.head(d) + lambda(0, 1) * x_i.tail(d) + psi(0, 0) * x_j.head(d) +
-         psi(0, 1) * x_j.tail(d);
+  q = lambda(0, 0) * x_i.head(d) + lambda(0, 1) * x_i.tail(d) + psi(0, 0) * x_j.head(d) +
+      psi(0, 1) * x_j.tail(d);
 }
 
 }  // namespace cast::gp

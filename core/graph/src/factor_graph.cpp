@@ -1,5 +1,6 @@
 #include "cast/graph/factor_graph.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -39,11 +40,23 @@ void FactorGraph::checkValues(const Values& values) const {
   }
 }
 
+int FactorGraph::largestFactorDim() const {
+  int largest = 0;
+  for (const auto& factor : factors_) largest = std::max(largest, factor->dim());
+  return largest;
+}
+
+std::unique_ptr<Workspace> FactorGraph::makeWorkspace() const {
+  return workspace_factory_ ? workspace_factory_() : nullptr;
+}
+
 double FactorGraph::error(const Values& values) const {
   checkValues(values);
-  const EvalContext ctx;
+  const std::unique_ptr<Workspace> workspace = makeWorkspace();
+  const EvalContext ctx{workspace.get()};
+  Eigen::VectorXd scratch(largestFactorDim());
   double sum = 0.0;
-  for (const auto& factor : factors_) sum += factor->weightedError(values, ctx);
+  for (const auto& factor : factors_) sum += factor->weightedError(values, ctx, scratch);
   return sum;
 }
 

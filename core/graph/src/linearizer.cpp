@@ -33,6 +33,7 @@ Linearizer::Linearizer(const FactorGraph& graph, const BlockSystem& system, int 
   block_terms_.resize(system.blocks().size());
   gradient_terms_.resize(static_cast<std::size_t>(graph.variableCount()));
   scratch_.resize(static_cast<std::size_t>(team_.size()));
+  for (Scratch& s : scratch_) s.workspace = graph.makeWorkspace();
   const int factor_count = static_cast<int>(graph.factors().size());
   for (int f = 0; f < factor_count; ++f) planFactor(f);
   contiguousRanges(factor_seconds_, team_.size(), factor_ranges_);
@@ -99,6 +100,7 @@ void Linearizer::planFactor(int f) {
                   std::max<Eigen::Index>(s.J.cols(), plan.cols));
     }
     if (s.r.size() < plan.dim) {
+      s.e.setZero(plan.dim);
       s.r.setZero(plan.dim);
       s.rows.resize(static_cast<std::size_t>(plan.dim));
       s.row_sums.setZero(plan.dim);
@@ -132,9 +134,10 @@ void Linearizer::addFactor(int f) {
 double Linearizer::error(const Values& values) {
   const auto& factors = graph_.factors();
   team_.run([&](int t) {
-    const EvalContext ctx{t};
+    Scratch& s = scratch_[t];
+    const EvalContext ctx{s.workspace.get()};
     for (int f = factor_ranges_[t]; f < factor_ranges_[t + 1]; ++f) {
-      factor_errors_[f] = factors[f]->weightedError(values, ctx);
+      factor_errors_[f] = factors[f]->weightedError(values, ctx, s.e);
     }
   });
   double sum = 0.0;  // in factor order, as FactorGraph::error
@@ -142,22 +145,18 @@ double Linearizer::error(const Values& values) {
   return sum;
 }
 
-void Linearizer::linearizeFactor(int f, const Values& values, Scratch& s, int thread) {
+void Linearizer::linearizeFactor(int f, const Values& values, Scratch& s) {
   const Factor& factor = *graph_.factors()[f];
   const auto& keys = factor.keys();
   FactorPlan& plan = plans_[f];
   std::vector<Eigen::MatrixXd>& H = s.jacobians[plan.shape];
   for (auto& block : H) block.setZero();
 
-  Eigen::VectorXd e = factor.error(values, &H, EvalContext{thread});
-  if (e.size() != plan.dim) {
-    throw std::logic_error("factor " + std::to_string(f) + ": error() returned " +
-                           std::to_string(e.size()) +
-                           " values, expected dim() = " + std::to_string(plan.dim));
-  }
+  auto e = s.e.head(plan.dim);
+  factor.evaluate(values, e, &H, EvalContext{s.workspace.get()});
   for (std::size_t k = 0; k < keys.size(); ++k) {
     if (H[k].rows() != plan.dim || H[k].cols() != graph_.variableSize(keys[k])) {
-      throw std::logic_error("factor " + std::to_string(f) + ": error() resized its Jacobian " +
+      throw std::logic_error("factor " + std::to_string(f) + ": evaluate() resized its Jacobian " +
                              std::to_string(k));
     }
   }
@@ -209,7 +208,7 @@ Linearizer::Linearization Linearizer::linearize(const Values& values) {
     Scratch& s = scratch_[t];
     for (int f = factor_ranges_[t]; f < factor_ranges_[t + 1]; ++f) {
       const auto start = balance ? Clock::now() : Clock::time_point{};
-      linearizeFactor(f, values, s, t);
+      linearizeFactor(f, values, s);
       if (balance) {
         factor_seconds_[f] = std::chrono::duration<double>(Clock::now() - start).count();
       }
@@ -275,11 +274,12 @@ void Linearizer::evaluate(const Values& values, const std::vector<int>& factors,
   const int parts = splitSubset(factors);
   team_.run([&](int t) {
     if (t >= parts) return;
-    const EvalContext ctx{t};
+    Scratch& s = scratch_[t];
+    const EvalContext ctx{s.workspace.get()};
     for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
       const int f = factors[i];
       const Factor& factor = *graph_.factors()[f];
-      factor_errors_[f] = factor.weightedError(values, ctx);
+      factor_errors_[f] = factor.weightedError(values, ctx, s.e);
       if (!zero_regions || factor_errors_[f] != 0.0 || factor.linear()) continue;
       Eigen::Index size = 0;
       for (const int k : factor.keys()) size += values[k].size();
@@ -299,7 +299,7 @@ Linearizer::Linearization Linearizer::linearize(const Values& values,
     for (int i = subset_ranges_[t]; i < subset_ranges_[t + 1]; ++i) {
       const int f = factors[i];
       const auto start = balance ? Clock::now() : Clock::time_point{};
-      linearizeFactor(f, values, s, t);
+      linearizeFactor(f, values, s);
       if (balance) {
         factor_seconds_[f] = std::chrono::duration<double>(Clock::now() - start).count();
       }

@@ -2,11 +2,11 @@
 // Parallel, deterministic linearization of a factor graph into the normal equations of a
 // BlockSystem. One Linearizer serves one optimize() call or one incremental solver: every buffer
 // is allocated by the constructor (or by addFactor), so that an iteration allocates nothing
-// beyond the error vectors that Factor::error returns.
+// (the factors write into its buffers; each thread evaluates with its own workspace from the
+// graph's factory, EvalContext::workspace).
 //
 // linearize(x) evaluates each factor (threads take contiguous ranges of factors of about equal
-// cost, measured at the previous linearization; EvalContext::thread = their index) into zero-filled
-// per-thread Jacobian scratch, whitens e and H with the noise model, drops the rows that are
+// cost, measured at the previous linearization) into zero-filled per-thread Jacobian scratch, whitens e and H with the noise model, drops the rows that are
 // exactly zero in both (inactive hinges), and stores the factor's upper-triangular J_f^T J_f and
 // J_f^T r_f in its own buffer. assemble() adds those buffers into the values array: threads own
 // contiguous ranges of blocks and sum each block's contributions in factor order, so every entry is
@@ -26,6 +26,7 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <vector>
 
 namespace cast::graph::internal {
@@ -98,12 +99,14 @@ class Linearizer {
   struct Scratch {
     std::vector<std::vector<Eigen::MatrixXd>> jacobians;  // per shape, one matrix per key
     Eigen::MatrixXd J;         // max dim x max cols: kept rows of the whitened Jacobian
+    Eigen::VectorXd e;         // max dim: a factor's error
     Eigen::VectorXd r;         // kept rows of the whitened error
     std::vector<int> rows;     // indices of kept rows
     Eigen::VectorXd row_sums;  // sum of the absolute values of each whitened row
+    std::unique_ptr<Workspace> workspace;  // the factors' (FactorGraph::makeWorkspace)
   };
 
-  void linearizeFactor(int f, const Values& values, Scratch& scratch, int thread);
+  void linearizeFactor(int f, const Values& values, Scratch& scratch);
   void planFactor(int f);  // the plan, shape, scratch sizes and contributions of factor f
   void assembleBlock(Eigen::VectorXd& hessian, int b) const;
   void assembleGradient(Eigen::VectorXd& gradient, int k) const;

@@ -254,8 +254,7 @@ ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& p
   problem.goal = plan.optimized.states.back().head(dof);
   problem.fixed_joints = plan.optimized.fixed_joints;
   GpmpOptions gpmp = options.gpmp;
-  gpmp.sigma_obstacle = plan.optimized.sigma_obstacle;
-  gpmp.sigma_self = plan.optimized.sigma_self;
+  gpmp.sigmas = plan.optimized.sigmas;
   MotionExecution execution(problem, gpmp, plan.optimized.states, options.timing, plan.trajectory);
   InProcessLink link(execution);
   return runSimulatedCell(link, scene.robot->robot(), problem.start, rate_hz, cell);

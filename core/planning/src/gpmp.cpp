@@ -8,9 +8,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <stdexcept>
+#include <string>
 #include <thread>
+#include <utility>
 
 namespace cast::planning {
 namespace {
@@ -40,11 +41,17 @@ void checkOptions(const GpmpProblem& problem, const GpmpOptions& o) {
   if (o.support_states < 2 || o.interpolation < 0) {
     throw std::invalid_argument("GPMP: need support_states >= 2 and interpolation >= 0");
   }
-  for (double v : {o.duration_s, o.sigma_obstacle, o.sigma_self, o.qc, o.sigma_fixed,
-                   o.sigma_limits, o.sigma_velocity, o.velocity_scale, o.interpolation_spacing_m,
-                   o.margin_growth}) {
-    if (!(v > 0.0) || !std::isfinite(v)) {
-      throw std::invalid_argument("GPMP: durations, densities and sigmas must be positive");
+  const std::pair<const char*, double> positive[] = {
+      {"duration_s", o.duration_s},
+      {"qc", o.qc},
+      {"sigma_fixed", o.sigma_fixed},
+      {"velocity_scale", o.velocity_scale},
+      {"interpolation_spacing_m", o.interpolation_spacing_m},
+      {"margin_growth", o.margin_growth}};
+  for (const auto& [name, value] : positive) {
+    if (!(value > 0.0) || !std::isfinite(value)) {
+      throw std::invalid_argument(std::string("GPMP: ") + name +
+                                  " must be positive and finite, got " + std::to_string(value));
     }
   }
   for (int j : problem.fixed_joints) {
@@ -64,58 +71,35 @@ void checkOptions(const GpmpProblem& problem, const GpmpOptions& o) {
   }
 }
 
-// The smallest obstacle clearance of the robot's obstacle spheres at q, as the obstacle cost
-// measures it (field distance less its interpolation bound, less the radius).
-double endClearance(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
-                    const Eigen::VectorXd& q) {
-  robot::KinematicsWorkspace ws(robot.robot());
-  robot::forwardKinematics(robot.robot(), ws, q);
-  double clearance = std::numeric_limits<double>::infinity();
-  const auto spheres = robot.spheres().spheres();
-  for (int k : robot.obstacleSpheres()) {
-    const auto& s = spheres[static_cast<std::size_t>(k)];
-    clearance = std::min(clearance, field.distance(ws.X_WL(s.link) * s.sphere.center) -
-                                        field.interpolationBound() - s.sphere.radius);
-  }
-  return clearance;
-}
-
-// The smallest self clearance over the robot's sphere pairs at q (centre distance less both
-// radii).
-double endSelfClearance(const costs::RobotCollisionModel& robot, const Eigen::VectorXd& q) {
-  robot::KinematicsWorkspace ws(robot.robot());
-  robot::forwardKinematics(robot.robot(), ws, q);
-  const auto spheres = robot.spheres().spheres();
-  auto centre = [&](int k) {
-    const auto& s = spheres[static_cast<std::size_t>(k)];
-    return Eigen::Vector3d(ws.X_WL(s.link) * s.sphere.center);
-  };
-  double clearance = std::numeric_limits<double>::infinity();
-  for (const auto& p : robot.pairs()) {
-    for (int a = p.first_a; a < p.first_a + p.count_a; ++a) {
-      for (int b = p.first_b; b < p.first_b + p.count_b; ++b) {
-        clearance =
-            std::min(clearance, (centre(a) - centre(b)).norm() - robot.radius(a) - robot.radius(b));
-      }
-    }
-  }
-  return clearance;
-}
-
-// Interpolated cost points per interval: enough that no robot point moves more than `spacing`
-// between them along `states` (the largest motion bound of an interval), at most `most`.
-int interpolationFor(const costs::RobotCollisionModel& robot,
-                     const std::vector<Eigen::VectorXd>& states, double spacing, int most) {
+// Per interval of `states`: the largest link motion bound (robot::MotionBounds), m.
+std::vector<double> intervalMotions(const costs::RobotCollisionModel& robot,
+                                    const std::vector<Eigen::VectorXd>& states) {
   const int dof = robot.robot().dof();
-  double motion = 0.0;
+  std::vector<double> motions;
   for (std::size_t i = 0; i + 1 < states.size(); ++i) {
     const Eigen::VectorXd delta = states[i + 1].head(dof) - states[i].head(dof);
+    double motion = 0.0;
     for (const auto& link : robot.obstacleLinks()) {
       motion = std::max(motion, robot.motionBounds().link(link.link, delta));
     }
+    motions.push_back(motion);
   }
+  return motions;
+}
+
+// Interpolated cost points per interval: enough that no robot point moves more than `spacing`
+// between them (the largest of the intervals' motions), at most `most`.
+int interpolationFor(const std::vector<double>& motions, double spacing, int most) {
+  const double motion = motions.empty() ? 0.0 : *std::max_element(motions.begin(), motions.end());
   const double needed = std::ceil(motion / spacing) - 1.0;
   return static_cast<int>(std::clamp(needed, 0.0, static_cast<double>(most)));
+}
+
+// Per support state: the motion from the start, the intervals' motions summed.
+std::vector<double> motionFromStart(const std::vector<double>& motions) {
+  std::vector<double> from_start(motions.size() + 1, 0.0);
+  for (std::size_t i = 0; i < motions.size(); ++i) from_start[i + 1] = from_start[i] + motions[i];
+  return from_start;
 }
 
 }  // namespace
@@ -145,120 +129,60 @@ GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options)
   graph::Values initial = problem.initial.empty()
                               ? straightLine(problem.start, problem.goal, n, options.duration_s)
                               : problem.initial;
-  const int interpolation = interpolationFor(*problem.robot, initial,
-                                             options.interpolation_spacing_m, options.interpolation);
-
-  auto pool = std::make_shared<costs::KinematicsPool>(problem.robot, threads);
-  // The collision margins per support state: epsilon, except near a start or goal closer than
-  // epsilon to an obstacle (or to itself), where the margin grows from that end's clearance by
-  // margin_growth times the robot's motion from that end (the largest link motion bound summed
-  // along the initial trajectory). A clearance can grow no faster than the robot moves, and a
-  // detour that buys it lengthens the path: a short move between two close ends keeps a margin
-  // close to theirs instead of swinging out and back. Quantized down to 5 mm (one cost per
-  // distinct margin).
-  std::vector<double> from_start(static_cast<std::size_t>(n), 0.0);
-  for (int i = 1; i < n; ++i) {
-    const Eigen::VectorXd delta = initial[i].head(dof) - initial[i - 1].head(dof);
-    double motion = 0.0;
-    for (const auto& link : problem.robot->obstacleLinks()) {
-      motion = std::max(motion, problem.robot->motionBounds().link(link.link, delta));
-    }
-    from_start[static_cast<std::size_t>(i)] = from_start[static_cast<std::size_t>(i - 1)] + motion;
+  const std::vector<double> motions = intervalMotions(*problem.robot, initial);
+  const int interpolation =
+      interpolationFor(motions, options.interpolation_spacing_m, options.interpolation);
+  const std::vector<double> from_start = motionFromStart(motions);
+  const std::vector<CostTerm>& list = costTerms();
+  std::vector<std::unique_ptr<CostTermFactors>> terms;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const CostTermSetup setup{problem, options, initial, from_start, options.sigmas.values()[k]};
+    terms.push_back(list[k].build(setup));
   }
-  auto margins = [&](double eps, double c_start, double c_goal) {
-    std::vector<double> out;
-    for (int i = 0; i < n; ++i) {
-      const double moved = from_start[static_cast<std::size_t>(i)];
-      const double e = std::min({eps, c_start + options.margin_growth * moved,
-                                 c_goal + options.margin_growth * (from_start.back() - moved)});
-      out.push_back(std::min(eps, 0.005 * std::floor(std::max(e, 0.0) / 0.005)));
-    }
-    return out;
-  };
-  const std::vector<double> obstacle_margin = margins(
-      options.epsilon_obstacle_m, endClearance(*problem.robot, *problem.field, problem.start),
-      endClearance(*problem.robot, *problem.field, problem.goal));
-  const std::vector<double> self_margin =
-      margins(options.epsilon_self_m, endSelfClearance(*problem.robot, problem.start),
-              endSelfClearance(*problem.robot, problem.goal));
-  std::map<double, std::shared_ptr<costs::ObstacleCost>> obstacle_costs;
-  std::map<double, std::shared_ptr<costs::SelfCollisionCost>> self_costs;
-  std::vector<std::shared_ptr<costs::ObstacleCost>> obstacle_at;
-  std::vector<std::shared_ptr<costs::SelfCollisionCost>> self_at;
-  for (int i = 0; i < n; ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    auto& o = obstacle_costs[obstacle_margin[k]];
-    if (!o) {
-      o = std::make_shared<costs::ObstacleCost>(problem.robot, problem.field, pool,
-                                                obstacle_margin[k]);
-    }
-    obstacle_at.push_back(o);
-    auto& c = self_costs[self_margin[k]];
-    if (!c) c = std::make_shared<costs::SelfCollisionCost>(problem.robot, pool, self_margin[k]);
-    self_at.push_back(c);
-  }
-  // The interpolated costs of an interval use the smaller margin of its two states.
-  auto lowerOf = [](const auto& at, int i) {
-    const auto a = static_cast<std::size_t>(i);
-    return at[a]->epsilon() <= at[a + 1]->epsilon() ? at[a] : at[a + 1];
-  };
-  const auto& obstacle = obstacle_at.front();
-  const auto& self = self_at.front();
-  auto limits = std::make_shared<costs::JointLimitCost>(robot, options.limit_margin);
-  const bool has_obstacle = obstacle->dim() > 0;
-  const auto obstacle_noise =
-      has_obstacle ? graph::NoiseModel::isotropic(obstacle->dim(), options.sigma_obstacle)
-                   : nullptr;
-  const bool has_self = self->dim() > 0;
-  const auto self_noise =
-      has_self ? graph::NoiseModel::isotropic(self->dim(), options.sigma_self) : nullptr;
-  const auto limit_noise = graph::NoiseModel::isotropic(dof, options.sigma_limits);
-  const auto velocity_noise = graph::NoiseModel::isotropic(dof, options.sigma_velocity);
-  const auto fixed_noise = graph::NoiseModel::isotropic(2 * dof, options.sigma_fixed);
-  Eigen::VectorXd v_max(dof);
-  for (int i = 0; i < dof; ++i) {
-    v_max[i] = options.velocity_scale * robot.actuatedJoint(i).limits.velocity;
-  }
-  const Eigen::VectorXd qc = Eigen::VectorXd::Constant(dof, options.qc);
 
   GpmpGraph out;
   graph::FactorGraph& graph = out.graph;
+  graph.setWorkspaceFactory(costs::workspaceFactory(problem.robot));
   for (int i = 0; i < n; ++i) graph.addVariable(2 * dof);
-  Eigen::VectorXd start_state = Eigen::VectorXd::Zero(2 * dof);
-  start_state.head(dof) = problem.start;
-  Eigen::VectorXd goal_state = Eigen::VectorXd::Zero(2 * dof);
-  goal_state.head(dof) = problem.goal;
-  auto add = [&](double CostTerms::*term, std::shared_ptr<const graph::Factor> factor) {
-    graph.add(std::move(factor));
-    out.term_of.push_back(term);
+  FactorList factors;
+  auto add = [&](std::string_view term) {
+    for (auto& factor : factors) {
+      graph.add(std::move(factor));
+      out.term_of.push_back(term);
+    }
+    factors.clear();
   };
-  add(&CostTerms::ends, std::make_shared<gp::StatePriorFactor>(0, start_state, fixed_noise));
-  add(&CostTerms::ends, std::make_shared<gp::StatePriorFactor>(n - 1, goal_state, fixed_noise));
+  const auto fixed_noise = graph::NoiseModel::isotropic(2 * dof, options.sigma_fixed);
+  const std::pair<int, const Eigen::VectorXd*> ends[] = {{0, &problem.start},
+                                                         {n - 1, &problem.goal}};
+  for (const auto& [key, q] : ends) {
+    Eigen::VectorXd state = Eigen::VectorXd::Zero(2 * dof);
+    state.head(dof) = *q;
+    factors.push_back(std::make_shared<gp::StatePriorFactor>(key, state, fixed_noise));
+    add("ends");
+  }
   // Factors in time order: the solver sees a chain.
+  const Eigen::VectorXd qc = Eigen::VectorXd::Constant(dof, options.qc);
   for (int i = 0; i < n; ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    if (has_obstacle) {
-      add(&CostTerms::obstacle,
-          std::make_shared<costs::UnaryCostFactor>(obstacle_at[k], i, obstacle_noise));
+    for (std::size_t k = 0; k < terms.size(); ++k) {
+      if (!terms[k]) continue;
+      terms[k]->atState(i, factors);
+      add(list[k].name);
     }
-    if (has_self) {
-      add(&CostTerms::self, std::make_shared<costs::UnaryCostFactor>(self_at[k], i, self_noise));
-    }
-    add(&CostTerms::limits, std::make_shared<costs::UnaryCostFactor>(limits, i, limit_noise));
-    add(&CostTerms::limits, std::make_shared<costs::VelocityLimitFactor>(i, v_max, velocity_noise));
     if (i + 1 == n) break;
-    add(&CostTerms::prior, std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
+    factors.push_back(std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
+    add("prior");
     for (int j = 1; j <= interpolation; ++j) {
       const auto at = gp::GpInterpolation::at(dt * j / (interpolation + 1), dt);
-      if (has_obstacle) {
-        add(&CostTerms::obstacle, std::make_shared<costs::InterpolatedCostFactor>(
-                                      lowerOf(obstacle_at, i), i, i + 1, at, obstacle_noise));
-      }
-      if (has_self) {
-        add(&CostTerms::self, std::make_shared<costs::InterpolatedCostFactor>(
-                                  lowerOf(self_at, i), i, i + 1, at, self_noise));
+      for (std::size_t k = 0; k < terms.size(); ++k) {
+        if (!terms[k]) continue;
+        terms[k]->atInterpolated(i, at, factors);
+        add(list[k].name);
       }
     }
+  }
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    if (terms[k] && list[k].name == "obstacle") out.obstacle_margins = terms[k]->margins();
   }
   const Eigen::VectorXd lower = robot.lowerLimits();
   const Eigen::VectorXd upper = robot.upperLimits();
@@ -276,22 +200,20 @@ GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options)
   out.initial = std::move(initial);
   out.dt = dt;
   out.interpolation = interpolation;
-  out.obstacle_margins = obstacle_margin;
   out.threads = threads;
   return out;
 }
 
-CostTerms GpmpGraph::terms(const graph::FactorGraph& g, const graph::Values& values) const {
-  CostTerms terms;
+CostReport GpmpGraph::terms(const graph::FactorGraph& g, const graph::Values& values) const {
+  CostReport report;
+  const std::unique_ptr<graph::Workspace> workspace = g.makeWorkspace();
+  const graph::EvalContext ctx{workspace.get()};
+  Eigen::VectorXd scratch(g.largestFactorDim());
   for (std::size_t f = 0; f < g.factors().size(); ++f) {
-    const double e = g.factors()[f]->weightedError(values, graph::EvalContext{});
-    if (f < term_of.size()) {
-      terms.*term_of[f] += e;
-    } else {
-      terms.measurements += e;
-    }
+    const double e = g.factors()[f]->weightedError(values, ctx, scratch);
+    report.add(f < term_of.size() ? term_of[f] : "measurements", e);
   }
-  return terms;
+  return report;
 }
 
 GpmpResult optimizeTrajectory(const GpmpProblem& problem, const GpmpOptions& options) {

@@ -244,7 +244,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     } catch (const TooManySamples& e) {
       return finish(PlanStatus::kInvalidMotionPlan, e.what());
     }
-    result.optimized = {states, gpmp.sigma_obstacle, gpmp.sigma_self, fixed};
+    result.optimized = {states, gpmp.sigmas, fixed};
     result.initial_costs = optimized.initial_terms;
     result.final_costs = optimized.final_terms;
     result.sphere_clearance =
@@ -253,8 +253,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     const auto certify_start = Clock::now();
     result.certificate = scene.certifier->certify(robot, scene.certify, result.trajectory, certify);
     result.timing.certify_ms += msSince(certify_start);
-    gpmp.sigma_obstacle *= 0.5;
-    gpmp.sigma_self *= 0.5;
+    gpmp.sigmas = gpmp.sigmas.strengthened();
     if (!result.certificate.passed()) {
       violation = result.certificate.violation;
       continue;

@@ -14,7 +14,7 @@ namespace {
 graph::IncrementalSolver makeSolver(const GpmpGraph& built, std::vector<Eigen::VectorXd> states,
                                     graph::IncrementalOptions options) {
   built.graph.checkValues(states);
-  options.threads = built.threads;  // the cost factors' kinematics pool has that many slots
+  options.threads = built.threads;  // as the optimizer's (GpmpOptions::threads)
   return graph::IncrementalSolver(built.graph, std::move(states), options);
 }
 
@@ -40,7 +40,7 @@ GpmpGraph withPlanPrior(GpmpGraph built, const std::vector<Eigen::VectorXd>& sta
   for (int i = 1; i + 1 < static_cast<int>(states.size()); ++i) {
     built.graph.add(
         std::make_shared<gp::StatePriorFactor>(i, states[static_cast<std::size_t>(i)], noise));
-    built.term_of.push_back(&CostTerms::plan);
+    built.term_of.push_back("plan");
   }
   return built;
 }
@@ -101,8 +101,8 @@ graph::IncrementalReport TrajectoryEstimator::add(const std::vector<JointMeasure
       } else {
         const int i = std::min(static_cast<int>(std::floor(position)), n - 2);
         const auto at = gp::GpInterpolation::at(z.time_s - i * dt(), dt());
-        factors.push_back(std::make_shared<gp::JointMeasurementFactor>(i, at, dof_, joints, values,
-                                                                       velocities, noise));
+        factors.push_back(std::make_shared<gp::InterpolatedJointMeasurementFactor>(
+            i, at, dof_, joints, values, velocities, noise));
       }
     } catch (const std::invalid_argument& e) {
       bad(e.what());
@@ -119,7 +119,7 @@ void TrajectoryEstimator::fixBefore(double time_s) {
   solver_.fix(0, last);
 }
 
-CostTerms TrajectoryEstimator::terms() const {
+CostReport TrajectoryEstimator::terms() const {
   return built_.terms(solver_.graph(), solver_.estimate());
 }
 

@@ -78,7 +78,9 @@ PlanRequest planRequestFromJson(const nlohmann::json& request, const robot::Robo
 /// (sphere level), "mesh_clearance_m": {"obstacle","self","arm"} (arm: the pairs of one arm
 /// only the meshes check), "closest": {"obstacle": {"distance_m","time_s","link","other"},
 /// "self": {...}, "arm": {...}},
-/// "limits": {"velocity_usage","acceleration_usage"}, "iterations", "warnings"}; otherwise API.md's
+/// "limits": {"velocity_usage","acceleration_usage"}, "iterations", "costs": {"initial","final"}
+/// (the optimizer's error by term, planning::CostReport; empty for scripted moves), "warnings"};
+/// otherwise API.md's
 /// error {"error": {"code","name","message","source": "planner"}} with the timing (and the goal
 /// configuration when IK got that far).
 nlohmann::json planResultJson(const robot::RobotModel& model, const planning::PlanResult& result);

@@ -24,21 +24,19 @@ namespace cast::costs {
 class ObstacleCost final : public ConfigurationCost {
  public:
   ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
-               std::shared_ptr<const geometry::DistanceField> field,
-               std::shared_ptr<KinematicsPool> pool, double epsilon);
+               std::shared_ptr<const geometry::DistanceField> field, double epsilon);
   double epsilon() const { return epsilon_; }
   const std::shared_ptr<const geometry::DistanceField>& field() const { return field_; }
   int dim() const override { return static_cast<int>(rows_.size()); }
   int dof() const override { return model_->robot().dof(); }
-  void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
-                int thread) const override;
-  bool zeroRegion(const Eigen::VectorXd& q, int thread,
+  void evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J,
+                graph::Workspace* workspace) const override;
+  bool zeroRegion(const graph::StateRef& q, graph::Workspace* workspace,
                   Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
   std::shared_ptr<const geometry::DistanceField> field_;
-  std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its obstacle spheres
   std::vector<int> row_link_;           // per row: its link
@@ -48,19 +46,17 @@ class ObstacleCost final : public ConfigurationCost {
 
 class SelfCollisionCost final : public ConfigurationCost {
  public:
-  SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model,
-                    std::shared_ptr<KinematicsPool> pool, double epsilon);
+  SelfCollisionCost(std::shared_ptr<const RobotCollisionModel> model, double epsilon);
   double epsilon() const { return epsilon_; }
   int dim() const override { return static_cast<int>(rows_.size()); }
   int dof() const override { return model_->robot().dof(); }
-  void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
-                int thread) const override;
-  bool zeroRegion(const Eigen::VectorXd& q, int thread,
+  void evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J,
+                graph::Workspace* workspace) const override;
+  bool zeroRegion(const graph::StateRef& q, graph::Workspace* workspace,
                   Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
-  std::shared_ptr<KinematicsPool> pool_;
   double epsilon_;
   std::vector<std::vector<int>> rows_;  // per residual row: its link pairs
   // Per link pair: how fast each joint can close its gap (m per m or rad; robot::MotionBounds).
@@ -73,9 +69,9 @@ class JointLimitCost final : public ConfigurationCost {
   JointLimitCost(const robot::RobotModel& model, double margin);
   int dim() const override { return static_cast<int>(lower_.size()); }
   int dof() const override { return static_cast<int>(lower_.size()); }
-  void evaluate(const Eigen::VectorXd& q, Eigen::Ref<Eigen::VectorXd> e, Eigen::MatrixXd* J,
-                int thread) const override;
-  bool zeroRegion(const Eigen::VectorXd& q, int thread,
+  void evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J,
+                graph::Workspace* workspace) const override;
+  bool zeroRegion(const graph::StateRef& q, graph::Workspace* workspace,
                   Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:

@@ -2,8 +2,9 @@
 // What the collision costs need to know of a robot, built once per plan and shared read-only:
 // the robot, its spheres (including spheres of carried objects) as one PointSet, which spheres
 // face obstacles, the self-collision link pairs with their sphere ranges, and a bounding sphere
-// per link for the broad phase. Per-thread working memory lives in a KinematicsPool.
+// per link for the broad phase. Per-thread working memory lives in a CostWorkspace.
 
+#include "cast/graph/factor.hpp"
 #include "cast/robot/kinematics.hpp"
 #include "cast/robot/motion_bounds.hpp"
 #include "cast/robot/robot_model.hpp"
@@ -11,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include <functional>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -69,31 +71,47 @@ class RobotCollisionModel {
   robot::MotionBounds motion_bounds_;
 };
 
-/// Per-thread kinematics for the costs: FK and all sphere centres, with their Jacobians when
-/// asked, cached for the last configuration each thread evaluated (obstacle and self-collision
-/// costs at the same configuration share one evaluation; an error-only evaluation computes no
-/// Jacobians).
-class KinematicsPool {
+/// Per-thread working memory of the cost factors (a graph::Workspace: a solver makes one per
+/// thread with FactorGraph::setWorkspaceFactory(workspaceFactory(model)) and hands it in through
+/// EvalContext): FK and all sphere centres, with their Jacobians when asked, kept for the last
+/// configuration evaluated (obstacle and self-collision costs at the same configuration share one
+/// evaluation; an error-only evaluation computes no Jacobians), and buffers for the
+/// interpolated factors. One thread uses it at a time.
+class CostWorkspace final : public graph::Workspace {
  public:
-  KinematicsPool(std::shared_ptr<const RobotCollisionModel> model, int threads);
+  explicit CostWorkspace(std::shared_ptr<const RobotCollisionModel> model);
 
-  struct Slot {
+  struct Kinematics {
     robot::KinematicsWorkspace ws;
     robot::PointKinematics points;
-    Eigen::VectorXd q;
-    bool valid = false;
-    bool jacobians = false;  // points.J_WQ_compact holds the Jacobians at q
   };
+  /// The kinematics of `model` at q, with the sphere centres' Jacobians if `jacobians`.
+  /// @throws std::logic_error for a model other than the workspace's.
+  const Kinematics& at(const RobotCollisionModel& model, const Eigen::Ref<const Eigen::VectorXd>& q,
+                       bool jacobians);
+  /// Scratch of dof() entries for a configuration and for zero-region weights.
+  Eigen::VectorXd& configuration() { return configuration_; }
+  Eigen::VectorXd& weights() { return weights_; }
 
-  /// The thread's slot evaluated at q, with the sphere centres' Jacobians if `jacobians`. A pool
-  /// serves one optimization at a time: every factor sharing it must be evaluated with distinct
-  /// thread indices at any moment. @throws std::out_of_range unless 0 <= thread < threads().
-  const Slot& at(int thread, const Eigen::VectorXd& q, bool jacobians);
-  int threads() const { return static_cast<int>(slots_.size()); }
+  /// `workspace` as a CostWorkspace for `model`, or `local` (made for `model` on first use) when
+  /// the evaluation has none (a factor evaluated on its own, in a test or a report).
+  /// @throws std::logic_error for a workspace of another kind.
+  static CostWorkspace& of(graph::Workspace* workspace,
+                           const std::shared_ptr<const RobotCollisionModel>& model,
+                           std::unique_ptr<CostWorkspace>& local);
 
  private:
   std::shared_ptr<const RobotCollisionModel> model_;
-  std::vector<Slot> slots_;
+  Kinematics kinematics_;
+  Eigen::VectorXd q_;  // where kinematics_ was computed
+  bool valid_ = false;
+  bool jacobians_ = false;  // kinematics_.points.J_WQ_compact holds the Jacobians at q_
+  Eigen::VectorXd configuration_;
+  Eigen::VectorXd weights_;
 };
+
+/// The factory a graph of cost factors of `model` makes its workspaces with.
+std::function<std::unique_ptr<graph::Workspace>()> workspaceFactory(
+    std::shared_ptr<const RobotCollisionModel> model);
 
 }  // namespace cast::costs

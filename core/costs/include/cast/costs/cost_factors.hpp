@@ -14,45 +14,56 @@
 
 namespace cast::costs {
 
-class UnaryCostFactor final : public graph::Factor {
+class UnaryCostFactor final : public graph::UnaryFactor {
  public:
+  /// @throws std::invalid_argument if the noise's size is not the cost's.
   UnaryCostFactor(std::shared_ptr<const ConfigurationCost> cost, int key,
                   std::shared_ptr<const graph::NoiseModel> noise);
-  Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const graph::EvalContext& ctx) const override;
-  bool zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
-                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
+  void evaluateError(const graph::StateRef& x, Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* H_x,
+                     const graph::EvalContext& ctx) const override;
+  bool zeroRegionAt(const graph::StateRef& x, const graph::EvalContext& ctx,
+                    Eigen::Ref<Eigen::VectorXd> weights) const override;
+
   std::shared_ptr<const ConfigurationCost> cost_;
 };
 
-class InterpolatedCostFactor final : public graph::Factor {
+class InterpolatedCostFactor final : public graph::BinaryFactor {
  public:
+  /// @throws std::invalid_argument if the noise's size is not the cost's.
   InterpolatedCostFactor(std::shared_ptr<const ConfigurationCost> cost, int key_i, int key_j,
                          const gp::GpInterpolation& interpolation,
                          std::shared_ptr<const graph::NoiseModel> noise);
-  Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const graph::EvalContext& ctx) const override;
-  bool zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
-                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
+  void evaluateError(const graph::StateRef& x_i, const graph::StateRef& x_j,
+                     Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* H_i, graph::BlockRef* H_j,
+                     const graph::EvalContext& ctx) const override;
+  bool zeroRegionAt(const graph::StateRef& x_i, const graph::StateRef& x_j,
+                    const graph::EvalContext& ctx,
+                    Eigen::Ref<Eigen::VectorXd> weights) const override;
+  // q(tau) into the evaluation's configuration buffer (or `local`, made when it has none).
+  Eigen::Ref<Eigen::VectorXd> interpolate(const graph::StateRef& x_i, const graph::StateRef& x_j,
+                                          const graph::EvalContext& ctx,
+                                          Eigen::VectorXd& local) const;
+
   std::shared_ptr<const ConfigurationCost> cost_;
   gp::GpInterpolation interpolation_;
 };
 
-class VelocityLimitFactor final : public graph::Factor {
+class VelocityLimitFactor final : public graph::UnaryFactor {
  public:
   /// `v_max` per joint (> 0). @throws std::invalid_argument otherwise.
   VelocityLimitFactor(int key, Eigen::VectorXd v_max,
                       std::shared_ptr<const graph::NoiseModel> noise);
-  Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const graph::EvalContext& ctx) const override;
-  bool zeroRegion(const graph::Values& values, const graph::EvalContext& ctx,
-                  Eigen::Ref<Eigen::VectorXd> weights) const override;
 
  private:
+  void evaluateError(const graph::StateRef& x, Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* H_x,
+                     const graph::EvalContext& ctx) const override;
+  bool zeroRegionAt(const graph::StateRef& x, const graph::EvalContext& ctx,
+                    Eigen::Ref<Eigen::VectorXd> weights) const override;
+
   Eigen::VectorXd v_max_;
 };
 

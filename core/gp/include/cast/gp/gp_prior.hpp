@@ -26,27 +26,30 @@ Eigen::MatrixXd processInformation(const Eigen::VectorXd& qc, double dt);
 
 /// The prior between consecutive support states: e = Phi(dt) x_i - x_{i+1} with information
 /// Q(dt)^-1. @throws std::invalid_argument for dt <= 0 or a non-positive density.
-class GpPriorFactor final : public graph::Factor {
+class GpPriorFactor final : public graph::BinaryFactor {
  public:
   GpPriorFactor(int key_i, int key_j, const Eigen::VectorXd& qc, double dt);
-  Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const graph::EvalContext& ctx) const override;
   bool linear() const override { return true; }
 
  private:
+  void evaluateError(const graph::StateRef& x_i, const graph::StateRef& x_j,
+                     Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* H_i, graph::BlockRef* H_j,
+                     const graph::EvalContext& ctx) const override;
+
   int dof_;
   double dt_;
 };
 
 /// Fixes a state: e = x - target with the given noise (start and goal priors).
-class StatePriorFactor final : public graph::Factor {
+class StatePriorFactor final : public graph::UnaryFactor {
  public:
   StatePriorFactor(int key, Eigen::VectorXd target, std::shared_ptr<const graph::NoiseModel> noise);
-  Eigen::VectorXd error(const graph::Values& values, std::vector<Eigen::MatrixXd>* H,
-                        const graph::EvalContext& ctx) const override;
   bool linear() const override { return true; }
 
  private:
+  void evaluateError(const graph::StateRef& x, Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* H_x,
+                     const graph::EvalContext& ctx) const override;
+
   Eigen::VectorXd target_;
 };
 
@@ -68,6 +71,10 @@ struct GpInterpolation {
   Eigen::VectorXd state(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j) const;
   /// q(tau) only (first d entries of state()).
   Eigen::VectorXd configuration(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j) const;
+  /// q(tau) into `q` (d entries), without allocating.
+  void configurationInto(const Eigen::Ref<const Eigen::VectorXd>& x_i,
+                         const Eigen::Ref<const Eigen::VectorXd>& x_j,
+                         Eigen::Ref<Eigen::VectorXd> q) const;
 };
 
 }  // namespace cast::gp

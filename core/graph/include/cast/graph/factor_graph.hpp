@@ -4,6 +4,7 @@
 
 #include "cast/graph/factor.hpp"
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -24,9 +25,18 @@ class FactorGraph {
   int variableSize(int key) const { return sizes_[key]; }
   const std::vector<int>& variableSizes() const { return sizes_; }
   const std::vector<std::shared_ptr<const Factor>>& factors() const { return factors_; }
+  /// The largest error size of the factors (0 without factors): scratch for their errors.
+  int largestFactorDim() const;
+
+  /// How a solver makes the per-thread working memory its factors evaluate with (one workspace
+  /// per thread, EvalContext::workspace); none by default (factors that need no scratch).
+  using WorkspaceFactory = std::function<std::unique_ptr<Workspace>()>;
+  void setWorkspaceFactory(WorkspaceFactory factory) { workspace_factory_ = std::move(factory); }
+  /// A new workspace from the factory; null without one.
+  std::unique_ptr<Workspace> makeWorkspace() const;
 
   /// 0.5 sum over factors of |W e|^2, summed in factor order (deterministic; bit-identical to the
-  /// optimizer's error of the same values). Evaluates factors with EvalContext{thread = 0}.
+  /// optimizer's error of the same values). Evaluates factors with one workspace of its own.
   /// @throws std::invalid_argument if `values` does not match the variables ("values[3] has size
   /// 5, expected 6").
   double error(const Values& values) const;
@@ -37,6 +47,7 @@ class FactorGraph {
  private:
   std::vector<int> sizes_;
   std::vector<std::shared_ptr<const Factor>> factors_;
+  WorkspaceFactory workspace_factory_;
 };
 
 }  // namespace cast::graph

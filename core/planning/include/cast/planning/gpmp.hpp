@@ -3,19 +3,20 @@
 // support states x_i = [q_i; qdot_i] of the whole stacked robot, with
 //  - start and goal priors (configuration and zero velocity, sigma_fixed),
 //  - the constant-velocity GP prior between consecutive states (Qc = qc I),
-//  - obstacle and self-collision hinge costs at every support state and at K GP-interpolated
-//    points inside every interval (the margins grow from a start or goal that is closer to an
-//    obstacle than the margin with the robot's motion from it, GpmpOptions::margin_growth). K is
-//    what the initial trajectory needs for no robot point to move more than
-//    `interpolation_spacing_m` between cost points (the largest motion bound of an interval,
-//    robot::MotionBounds), at most `interpolation`,
-//  - joint-limit hinges at support states (and projection of every iterate into the limits),
-//    velocity-limit hinges at support states,
+//  - the cost terms of costTerms() (cost_terms.hpp: obstacle and self-collision hinges at every
+//    support state and at K GP-interpolated points inside every interval, their margins grown
+//    from a start or goal closer than the margin with the robot's motion from it,
+//    GpmpOptions::margin_growth; joint position and velocity limit hinges at support states),
+//    each with its sigma (GpmpOptions::sigmas). K is what the initial trajectory needs for no
+//    robot point to move more than `interpolation_spacing_m` between cost points (the largest
+//    motion bound of an interval, robot::MotionBounds), at most `interpolation`,
+//  - and every iterate projected into the joint limits,
 // optimized by Levenberg-Marquardt (core/graph). Times: dt = duration / (N - 1).
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
 #include "cast/graph/optimizer.hpp"
+#include "cast/planning/cost_terms.hpp"
 
 #include <Eigen/Core>
 
@@ -48,14 +49,11 @@ struct GpmpOptions {
   /// docs/optimizer.md).
   double margin_growth = 0.2;
   double epsilon_self_m = 0.05;  ///< self-collision hinge: d_safe = r_a + r_b + epsilon
-  double sigma_obstacle = 0.02;
-  double sigma_self = 0.02;
-  double qc = 1.0;            ///< GP power-spectral density (per joint)
-  double sigma_fixed = 1e-4;  ///< start and goal priors
-  double sigma_limits = 1e-3;
-  double limit_margin = 0.0;
-  double sigma_velocity = 1e-2;
-  double velocity_scale = 1.0;        ///< velocity hinge at this fraction of the joint limits
+  TermSigmas sigmas;             ///< each cost term's sigma (costTerms()' defaults)
+  double qc = 1.0;               ///< GP power-spectral density (per joint)
+  double sigma_fixed = 1e-4;     ///< start and goal priors
+  double limit_margin = 0.0;     ///< joint limit hinge: this far inside the limits
+  double velocity_scale = 1.0;   ///< velocity hinge at this fraction of the joint limits
   int threads = 0;                    ///< 0: all hardware threads; results do not depend on it
   graph::OptimizerOptions optimizer;  ///< iteration cap, stopping, deadline, cancel
 };
@@ -72,28 +70,16 @@ struct GpmpProblem {
   std::vector<int> fixed_joints;
 };
 
-/// The error 0.5 |W e|^2 of the optimizer's factors, by term.
-struct CostTerms {
-  double prior = 0.0;         ///< the GP prior between support states (smoothness)
-  double obstacle = 0.0;      ///< obstacle hinges, at support states and interpolated
-  double self = 0.0;          ///< self-collision hinges, likewise
-  double limits = 0.0;        ///< joint position and velocity limit hinges
-  double ends = 0.0;          ///< the start and goal priors
-  double measurements = 0.0;  ///< execution: the measurement factors (TrajectoryEstimator)
-  double plan = 0.0;          ///< execution: the prior tying the estimate to the plan (PlanPrior)
-  double total() const { return prior + obstacle + self + limits + ends + measurements + plan; }
-};
-
 struct GpmpResult {
   std::vector<Eigen::VectorXd> states;  ///< N support states [q; qdot]
   double dt = 0.0;
   int interpolation = 0;                 ///< K, the interpolated cost points per interval used
-  std::vector<double> obstacle_margins;  ///< per support state (m)
+  std::vector<double> obstacle_margins;  ///< per support state (m): the obstacle term's margins
   graph::OptimizerStatus status = graph::OptimizerStatus::kFailed;
   double initial_error = 0.0;
   double final_error = 0.0;
-  CostTerms initial_terms;  ///< at the initial trajectory (projected into the limits)
-  CostTerms final_terms;    ///< at the result
+  CostReport initial_terms;  ///< at the initial trajectory (projected into the limits)
+  CostReport final_terms;    ///< at the result
   std::vector<graph::IterationReport> iterations;
   double setup_ms = 0.0;  ///< building the graph
   double optimize_ms = 0.0;
@@ -110,11 +96,11 @@ struct GpmpGraph {
   int threads = 1;                       ///< resolved from GpmpOptions::threads
   /// Into the joint limits, with the fixed joints at their start values and at rest.
   std::function<void(graph::Values&)> project;
-  /// The term of each of the graph's factors, in graph order.
-  std::vector<double CostTerms::*> term_of;
+  /// The term of each of the graph's factors, in graph order (CostReport's names).
+  std::vector<std::string_view> term_of;
   /// The error of `g` (this graph, possibly with factors added after term_of's) at `values`, by
-  /// term; the added factors count as measurements.
-  CostTerms terms(const graph::FactorGraph& g, const graph::Values& values) const;
+  /// term; the added factors count as "measurements".
+  CostReport terms(const graph::FactorGraph& g, const graph::Values& values) const;
 };
 
 /// @throws std::invalid_argument as optimizeTrajectory does.

@@ -71,7 +71,8 @@ struct PlanOptions {
   IkOptions ik;
   CertifyOptions certify;
   double clearance_m = 0.10;  ///< the target (the seed paper's); missing it is a warning
-  /// Optimizations per plan: the first, then each with sigma_obstacle and sigma_self halved, while
+  /// Optimizations per plan: the first, then each with every cost term's sigma times its
+  /// attempt_scale (cost_terms.hpp: the collision terms' halved, 4x their weight), while
   /// the result collides, breaks a limit, or misses the clearance target somewhere other than at
   /// its start or goal (where stronger weights cannot help).
   int attempts = 3;
@@ -96,16 +97,15 @@ struct PlanResult {
   /// path the optimizer starts from (after its shortcutting); 0 without a seed.
   double seed_length = 0.0;
   /// The optimizer's cost terms before and after the optimization that gave the trajectory.
-  CostTerms initial_costs, final_costs;
+  CostReport initial_costs, final_costs;
   std::vector<std::string> warnings;
   /// What execution rebuilds the optimizer's graph from (TrajectoryEstimator): the support states
   /// the trajectory was timed from (positions optimized, velocities from the positions, ends
-  /// exact), the attempt's collision sigmas, and the joints held at their start. Empty for
+  /// exact), the attempt's cost-term sigmas, and the joints held at their start. Empty for
   /// scripted moves.
   struct Optimized {
     std::vector<Eigen::VectorXd> states;
-    double sigma_obstacle = 0.0;
-    double sigma_self = 0.0;
+    TermSigmas sigmas;
     std::vector<int> fixed_joints;
   } optimized;
   struct Timing {

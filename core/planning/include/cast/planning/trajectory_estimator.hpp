@@ -74,7 +74,7 @@ class TrajectoryEstimator {
   /// optimizer's projection): the estimate's soft limit costs may leave them a little.
   void project(std::vector<Eigen::VectorXd>& states) const { built_.project(states); }
   /// The graph's error at the estimate, by term (measurements included).
-  CostTerms terms() const;
+  CostReport terms() const;
   const graph::IncrementalSolver& solver() const { return solver_; }
 
  private:
