@@ -119,75 +119,83 @@ std::vector<Eigen::VectorXd> straightLine(const Eigen::VectorXd& start, const Ei
   return states;
 }
 
-GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options) {
-  checkOptions(problem, options);
-  const robot::RobotModel& robot = problem.robot->robot();
-  const int dof = robot.dof();
-  const int n = options.support_states;
-  const double dt = options.duration_s / (n - 1);
-  const int threads = threadCount(options.threads);
-  graph::Values initial = problem.initial.empty()
-                              ? straightLine(problem.start, problem.goal, n, options.duration_s)
-                              : problem.initial;
-  const std::vector<double> motions = intervalMotions(*problem.robot, initial);
-  const int interpolation =
-      interpolationFor(motions, options.interpolation_spacing_m, options.interpolation);
-  const std::vector<double> from_start = motionFromStart(motions);
+namespace {
+
+// Each listed term's factors for this problem (null where it has none), in costTerms() order.
+std::vector<std::unique_ptr<CostTermFactors>> buildTerms(const GpmpProblem& problem,
+                                                         const GpmpOptions& options,
+                                                         const graph::Values& initial,
+                                                         const std::vector<double>& from_start) {
   const std::vector<CostTerm>& list = costTerms();
   std::vector<std::unique_ptr<CostTermFactors>> terms;
   for (std::size_t k = 0; k < list.size(); ++k) {
     const CostTermSetup setup{problem, options, initial, from_start, options.sigmas.values()[k]};
     terms.push_back(list[k].build(setup));
   }
+  return terms;
+}
 
-  GpmpGraph out;
-  graph::FactorGraph& graph = out.graph;
-  graph.setWorkspaceFactory(costs::workspaceFactory(problem.robot));
-  for (int i = 0; i < n; ++i) graph.addVariable(2 * dof);
-  FactorList factors;
-  auto add = [&](std::string_view term) {
-    for (auto& factor : factors) {
-      graph.add(std::move(factor));
-      out.term_of.push_back(term);
+// Appends factors to a graph with the name of their term.
+class ChainBuilder {
+ public:
+  explicit ChainBuilder(GpmpGraph& out) : out_(out) {}
+  FactorList& factors() { return factors_; }
+  void add(std::string_view term) {
+    for (auto& factor : factors_) {
+      out_.graph.add(std::move(factor));
+      out_.term_of.push_back(term);
     }
-    factors.clear();
-  };
+    factors_.clear();
+  }
+
+ private:
+  GpmpGraph& out_;
+  FactorList factors_;
+};
+
+// The factors in time order (the solver sees a chain): the end priors, then per support state the
+// terms' factors there, the GP prior to the next state and the terms' interpolated factors.
+void addChain(const GpmpProblem& problem, const GpmpOptions& options, int interpolation,
+              const std::vector<std::unique_ptr<CostTermFactors>>& terms, GpmpGraph& out) {
+  const int dof = problem.robot->robot().dof();
+  const int n = options.support_states;
+  const std::vector<CostTerm>& list = costTerms();
+  ChainBuilder chain(out);
   const auto fixed_noise = graph::NoiseModel::isotropic(2 * dof, options.sigma_fixed);
   const std::pair<int, const Eigen::VectorXd*> ends[] = {{0, &problem.start},
                                                          {n - 1, &problem.goal}};
   for (const auto& [key, q] : ends) {
     Eigen::VectorXd state = Eigen::VectorXd::Zero(2 * dof);
     state.head(dof) = *q;
-    factors.push_back(std::make_shared<gp::StatePriorFactor>(key, state, fixed_noise));
-    add("ends");
+    chain.factors().push_back(std::make_shared<gp::StatePriorFactor>(key, state, fixed_noise));
+    chain.add("ends");
   }
-  // Factors in time order: the solver sees a chain.
   const Eigen::VectorXd qc = Eigen::VectorXd::Constant(dof, options.qc);
   for (int i = 0; i < n; ++i) {
     for (std::size_t k = 0; k < terms.size(); ++k) {
       if (!terms[k]) continue;
-      terms[k]->atState(i, factors);
-      add(list[k].name);
+      terms[k]->atState(i, chain.factors());
+      chain.add(list[k].name);
     }
     if (i + 1 == n) break;
-    factors.push_back(std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, dt));
-    add("prior");
+    chain.factors().push_back(std::make_shared<gp::GpPriorFactor>(i, i + 1, qc, out.dt));
+    chain.add("prior");
     for (int j = 1; j <= interpolation; ++j) {
-      const auto at = gp::GpInterpolation::at(dt * j / (interpolation + 1), dt);
+      const auto at = gp::GpInterpolation::at(out.dt * j / (interpolation + 1), out.dt);
       for (std::size_t k = 0; k < terms.size(); ++k) {
         if (!terms[k]) continue;
-        terms[k]->atInterpolated(i, at, factors);
-        add(list[k].name);
+        terms[k]->atInterpolated(i, at, chain.factors());
+        chain.add(list[k].name);
       }
     }
   }
-  for (std::size_t k = 0; k < terms.size(); ++k) {
-    if (terms[k] && list[k].name == "obstacle") out.obstacle_margins = terms[k]->margins();
-  }
-  const Eigen::VectorXd lower = robot.lowerLimits();
-  const Eigen::VectorXd upper = robot.upperLimits();
-  out.project = [lower, upper, dof, fixed = problem.fixed_joints,
-                 start = problem.start](graph::Values& values) {
+}
+
+// Into the joint limits, with the fixed joints at their start values and at rest.
+std::function<void(graph::Values&)> limitProjection(const GpmpProblem& problem) {
+  const robot::RobotModel& robot = problem.robot->robot();
+  return [lower = robot.lowerLimits(), upper = robot.upperLimits(), dof = robot.dof(),
+          fixed = problem.fixed_joints, start = problem.start](graph::Values& values) {
     for (Eigen::VectorXd& x : values) {
       x.head(dof) = x.head(dof).cwiseMax(lower).cwiseMin(upper);
       for (int j : fixed) {
@@ -196,11 +204,35 @@ GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options)
       }
     }
   };
+}
+
+}  // namespace
+
+GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options) {
+  checkOptions(problem, options);
+  const int n = options.support_states;
+  graph::Values initial = problem.initial.empty()
+                              ? straightLine(problem.start, problem.goal, n, options.duration_s)
+                              : problem.initial;
+  const std::vector<double> motions = intervalMotions(*problem.robot, initial);
+  const std::vector<std::unique_ptr<CostTermFactors>> terms =
+      buildTerms(problem, options, initial, motionFromStart(motions));
+
+  GpmpGraph out;
+  out.dt = options.duration_s / (n - 1);
+  out.interpolation =
+      interpolationFor(motions, options.interpolation_spacing_m, options.interpolation);
+  out.threads = threadCount(options.threads);
+  out.graph.setWorkspaceFactory(costs::workspaceFactory(problem.robot));
+  for (int i = 0; i < n; ++i) out.graph.addVariable(2 * problem.robot->robot().dof());
+  addChain(problem, options, out.interpolation, terms, out);
+  const std::vector<CostTerm>& list = costTerms();
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    if (terms[k] && list[k].name == "obstacle") out.obstacle_margins = terms[k]->margins();
+  }
+  out.project = limitProjection(problem);
   out.project(initial);
   out.initial = std::move(initial);
-  out.dt = dt;
-  out.interpolation = interpolation;
-  out.threads = threads;
   return out;
 }
 
