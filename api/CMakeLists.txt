@@ -7,6 +7,7 @@ add_library(cast_api
   src/robot_json.cpp
   src/frame_json.cpp
   src/plan_json.cpp
+  src/plan_options.cpp
   src/trajectory_formats.cpp
   src/assembly_json.cpp
   src/plots_svg.cpp

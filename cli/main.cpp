@@ -4,6 +4,7 @@
 
 #include "arguments.hpp"
 #include "cable_commands.hpp"
+#include "cast/api/plan_options.hpp"
 #include "execute_command.hpp"
 #include "geometry_commands.hpp"
 #include "plan_commands.hpp"
@@ -43,6 +44,8 @@ commands:
                                               rest shapes of an arm's cable housing (XPBD)
   cable train DATA [--hidden 32,32] [--seed 1] [--out FILE]
                                               train the housing's network on simulated data
+  options                                     the plan options (name, type, default, accepted
+                                              values, unit, meaning) as docs/API.md's table
   help                                        this text
 
 See docs/CLI.md for the output formats.
@@ -67,6 +70,11 @@ int dispatch(const std::vector<std::string>& args) {
     if (!rest.empty() && rest[0] == "simulate") return cast::cli::runCableSimulate(rest.subspan(1));
     if (!rest.empty() && rest[0] == "train") return cast::cli::runCableTrain(rest.subspan(1));
     throw UsageError("cable: expected 'cable simulate' or 'cable train' (try 'cast help')");
+  }
+  if (command == "options") {
+    if (!rest.empty()) throw UsageError("options: takes no arguments, got '" + rest[0] + "'");
+    std::cout << cast::api::planOptionsMarkdown();
+    return 0;
   }
   if (command == "fk") return cast::cli::runForwardKinematics(rest);
   if (command == "spheres") return cast::cli::runSpheres(rest);

@@ -66,7 +66,7 @@ struct Loaded {
 };
 
 std::shared_ptr<const robot::RobotModel> sceneRobot(const api::Scene& scene) {
-  return loadRobotArgument(scene.robot.empty() ? std::string("bar_lab") : scene.robot);
+  return loadRobotArgument(scene.robotId());
 }
 
 std::unique_ptr<planning::Workspace> buildWorkspace(

@@ -32,25 +32,6 @@ double finiteNumber(const json& value, const std::string& path) {
   return value.get<double>();
 }
 
-double positive(const json& value, const std::string& path) {
-  const double x = finiteNumber(value, path);
-  if (x <= 0.0) invalid(path, "expected a positive number");
-  return x;
-}
-
-// A finite number in [lo, hi]: the bound of an option that multiplies work or memory.
-double numberIn(const json& value, const std::string& path, double lo, double hi) {
-  const double x = finiteNumber(value, path);
-  if (x < lo || x > hi) {
-    invalid(path, "expected a number in [" + json(lo).dump() + ", " + json(hi).dump() + "], got " +
-                      json(x).dump());
-  }
-  return x;
-}
-
-// The optimizer's cost points: support states x (interpolated points + 1).
-constexpr int kMaxCostPoints = 20000;
-
 int integerIn(const json& value, const std::string& path, int lo, int hi) {
   if (!value.is_number_integer() || value.get<long long>() < lo || value.get<long long>() > hi) {
     invalid(path,
@@ -173,53 +154,6 @@ std::map<std::string, planning::GroupGoal> goalFromJson(const json& value, const
     goals[name] = goal;
   }
   return goals;
-}
-
-planning::PlanOptions planOptionsFromJson(const json& value, const std::string& path) {
-  planning::PlanOptions o;
-  if (!value.is_object()) invalid(path, "expected an object of plan options");
-  for (const auto& [key, v] : value.items()) {
-    const std::string p = jsonPointerChild(path, key);
-    if (key == "support_states") {
-      o.gpmp.support_states = integerIn(v, p, 3, 1000);
-    } else if (key == "interpolation") {
-      o.gpmp.interpolation = integerIn(v, p, 0, 100);
-    } else if (key == "clearance_m") {
-      o.clearance_m = numberIn(v, p, 0.0, 1.0);
-    } else if (key == "sigma_obs") {
-      o.gpmp.sigma_obstacle = numberIn(v, p, 1e-6, 1e3);
-    } else if (key == "sigma_self") {
-      o.gpmp.sigma_self = numberIn(v, p, 1e-6, 1e3);
-    } else if (key == "speed_scale") {
-      // Below 0.01 a motion takes over 100 times as long as at the limits: its samples grow too.
-      o.timing.speed_scale = numberIn(v, p, 0.01, 1.0);
-    } else if (key == "rate_hz") {
-      o.timing.rate_hz = numberIn(v, p, 1.0, 1000.0);
-    } else if (key == "seed") {
-      o.rrt.seed = static_cast<unsigned>(integerIn(v, p, 0, 2147483647));
-      o.ik.random_seed = o.rrt.seed;
-    } else if (key == "time_limit_s") {
-      o.time_limit_s = positive(v, p);
-      if (o.time_limit_s > 3600.0) invalid(p, "expected at most 3600 s");
-    } else if (key == "duration_s") {
-      o.gpmp.duration_s = numberIn(v, p, 0.1, 3600.0);
-    } else if (key == "cable") {
-      if (!v.is_boolean()) invalid(p, "expected true or false");
-      if (v.get<bool>()) invalid(p, "cable factors are not available yet; use false");
-    } else {
-      invalid(p, "unknown option '" + key + "'");
-    }
-  }
-  // Cost points grow with both: (support states) x (interpolated points + 1) at most 20000.
-  if (o.gpmp.support_states * (o.gpmp.interpolation + 1) > kMaxCostPoints) {
-    invalid(jsonPointerChild(path, "interpolation"),
-            "support_states x (interpolation + 1) must be at most " +
-                std::to_string(kMaxCostPoints) + ", got " + std::to_string(o.gpmp.support_states) +
-                " x " + std::to_string(o.gpmp.interpolation + 1));
-  }
-  // The clearance target is the optimizer's obstacle margin.
-  o.gpmp.epsilon_obstacle_m = std::max(o.clearance_m, 0.01);
-  return o;
 }
 
 SceneReference sceneReferenceFromJson(const json& request, const SceneLimits& limits) {

@@ -4,6 +4,7 @@
 #include "cast/api/compas_mesh.hpp"
 #include "cast/api/json_parse.hpp"
 #include "cast/api/json_path.hpp"
+#include "cast/robot/builtin_robots.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -46,8 +47,10 @@ void checkObjectId(const std::string& id, const std::string& path) {
   }
   for (const char c : id) {
     if (c == '/') {
-      throw invalid(path, "an object id may not contain '/' (ids are path segments of "
-                          "/v1/scenes/{id}/objects/{object_id}), got '" + id + "'");
+      throw invalid(path,
+                    "an object id may not contain '/' (ids are path segments of "
+                    "/v1/scenes/{id}/objects/{object_id}), got '" +
+                        id + "'");
     }
     if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
       throw invalid(path, "an object id may not contain control characters");
@@ -100,6 +103,10 @@ geometry::FieldOptions fieldOptions(const nlohmann::json& scene, const std::stri
 
 }  // namespace
 
+std::string Scene::robotId() const {
+  return robot.empty() ? std::string(robot::kDefaultRobot) : robot;
+}
+
 std::vector<geometry::FieldObject> Scene::fieldObjects() const {
   std::vector<geometry::FieldObject> out;
   out.reserve(objects.size());
@@ -107,8 +114,8 @@ std::vector<geometry::FieldObject> Scene::fieldObjects() const {
   return out;
 }
 
-Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
-                    const SceneLimits& limits, const std::vector<std::string_view>& also_known) {
+Scene sceneFromJson(const nlohmann::json& value, const std::string& path, const SceneLimits& limits,
+                    const std::vector<std::string_view>& also_known) {
   if (!value.is_object()) throw invalid(path, "expected a scene object");
   std::vector<std::string_view> known = {"robot", "units", "field", "objects"};
   known.insert(known.end(), also_known.begin(), also_known.end());

@@ -1,6 +1,7 @@
 // The `cast` binary, run as a user runs it: JSON on stdout, exit status, one line on stderr.
 
 #include "support/command.hpp"
+#include "support/doc_block.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -53,6 +54,17 @@ TEST(CastCli, RobotShowPrintsTheModel) {
   EXPECT_DOUBLE_EQ(robot.at("joints")[9].at("upper").get<double>(), 14.4);
   EXPECT_EQ(robot.at("tools").at("robot1").at("tcp").at("point"), nlohmann::json({0.0, 0.0, 0.3}));
   for (const char* key : {"groups", "links"}) EXPECT_TRUE(robot.contains(key)) << key;
+}
+
+// `cast options` regenerates the plan options block of docs/API.md: it prints exactly that block.
+TEST(CastCli, OptionsPrintsTheDocsTable) {
+  const CliResult run = cast("options");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const std::optional<std::string> doc =
+      cast::testing::docBlock(std::string(CAST_SOURCE_DIR) + "/docs/API.md", "plan-options");
+  ASSERT_TRUE(doc.has_value());
+  EXPECT_EQ(run.out, *doc);
+  expectUsageError(cast("options --markdown"), "options: takes no arguments, got '--markdown'");
 }
 
 TEST(CastCli, RobotShowAcceptsAUrdfPath) {

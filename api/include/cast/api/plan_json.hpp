@@ -7,13 +7,12 @@
 //    expected joint exactly once, no others;
 //  - goals: {"robot1": {"frame": Frame, "tool"?} | {"configuration": Configuration}, ...} (groups
 //    left out stay where they are) or one full Configuration;
-//  - options (all optional): support_states, interpolation, clearance_m, sigma_obs, sigma_self,
-//    speed_scale, rate_hz, seed, time_limit_s, duration_s, cable (only false: the cable factors
-//    are not built yet).
+//  - options (all optional): the table of plan_options.hpp (planOptionsFromJson).
 // Every field is checked (type, range, finiteness, names); errors are ApiError kInvalidRequest
 // (or kInvalidGroupName / kInvalidLinkName) with the JSON pointer of the field.
 
 #include "cast/api/api_error.hpp"
+#include "cast/api/plan_options.hpp"
 #include "cast/api/scene_json.hpp"
 #include "cast/planning/pipeline.hpp"
 #include "cast/robot/robot_model.hpp"
@@ -38,9 +37,6 @@ Eigen::VectorXd configurationFromJson(const nlohmann::json& value, const std::st
 std::map<std::string, planning::GroupGoal> goalFromJson(const nlohmann::json& value,
                                                         const std::string& path,
                                                         const robot::RobotModel& model);
-
-/// Plan options at `path` over the defaults (speed scale 0.25, 50 Hz, clearance 0.10 m, ...).
-planning::PlanOptions planOptionsFromJson(const nlohmann::json& value, const std::string& path);
 
 struct AttachRequest {
   std::string object;

@@ -26,9 +26,12 @@ struct SceneObject {
 };
 
 struct Scene {
-  std::string robot;
+  std::string robot;  ///< empty: robot::kDefaultRobot
   std::vector<SceneObject> objects;
   geometry::FieldOptions field;
+
+  /// `robot`, or robot::kDefaultRobot when the scene names none.
+  std::string robotId() const;
 
   /// The objects as distance-field input.
   std::vector<geometry::FieldObject> fieldObjects() const;
