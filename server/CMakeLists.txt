@@ -14,6 +14,7 @@ add_library(cast_server_lib
   src/ids.cpp
   src/blobs.cpp
   src/store.cpp
+  src/job_states.cpp
   src/jobs.cpp
   src/scene_service.cpp
   src/plan_service.cpp

@@ -106,7 +106,8 @@ std::vector<std::pair<int, const json*>> keyedItems(const json& dict, const std:
 geometry::ImportedMesh finish(geometry::TriangleMesh mesh, const std::string& path,
                               const std::string& object, const geometry::ImportOptions& options) {
   if (!std::isfinite(options.scale) || options.scale <= 0.0) {
-    throw std::invalid_argument("meshFromJson: scale must be finite and positive");
+    throw std::invalid_argument("meshFromJson: options.scale must be finite and positive, got " +
+                                json(options.scale).dump());
   }
   if (options.scale != 1.0) mesh = geometry::scaled(mesh, options.scale);
   geometry::ImportedMesh result;

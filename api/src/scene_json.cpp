@@ -21,7 +21,7 @@ ApiError invalid(const std::string& path, const std::string& message) {
 
 double positiveNumber(const nlohmann::json& value, const std::string& path) {
   if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() <= 0.0) {
-    throw invalid(path, "expected a positive number");
+    throw invalid(path, "expected a positive number, got " + value.dump());
   }
   return value.get<double>();
 }

@@ -290,93 +290,106 @@ void GuardedHttpServer::wakeGate() {
   (void)::write(wake_fd_, &one, sizeof one);
 }
 
-void GuardedHttpServer::gateLoop() {
+namespace {
+
+// A refused connection lingers this long (its answer on its way, its side shut) before it closes.
+constexpr auto kLinger = std::chrono::seconds(2);
+
+}  // namespace
+
+bool GuardedHttpServer::takeArrivals(std::vector<std::shared_ptr<Waiting>>& waiting) {
+  std::lock_guard lock(mutex_);
+  if (stopping_) return false;
+  for (auto& arrival : arrivals_) {
+    if (static_cast<int>(waiting.size()) >= limits_.max_waiting) {
+      sendRefusal(arrival->fd, 503, api::ErrorCode::kOverloaded,
+                  "too many connections are waiting for their request headers (" +
+                      std::to_string(limits_.max_waiting) + "); retry later");
+      closeSocket(arrival->fd);
+      continue;
+    }
+    waiting.push_back(std::move(arrival));
+  }
+  arrivals_.clear();
+  return true;
+}
+
+bool GuardedHttpServer::pollWaiting(const std::vector<std::shared_ptr<Waiting>>& waiting,
+                                    std::vector<pollfd>& polled) {
+  auto next = Clock::now() + std::chrono::seconds(1);
+  polled.assign(1, pollfd{wake_fd_, POLLIN, 0});
+  for (const auto& connection : waiting) {
+    polled.push_back(pollfd{connection->fd, POLLIN, 0});
+    next = std::min(next, connection->deadline);
+  }
+  const auto wait = std::chrono::ceil<std::chrono::milliseconds>(next - Clock::now());
+  const int ready =
+      ::poll(polled.data(), polled.size(), static_cast<int>(std::max<long long>(0, wait.count())));
+  if (ready < 0 && errno != EINTR) return false;
+  std::uint64_t wakes = 0;
+  (void)::read(wake_fd_, &wakes, sizeof wakes);
+  return true;
+}
+
+bool GuardedHttpServer::advance(const std::shared_ptr<Waiting>& waiting, bool readable,
+                                std::chrono::steady_clock::time_point now) {
   using api::ErrorCode;
-  constexpr auto kLinger = std::chrono::seconds(2);
-  std::vector<std::shared_ptr<Waiting>> waiting;
-  std::vector<pollfd> polled;
-  const auto refuse = [&](Waiting& connection, int status, ErrorCode code,
-                          const std::string& message) {
+  Waiting& connection = *waiting;
+  const auto refuse = [&](int status, ErrorCode code, const std::string& message) {
     sendRefusal(connection.fd, status, code, message);
     ::shutdown(connection.fd, SHUT_WR);
     connection.refused = true;
     connection.deadline = Clock::now() + kLinger;
   };
-  while (true) {
-    {
+  const bool open = !readable || connection.readAvailable(limits_);
+  if (connection.refused) {
+    if (open && now < connection.deadline) return true;
+    ::close(connection.fd);
+    return false;
+  }
+  if (!open) {
+    closeSocket(connection.fd);
+    return false;
+  }
+  switch (connection.evaluate(limits_)) {
+    case Waiting::Head::kComplete: {
       std::lock_guard lock(mutex_);
-      if (stopping_) break;
-      for (auto& arrival : arrivals_) {
-        if (static_cast<int>(waiting.size()) >= limits_.max_waiting) {
-          sendRefusal(arrival->fd, 503, ErrorCode::kOverloaded,
-                      "too many connections are waiting for their request headers (" +
-                          std::to_string(limits_.max_waiting) + "); retry later");
-          closeSocket(arrival->fd);
-          continue;
-        }
-        waiting.push_back(std::move(arrival));
+      if (pool_ == nullptr) {
+        closeSocket(connection.fd);
+      } else {
+        pool_->enqueue([this, ready_connection = waiting] { serve(ready_connection); });
       }
-      arrivals_.clear();
+      return false;
     }
-    auto next = Clock::now() + std::chrono::seconds(1);
-    polled.assign(1, pollfd{wake_fd_, POLLIN, 0});
-    for (const auto& connection : waiting) {
-      polled.push_back(pollfd{connection->fd, POLLIN, 0});
-      next = std::min(next, connection->deadline);
-    }
-    const auto wait = std::chrono::ceil<std::chrono::milliseconds>(next - Clock::now());
-    const int ready = ::poll(polled.data(), polled.size(),
-                             static_cast<int>(std::max<long long>(0, wait.count())));
-    if (ready < 0 && errno != EINTR) continue;
-    std::uint64_t wakes = 0;
-    (void)::read(wake_fd_, &wakes, sizeof wakes);
+    case Waiting::Head::kTooManyLines:
+      refuse(431, ErrorCode::kInvalidRequest,
+             "more than " + std::to_string(limits_.max_header_lines) + " header lines");
+      break;
+    case Waiting::Head::kTooLarge:
+      refuse(431, ErrorCode::kInvalidRequest,
+             "request headers larger than " + std::to_string(limits_.max_header_bytes) + " bytes");
+      break;
+    case Waiting::Head::kIncomplete:
+      if (now >= connection.deadline) {
+        refuse(408, ErrorCode::kInvalidRequest,
+               "request headers not complete within " +
+                   std::to_string(limits_.header_timeout.count()) + " ms");
+      }
+      break;
+  }
+  return true;
+}
 
+void GuardedHttpServer::gateLoop() {
+  std::vector<std::shared_ptr<Waiting>> waiting;
+  std::vector<pollfd> polled;
+  while (takeArrivals(waiting)) {
+    if (!pollWaiting(waiting, polled)) continue;
     const auto now = Clock::now();
     std::vector<std::shared_ptr<Waiting>> still;
     for (std::size_t i = 0; i < waiting.size(); ++i) {
-      Waiting& connection = *waiting[i];
       const bool readable = (polled[i + 1].revents & (POLLIN | POLLHUP | POLLERR)) != 0;
-      const bool open = !readable || connection.readAvailable(limits_);
-      if (connection.refused) {
-        if (open && now < connection.deadline) {
-          still.push_back(std::move(waiting[i]));
-        } else {
-          ::close(connection.fd);
-        }
-        continue;
-      }
-      if (!open) {
-        closeSocket(connection.fd);
-        continue;
-      }
-      switch (connection.evaluate(limits_)) {
-        case Waiting::Head::kComplete: {
-          std::lock_guard lock(mutex_);
-          if (pool_ == nullptr) {
-            closeSocket(connection.fd);
-          } else {
-            pool_->enqueue([this, ready_connection = waiting[i]] { serve(ready_connection); });
-          }
-          continue;
-        }
-        case Waiting::Head::kTooManyLines:
-          refuse(connection, 431, ErrorCode::kInvalidRequest,
-                 "more than " + std::to_string(limits_.max_header_lines) + " header lines");
-          break;
-        case Waiting::Head::kTooLarge:
-          refuse(connection, 431, ErrorCode::kInvalidRequest,
-                 "request headers larger than " + std::to_string(limits_.max_header_bytes) +
-                     " bytes");
-          break;
-        case Waiting::Head::kIncomplete:
-          if (now >= connection.deadline) {
-            refuse(connection, 408, ErrorCode::kInvalidRequest,
-                   "request headers not complete within " +
-                       std::to_string(limits_.header_timeout.count()) + " ms");
-          }
-          break;
-      }
-      still.push_back(std::move(waiting[i]));
+      if (advance(waiting[i], readable, now)) still.push_back(std::move(waiting[i]));
     }
     waiting = std::move(still);
   }

@@ -11,6 +11,7 @@
 // Included by http_server.cpp only: it brings in <httplib.h>.
 
 #include <httplib.h>
+#include <poll.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -62,7 +63,18 @@ class GuardedHttpServer : public httplib::Server {
   // Called by cpp-httplib on a pool thread for every accepted connection.
   bool process_and_close_socket(socket_t sock) override;
   void serve(const std::shared_ptr<Waiting>& connection);
+  // The gate thread: takes arrivals, polls the waiting connections, advances each.
   void gateLoop();
+  /// Moves new connections into `waiting` (503 beyond max_waiting); false once stopping.
+  bool takeArrivals(std::vector<std::shared_ptr<Waiting>>& waiting);
+  /// Waits until a waiting connection is readable, a deadline passes, the gate is woken or a
+  /// second passes; `polled[i + 1]` is waiting[i]'s result. False when poll failed (try again).
+  bool pollWaiting(const std::vector<std::shared_ptr<Waiting>>& waiting,
+                   std::vector<pollfd>& polled);
+  /// One waiting connection after a poll: reads what arrived, hands a complete request to the
+  /// pool, refuses one over a limit or its deadline. True while it still waits (or lingers).
+  bool advance(const std::shared_ptr<Waiting>& waiting, bool readable,
+               std::chrono::steady_clock::time_point now);
   void wakeGate();
 
   ConnectionLimits limits_;

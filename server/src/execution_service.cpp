@@ -243,7 +243,7 @@ Reply ExecutionService::start(const std::string& plan, const std::optional<std::
   first.revision = 1;
   first.trajectory = encodeTrajectory(execution->motion.offered());
   first.report = json::object();
-  store_.createExecution({execution->id, plan, "running"}, first);
+  store_.createExecution({execution->id, plan, ExecutionState::kRunning}, first);
   execution->certificate = planCertificate();
   execution->last_event = {0, "started", {{"execution", execution->id}, {"plan", plan}}, false};
   {
@@ -252,7 +252,7 @@ Reply ExecutionService::start(const std::string& plan, const std::optional<std::
   }
   json body = {{"execution", execution->id},
                {"plan", plan},
-               {"state", "running"},
+               {"state", toString(ExecutionState::kRunning)},
                {"remainder", execution->remainderJson(kind)}};
   return {201, body};
 }
@@ -271,7 +271,7 @@ std::shared_ptr<ExecutionService::Execution> ExecutionService::find(const std::s
   if (!basis) throw ApiError(ErrorCode::kInternalError, "", "the execution's plan is unusable");
   auto execution = std::make_shared<Execution>(
       id, stored->plan, std::move(*basis), decodeTrajectory(store_.plan(stored->plan)->trajectory));
-  execution->ended = stored->state == "ended";
+  execution->ended = stored->state == ExecutionState::kEnded;
   for (const json& batch : store_.measurementBatches(id)) {
     std::optional<StoredRemainder> unused;
     execution->apply(api::measurementsFromJson(batch, *execution->basis.model), false, &unused);
@@ -319,9 +319,10 @@ Reply ExecutionService::measure(const std::string& id, const json& body,
 Reply ExecutionService::status(const std::string& id) {
   const std::shared_ptr<Execution> execution = find(id);
   const std::lock_guard lock(execution->mutex);
+  const ExecutionState state = execution->ended ? ExecutionState::kEnded : ExecutionState::kRunning;
   json body = {{"execution", id},
                {"plan", execution->plan},
-               {"state", execution->ended ? "ended" : "running"},
+               {"state", toString(state)},
                {"batches", execution->motion.batches()},
                {"remainder",
                 {{"revision", execution->motion.revision()},
@@ -348,7 +349,10 @@ Reply ExecutionService::end(const std::string& id) {
   store_.endExecution(id);
   execution->ended = true;
   execution->publish("ended", {{"execution", id}, {"batches", execution->motion.batches()}});
-  return {200, {{"execution", id}, {"state", "ended"}, {"batches", execution->motion.batches()}}};
+  return {200,
+          {{"execution", id},
+           {"state", toString(ExecutionState::kEnded)},
+           {"batches", execution->motion.batches()}}};
 }
 
 }  // namespace cast::server

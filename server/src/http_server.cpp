@@ -238,7 +238,7 @@ struct HttpServer::Impl {
                sceneDecoding(options)),
         plans(store, scenes, catalog,
               {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {
-    const int interrupted = store.failInterruptedJobs();
+    const std::size_t interrupted = plans.failInterruptedJobs().size();
     if (interrupted > 0) {
       std::cerr << "cast-server: " << interrupted
                 << " job(s) were interrupted by the last stop and are marked failed\n";
@@ -310,6 +310,11 @@ struct HttpServer::Impl {
                                              : "missing Authorization: Bearer <token>");
       return HandlerResponse::Handled;
     }
+    return admitBody(req, res);
+  }
+
+  // The body's framing and size, from its headers: one Content-Length within --max-body-mb.
+  HandlerResponse admitBody(const Request& req, Response& res) {
     if (req.has_header("Transfer-Encoding")) {
       reject(res, 411, ErrorCode::kInvalidRequest,
              "Transfer-Encoding bodies are not accepted; send the body with Content-Length");
@@ -359,6 +364,14 @@ struct HttpServer::Impl {
   }
 
   void installRoutes() {
+    installServiceRoutes();
+    installRobotAndSceneRoutes();
+    installPlanRoutes();
+    installJobAndExecutionRoutes();
+  }
+
+  // Health, version, metrics and the viewer's files.
+  void installServiceRoutes() {
     http.Get("/v1/health", route("/v1/health", [this](const Request&) {
                return Reply{
                    200,
@@ -367,6 +380,26 @@ struct HttpServer::Impl {
     http.Get("/v1/version", route("/v1/version", [](const Request&) {
                return Reply{200, {{"version", CAST_VERSION}}};
              }));
+    http.Get("/viewer", [](const Request&, Response& res) {
+      t_trace.route = "/viewer/";
+      res.set_redirect("/viewer/", 301);
+    });
+    http.Get(R"(/viewer/(.*))", route("/viewer/", [this](const Request& req) {
+               return viewerFile(viewerDirectory(), req.matches[1].str());
+             }));
+    // Prometheus text, not JSON: handled outside route()'s Reply, with the same fault guard.
+    http.Get("/metrics", [this](const Request&, Response& res) {
+      t_trace.route = "/metrics";
+      try {
+        res.set_content(metrics.prometheusText(uptimeSeconds()) + plans.metricsText(),
+                        "text/plain; version=0.0.4");
+      } catch (...) {
+        send(res, internalError());
+      }
+    });
+  }
+
+  void installRobotAndSceneRoutes() {
     http.Get("/v1/robots",
              route("/v1/robots", [this](const Request&) { return listRobots(catalog); }));
     http.Get(R"(/v1/robots/([^/]+))", route("/v1/robots/{id}", [this](const Request& req) {
@@ -398,6 +431,15 @@ struct HttpServer::Impl {
                 route("/v1/scenes/{id}/objects/{object_id}", [this](const Request& req) {
                   return scenes.removeObject(req.matches[1].str(), req.matches[2].str());
                 }));
+    http.Get(R"(/v1/scenes/([^/]+)/field)",
+             route("/v1/scenes/{id}/field", [this](const Request& req) {
+               return scenes.fieldSlice(req.matches[1].str(), revisionParameter(req),
+                                        parameter(req, "z"));
+             }));
+  }
+
+  // Plans, their trajectories and drawings, and assemblies.
+  void installPlanRoutes() {
     http.Post("/v1/plans", route("/v1/plans", [this](const Request& req) {
                 return plans.submitPlan(bodyJson(req));
               }));
@@ -421,17 +463,15 @@ struct HttpServer::Impl {
              route("/v1/plans/{id}/clearance", [this](const Request& req) {
                return plans.clearance(req.matches[1].str(), parameter(req, "t"));
              }));
-    http.Get(R"(/v1/scenes/([^/]+)/field)",
-             route("/v1/scenes/{id}/field", [this](const Request& req) {
-               return scenes.fieldSlice(req.matches[1].str(), revisionParameter(req),
-                                        parameter(req, "z"));
-             }));
     http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
                 return plans.submitAssembly(bodyJson(req));
               }));
     http.Get(R"(/v1/assemblies/([^/]+))", route("/v1/assemblies/{id}", [this](const Request& req) {
                return plans.assembly(req.matches[1].str());
              }));
+  }
+
+  void installJobAndExecutionRoutes() {
     http.Get(R"(/v1/jobs/([^/]+))", route("/v1/jobs/{id}", [this](const Request& req) {
                return plans.job(req.matches[1].str());
              }));
@@ -457,23 +497,6 @@ struct HttpServer::Impl {
     http.Delete(R"(/v1/executions/([^/]+))",
                 route("/v1/executions/{id}",
                       [this](const Request& req) { return executions.end(req.matches[1].str()); }));
-    http.Get("/viewer", [](const Request&, Response& res) {
-      t_trace.route = "/viewer/";
-      res.set_redirect("/viewer/", 301);
-    });
-    http.Get(R"(/viewer/(.*))", route("/viewer/", [this](const Request& req) {
-               return viewerFile(viewerDirectory(), req.matches[1].str());
-             }));
-    // Prometheus text, not JSON: handled outside route()'s Reply, with the same fault guard.
-    http.Get("/metrics", [this](const Request&, Response& res) {
-      t_trace.route = "/metrics";
-      try {
-        res.set_content(metrics.prometheusText(uptimeSeconds()) + plans.metricsText(),
-                        "text/plain; version=0.0.4");
-      } catch (...) {
-        send(res, internalError());
-      }
-    });
   }
 
   // GET /v1/jobs/{id}/events: the job now, then on every change (a comment line every 10 s

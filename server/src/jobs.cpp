@@ -1,5 +1,7 @@
 #include "jobs.hpp"
 
+#include "reply.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <queue>
@@ -8,21 +10,21 @@ namespace cast::server {
 
 nlohmann::json JobView::toJson() const {
   nlohmann::json body = {{"id", id},
-                         {"kind", kind},
-                         {"state", state},
+                         {"kind", toString(kind)},
+                         {"state", toString(state)},
                          {"progress", {{"stage", stage}, {"fraction", fraction}}},
-                         {kind, target}};
+                         {toString(kind), target}};
   if (cancel_requested && !finished()) body["cancel_requested"] = true;
   if (!error.is_null()) body["error"] = error;
   return body;
 }
 
-Job::Job(std::string id, std::string kind, std::string target) : id_(std::move(id)) {
+Job::Job(std::string id, JobKind kind, std::string target) : id_(std::move(id)) {
   view_.id = id_;
-  view_.kind = std::move(kind);
+  view_.kind = kind;
   view_.target = std::move(target);
-  view_.state = "queued";
-  view_.stage = "queued";
+  view_.state = JobState::kQueued;
+  view_.stage = toString(JobState::kQueued);  // the stage of a job that waits is its state
 }
 
 Job::CancelOutcome Job::cancel() {
@@ -31,13 +33,12 @@ Job::CancelOutcome Job::cancel() {
   cancel_ = true;
   view_.cancel_requested = true;
   CancelOutcome outcome = CancelOutcome::kRequested;
-  if (view_.state == "queued") {
-    view_.state = "cancelled";
+  if (view_.state == JobState::kQueued) {
+    view_.state = JobState::kCancelled;
     view_.stage = "done";
-    view_.error = {{"code", -7},
-                   {"name", "PREEMPTED"},
-                   {"message", "cancelled before it started"},
-                   {"source", "server"}};
+    view_.error =
+        errorBody(api::ErrorCode::kPreempted, "cancelled before it started", kSourceServer)
+            .at("error");
     outcome = CancelOutcome::kCancelled;
   }
   ++view_.version;
@@ -47,8 +48,8 @@ Job::CancelOutcome Job::cancel() {
 
 bool Job::start() {
   const std::lock_guard lock(mutex_);
-  if (view_.state != "queued") return false;
-  view_.state = "running";
+  if (view_.state != JobState::kQueued) return false;
+  view_.state = JobState::kRunning;
   view_.stage = "starting";
   ++view_.version;
   changed_.notify_all();
@@ -63,11 +64,11 @@ void Job::setProgress(const std::string& stage, double fraction) {
   changed_.notify_all();
 }
 
-void Job::finish(const std::string& state, nlohmann::json error) {
+void Job::finish(JobState state, nlohmann::json error) {
   const std::lock_guard lock(mutex_);
   view_.state = state;
   view_.stage = "done";
-  if (state == "succeeded") view_.fraction = 1.0;
+  if (state == JobState::kSucceeded) view_.fraction = 1.0;
   view_.error = std::move(error);
   ++view_.version;
   changed_.notify_all();

@@ -2,6 +2,11 @@
 // Planning work off the HTTP threads: a fixed pool of workers fed by a bounded queue (full ->
 // the caller answers 429), and the live state of each job (state, progress, cancel flag) that
 // GET /v1/jobs/{id}, its server-sent events and synchronous plans wait on.
+//
+// Thread-safety: Job and WorkerPool may be used from any thread at once (each guards its state
+// with its own mutex; a Job's cancel flag is atomic). JobView is a plain value (a snapshot).
+
+#include "job_states.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -23,22 +28,22 @@ namespace cast::server {
 /// "plan"|"assembly", "cancel_requested"?, "error"?}.
 struct JobView {
   std::string id;
-  std::string kind;    ///< "plan" or "assembly"
+  JobKind kind = JobKind::kPlan;
   std::string target;  ///< the plan or assembly id
-  std::string state;   ///< queued, running, succeeded, failed, cancelled
+  JobState state = JobState::kQueued;
   std::string stage;
   double fraction = 0.0;
   bool cancel_requested = false;
   nlohmann::json error;       ///< null unless failed or cancelled
   std::uint64_t version = 0;  ///< grows with every change
 
-  bool finished() const { return state != "queued" && state != "running"; }
+  bool finished() const { return isFinished(state); }
   nlohmann::json toJson() const;
 };
 
 class Job {
  public:
-  Job(std::string id, std::string kind, std::string target);
+  Job(std::string id, JobKind kind, std::string target);
 
   const std::string& id() const { return id_; }
   /// The planner's cancel flag (PlanOptions::cancel).
@@ -55,7 +60,7 @@ class Job {
   /// Queued -> running; false when it was cancelled while queued.
   bool start();
   void setProgress(const std::string& stage, double fraction);
-  void finish(const std::string& state, nlohmann::json error);
+  void finish(JobState state, nlohmann::json error);
 
   JobView view() const;
   /// The view once its version exceeds `seen`, the job has finished, or `timeout` passed.

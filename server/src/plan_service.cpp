@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <charconv>
+#include <functional>
 #include <iostream>
 #include <sstream>
 
@@ -28,10 +29,15 @@ json errorJson(ErrorCode code, const std::string& message, const char* source) {
 }
 
 // The plan's state from the planner's status.
-std::string planState(const planning::PlanResult& result) {
-  if (result.status == planning::PlanStatus::kSucceeded) return "succeeded";
-  if (result.status == planning::PlanStatus::kPreempted) return "cancelled";
-  return "failed";
+JobState planState(const planning::PlanResult& result) {
+  if (result.status == planning::PlanStatus::kSucceeded) return JobState::kSucceeded;
+  if (result.status == planning::PlanStatus::kPreempted) return JobState::kCancelled;
+  return JobState::kFailed;
+}
+
+// The stored result of a plan or assembly that ended without one: {"status", "error"}.
+json endedResult(JobState state, const json& error) {
+  return {{"status", toString(state)}, {"error", error}};
 }
 
 // The stored result: the answer without its trajectory (kept as a blob), with "status" the
@@ -39,7 +45,7 @@ std::string planState(const planning::PlanResult& result) {
 json storedResult(const robot::RobotModel& model, const planning::PlanResult& result) {
   json body = api::planResultJson(model, result);
   body.erase("trajectory");
-  body["status"] = planState(result);
+  body["status"] = toString(planState(result));
   return body;
 }
 
@@ -108,7 +114,8 @@ std::optional<StoredPlan> planWithTrajectory(Store& store, const std::string& id
   if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown plan '" + id + "'");
   if (stored->trajectory.empty()) {
     *conflict = {409, errorBody(ErrorCode::kInvalidRequest,
-                                "plan '" + id + "' is " + stored->status + " and has no trajectory",
+                                "plan '" + id + "' is " + toString(stored->status) +
+                                    " and has no trajectory",
                                 kSourceRequest)};
     return std::nullopt;
   }
@@ -129,7 +136,7 @@ PlanService::~PlanService() {
   cancelAll();
 }
 
-std::shared_ptr<Job> PlanService::track(const std::string& id, const std::string& kind,
+std::shared_ptr<Job> PlanService::track(const std::string& id, JobKind kind,
                                         const std::string& target) {
   auto job = std::make_shared<Job>(id, kind, target);
   const std::lock_guard lock(mutex_);
@@ -142,9 +149,9 @@ void PlanService::forget(const std::string& id) {
   live_.erase(id);
 }
 
-void PlanService::countFinished(const std::string& status) {
+void PlanService::countFinished(JobState state) {
   const std::lock_guard lock(mutex_);
-  ++finished_[status];
+  ++finished_[toString(state)];
 }
 
 std::shared_ptr<Job> PlanService::liveJob(const std::string& id) {
@@ -163,97 +170,119 @@ Reply PlanService::overloaded() {
   return reply;
 }
 
+// A plan request decoded on the HTTP thread, and what its worker needs to plan it.
+struct PlanService::PlanTask {
+  StoredPlan plan;
+  StoredJob job;
+  std::shared_ptr<const planning::Workspace> workspace;
+  std::shared_ptr<const robot::RobotModel> model;
+  api::PlanRequest request;
+  std::string capped;  // a warning when the server's limit replaced the request's
+};
+
+PlanService::PlanTask PlanService::decodePlan(const json& body) {
+  PlanTask task;
+  const api::SceneReference reference = api::sceneReferenceFromJson(body, scenes_.decoding());
+  std::string robot;
+  if (reference.inline_scene) {
+    robot = reference.inline_scene->robotId();
+    task.workspace = scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kRefuse);
+  } else {
+    SceneService::Resolved resolved = scenes_.workspace(reference.id, reference.revision);
+    task.workspace = std::move(resolved.workspace);
+    robot = resolved.robot;
+    task.plan.scene = reference.id;
+    task.plan.scene_revision = resolved.revision;
+  }
+  task.model = catalog_.model(robot);
+  task.request = api::planRequestFromJson(body, *task.model, objectIds(*task.workspace));
+  if (task.request.options.time_limit_s > limits_.max_time_limit_s) {
+    std::ostringstream text;
+    text << "options.time_limit_s " << task.request.options.time_limit_s
+         << " s is above this server's " << limits_.max_time_limit_s
+         << " s (--max-plan-s): planned with " << limits_.max_time_limit_s << " s";
+    task.capped = text.str();
+    task.request.options.time_limit_s = limits_.max_time_limit_s;
+  }
+  task.plan.id = newId("p_");
+  task.plan.robot = robot;
+  task.plan.status = JobState::kQueued;
+  task.plan.request = body;
+  task.job = {newId("j_"), JobKind::kPlan, task.plan.id, JobState::kQueued, nullptr};
+  return task;
+}
+
 Reply PlanService::submitPlan(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
   // Room in the queue first: a full server refuses before decoding meshes or building fields.
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
-  const api::SceneReference reference = api::sceneReferenceFromJson(body, scenes_.decoding());
-  std::shared_ptr<const planning::Workspace> workspace;
-  std::string robot;
-  int scene_revision = 0;
-  if (reference.inline_scene) {
-    robot = reference.inline_scene->robot.empty() ? "bar_lab" : reference.inline_scene->robot;
-    workspace = scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kRefuse);
-  } else {
-    SceneService::Resolved resolved = scenes_.workspace(reference.id, reference.revision);
-    workspace = std::move(resolved.workspace);
-    robot = resolved.robot;
-    scene_revision = resolved.revision;
-  }
-  const auto model = catalog_.model(robot);
-  api::PlanRequest request = api::planRequestFromJson(body, *model, objectIds(*workspace));
-  std::string capped;  // a warning when the server's limit replaced the request's
-  if (request.options.time_limit_s > limits_.max_time_limit_s) {
-    std::ostringstream text;
-    text << "options.time_limit_s " << request.options.time_limit_s << " s is above this server's "
-         << limits_.max_time_limit_s << " s (--max-plan-s): planned with "
-         << limits_.max_time_limit_s << " s";
-    capped = text.str();
-    request.options.time_limit_s = limits_.max_time_limit_s;
-  }
-
-  StoredPlan plan;
-  plan.id = newId("p_");
-  plan.robot = robot;
-  plan.scene = reference.inline_scene ? "" : reference.id;
-  plan.scene_revision = scene_revision;
-  plan.status = "queued";
-  plan.request = body;
-  const StoredJob stored_job{newId("j_"), "plan", plan.id, "queued", nullptr};
-  store_.createPlan(plan, stored_job);
+  auto task = std::make_shared<PlanTask>(decodePlan(body));
+  store_.createPlan(task->plan, task->job);
   reservation.use();
-  std::shared_ptr<Job> job = track(stored_job.id, "plan", plan.id);
-  pool_.submit([this, job, stored_job, plan, workspace, model, request, capped]() mutable {
+  std::shared_ptr<Job> job = track(task->job.id, JobKind::kPlan, task->plan.id);
+  pool_.submit([this, job, task] {
     if (!job->start()) {
       forget(job->id());  // cancelled while queued; cancel() recorded it
       return;
     }
-    json error = nullptr;
-    try {
-      store_.startJob(stored_job);
-      planning::PlanOptions options = request.options;
-      options.cancel = job->cancelFlag();
-      options.progress = [&job](const std::string& stage, double fraction) {
-        job->setProgress(stage, fraction);
-      };
-      const PlanScene scene = planScene(workspace, request);
-      const planning::PlanResult result =
-          planning::planMotion(scene.motion, request.start, request.goal, options);
-      plan.status = planState(result);
-      plan.result = storedResult(*model, result);
-      if (!capped.empty()) plan.result["warnings"].push_back(capped);
-      if (result.status == planning::PlanStatus::kSucceeded) {
-        plan.trajectory = encodeTrajectory(result.trajectory);
-        plan.optimized = api::optimizedJson(result.optimized);
-      } else {
-        error = plan.result.at("error");
-      }
-    } catch (const std::exception& e) {
-      std::cerr << "cast-server: plan " << plan.id << ": " << e.what() << "\n";
-      plan.status = "failed";
-      error = errorJson(ErrorCode::kInternalError, "internal error while planning", kSourceServer);
-      plan.result = {{"status", "failed"}, {"error", error}};
-      plan.trajectory.clear();
-    }
-    try {
-      store_.finishPlan(plan, stored_job.id, error);
-    } catch (const std::exception& e) {
-      std::cerr << "cast-server: storing plan " << plan.id << ": " << e.what() << "\n";
-      plan.status = "failed";
-      error = errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
-    }
-    countFinished(plan.status);
-    job->finish(plan.status, error);
-    forget(job->id());
+    runPlan(job, *task);
   });
 
-  if (request.async) return {202, {{"job", stored_job.id}, {"plan", plan.id}}};
+  if (task->request.async) return {202, {{"job", task->job.id}, {"plan", task->plan.id}}};
   JobView view = job->view();
   while (!view.finished()) view = job->waitForChange(view.version, std::chrono::seconds(5));
-  Reply reply = this->plan(plan.id);
-  if (view.state != "succeeded") reply.status = 422;
+  Reply reply = this->plan(task->plan.id);
+  if (view.state != JobState::kSucceeded) reply.status = 422;
   return reply;
+}
+
+void PlanService::runPlan(const std::shared_ptr<Job>& job, PlanTask& task) {
+  StoredPlan& plan = task.plan;
+  const api::PlanRequest& request = task.request;
+  json error = nullptr;
+  try {
+    store_.startJob(task.job);
+    planning::PlanOptions options = request.options;
+    options.cancel = job->cancelFlag();
+    options.progress = [&job](const std::string& stage, double fraction) {
+      job->setProgress(stage, fraction);
+    };
+    const PlanScene scene = planScene(task.workspace, request);
+    const planning::PlanResult result =
+        planning::planMotion(scene.motion, request.start, request.goal, options);
+    plan.status = planState(result);
+    plan.result = storedResult(*task.model, result);
+    if (!task.capped.empty()) plan.result["warnings"].push_back(task.capped);
+    if (result.status == planning::PlanStatus::kSucceeded) {
+      plan.trajectory = encodeTrajectory(result.trajectory);
+      plan.optimized = api::optimizedJson(result.optimized);
+    } else {
+      error = plan.result.at("error");
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "cast-server: plan " << plan.id << ": " << e.what() << "\n";
+    plan.status = JobState::kFailed;
+    error = errorJson(ErrorCode::kInternalError, "internal error while planning", kSourceServer);
+    plan.result = endedResult(JobState::kFailed, error);
+    plan.trajectory.clear();
+  }
+  settle(*job, "plan " + plan.id, plan.status, error,
+         [&] { store_.finishPlan(plan, task.job.id, error); });
+}
+
+void PlanService::settle(Job& job, const std::string& what, JobState state, json error,
+                         const std::function<void()>& write) {
+  try {
+    write();
+  } catch (const std::exception& e) {
+    std::cerr << "cast-server: storing " << what << ": " << e.what() << "\n";
+    state = JobState::kFailed;
+    error = errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
+  }
+  countFinished(state);
+  job.finish(state, std::move(error));
+  forget(job.id());
 }
 
 Reply PlanService::plan(const std::string& id) {
@@ -263,7 +292,7 @@ Reply PlanService::plan(const std::string& id) {
   body["id"] = stored->id;
   body["robot"] = stored->robot;
   body["revision"] = stored->revision;
-  body["status"] = stored->status;
+  body["status"] = toString(stored->status);
   body["scene"] = stored->scene.empty()
                       ? json(nullptr)
                       : json{{"id", stored->scene}, {"revision", stored->scene_revision}};
@@ -506,104 +535,123 @@ void PlanService::replayedManeuver(const StoredPlan& plan, RebuiltPlan& out) {
   out.options = task.options;
 }
 
-Reply PlanService::submitAssembly(const json& body) {
-  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
-  Reservation reservation(pool_);
-  if (!reservation.held()) return overloaded();
-  auto scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body, scenes_.decoding()));
-  const std::string robot = scene->robot.empty() ? "bar_lab" : scene->robot;
+// An assembly request decoded on the HTTP thread, and what its worker needs to run it.
+struct PlanService::AssemblyRun {
+  StoredAssembly assembly;
+  StoredJob job;
+  std::shared_ptr<api::Scene> scene;
+  std::shared_ptr<planning::AssemblyTask> task;
   std::shared_ptr<const robot::RobotModel> model;
+  std::string robot;
+};
+
+PlanService::AssemblyRun PlanService::decodeAssembly(const json& body) {
+  AssemblyRun run;
+  run.scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body, scenes_.decoding()));
+  run.robot = run.scene->robotId();
   try {
-    model = catalog_.model(robot);
+    run.model = catalog_.model(run.robot);
   } catch (const ApiError& e) {
     throw ApiError(e.code(), "/robot", e.detail());
   }
   std::vector<std::string> ids;
-  for (const api::SceneObject& o : scene->objects) ids.push_back(o.id);
+  for (const api::SceneObject& o : run.scene->objects) ids.push_back(o.id);
   auto task =
-      std::make_shared<planning::AssemblyTask>(api::assemblyTaskFromJson(body, *model, ids));
+      std::make_shared<planning::AssemblyTask>(api::assemblyTaskFromJson(body, *run.model, ids));
   task->options.time_limit_s = std::min(task->options.time_limit_s, limits_.max_time_limit_s);
+  run.task = std::move(task);
+  run.assembly = {newId("a_"), JobState::kQueued, body, nullptr};
+  run.job = {newId("j_"), JobKind::kAssembly, run.assembly.id, JobState::kQueued, nullptr};
+  return run;
+}
 
-  StoredAssembly assembly{newId("a_"), "queued", body, nullptr};
-  const StoredJob stored_job{newId("j_"), "assembly", assembly.id, "queued", nullptr};
-  store_.createAssembly(assembly, stored_job);
+Reply PlanService::submitAssembly(const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  Reservation reservation(pool_);
+  if (!reservation.held()) return overloaded();
+  auto run = std::make_shared<AssemblyRun>(decodeAssembly(body));
+  store_.createAssembly(run->assembly, run->job);
   reservation.use();
-  std::shared_ptr<Job> job = track(stored_job.id, "assembly", assembly.id);
-  pool_.submit([this, job, stored_job, assembly, scene, task, model, robot]() mutable {
+  std::shared_ptr<Job> job = track(run->job.id, JobKind::kAssembly, run->assembly.id);
+  pool_.submit([this, job, run] {
     if (!job->start()) {
       forget(job->id());
       return;
     }
-    json error = nullptr;
-    std::vector<StoredPlan> plans;
-    try {
-      store_.startJob(stored_job);
-      job->setProgress("building the field", 0.0);
-      std::shared_ptr<planning::Workspace> workspace =
-          scenes_.build(std::move(*scene), SceneService::WhenBusy::kWait);
-      task->options.cancel = job->cancelFlag();
-      const planning::AssemblyResult result = planning::runAssembly(
-          *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {
-            job->setProgress(
-                text, total == 0 ? 1.0 : static_cast<double>(done) / static_cast<double>(total));
-          });
-      json out = api::assemblyResultJson(*model, *task, result);
-      out["field_build_ms"] = workspace->fieldBuildMs();
-      json& maneuvers = out.at("maneuvers");
-      for (std::size_t i = 0; i < result.maneuvers.size() && i < maneuvers.size(); ++i) {
-        const planning::PlanResult& p = result.maneuvers[i].plan;
-        if (p.status != planning::PlanStatus::kSucceeded) continue;
-        StoredPlan plan;
-        plan.id = newId("p_");
-        plan.robot = robot;
-        plan.status = "succeeded";
-        plan.request = {{"assembly", assembly.id}, {"maneuver", i}};
-        plan.result = storedResult(*model, p);
-        plan.trajectory = encodeTrajectory(p.trajectory);
-        if (!result.maneuvers[i].scripted) plan.optimized = api::optimizedJson(p.optimized);
-        maneuvers[i]["plan"] = plan.id;
-        plans.push_back(std::move(plan));
-      }
-      assembly.status = result.succeeded         ? "succeeded"
-                        : job->cancelRequested() ? "cancelled"
-                                                 : "failed";
-      assembly.result = std::move(out);
-      if (!result.succeeded) {
-        error =
-            errorJson(job->cancelRequested() ? ErrorCode::kPreempted : ErrorCode::kPlanningFailed,
-                      result.failure, "planner");
-      }
-    } catch (const ApiError& e) {
-      assembly.status = "failed";
-      error = errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error");
-      assembly.result = {{"status", "failed"}, {"error", error}};
-      plans.clear();
-    } catch (const std::exception& e) {
-      std::cerr << "cast-server: assembly " << assembly.id << ": " << e.what() << "\n";
-      assembly.status = "failed";
-      error = errorJson(ErrorCode::kInternalError, "internal error while planning the assembly",
-                        kSourceServer);
-      assembly.result = {{"status", "failed"}, {"error", error}};
-      plans.clear();
-    }
-    try {
-      store_.finishAssembly(assembly, plans, stored_job.id, error);
-    } catch (const std::exception& e) {
-      std::cerr << "cast-server: storing assembly " << assembly.id << ": " << e.what() << "\n";
-      assembly.status = "failed";
-      error = errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
-    }
-    countFinished(assembly.status);
-    job->finish(assembly.status, error);
-    forget(job->id());
+    runAssembly(job, *run);
   });
-  return {202, {{"job", stored_job.id}, {"assembly", assembly.id}}};
+  return {202, {{"job", run->job.id}, {"assembly", run->assembly.id}}};
+}
+
+void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run) {
+  StoredAssembly& assembly = run.assembly;
+  json error = nullptr;
+  std::vector<StoredPlan> plans;
+  try {
+    store_.startJob(run.job);
+    job->setProgress("building the field", 0.0);
+    std::shared_ptr<planning::Workspace> workspace =
+        scenes_.build(std::move(*run.scene), SceneService::WhenBusy::kWait);
+    const std::shared_ptr<planning::AssemblyTask>& task = run.task;
+    task->options.cancel = job->cancelFlag();
+    const planning::AssemblyResult result = planning::runAssembly(
+        *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {
+          job->setProgress(
+              text, total == 0 ? 1.0 : static_cast<double>(done) / static_cast<double>(total));
+        });
+    json out = api::assemblyResultJson(*run.model, *task, result);
+    out["field_build_ms"] = workspace->fieldBuildMs();
+    plans = maneuverPlans(run, result, out.at("maneuvers"));
+    assembly.status = result.succeeded         ? JobState::kSucceeded
+                      : job->cancelRequested() ? JobState::kCancelled
+                                               : JobState::kFailed;
+    assembly.result = std::move(out);
+    if (!result.succeeded) {
+      error = errorJson(job->cancelRequested() ? ErrorCode::kPreempted : ErrorCode::kPlanningFailed,
+                        result.failure, "planner");
+    }
+  } catch (const ApiError& e) {
+    assembly.status = JobState::kFailed;
+    error = errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error");
+    assembly.result = endedResult(JobState::kFailed, error);
+    plans.clear();
+  } catch (const std::exception& e) {
+    std::cerr << "cast-server: assembly " << assembly.id << ": " << e.what() << "\n";
+    assembly.status = JobState::kFailed;
+    error = errorJson(ErrorCode::kInternalError, "internal error while planning the assembly",
+                      kSourceServer);
+    assembly.result = endedResult(JobState::kFailed, error);
+    plans.clear();
+  }
+  settle(*job, "assembly " + assembly.id, assembly.status, error,
+         [&] { store_.finishAssembly(assembly, plans, run.job.id, error); });
+}
+
+std::vector<StoredPlan> PlanService::maneuverPlans(const AssemblyRun& run,
+                                                   const planning::AssemblyResult& result,
+                                                   json& maneuvers) {
+  std::vector<StoredPlan> plans;
+  for (std::size_t i = 0; i < result.maneuvers.size() && i < maneuvers.size(); ++i) {
+    const planning::PlanResult& p = result.maneuvers[i].plan;
+    if (p.status != planning::PlanStatus::kSucceeded) continue;
+    StoredPlan plan;
+    plan.id = newId("p_");
+    plan.robot = run.robot;
+    plan.status = JobState::kSucceeded;
+    plan.request = {{"assembly", run.assembly.id}, {"maneuver", i}};
+    plan.result = storedResult(*run.model, p);
+    plan.trajectory = encodeTrajectory(p.trajectory);
+    if (!result.maneuvers[i].scripted) plan.optimized = api::optimizedJson(p.optimized);
+    maneuvers[i]["plan"] = plan.id;
+    plans.push_back(std::move(plan));
+  }
+  return plans;
 }
 
 Reply PlanService::assembly(const std::string& id) {
   const std::optional<StoredAssembly> stored = store_.assembly(id);
   if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown assembly '" + id + "'");
-  json body = {{"id", stored->id}, {"state", stored->status}};
+  json body = {{"id", stored->id}, {"state", toString(stored->status)}};
   if (!stored->result.is_null()) body["result"] = stored->result;
   return {200, body};
 }
@@ -616,8 +664,8 @@ JobView PlanService::storedJob(const std::string& id) {
   view.kind = stored->kind;
   view.target = stored->target;
   view.state = stored->state;
-  view.stage = view.finished() ? "done" : stored->state;
-  view.fraction = stored->state == "succeeded" ? 1.0 : 0.0;
+  view.stage = view.finished() ? "done" : toString(stored->state);
+  view.fraction = stored->state == JobState::kSucceeded ? 1.0 : 0.0;
   view.error = stored->error;
   return view;
 }
@@ -632,13 +680,14 @@ Reply PlanService::cancel(const std::string& id) {
   if (!live) {
     const JobView view = storedJob(id);  // 404 when unknown
     return {409, errorBody(ErrorCode::kInvalidRequest,
-                           "job '" + id + "' has already finished (" + view.state + ")",
+                           "job '" + id + "' has already finished (" + toString(view.state) + ")",
                            kSourceRequest)};
   }
   if (cancelLive(*live) == Job::CancelOutcome::kFinished) {
-    return {409, errorBody(ErrorCode::kInvalidRequest,
-                           "job '" + id + "' has already finished (" + live->view().state + ")",
-                           kSourceRequest)};
+    return {409, errorBody(
+                     ErrorCode::kInvalidRequest,
+                     "job '" + id + "' has already finished (" + toString(live->view().state) + ")",
+                     kSourceRequest)};
   }
   return {200, live->view().toJson()};
 }
@@ -648,19 +697,25 @@ Job::CancelOutcome PlanService::cancelLive(Job& job) {
   if (outcome != Job::CancelOutcome::kCancelled) return outcome;
   // It never started: its task will skip it. Record the cancellation now.
   const JobView view = job.view();
-  if (view.kind == "plan") {
+  const json result = endedResult(JobState::kCancelled, view.error);
+  if (view.kind == JobKind::kPlan) {
     StoredPlan plan;
     plan.id = view.target;
-    plan.status = "cancelled";
-    plan.result = {{"status", "cancelled"}, {"error", view.error}};
+    plan.status = JobState::kCancelled;
+    plan.result = result;
     store_.finishPlan(plan, view.id, view.error);
   } else {
-    store_.finishAssembly(
-        {view.target, "cancelled", nullptr, json{{"status", "cancelled"}, {"error", view.error}}},
-        {}, view.id, view.error);
+    store_.finishAssembly({view.target, JobState::kCancelled, nullptr, result}, {}, view.id,
+                          view.error);
   }
-  countFinished("cancelled");
+  countFinished(JobState::kCancelled);
   return outcome;
+}
+
+std::vector<StoredJob> PlanService::failInterruptedJobs() {
+  return store_.failInterruptedJobs(
+      errorJson(ErrorCode::kInternalError,
+                "the server stopped while this job was queued or running", kSourceServer));
 }
 
 void PlanService::cancelAll() {

@@ -4,6 +4,10 @@
 // worker of the bounded pool; a full pool is a 429 with Retry-After and nothing stored. The
 // result and the job's final state are written in one transaction. Synchronous plans are jobs
 // too: the request waits for its job.
+//
+// Thread-safety: every public member function may be called from any thread at once (the HTTP
+// threads); the live jobs and the counters are guarded by one mutex, the store and the scene
+// service guard themselves, and each job is planned on one worker of the pool.
 
 #include "cast/server/robot_catalog.hpp"
 #include "jobs.hpp"
@@ -11,11 +15,16 @@
 #include "scene_service.hpp"
 #include "store.hpp"
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+
+namespace cast::planning {
+struct AssemblyResult;
+}
 
 namespace cast::server {
 
@@ -34,6 +43,10 @@ class PlanService {
   /// Cancels every job of this process (a clean stop): queued ones at once, running ones at the
   /// planner's next check; each ends "cancelled" in the store.
   void cancelAll();
+
+  /// Fails the jobs (with their plans and assemblies) that a stopped process left queued or
+  /// running, with API.md's INTERNAL_ERROR; at the start, before any job of this process.
+  std::vector<StoredJob> failInterruptedJobs();
 
   /// POST /v1/plans: 200 / 422 (sync), 202 {"job", "plan"} (async), 429 when full.
   Reply submitPlan(const nlohmann::json& body);
@@ -106,10 +119,26 @@ class PlanService {
   /// The motion scene of a stored plan (of POST /v1/plans or an assembly's maneuver), rebuilt as
   /// it was planned. @throws std::runtime_error as replayedManeuver.
   RebuiltPlan rebuildPlan(const StoredPlan& stored);
-  std::shared_ptr<Job> track(const std::string& id, const std::string& kind,
-                             const std::string& target);
+  std::shared_ptr<Job> track(const std::string& id, JobKind kind, const std::string& target);
   void forget(const std::string& id);
-  void countFinished(const std::string& status);
+  void countFinished(JobState state);
+  /// A plan (an assembly) decoded and checked on the HTTP thread, not yet stored.
+  struct PlanTask;
+  struct AssemblyRun;
+  PlanTask decodePlan(const nlohmann::json& body);
+  AssemblyRun decodeAssembly(const nlohmann::json& body);
+  /// On a worker: plans the job's plan (runs its assembly) and settles the job.
+  void runPlan(const std::shared_ptr<Job>& job, PlanTask& task);
+  void runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run);
+  /// The stored plans of an assembly's planned maneuvers; each maneuver's entry of
+  /// `maneuvers` gets its plan id.
+  std::vector<StoredPlan> maneuverPlans(const AssemblyRun& run,
+                                        const planning::AssemblyResult& result,
+                                        nlohmann::json& maneuvers);
+  /// Stores a finished job's result with `write` (a failure to store fails the job), then
+  /// counts it, finishes the live job and forgets it.
+  void settle(Job& job, const std::string& what, JobState state, nlohmann::json error,
+              const std::function<void()>& write);
   Reply overloaded();
   /// Job::cancel(), recording a queued job's cancellation in the store.
   Job::CancelOutcome cancelLive(Job& job);

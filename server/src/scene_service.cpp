@@ -211,6 +211,46 @@ void SceneService::saveField(const planning::Workspace& workspace, const json& f
   evictFields(file);
 }
 
+std::shared_ptr<const geometry::DistanceField> SceneService::cachedField(
+    const std::string& key, std::vector<geometry::FieldObject> objects,
+    const geometry::FieldOptions& options) {
+  // In memory (a recent scene of the same content), else on disk.
+  std::shared_ptr<const geometry::DistanceField> loaded = memoized(key);
+  const std::filesystem::path file = limits_.dir / (key + ".field");
+  if (loaded == nullptr && std::filesystem::exists(file)) {
+    try {
+      loaded = std::make_shared<const geometry::DistanceField>(
+          geometry::DistanceField::load(file, std::move(objects), options));
+      std::error_code ec;  // used now: the last to be evicted
+      std::filesystem::last_write_time(file, std::filesystem::file_time_type::clock::now(), ec);
+    } catch (const geometry::FieldError& e) {
+      std::cerr << "cast-server: rebuilding a cached field: " << e.what() << "\n";
+    }
+  }
+  return loaded;
+}
+
+void SceneService::acquireBuild(WhenBusy busy) {
+  std::unique_lock lock(builds_mutex_);
+  if (busy == WhenBusy::kWait) {
+    build_ended_.wait(lock, [&] { return builds_ < limits_.max_builds; });
+  } else if (builds_ >= limits_.max_builds) {
+    throw RetryLater(
+        std::to_string(builds_) + " distance fields are being built (at most " +
+            std::to_string(limits_.max_builds) + " at once); retry later",
+        static_cast<int>(std::clamp(std::ceil(1.1 * mean_build_s_ + 0.5), 1.0, 600.0)));
+  }
+  ++builds_;
+}
+
+void SceneService::releaseBuild(std::chrono::steady_clock::time_point start) {
+  const std::lock_guard lock(builds_mutex_);
+  --builds_;
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  mean_build_s_ = 0.7 * mean_build_s_ + 0.3 * s;
+  build_ended_.notify_one();
+}
+
 SceneService::Built SceneService::buildWorkspace(const std::string& robot,
                                                  std::vector<planning::WorkspaceObject> objects,
                                                  const geometry::FieldOptions& field,
@@ -230,19 +270,8 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
     field_objects.push_back({o.id, o.mesh_W});
   }
   const std::string key = fieldKey(field_json, by_id);
-  const std::filesystem::path file = limits_.dir / (key + ".field");
-  // In memory (a recent scene of the same content), else on disk, else built.
-  std::shared_ptr<const geometry::DistanceField> loaded = memoized(key);
-  if (loaded == nullptr && std::filesystem::exists(file)) {
-    try {
-      loaded = std::make_shared<const geometry::DistanceField>(
-          geometry::DistanceField::load(file, std::move(field_objects), options.field));
-      std::error_code ec;  // used now: the last to be evicted
-      std::filesystem::last_write_time(file, std::filesystem::file_time_type::clock::now(), ec);
-    } catch (const geometry::FieldError& e) {
-      std::cerr << "cast-server: rebuilding a cached field: " << e.what() << "\n";
-    }
-  }
+  std::shared_ptr<const geometry::DistanceField> loaded =
+      cachedField(key, std::move(field_objects), options.field);
   Built built;
   built.cached = loaded != nullptr;
   if (built.cached) {
@@ -250,31 +279,12 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
                                                             std::move(objects), options, loaded);
   } else {
     // A build takes every core and up to --max-field-mb: a bounded number at once.
-    {
-      std::unique_lock lock(builds_mutex_);
-      if (busy == WhenBusy::kWait) {
-        build_ended_.wait(lock, [&] { return builds_ < limits_.max_builds; });
-      } else if (builds_ >= limits_.max_builds) {
-        throw RetryLater(std::to_string(builds_) + " distance fields are being built (at most " +
-                             std::to_string(limits_.max_builds) + " at once); retry later",
-                         static_cast<int>(std::clamp(std::ceil(1.1 * mean_build_s_ + 0.5), 1.0,
-                                                     600.0)));
-      }
-      ++builds_;
-    }
-    const auto start = std::chrono::steady_clock::now();
+    acquireBuild(busy);
     struct Release {
       SceneService& service;
       std::chrono::steady_clock::time_point start;
-      ~Release() {
-        const std::lock_guard lock(service.builds_mutex_);
-        --service.builds_;
-        const double s =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        service.mean_build_s_ = 0.7 * service.mean_build_s_ + 0.3 * s;
-        service.build_ended_.notify_one();
-      }
-    } release{*this, start};
+      ~Release() { service.releaseBuild(start); }
+    } release{*this, std::chrono::steady_clock::now()};
     built.workspace = std::make_shared<planning::Workspace>(model, *spheres, *pairs,
                                                             std::move(objects), options, loaded);
   }
@@ -287,7 +297,7 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
 }
 
 std::shared_ptr<planning::Workspace> SceneService::build(api::Scene scene, WhenBusy busy) {
-  const std::string robot = scene.robot.empty() ? "bar_lab" : scene.robot;
+  const std::string robot = scene.robotId();
   catalog_.model(robot);
   std::vector<planning::WorkspaceObject> objects;
   for (api::SceneObject& o : scene.objects) {
@@ -316,29 +326,37 @@ std::shared_ptr<const planning::Workspace> SceneService::recall(const std::strin
   return nullptr;
 }
 
-Reply SceneService::create(const json& body) {
-  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
-  api::Scene scene = api::sceneFromJson(body, "", decoding_);
-  const std::string robot = scene.robot.empty() ? "bar_lab" : scene.robot;
-  try {
-    catalog_.model(robot);
-  } catch (const ApiError& e) {
-    throw ApiError(e.code(), "/robot", e.detail());
-  }
+namespace {
+
+// The region is fixed for the scene's life: stored resolved, so that every revision rebuilds
+// (after a restart or an eviction) the grid that its first one had.
+void fixRegion(api::Scene& scene) {
   if (scene.objects.empty() && !scene.field.region) {
     throw ApiError(ErrorCode::kInvalidRequest, "/field",
                    "a scene without objects needs a region for its distance field: "
                    "\"field\": {\"min\": [x, y, z], \"max\": [x, y, z]} covering where objects "
                    "will be added");
   }
-  // The region is fixed for the scene's life: stored resolved, so that every revision rebuilds
-  // (after a restart or an eviction) the grid that its first one had.
   if (!scene.field.region) {
     Eigen::AlignedBox3d bounds;
     for (const api::SceneObject& o : scene.objects) bounds.extend(geometry::bounds(o.mesh_W));
     scene.field.region = translatingGeometryErrors(
         [&] { return geometry::DistanceField::automaticRegion(bounds, scene.field); });
   }
+}
+
+}  // namespace
+
+Reply SceneService::create(const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  api::Scene scene = api::sceneFromJson(body, "", decoding_);
+  const std::string robot = scene.robotId();
+  try {
+    catalog_.model(robot);
+  } catch (const ApiError& e) {
+    throw ApiError(e.code(), "/robot", e.detail());
+  }
+  fixRegion(scene);
   SceneRevision revision;
   revision.scene = newId("s_");
   revision.robot = robot;

@@ -4,6 +4,11 @@
 // follow. A new revision is the previous workspace plus or minus objects: only the affected part
 // of the field is rebuilt. Fields are also cached on disk, named by the SHA-256 of their options
 // and objects, so a restart or a repeated scene loads instead of building.
+//
+// Thread-safety: every public member function may be called from any thread at once: the
+// workspace cache, the field memo and cache files, the count of running builds and the writes of
+// revisions each have their own mutex; the workspaces it hands out are shared read-only
+// (planning::Workspace's const interface), a plan that picks objects up copies one first.
 
 #include "cast/api/scene_json.hpp"
 #include "cast/planning/workspace.hpp"
@@ -12,6 +17,7 @@
 #include "store.hpp"
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -101,6 +107,14 @@ class SceneService {
   };
   Built buildWorkspace(const std::string& robot, std::vector<planning::WorkspaceObject> objects,
                        const geometry::FieldOptions& field, WhenBusy busy);
+  /// The field of `key` from memory or the disk cache, or null (then it is built).
+  std::shared_ptr<const geometry::DistanceField> cachedField(
+      const std::string& key, std::vector<geometry::FieldObject> objects,
+      const geometry::FieldOptions& options);
+  /// Takes one of the max_builds slots for a field build (waits, or RetryLater when busy is
+  /// kRefuse and none is free); releaseBuild gives it back with the build's start time.
+  void acquireBuild(WhenBusy busy);
+  void releaseBuild(std::chrono::steady_clock::time_point start);
   std::string fieldKey(const nlohmann::json& field_options,
                        const std::map<std::string, planning::WorkspaceObject>& objects) const;
   /// Writes the workspace's field to the disk cache (unless there) and keeps it in memory.

@@ -4,6 +4,8 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <type_traits>
+#include <utility>
 
 namespace cast::server {
 
@@ -14,7 +16,6 @@ namespace {
   if ((sqlite3_extended_errcode(db) & 0xff) == SQLITE_FULL) throw StoreFull(message);
   throw StoreError(message);
 }
-
 
 using json = nlohmann::json;
 
@@ -71,10 +72,8 @@ std::string dump(const json& value) {
   return value.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
-}  // namespace
-
 // A prepared statement; binds are 1-based, columns 0-based.
-struct Store::Statement {
+struct Statement {
   Statement(sqlite3* connection, const char* sql) : db(connection) {
     if (sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) != SQLITE_OK) fail("prepare");
   }
@@ -101,12 +100,22 @@ struct Store::Statement {
     check(sqlite3_bind_blob64(stmt, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT));
     return *this;
   }
+  Statement& bind(int i, JobState state) { return bind(i, toString(state)); }
+  Statement& bind(int i, JobKind kind) { return bind(i, toString(kind)); }
+  Statement& bind(int i, ExecutionState state) { return bind(i, toString(state)); }
+  Statement& bindNull(int i) {
+    check(sqlite3_bind_null(stmt, i));
+    return *this;
+  }
   Statement& bindNullable(int i, const json& value) {
-    if (value.is_null()) {
-      check(sqlite3_bind_null(stmt, i));
-      return *this;
-    }
-    return bind(i, dump(value));
+    return value.is_null() ? bindNull(i) : bind(i, dump(value));
+  }
+  /// An empty text or blob is stored as NULL (an inline plan's scene, a plan without trajectory).
+  Statement& bindTextOrNull(int i, const std::string& text) {
+    return text.empty() ? bindNull(i) : bind(i, text);
+  }
+  Statement& bindBlobOrNull(int i, const std::string& bytes) {
+    return bytes.empty() ? bindNull(i) : bindBlob(i, bytes);
   }
 
   /// True while there is a row.
@@ -132,6 +141,8 @@ struct Store::Statement {
              : std::string();
   }
   long long integer(int column) const { return sqlite3_column_int64(stmt, column); }
+  int int32(int column) const { return static_cast<int>(integer(column)); }
+  double real(int column) const { return sqlite3_column_double(stmt, column); }
   json jsonColumn(int column) const {
     if (sqlite3_column_type(stmt, column) == SQLITE_NULL) return nullptr;
     return json::parse(text(column));
@@ -144,9 +155,41 @@ struct Store::Statement {
     throwStoreError(db, std::string("database ") + what + ": " + sqlite3_errmsg(db));
   }
 
+  /// A state column: a text no server wrote is a StoreError.
+  template <typename Enum>
+  Enum state(int column, std::optional<Enum> (*parse)(std::string_view)) const {
+    const std::string spelled = text(column);
+    const std::optional<Enum> value = parse(spelled);
+    if (!value) throw StoreError("database: unknown state or kind '" + spelled + "'");
+    return *value;
+  }
+
   sqlite3* db;
   sqlite3_stmt* stmt = nullptr;
 };
+
+// The one row reader: the rows of `sql` with `key` bound to its one parameter, each read by
+// `read(const Statement&)`. The caller holds the store's mutex.
+template <typename Read>
+auto selectAll(sqlite3* db, const char* sql, const std::string& key, Read read) {
+  Statement select(db, sql);
+  select.bind(1, key);
+  std::vector<std::invoke_result_t<Read, const Statement&>> rows;
+  while (select.step()) rows.push_back(read(std::as_const(select)));
+  return rows;
+}
+
+// The first row, or nothing.
+template <typename Read>
+auto selectOne(sqlite3* db, const char* sql, const std::string& key, Read read)
+    -> std::optional<std::invoke_result_t<Read, const Statement&>> {
+  Statement select(db, sql);
+  select.bind(1, key);
+  if (!select.step()) return std::nullopt;
+  return read(std::as_const(select));
+}
+
+}  // namespace
 
 // BEGIN IMMEDIATE ... COMMIT; rolls back unless committed.
 class Store::Transaction {
@@ -232,54 +275,58 @@ void Store::putRobot(const std::string& id, int dof) {
   transaction.commit();
 }
 
-int Store::failInterruptedJobs() {
+std::vector<StoredJob> Store::failInterruptedJobs(const json& error) {
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
-  const json error = {{"code", -108},
-                      {"name", "INTERNAL_ERROR"},
-                      {"message", "the server stopped while this job was queued or running"},
-                      {"source", "server"}};
-  std::vector<std::pair<std::string, std::string>> interrupted;  // kind, target
+  std::vector<StoredJob> interrupted;
   {
-    Statement select(db_, "SELECT kind, target FROM jobs WHERE state IN ('queued', 'running')");
-    while (select.step()) interrupted.emplace_back(select.text(0), select.text(1));
+    Statement select(db_, "SELECT id, kind, target FROM jobs WHERE state IN (?, ?)");
+    select.bind(1, JobState::kQueued).bind(2, JobState::kRunning);
+    while (select.step()) {
+      interrupted.push_back({select.text(0), select.state(1, &jobKindFromString), select.text(2),
+                             JobState::kFailed, error});
+    }
   }
   const double t = now();
-  Statement(db_,
-            "UPDATE jobs SET state = 'failed', error = ?, updated = ? "
-            "WHERE state IN ('queued', 'running')")
-      .bind(1, dump(error))
-      .bind(2, t)
+  Statement(db_, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE state IN (?, ?)")
+      .bind(1, JobState::kFailed)
+      .bind(2, dump(error))
+      .bind(3, t)
+      .bind(4, JobState::kQueued)
+      .bind(5, JobState::kRunning)
       .run();
-  for (const auto& [kind, target] : interrupted) {
-    const char* sql = kind == "plan"
-                          ? "UPDATE plans SET status = 'failed', result = ?, updated = ? "
-                            "WHERE id = ? AND status IN ('queued', 'running')"
-                          : "UPDATE assemblies SET status = 'failed', result = ?, updated = ? "
-                            "WHERE id = ? AND status IN ('queued', 'running')";
+  for (const StoredJob& job : interrupted) {
+    const char* sql = job.kind == JobKind::kPlan
+                          ? "UPDATE plans SET status = ?, result = ?, updated = ? "
+                            "WHERE id = ? AND status IN (?, ?)"
+                          : "UPDATE assemblies SET status = ?, result = ?, updated = ? "
+                            "WHERE id = ? AND status IN (?, ?)";
     Statement(db_, sql)
-        .bind(1, dump({{"status", "failed"}, {"error", error}}))
-        .bind(2, t)
-        .bind(3, target)
+        .bind(1, JobState::kFailed)
+        .bind(2, dump({{"status", toString(JobState::kFailed)}, {"error", error}}))
+        .bind(3, t)
+        .bind(4, job.target)
+        .bind(5, JobState::kQueued)
+        .bind(6, JobState::kRunning)
         .run();
   }
   transaction.commit();
-  return static_cast<int>(interrupted.size());
+  return interrupted;
 }
 
 bool Store::hasMesh(const std::string& hash) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_, "SELECT 1 FROM meshes WHERE hash = ?");
-  select.bind(1, hash);
-  return select.step();
+  return selectOne(db_, "SELECT 1 FROM meshes WHERE hash = ?", hash,
+                   [](const Statement&) { return true; })
+      .has_value();
 }
 
 std::string Store::mesh(const std::string& hash) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_, "SELECT data FROM meshes WHERE hash = ?");
-  select.bind(1, hash);
-  if (!select.step()) throw StoreError("mesh " + hash + " is not stored");
-  return select.blob(0);
+  std::optional<std::string> data = selectOne(db_, "SELECT data FROM meshes WHERE hash = ?", hash,
+                                              [](const Statement& row) { return row.blob(0); });
+  if (!data) throw StoreError("mesh " + hash + " is not stored");
+  return std::move(*data);
 }
 
 void Store::putSceneRevision(const SceneRevision& revision, const std::vector<NewMesh>& meshes) {
@@ -337,30 +384,28 @@ void Store::putSceneRevision(const SceneRevision& revision, const std::vector<Ne
 
 std::optional<SceneRevision> Store::sceneRevision(const std::string& id, int revision) {
   const std::lock_guard lock(mutex_);
-  SceneRevision out;
-  {
-    Statement scene(db_, "SELECT robot, latest FROM scenes WHERE id = ?");
-    scene.bind(1, id);
-    if (!scene.step()) return std::nullopt;
-    out.scene = id;
-    out.robot = scene.text(0);
-    out.latest = static_cast<int>(scene.integer(1));
-  }
-  out.revision = revision == 0 ? out.latest : revision;
-  {
-    Statement field(db_, "SELECT field FROM scene_revisions WHERE scene = ? AND revision = ?");
-    field.bind(1, id).bind(2, out.revision);
-    if (!field.step()) return std::nullopt;
-    out.field = field.jsonColumn(0);
-  }
+  std::optional<SceneRevision> out = selectOne(
+      db_, "SELECT robot, latest FROM scenes WHERE id = ?", id, [&](const Statement& row) {
+        SceneRevision scene;
+        scene.scene = id;
+        scene.robot = row.text(0);
+        scene.latest = row.int32(1);
+        scene.revision = revision == 0 ? scene.latest : revision;
+        return scene;
+      });
+  if (!out) return std::nullopt;
+  Statement field(db_, "SELECT field FROM scene_revisions WHERE scene = ? AND revision = ?");
+  field.bind(1, id).bind(2, out->revision);
+  if (!field.step()) return std::nullopt;
+  out->field = field.jsonColumn(0);
   Statement objects(db_,
                     "SELECT object, mesh, frame FROM revision_objects WHERE scene = ? AND "
                     "revision = ? ORDER BY position");
-  objects.bind(1, id).bind(2, out.revision);
+  objects.bind(1, id).bind(2, out->revision);
   while (objects.step()) {
     const json extra = objects.jsonColumn(2);
-    out.objects.push_back({objects.text(0), objects.text(1), extra.at("frame"),
-                           extra.at("triangles").get<std::size_t>()});
+    out->objects.push_back({objects.text(0), objects.text(1), extra.at("frame"),
+                            extra.at("triangles").get<std::size_t>()});
   }
   return out;
 }
@@ -369,9 +414,7 @@ std::vector<SceneListing> Store::scenes() {
   const std::lock_guard lock(mutex_);
   std::vector<SceneListing> out;
   Statement select(db_, "SELECT id, robot, latest FROM scenes ORDER BY created, id");
-  while (select.step()) {
-    out.push_back({select.text(0), select.text(1), static_cast<int>(select.integer(2))});
-  }
+  while (select.step()) out.push_back({select.text(0), select.text(1), select.int32(2)});
   return out;
 }
 
@@ -381,25 +424,22 @@ void Store::insertPlan(const StoredPlan& plan) {
                    "INSERT INTO plans(id, revision, robot, scene, scene_revision, status, "
                    "request, result, trajectory, created, updated, optimized) "
                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  insert.bind(1, plan.id).bind(2, plan.revision).bind(3, plan.robot);
-  if (plan.scene.empty()) {
-    insert.check(sqlite3_bind_null(insert.stmt, 4));
-  } else {
-    insert.bind(4, plan.scene);
-  }
-  insert.bind(5, plan.scene_revision)
+  insert.bind(1, plan.id)
+      .bind(2, plan.revision)
+      .bind(3, plan.robot)
+      .bindTextOrNull(4, plan.scene)
+      .bind(5, plan.scene_revision)
       .bind(6, plan.status)
       .bind(7, dump(plan.request))
-      .bindNullable(8, plan.result);
-  if (plan.trajectory.empty()) {
-    insert.check(sqlite3_bind_null(insert.stmt, 9));
-  } else {
-    insert.bindBlob(9, plan.trajectory);
-  }
-  insert.bind(10, t).bind(11, t).bindNullable(12, plan.optimized).run();
+      .bindNullable(8, plan.result)
+      .bindBlobOrNull(9, plan.trajectory)
+      .bind(10, t)
+      .bind(11, t)
+      .bindNullable(12, plan.optimized)
+      .run();
 }
 
-void Store::updateJob(const std::string& id, const std::string& state, const json& error) {
+void Store::updateJob(const std::string& id, JobState state, const json& error) {
   Statement(db_, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE id = ?")
       .bind(1, state)
       .bindNullable(2, error)
@@ -450,11 +490,11 @@ void Store::createAssembly(const StoredAssembly& assembly, const StoredJob& job)
 void Store::startJob(const StoredJob& job) {
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
-  updateJob(job.id, "running", nullptr);
-  const char* sql = job.kind == "plan"
-                        ? "UPDATE plans SET status = 'running', updated = ? WHERE id = ?"
-                        : "UPDATE assemblies SET status = 'running', updated = ? WHERE id = ?";
-  Statement(db_, sql).bind(1, now()).bind(2, job.target).run();
+  updateJob(job.id, JobState::kRunning, nullptr);
+  const char* sql = job.kind == JobKind::kPlan
+                        ? "UPDATE plans SET status = ?, updated = ? WHERE id = ?"
+                        : "UPDATE assemblies SET status = ?, updated = ? WHERE id = ?";
+  Statement(db_, sql).bind(1, JobState::kRunning).bind(2, now()).bind(3, job.target).run();
   transaction.commit();
 }
 
@@ -464,14 +504,14 @@ void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const 
   Statement update(db_,
                    "UPDATE plans SET status = ?, result = ?, trajectory = ?, updated = ?, "
                    "optimized = ? WHERE id = ? AND revision = ?");
-  update.bind(1, plan.status).bindNullable(2, plan.result);
-  if (plan.trajectory.empty()) {
-    update.check(sqlite3_bind_null(update.stmt, 3));
-  } else {
-    update.bindBlob(3, plan.trajectory);
-  }
-  update.bind(4, now()).bindNullable(5, plan.optimized).bind(6, plan.id).bind(7, plan.revision);
-  update.run();
+  update.bind(1, plan.status)
+      .bindNullable(2, plan.result)
+      .bindBlobOrNull(3, plan.trajectory)
+      .bind(4, now())
+      .bindNullable(5, plan.optimized)
+      .bind(6, plan.id)
+      .bind(7, plan.revision)
+      .run();
   if (!job_id.empty()) updateJob(job_id, plan.status, error);
   transaction.commit();
 }
@@ -493,39 +533,42 @@ void Store::finishAssembly(const StoredAssembly& assembly, const std::vector<Sto
 
 std::optional<StoredPlan> Store::plan(const std::string& id) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_,
-                   "SELECT revision, robot, scene, scene_revision, status, request, result, "
-                   "trajectory, optimized FROM plans WHERE id = ? ORDER BY revision DESC LIMIT 1");
-  select.bind(1, id);
-  if (!select.step()) return std::nullopt;
-  StoredPlan plan;
-  plan.id = id;
-  plan.revision = static_cast<int>(select.integer(0));
-  plan.robot = select.text(1);
-  plan.scene = select.text(2);
-  plan.scene_revision = static_cast<int>(select.integer(3));
-  plan.status = select.text(4);
-  plan.request = select.jsonColumn(5);
-  plan.result = select.jsonColumn(6);
-  plan.trajectory = select.blob(7);
-  plan.optimized = select.jsonColumn(8);
-  return plan;
+  return selectOne(
+      db_,
+      "SELECT revision, robot, scene, scene_revision, status, request, result, trajectory, "
+      "optimized FROM plans WHERE id = ? ORDER BY revision DESC LIMIT 1",
+      id, [&](const Statement& row) {
+        StoredPlan plan;
+        plan.id = id;
+        plan.revision = row.int32(0);
+        plan.robot = row.text(1);
+        plan.scene = row.text(2);
+        plan.scene_revision = row.int32(3);
+        plan.status = row.state(4, &jobStateFromString);
+        plan.request = row.jsonColumn(5);
+        plan.result = row.jsonColumn(6);
+        plan.trajectory = row.blob(7);
+        plan.optimized = row.jsonColumn(8);
+        return plan;
+      });
 }
 
 std::optional<StoredAssembly> Store::assembly(const std::string& id) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_, "SELECT status, request, result FROM assemblies WHERE id = ?");
-  select.bind(1, id);
-  if (!select.step()) return std::nullopt;
-  return StoredAssembly{id, select.text(0), select.jsonColumn(1), select.jsonColumn(2)};
+  return selectOne(db_, "SELECT status, request, result FROM assemblies WHERE id = ?", id,
+                   [&](const Statement& row) {
+                     return StoredAssembly{id, row.state(0, &jobStateFromString), row.jsonColumn(1),
+                                           row.jsonColumn(2)};
+                   });
 }
 
 std::optional<StoredJob> Store::job(const std::string& id) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_, "SELECT kind, target, state, error FROM jobs WHERE id = ?");
-  select.bind(1, id);
-  if (!select.step()) return std::nullopt;
-  return StoredJob{id, select.text(0), select.text(1), select.text(2), select.jsonColumn(3)};
+  return selectOne(db_, "SELECT kind, target, state, error FROM jobs WHERE id = ?", id,
+                   [&](const Statement& row) {
+                     return StoredJob{id, row.state(0, &jobKindFromString), row.text(1),
+                                      row.state(2, &jobStateFromString), row.jsonColumn(3)};
+                   });
 }
 
 void Store::createExecution(const StoredExecution& execution, const StoredRemainder& first) {
@@ -572,52 +615,53 @@ void Store::addMeasurements(const std::string& execution, int batch, const json&
       .bind(4, t)
       .run();
   if (remainder) insertRemainder(execution, *remainder);
-  Statement(db_, "UPDATE executions SET updated = ? WHERE id = ?").bind(1, t).bind(2, execution).run();
+  Statement(db_, "UPDATE executions SET updated = ? WHERE id = ?")
+      .bind(1, t)
+      .bind(2, execution)
+      .run();
   transaction.commit();
 }
 
 void Store::endExecution(const std::string& id) {
   const std::lock_guard lock(mutex_);
-  Statement(db_, "UPDATE executions SET state = 'ended', updated = ? WHERE id = ?")
-      .bind(1, now())
-      .bind(2, id)
+  Statement(db_, "UPDATE executions SET state = ?, updated = ? WHERE id = ?")
+      .bind(1, ExecutionState::kEnded)
+      .bind(2, now())
+      .bind(3, id)
       .run();
 }
 
 std::optional<StoredExecution> Store::execution(const std::string& id) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_, "SELECT plan, state FROM executions WHERE id = ?");
-  select.bind(1, id);
-  if (!select.step()) return std::nullopt;
-  return StoredExecution{id, select.text(0), select.text(1)};
+  return selectOne(
+      db_, "SELECT plan, state FROM executions WHERE id = ?", id, [&](const Statement& row) {
+        return StoredExecution{id, row.text(0), row.state(1, &executionStateFromString)};
+      });
 }
 
 std::vector<json> Store::measurementBatches(const std::string& execution) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_,
+  return selectAll(db_,
                    "SELECT measurements FROM execution_measurements WHERE execution = ? "
-                   "ORDER BY batch");
-  select.bind(1, execution);
-  std::vector<json> batches;
-  while (select.step()) batches.push_back(select.jsonColumn(0));
-  return batches;
+                   "ORDER BY batch",
+                   execution, [](const Statement& row) { return row.jsonColumn(0); });
 }
 
 std::optional<StoredRemainder> Store::latestRemainder(const std::string& execution) {
   const std::lock_guard lock(mutex_);
-  Statement select(db_,
+  return selectOne(db_,
                    "SELECT revision, batch, start_s, start_gp_s, trajectory, report FROM "
-                   "execution_remainders WHERE execution = ? ORDER BY revision DESC LIMIT 1");
-  select.bind(1, execution);
-  if (!select.step()) return std::nullopt;
-  StoredRemainder remainder;
-  remainder.revision = static_cast<int>(select.integer(0));
-  remainder.batch = static_cast<int>(select.integer(1));
-  remainder.start_s = sqlite3_column_double(select.stmt, 2);
-  remainder.start_gp_s = sqlite3_column_double(select.stmt, 3);
-  remainder.trajectory = select.blob(4);
-  remainder.report = select.jsonColumn(5);
-  return remainder;
+                   "execution_remainders WHERE execution = ? ORDER BY revision DESC LIMIT 1",
+                   execution, [](const Statement& row) {
+                     StoredRemainder remainder;
+                     remainder.revision = row.int32(0);
+                     remainder.batch = row.int32(1);
+                     remainder.start_s = row.real(2);
+                     remainder.start_gp_s = row.real(3);
+                     remainder.trajectory = row.blob(4);
+                     remainder.report = row.jsonColumn(5);
+                     return remainder;
+                   });
 }
 
 }  // namespace cast::server

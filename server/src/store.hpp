@@ -7,8 +7,19 @@
 //
 // Tables: robots, meshes, scenes, scene_revisions, revision_objects, plans (id, revision),
 // assemblies, jobs, executions, execution_measurements, execution_remainders. Schema 2; a file
-// of schema 1 is migrated when opened (kMigrations in store.cpp). Jobs queued or running when a process died are failed by
-// failInterruptedJobs() at the next start, with their plans and assemblies.
+// of schema 1 is migrated when opened (kMigrations in store.cpp). Jobs queued or running when a
+// process died are failed by failInterruptedJobs() at the next start, with their plans and
+// assemblies. States and kinds are stored as job_states.hpp spells them.
+//
+// It knows nothing of HTTP: it returns what it stored or read (typed, or nothing for an unknown
+// id) and throws StoreError; the error bodies a job or plan carries are given to it by the
+// services.
+//
+// Thread-safety: every member function may be called from any thread at once; each takes the
+// store's one mutex for the whole call (a transaction included), so calls are serialized and each
+// sees the effects of the ones before it.
+
+#include "job_states.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -71,12 +82,11 @@ struct SceneListing {
   int revision = 0;
 };
 
-/// Job and plan states: "queued", "running", "succeeded", "failed", "cancelled".
 struct StoredJob {
   std::string id;
-  std::string kind;    ///< "plan" or "assembly"
+  JobKind kind = JobKind::kPlan;
   std::string target;  ///< the plan or assembly id
-  std::string state;
+  JobState state = JobState::kQueued;
   nlohmann::json error;  ///< null unless failed or cancelled
 };
 
@@ -86,7 +96,7 @@ struct StoredPlan {
   std::string robot;
   std::string scene;  ///< empty for an inline scene
   int scene_revision = 0;
-  std::string status;
+  JobState status = JobState::kQueued;
   nlohmann::json request;
   nlohmann::json result;   ///< the answer without its trajectory (null while queued or running)
   std::string trajectory;  ///< encodeTrajectory; empty when there is none
@@ -97,16 +107,16 @@ struct StoredPlan {
 
 struct StoredAssembly {
   std::string id;
-  std::string status;
+  JobState status = JobState::kQueued;
   nlohmann::json request;
   nlohmann::json result;  ///< null until finished
 };
 
-/// An execution of a plan: "running" until DELETE ends it ("ended").
+/// An execution of a plan: running until DELETE ends it.
 struct StoredExecution {
   std::string id;
   std::string plan;
-  std::string state;
+  ExecutionState state = ExecutionState::kRunning;
 };
 
 /// A remainder offered to an execution: from execution time start_s (GP time start_gp_s) on.
@@ -132,8 +142,9 @@ class Store {
   void putRobot(const std::string& id, int dof);
 
   /// Fails every job left queued or running (with its plan or assembly): the process that ran it
-  /// is gone. Returns how many.
-  int failInterruptedJobs();
+  /// is gone. `error` (API.md's error object) becomes each job's error and each result's
+  /// {"status": "failed", "error"}. Returns the jobs it failed.
+  std::vector<StoredJob> failInterruptedJobs(const nlohmann::json& error);
 
   /// Whether mesh `hash` is stored.
   bool hasMesh(const std::string& hash);
@@ -148,11 +159,11 @@ class Store {
   std::optional<SceneRevision> sceneRevision(const std::string& id, int revision);
   std::vector<SceneListing> scenes();
 
-  /// A new plan (status "queued") and its job, in one transaction.
+  /// A new plan (status queued) and its job, in one transaction.
   void createPlan(const StoredPlan& plan, const StoredJob& job);
-  /// A new assembly (status "queued") and its job, in one transaction.
+  /// A new assembly (status queued) and its job, in one transaction.
   void createAssembly(const StoredAssembly& assembly, const StoredJob& job);
-  /// The job and its plan or assembly become "running".
+  /// The job and its plan or assembly become running.
   void startJob(const StoredJob& job);
   /// The plan's result and its job's final state (`plan.status`), in one transaction.
   void finishPlan(const StoredPlan& plan, const std::string& job_id, const nlohmann::json& error);
@@ -179,13 +190,12 @@ class Store {
   std::optional<StoredJob> job(const std::string& id);
 
  private:
-  struct Statement;
   class Transaction;
   void exec(const char* sql);
   void insertPlan(const StoredPlan& plan);
   void insertRemainder(const std::string& execution, const StoredRemainder& remainder);
   void insertJob(const StoredJob& job);
-  void updateJob(const std::string& id, const std::string& state, const nlohmann::json& error);
+  void updateJob(const std::string& id, JobState state, const nlohmann::json& error);
 
   std::mutex mutex_;
   sqlite3* db_ = nullptr;

@@ -105,7 +105,7 @@ TEST(SceneJson, MalformedScenesNameTheField) {
   cases.push_back({"bad units", with([](auto& s) { s["units"] = "inch"; }), "/units",
                    "expected \"m\" or \"mm\""});
   cases.push_back({"bad cell", with([](auto& s) { s["field"]["cell_m"] = -1; }), "/field/cell_m",
-                   "expected a positive number"});
+                   "expected a positive number, got -1"});
   cases.push_back({"min without max", with([](auto& s) { s["field"].erase("max"); }), "/field/max",
                    "min and max are given together"});
   cases.push_back({"inverted box", with([](auto& s) {

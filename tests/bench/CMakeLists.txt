@@ -38,6 +38,8 @@ target_link_libraries(bench_server PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmar
 target_compile_definitions(bench_server PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CAST_SERVER="$<TARGET_FILE:cast-server>")
 add_dependencies(bench_server cast-server)
+# The server process and raw connections are tests/support's, shared with tests/server.
+target_include_directories(bench_server PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 
 # The pipeline and the OMPL baseline on generated problems (six scene families, 108 problems;
 # tests/support/motion_problems.hpp), each certified plan re-checked independently.

@@ -13,6 +13,9 @@
 // Counters: p50_ms, p99_ms, max_ms, and x_health_p50 (this p50 over health/clients:1's p50, the
 // in-process baseline: what an HTTP round trip costs here).
 
+#include "support/raw_connection.hpp"
+#include "support/server_process.hpp"
+
 #include <benchmark/benchmark.h>
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -43,53 +46,15 @@ namespace {
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
+// The server under test: 2 workers, a fresh data directory; plans may take long.
 class Server {
  public:
-  Server() {
-    ::signal(SIGPIPE, SIG_IGN);
-    std::string dir = (std::filesystem::temp_directory_path() / "cast_bench_XXXXXX").string();
-    if (::mkdtemp(dir.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    dir_ = dir;
-    std::vector<std::string> args = {CAST_SERVER, "--port",    "0", "--data-dir",
-                                     dir,         "--workers", "2"};
-    int out[2];
-    if (::pipe(out) != 0) throw std::runtime_error("pipe failed");
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-      ::dup2(out[1], STDOUT_FILENO);
-      ::close(out[0]);
-      ::close(out[1]);
-      std::vector<char*> argv;
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    ::close(out[1]);
-    std::string line;
-    char c = 0;
-    while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
-    ::close(out[0]);
-    port_ = std::stoi(line.substr(line.rfind(':') + 1));
-  }
-  ~Server() {
-    ::kill(pid_, SIGTERM);
-    ::waitpid(pid_, nullptr, 0);
-    std::error_code ignored;
-    std::filesystem::remove_all(dir_, ignored);
-  }
-  int port() const { return port_; }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", port_);
-    c.set_read_timeout(120, 0);
-    return c;
-  }
+  Server() : process_({"--workers", "2"}) {}
+  int port() const { return process_.port(); }
+  httplib::Client client() const { return process_.client(120); }
 
  private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-  std::filesystem::path dir_;
+  cast::testing::ServerProcess process_;
 };
 
 json readJson(const std::string& file) {
@@ -198,26 +163,11 @@ BENCHMARK(BM_Health)
     ->UseRealTime();
 
 // A connection that sends a request line and then a header line now and then, never the end.
-class SlowClient {
+class SlowClient : public cast::testing::RawConnection {
  public:
-  explicit SlowClient(int port) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_port = htons(static_cast<uint16_t>(port));
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-      throw std::runtime_error("connect failed");
-    }
+  explicit SlowClient(int port) : RawConnection(port) {
     send("GET /v1/health HTTP/1.1\r\nHost: x\r\n");
   }
-  ~SlowClient() { ::close(fd_); }
-  SlowClient(const SlowClient&) = delete;
-  SlowClient& operator=(const SlowClient&) = delete;
-  void send(const std::string& text) { ::send(fd_, text.data(), text.size(), MSG_NOSIGNAL); }
-
- private:
-  int fd_ = -1;
 };
 
 void BM_HealthSlowClients(benchmark::State& state) {

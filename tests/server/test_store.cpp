@@ -3,6 +3,7 @@
 
 #include "blobs.hpp"
 #include "store.hpp"
+#include "support/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
@@ -13,6 +14,9 @@
 namespace {
 
 using cast::server::BlobError;
+using cast::server::ExecutionState;
+using cast::server::JobKind;
+using cast::server::JobState;
 using cast::server::NewMesh;
 using cast::server::SceneRevision;
 using cast::server::Store;
@@ -24,21 +28,13 @@ using cast::server::StoreError;
 namespace planning = cast::planning;
 using nlohmann::json;
 
+// A database file in a fresh directory.
 class TempDb {
  public:
-  TempDb() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "cast_store_XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    dir_ = pattern;
-  }
-  ~TempDb() {
-    std::error_code ignored;
-    std::filesystem::remove_all(dir_, ignored);
-  }
-  std::filesystem::path file() const { return dir_ / "cast.db"; }
+  std::filesystem::path file() const { return std::filesystem::path(dir_.path()) / "cast.db"; }
 
  private:
-  std::filesystem::path dir_;
+  cast::testing::TempDir dir_{"cast_store_"};
 };
 
 cast::geometry::TriangleMesh triangle() {
@@ -133,40 +129,53 @@ TEST(Store, ResultsAndInterruptedJobs) {
   TempDb db;
   {
     Store store(db.file());
-    StoredPlan done{"p_done", 1, "bar_lab", "", 0, "queued", {{"start", 1}}, nullptr, "", nullptr};
-    store.createPlan(done, {"j_done", "plan", "p_done", "queued", nullptr});
-    store.startJob({"j_done", "plan", "p_done", "running", nullptr});
-    done.status = "succeeded";
+    StoredPlan done{"p_done",       1,       "bar_lab", "",     0, JobState::kQueued,
+                    {{"start", 1}}, nullptr, "",        nullptr};
+    store.createPlan(done, {"j_done", JobKind::kPlan, "p_done", JobState::kQueued, nullptr});
+    store.startJob({"j_done", JobKind::kPlan, "p_done", JobState::kRunning, nullptr});
+    done.status = JobState::kSucceeded;
     done.result = {{"status", "succeeded"}};
     done.trajectory = "CASTTRJ1-bytes";
     store.finishPlan(done, "j_done", nullptr);
 
-    StoredPlan running{"p_run", 1, "bar_lab", "", 0, "queued", {{"start", 2}}, nullptr, "", nullptr};
-    store.createPlan(running, {"j_run", "plan", "p_run", "queued", nullptr});
-    store.startJob({"j_run", "plan", "p_run", "running", nullptr});
-    StoredPlan queued{"p_wait", 1, "bar_lab", "", 0, "queued", {{"start", 3}}, nullptr, "", nullptr};
-    store.createPlan(queued, {"j_wait", "plan", "p_wait", "queued", nullptr});
+    StoredPlan running{"p_run",        1,       "bar_lab", "",     0, JobState::kQueued,
+                       {{"start", 2}}, nullptr, "",        nullptr};
+    store.createPlan(running, {"j_run", JobKind::kPlan, "p_run", JobState::kQueued, nullptr});
+    store.startJob({"j_run", JobKind::kPlan, "p_run", JobState::kRunning, nullptr});
+    StoredPlan queued{"p_wait",       1,       "bar_lab", "",     0, JobState::kQueued,
+                      {{"start", 3}}, nullptr, "",        nullptr};
+    store.createPlan(queued, {"j_wait", JobKind::kPlan, "p_wait", JobState::kQueued, nullptr});
     // The process dies here.
   }
   Store store(db.file());
-  EXPECT_EQ(store.failInterruptedJobs(), 2);
-  EXPECT_EQ(store.failInterruptedJobs(), 0);
+  const json error = {{"code", -108},
+                      {"name", "INTERNAL_ERROR"},
+                      {"message", "the server stopped while this job was queued or running"},
+                      {"source", "server"}};
+  const std::vector<StoredJob> failed = store.failInterruptedJobs(error);
+  ASSERT_EQ(failed.size(), 2u);
+  for (const StoredJob& job : failed) {
+    EXPECT_EQ(job.kind, JobKind::kPlan);
+    EXPECT_EQ(job.state, JobState::kFailed);
+    EXPECT_TRUE(job.target == "p_run" || job.target == "p_wait") << job.target;
+  }
+  EXPECT_TRUE(store.failInterruptedJobs(error).empty());
   const auto done = store.plan("p_done");
   ASSERT_TRUE(done);
-  EXPECT_EQ(done->status, "succeeded");
+  EXPECT_EQ(done->status, JobState::kSucceeded);
   EXPECT_EQ(done->trajectory, "CASTTRJ1-bytes");
   EXPECT_EQ(done->request, json({{"start", 1}}));
-  EXPECT_EQ(store.job("j_done")->state, "succeeded");
+  EXPECT_EQ(store.job("j_done")->state, JobState::kSucceeded);
   for (const char* id : {"p_run", "p_wait"}) {
     const auto plan = store.plan(id);
     ASSERT_TRUE(plan);
-    EXPECT_EQ(plan->status, "failed") << id;
+    EXPECT_EQ(plan->status, JobState::kFailed) << id;
     EXPECT_EQ(plan->result.at("error").at("name"), "INTERNAL_ERROR") << id;
     EXPECT_TRUE(plan->trajectory.empty()) << id;
   }
   const auto job = store.job("j_run");
   ASSERT_TRUE(job);
-  EXPECT_EQ(job->state, "failed");
+  EXPECT_EQ(job->state, JobState::kFailed);
   EXPECT_EQ(job->error.at("name"), "INTERNAL_ERROR");
   EXPECT_FALSE(store.job("j_none"));
   EXPECT_FALSE(store.plan("p_none"));
@@ -177,8 +186,9 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   TempDb db;
   {
     Store store(db.file());
-    StoredPlan old{"p_old", 1, "bar_lab", "", 0, "queued", {{"start", 1}}, nullptr, "", nullptr};
-    store.createPlan(old, {"j_old", "plan", "p_old", "queued", nullptr});
+    StoredPlan old{"p_old",        1,       "bar_lab", "",     0, JobState::kQueued,
+                   {{"start", 1}}, nullptr, "",        nullptr};
+    store.createPlan(old, {"j_old", JobKind::kPlan, "p_old", JobState::kQueued, nullptr});
   }
   {  // Back to schema 1 as an older server left it.
     sqlite3* raw = nullptr;
@@ -200,7 +210,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   StoredRemainder first;
   first.trajectory = "CASTTRJ2-bytes";
   first.report = json::object();
-  store.createExecution({"e_1", "p_old", "running"}, first);
+  store.createExecution({"e_1", "p_old", ExecutionState::kRunning}, first);
   StoredRemainder second = first;
   second.revision = 2;
   second.batch = 1;
@@ -218,8 +228,53 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   EXPECT_DOUBLE_EQ(latest->start_gp_s, 1.2);
   EXPECT_EQ(latest->report.at("replanned"), true);
   store.endExecution("e_1");
-  EXPECT_EQ(store.execution("e_1")->state, "ended");
+  EXPECT_EQ(store.execution("e_1")->state, ExecutionState::kEnded);
   EXPECT_FALSE(store.execution("e_2"));
+}
+
+// The rows as SQLite holds them: states and kinds spelled as before the enums, error bodies as
+// given (a file written by an older server reads the same), and a state no server wrote is an
+// error, not a guess.
+TEST(Store, RowsKeepTheirSpellingAndAnUnknownStateIsAnError) {
+  TempDb db;
+  const json error = {
+      {"code", -108}, {"name", "INTERNAL_ERROR"}, {"message", "m"}, {"source", "server"}};
+  {
+    Store store(db.file());
+    StoredPlan plan{"p_1",          1,       "bar_lab", "",     0, JobState::kQueued,
+                    {{"start", 1}}, nullptr, "",        nullptr};
+    store.createPlan(plan, {"j_1", JobKind::kPlan, "p_1", JobState::kQueued, nullptr});
+    store.failInterruptedJobs(error);
+  }
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(db.file().c_str(), &raw), SQLITE_OK);
+  const auto text = [&](const char* sql) {
+    sqlite3_stmt* stmt = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(raw, sql, -1, &stmt, nullptr), SQLITE_OK) << sql;
+    std::string out;
+    if (sqlite3_step(stmt) == SQLITE_ROW) {
+      out = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0));
+    }
+    sqlite3_finalize(stmt);
+    return out;
+  };
+  EXPECT_EQ(text("SELECT kind || ' ' || state FROM jobs"), "plan failed");
+  EXPECT_EQ(text("SELECT error FROM jobs"),
+            R"({"code":-108,"message":"m","name":"INTERNAL_ERROR","source":"server"})");
+  EXPECT_EQ(text("SELECT status FROM plans"), "failed");
+  EXPECT_EQ(text("SELECT result FROM plans"),
+            R"({"error":{"code":-108,"message":"m","name":"INTERNAL_ERROR","source":"server"},)"
+            R"("status":"failed"})");
+  ASSERT_EQ(sqlite3_exec(raw, "UPDATE jobs SET state = 'paused'", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(raw);
+  Store store(db.file());
+  try {
+    store.job("j_1");
+    ADD_FAILURE() << "expected a StoreError";
+  } catch (const StoreError& e) {
+    EXPECT_STREQ(e.what(), "database: unknown state or kind 'paused'");
+  }
 }
 
 // A trajectory blob keeps each sample's GP time; one written before (version 1) still reads.

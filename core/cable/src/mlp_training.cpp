@@ -61,7 +61,9 @@ TrainingResult trainMlp(const TrainingSet& train, const TrainingSet& validation,
                                 std::to_string(n_out));
   }
   if (options.batch < 1) throw std::invalid_argument("batch must be at least 1");
-  if (!(options.learning_rate > 0.0)) throw std::invalid_argument("learning_rate must be positive");
+  if (!(options.learning_rate > 0.0))
+    throw std::invalid_argument("learning_rate must be positive, got " +
+                                std::to_string(options.learning_rate));
   if (options.max_epochs < 1) throw std::invalid_argument("max_epochs must be at least 1");
   for (int width : options.hidden) {
     if (width < 1) throw std::invalid_argument("hidden layer widths must be at least 1");

@@ -304,9 +304,12 @@ void checkObject(const FieldObject& object) {
 
 void checkOptions(const FieldOptions& options) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
-  if (!positive(options.cell_m)) throw FieldError("field: cell_m must be positive and finite");
+  if (!positive(options.cell_m))
+    throw FieldError("field: cell_m must be positive and finite, got " +
+                     std::to_string(options.cell_m));
   if (!positive(options.max_distance_m)) {
-    throw FieldError("field: max_distance_m must be positive and finite");
+    throw FieldError("field: max_distance_m must be positive and finite, got " +
+                     std::to_string(options.max_distance_m));
   }
   if (!std::isfinite(options.margin_m) || options.margin_m < 0.0) {
     throw FieldError("field: margin_m must be finite and >= 0");

@@ -124,7 +124,9 @@ std::vector<Eigen::Vector3d> fibonacciSphere(const Sphere& sphere, int count) {
 }  // namespace
 
 std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spacing) {
-  if (!(spacing > 0.0)) throw std::invalid_argument("sampleSurface: spacing must be positive");
+  if (!(spacing > 0.0))
+    throw std::invalid_argument("sampleSurface: spacing must be positive, got " +
+                                std::to_string(spacing));
   std::vector<Eigen::Vector3d> samples;
   std::set<int> used_vertices;
   std::set<std::pair<int, int>> edges;

@@ -9,7 +9,8 @@ namespace {
 
 void checkDensity(const Eigen::VectorXd& qc, double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt)) {
-    throw std::invalid_argument("GP prior: dt must be positive and finite");
+    throw std::invalid_argument("GP prior: dt must be positive and finite, got " +
+                                std::to_string(dt));
   }
   if (qc.size() == 0 || !qc.allFinite() || (qc.array() <= 0.0).any()) {
     throw std::invalid_argument("GP prior: every power-spectral density Qc must be positive");

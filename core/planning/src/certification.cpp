@@ -532,7 +532,8 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
     throw std::invalid_argument("clearances: the collision model is of another robot");
   }
   if (!(report_limit_m > 0.0)) {
-    throw std::invalid_argument("clearances: report_limit_m must be positive");
+    throw std::invalid_argument("clearances: report_limit_m must be positive, got " +
+                                std::to_string(report_limit_m));
   }
   std::vector<ConfigurationClearance> out(configurations.size());
   if (trajectory.samples.empty()) return out;

@@ -32,7 +32,9 @@ void hermite(const Eigen::VectorXd& x_i, const Eigen::VectorXd& x_j, double dt, 
 
 std::vector<Eigen::VectorXd> velocitiesFromPositions(std::vector<Eigen::VectorXd> states,
                                                      double dt) {
-  if (!(dt > 0.0)) throw std::invalid_argument("velocitiesFromPositions: dt must be positive");
+  if (!(dt > 0.0))
+    throw std::invalid_argument("velocitiesFromPositions: dt must be positive, got " +
+                                std::to_string(dt));
   for (const Eigen::VectorXd& x : states) {
     if (x.size() % 2 != 0 || x.size() != states.front().size()) {
       throw std::invalid_argument("velocitiesFromPositions: states must be [q; qdot] of one size");

@@ -292,7 +292,9 @@ Joint convertJoint(const urdf::Joint& source, int parent, int child) {
     }
   }
   if (!std::isfinite(limits.velocity) || limits.velocity <= 0.0) {
-    throw UrdfError(Kind::kInvalidLimits, element, "velocity limit must be positive and finite");
+    throw UrdfError(
+        Kind::kInvalidLimits, element,
+        "velocity limit must be positive and finite, got " + std::to_string(limits.velocity));
   }
   joint.limits.velocity = limits.velocity;
   joint.limits.acceleration = limits.velocity;  // default: full speed within one second

@@ -54,17 +54,20 @@ struct ServerOptions {
 /// True for "localhost", "::1" and any address in 127.0.0.0/8.
 bool isLoopbackHost(const std::string& host);
 
-/// Parses `--host H --port P --token T --max-body-mb M --data-dir D --workers N --max-queue Q
-/// --max-plan-s S --header-timeout-s S --body-timeout-s S --max-event-streams N --max-cache-mb M
-/// --max-field-mb M --import-mb M --import-s S --viewer-dir DIR` (all optional);
-/// the token defaults to `env_token` (the CAST_TOKEN environment variable). @throws
-/// ServerUsageError for an unknown option, a missing value, a port outside 0..65535, a body limit
-/// outside 1..4096 MB, workers outside 0..256, a queue outside 0..10000, a plan time outside
-/// 1..3600 s, a header timeout outside 1..600 s, a body timeout outside 1..3600 s, event streams
-/// outside 1..1000, a cache outside 0..1000000 MB, a field outside 1..4096 MB, an import memory
-/// outside 64..65536 MB, an import time outside 1..600 s, an empty data or viewer dir, or a
-/// non-loopback host without a token.
+/// Parses the flags of the table in server_options.cpp (all optional: `--host H --port P
+/// --data-dir D --token T --workers N --max-queue Q --max-plan-s S --max-body-mb M
+/// --header-timeout-s S --body-timeout-s S --max-cache-mb M --max-field-mb M --import-mb M
+/// --import-s S --viewer-dir DIR --max-event-streams N`, each with its bounds in docs/API.md's
+/// table; --max-plan-s up to the plan option time_limit_s's bound); the token defaults to
+/// `env_token` (the CAST_TOKEN environment variable). @throws ServerUsageError for an unknown
+/// option (with the usage), a missing value, an integer outside its bounds ("--port: expected an
+/// integer in 0..65535, got '70000'"), an empty host, data or viewer dir, or a non-loopback host
+/// without a token.
 ServerOptions parseServerOptions(std::span<const std::string> args,
                                  const std::optional<std::string>& env_token);
+
+/// The block between the "server-flags" markers of docs/API.md: the flags as a Markdown table
+/// (option, default, accepted values, meaning), from the same table the parser reads.
+std::string serverFlagsMarkdown();
 
 }  // namespace cast::server
