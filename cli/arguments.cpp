@@ -1,5 +1,6 @@
 #include "arguments.hpp"
 
+#include "cast/api/text_list.hpp"
 #include "cast/robot/builtin_robots.hpp"
 #include "cast/robot/urdf_loader.hpp"
 
@@ -65,29 +66,19 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(
 }
 
 Eigen::VectorXd parseJointValues(const std::string& text, int dof) {
-  std::vector<std::string> items;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = text.find(',', start);
-    items.push_back(text.substr(start, comma - start));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
+  const std::vector<std::string> items = api::splitCommas(text);
   if (static_cast<int>(items.size()) != dof) {
     throw UsageError("--joints: expected " + std::to_string(dof) + " joint values, got " +
                      std::to_string(items.size()));
   }
   Eigen::VectorXd q(dof);
   for (int i = 0; i < dof; ++i) {
-    const std::string& item = items[i];
-    double value = 0.0;
-    const char* end = item.data() + item.size();
-    auto [ptr, ec] = std::from_chars(item.data(), end, value);
-    if (ec != std::errc() || ptr != end || !std::isfinite(value)) {
-      throw UsageError("--joints: value " + std::to_string(i + 1) + " ('" + item +
+    const std::optional<double> value = api::finiteNumber(items[i]);
+    if (!value) {
+      throw UsageError("--joints: value " + std::to_string(i + 1) + " ('" + items[i] +
                        "') is not a finite number");
     }
-    q[i] = value;
+    q[i] = *value;
   }
   return q;
 }

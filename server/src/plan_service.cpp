@@ -136,11 +136,20 @@ PlanService::~PlanService() {
   cancelAll();
 }
 
-std::shared_ptr<Job> PlanService::track(const std::string& id, JobKind kind,
-                                        const std::string& target) {
-  auto job = std::make_shared<Job>(id, kind, target);
-  const std::lock_guard lock(mutex_);
-  live_[id] = job;
+std::shared_ptr<Job> PlanService::queue(const StoredJob& stored,
+                                        std::function<void(const std::shared_ptr<Job>&)> run) {
+  auto job = std::make_shared<Job>(stored.id, stored.kind, stored.target);
+  {
+    const std::lock_guard lock(mutex_);
+    live_[stored.id] = job;
+  }
+  pool_.submit([this, job, run = std::move(run)] {
+    if (!job->start()) {
+      forget(job->id());  // cancelled while queued; cancel() recorded it
+      return;
+    }
+    run(job);
+  });
   return job;
 }
 
@@ -220,14 +229,8 @@ Reply PlanService::submitPlan(const json& body) {
   auto task = std::make_shared<PlanTask>(decodePlan(body));
   store_.createPlan(task->plan, task->job);
   reservation.use();
-  std::shared_ptr<Job> job = track(task->job.id, JobKind::kPlan, task->plan.id);
-  pool_.submit([this, job, task] {
-    if (!job->start()) {
-      forget(job->id());  // cancelled while queued; cancel() recorded it
-      return;
-    }
-    runPlan(job, *task);
-  });
+  std::shared_ptr<Job> job =
+      queue(task->job, [this, task](const std::shared_ptr<Job>& live) { runPlan(live, *task); });
 
   if (task->request.async) return {202, {{"job", task->job.id}, {"plan", task->plan.id}}};
   JobView view = job->view();
@@ -572,14 +575,7 @@ Reply PlanService::submitAssembly(const json& body) {
   auto run = std::make_shared<AssemblyRun>(decodeAssembly(body));
   store_.createAssembly(run->assembly, run->job);
   reservation.use();
-  std::shared_ptr<Job> job = track(run->job.id, JobKind::kAssembly, run->assembly.id);
-  pool_.submit([this, job, run] {
-    if (!job->start()) {
-      forget(job->id());
-      return;
-    }
-    runAssembly(job, *run);
-  });
+  queue(run->job, [this, run](const std::shared_ptr<Job>& live) { runAssembly(live, *run); });
   return {202, {{"job", run->job.id}, {"assembly", run->assembly.id}}};
 }
 

@@ -119,7 +119,10 @@ class PlanService {
   /// The motion scene of a stored plan (of POST /v1/plans or an assembly's maneuver), rebuilt as
   /// it was planned. @throws std::runtime_error as replayedManeuver.
   RebuiltPlan rebuildPlan(const StoredPlan& stored);
-  std::shared_ptr<Job> track(const std::string& id, JobKind kind, const std::string& target);
+  /// Tracks the stored job as live and queues `run` for it on a worker (on a reservation of the
+  /// pool); a job cancelled while queued is skipped.
+  std::shared_ptr<Job> queue(const StoredJob& stored,
+                             std::function<void(const std::shared_ptr<Job>&)> run);
   void forget(const std::string& id);
   void countFinished(JobState state);
   /// A plan (an assembly) decoded and checked on the HTTP thread, not yet stored.

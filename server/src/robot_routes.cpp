@@ -1,6 +1,7 @@
 #include "robot_routes.hpp"
 
 #include "cast/api/robot_json.hpp"
+#include "cast/api/text_list.hpp"
 #include "cast/robot/kinematics.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
@@ -62,16 +63,8 @@ Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
 }
 
 Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof) {
-  std::vector<std::string> items;
-  if (!text.empty()) {
-    std::size_t start = 0;
-    while (true) {
-      const std::size_t comma = text.find(',', start);
-      items.push_back(text.substr(start, comma - start));
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-  }
+  const std::vector<std::string> items =
+      text.empty() ? std::vector<std::string>() : api::splitCommas(text);
   if (static_cast<int>(items.size()) != dof) {
     throw api::ApiError(
         api::ErrorCode::kInvalidRequest, kJointValuesPath,
@@ -79,16 +72,13 @@ Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof) {
   }
   Eigen::VectorXd q(dof);
   for (int i = 0; i < dof; ++i) {
-    const std::string& item = items[i];
-    double value = 0.0;
-    const char* end = item.data() + item.size();
-    const auto [ptr, ec] = std::from_chars(item.data(), end, value);
-    if (item.empty() || ec != std::errc() || ptr != end || !std::isfinite(value)) {
+    const std::optional<double> value = api::finiteNumber(items[i]);
+    if (!value) {
       throw api::ApiError(api::ErrorCode::kInvalidRequest,
                           std::string(kJointValuesPath) + "/" + std::to_string(i),
-                          "expected a finite number, got '" + item + "'");
+                          "expected a finite number, got '" + items[i] + "'");
     }
-    q[i] = value;
+    q[i] = *value;
   }
   return q;
 }

@@ -328,6 +328,16 @@ std::shared_ptr<const planning::Workspace> SceneService::recall(const std::strin
 
 namespace {
 
+// A new object of `revision`: its row (appended) and its mesh as stored (encoded, hashed).
+NewMesh storedObject(const api::SceneObject& o, SceneRevision& revision) {
+  NewMesh mesh;
+  mesh.data = encodeMesh(o.mesh_W);
+  mesh.hash = sha256Hex(mesh.data);
+  mesh.triangles = o.mesh_W.triangleCount();
+  revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
+  return mesh;
+}
+
 // The region is fixed for the scene's life: stored resolved, so that every revision rebuilds
 // (after a restart or an eviction) the grid that its first one had.
 void fixRegion(api::Scene& scene) {
@@ -367,11 +377,7 @@ Reply SceneService::create(const json& body) {
   std::vector<std::string> ids;
   json listed = json::array();
   for (api::SceneObject& o : scene.objects) {
-    NewMesh mesh;
-    mesh.data = encodeMesh(o.mesh_W);
-    mesh.hash = sha256Hex(mesh.data);
-    mesh.triangles = o.mesh_W.triangleCount();
-    revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
+    NewMesh mesh = storedObject(o, revision);
     listed.push_back({{"id", o.id}, {"triangles", mesh.triangles}});
     ids.push_back(o.id);
     meshes.push_back(std::move(mesh));
@@ -471,11 +477,7 @@ Reply SceneService::addObjects(const std::string& id, const json& body) {
   std::vector<std::string> ids;
   double update_ms = 0.0;
   for (api::SceneObject& o : added.objects) {
-    NewMesh mesh;
-    mesh.data = encodeMesh(o.mesh_W);
-    mesh.hash = sha256Hex(mesh.data);
-    mesh.triangles = o.mesh_W.triangleCount();
-    next_revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
+    NewMesh mesh = storedObject(o, next_revision);
     meshes.push_back(std::move(mesh));
     ids.push_back(o.id);
     update_ms += translatingGeometryErrors([&] {

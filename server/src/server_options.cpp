@@ -59,7 +59,8 @@ long long maxPlanSeconds() {
   return static_cast<long long>(api::findPlanOption("time_limit_s")->upper);
 }
 
-std::vector<ServerFlag> makeFlags() {
+// Where and for whom it serves, and how much planning it takes on.
+std::vector<ServerFlag> serviceFlags() {
   using O = ServerOptions;
   return {
       textFlag(
@@ -99,6 +100,13 @@ std::vector<ServerFlag> makeFlags() {
           "--max-body-mb", "M", 1, 4096, "request bodies above M MiB are refused with 413",
           [](O& o, long long v) { o.max_body_bytes = static_cast<std::size_t>(v) << 20; },
           [](const O& o) { return static_cast<long long>(o.max_body_bytes >> 20); }),
+  };
+}
+
+// Timeouts, caches, the mesh importer's budget, the viewer and the event streams.
+std::vector<ServerFlag> limitFlags() {
+  using O = ServerOptions;
+  return {
       integerFlag(
           "--header-timeout-s", "S", 1, 600,
           "a request's whole header block must arrive within S seconds of the connection, else "
@@ -149,8 +157,13 @@ std::vector<ServerFlag> makeFlags() {
   };
 }
 
+// Every flag, in the order of the usage text and docs/API.md's table.
 const std::vector<ServerFlag>& serverFlags() {
-  static const std::vector<ServerFlag> flags = makeFlags();
+  static const std::vector<ServerFlag> flags = [] {
+    std::vector<ServerFlag> all = serviceFlags();
+    for (ServerFlag& flag : limitFlags()) all.push_back(std::move(flag));
+    return all;
+  }();
   return flags;
 }
 
