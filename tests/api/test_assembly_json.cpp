@@ -6,7 +6,7 @@
 #include "cast/api/api_error.hpp"
 #include "cast/api/assembly_json.hpp"
 #include "cast/api/json_parse.hpp"
-#include "cast/robot/builtin_robots.hpp"
+#include "support/bar_lab.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -18,11 +18,6 @@ namespace cast::api {
 namespace {
 
 using json = nlohmann::json;
-
-const robot::RobotModel& barLab() {
-  static const auto model = robot::loadBuiltinRobot("bar_lab");
-  return *model;
-}
 
 const json& example() {
   static const json value = [] {
@@ -39,14 +34,14 @@ const std::vector<std::string> kIds = {
     "column_left", "column_right", "beam",       "building_column", "fence"};
 
 ApiError rejected(const json& value) {
-  return testing::apiErrorOf([&] { assemblyTaskFromJson(value, barLab(), kIds); });
+  return testing::apiErrorOf([&] { assemblyTaskFromJson(value, *testing::barLab(), kIds); });
 }
 
 TEST(AssemblyJson, TheExampleDecodes) {
   const Scene scene = assemblySceneFromJson(example());
   EXPECT_EQ(scene.robot, "bar_lab");
   EXPECT_EQ(scene.objects.size(), kIds.size());
-  const planning::AssemblyTask task = assemblyTaskFromJson(example(), barLab(), kIds);
+  const planning::AssemblyTask task = assemblyTaskFromJson(example(), *testing::barLab(), kIds);
   ASSERT_EQ(task.steps.size(), 4u);
   EXPECT_EQ(task.steps[0].name, "left column");
   EXPECT_EQ(task.steps[0].place, std::vector<std::string>{"column_left"});

@@ -6,7 +6,7 @@
 #include "cast/api/json_parse.hpp"
 #include "cast/api/plan_json.hpp"
 #include "cast/api/trajectory_formats.hpp"
-#include "cast/robot/builtin_robots.hpp"
+#include "support/bar_lab.hpp"
 
 #include <gtest/gtest.h>
 
@@ -19,11 +19,6 @@ namespace cast::api {
 namespace {
 
 using json = nlohmann::json;
-
-const robot::RobotModel& barLab() {
-  static const auto model = robot::loadBuiltinRobot("bar_lab");
-  return *model;
-}
 
 std::vector<int> allJoints() {
   std::vector<int> all(18);
@@ -56,49 +51,54 @@ json minimalRequest() {
 TEST(PlanJson, ConfigurationsInEveryShape) {
   const auto all = allJoints();
   const Eigen::VectorXd plain =
-      configurationFromJson({{"joint_values", values(18)}}, "/start", barLab(), all);
+      configurationFromJson({{"joint_values", values(18)}}, "/start", *testing::barLab(), all);
   EXPECT_DOUBLE_EQ(plain[17], 0.17);
   // compas 2.x and 1.x envelopes of a Configuration.
   const json data = {{"joint_values", values(18)}, {"joint_types", json::array()}};
-  const Eigen::VectorXd v2 = configurationFromJson(
-      {{"dtype", "compas_robots/Configuration"}, {"data", data}}, "/start", barLab(), all);
-  const Eigen::VectorXd v1 = configurationFromJson(
-      {{"dtype", "compas.robots/Configuration"}, {"value", data}}, "/start", barLab(), all);
+  const Eigen::VectorXd v2 =
+      configurationFromJson({{"dtype", "compas_robots/Configuration"}, {"data", data}}, "/start",
+                            *testing::barLab(), all);
+  const Eigen::VectorXd v1 =
+      configurationFromJson({{"dtype", "compas.robots/Configuration"}, {"value", data}}, "/start",
+                            *testing::barLab(), all);
   EXPECT_EQ(v2, plain);
   EXPECT_EQ(v1, plain);
   // Named, in reverse order: values land by name.
-  const robot::Group& robot2 = *barLab().findGroup("robot2");
+  const robot::Group& robot2 = *testing::barLab()->findGroup("robot2");
   json names = json::array();
   json reversed = json::array();
   for (int i = 8; i >= 0; --i) {
-    names.push_back(barLab().actuatedJoint(robot2.q_indices[static_cast<std::size_t>(i)]).name);
+    names.push_back(
+        testing::barLab()->actuatedJoint(robot2.q_indices[static_cast<std::size_t>(i)]).name);
     reversed.push_back(0.1 * i);
   }
-  const Eigen::VectorXd named = configurationFromJson(
-      {{"joint_values", reversed}, {"joint_names", names}}, "/goal", barLab(), robot2.q_indices);
+  const Eigen::VectorXd named =
+      configurationFromJson({{"joint_values", reversed}, {"joint_names", names}}, "/goal",
+                            *testing::barLab(), robot2.q_indices);
   for (int i = 0; i < 9; ++i) EXPECT_DOUBLE_EQ(named[i], 0.1 * i);
 }
 
 TEST(PlanJson, BadConfigurationsNameTheField) {
   const auto all = allJoints();
   const ApiError count = rejected([&] {
-    configurationFromJson({{"joint_values", values(17)}}, "/start", barLab(), all);
+    configurationFromJson({{"joint_values", values(17)}}, "/start", *testing::barLab(), all);
   });
   EXPECT_EQ(count.code(), ErrorCode::kInvalidRequest);
   EXPECT_EQ(count.path(), "/start/joint_values");
   EXPECT_NE(count.detail().find("expected 18 joint values, got 17"), std::string::npos);
   json with_null = values(18);
   with_null[4] = nullptr;
-  EXPECT_EQ(rejected([&] {
-              configurationFromJson({{"joint_values", with_null}}, "/start", barLab(), all);
-            }).path(),
-            "/start/joint_values/4");
+  EXPECT_EQ(
+      rejected([&] {
+        configurationFromJson({{"joint_values", with_null}}, "/start", *testing::barLab(), all);
+      }).path(),
+      "/start/joint_values/4");
   json names = json::array();
-  for (int i = 0; i < 18; ++i) names.push_back(barLab().actuatedJoint(i).name);
+  for (int i = 0; i < 18; ++i) names.push_back(testing::barLab()->actuatedJoint(i).name);
   names[3] = names[2];
   EXPECT_NE(rejected([&] {
               configurationFromJson({{"joint_values", values(18)}, {"joint_names", names}},
-                                    "/start", barLab(), all);
+                                    "/start", *testing::barLab(), all);
             })
                 .detail()
                 .find("given twice"),
@@ -106,12 +106,12 @@ TEST(PlanJson, BadConfigurationsNameTheField) {
   names[3] = "robot3_joint_1";
   EXPECT_EQ(rejected([&] {
               configurationFromJson({{"joint_values", values(18)}, {"joint_names", names}},
-                                    "/start", barLab(), all);
+                                    "/start", *testing::barLab(), all);
             }).path(),
             "/start/joint_names/3");
   EXPECT_EQ(rejected([&] {
               configurationFromJson({{"dtype", "compas.geometry/Frame"}, {"data", json::object()}},
-                                    "/start", barLab(), all);
+                                    "/start", *testing::barLab(), all);
             }).path(),
             "/start/dtype");
 }
@@ -119,19 +119,19 @@ TEST(PlanJson, BadConfigurationsNameTheField) {
 TEST(PlanJson, GoalsByFrameConfigurationOrWholeRobot) {
   const auto goals = goalFromJson({{"robot1", {{"frame", frame(6, 3, 1.2)}}},
                                    {"robot2", {{"configuration", {{"joint_values", values(9)}}}}}},
-                                  "/goal", barLab());
+                                  "/goal", *testing::barLab());
   ASSERT_EQ(goals.size(), 2u);
   ASSERT_TRUE(goals.at("robot1").tcp_frame.has_value());
   EXPECT_TRUE(goals.at("robot1").tcp_frame->translation().isApprox(Eigen::Vector3d(6, 3, 1.2)));
   EXPECT_TRUE(goals.at("robot1").tcp_frame->linear().col(1).isApprox(Eigen::Vector3d(0, -1, 0)));
   ASSERT_TRUE(goals.at("robot2").configuration.has_value());
   EXPECT_EQ(goals.at("robot2").configuration->size(), 9);
-  const auto whole = goalFromJson({{"joint_values", values(18)}}, "/goal", barLab());
+  const auto whole = goalFromJson({{"joint_values", values(18)}}, "/goal", *testing::barLab());
   ASSERT_EQ(whole.size(), 2u);
   EXPECT_DOUBLE_EQ((*whole.at("robot2").configuration)[0], 0.09);
 
   const ApiError unknown = rejected([&] {
-    goalFromJson({{"robot3", {{"frame", frame(0, 0, 0)}}}}, "/goal", barLab());
+    goalFromJson({{"robot3", {{"frame", frame(0, 0, 0)}}}}, "/goal", *testing::barLab());
   });
   EXPECT_EQ(unknown.code(), ErrorCode::kInvalidGroupName);
   EXPECT_EQ(unknown.path(), "/goal/robot3");
@@ -139,15 +139,16 @@ TEST(PlanJson, GoalsByFrameConfigurationOrWholeRobot) {
               goalFromJson(
                   {{"robot1",
                     {{"frame", frame(0, 0, 0)}, {"configuration", {{"joint_values", values(9)}}}}}},
-                  "/goal", barLab());
+                  "/goal", *testing::barLab());
             }).path(),
             "/goal/robot1");
   EXPECT_EQ(rejected([&] {
               goalFromJson({{"robot1", {{"frame", frame(0, 0, 0)}, {"tool", "nail_gun"}}}}, "/goal",
-                           barLab());
+                           *testing::barLab());
             }).path(),
             "/goal/robot1/tool");
-  EXPECT_EQ(rejected([&] { goalFromJson(json::object(), "/goal", barLab()); }).path(), "/goal");
+  EXPECT_EQ(rejected([&] { goalFromJson(json::object(), "/goal", *testing::barLab()); }).path(),
+            "/goal");
 }
 
 TEST(PlanJson, OptionsAreCheckedAndApplied) {
@@ -216,7 +217,7 @@ TEST(PlanJson, RequestsAndTheirErrors) {
   const SceneReference reference = sceneReferenceFromJson(request);
   EXPECT_EQ(reference.id, "s_1");
   EXPECT_FALSE(reference.inline_scene.has_value());
-  const PlanRequest plan = planRequestFromJson(request, barLab(), {"beam", "table"});
+  const PlanRequest plan = planRequestFromJson(request, *testing::barLab(), {"beam", "table"});
   EXPECT_DOUBLE_EQ(plan.start[0], 1.0);
   EXPECT_TRUE(plan.async);
   ASSERT_EQ(plan.attached.size(), 1u);
@@ -224,19 +225,22 @@ TEST(PlanJson, RequestsAndTheirErrors) {
 
   json no_start = minimalRequest();
   no_start.erase("start");
-  EXPECT_EQ(rejected([&] { planRequestFromJson(no_start, barLab(), {}); }).path(), "/start");
+  EXPECT_EQ(rejected([&] { planRequestFromJson(no_start, *testing::barLab(), {}); }).path(),
+            "/start");
   json unknown_field = minimalRequest();
   unknown_field["gaol"] = 1;
-  EXPECT_EQ(rejected([&] { planRequestFromJson(unknown_field, barLab(), {}); }).path(), "/gaol");
+  EXPECT_EQ(rejected([&] { planRequestFromJson(unknown_field, *testing::barLab(), {}); }).path(),
+            "/gaol");
   json unknown_object = minimalRequest();
   unknown_object["attached"] = {{{"object", "roof"}, {"link", "robot1_tool0"}}};
   const ApiError object =
-      rejected([&] { planRequestFromJson(unknown_object, barLab(), {"beam"}); });
+      rejected([&] { planRequestFromJson(unknown_object, *testing::barLab(), {"beam"}); });
   EXPECT_EQ(object.code(), ErrorCode::kInvalidObjectName);
   EXPECT_EQ(object.path(), "/attached/0/object");
   json unknown_link = minimalRequest();
   unknown_link["attached"] = {{{"object", "beam"}, {"link", "robot1_hand"}}};
-  const ApiError link = rejected([&] { planRequestFromJson(unknown_link, barLab(), {"beam"}); });
+  const ApiError link =
+      rejected([&] { planRequestFromJson(unknown_link, *testing::barLab(), {"beam"}); });
   EXPECT_EQ(link.code(), ErrorCode::kInvalidLinkName);
   EXPECT_EQ(link.path(), "/attached/0/link");
   json no_scene = minimalRequest();
@@ -262,7 +266,7 @@ TEST(PlanJson, Answers) {
   planning::PlanResult failed;
   failed.status = planning::PlanStatus::kGoalInCollision;
   failed.message = "the goal configuration is in collision: robot1_gripper reaches 0.02 m";
-  const json answer = planResultJson(barLab(), failed);
+  const json answer = planResultJson(*testing::barLab(), failed);
   EXPECT_EQ(answer.at("status"), "failed");
   EXPECT_EQ(answer.at("error").at("code"), -12);
   EXPECT_EQ(answer.at("error").at("name"), "GOAL_IN_COLLISION");
@@ -278,9 +282,9 @@ TEST(PlanJson, Answers) {
   ok.certificate.obstacle.distance_m = 0.12;
   ok.certificate.tolerance_m = 0.001;
   ok.warnings = {"obstacle clearance 0.08 m is below the target 0.1 m"};
-  const json success = planResultJson(barLab(), ok);
+  const json success = planResultJson(*testing::barLab(), ok);
   EXPECT_EQ(success.at("status"), "succeeded");
-  EXPECT_EQ(success.at("trajectory"), compasFabTrajectoryJson(barLab(), trajectory, 0.0));
+  EXPECT_EQ(success.at("trajectory"), compasFabTrajectoryJson(*testing::barLab(), trajectory, 0.0));
   EXPECT_DOUBLE_EQ(success.at("duration_s"), 2.5);
   EXPECT_DOUBLE_EQ(success.at("mesh_clearance_m").at("obstacle"), 0.12);
   EXPECT_DOUBLE_EQ(success.at("mesh_clearance_tolerance_m"), 0.001);

@@ -167,12 +167,8 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
 TEST(Executions, RunningExecutionsAreBoundedAndEndingOneMakesRoom) {
   ServerProcess server({});
   auto client = server.client();
-  const std::string scene = createScene(client).at("id");
-  const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.2)));
-  ASSERT_TRUE(planned);
-  ASSERT_EQ(planned->status, 200) << planned->body;
-  const std::string path =
-      "/v1/plans/" + json::parse(planned->body).at("id").get<std::string>() + "/executions";
+  const json planned = planTurn(client, createScene(client).at("id"), 0.2);
+  const std::string path = "/v1/plans/" + planned.at("id").get<std::string>() + "/executions";
   std::string first;
   for (int i = 0; i < 32; ++i) {
     const auto started = client.Post(path.c_str());

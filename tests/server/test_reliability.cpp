@@ -152,10 +152,7 @@ TEST(Reliability, HostileRequestsGetTypedAnswersWithBoundedMemory) {
   ServerProcess server({});
   auto client = server.client();
   const std::string scene = createScene(client).at("id");
-  const auto planned = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.3)));
-  ASSERT_TRUE(planned);
-  ASSERT_EQ(planned->status, 200) << planned->body;
-  const std::string plan = json::parse(planned->body).at("id");
+  const std::string plan = planTurn(client, scene, 0.3).at("id");
   const double baseline_mb = peakRssMb(server.pid());
   const json scenes_before = getJson(client, "/v1/scenes");
 

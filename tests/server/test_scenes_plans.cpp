@@ -173,10 +173,7 @@ TEST(Plans, SyncPlanServesEveryTrajectoryFormat) {
   ServerProcess server({});
   auto client = server.client();
   const std::string scene = createScene(client).at("id");
-  const auto res = postJson(client, "/v1/plans", planBody(scene, turnGoal(0.4)));
-  ASSERT_TRUE(res);
-  ASSERT_EQ(res->status, 200) << res->body;
-  const json plan = json::parse(res->body);
+  const json plan = planTurn(client, scene, 0.4);
   const std::string id = plan.at("id");
   EXPECT_EQ(id.rfind("p_", 0), 0u);
   EXPECT_EQ(plan.at("status"), "succeeded");

@@ -83,6 +83,15 @@ TEST(Blobs, TrajectoriesRoundTrip) {
   EXPECT_THROW(cast::server::decodeTrajectory(blob.substr(0, 40)), BlobError);
 }
 
+// A plan as POST /v1/plans stores it before it runs (queued, with its job), request {"start"}.
+StoredPlan createQueuedPlan(Store& store, const std::string& id, const std::string& job,
+                            int start) {
+  StoredPlan plan{id,      1,  "bar_lab", "", 0, JobState::kQueued, {{"start", start}},
+                  nullptr, "", nullptr};
+  store.createPlan(plan, {job, JobKind::kPlan, id, JobState::kQueued, nullptr});
+  return plan;
+}
+
 SceneRevision revision(int number, std::vector<std::string> objects, const std::string& mesh) {
   SceneRevision r;
   r.scene = "s_test";
@@ -129,22 +138,16 @@ TEST(Store, ResultsAndInterruptedJobs) {
   TempDb db;
   {
     Store store(db.file());
-    StoredPlan done{"p_done",       1,       "bar_lab", "",     0, JobState::kQueued,
-                    {{"start", 1}}, nullptr, "",        nullptr};
-    store.createPlan(done, {"j_done", JobKind::kPlan, "p_done", JobState::kQueued, nullptr});
+    StoredPlan done = createQueuedPlan(store, "p_done", "j_done", 1);
     store.startJob({"j_done", JobKind::kPlan, "p_done", JobState::kRunning, nullptr});
     done.status = JobState::kSucceeded;
     done.result = {{"status", "succeeded"}};
     done.trajectory = "CASTTRJ1-bytes";
     store.finishPlan(done, "j_done", nullptr);
 
-    StoredPlan running{"p_run",        1,       "bar_lab", "",     0, JobState::kQueued,
-                       {{"start", 2}}, nullptr, "",        nullptr};
-    store.createPlan(running, {"j_run", JobKind::kPlan, "p_run", JobState::kQueued, nullptr});
+    createQueuedPlan(store, "p_run", "j_run", 2);
     store.startJob({"j_run", JobKind::kPlan, "p_run", JobState::kRunning, nullptr});
-    StoredPlan queued{"p_wait",       1,       "bar_lab", "",     0, JobState::kQueued,
-                      {{"start", 3}}, nullptr, "",        nullptr};
-    store.createPlan(queued, {"j_wait", JobKind::kPlan, "p_wait", JobState::kQueued, nullptr});
+    createQueuedPlan(store, "p_wait", "j_wait", 3);
     // The process dies here.
   }
   Store store(db.file());
@@ -186,9 +189,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   TempDb db;
   {
     Store store(db.file());
-    StoredPlan old{"p_old",        1,       "bar_lab", "",     0, JobState::kQueued,
-                   {{"start", 1}}, nullptr, "",        nullptr};
-    store.createPlan(old, {"j_old", JobKind::kPlan, "p_old", JobState::kQueued, nullptr});
+    createQueuedPlan(store, "p_old", "j_old", 1);
   }
   {  // Back to schema 1 as an older server left it.
     sqlite3* raw = nullptr;
@@ -241,9 +242,7 @@ TEST(Store, RowsKeepTheirSpellingAndAnUnknownStateIsAnError) {
       {"code", -108}, {"name", "INTERNAL_ERROR"}, {"message", "m"}, {"source", "server"}};
   {
     Store store(db.file());
-    StoredPlan plan{"p_1",          1,       "bar_lab", "",     0, JobState::kQueued,
-                    {{"start", 1}}, nullptr, "",        nullptr};
-    store.createPlan(plan, {"j_1", JobKind::kPlan, "p_1", JobState::kQueued, nullptr});
+    createQueuedPlan(store, "p_1", "j_1", 1);
     store.failInterruptedJobs(error);
   }
   sqlite3* raw = nullptr;
