@@ -13,6 +13,12 @@
 // Durable: every accepted batch, and the remainder it led to, is one transaction. After a
 // restart an execution is rebuilt on first use from its plan and replays its batches in order,
 // reaching the same estimate (every step is deterministic and thread-count independent).
+//
+// Thread-safety: every public member function may be called from any thread at once. The map of
+// live executions has one mutex; each execution has its own, held for a whole update, status or
+// end, so the batches of one execution are folded in one at a time and in order while different
+// executions update in parallel. The background certifier thread takes executions from its own
+// queue (queue_mutex_).
 
 #include "plan_service.hpp"
 #include "reply.hpp"

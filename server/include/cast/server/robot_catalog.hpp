@@ -1,6 +1,10 @@
 #pragma once
 // The robots the server knows (the built-in cells) and their sphere models. Models are loaded
 // and spheres fitted once per robot, on first use, then shared read-only by every request.
+//
+// Thread-safety: every member function may be called from any thread at once; what it returns is
+// immutable and shared (std::shared_ptr<const T>). A robot's fit runs once even when requests race
+// for it (one fit mutex per robot; the catalog's map has its own).
 
 #include "cast/robot/robot_model.hpp"
 #include "cast/robot/robot_spheres.hpp"
