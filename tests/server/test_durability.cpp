@@ -2,6 +2,7 @@
 // and plan is there, nothing half-made, and interrupted jobs are failed rather than left running.
 
 #include "scene_fixtures.hpp"
+#include "support/command.hpp"
 
 #include <atomic>
 #include <mutex>
@@ -191,18 +192,10 @@ using namespace cast_test;
 TEST(Durability, ASecondServerOnTheSameDataIsRefused) {
   DataDir dir;
   ServerProcess first(dir.args());
-  const auto err =
-      std::filesystem::temp_directory_path() / ("cast_second_" + std::to_string(::getpid()));
-  const std::string command = std::string(CAST_SERVER) + " --port 0 --data-dir " +
-                              dir.args().at(1) + " >/dev/null 2>" + err.string();
-  const int raw = std::system(command.c_str());
-  ASSERT_TRUE(WIFEXITED(raw));
-  EXPECT_EQ(WEXITSTATUS(raw), 1);
-  std::ifstream in(err);
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::filesystem::remove(err);
-  EXPECT_NE(text.str().find("in use by another cast-server"), std::string::npos) << text.str();
+  const cast::testing::CommandRun second = cast::testing::runCommand(
+      std::string(CAST_SERVER) + " --port 0 --data-dir " + dir.args().at(1));
+  EXPECT_EQ(second.status, 1);
+  EXPECT_NE(second.err.find("in use by another cast-server"), std::string::npos) << second.err;
   expectHealthy(first);
 }
 

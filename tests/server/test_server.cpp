@@ -2,6 +2,7 @@
 // drives it: status, error code and path of every refusal, and health still answering after them.
 
 #include "server_process.hpp"
+#include "support/command.hpp"
 
 namespace {
 
@@ -309,18 +310,10 @@ TEST(CastServerProcess, SigtermStopsCleanly) {
 }
 
 TEST(CastServerProcess, NonLoopbackHostWithoutTokenIsRefused) {
-  const auto err =
-      std::filesystem::temp_directory_path() / ("cast_server_err_" + std::to_string(::getpid()));
-  const std::string command = "env -u CAST_TOKEN " + std::string(CAST_SERVER) +
-                              " --host 0.0.0.0 --port 0 >/dev/null 2>" + err.string();
-  const int raw = std::system(command.c_str());
-  ASSERT_TRUE(WIFEXITED(raw));
-  EXPECT_EQ(WEXITSTATUS(raw), 2);
-  std::ifstream in(err);
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::filesystem::remove(err);
-  EXPECT_NE(text.str().find("without a token"), std::string::npos) << text.str();
+  const cast::testing::CommandRun run = cast::testing::runCommand(
+      "env -u CAST_TOKEN " + std::string(CAST_SERVER) + " --host 0.0.0.0 --port 0");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.err.find("without a token"), std::string::npos) << run.err;
 }
 
 TEST(CastServerProcess, BadArgumentsExitWithStatus2) {
