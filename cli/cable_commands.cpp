@@ -21,7 +21,7 @@
 namespace cast::cli {
 namespace {
 
-int positiveInteger(const Arguments& arguments, const std::string& option, int fallback) {
+int nonNegativeInteger(const Arguments& arguments, const std::string& option, int fallback) {
   const std::optional<std::string> text = arguments.value(option);
   if (!text) return fallback;
   std::size_t used = 0;
@@ -62,10 +62,10 @@ int runCableSimulate(std::span<const std::string> args) {
   const auto model = loadRobotArgument(arguments.value("robot"));
   const int cable = cableOfGroup(*model, *arm);
   cable::GenerationOptions options;
-  options.samples = positiveInteger(arguments, "samples", options.samples);
-  options.seed = static_cast<std::uint64_t>(positiveInteger(arguments, "seed", 1));
-  options.nodes = positiveInteger(arguments, "nodes", options.nodes);
-  options.threads = positiveInteger(arguments, "threads", 0);
+  options.samples = nonNegativeInteger(arguments, "samples", options.samples);
+  options.seed = static_cast<std::uint64_t>(nonNegativeInteger(arguments, "seed", 1));
+  options.nodes = nonNegativeInteger(arguments, "nodes", options.nodes);
+  options.threads = nonNegativeInteger(arguments, "threads", 0);
   if (options.samples < 1 || options.samples > 1'000'000) {
     throw UsageError("--samples: expected 1..1000000");
   }
@@ -150,9 +150,9 @@ int runCableTrain(std::span<const std::string> args) {
       options.hidden.push_back(value);
     }
   }
-  options.seed = static_cast<std::uint64_t>(positiveInteger(arguments, "seed", 1));
-  options.max_epochs = positiveInteger(arguments, "epochs", options.max_epochs);
-  options.patience = positiveInteger(arguments, "patience", options.patience);
+  options.seed = static_cast<std::uint64_t>(nonNegativeInteger(arguments, "seed", 1));
+  options.max_epochs = nonNegativeInteger(arguments, "epochs", options.max_epochs);
+  options.patience = nonNegativeInteger(arguments, "patience", options.patience);
   if (options.max_epochs < 1 || options.max_epochs > 1'000'000) {
     throw UsageError("--epochs: expected 1..1000000");
   }
