@@ -1,4 +1,5 @@
 # One library target per module; dependencies point one way (see docs/ and ARCHITECTURE.md).
+add_subdirectory(common)
 add_subdirectory(geometry)
 add_subdirectory(graph)
 add_subdirectory(gp)

@@ -22,6 +22,7 @@ function(cast_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+add_subdirectory(common)
 add_subdirectory(geometry)
 add_subdirectory(graph)
 add_subdirectory(gp)

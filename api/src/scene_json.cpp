@@ -165,6 +165,8 @@ Scene sceneFromJson(const nlohmann::json& value, const std::string& path,
       out.X_WO = compasFrameFromJson(object.at("frame"), jsonPointerChild(object_path, "frame"));
       out.X_WO.translation() *= scale;
     }
+    import.isolation.termination =
+        limits.isolation.termination || Termination::after(limits.import_time_limit_s);
     geometry::ImportedMesh imported =
         meshFromJson(object.at("mesh"), jsonPointerChild(object_path, "mesh"), id, import);
     total_triangles += imported.mesh.triangleCount();

@@ -13,7 +13,7 @@ add_library(cast::geometry ALIAS cast_geometry)
 target_include_directories(cast_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # FCL and assimp stay out of the public headers (pimpl, memory import), so they link PRIVATE.
 target_link_libraries(cast_geometry
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen cast::common
   PRIVATE cast_warnings Threads::Threads fcl assimp::assimp)
 
 # The child of isolated imports (ImportIsolation): cast-server runs it for every mesh file.

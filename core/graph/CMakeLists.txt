@@ -21,7 +21,7 @@ target_include_directories(cast_graph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 # links PRIVATE; its headers are SYSTEM so that -Werror applies to our code only.
 target_include_directories(cast_graph SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(cast_graph
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen cast::common
   PRIVATE cast_warnings Threads::Threads ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 
 # The internal solver interface, for the graph tests and benchmarks only (not installed API).

@@ -1,7 +1,7 @@
 find_package(ompl 1.5 REQUIRED)
 
 add_library(cast_planning src/gpmp.cpp src/inverse_kinematics.cpp src/time_parameterization.cpp
-  src/certification.cpp src/sphere_checker.cpp src/ompl_subspace.cpp src/rrt_seed.cpp src/baseline.cpp src/pipeline.cpp
+  src/certification.cpp src/sphere_checker.cpp src/ompl_subspace.cpp src/rrt_seed.cpp src/baseline.cpp src/pipeline.cpp src/plan_stages.cpp
   src/workspace.cpp src/assembly.cpp src/trajectory_estimator.cpp src/replanning.cpp src/execution.cpp
   src/simulated_cell.cpp)
 add_library(cast::planning ALIAS cast_planning)

@@ -173,7 +173,7 @@ void ExecutionService::certifyLoop() {
     json certificate;
     try {
       planning::CertifyOptions options;
-      options.termination.cancel = &stopping_;
+      options.termination = Termination::onCancel(stopping_);
       const planning::MotionScene& scene = execution->basis.scene;
       const planning::Certificate c =
           scene.certifier->certify(*scene.robot, scene.certify, trajectory, options);

@@ -106,7 +106,7 @@ api::SceneLimits sceneDecoding(const ServerOptions& options) {
                              "' is missing or not executable (set CAST_MESH_IMPORT)");
   }
   limits.isolation.memory_mb = options.import_mb;
-  limits.isolation.time_limit_s = options.import_s;
+  limits.import_time_limit_s = options.import_s;
   return limits;
 }
 

@@ -213,7 +213,7 @@ Reply PlanService::submitPlan(const json& body) {
     try {
       store_.startJob(stored_job);
       planning::PlanOptions options = request.options;
-      options.cancel = job->cancelFlag();
+      options.termination |= Termination::onCancel(*job->cancelFlag());
       options.progress = [&job](const std::string& stage, double fraction) {
         job->setProgress(stage, fraction);
       };
@@ -541,7 +541,7 @@ Reply PlanService::submitAssembly(const json& body) {
       job->setProgress("building the field", 0.0);
       std::shared_ptr<planning::Workspace> workspace =
           scenes_.build(std::move(*scene), SceneService::WhenBusy::kWait);
-      task->options.cancel = job->cancelFlag();
+      task->options.termination |= Termination::onCancel(*job->cancelFlag());
       const planning::AssemblyResult result = planning::runAssembly(
           *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {
             job->setProgress(

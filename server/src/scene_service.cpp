@@ -131,7 +131,7 @@ Eigen::Isometry3d frameFromStored(const json& frame) {
 SceneService::SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits,
                            api::SceneLimits decoding)
     : store_(store), catalog_(catalog), limits_(std::move(limits)), decoding_(std::move(decoding)) {
-  decoding_.isolation.cancel = &stopping_;
+  decoding_.isolation.termination |= Termination::onCancel(stopping_);
   std::filesystem::create_directories(limits_.dir);
   // Temporaries of a save that a crash or a full disk interrupted: this server holds the data
   // directory's lock, so none is being written.

@@ -39,7 +39,7 @@ class SceneService {
     int max_builds = 2;
   };
   /// `decoding`: how scene JSON is decoded (mesh files in a child process, with its limits); its
-  /// isolation.cancel is set to this service's stop flag.
+  /// isolation.termination gets this service's stop flag.
   SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits,
                api::SceneLimits decoding);
 

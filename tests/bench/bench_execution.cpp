@@ -100,7 +100,7 @@ double reconvergedCost(const Converged& c, int k) {
   graph::OptimizerOptions tight = c.options.optimizer;
   tight.relative_decrease = 1e-12;
   tight.absolute_decrease = 0.0;
-  tight.max_iterations = 1000;
+  tight.termination = cast::Termination::afterIterations(1000);
   return batchSolve(c, k, tight).final_error;
 }
 

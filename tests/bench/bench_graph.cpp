@@ -273,13 +273,13 @@ BENCHMARK(BM_LmIteration)
     ->Args({2, 2})
     ->Unit(benchmark::kMillisecond);
 
-// optimize() with max_iterations = 1, as a planner call pays it: setup (pattern, per-factor
+// optimize() with an iteration cap of 1, as a planner call pays it: setup (pattern, per-factor
 // buffers, threads, symbolic analysis), the initial error and the first iteration (which also
 // pays CHOLMOD's numeric allocation). Counters: the optimizer's own reports (ms).
 void BM_OptimizeOneIteration(benchmark::State& state) {
   const Problem& p = problem();
   cast::graph::OptimizerOptions options;
-  options.max_iterations = 1;
+  options.termination = cast::Termination::afterIterations(1);
   options.threads = static_cast<int>(state.range(0));
   options.solver = state.range(1) == 1 ? cast::graph::OptimizerOptions::Solver::kCholmod
                                        : cast::graph::OptimizerOptions::Solver::kBlockTridiagonal;

@@ -96,7 +96,7 @@ TEST(MeshImportIsolated, RunningOutOfMemoryEndsTheChildNotThisProcess) {
 TEST(MeshImportIsolated, TheTimeLimitAndACancelKillTheChild) {
   const std::vector<std::byte> stl = binaryStl(strip(200000));
   ImportOptions options = isolated();
-  options.isolation.time_limit_s = 1e-3;  // less than starting a process takes
+  options.isolation.termination = Termination::after(1e-3);  // less than starting a process takes
   const MeshError late = errorOf(stl, MeshFormat::kStl, options);
   EXPECT_EQ(late.kind(), Kind::kTooLarge) << late.what();
   EXPECT_NE(std::string(late.what()).find("took longer than the limit"), std::string::npos)
@@ -104,7 +104,7 @@ TEST(MeshImportIsolated, TheTimeLimitAndACancelKillTheChild) {
 
   const std::atomic<bool> cancel = true;
   options = isolated();
-  options.isolation.cancel = &cancel;
+  options.isolation.termination = Termination::onCancel(cancel);
   const MeshError cancelled = errorOf(stl, MeshFormat::kStl, options);
   EXPECT_NE(std::string(cancelled.what()).find("import cancelled"), std::string::npos)
       << cancelled.what();

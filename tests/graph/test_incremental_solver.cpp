@@ -15,6 +15,7 @@
 namespace {
 
 using namespace cast::graph;
+using cast::Termination;
 using cast::graph::testing::LinearFactor;
 
 constexpr int kSize = 3;
@@ -78,7 +79,7 @@ Values initialValues(int n) {
 // The converged batch answer (LM to working precision).
 Values batch(const FactorGraph& graph, const Values& initial) {
   OptimizerOptions options;
-  options.max_iterations = 500;
+  options.termination = Termination::afterIterations(500);
   options.relative_decrease = 1e-15;
   options.absolute_decrease = 0.0;
   const OptimizerResult result = optimize(graph, initial, options);
@@ -226,12 +227,10 @@ TEST(IncrementalSolver, ACancelledUpdateKeepsItsFactorsForTheNextOne) {
   solver.update();
   const Values before = solver.estimate();
   const std::atomic<bool> cancel = true;
-  Termination stop;
-  stop.cancel = &cancel;
+  const Termination stop = Termination::onCancel(cancel);
   EXPECT_EQ(solver.update({measurement(6)}, stop).status, OptimizerStatus::kCancelled);
   EXPECT_EQ(largestDifference(solver.estimate(), before), 0.0);
-  Termination late;
-  late.deadline = Termination::Clock::now();
+  const Termination late = Termination::at(Termination::Clock::now());
   EXPECT_EQ(solver.update({}, late).status, OptimizerStatus::kDeadline);
   const IncrementalReport report = solver.update();
   EXPECT_EQ(report.status, OptimizerStatus::kConverged);

@@ -13,6 +13,7 @@
 
 namespace {
 
+using cast::Termination;
 using cast::graph::FactorGraph;
 using cast::graph::NoiseModel;
 using cast::graph::optimize;
@@ -133,7 +134,7 @@ TEST(Optimizer, LinearProblemIsSolvedInOneGaussNewtonStep) {
       const LinearProblem p = linearProblem(chain, chain ? 21 : 22);
       OptimizerOptions options;
       options.method = Method::kGaussNewton;
-      options.max_iterations = 1;
+      options.termination = Termination::afterIterations(1);
       options.solver = solver;
       const OptimizerResult result = optimize(p.graph, p.initial, options);
       EXPECT_EQ(result.status, OptimizerStatus::kMaxIterations);
@@ -149,7 +150,7 @@ TEST(Optimizer, LinearProblemIsSolvedInOneGaussNewtonStep) {
       EXPECT_EQ(result.solver, expected);
 
       // A second step finds nothing more: converged.
-      options.max_iterations = 10;
+      options.termination = Termination::afterIterations(10);
       const OptimizerResult again = optimize(p.graph, p.initial, options);
       EXPECT_EQ(again.status, OptimizerStatus::kConverged);
       EXPECT_EQ(again.iterations.size(), 2u);
@@ -213,7 +214,7 @@ TEST(Optimizer, ExtendedRosenbrockConvergesWithBothSolvers) {
     OptimizerOptions options;
     options.solver = solver;
     options.absolute_error = 1e-20;
-    options.max_iterations = 200;
+    options.termination = Termination::afterIterations(200);
     const OptimizerResult result = optimize(graph, initial, options);
     EXPECT_EQ(result.status, OptimizerStatus::kConverged);
     EXPECT_EQ(result.solver, solver);
@@ -226,7 +227,7 @@ TEST(Optimizer, StopsAtTheIterationCap) {
   const FactorGraph graph = rosenbrockChain(2);
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   OptimizerOptions options;
-  options.max_iterations = 2;
+  options.termination = Termination::afterIterations(2);
   const OptimizerResult result = optimize(graph, initial, options);
   EXPECT_EQ(result.status, OptimizerStatus::kMaxIterations);
   ASSERT_EQ(result.iterations.size(), 2u);
@@ -241,7 +242,7 @@ TEST(Optimizer, StopsAtTheIterationCap) {
   EXPECT_EQ(result.iterations[1].iteration, 2);
   EXPECT_EQ(result.final_error, result.iterations.back().error);
 
-  options.max_iterations = 0;
+  options.termination = Termination::afterIterations(0);
   const OptimizerResult none = optimize(graph, initial, options);
   EXPECT_EQ(none.status, OptimizerStatus::kMaxIterations);
   EXPECT_TRUE(none.iterations.empty());
@@ -252,7 +253,7 @@ TEST(Optimizer, DeadlineInThePastStopsBeforeTheFirstIteration) {
   const FactorGraph graph = rosenbrockChain(2);
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   OptimizerOptions options;
-  options.termination.deadline = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  options.termination = Termination::at(std::chrono::steady_clock::now() - std::chrono::seconds(1));
   const OptimizerResult result = optimize(graph, initial, options);
   EXPECT_EQ(result.status, OptimizerStatus::kDeadline);
   EXPECT_TRUE(result.iterations.empty());
@@ -264,11 +265,11 @@ TEST(Optimizer, DeadlinePassedDuringAnIterationStopsAfterIt) {
   const FactorGraph graph = rosenbrockChain(2);
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   OptimizerOptions options;
-  options.termination.deadline = std::chrono::steady_clock::now() + std::chrono::hours(1);
+  options.termination = Termination::at(std::chrono::steady_clock::now() + std::chrono::hours(1));
   int calls = 0;
   OptimizerOptions* self = &options;
   options.project = [&](Values&) {
-    if (++calls == 1) self->termination.deadline = std::chrono::steady_clock::now();  // now passes
+    if (++calls == 1) self->termination = Termination::at(std::chrono::steady_clock::now());
   };
   const OptimizerResult result = optimize(graph, initial, options);
   EXPECT_EQ(result.status, OptimizerStatus::kDeadline);
@@ -280,7 +281,7 @@ TEST(Optimizer, CancelFlagStopsAtTheNextCheck) {
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
   std::atomic<bool> cancel{true};
   OptimizerOptions options;
-  options.termination.cancel = &cancel;
+  options.termination |= Termination::onCancel(cancel);
   const OptimizerResult before = optimize(graph, initial, options);
   EXPECT_EQ(before.status, OptimizerStatus::kCancelled);
   EXPECT_TRUE(before.iterations.empty());

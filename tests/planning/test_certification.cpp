@@ -243,7 +243,7 @@ TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
   ASSERT_GT(whole.exact_queries, 32u);
 
   CertifyOptions late;
-  late.termination.deadline = std::chrono::steady_clock::now();
+  late.termination = Termination::at(std::chrono::steady_clock::now());
   const Certificate timed_out = certifier.certify(*testing::barLabCollision(), scene, trajectory,
                                                   late);
   EXPECT_FALSE(timed_out.passed());
@@ -254,7 +254,7 @@ TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
 
   const std::atomic<bool> cancel = true;
   CertifyOptions cancelled;
-  cancelled.termination.cancel = &cancel;
+  cancelled.termination = Termination::onCancel(cancel);
   const Certificate stopped = certifier.certify(*testing::barLabCollision(), scene, trajectory,
                                                 cancelled);
   EXPECT_FALSE(stopped.passed());

@@ -120,7 +120,7 @@ TEST(Gpmp, BitIdenticalWithOneAndTwoThreads) {
   const GpmpProblem problem = boxOnTheLine();
   GpmpOptions one;
   one.threads = 1;
-  one.optimizer.max_iterations = 15;
+  one.optimizer.termination = Termination::afterIterations(15);
   GpmpOptions two = one;
   two.threads = 2;
   const GpmpResult a = optimizeTrajectory(problem, one);

@@ -101,7 +101,7 @@ TEST(Pipeline, ACancelDuringCertificationStopsIt) {
   robot1[0] = 5.5;
   std::atomic<bool> cancel = false;
   PlanOptions options;
-  options.cancel = &cancel;
+  options.termination = Termination::onCancel(cancel);
   // The cancel comes as certification starts: it must stop there, not after it.
   options.progress = [&](const std::string& stage, double) {
     if (stage == "certify") cancel = true;

@@ -10,6 +10,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
+
 namespace cast::planning {
 namespace {
 
@@ -32,7 +35,8 @@ TEST(RrtSeed, GoesAroundABoxAndTheMeshesAgree) {
   ASSERT_TRUE(sphereStateValid(*robot, *field, goal));
 
   const RrtResult result = rrtConnect(*robot, *field, start, goal);
-  ASSERT_TRUE(result.success) << result.message;
+  ASSERT_TRUE(result.solved()) << result.message;
+  EXPECT_EQ(result.status, RrtStatus::kExactSolution);
   ASSERT_GE(result.path.size(), 2u);
   EXPECT_EQ(result.path.front(), start);
   EXPECT_EQ(result.path.back(), goal);
@@ -73,7 +77,7 @@ TEST(RrtSeed, TheSameQueryAndSeedGiveTheSamePath) {
   other.seed = 8;
   const RrtResult different = rrtConnect(*robot, *field, start, goal, other);
   const RrtResult again = rrtConnect(*robot, *field, start, goal, seeded);
-  ASSERT_TRUE(first.success && again.success && different.success);
+  ASSERT_TRUE(first.solved() && again.solved() && different.solved());
   ASSERT_EQ(first.path.size(), again.path.size());
   for (std::size_t i = 0; i < first.path.size(); ++i) EXPECT_EQ(first.path[i], again.path[i]);
 }
@@ -86,11 +90,43 @@ TEST(RrtSeed, AStartInCollisionFails) {
   Eigen::VectorXd goal = start;
   goal[0] = 2.0;
   RrtOptions options;
-  options.time_limit_s = 0.5;
+  options.termination = Termination::after(0.5);
   const RrtResult result = rrtConnect(*robot, *field, start, goal, options);
-  EXPECT_FALSE(result.success);
+  EXPECT_FALSE(result.solved());
+  EXPECT_EQ(result.status, RrtStatus::kInvalidStart) << rrtStatusName(result.status);
   EXPECT_TRUE(result.path.empty());
   EXPECT_THROW(rrtConnect(*robot, *field, start, Eigen::VectorXd::Zero(17)), std::invalid_argument);
+}
+
+// The search's stop condition comes back as its status: a deadline already past is a timeout, a
+// cancel flag set is a cancel (with both, the cancel), and neither gives a path.
+TEST(RrtSeed, TheTerminationsReasonIsTheStatus) {
+  const auto robot = testing::barLabCollision();
+  const auto field = fieldOf(testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.45}));
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  start[0] = 3.5;
+  goal[0] = 5.5;  // the crate is in the way: the direct motion is no path, a search is needed
+  RrtOptions late;
+  late.termination = Termination::at(Termination::Clock::now() - std::chrono::seconds(1));
+  const RrtResult timed_out = rrtConnect(*robot, *field, start, goal, late);
+  EXPECT_EQ(timed_out.status, RrtStatus::kTimeout) << rrtStatusName(timed_out.status);
+  EXPECT_TRUE(timed_out.path.empty());
+  EXPECT_NE(timed_out.message.find("no path found"), std::string::npos) << timed_out.message;
+
+  const std::atomic<bool> cancel = true;
+  RrtOptions cancelled;
+  cancelled.termination = Termination::onCancel(cancel) || late.termination;
+  const RrtResult stopped = rrtConnect(*robot, *field, start, goal, cancelled);
+  EXPECT_EQ(stopped.status, RrtStatus::kCancelled) << rrtStatusName(stopped.status);
+  EXPECT_TRUE(stopped.path.empty());
+
+  EXPECT_STREQ(rrtStatusName(RrtStatus::kExactSolution), "exact_solution");
+  EXPECT_STREQ(rrtStatusName(RrtStatus::kTimeout), "timeout");
+  EXPECT_STREQ(rrtStatusName(RrtStatus::kCancelled), "cancelled");
+  EXPECT_STREQ(rrtStatusName(RrtStatus::kInvalidStart), "invalid_start");
+  EXPECT_STREQ(rrtStatusName(RrtStatus::kInvalidGoal), "invalid_goal");
+  EXPECT_STREQ(rrtStatusName(RrtStatus::kFailed), "failed");
 }
 
 }  // namespace

@@ -40,7 +40,7 @@ GpmpProblem boxBesideThePath() {
 GpmpOptions tight() {
   GpmpOptions options;
   options.optimizer.relative_decrease = 1e-12;
-  options.optimizer.max_iterations = 2000;
+  options.optimizer.termination = Termination::afterIterations(2000);
   return options;
 }
 
@@ -79,7 +79,7 @@ double largestDifference(const graph::Values& a, const graph::Values& b) {
 
 graph::OptimizerOptions batchOptions(int iterations) {
   graph::OptimizerOptions batch;
-  batch.max_iterations = iterations;
+  batch.termination = Termination::afterIterations(iterations);
   batch.relative_decrease = 1e-15;
   batch.absolute_decrease = 0.0;
   batch.initial_lambda = 1e-5;
@@ -348,7 +348,7 @@ struct Unconverged {
   std::vector<Eigen::VectorXd> states;
   double dt = 0.0;
   Unconverged() {
-    options.optimizer.max_iterations = 3;
+    options.optimizer.termination = Termination::afterIterations(3);
     const GpmpResult result = optimizeTrajectory(problem, options);
     dt = result.dt;
     states = velocitiesFromPositions(result.states, dt);

@@ -207,7 +207,10 @@ namespace internal {
 ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
                             const std::string& object, const ImportOptions& options) {
   const ImportIsolation& isolation = options.isolation;
-  const double cpu_s = std::ceil(std::max(isolation.time_limit_s, 1.0));
+  // The budget at the start, for the child's CPU limit and the message.
+  const double budget_s =
+      isolation.termination.secondsLeft(ImportIsolation::kCpuLimitWithoutDeadline_s);
+  const double cpu_s = std::ceil(std::max(budget_s, 1.0));
   std::ostringstream scale;
   scale.precision(17);
   scale << options.scale;
@@ -244,9 +247,6 @@ ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
   ::fcntl(output.read, F_SETFL, O_NONBLOCK);
 
   const NoSigpipe no_sigpipe;
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                            std::chrono::duration<double>(isolation.time_limit_s));
   // The largest well-formed answer for the triangle cap (vertices at most 3 per triangle).
   const std::size_t max_answer = 64 + options.limits.max_triangles * (3 * 24 + 12) + 16;
   std::string answer;
@@ -254,9 +254,10 @@ ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
   std::string stopped;  // why the child was killed, if it was
   if (bytes.empty()) input.closeWrite();
   while (output.read >= 0) {
-    if (isolation.cancel != nullptr && isolation.cancel->load()) {
+    const StopReason reason = isolation.termination.reason();
+    if (reason == StopReason::kCancelled) {
       stopped = "cancel";
-    } else if (std::chrono::steady_clock::now() >= deadline) {
+    } else if (reason == StopReason::kDeadline) {
       stopped = "time";
     } else if (answer.size() > max_answer) {
       stopped = "answer";
@@ -292,7 +293,8 @@ ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
   if (stopped == "cancel") throw MeshError(Kind::kParseFailed, object, "import cancelled");
   if (stopped == "time") {
     std::ostringstream text;
-    text << "importing took longer than the limit of " << isolation.time_limit_s << " s";
+    text.precision(3);
+    text << "importing took longer than the limit of " << budget_s << " s";
     throw MeshError(Kind::kTooLarge, object, text.str());
   }
   if (stopped == "answer") childFailed(object, "answered more than the triangle cap allows");

@@ -11,20 +11,12 @@
 #include <string>
 
 namespace cast::planning {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double msSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-}  // namespace
+using internal::Clock;
+using internal::msSince;
 
 PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& start,
                             const Eigen::VectorXd& goal, const PlanOptions& options,
                             std::vector<int> joints) {
-  namespace ob = ompl::base;
   namespace og = ompl::geometric;
   internal::checkScene(scene);
   const auto begin = Clock::now();
@@ -43,30 +35,22 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
     result.timing.total_ms = msSince(begin);
     return result;
   };
-  if (!model.withinLimits(start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
+  if (internal::StageStatus valid = internal::validateStart(robot, field, start); !valid.ok()) {
+    return finish(valid.status, std::move(valid.message));
   }
-  if (!sphereStateValid(robot, field, start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start configuration is in collision: " +
-                                                          sphereConflict(robot, field, start));
-  }
-  if (!model.withinLimits(goal)) {
-    return finish(PlanStatus::kGoalInCollision, "the goal is outside the joint limits");
-  }
-  if (!sphereStateValid(robot, field, goal)) {
-    return finish(PlanStatus::kGoalInCollision,
-                  "the goal configuration is in collision: " + sphereConflict(robot, field, goal));
+  if (internal::StageStatus valid = internal::validateGoal(robot, field, goal, nullptr);
+      !valid.ok()) {
+    return finish(valid.status, std::move(valid.message));
   }
 
   const auto seed_start = Clock::now();
-  const auto deadline = internal::planDeadline(options, begin);
-  const RrtOptions rrt = internal::seedOptions(options, deadline);
+  const Termination plan = internal::planTermination(options, begin);
+  const RrtOptions rrt = internal::seedOptions(options, plan);
   internal::SubspaceRrtConnect planner(robot, field, start, goal, rrt, std::move(joints));
-  const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.termination);
+  const RrtStatus status = planner.solve(rrt.termination);
   result.timing.seed_ms = result.timing.search_ms = msSince(seed_start);
-  if (status != ob::PlannerStatus::EXACT_SOLUTION) {
-    const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;
-    return finish(out_of_time ? PlanStatus::kTimedOut : PlanStatus::kPlanningFailed,
+  if (status != RrtStatus::kExactSolution) {
+    return finish(internal::seedFailureStatus(status),
                   "RRT-Connect: no path found in " + std::to_string(msSince(seed_start) / 1000.0) +
                       " s");
   }
@@ -88,21 +72,23 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   const double dt = options.gpmp.duration_s / (support_states - 1);
   const std::vector<Eigen::VectorXd> states =
       velocitiesFromPositions(resamplePath(waypoints, support_states, options.gpmp.duration_s), dt);
-  try {
-    result.trajectory = timeParameterize(model, states, dt, options.timing);
-  } catch (const TooManySamples& e) {
-    return finish(PlanStatus::kInvalidMotionPlan, e.what());
+  internal::TimingStage timed = internal::timeStates(model, states, dt, options.timing);
+  if (timed.status == internal::TimingStage::Status::kInfeasible) {
+    throw TimingFailed(timed.message);  // as timeParameterize: not a planning status
   }
+  if (timed.status == internal::TimingStage::Status::kTooManySamples) {
+    return finish(PlanStatus::kInvalidMotionPlan, timed.message);
+  }
+  result.trajectory = std::move(timed.trajectory);
   result.sphere_clearance =
       sphereClearance(robot, field, states, dt, 4 * options.gpmp.interpolation);
-  const auto certify_start = Clock::now();
-  result.certificate = scene.certifier->certify(robot, scene.certify, result.trajectory,
-                                                internal::certifyOptions(options, deadline));
-  result.timing.certify_ms = msSince(certify_start);
-  if (!result.certificate.passed()) {
+  internal::CertifyStage certified = internal::certifyTrajectory(
+      scene, result.trajectory, internal::certifyOptions(options, plan));
+  result.certificate = std::move(certified.certificate);
+  result.timing.certify_ms = certified.ms;
+  if (!certified.status.ok()) {
     result.trajectory = {};
-    return finish(internal::failedCertificateStatus(result.certificate),
-                  result.certificate.violation);
+    return finish(certified.status.status, std::move(certified.status.message));
   }
   if (result.certificate.obstacle.distance_m < options.clearance_m) {
     result.warnings.push_back(internal::clearanceWarning(result.certificate, options.clearance_m));

@@ -2,6 +2,7 @@
 
 #include <ompl/base/MotionValidator.h>
 #include <ompl/base/PlannerData.h>
+#include <ompl/base/PlannerStatus.h>
 #include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/base/ScopedState.h>
 #include <ompl/datastructures/NearestNeighborsLinear.h>
@@ -139,13 +140,23 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
   setup_->setup();
 }
 
-ob::PlannerStatus SubspaceRrtConnect::solve(double time_limit_s,
-                                            const graph::Termination& termination) {
-  const double limit = std::min(time_limit_s, termination.secondsLeft(time_limit_s));
-  if (termination.cancel == nullptr) return setup_->solve(limit);
-  return setup_->solve(ob::plannerOrTerminationCondition(
-      ob::timedPlannerTerminationCondition(limit),
-      ob::PlannerTerminationCondition([&termination] { return termination.cancelled(); })));
+RrtStatus SubspaceRrtConnect::solve(const Termination& termination) {
+  StopReason stopped = StopReason::kNone;  // the first reason the termination gave
+  const ob::PlannerStatus status = setup_->solve(ob::PlannerTerminationCondition([&] {
+    const StopReason reason = termination.reason();
+    if (stopped == StopReason::kNone) stopped = reason;
+    return reason != StopReason::kNone;
+  }));
+  approximate_ = status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
+  switch (ob::PlannerStatus::StatusType(status)) {
+    case ob::PlannerStatus::EXACT_SOLUTION: return RrtStatus::kExactSolution;
+    case ob::PlannerStatus::INVALID_START: return RrtStatus::kInvalidStart;
+    case ob::PlannerStatus::INVALID_GOAL: return RrtStatus::kInvalidGoal;
+    default: break;
+  }
+  if (stopped == StopReason::kCancelled) return RrtStatus::kCancelled;
+  if (stopped == StopReason::kDeadline) return RrtStatus::kTimeout;
+  return RrtStatus::kFailed;
 }
 
 og::PathGeometric& SubspaceRrtConnect::solutionPath() {

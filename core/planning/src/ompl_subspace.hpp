@@ -6,7 +6,6 @@
 
 #include "cast/planning/rrt_seed.hpp"
 
-#include <ompl/base/PlannerStatus.h>
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/geometric/PathGeometric.h>
@@ -53,9 +52,13 @@ class SubspaceRrtConnect {
   SubspaceRrtConnect(const SubspaceRrtConnect&) = delete;
   SubspaceRrtConnect& operator=(const SubspaceRrtConnect&) = delete;
 
-  /// Searches until a solution. Runs for at most time_limit_s, less if the termination's deadline comes first, or until its
-  /// cancel flag is set.
-  ompl::base::PlannerStatus solve(double time_limit_s, const graph::Termination& termination = {});
+  /// Searches until a solution, the termination's deadline or one of its cancel flags; the
+  /// status tells which (kTimeout, kCancelled: the reason the termination gave when it stopped
+  /// the search).
+  RrtStatus solve(const Termination& termination);
+  /// Whether the last solve ended with only an approximate solution (OMPL's
+  /// APPROXIMATE_SOLUTION), which counts as none.
+  bool approximate() const { return approximate_; }
   /// The solution after an exact solve (states in the subspace).
   ompl::geometric::PathGeometric& solutionPath();
   /// The space information, with the motion validator (for OMPL's path simplifier).
@@ -71,6 +74,7 @@ class SubspaceRrtConnect {
   SphereChecker checker_;
   Subspace sub_;
   std::unique_ptr<ompl::geometric::SimpleSetup> setup_;
+  bool approximate_ = false;
 };
 
 }  // namespace cast::planning::internal

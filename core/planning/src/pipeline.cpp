@@ -3,71 +3,152 @@
 #include "pipeline_internal.hpp"
 
 #include <algorithm>
-#include <chrono>
-#include <sstream>
+#include <cmath>
+#include <optional>
 #include <stdexcept>
 
 namespace cast::planning {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using internal::Clock;
+using internal::msSince;
+using internal::StageStatus;
 
-double msSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+// The candidate of an optimization: the end priors hold the ends within sigma_fixed, the answer
+// starts and ends exactly. The optimizer's velocity states are only loosely tied to its positions
+// (the GP prior is weak next to the collision costs): the timed path takes its knot velocities
+// from the positions, so that it accelerates only where the path bends.
+std::vector<Eigen::VectorXd> candidateStates(const GpmpResult& optimized,
+                                             const Eigen::VectorXd& start,
+                                             const Eigen::VectorXd& goal) {
+  const Eigen::Index dof = start.size();
+  std::vector<Eigen::VectorXd> states = optimized.states;
+  states.front().setZero();
+  states.front().head(dof) = start;
+  states.back().setZero();
+  states.back().head(dof) = goal;
+  return velocitiesFromPositions(std::move(states), optimized.dt);
 }
 
-// Links declared to meet only each other (bridges on one rail) cannot pass each other: a goal
-// they would have to pass through each other to reach is no goal. Checked on the straight joint
-// motion from the start, their spheres only.
-bool keepsRailOrder(const costs::RobotCollisionModel& robot, const Eigen::VectorXd& start,
-                    const Eigen::VectorXd& goal) {
-  const robot::RobotModel& model = robot.robot();
-  std::vector<const costs::RobotCollisionModel::LinkPair*> rails;
-  for (const auto& pair : robot.pairs()) {
-    if (!model.links()[pair.link_a].only_meets.empty() &&
-        !model.links()[pair.link_b].only_meets.empty()) {
-      rails.push_back(&pair);
+// The attempt schedule of the collision terms and the record of what an attempt optimized (the
+// graph execution rebuilds, and the cost report): kept together, one place to edit. Records
+// `optimized` in `result` with the attempt's sigmas, then strengthens the collision weights for
+// the next attempt (sigma / 2: weights 4x).
+void recordAndStrengthenForNextAttempt(const GpmpResult& optimized,
+                                       const std::vector<Eigen::VectorXd>& states,
+                                       const std::vector<int>& fixed, GpmpOptions& gpmp,
+                                       PlanResult& result) {
+  result.optimized = {states, gpmp.sigma_obstacle, gpmp.sigma_self, fixed};
+  result.initial_costs = optimized.initial_terms;
+  result.final_costs = optimized.final_terms;
+  gpmp.sigma_obstacle *= 0.5;
+  gpmp.sigma_self *= 0.5;
+}
+
+// Whether a certified attempt ends the attempts: it meets the clearance target, or its closest
+// point is where the optimizer's margin grows from a close start or goal, which weights cannot
+// help (the support state nearest the closest point, by its share of the duration).
+bool lastAttemptNeeded(const PlanResult& attempt, const GpmpResult& optimized,
+                       const GpmpOptions& gpmp, double clearance_m) {
+  const MeshClearance& closest = attempt.certificate.obstacle;
+  const double at =
+      std::clamp(closest.time_s / std::max(attempt.trajectory.duration_s, 1e-9), 0.0, 1.0);
+  const auto nearest = static_cast<std::size_t>(
+      std::lround(at * static_cast<double>(optimized.obstacle_margins.size() - 1)));
+  const bool end_limited = optimized.obstacle_margins[nearest] < gpmp.epsilon_obstacle_m;
+  return closest.distance_m >= clearance_m || end_limited;
+}
+
+// What the optimization attempts gave: the certified result with the best obstacle clearance,
+// or the last violation. `status` is not kSucceeded when an attempt ended the plan (a trajectory
+// too long to sample).
+struct AttemptsStage {
+  StageStatus status;
+  std::optional<PlanResult> best;
+  std::string violation = "the optimizer failed";
+};
+
+// The optimize -> time -> certify attempts, each from the seed with the collision weights of
+// its turn, until one is good enough, the optimizer fails, or the plan's termination stops them.
+// `result` accumulates the stages' times and iterations and holds the last attempt.
+AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& problem,
+                               const PlanOptions& options, const Termination& plan,
+                               PlanResult& result) {
+  const robot::RobotModel& model = problem.robot->robot();
+  GpmpOptions gpmp = options.gpmp;
+  gpmp.optimizer.termination |= plan;
+  const CertifyOptions certify = internal::certifyOptions(options, plan);
+  AttemptsStage stage;
+  const double per_attempt = 0.8 / std::max(options.attempts, 1);
+  for (int attempt = 0; attempt < options.attempts && !plan.stopping(); ++attempt) {
+    if (options.progress) options.progress("optimize", 0.2 + per_attempt * attempt);
+    const auto optimize_start = Clock::now();
+    const GpmpResult optimized = optimizeTrajectory(problem, gpmp);
+    result.timing.optimize_ms += msSince(optimize_start);
+    result.iterations += static_cast<int>(optimized.iterations.size());
+    if (optimized.status == graph::OptimizerStatus::kFailed ||
+        optimized.status == graph::OptimizerStatus::kCancelled) {
+      break;
     }
-  }
-  if (rails.empty()) return true;
-  robot::KinematicsWorkspace ws(model);
-  const auto spheres = robot.spheres().spheres();
-  constexpr int kSteps = 32;
-  for (int s = 0; s <= kSteps; ++s) {
-    robot::forwardKinematics(model, ws, start + (goal - start) * (static_cast<double>(s) / kSteps));
-    for (const auto* p : rails) {
-      for (int a = p->first_a; a < p->first_a + p->count_a; ++a) {
-        const auto& sa = spheres[static_cast<std::size_t>(a)];
-        const Eigen::Vector3d ca = ws.X_WL(sa.link) * sa.sphere.center;
-        for (int b = p->first_b; b < p->first_b + p->count_b; ++b) {
-          const auto& sb = spheres[static_cast<std::size_t>(b)];
-          if ((ca - ws.X_WL(sb.link) * sb.sphere.center).norm() <
-              sa.sphere.radius + sb.sphere.radius) {
-            return false;
-          }
-        }
-      }
+    const std::vector<Eigen::VectorXd> states = candidateStates(optimized, problem.start, problem.goal);
+    internal::TimingStage timed = internal::timeStates(model, states, optimized.dt, options.timing);
+    if (timed.status == internal::TimingStage::Status::kInfeasible) {
+      throw TimingFailed(timed.message);  // as timeParameterize: not a planning status
     }
+    if (timed.status == internal::TimingStage::Status::kTooManySamples) {
+      stage.status = {PlanStatus::kInvalidMotionPlan, timed.message};
+      return stage;
+    }
+    result.trajectory = std::move(timed.trajectory);
+    recordAndStrengthenForNextAttempt(optimized, states, problem.fixed_joints, gpmp, result);
+    result.sphere_clearance = sphereClearance(*problem.robot, *problem.field, states, optimized.dt,
+                                              4 * optimized.interpolation + 3);
+    if (options.progress) options.progress("certify", 0.2 + per_attempt * (attempt + 0.75));
+    internal::CertifyStage certified = internal::certifyTrajectory(scene, result.trajectory, certify);
+    result.timing.certify_ms += certified.ms;
+    result.certificate = std::move(certified.certificate);
+    if (!result.certificate.passed()) {
+      stage.violation = result.certificate.violation;
+      continue;
+    }
+    if (!stage.best || result.certificate.obstacle.distance_m >
+                           stage.best->certificate.obstacle.distance_m) {
+      stage.best = result;
+    }
+    if (lastAttemptNeeded(result, optimized, gpmp, options.clearance_m)) break;
   }
-  return true;
+  return stage;
+}
+
+// How the attempts end the plan: cancelled, the best certified result (a warning when it misses
+// the clearance target), out of time, or the last violation. `result` becomes the answer.
+StageStatus attemptsOutcome(AttemptsStage attempts, const PlanOptions& options,
+                            const Termination& plan, PlanResult& result) {
+  if (plan.cancelled()) {
+    result.trajectory = {};
+    return {PlanStatus::kPreempted, "cancelled"};
+  }
+  if (attempts.best) {
+    const PlanResult::Timing timing = result.timing;
+    const int iterations = result.iterations;
+    result = std::move(*attempts.best);
+    result.timing = timing;
+    result.iterations = iterations;
+    if (result.certificate.obstacle.distance_m < options.clearance_m) {
+      result.warnings.push_back(
+          internal::clearanceWarning(result.certificate, options.clearance_m));
+    }
+    return {};
+  }
+  result.trajectory = {};
+  if (plan.pastDeadline()) {
+    return {PlanStatus::kTimedOut,
+            "no certified trajectory within the time limit (" + attempts.violation + ")"};
+  }
+  return {PlanStatus::kInvalidMotionPlan, attempts.violation};
 }
 
 }  // namespace
-
-namespace internal {
-
-RrtOptions seedOptions(const PlanOptions& options, std::chrono::steady_clock::time_point deadline) {
-  RrtOptions rrt = options.rrt;
-  const double remaining =
-      std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
-  rrt.time_limit_s =
-      std::max(0.0, remaining - std::min(kLaterStagesShare * options.time_limit_s,
-                                         kLaterStagesMax_s));
-  rrt.termination = {deadline, options.cancel};
-  return rrt;
-}
-
-}  // namespace internal
 
 const char* planStatusName(PlanStatus status) {
   switch (status) {
@@ -87,18 +168,16 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
   internal::checkScene(scene);
   const auto begin = Clock::now();
-  const auto deadline = internal::planDeadline(options, begin);
+  const Termination plan = internal::planTermination(options, begin);
   const costs::RobotCollisionModel& robot = *scene.robot;
-  const geometry::DistanceField& field = *scene.field;
   const robot::RobotModel& model = robot.robot();
   PlanResult result;
-  auto finish = [&](PlanStatus status, std::string message) {
-    result.status = status;
-    result.message = std::move(message);
+  auto finish = [&](StageStatus status) {
+    result.status = status.status;
+    result.message = std::move(status.message);
     result.timing.total_ms = msSince(begin);
     return result;
   };
-  auto cancelled = [&] { return options.cancel != nullptr && options.cancel->load(); };
   auto report = [&](const char* stage, double fraction) {
     if (options.progress) options.progress(stage, fraction);
   };
@@ -106,242 +185,86 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
     throw std::invalid_argument("plan: expected a start of " + std::to_string(model.dof()) +
                                 " joint values");
   }
-  if (!model.withinLimits(start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
+  if (StageStatus valid = internal::validateStart(robot, *scene.field, start); !valid.ok()) {
+    return finish(std::move(valid));
   }
-  if (!sphereStateValid(robot, field, start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start configuration is in collision: " +
-                                                          sphereConflict(robot, field, start));
-  }
+  const internal::JointSplit joints = internal::splitJoints(model, goals);
 
-  // The joints that move: those of the goal's groups.
-  std::vector<int> active;
-  for (const auto& [name, target] : goals) {
-    const robot::Group* group = model.findGroup(name);
-    if (group == nullptr) throw std::invalid_argument("plan: unknown group '" + name + "'");
-    active.insert(active.end(), group->q_indices.begin(), group->q_indices.end());
-  }
-  std::sort(active.begin(), active.end());
-  active.erase(std::unique(active.begin(), active.end()), active.end());
-  std::vector<int> fixed;
-  for (int j = 0; j < model.dof(); ++j) {
-    if (!std::binary_search(active.begin(), active.end(), j)) fixed.push_back(j);
-  }
-
-  // Goal configuration: configurations as given, tool frames by IK (collision-free).
   report("ik", 0.0);
-  const auto ik_start = Clock::now();
-  Eigen::VectorXd goal = start;
-  for (const auto& [name, target] : goals) {
-    const robot::Group* group = model.findGroup(name);
-    if (!target.configuration) continue;
-    if (target.configuration->size() != static_cast<Eigen::Index>(group->q_indices.size())) {
-      throw std::invalid_argument("plan: goal of group '" + name + "' needs " +
-                                  std::to_string(group->q_indices.size()) + " joint values");
-    }
-    for (std::size_t i = 0; i < group->q_indices.size(); ++i) {
-      goal[group->q_indices[i]] = (*target.configuration)[static_cast<Eigen::Index>(i)];
-    }
-  }
-  for (const auto& [name, target] : goals) {
-    if (!target.tcp_frame) continue;
-    const robot::Tool* tool = model.findToolOfGroup(name);
-    if (tool == nullptr) throw std::invalid_argument("plan: group '" + name + "' has no tool");
-    IkOptions ik_options = options.ik;
-    if (!target.joint_bounds.empty()) {
-      ik_options.lower = model.lowerLimits();
-      ik_options.upper = model.upperLimits();
-      for (const auto& [joint, range] : target.joint_bounds) {
-        if (joint < 0 || joint >= model.dof() || !(range.first <= range.second)) {
-          throw std::invalid_argument("plan: bad joint bounds for group '" + name + "'");
-        }
-        ik_options.lower[joint] = std::max(ik_options.lower[joint], range.first);
-        ik_options.upper[joint] = std::min(ik_options.upper[joint], range.second);
-      }
-    }
-    const IkResult ik =
-        solveIk(model, *tool, *target.tcp_frame, goal, ik_options, [&](const Eigen::VectorXd& q) {
-          return sphereStateValid(robot, field, q) && keepsRailOrder(robot, start, q) &&
-                 scene.certifier->armContact(q).empty();
-        });
-    if (!ik.success) {
-      std::ostringstream text;
-      text << "no collision-free IK solution for " << name << " (best residual "
-           << ik.position_error_m << " m, " << ik.angle_error_rad << " rad)";
-      const bool reached = ik.position_error_m <= ik_options.position_tolerance_m &&
-                           ik.angle_error_rad <= ik_options.angle_tolerance_rad;
-      if (reached)
-        text << "; the closest solution collides: " << sphereConflict(robot, field, ik.q);
-      result.timing.ik_ms = msSince(ik_start);
-      return finish(PlanStatus::kNoIkSolution, text.str());
-    }
-    goal = ik.q;
-  }
-  result.goal = goal;
-  result.timing.ik_ms = msSince(ik_start);
-  if (!model.withinLimits(goal)) {
-    return finish(PlanStatus::kGoalInCollision, "the goal is outside the joint limits");
-  }
-  if (!sphereStateValid(robot, field, goal)) {
-    return finish(PlanStatus::kGoalInCollision,
-                  "the goal configuration is in collision: " + sphereConflict(robot, field, goal));
-  }
-  if (const std::string contact = scene.certifier->armContact(goal); !contact.empty()) {
-    return finish(PlanStatus::kGoalInCollision,
-                  "the goal configuration is in collision: " + contact);
+  internal::GoalStage ik = internal::solveGoal(scene, start, goals, options.ik);
+  result.timing.ik_ms = ik.ms;
+  if (!ik.status.ok()) return finish(std::move(ik.status));
+  result.goal = ik.goal;
+  if (StageStatus valid = internal::validateGoal(robot, *scene.field, ik.goal, scene.certifier.get());
+      !valid.ok()) {
+    return finish(std::move(valid));
   }
 
-  if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled before the RRT seed");
-  report("seed", 0.1);
-  const auto seed_start = Clock::now();
-  const RrtOptions rrt = internal::seedOptions(options, deadline);
-  const RrtResult seed = rrtConnect(robot, field, start, goal, rrt, active);
-  result.timing.seed_ms = msSince(seed_start);
-  result.timing.search_ms = seed.search_ms;
-  if (!seed.success) {
-    if (cancelled()) return finish(PlanStatus::kPreempted, "cancelled during the RRT seed");
-    const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;
-    return finish(out_of_time ? PlanStatus::kTimedOut : PlanStatus::kPlanningFailed,
-                  "RRT-Connect: " + seed.message);
-  }
-  result.seed_length = pathLength(seed.path);
+  if (!plan.cancelled()) report("seed", 0.1);
+  internal::SeedStage seed = internal::seedPath(scene, start, ik.goal, joints.active, options, plan);
+  result.timing.seed_ms = seed.ms;
+  result.timing.search_ms = seed.rrt.search_ms;
+  if (!seed.status.ok()) return finish(std::move(seed.status));
+  result.seed_length = pathLength(seed.rrt.path);
 
-  GpmpProblem problem{scene.robot,
-                      scene.field,
-                      start,
-                      goal,
-                      resamplePath(seed.path, options.gpmp.support_states, options.gpmp.duration_s),
-                      fixed};
-  GpmpOptions gpmp = options.gpmp;
-  gpmp.optimizer.termination = {deadline, options.cancel};
-  const CertifyOptions certify = internal::certifyOptions(options, deadline);
-  std::optional<PlanResult> best;  // certified, best obstacle clearance so far
-  std::string violation = "the optimizer failed";
-  const double per_attempt = 0.8 / std::max(options.attempts, 1);
-  for (int attempt = 0; attempt < options.attempts && Clock::now() < deadline && !cancelled();
-       ++attempt) {
-    report("optimize", 0.2 + per_attempt * attempt);
-    const auto optimize_start = Clock::now();
-    const GpmpResult optimized = optimizeTrajectory(problem, gpmp);
-    result.timing.optimize_ms += msSince(optimize_start);
-    result.iterations += static_cast<int>(optimized.iterations.size());
-    if (optimized.status == graph::OptimizerStatus::kFailed ||
-        optimized.status == graph::OptimizerStatus::kCancelled) {
-      break;
-    }
-    // The end priors hold the ends within sigma_fixed; the answer starts and ends exactly.
-    std::vector<Eigen::VectorXd> states = optimized.states;
-    states.front().setZero();
-    states.front().head(model.dof()) = start;
-    states.back().setZero();
-    states.back().head(model.dof()) = goal;
-    // The optimizer's velocity states are only loosely tied to its positions (the GP prior is
-    // weak next to the collision costs): the timed path takes its knot velocities from the
-    // positions, so that it accelerates only where the path bends.
-    states = velocitiesFromPositions(std::move(states), optimized.dt);
-    try {
-      result.trajectory = timeParameterize(model, states, optimized.dt, options.timing);
-    } catch (const TooManySamples& e) {
-      return finish(PlanStatus::kInvalidMotionPlan, e.what());
-    }
-    result.optimized = {states, gpmp.sigma_obstacle, gpmp.sigma_self, fixed};
-    result.initial_costs = optimized.initial_terms;
-    result.final_costs = optimized.final_terms;
-    result.sphere_clearance =
-        sphereClearance(robot, field, states, optimized.dt, 4 * optimized.interpolation + 3);
-    report("certify", 0.2 + per_attempt * (attempt + 0.75));
-    const auto certify_start = Clock::now();
-    result.certificate = scene.certifier->certify(robot, scene.certify, result.trajectory, certify);
-    result.timing.certify_ms += msSince(certify_start);
-    gpmp.sigma_obstacle *= 0.5;
-    gpmp.sigma_self *= 0.5;
-    if (!result.certificate.passed()) {
-      violation = result.certificate.violation;
-      continue;
-    }
-    const MeshClearance& closest = result.certificate.obstacle;
-    if (!best || closest.distance_m > best->certificate.obstacle.distance_m) best = result;
-    // Where the optimizer's margin grows from a close start or goal, weights cannot help (the
-    // support state nearest the closest point, by its share of the duration).
-    const double at =
-        std::clamp(closest.time_s / std::max(result.trajectory.duration_s, 1e-9), 0.0, 1.0);
-    const auto nearest = static_cast<std::size_t>(
-        std::lround(at * static_cast<double>(optimized.obstacle_margins.size() - 1)));
-    const bool end_limited = optimized.obstacle_margins[nearest] < gpmp.epsilon_obstacle_m;
-    if (closest.distance_m >= options.clearance_m || end_limited) break;
-  }
-  if (cancelled()) {
-    result.trajectory = {};
-    return finish(PlanStatus::kPreempted, "cancelled");
-  }
-  if (best) {
-    const PlanResult::Timing timing = result.timing;
-    const int iterations = result.iterations;
-    result = *best;
-    result.timing = timing;
-    result.iterations = iterations;
-    if (result.certificate.obstacle.distance_m < options.clearance_m) {
-      result.warnings.push_back(
-          internal::clearanceWarning(result.certificate, options.clearance_m));
-    }
-    return finish(PlanStatus::kSucceeded, "");
-  }
-  result.trajectory = {};
-  if (Clock::now() >= deadline) {
-    return finish(PlanStatus::kTimedOut,
-                  "no certified trajectory within the time limit (" + violation + ")");
-  }
-  return finish(PlanStatus::kInvalidMotionPlan, violation);
+  const GpmpProblem problem{
+      scene.robot,
+      scene.field,
+      start,
+      ik.goal,
+      resamplePath(seed.rrt.path, options.gpmp.support_states, options.gpmp.duration_s),
+      joints.fixed};
+  AttemptsStage attempts = optimizeAttempts(scene, problem, options, plan, result);
+  if (!attempts.status.ok()) return finish(std::move(attempts.status));
+  return finish(attemptsOutcome(std::move(attempts), options, plan, result));
 }
 
 PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start, int joint,
                           double delta, const PlanOptions& options) {
   internal::checkScene(scene);
   const auto begin = Clock::now();
-  const auto deadline = internal::planDeadline(options, begin);
+  const Termination plan = internal::planTermination(options, begin);
   const robot::RobotModel& model = scene.robot->robot();
   if (start.size() != model.dof() || joint < 0 || joint >= model.dof()) {
     throw std::invalid_argument("scripted move: wrong start size or joint index");
   }
   PlanResult result;
-  auto finish = [&](PlanStatus status, std::string message) {
-    result.status = status;
-    result.message = std::move(message);
+  auto finish = [&](StageStatus status) {
+    result.status = status.status;
+    result.message = std::move(status.message);
     result.timing.total_ms = msSince(begin);
     return result;
   };
   if (!model.withinLimits(start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
+    return finish({PlanStatus::kStartStateInCollision, "the start is outside the joint limits"});
   }
   Eigen::VectorXd goal = start;
   goal[joint] += delta;
   result.goal = goal;
   if (!model.withinLimits(goal)) {
-    return finish(PlanStatus::kGoalInCollision,
-                  "the move ends outside the limits of " + model.actuatedJoint(joint).name);
+    return finish({PlanStatus::kGoalInCollision,
+                   "the move ends outside the limits of " + model.actuatedJoint(joint).name});
   }
   const int dof = model.dof();
   Eigen::VectorXd a = Eigen::VectorXd::Zero(2 * dof);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(2 * dof);
   a.head(dof) = start;
   b.head(dof) = goal;
-  try {
-    result.trajectory = timeParameterize(model, {a, b}, 1.0, options.timing);
-  } catch (const TooManySamples& e) {
-    return finish(PlanStatus::kInvalidMotionPlan, e.what());
+  internal::TimingStage timed = internal::timeStates(model, {a, b}, 1.0, options.timing);
+  if (timed.status == internal::TimingStage::Status::kInfeasible) {
+    throw TimingFailed(timed.message);  // as timeParameterize: not a planning status
   }
+  if (timed.status == internal::TimingStage::Status::kTooManySamples) {
+    return finish({PlanStatus::kInvalidMotionPlan, timed.message});
+  }
+  result.trajectory = std::move(timed.trajectory);
   result.sphere_clearance = sphereClearance(*scene.robot, *scene.field, {a, b}, 1.0, 20);
-  const auto certify_start = Clock::now();
-  result.certificate =
-      scene.certifier->certify(*scene.robot, scene.certify, result.trajectory,
-                               internal::certifyOptions(options, deadline));
-  result.timing.certify_ms = msSince(certify_start);
-  if (!result.certificate.passed()) {
-    result.trajectory = {};
-    return finish(internal::failedCertificateStatus(result.certificate),
-                  result.certificate.violation);
-  }
-  return finish(PlanStatus::kSucceeded, "");
+  internal::CertifyStage certified = internal::certifyTrajectory(
+      scene, result.trajectory, internal::certifyOptions(options, plan));
+  result.certificate = std::move(certified.certificate);
+  result.timing.certify_ms = certified.ms;
+  if (!certified.status.ok()) result.trajectory = {};
+  return finish(std::move(certified.status));
 }
 
 }  // namespace cast::planning

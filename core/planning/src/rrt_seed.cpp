@@ -12,8 +12,19 @@
 #include <stdexcept>
 
 namespace cast::planning {
-namespace ob = ompl::base;
 namespace og = ompl::geometric;
+
+const char* rrtStatusName(RrtStatus status) {
+  switch (status) {
+    case RrtStatus::kExactSolution: return "exact_solution";
+    case RrtStatus::kTimeout: return "timeout";
+    case RrtStatus::kCancelled: return "cancelled";
+    case RrtStatus::kInvalidStart: return "invalid_start";
+    case RrtStatus::kInvalidGoal: return "invalid_goal";
+    case RrtStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
 
 RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::DistanceField& field,
                      const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
@@ -26,18 +37,17 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
         .count();
   };
   if (rrt.checker().motionValid(start, goal)) {  // nothing in the way: no search
-    result.success = true;
+    result.status = RrtStatus::kExactSolution;
     result.path = {start, goal};
     result.states = 2;
     result.state_checks = rrt.checker().stateChecks();
     result.planning_ms = result.search_ms = elapsedMs();
     return result;
   }
-  const ob::PlannerStatus status = rrt.solve(options.time_limit_s, options.termination);
+  result.status = rrt.solve(options.termination);
   result.search_ms = elapsedMs();
-  result.success = status == ob::PlannerStatus::EXACT_SOLUTION;
   result.states = rrt.treeStates();
-  if (result.success) {
+  if (result.solved()) {
     og::PathGeometric& path = rrt.solutionPath();
     // Light simplification: OMPL's vertex reduction and random shortcuts (checked with the same
     // motion validator), then the deterministic pass below.
@@ -58,12 +68,12 @@ RrtResult rrtConnect(const costs::RobotCollisionModel& robot, const geometry::Di
   }
   result.planning_ms = elapsedMs();
   result.state_checks = rrt.checker().stateChecks();
-  if (!result.success) {
+  if (!result.solved()) {
     std::ostringstream text;
     text.precision(3);
     text << "no path found in " << result.planning_ms / 1000.0 << " s (" << result.states
          << " states explored";
-    if (status == ob::PlannerStatus::APPROXIMATE_SOLUTION) text << ", only an approximate one";
+    if (rrt.approximate()) text << ", only an approximate one";
     text << ")";
     const std::string blocking = rrt.checker().blockingSummary();
     if (!blocking.empty()) text << "; most often blocked: " << blocking;

@@ -56,7 +56,7 @@ TrajectoryEstimator::TrajectoryEstimator(const GpmpProblem& problem, const GpmpO
       solver_(makeSolver(built_, std::move(states), incremental)) {}
 
 graph::IncrementalReport TrajectoryEstimator::add(const std::vector<JointMeasurement>& measurements,
-                                                  const graph::Termination& termination) {
+                                                  const Termination& termination) {
   const int n = static_cast<int>(states().size());
   std::vector<std::shared_ptr<const graph::Factor>> factors;
   for (std::size_t m = 0; m < measurements.size(); ++m) {

@@ -38,8 +38,11 @@ struct SceneLimits {
   geometry::MeshLimits per_mesh;  ///< triangle cap of one object
   std::size_t max_objects = 1000;
   std::size_t max_total_triangles = 4'000'000;
-  /// Mesh files are imported in a child process when its helper is set (the server's way).
+  /// Mesh files are imported in a child process when its helper is set (the server's way). Each
+  /// object's import stops at isolation.termination (e.g. a server's stop flag) or
+  /// import_time_limit_s after its decoding starts, whichever comes first.
   geometry::ImportIsolation isolation;
+  double import_time_limit_s = 30.0;
 };
 
 /// `value` has "robot", "units", "field" and "objects", and the fields of `also_known` that the

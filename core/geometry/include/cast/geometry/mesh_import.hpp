@@ -29,6 +29,7 @@
 //
 // Thread safety: each call uses its own assimp::Importer; concurrent calls are fine.
 
+#include "cast/common/termination.hpp"
 #include "cast/geometry/triangle_mesh.hpp"
 
 #include <atomic>
@@ -56,9 +57,12 @@ std::string_view meshFormatName(MeshFormat format);
 struct ImportIsolation {
   std::filesystem::path helper;  ///< empty: import in this process
   std::size_t memory_mb = 2048;  ///< the child's address space
-  double time_limit_s = 30.0;    ///< wall clock (and, rounded up, the child's CPU limit)
-  /// Checked every 50 ms: once true the child is killed and the import fails (a server stop).
-  const std::atomic<bool>* cancel = nullptr;
+  /// The import's stop condition, checked every 50 ms: at the deadline (MeshError kTooLarge) or
+  /// once a cancel flag is set (a server stop; kParseFailed) the child is killed and the import
+  /// fails. The child's CPU limit is the time left at its start, rounded up (at least 1 s;
+  /// kCpuLimitWithoutDeadline_s without a deadline). Its iteration cap is not used.
+  Termination termination;
+  static constexpr double kCpuLimitWithoutDeadline_s = 30.0;
 };
 
 struct ImportOptions {

@@ -33,7 +33,7 @@
 
 #include "cast/graph/factor_graph.hpp"
 #include "cast/graph/optimizer.hpp"
-#include "cast/graph/termination.hpp"
+#include "cast/common/termination.hpp"
 
 #include <memory>
 #include <vector>

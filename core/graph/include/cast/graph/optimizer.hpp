@@ -31,7 +31,7 @@
 // iterate (the initial values when none was accepted) and final_error its error.
 
 #include "cast/graph/factor_graph.hpp"
-#include "cast/graph/termination.hpp"
+#include "cast/common/termination.hpp"
 
 #include <functional>
 #include <vector>
@@ -46,7 +46,6 @@ struct OptimizerOptions {
   enum class Solver { kAuto, kCholmod, kBlockTridiagonal };
   Method method = Method::kLevenbergMarquardt;
   Solver solver = Solver::kAuto;
-  int max_iterations = 100;  ///< linearizations; LM retries with more damping do not count
   /// Stop when an accepted step lowers the error by less than this fraction of it...
   double relative_decrease = 1e-5;
   /// ... or by less than this, or when the error itself is below absolute_error.
@@ -57,11 +56,14 @@ struct OptimizerOptions {
   double max_lambda = 1e10;
   double min_lambda = 0.0;  ///< lambda is not divided below this
   int threads = 0;          ///< 0: all hardware threads; the result does not depend on it
-  /// Stop with kDeadline after the iteration that passes the deadline (a deadline already past
-  /// at the start stops before the first linearization; also checked between LM retries), and
-  /// with kCancelled at the next check once the cancel flag is set (before each linearization and
-  /// before each linear solve).
-  Termination termination;
+  /// The only stop condition besides convergence. Its iteration cap counts linearizations (LM
+  /// retries with more damping do not count): kMaxIterations once reached (100 unless set; assign
+  /// a Termination to set the cap, combine with `|=` to add a caller's deadline or cancel flags,
+  /// which keeps the smaller cap). kDeadline after the iteration that passes the deadline (a
+  /// deadline already past at the start stops before the first linearization; also checked
+  /// between LM retries), and kCancelled at the next check once a cancel flag is set (before each
+  /// linearization and before each linear solve).
+  Termination termination = Termination::afterIterations(100);
   /// Applied to every candidate before it is evaluated (e.g. projection into joint limits). Not
   /// applied to the initial values. Must keep every variable's size.
   std::function<void(Values&)> project;
@@ -103,8 +105,7 @@ struct OptimizerResult {
 };
 
 /// @throws std::invalid_argument if `initial` does not match the graph's variables, for
-/// inconsistent options (threads < 0, lambda_factor <= 1, initial_lambda <= 0, max_iterations
-/// < 0) or for Solver::kBlockTridiagonal on a graph that is not a chain.
+/// inconsistent options (threads < 0, lambda_factor <= 1, initial_lambda <= 0) or for Solver::kBlockTridiagonal on a graph that is not a chain.
 /// @throws std::logic_error if a factor breaks its contract (wrong error size, resized
 /// Jacobians) or `project` resizes a variable; anything a factor throws propagates.
 /// @throws std::runtime_error if CHOLMOD reports an error other than "not positive definite"

@@ -15,8 +15,9 @@ namespace cast::planning {
 
 /// Plans from `start` to the goal configuration `goal` in the subspace of `joints` (stacked
 /// indices; empty: all joints; the other joints keep their start values):
-///  1. RRT-Connect as rrtConnect does (options.rrt; time limit the smaller of
-///     options.rrt.time_limit_s and options.time_limit_s); only an exact solution counts;
+///  1. RRT-Connect as rrtConnect does (options.rrt, with the seed's termination as planMotion
+///     gives it: the plan's deadline less the later stages' share, and options.termination);
+///     only an exact solution counts;
 ///  2. og::PathSimplifier(si): reduceVertices(path), shortcutPath(path), smoothBSpline(path), all
 ///     with OMPL's defaults (vertex reduction: the direct start-goal motion first, then as many
 ///     random vertex pairs as the path has states, range ratio 0.33; shortcuts: as many attempts

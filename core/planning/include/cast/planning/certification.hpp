@@ -32,7 +32,7 @@
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
-#include "cast/graph/termination.hpp"
+#include "cast/common/termination.hpp"
 #include "cast/planning/time_parameterization.hpp"
 
 #include <Eigen/Geometry>
@@ -56,7 +56,7 @@ struct CertifyOptions {
   double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
   /// The search stops at the deadline or once the cancel flag is set (checked every few
   /// distances, well within 50 ms): the certificate then does not pass (Certificate::ended).
-  graph::Termination termination;
+  Termination termination;
 };
 
 struct MeshClearance {

@@ -10,6 +10,7 @@
 // Scripted moves (a short single-joint move, such as a nail gun's final approach) are timed and
 // certified the same way but neither seeded nor optimized.
 
+#include "cast/common/termination.hpp"
 #include "cast/planning/certification.hpp"
 #include "cast/planning/gpmp.hpp"
 #include "cast/planning/inverse_kinematics.hpp"
@@ -18,7 +19,6 @@
 
 #include <Eigen/Geometry>
 
-#include <atomic>
 #include <functional>
 #include <map>
 #include <optional>
@@ -32,7 +32,7 @@ enum class PlanStatus {
   kPlanningFailed,         ///< MoveIt -1
   kInvalidMotionPlan,      ///< -2: certification failed after every attempt
   kTimedOut,               ///< -6: the time limit passed before a certified trajectory
-  kPreempted,              ///< -7: cancelled (PlanOptions::cancel) before a certified trajectory
+  kPreempted,              ///< -7: cancelled (a flag of PlanOptions::termination) before a certified trajectory
   kStartStateInCollision,  ///< -10
   kGoalInCollision,        ///< -12
   kNoIkSolution,           ///< -31
@@ -62,7 +62,7 @@ struct GroupGoal {
 struct PlanOptions {
   PlanOptions() {
     // Certification is the judge of a trajectory: the optimizer stops once it improves slowly.
-    gpmp.optimizer.max_iterations = 30;
+    gpmp.optimizer.termination = Termination::afterIterations(30);
     gpmp.optimizer.relative_decrease = 1e-4;
   }
   GpmpOptions gpmp;
@@ -75,10 +75,13 @@ struct PlanOptions {
   /// the result collides, breaks a limit, or misses the clearance target somewhere other than at
   /// its start or goal (where stronger weights cannot help).
   int attempts = 3;
-  double time_limit_s = 30.0;  ///< the whole plan: bounds the seed, the optimizer and the attempts
-  /// Checked between stages, by the RRT and by the optimizer: once true the plan stops with
-  /// kPreempted. Not owned; must outlive the call.
-  const std::atomic<bool>* cancel = nullptr;
+  /// The user's budget for the whole plan: planMotion turns it into a deadline at its start, which
+  /// bounds the seed, the optimizer, the attempts and certification.
+  double time_limit_s = 30.0;
+  /// The caller's stop conditions, combined with the time limit's deadline: cancel flags (once one
+  /// is set the plan stops with kPreempted; checked between stages, by the RRT, the optimizer and
+  /// the certifier) and an outer deadline (a request's; kTimedOut). Its iteration cap is not used.
+  Termination termination;
   /// Called as the plan enters a stage ("ik", "seed", "optimize", "certify") with the fraction of
   /// the plan's work done so far (0..1, non-decreasing).
   std::function<void(const std::string& stage, double fraction)> progress;

@@ -8,7 +8,7 @@
 
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
-#include "cast/graph/termination.hpp"
+#include "cast/common/termination.hpp"
 #include "cast/planning/sphere_checker.hpp"
 
 #include <Eigen/Core>
@@ -20,20 +20,34 @@
 namespace cast::planning {
 
 struct RrtOptions {
-  /// The search's budget; planMotion sets it from the plan's time limit.
-  double time_limit_s = 5.0;
   unsigned seed = 1;  ///< seeds this search's sampler and shortcuts: the same query, the same path
   /// RRT-Connect's extension length in joint space (m, rad; 0: OMPL's default). 1.0 was the
   /// fastest of 0.5, 1 and 2 on scripts/bench motion (conservative advancement makes long free
   /// edges cheap).
   double range = 1.0;
-  /// The search also stops (status "Timeout", no solution) at the termination's deadline or
-  /// once its cancel flag is set.
-  graph::Termination termination;
+  /// The search's only stop condition: it ends without a solution (kTimeout, kCancelled) at the
+  /// deadline or once a cancel flag is set; its iteration cap is not used. Without a deadline a
+  /// search that finds no path runs until cancelled: planMotion gives it the plan's deadline less
+  /// the later stages' share.
+  Termination termination;
 };
 
+/// How a search ended (OMPL's PlannerStatus, with the termination's reason).
+enum class RrtStatus {
+  kExactSolution,  ///< a path from start to goal (the direct motion, or RRT-Connect's)
+  kTimeout,        ///< the deadline came first (at most an approximate solution, which is none)
+  kCancelled,      ///< a cancel flag was set first
+  kInvalidStart,   ///< OMPL found the start invalid
+  kInvalidGoal,    ///< ... or the goal
+  kFailed,         ///< the search ended otherwise without an exact solution
+};
+
+/// "exact_solution", "timeout", "cancelled", "invalid_start", "invalid_goal", "failed".
+const char* rrtStatusName(RrtStatus status);
+
 struct RrtResult {
-  bool success = false;
+  RrtStatus status = RrtStatus::kFailed;
+  bool solved() const { return status == RrtStatus::kExactSolution; }
   /// Without a path, what happened in words: "no path found in 5.0 s (12004 states explored);
   /// most often blocked: robot2_link_4 and the scene near 'wall': 412 times, 0.081 m deep".
   std::string message;

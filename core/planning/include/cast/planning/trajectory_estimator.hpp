@@ -60,7 +60,7 @@ class TrajectoryEstimator {
   /// finite (sigmas also positive); the message names the measurement and field, and nothing is
   /// added.
   graph::IncrementalReport add(const std::vector<JointMeasurement>& measurements,
-                               const graph::Termination& termination = {});
+                               const Termination& termination = {});
 
   /// Holds the support states strictly before GP time t at their current estimate from the next
   /// update on (the executed past).
