@@ -73,8 +73,8 @@ TEST(Termination, CombinedTakesTheEarliestDeadlineEveryFlagAndTheSmallestCap) {
   const auto soon = Clock::now() + std::chrono::hours(1);
   const auto late = soon + std::chrono::hours(1);
   std::atomic<bool> a{false}, b{false};
-  const Termination first = Termination::at(late) || Termination::onCancel(a) ||
-                            Termination::afterIterations(10);
+  const Termination first =
+      Termination::at(late) || Termination::onCancel(a) || Termination::afterIterations(10);
   const Termination second =
       Termination::at(soon) || Termination::onCancel(b) || Termination::afterIterations(4);
   for (const Termination& both : {first || second, second.orWith(first)}) {

@@ -50,9 +50,9 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   const RrtStatus status = planner.solve(rrt.termination);
   result.timing.seed_ms = result.timing.search_ms = msSince(seed_start);
   if (status != RrtStatus::kExactSolution) {
-    return finish(internal::seedFailureStatus(status),
-                  "RRT-Connect: no path found in " + std::to_string(msSince(seed_start) / 1000.0) +
-                      " s");
+    return finish(
+        internal::seedFailureStatus(status),
+        "RRT-Connect: no path found in " + std::to_string(msSince(seed_start) / 1000.0) + " s");
   }
 
   const auto simplify_start = Clock::now();

@@ -90,7 +90,8 @@ AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& prob
         optimized.status == graph::OptimizerStatus::kCancelled) {
       break;
     }
-    const std::vector<Eigen::VectorXd> states = candidateStates(optimized, problem.start, problem.goal);
+    const std::vector<Eigen::VectorXd> states =
+        candidateStates(optimized, problem.start, problem.goal);
     internal::TimingStage timed = internal::timeStates(model, states, optimized.dt, options.timing);
     if (timed.status == internal::TimingStage::Status::kInfeasible) {
       throw TimingFailed(timed.message);  // as timeParameterize: not a planning status
@@ -104,15 +105,16 @@ AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& prob
     result.sphere_clearance = sphereClearance(*problem.robot, *problem.field, states, optimized.dt,
                                               4 * optimized.interpolation + 3);
     if (options.progress) options.progress("certify", 0.2 + per_attempt * (attempt + 0.75));
-    internal::CertifyStage certified = internal::certifyTrajectory(scene, result.trajectory, certify);
+    internal::CertifyStage certified =
+        internal::certifyTrajectory(scene, result.trajectory, certify);
     result.timing.certify_ms += certified.ms;
     result.certificate = std::move(certified.certificate);
     if (!result.certificate.passed()) {
       stage.violation = result.certificate.violation;
       continue;
     }
-    if (!stage.best || result.certificate.obstacle.distance_m >
-                           stage.best->certificate.obstacle.distance_m) {
+    if (!stage.best ||
+        result.certificate.obstacle.distance_m > stage.best->certificate.obstacle.distance_m) {
       stage.best = result;
     }
     if (lastAttemptNeeded(result, optimized, gpmp, options.clearance_m)) break;
@@ -195,13 +197,15 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   result.timing.ik_ms = ik.ms;
   if (!ik.status.ok()) return finish(std::move(ik.status));
   result.goal = ik.goal;
-  if (StageStatus valid = internal::validateGoal(robot, *scene.field, ik.goal, scene.certifier.get());
+  if (StageStatus valid =
+          internal::validateGoal(robot, *scene.field, ik.goal, scene.certifier.get());
       !valid.ok()) {
     return finish(std::move(valid));
   }
 
   if (!plan.cancelled()) report("seed", 0.1);
-  internal::SeedStage seed = internal::seedPath(scene, start, ik.goal, joints.active, options, plan);
+  internal::SeedStage seed =
+      internal::seedPath(scene, start, ik.goal, joints.active, options, plan);
   result.timing.seed_ms = seed.ms;
   result.timing.search_ms = seed.rrt.search_ms;
   if (!seed.status.ok()) return finish(std::move(seed.status));

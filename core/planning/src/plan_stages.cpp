@@ -102,7 +102,8 @@ StageStatus solveToolGoal(const MotionScene& scene, const Eigen::VectorXd& start
        << solved.position_error_m << " m, " << solved.angle_error_rad << " rad)";
   const bool reached = solved.position_error_m <= ik_options.position_tolerance_m &&
                        solved.angle_error_rad <= ik_options.angle_tolerance_rad;
-  if (reached) text << "; the closest solution collides: " << sphereConflict(robot, field, solved.q);
+  if (reached)
+    text << "; the closest solution collides: " << sphereConflict(robot, field, solved.q);
   return {PlanStatus::kNoIkSolution, text.str()};
 }
 
@@ -126,9 +127,9 @@ RrtOptions seedOptions(const PlanOptions& options, const Termination& plan) {
   rrt.termination |= plan;
   if (plan.deadline()) {
     const double reserve_s = std::min(kLaterStagesShare * options.time_limit_s, kLaterStagesMax_s);
-    rrt.termination |= Termination::at(
-        *plan.deadline() -
-        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(reserve_s)));
+    rrt.termination |=
+        Termination::at(*plan.deadline() - std::chrono::duration_cast<Clock::duration>(
+                                               std::chrono::duration<double>(reserve_s)));
   }
   return rrt;
 }
@@ -217,7 +218,8 @@ SeedStage seedPath(const MotionScene& scene, const Eigen::VectorXd& start,
     return stage;
   }
   const auto seed_start = Clock::now();
-  stage.rrt = rrtConnect(*scene.robot, *scene.field, start, goal, seedOptions(options, plan), active);
+  stage.rrt =
+      rrtConnect(*scene.robot, *scene.field, start, goal, seedOptions(options, plan), active);
   stage.ms = msSince(seed_start);
   if (stage.rrt.status == RrtStatus::kCancelled) {
     stage.status = {PlanStatus::kPreempted, "cancelled during the RRT seed"};

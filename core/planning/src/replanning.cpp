@@ -2,6 +2,7 @@
 
 #include "cast/gp/gp_prior.hpp"
 #include "cast/robot/kinematics.hpp"
+#include "pipeline_internal.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -135,21 +136,21 @@ class ConservativeCheck {
   std::vector<double> pair_clearance_;    // per self-collision pair, at the sample
 };
 
-}  // namespace
+// The rest of the estimator's trajectory from GP time s0, on a uniform GP grid about as fine as
+// the plan's, with the knot velocities it is timed with.
+struct RemainderPath {
+  std::vector<Eigen::VectorXd> states;
+  double dt = 0.0;
+};
 
-Remainder planRemainder(const costs::RobotCollisionModel& robot,
-                        const geometry::DistanceField& field, const TrajectoryEstimator& estimator,
-                        double start_gp_s, double start_path_speed, const TimingOptions& timing) {
+RemainderPath remainderPath(const robot::RobotModel& model, const TrajectoryEstimator& estimator,
+                            double start_gp_s) {
   const double duration = estimator.duration();
-  if (!std::isfinite(start_gp_s) || start_gp_s < 0.0 || start_gp_s >= duration) {
-    throw std::invalid_argument("remainder: the start must be within the motion's [0, " +
-                                std::to_string(duration) + ") s");
-  }
-  // The rest on a uniform GP grid about as fine as the plan's.
   const int intervals =
       std::max(2, static_cast<int>(std::ceil((duration - start_gp_s) / estimator.dt() - 1e-9)));
-  const double dt = (duration - start_gp_s) / intervals;
-  std::vector<Eigen::VectorXd> states;
+  RemainderPath path;
+  const double dt = path.dt = (duration - start_gp_s) / intervals;
+  std::vector<Eigen::VectorXd>& states = path.states;
   for (int i = 0; i <= intervals; ++i) states.push_back(stateAt(estimator, start_gp_s + i * dt));
   estimator.project(states);
   // Timed as the plan was (planMotion): interior knot velocities from the positions, the goal at
@@ -166,89 +167,99 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
       (start_gp_s + dt - back);
   // The path the timing follows (timeParameterize keeps it within the position limits the same
   // way; again it changes nothing): the refinement below evaluates it between samples.
-  states = keepWithinLimits(robot.robot(), std::move(states), dt);
-  TimingOptions options = timing;
-  options.start_path_speed = start_path_speed;
+  states = keepWithinLimits(model, std::move(states), dt);
+  return path;
+}
 
-  Remainder out;
-  out.start_gp_s = start_gp_s;
-  out.obstacle_m = std::numeric_limits<double>::infinity();
-  out.self_m = std::numeric_limits<double>::infinity();
-  try {
-    out.trajectory = timeParameterize(robot.robot(), states, dt, options);
-  } catch (const TimingFailed& e) {
-    out.violation = std::string("the rest cannot be timed: ") + e.what();
-    return out;
-  }
-  for (TimedSample& sample : out.trajectory.samples) sample.s = start_gp_s + sample.s;
-
-  const robot::RobotModel& model = robot.robot();
-  const int dof = model.dof();
-  Eigen::VectorXd a_max(dof);
-  for (int j = 0; j < dof; ++j) {
-    a_max[j] = options.speed_scale * model.actuatedJoint(j).limits.acceleration;
-  }
+// The limits check of a timed remainder: velocity and acceleration usage at most 1, every sample
+// within the position limits. Empty when it passes, else what failed.
+std::string limitViolation(const robot::RobotModel& model, const TimedTrajectory& trajectory) {
   const double slack = 1.0 + 1e-6;
-  if (out.trajectory.velocity_usage > slack || out.trajectory.acceleration_usage > slack) {
-    out.violation = "the timing exceeds the velocity or acceleration limits";
-    return out;
+  if (trajectory.velocity_usage > slack || trajectory.acceleration_usage > slack) {
+    return "the timing exceeds the velocity or acceleration limits";
   }
   const Eigen::VectorXd lower = model.lowerLimits();
   const Eigen::VectorXd upper = model.upperLimits();
-  const auto& samples = out.trajectory.samples;
-  for (const TimedSample& sample : samples) {
+  for (const TimedSample& sample : trajectory.samples) {
     if ((sample.q.array() < lower.array() - 1e-9).any() ||
         (sample.q.array() > upper.array() + 1e-9).any()) {
-      out.violation = "outside the joint limits at " + std::to_string(sample.t) + " s";
-      return out;
+      return "outside the joint limits at " + std::to_string(sample.t) + " s";
     }
   }
-  // What each joint can move from sample i to the next: h |qd_i| + h^2 a_max / 2 bounds its
-  // path length over the interval.
-  auto travel = [&](std::size_t i) -> Eigen::VectorXd {
-    const double h = i + 1 < samples.size() ? samples[i + 1].t - samples[i].t : 0.0;
-    return h * samples[i].qd.cwiseAbs() + 0.5 * h * h * a_max;
-  };
-  // Between samples, along the path itself (local GP time from s0): its configuration, and per
-  // joint a bound on its path length from a to b (a <= b): on each cubic piece
-  // (b - a) |q'(a)| + (b - a)^2 max(|q''(a)|, |q''(b)|) / 2, q'' being linear there.
-  const std::size_t pieces = states.size() - 1;
-  auto piece = [&](double s) {
-    auto k = static_cast<std::size_t>(std::max(0.0, s) / dt);
-    if (dt * static_cast<double>(k + 1) <= s) ++k;
-    return std::min(k, pieces - 1);
-  };
-  auto configuration = [&](double s) {
+  return {};
+}
+
+// Between samples, along the path itself (local GP time from s0): its configuration, and per
+// joint a bound on its path length from a to b (a <= b): on each cubic piece
+// (b - a) |q'(a)| + (b - a)^2 max(|q''(a)|, |q''(b)|) / 2, q'' being linear there.
+class PathBetweenSamples {
+ public:
+  explicit PathBetweenSamples(const RemainderPath& path)
+      : states_(path.states), dt_(path.dt), pieces_(path.states.size() - 1) {}
+
+  Eigen::VectorXd configuration(double s) const {
     const std::size_t k = piece(s);
     Eigen::VectorXd q;
-    hermite(states[k], states[k + 1], dt, std::clamp(s - dt * static_cast<double>(k), 0.0, dt), &q,
-            nullptr, nullptr);
+    hermite(states_[k], states_[k + 1], dt_, std::clamp(s - dt_ * static_cast<double>(k), 0.0, dt_),
+            &q, nullptr, nullptr);
     return q;
-  };
-  auto pathTravel = [&](double a, double b) {
-    Eigen::VectorXd total = Eigen::VectorXd::Zero(dof);
+  }
+
+  Eigen::VectorXd travel(double a, double b) const {
+    Eigen::VectorXd total = Eigen::VectorXd::Zero(states_.front().size() / 2);
     Eigen::VectorXd d1, d2_a, d2_b;
     // Piece by piece, k stepped explicitly: re-deriving it from a knot can give the piece that
     // ends there again (dt (k + 1) rounds above dt k + dt), and no progress.
-    for (std::size_t k = piece(a); a < b && k < pieces; ++k) {
-      const double from = dt * static_cast<double>(k);
-      const double end = k + 1 == pieces ? b : std::min(b, from + dt);
+    for (std::size_t k = piece(a); a < b && k < pieces_; ++k) {
+      const double from = dt_ * static_cast<double>(k);
+      const double end = k + 1 == pieces_ ? b : std::min(b, from + dt_);
       if (end <= a) continue;
-      hermite(states[k], states[k + 1], dt, std::clamp(a - from, 0.0, dt), nullptr, &d1, &d2_a);
-      hermite(states[k], states[k + 1], dt, std::clamp(end - from, 0.0, dt), nullptr, nullptr,
+      hermite(states_[k], states_[k + 1], dt_, std::clamp(a - from, 0.0, dt_), nullptr, &d1, &d2_a);
+      hermite(states_[k], states_[k + 1], dt_, std::clamp(end - from, 0.0, dt_), nullptr, nullptr,
               &d2_b);
       const double h = end - a;
       total += h * d1.cwiseAbs() + 0.5 * h * h * d2_a.cwiseAbs().cwiseMax(d2_b.cwiseAbs());
       a = end;
     }
     return total;
+  }
+
+ private:
+  std::size_t piece(double s) const {
+    auto k = static_cast<std::size_t>(std::max(0.0, s) / dt_);
+    if (dt_ * static_cast<double>(k + 1) <= s) ++k;
+    return std::min(k, pieces_ - 1);
+  }
+
+  const std::vector<Eigen::VectorXd>& states_;
+  const double dt_;
+  const std::size_t pieces_;
+};
+
+// The sphere-level check of the timed remainder (see replanning.hpp): empty when every sample
+// and every interval is proven, else what failed and when. Fills out.obstacle_m and out.self_m.
+std::string clearanceViolation(const costs::RobotCollisionModel& robot,
+                               const geometry::DistanceField& field, const RemainderPath& path,
+                               const TimingOptions& options, Remainder& out) {
+  const robot::RobotModel& model = robot.robot();
+  Eigen::VectorXd a_max(model.dof());
+  for (int j = 0; j < model.dof(); ++j) {
+    a_max[j] = options.speed_scale * model.actuatedJoint(j).limits.acceleration;
+  }
+  const auto& samples = out.trajectory.samples;
+  // What each joint can move from sample i to the next: h |qd_i| + h^2 a_max / 2 bounds its
+  // path length over the interval.
+  auto travel = [&](std::size_t i) -> Eigen::VectorXd {
+    const double h = i + 1 < samples.size() ? samples[i + 1].t - samples[i].t : 0.0;
+    return h * samples[i].qd.cwiseAbs() + 0.5 * h * h * a_max;
   };
+  const PathBetweenSamples between(path);
   ConservativeCheck check(robot, field);
   // Near contact a sample's clearances may not cover the time-based travel to the next sample,
   // a loose bound: the interval is then proven along the path in halves, down to 64 pieces, each
   // start clearing the path length of its piece.
   std::function<std::string(double, double, int)> prove = [&](double a, double b, int depth) {
-    std::string failed = check.at(configuration(a), pathTravel(a, b), out);
+    std::string failed = check.at(between.configuration(a), between.travel(a, b), out);
     if (failed.empty() || depth == 0) return failed;
     const double middle = 0.5 * (a + b);
     failed = prove(a, middle, depth - 1);
@@ -258,16 +269,13 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
     Eigen::VectorXd moved = travel(i);
     std::string failed = check.at(samples[i].q, moved, out);
     if (!failed.empty() && i + 1 < samples.size()) {
-      failed = prove(samples[i].s - start_gp_s, samples[i + 1].s - start_gp_s, 6);
+      failed = prove(samples[i].s - out.start_gp_s, samples[i + 1].s - out.start_gp_s, 6);
       if (failed.empty()) {  // proven in pieces: no advancement from it
         ++i;
         continue;
       }
     }
-    if (!failed.empty()) {
-      out.violation = failed + " at " + std::to_string(samples[i].t) + " s";
-      return out;
-    }
+    if (!failed.empty()) return failed + " at " + std::to_string(samples[i].t) + " s";
     // The clearances at i cover every interval up to `next` whose travel, summed from i, they
     // still exceed; the last sample is always checked.
     std::size_t next = i + 1;
@@ -279,7 +287,37 @@ Remainder planRemainder(const costs::RobotCollisionModel& robot,
     }
     i = next;
   }
-  out.checked = true;
+  return {};
+}
+
+}  // namespace
+
+Remainder planRemainder(const costs::RobotCollisionModel& robot,
+                        const geometry::DistanceField& field, const TrajectoryEstimator& estimator,
+                        double start_gp_s, double start_path_speed, const TimingOptions& timing) {
+  const double duration = estimator.duration();
+  if (!std::isfinite(start_gp_s) || start_gp_s < 0.0 || start_gp_s >= duration) {
+    throw std::invalid_argument("remainder: the start must be within the motion's [0, " +
+                                std::to_string(duration) + ") s");
+  }
+  const RemainderPath path = remainderPath(robot.robot(), estimator, start_gp_s);
+  TimingOptions options = timing;
+  options.start_path_speed = start_path_speed;
+
+  Remainder out;
+  out.start_gp_s = start_gp_s;
+  out.obstacle_m = std::numeric_limits<double>::infinity();
+  out.self_m = std::numeric_limits<double>::infinity();
+  internal::TimingStage timed = internal::timeStates(robot.robot(), path.states, path.dt, options);
+  if (timed.status != internal::TimingStage::Status::kTimed) {
+    out.violation = "the rest cannot be timed: " + timed.message;
+    return out;
+  }
+  out.trajectory = std::move(timed.trajectory);
+  for (TimedSample& sample : out.trajectory.samples) sample.s = start_gp_s + sample.s;
+  out.violation = limitViolation(robot.robot(), out.trajectory);
+  if (out.violation.empty()) out.violation = clearanceViolation(robot, field, path, options, out);
+  out.checked = out.violation.empty();
   return out;
 }
 

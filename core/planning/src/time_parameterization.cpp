@@ -317,11 +317,8 @@ std::vector<double> pathGrid(const std::vector<Eigen::VectorXd>& states, double 
   return s;
 }
 
-}  // namespace
-
-TimedTrajectory timeParameterize(const robot::RobotModel& model,
-                                 const std::vector<Eigen::VectorXd>& input, double dt,
-                                 const TimingOptions& options) {
+void checkTimingInput(const robot::RobotModel& model, const std::vector<Eigen::VectorXd>& input,
+                      double dt, const TimingOptions& options) {
   const int dof = model.dof();
   if (input.size() < 2) throw std::invalid_argument("timing: need at least 2 support states");
   for (const Eigen::VectorXd& x : input) {
@@ -336,26 +333,22 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
         "timing: need dt > 0, 0 < speed_scale <= 1, rate_hz > 0 and a finite start_path_speed "
         ">= 0");
   }
-  const std::vector<Eigen::VectorXd> states = keepWithinLimits(model, input, dt);
-  Eigen::VectorXd v_max(dof), a_max(dof);
-  for (int i = 0; i < dof; ++i) {
-    v_max[i] = options.speed_scale * model.actuatedJoint(i).limits.velocity;
-    a_max[i] = options.speed_scale * model.actuatedJoint(i).limits.acceleration;
-  }
-  // The limits the grid keeps: a little inside, for what happens between grid points.
-  const Eigen::VectorXd v_grid = kGridMargin * v_max;
-  const Eigen::VectorXd a_grid = kGridMargin * a_max;
+}
 
-  // The grid over the path parameter s (GP time). Points are spaced evenly in time at full
-  // speed (the length of q' / v_max), about kGridPerInterval per support interval on average, and
-  // every support state is one: near a rest the path's own speed |q'| vanishes, and points evenly
-  // in s would leave the start and the end too coarse. At each point the path's q' = dq/ds
-  // (continuous) and, at both ends and the middle of each grid interval, q'' = d2q/ds2 from that
-  // interval's own cubic (q'' jumps at the support states).
-  const std::vector<double> s = pathGrid(states, dt, v_max);
+// The path's derivatives on the grid: at each point q' = dq/ds (continuous) and, at both ends
+// and the middle of each grid interval, q'' = d2q/ds2 from that interval's own cubic (q'' jumps
+// at the support states).
+struct GridDerivatives {
+  std::vector<Eigen::VectorXd> d1, d2_from, d2_to, d1_mid, d2_mid;
+};
+
+GridDerivatives gridDerivatives(const std::vector<Eigen::VectorXd>& states, double dt,
+                                const std::vector<double>& s) {
   const std::size_t intervals = states.size() - 1;
   const std::size_t n = s.size();
-  std::vector<Eigen::VectorXd> d1(n), d2_from(n - 1), d2_to(n - 1), d1_mid(n - 1), d2_mid(n - 1);
+  GridDerivatives d{std::vector<Eigen::VectorXd>(n), std::vector<Eigen::VectorXd>(n - 1),
+                    std::vector<Eigen::VectorXd>(n - 1), std::vector<Eigen::VectorXd>(n - 1),
+                    std::vector<Eigen::VectorXd>(n - 1)};
   Eigen::VectorXd unused;
   for (std::size_t g = 0; g + 1 < n; ++g) {
     // The grid interval's cubic: the support interval holding its middle.
@@ -364,44 +357,53 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     const double from = dt * static_cast<double>(k);
     const double tau = std::clamp(s[g] - from, 0.0, dt);
     const double tau_to = std::clamp(s[g + 1] - from, 0.0, dt);
-    hermite(states[k], states[k + 1], dt, tau, nullptr, &d1[g], &d2_from[g]);
-    hermite(states[k], states[k + 1], dt, tau_to, nullptr, &unused, &d2_to[g]);
-    hermite(states[k], states[k + 1], dt, 0.5 * (tau + tau_to), nullptr, &d1_mid[g], &d2_mid[g]);
-    if (g + 2 == n) d1[g + 1] = unused;
+    hermite(states[k], states[k + 1], dt, tau, nullptr, &d.d1[g], &d.d2_from[g]);
+    hermite(states[k], states[k + 1], dt, tau_to, nullptr, &unused, &d.d2_to[g]);
+    hermite(states[k], states[k + 1], dt, 0.5 * (tau + tau_to), nullptr, &d.d1_mid[g],
+            &d.d2_mid[g]);
+    if (g + 2 == n) d.d1[g + 1] = unused;
   }
-  // x = sdot^2 at grid point g is at most this (joint velocities |q'| sdot <= v).
-  auto velocityCap = [&](std::size_t g) {
-    double cap = kMaxPathSpeed * kMaxPathSpeed;
-    for (int j = 0; j < dof; ++j) {
-      if (d1[g][j] != 0.0) cap = std::min(cap, std::pow(v_grid[j] / d1[g][j], 2));
-    }
-    return cap;
-  };
-  std::vector<double> cap(n);
-  for (std::size_t g = 0; g < n; ++g) cap[g] = velocityCap(g);
+  return d;
+}
+
+// The reachability problem (TOPP-RA) on the grid over the path parameter s (GP time): the grid
+// (pathGrid), the path's derivatives there, and the limits it keeps, a little inside the joint
+// limits for what happens between grid points.
+class GridLimits {
+ public:
+  GridLimits(const std::vector<Eigen::VectorXd>& states, double dt, const Eigen::VectorXd& v_max,
+             const Eigen::VectorXd& a_max)
+      : s(pathGrid(states, dt, v_max)),
+        d(gridDerivatives(states, dt, s)),
+        v_grid_(kGridMargin * v_max),
+        a_grid_(kGridMargin * a_max),
+        cap_(s.size()) {
+    for (std::size_t g = 0; g < s.size(); ++g) cap_[g] = velocityCap(g);
+  }
+
   // The constraints of interval g in (x_g, u): accelerations q' u + q'' x within the limits and
   // velocities |q'| sqrt(x) within theirs at both of its ends and its middle (x = x_g + 2 d u at
   // distance d along it), and x_{g+1} in [lo, hi].
-  std::vector<Halfplane> constraints;
-  auto build = [&](std::size_t g, double lo, double hi) {
+  const std::vector<Halfplane>& constraints(std::size_t g, double lo, double hi) {
     const double delta = s[g + 1] - s[g];
-    constraints.clear();
-    for (int j = 0; j < dof; ++j) {
+    constraints_.clear();
+    for (Eigen::Index j = 0; j < v_grid_.size(); ++j) {
       for (const double sign : {1.0, -1.0}) {
-        constraints.push_back({sign * d2_from[g][j], sign * d1[g][j], a_grid[j]});
-        constraints.push_back(
-            {sign * d2_to[g][j], sign * (d1[g + 1][j] + 2 * delta * d2_to[g][j]), a_grid[j]});
-        constraints.push_back(
-            {sign * d2_mid[g][j], sign * (d1_mid[g][j] + delta * d2_mid[g][j]), a_grid[j]});
+        constraints_.push_back({sign * d.d2_from[g][j], sign * d.d1[g][j], a_grid_[j]});
+        constraints_.push_back({sign * d.d2_to[g][j],
+                                sign * (d.d1[g + 1][j] + 2 * delta * d.d2_to[g][j]), a_grid_[j]});
+        constraints_.push_back(
+            {sign * d.d2_mid[g][j], sign * (d.d1_mid[g][j] + delta * d.d2_mid[g][j]), a_grid_[j]});
       }
-      if (d1_mid[g][j] != 0.0) {
-        constraints.push_back({1.0, delta, std::pow(v_grid[j] / d1_mid[g][j], 2)});
+      if (d.d1_mid[g][j] != 0.0) {
+        constraints_.push_back({1.0, delta, std::pow(v_grid_[j] / d.d1_mid[g][j], 2)});
       }
     }
-    constraints.push_back({1.0, 0.0, cap[g]});
-    constraints.push_back({1.0, 2 * delta, std::min(cap[g + 1], hi)});
-    constraints.push_back({-1.0, -2 * delta, -lo});
-  };
+    constraints_.push_back({1.0, 0.0, cap_[g]});
+    constraints_.push_back({1.0, 2 * delta, std::min(cap_[g + 1], hi)});
+    constraints_.push_back({-1.0, -2 * delta, -lo});
+    return constraints_;
+  }
 
   // The path speeds at an end that leave the robot at rest there: only zero, unless the path
   // itself rests there (q' = 0, as the planner's paths do): then any speed whose acceleration
@@ -411,47 +413,91 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
   // Taken as moving, its end would have to be reached at sdot = 0 past a curved last stretch
   // that the forward pass may enter at sdot = 0 too: an interval crawled at zero speed (a
   // 2.9e7 s remainder, found executing the post-and-lintel build).
-  auto restingSpeeds = [&](const Eigen::VectorXd& q1, const Eigen::VectorXd& q2) {
+  double restingSpeeds(const Eigen::VectorXd& q1, const Eigen::VectorXd& q2) const {
     double most = kMaxPathSpeed * kMaxPathSpeed;
-    for (int j = 0; j < dof; ++j) {
-      if (q2[j] != 0.0) most = std::min(most, a_grid[j] / std::abs(q2[j]));
+    for (Eigen::Index j = 0; j < v_grid_.size(); ++j) {
+      if (q2[j] != 0.0) most = std::min(most, a_grid_[j] / std::abs(q2[j]));
     }
     const double sdot = std::sqrt(most);
-    for (int j = 0; j < dof; ++j) {
-      if (std::abs(q1[j]) * sdot > kRestingVelocity * v_grid[j]) return 0.0;
+    for (Eigen::Index j = 0; j < v_grid_.size(); ++j) {
+      if (std::abs(q1[j]) * sdot > kRestingVelocity * v_grid_[j]) return 0.0;
     }
     return most;
-  };
-  // Backward: the controllable sets [lo_g, hi_g], from which the goal is reached at rest.
+  }
+
+  const std::vector<double> s;  // the grid
+  const GridDerivatives d;
+
+ private:
+  // x = sdot^2 at grid point g is at most this (joint velocities |q'| sdot <= v).
+  double velocityCap(std::size_t g) const {
+    double cap = kMaxPathSpeed * kMaxPathSpeed;
+    for (Eigen::Index j = 0; j < v_grid_.size(); ++j) {
+      if (d.d1[g][j] != 0.0) cap = std::min(cap, std::pow(v_grid_[j] / d.d1[g][j], 2));
+    }
+    return cap;
+  }
+
+  const Eigen::VectorXd v_grid_, a_grid_;
+  std::vector<double> cap_;
+  std::vector<Halfplane> constraints_;
+};
+
+// Backward pass: the controllable sets [lo_g, hi_g] of x = sdot^2, from which the goal is
+// reached at rest.
+struct Controllable {
+  std::vector<double> lo, hi;
+};
+
+Controllable backwardPass(GridLimits& limits) {
+  const std::size_t n = limits.s.size();
   FeasibleX feasibleX;
-  std::vector<double> lo(n, 0.0), hi(n, 0.0);
-  hi.back() = restingSpeeds(d1.back(), d2_to.back());
+  Controllable sets{std::vector<double>(n, 0.0), std::vector<double>(n, 0.0)};
+  std::vector<double>& lo = sets.lo;
+  std::vector<double>& hi = sets.hi;
+  hi.back() = limits.restingSpeeds(limits.d.d1.back(), limits.d.d2_to.back());
   for (std::size_t g = n - 1; g-- > 0;) {
-    build(g, lo[g + 1], hi[g + 1]);
-    const auto [l, h] = feasibleX(constraints);
+    const auto [l, h] = feasibleX(limits.constraints(g, lo[g + 1], hi[g + 1]));
     if (!(l <= h + 1e-9 * (1.0 + std::abs(h)))) {
       throw TimingFailed("timing: no feasible path speed (the limits cannot hold)");
     }
     lo[g] = std::max(0.0, std::min(l, h));
     hi[g] = std::max(lo[g], h);
   }
-  // Forward: from rest, the largest acceleration that stays controllable.
-  std::vector<double> x(n, 0.0), u(n - 1, 0.0);
-  const double start_x = options.start_path_speed > 0.0
-                             ? options.start_path_speed * options.start_path_speed
-                             : restingSpeeds(d1.front(), d2_from.front());
-  x.front() = std::clamp(start_x, lo.front(), hi.front());
+  return sets;
+}
+
+// Forward pass: from the start speed (rest, or start_path_speed), the largest acceleration
+// u = sddot that stays controllable, and x = sdot^2 at each grid point.
+struct PathSpeeds {
+  std::vector<double> x, u;
+};
+
+PathSpeeds forwardPass(GridLimits& limits, const Controllable& sets, double start_path_speed) {
+  const std::vector<double>& s = limits.s;
+  const std::size_t n = s.size();
+  PathSpeeds speeds{std::vector<double>(n, 0.0), std::vector<double>(n - 1, 0.0)};
+  std::vector<double>& x = speeds.x;
+  std::vector<double>& u = speeds.u;
+  const double start_x = start_path_speed > 0.0
+                             ? start_path_speed * start_path_speed
+                             : limits.restingSpeeds(limits.d.d1.front(), limits.d.d2_from.front());
+  x.front() = std::clamp(start_x, sets.lo.front(), sets.hi.front());
   for (std::size_t g = 0; g + 1 < n; ++g) {
-    build(g, lo[g + 1], hi[g + 1]);
+    const std::vector<Halfplane>& constraints =
+        limits.constraints(g, sets.lo[g + 1], sets.hi[g + 1]);
     const double delta = s[g + 1] - s[g];
     u[g] = largestU(constraints, x[g]);
-    x[g + 1] = std::clamp(x[g] + 2 * delta * u[g], lo[g + 1], hi[g + 1]);
+    x[g + 1] = std::clamp(x[g] + 2 * delta * u[g], sets.lo[g + 1], sets.hi[g + 1]);
     u[g] = (x[g + 1] - x[g]) / (2 * delta);  // what the clamp kept
   }
+  return speeds;
+}
 
-  // Times at the grid points: constant sddot over each interval.
-  std::vector<double> t(n, 0.0);
-  for (std::size_t g = 0; g + 1 < n; ++g) {
+// Times at the grid points: constant sddot over each interval.
+std::vector<double> gridTimes(const std::vector<double>& s, const std::vector<double>& x) {
+  std::vector<double> t(s.size(), 0.0);
+  for (std::size_t g = 0; g + 1 < s.size(); ++g) {
     const double speed_sum = std::sqrt(x[g]) + std::sqrt(x[g + 1]);
     if (!(speed_sum > 0.0)) {
       std::ostringstream text;
@@ -460,72 +506,133 @@ TimedTrajectory timeParameterize(const robot::RobotModel& model,
     }
     t[g + 1] = t[g] + 2 * (s[g + 1] - s[g]) / speed_sum;
   }
+  return t;
+}
 
-  // Samples at rate_hz. Between grid points the limits can be exceeded a little: time is then
-  // stretched uniformly by the smallest factor c that keeps every sample within them (velocities
-  // scale by 1/c, accelerations by 1/c^2).
-  std::size_t g = 0;
-  auto sampleAt = [&](double path_time, double c) {
-    if (path_time < t[g]) g = 0;
-    while (g + 2 < n && t[g + 1] <= path_time) ++g;
-    const double local = std::clamp(path_time - t[g], 0.0, t[g + 1] - t[g]);
-    const double sdot0 = std::sqrt(x[g]);
-    const double path = std::min(s[g] + sdot0 * local + 0.5 * u[g] * local * local, s.back());
-    const double sdot = std::max(0.0, sdot0 + u[g] * local);
-    const std::size_t k = std::min(static_cast<std::size_t>(path / dt), intervals - 1);
-    const double tau = std::clamp(path - dt * static_cast<double>(k), 0.0, dt);
-    TimedSample sample;
-    sample.t = c * path_time;
-    sample.s = path;
-    Eigen::VectorXd q1, q2;
-    hermite(states[k], states[k + 1], dt, tau, &sample.q, &q1, &q2);
-    sample.qd = q1 * (sdot / c);
-    sample.qdd = (q1 * u[g] + q2 * (sdot * sdot)) / (c * c);
-    return sample;
-  };
-  auto sampled = [&](double c) {
+// The timed path sampled at rate_hz, its time stretched uniformly by a factor c (velocities scale
+// by 1/c, accelerations by 1/c^2).
+class Sampler {
+ public:
+  Sampler(const std::vector<Eigen::VectorXd>& states, double dt, const std::vector<double>& s,
+          const PathSpeeds& speeds, const std::vector<double>& t, const Eigen::VectorXd& v_max,
+          const Eigen::VectorXd& a_max, const TimingOptions& options)
+      : states_(states),
+        dt_(dt),
+        s_(s),
+        x_(speeds.x),
+        u_(speeds.u),
+        t_(t),
+        v_max_(v_max),
+        a_max_(a_max),
+        options_(options) {}
+
+  // @throws TooManySamples when the stretched duration needs more than options.max_samples.
+  TimedTrajectory sampled(double c) {
     TimedTrajectory out;
-    out.duration_s = c * t.back();
-    const double needed = std::ceil(out.duration_s * options.rate_hz) + 1.0;
-    if (!(needed <= static_cast<double>(options.max_samples))) {
+    out.duration_s = c * t_.back();
+    const double needed = std::ceil(out.duration_s * options_.rate_hz) + 1.0;
+    if (!(needed <= static_cast<double>(options_.max_samples))) {
       std::ostringstream text;
       text << "the " << out.duration_s << " s trajectory needs " << needed << " samples at "
-           << options.rate_hz << " Hz, more than " << options.max_samples
+           << options_.rate_hz << " Hz, more than " << options_.max_samples
            << ": lower rate_hz or raise speed_scale";
       throw TooManySamples(text.str());
     }
-    const double step = 1.0 / options.rate_hz;
+    const double step = 1.0 / options_.rate_hz;
     for (long i = 0;; ++i) {
       const double time = static_cast<double>(i) * step;
       if (time >= out.duration_s - 1e-9) break;
       out.samples.push_back(sampleAt(time / c, c));
     }
-    TimedSample last = sampleAt(t.back(), c);
+    TimedSample last = sampleAt(t_.back(), c);
     last.t = out.duration_s;
-    last.q = states.back().head(dof);  // exactly the goal, at rest
+    last.q = states_.back().head(v_max_.size());  // exactly the goal, at rest
     last.qd.setZero();
     out.samples.push_back(std::move(last));
     for (const TimedSample& sample : out.samples) {
       out.velocity_usage =
-          std::max(out.velocity_usage, sample.qd.cwiseAbs().cwiseQuotient(v_max).maxCoeff());
+          std::max(out.velocity_usage, sample.qd.cwiseAbs().cwiseQuotient(v_max_).maxCoeff());
       out.acceleration_usage =
-          std::max(out.acceleration_usage, sample.qdd.cwiseAbs().cwiseQuotient(a_max).maxCoeff());
+          std::max(out.acceleration_usage, sample.qdd.cwiseAbs().cwiseQuotient(a_max_).maxCoeff());
     }
     return out;
-  };
+  }
+
+ private:
+  // The sample at unstretched time `path_time` (non-decreasing between calls, or back to 0).
+  TimedSample sampleAt(double path_time, double c) {
+    const std::size_t n = s_.size();
+    const std::size_t intervals = states_.size() - 1;
+    if (path_time < t_[g_]) g_ = 0;
+    while (g_ + 2 < n && t_[g_ + 1] <= path_time) ++g_;
+    const double local = std::clamp(path_time - t_[g_], 0.0, t_[g_ + 1] - t_[g_]);
+    const double sdot0 = std::sqrt(x_[g_]);
+    const double path = std::min(s_[g_] + sdot0 * local + 0.5 * u_[g_] * local * local, s_.back());
+    const double sdot = std::max(0.0, sdot0 + u_[g_] * local);
+    const std::size_t k = std::min(static_cast<std::size_t>(path / dt_), intervals - 1);
+    const double tau = std::clamp(path - dt_ * static_cast<double>(k), 0.0, dt_);
+    TimedSample sample;
+    sample.t = c * path_time;
+    sample.s = path;
+    Eigen::VectorXd q1, q2;
+    hermite(states_[k], states_[k + 1], dt_, tau, &sample.q, &q1, &q2);
+    sample.qd = q1 * (sdot / c);
+    sample.qdd = (q1 * u_[g_] + q2 * (sdot * sdot)) / (c * c);
+    return sample;
+  }
+
+  const std::vector<Eigen::VectorXd>& states_;
+  const double dt_;
+  const std::vector<double>& s_;
+  const std::vector<double>& x_;
+  const std::vector<double>& u_;
+  const std::vector<double>& t_;
+  const Eigen::VectorXd& v_max_;
+  const Eigen::VectorXd& a_max_;
+  const TimingOptions& options_;
+  std::size_t g_ = 0;  // the grid interval of the last sample
+};
+
+// Samples at rate_hz. Between grid points the limits can be exceeded a little: time is then
+// stretched uniformly by the smallest factor c that keeps every sample within them. Samples at
+// the stretched times fall elsewhere on the path, where the limits may bind a little harder:
+// each round stretches 1e-4 more than the samples ask, so a few settle it (by the exact excess
+// alone, 8 rounds still left 1e-5 over in about 0.1 % of an execution's re-timed remainders).
+TimedTrajectory sampleWithinLimits(Sampler& sampler) {
   double c = 1.0;
-  TimedTrajectory out = sampled(c);
-  // Samples at the stretched times fall elsewhere on the path, where the limits may bind a
-  // little harder: each round stretches 1e-4 more than the samples ask, so a few settle it (by
-  // the exact excess alone, 8 rounds still left 1e-5 over in about 0.1 % of an execution's
-  // re-timed remainders).
+  TimedTrajectory out = sampler.sampled(c);
   for (int round = 0; round < 8; ++round) {
     const double excess = std::max(out.velocity_usage, std::sqrt(out.acceleration_usage));
     if (excess <= 1.0) break;
     c *= excess * (1.0 + 1e-4);
-    out = sampled(c);
+    out = sampler.sampled(c);
   }
   return out;
+}
+
+}  // namespace
+
+TimedTrajectory timeParameterize(const robot::RobotModel& model,
+                                 const std::vector<Eigen::VectorXd>& input, double dt,
+                                 const TimingOptions& options) {
+  checkTimingInput(model, input, dt, options);
+  const int dof = model.dof();
+  const std::vector<Eigen::VectorXd> states = keepWithinLimits(model, input, dt);
+  Eigen::VectorXd v_max(dof), a_max(dof);
+  for (int i = 0; i < dof; ++i) {
+    v_max[i] = options.speed_scale * model.actuatedJoint(i).limits.velocity;
+    a_max[i] = options.speed_scale * model.actuatedJoint(i).limits.acceleration;
+  }
+  // The grid over the path parameter s (GP time). Points are spaced evenly in time at full
+  // speed (the length of q' / v_max), about kGridPerInterval per support interval on average, and
+  // every support state is one: near a rest the path's own speed |q'| vanishes, and points evenly
+  // in s would leave the start and the end too coarse.
+  GridLimits limits(states, dt, v_max, a_max);
+  const Controllable sets = backwardPass(limits);
+  const PathSpeeds speeds = forwardPass(limits, sets, options.start_path_speed);
+  const std::vector<double> t = gridTimes(limits.s, speeds.x);
+  Sampler sampler(states, dt, limits.s, speeds, t, v_max, a_max, options);
+  return sampleWithinLimits(sampler);
 }
 
 }  // namespace cast::planning

@@ -51,8 +51,8 @@ class Termination {
   /// Stops `seconds` after now (a negative or NaN budget: at once; at most 1e9 s).
   static Termination after(double seconds) {
     const double budget = std::isnan(seconds) ? 0.0 : std::clamp(seconds, 0.0, 1e9);
-    return at(Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                 std::chrono::duration<double>(budget)));
+    return at(Clock::now() +
+              std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(budget)));
   }
   /// Stops once `flag` is true. Not owned: it must outlive the Termination and its copies.
   static Termination onCancel(const std::atomic<bool>& flag) {
@@ -94,9 +94,7 @@ class Termination {
     }
     return *this;
   }
-  friend Termination operator||(const Termination& a, const Termination& b) {
-    return a.orWith(b);
-  }
+  friend Termination operator||(const Termination& a, const Termination& b) { return a.orWith(b); }
 
   /// Why a computation that is not counting iterations must stop now: kCancelled before
   /// kDeadline; kNone to go on.

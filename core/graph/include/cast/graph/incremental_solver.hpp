@@ -31,9 +31,9 @@
 // Fixed variables (e.g. the executed past) keep their estimate: their step is zero, so the
 // others are solved with them held constant.
 
+#include "cast/common/termination.hpp"
 #include "cast/graph/factor_graph.hpp"
 #include "cast/graph/optimizer.hpp"
-#include "cast/common/termination.hpp"
 
 #include <memory>
 #include <vector>

@@ -30,8 +30,8 @@
 // A result is never kConverged with a non-finite error. `values` is always the last accepted
 // iterate (the initial values when none was accepted) and final_error its error.
 
-#include "cast/graph/factor_graph.hpp"
 #include "cast/common/termination.hpp"
+#include "cast/graph/factor_graph.hpp"
 
 #include <functional>
 #include <vector>
@@ -105,7 +105,8 @@ struct OptimizerResult {
 };
 
 /// @throws std::invalid_argument if `initial` does not match the graph's variables, for
-/// inconsistent options (threads < 0, lambda_factor <= 1, initial_lambda <= 0) or for Solver::kBlockTridiagonal on a graph that is not a chain.
+/// inconsistent options (threads < 0, lambda_factor <= 1, initial_lambda <= 0) or for
+/// Solver::kBlockTridiagonal on a graph that is not a chain.
 /// @throws std::logic_error if a factor breaks its contract (wrong error size, resized
 /// Jacobians) or `project` resizes a variable; anything a factor throws propagates.
 /// @throws std::runtime_error if CHOLMOD reports an error other than "not positive definite"

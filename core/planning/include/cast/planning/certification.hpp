@@ -30,9 +30,9 @@
 // that could touch there is always computed, and where a stretch is dropped its pair is clear
 // continuously, not only at the configurations.
 
+#include "cast/common/termination.hpp"
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
-#include "cast/common/termination.hpp"
 #include "cast/planning/time_parameterization.hpp"
 
 #include <Eigen/Geometry>

@@ -32,7 +32,7 @@ enum class PlanStatus {
   kPlanningFailed,         ///< MoveIt -1
   kInvalidMotionPlan,      ///< -2: certification failed after every attempt
   kTimedOut,               ///< -6: the time limit passed before a certified trajectory
-  kPreempted,              ///< -7: cancelled (a flag of PlanOptions::termination) before a certified trajectory
+  kPreempted,              ///< -7: a cancel (PlanOptions::termination) before a certified one
   kStartStateInCollision,  ///< -10
   kGoalInCollision,        ///< -12
   kNoIkSolution,           ///< -31

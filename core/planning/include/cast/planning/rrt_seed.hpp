@@ -6,9 +6,9 @@
 // (OMPL's APPROXIMATE_SOLUTION is a failure). The path is shortcut lightly and deterministically,
 // then resampled into GP support states.
 
+#include "cast/common/termination.hpp"
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
-#include "cast/common/termination.hpp"
 #include "cast/planning/sphere_checker.hpp"
 
 #include <Eigen/Core>
@@ -52,10 +52,10 @@ struct RrtResult {
   /// most often blocked: robot2_link_4 and the scene near 'wall': 412 times, 0.081 m deep".
   std::string message;
   std::vector<Eigen::VectorXd> path;  ///< configurations from start to goal, shortcut
-  double planning_ms = 0.0;  ///< the whole call
-  double search_ms = 0.0;    ///< of it, the search (the direct motion, or RRT-Connect)
-  std::size_t states = 0;    ///< states in both trees
-  std::size_t state_checks = 0;  ///< sphere-model evaluations (states and motion steps)
+  double planning_ms = 0.0;           ///< the whole call
+  double search_ms = 0.0;             ///< of it, the search (the direct motion, or RRT-Connect)
+  std::size_t states = 0;             ///< states in both trees
+  std::size_t state_checks = 0;       ///< sphere-model evaluations (states and motion steps)
 };
 
 /// Plans in the subspace of `joints` (stacked indices; empty: all joints); the other joints keep
