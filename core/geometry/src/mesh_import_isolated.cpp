@@ -200,61 +200,57 @@ std::size_t parseSize(const char* text) {
   return value;
 }
 
-}  // namespace
-
-namespace internal {
-
-ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
-                            const std::string& object, const ImportOptions& options) {
-  const ImportIsolation& isolation = options.isolation;
-  // The budget at the start, for the child's CPU limit and the message.
-  const double budget_s =
-      isolation.termination.secondsLeft(ImportIsolation::kCpuLimitWithoutDeadline_s);
-  const double cpu_s = std::ceil(std::max(budget_s, 1.0));
+// The child's command line: the helper, then what it needs to know (cast_mesh_import.cpp).
+std::vector<std::string> childArguments(MeshFormat format, const std::string& object,
+                                        const ImportOptions& options, double cpu_s) {
   std::ostringstream scale;
   scale.precision(17);
   scale << options.scale;
-  std::vector<std::string> args = {isolation.helper.string(),
-                                   std::string(meshFormatName(format)),
-                                   object,
-                                   std::to_string(options.max_bytes),
-                                   std::to_string(options.limits.max_triangles),
-                                   std::to_string(isolation.memory_mb),
-                                   std::to_string(static_cast<long long>(cpu_s)),
-                                   scale.str()};
+  return {options.isolation.helper.string(),
+          std::string(meshFormatName(format)),
+          object,
+          std::to_string(options.max_bytes),
+          std::to_string(options.limits.max_triangles),
+          std::to_string(options.isolation.memory_mb),
+          std::to_string(static_cast<long long>(cpu_s)),
+          scale.str()};
+}
+
+// Starts the child with `input` as its stdin and `output` as its stdout (the parent keeps the
+// other ends, non-blocking).
+pid_t spawnChild(std::vector<std::string> args, Pipe& input, Pipe& output,
+                 const std::string& object) {
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
-
-  Pipe input;
-  Pipe output;
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_adddup2(&actions, input.read, STDIN_FILENO);
   posix_spawn_file_actions_adddup2(&actions, output.write, STDOUT_FILENO);
   posix_spawn_file_actions_addclosefrom_np(&actions, STDERR_FILENO + 1);  // sockets, databases
   pid_t pid = -1;
-  const int spawned =
-      ::posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  const int spawned = ::posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   if (spawned != 0) {
-    childFailed(object, "'" + isolation.helper.string() + "' cannot run: " +
-                            std::strerror(spawned));
+    childFailed(object, "'" + args.front() + "' cannot run: " + std::strerror(spawned));
   }
   input.closeRead();
   output.closeWrite();
   ::fcntl(input.write, F_SETFL, O_NONBLOCK);
   ::fcntl(output.read, F_SETFL, O_NONBLOCK);
+  return pid;
+}
 
-  const NoSigpipe no_sigpipe;
-  // The largest well-formed answer for the triangle cap (vertices at most 3 per triangle).
-  const std::size_t max_answer = 64 + options.limits.max_triangles * (3 * 24 + 12) + 16;
-  std::string answer;
+// Writes `bytes` to the child and reads its answer until it closes its stdout, checking the
+// termination and the answer's size every 50 ms at most. Returns why the child was killed
+// ("cancel", "time", "answer"), or empty if it was not.
+std::string exchange(pid_t pid, std::span<const std::byte> bytes, Pipe& input, Pipe& output,
+                     const Termination& termination, std::size_t max_answer, std::string& answer) {
   std::size_t written = 0;
-  std::string stopped;  // why the child was killed, if it was
+  std::string stopped;
   if (bytes.empty()) input.closeWrite();
   while (output.read >= 0) {
-    const StopReason reason = isolation.termination.reason();
+    const StopReason reason = termination.reason();
     if (reason == StopReason::kCancelled) {
       stopped = "cancel";
     } else if (reason == StopReason::kDeadline) {
@@ -287,9 +283,12 @@ ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
       }
     }
   }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  return stopped;
+}
+
+// Throws the MeshError of a child that was killed (`stopped`) or ended badly (`status`).
+void checkChildEnded(const std::string& stopped, int status, const std::string& object,
+                     double budget_s, double cpu_s) {
   if (stopped == "cancel") throw MeshError(Kind::kParseFailed, object, "import cancelled");
   if (stopped == "time") {
     std::ostringstream text;
@@ -310,6 +309,33 @@ ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     childFailed(object, "failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")");
   }
+}
+
+}  // namespace
+
+namespace internal {
+
+ImportedMesh importIsolated(std::span<const std::byte> bytes, MeshFormat format,
+                            const std::string& object, const ImportOptions& options) {
+  const ImportIsolation& isolation = options.isolation;
+  // The budget at the start, for the child's CPU limit and the message.
+  const double budget_s =
+      isolation.termination.secondsLeft(ImportIsolation::kCpuLimitWithoutDeadline_s);
+  const double cpu_s = std::ceil(std::max(budget_s, 1.0));
+  Pipe input;
+  Pipe output;
+  const pid_t pid =
+      spawnChild(childArguments(format, object, options, cpu_s), input, output, object);
+  const NoSigpipe no_sigpipe;
+  // The largest well-formed answer for the triangle cap (vertices at most 3 per triangle).
+  const std::size_t max_answer = 64 + options.limits.max_triangles * (3 * 24 + 12) + 16;
+  std::string answer;
+  const std::string stopped =
+      exchange(pid, bytes, input, output, isolation.termination, max_answer, answer);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  checkChildEnded(stopped, status, object, budget_s, cpu_s);
   return decodeAnswer(answer, object, options);
 }
 
@@ -355,8 +381,8 @@ int runMeshImportChild(int argc, char** argv) {
       if (n > 0) data.append(buffer, static_cast<std::size_t>(n));
       if (data.size() > options.max_bytes) break;  // importMesh names the limit
     }
-    const ImportedMesh imported = importMesh(std::as_bytes(std::span(data.data(), data.size())),
-                                             *format, object, options);
+    const ImportedMesh imported =
+        importMesh(std::as_bytes(std::span(data.data(), data.size())), *format, object, options);
     answer = meshAnswer(imported);
   } catch (const MeshError& e) {
     const std::string prefix = "mesh '" + object + "': ";

@@ -48,7 +48,7 @@ void recordAndStrengthenForNextAttempt(const GpmpResult& optimized,
 // Whether a certified attempt ends the attempts: it meets the clearance target, or its closest
 // point is where the optimizer's margin grows from a close start or goal, which weights cannot
 // help (the support state nearest the closest point, by its share of the duration).
-bool lastAttemptNeeded(const PlanResult& attempt, const GpmpResult& optimized,
+bool noFurtherAttemptHelps(const PlanResult& attempt, const GpmpResult& optimized,
                        const GpmpOptions& gpmp, double clearance_m) {
   const MeshClearance& closest = attempt.certificate.obstacle;
   const double at =
@@ -92,15 +92,9 @@ AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& prob
     }
     const std::vector<Eigen::VectorXd> states =
         candidateStates(optimized, problem.start, problem.goal);
-    internal::TimingStage timed = internal::timeStates(model, states, optimized.dt, options.timing);
-    if (timed.status == internal::TimingStage::Status::kInfeasible) {
-      throw TimingFailed(timed.message);  // as timeParameterize: not a planning status
-    }
-    if (timed.status == internal::TimingStage::Status::kTooManySamples) {
-      stage.status = {PlanStatus::kInvalidMotionPlan, timed.message};
-      return stage;
-    }
-    result.trajectory = std::move(timed.trajectory);
+    stage.status =
+        internal::timePlan(model, states, optimized.dt, options.timing, result.trajectory);
+    if (!stage.status.ok()) return stage;
     recordAndStrengthenForNextAttempt(optimized, states, problem.fixed_joints, gpmp, result);
     result.sphere_clearance = sphereClearance(*problem.robot, *problem.field, states, optimized.dt,
                                               4 * optimized.interpolation + 3);
@@ -117,7 +111,7 @@ AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& prob
         result.certificate.obstacle.distance_m > stage.best->certificate.obstacle.distance_m) {
       stage.best = result;
     }
-    if (lastAttemptNeeded(result, optimized, gpmp, options.clearance_m)) break;
+    if (noFurtherAttemptHelps(result, optimized, gpmp, options.clearance_m)) break;
   }
   return stage;
 }
@@ -254,14 +248,10 @@ PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start
   Eigen::VectorXd b = Eigen::VectorXd::Zero(2 * dof);
   a.head(dof) = start;
   b.head(dof) = goal;
-  internal::TimingStage timed = internal::timeStates(model, {a, b}, 1.0, options.timing);
-  if (timed.status == internal::TimingStage::Status::kInfeasible) {
-    throw TimingFailed(timed.message);  // as timeParameterize: not a planning status
+  if (StageStatus timed = internal::timePlan(model, {a, b}, 1.0, options.timing, result.trajectory);
+      !timed.ok()) {
+    return finish(std::move(timed));
   }
-  if (timed.status == internal::TimingStage::Status::kTooManySamples) {
-    return finish({PlanStatus::kInvalidMotionPlan, timed.message});
-  }
-  result.trajectory = std::move(timed.trajectory);
   result.sphere_clearance = sphereClearance(*scene.robot, *scene.field, {a, b}, 1.0, 20);
   internal::CertifyStage certified = internal::certifyTrajectory(
       scene, result.trajectory, internal::certifyOptions(options, plan));

@@ -96,6 +96,12 @@ struct TimingStage {
 TimingStage timeStates(const robot::RobotModel& model, const std::vector<Eigen::VectorXd>& states,
                        double dt, const TimingOptions& timing);
 
+/// The timing stage of a plan: timeStates into `trajectory`, a trajectory too long to sample
+/// ending the plan (kInvalidMotionPlan). @throws TimingFailed as timeParameterize for a path no
+/// path speed can time (not a planning status).
+StageStatus timePlan(const robot::RobotModel& model, const std::vector<Eigen::VectorXd>& states,
+                     double dt, const TimingOptions& timing, TimedTrajectory& trajectory);
+
 /// The certification stage.
 struct CertifyStage {
   StageStatus status;  ///< failedCertificateStatus when the certificate does not pass

@@ -244,6 +244,18 @@ TimingStage timeStates(const robot::RobotModel& model, const std::vector<Eigen::
   return stage;
 }
 
+StageStatus timePlan(const robot::RobotModel& model, const std::vector<Eigen::VectorXd>& states,
+                     double dt, const TimingOptions& timing, TimedTrajectory& trajectory) {
+  TimingStage timed = timeStates(model, states, dt, timing);
+  switch (timed.status) {
+    case TimingStage::Status::kTimed: trajectory = std::move(timed.trajectory); return {};
+    case TimingStage::Status::kTooManySamples:
+      return {PlanStatus::kInvalidMotionPlan, std::move(timed.message)};
+    case TimingStage::Status::kInfeasible: break;
+  }
+  throw TimingFailed(timed.message);
+}
+
 CertifyStage certifyTrajectory(const MotionScene& scene, const TimedTrajectory& trajectory,
                                const CertifyOptions& options) {
   CertifyStage stage;

@@ -53,6 +53,33 @@ class ConservativeCheck {
     for (std::size_t l = 0; l < links.size(); ++l) {
       bounds_[l] = ws_.X_WL(static_cast<int>(l)) * robot_.boundCenter(static_cast<int>(l));
     }
+    std::string failed = obstacleClearances(travel, out);
+    return failed.empty() ? pairGaps(travel, out) : failed;
+  }
+
+  // Whether the clearances of the last at() exceed what the robot can move by `travel`.
+  bool covers(const Eigen::VectorXd& travel) const {
+    const robot::MotionBounds& motion = robot_.motionBounds();
+    const auto& obstacle_links = robot_.obstacleLinks();
+    for (std::size_t index = 0; index < obstacle_links.size(); ++index) {
+      if (!(motion.link(obstacle_links[index].link, travel) < link_clearance_[index])) {
+        return false;
+      }
+    }
+    const auto& pairs = robot_.pairs();
+    for (std::size_t index = 0; index < pairs.size(); ++index) {
+      if (!(motion.pair(pairs[index].link_a, pairs[index].link_b, travel) <
+            pair_clearance_[index])) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+ private:
+  // The obstacle-facing links' clearances at the last sample's kinematics.
+  std::string obstacleClearances(const Eigen::VectorXd& travel, Remainder& out) {
+    const auto links = robot_.robot().links();
     const double bound = field_.interpolationBound();
     const robot::MotionBounds& motion = robot_.motionBounds();
     const auto& obstacle_links = robot_.obstacleLinks();
@@ -77,6 +104,13 @@ class ConservativeCheck {
         return text.str();
       }
     }
+    return {};
+  }
+
+  // The self-collision pairs' gaps at the last sample's kinematics.
+  std::string pairGaps(const Eigen::VectorXd& travel, Remainder& out) {
+    const auto links = robot_.robot().links();
+    const robot::MotionBounds& motion = robot_.motionBounds();
     const auto& pairs = robot_.pairs();
     for (std::size_t index = 0; index < pairs.size(); ++index) {
       const auto& pair = pairs[index];
@@ -107,26 +141,6 @@ class ConservativeCheck {
     return {};
   }
 
-  // Whether the clearances of the last at() exceed what the robot can move by `travel`.
-  bool covers(const Eigen::VectorXd& travel) const {
-    const robot::MotionBounds& motion = robot_.motionBounds();
-    const auto& obstacle_links = robot_.obstacleLinks();
-    for (std::size_t index = 0; index < obstacle_links.size(); ++index) {
-      if (!(motion.link(obstacle_links[index].link, travel) < link_clearance_[index])) {
-        return false;
-      }
-    }
-    const auto& pairs = robot_.pairs();
-    for (std::size_t index = 0; index < pairs.size(); ++index) {
-      if (!(motion.pair(pairs[index].link_a, pairs[index].link_b, travel) <
-            pair_clearance_[index])) {
-        return false;
-      }
-    }
-    return true;
-  }
-
- private:
   const costs::RobotCollisionModel& robot_;
   const geometry::DistanceField& field_;
   robot::KinematicsWorkspace ws_;

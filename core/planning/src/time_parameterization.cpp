@@ -164,6 +164,27 @@ class FeasibleX {
  public:
   std::pair<double, double> operator()(const std::vector<Halfplane>& constraints) {
     double lo = 0.0, hi = std::numeric_limits<double>::infinity();
+    if (!splitBounds(constraints, lo, hi)) return {1.0, 0.0};
+    if (upper_.empty() || lower_.empty() || lo > hi) return {lo, hi};
+    lowerEnvelope(upper_, u_hull_);
+    lowerEnvelope(lower_, l_hull_);
+    evaluateBreakpoints(lo, hi);
+    // Right of the last point (hi infinite): g's slope there.
+    const double tail = std::isfinite(hi) ? 0.0 : u_hull_.back().beta + l_hull_.back().beta;
+    const std::size_t last = points_.size() - 1;
+    const auto best = static_cast<std::size_t>(std::max_element(values_.begin(), values_.end()) -
+                                               values_.begin());
+    const bool open_right = !std::isfinite(hi);
+    if (values_[best] < 0.0 && !(best == last && open_right && tail > 0.0)) {
+      return emptyGap(best, tail, open_right);
+    }
+    return feasibleRange(hi, tail, open_right);
+  }
+
+ private:
+  // The constraints sorted into upper bounds on u (upper_), lower ones (lower_, negated) and
+  // bounds on x alone ([lo, hi]); false when one holds for no x (0 <= c < 0).
+  bool splitBounds(const std::vector<Halfplane>& constraints, double& lo, double& hi) {
     upper_.clear();
     lower_.clear();
     for (const Halfplane& h : constraints) {
@@ -176,13 +197,14 @@ class FeasibleX {
       } else if (h.a < 0.0) {
         lo = std::max(lo, h.c / h.a);
       } else if (h.c < 0.0) {
-        return {1.0, 0.0};
+        return false;
       }
     }
-    if (upper_.empty() || lower_.empty() || lo > hi) return {lo, hi};
-    lowerEnvelope(upper_, u_hull_);
-    lowerEnvelope(lower_, l_hull_);
-    // The points where g may bend, within [lo, hi], and g there.
+    return true;
+  }
+
+  // The points where g may bend, within [lo, hi], and g there.
+  void evaluateBreakpoints(double lo, double hi) {
     points_.assign({lo});
     for (const std::vector<Line>* hull : {&u_hull_, &l_hull_}) {
       for (std::size_t i = 0; i + 1 < hull->size(); ++i) {
@@ -197,32 +219,33 @@ class FeasibleX {
     points_.erase(std::unique(points_.begin(), points_.end()), points_.end());
     values_.resize(points_.size());
     for (std::size_t i = 0; i < points_.size(); ++i) values_[i] = g(points_[i]);
-    // Right of the last point (hi infinite): g's slope there.
-    const double tail = std::isfinite(hi) ? 0.0 : u_hull_.back().beta + l_hull_.back().beta;
+  }
+
+  // Empty (g < 0 at its maximum, point `best`): the gap between the roots of g's two sides around
+  // its maximum, at most what the pairwise elimination reports (-g / slope on each side; infinite
+  // for a flat side). At a bound on x alone that side ends at the bound; should both, the set is
+  // a single point where g < 0, empty by an unknown amount.
+  std::pair<double, double> emptyGap(std::size_t best, double tail, bool open_right) const {
     const std::size_t last = points_.size() - 1;
-    const auto best = static_cast<std::size_t>(std::max_element(values_.begin(), values_.end()) -
-                                               values_.begin());
-    const bool open_right = !std::isfinite(hi);
-    if (values_[best] < 0.0 && !(best == last && open_right && tail > 0.0)) {
-      // Empty: the gap between the roots of g's two sides around its maximum, at most what the
-      // pairwise elimination reports (-g / slope on each side; infinite for a flat side). At a
-      // bound on x alone that side ends at the bound; should both, the set is a single point
-      // where g < 0, empty by an unknown amount.
-      const double deficit = -values_[best];
-      const double infinity = std::numeric_limits<double>::infinity();
-      const double left = best > 0 ? slope(best - 1) : 0.0;
-      const double right = best < last ? slope(best) : tail;
-      const bool left_bound = best == 0;
-      const bool right_bound = best == last && !open_right;
-      if (left_bound && right_bound) return {points_[best], -infinity};
-      const double from = left_bound   ? points_[best]
-                          : left > 0.0 ? points_[best] + deficit / left
-                                       : infinity;
-      const double to = right_bound   ? points_[best]
-                        : right < 0.0 ? points_[best] - deficit / -right
-                                      : -infinity;
-      return {from, to};
-    }
+    const double deficit = -values_[best];
+    const double infinity = std::numeric_limits<double>::infinity();
+    const double left = best > 0 ? slope(best - 1) : 0.0;
+    const double right = best < last ? slope(best) : tail;
+    const bool left_bound = best == 0;
+    const bool right_bound = best == last && !open_right;
+    if (left_bound && right_bound) return {points_[best], -infinity};
+    const double from = left_bound   ? points_[best]
+                        : left > 0.0 ? points_[best] + deficit / left
+                                     : infinity;
+    const double to = right_bound   ? points_[best]
+                      : right < 0.0 ? points_[best] - deficit / -right
+                                    : -infinity;
+    return {from, to};
+  }
+
+  // Not empty: from the first root of g (or lo) to the last (or hi, or open to the right).
+  std::pair<double, double> feasibleRange(double hi, double tail, bool open_right) const {
+    const std::size_t last = points_.size() - 1;
     double from = points_.front();
     if (values_.front() < 0.0) {
       std::size_t i = 1;
@@ -242,7 +265,6 @@ class FeasibleX {
     return {from, to};
   }
 
- private:
   // U - L (L's lines are stored negated), 0 within round-off of it: where an upper and a lower
   // bound are one line (an equality, e.g. x at the end of an interval held at 0), g is 0 along it
   // and its sign is noise.
