@@ -249,6 +249,25 @@ TEST(Optimizer, StopsAtTheIterationCap) {
   EXPECT_TRUE(bitIdentical(none.values, initial));
 }
 
+// The cap is the termination's: combining keeps the smaller one and adds the other conditions.
+TEST(Optimizer, CombinedTerminationsKeepTheSmallerIterationCap) {
+  const FactorGraph graph = rosenbrockChain(2);
+  const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};
+  OptimizerOptions options;
+  ASSERT_EQ(options.termination.maxIterations().value_or(-1), 100);
+  const std::atomic<bool> cancel{false};
+  options.termination |= Termination::onCancel(cancel) || Termination::afterIterations(3);
+  EXPECT_EQ(options.termination.maxIterations().value_or(-1), 3);
+  const OptimizerResult capped = optimize(graph, initial, options);
+  EXPECT_EQ(capped.status, OptimizerStatus::kMaxIterations);
+  EXPECT_EQ(capped.iterations.size(), 3u);
+
+  options.termination |= Termination::afterIterations(50);  // a larger cap changes nothing
+  const OptimizerResult again = optimize(graph, initial, options);
+  EXPECT_EQ(again.iterations.size(), 3u);
+  EXPECT_TRUE(bitIdentical(again.values, capped.values));
+}
+
 TEST(Optimizer, DeadlineInThePastStopsBeforeTheFirstIteration) {
   const FactorGraph graph = rosenbrockChain(2);
   const Values initial{Eigen::VectorXd::Constant(1, -1.2), Eigen::VectorXd::Constant(1, 1.0)};

@@ -8,6 +8,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
+#include <string>
+#include <vector>
 
 namespace cast::planning {
 namespace {
@@ -112,6 +115,43 @@ TEST(Pipeline, ACancelDuringCertificationStopsIt) {
   EXPECT_EQ(result.certificate.ended, Certificate::Ended::kCancelled);
   EXPECT_LE(result.certificate.exact_queries, 16u);
   EXPECT_TRUE(result.trajectory.samples.empty());
+}
+
+// PlanOptions::termination is combined with the time limit's deadline: an outer deadline that has
+// passed ends the plan as TIMED_OUT (across the crate: the seed must search, and no attempt
+// runs), a cancel flag set before it starts as PREEMPTED before the seed; the statuses come from
+// the stages' own (the seed's kTimeout, the plan's cancel), not from the clock.
+TEST(Pipeline, TheCallersTerminationStopsThePlanWithItsReason) {
+  const MotionScene scene = robot1Scene();
+  const Eigen::VectorXd start = startConfiguration();
+  Eigen::VectorXd robot1 = start.head(9);
+  robot1[0] = 5.5;
+  PlanOptions late;
+  late.termination = Termination::at(Termination::Clock::now() - std::chrono::seconds(1));
+  const PlanResult timed_out =
+      planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}}, late);
+  EXPECT_EQ(timed_out.status, PlanStatus::kTimedOut) << timed_out.message;
+  EXPECT_EQ(timed_out.message.rfind("RRT-Connect: no path found", 0), 0u) << timed_out.message;
+  EXPECT_TRUE(timed_out.trajectory.samples.empty());
+
+  const std::atomic<bool> cancel = true;
+  PlanOptions cancelled;
+  cancelled.termination = Termination::onCancel(cancel);
+  std::vector<std::string> stages;
+  cancelled.progress = [&](const std::string& stage, double) { stages.push_back(stage); };
+  const PlanResult stopped =
+      planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}}, cancelled);
+  EXPECT_EQ(stopped.status, PlanStatus::kPreempted);
+  EXPECT_EQ(stopped.message, "cancelled before the RRT seed");
+  EXPECT_EQ(stages, std::vector<std::string>{"ik"});
+}
+
+TEST(Pipeline, TheOptimizersIterationCapIsItsTermination) {
+  const PlanOptions options;
+  ASSERT_TRUE(options.gpmp.optimizer.termination.maxIterations().has_value());
+  EXPECT_EQ(*options.gpmp.optimizer.termination.maxIterations(), 30);
+  EXPECT_FALSE(options.gpmp.optimizer.termination.deadline().has_value());
+  EXPECT_FALSE(options.termination.stopping());
 }
 
 TEST(Pipeline, ScriptedMovesAreCertifiedNotOptimized) {

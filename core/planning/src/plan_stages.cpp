@@ -118,7 +118,7 @@ void checkScene(const MotionScene& scene) {
 Termination planTermination(const PlanOptions& options, Clock::time_point begin) {
   const Clock::time_point deadline =
       begin + std::chrono::duration_cast<Clock::duration>(
-                  std::chrono::duration<double>(std::max(options.time_limit_s, 0.0)));
+                  std::chrono::duration<double>(std::clamp(options.time_limit_s, 0.0, 1e9)));
   return Termination::at(deadline) || options.termination;
 }
 
