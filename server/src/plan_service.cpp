@@ -247,7 +247,7 @@ void PlanService::runPlan(const std::shared_ptr<Job>& job, PlanTask& task) {
   try {
     store_.startJob(task.job);
     planning::PlanOptions options = request.options;
-    options.cancel = job->cancelFlag();
+    options.termination |= Termination::onCancel(*job->cancelFlag());
     options.progress = [&job](const std::string& stage, double fraction) {
       job->setProgress(stage, fraction);
     };
@@ -588,7 +588,7 @@ void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run)
     std::shared_ptr<planning::Workspace> workspace =
         scenes_.build(std::move(*run.scene), SceneService::WhenBusy::kWait);
     const std::shared_ptr<planning::AssemblyTask>& task = run.task;
-    task->options.cancel = job->cancelFlag();
+    task->options.termination |= Termination::onCancel(*job->cancelFlag());
     const planning::AssemblyResult result = planning::runAssembly(
         *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {
           job->setProgress(

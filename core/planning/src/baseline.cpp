@@ -13,10 +13,51 @@
 namespace cast::planning {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using internal::Clock;
+using internal::msSince;
 
-double msSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+// The seed's simplification up to its own deterministic pass (vertex reduction tries the
+// straight start-goal motion first, which shortcutPath's range ratio never does), then OMPL's
+// smoothing where the pipeline optimizes.
+std::vector<Eigen::VectorXd> smoothedPath(internal::SubspaceRrtConnect& planner, unsigned seed) {
+  ompl::geometric::PathGeometric& path = planner.solutionPath();
+  internal::SeededPathSimplifier simplifier(planner.spaceInformation(), seed);
+  simplifier.reduceVertices(path);
+  simplifier.shortcutPath(path);
+  simplifier.smoothBSpline(path);
+  return planner.fullPath(path);
+}
+
+// Steps 3 and 4 of planOmplBaseline: the smoothed path resampled, timed and certified into
+// `result`.
+internal::StageStatus timeAndCertify(const MotionScene& scene,
+                                     const std::vector<Eigen::VectorXd>& waypoints,
+                                     const PlanOptions& options, const Termination& plan,
+                                     PlanResult& result) {
+  const costs::RobotCollisionModel& robot = *scene.robot;
+  const int support_states = options.gpmp.support_states;
+  const double dt = options.gpmp.duration_s / (support_states - 1);
+  const std::vector<Eigen::VectorXd> states =
+      velocitiesFromPositions(resamplePath(waypoints, support_states, options.gpmp.duration_s), dt);
+  if (internal::StageStatus timed =
+          internal::timePlan(robot.robot(), states, dt, options.timing, result.trajectory);
+      !timed.ok()) {
+    return timed;
+  }
+  result.sphere_clearance =
+      sphereClearance(robot, *scene.field, states, dt, 4 * options.gpmp.interpolation);
+  internal::CertifyStage certified = internal::certifyTrajectory(
+      scene, result.trajectory, internal::certifyOptions(options, plan));
+  result.certificate = std::move(certified.certificate);
+  result.timing.certify_ms = certified.ms;
+  if (!certified.status.ok()) {
+    result.trajectory = {};
+    return certified.status;
+  }
+  if (result.certificate.obstacle.distance_m < options.clearance_m) {
+    result.warnings.push_back(internal::clearanceWarning(result.certificate, options.clearance_m));
+  }
+  return {};
 }
 
 }  // namespace
@@ -24,8 +65,6 @@ double msSince(Clock::time_point start) {
 PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& start,
                             const Eigen::VectorXd& goal, const PlanOptions& options,
                             std::vector<int> joints) {
-  namespace ob = ompl::base;
-  namespace og = ompl::geometric;
   internal::checkScene(scene);
   const auto begin = Clock::now();
   const costs::RobotCollisionModel& robot = *scene.robot;
@@ -37,77 +76,38 @@ PlanResult planOmplBaseline(const MotionScene& scene, const Eigen::VectorXd& sta
   }
   PlanResult result;
   result.goal = goal;
-  auto finish = [&](PlanStatus status, std::string message) {
-    result.status = status;
-    result.message = std::move(message);
+  auto finish = [&](internal::StageStatus status) {
+    result.status = status.status;
+    result.message = std::move(status.message);
     result.timing.total_ms = msSince(begin);
     return result;
   };
-  if (!model.withinLimits(start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start is outside the joint limits");
+  if (internal::StageStatus valid = internal::validateStart(robot, field, start); !valid.ok()) {
+    return finish(std::move(valid));
   }
-  if (!sphereStateValid(robot, field, start)) {
-    return finish(PlanStatus::kStartStateInCollision, "the start configuration is in collision: " +
-                                                          sphereConflict(robot, field, start));
-  }
-  if (!model.withinLimits(goal)) {
-    return finish(PlanStatus::kGoalInCollision, "the goal is outside the joint limits");
-  }
-  if (!sphereStateValid(robot, field, goal)) {
-    return finish(PlanStatus::kGoalInCollision,
-                  "the goal configuration is in collision: " + sphereConflict(robot, field, goal));
+  if (internal::StageStatus valid = internal::validateGoal(robot, field, goal, nullptr);
+      !valid.ok()) {
+    return finish(std::move(valid));
   }
 
   const auto seed_start = Clock::now();
-  const auto deadline = internal::planDeadline(options, begin);
-  const RrtOptions rrt = internal::seedOptions(options, deadline);
+  const Termination plan = internal::planTermination(options, begin);
+  const RrtOptions rrt = internal::seedOptions(options, plan);
   internal::SubspaceRrtConnect planner(robot, field, start, goal, rrt, std::move(joints));
-  const ob::PlannerStatus status = planner.solve(rrt.time_limit_s, rrt.termination);
+  const RrtStatus status = planner.solve(rrt.termination);
   result.timing.seed_ms = result.timing.search_ms = msSince(seed_start);
-  if (status != ob::PlannerStatus::EXACT_SOLUTION) {
-    const bool out_of_time = msSince(seed_start) >= 1000.0 * rrt.time_limit_s;
-    return finish(out_of_time ? PlanStatus::kTimedOut : PlanStatus::kPlanningFailed,
-                  "RRT-Connect: no path found in " + std::to_string(msSince(seed_start) / 1000.0) +
-                      " s");
+  if (status != RrtStatus::kExactSolution) {
+    return finish(
+        {internal::seedFailureStatus(status),
+         "RRT-Connect: no path found in " + std::to_string(msSince(seed_start) / 1000.0) + " s"});
   }
 
   const auto simplify_start = Clock::now();
-  og::PathGeometric& path = planner.solutionPath();
-  // The seed's simplification up to its own deterministic pass (vertex reduction tries the
-  // straight start-goal motion first, which shortcutPath's range ratio never does), then OMPL's
-  // smoothing where the pipeline optimizes.
-  internal::SeededPathSimplifier simplifier(planner.spaceInformation(), options.rrt.seed);
-  simplifier.reduceVertices(path);
-  simplifier.shortcutPath(path);
-  simplifier.smoothBSpline(path);
-  const std::vector<Eigen::VectorXd> waypoints = planner.fullPath(path);
+  const std::vector<Eigen::VectorXd> waypoints = smoothedPath(planner, options.rrt.seed);
   result.timing.optimize_ms = msSince(simplify_start);
   result.seed_length = pathLength(waypoints);
 
-  const int support_states = options.gpmp.support_states;
-  const double dt = options.gpmp.duration_s / (support_states - 1);
-  const std::vector<Eigen::VectorXd> states =
-      velocitiesFromPositions(resamplePath(waypoints, support_states, options.gpmp.duration_s), dt);
-  try {
-    result.trajectory = timeParameterize(model, states, dt, options.timing);
-  } catch (const TooManySamples& e) {
-    return finish(PlanStatus::kInvalidMotionPlan, e.what());
-  }
-  result.sphere_clearance =
-      sphereClearance(robot, field, states, dt, 4 * options.gpmp.interpolation);
-  const auto certify_start = Clock::now();
-  result.certificate = scene.certifier->certify(robot, scene.certify, result.trajectory,
-                                                internal::certifyOptions(options, deadline));
-  result.timing.certify_ms = msSince(certify_start);
-  if (!result.certificate.passed()) {
-    result.trajectory = {};
-    return finish(internal::failedCertificateStatus(result.certificate),
-                  result.certificate.violation);
-  }
-  if (result.certificate.obstacle.distance_m < options.clearance_m) {
-    result.warnings.push_back(internal::clearanceWarning(result.certificate, options.clearance_m));
-  }
-  return finish(PlanStatus::kSucceeded, "");
+  return finish(timeAndCertify(scene, waypoints, options, plan, result));
 }
 
 }  // namespace cast::planning
