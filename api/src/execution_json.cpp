@@ -42,7 +42,9 @@ Eigen::VectorXd sigmas(const json& value, const std::string& path, std::size_t c
           ? Eigen::VectorXd::Constant(static_cast<Eigen::Index>(count), value.get<double>())
           : numbers(value, path, count);
   for (Eigen::Index i = 0; i < out.size(); ++i) {
-    if (!(out[i] > 0.0) || !std::isfinite(out[i])) bad(path, "every sigma must be positive");
+    if (!(out[i] > 0.0) || !std::isfinite(out[i])) {
+      bad(path, "every sigma must be positive, got " + std::to_string(out[i]));
+    }
   }
   return out;
 }

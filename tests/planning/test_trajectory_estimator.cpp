@@ -179,7 +179,7 @@ TEST(TrajectoryEstimator, BadMeasurementsAreRefusedByFieldAndNothingIsAdded) {
   refused(short_q, "q ");
   JointMeasurement zero_sigma = good;
   zero_sigma.sigma_q[0] = 0.0;
-  refused(zero_sigma, "every sigma");
+  refused(zero_sigma, "sigma_q[0] must be positive and finite, got 0.000000");
   JointMeasurement wrong_joint = good;
   wrong_joint.joints = {18};
   refused(wrong_joint, "joint measurement: joint indices");

@@ -180,9 +180,20 @@ std::vector<Eigen::Vector3d> sampleSurface(const TriangleMesh& mesh, double spac
 
 SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options,
                        std::vector<double>* protrusion_samples) {
-  if (options.max_spheres < 1 || !(options.dense_spacing_m > 0.0) || options.coarse_samples < 1 ||
-      options.candidates < 1 || !(options.target_protrusion_m >= 0.0)) {
-    throw std::invalid_argument("fitSpheres: budgets and spacings must be positive");
+  const std::pair<const char*, double> positive[] = {
+      {"max_spheres", static_cast<double>(options.max_spheres)},
+      {"dense_spacing_m", options.dense_spacing_m},
+      {"coarse_samples", static_cast<double>(options.coarse_samples)},
+      {"candidates", static_cast<double>(options.candidates)}};
+  for (const auto& [name, value] : positive) {
+    if (!(value > 0.0)) {
+      throw std::invalid_argument(std::string("fitSpheres: ") + name + " must be positive, got " +
+                                  std::to_string(value));
+    }
+  }
+  if (!(options.target_protrusion_m >= 0.0)) {
+    throw std::invalid_argument("fitSpheres: target_protrusion_m must be >= 0, got " +
+                                std::to_string(options.target_protrusion_m));
   }
   const double area = surfaceArea(mesh);
   const double coarse_spacing =

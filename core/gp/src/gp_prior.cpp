@@ -12,8 +12,12 @@ void checkDensity(const Eigen::VectorXd& qc, double dt) {
     throw std::invalid_argument("GP prior: dt must be positive and finite, got " +
                                 std::to_string(dt));
   }
-  if (qc.size() == 0 || !qc.allFinite() || (qc.array() <= 0.0).any()) {
-    throw std::invalid_argument("GP prior: every power-spectral density Qc must be positive");
+  if (qc.size() == 0) throw std::invalid_argument("GP prior: expected a density Qc per joint");
+  for (Eigen::Index j = 0; j < qc.size(); ++j) {
+    if (!(qc[j] > 0.0) || !std::isfinite(qc[j])) {
+      throw std::invalid_argument("GP prior: Qc[" + std::to_string(j) +
+                                  "] must be positive and finite, got " + std::to_string(qc[j]));
+    }
   }
 }
 

@@ -156,7 +156,8 @@ namespace {
 struct DenseConfigurations {
   std::vector<Eigen::VectorXd> q;
   std::vector<double> t;
-  std::vector<Eigen::VectorXd> travel;  // per configuration: each joint's |dq| summed from the start
+  std::vector<Eigen::VectorXd>
+      travel;  // per configuration: each joint's |dq| summed from the start
 
   std::size_t size() const { return q.size(); }
 };
@@ -236,9 +237,8 @@ class Search {
       const std::size_t middle = (interval.from + interval.to) / 2;
       // Enough for both halves to be dropped.
       const double floor = 2.0 * dropBelow(query);
-      const double wanted =
-          std::max(floor + motion(query, interval.from, middle) - interval.d_from,
-                   floor + motion(query, middle, interval.to) - interval.d_to);
+      const double wanted = std::max(floor + motion(query, interval.from, middle) - interval.d_from,
+                                     floor + motion(query, middle, interval.to) - interval.d_to);
       const double d = distance(interval.query, middle, wanted);
       push({interval.query, interval.from, middle, interval.d_from, d, 0.0});
       push({interval.query, middle, interval.to, d, interval.d_to, 0.0});
@@ -329,8 +329,8 @@ class Search {
     // Broad phase: bounding spheres (boxes) apart by at least the bound.
     const double apart =
         query.other != nullptr
-            ? (centre - ws_.X_WL(query.other->link) * query.other->centre_L).norm() -
-                  body.radius - query.other->radius
+            ? (centre - ws_.X_WL(query.other->link) * query.other->centre_L).norm() - body.radius -
+                  query.other->radius
             : query.obstacle->localBounds().exteriorDistance(centre) - body.radius;
     if (apart >= bound) {
       if (apart >= options_.report_limit_m) note(query, options_.report_limit_m, false, k);
@@ -338,12 +338,12 @@ class Search {
     }
     geometry::DistanceOptions bounded;
     bounded.distance_bound = bound;
-    const auto r = query.other != nullptr
-                       ? geometry::meshDistance(*body.mesh, X_WB, *query.other->mesh,
-                                                ws_.X_WL(query.other->link) * query.other->X_LB,
-                                                bounded)
-                       : geometry::meshDistance(*body.mesh, X_WB, *query.obstacle,
-                                                Eigen::Isometry3d::Identity(), bounded);
+    const auto r =
+        query.other != nullptr
+            ? geometry::meshDistance(*body.mesh, X_WB, *query.other->mesh,
+                                     ws_.X_WL(query.other->link) * query.other->X_LB, bounded)
+            : geometry::meshDistance(*body.mesh, X_WB, *query.obstacle,
+                                     Eigen::Isometry3d::Identity(), bounded);
     ++out_.exact_queries;
     // Beyond the bound the distance is at least the minimum: it is not noted, unless it is past
     // the report limit.
@@ -355,7 +355,7 @@ class Search {
 
   void note(const Query& query, double distance, bool contact, std::size_t k) {
     const std::string& name = *query.body->name;
-    const std::string& other = query.other != nullptr    ? *query.other->name
+    const std::string& other = query.other != nullptr      ? *query.other->name
                                : query.obstacle != nullptr ? query.obstacle->name()
                                                            : kFloorName;
     const double t = dense_.t[k];
@@ -498,7 +498,11 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   if (!(options.max_step_m > 0.0) || !(options.tolerance_m >= 0.0) ||
       !(options.report_limit_m > 0.0)) {
     throw std::invalid_argument(
-        "certify: max_step_m and report_limit_m must be positive, tolerance_m >= 0");
+        "certify: max_step_m and report_limit_m must be positive and "
+        "tolerance_m >= 0, got max_step_m " +
+        std::to_string(options.max_step_m) + ", report_limit_m " +
+        std::to_string(options.report_limit_m) + ", tolerance_m " +
+        std::to_string(options.tolerance_m));
   }
   Certificate out;
   out.tolerance_m = options.tolerance_m;

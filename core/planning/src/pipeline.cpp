@@ -159,6 +159,18 @@ const char* planStatusName(PlanStatus status) {
   return "UNKNOWN";
 }
 
+namespace {
+
+// `result` as a stage ended the plan that began at `begin`: its status, message and total time.
+PlanResult finished(PlanResult& result, StageStatus status, Clock::time_point begin) {
+  result.status = status.status;
+  result.message = std::move(status.message);
+  result.timing.total_ms = msSince(begin);
+  return result;
+}
+
+}  // namespace
+
 PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
   internal::checkScene(scene);
@@ -167,12 +179,7 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   const costs::RobotCollisionModel& robot = *scene.robot;
   const robot::RobotModel& model = robot.robot();
   PlanResult result;
-  auto finish = [&](StageStatus status) {
-    result.status = status.status;
-    result.message = std::move(status.message);
-    result.timing.total_ms = msSince(begin);
-    return result;
-  };
+  auto finish = [&](StageStatus status) { return finished(result, std::move(status), begin); };
   auto report = [&](const char* stage, double fraction) {
     if (options.progress) options.progress(stage, fraction);
   };
@@ -226,12 +233,7 @@ PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start
     throw std::invalid_argument("scripted move: wrong start size or joint index");
   }
   PlanResult result;
-  auto finish = [&](StageStatus status) {
-    result.status = status.status;
-    result.message = std::move(status.message);
-    result.timing.total_ms = msSince(begin);
-    return result;
-  };
+  auto finish = [&](StageStatus status) { return finished(result, std::move(status), begin); };
   if (!model.withinLimits(start)) {
     return finish({PlanStatus::kStartStateInCollision, "the start is outside the joint limits"});
   }

@@ -87,8 +87,13 @@ graph::IncrementalReport TrajectoryEstimator::add(const std::vector<JointMeasure
       values.tail(count) = z.qd;
       sigmas.tail(count) = z.sigma_qd;
     }
-    if (!sigmas.allFinite() || (sigmas.array() <= 0.0).any()) {
-      bad("every sigma must be positive and finite");
+    for (Eigen::Index k = 0; k < sigmas.size(); ++k) {
+      if (!(sigmas[k] > 0.0) || !std::isfinite(sigmas[k])) {
+        const bool velocity = k >= count;
+        bad(std::string(velocity ? "sigma_qd[" : "sigma_q[") +
+            std::to_string(velocity ? k - count : k) + "] must be positive and finite, got " +
+            std::to_string(sigmas[k]));
+      }
     }
     const auto noise = graph::NoiseModel::diagonal(sigmas);
     // The interval it falls in; at (or within 1 ns of) a support state, that state.
