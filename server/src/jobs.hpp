@@ -46,7 +46,7 @@ class Job {
   Job(std::string id, JobKind kind, std::string target);
 
   const std::string& id() const { return id_; }
-  /// The planner's cancel flag (PlanOptions::cancel).
+  /// The planner's cancel flag (a Termination::onCancel in PlanOptions::termination).
   const std::atomic<bool>* cancelFlag() const { return &cancel_; }
 
   enum class CancelOutcome {

@@ -52,6 +52,11 @@ struct WorkspaceOptions {
   std::shared_ptr<const MeshCertifier> certifier;
 };
 
+/// Thread-safety: the const members may be called from any number of threads at once (the server
+/// shares one `std::shared_ptr<const Workspace>` per scene revision across requests; they read the
+/// immutable field, trees and model and build new scenes). The mutating members (addObject,
+/// removeObject, pick, place) need the workspace to themselves: an assembly replays its picks and
+/// places on its own copy.
 class Workspace {
  public:
   /// Builds the field of `objects`, or takes `field` when given (a field of exactly these
