@@ -5,6 +5,8 @@
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 namespace cast::planning {
 namespace {
@@ -27,17 +29,12 @@ Eigen::Isometry3d toolPose(const robot::RobotModel& model, robot::KinematicsWork
   return ws.X_WL(tool.link) * tool.X_LT;
 }
 
-IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
-                 const Eigen::Isometry3d& X_WT, const Eigen::VectorXd& q_current,
-                 const IkOptions& options,
-                 const std::function<bool(const Eigen::VectorXd&)>& accept) {
-  const robot::Group* group = model.findGroup(tool.group);
-  if (group == nullptr) throw std::invalid_argument("IK: unknown group '" + tool.group + "'");
-  if (!model.withinLimits(q_current)) {
-    throw std::invalid_argument("IK: the current configuration is not within the joint limits");
-  }
-  const std::vector<int>& joints = group->q_indices;
-  const auto n = static_cast<Eigen::Index>(joints.size());
+namespace {
+
+// The joint limits narrowed by the options' bounds. @throws std::invalid_argument for bounds of
+// the wrong size or an empty range.
+std::pair<Eigen::VectorXd, Eigen::VectorXd> ikBounds(const robot::RobotModel& model,
+                                                     const IkOptions& options) {
   Eigen::VectorXd lower = model.lowerLimits();
   Eigen::VectorXd upper = model.upperLimits();
   if (options.lower.size() != 0 || options.upper.size() != 0) {
@@ -50,62 +47,122 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
       throw std::invalid_argument("IK: the bounds leave an empty range");
     }
   }
-  robot::KinematicsWorkspace ws(model);
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J_WL(6, model.dof());
-  Eigen::Matrix3Xd J_WT(3, model.dof());
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J(6, n);
-  const double w = options.orientation_weight_m;
+  return {lower, upper};
+}
 
+// Damped least squares on one group's joints from q (in place), within [lower, upper], until the
+// pose is within tolerance or max_iterations steps: dq = J^T (J J^T + lambda^2 I)^-1 e, the
+// orientation rows weighted by orientation_weight_m. Returns the last pose error.
+class DampedLeastSquares {
+ public:
+  DampedLeastSquares(const robot::RobotModel& model, const robot::Tool& tool,
+                     const std::vector<int>& joints, const IkOptions& options)
+      : model_(model),
+        tool_(tool),
+        joints_(joints),
+        options_(options),
+        ws_(model),
+        J_WL_(6, model.dof()),
+        J_WT_(3, model.dof()),
+        J_(6, static_cast<Eigen::Index>(joints.size())) {}
+
+  Eigen::Matrix<double, 6, 1> descend(const Eigen::Isometry3d& X_WT, Eigen::VectorXd& q,
+                                      const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
+    Eigen::Matrix<double, 6, 1> e;
+    for (int iteration = 0; iteration <= options_.max_iterations; ++iteration) {
+      e = poseError(X_WT, toolPose(model_, ws_, tool_, q));
+      if (within(e) || iteration == options_.max_iterations) break;
+      step(e, q, lower, upper);
+    }
+    return e;
+  }
+
+  bool within(const Eigen::Matrix<double, 6, 1>& e) const {
+    return e.head<3>().norm() <= options_.position_tolerance_m &&
+           e.tail<3>().norm() <= options_.angle_tolerance_rad;
+  }
+
+ private:
+  void step(const Eigen::Matrix<double, 6, 1>& e, Eigen::VectorXd& q, const Eigen::VectorXd& lower,
+            const Eigen::VectorXd& upper) {
+    const double w = options_.orientation_weight_m;
+    const auto n = static_cast<Eigen::Index>(joints_.size());
+    robot::frameJacobian(model_, ws_, tool_.link, J_WL_);
+    robot::pointJacobian(model_, ws_, tool_.link, tool_.X_LT.translation(), J_WT_);
+    for (Eigen::Index c = 0; c < n; ++c) {
+      J_.col(c).head<3>() = J_WT_.col(joints_[static_cast<std::size_t>(c)]);
+      J_.col(c).tail<3>() = w * J_WL_.col(joints_[static_cast<std::size_t>(c)]).head<3>();
+    }
+    Eigen::Matrix<double, 6, 1> weighted = e;
+    weighted.tail<3>() *= w;
+    const Eigen::Matrix<double, 6, 6> A =
+        J_ * J_.transpose() +
+        options_.damping * options_.damping * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::VectorXd dq = J_.transpose() * A.ldlt().solve(weighted);
+    for (Eigen::Index c = 0; c < n; ++c) {
+      const int j = joints_[static_cast<std::size_t>(c)];
+      q[j] = std::clamp(q[j] + dq[c], lower[j], upper[j]);
+    }
+  }
+
+  const robot::RobotModel& model_;
+  const robot::Tool& tool_;
+  const std::vector<int>& joints_;
+  const IkOptions& options_;
+  robot::KinematicsWorkspace ws_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J_WL_;
+  Eigen::Matrix3Xd J_WT_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J_;
+};
+
+// Seed s: the current configuration (s = 0), a random one near it (odd s: nearby solutions
+// first) or one anywhere within the bounds (even s).
+Eigen::VectorXd seedConfiguration(int s, const Eigen::VectorXd& q_current,
+                                  const std::vector<int>& joints, const IkOptions& options,
+                                  const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                                  std::mt19937& rng) {
+  Eigen::VectorXd q = q_current;
+  if (s % 2 == 1) {
+    for (int j : joints) {
+      const double d = std::uniform_real_distribution<double>(-options.local_seed_spread,
+                                                              options.local_seed_spread)(rng);
+      q[j] = std::clamp(q_current[j] + d, lower[j], upper[j]);
+    }
+  } else if (s > 0) {
+    for (int j : joints) q[j] = std::uniform_real_distribution<double>(lower[j], upper[j])(rng);
+  }
+  return q;
+}
+
+}  // namespace
+
+IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
+                 const Eigen::Isometry3d& X_WT, const Eigen::VectorXd& q_current,
+                 const IkOptions& options,
+                 const std::function<bool(const Eigen::VectorXd&)>& accept) {
+  const robot::Group* group = model.findGroup(tool.group);
+  if (group == nullptr) throw std::invalid_argument("IK: unknown group '" + tool.group + "'");
+  if (!model.withinLimits(q_current)) {
+    throw std::invalid_argument("IK: the current configuration is not within the joint limits");
+  }
+  const std::vector<int>& joints = group->q_indices;
+  const auto [lower, upper] = ikBounds(model, options);
+  DampedLeastSquares solver(model, tool, joints, options);
+  const double w = options.orientation_weight_m;
   std::mt19937 rng(options.random_seed);
   IkResult best;
   best.q = q_current;
   double best_residual = std::numeric_limits<double>::infinity();
   double best_distance = std::numeric_limits<double>::infinity();
   for (int s = 0; s < options.seeds; ++s) {
-    Eigen::VectorXd q = q_current;
-    if (s % 2 == 1) {  // near the current configuration: nearby solutions first
-      for (int j : joints) {
-        const double d = std::uniform_real_distribution<double>(-options.local_seed_spread,
-                                                                options.local_seed_spread)(rng);
-        q[j] = std::clamp(q_current[j] + d, lower[j], upper[j]);
-      }
-    } else if (s > 0) {
-      for (int j : joints) {
-        q[j] = std::uniform_real_distribution<double>(lower[j], upper[j])(rng);
-      }
-    }
+    Eigen::VectorXd q = seedConfiguration(s, q_current, joints, options, lower, upper, rng);
     ++best.seeds_tried;
-    Eigen::Matrix<double, 6, 1> e;
-    for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
-      e = poseError(X_WT, toolPose(model, ws, tool, q));
-      if (e.head<3>().norm() <= options.position_tolerance_m &&
-          e.tail<3>().norm() <= options.angle_tolerance_rad) {
-        break;
-      }
-      if (iteration == options.max_iterations) break;
-      robot::frameJacobian(model, ws, tool.link, J_WL);
-      robot::pointJacobian(model, ws, tool.link, tool.X_LT.translation(), J_WT);
-      for (Eigen::Index c = 0; c < n; ++c) {
-        J.col(c).head<3>() = J_WT.col(joints[static_cast<std::size_t>(c)]);
-        J.col(c).tail<3>() = w * J_WL.col(joints[static_cast<std::size_t>(c)]).head<3>();
-      }
-      Eigen::Matrix<double, 6, 1> weighted = e;
-      weighted.tail<3>() *= w;
-      // dq = J^T (J J^T + lambda^2 I)^-1 e
-      const Eigen::Matrix<double, 6, 6> A =
-          J * J.transpose() +
-          options.damping * options.damping * Eigen::Matrix<double, 6, 6>::Identity();
-      const Eigen::VectorXd dq = J.transpose() * A.ldlt().solve(weighted);
-      for (Eigen::Index c = 0; c < n; ++c) {
-        const int j = joints[static_cast<std::size_t>(c)];
-        q[j] = std::clamp(q[j] + dq[c], lower[j], upper[j]);
-      }
-    }
-    const bool within = e.head<3>().norm() <= options.position_tolerance_m &&
-                        e.tail<3>().norm() <= options.angle_tolerance_rad &&
-                        (q.array() >= lower.array()).all() && (q.array() <= upper.array()).all();
+    const Eigen::Matrix<double, 6, 1> e = solver.descend(X_WT, q, lower, upper);
+    const bool within = solver.within(e) && (q.array() >= lower.array()).all() &&
+                        (q.array() <= upper.array()).all();
     const double residual = e.head<3>().norm() + w * e.tail<3>().norm();
     if (within && (!accept || accept(q))) {
+      // The accepted solution nearest the current configuration.
       const double distance = (q - q_current).norm();
       if (!best.success || distance < best_distance) {
         best.success = true;
@@ -115,7 +172,7 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
         best_distance = distance;
       }
     } else if (!best.success && residual < best_residual) {
-      best.q = q;
+      best.q = q;  // no solution yet: the smallest residual so far
       best.position_error_m = e.head<3>().norm();
       best.angle_error_rad = e.tail<3>().norm();
       best_residual = residual;
