@@ -77,11 +77,9 @@ Eigen::VectorXd MotionExecution::plannedAt(double t) const {
   return pointAt(offered_, t - offered_start_).q;
 }
 
-ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& batch, bool check) {
-  const auto start = Clock::now();
-  if (batch.empty()) throw std::invalid_argument("execution: an empty batch");
+std::vector<JointMeasurement> MotionExecution::admit(const std::vector<ExecutionMeasurement>& batch,
+                                                     bool check, ExecutionUpdate& out) const {
   const robot::RobotModel& model = problem_.robot->robot();
-  ExecutionUpdate out;
   std::vector<JointMeasurement> folded;
   SphereChecker checker(*problem_.robot, *problem_.field);
   double previous = last_t_;
@@ -123,16 +121,39 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
     measured_obstacle =
         std::min(measured_obstacle,
                  sphereClearance(*problem_.robot, *problem_.field, {state}, 1.0, 0).obstacle_m);
-    JointMeasurement z;
-    z.time_s = std::min(planned.s, estimator_.duration());
-    z.joints = m.joints;
-    z.q = m.q;
-    z.sigma_q = m.sigma_q;
-    z.qd = m.qd;
-    z.sigma_qd = m.sigma_qd;
-    folded.push_back(std::move(z));
+    folded.push_back(
+        {std::min(planned.s, estimator_.duration()), m.joints, m.q, m.sigma_q, m.qd, m.sigma_qd});
   }
   out.measured_obstacle_m = measured_obstacle;
+  return folded;
+}
+
+void MotionExecution::replan(double s_now, double path_speed, ExecutionUpdate& out) {
+  if (s_now >= estimator_.duration() - 1e-9) {
+    out.refused = "the motion has ended: nothing remains to re-plan";
+    return;
+  }
+  const auto replan_start = Clock::now();
+  Remainder rest =
+      planRemainder(*problem_.robot, *problem_.field, estimator_, s_now, path_speed, timing_);
+  out.replan_ms = msSince(replan_start);
+  out.obstacle_m = rest.obstacle_m;
+  out.self_m = rest.self_m;
+  if (!rest.checked) {
+    out.refused = rest.violation;
+    return;
+  }
+  offered_ = std::move(rest.trajectory);
+  offered_start_ = out.t_now;
+  ++revision_;
+  out.replanned = true;
+}
+
+ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& batch, bool check) {
+  const auto start = Clock::now();
+  if (batch.empty()) throw std::invalid_argument("execution: an empty batch");
+  ExecutionUpdate out;
+  const std::vector<JointMeasurement> folded = admit(batch, check, out);
   out.t_now = batch.back().t;
   const Point now = pointAt(offered_, out.t_now - offered_start_);
   out.s_now = now.s;
@@ -144,24 +165,7 @@ ExecutionUpdate MotionExecution::apply(const std::vector<ExecutionMeasurement>& 
   estimator_.fixBefore(folded.front().time_s - estimator_.dt());
   out.estimator = estimator_.add(folded);
   out.estimator_ms = msSince(estimator_start);
-  if (now.s >= estimator_.duration() - 1e-9) {
-    out.refused = "the motion has ended: nothing remains to re-plan";
-  } else {
-    const auto replan_start = Clock::now();
-    Remainder rest =
-        planRemainder(*problem_.robot, *problem_.field, estimator_, now.s, now.path_speed, timing_);
-    out.replan_ms = msSince(replan_start);
-    out.obstacle_m = rest.obstacle_m;
-    out.self_m = rest.self_m;
-    if (rest.checked) {
-      offered_ = std::move(rest.trajectory);
-      offered_start_ = out.t_now;
-      ++revision_;
-      out.replanned = true;
-    } else {
-      out.refused = rest.violation;
-    }
-  }
+  replan(now.s, now.path_speed, out);
   ++batches_;
   out.batch = batches_;
   last_t_ = out.t_now;

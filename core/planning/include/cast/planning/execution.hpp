@@ -100,6 +100,13 @@ class MotionExecution {
   Eigen::VectorXd plannedAt(double t) const;
 
  private:
+  // The batch's measurements as the estimator's, each checked against the remainder executed
+  // (with `check`); the deviation and measured clearance into `out`. @throws MeasurementRefused.
+  std::vector<JointMeasurement> admit(const std::vector<ExecutionMeasurement>& batch, bool check,
+                                      ExecutionUpdate& out) const;
+  // The remainder from path parameter `now` re-timed and checked; offered when it passes.
+  void replan(double s_now, double path_speed, ExecutionUpdate& out);
+
   GpmpProblem problem_;
   TimingOptions timing_;
   TrajectoryEstimator estimator_;
