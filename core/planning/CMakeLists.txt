@@ -1,7 +1,10 @@
 find_package(ompl 1.5 REQUIRED)
 
-add_library(cast_planning src/gpmp.cpp src/cost_terms.cpp src/cost_terms/obstacle_term.cpp
-  src/cost_terms/self_collision_term.cpp src/cost_terms/limit_terms.cpp src/inverse_kinematics.cpp src/time_parameterization.cpp
+# The optimizer's cost terms: one builder file each (docs/optimizer.md, "Adding a cost term").
+file(GLOB cost_term_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cost_terms/*.cpp)
+
+add_library(cast_planning src/gpmp.cpp src/cost_terms.cpp ${cost_term_sources}
+  src/inverse_kinematics.cpp src/time_parameterization.cpp
   src/certification.cpp src/sphere_checker.cpp src/ompl_subspace.cpp src/rrt_seed.cpp src/baseline.cpp src/pipeline.cpp src/plan_stages.cpp
   src/workspace.cpp src/assembly.cpp src/trajectory_estimator.cpp src/replanning.cpp src/execution.cpp
   src/simulated_cell.cpp)

@@ -12,6 +12,13 @@
 
 namespace cast::planning {
 
+// The builders of the terms on the list, each in its own file under src/cost_terms/ (which the
+// library's CMake globs).
+std::unique_ptr<CostTermFactors> buildObstacleTerm(const CostTermSetup& setup);
+std::unique_ptr<CostTermFactors> buildSelfCollisionTerm(const CostTermSetup& setup);
+std::unique_ptr<CostTermFactors> buildJointLimitTerm(const CostTermSetup& setup);
+std::unique_ptr<CostTermFactors> buildVelocityLimitTerm(const CostTermSetup& setup);
+
 const std::vector<CostTerm>& costTerms() {
   // The order is the graph's at every place (support state, interpolated point): keep it, or the
   // sums in the normal equations change by round-off.

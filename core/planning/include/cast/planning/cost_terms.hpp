@@ -147,10 +147,4 @@ class TermSigmas {
   std::vector<double> values_;
 };
 
-/// Builders of the terms on the list, each in its own file under src/cost_terms/.
-std::unique_ptr<CostTermFactors> buildObstacleTerm(const CostTermSetup& setup);
-std::unique_ptr<CostTermFactors> buildSelfCollisionTerm(const CostTermSetup& setup);
-std::unique_ptr<CostTermFactors> buildJointLimitTerm(const CostTermSetup& setup);
-std::unique_ptr<CostTermFactors> buildVelocityLimitTerm(const CostTermSetup& setup);
-
 }  // namespace cast::planning
