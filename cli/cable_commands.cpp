@@ -40,11 +40,13 @@ int nonNegativeInteger(const Arguments& arguments, const std::string& option, in
 int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
   std::string known;
   for (std::size_t c = 0; c < model.cables().size(); ++c) {
-    if (model.cables()[c].group == group) return static_cast<int>(c);
-    known += (known.empty() ? "" : ", ") + model.cables()[c].group;
+    const robot::Cable& cable = model.cables()[c];
+    if (cable.model != robot::Cable::Model::kCurve) continue;
+    if (cable.group == group) return static_cast<int>(c);
+    known += (known.empty() ? "" : ", ") + cable.group;
   }
-  throw UsageError("--arm: " + model.name() + " has no cable on '" + group +
-                   "' (cables on: " + (known.empty() ? "none" : known) + ")");
+  throw UsageError("--arm: " + model.name() + " has no learned cable on '" + group +
+                   "' (learned cables on: " + (known.empty() ? "none" : known) + ")");
 }
 
 }  // namespace
@@ -108,6 +110,8 @@ int runCableSimulate(std::span<const std::string> args) {
       {"nodes", options.nodes},
       {"particles", data.particles},
       {"rejected_self_colliding", report.rejected_self_colliding},
+      {"rejected_attachment_inside", report.rejected_attachment_inside},
+      {"rejected_rest_inside", report.rejected_rest_inside},
       {"not_rested", report.not_rested},
       {"frames_mean", frames_sum / options.samples},
       {"frames_max", frames_max},
@@ -181,7 +185,7 @@ int runCableTrain(std::span<const std::string> args) {
       {"cable", trained.cable()},
       {"file", out.string()},
       {"data", f.data_fingerprint},
-      {"hidden", trained.network().hiddenWidths()},
+      {"hidden", trained.network(0).hiddenWidths()},
       {"nodes", trained.basis().nodes()},
       {"samples",
        {{"train", f.train_samples},

@@ -43,6 +43,7 @@ nlohmann::json robotJson(const robot::RobotModel& model) {
     };
     cables.push_back({{"name", cable.name},
                       {"group", cable.group},
+                      {"model", cable.model == robot::Cable::Model::kCurve ? "curve" : "envelope"},
                       {"attach", {attachment(cable.link_a, cable.p_a),
                                   attachment(cable.link_b, cable.p_b)}},
                       {"frame", model.links()[cable.frame_link].name},

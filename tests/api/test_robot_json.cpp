@@ -44,13 +44,15 @@ TEST(RobotJson, DescribesBarLab) {
   EXPECT_EQ(robot.at("groups").at("robot2")[0], "bridge2_joint_EA_X");
   EXPECT_EQ(robot.at("tools").at("robot1").at("link"), "robot1_tool0");
   EXPECT_EQ(robot.at("tools").at("robot2").at("tcp").at("point"), nlohmann::json({0.0, 0.0, 0.38}));
-  const nlohmann::json& cable = robot.at("cables").at(1);
+  const nlohmann::json& cable = robot.at("cables").at(2);
   EXPECT_EQ(cable.at("name"), "robot2_cable");
-  EXPECT_EQ(cable.at("attach").at(0).at("link"), "robot2_link_3");
-  EXPECT_EQ(cable.at("attach").at(1).at("point"), nlohmann::json({0.0, 0.0, 0.1}));
+  EXPECT_EQ(cable.at("model"), "curve");
+  EXPECT_EQ(cable.at("attach").at(0).at("link"), "robot2_link_4");
+  EXPECT_EQ(cable.at("attach").at(1).at("point"), nlohmann::json({0.06, 0.35, 0.0}));
   EXPECT_EQ(cable.at("frame"), "robot2_link_1");
   EXPECT_EQ(cable.at("inputs").at(0), "robot2_joint_2");
-  EXPECT_EQ(cable.at("rest_length_m"), 1.25);
+  EXPECT_EQ(cable.at("rest_length_m"), 0.58);
+  EXPECT_EQ(robot.at("cables").at(3).at("model"), "envelope");
   EXPECT_EQ(robot.at("links")[0], "world");
 }
 

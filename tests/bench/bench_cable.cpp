@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
 
   for (const Trained& t : trained) {
     const std::string name = "Cable/" + t.arm + "/" + label(t.hidden);
-    const cable::Mlp& network = t.model->network();
+    const cable::Mlp& network = t.model->network(0);
     benchmark::RegisterBenchmark((name + "/batch4096").c_str(),
                                  [&t, &network](benchmark::State& state) {
                                    cable::MlpWorkspace ws;

@@ -45,7 +45,7 @@ std::vector<std::pair<int, int>> BarLabCables::pairs_;
 TEST_F(BarLabCables, RestShapesRunBetweenTheAttachmentsAtTheirLength) {
   const robot::RobotModel& model = *testing::barLab();
   robot::KinematicsWorkspace ws(model);
-  for (int cable = 0; cable < 2; ++cable) {
+  for (int cable : {0, 2}) {  // the forearm runs (1 and 3 are the enveloped tool loops)
     const CableSimulator sim = simulator(cable);
     const robot::Cable& c = sim.cable();
     Eigen::VectorXd inputs(5);
@@ -61,6 +61,36 @@ TEST_F(BarLabCables, RestShapesRunBetweenTheAttachmentsAtTheirLength) {
         1e-12);
     EXPECT_NEAR(polylineLength(rest.chain_F), c.rest_length_m, 0.005 * c.rest_length_m);
   }
+}
+
+TEST_F(BarLabCables, FindsABracketThatAFoldedElbowPutsInsideTheArm) {
+  // With the upper arm folded back onto the forearm, the forearm's bracket (0.35 m off its axis
+  // on link_4) reaches into link_2; with the arm stretched it is clear of every link.
+  const CableSimulator sim = simulator(0);
+  robot::KinematicsWorkspace ws(*testing::barLab());
+  Eigen::VectorXd stretched(5), folded(5);
+  stretched << 0.0, 0.0, 0.0, 0.0, 0.0;
+  EXPECT_FALSE(sim.attachmentInsideArm(stretched, ws));
+  bool found = false;
+  for (double q3 = -3.0; q3 <= 1.2 && !found; q3 += 0.05) {
+    for (double q4 = -3.0; q4 <= 3.0 && !found; q4 += 0.25) {
+      folded << 0.0, q3, q4, 0.0, 0.0;
+      found = !sim.selfColliding(folded, ws) && sim.attachmentInsideArm(folded, ws);
+    }
+  }
+  EXPECT_TRUE(found) << "no configuration puts the forearm's bracket inside the arm";
+  // Such a bracket is inside a sphere of a link that does not hold it.
+  robot::forwardKinematics(sim.model(), ws, sim.configuration(folded));
+  const robot::Cable& c = sim.cable();
+  const Eigen::Vector3d bracket = ws.X_WL(c.link_a) * c.p_a;
+  bool inside_other = false;
+  for (const robot::LinkSphere& s : spheres_->spheres()) {
+    if (s.link == c.link_a || s.link == c.link_b) continue;
+    inside_other |= (ws.X_WL(s.link) * s.sphere.center - bracket).norm() < s.sphere.radius ||
+                    (ws.X_WL(s.link) * s.sphere.center - ws.X_WL(c.link_b) * c.p_b).norm() <
+                        s.sphere.radius;
+  }
+  EXPECT_TRUE(inside_other);
 }
 
 TEST_F(BarLabCables, IsRepeatableAndChecksItsInputs) {
@@ -79,12 +109,13 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
   options.samples = 40;
   options.seed = 3;
   GenerationReport report;
-  const CableSimulator sim = simulator(1);
+  const CableSimulator sim = simulator(2);
   const CableDataset data = generateDataset(sim, "bar_lab", options, report);
   ASSERT_EQ(data.samples(), 40);
   EXPECT_EQ(data.cable, "robot2_cable");
   EXPECT_EQ(data.input_names.front(), "robot2_joint_2");
-  // Inputs within the limits, none self-colliding.
+  // Inputs within the limits, none self-colliding, no bracket inside the arm, and no rested
+  // housing inside it.
   robot::KinematicsWorkspace ws(*testing::barLab());
   for (int k = 0; k < data.samples(); ++k) {
     for (int i = 0; i < 5; ++i) {
@@ -94,6 +125,7 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
       EXPECT_LE(data.inputs(i, k), limits.upper);
     }
     EXPECT_FALSE(sim.selfColliding(data.inputs.col(k), ws));
+    EXPECT_FALSE(sim.attachmentInsideArm(data.inputs.col(k), ws));
   }
   // The same data for one thread and for two.
   options.threads = 1;
@@ -123,13 +155,28 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
   const std::filesystem::path model_file = temporary("robot2_cable.cable");
   writeCableModel(model_file, model);
   const CableModel loaded = readCableModel(model_file);
-  EXPECT_EQ(loaded.network().hiddenWidths(), std::vector<int>{8});
+  EXPECT_EQ(loaded.network(0).hiddenWidths(), std::vector<int>{8});
   EXPECT_DOUBLE_EQ(loaded.figures().test_rmse_m, model.figures().test_rmse_m);
   MlpWorkspace mws;
   Eigen::VectorXd rho_a(24), rho_b(24);
-  model.residuals(read.inputs.col(0), rho_a, nullptr, mws);
-  loaded.residuals(read.inputs.col(0), rho_b, nullptr, mws);
+  model.residuals(0, read.inputs.col(0), rho_a, nullptr, mws);
+  loaded.residuals(0, read.inputs.col(0), rho_b, nullptr, mws);
   EXPECT_LT((rho_a - rho_b).cwiseAbs().maxCoeff(), 1e-14);
+
+  // A model of two branches keeps each network apart.
+  std::vector<MlpLayer> other = model.network(0).layers();
+  other.back().bias.array() += 0.25;
+  const CableModel two(model.robot(), model.cable(), model.inputNames(), model.inputLower(),
+                       model.inputUpper(), model.basis().nodes(), {model.network(0), Mlp(other)},
+                       model.figures());
+  writeCableModel(model_file, two);
+  const CableModel two_loaded = readCableModel(model_file);
+  ASSERT_EQ(two_loaded.branches(), 2);
+  two_loaded.residuals(1, read.inputs.col(0), rho_b, nullptr, mws);
+  EXPECT_LT((rho_b - rho_a - Eigen::VectorXd::Constant(24, 0.25)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_THROW(CableModel(model.robot(), model.cable(), model.inputNames(), model.inputLower(),
+                          model.inputUpper(), model.basis().nodes(), {}, model.figures()),
+               std::invalid_argument);
 }
 
 TEST_F(BarLabCables, BrokenFilesNameTheirLine) {
@@ -168,12 +215,13 @@ TEST_F(BarLabCables, BrokenFilesNameTheirLine) {
     EXPECT_NE(std::string(error.what()).find("samples 0..10000000"), std::string::npos)
         << error.what();
   }
-  // A model directory without the cable's file.
+  // A model directory without the cable's file; enveloped cables (the tool loops) need none.
   try {
     loadCableModels(*testing::barLab(), temporary("empty"));
     FAIL() << "accepted";
   } catch (const CableFileError& error) {
     EXPECT_NE(std::string(error.what()).find("robot1_cable.cable"), std::string::npos);
+    EXPECT_EQ(std::string(error.what()).find("tool_loop"), std::string::npos);
   }
 }
 

@@ -117,7 +117,7 @@ TEST(CastCli, UnknownLink) {
 
 TEST(CastCli, CableCommandsCheckTheirArguments) {
   expectUsageError(cast("cable simulate --arm robot3 --out /tmp/x"),
-                   "bar_lab has no cable on 'robot3' (cables on: robot1, robot2)");
+                   "bar_lab has no learned cable on 'robot3' (learned cables on: robot1, robot2)");
   expectUsageError(cast("cable simulate --arm robot1 --samples 2000000 --out /tmp/x"),
                    "--samples: expected 1..1000000");
   expectUsageError(cast("cable simulate --arm robot1 --samples ten --out /tmp/x"),

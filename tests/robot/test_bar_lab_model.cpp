@@ -115,31 +115,47 @@ TEST(BarLabModel, SupportOfAToolIsItsOwnGroup) {
   EXPECT_TRUE(model->supportingJoints(*model->findLink("x_rail")).empty());
 }
 
-TEST(BarLabModel, EachArmCarriesItsCableHousing) {
-  // ROBOT.md: link_3 (0.10, 0, 0.05) to link_6 (0, 0, 0.10), predicted in link_1 from joints
-  // 2..6; rest length 1.25 m, radius 0.04 m.
+TEST(BarLabModel, EachArmCarriesItsDressPack) {
+  // ROBOT.md, "Cable housings": per arm a forearm run from a bracket on link_4 to one on link_5,
+  // predicted in link_1 from joints 2..6, and the wrist-to-tool loop from that bracket to the
+  // tool's inlet on link_6, enveloped in link_5 over joints 5 and 6. Same hose: radius 0.04 m,
+  // 1.5 kg/m, EI 3 N m^2.
   const auto barlab = testing::barLab();
   const RobotModel& model = *barlab;
-  ASSERT_EQ(model.cables().size(), 2u);
+  ASSERT_EQ(model.cables().size(), 4u);
+  const auto link = [&](int index) { return model.links()[static_cast<std::size_t>(index)].name; };
   for (int k = 0; k < 2; ++k) {
-    const Cable& cable = model.cables()[static_cast<std::size_t>(k)];
     const std::string r = "robot" + std::to_string(k + 1);
-    EXPECT_EQ(cable.name, r + "_cable");
-    EXPECT_EQ(cable.group, r);
-    EXPECT_EQ(model.links()[static_cast<std::size_t>(cable.link_a)].name, r + "_link_3");
-    EXPECT_TRUE(cable.p_a.isApprox(Eigen::Vector3d(0.10, 0.0, 0.05)));
-    EXPECT_EQ(model.links()[static_cast<std::size_t>(cable.link_b)].name, r + "_link_6");
-    EXPECT_TRUE(cable.p_b.isApprox(Eigen::Vector3d(0.0, 0.0, 0.10)));
-    EXPECT_EQ(model.links()[static_cast<std::size_t>(cable.frame_link)].name, r + "_link_1");
-    ASSERT_EQ(cable.inputs.size(), 5u);
+    const Cable& run = model.cables()[static_cast<std::size_t>(2 * k)];
+    EXPECT_EQ(run.name, r + "_cable");
+    EXPECT_EQ(run.group, r);
+    EXPECT_EQ(run.model, Cable::Model::kCurve);
+    EXPECT_EQ(link(run.link_a), r + "_link_4");
+    EXPECT_TRUE(run.p_a.isApprox(Eigen::Vector3d(0.20, 0.35, 0.0)));
+    EXPECT_EQ(link(run.link_b), r + "_link_5");
+    EXPECT_TRUE(run.p_b.isApprox(Eigen::Vector3d(0.06, 0.35, 0.0)));
+    EXPECT_EQ(link(run.frame_link), r + "_link_1");
+    ASSERT_EQ(run.inputs.size(), 5u);
     for (int j = 0; j < 5; ++j) {
-      EXPECT_EQ(model.actuatedJoint(cable.inputs[static_cast<std::size_t>(j)]).name,
+      EXPECT_EQ(model.actuatedJoint(run.inputs[static_cast<std::size_t>(j)]).name,
                 r + "_joint_" + std::to_string(j + 2));
     }
-    EXPECT_DOUBLE_EQ(cable.rest_length_m, 1.25);
-    EXPECT_DOUBLE_EQ(cable.radius_m, 0.04);
-    EXPECT_GT(cable.mass_per_m_kg, 0.0);
-    EXPECT_GT(cable.bending_stiffness_Nm2, 0.0);
+    EXPECT_DOUBLE_EQ(run.rest_length_m, 0.58);
+
+    const Cable& loop = model.cables()[static_cast<std::size_t>(2 * k + 1)];
+    EXPECT_EQ(loop.name, r + "_tool_loop");
+    EXPECT_EQ(loop.model, Cable::Model::kEnvelope);
+    EXPECT_EQ(link(loop.link_a), r + "_link_5");
+    EXPECT_TRUE(loop.p_a.isApprox(run.p_b));  // the wrist bracket holds both
+    EXPECT_EQ(link(loop.link_b), r + "_link_6");
+    EXPECT_TRUE(loop.p_b.isApprox(Eigen::Vector3d(0.09, 0.0, 0.21)));
+    EXPECT_EQ(link(loop.frame_link), r + "_link_5");
+    EXPECT_DOUBLE_EQ(loop.rest_length_m, 0.62);  // not ROBOT.md's 0.45: see generate.py
+    for (const Cable* hose : {&run, &loop}) {
+      EXPECT_DOUBLE_EQ(hose->radius_m, 0.04);
+      EXPECT_DOUBLE_EQ(hose->mass_per_m_kg, 1.5);
+      EXPECT_DOUBLE_EQ(hose->bending_stiffness_Nm2, 3.0);
+    }
   }
 }
 

@@ -295,6 +295,10 @@ TEST_F(UrdfErrors, CablesNameTheirAttachmentsInputsAndParameters) {
   EXPECT_EQ(hose.inputs, (std::vector<int>{1}));
   EXPECT_DOUBLE_EQ(hose.rest_length_m, 1.25);
   EXPECT_DOUBLE_EQ(hose.bending_stiffness_Nm2, 0.0);  // a chain: allowed
+  EXPECT_EQ(hose.model, Cable::Model::kCurve);          // the default
+  const auto enveloped = loadRobotModelFile(
+      write(cable("model='envelope' " + numbers, ends + "<input joint='j2'/>")));
+  EXPECT_EQ(enveloped->cables()[0].model, Cable::Model::kEnvelope);
 
   auto e = rejected(cable("rest_length='-1' radius='0.04' mass_per_m='1.5' bending_stiffness='0'",
                           ends + "<input joint='j2'/>"));
@@ -306,6 +310,9 @@ TEST_F(UrdfErrors, CablesNameTheirAttachmentsInputsAndParameters) {
   EXPECT_NE(std::string(e.what()).find("radius"), std::string::npos) << e.what();
   e = rejected(cable("rest_length='1' radius='0.04' mass_per_m='1.5'", ends + "<input joint='j2'/>"));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': missing attribute 'bending_stiffness'");
+  e = rejected(cable("model='spline' " + numbers, ends + "<input joint='j2'/>"));
+  EXPECT_STREQ(e.what(),
+               "URDF cable 'hose': model=\"spline\" must be \"curve\" or \"envelope\"");
   e = rejected(cable(numbers, "<attach link='b' xyz='0 0 0'/><input joint='j2'/>"));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': needs two <attach link xyz>");
   e = rejected(cable(numbers, ends + "<attach link='a' xyz='0 0 0'/><input joint='j2'/>"));

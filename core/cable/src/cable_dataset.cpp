@@ -41,22 +41,27 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
   const int n_in = static_cast<int>(cable.inputs.size());
   data.inputs.resize(n_in, options.samples);
 
-  // Draw in order on one thread: the data does not depend on the thread count.
+  // Draw in order on one thread, simulate in parallel, keep the samples whose rest shape is
+  // outside the arm, and draw again for the rest: the data does not depend on the thread count.
   report = {};
   SplitMix64 rng(options.seed);
   robot::KinematicsWorkspace ws(model);
-  Eigen::VectorXd inputs(n_in);
-  for (int k = 0; k < options.samples;) {
-    for (int i = 0; i < n_in; ++i) {
-      const robot::JointLimits& limits = model.actuatedJoint(cable.inputs[i]).limits;
-      inputs[i] = limits.lower + (limits.upper - limits.lower) * rng.uniform();
+  const auto draw = [&]() {
+    Eigen::VectorXd inputs(n_in);
+    for (;;) {
+      for (int i = 0; i < n_in; ++i) {
+        const robot::JointLimits& limits = model.actuatedJoint(cable.inputs[i]).limits;
+        inputs[i] = limits.lower + (limits.upper - limits.lower) * rng.uniform();
+      }
+      if (simulator.selfColliding(inputs, ws)) {
+        ++report.rejected_self_colliding;
+      } else if (simulator.attachmentInsideArm(inputs, ws)) {
+        ++report.rejected_attachment_inside;
+      } else {
+        return inputs;
+      }
     }
-    if (simulator.selfColliding(inputs, ws)) {
-      ++report.rejected_self_colliding;
-      continue;
-    }
-    data.inputs.col(k++) = inputs;
-  }
+  };
 
   data.chains.resize(options.samples);
   data.residuals.resize(options.samples);
@@ -66,39 +71,54 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
       1, std::min(options.samples, options.threads > 0
                                        ? options.threads
                                        : static_cast<int>(std::thread::hardware_concurrency())));
-  std::atomic<int> next{0};
   std::mutex progress_mutex;
   int done = 0;
   std::vector<double> busy(threads, 0.0);
-  std::exception_ptr failure;
-  auto work = [&](int thread) {
-    robot::KinematicsWorkspace thread_ws(model);
-    for (int k = next++; k < options.samples; k = next++) {
-      try {
-        const auto begin = std::chrono::steady_clock::now();
-        const CableRest rest = simulator.rest(data.inputs.col(k), thread_ws);
-        data.chains[k] = rest.chain_F;
-        data.residuals[k] = fitNodalResiduals(basis, rest.chain_F);
-        data.frames[k] = rest.rod.frames;
-        data.rested[k] = rest.rod.rested;
-        busy[thread] +=
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-      } catch (...) {
+  for (int kept = 0; kept < options.samples;) {
+    const int round = options.samples - kept;
+    Eigen::MatrixXd candidates(n_in, round);
+    for (int k = 0; k < round; ++k) candidates.col(k) = draw();
+    std::vector<CableRest> rests(static_cast<std::size_t>(round));
+    std::atomic<int> next{0};
+    std::exception_ptr failure;
+    auto work = [&](int thread) {
+      robot::KinematicsWorkspace thread_ws(model);
+      for (int k = next++; k < round; k = next++) {
+        try {
+          const auto begin = std::chrono::steady_clock::now();
+          rests[static_cast<std::size_t>(k)] = simulator.rest(candidates.col(k), thread_ws);
+          busy[thread] +=
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+        } catch (...) {
+          std::lock_guard lock(progress_mutex);
+          if (!failure) failure = std::current_exception();
+          next = round;
+          return;
+        }
         std::lock_guard lock(progress_mutex);
-        if (!failure) failure = std::current_exception();
-        next = options.samples;
-        return;
+        ++done;
+        if (progress) progress(done);
       }
-      std::lock_guard lock(progress_mutex);
-      ++done;
-      if (progress) progress(done);
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (std::thread& thread : pool) thread.join();
+    if (failure) std::rethrow_exception(failure);
+    for (int k = 0; k < round; ++k) {
+      CableRest& rest = rests[static_cast<std::size_t>(k)];
+      if (rest.inside_arm) {
+        ++report.rejected_rest_inside;
+        continue;
+      }
+      data.inputs.col(kept) = candidates.col(k);
+      data.residuals[kept] = fitNodalResiduals(basis, rest.chain_F);
+      data.chains[kept] = std::move(rest.chain_F);
+      data.frames[kept] = rest.rod.frames;
+      data.rested[kept] = rest.rod.rested;
+      ++kept;
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (std::thread& thread : pool) thread.join();
-  if (failure) std::rethrow_exception(failure);
+  }
   for (int k = 0; k < options.samples; ++k) report.not_rested += data.rested[k] ? 0 : 1;
   for (double seconds : busy) report.simulate_s += seconds;
   report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -12,7 +12,7 @@ namespace cast::cable {
 namespace {
 
 constexpr const char* kMagic = "cast-cable-model";
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;
 
 using text_file::LineReader;
 
@@ -24,29 +24,41 @@ Eigen::VectorXd toVector(const std::vector<double>& values) {
 
 CableModel::CableModel(std::string robot, std::string cable, std::vector<std::string> input_names,
                        Eigen::VectorXd input_lower, Eigen::VectorXd input_upper, int nodes,
-                       Mlp network, CableModelFigures figures)
+                       std::vector<Mlp> branches, CableModelFigures figures)
     : robot_(std::move(robot)),
       cable_(std::move(cable)),
       input_names_(std::move(input_names)),
       lower_(std::move(input_lower)),
       upper_(std::move(input_upper)),
       basis_(nodes),
-      network_(std::move(network)),
+      branches_(std::move(branches)),
       figures_(std::move(figures)) {
+  if (branches_.empty()) throw std::invalid_argument("cable model '" + cable_ + "': no branch");
   const auto inputs = static_cast<Eigen::Index>(input_names_.size());
-  if (lower_.size() != inputs || upper_.size() != inputs || network_.inputs() != inputs) {
+  if (lower_.size() != inputs || upper_.size() != inputs) {
     throw std::invalid_argument("cable model '" + cable_ + "': " + std::to_string(inputs) +
-                                " inputs, but the limits or the network disagree");
+                                " inputs, but the limits disagree");
   }
   if (!((upper_ - lower_).array() > 0.0).all()) {
     throw std::invalid_argument("cable model '" + cable_ +
                                 "': every input_upper must exceed its input_lower");
   }
-  if (network_.outputs() != 3 * basis_.interiorNodes()) {
-    throw std::invalid_argument("cable model '" + cable_ + "': the network gives " +
-                                std::to_string(network_.outputs()) + " outputs, " +
-                                std::to_string(basis_.nodes()) + " nodes need " +
-                                std::to_string(3 * basis_.interiorNodes()));
+  for (const Mlp& network : branches_) {
+    if (network.inputs() != inputs) {
+      throw std::invalid_argument("cable model '" + cable_ + "': " + std::to_string(inputs) +
+                                  " inputs, but a network takes " +
+                                  std::to_string(network.inputs()));
+    }
+    if (network.outputs() != 3 * basis_.interiorNodes()) {
+      throw std::invalid_argument("cable model '" + cable_ + "': the network gives " +
+                                  std::to_string(network.outputs()) + " outputs, " +
+                                  std::to_string(basis_.nodes()) + " nodes need " +
+                                  std::to_string(3 * basis_.interiorNodes()));
+    }
+    if (network.hiddenWidths() != branches_.front().hiddenWidths()) {
+      throw std::invalid_argument("cable model '" + cable_ +
+                                  "': the branches have different hidden layers");
+    }
   }
   scale_ = 2.0 / (upper_ - lower_).array();
 }
@@ -55,10 +67,10 @@ Eigen::VectorXd CableModel::scaled(const Eigen::Ref<const Eigen::VectorXd>& inpu
   return (scale_.array() * (inputs - lower_).array() - 1.0).matrix();
 }
 
-void CableModel::residuals(const Eigen::Ref<const Eigen::VectorXd>& inputs,
+void CableModel::residuals(int branch, const Eigen::Ref<const Eigen::VectorXd>& inputs,
                            Eigen::Ref<Eigen::VectorXd> rho, Eigen::MatrixXd* jacobian,
                            MlpWorkspace& ws) const {
-  network_.evaluate(scaled(inputs), rho, jacobian, ws);
+  network(branch).evaluate(scaled(inputs), rho, jacobian, ws);
   if (jacobian != nullptr) *jacobian = *jacobian * scale_.asDiagonal();
 }
 
@@ -73,23 +85,26 @@ void writeCableModel(const std::filesystem::path& file, const CableModel& model)
     out << "\ninput_upper";
     for (double v : model.inputUpper()) out << " " << v;
     out << "\nnodes " << model.basis().nodes() << "\nhidden";
-    for (int width : model.network().hiddenWidths()) out << " " << width;
+    for (int width : model.network(0).hiddenWidths()) out << " " << width;
     out << "\nactivation tanh\ndata " << f.data_fingerprint << "\nsamples " << f.train_samples
         << " " << f.validation_samples << " " << f.test_samples << "\nseed " << f.seed
         << "\nepochs " << f.epochs << " " << f.best_epoch << "\ntrain_rmse_m " << f.train_rmse_m
         << "\ntest_rmse_m " << f.test_rmse_m << "\ntest_p99_m " << f.test_p99_m << "\ntest_max_m "
-        << f.test_max_m << "\nfit_rmse_m " << f.fit_rmse_m << "\n";
-    for (const MlpLayer& layer : model.network().layers()) {
-      out << "layer " << layer.weights.rows() << " " << layer.weights.cols() << "\n";
-      for (Eigen::Index r = 0; r < layer.weights.rows(); ++r) {
-        for (Eigen::Index c = 0; c < layer.weights.cols(); ++c) {
-          out << (c == 0 ? "" : " ") << layer.weights(r, c);
+        << f.test_max_m << "\nfit_rmse_m " << f.fit_rmse_m << "\nbranches " << model.branches()
+        << "\n";
+    for (int branch = 0; branch < model.branches(); ++branch) {
+      for (const MlpLayer& layer : model.network(branch).layers()) {
+        out << "layer " << layer.weights.rows() << " " << layer.weights.cols() << "\n";
+        for (Eigen::Index r = 0; r < layer.weights.rows(); ++r) {
+          for (Eigen::Index c = 0; c < layer.weights.cols(); ++c) {
+            out << (c == 0 ? "" : " ") << layer.weights(r, c);
+          }
+          out << "\n";
         }
+        out << "bias";
+        for (double v : layer.bias) out << " " << v;
         out << "\n";
       }
-      out << "bias";
-      for (double v : layer.bias) out << " " << v;
-      out << "\n";
     }
   });
 }
@@ -98,8 +113,9 @@ CableModel readCableModel(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw CableFileError("cannot read cable model " + file.string());
   LineReader reader(in, file);
-  if (reader.value<int>(kMagic) != kVersion) {
-    reader.fail("unsupported cable model version (this build reads version 1)");
+  const int version = reader.value<int>(kMagic);
+  if (version != 1 && version != kVersion) {
+    reader.fail("unsupported cable model version (this build reads versions 1 and 2)");
   }
   const std::string robot = reader.value<std::string>("robot");
   const std::string cable = reader.value<std::string>("cable");
@@ -151,30 +167,36 @@ CableModel readCableModel(const std::filesystem::path& file) {
     if (!std::isfinite(v) || v < 0.0) reader.fail("validation errors must be finite and >= 0");
   }
 
-  std::vector<MlpLayer> layers;
-  Eigen::Index fan_in = static_cast<Eigen::Index>(inputs.size());
-  std::vector<int> widths = hidden;
-  widths.push_back(3 * (nodes - 2));
-  for (int width : widths) {
-    std::istringstream fields = reader.next("layer");
-    const std::vector<Eigen::Index> shape = reader.values<Eigen::Index>(fields, 2, "layer");
-    if (shape[0] != width || shape[1] != fan_in) {
-      reader.fail("layer must be " + std::to_string(width) + " x " + std::to_string(fan_in));
+  const int branches = version == 1 ? 1 : reader.value<int>("branches");
+  if (branches < 1 || branches > 8) reader.fail("branches must be between 1 and 8");
+  std::vector<Mlp> networks;
+  for (int branch = 0; branch < branches; ++branch) {
+    std::vector<MlpLayer> layers;
+    Eigen::Index fan_in = static_cast<Eigen::Index>(inputs.size());
+    std::vector<int> widths = hidden;
+    widths.push_back(3 * (nodes - 2));
+    for (int width : widths) {
+      std::istringstream fields = reader.next("layer");
+      const std::vector<Eigen::Index> shape = reader.values<Eigen::Index>(fields, 2, "layer");
+      if (shape[0] != width || shape[1] != fan_in) {
+        reader.fail("layer must be " + std::to_string(width) + " x " + std::to_string(fan_in));
+      }
+      MlpLayer layer{Eigen::MatrixXd(width, fan_in), Eigen::VectorXd(width)};
+      for (Eigen::Index r = 0; r < width; ++r) {
+        std::istringstream row = reader.plain();
+        const std::vector<double> values =
+            reader.values<double>(row, static_cast<std::size_t>(fan_in), "weights");
+        layer.weights.row(r) = toVector(values).transpose();
+      }
+      std::istringstream bias = reader.next("bias");
+      layer.bias = toVector(reader.values<double>(bias, static_cast<std::size_t>(width), "bias"));
+      layers.push_back(std::move(layer));
+      fan_in = width;
     }
-    MlpLayer layer{Eigen::MatrixXd(width, fan_in), Eigen::VectorXd(width)};
-    for (Eigen::Index r = 0; r < width; ++r) {
-      std::istringstream row = reader.plain();
-      const std::vector<double> values =
-          reader.values<double>(row, static_cast<std::size_t>(fan_in), "weights");
-      layer.weights.row(r) = toVector(values).transpose();
-    }
-    std::istringstream bias = reader.next("bias");
-    layer.bias = toVector(reader.values<double>(bias, static_cast<std::size_t>(width), "bias"));
-    layers.push_back(std::move(layer));
-    fan_in = width;
+    networks.emplace_back(std::move(layers));
   }
   try {
-    return CableModel(robot, cable, inputs, lower, upper, nodes, Mlp(std::move(layers)), figures);
+    return CableModel(robot, cable, inputs, lower, upper, nodes, std::move(networks), figures);
   } catch (const std::invalid_argument& error) {
     throw CableFileError(file.string() + ": " + error.what());
   }
@@ -184,6 +206,10 @@ std::vector<std::shared_ptr<const CableModel>> loadCableModels(const robot::Robo
                                                                const std::filesystem::path& dir) {
   std::vector<std::shared_ptr<const CableModel>> models;
   for (const robot::Cable& cable : robot.cables()) {
+    if (cable.model != robot::Cable::Model::kCurve) {
+      models.push_back(nullptr);
+      continue;
+    }
     const std::filesystem::path file = dir / (cable.name + ".cable");
     auto model = std::make_shared<const CableModel>(readCableModel(file));
     if (model->cable() != cable.name || model->robot() != robot.name()) {

@@ -79,6 +79,20 @@ bool CableSimulator::selfColliding(const Eigen::VectorXd& inputs,
   return false;
 }
 
+bool CableSimulator::attachmentInsideArm(const Eigen::VectorXd& inputs,
+                                         robot::KinematicsWorkspace& ws) const {
+  robot::forwardKinematics(*model_, ws, configuration(inputs));
+  const robot::Cable& c = cable();
+  const Eigen::Vector3d p_a = ws.X_WL(c.link_a) * c.p_a;
+  const Eigen::Vector3d p_b = ws.X_WL(c.link_b) * c.p_b;
+  for (const robot::LinkSphere& sphere : obstacles_) {
+    const Eigen::Vector3d center = ws.X_WL(sphere.link) * sphere.sphere.center;
+    if (sphere.link != c.link_a && (p_a - center).norm() < sphere.sphere.radius) return true;
+    if (sphere.link != c.link_b && (p_b - center).norm() < sphere.sphere.radius) return true;
+  }
+  return false;
+}
+
 CableRest CableSimulator::rest(const Eigen::VectorXd& inputs,
                                robot::KinematicsWorkspace& ws) const {
   robot::forwardKinematics(*model_, ws, configuration(inputs));
@@ -98,6 +112,13 @@ CableRest CableSimulator::rest(const Eigen::VectorXd& inputs,
   result.rod = relaxRod(parameters, p_a, p_b, obstacles, settings_, initial);
   const Eigen::Isometry3d X_FW = ws.X_WL(c.frame_link).inverse();
   result.chain_F = X_FW * result.rod.points;
+  for (const geometry::Sphere& sphere : obstacles) {
+    const double r = sphere.radius;
+    if ((p_a - sphere.center).norm() < r || (p_b - sphere.center).norm() < r) continue;
+    for (Eigen::Index k = 0; k < result.rod.points.cols() && !result.inside_arm; ++k) {
+      result.inside_arm = (result.rod.points.col(k) - sphere.center).norm() < r;
+    }
+  }
   return result;
 }
 

@@ -77,7 +77,7 @@ CurveErrors curveErrors(const CableModel& model, const CableDataset& data,
     scaled.col(static_cast<Eigen::Index>(k)) = model.scaled(data.inputs.col(samples[k]));
   }
   Eigen::MatrixXd predicted;
-  model.network().evaluateBatch(scaled, predicted, ws);
+  model.network(0).evaluateBatch(scaled, predicted, ws);
   std::vector<double> distances;
   for (std::size_t k = 0; k < samples.size(); ++k) {
     const Eigen::Map<const Eigen::Matrix3Xd> rho(predicted.col(static_cast<Eigen::Index>(k)).data(),
@@ -154,7 +154,7 @@ CableModel trainCableModel(const CableDataset& data, const std::string& data_fin
   figures.epochs = trained.epochs;
   figures.best_epoch = trained.best_epoch;
   CableModel model(robot.name(), cable->name, data.input_names, lower, upper, data.nodes,
-                   trained.network, figures);
+                   {trained.network}, figures);
   const CurveErrors on_train = curveErrors(model, data, split.train);
   const CurveErrors on_test = curveErrors(model, data, split.test);
   figures.train_rmse_m = on_train.rmse_m;
@@ -163,7 +163,7 @@ CableModel trainCableModel(const CableDataset& data, const std::string& data_fin
   figures.test_max_m = on_test.max_m;
   figures.fit_rmse_m = fitErrors(data, split.test).rmse_m;
   return CableModel(robot.name(), cable->name, data.input_names, lower, upper, data.nodes,
-                    trained.network, figures);
+                    {trained.network}, figures);
 }
 
 }  // namespace cast::cable

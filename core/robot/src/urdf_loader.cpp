@@ -433,8 +433,8 @@ double cableNumber(const TiXmlElement* e, const char* name, const std::string& e
   return value;
 }
 
-// <cable name group frame rest_length radius mass_per_m bending_stiffness>: two <attach link xyz>
-// and the <input joint> list, all on the cable's group (docs/robot-model.md).
+// <cable name group model? frame rest_length radius mass_per_m bending_stiffness>: two
+// <attach link xyz> and the <input joint> list, all on the cable's group (docs/robot-model.md).
 void readCable(const TiXmlElement* e, Parts& parts) {
   Cable cable;
   cable.name = requiredAttribute(e, "name", "<cast><cable>");
@@ -448,6 +448,17 @@ void readCable(const TiXmlElement* e, Parts& parts) {
   if (group == parts.groups.end()) {
     throw UrdfError(Kind::kInvalidCastBlock, element,
                     "group '" + cable.group + "' is not defined (define groups before cables)");
+  }
+  if (const char* model = e->Attribute("model")) {
+    const std::string value = model;
+    if (value == "curve") {
+      cable.model = Cable::Model::kCurve;
+    } else if (value == "envelope") {
+      cable.model = Cable::Model::kEnvelope;
+    } else {
+      throw UrdfError(Kind::kInvalidCastBlock, element,
+                      "model=\"" + value + "\" must be \"curve\" or \"envelope\"");
+    }
   }
   cable.frame_link = parts.link(requiredAttribute(e, "frame", element), element);
   cable.rest_length_m = cableNumber(e, "rest_length", element);

@@ -370,21 +370,33 @@
     <spheres link="robot2_nailgun" budget="26"/>
     <spheres link="robot2_link_6" budget="4"/>
     <spheres link="bridge2" budget="20" only_meets="bridge1"/>
-    <cable name="robot1_cable" group="robot1" frame="robot1_link_1" rest_length="1.25" radius="0.04" mass_per_m="1.5" bending_stiffness="0.6">
-      <attach link="robot1_link_3" xyz="0.1 0 0.05"/>
-      <attach link="robot1_link_6" xyz="0 0 0.1"/>
+    <cable name="robot1_cable" group="robot1" model="curve" frame="robot1_link_1" rest_length="0.58" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
+      <attach link="robot1_link_4" xyz="0.2 0.35 0"/>
+      <attach link="robot1_link_5" xyz="0.06 0.35 0"/>
       <input joint="robot1_joint_2"/>
       <input joint="robot1_joint_3"/>
       <input joint="robot1_joint_4"/>
       <input joint="robot1_joint_5"/>
       <input joint="robot1_joint_6"/>
     </cable>
-    <cable name="robot2_cable" group="robot2" frame="robot2_link_1" rest_length="1.25" radius="0.04" mass_per_m="1.5" bending_stiffness="0.6">
-      <attach link="robot2_link_3" xyz="0.1 0 0.05"/>
-      <attach link="robot2_link_6" xyz="0 0 0.1"/>
+    <cable name="robot1_tool_loop" group="robot1" model="envelope" frame="robot1_link_5" rest_length="0.62" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
+      <attach link="robot1_link_5" xyz="0.06 0.35 0"/>
+      <attach link="robot1_link_6" xyz="0.09 0 0.21"/>
+      <input joint="robot1_joint_5"/>
+      <input joint="robot1_joint_6"/>
+    </cable>
+    <cable name="robot2_cable" group="robot2" model="curve" frame="robot2_link_1" rest_length="0.58" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
+      <attach link="robot2_link_4" xyz="0.2 0.35 0"/>
+      <attach link="robot2_link_5" xyz="0.06 0.35 0"/>
       <input joint="robot2_joint_2"/>
       <input joint="robot2_joint_3"/>
       <input joint="robot2_joint_4"/>
+      <input joint="robot2_joint_5"/>
+      <input joint="robot2_joint_6"/>
+    </cable>
+    <cable name="robot2_tool_loop" group="robot2" model="envelope" frame="robot2_link_5" rest_length="0.62" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
+      <attach link="robot2_link_5" xyz="0.06 0.35 0"/>
+      <attach link="robot2_link_6" xyz="0.09 0 0.21"/>
       <input joint="robot2_joint_5"/>
       <input joint="robot2_joint_6"/>
     </cable>

@@ -214,12 +214,20 @@ def tool_geometry():
 
 GANTRY_VELOCITY = 1.0
 GANTRY_ACCELERATION = 1.0
-# Cable housings: length and radius from ROBOT.md; 1.5 kg/m and EI = 0.6 N m^2 are assumptions for
-# a 80 mm dress-pack hose with its cables (docs/robot-model.md).
-CABLE_REST_LENGTH = 1.25
+# Cable housings (ROBOT.md, "Cable housings"): the dress pack of each arm. The forearm run is
+# learned, the wrist-to-tool loop enveloped. 1.5 kg/m and EI 3 N m^2 are ROBOT.md's figures for a
+# 50-70 mm process hose.
 CABLE_RADIUS = 0.04
 CABLE_MASS_PER_M = 1.5
-CABLE_BENDING_STIFFNESS = 0.6
+CABLE_BENDING_STIFFNESS = 3.0
+FOREARM_BRACKET = "0.2 0.35 0"   # on link_4
+WRIST_BRACKET = "0.06 0.35 0"    # on link_5, on the joint-5 axis line
+TOOL_INLET = "0.09 0 0.21"       # on link_6
+FOREARM_RUN_LENGTH = 0.58
+# ROBOT.md gives the loop 0.45 m, but the bracket and the inlet are 0.24-0.59 m apart as joint 6
+# turns (0.45 m at q6 = 0, more for q6 in (0, pi)): a 0.45 m hose could not reach. Ours is the
+# largest distance plus 5 %, so the loop hangs slack at every q6 (docs/cable.md).
+TOOL_LOOP_LENGTH = 0.62
 
 ARM_JOINTS = [  # name suffix, axis, origin xyz, lower, upper, velocity, acceleration
     ("1", "0 0 1", "0 0 0", -2.96706, 2.96706, 2.618, 3.0),
@@ -325,18 +333,23 @@ def urdf_text(mesh_links):
         out.append('    <spheres link="%s_link_6" budget="4"/>' % r)
         out.append('    <spheres link="bridge%d" budget="20" only_meets="bridge%d"/>'
                    % (k, 3 - k))
-    # The cable housings (ROBOT.md): from the upper arm (link_3) to the wrist (link_6), predicted
-    # in link_1's frame from joints 2..6. Mass and stiffness are ours (docs/robot-model.md).
+    # The cable housings (ROBOT.md): the forearm run, predicted in link_1's frame from joints
+    # 2..6, and the wrist-to-tool loop, enveloped in link_5's frame over joints 5 and 6.
     for k in (1, 2):
         r = "robot%d" % k
-        out.append('    <cable name="%s_cable" group="%s" frame="%s_link_1" rest_length="%r" '
-                   'radius="%r" mass_per_m="%r" bending_stiffness="%r">'
-                   % (r, r, r, CABLE_REST_LENGTH, CABLE_RADIUS, CABLE_MASS_PER_M,
-                      CABLE_BENDING_STIFFNESS))
-        out.append('      <attach link="%s_link_3" xyz="0.1 0 0.05"/>' % r)
-        out.append('      <attach link="%s_link_6" xyz="0 0 0.1"/>' % r)
-        out += ['      <input joint="%s_joint_%d"/>' % (r, j) for j in range(2, 7)]
-        out.append("    </cable>")
+        runs = [("cable", "curve", "link_1", FOREARM_RUN_LENGTH,
+                 ("link_4", FOREARM_BRACKET), ("link_5", WRIST_BRACKET), range(2, 7)),
+                ("tool_loop", "envelope", "link_5", TOOL_LOOP_LENGTH,
+                 ("link_5", WRIST_BRACKET), ("link_6", TOOL_INLET), range(5, 7))]
+        for name, model, frame, length, a, b, inputs in runs:
+            out.append('    <cable name="%s_%s" group="%s" model="%s" frame="%s_%s" '
+                       'rest_length="%r" radius="%r" mass_per_m="%r" bending_stiffness="%r">'
+                       % (r, name, r, model, r, frame, length, CABLE_RADIUS, CABLE_MASS_PER_M,
+                          CABLE_BENDING_STIFFNESS))
+            out.append('      <attach link="%s_%s" xyz="%s"/>' % (r, a[0], a[1]))
+            out.append('      <attach link="%s_%s" xyz="%s"/>' % (r, b[0], b[1]))
+            out += ['      <input joint="%s_joint_%d"/>' % (r, j) for j in inputs]
+            out.append("    </cable>")
     out.append("  </cast>")
     out.append("</robot>")
     return "\n".join(out) + "\n"

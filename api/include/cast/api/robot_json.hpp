@@ -14,7 +14,7 @@ namespace cast::api {
 
 /// {"id", "dof", "joints": [{"name","type","lower","upper","velocity","acceleration"}] (stacked
 /// order), "groups": {name: [joint names]}, "links": [names], "tools": {group: {"name", "link",
-/// "tcp": Frame in the link's frame}}, "cables": [{"name", "group", "attach": [{"link",
+/// "tcp": Frame in the link's frame}}, "cables": [{"name", "group", "model": "curve" | "envelope", "attach": [{"link",
 /// "point"}, {...}], "frame", "inputs": [joint names], "rest_length_m", "radius_m",
 /// "mass_per_m_kg", "bending_stiffness_Nm2"}]}.
 nlohmann::json robotJson(const robot::RobotModel& model);

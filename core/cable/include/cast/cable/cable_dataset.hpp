@@ -58,14 +58,21 @@ struct GenerationOptions {
 };
 
 struct GenerationReport {
-  int rejected_self_colliding = 0;  ///< drawn configurations thrown away
+  /// Drawn configurations thrown away: the arm collides with itself, an attachment lies inside
+  /// another link's spheres, or the rested housing lies inside the arm (CableRest::inside_arm;
+  /// found after simulating, so those samples are drawn again in a further round).
+  int rejected_self_colliding = 0;
+  int rejected_attachment_inside = 0;
+  int rejected_rest_inside = 0;
   int not_rested = 0;               ///< samples stopped by the frame cap (kept, flagged)
   double simulate_s = 0.0;          ///< summed over threads
   double wall_s = 0.0;
 };
 
 /// Draws input values uniformly within the joint limits (SplitMix64 from the seed, in order),
-/// rejects self-colliding ones, relaxes each and fits its nodal residuals. `progress(done)` is
+/// rejects the ones GenerationReport lists, relaxes each and fits its nodal residuals; rounds of
+/// draws continue the same stream until `samples` are kept, so the data does not depend on the
+/// thread count. `progress(done)` is
 /// called from the worker threads, serialized, after each sample.
 /// @throws std::invalid_argument for fewer than 1 sample or bad nodes.
 CableDataset generateDataset(const CableSimulator& simulator, const std::string& robot_id,

@@ -1,17 +1,21 @@
 #pragma once
-// The learned model of one housing's rest shape (the seed paper's cable network): an MLP from
-// the cable's inputs, scaled to [-1, 1] by their joint limits, to the N - 2 interior Chebyshev
-// nodal residuals (3 each, prediction frame, relative to the chord; chebyshev.hpp), with the
-// figures it was validated with. The planner loads the committed file of each cable,
-// <robots dir>/<robot>/<cable name>.cable (loadCableModels).
+// The learned model of one housing's rest shape (the seed paper's cable network): per branch an
+// MLP from the cable's inputs, scaled to [-1, 1] by their joint limits, to the N - 2 interior
+// Chebyshev nodal residuals (3 each, prediction frame, relative to the chord; chebyshev.hpp),
+// with the figures it was validated with. Where the housing has more than one rest shape for
+// the same joints (it can lie on either side of the arm), each branch predicts one of them and
+// the planner keeps every branch clear; one branch is the common case. The planner loads the
+// committed file of each curve cable, <robots dir>/<robot>/<cable name>.cable (loadCableModels).
 //
-// File format (text, versioned):
-//   cast-cable-model 1
+// File format (text, versioned; version 1 is read as one branch):
+//   cast-cable-model 2
 //   robot <id> / cable <name> / inputs <joint>... / input_lower <v>... / input_upper <v>...
 //   nodes <N> / hidden <width>... / activation tanh
 //   data <fingerprint> / samples <train> <validation> <test> / seed <s> / epochs <run> <kept>
 //   train_rmse_m / test_rmse_m / test_p99_m / test_max_m / fit_rmse_m <metres>
-//   then per layer: "layer <rows> <cols>", <rows> lines of weights, "bias <rows values>".
+//   branches <K>
+//   then per branch, per layer: "layer <rows> <cols>", <rows> lines of weights, "bias <values>".
+// The figures are the worst over the branches (each against the simulations of its branch).
 //
 // Thread-safety: immutable; evaluation takes the caller's MlpWorkspace.
 
@@ -46,10 +50,11 @@ struct CableModelFigures {
 
 class CableModel {
  public:
-  /// @throws std::invalid_argument when the sizes disagree (inputs, limits, network, nodes).
+  /// @throws std::invalid_argument when the sizes disagree (inputs, limits, networks, nodes) or
+  /// there is no branch, or the branches have different hidden layers.
   CableModel(std::string robot, std::string cable, std::vector<std::string> input_names,
-             Eigen::VectorXd input_lower, Eigen::VectorXd input_upper, int nodes, Mlp network,
-             CableModelFigures figures);
+             Eigen::VectorXd input_lower, Eigen::VectorXd input_upper, int nodes,
+             std::vector<Mlp> branches, CableModelFigures figures);
 
   const std::string& robot() const { return robot_; }
   const std::string& cable() const { return cable_; }
@@ -57,16 +62,19 @@ class CableModel {
   const Eigen::VectorXd& inputLower() const { return lower_; }
   const Eigen::VectorXd& inputUpper() const { return upper_; }
   const ChebyshevBasis& basis() const { return basis_; }
-  const Mlp& network() const { return network_; }
+  /// The rest shapes the model predicts for one configuration (>= 1).
+  int branches() const { return static_cast<int>(branches_.size()); }
+  const Mlp& network(int branch) const { return branches_[static_cast<std::size_t>(branch)]; }
   const CableModelFigures& figures() const { return figures_; }
 
   /// The inputs as the network sees them: 2 (v - lower) / (upper - lower) - 1.
   Eigen::VectorXd scaled(const Eigen::Ref<const Eigen::VectorXd>& inputs) const;
 
-  /// Nodal residuals for joint values `inputs`: rho (3(N-2), node by node, x y z) and, when
-  /// `jacobian` is not null, d rho / d inputs (3(N-2) x inputs, the scaling included).
-  void residuals(const Eigen::Ref<const Eigen::VectorXd>& inputs, Eigen::Ref<Eigen::VectorXd> rho,
-                 Eigen::MatrixXd* jacobian, MlpWorkspace& ws) const;
+  /// Nodal residuals of `branch` for joint values `inputs`: rho (3(N-2), node by node, x y z)
+  /// and, when `jacobian` is not null, d rho / d inputs (3(N-2) x inputs, the scaling included).
+  void residuals(int branch, const Eigen::Ref<const Eigen::VectorXd>& inputs,
+                 Eigen::Ref<Eigen::VectorXd> rho, Eigen::MatrixXd* jacobian,
+                 MlpWorkspace& ws) const;
 
  private:
   std::string robot_;
@@ -76,7 +84,7 @@ class CableModel {
   Eigen::VectorXd upper_;
   Eigen::VectorXd scale_;  // 2 / (upper - lower)
   ChebyshevBasis basis_;
-  Mlp network_;
+  std::vector<Mlp> branches_;
   CableModelFigures figures_;
 };
 
@@ -87,8 +95,9 @@ void writeCableModel(const std::filesystem::path& file, const CableModel& model)
 /// @throws CableFileError naming the file and line for another format, version or a bad value.
 CableModel readCableModel(const std::filesystem::path& file);
 
-/// The models of every cable of `robot`, in RobotModel::cables() order, from
-/// `dir`/<cable name>.cable, each checked against the cable (robot id, input joints).
+/// The models of the curve cables of `robot` (Cable::Model::kCurve), in RobotModel::cables()
+/// order with nullptr for the others, from `dir`/<cable name>.cable, each checked against the
+/// cable (robot id, input joints).
 /// @throws CableFileError when one is missing, unreadable or does not match its cable.
 std::vector<std::shared_ptr<const CableModel>> loadCableModels(const robot::RobotModel& robot,
                                                                const std::filesystem::path& dir);

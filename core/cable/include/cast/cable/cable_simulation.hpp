@@ -29,6 +29,9 @@ namespace cast::cable {
 struct CableRest {
   Eigen::Matrix3Xd chain_F;  ///< 3 x particles in the prediction frame, attachment A first
   RodRest rod;               ///< the simulation's own figures (points in the world)
+  /// A particle lies inside one of the arm's spheres (one that holds neither attachment): the
+  /// housing is trapped in the arm, not a rest shape a real hose takes.
+  bool inside_arm = false;
 };
 
 class CableSimulator {
@@ -50,6 +53,10 @@ class CableSimulator {
 
   /// Whether two of the arm's own spheres of a checked pair overlap.
   bool selfColliding(const Eigen::VectorXd& inputs, robot::KinematicsWorkspace& ws) const;
+
+  /// Whether an attachment (a bracket) lies inside a sphere of another link than its own, as a
+  /// folded elbow can put the forearm's bracket into the upper arm.
+  bool attachmentInsideArm(const Eigen::VectorXd& inputs, robot::KinematicsWorkspace& ws) const;
 
   /// The relaxed housing for these input values.
   /// @throws RodError when the attachments are further apart than the rest length.

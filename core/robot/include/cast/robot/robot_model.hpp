@@ -86,8 +86,13 @@ struct Tool {
 /// A cable housing carried by one arm (ROBOT.md, "Cable housings"): pinned at two points of the
 /// arm's links, its rested shape predicted in the frame of `frame_link` from the joints `inputs`.
 struct Cable {
+  /// How the planner knows the housing's shape: a learned curve predicted from the inputs
+  /// (cable/cable_model.hpp), or a conservative envelope fixed to the frame link, the union of
+  /// its rest shapes over the inputs (a loop that a wrist joint winds; cable/cable_envelope.hpp).
+  enum class Model { kCurve, kEnvelope };
   std::string name;
   std::string group;  ///< the arm that carries it
+  Model model = Model::kCurve;
   int link_a = -1;    ///< first attachment: a link and a point in its frame
   Eigen::Vector3d p_a = Eigen::Vector3d::Zero();
   int link_b = -1;  ///< second attachment
