@@ -52,7 +52,7 @@ int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
 }  // namespace
 
 int runCableSimulate(std::span<const std::string> args) {
-  const Arguments arguments(args, {"robot", "arm", "samples", "seed", "nodes", "threads", "out"});
+  const Arguments arguments(args, {"robot", "arm", "samples", "seed", "nodes", "threads", "out", "out-up"});
   if (!arguments.positionals().empty()) {
     throw UsageError("cable simulate: unexpected argument '" + arguments.positionals().front() +
                      "'");
@@ -61,6 +61,7 @@ int runCableSimulate(std::span<const std::string> args) {
   if (!arm) throw UsageError("cable simulate: --arm GROUP is required (e.g. robot1)");
   const std::optional<std::string> out = arguments.value("out");
   if (!out) throw UsageError("cable simulate: --out FILE is required");
+  const std::optional<std::string> out_up = arguments.value("out-up");
   const auto model = loadRobotArgument(arguments.value("robot"));
   const int cable = cableOfGroup(*model, *arm);
   cable::GenerationOptions options;
@@ -73,6 +74,7 @@ int runCableSimulate(std::span<const std::string> args) {
   }
   if (options.threads > 1024) throw UsageError("--threads: expected 0..1024");
   if (options.nodes < 3 || options.nodes > 64) throw UsageError("--nodes: expected 3..64");
+  if (out_up) options.starts.push_back(cable::StartBow::kUp);
 
   std::cerr << "cast: fitting spheres and self-collision pairs of " << model->name() << "...\n";
   const robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
@@ -81,8 +83,8 @@ int runCableSimulate(std::span<const std::string> args) {
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
   cable::GenerationReport report;
-  const cable::CableDataset data =
-      cable::generateDataset(simulator, model->name(), options, report, [&](int done) {
+  const std::vector<cable::CableDataset> sets =
+      cable::generateDatasets(simulator, model->name(), options, report, [&](int done) {
         const auto now = std::chrono::steady_clock::now();
         if (done < options.samples && now - last < std::chrono::seconds(1)) return;
         last = now;
@@ -92,7 +94,9 @@ int runCableSimulate(std::span<const std::string> args) {
                      100.0 * done / options.samples, elapsed);
         if (done == options.samples) std::fprintf(stderr, "\n");
       });
+  const cable::CableDataset& data = sets.front();
   cable::writeDataset(*out, data);
+  if (out_up) cable::writeDataset(*out_up, sets.back());
 
   int frames_max = 0;
   double frames_sum = 0.0;
@@ -113,6 +117,8 @@ int runCableSimulate(std::span<const std::string> args) {
       {"rejected_attachment_inside", report.rejected_attachment_inside},
       {"rejected_rest_inside", report.rejected_rest_inside},
       {"not_rested", report.not_rested},
+      {"branches_apart_over_2cm", out_up ? nlohmann::json(report.branches_apart) : nullptr},
+      {"largest_branch_gap_m", out_up ? nlohmann::json(report.largest_branch_gap_m) : nullptr},
       {"frames_mean", frames_sum / options.samples},
       {"frames_max", frames_max},
       {"ms_per_sample", 1e3 * report.simulate_s / options.samples},
@@ -124,16 +130,19 @@ int runCableSimulate(std::span<const std::string> args) {
 
 int runCableTrain(std::span<const std::string> args) {
   const Arguments arguments(args, {"hidden", "seed", "epochs", "patience", "out"});
-  if (arguments.positionals().size() != 1) {
-    throw UsageError("cable train: expected one DATA file (from 'cast cable simulate')");
+  const auto files = arguments.positionals();
+  if (files.empty() || files.size() > 2) {
+    throw UsageError(
+        "cable train: expected DATA, or DATA and DATA_UP for two branches (from 'cast cable "
+        "simulate --out DATA --out-up DATA_UP')");
   }
-  const std::filesystem::path data_file = arguments.positionals().front();
-  cable::CableDataset data;
+  std::vector<cable::CableDataset> sets;
   try {
-    data = cable::readDataset(data_file);
+    for (const std::string& file : files) sets.push_back(cable::readDataset(file));
   } catch (const cable::CableFileError& error) {
     throw UsageError(error.what());
   }
+  const cable::CableDataset& data = sets.front();
   const auto model = robot::loadBuiltinRobot(data.robot);
   cable::TrainingOptions options;
   if (const std::optional<std::string> hidden = arguments.value("hidden")) {
@@ -165,8 +174,10 @@ int runCableTrain(std::span<const std::string> args) {
 
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
-  const cable::CableModel trained = cable::trainCableModel(
-      data, cable::fileFingerprint(data_file), *model, options,
+  std::vector<cable::CableModel> branches;
+  for (std::size_t b = 0; b < sets.size(); ++b) {
+    branches.push_back(cable::trainCableModel(
+      sets[b], cable::fileFingerprint(files[b]), *model, options,
       [&](const cable::TrainingProgress& p) {
         const auto now = std::chrono::steady_clock::now();
         if (now - last < std::chrono::seconds(1)) return;
@@ -177,8 +188,16 @@ int runCableTrain(std::span<const std::string> args) {
                      data.cable.c_str(), p.epoch, 100.0 * std::sqrt(p.train_loss),
                      100.0 * std::sqrt(p.validation_loss),
                      100.0 * std::sqrt(p.best_validation_loss));
-      });
-  std::fprintf(stderr, "\n");
+      }));
+    std::fprintf(stderr, "\n");
+  }
+  cable::CableModel trained = [&]() {
+    try {
+      return cable::combineBranches(branches);
+    } catch (const std::invalid_argument& error) {
+      throw UsageError(std::string("cable train: ") + error.what());
+    }
+  }();
   cable::writeCableModel(out, trained);
   const cable::CableModelFigures& f = trained.figures();
   nlohmann::json summary = {
@@ -186,6 +205,7 @@ int runCableTrain(std::span<const std::string> args) {
       {"file", out.string()},
       {"data", f.data_fingerprint},
       {"hidden", trained.network(0).hiddenWidths()},
+      {"branches", trained.branches()},
       {"nodes", trained.basis().nodes()},
       {"samples",
        {{"train", f.train_samples},

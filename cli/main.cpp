@@ -41,9 +41,11 @@ commands:
                                               execute stored plans of a running cast-server on
                                               the simulated cell, streaming its measurements
   cable simulate [--robot ...] --arm GROUP [--samples 4096] [--seed 1] [--nodes 10] --out FILE
-                                              rest shapes of an arm's cable housing (XPBD)
-  cable train DATA [--hidden 32,32] [--seed 1] [--out FILE]
+                 [--out-up FILE]              rest shapes of an arm's cable housing (XPBD), from
+                                              a hanging start and optionally a standing one
+  cable train DATA [DATA_UP] [--hidden 32,32] [--seed 1] [--out FILE]
                                               train the housing's network on simulated data
+                                              (one branch per data file)
   options                                     the plan options (name, type, default, accepted
                                               values, unit, meaning) as docs/API.md's table
   help                                        this text

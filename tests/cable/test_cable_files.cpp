@@ -50,7 +50,7 @@ TEST_F(BarLabCables, RestShapesRunBetweenTheAttachmentsAtTheirLength) {
     const robot::Cable& c = sim.cable();
     Eigen::VectorXd inputs(5);
     inputs << 0.3, -0.8, 0.5, 0.9, -0.4;
-    const CableRest rest = sim.rest(inputs, ws);
+    const CableRest rest = sim.rest(inputs, ws, StartBow::kDown);
     ASSERT_TRUE(rest.rod.rested);
     // The chain's ends are the attachments, seen from the prediction frame.
     robot::forwardKinematics(model, ws, sim.configuration(inputs));
@@ -93,15 +93,56 @@ TEST_F(BarLabCables, FindsABracketThatAFoldedElbowPutsInsideTheArm) {
   EXPECT_TRUE(inside_other);
 }
 
+TEST_F(BarLabCables, TwoStartsFindBothRestShapesWhereTheHoseCanFlip) {
+  // Seen in robot1's data (seed 1): with these joints the hose rests on one side of the forearm
+  // when it starts hanging and 0.2 m away on the other when it starts standing.
+  const CableSimulator sim = simulator(0);
+  robot::KinematicsWorkspace ws(*testing::barLab());
+  Eigen::VectorXd flip(5);
+  flip << 1.13, 0.25, 2.23, -1.20, -1.65;
+  const CableRest down = sim.rest(flip, ws, StartBow::kDown);
+  const CableRest up = sim.rest(flip, ws, StartBow::kUp);
+  ASSERT_TRUE(down.rod.rested && up.rod.rested);
+  EXPECT_GT((down.chain_F - up.chain_F).colwise().norm().maxCoeff(), 0.10);
+  // Both are rest shapes of the same housing: same ends, same length.
+  EXPECT_LT((down.chain_F.col(0) - up.chain_F.col(0)).norm(), 1e-12);
+  EXPECT_NEAR(polylineLength(up.chain_F), sim.cable().rest_length_m, 0.005);
+
+  // Generated from both starts: the same inputs, and the report counts what branchGap measures.
+  GenerationOptions options;
+  options.samples = 12;
+  options.seed = 5;
+  options.starts = {StartBow::kDown, StartBow::kUp};
+  GenerationReport report;
+  const std::vector<CableDataset> sets = generateDatasets(sim, "bar_lab", options, report);
+  ASSERT_EQ(sets.size(), 2u);
+  EXPECT_EQ(sets[0].start, StartBow::kDown);
+  EXPECT_EQ(sets[1].start, StartBow::kUp);
+  EXPECT_TRUE(sets[0].inputs == sets[1].inputs);
+  int apart = 0;
+  double largest = 0.0;
+  for (int k = 0; k < options.samples; ++k) {
+    const double gap = branchGap(sets[0], sets[1], k);
+    apart += gap > 0.02 ? 1 : 0;
+    largest = std::max(largest, gap);
+  }
+  EXPECT_EQ(report.branches_apart, apart);
+  EXPECT_DOUBLE_EQ(report.largest_branch_gap_m, largest);
+  // The start is recorded in the file.
+  const std::filesystem::path file = temporary("up.txt");
+  writeDataset(file, sets[1]);
+  EXPECT_EQ(readDataset(file).start, StartBow::kUp);
+}
+
 TEST_F(BarLabCables, IsRepeatableAndChecksItsInputs) {
   const CableSimulator sim = simulator(0);
   robot::KinematicsWorkspace ws(*testing::barLab());
   Eigen::VectorXd inputs(5);
   inputs << 0.2, -0.5, 1.0, 0.4, 0.0;
-  const CableRest first = sim.rest(inputs, ws);
-  const CableRest second = sim.rest(inputs, ws);
+  const CableRest first = sim.rest(inputs, ws, StartBow::kDown);
+  const CableRest second = sim.rest(inputs, ws, StartBow::kDown);
   EXPECT_TRUE(first.chain_F == second.chain_F);
-  EXPECT_THROW(sim.rest(Eigen::VectorXd::Zero(4), ws), std::invalid_argument);
+  EXPECT_THROW(sim.rest(Eigen::VectorXd::Zero(4), ws, StartBow::kUp), std::invalid_argument);
 }
 
 TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
@@ -110,7 +151,7 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
   options.seed = 3;
   GenerationReport report;
   const CableSimulator sim = simulator(2);
-  const CableDataset data = generateDataset(sim, "bar_lab", options, report);
+  const CableDataset data = generateDatasets(sim, "bar_lab", options, report).front();
   ASSERT_EQ(data.samples(), 40);
   EXPECT_EQ(data.cable, "robot2_cable");
   EXPECT_EQ(data.input_names.front(), "robot2_joint_2");
@@ -129,7 +170,7 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
   }
   // The same data for one thread and for two.
   options.threads = 1;
-  const CableDataset serial = generateDataset(sim, "bar_lab", options, report);
+  const CableDataset serial = generateDatasets(sim, "bar_lab", options, report).front();
   EXPECT_TRUE(serial.inputs == data.inputs);
   EXPECT_TRUE(serial.chains.back() == data.chains.back());
 
@@ -174,6 +215,14 @@ TEST_F(BarLabCables, DatasetAndModelFilesRoundTrip) {
   ASSERT_EQ(two_loaded.branches(), 2);
   two_loaded.residuals(1, read.inputs.col(0), rho_b, nullptr, mws);
   EXPECT_LT((rho_b - rho_a - Eigen::VectorXd::Constant(24, 0.25)).cwiseAbs().maxCoeff(), 1e-12);
+  CableModelFigures worse = model.figures();
+  worse.test_p99_m += 0.01;
+  const CableModel combined = combineBranches(
+      {model, CableModel(model.robot(), model.cable(), model.inputNames(), model.inputLower(),
+                         model.inputUpper(), model.basis().nodes(), {Mlp(other)}, worse)});
+  EXPECT_EQ(combined.branches(), 2);
+  EXPECT_DOUBLE_EQ(combined.figures().test_p99_m, worse.test_p99_m);  // the worst branch
+  EXPECT_EQ(combined.figures().data_fingerprint, fingerprint + "+" + fingerprint);
   EXPECT_THROW(CableModel(model.robot(), model.cable(), model.inputNames(), model.inputLower(),
                           model.inputUpper(), model.basis().nodes(), {}, model.figures()),
                std::invalid_argument);

@@ -18,30 +18,42 @@ namespace cast::cable {
 namespace {
 
 constexpr const char* kMagic = "cast-cable-data";
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;
 
 }  // namespace
 
-CableDataset generateDataset(const CableSimulator& simulator, const std::string& robot_id,
-                             const GenerationOptions& options, GenerationReport& report,
-                             const std::function<void(int done)>& progress) {
+std::vector<CableDataset> generateDatasets(const CableSimulator& simulator,
+                                           const std::string& robot_id,
+                                           const GenerationOptions& options,
+                                           GenerationReport& report,
+                                           const std::function<void(int done)>& progress) {
   if (options.samples < 1) throw std::invalid_argument("samples must be at least 1");
+  if (options.starts.empty()) throw std::invalid_argument("starts must name at least one start");
   const ChebyshevBasis basis(options.nodes);
   const robot::RobotModel& model = simulator.model();
   const robot::Cable& cable = simulator.cable();
-  const auto start = std::chrono::steady_clock::now();
-
-  CableDataset data;
-  data.robot = robot_id;
-  data.cable = cable.name;
-  for (int index : cable.inputs) data.input_names.push_back(model.actuatedJoint(index).name);
-  data.particles = simulator.settings().particles;
-  data.nodes = options.nodes;
-  data.seed = options.seed;
+  const auto begin_all = std::chrono::steady_clock::now();
   const int n_in = static_cast<int>(cable.inputs.size());
-  data.inputs.resize(n_in, options.samples);
+  const int n_starts = static_cast<int>(options.starts.size());
 
-  // Draw in order on one thread, simulate in parallel, keep the samples whose rest shape is
+  std::vector<CableDataset> sets(static_cast<std::size_t>(n_starts));
+  for (int b = 0; b < n_starts; ++b) {
+    CableDataset& data = sets[static_cast<std::size_t>(b)];
+    data.robot = robot_id;
+    data.cable = cable.name;
+    for (int index : cable.inputs) data.input_names.push_back(model.actuatedJoint(index).name);
+    data.particles = simulator.settings().particles;
+    data.nodes = options.nodes;
+    data.seed = options.seed;
+    data.start = options.starts[static_cast<std::size_t>(b)];
+    data.inputs.resize(n_in, options.samples);
+    data.chains.resize(options.samples);
+    data.residuals.resize(options.samples);
+    data.frames.resize(options.samples);
+    data.rested.resize(options.samples);
+  }
+
+  // Draw in order on one thread, simulate in parallel, keep the samples whose rest shapes are
   // outside the arm, and draw again for the rest: the data does not depend on the thread count.
   report = {};
   SplitMix64 rng(options.seed);
@@ -63,10 +75,6 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
     }
   };
 
-  data.chains.resize(options.samples);
-  data.residuals.resize(options.samples);
-  data.frames.resize(options.samples);
-  data.rested.resize(options.samples);
   const int threads = std::max(
       1, std::min(options.samples, options.threads > 0
                                        ? options.threads
@@ -78,7 +86,7 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
     const int round = options.samples - kept;
     Eigen::MatrixXd candidates(n_in, round);
     for (int k = 0; k < round; ++k) candidates.col(k) = draw();
-    std::vector<CableRest> rests(static_cast<std::size_t>(round));
+    std::vector<CableRest> rests(static_cast<std::size_t>(round * n_starts));
     std::atomic<int> next{0};
     std::exception_ptr failure;
     auto work = [&](int thread) {
@@ -86,7 +94,10 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
       for (int k = next++; k < round; k = next++) {
         try {
           const auto begin = std::chrono::steady_clock::now();
-          rests[static_cast<std::size_t>(k)] = simulator.rest(candidates.col(k), thread_ws);
+          for (int b = 0; b < n_starts; ++b) {
+            rests[static_cast<std::size_t>(k * n_starts + b)] = simulator.rest(
+                candidates.col(k), thread_ws, options.starts[static_cast<std::size_t>(b)]);
+          }
           busy[thread] +=
               std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
         } catch (...) {
@@ -106,23 +117,45 @@ CableDataset generateDataset(const CableSimulator& simulator, const std::string&
     for (std::thread& thread : pool) thread.join();
     if (failure) std::rethrow_exception(failure);
     for (int k = 0; k < round; ++k) {
-      CableRest& rest = rests[static_cast<std::size_t>(k)];
-      if (rest.inside_arm) {
+      bool inside = false;
+      for (int b = 0; b < n_starts; ++b)
+        inside |= rests[static_cast<std::size_t>(k * n_starts + b)].inside_arm;
+      if (inside) {
         ++report.rejected_rest_inside;
         continue;
       }
-      data.inputs.col(kept) = candidates.col(k);
-      data.residuals[kept] = fitNodalResiduals(basis, rest.chain_F);
-      data.chains[kept] = std::move(rest.chain_F);
-      data.frames[kept] = rest.rod.frames;
-      data.rested[kept] = rest.rod.rested;
+      bool rested = true;
+      for (int b = 0; b < n_starts; ++b) {
+        CableRest& rest = rests[static_cast<std::size_t>(k * n_starts + b)];
+        CableDataset& data = sets[static_cast<std::size_t>(b)];
+        data.inputs.col(kept) = candidates.col(k);
+        data.residuals[kept] = fitNodalResiduals(basis, rest.chain_F);
+        data.chains[kept] = std::move(rest.chain_F);
+        data.frames[kept] = rest.rod.frames;
+        data.rested[kept] = rest.rod.rested;
+        rested &= rest.rod.rested;
+      }
+      report.not_rested += rested ? 0 : 1;
+      if (n_starts >= 2 && rested) {
+        const double gap = branchGap(sets[0], sets[1], kept);
+        report.branches_apart += gap > 0.02 ? 1 : 0;
+        report.largest_branch_gap_m = std::max(report.largest_branch_gap_m, gap);
+      }
       ++kept;
     }
   }
-  for (int k = 0; k < options.samples; ++k) report.not_rested += data.rested[k] ? 0 : 1;
   for (double seconds : busy) report.simulate_s += seconds;
-  report.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return data;
+  report.wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - begin_all).count();
+  return sets;
+}
+
+double branchGap(const CableDataset& a, const CableDataset& b, int k) {
+  if (a.particles != b.particles || a.samples() != b.samples() || k < 0 || k >= a.samples() ||
+      a.inputs.col(k) != b.inputs.col(k)) {
+    throw std::invalid_argument("the two datasets are not of the same inputs and particles");
+  }
+  return (a.chains[k] - b.chains[k]).colwise().norm().maxCoeff();
 }
 
 void writeDataset(const std::filesystem::path& file, const CableDataset& data) {
@@ -132,7 +165,7 @@ void writeDataset(const std::filesystem::path& file, const CableDataset& data) {
         << "cable " << data.cable << "\n"
         << "inputs";
     for (const std::string& name : data.input_names) out << " " << name;
-    out << "\nparticles " << data.particles << "\nnodes " << data.nodes << "\nseed " << data.seed
+    out << "\nstart " << startBowName(data.start) << "\nparticles " << data.particles << "\nnodes " << data.nodes << "\nseed " << data.seed
         << "\nsamples " << data.samples() << "\n";
     out << std::setprecision(17);
     for (int k = 0; k < data.samples(); ++k) {
@@ -152,8 +185,9 @@ CableDataset readDataset(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw CableFileError("cannot read cable data " + file.string());
   text_file::LineReader reader(in, file);
-  if (reader.value<int>(kMagic) != kVersion) {
-    reader.fail("unsupported cable data version (this build reads version 1)");
+  const int version = reader.value<int>(kMagic);
+  if (version != 1 && version != kVersion) {
+    reader.fail("unsupported cable data version (this build reads versions 1 and 2)");
   }
   CableDataset data;
   data.robot = reader.value<std::string>("robot");
@@ -162,6 +196,11 @@ CableDataset readDataset(const std::filesystem::path& file) {
     std::istringstream fields = reader.next("inputs");
     for (std::string name; fields >> name;) data.input_names.push_back(name);
     if (data.input_names.empty()) reader.fail("'inputs' names no joint");
+  }
+  if (version >= 2) {
+    const std::string start = reader.value<std::string>("start");
+    if (start != "down" && start != "up") reader.fail("start must be down or up");
+    data.start = start == "down" ? StartBow::kDown : StartBow::kUp;
   }
   data.particles = reader.value<int>("particles");
   data.nodes = reader.value<int>("nodes");

@@ -18,6 +18,8 @@ bool atOrBelow(const robot::RobotModel& model, int link, int ancestor) {
 
 }  // namespace
 
+const char* startBowName(StartBow start) { return start == StartBow::kDown ? "down" : "up"; }
+
 CableSimulator::CableSimulator(std::shared_ptr<const robot::RobotModel> model,
                                const robot::RobotSpheres& spheres,
                                std::vector<std::pair<int, int>> pairs, int cable,
@@ -93,8 +95,8 @@ bool CableSimulator::attachmentInsideArm(const Eigen::VectorXd& inputs,
   return false;
 }
 
-CableRest CableSimulator::rest(const Eigen::VectorXd& inputs,
-                               robot::KinematicsWorkspace& ws) const {
+CableRest CableSimulator::rest(const Eigen::VectorXd& inputs, robot::KinematicsWorkspace& ws,
+                               StartBow start) const {
   robot::forwardKinematics(*model_, ws, configuration(inputs));
   const robot::Cable& c = cable();
   const Eigen::Vector3d p_a = ws.X_WL(c.link_a) * c.p_a;
@@ -105,9 +107,12 @@ CableRest CableSimulator::rest(const Eigen::VectorXd& inputs,
     obstacles.push_back({ws.X_WL(sphere.link) * sphere.sphere.center, sphere.sphere.radius});
   }
   const RodParameters parameters = rod();
-  // Start hanging below the chord (bowed along gravity): the housing falls onto what is below.
+  const Eigen::Vector3d g = settings_.gravity;
+  const Eigen::Vector3d bracket_side = (ws.X_WL(c.link_a).linear() * c.p_a).normalized();
+  const double sign = start == StartBow::kDown ? 1.0 : -1.0;
+  const Eigen::Vector3d bow = sign * (g + 0.1 * g.norm() * bracket_side);
   const Eigen::Matrix3Xd initial =
-      initialRodShape(parameters, p_a, p_b, settings_.gravity, settings_.particles);
+      initialRodShape(parameters, p_a, p_b, bow, settings_.particles);
   CableRest result;
   result.rod = relaxRod(parameters, p_a, p_b, obstacles, settings_, initial);
   const Eigen::Isometry3d X_FW = ws.X_WL(c.frame_link).inverse();

@@ -166,4 +166,30 @@ CableModel trainCableModel(const CableDataset& data, const std::string& data_fin
                     {trained.network}, figures);
 }
 
+CableModel combineBranches(const std::vector<CableModel>& models) {
+  if (models.empty()) throw std::invalid_argument("no branch to combine");
+  const CableModel& first = models.front();
+  CableModelFigures figures = first.figures();
+  std::vector<Mlp> networks;
+  for (const CableModel& model : models) {
+    if (model.robot() != first.robot() || model.cable() != first.cable() ||
+        model.inputNames() != first.inputNames() ||
+        model.basis().nodes() != first.basis().nodes()) {
+      throw std::invalid_argument("the branches are models of different cables or inputs");
+    }
+    const CableModelFigures& f = model.figures();
+    if (&model != &first) figures.data_fingerprint += "+" + f.data_fingerprint;
+    figures.epochs = std::max(figures.epochs, f.epochs);
+    figures.best_epoch = std::max(figures.best_epoch, f.best_epoch);
+    figures.train_rmse_m = std::max(figures.train_rmse_m, f.train_rmse_m);
+    figures.test_rmse_m = std::max(figures.test_rmse_m, f.test_rmse_m);
+    figures.test_p99_m = std::max(figures.test_p99_m, f.test_p99_m);
+    figures.test_max_m = std::max(figures.test_max_m, f.test_max_m);
+    figures.fit_rmse_m = std::max(figures.fit_rmse_m, f.fit_rmse_m);
+    for (int b = 0; b < model.branches(); ++b) networks.push_back(model.network(b));
+  }
+  return CableModel(first.robot(), first.cable(), first.inputNames(), first.inputLower(),
+                    first.inputUpper(), first.basis().nodes(), std::move(networks), figures);
+}
+
 }  // namespace cast::cable

@@ -25,6 +25,13 @@
 
 namespace cast::cable {
 
+/// Where the housing starts before it relaxes: an arch bowed along gravity ("down", falling onto
+/// what is below) or against it ("up", a stiff hose can stay standing), each leaning a tenth
+/// towards (down) or away from (up) the side of attachment A's bracket, so that a vertical chord
+/// still gets two opposite starts. Where the two rest apart, the housing has two rest shapes.
+enum class StartBow { kDown, kUp };
+const char* startBowName(StartBow start);
+
 /// One relaxed housing.
 struct CableRest {
   Eigen::Matrix3Xd chain_F;  ///< 3 x particles in the prediction frame, attachment A first
@@ -60,7 +67,8 @@ class CableSimulator {
 
   /// The relaxed housing for these input values.
   /// @throws RodError when the attachments are further apart than the rest length.
-  CableRest rest(const Eigen::VectorXd& inputs, robot::KinematicsWorkspace& ws) const;
+  CableRest rest(const Eigen::VectorXd& inputs, robot::KinematicsWorkspace& ws,
+                 StartBow start) const;
 
  private:
   std::shared_ptr<const robot::RobotModel> model_;

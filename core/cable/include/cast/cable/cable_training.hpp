@@ -46,4 +46,9 @@ CableModel trainCableModel(const CableDataset& data, const std::string& data_fin
                            const robot::RobotModel& robot, const TrainingOptions& options,
                            const std::function<void(const TrainingProgress&)>& progress = {});
 
+/// One model of the branches of `models` (each trained on the data of one start, same cable,
+/// inputs and architecture), in that order: the figures are the worst over them, the data
+/// fingerprints joined by '+'. @throws std::invalid_argument for no models or ones that differ.
+CableModel combineBranches(const std::vector<CableModel>& models);
+
 }  // namespace cast::cable
