@@ -1,12 +1,15 @@
 #include "arguments.hpp"
 
 #include "cast/api/text_list.hpp"
+#include "cast/cable/cable_dataset.hpp"
+#include "cast/cable/cable_model.hpp"
 #include "cast/robot/builtin_robots.hpp"
 #include "cast/robot/urdf_loader.hpp"
 
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 
 namespace cast::cli {
 
@@ -62,6 +65,27 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(
     throw UsageError("--robot " + name + ": " + e.what());
   } catch (const std::invalid_argument& e) {
     throw UsageError("--robot: " + std::string(e.what()));
+  }
+}
+
+std::shared_ptr<const cable::CableModels> cableModelsArgument(const std::string& robot,
+                                                              const robot::RobotModel& model) {
+  const bool file = robot.ends_with(".urdf") || robot.find('/') != std::string::npos;
+  const std::filesystem::path dir = file ? std::filesystem::path(robot).parent_path()
+                                         : robot::builtinRobotsDir() / robot;
+  try {
+    return cable::findCableModels(model, dir);
+  } catch (const cable::CableFileError& e) {
+    throw UsageError("--robot " + robot + ": " + e.what());
+  }
+}
+
+void checkCableOption(bool required, const std::shared_ptr<const cable::CableModels>& cables,
+                      const robot::RobotModel& model, const std::string& file) {
+  if (required && !cables) {
+    throw UsageError(file + ": /options/cable: robot '" + model.name() +
+                     "' has no cable models, so its cables cannot be kept clear; omit cable or "
+                     "set it to false");
   }
 }
 

@@ -3,6 +3,7 @@
 // command allows it), positional arguments, and the typed UsageError that main() turns into
 // exit status 2 with one line on stderr.
 
+#include "cast/cable/cable_models.hpp"
 #include "cast/robot/robot_model.hpp"
 
 #include <Eigen/Core>
@@ -40,6 +41,17 @@ class Arguments {
 
 /// "bar_lab" (a built-in id) or a path to a .urdf file. @throws UsageError naming the robot.
 std::shared_ptr<const robot::RobotModel> loadRobotArgument(const std::optional<std::string>& robot);
+
+/// The learned cable models of the robot named as loadRobotArgument takes it: from the built-in
+/// robot's folder, or the folder of the .urdf file (cable::findCableModels; null when it has
+/// none). @throws UsageError naming the robot for a broken or partial set of model files.
+std::shared_ptr<const cable::CableModels> cableModelsArgument(const std::string& robot,
+                                                              const robot::RobotModel& model);
+
+/// The plan options' "cable": true needs cable models. @throws UsageError ("FILE: /options/cable:
+/// ...") when `required` and there are none.
+void checkCableOption(bool required, const std::shared_ptr<const cable::CableModels>& cables,
+                      const robot::RobotModel& model, const std::string& file);
 
 /// "v1,...,vN" with exactly `dof` finite numbers. @throws UsageError ("--joints: expected 18
 /// joint values, got 17").

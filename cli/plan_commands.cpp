@@ -87,6 +87,7 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
   }
   planning::WorkspaceOptions options;
   options.field = scene.field;
+  options.cables = cableModelsArgument(scene.robotId(), *model);
   try {
     auto workspace = std::make_unique<planning::Workspace>(
         model, std::move(spheres), std::move(pairs), std::move(objects), options);
@@ -230,6 +231,7 @@ int runPlan(std::span<const std::string> args) {
     throw UsageError(file + ": " + e.what());
   }
   auto workspace = buildWorkspace(model, std::move(*reference.inline_scene), file);
+  checkCableOption(plan.options.require_cable, workspace->cables(), *model, file);
   std::vector<planning::CarriedObject> carried;
   for (const api::AttachRequest& a : plan.attached) {
     carried.push_back(workspace->pick(a.object, a.link, plan.start, a.X_LO));
@@ -272,6 +274,7 @@ int runAssemble(std::span<const std::string> args) {
   }
   std::vector<ExecutedManeuver> executed;
   auto workspace = buildWorkspace(model, std::move(scene), file);
+  checkCableOption(task.options.require_cable, workspace->cables(), *model, file);
   const double field_build_ms = workspace->fieldBuildMs();
   const auto start = std::chrono::steady_clock::now();
   std::size_t maneuver_index = 0;

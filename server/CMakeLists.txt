@@ -27,7 +27,7 @@ target_include_directories(cast_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSION}"
   CAST_MESH_IMPORT="$<TARGET_FILE:cast-mesh-import>" CAST_VIEWER_DIR="${CAST_VIEWER_DIR}")
 target_link_libraries(cast_server_lib
-  PUBLIC cast::api cast::robot
+  PUBLIC cast::api cast::robot cast::cable
   PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 OpenSSL::Crypto Threads::Threads
           cast_warnings)
 

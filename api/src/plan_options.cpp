@@ -70,9 +70,17 @@ std::vector<PlanOption> makeTable() {
        "the optimizer's trajectory time T (the timed trajectory's duration comes from the limits)",
        nullptr, [](PlanOptions& o, double v) { o.gpmp.duration_s = v; },
        [](const PlanOptions& o) { return o.gpmp.duration_s; }},
-      {"cable", Type::kBoolean, 0, 0, false, "", "cable factors (not built yet: only false)",
-       "cable factors are not available yet; use false", [](PlanOptions&, double) {},
-       [](const PlanOptions&) { return 0.0; }},
+      // True by default: the term is on wherever the robot has cable models. An explicit true
+      // also asks for them: a robot without is refused at /options/cable, not planned without.
+      {"cable", Type::kBoolean, 0, 1, false, "",
+       "keep the learned cable housings clear (the cable term): on when the robot has cable "
+       "models; `true` for a robot without them is refused",
+       nullptr,
+       [](PlanOptions& o, double v) {
+         o.gpmp.cable = v != 0.0;
+         o.require_cable = v != 0.0;
+       },
+       [](const PlanOptions& o) { return o.gpmp.cable ? 1.0 : 0.0; }},
   };
 }
 

@@ -205,6 +205,11 @@ PlanService::PlanTask PlanService::decodePlan(const json& body) {
   }
   task.model = catalog_.model(robot);
   task.request = api::planRequestFromJson(body, *task.model, objectIds(*task.workspace));
+  if (task.request.options.require_cable && !task.workspace->cables()) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/options/cable",
+                   "robot '" + robot + "' has no cable models, so its cables cannot be kept "
+                   "clear; omit cable or set it to false");
+  }
   if (task.request.options.time_limit_s > limits_.max_time_limit_s) {
     std::ostringstream text;
     text << "options.time_limit_s " << task.request.options.time_limit_s
@@ -497,6 +502,7 @@ std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std
   basis.problem.start = optimized.states.front().head(basis.model->dof());
   basis.problem.goal = optimized.states.back().head(basis.model->dof());
   basis.problem.fixed_joints = optimized.fixed_joints;
+  basis.problem.cables = basis.scene.cables;
   basis.gpmp = options.gpmp;
   basis.gpmp.sigmas = optimized.sigmas;
   basis.timing = options.timing;

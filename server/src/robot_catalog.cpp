@@ -1,6 +1,7 @@
 #include "cast/server/robot_catalog.hpp"
 
 #include "cast/api/api_error.hpp"
+#include "cast/cable/cable_model.hpp"
 #include "cast/planning/certification.hpp"
 #include "cast/robot/builtin_robots.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
@@ -71,6 +72,21 @@ std::shared_ptr<const planning::MeshCertifier> RobotCatalog::certifier(const std
   const std::lock_guard lock(mutex_);
   e.certifier = built;
   return built;
+}
+
+std::shared_ptr<const cable::CableModels> RobotCatalog::cableModels(const std::string& id) {
+  const auto robot_model = model(id);
+  Entry& e = entry(id);
+  const std::lock_guard fit_lock(e.fit_mutex);
+  {
+    const std::lock_guard lock(mutex_);
+    if (e.cables_loaded) return e.cables;
+  }
+  auto loaded = cable::findCableModels(*robot_model, robot::builtinRobotsDir() / id);
+  const std::lock_guard lock(mutex_);
+  e.cables = loaded;
+  e.cables_loaded = true;
+  return loaded;
 }
 
 }  // namespace cast::server

@@ -262,6 +262,7 @@ SceneService::Built SceneService::buildWorkspace(const std::string& robot,
   options.field = field;
   options.field.max_nodes = limits_.max_nodes;
   options.certifier = catalog_.certifier(robot);
+  options.cables = catalog_.cableModels(robot);
   const json field_json = fieldOptionsJson(field);
   std::map<std::string, planning::WorkspaceObject> by_id;
   std::vector<geometry::FieldObject> field_objects;

@@ -173,12 +173,14 @@ TEST(PlanJson, OptionsAreCheckedAndApplied) {
   EXPECT_DOUBLE_EQ(o.timing.rate_hz, 100.0);
   EXPECT_EQ(o.rrt.seed, 7u);
   EXPECT_DOUBLE_EQ(o.time_limit_s, 12.0);
+  EXPECT_FALSE(o.gpmp.cable);
+  EXPECT_FALSE(o.require_cable);
   for (const auto& [key, value] : std::vector<std::pair<std::string, json>>{{"speed_scale", 1.5},
                                                                             {"speed_scale", 0},
                                                                             {"support_states", 2},
                                                                             {"interpolation", 0.5},
                                                                             {"rate_hz", "fast"},
-                                                                            {"cable", true},
+                                                                            {"cable", 1},
                                                                             {"sigma_obs", -1},
                                                                             {"colour", 1}}) {
     const ApiError e = rejected([&] { planOptionsFromJson({{key, value}}, "/options"); });

@@ -58,7 +58,6 @@ TEST(PlanOptions, ErrorsNameTheFieldAndTheValue) {
            {"time_limit_s", 4000, "expected a number in (0.0, 3600.0], got 4000.0"},
            {"rate_hz", "fast", "expected a finite number"},
            {"cable", 1, "expected true or false"},
-           {"cable", true, "cable factors are not available yet; use false"},
            {"colour", 1, "unknown option 'colour'"}}) {
     const ApiError e = apiErrorOf([&] { planOptionsFromJson({{key, value}}, "/options"); });
     EXPECT_EQ(e.code(), ErrorCode::kInvalidRequest) << key;
@@ -66,8 +65,23 @@ TEST(PlanOptions, ErrorsNameTheFieldAndTheValue) {
     EXPECT_EQ(e.detail(), expected) << key;
   }
   EXPECT_NO_THROW(planOptionsFromJson({{"time_limit_s", 3600}, {"cable", false}}, "/o"));
+  EXPECT_NO_THROW(planOptionsFromJson({{"cable", true}}, "/o"));
   EXPECT_EQ(apiErrorOf([] { planOptionsFromJson(json::array(), "/options"); }).detail(),
             "expected an object of plan options");
+}
+
+// The cable term is on by default (where the robot has models); false turns it off; an explicit
+// true also asks for models (the planner refuses a robot without them, naming the field).
+TEST(PlanOptions, CableIsOnByDefaultAndAnExplicitTrueRequiresModels) {
+  const planning::PlanOptions defaults = planOptionsFromJson(json::object(), "/o");
+  EXPECT_TRUE(defaults.gpmp.cable);
+  EXPECT_FALSE(defaults.require_cable);
+  const planning::PlanOptions off = planOptionsFromJson({{"cable", false}}, "/o");
+  EXPECT_FALSE(off.gpmp.cable);
+  EXPECT_FALSE(off.require_cable);
+  const planning::PlanOptions on = planOptionsFromJson({{"cable", true}}, "/o");
+  EXPECT_TRUE(on.gpmp.cable);
+  EXPECT_TRUE(on.require_cable);
 }
 
 TEST(PlanOptions, TheObstacleMarginFollowsTheClearanceTarget) {

@@ -70,7 +70,8 @@ Eigen::VectorXd CableModel::scaled(const Eigen::Ref<const Eigen::VectorXd>& inpu
 void CableModel::residuals(int branch, const Eigen::Ref<const Eigen::VectorXd>& inputs,
                            Eigen::Ref<Eigen::VectorXd> rho, Eigen::MatrixXd* jacobian,
                            MlpWorkspace& ws) const {
-  network(branch).evaluate(scaled(inputs), rho, jacobian, ws);
+  ws.input = (scale_.array() * (inputs - lower_).array() - 1.0).matrix();  // as scaled()
+  network(branch).evaluate(ws.input, rho, jacobian, ws);
   if (jacobian != nullptr) *jacobian = *jacobian * scale_.asDiagonal();
 }
 
@@ -202,9 +203,8 @@ CableModel readCableModel(const std::filesystem::path& file) {
   }
 }
 
-std::vector<std::shared_ptr<const CableModel>> loadCableModels(const robot::RobotModel& robot,
-                                                               const std::filesystem::path& dir) {
-  std::vector<std::shared_ptr<const CableModel>> models;
+CableModels loadCableModels(const robot::RobotModel& robot, const std::filesystem::path& dir) {
+  CableModels models;
   for (const robot::Cable& cable : robot.cables()) {
     if (cable.model != robot::Cable::Model::kCurve) {
       models.push_back(nullptr);
@@ -228,6 +228,23 @@ std::vector<std::shared_ptr<const CableModel>> loadCableModels(const robot::Robo
     models.push_back(std::move(model));
   }
   return models;
+}
+
+std::shared_ptr<const CableModels> findCableModels(const robot::RobotModel& robot,
+                                                   const std::filesystem::path& dir) {
+  std::filesystem::path present, missing;
+  for (const robot::Cable& cable : robot.cables()) {
+    if (cable.model != robot::Cable::Model::kCurve) continue;
+    const std::filesystem::path file = dir / (cable.name + ".cable");
+    (std::filesystem::exists(file) ? present : missing) = file;
+  }
+  if (present.empty()) return nullptr;
+  if (!missing.empty()) {
+    throw CableFileError("cable model " + missing.string() + " is missing while " +
+                         present.string() + " exists: the planner needs every curve cable's "
+                         "model or none");
+  }
+  return std::make_shared<const CableModels>(loadCableModels(robot, dir));
 }
 
 }  // namespace cast::cable

@@ -257,6 +257,7 @@ ExecutionSummary simulateExecution(const MotionScene& scene, const PlanResult& p
   problem.start = plan.optimized.states.front().head(dof);
   problem.goal = plan.optimized.states.back().head(dof);
   problem.fixed_joints = plan.optimized.fixed_joints;
+  problem.cables = scene.cables;
   GpmpOptions gpmp = options.gpmp;
   gpmp.sigmas = plan.optimized.sigmas;
   MotionExecution execution(problem, gpmp, plan.optimized.states, options.timing, plan.trajectory);

@@ -174,6 +174,11 @@ PlanResult finished(PlanResult& result, StageStatus status, Clock::time_point be
 PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
   internal::checkScene(scene);
+  if (options.require_cable && options.gpmp.cable && (!scene.cables || scene.cables->empty())) {
+    throw std::invalid_argument("cable: robot '" + scene.robot->robot().name() +
+                                "' has no cable models, so its cables cannot be kept clear; "
+                                "omit cable or set it to false");
+  }
   const auto begin = Clock::now();
   const Termination plan = internal::planTermination(options, begin);
   const costs::RobotCollisionModel& robot = *scene.robot;
@@ -217,7 +222,8 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
       start,
       ik.goal,
       resamplePath(seed.rrt.path, options.gpmp.support_states, options.gpmp.duration_s),
-      joints.fixed};
+      joints.fixed,
+      scene.cables};
   AttemptsStage attempts = optimizeAttempts(scene, problem, options, plan, result);
   if (!attempts.status.ok()) return finish(std::move(attempts.status));
   return finish(attemptsOutcome(std::move(attempts), options, plan, result));

@@ -192,6 +192,7 @@ MotionScene Workspace::motionScene(std::span<const CarriedObject> carried,
       moving);
   scene.field = field_;
   scene.certifier = certifier_;
+  scene.cables = options_.cables;
   for (const auto& [id, tree] : trees_) scene.certify.obstacles.push_back(tree);
   scene.certify.allow_contact = allow_contact;
   return scene;

@@ -6,6 +6,7 @@
 // immutable and shared (std::shared_ptr<const T>). A robot's fit runs once even when requests race
 // for it (one fit mutex per robot; the catalog's map has its own).
 
+#include "cast/cable/cable_models.hpp"
 #include "cast/robot/robot_model.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
@@ -43,6 +44,13 @@ class RobotCatalog {
   /// @throws as model(), geometry::MeshError.
   std::shared_ptr<const planning::MeshCertifier> certifier(const std::string& id);
 
+  /// The learned models of robot `id`'s curve cables (cable::findCableModels from its folder,
+  /// robot::builtinRobotsDir() / id), read on first use and shared; null when the robot ships
+  /// no cable model files (its plans then have no cable term, and a plan that asks for one with
+  /// "cable": true is refused). @throws as model(), cable::CableFileError for a broken or
+  /// partial set of files.
+  std::shared_ptr<const cable::CableModels> cableModels(const std::string& id);
+
  private:
   struct Entry {
     std::mutex fit_mutex;  // held while fitting, so one fit per robot
@@ -50,6 +58,8 @@ class RobotCatalog {
     std::shared_ptr<const robot::RobotSpheres> spheres;
     std::shared_ptr<const std::vector<std::pair<int, int>>> pairs;
     std::shared_ptr<const planning::MeshCertifier> certifier;
+    bool cables_loaded = false;  // null cables may mean "none"
+    std::shared_ptr<const cable::CableModels> cables;
   };
   Entry& entry(const std::string& id);
 

@@ -19,6 +19,7 @@
 //
 // Thread-safety: immutable; evaluation takes the caller's MlpWorkspace.
 
+#include "cast/cable/cable_models.hpp"
 #include "cast/cable/chebyshev.hpp"
 #include "cast/cable/mlp.hpp"
 #include "cast/robot/robot_model.hpp"
@@ -72,6 +73,7 @@ class CableModel {
 
   /// Nodal residuals of `branch` for joint values `inputs`: rho (3(N-2), node by node, x y z)
   /// and, when `jacobian` is not null, d rho / d inputs (3(N-2) x inputs, the scaling included).
+  /// Allocates nothing once `ws` and `*jacobian` have been used at these sizes.
   void residuals(int branch, const Eigen::Ref<const Eigen::VectorXd>& inputs,
                  Eigen::Ref<Eigen::VectorXd> rho, Eigen::MatrixXd* jacobian,
                  MlpWorkspace& ws) const;
@@ -99,7 +101,15 @@ CableModel readCableModel(const std::filesystem::path& file);
 /// order with nullptr for the others, from `dir`/<cable name>.cable, each checked against the
 /// cable (robot id, input joints).
 /// @throws CableFileError when one is missing, unreadable or does not match its cable.
-std::vector<std::shared_ptr<const CableModel>> loadCableModels(const robot::RobotModel& robot,
-                                                               const std::filesystem::path& dir);
+CableModels loadCableModels(const robot::RobotModel& robot, const std::filesystem::path& dir);
+
+/// What the planner uses: the models of `robot`'s curve cables from `dir` (loadCableModels), or
+/// null when the robot has no curve cable or none of them has a file there (the cable term is then
+/// off, and a plan that asks for it is refused). All or none: a plan never keeps one arm's cable
+/// clear and silently not the other's.
+/// @throws CableFileError when some curve cables have files and others not (naming a missing
+///   file), or a file is unreadable or does not match its cable.
+std::shared_ptr<const CableModels> findCableModels(const robot::RobotModel& robot,
+                                                   const std::filesystem::path& dir);
 
 }  // namespace cast::cable

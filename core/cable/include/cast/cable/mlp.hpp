@@ -19,11 +19,15 @@ struct MlpLayer {
 };
 
 class Mlp;
+class CableModel;
 
-/// Per-thread memory of Mlp::evaluate; sized on first use, no allocation afterwards.
+/// Per-thread memory of Mlp::evaluate (and CableModel::residuals); sized on first use, no
+/// allocation afterwards.
 class MlpWorkspace {
  private:
   friend class Mlp;
+  friend class CableModel;
+  Eigen::VectorXd input;  // CableModel::residuals: the scaled inputs
   std::vector<Eigen::VectorXd> activations;
   std::vector<Eigen::MatrixXd> jacobians;
   std::vector<Eigen::MatrixXd> batch;

@@ -13,6 +13,7 @@
 //  - and every iterate projected into the joint limits,
 // optimized by Levenberg-Marquardt (core/graph). Times: dt = duration / (N - 1).
 
+#include "cast/cable/cable_models.hpp"
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/distance_field.hpp"
 #include "cast/graph/optimizer.hpp"
@@ -49,6 +50,10 @@ struct GpmpOptions {
   /// docs/optimizer.md).
   double margin_growth = 0.2;
   double epsilon_self_m = 0.05;  ///< self-collision hinge: d_safe = r_a + r_b + epsilon
+  /// The cable term (cost_terms.hpp, "cable"): every branch of every learned cable curve kept
+  /// epsilon_obstacle_m from the field and epsilon_self_m from the other arm's spheres. Built
+  /// only when the problem has cable models (GpmpProblem::cables); false turns it off.
+  bool cable = true;
   TermSigmas sigmas;             ///< each cost term's sigma (costTerms()' defaults)
   double qc = 1.0;               ///< GP power-spectral density (per joint)
   double sigma_fixed = 1e-4;     ///< start and goal priors
@@ -68,6 +73,9 @@ struct GpmpProblem {
   /// Joints (stacked indices) held at their start values with zero velocity: the groups that stay
   /// where they are. Their goal values must equal their start values.
   std::vector<int> fixed_joints;
+  /// The learned models of the robot's cables (RobotModel::cables() order, cable_models.hpp), or
+  /// null: no cable term.
+  std::shared_ptr<const cable::CableModels> cables;
 };
 
 struct GpmpResult {

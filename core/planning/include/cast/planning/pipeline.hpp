@@ -71,6 +71,10 @@ struct PlanOptions {
   IkOptions ik;
   CertifyOptions certify;
   double clearance_m = 0.10;  ///< the target (the seed paper's); missing it is a warning
+  /// The request asked for the cable term explicitly ("cable": true): planning a scene without
+  /// cable models is then refused (planMotion throws std::invalid_argument starting "cable: ")
+  /// rather than planned without the term.
+  bool require_cable = false;
   /// Optimizations per plan: the first, then each with every cost term's sigma times its
   /// attempt_scale (cost_terms.hpp: the collision terms' halved, 4x their weight), while
   /// the result collides, breaks a limit, or misses the clearance target somewhere other than at
@@ -125,10 +129,15 @@ struct MotionScene {
   std::shared_ptr<const geometry::DistanceField> field;  ///< the static scene
   std::shared_ptr<const MeshCertifier> certifier;
   CertifyScene certify;
+  /// The learned models of the robot's cables (cable_models.hpp; the server's
+  /// RobotCatalog::cableModels, WorkspaceOptions::cables), or null when it has none: the
+  /// optimizer's cable term keeps them clear (GpmpOptions::cable).
+  std::shared_ptr<const cable::CableModels> cables;
 };
 
 /// Plans from `start` to the goals (groups left out stay where they are).
-/// @throws std::invalid_argument for an unknown group, wrong sizes or an incomplete scene.
+/// @throws std::invalid_argument for an unknown group, wrong sizes, an incomplete scene, or
+///   options.require_cable with options.gpmp.cable and a scene without cable models.
 PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals,
                       const PlanOptions& options = {});

@@ -50,6 +50,9 @@ struct WorkspaceOptions {
   /// and checks every link mesh: the costly part of a workspace without a field); built when
   /// null. @pre built for the workspace's robot.
   std::shared_ptr<const MeshCertifier> certifier;
+  /// The robot's learned cable models (cable::findCableModels; null: none), handed to every
+  /// motion scene (MotionScene::cables). @pre of the workspace's robot.
+  std::shared_ptr<const cable::CableModels> cables;
 };
 
 /// Thread-safety: the const members may be called from any number of threads at once (the server
@@ -71,6 +74,8 @@ class Workspace {
   const robot::RobotModel& robot() const { return *robot_; }
   const geometry::DistanceField& field() const { return *field_; }
   const std::shared_ptr<const geometry::DistanceField>& sharedField() const { return field_; }
+  /// The robot's cable models (WorkspaceOptions::cables), or null.
+  const std::shared_ptr<const cable::CableModels>& cables() const { return options_.cables; }
   double fieldBuildMs() const { return field_build_ms_; }
   bool hasObject(const std::string& id) const { return objects_.count(id) != 0; }
   const WorkspaceObject& object(const std::string& id) const;
