@@ -1,12 +1,15 @@
 // No evaluation allocates: every factor of a trajectory chain (GP prior, state prior, obstacle
-// and self-collision costs unary and interpolated, joint and velocity limits), evaluated with a
+// and self-collision costs and the cable cost unary and interpolated, joint and velocity limits),
+// evaluated with a
 // solver's buffers and a workspace from the graph's factory, errors and Jacobians and zero
 // regions, with the global operator new counting inside the measured region.
 
+#include "cast/costs/cable_cost.hpp"
 #include "cast/costs/collision_costs.hpp"
 #include "cast/costs/cost_factors.hpp"
 #include "cast/gp/gp_prior.hpp"
 #include "cast/graph/factor_graph.hpp"
+#include "support/cable_fixture.hpp"
 #include "support/collision_fixture.hpp"
 #include "support/meshes.hpp"
 
@@ -31,8 +34,12 @@ void* operator new(std::size_t size) {
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
 
 namespace cast::costs {
 namespace {
@@ -49,9 +56,13 @@ TEST(CostFactors, EvaluationsWithAWorkspaceAllocateNothing) {
   auto obstacle = std::make_shared<const ObstacleCost>(model, field, 0.10);
   auto self = std::make_shared<const SelfCollisionCost>(model, 0.05);
   auto limits = std::make_shared<const JointLimitCost>(model->robot(), 0.0);
+  // Robot1's cable hangs beside its forearm over the box: a wide margin makes its hinges active.
+  const auto cables = testing::barLabCableModels();
+  auto cable = std::make_shared<const CableCost>(model, field, cables, 1.0, 0.05);
+  auto cable_free = std::make_shared<const CableCost>(model, field, cables, 0.0, 0.0);
 
   graph::FactorGraph graph;
-  graph.setWorkspaceFactory(workspaceFactory(model));
+  graph.setWorkspaceFactory(workspaceFactory(model, cables));
   graph.addVariable(2 * dof);
   graph.addVariable(2 * dof);
   const auto at = gp::GpInterpolation::at(0.1, 0.25);
@@ -59,7 +70,8 @@ TEST(CostFactors, EvaluationsWithAWorkspaceAllocateNothing) {
                                                    graph::NoiseModel::isotropic(2 * dof, 1e-4)));
   graph.add(std::make_shared<gp::GpPriorFactor>(0, 1, Eigen::VectorXd::Ones(dof), 0.25));
   for (const std::shared_ptr<const ConfigurationCost>& cost :
-       std::initializer_list<std::shared_ptr<const ConfigurationCost>>{obstacle, self, limits}) {
+       std::initializer_list<std::shared_ptr<const ConfigurationCost>>{obstacle, self, limits,
+                                                                       cable, cable_free}) {
     const auto noise = graph::NoiseModel::isotropic(cost->dim(), 0.02);
     graph.add(std::make_shared<UnaryCostFactor>(cost, 0, noise));
     graph.add(std::make_shared<InterpolatedCostFactor>(cost, 0, 1, at, noise));
@@ -83,6 +95,7 @@ TEST(CostFactors, EvaluationsWithAWorkspaceAllocateNothing) {
     weights.emplace_back(static_cast<Eigen::Index>(2 * dof * factor->keys().size()));
   }
   int active = 0, regions = 0;
+  int cable_active = 0, cable_regions = 0;   // factors 8, 9: the cable; 10, 11: cable_free
   for (int round = 0; round < 2; ++round) {  // the second from the workspace's cached kinematics
     allocations = 0;
     counting = true;
@@ -92,13 +105,18 @@ TEST(CostFactors, EvaluationsWithAWorkspaceAllocateNothing) {
       factor.evaluate(values, ef, nullptr, ctx);
       factor.evaluate(values, ef, &H[f], ctx);
       active += ef.norm() > 0.0;
-      regions += factor.zeroRegion(values, ctx, weights[f]);
+      if (f == 8 || f == 9) cable_active += ef.norm() > 0.0;
+      const bool region = factor.zeroRegion(values, ctx, weights[f]);
+      regions += region;
+      if (f == 10 || f == 11) cable_regions += region;
     }
     counting = false;
     EXPECT_EQ(allocations.load(), 0) << "round " << round;
   }
-  EXPECT_GT(active, 0);   // not a vacuous check: some costs are active...
-  EXPECT_GT(regions, 0);  // ...and some have zero regions
+  EXPECT_GT(active, 0);         // not a vacuous check: some costs are active...
+  EXPECT_GT(regions, 0);        // ...and some have zero regions
+  EXPECT_EQ(cable_active, 4);   // the cable's Jacobians were computed (both rounds)
+  EXPECT_EQ(cable_regions, 4);  // and its zero regions
 }
 
 }  // namespace

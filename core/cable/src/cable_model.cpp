@@ -3,6 +3,10 @@
 #include "cast/cable/cable_dataset.hpp"
 #include "text_file.hpp"
 
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -61,6 +65,18 @@ CableModel::CableModel(std::string robot, std::string cable, std::vector<std::st
     }
   }
   scale_ = 2.0 / (upper_ - lower_).array();
+  for (const Mlp& network : branches_) {
+    double bound = 1.0;
+    for (const MlpLayer& layer : network.layers()) {
+      const Eigen::MatrixXd& W = layer.weights;
+      const Eigen::MatrixXd gram = W.rows() < W.cols() ? Eigen::MatrixXd(W * W.transpose())
+                                                       : Eigen::MatrixXd(W.transpose() * W);
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(gram, Eigen::EigenvaluesOnly);
+      // The largest singular value, rounded up past the solver's round-off.
+      bound *= std::sqrt(std::max(eigen.eigenvalues().maxCoeff(), 0.0)) * (1.0 + 1e-9) + 1e-12;
+    }
+    lipschitz_.push_back(bound);
+  }
 }
 
 Eigen::VectorXd CableModel::scaled(const Eigen::Ref<const Eigen::VectorXd>& inputs) const {
@@ -241,7 +257,8 @@ std::shared_ptr<const CableModels> findCableModels(const robot::RobotModel& robo
   if (present.empty()) return nullptr;
   if (!missing.empty()) {
     throw CableFileError("cable model " + missing.string() + " is missing while " +
-                         present.string() + " exists: the planner needs every curve cable's "
+                         present.string() +
+                         " exists: the planner needs every curve cable's "
                          "model or none");
   }
   return std::make_shared<const CableModels>(loadCableModels(robot, dir));

@@ -1,5 +1,7 @@
 #include "cast/costs/collision_costs.hpp"
 
+#include "hinge_rows.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -8,23 +10,7 @@
 
 namespace cast::costs {
 
-namespace {
-
-// Finishes a grouped residual: e = sqrt(sum h^2), J row = sum(h grad h) / e.
-void finishRow(Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J, Eigen::Index row,
-               double sum_squares) {
-  const double value = std::sqrt(sum_squares);
-  e[row] = value;
-  if (J != nullptr) {
-    if (value > 0.0) {
-      J->row(row) /= value;
-    } else {
-      J->row(row).setZero();
-    }
-  }
-}
-
-}  // namespace
+using internal::finishRow;
 
 ObstacleCost::ObstacleCost(std::shared_ptr<const RobotCollisionModel> model,
                            std::shared_ptr<const geometry::DistanceField> field, double epsilon)

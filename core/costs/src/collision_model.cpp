@@ -1,5 +1,7 @@
 #include "cast/costs/collision_model.hpp"
 
+#include "cast/costs/cable_cost.hpp"
+
 #include <algorithm>
 #include <span>
 #include <stdexcept>
@@ -80,23 +82,39 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
     }
   }
   std::tie(bound_center_, bound_radius_) = boundingSpheres(link_count, all);
+  moving_ = std::move(moving_links);
+  for (std::size_t link = 0; link < link_count; ++link) {
+    link_spheres_.push_back({static_cast<int>(link), std::max(first[link], 0), count[link]});
+  }
   for (const auto& [a, b] : pairs) {
     if (count[a] == 0 || count[b] == 0) {
       throw std::invalid_argument("RobotCollisionModel: link pair (" + robot_->links()[a].name +
                                   ", " + robot_->links()[b].name + ") has a link without spheres");
     }
-    if (moving_links[a] || moving_links[b]) {
+    if (moving_[a] || moving_[b]) {
       pairs_.push_back({a, b, first[a], count[a], first[b], count[b]});
     }
   }
 }
 
-CostWorkspace::CostWorkspace(std::shared_ptr<const RobotCollisionModel> model)
+CostWorkspace::CostWorkspace(std::shared_ptr<const RobotCollisionModel> model,
+                             std::shared_ptr<const cable::CableModels> cables)
     : model_(std::move(model)),
       kinematics_{robot::KinematicsWorkspace(model_->robot()),
                   robot::PointKinematics(model_->points())},
       configuration_(model_->robot().dof()),
-      weights_(model_->robot().dof()) {}
+      weights_(model_->robot().dof()) {
+  if (cables) cable_ = std::make_unique<CableScratch>(model_->robot(), std::move(cables));
+}
+
+CostWorkspace::~CostWorkspace() = default;
+
+CableScratch& CostWorkspace::cable(const std::shared_ptr<const cable::CableModels>& cables) {
+  if (!cable_ || cable_->cables() != cables) {
+    cable_ = std::make_unique<CableScratch>(model_->robot(), cables);
+  }
+  return *cable_;
+}
 
 const CostWorkspace::Kinematics& CostWorkspace::at(const RobotCollisionModel& model,
                                                    const Eigen::Ref<const Eigen::VectorXd>& q,
@@ -129,9 +147,11 @@ CostWorkspace& CostWorkspace::of(graph::Workspace* workspace,
 }
 
 std::function<std::unique_ptr<graph::Workspace>()> workspaceFactory(
-    std::shared_ptr<const RobotCollisionModel> model) {
-  return [model = std::move(model)]() -> std::unique_ptr<graph::Workspace> {
-    return std::make_unique<CostWorkspace>(model);
+    std::shared_ptr<const RobotCollisionModel> model,
+    std::shared_ptr<const cable::CableModels> cables) {
+  return [model = std::move(model),
+          cables = std::move(cables)]() -> std::unique_ptr<graph::Workspace> {
+    return std::make_unique<CostWorkspace>(model, cables);
   };
 }
 

@@ -18,6 +18,7 @@ std::unique_ptr<CostTermFactors> buildObstacleTerm(const CostTermSetup& setup);
 std::unique_ptr<CostTermFactors> buildSelfCollisionTerm(const CostTermSetup& setup);
 std::unique_ptr<CostTermFactors> buildJointLimitTerm(const CostTermSetup& setup);
 std::unique_ptr<CostTermFactors> buildVelocityLimitTerm(const CostTermSetup& setup);
+std::unique_ptr<CostTermFactors> buildCableTerm(const CostTermSetup& setup);
 
 const std::vector<CostTerm>& costTerms() {
   // The order is the graph's at every place (support state, interpolated point): keep it, or the
@@ -33,6 +34,10 @@ const std::vector<CostTerm>& costTerms() {
       {"limits", 1e-3, 1.0, "joint position limit hinges at support states", buildJointLimitTerm},
       {"velocity", 1e-2, 1.0, "joint velocity limit hinges at support states",
        buildVelocityLimitTerm},
+      {"cable", 0.02, 0.5,
+       "hinges of the learned cable curves' points against the distance field and the other "
+       "arm's spheres (support states and interpolated points)",
+       buildCableTerm},
   };
   return terms;
 }

@@ -223,7 +223,8 @@ GpmpGraph buildGpmpGraph(const GpmpProblem& problem, const GpmpOptions& options)
   out.interpolation =
       interpolationFor(motions, options.interpolation_spacing_m, options.interpolation);
   out.threads = threadCount(options.threads);
-  out.graph.setWorkspaceFactory(costs::workspaceFactory(problem.robot));
+  out.graph.setWorkspaceFactory(
+      costs::workspaceFactory(problem.robot, options.cable ? problem.cables : nullptr));
   for (int i = 0; i < n; ++i) out.graph.addVariable(2 * problem.robot->robot().dof());
   addChain(problem, options, out.interpolation, terms, out);
   const std::vector<CostTerm>& list = costTerms();

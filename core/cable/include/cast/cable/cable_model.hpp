@@ -67,6 +67,12 @@ class CableModel {
   int branches() const { return static_cast<int>(branches_.size()); }
   const Mlp& network(int branch) const { return branches_[static_cast<std::size_t>(branch)]; }
   const CableModelFigures& figures() const { return figures_; }
+  /// A Lipschitz bound of `branch`'s residuals in its scaled inputs: |rho(u') - rho(u)| <=
+  /// L |u' - u| (2-norms) for all u, u'; the product of its layers' spectral norms (tanh is
+  /// 1-Lipschitz). The cable cost's zero regions use it.
+  double lipschitzBound(int branch) const {
+    return lipschitz_[static_cast<std::size_t>(branch)];
+  }
 
   /// The inputs as the network sees them: 2 (v - lower) / (upper - lower) - 1.
   Eigen::VectorXd scaled(const Eigen::Ref<const Eigen::VectorXd>& inputs) const;
@@ -87,6 +93,7 @@ class CableModel {
   Eigen::VectorXd scale_;  // 2 / (upper - lower)
   ChebyshevBasis basis_;
   std::vector<Mlp> branches_;
+  std::vector<double> lipschitz_;  // per branch
   CableModelFigures figures_;
 };
 

@@ -4,6 +4,7 @@
 // face obstacles, the self-collision link pairs with their sphere ranges, and a bounding sphere
 // per link for the broad phase. Per-thread working memory lives in a CostWorkspace.
 
+#include "cast/cable/cable_models.hpp"
 #include "cast/graph/factor.hpp"
 #include "cast/robot/kinematics.hpp"
 #include "cast/robot/motion_bounds.hpp"
@@ -18,6 +19,8 @@
 #include <vector>
 
 namespace cast::costs {
+
+class CableScratch;  // cable_cost.hpp
 
 class RobotCollisionModel {
  public:
@@ -44,6 +47,12 @@ class RobotCollisionModel {
     int link, first, count;
   };
   const std::vector<LinkSpheres>& obstacleLinks() const { return obstacle_links_; }
+  /// Every sphere of `link` (moving or not): [first, first + count), count 0 for none.
+  const LinkSpheres& linkSpheres(int link) const {
+    return link_spheres_[static_cast<std::size_t>(link)];
+  }
+  /// Whether `link` moves in this model's motion (the constructor's moving_links).
+  bool moving(int link) const { return moving_[static_cast<std::size_t>(link)]; }
 
   struct LinkPair {
     int link_a, link_b;
@@ -65,6 +74,8 @@ class RobotCollisionModel {
   robot::PointSet points_;
   std::vector<int> obstacle_spheres_;
   std::vector<LinkSpheres> obstacle_links_;
+  std::vector<LinkSpheres> link_spheres_;  // per link
+  std::vector<bool> moving_;               // per link
   std::vector<LinkPair> pairs_;
   std::vector<Eigen::Vector3d> bound_center_;
   std::vector<double> bound_radius_;
@@ -79,7 +90,13 @@ class RobotCollisionModel {
 /// interpolated factors. One thread uses it at a time.
 class CostWorkspace final : public graph::Workspace {
  public:
-  explicit CostWorkspace(std::shared_ptr<const RobotCollisionModel> model);
+  /// With `cables` (the cable cost's models), the cable cost's scratch is made here, sized and
+  /// warmed up: its evaluations allocate nothing.
+  explicit CostWorkspace(std::shared_ptr<const RobotCollisionModel> model,
+                         std::shared_ptr<const cable::CableModels> cables = nullptr);
+  ~CostWorkspace() override;
+  CostWorkspace(const CostWorkspace&) = delete;
+  CostWorkspace& operator=(const CostWorkspace&) = delete;
 
   struct Kinematics {
     robot::KinematicsWorkspace ws;
@@ -92,6 +109,9 @@ class CostWorkspace final : public graph::Workspace {
   /// Scratch of dof() entries for a configuration and for zero-region weights.
   Eigen::VectorXd& configuration() { return configuration_; }
   Eigen::VectorXd& weights() { return weights_; }
+  /// The cable cost's scratch for `cables` (made on first use when the workspace was made for
+  /// other cables or none: that use allocates).
+  CableScratch& cable(const std::shared_ptr<const cable::CableModels>& cables);
 
   /// `workspace` as a CostWorkspace for `model`, or `local` (made for `model` on first use) when
   /// the evaluation has none (a factor evaluated on its own, in a test or a report).
@@ -108,10 +128,13 @@ class CostWorkspace final : public graph::Workspace {
   bool jacobians_ = false;  // kinematics_.points.J_WQ_compact holds the Jacobians at q_
   Eigen::VectorXd configuration_;
   Eigen::VectorXd weights_;
+  std::unique_ptr<CableScratch> cable_;
 };
 
-/// The factory a graph of cost factors of `model` makes its workspaces with.
+/// The factory a graph of cost factors of `model` (and of a CableCost of `cables`, when given)
+/// makes its workspaces with.
 std::function<std::unique_ptr<graph::Workspace>()> workspaceFactory(
-    std::shared_ptr<const RobotCollisionModel> model);
+    std::shared_ptr<const RobotCollisionModel> model,
+    std::shared_ptr<const cable::CableModels> cables = nullptr);
 
 }  // namespace cast::costs
