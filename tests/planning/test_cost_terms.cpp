@@ -5,6 +5,7 @@
 
 #include "cast/planning/cost_terms.hpp"
 #include "cast/planning/gpmp.hpp"
+#include "support/cable_fixture.hpp"
 #include "support/collision_fixture.hpp"
 #include "support/gpmp_fixtures.hpp"
 #include "support/meshes.hpp"
@@ -63,6 +64,43 @@ TEST(CostTerms, TheGraphHoldsTheListedTermsWithTheirSigmas) {
   EXPECT_NEAR(report.total(), built.graph.error(built.initial), 1e-9 * report.total());
   EXPECT_GT(report["obstacle"], 0.0);  // the straight line passes the box within the margin
   EXPECT_EQ(report["no_such_term"], 0.0);
+}
+
+// The cable term is in the graph only with cable models and the option on: at every support state
+// and interpolated point, with its sigma, its margins grown like the obstacle term's.
+TEST(CostTerms, TheCableTermNeedsModelsAndItsOption) {
+  GpmpProblem problem = boxOnTheLine();
+  GpmpOptions options;
+  auto count = [](const GpmpGraph& built, int* interpolated) {
+    int cable = 0;
+    *interpolated = 0;
+    for (std::size_t f = 0; f < built.term_of.size(); ++f) {
+      if (built.term_of[f] != "cable") continue;
+      ++cable;
+      *interpolated += built.graph.factors()[f]->keys().size() == 2;
+    }
+    return cable;
+  };
+  int interpolated = 0;
+  EXPECT_EQ(count(buildGpmpGraph(problem, options), &interpolated), 0);  // no models
+  problem.cables = testing::barLabCableModels();
+  options.sigmas.set("cable", 0.01);
+  const GpmpGraph built = buildGpmpGraph(problem, options);
+  const int n = options.support_states;
+  EXPECT_EQ(count(built, &interpolated), n + (n - 1) * built.interpolation);
+  EXPECT_EQ(interpolated, (n - 1) * built.interpolation);
+  for (std::size_t f = 0; f < built.term_of.size(); ++f) {
+    if (built.term_of[f] != "cable") continue;
+    EXPECT_EQ(built.graph.factors()[f]->dim(), 2 * 2 * 10);  // 2 cables x 2 branches x 10 points
+    Eigen::MatrixXd one = Eigen::MatrixXd::Ones(built.graph.factors()[f]->dim(), 1);
+    built.graph.factors()[f]->noise().whiten(one);
+    EXPECT_DOUBLE_EQ(one(0, 0), 1.0 / 0.01);
+    break;
+  }
+  const CostReport report = built.terms(built.graph, built.initial);
+  EXPECT_NEAR(report.total(), built.graph.error(built.initial), 1e-9 * report.total());
+  options.cable = false;
+  EXPECT_EQ(count(buildGpmpGraph(problem, options), &interpolated), 0);
 }
 
 TEST(CostTerms, AttemptsScaleEachSigmaByItsTerm) {
