@@ -3,7 +3,8 @@
 // moves from over the rack to over the work table while robot2 waits, high or low. The benchmark
 // time is the whole optimizeTrajectory call (graph setup included, well under 1 ms). Reported per
 // run: time to convergence (the benchmark time) and, as counters, the median linearization and
-// linear-solve time of one LM iteration and the iteration count.
+// linear-solve time of one LM iteration and the iteration count; cable:1 with bar_lab's cable
+// models (the cable term), cable:0 without.
 
 #include "bench_transit.hpp"
 
@@ -22,7 +23,8 @@ double median(std::vector<double> v) {
 }
 
 void BM_OptimizeToConvergence(benchmark::State& state) {
-  const planning::GpmpProblem& p = bench::transitProblem(state.range(1) == 1);  // setup is not timed
+  // setup is not timed
+  const planning::GpmpProblem& p = bench::transitProblem(state.range(1) == 1, state.range(2) == 1);
   planning::GpmpOptions options;
   options.threads = static_cast<int>(state.range(0));
   std::vector<double> linearize, solve, iteration;
@@ -49,8 +51,8 @@ void BM_OptimizeToConvergence(benchmark::State& state) {
   state.counters["final_error"] = error;
 }
 BENCHMARK(BM_OptimizeToConvergence)
-    ->ArgNames({"threads", "low"})
-    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "low", "cable"})
+    ->ArgsProduct({{1, 2}, {0, 1}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 

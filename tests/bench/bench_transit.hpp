@@ -5,6 +5,7 @@
 
 #include "cast/api/json_parse.hpp"
 #include "cast/api/scene_json.hpp"
+#include "cast/cable/cable_model.hpp"
 #include "cast/planning/gpmp.hpp"
 #include "cast/robot/builtin_robots.hpp"
 #include "cast/robot/self_collision_pairs.hpp"
@@ -19,8 +20,9 @@ namespace cast::bench {
 
 // low = false: robot1's TCP at z 1.56 from over the rack to over the table (a free transit);
 // low = true: the same at z 1.16, grazing the members on the rack and the base on the table, so
-// obstacle costs are active along the way.
-inline const planning::GpmpProblem& transitProblem(bool low) {
+// obstacle costs are active along the way. cable = true: with bar_lab's committed cable models
+// (the cable term on).
+inline const planning::GpmpProblem& transitProblem(bool low, bool cable = false) {
   static const planning::GpmpProblem high_transit = [] {
     std::ifstream in(std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/scene.json");
     std::ostringstream text;
@@ -50,6 +52,13 @@ inline const planning::GpmpProblem& transitProblem(bool low) {
     out.goal[2] = 0.6;
     return out;
   }();
+  static const auto with_cables = [](planning::GpmpProblem out) {
+    out.cables = cable::findCableModels(out.robot->robot(), robot::builtinRobotsDir() / "bar_lab");
+    return out;
+  };
+  static const planning::GpmpProblem high_cable = with_cables(high_transit);
+  static const planning::GpmpProblem low_cable = with_cables(low_transit);
+  if (cable) return low ? low_cable : high_cable;
   return low ? low_transit : high_transit;
 }
 

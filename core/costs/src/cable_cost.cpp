@@ -157,8 +157,7 @@ CableCost::CableCost(std::shared_ptr<const RobotCollisionModel> model,
 
 template <typename Visit>
 void CableCost::forEachPoint(const CostWorkspace::Kinematics& kin, CableScratch& scratch,
-                             const Eigen::Ref<const Eigen::VectorXd>& q, bool jacobians,
-                             Visit&& visit) const {
+                             const Eigen::Ref<const Eigen::VectorXd>& q, Visit&& visit) const {
   const robot::RobotModel& robot = model_->robot();
   for (const Curve& curve : curves_) {
     const robot::Cable& c = robot.cables()[static_cast<std::size_t>(curve.index)];
@@ -167,16 +166,11 @@ void CableCost::forEachPoint(const CostWorkspace::Kinematics& kin, CableScratch&
     const Eigen::Vector3d p_A = kin.ws.X_WL(c.link_a) * c.p_a;
     const Eigen::Vector3d p_B = kin.ws.X_WL(c.link_b) * c.p_b;
     const Eigen::Matrix3d R_WF = kin.ws.X_WL(c.frame_link).linear();
-    if (jacobians) {
-      robot::pointJacobian(robot, kin.ws, c.link_a, c.p_a, scratch.J_A);
-      robot::pointJacobian(robot, kin.ws, c.link_b, c.p_b, scratch.J_B);
-      robot::frameJacobian(robot, kin.ws, c.frame_link, scratch.J_F);
-    }
     for (std::size_t k = 0; k < c.inputs.size(); ++k) {
       per.inputs[static_cast<Eigen::Index>(k)] = q[c.inputs[k]];
     }
     for (int b = 0; b < m.branches(); ++b) {
-      m.residuals(b, per.inputs, per.rho, jacobians ? &per.drho : nullptr, per.mlp);
+      m.residuals(b, per.inputs, per.rho, nullptr, per.mlp);
       for (int k = 0; k < samples_; ++k) {
         Eigen::Vector3d v = Eigen::Vector3d::Zero();
         for (Eigen::Index j = 0; j < curve.w.cols(); ++j) {
@@ -184,7 +178,7 @@ void CableCost::forEachPoint(const CostWorkspace::Kinematics& kin, CableScratch&
         }
         const double s = s_[k];
         const Eigen::Vector3d x = (1.0 - s) * p_A + s * p_B + R_WF * v;
-        visit(curve, c, per, k, x, v, R_WF);
+        visit(curve, c, per, b, k, x, v, R_WF);
       }
     }
   }
@@ -202,14 +196,29 @@ void CableCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e
   if (J != nullptr) J->setZero();
   Eigen::Index row = 0;
   Eigen::Vector3d gradient;
+  // The attachments' and the frame's Jacobians (per curve) and the network's (per branch) only
+  // where a hinge is active: most points of most evaluations are clear.
+  int frame_jacobians = -1;  // the curve whose J_A, J_B, J_F the scratch holds
+  for (CableScratch::PerCable& per : scratch.per_cable_) per.drho_branch = -1;
   forEachPoint(
-      kin, scratch, q, J != nullptr,
-      [&](const Curve& curve, const robot::Cable& c, const CableScratch::PerCable& per, int k,
+      kin, scratch, q,
+      [&](const Curve& curve, const robot::Cable& c, CableScratch::PerCable& per, int b, int k,
           const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen::Matrix3d& R_WF) {
         // dx/dq over the curve's columns, when a hinge of this point needs it.
         bool have_jacobian = false;
         auto dx = [&]() -> const Eigen::Matrix3Xd& {
           if (have_jacobian) return scratch.J_x;
+          if (frame_jacobians != curve.index) {
+            robot::pointJacobian(robot, kin.ws, c.link_a, c.p_a, scratch.J_A);
+            robot::pointJacobian(robot, kin.ws, c.link_b, c.p_b, scratch.J_B);
+            robot::frameJacobian(robot, kin.ws, c.frame_link, scratch.J_F);
+            frame_jacobians = curve.index;
+          }
+          if (per.drho_branch != b) {  // the same rho, now with d rho / d u
+            (*cables_)[static_cast<std::size_t>(curve.index)]->residuals(b, per.inputs, per.rho,
+                                                                         &per.drho, per.mlp);
+            per.drho_branch = b;
+          }
           const double s = s_[k];
           const Eigen::Vector3d Rv = R_WF * v;
           for (int col : curve.columns) {
@@ -290,31 +299,32 @@ bool CableCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace
     return true;
   };
   bool ok = true;
-  forEachPoint(kin, scratch, q, false,
-               [&](const Curve& curve, const robot::Cable& c, const CableScratch::PerCable&, int,
-                   const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen::Matrix3d&) {
-                 if (&curve != current) {
-                   ok = ok && close();
-                   current = &curve;
-                   free = std::numeric_limits<double>::infinity();
-                   v_max = 0.0;
-                 }
-                 v_max = std::max(v_max, v.norm());
-                 if (curve.field) {
-                   free = std::min(free, field_->freeRadius(x, c.radius_m + epsilon_ + bound));
-                 }
-                 for (int link : curve.other_links) {
-                   const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
-                   const double lower =
-                       (x - centre).norm() - model_->boundRadius(link) - c.radius_m - epsilon_self_;
-                   if (lower >= free) continue;  // the bounding sphere's gap does not limit
-                   const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
-                   for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
-                     free = std::min(free, (x - kin.points.p_WQ.col(t)).norm() - model_->radius(t) -
-                                               c.radius_m - epsilon_self_);
-                   }
-                 }
-               });
+  forEachPoint(
+      kin, scratch, q,
+      [&](const Curve& curve, const robot::Cable& c, const CableScratch::PerCable&, int, int,
+          const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen::Matrix3d&) {
+        if (&curve != current) {
+          ok = ok && close();
+          current = &curve;
+          free = std::numeric_limits<double>::infinity();
+          v_max = 0.0;
+        }
+        v_max = std::max(v_max, v.norm());
+        if (curve.field) {
+          free = std::min(free, field_->freeRadius(x, c.radius_m + epsilon_ + bound));
+        }
+        for (int link : curve.other_links) {
+          const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
+          const double lower =
+              (x - centre).norm() - model_->boundRadius(link) - c.radius_m - epsilon_self_;
+          if (lower >= free) continue;  // the bounding sphere's gap does not limit
+          const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
+          for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
+            free = std::min(free, (x - kin.points.p_WQ.col(t)).norm() - model_->radius(t) -
+                                      c.radius_m - epsilon_self_);
+          }
+        }
+      });
   ok = ok && close();
   if (!ok) return false;
   weights *= 1.0 + 1e-9;  // a move onto the boundary does not cross it by round-off
@@ -326,9 +336,9 @@ double CableCost::clearance(const Eigen::Ref<const Eigen::VectorXd>& q) const {
   const CostWorkspace::Kinematics& kin = costs.at(*model_, q, false);
   const double bound = field_->interpolationBound();
   double clearance = std::numeric_limits<double>::infinity();
-  forEachPoint(kin, costs.cable(cables_), q, false,
+  forEachPoint(kin, costs.cable(cables_), q,
                [&](const Curve& curve, const robot::Cable& c, const CableScratch::PerCable&, int,
-                   const Eigen::Vector3d& x, const Eigen::Vector3d&, const Eigen::Matrix3d&) {
+                   int, const Eigen::Vector3d& x, const Eigen::Vector3d&, const Eigen::Matrix3d&) {
                  if (curve.field) {
                    clearance = std::min(clearance, field_->distance(x) - bound - c.radius_m);
                  }

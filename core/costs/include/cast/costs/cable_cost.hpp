@@ -61,6 +61,7 @@ class CableScratch {
     Eigen::VectorXd inputs;  // the cable's input joint values
     Eigen::VectorXd rho;     // 3 (N - 2)
     Eigen::MatrixXd drho;    // 3 (N - 2) x inputs
+    int drho_branch = -1;    // the branch drho is of in this evaluation (-1: none)
   };
   std::shared_ptr<const cable::CableModels> cables_;
   std::vector<PerCable> per_cable_;  // per RobotModel::cables() entry (empty for none)
@@ -114,14 +115,12 @@ class CableCost final : public ConfigurationCost {
     Eigen::VectorXd network_reach;  // per joint: Lambda L scale_j (the largest over branches)
     Eigen::VectorXd other_reach;    // per joint: the largest motion term of the other links
   };
-  // Calls visit(curve, cable, per-cable scratch, k, x, v, R_WF) for every sample point k of
-  // every branch, in row order, at the kinematics in `kin`; x the point in the world,
-  // v = sum_j w_j rho_j in F. With `jacobians` the scratch holds d rho / d u of the branch and
-  // J_A, J_B, J_F of the curve during the visit.
+  // Calls visit(curve, cable, per-cable scratch, branch, k, x, v, R_WF) for every sample point k
+  // of every branch, in row order, at the kinematics in `kin`; x the point in the world,
+  // v = sum_j w_j rho_j in F; the scratch holds the branch's rho (no Jacobians) during the visit.
   template <typename Visit>
   void forEachPoint(const CostWorkspace::Kinematics& kin, CableScratch& scratch,
-                    const Eigen::Ref<const Eigen::VectorXd>& q, bool jacobians,
-                    Visit&& visit) const;
+                    const Eigen::Ref<const Eigen::VectorXd>& q, Visit&& visit) const;
 
   std::shared_ptr<const RobotCollisionModel> model_;
   std::shared_ptr<const geometry::DistanceField> field_;
