@@ -56,8 +56,8 @@ TEST(CostTerms, TheGraphHoldsTheListedTermsWithTheirSigmas) {
       EXPECT_DOUBLE_EQ(one(0, 0), 1.0 / 0.005);
     }
   }
-  EXPECT_EQ(seen, (std::set<std::string>{"ends", "prior", "obstacle", "self", "limits",
-                                         "velocity"}));
+  EXPECT_EQ(seen,
+            (std::set<std::string>{"ends", "prior", "obstacle", "self", "limits", "velocity"}));
   EXPECT_EQ(per_state, 2 * n);  // the limit terms: one factor each per support state
   // The report sums to the graph's error and names what the graph holds.
   const CostReport report = built.terms(built.graph, built.initial);

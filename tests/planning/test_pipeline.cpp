@@ -1,6 +1,7 @@
 // The whole motion pipeline on bar_lab: IK -> RRT-Connect -> GPMP -> timing -> mesh
 // certification, and each failure status.
 
+#include "cast/cable/cable_model.hpp"
 #include "cast/planning/pipeline.hpp"
 #include "support/meshes.hpp"
 #include "support/workspace_fixture.hpp"
@@ -55,6 +56,34 @@ TEST(Pipeline, PlansACertifiedTimedMotionToAConfiguration) {
     EXPECT_NE(w.find("below the target"), std::string::npos) << w;
   }
   EXPECT_GT(result.timing.total_ms, 0.0);
+}
+
+// With bar_lab's committed cable models the cable term is in the plan (and keeps its cables
+// clear: its final cost is reported); asking for it explicitly without models is refused, naming
+// the option.
+TEST(Pipeline, TheCableTermIsOnWithModelsAndAnExplicitOneNeedsThem) {
+  MotionScene scene = robot1Scene();
+  const Eigen::VectorXd start = startConfiguration();
+  Eigen::VectorXd robot1 = start.head(9);
+  robot1[0] = 5.5;
+  PlanOptions options;
+  options.require_cable = true;
+  try {
+    planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}}, options);
+    FAIL() << "planned the cable term without cable models";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "cable: robot 'bar_lab' has no cable models, so its cables cannot be kept clear; "
+              "omit cable or set it to false");
+  }
+  scene.cables =
+      cable::findCableModels(scene.robot->robot(), robot::builtinRobotsDir() / "bar_lab");
+  ASSERT_TRUE(scene.cables);
+  const PlanResult result =
+      planMotion(scene, start, {{"robot1", GroupGoal::toConfiguration(robot1)}}, options);
+  ASSERT_EQ(result.status, PlanStatus::kSucceeded) << result.message;
+  EXPECT_EQ(result.final_costs.byTerm().count("cable"), 1u);
+  EXPECT_LT(result.final_costs["cable"], 1e-6);
 }
 
 TEST(Pipeline, PlansToAToolFrameByIk) {
