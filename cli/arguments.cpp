@@ -71,8 +71,8 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(
 std::shared_ptr<const cable::CableModels> cableModelsArgument(const std::string& robot,
                                                               const robot::RobotModel& model) {
   const bool file = robot.ends_with(".urdf") || robot.find('/') != std::string::npos;
-  const std::filesystem::path dir = file ? std::filesystem::path(robot).parent_path()
-                                         : robot::builtinRobotsDir() / robot;
+  const std::filesystem::path dir =
+      file ? std::filesystem::path(robot).parent_path() : robot::builtinRobotsDir() / robot;
   try {
     return cable::findCableModels(model, dir);
   } catch (const cable::CableFileError& e) {
