@@ -258,6 +258,7 @@ struct HttpServer::Impl {
   PlanService plans;
   ExecutionService executions{store, plans};
   std::atomic<int> event_streams{0};
+  std::atomic<bool> served{false};  // serve() has returned
 
   std::filesystem::path viewerDirectory() const {
     return options.viewer_dir.empty() ? std::filesystem::path(CAST_VIEWER_DIR)
@@ -654,6 +655,7 @@ int HttpServer::bind() {
 
 void HttpServer::serve() {
   impl_->http.listen_after_bind();
+  impl_->served = true;
 }
 
 void HttpServer::stop() {
@@ -662,6 +664,13 @@ void HttpServer::stop() {
   impl_->plans.cancelAll();
   impl_->scenes.stop();
   impl_->http.shutdown();
+  // cpp-httplib's stop() does nothing before its listen loop has marked itself running, so a
+  // signal right after start-up left serve() accepting for ever (seen as a hung test): the
+  // listening socket's stop is repeated until serve() has returned.
+  while (!impl_->served) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    impl_->http.stop();
+  }
 }
 
 }  // namespace cast::server

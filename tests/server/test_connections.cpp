@@ -137,6 +137,15 @@ TEST(Connections, EventStreamsAreCappedAndFreedWhenTheClientLeaves) {
   EXPECT_EQ(cancelled->status, 200) << cancelled->body;
 }
 
+TEST(Connections, AStopRightAfterStartUpEndsTheServer) {
+  // SIGTERM as soon as the port is announced, before the listen loop may have started: the
+  // server must still stop (it used to keep accepting, and this test hung).
+  for (int k = 0; k < 20; ++k) {
+    ServerProcess server({});
+    EXPECT_EQ(server.stop(), 0) << "start " << k;
+  }
+}
+
 TEST(Connections, TheListenBacklogIsNotFive) {
   ServerProcess server({});
   const std::string command = "ss -ltnH 'sport = :" + std::to_string(server.port()) + "'";

@@ -26,7 +26,8 @@ class HttpServer {
   void serve();
 
   /// Cancels the planning jobs, stops accepting and makes serve() return; safe to call from
-  /// another thread.
+  /// another thread. Returns once serve() has returned. @pre serve() runs or is about to (on a
+  /// thread already started).
   void stop();
 
  private:
