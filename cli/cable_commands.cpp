@@ -169,6 +169,9 @@ int runCableTrain(std::span<const std::string> args) {
   if (options.max_epochs < 1 || options.max_epochs > 1'000'000) {
     throw UsageError("--epochs: expected 1..1000000");
   }
+  if (options.patience < 1 || options.patience > 1'000'000) {
+    throw UsageError("--patience: expected 1..1000000");
+  }
   const std::filesystem::path out = arguments.value("out").value_or(
       (robot::builtinRobotsDir() / data.robot / (data.cable + ".cable")).string());
 

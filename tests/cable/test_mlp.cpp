@@ -1,5 +1,6 @@
 // The network and its trainer: the Jacobian against central differences, batched against single
-// evaluation, training that recovers a smooth function, determinism for a seed, typed errors.
+// evaluation, training that recovers a smooth function, the default schedule leaving the mean
+// predictor's plateau, determinism for a seed, typed errors.
 
 #include "cast/cable/mlp.hpp"
 #include "cast/cable/mlp_training.hpp"
@@ -102,6 +103,53 @@ TEST(MlpTraining, RecoversASmoothFunction) {
   EXPECT_LT(loss, 1e-3 * variance) << "test loss " << loss << " against the variance " << variance;
   EXPECT_GE(result.best_epoch, 1);
   EXPECT_LE(result.best_epoch, result.epochs);
+}
+
+// y = x0 x1 x2 x3 on [-1, 1]^4: zero mean and no term of lower order, so a network starts on the
+// mean predictor's plateau and stays there for a few hundred epochs before it learns the product.
+TrainingSet productSet(int samples, std::uint64_t seed) {
+  SplitMix64 rng(seed);
+  TrainingSet set{Eigen::MatrixXd(4, samples), Eigen::MatrixXd(1, samples)};
+  for (int k = 0; k < samples; ++k) {
+    for (int i = 0; i < 4; ++i) set.inputs(i, k) = 2.0 * rng.uniform() - 1.0;
+    set.targets(0, k) = set.inputs.col(k).prod();
+  }
+  return set;
+}
+
+// The schedule this replaced (halve every patience / 4 epochs without a better validation loss,
+// stop at patience from the same count) stopped all three on the plateau, at 1.02-1.07 times the
+// variance (docs/cable.md, "The trainer's schedule").
+TEST(MlpTraining, DefaultScheduleLeavesTheMeanPredictorsPlateau) {
+  const TrainingSet train = productSet(512, 1), validation = productSet(128, 2),
+                    test = productSet(128, 3);
+  const Eigen::MatrixXd metric = Eigen::MatrixXd::Identity(1, 1);
+  const double variance =
+      metricLoss(Mlp({{Eigen::MatrixXd::Zero(1, 4), test.targets.rowwise().mean()}}), test, metric);
+  for (std::uint64_t seed : {1, 2, 3}) {
+    TrainingOptions options;
+    options.hidden = {16};
+    options.seed = seed;
+    const TrainingResult result = trainMlp(train, validation, metric, options);
+    const double loss = metricLoss(result.network, test, metric);
+    EXPECT_LT(loss, 0.1 * variance) << "seed " << seed << ": test loss " << loss
+                                    << " against the variance " << variance << " after "
+                                    << result.epochs << " epochs (best " << result.best_epoch
+                                    << ")";
+  }
+}
+
+TEST(MlpTraining, RejectsAFloorAboveTheRate) {
+  const TrainingSet set = smoothSet(10, 1);
+  TrainingOptions options;
+  options.min_learning_rate = 2.0 * options.learning_rate;
+  try {
+    trainMlp(set, set, Eigen::MatrixXd::Identity(2, 2), options);
+    FAIL() << "accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_STREQ(error.what(),
+                 "min_learning_rate must be positive and at most learning_rate, got 0.006000");
+  }
 }
 
 TEST(MlpTraining, IsDeterministicForASeed) {

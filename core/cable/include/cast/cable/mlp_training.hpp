@@ -4,8 +4,20 @@
 //   loss = mean over samples of (f(x) - y)^T M (f(x) - y).
 // With M = G (x) I_3, G = W^T W / n for the Chebyshev weights W at the chain's n points, the loss
 // is the mean squared distance of points along the cable, the figure the ablation reports.
-// Early stopping on a validation set keeps the best weights; the learning rate halves when the
-// validation loss has not improved for `patience / 4` epochs.
+//
+// When to lower the rate and stop (docs/cable.md, "The trainer's schedule", has the measurements):
+//  - the weights kept are those of the epoch with the lowest validation loss (strict '<');
+//  - warm-up: for the first `warmup_epochs` nothing is counted. A network can sit near the mean
+//    predictor for hundreds of epochs at the full rate before it leaves that plateau, and the
+//    validation loss of its first epochs is often lower than the plateau's by noise alone;
+//  - per-rate patience: after the warm-up, `patience` epochs in a row without a better
+//    validation loss halve the rate, and the count starts again at the new rate (an improvement
+//    also restarts it), so every rate gets `patience` epochs of its own;
+//  - the rate never halves below `min_learning_rate`: a stall at the smallest rate stops
+//    training, as does `max_epochs`.
+// The rule this replaced counted halvings and stopping from one counter (halve every
+// patience / 4 epochs without a better loss, stop at patience): it halved through the mean
+// predictor's plateau and stopped there.
 // Deterministic for a seed: weight initialization (Glorot uniform) and shuffling use our own
 // generator arithmetic, not the standard distributions, so results agree across libraries.
 
@@ -22,9 +34,11 @@ namespace cast::cable {
 struct TrainingOptions {
   std::vector<int> hidden = {64, 64};
   int batch = 64;
-  double learning_rate = 3e-3;
-  int max_epochs = 1500;
-  int patience = 120;  ///< epochs without a better validation loss before stopping
+  double learning_rate = 3e-3;      ///< Adam's step size at the start
+  double min_learning_rate = 1e-4;  ///< the rate halves while it stays at or above this
+  int warmup_epochs = 500;          ///< epochs before the patience counts
+  int patience = 100;  ///< epochs at one rate without a better validation loss before it halves
+  int max_epochs = 5000;
   std::uint64_t seed = 1;
 };
 
@@ -38,6 +52,7 @@ struct TrainingProgress {
   double train_loss = 0.0;
   double validation_loss = 0.0;
   double best_validation_loss = 0.0;
+  double learning_rate = 0.0;  ///< the rate the next epoch uses
 };
 
 struct TrainingResult {
@@ -45,6 +60,7 @@ struct TrainingResult {
   int epochs = 0;      ///< epochs run
   int best_epoch = 0;  ///< the epoch whose weights were kept
   double best_validation_loss = 0.0;
+  double final_learning_rate = 0.0;
 };
 
 /// Trains a network of `options.hidden` widths from train.inputs to train.targets.
