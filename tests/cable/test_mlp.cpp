@@ -65,6 +65,18 @@ TEST(Mlp, BatchedEvaluationEqualsSingle) {
   }
 }
 
+TEST(Mlp, TanhInPlaceMatchesTheStandardTanh) {
+  Eigen::MatrixXd x(1, 4003);
+  for (Eigen::Index k = 0; k < 4001; ++k) x(0, k) = -20.0 + 0.01 * static_cast<double>(k);
+  x(0, 4001) = 1e300;
+  x(0, 4002) = -1e300;
+  Eigen::MatrixXd y = x;
+  tanhInPlace(y);
+  for (Eigen::Index k = 0; k < x.cols(); ++k) {
+    EXPECT_NEAR(y(0, k), std::tanh(x(0, k)), 1e-15) << "at " << x(0, k);
+  }
+}
+
 TEST(Mlp, RejectsLayersThatDoNotChain) {
   std::vector<MlpLayer> layers = {{Eigen::MatrixXd::Ones(4, 5), Eigen::VectorXd::Zero(4)},
                                   {Eigen::MatrixXd::Ones(3, 6), Eigen::VectorXd::Zero(3)}};

@@ -1,9 +1,14 @@
 #include "cast/cable/mlp.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
 namespace cast::cable {
+
+void tanhInPlace(Eigen::Ref<Eigen::MatrixXd> values) {
+  values = 1.0 - 2.0 / ((2.0 * values.array()).exp() + 1.0);
+}
 
 Mlp::Mlp(std::vector<MlpLayer> layers) : layers_(std::move(layers)) {
   if (layers_.empty()) throw std::invalid_argument("a network needs at least one layer");
@@ -47,7 +52,8 @@ void Mlp::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen:
     } else {
       h.noalias() = layer.weights * *input;
     }
-    h = (h + layer.bias).array().tanh().matrix();
+    h += layer.bias;
+    tanhInPlace(h);
     if (jacobian != nullptr) {
       // d h_k / d x = diag(1 - h_k^2) W_k d h_k-1 / d x
       Eigen::MatrixXd& J = ws.jacobians[k];
@@ -79,14 +85,29 @@ void Mlp::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen:
 void Mlp::evaluateBatch(const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, MlpWorkspace& ws) const {
   const std::size_t hidden = layers_.size() - 1;
   ws.batch.resize(hidden);
-  for (std::size_t k = 0; k < hidden; ++k) {
-    Eigen::MatrixXd& H = ws.batch[k];
-    H.noalias() = layers_[k].weights * (k == 0 ? X : ws.batch[k - 1]);
-    H.colwise() += layers_[k].bias;
-    H = H.array().tanh().matrix();
+  Y.resize(outputs(), X.cols());
+  for (Eigen::Index start = 0; start < X.cols(); start += kBatchBlock) {
+    const Eigen::Index count = std::min(kBatchBlock, X.cols() - start);
+    const auto block = X.middleCols(start, count);
+    for (std::size_t k = 0; k < hidden; ++k) {
+      Eigen::MatrixXd& H = ws.batch[k];
+      H.resize(layers_[k].weights.rows(), count);
+      if (k == 0) {
+        H.noalias() = layers_[k].weights * block;
+      } else {
+        H.noalias() = layers_[k].weights * ws.batch[k - 1];
+      }
+      H.colwise() += layers_[k].bias;
+      tanhInPlace(H);
+    }
+    auto out = Y.middleCols(start, count);
+    if (hidden == 0) {
+      out.noalias() = layers_.back().weights * block;
+    } else {
+      out.noalias() = layers_.back().weights * ws.batch[hidden - 1];
+    }
+    out.colwise() += layers_.back().bias;
   }
-  Y.noalias() = layers_.back().weights * (hidden == 0 ? X : ws.batch[hidden - 1]);
-  Y.colwise() += layers_.back().bias;
 }
 
 }  // namespace cast::cable

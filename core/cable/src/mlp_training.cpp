@@ -142,7 +142,7 @@ class AdamEpochs {
     for (std::size_t k = 0; k < depth; ++k) {
       activation_[k].noalias() = layers_[k].weights * (k == 0 ? batch_in_ : activation_[k - 1]);
       activation_[k].colwise() += layers_[k].bias;
-      if (k + 1 < depth) activation_[k] = activation_[k].array().tanh().matrix();
+      if (k + 1 < depth) tanhInPlace(activation_[k]);
     }
     error_ = activation_[depth - 1] - batch_target_;
     delta_[depth - 1].noalias() = metric_ * error_;

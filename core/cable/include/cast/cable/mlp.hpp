@@ -21,6 +21,12 @@ struct MlpLayer {
 class Mlp;
 class CableModel;
 
+/// tanh of every coefficient, in place, as 1 - 2 / (exp(2 x) + 1): Eigen 3.4 evaluates tanh of
+/// doubles one coefficient at a time but exp in SIMD packets, and tanh took most of a batch's
+/// time. The absolute error is below 3e-16 (the relative error near 0 is larger); it saturates to
+/// +-1 where exp overflows or underflows, and NaN stays NaN. The network and its trainer use it.
+void tanhInPlace(Eigen::Ref<Eigen::MatrixXd> values);
+
 /// Per-thread memory of Mlp::evaluate (and CableModel::residuals); sized on first use, no
 /// allocation afterwards.
 class MlpWorkspace {
@@ -50,8 +56,12 @@ class Mlp {
   void evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y,
                 Eigen::MatrixXd* jacobian, MlpWorkspace& ws) const;
 
-  /// Y = f(X) column by column, X inputs x B, Y outputs x B (resized).
+  /// Y = f(X) column by column, X inputs x B, Y outputs x B (resized). Faster per column than
+  /// evaluate: blocks of kBatchBlock columns go through the layers as matrix products.
   void evaluateBatch(const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, MlpWorkspace& ws) const;
+
+  /// Columns per block of evaluateBatch: a block's activations (width x 128) stay in the cache.
+  static constexpr Eigen::Index kBatchBlock = 128;
 
  private:
   std::vector<MlpLayer> layers_;
