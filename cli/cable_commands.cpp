@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <sstream>
 
@@ -49,10 +50,37 @@ int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
                    "' (learned cables on: " + (known.empty() ? "none" : known) + ")");
 }
 
+// The seed paper's setting, for comparing with its Tables I and II: the housing of the old
+// routing (link_3 (0.1, 0, 0.05) to link_6 (0, 0, 0.1), rest length 1.25 m, EI 0.6 N m^2) hanging
+// free of the arm. A copy of the model carries it; the model planning loads is not touched.
+std::shared_ptr<const robot::RobotModel> withPaperCable(const robot::RobotModel& model,
+                                                        int cable) {
+  std::vector<robot::Cable> cables(model.cables().begin(), model.cables().end());
+  robot::Cable& c = cables[static_cast<std::size_t>(cable)];
+  auto link = [&](const std::string& suffix) {
+    const std::string name = c.group + "_" + suffix;
+    const std::optional<int> index = model.findLink(name);
+    if (!index) throw UsageError("--setting paper: " + model.name() + " has no link '" + name + "'");
+    return *index;
+  };
+  c.link_a = link("link_3");
+  c.p_a = Eigen::Vector3d(0.1, 0.0, 0.05);
+  c.link_b = link("link_6");
+  c.p_b = Eigen::Vector3d(0.0, 0.0, 0.1);
+  c.rest_length_m = 1.25;
+  c.bending_stiffness_Nm2 = 0.6;
+  return std::make_shared<const robot::RobotModel>(
+      model.name(), std::vector<robot::Link>(model.links().begin(), model.links().end()),
+      std::vector<robot::Joint>(model.joints().begin(), model.joints().end()),
+      std::vector<robot::Group>(model.groups().begin(), model.groups().end()),
+      std::vector<robot::Tool>(model.tools().begin(), model.tools().end()), std::move(cables));
+}
+
 }  // namespace
 
 int runCableSimulate(std::span<const std::string> args) {
-  const Arguments arguments(args, {"robot", "arm", "samples", "seed", "nodes", "threads", "out", "out-up"});
+  const Arguments arguments(
+      args, {"robot", "arm", "samples", "seed", "nodes", "threads", "setting", "out", "out-up"});
   if (!arguments.positionals().empty()) {
     throw UsageError("cable simulate: unexpected argument '" + arguments.positionals().front() +
                      "'");
@@ -76,21 +104,35 @@ int runCableSimulate(std::span<const std::string> args) {
   if (options.nodes < 3 || options.nodes > 64) throw UsageError("--nodes: expected 3..64");
   if (out_up) options.starts.push_back(cable::StartBow::kUp);
 
-  std::cerr << "cast: fitting spheres and self-collision pairs of " << model->name() << "...\n";
-  const robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
-  const cable::CableSimulator simulator(model, spheres, robot::selfCollisionPairs(*model, spheres),
-                                        cable);
+  const std::string setting = arguments.value("setting").value_or("model");
+  if (setting != "model" && setting != "paper") {
+    throw UsageError("--setting: expected 'model' or 'paper', got '" + setting + "'");
+  }
+  // The paper's housing meets no sphere of the arm, so there are no spheres: no contacts, and no
+  // self-colliding draw is rejected either.
+  std::unique_ptr<cable::CableSimulator> simulator;
+  if (setting == "paper") {
+    simulator = std::make_unique<cable::CableSimulator>(
+        withPaperCable(*model, cable),
+        robot::RobotSpheres({}, {}, robot::SphereModelReport{}, robot::SphereModelReport{}),
+        std::vector<std::pair<int, int>>{}, cable);
+  } else {
+    std::cerr << "cast: fitting spheres and self-collision pairs of " << model->name() << "...\n";
+    const robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
+    simulator = std::make_unique<cable::CableSimulator>(
+        model, spheres, robot::selfCollisionPairs(*model, spheres), cable);
+  }
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
   cable::GenerationReport report;
   const std::vector<cable::CableDataset> sets =
-      cable::generateDatasets(simulator, model->name(), options, report, [&](int done) {
+      cable::generateDatasets(*simulator, model->name(), options, report, [&](int done) {
         const auto now = std::chrono::steady_clock::now();
         if (done < options.samples && now - last < std::chrono::seconds(1)) return;
         last = now;
         const double elapsed = std::chrono::duration<double>(now - start).count();
         std::fprintf(stderr, "\rcast: cable simulate %s: %d/%d samples (%.0f%%), %.1f s",
-                     simulator.cable().name.c_str(), done, options.samples,
+                     simulator->cable().name.c_str(), done, options.samples,
                      100.0 * done / options.samples, elapsed);
         if (done == options.samples) std::fprintf(stderr, "\n");
       });
@@ -106,7 +148,8 @@ int runCableSimulate(std::span<const std::string> args) {
   }
   nlohmann::json summary = {
       {"robot", model->name()},
-      {"cable", simulator.cable().name},
+      {"cable", simulator->cable().name},
+      {"setting", setting},
       {"file", *out},
       {"fingerprint", cable::fileFingerprint(*out)},
       {"samples", options.samples},

@@ -41,8 +41,11 @@ commands:
                                               execute stored plans of a running cast-server on
                                               the simulated cell, streaming its measurements
   cable simulate [--robot ...] --arm GROUP [--samples 4096] [--seed 1] [--nodes 10] --out FILE
-                 [--out-up FILE]              rest shapes of an arm's cable housing (XPBD), from
-                                              a hanging start and optionally a standing one
+                 [--out-up FILE] [--setting model|paper]
+                                              rest shapes of an arm's cable housing (XPBD), from
+                                              a hanging start and optionally a standing one;
+                                              paper: the seed paper's housing (link_3 to link_6,
+                                              1.25 m, EI 0.6) without contacts
   cable train DATA [DATA_UP] [--hidden 32,32] [--seed 1] [--out FILE]
                                               train the housing's network on simulated data
                                               (one branch per data file)

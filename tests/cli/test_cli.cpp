@@ -123,6 +123,8 @@ TEST(CastCli, CableCommandsCheckTheirArguments) {
   expectUsageError(cast("cable simulate --arm robot1 --samples ten --out /tmp/x"),
                    "--samples: expected a non-negative integer, got 'ten'");
   expectUsageError(cast("cable simulate --arm robot1"), "--out FILE is required");
+  expectUsageError(cast("cable simulate --arm robot1 --setting free --out /tmp/x"),
+                   "--setting: expected 'model' or 'paper', got 'free'");
   expectUsageError(cast("cable train /nonexistent/data.txt"), "cannot read cable data");
   expectUsageError(cast("cable fly"), "expected 'cable simulate' or 'cable train'");
 }
