@@ -10,6 +10,18 @@ void tanhInPlace(Eigen::Ref<Eigen::MatrixXd> values) {
   values = 1.0 - 2.0 / ((2.0 * values.array()).exp() + 1.0);
 }
 
+namespace {
+
+// out = W * J for a J of few columns (the inputs), one matrix-vector product per column: for
+// these sizes (up to 64 x 64 times 64 x 5) that took 0.6-0.7 of the time of Eigen's blocked
+// matrix product, which packs W on every call.
+void multiplyByColumns(const Eigen::MatrixXd& W, const Eigen::MatrixXd& J, Eigen::MatrixXd& out) {
+  out.resize(W.rows(), J.cols());
+  for (Eigen::Index c = 0; c < J.cols(); ++c) out.col(c).noalias() = W * J.col(c);
+}
+
+}  // namespace
+
 Mlp::Mlp(std::vector<MlpLayer> layers) : layers_(std::move(layers)) {
   if (layers_.empty()) throw std::invalid_argument("a network needs at least one layer");
   for (std::size_t k = 0; k < layers_.size(); ++k) {
@@ -60,7 +72,7 @@ void Mlp::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen:
       if (k == 0) {
         J = layer.weights;
       } else {
-        J.noalias() = layer.weights * ws.jacobians[k - 1];
+        multiplyByColumns(layer.weights, ws.jacobians[k - 1], J);
       }
       J.array().colwise() *= (1.0 - h.array().square());
     }
@@ -77,7 +89,7 @@ void Mlp::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen:
     if (hidden == 0) {
       *jacobian = last.weights;
     } else {
-      jacobian->noalias() = last.weights * ws.jacobians[hidden - 1];
+      multiplyByColumns(last.weights, ws.jacobians[hidden - 1], *jacobian);
     }
   }
 }
