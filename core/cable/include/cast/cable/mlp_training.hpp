@@ -37,8 +37,8 @@ struct TrainingOptions {
   double learning_rate = 3e-3;      ///< Adam's step size at the start
   double min_learning_rate = 1e-4;  ///< the rate halves while it stays at or above this
   int warmup_epochs = 500;          ///< epochs before the patience counts
-  int patience = 100;  ///< epochs at one rate without a better validation loss before it halves
-  int max_epochs = 5000;
+  int patience = 250;  ///< epochs at one rate without a better validation loss before it halves
+  int max_epochs = 6000;
   std::uint64_t seed = 1;
 };
 
