@@ -32,7 +32,7 @@
 namespace cast::cable {
 
 struct TrainingOptions {
-  std::vector<int> hidden = {64, 64};
+  std::vector<int> hidden = {32, 32};  ///< the ablation's choice (docs/cable.md)
   int batch = 64;
   double learning_rate = 3e-3;      ///< Adam's step size at the start
   double min_learning_rate = 1e-4;  ///< the rate halves while it stays at or above this
