@@ -53,14 +53,14 @@ int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
 // The seed paper's setting, for comparing with its Tables I and II: the housing of the old
 // routing (link_3 (0.1, 0, 0.05) to link_6 (0, 0, 0.1), rest length 1.25 m, EI 0.6 N m^2) hanging
 // free of the arm. A copy of the model carries it; the model planning loads is not touched.
-std::shared_ptr<const robot::RobotModel> withPaperCable(const robot::RobotModel& model,
-                                                        int cable) {
+std::shared_ptr<const robot::RobotModel> withPaperCable(const robot::RobotModel& model, int cable) {
   std::vector<robot::Cable> cables(model.cables().begin(), model.cables().end());
   robot::Cable& c = cables[static_cast<std::size_t>(cable)];
   auto link = [&](const std::string& suffix) {
     const std::string name = c.group + "_" + suffix;
     const std::optional<int> index = model.findLink(name);
-    if (!index) throw UsageError("--setting paper: " + model.name() + " has no link '" + name + "'");
+    if (!index)
+      throw UsageError("--setting paper: " + model.name() + " has no link '" + name + "'");
     return *index;
   };
   c.link_a = link("link_3");

@@ -75,10 +75,12 @@ cable::CableModel meanPredictor(const cable::CableModel& like, const cable::Cabl
                                 const cable::DatasetSplit& split) {
   const auto outputs = static_cast<Eigen::Index>(like.network(0).outputs());
   Eigen::VectorXd mean = Eigen::VectorXd::Zero(outputs);
-  for (int k : split.train) mean += Eigen::Map<const Eigen::VectorXd>(data.residuals[k].data(), outputs);
+  for (int k : split.train)
+    mean += Eigen::Map<const Eigen::VectorXd>(data.residuals[k].data(), outputs);
   mean /= static_cast<double>(split.train.size());
   const cable::Mlp network(
-      {{Eigen::MatrixXd::Zero(outputs, static_cast<Eigen::Index>(like.inputNames().size())), mean}});
+      {{Eigen::MatrixXd::Zero(outputs, static_cast<Eigen::Index>(like.inputNames().size())),
+        mean}});
   return cable::CableModel(like.robot(), like.cable(), like.inputNames(), like.inputLower(),
                            like.inputUpper(), like.basis().nodes(), {network}, like.figures());
 }
@@ -115,16 +117,17 @@ void setCounters(benchmark::State& state, const Row& row) {
 }
 
 void registerTiming(const Row& row) {
-  benchmark::RegisterBenchmark((row.name() + "/batch4096").c_str(), [&row](benchmark::State& state) {
-    cable::MlpWorkspace ws;
-    Eigen::MatrixXd Y;
-    for (auto _ : state) {
-      row.model->network(0).evaluateBatch(row.scaled, Y, ws);
-      benchmark::DoNotOptimize(Y.data());
-    }
-    state.SetItemsProcessed(state.iterations() * kBatch);
-    setCounters(state, row);
-  });
+  benchmark::RegisterBenchmark((row.name() + "/batch4096").c_str(),
+                               [&row](benchmark::State& state) {
+                                 cable::MlpWorkspace ws;
+                                 Eigen::MatrixXd Y;
+                                 for (auto _ : state) {
+                                   row.model->network(0).evaluateBatch(row.scaled, Y, ws);
+                                   benchmark::DoNotOptimize(Y.data());
+                                 }
+                                 state.SetItemsProcessed(state.iterations() * kBatch);
+                                 setCounters(state, row);
+                               });
   benchmark::RegisterBenchmark((row.name() + "/single").c_str(), [&row](benchmark::State& state) {
     cable::MlpWorkspace ws;
     Eigen::VectorXd rho(row.model->network(0).outputs());
@@ -135,18 +138,18 @@ void registerTiming(const Row& row) {
       k = (k + 1) % kBatch;
     }
   });
-  benchmark::RegisterBenchmark(
-      (row.name() + "/single_jacobian").c_str(), [&row](benchmark::State& state) {
-        cable::MlpWorkspace ws;
-        Eigen::VectorXd rho(row.model->network(0).outputs());
-        Eigen::MatrixXd J;
-        Eigen::Index k = 0;
-        for (auto _ : state) {
-          row.model->residuals(0, row.inputs.col(k), rho, &J, ws);
-          benchmark::DoNotOptimize(J.data());
-          k = (k + 1) % kBatch;
-        }
-      });
+  benchmark::RegisterBenchmark((row.name() + "/single_jacobian").c_str(),
+                               [&row](benchmark::State& state) {
+                                 cable::MlpWorkspace ws;
+                                 Eigen::VectorXd rho(row.model->network(0).outputs());
+                                 Eigen::MatrixXd J;
+                                 Eigen::Index k = 0;
+                                 for (auto _ : state) {
+                                   row.model->residuals(0, row.inputs.col(k), rho, &J, ws);
+                                   benchmark::DoNotOptimize(J.data());
+                                   k = (k + 1) % kBatch;
+                                 }
+                               });
 }
 
 // Records each benchmark's time per iteration (ns) by name, and prints as usual.
@@ -163,8 +166,8 @@ void printTable(const std::string& setting, const std::vector<Row>& rows,
                 const Collector& collector) {
   std::printf("\nSetting %s: errors of points along the cable (cm), inference (us per sample)\n",
               setting.c_str());
-  std::printf("%-7s %-9s %7s %7s %7s %7s %6s %8s %8s %8s %9s\n", "arm", "hidden", "train",
-              "test", "p99", "max", "epochs", "train_s", "batched", "single", "single+J");
+  std::printf("%-7s %-9s %7s %7s %7s %7s %6s %8s %8s %8s %9s\n", "arm", "hidden", "train", "test",
+              "p99", "max", "epochs", "train_s", "batched", "single", "single+J");
   for (const Row& row : rows) {
     if (row.data->setting != setting) continue;
     auto us = [&](const std::string& suffix, double per) {

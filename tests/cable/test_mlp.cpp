@@ -144,10 +144,9 @@ TEST(MlpTraining, DefaultScheduleLeavesTheMeanPredictorsPlateau) {
     options.seed = seed;
     const TrainingResult result = trainMlp(train, validation, metric, options);
     const double loss = metricLoss(result.network, test, metric);
-    EXPECT_LT(loss, 0.1 * variance) << "seed " << seed << ": test loss " << loss
-                                    << " against the variance " << variance << " after "
-                                    << result.epochs << " epochs (best " << result.best_epoch
-                                    << ")";
+    EXPECT_LT(loss, 0.1 * variance)
+        << "seed " << seed << ": test loss " << loss << " against the variance " << variance
+        << " after " << result.epochs << " epochs (best " << result.best_epoch << ")";
   }
 }
 

@@ -31,8 +31,7 @@ void checkOptions(const TrainingOptions& options) {
     throw std::invalid_argument("learning_rate must be positive, got " +
                                 std::to_string(options.learning_rate));
   }
-  if (!(options.min_learning_rate > 0.0) ||
-      !(options.min_learning_rate <= options.learning_rate)) {
+  if (!(options.min_learning_rate > 0.0) || !(options.min_learning_rate <= options.learning_rate)) {
     throw std::invalid_argument(
         "min_learning_rate must be positive and at most learning_rate, got " +
         std::to_string(options.min_learning_rate));

@@ -56,8 +56,9 @@ class Mlp {
   void evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y,
                 Eigen::MatrixXd* jacobian, MlpWorkspace& ws) const;
 
-  /// Y = f(X) column by column, X inputs x B, Y outputs x B (resized). Faster per column than
-  /// evaluate: blocks of kBatchBlock columns go through the layers as matrix products.
+  /// Y = f(X) column by column, X inputs x B, Y outputs x B (resized): blocks of kBatchBlock
+  /// columns go through the layers as matrix products (per column about as fast as evaluate in
+  /// the portable SSE2 build, faster with AVX; docs/cable.md).
   void evaluateBatch(const Eigen::MatrixXd& X, Eigen::MatrixXd& Y, MlpWorkspace& ws) const;
 
   /// Columns per block of evaluateBatch: a block's activations (width x 128) stay in the cache.
