@@ -171,6 +171,26 @@ int runCableSimulate(std::span<const std::string> args) {
   return 0;
 }
 
+namespace {
+
+// Each branch's own figures, before combineBranches keeps the worst.
+nlohmann::json branchFigures(const std::vector<cable::CableModel>& branches) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const cable::CableModel& branch : branches) {
+    const cable::CableModelFigures& f = branch.figures();
+    out.push_back({{"data", f.data_fingerprint},
+                   {"epochs", f.epochs},
+                   {"best_epoch", f.best_epoch},
+                   {"train_rmse_m", f.train_rmse_m},
+                   {"test_rmse_m", f.test_rmse_m},
+                   {"test_p99_m", f.test_p99_m},
+                   {"test_max_m", f.test_max_m}});
+  }
+  return out;
+}
+
+}  // namespace
+
 int runCableTrain(std::span<const std::string> args) {
   const Arguments arguments(args, {"hidden", "seed", "epochs", "patience", "out"});
   const auto files = arguments.positionals();
@@ -252,6 +272,7 @@ int runCableTrain(std::span<const std::string> args) {
       {"data", f.data_fingerprint},
       {"hidden", trained.network(0).hiddenWidths()},
       {"branches", trained.branches()},
+      {"branch_figures", branchFigures(branches)},
       {"nodes", trained.basis().nodes()},
       {"samples",
        {{"train", f.train_samples},
