@@ -2,6 +2,7 @@
 
 #include "arguments.hpp"
 #include "cast/cable/cable_dataset.hpp"
+#include "cast/cable/cable_envelope.hpp"
 #include "cast/cable/cable_simulation.hpp"
 #include "cast/cable/cable_training.hpp"
 #include "cast/robot/builtin_robots.hpp"
@@ -49,7 +50,108 @@ int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
                    "' (learned cables on: " + (known.empty() ? "none" : known) + ")");
 }
 
+int envelopeOfGroup(const robot::RobotModel& model, const std::string& group) {
+  std::string known;
+  for (std::size_t c = 0; c < model.cables().size(); ++c) {
+    const robot::Cable& cable = model.cables()[c];
+    if (cable.model != robot::Cable::Model::kEnvelope) continue;
+    if (cable.group == group) return static_cast<int>(c);
+    known += (known.empty() ? "" : ", ") + cable.group;
+  }
+  throw UsageError("--arm: " + model.name() + " has no enveloped cable on '" + group +
+                   "' (enveloped cables on: " + (known.empty() ? "none" : known) + ")");
+}
+
+double nonNegativeNumber(const Arguments& arguments, const std::string& option, double fallback) {
+  const std::optional<std::string> text = arguments.value(option);
+  if (!text) return fallback;
+  std::size_t used = 0;
+  double value = -1.0;
+  try {
+    value = std::stod(*text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text->size() || !std::isfinite(value) || value < 0.0) {
+    throw UsageError("--" + option + ": expected a finite number >= 0, got '" + *text + "'");
+  }
+  return value;
+}
+
 }  // namespace
+
+int runCableEnvelope(std::span<const std::string> args) {
+  const Arguments arguments(
+      args, {"robot", "arm", "q6", "directions", "starts", "spheres", "margin", "threads", "out"});
+  if (!arguments.positionals().empty()) {
+    throw UsageError("cable envelope: unexpected argument '" + arguments.positionals().front() +
+                     "'");
+  }
+  const std::optional<std::string> arm = arguments.value("arm");
+  if (!arm) throw UsageError("cable envelope: --arm GROUP is required (e.g. robot1)");
+  const auto model = loadRobotArgument(arguments.value("robot"));
+  const int cable = envelopeOfGroup(*model, *arm);
+  const std::string& name = model->cables()[static_cast<std::size_t>(cable)].name;
+  cable::EnvelopeOptions options;
+  options.q6_samples = nonNegativeInteger(arguments, "q6", options.q6_samples);
+  options.directions = nonNegativeInteger(arguments, "directions", options.directions);
+  options.starts = nonNegativeInteger(arguments, "starts", options.starts);
+  options.spheres = nonNegativeInteger(arguments, "spheres", options.spheres);
+  options.margin_m = nonNegativeNumber(arguments, "margin", options.margin_m);
+  options.threads = nonNegativeInteger(arguments, "threads", 0);
+  for (const auto& [option, value] : {std::pair<const char*, int>{"q6", options.q6_samples},
+                                      {"directions", options.directions},
+                                      {"spheres", options.spheres}}) {
+    if (value < 1 || value > 4096) throw UsageError(std::string("--") + option + ": expected 1..4096");
+  }
+  if (options.starts < 1 || options.starts > 3) throw UsageError("--starts: expected 1..3");
+  if (options.threads > 1024) throw UsageError("--threads: expected 0..1024");
+  if (options.margin_m > 0.5) throw UsageError("--margin: expected 0..0.5 m");
+  const std::filesystem::path out = arguments.value("out").value_or(
+      (robot::builtinRobotsDir() / model->name() / (name + ".envelope")).string());
+
+  std::cerr << "cast: fitting spheres of " << model->name() << ", simulating " << name << " at "
+            << options.starts * options.q6_samples * options.directions << " + "
+            << options.starts * options.heldout_q6_samples * options.heldout_directions
+            << " held-out shapes...\n";
+  const robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
+  const auto start = std::chrono::steady_clock::now();
+  const cable::CableEnvelope envelope =
+      cable::buildCableEnvelope(*model, spheres, cable, options);
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  cable::writeCableEnvelope(out, envelope);
+  const cable::CableEnvelopeFigures& f = envelope.figures;
+  double largest = 0.0;
+  for (const geometry::Sphere& s : envelope.spheres) largest = std::max(largest, s.radius);
+  nlohmann::json summary = {
+      {"robot", envelope.robot},
+      {"cable", envelope.cable},
+      {"link", envelope.link},
+      {"file", out.string()},
+      {"spheres", envelope.spheres.size()},
+      {"largest_radius_m", largest},
+      {"shapes", f.starts * f.q6_samples * f.directions},
+      {"starts", f.starts},
+      {"q6_samples", f.q6_samples},
+      {"directions", f.directions},
+      {"margin_m", f.margin_m},
+      {"not_rested", f.not_rested},
+      {"build_min_slack_m", f.build_min_slack_m},
+      {"heldout_shapes", f.starts * f.heldout_q6_samples * f.heldout_directions},
+      {"heldout_min_slack_m", f.heldout_min_slack_m},
+      {"heldout_uncovered", f.heldout_uncovered},
+      {"wall_s", wall_s},
+  };
+  std::cout << summary.dump(2) << "\n";
+  // A volume that leaves a held-out shape outside is not conservative: refuse to call it done.
+  if (f.heldout_uncovered > 0) {
+    std::cerr << "cast: cable envelope: " << f.heldout_uncovered
+              << " held-out particles lie outside the envelope; raise --margin or --spheres\n";
+    return 1;
+  }
+  return 0;
+}
 
 int runCableSimulate(std::span<const std::string> args) {
   const Arguments arguments(args, {"robot", "arm", "samples", "seed", "nodes", "threads", "out"});

@@ -44,6 +44,10 @@ commands:
                                               rest shapes of an arm's cable housing (XPBD)
   cable train DATA [--hidden 32,32] [--seed 1] [--out FILE]
                                               train the housing's network on simulated data
+  cable envelope [--robot ...] --arm GROUP [--q6 24] [--directions 48] [--starts 3]
+                 [--spheres 32] [--margin 0.06] [--threads 0] [--out FILE]
+                                              the conservative sphere volume of an arm's
+                                              enveloped housing (the wrist-to-tool loop)
   options                                     the plan options (name, type, default, accepted
                                               values, unit, meaning) as docs/API.md's table
   help                                        this text
@@ -69,7 +73,9 @@ int dispatch(const std::vector<std::string>& args) {
   if (command == "cable") {
     if (!rest.empty() && rest[0] == "simulate") return cast::cli::runCableSimulate(rest.subspan(1));
     if (!rest.empty() && rest[0] == "train") return cast::cli::runCableTrain(rest.subspan(1));
-    throw UsageError("cable: expected 'cable simulate' or 'cable train' (try 'cast help')");
+    if (!rest.empty() && rest[0] == "envelope") return cast::cli::runCableEnvelope(rest.subspan(1));
+    throw UsageError(
+        "cable: expected 'cable simulate', 'cable train' or 'cable envelope' (try 'cast help')");
   }
   if (command == "options") {
     if (!rest.empty()) throw UsageError("options: takes no arguments, got '" + rest[0] + "'");

@@ -8,7 +8,9 @@
 #include "cast/api/trajectory_formats.hpp"
 #include "cast/planning/assembly.hpp"
 #include "cast/planning/execution.hpp"
-#include "cast/robot/self_collision_pairs.hpp"
+#include "cast/cable/cable_dataset.hpp"
+#include "cast/planning/robot_geometry.hpp"
+#include "cast/robot/builtin_robots.hpp"
 #include "execution_tables.hpp"
 
 #include <nlohmann/json.hpp>
@@ -74,12 +76,20 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
     const std::string& file) {
   auto start = std::chrono::steady_clock::now();
   progress("fitting spheres to " + model->name() + "'s links...");
-  robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
-  auto pairs = robot::selfCollisionPairs(*model, spheres);
+  planning::RobotGeometry geometry = [&] {
+    try {
+      return planning::loadRobotGeometry(model, robot::builtinRobotsDir() / model->name());
+    } catch (const cable::CableFileError& e) {
+      throw UsageError(e.what());
+    }
+  }();
+  robot::RobotSpheres& spheres = geometry.spheres;
+  auto& pairs = geometry.pairs;
   std::ostringstream text;
   text.precision(2);
-  text << std::fixed << spheres.spheres().size() << " spheres, " << pairs.size()
-       << " self-collision link pairs (" << secondsSince(start) << " s); building the field...";
+  text << std::fixed << spheres.spheres().size() << " spheres (" << geometry.envelopes.size()
+       << " cable envelopes), " << pairs.size() << " self-collision link pairs ("
+       << secondsSince(start) << " s); building the field...";
   progress(text.str());
   std::vector<planning::WorkspaceObject> objects;
   for (api::SceneObject& object : scene.objects) {
@@ -87,6 +97,7 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
   }
   planning::WorkspaceOptions options;
   options.field = scene.field;
+  options.certifier = geometry.certifier;
   try {
     auto workspace = std::make_unique<planning::Workspace>(
         model, std::move(spheres), std::move(pairs), std::move(objects), options);

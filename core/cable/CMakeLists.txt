@@ -7,6 +7,7 @@ add_library(cast_cable
   src/cable_dataset.cpp
   src/cable_model.cpp
   src/cable_training.cpp
+  src/cable_envelope.cpp
   src/text_file.cpp)
 add_library(cast::cable ALIAS cast_cable)
 target_include_directories(cast_cable PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

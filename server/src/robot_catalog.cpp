@@ -2,8 +2,8 @@
 
 #include "cast/api/api_error.hpp"
 #include "cast/planning/certification.hpp"
+#include "cast/planning/robot_geometry.hpp"
 #include "cast/robot/builtin_robots.hpp"
-#include "cast/robot/self_collision_pairs.hpp"
 
 #include <algorithm>
 
@@ -34,43 +34,53 @@ std::shared_ptr<const robot::RobotModel> RobotCatalog::model(const std::string& 
   return e.model;
 }
 
-std::shared_ptr<const robot::RobotSpheres> RobotCatalog::spheres(const std::string& id) {
+RobotCatalog::Entry& RobotCatalog::loaded(const std::string& id) {
   const auto robot_model = model(id);
   Entry& e = entry(id);
   const std::lock_guard fit_lock(e.fit_mutex);
   {
     const std::lock_guard lock(mutex_);
-    if (e.spheres) return e.spheres;
+    if (e.spheres) return e;
   }
-  auto fitted = std::make_shared<const robot::RobotSpheres>(robot::fitRobotSpheres(*robot_model));
-  auto pairs = std::make_shared<const std::vector<std::pair<int, int>>>(
-      robot::selfCollisionPairs(*robot_model, *fitted));
+  planning::RobotGeometry geometry =
+      planning::loadRobotGeometry(robot_model, robot::builtinRobotsDir() / id);
+  auto spheres = std::make_shared<const robot::RobotSpheres>(std::move(geometry.spheres));
+  auto pairs =
+      std::make_shared<const std::vector<std::pair<int, int>>>(std::move(geometry.pairs));
+  auto envelopes =
+      std::make_shared<const std::vector<cable::CableEnvelope>>(std::move(geometry.envelopes));
   const std::lock_guard lock(mutex_);
   e.pairs = std::move(pairs);
-  e.spheres = fitted;
-  return fitted;
+  e.envelopes = std::move(envelopes);
+  e.certifier = std::move(geometry.certifier);
+  e.spheres = std::move(spheres);
+  return e;
+}
+
+std::shared_ptr<const robot::RobotSpheres> RobotCatalog::spheres(const std::string& id) {
+  Entry& e = loaded(id);
+  const std::lock_guard lock(mutex_);
+  return e.spheres;
 }
 
 std::shared_ptr<const std::vector<std::pair<int, int>>> RobotCatalog::selfPairs(
     const std::string& id) {
-  spheres(id);
-  Entry& e = entry(id);
+  Entry& e = loaded(id);
   const std::lock_guard lock(mutex_);
   return e.pairs;
 }
 
-std::shared_ptr<const planning::MeshCertifier> RobotCatalog::certifier(const std::string& id) {
-  const auto robot_model = model(id);
-  Entry& e = entry(id);
-  const std::lock_guard fit_lock(e.fit_mutex);
-  {
-    const std::lock_guard lock(mutex_);
-    if (e.certifier) return e.certifier;
-  }
-  auto built = std::make_shared<const planning::MeshCertifier>(robot_model);
+std::shared_ptr<const std::vector<cable::CableEnvelope>> RobotCatalog::envelopes(
+    const std::string& id) {
+  Entry& e = loaded(id);
   const std::lock_guard lock(mutex_);
-  e.certifier = built;
-  return built;
+  return e.envelopes;
+}
+
+std::shared_ptr<const planning::MeshCertifier> RobotCatalog::certifier(const std::string& id) {
+  Entry& e = loaded(id);
+  const std::lock_guard lock(mutex_);
+  return e.certifier;
 }
 
 }  // namespace cast::server

@@ -124,7 +124,7 @@ TEST(CastCli, CableCommandsCheckTheirArguments) {
                    "--samples: expected a non-negative integer, got 'ten'");
   expectUsageError(cast("cable simulate --arm robot1"), "--out FILE is required");
   expectUsageError(cast("cable train /nonexistent/data.txt"), "cannot read cable data");
-  expectUsageError(cast("cable fly"), "expected 'cable simulate' or 'cable train'");
+  expectUsageError(cast("cable fly"), "expected 'cable simulate', 'cable train' or 'cable envelope'");
 }
 
 TEST(CastCli, UnknownRobot) {

@@ -671,3 +671,53 @@ TEST_F(ExactDistance, ConcurrentQueriesOnSharedMeshesMatchSerialOnes) {
 
 }  // namespace
 }  // namespace cast::geometry
+
+namespace cast::geometry {
+namespace {
+
+// A ball against the unit box (centred at the origin): face, edge, overlap, containment, bound.
+TEST(SphereMeshDistance, MatchesHandWorkedDistancesToABox) {
+  const MeshBvh box(boxMesh(Eigen::Vector3d::Ones()), "box");
+  const Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+
+  const MeshDistanceResult face = sphereMeshDistance({1.5, 0.0, 0.0}, 0.25, box, X);
+  EXPECT_FALSE(face.in_collision);
+  EXPECT_NEAR(face.distance, 0.75, 1e-9);
+  EXPECT_NEAR(face.p_WA.x(), 1.25, 1e-9);
+  EXPECT_NEAR(face.p_WB.x(), 0.5, 1e-9);
+
+  const MeshDistanceResult edge = sphereMeshDistance({1.0, 1.0, 0.2}, 0.1, box, X);
+  EXPECT_NEAR(edge.distance, std::sqrt(0.5) - 0.1, 1e-9);
+
+  const MeshDistanceResult overlap = sphereMeshDistance({0.55, 0.0, 0.0}, 0.1, box, X);
+  EXPECT_TRUE(overlap.in_collision);
+  EXPECT_EQ(overlap.distance, 0.0);
+  EXPECT_NEAR(overlap.penetration_depth, 0.05, 1e-9);
+
+  const MeshDistanceResult inside = sphereMeshDistance({0.0, 0.1, 0.0}, 0.05, box, X);
+  EXPECT_TRUE(inside.in_collision);
+  EXPECT_EQ(inside.kind, CollisionKind::kContainment);
+
+  DistanceOptions bounded;
+  bounded.distance_bound = 0.3;
+  const MeshDistanceResult far = sphereMeshDistance({1.5, 0.0, 0.0}, 0.25, box, X, bounded);
+  EXPECT_TRUE(far.beyond_bound);
+  EXPECT_EQ(far.distance, 0.3);
+  // Placed meshes: the box moved by 1 along x.
+  const MeshDistanceResult moved = sphereMeshDistance({1.5, 0.0, 0.0}, 0.25, box,
+                                                      Eigen::Isometry3d(Eigen::Translation3d(1.0, 0.0, 0.0)));
+  EXPECT_TRUE(moved.in_collision);
+}
+
+TEST(SphereMeshDistance, RefusesABadRadiusByName) {
+  const MeshBvh box(boxMesh(Eigen::Vector3d::Ones()), "box");
+  try {
+    sphereMeshDistance({2.0, 0.0, 0.0}, -1.0, box, Eigen::Isometry3d::Identity());
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("radius must be positive"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace cast::geometry

@@ -1,6 +1,7 @@
 #include "cast/geometry/exact_distance.hpp"
 
 #include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/geometry/shape/sphere.h>
 #include <fcl/math/bv/OBBRSS.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/distance.h>
@@ -376,6 +377,60 @@ MeshDistanceResult meshDistance(const MeshBvh& mesh_a, const Eigen::Isometry3d& 
     out.distance = 0.0;
     estimatePenetration(a, X_WA, b, X_WB, triangle_pairs, out);
   }
+  return out;
+}
+
+MeshDistanceResult sphereMeshDistance(const Eigen::Vector3d& p_WC, double radius,
+                                      const MeshBvh& mesh, const Eigen::Isometry3d& X_WM,
+                                      const DistanceOptions& options) {
+  const Impl& m = MeshBvhAccess::impl(mesh);
+  requireRigid(X_WM, "sphereMeshDistance", "X_WM");
+  requireOptions(options);
+  if (!p_WC.allFinite()) throw std::invalid_argument("sphereMeshDistance: p_WC is not finite");
+  if (!(radius > 0.0) || !std::isfinite(radius)) {
+    throw std::invalid_argument("sphereMeshDistance: radius must be positive and finite, got " +
+                                std::to_string(radius));
+  }
+  // The centre's distance to the surface (a ball of radius 0 is FCL's point), bounded by
+  // bound + radius: the ball is `radius` closer than its centre.
+  const fcl::Sphered point(1e-12);
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  X_WC.translation() = p_WC;
+  fcl::DistanceRequestd request;
+  request.enable_nearest_points = true;
+  fcl::DistanceResultd result;
+  const double bound = options.distance_bound + radius;
+  if (std::isfinite(bound)) result.min_distance = bound;
+  fcl::distance(&m.bvh, X_WM, &point, X_WC, request, result);
+  if (!std::isfinite(result.min_distance)) {
+    throw std::runtime_error("sphereMeshDistance('" + m.name + "'): FCL returned the invalid " +
+                             "distance " + std::to_string(result.min_distance));
+  }
+  const bool found = result.o1 == &m.bvh;
+  const double centre_distance = std::max(result.min_distance, 0.0);
+  const bool inside = options.detect_containment && m.closed &&
+                      m.bounds.contains(X_WM.inverse() * p_WC) &&
+                      std::abs(windingNumber(m, X_WM.inverse() * p_WC)) > 0.5;
+  MeshDistanceResult out;
+  if (found) out.p_WB = result.nearest_points[0];
+  if (inside || (found && centre_distance <= radius)) {
+    out.in_collision = true;
+    out.kind = inside ? CollisionKind::kContainment : CollisionKind::kSurfacesIntersect;
+    out.distance = 0.0;
+    out.penetration_depth = inside ? radius + centre_distance : radius - centre_distance;
+    if (found && centre_distance > 0.0) {
+      out.n_W = (inside ? -1.0 : 1.0) * (out.p_WB - p_WC) / centre_distance;
+    }
+    out.p_WA = found ? Eigen::Vector3d(p_WC + radius * out.n_W) : p_WC;
+    return out;
+  }
+  if (!found) {
+    out.distance = options.distance_bound;
+    out.beyond_bound = true;
+    return out;
+  }
+  out.distance = centre_distance - radius;
+  out.p_WA = p_WC + radius * (out.p_WB - p_WC) / centre_distance;
   return out;
 }
 

@@ -19,10 +19,11 @@ namespace {
 // What the floor is called in clearances and violations.
 const std::string kFloorName = "floor";
 
-// A rigid piece of the robot: a link's collision mesh or a carried object.
+// A rigid piece of the robot: a link's collision mesh, a carried object, or one sphere of a
+// sphere body (mesh null, X_LB its centre, `radius` its radius).
 struct Body {
   int link = -1;
-  const geometry::MeshBvh* mesh = nullptr;
+  const geometry::MeshBvh* mesh = nullptr;  // null: a sphere
   Eigen::Isometry3d X_LB = Eigen::Isometry3d::Identity();
   double extent = 0.0;  // farthest point from the link origin
   const std::string* name = nullptr;
@@ -43,6 +44,62 @@ double extentAbout(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& X_LB
 
 bool allowed(const std::vector<std::string>& names, const std::string& name) {
   return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+// The exact distance of two placed bodies, or of a body and a scene obstacle (other null),
+// bounded as meshDistance.
+geometry::MeshDistanceResult bodyDistance(const Body& a, const Eigen::Isometry3d& X_WA,
+                                          const Body* other, const Eigen::Isometry3d& X_WO,
+                                          const geometry::MeshBvh* obstacle, double bound) {
+  geometry::DistanceOptions bounded;
+  bounded.distance_bound = bound;
+  const geometry::MeshBvh* mesh_o = other != nullptr ? other->mesh : obstacle;
+  const Eigen::Isometry3d X_WM = other != nullptr ? X_WO : Eigen::Isometry3d::Identity();
+  if (a.mesh != nullptr && mesh_o != nullptr) {
+    return geometry::meshDistance(*a.mesh, X_WA, *mesh_o, X_WM, bounded);
+  }
+  if (a.mesh == nullptr && mesh_o != nullptr) {
+    return geometry::sphereMeshDistance(X_WA.translation(), a.radius, *mesh_o, X_WM, bounded);
+  }
+  if (a.mesh != nullptr) {  // other is a sphere
+    geometry::MeshDistanceResult r =
+        geometry::sphereMeshDistance(X_WO.translation(), other->radius, *a.mesh, X_WA, bounded);
+    std::swap(r.p_WA, r.p_WB);
+    r.n_W = -r.n_W;
+    return r;
+  }
+  geometry::MeshDistanceResult r;  // two spheres
+  const Eigen::Vector3d ab = X_WO.translation() - X_WA.translation();
+  const double gap = ab.norm() - a.radius - other->radius;
+  if (gap <= 0.0) {
+    r.in_collision = true;
+    r.distance = 0.0;
+    r.penetration_depth = -gap;
+    return r;
+  }
+  if (gap >= bound) {
+    r.distance = bound;
+    r.beyond_bound = true;
+    return r;
+  }
+  r.distance = gap;
+  r.p_WA = X_WA.translation() + a.radius * ab.normalized();
+  r.p_WB = X_WO.translation() - other->radius * ab.normalized();
+  return r;
+}
+
+// A body's signed height above the floor, with its lowest point and that point on the floor.
+geometry::PlaneDistanceResult floorDistance(const Body& body, const Eigen::Isometry3d& X_WB) {
+  if (body.mesh != nullptr) {
+    return geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
+  }
+  const geometry::Plane floor = geometry::Plane::floor();
+  geometry::PlaneDistanceResult out;
+  const Eigen::Vector3d c = X_WB.translation();
+  out.signed_distance = floor.normal.dot(c) - floor.offset - body.radius;
+  out.p_WA = c - body.radius * floor.normal;
+  out.p_WP = out.p_WA - out.signed_distance * floor.normal;
+  return out;
 }
 
 // Positions, velocities and accelerations at every sample (what the controller receives).
@@ -73,9 +130,23 @@ void checkLimits(const robot::RobotModel& model, const std::vector<TimedSample>&
 
 }  // namespace
 
-MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot)
-    : robot_(std::move(robot)) {
+MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
+                             std::vector<SphereBody> sphere_bodies)
+    : robot_(std::move(robot)), sphere_bodies_(std::move(sphere_bodies)) {
   const robot::RobotModel& model = *robot_;
+  for (const SphereBody& body : sphere_bodies_) {
+    if (body.link < 0 || body.link >= static_cast<int>(model.links().size())) {
+      throw std::invalid_argument("sphere body '" + body.name + "': link " +
+                                  std::to_string(body.link) + " is not a link of " +
+                                  model.name());
+    }
+    for (const geometry::Sphere& sphere : body.spheres) {
+      if (!(sphere.radius > 0.0) || !sphere.center.allFinite() || !std::isfinite(sphere.radius)) {
+        throw std::invalid_argument("sphere body '" + body.name +
+                                    "': a sphere needs a finite centre and a positive radius");
+      }
+    }
+  }
   link_meshes_.resize(model.links().size());
   for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
     if (model.links()[link].collision_meshes.empty() || model.supportingJoints(link).empty()) {
@@ -97,6 +168,10 @@ MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot)
     }
     return nullptr;
   };
+  for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
+    const robot::Group* group = groupOf(link);
+    arm_of_link_.push_back(group == nullptr ? -1 : static_cast<int>(group - model.groups().data()));
+  }
   // Pairs whose meshes touch at the reference pose (joints at zero, clamped into the limits)
   // touch by design, like a Z column sliding through its cart up to the bridge: left out.
   robot::KinematicsWorkspace ws(model);
@@ -317,7 +392,7 @@ class Search {
     const Body& body = *query.body;
     const Eigen::Isometry3d X_WB = ws_.X_WL(body.link) * body.X_LB;
     if (query.other == nullptr && query.obstacle == nullptr) {
-      const auto floor = geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
+      const auto floor = floorDistance(body, X_WB);
       const double d = std::max(floor.signed_distance, 0.0);
       note(query, std::min(d, options_.report_limit_m), floor.in_collision(), k);
       return d;
@@ -336,14 +411,11 @@ class Search {
       if (apart >= options_.report_limit_m) note(query, options_.report_limit_m, false, k);
       return apart;
     }
-    geometry::DistanceOptions bounded;
-    bounded.distance_bound = bound;
-    const auto r =
-        query.other != nullptr
-            ? geometry::meshDistance(*body.mesh, X_WB, *query.other->mesh,
-                                     ws_.X_WL(query.other->link) * query.other->X_LB, bounded)
-            : geometry::meshDistance(*body.mesh, X_WB, *query.obstacle,
-                                     Eigen::Isometry3d::Identity(), bounded);
+    const Eigen::Isometry3d X_WO = query.other != nullptr
+                                       ? Eigen::Isometry3d(ws_.X_WL(query.other->link) *
+                                                           query.other->X_LB)
+                                       : Eigen::Isometry3d::Identity();
+    const auto r = bodyDistance(body, X_WB, query.other, X_WO, query.obstacle, bound);
     ++out_.exact_queries;
     // Beyond the bound the distance is at least the minimum: it is not noted, unless it is past
     // the report limit.
@@ -406,6 +478,8 @@ struct CheckedPairs {
 CheckedPairs checkedPairs(const robot::RobotModel& model,
                           const std::vector<std::shared_ptr<const geometry::MeshBvh>>& link_meshes,
                           const std::vector<std::pair<int, int>>& arm_pairs,
+                          const std::vector<SphereBody>& sphere_bodies,
+                          const std::vector<int>& arm_of_link,
                           const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                           const std::vector<TimedSample>& samples) {
   const std::size_t link_count = model.links().size();
@@ -450,6 +524,21 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
     if (allowed(scene.allow_contact, carried.mesh->name())) continue;
     add(carried.link, carried.mesh.get(), carried.X_LO);
   }
+  for (const SphereBody& sphere_body : sphere_bodies) {
+    if (allowed(scene.allow_contact, sphere_body.name)) continue;
+    for (const geometry::Sphere& sphere : sphere_body.spheres) {
+      Body body;
+      body.link = sphere_body.link;
+      body.X_LB.translation() = sphere.center;
+      body.extent = sphere.center.norm() + sphere.radius;
+      body.name = &sphere_body.name;
+      body.centre_L = sphere.center;
+      body.radius = sphere.radius;
+      out.link_extent[static_cast<std::size_t>(body.link)] =
+          std::max(out.link_extent[static_cast<std::size_t>(body.link)], body.extent);
+      bodies.push_back(body);
+    }
+  }
   std::vector<const geometry::MeshBvh*> obstacles;
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
@@ -470,10 +559,16 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
     if (!link_moves[static_cast<std::size_t>(a)] && !link_moves[static_cast<std::size_t>(b)]) {
       return;
     }
+    // A sphere body is not checked against its own arm (SphereBody).
+    const bool one_arm = arm_of_link[static_cast<std::size_t>(a)] >= 0 &&
+                         arm_of_link[static_cast<std::size_t>(a)] ==
+                             arm_of_link[static_cast<std::size_t>(b)];
     for (const Body& body_a : bodies) {
       if (body_a.link != a) continue;
       for (const Body& body_b : bodies) {
-        if (body_b.link == b) out.queries.push_back({&body_a, &body_b, nullptr, category});
+        if (body_b.link != b) continue;
+        if (one_arm && (body_a.mesh == nullptr || body_b.mesh == nullptr)) continue;
+        out.queries.push_back({&body_a, &body_b, nullptr, category});
       }
     }
   };
@@ -509,7 +604,8 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   const auto& samples = trajectory.samples;
   if (samples.empty()) return out;
 
-  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, samples);
+  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_, arm_of_link_, robot,
+                                           scene, samples);
   const robot::MotionBounds bounds(model, pairs.link_extent);
   std::vector<int> body_links;
   for (const Body& body : pairs.bodies) body_links.push_back(body.link);
@@ -542,7 +638,8 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
   std::vector<ConfigurationClearance> out(configurations.size());
   if (trajectory.samples.empty()) return out;
   const CheckedPairs pairs =
-      checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, trajectory.samples);
+      checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_, arm_of_link_, robot, scene,
+                   trajectory.samples);
   robot::KinematicsWorkspace ws(model);
   for (std::size_t k = 0; k < configurations.size(); ++k) {
     if (configurations[k].size() != model.dof()) {
@@ -563,7 +660,7 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
                                                               : kFloorName;
       const double bound = std::min(best.distance_m, report_limit_m);
       if (q.other == nullptr && q.obstacle == nullptr) {
-        const auto floor = geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
+        const auto floor = floorDistance(body, X_WB);
         const double d = std::max(floor.signed_distance, 0.0);
         if (d < bound) best = {d, *body.name, other_name, floor.p_WA, floor.p_WP};
         continue;
@@ -575,13 +672,10 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
                                      body.radius - q.other->radius
                                : q.obstacle->localBounds().exteriorDistance(centre) - body.radius;
       if (apart >= bound) continue;
-      geometry::DistanceOptions bounded;
-      bounded.distance_bound = bound;
-      const auto r = q.other != nullptr
-                         ? geometry::meshDistance(*body.mesh, X_WB, *q.other->mesh,
-                                                  ws.X_WL(q.other->link) * q.other->X_LB, bounded)
-                         : geometry::meshDistance(*body.mesh, X_WB, *q.obstacle,
-                                                  Eigen::Isometry3d::Identity(), bounded);
+      const Eigen::Isometry3d X_WO =
+          q.other != nullptr ? Eigen::Isometry3d(ws.X_WL(q.other->link) * q.other->X_LB)
+                             : Eigen::Isometry3d::Identity();
+      const auto r = bodyDistance(body, X_WB, q.other, X_WO, q.obstacle, bound);
       if (r.beyond_bound) continue;
       const double d = r.in_collision ? 0.0 : r.distance;
       if (d < bound) best = {d, *body.name, other_name, r.p_WA, r.p_WB};

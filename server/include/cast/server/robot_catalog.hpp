@@ -1,11 +1,13 @@
 #pragma once
 // The robots the server knows (the built-in cells) and their sphere models. Models are loaded
-// and spheres fitted once per robot, on first use, then shared read-only by every request.
+// and spheres fitted once per robot, on first use, then shared read-only by every request. The
+// sphere model, pairs, cable envelopes and certifier come from one planning::loadRobotGeometry.
 //
 // Thread-safety: every member function may be called from any thread at once; what it returns is
 // immutable and shared (std::shared_ptr<const T>). A robot's fit runs once even when requests race
 // for it (one fit mutex per robot; the catalog's map has its own).
 
+#include "cast/cable/cable_envelope.hpp"
 #include "cast/robot/robot_model.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
@@ -32,15 +34,21 @@ class RobotCatalog {
   /// unknown id; robot::UrdfError when the cell's files are broken.
   std::shared_ptr<const robot::RobotModel> model(const std::string& id);
 
-  /// The sphere model of robot `id`, fitted on first use (seconds for bar_lab; concurrent first
-  /// callers wait for the one fit). @throws as model(), geometry::MeshError for broken meshes.
+  /// The sphere model of robot `id` (its link spheres with its cable envelopes), fitted on first
+  /// use (seconds for bar_lab; concurrent first callers wait for the one fit). @throws as
+  /// model(), geometry::MeshError for broken meshes, cable::CableFileError for a missing or
+  /// stale envelope file.
   std::shared_ptr<const robot::RobotSpheres> spheres(const std::string& id);
 
   /// The self-collision link pairs of robot `id`'s sphere model (with it). @throws as spheres().
   std::shared_ptr<const std::vector<std::pair<int, int>>> selfPairs(const std::string& id);
 
-  /// The mesh certifier of robot `id` (its link meshes loaded and checked once, on first use).
-  /// @throws as model(), geometry::MeshError.
+  /// The envelopes of robot `id`'s enveloped cables (RobotModel::cables() order). @throws as
+  /// spheres().
+  std::shared_ptr<const std::vector<cable::CableEnvelope>> envelopes(const std::string& id);
+
+  /// The mesh certifier of robot `id` (its link meshes loaded and checked once, with the cable
+  /// envelopes as sphere bodies, on first use). @throws as spheres().
   std::shared_ptr<const planning::MeshCertifier> certifier(const std::string& id);
 
  private:
@@ -49,9 +57,12 @@ class RobotCatalog {
     std::shared_ptr<const robot::RobotModel> model;
     std::shared_ptr<const robot::RobotSpheres> spheres;
     std::shared_ptr<const std::vector<std::pair<int, int>>> pairs;
+    std::shared_ptr<const std::vector<cable::CableEnvelope>> envelopes;
     std::shared_ptr<const planning::MeshCertifier> certifier;
   };
   Entry& entry(const std::string& id);
+  // Fits the spheres and builds the certifier of `id` once (the fit mutex held).
+  Entry& loaded(const std::string& id);
 
   std::vector<std::string> ids_;
   std::mutex mutex_;  // guards entries_ and each entry's pointers

@@ -141,6 +141,19 @@ struct MeshDistanceResult {
 MeshDistanceResult meshDistance(const MeshBvh& a, const Eigen::Isometry3d& X_WA, const MeshBvh& b,
                                 const Eigen::Isometry3d& X_WB, const DistanceOptions& options = {});
 
+/// Distance between the solid ball of `radius` about p_WC (world) and mesh M placed at X_WM (FCL's
+/// sphere against the mesh's tree; a ball whose centre lies inside a closed mesh is in collision
+/// too). The result as meshDistance's with A the ball: distance = the centre's distance to the
+/// surface less the radius (exact, >= 0), p_WA on the ball, p_WB on the mesh; in collision 0,
+/// penetration_depth max(0, radius - distance from the centre to the surface) for a centre
+/// outside (radius + that distance inside a closed mesh), n_W from the centre towards the mesh's
+/// nearest point. The ball is exact geometry, for bodies that are spheres (a cable envelope).
+/// @throws std::invalid_argument for a pose that is not rigid, a non-finite centre, a radius not
+///   positive and finite, or options out of range.
+MeshDistanceResult sphereMeshDistance(const Eigen::Vector3d& p_WC, double radius,
+                                      const MeshBvh& mesh, const Eigen::Isometry3d& X_WM,
+                                      const DistanceOptions& options = {});
+
 struct PlaneDistanceResult {
   /// Metres: min over the mesh of normal . p_W - offset; negative when the mesh reaches below the
   /// plane (then minus the depth of its lowest point).

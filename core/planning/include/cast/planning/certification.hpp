@@ -12,6 +12,8 @@
 //    them moved by a revolute joint, their meshes apart at the reference pose: the optimizer
 //    leaves out pairs that its spheres see touching there, such as a tool and its forearm, but
 //    their meshes must not touch) on all their bodies, unless both links stand still;
+//  - sphere bodies (cable envelopes, SphereBody) on their exact spheres, as the links they are
+//    fixed to, except against their own arm;
 //  - limits: every sample's positions, velocities and accelerations within the robot's limits.
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
@@ -118,13 +120,28 @@ struct CertifyScene {
   std::vector<std::string> allow_contact;
 };
 
-/// The robot's link meshes, built once per robot.
+/// Spheres fixed to a link that the certificate checks as exact bodies: a cable envelope
+/// (cable/cable_envelope.hpp), whose union of spheres is the volume itself, not an
+/// approximation of a mesh. Each sphere is a body named `name`. It is checked against the scene,
+/// the floor and, through the motion's self-collision pairs of its link, the links and carried
+/// objects of the other arms; not against its own arm (the loop lies round its wrist and tool
+/// by design, and a hose on its own arm is pushed aside, not a collision).
+struct SphereBody {
+  int link = -1;
+  std::string name;
+  std::vector<geometry::Sphere> spheres;  ///< centres in the link frame, metres
+};
+
+/// The robot's link meshes (and sphere bodies), built once per robot.
 class MeshCertifier {
  public:
-  /// @throws geometry::MeshError when a collision mesh cannot be read.
-  explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot);
+  /// @throws geometry::MeshError when a collision mesh cannot be read, std::invalid_argument for
+  ///   a sphere body on a link the robot lacks or a sphere whose radius is not positive.
+  explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
+                         std::vector<SphereBody> sphere_bodies = {});
 
   const robot::RobotModel& robot() const { return *robot_; }
+  const std::vector<SphereBody>& sphereBodies() const { return sphere_bodies_; }
 
   /// `robot` is the motion's collision model (its self pairs include those of carried objects).
   /// Thread-safe: the certifier is immutable, every call keeps its own working memory.
@@ -156,6 +173,8 @@ class MeshCertifier {
   std::shared_ptr<const robot::RobotModel> robot_;
   std::vector<std::shared_ptr<const geometry::MeshBvh>> link_meshes_;  // by link index (or null)
   std::vector<std::pair<int, int>> arm_pairs_;  // non-adjacent link pairs of one arm, a < b
+  std::vector<SphereBody> sphere_bodies_;
+  std::vector<int> arm_of_link_;  // by link: the group all its supporting joints are in, or -1
 };
 
 }  // namespace cast::planning

@@ -1,0 +1,33 @@
+#include "cast/planning/robot_geometry.hpp"
+
+#include "cast/robot/self_collision_pairs.hpp"
+
+namespace cast::planning {
+
+std::vector<SphereBody> envelopeBodies(const robot::RobotModel& robot,
+                                       const std::vector<cable::CableEnvelope>& envelopes) {
+  std::vector<SphereBody> bodies;
+  for (const cable::CableEnvelope& e : envelopes) {
+    const std::optional<int> link = robot.findLink(e.link);
+    if (!link) {
+      throw cable::EnvelopeError("envelope of cable '" + e.cable + "': " + robot.name() +
+                                 " has no link '" + e.link + "'");
+    }
+    bodies.push_back({*link, e.cable, e.spheres});
+  }
+  return bodies;
+}
+
+RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
+                                const std::filesystem::path& dir,
+                                const robot::SphereOptions& options) {
+  std::vector<cable::CableEnvelope> envelopes = cable::loadCableEnvelopes(*robot, dir);
+  const robot::RobotSpheres links = robot::fitRobotSpheres(*robot, options);
+  RobotGeometry out{cable::withCableEnvelopes(*robot, links, envelopes),
+                    robot::selfCollisionPairs(*robot, links), {}, nullptr};
+  out.certifier = std::make_shared<const MeshCertifier>(robot, envelopeBodies(*robot, envelopes));
+  out.envelopes = std::move(envelopes);
+  return out;
+}
+
+}  // namespace cast::planning

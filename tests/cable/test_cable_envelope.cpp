@@ -1,0 +1,232 @@
+// The wrist-to-tool loops' envelopes (cable_envelope.hpp): the committed files of bar_lab hold
+// every rest shape of the loop at joint-6 values and gravity directions that were not used to
+// build them, the cover holds its points, the files round-trip and are refused by name when
+// malformed or stale, and the envelopes join link_5's spheres.
+
+#include "cast/cable/cable_dataset.hpp"
+#include "cast/cable/cable_envelope.hpp"
+#include "cast/robot/builtin_robots.hpp"
+#include "cast/robot/robot_spheres.hpp"
+#include "support/bar_lab.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+
+#include <unistd.h>
+
+namespace cast::cable {
+namespace {
+
+std::filesystem::path barLabDir() { return robot::builtinRobotsDir() / "bar_lab"; }
+
+int cableIndex(const robot::RobotModel& model, const std::string& name) {
+  for (std::size_t c = 0; c < model.cables().size(); ++c) {
+    if (model.cables()[c].name == name) return static_cast<int>(c);
+  }
+  return -1;
+}
+
+class Envelopes : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    spheres_ = std::make_unique<robot::RobotSpheres>(robot::fitRobotSpheres(*testing::barLab()));
+  }
+  ~Envelopes() override { std::filesystem::remove_all(dir()); }
+  static std::filesystem::path dir() {
+    return std::filesystem::temp_directory_path() /
+           ("cast_envelope_" + std::to_string(::getpid()));
+  }
+  std::filesystem::path temporary(const std::string& name) const {
+    std::filesystem::create_directories(dir());
+    return dir() / name;
+  }
+  static std::unique_ptr<robot::RobotSpheres> spheres_;
+};
+std::unique_ptr<robot::RobotSpheres> Envelopes::spheres_;
+
+// Shapes at q6 and directions off both the build grid (q6 at whole steps of 15 degrees, the
+// Fibonacci lattice untwisted) and the held-out grid the file reports (half steps, twist 1).
+std::vector<Eigen::Matrix3Xd> unseenShapes(const robot::RobotModel& model,
+                                           const robot::RobotSpheres& spheres, int cable) {
+  std::vector<double> q6;
+  for (int k = 0; k < 5; ++k) q6.push_back(-3.0 + 1.37 * k);  // not multiples of pi / 12
+  return envelopeRestShapes(model, spheres, cable, q6, sphereDirections(7, 2.3), XpbdSettings{},
+                            3, 0);
+}
+
+TEST_F(Envelopes, CommittedEnvelopesHoldRestShapesNotUsedToBuildThem) {
+  const robot::RobotModel& model = *testing::barLab();
+  const std::vector<CableEnvelope> envelopes = loadCableEnvelopes(model, barLabDir());
+  ASSERT_EQ(envelopes.size(), 2u);
+  for (const CableEnvelope& envelope : envelopes) {
+    SCOPED_TRACE(envelope.cable);
+    EXPECT_EQ(envelope.figures.heldout_uncovered, 0);
+    EXPECT_GE(envelope.figures.heldout_min_slack_m, 0.0);
+    const std::vector<Eigen::Matrix3Xd> shapes =
+        unseenShapes(model, *spheres_, cableIndex(model, envelope.cable));
+    ASSERT_EQ(shapes.size(), 5u * 7u * 3u);
+    const EnvelopeCoverage coverage = envelopeCoverage(envelope.spheres, shapes, envelope.radius_m);
+    EXPECT_EQ(coverage.uncovered, 0);
+    EXPECT_GE(coverage.min_slack_m, 0.0);
+    // The check can fail: without its margin the union leaves some of these shapes' hose out
+    // (the margin is what covers the shapes between the samples).
+    std::vector<geometry::Sphere> bare = envelope.spheres;
+    for (geometry::Sphere& s : bare) s.radius -= envelope.figures.margin_m + 0.01;
+    EXPECT_GT(envelopeCoverage(bare, shapes, envelope.radius_m).uncovered, 0);
+  }
+}
+
+TEST_F(Envelopes, TheLoopsRestShapeDependsOnGravityAndJointSix) {
+  // Why a fixed volume has to cover every direction: the loop hangs where gravity points.
+  const robot::RobotModel& model = *testing::barLab();
+  const int cable = cableIndex(model, "robot1_tool_loop");
+  const auto down = envelopeRestShapes(model, *spheres_, cable, {0.0}, {{0, 0, -1}}, {}, 1, 1);
+  const auto up = envelopeRestShapes(model, *spheres_, cable, {0.0}, {{0, 0, 1}}, {}, 1, 1);
+  const auto turned = envelopeRestShapes(model, *spheres_, cable, {2.0}, {{0, 0, -1}}, {}, 1, 1);
+  const Eigen::Index middle = down[0].cols() / 2;
+  EXPECT_GT((down[0].col(middle) - up[0].col(middle)).norm(), 0.1);
+  EXPECT_GT((down[0].col(middle) - turned[0].col(middle)).norm(), 0.05);
+  // Deterministic and thread-count independent.
+  const auto twice = envelopeRestShapes(model, *spheres_, cable, {0.0, 2.0},
+                                        {{0, 0, -1}, {0, 0, 1}}, {}, 1, 2);
+  EXPECT_EQ(twice[0], down[0]);
+  EXPECT_EQ(twice[1], up[0]);
+  EXPECT_EQ(twice[2], turned[0]);
+}
+
+TEST(CoverPoints, HoldsEveryPointInflatedAndUsesTheBudget) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < 2000; ++k) points.emplace_back(u(rng), u(rng), 0.3 * u(rng));
+  const std::vector<geometry::Sphere> cover = coverPoints(points, 0.04, 0.02, 12);
+  EXPECT_EQ(cover.size(), 12u);
+  std::vector<Eigen::Matrix3Xd> shapes(1, Eigen::Matrix3Xd(3, points.size()));
+  for (std::size_t k = 0; k < points.size(); ++k) shapes[0].col(static_cast<Eigen::Index>(k)) = points[k];
+  const EnvelopeCoverage coverage = envelopeCoverage(cover, shapes, 0.04);
+  EXPECT_EQ(coverage.uncovered, 0);
+  EXPECT_GE(coverage.min_slack_m, 0.02 - 1e-12);
+  // More spheres: a tighter union (a smaller largest radius).
+  auto largest = [](const std::vector<geometry::Sphere>& s) {
+    return std::max_element(s.begin(), s.end(), [](auto& a, auto& b) { return a.radius < b.radius; })
+        ->radius;
+  };
+  EXPECT_LT(largest(coverPoints(points, 0.04, 0.02, 48)), largest(cover));
+  // A point outside the union counts.
+  shapes[0].col(0) = Eigen::Vector3d(5, 5, 5);
+  EXPECT_EQ(envelopeCoverage(cover, shapes, 0.04).uncovered, 1);
+  EXPECT_THROW(coverPoints({}, 0.04, 0.0, 4), EnvelopeError);
+  try {
+    coverPoints(points, 0.04, 0.0, 0);
+    FAIL() << "no error";
+  } catch (const EnvelopeError& error) {
+    EXPECT_NE(std::string(error.what()).find("count must be >= 1"), std::string::npos);
+  }
+}
+
+TEST(SphereDirections, AreUnitAndDifferWithTheTwist) {
+  const auto a = sphereDirections(48);
+  const auto b = sphereDirections(48, 1.0);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_NEAR(a[k].norm(), 1.0, 1e-12);
+    sum += a[k];
+    if (std::abs(a[k].z()) < 0.99) {
+      EXPECT_GT((a[k] - b[k]).norm(), 1e-3);
+    }
+  }
+  EXPECT_LT(sum.norm(), 0.5);  // spread over the sphere, not bunched
+}
+
+TEST_F(Envelopes, BuildRefusesACurveCableAndBadOptionsByName) {
+  const robot::RobotModel& model = *testing::barLab();
+  try {
+    buildCableEnvelope(model, *spheres_, cableIndex(model, "robot1_cable"));
+    FAIL() << "no error";
+  } catch (const EnvelopeError& error) {
+    EXPECT_NE(std::string(error.what()).find("'robot1_cable': model=\"curve\""), std::string::npos);
+  }
+  EnvelopeOptions options;
+  options.margin_m = -0.1;
+  try {
+    buildCableEnvelope(model, *spheres_, cableIndex(model, "robot1_tool_loop"), options);
+    FAIL() << "no error";
+  } catch (const EnvelopeError& error) {
+    EXPECT_NE(std::string(error.what()).find("margin_m: expected a finite value >= 0"),
+              std::string::npos);
+  }
+}
+
+TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
+  const robot::RobotModel& model = *testing::barLab();
+  const CableEnvelope committed = readCableEnvelope(barLabDir() / "robot1_tool_loop.envelope");
+  const auto file = temporary("robot1_tool_loop.envelope");
+  writeCableEnvelope(file, committed);
+  const CableEnvelope back = readCableEnvelope(file);
+  ASSERT_EQ(back.spheres.size(), committed.spheres.size());
+  for (std::size_t k = 0; k < back.spheres.size(); ++k) {
+    EXPECT_EQ(back.spheres[k].center, committed.spheres[k].center);
+    EXPECT_EQ(back.spheres[k].radius, committed.spheres[k].radius);
+  }
+  EXPECT_EQ(back.figures.heldout_min_slack_m, committed.figures.heldout_min_slack_m);
+  EXPECT_EQ(back.figures.starts, 3);
+
+  // A stale envelope (another hose radius) is refused, naming the file and the fix.
+  CableEnvelope stale = committed;
+  stale.radius_m = 0.05;
+  writeCableEnvelope(file, stale);
+  writeCableEnvelope(temporary("robot2_tool_loop.envelope"),
+                     readCableEnvelope(barLabDir() / "robot2_tool_loop.envelope"));
+  try {
+    loadCableEnvelopes(model, dir());
+    FAIL() << "no error";
+  } catch (const CableFileError& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("robot1_tool_loop.envelope: built for a hose of radius 0.05"),
+              std::string::npos) << what;
+    EXPECT_NE(what.find("cast cable envelope"), std::string::npos);
+  }
+  // A bad sphere line names the line.
+  {
+    std::ofstream out(file);
+    out << "cast-cable-envelope 1\nrobot bar_lab\ncable robot1_tool_loop\nlink robot1_link_5\n"
+           "radius_m 0.04\nrest_length_m 0.62\nq6_samples 1\ndirections 1\nstarts 1\n"
+           "particles 48\nmargin_m 0\nnot_rested 0\nbuild_min_slack_m 0\nheldout 1 1\n"
+           "heldout_min_slack_m 0\nheldout_uncovered 0\nspheres 1\n0 0 0 -1\n";
+  }
+  try {
+    readCableEnvelope(file);
+    FAIL() << "no error";
+  } catch (const CableFileError& error) {
+    EXPECT_NE(std::string(error.what()).find(":18: a sphere needs a finite centre and a positive"),
+              std::string::npos) << error.what();
+  }
+  std::filesystem::remove(file);
+  EXPECT_THROW(loadCableEnvelopes(model, dir()), CableFileError);  // missing
+}
+
+TEST_F(Envelopes, JoinTheSpheresOfTheirLink) {
+  const robot::RobotModel& model = *testing::barLab();
+  const std::vector<CableEnvelope> envelopes = loadCableEnvelopes(model, barLabDir());
+  const robot::RobotSpheres joined = withCableEnvelopes(model, *spheres_, envelopes);
+  EXPECT_EQ(joined.spheres().size(),
+            spheres_->spheres().size() + envelopes[0].spheres.size() + envelopes[1].spheres.size());
+  const int link_5 = *model.findLink("robot1_link_5");
+  auto count = [&](const robot::RobotSpheres& s) {
+    return std::count_if(s.spheres().begin(), s.spheres().end(),
+                         [&](const robot::LinkSphere& l) { return l.link == link_5; });
+  };
+  EXPECT_EQ(count(joined), count(*spheres_) + static_cast<long>(envelopes[0].spheres.size()));
+  // Still grouped by link in link order (the costs' sphere ranges rely on it).
+  for (std::size_t k = 1; k < joined.spheres().size(); ++k) {
+    EXPECT_LE(joined.spheres()[k - 1].link, joined.spheres()[k].link);
+  }
+}
+
+}  // namespace
+}  // namespace cast::cable
