@@ -659,6 +659,7 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
                                       : q.obstacle != nullptr ? q.obstacle->name()
                                                               : kFloorName;
       const double bound = std::min(best.distance_m, report_limit_m);
+      if (!(bound > 0.0)) continue;  // a contact already: nothing is closer
       if (q.other == nullptr && q.obstacle == nullptr) {
         const auto floor = floorDistance(body, X_WB);
         const double d = std::max(floor.signed_distance, 0.0);
