@@ -78,7 +78,7 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
   progress("fitting spheres to " + model->name() + "'s links...");
   planning::RobotGeometry geometry = [&] {
     try {
-      return planning::loadRobotGeometry(model, robot::builtinRobotsDir() / model->name());
+      return planning::loadRobotGeometry(model, robotFolder(scene.robotId()));
     } catch (const cable::CableFileError& e) {
       throw UsageError(e.what());
     }
@@ -98,6 +98,7 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
   planning::WorkspaceOptions options;
   options.field = scene.field;
   options.certifier = geometry.certifier;
+  options.cables = cableModelsArgument(scene.robotId(), *model);
   try {
     auto workspace = std::make_unique<planning::Workspace>(
         model, std::move(spheres), std::move(pairs), std::move(objects), options);
@@ -241,6 +242,7 @@ int runPlan(std::span<const std::string> args) {
     throw UsageError(file + ": " + e.what());
   }
   auto workspace = buildWorkspace(model, std::move(*reference.inline_scene), file);
+  checkCableOption(plan.options.require_cable, workspace->cables(), *model, file);
   std::vector<planning::CarriedObject> carried;
   for (const api::AttachRequest& a : plan.attached) {
     carried.push_back(workspace->pick(a.object, a.link, plan.start, a.X_LO));
@@ -283,6 +285,7 @@ int runAssemble(std::span<const std::string> args) {
   }
   std::vector<ExecutedManeuver> executed;
   auto workspace = buildWorkspace(model, std::move(scene), file);
+  checkCableOption(task.options.require_cable, workspace->cables(), *model, file);
   const double field_build_ms = workspace->fieldBuildMs();
   const auto start = std::chrono::steady_clock::now();
   std::size_t maneuver_index = 0;

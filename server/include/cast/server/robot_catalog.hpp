@@ -8,6 +8,7 @@
 // for it (one fit mutex per robot; the catalog's map has its own).
 
 #include "cast/cable/cable_envelope.hpp"
+#include "cast/cable/cable_models.hpp"
 #include "cast/robot/robot_model.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
@@ -51,6 +52,13 @@ class RobotCatalog {
   /// envelopes as sphere bodies, on first use). @throws as spheres().
   std::shared_ptr<const planning::MeshCertifier> certifier(const std::string& id);
 
+  /// The learned models of robot `id`'s curve cables (cable::findCableModels from its folder,
+  /// robot::builtinRobotsDir() / id), read on first use and shared; null when the robot ships
+  /// no cable model files (its plans then have no cable term, and a plan that asks for one with
+  /// "cable": true is refused). @throws as model(), cable::CableFileError for a broken or
+  /// partial set of files.
+  std::shared_ptr<const cable::CableModels> cableModels(const std::string& id);
+
  private:
   struct Entry {
     std::mutex fit_mutex;  // held while fitting, so one fit per robot
@@ -59,6 +67,8 @@ class RobotCatalog {
     std::shared_ptr<const std::vector<std::pair<int, int>>> pairs;
     std::shared_ptr<const std::vector<cable::CableEnvelope>> envelopes;
     std::shared_ptr<const planning::MeshCertifier> certifier;
+    bool cables_loaded = false;  // null cables may mean "none"
+    std::shared_ptr<const cable::CableModels> cables;
   };
   Entry& entry(const std::string& id);
   // Fits the spheres and builds the certifier of `id` once (the fit mutex held).
