@@ -794,6 +794,13 @@ class CastClient(object):
         return dict((name, Mesh.from_vertices_and_faces(m["vertices"], m["faces"]))
                     for name, m in meshes.items())
 
+    @staticmethod
+    def _joint_values_text(joint_values):
+        values = configuration(joint_values)
+        if "joint_values" not in values:
+            values = values.get("data") or values.get("value") or values
+        return ",".join(repr(float(v)) for v in values["joint_values"])
+
     def spheres(self, robot_id, joint_values):
         """GET /v1/robots/{id}/spheres -> [{"link", "center": [x, y, z], "radius"}].
 
@@ -801,12 +808,20 @@ class CastClient(object):
         its stacked order: a list, a COMPAS Configuration or {"joint_values"}), e.g. to draw them
         in Rhino.
         """
-        values = configuration(joint_values)
-        if "joint_values" not in values:
-            values = values.get("data") or values.get("value") or values
-        text = ",".join(repr(float(v)) for v in values["joint_values"])
         return self._get("/v1/robots/%s/spheres" % self._id(robot_id),
-                         {"joint_values": text})["spheres"]
+                         {"joint_values": self._joint_values_text(joint_values)})["spheres"]
+
+    def cable(self, robot_id, joint_values):
+        """GET /v1/robots/{id}/cable -> [{"name", "group", "frame", "radius_m", "model", ...}].
+
+        Every cable housing of the robot at `joint_values` (as spheres()), world frame, metres, to
+        draw in Grasshopper: a learned curve ("model": "curve") has "learned", "test_p99_m" and
+        "branches": [{"points": [[x, y, z], ...]}] from its first attachment to its second (one
+        polyline per rest shape the model predicts); an envelope ("model": "envelope", the tool
+        loop) has "spheres": [{"center": [x, y, z], "radius"}].
+        """
+        return self._get("/v1/robots/%s/cable" % self._id(robot_id),
+                         {"joint_values": self._joint_values_text(joint_values)})["cables"]
 
     # -- scenes -------------------------------------------------------------------------------
 

@@ -416,6 +416,13 @@ struct HttpServer::Impl {
                  joint_values = req.get_param_value("joint_values");
                return getRobotSpheres(catalog, req.matches[1].str(), joint_values);
              }));
+    http.Get(R"(/v1/robots/([^/]+)/cable)",
+             route("/v1/robots/{id}/cable", [this](const Request& req) {
+               std::optional<std::string> joint_values;
+               if (req.has_param("joint_values"))
+                 joint_values = req.get_param_value("joint_values");
+               return getRobotCable(catalog, req.matches[1].str(), joint_values);
+             }));
     http.Post("/v1/scenes", route("/v1/scenes", [this](const Request& req) {
                 return scenes.create(bodyJson(req));
               }));

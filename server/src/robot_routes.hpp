@@ -1,6 +1,6 @@
 #pragma once
 // The robot resources of API.md: GET /v1/robots, /v1/robots/{id}, /v1/robots/{id}/spheres,
-// /v1/robots/{id}/meshes.
+// /v1/robots/{id}/cable, /v1/robots/{id}/meshes.
 
 #include "cast/server/robot_catalog.hpp"
 #include "reply.hpp"
@@ -24,6 +24,15 @@ Reply getRobot(RobotCatalog& catalog, const std::string& id);
 /// is not a finite number).
 Reply getRobotSpheres(RobotCatalog& catalog, const std::string& id,
                       const std::optional<std::string>& joint_values);
+
+/// {"joint_values": [...], "cables": [...]}: each cable of the robot at `joint_values` (as
+/// getRobotSpheres), world frame, metres: {"name", "group", "frame", "radius_m", "model"}, plus
+/// for a curve cable "learned" (whether the robot ships its model) and "branches": [{"points":
+/// [[x, y, z]] from the first attachment to the second}] (empty when not learned) with the
+/// model's "test_p99_m"; for an envelope cable "spheres": [{"center", "radius"}].
+/// @throws as getRobotSpheres, cable::CableFileError for broken cable files.
+Reply getRobotCable(RobotCatalog& catalog, const std::string& id,
+                    const std::optional<std::string>& joint_values);
 
 /// {"links": {name: {"vertices": [[x, y, z]], "faces": [[i, j, k]]}}}: the collision mesh of each
 /// link that has one (or of the links named in `links`, "a,b"), in the link's own frame (m,

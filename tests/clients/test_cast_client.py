@@ -429,6 +429,29 @@ class ServiceAndRobotTest(ServerTestCase):
         as_config = self.client.spheres("bar_lab", {"joint_values": START})
         self.assertEqual(as_config, spheres)
 
+    def test_cable_preview(self):
+        cables = self.client.cable("bar_lab", START)
+        self.assertEqual([c["name"] for c in cables],
+                         ["robot1_cable", "robot1_tool_loop", "robot2_cable", "robot2_tool_loop"])
+        for cable in cables:
+            if cable["model"] == "envelope":
+                self.assertGreater(len(cable["spheres"]), 0)
+                self.assertTrue(all(s["radius"] > 0.0 for s in cable["spheres"]))
+            else:
+                self.assertTrue(cable["learned"])
+                for branch in cable["branches"]:
+                    self.assertGreater(len(branch["points"]), 2)
+                    self.assertTrue(all(len(p) == 3 for p in branch["points"]))
+        # Both arms move their own cables only: robot2's joint 1 turns robot2's.
+        moved = list(START)
+        moved[12] += 0.4
+        after = self.client.cable("bar_lab", moved)
+        self.assertEqual(after[0], cables[0])
+        self.assertNotEqual(after[2], cables[2])
+        e = self.assertCastError(lambda: self.client.cable("bar_lab", START[:17]), 400,
+                                 "INVALID_REQUEST", "/query/joint_values")
+        self.assertEqual(e.message, "expected 18 joint values, got 17")
+
     def test_robot_meshes_without_compas(self):
         meshes = self.client.robot_meshes("bar_lab", links=["robot2_link_4"])
         self.assertEqual(list(meshes), ["robot2_link_4"])

@@ -97,6 +97,8 @@ check "version.sh" run "$curl_dir/version.sh" '"version" in d'
 check "robots.sh" run "$curl_dir/robots.sh" 'd["robots"][0]["dof"] == 18'
 check "robot.sh" run "$curl_dir/robot.sh" 'len(d["joints"]) == 18'
 check "spheres.sh" run "$curl_dir/spheres.sh" 'len(d["spheres"]) > 0'
+check "cable.sh" run "$curl_dir/cable.sh" \
+  'len(d["cables"]) == 4 and all(c["model"] == "envelope" or c["branches"] for c in d["cables"])'
 "$curl_dir/metrics.sh" >"$tmp/metrics"
 check "metrics.sh" grep -q cast_http_requests_total "$tmp/metrics"
 

@@ -91,6 +91,33 @@ void CableModel::residuals(int branch, const Eigen::Ref<const Eigen::VectorXd>& 
   if (jacobian != nullptr) *jacobian = *jacobian * scale_.asDiagonal();
 }
 
+Eigen::Matrix3Xd predictedCurve(const CableModel& model, const robot::Cable& cable,
+                                const robot::KinematicsWorkspace& ws, const Eigen::VectorXd& q,
+                                int branch, int samples, MlpWorkspace& mlp) {
+  if (samples < 2) {
+    throw std::invalid_argument("predictedCurve: samples must be >= 2, got " +
+                                std::to_string(samples));
+  }
+  if (branch < 0 || branch >= model.branches()) {
+    throw std::invalid_argument("predictedCurve: branch " + std::to_string(branch) +
+                                " out of range: '" + model.cable() + "' has " +
+                                std::to_string(model.branches()));
+  }
+  Eigen::VectorXd inputs(static_cast<Eigen::Index>(cable.inputs.size()));
+  for (std::size_t k = 0; k < cable.inputs.size(); ++k) {
+    inputs[static_cast<Eigen::Index>(k)] = q[cable.inputs[k]];
+  }
+  const int interior = model.basis().interiorNodes();
+  Eigen::VectorXd rho(3 * interior);
+  model.residuals(branch, inputs, rho, nullptr, mlp);
+  const Eigen::Matrix3Xd residuals = Eigen::Map<const Eigen::Matrix3Xd>(rho.data(), 3, interior);
+  const Eigen::Isometry3d& X_WF = ws.X_WL(cable.frame_link);
+  const Eigen::Isometry3d X_FW = X_WF.inverse();
+  const Eigen::Vector3d p_a = X_FW * (ws.X_WL(cable.link_a) * cable.p_a);
+  const Eigen::Vector3d p_b = X_FW * (ws.X_WL(cable.link_b) * cable.p_b);
+  return X_WF * curvePoints(model.basis(), p_a, p_b, residuals, samples);
+}
+
 void writeCableModel(const std::filesystem::path& file, const CableModel& model) {
   text_file::writeAtomically(file, [&](std::ostream& out) {
     const CableModelFigures& f = model.figures();

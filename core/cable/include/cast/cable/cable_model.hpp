@@ -22,6 +22,7 @@
 #include "cast/cable/cable_models.hpp"
 #include "cast/cable/chebyshev.hpp"
 #include "cast/cable/mlp.hpp"
+#include "cast/robot/kinematics.hpp"
 #include "cast/robot/robot_model.hpp"
 
 #include <Eigen/Core>
@@ -96,6 +97,15 @@ class CableModel {
   std::vector<double> lipschitz_;  // per branch
   CableModelFigures figures_;
 };
+
+/// The curve `branch` of `model` predicts for `cable` (its robot::Cable) at the configuration
+/// q whose forward kinematics `ws` holds: `samples` (>= 2) points at equal steps of s from the
+/// first attachment (s = 0) to the second (s = 1), world frame, metres (chebyshev.hpp's curve in
+/// the prediction frame F, placed by X_WF). @throws std::invalid_argument for samples < 2 or a
+/// branch out of range.
+Eigen::Matrix3Xd predictedCurve(const CableModel& model, const robot::Cable& cable,
+                                const robot::KinematicsWorkspace& ws, const Eigen::VectorXd& q,
+                                int branch, int samples, MlpWorkspace& mlp);
 
 /// @throws CableFileError (cable_dataset.hpp) when it cannot be written (written to a temporary
 /// and renamed).
