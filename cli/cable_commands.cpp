@@ -102,7 +102,8 @@ int runCableEnvelope(std::span<const std::string> args) {
   for (const auto& [option, value] : {std::pair<const char*, int>{"q6", options.q6_samples},
                                       {"directions", options.directions},
                                       {"spheres", options.spheres}}) {
-    if (value < 1 || value > 4096) throw UsageError(std::string("--") + option + ": expected 1..4096");
+    if (value < 1 || value > 4096)
+      throw UsageError(std::string("--") + option + ": expected 1..4096");
   }
   if (options.starts < 1 || options.starts > 3) throw UsageError("--starts: expected 1..3");
   if (options.threads > 1024) throw UsageError("--threads: expected 0..1024");
@@ -116,8 +117,7 @@ int runCableEnvelope(std::span<const std::string> args) {
             << " held-out shapes...\n";
   const robot::RobotSpheres spheres = robot::fitRobotSpheres(*model);
   const auto start = std::chrono::steady_clock::now();
-  const cable::CableEnvelope envelope =
-      cable::buildCableEnvelope(*model, spheres, cable, options);
+  const cable::CableEnvelope envelope = cable::buildCableEnvelope(*model, spheres, cable, options);
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   cable::writeCableEnvelope(out, envelope);

@@ -138,10 +138,11 @@ Reply getRobotCable(RobotCatalog& catalog, const std::string& id,
   std::size_t next_envelope = 0;
   for (std::size_t c = 0; c < model->cables().size(); ++c) {
     const robot::Cable& cable = model->cables()[c];
-    nlohmann::json entry = {{"name", cable.name},
-                            {"group", cable.group},
-                            {"frame", model->links()[static_cast<std::size_t>(cable.frame_link)].name},
-                            {"radius_m", cable.radius_m}};
+    nlohmann::json entry = {
+        {"name", cable.name},
+        {"group", cable.group},
+        {"frame", model->links()[static_cast<std::size_t>(cable.frame_link)].name},
+        {"radius_m", cable.radius_m}};
     if (cable.model == robot::Cable::Model::kEnvelope) {
       entry["model"] = "envelope";
       nlohmann::json spheres = nlohmann::json::array();
@@ -162,9 +163,8 @@ Reply getRobotCable(RobotCatalog& catalog, const std::string& id,
     if (learned != nullptr) {
       cable::MlpWorkspace mlp;
       for (int b = 0; b < learned->branches(); ++b) {
-        branches.push_back(
-            {{"points", pointsJson(cable::predictedCurve(*learned, cable, ws, q, b, kCurvePoints,
-                                                         mlp))}});
+        branches.push_back({{"points", pointsJson(cable::predictedCurve(*learned, cable, ws, q, b,
+                                                                        kCurvePoints, mlp))}});
       }
       entry["test_p99_m"] = learned->figures().test_p99_m;
     }

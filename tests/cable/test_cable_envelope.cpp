@@ -22,7 +22,9 @@
 namespace cast::cable {
 namespace {
 
-std::filesystem::path barLabDir() { return robot::builtinRobotsDir() / "bar_lab"; }
+std::filesystem::path barLabDir() {
+  return robot::builtinRobotsDir() / "bar_lab";
+}
 
 int cableIndex(const robot::RobotModel& model, const std::string& name) {
   for (std::size_t c = 0; c < model.cables().size(); ++c) {
@@ -38,8 +40,7 @@ class Envelopes : public ::testing::Test {
   }
   ~Envelopes() override { std::filesystem::remove_all(dir()); }
   static std::filesystem::path dir() {
-    return std::filesystem::temp_directory_path() /
-           ("cast_envelope_" + std::to_string(::getpid()));
+    return std::filesystem::temp_directory_path() / ("cast_envelope_" + std::to_string(::getpid()));
   }
   std::filesystem::path temporary(const std::string& name) const {
     std::filesystem::create_directories(dir());
@@ -55,8 +56,8 @@ std::vector<Eigen::Matrix3Xd> unseenShapes(const robot::RobotModel& model,
                                            const robot::RobotSpheres& spheres, int cable) {
   std::vector<double> q6;
   for (int k = 0; k < 5; ++k) q6.push_back(-3.0 + 1.37 * k);  // not multiples of pi / 12
-  return envelopeRestShapes(model, spheres, cable, q6, sphereDirections(7, 2.3), XpbdSettings{},
-                            3, 0);
+  return envelopeRestShapes(model, spheres, cable, q6, sphereDirections(7, 2.3), XpbdSettings{}, 3,
+                            0);
 }
 
 TEST_F(Envelopes, CommittedEnvelopesHoldRestShapesNotUsedToBuildThem) {
@@ -92,8 +93,8 @@ TEST_F(Envelopes, TheLoopsRestShapeDependsOnGravityAndJointSix) {
   EXPECT_GT((down[0].col(middle) - up[0].col(middle)).norm(), 0.1);
   EXPECT_GT((down[0].col(middle) - turned[0].col(middle)).norm(), 0.05);
   // Deterministic and thread-count independent.
-  const auto twice = envelopeRestShapes(model, *spheres_, cable, {0.0, 2.0},
-                                        {{0, 0, -1}, {0, 0, 1}}, {}, 1, 2);
+  const auto twice =
+      envelopeRestShapes(model, *spheres_, cable, {0.0, 2.0}, {{0, 0, -1}, {0, 0, 1}}, {}, 1, 2);
   EXPECT_EQ(twice[0], down[0]);
   EXPECT_EQ(twice[1], up[0]);
   EXPECT_EQ(twice[2], turned[0]);
@@ -107,13 +108,15 @@ TEST(CoverPoints, HoldsEveryPointInflatedAndUsesTheBudget) {
   const std::vector<geometry::Sphere> cover = coverPoints(points, 0.04, 0.02, 12);
   EXPECT_EQ(cover.size(), 12u);
   std::vector<Eigen::Matrix3Xd> shapes(1, Eigen::Matrix3Xd(3, points.size()));
-  for (std::size_t k = 0; k < points.size(); ++k) shapes[0].col(static_cast<Eigen::Index>(k)) = points[k];
+  for (std::size_t k = 0; k < points.size(); ++k)
+    shapes[0].col(static_cast<Eigen::Index>(k)) = points[k];
   const EnvelopeCoverage coverage = envelopeCoverage(cover, shapes, 0.04);
   EXPECT_EQ(coverage.uncovered, 0);
   EXPECT_GE(coverage.min_slack_m, 0.02 - 1e-12);
   // More spheres: a tighter union (a smaller largest radius).
   auto largest = [](const std::vector<geometry::Sphere>& s) {
-    return std::max_element(s.begin(), s.end(), [](auto& a, auto& b) { return a.radius < b.radius; })
+    return std::max_element(s.begin(), s.end(),
+                            [](auto& a, auto& b) { return a.radius < b.radius; })
         ->radius;
   };
   EXPECT_LT(largest(coverPoints(points, 0.04, 0.02, 48)), largest(cover));
@@ -188,7 +191,8 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
   } catch (const CableFileError& error) {
     const std::string what = error.what();
     EXPECT_NE(what.find("robot1_tool_loop.envelope: built for a hose of radius 0.05"),
-              std::string::npos) << what;
+              std::string::npos)
+        << what;
     EXPECT_NE(what.find("cast cable envelope"), std::string::npos);
   }
   // A bad sphere line names the line.
@@ -204,7 +208,8 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
     FAIL() << "no error";
   } catch (const CableFileError& error) {
     EXPECT_NE(std::string(error.what()).find(":18: a sphere needs a finite centre and a positive"),
-              std::string::npos) << error.what();
+              std::string::npos)
+        << error.what();
   }
   std::filesystem::remove(file);
   EXPECT_THROW(loadCableEnvelopes(model, dir()), CableFileError);  // missing

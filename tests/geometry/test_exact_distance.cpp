@@ -704,8 +704,8 @@ TEST(SphereMeshDistance, MatchesHandWorkedDistancesToABox) {
   EXPECT_TRUE(far.beyond_bound);
   EXPECT_EQ(far.distance, 0.3);
   // Placed meshes: the box moved by 1 along x.
-  const MeshDistanceResult moved = sphereMeshDistance({1.5, 0.0, 0.0}, 0.25, box,
-                                                      Eigen::Isometry3d(Eigen::Translation3d(1.0, 0.0, 0.0)));
+  const MeshDistanceResult moved = sphereMeshDistance(
+      {1.5, 0.0, 0.0}, 0.25, box, Eigen::Isometry3d(Eigen::Translation3d(1.0, 0.0, 0.0)));
   EXPECT_TRUE(moved.in_collision);
 }
 

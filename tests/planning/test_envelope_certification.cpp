@@ -50,9 +50,8 @@ TEST(EnvelopeCertification, CatchesAHousingContactTheLinksDoNotHave) {
   const TimedSample& middle = trajectory.samples[trajectory.samples.size() / 2];
   robot::forwardKinematics(*robot, ws, middle.q);
   std::vector<geometry::Sphere> order = loop.spheres;
-  std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) {
-    return a.center.norm() > b.center.norm();
-  });
+  std::sort(order.begin(), order.end(),
+            [](const auto& a, const auto& b) { return a.center.norm() > b.center.norm(); });
   bool planted = false;
   for (const geometry::Sphere& sphere : order) {
     const Eigen::Vector3d p_W = ws.X_WL(loop.link) * sphere.center;

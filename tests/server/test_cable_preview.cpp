@@ -38,12 +38,13 @@ TEST_F(CablePreview, CurvesRunBetweenTheAttachmentsAndEnvelopesRideOnLinkFive) {
   cast::robot::forwardKinematics(*model, ws, q);
 
   auto client = server_->client();
-  const json answer = getJson(client, "/v1/robots/bar_lab/cable?joint_values=" + jointValues(values));
+  const json answer =
+      getJson(client, "/v1/robots/bar_lab/cable?joint_values=" + jointValues(values));
   const json& cables = answer.at("cables");
   ASSERT_EQ(cables.size(), model->cables().size());
   ASSERT_EQ(answer.at("joint_values").size(), 18u);
-  const auto envelopes = cast::cable::loadCableEnvelopes(
-      *model, cast::robot::builtinRobotsDir() / "bar_lab");
+  const auto envelopes =
+      cast::cable::loadCableEnvelopes(*model, cast::robot::builtinRobotsDir() / "bar_lab");
   std::size_t envelope = 0;
   for (std::size_t c = 0; c < cables.size(); ++c) {
     const cast::robot::Cable& cable = model->cables()[c];

@@ -30,9 +30,8 @@ bool atOrBelow(const robot::RobotModel& model, int link, int ancestor) {
 // The cable, checked to be an envelope whose last input turns its second attachment against F.
 const robot::Cable& envelopeCable(const robot::RobotModel& model, int cable) {
   if (cable < 0 || cable >= static_cast<int>(model.cables().size())) {
-    throw EnvelopeError("cable index " + std::to_string(cable) + " out of range: " +
-                        model.name() + " has " + std::to_string(model.cables().size()) +
-                        " cables");
+    throw EnvelopeError("cable index " + std::to_string(cable) + " out of range: " + model.name() +
+                        " has " + std::to_string(model.cables().size()) + " cables");
   }
   const robot::Cable& c = model.cables()[static_cast<std::size_t>(cable)];
   if (c.model != robot::Cable::Model::kEnvelope) {
@@ -167,7 +166,8 @@ std::vector<Eigen::Matrix3Xd> envelopeRestShapes(const robot::RobotModel& model,
 std::vector<geometry::Sphere> coverPoints(const std::vector<Eigen::Vector3d>& points,
                                           double radius_m, double margin_m, int count) {
   if (points.empty()) throw EnvelopeError("coverPoints: no points to cover");
-  if (count < 1) throw EnvelopeError("coverPoints: count must be >= 1, got " + std::to_string(count));
+  if (count < 1)
+    throw EnvelopeError("coverPoints: count must be >= 1, got " + std::to_string(count));
   if (!(radius_m >= 0.0) || !(margin_m >= 0.0)) {
     throw EnvelopeError("coverPoints: radius_m and margin_m must be >= 0");
   }
@@ -255,10 +255,9 @@ CableEnvelope buildCableEnvelope(const robot::RobotModel& model, const robot::Ro
   f.starts = options.starts;
   f.particles = options.settings.particles;
   f.margin_m = options.margin_m;
-  const std::vector<Eigen::Matrix3Xd> shapes =
-      envelopeRestShapes(model, spheres, cable, turn(options.q6_samples, 0.0),
-                         sphereDirections(options.directions), options.settings, options.starts,
-                         options.threads, &f.not_rested);
+  const std::vector<Eigen::Matrix3Xd> shapes = envelopeRestShapes(
+      model, spheres, cable, turn(options.q6_samples, 0.0), sphereDirections(options.directions),
+      options.settings, options.starts, options.threads, &f.not_rested);
   std::vector<Eigen::Vector3d> points;
   for (const Eigen::Matrix3Xd& shape : shapes) {
     for (Eigen::Index k = 0; k < shape.cols(); ++k) points.emplace_back(shape.col(k));
@@ -268,10 +267,10 @@ CableEnvelope buildCableEnvelope(const robot::RobotModel& model, const robot::Ro
   // Held out: q6 half a grid step off (of its own grid) and directions twisted off the lattice.
   f.heldout_q6_samples = options.heldout_q6_samples;
   f.heldout_directions = options.heldout_directions;
-  const std::vector<Eigen::Matrix3Xd> heldout = envelopeRestShapes(
-      model, spheres, cable, turn(options.heldout_q6_samples, 0.5),
-      sphereDirections(options.heldout_directions, 1.0), options.settings, options.starts,
-      options.threads);
+  const std::vector<Eigen::Matrix3Xd> heldout =
+      envelopeRestShapes(model, spheres, cable, turn(options.heldout_q6_samples, 0.5),
+                         sphereDirections(options.heldout_directions, 1.0), options.settings,
+                         options.starts, options.threads);
   const EnvelopeCoverage check = envelopeCoverage(out.spheres, heldout, c.radius_m);
   f.heldout_min_slack_m = check.min_slack_m;
   f.heldout_uncovered = check.uncovered;
@@ -281,18 +280,16 @@ CableEnvelope buildCableEnvelope(const robot::RobotModel& model, const robot::Ro
 void writeCableEnvelope(const std::filesystem::path& file, const CableEnvelope& e) {
   text_file::writeAtomically(file, [&](std::ostream& out) {
     const CableEnvelopeFigures& f = e.figures;
-    out << kMagic << " " << kVersion << "\nrobot " << e.robot << "\ncable " << e.cable
-        << "\nlink " << e.link << std::setprecision(17) << "\nradius_m " << e.radius_m
-        << "\nrest_length_m " << e.rest_length_m << "\nq6_samples " << f.q6_samples
-        << "\ndirections " << f.directions << "\nstarts " << f.starts << "\nparticles " << f.particles << "\nmargin_m "
-        << f.margin_m << "\nnot_rested " << f.not_rested << "\nbuild_min_slack_m "
-        << f.build_min_slack_m << "\nheldout " << f.heldout_q6_samples << " "
-        << f.heldout_directions << "\nheldout_min_slack_m " << f.heldout_min_slack_m
-        << "\nheldout_uncovered " << f.heldout_uncovered << "\nspheres " << e.spheres.size()
-        << "\n";
+    out << kMagic << " " << kVersion << "\nrobot " << e.robot << "\ncable " << e.cable << "\nlink "
+        << e.link << std::setprecision(17) << "\nradius_m " << e.radius_m << "\nrest_length_m "
+        << e.rest_length_m << "\nq6_samples " << f.q6_samples << "\ndirections " << f.directions
+        << "\nstarts " << f.starts << "\nparticles " << f.particles << "\nmargin_m " << f.margin_m
+        << "\nnot_rested " << f.not_rested << "\nbuild_min_slack_m " << f.build_min_slack_m
+        << "\nheldout " << f.heldout_q6_samples << " " << f.heldout_directions
+        << "\nheldout_min_slack_m " << f.heldout_min_slack_m << "\nheldout_uncovered "
+        << f.heldout_uncovered << "\nspheres " << e.spheres.size() << "\n";
     for (const geometry::Sphere& s : e.spheres) {
-      out << s.center.x() << " " << s.center.y() << " " << s.center.z() << " " << s.radius
-          << "\n";
+      out << s.center.x() << " " << s.center.y() << " " << s.center.z() << " " << s.radius << "\n";
     }
   });
 }
@@ -354,12 +351,11 @@ std::vector<CableEnvelope> loadCableEnvelopes(const robot::RobotModel& robot,
                            cable.name + "' on '" + link + "'");
     }
     if (e.radius_m != cable.radius_m || e.rest_length_m != cable.rest_length_m) {
-      throw CableFileError(file.string() + ": built for a hose of radius " +
-                           std::to_string(e.radius_m) + " m and length " +
-                           std::to_string(e.rest_length_m) + " m, the URDF's cable '" +
-                           cable.name + "' has " + std::to_string(cable.radius_m) + " m and " +
-                           std::to_string(cable.rest_length_m) +
-                           " m (rebuild it: cast cable envelope)");
+      throw CableFileError(
+          file.string() + ": built for a hose of radius " + std::to_string(e.radius_m) +
+          " m and length " + std::to_string(e.rest_length_m) + " m, the URDF's cable '" +
+          cable.name + "' has " + std::to_string(cable.radius_m) + " m and " +
+          std::to_string(cable.rest_length_m) + " m (rebuild it: cast cable envelope)");
     }
     out.push_back(std::move(e));
   }

@@ -137,8 +137,7 @@ MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
   for (const SphereBody& body : sphere_bodies_) {
     if (body.link < 0 || body.link >= static_cast<int>(model.links().size())) {
       throw std::invalid_argument("sphere body '" + body.name + "': link " +
-                                  std::to_string(body.link) + " is not a link of " +
-                                  model.name());
+                                  std::to_string(body.link) + " is not a link of " + model.name());
     }
     for (const geometry::Sphere& sphere : body.spheres) {
       if (!(sphere.radius > 0.0) || !sphere.center.allFinite() || !std::isfinite(sphere.radius)) {
@@ -411,10 +410,9 @@ class Search {
       if (apart >= options_.report_limit_m) note(query, options_.report_limit_m, false, k);
       return apart;
     }
-    const Eigen::Isometry3d X_WO = query.other != nullptr
-                                       ? Eigen::Isometry3d(ws_.X_WL(query.other->link) *
-                                                           query.other->X_LB)
-                                       : Eigen::Isometry3d::Identity();
+    const Eigen::Isometry3d X_WO =
+        query.other != nullptr ? Eigen::Isometry3d(ws_.X_WL(query.other->link) * query.other->X_LB)
+                               : Eigen::Isometry3d::Identity();
     const auto r = bodyDistance(body, X_WB, query.other, X_WO, query.obstacle, bound);
     ++out_.exact_queries;
     // Beyond the bound the distance is at least the minimum: it is not noted, unless it is past
@@ -560,9 +558,9 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
       return;
     }
     // A sphere body is not checked against its own arm (SphereBody).
-    const bool one_arm = arm_of_link[static_cast<std::size_t>(a)] >= 0 &&
-                         arm_of_link[static_cast<std::size_t>(a)] ==
-                             arm_of_link[static_cast<std::size_t>(b)];
+    const bool one_arm =
+        arm_of_link[static_cast<std::size_t>(a)] >= 0 &&
+        arm_of_link[static_cast<std::size_t>(a)] == arm_of_link[static_cast<std::size_t>(b)];
     for (const Body& body_a : bodies) {
       if (body_a.link != a) continue;
       for (const Body& body_b : bodies) {
@@ -604,8 +602,8 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   const auto& samples = trajectory.samples;
   if (samples.empty()) return out;
 
-  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_, arm_of_link_, robot,
-                                           scene, samples);
+  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_,
+                                          arm_of_link_, robot, scene, samples);
   const robot::MotionBounds bounds(model, pairs.link_extent);
   std::vector<int> body_links;
   for (const Body& body : pairs.bodies) body_links.push_back(body.link);
@@ -637,9 +635,8 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
   }
   std::vector<ConfigurationClearance> out(configurations.size());
   if (trajectory.samples.empty()) return out;
-  const CheckedPairs pairs =
-      checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_, arm_of_link_, robot, scene,
-                   trajectory.samples);
+  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_,
+                                          arm_of_link_, robot, scene, trajectory.samples);
   robot::KinematicsWorkspace ws(model);
   for (std::size_t k = 0; k < configurations.size(); ++k) {
     if (configurations[k].size() != model.dof()) {
@@ -673,9 +670,9 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
                                      body.radius - q.other->radius
                                : q.obstacle->localBounds().exteriorDistance(centre) - body.radius;
       if (apart >= bound) continue;
-      const Eigen::Isometry3d X_WO =
-          q.other != nullptr ? Eigen::Isometry3d(ws.X_WL(q.other->link) * q.other->X_LB)
-                             : Eigen::Isometry3d::Identity();
+      const Eigen::Isometry3d X_WO = q.other != nullptr
+                                         ? Eigen::Isometry3d(ws.X_WL(q.other->link) * q.other->X_LB)
+                                         : Eigen::Isometry3d::Identity();
       const auto r = bodyDistance(body, X_WB, q.other, X_WO, q.obstacle, bound);
       if (r.beyond_bound) continue;
       const double d = r.in_collision ? 0.0 : r.distance;

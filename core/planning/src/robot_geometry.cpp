@@ -24,7 +24,9 @@ RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
   std::vector<cable::CableEnvelope> envelopes = cable::loadCableEnvelopes(*robot, dir);
   const robot::RobotSpheres links = robot::fitRobotSpheres(*robot, options);
   RobotGeometry out{cable::withCableEnvelopes(*robot, links, envelopes),
-                    robot::selfCollisionPairs(*robot, links), {}, nullptr};
+                    robot::selfCollisionPairs(*robot, links),
+                    {},
+                    nullptr};
   out.certifier = std::make_shared<const MeshCertifier>(robot, envelopeBodies(*robot, envelopes));
   out.envelopes = std::move(envelopes);
   return out;

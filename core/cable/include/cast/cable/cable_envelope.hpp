@@ -97,9 +97,9 @@ class EnvelopeError : public std::invalid_argument {
 
 /// The rest shapes of envelope cable `cable` of `model` at every (q6, gravity direction in F)
 /// of the grid (start outer, then q6, direction inner), each 3 x particles in F, relaxed from
-/// `starts` (1-3) start shapes: the arch hanging below the chord, then bowed to either side. `directions` are unit
-/// vectors; `q6` are values of the cable's last input joint. not_rested counts the shapes
-/// stopped by the frame cap. Deterministic for any thread count.
+/// `starts` (1-3) start shapes: the arch hanging below the chord, then bowed to either side.
+/// `directions` are unit vectors; `q6` are values of the cable's last input joint. not_rested
+/// counts the shapes stopped by the frame cap. Deterministic for any thread count.
 /// @throws EnvelopeError for a cable that is not an envelope cable, or one whose last input
 ///   is not the joint between F and the link of its second attachment.
 std::vector<Eigen::Matrix3Xd> envelopeRestShapes(const robot::RobotModel& model,
