@@ -68,13 +68,15 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(
   }
 }
 
+std::filesystem::path robotFolder(const std::string& robot) {
+  const bool file = robot.ends_with(".urdf") || robot.find('/') != std::string::npos;
+  return file ? std::filesystem::path(robot).parent_path() : robot::builtinRobotsDir() / robot;
+}
+
 std::shared_ptr<const cable::CableModels> cableModelsArgument(const std::string& robot,
                                                               const robot::RobotModel& model) {
-  const bool file = robot.ends_with(".urdf") || robot.find('/') != std::string::npos;
-  const std::filesystem::path dir =
-      file ? std::filesystem::path(robot).parent_path() : robot::builtinRobotsDir() / robot;
   try {
-    return cable::findCableModels(model, dir);
+    return cable::findCableModels(model, robotFolder(robot));
   } catch (const cable::CableFileError& e) {
     throw UsageError("--robot " + robot + ": " + e.what());
   }
