@@ -377,4 +377,9 @@ robot::RobotSpheres withCableEnvelopes(const robot::RobotModel& robot,
   return out;
 }
 
+const std::vector<geometry::Sphere>& CableEnvelope::spheresFor(
+    const Eigen::Vector3d& /*gravity_F*/) const {
+  return spheres;  // one set for every direction of gravity
+}
+
 }  // namespace cast::cable

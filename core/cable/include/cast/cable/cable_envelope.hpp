@@ -75,6 +75,10 @@ struct CableEnvelope {
   double rest_length_m = 0.0;
   std::vector<geometry::Sphere> spheres;  ///< in F
   CableEnvelopeFigures figures;
+
+  /// The spheres (in F) that contain the housing's rest shapes for every q6 when gravity points
+  /// along the unit vector `gravity_F` (in F). Depends on the direction only, not its length.
+  const std::vector<geometry::Sphere>& spheresFor(const Eigen::Vector3d& gravity_F) const;
 };
 
 struct EnvelopeOptions {
