@@ -1,9 +1,11 @@
 #include "cast/planning/certification.hpp"
 
+#include "cast/cable/cable_model.hpp"
 #include "cast/robot/motion_bounds.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -19,11 +21,10 @@ namespace {
 // What the floor is called in clearances and violations.
 const std::string kFloorName = "floor";
 
-// A rigid piece of the robot: a link's collision mesh, a carried object, or one sphere of a
-// sphere body (mesh null, X_LB its centre, `radius` its radius).
+// A rigid piece of the robot: a link's collision mesh or a carried object.
 struct Body {
   int link = -1;
-  const geometry::MeshBvh* mesh = nullptr;  // null: a sphere
+  const geometry::MeshBvh* mesh = nullptr;
   Eigen::Isometry3d X_LB = Eigen::Isometry3d::Identity();
   double extent = 0.0;  // farthest point from the link origin
   const std::string* name = nullptr;
@@ -53,53 +54,13 @@ geometry::MeshDistanceResult bodyDistance(const Body& a, const Eigen::Isometry3d
                                           const geometry::MeshBvh* obstacle, double bound) {
   geometry::DistanceOptions bounded;
   bounded.distance_bound = bound;
-  const geometry::MeshBvh* mesh_o = other != nullptr ? other->mesh : obstacle;
-  const Eigen::Isometry3d X_WM = other != nullptr ? X_WO : Eigen::Isometry3d::Identity();
-  if (a.mesh != nullptr && mesh_o != nullptr) {
-    return geometry::meshDistance(*a.mesh, X_WA, *mesh_o, X_WM, bounded);
-  }
-  if (a.mesh == nullptr && mesh_o != nullptr) {
-    return geometry::sphereMeshDistance(X_WA.translation(), a.radius, *mesh_o, X_WM, bounded);
-  }
-  if (a.mesh != nullptr) {  // other is a sphere
-    geometry::MeshDistanceResult r =
-        geometry::sphereMeshDistance(X_WO.translation(), other->radius, *a.mesh, X_WA, bounded);
-    std::swap(r.p_WA, r.p_WB);
-    r.n_W = -r.n_W;
-    return r;
-  }
-  geometry::MeshDistanceResult r;  // two spheres
-  const Eigen::Vector3d ab = X_WO.translation() - X_WA.translation();
-  const double gap = ab.norm() - a.radius - other->radius;
-  if (gap <= 0.0) {
-    r.in_collision = true;
-    r.distance = 0.0;
-    r.penetration_depth = -gap;
-    return r;
-  }
-  if (gap >= bound) {
-    r.distance = bound;
-    r.beyond_bound = true;
-    return r;
-  }
-  r.distance = gap;
-  r.p_WA = X_WA.translation() + a.radius * ab.normalized();
-  r.p_WB = X_WO.translation() - other->radius * ab.normalized();
-  return r;
+  if (other != nullptr) return geometry::meshDistance(*a.mesh, X_WA, *other->mesh, X_WO, bounded);
+  return geometry::meshDistance(*a.mesh, X_WA, *obstacle, Eigen::Isometry3d::Identity(), bounded);
 }
 
 // A body's signed height above the floor, with its lowest point and that point on the floor.
 geometry::PlaneDistanceResult floorDistance(const Body& body, const Eigen::Isometry3d& X_WB) {
-  if (body.mesh != nullptr) {
-    return geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
-  }
-  const geometry::Plane floor = geometry::Plane::floor();
-  geometry::PlaneDistanceResult out;
-  const Eigen::Vector3d c = X_WB.translation();
-  out.signed_distance = floor.normal.dot(c) - floor.offset - body.radius;
-  out.p_WA = c - body.radius * floor.normal;
-  out.p_WP = out.p_WA - out.signed_distance * floor.normal;
-  return out;
+  return geometry::planeDistance(*body.mesh, X_WB, geometry::Plane::floor());
 }
 
 // Positions, velocities and accelerations at every sample (what the controller receives).
@@ -131,20 +92,24 @@ void checkLimits(const robot::RobotModel& model, const std::vector<TimedSample>&
 }  // namespace
 
 MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
-                             std::vector<SphereBody> sphere_bodies)
-    : robot_(std::move(robot)), sphere_bodies_(std::move(sphere_bodies)) {
+                             std::vector<cable::CableEnvelope> envelopes)
+    : robot_(std::move(robot)), envelopes_(std::move(envelopes)) {
   const robot::RobotModel& model = *robot_;
-  for (const SphereBody& body : sphere_bodies_) {
-    if (body.link < 0 || body.link >= static_cast<int>(model.links().size())) {
-      throw std::invalid_argument("sphere body '" + body.name + "': link " +
-                                  std::to_string(body.link) + " is not a link of " + model.name());
+  for (const cable::CableEnvelope& envelope : envelopes_) {
+    const auto& cables = model.cables();
+    const auto found = std::find_if(cables.begin(), cables.end(), [&](const robot::Cable& c) {
+      return c.name == envelope.cable && c.model == robot::Cable::Model::kEnvelope;
+    });
+    if (found == cables.end()) {
+      throw std::invalid_argument("envelope '" + envelope.cable + "': " + model.name() +
+                                  " has no enveloped cable of that name");
     }
-    for (const geometry::Sphere& sphere : body.spheres) {
-      if (!(sphere.radius > 0.0) || !sphere.center.allFinite() || !std::isfinite(sphere.radius)) {
-        throw std::invalid_argument("sphere body '" + body.name +
-                                    "': a sphere needs a finite centre and a positive radius");
-      }
+    const std::optional<int> link = model.findLink(envelope.link);
+    if (!link || *link != found->frame_link) {
+      throw std::invalid_argument("envelope '" + envelope.cable + "': link '" + envelope.link +
+                                  "' is not the frame link of its cable in " + model.name());
     }
+    envelope_cable_.push_back(static_cast<int>(found - cables.begin()));
   }
   link_meshes_.resize(model.links().size());
   for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
@@ -167,10 +132,6 @@ MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
     }
     return nullptr;
   };
-  for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
-    const robot::Group* group = groupOf(link);
-    arm_of_link_.push_back(group == nullptr ? -1 : static_cast<int>(group - model.groups().data()));
-  }
   // Pairs whose meshes touch at the reference pose (joints at zero, clamped into the limits)
   // touch by design, like a Z column sliding through its cart up to the bridge: left out.
   robot::KinematicsWorkspace ws(model);
@@ -224,6 +185,25 @@ std::string MeshCertifier::armContact(const Eigen::VectorXd& q) const {
 }
 
 namespace {
+
+// True once the certificate has ended or its termination says stop; then notes why.
+bool stopRequested(const CertifyOptions& options, Certificate& out) {
+  using Ended = Certificate::Ended;
+  if (out.ended != Ended::kComplete) return true;
+  if (options.termination.cancelled()) {
+    out.ended = Ended::kCancelled;
+  } else if (options.termination.pastDeadline()) {
+    out.ended = Ended::kAtDeadline;
+  } else {
+    return false;
+  }
+  if (out.violation.empty()) {
+    out.violation = std::string("certification stopped at ") +
+                    (out.ended == Ended::kCancelled ? "a cancel" : "the time limit") + " after " +
+                    std::to_string(out.exact_queries) + " exact distances";
+  }
+  return true;
+}
 
 // The dense configurations of a trajectory: between consecutive samples the joints are
 // interpolated in sub-steps so that no body moves more than max_step_m.
@@ -284,6 +264,8 @@ class Search {
       : model_(model), bounds_(bounds), dense_(dense), options_(options), out_(out), ws_(model) {}
 
   void add(Query query) { queries_.push_back(query); }
+  /// The time of the earliest contact found (meaningful once the certificate has one).
+  double firstContactTime() const { return first_contact_t_; }
 
   void run() {
     const std::size_t last = dense_.size() - 1;
@@ -330,22 +312,9 @@ class Search {
   // True once the deadline has passed or a cancel came (then noted in the certificate). Looked at
   // every 16 steps, each at most one exact distance (well under a millisecond).
   bool stopping() {
-    using Ended = Certificate::Ended;
-    if (out_.ended != Ended::kComplete) return true;
+    if (out_.ended != Certificate::Ended::kComplete) return true;
     if ((++steps_ & 15u) != 0) return false;
-    if (options_.termination.cancelled()) {
-      out_.ended = Ended::kCancelled;
-    } else if (options_.termination.pastDeadline()) {
-      out_.ended = Ended::kAtDeadline;
-    } else {
-      return false;
-    }
-    if (out_.violation.empty()) {
-      out_.violation = std::string("certification stopped at ") +
-                       (out_.ended == Ended::kCancelled ? "a cancel" : "the time limit") +
-                       " after " + std::to_string(out_.exact_queries) + " exact distances";
-    }
-    return true;
+    return stopRequested(options_, out_);
   }
 
   // Clearances beyond the report limit are reported as the limit.
@@ -471,13 +440,14 @@ struct CheckedPairs {
   std::vector<Body> bodies;
   std::vector<double> link_extent;  // by link: its bodies' farthest point from its origin
   std::vector<PairQuery> queries;   // point into `bodies` (kept in place once built)
+  std::vector<bool> joint_moves;    // by actuated joint
+  std::vector<bool> link_moves;     // by link
+  std::vector<const geometry::MeshBvh*> obstacles;  // the scene's, less allow_contact
 };
 
 CheckedPairs checkedPairs(const robot::RobotModel& model,
                           const std::vector<std::shared_ptr<const geometry::MeshBvh>>& link_meshes,
                           const std::vector<std::pair<int, int>>& arm_pairs,
-                          const std::vector<SphereBody>& sphere_bodies,
-                          const std::vector<int>& arm_of_link,
                           const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                           const std::vector<TimedSample>& samples) {
   const std::size_t link_count = model.links().size();
@@ -499,6 +469,8 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
 
   // Bodies: link meshes and carried objects, with their extents about their link's origin.
   CheckedPairs out;
+  out.joint_moves = joint_moves;
+  out.link_moves = link_moves;
   std::vector<Body>& bodies = out.bodies;
   out.link_extent.assign(link_count, 0.0);
   auto add = [&](int link, const geometry::MeshBvh* mesh, const Eigen::Isometry3d& X_LB) {
@@ -522,22 +494,7 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
     if (allowed(scene.allow_contact, carried.mesh->name())) continue;
     add(carried.link, carried.mesh.get(), carried.X_LO);
   }
-  for (const SphereBody& sphere_body : sphere_bodies) {
-    if (allowed(scene.allow_contact, sphere_body.name)) continue;
-    for (const geometry::Sphere& sphere : sphere_body.spheres) {
-      Body body;
-      body.link = sphere_body.link;
-      body.X_LB.translation() = sphere.center;
-      body.extent = sphere.center.norm() + sphere.radius;
-      body.name = &sphere_body.name;
-      body.centre_L = sphere.center;
-      body.radius = sphere.radius;
-      out.link_extent[static_cast<std::size_t>(body.link)] =
-          std::max(out.link_extent[static_cast<std::size_t>(body.link)], body.extent);
-      bodies.push_back(body);
-    }
-  }
-  std::vector<const geometry::MeshBvh*> obstacles;
+  std::vector<const geometry::MeshBvh*>& obstacles = out.obstacles;
   for (const auto& o : scene.obstacles) {
     if (!allowed(scene.allow_contact, o->name())) obstacles.push_back(o.get());
   }
@@ -557,15 +514,10 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
     if (!link_moves[static_cast<std::size_t>(a)] && !link_moves[static_cast<std::size_t>(b)]) {
       return;
     }
-    // A sphere body is not checked against its own arm (SphereBody).
-    const bool one_arm =
-        arm_of_link[static_cast<std::size_t>(a)] >= 0 &&
-        arm_of_link[static_cast<std::size_t>(a)] == arm_of_link[static_cast<std::size_t>(b)];
     for (const Body& body_a : bodies) {
       if (body_a.link != a) continue;
       for (const Body& body_b : bodies) {
         if (body_b.link != b) continue;
-        if (one_arm && (body_a.mesh == nullptr || body_b.mesh == nullptr)) continue;
         out.queries.push_back({&body_a, &body_b, nullptr, category});
       }
     }
@@ -577,6 +529,241 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
     }
   }
   return out;
+}
+
+// ---- Cables: tubes of the learned curves and envelope spheres, at every dense configuration.
+
+// A cable the certificate checks, with what it is checked against.
+struct CheckedCable {
+  const robot::Cable* cable = nullptr;
+  const cable::CableModel* model = nullptr;        // a learned curve, or
+  const cable::CableEnvelope* envelope = nullptr;  // an envelope
+  double tube_radius = 0.0;         // a curve's: the hose radius + its model's test_p99_m
+  bool against_scene = false;       // the cable's arm moves: the scene and the floor
+  std::vector<const Body*> others;  // other arms' bodies and the gantry's, that can change
+
+  int branches() const { return model != nullptr ? model->branches() : 1; }
+};
+
+// Whether `link` is on the arm that holds `cable` off itself: turned by a revolute joint of the
+// cable's group (its bridge, cart and base, moved by prismatic joints only, are not).
+bool onOwnArm(const robot::RobotModel& model, const robot::Group& group, int link) {
+  for (int q : model.supportingJoints(link)) {
+    if (model.actuatedJoint(q).type != robot::JointType::kPrismatic &&
+        std::find(group.q_indices.begin(), group.q_indices.end(), q) != group.q_indices.end()) {
+      return true;
+    }
+  }
+  return false;
+}
+
+std::vector<CheckedCable> checkedCables(const robot::RobotModel& model,
+                                        const std::vector<cable::CableEnvelope>& envelopes,
+                                        const std::vector<int>& envelope_cable,
+                                        const CertifyScene& scene, const CheckedPairs& pairs) {
+  const auto& cables = model.cables();
+  if (scene.cables && scene.cables->size() != cables.size()) {
+    throw std::invalid_argument("certify: expected cable models for " +
+                                std::to_string(cables.size()) + " cables of " + model.name() +
+                                ", got " + std::to_string(scene.cables->size()));
+  }
+  std::vector<CheckedCable> out;
+  auto add = [&](const robot::Cable& c, CheckedCable checked) {
+    if (allowed(scene.allow_contact, c.name)) return;
+    const auto group = std::find_if(model.groups().begin(), model.groups().end(),
+                                    [&](const robot::Group& g) { return g.name == c.group; });
+    if (group == model.groups().end()) {
+      throw std::invalid_argument("certify: cable '" + c.name + "' names no group of " +
+                                  model.name());
+    }
+    checked.cable = &c;
+    bool moves = false;
+    for (int link : {c.frame_link, c.link_a, c.link_b}) {
+      moves = moves || pairs.link_moves[static_cast<std::size_t>(link)];
+    }
+    checked.against_scene = moves;
+    for (const Body& body : pairs.bodies) {
+      if (onOwnArm(model, *group, body.link)) continue;
+      if (moves || pairs.link_moves[static_cast<std::size_t>(body.link)]) {
+        checked.others.push_back(&body);
+      }
+    }
+    if (checked.against_scene || !checked.others.empty()) out.push_back(std::move(checked));
+  };
+  for (std::size_t i = 0; scene.cables && i < cables.size(); ++i) {
+    const cable::CableModel* curve = (*scene.cables)[i].get();
+    if (curve == nullptr || cables[i].model != robot::Cable::Model::kCurve) continue;
+    if (curve->inputNames().size() != cables[i].inputs.size()) {
+      throw std::invalid_argument("certify: the model of cable '" + cables[i].name + "' has " +
+                                  std::to_string(curve->inputNames().size()) +
+                                  " inputs, the cable " + std::to_string(cables[i].inputs.size()));
+    }
+    CheckedCable checked;
+    checked.model = curve;
+    checked.tube_radius = cables[i].radius_m + curve->figures().test_p99_m;
+    add(cables[i], std::move(checked));
+  }
+  for (std::size_t e = 0; e < envelopes.size(); ++e) {
+    CheckedCable checked;
+    checked.envelope = &envelopes[e];
+    add(cables[static_cast<std::size_t>(envelope_cable[e])], std::move(checked));
+  }
+  return out;
+}
+
+// The balls (world frame) that contain `checked`'s hose at the configuration whose kinematics
+// `ws` holds: a curve branch's tube (see "The cable tube" in the header; `branch` 0-based) or
+// the envelope spheres of the gravity bin seen from its frame link.
+void cableBalls(const CheckedCable& checked, int branch, const robot::KinematicsWorkspace& ws,
+                const Eigen::VectorXd& q, cable::MlpWorkspace& mlp,
+                std::vector<geometry::Sphere>& balls) {
+  balls.clear();
+  const Eigen::Isometry3d& X_WF = ws.X_WL(checked.cable->frame_link);
+  if (checked.envelope != nullptr) {
+    const Eigen::Vector3d gravity_F = X_WF.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
+    for (const geometry::Sphere& sphere : checked.envelope->spheresFor(gravity_F)) {
+      balls.push_back({X_WF * sphere.center, sphere.radius});
+    }
+    return;
+  }
+  constexpr int kPieces = MeshCertifier::kCableSpheres - 1;
+  constexpr int kRefine = MeshCertifier::kCableRefine;
+  const Eigen::Matrix3Xd fine = cable::predictedCurve(*checked.model, *checked.cable, ws, q, branch,
+                                                      kPieces * kRefine + 1, mlp);
+  std::array<double, kPieces> arc{};
+  for (int p = 0; p < kPieces; ++p) {
+    for (int r = 0; r < kRefine; ++r) {
+      arc[p] += (fine.col(p * kRefine + r + 1) - fine.col(p * kRefine + r)).norm();
+    }
+  }
+  for (int k = 0; k <= kPieces; ++k) {
+    const double longer = std::max(k > 0 ? arc[k - 1] : 0.0, k < kPieces ? arc[k] : 0.0);
+    balls.push_back({fine.col(k * kRefine), checked.tube_radius + 0.5 * longer});
+  }
+}
+
+// The nearest object to a cable's balls, when nearer than the bound it was looked for within.
+struct CableGap {
+  double distance_m = std::numeric_limits<double>::infinity();  // 0: contact
+  const std::string* other = nullptr;
+  Eigen::Vector3d p_W_cable = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d p_W_other = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+};
+
+// The nearest of `checked`'s targets to `balls` closer than `bound` (> 0), exactly (each ball's
+// distance, geometry::sphereMeshDistance, after its cable's bounding ball and then its own are
+// tested against each target's bounding box or ball); a gap with no `other` when none is.
+// `exact` counts the mesh distances; stop() is asked before each and ends the search (the gap so
+// far is returned).
+template <typename Stop>
+CableGap nearestToCable(const CheckedCable& checked, const std::vector<geometry::Sphere>& balls,
+                        const robot::KinematicsWorkspace& ws,
+                        const std::vector<const geometry::MeshBvh*>& obstacles, double bound,
+                        std::size_t& exact, Stop&& stop) {
+  CableGap best;
+  if (balls.empty()) return best;
+  Eigen::AlignedBox3d box;
+  for (const geometry::Sphere& ball : balls) box.extend(ball.center);
+  const Eigen::Vector3d centre = box.center();
+  double reach = 0.0;  // the cable's bounding ball about `centre`
+  for (const geometry::Sphere& ball : balls) {
+    reach = std::max(reach, (ball.center - centre).norm() + ball.radius);
+  }
+  auto keep = [&](const geometry::MeshDistanceResult& r, const std::string& name) {
+    if (r.beyond_bound || !(r.distance < bound)) return;
+    bound = std::max(r.in_collision ? 0.0 : r.distance, 0.0);
+    best = {bound, &name, r.p_WA, r.p_WB};
+  };
+  auto against = [&](const geometry::MeshBvh& mesh, const Eigen::Isometry3d& X_WM,
+                     const std::string& name, auto&& apart) {
+    if (apart(centre) - reach >= bound) return true;
+    for (const geometry::Sphere& ball : balls) {
+      if (bound <= 0.0) return true;
+      if (apart(ball.center) - ball.radius >= bound) continue;
+      if (stop()) return false;
+      geometry::DistanceOptions bounded;
+      bounded.distance_bound = bound;
+      ++exact;
+      keep(geometry::sphereMeshDistance(ball.center, ball.radius, mesh, X_WM, bounded), name);
+    }
+    return true;
+  };
+  if (checked.against_scene) {
+    const geometry::Plane floor = geometry::Plane::floor();
+    for (const geometry::Sphere& ball : balls) {
+      const double height = floor.normal.dot(ball.center) - floor.offset - ball.radius;
+      if (height < bound) {
+        bound = std::max(height, 0.0);
+        const Eigen::Vector3d low = ball.center - ball.radius * floor.normal;
+        best = {bound, &kFloorName, low, low - height * floor.normal};
+      }
+    }
+    for (const geometry::MeshBvh* mesh : obstacles) {
+      const auto apart = [&](const Eigen::Vector3d& p) {
+        return mesh->localBounds().exteriorDistance(p);
+      };
+      if (!against(*mesh, Eigen::Isometry3d::Identity(), mesh->name(), apart)) return best;
+    }
+  }
+  for (const Body* body : checked.others) {
+    const Eigen::Isometry3d& X_WL = ws.X_WL(body->link);
+    const Eigen::Vector3d body_centre = X_WL * body->centre_L;
+    const auto apart = [&](const Eigen::Vector3d& p) {
+      return (p - body_centre).norm() - body->radius;
+    };
+    if (!against(*body->mesh, Eigen::Isometry3d(X_WL * body->X_LB), *body->name, apart)) {
+      return best;
+    }
+  }
+  return best;
+}
+
+// The cable clearance over the dense configurations, into out.cable; a contact fails the
+// certificate (its violation, if earlier than the search's contact `search_contact_t`). Every
+// configuration is checked (the hose changes shape with the network, no motion bound is used);
+// the pass ends at the first contact (the minimum is then 0) or when stopped.
+void certifyCables(const robot::RobotModel& model, const std::vector<CheckedCable>& cables,
+                   const std::vector<const geometry::MeshBvh*>& obstacles,
+                   const DenseConfigurations& dense, const CertifyOptions& options,
+                   double search_contact_t, Certificate& out) {
+  if (cables.empty()) return;
+  constexpr double kContact_m = 1e-6;
+  robot::KinematicsWorkspace ws(model);
+  cable::MlpWorkspace mlp;
+  std::vector<geometry::Sphere> balls;
+  unsigned steps = 0;
+  auto stop = [&] { return (++steps & 15u) == 0 && stopRequested(options, out); };
+  for (std::size_t k = 0; k < dense.size(); ++k) {
+    if (stopRequested(options, out)) return;
+    robot::forwardKinematics(model, ws, dense.q[k]);
+    for (const CheckedCable& checked : cables) {
+      for (int branch = 0; branch < checked.branches(); ++branch) {
+        cableBalls(checked, branch, ws, dense.q[k], mlp, balls);
+        const double bound =
+            std::max(std::min(out.cable.distance_m, options.report_limit_m), kContact_m);
+        const CableGap gap =
+            nearestToCable(checked, balls, ws, obstacles, bound, out.exact_queries, stop);
+        if (out.ended != Certificate::Ended::kComplete) return;
+        if (gap.other == nullptr) continue;
+        const int shown = checked.model != nullptr ? branch + 1 : 0;
+        if (gap.distance_m < out.cable.distance_m) {
+          out.cable = {gap.distance_m, dense.t[k], checked.cable->name, *gap.other, shown};
+        }
+        if (gap.distance_m > 0.0) continue;
+        const double t = dense.t[k];
+        if (out.collision_free || t < search_contact_t) {
+          std::ostringstream text;
+          text << "t = " << t << " s: " << checked.cable->name;
+          if (shown > 0) text << " (branch " << shown << ")";
+          text << " touches '" << *gap.other << "'";
+          out.violation = text.str();
+        }
+        out.collision_free = false;
+        return;
+      }
+    }
+  }
+  out.cable.distance_m = std::min(out.cable.distance_m, options.report_limit_m);
 }
 
 }  // namespace
@@ -602,8 +789,9 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   const auto& samples = trajectory.samples;
   if (samples.empty()) return out;
 
-  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_,
-                                          arm_of_link_, robot, scene, samples);
+  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, samples);
+  const std::vector<CheckedCable> cables =
+      checkedCables(model, envelopes_, envelope_cable_, scene, pairs);
   const robot::MotionBounds bounds(model, pairs.link_extent);
   std::vector<int> body_links;
   for (const Body& body : pairs.bodies) body_links.push_back(body.link);
@@ -617,6 +805,7 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     search.add({q.body, q.other, q.obstacle, category});
   }
   search.run();
+  certifyCables(model, cables, pairs.obstacles, dense, options, search.firstContactTime(), out);
   checkLimits(model, samples, options, out);
   return out;
 }
@@ -635,9 +824,14 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
   }
   std::vector<ConfigurationClearance> out(configurations.size());
   if (trajectory.samples.empty()) return out;
-  const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, sphere_bodies_,
-                                          arm_of_link_, robot, scene, trajectory.samples);
+  const CheckedPairs pairs =
+      checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, trajectory.samples);
+  const std::vector<CheckedCable> cables =
+      checkedCables(model, envelopes_, envelope_cable_, scene, pairs);
   robot::KinematicsWorkspace ws(model);
+  cable::MlpWorkspace mlp;
+  std::vector<geometry::Sphere> balls;
+  std::size_t exact = 0;
   for (std::size_t k = 0; k < configurations.size(); ++k) {
     if (configurations[k].size() != model.dof()) {
       throw std::invalid_argument("clearances: configuration " + std::to_string(k) + " has " +
@@ -660,7 +854,7 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
       if (q.other == nullptr && q.obstacle == nullptr) {
         const auto floor = floorDistance(body, X_WB);
         const double d = std::max(floor.signed_distance, 0.0);
-        if (d < bound) best = {d, *body.name, other_name, floor.p_WA, floor.p_WP};
+        if (d < bound) best = {d, *body.name, other_name, 0, floor.p_WA, floor.p_WP};
         continue;
       }
       // Bounding spheres (boxes) at least `bound` apart cannot give the minimum.
@@ -676,9 +870,22 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
       const auto r = bodyDistance(body, X_WB, q.other, X_WO, q.obstacle, bound);
       if (r.beyond_bound) continue;
       const double d = r.in_collision ? 0.0 : r.distance;
-      if (d < bound) best = {d, *body.name, other_name, r.p_WA, r.p_WB};
+      if (d < bound) best = {d, *body.name, other_name, 0, r.p_WA, r.p_WB};
     }
-    for (ClosestPair* pair : {&at.obstacle, &at.self, &at.arm}) {
+    for (const CheckedCable& checked : cables) {
+      for (int branch = 0; branch < checked.branches(); ++branch) {
+        const double bound = std::min(at.cable.distance_m, report_limit_m);
+        if (!(bound > 0.0)) break;
+        cableBalls(checked, branch, ws, configurations[k], mlp, balls);
+        const CableGap gap =
+            nearestToCable(checked, balls, ws, pairs.obstacles, bound, exact, [] { return false; });
+        if (gap.other == nullptr) continue;
+        at.cable = {gap.distance_m, checked.cable->name,
+                    *gap.other,     checked.model != nullptr ? branch + 1 : 0,
+                    gap.p_W_cable,  gap.p_W_other};
+      }
+    }
+    for (ClosestPair* pair : {&at.obstacle, &at.self, &at.arm, &at.cable}) {
       pair->distance_m = std::min(pair->distance_m, report_limit_m);
     }
   }

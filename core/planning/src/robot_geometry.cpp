@@ -4,20 +4,6 @@
 
 namespace cast::planning {
 
-std::vector<SphereBody> envelopeBodies(const robot::RobotModel& robot,
-                                       const std::vector<cable::CableEnvelope>& envelopes) {
-  std::vector<SphereBody> bodies;
-  for (const cable::CableEnvelope& e : envelopes) {
-    const std::optional<int> link = robot.findLink(e.link);
-    if (!link) {
-      throw cable::EnvelopeError("envelope of cable '" + e.cable + "': " + robot.name() +
-                                 " has no link '" + e.link + "'");
-    }
-    bodies.push_back({*link, e.cable, e.spheres});
-  }
-  return bodies;
-}
-
 RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
                                 const std::filesystem::path& dir,
                                 const robot::SphereOptions& options) {
@@ -27,7 +13,7 @@ RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
                     robot::selfCollisionPairs(*robot, links),
                     {},
                     nullptr};
-  out.certifier = std::make_shared<const MeshCertifier>(robot, envelopeBodies(*robot, envelopes));
+  out.certifier = std::make_shared<const MeshCertifier>(robot, envelopes);
   out.envelopes = std::move(envelopes);
   return out;
 }

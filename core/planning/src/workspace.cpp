@@ -195,6 +195,7 @@ MotionScene Workspace::motionScene(std::span<const CarriedObject> carried,
   scene.cables = options_.cables;
   for (const auto& [id, tree] : trees_) scene.certify.obstacles.push_back(tree);
   scene.certify.allow_contact = allow_contact;
+  scene.certify.cables = options_.cables;
   return scene;
 }
 

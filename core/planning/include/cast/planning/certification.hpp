@@ -12,8 +12,16 @@
 //    them moved by a revolute joint, their meshes apart at the reference pose: the optimizer
 //    leaves out pairs that its spheres see touching there, such as a tool and its forearm, but
 //    their meshes must not touch) on all their bodies, unless both links stand still;
-//  - sphere bodies (cable envelopes, SphereBody) on their exact spheres, as the links they are
-//    fixed to, except against their own arm;
+//  - cable clearance: at every dense configuration, every branch of each learned cable
+//    (robot::Cable::Model::kCurve with a model in CertifyScene::cables) as a tube of radius the
+//    hose radius plus its model's validated test_p99_m, and every enveloped cable (the
+//    MeshCertifier's envelopes) as the spheres of its gravity bin
+//    (cable::CableEnvelope::spheresFor, gravity (0, 0, -1) seen from its frame link), against
+//    the scene, the floor (both only when the cable's arm moves) and the links and carried
+//    objects of the other arms and the gantry links of both (the bridges, carts and bases),
+//    when the cable or that link moves; never against its own arm's links turned by its
+//    revolute joints (the brackets hold the hose off them). The tube is covered by balls along
+//    the curve (see "The cable tube" below);
 //  - limits: every sample's positions, velocities and accelerations within the robot's limits.
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
@@ -31,7 +39,21 @@
 // minima are at most tolerance_m above the true minima over the dense configurations, a pair
 // that could touch there is always computed, and where a stretch is dropped its pair is clear
 // continuously, not only at the configurations.
+//
+// The cable tube. A branch's curve is sampled at kCableSpheres points x_k at equal steps of s
+// (cable::predictedCurve, on a grid kCableRefine times finer), and each x_k carries a ball of
+// radius r + L_k / 2, r the tube's radius and L_k the longer of the arcs from x_k to its
+// neighbours (measured on the finer grid). Every point z of the tube lies within r of some curve
+// point y, and y lies within half its arc's length of one of the arc's ends x_k, so
+// |z - x_k| <= r + L_k / 2: the union of the balls contains the tube. The cable's distances are
+// the balls' exact distances (a ball against a mesh, geometry::sphereMeshDistance; the floor;
+// a cable's bounding ball against each object's bounding box first), so the reported cable
+// clearance is a lower bound of the tube's, low by at most L_k / 2 (about 1.3 cm on bar_lab's
+// 0.58 m forearm run). They are computed at the dense configurations only; between them the
+// hose moves about as the links that carry it (max_step_m), its shape by what the network does.
 
+#include "cast/cable/cable_envelope.hpp"
+#include "cast/cable/cable_models.hpp"
 #include "cast/common/termination.hpp"
 #include "cast/costs/collision_model.hpp"
 #include "cast/geometry/exact_distance.hpp"
@@ -66,6 +88,9 @@ struct MeshClearance {
   double time_s = 0.0;
   std::string link;   ///< robot link or carried object
   std::string other;  ///< scene object, "floor", or the other link / carried object
+  /// For the cable clearance: the branch of a curve cable (1-based, as in the violation text);
+  /// 0 for an enveloped cable and in the other categories.
+  int branch = 0;
 };
 
 struct Certificate {
@@ -74,7 +99,11 @@ struct Certificate {
   MeshClearance obstacle;
   MeshClearance self;  ///< the motion's self-collision pairs: across the arms, bridges, carried
   MeshClearance arm;   ///< the non-adjacent pairs of one arm that only the meshes check
-  /// The first problem found: "t = 1.24 s: robot1_gripper touches 'table'" or
+  /// The cables (tubes of the learned curves, envelope spheres): `link` names the cable, `branch`
+  /// its branch. Infinite with empty names when no cable is checked.
+  MeshClearance cable;
+  /// The first problem found: "t = 1.24 s: robot1_gripper touches 'table'",
+  /// "t = 1.2 s: robot1_cable (branch 2) touches 'table'" or
   /// "t = 0.5 s: robot1_joint_2 acceleration 3.2 exceeds the limit 3".
   std::string violation;
   std::size_t configurations = 0;  ///< dense configurations covered
@@ -93,6 +122,7 @@ struct ClosestPair {
   double distance_m = std::numeric_limits<double>::infinity();
   std::string link;   ///< robot link or carried object; empty when no pair is within the limit
   std::string other;  ///< scene object, "floor", or the other link / carried object
+  int branch = 0;     ///< for the cable category, as MeshClearance::branch
   /// The nearest points of `link` and `other`, world frame (m); NaN when not known (no pair
   /// within the limit, or touching meshes, for which FCL gives no witness).
   Eigen::Vector3d p_W_link = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
@@ -104,6 +134,7 @@ struct ConfigurationClearance {
   ClosestPair obstacle;
   ClosestPair self;
   ClosestPair arm;
+  ClosestPair cable;  ///< `link` the cable; witness of the cable's ball, not of the hose's axis
 };
 
 /// An object carried by a link during one motion.
@@ -118,35 +149,34 @@ struct CertifyScene {
   std::vector<std::shared_ptr<const geometry::MeshBvh>> obstacles;  ///< world frame, named
   std::vector<CarriedMesh> carried;
   std::vector<std::string> allow_contact;
+  /// The learned models of the robot's cables (MotionScene::cables; null: none), in
+  /// RobotModel::cables() order: each curve cable with a model is checked as its tube.
+  std::shared_ptr<const cable::CableModels> cables;
 };
 
-/// Spheres fixed to a link that the certificate checks as exact bodies: a cable envelope
-/// (cable/cable_envelope.hpp), whose union of spheres is the volume itself, not an
-/// approximation of a mesh. Each sphere is a body named `name`. It is checked against the scene,
-/// the floor and, through the motion's self-collision pairs of its link, the links and carried
-/// objects of the other arms; not against its own arm (the loop lies round its wrist and tool
-/// by design, and a hose on its own arm is pushed aside, not a collision).
-struct SphereBody {
-  int link = -1;
-  std::string name;
-  std::vector<geometry::Sphere> spheres;  ///< centres in the link frame, metres
-};
-
-/// The robot's link meshes (and sphere bodies), built once per robot.
+/// The robot's link meshes and the envelopes of its enveloped cables, built once per robot.
 class MeshCertifier {
  public:
+  /// The balls that cover a branch's tube (see "The cable tube"), and the finer grid their arcs
+  /// are measured on.
+  static constexpr int kCableSpheres = 24;
+  static constexpr int kCableRefine = 4;
+
+  /// `envelopes` those of the robot's enveloped cables (cable::loadCableEnvelopes; none: the
+  /// loops are not checked).
   /// @throws geometry::MeshError when a collision mesh cannot be read, std::invalid_argument for
-  ///   a sphere body on a link the robot lacks or a sphere whose radius is not positive.
+  ///   an envelope whose cable or frame link the robot lacks.
   explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
-                         std::vector<SphereBody> sphere_bodies = {});
+                         std::vector<cable::CableEnvelope> envelopes = {});
 
   const robot::RobotModel& robot() const { return *robot_; }
-  const std::vector<SphereBody>& sphereBodies() const { return sphere_bodies_; }
+  const std::vector<cable::CableEnvelope>& envelopes() const { return envelopes_; }
 
   /// `robot` is the motion's collision model (its self pairs include those of carried objects).
   /// Thread-safe: the certifier is immutable, every call keeps its own working memory.
   /// @throws std::invalid_argument for a collision model of another robot, a carried mesh on an
-  ///   unknown link, or a non-positive max_step_m or report_limit_m or negative tolerance_m.
+  ///   unknown link, cable models of another robot (count or inputs), or a non-positive
+  ///   max_step_m or report_limit_m or negative tolerance_m.
   Certificate certify(const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                       const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
 
@@ -173,8 +203,8 @@ class MeshCertifier {
   std::shared_ptr<const robot::RobotModel> robot_;
   std::vector<std::shared_ptr<const geometry::MeshBvh>> link_meshes_;  // by link index (or null)
   std::vector<std::pair<int, int>> arm_pairs_;  // non-adjacent link pairs of one arm, a < b
-  std::vector<SphereBody> sphere_bodies_;
-  std::vector<int> arm_of_link_;  // by link: the group all its supporting joints are in, or -1
+  std::vector<cable::CableEnvelope> envelopes_;
+  std::vector<int> envelope_cable_;  // by envelope: its index in RobotModel::cables()
 };
 
 }  // namespace cast::planning

@@ -3,8 +3,9 @@
 // envelopes of its enveloped cables joined to their links (so the obstacle and self-collision
 // costs see the loops), the self-collision pairs computed on the link spheres alone (an
 // envelope lies round its own wrist and tool by design), and the mesh certifier with the
-// envelopes as exact sphere bodies. The envelopes are read from the robot's folder,
-// <dir>/<cable name>.envelope (cable/cable_envelope.hpp; `cast cable envelope` writes them).
+// envelopes (it checks their gravity bin's spheres at every configuration). The envelopes are read
+// from the robot's folder, <dir>/<cable name>.envelope (cable/cable_envelope.hpp; `cast cable
+// envelope` writes them).
 
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/cable/cable_envelope.hpp"
@@ -25,15 +26,11 @@ struct RobotGeometry {
   std::shared_ptr<const MeshCertifier> certifier;
 };
 
-/// The envelopes as the certificate's sphere bodies, each named by its cable.
-/// @throws cable::EnvelopeError for an envelope on a link `robot` lacks.
-std::vector<SphereBody> envelopeBodies(const robot::RobotModel& robot,
-                                       const std::vector<cable::CableEnvelope>& envelopes);
-
 /// Fits the spheres and pairs and builds the certifier of `robot`, with the envelopes of its
 /// enveloped cables from `dir` (a robot without them reads nothing).
 /// @throws cable::CableFileError for a missing, unreadable or stale envelope file,
-///   geometry::MeshError for a collision mesh that cannot be read.
+///   geometry::MeshError for a collision mesh that cannot be read, std::invalid_argument or
+///   cable::EnvelopeError for an envelope on a link the robot lacks.
 RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
                                 const std::filesystem::path& dir,
                                 const robot::SphereOptions& options = {});

@@ -1,0 +1,297 @@
+// The cables in the certificate (certification.hpp, "cable clearance"): a box placed where a
+// learned housing's tube is predicted, or where a tool loop's gravity-bin spheres are, but where
+// none of the links are, is caught and named with the cable and its branch; without it the
+// cables, which lie round their own arms, pass (they are not checked against their own arm).
+
+#include "cast/cable/cable_model.hpp"
+#include "cast/planning/certification.hpp"
+#include "cast/planning/gpmp.hpp"
+#include "cast/planning/robot_geometry.hpp"
+#include "cast/robot/builtin_robots.hpp"
+#include "support/cable_fixture.hpp"
+#include "support/collision_fixture.hpp"
+#include "support/meshes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+
+namespace cast::planning {
+namespace {
+
+TimedTrajectory sweep() {
+  const auto robot = testing::barLab();
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  start[0] = 3.5;
+  goal[0] = 5.5;
+  return timeParameterize(*robot, straightLine(start, goal, 6, 5.0), 1.0);
+}
+
+std::vector<cable::CableEnvelope> barLabEnvelopes() {
+  return cable::loadCableEnvelopes(*testing::barLab(), robot::builtinRobotsDir() / "bar_lab");
+}
+
+std::shared_ptr<const cable::CableModels> barLabLearnedModels() {
+  return cable::findCableModels(*testing::barLab(), robot::builtinRobotsDir() / "bar_lab");
+}
+
+int cableIndex(const std::string& name) {
+  const auto& cables = testing::barLab()->cables();
+  for (std::size_t i = 0; i < cables.size(); ++i) {
+    if (cables[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+CertifyScene boxAt(const Eigen::Vector3d& p_W, double size = 0.04) {
+  CertifyScene scene;
+  scene.obstacles.push_back(std::make_shared<const geometry::MeshBvh>(
+      testing::placedBox(Eigen::Vector3d::Constant(size), p_W), "hose_catcher"));
+  return scene;
+}
+
+// Points of `curve` from its middle outwards (the middle is farthest from the brackets' links).
+std::vector<Eigen::Vector3d> middleOutwards(const Eigen::Matrix3Xd& curve) {
+  std::vector<Eigen::Vector3d> out;
+  const Eigen::Index middle = curve.cols() / 2;
+  for (Eigen::Index step = 0; step <= middle; ++step) {
+    for (Eigen::Index k : {middle - step, middle + step}) {
+      if (k >= 0 && k < curve.cols()) out.push_back(curve.col(k));
+    }
+  }
+  return out;
+}
+
+TEST(CableCertification, CatchesAPlantedContactWithTheLearnedForearmHose) {
+  const auto robot = testing::barLab();
+  const auto models = barLabLearnedModels();
+  ASSERT_NE(models, nullptr);
+  const int index = cableIndex("robot1_cable");
+  ASSERT_GE(index, 0);
+  const cable::CableModel& model = *(*models)[static_cast<std::size_t>(index)];
+  const robot::Cable& hose = robot->cables()[static_cast<std::size_t>(index)];
+  const MeshCertifier certifier(robot);
+  const TimedTrajectory trajectory = sweep();
+
+  CertifyScene free;
+  free.cables = models;
+  const Certificate clear = certifier.certify(*testing::barLabCollision(), free, trajectory);
+  EXPECT_TRUE(clear.passed()) << clear.violation;
+  // Nothing within the report limit of the hose: reported as the limit.
+  EXPECT_DOUBLE_EQ(clear.cable.distance_m, CertifyOptions{}.report_limit_m);
+
+  // The predicted hose at the start configuration.
+  robot::KinematicsWorkspace ws(*robot);
+  const Eigen::VectorXd& q0 = trajectory.samples.front().q;
+  robot::forwardKinematics(*robot, ws, q0);
+  cable::MlpWorkspace mlp;
+  const Eigen::Matrix3Xd curve = cable::predictedCurve(model, hose, ws, q0, 0, 21, mlp);
+  bool planted = false;
+  for (const Eigen::Vector3d& p_W : middleOutwards(curve)) {
+    CertifyScene scene = boxAt(p_W);
+    const Certificate links_only =
+        certifier.certify(*testing::barLabCollision(), scene, trajectory);
+    if (!links_only.collision_free) continue;  // a link touches this box too
+    planted = true;
+    EXPECT_EQ(links_only.cable.link, "");  // no cable model given: no cable checked
+    scene.cables = models;
+    const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+    EXPECT_FALSE(c.collision_free);
+    EXPECT_FALSE(c.passed());
+    EXPECT_NE(c.violation.find("t = 0 s: robot1_cable (branch 1) touches 'hose_catcher'"),
+              std::string::npos)
+        << c.violation;
+    EXPECT_EQ(c.cable.link, "robot1_cable");
+    EXPECT_EQ(c.cable.branch, 1);
+    EXPECT_EQ(c.cable.other, "hose_catcher");
+    EXPECT_EQ(c.cable.distance_m, 0.0);
+    const std::vector<Eigen::VectorXd> at{q0};
+    const auto clearance = certifier.clearances(*testing::barLabCollision(), scene, trajectory, at);
+    EXPECT_EQ(clearance[0].cable.link, "robot1_cable");
+    EXPECT_EQ(clearance[0].cable.other, "hose_catcher");
+    EXPECT_EQ(clearance[0].cable.distance_m, 0.0);
+    break;
+  }
+  EXPECT_TRUE(planted) << "no point of the predicted hose whose box the links clear";
+}
+
+// `network` with every nodal residual moved by `offset` (prediction frame, m): the same shape
+// bowed to one side.
+cable::Mlp shifted(const cable::Mlp& network, const Eigen::Vector3d& offset) {
+  std::vector<cable::MlpLayer> layers = network.layers();
+  Eigen::VectorXd& bias = layers.back().bias;
+  for (Eigen::Index k = 0; k + 2 < bias.size(); k += 3) bias.segment<3>(k) += offset;
+  return cable::Mlp(std::move(layers));
+}
+
+TEST(CableCertification, KeepsEveryBranchClear) {
+  // A two-branch model (the fixture's network and the same bowed 0.3 m to one side): a box on
+  // branch 2's tube, clear of branch 1's and of the links, passes with branch 1 alone and fails
+  // with both, naming branch 2.
+  const auto robot = testing::barLab();
+  const auto one = testing::barLabCableModels(1);
+  const int index = cableIndex("robot1_cable");
+  const cable::CableModel& first = *(*one)[static_cast<std::size_t>(index)];
+  const robot::Cable& hose = robot->cables()[static_cast<std::size_t>(index)];
+  const MeshCertifier certifier(robot);
+  const TimedTrajectory trajectory = sweep();
+  robot::KinematicsWorkspace ws(*robot);
+  const Eigen::VectorXd& q0 = trajectory.samples.front().q;
+  robot::forwardKinematics(*robot, ws, q0);
+  cable::MlpWorkspace mlp;
+  const Eigen::Matrix3Xd branch1 = cable::predictedCurve(first, hose, ws, q0, 0, 41, mlp);
+
+  bool planted = false;
+  for (const Eigen::Vector3d& offset :
+       {Eigen::Vector3d(0, 0, 0.3), Eigen::Vector3d(0, 0, -0.3), Eigen::Vector3d(0.3, 0, 0),
+        Eigen::Vector3d(-0.3, 0, 0), Eigen::Vector3d(0, 0.3, 0), Eigen::Vector3d(0, -0.3, 0)}) {
+    auto two = std::make_shared<cable::CableModels>(*one);
+    (*two)[static_cast<std::size_t>(index)] = std::make_shared<const cable::CableModel>(
+        first.robot(), first.cable(), first.inputNames(), first.inputLower(), first.inputUpper(),
+        first.basis().nodes(),
+        std::vector<cable::Mlp>{first.network(0), shifted(first.network(0), offset)},
+        first.figures());
+    const cable::CableModel& both = *(*two)[static_cast<std::size_t>(index)];
+    const Eigen::Matrix3Xd branch2 = cable::predictedCurve(both, hose, ws, q0, 1, 41, mlp);
+    for (const Eigen::Vector3d& p_W : middleOutwards(branch2)) {
+      CertifyScene scene = boxAt(p_W);
+      if (!certifier.certify(*testing::barLabCollision(), scene, trajectory).collision_free) {
+        continue;  // a link touches this box
+      }
+      scene.cables = one;
+      const Certificate single = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+      if (!single.collision_free) continue;  // branch 1's tube reaches this box too
+      planted = true;
+      EXPECT_GT((branch1.colwise() - p_W).colwise().norm().minCoeff(), hose.radius_m);
+      scene.cables = two;
+      const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+      EXPECT_FALSE(c.passed());
+      EXPECT_NE(c.violation.find("t = 0 s: robot1_cable (branch 2) touches 'hose_catcher'"),
+                std::string::npos)
+          << c.violation;
+      EXPECT_EQ(c.cable.branch, 2);
+      EXPECT_EQ(c.cable.distance_m, 0.0);
+      break;
+    }
+    if (planted) break;
+  }
+  EXPECT_TRUE(planted) << "no point of branch 2 clear of branch 1's tube and of the links";
+}
+
+TEST(CableCertification, CatchesAToolLoopContactTheLinksDoNotHave) {
+  const auto robot = testing::barLab();
+  const MeshCertifier bare(robot);
+  const MeshCertifier with_loops(robot, barLabEnvelopes());
+  ASSERT_EQ(with_loops.envelopes().size(), 2u);
+  const cable::CableEnvelope& loop = with_loops.envelopes()[0];
+  ASSERT_EQ(loop.cable, "robot1_tool_loop");
+  const int frame = *robot->findLink(loop.link);
+  const TimedTrajectory trajectory = sweep();
+
+  // Without an obstacle the loops pass: they lie round their own wrist and tool.
+  const Certificate free = with_loops.certify(*testing::barLabCollision(), {}, trajectory);
+  EXPECT_TRUE(free.collision_free) << free.violation;
+
+  // A 4 cm box at a sphere's centre of the gravity bin at the sweep's middle sample, choosing
+  // the sphere farthest from link_5's origin whose box the links' meshes clear.
+  robot::KinematicsWorkspace ws(*robot);
+  const TimedSample& middle = trajectory.samples[trajectory.samples.size() / 2];
+  robot::forwardKinematics(*robot, ws, middle.q);
+  const Eigen::Isometry3d& X_WF = ws.X_WL(frame);
+  std::vector<geometry::Sphere> order =
+      loop.spheresFor(X_WF.linear().transpose() * Eigen::Vector3d(0, 0, -1));
+  std::sort(order.begin(), order.end(),
+            [](const auto& a, const auto& b) { return a.center.norm() > b.center.norm(); });
+  bool planted = false;
+  for (const geometry::Sphere& sphere : order) {
+    const CertifyScene scene = boxAt(X_WF * sphere.center);
+    const Certificate links_only = bare.certify(*testing::barLabCollision(), scene, trajectory);
+    if (!links_only.collision_free) continue;
+    planted = true;
+    const Certificate c = with_loops.certify(*testing::barLabCollision(), scene, trajectory);
+    EXPECT_FALSE(c.collision_free);
+    EXPECT_FALSE(c.passed());
+    EXPECT_NE(c.violation.find("robot1_tool_loop touches 'hose_catcher'"), std::string::npos)
+        << c.violation;
+    EXPECT_EQ(c.cable.link, "robot1_tool_loop");
+    EXPECT_EQ(c.cable.branch, 0);
+    EXPECT_EQ(c.cable.distance_m, 0.0);
+    // The clearance at that configuration names the loop too.
+    const std::vector<Eigen::VectorXd> at{middle.q};
+    const auto clearance =
+        with_loops.clearances(*testing::barLabCollision(), scene, trajectory, at);
+    EXPECT_EQ(clearance[0].cable.link, "robot1_tool_loop");
+    EXPECT_EQ(clearance[0].cable.distance_m, 0.0);
+    break;
+  }
+  EXPECT_TRUE(planted) << "no loop sphere whose centre the links clear";
+}
+
+TEST(CableCertification, AStillArmsCableIsCheckedAgainstTheOtherArmOnly) {
+  // robot2 moves, robot1 stands still: robot1's hose is not measured against the scene (a box on
+  // it is not reported), but robot2's links sweeping through it are.
+  const auto robot = testing::barLab();
+  const auto models = barLabLearnedModels();
+  const int index = cableIndex("robot1_cable");
+  const robot::Cable& hose = robot->cables()[static_cast<std::size_t>(index)];
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  goal[9] = 8.5;  // bridge2 along x, robot1 still
+  const TimedTrajectory trajectory =
+      timeParameterize(*robot, straightLine(start, goal, 6, 5.0), 1.0);
+  robot::KinematicsWorkspace ws(*robot);
+  robot::forwardKinematics(*robot, ws, start);
+  cable::MlpWorkspace mlp;
+  const Eigen::Matrix3Xd curve = cable::predictedCurve(*(*models)[static_cast<std::size_t>(index)],
+                                                       hose, ws, start, 0, 21, mlp);
+  CertifyScene scene = boxAt(curve.col(10));
+  scene.cables = models;
+  const MeshCertifier certifier(robot);
+  const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+  EXPECT_NE(c.cable.other, "hose_catcher");
+  EXPECT_EQ(c.violation.find("robot1_cable"), std::string::npos) << c.violation;
+}
+
+TEST(CableCertification, RefusesModelsOfAnotherRobotAndEnvelopesOfUnknownCables) {
+  const auto robot = testing::barLab();
+  CertifyScene scene;
+  scene.cables = std::make_shared<const cable::CableModels>();  // no entry for bar_lab's cables
+  try {
+    MeshCertifier(robot).certify(*testing::barLabCollision(), scene, sweep());
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("expected cable models for 4 cables"),
+              std::string::npos)
+        << error.what();
+  }
+  std::vector<cable::CableEnvelope> envelopes = barLabEnvelopes();
+  envelopes[0].cable = "hose";
+  try {
+    const MeshCertifier certifier(robot, envelopes);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("envelope 'hose': bar_lab has no enveloped cable"),
+              std::string::npos)
+        << error.what();
+  }
+}
+
+TEST(CableCertification, StopsAtItsDeadlineWithTheCables) {
+  const auto robot = testing::barLab();
+  const MeshCertifier certifier(robot, barLabEnvelopes());
+  CertifyScene scene;
+  scene.cables = barLabLearnedModels();
+  const Certificate whole = certifier.certify(*testing::barLabCollision(), scene, sweep());
+  ASSERT_GT(whole.exact_queries, 32u);
+  CertifyOptions late;
+  late.termination = Termination::at(std::chrono::steady_clock::now());
+  const Certificate c = certifier.certify(*testing::barLabCollision(), scene, sweep(), late);
+  EXPECT_EQ(c.ended, Certificate::Ended::kAtDeadline);
+  EXPECT_LE(c.exact_queries, 16u);
+}
+
+}  // namespace
+}  // namespace cast::planning
