@@ -6,13 +6,14 @@
 #include "cast/api/plan_json.hpp"
 #include "cast/api/plots_svg.hpp"
 #include "cast/api/trajectory_formats.hpp"
+#include "cast/cable/cable_dataset.hpp"
 #include "cast/planning/assembly.hpp"
 #include "cast/planning/execution.hpp"
-#include "cast/cable/cable_dataset.hpp"
 #include "cast/planning/robot_geometry.hpp"
 #include "cast/robot/builtin_robots.hpp"
 #include "execution_tables.hpp"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -123,8 +124,8 @@ void printTables(const planning::AssemblyTask& task, const planning::AssemblyRes
                  double field_build_ms) {
   std::cout << "## Maneuvers\n\n"
                "| # | step | maneuver | kind | status | RRT init (ms) | total (s) | duration (s) "
-               "| mesh obstacle (m) | mesh self (m) | sphere obstacle (m) |\n"
-               "|---|---|---|---|---|---|---|---|---|---|---|\n";
+               "| mesh obstacle (m) | mesh self (m) | cable (m) | sphere obstacle (m) |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   int n = 0;
   for (const planning::ManeuverResult& m : result.maneuvers) {
     const planning::PlanResult& p = m.plan;
@@ -137,7 +138,10 @@ void printTables(const planning::AssemblyTask& task, const planning::AssemblyRes
               << (ok ? fixed(p.trajectory.duration_s, 2) : "-") << " | "
               << (ok ? fixed(p.certificate.obstacle.distance_m, 3) : "-") << " | "
               << (ok ? fixed(p.certificate.self.distance_m, 3) : "-") << " | "
-              << (ok ? fixed(p.sphere_clearance.obstacle_m, 3) : "-") << " |\n";
+              << (ok && std::isfinite(p.certificate.cable.distance_m)
+                      ? fixed(p.certificate.cable.distance_m, 3)
+                      : "-")
+              << " | " << (ok ? fixed(p.sphere_clearance.obstacle_m, 3) : "-") << " |\n";
   }
   std::cout << "\n## Timing per member (planned maneuvers; the seed paper's Table I)\n\n"
                "| member | planned | RRT init (ms) | offline trajectory generation (s) |\n"
@@ -155,7 +159,8 @@ void printTables(const planning::AssemblyTask& task, const planning::AssemblyRes
     if (s.planned == 0) continue;
     std::cout << "| " << s.name << " | " << fixed(s.sphere_obstacle_m, 3) << " | "
               << fixed(s.sphere_self_m, 3) << " | " << fixed(s.mesh_obstacle_m, 3) << " | "
-              << fixed(s.mesh_self_m, 3) << " | - |\n";
+              << fixed(s.mesh_self_m, 3) << " | "
+              << (std::isnan(s.mesh_cable_m) ? "-" : fixed(s.mesh_cable_m, 3)) << " |\n";
   }
   // Per planned maneuver: medians and the lowest clearance.
   std::vector<double> seed_ms, total_s;

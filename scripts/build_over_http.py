@@ -36,19 +36,21 @@ def print_tables(result):
     maneuvers = result["maneuvers"]
     print("## Maneuvers\n")
     print("| # | step | maneuver | kind | status | RRT init (ms) | total (s) | duration (s) "
-          "| mesh obstacle (m) | mesh self (m) | sphere obstacle (m) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "| mesh obstacle (m) | mesh self (m) | cable (m) | sphere obstacle (m) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n, m in enumerate(maneuvers, 1):
         ok = m["status"] == "succeeded"
         timing = m.get("timing_ms", {})
         status = "SUCCEEDED" if ok else m.get("error", {}).get("name", m["status"])
-        print("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+        print("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
             n, m["step"], m["name"], m["kind"], status,
             "-" if m["kind"] == "scripted" else fixed(timing.get("seed"), 1),
             fixed(timing.get("total", 0.0) / 1000.0, 3),
             fixed(m.get("duration_s"), 2) if ok else "-",
             fixed(m["mesh_clearance_m"]["obstacle"], 3) if ok else "-",
             fixed(m["mesh_clearance_m"]["self"], 3) if ok else "-",
+            # null when the plan checked no cable
+            fixed(m["mesh_clearance_m"].get("cable"), 3) if ok else "-",
             fixed(m["clearance_m"]["obstacle"], 3) if ok else "-"))
 
     steps = [s for s in result["steps"] if s["planned"] > 0]
@@ -64,9 +66,10 @@ def print_tables(result):
     print("|---|---|---|---|---|---|")
     for s in steps:
         c = s["clearance_m"]
-        print("| %s | %s | %s | %s | %s | - |" % (
+        print("| %s | %s | %s | %s | %s | %s |" % (
             s["name"], fixed(c["sphere"]["obstacle"], 3), fixed(c["sphere"]["self"], 3),
-            fixed(c["mesh"]["obstacle"], 3), fixed(c["mesh"]["self"], 3)))
+            fixed(c["mesh"]["obstacle"], 3), fixed(c["mesh"]["self"], 3),
+            fixed(c["mesh"].get("cable"), 3)))
 
     planned = [m for m in maneuvers if m["kind"] == "planned"]
     certified = [m for m in planned if m["status"] == "succeeded"]

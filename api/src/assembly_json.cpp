@@ -181,15 +181,19 @@ json assemblyResultJson(const robot::RobotModel& model, const planning::Assembly
   }
   json steps = json::array();
   for (const planning::StepSummary& s : result.steps) {
-    steps.push_back({{"name", s.name},
-                     {"planned", s.planned},
-                     {"scripted", s.scripted},
-                     {"rrt_init_ms", s.rrt_init_ms},
-                     {"offline_generation_s", s.offline_generation_s},
-                     {"clearance_m",
-                      {{"sphere", {{"obstacle", s.sphere_obstacle_m}, {"self", s.sphere_self_m}}},
-                       {"mesh", {{"obstacle", s.mesh_obstacle_m}, {"self", s.mesh_self_m}}}}},
-                     {"place_update_ms", s.place_update_ms}});
+    steps.push_back(
+        {{"name", s.name},
+         {"planned", s.planned},
+         {"scripted", s.scripted},
+         {"rrt_init_ms", s.rrt_init_ms},
+         {"offline_generation_s", s.offline_generation_s},
+         {"clearance_m",
+          {{"sphere", {{"obstacle", s.sphere_obstacle_m}, {"self", s.sphere_self_m}}},
+           {"mesh",
+            {{"obstacle", s.mesh_obstacle_m},
+             {"self", s.mesh_self_m},
+             {"cable", std::isnan(s.mesh_cable_m) ? json(nullptr) : json(s.mesh_cable_m)}}}}},
+         {"place_update_ms", s.place_update_ms}});
   }
   json final_q = json::array();
   for (Eigen::Index i = 0; i < result.final_configuration.size(); ++i) {

@@ -51,6 +51,14 @@ json clearanceJson(const planning::MeshClearance& c) {
   return {{"distance_m", c.distance_m}, {"time_s", c.time_s}, {"link", c.link}, {"other", c.other}};
 }
 
+// The cable's closest approach: `link` is the cable, `branch` its branch (1-based; null for an
+// enveloped cable); all null when no cable is checked.
+json cableClearanceJson(const planning::MeshClearance& c) {
+  json out = clearanceJson(c);
+  out["branch"] = c.branch > 0 ? json(c.branch) : json(nullptr);
+  return out;
+}
+
 }  // namespace
 
 Eigen::VectorXd configurationFromJson(const json& value, const std::string& path,
@@ -273,12 +281,14 @@ json planResultJson(const robot::RobotModel& model, const planning::PlanResult& 
           {"mesh_clearance_m",
            {{"obstacle", c.obstacle.distance_m},
             {"self", c.self.distance_m},
-            {"arm", c.arm.distance_m}}},
+            {"arm", c.arm.distance_m},
+            {"cable", c.cable.distance_m}}},
           {"mesh_clearance_tolerance_m", c.tolerance_m},
           {"closest",
            {{"obstacle", clearanceJson(c.obstacle)},
             {"self", clearanceJson(c.self)},
-            {"arm", clearanceJson(c.arm)}}},
+            {"arm", clearanceJson(c.arm)},
+            {"cable", cableClearanceJson(c.cable)}}},
           {"limits",
            {{"velocity_usage", result.trajectory.velocity_usage},
             {"acceleration_usage", result.trajectory.acceleration_usage}}},

@@ -251,9 +251,12 @@ function drawPlots() {
     lower: joints.map((j) => -j.velocity), upper: joints.map((j) => j.velocity),
   });
   const c = state.clearance;
+  // The cable series is there when the plan checks a cable (an entry's "cable" is null if not).
   const categories = [["obstacle", COLORS[0]], ["self", COLORS[2]], ["arm", COLORS[3]]];
+  if (c && c.entries.some((e) => e.cable)) categories.push(["cable", COLORS[4]]);
   const series = c ? categories.map(([name, color]) => ({
-    name, color, times: c.times, values: c.entries.map((e) => e[name].distance_m),
+    name, color, times: c.times,
+    values: c.entries.map((e) => (e[name] ? e[name].distance_m : null)),
   })) : [];
   const setClearance = clearancePlot($("plot-clearance"), {
     duration: state.times[state.times.length - 1], series, target_m: CLEARANCE_TARGET_M,
@@ -262,7 +265,7 @@ function drawPlots() {
     (c ? categories.map(([name, color]) => `<span style="--c:${color}">${name}</span>`).join("")
        : "<em>obstacle, self, arm: no scene for this plan</em>") +
     `<span style="--c:#d62728">target ${CLEARANCE_TARGET_M} m</span>` +
-    "<em>cable: not modelled</em>";
+    (c && !categories.some(([name]) => name === "cable") ? "<em>cable: not checked</em>" : "");
   const tools = Object.keys(state.samplePoses[0].tools);
   const setTools = toolPaths($("plot-tools"), {
     paths: tools.map((name) => ({

@@ -9,6 +9,7 @@
 #include "cast/api/trajectory_formats.hpp"
 #include "ids.hpp"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include <charconv>
@@ -207,8 +208,9 @@ PlanService::PlanTask PlanService::decodePlan(const json& body) {
   task.request = api::planRequestFromJson(body, *task.model, objectIds(*task.workspace));
   if (task.request.options.require_cable && !task.workspace->cables()) {
     throw ApiError(ErrorCode::kInvalidRequest, "/options/cable",
-                   "robot '" + robot + "' has no cable models, so its cables cannot be kept "
-                   "clear; omit cable or set it to false");
+                   "robot '" + robot +
+                       "' has no cable models, so its cables cannot be kept "
+                       "clear; omit cable or set it to false");
   }
   if (task.request.options.time_limit_s > limits_.max_time_limit_s) {
     std::ostringstream text;
@@ -447,6 +449,15 @@ json closestPairJson(const planning::ClosestPair& pair) {
           {"p_other", pointJson(pair.p_W_other)}};
 }
 
+// As closestPairJson, `link` the cable, with its branch (1-based; null for an enveloped cable or
+// no pair); the whole entry null when the plan checks no cable.
+json cablePairJson(const planning::ClosestPair& pair) {
+  if (!std::isfinite(pair.distance_m)) return nullptr;
+  json out = closestPairJson(pair);
+  out["branch"] = pair.branch > 0 ? json(pair.branch) : json(nullptr);
+  return out;
+}
+
 }  // namespace
 
 Reply PlanService::clearance(const std::string& id, const std::optional<std::string>& times) {
@@ -467,9 +478,10 @@ Reply PlanService::clearance(const std::string& id, const std::optional<std::str
     entries.push_back({{"t", at[k]},
                        {"obstacle", closestPairJson(clearances[k].obstacle)},
                        {"self", closestPairJson(clearances[k].self)},
-                       {"arm", closestPairJson(clearances[k].arm)}});
+                       {"arm", closestPairJson(clearances[k].arm)},
+                       {"cable", cablePairJson(clearances[k].cable)}});
   }
-  return {200, {{"clearance", std::move(entries)}, {"report_limit_m", 0.5}, {"cable", nullptr}}};
+  return {200, {{"clearance", std::move(entries)}, {"report_limit_m", 0.5}}};
 }
 
 std::optional<PlanService::ExecutionBasis> PlanService::executionBasis(const std::string& id,

@@ -56,3 +56,9 @@ add_executable(bench_execution bench_execution.cpp)
 target_link_libraries(bench_execution PRIVATE cast::api cast::planning cast_motion_problems
   benchmark::benchmark cast_warnings)
 target_compile_definitions(bench_execution PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The certificate with and without the cables on the example plan.
+add_executable(bench_certification bench_certification.cpp)
+target_link_libraries(bench_certification PRIVATE cast::api cast::planning benchmark::benchmark
+  cast_warnings)
+target_compile_definitions(bench_certification PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -158,7 +158,7 @@ TEST(Viewer, APlansSceneAndClearanceOverTime) {
     times += json(duration * k / (count - 1)).dump();
   }
   const json clearance = getJson(client, "/v1/plans/" + id + "/clearance?t=" + times);
-  EXPECT_TRUE(clearance.at("cable").is_null());
+  EXPECT_FALSE(clearance.contains("cable"));  // per entry now
   const json& entries = clearance.at("clearance");
   ASSERT_EQ(entries.size(), static_cast<std::size_t>(count));
   const json& certified = plan.at("mesh_clearance_m");
@@ -184,10 +184,28 @@ TEST(Viewer, APlansSceneAndClearanceOverTime) {
         EXPECT_FALSE(pair.at("link").get<std::string>().empty());
       }
     }
+    // The cables (bar_lab's learned forearm hoses and its tool loops): the closest pair as the
+    // other categories, the cable named in `link`.
+    const json& cable = entry.at("cable");
+    ASSERT_TRUE(cable.is_object()) << entry.dump();
+    const double d_cable = cable.at("distance_m");
+    EXPECT_GT(d_cable, 0.0) << entry.dump();
+    EXPECT_LE(d_cable, clearance.at("report_limit_m").get<double>()) << entry.dump();
+    if (d_cable < 0.5) {
+      const std::string name = cable.at("link");
+      EXPECT_TRUE(name == "robot1_cable" || name == "robot2_cable" || name == "robot1_tool_loop" ||
+                  name == "robot2_tool_loop")
+          << entry.dump();
+      EXPECT_FALSE(cable.at("other").get<std::string>().empty());
+      EXPECT_TRUE(cable.at("p_link").is_array()) << entry.dump();
+    }
     lowest_self = std::min({lowest_self, entry.at("self").at("distance_m").get<double>(),
                             entry.at("arm").at("distance_m").get<double>()});
   }
   EXPECT_LT(lowest_self, 0.5);  // links of one arm are close: a pair is named
+  // The plan answer reports the certificate's cable clearance with the other categories.
+  EXPECT_TRUE(certified.at("cable").is_number()) << certified.dump();
+  EXPECT_TRUE(plan.at("closest").at("cable").contains("branch")) << plan.at("closest").dump();
 
   expectError(client.Get(("/v1/plans/" + id + "/clearance").c_str()), 400, -100, "INVALID_REQUEST",
               "/query/t");

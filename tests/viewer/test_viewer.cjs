@@ -169,7 +169,7 @@ async function main() {
     check(velocities.length === 18 && velocities.every((n) => n === samples),
           `18 joint velocity curves of ${samples} points each`);
     const clearance = counts.clearance;
-    check(["obstacle", "self", "arm"].every((k) => clearance[k] === clearanceTimes),
+    check(["obstacle", "self", "arm", "cable"].every((k) => clearance[k] === clearanceTimes),
           `clearance curves of ${clearanceTimes} points (${JSON.stringify(clearance)})`);
     const tools = Object.values(counts.tools);
     check(tools.length === 2 && tools.every((n) => n === samples),
@@ -177,7 +177,8 @@ async function main() {
     const label = await page.evaluate(() => window.castViewer.closestLabel());
     check(/^\d+\.\d{3} m: \S+ – \S+$/.test(label), `closest pair labelled '${label}'`);
     const legend = await page.$eval("#clearance-legend", (e) => e.textContent);
-    check(legend.includes("cable: not modelled"), "the legend says the cable is not modelled");
+    check(legend.includes("cable") && !legend.includes("not"),
+          `the legend names the cable series (${legend})`);
     await page.evaluate(() => window.castViewer.drawField());
     check(consoleErrors.length === 0, `no errors in the page (${consoleErrors.join(" | ")})`);
 

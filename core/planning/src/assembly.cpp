@@ -1,6 +1,7 @@
 #include "cast/planning/assembly.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <stdexcept>
@@ -50,6 +51,8 @@ StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>
                       std::size_t step) {
   StepSummary s;
   s.name = name;
+  double cable_sum = 0.0;
+  int cable_count = 0;
   for (const ManeuverResult& m : maneuvers) {
     if (m.step != step || m.plan.status != PlanStatus::kSucceeded) continue;
     if (m.scripted) {
@@ -63,7 +66,12 @@ StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>
     s.sphere_self_m += m.plan.sphere_clearance.self_m;
     s.mesh_obstacle_m += m.plan.certificate.obstacle.distance_m;
     s.mesh_self_m += m.plan.certificate.self.distance_m;
+    if (std::isfinite(m.plan.certificate.cable.distance_m)) {
+      cable_sum += m.plan.certificate.cable.distance_m;
+      ++cable_count;
+    }
   }
+  if (cable_count > 0) s.mesh_cable_m = cable_sum / cable_count;
   if (s.planned > 0) {
     s.sphere_obstacle_m /= s.planned;
     s.sphere_self_m /= s.planned;

@@ -885,9 +885,11 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
                     gap.p_W_cable,  gap.p_W_other};
       }
     }
-    for (ClosestPair* pair : {&at.obstacle, &at.self, &at.arm, &at.cable}) {
+    for (ClosestPair* pair : {&at.obstacle, &at.self, &at.arm}) {
       pair->distance_m = std::min(pair->distance_m, report_limit_m);
     }
+    // Infinite when no cable is checked.
+    if (!cables.empty()) at.cable.distance_m = std::min(at.cable.distance_m, report_limit_m);
   }
   return out;
 }

@@ -10,6 +10,7 @@
 #include "cast/planning/workspace.hpp"
 
 #include <functional>
+#include <limits>
 #include <map>
 #include <optional>
 #include <span>
@@ -65,6 +66,9 @@ struct StepSummary {
   /// Averages over the planned maneuvers of each one's minimum clearance.
   double sphere_obstacle_m = 0.0, sphere_self_m = 0.0;
   double mesh_obstacle_m = 0.0, mesh_self_m = 0.0;
+  /// The average of the certificate's cable clearance (Certificate::cable) over the planned
+  /// maneuvers that checked a cable; NaN when none did.
+  double mesh_cable_m = std::numeric_limits<double>::quiet_NaN();
   double place_update_ms = 0.0;  ///< field updates of the step's places
 };
 

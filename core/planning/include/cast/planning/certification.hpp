@@ -25,7 +25,7 @@
 //  - limits: every sample's positions, velocities and accelerations within the robot's limits.
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
-// obstacle, self and arm clearance with where it occurs; any contact or broken limit fails.
+// obstacle, self, arm and cable clearance with where it occurs; any contact or broken limit fails.
 //
 // The search. The dense configurations are not all checked: each body pair (a body against an
 // obstacle, the floor or another body) is bounded between configurations by its own motion bound
@@ -134,7 +134,9 @@ struct ConfigurationClearance {
   ClosestPair obstacle;
   ClosestPair self;
   ClosestPair arm;
-  ClosestPair cable;  ///< `link` the cable; witness of the cable's ball, not of the hose's axis
+  /// `link` the cable; its witness is on the cable's covering ball, not on the hose's axis.
+  /// Infinite with empty names when no cable is checked.
+  ClosestPair cable;
 };
 
 /// An object carried by a link during one motion.

@@ -1,0 +1,109 @@
+// The certificate with and without the cables (Release), on the example plan
+// (examples/post_and_lintel/plan.json, the build's first maneuver): the plan is made once as
+// `cast plan` makes it (bar_lab's learned hose models and tool-loop envelopes loaded), then its
+// trajectory is certified
+//   certify/with_cables     as planned: the learned curves' tubes (every branch) and the
+//                           envelopes' gravity bins at every dense configuration;
+//   certify/without_cables  the same links, scene and trajectory, no cable models and a
+//                           certifier without envelopes.
+// Counters: exact_queries and configurations of the certificate, cable_m its cable clearance.
+// A summary (time per certificate with / without, the cable clearance and its pair) goes to
+// stdout; progress to stderr.
+
+#include "cast/api/plan_json.hpp"
+#include "cast/cable/cable_model.hpp"
+#include "cast/planning/pipeline.hpp"
+#include "cast/planning/robot_geometry.hpp"
+#include "cast/planning/workspace.hpp"
+#include "cast/robot/builtin_robots.hpp"
+
+#include <benchmark/benchmark.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace {
+
+using namespace cast;
+
+struct ExamplePlan {
+  std::shared_ptr<const robot::RobotModel> model;
+  std::unique_ptr<planning::Workspace> workspace;
+  planning::MotionScene scene;
+  planning::PlanResult result;
+  std::shared_ptr<const planning::MeshCertifier> links_only;
+};
+
+const ExamplePlan& examplePlan() {
+  static const std::unique_ptr<ExamplePlan> plan = [] {
+    auto out = std::make_unique<ExamplePlan>();
+    std::ifstream file(std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/plan.json");
+    const nlohmann::json request = nlohmann::json::parse(file);
+    api::SceneReference reference = api::sceneReferenceFromJson(request);
+    api::Scene& scene = *reference.inline_scene;
+    out->model = robot::loadBuiltinRobot(scene.robotId());
+    std::vector<std::string> ids;
+    for (const api::SceneObject& object : scene.objects) ids.push_back(object.id);
+    const api::PlanRequest plan = api::planRequestFromJson(request, *out->model, ids);
+    const auto dir = robot::builtinRobotsDir() / scene.robotId();
+    planning::RobotGeometry geometry = planning::loadRobotGeometry(out->model, dir);
+    std::vector<planning::WorkspaceObject> objects;
+    for (api::SceneObject& object : scene.objects) {
+      objects.push_back({object.id, std::move(object.mesh_W), object.X_WO});
+    }
+    planning::WorkspaceOptions options;
+    options.field = scene.field;
+    options.certifier = geometry.certifier;
+    options.cables = cable::findCableModels(*out->model, dir);
+    out->workspace = std::make_unique<planning::Workspace>(
+        out->model, std::move(geometry.spheres), std::move(geometry.pairs), std::move(objects),
+        options);
+    std::vector<planning::CarriedObject> carried;
+    for (const api::AttachRequest& a : plan.attached) {
+      carried.push_back(out->workspace->pick(a.object, a.link, plan.start, a.X_LO));
+    }
+    std::vector<std::string> groups;
+    for (const auto& [name, goal] : plan.goal) groups.push_back(name);
+    out->scene = out->workspace->motionScene(carried, groups, {});
+    std::cerr << "planning the example...\n";
+    out->result = planning::planMotion(out->scene, plan.start, plan.goal, plan.options);
+    if (out->result.trajectory.samples.empty()) {
+      throw std::runtime_error("the example plan has no trajectory: " + out->result.message);
+    }
+    out->links_only = std::make_shared<const planning::MeshCertifier>(out->model);
+    return out;
+  }();
+  return *plan;
+}
+
+void BM_Certify(benchmark::State& state, bool cables) {
+  const ExamplePlan& plan = examplePlan();
+  planning::CertifyScene scene = plan.scene.certify;
+  const planning::MeshCertifier& certifier = cables ? *plan.scene.certifier : *plan.links_only;
+  if (!cables) scene.cables = nullptr;
+  planning::Certificate c;
+  for (auto _ : state) {
+    c = certifier.certify(*plan.scene.robot, scene, plan.result.trajectory);
+    benchmark::DoNotOptimize(c.exact_queries);
+  }
+  state.counters["exact_queries"] = static_cast<double>(c.exact_queries);
+  state.counters["configurations"] = static_cast<double>(c.configurations);
+  state.counters["cable_m"] = c.cable.distance_m;
+  std::cout << (cables ? "with cables: " : "without cables: ") << (c.passed() ? "passed" : "failed")
+            << ", obstacle " << c.obstacle.distance_m << " m, cable " << c.cable.distance_m
+            << " m (" << c.cable.link << " branch " << c.cable.branch << " to '" << c.cable.other
+            << "' at t = " << c.cable.time_s << " s) " << c.violation << "\n";
+}
+
+BENCHMARK_CAPTURE(BM_Certify, with_cables, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Certify, without_cables, false)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
