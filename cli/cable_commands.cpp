@@ -82,7 +82,8 @@ double nonNegativeNumber(const Arguments& arguments, const std::string& option, 
 
 int runCableEnvelope(std::span<const std::string> args) {
   const Arguments arguments(
-      args, {"robot", "arm", "q6", "directions", "starts", "spheres", "margin", "threads", "out"});
+      args, {"robot", "arm", "q6", "directions", "bins", "starts", "spheres", "margin", "threads",
+             "out"});
   if (!arguments.positionals().empty()) {
     throw UsageError("cable envelope: unexpected argument '" + arguments.positionals().front() +
                      "'");
@@ -95,12 +96,14 @@ int runCableEnvelope(std::span<const std::string> args) {
   cable::EnvelopeOptions options;
   options.q6_samples = nonNegativeInteger(arguments, "q6", options.q6_samples);
   options.directions = nonNegativeInteger(arguments, "directions", options.directions);
+  options.bins = nonNegativeInteger(arguments, "bins", options.bins);
   options.starts = nonNegativeInteger(arguments, "starts", options.starts);
   options.spheres = nonNegativeInteger(arguments, "spheres", options.spheres);
   options.margin_m = nonNegativeNumber(arguments, "margin", options.margin_m);
   options.threads = nonNegativeInteger(arguments, "threads", 0);
   for (const auto& [option, value] : {std::pair<const char*, int>{"q6", options.q6_samples},
                                       {"directions", options.directions},
+                                      {"bins", options.bins},
                                       {"spheres", options.spheres}}) {
     if (value < 1 || value > 4096)
       throw UsageError(std::string("--") + option + ": expected 1..4096");
@@ -123,13 +126,19 @@ int runCableEnvelope(std::span<const std::string> args) {
   cable::writeCableEnvelope(out, envelope);
   const cable::CableEnvelopeFigures& f = envelope.figures;
   double largest = 0.0;
-  for (const geometry::Sphere& s : envelope.spheres) largest = std::max(largest, s.radius);
+  std::size_t spheres_per_bin = 0;
+  for (const cable::EnvelopeBin& bin : envelope.bins) {
+    spheres_per_bin = std::max(spheres_per_bin, bin.spheres.size());
+    for (const geometry::Sphere& s : bin.spheres) largest = std::max(largest, s.radius);
+  }
   nlohmann::json summary = {
       {"robot", envelope.robot},
       {"cable", envelope.cable},
       {"link", envelope.link},
       {"file", out.string()},
-      {"spheres", envelope.spheres.size()},
+      {"bins", envelope.bins.size()},
+      {"cone_half_angle_rad", f.cone_half_angle_rad},
+      {"spheres_per_bin", spheres_per_bin},
       {"largest_radius_m", largest},
       {"shapes", f.starts * f.q6_samples * f.directions},
       {"starts", f.starts},
@@ -147,7 +156,7 @@ int runCableEnvelope(std::span<const std::string> args) {
   // A volume that leaves a held-out shape outside is not conservative: refuse to call it done.
   if (f.heldout_uncovered > 0) {
     std::cerr << "cast: cable envelope: " << f.heldout_uncovered
-              << " held-out particles lie outside the envelope; raise --margin or --spheres\n";
+              << " held-out particles lie outside their bin; raise --margin, --spheres or --directions\n";
     return 1;
   }
   return 0;

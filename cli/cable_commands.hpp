@@ -11,8 +11,8 @@ namespace cast::cli {
 ///   [--threads 0] --out FILE
 int runCableSimulate(std::span<const std::string> args);
 
-/// cast cable envelope [--robot bar_lab] --arm GROUP [--q6 24] [--directions 48] [--starts 3]
-///   [--spheres 32] [--margin 0.06] [--threads 0] [--out FILE]
+/// cast cable envelope [--robot bar_lab] --arm GROUP [--q6 24] [--directions 96] [--bins 32]
+///   [--starts 3] [--spheres 16] [--margin 0.05] [--threads 0] [--out FILE]
 int runCableEnvelope(std::span<const std::string> args);
 
 /// cast cable train DATA [--hidden 64,64] [--seed 1] [--out FILE]

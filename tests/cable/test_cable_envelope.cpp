@@ -1,7 +1,7 @@
 // The wrist-to-tool loops' envelopes (cable_envelope.hpp): the committed files of bar_lab hold
 // every rest shape of the loop at joint-6 values and gravity directions that were not used to
 // build them, the cover holds its points, the files round-trip and are refused by name when
-// malformed or stale, and the envelopes join link_5's spheres.
+// malformed or stale, and spheresFor picks the bin of the nearest direction.
 
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/cable/cable_envelope.hpp"
@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -71,14 +72,27 @@ TEST_F(Envelopes, CommittedEnvelopesHoldRestShapesNotUsedToBuildThem) {
     const std::vector<Eigen::Matrix3Xd> shapes =
         unseenShapes(model, *spheres_, cableIndex(model, envelope.cable));
     ASSERT_EQ(shapes.size(), 5u * 7u * 3u);
-    const EnvelopeCoverage coverage = envelopeCoverage(envelope.spheres, shapes, envelope.radius_m);
-    EXPECT_EQ(coverage.uncovered, 0);
-    EXPECT_GE(coverage.min_slack_m, 0.0);
-    // The check can fail: without its margin the union leaves some of these shapes' hose out
+    const std::vector<Eigen::Vector3d> directions = sphereDirections(7, 2.3);
+    // Each shape against the bin its gravity direction selects (shapes: direction inner).
+    CableEnvelope bare = envelope;
+    for (EnvelopeBin& bin : bare.bins) {
+      for (geometry::Sphere& s : bin.spheres) s.radius -= envelope.figures.margin_m + 0.01;
+    }
+    int uncovered = 0, bare_uncovered = 0;
+    double min_slack = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < shapes.size(); ++k) {
+      const Eigen::Vector3d& g = directions[k % directions.size()];
+      const EnvelopeCoverage coverage =
+          envelopeCoverage(envelope.spheresFor(g), {shapes[k]}, envelope.radius_m);
+      uncovered += coverage.uncovered;
+      min_slack = std::min(min_slack, coverage.min_slack_m);
+      bare_uncovered += envelopeCoverage(bare.spheresFor(g), {shapes[k]}, envelope.radius_m).uncovered;
+    }
+    EXPECT_EQ(uncovered, 0);
+    EXPECT_GE(min_slack, 0.0);
+    // The check can fail: without its margin the bins leave some of these shapes' hose out
     // (the margin is what covers the shapes between the samples).
-    std::vector<geometry::Sphere> bare = envelope.spheres;
-    for (geometry::Sphere& s : bare) s.radius -= envelope.figures.margin_m + 0.01;
-    EXPECT_GT(envelopeCoverage(bare, shapes, envelope.radius_m).uncovered, 0);
+    EXPECT_GT(bare_uncovered, 0);
   }
 }
 
@@ -171,11 +185,16 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
   const auto file = temporary("robot1_tool_loop.envelope");
   writeCableEnvelope(file, committed);
   const CableEnvelope back = readCableEnvelope(file);
-  ASSERT_EQ(back.spheres.size(), committed.spheres.size());
-  for (std::size_t k = 0; k < back.spheres.size(); ++k) {
-    EXPECT_EQ(back.spheres[k].center, committed.spheres[k].center);
-    EXPECT_EQ(back.spheres[k].radius, committed.spheres[k].radius);
+  ASSERT_EQ(back.bins.size(), committed.bins.size());
+  for (std::size_t b = 0; b < back.bins.size(); ++b) {
+    EXPECT_EQ(back.bins[b].direction, committed.bins[b].direction);
+    ASSERT_EQ(back.bins[b].spheres.size(), committed.bins[b].spheres.size());
+    for (std::size_t k = 0; k < back.bins[b].spheres.size(); ++k) {
+      EXPECT_EQ(back.bins[b].spheres[k].center, committed.bins[b].spheres[k].center);
+      EXPECT_EQ(back.bins[b].spheres[k].radius, committed.bins[b].spheres[k].radius);
+    }
   }
+  EXPECT_EQ(back.figures.cone_half_angle_rad, committed.figures.cone_half_angle_rad);
   EXPECT_EQ(back.figures.heldout_min_slack_m, committed.figures.heldout_min_slack_m);
   EXPECT_EQ(back.figures.starts, 3);
 
@@ -198,16 +217,17 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
   // A bad sphere line names the line.
   {
     std::ofstream out(file);
-    out << "cast-cable-envelope 1\nrobot bar_lab\ncable robot1_tool_loop\nlink robot1_link_5\n"
+    out << "cast-cable-envelope 2\nrobot bar_lab\ncable robot1_tool_loop\nlink robot1_link_5\n"
            "radius_m 0.04\nrest_length_m 0.62\nq6_samples 1\ndirections 1\nstarts 1\n"
-           "particles 48\nmargin_m 0\nnot_rested 0\nbuild_min_slack_m 0\nheldout 1 1\n"
-           "heldout_min_slack_m 0\nheldout_uncovered 0\nspheres 1\n0 0 0 -1\n";
+           "particles 48\nmargin_m 0\nnot_rested 0\ncone_half_angle_rad 3.2\n"
+           "build_min_slack_m 0\nheldout 1 1\nheldout_min_slack_m 0\nheldout_uncovered 0\n"
+           "bins 1\nbin 0 0 -1\nspheres 1\n0 0 0 -1\n";
   }
   try {
     readCableEnvelope(file);
     FAIL() << "no error";
   } catch (const CableFileError& error) {
-    EXPECT_NE(std::string(error.what()).find(":18: a sphere needs a finite centre and a positive"),
+    EXPECT_NE(std::string(error.what()).find(":22: a sphere needs a finite centre and a positive"),
               std::string::npos)
         << error.what();
   }
@@ -215,21 +235,40 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
   EXPECT_THROW(loadCableEnvelopes(model, dir()), CableFileError);  // missing
 }
 
-TEST_F(Envelopes, JoinTheSpheresOfTheirLink) {
+TEST_F(Envelopes, SpheresForPicksTheNearestBinAndBinsAreTighterThanTheirUnion) {
   const robot::RobotModel& model = *testing::barLab();
   const std::vector<CableEnvelope> envelopes = loadCableEnvelopes(model, barLabDir());
-  const robot::RobotSpheres joined = withCableEnvelopes(model, *spheres_, envelopes);
-  EXPECT_EQ(joined.spheres().size(),
-            spheres_->spheres().size() + envelopes[0].spheres.size() + envelopes[1].spheres.size());
-  const int link_5 = *model.findLink("robot1_link_5");
-  auto count = [&](const robot::RobotSpheres& s) {
-    return std::count_if(s.spheres().begin(), s.spheres().end(),
-                         [&](const robot::LinkSphere& l) { return l.link == link_5; });
-  };
-  EXPECT_EQ(count(joined), count(*spheres_) + static_cast<long>(envelopes[0].spheres.size()));
-  // Still grouped by link in link order (the costs' sphere ranges rely on it).
-  for (std::size_t k = 1; k < joined.spheres().size(); ++k) {
-    EXPECT_LE(joined.spheres()[k - 1].link, joined.spheres()[k].link);
+  for (const CableEnvelope& envelope : envelopes) {
+    SCOPED_TRACE(envelope.cable);
+    ASSERT_GT(envelope.bins.size(), 1u);
+    // Every direction gets the bin of largest dot product, whatever its length; each bin's own
+    // direction gets its bin.
+    for (const Eigen::Vector3d& g : sphereDirections(200, 0.7)) {
+      int best = 0;
+      for (std::size_t b = 1; b < envelope.bins.size(); ++b) {
+        if (envelope.bins[b].direction.dot(g) > envelope.bins[best].direction.dot(g)) {
+          best = static_cast<int>(b);
+        }
+      }
+      EXPECT_EQ(envelope.binFor(9.81 * g), best);
+      EXPECT_EQ(&envelope.spheresFor(g), &envelope.bins[best].spheres);
+      const double angle = std::acos(std::clamp(envelope.bins[best].direction.dot(g), -1.0, 1.0));
+      EXPECT_LE(angle, envelope.figures.cone_half_angle_rad);
+    }
+    for (std::size_t b = 0; b < envelope.bins.size(); ++b) {
+      EXPECT_EQ(envelope.binFor(envelope.bins[b].direction), static_cast<int>(b));
+    }
+    // Tighter: the bins' farthest reach from link_5's origin differs between bins (the loop
+    // hangs where gravity points), so no single bin is the union.
+    std::vector<double> reach;
+    for (const EnvelopeBin& bin : envelope.bins) {
+      double r = 0.0;
+      for (const geometry::Sphere& s : bin.spheres) r = std::max(r, s.center.norm() + s.radius);
+      reach.push_back(r);
+    }
+    EXPECT_GT(*std::max_element(reach.begin(), reach.end()) -
+                  *std::min_element(reach.begin(), reach.end()),
+              0.05);
   }
 }
 

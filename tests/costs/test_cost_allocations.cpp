@@ -57,7 +57,8 @@ TEST(CostFactors, EvaluationsWithAWorkspaceAllocateNothing) {
   auto self = std::make_shared<const SelfCollisionCost>(model, 0.05);
   auto limits = std::make_shared<const JointLimitCost>(model->robot(), 0.0);
   // Robot1's cable hangs beside its forearm over the box: a wide margin makes its hinges active.
-  const auto cables = testing::barLabCableModels();
+  // With the tool loops' envelopes (two bins each): their rows are evaluated too.
+  const auto cables = testing::withTestEnvelopes(testing::barLabCableModels());
   auto cable = std::make_shared<const CableCost>(model, field, cables, 1.0, 0.05);
   auto cable_free = std::make_shared<const CableCost>(model, field, cables, 0.0, 0.0);
 

@@ -56,12 +56,15 @@ TEST_F(CablePreview, CurvesRunBetweenTheAttachmentsAndEnvelopesRideOnLinkFive) {
     if (cable.model == cast::robot::Cable::Model::kEnvelope) {
       EXPECT_EQ(entry.at("model"), "envelope");
       const cast::cable::CableEnvelope& e = envelopes.at(envelope++);
-      ASSERT_EQ(entry.at("spheres").size(), e.spheres.size());
-      for (std::size_t k = 0; k < e.spheres.size(); ++k) {
+      // The bin of the configuration's gravity in link_5.
+      const auto& bin = e.spheresFor(ws.X_WL(cable.frame_link).linear().transpose() *
+                                     Eigen::Vector3d(0.0, 0.0, -1.0));
+      ASSERT_EQ(entry.at("spheres").size(), bin.size());
+      for (std::size_t k = 0; k < bin.size(); ++k) {
         const json& s = entry.at("spheres").at(k);
-        const Eigen::Vector3d expected = ws.X_WL(cable.frame_link) * e.spheres[k].center;
+        const Eigen::Vector3d expected = ws.X_WL(cable.frame_link) * bin[k].center;
         EXPECT_LT((point(s.at("center")) - expected).norm(), 1e-9);
-        EXPECT_EQ(s.at("radius").get<double>(), e.spheres[k].radius);
+        EXPECT_EQ(s.at("radius").get<double>(), bin[k].radius);
       }
       continue;
     }

@@ -16,7 +16,7 @@ namespace cast::cable {
 namespace {
 
 constexpr const char* kMagic = "cast-cable-envelope";
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;
 
 bool atOrBelow(const robot::RobotModel& model, int link, int ancestor) {
   while (link >= 0) {
@@ -72,6 +72,7 @@ void requireOptions(const EnvelopeOptions& o) {
   };
   positive(o.q6_samples, "q6_samples");
   positive(o.directions, "directions");
+  positive(o.bins, "bins");
   positive(o.spheres, "spheres");
   positive(o.heldout_q6_samples, "heldout_q6_samples");
   positive(o.heldout_directions, "heldout_directions");
@@ -93,6 +94,18 @@ std::vector<Eigen::Vector3d> sphereDirections(int count, double twist) {
     out.emplace_back(r * std::cos(phi), r * std::sin(phi), z);
   }
   return out;
+}
+
+double coveringAngle(const std::vector<Eigen::Vector3d>& directions) {
+  if (directions.empty()) throw EnvelopeError("coveringAngle: no directions");
+  constexpr int kProbes = 20000;
+  double worst = 0.0;  // the largest, over probes, of the least angle to a direction
+  for (const Eigen::Vector3d& probe : sphereDirections(kProbes, 0.5)) {
+    double best = -1.0;
+    for (const Eigen::Vector3d& d : directions) best = std::max(best, probe.dot(d.normalized()));
+    worst = std::max(worst, std::acos(std::clamp(best, -1.0, 1.0)));
+  }
+  return worst + std::sqrt(4.0 * std::numbers::pi / kProbes);
 }
 
 std::vector<Eigen::Matrix3Xd> envelopeRestShapes(const robot::RobotModel& model,
@@ -255,25 +268,45 @@ CableEnvelope buildCableEnvelope(const robot::RobotModel& model, const robot::Ro
   f.starts = options.starts;
   f.particles = options.settings.particles;
   f.margin_m = options.margin_m;
-  const std::vector<Eigen::Matrix3Xd> shapes = envelopeRestShapes(
-      model, spheres, cable, turn(options.q6_samples, 0.0), sphereDirections(options.directions),
-      options.settings, options.starts, options.threads, &f.not_rested);
-  std::vector<Eigen::Vector3d> points;
-  for (const Eigen::Matrix3Xd& shape : shapes) {
-    for (Eigen::Index k = 0; k < shape.cols(); ++k) points.emplace_back(shape.col(k));
+  const std::vector<Eigen::Vector3d> centres = sphereDirections(options.bins);
+  const std::vector<Eigen::Vector3d> grid = sphereDirections(options.directions);
+  f.cone_half_angle_rad = coveringAngle(centres);
+  // Every direction of a cone has a grid direction within the grid's covering radius.
+  const double reach = f.cone_half_angle_rad + coveringAngle(grid);
+  const std::vector<Eigen::Matrix3Xd> shapes =
+      envelopeRestShapes(model, spheres, cable, turn(options.q6_samples, 0.0), grid,
+                         options.settings, options.starts, options.threads, &f.not_rested);
+  f.build_min_slack_m = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& centre : centres) {
+    // Shapes are stored start outer, then q6, then direction (envelopeRestShapes).
+    std::vector<Eigen::Matrix3Xd> members;
+    std::vector<Eigen::Vector3d> points;
+    for (std::size_t k = 0; k < shapes.size(); ++k) {
+      const Eigen::Vector3d& d = grid[k % grid.size()];
+      if (std::acos(std::clamp(d.dot(centre), -1.0, 1.0)) > reach) continue;
+      members.push_back(shapes[k]);
+      for (Eigen::Index p = 0; p < shapes[k].cols(); ++p) points.emplace_back(shapes[k].col(p));
+    }
+    EnvelopeBin bin{centre, coverPoints(points, c.radius_m, options.margin_m, options.spheres)};
+    f.build_min_slack_m = std::min(f.build_min_slack_m,
+                                   envelopeCoverage(bin.spheres, members, c.radius_m).min_slack_m);
+    out.bins.push_back(std::move(bin));
   }
-  out.spheres = coverPoints(points, c.radius_m, options.margin_m, options.spheres);
-  f.build_min_slack_m = envelopeCoverage(out.spheres, shapes, c.radius_m).min_slack_m;
-  // Held out: q6 half a grid step off (of its own grid) and directions twisted off the lattice.
+  // Held out: q6 half a grid step off (of its own grid) and directions twisted off the lattice,
+  // each shape against the bin its direction selects.
   f.heldout_q6_samples = options.heldout_q6_samples;
   f.heldout_directions = options.heldout_directions;
+  const std::vector<Eigen::Vector3d> unseen = sphereDirections(options.heldout_directions, 1.0);
   const std::vector<Eigen::Matrix3Xd> heldout =
-      envelopeRestShapes(model, spheres, cable, turn(options.heldout_q6_samples, 0.5),
-                         sphereDirections(options.heldout_directions, 1.0), options.settings,
-                         options.starts, options.threads);
-  const EnvelopeCoverage check = envelopeCoverage(out.spheres, heldout, c.radius_m);
-  f.heldout_min_slack_m = check.min_slack_m;
-  f.heldout_uncovered = check.uncovered;
+      envelopeRestShapes(model, spheres, cable, turn(options.heldout_q6_samples, 0.5), unseen,
+                         options.settings, options.starts, options.threads);
+  f.heldout_min_slack_m = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < heldout.size(); ++k) {
+    const EnvelopeCoverage check = envelopeCoverage(out.spheresFor(unseen[k % unseen.size()]),
+                                                    {heldout[k]}, c.radius_m);
+    f.heldout_min_slack_m = std::min(f.heldout_min_slack_m, check.min_slack_m);
+    f.heldout_uncovered += check.uncovered;
+  }
   return out;
 }
 
@@ -284,12 +317,17 @@ void writeCableEnvelope(const std::filesystem::path& file, const CableEnvelope& 
         << e.link << std::setprecision(17) << "\nradius_m " << e.radius_m << "\nrest_length_m "
         << e.rest_length_m << "\nq6_samples " << f.q6_samples << "\ndirections " << f.directions
         << "\nstarts " << f.starts << "\nparticles " << f.particles << "\nmargin_m " << f.margin_m
-        << "\nnot_rested " << f.not_rested << "\nbuild_min_slack_m " << f.build_min_slack_m
-        << "\nheldout " << f.heldout_q6_samples << " " << f.heldout_directions
-        << "\nheldout_min_slack_m " << f.heldout_min_slack_m << "\nheldout_uncovered "
-        << f.heldout_uncovered << "\nspheres " << e.spheres.size() << "\n";
-    for (const geometry::Sphere& s : e.spheres) {
-      out << s.center.x() << " " << s.center.y() << " " << s.center.z() << " " << s.radius << "\n";
+        << "\nnot_rested " << f.not_rested << "\ncone_half_angle_rad " << f.cone_half_angle_rad
+        << "\nbuild_min_slack_m " << f.build_min_slack_m << "\nheldout " << f.heldout_q6_samples
+        << " " << f.heldout_directions << "\nheldout_min_slack_m " << f.heldout_min_slack_m
+        << "\nheldout_uncovered " << f.heldout_uncovered << "\nbins " << e.bins.size() << "\n";
+    for (const EnvelopeBin& bin : e.bins) {
+      out << "bin " << bin.direction.x() << " " << bin.direction.y() << " " << bin.direction.z()
+          << "\nspheres " << bin.spheres.size() << "\n";
+      for (const geometry::Sphere& s : bin.spheres) {
+        out << s.center.x() << " " << s.center.y() << " " << s.center.z() << " " << s.radius
+            << "\n";
+      }
     }
   });
 }
@@ -299,7 +337,7 @@ CableEnvelope readCableEnvelope(const std::filesystem::path& file) {
   if (!in) throw CableFileError("cannot read cable envelope " + file.string());
   text_file::LineReader reader(in, file);
   if (reader.value<int>(kMagic) != kVersion) {
-    reader.fail("unsupported cable envelope version (this build reads version 1)");
+    reader.fail("unsupported cable envelope version (this build reads version 2)");
   }
   CableEnvelope e;
   e.robot = reader.value<std::string>("robot");
@@ -314,6 +352,7 @@ CableEnvelope readCableEnvelope(const std::filesystem::path& file) {
   f.particles = reader.value<int>("particles");
   f.margin_m = reader.value<double>("margin_m");
   f.not_rested = reader.value<int>("not_rested");
+  f.cone_half_angle_rad = reader.value<double>("cone_half_angle_rad");
   f.build_min_slack_m = reader.value<double>("build_min_slack_m");
   {
     std::istringstream fields = reader.next("heldout");
@@ -323,16 +362,28 @@ CableEnvelope readCableEnvelope(const std::filesystem::path& file) {
   }
   f.heldout_min_slack_m = reader.value<double>("heldout_min_slack_m");
   f.heldout_uncovered = reader.value<int>("heldout_uncovered");
-  const int count = reader.value<int>("spheres");
-  if (count < 1 || count > 4096) reader.fail("spheres must be between 1 and 4096");
-  for (int k = 0; k < count; ++k) {
-    std::istringstream row = reader.plain();
-    const std::vector<double> v = reader.values<double>(row, 4, "sphere");
-    const geometry::Sphere s{Eigen::Vector3d(v[0], v[1], v[2]), v[3]};
-    if (!s.center.allFinite() || !std::isfinite(s.radius) || !(s.radius > 0.0)) {
-      reader.fail("a sphere needs a finite centre and a positive finite radius");
+  const int bins = reader.value<int>("bins");
+  if (bins < 1 || bins > 4096) reader.fail("bins must be between 1 and 4096");
+  for (int b = 0; b < bins; ++b) {
+    EnvelopeBin bin;
+    std::istringstream fields = reader.next("bin");
+    const std::vector<double> d = reader.values<double>(fields, 3, "bin");
+    bin.direction = Eigen::Vector3d(d[0], d[1], d[2]);
+    if (!bin.direction.allFinite() || std::abs(bin.direction.norm() - 1.0) > 1e-9) {
+      reader.fail("a bin's direction must be a unit vector");
     }
-    e.spheres.push_back(s);
+    const int count = reader.value<int>("spheres");
+    if (count < 1 || count > 4096) reader.fail("spheres must be between 1 and 4096");
+    for (int k = 0; k < count; ++k) {
+      std::istringstream row = reader.plain();
+      const std::vector<double> v = reader.values<double>(row, 4, "sphere");
+      const geometry::Sphere s{Eigen::Vector3d(v[0], v[1], v[2]), v[3]};
+      if (!s.center.allFinite() || !std::isfinite(s.radius) || !(s.radius > 0.0)) {
+        reader.fail("a sphere needs a finite centre and a positive finite radius");
+      }
+      bin.spheres.push_back(s);
+    }
+    e.bins.push_back(std::move(bin));
   }
   return e;
 }
@@ -362,24 +413,22 @@ std::vector<CableEnvelope> loadCableEnvelopes(const robot::RobotModel& robot,
   return out;
 }
 
-robot::RobotSpheres withCableEnvelopes(const robot::RobotModel& robot,
-                                       const robot::RobotSpheres& spheres,
-                                       const std::vector<CableEnvelope>& envelopes) {
-  robot::RobotSpheres out = spheres;
-  for (const CableEnvelope& e : envelopes) {
-    const std::optional<int> link = robot.findLink(e.link);
-    if (!link) {
-      throw EnvelopeError("envelope of cable '" + e.cable + "': " + robot.name() +
-                          " has no link '" + e.link + "'");
+int CableEnvelope::binFor(const Eigen::Vector3d& gravity_F) const {
+  int best = 0;
+  double best_dot = -std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < bins.size(); ++b) {
+    const double dot = bins[b].direction.dot(gravity_F);
+    if (dot > best_dot) {
+      best_dot = dot;
+      best = static_cast<int>(b);
     }
-    out = out.withAttached(*link, e.spheres, Eigen::Isometry3d::Identity());
   }
-  return out;
+  return best;
 }
 
 const std::vector<geometry::Sphere>& CableEnvelope::spheresFor(
-    const Eigen::Vector3d& /*gravity_F*/) const {
-  return spheres;  // one set for every direction of gravity
+    const Eigen::Vector3d& gravity_F) const {
+  return bins[static_cast<std::size_t>(binFor(gravity_F))].spheres;
 }
 
 }  // namespace cast::cable

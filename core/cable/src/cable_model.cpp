@@ -1,5 +1,7 @@
 #include "cast/cable/cable_model.hpp"
 
+#include "cast/cable/cable_envelope.hpp"
+
 #include "cast/cable/cable_dataset.hpp"
 #include "text_file.hpp"
 
@@ -248,9 +250,11 @@ CableModel readCableModel(const std::filesystem::path& file) {
 
 CableModels loadCableModels(const robot::RobotModel& robot, const std::filesystem::path& dir) {
   CableModels models;
+  bool enveloped = false;
   for (const robot::Cable& cable : robot.cables()) {
     if (cable.model != robot::Cable::Model::kCurve) {
-      models.push_back(nullptr);
+      models.curves.push_back(nullptr);
+      enveloped = true;
       continue;
     }
     const std::filesystem::path file = dir / (cable.name + ".cable");
@@ -268,7 +272,18 @@ CableModels loadCableModels(const robot::RobotModel& robot, const std::filesyste
       throw CableFileError(file.string() + ": its inputs differ from cable '" + cable.name +
                            "' of the URDF");
     }
-    models.push_back(std::move(model));
+    models.curves.push_back(std::move(model));
+  }
+  if (enveloped) {
+    // loadCableEnvelopes keeps cables() order, leaving out the curve cables.
+    std::vector<CableEnvelope> envelopes = loadCableEnvelopes(robot, dir);
+    std::size_t next = 0;
+    for (const robot::Cable& cable : robot.cables()) {
+      models.envelopes.push_back(cable.model == robot::Cable::Model::kEnvelope
+                                     ? std::make_shared<const CableEnvelope>(
+                                           std::move(envelopes.at(next++)))
+                                     : nullptr);
+    }
   }
   return models;
 }

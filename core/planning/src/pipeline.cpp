@@ -174,7 +174,7 @@ PlanResult finished(PlanResult& result, StageStatus status, Clock::time_point be
 PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
   internal::checkScene(scene);
-  if (options.require_cable && options.gpmp.cable && (!scene.cables || scene.cables->empty())) {
+  if (options.require_cable && options.gpmp.cable && (!scene.cables || scene.cables->curves.empty())) {
     throw std::invalid_argument("cable: robot '" + scene.robot->robot().name() +
                                 "' has no cable models, so its cables cannot be kept clear; "
                                 "omit cable or set it to false");

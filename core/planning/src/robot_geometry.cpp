@@ -13,7 +13,11 @@ std::vector<SphereBody> envelopeBodies(const robot::RobotModel& robot,
       throw cable::EnvelopeError("envelope of cable '" + e.cable + "': " + robot.name() +
                                  " has no link '" + e.link + "'");
     }
-    bodies.push_back({*link, e.cable, e.spheres});
+    SphereBody body{*link, e.cable, {}};
+    for (const cable::EnvelopeBin& bin : e.bins) {
+      body.spheres.insert(body.spheres.end(), bin.spheres.begin(), bin.spheres.end());
+    }
+    bodies.push_back(std::move(body));
   }
   return bodies;
 }
@@ -22,14 +26,10 @@ RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
                                 const std::filesystem::path& dir,
                                 const robot::SphereOptions& options) {
   std::vector<cable::CableEnvelope> envelopes = cable::loadCableEnvelopes(*robot, dir);
-  const robot::RobotSpheres links = robot::fitRobotSpheres(*robot, options);
-  RobotGeometry out{cable::withCableEnvelopes(*robot, links, envelopes),
-                    robot::selfCollisionPairs(*robot, links),
-                    {},
-                    nullptr};
-  out.certifier = std::make_shared<const MeshCertifier>(robot, envelopeBodies(*robot, envelopes));
-  out.envelopes = std::move(envelopes);
-  return out;
+  robot::RobotSpheres links = robot::fitRobotSpheres(*robot, options);
+  std::vector<std::pair<int, int>> pairs = robot::selfCollisionPairs(*robot, links);
+  auto certifier = std::make_shared<const MeshCertifier>(robot);
+  return {std::move(links), std::move(pairs), std::move(envelopes), std::move(certifier)};
 }
 
 }  // namespace cast::planning

@@ -15,8 +15,10 @@ std::unique_ptr<CostTermFactors> buildCableTerm(const CostTermSetup& setup) {
   const GpmpProblem& problem = setup.problem;
   const GpmpOptions& options = setup.options;
   if (!options.cable || !problem.cables ||
-      std::none_of(problem.cables->begin(), problem.cables->end(),
-                   [](const auto& model) { return model != nullptr; })) {
+      (std::none_of(problem.cables->curves.begin(), problem.cables->curves.end(),
+                    [](const auto& model) { return model != nullptr; }) &&
+       std::none_of(problem.cables->envelopes.begin(), problem.cables->envelopes.end(),
+                    [](const auto& envelope) { return envelope != nullptr; }))) {
     return nullptr;
   }
   const costs::CableCost full(problem.robot, problem.field, problem.cables,

@@ -116,7 +116,8 @@ CableModel readCableModel(const std::filesystem::path& file);
 
 /// The models of the curve cables of `robot` (Cable::Model::kCurve), in RobotModel::cables()
 /// order with nullptr for the others, from `dir`/<cable name>.cable, each checked against the
-/// cable (robot id, input joints).
+/// cable (robot id, input joints), and the envelopes of its envelope cables
+/// (loadCableEnvelopes, cable_envelope.hpp; none when it has no envelope cable).
 /// @throws CableFileError when one is missing, unreadable or does not match its cable.
 CableModels loadCableModels(const robot::RobotModel& robot, const std::filesystem::path& dir);
 

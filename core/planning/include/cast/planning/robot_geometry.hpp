@@ -1,10 +1,11 @@
 #pragma once
-// What the planner knows of a robot's shape, loaded once per robot: its link spheres with the
-// envelopes of its enveloped cables joined to their links (so the obstacle and self-collision
-// costs see the loops), the self-collision pairs computed on the link spheres alone (an
-// envelope lies round its own wrist and tool by design), and the mesh certifier with the
-// envelopes as exact sphere bodies. The envelopes are read from the robot's folder,
-// <dir>/<cable name>.envelope (cable/cable_envelope.hpp; `cast cable envelope` writes them).
+// What the planner knows of a robot's shape, loaded once per robot: its link spheres, the
+// self-collision pairs, the envelopes of its enveloped cables and the mesh certifier. The
+// envelopes are read from the robot's folder, <dir>/<cable name>.envelope
+// (cable/cable_envelope.hpp; `cast cable envelope` writes them). They are not joined to their
+// link's spheres: an envelope's spheres depend on the direction of gravity seen from its link
+// (CableEnvelope::spheresFor), so they travel with the cable models (cable::CableModels) to the
+// cable cost, which places the bin of each configuration.
 
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/cable/cable_envelope.hpp"
@@ -19,19 +20,21 @@
 namespace cast::planning {
 
 struct RobotGeometry {
-  robot::RobotSpheres spheres;  ///< link spheres and envelope spheres
+  robot::RobotSpheres spheres;  ///< link spheres
   std::vector<std::pair<int, int>> pairs;
   std::vector<cable::CableEnvelope> envelopes;  ///< in RobotModel::cables() order
-  std::shared_ptr<const MeshCertifier> certifier;
+  std::shared_ptr<const MeshCertifier> certifier;  ///< the link meshes (no envelope bodies)
 };
 
-/// The envelopes as the certificate's sphere bodies, each named by its cable.
-/// @throws cable::EnvelopeError for an envelope on a link `robot` lacks.
+/// Each envelope as one static sphere body named by its cable: the spheres of all its bins,
+/// the volume over every direction of gravity (conservative and loose; the planner uses the
+/// bins, CableEnvelope::spheresFor). @throws cable::EnvelopeError for an envelope on a link
+/// `robot` lacks.
 std::vector<SphereBody> envelopeBodies(const robot::RobotModel& robot,
                                        const std::vector<cable::CableEnvelope>& envelopes);
 
-/// Fits the spheres and pairs and builds the certifier of `robot`, with the envelopes of its
-/// enveloped cables from `dir` (a robot without them reads nothing).
+/// Fits the spheres and pairs and builds the certifier of `robot`, and reads the envelopes of
+/// its enveloped cables from `dir` (a robot without them reads nothing).
 /// @throws cable::CableFileError for a missing, unreadable or stale envelope file,
 ///   geometry::MeshError for a collision mesh that cannot be read.
 RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
