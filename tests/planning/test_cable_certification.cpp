@@ -1,7 +1,9 @@
 // The cables in the certificate (certification.hpp, "cable clearance"): a box placed where a
-// learned housing's tube is predicted, or where a tool loop's gravity-bin spheres are, but where
-// none of the links are, is caught and named with the cable and its branch; without it the
-// cables, which lie round their own arms, pass (they are not checked against their own arm).
+// learned housing's tube is predicted (bar_lab's committed models), or where a tool loop's
+// gravity bin has a sphere (the fixture's two-bin envelopes; the committed envelopes are loaded
+// by the server's tests), but where none of the links are, is caught and named with the cable
+// and its branch; without it the cables, which lie round their own arms, pass (they are not
+// checked against their own arm).
 
 #include "cast/cable/cable_model.hpp"
 #include "cast/planning/certification.hpp"
@@ -17,6 +19,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 
 namespace cast::planning {
 namespace {
@@ -30,12 +33,23 @@ TimedTrajectory sweep() {
   return timeParameterize(*robot, straightLine(start, goal, 6, 5.0), 1.0);
 }
 
-std::vector<cable::CableEnvelope> barLabEnvelopes() {
-  return cable::loadCableEnvelopes(*testing::barLab(), robot::builtinRobotsDir() / "bar_lab");
+// Only the learned curves of bar_lab's committed models (their files alone).
+std::shared_ptr<const cable::CableModels> barLabLearnedModels() {
+  auto out = std::make_shared<cable::CableModels>();
+  for (const robot::Cable& c : testing::barLab()->cables()) {
+    out->curves.push_back(c.model != robot::Cable::Model::kCurve
+                              ? nullptr
+                              : std::make_shared<const cable::CableModel>(cable::readCableModel(
+                                    robot::builtinRobotsDir() / "bar_lab" / (c.name + ".cable"))));
+  }
+  return out;
 }
 
-std::shared_ptr<const cable::CableModels> barLabLearnedModels() {
-  return cable::findCableModels(*testing::barLab(), robot::builtinRobotsDir() / "bar_lab");
+// The fixture's two-bin tool-loop envelopes (gravity along link_5's -z or +z) alone.
+std::shared_ptr<const cable::CableModels> testEnvelopes() {
+  auto none = std::make_shared<cable::CableModels>();
+  none->curves.assign(testing::barLab()->cables().size(), nullptr);
+  return testing::withTestEnvelopes(none);
 }
 
 int cableIndex(const std::string& name) {
@@ -71,7 +85,7 @@ TEST(CableCertification, CatchesAPlantedContactWithTheLearnedForearmHose) {
   ASSERT_NE(models, nullptr);
   const int index = cableIndex("robot1_cable");
   ASSERT_GE(index, 0);
-  const cable::CableModel& model = *(*models)[static_cast<std::size_t>(index)];
+  const cable::CableModel& model = *models->curves[static_cast<std::size_t>(index)];
   const robot::Cable& hose = robot->cables()[static_cast<std::size_t>(index)];
   const MeshCertifier certifier(robot);
   const TimedTrajectory trajectory = sweep();
@@ -134,7 +148,7 @@ TEST(CableCertification, KeepsEveryBranchClear) {
   const auto robot = testing::barLab();
   const auto one = testing::barLabCableModels(1);
   const int index = cableIndex("robot1_cable");
-  const cable::CableModel& first = *(*one)[static_cast<std::size_t>(index)];
+  const cable::CableModel& first = *one->curves[static_cast<std::size_t>(index)];
   const robot::Cable& hose = robot->cables()[static_cast<std::size_t>(index)];
   const MeshCertifier certifier(robot);
   const TimedTrajectory trajectory = sweep();
@@ -149,12 +163,12 @@ TEST(CableCertification, KeepsEveryBranchClear) {
        {Eigen::Vector3d(0, 0, 0.3), Eigen::Vector3d(0, 0, -0.3), Eigen::Vector3d(0.3, 0, 0),
         Eigen::Vector3d(-0.3, 0, 0), Eigen::Vector3d(0, 0.3, 0), Eigen::Vector3d(0, -0.3, 0)}) {
     auto two = std::make_shared<cable::CableModels>(*one);
-    (*two)[static_cast<std::size_t>(index)] = std::make_shared<const cable::CableModel>(
+    two->curves[static_cast<std::size_t>(index)] = std::make_shared<const cable::CableModel>(
         first.robot(), first.cable(), first.inputNames(), first.inputLower(), first.inputUpper(),
         first.basis().nodes(),
         std::vector<cable::Mlp>{first.network(0), shifted(first.network(0), offset)},
         first.figures());
-    const cable::CableModel& both = *(*two)[static_cast<std::size_t>(index)];
+    const cable::CableModel& both = *two->curves[static_cast<std::size_t>(index)];
     const Eigen::Matrix3Xd branch2 = cable::predictedCurve(both, hose, ws, q0, 1, 41, mlp);
     for (const Eigen::Vector3d& p_W : middleOutwards(branch2)) {
       CertifyScene scene = boxAt(p_W);
@@ -181,37 +195,64 @@ TEST(CableCertification, KeepsEveryBranchClear) {
   EXPECT_TRUE(planted) << "no point of branch 2 clear of branch 1's tube and of the links";
 }
 
-TEST(CableCertification, CatchesAToolLoopContactTheLinksDoNotHave) {
+TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
+  // The loop is its envelope's bin for the direction of gravity seen from link_5 at each
+  // configuration: a box on a sphere of that bin, clear of the links, is caught; a box on a
+  // sphere of the other bin (pointed away from gravity: never selected in this sweep along y,
+  // which keeps the arm's orientation) is not.
   const auto robot = testing::barLab();
-  const MeshCertifier bare(robot);
-  const MeshCertifier with_loops(robot, barLabEnvelopes());
-  ASSERT_EQ(with_loops.envelopes().size(), 2u);
-  const cable::CableEnvelope& loop = with_loops.envelopes()[0];
-  ASSERT_EQ(loop.cable, "robot1_tool_loop");
-  const int frame = *robot->findLink(loop.link);
-  const TimedTrajectory trajectory = sweep();
+  const MeshCertifier certifier(robot);
+  const int index = cableIndex("robot1_tool_loop");
+  ASSERT_GE(index, 0);
+  Eigen::VectorXd start = testing::reachingDown();
+  Eigen::VectorXd goal = start;
+  goal[1] = 3.0;  // robot1_joint_EA_Y
+  const TimedTrajectory trajectory =
+      timeParameterize(*robot, straightLine(start, goal, 6, 5.0), 1.0);
+  const TimedSample& middle = trajectory.samples[trajectory.samples.size() / 2];
+  robot::KinematicsWorkspace ws(*robot);
+  robot::forwardKinematics(*robot, ws, middle.q);
+  const int frame = robot->cables()[static_cast<std::size_t>(index)].frame_link;
+  const Eigen::Isometry3d& X_WF = ws.X_WL(frame);
+  const Eigen::Vector3d gravity_F = X_WF.linear().transpose() * Eigen::Vector3d(0, 0, -1);
+
+  // The fixture's first bin pointed at gravity; the second pointed away, its spheres the first's
+  // moved 0.5 m along `shift` (world; chosen below so that the links clear them).
+  auto withBins = [&](const Eigen::Vector3d& shift) {
+    auto models = std::make_shared<cable::CableModels>(*testEnvelopes());
+    auto turned =
+        std::make_shared<cable::CableEnvelope>(*models->envelopes[static_cast<std::size_t>(index)]);
+    turned->bins.resize(2);
+    turned->bins[0].direction = gravity_F;
+    turned->bins[1] = {-gravity_F, turned->bins[0].spheres};
+    for (geometry::Sphere& sphere : turned->bins[1].spheres) {
+      sphere.center += X_WF.linear().transpose() * (0.5 * shift);
+    }
+    models->envelopes[static_cast<std::size_t>(index)] = turned;
+    return std::make_pair(std::shared_ptr<const cable::CableModels>(models),
+                          std::shared_ptr<const cable::CableEnvelope>(turned));
+  };
+  const auto [loops, turned] = withBins(Eigen::Vector3d::UnitZ());
+  const std::vector<geometry::Sphere>& chosen = turned->spheresFor(gravity_F);
+  ASSERT_EQ(&chosen, &turned->bins[0].spheres);
 
   // Without an obstacle the loops pass: they lie round their own wrist and tool.
-  const Certificate free = with_loops.certify(*testing::barLabCollision(), {}, trajectory);
-  EXPECT_TRUE(free.collision_free) << free.violation;
+  CertifyScene free;
+  free.cables = loops;
+  const Certificate clear = certifier.certify(*testing::barLabCollision(), free, trajectory);
+  EXPECT_TRUE(clear.collision_free) << clear.violation;
+  EXPECT_EQ(clear.cable.branch, 0);
+  auto clearOfLinks = [&](const CertifyScene& scene) {
+    return certifier.certify(*testing::barLabCollision(), scene, trajectory).collision_free;
+  };
 
-  // A 4 cm box at a sphere's centre of the gravity bin at the sweep's middle sample, choosing
-  // the sphere farthest from link_5's origin whose box the links' meshes clear.
-  robot::KinematicsWorkspace ws(*robot);
-  const TimedSample& middle = trajectory.samples[trajectory.samples.size() / 2];
-  robot::forwardKinematics(*robot, ws, middle.q);
-  const Eigen::Isometry3d& X_WF = ws.X_WL(frame);
-  std::vector<geometry::Sphere> order =
-      loop.spheresFor(X_WF.linear().transpose() * Eigen::Vector3d(0, 0, -1));
-  std::sort(order.begin(), order.end(),
-            [](const auto& a, const auto& b) { return a.center.norm() > b.center.norm(); });
   bool planted = false;
-  for (const geometry::Sphere& sphere : order) {
-    const CertifyScene scene = boxAt(X_WF * sphere.center);
-    const Certificate links_only = bare.certify(*testing::barLabCollision(), scene, trajectory);
-    if (!links_only.collision_free) continue;
+  for (const geometry::Sphere& sphere : chosen) {
+    CertifyScene scene = boxAt(X_WF * sphere.center);
+    if (!clearOfLinks(scene)) continue;
     planted = true;
-    const Certificate c = with_loops.certify(*testing::barLabCollision(), scene, trajectory);
+    scene.cables = loops;
+    const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
     EXPECT_FALSE(c.collision_free);
     EXPECT_FALSE(c.passed());
     EXPECT_NE(c.violation.find("robot1_tool_loop touches 'hose_catcher'"), std::string::npos)
@@ -221,13 +262,38 @@ TEST(CableCertification, CatchesAToolLoopContactTheLinksDoNotHave) {
     EXPECT_EQ(c.cable.distance_m, 0.0);
     // The clearance at that configuration names the loop too.
     const std::vector<Eigen::VectorXd> at{middle.q};
-    const auto clearance =
-        with_loops.clearances(*testing::barLabCollision(), scene, trajectory, at);
+    const auto clearance = certifier.clearances(*testing::barLabCollision(), scene, trajectory, at);
     EXPECT_EQ(clearance[0].cable.link, "robot1_tool_loop");
     EXPECT_EQ(clearance[0].cable.distance_m, 0.0);
     break;
   }
-  EXPECT_TRUE(planted) << "no loop sphere whose centre the links clear";
+  EXPECT_TRUE(planted) << "no sphere of the loop's bin whose box the links clear";
+
+  bool off_bin = false;
+  for (const Eigen::Vector3d& shift : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0, 0, -1),
+                                       Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(-1, 0, 0)}) {
+    const auto [shifted, envelope] = withBins(shift);
+    for (const geometry::Sphere& sphere : envelope->bins[1].spheres) {
+      CertifyScene scene = boxAt(X_WF * sphere.center);
+      if (!clearOfLinks(scene)) continue;
+      // Clear of the chosen bin's spheres, wherever the sweep takes them (along y).
+      const Eigen::Vector3d p_W = X_WF * sphere.center;
+      bool near_chosen = false;
+      for (const geometry::Sphere& c : chosen) {
+        const Eigen::Vector3d gap = X_WF * c.center - p_W;
+        near_chosen = near_chosen || std::hypot(gap.x(), gap.z()) < c.radius + 0.05;
+      }
+      if (near_chosen) continue;
+      off_bin = true;
+      scene.cables = shifted;
+      const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+      EXPECT_TRUE(c.collision_free) << c.violation;
+      EXPECT_GT(c.cable.distance_m, 0.0);
+      break;
+    }
+    if (off_bin) break;
+  }
+  EXPECT_TRUE(off_bin) << "no sphere of the other bin whose box the links clear";
 }
 
 TEST(CableCertification, AStillArmsCableIsCheckedAgainstTheOtherArmOnly) {
@@ -245,8 +311,8 @@ TEST(CableCertification, AStillArmsCableIsCheckedAgainstTheOtherArmOnly) {
   robot::KinematicsWorkspace ws(*robot);
   robot::forwardKinematics(*robot, ws, start);
   cable::MlpWorkspace mlp;
-  const Eigen::Matrix3Xd curve = cable::predictedCurve(*(*models)[static_cast<std::size_t>(index)],
-                                                       hose, ws, start, 0, 21, mlp);
+  const Eigen::Matrix3Xd curve = cable::predictedCurve(
+      *models->curves[static_cast<std::size_t>(index)], hose, ws, start, 0, 21, mlp);
   CertifyScene scene = boxAt(curve.col(10));
   scene.cables = models;
   const MeshCertifier certifier(robot);
@@ -255,25 +321,33 @@ TEST(CableCertification, AStillArmsCableIsCheckedAgainstTheOtherArmOnly) {
   EXPECT_EQ(c.violation.find("robot1_cable"), std::string::npos) << c.violation;
 }
 
-TEST(CableCertification, RefusesModelsOfAnotherRobotAndEnvelopesOfUnknownCables) {
+TEST(CableCertification, RefusesModelsOfAnotherRobotAndEnvelopesOfOtherCables) {
   const auto robot = testing::barLab();
+  const MeshCertifier certifier(robot);
   CertifyScene scene;
   scene.cables = std::make_shared<const cable::CableModels>();  // no entry for bar_lab's cables
   try {
-    MeshCertifier(robot).certify(*testing::barLabCollision(), scene, sweep());
+    certifier.certify(*testing::barLabCollision(), scene, sweep());
     FAIL() << "no error";
   } catch (const std::invalid_argument& error) {
-    EXPECT_NE(std::string(error.what()).find("expected cable models for 4 cables"),
+    EXPECT_NE(std::string(error.what())
+                  .find("expected cable models for 4 cables of bar_lab, got 0 curves"),
               std::string::npos)
         << error.what();
   }
-  std::vector<cable::CableEnvelope> envelopes = barLabEnvelopes();
-  envelopes[0].cable = "hose";
+  auto renamed = std::make_shared<cable::CableModels>(*testEnvelopes());
+  const std::size_t index = static_cast<std::size_t>(cableIndex("robot1_tool_loop"));
+  auto hose = std::make_shared<cable::CableEnvelope>(*renamed->envelopes[index]);
+  hose->cable = "hose";
+  renamed->envelopes[index] = hose;
+  scene.cables = renamed;
   try {
-    const MeshCertifier certifier(robot, envelopes);
+    certifier.certify(*testing::barLabCollision(), scene, sweep());
     FAIL() << "no error";
   } catch (const std::invalid_argument& error) {
-    EXPECT_NE(std::string(error.what()).find("envelope 'hose': bar_lab has no enveloped cable"),
+    EXPECT_NE(std::string(error.what())
+                  .find("envelope 'hose' on link 'robot1_link_5' is not that of cable "
+                        "'robot1_tool_loop'"),
               std::string::npos)
         << error.what();
   }
@@ -281,9 +355,9 @@ TEST(CableCertification, RefusesModelsOfAnotherRobotAndEnvelopesOfUnknownCables)
 
 TEST(CableCertification, StopsAtItsDeadlineWithTheCables) {
   const auto robot = testing::barLab();
-  const MeshCertifier certifier(robot, barLabEnvelopes());
+  const MeshCertifier certifier(robot);
   CertifyScene scene;
-  scene.cables = barLabLearnedModels();
+  scene.cables = testing::withTestEnvelopes(barLabLearnedModels());
   const Certificate whole = certifier.certify(*testing::barLabCollision(), scene, sweep());
   ASSERT_GT(whole.exact_queries, 32u);
   CertifyOptions late;

@@ -91,26 +91,9 @@ void checkLimits(const robot::RobotModel& model, const std::vector<TimedSample>&
 
 }  // namespace
 
-MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
-                             std::vector<cable::CableEnvelope> envelopes)
-    : robot_(std::move(robot)), envelopes_(std::move(envelopes)) {
+MeshCertifier::MeshCertifier(std::shared_ptr<const robot::RobotModel> robot)
+    : robot_(std::move(robot)) {
   const robot::RobotModel& model = *robot_;
-  for (const cable::CableEnvelope& envelope : envelopes_) {
-    const auto& cables = model.cables();
-    const auto found = std::find_if(cables.begin(), cables.end(), [&](const robot::Cable& c) {
-      return c.name == envelope.cable && c.model == robot::Cable::Model::kEnvelope;
-    });
-    if (found == cables.end()) {
-      throw std::invalid_argument("envelope '" + envelope.cable + "': " + model.name() +
-                                  " has no enveloped cable of that name");
-    }
-    const std::optional<int> link = model.findLink(envelope.link);
-    if (!link || *link != found->frame_link) {
-      throw std::invalid_argument("envelope '" + envelope.cable + "': link '" + envelope.link +
-                                  "' is not the frame link of its cable in " + model.name());
-    }
-    envelope_cable_.push_back(static_cast<int>(found - cables.begin()));
-  }
   link_meshes_.resize(model.links().size());
   for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
     if (model.links()[link].collision_meshes.empty() || model.supportingJoints(link).empty()) {
@@ -557,17 +540,19 @@ bool onOwnArm(const robot::RobotModel& model, const robot::Group& group, int lin
   return false;
 }
 
-std::vector<CheckedCable> checkedCables(const robot::RobotModel& model,
-                                        const std::vector<cable::CableEnvelope>& envelopes,
-                                        const std::vector<int>& envelope_cable,
-                                        const CertifyScene& scene, const CheckedPairs& pairs) {
+std::vector<CheckedCable> checkedCables(const robot::RobotModel& model, const CertifyScene& scene,
+                                        const CheckedPairs& pairs) {
+  std::vector<CheckedCable> out;
+  if (!scene.cables) return out;
   const auto& cables = model.cables();
-  if (scene.cables && scene.cables->size() != cables.size()) {
+  const cable::CableModels& models = *scene.cables;
+  if (models.curves.size() != cables.size() ||
+      (!models.envelopes.empty() && models.envelopes.size() != cables.size())) {
     throw std::invalid_argument("certify: expected cable models for " +
                                 std::to_string(cables.size()) + " cables of " + model.name() +
-                                ", got " + std::to_string(scene.cables->size()));
+                                ", got " + std::to_string(models.curves.size()) + " curves and " +
+                                std::to_string(models.envelopes.size()) + " envelopes");
   }
-  std::vector<CheckedCable> out;
   auto add = [&](const robot::Cable& c, CheckedCable checked) {
     if (allowed(scene.allow_contact, c.name)) return;
     const auto group = std::find_if(model.groups().begin(), model.groups().end(),
@@ -590,23 +575,32 @@ std::vector<CheckedCable> checkedCables(const robot::RobotModel& model,
     }
     if (checked.against_scene || !checked.others.empty()) out.push_back(std::move(checked));
   };
-  for (std::size_t i = 0; scene.cables && i < cables.size(); ++i) {
-    const cable::CableModel* curve = (*scene.cables)[i].get();
-    if (curve == nullptr || cables[i].model != robot::Cable::Model::kCurve) continue;
-    if (curve->inputNames().size() != cables[i].inputs.size()) {
-      throw std::invalid_argument("certify: the model of cable '" + cables[i].name + "' has " +
-                                  std::to_string(curve->inputNames().size()) +
-                                  " inputs, the cable " + std::to_string(cables[i].inputs.size()));
+  for (std::size_t i = 0; i < cables.size(); ++i) {
+    const robot::Cable& c = cables[i];
+    const cable::CableModel* curve = models.curves[i].get();
+    const cable::CableEnvelope* envelope =
+        models.envelopes.empty() ? nullptr : models.envelopes[i].get();
+    if (curve != nullptr) {
+      if (c.model != robot::Cable::Model::kCurve || curve->inputNames().size() != c.inputs.size()) {
+        throw std::invalid_argument("certify: the learned model of cable '" + c.name +
+                                    "' does not fit it (a curve cable with " +
+                                    std::to_string(c.inputs.size()) + " inputs)");
+      }
+      CheckedCable checked;
+      checked.model = curve;
+      checked.tube_radius = c.radius_m + curve->figures().test_p99_m;
+      add(c, std::move(checked));
     }
-    CheckedCable checked;
-    checked.model = curve;
-    checked.tube_radius = cables[i].radius_m + curve->figures().test_p99_m;
-    add(cables[i], std::move(checked));
-  }
-  for (std::size_t e = 0; e < envelopes.size(); ++e) {
-    CheckedCable checked;
-    checked.envelope = &envelopes[e];
-    add(cables[static_cast<std::size_t>(envelope_cable[e])], std::move(checked));
+    if (envelope != nullptr) {
+      if (c.model != robot::Cable::Model::kEnvelope || envelope->cable != c.name ||
+          envelope->link != model.links()[static_cast<std::size_t>(c.frame_link)].name) {
+        throw std::invalid_argument("certify: envelope '" + envelope->cable + "' on link '" +
+                                    envelope->link + "' is not that of cable '" + c.name + "'");
+      }
+      CheckedCable checked;
+      checked.envelope = envelope;
+      add(c, std::move(checked));
+    }
   }
   return out;
 }
@@ -790,8 +784,7 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   if (samples.empty()) return out;
 
   const CheckedPairs pairs = checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, samples);
-  const std::vector<CheckedCable> cables =
-      checkedCables(model, envelopes_, envelope_cable_, scene, pairs);
+  const std::vector<CheckedCable> cables = checkedCables(model, scene, pairs);
   const robot::MotionBounds bounds(model, pairs.link_extent);
   std::vector<int> body_links;
   for (const Body& body : pairs.bodies) body_links.push_back(body.link);
@@ -826,8 +819,7 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
   if (trajectory.samples.empty()) return out;
   const CheckedPairs pairs =
       checkedPairs(model, link_meshes_, arm_pairs_, robot, scene, trajectory.samples);
-  const std::vector<CheckedCable> cables =
-      checkedCables(model, envelopes_, envelope_cable_, scene, pairs);
+  const std::vector<CheckedCable> cables = checkedCables(model, scene, pairs);
   robot::KinematicsWorkspace ws(model);
   cable::MlpWorkspace mlp;
   std::vector<geometry::Sphere> balls;

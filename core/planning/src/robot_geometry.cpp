@@ -8,14 +8,10 @@ RobotGeometry loadRobotGeometry(std::shared_ptr<const robot::RobotModel> robot,
                                 const std::filesystem::path& dir,
                                 const robot::SphereOptions& options) {
   std::vector<cable::CableEnvelope> envelopes = cable::loadCableEnvelopes(*robot, dir);
-  const robot::RobotSpheres links = robot::fitRobotSpheres(*robot, options);
-  RobotGeometry out{cable::withCableEnvelopes(*robot, links, envelopes),
-                    robot::selfCollisionPairs(*robot, links),
-                    {},
-                    nullptr};
-  out.certifier = std::make_shared<const MeshCertifier>(robot, envelopes);
-  out.envelopes = std::move(envelopes);
-  return out;
+  robot::RobotSpheres links = robot::fitRobotSpheres(*robot, options);
+  std::vector<std::pair<int, int>> pairs = robot::selfCollisionPairs(*robot, links);
+  auto certifier = std::make_shared<const MeshCertifier>(robot);
+  return {std::move(links), std::move(pairs), std::move(envelopes), std::move(certifier)};
 }
 
 }  // namespace cast::planning

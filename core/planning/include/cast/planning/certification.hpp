@@ -14,8 +14,8 @@
 //    their meshes must not touch) on all their bodies, unless both links stand still;
 //  - cable clearance: at every dense configuration, every branch of each learned cable
 //    (robot::Cable::Model::kCurve with a model in CertifyScene::cables) as a tube of radius the
-//    hose radius plus its model's validated test_p99_m, and every enveloped cable (the
-//    MeshCertifier's envelopes) as the spheres of its gravity bin
+//    hose radius plus its model's validated test_p99_m, and every enveloped cable (with an
+//    envelope in CertifyScene::cables) as the spheres of its gravity bin
 //    (cable::CableEnvelope::spheresFor, gravity (0, 0, -1) seen from its frame link), against
 //    the scene, the floor (both only when the cable's arm moves) and the links and carried
 //    objects of the other arms and the gantry links of both (the bridges, carts and bases),
@@ -151,8 +151,8 @@ struct CertifyScene {
   std::vector<std::shared_ptr<const geometry::MeshBvh>> obstacles;  ///< world frame, named
   std::vector<CarriedMesh> carried;
   std::vector<std::string> allow_contact;
-  /// The learned models of the robot's cables (MotionScene::cables; null: none), in
-  /// RobotModel::cables() order: each curve cable with a model is checked as its tube.
+  /// The models of the robot's cables (MotionScene::cables; null: none): each curve cable with a
+  /// learned model is checked as its tube, each enveloped cable with an envelope as its bins.
   std::shared_ptr<const cable::CableModels> cables;
 };
 
@@ -164,20 +164,16 @@ class MeshCertifier {
   static constexpr int kCableSpheres = 24;
   static constexpr int kCableRefine = 4;
 
-  /// `envelopes` those of the robot's enveloped cables (cable::loadCableEnvelopes; none: the
-  /// loops are not checked).
-  /// @throws geometry::MeshError when a collision mesh cannot be read, std::invalid_argument for
-  ///   an envelope whose cable or frame link the robot lacks.
-  explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot,
-                         std::vector<cable::CableEnvelope> envelopes = {});
+  /// @throws geometry::MeshError when a collision mesh cannot be read.
+  explicit MeshCertifier(std::shared_ptr<const robot::RobotModel> robot);
 
   const robot::RobotModel& robot() const { return *robot_; }
-  const std::vector<cable::CableEnvelope>& envelopes() const { return envelopes_; }
 
   /// `robot` is the motion's collision model (its self pairs include those of carried objects).
   /// Thread-safe: the certifier is immutable, every call keeps its own working memory.
   /// @throws std::invalid_argument for a collision model of another robot, a carried mesh on an
-  ///   unknown link, cable models of another robot (count or inputs), or a non-positive
+  ///   unknown link, cable models of another robot (counts, inputs, an envelope's cable or frame
+  ///   link), or a non-positive
   ///   max_step_m or report_limit_m or negative tolerance_m.
   Certificate certify(const costs::RobotCollisionModel& robot, const CertifyScene& scene,
                       const TimedTrajectory& trajectory, const CertifyOptions& options = {}) const;
@@ -205,8 +201,6 @@ class MeshCertifier {
   std::shared_ptr<const robot::RobotModel> robot_;
   std::vector<std::shared_ptr<const geometry::MeshBvh>> link_meshes_;  // by link index (or null)
   std::vector<std::pair<int, int>> arm_pairs_;  // non-adjacent link pairs of one arm, a < b
-  std::vector<cable::CableEnvelope> envelopes_;
-  std::vector<int> envelope_cable_;  // by envelope: its index in RobotModel::cables()
 };
 
 }  // namespace cast::planning
