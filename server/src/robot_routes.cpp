@@ -160,7 +160,7 @@ Reply getRobotCable(RobotCatalog& catalog, const std::string& id,
       continue;
     }
     entry["model"] = "curve";
-    const cable::CableModel* learned = curves ? (*curves)[c].get() : nullptr;
+    const cable::CableModel* learned = curves ? curves->curves[c].get() : nullptr;
     entry["learned"] = learned != nullptr;
     nlohmann::json branches = nlohmann::json::array();
     if (learned != nullptr) {

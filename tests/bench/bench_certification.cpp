@@ -1,11 +1,13 @@
 // The certificate with and without the cables (Release), on the example plan
 // (examples/post_and_lintel/plan.json, the build's first maneuver): the plan is made once as
-// `cast plan` makes it (bar_lab's learned hose models and tool-loop envelopes loaded), then its
-// trajectory is certified
-//   certify/with_cables     as planned: the learned curves' tubes (every branch) and the
-//                           envelopes' gravity bins at every dense configuration;
-//   certify/without_cables  the same links, scene and trajectory, no cable models and a
-//                           certifier without envelopes.
+// `cast plan` makes it (bar_lab's learned hose models and tool-loop envelopes in the optimizer's
+// cable term) but certified without the cables (with them its pre-grasp fails: the tool loop's
+// bin touches the column it is about to pick), then its trajectory is certified
+//   BM_Certify/with_cables     the learned curves' tubes (every branch) and the envelopes'
+//                              gravity bins at every dense configuration (the pass ends at the
+//                              first cable contact);
+//   BM_Certify/learned_curves  the learned curves only;
+//   BM_Certify/without_cables  the same links, scene and trajectory, no cable.
 // Counters: exact_queries and configurations of the certificate, cable_m its cable clearance.
 // A summary (time per certificate with / without, the cable clearance and its pair) goes to
 // stdout; progress to stderr.
@@ -37,11 +39,12 @@ struct ExamplePlan {
   std::unique_ptr<planning::Workspace> workspace;
   planning::MotionScene scene;
   planning::PlanResult result;
-  std::shared_ptr<const planning::MeshCertifier> links_only;
 };
 
+enum class Cables { kAll, kCurves, kNone };
+
 const ExamplePlan& examplePlan() {
-  static const std::unique_ptr<ExamplePlan> plan = [] {
+  static const std::unique_ptr<ExamplePlan> example = [] {
     auto out = std::make_unique<ExamplePlan>();
     std::ifstream file(std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/plan.json");
     const nlohmann::json request = nlohmann::json::parse(file);
@@ -61,9 +64,9 @@ const ExamplePlan& examplePlan() {
     options.field = scene.field;
     options.certifier = geometry.certifier;
     options.cables = cable::findCableModels(*out->model, dir);
-    out->workspace = std::make_unique<planning::Workspace>(
-        out->model, std::move(geometry.spheres), std::move(geometry.pairs), std::move(objects),
-        options);
+    out->workspace = std::make_unique<planning::Workspace>(out->model, std::move(geometry.spheres),
+                                                           std::move(geometry.pairs),
+                                                           std::move(objects), options);
     std::vector<planning::CarriedObject> carried;
     for (const api::AttachRequest& a : plan.attached) {
       carried.push_back(out->workspace->pick(a.object, a.link, plan.start, a.X_LO));
@@ -71,38 +74,47 @@ const ExamplePlan& examplePlan() {
     std::vector<std::string> groups;
     for (const auto& [name, goal] : plan.goal) groups.push_back(name);
     out->scene = out->workspace->motionScene(carried, groups, {});
-    std::cerr << "planning the example...\n";
-    out->result = planning::planMotion(out->scene, plan.start, plan.goal, plan.options);
+    std::cerr << "planning the example (certified without the cables)...\n";
+    planning::MotionScene planned = out->scene;
+    planned.certify.cables = nullptr;
+    out->result = planning::planMotion(planned, plan.start, plan.goal, plan.options);
     if (out->result.trajectory.samples.empty()) {
       throw std::runtime_error("the example plan has no trajectory: " + out->result.message);
     }
-    out->links_only = std::make_shared<const planning::MeshCertifier>(out->model);
     return out;
   }();
-  return *plan;
+  return *example;
 }
 
-void BM_Certify(benchmark::State& state, bool cables) {
+void BM_Certify(benchmark::State& state, Cables cables) {
   const ExamplePlan& plan = examplePlan();
   planning::CertifyScene scene = plan.scene.certify;
-  const planning::MeshCertifier& certifier = cables ? *plan.scene.certifier : *plan.links_only;
-  if (!cables) scene.cables = nullptr;
+  if (cables == Cables::kNone) scene.cables = nullptr;
+  if (cables == Cables::kCurves) {
+    auto curves = std::make_shared<cable::CableModels>(*scene.cables);
+    curves->envelopes.clear();
+    scene.cables = curves;
+  }
   planning::Certificate c;
   for (auto _ : state) {
-    c = certifier.certify(*plan.scene.robot, scene, plan.result.trajectory);
+    c = plan.scene.certifier->certify(*plan.scene.robot, scene, plan.result.trajectory);
     benchmark::DoNotOptimize(c.exact_queries);
   }
   state.counters["exact_queries"] = static_cast<double>(c.exact_queries);
   state.counters["configurations"] = static_cast<double>(c.configurations);
   state.counters["cable_m"] = c.cable.distance_m;
-  std::cout << (cables ? "with cables: " : "without cables: ") << (c.passed() ? "passed" : "failed")
-            << ", obstacle " << c.obstacle.distance_m << " m, cable " << c.cable.distance_m
-            << " m (" << c.cable.link << " branch " << c.cable.branch << " to '" << c.cable.other
-            << "' at t = " << c.cable.time_s << " s) " << c.violation << "\n";
+  std::cout << (cables == Cables::kAll      ? "with_cables"
+                : cables == Cables::kCurves ? "learned_curves"
+                                            : "without_cables")
+            << ": " << (c.passed() ? "passed" : "failed") << ", obstacle " << c.obstacle.distance_m
+            << " m, cable " << c.cable.distance_m << " m (" << c.cable.link << " branch "
+            << c.cable.branch << " to '" << c.cable.other << "' at t = " << c.cable.time_s << " s) "
+            << c.violation << "\n";
 }
 
-BENCHMARK_CAPTURE(BM_Certify, with_cables, true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Certify, without_cables, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Certify, with_cables, Cables::kAll)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Certify, learned_curves, Cables::kCurves)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Certify, without_cables, Cables::kNone)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
