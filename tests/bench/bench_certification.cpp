@@ -81,6 +81,14 @@ const ExamplePlan& examplePlan() {
     if (out->result.trajectory.samples.empty()) {
       throw std::runtime_error("the example plan has no trajectory: " + out->result.message);
     }
+    const auto& samples = out->result.trajectory.samples;
+    const std::vector<Eigen::VectorXd> ends{samples.front().q, samples.back().q};
+    const auto at = out->scene.certifier->clearances(*out->scene.robot, out->scene.certify,
+                                                     out->result.trajectory, ends);
+    std::cout << "example: " << out->result.trajectory.duration_s << " s; cable clearance at the "
+              << "start " << at[0].cable.distance_m << " m (" << at[0].cable.link << " to '"
+              << at[0].cable.other << "'), at the goal " << at[1].cable.distance_m << " m ("
+              << at[1].cable.link << " to '" << at[1].cable.other << "')\n";
     return out;
   }();
   return *example;
