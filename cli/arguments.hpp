@@ -42,6 +42,10 @@ class Arguments {
 /// "bar_lab" (a built-in id) or a path to a .urdf file. @throws UsageError naming the robot.
 std::shared_ptr<const robot::RobotModel> loadRobotArgument(const std::optional<std::string>& robot);
 
+/// The folder of a --robot argument's files (cable models, envelopes): a URDF's own folder, or
+/// the built-in robot's.
+std::filesystem::path robotFolder(const std::string& robot);
+
 /// The learned cable models of the robot named as loadRobotArgument takes it: from the built-in
 /// robot's folder, or the folder of the .urdf file (cable::findCableModels; null when it has
 /// none). @throws UsageError naming the robot for a broken or partial set of model files.

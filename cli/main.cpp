@@ -49,6 +49,11 @@ commands:
   cable train DATA [DATA_UP] [--hidden 32,32] [--seed 1] [--out FILE]
                                               train the housing's network on simulated data
                                               (one branch per data file)
+  cable envelope [--robot ...] --arm GROUP [--q6 24] [--directions 96] [--bins 32]
+                 [--starts 3] [--spheres 16] [--margin 0.05] [--threads 0] [--out FILE]
+                                              the conservative sphere volume of an arm's
+                                              enveloped housing (the wrist-to-tool loop), one
+                                              set of spheres per bin of gravity directions
   options                                     the plan options (name, type, default, accepted
                                               values, unit, meaning) as docs/API.md's table
   help                                        this text
@@ -74,7 +79,9 @@ int dispatch(const std::vector<std::string>& args) {
   if (command == "cable") {
     if (!rest.empty() && rest[0] == "simulate") return cast::cli::runCableSimulate(rest.subspan(1));
     if (!rest.empty() && rest[0] == "train") return cast::cli::runCableTrain(rest.subspan(1));
-    throw UsageError("cable: expected 'cable simulate' or 'cable train' (try 'cast help')");
+    if (!rest.empty() && rest[0] == "envelope") return cast::cli::runCableEnvelope(rest.subspan(1));
+    throw UsageError(
+        "cable: expected 'cable simulate', 'cable train' or 'cable envelope' (try 'cast help')");
   }
   if (command == "options") {
     if (!rest.empty()) throw UsageError("options: takes no arguments, got '" + rest[0] + "'");

@@ -126,7 +126,7 @@ TEST(CastCli, CableCommandsCheckTheirArguments) {
   expectUsageError(cast("cable simulate --arm robot1 --setting free --out /tmp/x"),
                    "--setting: expected 'model' or 'paper', got 'free'");
   expectUsageError(cast("cable train /nonexistent/data.txt"), "cannot read cable data");
-  expectUsageError(cast("cable fly"), "expected 'cable simulate' or 'cable train'");
+  expectUsageError(cast("cable fly"), "expected 'cable simulate', 'cable train' or 'cable envelope'");
 }
 
 TEST(CastCli, UnknownRobot) {

@@ -1,5 +1,7 @@
 #include "cast/cable/cable_model.hpp"
 
+#include "cast/cable/cable_envelope.hpp"
+
 #include "cast/cable/cable_dataset.hpp"
 #include "text_file.hpp"
 
@@ -89,6 +91,33 @@ void CableModel::residuals(int branch, const Eigen::Ref<const Eigen::VectorXd>& 
   ws.input = (scale_.array() * (inputs - lower_).array() - 1.0).matrix();  // as scaled()
   network(branch).evaluate(ws.input, rho, jacobian, ws);
   if (jacobian != nullptr) *jacobian = *jacobian * scale_.asDiagonal();
+}
+
+Eigen::Matrix3Xd predictedCurve(const CableModel& model, const robot::Cable& cable,
+                                const robot::KinematicsWorkspace& ws, const Eigen::VectorXd& q,
+                                int branch, int samples, MlpWorkspace& mlp) {
+  if (samples < 2) {
+    throw std::invalid_argument("predictedCurve: samples must be >= 2, got " +
+                                std::to_string(samples));
+  }
+  if (branch < 0 || branch >= model.branches()) {
+    throw std::invalid_argument("predictedCurve: branch " + std::to_string(branch) +
+                                " out of range: '" + model.cable() + "' has " +
+                                std::to_string(model.branches()));
+  }
+  Eigen::VectorXd inputs(static_cast<Eigen::Index>(cable.inputs.size()));
+  for (std::size_t k = 0; k < cable.inputs.size(); ++k) {
+    inputs[static_cast<Eigen::Index>(k)] = q[cable.inputs[k]];
+  }
+  const int interior = model.basis().interiorNodes();
+  Eigen::VectorXd rho(3 * interior);
+  model.residuals(branch, inputs, rho, nullptr, mlp);
+  const Eigen::Matrix3Xd residuals = Eigen::Map<const Eigen::Matrix3Xd>(rho.data(), 3, interior);
+  const Eigen::Isometry3d& X_WF = ws.X_WL(cable.frame_link);
+  const Eigen::Isometry3d X_FW = X_WF.inverse();
+  const Eigen::Vector3d p_a = X_FW * (ws.X_WL(cable.link_a) * cable.p_a);
+  const Eigen::Vector3d p_b = X_FW * (ws.X_WL(cable.link_b) * cable.p_b);
+  return X_WF * curvePoints(model.basis(), p_a, p_b, residuals, samples);
 }
 
 void writeCableModel(const std::filesystem::path& file, const CableModel& model) {
@@ -221,9 +250,11 @@ CableModel readCableModel(const std::filesystem::path& file) {
 
 CableModels loadCableModels(const robot::RobotModel& robot, const std::filesystem::path& dir) {
   CableModels models;
+  bool enveloped = false;
   for (const robot::Cable& cable : robot.cables()) {
     if (cable.model != robot::Cable::Model::kCurve) {
-      models.push_back(nullptr);
+      models.curves.push_back(nullptr);
+      enveloped = true;
       continue;
     }
     const std::filesystem::path file = dir / (cable.name + ".cable");
@@ -241,7 +272,18 @@ CableModels loadCableModels(const robot::RobotModel& robot, const std::filesyste
       throw CableFileError(file.string() + ": its inputs differ from cable '" + cable.name +
                            "' of the URDF");
     }
-    models.push_back(std::move(model));
+    models.curves.push_back(std::move(model));
+  }
+  if (enveloped) {
+    // loadCableEnvelopes keeps cables() order, leaving out the curve cables.
+    std::vector<CableEnvelope> envelopes = loadCableEnvelopes(robot, dir);
+    std::size_t next = 0;
+    for (const robot::Cable& cable : robot.cables()) {
+      models.envelopes.push_back(cable.model == robot::Cable::Model::kEnvelope
+                                     ? std::make_shared<const CableEnvelope>(
+                                           std::move(envelopes.at(next++)))
+                                     : nullptr);
+    }
   }
   return models;
 }

@@ -22,6 +22,7 @@
 #include "cast/cable/cable_models.hpp"
 #include "cast/cable/chebyshev.hpp"
 #include "cast/cable/mlp.hpp"
+#include "cast/robot/kinematics.hpp"
 #include "cast/robot/robot_model.hpp"
 
 #include <Eigen/Core>
@@ -97,6 +98,15 @@ class CableModel {
   CableModelFigures figures_;
 };
 
+/// The curve `branch` of `model` predicts for `cable` (its robot::Cable) at the configuration
+/// q whose forward kinematics `ws` holds: `samples` (>= 2) points at equal steps of s from the
+/// first attachment (s = 0) to the second (s = 1), world frame, metres (chebyshev.hpp's curve in
+/// the prediction frame F, placed by X_WF). @throws std::invalid_argument for samples < 2 or a
+/// branch out of range.
+Eigen::Matrix3Xd predictedCurve(const CableModel& model, const robot::Cable& cable,
+                                const robot::KinematicsWorkspace& ws, const Eigen::VectorXd& q,
+                                int branch, int samples, MlpWorkspace& mlp);
+
 /// @throws CableFileError (cable_dataset.hpp) when it cannot be written (written to a temporary
 /// and renamed).
 void writeCableModel(const std::filesystem::path& file, const CableModel& model);
@@ -106,7 +116,8 @@ CableModel readCableModel(const std::filesystem::path& file);
 
 /// The models of the curve cables of `robot` (Cable::Model::kCurve), in RobotModel::cables()
 /// order with nullptr for the others, from `dir`/<cable name>.cable, each checked against the
-/// cable (robot id, input joints).
+/// cable (robot id, input joints), and the envelopes of its envelope cables
+/// (loadCableEnvelopes, cable_envelope.hpp; none when it has no envelope cable).
 /// @throws CableFileError when one is missing, unreadable or does not match its cable.
 CableModels loadCableModels(const robot::RobotModel& robot, const std::filesystem::path& dir);
 
