@@ -187,7 +187,8 @@ void printTables(const planning::AssemblyTask& task, const planning::AssemblyRes
   std::cout << "\nPlanned maneuvers: " << certified << " of " << planned
             << " certified; median RRT init " << fixed(median(seed_ms), 1)
             << " ms, median offline generation " << fixed(median(total_s), 2) << " s; " << warned
-            << " below the clearance target (scripted moves are not planned).\n";
+            << " with warnings (clearance below the target or a reported cable contact; scripted "
+               "moves are not planned).\n";
   if (closest != nullptr) {
     const planning::MeshClearance& c = closest->plan.certificate.obstacle;
     std::cout << "Lowest planned mesh obstacle clearance: " << fixed(c.distance_m, 3) << " m ("

@@ -77,7 +77,8 @@ def print_tables(result):
     totals = [m["timing_ms"]["total"] / 1000.0 for m in certified]
     warned = sum(1 for m in certified if m.get("warnings"))
     print("\nPlanned maneuvers: %d of %d certified; median RRT init %s ms, median offline "
-          "generation %s s; %d below the clearance target (scripted moves are not planned)." % (
+          "generation %s s; %d with warnings (clearance below the target or a reported cable "
+          "contact; scripted moves are not planned)." % (
               len(certified), len(planned), fixed(statistics.median(seeds) if seeds else 0, 1),
               fixed(statistics.median(totals) if totals else 0, 2), warned))
     if certified:
@@ -91,6 +92,30 @@ def print_tables(result):
         fixed(result.get("field_build_ms", 0.0), 0), fixed(place_ms, 0)))
     print("Result: succeeded" if result["status"] == "succeeded"
           else "Result: FAILED: " + result.get("failure", ""))
+
+
+def cable_summary(result, target_m=0.10):
+    """Planned maneuvers, certified ones, and how many keep each arm's learned hose (its tube:
+    radius + validated p99, every branch) at least target_m from the scene, the floor and the other
+    robot, with the mean of their minima."""
+    planned = [m for m in result["maneuvers"] if m["kind"] == "planned"]
+    certified = [m for m in planned if m["status"] == "succeeded"]
+    cable = [m["mesh_clearance_m"].get("cable") for m in certified]
+    cable = [c for c in cable if c is not None]
+    return {"planned": len(planned), "certified": len(certified),
+            "clear": sum(1 for c in cable if c >= target_m),
+            "mean_m": statistics.mean(cable) if cable else None}
+
+
+def print_cable_comparison(with_factor, without_factor):
+    print("\n## The cable factor on and off (planned maneuvers; the hose's tube against the scene "
+          "and the other robot)\n")
+    print("| cable factor | planned | certified | hose >= 0.10 m "
+          "| mean minimum hose clearance (m) |")
+    print("|---|---|---|---|---|")
+    for name, s in (("on", with_factor), ("off", without_factor)):
+        print("| %s | %d | %d | %d | %s |" % (name, s["planned"], s["certified"], s["clear"],
+                                             fixed(s["mean_m"], 3)))
 
 
 def write_trajectories(client, result, out):
@@ -114,6 +139,8 @@ def main(argv=None):
     parser.add_argument("--url", default=os.environ.get("CAST_URL", cast_client.DEFAULT_URL))
     parser.add_argument("--out", default=os.path.join(ROOT, "results", "post_and_lintel"))
     parser.add_argument("--id-file", help="write the assembly's id here (for cast execute)")
+    parser.add_argument("--compare-cable", action="store_true",
+                        help='plan the build again with "cable": false and compare the hoses')
     args = parser.parse_args(argv)
     client = cast_client.CastClient(args.url)
     with open(os.path.join(EXAMPLE, "assembly.json")) as f:
@@ -142,6 +169,15 @@ def main(argv=None):
             with open(args.id_file, "w") as f:
                 f.write(body["id"] + "\n")
         written = write_trajectories(client, result, args.out)
+        if args.compare_cable:
+            off = json.loads(json.dumps(assembly))
+            off.setdefault("options", {})["cable"] = False
+            sys.stderr.write("cast: the same build with the cable factor off\n")
+            result_off = client.assemble(off, on_progress=progress).get("result") or {}
+            if "maneuvers" not in result_off:
+                sys.stderr.write("cast: the build without the cable factor has no maneuvers\n")
+                return 2
+            print_cable_comparison(cable_summary(result), cable_summary(result_off))
     except cast_client.CastError as e:
         sys.stderr.write("cast: %s\n" % e)
         return 2

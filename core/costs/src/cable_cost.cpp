@@ -91,6 +91,8 @@ CableCost::CableCost(std::shared_ptr<const RobotCollisionModel> model,
     }
     Curve curve;
     curve.index = static_cast<int>(i);
+    // The tube the certificate checks: the hose and the model's validated p99 error.
+    curve.tube = c.radius_m + m->figures().test_p99_m;
     curve.field =
         model_->moving(c.link_a) || model_->moving(c.link_b) || model_->moving(c.frame_link);
     for (int link : {c.link_a, c.link_b, c.frame_link}) {
@@ -370,7 +372,7 @@ void CableCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e
         double sum_squares = 0.0;
         if (curve.field) {
           const double d = field_->distance(x, J != nullptr ? &gradient : nullptr) - bound;
-          const double hinge = c.radius_m + epsilon_ - d;
+          const double hinge = curve.tube + epsilon_ - d;
           if (hinge > 0.0) {
             sum_squares += hinge * hinge;
             if (J != nullptr) {
@@ -383,14 +385,14 @@ void CableCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e
         }
         for (int link : curve.other_links) {
           const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
-          if ((x - centre).norm() >= model_->boundRadius(link) + c.radius_m + epsilon_self_) {
+          if ((x - centre).norm() >= model_->boundRadius(link) + curve.tube + epsilon_self_) {
             continue;  // broad phase: no sphere of the link is within the margin
           }
           const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
           for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
             const Eigen::Vector3d delta = x - kin.points.p_WQ.col(t);
             const double distance = delta.norm();
-            const double hinge = model_->radius(t) + c.radius_m + epsilon_self_ - distance;
+            const double hinge = model_->radius(t) + curve.tube + epsilon_self_ - distance;
             if (hinge <= 0.0) continue;
             sum_squares += hinge * hinge;
             if (J == nullptr || distance <= 0.0) continue;  // no direction
@@ -434,7 +436,7 @@ bool CableCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace
   bool ok = true;
   forEachPoint(
       kin, scratch, q,
-      [&](const Curve& curve, const robot::Cable& c, const CableScratch::PerCable&, int, int,
+      [&](const Curve& curve, const robot::Cable&, const CableScratch::PerCable&, int, int,
           const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen::Matrix3d&) {
         if (&curve != current) {
           ok = ok && close();
@@ -444,17 +446,17 @@ bool CableCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace
         }
         v_max = std::max(v_max, v.norm());
         if (curve.field) {
-          free = std::min(free, field_->freeRadius(x, c.radius_m + epsilon_ + bound));
+          free = std::min(free, field_->freeRadius(x, curve.tube + epsilon_ + bound));
         }
         for (int link : curve.other_links) {
           const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
           const double lower =
-              (x - centre).norm() - model_->boundRadius(link) - c.radius_m - epsilon_self_;
+              (x - centre).norm() - model_->boundRadius(link) - curve.tube - epsilon_self_;
           if (lower >= free) continue;  // the bounding sphere's gap does not limit
           const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
           for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
             free = std::min(free, (x - kin.points.p_WQ.col(t)).norm() - model_->radius(t) -
-                                      c.radius_m - epsilon_self_);
+                                      curve.tube - epsilon_self_);
           }
         }
       });
@@ -507,16 +509,16 @@ double CableCost::clearance(const Eigen::Ref<const Eigen::VectorXd>& q) const {
   const double bound = field_->interpolationBound();
   double clearance = std::numeric_limits<double>::infinity();
   forEachPoint(kin, costs.cable(cables_), q,
-               [&](const Curve& curve, const robot::Cable& c, const CableScratch::PerCable&, int,
+               [&](const Curve& curve, const robot::Cable&, const CableScratch::PerCable&, int,
                    int, const Eigen::Vector3d& x, const Eigen::Vector3d&, const Eigen::Matrix3d&) {
                  if (curve.field) {
-                   clearance = std::min(clearance, field_->distance(x) - bound - c.radius_m);
+                   clearance = std::min(clearance, field_->distance(x) - bound - curve.tube);
                  }
                  for (int link : curve.other_links) {
                    const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
                    for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
                      clearance = std::min(clearance, (x - kin.points.p_WQ.col(t)).norm() -
-                                                         model_->radius(t) - c.radius_m);
+                                                         model_->radius(t) - curve.tube);
                    }
                  }
                });

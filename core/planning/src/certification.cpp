@@ -733,31 +733,36 @@ void certifyCables(const robot::RobotModel& model, const std::vector<CheckedCabl
     for (const CheckedCable& checked : cables) {
       for (int branch = 0; branch < checked.branches(); ++branch) {
         cableBalls(checked, branch, ws, dense.q[k], mlp, balls);
+        const MeshClearance& running = checked.model != nullptr ? out.cable : out.envelope;
         const double bound =
-            std::max(std::min(out.cable.distance_m, options.report_limit_m), kContact_m);
+            std::max(std::min(running.distance_m, options.report_limit_m), kContact_m);
         const CableGap gap =
             nearestToCable(checked, balls, ws, obstacles, bound, out.exact_queries, stop);
         if (out.ended != Certificate::Ended::kComplete) return;
         if (gap.other == nullptr) continue;
         const int shown = checked.model != nullptr ? branch + 1 : 0;
-        if (gap.distance_m < out.cable.distance_m) {
-          out.cable = {gap.distance_m, dense.t[k], checked.cable->name, *gap.other, shown};
+        MeshClearance& category = checked.model != nullptr ? out.cable : out.envelope;
+        if (gap.distance_m < category.distance_m) {
+          category = {gap.distance_m, dense.t[k], checked.cable->name, *gap.other, shown};
         }
         if (gap.distance_m > 0.0) continue;
         const double t = dense.t[k];
-        if (out.collision_free || t < search_contact_t) {
-          std::ostringstream text;
-          text << "t = " << t << " s: " << checked.cable->name;
-          if (shown > 0) text << " (branch " << shown << ")";
-          text << " touches '" << *gap.other << "'";
-          out.violation = text.str();
+        std::ostringstream text;
+        text << "t = " << t << " s: " << checked.cable->name;
+        if (shown > 0) text << " (branch " << shown << ")";
+        text << " touches '" << *gap.other << "'";
+        if (!options.cable_contact_fails) {
+          if (out.cable_contact.empty()) out.cable_contact = text.str();
+          continue;  // reported: the other cables are still measured
         }
+        if (out.collision_free || t < search_contact_t) out.violation = text.str();
         out.collision_free = false;
         return;
       }
     }
   }
   out.cable.distance_m = std::min(out.cable.distance_m, options.report_limit_m);
+  out.envelope.distance_m = std::min(out.envelope.distance_m, options.report_limit_m);
 }
 
 }  // namespace

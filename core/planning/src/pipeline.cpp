@@ -133,6 +133,10 @@ StageStatus attemptsOutcome(AttemptsStage attempts, const PlanOptions& options,
       result.warnings.push_back(
           internal::clearanceWarning(result.certificate, options.clearance_m));
     }
+    if (!result.certificate.cable_contact.empty()) {
+      result.warnings.push_back("cable contact (reported, not enforced: docs/cable.md): " +
+                                result.certificate.cable_contact);
+    }
     return {};
   }
   result.trajectory = {};

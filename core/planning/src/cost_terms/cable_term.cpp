@@ -3,6 +3,10 @@
 // arms' spheres, at every support state and interpolated point; off without cable models or with
 // GpmpOptions::cable false. Its margin grows from a close start or goal as the obstacle term's
 // (from the cable's own clearance there), the sphere margin never above it.
+// The tool loops' envelopes are certified and reported but not optimized: measured on the
+// post-and-lintel build, their rows (against the field, or only the other arm) pushed robot2's
+// wrist into its own link_6 at 'to nail L1', a fold the spheres do not see (docs/cable.md).
+#include "cast/cable/cable_models.hpp"
 #include "cast/costs/cable_cost.hpp"
 #include "cast/planning/cost_terms.hpp"
 #include "cast/planning/gpmp.hpp"
@@ -15,19 +19,19 @@ std::unique_ptr<CostTermFactors> buildCableTerm(const CostTermSetup& setup) {
   const GpmpProblem& problem = setup.problem;
   const GpmpOptions& options = setup.options;
   if (!options.cable || !problem.cables ||
-      (std::none_of(problem.cables->curves.begin(), problem.cables->curves.end(),
-                    [](const auto& model) { return model != nullptr; }) &&
-       std::none_of(problem.cables->envelopes.begin(), problem.cables->envelopes.end(),
-                    [](const auto& envelope) { return envelope != nullptr; }))) {
+      std::none_of(problem.cables->curves.begin(), problem.cables->curves.end(),
+                   [](const auto& model) { return model != nullptr; })) {
     return nullptr;
   }
-  const costs::CableCost full(problem.robot, problem.field, problem.cables,
+  auto curves = std::make_shared<cable::CableModels>(*problem.cables);
+  std::fill(curves->envelopes.begin(), curves->envelopes.end(), nullptr);
+  const costs::CableCost full(problem.robot, problem.field, curves,
                               options.epsilon_obstacle_m, options.epsilon_self_m);
   if (full.dim() == 0) return nullptr;
   std::vector<double> margins = setup.margins(
       options.epsilon_obstacle_m, full.clearance(problem.start), full.clearance(problem.goal));
   return ConfigurationCostFactors::atMargins(std::move(margins), setup.sigma, [&](double margin) {
-    return std::make_shared<costs::CableCost>(problem.robot, problem.field, problem.cables, margin,
+    return std::make_shared<costs::CableCost>(problem.robot, problem.field, curves, margin,
                                               std::min(options.epsilon_self_m, margin));
   });
 }

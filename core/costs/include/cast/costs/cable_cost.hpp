@@ -122,6 +122,7 @@ class CableCost final : public ConfigurationCost {
  private:
   struct Curve {
     int index = -1;  // in RobotModel::cables()
+    double tube = 0.0;  // hose radius plus the model's validated p99 error (as the certificate)
     bool field = false;
     std::vector<int> columns;       // stacked joints the curve depends on, sorted
     std::vector<int> other_links;   // the other arms' links checked against it

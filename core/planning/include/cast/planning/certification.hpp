@@ -78,6 +78,11 @@ struct CertifyOptions {
   /// the slack that lets the search drop stretches near, but not below, the minimum.
   double tolerance_m = 1e-3;
   double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
+  /// Whether a cable contact (a learned curve's tube or a tool loop's envelope) fails the
+  /// certificate; when false it is reported (Certificate::cable, ::envelope, ::cable_contact)
+  /// and the plan keeps it as a warning. The planner's default is false (PlanOptions;
+  /// docs/cable.md, "What the certificate enforces").
+  bool cable_contact_fails = true;
   /// The search stops at the deadline or once the cancel flag is set (checked every few
   /// distances, well within 50 ms): the certificate then does not pass (Certificate::ended).
   Termination termination;
@@ -99,9 +104,14 @@ struct Certificate {
   MeshClearance obstacle;
   MeshClearance self;  ///< the motion's self-collision pairs: across the arms, bridges, carried
   MeshClearance arm;   ///< the non-adjacent pairs of one arm that only the meshes check
-  /// The cables (tubes of the learned curves, envelope spheres): `link` names the cable, `branch`
-  /// its branch. Infinite with empty names when no cable is checked.
+  /// The learned cable curves (a tube per branch): `link` names the cable, `branch` its branch.
+  /// A contact fails the certificate. Infinite with empty names when no cable is checked.
   MeshClearance cable;
+  /// The enveloped cables (the tool loops' gravity-binned spheres), as `cable`.
+  MeshClearance envelope;
+  /// The first cable contact when CertifyOptions::cable_contact_fails is false ("t = 6.1 s:
+  /// robot1_tool_loop touches 'column_left'"); empty without one.
+  std::string cable_contact;
   /// The first problem found: "t = 1.24 s: robot1_gripper touches 'table'",
   /// "t = 1.2 s: robot1_cable (branch 2) touches 'table'" or
   /// "t = 0.5 s: robot1_joint_2 acceleration 3.2 exceeds the limit 3".
