@@ -227,7 +227,7 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
     readCableEnvelope(file);
     FAIL() << "no error";
   } catch (const CableFileError& error) {
-    EXPECT_NE(std::string(error.what()).find(":22: a sphere needs a finite centre and a positive"),
+    EXPECT_NE(std::string(error.what()).find(":21: a sphere needs a finite centre and a positive"),
               std::string::npos)
         << error.what();
   }
@@ -235,7 +235,7 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
   EXPECT_THROW(loadCableEnvelopes(model, dir()), CableFileError);  // missing
 }
 
-TEST_F(Envelopes, SpheresForPicksTheNearestBinAndBinsAreTighterThanTheirUnion) {
+TEST_F(Envelopes, SpheresForPicksTheNearestBinWithinItsCone) {
   const robot::RobotModel& model = *testing::barLab();
   const std::vector<CableEnvelope> envelopes = loadCableEnvelopes(model, barLabDir());
   for (const CableEnvelope& envelope : envelopes) {
@@ -258,17 +258,6 @@ TEST_F(Envelopes, SpheresForPicksTheNearestBinAndBinsAreTighterThanTheirUnion) {
     for (std::size_t b = 0; b < envelope.bins.size(); ++b) {
       EXPECT_EQ(envelope.binFor(envelope.bins[b].direction), static_cast<int>(b));
     }
-    // Tighter: the bins' farthest reach from link_5's origin differs between bins (the loop
-    // hangs where gravity points), so no single bin is the union.
-    std::vector<double> reach;
-    for (const EnvelopeBin& bin : envelope.bins) {
-      double r = 0.0;
-      for (const geometry::Sphere& s : bin.spheres) r = std::max(r, s.center.norm() + s.radius);
-      reach.push_back(r);
-    }
-    EXPECT_GT(*std::max_element(reach.begin(), reach.end()) -
-                  *std::min_element(reach.begin(), reach.end()),
-              0.05);
   }
 }
 

@@ -122,6 +122,17 @@ TEST(CableCertification, CatchesAPlantedContactWithTheLearnedForearmHose) {
     EXPECT_EQ(c.cable.branch, 1);
     EXPECT_EQ(c.cable.other, "hose_catcher");
     EXPECT_EQ(c.cable.distance_m, 0.0);
+    // Not enforced (the planner's default): the same contact is measured and reported.
+    CertifyOptions reporting;
+    reporting.cable_contact_fails = false;
+    const Certificate r =
+        certifier.certify(*testing::barLabCollision(), scene, trajectory, reporting);
+    EXPECT_TRUE(r.passed()) << r.violation;
+    EXPECT_EQ(r.cable.distance_m, 0.0);
+    EXPECT_NE(r.cable_contact.find("robot1_cable (branch 1) touches 'hose_catcher'"),
+              std::string::npos)
+        << r.cable_contact;
+    EXPECT_TRUE(c.cable_contact.empty());
     const std::vector<Eigen::VectorXd> at{q0};
     const auto clearance = certifier.clearances(*testing::barLabCollision(), scene, trajectory, at);
     EXPECT_EQ(clearance[0].cable.link, "robot1_cable");
@@ -257,9 +268,9 @@ TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
     EXPECT_FALSE(c.passed());
     EXPECT_NE(c.violation.find("robot1_tool_loop touches 'hose_catcher'"), std::string::npos)
         << c.violation;
-    EXPECT_EQ(c.cable.link, "robot1_tool_loop");
-    EXPECT_EQ(c.cable.branch, 0);
-    EXPECT_EQ(c.cable.distance_m, 0.0);
+    EXPECT_EQ(c.envelope.link, "robot1_tool_loop");
+    EXPECT_EQ(c.envelope.branch, 0);
+    EXPECT_EQ(c.envelope.distance_m, 0.0);
     // The clearance at that configuration names the loop too.
     const std::vector<Eigen::VectorXd> at{middle.q};
     const auto clearance = certifier.clearances(*testing::barLabCollision(), scene, trajectory, at);
