@@ -191,7 +191,7 @@ std::string clearancePlotSvg(std::span<const PlotManeuver> maneuvers, double tar
   svg << header(kW, kH, "clearance");
   svg << "<text x=\"" << kLeft << "\" y=\"16\">Exact mesh clearance of each planned maneuver (m) "
       << "over the build's time (s): obstacle blue, self green, arm purple; target "
-      << number(target_m) << " m dashed; cable: not modelled</text>\n";
+      << number(target_m) << " m dashed; cable: in the tables, not plotted</text>\n";
   frame(svg, a, "");
   dashed(svg, a.px(0.0), a.py(target_m), a.px(duration), a.py(target_m), "#d62728");
   for (const double value : {0.0, target_m, a.ymax}) {

@@ -77,7 +77,7 @@ TEST(PlotsSvg, EveryJointAndToolHasAPointPerSample) {
   for (std::size_t n : pointCounts(clearance)) EXPECT_EQ(n, 3u);
   EXPECT_EQ(count(clearance, "class=\"limit\""), 1u);  // the target
   EXPECT_NE(clearance.find("step / carry: obstacle, certified minimum 0.12 m"), std::string::npos);
-  EXPECT_NE(clearance.find("cable: not modelled"), std::string::npos);
+  EXPECT_NE(clearance.find("cable: in the tables, not plotted"), std::string::npos);
 }
 
 TEST(PlotsSvg, WritesTheFourFilesAndRefusesWrongSizes) {

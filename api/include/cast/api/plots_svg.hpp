@@ -6,7 +6,8 @@
 //  - velocities.svg: the same for joint velocities and their limits;
 //  - clearance.svg:  each planned maneuver's exact mesh clearance (obstacle, self, arm) over its
 //                    time, at a bounded number of times (maneuverClearances), with the clearance
-//                    target dashed; the cable is not modelled in plans and has no curve;
+//                    target dashed; the cable clearance is in the tables (Table II) and the
+//                    viewer's plot, not drawn here;
 //  - tool_paths.svg: the tool-centre paths of every tool, seen from above (x right, y up).
 // Units: s, m, rad (positions of prismatic joints in m). Plain SVG 1.1, no scripts.
 
