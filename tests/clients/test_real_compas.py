@@ -510,7 +510,7 @@ class GrasshopperTest(unittest.TestCase):
     def test_trajectory_poses_the_link_meshes_and_draws_the_tool_paths(self):
         _, (plan_id, _, duration, _) = self.planned()
         viewer = Component("CAST_Trajectory")
-        meshes, paths, clearance, t_s = viewer.run(self.settings, plan_id, 0.5)
+        meshes, paths, hoses, clearance, t_s = viewer.run(self.settings, plan_id, 0.5)
         self.assertAlmostEqual(t_s, 0.5 * duration, places=9)
         client = CastClient(SERVER.url)
         link_meshes = client.robot_meshes("bar_lab")
@@ -527,6 +527,18 @@ class GrasshopperTest(unittest.TestCase):
         self.assertEqual([p.kind for p in paths], ["polyline", "polyline"])
         self.assertEqual(len(paths[0].item.points), 60)
         self.assertIn("obstacle", clearance)
+        self.assertIn("cable", clearance)
+        # Every branch of both arms' learned hoses, where the server predicts them at t.
+        cables = client.cable("bar_lab", pose["joint_values"])
+        expected_hoses = [b["points"] for c in cables if c["model"] == "curve"
+                          for b in c["branches"]]
+        self.assertEqual(len(hoses), len(expected_hoses))
+        self.assertGreaterEqual(len(hoses), 2)
+        for drawn_hose, points in zip(hoses, expected_hoses):
+            self.assertEqual(drawn_hose.kind, "polyline")
+            for a, b in zip(drawn_hose.item.points, points):
+                for u, v in zip(a, b):
+                    self.assertAlmostEqual(u, v, places=9)
 
     def test_rrc_send_gives_both_robots_instructions_and_sends_them(self):
         _, (plan_id, _, _, _) = self.planned()
