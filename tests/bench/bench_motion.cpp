@@ -20,9 +20,13 @@
 // stdout; progress goes to stderr.
 //
 // Flags (besides Google Benchmark's): --problems=N per family, --families=a,b (a subset of
-// tables, shelves, portals, wall, pillars, clutter), --seed=S for the problem generator.
+// tables, shelves, portals, wall, pillars, clutter), --seed=S for the problem generator, --cable
+// to plan and certify the pipeline's motions with bar_lab's cable models (the cable term on; the
+// counter cable_clearance_median is then the certified plans' least hose clearance).
 
+#include "cast/cable/cable_model.hpp"
 #include "cast/planning/baseline.hpp"
+#include "cast/robot/builtin_robots.hpp"
 #include "support/motion_problems.hpp"
 
 #include <benchmark/benchmark.h>
@@ -61,10 +65,17 @@ struct Run {
   planning::PlanResult::Timing timing;
   // Of a certified plan:
   double clearance_m = 0.0, duration_s = 0.0, length = 0.0, seed_length = 0.0;
+  double cable_m = std::numeric_limits<double>::infinity();  // the hoses' least clearance
   std::string contact;  // what the independent check found ("" = nothing)
 
   bool certified() const { return status == planning::PlanStatus::kSucceeded; }
 };
+
+// The cable models the pipeline plans with (--cable), null without.
+std::shared_ptr<const cable::CableModels>& pipelineCables() {
+  static std::shared_ptr<const cable::CableModels> models;
+  return models;
+}
 
 // family -> method -> runs, filled by the benchmarks for the tables.
 std::map<std::string, std::map<std::string, std::vector<Run>>>& runs() {
@@ -112,11 +123,13 @@ std::string fixed(double value, int digits) {
 planning::PlanResult plan(const testing::ProblemFamily& family,
                           const testing::MotionProblem& problem, const std::string& method) {
   const testing::ProblemScene& scene = family.scenes[problem.scene];
-  const planning::MotionScene motion = scene.workspace->motionScene({}, problem.groups, {});
+  planning::MotionScene motion = scene.workspace->motionScene({}, problem.groups, {});
   const robot::RobotModel& model = scene.workspace->robot();
   planning::PlanOptions options;
   options.time_limit_s = kTimeLimitS;
   if (method == kPipeline) {
+    motion.cables = pipelineCables();
+    motion.certify.cables = pipelineCables();
     return planning::planMotion(motion, problem.start, problem.groupGoals(model), options);
   }
   return planning::planOmplBaseline(motion, problem.start, problem.goal, options,
@@ -133,6 +146,7 @@ Run runOf(const testing::ProblemScene& scene, const testing::MotionProblem& prob
   run.timing = plan.timing;
   if (run.certified()) {
     run.clearance_m = plan.certificate.obstacle.distance_m;
+    run.cable_m = plan.certificate.cable.distance_m;
     run.duration_s = plan.trajectory.duration_s;
     run.length = pathLength(plan.trajectory);
     run.seed_length = plan.seed_length;
@@ -147,6 +161,7 @@ struct Figures {
   int certified_in_time = 0;                                          // within the time limit
   std::vector<double> total_ms, seed_ms, search_ms, optimize_ms, certify_ms;  // every run
   std::vector<double> clearance_m, duration_s, length, length_ratio;  // certified runs
+  std::vector<double> cable_m;  // certified runs that checked a cable
 
   void add(const Run& run) {
     ++problems;
@@ -160,6 +175,7 @@ struct Figures {
     if (run.timing.total_ms <= kTimeLimitS * 1000.0) ++certified_in_time;
     if (!run.contact.empty()) ++rejected;
     clearance_m.push_back(run.clearance_m);
+    if (std::isfinite(run.cable_m)) cable_m.push_back(run.cable_m);
     duration_s.push_back(run.duration_s);
     length.push_back(run.length);
     if (run.seed_length > 0.0) length_ratio.push_back(run.length / run.seed_length);
@@ -195,6 +211,7 @@ void benchmarkFamily(benchmark::State& state, const testing::ProblemFamily& fami
   state.counters["success"] = f.success();
   state.counters["rejected"] = f.rejected;
   state.counters["total_ms_median"] = median(f.total_ms);
+  if (!f.cable_m.empty()) state.counters["cable_clearance_median"] = median(f.cable_m);
   state.counters["total_ms_p95"] = percentile(f.total_ms, 95);
   state.counters["seed_ms_median"] = median(f.seed_ms);
   state.counters["seed_ms_p95"] = percentile(f.seed_ms, 95);
@@ -354,6 +371,7 @@ void printResults(const std::vector<testing::ProblemFamily>& families) {
 struct BenchOptions {
   int problems = 18;  // per family
   unsigned seed = 1;
+  bool cable = false;
   std::vector<std::string> families = testing::motionFamilies();
 };
 
@@ -373,6 +391,8 @@ BenchOptions takeOptions(int* argc, char** argv) {
         throw std::invalid_argument(std::string("--problems: expected a count >= 1, got '") +
                                     count + "'");
       }
+    } else if (std::strcmp(argv[i], "--cable") == 0) {
+      options.cable = true;
     } else if (const char* seed = value(argv[i], "--seed=")) {
       options.seed = static_cast<unsigned>(std::strtoul(seed, nullptr, 10));
     } else if (const char* names = value(argv[i], "--families=")) {
@@ -414,6 +434,12 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   try {
+    if (options.cable) {
+      const auto robot = robot::loadBuiltinRobot(robot::kDefaultRobot);
+      pipelineCables() = cable::findCableModels(
+          *robot, robot::builtinRobotsDir() / std::string(robot::kDefaultRobot));
+      if (!pipelineCables()) throw std::runtime_error("--cable: bar_lab has no cable models");
+    }
     std::vector<testing::ProblemFamily> families;
     testing::ProblemOptions generate;
     generate.seed = options.seed;
