@@ -29,6 +29,7 @@ const view = {
   carried: [], // {mesh, link, X_LO}
   objects: new THREE.Group(),
   spheres: new THREE.Group(),
+  cables: new THREE.Group(),
   field: new THREE.Group(),
   closest: new THREE.Group(),
 };
@@ -41,7 +42,7 @@ sun.position.set(5, -8, 12);
 view.scene.add(sun);
 const floorGrid = new THREE.GridHelper(30, 30, 0x90a4ae, 0xb0bec5);
 floorGrid.rotation.x = Math.PI / 2;
-view.scene.add(floorGrid, view.objects, view.spheres, view.field, view.closest);
+view.scene.add(floorGrid, view.objects, view.spheres, view.cables, view.field, view.closest);
 
 // Everything about the loaded plan.
 const state = {
@@ -357,6 +358,37 @@ async function drawSpheres(q) {
   view.spheres.add(spheres);
 }
 
+// The predicted cable housings at q (GET /v1/robots/{id}/cable): each branch of a learned hose
+// as a tube of the hose's radius, each tool loop's envelope as translucent spheres.
+async function drawCables(q) {
+  clear(view.cables);
+  if (!$("show-cables").checked) return;
+  const answer = await getJson(`/v1/robots/${state.robot.id}/cable?joint_values=` +
+                               q.map((v) => String(v)).join(","));
+  const hose = new THREE.MeshStandardMaterial({ color: 0xef6c00 });
+  const loop = new THREE.MeshStandardMaterial({ color: 0xffb74d, transparent: true,
+                                                opacity: 0.25, depthWrite: false });
+  const unit = new THREE.SphereGeometry(1, 14, 10);
+  for (const cable of answer.cables) {
+    for (const branch of cable.branches || []) {
+      const curve = new THREE.CatmullRomCurve3(branch.points.map((p) => new THREE.Vector3(...p)));
+      const tube = new THREE.Mesh(new THREE.TubeGeometry(curve, 32, cable.radius_m, 8), hose);
+      tube.name = cable.name;
+      view.cables.add(tube);
+    }
+    const spheres = cable.spheres || [];
+    if (spheres.length === 0) continue;
+    const mesh = new THREE.InstancedMesh(unit, loop, spheres.length);
+    const m = new THREE.Matrix4();
+    spheres.forEach((s, i) => {
+      m.makeScale(s.radius, s.radius, s.radius).setPosition(...s.center);
+      mesh.setMatrixAt(i, m);
+    });
+    mesh.name = cable.name;
+    view.cables.add(mesh);
+  }
+}
+
 function showTime(t) {
   const duration = state.times[state.times.length - 1];
   $("time").value = String(t);
@@ -386,7 +418,7 @@ async function setTime(t, exact) {
   applyPose(pose);
   drawClosest(clearance[0]);
   const q = interpolatedQ(t);
-  await drawSpheres(q);
+  await Promise.all([drawSpheres(q), drawCables(q)]);
 }
 
 // Joint values at t for the sphere query: linear between samples (the drawing, not the FK test).
@@ -541,6 +573,8 @@ function wire() {
   $("time").addEventListener("change", () => setTime(Number($("time").value), true).catch(fail));
   $("show-spheres").addEventListener("change",
                                      () => drawSpheres(interpolatedQ(state.t)).catch(fail));
+  $("show-cables").addEventListener("change",
+                                    () => drawCables(interpolatedQ(state.t)).catch(fail));
   $("show-field").addEventListener("change", () => drawField().catch(fail));
   $("field-z").addEventListener("change", () => drawField().catch(fail));
   $("field-z").addEventListener("input", () => {
@@ -590,6 +624,9 @@ window.castViewer = {
   linkMatrices: () => Object.fromEntries([...view.links].map(([name, m]) => [name,
                                                                              rowsOf(m.matrix)])),
   objectNames: () => view.objects.children.map((mesh) => mesh.name),
+  /** The drawn housings: one tube per branch of a learned hose, one sphere set per tool loop. */
+  cableShapes: () => view.cables.children.map((mesh) => ({ name: mesh.name,
+                                                          tube: !mesh.isInstancedMesh })),
   carriedMatrices: () => Object.fromEntries(view.carried.map((c) => [c.mesh.name,
                                                                      rowsOf(c.mesh.matrix)])),
   plotPointCounts: () => ({

@@ -156,6 +156,15 @@ async function main() {
           largestDifference(carried.post, multiply(server.poses[0].links.robot1_tool0.matrix,
                                                    planScene.carried[0].X_LO)) <= 1e-6,
           "the carried post is drawn at its link's pose at T/2 times X_LO");
+    // The housings at T/2: a tube per branch of each learned hose, a sphere set per tool loop.
+    const q = server.poses[0].joint_values.join(",");
+    const cables = (await api(url, "GET", `/v1/robots/bar_lab/cable?joint_values=${q}`)).cables;
+    const expected = cables.flatMap((c) => (c.branches || []).map(() => `${c.name} tube`)
+                                             .concat(c.spheres ? [`${c.name} spheres`] : []));
+    const shapes = (await page.evaluate(() => window.castViewer.cableShapes()))
+      .map((s) => `${s.name} ${s.tube ? "tube" : "spheres"}`);
+    check(shapes.length >= 2 && JSON.stringify(shapes) === JSON.stringify(expected),
+          `the cable housings are drawn at T/2 (${shapes.join(", ")})`);
     const objects = await page.evaluate(() => window.castViewer.objectNames());
     check(JSON.stringify(objects) === JSON.stringify(["crate"]),
           `the scene's objects without the carried one are drawn (${objects})`);
