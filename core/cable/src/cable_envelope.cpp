@@ -2,6 +2,7 @@
 
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/robot/kinematics.hpp"
+#include "link_tree.hpp"
 #include "text_file.hpp"
 
 #include <algorithm>
@@ -17,15 +18,6 @@ namespace {
 
 constexpr const char* kMagic = "cast-cable-envelope";
 constexpr int kVersion = 2;
-
-bool atOrBelow(const robot::RobotModel& model, int link, int ancestor) {
-  while (link >= 0) {
-    if (link == ancestor) return true;
-    const int joint = model.links()[link].parent_joint;
-    link = joint < 0 ? -1 : model.joints()[joint].parent_link;
-  }
-  return false;
-}
 
 // The cable, checked to be an envelope whose last input turns its second attachment against F.
 const robot::Cable& envelopeCable(const robot::RobotModel& model, int cable) {

@@ -1,22 +1,12 @@
 #include "cast/cable/cable_simulation.hpp"
 
+#include "link_tree.hpp"
+
 #include <algorithm>
 #include <stdexcept>
 #include <string>
 
 namespace cast::cable {
-namespace {
-
-bool atOrBelow(const robot::RobotModel& model, int link, int ancestor) {
-  while (link >= 0) {
-    if (link == ancestor) return true;
-    const int joint = model.links()[link].parent_joint;
-    link = joint < 0 ? -1 : model.joints()[joint].parent_link;
-  }
-  return false;
-}
-
-}  // namespace
 
 const char* startBowName(StartBow start) { return start == StartBow::kDown ? "down" : "up"; }
 
