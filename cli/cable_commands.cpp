@@ -109,8 +109,8 @@ double nonNegativeNumber(const Arguments& arguments, const std::string& option, 
 
 int runCableEnvelope(std::span<const std::string> args) {
   const Arguments arguments(
-      args, {"robot", "arm", "q6", "directions", "bins", "starts", "spheres", "margin", "threads",
-             "out"});
+      args, {"robot", "arm", "q6", "directions", "sectors", "overlap", "bins", "starts", "spheres",
+             "margin", "threads", "out"});
   if (!arguments.positionals().empty()) {
     throw UsageError("cable envelope: unexpected argument '" + arguments.positionals().front() +
                      "'");
@@ -123,6 +123,8 @@ int runCableEnvelope(std::span<const std::string> args) {
   cable::EnvelopeOptions options;
   options.q6_samples = nonNegativeInteger(arguments, "q6", options.q6_samples);
   options.directions = nonNegativeInteger(arguments, "directions", options.directions);
+  options.sectors = nonNegativeInteger(arguments, "sectors", options.sectors);
+  options.sector_overlap = nonNegativeInteger(arguments, "overlap", options.sector_overlap);
   options.bins = nonNegativeInteger(arguments, "bins", options.bins);
   options.starts = nonNegativeInteger(arguments, "starts", options.starts);
   options.spheres = nonNegativeInteger(arguments, "spheres", options.spheres);
@@ -130,12 +132,17 @@ int runCableEnvelope(std::span<const std::string> args) {
   options.threads = nonNegativeInteger(arguments, "threads", 0);
   for (const auto& [option, value] : {std::pair<const char*, int>{"q6", options.q6_samples},
                                       {"directions", options.directions},
+                                      {"sectors", options.sectors},
                                       {"bins", options.bins},
                                       {"spheres", options.spheres}}) {
     if (value < 1 || value > 4096)
       throw UsageError(std::string("--") + option + ": expected 1..4096");
   }
   if (options.starts < 1 || options.starts > 3) throw UsageError("--starts: expected 1..3");
+  if (2 * options.sector_overlap + 1 > options.sectors) {
+    throw UsageError("--overlap: expected 0.." + std::to_string((options.sectors - 1) / 2) +
+                     " for " + std::to_string(options.sectors) + " sectors");
+  }
   if (options.threads > 1024) throw UsageError("--threads: expected 0..1024");
   if (options.margin_m > 0.5) throw UsageError("--margin: expected 0..0.5 m");
   const std::filesystem::path out = arguments.value("out").value_or(
@@ -163,6 +170,8 @@ int runCableEnvelope(std::span<const std::string> args) {
       {"cable", envelope.cable},
       {"link", envelope.link},
       {"file", out.string()},
+      {"sectors", envelope.sectors},
+      {"sector_overlap", f.sector_overlap},
       {"bins", envelope.bins.size()},
       {"cone_half_angle_rad", f.cone_half_angle_rad},
       {"spheres_per_bin", spheres_per_bin},
@@ -173,6 +182,9 @@ int runCableEnvelope(std::span<const std::string> args) {
       {"directions", f.directions},
       {"margin_m", f.margin_m},
       {"not_rested", f.not_rested},
+      {"jammed", f.jammed},
+      {"heldout_jammed", f.heldout_jammed},
+      {"taut", f.taut},
       {"build_min_slack_m", f.build_min_slack_m},
       {"heldout_shapes", f.starts * f.heldout_q6_samples * f.heldout_directions},
       {"heldout_min_slack_m", f.heldout_min_slack_m},
@@ -180,6 +192,11 @@ int runCableEnvelope(std::span<const std::string> args) {
       {"wall_s", wall_s},
   };
   std::cout << summary.dump(2) << "\n";
+  if (f.taut > 0) {
+    std::cerr << "cast: cable envelope: at " << f.taut
+              << " samples the hose jammed from every start (pulled over the wrist: a longer "
+                 "hose would hang free); their least stretched shapes are covered\n";
+  }
   // A volume that leaves a held-out shape outside is not conservative: refuse to call it done.
   if (f.heldout_uncovered > 0) {
     std::cerr << "cast: cable envelope: " << f.heldout_uncovered

@@ -49,11 +49,13 @@ commands:
   cable train DATA [DATA_UP] [--hidden 32,32] [--seed 1] [--out FILE]
                                               train the housing's network on simulated data
                                               (one branch per data file)
-  cable envelope [--robot ...] --arm GROUP [--q6 24] [--directions 96] [--bins 32]
-                 [--starts 3] [--spheres 16] [--margin 0.05] [--threads 0] [--out FILE]
+  cable envelope [--robot ...] --arm GROUP [--q6 24] [--directions 192] [--sectors 12]
+                 [--overlap 2] [--bins 48] [--starts 3] [--spheres 16] [--margin 0.03]
+                 [--threads 0] [--out FILE]
                                               the conservative sphere volume of an arm's
                                               enveloped housing (the wrist-to-tool loop), one
-                                              set of spheres per bin of gravity directions
+                                              set of spheres per joint-6 sector and bin of
+                                              gravity directions
   options                                     the plan options (name, type, default, accepted
                                               values, unit, meaning) as docs/API.md's table
   help                                        this text

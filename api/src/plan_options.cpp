@@ -83,7 +83,7 @@ std::vector<PlanOption> makeTable() {
        [](const PlanOptions& o) { return o.gpmp.cable ? 1.0 : 0.0; }},
       {"cable_contact_fails", Type::kBoolean, 0, 1, false, "",
        "a cable contact found by the certificate (a hose's tube or a tool loop's envelope) fails "
-       "the plan; false (the default) reports it in `mesh_clearance_m` and as a warning",
+       "the plan (the default); false reports it in `mesh_clearance_m` and as a warning",
        nullptr, [](PlanOptions& o, double v) { o.certify.cable_contact_fails = v != 0.0; },
        [](const PlanOptions& o) { return o.certify.cable_contact_fails ? 1.0 : 0.0; }},
   };

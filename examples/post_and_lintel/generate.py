@@ -263,7 +263,11 @@ def field_box():
 
 START = (4.0, 2.0, 1.0, 0.0, 0.3, -0.4, 0.0, -1.4708, 0.0,
          9.0, 3.0, 1.0, 0.0, 0.3, -0.4, 0.0, -1.4708, 0.0)
-PLAN_OPTIONS = (("clearance_m", 0.10), ("speed_scale", 0.25), ("seed", 1))
+# Measured: robot2's simulated tool loop lies on the table at the low nailing poses (8 of the 19
+# planned maneuvers), so the build reports cable contacts instead of failing on them
+# (docs/cable.md, "What the certificate enforces"); the planner's default fails them.
+PLAN_OPTIONS = (("clearance_m", 0.10), ("speed_scale", 0.25), ("seed", 1),
+                ("cable_contact_fails", False))
 GRIPPER_LINK = "robot1_tool0"
 GANTRY = {"robot1": ("bridge1_joint_EA_X", "robot1_joint_EA_Y", "robot1_joint_EA_Z"),
           "robot2": ("bridge2_joint_EA_X", "robot2_joint_EA_Y", "robot2_joint_EA_Z")}

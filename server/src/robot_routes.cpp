@@ -148,10 +148,10 @@ Reply getRobotCable(RobotCatalog& catalog, const std::string& id,
       nlohmann::json spheres = nlohmann::json::array();
       // loadCableEnvelopes keeps cables() order, so the k-th envelope cable is the k-th envelope.
       const cable::CableEnvelope& envelope = envelopes->at(next_envelope++);
-      // The bin of this configuration's gravity, seen from the frame link.
+      // The bin of this configuration's joint-6 sector and gravity, seen from the frame link.
       const Eigen::Vector3d g_F =
           ws.X_WL(cable.frame_link).linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
-      for (const geometry::Sphere& s : envelope.spheresFor(g_F)) {
+      for (const geometry::Sphere& s : envelope.spheresFor(g_F, q[cable.inputs.back()])) {
         const Eigen::Vector3d p_W = ws.X_WL(cable.frame_link) * s.center;
         spheres.push_back({{"center", {p_W.x(), p_W.y(), p_W.z()}}, {"radius", s.radius}});
       }

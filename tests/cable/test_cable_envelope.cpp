@@ -1,7 +1,7 @@
 // The wrist-to-tool loops' envelopes (cable_envelope.hpp): the committed files of bar_lab hold
 // every rest shape of the loop at joint-6 values and gravity directions that were not used to
 // build them, the cover holds its points, the files round-trip and are refused by name when
-// malformed or stale, and spheresFor picks the bin of the nearest direction.
+// malformed or stale, and spheresFor picks the bin of joint 6's sector and the nearest direction.
 
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/cable/cable_envelope.hpp"
@@ -53,12 +53,15 @@ std::unique_ptr<robot::RobotSpheres> Envelopes::spheres_;
 
 // Shapes at q6 and directions off both the build grid (q6 at whole steps of 15 degrees, the
 // Fibonacci lattice untwisted) and the held-out grid the file reports (half steps, twist 1).
+std::vector<double> unseenQ6() {
+  std::vector<double> q6;
+  for (int k = 0; k < 5; ++k) q6.push_back(-3.0 + 1.37 * k);  // not multiples of pi / 24
+  return q6;
+}
 std::vector<Eigen::Matrix3Xd> unseenShapes(const robot::RobotModel& model,
                                            const robot::RobotSpheres& spheres, int cable) {
-  std::vector<double> q6;
-  for (int k = 0; k < 5; ++k) q6.push_back(-3.0 + 1.37 * k);  // not multiples of pi / 12
-  return envelopeRestShapes(model, spheres, cable, q6, sphereDirections(7, 2.3), XpbdSettings{}, 3,
-                            0);
+  return envelopeRestShapes(model, spheres, cable, unseenQ6(), sphereDirections(7, 2.3),
+                            XpbdSettings{}, 3, 0);
 }
 
 TEST_F(Envelopes, CommittedEnvelopesHoldRestShapesNotUsedToBuildThem) {
@@ -73,7 +76,8 @@ TEST_F(Envelopes, CommittedEnvelopesHoldRestShapesNotUsedToBuildThem) {
         unseenShapes(model, *spheres_, cableIndex(model, envelope.cable));
     ASSERT_EQ(shapes.size(), 5u * 7u * 3u);
     const std::vector<Eigen::Vector3d> directions = sphereDirections(7, 2.3);
-    // Each shape against the bin its gravity direction selects (shapes: direction inner).
+    // Each shape against the bin its q6 and gravity direction select (shapes: start outer, then
+    // q6, direction inner).
     CableEnvelope bare = envelope;
     for (EnvelopeBin& bin : bare.bins) {
       for (geometry::Sphere& s : bin.spheres) s.radius -= envelope.figures.margin_m + 0.01;
@@ -82,11 +86,13 @@ TEST_F(Envelopes, CommittedEnvelopesHoldRestShapesNotUsedToBuildThem) {
     double min_slack = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < shapes.size(); ++k) {
       const Eigen::Vector3d& g = directions[k % directions.size()];
+      const double q6 = unseenQ6()[(k / directions.size()) % unseenQ6().size()];
       const EnvelopeCoverage coverage =
-          envelopeCoverage(envelope.spheresFor(g), {shapes[k]}, envelope.radius_m);
+          envelopeCoverage(envelope.spheresFor(g, q6), {shapes[k]}, envelope.radius_m);
       uncovered += coverage.uncovered;
       min_slack = std::min(min_slack, coverage.min_slack_m);
-      bare_uncovered += envelopeCoverage(bare.spheresFor(g), {shapes[k]}, envelope.radius_m).uncovered;
+      bare_uncovered +=
+          envelopeCoverage(bare.spheresFor(g, q6), {shapes[k]}, envelope.radius_m).uncovered;
     }
     EXPECT_EQ(uncovered, 0);
     EXPECT_GE(min_slack, 0.0);
@@ -112,6 +118,31 @@ TEST_F(Envelopes, TheLoopsRestShapeDependsOnGravityAndJointSix) {
   EXPECT_EQ(twice[0], down[0]);
   EXPECT_EQ(twice[1], up[0]);
   EXPECT_EQ(twice[2], turned[0]);
+}
+
+TEST_F(Envelopes, AJammedStartIsLeftOutAndTheSampleKeepsARestShape) {
+  // Robot1's loop hanging from its arch at q6 = -11 pi / 12 for this gravity direction starts
+  // through the wrist and ends stretched over it: not a rest shape, so it is returned empty. The
+  // sample's other starts rest at the hose's length (the 0.80 m loop is nowhere taut).
+  const robot::RobotModel& model = *testing::barLab();
+  const int cable = cableIndex(model, "robot1_tool_loop");
+  const double length = model.cables()[static_cast<std::size_t>(cable)].rest_length_m;
+  const Eigen::Vector3d g = sphereDirections(32, 1.0)[17];
+  RestShapeCounts counts;
+  const auto shapes = envelopeRestShapes(model, *spheres_, cable,
+                                         {-std::numbers::pi + std::numbers::pi / 12.0}, {g}, {}, 3,
+                                         1, &counts);
+  ASSERT_EQ(shapes.size(), 3u);
+  EXPECT_EQ(shapes[0].cols(), 0);
+  EXPECT_GE(counts.jammed, 1);
+  EXPECT_EQ(counts.taut, 0);
+  int rested = 0;
+  for (const Eigen::Matrix3Xd& shape : shapes) {
+    if (shape.cols() == 0) continue;
+    ++rested;
+    EXPECT_LT(polylineLength(shape), (1.0 + kJamStretch) * length);
+  }
+  EXPECT_GE(rested, 1);
 }
 
 TEST(CoverPoints, HoldsEveryPointInflatedAndUsesTheBudget) {
@@ -217,46 +248,91 @@ TEST_F(Envelopes, FilesRoundTripAndAreRefusedByNameWhenBadOrStale) {
   // A bad sphere line names the line.
   {
     std::ofstream out(file);
-    out << "cast-cable-envelope 2\nrobot bar_lab\ncable robot1_tool_loop\nlink robot1_link_5\n"
+    out << "cast-cable-envelope 3\nrobot bar_lab\ncable robot1_tool_loop\nlink robot1_link_5\n"
            "radius_m 0.04\nrest_length_m 0.62\nq6_samples 1\ndirections 1\nstarts 1\n"
            "particles 48\nmargin_m 0\nnot_rested 0\ncone_half_angle_rad 3.2\n"
            "build_min_slack_m 0\nheldout 1 1\nheldout_min_slack_m 0\nheldout_uncovered 0\n"
-           "bins 1\nbin 0 0 -1\nspheres 1\n0 0 0 -1\n";
+           "jammed 0 0 0\nsectors 1 0\nbins 1\nbin 0 0 -1\nspheres 1\n0 0 0 -1\n";
   }
   try {
     readCableEnvelope(file);
     FAIL() << "no error";
   } catch (const CableFileError& error) {
-    EXPECT_NE(std::string(error.what()).find(":21: a sphere needs a finite centre and a positive"),
+    EXPECT_NE(std::string(error.what()).find(":23: a sphere needs a finite centre and a positive"),
               std::string::npos)
+        << error.what();
+  }
+  // A second sector whose bin has another direction than sector 0's names the line.
+  {
+    std::ofstream out(file);
+    out << "cast-cable-envelope 3\nrobot bar_lab\ncable robot1_tool_loop\nlink robot1_link_5\n"
+           "radius_m 0.04\nrest_length_m 0.62\nq6_samples 2\ndirections 1\nstarts 1\n"
+           "particles 48\nmargin_m 0\nnot_rested 0\ncone_half_angle_rad 3.2\n"
+           "build_min_slack_m 0\nheldout 1 1\nheldout_min_slack_m 0\nheldout_uncovered 0\n"
+           "jammed 0 0 0\nsectors 2 0\nbins 1\nbin 0 0 -1\nspheres 1\n0 0 0 1\nbin 0 0 1\nspheres 1\n0 0 0 1\n";
+  }
+  try {
+    readCableEnvelope(file);
+    FAIL() << "no error";
+  } catch (const CableFileError& error) {
+    EXPECT_NE(std::string(error.what()).find(":24: a bin's direction must be that of the same bin"),
+              std::string::npos)
+        << error.what();
+  }
+  // The version before joint-6 sectors is refused with the command that rebuilds it.
+  {
+    std::ofstream out(file);
+    out << "cast-cable-envelope 2\n";
+  }
+  try {
+    readCableEnvelope(file);
+    FAIL() << "no error";
+  } catch (const CableFileError& error) {
+    EXPECT_NE(std::string(error.what()).find("cast cable envelope"), std::string::npos)
         << error.what();
   }
   std::filesystem::remove(file);
   EXPECT_THROW(loadCableEnvelopes(model, dir()), CableFileError);  // missing
 }
 
-TEST_F(Envelopes, SpheresForPicksTheNearestBinWithinItsCone) {
+TEST(Q6Sector, CoversOneTurnForAnyWinding) {
+  EXPECT_EQ(q6Sector(-std::numbers::pi, 12), 0);
+  EXPECT_EQ(q6Sector(std::numbers::pi - 1e-9, 12), 11);
+  EXPECT_EQ(q6Sector(std::numbers::pi, 12), 0);  // one turn on: the first sector again
+  EXPECT_EQ(q6Sector(0.1, 12), 6);
+  EXPECT_EQ(q6Sector(0.1 + 2.0 * std::numbers::pi, 12), 6);
+  EXPECT_EQ(q6Sector(0.1 - 4.0 * std::numbers::pi, 12), 6);
+  EXPECT_EQ(q6Sector(-0.1, 12), 5);
+  EXPECT_EQ(q6Sector(5.0, 1), 0);
+}
+
+TEST_F(Envelopes, SpheresForPicksTheSectorAndTheNearestBinWithinItsCone) {
   const robot::RobotModel& model = *testing::barLab();
   const std::vector<CableEnvelope> envelopes = loadCableEnvelopes(model, barLabDir());
   for (const CableEnvelope& envelope : envelopes) {
     SCOPED_TRACE(envelope.cable);
-    ASSERT_GT(envelope.bins.size(), 1u);
-    // Every direction gets the bin of largest dot product, whatever its length; each bin's own
-    // direction gets its bin.
-    for (const Eigen::Vector3d& g : sphereDirections(200, 0.7)) {
-      int best = 0;
-      for (std::size_t b = 1; b < envelope.bins.size(); ++b) {
-        if (envelope.bins[b].direction.dot(g) > envelope.bins[best].direction.dot(g)) {
-          best = static_cast<int>(b);
+    ASSERT_GT(envelope.sectors, 1);
+    const int per_sector = static_cast<int>(envelope.bins.size()) / envelope.sectors;
+    ASSERT_EQ(per_sector * envelope.sectors, static_cast<int>(envelope.bins.size()));
+    ASSERT_GT(per_sector, 1);
+    // Every direction gets the bin of largest dot product within q6's sector, whatever its
+    // length; each bin's own direction gets its bin.
+    for (const double q6 : {-3.1, -0.2, 0.0, 1.3, 3.1, 7.5}) {
+      const int first = q6Sector(q6, envelope.sectors) * per_sector;
+      for (const Eigen::Vector3d& g : sphereDirections(200, 0.7)) {
+        int best = first;
+        for (int b = first + 1; b < first + per_sector; ++b) {
+          if (envelope.bins[b].direction.dot(g) > envelope.bins[best].direction.dot(g)) best = b;
         }
+        EXPECT_EQ(envelope.binFor(9.81 * g, q6), best);
+        EXPECT_EQ(&envelope.spheresFor(g, q6), &envelope.bins[best].spheres);
+        const double angle =
+            std::acos(std::clamp(envelope.bins[best].direction.dot(g), -1.0, 1.0));
+        EXPECT_LE(angle, envelope.figures.cone_half_angle_rad);
       }
-      EXPECT_EQ(envelope.binFor(9.81 * g), best);
-      EXPECT_EQ(&envelope.spheresFor(g), &envelope.bins[best].spheres);
-      const double angle = std::acos(std::clamp(envelope.bins[best].direction.dot(g), -1.0, 1.0));
-      EXPECT_LE(angle, envelope.figures.cone_half_angle_rad);
-    }
-    for (std::size_t b = 0; b < envelope.bins.size(); ++b) {
-      EXPECT_EQ(envelope.binFor(envelope.bins[b].direction), static_cast<int>(b));
+      for (int b = first; b < first + per_sector; ++b) {
+        EXPECT_EQ(envelope.binFor(envelope.bins[b].direction, q6), b);
+      }
     }
   }
 }

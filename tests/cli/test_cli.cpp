@@ -127,6 +127,10 @@ TEST(CastCli, CableCommandsCheckTheirArguments) {
                    "--setting: expected 'model' or 'paper', got 'free'");
   expectUsageError(cast("cable train /nonexistent/data.txt"), "cannot read cable data");
   expectUsageError(cast("cable fly"), "expected 'cable simulate', 'cable train' or 'cable envelope'");
+  expectUsageError(cast("cable envelope --arm robot1 --sectors 4 --overlap 2 --out /tmp/x"),
+                   "--overlap: expected 0..1 for 4 sectors");
+  expectUsageError(cast("cable envelope --arm robot1 --sectors 0 --out /tmp/x"),
+                   "--sectors: expected 1..4096");
 }
 
 TEST(CastCli, UnknownRobot) {

@@ -262,104 +262,30 @@ TEST_F(CableCosts, ZeroRegionsHoldOnTheirBoundary) {
   EXPECT_FALSE(active.zeroRegion(q, &workspace, weights));
 }
 
-// The envelope rows (after the curves'): robot1's tool loop's bin for gravity in link_5, its
-// spheres placed by link_5's pose, each a hinge on the field.
-class EnvelopeCosts : public CableCosts {
- protected:
-  std::shared_ptr<const cable::CableModels> enveloped_ = testing::withTestEnvelopes(cables_);
-  int loop_ = 0;  // robot1_tool_loop's index
-
-  void SetUp() override {
-    CableCosts::SetUp();
-    const auto cables = model_->robot().cables();
-    while (cables[static_cast<std::size_t>(loop_)].name != "robot1_tool_loop") ++loop_;
-  }
-  // The world centre of sphere k of the bin gravity selects at q.
-  geometry::Sphere placed(const Eigen::VectorXd& q, int k) const {
-    const robot::RobotModel& robot = model_->robot();
-    robot::KinematicsWorkspace ws(robot);
-    robot::forwardKinematics(robot, ws, q);
-    const int link = robot.cables()[static_cast<std::size_t>(loop_)].frame_link;
-    const cable::CableEnvelope& e = *enveloped_->envelopes[static_cast<std::size_t>(loop_)];
-    const Eigen::Isometry3d& X_WF = ws.X_WL(link);
-    const auto& bin = e.spheresFor(X_WF.linear().transpose() * Eigen::Vector3d(0, 0, -1));
-    return {X_WF * bin[static_cast<std::size_t>(k)].center, bin[static_cast<std::size_t>(k)].radius};
-  }
-};
-
-TEST_F(EnvelopeCosts, RowsAreTheBinsSpheresHingesOnTheField) {
+// The tool loops' envelopes are certified, not optimized: a cost given envelopes has the
+// curves' rows only, with the same values, even with a box on the loop's envelope.
+TEST_F(CableCosts, EnvelopesAddNoRows) {
+  const auto enveloped = testing::withTestEnvelopes(cables_);
+  const robot::RobotModel& robot = model_->robot();
+  int loop = 0;
+  while (robot.cables()[static_cast<std::size_t>(loop)].name != "robot1_tool_loop") ++loop;
   const Eigen::VectorXd q = apart();
-  const geometry::Sphere s = placed(q, 0);
-  // A box whose top lies 0.05 below the sphere: d about 0.05, hinge r + 0.10 - d > 0.
-  const auto field = fieldWithBox(s.center - Eigen::Vector3d(0.0, 0.0, s.radius + 0.05 + 0.15));
+  robot::KinematicsWorkspace ws(robot);
+  robot::forwardKinematics(robot, ws, q);
+  const robot::Cable& c = robot.cables()[static_cast<std::size_t>(loop)];
+  const Eigen::Isometry3d& X_WF = ws.X_WL(c.frame_link);
+  const cable::CableEnvelope& envelope = *enveloped->envelopes[static_cast<std::size_t>(loop)];
+  const geometry::Sphere& s = envelope.spheresFor(
+      X_WF.linear().transpose() * Eigen::Vector3d(0, 0, -1), q[c.inputs.back()])[0];
+  const auto field = fieldWithBox(X_WF * s.center);
   const CableCost curves(model_, field, cables_, 0.10, 0.05);
-  const CableCost cost(model_, field, enveloped_, 0.10, 0.05);
-  // Three rows per envelope (its largest bin), robot1's first.
-  ASSERT_EQ(cost.dim(), curves.dim() + 3 + 3);
-  Eigen::VectorXd e(cost.dim());
+  const CableCost cost(model_, field, enveloped, 0.10, 0.05);
+  ASSERT_EQ(cost.dim(), curves.dim());
+  Eigen::VectorXd e(cost.dim()), e_curves(curves.dim());
   cost.evaluate(q, e, nullptr, nullptr);
-  const double d = field->distance(s.center) - field->interpolationBound();
-  EXPECT_NEAR(e[curves.dim()], s.radius + 0.10 - d, 1e-9);
-  EXPECT_GT(e[curves.dim()], 0.0);
-  // Robot1's tool points down in apart(): the two-sphere bin, so its third row is 0; robot2's
-  // loop is far from the box.
-  EXPECT_EQ(e[curves.dim() + 2], 0.0);
-  EXPECT_EQ(e.tail(3).norm(), 0.0);
-  // The clearance sees the bin's spheres (this one and its other, a little closer).
-  EXPECT_LE(cost.clearance(q), d - s.radius + 1e-12);
-  EXPECT_LT(cost.clearance(q), curves.clearance(q));
-}
-
-TEST_F(EnvelopeCosts, TheBinFollowsGravityInTheFrameLink) {
-  // Turning link_5 over (q5 by pi) selects the other bin: its spheres lie on the other side.
-  Eigen::VectorXd q = apart();
-  const geometry::Sphere down = placed(q, 0);
-  q[7] += std::numbers::pi;
-  const geometry::Sphere up = placed(q, 0);
-  EXPECT_GT((down.center - up.center).norm(), 0.1);
-}
-
-TEST_F(EnvelopeCosts, JacobiansWithAnEnvelopeHingeActive) {
-  const Eigen::VectorXd q = apart();
-  const geometry::Sphere s = placed(q, 1);
-  const auto field = fieldWithBox(s.center - Eigen::Vector3d(0.0, 0.0, s.radius + 0.05 + 0.15));
-  auto cost = std::make_shared<const CableCost>(model_, field, enveloped_, 0.10, 0.05);
-  const CableCost curves(model_, field, cables_, 0.10, 0.05);
-  Eigen::VectorXd e(cost->dim());
-  cost->evaluate(q, e, nullptr, nullptr);
-  ASSERT_GT(e.tail(6).norm(), 0.0);  // an envelope row is active
-  expectFactorJacobians(cost, q, true);
-}
-
-TEST_F(EnvelopeCosts, JacobiansAndZeroRegionWithEveryEnvelopeHingeInactive) {
-  const Eigen::VectorXd q = apart();
-  auto cost = std::make_shared<const CableCost>(model_, fieldWithBox({12.0, 6.5, 1.0}), enveloped_,
-                                                0.10, 0.05);
-  expectFactorJacobians(cost, q, false);
-  CostWorkspace workspace(model_, enveloped_);
-  Eigen::VectorXd weights(cost->dof());
-  ASSERT_TRUE(cost->zeroRegion(q, &workspace, weights));
-  // The bin may not switch inside the region: link_5's joints turn it by at most kBinTurn.
-  for (int j : model_->robot().supportingJoints(model_->robot().cables()[loop_].frame_link)) {
-    if (model_->robot().actuatedJoint(j).type != robot::JointType::kPrismatic) {
-      EXPECT_GE(weights[j], 1.0 / CableCost::kBinTurn);
-    }
-  }
-  // Sound on its boundary: moves with sum w |dq| = 1 along each joint keep e at 0.
-  Eigen::VectorXd e(cost->dim());
-  for (int j = 0; j < cost->dof(); ++j) {
-    if (weights[j] <= 0.0) continue;
-    for (double sign : {-1.0, 1.0}) {
-      Eigen::VectorXd moved = q;
-      moved[j] += sign / weights[j];
-      cost->evaluate(moved, e, nullptr, nullptr);
-      EXPECT_EQ(e.norm(), 0.0) << "joint " << j;
-    }
-  }
-  // A box at an envelope sphere: no zero region.
-  const geometry::Sphere s = placed(q, 0);
-  const CableCost near(model_, fieldWithBox(s.center), enveloped_, 0.10, 0.05);
-  EXPECT_FALSE(near.zeroRegion(q, &workspace, weights));
+  curves.evaluate(q, e_curves, nullptr, nullptr);
+  EXPECT_EQ(e, e_curves);
+  EXPECT_EQ(cost.clearance(q), curves.clearance(q));
 }
 
 TEST_F(CableCosts, RefusalsNameWhatIsWrong) {

@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -122,7 +123,7 @@ TEST(CableCertification, CatchesAPlantedContactWithTheLearnedForearmHose) {
     EXPECT_EQ(c.cable.branch, 1);
     EXPECT_EQ(c.cable.other, "hose_catcher");
     EXPECT_EQ(c.cable.distance_m, 0.0);
-    // Not enforced (the planner's default): the same contact is measured and reported.
+    // Not enforced ("cable_contact_fails": false): the same contact is measured and reported.
     CertifyOptions reporting;
     reporting.cable_contact_fails = false;
     const Certificate r =
@@ -208,9 +209,10 @@ TEST(CableCertification, KeepsEveryBranchClear) {
 
 TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
   // The loop is its envelope's bin for the direction of gravity seen from link_5 at each
-  // configuration: a box on a sphere of that bin, clear of the links, is caught; a box on a
-  // sphere of the other bin (pointed away from gravity: never selected in this sweep along y,
-  // which keeps the arm's orientation) is not.
+  // configuration, refined by simulating the loop where the bin touches: a box on the loop
+  // inside that bin, clear of the links, is caught; a box in the bin away from the loop is not;
+  // a box on a sphere of the other bin (pointed away from gravity: never selected in this sweep
+  // along y, which keeps the arm's orientation) is not.
   const auto robot = testing::barLab();
   const MeshCertifier certifier(robot);
   const int index = cableIndex("robot1_tool_loop");
@@ -227,14 +229,30 @@ TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
   const Eigen::Isometry3d& X_WF = ws.X_WL(frame);
   const Eigen::Vector3d gravity_F = X_WF.linear().transpose() * Eigen::Vector3d(0, 0, -1);
 
-  // The fixture's first bin pointed at gravity; the second pointed away, its spheres the first's
-  // moved 0.5 m along `shift` (world; chosen below so that the links clear them).
+  // The loop's own rest shapes at the middle configuration (the sweep along y keeps them in
+  // link_5): where the bin touches, the certificate simulates the loop, so a box on the loop is
+  // caught and a box in the bin away from the loop is not.
+  const double q6 = middle.q[robot->cables()[static_cast<std::size_t>(index)].inputs.back()];
+  cable::XpbdSettings settings;
+  const std::vector<Eigen::Matrix3Xd> rest =
+      cable::envelopeRestShapes(*robot, testing::barLabCollision()->spheres(), index, {q6},
+                                {gravity_F}, settings, 1, 1);
+  ASSERT_EQ(rest.size(), 1u);
+  ASSERT_GT(rest[0].cols(), 0);
+  // The first bin pointed at gravity, one sphere round the loop's rest shape; the second pointed
+  // away, its sphere the first's moved 0.5 m along `shift` (world; chosen below so that the
+  // links clear it).
+  Eigen::Vector3d around = rest[0].rowwise().mean();
+  double reach = 0.0;
+  for (Eigen::Index k = 0; k < rest[0].cols(); ++k) {
+    reach = std::max(reach, (rest[0].col(k) - around).norm());
+  }
   auto withBins = [&](const Eigen::Vector3d& shift) {
     auto models = std::make_shared<cable::CableModels>(*testEnvelopes());
     auto turned =
         std::make_shared<cable::CableEnvelope>(*models->envelopes[static_cast<std::size_t>(index)]);
     turned->bins.resize(2);
-    turned->bins[0].direction = gravity_F;
+    turned->bins[0] = {gravity_F, {{around, reach + 0.06}}};
     turned->bins[1] = {-gravity_F, turned->bins[0].spheres};
     for (geometry::Sphere& sphere : turned->bins[1].spheres) {
       sphere.center += X_WF.linear().transpose() * (0.5 * shift);
@@ -244,7 +262,7 @@ TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
                           std::shared_ptr<const cable::CableEnvelope>(turned));
   };
   const auto [loops, turned] = withBins(Eigen::Vector3d::UnitZ());
-  const std::vector<geometry::Sphere>& chosen = turned->spheresFor(gravity_F);
+  const std::vector<geometry::Sphere>& chosen = turned->spheresFor(gravity_F, q6);
   ASSERT_EQ(&chosen, &turned->bins[0].spheres);
 
   // Without an obstacle the loops pass: they lie round their own wrist and tool.
@@ -257,9 +275,16 @@ TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
     return certifier.certify(*testing::barLabCollision(), scene, trajectory).collision_free;
   };
 
+  const Eigen::Matrix3Xd loop_W = X_WF * rest[0];
+  auto inChosen = [&](const Eigen::Vector3d& p_W) {
+    return std::any_of(chosen.begin(), chosen.end(), [&](const geometry::Sphere& c) {
+      return (X_WF * c.center - p_W).norm() < c.radius;
+    });
+  };
   bool planted = false;
-  for (const geometry::Sphere& sphere : chosen) {
-    CertifyScene scene = boxAt(X_WF * sphere.center);
+  for (const Eigen::Vector3d& p_W : middleOutwards(loop_W)) {
+    if (!inChosen(p_W)) continue;
+    CertifyScene scene = boxAt(p_W);
     if (!clearOfLinks(scene)) continue;
     planted = true;
     scene.cables = loops;
@@ -278,7 +303,38 @@ TEST(CableCertification, CatchesAToolLoopContactInTheBinOfItsGravity) {
     EXPECT_EQ(clearance[0].cable.distance_m, 0.0);
     break;
   }
-  EXPECT_TRUE(planted) << "no sphere of the loop's bin whose box the links clear";
+  EXPECT_TRUE(planted) << "no point of the loop in its bin whose box the links clear";
+
+
+  // A box in the bin but away from the loop (in the plane across the sweep): the bin touches,
+  // the simulated loop does not.
+  bool loose = false;
+  std::vector<Eigen::Vector3d> candidates;
+  for (const geometry::Sphere& sphere : chosen) {
+    for (const Eigen::Vector3d& d : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
+                                     Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(0, 0, 1),
+                                     Eigen::Vector3d(0, 0, -1)}) {
+      candidates.push_back(X_WF * sphere.center + 0.7 * sphere.radius * d);
+    }
+  }
+  for (const Eigen::Vector3d& p_W : candidates) {
+    double across = std::numeric_limits<double>::infinity();
+    for (Eigen::Index k = 0; k < loop_W.cols(); ++k) {
+      const Eigen::Vector3d gap = loop_W.col(k) - p_W;
+      across = std::min(across, std::hypot(gap.x(), gap.z()));
+    }
+    if (across < 0.04 + 0.02 + 0.05) continue;
+    CertifyScene scene = boxAt(p_W);
+    if (!clearOfLinks(scene)) continue;
+    loose = true;
+    scene.cables = loops;
+    const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
+    EXPECT_TRUE(c.collision_free) << c.violation;
+    EXPECT_GT(c.loop_simulations, 0);
+    EXPECT_GT(c.envelope.distance_m, 0.0);
+    break;
+  }
+  EXPECT_TRUE(loose) << "no sphere of the bin away from the loop whose box the links clear";
 
   bool off_bin = false;
   for (const Eigen::Vector3d& shift : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0, 0, -1),

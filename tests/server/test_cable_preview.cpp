@@ -56,9 +56,10 @@ TEST_F(CablePreview, CurvesRunBetweenTheAttachmentsAndEnvelopesRideOnLinkFive) {
     if (cable.model == cast::robot::Cable::Model::kEnvelope) {
       EXPECT_EQ(entry.at("model"), "envelope");
       const cast::cable::CableEnvelope& e = envelopes.at(envelope++);
-      // The bin of the configuration's gravity in link_5.
-      const auto& bin = e.spheresFor(ws.X_WL(cable.frame_link).linear().transpose() *
-                                     Eigen::Vector3d(0.0, 0.0, -1.0));
+      // The bin of the configuration's joint-6 sector and gravity in link_5.
+      const auto& bin = e.spheresFor(
+          ws.X_WL(cable.frame_link).linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0),
+          q[cable.inputs.back()]);
       ASSERT_EQ(entry.at("spheres").size(), bin.size());
       for (std::size_t k = 0; k < bin.size(); ++k) {
         const json& s = entry.at("spheres").at(k);

@@ -17,7 +17,7 @@ namespace cast::cable {
 namespace {
 
 constexpr const char* kMagic = "cast-cable-envelope";
-constexpr int kVersion = 2;
+constexpr int kVersion = 3;
 
 // The cable, checked to be an envelope whose last input turns its second attachment against F.
 const robot::Cable& envelopeCable(const robot::RobotModel& model, int cable) {
@@ -58,6 +58,13 @@ double slack(const std::vector<geometry::Sphere>& spheres, const Eigen::Vector3d
   return best;
 }
 
+// The sphere on the 1e-6 m lattice that holds `s`: its centre rounded (moved by at most
+// 0.87e-6 m), its radius rounded up past that move, so the file's 6 decimals are exact.
+geometry::Sphere quantized(const geometry::Sphere& s) {
+  const Eigen::Vector3d c = (s.center * 1e6).array().round() / 1e6;
+  return {c, std::ceil(s.radius * 1e6 + 1.0) / 1e6};
+}
+
 void requireOptions(const EnvelopeOptions& o) {
   auto positive = [](int v, const char* name) {
     if (v < 1) throw EnvelopeError(std::string(name) + ": expected >= 1, got " + std::to_string(v));
@@ -65,6 +72,12 @@ void requireOptions(const EnvelopeOptions& o) {
   positive(o.q6_samples, "q6_samples");
   positive(o.directions, "directions");
   positive(o.bins, "bins");
+  positive(o.sectors, "sectors");
+  if (o.sector_overlap < 0 || 2 * o.sector_overlap + 1 > o.sectors) {
+    throw EnvelopeError("sector_overlap: expected 0.." + std::to_string((o.sectors - 1) / 2) +
+                        " for " + std::to_string(o.sectors) + " sectors, got " +
+                        std::to_string(o.sector_overlap));
+  }
   positive(o.spheres, "spheres");
   positive(o.heldout_q6_samples, "heldout_q6_samples");
   positive(o.heldout_directions, "heldout_directions");
@@ -105,7 +118,8 @@ std::vector<Eigen::Matrix3Xd> envelopeRestShapes(const robot::RobotModel& model,
                                                  const std::vector<double>& q6,
                                                  const std::vector<Eigen::Vector3d>& directions,
                                                  const XpbdSettings& settings, int starts,
-                                                 int threads, int* not_rested) {
+                                                 int threads, RestShapeCounts* counts,
+                                                 const std::vector<Eigen::Matrix3Xd>* from) {
   const robot::Cable& c = envelopeCable(model, cable);
   std::vector<robot::LinkSphere> obstacles;
   for (const robot::LinkSphere& s : spheres.spheres()) {
@@ -118,8 +132,13 @@ std::vector<Eigen::Matrix3Xd> envelopeRestShapes(const robot::RobotModel& model,
   }
   const int cells = static_cast<int>(q6.size() * directions.size());
   const int count = cells * starts;
+  if (from != nullptr && static_cast<int>(from->size()) != count) {
+    throw EnvelopeError("from: expected " + std::to_string(count) + " shapes, got " +
+                        std::to_string(from->size()));
+  }
   std::vector<Eigen::Matrix3Xd> shapes(static_cast<std::size_t>(count));
   std::vector<char> rested(static_cast<std::size_t>(count), 1);
+  std::vector<double> stretch(static_cast<std::size_t>(count), 0.0);
   // Each shape is independent: a static partition keeps the result thread-count independent.
   const int workers = threadCount(threads, count);
   auto work = [&](int worker) {
@@ -152,19 +171,56 @@ std::vector<Eigen::Matrix3Xd> envelopeRestShapes(const robot::RobotModel& model,
         const Eigen::Vector3d side = (p_b - p_a).cross(local.gravity);
         if (side.norm() > 1e-9) bow = (start == 1 ? 1.0 : -1.0) * side.normalized() * g;
       }
-      const Eigen::Matrix3Xd initial = initialRodShape(rod, p_a, p_b, bow, settings.particles);
+      Eigen::Matrix3Xd initial;
+      const Eigen::Matrix3Xd* previous =
+          from != nullptr ? &(*from)[static_cast<std::size_t>(k)] : nullptr;
+      if (previous != nullptr && previous->cols() == settings.particles) {
+        // A nearby configuration's shape: its second end moved to the inlet, the rest along.
+        initial = *previous;
+        const Eigen::Vector3d d_b = p_b - initial.col(initial.cols() - 1);
+        const Eigen::Vector3d d_a = p_a - initial.col(0);
+        for (Eigen::Index i = 0; i < initial.cols(); ++i) {
+          const double s_i = static_cast<double>(i) / static_cast<double>(initial.cols() - 1);
+          initial.col(i) += (1.0 - s_i) * d_a + s_i * d_b;
+        }
+      } else {
+        initial = initialRodShape(rod, p_a, p_b, bow, settings.particles);
+      }
       const RodRest rest = relaxRod(rod, p_a, p_b, obstacles_F, local, initial);
-      shapes[static_cast<std::size_t>(k)] = rest.points;
       rested[static_cast<std::size_t>(k)] = rest.rested ? 1 : 0;
+      stretch[static_cast<std::size_t>(k)] = polylineLength(rest.points) / rod.length_m - 1.0;
+      shapes[static_cast<std::size_t>(k)] = rest.points;
     }
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < workers; ++t) pool.emplace_back(work, t);
   work(0);
   for (std::thread& thread : pool) thread.join();
-  if (not_rested != nullptr) {
-    *not_rested = static_cast<int>(std::count(rested.begin(), rested.end(), 0));
+  // Jammed starts are emptied, unless every start of the sample jammed (taut): then the least
+  // stretched one stays, the hose pulled over the wrist.
+  RestShapeCounts out;
+  out.not_rested = static_cast<int>(std::count(rested.begin(), rested.end(), 0));
+  for (int cell = 0; cell < cells; ++cell) {
+    int least = -1;
+    int jammed = 0;
+    for (int start = 0; start < starts; ++start) {
+      const std::size_t k = static_cast<std::size_t>(start * cells + cell);
+      if (stretch[k] <= kJamStretch) continue;
+      ++jammed;
+      if (least < 0 || stretch[k] < stretch[static_cast<std::size_t>(least * cells + cell)]) {
+        least = start;
+      }
+    }
+    out.jammed += jammed;
+    out.taut += jammed == starts ? 1 : 0;
+    for (int start = 0; start < starts; ++start) {
+      const std::size_t k = static_cast<std::size_t>(start * cells + cell);
+      if (stretch[k] > kJamStretch && !(jammed == starts && start == least)) {
+        shapes[k].resize(3, 0);
+      }
+    }
   }
+  if (counts != nullptr) *counts = out;
   return shapes;
 }
 
@@ -265,37 +321,66 @@ CableEnvelope buildCableEnvelope(const robot::RobotModel& model, const robot::Ro
   f.cone_half_angle_rad = coveringAngle(centres);
   // Every direction of a cone has a grid direction within the grid's covering radius.
   const double reach = f.cone_half_angle_rad + coveringAngle(grid);
+  RestShapeCounts counts;
   const std::vector<Eigen::Matrix3Xd> shapes =
       envelopeRestShapes(model, spheres, cable, turn(options.q6_samples, 0.0), grid,
-                         options.settings, options.starts, options.threads, &f.not_rested);
+                         options.settings, options.starts, options.threads, &counts);
+  f.not_rested = counts.not_rested;
+  f.jammed = counts.jammed;
+  f.taut = counts.taut;
+  const std::vector<double> q6 = turn(options.q6_samples, 0.0);
+  out.sectors = options.sectors;
+  f.sector_overlap = options.sector_overlap;
   f.build_min_slack_m = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& centre : centres) {
-    // Shapes are stored start outer, then q6, then direction (envelopeRestShapes).
-    std::vector<Eigen::Matrix3Xd> members;
-    std::vector<Eigen::Vector3d> points;
-    for (std::size_t k = 0; k < shapes.size(); ++k) {
-      const Eigen::Vector3d& d = grid[k % grid.size()];
-      if (std::acos(std::clamp(d.dot(centre), -1.0, 1.0)) > reach) continue;
-      members.push_back(shapes[k]);
-      for (Eigen::Index p = 0; p < shapes[k].cols(); ++p) points.emplace_back(shapes[k].col(p));
+  const double step = 2.0 * std::numbers::pi / options.q6_samples;
+  const double width = 2.0 * std::numbers::pi / options.sectors;
+  for (int sector = 0; sector < options.sectors; ++sector) {
+    // The grid q6 within half a step of the sector [lo, lo + width) or its neighbours, on the
+    // circle.
+    const double middle = -std::numbers::pi + width * (sector + 0.5);
+    std::vector<char> in_sector(q6.size());
+    for (std::size_t k = 0; k < q6.size(); ++k) {
+      const double off = std::remainder(q6[k] - middle, 2.0 * std::numbers::pi);
+      const double half = (0.5 + options.sector_overlap) * width + 0.5 * step + 1e-12;
+      in_sector[k] = std::abs(off) <= half ? 1 : 0;
     }
-    EnvelopeBin bin{centre, coverPoints(points, c.radius_m, options.margin_m, options.spheres)};
-    f.build_min_slack_m = std::min(f.build_min_slack_m,
-                                   envelopeCoverage(bin.spheres, members, c.radius_m).min_slack_m);
-    out.bins.push_back(std::move(bin));
+    for (const Eigen::Vector3d& centre : centres) {
+      // Shapes are stored start outer, then q6, then direction (envelopeRestShapes).
+      std::vector<Eigen::Matrix3Xd> members;
+      std::vector<Eigen::Vector3d> points;
+      for (std::size_t k = 0; k < shapes.size(); ++k) {
+        const Eigen::Vector3d& d = grid[k % grid.size()];
+        const std::size_t turn_index = (k % (q6.size() * grid.size())) / grid.size();
+        if (!in_sector[turn_index]) continue;
+        if (std::acos(std::clamp(d.dot(centre), -1.0, 1.0)) > reach) continue;
+        members.push_back(shapes[k]);
+        for (Eigen::Index p = 0; p < shapes[k].cols(); ++p) points.emplace_back(shapes[k].col(p));
+      }
+      EnvelopeBin bin{centre, coverPoints(points, c.radius_m, options.margin_m, options.spheres)};
+      for (geometry::Sphere& sphere : bin.spheres) sphere = quantized(sphere);
+      f.build_min_slack_m =
+          std::min(f.build_min_slack_m,
+                   envelopeCoverage(bin.spheres, members, c.radius_m).min_slack_m);
+      out.bins.push_back(std::move(bin));
+    }
   }
   // Held out: q6 half a grid step off (of its own grid) and directions twisted off the lattice,
   // each shape against the bin its direction selects.
   f.heldout_q6_samples = options.heldout_q6_samples;
   f.heldout_directions = options.heldout_directions;
   const std::vector<Eigen::Vector3d> unseen = sphereDirections(options.heldout_directions, 1.0);
+  const std::vector<double> unseen_q6 = turn(options.heldout_q6_samples, 0.5);
+  RestShapeCounts heldout_counts;
   const std::vector<Eigen::Matrix3Xd> heldout =
-      envelopeRestShapes(model, spheres, cable, turn(options.heldout_q6_samples, 0.5), unseen,
-                         options.settings, options.starts, options.threads);
+      envelopeRestShapes(model, spheres, cable, unseen_q6, unseen, options.settings,
+                         options.starts, options.threads, &heldout_counts);
+  f.heldout_jammed = heldout_counts.jammed;
+  f.taut += heldout_counts.taut;
   f.heldout_min_slack_m = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < heldout.size(); ++k) {
-    const EnvelopeCoverage check = envelopeCoverage(out.spheresFor(unseen[k % unseen.size()]),
-                                                    {heldout[k]}, c.radius_m);
+    const double at_q6 = unseen_q6[(k % (unseen_q6.size() * unseen.size())) / unseen.size()];
+    const EnvelopeCoverage check = envelopeCoverage(
+        out.spheresFor(unseen[k % unseen.size()], at_q6), {heldout[k]}, c.radius_m);
     f.heldout_min_slack_m = std::min(f.heldout_min_slack_m, check.min_slack_m);
     f.heldout_uncovered += check.uncovered;
   }
@@ -312,10 +397,15 @@ void writeCableEnvelope(const std::filesystem::path& file, const CableEnvelope& 
         << "\nnot_rested " << f.not_rested << "\ncone_half_angle_rad " << f.cone_half_angle_rad
         << "\nbuild_min_slack_m " << f.build_min_slack_m << "\nheldout " << f.heldout_q6_samples
         << " " << f.heldout_directions << "\nheldout_min_slack_m " << f.heldout_min_slack_m
-        << "\nheldout_uncovered " << f.heldout_uncovered << "\nbins " << e.bins.size() << "\n";
+        << "\nheldout_uncovered " << f.heldout_uncovered << "\njammed " << f.jammed << " "
+        << f.heldout_jammed << " " << f.taut << "\nsectors " << e.sectors
+        << " " << f.sector_overlap << "\nbins " << e.bins.size() / static_cast<std::size_t>(e.sectors) << "\n";
+    // The spheres are multiples of 1e-6 m (quantized when built), so 6 decimals are exact.
+    out << std::fixed;
     for (const EnvelopeBin& bin : e.bins) {
-      out << "bin " << bin.direction.x() << " " << bin.direction.y() << " " << bin.direction.z()
-          << "\nspheres " << bin.spheres.size() << "\n";
+      out << std::setprecision(12) << "bin " << bin.direction.x() << " " << bin.direction.y()
+          << " " << bin.direction.z() << std::setprecision(6) << "\nspheres "
+          << bin.spheres.size() << "\n";
       for (const geometry::Sphere& s : bin.spheres) {
         out << s.center.x() << " " << s.center.y() << " " << s.center.z() << " " << s.radius
             << "\n";
@@ -329,7 +419,7 @@ CableEnvelope readCableEnvelope(const std::filesystem::path& file) {
   if (!in) throw CableFileError("cannot read cable envelope " + file.string());
   text_file::LineReader reader(in, file);
   if (reader.value<int>(kMagic) != kVersion) {
-    reader.fail("unsupported cable envelope version (this build reads version 2)");
+    reader.fail("unsupported cable envelope version (this build reads version 3; rebuild it: cast cable envelope)");
   }
   CableEnvelope e;
   e.robot = reader.value<std::string>("robot");
@@ -354,8 +444,26 @@ CableEnvelope readCableEnvelope(const std::filesystem::path& file) {
   }
   f.heldout_min_slack_m = reader.value<double>("heldout_min_slack_m");
   f.heldout_uncovered = reader.value<int>("heldout_uncovered");
-  const int bins = reader.value<int>("bins");
-  if (bins < 1 || bins > 4096) reader.fail("bins must be between 1 and 4096");
+  {
+    std::istringstream fields = reader.next("jammed");
+    const std::vector<int> counts = reader.values<int>(fields, 3, "jammed");
+    f.jammed = counts[0];
+    f.heldout_jammed = counts[1];
+    f.taut = counts[2];
+  }
+  {
+    std::istringstream fields = reader.next("sectors");
+    const std::vector<int> v = reader.values<int>(fields, 2, "sectors");
+    e.sectors = v[0];
+    f.sector_overlap = v[1];
+  }
+  if (e.sectors < 1 || e.sectors > 4096) reader.fail("sectors must be between 1 and 4096");
+  if (f.sector_overlap < 0 || 2 * f.sector_overlap + 1 > e.sectors) {
+    reader.fail("the sector overlap must be between 0 and (sectors - 1) / 2");
+  }
+  const int per_sector = reader.value<int>("bins");
+  if (per_sector < 1 || per_sector > 4096) reader.fail("bins must be between 1 and 4096");
+  const int bins = per_sector * e.sectors;
   for (int b = 0; b < bins; ++b) {
     EnvelopeBin bin;
     std::istringstream fields = reader.next("bin");
@@ -363,6 +471,11 @@ CableEnvelope readCableEnvelope(const std::filesystem::path& file) {
     bin.direction = Eigen::Vector3d(d[0], d[1], d[2]);
     if (!bin.direction.allFinite() || std::abs(bin.direction.norm() - 1.0) > 1e-9) {
       reader.fail("a bin's direction must be a unit vector");
+    }
+    if (b >= per_sector &&
+        (bin.direction - e.bins[static_cast<std::size_t>(b % per_sector)].direction).norm() >
+            1e-9) {
+      reader.fail("a bin's direction must be that of the same bin of sector 0");
     }
     const int count = reader.value<int>("spheres");
     if (count < 1 || count > 4096) reader.fail("spheres must be between 1 and 4096");
@@ -405,22 +518,31 @@ std::vector<CableEnvelope> loadCableEnvelopes(const robot::RobotModel& robot,
   return out;
 }
 
-int CableEnvelope::binFor(const Eigen::Vector3d& gravity_F) const {
-  int best = 0;
+int q6Sector(double q6, int sectors) {
+  const double turn = 2.0 * std::numbers::pi;
+  double u = std::fmod(q6 + std::numbers::pi, turn);
+  if (u < 0.0) u += turn;
+  return std::clamp(static_cast<int>(u / turn * sectors), 0, sectors - 1);
+}
+
+int CableEnvelope::binFor(const Eigen::Vector3d& gravity_F, double q6) const {
+  const int per_sector = static_cast<int>(bins.size()) / sectors;
+  const int first = q6Sector(q6, sectors) * per_sector;
+  int best = first;
   double best_dot = -std::numeric_limits<double>::infinity();
-  for (std::size_t b = 0; b < bins.size(); ++b) {
-    const double dot = bins[b].direction.dot(gravity_F);
+  for (int b = first; b < first + per_sector; ++b) {
+    const double dot = bins[static_cast<std::size_t>(b)].direction.dot(gravity_F);
     if (dot > best_dot) {
       best_dot = dot;
-      best = static_cast<int>(b);
+      best = b;
     }
   }
   return best;
 }
 
-const std::vector<geometry::Sphere>& CableEnvelope::spheresFor(
-    const Eigen::Vector3d& gravity_F) const {
-  return bins[static_cast<std::size_t>(binFor(gravity_F))].spheres;
+const std::vector<geometry::Sphere>& CableEnvelope::spheresFor(const Eigen::Vector3d& gravity_F,
+                                                               double q6) const {
+  return bins[static_cast<std::size_t>(binFor(gravity_F, q6))].spheres;
 }
 
 }  // namespace cast::cable

@@ -1,6 +1,5 @@
 #include "cast/costs/cable_cost.hpp"
 
-#include "cast/cable/cable_envelope.hpp"
 #include "cast/cable/cable_model.hpp"
 #include "hinge_rows.hpp"
 
@@ -142,49 +141,6 @@ CableCost::CableCost(std::shared_ptr<const RobotCollisionModel> model,
     rows_ += m->branches() * samples_;
     curves_.push_back(std::move(curve));
   }
-
-  for (std::size_t i = 0; i < cables_->envelopes.size(); ++i) {
-    const cable::CableEnvelope* E = cables_->envelopes[i].get();
-    if (E == nullptr) continue;
-    const robot::Cable& c = robot.cables()[i];
-    if (robot.links()[static_cast<std::size_t>(c.frame_link)].name != E->link || E->bins.empty()) {
-      throw std::invalid_argument("CableCost: the envelope of cable '" + c.name + "' lies on '" +
-                                  E->link + "' (or has no bins), expected on '" +
-                                  robot.links()[static_cast<std::size_t>(c.frame_link)].name +
-                                  "'");
-    }
-    Envelope env;
-    env.index = static_cast<int>(i);
-    env.frame = c.frame_link;
-    env.field = model_->moving(c.frame_link);
-    env.other_links = otherLinks(c.group, c.name, env.field);
-    if (!env.field && env.other_links.empty()) continue;  // nothing it can meet moves
-    std::vector<double> reach(robot.links().size(), 0.0);
-    for (const cable::EnvelopeBin& bin : E->bins) {
-      env.rows = std::max(env.rows, static_cast<int>(bin.spheres.size()));
-      for (const geometry::Sphere& sphere : bin.spheres) {
-        reach[static_cast<std::size_t>(c.frame_link)] =
-            std::max(reach[static_cast<std::size_t>(c.frame_link)], sphere.center.norm());
-      }
-    }
-    const robot::MotionBounds centres(robot, reach);
-    env.centre_reach = Eigen::VectorXd::Zero(dof);
-    for (const robot::MotionBounds::Term& t : centres.terms(c.frame_link)) {
-      env.centre_reach[t.q] = std::max(env.centre_reach[t.q], t.reach);
-    }
-    env.rotation = Eigen::VectorXd::Zero(dof);
-    for (int q : robot.supportingJoints(c.frame_link)) {
-      if (robot.actuatedJoint(q).type != robot::JointType::kPrismatic) env.rotation[q] = 1.0;
-    }
-    env.other_reach = Eigen::VectorXd::Zero(dof);
-    for (int link : env.other_links) {
-      for (const robot::MotionBounds::Term& t : model_->motionBounds().terms(link)) {
-        env.other_reach[t.q] = std::max(env.other_reach[t.q], t.reach);
-      }
-    }
-    rows_ += env.rows;
-    envelopes_.push_back(std::move(env));
-  }
 }
 
 std::vector<int> CableCost::otherLinks(const std::string& group_name, const std::string& cable,
@@ -209,84 +165,6 @@ std::vector<int> CableCost::otherLinks(const std::string& group_name, const std:
     if (field || model_->moving(link)) out.push_back(link);
   }
   return out;
-}
-
-namespace {
-
-// Gravity (world -z) seen from a frame of rotation R_WF.
-Eigen::Vector3d gravityIn(const Eigen::Matrix3d& R_WF) {
-  return R_WF.transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
-}
-
-}  // namespace
-
-void CableCost::evaluateEnvelopes(const CostWorkspace::Kinematics& kin, CableScratch& scratch,
-                                  Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J,
-                                  Eigen::Index row) const {
-  const robot::RobotModel& robot = model_->robot();
-  const robot::PointSet& points = model_->points();
-  const double bound = field_->interpolationBound();
-  Eigen::Vector3d gradient;
-  for (const Envelope& env : envelopes_) {
-    const cable::CableEnvelope& E = *cables_->envelopes[static_cast<std::size_t>(env.index)];
-    const Eigen::Isometry3d& X_WF = kin.ws.X_WL(env.frame);
-    const std::vector<geometry::Sphere>& spheres = E.spheresFor(gravityIn(X_WF.linear()));
-    for (int k = 0; k < env.rows; ++k, ++row) {
-      if (k >= static_cast<int>(spheres.size())) {
-        e[row] = 0.0;  // J's row is already 0
-        continue;
-      }
-      const geometry::Sphere& sphere = spheres[static_cast<std::size_t>(k)];
-      const Eigen::Vector3d x = X_WF * sphere.center;
-      bool have_jacobian = false;
-      auto dx = [&]() -> const Eigen::Matrix3Xd& {
-        if (!have_jacobian) {
-          robot::pointJacobian(robot, kin.ws, env.frame, sphere.center, scratch.J_x);
-          have_jacobian = true;
-        }
-        return scratch.J_x;
-      };
-      double sum_squares = 0.0;
-      if (env.field) {
-        const double d = field_->distance(x, J != nullptr ? &gradient : nullptr) - bound;
-        const double hinge = sphere.radius + epsilon_ - d;
-        if (hinge > 0.0) {
-          sum_squares += hinge * hinge;
-          if (J != nullptr) {
-            const Eigen::Matrix3Xd& J_x = dx();
-            for (int col : robot.supportingJoints(env.frame)) {
-              (*J)(row, col) -= hinge * gradient.dot(J_x.col(col));
-            }
-          }
-        }
-      }
-      for (int link : env.other_links) {
-        const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
-        if ((x - centre).norm() >= model_->boundRadius(link) + sphere.radius + epsilon_self_) {
-          continue;  // broad phase
-        }
-        const RobotCollisionModel::LinkSpheres& link_spheres = model_->linkSpheres(link);
-        for (int t = link_spheres.first; t < link_spheres.first + link_spheres.count; ++t) {
-          const Eigen::Vector3d delta = x - kin.points.p_WQ.col(t);
-          const double distance = delta.norm();
-          const double hinge = model_->radius(t) + sphere.radius + epsilon_self_ - distance;
-          if (hinge <= 0.0) continue;
-          sum_squares += hinge * hinge;
-          if (J == nullptr || distance <= 0.0) continue;  // no direction
-          const Eigen::Vector3d u = delta / distance;
-          const Eigen::Matrix3Xd& J_x = dx();
-          for (int col : robot.supportingJoints(env.frame)) {
-            (*J)(row, col) -= hinge * u.dot(J_x.col(col));
-          }
-          int column = points.columnOffset(static_cast<std::size_t>(t));
-          for (int qi : robot.supportingJoints(link)) {
-            (*J)(row, qi) += hinge * u.dot(kin.points.J_WQ_compact.col(column++));
-          }
-        }
-      }
-      finishRow(e, J, row, sum_squares);
-    }
-  }
 }
 
 template <typename Visit>
@@ -408,7 +286,6 @@ void CableCost::evaluate(const graph::StateRef& q, Eigen::Ref<Eigen::VectorXd> e
         finishRow(e, J, row, sum_squares);
         ++row;
       });
-  evaluateEnvelopes(kin, scratch, e, J, row);
 }
 
 bool CableCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace,
@@ -462,43 +339,6 @@ bool CableCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace
       });
   ok = ok && close();
   if (!ok) return false;
-  for (const Envelope& env : envelopes_) {
-    const cable::CableEnvelope& E = *cables_->envelopes[static_cast<std::size_t>(env.index)];
-    const Eigen::Isometry3d& X_WF = kin.ws.X_WL(env.frame);
-    const Eigen::Vector3d g_F = gravityIn(X_WF.linear());
-    const double nearest =
-        std::acos(std::clamp(E.bins[static_cast<std::size_t>(E.binFor(g_F))].direction.dot(g_F),
-                             -1.0, 1.0));
-    double env_free = std::numeric_limits<double>::infinity();
-    for (const cable::EnvelopeBin& bin : E.bins) {
-      // Only bins that a turn of F by at most kBinTurn can select (the file comment).
-      if (std::acos(std::clamp(bin.direction.dot(g_F), -1.0, 1.0)) > nearest + 2.0 * kBinTurn) {
-        continue;
-      }
-      for (const geometry::Sphere& sphere : bin.spheres) {
-        const Eigen::Vector3d x = X_WF * sphere.center;
-        if (env.field) {
-          env_free = std::min(env_free, field_->freeRadius(x, sphere.radius + epsilon_ + bound));
-        }
-        for (int link : env.other_links) {
-          const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
-          const double lower =
-              (x - centre).norm() - model_->boundRadius(link) - sphere.radius - epsilon_self_;
-          if (lower >= env_free) continue;
-          const RobotCollisionModel::LinkSpheres& link_spheres = model_->linkSpheres(link);
-          for (int t = link_spheres.first; t < link_spheres.first + link_spheres.count; ++t) {
-            env_free = std::min(env_free, (x - kin.points.p_WQ.col(t)).norm() -
-                                              model_->radius(t) - sphere.radius - epsilon_self_);
-          }
-        }
-      }
-    }
-    if (!(env_free > 0.0)) return false;
-    for (Eigen::Index j = 0; j < weights.size(); ++j) {
-      weights[j] = std::max({weights[j], 2.0 * env.centre_reach[j] / env_free,
-                             2.0 * env.other_reach[j] / env_free, env.rotation[j] / kBinTurn});
-    }
-  }
   weights *= 1.0 + 1e-9;  // a move onto the boundary does not cross it by round-off
   return true;
 }
@@ -522,21 +362,6 @@ double CableCost::clearance(const Eigen::Ref<const Eigen::VectorXd>& q) const {
                    }
                  }
                });
-  for (const Envelope& env : envelopes_) {
-    const cable::CableEnvelope& E = *cables_->envelopes[static_cast<std::size_t>(env.index)];
-    const Eigen::Isometry3d& X_WF = kin.ws.X_WL(env.frame);
-    for (const geometry::Sphere& sphere : E.spheresFor(gravityIn(X_WF.linear()))) {
-      const Eigen::Vector3d x = X_WF * sphere.center;
-      if (env.field) clearance = std::min(clearance, field_->distance(x) - bound - sphere.radius);
-      for (int link : env.other_links) {
-        const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
-        for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
-          clearance = std::min(clearance, (x - kin.points.p_WQ.col(t)).norm() -
-                                              model_->radius(t) - sphere.radius);
-        }
-      }
-    }
-  }
   return clearance;
 }
 

@@ -607,7 +607,8 @@ std::vector<CheckedCable> checkedCables(const robot::RobotModel& model, const Ce
 
 // The balls (world frame) that contain `checked`'s hose at the configuration whose kinematics
 // `ws` holds: a curve branch's tube (see "The cable tube" in the header; `branch` 0-based) or
-// the envelope spheres of the gravity bin seen from its frame link.
+// the envelope spheres of the bin of its last input's sector and of gravity seen from its frame
+// link.
 void cableBalls(const CheckedCable& checked, int branch, const robot::KinematicsWorkspace& ws,
                 const Eigen::VectorXd& q, cable::MlpWorkspace& mlp,
                 std::vector<geometry::Sphere>& balls) {
@@ -615,7 +616,8 @@ void cableBalls(const CheckedCable& checked, int branch, const robot::Kinematics
   const Eigen::Isometry3d& X_WF = ws.X_WL(checked.cable->frame_link);
   if (checked.envelope != nullptr) {
     const Eigen::Vector3d gravity_F = X_WF.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
-    for (const geometry::Sphere& sphere : checked.envelope->spheresFor(gravity_F)) {
+    const double q6 = q[checked.cable->inputs.back()];
+    for (const geometry::Sphere& sphere : checked.envelope->spheresFor(gravity_F, q6)) {
       balls.push_back({X_WF * sphere.center, sphere.radius});
     }
     return;
@@ -716,7 +718,40 @@ CableGap nearestToCable(const CheckedCable& checked, const std::vector<geometry:
 // certificate (its violation, if earlier than the search's contact `search_contact_t`). Every
 // configuration is checked (the hose changes shape with the network, no motion bound is used);
 // the pass ends at the first contact (the minimum is then 0) or when stopped.
-void certifyCables(const robot::RobotModel& model, const std::vector<CheckedCable>& cables,
+// Frames (of 20 ms) a simulated loop may take to rest: from a nearby configuration's shapes it
+// rests in a few; a jammed start (left out) would run to the cap.
+constexpr int kLoopFrames = 400;
+
+// The balls (world frame) of the tool loop `checked`'s rest shapes at the configuration in `ws`
+// (q its joints): every particle of every start's shape (jammed starts left out) as a ball of
+// the hose radius plus the envelope's margin. `followed` holds each start's shape (in the frame
+// link) of the previous configuration when not empty, to start from, and gets this one's.
+void simulatedLoopBalls(const robot::RobotModel& model, const robot::RobotSpheres& spheres,
+                        const CheckedCable& checked, const robot::KinematicsWorkspace& ws,
+                        const Eigen::VectorXd& q, std::vector<Eigen::Matrix3Xd>& followed,
+                        std::vector<geometry::Sphere>& balls) {
+  balls.clear();
+  const robot::Cable& c = *checked.cable;
+  const cable::CableEnvelope& e = *checked.envelope;
+  const int index = static_cast<int>(&c - model.cables().data());
+  const Eigen::Isometry3d& X_WF = ws.X_WL(c.frame_link);
+  const Eigen::Vector3d gravity_F = X_WF.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
+  cable::XpbdSettings settings;
+  if (e.figures.particles >= 2) settings.particles = e.figures.particles;
+  settings.max_frames = kLoopFrames;
+  const int starts = std::clamp(e.figures.starts, 1, 3);
+  const bool follow = static_cast<int>(followed.size()) == starts;
+  followed = cable::envelopeRestShapes(model, spheres, index, {q[c.inputs.back()]}, {gravity_F},
+                                       settings, starts, 1, nullptr,
+                                       follow ? &followed : nullptr);
+  const double radius = e.radius_m + e.figures.margin_m;
+  for (const Eigen::Matrix3Xd& shape : followed) {
+    for (Eigen::Index k = 0; k < shape.cols(); ++k) balls.push_back({X_WF * shape.col(k), radius});
+  }
+}
+
+void certifyCables(const robot::RobotModel& model, const robot::RobotSpheres& spheres,
+                   const std::vector<CheckedCable>& cables,
                    const std::vector<const geometry::MeshBvh*>& obstacles,
                    const DenseConfigurations& dense, const CertifyOptions& options,
                    double search_contact_t, Certificate& out) {
@@ -725,20 +760,37 @@ void certifyCables(const robot::RobotModel& model, const std::vector<CheckedCabl
   robot::KinematicsWorkspace ws(model);
   cable::MlpWorkspace mlp;
   std::vector<geometry::Sphere> balls;
+  // Per cable: the loop's shapes at the last simulated configuration, followed while the bin
+  // keeps touching at consecutive configurations.
+  std::vector<std::vector<Eigen::Matrix3Xd>> followed(cables.size());
+  std::vector<std::size_t> simulated_at(cables.size(), dense.size());
   unsigned steps = 0;
   auto stop = [&] { return (++steps & 15u) == 0 && stopRequested(options, out); };
   for (std::size_t k = 0; k < dense.size(); ++k) {
     if (stopRequested(options, out)) return;
     robot::forwardKinematics(model, ws, dense.q[k]);
-    for (const CheckedCable& checked : cables) {
+    for (std::size_t i = 0; i < cables.size(); ++i) {
+      const CheckedCable& checked = cables[i];
       for (int branch = 0; branch < checked.branches(); ++branch) {
         cableBalls(checked, branch, ws, dense.q[k], mlp, balls);
         const MeshClearance& running = checked.model != nullptr ? out.cable : out.envelope;
         const double bound =
             std::max(std::min(running.distance_m, options.report_limit_m), kContact_m);
-        const CableGap gap =
+        CableGap gap =
             nearestToCable(checked, balls, ws, obstacles, bound, out.exact_queries, stop);
         if (out.ended != Certificate::Ended::kComplete) return;
+        if (checked.envelope != nullptr && gap.other != nullptr && gap.distance_m <= 0.0) {
+          // The bin touches: the loop's own rest shapes here decide, followed from the previous
+          // configuration's when that was simulated too.
+          if (simulated_at[i] + 1 != k) followed[i].clear();
+          simulatedLoopBalls(model, spheres, checked, ws, dense.q[k], followed[i], balls);
+          simulated_at[i] = k;
+          ++out.loop_simulations;
+          gap = nearestToCable(checked, balls, ws, obstacles, options.report_limit_m,
+                               out.exact_queries, stop);
+          if (out.ended != Certificate::Ended::kComplete) return;
+          if (gap.other == nullptr) continue;
+        }
         if (gap.other == nullptr) continue;
         const int shown = checked.model != nullptr ? branch + 1 : 0;
         MeshClearance& category = checked.model != nullptr ? out.cable : out.envelope;
@@ -803,7 +855,8 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
     search.add({q.body, q.other, q.obstacle, category});
   }
   search.run();
-  certifyCables(model, cables, pairs.obstacles, dense, options, search.firstContactTime(), out);
+  certifyCables(model, robot.spheres(), cables, pairs.obstacles, dense, options,
+                search.firstContactTime(), out);
   checkLimits(model, samples, options, out);
   return out;
 }

@@ -134,8 +134,9 @@ StageStatus attemptsOutcome(AttemptsStage attempts, const PlanOptions& options,
           internal::clearanceWarning(result.certificate, options.clearance_m));
     }
     if (!result.certificate.cable_contact.empty()) {
-      result.warnings.push_back("cable contact (reported, not enforced: docs/cable.md): " +
-                                result.certificate.cable_contact);
+      result.warnings.push_back(
+          "cable contact (reported, not enforced: \"cable_contact_fails\": false): " +
+          result.certificate.cable_contact);
     }
     return {};
   }

@@ -379,7 +379,7 @@
       <input joint="robot1_joint_5"/>
       <input joint="robot1_joint_6"/>
     </cable>
-    <cable name="robot1_tool_loop" group="robot1" model="envelope" frame="robot1_link_5" rest_length="0.62" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
+    <cable name="robot1_tool_loop" group="robot1" model="envelope" frame="robot1_link_5" rest_length="0.8" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
       <attach link="robot1_link_5" xyz="0.06 0.35 0"/>
       <attach link="robot1_link_6" xyz="0.09 0 0.21"/>
       <input joint="robot1_joint_5"/>
@@ -394,7 +394,7 @@
       <input joint="robot2_joint_5"/>
       <input joint="robot2_joint_6"/>
     </cable>
-    <cable name="robot2_tool_loop" group="robot2" model="envelope" frame="robot2_link_5" rest_length="0.62" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
+    <cable name="robot2_tool_loop" group="robot2" model="envelope" frame="robot2_link_5" rest_length="0.8" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
       <attach link="robot2_link_5" xyz="0.06 0.35 0"/>
       <attach link="robot2_link_6" xyz="0.09 0 0.21"/>
       <input joint="robot2_joint_5"/>

@@ -225,9 +225,14 @@ WRIST_BRACKET = "0.06 0.35 0"    # on link_5, on the joint-5 axis line
 TOOL_INLET = "0.09 0 0.21"       # on link_6
 FOREARM_RUN_LENGTH = 0.58
 # ROBOT.md gives the loop 0.45 m, but the bracket and the inlet are 0.24-0.59 m apart as joint 6
-# turns (0.45 m at q6 = 0, more for q6 in (0, pi)): a 0.45 m hose could not reach. Ours is the
-# largest distance plus 5 %, so the loop hangs slack at every q6 (docs/cable.md).
-TOOL_LOOP_LENGTH = 0.62
+# turns (0.45 m at q6 = 0, more for q6 in (0, pi)): a 0.45 m hose could not reach. Near
+# q6 = pi / 2 the straight line between them crosses the wrist, so the hose has to go round it:
+# at 0.62 m (the largest distance plus 5 %) every rest shape at q6 = 75 and 105 degrees came out
+# stretched 6-100 % over the tool (taut), 20 % of the loop's shapes in all. At 0.80 m none of
+# robot1's samples is taut from every start and 7 of robot2's (its nail gun is bulkier) are; a
+# 0.90 m loop for robot2 left 2, but hung onto the table while nailing (docs/cable.md, "The
+# wrist-to-tool loop").
+TOOL_LOOP_LENGTH = 0.80
 
 ARM_JOINTS = [  # name suffix, axis, origin xyz, lower, upper, velocity, acceleration
     ("1", "0 0 1", "0 0 0", -2.96706, 2.96706, 2.618, 3.0),

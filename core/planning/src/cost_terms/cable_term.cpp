@@ -3,9 +3,8 @@
 // arms' spheres, at every support state and interpolated point; off without cable models or with
 // GpmpOptions::cable false. Its margin grows from a close start or goal as the obstacle term's
 // (from the cable's own clearance there), the sphere margin never above it.
-// The tool loops' envelopes are certified and reported but not optimized: measured on the
-// post-and-lintel build, their rows (against the field, or only the other arm) pushed robot2's
-// wrist into its own link_6 at 'to nail L1', a fold the spheres do not see (docs/cable.md).
+// The tool loops' envelopes are certified and reported but not optimized (CableCost reads the
+// curves only; docs/cable.md, "The cable factor").
 #include "cast/cable/cable_models.hpp"
 #include "cast/costs/cable_cost.hpp"
 #include "cast/planning/cost_terms.hpp"
@@ -23,8 +22,7 @@ std::unique_ptr<CostTermFactors> buildCableTerm(const CostTermSetup& setup) {
                    [](const auto& model) { return model != nullptr; })) {
     return nullptr;
   }
-  auto curves = std::make_shared<cable::CableModels>(*problem.cables);
-  std::fill(curves->envelopes.begin(), curves->envelopes.end(), nullptr);
+  const std::shared_ptr<const cable::CableModels>& curves = problem.cables;
   const costs::CableCost full(problem.robot, problem.field, curves,
                               options.epsilon_obstacle_m, options.epsilon_self_m);
   if (full.dim() == 0) return nullptr;

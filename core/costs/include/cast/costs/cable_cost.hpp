@@ -31,18 +31,9 @@
 // sphere by its link's motion bound; with free the smallest slack of any point (field free
 // radius, sphere gaps), half of it for each side: w_j = 2 a_j / free.
 //
-// Envelopes (robot::Cable::Model::kEnvelope, cable::CableModels::envelopes): each sphere
-// (c_F, r) of the bin that CableEnvelope::spheresFor picks for gravity seen from the frame link F,
-// g_F = R_WF^T (0, 0, -1), placed at x = X_WF c_F, is one row with the curve points' hinges:
-// max(0, r + epsilon - d(x)) when F moves and max(0, r_t + r + epsilon_self - |x - c_t|) against
-// the other arms' spheres t (r already holds the hose radius and the envelope's margin). Rows
-// per envelope: its largest bin's sphere count (a smaller bin leaves the rest 0), after the
-// curves' rows. dx/dq = J_F(c_F), F's point Jacobian; the bin is piecewise constant in q and
-// has no derivative. Zero region: the centres move by at most F's motion bound at the spheres'
-// largest |c_F|; the weights also keep F's rotation below kBinTurn (w_j >= 1 / kBinTurn for a
-// revolute joint turning F), so g_F turns by at most kBinTurn, and any bin chosen in the region
-// has its direction within theta + 2 kBinTurn of g_F (theta: the angle to the nearest bin's);
-// the slack is taken over the spheres of all those bins.
+// Envelopes (robot::Cable::Model::kEnvelope, cable::CableModels::envelopes) get no rows: the
+// tool loops are certified and reported (certification.hpp), not optimized (docs/cable.md,
+// "The cable factor"); CableCost reads only the learned curves of `cables`.
 //
 // Thread-safety: immutable; evaluation uses the evaluating thread's CostWorkspace (its cable
 // scratch, CostWorkspace::cable; made with the workspace by workspaceFactory(model, cables)).
@@ -88,15 +79,11 @@ class CableCost final : public ConfigurationCost {
   /// factor"): 5.3 cm of arc apart on the 0.58 m forearm run, closer than the 0.04 m housing's
   /// diameter, so the points' balls overlap along the curve and the margins cover the rest.
   static constexpr int kSamples = 10;
-  /// The largest turn (rad) of an envelope's frame link within a zero region (see above).
-  static constexpr double kBinTurn = 0.15;
 
-  /// `cables` in RobotModel::cables() order (nullptr entries have no curve or envelope); `epsilon`
-  /// the field
-  /// margin, `epsilon_self` the margin to the other arms' spheres.
+  /// `cables` in RobotModel::cables() order (nullptr entries have no learned curve); `epsilon`
+  /// the field margin, `epsilon_self` the margin to the other arms' spheres.
   /// @throws std::invalid_argument for null arguments, a model that does not fit its cable
-  ///   (input count), cables of another robot (count), samples < 1, a negative margin or an
-  ///   envelope on another link than its cable's frame link.
+  ///   (input count), cables of another robot (count), samples < 1 or a negative margin.
   CableCost(std::shared_ptr<const RobotCollisionModel> model,
             std::shared_ptr<const geometry::DistanceField> field,
             std::shared_ptr<const cable::CableModels> cables, double epsilon, double epsilon_self,
@@ -133,24 +120,10 @@ class CableCost final : public ConfigurationCost {
     Eigen::VectorXd network_reach;  // per joint: Lambda L scale_j (the largest over branches)
     Eigen::VectorXd other_reach;    // per joint: the largest motion term of the other links
   };
-  struct Envelope {
-    int index = -1;  // in RobotModel::cables()
-    int frame = -1;  // the frame link F
-    bool field = false;
-    int rows = 0;                  // the largest bin's sphere count
-    std::vector<int> other_links;  // the other arms' links checked against it
-    Eigen::VectorXd centre_reach;  // per joint: F's motion bound at the largest |c_F|
-    Eigen::VectorXd rotation;      // per joint: 1 for a revolute joint that turns F
-    Eigen::VectorXd other_reach;   // per joint: the largest motion term of the other links
-  };
   // The links of other arms than `group`'s that a cable is checked against (see the file
   // comment); `field` whether it meets the field.
   std::vector<int> otherLinks(const std::string& group, const std::string& cable,
                               bool field) const;
-  // Evaluates the envelopes' rows from `row` on (Jacobian where J is set).
-  void evaluateEnvelopes(const CostWorkspace::Kinematics& kin, CableScratch& scratch,
-                         Eigen::Ref<Eigen::VectorXd> e, graph::BlockRef* J,
-                         Eigen::Index row) const;
   // Calls visit(curve, cable, per-cable scratch, branch, k, x, v, R_WF) for every sample point k
   // of every branch, in row order, at the kinematics in `kin`; x the point in the world,
   // v = sum_j w_j rho_j in F; the scratch holds the branch's rho (no Jacobians) during the visit.
@@ -166,7 +139,6 @@ class CableCost final : public ConfigurationCost {
   int samples_;
   int rows_ = 0;
   std::vector<Curve> curves_;
-  std::vector<Envelope> envelopes_;
   Eigen::VectorXd s_;  // the samples' arc fractions
 };
 

@@ -15,13 +15,21 @@
 //  - cable clearance: at every dense configuration, every branch of each learned cable
 //    (robot::Cable::Model::kCurve with a model in CertifyScene::cables) as a tube of radius the
 //    hose radius plus its model's validated test_p99_m, and every enveloped cable (with an
-//    envelope in CertifyScene::cables) as the spheres of its gravity bin
-//    (cable::CableEnvelope::spheresFor, gravity (0, 0, -1) seen from its frame link), against
+//    envelope in CertifyScene::cables) as the spheres of its bin (cable::CableEnvelope::
+//    spheresFor: the sector of its last input joint and gravity (0, 0, -1) seen from its frame
+//    link), against
 //    the scene, the floor (both only when the cable's arm moves) and the links and carried
 //    objects of the other arms and the gantry links of both (the bridges, carts and bases),
 //    when the cable or that link moves; never against its own arm's links turned by its
 //    revolute joints (the brackets hold the hose off them). The tube is covered by balls along
-//    the curve (see "The cable tube" below);
+//    the curve (see "The cable tube" below). The tool loops: where a bin touches, the bin is
+//    not the last word: the loop is relaxed at that configuration (cable::envelopeRestShapes,
+//    from the starts the envelope was built from, among the robot's spheres at and below its
+//    frame link, carried objects included), and each rest shape's particles, as balls of the
+//    hose radius plus the envelope's margin (which covers the shapes between configurations as
+//    between the envelope's samples; more than half the particle spacing), are checked instead;
+//    a contact of those fails. The bins are a superset of the sampled rest shapes and the
+//    simulation is the shapes themselves, so this only removes the bins' looseness;
 //  - limits: every sample's positions, velocities and accelerations within the robot's limits.
 // Names in `allow_contact` (scene objects or carried objects the motion is meant to touch, such
 // as the member a nail gun drives into) are left out of every check. Reports the minimum
@@ -80,8 +88,7 @@ struct CertifyOptions {
   double limit_tolerance = 1e-6;  ///< relative slack on velocity and acceleration limits
   /// Whether a cable contact (a learned curve's tube or a tool loop's envelope) fails the
   /// certificate; when false it is reported (Certificate::cable, ::envelope, ::cable_contact)
-  /// and the plan keeps it as a warning. The planner's default is false (PlanOptions;
-  /// docs/cable.md, "What the certificate enforces").
+  /// and the plan keeps it as a warning (the plan option "cable_contact_fails": false).
   bool cable_contact_fails = true;
   /// The search stops at the deadline or once the cancel flag is set (checked every few
   /// distances, well within 50 ms): the certificate then does not pass (Certificate::ended).
@@ -107,8 +114,12 @@ struct Certificate {
   /// The learned cable curves (a tube per branch): `link` names the cable, `branch` its branch.
   /// A contact fails the certificate. Infinite with empty names when no cable is checked.
   MeshClearance cable;
-  /// The enveloped cables (the tool loops' gravity-binned spheres), as `cable`.
+  /// The enveloped cables (the tool loops' binned spheres), as `cable`. Where a loop's bin
+  /// touches, the loop is simulated at that configuration (see "The tool loops" above) and its
+  /// rest shapes, inflated by the envelope's margin, stand for the bin.
   MeshClearance envelope;
+  /// Configurations at which a tool loop was simulated because its bin touched.
+  int loop_simulations = 0;
   /// The first cable contact when CertifyOptions::cable_contact_fails is false ("t = 6.1 s:
   /// robot1_tool_loop touches 'column_left'"); empty without one.
   std::string cable_contact;

@@ -64,11 +64,6 @@ struct PlanOptions {
     // Certification is the judge of a trajectory: the optimizer stops once it improves slowly.
     gpmp.optimizer.termination = Termination::afterIterations(30);
     gpmp.optimizer.relative_decrease = 1e-4;
-    // A cable contact is a warning by default: the tool loops' envelopes (the union over a turn
-    // of joint 6 and a cone of gravity) meet what the tool works on at every maneuver of the
-    // example, and the scripted moves near the work bring the hoses' tubes (radius + p99) onto
-    // the table (docs/cable.md, "What the certificate enforces").
-    certify.cable_contact_fails = false;
   }
   GpmpOptions gpmp;
   RrtOptions rrt;

@@ -3,9 +3,9 @@
 // self-collision pairs, the envelopes of its enveloped cables and the mesh certifier. The
 // envelopes are read from the robot's folder, <dir>/<cable name>.envelope
 // (cable/cable_envelope.hpp; `cast cable envelope` writes them). They are not joined to their
-// link's spheres: an envelope's spheres depend on the direction of gravity seen from its link
-// (CableEnvelope::spheresFor), so they travel with the cable models (cable::CableModels) to the
-// cable cost, which places the bin of each configuration.
+// link's spheres: an envelope's spheres depend on joint 6 and on the direction of gravity seen
+// from its link (CableEnvelope::spheresFor), so they travel with the cable models
+// (cable::CableModels) to the certificate, which places the bin of each configuration.
 
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/cable/cable_envelope.hpp"
