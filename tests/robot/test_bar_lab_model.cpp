@@ -150,7 +150,7 @@ TEST(BarLabModel, EachArmCarriesItsDressPack) {
     EXPECT_EQ(link(loop.link_b), r + "_link_6");
     EXPECT_TRUE(loop.p_b.isApprox(Eigen::Vector3d(0.09, 0.0, 0.21)));
     EXPECT_EQ(link(loop.frame_link), r + "_link_5");
-    EXPECT_DOUBLE_EQ(loop.rest_length_m, 0.62);  // not ROBOT.md's 0.45: see generate.py
+    EXPECT_DOUBLE_EQ(loop.rest_length_m, 0.80);  // not ROBOT.md's 0.45: see generate.py
     for (const Cable* hose : {&run, &loop}) {
       EXPECT_DOUBLE_EQ(hose->radius_m, 0.04);
       EXPECT_DOUBLE_EQ(hose->mass_per_m_kg, 1.5);

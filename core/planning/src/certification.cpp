@@ -927,8 +927,15 @@ std::vector<ConfigurationClearance> MeshCertifier::clearances(
         const double bound = std::min(at.cable.distance_m, report_limit_m);
         if (!(bound > 0.0)) break;
         cableBalls(checked, branch, ws, configurations[k], mlp, balls);
-        const CableGap gap =
+        CableGap gap =
             nearestToCable(checked, balls, ws, pairs.obstacles, bound, exact, [] { return false; });
+        if (checked.envelope != nullptr && gap.other != nullptr && gap.distance_m <= 0.0) {
+          // As the certificate: where the bin touches, the loop simulated there decides.
+          std::vector<Eigen::Matrix3Xd> fresh;
+          simulatedLoopBalls(model, robot.spheres(), checked, ws, configurations[k], fresh, balls);
+          gap = nearestToCable(checked, balls, ws, pairs.obstacles, bound, exact,
+                               [] { return false; });
+        }
         if (gap.other == nullptr) continue;
         at.cable = {gap.distance_m, checked.cable->name,
                     *gap.other,     checked.model != nullptr ? branch + 1 : 0,
