@@ -64,7 +64,7 @@ class Server {
 struct Timeline {
   double start_s = 0.0;  // execution time of its first point
   std::vector<double> t;
-  std::vector<Eigen::VectorXd> q;
+  std::vector<Eigen::VectorXd> q, qd;
 };
 
 Timeline timelineOf(const json& remainder) {
@@ -76,6 +76,9 @@ Timeline timelineOf(const json& remainder) {
     const auto values = point.at("joint_values").get<std::vector<double>>();
     out.q.push_back(
         Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size())));
+    const auto velocities = point.at("velocities").get<std::vector<double>>();
+    out.qd.push_back(Eigen::Map<const Eigen::VectorXd>(
+        velocities.data(), static_cast<Eigen::Index>(velocities.size())));
   }
   if (out.t.empty()) throw std::runtime_error("the server offered a remainder without points");
   return out;
@@ -94,10 +97,15 @@ class HttpLink final : public planning::ExecutionLink {
     const double local = t - offered_.start_s;
     if (local <= offered_.t.front()) return offered_.q.front();
     if (local >= offered_.t.back()) return offered_.q.back();
-    const auto next = std::upper_bound(offered_.t.begin(), offered_.t.end(), local);
-    const auto b = static_cast<std::size_t>(next - offered_.t.begin());
-    const double w = (local - offered_.t[b - 1]) / (offered_.t[b] - offered_.t[b - 1]);
-    return (1.0 - w) * offered_.q[b - 1] + w * offered_.q[b];
+    return between(offered_.q, local);
+  }
+  Eigen::VectorXd velocityAt(double t) const override {
+    const double local = t - offered_.start_s;
+    if (local < offered_.t.front() || local > offered_.t.back()) {
+      return Eigen::VectorXd::Zero(offered_.qd.front().size());
+    }
+    if (local == offered_.t.back()) return offered_.qd.back();
+    return between(offered_.qd, local);
   }
   double endTime() const override { return offered_.start_s + offered_.t.back(); }
 
@@ -139,6 +147,15 @@ class HttpLink final : public planning::ExecutionLink {
   }
 
  private:
+  // Linear between the two points around local time `local` (inside the timeline).
+  Eigen::VectorXd between(const std::vector<Eigen::VectorXd>& values, double local) const {
+    const auto next = std::upper_bound(offered_.t.begin(), offered_.t.end(), local);
+    const auto b = static_cast<std::size_t>(next - offered_.t.begin());
+    if (b == 0) return values.front();
+    const double w = (local - offered_.t[b - 1]) / (offered_.t[b] - offered_.t[b - 1]);
+    return (1.0 - w) * values[b - 1] + w * values[b];
+  }
+
   Server& server_;
   std::string path_;
   Timeline offered_;
@@ -189,11 +206,16 @@ json summaryJson(const ExecutedManeuver& m, const Target& target, const std::str
           {"update_median_ms", e.update_median_ms},
           {"update_p99_ms", e.update_p99_ms},
           {"round_trip_median_ms", m.round_trip_median_ms.value_or(0.0)},
-          {"deviation_before", e.deviation_before},
-          {"deviation_after", e.deviation_after},
+          {"deviation_mean", e.deviation_mean},
+          {"deviation_max", e.deviation_max},
+          {"start_gap_median", e.start_gap_median},
+          {"start_gap_max", e.start_gap_max},
+          {"velocity_jump_max", e.velocity_jump_max},
           {"remainders_offered", e.replanned},
           {"remainders_refused", e.refused},
           {"measurements_flagged", e.flagged},
+          {"measurements_dropped", e.dropped},
+          {"bumps", e.bumps},
           {"executed_obstacle_m", e.executed_obstacle_m},
           {"planned_s", e.planned_s},
           {"executed_s", e.executed_s}};
@@ -202,7 +224,9 @@ json summaryJson(const ExecutedManeuver& m, const Target& target, const std::str
 }  // namespace
 
 int runExecute(std::span<const std::string> args) {
-  const Arguments arguments(args, {"url", "token", "robot", "assembly", "rate", "seed", "format"});
+  std::vector<std::string> allowed = {"url", "token", "robot", "assembly", "rate", "format"};
+  allowed.insert(allowed.end(), cellOptionNames().begin(), cellOptionNames().end());
+  const Arguments arguments(args, allowed);
   const std::optional<std::string> url = arguments.value("url");
   if (!url) throw UsageError("execute: expected --url http://HOST:PORT of a cast-server");
   const double rate_hz = parseRate(arguments.value("rate").value_or("10"), "--rate");
@@ -210,14 +234,7 @@ int runExecute(std::span<const std::string> args) {
   if (format != "json" && format != "table") {
     throw UsageError("--format: expected 'json' or 'table', got '" + format + "'");
   }
-  planning::CellOptions cell;
-  if (const std::optional<std::string> seed = arguments.value("seed")) {
-    char* end = nullptr;
-    cell.seed = std::strtoull(seed->c_str(), &end, 10);
-    if (end == seed->c_str() || *end != '\0') {
-      throw UsageError("--seed: expected a non-negative integer, got '" + *seed + "'");
-    }
-  }
+  const planning::CellOptions cell = cellArguments(arguments);
   const char* env_token = std::getenv("CAST_TOKEN");
   Server server(*url, arguments.value("token").value_or(env_token != nullptr ? env_token : ""));
   const std::vector<Target> plans = targets(server, arguments);

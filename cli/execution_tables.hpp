@@ -1,7 +1,8 @@
 #pragma once
-// The tables of executed maneuvers that `cast assemble --execute` (in this process) and
-// `cast execute` (over HTTP) print: the tracking table per maneuver and the seed paper's Table III
-// third column (update time per member), in Markdown.
+// What `cast assemble --execute` (in this process) and `cast execute` (over HTTP) share: the
+// simulated cell's options from the command line, and the tables of executed maneuvers they
+// print (the tracking table per maneuver and the seed paper's Table III third column, update time
+// per member), in Markdown.
 
 #include "cast/planning/execution.hpp"
 
@@ -11,6 +12,17 @@
 #include <vector>
 
 namespace cast::cli {
+
+class Arguments;
+
+/// The options the simulated cell takes on the command line (without dashes): seed,
+/// following-error, bumps, bump, drop.
+const std::vector<std::string>& cellOptionNames();
+
+/// The simulated cell of --seed N, --following-error S (0-0.08, default 0.02 s: 2 cm at 1 m/s),
+/// --bumps PER_S (default 0.1), --bump M (default 0.03), --drop FRACTION (0 to below 1,
+/// default 0.02); the rest as CellOptions' defaults. @throws UsageError naming the option.
+planning::CellOptions cellArguments(const Arguments& arguments);
 
 struct ExecutedManeuver {
   std::size_t number = 0;  ///< 1-based, over the assembly's maneuvers

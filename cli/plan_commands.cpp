@@ -265,7 +265,9 @@ int runPlan(std::span<const std::string> args) {
 }
 
 int runAssemble(std::span<const std::string> args) {
-  const Arguments arguments(args, {"format", "out", "plots", "execute"});
+  std::vector<std::string> allowed = {"format", "out", "plots", "execute"};
+  allowed.insert(allowed.end(), cellOptionNames().begin(), cellOptionNames().end());
+  const Arguments arguments(args, allowed);
   if (arguments.positionals().size() != 1) {
     throw UsageError("assemble: expected one ASSEMBLY.json");
   }
@@ -289,6 +291,7 @@ int runAssemble(std::span<const std::string> args) {
   if (const std::optional<std::string> rate = arguments.value("execute")) {
     execute_hz = parseRate(*rate, "--execute");
   }
+  const planning::CellOptions cell = cellArguments(arguments);
   std::vector<ExecutedManeuver> executed;
   auto workspace = buildWorkspace(model, std::move(scene), file);
   checkCableOption(task.options.require_cable, workspace->cables(), *model, file);
@@ -315,7 +318,7 @@ int runAssemble(std::span<const std::string> args) {
         }
         if (execute_hz == 0.0) return;
         executed.push_back({index + 1, task.steps[m.step].name, m.name,
-                            planning::simulateExecution(motion, m.plan, task.options, execute_hz),
+                            planning::simulateExecution(motion, m.plan, task.options, execute_hz, cell),
                             std::nullopt});
       });
   if (const std::optional<std::string> out = arguments.value("out")) {

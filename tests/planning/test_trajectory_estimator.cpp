@@ -17,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 
 namespace cast::planning {
@@ -442,6 +443,54 @@ TEST(MotionExecution, ARefusedBatchChangesNothingAndAnAcceptedOneReplans) {
   const Eigen::VectorXd now = execution.plannedAt(t);
   EXPECT_NEAR(now[0], planned_then[0] - 0.01, 2e-3);
   EXPECT_THROW(execution.apply({at(t, 0.0)}), MeasurementRefused);  // not after the last
+}
+
+TEST(MotionExecution, ALaggingBumpedRobotIsPlacedWhereItIsAndTheRemainderStartsThere) {
+  // The robot 0.15 s behind its command (a servo's lag along the path) and robot1's Y carriage
+  // 2 cm off (a bump across it), every joint measured at sigma 5e-4: the measurement is placed at
+  // the GP time where the robot is, not where the command is, and the remainder starts at it
+  // (within 3 sigma) in the direction the robot moves there.
+  const Planned& p = planned();
+  const TimedTrajectory first =
+      timeParameterize(p.problem.robot->robot(), p.result.states, p.result.dt, {});
+  MotionExecution execution(p.problem, p.options, p.result.states, {}, first);
+  const double t = 0.4 * first.duration_s;
+  const double lag = 0.15;
+  auto sampleAt = [&](double time) {  // GP time and velocity of the plan at execution time
+    auto next = std::upper_bound(first.samples.begin(), first.samples.end(), time,
+                                 [](double v, const TimedSample& s) { return v < s.t; });
+    const TimedSample& a = *(next - 1);
+    const double w = (time - a.t) / (next->t - a.t);
+    return std::make_pair((1.0 - w) * a.s + w * next->s, Eigen::VectorXd((1.0 - w) * a.qd +
+                                                                          w * next->qd));
+  };
+  ExecutionMeasurement m;
+  m.t = t;
+  for (int j = 0; j < 18; ++j) m.joints.push_back(j);
+  m.q = execution.plannedAt(t - lag);
+  m.q[1] += 0.02;
+  m.sigma_q = Eigen::VectorXd::Constant(18, 5e-4);
+  const ExecutionUpdate update = execution.apply({m});
+  ASSERT_TRUE(update.replanned) << update.refused;
+  const auto [robot_s, robot_qd] = sampleAt(t - lag);
+  const double command_s = sampleAt(t).first;
+  EXPECT_LT(update.s_now, command_s - 0.5 * (command_s - robot_s));
+  EXPECT_NEAR(update.s_now, robot_s, 0.2 * (command_s - robot_s));
+  const Eigen::VectorXd start = execution.plannedAt(t);
+  for (int j = 0; j < 18; ++j) EXPECT_NEAR(start[j], m.q[j], 1.5e-3) << j;
+  const Eigen::VectorXd velocity = execution.velocityAt(t);
+  // The robot's velocity where it is sets the start's direction; the re-timing may start slower
+  // (here by a third: the rest of the path, bent back from the bump, allows less), never faster.
+  EXPECT_GT(velocity.dot(robot_qd), 0.6 * robot_qd.squaredNorm());
+  EXPECT_LE(velocity.norm(), robot_qd.norm() * (1.0 + 1e-6));
+  // The next measurement, the robot still lagging, is not placed before this one.
+  ExecutionMeasurement later = m;
+  later.t = t + 0.1;
+  later.q = execution.plannedAt(t + 0.1 - lag);
+  const ExecutionUpdate next = execution.apply({later});
+  EXPECT_GT(next.s_now, update.s_now);
+  const Eigen::VectorXd again = execution.plannedAt(later.t);
+  for (int j = 0; j < 18; ++j) EXPECT_NEAR(again[j], later.q[j], 1.5e-3) << j;
 }
 
 }  // namespace

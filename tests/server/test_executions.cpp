@@ -4,10 +4,16 @@
 // follows in the background; after a restart the execution resumes from its stored plan and
 // measurements with the same estimate; DELETE ends it, and its event stream says so.
 
+#include "cast/planning/simulated_cell.hpp"
+#include "cast/robot/builtin_robots.hpp"
 #include "scene_fixtures.hpp"
 #include "support/command.hpp"
 
+#include <Eigen/Core>
+
 #include <chrono>
+#include <fstream>
+#include <iostream>
 #include <cmath>
 #include <thread>
 
@@ -90,10 +96,9 @@ TEST(Executions, MeasurementsReplanTheRestAndAnExecutionSurvivesARestart) {
     EXPECT_EQ(update.at("deviation").at("joint"), "robot1_joint_1");
     EXPECT_GT(update.at("clearance_m").at("obstacle").get<double>(), 0.0);
     EXPECT_GT(update.at("update_ms").get<double>(), 0.0);
-    // The rest starts where the estimate is, between the plan and the measurement.
+    // The rest starts where the robot is: within 3 sigma (1.5 mrad) of the measurement.
     const std::vector<double> rest0 = configurationAt(update.at("remainder").at("trajectory"), 0.0);
-    EXPECT_LT(rest0[3], configurationAt(first_remainder.at("trajectory"), t1)[3]);
-    EXPECT_GT(rest0[3], q1[3] - 1e-3);
+    for (std::size_t j = 0; j < q1.size(); ++j) EXPECT_NEAR(rest0[j], q1[j], 1.5e-3) << j;
 
     // Refused, and nothing stored: a time at or before the last one, a measurement far off.
     expectError(
@@ -262,8 +267,11 @@ TEST(Executions, CastExecuteStreamsTheSimulatedCellsMeasurementsToTheServer) {
   ASSERT_EQ(answer.at("maneuvers").size(), 1u);
   const json& m = answer.at("maneuvers").at(0);
   EXPECT_NEAR(m.at("planned_s").get<double>(), plan.at("duration_s").get<double>(), 1e-6);
-  // One report every 1/20 s until the motion ended, each folded in or flagged.
-  const int reports = m.at("updates").get<int>() + m.at("measurements_flagged").get<int>();
+  // One report every 1/20 s until the motion ended, each folded in, flagged or dropped.
+  const int reports = m.at("updates").get<int>() + m.at("measurements_flagged").get<int>() +
+                      m.at("measurements_dropped").get<int>();
+  EXPECT_LE(m.at("start_gap_max").get<double>(), 1.5e-3);  // 3 sigma
+  EXPECT_GE(m.at("bumps").get<int>(), 0);
   EXPECT_NEAR(reports, std::floor(m.at("executed_s").get<double>() * 20.0 + 1e-9), 1.0);
   EXPECT_GE(m.at("executed_s").get<double>(), 0.9 * m.at("planned_s").get<double>());
   EXPECT_GT(m.at("updates").get<int>(), 10);
@@ -285,6 +293,16 @@ TEST(Executions, CastExecuteStreamsTheSimulatedCellsMeasurementsToTheServer) {
   EXPECT_NE(bad_rate.err.find("--rate: expected a rate in Hz within 1-1000, got '0'"),
             std::string::npos)
       << bad_rate.err;
+  const CommandRun bad_lag = castCli("execute --url " + url + " --following-error 0.5 p_x");
+  EXPECT_EQ(bad_lag.status, 2);
+  EXPECT_NE(bad_lag.err.find("--following-error: expected a number from 0.00 to 0.08, got '0.5'"),
+            std::string::npos)
+      << bad_lag.err;
+  const CommandRun bad_drop = castCli("execute --url " + url + " --drop 1 p_x");
+  EXPECT_EQ(bad_drop.status, 2);
+  EXPECT_NE(bad_drop.err.find("--drop: expected a number from 0.00 to below 1.00, got '1'"),
+            std::string::npos)
+      << bad_drop.err;
   const CommandRun unknown = castCli("execute --url " + url + " p_nosuchplan");
   EXPECT_EQ(unknown.status, 1);
   EXPECT_NE(unknown.err.find("404"), std::string::npos) << unknown.err;
@@ -292,6 +310,122 @@ TEST(Executions, CastExecuteStreamsTheSimulatedCellsMeasurementsToTheServer) {
   EXPECT_EQ(away.status, 1);
   EXPECT_NE(away.err.find("cannot reach cast-server"), std::string::npos) << away.err;
   expectHealthy(server);
+}
+
+// The remainders of a cell that lags like a heavy gantry (2 cm behind its command at the
+// example's speed) and is bumped once (robot1's Y carriage 3 cm off at one measurement), every
+// joint sent at 4 Hz with the default sigma (5e-4), each offered remainder followed: every
+// remainder starts within 3 sigma of the measurement it answers, with the velocity the robot
+// had, and the last one at the plan's goal; after a restart the execution replays to the same
+// estimate.
+TEST(Executions, ALaggingBumpedCellIsFollowedFromWhereItIs) {
+  DataDir dir;
+  std::string execution;
+  json estimate;
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    std::ifstream in(std::string(CAST_SOURCE_DIR) + "/examples/post_and_lintel/plan.json");
+    const json request = json::parse(in);
+    const auto planned = postJson(client, "/v1/plans", request);
+    ASSERT_TRUE(planned);
+    ASSERT_EQ(planned->status, 200) << planned->body.substr(0, 400);
+    const json plan = json::parse(planned->body);
+    const auto started =
+        client.Post(("/v1/plans/" + plan.at("id").get<std::string>() + "/executions").c_str());
+    ASSERT_TRUE(started);
+    ASSERT_EQ(started->status, 201) << started->body;
+    json remainder = json::parse(started->body).at("remainder");
+    execution = json::parse(started->body).at("execution");
+
+    const auto model = cast::robot::loadBuiltinRobot("bar_lab");
+    const std::vector<double> goal = plan.at("goal").at("joint_values").get<std::vector<double>>();
+    auto point = [](const json& r, double t, bool velocity) {  // linear between points
+      const json& points = r.at("trajectory").at("data").at("points");
+      const double local = t - r.at("start_s").get<double>();
+      auto time = [](const json& p) {
+        return p.at("time_from_start").at("secs").get<double>() +
+               1e-9 * p.at("time_from_start").at("nsecs").get<double>();
+      };
+      auto values = [&](const json& p) {
+        const auto v = p.at(velocity ? "velocities" : "joint_values").get<std::vector<double>>();
+        return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
+      };
+      if (local <= time(points.front())) return values(points.front());
+      for (std::size_t k = 1; k < points.size(); ++k) {
+        if (local <= time(points[k])) {
+          const double w = (local - time(points[k - 1])) / (time(points[k]) - time(points[k - 1]));
+          return Eigen::VectorXd((1.0 - w) * values(points[k - 1]) + w * values(points[k]));
+        }
+      }
+      return values(points.back());
+    };
+    cast::planning::CellOptions options = cast::planning::CellOptions::ideal();
+    options.gantry_lag_s = 0.08;
+    options.following_error_s = 0.08;  // about 2 cm at the example's gantry speeds
+    options.noise_m = 1e-4;
+    options.noise_rad = 5e-5;
+    cast::planning::SimulatedCell cell(*model, point(remainder, 0.0, false), options);
+    double largest_lag = 0.0;
+    double largest_gap = 0.0;
+    int updates = 0;
+    const Eigen::VectorXd velocity_limits = [&] {
+      Eigen::VectorXd v(model->dof());
+      for (int j = 0; j < model->dof(); ++j) v[j] = model->actuatedJoint(j).limits.velocity;
+      return v;
+    }();
+    for (int n = 1;; ++n) {
+      const double t = 0.25 * n;
+      const double end =
+          remainder.at("start_s").get<double>() + remainder.at("duration_s").get<double>();
+      if (t >= end) break;
+      auto command = [&](double time) { return point(remainder, time, false); };
+      if (n == 8) {  // robot1's Y carriage (bridge1_joint_EA_Y) bumped just before the reading
+        cell.advance(t - 0.002, command);
+        cell.push(1, 0.03);
+      }
+      const Eigen::VectorXd q = cell.advance(t, command);
+      const double off = (q - point(remainder, t, false)).cwiseAbs().maxCoeff();
+      if (n == 8) {
+        EXPECT_GT(off, 0.028);
+      } else {
+        largest_lag = std::max(largest_lag, off);
+      }
+      const Eigen::VectorXd before = point(remainder, t, true);
+      const auto answer = postJson(
+          client, "/v1/executions/" + execution + "/measurements",
+          measurement(t, std::vector<double>(q.data(), q.data() + q.size())));
+      ASSERT_TRUE(answer);
+      ASSERT_EQ(answer->status, 200) << answer->body.substr(0, 400);
+      const json update = json::parse(answer->body);
+      ++updates;
+      ASSERT_TRUE(update.at("replanned").get<bool>()) << update.dump().substr(0, 400);
+      remainder = update.at("remainder");
+      EXPECT_DOUBLE_EQ(remainder.at("start_s").get<double>(), t);
+      const Eigen::VectorXd first = point(remainder, t, false);
+      const double gap = (first - q).cwiseAbs().maxCoeff();
+      largest_gap = std::max(largest_gap, gap);
+      EXPECT_LE(gap, 1.5e-3) << "at t = " << t;  // 3 sigma
+      // Its first velocity is within the limits and continues the one being executed (the
+      // robot's, which follows it): no joint changes by more than a tenth of its limit.
+      const Eigen::VectorXd velocity = point(remainder, t, true);
+      EXPECT_TRUE((velocity.cwiseAbs().array() <= velocity_limits.array() + 1e-9).all());
+      EXPECT_LE(((velocity - before).cwiseAbs().array() / velocity_limits.array()).maxCoeff(), 0.1)
+          << "at t = " << t;
+    }
+    EXPECT_GT(updates, 15);
+    EXPECT_GT(largest_lag, 0.018);  // the cell lagged about 2 cm behind its command
+    std::cout << "largest lag " << largest_lag << " m, largest start gap " << largest_gap
+              << " (rad or m)\n";
+    // The last remainder ends at the plan's goal.
+    const Eigen::VectorXd last = point(remainder, 1e9, false);
+    for (std::size_t j = 0; j < goal.size(); ++j) EXPECT_NEAR(last[j], goal[j], 1e-3) << j;
+    estimate = getJson(client, "/v1/executions/" + execution).at("estimate");
+  }
+  ServerProcess restarted(dir.args());
+  auto client = restarted.client();
+  EXPECT_EQ(getJson(client, "/v1/executions/" + execution).at("estimate"), estimate);
+  expectHealthy(restarted);
 }
 
 TEST(Executions, UnknownPlansAndExecutionsAreNotFound) {

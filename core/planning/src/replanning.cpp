@@ -14,16 +14,6 @@
 namespace cast::planning {
 namespace {
 
-// The state of the estimator's GP trajectory at GP time s.
-Eigen::VectorXd stateAt(const TrajectoryEstimator& estimator, double s) {
-  const auto& states = estimator.states();
-  const double dt = estimator.dt();
-  const int last = static_cast<int>(states.size()) - 1;
-  const int i = std::clamp(static_cast<int>(std::floor(s / dt)), 0, last - 1);
-  const double tau = std::clamp(s - i * dt, 0.0, dt);
-  return gp::GpInterpolation::at(tau, dt).state(states[i], states[i + 1]);
-}
-
 // The sphere-level check of a remainder, by conservative advancement: the clearances at a
 // sample (per obstacle link and per self-collision pair) also cover the samples after it for as
 // long as what the robot can move since it stays below them, so only the sample where that runs
@@ -150,6 +140,10 @@ class ConservativeCheck {
   std::vector<double> pair_clearance_;    // per self-collision pair, at the sample
 };
 
+// How long (execution time at the start's speed) a remainder takes to go from where the robot is
+// back onto the estimator's trajectory.
+constexpr double kRejoin_s = 0.5;
+
 // The rest of the estimator's trajectory from GP time s0, on a uniform GP grid about as fine as
 // the plan's, with the knot velocities it is timed with.
 struct RemainderPath {
@@ -158,27 +152,58 @@ struct RemainderPath {
 };
 
 RemainderPath remainderPath(const robot::RobotModel& model, const TrajectoryEstimator& estimator,
-                            double start_gp_s) {
+                            double start_gp_s, double start_path_speed,
+                            const RemainderStart& start) {
   const double duration = estimator.duration();
   const int intervals =
       std::max(2, static_cast<int>(std::ceil((duration - start_gp_s) / estimator.dt() - 1e-9)));
   RemainderPath path;
   const double dt = path.dt = (duration - start_gp_s) / intervals;
   std::vector<Eigen::VectorXd>& states = path.states;
-  for (int i = 0; i <= intervals; ++i) states.push_back(stateAt(estimator, start_gp_s + i * dt));
+  for (int i = 0; i <= intervals; ++i) states.push_back(estimator.stateAt(start_gp_s + i * dt));
+  const std::vector<Eigen::VectorXd> estimated = states;
   estimator.project(states);
+  // A held joint is not at its start value when the robot was bumped: it starts where the
+  // estimate has it and follows the estimate back to its place (the plan prior and the goal's
+  // pull it there), at the goal exactly; within the limits. (Projected to its start value, the
+  // remainder's first sample would command a bumped carriage back in no time.)
+  const Eigen::VectorXd lower = model.lowerLimits(), upper = model.upperLimits();
+  for (const int j : estimator.heldJoints()) {
+    for (std::size_t i = 0; i + 1 < states.size(); ++i) {
+      states[i][j] = std::clamp(estimated[i][j], lower[j], upper[j]);
+    }
+  }
+  const Eigen::Index n_joints = states.front().size() / 2;
+  if (start.q.size() > 0) {
+    // From where the robot is back onto the estimate, smoothly (1 - 3x^2 + 2x^3 of the way
+    // along), over kRejoin_s at the start's path speed (at least one knot interval, never the
+    // last knot): a bumped carriage is brought back over half a second, not in the 0.1 s that
+    // one knot interval can be at speed.
+    const Eigen::VectorXd off =
+        start.q.cwiseMax(lower).cwiseMin(upper) - states.front().head(n_joints);
+    const double span = std::max(dt, kRejoin_s * start_path_speed);
+    for (std::size_t i = 0; i + 1 < states.size(); ++i) {
+      const double x = static_cast<double>(i) * dt / span;
+      if (x >= 1.0) break;
+      states[i].head(n_joints) += (1.0 - x * x * (3.0 - 2.0 * x)) * off;
+    }
+  }
   // Timed as the plan was (planMotion): interior knot velocities from the positions, the goal at
   // rest. The estimator's own velocity states are loosely tied to its positions, and its goal
   // rests only nearly: timed with them, remainders came out up to 1.7x slower than the plan.
   states = velocitiesFromPositions(std::move(states), dt);
-  const Eigen::Index n_joints = states.front().size() / 2;
   states.back().tail(n_joints).setZero();
   // The first knot's too, across the start on the estimate: with the estimator's velocity there
   // the first interval bent, and every re-plan braked in it (a 0.7 s motion took 59 s).
+  // With the robot's velocity where it is (the remainder it was executing, at its point), the
+  // tangent that times to it: across the start, the tangent was the chord of two knots, and in a
+  // bend or while accelerating every re-plan started up to half as fast as the robot moved.
   const double back = std::max(0.0, start_gp_s - dt);
   states.front().tail(n_joints) =
-      (states[1].head(n_joints) - stateAt(estimator, back).head(n_joints)) /
-      (start_gp_s + dt - back);
+      start.qd.size() > 0 && start_path_speed > 1e-9
+          ? Eigen::VectorXd(start.qd / start_path_speed)
+          : Eigen::VectorXd((states[1].head(n_joints) - estimator.stateAt(back).head(n_joints)) /
+                            (start_gp_s + dt - back));
   // The path the timing follows (timeParameterize keeps it within the position limits the same
   // way; again it changes nothing): the refinement below evaluates it between samples.
   states = keepWithinLimits(model, std::move(states), dt);
@@ -308,13 +333,20 @@ std::string clearanceViolation(const costs::RobotCollisionModel& robot,
 
 Remainder planRemainder(const costs::RobotCollisionModel& robot,
                         const geometry::DistanceField& field, const TrajectoryEstimator& estimator,
-                        double start_gp_s, double start_path_speed, const TimingOptions& timing) {
+                        double start_gp_s, double start_path_speed, const TimingOptions& timing,
+                        const RemainderStart& start) {
   const double duration = estimator.duration();
   if (!std::isfinite(start_gp_s) || start_gp_s < 0.0 || start_gp_s >= duration) {
     throw std::invalid_argument("remainder: the start must be within the motion's [0, " +
                                 std::to_string(duration) + ") s");
   }
-  const RemainderPath path = remainderPath(robot.robot(), estimator, start_gp_s);
+  for (const Eigen::VectorXd* v : {&start.q, &start.qd}) {
+    if (v->size() > 0 && (v->size() != robot.robot().dof() || !v->allFinite())) {
+      throw std::invalid_argument("remainder: the start needs one finite value per joint");
+    }
+  }
+  const RemainderPath path =
+      remainderPath(robot.robot(), estimator, start_gp_s, start_path_speed, start);
   TimingOptions options = timing;
   options.start_path_speed = start_path_speed;
 

@@ -3,6 +3,7 @@
 #include "cast/gp/gp_prior.hpp"
 #include "cast/gp/measurement_factor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
@@ -53,6 +54,7 @@ TrajectoryEstimator::TrajectoryEstimator(const GpmpProblem& problem, const GpmpO
                                          const PlanPrior& plan)
     : built_(withPlanPrior(buildGpmpGraph(problem, options), states, plan)),
       dof_(problem.robot->robot().dof()),
+      held_(problem.fixed_joints),
       solver_(makeSolver(built_, std::move(states), incremental)) {}
 
 graph::IncrementalReport TrajectoryEstimator::add(const std::vector<JointMeasurement>& measurements,
@@ -122,6 +124,15 @@ void TrajectoryEstimator::fixBefore(double time_s) {
   // States at times < t: i dt < t.
   const int last = std::min(n, static_cast<int>(std::ceil(time_s / dt() - 1e-12)));
   solver_.fix(0, last);
+}
+
+Eigen::VectorXd TrajectoryEstimator::stateAt(double s) const {
+  const auto& x = states();
+  const int last = static_cast<int>(x.size()) - 1;
+  const int i = std::clamp(static_cast<int>(std::floor(s / dt())), 0, last - 1);
+  const double tau = std::clamp(s - i * dt(), 0.0, dt());
+  return gp::GpInterpolation::at(tau, dt()).state(x[static_cast<std::size_t>(i)],
+                                                   x[static_cast<std::size_t>(i) + 1]);
 }
 
 CostReport TrajectoryEstimator::terms() const {

@@ -5,15 +5,19 @@
 //   1. is checked: times after the last measurement, every measured joint within max_deviation
 //      of the remainder being executed at its time, the measured configuration collision-free
 //      (sphere model); a refused batch changes nothing;
-//   2. maps each t to GP time through the timing of the remainder being executed
-//      (TimedSample::s, linear between samples);
+//   2. places each measurement at the GP time where the robot is: the point of the remainder
+//      being executed nearest to the measured joints (in sigmas) near its time t and not before
+//      the previous measurement's (TimedSample::s, linear between samples). A robot that lags
+//      its command is at an earlier point than the command's; placed at the commanded time, the
+//      lag would have to be explained by the estimate, against the goal's prior at the end;
 //   3. fixes the states before the support interval of the first measurement (the executed past)
 //      and folds the batch into the estimator (one incremental update), whose plan prior
 //      (PlanPrior, 1 cm / 0.05 per s) keeps the rest of the motion on the plan where the
 //      measurements do not move it;
-//   4. re-plans the rest from the last measurement's GP time at the robot's path speed there,
-//      checked conservatively (planRemainder); a checked remainder replaces the one being
-//      executed from the last measurement's time on, a failed check keeps it.
+//   4. re-plans the rest from the last measurement's GP time at the path speed there, checked
+//      conservatively (planRemainder): it starts at the estimate there, which agrees with the
+//      measurement; a checked remainder replaces the one being executed from the last
+//      measurement's time on, a failed check keeps it.
 
 #include "cast/planning/pipeline.hpp"
 #include "cast/planning/replanning.hpp"
@@ -58,7 +62,8 @@ struct ExecutionMeasurement {
 struct ExecutionUpdate {
   int batch = 0;  ///< 1, 2, ...
   double t_now = 0.0;
-  double s_now = 0.0;      ///< its GP time
+  double s_now = 0.0;       ///< the GP time where the robot is at t_now (see MotionExecution)
+  double path_speed = 0.0;  ///< ds/dt of the remainder being executed there
   double deviation = 0.0;  ///< the largest |measured - executed| of the batch (rad or m)
   int deviation_joint = -1;
   graph::IncrementalReport estimator;
@@ -98,14 +103,19 @@ class MotionExecution {
   /// The configuration of the remainder being executed at execution time t (linear between
   /// samples; its first or last configuration outside it).
   Eigen::VectorXd plannedAt(double t) const;
+  /// Its velocity there (the samples' velocities, linear between them; 0 outside it).
+  Eigen::VectorXd velocityAt(double t) const;
 
  private:
   // The batch's measurements as the estimator's, each checked against the remainder executed
   // (with `check`); the deviation and measured clearance into `out`. @throws MeasurementRefused.
+  // `velocity` is the remainder's where the robot is at the last measurement.
   std::vector<JointMeasurement> admit(const std::vector<ExecutionMeasurement>& batch, bool check,
-                                      ExecutionUpdate& out) const;
-  // The remainder from path parameter `now` re-timed and checked; offered when it passes.
-  void replan(double s_now, double path_speed, ExecutionUpdate& out);
+                                      ExecutionUpdate& out, Eigen::VectorXd& velocity) const;
+  // The remainder from GP time `s_now` and the current state's estimate (`current`, `velocity`),
+  // re-timed and checked; offered when it passes.
+  void replan(double s_now, double path_speed, const Eigen::VectorXd& current,
+              const Eigen::VectorXd& velocity, ExecutionUpdate& out);
 
   GpmpProblem problem_;
   TimingOptions timing_;
@@ -115,6 +125,7 @@ class MotionExecution {
   int revision_ = 1;
   int batches_ = 0;
   double last_t_;
+  double last_s_ = 0.0;  // the last measurement's GP time
   double max_deviation_;
 };
 
@@ -129,10 +140,18 @@ struct ExecutionSummary {
   int flagged = 0;
   std::string first_flag;
   double update_median_ms = 0.0, update_p99_ms = 0.0;
-  /// The largest |measured - executed| joint difference (rad or m) of each update, before it
-  /// (against the remainder being executed) and after it (against the remainder it left),
-  /// averaged over the updates.
-  double deviation_before = 0.0, deviation_after = 0.0;
+  /// The largest |measured - executed| joint difference (rad or m) of each update, against the
+  /// remainder being executed (the cell's following error, sway and noise): the mean over the
+  /// updates and the largest.
+  double deviation_mean = 0.0, deviation_max = 0.0;
+  /// How far each offered remainder's first configuration lies from the measurement it answers
+  /// (the largest joint difference, rad or m): median and largest over the remainders.
+  double start_gap_median = 0.0, start_gap_max = 0.0;
+  /// The largest change of a joint's commanded velocity (rad/s or m/s) when a remainder replaces
+  /// the one being executed (their velocities at the update's time).
+  double velocity_jump_max = 0.0;
+  int dropped = 0;  ///< readings the cell lost on their way (CellOptions::drop_fraction)
+  int bumps = 0;    ///< bumps of the cell (CellOptions::bumps_per_s)
   /// The least ExecutionUpdate::measured_obstacle_m over the updates.
   double executed_obstacle_m = 0.0;
   double planned_s = 0.0;   ///< the first remainder's duration (the plan's)
@@ -146,6 +165,8 @@ class ExecutionLink {
   virtual ~ExecutionLink() = default;
   /// The configuration of the remainder being executed at execution time t.
   virtual Eigen::VectorXd plannedAt(double t) const = 0;
+  /// Its commanded velocity there.
+  virtual Eigen::VectorXd velocityAt(double t) const = 0;
   /// The execution time the remainder being executed ends at.
   virtual double endTime() const = 0;
   /// Folds one measurement in. @throws MeasurementRefused for one refused as far from the plan.
@@ -153,8 +174,9 @@ class ExecutionLink {
 };
 
 /// Runs the simulated cell from rest at `start`, commanded by the link's remainder, and reports
-/// every joint at `rate_hz` (sigma as the server's default) until the remainder ends; refused
-/// measurements are counted (ExecutionSummary::flagged), not fatal.
+/// every joint at `rate_hz` (sigma as the server's default) until the remainder ends; readings
+/// the cell drops are not sent, refused measurements are counted (ExecutionSummary::flagged),
+/// not fatal.
 /// @throws std::invalid_argument for a rate outside 1-1000 Hz, or as SimulatedCell.
 ExecutionSummary runSimulatedCell(ExecutionLink& link, const robot::RobotModel& model,
                                   const Eigen::VectorXd& start, double rate_hz,

@@ -45,13 +45,26 @@ struct Remainder {
   double self_m = 0.0;
 };
 
+/// The robot's state where a remainder starts (execution time units): empty vectors for the
+/// estimator's trajectory there.
+struct RemainderStart {
+  Eigen::VectorXd q;   ///< empty, or one value per joint
+  Eigen::VectorXd qd;  ///< empty, or one velocity per joint (rad/s, m/s)
+};
+
 /// Re-plans and checks the rest of `estimator`'s trajectory from GP time `start_gp_s`, starting
-/// at `start_path_speed` (GP seconds per second, as the robot moves now; 0 from rest).
+/// at `start_path_speed` (GP seconds per second, as the robot moves now; 0 from rest). With
+/// `start.q` (the current state's estimate, MotionExecution) the remainder starts there instead
+/// of at the estimator's trajectory at s0, and rejoins that trajectory at the next knot of its
+/// grid. With `start.qd` and a positive path speed, the remainder's first knot has that velocity
+/// (its tangent is qd / path speed); otherwise the tangent is the central difference of the
+/// estimate across s0.
 /// A rest that cannot be timed (TimingFailed) is not checked: `violation` says why.
 /// @throws std::invalid_argument for a start outside [0, duration) or options timeParameterize
 /// refuses.
 Remainder planRemainder(const costs::RobotCollisionModel& robot,
                         const geometry::DistanceField& field, const TrajectoryEstimator& estimator,
-                        double start_gp_s, double start_path_speed, const TimingOptions& timing);
+                        double start_gp_s, double start_path_speed, const TimingOptions& timing,
+                        const RemainderStart& start = {});
 
 }  // namespace cast::planning

@@ -67,12 +67,17 @@ class TrajectoryEstimator {
   void fixBefore(double time_s);
 
   const graph::Values& states() const { return solver_.estimate(); }
+  /// The estimate's state (positions and velocities) at GP time s, clamped into [0, duration]:
+  /// the GP interpolation of the support states around it.
+  Eigen::VectorXd stateAt(double s) const;
   double dt() const { return built_.dt; }
   double duration() const { return built_.dt * (static_cast<double>(states().size()) - 1.0); }
   int interpolation() const { return built_.interpolation; }
   /// Into the joint limits, with the held joints at their start values and at rest (the
   /// optimizer's projection): the estimate's soft limit costs may leave them a little.
   void project(std::vector<Eigen::VectorXd>& states) const { built_.project(states); }
+  /// The joints the plan holds (GpmpProblem::fixed_joints).
+  const std::vector<int>& heldJoints() const { return held_; }
   /// The graph's error at the estimate, by term (measurements included).
   CostReport terms() const;
   const graph::IncrementalSolver& solver() const { return solver_; }
@@ -80,6 +85,7 @@ class TrajectoryEstimator {
  private:
   GpmpGraph built_;
   int dof_ = 0;
+  std::vector<int> held_;
   graph::IncrementalSolver solver_;
 };
 
