@@ -249,8 +249,10 @@ int runExecute(std::span<const std::string> args) {
     HttpLink link(server, started);
     std::cerr << "[" << i + 1 << "/" << plans.size() << "] " << target.step << ": " << target.name
               << " (" << target.plan << ", " << started.at("execution").get<std::string>() << ")\n";
+    planning::CellOptions maneuver_cell = cell;
+    maneuver_cell.seed += target.number;  // each maneuver its own bumps and noise
     planning::ExecutionSummary summary =
-        planning::runSimulatedCell(link, *model, link.plannedAt(0.0), rate_hz, cell);
+        planning::runSimulatedCell(link, *model, link.plannedAt(0.0), rate_hz, maneuver_cell);
     executions.push_back(started.at("execution"));
     server.expect("DELETE", "/v1/executions/" + executions.back(), 200);
     executed.push_back(

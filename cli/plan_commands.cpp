@@ -317,8 +317,11 @@ int runAssemble(std::span<const std::string> args) {
               api::maneuverClearances(motion, m.plan.trajectory, kPlotClearanceTimes);
         }
         if (execute_hz == 0.0) return;
+        planning::CellOptions maneuver_cell = cell;
+        maneuver_cell.seed += index + 1;  // each maneuver its own bumps and noise
         executed.push_back({index + 1, task.steps[m.step].name, m.name,
-                            planning::simulateExecution(motion, m.plan, task.options, execute_hz, cell),
+                            planning::simulateExecution(motion, m.plan, task.options, execute_hz,
+                                                        maneuver_cell),
                             std::nullopt});
       });
   if (const std::optional<std::string> out = arguments.value("out")) {

@@ -8,8 +8,11 @@
 //     the plan, with the planner's settings.
 // And the whole update of an execution (MotionExecution::apply: checks, estimator, re-planned
 // and checked remainder), streamed from the simulated cell at 10 and 50 Hz along the same plan
-// timed as the planner times it: ExecutionUpdate reports the median and p99 update time of the
-// measurements in the first, middle and last third of the motion.
+// timed as the planner times it, on a cell without lag (complete feedforward, no bumps) and on
+// the default lagging, bumped cell: ExecutionUpdate reports the median and p99 update time of the
+// measurements in the first, middle and last third of the motion, the largest deviation from the
+// remainder executed, and the remainder-start gap (each offered remainder's first configuration
+// against the measurement it answers: median and largest).
 // And executions of the generated problems of bench_motion (support/motion_problems.hpp: six
 // families, 4 problems each): every certified plan executed on the simulated cell at 10 Hz
 // (planning::simulateExecution); GeneratedProblems reports the median and p99 over the plans of
@@ -179,6 +182,10 @@ double quantile(std::vector<double> v, double q) {
 
 void BM_ExecutionUpdate(benchmark::State& state) {
   const double rate = static_cast<double>(state.range(0));
+  // lagging 0: a servo with complete feedforward and no bumps; 1: the default cell (a 2 cm
+  // following error at 1 m/s, a bump every 10 s on average).
+  planning::CellOptions cell_options;
+  if (state.range(1) == 0) cell_options.following_error_s = cell_options.bumps_per_s = 0.0;
   const Converged& c = converged(1);
   const planning::GpmpProblem& problem = bench::transitProblem(false);
   const robot::RobotModel& model = problem.robot->robot();
@@ -194,10 +201,11 @@ void BM_ExecutionUpdate(benchmark::State& state) {
   std::vector<double> phases[3];
   int replanned = 0, refused = 0;
   std::vector<double> estimator_ms, replan_ms, passes, phase_estimator[3], phase_passes[3];
+  std::vector<double> gaps, deviations;
   for (auto _ : state) {
     state.PauseTiming();
     planning::MotionExecution execution(problem, c.options, states, timing, first);
-    planning::SimulatedCell cell(model, states.front().head(dof));
+    planning::SimulatedCell cell(model, states.front().head(dof), cell_options);
     state.ResumeTiming();
     for (double t = 1.0 / rate; t < first.duration_s; t += 1.0 / rate) {
       planning::ExecutionMeasurement m;
@@ -215,6 +223,8 @@ void BM_ExecutionUpdate(benchmark::State& state) {
       passes.push_back(update.estimator.passes);
       replanned += update.replanned ? 1 : 0;
       refused += update.replanned ? 0 : 1;
+      deviations.push_back(update.deviation);
+      if (update.replanned) gaps.push_back((execution.plannedAt(t) - m.q).cwiseAbs().maxCoeff());
     }
   }
   const char* names[] = {"early", "mid", "late"};
@@ -227,10 +237,16 @@ void BM_ExecutionUpdate(benchmark::State& state) {
   state.counters["estimator_median_ms"] = quantile(estimator_ms, 0.5);
   state.counters["replan_median_ms"] = quantile(replan_ms, 0.5);
   state.counters["passes_median"] = quantile(passes, 0.5);
+  state.counters["deviation_max_mm"] = 1000.0 * quantile(deviations, 1.0);
+  state.counters["start_gap_median_mm"] = 1000.0 * quantile(gaps, 0.5);
+  state.counters["start_gap_max_mm"] = 1000.0 * quantile(gaps, 1.0);
   state.counters["replanned"] = replanned / static_cast<double>(state.iterations());
   state.counters["refused"] = refused / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_ExecutionUpdate)->ArgNames({"hz"})->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExecutionUpdate)
+    ->ArgNames({"hz", "lagging"})
+    ->ArgsProduct({{10, 50}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_GeneratedProblems(benchmark::State& state) {
   std::vector<double> medians, p99s;

@@ -185,7 +185,9 @@ RemainderPath remainderPath(const robot::RobotModel& model, const TrajectoryEsti
     for (std::size_t i = 0; i + 1 < states.size(); ++i) {
       const double x = static_cast<double>(i) * dt / span;
       if (x >= 1.0) break;
-      states[i].head(n_joints) += (1.0 - x * x * (3.0 - 2.0 * x)) * off;
+      states[i].head(n_joints) = (states[i].head(n_joints) + (1.0 - x * x * (3.0 - 2.0 * x)) * off)
+                                     .cwiseMax(lower)
+                                     .cwiseMin(upper);
     }
   }
   // Timed as the plan was (planMotion): interior knot velocities from the positions, the goal at

@@ -34,6 +34,8 @@ SimulatedCell::SimulatedCell(const robot::RobotModel& model, const Eigen::Vector
       servo_(start),
       actual_(start),
       velocity_(Eigen::VectorXd::Zero(start.size())),
+      lower_(model.lowerLimits()),
+      upper_(model.upperLimits()),
       state_(options.seed) {
   const int dof = model.dof();
   if (start.size() != dof || !start.allFinite()) {
@@ -129,7 +131,9 @@ Eigen::VectorXd SimulatedCell::advance(double t,
     while (t_ >= next_bump_t_) {
       const auto pick = static_cast<std::size_t>(uniform() * static_cast<double>(prismatic_.size()));
       const int j = prismatic_[std::min(pick, prismatic_.size() - 1)];
-      servo_[j] += uniform() < 0.5 ? -options_.bump_m : options_.bump_m;
+      double push = uniform() < 0.5 ? -options_.bump_m : options_.bump_m;
+      if (servo_[j] + push > upper_[j] || servo_[j] + push < lower_[j]) push = -push;
+      servo_[j] += push;
       ++bumps_;
       scheduleBump();
     }

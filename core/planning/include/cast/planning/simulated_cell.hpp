@@ -11,7 +11,8 @@
 //     remainder that starts where the carriage is takes its position error away, so the lag
 //     builds up again after every re-plan (docs/execution.md, "A lagging cell").
 //   - Bumps: at random times (a Poisson process, bumps_per_s) one gantry axis, chosen at random,
-//     is pushed bump_m one way or the other; its servo pulls it back.
+//     is pushed bump_m one way or the other (away from its end of travel, the joint limit, when
+//     that is nearer); its servo pulls it back.
 //   - Vibration: a low-frequency sway on every joint (the structure's first mode, 2.5 Hz),
 //     amplitude vibration_rad on revolute joints and vibration_m on prismatic ones, its phase
 //     per joint from the seed.
@@ -83,6 +84,7 @@ class SimulatedCell {
   Eigen::VectorXd phase_;
   Eigen::VectorXd vibration_, noise_;  // per joint amplitude and sigma
   std::vector<int> prismatic_;         // their indices
+  Eigen::VectorXd lower_, upper_;      // the joint limits
   double t_ = 0.0;
   double next_bump_t_;
   int bumps_ = 0;
