@@ -36,10 +36,13 @@ commands:
                                               tool paths) to DIR, --execute executes every
                                               planned maneuver on the simulated cell with
                                               measurements at HZ (tables: --format table)
-  execute --url URL (--assembly ID | PLAN...) [--rate 10] [--seed 1] [--format json|table]
+  execute --url URL (--assembly ID | PLAN...) [--rate 10] [--format json|table]
           [--token T] [--robot ...]
                                               execute stored plans of a running cast-server on
                                               the simulated cell, streaming its measurements
+    the simulated cell (execute, assemble --execute): [--seed 1] [--following-error 0.02]
+          [--bumps 0.1] [--bump 0.03] [--drop 0.02]  (servo lag per speed in s, bumps per s,
+                                              bump size in m, fraction of readings dropped)
   cable simulate [--robot ...] --arm GROUP [--samples 4096] [--seed 1] [--nodes 10] --out FILE
                  [--out-up FILE] [--setting model|paper]
                                               rest shapes of an arm's cable housing (XPBD), from
