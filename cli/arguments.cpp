@@ -54,12 +54,22 @@ std::vector<std::string> Arguments::values(const std::string& option) const {
 }
 
 std::shared_ptr<const robot::RobotModel> loadRobotArgument(
-    const std::optional<std::string>& robot) {
+    const std::optional<std::string>& robot, const std::vector<std::string>& package_dirs) {
   const std::string name = robot.value_or(std::string(robot::kDefaultRobot));
-  try {
-    if (name.ends_with(".urdf") || name.find('/') != std::string::npos) {
-      return robot::loadRobotModelFile(name);
+  robot::UrdfOptions options;
+  for (const std::string& entry : package_dirs) {
+    const std::size_t equals = entry.find('=');
+    if (equals == 0 || equals == std::string::npos || equals + 1 == entry.size()) {
+      throw UsageError("--package-dir: expected NAME=DIR, got '" + entry + "'");
     }
+    options.package_dirs[entry.substr(0, equals)] = entry.substr(equals + 1);
+  }
+  const bool file = name.ends_with(".urdf") || name.find('/') != std::string::npos;
+  if (!file && !package_dirs.empty()) {
+    throw UsageError("--package-dir: only for a --robot given as a .urdf file");
+  }
+  try {
+    if (file) return robot::loadRobotModelFile(name, options);
     return robot::loadBuiltinRobot(name);
   } catch (const robot::UrdfError& e) {
     throw UsageError("--robot " + name + ": " + e.what());

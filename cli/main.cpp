@@ -21,7 +21,8 @@ namespace {
 constexpr const char* kUsage = R"(usage: cast COMMAND [OPTIONS]
 
 commands:
-  robot show [--robot bar_lab|PATH.urdf]      the robot model as JSON
+  robot show [--robot bar_lab|PATH.urdf] [--package-dir NAME=DIR]...
+                                              the robot model as JSON
   fk [--robot ...] --joints v1,...,vN [--link NAME]...
                                               link poses (world frame, metres)
   spheres [--robot ...] [--joints v1,...,vN]  the sphere model (world frame) and its quality

@@ -73,6 +73,29 @@ TEST(CastCli, RobotShowAcceptsAUrdfPath) {
   EXPECT_EQ(nlohmann::json::parse(run.out).at("dof"), 18);
 }
 
+// A cell of compas_fab's robot library as its users have it (../shared/robots): its package://
+// meshes are found by name beside its urdf/ folder or beside the cell's folder, or given.
+TEST(CastCli, RobotShowLoadsALibraryCellWithItsPackages) {
+  const std::string robots = std::string(CAST_SOURCE_DIR) + "/../shared/robots";
+  if (!std::filesystem::is_directory(robots)) GTEST_SKIP() << "no " << robots;
+  for (const std::string cell : {"abb_irb4600_40_255", "ur10e_robot"}) {
+    const CliResult run =
+        cast("robot show --robot " + robots + "/" + cell + "/urdf/robot_description.urdf");
+    ASSERT_EQ(run.status, 0) << run.err;
+    EXPECT_EQ(nlohmann::json::parse(run.out).at("dof"), 6) << cell;
+  }
+  const std::string ur = robots + "/ur10e_robot/urdf/robot_description.urdf";
+  const CliResult given =
+      cast("robot show --robot " + ur + " --package-dir ur_description=" + robots + "/ur_description");
+  EXPECT_EQ(given.status, 0) << given.err;
+  expectUsageError(cast("robot show --robot " + ur + " --package-dir ur_description=/nowhere"),
+                   "not found (looked for /nowhere/meshes/ur10e/collision/base.stl)");
+  expectUsageError(cast("robot show --robot " + ur + " --package-dir ur_description"),
+                   "--package-dir: expected NAME=DIR, got 'ur_description'");
+  expectUsageError(cast("robot show --package-dir a=/b"),
+                   "--package-dir: only for a --robot given as a .urdf file");
+}
+
 TEST(CastCli, FkOfOneLink) {
   // robot1 at x 2, y 3, z 1 with joint_1 = pi/2 (see tests/robot/test_forward_kinematics.cpp).
   const CliResult run =

@@ -193,6 +193,53 @@ TEST_F(UrdfErrors, MeshResolvesRelativeToTheUrdfAndThroughPackages) {
   EXPECT_NE(std::string(e.what()).find("package 'cell' is not known"), std::string::npos);
 }
 
+TEST_F(UrdfErrors, APackageIsFoundByNameBesideTheUrdfsFolderOrItsRobotsFolder) {
+  // As compas_fab's robot library keeps a cell: ROBOT/urdf/x.urdf, its meshes in ROBOT/NAME/
+  // (abb_irb4600_40_255) or in NAME/ beside ROBOT/ (ur_description).
+  namespace fs = std::filesystem;
+  fs::create_directories(dir_ / "robot" / "urdf");
+  fs::create_directories(dir_ / "robot" / "inside" / "meshes");
+  fs::create_directories(dir_ / "beside" / "meshes");
+  fs::copy_file(dir_ / "part.obj", dir_ / "robot" / "inside" / "meshes" / "part.obj");
+  fs::copy_file(dir_ / "part.obj", dir_ / "beside" / "meshes" / "part.obj");
+  const std::string body =
+      "<robot name='r'><link name='a'/><link name='b'><collision><geometry>"
+      "<mesh filename='package://inside/meshes/part.obj'/></geometry></collision></link>"
+      "<link name='c'><collision><geometry><mesh filename='package://beside/meshes/part.obj'/>"
+      "</geometry></collision></link>" +
+      revolute("j1", "a", "b") + revolute("j2", "b", "c") + "</robot>";
+  const fs::path urdf = dir_ / "robot" / "urdf" / "robot.urdf";
+  std::ofstream(urdf) << body;
+  const auto model = loadRobotModelFile(urdf);
+  EXPECT_TRUE(fs::equivalent(model->links()[*model->findLink("b")].collision_meshes[0].file,
+                             dir_ / "robot" / "inside" / "meshes" / "part.obj"));
+  EXPECT_TRUE(fs::equivalent(model->links()[*model->findLink("c")].collision_meshes[0].file,
+                             dir_ / "beside" / "meshes" / "part.obj"));
+  // A package folder given explicitly wins over the search.
+  fs::create_directories(dir_ / "elsewhere" / "meshes");
+  fs::copy_file(dir_ / "part.obj", dir_ / "elsewhere" / "meshes" / "part.obj");
+  UrdfOptions options;
+  options.package_dirs["beside"] = dir_ / "elsewhere";
+  const auto given = loadRobotModelFile(urdf, options);
+  EXPECT_EQ(given->links()[*given->findLink("c")].collision_meshes[0].file,
+            dir_ / "elsewhere" / "meshes" / "part.obj");
+  // One that is nowhere: the error says where it looked and how to give it.
+  fs::remove_all(dir_ / "beside");
+  try {
+    loadRobotModelFile(urdf);
+    ADD_FAILURE() << "a missing package was accepted";
+  } catch (const UrdfError& e) {
+    EXPECT_EQ(e.kind(), Kind::kMissingMesh);
+    EXPECT_EQ(e.element(), "link 'c'");
+    const std::string what = e.what();
+    EXPECT_NE(what.find("package 'beside' is not known (looked for " +
+                        (dir_ / "robot" / "urdf" / "beside").string()),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find("--package-dir beside=DIR"), std::string::npos) << what;
+  }
+}
+
 TEST_F(UrdfErrors, ZeroAxis) {
   const auto e = rejected(kLinks + revolute("j1", "a", "b", "0 0 0") + revolute("j2", "b", "c"));
   EXPECT_EQ(e.kind(), Kind::kZeroAxis);

@@ -226,12 +226,32 @@ std::filesystem::path resolveMesh(const std::string& filename, const UrdfOptions
     const std::string rest = filename.substr(kPackage.size());
     const std::size_t slash = rest.find('/');
     const std::string package = rest.substr(0, slash);
-    auto it = options.package_dirs.find(package);
-    if (it == options.package_dirs.end() || slash == std::string::npos) {
+    if (slash == std::string::npos || package.empty()) {
       throw UrdfError(Kind::kMissingMesh, element,
-                      "mesh '" + filename + "': package '" + package + "' is not known");
+                      "mesh '" + filename + "': expected package://NAME/PATH");
     }
-    path = it->second / rest.substr(slash + 1);
+    std::filesystem::path root;
+    if (auto it = options.package_dirs.find(package); it != options.package_dirs.end()) {
+      root = it->second;
+    } else {
+      std::string looked;
+      for (const std::filesystem::path& dir : options.package_search_dirs) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(dir / package, ec)) {
+          root = dir / package;
+          break;
+        }
+        looked += (looked.empty() ? "" : ", ") + (dir / package).string();
+      }
+      if (root.empty()) {
+        throw UrdfError(Kind::kMissingMesh, element,
+                        "mesh '" + filename + "': package '" + package + "' is not known (" +
+                            (looked.empty() ? std::string("no package folders given")
+                                            : "looked for " + looked) +
+                            "; give its folder as --package-dir " + package + "=DIR)");
+      }
+    }
+    path = root / rest.substr(slash + 1);
   } else if (filename.starts_with(kFile)) {
     path = filename.substr(kFile.size());
   } else {
@@ -566,6 +586,14 @@ std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path
   std::ostringstream text;
   text << in.rdbuf();
   if (options.base_dir.empty()) options.base_dir = urdf_file.parent_path();
+  if (options.package_search_dirs.empty()) {
+    std::filesystem::path dir = std::filesystem::absolute(urdf_file).lexically_normal().parent_path();
+    for (int level = 0; level < 3 && !dir.empty(); ++level) {
+      options.package_search_dirs.push_back(dir);
+      if (dir == dir.parent_path()) break;
+      dir = dir.parent_path();
+    }
+  }
   return loadRobotModel(text.str(), options);
 }
 

@@ -17,7 +17,10 @@
 // Defaults (docs/robot-model.md): a joint without an <acceleration> entry gets
 // acceleration = velocity limit per second; a continuous joint gets position limits
 // [-2 pi, 2 pi]. Collision meshes: relative filenames resolve against the URDF's folder,
-// file:// against the file system, package://NAME/... through UrdfOptions::package_dirs.
+// file:// against the file system, package://NAME/... through UrdfOptions::package_dirs, else
+// as a folder named NAME in one of UrdfOptions::package_search_dirs (for a file: the URDF's
+// folder and the two above it, which is where compas_fab's robot library and ROS packages keep
+// it: ROBOT/urdf/x.urdf with ROBOT/NAME/meshes/..., or NAME/ beside ROBOT/).
 
 #include "cast/robot/robot_model.hpp"
 
@@ -26,6 +29,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace cast::robot {
 
@@ -65,6 +69,9 @@ struct UrdfOptions {
   std::filesystem::path base_dir;
   /// package://NAME/rest resolves to package_dirs[NAME]/rest.
   std::map<std::string, std::filesystem::path> package_dirs;
+  /// For a NAME not in package_dirs: DIR/NAME/rest for the first of these DIRs that has a
+  /// folder NAME (loadRobotModelFile fills it when empty: the URDF's folder and two above).
+  std::vector<std::filesystem::path> package_search_dirs;
 };
 
 /// Loads and validates a URDF file. @throws UrdfError.
