@@ -94,6 +94,9 @@ TEST(CastCli, RobotShowLoadsALibraryCellWithItsPackages) {
                    "--package-dir: expected NAME=DIR, got 'ur_description'");
   expectUsageError(cast("robot show --package-dir a=/b"),
                    "--package-dir: only for a --robot given as a .urdf file");
+  // The panda: its primitive collision shapes load; its mimic finger is refused, named.
+  expectUsageError(cast("robot show --robot " + robots + "/panda/urdf/robot_description.urdf"),
+                   "URDF joint 'panda_finger_joint2': mimics joint 'panda_finger_joint1'");
 }
 
 TEST(CastCli, FkOfOneLink) {

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace cast::geometry {
 namespace {
@@ -97,6 +99,40 @@ TEST(TriangleMesh, BoxIsClosedOutwardAndHasTheRightArea) {
   const Eigen::AlignedBox3d b = bounds(box);
   EXPECT_TRUE(b.min().isApprox(Eigen::Vector3d(-0.5, -1.0, -1.5)));
   EXPECT_TRUE(scaled(box, 0.001).vertices[7].isApprox(Eigen::Vector3d(0.0005, 0.001, 0.0015)));
+}
+
+// Outward and closed (the signed volume equals the enclosed volume, positive), and every face
+// plane at least `radius` from `axis_point` (the shape's centre line or centre): the mesh holds
+// the shape. Returns the signed volume.
+double checkContains(const TriangleMesh& mesh, double radius, bool cylinder) {
+  double volume = 0.0;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d& a = mesh.vertices[t[0]];
+    const Eigen::Vector3d& b = mesh.vertices[t[1]];
+    const Eigen::Vector3d& c = mesh.vertices[t[2]];
+    volume += a.dot(b.cross(c)) / 6.0;
+    const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+    if (cylinder && std::abs(n.z()) > 0.5) continue;  // a cap: its plane is the cylinder's
+    EXPECT_GE(n.dot(a), radius * (1.0 - 1e-12));      // outward, and outside the shape
+  }
+  return volume;
+}
+
+TEST(TriangleMesh, CylinderAndSphereMeshesHoldTheirShapes) {
+  const double r = 0.3, length = 1.2;
+  const TriangleMesh cylinder = cylinderMesh(r, length, 32);
+  const double cylinder_volume = checkContains(cylinder, r, true);
+  const double exact = std::numbers::pi * r * r * length;
+  EXPECT_GT(cylinder_volume, exact);
+  EXPECT_LT(cylinder_volume, exact * 1.01);  // 32 sides: 0.3 % more than the cylinder
+  EXPECT_NEAR(bounds(cylinder).max().z(), 0.5 * length, 1e-12);
+  const TriangleMesh sphere = sphereMesh(r, 2);
+  EXPECT_EQ(sphere.triangleCount(), 320u);
+  const double sphere_volume = checkContains(sphere, r, false);
+  const double ball = 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  EXPECT_GT(sphere_volume, ball);
+  EXPECT_LT(sphere_volume, ball * 1.1);
+  for (const Eigen::Vector3d& v : sphere.vertices) EXPECT_LT(v.norm(), r * 1.1);
 }
 
 }  // namespace

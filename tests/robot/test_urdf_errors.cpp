@@ -3,6 +3,8 @@
 #include "cast/robot/kinematics.hpp"
 #include "cast/robot/urdf_loader.hpp"
 
+#include "cast/robot/robot_spheres.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -240,6 +242,50 @@ TEST_F(UrdfErrors, APackageIsFoundByNameBesideTheUrdfsFolderOrItsRobotsFolder) {
   }
 }
 
+TEST_F(UrdfErrors, PrimitiveCollisionShapesAreMeshedAsTheirShapes) {
+  // As the panda's fingers (boxes) and self-collision capsules (cylinders and spheres) have them.
+  const std::string body =
+      "<link name='a'/><link name='b'><collision><origin xyz='0.1 0 0'/><geometry>"
+      "<box size='0.2 0.4 0.6'/></geometry></collision><collision><geometry>"
+      "<cylinder radius='0.05' length='0.3'/></geometry></collision><collision><geometry>"
+      "<sphere radius='0.07'/></geometry></collision></link><link name='c'/>" +
+      revolute("j1", "a", "b") + revolute("j2", "b", "c");
+  const auto model = loadRobotModelFile(write(body));
+  const auto& pieces = model->links()[*model->findLink("b")].collision_meshes;
+  ASSERT_EQ(pieces.size(), 3u);
+  EXPECT_EQ(pieces[0].shape, CollisionMesh::Shape::kBox);
+  EXPECT_TRUE(pieces[0].size.isApprox(Eigen::Vector3d(0.2, 0.4, 0.6)));
+  EXPECT_EQ(pieces[1].shape, CollisionMesh::Shape::kCylinder);
+  EXPECT_TRUE(pieces[1].size.isApprox(Eigen::Vector3d(0.05, 0.3, 0.0)));
+  EXPECT_EQ(pieces[2].shape, CollisionMesh::Shape::kSphere);
+  EXPECT_DOUBLE_EQ(pieces[2].size.x(), 0.07);
+  const geometry::TriangleMesh mesh = linkCollisionMesh(*model, *model->findLink("b"));
+  const Eigen::AlignedBox3d box = geometry::bounds(mesh);
+  EXPECT_NEAR(box.max().x(), 0.2, 1e-12);  // the box, moved by its origin, is the widest
+  EXPECT_NEAR(box.max().z(), 0.3, 1e-12);
+  EXPECT_NEAR(box.min().y(), -0.2, 1e-12);
+
+  const auto flat = rejected(
+      "<link name='a'/><link name='b'><collision><geometry><box size='0.2 0 0.6'/></geometry>"
+      "</collision></link><link name='c'/>" +
+      revolute("j1", "a", "b") + revolute("j2", "b", "c"));
+  EXPECT_EQ(flat.element(), "link 'b'");
+  EXPECT_NE(std::string(flat.what()).find("box needs positive finite sizes"), std::string::npos)
+      << flat.what();
+}
+
+TEST_F(UrdfErrors, AMimicJointIsRefusedNamingItAndItsLeader) {
+  const auto e = rejected(kLinks + revolute("j1", "a", "b") +
+                          "<joint name='j2' type='revolute'><parent link='b'/><child link='c'/>"
+                          "<axis xyz='0 0 1'/><limit lower='-1' upper='1' velocity='1' effort='1'/>"
+                          "<mimic joint='j1' multiplier='1'/></joint>");
+  EXPECT_EQ(e.kind(), Kind::kInvalidUrdf);
+  EXPECT_EQ(e.element(), "joint 'j2'");
+  EXPECT_NE(std::string(e.what()).find("mimics joint 'j1': mimic joints are not supported yet"),
+            std::string::npos)
+      << e.what();
+}
+
 TEST_F(UrdfErrors, ZeroAxis) {
   const auto e = rejected(kLinks + revolute("j1", "a", "b", "0 0 0") + revolute("j2", "b", "c"));
   EXPECT_EQ(e.kind(), Kind::kZeroAxis);
@@ -425,15 +471,6 @@ TEST_F(UrdfErrors, GeneralAxesContinuousLimitsAndMeshPlacement) {
   // p_c = p_b + R_b (0,0,1) + R_b (1,1,1) = (2, -2.2, -0.4).
   const Eigen::Vector3d p_c = ws.X_WL(*model->findLink("c")).translation();
   EXPECT_LT((p_c - Eigen::Vector3d(2, -2.2, -0.4)).norm(), 1e-12) << p_c.transpose();
-}
-
-TEST_F(UrdfErrors, PrimitiveCollisionGeometryIsRejected) {
-  const auto e = rejected(
-      "<link name='a'/><link name='b'><collision><geometry><box size='1 1 1'/>"
-      "</geometry></collision></link>" +
-      revolute("j1", "a", "b"));
-  EXPECT_EQ(e.kind(), Kind::kInvalidUrdf);
-  EXPECT_EQ(e.element(), "link 'b'");
 }
 
 }  // namespace

@@ -169,6 +169,7 @@ Eigen::VectorXd MotionExecution::plannedAt(double t) const {
 Eigen::VectorXd MotionExecution::velocityAt(double t) const {
   return pointAt(offered_, t - offered_start_).qd;
 }
+
 std::vector<JointMeasurement> MotionExecution::admit(const std::vector<ExecutionMeasurement>& batch,
                                                      bool check, ExecutionUpdate& out,
                                                      Eigen::VectorXd& velocity) const {
@@ -176,8 +177,7 @@ std::vector<JointMeasurement> MotionExecution::admit(const std::vector<Execution
   std::vector<JointMeasurement> folded;
   SphereChecker checker(*problem_.robot, *problem_.field);
   double previous = last_t_;
-  double previous_t = last_t_;
-  double progress = last_s_;
+  double progress = last_s_;  // the previous measurement's GP time
   double measured_obstacle = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < batch.size(); ++i) {
     const ExecutionMeasurement& m = batch[i];
@@ -187,20 +187,18 @@ std::vector<JointMeasurement> MotionExecution::admit(const std::vector<Execution
                                    " s is not after the measurement at " +
                                    std::to_string(previous) + " s");
     }
-    previous = m.t;
     const Point planned = pointAt(offered_, m.t - offered_start_);
     // At least half the command's progress since the previous measurement: a robot bumped back
     // along its path is not taken to have gone back in GP time (two measurements at about the
     // same GP time could not both be met), the estimate bends to it instead.
-    const double from =
-        std::isfinite(previous_t)
-            ? progress + kLeastProgress * std::max(0.0, planned.s - pointAt(offered_, previous_t -
-                                                                                   offered_start_)
-                                                                          .s)
-            : progress;
+    double from = progress;
+    if (std::isfinite(previous)) {
+      const double commanded = planned.s - pointAt(offered_, previous - offered_start_).s;
+      from += kLeastProgress * std::max(0.0, commanded);
+    }
+    previous = m.t;
     const Point robot_at =
         progressAt(offered_, m.t - offered_start_, from, m.joints, m.q, m.sigma_q);
-    previous_t = m.t;
     progress = robot_at.s;
     Eigen::VectorXd q = planned.q;
     for (std::size_t k = 0; k < m.joints.size(); ++k) {

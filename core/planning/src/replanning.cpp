@@ -195,11 +195,11 @@ RemainderPath remainderPath(const robot::RobotModel& model, const TrajectoryEsti
   // rests only nearly: timed with them, remainders came out up to 1.7x slower than the plan.
   states = velocitiesFromPositions(std::move(states), dt);
   states.back().tail(n_joints).setZero();
-  // The first knot's too, across the start on the estimate: with the estimator's velocity there
-  // the first interval bent, and every re-plan braked in it (a 0.7 s motion took 59 s).
-  // With the robot's velocity where it is (the remainder it was executing, at its point), the
-  // tangent that times to it: across the start, the tangent was the chord of two knots, and in a
-  // bend or while accelerating every re-plan started up to half as fast as the robot moved.
+  // The first knot's tangent: the one that times to the robot's velocity where it is (the
+  // remainder it was executing, at its point); without one (from rest, or none given), the chord
+  // across the start on the estimate. The estimator's own velocity state there bent the first
+  // interval and made every re-plan brake (a 0.7 s motion took 59 s); the chord alone, in a bend
+  // or while accelerating, started every re-plan up to half as fast as the robot moved.
   const double back = std::max(0.0, start_gp_s - dt);
   states.front().tail(n_joints) =
       start.qd.size() > 0 && start_path_speed > 1e-9

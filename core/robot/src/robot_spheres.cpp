@@ -37,8 +37,14 @@ RobotSpheres RobotSpheres::withAttached(int link,
 geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link) {
   geometry::TriangleMesh merged;
   for (const CollisionMesh& collision : model.links()[link].collision_meshes) {
+    using Shape = CollisionMesh::Shape;
+    const Eigen::Vector3d& size = collision.size;
     geometry::TriangleMesh mesh =
-        geometry::importMeshFile(collision.file, collision.file.filename().string()).mesh;
+        collision.shape == Shape::kBox        ? geometry::boxMesh(size)
+        : collision.shape == Shape::kCylinder ? geometry::cylinderMesh(size.x(), size.y())
+        : collision.shape == Shape::kSphere
+            ? geometry::sphereMesh(size.x())
+            : geometry::importMeshFile(collision.file, collision.file.filename().string()).mesh;
     const int offset = static_cast<int>(merged.vertices.size());
     for (const Eigen::Vector3d& v : mesh.vertices) {
       merged.vertices.push_back(collision.X_LG * collision.scale.cwiseProduct(v));

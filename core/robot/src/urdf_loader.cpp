@@ -277,6 +277,13 @@ Joint convertJoint(const urdf::Joint& source, int parent, int child) {
   if (!joint.X_PJ.matrix().allFinite()) {
     throw UrdfError(Kind::kInvalidUrdf, element, "origin must be finite");
   }
+  if (source.mimic && source.type != urdf::Joint::FIXED) {
+    // Loaded as it is, the joint would be planned as one more independent joint.
+    throw UrdfError(Kind::kInvalidUrdf, element,
+                    "mimics joint '" + source.mimic->joint_name +
+                        "': mimic joints are not supported yet (CAST would plan it as an "
+                        "independent joint); make it fixed at its position or remove <mimic>");
+  }
   switch (source.type) {
     case urdf::Joint::REVOLUTE: joint.type = JointType::kRevolute; break;
     case urdf::Joint::CONTINUOUS: joint.type = JointType::kContinuous; break;
@@ -654,20 +661,55 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
     const urdf::LinkConstSharedPtr source_link = source->getLink(link.name);
     for (const urdf::CollisionSharedPtr& collision : source_link->collision_array) {
       if (!collision || !collision->geometry) continue;
-      if (collision->geometry->type != urdf::Geometry::MESH) {
-        throw UrdfError(Kind::kInvalidUrdf, element,
-                        "collision geometry must be a <mesh> (CAST builds its sphere models and "
-                        "exact checks from meshes)");
-      }
-      const auto& mesh = static_cast<const urdf::Mesh&>(*collision->geometry);
       CollisionMesh out;
-      out.file = resolveMesh(mesh.filename, options, element);
-      out.scale = Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z);
       out.X_LG = toIsometry(collision->origin);
+      std::string what;  // for the messages
+      switch (collision->geometry->type) {
+        case urdf::Geometry::MESH: {
+          const auto& mesh = static_cast<const urdf::Mesh&>(*collision->geometry);
+          out.file = resolveMesh(mesh.filename, options, element);
+          out.scale = Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+          what = "mesh '" + mesh.filename + "'";
+          break;
+        }
+        case urdf::Geometry::BOX: {
+          const auto& box = static_cast<const urdf::Box&>(*collision->geometry);
+          out.shape = CollisionMesh::Shape::kBox;
+          out.size = Eigen::Vector3d(box.dim.x, box.dim.y, box.dim.z);
+          what = "box";
+          break;
+        }
+        case urdf::Geometry::CYLINDER: {
+          const auto& cylinder = static_cast<const urdf::Cylinder&>(*collision->geometry);
+          out.shape = CollisionMesh::Shape::kCylinder;
+          out.size = Eigen::Vector3d(cylinder.radius, cylinder.length, 0.0);
+          what = "cylinder";
+          break;
+        }
+        case urdf::Geometry::SPHERE: {
+          const auto& sphere = static_cast<const urdf::Sphere&>(*collision->geometry);
+          out.shape = CollisionMesh::Shape::kSphere;
+          out.size = Eigen::Vector3d(sphere.radius, 0.0, 0.0);
+          what = "sphere";
+          break;
+        }
+        default:
+          throw UrdfError(Kind::kInvalidUrdf, element,
+                          "collision geometry must be a mesh, box, cylinder or sphere");
+      }
+      const int sizes = out.shape == CollisionMesh::Shape::kBox        ? 3
+                        : out.shape == CollisionMesh::Shape::kCylinder ? 2
+                        : out.shape == CollisionMesh::Shape::kSphere   ? 1
+                                                                       : 0;
+      for (int k = 0; k < sizes; ++k) {
+        if (!(out.size[k] > 0.0) || !std::isfinite(out.size[k])) {
+          throw UrdfError(Kind::kInvalidUrdf, element, what + " needs positive finite sizes");
+        }
+      }
       if (!out.scale.allFinite() || (out.scale.array() <= 0.0).any() ||
           !out.X_LG.matrix().allFinite()) {
         throw UrdfError(Kind::kInvalidUrdf, element,
-                        "mesh '" + mesh.filename + "' needs a positive scale and a finite origin");
+                        what + " needs a positive scale and a finite origin");
       }
       link.collision_meshes.push_back(std::move(out));
     }

@@ -87,4 +87,13 @@ double surfaceArea(const TriangleMesh& mesh);
 /// An axis-aligned box mesh centred at the origin (12 outward triangles).
 TriangleMesh boxMesh(const Eigen::Vector3d& size);
 
+/// A cylinder about z centred at the origin as a prism of `sides` (>= 3) faces whose side faces
+/// touch the cylinder (apothem = radius) and whose caps are its caps: the mesh contains the
+/// cylinder and lies at most radius (1 / cos(pi / sides) - 1) outside it.
+TriangleMesh cylinderMesh(double radius, double length, int sides = 32);
+
+/// A sphere centred at the origin as a subdivided icosahedron (`subdivisions` >= 0) scaled so that
+/// every face plane is at least `radius` from the centre: the mesh contains the sphere.
+TriangleMesh sphereMesh(double radius, int subdivisions = 2);
+
 }  // namespace cast::geometry

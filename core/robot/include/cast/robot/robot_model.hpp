@@ -53,8 +53,14 @@ struct Joint {
 
 /// A collision mesh of a link: a file on disk (already resolved and checked to exist), scaled
 /// by `scale` and placed at X_LG in the link frame.
+/// One piece of a link's collision geometry: a mesh file, or a URDF primitive meshed as its shape
+/// (a box exactly; a cylinder and a sphere as meshes that contain them; linkCollisionMesh).
 struct CollisionMesh {
-  std::filesystem::path file;
+  enum class Shape { kMesh, kBox, kCylinder, kSphere };
+  Shape shape = Shape::kMesh;
+  std::filesystem::path file;  ///< kMesh
+  /// kBox: its sizes along x, y, z; kCylinder: radius, length (along z), 0; kSphere: radius, 0, 0.
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();
   Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
 };
