@@ -54,7 +54,8 @@ std::vector<std::string> Arguments::values(const std::string& option) const {
 }
 
 std::shared_ptr<const robot::RobotModel> loadRobotArgument(
-    const std::optional<std::string>& robot, const std::vector<std::string>& package_dirs) {
+    const std::optional<std::string>& robot, const std::vector<std::string>& package_dirs,
+    const std::optional<std::string>& srdf) {
   const std::string name = robot.value_or(std::string(robot::kDefaultRobot));
   robot::UrdfOptions options;
   for (const std::string& entry : package_dirs) {
@@ -67,6 +68,10 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(
   const bool file = name.ends_with(".urdf") || name.find('/') != std::string::npos;
   if (!file && !package_dirs.empty()) {
     throw UsageError("--package-dir: only for a --robot given as a .urdf file");
+  }
+  if (srdf) {
+    if (!file) throw UsageError("--srdf: only for a --robot given as a .urdf file");
+    options.srdf_file = *srdf;
   }
   try {
     if (file) return robot::loadRobotModelFile(name, options);

@@ -40,10 +40,12 @@ class Arguments {
 };
 
 /// "bar_lab" (a built-in id) or a path to a .urdf file, its package:// folders given as
-/// --package-dir NAME=DIR values (else looked for by name beside the URDF, urdf_loader.hpp).
+/// --package-dir NAME=DIR values (else looked for by name beside the URDF, urdf_loader.hpp) and
+/// its groups also from an SRDF file (--srdf).
 /// @throws UsageError naming the robot, or the --package-dir value that is not NAME=DIR.
 std::shared_ptr<const robot::RobotModel> loadRobotArgument(
-    const std::optional<std::string>& robot, const std::vector<std::string>& package_dirs = {});
+    const std::optional<std::string>& robot, const std::vector<std::string>& package_dirs = {},
+    const std::optional<std::string>& srdf = {});
 
 /// The folder of a --robot argument's files (cable models, envelopes): a URDF's own folder, or
 /// the built-in robot's.

@@ -21,7 +21,7 @@ namespace {
 constexpr const char* kUsage = R"(usage: cast COMMAND [OPTIONS]
 
 commands:
-  robot show [--robot bar_lab|PATH.urdf] [--package-dir NAME=DIR]...
+  robot show [--robot bar_lab|PATH.urdf] [--package-dir NAME=DIR]... [--srdf PATH]
                                               the robot model as JSON
   fk [--robot ...] --joints v1,...,vN [--link NAME]...
                                               link poses (world frame, metres)

@@ -11,21 +11,23 @@
 namespace cast::cli {
 
 int runRobotShow(std::span<const std::string> args) {
-  const Arguments arguments(args, {"robot", "package-dir"});
+  const Arguments arguments(args, {"robot", "package-dir", "srdf"});
   if (!arguments.positionals().empty()) {
     throw UsageError("robot show: unexpected argument '" + arguments.positionals().front() + "'");
   }
-  const auto model = loadRobotArgument(arguments.value("robot"), arguments.values("package-dir"));
+  const auto model = loadRobotArgument(arguments.value("robot"), arguments.values("package-dir"),
+                                       arguments.value("srdf"));
   std::cout << api::robotJson(*model).dump(2) << "\n";
   return 0;
 }
 
 int runForwardKinematics(std::span<const std::string> args) {
-  const Arguments arguments(args, {"robot", "package-dir", "joints", "link"});
+  const Arguments arguments(args, {"robot", "package-dir", "srdf", "joints", "link"});
   if (!arguments.positionals().empty()) {
     throw UsageError("fk: unexpected argument '" + arguments.positionals().front() + "'");
   }
-  const auto model = loadRobotArgument(arguments.value("robot"), arguments.values("package-dir"));
+  const auto model = loadRobotArgument(arguments.value("robot"), arguments.values("package-dir"),
+                                       arguments.value("srdf"));
   const std::optional<std::string> joints = arguments.value("joints");
   if (!joints) throw UsageError("fk: --joints v1,...,vN is required");
   const Eigen::VectorXd q = parseJointValues(*joints, model->dof());

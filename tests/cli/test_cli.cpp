@@ -94,6 +94,14 @@ TEST(CastCli, RobotShowLoadsALibraryCellWithItsPackages) {
                    "--package-dir: expected NAME=DIR, got 'ur_description'");
   expectUsageError(cast("robot show --package-dir a=/b"),
                    "--package-dir: only for a --robot given as a .urdf file");
+  // With its SRDF, the chain base_link..tool0 is the group 'manipulator'.
+  const std::string abb = robots + "/abb_irb4600_40_255";
+  const CliResult grouped = cast("robot show --robot " + abb + "/urdf/robot_description.urdf --srdf " +
+                                 abb + "/robot_description_semantic.srdf");
+  ASSERT_EQ(grouped.status, 0) << grouped.err;
+  EXPECT_EQ(nlohmann::json::parse(grouped.out).at("groups").at("manipulator").size(), 6u);
+  expectUsageError(cast("robot show --srdf x.srdf"),
+                   "--srdf: only for a --robot given as a .urdf file");
   // The panda: its primitive collision shapes load; its mimic finger is refused, named.
   expectUsageError(cast("robot show --robot " + robots + "/panda/urdf/robot_description.urdf"),
                    "URDF joint 'panda_finger_joint2': mimics joint 'panda_finger_joint1'");

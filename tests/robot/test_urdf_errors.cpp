@@ -286,6 +286,67 @@ TEST_F(UrdfErrors, AMimicJointIsRefusedNamingItAndItsLeader) {
       << e.what();
 }
 
+// SRDF groups: chains (base to tip), joints, links (their parent joint), subgroups; fixed joints
+// and groups without an actuated joint left out; every bad reference a typed error naming it.
+TEST_F(UrdfErrors, SrdfGroupsJoinTheModelAndBadOnesAreNamed) {
+  const std::string urdf = kLinks + "<link name='d'/>" + revolute("j1", "a", "b") +
+                           revolute("j2", "b", "c") +
+                           "<joint name='j3' type='fixed'><parent link='c'/><child link='d'/>"
+                           "</joint>";
+  auto load = [&](const std::string& groups) {
+    UrdfOptions options;
+    options.srdf = "<robot name='r'>" + groups + "<disable_collisions link1='a' link2='b' " +
+                   "reason='Adjacent'/></robot>";
+    return loadRobotModelFile(write(urdf), options);
+  };
+  const auto model = load(
+      "<group name='arm'><chain base_link='a' tip_link='d'/></group>"
+      "<group name='both'><group name='wrist'/><joint name='j1'/></group>"
+      "<group name='wrist'><link name='c'/></group>"
+      "<group name='tool'><link name='d'/><joint name='j3'/></group>");
+  ASSERT_EQ(model->groups().size(), 3u);  // 'tool' has no actuated joint
+  EXPECT_EQ(model->findGroup("arm")->q_indices, (std::vector<int>{0, 1}));
+  EXPECT_EQ(model->findGroup("both")->q_indices, (std::vector<int>{1, 0}));
+  EXPECT_EQ(model->findGroup("wrist")->q_indices, (std::vector<int>{1}));
+  EXPECT_EQ(model->findGroup("tool"), nullptr);
+
+  auto refused = [&](const std::string& groups) {
+    try {
+      load(groups);
+    } catch (const UrdfError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "SRDF accepted: " << groups;
+    return UrdfError(Kind::kInvalidUrdf, "", "");
+  };
+  const UrdfError unknown_joint = refused("<group name='g'><joint name='j9'/></group>");
+  EXPECT_EQ(unknown_joint.kind(), Kind::kUnknownJoint);
+  EXPECT_STREQ(unknown_joint.what(), "SRDF group 'g': joint 'j9' is not in the URDF");
+  const UrdfError unknown_link = refused("<group name='g'><link name='z'/></group>");
+  EXPECT_EQ(unknown_link.kind(), Kind::kUnknownLink);
+  const UrdfError upside_down = refused("<group name='g'><chain base_link='c' tip_link='a'/></group>");
+  EXPECT_EQ(upside_down.kind(), Kind::kInvalidSrdf);
+  EXPECT_STREQ(upside_down.what(),
+               "SRDF group 'g': is not a chain: link 'a' does not descend from 'c'");
+  const UrdfError cycle =
+      refused("<group name='g'><group name='h'/></group><group name='h'><group name='g'/></group>");
+  EXPECT_EQ(cycle.kind(), Kind::kInvalidSrdf);
+  EXPECT_NE(std::string(cycle.what()).find("contains itself through its subgroups"),
+            std::string::npos);
+  EXPECT_EQ(refused("<group name='g'><group name='nope'/></group>").kind(), Kind::kInvalidSrdf);
+  EXPECT_EQ(refused("<group name='g'><joint name='j1'/></group><group name='g'/>").kind(),
+            Kind::kDuplicateName);
+  UrdfOptions malformed;
+  malformed.srdf = "<robot><group name='g'>";
+  try {
+    loadRobotModelFile(write(urdf), malformed);
+    ADD_FAILURE() << "malformed SRDF accepted";
+  } catch (const UrdfError& e) {
+    EXPECT_EQ(e.kind(), Kind::kMalformedXml);
+    EXPECT_EQ(std::string(e.what()).rfind("SRDF document: malformed XML", 0), 0u) << e.what();
+  }
+}
+
 TEST_F(UrdfErrors, ZeroAxis) {
   const auto e = rejected(kLinks + revolute("j1", "a", "b", "0 0 0") + revolute("j2", "b", "c"));
   EXPECT_EQ(e.kind(), Kind::kZeroAxis);

@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <numbers>
 #include <sstream>
@@ -553,6 +554,132 @@ void readSphereBudget(const TiXmlElement* e, Parts& parts) {
   }
 }
 
+// The SRDF's planning groups (UrdfOptions::srdf), appended to parts.groups.
+class SrdfGroups {
+ public:
+  SrdfGroups(const TiXmlElement* robot, Parts& parts) : parts_(parts) {
+    for (const TiXmlElement* e = robot->FirstChildElement("group"); e != nullptr;
+         e = e->NextSiblingElement("group")) {
+      const char* name = e->Attribute("name");
+      if (name == nullptr || *name == '\0') {
+        throw error(Kind::kInvalidSrdf, "<group>", "needs a name");
+      }
+      if (!defined_.emplace(name, e).second) {
+        throw error(Kind::kDuplicateName, quoted("group", name), "defined twice");
+      }
+      order_.push_back(name);
+    }
+  }
+
+  void append() {
+    for (const std::string& name : order_) {
+      std::vector<int> q;
+      std::vector<std::string> stack;
+      collect(name, stack, q);
+      if (q.empty()) continue;  // no actuated joint: not a planning group
+      for (const Group& group : parts_.groups) {
+        if (group.name == name) {
+          throw error(Kind::kDuplicateName, quoted("group", name),
+                      "is defined in the URDF's <cast> block too");
+        }
+      }
+      parts_.groups.push_back({name, std::move(q)});
+    }
+  }
+
+ private:
+  static UrdfError error(Kind kind, const std::string& element, const std::string& message) {
+    return UrdfError(kind, element, message, "SRDF");
+  }
+
+  int link(const std::string& name, const std::string& element) const {
+    for (std::size_t l = 0; l < parts_.links.size(); ++l) {
+      if (parts_.links[l].name == name) return static_cast<int>(l);
+    }
+    throw error(Kind::kUnknownLink, element, "link '" + name + "' is not in the URDF");
+  }
+
+  void add(int joint, std::vector<int>& q) const {
+    const Joint& j = parts_.joints[static_cast<std::size_t>(joint)];
+    if (j.actuated() && std::find(q.begin(), q.end(), j.q_index) == q.end()) {
+      q.push_back(j.q_index);
+    }
+  }
+
+  void collect(const std::string& name, std::vector<std::string>& stack, std::vector<int>& q) {
+    const std::string element = quoted("group", name);
+    if (std::find(stack.begin(), stack.end(), name) != stack.end()) {
+      throw error(Kind::kInvalidSrdf, element, "contains itself through its subgroups");
+    }
+    stack.push_back(name);
+    const TiXmlElement* group = defined_.at(name);
+    for (const TiXmlElement* e = group->FirstChildElement(); e != nullptr;
+         e = e->NextSiblingElement()) {
+      const std::string& tag = e->ValueStr();
+      const std::string value = attributeOrEmpty(e, tag == "chain" ? "tip_link" : "name");
+      if (tag == "joint") {
+        bool found = false;
+        for (std::size_t j = 0; j < parts_.joints.size(); ++j) {
+          if (parts_.joints[j].name != value) continue;
+          add(static_cast<int>(j), q);
+          found = true;
+        }
+        if (!found) {
+          throw error(Kind::kUnknownJoint, element, "joint '" + value + "' is not in the URDF");
+        }
+      } else if (tag == "link") {
+        const int parent = parts_.links[static_cast<std::size_t>(link(value, element))].parent_joint;
+        if (parent >= 0) add(parent, q);
+      } else if (tag == "chain") {
+        const std::string base = attributeOrEmpty(e, "base_link");
+        const int base_link = link(base, element);
+        std::vector<int> joints;  // tip to base
+        int at = link(value, element);
+        while (at != base_link) {
+          const int parent = parts_.links[static_cast<std::size_t>(at)].parent_joint;
+          if (parent < 0) {
+            throw error(Kind::kInvalidSrdf, element,
+                        "is not a chain: link '" + value + "' does not descend from '" + base +
+                            "'");
+          }
+          joints.push_back(parent);
+          at = parts_.joints[static_cast<std::size_t>(parent)].parent_link;
+        }
+        for (auto it = joints.rbegin(); it != joints.rend(); ++it) add(*it, q);
+      } else if (tag == "group") {
+        if (defined_.count(value) == 0) {
+          throw error(Kind::kInvalidSrdf, element, "subgroup '" + value + "' is not defined");
+        }
+        collect(value, stack, q);
+      } else {
+        throw error(Kind::kInvalidSrdf, element,
+                    "unexpected <" + tag + "> (a group holds joint, link, chain and group)");
+      }
+    }
+    stack.pop_back();
+  }
+
+  Parts& parts_;
+  std::map<std::string, const TiXmlElement*> defined_;
+  std::vector<std::string> order_;
+};
+
+void readSrdf(const std::string& xml, Parts& parts) {
+  TiXmlDocument document;
+  document.Parse(xml.c_str());
+  if (document.Error()) {
+    std::ostringstream message;
+    message << "malformed XML at line " << document.ErrorRow() << ", column " << document.ErrorCol()
+            << ": " << document.ErrorDesc();
+    throw UrdfError(Kind::kMalformedXml, "document", message.str(), "SRDF");
+  }
+  const TiXmlElement* robot = document.RootElement();
+  if (robot == nullptr || robot->ValueStr() != "robot") {
+    throw UrdfError(Kind::kInvalidSrdf, "document", "the root element must be <robot>", "SRDF");
+  }
+  SrdfGroups(robot, parts).append();
+}
+
 void readCastBlock(const TiXmlElement* cast, Parts& parts) {
   for (const TiXmlElement* e = cast->FirstChildElement(); e != nullptr;
        e = e->NextSiblingElement()) {
@@ -577,8 +704,9 @@ void readCastBlock(const TiXmlElement* cast, Parts& parts) {
 
 }  // namespace
 
-UrdfError::UrdfError(Kind kind, std::string element, const std::string& message)
-    : std::runtime_error("URDF " + element + ": " + message),
+UrdfError::UrdfError(Kind kind, std::string element, const std::string& message,
+                     std::string_view document)
+    : std::runtime_error(std::string(document) + " " + element + ": " + message),
       kind_(kind),
       element_(std::move(element)) {}
 
@@ -592,6 +720,16 @@ std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path
   }
   std::ostringstream text;
   text << in.rdbuf();
+  if (!options.srdf_file.empty()) {
+    std::ifstream srdf(options.srdf_file, std::ios::binary);
+    if (!std::filesystem::is_regular_file(options.srdf_file, ec) || !srdf) {
+      throw UrdfError(Kind::kMissingFile, "file '" + options.srdf_file.string() + "'",
+                      "not found or not readable", "SRDF");
+    }
+    std::ostringstream srdf_text;
+    srdf_text << srdf.rdbuf();
+    options.srdf = srdf_text.str();
+  }
   if (options.base_dir.empty()) options.base_dir = urdf_file.parent_path();
   if (options.package_search_dirs.empty()) {
     std::filesystem::path dir = std::filesystem::absolute(urdf_file).lexically_normal().parent_path();
@@ -721,6 +859,7 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
     }
     readCastBlock(cast, parts);
   }
+  if (!options.srdf.empty()) readSrdf(options.srdf, parts);
 
   return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"), std::move(parts.links),
                                             std::move(parts.joints), std::move(parts.groups),

@@ -29,6 +29,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace cast::robot {
@@ -51,9 +52,12 @@ class UrdfError : public std::runtime_error {
     kInvalidLimits,     ///< lower > upper, non-finite, missing or non-positive velocity, ...
     kInvalidCastBlock,  ///< a malformed <cast> group, tool or acceleration entry
     kInvalidUrdf,       ///< anything else urdfdom rejects (its message is included)
+    kInvalidSrdf,       ///< an SRDF group that is not what it says (a chain that is none, a cycle)
   };
 
-  UrdfError(Kind kind, std::string element, const std::string& message);
+  /// `document` prefixes the message: "URDF joint 'j2': ...", "SRDF group 'arm': ...".
+  UrdfError(Kind kind, std::string element, const std::string& message,
+            std::string_view document = "URDF");
 
   Kind kind() const { return kind_; }
   /// The offending element, e.g. "joint 'robot1_joint_2'".
@@ -72,6 +76,15 @@ struct UrdfOptions {
   /// For a NAME not in package_dirs: DIR/NAME/rest for the first of these DIRs that has a
   /// folder NAME (loadRobotModelFile fills it when empty: the URDF's folder and two above).
   std::vector<std::filesystem::path> package_search_dirs;
+  /// An SRDF (MoveIt's semantic description) whose groups join the <cast> block's: a group's
+  /// <joint>s, the parent joints of its <link>s, the joints of its <chain base_link tip_link>
+  /// (base to tip) and its subgroups' (<group name>, defined anywhere in the file), each actuated
+  /// joint once, in that order; fixed joints are left out, and a group without an actuated joint
+  /// (an end effector's tool0) is not a planning group and is left out. Its other elements
+  /// (group states, end effectors, disabled collisions, virtual joints) are not read yet.
+  /// Empty: none. loadRobotModelFile reads srdf_file into it.
+  std::string srdf;
+  std::filesystem::path srdf_file;
 };
 
 /// Loads and validates a URDF file. @throws UrdfError.
