@@ -15,8 +15,9 @@
 // against the measurement it answers: median and largest).
 // And executions of the generated problems of bench_motion (support/motion_problems.hpp: six
 // families, 4 problems each): every certified plan executed on the simulated cell at 10 Hz
-// (planning::simulateExecution); GeneratedProblems reports the median and p99 over the plans of
-// their median update times, and the remainders offered and refused per update.
+// (planning::simulateExecution, the default lagging, bumped cell); GeneratedProblems reports the
+// median and p99 over the plans of their median update times, the remainders offered and
+// refused per update, and the largest remainder-start gap.
 // Counters: cpu_ms (the process's CPU time per update, the figure GTSAM's iSAM2 was measured in
 // on this machine type: 16 / 3.2 / 1.0 ms at k = 5 / 20 / 35), the passes and factor
 // relinearizations of an update, and cost_rel, the update's cost relative to a batch solve of the
@@ -250,7 +251,7 @@ BENCHMARK(BM_ExecutionUpdate)
 
 void BM_GeneratedProblems(benchmark::State& state) {
   std::vector<double> medians, p99s;
-  double offered = 0.0, refused = 0.0, updates = 0.0, flagged = 0.0;
+  double offered = 0.0, refused = 0.0, updates = 0.0, flagged = 0.0, start_gap_max = 0.0;
   int executed = 0, plans = 0;
   for (auto _ : state) {
     for (const std::string& name : testing::motionFamilies()) {
@@ -275,6 +276,7 @@ void BM_GeneratedProblems(benchmark::State& state) {
         refused += e.refused;
         flagged += e.flagged;
         updates += e.updates;
+        start_gap_max = std::max(start_gap_max, e.start_gap_max);
       }
     }
   }
@@ -286,6 +288,7 @@ void BM_GeneratedProblems(benchmark::State& state) {
   state.counters["offered_per_update"] = updates > 0 ? offered / updates : 0.0;
   state.counters["refused_per_update"] = updates > 0 ? refused / updates : 0.0;
   state.counters["flagged"] = flagged;
+  state.counters["start_gap_max_mm"] = 1000.0 * start_gap_max;
 }
 BENCHMARK(BM_GeneratedProblems)->Iterations(1)->Unit(benchmark::kSecond);
 

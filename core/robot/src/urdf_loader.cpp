@@ -664,20 +664,26 @@ class SrdfGroups {
   std::vector<std::string> order_;
 };
 
-void readSrdf(const std::string& xml, Parts& parts) {
-  TiXmlDocument document;
+// `xml` parsed into `document`, and its root <robot>; `name` ("URDF", "SRDF") prefixes the errors.
+const TiXmlElement* robotElement(TiXmlDocument& document, const std::string& xml,
+                                 std::string_view name, Kind not_a_robot) {
   document.Parse(xml.c_str());
   if (document.Error()) {
     std::ostringstream message;
     message << "malformed XML at line " << document.ErrorRow() << ", column " << document.ErrorCol()
             << ": " << document.ErrorDesc();
-    throw UrdfError(Kind::kMalformedXml, "document", message.str(), "SRDF");
+    throw UrdfError(Kind::kMalformedXml, "document", message.str(), name);
   }
   const TiXmlElement* robot = document.RootElement();
   if (robot == nullptr || robot->ValueStr() != "robot") {
-    throw UrdfError(Kind::kInvalidSrdf, "document", "the root element must be <robot>", "SRDF");
+    throw UrdfError(not_a_robot, "document", "the root element must be <robot>", name);
   }
-  SrdfGroups(robot, parts).append();
+  return robot;
+}
+
+void readSrdf(const std::string& xml, Parts& parts) {
+  TiXmlDocument document;
+  SrdfGroups(robotElement(document, xml, "SRDF", Kind::kInvalidSrdf), parts).append();
 }
 
 void readCastBlock(const TiXmlElement* cast, Parts& parts) {
@@ -745,17 +751,7 @@ std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path
 std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
                                                  const UrdfOptions& options) {
   TiXmlDocument document;
-  document.Parse(urdf_xml.c_str());
-  if (document.Error()) {
-    std::ostringstream message;
-    message << "malformed XML at line " << document.ErrorRow() << ", column " << document.ErrorCol()
-            << ": " << document.ErrorDesc();
-    throw UrdfError(Kind::kMalformedXml, "document", message.str());
-  }
-  const TiXmlElement* robot = document.RootElement();
-  if (robot == nullptr || robot->ValueStr() != "robot") {
-    throw UrdfError(Kind::kInvalidUrdf, "document", "the root element must be <robot>");
-  }
+  const TiXmlElement* robot = robotElement(document, urdf_xml, "URDF", Kind::kInvalidUrdf);
   const DocumentTree tree = checkTree(robot);
 
   std::string urdfdom_errors;
