@@ -19,11 +19,12 @@
 namespace cast::cli {
 
 int runSpheres(std::span<const std::string> args) {
-  const Arguments arguments(args, {"robot", "joints"});
+  const Arguments arguments(args, {"robot", "package-dir", "srdf", "joints"});
   if (!arguments.positionals().empty()) {
     throw UsageError("spheres: unexpected argument '" + arguments.positionals().front() + "'");
   }
-  const auto model = loadRobotArgument(arguments.value("robot"));
+  const auto model = loadRobotArgument(arguments.value("robot"), arguments.values("package-dir"),
+                                       arguments.value("srdf"));
   const std::optional<std::string> joints = arguments.value("joints");
   const Eigen::VectorXd q =
       joints ? parseJointValues(*joints, model->dof()) : Eigen::VectorXd::Zero(model->dof());

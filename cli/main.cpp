@@ -25,7 +25,7 @@ commands:
                                               the robot model as JSON
   fk [--robot ...] --joints v1,...,vN [--link NAME]...
                                               link poses (world frame, metres)
-  spheres [--robot ...] [--joints v1,...,vN]  the sphere model (world frame) and its quality
+  spheres [--robot ...] [--package-dir ...] [--srdf ...] [--joints v1,...,vN]  the sphere model (world frame) and its quality
   field SCENE.json [--cell 0.02] --query x,y,z [--query ...]
                                               a scene's signed distance field at points
   plan REQUEST.json                           plan one motion (API.md's plan request, inline

@@ -76,10 +76,14 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
     const std::shared_ptr<const robot::RobotModel>& model, api::Scene scene,
     const std::string& file) {
   auto start = std::chrono::steady_clock::now();
-  progress("fitting spheres to " + model->name() + "'s links...");
+  const std::filesystem::path cache = planning::defaultGeometryCacheDir();
+  progress("loading " + model->name() + "'s sphere model (fitted once, then read from " +
+           (cache.empty() ? std::string("nowhere: no cache folder, set CAST_CACHE_DIR")
+                          : cache.string()) +
+           ")...");
   planning::RobotGeometry geometry = [&] {
     try {
-      return planning::loadRobotGeometry(model, robotFolder(scene.robotId()));
+      return planning::loadRobotGeometry(model, robotFolder(scene.robotId()), {}, cache);
     } catch (const cable::CableFileError& e) {
       throw UsageError(e.what());
     }
@@ -90,7 +94,8 @@ std::unique_ptr<planning::Workspace> buildWorkspace(
   text.precision(2);
   text << std::fixed << spheres.spheres().size() << " spheres (" << geometry.envelopes.size()
        << " cable envelopes), " << pairs.size() << " self-collision link pairs ("
-       << secondsSince(start) << " s); building the field...";
+       << (geometry.from_cache ? "cached, " : "fitted, ") << secondsSince(start)
+       << " s); building the field...";
   progress(text.str());
   std::vector<planning::WorkspaceObject> objects;
   for (api::SceneObject& object : scene.objects) {

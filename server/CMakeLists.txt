@@ -2,7 +2,6 @@
 # PRIVATE so that no other module sees it; only this module's .cpp files include <httplib.h>.
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-find_package(OpenSSL REQUIRED)  # SHA-256 of stored meshes and cached fields
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 
 add_library(cast_server_lib
@@ -28,7 +27,7 @@ target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSI
   CAST_MESH_IMPORT="$<TARGET_FILE:cast-mesh-import>" CAST_VIEWER_DIR="${CAST_VIEWER_DIR}")
 target_link_libraries(cast_server_lib
   PUBLIC cast::api cast::robot cast::cable
-  PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 OpenSSL::Crypto Threads::Threads
+  PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 Threads::Threads
           cast_warnings)
 
 add_executable(cast-server src/main.cpp)

@@ -41,21 +41,38 @@ nlohmann::json robotJson(const robot::RobotModel& model) {
     const auto attachment = [&](int link, const Eigen::Vector3d& p) {
       return nlohmann::json{{"link", model.links()[link].name}, {"point", {p.x(), p.y(), p.z()}}};
     };
-    cables.push_back({{"name", cable.name},
-                      {"group", cable.group},
-                      {"model", cable.model == robot::Cable::Model::kCurve ? "curve" : "envelope"},
-                      {"attach", {attachment(cable.link_a, cable.p_a),
-                                  attachment(cable.link_b, cable.p_b)}},
-                      {"frame", model.links()[cable.frame_link].name},
-                      {"inputs", std::move(inputs)},
-                      {"rest_length_m", cable.rest_length_m},
-                      {"radius_m", cable.radius_m},
-                      {"mass_per_m_kg", cable.mass_per_m_kg},
-                      {"bending_stiffness_Nm2", cable.bending_stiffness_Nm2}});
+    cables.push_back(
+        {{"name", cable.name},
+         {"group", cable.group},
+         {"model", cable.model == robot::Cable::Model::kCurve ? "curve" : "envelope"},
+         {"attach", {attachment(cable.link_a, cable.p_a), attachment(cable.link_b, cable.p_b)}},
+         {"frame", model.links()[cable.frame_link].name},
+         {"inputs", std::move(inputs)},
+         {"rest_length_m", cable.rest_length_m},
+         {"radius_m", cable.radius_m},
+         {"mass_per_m_kg", cable.mass_per_m_kg},
+         {"bending_stiffness_Nm2", cable.bending_stiffness_Nm2}});
   }
-  return {{"id", model.name()},          {"dof", model.dof()},        {"joints", std::move(joints)},
-          {"groups", std::move(groups)}, {"links", std::move(links)}, {"tools", std::move(tools)},
-          {"cables", std::move(cables)}};
+  // SRDF group states, per group: {"home": {"joint_1": 0, ...}}.
+  nlohmann::json states = nlohmann::json::object();
+  for (const robot::NamedState& state : model.namedStates()) {
+    nlohmann::json values = nlohmann::json::object();
+    for (const auto& [q, value] : state.values) values[model.actuatedJoint(q).name] = value;
+    states[state.group][state.name] = std::move(values);
+  }
+  nlohmann::json disabled = nlohmann::json::array();
+  for (const robot::DisabledCollision& d : model.disabledCollisions()) {
+    disabled.push_back({model.links()[d.a].name, model.links()[d.b].name, d.reason});
+  }
+  return {{"id", model.name()},
+          {"dof", model.dof()},
+          {"joints", std::move(joints)},
+          {"groups", std::move(groups)},
+          {"links", std::move(links)},
+          {"tools", std::move(tools)},
+          {"cables", std::move(cables)},
+          {"group_states", std::move(states)},
+          {"disabled_collisions", std::move(disabled)}};
 }
 
 nlohmann::json linkPosesJson(const robot::RobotModel& model, const robot::KinematicsWorkspace& ws,
@@ -93,6 +110,7 @@ namespace {
 nlohmann::json summaryJson(const robot::SphereModelReport& r) {
   return {{"count", r.count},
           {"coverage", r.min_coverage},
+          {"links_outside_bound", r.links_outside_bound},
           {"protrusion_mean_m", r.protrusion_mean_m},
           {"protrusion_p95_m", r.protrusion_p95_m},
           {"protrusion_max_m", r.protrusion_max_m}};
@@ -108,7 +126,8 @@ nlohmann::json sphereReportJson(const robot::RobotModel& model,
                                          {"coverage", r.quality.coverage},
                                          {"protrusion_mean_m", r.quality.protrusion_mean_m},
                                          {"protrusion_p95_m", r.quality.protrusion_p95_m},
-                                         {"protrusion_max_m", r.quality.protrusion_max_m}};
+                                         {"protrusion_max_m", r.quality.protrusion_max_m},
+                                         {"within_bound", r.quality.within_bound}};
   }
   return {{"links", std::move(links)},
           {"total", summaryJson(spheres.report())},

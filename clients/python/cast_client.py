@@ -51,7 +51,7 @@ __version__ = "0.1.0"
 
 DEFAULT_URL = "http://127.0.0.1:8080"
 DEFAULT_TIMEOUT_S = 120.0
-MESH_FORMATS = ("stl", "obj", "ply", "gltf", "glb")
+MESH_FORMATS = ("stl", "obj", "ply", "gltf", "glb", "dae")
 # "compas_fab1" is the old name of "compas_fab_0.28" (the server accepts both).
 TRAJECTORY_FORMATS = ("compas_fab", "compas_fab_0.28", "compas_fab1", "rrc", "csv")
 # A job in one of these states changes no more.
@@ -222,7 +222,7 @@ def mesh_from_file(path, format=None):
     Parameters
     ----------
     path : str
-        A .stl, .obj, .ply, .gltf or .glb file (a .gltf must embed its buffers).
+        A .stl, .obj, .ply, .gltf, .glb or .dae (COLLADA) file (a .gltf must embed its buffers).
     format : str, optional
         Overrides the format taken from the file's extension.
 

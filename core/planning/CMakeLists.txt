@@ -12,6 +12,6 @@ add_library(cast::planning ALIAS cast_planning)
 target_include_directories(cast_planning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_planning
   PUBLIC cast::costs cast::graph cast::geometry cast::cable
-  PRIVATE cast::gp cast_warnings ${OMPL_LIBRARIES})
+  PRIVATE cast::gp cast::common cast_warnings ${OMPL_LIBRARIES})
 # OMPL is private and its headers are treated as system headers (warnings are not ours).
 target_include_directories(cast_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})

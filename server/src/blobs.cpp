@@ -1,7 +1,5 @@
 #include "blobs.hpp"
 
-#include <openssl/evp.h>
-
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -49,22 +47,6 @@ class Reader {
 };
 
 }  // namespace
-
-std::string sha256Hex(std::string_view bytes) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int length = 0;
-  if (EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr) != 1) {
-    throw std::runtime_error("SHA-256 failed");
-  }
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string hex;
-  hex.reserve(2 * length);
-  for (unsigned int i = 0; i < length; ++i) {
-    hex += kHex[digest[i] >> 4];
-    hex += kHex[digest[i] & 15];
-  }
-  return hex;
-}
 
 std::string encodeMesh(const geometry::TriangleMesh& mesh) {
   std::string out(kMeshMagic);

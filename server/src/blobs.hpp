@@ -1,6 +1,6 @@
 #pragma once
-// The binary forms the store keeps (little-endian, versioned by a magic word) and the content
-// hash that names meshes and cached fields:
+// The binary forms the store keeps (little-endian, versioned by a magic word; meshes and cached
+// fields are named by common::sha256Hex of them):
 //  - a mesh: "CASTMSH1", vertex count, triangle count (u64), vertices (3 f64 each), triangles
 //    (3 i32 each);
 //  - a timed trajectory: "CASTTRJ1", sample count, dof (u64), duration, velocity and acceleration
@@ -21,9 +21,6 @@ class BlobError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-/// SHA-256 of `bytes` as 64 lower-case hex digits.
-std::string sha256Hex(std::string_view bytes);
 
 std::string encodeMesh(const geometry::TriangleMesh& mesh);
 /// @throws BlobError for a wrong magic word, a size that does not match, or an index out of range.

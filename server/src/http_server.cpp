@@ -231,6 +231,7 @@ struct HttpServer::Impl {
         http(connectionLimits(options), httpThreads(options)),
         data_dir(dataDirectory(options.data_dir)),
         data_lock(data_dir),
+        catalog(data_dir / "cache"),
         store(data_dir / "cast.db"),
         scenes(store, catalog,
                {data_dir / "fields", std::uintmax_t{options.max_cache_mb} << 20,
@@ -248,11 +249,11 @@ struct HttpServer::Impl {
 
   ServerOptions options;
   GuardedHttpServer http;
-  RobotCatalog catalog;
   RequestMetrics metrics;
   Clock::time_point started = Clock::now();
   std::filesystem::path data_dir;
   DataDirLock data_lock;
+  RobotCatalog catalog;  // its fitted geometry cached in data_dir / "cache"
   Store store;
   SceneService scenes;
   PlanService plans;

@@ -7,10 +7,12 @@
 #include "cast/robot/builtin_robots.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 namespace cast::server {
 
-RobotCatalog::RobotCatalog() : ids_(robot::builtinRobotIds()) {}
+RobotCatalog::RobotCatalog(std::filesystem::path cache_dir)
+    : cache_dir_(std::move(cache_dir)), ids_(robot::builtinRobotIds()) {}
 
 RobotCatalog::Entry& RobotCatalog::entry(const std::string& id) {
   if (std::find(ids_.begin(), ids_.end(), id) == ids_.end()) {
@@ -44,7 +46,7 @@ RobotCatalog::Entry& RobotCatalog::loaded(const std::string& id) {
     if (e.spheres) return e;
   }
   planning::RobotGeometry geometry =
-      planning::loadRobotGeometry(robot_model, robot::builtinRobotsDir() / id);
+      planning::loadRobotGeometry(robot_model, robot::builtinRobotsDir() / id, {}, cache_dir_);
   auto spheres = std::make_shared<const robot::RobotSpheres>(std::move(geometry.spheres));
   auto pairs =
       std::make_shared<const std::vector<std::pair<int, int>>>(std::move(geometry.pairs));
@@ -56,6 +58,18 @@ RobotCatalog::Entry& RobotCatalog::loaded(const std::string& id) {
   e.certifier = std::move(geometry.certifier);
   e.spheres = std::move(spheres);
   return e;
+}
+
+double RobotCatalog::load(const std::string& id) {
+  {
+    Entry& e = entry(id);
+    const std::lock_guard lock(mutex_);
+    if (e.spheres) return 0.0;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  loaded(id);
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
 }
 
 std::shared_ptr<const robot::RobotSpheres> RobotCatalog::spheres(const std::string& id) {

@@ -3,6 +3,7 @@
 #include "blobs.hpp"
 #include "cast/api/frame_json.hpp"
 #include "cast/api/json_parse.hpp"
+#include "cast/common/content_hash.hpp"
 #include "ids.hpp"
 
 #include <nlohmann/json.hpp>
@@ -176,9 +177,9 @@ std::string SceneService::fieldKey(
     const std::map<std::string, planning::WorkspaceObject>& objects) const {
   std::string text = field_options.dump();
   for (const auto& [id, object] : objects) {  // sorted by id
-    text += '\n' + id + '\0' + sha256Hex(encodeMesh(object.mesh_W));
+    text += '\n' + id + '\0' + common::sha256Hex(encodeMesh(object.mesh_W));
   }
-  return sha256Hex(text);
+  return common::sha256Hex(text);
 }
 
 void SceneService::memoize(const std::string& key,
@@ -333,7 +334,7 @@ namespace {
 NewMesh storedObject(const api::SceneObject& o, SceneRevision& revision) {
   NewMesh mesh;
   mesh.data = encodeMesh(o.mesh_W);
-  mesh.hash = sha256Hex(mesh.data);
+  mesh.hash = common::sha256Hex(mesh.data);
   mesh.triangles = o.mesh_W.triangleCount();
   revision.objects.push_back({o.id, mesh.hash, storedFrame(o.X_WO), mesh.triangles});
   return mesh;
@@ -384,6 +385,9 @@ Reply SceneService::create(const json& body) {
     meshes.push_back(std::move(mesh));
     objects.push_back({o.id, std::move(o.mesh_W), o.X_WO});
   }
+  // The robot's geometry (fitted once per cell, or read from the cache) is timed apart from the
+  // field.
+  const double robot_load_ms = translatingGeometryErrors([&] { return catalog_.load(robot); });
   const auto start = std::chrono::steady_clock::now();
   Built built = translatingGeometryErrors(
       [&] { return buildWorkspace(robot, std::move(objects), scene.field, WhenBusy::kRefuse); });
@@ -403,6 +407,7 @@ Reply SceneService::create(const json& body) {
            {"revision", 1},
            {"objects", listed},
            {"field", field},
+           {"robot_load_ms", robot_load_ms},
            {"warnings", std::move(warnings)}}};
 }
 

@@ -69,7 +69,7 @@ struct SceneRevision {
   std::vector<StoredObject> objects;
 };
 
-/// A mesh to store with a revision (encodeMesh; hash = sha256Hex of it).
+/// A mesh to store with a revision (encodeMesh; hash = common::sha256Hex of it).
 struct NewMesh {
   std::string hash;
   std::string data;

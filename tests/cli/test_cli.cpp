@@ -189,7 +189,6 @@ TEST(CastCli, SpheresFollowTheJoints) {
   const nlohmann::json a = nlohmann::json::parse(zero.out);
   const nlohmann::json b = nlohmann::json::parse(moved.out);
   ASSERT_EQ(a.at("spheres").size(), b.at("spheres").size());
-  EXPECT_LE(a.at("spheres").size(), 250u);
   for (std::size_t i = 0; i < a.at("spheres").size(); ++i) {
     const nlohmann::json& s = a.at("spheres")[i];
     const std::string link = s.at("link");
@@ -204,6 +203,12 @@ TEST(CastCli, SpheresFollowTheJoints) {
   EXPECT_DOUBLE_EQ(report.at("total").at("coverage").get<double>(), 1.0);
   EXPECT_TRUE(report.at("links").contains("robot2_nailgun"));
   EXPECT_LE(report.at("obstacle_facing").at("protrusion_p95_m").get<double>(), 0.05);
+  // Every link is within the protrusion bound but the bridges (capped at 20 spheres).
+  for (const auto& [link, figures] : report.at("links").items()) {
+    EXPECT_EQ(figures.at("within_bound").get<bool>(), !link.starts_with("bridge")) << link;
+  }
+  EXPECT_EQ(report.at("total").at("links_outside_bound").get<int>(), 2);
+  EXPECT_EQ(report.at("obstacle_facing").at("links_outside_bound").get<int>(), 0);
 }
 
 TEST(CastCli, FieldOfTheExampleScene) {

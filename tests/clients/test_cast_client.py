@@ -167,7 +167,7 @@ class MeshFromFileTest(unittest.TestCase):
     def test_every_format_round_trips_base64(self):
         import base64
         payload = bytes(range(256)) * 3
-        for ext in ("stl", "obj", "ply", "gltf", "glb"):
+        for ext in ("stl", "obj", "ply", "gltf", "glb", "dae"):
             path = os.path.join(self.tmp, "mesh." + ext.upper())
             with open(path, "wb") as f:
                 f.write(payload)

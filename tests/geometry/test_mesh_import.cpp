@@ -84,11 +84,11 @@ Eigen::Vector3d normalOf(const TriangleMesh& mesh, std::size_t t) {
 
 TEST(MeshFormat, NamesRoundTripAndOthersAreUnknown) {
   for (MeshFormat f : {MeshFormat::kStl, MeshFormat::kObj, MeshFormat::kPly, MeshFormat::kGltf,
-                       MeshFormat::kGlb}) {
+                       MeshFormat::kGlb, MeshFormat::kDae}) {
     EXPECT_EQ(meshFormatFromName(meshFormatName(f)), f);
   }
   EXPECT_FALSE(meshFormatFromName("fbx"));
-  EXPECT_FALSE(meshFormatFromName("dae"));
+  EXPECT_FALSE(meshFormatFromName("3ds"));
   EXPECT_FALSE(meshFormatFromName("STL"));  // names are lower case; file extensions are not
   EXPECT_FALSE(meshFormatFromName(""));
 }
@@ -287,8 +287,11 @@ TEST(MeshImport, Gltf1WithEmbeddedBuffer) {
 
 TEST(MeshImport, GlbLengthsAreCheckedBeforeAssimpAllocatesThem) {
   // 22 bytes whose header claims a ~4 GiB JSON chunk (assimp once allocated 4.5 GB for it).
-  std::vector<std::byte> hostile = testing::bytesOf(std::string("glTF\x02\0\0\0\x16\0\0\0"
-                                                                  "\xf0\xff\xff\xff" "JSON\0\0", 22));
+  std::vector<std::byte> hostile =
+      testing::bytesOf(std::string("glTF\x02\0\0\0\x16\0\0\0"
+                                   "\xf0\xff\xff\xff"
+                                   "JSON\0\0",
+                                   22));
   MeshError e = importError(hostile, MeshFormat::kGlb);
   EXPECT_EQ(e.kind(), Kind::kParseFailed);
   EXPECT_NE(std::string(e.what()).find("a chunk at byte 12 claims 4294967280 bytes, 2 remain"),
@@ -507,7 +510,8 @@ TEST(MeshImportRejects, UnknownFormatAndUnreadableFiles) {
     FAIL() << "imported";
   } catch (const MeshError& e) {
     EXPECT_EQ(e.kind(), Kind::kUnknownFormat);
-    EXPECT_NE(std::string(e.what()).find(".stl, .obj, .ply, .gltf or .glb"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find(".stl, .obj, .ply, .gltf, .glb or .dae"),
+              std::string::npos);
   }
   EXPECT_THROW(importMeshFile(dir.write("part", kCubeObj), "part"), MeshError);
   try {
@@ -663,10 +667,53 @@ TEST(MeshImportRejects, AsciiPlyListCountsTheFileCannotHold) {
             2u);
 }
 
+// A COLLADA triangle in millimetres, declared Z-up, placed by a node transform: the unit and the
+// node are applied, the up axis is not (URDF meshes are used in their own coordinates, as ROS
+// reads them); a second file it refers to is refused.
+std::string colladaTriangle(const std::string& extra = "") {
+  return R"(<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="millimeter" meter="0.001"/><up_axis>Z_UP</up_axis></asset>)" +
+         extra + R"(
+  <library_geometries><geometry id="tri"><mesh>
+    <source id="p"><float_array id="pa" count="9">0 0 0 100 0 0 0 200 0</float_array>
+      <technique_common><accessor source="#pa" count="3" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s"><node id="n">
+    <translate>0 0 300</translate><instance_geometry url="#tri"/>
+  </node></visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>
+)";
+}
+
+TEST(MeshImport, ColladaKeepsItsCoordinatesAndAppliesItsUnit) {
+  const ImportedMesh imported = importMesh(bytesOf(colladaTriangle()), MeshFormat::kDae, "link");
+  ASSERT_EQ(imported.mesh.triangleCount(), 1u);
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& v : imported.mesh.vertices) box.extend(v);
+  // (assimp reads COLLADA in single precision)
+  EXPECT_LT((box.min() - Eigen::Vector3d(0, 0, 0.3)).norm(), 1e-6) << box.min().transpose();
+  EXPECT_LT((box.max() - Eigen::Vector3d(0.1, 0.2, 0.3)).norm(), 1e-6) << box.max().transpose();
+  TempDir dir;
+  EXPECT_EQ(importMeshFile(dir.write("link.dae", colladaTriangle()), "link").mesh.vertices.size(),
+            3u);
+  const std::string texture =
+      R"(<library_images><image id="i"><init_from>../textures/secret.png</init_from></image>
+         </library_images>)";
+  const ImportedMesh with_image =
+      importMesh(bytesOf(colladaTriangle(texture)), MeshFormat::kDae, "link");
+  EXPECT_EQ(with_image.mesh.triangleCount(), 1u);  // an unused image is not opened
+}
+
 TEST(MeshImportRejects, GarbageInEveryFormat) {
   const std::string garbage = "\x01\x02 this is not a mesh \xff\xfe";
   for (MeshFormat f : {MeshFormat::kStl, MeshFormat::kObj, MeshFormat::kPly, MeshFormat::kGltf,
-                       MeshFormat::kGlb}) {
+                       MeshFormat::kGlb, MeshFormat::kDae}) {
     const MeshError e = importError(garbage, f);
     EXPECT_TRUE(e.kind() == Kind::kParseFailed || e.kind() == Kind::kEmpty)
         << meshFormatName(f) << ": " << e.what();

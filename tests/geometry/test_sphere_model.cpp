@@ -69,6 +69,39 @@ TEST(SphereModel, BudgetTradesCountForProtrusion) {
   EXPECT_LT(many.quality.protrusion_p95_m, 0.06);
 }
 
+TEST(SphereModel, ABoundedFitGrowsWithTheLinkAndMeetsTheBound) {
+  // Beams of one profile and growing length (a cart, a bridge, a rail's stretch): the count
+  // grows with the length and every fit stays within the bound.
+  SphereFitOptions options;
+  options.max_spheres = 512;
+  options.bound = ProtrusionBound{0.05, 0.10};
+  options.target_protrusion_m = 0.005;
+  int previous = 0;
+  for (double length : {1.0, 3.0, 6.0}) {
+    SCOPED_TRACE(length);
+    const TriangleMesh beam = testing::placedBox({length, 0.2, 0.16}, {0, 0, 0});
+    const SphereModel model = fitSpheres(beam, options);
+    EXPECT_TRUE(model.quality.within_bound);
+    EXPECT_LE(model.quality.protrusion_p95_m, 0.05);
+    EXPECT_LE(model.quality.protrusion_max_m, 0.10);
+    EXPECT_DOUBLE_EQ(model.quality.coverage, 1.0);
+    EXPECT_GT(model.quality.count, previous);
+    previous = model.quality.count;
+    int outside = 0;
+    for (const Eigen::Vector3d& p : randomSurfacePoints(beam, 5000, 3)) {
+      outside += insideUnion(model.spheres, p) ? 0 : 1;
+    }
+    EXPECT_EQ(outside, 0);
+  }
+  // The same beam held to a cap it cannot meet the bound within: the tightest fit the cap
+  // allows, flagged.
+  options.max_spheres = 3;
+  const SphereModel capped = fitSpheres(testing::placedBox({6.0, 0.2, 0.16}, {0, 0, 0}), options);
+  EXPECT_FALSE(capped.quality.within_bound);
+  EXPECT_LE(capped.quality.count, 3);
+  EXPECT_GT(capped.quality.protrusion_max_m, 0.10);
+}
+
 TEST(SphereModel, ASphereMeshNeedsOneTightSphere) {
   const SphereModel model = fitSpheres(testing::uvSphere(0.3, {1, 2, 3}, 24, 48));
   ASSERT_EQ(model.spheres.size(), 1u);

@@ -18,12 +18,29 @@ const RobotSpheres& barLabSpheres() {
   return spheres;
 }
 
-TEST(RobotSpheres, BarLabDefaultsMeetTheBudgetAndProtrusionTargets) {
+TEST(RobotSpheres, EveryLinkWithoutABudgetMeetsTheProtrusionBound) {
+  const auto model = testing::barLab();
   const RobotSpheres& spheres = barLabSpheres();
-  EXPECT_LE(spheres.report().count, 250);
+  const geometry::ProtrusionBound bound = SphereOptions{}.bound;
+  int outside = 0;
+  for (const LinkSphereReport& report : spheres.linkReports()) {
+    SCOPED_TRACE(model->links()[report.link].name);
+    EXPECT_DOUBLE_EQ(report.quality.coverage, 1.0);
+    const bool meets = report.quality.protrusion_p95_m <= bound.p95_m &&
+                       report.quality.protrusion_max_m <= bound.max_m;
+    EXPECT_EQ(report.quality.within_bound, meets);
+    // Only a <cast> budget (bar_lab's bridges: 20 spheres, they meet only each other) may keep a
+    // link outside the bound.
+    if (model->links()[report.link].sphere_budget == 0) {
+      EXPECT_TRUE(meets);
+    }
+    outside += meets ? 0 : 1;
+  }
+  EXPECT_EQ(spheres.report().links_outside_bound, outside);
+  EXPECT_EQ(spheres.obstacleFacingReport().links_outside_bound, 0);
   EXPECT_EQ(spheres.report().count, static_cast<int>(spheres.spheres().size()));
   EXPECT_DOUBLE_EQ(spheres.report().min_coverage, 1.0);
-  EXPECT_LE(spheres.obstacleFacingReport().protrusion_p95_m, 0.05);
+  EXPECT_LE(spheres.obstacleFacingReport().protrusion_p95_m, bound.p95_m);
   EXPECT_LT(spheres.obstacleFacingReport().count, spheres.report().count);  // bridges excluded
 }
 

@@ -1,6 +1,7 @@
 // The self-collision link pairs of bar_lab.
 
 #include "cast/robot/self_collision_pairs.hpp"
+#include "cast/robot/urdf_loader.hpp"
 #include "support/bar_lab.hpp"
 
 #include <gtest/gtest.h>
@@ -50,6 +51,29 @@ TEST_F(SelfCollisionPairs, KeepsEveryCrossArmPairAndReachableArmPairs) {
   EXPECT_TRUE(has("robot1_link_1", "robot1_link_4"));  // the forearm can fold onto the column
   for (const auto& [a, b] : pairs_) EXPECT_LT(a, b);
   EXPECT_TRUE(std::is_sorted(pairs_.begin(), pairs_.end()));
+}
+
+TEST_F(SelfCollisionPairs, AnSrdfDisablesPairsOfOneGroupButNotAcrossGroups) {
+  // bar_lab with an SRDF that disables a pair of robot1's (forearm on the column) and a pair
+  // across the arms: the first goes, the second stays (two arms can be commanded into each
+  // other whatever a sampling said).
+  UrdfOptions options;
+  options.srdf =
+      "<robot name='bar_lab'>"
+      "<disable_collisions link1='robot1_link_1' link2='robot1_link_4' reason='Never'/>"
+      "<disable_collisions link1='robot1_gripper' link2='robot2_nailgun' reason='Never'/>"
+      "</robot>";
+  const auto model = loadRobotModelFile(builtinRobotsDir() / "bar_lab" / "bar_lab.urdf", options);
+  ASSERT_EQ(model->disabledCollisions().size(), 2u);
+  const auto pairs = selfCollisionPairs(*model, *spheres_);
+  auto in = [&](const std::vector<std::pair<int, int>>& list, const char* a, const char* b) {
+    const std::pair<int, int> p{*model->findLink(a), *model->findLink(b)};
+    return std::find(list.begin(), list.end(), p) != list.end();
+  };
+  ASSERT_TRUE(in(pairs_, "robot1_link_1", "robot1_link_4"));
+  EXPECT_FALSE(in(pairs, "robot1_link_1", "robot1_link_4"));
+  EXPECT_TRUE(in(pairs, "robot1_gripper", "robot2_nailgun"));
+  EXPECT_EQ(pairs.size() + 1, pairs_.size());
 }
 
 TEST_F(SelfCollisionPairs, AreDeterministic) {

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -324,7 +326,8 @@ TEST_F(UrdfErrors, SrdfGroupsJoinTheModelAndBadOnesAreNamed) {
   EXPECT_STREQ(unknown_joint.what(), "SRDF group 'g': joint 'j9' is not in the URDF");
   const UrdfError unknown_link = refused("<group name='g'><link name='z'/></group>");
   EXPECT_EQ(unknown_link.kind(), Kind::kUnknownLink);
-  const UrdfError upside_down = refused("<group name='g'><chain base_link='c' tip_link='a'/></group>");
+  const UrdfError upside_down =
+      refused("<group name='g'><chain base_link='c' tip_link='a'/></group>");
   EXPECT_EQ(upside_down.kind(), Kind::kInvalidSrdf);
   EXPECT_STREQ(upside_down.what(),
                "SRDF group 'g': is not a chain: link 'a' does not descend from 'c'");
@@ -345,6 +348,83 @@ TEST_F(UrdfErrors, SrdfGroupsJoinTheModelAndBadOnesAreNamed) {
     EXPECT_EQ(e.kind(), Kind::kMalformedXml);
     EXPECT_EQ(std::string(e.what()).rfind("SRDF document: malformed XML", 0), 0u) << e.what();
   }
+}
+
+// SRDF end effectors (tools at their parent link, the <cast> block's TCP winning), group states
+// and collision rules (disabled pairs, a disable_default_collisions link's pairs less the
+// re-enabled ones), each bad reference named.
+TEST_F(UrdfErrors, SrdfEndEffectorsStatesAndDisabledPairsJoinTheModel) {
+  const std::string urdf = kLinks + "<link name='d'/>" + revolute("j1", "a", "b") +
+                           revolute("j2", "b", "c") +
+                           "<joint name='j3' type='fixed'><parent link='c'/><child link='d'/>"
+                           "</joint>";
+  const std::string groups = "<group name='arm'><chain base_link='a' tip_link='d'/></group>";
+  auto load = [&](const std::string& rest, const std::string& cast = "") {
+    UrdfOptions options;
+    options.srdf = "<robot name='r'>" + groups + rest + "</robot>";
+    std::string with_cast = urdf;
+    if (!cast.empty()) with_cast += "<cast>" + cast + "</cast>";
+    return loadRobotModelFile(write(with_cast), options);
+  };
+  const auto model = load(
+      "<end_effector name='flange' parent_link='d' group='arm'/>"
+      "<end_effector name='tip' parent_link='d' group='arm' parent_group='arm'/>"
+      "<group_state name='home' group='arm'><joint name='j1' value='0.25'/>"
+      "<joint name='j2' value='-0.5'/><joint name='j3' value='0'/></group_state>"
+      "<disable_collisions link1='a' link2='c' reason='Never'/>"
+      "<disable_collisions link1='c' link2='c' reason='Never'/>"
+      "<disable_default_collisions link='d'/>"
+      "<enable_collisions link1='d' link2='b'/>");
+  ASSERT_EQ(model->tools().size(), 2u);
+  EXPECT_EQ(model->tools()[0].name, "flange");
+  EXPECT_EQ(model->tools()[0].group, "arm");
+  EXPECT_EQ(model->tools()[0].link, *model->findLink("d"));
+  EXPECT_TRUE(model->tools()[0].X_LT.isApprox(Eigen::Isometry3d::Identity()));
+  const NamedState* home = model->findNamedState("arm", "home");
+  ASSERT_NE(home, nullptr);
+  EXPECT_EQ(home->values, (std::vector<std::pair<int, double>>{{0, 0.25}, {1, -0.5}}));
+  EXPECT_EQ(model->findNamedState("arm", "away"), nullptr);
+  std::vector<std::tuple<std::string, std::string, std::string>> pairs;
+  for (const DisabledCollision& d : model->disabledCollisions()) {
+    pairs.emplace_back(model->links()[d.a].name, model->links()[d.b].name, d.reason);
+  }
+  EXPECT_EQ(pairs, (std::vector<std::tuple<std::string, std::string, std::string>>{
+                       {"a", "c", "Never"}, {"a", "d", "Default"}, {"c", "d", "Default"}}));
+
+  // The <cast> block's tool of the same name keeps its TCP.
+  const auto with_tcp = load("<end_effector name='flange' parent_link='d' group='arm'/>",
+                             "<group name='g'><joint name='j1'/></group>"
+                             "<tool name='flange' group='g' link='d'><tcp xyz='0 0 0.2'/></tool>");
+  ASSERT_EQ(with_tcp->tools().size(), 1u);
+  EXPECT_DOUBLE_EQ(with_tcp->tools()[0].X_LT.translation().z(), 0.2);
+
+  auto refused = [&](const std::string& rest) {
+    try {
+      load(rest);
+    } catch (const UrdfError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "SRDF accepted: " << rest;
+    return UrdfError(Kind::kInvalidUrdf, "", "");
+  };
+  const UrdfError unknown = refused("<disable_collisions link1='a' link2='z' reason='Never'/>");
+  EXPECT_EQ(unknown.kind(), Kind::kUnknownLink);
+  EXPECT_STREQ(unknown.what(), "SRDF <disable_collisions>: link 'z' is not in the URDF");
+  const UrdfError state =
+      refused("<group_state name='home' group='arm'><joint name='j9' value='0'/></group_state>");
+  EXPECT_EQ(state.kind(), Kind::kUnknownJoint);
+  EXPECT_STREQ(state.what(), "SRDF group_state 'home' of 'arm': joint 'j9' is not in the URDF");
+  EXPECT_EQ(refused("<group_state name='home' group='arm'><joint name='j1' value='9'/>"
+                    "</group_state>")
+                .kind(),
+            Kind::kInvalidLimits);
+  EXPECT_EQ(refused("<group_state name='home' group='arm'><joint name='j1' value='x'/>"
+                    "</group_state>")
+                .kind(),
+            Kind::kInvalidSrdf);
+  EXPECT_EQ(
+      refused("<end_effector name='e' parent_link='d' group='arm' parent_group='none'/>").kind(),
+      Kind::kInvalidSrdf);
 }
 
 TEST_F(UrdfErrors, ZeroAxis) {
@@ -435,8 +515,7 @@ TEST_F(UrdfErrors, CablesNameTheirAttachmentsInputsAndParameters) {
   };
   const std::string numbers =
       "rest_length='1.25' radius='0.04' mass_per_m='1.5' bending_stiffness='0'";
-  const std::string ends =
-      "<attach link='b' xyz='0.1 0 0.05'/><attach link='c' xyz='0 0 0.1'/>";
+  const std::string ends = "<attach link='b' xyz='0.1 0 0.05'/><attach link='c' xyz='0 0 0.1'/>";
   const auto model = loadRobotModelFile(write(cable(numbers, ends + "<input joint='j2'/>")));
   ASSERT_EQ(model->cables().size(), 1u);
   const Cable& hose = model->cables()[0];
@@ -449,38 +528,39 @@ TEST_F(UrdfErrors, CablesNameTheirAttachmentsInputsAndParameters) {
   EXPECT_EQ(hose.inputs, (std::vector<int>{1}));
   EXPECT_DOUBLE_EQ(hose.rest_length_m, 1.25);
   EXPECT_DOUBLE_EQ(hose.bending_stiffness_Nm2, 0.0);  // a chain: allowed
-  EXPECT_EQ(hose.model, Cable::Model::kCurve);          // the default
-  const auto enveloped = loadRobotModelFile(
-      write(cable("model='envelope' " + numbers, ends + "<input joint='j2'/>")));
+  EXPECT_EQ(hose.model, Cable::Model::kCurve);        // the default
+  const auto enveloped =
+      loadRobotModelFile(write(cable("model='envelope' " + numbers, ends + "<input joint='j2'/>")));
   EXPECT_EQ(enveloped->cables()[0].model, Cable::Model::kEnvelope);
 
   auto e = rejected(cable("rest_length='-1' radius='0.04' mass_per_m='1.5' bending_stiffness='0'",
                           ends + "<input joint='j2'/>"));
   EXPECT_EQ(e.kind(), Kind::kInvalidCastBlock);
-  EXPECT_STREQ(e.what(),
-               "URDF cable 'hose': rest_length=\"-1\" must be a positive finite number");
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': rest_length=\"-1\" must be a positive finite number");
   e = rejected(cable("rest_length='1' radius='nan' mass_per_m='1.5' bending_stiffness='0'",
                      ends + "<input joint='j2'/>"));
   EXPECT_NE(std::string(e.what()).find("radius"), std::string::npos) << e.what();
-  e = rejected(cable("rest_length='1' radius='0.04' mass_per_m='1.5'", ends + "<input joint='j2'/>"));
+  e = rejected(
+      cable("rest_length='1' radius='0.04' mass_per_m='1.5'", ends + "<input joint='j2'/>"));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': missing attribute 'bending_stiffness'");
   e = rejected(cable("model='spline' " + numbers, ends + "<input joint='j2'/>"));
-  EXPECT_STREQ(e.what(),
-               "URDF cable 'hose': model=\"spline\" must be \"curve\" or \"envelope\"");
+  EXPECT_STREQ(e.what(), "URDF cable 'hose': model=\"spline\" must be \"curve\" or \"envelope\"");
   e = rejected(cable(numbers, "<attach link='b' xyz='0 0 0'/><input joint='j2'/>"));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': needs two <attach link xyz>");
   e = rejected(cable(numbers, ends + "<attach link='a' xyz='0 0 0'/><input joint='j2'/>"));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': has three <attach>");
-  e = rejected(cable(numbers, "<attach link='z' xyz='0 0 0'/><attach link='c' xyz='0 0 0'/>"
-                              "<input joint='j2'/>"));
+  e = rejected(cable(numbers,
+                     "<attach link='z' xyz='0 0 0'/><attach link='c' xyz='0 0 0'/>"
+                     "<input joint='j2'/>"));
   EXPECT_EQ(e.kind(), Kind::kUnknownLink);
   e = rejected(cable(numbers, ends));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': needs at least one <input joint>");
   e = rejected(cable(numbers, ends + "<input joint='j2'/><input joint='j2'/>"));
   EXPECT_STREQ(e.what(), "URDF cable 'hose': lists input joint 'j2' twice");
-  e = rejected(tree + "<cast><group name='arm'><joint name='j1'/></group><cable name='hose' "
-                      "group='arm' frame='a' " + numbers + ">" + ends +
-               "<input joint='j2'/></cable></cast>");
+  e = rejected(tree +
+               "<cast><group name='arm'><joint name='j1'/></group><cable name='hose' "
+               "group='arm' frame='a' " +
+               numbers + ">" + ends + "<input joint='j2'/></cable></cast>");
   EXPECT_STREQ(e.what(), "URDF cable 'hose': input joint 'j2' is not in group 'arm'");
   e = rejected(tree + "<cast><cable name='hose' group='arm' frame='a' " + numbers + ">" + ends +
                "<input joint='j2'/></cable>" + group + "</cast>");

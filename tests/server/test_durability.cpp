@@ -5,6 +5,7 @@
 #include "support/command.hpp"
 
 #include <atomic>
+#include <filesystem>
 #include <mutex>
 #include <random>
 #include <set>
@@ -12,6 +13,39 @@
 namespace {
 
 using namespace cast_test;
+
+// The robot's fitted geometry is kept in the data directory: the first scene of a fresh server
+// reports the fit apart from its field, the next one loads nothing, and a restarted server reads
+// the cache instead of fitting again (the cache file is not rewritten).
+TEST(Durability, TheRobotFitIsReportedApartAndSurvivesARestart) {
+  DataDir dir;
+  const std::filesystem::path cache =
+      std::filesystem::path(dir.path()) / "cache" / "robot-geometry";
+  std::filesystem::file_time_type written;
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    const json first = createScene(client);
+    EXPECT_GT(first.at("robot_load_ms").get<double>(), 0.0);
+    EXPECT_GE(first.at("field").at("build_ms").get<double>(), 0.0);
+    EXPECT_EQ(createScene(client).at("robot_load_ms").get<double>(), 0.0);
+    std::vector<std::filesystem::path> files;
+    for (const auto& entry : std::filesystem::directory_iterator(cache))
+      files.push_back(entry.path());
+    ASSERT_EQ(files.size(), 1u);
+    EXPECT_EQ(files[0].extension(), ".txt");
+    written = std::filesystem::last_write_time(files[0]);
+  }
+  ServerProcess server(dir.args());
+  auto client = server.client();
+  EXPECT_GT(createScene(client).at("robot_load_ms").get<double>(), 0.0);  // read, not fitted
+  std::size_t count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(cache)) {
+    ++count;
+    EXPECT_EQ(std::filesystem::last_write_time(entry.path()), written) << "refitted";
+  }
+  EXPECT_EQ(count, 1u);
+}
 
 TEST(Durability, KillDuringAPlanKeepsAcknowledgedWork) {
   DataDir dir;

@@ -2,6 +2,7 @@
 // conflicts, and jobs interrupted by a dead process. (The rest of tests/server drives the binary.)
 
 #include "blobs.hpp"
+#include "cast/common/content_hash.hpp"
 #include "store.hpp"
 #include "support/temp_dir.hpp"
 
@@ -42,11 +43,6 @@ cast::geometry::TriangleMesh triangle() {
   mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0.5}};
   mesh.triangles = {{0, 1, 2}};
   return mesh;
-}
-
-TEST(Blobs, Sha256MatchesTheStandardVector) {
-  EXPECT_EQ(cast::server::sha256Hex("abc"),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 }
 
 TEST(Blobs, MeshesRoundTripAndDamageIsAnError) {
@@ -106,7 +102,7 @@ TEST(Store, SceneRevisionsAreOrderedAndConflictsRefused) {
   TempDb db;
   Store store(db.file());
   const std::string data = cast::server::encodeMesh(triangle());
-  const NewMesh mesh{cast::server::sha256Hex(data), data, 1};
+  const NewMesh mesh{cast::common::sha256Hex(data), data, 1};
   store.putSceneRevision(revision(1, {"b", "a"}, mesh.hash), {mesh});
   EXPECT_TRUE(store.hasMesh(mesh.hash));
   EXPECT_THROW(store.putSceneRevision(revision(1, {"c"}, mesh.hash), {}), StoreConflict);

@@ -3,6 +3,7 @@
 #include "mesh_import_isolated.hpp"
 
 #include <assimp/BaseImporter.h>
+#include <assimp/config.h>
 #include <assimp/importerdesc.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -45,6 +46,7 @@ std::vector<std::string_view> allowedImporters(MeshFormat format) {
     case MeshFormat::kPly: return {"Stanford Polygon Library (PLY) Importer"};
     case MeshFormat::kGltf:
     case MeshFormat::kGlb: return {"glTF Importer", "glTF2 Importer"};
+    case MeshFormat::kDae: return {"Collada Importer"};
   }
   return {};
 }
@@ -649,6 +651,7 @@ std::optional<MeshFormat> meshFormatFromName(std::string_view name) {
   if (name == "ply") return MeshFormat::kPly;
   if (name == "gltf") return MeshFormat::kGltf;
   if (name == "glb") return MeshFormat::kGlb;
+  if (name == "dae") return MeshFormat::kDae;
   return std::nullopt;
 }
 
@@ -659,6 +662,7 @@ std::string_view meshFormatName(MeshFormat format) {
     case MeshFormat::kPly: return "ply";
     case MeshFormat::kGltf: return "gltf";
     case MeshFormat::kGlb: return "glb";
+    case MeshFormat::kDae: return "dae";
   }
   return "unknown";
 }
@@ -691,6 +695,9 @@ ImportedMesh importMesh(std::span<const std::byte> bytes, MeshFormat format,
   audit.served_name = servedName(format);
   Assimp::Importer importer;
   restrictImporters(importer, format, name);
+  // A COLLADA file's <up_axis> is not applied (its <unit> is): URDF meshes are used in their own
+  // coordinates, as ROS and MoveIt read them.
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   importer.SetIOHandler(std::make_unique<SingleBufferIoSystem>(bytes, audit).release());
 
   // No post-processing yet: the raw data is checked first (see the header).
@@ -746,7 +753,7 @@ ImportedMesh importMeshFile(const std::filesystem::path& file, std::string_view 
   if (!format) {
     throw MeshError(Kind::kUnknownFormat, name,
                     "unknown mesh format of '" + file.string() +
-                        "' (expected the extension .stl, .obj, .ply, .gltf or .glb)");
+                        "' (expected the extension .stl, .obj, .ply, .gltf, .glb or .dae)");
   }
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) {

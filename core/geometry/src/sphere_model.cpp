@@ -5,11 +5,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <map>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <set>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 namespace cast::geometry {
@@ -21,6 +25,14 @@ namespace {
 // the cell within `spacing` of p, and edge samples are spacing/2 apart, so one lies within
 // spacing/4 of the crossing.
 constexpr double kFillDistanceFactor = 1.25;
+
+// A fit held to a protrusion bound covers coarse samples no farther apart than this, whatever
+// the mesh's size (a 40 m rail's 1500 samples would be 18 cm apart).
+constexpr double kMaxBoundedCoarseSpacing_m = 0.04;
+// ... and picks among candidate centres no farther apart than this.
+constexpr double kMaxBoundedCandidateSpacing_m = 0.02;
+// ... but among no more than about this many (a cover's cost grows with their number).
+constexpr double kMaxBoundedCandidates = 20000;
 
 struct Candidate {
   Eigen::Vector3d center;
@@ -35,12 +47,11 @@ double meshVolume(const TriangleMesh& mesh) {
   return std::abs(volume);
 }
 
-// Interior nodes of the mesh's own distance field, refined until there are enough of them.
-std::vector<Candidate> interiorCandidates(const TriangleMesh& mesh, int wanted) {
+// Interior nodes of the mesh's own distance field at `cell`, refined until there are enough of
+// them.
+std::vector<Candidate> interiorCandidates(const TriangleMesh& mesh, double cell) {
   const Eigen::AlignedBox3d box = bounds(mesh);
   const double diagonal = box.diagonal().norm();
-  const double volume = std::max(meshVolume(mesh), 1e-12);
-  double cell = std::clamp(std::cbrt(volume / std::max(wanted, 1)), 0.004, 0.1);
   for (int attempt = 0; attempt < 4; ++attempt, cell /= 2.0) {
     FieldOptions options;
     options.cell_m = cell;
@@ -67,44 +78,151 @@ std::vector<Candidate> interiorCandidates(const TriangleMesh& mesh, int wanted) 
   return {};
 }
 
-// Greedy set cover of `samples` by candidate spheres of radius depth + delta. Returns the chosen
-// candidate indices, or nothing when a sample cannot be covered or the budget is exceeded.
-std::optional<std::vector<int>> greedyCover(const std::vector<Candidate>& candidates,
-                                            const std::vector<Eigen::Vector3d>& samples,
-                                            double delta, int budget) {
-  const std::size_t k_count = candidates.size();
-  std::vector<std::vector<int>> covers(k_count);
-  std::vector<std::vector<int>> covered_by(samples.size());
-  for (std::size_t c = 0; c < k_count; ++c) {
-    const double r = candidates[c].depth + delta;
-    const double r2 = r * r;
+// Surface samples bucketed in a uniform grid, to find those within a radius of a point.
+class SampleGrid {
+ public:
+  SampleGrid(const std::vector<Eigen::Vector3d>& samples, double cell)
+      : samples_(samples), cell_(cell) {
+    Eigen::AlignedBox3d box;
+    for (const Eigen::Vector3d& p : samples) box.extend(p);
+    origin_ = box.min();
+    dims_ = ((box.max() - box.min()) / cell_).array().floor().cast<int>() + 1;
+    first_.assign(static_cast<std::size_t>(dims_.prod()) + 1, 0);
+    std::vector<int> cell_of(samples.size());
     for (std::size_t s = 0; s < samples.size(); ++s) {
-      if ((samples[s] - candidates[c].center).squaredNorm() <= r2) {
-        covers[c].push_back(static_cast<int>(s));
-        covered_by[s].push_back(static_cast<int>(c));
+      cell_of[s] = index(cellOf(samples[s]));
+      ++first_[static_cast<std::size_t>(cell_of[s]) + 1];
+    }
+    for (std::size_t c = 1; c < first_.size(); ++c) first_[c] += first_[c - 1];
+    order_.resize(samples.size());
+    std::vector<int> fill(first_.begin(), first_.end() - 1);
+    for (std::size_t s = 0; s < samples.size(); ++s)
+      order_[fill[cell_of[s]]++] = static_cast<int>(s);
+  }
+
+  /// Calls visit(s) for every sample s within `radius` of `center`.
+  template <typename Visit>
+  void within(const Eigen::Vector3d& center, double radius, Visit visit) const {
+    const Eigen::Vector3i lo = cellOf(center.array() - radius).cwiseMax(0);
+    const Eigen::Vector3i hi =
+        cellOf(center.array() + radius).cwiseMin(dims_ - Eigen::Vector3i::Ones());
+    const double r2 = radius * radius;
+    for (int k = lo.z(); k <= hi.z(); ++k) {
+      for (int j = lo.y(); j <= hi.y(); ++j) {
+        for (int i = lo.x(); i <= hi.x(); ++i) {
+          const int c = index({i, j, k});
+          for (int n = first_[c]; n < first_[c + 1]; ++n) {
+            const int s = order_[n];
+            if ((samples_[s] - center).squaredNorm() <= r2) visit(s);
+          }
+        }
       }
     }
   }
-  for (const auto& by : covered_by) {
-    if (by.empty()) return std::nullopt;
+
+ private:
+  Eigen::Vector3i cellOf(const Eigen::Vector3d& p) const {
+    return ((p - origin_) / cell_).array().floor().cast<int>();
+  }
+  int index(const Eigen::Vector3i& c) const {
+    return c.x() + dims_.x() * (c.y() + dims_.y() * c.z());
+  }
+
+  const std::vector<Eigen::Vector3d>& samples_;
+  double cell_;
+  Eigen::Vector3d origin_;
+  Eigen::Vector3i dims_;
+  std::vector<int> first_;  ///< samples of cell c: order_[first_[c] .. first_[c + 1])
+  std::vector<int> order_;
+};
+
+// Greedy set cover of the grid's samples by candidate spheres of radius depth + delta. Returns
+// the chosen candidate indices, or nothing when a sample cannot be covered or the budget is
+// exceeded.
+std::optional<std::vector<int>> greedyCover(const std::vector<Candidate>& candidates,
+                                            const SampleGrid& grid, std::size_t sample_count,
+                                            double delta, int budget) {
+  const std::size_t k_count = candidates.size();
+  // Which samples each candidate covers, in one pass, as flat lists (CSR) both ways.
+  std::vector<int> cover_first(k_count + 1, 0);
+  std::vector<int> cover_samples;
+  cover_samples.reserve(k_count * 64);
+  std::vector<int> by_count(sample_count + 1, 0);
+  for (std::size_t c = 0; c < k_count; ++c) {
+    grid.within(candidates[c].center, candidates[c].depth + delta, [&](int s) {
+      cover_samples.push_back(s);
+      ++by_count[static_cast<std::size_t>(s) + 1];
+    });
+    cover_first[c + 1] = static_cast<int>(cover_samples.size());
   }
   std::vector<int> gain(k_count);
-  for (std::size_t c = 0; c < k_count; ++c) gain[c] = static_cast<int>(covers[c].size());
-  std::vector<bool> covered(samples.size(), false);
-  std::size_t remaining = samples.size();
+  for (std::size_t c = 0; c < k_count; ++c) gain[c] = cover_first[c + 1] - cover_first[c];
+  {
+    // When even the largest covers cannot reach every sample within the budget, refuse early.
+    std::vector<int> largest = gain;
+    const std::size_t top = std::min<std::size_t>(static_cast<std::size_t>(budget), k_count);
+    std::partial_sort(largest.begin(), largest.begin() + static_cast<std::ptrdiff_t>(top),
+                      largest.end(), std::greater<>());
+    std::size_t reach = 0;
+    for (std::size_t i = 0; i < top; ++i) reach += static_cast<std::size_t>(largest[i]);
+    if (reach < sample_count) return std::nullopt;
+  }
+  for (std::size_t s = 0; s < sample_count; ++s) {
+    if (by_count[s + 1] == 0) return std::nullopt;  // a sample no candidate covers
+    by_count[s + 1] += by_count[s];
+  }
+  std::vector<int> by_candidates(cover_samples.size());
+  {
+    std::vector<int> fill(by_count.begin(), by_count.end() - 1);
+    for (std::size_t c = 0; c < k_count; ++c) {
+      for (int n = cover_first[c]; n < cover_first[c + 1]; ++n) {
+        by_candidates[static_cast<std::size_t>(
+            fill[static_cast<std::size_t>(cover_samples[n])]++)] = static_cast<int>(c);
+      }
+    }
+  }
+  std::vector<bool> covered(sample_count, false);
+  std::size_t remaining = sample_count;
   std::vector<int> chosen;
   while (remaining > 0) {
     if (static_cast<int>(chosen.size()) >= budget) return std::nullopt;
     const int best = static_cast<int>(std::max_element(gain.begin(), gain.end()) - gain.begin());
     chosen.push_back(best);
-    for (int s : covers[best]) {
+    for (int n = cover_first[best]; n < cover_first[best + 1]; ++n) {
+      const int s = cover_samples[static_cast<std::size_t>(n)];
       if (covered[s]) continue;
       covered[s] = true;
       --remaining;
-      for (int c : covered_by[s]) --gain[c];
+      for (int m = by_count[s]; m < by_count[s + 1]; ++m) --gain[by_candidates[m]];
     }
   }
   return chosen;
+}
+
+// The first index in [begin, end) where the monotone predicate (false ... false true ... true)
+// holds, or end: galloping from begin (the answers are usually near it, and each test costs more
+// the farther it lies), then bisection.
+template <typename Predicate>
+std::size_t firstTrue(std::size_t begin, std::size_t end, Predicate holds) {
+  std::size_t known_false = begin;  // every index below it is false
+  std::size_t step = 1;
+  std::size_t probe = begin;
+  while (probe < end && !holds(probe)) {
+    known_false = probe + 1;
+    probe = begin + 2 * step - 1;
+    step *= 2;
+  }
+  std::size_t hi = std::min(probe, end);  // holds(hi) or hi == end
+  std::size_t lo = known_false;
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (holds(mid)) {
+      hi = mid;
+    } else {
+      lo = mid + 1;
+    }
+  }
+  return hi;
 }
 
 std::vector<Eigen::Vector3d> fibonacciSphere(const Sphere& sphere, int count) {
@@ -195,25 +313,57 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
     throw std::invalid_argument("fitSpheres: target_protrusion_m must be >= 0, got " +
                                 std::to_string(options.target_protrusion_m));
   }
-  const double area = surfaceArea(mesh);
-  const double coarse_spacing =
-      std::max(options.dense_spacing_m, std::sqrt(area / options.coarse_samples));
-  const std::vector<Eigen::Vector3d> coarse = sampleSurface(mesh, coarse_spacing);
-  std::vector<Candidate> candidates = interiorCandidates(mesh, options.candidates);
-  {
+  // What a cover at allowance delta works with: coarse surface samples and candidate centres.
+  // Unbounded fits use one sampling for every delta; a bounded fit samples and places centres
+  // finer for small allowances (no coarser than the allowance, down to 4 cm samples and 3 cm
+  // centres), since centres h apart place a sphere up to 0.87 h off where it is needed.
+  const double base_spacing =
+      std::max(options.dense_spacing_m, std::sqrt(surfaceArea(mesh) / options.coarse_samples));
+  const double volume = std::max(meshVolume(mesh), 1e-12);
+  const double base_cell = std::clamp(std::cbrt(volume / options.candidates), 0.004, 0.1);
+  struct CoverInput {
+    std::vector<Eigen::Vector3d> samples;
+    std::unique_ptr<SampleGrid> grid;
+    std::vector<Candidate> candidates;
+  };
+  std::map<std::pair<double, double>, CoverInput> inputs;
+  const TriangleTree tree(mesh);
+  auto inputFor = [&](double delta) -> const CoverInput& {
+    double spacing = base_spacing;
+    double cell = base_cell;
+    if (options.bound) {
+      spacing =
+          std::min(spacing, std::max({delta, options.dense_spacing_m, kMaxBoundedCoarseSpacing_m}));
+      cell = std::min(cell, std::max({0.75 * delta, kMaxBoundedCandidateSpacing_m,
+                                      std::cbrt(volume / kMaxBoundedCandidates)}));
+    }
+    auto [it, added] = inputs.try_emplace({spacing, cell});
+    CoverInput& input = it->second;
+    if (!added) return input;
+    input.samples = sampleSurface(mesh, spacing);
+    input.grid = std::make_unique<SampleGrid>(input.samples, std::max(4.0 * spacing, 0.02));
+    input.candidates = interiorCandidates(mesh, cell);
     // The bounds' centre is often the best single centre (spheres, cubes); grid nodes miss it.
-    const TriangleTree tree(mesh);
     const Eigen::Vector3d center = bounds(mesh).center();
     if (tree.windingNumber(center) >= 0.5) {
-      candidates.push_back({center, tree.distance(center, std::numeric_limits<double>::max())});
+      input.candidates.push_back(
+          {center, tree.distance(center, std::numeric_limits<double>::max())});
     }
-  }
-  if (candidates.empty()) {  // no interior (open or paper-thin): spheres on the surface
-    for (const Eigen::Vector3d& p : coarse) candidates.push_back({p, 0.0});
-  }
+    if (input.candidates.empty()) {  // no interior (open or paper-thin): spheres on the surface
+      for (const Eigen::Vector3d& p : input.samples) input.candidates.push_back({p, 0.0});
+    }
+    return input;
+  };
+  std::map<std::pair<double, int>, std::optional<std::vector<int>>> covers;  // tried ones
+  auto cover = [&](double delta, int budget) -> const std::optional<std::vector<int>>& {
+    auto [it, added] = covers.try_emplace({delta, budget});
+    if (added) {
+      const CoverInput& input = inputFor(delta);
+      it->second = greedyCover(input.candidates, *input.grid, input.samples.size(), delta, budget);
+    }
+    return it->second;
+  };
 
-  // The smallest allowance on the ladder whose cover fits the budget (one sphere around the
-  // whole mesh always does).
   const double diagonal = bounds(mesh).diagonal().norm();
   std::vector<double> ladder;
   for (double delta :
@@ -221,51 +371,90 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
         0.09,  0.1,  0.125, 0.15, 0.2,   0.25, 0.3,   0.4,  0.5,   0.75, 1.0,   1.5,  2.0,  3.0}) {
     if (delta >= options.target_protrusion_m - 1e-12 && delta < diagonal) ladder.push_back(delta);
   }
-  std::vector<Sphere> spheres;
-  double allowance = diagonal;
-  std::size_t lo = 0;
-  std::size_t hi = ladder.size();  // ladder[hi] (or the whole-mesh sphere) is feasible
-  std::optional<std::vector<int>> best;
-  while (lo < hi) {
-    const std::size_t mid = (lo + hi) / 2;
-    auto cover = greedyCover(candidates, coarse, ladder[mid], options.max_spheres);
-    if (cover) {
-      best = std::move(cover);
-      allowance = ladder[mid];
-      hi = mid;
-    } else {
-      lo = mid + 1;
-    }
-  }
-  if (best) {
-    for (int c : *best) spheres.push_back({candidates[c].center, candidates[c].depth + allowance});
-  } else {
-    const Eigen::AlignedBox3d box = bounds(mesh);
-    spheres.push_back({box.center(), 0.5 * diagonal});
-  }
 
-  // Grow spheres until every dense sample is inside, then by the fill distance. A coarse fit
-  // (large allowance) needs no finer sampling than a fraction of its allowance.
-  const double dense = std::max(options.dense_spacing_m, allowance / 8.0);
-  for (const Eigen::Vector3d& p : sampleSurface(mesh, dense)) {
-    double least = std::numeric_limits<double>::infinity();
-    std::size_t which = 0;
-    for (std::size_t s = 0; s < spheres.size(); ++s) {
-      const double growth = (p - spheres[s].center).norm() - spheres[s].radius;
-      if (growth < least) {
-        least = growth;
-        which = s;
+  // The spheres of a cover at allowance delta, grown to contain every dense sample and then by
+  // the fill distance, with their quality.
+  struct Fit {
+    SphereModel model;
+    std::vector<double> protrusion;
+  };
+  auto finish = [&](std::vector<Sphere> spheres, double allowance) {
+    // A coarse fit (large allowance) needs no finer sampling than a fraction of its allowance.
+    const double dense = std::max(options.dense_spacing_m, allowance / 8.0);
+    for (const Eigen::Vector3d& p : sampleSurface(mesh, dense)) {
+      double least = std::numeric_limits<double>::infinity();
+      std::size_t which = 0;
+      for (std::size_t s = 0; s < spheres.size(); ++s) {
+        const double growth = (p - spheres[s].center).norm() - spheres[s].radius;
+        if (growth < least) {
+          least = growth;
+          which = s;
+        }
       }
+      if (least > 0.0) spheres[which].radius += least;
     }
-    if (least > 0.0) spheres[which].radius += least;
-  }
-  for (Sphere& sphere : spheres) sphere.radius += kFillDistanceFactor * dense;
+    for (Sphere& sphere : spheres) sphere.radius += kFillDistanceFactor * dense;
+    Fit fit;
+    fit.model.spheres = std::move(spheres);
+    fit.model.quality = evaluateSpheres(mesh, fit.model.spheres, 1.37 * dense, &fit.protrusion);
+    fit.model.quality.allowance_m = allowance;
+    return fit;
+  };
+  auto fitAt = [&](std::size_t index, int budget) -> std::optional<Fit> {
+    const std::optional<std::vector<int>> chosen = cover(ladder[index], budget);
+    if (!chosen) return std::nullopt;
+    const std::vector<Candidate>& candidates = inputFor(ladder[index]).candidates;
+    std::vector<Sphere> spheres;
+    for (int c : *chosen) {
+      spheres.push_back({candidates[c].center, candidates[c].depth + ladder[index]});
+    }
+    return finish(std::move(spheres), ladder[index]);
+  };
+  auto meets = [&](const Fit& fit) {
+    return fit.model.quality.protrusion_p95_m <= options.bound->p95_m &&
+           fit.model.quality.protrusion_max_m <= options.bound->max_m;
+  };
+  // The tightest fit within `budget`: the smallest allowance on the ladder whose cover fits it
+  // (one sphere around the whole mesh always does), and that allowance's index.
+  auto tightest = [&](int budget) {
+    const std::size_t lo = firstTrue(
+        0, ladder.size(), [&](std::size_t i) { return cover(ladder[i], budget).has_value(); });
+    std::optional<Fit> fit = lo < ladder.size() ? fitAt(lo, budget) : std::nullopt;
+    if (!fit) {
+      const Eigen::AlignedBox3d box = bounds(mesh);
+      fit = finish({{box.center(), 0.5 * diagonal}}, diagonal);
+    }
+    return std::pair{std::move(*fit), lo};
+  };
 
-  SphereModel model;
-  model.spheres = std::move(spheres);
-  model.quality = evaluateSpheres(mesh, model.spheres, 1.37 * dense, protrusion_samples);
-  model.quality.allowance_m = allowance;
-  return model;
+  auto [best, lo] =
+      tightest(options.bound ? std::min(options.preferred_spheres, options.max_spheres)
+                             : options.max_spheres);
+  if (options.bound && !meets(best) && options.preferred_spheres < options.max_spheres) {
+    std::tie(best, lo) = tightest(options.max_spheres);
+    if (meets(best)) {
+      // The largest allowance whose fit still meets the bound (protrusion grows with the
+      // allowance, and a sphere sticks out by its allowance where it is nearest the surface, so
+      // allowances above the bound's maximum are not tried).
+      std::size_t end = lo + 1;
+      while (end < ladder.size() && ladder[end] <= options.bound->max_m) ++end;
+      std::map<std::size_t, Fit> good;
+      const std::size_t first_bad = firstTrue(lo + 1, end, [&](std::size_t i) {
+        std::optional<Fit> fit = fitAt(i, options.max_spheres);
+        if (!fit || !meets(*fit)) return true;
+        good.emplace(i, std::move(*fit));
+        return false;
+      });
+      // firstTrue tested first_bad - 1 whenever it lies above lo.
+      if (first_bad > lo + 1) best = std::move(good.at(first_bad - 1));
+    }
+  }
+  if (options.bound && !meets(best)) best.model.quality.within_bound = false;
+  if (protrusion_samples != nullptr) {
+    protrusion_samples->insert(protrusion_samples->end(), best.protrusion.begin(),
+                               best.protrusion.end());
+  }
+  return std::move(best.model);
 }
 
 SphereQuality evaluateSpheres(const TriangleMesh& mesh, const std::vector<Sphere>& spheres,

@@ -18,13 +18,14 @@ std::string_view jointTypeName(JointType type) {
 
 RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints,
                        std::vector<Group> groups, std::vector<Tool> tools,
-                       std::vector<Cable> cables)
+                       std::vector<Cable> cables, Semantics semantics)
     : name_(std::move(name)),
       links_(std::move(links)),
       joints_(std::move(joints)),
       groups_(std::move(groups)),
       tools_(std::move(tools)),
-      cables_(std::move(cables)) {
+      cables_(std::move(cables)),
+      semantics_(std::move(semantics)) {
   // The loader establishes these; a violation is a programming error, not bad input.
   if (links_.empty() || links_[0].parent_joint != -1) {
     throw std::logic_error("RobotModel: link 0 must be the root");
@@ -106,6 +107,13 @@ bool RobotModel::withinLimits(const Eigen::Ref<const Eigen::VectorXd>& q) const 
     if (!std::isfinite(q[i]) || q[i] < limits.lower || q[i] > limits.upper) return false;
   }
   return true;
+}
+
+const NamedState* RobotModel::findNamedState(std::string_view group, std::string_view name) const {
+  for (const NamedState& state : semantics_.named_states) {
+    if (state.group == group && state.name == name) return &state;
+  }
+  return nullptr;
 }
 
 }  // namespace cast::robot

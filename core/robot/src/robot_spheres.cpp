@@ -76,6 +76,8 @@ void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
         LinkFit& fit = *fits[i];
         geometry::SphereFitOptions fit_options;
         fit_options.max_spheres = fit.budget;
+        fit_options.bound = options.bound;
+        fit_options.preferred_spheres = options.preferred_link_spheres;
         fit_options.target_protrusion_m = options.target_protrusion_m;
         fit_options.dense_spacing_m = options.dense_spacing_m;
         fit.protrusion.clear();
@@ -105,6 +107,7 @@ SphereModelReport summarize(const std::vector<LinkFit>& fits, Select select) {
     if (!select(fit)) continue;
     report.count += fit.model.quality.count;
     report.min_coverage = std::min(report.min_coverage, fit.model.quality.coverage);
+    report.links_outside_bound += fit.model.quality.within_bound ? 0 : 1;
     protrusion.insert(protrusion.end(), fit.protrusion.begin(), fit.protrusion.end());
   }
   if (!protrusion.empty()) {
@@ -127,33 +130,13 @@ RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& optio
     if (l.collision_meshes.empty() || model.supportingJoints(link).empty()) continue;
     LinkFit fit;
     fit.link = link;
-    fit.budget = l.sphere_budget > 0 ? l.sphere_budget : options.default_link_budget;
+    fit.budget = l.sphere_budget > 0 ? l.sphere_budget : options.max_link_spheres;
     fit.mesh = linkCollisionMesh(model, link);
     fits.push_back(std::move(fit));
   }
   std::vector<LinkFit*> all;
   for (LinkFit& fit : fits) all.push_back(&fit);
   fitLinks(all, options);
-
-  // Over the total: the link with the most spheres gives one up (ties: the later link).
-  auto total_count = [&] {
-    int sum = 0;
-    for (const LinkFit& fit : fits) sum += fit.model.quality.count;
-    return sum;
-  };
-  while (total_count() > options.max_total) {
-    LinkFit* largest = nullptr;
-    for (LinkFit& fit : fits) {
-      if (fit.model.quality.count > 1 &&
-          (largest == nullptr || fit.model.quality.count >= largest->model.quality.count)) {
-        largest = &fit;
-      }
-    }
-    if (largest == nullptr) break;  // every link is down to one sphere
-    largest->budget = largest->model.quality.count - 1;
-    std::vector<LinkFit*> one{largest};
-    fitLinks(one, options);
-  }
 
   std::vector<LinkSphere> spheres;
   std::vector<LinkSphereReport> reports;

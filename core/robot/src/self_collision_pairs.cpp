@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <map>
 #include <random>
+#include <set>
 
 namespace cast::robot {
 namespace {
@@ -59,6 +60,16 @@ std::vector<std::pair<int, int>> selfCollisionPairs(const RobotModel& model,
   std::map<int, std::vector<geometry::Sphere>> by_link;
   for (const LinkSphere& s : spheres.spheres()) by_link[s.link].push_back(s.sphere);
 
+  // The SRDF's disabled pairs: honoured within a group, or where it says the links are
+  // adjacent; across groups kept (its samples moved one arm at a time, or not our cell's arms).
+  std::set<std::pair<int, int>> disabled;
+  for (const DisabledCollision& d : model.disabledCollisions()) {
+    const int ga = groupOf(model, d.a);
+    if (d.reason == "Adjacent" || (ga >= 0 && ga == groupOf(model, d.b))) {
+      disabled.emplace(d.a, d.b);
+    }
+  }
+
   std::vector<std::pair<int, int>> candidates;
   for (auto a = by_link.begin(); a != by_link.end(); ++a) {
     for (auto b = std::next(a); b != by_link.end(); ++b) {
@@ -70,6 +81,7 @@ std::vector<std::pair<int, int>> selfCollisionPairs(const RobotModel& model,
       };
       if (!allows(la, b->first) || !allows(lb, a->first)) continue;
       if (actuatedJointsBetween(model, a->first, b->first) <= 1) continue;
+      if (disabled.count({a->first, b->first}) != 0) continue;
       candidates.emplace_back(a->first, b->first);
     }
   }

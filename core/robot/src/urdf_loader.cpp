@@ -11,6 +11,7 @@
 #include <map>
 #include <mutex>
 #include <numbers>
+#include <set>
 #include <sstream>
 #include <unordered_map>
 #include <utility>
@@ -336,6 +337,7 @@ struct Parts {
   std::vector<Tool> tools;
   std::vector<Cable> cables;
   std::vector<int> accelerations_given;  // stacked indices with an <acceleration> entry
+  Semantics semantics;
 
   int actuatedJoint(const std::string& name, const std::string& element) const {
     for (const Joint& joint : joints) {
@@ -468,7 +470,8 @@ void readCable(const TiXmlElement* e, Parts& parts) {
   cable.name = requiredAttribute(e, "name", "<cast><cable>");
   const std::string element = quoted("cable", cable.name);
   for (const Cable& existing : parts.cables) {
-    if (existing.name == cable.name) throw UrdfError(Kind::kDuplicateName, element, "defined twice");
+    if (existing.name == cable.name)
+      throw UrdfError(Kind::kDuplicateName, element, "defined twice");
   }
   cable.group = requiredAttribute(e, "group", element);
   const auto group = std::find_if(parts.groups.begin(), parts.groups.end(),
@@ -498,8 +501,8 @@ void readCable(const TiXmlElement* e, Parts& parts) {
     if (c->ValueStr() == "attach") {
       if (attachments == 2) throw UrdfError(Kind::kInvalidCastBlock, element, "has three <attach>");
       const int link = parts.link(requiredAttribute(c, "link", element), element);
-      const Eigen::Vector3d p = parseVector3(requiredAttribute(c, "xyz", element), element,
-                                             "attach xyz");
+      const Eigen::Vector3d p =
+          parseVector3(requiredAttribute(c, "xyz", element), element, "attach xyz");
       (attachments == 0 ? cable.link_a : cable.link_b) = link;
       (attachments == 0 ? cable.p_a : cable.p_b) = p;
       ++attachments;
@@ -507,9 +510,9 @@ void readCable(const TiXmlElement* e, Parts& parts) {
       const int q = parts.actuatedJoint(requiredAttribute(c, "joint", element), element);
       if (std::find(group->q_indices.begin(), group->q_indices.end(), q) ==
           group->q_indices.end()) {
-        throw UrdfError(Kind::kInvalidCastBlock, element,
-                        "input joint '" + parts.jointAt(q).name + "' is not in group '" +
-                            cable.group + "'");
+        throw UrdfError(
+            Kind::kInvalidCastBlock, element,
+            "input joint '" + parts.jointAt(q).name + "' is not in group '" + cable.group + "'");
       }
       if (std::find(cable.inputs.begin(), cable.inputs.end(), q) != cable.inputs.end()) {
         throw UrdfError(Kind::kInvalidCastBlock, element,
@@ -554,6 +557,18 @@ void readSphereBudget(const TiXmlElement* e, Parts& parts) {
   }
 }
 
+UrdfError srdfError(Kind kind, const std::string& element, const std::string& message) {
+  return UrdfError(kind, element, message, "SRDF");
+}
+
+// The index of link `name`, which an SRDF element refers to.
+int srdfLink(const Parts& parts, const std::string& name, const std::string& element) {
+  for (std::size_t l = 0; l < parts.links.size(); ++l) {
+    if (parts.links[l].name == name) return static_cast<int>(l);
+  }
+  throw srdfError(Kind::kUnknownLink, element, "link '" + name + "' is not in the URDF");
+}
+
 // The SRDF's planning groups (UrdfOptions::srdf), appended to parts.groups.
 class SrdfGroups {
  public:
@@ -562,10 +577,10 @@ class SrdfGroups {
          e = e->NextSiblingElement("group")) {
       const char* name = e->Attribute("name");
       if (name == nullptr || *name == '\0') {
-        throw error(Kind::kInvalidSrdf, "<group>", "needs a name");
+        throw srdfError(Kind::kInvalidSrdf, "<group>", "needs a name");
       }
       if (!defined_.emplace(name, e).second) {
-        throw error(Kind::kDuplicateName, quoted("group", name), "defined twice");
+        throw srdfError(Kind::kDuplicateName, quoted("group", name), "defined twice");
       }
       order_.push_back(name);
     }
@@ -579,8 +594,8 @@ class SrdfGroups {
       if (q.empty()) continue;  // no actuated joint: not a planning group
       for (const Group& group : parts_.groups) {
         if (group.name == name) {
-          throw error(Kind::kDuplicateName, quoted("group", name),
-                      "is defined in the URDF's <cast> block too");
+          throw srdfError(Kind::kDuplicateName, quoted("group", name),
+                          "is defined in the URDF's <cast> block too");
         }
       }
       parts_.groups.push_back({name, std::move(q)});
@@ -588,17 +603,6 @@ class SrdfGroups {
   }
 
  private:
-  static UrdfError error(Kind kind, const std::string& element, const std::string& message) {
-    return UrdfError(kind, element, message, "SRDF");
-  }
-
-  int link(const std::string& name, const std::string& element) const {
-    for (std::size_t l = 0; l < parts_.links.size(); ++l) {
-      if (parts_.links[l].name == name) return static_cast<int>(l);
-    }
-    throw error(Kind::kUnknownLink, element, "link '" + name + "' is not in the URDF");
-  }
-
   void add(int joint, std::vector<int>& q) const {
     const Joint& j = parts_.joints[static_cast<std::size_t>(joint)];
     if (j.actuated() && std::find(q.begin(), q.end(), j.q_index) == q.end()) {
@@ -609,7 +613,7 @@ class SrdfGroups {
   void collect(const std::string& name, std::vector<std::string>& stack, std::vector<int>& q) {
     const std::string element = quoted("group", name);
     if (std::find(stack.begin(), stack.end(), name) != stack.end()) {
-      throw error(Kind::kInvalidSrdf, element, "contains itself through its subgroups");
+      throw srdfError(Kind::kInvalidSrdf, element, "contains itself through its subgroups");
     }
     stack.push_back(name);
     const TiXmlElement* group = defined_.at(name);
@@ -625,22 +629,23 @@ class SrdfGroups {
           found = true;
         }
         if (!found) {
-          throw error(Kind::kUnknownJoint, element, "joint '" + value + "' is not in the URDF");
+          throw srdfError(Kind::kUnknownJoint, element, "joint '" + value + "' is not in the URDF");
         }
       } else if (tag == "link") {
-        const int parent = parts_.links[static_cast<std::size_t>(link(value, element))].parent_joint;
+        const int parent =
+            parts_.links[static_cast<std::size_t>(srdfLink(parts_, value, element))].parent_joint;
         if (parent >= 0) add(parent, q);
       } else if (tag == "chain") {
         const std::string base = attributeOrEmpty(e, "base_link");
-        const int base_link = link(base, element);
+        const int base_link = srdfLink(parts_, base, element);
         std::vector<int> joints;  // tip to base
-        int at = link(value, element);
+        int at = srdfLink(parts_, value, element);
         while (at != base_link) {
           const int parent = parts_.links[static_cast<std::size_t>(at)].parent_joint;
           if (parent < 0) {
-            throw error(Kind::kInvalidSrdf, element,
-                        "is not a chain: link '" + value + "' does not descend from '" + base +
-                            "'");
+            throw srdfError(
+                Kind::kInvalidSrdf, element,
+                "is not a chain: link '" + value + "' does not descend from '" + base + "'");
           }
           joints.push_back(parent);
           at = parts_.joints[static_cast<std::size_t>(parent)].parent_link;
@@ -648,12 +653,12 @@ class SrdfGroups {
         for (auto it = joints.rbegin(); it != joints.rend(); ++it) add(*it, q);
       } else if (tag == "group") {
         if (defined_.count(value) == 0) {
-          throw error(Kind::kInvalidSrdf, element, "subgroup '" + value + "' is not defined");
+          throw srdfError(Kind::kInvalidSrdf, element, "subgroup '" + value + "' is not defined");
         }
         collect(value, stack, q);
       } else {
-        throw error(Kind::kInvalidSrdf, element,
-                    "unexpected <" + tag + "> (a group holds joint, link, chain and group)");
+        throw srdfError(Kind::kInvalidSrdf, element,
+                        "unexpected <" + tag + "> (a group holds joint, link, chain and group)");
       }
     }
     stack.pop_back();
@@ -681,9 +686,144 @@ const TiXmlElement* robotElement(TiXmlDocument& document, const std::string& xml
   return robot;
 }
 
+// The SRDF's end effectors (tools at their parent link, unless the <cast> block has a tool of
+// that name with its TCP), group states and collision rules.
+class SrdfSemantics {
+ public:
+  explicit SrdfSemantics(Parts& parts) : parts_(parts) {}
+
+  void read(const TiXmlElement* robot) {
+    std::set<std::pair<int, int>> disabled;  // as listed
+    std::set<std::pair<int, int>> enabled;
+    std::vector<int> default_off;
+    std::map<std::pair<int, int>, std::string> reasons;
+    for (const TiXmlElement* e = robot->FirstChildElement(); e != nullptr;
+         e = e->NextSiblingElement()) {
+      const std::string& tag = e->ValueStr();
+      if (tag == "end_effector") {
+        endEffector(e);
+      } else if (tag == "group_state") {
+        groupState(e);
+      } else if (tag == "disable_collisions" || tag == "enable_collisions") {
+        const std::string element = "<" + tag + ">";
+        const int a = srdfLink(parts_, requiredAttribute(e, "link1", element), element);
+        const int b = srdfLink(parts_, requiredAttribute(e, "link2", element), element);
+        if (a == b) continue;  // a link against itself is never checked anyway
+        const std::pair<int, int> pair{std::min(a, b), std::max(a, b)};
+        if (tag == "enable_collisions") {
+          enabled.insert(pair);
+        } else if (disabled.insert(pair).second) {
+          reasons[pair] = attributeOrEmpty(e, "reason");
+        }
+      } else if (tag == "disable_default_collisions") {
+        default_off.push_back(srdfLink(parts_,
+                                       requiredAttribute(e, "link", "<disable_default_collisions>"),
+                                       "<disable_default_collisions>"));
+      }
+    }
+    for (int l : default_off) {
+      for (int other = 0; other < static_cast<int>(parts_.links.size()); ++other) {
+        if (other == l) continue;
+        const std::pair<int, int> pair{std::min(l, other), std::max(l, other)};
+        if (disabled.insert(pair).second) reasons[pair] = "Default";
+      }
+    }
+    for (const auto& pair : disabled) {
+      if (enabled.count(pair) != 0) continue;
+      parts_.semantics.disabled_collisions.push_back({pair.first, pair.second, reasons[pair]});
+    }
+  }
+
+ private:
+  const Group* group(const std::string& name) const {
+    for (const Group& g : parts_.groups) {
+      if (g.name == name) return &g;
+    }
+    return nullptr;
+  }
+
+  void endEffector(const TiXmlElement* e) {
+    const std::string name = requiredAttribute(e, "name", "<end_effector>");
+    const std::string element = quoted("end_effector", name);
+    for (const Tool& tool : parts_.tools) {
+      if (tool.name == name) return;  // the <cast> block's tool, with its TCP, wins
+    }
+    Tool tool;
+    tool.name = name;
+    tool.link = srdfLink(parts_, requiredAttribute(e, "parent_link", element), element);
+    // The arm that carries it: parent_group, else the first group moving its parent link.
+    if (const std::string parent = attributeOrEmpty(e, "parent_group"); !parent.empty()) {
+      if (group(parent) == nullptr) {
+        throw srdfError(Kind::kInvalidSrdf, element,
+                        "parent_group '" + parent + "' is not a planning group");
+      }
+      tool.group = parent;
+    } else {
+      std::vector<int> support;
+      for (int l = tool.link; parts_.links[static_cast<std::size_t>(l)].parent_joint >= 0;) {
+        const Joint& j = parts_.joints[static_cast<std::size_t>(
+            parts_.links[static_cast<std::size_t>(l)].parent_joint)];
+        if (j.actuated()) support.push_back(j.q_index);
+        l = j.parent_link;
+      }
+      for (const Group& g : parts_.groups) {
+        if (std::any_of(g.q_indices.begin(), g.q_indices.end(), [&](int q) {
+              return std::find(support.begin(), support.end(), q) != support.end();
+            })) {
+          tool.group = g.name;
+          break;
+        }
+      }
+      if (tool.group.empty()) return;  // nothing moves it: not a tool to plan for
+    }
+    parts_.tools.push_back(std::move(tool));
+  }
+
+  void groupState(const TiXmlElement* e) {
+    NamedState state;
+    state.name = requiredAttribute(e, "name", "<group_state>");
+    state.group = requiredAttribute(e, "group", quoted("group_state", state.name));
+    const std::string element = "group_state '" + state.name + "' of '" + state.group + "'";
+    const Group* g = group(state.group);
+    if (g == nullptr) return;  // a group without actuated joints (skipped above)
+    for (const NamedState& other : parts_.semantics.named_states) {
+      if (other.group == state.group && other.name == state.name) {
+        throw srdfError(Kind::kDuplicateName, element, "defined twice");
+      }
+    }
+    for (const TiXmlElement* j = e->FirstChildElement("joint"); j != nullptr;
+         j = j->NextSiblingElement("joint")) {
+      const std::string joint = requiredAttribute(j, "name", element);
+      const auto found = std::find_if(parts_.joints.begin(), parts_.joints.end(),
+                                      [&](const Joint& x) { return x.name == joint; });
+      if (found == parts_.joints.end()) {
+        throw srdfError(Kind::kUnknownJoint, element, "joint '" + joint + "' is not in the URDF");
+      }
+      if (!found->actuated()) continue;
+      const std::string text = requiredAttribute(j, "value", element);
+      double value = 0.0;
+      auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+      if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value)) {
+        throw srdfError(Kind::kInvalidSrdf, element,
+                        "joint '" + joint + "' value=\"" + text + "\" is not a finite number");
+      }
+      if (value < found->limits.lower - 1e-9 || value > found->limits.upper + 1e-9) {
+        throw srdfError(Kind::kInvalidLimits, element,
+                        "joint '" + joint + "' value " + text + " is outside its limits");
+      }
+      state.values.emplace_back(found->q_index, value);
+    }
+    parts_.semantics.named_states.push_back(std::move(state));
+  }
+
+  Parts& parts_;
+};
+
 void readSrdf(const std::string& xml, Parts& parts) {
   TiXmlDocument document;
-  SrdfGroups(robotElement(document, xml, "SRDF", Kind::kInvalidSrdf), parts).append();
+  const TiXmlElement* robot = robotElement(document, xml, "SRDF", Kind::kInvalidSrdf);
+  SrdfGroups(robot, parts).append();
+  SrdfSemantics(parts).read(robot);
 }
 
 void readCastBlock(const TiXmlElement* cast, Parts& parts) {
@@ -701,9 +841,9 @@ void readCastBlock(const TiXmlElement* cast, Parts& parts) {
     } else if (tag == "cable") {
       readCable(e, parts);
     } else {
-      throw UrdfError(Kind::kInvalidCastBlock, "<cast>",
-                      "unexpected <" + tag +
-                          "> (expected group, tool, acceleration, spheres or cable)");
+      throw UrdfError(
+          Kind::kInvalidCastBlock, "<cast>",
+          "unexpected <" + tag + "> (expected group, tool, acceleration, spheres or cable)");
     }
   }
 }
@@ -738,7 +878,8 @@ std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path
   }
   if (options.base_dir.empty()) options.base_dir = urdf_file.parent_path();
   if (options.package_search_dirs.empty()) {
-    std::filesystem::path dir = std::filesystem::absolute(urdf_file).lexically_normal().parent_path();
+    std::filesystem::path dir =
+        std::filesystem::absolute(urdf_file).lexically_normal().parent_path();
     for (int level = 0; level < 3 && !dir.empty(); ++level) {
       options.package_search_dirs.push_back(dir);
       if (dir == dir.parent_path()) break;
@@ -859,7 +1000,8 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
 
   return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"), std::move(parts.links),
                                             std::move(parts.joints), std::move(parts.groups),
-                                            std::move(parts.tools), std::move(parts.cables));
+                                            std::move(parts.tools), std::move(parts.cables),
+                                            std::move(parts.semantics));
 }
 
 }  // namespace cast::robot

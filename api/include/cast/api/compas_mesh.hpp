@@ -1,6 +1,6 @@
 #pragma once
 // API.md's mesh values as geometry: a COMPAS Mesh, a COMPAS Box, or an embedded mesh file
-// {"format": "stl"|"obj"|"ply"|"gltf"|"glb", "data_base64": "..."}; and the COMPAS Frame
+// {"format": "stl"|"obj"|"ply"|"gltf"|"glb"|"dae", "data_base64": "..."}; and the COMPAS Frame
 // decoder shared with the scene code.
 //
 // COMPAS data comes in the compas 2.x envelope {"dtype", "data", "guid"?}, the compas 1.x

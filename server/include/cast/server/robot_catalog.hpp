@@ -12,6 +12,7 @@
 #include "cast/robot/robot_model.hpp"
 #include "cast/robot/robot_spheres.hpp"
 
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -26,7 +27,8 @@ namespace cast::server {
 
 class RobotCatalog {
  public:
-  RobotCatalog();
+  /// Fitted geometry is cached in `cache_dir` (planning/robot_geometry.hpp; empty: no cache).
+  explicit RobotCatalog(std::filesystem::path cache_dir = {});
 
   /// Ids of the known robots, sorted.
   const std::vector<std::string>& ids() const { return ids_; }
@@ -52,6 +54,11 @@ class RobotCatalog {
   /// envelopes as sphere bodies, on first use). @throws as spheres().
   std::shared_ptr<const planning::MeshCertifier> certifier(const std::string& id);
 
+  /// Loads robot `id`'s geometry (spheres, pairs, envelopes, certifier) if it is not loaded;
+  /// returns the milliseconds spent (0 when it was), so that callers can report the fit apart
+  /// from their own work. @throws as spheres().
+  double load(const std::string& id);
+
   /// The learned models of robot `id`'s curve cables (cable::findCableModels from its folder,
   /// robot::builtinRobotsDir() / id), read on first use and shared; null when the robot ships
   /// no cable model files (its plans then have no cable term, and a plan that asks for one with
@@ -74,6 +81,7 @@ class RobotCatalog {
   // Fits the spheres and builds the certifier of `id` once (the fit mutex held).
   Entry& loaded(const std::string& id);
 
+  std::filesystem::path cache_dir_;
   std::vector<std::string> ids_;
   std::mutex mutex_;  // guards entries_ and each entry's pointers
   std::map<std::string, std::unique_ptr<Entry>> entries_;

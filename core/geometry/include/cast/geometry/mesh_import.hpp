@@ -1,5 +1,5 @@
 #pragma once
-// Importing untrusted mesh files (STL ascii/binary, OBJ, PLY, glTF, GLB) through assimp,
+// Importing untrusted mesh files (STL ascii/binary, OBJ, PLY, glTF, GLB, COLLADA) through assimp,
 // restricted for safety (RELIABILITY.md): only the importers of these formats exist — and per
 // call only those of the requested format (assimp would otherwise fall back to sniffing the
 // content with every registered importer when the format's importers decline) — the format
@@ -43,9 +43,10 @@
 
 namespace cast::geometry {
 
-enum class MeshFormat { kStl, kObj, kPly, kGltf, kGlb };
+enum class MeshFormat { kStl, kObj, kPly, kGltf, kGlb, kDae };
 
-/// "stl", "obj", "ply", "gltf", "glb" (lower case) -> format; anything else -> nullopt.
+/// "stl", "obj", "ply", "gltf", "glb", "dae" (COLLADA; lower case) -> format; anything else ->
+/// nullopt.
 std::optional<MeshFormat> meshFormatFromName(std::string_view name);
 std::string_view meshFormatName(MeshFormat format);
 

@@ -8,14 +8,19 @@
 //  1. Candidate centres are the interior nodes of the mesh's own distance field, each with its
 //     depth D (distance to the surface).
 //  2. For a protrusion allowance delta, candidate c may take radius D(c) + delta; a greedy set
-//     cover over coarse surface samples picks candidates until every sample is covered. The
-//     smallest delta (from a fixed ladder, at least target_protrusion_m) whose cover fits the
-//     sphere budget wins.
+//     cover over coarse surface samples (at most 4 cm apart) picks candidates until every sample
+//     is covered. Deltas come from a fixed ladder, at least target_protrusion_m.
 //  3. Every dense surface sample (spacing dense_spacing_m, or allowance / 8 when that is larger)
 //     still outside the union enlarges the
 //     sphere that needs the least growth to contain it, so coverage of the dense samples is 100%
 //     by construction; then every radius grows by the samples' fill distance (1.25 x
 //     dense_spacing_m, see sampleSurface) so that every point of the surface is covered.
+//  Which delta: without a bound, the smallest whose cover fits max_spheres (the tightest fit the
+//  budget allows). With a ProtrusionBound: the tightest fit within preferred_spheres when it
+//  meets the bound (a small part stays as tight as a few spheres make it); otherwise the largest
+//  delta whose fit meets the bound within max_spheres (the fewest spheres that are tight enough,
+//  so the count grows with the part's size); when none does, the tightest fit within
+//  max_spheres, and SphereQuality::within_bound says so.
 //
 // Quality: coverage = share of an independent surface sampling (1.37 x the dense spacing) inside
 // the union;
@@ -27,6 +32,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <vector>
 
 namespace cast::geometry {
@@ -36,8 +42,16 @@ struct Sphere {
   double radius = 0.0;
 };
 
+/// How far a sphere model may stick out of its mesh (SphereQuality's protrusion figures).
+struct ProtrusionBound {
+  double p95_m = 0.05;
+  double max_m = 0.10;
+};
+
 struct SphereFitOptions {
-  int max_spheres = 24;               ///< budget for this mesh
+  int max_spheres = 24;               ///< budget (with a bound: the cap) for this mesh
+  std::optional<ProtrusionBound> bound;  ///< fit the fewest spheres meeting it (see above)
+  int preferred_spheres = 16;            ///< with a bound: tried first (see above)
   double target_protrusion_m = 0.02;  ///< no point fitting tighter than this
   double dense_spacing_m = 0.006;     ///< surface sampling that coverage is guaranteed on
   int coarse_samples = 1500;          ///< about this many samples drive the set cover
@@ -51,6 +65,7 @@ struct SphereQuality {
   double protrusion_p95_m = 0.0;
   double protrusion_max_m = 0.0;
   double allowance_m = 0.0;  ///< the protrusion allowance delta the fit settled on
+  bool within_bound = true;  ///< false: a bound was asked for and the budget could not meet it
 };
 
 struct SphereModel {

@@ -111,12 +111,36 @@ struct Cable {
   double bending_stiffness_Nm2 = 0.0;  ///< EI; 0 is a chain with no bending resistance
 };
 
+/// A link pair the planner need not check (SRDF <disable_collisions link1 link2 reason>, and
+/// the pairs of a <disable_default_collisions> link not re-enabled by <enable_collisions>).
+struct DisabledCollision {
+  int a = -1;  ///< link indices, a < b
+  int b = -1;
+  std::string reason;  ///< the SRDF's ("Adjacent", "Never", "Default", ...); "Default" for the
+                       ///< pairs of a disable_default_collisions link
+};
+
+/// A named configuration of a group (SRDF <group_state>): values of some of its joints.
+struct NamedState {
+  std::string name;
+  std::string group;
+  std::vector<std::pair<int, double>> values;  ///< stacked index, value
+};
+
+/// What an SRDF adds to the kinematic tree beyond groups and end effectors (which become Groups
+/// and Tools).
+struct Semantics {
+  std::vector<DisabledCollision> disabled_collisions;
+  std::vector<NamedState> named_states;
+};
+
 /// The immutable robot model. Links are stored parents-before-children (link 0 is the root), so
 /// one forward pass over links() evaluates the whole tree.
 class RobotModel {
  public:
   RobotModel(std::string name, std::vector<Link> links, std::vector<Joint> joints,
-             std::vector<Group> groups, std::vector<Tool> tools, std::vector<Cable> cables = {});
+             std::vector<Group> groups, std::vector<Tool> tools, std::vector<Cable> cables = {},
+             Semantics semantics = {});
 
   const std::string& name() const { return name_; }
   /// Number of actuated joints = size of the stacked configuration.
@@ -127,6 +151,12 @@ class RobotModel {
   std::span<const Group> groups() const { return groups_; }
   std::span<const Tool> tools() const { return tools_; }
   std::span<const Cable> cables() const { return cables_; }
+  std::span<const DisabledCollision> disabledCollisions() const {
+    return semantics_.disabled_collisions;
+  }
+  std::span<const NamedState> namedStates() const { return semantics_.named_states; }
+  /// The named state `name` of `group`, or nullptr.
+  const NamedState* findNamedState(std::string_view group, std::string_view name) const;
 
   /// The actuated joint at stacked index i (0 <= i < dof()).
   const Joint& actuatedJoint(int q_index) const { return joints_[actuated_[q_index]]; }
@@ -153,6 +183,7 @@ class RobotModel {
   std::vector<Group> groups_;
   std::vector<Tool> tools_;
   std::vector<Cable> cables_;
+  Semantics semantics_;
   std::vector<int> actuated_;              // joint index of each stacked coordinate
   std::vector<std::vector<int>> support_;  // per link: supporting stacked indices
 };

@@ -3,9 +3,12 @@
 // meshes (geometry/sphere_model.hpp), each fixed in its link's frame, plus spheres of objects a
 // link carries. The planner's obstacle and self-collision costs read only these spheres.
 //
-// Budgets: every link gets SphereOptions::default_link_budget spheres unless the URDF's <cast>
-// block says otherwise (<spheres link="bridge1" budget="8"/>); when the total exceeds
-// SphereOptions::max_total, the links with the most spheres lose one at a time and are refit.
+// Quality, not count: every link's spheres meet SphereOptions::bound (protrusion p95 <= 5 cm,
+// max <= 10 cm): the tightest fit of at most preferred_link_spheres (16) when that meets it (arm
+// links, tools), else the fewest spheres that do (long rails, beams, carts, large castings: the
+// count grows with the size), up to a cap: SphereOptions::max_link_spheres, or the URDF's <cast>
+// budget for that link (<spheres link="bridge1" budget="8"/>). A link the cap keeps outside the bound gets the tightest
+// fit the cap allows and says so (SphereQuality::within_bound).
 // Fixed links (no actuated joint between them and the root) get no spheres: they never move
 // relative to the workspace and belong in the scene if anything can reach them.
 
@@ -27,9 +30,10 @@ struct LinkSphere {
 };
 
 struct SphereOptions {
-  int max_total = 250;
-  int default_link_budget = 16;
-  double target_protrusion_m = 0.03;
+  geometry::ProtrusionBound bound;
+  int preferred_link_spheres = 16;
+  int max_link_spheres = 512;  ///< cap for a link without a <cast> budget
+  double target_protrusion_m = 0.03;  ///< no point fitting tighter than this
   double dense_spacing_m = 0.006;
   int threads = 0;  ///< 0: all hardware threads; results do not depend on it
 };
@@ -44,6 +48,7 @@ struct LinkSphereReport {
 struct SphereModelReport {
   int count = 0;
   double min_coverage = 1.0;
+  int links_outside_bound = 0;  ///< links whose cap kept them outside SphereOptions::bound
   double protrusion_mean_m = 0.0;
   double protrusion_p95_m = 0.0;
   double protrusion_max_m = 0.0;

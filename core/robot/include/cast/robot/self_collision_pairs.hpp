@@ -3,6 +3,8 @@
 // for its allowed-collision matrix, from the sphere model:
 //  - links rigidly attached or adjacent (at most one actuated joint between them) are excluded;
 //  - a link with only_meets (URDF <cast><spheres>) pairs only with those links;
+//  - the SRDF's disabled pairs (RobotModel::disabledCollisions) of one group, or adjacent, are
+//    excluded; across groups they are kept (links of two groups that can meet are checked);
 //  - pairs of one group whose spheres come within `default_margin` of each other at the default
 //    configuration (all joints zero: the URDF's reference pose) are excluded as touching by
 //    design (an elbow's neighbours, a tool against the forearm);
