@@ -276,16 +276,72 @@ TEST_F(UrdfErrors, PrimitiveCollisionShapesAreMeshedAsTheirShapes) {
       << flat.what();
 }
 
-TEST_F(UrdfErrors, AMimicJointIsRefusedNamingItAndItsLeader) {
-  const auto e = rejected(kLinks + revolute("j1", "a", "b") +
-                          "<joint name='j2' type='revolute'><parent link='b'/><child link='c'/>"
-                          "<axis xyz='0 0 1'/><limit lower='-1' upper='1' velocity='1' effort='1'/>"
-                          "<mimic joint='j1' multiplier='1'/></joint>");
-  EXPECT_EQ(e.kind(), Kind::kInvalidUrdf);
-  EXPECT_EQ(e.element(), "joint 'j2'");
-  EXPECT_NE(std::string(e.what()).find("mimics joint 'j1': mimic joints are not supported yet"),
+// A mimic joint (the panda's second finger) follows its leader: no stacked index of its own, its
+// link placed at multiplier * leader + offset, its Jacobian column the leader's (checked by finite
+// differences); one that cannot follow is a typed error naming it.
+TEST_F(UrdfErrors, AMimicJointFollowsItsLeader) {
+  auto finger = [](const std::string& name, const std::string& child, const std::string& extra) {
+    return "<joint name='" + name + "' type='prismatic'><parent link='a'/><child link='" + child +
+           "'/><origin xyz='0.1 0 0'/><axis xyz='0 1 0'/>"
+           "<limit lower='0' upper='0.04' velocity='0.2' effort='1'/>" +
+           extra + "</joint>";
+  };
+  const std::string base = kLinks + "<link name='d'/>";
+  const auto model = loadRobotModelFile(
+      write(base + finger("f1", "b", "") +
+            finger("f2", "c", "<mimic joint='f1' multiplier='-2' offset='0.01'/>") +
+            revolute("j3", "c", "d")));
+  ASSERT_EQ(model->dof(), 2);  // f1 and j3
+  const Joint& f2 = model->joints()[*model->findJoint("f2")];
+  EXPECT_EQ(f2.q_index, -1);
+  EXPECT_EQ(f2.mimic_of, *model->findJoint("f1"));
+  const int c = *model->findLink("c");
+  const int d = *model->findLink("d");
+  EXPECT_EQ(std::vector<int>(model->supportingJoints(d).begin(), model->supportingJoints(d).end()),
+            (std::vector<int>{0, 1}));
+  KinematicsWorkspace ws(*model);
+  Eigen::VectorXd q(2);
+  q << 0.03, 0.4;
+  forwardKinematics(*model, ws, q);
+  EXPECT_NEAR(ws.X_WL(c).translation().y(), -2.0 * 0.03 + 0.01, 1e-12);
+  EXPECT_NEAR(ws.X_WL(*model->findLink("b")).translation().y(), 0.03, 1e-12);
+  const Eigen::Vector3d p_L(0.05, 0.02, 0.3);
+  Eigen::Matrix3Xd J(3, 2);
+  pointJacobian(*model, ws, d, p_L, J);
+  for (int i = 0; i < 2; ++i) {
+    const double h = 1e-6;
+    Eigen::VectorXd up = q, down = q;
+    up[i] += h;
+    down[i] -= h;
+    forwardKinematics(*model, ws, up);
+    const Eigen::Vector3d p_up = ws.X_WL(d) * p_L;
+    forwardKinematics(*model, ws, down);
+    const Eigen::Vector3d p_down = ws.X_WL(d) * p_L;
+    EXPECT_LT((J.col(i) - (p_up - p_down) / (2 * h)).norm(), 1e-6) << "column " << i;
+  }
+  EXPECT_NEAR(J(1, 0), -2.0, 1e-12);  // the mimic's rate per unit of its leader
+
+  auto refusal = [&](const std::string& joints) { return rejected(base + joints); };
+  const auto unknown = refusal(finger("f1", "b", "") + finger("f2", "c", "<mimic joint='nope'/>") +
+                               revolute("j3", "c", "d"));
+  EXPECT_EQ(unknown.kind(), Kind::kUnknownJoint);
+  EXPECT_EQ(unknown.element(), "joint 'f2'");
+  EXPECT_STREQ(unknown.what(), "URDF joint 'f2': mimics joint 'nope', which is not defined");
+  const auto of_fixed =
+      refusal("<joint name='f1' type='fixed'><parent link='a'/><child link='b'/></joint>" +
+              finger("f2", "c", "<mimic joint='f1'/>") + revolute("j3", "c", "d"));
+  EXPECT_EQ(of_fixed.kind(), Kind::kInvalidUrdf);
+  EXPECT_NE(std::string(of_fixed.what()).find("which is fixed"), std::string::npos)
+      << of_fixed.what();
+  const auto below =
+      refusal(finger("f1", "b", "") + revolute("j2", "b", "c") +
+              "<joint name='j3' type='revolute'><parent link='c'/><child link='d'/>"
+              "<axis xyz='0 0 1'/><limit lower='-1' upper='1' velocity='1' effort='1'/>"
+              "<mimic joint='f1'/></joint>");
+  EXPECT_EQ(below.element(), "joint 'j3'");
+  EXPECT_NE(std::string(below.what()).find("a leader above its mimic is not supported"),
             std::string::npos)
-      << e.what();
+      << below.what();
 }
 
 // SRDF groups: chains (base to tip), joints, links (their parent joint), subgroups; fixed joints

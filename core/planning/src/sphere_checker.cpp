@@ -26,11 +26,11 @@ SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
   chain_.resize(model.links().size());
   for (std::size_t l = 0; l < chain_.size(); ++l) {
     const auto terms = robot.motionBounds().terms(static_cast<int>(l));
-    for (const int q : model.supportingJoints(static_cast<int>(l))) {
+    for (const robot::RobotModel::Motion& motion : model.supportingMotions(static_cast<int>(l))) {
       const auto term = std::find_if(terms.begin(), terms.end(),
-                                     [q](const robot::MotionBounds::Term& t) { return t.q == q; });
-      chain_[l].push_back({q, model.actuatedJoint(q).type == robot::JointType::kPrismatic,
-                           term->reach});
+                                     [&](const auto& t) { return t.slot == motion.slot; });
+      chain_[l].push_back(
+          {motion.q, motion.slot, std::abs(motion.scale), ws_.prismatic(motion.slot), term->reach});
     }
   }
   // A link's group: the first whose joints include every joint under the link (-1: none).
@@ -49,7 +49,8 @@ SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
   };
   group_links_.resize(groups.size());
   for (const int link : sphere_links_) {
-    if (const int g = groupOf(link); g >= 0) group_links_[static_cast<std::size_t>(g)].push_back(link);
+    if (const int g = groupOf(link); g >= 0)
+      group_links_[static_cast<std::size_t>(g)].push_back(link);
   }
   group_centre_.assign(groups.size(), Eigen::Vector3d::Zero());
   group_radius_.assign(groups.size(), 0.0);
@@ -71,7 +72,7 @@ SphereChecker::SphereChecker(const costs::RobotCollisionModel& robot,
     const auto& a = chain_[static_cast<std::size_t>(pair.link_a)];
     const auto& b = chain_[static_cast<std::size_t>(pair.link_b)];
     std::size_t shared = 0;
-    while (shared < a.size() && shared < b.size() && a[shared].q == b[shared].q) ++shared;
+    while (shared < a.size() && shared < b.size() && a[shared].slot == b[shared].slot) ++shared;
     pair_shared_.push_back(shared);
   }
 }
@@ -84,11 +85,12 @@ void SphereChecker::localMotion(int link, std::size_t shared, const Eigen::Vecto
   double later = 0.0;  // the worst-case motion per unit s of the joints after this one
   for (std::size_t i = chain.size(); i-- > shared;) {
     const ChainJoint& joint = chain[i];
-    const double rate = std::abs(delta[joint.q]);
+    const double rate = joint.scale * std::abs(delta[joint.q]);
     if (joint.prismatic) {
       *A += rate;
     } else {
-      const double rho = ws_.axis_W(joint.q).cross(centre - ws_.origin_W(joint.q)).norm() + radius;
+      const double rho =
+          ws_.axis_W(joint.slot).cross(centre - ws_.origin_W(joint.slot)).norm() + radius;
       *A += rate * rho;
       *B += rate * later;
     }
@@ -146,10 +148,10 @@ double SphereChecker::pairGap(const costs::RobotCollisionModel::LinkPair& pair, 
   const auto spheres = robot_.spheres().spheres();
   const Eigen::Isometry3d& X_WA = ws_.X_WL(pair.link_a);
   const Eigen::Isometry3d& X_WB = ws_.X_WL(pair.link_b);
-  const Eigen::Vector3d bound_b_A = X_WA.linear().transpose() *
-                                    (boundCentre(pair.link_b) - X_WA.translation());
-  const Eigen::Vector3d bound_a_B = X_WB.linear().transpose() *
-                                    (boundCentre(pair.link_a) - X_WB.translation());
+  const Eigen::Vector3d bound_b_A =
+      X_WA.linear().transpose() * (boundCentre(pair.link_b) - X_WA.translation());
+  const Eigen::Vector3d bound_a_B =
+      X_WB.linear().transpose() * (boundCentre(pair.link_a) - X_WB.translation());
   const double radius_a = robot_.boundRadius(pair.link_a);
   const double radius_b = robot_.boundRadius(pair.link_b);
   near_b_.clear();
@@ -342,8 +344,9 @@ std::string SphereChecker::conflict(const Eigen::VectorXd& q) {
 
 std::string SphereChecker::blockingSummary() const {
   if (blocks_.empty()) return "";
-  const Block& most = *std::max_element(blocks_.begin(), blocks_.end(),
-                                        [](const Block& x, const Block& y) { return x.count < y.count; });
+  const Block& most =
+      *std::max_element(blocks_.begin(), blocks_.end(),
+                        [](const Block& x, const Block& y) { return x.count < y.count; });
   const auto links = robot_.robot().links();
   std::ostringstream out;
   out << links[most.link].name << " and ";

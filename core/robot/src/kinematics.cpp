@@ -8,23 +8,24 @@
 namespace cast::robot {
 namespace {
 
-// Column of a Jacobian of point p_WQ for the actuated joint with stacked index q: a revolute
-// joint moves Q with a x (p_WQ - o), a prismatic one with a.
-Eigen::Vector3d pointColumn(const KinematicsWorkspace& ws, int q, const Eigen::Vector3d& p_WQ) {
-  const Eigen::Vector3d& a = ws.axis_W(q);
-  if (ws.prismatic(q)) return a;
-  return a.cross(p_WQ - ws.origin_W(q));
+// Column of a Jacobian of point p_WQ for one supporting motion: a revolute joint moves Q with
+// a x (p_WQ - o), a prismatic one with a, times the motion's rate (a mimic's multiplier).
+Eigen::Vector3d pointColumn(const KinematicsWorkspace& ws, const RobotModel::Motion& motion,
+                            const Eigen::Vector3d& p_WQ) {
+  const Eigen::Vector3d& a = ws.axis_W(motion.slot);
+  if (ws.prismatic(motion.slot)) return motion.scale * a;
+  return motion.scale * a.cross(p_WQ - ws.origin_W(motion.slot));
 }
 
 }  // namespace
 
 KinematicsWorkspace::KinematicsWorkspace(const RobotModel& model)
     : X_WL_(model.links().size(), Eigen::Isometry3d::Identity()),
-      axis_W_(model.dof(), Eigen::Vector3d::Zero()),
-      origin_W_(model.dof(), Eigen::Vector3d::Zero()),
-      prismatic_(static_cast<std::size_t>(model.dof())) {
-  for (int q = 0; q < model.dof(); ++q) {
-    prismatic_[q] = model.actuatedJoint(q).type == JointType::kPrismatic;
+      axis_W_(model.motionSlots(), Eigen::Vector3d::Zero()),
+      origin_W_(model.motionSlots(), Eigen::Vector3d::Zero()),
+      prismatic_(static_cast<std::size_t>(model.motionSlots())) {
+  for (const Joint& joint : model.joints()) {
+    if (joint.moves()) prismatic_[joint.motion_slot] = joint.type == JointType::kPrismatic;
   }
 }
 
@@ -47,11 +48,14 @@ void forwardKinematics(const RobotModel& model, KinematicsWorkspace& ws,
     } else {
       X_WL.linear().noalias() = X_WP.linear() * joint.X_PJ.linear();
     }
-    if (!joint.actuated()) continue;
-    const double value = q[joint.q_index];
+    if (!joint.moves()) continue;
+    const double value =
+        joint.mimic_of < 0
+            ? q[joint.q_index]
+            : joint.mimic_multiplier * q[joints[joint.mimic_of].q_index] + joint.mimic_offset;
     const Eigen::Vector3d axis_W = X_WL.linear() * joint.axis_J;
-    ws.axis_W_[joint.q_index] = axis_W;
-    ws.origin_W_[joint.q_index] = X_WL.translation();
+    ws.axis_W_[joint.motion_slot] = axis_W;
+    ws.origin_W_[joint.motion_slot] = X_WL.translation();
     if (joint.type == JointType::kPrismatic) {
       X_WL.translation() += value * axis_W;
     } else if (joint.axis_index >= 0) {
@@ -75,11 +79,11 @@ void frameJacobian(const RobotModel& model, const KinematicsWorkspace& ws, int l
                    Eigen::Ref<Eigen::Matrix<double, 6, Eigen::Dynamic>> J_WL) {
   J_WL.setZero();
   const Eigen::Vector3d& p_WL = ws.X_WL(link).translation();
-  for (int q : model.supportingJoints(link)) {
-    if (!ws.prismatic(q)) {
-      J_WL.col(q).head<3>() = ws.axis_W(q);
+  for (const RobotModel::Motion& motion : model.supportingMotions(link)) {
+    if (!ws.prismatic(motion.slot)) {
+      J_WL.col(motion.q).head<3>() = motion.scale * ws.axis_W(motion.slot);
     }
-    J_WL.col(q).tail<3>() = pointColumn(ws, q, p_WL);
+    J_WL.col(motion.q).tail<3>() = pointColumn(ws, motion, p_WL);
   }
 }
 
@@ -87,7 +91,9 @@ void pointJacobian(const RobotModel& model, const KinematicsWorkspace& ws, int l
                    const Eigen::Vector3d& p_LQ, Eigen::Ref<Eigen::Matrix3Xd> J_WQ) {
   J_WQ.setZero();
   const Eigen::Vector3d p_WQ = ws.X_WL(link) * p_LQ;
-  for (int q : model.supportingJoints(link)) J_WQ.col(q) = pointColumn(ws, q, p_WQ);
+  for (const RobotModel::Motion& motion : model.supportingMotions(link)) {
+    J_WQ.col(motion.q) = pointColumn(ws, motion, p_WQ);
+  }
 }
 
 PointSet::PointSet(const RobotModel& model, std::vector<LinkPoint> points)
@@ -120,8 +126,8 @@ void computePointKinematics(const RobotModel& model, const KinematicsWorkspace& 
     out.p_WQ.col(static_cast<Eigen::Index>(k)) = p_WQ;
     if (!jacobians) continue;
     int column = set.columnOffset(k);
-    for (int q : model.supportingJoints(points[k].link)) {
-      out.J_WQ_compact.col(column++) = pointColumn(ws, q, p_WQ);
+    for (const RobotModel::Motion& motion : model.supportingMotions(points[k].link)) {
+      out.J_WQ_compact.col(column++) = pointColumn(ws, motion, p_WQ);
     }
   }
 }

@@ -28,16 +28,20 @@ MotionBounds::MotionBounds(const RobotModel& model, std::span<const double> link
     double offsets = 0.0;
     for (int link = static_cast<int>(l); links[static_cast<std::size_t>(link)].parent_joint >= 0;) {
       const Joint& joint = joints[static_cast<std::size_t>(links[link].parent_joint)];
-      if (joint.actuated()) {
+      if (joint.moves()) {
+        // A mimic joint moves the link at |multiplier| times its leader's rate.
+        const bool mimic = joint.mimic_of >= 0;
+        const double rate = mimic ? std::abs(joint.mimic_multiplier) : 1.0;
         const double reach =
-            joint.type == JointType::kPrismatic ? 1.0 : offsets + link_extent[l];
-        terms_[l].push_back({joint.q_index, reach});
+            rate * (joint.type == JointType::kPrismatic ? 1.0 : offsets + link_extent[l]);
+        terms_[l].push_back(
+            {mimic ? joints[joint.mimic_of].q_index : joint.q_index, reach, joint.motion_slot});
       }
       offsets += joint.X_PJ.translation().norm();
       link = joint.parent_link;
     }
     std::sort(terms_[l].begin(), terms_[l].end(),
-              [](const Term& a, const Term& b) { return a.q < b.q; });
+              [](const Term& a, const Term& b) { return a.slot < b.slot; });
   }
 }
 
@@ -50,15 +54,16 @@ double MotionBounds::link(int link, const Eigen::Ref<const Eigen::VectorXd>& del
 namespace {
 
 // Visits the terms of the joints that support one of two links but not both: a merge of the
-// two sorted term lists that leaves out the joints they share (those move both links together).
+// two term lists (sorted by slot) that leaves out the joints they share (those move both links
+// together; a mimic and its leader are two joints, which move them differently).
 template <typename Visit>
 void visitPairTerms(std::span<const MotionBounds::Term> a, std::span<const MotionBounds::Term> b,
                     Visit&& visit) {
   std::size_t i = 0, k = 0;
   while (i < a.size() || k < b.size()) {
-    if (k == b.size() || (i < a.size() && a[i].q < b[k].q)) {
+    if (k == b.size() || (i < a.size() && a[i].slot < b[k].slot)) {
       visit(a[i++]);
-    } else if (i == a.size() || b[k].q < a[i].q) {
+    } else if (i == a.size() || b[k].slot < a[i].slot) {
       visit(b[k++]);
     } else {
       ++i;

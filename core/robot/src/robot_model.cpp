@@ -1,5 +1,6 @@
 #include "cast/robot/robot_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <utility>
@@ -52,11 +53,32 @@ RobotModel::RobotModel(std::string name, std::vector<Link> links, std::vector<Jo
       actuated_.push_back(static_cast<int>(j));
     }
   }
+  motion_slots_ = static_cast<int>(actuated_.size());
+  for (Joint& joint : joints_) {
+    if (joint.actuated()) {
+      joint.motion_slot = joint.q_index;
+    } else if (joint.moves()) {
+      if (joint.mimic_of < 0 || joint.mimic_of >= static_cast<int>(joints_.size()) ||
+          !joints_[joint.mimic_of].actuated()) {
+        throw std::logic_error("RobotModel: a mimic joint must follow an actuated joint");
+      }
+      joint.motion_slot = motion_slots_++;
+    }
+  }
   support_.resize(links_.size());
+  motions_.resize(links_.size());
   for (std::size_t l = 1; l < links_.size(); ++l) {
     const Joint& joint = joints_[links_[l].parent_joint];
     support_[l] = support_[joint.parent_link];
-    if (joint.actuated()) support_[l].push_back(joint.q_index);
+    motions_[l] = motions_[joint.parent_link];
+    if (!joint.moves()) continue;
+    const bool mimic = joint.mimic_of >= 0;
+    const int q = mimic ? joints_[joint.mimic_of].q_index : joint.q_index;
+    if (std::find(support_[l].begin(), support_[l].end(), q) != support_[l].end()) {
+      throw std::logic_error("RobotModel: a mimic joint below its own leader");
+    }
+    support_[l].push_back(q);
+    motions_[l].push_back({q, joint.motion_slot, mimic ? joint.mimic_multiplier : 1.0});
   }
 }
 

@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <numbers>
@@ -268,6 +269,9 @@ std::filesystem::path resolveMesh(const std::string& filename, const UrdfOptions
   return path;
 }
 
+// Joint::mimic_of of a mimic joint whose leader is not resolved yet.
+constexpr int kMimicPending = std::numeric_limits<int>::max();
+
 Joint convertJoint(const urdf::Joint& source, int parent, int child) {
   const std::string element = quoted("joint", source.name);
   Joint joint;
@@ -280,11 +284,13 @@ Joint convertJoint(const urdf::Joint& source, int parent, int child) {
     throw UrdfError(Kind::kInvalidUrdf, element, "origin must be finite");
   }
   if (source.mimic && source.type != urdf::Joint::FIXED) {
-    // Loaded as it is, the joint would be planned as one more independent joint.
-    throw UrdfError(Kind::kInvalidUrdf, element,
-                    "mimics joint '" + source.mimic->joint_name +
-                        "': mimic joints are not supported yet (CAST would plan it as an "
-                        "independent joint); make it fixed at its position or remove <mimic>");
+    // Resolved to its leader's index once every joint is read (resolveMimics).
+    joint.mimic_of = kMimicPending;
+    joint.mimic_multiplier = source.mimic->multiplier;
+    joint.mimic_offset = source.mimic->offset;
+    if (!std::isfinite(joint.mimic_multiplier) || !std::isfinite(joint.mimic_offset)) {
+      throw UrdfError(Kind::kInvalidUrdf, element, "mimic multiplier and offset must be finite");
+    }
   }
   switch (source.type) {
     case urdf::Joint::REVOLUTE: joint.type = JointType::kRevolute; break;
@@ -889,6 +895,43 @@ std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path
   return loadRobotModel(text.str(), options);
 }
 
+// A mimic joint follows an actuated joint that is not above it (the panda's second finger
+// follows the first, its sibling): a leader on its own chain would count twice in its links'
+// Jacobians, and a mimic of a mimic or of a fixed joint has nothing to follow.
+void resolveMimics(const urdf::ModelInterface& source, const DocumentTree& tree, Parts& parts) {
+  for (std::size_t j = 0; j < parts.joints.size(); ++j) {
+    Joint& joint = parts.joints[j];
+    if (joint.mimic_of != kMimicPending) continue;
+    const std::string element = quoted("joint", joint.name);
+    const std::string leader = source.getJoint(tree.joint_names[j])->mimic->joint_name;
+    const auto found = std::find_if(parts.joints.begin(), parts.joints.end(),
+                                    [&](const Joint& x) { return x.name == leader; });
+    if (found == parts.joints.end()) {
+      throw UrdfError(Kind::kUnknownJoint, element,
+                      "mimics joint '" + leader + "', which is not defined");
+    }
+    if (!found->actuated()) {
+      throw UrdfError(Kind::kInvalidUrdf, element,
+                      "mimics joint '" + leader + "', which is " +
+                          (found->moves() ? "a mimic joint itself" : "fixed") +
+                          ": a mimic joint follows an actuated joint");
+    }
+    for (int link = joint.parent_link;
+         parts.links[static_cast<std::size_t>(link)].parent_joint >= 0;) {
+      const Joint& above = parts.joints[static_cast<std::size_t>(
+          parts.links[static_cast<std::size_t>(link)].parent_joint)];
+      if (&above == &*found) {
+        throw UrdfError(
+            Kind::kInvalidUrdf, element,
+            "mimics joint '" + leader +
+                "', which moves it already (a leader above its mimic is not supported)");
+      }
+      link = above.parent_link;
+    }
+    joint.mimic_of = static_cast<int>(found - parts.joints.begin());
+  }
+}
+
 std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
                                                  const UrdfOptions& options) {
   TiXmlDocument document;
@@ -930,6 +973,7 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
     if (joint.actuated()) joint.q_index = q_index++;
     parts.joints.push_back(std::move(joint));
   }
+  resolveMimics(*source, tree, parts);
 
   for (Link& link : parts.links) {
     const std::string element = quoted("link", link.name);

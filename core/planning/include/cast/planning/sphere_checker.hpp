@@ -111,9 +111,11 @@ class SphereChecker {
   std::vector<Eigen::Vector3d> group_centre_;   // per group, after kinematics()
   std::vector<double> group_radius_;
   struct ChainJoint {
-    int q;
+    int q;         // the stacked index that moves it
+    int slot;      // the joint's motion slot (a mimic joint's own)
+    double scale;  // |rate| per unit of q (a mimic's multiplier, else 1)
     bool prismatic;
-    double reach;  // the worst-case reach (robot::MotionBounds)
+    double reach;  // the worst-case reach (robot::MotionBounds, the scale included)
   };
   std::vector<std::vector<ChainJoint>> chain_;  // per link: its supporting joints, root first
   std::vector<std::pair<int, double>> near_b_;  // pairGap's spheres of link b, with lower bounds

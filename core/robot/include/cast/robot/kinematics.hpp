@@ -30,12 +30,13 @@ class KinematicsWorkspace {
 
   /// Pose of link `link` in the world after the last forwardKinematics().
   const Eigen::Isometry3d& X_WL(int link) const { return X_WL_[link]; }
-  /// Axis of the actuated joint with stacked index i, in the world (unit).
-  const Eigen::Vector3d& axis_W(int q_index) const { return axis_W_[q_index]; }
+  /// Axis of the joint in motion slot `slot` (Joint::motion_slot: the stacked index of an
+  /// actuated joint), in the world (unit).
+  const Eigen::Vector3d& axis_W(int slot) const { return axis_W_[slot]; }
   /// A point on the axis of that joint (its frame origin), in the world.
-  const Eigen::Vector3d& origin_W(int q_index) const { return origin_W_[q_index]; }
+  const Eigen::Vector3d& origin_W(int slot) const { return origin_W_[slot]; }
   /// Whether that joint translates (else it rotates); a copy of the model's joint type.
-  bool prismatic(int q_index) const { return prismatic_[q_index] != 0; }
+  bool prismatic(int slot) const { return prismatic_[slot] != 0; }
 
  private:
   friend void forwardKinematics(const RobotModel&, KinematicsWorkspace&,

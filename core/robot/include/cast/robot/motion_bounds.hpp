@@ -38,10 +38,11 @@ class MotionBounds {
 
   /// One supporting joint's share of a link's bound: |delta_q| * reach (m per m or rad).
   struct Term {
-    int q = -1;
+    int q = -1;  ///< the stacked index whose rate moves it
     double reach = 0.0;
+    int slot = -1;  ///< the joint's motion slot (Joint::motion_slot; a mimic's own)
   };
-  /// The terms of `link`, one per supporting joint, by stacked index.
+  /// The terms of `link`, one per supporting joint, by motion slot.
   std::span<const Term> terms(int link) const { return terms_[static_cast<std::size_t>(link)]; }
 
   /// Largest displacement (m) of any point of `link`'s bodies along q_a -> q_a + delta.

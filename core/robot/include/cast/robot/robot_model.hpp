@@ -43,12 +43,22 @@ struct Joint {
   Eigen::Isometry3d X_PJ;  ///< joint (= child link) frame in the parent link frame at q = 0
   Eigen::Vector3d axis_J;  ///< unit axis in the joint frame; zero for fixed joints
   JointLimits limits;      ///< meaningful for actuated joints only
-  int q_index = -1;        ///< position in the stacked configuration; -1 when fixed
+  int q_index = -1;        ///< position in the stacked configuration; -1 when fixed or a mimic
+  /// A mimic joint (URDF <mimic>) follows another: value = multiplier * leader + offset. It has
+  /// no stacked index of its own; its leader (an actuated joint) moves it.
+  int mimic_of = -1;  ///< index into RobotModel::joints() of the leader; -1: not a mimic
+  double mimic_multiplier = 1.0;
+  double mimic_offset = 0.0;
   // Derived by the RobotModel constructor for the kinematics' fast paths (inputs ignored):
   bool origin_is_translation = false;  ///< X_PJ has an identity rotation
   int axis_index = -1;                 ///< 0, 1, 2 when axis_J is +x, +y, +z; else -1
+  /// Its slot in a KinematicsWorkspace: q_index for an actuated joint, dof() + m for the m-th
+  /// mimic joint, -1 for a fixed one.
+  int motion_slot = -1;
 
-  bool actuated() const { return type != JointType::kFixed; }
+  /// Has a stacked index of its own (moves and is no mimic).
+  bool actuated() const { return type != JointType::kFixed && mimic_of < 0; }
+  bool moves() const { return type != JointType::kFixed; }
 };
 
 /// A collision mesh of a link: a file on disk (already resolved and checked to exist), scaled
@@ -161,9 +171,22 @@ class RobotModel {
   /// The actuated joint at stacked index i (0 <= i < dof()).
   const Joint& actuatedJoint(int q_index) const { return joints_[actuated_[q_index]]; }
 
-  /// Stacked indices of the actuated joints between the root and `link` (inclusive), root first.
-  /// These are the only non-zero columns of any Jacobian of a point on that link.
+  /// Stacked indices of the actuated joints between the root and `link` (inclusive), root first,
+  /// a mimic joint's counting as its leader's. These are the only non-zero columns of any
+  /// Jacobian of a point on that link.
   std::span<const int> supportingJoints(int link) const { return support_[link]; }
+
+  /// How each supporting joint of a link moves it: the stacked index (as supportingJoints), the
+  /// workspace slot of the joint that moves the link (the mimic's own for a mimic joint) and the
+  /// rate of that motion per unit of the stacked value (the mimic's multiplier, else 1).
+  struct Motion {
+    int q = -1;
+    int slot = -1;
+    double scale = 1.0;
+  };
+  std::span<const Motion> supportingMotions(int link) const { return motions_[link]; }
+  /// Joints that move (actuated and mimic): the size of a KinematicsWorkspace's slot arrays.
+  int motionSlots() const { return motion_slots_; }
 
   std::optional<int> findLink(std::string_view name) const;
   std::optional<int> findJoint(std::string_view name) const;
@@ -186,6 +209,8 @@ class RobotModel {
   Semantics semantics_;
   std::vector<int> actuated_;              // joint index of each stacked coordinate
   std::vector<std::vector<int>> support_;  // per link: supporting stacked indices
+  std::vector<std::vector<Motion>> motions_;  // per link: as support_, with slots and scales
+  int motion_slots_ = 0;
 };
 
 }  // namespace cast::robot
