@@ -85,8 +85,8 @@ TEST(CastCli, RobotShowLoadsALibraryCellWithItsPackages) {
     EXPECT_EQ(nlohmann::json::parse(run.out).at("dof"), 6) << cell;
   }
   const std::string ur = robots + "/ur10e_robot/urdf/robot_description.urdf";
-  const CliResult given =
-      cast("robot show --robot " + ur + " --package-dir ur_description=" + robots + "/ur_description");
+  const CliResult given = cast("robot show --robot " + ur +
+                               " --package-dir ur_description=" + robots + "/ur_description");
   EXPECT_EQ(given.status, 0) << given.err;
   expectUsageError(cast("robot show --robot " + ur + " --package-dir ur_description=/nowhere"),
                    "not found (looked for /nowhere/meshes/ur10e/collision/base.stl)");
@@ -96,15 +96,31 @@ TEST(CastCli, RobotShowLoadsALibraryCellWithItsPackages) {
                    "--package-dir: only for a --robot given as a .urdf file");
   // With its SRDF, the chain base_link..tool0 is the group 'manipulator'.
   const std::string abb = robots + "/abb_irb4600_40_255";
-  const CliResult grouped = cast("robot show --robot " + abb + "/urdf/robot_description.urdf --srdf " +
-                                 abb + "/robot_description_semantic.srdf");
+  const CliResult grouped =
+      cast("robot show --robot " + abb + "/urdf/robot_description.urdf --srdf " + abb +
+           "/robot_description_semantic.srdf");
   ASSERT_EQ(grouped.status, 0) << grouped.err;
   EXPECT_EQ(nlohmann::json::parse(grouped.out).at("groups").at("manipulator").size(), 6u);
   expectUsageError(cast("robot show --srdf x.srdf"),
                    "--srdf: only for a --robot given as a .urdf file");
-  // The panda: its primitive collision shapes load; its mimic finger is refused, named.
-  expectUsageError(cast("robot show --robot " + robots + "/panda/urdf/robot_description.urdf"),
-                   "URDF joint 'panda_finger_joint2': mimics joint 'panda_finger_joint1'");
+  // The panda with its SRDF: primitive collision shapes, the mimic finger following the first
+  // (7 + 1 joints), its end effectors as tools, its group states and disabled pairs.
+  const std::string panda = robots + "/panda";
+  const CliResult franka =
+      cast("robot show --robot " + panda + "/urdf/robot_description.urdf --srdf " + panda +
+           "/robot_description_semantic.srdf");
+  ASSERT_EQ(franka.status, 0) << franka.err;
+  const nlohmann::json model = nlohmann::json::parse(franka.out);
+  EXPECT_EQ(model.at("dof").get<int>(), 8);
+  for (const nlohmann::json& joint : model.at("joints")) {
+    EXPECT_NE(joint.at("name").get<std::string>(), "panda_finger_joint2");
+  }
+  EXPECT_EQ(model.at("groups").at("panda_arm").size(), 7u);
+  EXPECT_EQ(model.at("tools").at("panda_manipulator").at("name"), "panda_hand_tcp");
+  EXPECT_DOUBLE_EQ(
+      model.at("group_states").at("panda_arm").at("ready").at("panda_joint4").get<double>(),
+      -2.356194490192345);
+  EXPECT_GT(model.at("disabled_collisions").size(), 100u);
 }
 
 TEST(CastCli, FkOfOneLink) {
@@ -160,7 +176,8 @@ TEST(CastCli, CableCommandsCheckTheirArguments) {
   expectUsageError(cast("cable simulate --arm robot1 --setting free --out /tmp/x"),
                    "--setting: expected 'model' or 'paper', got 'free'");
   expectUsageError(cast("cable train /nonexistent/data.txt"), "cannot read cable data");
-  expectUsageError(cast("cable fly"), "expected 'cable simulate', 'cable train' or 'cable envelope'");
+  expectUsageError(cast("cable fly"),
+                   "expected 'cable simulate', 'cable train' or 'cable envelope'");
   expectUsageError(cast("cable envelope --arm robot1 --sectors 4 --overlap 2 --out /tmp/x"),
                    "--overlap: expected 0..1 for 4 sectors");
   expectUsageError(cast("cable envelope --arm robot1 --sectors 0 --out /tmp/x"),
