@@ -127,7 +127,7 @@ TEST_F(Envelopes, AJammedStartIsLeftOutAndTheSampleKeepsARestShape) {
   const robot::RobotModel& model = *testing::barLab();
   const int cable = cableIndex(model, "robot1_tool_loop");
   const double length = model.cables()[static_cast<std::size_t>(cable)].rest_length_m;
-  const Eigen::Vector3d g = sphereDirections(32, 1.0)[5];
+  const Eigen::Vector3d g = sphereDirections(32, 1.0)[17];
   RestShapeCounts counts;
   const auto shapes = envelopeRestShapes(model, *spheres_, cable,
                                          {-std::numbers::pi + std::numbers::pi / 12.0}, {g}, {}, 3,

@@ -93,7 +93,6 @@ TEST_F(Costs, ZeroRegionsHoldEverywhereWithinThem) {
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (const ConfigurationCost* cost :
        std::initializer_list<const ConfigurationCost*>{&obstacle, &self, &limits}) {
-    SCOPED_TRACE(cost == &obstacle ? "obstacle" : cost == &self ? "self" : "limits");
     const Eigen::VectorXd q = testing::reachingDown();
     ASSERT_TRUE(cost->zeroRegion(q, &workspace_, weights));
     ASSERT_TRUE((weights.array() >= 0.0).all() && weights.allFinite());

@@ -112,15 +112,14 @@ TEST(TrajectoryEstimator, NearAnObstacleTheIncrementalCostMatchesTheBatchReSolve
   EXPECT_NE(report.status, graph::OptimizerStatus::kFailed);
   EXPECT_GT(report.passes, 1);     // relinearized: the obstacle costs are nonlinear
   EXPECT_EQ(report.first_key, 0);  // the past is free: everything moves
-  // Both go down the same flat valley (the GP prior's weak directions): the incremental cost is
-  // within 1 % of the batch one's after 150 steps, and the states within 2 cm of each other
-  // (with bar_lab's sphere models of issue 27 the incremental solve stops 0.4 % above the batch
-  // one, 1.4 cm away; with the earlier ones both were still creeping, 1 mm apart).
+  // Both creep down the same flat valley (the GP prior's weak directions; neither has met its
+  // stopping rule after 150 steps): the incremental cost is at least as low as the batch one (to
+  // 1e-6) and the states are within 1 mm of each other.
   const graph::OptimizerResult reference =
       graph::optimize(estimator.solver().graph(), before, batchOptions(150));
-  EXPECT_LE(estimator.solver().error(), reference.final_error * (1.0 + 1e-2));
-  EXPECT_GT(estimator.solver().error(), reference.final_error * (1.0 - 1e-2));
-  EXPECT_LT(largestDifference(estimator.states(), reference.values), 0.02);
+  EXPECT_LE(estimator.solver().error(), reference.final_error * (1.0 + 1e-6));
+  EXPECT_GT(estimator.solver().error(), reference.final_error * (1.0 - 1e-3));
+  EXPECT_LT(largestDifference(estimator.states(), reference.values), 1e-3);
   // The cost fell from where the measurement found the trajectory.
   EXPECT_LT(estimator.solver().error(), estimator.solver().graph().error(before));
   EXPECT_GT(estimator.terms()["measurements"], 0.0);

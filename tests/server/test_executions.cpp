@@ -407,11 +407,10 @@ TEST(Executions, ALaggingBumpedCellIsFollowedFromWhereItIs) {
       largest_gap = std::max(largest_gap, gap);
       EXPECT_LE(gap, 1.5e-3) << "at t = " << t;  // 3 sigma
       // Its first velocity is within the limits and continues the one being executed (the
-      // robot's, which follows it): no joint changes by more than 15 % of its limit (where the
-      // remainder ran a joint at its limit, the re-timed rest may start a little slower).
+      // robot's, which follows it): no joint changes by more than a tenth of its limit.
       const Eigen::VectorXd velocity = point(remainder, t, true);
       EXPECT_TRUE((velocity.cwiseAbs().array() <= velocity_limits.array() + 1e-9).all());
-      EXPECT_LE(((velocity - before).cwiseAbs().array() / velocity_limits.array()).maxCoeff(), 0.15)
+      EXPECT_LE(((velocity - before).cwiseAbs().array() / velocity_limits.array()).maxCoeff(), 0.1)
           << "at t = " << t;
     }
     EXPECT_GT(updates, 15);

@@ -199,6 +199,21 @@ std::optional<std::vector<int>> greedyCover(const std::vector<Candidate>& candid
   return chosen;
 }
 
+// The first index in [lo, hi) where the predicate holds, by bisection (hi when none is found;
+// the predicate is taken to hold at hi).
+template <typename Predicate>
+std::size_t bisectFirstTrue(std::size_t lo, std::size_t hi, Predicate holds) {
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (holds(mid)) {
+      hi = mid;
+    } else {
+      lo = mid + 1;
+    }
+  }
+  return lo;
+}
+
 // The first index in [begin, end) where the monotone predicate (false ... false true ... true)
 // holds, or end: galloping from begin (the answers are usually near it, and each test costs more
 // the farther it lies), then bisection.
@@ -212,17 +227,7 @@ std::size_t firstTrue(std::size_t begin, std::size_t end, Predicate holds) {
     probe = begin + 2 * step - 1;
     step *= 2;
   }
-  std::size_t hi = std::min(probe, end);  // holds(hi) or hi == end
-  std::size_t lo = known_false;
-  while (lo < hi) {
-    const std::size_t mid = (lo + hi) / 2;
-    if (holds(mid)) {
-      hi = mid;
-    } else {
-      lo = mid + 1;
-    }
-  }
-  return hi;
+  return bisectFirstTrue(known_false, std::min(probe, end), holds);  // holds(probe) or end
 }
 
 std::vector<Eigen::Vector3d> fibonacciSphere(const Sphere& sphere, int count) {
@@ -328,10 +333,10 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
   };
   std::map<std::pair<double, double>, CoverInput> inputs;
   const TriangleTree tree(mesh);
-  auto inputFor = [&](double delta) -> const CoverInput& {
+  auto inputFor = [&](double delta, bool refined) -> const CoverInput& {
     double spacing = base_spacing;
     double cell = base_cell;
-    if (options.bound) {
+    if (refined) {
       spacing =
           std::min(spacing, std::max({delta, options.dense_spacing_m, kMaxBoundedCoarseSpacing_m}));
       cell = std::min(cell, std::max({0.75 * delta, kMaxBoundedCandidateSpacing_m,
@@ -354,11 +359,12 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
     }
     return input;
   };
-  std::map<std::pair<double, int>, std::optional<std::vector<int>>> covers;  // tried ones
-  auto cover = [&](double delta, int budget) -> const std::optional<std::vector<int>>& {
-    auto [it, added] = covers.try_emplace({delta, budget});
+  std::map<std::tuple<double, int, bool>, std::optional<std::vector<int>>> covers;  // tried
+  auto cover = [&](double delta, int budget,
+                   bool refined) -> const std::optional<std::vector<int>>& {
+    auto [it, added] = covers.try_emplace({delta, budget, refined});
     if (added) {
-      const CoverInput& input = inputFor(delta);
+      const CoverInput& input = inputFor(delta, refined);
       it->second = greedyCover(input.candidates, *input.grid, input.samples.size(), delta, budget);
     }
     return it->second;
@@ -400,10 +406,10 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
     fit.model.quality.allowance_m = allowance;
     return fit;
   };
-  auto fitAt = [&](std::size_t index, int budget) -> std::optional<Fit> {
-    const std::optional<std::vector<int>> chosen = cover(ladder[index], budget);
+  auto fitAt = [&](std::size_t index, int budget, bool refined) -> std::optional<Fit> {
+    const std::optional<std::vector<int>> chosen = cover(ladder[index], budget, refined);
     if (!chosen) return std::nullopt;
-    const std::vector<Candidate>& candidates = inputFor(ladder[index]).candidates;
+    const std::vector<Candidate>& candidates = inputFor(ladder[index], refined).candidates;
     std::vector<Sphere> spheres;
     for (int c : *chosen) {
       spheres.push_back({candidates[c].center, candidates[c].depth + ladder[index]});
@@ -415,39 +421,31 @@ SphereModel fitSpheres(const TriangleMesh& mesh, const SphereFitOptions& options
            fit.model.quality.protrusion_max_m <= options.bound->max_m;
   };
   // The tightest fit within `budget`: the smallest allowance on the ladder whose cover fits it
-  // (one sphere around the whole mesh always does), and that allowance's index.
-  auto tightest = [&](int budget) {
-    const std::size_t lo = firstTrue(
-        0, ladder.size(), [&](std::size_t i) { return cover(ladder[i], budget).has_value(); });
-    std::optional<Fit> fit = lo < ladder.size() ? fitAt(lo, budget) : std::nullopt;
+  // (one sphere around the whole mesh always does); `refined`: with the finer inputs.
+  auto tightest = [&](int budget, bool refined) {
+    // Feasibility is not strictly monotone (greedy covers): plain bisection is the fit's
+    // long-standing answer (bar_lab's models); the refined tiers gallop up from the smallest
+    // allowance, where their answers lie and their covers cost least.
+    auto feasible = [&](std::size_t i) { return cover(ladder[i], budget, refined).has_value(); };
+    const std::size_t lo = refined ? firstTrue(0, ladder.size(), feasible)
+                                   : bisectFirstTrue(0, ladder.size(), feasible);
+    std::optional<Fit> fit = lo < ladder.size() ? fitAt(lo, budget, refined) : std::nullopt;
     if (!fit) {
       const Eigen::AlignedBox3d box = bounds(mesh);
       fit = finish({{box.center(), 0.5 * diagonal}}, diagonal);
     }
-    return std::pair{std::move(*fit), lo};
+    return std::move(*fit);
   };
 
-  auto [best, lo] =
-      tightest(options.bound ? std::min(options.preferred_spheres, options.max_spheres)
-                             : options.max_spheres);
-  if (options.bound && !meets(best) && options.preferred_spheres < options.max_spheres) {
-    std::tie(best, lo) = tightest(options.max_spheres);
-    if (meets(best)) {
-      // The largest allowance whose fit still meets the bound (protrusion grows with the
-      // allowance, and a sphere sticks out by its allowance where it is nearest the surface, so
-      // allowances above the bound's maximum are not tried).
-      std::size_t end = lo + 1;
-      while (end < ladder.size() && ladder[end] <= options.bound->max_m) ++end;
-      std::map<std::size_t, Fit> good;
-      const std::size_t first_bad = firstTrue(lo + 1, end, [&](std::size_t i) {
-        std::optional<Fit> fit = fitAt(i, options.max_spheres);
-        if (!fit || !meets(*fit)) return true;
-        good.emplace(i, std::move(*fit));
-        return false;
-      });
-      // firstTrue tested first_bad - 1 whenever it lies above lo.
-      if (first_bad > lo + 1) best = std::move(good.at(first_bad - 1));
-    }
+  // With a bound: the tightest fit within preferred_spheres, then (with the finer inputs) within
+  // twice, four times ... as many, up to max_spheres, until one meets it (the count grows with
+  // the part's size).
+  int budget = options.bound ? std::min(options.preferred_spheres, options.max_spheres)
+                             : options.max_spheres;
+  Fit best = tightest(budget, false);
+  while (options.bound && !meets(best) && budget < options.max_spheres) {
+    budget = std::min(2 * budget, options.max_spheres);
+    best = tightest(budget, true);
   }
   if (options.bound && !meets(best)) best.model.quality.within_bound = false;
   if (protrusion_samples != nullptr) {

@@ -61,6 +61,7 @@ namespace {
 struct LinkFit {
   int link = -1;
   int budget = 0;
+  bool budgeted = false;  // the URDF's <cast> block gave the budget
   geometry::TriangleMesh mesh;
   geometry::SphereModel model;
   std::vector<double> protrusion;
@@ -77,7 +78,8 @@ void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
         geometry::SphereFitOptions fit_options;
         fit_options.max_spheres = fit.budget;
         fit_options.bound = options.bound;
-        fit_options.preferred_spheres = options.preferred_link_spheres;
+        // A <cast> budget is the link's whole say: the tightest fit within it.
+        fit_options.preferred_spheres = fit.budgeted ? fit.budget : options.preferred_link_spheres;
         fit_options.target_protrusion_m = options.target_protrusion_m;
         fit_options.dense_spacing_m = options.dense_spacing_m;
         fit.protrusion.clear();
@@ -130,7 +132,8 @@ RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& optio
     if (l.collision_meshes.empty() || model.supportingJoints(link).empty()) continue;
     LinkFit fit;
     fit.link = link;
-    fit.budget = l.sphere_budget > 0 ? l.sphere_budget : options.max_link_spheres;
+    fit.budgeted = l.sphere_budget > 0;
+    fit.budget = fit.budgeted ? l.sphere_budget : options.max_link_spheres;
     fit.mesh = linkCollisionMesh(model, link);
     fits.push_back(std::move(fit));
   }

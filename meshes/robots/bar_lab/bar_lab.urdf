@@ -362,7 +362,13 @@
     <acceleration joint="robot2_joint_4" limit="6.0"/>
     <acceleration joint="robot2_joint_5" limit="6.0"/>
     <acceleration joint="robot2_joint_6" limit="6.0"/>
+    <spheres link="robot1_xy_cart" budget="30"/>
+    <spheres link="robot1_gripper" budget="26"/>
+    <spheres link="robot1_link_6" budget="4"/>
     <spheres link="bridge1" budget="20" only_meets="bridge2"/>
+    <spheres link="robot2_xy_cart" budget="30"/>
+    <spheres link="robot2_nailgun" budget="26"/>
+    <spheres link="robot2_link_6" budget="4"/>
     <spheres link="bridge2" budget="20" only_meets="bridge1"/>
     <cable name="robot1_cable" group="robot1" model="curve" frame="robot1_link_1" rest_length="0.58" radius="0.04" mass_per_m="1.5" bending_stiffness="3.0">
       <attach link="robot1_link_4" xyz="0.2 0.35 0"/>

@@ -327,11 +327,15 @@ def urdf_text(mesh_links):
         for suffix, _, _, _, _, _, acceleration in ARM_JOINTS:
             out.append('    <acceleration joint="%s_joint_%s" limit="%r"/>'
                        % (r, suffix, acceleration))
-    # Every link gets the fewest spheres that meet the protrusion bound (docs/geometry.md) but
-    # the bridges: they only ever meet each other (one rail, high above the work), so a coarse
-    # model of 20 spheres serves (a 7.9 m box within 5 cm would take hundreds), and they are
-    # kept out of the obstacle-facing figures.
+    # Sphere budgets where the default (16) does not fit: the flat carts and the tools get more,
+    # the small flange fewer. The bridges only ever meet each other (one rail, high above the
+    # work), so a coarse model serves and they are kept out of the obstacle-facing figures.
     for k in (1, 2):
+        r = "robot%d" % k
+        tool_link = TOOLS[k][1]
+        out.append('    <spheres link="%s_xy_cart" budget="30"/>' % r)
+        out.append('    <spheres link="%s" budget="26"/>' % tool_link)
+        out.append('    <spheres link="%s_link_6" budget="4"/>' % r)
         out.append('    <spheres link="bridge%d" budget="20" only_meets="bridge%d"/>'
                    % (k, 3 - k))
     # The cable housings (ROBOT.md): the forearm run, predicted in link_1's frame from joints

@@ -16,11 +16,11 @@
 //     by construction; then every radius grows by the samples' fill distance (1.25 x
 //     dense_spacing_m, see sampleSurface) so that every point of the surface is covered.
 //  Which delta: without a bound, the smallest whose cover fits max_spheres (the tightest fit the
-//  budget allows). With a ProtrusionBound: the tightest fit within preferred_spheres when it
-//  meets the bound (a small part stays as tight as a few spheres make it); otherwise the largest
-//  delta whose fit meets the bound within max_spheres (the fewest spheres that are tight enough,
-//  so the count grows with the part's size); when none does, the tightest fit within
-//  max_spheres, and SphereQuality::within_bound says so.
+//  budget allows). With a ProtrusionBound: that tightest fit within preferred_spheres when it
+//  meets the bound (a small part stays as tight as a few spheres make it); otherwise the
+//  tightest within twice, four times ... as many (up to max_spheres) that does, with samples and
+//  candidate centres finer for small allowances (so the count grows with the part's size); when
+//  none does, the tightest within max_spheres, and SphereQuality::within_bound says so.
 //
 // Quality: coverage = share of an independent surface sampling (1.37 x the dense spacing) inside
 // the union;

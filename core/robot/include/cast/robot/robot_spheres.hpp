@@ -5,10 +5,10 @@
 //
 // Quality, not count: every link's spheres meet SphereOptions::bound (protrusion p95 <= 5 cm,
 // max <= 10 cm): the tightest fit of at most preferred_link_spheres (16) when that meets it (arm
-// links, tools), else the fewest spheres that do (long rails, beams, carts, large castings: the
-// count grows with the size), up to a cap: SphereOptions::max_link_spheres, or the URDF's <cast>
-// budget for that link (<spheres link="bridge1" budget="8"/>). A link the cap keeps outside the bound gets the tightest
-// fit the cap allows and says so (SphereQuality::within_bound).
+// links, tools), else the tightest of 32, 64, ... spheres that does (long rails, beams, carts,
+// large castings: the count grows with the size), up to SphereOptions::max_link_spheres. A link
+// with a <cast> budget (<spheres link="bridge1" budget="8"/>) gets the tightest fit within its
+// budget, and if that is outside the bound it says so (SphereQuality::within_bound).
 // Fixed links (no actuated joint between them and the root) get no spheres: they never move
 // relative to the workspace and belong in the scene if anything can reach them.
 
