@@ -94,23 +94,24 @@ TEST(CastCli, RobotShowLoadsALibraryCellWithItsPackages) {
                    "--package-dir: expected NAME=DIR, got 'ur_description'");
   expectUsageError(cast("robot show --package-dir a=/b"),
                    "--package-dir: only for a --robot given as a .urdf file");
-  // With its SRDF, the chain base_link..tool0 is the group 'manipulator'.
-  const std::string abb = robots + "/abb_irb4600_40_255";
-  const CliResult grouped =
-      cast("robot show --robot " + abb + "/urdf/robot_description.urdf --srdf " + abb +
-           "/robot_description_semantic.srdf");
-  ASSERT_EQ(grouped.status, 0) << grouped.err;
-  EXPECT_EQ(nlohmann::json::parse(grouped.out).at("groups").at("manipulator").size(), 6u);
+  // A library cell shown with its SRDF (compas_fab's layout: ROBOT/urdf/ and the SRDF beside).
+  auto withSrdf = [&](const std::string& cell) {
+    const std::string dir = robots + "/" + cell;
+    const CliResult shown = cast("robot show --robot " + dir + "/urdf/robot_description.urdf" +
+                                 " --srdf " + dir + "/robot_description_semantic.srdf");
+    EXPECT_EQ(shown.status, 0) << shown.err;
+    return shown.status == 0 ? nlohmann::json::parse(shown.out) : nlohmann::json::object();
+  };
+  // The ABB: the chain base_link..tool0 is the group 'manipulator'.
+  const nlohmann::json abb = withSrdf("abb_irb4600_40_255");
+  ASSERT_TRUE(abb.contains("groups"));
+  EXPECT_EQ(abb.at("groups").at("manipulator").size(), 6u);
   expectUsageError(cast("robot show --srdf x.srdf"),
                    "--srdf: only for a --robot given as a .urdf file");
   // The panda with its SRDF: primitive collision shapes, the mimic finger following the first
   // (7 + 1 joints), its end effectors as tools, its group states and disabled pairs.
-  const std::string panda = robots + "/panda";
-  const CliResult franka =
-      cast("robot show --robot " + panda + "/urdf/robot_description.urdf --srdf " + panda +
-           "/robot_description_semantic.srdf");
-  ASSERT_EQ(franka.status, 0) << franka.err;
-  const nlohmann::json model = nlohmann::json::parse(franka.out);
+  const nlohmann::json model = withSrdf("panda");
+  ASSERT_TRUE(model.contains("dof"));
   EXPECT_EQ(model.at("dof").get<int>(), 8);
   for (const nlohmann::json& joint : model.at("joints")) {
     EXPECT_NE(joint.at("name").get<std::string>(), "panda_finger_joint2");
