@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <iostream>
 
 namespace cast::cli {
 
@@ -74,7 +75,14 @@ std::shared_ptr<const robot::RobotModel> loadRobotArgument(
     options.srdf_file = *srdf;
   }
   try {
-    if (file) return robot::loadRobotModelFile(name, options);
+    if (file) {
+      std::vector<std::string> warnings;
+      auto model = robot::loadRobotModelFile(name, options, &warnings);
+      for (const std::string& warning : warnings) {
+        std::cerr << "cast: --robot " << name << ": warning: " << warning << "\n";
+      }
+      return model;
+    }
     return robot::loadBuiltinRobot(name);
   } catch (const robot::UrdfError& e) {
     throw UsageError("--robot " + name + ": " + e.what());

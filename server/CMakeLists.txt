@@ -10,6 +10,7 @@ add_library(cast_server_lib
   src/request_metrics.cpp
   src/reply.cpp
   src/robot_routes.cpp
+  src/robot_service.cpp
   src/ids.cpp
   src/blobs.cpp
   src/store.cpp

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# GET /v1/robots/{id} -> {"id", "dof", "joints", "groups", "links", "tools", "spheres": {"count"}}
+# GET /v1/robots/{id} -> {"id", "dof", "joints", "groups", "links", "tools", "state", "fit", "warnings", "spheres": {"count"}}
 # Usage: robot.sh [ROBOT_ID]      (default bar_lab)
 set -euo pipefail
 source "$(dirname "$0")/common.sh"

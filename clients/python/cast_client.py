@@ -259,6 +259,119 @@ def _mesh(value):
     return to_data(value)
 
 
+def _urdf_mesh_uris(urdf_xml):
+    """The mesh filenames a URDF writes: [(uri, "collision" | "visual", link name)]."""
+    import xml.etree.ElementTree as ElementTree
+    root = ElementTree.fromstring(urdf_xml)
+    found = []
+    for link in root.iter("link"):
+        for kind in ("collision", "visual"):
+            for element in link.iter(kind):
+                for mesh in element.iter("mesh"):
+                    uri = mesh.get("filename")
+                    if uri:
+                        found.append((uri, kind, link.get("name")))
+    return found
+
+
+def _resolve_mesh_uri(uri, urdf_dir, package_dirs):
+    """The local file of a mesh URI, as compas_robots' loaders and ROS find it: package://NAME/rest
+    in package_dirs[NAME], else in a folder NAME next to the URDF or one or two levels up
+    (compas_fab's robot library: ROBOT/urdf/x.urdf with ROBOT/NAME/...); file:// and absolute
+    paths as they are; relative names against the URDF's folder. None when no file is there."""
+    if uri.startswith("package://"):
+        package, _, rest = uri[len("package://"):].partition("/")
+        roots = []
+        if package in package_dirs:
+            roots.append(os.fspath(package_dirs[package]))
+        else:
+            folder = os.path.abspath(urdf_dir)
+            for _ in range(3):
+                roots.append(os.path.join(folder, package))
+                folder = os.path.dirname(folder)
+        for root in roots:
+            candidate = os.path.join(root, rest)
+            if os.path.isfile(candidate):
+                return candidate
+        return None
+    if uri.startswith("file://"):
+        candidate = uri[len("file://"):]
+    elif os.path.isabs(uri):
+        candidate = uri
+    else:
+        candidate = os.path.join(urdf_dir, uri)
+    return candidate if os.path.isfile(candidate) else None
+
+
+def robot_upload(urdf_path, srdf_path=None, package_dirs=None, robot_id=None, cast=None):
+    """The body of POST /v1/robots for a cell's files.
+
+    Reads the URDF (and SRDF) text and every mesh file the URDF names, found as compas_robots
+    and ROS find them (see _resolve_mesh_uri; `package_dirs` {NAME: folder} wins). A visual
+    mesh that is not there is left out (the server warns and does not draw it); a collision
+    mesh that is not there is left out too, and the server refuses the upload naming its link
+    and URI.
+    """
+    urdf_path = os.fspath(urdf_path)
+    with open(urdf_path, "r", encoding="utf-8") as f:
+        urdf = f.read()
+    body = {"urdf": urdf, "meshes": {}}
+    if srdf_path is not None:
+        with open(os.fspath(srdf_path), "r", encoding="utf-8") as f:
+            body["srdf"] = f.read()
+    if robot_id is not None:
+        body["id"] = robot_id
+    if cast is not None:
+        body["cast"] = cast
+    urdf_dir = os.path.dirname(os.path.abspath(urdf_path))
+    for uri, _kind, _link in _urdf_mesh_uris(urdf):
+        if uri in body["meshes"]:
+            continue
+        local = _resolve_mesh_uri(uri, urdf_dir, package_dirs or {})
+        if local is not None:
+            body["meshes"][uri] = mesh_from_file(local)
+    return body
+
+
+def _merged_mesh_data(meshes):
+    """One bare compas.datastructures/Mesh data dict of several COMPAS meshes (a file's parts)."""
+    vertex = {}
+    face = {}
+    for mesh in meshes:
+        keys = {}
+        for key in mesh.vertices():
+            x, y, z = mesh.vertex_coordinates(key)
+            keys[key] = len(vertex)
+            vertex[str(len(vertex))] = {"x": x, "y": y, "z": z}
+        for f in mesh.faces():
+            face[str(len(face))] = [keys[v] for v in mesh.face_vertices(f)]
+    return {"vertex": vertex, "face": face}
+
+
+def robot_upload_from_model(model, srdf=None, robot_id=None, cast=None):
+    """The body of POST /v1/robots for a compas_robots RobotModel whose geometry is loaded
+    (model.load_geometry(...)): its URDF (model.to_urdf_string()) and each mesh it loaded, as
+    COMPAS mesh data under the filename the URDF writes. `srdf`: the SRDF's text."""
+    urdf = model.to_urdf_string()
+    if isinstance(urdf, bytes):  # compas_robots 0.4 gives bytes
+        urdf = urdf.decode("utf-8")
+    body = {"urdf": urdf, "meshes": {}}
+    if srdf is not None:
+        body["srdf"] = srdf
+    if robot_id is not None:
+        body["id"] = robot_id
+    if cast is not None:
+        body["cast"] = cast
+    for link in model.links:
+        for element in list(link.collision) + list(link.visual):
+            shape = element.geometry.shape
+            filename = getattr(shape, "filename", None)
+            meshes = getattr(shape, "meshes", None)
+            if filename and meshes and filename not in body["meshes"]:
+                body["meshes"][filename] = _merged_mesh_data(meshes)
+    return body
+
+
 def scene_object(object_id, mesh, frame=None):
     """One scene object: {"id", "mesh", "frame"?}.
 
@@ -774,19 +887,68 @@ class CastClient(object):
     # -- robots -------------------------------------------------------------------------------
 
     def robots(self):
-        """GET /v1/robots -> the list of robots [{"id", "dof", "groups"}]."""
+        """GET /v1/robots -> the list of robots [{"id", "dof", "groups", "state"}]."""
         return self._get("/v1/robots")["robots"]
 
     def robot(self, robot_id="bar_lab"):
-        """GET /v1/robots/{id} -> {"id", "dof", "joints", "groups", "links", "tools", "spheres"}."""
+        """GET /v1/robots/{id} -> {"id", "dof", "joints", "groups", "links", "tools", "state",
+        "fit", "warnings", "spheres", ...}."""
         return self._get("/v1/robots/" + self._id(robot_id))
 
-    def robot_meshes(self, robot_id="bar_lab", links=None):
-        """GET /v1/robots/{id}/meshes -> {link name: mesh}, each link's collision mesh in its own
+    def create_robot(self, urdf, srdf_path=None, package_dirs=None, robot_id=None, cast=None,
+                     wait=True, timeout=None, on_progress=None):
+        """POST /v1/robots: uploads a cell and (by default) waits for its sphere fit.
+
+        Parameters
+        ----------
+        urdf : str or compas_robots.RobotModel
+            The URDF file (its meshes read as robot_upload() says), or a RobotModel with its
+            geometry loaded (robot_upload_from_model()).
+        srdf_path : str, optional
+            The SRDF file (MoveIt's groups, end effectors, states and disabled collisions).
+        package_dirs : dict, optional
+            {package name: folder} for package:// URIs not found next to the URDF.
+        robot_id : str, optional
+            The robot's id (1-64 of [A-Za-z0-9_-]); the server names it otherwise.
+        cast : dict, optional
+            What neither file says: {"groups", "tools", "accelerations", "spheres", "cables"}
+            (docs/API.md, "Robots").
+        wait : bool
+            Wait for the fit job (its progress to `on_progress(job)`).
+
+        Returns
+        -------
+        dict
+            GET /v1/robots/{id} once fitted ("state": "ready" with the fit's report, or
+            "failed" with "error"); without `wait`, the answer {"robot", "job"}.
+        """
+        if isinstance(urdf, (str, os.PathLike)):
+            body = robot_upload(urdf, srdf_path, package_dirs, robot_id, cast)
+        else:
+            srdf = None
+            if srdf_path is not None:
+                with open(os.fspath(srdf_path), "r", encoding="utf-8") as f:
+                    srdf = f.read()
+            body = robot_upload_from_model(urdf, srdf, robot_id, cast)
+        answer = self._post("/v1/robots", body)
+        if not wait:
+            return answer
+        self.wait(answer["job"], on_progress=on_progress, timeout=timeout)
+        return self.robot(answer["robot"]["id"])
+
+    def delete_robot(self, robot_id):
+        """DELETE /v1/robots/{id}: an uploaded robot no stored scene uses (409 otherwise)."""
+        return self._call("DELETE", "/v1/robots/" + self._id(robot_id))
+
+    def robot_meshes(self, robot_id="bar_lab", links=None, geometry="collision"):
+        """GET /v1/robots/{id}/meshes -> {link name: mesh}, each link's collision mesh (or with
+        geometry="visual" its visual mesh, the collision mesh where it has none) in its own
         frame (m): a compas.datastructures.Mesh when compas is importable, else
         {"vertices", "faces"}. Pose them with poses(); `links` (names) selects some."""
-        query = {"links": ",".join(links)} if links else None
-        meshes = self._get("/v1/robots/%s/meshes" % self._id(robot_id), query)["links"]
+        query = {"links": ",".join(links)} if links else {}
+        if geometry != "collision":
+            query["geometry"] = geometry
+        meshes = self._get("/v1/robots/%s/meshes" % self._id(robot_id), query or None)["links"]
         try:
             from compas.datastructures import Mesh
         except ImportError:

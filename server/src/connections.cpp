@@ -152,9 +152,10 @@ const char* reasonPhrase(int status) {
 // nothing more.
 void sendRefusal(int fd, int status, api::ErrorCode code, const std::string& message) {
   const std::string body = errorBody(code, message, kSourceServer).dump();
-  const std::string answer = "HTTP/1.1 " + std::to_string(status) + " " + reasonPhrase(status) +
-                             "\r\nContent-Type: application/json\r\nContent-Length: " +
-                             std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n" + body;
+  const std::string answer =
+      "HTTP/1.1 " + std::to_string(status) + " " + reasonPhrase(status) +
+      "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
+      "\r\nConnection: close\r\n\r\n" + body;
   (void)::send(fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
 }
 
@@ -254,8 +255,8 @@ bool GuardedHttpServer::bodyTimedOut() {
 bool GuardedHttpServer::process_and_close_socket(socket_t sock) {
   const int flags = ::fcntl(sock, F_GETFL, 0);
   ::fcntl(sock, F_SETFL, flags | O_NONBLOCK);
-  auto connection = std::make_shared<Waiting>(
-      Waiting{sock, Clock::now() + limits_.header_timeout, {}, false});
+  auto connection =
+      std::make_shared<Waiting>(Waiting{sock, Clock::now() + limits_.header_timeout, {}, false});
   // Most clients send the request with the connect: served here, without a trip to the gate.
   const bool open = connection->readAvailable(limits_);
   if (open && connection->evaluate(limits_) == Waiting::Head::kComplete) {

@@ -8,6 +8,7 @@
 #include "plan_service.hpp"
 #include "reply.hpp"
 #include "robot_routes.hpp"
+#include "robot_service.hpp"
 #include "scene_service.hpp"
 #include "store.hpp"
 #include "viewer_files.hpp"
@@ -107,6 +108,17 @@ api::SceneLimits sceneDecoding(const ServerOptions& options) {
   }
   limits.isolation.memory_mb = options.import_mb;
   limits.import_time_limit_s = options.import_s;
+  return limits;
+}
+
+// Uploaded cells' meshes are decoded as the scenes' are, under the same budgets.
+api::RobotUploadLimits robotUploads(const ServerOptions& options) {
+  const api::SceneLimits scenes = sceneDecoding(options);
+  api::RobotUploadLimits limits;
+  limits.per_mesh = scenes.per_mesh;
+  limits.max_total_triangles = scenes.max_total_triangles;
+  limits.isolation = scenes.isolation;
+  limits.import_time_limit_s = scenes.import_time_limit_s;
   return limits;
 }
 
@@ -244,7 +256,7 @@ struct HttpServer::Impl {
       std::cerr << "cast-server: " << interrupted
                 << " job(s) were interrupted by the last stop and are marked failed\n";
     }
-    for (const std::string& id : catalog.ids()) store.putRobot(id, catalog.model(id)->dof());
+    robots.restore();
   }
 
   ServerOptions options;
@@ -258,6 +270,7 @@ struct HttpServer::Impl {
   SceneService scenes;
   PlanService plans;
   ExecutionService executions{store, plans};
+  RobotService robots{store, catalog, plans, data_dir / "robot-meshes", robotUploads(options)};
   std::atomic<int> event_streams{0};
   std::atomic<bool> served{false};  // serve() has returned
 
@@ -402,14 +415,20 @@ struct HttpServer::Impl {
   }
 
   void installRobotAndSceneRoutes() {
-    http.Get("/v1/robots",
-             route("/v1/robots", [this](const Request&) { return listRobots(catalog); }));
+    http.Get("/v1/robots", route("/v1/robots", [this](const Request&) { return robots.list(); }));
+    http.Post("/v1/robots", route("/v1/robots", [this](const Request& req) {
+                return robots.create(bodyJson(req));
+              }));
     http.Get(R"(/v1/robots/([^/]+))", route("/v1/robots/{id}", [this](const Request& req) {
-               return getRobot(catalog, req.matches[1].str());
+               return robots.get(req.matches[1].str());
              }));
+    http.Delete(R"(/v1/robots/([^/]+))", route("/v1/robots/{id}", [this](const Request& req) {
+                  return robots.remove(req.matches[1].str());
+                }));
     http.Get(R"(/v1/robots/([^/]+)/meshes)",
              route("/v1/robots/{id}/meshes", [this](const Request& req) {
-               return getRobotMeshes(catalog, req.matches[1].str(), parameter(req, "links"));
+               return getRobotMeshes(catalog, req.matches[1].str(), parameter(req, "links"),
+                                     parameter(req, "geometry"));
              }));
     http.Get(R"(/v1/robots/([^/]+)/spheres)",
              route("/v1/robots/{id}/spheres", [this](const Request& req) {

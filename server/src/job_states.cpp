@@ -14,9 +14,10 @@ constexpr std::array<std::pair<JobState, const char*>, 5> kJobStates = {{
     {JobState::kFailed, "failed"},
     {JobState::kCancelled, "cancelled"},
 }};
-constexpr std::array<std::pair<JobKind, const char*>, 2> kJobKinds = {{
+constexpr std::array<std::pair<JobKind, const char*>, 3> kJobKinds = {{
     {JobKind::kPlan, "plan"},
     {JobKind::kAssembly, "assembly"},
+    {JobKind::kRobot, "robot"},
 }};
 constexpr std::array<std::pair<ExecutionState, const char*>, 2> kExecutionStates = {{
     {ExecutionState::kRunning, "running"},

@@ -14,14 +14,15 @@ namespace cast::server {
 enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
 
 /// What a job plans.
-enum class JobKind { kPlan, kAssembly };
+enum class JobKind { kPlan, kAssembly, kRobot };
 
 /// An execution runs until DELETE ends it.
 enum class ExecutionState { kRunning, kEnded };
 
 /// "queued", "running", "succeeded", "failed", "cancelled".
 const char* toString(JobState state);
-/// "plan", "assembly": also the key of the job's target in its JSON ({"kind": "plan", "plan": id}).
+/// "plan", "assembly", "robot" (a robot's fit): also the key of the job's target in its JSON
+/// ({"kind": "plan", "plan": id}).
 const char* toString(JobKind kind);
 /// "running", "ended".
 const char* toString(ExecutionState state);

@@ -585,6 +585,39 @@ PlanService::AssemblyRun PlanService::decodeAssembly(const json& body) {
   return run;
 }
 
+Reply PlanService::submitRobotFit(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                                  bool refit, std::function<json(Job&)> fit) {
+  Reservation reservation(pool_);
+  if (!reservation.held()) return overloaded();
+  const StoredJob job{newId("j_"), JobKind::kRobot, robot.id, JobState::kQueued, nullptr};
+  if (refit) {
+    store_.refitRobot(robot.id, job);
+  } else {
+    store_.createRobot(robot, meshes, job);
+  }
+  reservation.use();
+  queue(job, [this, job, fit = std::move(fit)](const std::shared_ptr<Job>& live) {
+    JobState state = JobState::kSucceeded;
+    json report = nullptr;
+    json error = nullptr;
+    try {
+      store_.startJob(job);
+      report = fit(*live);
+    } catch (const ApiError& e) {
+      state = live->cancelRequested() ? JobState::kCancelled : JobState::kFailed;
+      error = errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error");
+    } catch (const std::exception& e) {
+      std::cerr << "cast-server: fitting robot " << job.target << ": " << e.what() << "\n";
+      state = JobState::kFailed;
+      error = errorJson(ErrorCode::kInternalError, "internal error while fitting the robot",
+                        kSourceServer);
+    }
+    settle(*live, "robot " + job.target, state, error,
+           [&] { store_.finishRobotFit(job.target, job.id, state, report, error); });
+  });
+  return {202, {{"job", job.id}}};
+}
+
 Reply PlanService::submitAssembly(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
   Reservation reservation(pool_);
@@ -711,7 +744,9 @@ Job::CancelOutcome PlanService::cancelLive(Job& job) {
   // It never started: its task will skip it. Record the cancellation now.
   const JobView view = job.view();
   const json result = endedResult(JobState::kCancelled, view.error);
-  if (view.kind == JobKind::kPlan) {
+  if (view.kind == JobKind::kRobot) {
+    store_.finishRobotFit(view.target, view.id, JobState::kCancelled, nullptr, view.error);
+  } else if (view.kind == JobKind::kPlan) {
     StoredPlan plan;
     plan.id = view.target;
     plan.status = JobState::kCancelled;

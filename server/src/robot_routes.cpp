@@ -21,25 +21,15 @@ constexpr int kCurvePoints = 16;
 
 }  // namespace
 
-Reply listRobots(RobotCatalog& catalog) {
-  nlohmann::json robots = nlohmann::json::array();
-  for (const std::string& id : catalog.ids()) {
-    const nlohmann::json full = api::robotJson(*catalog.model(id));
-    robots.push_back(
-        {{"id", full.at("id")}, {"dof", full.at("dof")}, {"groups", full.at("groups")}});
-  }
-  return {200, {{"robots", std::move(robots)}}};
-}
-
-Reply getRobot(RobotCatalog& catalog, const std::string& id) {
-  nlohmann::json body = api::robotJson(*catalog.model(id));
-  body["spheres"] = {{"count", catalog.spheres(id)->spheres().size()}};
-  return {200, std::move(body)};
-}
-
 Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
-                     const std::optional<std::string>& links) {
+                     const std::optional<std::string>& links,
+                     const std::optional<std::string>& geometry) {
   const auto model = catalog.model(id);
+  const std::string kind = geometry.value_or("collision");
+  if (kind != "collision" && kind != "visual") {
+    throw api::ApiError(api::ErrorCode::kInvalidRequest, "/query/geometry",
+                        "expected \"collision\" or \"visual\", got '" + kind.substr(0, 64) + "'");
+  }
   std::vector<int> selected;
   if (links) {
     std::stringstream list(*links);
@@ -60,9 +50,10 @@ Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
   nlohmann::json meshes = nlohmann::json::object();
   for (int link : selected) {
     meshes[model->links()[link].name] =
-        api::drawingMeshJson(robot::linkCollisionMesh(*model, link));
+        api::drawingMeshJson(kind == "visual" ? robot::linkVisualMesh(*model, link)
+                                              : robot::linkCollisionMesh(*model, link));
   }
-  return {200, {{"links", std::move(meshes)}}};
+  return {200, {{"geometry", kind}, {"links", std::move(meshes)}}};
 }
 
 Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof) {

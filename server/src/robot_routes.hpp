@@ -1,6 +1,6 @@
 #pragma once
-// The robot resources of API.md: GET /v1/robots, /v1/robots/{id}, /v1/robots/{id}/spheres,
-// /v1/robots/{id}/cable, /v1/robots/{id}/meshes.
+// The drawing resources of API.md's robots: GET /v1/robots/{id}/spheres, /v1/robots/{id}/cable,
+// /v1/robots/{id}/meshes (the robots themselves: robot_service.hpp).
 
 #include "cast/server/robot_catalog.hpp"
 #include "reply.hpp"
@@ -11,12 +11,6 @@
 #include <string>
 
 namespace cast::server {
-
-/// {"robots": [{"id", "dof", "groups"}]}.
-Reply listRobots(RobotCatalog& catalog);
-
-/// api::robotJson plus "spheres": {"count"}. @throws api::ApiError kNotFound.
-Reply getRobot(RobotCatalog& catalog, const std::string& id);
 
 /// {"spheres": [{"link", "center", "radius"}]} in the world frame at `joint_values` ("v1,...,vN"
 /// in stacked order; all zeros when absent). @throws api::ApiError kNotFound, kInvalidRequest
@@ -34,12 +28,15 @@ Reply getRobotSpheres(RobotCatalog& catalog, const std::string& id,
 Reply getRobotCable(RobotCatalog& catalog, const std::string& id,
                     const std::optional<std::string>& joint_values);
 
-/// {"links": {name: {"vertices": [[x, y, z]], "faces": [[i, j, k]]}}}: the collision mesh of each
-/// link that has one (or of the links named in `links`, "a,b"), in the link's own frame (m,
-/// scale and origin applied; pose it with /v1/plans/{id}/poses). @throws api::ApiError
-/// kNotFound, kInvalidRequest at "/query/links" for an unknown link or one without meshes.
+/// {"geometry", "links": {name: {"vertices": [[x, y, z]], "faces": [[i, j, k]]}}}: the collision
+/// mesh of each link that has one (or of the links named in `links`, "a,b"), in the link's own
+/// frame (m, scale and origin applied; pose it with /v1/plans/{id}/poses); with `geometry`
+/// "visual", each link's visual meshes instead, its collision meshes where it has none.
+/// @throws api::ApiError kNotFound, kInvalidRequest at "/query/links" for an unknown link or one
+/// without meshes, at "/query/geometry" for another value than "collision" or "visual".
 Reply getRobotMeshes(RobotCatalog& catalog, const std::string& id,
-                     const std::optional<std::string>& links);
+                     const std::optional<std::string>& links,
+                     const std::optional<std::string>& geometry);
 
 /// Parses the joint_values query parameter. @throws as getRobotSpheres.
 Eigen::VectorXd parseJointValuesParameter(const std::string& text, int dof);

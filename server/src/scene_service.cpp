@@ -425,9 +425,8 @@ SceneService::Resolved SceneService::workspace(const std::string& id, int revisi
   for (const StoredObject& o : stored->objects) {
     objects.push_back({o.id, decodeMesh(store_.mesh(o.mesh)), frameFromStored(o.frame)});
   }
-  Built built =
-      buildWorkspace(stored->robot, std::move(objects), fieldOptionsFromJson(stored->field),
-                     WhenBusy::kWait);
+  Built built = buildWorkspace(stored->robot, std::move(objects),
+                               fieldOptionsFromJson(stored->field), WhenBusy::kWait);
   remember(id, stored->revision, built.workspace);
   return {std::move(built.workspace), stored->robot, stored->revision};
 }

@@ -46,8 +46,7 @@ class SceneService {
   };
   /// `decoding`: how scene JSON is decoded (mesh files in a child process, with its limits); its
   /// isolation.termination gets this service's stop flag.
-  SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits,
-               api::SceneLimits decoding);
+  SceneService(Store& store, RobotCatalog& catalog, FieldLimits limits, api::SceneLimits decoding);
 
   /// POST /v1/scenes -> 201 {"id", "robot", "revision": 1, "objects", "field": {"dims",
   /// "cell_m", "build_ms", "cached"}, "warnings"}. A scene without objects needs a field region.

@@ -19,7 +19,7 @@ namespace {
 
 using json = nlohmann::json;
 
-constexpr int kSchemaVersion = 2;
+constexpr int kSchemaVersion = 3;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -46,7 +46,7 @@ CREATE TABLE IF NOT EXISTS jobs(id TEXT PRIMARY KEY, kind TEXT NOT NULL, target 
   state TEXT NOT NULL, error TEXT, created REAL NOT NULL, updated REAL NOT NULL);
 )sql";
 
-// Schema 2 (executions): what each migration adds to the schema before it, in order. A new
+// Schema 3 (uploaded robots): what each migration adds to the schema before it, in order. A new
 // database gets schema 1 and then every migration, so old and new files end alike.
 constexpr const char* kMigrations[] = {
     // 1 -> 2: a plan's optimized support states; executions, their measurements and remainders.
@@ -61,6 +61,14 @@ CREATE TABLE execution_remainders(execution TEXT NOT NULL REFERENCES executions(
   revision INTEGER NOT NULL, batch INTEGER NOT NULL, start_s REAL NOT NULL,
   start_gp_s REAL NOT NULL, trajectory BLOB NOT NULL, report TEXT NOT NULL,
   created REAL NOT NULL, PRIMARY KEY(execution, revision));
+)sql",
+    // 2 -> 3: uploaded robots: their files (source; NULL for a built-in cell), the job of their
+    // latest fit and its report or error.
+    R"sql(
+ALTER TABLE robots ADD COLUMN source TEXT;
+ALTER TABLE robots ADD COLUMN job TEXT;
+ALTER TABLE robots ADD COLUMN fit TEXT;
+ALTER TABLE robots ADD COLUMN fit_error TEXT;
 )sql",
 };
 
@@ -264,6 +272,107 @@ void Store::exec(const char* sql) {
   }
 }
 
+void Store::insertMeshes(const std::vector<NewMesh>& meshes) {
+  for (const NewMesh& mesh : meshes) {
+    Statement(db_, "INSERT OR IGNORE INTO meshes(hash, triangles, data) VALUES (?, ?, ?)")
+        .bind(1, mesh.hash)
+        .bind(2, mesh.triangles)
+        .bindBlob(3, mesh.data)
+        .run();
+  }
+}
+
+namespace {
+
+constexpr const char* kRobotColumns = "id, dof, source, job, fit, fit_error";
+
+StoredRobot robotRow(const Statement& row) {
+  return {row.text(0), row.int32(1),      row.jsonColumn(2),
+          row.text(3), row.jsonColumn(4), row.jsonColumn(5)};
+}
+
+}  // namespace
+
+void Store::createRobot(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                        const StoredJob& job) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  {
+    Statement exists(db_, "SELECT 1 FROM robots WHERE id = ?");
+    exists.bind(1, robot.id);
+    if (exists.step()) throw StoreConflict("robot '" + robot.id + "' exists");
+  }
+  insertMeshes(meshes);
+  Statement(db_,
+            "INSERT INTO robots(id, dof, created, source, job, fit, fit_error) "
+            "VALUES (?, ?, ?, ?, ?, NULL, NULL)")
+      .bind(1, robot.id)
+      .bind(2, robot.dof)
+      .bind(3, now())
+      .bind(4, dump(robot.source))
+      .bind(5, job.id)
+      .run();
+  insertJob(job);
+  transaction.commit();
+}
+
+void Store::refitRobot(const std::string& id, const StoredJob& job) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  Statement(db_, "UPDATE robots SET job = ?, fit = NULL, fit_error = NULL WHERE id = ?")
+      .bind(1, job.id)
+      .bind(2, id)
+      .run();
+  insertJob(job);
+  transaction.commit();
+}
+
+void Store::finishRobotFit(const std::string& id, const std::string& job_id, JobState state,
+                           const json& fit, const json& error) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  Statement(db_, "UPDATE robots SET fit = ?, fit_error = ? WHERE id = ? AND job = ?")
+      .bindNullable(1, fit)
+      .bindNullable(2, error)
+      .bind(3, id)
+      .bind(4, job_id)
+      .run();
+  updateJob(job_id, state, error);
+  transaction.commit();
+}
+
+std::optional<StoredRobot> Store::robot(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  return selectOne(db_,
+                   (std::string("SELECT ") + kRobotColumns + " FROM robots WHERE id = ?").c_str(),
+                   id, robotRow);
+}
+
+std::vector<StoredRobot> Store::uploadedRobots() {
+  const std::lock_guard lock(mutex_);
+  Statement select(db_, (std::string("SELECT ") + kRobotColumns +
+                         " FROM robots WHERE source IS NOT NULL "
+                         "ORDER BY id")
+                            .c_str());
+  std::vector<StoredRobot> robots;
+  while (select.step()) robots.push_back(robotRow(select));
+  return robots;
+}
+
+void Store::deleteRobot(const std::string& id) {
+  const std::lock_guard lock(mutex_);
+  Transaction transaction(*this);
+  {
+    Statement used(db_, "SELECT id FROM scenes WHERE robot = ? ORDER BY id LIMIT 1");
+    used.bind(1, id);
+    if (used.step()) {
+      throw StoreConflict("robot '" + id + "' is used by scene '" + used.text(0) + "'");
+    }
+  }
+  Statement(db_, "DELETE FROM robots WHERE id = ? AND source IS NOT NULL").bind(1, id).run();
+  transaction.commit();
+}
+
 void Store::putRobot(const std::string& id, int dof) {
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
@@ -296,6 +405,7 @@ std::vector<StoredJob> Store::failInterruptedJobs(const json& error) {
       .bind(5, JobState::kRunning)
       .run();
   for (const StoredJob& job : interrupted) {
+    if (job.kind == JobKind::kRobot) continue;  // its robot stays unfitted: fitted again
     const char* sql = job.kind == JobKind::kPlan
                           ? "UPDATE plans SET status = ?, result = ?, updated = ? "
                             "WHERE id = ? AND status IN (?, ?)"
@@ -353,13 +463,7 @@ void Store::putSceneRevision(const SceneRevision& revision, const std::vector<Ne
         .bind(2, revision.scene)
         .run();
   }
-  for (const NewMesh& mesh : meshes) {
-    Statement(db_, "INSERT OR IGNORE INTO meshes(hash, triangles, data) VALUES (?, ?, ?)")
-        .bind(1, mesh.hash)
-        .bind(2, mesh.triangles)
-        .bindBlob(3, mesh.data)
-        .run();
-  }
+  insertMeshes(meshes);
   Statement(db_, "INSERT INTO scene_revisions(scene, revision, field, created) VALUES (?, ?, ?, ?)")
       .bind(1, revision.scene)
       .bind(2, revision.revision)
@@ -491,10 +595,12 @@ void Store::startJob(const StoredJob& job) {
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
   updateJob(job.id, JobState::kRunning, nullptr);
-  const char* sql = job.kind == JobKind::kPlan
-                        ? "UPDATE plans SET status = ?, updated = ? WHERE id = ?"
-                        : "UPDATE assemblies SET status = ?, updated = ? WHERE id = ?";
-  Statement(db_, sql).bind(1, JobState::kRunning).bind(2, now()).bind(3, job.target).run();
+  if (job.kind != JobKind::kRobot) {  // a robot's state follows from its fit and job
+    const char* sql = job.kind == JobKind::kPlan
+                          ? "UPDATE plans SET status = ?, updated = ? WHERE id = ?"
+                          : "UPDATE assemblies SET status = ?, updated = ? WHERE id = ?";
+    Statement(db_, sql).bind(1, JobState::kRunning).bind(2, now()).bind(3, job.target).run();
+  }
   transaction.commit();
 }
 

@@ -5,11 +5,12 @@
 // objects and new meshes, a plan with its job, a result with its job's final state. Meshes are
 // stored once, by the SHA-256 of their encoded form.
 //
-// Tables: robots, meshes, scenes, scene_revisions, revision_objects, plans (id, revision),
-// assemblies, jobs, executions, execution_measurements, execution_remainders. Schema 2; a file
-// of schema 1 is migrated when opened (kMigrations in store.cpp). Jobs queued or running when a
-// process died are failed by failInterruptedJobs() at the next start, with their plans and
-// assemblies. States and kinds are stored as job_states.hpp spells them.
+// Tables: robots (uploaded cells with their files), meshes, scenes, scene_revisions,
+// revision_objects, plans (id, revision), assemblies, jobs, executions, execution_measurements,
+// execution_remainders. Schema 3; a file of schema 1 or 2 is migrated when opened (kMigrations in
+// store.cpp). Jobs queued or running when a process died are failed by failInterruptedJobs() at the
+// next start, with their plans and assemblies. States and kinds are stored as job_states.hpp spells
+// them.
 //
 // It knows nothing of HTTP: it returns what it stored or read (typed, or nothing for an unknown
 // id) and throws StoreError; the error bodies a job or plan carries are given to it by the
@@ -90,6 +91,17 @@ struct StoredJob {
   nlohmann::json error;  ///< null unless failed or cancelled
 };
 
+/// A robot the server serves. An uploaded cell's `source` is {"urdf", "srdf", "cast", "meshes":
+/// {URI: mesh hash}} (its meshes in the meshes table); a built-in cell's is null.
+struct StoredRobot {
+  std::string id;
+  int dof = 0;
+  nlohmann::json source;
+  std::string job;           ///< its latest fit's job (empty for a built-in cell)
+  nlohmann::json fit;        ///< the fit's report once it succeeded, else null
+  nlohmann::json fit_error;  ///< the fit's error (API.md's error object) once it failed
+};
+
 struct StoredPlan {
   std::string id;
   int revision = 1;
@@ -138,8 +150,24 @@ class Store {
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
 
-  /// Records a robot the server serves (id and dof), once.
+  /// Records a built-in robot the server serves (id and dof), once.
   void putRobot(const std::string& id, int dof);
+  /// An uploaded robot (robot.source set), the meshes it brings (those stored are skipped) and
+  /// its fit's job, in one transaction. @throws StoreConflict when the id is taken.
+  void createRobot(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                   const StoredJob& job);
+  /// A new fit job for an uploaded robot (its fit and error cleared), in one transaction.
+  void refitRobot(const std::string& id, const StoredJob& job);
+  /// The fit's report (or error) and its job's final state, in one transaction; a job that is
+  /// no longer the robot's latest only ends.
+  void finishRobotFit(const std::string& id, const std::string& job_id, JobState state,
+                      const nlohmann::json& fit, const nlohmann::json& error);
+  std::optional<StoredRobot> robot(const std::string& id);
+  /// The uploaded robots, by id.
+  std::vector<StoredRobot> uploadedRobots();
+  /// Deletes an uploaded robot (its meshes stay: they are shared by content). @throws
+  /// StoreConflict naming a stored scene that uses it.
+  void deleteRobot(const std::string& id);
 
   /// Fails every job left queued or running (with its plan or assembly): the process that ran it
   /// is gone. `error` (API.md's error object) becomes each job's error and each result's
@@ -195,6 +223,7 @@ class Store {
   void insertPlan(const StoredPlan& plan);
   void insertRemainder(const std::string& execution, const StoredRemainder& remainder);
   void insertJob(const StoredJob& job);
+  void insertMeshes(const std::vector<NewMesh>& meshes);
   void updateJob(const std::string& id, JobState state, const nlohmann::json& error);
 
   std::mutex mutex_;

@@ -22,3 +22,10 @@ endforeach()
 add_test(NAME curl_scripts
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_curl_scripts.sh $<TARGET_FILE:cast-server>)
 set_tests_properties(curl_scripts PROPERTIES TIMEOUT 600)
+
+# compas_fab's robot library cells uploaded and planned for (found in ../shared/robots or
+# CAST_ROBOT_LIBRARY; skipped with the reason without them).
+add_test(NAME robot_cells
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_robot_cells.py)
+set_tests_properties(robot_cells PROPERTIES
+  ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" SKIP_RETURN_CODE 77 TIMEOUT 600)

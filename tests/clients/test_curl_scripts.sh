@@ -156,6 +156,26 @@ check "plan.sh on an unknown scene fails" fails "$curl_dir/plan.sh" s_unknown
 "$curl_dir/assembly.sh" "$tmp/assembly.json" >"$tmp/assembly"
 check "assembly.sh" last_line "$tmp/assembly" 'd["state"] == "succeeded"'
 
+# A cell of compas_fab's robot library, where this machine has it (CAST_ROBOT_LIBRARY or
+# ../shared/robots), uploaded and fitted.
+library=${CAST_ROBOT_LIBRARY:-$repo/../shared/robots}
+if [[ -d "$library/abb_irb4600_40_255" ]]; then
+  abb=$library/abb_irb4600_40_255
+  "$curl_dir/create_robot.sh" "$abb/urdf/robot_description.urdf" \
+    "$abb/robot_description_semantic.srdf" lab_abb >"$tmp/robot"
+  check "create_robot.sh" expect 'd["robot"]["id"] == "lab_abb" and d["robot"]["dof"] == 6' \
+    <"$tmp/robot"
+  robot_job=$(field job <"$tmp/robot")
+  "$curl_dir/events.sh" "$robot_job" >"$tmp/robot_events"
+  check "create_robot.sh: its fit's events end with done" grep -q '^event: done' \
+    "$tmp/robot_events"
+  check "create_robot.sh: its fit succeeds" run "$curl_dir/job.sh" "$robot_job" \
+    'd["state"] == "succeeded" and d["kind"] == "robot" and d["robot"] == "lab_abb"'
+  check "robot.sh of the uploaded cell" run "$curl_dir/robot.sh" lab_abb 'd["state"] == "ready"'
+else
+  echo "ok - create_robot.sh # SKIP no robot library at $library"
+fi
+
 start_server token --token s3cret
 export CAST_URL=$url
 check "robots.sh without CAST_TOKEN is refused" fails "$curl_dir/robots.sh"

@@ -437,28 +437,28 @@ class GrasshopperTest(unittest.TestCase):
 
     def test_scene_from_rhino_and_compas_meshes_then_changed(self):
         scene = Component("CAST_Scene")
-        self.assertEqual(scene.run(self.settings, None, ["a"], [box([0, 0, 0], 0.3)], [], [],
+        self.assertEqual(scene.run(self.settings, None, None, ["a"], [box([0, 0, 0], 0.3)], [], [],
                                    None, False), (None, None, None))
         self.assertIn("set update", scene.said("Remark")[0])
         rhino_box = RhinoMesh([[0, 0, 0], [0.4, 0, 0], [0.4, 0.4, 0], [0, 0.4, 0]],
                               [[0, 1, 2], [0, 2, 3]])
         plane = RhinoPlane([1.0, 6.0, 0.2], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
         scene_id, revision, objects = scene.run(
-            self.settings, None, ["crate", "sheet"], [box([0, 0, 0], 0.3), rhino_box],
+            self.settings, None, None, ["crate", "sheet"], [box([0, 0, 0], 0.3), rhino_box],
             [Frame([1.0, 6.5, 0.3], [1, 0, 0], [0, 1, 0]), plane], [], None, True)
         self.assertEqual((revision, sorted(objects)), (1, ["crate", "sheet"]))
         # The same inputs again: cached, no new revision.
-        self.assertEqual(scene.run(self.settings, None, ["crate", "sheet"],
+        self.assertEqual(scene.run(self.settings, None, None, ["crate", "sheet"],
                                    [box([0, 0, 0], 0.3), rhino_box],
                                    [Frame([1.0, 6.5, 0.3], [1, 0, 0], [0, 1, 0]), plane], [], None,
                                    True)[1], 1)
         change = Component("CAST_Scene")
-        _, revision, objects = change.run(self.settings, scene_id, ["post"],
+        _, revision, objects = change.run(self.settings, None, scene_id, ["post"],
                                           [box([2.0, 6.0, 0.5], 0.2)], [], ["sheet"], None, True)
         self.assertEqual(revision, 3)  # one revision to add, one to remove
         self.assertEqual(sorted(objects), ["crate", "post"])
         bad = Component("CAST_Scene")
-        self.assertEqual(bad.run(self.settings, None, ["a", "b"], [box([0, 0, 0], 0.3)], [], [],
+        self.assertEqual(bad.run(self.settings, None, None, ["a", "b"], [box([0, 0, 0], 0.3)], [], [],
                                  None, True), (None, None, None))
         self.assertIn("one item per object", bad.said("Error")[0])
 
@@ -681,6 +681,61 @@ class ServerTest(unittest.TestCase):
             self.assertEqual(len(moves), len(body["robots"][robot]["instructions"]))
             self.assertTrue(all(isinstance(m, MoveToJoints) for m in moves))
         self.assertEqual(rrc_instructions(body, "robot1")[-1].float_values[-1], Zone.FINE)
+
+
+LIBRARY = os.environ.get("CAST_ROBOT_LIBRARY") or os.path.join(REPO, "..", "shared", "robots")
+ABB = os.path.join(LIBRARY, "abb_irb4600_40_255")
+
+
+@unittest.skipUnless(COMPAS2 and SERVER_BINARY and os.path.isdir(ABB),
+                     "compas_robots is in the compas2 tree; the cell in ../shared/robots")
+class CompasRobotsCellTest(unittest.TestCase):
+    """A cell as compas_robots loads it (RobotModel.from_urdf_file, LocalPackageMeshLoader),
+    uploaded from the model and its loaded meshes; and the Grasshopper Robot component."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.client = CastClient(SERVER.url, timeout=300)
+
+    def test_a_robot_model_with_its_loaded_meshes_is_uploaded_and_fitted(self):
+        from compas_robots import RobotModel
+        from compas_robots.resources import LocalPackageMeshLoader
+        model = RobotModel.from_urdf_file(os.path.join(ABB, "urdf", "robot_description.urdf"))
+        model.load_geometry(LocalPackageMeshLoader(ABB, "abb_irb4600_40_255"))
+        robot = self.client.create_robot(
+            model, os.path.join(ABB, "robot_description_semantic.srdf"), robot_id="abb_model")
+        self.assertEqual(robot["state"], "ready", robot.get("error"))
+        self.assertEqual(robot["dof"], 6)
+        self.assertEqual(robot["fit"]["spheres"]["total"]["links_outside_bound"], 0)
+        # The same cell from its files: the meshes COMPAS read are the files' meshes.
+        from_files = self.client.create_robot(
+            os.path.join(ABB, "urdf", "robot_description.urdf"),
+            os.path.join(ABB, "robot_description_semantic.srdf"), robot_id="abb_files")
+        ours = self.client.robot_meshes("abb_model", links=["link_2"])["link_2"]
+        theirs = self.client.robot_meshes("abb_files", links=["link_2"])["link_2"]
+        self.assertAlmostEqual(ours.area(), theirs.area(), places=6)
+
+    def test_the_grasshopper_robot_component_uploads_a_cell(self):
+        install_rhino_stand_ins()
+        settings = Component("CAST_Settings").run(SERVER.url, None, False)[0]
+        component = Component("CAST_Robot")
+        urdf = os.path.join(ABB, "urdf", "robot_description.urdf")
+        srdf = os.path.join(ABB, "robot_description_semantic.srdf")
+        self.assertEqual(component.run(settings, urdf, srdf, [], "abb_gh", False),
+                         (None, None, None, None))
+        self.assertIn("set upload", component.said("Remark")[0])
+        robot_id, state, groups, warnings = component.run(settings, urdf, srdf, [], "abb_gh", True)
+        self.assertEqual((robot_id, state, warnings), ("abb_gh", "ready", []))
+        self.assertIn("manipulator: joint_1, joint_2, joint_3, joint_4, joint_5, joint_6", groups)
+        self.assertEqual(component.run(settings, urdf, srdf, ["nonsense"], "abb_gh", True),
+                         (None, None, None, None))
+        self.assertIn("NAME=FOLDER", component.said("Error")[0])
+        # Its id makes a scene for that cell.
+        scene = Component("CAST_Scene")
+        scene_id, revision, objects = scene.run(settings, robot_id, None, ["crate"],
+                                                [box([1.4, 0.0, 0.2], 0.4)], [], [], None, True)
+        self.assertEqual((revision, objects), (1, ["crate"]))
+        self.assertEqual(self.client.scene(scene_id)["robot"], "abb_gh")
 
 
 if __name__ == "__main__":

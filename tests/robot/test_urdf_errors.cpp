@@ -483,6 +483,116 @@ TEST_F(UrdfErrors, SrdfEndEffectorsStatesAndDisabledPairsJoinTheModel) {
       Kind::kInvalidSrdf);
 }
 
+// Visual geometry is read for drawing: a visual mesh not found is a warning and is left out; a
+// link with visual geometry only is planned with it, with a warning.
+TEST_F(UrdfErrors, VisualMeshesAreDrawnAndMissingOnesAreWarnings) {
+  const std::string body =
+      "<link name='a'/>"
+      "<link name='b'><visual><geometry><mesh filename='gone.dae'/></geometry></visual>"
+      "<visual><origin xyz='0 0 1'/><geometry><mesh filename='part.obj'/></geometry></visual>"
+      "<collision><geometry><box size='1 1 1'/></geometry></collision></link>"
+      "<link name='c'><visual><geometry><sphere radius='0.2'/></geometry></visual></link>" +
+      revolute("j1", "a", "b") + revolute("j2", "b", "c");
+  std::vector<std::string> warnings;
+  const auto model = loadRobotModelFile(write(body), {}, &warnings);
+  const Link& b = model->links()[*model->findLink("b")];
+  ASSERT_EQ(b.visual_meshes.size(), 1u);
+  EXPECT_EQ(b.visual_meshes[0].file, dir_ / "part.obj");
+  EXPECT_EQ(b.collision_meshes.size(), 1u);
+  EXPECT_EQ(b.collision_meshes[0].shape, CollisionMesh::Shape::kBox);
+  const Link& c = model->links()[*model->findLink("c")];
+  ASSERT_EQ(c.collision_meshes.size(), 1u);  // its visual sphere stands in
+  EXPECT_EQ(c.collision_meshes[0].shape, CollisionMesh::Shape::kSphere);
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[0].find("link 'b': visual mesh file 'gone.dae' not found"), std::string::npos)
+      << warnings[0];
+  EXPECT_NE(warnings[1].find("link 'c' has no collision geometry"), std::string::npos)
+      << warnings[1];
+  // Drawn: the visual mesh where there is one (the triangle lifted by its origin), else the
+  // collision geometry.
+  const geometry::TriangleMesh drawn = linkVisualMesh(*model, *model->findLink("b"));
+  ASSERT_EQ(drawn.triangles.size(), 1u);
+  EXPECT_DOUBLE_EQ(drawn.vertices[0].z(), 1.0);
+  EXPECT_EQ(linkVisualMesh(*model, *model->findLink("c")).triangles.size(),
+            linkCollisionMesh(*model, *model->findLink("c")).triangles.size());
+}
+
+// An uploaded cell's meshes are given one by one under the URIs the URDF writes: nothing else is
+// looked up, and a collision URI not given is an error naming the link and the URI.
+TEST_F(UrdfErrors, GivenMeshFilesAreTheOnlyOnes) {
+  const std::string body =
+      "<link name='a'/><link name='b'><collision><geometry>"
+      "<mesh filename='package://cell/meshes/b.stl'/></geometry></collision></link>" +
+      revolute("j1", "a", "b");
+  UrdfOptions options;
+  options.mesh_files.emplace();
+  (*options.mesh_files)["package://cell/meshes/b.stl"] = dir_ / "part.obj";
+  const auto model = loadRobotModel("<robot name='r'>" + body + "</robot>", options);
+  EXPECT_EQ(model->links()[*model->findLink("b")].collision_meshes[0].file, dir_ / "part.obj");
+  options.mesh_files->clear();  // given, but not this one
+  options.package_dirs["cell"] = dir_;
+  try {
+    loadRobotModel("<robot name='r'>" + body + "</robot>", options);
+    ADD_FAILURE() << "accepted";
+  } catch (const UrdfError& e) {
+    EXPECT_EQ(e.kind(), Kind::kMissingMesh);
+    EXPECT_EQ(std::string(e.what()),
+              "URDF link 'b': mesh 'package://cell/meshes/b.stl' is not among the meshes given");
+  }
+}
+
+// A <cast> block given apart from the URDF reads as the URDF's own would, its errors say so,
+// and it cannot come twice; its tools can name the SRDF's groups.
+TEST_F(UrdfErrors, ACastBlockGivenApartNamesItselfInItsErrors) {
+  const std::string urdf = "<robot name='r'>" + kLinks + revolute("j1", "a", "b") +
+                           revolute("j2", "b", "c") + "</robot>";
+  UrdfOptions options;
+  options.srdf =
+      "<robot name='r'><group name='arm'><chain base_link='a' tip_link='c'/></group>"
+      "</robot>";
+  options.cast_xml =
+      "<cast><tool name='pen' group='arm' link='c'><tcp xyz='0 0 0.1'/></tool>"
+      "<acceleration joint='j2' limit='4'/></cast>";
+  const auto model = loadRobotModel(urdf, options);
+  ASSERT_EQ(model->tools().size(), 1u);
+  EXPECT_EQ(model->tools()[0].group, "arm");
+  EXPECT_DOUBLE_EQ(model->tools()[0].X_LT.translation().z(), 0.1);
+  EXPECT_DOUBLE_EQ(model->actuatedJoint(1).limits.acceleration, 4.0);
+
+  options.cast_xml = "<cast><tool name='pen' group='legs' link='c'/></cast>";
+  try {
+    loadRobotModel(urdf, options);
+    ADD_FAILURE() << "accepted";
+  } catch (const UrdfError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("cast block tool 'pen': group 'legs'", 0), 0u)
+        << e.what();
+  }
+  options.cast_xml = "<cast><acceleration joint='j2' limit='4'/></cast>";
+  const std::string both = "<robot name='r'>" + kLinks + revolute("j1", "a", "b") +
+                           revolute("j2", "b", "c") + "<cast/></robot>";
+  try {
+    loadRobotModel(both, options);
+    ADD_FAILURE() << "accepted";
+  } catch (const UrdfError& e) {
+    EXPECT_EQ(e.kind(), Kind::kInvalidCastBlock);
+    EXPECT_NE(std::string(e.what()).find("give it once"), std::string::npos) << e.what();
+  }
+}
+
+// A link whose collisions the SRDF disables by default stays out of the world (MoveIt's default
+// entry covers it), as the panda's self-collision capsules do.
+TEST_F(UrdfErrors, ADefaultDisabledLinkDoesNotMeetTheScene) {
+  const std::string urdf = "<robot name='r'>" + kLinks + revolute("j1", "a", "b") +
+                           revolute("j2", "b", "c") + "</robot>";
+  UrdfOptions options;
+  options.srdf =
+      "<robot name='r'><disable_default_collisions link='b'/>"
+      "<enable_collisions link1='b' link2='a'/></robot>";
+  const auto model = loadRobotModel(urdf, options);
+  EXPECT_FALSE(model->links()[*model->findLink("b")].meetsScene());
+  EXPECT_TRUE(model->links()[*model->findLink("c")].meetsScene());
+}
+
 TEST_F(UrdfErrors, ZeroAxis) {
   const auto e = rejected(kLinks + revolute("j1", "a", "b", "0 0 0") + revolute("j2", "b", "c"));
   EXPECT_EQ(e.kind(), Kind::kZeroAxis);

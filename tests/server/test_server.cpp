@@ -145,7 +145,7 @@ TEST_F(CastServer, UnknownRouteIsNotFoundWithErrorBody) {
   auto client = server_->client();
   expectError(client.Get("/v1/nothing_here"), 404, -104, "NOT_FOUND");
   expectError(client.Get("/"), 404, -104, "NOT_FOUND");
-  expectError(client.Delete("/v1/robots/bar_lab"), 404, -104, "NOT_FOUND");
+  expectError(client.Delete("/v1/robots/bar_lab/meshes"), 404, -104, "NOT_FOUND");
   expectHealthy(*server_);
 }
 
@@ -172,19 +172,19 @@ TEST_F(CastServer, OversizedBodyIsRefusedBeforeItIsRead) {
 }
 
 TEST_F(CastServer, ConflictingContentLengthsAreRefused) {
-  const std::string answer = rawExchange(
-      server_->port(),
-      "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-      "Content-Length: 2\r\nContent-Length: 40\r\n\r\n{}");
+  const std::string answer =
+      rawExchange(server_->port(),
+                  "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 2\r\nContent-Length: 40\r\n\r\n{}");
   ASSERT_EQ(rawStatus(answer), 400) << answer;
   expectErrorBody(rawBody(answer), -100, "INVALID_REQUEST");
   EXPECT_EQ(rawBody(answer).at("error").at("message"),
             "conflicting Content-Length headers ('2' and '40')");
   // The same length twice is one length (RFC 7230 3.3.2).
-  const std::string same = rawExchange(
-      server_->port(),
-      "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-      "Content-Length: 2\r\nContent-Length: 2\r\n\r\n{}");
+  const std::string same =
+      rawExchange(server_->port(),
+                  "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 2\r\nContent-Length: 2\r\n\r\n{}");
   EXPECT_EQ(rawStatus(same), 400) << same;  // reaches the route: {} is not a scene
   EXPECT_EQ(rawBody(same).at("error").at("source"), "request");
   expectHealthy(*server_);
@@ -270,9 +270,10 @@ TEST_F(CastServerWithToken, RequestsNeedTheBearerToken) {
 
 TEST_F(CastServerWithToken, TheSchemeIsCaseInsensitive) {
   const auto status = [&](const std::string& authorization) {
-    return rawStatus(rawExchange(server_->port(), "GET /v1/version HTTP/1.1\r\nHost: x\r\n"
-                                                  "Authorization: " + authorization +
-                                                      "\r\n\r\n"));
+    return rawStatus(rawExchange(server_->port(),
+                                 "GET /v1/version HTTP/1.1\r\nHost: x\r\n"
+                                 "Authorization: " +
+                                     authorization + "\r\n\r\n"));
   };
   EXPECT_EQ(status("bearer s3cret"), 200);
   EXPECT_EQ(status("BEARER s3cret"), 200);

@@ -25,6 +25,7 @@ using cast::server::StoreConflict;
 using cast::server::StoredJob;
 using cast::server::StoredPlan;
 using cast::server::StoredRemainder;
+using cast::server::StoredRobot;
 using cast::server::StoreError;
 namespace planning = cast::planning;
 using nlohmann::json;
@@ -130,6 +131,53 @@ TEST(Store, SceneRevisionsAreOrderedAndConflictsRefused) {
   EXPECT_EQ(store.scenes()[0].revision, 2);
 }
 
+// An uploaded robot: stored with its meshes and its fit's job in one write, its id taken once;
+// a fit interrupted by a stop leaves it unfitted (fitted again at the next start); a result of a
+// job that is no longer its latest changes nothing; a stored scene keeps it from deletion.
+TEST(Store, UploadedRobotsTheirFitsAndTheirDeletion) {
+  TempDb db;
+  const std::string data = cast::server::encodeMesh(triangle());
+  const NewMesh mesh{cast::common::sha256Hex(data), data, 1};
+  const StoredRobot robot{
+      "s_robot", 2,       {{"urdf", "<robot/>"}, {"meshes", {{"meshes/a.stl", mesh.hash}}}},
+      "",        nullptr, nullptr};
+  {
+    Store store(db.file());
+    store.createRobot(robot, {mesh},
+                      {"j_1", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr});
+    EXPECT_TRUE(store.hasMesh(mesh.hash));
+    EXPECT_THROW(store.createRobot(robot, {},
+                                   {"j_2", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr}),
+                 StoreConflict);
+    EXPECT_FALSE(store.job("j_2"));  // nothing of the refused write
+    store.startJob({"j_1", JobKind::kRobot, "s_robot", JobState::kRunning, nullptr});
+  }
+  Store store(db.file());
+  const std::vector<StoredJob> failed = store.failInterruptedJobs({{"code", -108}});
+  ASSERT_EQ(failed.size(), 1u);
+  EXPECT_EQ(failed[0].kind, JobKind::kRobot);
+  const auto unfitted = store.robot("s_robot");
+  ASSERT_TRUE(unfitted);
+  EXPECT_TRUE(unfitted->fit.is_null());
+  EXPECT_TRUE(unfitted->fit_error.is_null());
+  EXPECT_EQ(unfitted->source.at("meshes").at("meshes/a.stl"), mesh.hash);
+  store.refitRobot("s_robot", {"j_3", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr});
+  store.finishRobotFit("s_robot", "j_1", JobState::kSucceeded, {{"stale", true}}, nullptr);
+  EXPECT_TRUE(store.robot("s_robot")->fit.is_null());
+  store.finishRobotFit("s_robot", "j_3", JobState::kSucceeded, {{"pairs", 4}}, nullptr);
+  EXPECT_EQ(store.robot("s_robot")->fit, json({{"pairs", 4}}));
+  EXPECT_EQ(store.job("j_3")->state, JobState::kSucceeded);
+
+  SceneRevision scene = revision(1, {"a"}, mesh.hash);
+  scene.robot = "s_robot";
+  store.putSceneRevision(scene, {});
+  EXPECT_THROW(store.deleteRobot("s_robot"), StoreConflict);
+  store.putRobot("bar_lab", 18);
+  store.deleteRobot("bar_lab");  // a built-in cell's row is not an upload's: kept
+  EXPECT_TRUE(store.robot("bar_lab"));
+  EXPECT_EQ(store.uploadedRobots().size(), 1u);
+}
+
 TEST(Store, ResultsAndInterruptedJobs) {
   TempDb db;
   {
@@ -193,6 +241,8 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
     const char* downgrade =
         "DROP TABLE execution_remainders; DROP TABLE execution_measurements; "
         "DROP TABLE executions; ALTER TABLE plans DROP COLUMN optimized; "
+        "ALTER TABLE robots DROP COLUMN source; ALTER TABLE robots DROP COLUMN job; "
+        "ALTER TABLE robots DROP COLUMN fit; ALTER TABLE robots DROP COLUMN fit_error; "
         "UPDATE meta SET value = '1' WHERE key = 'schema';";
     ASSERT_EQ(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr), SQLITE_OK)
         << sqlite3_errmsg(raw);
@@ -203,6 +253,15 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   ASSERT_TRUE(old);
   EXPECT_EQ(old->request, json({{"start", 1}}));
   EXPECT_TRUE(old->optimized.is_null());
+  // Schema 3's uploaded robots work.
+  const StoredRobot robot{"cell", 2,       {{"urdf", "<robot/>"}, {"meshes", json::object()}},
+                          "",     nullptr, nullptr};
+  store.createRobot(robot, {}, {"j_fit", JobKind::kRobot, "cell", JobState::kQueued, nullptr});
+  store.finishRobotFit("cell", "j_fit", JobState::kSucceeded, {{"pairs", 1}}, nullptr);
+  ASSERT_EQ(store.uploadedRobots().size(), 1u);
+  EXPECT_EQ(store.robot("cell")->fit, json({{"pairs", 1}}));
+  EXPECT_EQ(store.robot("cell")->job, "j_fit");
+  EXPECT_EQ(store.job("j_fit")->state, JobState::kSucceeded);
   // The new tables work.
   StoredRemainder first;
   first.trajectory = "CASTTRJ2-bytes";

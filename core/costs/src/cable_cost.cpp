@@ -158,7 +158,7 @@ std::vector<int> CableCost::otherLinks(const std::string& group_name, const std:
       return std::find(group->q_indices.begin(), group->q_indices.end(), q) !=
              group->q_indices.end();
     });
-    if (support.empty() || own || !robot.links()[link].only_meets.empty() ||
+    if (support.empty() || own || !robot.links()[link].meetsScene() ||
         model_->linkSpheres(link).count == 0) {
       continue;
     }
@@ -311,32 +311,31 @@ bool CableCost::zeroRegion(const graph::StateRef& q, graph::Workspace* workspace
     return true;
   };
   bool ok = true;
-  forEachPoint(
-      kin, scratch, q,
-      [&](const Curve& curve, const robot::Cable&, const CableScratch::PerCable&, int, int,
-          const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen::Matrix3d&) {
-        if (&curve != current) {
-          ok = ok && close();
-          current = &curve;
-          free = std::numeric_limits<double>::infinity();
-          v_max = 0.0;
-        }
-        v_max = std::max(v_max, v.norm());
-        if (curve.field) {
-          free = std::min(free, field_->freeRadius(x, curve.tube + epsilon_ + bound));
-        }
-        for (int link : curve.other_links) {
-          const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
-          const double lower =
-              (x - centre).norm() - model_->boundRadius(link) - curve.tube - epsilon_self_;
-          if (lower >= free) continue;  // the bounding sphere's gap does not limit
-          const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
-          for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
-            free = std::min(free, (x - kin.points.p_WQ.col(t)).norm() - model_->radius(t) -
-                                      curve.tube - epsilon_self_);
-          }
-        }
-      });
+  forEachPoint(kin, scratch, q,
+               [&](const Curve& curve, const robot::Cable&, const CableScratch::PerCable&, int, int,
+                   const Eigen::Vector3d& x, const Eigen::Vector3d& v, const Eigen::Matrix3d&) {
+                 if (&curve != current) {
+                   ok = ok && close();
+                   current = &curve;
+                   free = std::numeric_limits<double>::infinity();
+                   v_max = 0.0;
+                 }
+                 v_max = std::max(v_max, v.norm());
+                 if (curve.field) {
+                   free = std::min(free, field_->freeRadius(x, curve.tube + epsilon_ + bound));
+                 }
+                 for (int link : curve.other_links) {
+                   const Eigen::Vector3d centre = kin.ws.X_WL(link) * model_->boundCenter(link);
+                   const double lower =
+                       (x - centre).norm() - model_->boundRadius(link) - curve.tube - epsilon_self_;
+                   if (lower >= free) continue;  // the bounding sphere's gap does not limit
+                   const RobotCollisionModel::LinkSpheres& spheres = model_->linkSpheres(link);
+                   for (int t = spheres.first; t < spheres.first + spheres.count; ++t) {
+                     free = std::min(free, (x - kin.points.p_WQ.col(t)).norm() - model_->radius(t) -
+                                               curve.tube - epsilon_self_);
+                   }
+                 }
+               });
   ok = ok && close();
   if (!ok) return false;
   weights *= 1.0 + 1e-9;  // a move onto the boundary does not cross it by round-off
@@ -349,8 +348,8 @@ double CableCost::clearance(const Eigen::Ref<const Eigen::VectorXd>& q) const {
   const double bound = field_->interpolationBound();
   double clearance = std::numeric_limits<double>::infinity();
   forEachPoint(kin, costs.cable(cables_), q,
-               [&](const Curve& curve, const robot::Cable&, const CableScratch::PerCable&, int,
-                   int, const Eigen::Vector3d& x, const Eigen::Vector3d&, const Eigen::Matrix3d&) {
+               [&](const Curve& curve, const robot::Cable&, const CableScratch::PerCable&, int, int,
+                   const Eigen::Vector3d& x, const Eigen::Vector3d&, const Eigen::Matrix3d&) {
                  if (curve.field) {
                    clearance = std::min(clearance, field_->distance(x) - bound - curve.tube);
                  }

@@ -73,7 +73,7 @@ RobotCollisionModel::RobotCollisionModel(std::shared_ptr<const robot::RobotModel
     const int link = all[k].link;
     if (first[link] < 0) first[link] = static_cast<int>(k);
     ++count[link];
-    if (robot_->links()[link].only_meets.empty() && moving_links[link]) {
+    if (robot_->links()[link].meetsScene() && moving_links[link]) {
       if (obstacle_links_.empty() || obstacle_links_.back().link != link) {
         obstacle_links_.push_back({link, static_cast<int>(k), 0});
       }

@@ -483,6 +483,12 @@ CheckedPairs checkedPairs(const robot::RobotModel& model,
   }
   for (const Body& body : bodies) {
     if (!link_moves[static_cast<std::size_t>(body.link)]) continue;
+    // A link the SRDF keeps out of the world (Link::meets_scene) is checked against links only;
+    // its carried objects are not its mesh and are checked.
+    if (body.mesh == link_meshes[static_cast<std::size_t>(body.link)].get() &&
+        !model.links()[static_cast<std::size_t>(body.link)].meets_scene) {
+      continue;
+    }
     out.queries.push_back({&body, nullptr, nullptr, Category::kObstacle});  // the floor
     for (const geometry::MeshBvh* o : obstacles) {
       out.queries.push_back({&body, nullptr, o, Category::kObstacle});
@@ -742,8 +748,7 @@ void simulatedLoopBalls(const robot::RobotModel& model, const robot::RobotSphere
   const int starts = std::clamp(e.figures.starts, 1, 3);
   const bool follow = static_cast<int>(followed.size()) == starts;
   followed = cable::envelopeRestShapes(model, spheres, index, {q[c.inputs.back()]}, {gravity_F},
-                                       settings, starts, 1, nullptr,
-                                       follow ? &followed : nullptr);
+                                       settings, starts, 1, nullptr, follow ? &followed : nullptr);
   const double radius = e.radius_m + e.figures.margin_m;
   for (const Eigen::Matrix3Xd& shape : followed) {
     for (Eigen::Index k = 0; k < shape.cols(); ++k) balls.push_back({X_WF * shape.col(k), radius});

@@ -188,7 +188,8 @@ std::string robotGeometryKey(const robot::RobotModel& robot, const robot::Sphere
     key << '\n';
   }
   for (const robot::Link& l : robot.links()) {
-    key << "link " << l.name << ' ' << l.parent_joint << ' ' << l.sphere_budget << " meets";
+    key << "link " << l.name << ' ' << l.parent_joint << ' ' << l.sphere_budget << ' '
+        << l.meets_scene << " meets";
     for (int other : l.only_meets) key << ' ' << other;
     key << '\n';
     for (const robot::CollisionMesh& c : l.collision_meshes) {

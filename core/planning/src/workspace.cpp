@@ -178,7 +178,7 @@ MotionScene Workspace::motionScene(std::span<const CarriedObject> carried,
     if (has_spheres[static_cast<std::size_t>(c.link)]) continue;  // shares the link's pairs
     for (int l = 0; l < static_cast<int>(link_count); ++l) {
       if (l == c.link || !has_spheres[static_cast<std::size_t>(l)] ||
-          !model.links()[static_cast<std::size_t>(l)].only_meets.empty() ||
+          !model.links()[static_cast<std::size_t>(l)].meetsScene() ||
           sameSupport(model, l, c.link) ||
           std::find(c.touching_links.begin(), c.touching_links.end(), l) !=
               c.touching_links.end()) {

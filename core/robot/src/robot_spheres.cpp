@@ -34,9 +34,11 @@ RobotSpheres RobotSpheres::withAttached(int link,
   return out;
 }
 
-geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link) {
+namespace {
+
+geometry::TriangleMesh mergedMesh(const std::vector<CollisionMesh>& shapes) {
   geometry::TriangleMesh merged;
-  for (const CollisionMesh& collision : model.links()[link].collision_meshes) {
+  for (const CollisionMesh& collision : shapes) {
     using Shape = CollisionMesh::Shape;
     const Eigen::Vector3d& size = collision.size;
     geometry::TriangleMesh mesh =
@@ -56,6 +58,17 @@ geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link) {
   return merged;
 }
 
+}  // namespace
+
+geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link) {
+  return mergedMesh(model.links()[link].collision_meshes);
+}
+
+geometry::TriangleMesh linkVisualMesh(const RobotModel& model, int link) {
+  const Link& l = model.links()[link];
+  return mergedMesh(l.visual_meshes.empty() ? l.collision_meshes : l.visual_meshes);
+}
+
 namespace {
 
 struct LinkFit {
@@ -69,8 +82,9 @@ struct LinkFit {
 
 void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
   std::atomic<std::size_t> next{0};
-  std::mutex failure_mutex;
+  std::mutex failure_mutex;  // also serializes the progress calls
   std::exception_ptr failure;
+  int fitted = 0;
   auto worker = [&] {
     try {
       for (std::size_t i = next++; i < fits.size(); i = next++) {
@@ -84,6 +98,10 @@ void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
         fit_options.dense_spacing_m = options.dense_spacing_m;
         fit.protrusion.clear();
         fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
+        if (options.progress) {
+          const std::lock_guard lock(failure_mutex);
+          options.progress(++fitted, static_cast<int>(fits.size()));
+        }
       }
     } catch (...) {  // rethrown on the calling thread, whatever the thread count
       const std::lock_guard lock(failure_mutex);
@@ -148,8 +166,8 @@ RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& optio
     reports.push_back({fit.link, fit.model.quality});
   }
   const SphereModelReport total = summarize(fits, [](const LinkFit&) { return true; });
-  const SphereModelReport facing = summarize(
-      fits, [&](const LinkFit& fit) { return model.links()[fit.link].only_meets.empty(); });
+  const SphereModelReport facing =
+      summarize(fits, [&](const LinkFit& fit) { return model.links()[fit.link].meetsScene(); });
   return RobotSpheres(std::move(spheres), std::move(reports), total, facing);
 }
 

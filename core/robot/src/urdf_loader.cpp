@@ -224,6 +224,14 @@ std::filesystem::path resolveMesh(const std::string& filename, const UrdfOptions
                                   const std::string& element) {
   constexpr std::string_view kPackage = "package://";
   constexpr std::string_view kFile = "file://";
+  if (options.mesh_files) {
+    const auto it = options.mesh_files->find(filename);
+    if (it == options.mesh_files->end()) {
+      throw UrdfError(Kind::kMissingMesh, element,
+                      "mesh '" + filename + "' is not among the meshes given");
+    }
+    return it->second;
+  }
   std::filesystem::path path;
   if (filename.starts_with(kPackage)) {
     const std::string rest = filename.substr(kPackage.size());
@@ -344,6 +352,7 @@ struct Parts {
   std::vector<Cable> cables;
   std::vector<int> accelerations_given;  // stacked indices with an <acceleration> entry
   Semantics semantics;
+  bool srdf_groups = false;  // the SRDF's groups are in `groups` (read before the <cast> block)
 
   int actuatedJoint(const std::string& name, const std::string& element) const {
     for (const Joint& joint : joints) {
@@ -385,7 +394,10 @@ void readGroup(const TiXmlElement* e, Parts& parts) {
   const std::string name = requiredAttribute(e, "name", "<cast><group>");
   const std::string element = quoted("group", name);
   for (const Group& group : parts.groups) {
-    if (group.name == name) throw UrdfError(Kind::kDuplicateName, element, "defined twice");
+    if (group.name == name) {
+      throw UrdfError(Kind::kDuplicateName, element,
+                      parts.srdf_groups ? "defined twice (or in the SRDF too)" : "defined twice");
+    }
   }
   Group group{name, {}};
   for (const TiXmlElement* j = e->FirstChildElement(); j != nullptr; j = j->NextSiblingElement()) {
@@ -418,8 +430,9 @@ void readTool(const TiXmlElement* e, Parts& parts) {
   const bool known_group = std::any_of(parts.groups.begin(), parts.groups.end(),
                                        [&](const Group& g) { return g.name == tool.group; });
   if (!known_group) {
-    throw UrdfError(Kind::kInvalidCastBlock, element,
-                    "group '" + tool.group + "' is not defined (define groups before tools)");
+    throw UrdfError(
+        Kind::kInvalidCastBlock, element,
+        "group '" + tool.group + "' is not defined (define groups before tools, or in the SRDF)");
   }
   tool.link = parts.link(requiredAttribute(e, "link", element), element);
   if (const TiXmlElement* tcp = e->FirstChildElement("tcp")) {
@@ -483,8 +496,9 @@ void readCable(const TiXmlElement* e, Parts& parts) {
   const auto group = std::find_if(parts.groups.begin(), parts.groups.end(),
                                   [&](const Group& g) { return g.name == cable.group; });
   if (group == parts.groups.end()) {
-    throw UrdfError(Kind::kInvalidCastBlock, element,
-                    "group '" + cable.group + "' is not defined (define groups before cables)");
+    throw UrdfError(
+        Kind::kInvalidCastBlock, element,
+        "group '" + cable.group + "' is not defined (define groups before cables, or in the SRDF)");
   }
   if (const char* model = e->Attribute("model")) {
     const std::string value = model;
@@ -598,12 +612,6 @@ class SrdfGroups {
       std::vector<std::string> stack;
       collect(name, stack, q);
       if (q.empty()) continue;  // no actuated joint: not a planning group
-      for (const Group& group : parts_.groups) {
-        if (group.name == name) {
-          throw srdfError(Kind::kDuplicateName, quoted("group", name),
-                          "is defined in the URDF's <cast> block too");
-        }
-      }
       parts_.groups.push_back({name, std::move(q)});
     }
   }
@@ -728,6 +736,7 @@ class SrdfSemantics {
       }
     }
     for (int l : default_off) {
+      parts_.links[static_cast<std::size_t>(l)].meets_scene = false;
       for (int other = 0; other < static_cast<int>(parts_.links.size()); ++other) {
         if (other == l) continue;
         const std::pair<int, int> pair{std::min(l, other), std::max(l, other)};
@@ -825,11 +834,11 @@ class SrdfSemantics {
   Parts& parts_;
 };
 
-void readSrdf(const std::string& xml, Parts& parts) {
-  TiXmlDocument document;
-  const TiXmlElement* robot = robotElement(document, xml, "SRDF", Kind::kInvalidSrdf);
+// The SRDF's groups come first, so that the <cast> block's tools and cables can name them;
+// its end effectors after the <cast> block, whose tools of the same names win.
+void readSrdfGroups(const TiXmlElement* robot, Parts& parts) {
   SrdfGroups(robot, parts).append();
-  SrdfSemantics(parts).read(robot);
+  parts.srdf_groups = true;
 }
 
 void readCastBlock(const TiXmlElement* cast, Parts& parts) {
@@ -854,16 +863,35 @@ void readCastBlock(const TiXmlElement* cast, Parts& parts) {
   }
 }
 
+// A <cast> element given apart from the URDF (the API's "cast" JSON, converted): its errors
+// are the cast block's, not the URDF's.
+void readSeparateCastBlock(const std::string& xml, Parts& parts) {
+  TiXmlDocument document;
+  document.Parse(xml.c_str());
+  const TiXmlElement* cast = document.RootElement();
+  if (document.Error() || cast == nullptr || cast->ValueStr() != "cast") {
+    throw UrdfError(Kind::kInvalidCastBlock, "document", "must be one <cast> element",
+                    "cast block");
+  }
+  try {
+    readCastBlock(cast, parts);
+  } catch (const UrdfError& e) {
+    throw UrdfError(e.kind(), e.element(), e.detail(), "cast block");
+  }
+}
+
 }  // namespace
 
 UrdfError::UrdfError(Kind kind, std::string element, const std::string& message,
                      std::string_view document)
     : std::runtime_error(std::string(document) + " " + element + ": " + message),
       kind_(kind),
-      element_(std::move(element)) {}
+      element_(std::move(element)),
+      detail_(message) {}
 
 std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path& urdf_file,
-                                                     UrdfOptions options) {
+                                                     UrdfOptions options,
+                                                     std::vector<std::string>* warnings) {
   std::ifstream in(urdf_file, std::ios::binary);
   std::error_code ec;
   if (!std::filesystem::is_regular_file(urdf_file, ec) || !in) {
@@ -892,7 +920,80 @@ std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path
       dir = dir.parent_path();
     }
   }
-  return loadRobotModel(text.str(), options);
+  return loadRobotModel(text.str(), options, warnings);
+}
+
+namespace {
+
+// One <collision> or <visual> geometry of link `element`. A mesh whose file cannot be found is
+// an error for collision geometry (`warnings` null) and a warning, and nothing, for visual.
+std::optional<CollisionMesh> convertGeometry(const urdf::Geometry& geometry,
+                                             const urdf::Pose& origin, const UrdfOptions& options,
+                                             const std::string& element,
+                                             std::vector<std::string>* warnings) {
+  const bool visual = warnings != nullptr;
+  CollisionMesh out;
+  out.X_LG = toIsometry(origin);
+  std::string what;  // for the messages
+  switch (geometry.type) {
+    case urdf::Geometry::MESH: {
+      const auto& mesh = static_cast<const urdf::Mesh&>(geometry);
+      what = "mesh '" + mesh.filename + "'";
+      if (visual) {
+        try {
+          out.file = resolveMesh(mesh.filename, options, element);
+        } catch (const UrdfError& e) {
+          if (e.kind() != Kind::kMissingMesh) throw;
+          warnings->push_back(element + ": visual " + e.detail() + " (not drawn)");
+          return std::nullopt;
+        }
+      } else {
+        out.file = resolveMesh(mesh.filename, options, element);
+      }
+      out.scale = Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+      break;
+    }
+    case urdf::Geometry::BOX: {
+      const auto& box = static_cast<const urdf::Box&>(geometry);
+      out.shape = CollisionMesh::Shape::kBox;
+      out.size = Eigen::Vector3d(box.dim.x, box.dim.y, box.dim.z);
+      what = "box";
+      break;
+    }
+    case urdf::Geometry::CYLINDER: {
+      const auto& cylinder = static_cast<const urdf::Cylinder&>(geometry);
+      out.shape = CollisionMesh::Shape::kCylinder;
+      out.size = Eigen::Vector3d(cylinder.radius, cylinder.length, 0.0);
+      what = "cylinder";
+      break;
+    }
+    case urdf::Geometry::SPHERE: {
+      const auto& sphere = static_cast<const urdf::Sphere&>(geometry);
+      out.shape = CollisionMesh::Shape::kSphere;
+      out.size = Eigen::Vector3d(sphere.radius, 0.0, 0.0);
+      what = "sphere";
+      break;
+    }
+    default:
+      throw UrdfError(Kind::kInvalidUrdf, element,
+                      std::string(visual ? "visual" : "collision") +
+                          " geometry must be a mesh, box, cylinder or sphere");
+  }
+  const int sizes = out.shape == CollisionMesh::Shape::kBox        ? 3
+                    : out.shape == CollisionMesh::Shape::kCylinder ? 2
+                    : out.shape == CollisionMesh::Shape::kSphere   ? 1
+                                                                   : 0;
+  for (int k = 0; k < sizes; ++k) {
+    if (!(out.size[k] > 0.0) || !std::isfinite(out.size[k])) {
+      throw UrdfError(Kind::kInvalidUrdf, element, what + " needs positive finite sizes");
+    }
+  }
+  if (!out.scale.allFinite() || (out.scale.array() <= 0.0).any() ||
+      !out.X_LG.matrix().allFinite()) {
+    throw UrdfError(Kind::kInvalidUrdf, element,
+                    what + " needs a positive scale and a finite origin");
+  }
+  return out;
 }
 
 // A mimic joint follows an actuated joint that is not above it (the panda's second finger
@@ -932,8 +1033,11 @@ void resolveMimics(const urdf::ModelInterface& source, const DocumentTree& tree,
   }
 }
 
+}  // namespace
+
 std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
-                                                 const UrdfOptions& options) {
+                                                 const UrdfOptions& options,
+                                                 std::vector<std::string>* warnings) {
   TiXmlDocument document;
   const TiXmlElement* robot = robotElement(document, urdf_xml, "URDF", Kind::kInvalidUrdf);
   const DocumentTree tree = checkTree(robot);
@@ -975,72 +1079,46 @@ std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
   }
   resolveMimics(*source, tree, parts);
 
+  std::vector<std::string> ignored;
+  std::vector<std::string>* notes = warnings != nullptr ? warnings : &ignored;
   for (Link& link : parts.links) {
     const std::string element = quoted("link", link.name);
     const urdf::LinkConstSharedPtr source_link = source->getLink(link.name);
     for (const urdf::CollisionSharedPtr& collision : source_link->collision_array) {
       if (!collision || !collision->geometry) continue;
-      CollisionMesh out;
-      out.X_LG = toIsometry(collision->origin);
-      std::string what;  // for the messages
-      switch (collision->geometry->type) {
-        case urdf::Geometry::MESH: {
-          const auto& mesh = static_cast<const urdf::Mesh&>(*collision->geometry);
-          out.file = resolveMesh(mesh.filename, options, element);
-          out.scale = Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z);
-          what = "mesh '" + mesh.filename + "'";
-          break;
-        }
-        case urdf::Geometry::BOX: {
-          const auto& box = static_cast<const urdf::Box&>(*collision->geometry);
-          out.shape = CollisionMesh::Shape::kBox;
-          out.size = Eigen::Vector3d(box.dim.x, box.dim.y, box.dim.z);
-          what = "box";
-          break;
-        }
-        case urdf::Geometry::CYLINDER: {
-          const auto& cylinder = static_cast<const urdf::Cylinder&>(*collision->geometry);
-          out.shape = CollisionMesh::Shape::kCylinder;
-          out.size = Eigen::Vector3d(cylinder.radius, cylinder.length, 0.0);
-          what = "cylinder";
-          break;
-        }
-        case urdf::Geometry::SPHERE: {
-          const auto& sphere = static_cast<const urdf::Sphere&>(*collision->geometry);
-          out.shape = CollisionMesh::Shape::kSphere;
-          out.size = Eigen::Vector3d(sphere.radius, 0.0, 0.0);
-          what = "sphere";
-          break;
-        }
-        default:
-          throw UrdfError(Kind::kInvalidUrdf, element,
-                          "collision geometry must be a mesh, box, cylinder or sphere");
+      link.collision_meshes.push_back(
+          *convertGeometry(*collision->geometry, collision->origin, options, element, nullptr));
+    }
+    for (const urdf::VisualSharedPtr& visual : source_link->visual_array) {
+      if (!visual || !visual->geometry) continue;
+      if (std::optional<CollisionMesh> mesh =
+              convertGeometry(*visual->geometry, visual->origin, options, element, notes)) {
+        link.visual_meshes.push_back(std::move(*mesh));
       }
-      const int sizes = out.shape == CollisionMesh::Shape::kBox        ? 3
-                        : out.shape == CollisionMesh::Shape::kCylinder ? 2
-                        : out.shape == CollisionMesh::Shape::kSphere   ? 1
-                                                                       : 0;
-      for (int k = 0; k < sizes; ++k) {
-        if (!(out.size[k] > 0.0) || !std::isfinite(out.size[k])) {
-          throw UrdfError(Kind::kInvalidUrdf, element, what + " needs positive finite sizes");
-        }
-      }
-      if (!out.scale.allFinite() || (out.scale.array() <= 0.0).any() ||
-          !out.X_LG.matrix().allFinite()) {
-        throw UrdfError(Kind::kInvalidUrdf, element,
-                        what + " needs a positive scale and a finite origin");
-      }
-      link.collision_meshes.push_back(std::move(out));
+    }
+    if (link.collision_meshes.empty() && !link.visual_meshes.empty()) {
+      link.collision_meshes = link.visual_meshes;
+      notes->push_back(element + " has no collision geometry: its visual geometry stands in");
     }
   }
 
+  TiXmlDocument srdf_document;
+  const TiXmlElement* srdf =
+      options.srdf.empty() ? nullptr
+                           : robotElement(srdf_document, options.srdf, "SRDF", Kind::kInvalidSrdf);
+  if (srdf != nullptr) readSrdfGroups(srdf, parts);
   if (const TiXmlElement* cast = robot->FirstChildElement("cast")) {
     if (cast->NextSiblingElement("cast") != nullptr) {
       throw UrdfError(Kind::kInvalidCastBlock, "<cast>", "appears more than once");
     }
+    if (!options.cast_xml.empty()) {
+      throw UrdfError(Kind::kInvalidCastBlock, "<cast>",
+                      "is in the URDF and given apart as well: give it once");
+    }
     readCastBlock(cast, parts);
   }
-  if (!options.srdf.empty()) readSrdf(options.srdf, parts);
+  if (!options.cast_xml.empty()) readSeparateCastBlock(options.cast_xml, parts);
+  if (srdf != nullptr) SrdfSemantics(parts).read(srdf);
 
   return std::make_shared<const RobotModel>(attributeOrEmpty(robot, "name"), std::move(parts.links),
                                             std::move(parts.joints), std::move(parts.groups),

@@ -6,7 +6,7 @@ import cast_gh
 
 
 class CastScene(Grasshopper.Kernel.GH_ScriptInstance):
-    def RunScript(self, settings, scene_id, ids, meshes, frames, remove, units, update):
+    def RunScript(self, settings, robot, scene_id, ids, meshes, frames, remove, units, update):
         ids = list(ids or [])
         meshes = list(meshes or [])
         frames = list(frames or [])
@@ -17,13 +17,13 @@ class CastScene(Grasshopper.Kernel.GH_ScriptInstance):
         for k, (object_id, mesh) in enumerate(zip(ids, meshes)):
             frame = cast_gh.compas_frame(frames[k]) if frames else None
             objects.append((str(object_id), cast_gh.compas_mesh(mesh), frame))
-        inputs = [settings, scene_id, ids, [cast_gh.cast_client.to_data(o[1]) for o in objects],
+        inputs = [settings, robot, scene_id, ids, [cast_gh.cast_client.to_data(o[1]) for o in objects],
                   [cast_gh.cast_client.to_data(o[2]) for o in objects], list(remove or []), units]
 
         def change():
             client = cast_gh.client(settings)
             if not scene_id:
-                return client.create_scene("bar_lab", objects, units=units or None)
+                return client.create_scene(robot or "bar_lab", objects, units=units or None)
             answer = None
             known = set(o["id"] for o in client.scene(scene_id)["objects"])
             new = [o for o in objects if o[0] not in known]

@@ -1,5 +1,5 @@
 """A planned trajectory to look at: the robots' link meshes posed at a time (scrub `t`, 0..1 of
-the duration), the tool-centre paths of both robots as polylines, the predicted cable housings at
+the duration), the tool-centre paths of its tools as polylines, the predicted cable housings at
 that time (one polyline per branch of every learned hose), and the plan's clearance."""
 import Grasshopper
 
@@ -16,7 +16,7 @@ class CastTrajectory(Grasshopper.Kernel.GH_ScriptInstance):
         client = cast_gh.client(settings)
         try:
             plan = cast_gh.cached(("plan", plan_id), [settings], lambda: client.get_plan(plan_id))
-            robot = "bar_lab"  # the cell of every plan today (GET /v1/robots)
+            robot = plan["robot"]
             meshes = cast_gh.cached(("meshes", robot), [settings],
                                     lambda: client.robot_meshes(robot))
             duration = plan["duration_s"]

@@ -40,7 +40,7 @@ class RobotCollisionModel {
   double radius(int k) const {
     return spheres_.spheres()[static_cast<std::size_t>(k)].sphere.radius;
   }
-  /// Spheres on moving links that can meet obstacles (Link::only_meets empty).
+  /// Spheres on moving links that can meet obstacles (Link::meetsScene()).
   const std::vector<int>& obstacleSpheres() const { return obstacle_spheres_; }
   /// obstacleSpheres() by link: spheres [first, first + count) are link's.
   struct LinkSpheres {

@@ -79,10 +79,21 @@ struct Link {
   std::string name;
   int parent_joint = -1;  ///< index into RobotModel::joints(); -1 for the root link
   std::vector<CollisionMesh> collision_meshes;
+  /// The <visual> geometry, for drawing only (the same kinds of shapes).
+  std::vector<CollisionMesh> visual_meshes;
   int sphere_budget = 0;  ///< from <cast><spheres link budget>; 0: the fitter's default
   /// From <cast><spheres only_meets="a b">: the only links this one can ever touch (e.g. the two
   /// bridges on one rail); empty: it can meet anything.
   std::vector<int> only_meets;
+  /// False for a link whose collisions the SRDF disables by default (<disable_default_collisions>,
+  /// the panda's *_sc self-collision capsules): as MoveIt's allowed-collision matrix has it, the
+  /// default covers the world too, so the link is kept clear of the other links it is enabled
+  /// with only, never of the scene.
+  bool meets_scene = true;
+
+  /// Whether the scene (obstacles, the floor, carried objects) is kept clear of this link: not
+  /// for a link that meets only some links (only_meets) or none of the world (meets_scene).
+  bool meetsScene() const { return only_meets.empty() && meets_scene; }
 };
 
 /// A named slice of the stacked configuration (e.g. one arm with its gantry).
@@ -109,7 +120,7 @@ struct Cable {
   std::string name;
   std::string group;  ///< the arm that carries it
   Model model = Model::kCurve;
-  int link_a = -1;    ///< first attachment: a link and a point in its frame
+  int link_a = -1;  ///< first attachment: a link and a point in its frame
   Eigen::Vector3d p_a = Eigen::Vector3d::Zero();
   int link_b = -1;  ///< second attachment
   Eigen::Vector3d p_b = Eigen::Vector3d::Zero();
@@ -207,8 +218,8 @@ class RobotModel {
   std::vector<Tool> tools_;
   std::vector<Cable> cables_;
   Semantics semantics_;
-  std::vector<int> actuated_;              // joint index of each stacked coordinate
-  std::vector<std::vector<int>> support_;  // per link: supporting stacked indices
+  std::vector<int> actuated_;                 // joint index of each stacked coordinate
+  std::vector<std::vector<int>> support_;     // per link: supporting stacked indices
   std::vector<std::vector<Motion>> motions_;  // per link: as support_, with slots and scales
   int motion_slots_ = 0;
 };

@@ -17,6 +17,7 @@
 
 #include <Eigen/Geometry>
 
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -32,10 +33,13 @@ struct LinkSphere {
 struct SphereOptions {
   geometry::ProtrusionBound bound;
   int preferred_link_spheres = 16;
-  int max_link_spheres = 512;  ///< cap for a link without a <cast> budget
+  int max_link_spheres = 512;         ///< cap for a link without a <cast> budget
   double target_protrusion_m = 0.03;  ///< no point fitting tighter than this
   double dense_spacing_m = 0.006;
   int threads = 0;  ///< 0: all hardware threads; results do not depend on it
+  /// Called after each link's fit with the links fitted and to fit (one call at a time, from
+  /// any of the fitting threads); not part of the result or its cache key.
+  std::function<void(int fitted, int links)> progress;
 };
 
 struct LinkSphereReport {
@@ -64,7 +68,7 @@ class RobotSpheres {
   std::span<const LinkSphereReport> linkReports() const { return links_; }
   /// Every link.
   const SphereModelReport& report() const { return total_; }
-  /// The links that can meet anything (Link::only_meets empty): arms, tools, gantry carts and
+  /// The links that can meet the scene (Link::meetsScene()): arms, tools, gantry carts and
   /// columns of bar_lab, without the bridges.
   const SphereModelReport& obstacleFacingReport() const { return obstacle_facing_; }
 
@@ -83,6 +87,8 @@ class RobotSpheres {
 /// The collision meshes of `link` merged into one mesh in the link frame (scale and origin
 /// applied). @throws geometry::MeshError naming the mesh file.
 geometry::TriangleMesh linkCollisionMesh(const RobotModel& model, int link);
+/// The same for drawing: the link's visual meshes, or its collision meshes when it has none.
+geometry::TriangleMesh linkVisualMesh(const RobotModel& model, int link);
 
 /// Fits spheres to every moving link with collision meshes (deterministic, parallel over links).
 /// @throws geometry::MeshError when a collision mesh cannot be read.

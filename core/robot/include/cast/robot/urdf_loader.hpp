@@ -16,7 +16,7 @@
 // The stacked configuration lists the actuated joints in the order they appear in the file.
 // Defaults (docs/robot-model.md): a joint without an <acceleration> entry gets
 // acceleration = velocity limit per second; a continuous joint gets position limits
-// [-2 pi, 2 pi]. Collision meshes: relative filenames resolve against the URDF's folder,
+// [-2 pi, 2 pi]. Collision and visual meshes: relative filenames resolve against the URDF's folder,
 // file:// against the file system, package://NAME/... through UrdfOptions::package_dirs, else
 // as a folder named NAME in one of UrdfOptions::package_search_dirs (for a file: the URDF's
 // folder and the two above it, which is where compas_fab's robot library and ROS packages keep
@@ -27,6 +27,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -62,10 +63,13 @@ class UrdfError : public std::runtime_error {
   Kind kind() const { return kind_; }
   /// The offending element, e.g. "joint 'robot1_joint_2'".
   const std::string& element() const { return element_; }
+  /// The message without the document and element.
+  const std::string& detail() const { return detail_; }
 
  private:
   Kind kind_;
   std::string element_;
+  std::string detail_;
 };
 
 struct UrdfOptions {
@@ -80,19 +84,30 @@ struct UrdfOptions {
   /// <joint>s, the parent joints of its <link>s, the joints of its <chain base_link tip_link>
   /// (base to tip) and its subgroups' (<group name>, defined anywhere in the file), each actuated
   /// joint once, in that order; fixed joints are left out, and a group without an actuated joint
-  /// (an end effector's tool0) is not a planning group and is left out. Its other elements
-  /// (group states, end effectors, disabled collisions, virtual joints) are not read yet.
-  /// Empty: none. loadRobotModelFile reads srdf_file into it.
+  /// (an end effector's tool0) is not a planning group and is left out. Its end effectors,
+  /// group states and collision rules are read too (docs/robot-model.md); virtual joints are
+  /// not. Empty: none. loadRobotModelFile reads srdf_file into it.
   std::string srdf;
   std::filesystem::path srdf_file;
+  /// When given, the only mesh files: each URI as the URDF writes it (package://..., a relative
+  /// or file:// name) maps to the file that holds it, and a URI not here is a kMissingMesh error
+  /// (the server's uploaded cells). Nothing else is resolved.
+  std::optional<std::map<std::string, std::filesystem::path>> mesh_files;
+  /// A <cast> element given apart from the URDF (the API's "cast" JSON), for a URDF without
+  /// one; its errors say "cast block". Empty: none.
+  std::string cast_xml;
 };
 
-/// Loads and validates a URDF file. @throws UrdfError.
+/// Loads and validates a URDF file. What is loaded with a caveat is said in `warnings` (when
+/// given): a visual mesh that cannot be found (left out, not drawn), a link whose visual
+/// geometry stands in for missing collision geometry. @throws UrdfError.
 std::shared_ptr<const RobotModel> loadRobotModelFile(const std::filesystem::path& urdf_file,
-                                                     UrdfOptions options = {});
+                                                     UrdfOptions options = {},
+                                                     std::vector<std::string>* warnings = nullptr);
 
-/// Loads and validates URDF text. @throws UrdfError.
+/// Loads and validates URDF text; `warnings` as loadRobotModelFile. @throws UrdfError.
 std::shared_ptr<const RobotModel> loadRobotModel(const std::string& urdf_xml,
-                                                 const UrdfOptions& options);
+                                                 const UrdfOptions& options,
+                                                 std::vector<std::string>* warnings = nullptr);
 
 }  // namespace cast::robot

@@ -1,0 +1,262 @@
+#include "robot_service.hpp"
+
+#include "blobs.hpp"
+#include "cast/api/api_error.hpp"
+#include "cast/api/robot_json.hpp"
+#include "cast/cable/cable_dataset.hpp"
+#include "cast/common/content_hash.hpp"
+#include "cast/geometry/mesh_import.hpp"
+#include "ids.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <stdexcept>
+
+namespace cast::server {
+
+using api::ApiError;
+using api::ErrorCode;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kFitting = "fitting";
+constexpr const char* kReady = "ready";
+constexpr const char* kFailed = "failed";
+
+// An OBJ file of `mesh` (17 significant digits: the stored doubles exactly), written to a
+// temporary name and renamed, so that a reader sees all of it or nothing.
+void writeObj(const geometry::TriangleMesh& mesh, const std::filesystem::path& file) {
+  const std::filesystem::path partial = file.string() + ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+    char line[128];
+    for (const Eigen::Vector3d& v : mesh.vertices) {
+      std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n", v.x(), v.y(), v.z());
+      out << line;
+    }
+    for (const auto& t : mesh.triangles) {
+      out << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
+    }
+    out.flush();
+    if (!out) throw std::runtime_error("cannot write " + partial.string());
+  }
+  std::filesystem::rename(partial, file);
+}
+
+// A loader error as the answer to an upload: the path names the document it is in.
+ApiError uploadError(const robot::UrdfError& e) {
+  const std::string what = e.what();
+  const std::string path = e.kind() == robot::UrdfError::Kind::kMissingMesh ? "/meshes"
+                           : what.starts_with("SRDF ")                      ? "/srdf"
+                           : what.starts_with("cast block ")                ? "/cast"
+                                                                            : "/urdf";
+  return ApiError(ErrorCode::kInvalidRequest, path, what);
+}
+
+}  // namespace
+
+RobotService::RobotService(Store& store, RobotCatalog& catalog, PlanService& plans,
+                           std::filesystem::path files_dir, api::RobotUploadLimits limits)
+    : store_(store),
+      catalog_(catalog),
+      plans_(plans),
+      files_dir_(std::move(files_dir)),
+      limits_(std::move(limits)) {
+  std::filesystem::create_directories(files_dir_);
+}
+
+std::filesystem::path RobotService::meshFile(const std::string& hash) const {
+  return files_dir_ / (hash + ".obj");
+}
+
+RobotSource RobotService::uploadedSource(const json& source) {
+  RobotSource out;
+  out.urdf = source.at("urdf").get<std::string>();
+  out.options.srdf = source.value("srdf", std::string());
+  if (source.contains("cast") && !source.at("cast").is_null()) {
+    out.options.cast_xml = api::castBlockXml(source.at("cast"), "/cast");
+  }
+  out.options.mesh_files.emplace();
+  for (const auto& [uri, hash] : source.at("meshes").items()) {
+    const std::filesystem::path file = meshFile(hash.get<std::string>());
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) {
+      writeObj(decodeMesh(store_.mesh(hash.get<std::string>())), file);
+    }
+    (*out.options.mesh_files)[uri] = file;
+  }
+  return out;
+}
+
+void RobotService::restore() {
+  for (const std::string& id : catalog_.ids()) store_.putRobot(id, catalog_.model(id)->dof());
+  for (const StoredRobot& robot : store_.uploadedRobots()) {
+    catalog_.add(robot.id, uploadedSource(robot.source));
+    if (!robot.fit.is_null() || !robot.fit_error.is_null()) continue;
+    const Reply queued = plans_.submitRobotFit(
+        robot, {}, true, [this, id = robot.id](Job& job) { return fit(id, job); });
+    if (queued.status != 202) {
+      std::cerr << "cast-server: robot " << robot.id
+                << " could not be queued for its fit at the start (queue full); it is fitted "
+                   "when first used\n";
+    }
+  }
+}
+
+json RobotService::fitReport(const std::string& id) {
+  const auto model = catalog_.model(id);
+  const auto spheres = catalog_.spheres(id);
+  const std::optional<RobotCatalog::FitFigures> figures = catalog_.fitFigures(id);
+  return {{"spheres", api::sphereReportJson(*model, *spheres)},
+          {"pairs", catalog_.selfPairs(id)->size()},
+          {"fit_ms", figures ? figures->fit_ms : 0.0},
+          {"from_cache", figures && figures->from_cache}};
+}
+
+json RobotService::fit(const std::string& id, Job& job) {
+  job.setProgress("fitting spheres", 0.0);
+  try {
+    catalog_.load(id, [&job](int fitted, int links) {
+      if (job.cancelRequested()) throw ApiError(ErrorCode::kPreempted, "", "the fit was cancelled");
+      job.setProgress("fitting spheres", 0.9 * fitted / std::max(links, 1));
+    });
+  } catch (const geometry::MeshError& e) {
+    throw ApiError(ErrorCode::kInvalidMesh, "/meshes", e.what());
+  } catch (const cable::CableFileError& e) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/cast/cables", e.what());
+  }
+  job.setProgress("fitted", 1.0);
+  return fitReport(id);
+}
+
+Reply RobotService::list() {
+  json robots = json::array();
+  for (const std::string& id : catalog_.ids()) {
+    const json full = api::robotJson(*catalog_.model(id));
+    const std::optional<StoredRobot> stored = store_.robot(id);
+    const bool uploaded = stored && !stored->source.is_null();
+    robots.push_back({{"id", id},
+                      {"dof", full.at("dof")},
+                      {"groups", full.at("groups")},
+                      {"state", !uploaded                      ? kReady
+                                : !stored->fit.is_null()       ? kReady
+                                : !stored->fit_error.is_null() ? kFailed
+                                                               : kFitting}});
+  }
+  return {200, {{"robots", std::move(robots)}}};
+}
+
+Reply RobotService::get(const std::string& id) {
+  json body = api::robotJson(*catalog_.model(id));
+  // The catalog's id, not the URDF's robot name: an uploaded cell is named by its upload.
+  body["id"] = id;
+  body["warnings"] = catalog_.warnings(id);
+  const std::optional<StoredRobot> stored = store_.robot(id);
+  if (!stored || stored->source.is_null()) {  // a built-in cell: fitted on first use
+    body["state"] = kReady;
+    body["fit"] = fitReport(id);
+  } else {
+    body["job"] = stored->job;
+    body["state"] = !stored->fit.is_null()         ? kReady
+                    : !stored->fit_error.is_null() ? kFailed
+                                                   : kFitting;
+    if (!stored->fit.is_null()) body["fit"] = stored->fit;
+    if (!stored->fit_error.is_null()) body["error"] = stored->fit_error;
+  }
+  if (body["state"] == kReady)
+    body["spheres"] = {{"count", catalog_.spheres(id)->spheres().size()}};
+  return {200, std::move(body)};
+}
+
+Reply RobotService::create(const json& body) {
+  api::RobotUpload upload = api::robotUploadFromJson(body, limits_);
+  const std::string id = upload.id.value_or(newId("r_"));
+  if (catalog_.contains(id)) {
+    return {409, errorBody(ErrorCode::kInvalidRequest, "robot '" + id + "' exists", kSourceRequest,
+                           "/id")};
+  }
+  // The meshes as stored, and the files the model is loaded from.
+  std::vector<NewMesh> meshes;
+  json hashes = json::object();
+  RobotSource source;
+  source.urdf = upload.urdf;
+  source.options.srdf = upload.srdf;
+  source.options.cast_xml = upload.cast_xml;
+  source.options.mesh_files.emplace();
+  for (const api::RobotUpload::Mesh& mesh : upload.meshes) {
+    NewMesh stored{"", encodeMesh(mesh.mesh), mesh.mesh.triangleCount()};
+    stored.hash = common::sha256Hex(stored.data);
+    hashes[mesh.uri] = stored.hash;
+    (*source.options.mesh_files)[mesh.uri] = meshFile(stored.hash);
+    meshes.push_back(std::move(stored));
+  }
+  // The model is checked before anything is written (loading it reads no mesh file).
+  std::vector<std::string> warnings;
+  std::shared_ptr<const robot::RobotModel> model;
+  try {
+    model = robot::loadRobotModel(source.urdf, source.options, &warnings);
+  } catch (const robot::UrdfError& e) {
+    throw uploadError(e);
+  }
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    const std::filesystem::path file = meshFile(meshes[m].hash);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) writeObj(upload.meshes[m].mesh, file);
+  }
+  StoredRobot robot;
+  robot.id = id;
+  robot.dof = model->dof();
+  robot.source = {{"urdf", upload.urdf},
+                  {"srdf", upload.srdf},
+                  {"cast", upload.cast},
+                  {"meshes", std::move(hashes)}};
+  try {
+    catalog_.add(id, std::move(source));
+  } catch (const std::invalid_argument&) {  // a concurrent upload took the id
+    return {409, errorBody(ErrorCode::kInvalidRequest, "robot '" + id + "' exists", kSourceRequest,
+                           "/id")};
+  }
+  Reply reply;
+  try {
+    reply =
+        plans_.submitRobotFit(robot, meshes, false, [this, id](Job& job) { return fit(id, job); });
+  } catch (const StoreConflict&) {
+    catalog_.remove(id);
+    return {409, errorBody(ErrorCode::kInvalidRequest, "robot '" + id + "' exists", kSourceRequest,
+                           "/id")};
+  } catch (...) {
+    catalog_.remove(id);
+    throw;
+  }
+  if (reply.status != 202) {
+    catalog_.remove(id);
+    return reply;
+  }
+  const json full = api::robotJson(*model);
+  reply.body["robot"] = {{"id", id},
+                         {"dof", model->dof()},
+                         {"groups", full.at("groups")},
+                         {"state", kFitting},
+                         {"warnings", warnings}};
+  return reply;
+}
+
+Reply RobotService::remove(const std::string& id) {
+  catalog_.model(id);  // 404 for an unknown robot
+  const std::optional<StoredRobot> stored = store_.robot(id);
+  if (!stored || stored->source.is_null()) {
+    return {409, errorBody(ErrorCode::kInvalidRequest,
+                           "robot '" + id + "' is built in and cannot be deleted", kSourceRequest)};
+  }
+  try {
+    store_.deleteRobot(id);
+  } catch (const StoreConflict& e) {
+    return {409, errorBody(ErrorCode::kInvalidRequest, e.what(), kSourceRequest)};
+  }
+  catalog_.remove(id);
+  return {200, {{"id", id}, {"deleted", true}}};
+}
+
+}  // namespace cast::server
