@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <map>
 #include <set>
 
 namespace cast::api {
@@ -160,6 +161,22 @@ std::map<std::string, planning::GroupGoal> goalFromJson(const json& value, const
           *configuration, jsonPointerChild(group_path, "configuration"), model, group->q_indices);
     }
     goals[name] = goal;
+  }
+  // Groups may share joints (two arms on one bridge's x axis): their configurations must agree.
+  std::map<int, std::pair<double, std::string>> given;  // stacked index -> value, group
+  for (const auto& [name, goal] : goals) {
+    if (!goal.configuration) continue;
+    const robot::Group& group = *model.findGroup(name);
+    for (std::size_t i = 0; i < group.q_indices.size(); ++i) {
+      const double v = (*goal.configuration)[static_cast<Eigen::Index>(i)];
+      const auto [it, first] = given.emplace(group.q_indices[i], std::make_pair(v, name));
+      if (!first && std::abs(it->second.first - v) > 1e-9) {
+        invalid(jsonPointerChild(jsonPointerChild(path, name), "configuration"),
+                "joint '" + model.actuatedJoint(group.q_indices[i]).name + "' is " +
+                    std::to_string(v) + " here but " + std::to_string(it->second.first) +
+                    " in the goal of group '" + it->second.second + "', which shares it");
+      }
+    }
   }
   return goals;
 }

@@ -62,3 +62,13 @@ add_executable(bench_certification bench_certification.cpp)
 target_link_libraries(bench_certification PRIVATE cast::api cast::planning benchmark::benchmark
   cast_warnings)
 target_compile_definitions(bench_certification PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Cells uploaded to the real cast-server and planned for (bar_lab, the robot library's cells,
+# the four-robot cell): upload-to-ready cold and cached, spheres, pairs, plan times.
+add_executable(bench_cells bench_cells.cpp)
+target_link_libraries(bench_cells PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmark::benchmark
+  nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen cast_warnings)
+target_compile_definitions(bench_cells PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CAST_SERVER="$<TARGET_FILE:cast-server>")
+add_dependencies(bench_cells cast-server)
+target_include_directories(bench_cells PRIVATE ${PROJECT_SOURCE_DIR}/tests)

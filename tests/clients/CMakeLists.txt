@@ -29,3 +29,10 @@ add_test(NAME robot_cells
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_robot_cells.py)
 set_tests_properties(robot_cells PROPERTIES
   ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# Four arms on two bridges (examples/four_robots): uploaded, and two arms sharing a bridge
+# planned together.
+add_test(NAME four_robots
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_four_robots.py)
+set_tests_properties(four_robots PROPERTIES
+  ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" SKIP_RETURN_CODE 77 TIMEOUT 900)

@@ -8,3 +8,7 @@ add_test(NAME post_and_lintel_generated_files_are_current
 add_test(NAME post_and_lintel_geometry
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_post_and_lintel_geometry.py
           ${PROJECT_SOURCE_DIR})
+
+# The four-robot cell (examples/four_robots): the committed URDF is what its generator writes.
+add_test(NAME four_robots_generated_file_is_current
+  COMMAND bash -c "out=$(mktemp -d) && '${Python3_EXECUTABLE}' '${PROJECT_SOURCE_DIR}/examples/four_robots/generate.py' \"$out\" && diff \"$out/four_robots.urdf\" '${PROJECT_SOURCE_DIR}/examples/four_robots/four_robots.urdf'; status=$?; rm -rf \"$out\"; exit $status")

@@ -1,7 +1,9 @@
 #pragma once
 // Shared fixtures for the mesh tests: a temporary folder, mesh files built byte by byte (binary
-// STL, glTF with its buffer, GLB) and a base64 encoder, so that every test writes the exact
-// input it checks at run time.
+// STL, glTF with its buffer, GLB) and base64 (support/base64.hpp), so that every test writes the
+// exact input it checks at run time.
+
+#include "support/base64.hpp"
 
 #include <Eigen/Core>
 
@@ -102,29 +104,6 @@ inline std::vector<std::byte> binaryStl(const std::vector<Triangle>& triangles,
     }
     out.push_back(std::byte{0});
     out.push_back(std::byte{0});
-  }
-  return out;
-}
-
-/// Standard base64 with padding (RFC 4648).
-inline std::string base64Encode(std::span<const std::byte> bytes) {
-  static constexpr char kAlphabet[] =
-      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  std::size_t i = 0;
-  for (; i + 2 < bytes.size(); i += 3) {
-    const auto v = std::to_integer<std::uint32_t>(bytes[i]) << 16 |
-                   std::to_integer<std::uint32_t>(bytes[i + 1]) << 8 |
-                   std::to_integer<std::uint32_t>(bytes[i + 2]);
-    for (int s = 18; s >= 0; s -= 6) out.push_back(kAlphabet[(v >> s) & 63u]);
-  }
-  if (i + 1 == bytes.size()) {
-    const auto v = std::to_integer<std::uint32_t>(bytes[i]) << 16;
-    out += {kAlphabet[(v >> 18) & 63u], kAlphabet[(v >> 12) & 63u], '=', '='};
-  } else if (i + 2 == bytes.size()) {
-    const auto v = std::to_integer<std::uint32_t>(bytes[i]) << 16 |
-                   std::to_integer<std::uint32_t>(bytes[i + 1]) << 8;
-    out += {kAlphabet[(v >> 18) & 63u], kAlphabet[(v >> 12) & 63u], kAlphabet[(v >> 6) & 63u], '='};
   }
   return out;
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <span>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -50,54 +51,69 @@ std::pair<Eigen::VectorXd, Eigen::VectorXd> ikBounds(const robot::RobotModel& mo
   return {lower, upper};
 }
 
-// Damped least squares on one group's joints from q (in place), within [lower, upper], until the
-// pose is within tolerance or max_iterations steps: dq = J^T (J J^T + lambda^2 I)^-1 e, the
-// orientation rows weighted by orientation_weight_m. Returns the last pose error.
+// Damped least squares on the targets' joints from q (in place), within [lower, upper], until
+// every tool's pose is within tolerance or max_iterations steps: dq = J^T (J J^T + lambda^2 I)^-1
+// e over the stacked 6-D errors of the tools, the orientation rows weighted by
+// orientation_weight_m. Returns the last stacked pose error.
 class DampedLeastSquares {
  public:
-  DampedLeastSquares(const robot::RobotModel& model, const robot::Tool& tool,
+  DampedLeastSquares(const robot::RobotModel& model, std::span<const ToolTarget> targets,
                      const std::vector<int>& joints, const IkOptions& options)
       : model_(model),
-        tool_(tool),
+        targets_(targets),
         joints_(joints),
         options_(options),
         ws_(model),
         J_WL_(6, model.dof()),
         J_WT_(3, model.dof()),
-        J_(6, static_cast<Eigen::Index>(joints.size())) {}
+        J_(6 * static_cast<Eigen::Index>(targets.size()), static_cast<Eigen::Index>(joints.size())),
+        e_(6 * static_cast<Eigen::Index>(targets.size())) {}
 
-  Eigen::Matrix<double, 6, 1> descend(const Eigen::Isometry3d& X_WT, Eigen::VectorXd& q,
-                                      const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
-    Eigen::Matrix<double, 6, 1> e;
+  const Eigen::VectorXd& descend(Eigen::VectorXd& q, const Eigen::VectorXd& lower,
+                                 const Eigen::VectorXd& upper) {
     for (int iteration = 0; iteration <= options_.max_iterations; ++iteration) {
-      e = poseError(X_WT, toolPose(model_, ws_, tool_, q));
-      if (within(e) || iteration == options_.max_iterations) break;
-      step(e, q, lower, upper);
+      robot::forwardKinematics(model_, ws_, q);
+      for (std::size_t t = 0; t < targets_.size(); ++t) {
+        const robot::Tool& tool = *targets_[t].tool;
+        e_.segment<6>(6 * static_cast<Eigen::Index>(t)) =
+            poseError(targets_[t].X_WT, ws_.X_WL(tool.link) * tool.X_LT);
+      }
+      if (within(e_) || iteration == options_.max_iterations) break;
+      step(q, lower, upper);
     }
-    return e;
+    return e_;
   }
 
-  bool within(const Eigen::Matrix<double, 6, 1>& e) const {
-    return e.head<3>().norm() <= options_.position_tolerance_m &&
-           e.tail<3>().norm() <= options_.angle_tolerance_rad;
+  bool within(const Eigen::VectorXd& e) const {
+    for (Eigen::Index t = 0; t < e.size(); t += 6) {
+      if (e.segment<3>(t).norm() > options_.position_tolerance_m ||
+          e.segment<3>(t + 3).norm() > options_.angle_tolerance_rad) {
+        return false;
+      }
+    }
+    return true;
   }
 
  private:
-  void step(const Eigen::Matrix<double, 6, 1>& e, Eigen::VectorXd& q, const Eigen::VectorXd& lower,
-            const Eigen::VectorXd& upper) {
+  void step(Eigen::VectorXd& q, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
     const double w = options_.orientation_weight_m;
     const auto n = static_cast<Eigen::Index>(joints_.size());
-    robot::frameJacobian(model_, ws_, tool_.link, J_WL_);
-    robot::pointJacobian(model_, ws_, tool_.link, tool_.X_LT.translation(), J_WT_);
-    for (Eigen::Index c = 0; c < n; ++c) {
-      J_.col(c).head<3>() = J_WT_.col(joints_[static_cast<std::size_t>(c)]);
-      J_.col(c).tail<3>() = w * J_WL_.col(joints_[static_cast<std::size_t>(c)]).head<3>();
+    Eigen::VectorXd weighted = e_;
+    for (std::size_t t = 0; t < targets_.size(); ++t) {
+      const robot::Tool& tool = *targets_[t].tool;
+      const auto row = 6 * static_cast<Eigen::Index>(t);
+      robot::frameJacobian(model_, ws_, tool.link, J_WL_);
+      robot::pointJacobian(model_, ws_, tool.link, tool.X_LT.translation(), J_WT_);
+      for (Eigen::Index c = 0; c < n; ++c) {
+        J_.col(c).segment<3>(row) = J_WT_.col(joints_[static_cast<std::size_t>(c)]);
+        J_.col(c).segment<3>(row + 3) =
+            w * J_WL_.col(joints_[static_cast<std::size_t>(c)]).head<3>();
+      }
+      weighted.segment<3>(row + 3) *= w;
     }
-    Eigen::Matrix<double, 6, 1> weighted = e;
-    weighted.tail<3>() *= w;
-    const Eigen::Matrix<double, 6, 6> A =
+    const Eigen::MatrixXd A =
         J_ * J_.transpose() +
-        options_.damping * options_.damping * Eigen::Matrix<double, 6, 6>::Identity();
+        options_.damping * options_.damping * Eigen::MatrixXd::Identity(J_.rows(), J_.rows());
     const Eigen::VectorXd dq = J_.transpose() * A.ldlt().solve(weighted);
     for (Eigen::Index c = 0; c < n; ++c) {
       const int j = joints_[static_cast<std::size_t>(c)];
@@ -106,14 +122,26 @@ class DampedLeastSquares {
   }
 
   const robot::RobotModel& model_;
-  const robot::Tool& tool_;
+  std::span<const ToolTarget> targets_;
   const std::vector<int>& joints_;
   const IkOptions& options_;
   robot::KinematicsWorkspace ws_;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J_WL_;
   Eigen::Matrix3Xd J_WT_;
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J_;
+  Eigen::MatrixXd J_;
+  Eigen::VectorXd e_;
 };
+
+// The worst position and angle errors over the tools of a stacked error.
+std::pair<double, double> worstErrors(const Eigen::VectorXd& e) {
+  double position = 0.0;
+  double angle = 0.0;
+  for (Eigen::Index t = 0; t < e.size(); t += 6) {
+    position = std::max(position, e.segment<3>(t).norm());
+    angle = std::max(angle, e.segment<3>(t + 3).norm());
+  }
+  return {position, angle};
+}
 
 // Seed s: the current configuration (s = 0), a random one near it (odd s: nearby solutions
 // first) or one anywhere within the bounds (even s).
@@ -140,14 +168,31 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
                  const Eigen::Isometry3d& X_WT, const Eigen::VectorXd& q_current,
                  const IkOptions& options,
                  const std::function<bool(const Eigen::VectorXd&)>& accept) {
-  const robot::Group* group = model.findGroup(tool.group);
-  if (group == nullptr) throw std::invalid_argument("IK: unknown group '" + tool.group + "'");
+  const ToolTarget target{&tool, X_WT};
+  return solveIk(model, std::span<const ToolTarget>(&target, 1), q_current, options, accept);
+}
+
+IkResult solveIk(const robot::RobotModel& model, std::span<const ToolTarget> targets,
+                 const Eigen::VectorXd& q_current, const IkOptions& options,
+                 const std::function<bool(const Eigen::VectorXd&)>& accept) {
+  if (targets.empty()) throw std::invalid_argument("IK: no tool to solve for");
+  std::vector<int> joints;  // the union of the tools' groups, in stacked order
+  for (const ToolTarget& target : targets) {
+    const robot::Group* group = model.findGroup(target.tool->group);
+    if (group == nullptr) {
+      throw std::invalid_argument("IK: unknown group '" + target.tool->group + "'");
+    }
+    joints.insert(joints.end(), group->q_indices.begin(), group->q_indices.end());
+  }
+  if (targets.size() > 1) {
+    std::sort(joints.begin(), joints.end());
+    joints.erase(std::unique(joints.begin(), joints.end()), joints.end());
+  }
   if (!model.withinLimits(q_current)) {
     throw std::invalid_argument("IK: the current configuration is not within the joint limits");
   }
-  const std::vector<int>& joints = group->q_indices;
   const auto [lower, upper] = ikBounds(model, options);
-  DampedLeastSquares solver(model, tool, joints, options);
+  DampedLeastSquares solver(model, targets, joints, options);
   const double w = options.orientation_weight_m;
   std::mt19937 rng(options.random_seed);
   IkResult best;
@@ -157,24 +202,25 @@ IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
   for (int s = 0; s < options.seeds; ++s) {
     Eigen::VectorXd q = seedConfiguration(s, q_current, joints, options, lower, upper, rng);
     ++best.seeds_tried;
-    const Eigen::Matrix<double, 6, 1> e = solver.descend(X_WT, q, lower, upper);
+    const Eigen::VectorXd& e = solver.descend(q, lower, upper);
     const bool within = solver.within(e) && (q.array() >= lower.array()).all() &&
                         (q.array() <= upper.array()).all();
-    const double residual = e.head<3>().norm() + w * e.tail<3>().norm();
+    const auto [position, angle] = worstErrors(e);
+    const double residual = position + w * angle;
     if (within && (!accept || accept(q))) {
       // The accepted solution nearest the current configuration.
       const double distance = (q - q_current).norm();
       if (!best.success || distance < best_distance) {
         best.success = true;
         best.q = q;
-        best.position_error_m = e.head<3>().norm();
-        best.angle_error_rad = e.tail<3>().norm();
+        best.position_error_m = position;
+        best.angle_error_rad = angle;
         best_distance = distance;
       }
     } else if (!best.success && residual < best_residual) {
       best.q = q;  // no solution yet: the smallest residual so far
-      best.position_error_m = e.head<3>().norm();
-      best.angle_error_rad = e.tail<3>().norm();
+      best.position_error_m = position;
+      best.angle_error_rad = angle;
       best_residual = residual;
     }
   }

@@ -78,30 +78,50 @@ IkOptions boundedIk(const robot::RobotModel& model, const std::string& name,
   return bounded;
 }
 
-// One tool frame by IK from `goal`: the new goal, or why there is none.
-StageStatus solveToolGoal(const MotionScene& scene, const Eigen::VectorXd& start,
-                          const std::string& name, const GroupGoal& target, const IkOptions& ik,
-                          Eigen::VectorXd& goal) {
+// Tool frames by one IK from `goal`, over the joints of their groups (one group, or groups that
+// share joints and so must be solved together): the new goal, or why there is none.
+StageStatus solveToolGoals(const MotionScene& scene, const Eigen::VectorXd& start,
+                           const std::vector<std::string>& names,
+                           const std::map<std::string, GroupGoal>& goals, const IkOptions& ik,
+                           Eigen::VectorXd& goal) {
   const costs::RobotCollisionModel& robot = *scene.robot;
   const geometry::DistanceField& field = *scene.field;
   const robot::RobotModel& model = robot.robot();
-  const robot::Tool* tool = model.findToolOfGroup(name);
-  if (tool == nullptr) throw std::invalid_argument("plan: group '" + name + "' has no tool");
-  const IkOptions ik_options = boundedIk(model, name, target, ik);
-  const IkResult solved =
-      solveIk(model, *tool, *target.tcp_frame, goal, ik_options, [&](const Eigen::VectorXd& q) {
-        return sphereStateValid(robot, field, q) && keepsRailOrder(robot, start, q) &&
-               scene.certifier->armContact(q).empty();
-      });
+  std::vector<ToolTarget> targets;
+  IkOptions bounded = ik;
+  std::string joined;
+  for (const std::string& name : names) {
+    const robot::Tool* tool = model.findToolOfGroup(name);
+    if (tool == nullptr) throw std::invalid_argument("plan: group '" + name + "' has no tool");
+    const GroupGoal& target = goals.at(name);
+    targets.push_back({tool, *target.tcp_frame});
+    const IkOptions own = boundedIk(model, name, target, ik);
+    if (own.lower.size() != 0) {
+      if (bounded.lower.size() == 0) {
+        bounded.lower = own.lower;
+        bounded.upper = own.upper;
+      } else {
+        bounded.lower = bounded.lower.cwiseMax(own.lower);
+        bounded.upper = bounded.upper.cwiseMin(own.upper);
+      }
+    }
+    if (!joined.empty()) joined += " and ";
+    joined += name;
+  }
+  const IkResult solved = solveIk(model, targets, goal, bounded, [&](const Eigen::VectorXd& q) {
+    return sphereStateValid(robot, field, q) && keepsRailOrder(robot, start, q) &&
+           scene.certifier->armContact(q).empty();
+  });
   if (solved.success) {
     goal = solved.q;
     return {};
   }
   std::ostringstream text;
-  text << "no collision-free IK solution for " << name << " (best residual "
+  text << "no collision-free IK solution for " << joined
+       << (names.size() > 1 ? " together (they share joints; worst residual " : " (best residual ")
        << solved.position_error_m << " m, " << solved.angle_error_rad << " rad)";
-  const bool reached = solved.position_error_m <= ik_options.position_tolerance_m &&
-                       solved.angle_error_rad <= ik_options.angle_tolerance_rad;
+  const bool reached = solved.position_error_m <= bounded.position_tolerance_m &&
+                       solved.angle_error_rad <= bounded.angle_tolerance_rad;
   if (reached)
     text << "; the closest solution collides: " << sphereConflict(robot, field, solved.q);
   return {PlanStatus::kNoIkSolution, text.str()};
@@ -191,10 +211,32 @@ GoalStage solveGoal(const MotionScene& scene, const Eigen::VectorXd& start,
   const auto ik_start = Clock::now();
   GoalStage stage;
   stage.goal = start;
-  applyConfigurations(scene.robot->robot(), goals, stage.goal);
+  const robot::RobotModel& model = scene.robot->robot();
+  applyConfigurations(model, goals, stage.goal);
+  // Tool frames of groups that share joints are solved together; the others one by one.
+  std::vector<std::vector<std::string>> together;
   for (const auto& [name, target] : goals) {
     if (!target.tcp_frame) continue;
-    stage.status = solveToolGoal(scene, start, name, target, ik, stage.goal);
+    const std::vector<int>& joints = model.findGroup(name)->q_indices;
+    std::vector<std::string> merged = {name};
+    for (auto it = together.begin(); it != together.end();) {
+      const bool shares = std::any_of(it->begin(), it->end(), [&](const std::string& other) {
+        const std::vector<int>& theirs = model.findGroup(other)->q_indices;
+        return std::any_of(joints.begin(), joints.end(), [&](int q) {
+          return std::find(theirs.begin(), theirs.end(), q) != theirs.end();
+        });
+      });
+      if (shares) {
+        merged.insert(merged.end(), it->begin(), it->end());
+        it = together.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    together.push_back(std::move(merged));
+  }
+  for (const std::vector<std::string>& names : together) {
+    stage.status = solveToolGoals(scene, start, names, goals, ik, stage.goal);
     if (!stage.status.ok()) break;
   }
   stage.ms = msSince(ik_start);

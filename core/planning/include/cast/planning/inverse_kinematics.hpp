@@ -1,7 +1,9 @@
 #pragma once
-// Inverse kinematics of one group's tool: damped least squares (Levenberg-Marquardt on the 6-D
-// pose error, Wampler 1986 / Buss 2004) over the group's joints only, within joint limits, from
-// several seeds (the current configuration first, then deterministic random ones). Among the
+// Inverse kinematics of one group's tool, or of several tools at once: damped least squares
+// (Levenberg-Marquardt on the 6-D pose errors, Wampler 1986 / Buss 2004) over the groups' joints
+// only, within joint limits, from several seeds (the current configuration first, then
+// deterministic random ones). It needs no closed form, so it serves any arm: 6R with or without
+// a spherical wrist (ABB, UR), a redundant 7R (the panda), an arm on gantry axes. Among the
 // solutions within tolerance that `accept` admits (e.g. collision-free against the field and the
 // other arm), the one closest to the current configuration wins.
 
@@ -11,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include <functional>
+#include <span>
 
 namespace cast::planning {
 
@@ -48,6 +51,21 @@ Eigen::Isometry3d toolPose(const robot::RobotModel& model, robot::KinematicsWork
 IkResult solveIk(const robot::RobotModel& model, const robot::Tool& tool,
                  const Eigen::Isometry3d& X_WT, const Eigen::VectorXd& q_current,
                  const IkOptions& options = {},
+                 const std::function<bool(const Eigen::VectorXd&)>& accept = {});
+
+/// A tool and where its TCP must be (world frame).
+struct ToolTarget {
+  const robot::Tool* tool = nullptr;
+  Eigen::Isometry3d X_WT = Eigen::Isometry3d::Identity();
+};
+
+/// Solves for every target at once, moving the union of their groups' joints: the way to place
+/// tools whose groups share joints (two arms on one bridge's x axis; an arm alone and the arm
+/// with its gantry), where solving one after the other would move the first away. Success needs
+/// every tool within tolerance; the errors in IkResult are the worst over the tools. @throws as
+/// solveIk above, and for no targets.
+IkResult solveIk(const robot::RobotModel& model, std::span<const ToolTarget> targets,
+                 const Eigen::VectorXd& q_current, const IkOptions& options = {},
                  const std::function<bool(const Eigen::VectorXd&)>& accept = {});
 
 }  // namespace cast::planning
