@@ -216,7 +216,8 @@ std::string castBlockXml(const nlohmann::json& cast, const std::string& path) {
   return out + "</cast>";
 }
 
-RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLimits& limits) {
+RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLimits& limits,
+                                const KnownMesh& known) {
   if (!body.is_object()) throw invalid("", "expected an object with \"urdf\" and \"meshes\"");
   rejectUnknownFields(body, "", {"id", "urdf", "srdf", "meshes", "cast"});
   RobotUpload upload;
@@ -250,6 +251,7 @@ RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLim
   for (const auto& [uri, value] : meshes.items()) {
     const std::string mesh_path = jsonPointerChild("/meshes", uri);
     if (uri.empty()) throw invalid(mesh_path, "a mesh URI must not be empty");
+    if (known && known(uri, value)) continue;
     import.isolation.termination =
         limits.isolation.termination || Termination::after(limits.import_time_limit_s);
     geometry::ImportedMesh imported = meshFromJson(value, mesh_path, uri, import);

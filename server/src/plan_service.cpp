@@ -586,6 +586,7 @@ PlanService::AssemblyRun PlanService::decodeAssembly(const json& body) {
 }
 
 Reply PlanService::submitRobotFit(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                                  const std::vector<std::pair<std::string, std::string>>& sources,
                                   bool refit, std::function<json(Job&)> fit) {
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
@@ -593,7 +594,7 @@ Reply PlanService::submitRobotFit(const StoredRobot& robot, const std::vector<Ne
   if (refit) {
     store_.refitRobot(robot.id, job);
   } else {
-    store_.createRobot(robot, meshes, job);
+    store_.createRobot(robot, meshes, sources, job);
   }
   reservation.use();
   queue(job, [this, job, fit = std::move(fit)](const std::shared_ptr<Job>& live) {

@@ -102,12 +102,14 @@ class PlanService {
   /// GET /v1/assemblies/{id}.
   Reply assembly(const std::string& id);
   /// Queues the fit of an uploaded robot as a job of kind "robot" (API.md "Robots"): the robot
-  /// with its meshes and the job are stored in one transaction (with `refit`, the robot is
+  /// with its meshes (and the mesh values they came from) and the job are stored in one
+  /// transaction (with `refit`, the robot is
   /// stored already and gets a new job), then `fit` runs on a worker and returns the fit's
   /// report (it may set the job's progress and should stop once cancelled; what it throws fails
   /// the job: an ApiError with its code, anything else as INTERNAL_ERROR). 202 {"job"}; 429 when
   /// the queue is full (nothing stored). @throws StoreConflict when the robot's id is taken.
-  Reply submitRobotFit(const StoredRobot& robot, const std::vector<NewMesh>& meshes, bool refit,
+  Reply submitRobotFit(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                       const std::vector<std::pair<std::string, std::string>>& sources, bool refit,
                        std::function<nlohmann::json(Job&)> fit);
   /// GET /v1/jobs/{id}.
   Reply job(const std::string& id);

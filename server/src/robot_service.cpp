@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <stdexcept>
 
 namespace cast::server {
@@ -96,7 +97,7 @@ void RobotService::restore() {
     catalog_.add(robot.id, uploadedSource(robot.source));
     if (!robot.fit.is_null() || !robot.fit_error.is_null()) continue;
     const Reply queued = plans_.submitRobotFit(
-        robot, {}, true, [this, id = robot.id](Job& job) { return fit(id, job); });
+        robot, {}, {}, true, [this, id = robot.id](Job& job) { return fit(id, job); });
     if (queued.status != 202) {
       std::cerr << "cast-server: robot " << robot.id
                 << " could not be queued for its fit at the start (queue full); it is fitted "
@@ -171,7 +172,28 @@ Reply RobotService::get(const std::string& id) {
 }
 
 Reply RobotService::create(const json& body) {
-  api::RobotUpload upload = api::robotUploadFromJson(body, limits_);
+  // A mesh value imported before (the same bytes sent again, by any upload) is not imported
+  // again: the store knows what it became, and its file is here.
+  json hashes = json::object();
+  std::size_t known_triangles = 0;
+  std::map<std::string, std::string> source_keys;  // URI -> SHA-256 of its value as sent
+  const api::KnownMesh known = [&](const std::string& uri, const json& value) {
+    const std::string key = common::sha256Hex(value.dump());
+    const auto stored = store_.meshOfSource(key);
+    if (!stored || stored->second > limits_.per_mesh.max_triangles) {
+      source_keys[uri] = key;
+      return false;  // imported (and refused there when it is over today's limits)
+    }
+    const std::filesystem::path file = meshFile(stored->first);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) {
+      writeObj(decodeMesh(store_.mesh(stored->first)), file);
+    }
+    hashes[uri] = stored->first;
+    known_triangles += stored->second;
+    return true;
+  };
+  api::RobotUpload upload = api::robotUploadFromJson(body, limits_, known);
   const std::string id = upload.id.value_or(newId("r_"));
   if (catalog_.contains(id)) {
     return {409, errorBody(ErrorCode::kInvalidRequest, "robot '" + id + "' exists", kSourceRequest,
@@ -179,18 +201,28 @@ Reply RobotService::create(const json& body) {
   }
   // The meshes as stored, and the files the model is loaded from.
   std::vector<NewMesh> meshes;
-  json hashes = json::object();
+  std::vector<std::pair<std::string, std::string>> sources;
+  std::size_t triangles = known_triangles;
+  for (const api::RobotUpload::Mesh& mesh : upload.meshes) {
+    NewMesh stored{"", encodeMesh(mesh.mesh), mesh.mesh.triangleCount()};
+    stored.hash = common::sha256Hex(stored.data);
+    hashes[mesh.uri] = stored.hash;
+    sources.emplace_back(source_keys.at(mesh.uri), stored.hash);
+    triangles += stored.triangles;
+    meshes.push_back(std::move(stored));
+  }
+  if (triangles > limits_.max_total_triangles) {
+    throw ApiError(
+        ErrorCode::kInvalidMesh, "/meshes",
+        "the meshes exceed " + std::to_string(limits_.max_total_triangles) + " triangles in total");
+  }
   RobotSource source;
   source.urdf = upload.urdf;
   source.options.srdf = upload.srdf;
   source.options.cast_xml = upload.cast_xml;
   source.options.mesh_files.emplace();
-  for (const api::RobotUpload::Mesh& mesh : upload.meshes) {
-    NewMesh stored{"", encodeMesh(mesh.mesh), mesh.mesh.triangleCount()};
-    stored.hash = common::sha256Hex(stored.data);
-    hashes[mesh.uri] = stored.hash;
-    (*source.options.mesh_files)[mesh.uri] = meshFile(stored.hash);
-    meshes.push_back(std::move(stored));
+  for (const auto& [uri, hash] : hashes.items()) {
+    (*source.options.mesh_files)[uri] = meshFile(hash.get<std::string>());
   }
   // The model is checked before anything is written (loading it reads no mesh file).
   std::vector<std::string> warnings;
@@ -220,8 +252,8 @@ Reply RobotService::create(const json& body) {
   }
   Reply reply;
   try {
-    reply =
-        plans_.submitRobotFit(robot, meshes, false, [this, id](Job& job) { return fit(id, job); });
+    reply = plans_.submitRobotFit(robot, meshes, sources, false,
+                                  [this, id](Job& job) { return fit(id, job); });
   } catch (const StoreConflict&) {
     catalog_.remove(id);
     return {409, errorBody(ErrorCode::kInvalidRequest, "robot '" + id + "' exists", kSourceRequest,

@@ -63,12 +63,14 @@ CREATE TABLE execution_remainders(execution TEXT NOT NULL REFERENCES executions(
   created REAL NOT NULL, PRIMARY KEY(execution, revision));
 )sql",
     // 2 -> 3: uploaded robots: their files (source; NULL for a built-in cell), the job of their
-    // latest fit and its report or error.
+    // latest fit and its report or error; what each uploaded mesh value became (mesh_sources:
+    // the SHA-256 of the value as sent -> its stored mesh), so that it is imported once.
     R"sql(
 ALTER TABLE robots ADD COLUMN source TEXT;
 ALTER TABLE robots ADD COLUMN job TEXT;
 ALTER TABLE robots ADD COLUMN fit TEXT;
 ALTER TABLE robots ADD COLUMN fit_error TEXT;
+CREATE TABLE mesh_sources(source TEXT PRIMARY KEY, mesh TEXT NOT NULL REFERENCES meshes(hash));
 )sql",
 };
 
@@ -293,7 +295,18 @@ StoredRobot robotRow(const Statement& row) {
 
 }  // namespace
 
+std::optional<std::pair<std::string, std::size_t>> Store::meshOfSource(const std::string& source) {
+  const std::lock_guard lock(mutex_);
+  return selectOne(db_,
+                   "SELECT m.hash, m.triangles FROM mesh_sources s JOIN meshes m "
+                   "ON m.hash = s.mesh WHERE s.source = ?",
+                   source, [](const Statement& row) {
+                     return std::make_pair(row.text(0), static_cast<std::size_t>(row.integer(1)));
+                   });
+}
+
 void Store::createRobot(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                        const std::vector<std::pair<std::string, std::string>>& sources,
                         const StoredJob& job) {
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
@@ -303,6 +316,12 @@ void Store::createRobot(const StoredRobot& robot, const std::vector<NewMesh>& me
     if (exists.step()) throw StoreConflict("robot '" + robot.id + "' exists");
   }
   insertMeshes(meshes);
+  for (const auto& [source, mesh] : sources) {
+    Statement(db_, "INSERT OR IGNORE INTO mesh_sources(source, mesh) VALUES (?, ?)")
+        .bind(1, source)
+        .bind(2, mesh)
+        .run();
+  }
   Statement(db_,
             "INSERT INTO robots(id, dof, created, source, job, fit, fit_error) "
             "VALUES (?, ?, ?, ?, ?, NULL, NULL)")

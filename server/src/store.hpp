@@ -152,10 +152,14 @@ class Store {
 
   /// Records a built-in robot the server serves (id and dof), once.
   void putRobot(const std::string& id, int dof);
-  /// An uploaded robot (robot.source set), the meshes it brings (those stored are skipped) and
-  /// its fit's job, in one transaction. @throws StoreConflict when the id is taken.
+  /// An uploaded robot (robot.source set), the meshes it brings (those stored are skipped), what
+  /// mesh values they were imported from (`sources`: the SHA-256 of a value as sent -> its mesh)
+  /// and its fit's job, in one transaction. @throws StoreConflict when the id is taken.
   void createRobot(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                   const std::vector<std::pair<std::string, std::string>>& sources,
                    const StoredJob& job);
+  /// The stored mesh (hash, triangles) a mesh value of that SHA-256 was imported as, if any.
+  std::optional<std::pair<std::string, std::size_t>> meshOfSource(const std::string& source);
   /// A new fit job for an uploaded robot (its fit and error cleared), in one transaction.
   void refitRobot(const std::string& id, const StoredJob& job);
   /// The fit's report (or error) and its job's final state, in one transaction; a job that is

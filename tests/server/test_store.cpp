@@ -143,10 +143,12 @@ TEST(Store, UploadedRobotsTheirFitsAndTheirDeletion) {
       "",        nullptr, nullptr};
   {
     Store store(db.file());
-    store.createRobot(robot, {mesh},
+    store.createRobot(robot, {mesh}, {{"source-sha", mesh.hash}},
                       {"j_1", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr});
     EXPECT_TRUE(store.hasMesh(mesh.hash));
-    EXPECT_THROW(store.createRobot(robot, {},
+    EXPECT_EQ(store.meshOfSource("source-sha"), std::make_pair(mesh.hash, std::size_t{1}));
+    EXPECT_FALSE(store.meshOfSource("other"));
+    EXPECT_THROW(store.createRobot(robot, {}, {},
                                    {"j_2", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr}),
                  StoreConflict);
     EXPECT_FALSE(store.job("j_2"));  // nothing of the refused write
@@ -243,6 +245,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
         "DROP TABLE executions; ALTER TABLE plans DROP COLUMN optimized; "
         "ALTER TABLE robots DROP COLUMN source; ALTER TABLE robots DROP COLUMN job; "
         "ALTER TABLE robots DROP COLUMN fit; ALTER TABLE robots DROP COLUMN fit_error; "
+        "DROP TABLE mesh_sources; "
         "UPDATE meta SET value = '1' WHERE key = 'schema';";
     ASSERT_EQ(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr), SQLITE_OK)
         << sqlite3_errmsg(raw);
@@ -256,7 +259,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   // Schema 3's uploaded robots work.
   const StoredRobot robot{"cell", 2,       {{"urdf", "<robot/>"}, {"meshes", json::object()}},
                           "",     nullptr, nullptr};
-  store.createRobot(robot, {}, {"j_fit", JobKind::kRobot, "cell", JobState::kQueued, nullptr});
+  store.createRobot(robot, {}, {}, {"j_fit", JobKind::kRobot, "cell", JobState::kQueued, nullptr});
   store.finishRobotFit("cell", "j_fit", JobState::kSucceeded, {{"pairs", 1}}, nullptr);
   ASSERT_EQ(store.uploadedRobots().size(), 1u);
   EXPECT_EQ(store.robot("cell")->fit, json({{"pairs", 1}}));

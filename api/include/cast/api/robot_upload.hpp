@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -51,13 +52,20 @@ struct RobotUpload {
     std::string uri;
     geometry::TriangleMesh mesh;
   };
-  std::vector<Mesh> meshes;  ///< in URI order
+  std::vector<Mesh> meshes;  ///< in URI order, those decoded
 };
+
+/// A mesh value the caller has imported before (the server keeps what each one became), left
+/// undecoded: `known(uri, value)` says so.
+using KnownMesh = std::function<bool(const std::string& uri, const nlohmann::json& value)>;
 
 /// @throws ApiError kInvalidRequest at the field's JSON pointer (a missing or mistyped field, an
 ///   unknown key, an id that is not [A-Za-z0-9_-]{1,64}, a document over its size cap, too many
 ///   meshes, an empty URI), kInvalidMesh for mesh content (as the scenes), at /meshes/<URI>.
-RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLimits& limits);
+///   Meshes `known` admits are not decoded and are not in RobotUpload::meshes (nor in the
+///   triangle total: the caller adds theirs).
+RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLimits& limits,
+                                const KnownMesh& known = {});
 
 /// The "cast" JSON as a <cast> element for robot::UrdfOptions::cast_xml (values checked for type
 /// here, names by the loader). @throws ApiError kInvalidRequest at `path`/....
