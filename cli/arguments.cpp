@@ -132,6 +132,22 @@ Eigen::VectorXd parseJointValues(const std::string& text, int dof) {
   return q;
 }
 
+int nonNegativeInteger(const Arguments& arguments, const std::string& option, int fallback) {
+  const std::optional<std::string> text = arguments.value(option);
+  if (!text) return fallback;
+  std::size_t used = 0;
+  int value = 0;
+  try {
+    value = std::stoi(*text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text->size() || value < 0) {
+    throw UsageError("--" + option + ": expected a non-negative integer, got '" + *text + "'");
+  }
+  return value;
+}
+
 double parseRate(const std::string& text, const std::string& option) {
   char* end = nullptr;
   const double rate = std::strtod(text.c_str(), &end);

@@ -70,4 +70,8 @@ Eigen::VectorXd parseJointValues(const std::string& text, int dof);
 /// got 'fast'").
 double parseRate(const std::string& text, const std::string& option);
 
+/// The value of --`option` as a non-negative integer, or `fallback` when it is not given.
+/// @throws UsageError naming the option for anything else.
+int nonNegativeInteger(const Arguments& arguments, const std::string& option, int fallback);
+
 }  // namespace cast::cli

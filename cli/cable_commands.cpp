@@ -23,22 +23,6 @@
 namespace cast::cli {
 namespace {
 
-int nonNegativeInteger(const Arguments& arguments, const std::string& option, int fallback) {
-  const std::optional<std::string> text = arguments.value(option);
-  if (!text) return fallback;
-  std::size_t used = 0;
-  int value = 0;
-  try {
-    value = std::stoi(*text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text->size() || value < 0) {
-    throw UsageError("--" + option + ": expected a non-negative integer, got '" + *text + "'");
-  }
-  return value;
-}
-
 int cableOfGroup(const robot::RobotModel& model, const std::string& group) {
   std::string known;
   for (std::size_t c = 0; c < model.cables().size(); ++c) {
@@ -108,9 +92,8 @@ double nonNegativeNumber(const Arguments& arguments, const std::string& option, 
 }  // namespace
 
 int runCableEnvelope(std::span<const std::string> args) {
-  const Arguments arguments(
-      args, {"robot", "arm", "q6", "directions", "sectors", "overlap", "bins", "starts", "spheres",
-             "margin", "threads", "out"});
+  const Arguments arguments(args, {"robot", "arm", "q6", "directions", "sectors", "overlap", "bins",
+                                   "starts", "spheres", "margin", "threads", "out"});
   if (!arguments.positionals().empty()) {
     throw UsageError("cable envelope: unexpected argument '" + arguments.positionals().front() +
                      "'");
@@ -199,8 +182,9 @@ int runCableEnvelope(std::span<const std::string> args) {
   }
   // A volume that leaves a held-out shape outside is not conservative: refuse to call it done.
   if (f.heldout_uncovered > 0) {
-    std::cerr << "cast: cable envelope: " << f.heldout_uncovered
-              << " held-out particles lie outside their bin; raise --margin, --spheres or --directions\n";
+    std::cerr
+        << "cast: cable envelope: " << f.heldout_uncovered
+        << " held-out particles lie outside their bin; raise --margin, --spheres or --directions\n";
     return 1;
   }
   return 0;
@@ -371,18 +355,18 @@ int runCableTrain(std::span<const std::string> args) {
   std::vector<cable::CableModel> branches;
   for (std::size_t b = 0; b < sets.size(); ++b) {
     branches.push_back(cable::trainCableModel(
-      sets[b], cable::fileFingerprint(files[b]), *model, options,
-      [&](const cable::TrainingProgress& p) {
-        const auto now = std::chrono::steady_clock::now();
-        if (now - last < std::chrono::seconds(1)) return;
-        last = now;
-        std::fprintf(stderr,
-                     "\rcast: cable train %s: epoch %d, training RMSE %.2f cm, validation RMSE "
-                     "%.2f cm (best %.2f cm)   ",
-                     data.cable.c_str(), p.epoch, 100.0 * std::sqrt(p.train_loss),
-                     100.0 * std::sqrt(p.validation_loss),
-                     100.0 * std::sqrt(p.best_validation_loss));
-      }));
+        sets[b], cable::fileFingerprint(files[b]), *model, options,
+        [&](const cable::TrainingProgress& p) {
+          const auto now = std::chrono::steady_clock::now();
+          if (now - last < std::chrono::seconds(1)) return;
+          last = now;
+          std::fprintf(stderr,
+                       "\rcast: cable train %s: epoch %d, training RMSE %.2f cm, validation RMSE "
+                       "%.2f cm (best %.2f cm)   ",
+                       data.cable.c_str(), p.epoch, 100.0 * std::sqrt(p.train_loss),
+                       100.0 * std::sqrt(p.validation_loss),
+                       100.0 * std::sqrt(p.best_validation_loss));
+        }));
     std::fprintf(stderr, "\n");
   }
   cable::CableModel trained = [&]() {

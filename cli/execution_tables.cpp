@@ -23,8 +23,8 @@ double number(const Arguments& arguments, const std::string& option, double fall
   if (!text) return fallback;
   char* end = nullptr;
   const double value = std::strtod(text->c_str(), &end);
-  const bool inside = std::isfinite(value) && value >= low &&
-                      (high_open ? value < high : value <= high);
+  const bool inside =
+      std::isfinite(value) && value >= low && (high_open ? value < high : value <= high);
   if (end == text->c_str() || *end != '\0' || !inside) {
     throw UsageError("--" + option + ": expected a number from " + fixed(low, 2) + " to " +
                      (high_open ? "below " : "") + fixed(high, 2) + ", got '" + *text + "'");
@@ -49,8 +49,8 @@ planning::CellOptions cellArguments(const Arguments& arguments) {
       throw UsageError("--seed: expected a non-negative integer, got '" + *seed + "'");
     }
   }
-  cell.following_error_s = number(arguments, "following-error", cell.following_error_s, 0.0,
-                                  cell.gantry_lag_s);
+  cell.following_error_s =
+      number(arguments, "following-error", cell.following_error_s, 0.0, cell.gantry_lag_s);
   cell.bumps_per_s = number(arguments, "bumps", cell.bumps_per_s, 0.0, 100.0);
   cell.bump_m = number(arguments, "bump", cell.bump_m, 0.0, 0.2);
   cell.drop_fraction = number(arguments, "drop", cell.drop_fraction, 0.0, 1.0, true);
@@ -90,10 +90,9 @@ void printExecutionTables(std::ostream& out, double rate_hz, const std::string& 
     out << fixed(1000.0 * e.deviation_mean, 2) << " | " << fixed(1000.0 * e.deviation_max, 2)
         << " | " << fixed(1000.0 * e.start_gap_median, 2) << " | "
         << fixed(1000.0 * e.start_gap_max, 2) << " | " << fixed(1000.0 * e.velocity_jump_max, 1)
-        << " | " << e.replanned << " | " << e.refused
-        << " | " << e.flagged << " | " << e.dropped << " | " << e.bumps << " | "
-        << fixed(e.executed_obstacle_m, 3) << " | " << fixed(e.planned_s, 1) << " | "
-        << fixed(e.executed_s, 1) << " |\n";
+        << " | " << e.replanned << " | " << e.refused << " | " << e.flagged << " | " << e.dropped
+        << " | " << e.bumps << " | " << fixed(e.executed_obstacle_m, 3) << " | "
+        << fixed(e.planned_s, 1) << " | " << fixed(e.executed_s, 1) << " |\n";
   }
   for (const ExecutedManeuver& m : maneuvers) {
     if (m.summary.refused > 0) {

@@ -25,6 +25,7 @@
 #include <iostream>
 #include <map>
 #include <sstream>
+#include <thread>
 
 namespace cast::cli {
 namespace {
@@ -270,7 +271,7 @@ int runPlan(std::span<const std::string> args) {
 }
 
 int runAssemble(std::span<const std::string> args) {
-  std::vector<std::string> allowed = {"format", "out", "plots", "execute"};
+  std::vector<std::string> allowed = {"format", "out", "plots", "execute", "workers"};
   allowed.insert(allowed.end(), cellOptionNames().begin(), cellOptionNames().end());
   const Arguments arguments(args, allowed);
   if (arguments.positionals().size() != 1) {
@@ -297,6 +298,12 @@ int runAssemble(std::span<const std::string> args) {
     execute_hz = parseRate(*rate, "--execute");
   }
   const planning::CellOptions cell = cellArguments(arguments);
+  // The maneuvers are planned in parallel once their chain is known: one per core by default.
+  const int workers = nonNegativeInteger(
+      arguments, "workers", std::max(1, static_cast<int>(std::thread::hardware_concurrency())));
+  if (workers < 1 || workers > 256) {
+    throw UsageError("--workers: expected 1..256, got " + std::to_string(workers));
+  }
   std::vector<ExecutedManeuver> executed;
   auto workspace = buildWorkspace(model, std::move(scene), file);
   checkCableOption(task.options.require_cable, workspace->cables(), *model, file);
@@ -324,11 +331,12 @@ int runAssemble(std::span<const std::string> args) {
         if (execute_hz == 0.0) return;
         planning::CellOptions maneuver_cell = cell;
         maneuver_cell.seed += index + 1;  // each maneuver its own bumps and noise
-        executed.push_back({index + 1, task.steps[m.step].name, m.name,
-                            planning::simulateExecution(motion, m.plan, task.options, execute_hz,
-                                                        maneuver_cell),
-                            std::nullopt});
-      });
+        executed.push_back(
+            {index + 1, task.steps[m.step].name, m.name,
+             planning::simulateExecution(motion, m.plan, task.options, execute_hz, maneuver_cell),
+             std::nullopt});
+      },
+      workers);
   if (const std::optional<std::string> out = arguments.value("out")) {
     writeTrajectories(*out, *model, task, result);
   }

@@ -641,11 +641,14 @@ void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run)
         scenes_.build(std::move(*run.scene), SceneService::WhenBusy::kWait);
     const std::shared_ptr<planning::AssemblyTask>& task = run.task;
     task->options.termination |= Termination::onCancel(*job->cancelFlag());
+    // Its maneuvers are planned on as many threads as the server has workers.
     const planning::AssemblyResult result = planning::runAssembly(
-        *workspace, *task, [&job](std::size_t done, std::size_t total, const std::string& text) {
+        *workspace, *task,
+        [&job](std::size_t done, std::size_t total, const std::string& text) {
           job->setProgress(
               text, total == 0 ? 1.0 : static_cast<double>(done) / static_cast<double>(total));
-        });
+        },
+        {}, limits_.workers);
     json out = api::assemblyResultJson(*run.model, *task, result);
     out["field_build_ms"] = workspace->fieldBuildMs();
     plans = maneuverPlans(run, result, out.at("maneuvers"));

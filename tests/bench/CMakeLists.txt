@@ -30,16 +30,21 @@ target_link_libraries(bench_pipeline PRIVATE cast::api cast::planning benchmark:
   cast_warnings)
 target_compile_definitions(bench_pipeline PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# Request latencies of the real cast-server on loopback (health, scene creation, plans).
+# Suites that drive the real cast-server binary over loopback with cpp-httplib's client; the
+# server process (and raw connections) are tests/support's, shared with tests/server.
 pkg_check_modules(CPP_HTTPLIB_BENCH REQUIRED IMPORTED_TARGET cpp-httplib)
-add_executable(bench_server bench_server.cpp)
-target_link_libraries(bench_server PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmark::benchmark
-  nlohmann_json::nlohmann_json Threads::Threads cast_warnings)
-target_compile_definitions(bench_server PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CAST_SERVER="$<TARGET_FILE:cast-server>")
-add_dependencies(bench_server cast-server)
-# The server process and raw connections are tests/support's, shared with tests/server.
-target_include_directories(bench_server PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+function(cast_server_bench name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmark::benchmark
+    nlohmann_json::nlohmann_json Threads::Threads cast_warnings)
+  target_compile_definitions(${name} PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CAST_SERVER="$<TARGET_FILE:cast-server>")
+  add_dependencies(${name} cast-server)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+endfunction()
+
+# Request latencies of the real cast-server on loopback (health, scene creation, plans).
+cast_server_bench(bench_server)
 
 # The pipeline and the OMPL baseline on generated problems (six scene families, 108 problems;
 # tests/support/motion_problems.hpp), each certified plan re-checked independently.
@@ -65,10 +70,8 @@ target_compile_definitions(bench_certification PRIVATE CAST_SOURCE_DIR="${PROJEC
 
 # Cells uploaded to the real cast-server and planned for (bar_lab, the robot library's cells,
 # the four-robot cell): upload-to-ready cold and cached, spheres, pairs, plan times.
-add_executable(bench_cells bench_cells.cpp)
-target_link_libraries(bench_cells PRIVATE PkgConfig::CPP_HTTPLIB_BENCH benchmark::benchmark
-  nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen cast_warnings)
-target_compile_definitions(bench_cells PRIVATE CAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CAST_SERVER="$<TARGET_FILE:cast-server>")
-add_dependencies(bench_cells cast-server)
-target_include_directories(bench_cells PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+cast_server_bench(bench_cells)
+
+# An assembly planned by the real cast-server with 1 and 2 workers (its maneuvers in parallel):
+# time, maneuvers per second, speed-up, and whether the trajectories are identical.
+cast_server_bench(bench_scale)

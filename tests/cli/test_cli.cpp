@@ -351,8 +351,9 @@ TEST(CastCli, AssembleTheFirstStepOfTheExample) {
   const std::size_t maneuvers = assembly["steps"][0]["maneuvers"].size();
   const auto out_dir = std::filesystem::temp_directory_path() /
                        ("cast_cli_trajectories_" + std::to_string(::getpid()));
-  const CliResult run = cast("assemble " + writeTemp("cast_cli_step1", assembly) +
-                             " --format table --out " + out_dir.string());
+  const std::string file = writeTemp("cast_cli_step1", assembly);
+  const CliResult run =
+      cast("assemble " + file + " --format table --workers 2 --out " + out_dir.string());
   ASSERT_EQ(run.status, 0) << run.err;
   EXPECT_NE(run.out.find("Result: succeeded"), std::string::npos) << run.out;
   EXPECT_NE(run.out.find("| left column | 5 |"), std::string::npos) << run.out;  // 5 planned
@@ -371,7 +372,22 @@ TEST(CastCli, AssembleTheFirstStepOfTheExample) {
     }
   }
   EXPECT_EQ(files, maneuvers);
+  // Planned on one worker, every trajectory is the same, to the last bit (its planning time
+  // aside).
+  const auto one_dir = out_dir.string() + "_one";
+  const CliResult one = cast("assemble " + file + " --workers 1 --out " + one_dir);
+  ASSERT_EQ(one.status, 0) << one.err;
+  for (const auto& entry : std::filesystem::directory_iterator(out_dir)) {
+    nlohmann::json a = readJson(entry.path().string());
+    nlohmann::json b =
+        readJson((std::filesystem::path(one_dir) / entry.path().filename()).string());
+    a.at("data").erase("planning_time");
+    b.at("data").erase("planning_time");
+    EXPECT_FALSE(a.at("data").at("points").empty());
+    EXPECT_EQ(a, b) << entry.path().filename();
+  }
   std::filesystem::remove_all(out_dir);
+  std::filesystem::remove_all(one_dir);
 }
 
 TEST(CastCli, AssembleExecutesOnTheSimulatedCell) {
@@ -392,6 +408,9 @@ TEST(CastCli, AssembleExecutesOnTheSimulatedCell) {
   EXPECT_NE(run.out.find("| left column | 1 | ", table), std::string::npos) << run.out;
   expectUsageError(cast("assemble " + file + " --execute 0"), "--execute");
   expectUsageError(cast("assemble " + file + " --execute fast"), "--execute");
+  expectUsageError(cast("assemble " + file + " --workers 0"), "--workers: expected 1..256");
+  expectUsageError(cast("assemble " + file + " --workers two"),
+                   "--workers: expected a non-negative integer, got 'two'");
 }
 
 TEST(CastCli, AssembleReportsJsonAndFailures) {

@@ -100,6 +100,79 @@ TEST(Assembly, PicksCarriesAndPlaces) {
   EXPECT_GE(result.steps[0].place_update_ms, 0.0);
 }
 
+// Once the chain of configurations is resolved (IK of every goal, the scripted deltas, the picks
+// and places, in order), every maneuver is planned on its own: the same result, bit for bit,
+// whatever the number of workers; progress counts the maneuvers planned.
+TEST(Assembly, TheResultIsTheSameWhateverTheNumberOfWorkers) {
+  BarMove move = moveTheBar();
+  AssemblyStep back;  // then to a tool frame: its IK is solved in the chain
+  back.name = "back";
+  const auto& model = *testing::barLab();
+  robot::KinematicsWorkspace ws(model);
+  Eigen::VectorXd over = move.task.start;
+  over[1] -= 0.4;
+  over[2] += 0.3;
+  Maneuver to_frame;
+  to_frame.name = "to a frame";
+  to_frame.goal["robot1"] =
+      GroupGoal::toFrame(toolPose(model, ws, *model.findToolOfGroup("robot1"), over));
+  back.maneuvers.push_back(scripted("off the bar", 2, 0.2, {"bar"}));
+  back.maneuvers.push_back(to_frame);
+  back.maneuvers.push_back(scripted("up", 2, 0.1));
+  move.task.steps.push_back(back);
+
+  auto run = [&](int workers, std::vector<std::size_t>* counts) {
+    Workspace workspace = testing::barLabWorkspace(move.objects);
+    return runAssembly(
+        workspace, move.task,
+        [&](std::size_t done, std::size_t, const std::string& text) {
+          if (counts != nullptr && text != "done") counts->push_back(done);
+        },
+        {}, workers);
+  };
+  std::vector<std::size_t> counts;
+  const AssemblyResult one = run(1, nullptr);
+  const AssemblyResult three = run(3, &counts);
+  ASSERT_TRUE(one.succeeded) << one.failure;
+  ASSERT_TRUE(three.succeeded) << three.failure;
+  ASSERT_EQ(one.maneuvers.size(), 6u);
+  ASSERT_EQ(three.maneuvers.size(), one.maneuvers.size());
+  EXPECT_EQ(counts, (std::vector<std::size_t>{1, 2, 3, 4, 5, 6}));
+  for (std::size_t m = 0; m < one.maneuvers.size(); ++m) {
+    const auto& a = one.maneuvers[m].plan.trajectory.samples;
+    const auto& b = three.maneuvers[m].plan.trajectory.samples;
+    ASSERT_EQ(a.size(), b.size()) << m;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      EXPECT_EQ(a[k].t, b[k].t);
+      EXPECT_EQ(a[k].q, b[k].q) << "maneuver " << m << ", sample " << k;
+      EXPECT_EQ(a[k].qd, b[k].qd);
+    }
+    if (m > 0) {  // each starts where the one before ended
+      EXPECT_LT((a.front().q - one.maneuvers[m - 1].plan.trajectory.samples.back().q).norm(), 1e-9);
+    }
+  }
+  EXPECT_EQ(one.final_configuration, three.final_configuration);
+  ASSERT_EQ(three.steps.size(), 2u);
+  EXPECT_EQ(three.steps[1].planned, 1);
+
+  // A failure is the same failure, and nothing after it is reported: back down into the bar.
+  Maneuver into_the_bar;
+  into_the_bar.name = "into the bar";
+  Eigen::VectorXd low = one.maneuvers[2].plan.trajectory.samples.back().q.head(9);
+  low[2] -= 0.1;
+  into_the_bar.goal["robot1"] = GroupGoal::toConfiguration(low);
+  move.task.steps[1].maneuvers[1] = into_the_bar;
+  const AssemblyResult failed_one = run(1, nullptr);
+  const AssemblyResult failed_two = run(2, nullptr);
+  EXPECT_FALSE(failed_two.succeeded);
+  EXPECT_EQ(failed_two.failure, failed_one.failure);
+  EXPECT_NE(failed_two.failure.find("maneuver 'into the bar': GOAL_IN_COLLISION"),
+            std::string::npos)
+      << failed_two.failure;
+  EXPECT_EQ(failed_two.maneuvers.size(), 5u);  // the two steps' maneuvers up to it
+  EXPECT_EQ(failed_two.steps.size(), 2u);
+}
+
 // What a maneuver's scene is made of, to compare a replayed one with the one planned in.
 struct SceneFacts {
   std::size_t spheres = 0;

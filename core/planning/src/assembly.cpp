@@ -1,10 +1,16 @@
 #include "cast/planning/assembly.hpp"
 
+#include "pipeline_internal.hpp"
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <functional>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
+#include <thread>
 
 namespace cast::planning {
 namespace {
@@ -131,52 +137,122 @@ void checkStart(const robot::RobotModel& model, const AssemblyTask& task) {
 }  // namespace
 
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
-                           const AssemblyProgress& progress, const AssemblyObserver& observer) {
+                           const AssemblyProgress& progress, const AssemblyObserver& observer,
+                           int workers) {
   const robot::RobotModel& model = workspace.robot();
   checkStart(model, task);
   std::size_t total = 0;
   for (const AssemblyStep& step : task.steps) total += step.maneuvers.size();
+
+  // 1. The chain, in order: every maneuver's scene and start, each start the end of the one
+  // before (a planned maneuver ends at its goal, IK solved here as planMotion solves it; a
+  // scripted one at its start moved by its delta). It stops where no end can be known (no IK
+  // solution, a move out of the limits): that maneuver fails when planned below.
+  struct Link {
+    std::size_t step = 0;
+    const Maneuver* maneuver = nullptr;
+    std::map<std::string, GroupGoal> goal;
+    MotionScene scene;
+    Eigen::VectorXd start;
+  };
+  std::vector<Link> chain;
+  std::vector<double> place_ms(task.steps.size(), 0.0);
+  const auto chained = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
+                           const MotionScene& scene, const std::vector<CarriedObject>&,
+                           const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
+    Link link{s, &maneuver, maneuver.goal, scene, q};
+    for (auto& [group, target] : link.goal) {
+      if (target.tcp_frame) target.joint_bounds = roomFor(model, task, s, m, group);
+    }
+    Eigen::VectorXd end = q;
+    bool known = true;
+    if (maneuver.scripted) {
+      end[maneuver.scripted->joint] += maneuver.scripted->delta;
+      known = model.withinLimits(end);
+    } else if (model.withinLimits(q)) {
+      const internal::GoalStage ik = internal::solveGoal(scene, q, link.goal, task.options.ik);
+      known = ik.status.ok();
+      end = ik.goal;
+    } else {
+      known = false;
+    }
+    chain.push_back(std::move(link));
+    if (!known) return std::nullopt;
+    return end;
+  };
+  walkAssembly(workspace, task, chained, [&](std::size_t s, double ms) { place_ms[s] = ms; });
+
+  // 2. Every maneuver of the chain planned on its own, on `workers` threads: each depends only
+  // on its scene, start and goal, so the results are the same whatever their number. Maneuvers
+  // after one that failed are not started.
+  std::vector<PlanResult> plans(chain.size());
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::size_t> first_failure{chain.size()};
+  std::mutex progress_mutex;
+  std::size_t done = 0;
+  std::exception_ptr error;
+  const auto work = [&] {
+    for (std::size_t i = next++; i < chain.size(); i = next++) {
+      if (i > first_failure.load()) continue;
+      const Link& link = chain[i];
+      try {
+        plans[i] = link.maneuver->scripted
+                       ? scriptedMotion(link.scene, link.start, link.maneuver->scripted->joint,
+                                        link.maneuver->scripted->delta, task.options)
+                       : planMotion(link.scene, link.start, link.goal, task.options);
+      } catch (...) {
+        const std::lock_guard lock(progress_mutex);
+        if (!error) error = std::current_exception();
+        first_failure = std::min(first_failure.load(), i);
+        continue;
+      }
+      if (plans[i].status != PlanStatus::kSucceeded) {
+        std::size_t seen = first_failure.load();
+        while (i < seen && !first_failure.compare_exchange_weak(seen, i)) {
+        }
+      }
+      if (progress) {
+        const std::lock_guard lock(progress_mutex);
+        progress(++done, total, task.steps[link.step].name + ": " + link.maneuver->name);
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 1; t < std::max(workers, 1); ++t) threads.emplace_back(work);
+  work();
+  for (std::thread& thread : threads) thread.join();
+  if (error) std::rethrow_exception(error);
+
+  // 3. The results in order, up to the first failure, as one maneuver after the other gives them.
   AssemblyResult result;
   result.final_configuration = task.start;
-  std::size_t done = 0;
-  const auto visit = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
-                         const MotionScene& scene, const std::vector<CarriedObject>&,
-                         const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
-    const AssemblyStep& step = task.steps[s];
-    if (progress) progress(done, total, step.name + ": " + maneuver.name);
-    ++done;
-    ManeuverResult out{s, maneuver.name, maneuver.scripted.has_value(), {}};
-    if (maneuver.scripted) {
-      out.plan = scriptedMotion(scene, q, maneuver.scripted->joint, maneuver.scripted->delta,
-                                task.options);
-    } else {
-      std::map<std::string, GroupGoal> goal = maneuver.goal;
-      for (auto& [group, target] : goal) {
-        if (target.tcp_frame) target.joint_bounds = roomFor(model, task, s, m, group);
-      }
-      out.plan = planMotion(scene, q, goal, task.options);
+  const auto summarizeSteps = [&](std::size_t steps) {
+    for (std::size_t s = 0; s < steps; ++s) {
+      StepSummary summary = summarize(task.steps[s].name, result.maneuvers, s);
+      summary.place_update_ms = place_ms[s];
+      result.steps.push_back(summary);
     }
+  };
+  for (std::size_t i = 0; i < chain.size(); ++i) {
+    const Link& link = chain[i];
+    ManeuverResult out{link.step, link.maneuver->name, link.maneuver->scripted.has_value(),
+                       std::move(plans[i])};
     const bool ok = out.plan.status == PlanStatus::kSucceeded;
-    if (observer) observer(out, scene, q);
+    if (observer) observer(out, link.scene, link.start);
     result.maneuvers.push_back(std::move(out));
     if (!ok) {
       const PlanResult& failed = result.maneuvers.back().plan;
-      result.failure = "step '" + step.name + "', maneuver '" + maneuver.name +
-                       "': " + planStatusName(failed.status) + ": " + failed.message;
-      result.steps.push_back(summarize(step.name, result.maneuvers, s));
+      result.failure = "step '" + task.steps[link.step].name + "', maneuver '" +
+                       link.maneuver->name + "': " + planStatusName(failed.status) + ": " +
+                       failed.message;
+      summarizeSteps(link.step);  // the steps before it, placed
+      result.steps.push_back(summarize(task.steps[link.step].name, result.maneuvers, link.step));
       if (progress) progress(done, total, "failed: " + result.failure);
-      return std::nullopt;
+      return result;
     }
     result.final_configuration = result.maneuvers.back().plan.trajectory.samples.back().q;
-    return result.final_configuration;
-  };
-  const auto placed = [&](std::size_t s, double place_ms) {
-    StepSummary summary = summarize(task.steps[s].name, result.maneuvers, s);
-    summary.place_update_ms = place_ms;
-    result.steps.push_back(summary);
-  };
-  walkAssembly(workspace, task, visit, placed);
-  if (!result.failure.empty()) return result;
+  }
+  summarizeSteps(task.steps.size());
   result.succeeded = true;
   if (progress) progress(done, total, "done");
   return result;

@@ -4,7 +4,9 @@
 // current relative pose (before the maneuver moves); planned maneuvers go through planMotion,
 // scripted ones (short single-joint moves) through scriptedMotion; after a step, `place` releases
 // its objects where they are into the static scene for every later step. The run stops at the
-// first maneuver that fails. Summaries give the seed paper's tables per step (per member).
+// first maneuver that fails. Once the chain of configurations is known the maneuvers are
+// independent, and are planned in parallel. Summaries give the seed paper's tables per step (per
+// member).
 
 #include "cast/planning/pipeline.hpp"
 #include "cast/planning/workspace.hpp"
@@ -80,20 +82,26 @@ struct AssemblyResult {
   Eigen::VectorXd final_configuration;
 };
 
-/// `progress(done, total, text)` is called before every maneuver and at the end.
+/// `progress(done, total, text)` is called as each maneuver has been planned (`done` of
+/// `total`, from any of the planning threads, one call at a time) and at the end.
 using AssemblyProgress = std::function<void(std::size_t, std::size_t, const std::string&)>;
 
-/// `observer(result, scene, start)` is called after every maneuver with the scene it was planned
-/// in and the configuration it started from (benchmarks replay maneuvers with other planners).
+/// `observer(result, scene, start)` is called for every maneuver, in order, once all are planned,
+/// with the scene it was planned in and the configuration it started from (benchmarks replay
+/// maneuvers with other planners).
 using AssemblyObserver =
     std::function<void(const ManeuverResult&, const MotionScene&, const Eigen::VectorXd&)>;
 
-/// Runs the task in `workspace` (which the picks and places change).
+/// Runs the task in `workspace` (which the picks and places change). The chain of start and goal
+/// configurations is resolved first, in order (IK of every goal, the scripted deltas, the picks
+/// and places); then every maneuver is planned on its own, on `workers` threads: the result is the
+/// same, bit for bit, whatever their number, and a failed maneuver fails the run with the same
+/// error as one maneuver after the other.
 /// @throws std::invalid_argument for a task that does not fit the robot (sizes, unknown groups,
 ///   links or objects, placing an object that is not carried).
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
                            const AssemblyProgress& progress = {},
-                           const AssemblyObserver& observer = {});
+                           const AssemblyObserver& observer = {}, int workers = 1);
 
 /// The scene of one maneuver and the objects carried in it.
 struct ReplayedManeuver {
