@@ -4,7 +4,8 @@
 // budgets) and its model loaded on the HTTP thread, so that a broken file is a 400 before
 // anything is stored; then the robot, its meshes (content-addressed, shared with the scenes')
 // and its fit's job are stored in one transaction and the spheres are fitted on a worker (a
-// job of kind "robot", with progress). An uploaded cell's meshes are written to `files_dir` as
+// job of kind "robot", with progress). A mesh value sent before is not imported again (the
+// store's mesh_sources). An uploaded cell's meshes are written to `files_dir` as
 // OBJ files named by the hash of the stored mesh, and its model is loaded from them like any
 // cell's (RobotSource::options.mesh_files); after a restart they are written again from the
 // store when missing, and a fit that did not end is queued again (it is deterministic, and
@@ -56,8 +57,9 @@ class RobotService {
   /// What the fit job runs: the catalog's load with progress; MeshError and CableFileError as
   /// ApiErrors.
   nlohmann::json fit(const std::string& id, Job& job);
-  /// The source of an uploaded cell whose meshes are stored as `hashes` ({URI: hash}): their
-  /// OBJ files in files_dir (written from the store unless there).
+  /// The catalog's source of an uploaded cell from its stored `source` ({"urdf", "srdf", "cast",
+  /// "meshes": {URI: hash}}): each mesh's OBJ file in files_dir, written from the store unless
+  /// it is there.
   RobotSource uploadedSource(const nlohmann::json& source);
   std::filesystem::path meshFile(const std::string& hash) const;
 
