@@ -202,6 +202,33 @@ TEST_F(RobotUploads, EveryBrokenPartIsRefusedNamingItsFieldAndNothingIsStored) {
   expectHealthy(*server_);
 }
 
+// A fit that fails (a link far too large for its spheres' grid) fails its job with the reason,
+// naming the link; the robot is "failed" with that error and the server keeps serving.
+TEST_F(RobotUploads, AFailedFitNamesTheLinkAndLeavesTheRobotFailed) {
+  auto client = server_->client();
+  json body = uploadBody("too_large");
+  json mesh = cubeMesh();
+  for (auto& [key, v] : mesh.at("vertex").items()) {
+    v["x"] = v["x"].get<double>() * 9000.0;  // a 900 m slab
+    v["y"] = v["y"].get<double>() * 9000.0;
+  }
+  body["meshes"]["meshes/upper.obj"] = mesh;
+  const auto res = post(client, "/v1/robots", body);
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const json job = finishedJob(client, json::parse(res->body).at("job"));
+  EXPECT_EQ(job.at("state"), "failed");
+  EXPECT_EQ(job.at("error").at("name"), "INVALID_MESH");
+  const std::string message = job.at("error").at("message");
+  EXPECT_NE(message.find("mesh 'upper'"), std::string::npos) << message;
+  EXPECT_NE(message.find("cannot be fitted with spheres"), std::string::npos) << message;
+  const json robot = getJson(client, "/v1/robots/too_large");
+  EXPECT_EQ(robot.at("state"), "failed");
+  EXPECT_EQ(robot.at("error"), job.at("error"));
+  EXPECT_FALSE(robot.contains("fit"));
+  expectHealthy(*server_);
+}
+
 TEST_F(RobotUploads, DeletingIsRefusedWhileAStoredSceneUsesTheRobotOrForABuiltInCell) {
   auto client = server_->client();
   uploaded(client, "short_lived");

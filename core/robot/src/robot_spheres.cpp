@@ -1,5 +1,6 @@
 #include "cast/robot/robot_spheres.hpp"
 
+#include "cast/geometry/distance_field.hpp"
 #include "cast/geometry/mesh_import.hpp"
 
 #include <algorithm>
@@ -73,6 +74,7 @@ namespace {
 
 struct LinkFit {
   int link = -1;
+  std::string name;
   int budget = 0;
   bool budgeted = false;  // the URDF's <cast> block gave the budget
   geometry::TriangleMesh mesh;
@@ -97,7 +99,18 @@ void fitLinks(std::vector<LinkFit*>& fits, const SphereOptions& options) {
         fit_options.target_protrusion_m = options.target_protrusion_m;
         fit_options.dense_spacing_m = options.dense_spacing_m;
         fit.protrusion.clear();
-        fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
+        try {
+          fit.model = geometry::fitSpheres(fit.mesh, fit_options, &fit.protrusion);
+        } catch (const geometry::FieldError& e) {
+          // The fit samples the link's inside on a grid: a link too large for it is its mesh's
+          // fault, said with the link's name.
+          Eigen::AlignedBox3d bounds(fit.mesh.vertices.front());
+          for (const Eigen::Vector3d& v : fit.mesh.vertices) bounds.extend(v);
+          throw geometry::MeshError(
+              geometry::MeshError::Kind::kTooLarge, fit.name,
+              "the link's collision geometry, " + std::to_string(bounds.diagonal().norm()) +
+                  " m across, cannot be fitted with spheres (" + e.what() + ")");
+        }
         if (options.progress) {
           const std::lock_guard lock(failure_mutex);
           options.progress(++fitted, static_cast<int>(fits.size()));
@@ -150,6 +163,7 @@ RobotSpheres fitRobotSpheres(const RobotModel& model, const SphereOptions& optio
     if (l.collision_meshes.empty() || model.supportingJoints(link).empty()) continue;
     LinkFit fit;
     fit.link = link;
+    fit.name = model.links()[link].name;
     fit.budgeted = l.sphere_budget > 0;
     fit.budget = fit.budgeted ? l.sphere_budget : options.max_link_spheres;
     fit.mesh = linkCollisionMesh(model, link);
