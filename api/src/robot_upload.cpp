@@ -199,6 +199,15 @@ std::string document(const nlohmann::json& body, const char* key, std::size_t ma
 
 }  // namespace
 
+bool isMeshReference(const nlohmann::json& value) {
+  if (!value.is_object() || value.size() != 1 || !value.contains("sha256") ||
+      !value.at("sha256").is_string()) {
+    return false;
+  }
+  const std::string& hex = value.at("sha256").get_ref<const std::string&>();
+  return hex.size() == 64 && hex.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
 std::string castBlockXml(const nlohmann::json& cast, const std::string& path) {
   object(cast, path,
          "an object with \"groups\", \"tools\", \"accelerations\", \"spheres\" or "
@@ -252,6 +261,10 @@ RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLim
     const std::string mesh_path = jsonPointerChild("/meshes", uri);
     if (uri.empty()) throw invalid(mesh_path, "a mesh URI must not be empty");
     if (known && known(uri, value)) continue;
+    if (isMeshReference(value)) {
+      throw invalid(mesh_path, "no mesh of SHA-256 " + value.at("sha256").get<std::string>() +
+                                   " is stored here: send the mesh itself");
+    }
     import.isolation.termination =
         limits.isolation.termination || Termination::after(limits.import_time_limit_s);
     geometry::ImportedMesh imported = meshFromJson(value, mesh_path, uri, import);

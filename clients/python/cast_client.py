@@ -303,6 +303,14 @@ def _resolve_mesh_uri(uri, urdf_dir, package_dirs):
     return candidate if os.path.isfile(candidate) else None
 
 
+def mesh_digest(value):
+    """The SHA-256 the server knows a mesh value by: of its JSON with sorted keys and no spaces
+    (as the server writes it back)."""
+    import hashlib
+    text = json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 def robot_upload(urdf_path, srdf_path=None, package_dirs=None, robot_id=None, cast=None):
     """The body of POST /v1/robots for a cell's files.
 
@@ -930,11 +938,34 @@ class CastClient(object):
                 with open(os.fspath(srdf_path), "r", encoding="utf-8") as f:
                     srdf = f.read()
             body = robot_upload_from_model(urdf, srdf, robot_id, cast)
+        self._send_known_meshes_by_digest(body)
         answer = self._post("/v1/robots", body)
         if not wait:
             return answer
         self.wait(answer["job"], on_progress=on_progress, timeout=timeout)
         return self.robot(answer["robot"]["id"])
+
+    def known_meshes(self, digests):
+        """POST /v1/meshes/known -> the digests (of mesh_digest()) of mesh values this server
+        was sent before: an upload may send those as {"sha256": digest} instead."""
+        return self._post("/v1/meshes/known", {"sha256": list(digests)})["known"]
+
+    def _send_known_meshes_by_digest(self, body):
+        """Replaces the meshes of an upload body the server has by their digests (a server
+        without /v1/meshes/known gets them all)."""
+        digests = dict((uri, mesh_digest(value)) for uri, value in body["meshes"].items())
+        known = set()
+        for start in range(0, len(digests), 1000):
+            chunk = list(digests.values())[start:start + 1000]
+            try:
+                known.update(self.known_meshes(chunk))
+            except CastError as e:
+                if e.status == 404:
+                    return
+                raise
+        for uri, digest in digests.items():
+            if digest in known:
+                body["meshes"][uri] = {"sha256": digest}
 
     def delete_robot(self, robot_id):
         """DELETE /v1/robots/{id}: an uploaded robot no stored scene uses (409 otherwise)."""

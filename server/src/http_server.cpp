@@ -419,6 +419,9 @@ struct HttpServer::Impl {
     http.Post("/v1/robots", route("/v1/robots", [this](const Request& req) {
                 return robots.create(bodyJson(req));
               }));
+    http.Post("/v1/meshes/known", route("/v1/meshes/known", [this](const Request& req) {
+                return robots.knownMeshes(bodyJson(req));
+              }));
     http.Get(R"(/v1/robots/([^/]+))", route("/v1/robots/{id}", [this](const Request& req) {
                return robots.get(req.matches[1].str());
              }));

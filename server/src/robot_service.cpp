@@ -2,6 +2,7 @@
 
 #include "blobs.hpp"
 #include "cast/api/api_error.hpp"
+#include "cast/api/json_parse.hpp"
 #include "cast/api/robot_json.hpp"
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/common/content_hash.hpp"
@@ -18,6 +19,7 @@ namespace cast::server {
 
 using api::ApiError;
 using api::ErrorCode;
+using api::rejectUnknownFields;
 using nlohmann::json;
 
 namespace {
@@ -178,7 +180,8 @@ Reply RobotService::create(const json& body) {
   std::size_t known_triangles = 0;
   std::map<std::string, std::string> source_keys;  // URI -> SHA-256 of its value as sent
   const api::KnownMesh known = [&](const std::string& uri, const json& value) {
-    const std::string key = common::sha256Hex(value.dump());
+    const std::string key = api::isMeshReference(value) ? value.at("sha256").get<std::string>()
+                                                        : common::sha256Hex(value.dump());
     const auto stored = store_.meshOfSource(key);
     if (!stored || stored->second > limits_.per_mesh.max_triangles) {
       source_keys[uri] = key;
@@ -273,6 +276,29 @@ Reply RobotService::create(const json& body) {
                          {"state", kFitting},
                          {"warnings", warnings}};
   return reply;
+}
+
+Reply RobotService::knownMeshes(const json& body) {
+  constexpr std::size_t kMax = 1000;
+  if (!body.is_object() || !body.contains("sha256") || !body.at("sha256").is_array()) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/sha256", "expected a list of SHA-256 digests");
+  }
+  rejectUnknownFields(body, "", {"sha256"});
+  const json& digests = body.at("sha256");
+  if (digests.size() > kMax) {
+    throw ApiError(ErrorCode::kInvalidRequest, "/sha256",
+                   "at most " + std::to_string(kMax) + " digests a request");
+  }
+  json known = json::array();
+  for (std::size_t i = 0; i < digests.size(); ++i) {
+    if (!api::isMeshReference({{"sha256", digests[i]}})) {
+      throw ApiError(ErrorCode::kInvalidRequest, "/sha256/" + std::to_string(i),
+                     "expected 64 lowercase hex digits");
+    }
+    const std::string digest = digests[i].get<std::string>();
+    if (store_.meshOfSource(digest)) known.push_back(digest);
+  }
+  return {200, {{"known", std::move(known)}}};
 }
 
 Reply RobotService::remove(const std::string& id) {

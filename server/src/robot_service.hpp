@@ -46,6 +46,9 @@ class RobotService {
   /// "warnings"}, "job"}; 400 for a broken file (the path names the document: /urdf, /srdf,
   /// /cast, /meshes), 409 for a taken id, 429 when the queue is full.
   Reply create(const nlohmann::json& body);
+  /// POST /v1/meshes/known {"sha256": [digests]} -> {"known": [the digests of mesh values sent
+  /// before]} (at most 1000 a request): what an upload may send as {"sha256": digest}.
+  Reply knownMeshes(const nlohmann::json& body);
   /// DELETE /v1/robots/{id} -> 200 {"id", "deleted": true}; 404 unknown, 409 for a built-in
   /// cell or one a stored scene uses.
   Reply remove(const std::string& id);

@@ -71,6 +71,7 @@ target_compile_definitions(bench_certification PRIVATE CAST_SOURCE_DIR="${PROJEC
 # Cells uploaded to the real cast-server and planned for (bar_lab, the robot library's cells,
 # the four-robot cell): upload-to-ready cold and cached, spheres, pairs, plan times.
 cast_server_bench(bench_cells)
+target_link_libraries(bench_cells PRIVATE cast::common)  # the digests of meshes sent before
 
 # An assembly planned by the real cast-server with 1 and 2 workers (its maneuvers in parallel):
 # time, maneuvers per second, speed-up, and whether the trajectories are identical.

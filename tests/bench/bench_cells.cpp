@@ -14,6 +14,7 @@
 // links_outside_bound, pairs, plans_ok (of 20), plan_p50_s, plan_p95_s, and for bar_lab
 // builtin_spheres / builtin_pairs (the built-in cell's, which the upload must match).
 
+#include "cast/common/content_hash.hpp"
 #include "support/base64.hpp"
 #include "support/server_process.hpp"
 
@@ -26,6 +27,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <regex>
 #include <sstream>
@@ -96,9 +98,25 @@ json getJson(httplib::Client& client, const std::string& path) {
   return json::parse(res->body);
 }
 
-// POST /v1/robots and wait for its job: seconds until ready.
-double upload(httplib::Client& client, const json& body) {
+// POST /v1/robots and wait for its job: seconds until ready. As the client does, the meshes
+// the server has are sent by their digests (POST /v1/meshes/known first).
+double upload(httplib::Client& client, json body) {
   const auto start = Clock::now();
+  json digests = json::array();
+  std::map<std::string, std::string> digest_of;
+  for (const auto& [uri, value] : body.at("meshes").items()) {
+    digest_of[uri] = cast::common::sha256Hex(value.dump());
+    digests.push_back(digest_of[uri]);
+  }
+  const auto known =
+      client.Post("/v1/meshes/known", json{{"sha256", digests}}.dump(), "application/json");
+  if (!known || known->status != 200) throw std::runtime_error("POST /v1/meshes/known failed");
+  const json have = json::parse(known->body).at("known");
+  for (const auto& [uri, digest] : digest_of) {
+    if (std::find(have.begin(), have.end(), digest) != have.end()) {
+      body["meshes"][uri] = {{"sha256", digest}};
+    }
+  }
   const auto res = client.Post("/v1/robots", body.dump(), "application/json");
   if (!res || res->status != 202) {
     throw std::runtime_error("upload refused: " + (res ? res->body : std::string("no answer")));

@@ -22,7 +22,7 @@ REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
 sys.path.insert(0, HERE)
 
-from cast_client import CastClient, CastError, robot_upload  # noqa: E402
+from cast_client import CastClient, CastError, mesh_digest, robot_upload  # noqa: E402
 from server_process import ServerProcess  # noqa: E402
 
 if __name__ == "__main__" and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
@@ -152,6 +152,10 @@ class RobotCellsTest(unittest.TestCase):
 
     def test_a_second_upload_of_the_same_cell_refits_nothing(self):
         urdf, srdf = cell_files("abb_irb4600_40_255")
+        # Its meshes are known by their digests: the client sends those instead.
+        body = robot_upload(urdf, srdf)
+        digests = [mesh_digest(value) for value in body["meshes"].values()]
+        self.assertEqual(sorted(self.client.known_meshes(digests)), sorted(digests))
         again = self.client.create_robot(urdf, srdf, robot_id="abb_again")
         self.assertEqual(again["state"], "ready")
         self.assertTrue(again["fit"]["from_cache"])

@@ -3,6 +3,7 @@
 // block): the upload, its fit job and report, every typed refusal naming its field, deletion,
 // and the robot kept across a restart and planned for.
 
+#include "cast/common/content_hash.hpp"
 #include "server_process.hpp"
 
 namespace {
@@ -227,6 +228,35 @@ TEST_F(RobotUploads, AFailedFitNamesTheLinkAndLeavesTheRobotFailed) {
   EXPECT_EQ(robot.at("error"), job.at("error"));
   EXPECT_FALSE(robot.contains("fit"));
   expectHealthy(*server_);
+}
+
+// A mesh value sent before can be sent again by its digest (the SHA-256 of its JSON as the server
+// writes it): POST /v1/meshes/known says which the server has; an unknown digest is refused.
+TEST_F(RobotUploads, MeshesSentBeforeGoByTheirDigests) {
+  auto client = server_->client();
+  uploaded(client, "first_of_two");
+  const std::string digest = cast::common::sha256Hex(cubeMesh().dump());
+  const std::string stranger(64, 'a');
+  const auto known = post(client, "/v1/meshes/known", {{"sha256", {digest, stranger}}});
+  ASSERT_TRUE(known);
+  ASSERT_EQ(known->status, 200) << known->body;
+  EXPECT_EQ(json::parse(known->body).at("known"), json({digest}));
+  json body = uploadBody("second_of_two");
+  body["meshes"]["meshes/upper.obj"] = {{"sha256", digest}};
+  const auto res = post(client, "/v1/robots", body);
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  EXPECT_EQ(finishedJob(client, json::parse(res->body).at("job")).at("state"), "succeeded");
+  EXPECT_EQ(getJson(client, "/v1/robots/second_of_two").at("fit").at("spheres"),
+            getJson(client, "/v1/robots/first_of_two").at("fit").at("spheres"));
+  body = uploadBody("third_of_two");
+  body["meshes"]["meshes/upper.obj"] = {{"sha256", stranger}};
+  expectError(post(client, "/v1/robots", body), 400, -100, "INVALID_REQUEST",
+              "/meshes/meshes~1upper.obj");
+  expectError(post(client, "/v1/meshes/known", {{"sha256", {"ABC"}}}), 400, -100, "INVALID_REQUEST",
+              "/sha256/0");
+  expectError(post(client, "/v1/meshes/known", {{"digests", json::array()}}), 400, -100,
+              "INVALID_REQUEST", "/sha256");
 }
 
 TEST_F(RobotUploads, DeletingIsRefusedWhileAStoredSceneUsesTheRobotOrForABuiltInCell) {

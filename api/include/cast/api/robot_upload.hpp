@@ -56,14 +56,19 @@ struct RobotUpload {
 };
 
 /// A mesh value the caller has imported before (the server keeps what each one became), left
-/// undecoded: `known(uri, value)` says so.
+/// undecoded: `known(uri, value)` says so. A reference `{"sha256": "<64 hex digits>"}` (the
+/// SHA-256 of a mesh value sent before) is always given to it, and must be known.
 using KnownMesh = std::function<bool(const std::string& uri, const nlohmann::json& value)>;
+
+/// Whether `value` is a reference to a mesh value sent before: {"sha256": "<64 hex digits>"}.
+bool isMeshReference(const nlohmann::json& value);
 
 /// @throws ApiError kInvalidRequest at the field's JSON pointer (a missing or mistyped field, an
 ///   unknown key, an id that is not [A-Za-z0-9_-]{1,64}, a document over its size cap, too many
 ///   meshes, an empty URI), kInvalidMesh for mesh content (as the scenes), at /meshes/<URI>.
 ///   Meshes `known` admits are not decoded and are not in RobotUpload::meshes (nor in the
-///   triangle total: the caller adds theirs).
+///   triangle total: the caller adds theirs); a reference it does not know is kInvalidRequest
+///   at its /meshes/<URI>.
 RobotUpload robotUploadFromJson(const nlohmann::json& body, const RobotUploadLimits& limits,
                                 const KnownMesh& known = {});
 
