@@ -50,7 +50,7 @@ class RobotService {
   /// before]} (at most 1000 a request): what an upload may send as {"sha256": digest}.
   Reply knownMeshes(const nlohmann::json& body);
   /// DELETE /v1/robots/{id} -> 200 {"id", "deleted": true}; 404 unknown, 409 for a built-in
-  /// cell or one a stored scene uses.
+  /// cell or one a stored scene or plan uses.
   Reply remove(const std::string& id);
 
  private:

@@ -381,11 +381,16 @@ std::vector<StoredRobot> Store::uploadedRobots() {
 void Store::deleteRobot(const std::string& id) {
   const std::lock_guard lock(mutex_);
   Transaction transaction(*this);
-  {
-    Statement used(db_, "SELECT id FROM scenes WHERE robot = ? ORDER BY id LIMIT 1");
+  // What a stored scene or plan refers to stays: their answers and executions rebuild on it.
+  for (const char* table : {"scenes", "plans"}) {
+    Statement used(
+        db_,
+        (std::string("SELECT id FROM ") + table + " WHERE robot = ? ORDER BY id LIMIT 1").c_str());
     used.bind(1, id);
     if (used.step()) {
-      throw StoreConflict("robot '" + id + "' is used by scene '" + used.text(0) + "'");
+      throw StoreConflict("robot '" + id + "' is used by " +
+                          (std::string(table) == "scenes" ? "scene '" : "plan '") + used.text(0) +
+                          "'");
     }
   }
   Statement(db_, "DELETE FROM robots WHERE id = ? AND source IS NOT NULL").bind(1, id).run();

@@ -170,7 +170,7 @@ class Store {
   /// The uploaded robots, by id.
   std::vector<StoredRobot> uploadedRobots();
   /// Deletes an uploaded robot (its meshes stay: they are shared by content). @throws
-  /// StoreConflict naming a stored scene that uses it.
+  /// StoreConflict naming a stored scene or plan that uses it.
   void deleteRobot(const std::string& id);
 
   /// Fails every job left queued or running (with its plan or assembly): the process that ran it

@@ -174,10 +174,26 @@ TEST(Store, UploadedRobotsTheirFitsAndTheirDeletion) {
   scene.robot = "s_robot";
   store.putSceneRevision(scene, {});
   EXPECT_THROW(store.deleteRobot("s_robot"), StoreConflict);
+  // A plan keeps its robot too (its answers and executions are rebuilt on it); an unused one
+  // goes.
+  StoredRobot planned = robot;
+  planned.id = "s_planned";
+  store.createRobot(planned, {}, {},
+                    {"j_4", JobKind::kRobot, "s_planned", JobState::kQueued, nullptr});
+  StoredPlan plan{"p_1",          1,       "s_planned", "",     0, JobState::kQueued,
+                  json::object(), nullptr, "",          nullptr};
+  store.createPlan(plan, {"j_5", JobKind::kPlan, "p_1", JobState::kQueued, nullptr});
+  EXPECT_THROW(store.deleteRobot("s_planned"), StoreConflict);
+  StoredRobot unused = robot;
+  unused.id = "s_unused";
+  store.createRobot(unused, {}, {},
+                    {"j_6", JobKind::kRobot, "s_unused", JobState::kQueued, nullptr});
+  store.deleteRobot("s_unused");
+  EXPECT_FALSE(store.robot("s_unused"));
   store.putRobot("bar_lab", 18);
   store.deleteRobot("bar_lab");  // a built-in cell's row is not an upload's: kept
   EXPECT_TRUE(store.robot("bar_lab"));
-  EXPECT_EQ(store.uploadedRobots().size(), 1u);
+  EXPECT_EQ(store.uploadedRobots().size(), 2u);
 }
 
 TEST(Store, ResultsAndInterruptedJobs) {
