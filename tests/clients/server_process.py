@@ -5,8 +5,18 @@ import os
 import queue
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
+
+
+def server_binary(main):
+    """The cast-server binary a test script runs against: its first argument when it is run as
+    a script (`main`) and that is not an option (removed from sys.argv before unittest reads it),
+    else $CAST_SERVER; None without either."""
+    if main and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
+        os.environ["CAST_SERVER"] = sys.argv.pop(1)
+    return os.environ.get("CAST_SERVER")
 
 
 class ServerProcess(object):

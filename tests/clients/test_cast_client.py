@@ -28,14 +28,12 @@ sys.path.insert(0, os.path.join(REPO, "clients", "python"))
 sys.path.insert(0, HERE)
 
 import cast_client  # noqa: E402
-from server_process import ServerProcess  # noqa: E402
+from server_process import ServerProcess, server_binary  # noqa: E402
 from cast_client import (CastClient, CastConnectionError, CastError, configuration,  # noqa: E402
                          joint_trajectory, measurement_from_rrc, mesh_from_file, parse_sse,
                          rrc_instructions, scene_object, to_data)
 
-if __name__ == "__main__" and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
-    os.environ["CAST_SERVER"] = sys.argv.pop(1)  # before the skip decorators read it
-SERVER_BINARY = os.environ.get("CAST_SERVER")
+SERVER_BINARY = server_binary(__name__ == "__main__")  # before the skip decorators read it
 os.environ.pop("CAST_TOKEN", None)  # neither the client nor the servers here read a stray one
 
 

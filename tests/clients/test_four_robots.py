@@ -16,11 +16,9 @@ sys.path.insert(0, os.path.join(REPO, "clients", "python"))
 sys.path.insert(0, HERE)
 
 from cast_client import CastClient, CastError  # noqa: E402
-from server_process import ServerProcess  # noqa: E402
+from server_process import ServerProcess, server_binary  # noqa: E402
 
-if __name__ == "__main__" and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
-    os.environ["CAST_SERVER"] = sys.argv.pop(1)
-SERVER_BINARY = os.environ.get("CAST_SERVER")
+SERVER_BINARY = server_binary(__name__ == "__main__")
 URDF = os.path.join(REPO, "examples", "four_robots", "four_robots.urdf")
 # Each arm as bar_lab's example parks it: x (its bridge's), y and z carriages, six arm joints.
 ARM = [0.0, 0.3, -0.4, 0.0, -1.4708, 0.0]

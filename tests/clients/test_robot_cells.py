@@ -23,11 +23,9 @@ sys.path.insert(0, os.path.join(REPO, "clients", "python"))
 sys.path.insert(0, HERE)
 
 from cast_client import CastClient, CastError, mesh_digest, robot_upload  # noqa: E402
-from server_process import ServerProcess  # noqa: E402
+from server_process import ServerProcess, server_binary  # noqa: E402
 
-if __name__ == "__main__" and len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
-    os.environ["CAST_SERVER"] = sys.argv.pop(1)
-SERVER_BINARY = os.environ.get("CAST_SERVER")
+SERVER_BINARY = server_binary(__name__ == "__main__")
 LIBRARY = os.environ.get("CAST_ROBOT_LIBRARY") or os.path.join(REPO, "..", "shared", "robots")
 
 # Per cell: its folder, start and goal (the arm in front of it on either side of a box on the

@@ -322,4 +322,32 @@ TEST(RobotUploadDurability, AnUploadedCellSurvivesARestartAndIsPlannedFor) {
   EXPECT_GT(plan.at("certified_configurations").get<int>(), 0);
 }
 
+// kill -9 right after the upload was acknowledged, its fit perhaps still running: after a restart
+// the robot is there and fitted (a fit the kill interrupted is queued again), as it was sent.
+TEST(RobotUploadDurability, AnAcknowledgedUploadSurvivesKillNine) {
+  DataDir dir;
+  std::string job;
+  {
+    ServerProcess server(dir.args());
+    auto client = server.client();
+    const auto res = post(client, "/v1/robots", uploadBody("killed"));
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 202) << res->body;
+    job = json::parse(res->body).at("job");
+    server.kill9();
+  }
+  ServerProcess server(dir.args());
+  auto client = server.client();
+  json robot = getJson(client, "/v1/robots/killed");
+  if (robot.at("state") == "fitting") {  // interrupted: fitted again by a new job
+    EXPECT_NE(robot.at("job"), job);
+    EXPECT_EQ(finishedJob(client, robot.at("job")).at("state"), "succeeded");
+    robot = getJson(client, "/v1/robots/killed");
+  }
+  EXPECT_EQ(robot.at("state"), "ready");
+  EXPECT_EQ(robot.at("dof"), 2);
+  EXPECT_EQ(robot.at("tools").at("arm").at("name"), "pointer");
+  EXPECT_EQ(robot.at("fit").at("spheres").at("total").at("links_outside_bound"), 0);
+}
+
 }  // namespace
