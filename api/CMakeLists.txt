@@ -14,7 +14,8 @@ add_library(cast_api
   src/plots_svg.cpp
   src/execution_json.cpp
   src/robot_upload.cpp
-  src/timber_model.cpp)
+  src/timber_model.cpp
+  src/timber_assembly.cpp)
 add_library(cast::api ALIAS cast_api)
 target_include_directories(cast_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cast_api

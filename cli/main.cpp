@@ -37,6 +37,10 @@ commands:
                                               tool paths) to DIR, --execute executes every
                                               planned maneuver on the simulated cell with
                                               measurements at HZ (tables: --format table)
+  assembly from-timber MODEL.json [--units mm|m] [--robot ...] [--cell CELL.json] [--out FILE]
+                                              the assembly file (for assemble) that builds a
+                                              compas_timber TimberModel in the cell: beams from
+                                              a rack, held and nailed (docs/timber.md)
   execute --url URL (--assembly ID | PLAN...) [--rate 10] [--format json|table]
           [--token T] [--robot ...]
                                               execute stored plans of a running cast-server on
@@ -99,6 +103,12 @@ int dispatch(const std::vector<std::string>& args) {
   if (command == "field") return cast::cli::runField(rest);
   if (command == "plan") return cast::cli::runPlan(rest);
   if (command == "assemble") return cast::cli::runAssemble(rest);
+  if (command == "assembly") {
+    if (rest.empty() || rest[0] != "from-timber") {
+      throw UsageError("assembly: expected 'assembly from-timber' (try 'cast help')");
+    }
+    return cast::cli::runAssemblyFromTimber(rest.subspan(1));
+  }
   if (command == "execute") return cast::cli::runExecute(rest);
   throw UsageError("unknown command '" + command + "' (try 'cast help')");
 }

@@ -5,6 +5,7 @@
 #include "cast/api/json_parse.hpp"
 #include "cast/api/plan_json.hpp"
 #include "cast/api/plots_svg.hpp"
+#include "cast/api/timber_assembly.hpp"
 #include "cast/api/trajectory_formats.hpp"
 #include "cast/cable/cable_dataset.hpp"
 #include "cast/planning/assembly.hpp"
@@ -367,6 +368,49 @@ int runAssemble(std::span<const std::string> args) {
     std::cout << body.dump(2) << "\n";
   }
   return result.succeeded ? 0 : kPlanningFailed;
+}
+
+int runAssemblyFromTimber(std::span<const std::string> args) {
+  const Arguments arguments(args, {"units", "robot", "cell", "out"});
+  if (arguments.positionals().size() != 1) {
+    throw UsageError("assembly from-timber: expected one MODEL.json (a compas_timber TimberModel)");
+  }
+  const std::string units = arguments.value("units").value_or("mm");
+  if (units != "mm" && units != "m") {
+    throw UsageError("--units: expected 'mm' (compas_timber's) or 'm', got '" + units + "'");
+  }
+  const std::string& file = arguments.positionals().front();
+  const json model_json = readJsonFile(file);
+  const std::string robot_id = arguments.value("robot").value_or(std::string(robot::kDefaultRobot));
+  const auto model = loadRobotArgument(robot_id);
+  json assembly;
+  try {
+    const api::TimberModel timber =
+        api::timberModelFromJson(model_json, units == "mm" ? 0.001 : 1.0);
+    api::TimberCell cell;
+    if (const std::optional<std::string> cell_file = arguments.value("cell")) {
+      try {
+        cell = api::timberCellFromJson(readJsonFile(*cell_file), "");
+      } catch (const api::ApiError& e) {
+        throw UsageError(*cell_file + ": " + e.what());
+      }
+    }
+    assembly = api::timberAssemblyJson(timber, *model, robot_id, cell);
+  } catch (const api::ApiError& e) {
+    throw UsageError(file + ": " + e.what());
+  }
+  const std::string text = assembly.dump(1) + "\n";
+  if (const std::optional<std::string> out = arguments.value("out")) {
+    std::ofstream stream(*out, std::ios::binary);
+    if (!(stream << text)) throw UsageError("--out: cannot write '" + *out + "'");
+  } else {
+    std::cout << text;
+  }
+  std::size_t maneuvers = 0;
+  for (const json& step : assembly.at("steps")) maneuvers += step.at("maneuvers").size();
+  progress(std::to_string(assembly.at("steps").size() - 1) + " beams, " +
+           std::to_string(maneuvers) + " maneuvers");
+  return 0;
 }
 
 }  // namespace cast::cli

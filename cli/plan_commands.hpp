@@ -14,4 +14,8 @@ int runPlan(std::span<const std::string> args);
 /// cast assemble ASSEMBLY.json [--format json|table] [--out DIR]
 int runAssemble(std::span<const std::string> args);
 
+/// `cast assembly from-timber MODEL.json [--units mm|m] [--robot ...] [--cell CELL.json]
+/// [--out FILE]`: the assembly file that builds a compas_timber model (docs/timber.md).
+int runAssemblyFromTimber(std::span<const std::string> args);
+
 }  // namespace cast::cli
