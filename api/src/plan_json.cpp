@@ -8,8 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 
 namespace cast::api {
@@ -156,7 +158,35 @@ std::map<std::string, planning::GroupGoal> goalFromJson(const json& value, const
         invalid(jsonPointerChild(group_path, "frame"), "group '" + name + "' has no tool");
       }
       goal.tcp_frame = compasFrameFromJson(*frame, jsonPointerChild(group_path, "frame"));
+      if (const json* ranges = member(target, "joint_ranges")) {
+        const std::string ranges_path = jsonPointerChild(group_path, "joint_ranges");
+        if (!ranges->is_object()) invalid(ranges_path, "expected {joint name: [lower, upper]}");
+        for (const auto& [joint, range] : ranges->items()) {
+          const std::string range_path = jsonPointerChild(ranges_path, joint);
+          const std::optional<int> index = model.findJoint(joint);
+          const int q = index ? model.joints()[static_cast<std::size_t>(*index)].q_index : -1;
+          if (q < 0 || std::find(group->q_indices.begin(), group->q_indices.end(), q) ==
+                           group->q_indices.end()) {
+            invalid(range_path, "'" + joint + "' is not an actuated joint of group '" + name + "'");
+          }
+          const robot::JointLimits& limits = model.actuatedJoint(q).limits;
+          if (!range.is_array() || range.size() != 2 || !range[0].is_number() ||
+              !range[1].is_number() || !(range[0].get<double>() <= range[1].get<double>()) ||
+              range[1].get<double>() < limits.lower || range[0].get<double>() > limits.upper) {
+            invalid(range_path,
+                    "expected [lower, upper] with lower <= upper, meeting the joint's "
+                    "limits [" +
+                        std::to_string(limits.lower) + ", " + std::to_string(limits.upper) + "]");
+          }
+          goal.joint_bounds[q] = {std::max(limits.lower, range[0].get<double>()),
+                                  std::min(limits.upper, range[1].get<double>())};
+        }
+      }
     } else {
+      if (member(target, "joint_ranges") != nullptr) {
+        invalid(jsonPointerChild(group_path, "joint_ranges"),
+                "only a frame goal takes joint ranges");
+      }
       goal.configuration = configurationFromJson(
           *configuration, jsonPointerChild(group_path, "configuration"), model, group->q_indices);
     }

@@ -14,6 +14,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <map>
 #include <memory>
@@ -30,9 +32,21 @@ using nlohmann::json;
 
 constexpr double kAxisTolerance = 1e-3;  // |cos| of a direction that counts as a world axis
 constexpr double kTouch = 0.002;         // boxes closer than this overlap (m)
-constexpr double kToolMargin = 0.005;    // the tools' meshes keep this from the beams (m)
-constexpr double kToolsApart = 0.03;     // gripper and nail gun keep this from each other (m)
-constexpr double kArmLength = 0.5;       // the arm's room behind a tool (m)
+// The tools' meshes keep kToolMargin from the beams and kToolsApart from each other at the
+// scripted poses, and kPlannedMargin at the planned goals: those are checked on the robot's
+// sphere model (bar_lab's tools: spheres up to 0.07 m out of the meshes) against the field.
+constexpr double kToolMargin = 0.005;
+constexpr double kToolsApart = 0.03;
+constexpr double kPlannedMargin = 0.10;
+constexpr double kToolsApartPlanned = 0.13;
+constexpr double kPlannedMarginHeld =
+    0.16;  // a tool's spheres and a carried beam's (<= 0.1 out)  // two tools' spheres
+constexpr double kAboveMargin = 0.08;  // a lifted beam keeps this from the beams in (m)
+constexpr double kSlideM = 0.25;
+constexpr double kBehindM = 0.2;    // a nail this far on the holder's side of its grip waits
+constexpr double kRailRoom = 1.0;   // the holder's bridge stays this far short of a nail       // a
+                                    // beam slid into its place comes from this far (m)
+constexpr double kArmLength = 0.5;  // the arm's room behind a tool (m)
 constexpr double kArmHalfWidth = 0.12;
 
 ApiError invalid(const std::string& path, const std::string& message) {
@@ -230,6 +244,18 @@ int nearestEnd(const Box& b, const Vector3d& p) {
 bool contains(const Box& b, const Vector3d& p, double grow) {
   const Vector3d local = b.X.inverse() * p;
   return (local.array().abs() <= b.half.array() + grow).all();
+}
+
+// The outward normal of the face of `b` most opposed to d (the face a body moving along d meets).
+Vector3d facing(const Box& b, const Vector3d& d) {
+  Vector3d best = Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    for (const double sign : {1.0, -1.0}) {
+      const Vector3d n = sign * b.axis(k);
+      if (best.isZero() || n.dot(d) < best.dot(d)) best = n;
+    }
+  }
+  return best;
 }
 
 // Where the ray p + t d (t > 0) leaves box b, from inside: the exit distance and the outward
@@ -473,10 +499,10 @@ const Obstacle* armHits(const ToolGeometry& tool, const Isometry3d& X_WT,
 }
 
 bool toolsMeet(const ToolGeometry& a, const Isometry3d& X_WA, const ToolGeometry& b,
-               const Isometry3d& X_WB) {
+               const Isometry3d& X_WB, double apart) {
   if (!a.mesh || !b.mesh) return false;
   geometry::DistanceOptions options;
-  options.distance_bound = kToolsApart;
+  options.distance_bound = apart;
   return !geometry::meshDistance(*a.mesh, X_WA, *b.mesh, X_WB, options).beyond_bound;
 }
 
@@ -485,10 +511,35 @@ struct Nail {
   std::string entry;  // the object the nose touches
   Isometry3d X_WT;    // the gun's TCP at the nail (nose on the surface)
   Vector3d d;         // the nail's direction (a world axis)
+  // The scripted single-axis moves from the planned staging pose to the stand-off (nail_back_m
+  // before the nail); each is undone, last first, after the withdraw.
+  std::vector<Vector3d> in_moves;
+  bool after_release = false;  // driven once the holder has let go and gone for the next beam
+
+  Isometry3d standOff(double back) const {
+    Isometry3d X = X_WT;
+    X.translation() -= back * d;
+    return X;
+  }
+  Isometry3d staging(double back) const {
+    Isometry3d X = standOff(back);
+    for (const Vector3d& move : in_moves) X.translation() -= move;
+    return X;
+  }
+};
+
+// How a beam goes onto its place: from `down_m` above a point `side_m` beside it along the
+// world axis `side` (none: straight from above), lowered, then slid in.
+struct Approach {
+  Vector3d side = Vector3d::Zero();
+  double side_m = 0.0, down_m = 0.0;
+  Vector3d lowered() const { return side * side_m; }  // after the lowering, from the place
+  Vector3d start() const { return lowered() + down_m * Vector3d::UnitZ(); }
 };
 
 struct Grasp {
   Isometry3d X_BT;  // TCP in the beam's frame
+  Approach way;     // onto the place
   Vector3d away;    // world direction the gripper slides off along at the release
   double release_m = 0.0;
   bool touches = false;  // the jaws touch the beam's sides
@@ -518,7 +569,7 @@ class Builder {
     place(cutBoxes(model, butts_, beams_path));
   }
 
-  json build(const std::string& robot_id);
+  TimberAssembly build(const std::string& robot_id);
 
  private:
   [[noreturn]] void fail(std::size_t b, const std::string& why) const {
@@ -528,23 +579,39 @@ class Builder {
 
   void place(const std::vector<Box>& model_boxes);
   std::vector<std::size_t> order();
+  std::vector<Approach> approaches(std::size_t b, const std::vector<bool>& in,
+                                   std::string& blocked) const;
   std::vector<const Obstacle*> obstacles(const std::vector<bool>& in, std::size_t also) const;
-  std::optional<Nail> nailAt(std::size_t j, const std::vector<const Obstacle*>& around,
-                             std::string& why) const;
-  std::optional<Grasp> grasp(std::size_t b, const std::vector<Nail>& nails,
-                             const std::vector<const Obstacle*>& in, std::string& why) const;
+  bool meets(const Butt& butt) const;
+  std::vector<Nail> nailsAt(std::size_t j, std::size_t held,
+                            const std::vector<const Obstacle*>& around, std::string& why) const;
+  /// A grasp, and for each joint the first of its nails whose gun keeps clear of the gripper.
+  std::optional<Grasp> grasp(std::size_t b, const std::vector<std::vector<Nail>>& options,
+                             const std::vector<const Obstacle*>& in, std::string& why,
+                             std::vector<Nail>& nails) const;
   Isometry3d rackPose(std::size_t b, const Grasp& grasp, double y_near) const;
   Eigen::VectorXd startConfiguration(double first_slot_y) const;
+  // How far a beam is lowered onto its place (and lifted off the rack): lift_m, or more for a
+  // deep beam, so that lifted it clears the beams level with it by clearance_m.
+  double lift(std::size_t b) const {
+    return std::min(0.5, std::max(cell_.lift_m, 2.0 * beams_[b].box.extentAlong(Vector3d::UnitZ()) +
+                                                    cell_.clearance_m));
+  }
 
   const TimberModel& model_;
   const robot::RobotModel& robot_;
   const TimberCell& cell_;
   std::string beams_path_;
   ToolGeometry holder_, nailer_;
-  std::vector<Butt> butts_;  // per joint of the model
+  std::vector<std::string> warnings_;
+  std::vector<Butt> butts_;                        // per joint of the model
+  std::vector<std::vector<Approach>> approaches_;  // per beam, found by order(), best first
   std::vector<Beam> beams_;
   std::vector<Obstacle> objects_;             // the beams (same indices), then the table
   Isometry3d X_WM_ = Isometry3d::Identity();  // the model in the world
+  // Along world x, the side of the holder the nailer stays on (their bridges share a rail and
+  // cannot pass): +1 when the nailer is at larger x.
+  double nailer_side_ = 1.0;
   Eigen::AlignedBox3d footprint_;
 };
 
@@ -613,6 +680,7 @@ std::vector<std::size_t> Builder::order() {
   for (const Butt& butt : butts_) {
     if (!butt.lap) butts_into[butt.butting].push_back(butt.into);
   }
+  approaches_.assign(n, {});
   std::vector<bool> in(n, false);
   std::vector<std::size_t> out;
   while (out.size() < n) {
@@ -628,29 +696,34 @@ std::vector<std::size_t> Builder::order() {
           std::all_of(joined[b].begin(), joined[b].end(), [&](std::size_t other) {
             return in[other] || beams_[other].box.centre().z() >= beams_[b].box.lowest();
           });
+      // Nothing still to come lies under it (the gripper reaches a beam from above).
+      bool covers = false;
+      const Eigen::AlignedBox3d over = beams_[b].box.bounds();
+      for (std::size_t other = 0; other < n && !covers; ++other) {
+        if (in[other] || other == b) continue;
+        const Eigen::AlignedBox3d under = beams_[other].box.bounds();
+        covers = under.max().z() <= over.min().z() + kTouch &&
+                 under.min().x() < over.max().x() + 0.1 && over.min().x() < under.max().x() + 0.1 &&
+                 under.min().y() < over.max().y() + 0.1 && over.min().y() < under.max().y() + 0.1;
+      }
       const bool settled =
+          !covers &&
           std::all_of(butts_into[b].begin(), butts_into[b].end(), [&](std::size_t other) {
             return in[other] || beams_[other].box.centre().z() > beams_[b].box.centre().z() + 0.05;
           });
       std::string blocked;
-      for (std::size_t other = 0; other < n && blocked.empty(); ++other) {
-        if (!in[other]) continue;
-        for (int k = 0; k <= 4; ++k) {
-          Box moved = beams_[b].box;
-          moved.X.translation().z() += cell_.lift_m * k / 4.0;
-          if (overlap(moved, beams_[other].box, kTouch)) {
-            blocked = beams_[other].label;
-            break;
-          }
-        }
-      }
-      if ((grounded || held) && supported && blocked.empty()) {
+      const std::vector<Approach> ways = approaches(b, in, blocked);
+      const bool way = !ways.empty();
+      if ((grounded || held) && supported && way) {
+        approaches_[b] = ways;
         if (grounded || settled) next = b;
         if (!fallback) fallback = b;
       } else if (why_of == n) {
         why_of = b;
-        why = !blocked.empty() ? "cannot go in: its way down from above is blocked by " + blocked
-              : !supported     ? "cannot go in: a beam it rests on cannot go in before it"
+        why = !way ? "cannot go in: its way onto its place, from above or from a side, is blocked "
+                     "by " +
+                         blocked
+              : !supported ? "cannot go in: a beam it rests on cannot go in before it"
                            : "cannot go in: it does not stand on the table and is not joined to a "
                              "beam that can";
       }
@@ -659,6 +732,46 @@ std::vector<std::size_t> Builder::order() {
     if (!next) fail(why_of, why);
     in[*next] = true;
     out.push_back(*next);
+  }
+  return out;
+}
+
+// The ways onto its place whose start keeps kAboveMargin from the beams that are in and whose
+// path meets none of them (touching is allowed: it slides along the beams it butts into):
+// straight down from above first, then down beside its place and slid in along a horizontal
+// world axis.
+std::vector<Approach> Builder::approaches(std::size_t b, const std::vector<bool>& in,
+                                          std::string& blocked) const {
+  std::vector<Approach> out;
+  const Box& place = beams_[b].box;
+  const auto meets = [&](const Vector3d& from, const Vector3d& to, double grow) -> const Beam* {
+    for (std::size_t other = 0; other < beams_.size(); ++other) {
+      if (!in[other]) continue;
+      Box near = beams_[other].box;
+      near.half.array() += grow;
+      for (int k = 0; k <= 8; ++k) {
+        Box moved = place;
+        moved.X.translation() += from + (to - from) * (k / 8.0);
+        if (overlap(moved, near, grow > 0.0 ? 0.0 : kTouch)) return &beams_[other];
+      }
+    }
+    return nullptr;
+  };
+  const std::array<Vector3d, 5> sides{Vector3d::Zero(), Vector3d::UnitY(), -Vector3d::UnitY(),
+                                      Vector3d::UnitX(), -Vector3d::UnitX()};
+  for (const Vector3d& side : sides) {
+    Approach a;
+    a.side = side;
+    a.side_m = side.isZero() ? 0.0 : kSlideM;
+    a.down_m = lift(b);
+    const Beam* hit = meets(a.start(), a.start(), kAboveMargin);
+    if (!hit) hit = meets(a.start(), a.lowered(), 0.0);
+    if (!hit) hit = meets(a.lowered(), Vector3d::Zero(), 0.0);
+    if (!hit) {
+      out.push_back(a);
+    } else if (blocked.empty()) {
+      blocked = hit->label;
+    }
   }
   return out;
 }
@@ -673,8 +786,24 @@ std::vector<const Obstacle*> Builder::obstacles(const std::vector<bool>& in,
   return out;
 }
 
-std::optional<Nail> Builder::nailAt(std::size_t j, const std::vector<const Obstacle*>& around,
-                                    std::string& why) const {
+// Whether a joint's beams touch once cut: the butting end on the other's face (within what an
+// oblique cut leaves), crossing beams overlapping in plan where they touch.
+bool Builder::meets(const Butt& butt) const {
+  const Box& x = beams_[butt.butting].box;
+  const Box& y = beams_[butt.into].box;
+  if (butt.lap) return overlap(x, y, -kTouch);
+  const Vector3d o = butt.end * x.axis(0);
+  const Vector3d n = facing(y, o);
+  const double oblique =
+      std::abs(n.dot(x.axis(1))) * x.half.y() + std::abs(n.dot(x.axis(2))) * x.half.z();
+  const Vector3d local = y.X.inverse() * endPoint(x, butt.end);
+  const double outside = (local.cwiseAbs() - y.half).cwiseMax(0.0).norm();
+  return outside <= oblique + kTouch;
+}
+
+std::vector<Nail> Builder::nailsAt(std::size_t j, std::size_t held,
+                                   const std::vector<const Obstacle*>& around,
+                                   std::string& why) const {
   const TimberJoint& joint = model_.joints[j];
   const Butt& butt = butts_[j];
   const Box& x = beams_[butt.butting].box;
@@ -714,11 +843,12 @@ std::optional<Nail> Builder::nailAt(std::size_t j, const std::vector<const Obsta
     }
   }
   why = candidates.empty() ? "no nail along a world axis reaches it" : "";
-  // The roomiest nail: the one whose gun (at the staging and stand-off poses) is farthest from
-  // everything, its arm's room behind it free.
-  std::optional<Nail> best;
-  double best_room = -1.0;
+  // Every nail the gun reaches with its arm's room behind it free, the roomiest first (its gun
+  // farthest from everything at the staging and stand-off poses).
+  std::vector<std::pair<double, Nail>> found;
   for (const Candidate& c : candidates) {
+    // The gun stands on the nailer's side of the nail, never on the holder's.
+    if (c.d.x() * nailer_side_ > 0.5) continue;
     std::vector<Vector3d> tool_x;
     if (c.d.z() < -0.5) {
       tool_x = {Vector3d::UnitX(), Vector3d::UnitY()};
@@ -729,43 +859,59 @@ std::optional<Nail> Builder::nailAt(std::size_t j, const std::vector<const Obsta
     for (const Obstacle* ob : around) {
       if (ob != &objects_[c.entry]) others.push_back(ob);
     }
+    // Staged above the stand-off, or back along the nail, or both.
+    std::vector<std::vector<Vector3d>> stagings{{-cell_.staging_m * Vector3d::UnitZ()}};
+    if (c.d.z() > -0.5) {
+      stagings.push_back({cell_.staging_m * c.d});
+      stagings.push_back({-cell_.staging_m * Vector3d::UnitZ(), cell_.staging_m * c.d});
+    }
     for (const Vector3d& tx : tool_x) {
-      const Isometry3d X_nail = pose(rotationZX(c.d, tx), c.p);
-      Isometry3d X_back = X_nail;
-      X_back.translation() -= cell_.nail_back_m * c.d;
-      Isometry3d X_stage = X_back;
-      X_stage.translation().z() += cell_.staging_m;
-      const Obstacle* hit = toolHits(nailer_, X_stage, around, kToolMargin);
-      if (!hit) hit = toolHits(nailer_, X_back, around, kToolMargin);
-      for (int k = 1; k <= 4 && !hit; ++k) {
-        Isometry3d X = X_back;
-        X.translation() += cell_.nail_back_m * k / 4.0 * c.d;
-        hit = toolHits(nailer_, X, others, kToolMargin);
-      }
-      if (!hit) hit = armHits(nailer_, X_back, around);
-      if (!hit) hit = armHits(nailer_, X_stage, around);
-      if (hit) {
-        if (why.empty()) why = "the nail gun meets '" + hit->id + "' at every nail tried";
-        continue;
-      }
-      const double room =
-          std::min(toolRoom(nailer_, X_stage, around), toolRoom(nailer_, X_back, others));
-      if (room > best_room + 1e-9) {
-        best_room = room;
-        best = Nail{joint.id, objects_[c.entry].id, X_nail, c.d};
+      for (const std::vector<Vector3d>& moves : stagings) {
+        Nail nail{joint.id, objects_[c.entry].id, pose(rotationZX(c.d, tx), c.p), c.d, moves};
+        const Isometry3d X_back = nail.standOff(cell_.nail_back_m);
+        const Isometry3d X_stage = nail.staging(cell_.nail_back_m);
+        const Obstacle* hit = toolHits(nailer_, X_stage, around, kPlannedMargin);
+        // The held beam is a carried object there, on spheres of its own.
+        if (!hit) hit = toolHits(nailer_, X_stage, {&objects_[held]}, kPlannedMarginHeld);
+        if (!hit && moves.size() > 1) {
+          Isometry3d X_between = X_stage;
+          X_between.translation() += moves.front();
+          hit = toolHits(nailer_, X_between, around, kToolMargin);
+        }
+        if (!hit) hit = toolHits(nailer_, X_back, around, kToolMargin);
+        for (int k = 1; k <= 4 && !hit; ++k) {
+          Isometry3d X = X_back;
+          X.translation() += cell_.nail_back_m * k / 4.0 * c.d;
+          hit = toolHits(nailer_, X, others, kToolMargin);
+        }
+        if (!hit) hit = armHits(nailer_, X_back, around);
+        if (!hit) hit = armHits(nailer_, X_stage, around);
+        if (hit) {
+          if (why.empty()) why = "the nail gun meets '" + hit->id + "' at every nail tried";
+          continue;
+        }
+        const double room =
+            std::min(toolRoom(nailer_, X_stage, around), toolRoom(nailer_, X_back, others));
+        found.emplace_back(room, std::move(nail));
       }
     }
   }
-  return best;
+  std::stable_sort(found.begin(), found.end(),
+                   [](const auto& l, const auto& r) { return l.first > r.first; });
+  std::vector<Nail> out;
+  for (auto& [room, nail] : found) out.push_back(std::move(nail));
+  return out;
 }
 
-std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<Nail>& nails,
-                                    const std::vector<const Obstacle*>& in,
-                                    std::string& why) const {
+std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<std::vector<Nail>>& options,
+                                    const std::vector<const Obstacle*>& in, std::string& why,
+                                    std::vector<Nail>& nails) const {
   const Box& box = beams_[b].box;
   why.clear();
   for (const Vector3d& a : {Vector3d(0, 0, -1), Vector3d(1, 0, 0), Vector3d(0, -1, 0),
                             Vector3d(0, 1, 0), Vector3d(-1, 0, 0)}) {
+    // The gripper stands on the holder's side of the beam, never on the nailer's.
+    if (a.x() * nailer_side_ < -0.5) continue;
     const Vector3d a_B = box.X.linear().transpose() * a;
     int across = -1;
     if (std::abs(std::abs(a_B.y()) - 1.0) < kAxisTolerance) across = 2;
@@ -789,57 +935,90 @@ std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<Nail>& nail
     if (x_W[big] < 0) x_B = -x_B;
     const double release = box.extentAlong(a) + 0.13;
     std::vector<double> offsets{0.0};
-    for (const double f : {0.15, 0.3}) {
-      offsets.push_back(f * 2.0 * box.half.x());
-      offsets.push_back(-f * 2.0 * box.half.x());
+    for (int k = 1; k <= 9; ++k) {  // every 5 % of the length, up to 45 % from the centre
+      offsets.push_back(0.05 * k * 2.0 * box.half.x());
+      offsets.push_back(-0.05 * k * 2.0 * box.half.x());
     }
     // Farthest from the nails first.
+    // Far from the nails.
     auto distance = [&](double s) {
       double nearest = std::numeric_limits<double>::infinity();
       const Vector3d p = box.centre() + s * box.axis(0);
-      for (const Nail& nail : nails)
-        nearest = std::min(nearest, (nail.X_WT.translation() - p).norm());
+      for (const std::vector<Nail>& joint : options) {
+        nearest = std::min(nearest, (joint.front().X_WT.translation() - p).norm());
+      }
       return nearest;
     };
     std::stable_sort(offsets.begin(), offsets.end(),
                      [&](double l, double r) { return distance(l) > distance(r); });
-    for (const double s : offsets) {
-      Grasp g;
-      g.X_BT = pose(rotationZX(a_B, x_B), Vector3d(s, 0, 0));
-      g.away = -a;
-      g.release_m = std::min(release, 0.5);
-      g.touches = side > cell_.jaw_opening_m - 0.005;
-      const Isometry3d X_place = box.X * g.X_BT;
-      Isometry3d X_above = X_place;
-      X_above.translation().z() += cell_.lift_m;
-      Isometry3d X_off = X_place;
-      X_off.translation() += g.release_m * g.away;
-      std::vector<const Obstacle*> with_beam = in;
-      with_beam.push_back(&objects_[b]);
-      const Obstacle* hit = toolHits(holder_, X_place, in, kToolMargin);
-      if (!hit) hit = toolHits(holder_, X_above, in, kToolMargin);
-      if (!hit) hit = toolHits(holder_, X_off, with_beam, kToolMargin);
-      if (!hit) hit = armHits(holder_, X_place, in);
-      if (!hit) hit = armHits(holder_, X_above, in);
-      if (hit) {
-        why = "cannot be held clear of '" + hit->id + "' from any side the gripper takes";
-        continue;
+    for (const Approach& way : approaches_[b]) {
+      for (const double s : offsets) {
+        Grasp g;
+        g.way = way;
+        g.X_BT = pose(rotationZX(a_B, x_B), Vector3d(s, 0, 0));
+        g.away = -a;
+        g.release_m = std::min(release, 0.5);
+        g.touches = side > cell_.jaw_opening_m - 0.005;
+        const Isometry3d X_place = box.X * g.X_BT;
+        Isometry3d X_above = X_place;
+        X_above.translation() += way.start();
+        Isometry3d X_lowered = X_place;
+        X_lowered.translation() += way.lowered();
+        Isometry3d X_off = X_place;
+        X_off.translation() += g.release_m * g.away;
+        std::vector<const Obstacle*> with_beam = in;
+        with_beam.push_back(&objects_[b]);
+        const Obstacle* hit = toolHits(holder_, X_place, in, kToolMargin);
+        if (!hit) hit = toolHits(holder_, X_above, in, kPlannedMargin);
+        if (!hit) hit = toolHits(holder_, X_lowered, in, kToolMargin);
+        if (!hit) hit = toolHits(holder_, X_off, with_beam, kToolMargin);
+        if (!hit) hit = armHits(holder_, X_place, in);
+        if (!hit) hit = armHits(holder_, X_above, in);
+        if (hit) {
+          if (std::getenv("CAST_TIMBER_DEBUG"))
+            std::fprintf(
+                stderr,
+                "DEBUG %s way %g %g %g a %g %g %g s %g: %s place %d above %d lowered %d off %d\n",
+                beams_[b].label.c_str(), way.side.x(), way.side.y(), way.side.z(), a.x(), a.y(),
+                a.z(), s, hit->id.c_str(), toolHits(holder_, X_place, in, kToolMargin) != nullptr,
+                toolHits(holder_, X_above, in, kPlannedMargin) != nullptr,
+                toolHits(holder_, X_lowered, in, kToolMargin) != nullptr,
+                toolHits(holder_, X_off, with_beam, kToolMargin) != nullptr);
+          why = "cannot be held clear of '" + hit->id + "' from any side the gripper takes";
+          continue;
+        }
+        const auto clear = [&](const Nail& nail) {
+          return !toolsMeet(holder_, X_place, nailer_, nail.X_WT, kToolsApart) &&
+                 !toolsMeet(holder_, X_place, nailer_, nail.standOff(cell_.nail_back_m),
+                            kToolsApart) &&
+                 !toolsMeet(holder_, X_place, nailer_, nail.staging(cell_.nail_back_m),
+                            kToolsApartPlanned);
+        };
+        nails.clear();
+        bool meets_gun = false;
+        for (const std::vector<Nail>& joint : options) {
+          // A nail on the holder's side of its grip waits until it has let go and moved off
+          // (the bridges cannot pass); the others are driven while it holds the beam.
+          const auto behind = [&](const Nail& nail) {
+            return (nail.X_WT.translation().x() - X_place.translation().x()) * nailer_side_ <
+                   -kBehindM;
+          };
+          const auto it = std::find_if(joint.begin(), joint.end(), [&](const Nail& nail) {
+            return behind(nail) || clear(nail);
+          });
+          if (it == joint.end()) {
+            meets_gun = true;
+            break;
+          }
+          nails.push_back(*it);
+          nails.back().after_release = behind(*it);
+        }
+        if (meets_gun) {
+          why = "cannot be held where the nail gun keeps clear of the gripper at its nails";
+          continue;
+        }
+        return g;
       }
-      bool meets_gun = false;
-      for (const Nail& nail : nails) {
-        Isometry3d X_back = nail.X_WT;
-        X_back.translation() -= cell_.nail_back_m * nail.d;
-        Isometry3d X_stage = X_back;
-        X_stage.translation().z() += cell_.staging_m;
-        meets_gun = meets_gun || toolsMeet(holder_, X_place, nailer_, nail.X_WT) ||
-                    toolsMeet(holder_, X_place, nailer_, X_back) ||
-                    toolsMeet(holder_, X_place, nailer_, X_stage);
-      }
-      if (meets_gun) {
-        why = "cannot be held where the nail gun keeps clear of the gripper at its nails";
-        continue;
-      }
-      return g;
     }
   }
   if (why.empty()) why = "has no side whose normal is a world axis for the gripper to take";
@@ -909,7 +1088,12 @@ json scripted(const robot::RobotModel& robot, const std::string& group, const To
           {"delta", move[k] * tool.gantry_sign[static_cast<std::size_t>(k)]}};
 }
 
-json Builder::build(const std::string& robot_id) {
+TimberAssembly Builder::build(const std::string& robot_id) {
+  if (cell_.start.size() == static_cast<Eigen::Index>(robot_.dof())) {
+    const double holder_x = cell_.start[holder_.gantry[0]] * holder_.gantry_sign[0];
+    const double nailer_x = cell_.start[nailer_.gantry[0]] * nailer_.gantry_sign[0];
+    nailer_side_ = nailer_x >= holder_x ? 1.0 : -1.0;
+  }
   const std::vector<std::size_t> sequence = order();
   std::vector<bool> in(beams_.size(), false);
   std::vector<Member> members;
@@ -917,24 +1101,38 @@ json Builder::build(const std::string& robot_id) {
     Member m;
     m.beam = b;
     const std::vector<const Obstacle*> around = obstacles(in, b);
+    std::vector<std::vector<Nail>> nail_options;  // per joint nailed in this step
     for (std::size_t j = 0; j < model_.joints.size(); ++j) {
       const TimberJoint& joint = model_.joints[j];
       const std::size_t other = joint.first == b ? joint.second : joint.first;
       if ((joint.first != b && joint.second != b) || !in[other]) continue;
+      if (!meets(butts_[j])) {
+        warnings_.push_back("joint '" + joint.id + "' (" + joint.kind + ") of " + beams_[b].label +
+                            " and " + beams_[other].label +
+                            " is not nailed: the beams do not touch once cut back at their other "
+                            "joints");
+        continue;
+      }
       std::string why;
-      const std::optional<Nail> nail = nailAt(j, around, why);
-      if (!nail) {
+      std::vector<Nail> options = nailsAt(j, b, around, why);
+      if (options.empty()) {
         fail(b, "cannot be nailed at joint '" + joint.id + "' (" + joint.kind + " with " +
                     beams_[other].label + "): " + why);
       }
-      m.nails.push_back(*nail);
-      m.rests_on.push_back(beams_[other].object);
+      nail_options.push_back(std::move(options));
+    }
+    // What it touches at its place (and slides along on the way there).
+    for (std::size_t other = 0; other < beams_.size(); ++other) {
+      if (in[other] && overlap(beams_[b].box, beams_[other].box, -kTouch)) {
+        m.rests_on.push_back(beams_[other].object);
+      }
     }
     if (beams_[b].box.lowest() <= footprint_.min().z() + 0.005 && objects_.size() > beams_.size()) {
       m.rests_on.push_back("table");
     }
     std::string why;
-    const std::optional<Grasp> grasp = this->grasp(b, m.nails, obstacles(in, beams_.size()), why);
+    const std::optional<Grasp> grasp =
+        this->grasp(b, nail_options, obstacles(in, beams_.size()), why, m.nails);
     if (!grasp) fail(b, why);
     m.grasp = *grasp;
     members.push_back(std::move(m));
@@ -979,53 +1177,22 @@ json Builder::build(const std::string& robot_id) {
   std::vector<double> nailer_start;
   for (const int i : robot_.findGroup(cell_.nailer)->q_indices) nailer_start.push_back(start[i]);
   json steps = json::array();
-  const Member* previous = nullptr;
-  for (const Member& m : members) {
-    const Beam& beam = beams_[m.beam];
-    const std::string& id = beam.object;
-    json maneuvers = json::array();
-    if (previous != nullptr) {
-      maneuvers.push_back({{"name", "release " + beams_[previous->beam].object},
-                           {"scripted", scripted(robot_, cell_.holder, holder_,
-                                                 previous->grasp.release_m * previous->grasp.away)},
-                           {"allow_contact", {beams_[previous->beam].object}}});
-    }
-    Isometry3d X_pick = on_rack[m.beam] * m.grasp.X_BT;
-    Isometry3d X_above = X_pick;
-    X_above.translation().z() += cell_.lift_m;
-    maneuvers.push_back(
-        {{"name", "reach " + id}, {"goal", {{cell_.holder, {{"frame", frameValue(X_above)}}}}}});
-    json descend = {
-        {"name", "descend to " + id},
-        {"scripted", scripted(robot_, cell_.holder, holder_, -cell_.lift_m * Vector3d::UnitZ())}};
-    if (m.grasp.touches) descend["allow_contact"] = {id};
-    maneuvers.push_back(descend);
-    maneuvers.push_back(
-        {{"name", "lift " + id},
-         {"pick", {{"object", id}, {"link", holder_link}}},
-         {"scripted", scripted(robot_, cell_.holder, holder_, cell_.lift_m * Vector3d::UnitZ())},
-         {"allow_contact", {"rack"}}});
-    Isometry3d X_place = beam.box.X * m.grasp.X_BT;
-    Isometry3d X_over = X_place;
-    X_over.translation().z() += cell_.lift_m;
-    maneuvers.push_back(
-        {{"name", "carry " + id}, {"goal", {{cell_.holder, {{"frame", frameValue(X_over)}}}}}});
-    json lower = {
-        {"name", "lower " + id},
-        {"scripted", scripted(robot_, cell_.holder, holder_, -cell_.lift_m * Vector3d::UnitZ())}};
-    if (!m.rests_on.empty()) lower["allow_contact"] = m.rests_on;
-    maneuvers.push_back(lower);
+  // The nailer's maneuvers for a member's nails driven while it is held (or after it is let go),
+  // then back to where it parks.
+  const auto drive = [&](const Member& m, bool after_release, json& maneuvers) {
+    const std::string& id = beams_[m.beam].object;
+    bool any = false;
     for (const Nail& nail : m.nails) {
+      if (nail.after_release != after_release) continue;
+      any = true;
       const std::string n = nail.joint.substr(0, 8);
-      Isometry3d X_back = nail.X_WT;
-      X_back.translation() -= cell_.nail_back_m * nail.d;
-      Isometry3d X_stage = X_back;
-      X_stage.translation().z() += cell_.staging_m;
-      maneuvers.push_back({{"name", "to nail " + n + " of " + id},
-                           {"goal", {{cell_.nailer, {{"frame", frameValue(X_stage)}}}}}});
-      maneuvers.push_back({{"name", "lower to nail " + n},
-                           {"scripted", scripted(robot_, cell_.nailer, nailer_,
-                                                 -cell_.staging_m * Vector3d::UnitZ())}});
+      maneuvers.push_back(
+          {{"name", "to nail " + n + " of " + id},
+           {"goal", {{cell_.nailer, {{"frame", frameValue(nail.staging(cell_.nail_back_m))}}}}}});
+      for (const Vector3d& move : nail.in_moves) {
+        maneuvers.push_back({{"name", "close in to nail " + n},
+                             {"scripted", scripted(robot_, cell_.nailer, nailer_, move)}});
+      }
       maneuvers.push_back(
           {{"name", "nail " + n + " approach"},
            {"scripted", scripted(robot_, cell_.nailer, nailer_, cell_.nail_back_m * nail.d)},
@@ -1034,32 +1201,113 @@ json Builder::build(const std::string& robot_id) {
           {{"name", "nail " + n + " withdraw"},
            {"scripted", scripted(robot_, cell_.nailer, nailer_, -cell_.nail_back_m * nail.d)},
            {"allow_contact", {nail.entry}}});
-      maneuvers.push_back({{"name", "raise from nail " + n},
-                           {"scripted", scripted(robot_, cell_.nailer, nailer_,
-                                                 cell_.staging_m * Vector3d::UnitZ())}});
+      for (auto move = nail.in_moves.rbegin(); move != nail.in_moves.rend(); ++move) {
+        maneuvers.push_back({{"name", "back from nail " + n},
+                             {"scripted", scripted(robot_, cell_.nailer, nailer_, -*move)}});
+      }
     }
-    if (!m.nails.empty()) {
+    if (any) {
       maneuvers.push_back(
           {{"name", "park " + cell_.nailer},
            {"goal", {{cell_.nailer, {{"configuration", {{"joint_values", nailer_start}}}}}}}});
     }
+  };
+  const auto release = [&](const Member& m) {
+    return json{
+        {"name", "release " + beams_[m.beam].object},
+        {"scripted", scripted(robot_, cell_.holder, holder_, m.grasp.release_m * m.grasp.away)},
+        {"allow_contact", {beams_[m.beam].object}}};
+  };
+  const Member* previous = nullptr;
+  for (const Member& m : members) {
+    const Beam& beam = beams_[m.beam];
+    const std::string& id = beam.object;
+    json maneuvers = json::array();
+    if (previous != nullptr) maneuvers.push_back(release(*previous));
+    Isometry3d X_above = on_rack[m.beam] * m.grasp.X_BT;
+    Box on_rack_box = beam.box;
+    on_rack_box.X = on_rack[m.beam];
+    const double up =
+        std::min(0.5, std::max(cell_.lift_m, 2.0 * on_rack_box.extentAlong(Vector3d::UnitZ()) +
+                                                 cell_.clearance_m));
+    X_above.translation().z() += up;
+    maneuvers.push_back(
+        {{"name", "reach " + id}, {"goal", {{cell_.holder, {{"frame", frameValue(X_above)}}}}}});
+    if (previous != nullptr) drive(*previous, true, maneuvers);
+    json descend = {{"name", "descend to " + id},
+                    {"scripted", scripted(robot_, cell_.holder, holder_, -up * Vector3d::UnitZ())}};
+    if (m.grasp.touches) descend["allow_contact"] = {id};
+    maneuvers.push_back(descend);
+    maneuvers.push_back(
+        {{"name", "lift " + id},
+         {"pick", {{"object", id}, {"link", holder_link}}},
+         {"scripted", scripted(robot_, cell_.holder, holder_, up * Vector3d::UnitZ())},
+         {"allow_contact", {"rack"}}});
+    const Approach& way = m.grasp.way;
+    Isometry3d X_over = beam.box.X * m.grasp.X_BT;
+    X_over.translation() += way.start();
+    json carry_goal = {{"frame", frameValue(X_over)}};
+    if (std::any_of(m.nails.begin(), m.nails.end(),
+                    [](const Nail& nail) { return !nail.after_release; })) {
+      // The holder's bridge keeps to its side of every nail, leaving the nailer's bridge room.
+      double reach = nailer_side_ > 0 ? std::numeric_limits<double>::infinity()
+                                      : -std::numeric_limits<double>::infinity();
+      for (const Nail& nail : m.nails) {
+        if (nail.after_release) continue;
+        for (const Isometry3d& X : {nail.X_WT, nail.staging(cell_.nail_back_m)}) {
+          reach = nailer_side_ > 0 ? std::min(reach, X.translation().x())
+                                   : std::max(reach, X.translation().x());
+        }
+      }
+      const double bound = reach - nailer_side_ * kRailRoom;
+      const int q = holder_.gantry[0];
+      const robot::JointLimits& limits = robot_.actuatedJoint(q).limits;
+      const bool below = nailer_side_ * holder_.gantry_sign[0] > 0;  // the range is [lower, v]
+      const double v = bound * holder_.gantry_sign[0];
+      if (below ? v > limits.lower : v < limits.upper) {
+        carry_goal["joint_ranges"] = {
+            {robot_.actuatedJoint(q).name,
+             below ? std::vector<double>{limits.lower, std::min(v, limits.upper)}
+                   : std::vector<double>{std::max(v, limits.lower), limits.upper}}};
+      }
+    }
+    maneuvers.push_back({{"name", "carry " + id}, {"goal", {{cell_.holder, carry_goal}}}});
+    json lower = {
+        {"name", "lower " + id},
+        {"scripted", scripted(robot_, cell_.holder, holder_, -way.down_m * Vector3d::UnitZ())}};
+    if (way.side_m > 0.0) {
+      maneuvers.push_back(lower);
+      lower = {{"name", "slide in " + id},
+               {"scripted", scripted(robot_, cell_.holder, holder_, -way.lowered())}};
+    }
+    if (!m.rests_on.empty()) lower["allow_contact"] = m.rests_on;
+    maneuvers.push_back(lower);
+    drive(m, false, maneuvers);
     steps.push_back({{"name", beam.label.substr(5)}, {"maneuvers", maneuvers}, {"place", {id}}});
     previous = &m;
   }
   if (previous != nullptr) {
-    steps.push_back({{"name", "clear"},
-                     {"maneuvers",
-                      {{{"name", "release " + beams_[previous->beam].object},
-                        {"scripted", scripted(robot_, cell_.holder, holder_,
-                                              previous->grasp.release_m * previous->grasp.away)},
-                        {"allow_contact", {beams_[previous->beam].object}}}}}});
+    json maneuvers = json::array({release(*previous)});
+    std::vector<double> holder_start;
+    for (const int i : robot_.findGroup(cell_.holder)->q_indices) holder_start.push_back(start[i]);
+    maneuvers.push_back(
+        {{"name", "park " + cell_.holder},
+         {"goal", {{cell_.holder, {{"configuration", {{"joint_values", holder_start}}}}}}}});
+    drive(*previous, true, maneuvers);
+    steps.push_back({{"name", "clear"}, {"maneuvers", maneuvers}});
   }
 
   const double margin = 0.4;
   json field = {{"cell_m", cell_.field_cell_m},
                 {"min", {all.min().x() - margin, all.min().y() - margin, 0.0}},
                 {"max", {all.max().x() + margin, all.max().y() + margin, all.max().z() + 0.6}}};
-  return {
+  TimberAssembly out;
+  out.warnings = warnings_;
+  for (const Member& m : members) {
+    out.order.push_back(beams_[m.beam].guid);
+    out.nails += m.nails.size();
+  }
+  out.assembly = {
       {"robot", robot_id},
       {"units", "m"},
       {"objects", objects},
@@ -1071,13 +1319,14 @@ json Builder::build(const std::string& robot_id) {
         {"seed", cell_.seed},
         {"cable_contact_fails", false}}},
       {"steps", steps}};
+  return out;
 }
 
 }  // namespace
 
-json timberAssemblyJson(const TimberModel& model, const robot::RobotModel& robot,
-                        const std::string& robot_id, const TimberCell& cell,
-                        const std::string& beams_path, const std::string& cell_path) {
+TimberAssembly timberAssembly(const TimberModel& model, const robot::RobotModel& robot,
+                              const std::string& robot_id, const TimberCell& cell,
+                              const std::string& beams_path, const std::string& cell_path) {
   return Builder(model, robot, cell, beams_path, cell_path).build(robot_id);
 }
 

@@ -162,7 +162,14 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
                            const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
     Link link{s, &maneuver, maneuver.goal, scene, q};
     for (auto& [group, target] : link.goal) {
-      if (target.tcp_frame) target.joint_bounds = roomFor(model, task, s, m, group);
+      if (!target.tcp_frame) continue;
+      for (const auto& [joint, room] : roomFor(model, task, s, m, group)) {
+        const auto [it, added] = target.joint_bounds.emplace(joint, room);
+        if (!added) {
+          it->second = {std::max(it->second.first, room.first),
+                        std::min(it->second.second, room.second)};
+        }
+      }
     }
     Eigen::VectorXd end = q;
     bool known = true;

@@ -24,10 +24,11 @@
 #include "cast/robot/robot_model.hpp"
 
 #include <Eigen/Core>
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace cast::api {
 
@@ -68,6 +69,13 @@ struct TimberCell {
 /// ApiError kInvalidRequest at the field's pointer below `path`.
 TimberCell timberCellFromJson(const nlohmann::json& value, const std::string& path);
 
+struct TimberAssembly {
+  nlohmann::json assembly;            ///< the assembly file
+  std::vector<std::string> order;     ///< the beams' guids in the order they go in
+  std::size_t nails = 0;              ///< one a joint whose beams touch
+  std::vector<std::string> warnings;  ///< joints left without a nail, and why
+};
+
 /// The assembly file (robot `robot_id`, metres) that builds `model` in `robot`'s cell.
 /// @throws ApiError kInvalidRequest at `beams_path`/<guid> for a beam that cannot be built
 ///   (naming it and the reason: its section is wider than the gripper takes on every side it
@@ -75,9 +83,9 @@ TimberCell timberCellFromJson(const nlohmann::json& value, const std::string& pa
 ///   no nail of one of its joints can be reached, the gripper cannot hold it clear of the
 ///   beams that are in), kInvalidGroupName at `cell_path`/holder or /nailer for a group that is
 ///   not the robot's or lacks a tool or gantry axes.
-nlohmann::json timberAssemblyJson(const TimberModel& model, const robot::RobotModel& robot,
-                                  const std::string& robot_id, const TimberCell& cell,
-                                  const std::string& beams_path = "/data/elements",
-                                  const std::string& cell_path = "/cell");
+TimberAssembly timberAssembly(const TimberModel& model, const robot::RobotModel& robot,
+                              const std::string& robot_id, const TimberCell& cell,
+                              const std::string& beams_path = "/data/elements",
+                              const std::string& cell_path = "/cell");
 
 }  // namespace cast::api
