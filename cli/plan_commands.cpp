@@ -395,7 +395,7 @@ int runAssemblyFromTimber(std::span<const std::string> args) {
         throw UsageError(*cell_file + ": " + e.what());
       }
     }
-    const api::TimberAssembly built = api::timberAssembly(timber, *model, robot_id, cell);
+    const api::TimberAssembly built = api::timberAssembly(timber, *model, robot_id, cell, "");
     for (const std::string& warning : built.warnings)
       std::cerr << "cast: warning: " << warning << "\n";
     assembly = built.assembly;

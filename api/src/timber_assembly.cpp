@@ -43,9 +43,12 @@ constexpr double kPlannedMarginHeld =
     0.16;  // a tool's spheres and a carried beam's (<= 0.1 out)  // two tools' spheres
 constexpr double kAboveMargin = 0.08;  // a lifted beam keeps this from the beams in (m)
 constexpr double kSlideM = 0.25;
-constexpr double kBehindM = 0.2;    // a nail this far on the holder's side of its grip waits
-constexpr double kRailRoom = 1.0;   // the holder's bridge stays this far short of a nail       // a
-                                    // beam slid into its place comes from this far (m)
+constexpr double kTipRoom = 0.02;  // the gripper's jaw tips stay this short of a beam's far side
+constexpr double kBehindM = 0.2;   // a nail this far on the holder's side of its grip waits
+constexpr double kRailRoom = 0.7;
+constexpr double kHolderReach =
+    1.2;  // and at most this far back from its grip   // the holder's bridge stays this far short
+          // of a nail       // a beam slid into its place comes from this far (m)
 constexpr double kArmLength = 0.5;  // the arm's room behind a tool (m)
 constexpr double kArmHalfWidth = 0.12;
 
@@ -109,10 +112,10 @@ TimberCell timberCellFromJson(const json& value, const std::string& path) {
   if (value.is_null()) return cell;
   if (!value.is_object()) throw invalid(path, "expected an object");
   rejectUnknownFields(
-      value, path,
-      {"holder", "nailer", "origin", "yaw_deg", "centre_xy", "table_top_m", "table_inset_m",
-       "rack_xy", "rack_top_m", "rack_gap_m", "jaw_opening_m", "lift_m", "nail_back_m", "staging_m",
-       "field_cell_m", "clearance_m", "speed_scale", "seed", "start"});
+      value, path, {"holder",        "nailer",        "origin",       "yaw_deg",    "centre_xy",
+                    "table_top_m",   "table_inset_m", "rack_xy",      "rack_top_m", "rack_gap_m",
+                    "jaw_opening_m", "lift_m",        "nail_back_m",  "staging_m",  "field_cell_m",
+                    "clearance_m",   "speed_scale",   "time_limit_s", "seed",       "start"});
   cell.holder = name(value, path, "holder", cell.holder);
   cell.nailer = name(value, path, "nailer", cell.nailer);
   if (cell.holder == cell.nailer) {
@@ -134,6 +137,7 @@ TimberCell timberCellFromJson(const json& value, const std::string& path) {
   cell.field_cell_m = number(value, path, "field_cell_m", cell.field_cell_m, 0.005, 0.5);
   cell.clearance_m = number(value, path, "clearance_m", cell.clearance_m, 0.0, 1.0);
   cell.speed_scale = number(value, path, "speed_scale", cell.speed_scale, 0.01, 1.0);
+  cell.time_limit_s = number(value, path, "time_limit_s", cell.time_limit_s, 0.1, 3600.0);
   cell.seed = static_cast<int>(number(value, path, "seed", cell.seed, 0, 2147483647));
   if (value.contains("seed") && !value.at("seed").is_number_integer()) {
     throw invalid(jsonPointerChild(path, "seed"), "expected an integer");
@@ -649,13 +653,12 @@ void Builder::place(const std::vector<Box>& model_boxes) {
   const double lowest = footprint_.min().z();
   if (lowest > 0.05) {
     Box table;
-    const Vector3d lo = footprint_.min() + Vector3d(cell_.table_inset_m, cell_.table_inset_m, 0);
-    const Vector3d hi = footprint_.max() - Vector3d(cell_.table_inset_m, cell_.table_inset_m, 0);
-    if (!(lo.x() < hi.x() && lo.y() < hi.y())) {
-      throw invalid(jsonPointerChild(beams_path_, ""),
-                    "the model's footprint is too small for a table inset " +
-                        text(cell_.table_inset_m) + " m from its edges");
-    }
+    // Inset from the footprint's edges, by at most a quarter of its width on each side.
+    const Vector3d extent = footprint_.sizes();
+    const Vector3d inset(std::min(cell_.table_inset_m, 0.25 * extent.x()),
+                         std::min(cell_.table_inset_m, 0.25 * extent.y()), 0.0);
+    const Vector3d lo = footprint_.min() + inset;
+    const Vector3d hi = footprint_.max() - inset;
     table.X.translation() =
         Vector3d(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()), 0.5 * lowest);
     table.half = Vector3d(0.5 * (hi.x() - lo.x()), 0.5 * (hi.y() - lo.y()), 0.5 * lowest);
@@ -680,56 +683,96 @@ std::vector<std::size_t> Builder::order() {
   for (const Butt& butt : butts_) {
     if (!butt.lap) butts_into[butt.butting].push_back(butt.into);
   }
+  struct State {
+    bool can = false;    // it may go in now
+    bool ready = false;  // and everything it butts into is in
+    std::vector<Approach> ways;
+    std::string why;
+  };
+  const auto state = [&](std::size_t b, const std::vector<bool>& in) {
+    State st;
+    const bool grounded = beams_[b].box.lowest() <= ground + 0.005;
+    const bool held = std::any_of(joined[b].begin(), joined[b].end(), [&](std::size_t other) {
+      return in[other] && overlap(beams_[b].box, beams_[other].box, -kTouch);
+    });
+    const bool supported = std::all_of(joined[b].begin(), joined[b].end(), [&](std::size_t other) {
+      return in[other] || beams_[other].box.centre().z() >= beams_[b].box.lowest();
+    });
+    // Nothing still to come lies under it (the gripper reaches a beam from above).
+    bool covers = false;
+    const Eigen::AlignedBox3d over = beams_[b].box.bounds();
+    for (std::size_t other = 0; other < n && !covers; ++other) {
+      if (in[other] || other == b) continue;
+      const Eigen::AlignedBox3d under = beams_[other].box.bounds();
+      covers = under.max().z() <= over.min().z() + kTouch &&
+               under.min().x() < over.max().x() + 0.1 && over.min().x() < under.max().x() + 0.1 &&
+               under.min().y() < over.max().y() + 0.1 && over.min().y() < under.max().y() + 0.1;
+    }
+    const bool settled =
+        !covers && std::all_of(butts_into[b].begin(), butts_into[b].end(), [&](std::size_t other) {
+          return in[other] || beams_[other].box.centre().z() > beams_[b].box.centre().z() + 0.05;
+        });
+    std::string blocked;
+    st.ways = approaches(b, in, blocked);
+    st.can = (grounded || held) && supported && !st.ways.empty();
+    st.ready = st.can && (grounded || settled);
+    st.why = st.ways.empty()
+                 ? "cannot go in: its way onto its place, from above or from a side, is blocked "
+                   "by " +
+                       blocked
+             : !supported ? "cannot go in: a beam it rests on cannot go in before it"
+                          : "cannot go in: it does not stand on the table and is not joined to a "
+                            "beam that can";
+    return st;
+  };
+
+  // The model's order, where every beam in turn is ready.
   approaches_.assign(n, {});
   std::vector<bool> in(n, false);
   std::vector<std::size_t> out;
+  for (std::size_t b = 0; b < n; ++b) {
+    State st = state(b, in);
+    if (!st.ready) break;
+    approaches_[b] = std::move(st.ways);
+    in[b] = true;
+    out.push_back(b);
+  }
+  if (out.size() == n) return out;
+
+  // Else bottom up: the lowest beam that is ready (the first in the model's order of those level
+  // with it); where none is (beams butting into each other in a ring at one level), the lowest
+  // that may go in.
+  approaches_.assign(n, {});
+  in.assign(n, false);
+  out.clear();
   while (out.size() < n) {
     std::optional<std::size_t> next, fallback;
+    std::optional<State> chosen, fallback_state;
     std::string why;
     std::size_t why_of = n;
-    for (std::size_t b = 0; b < n && !next; ++b) {
+    for (std::size_t b = 0; b < n; ++b) {
       if (in[b]) continue;
-      const bool grounded = beams_[b].box.lowest() <= ground + 0.005;
-      const bool held = std::any_of(joined[b].begin(), joined[b].end(),
-                                    [&](std::size_t other) { return in[other]; });
-      const bool supported =
-          std::all_of(joined[b].begin(), joined[b].end(), [&](std::size_t other) {
-            return in[other] || beams_[other].box.centre().z() >= beams_[b].box.lowest();
-          });
-      // Nothing still to come lies under it (the gripper reaches a beam from above).
-      bool covers = false;
-      const Eigen::AlignedBox3d over = beams_[b].box.bounds();
-      for (std::size_t other = 0; other < n && !covers; ++other) {
-        if (in[other] || other == b) continue;
-        const Eigen::AlignedBox3d under = beams_[other].box.bounds();
-        covers = under.max().z() <= over.min().z() + kTouch &&
-                 under.min().x() < over.max().x() + 0.1 && over.min().x() < under.max().x() + 0.1 &&
-                 under.min().y() < over.max().y() + 0.1 && over.min().y() < under.max().y() + 0.1;
-      }
-      const bool settled =
-          !covers &&
-          std::all_of(butts_into[b].begin(), butts_into[b].end(), [&](std::size_t other) {
-            return in[other] || beams_[other].box.centre().z() > beams_[b].box.centre().z() + 0.05;
-          });
-      std::string blocked;
-      const std::vector<Approach> ways = approaches(b, in, blocked);
-      const bool way = !ways.empty();
-      if ((grounded || held) && supported && way) {
-        approaches_[b] = ways;
-        if (grounded || settled) next = b;
-        if (!fallback) fallback = b;
-      } else if (why_of == n) {
+      State st = state(b, in);
+      const auto lower = [&](const std::optional<std::size_t>& than) {
+        return !than || beams_[b].box.centre().z() < beams_[*than].box.centre().z() - 0.01;
+      };
+      if (st.ready && lower(next)) {
+        next = b;
+        chosen = st;
+      } else if (st.can && lower(fallback)) {
+        fallback = b;
+        fallback_state = st;
+      } else if (!st.can && why_of == n) {
         why_of = b;
-        why = !way ? "cannot go in: its way onto its place, from above or from a side, is blocked "
-                     "by " +
-                         blocked
-              : !supported ? "cannot go in: a beam it rests on cannot go in before it"
-                           : "cannot go in: it does not stand on the table and is not joined to a "
-                             "beam that can";
+        why = st.why;
       }
     }
-    if (!next) next = fallback;
+    if (!next) {
+      next = fallback;
+      chosen = fallback_state;
+    }
     if (!next) fail(why_of, why);
+    approaches_[*next] = std::move(chosen->ways);
     in[*next] = true;
     out.push_back(*next);
   }
@@ -847,8 +890,8 @@ std::vector<Nail> Builder::nailsAt(std::size_t j, std::size_t held,
   // farthest from everything at the staging and stand-off poses).
   std::vector<std::pair<double, Nail>> found;
   for (const Candidate& c : candidates) {
-    // The gun stands on the nailer's side of the nail, never on the holder's.
-    if (c.d.x() * nailer_side_ > 0.5) continue;
+    // A gun standing on the holder's side of its nail waits until the holder has gone.
+    const bool holders_side = c.d.x() * nailer_side_ > 0.5;
     std::vector<Vector3d> tool_x;
     if (c.d.z() < -0.5) {
       tool_x = {Vector3d::UnitX(), Vector3d::UnitY()};
@@ -892,7 +935,8 @@ std::vector<Nail> Builder::nailsAt(std::size_t j, std::size_t held,
         }
         const double room =
             std::min(toolRoom(nailer_, X_stage, around), toolRoom(nailer_, X_back, others));
-        found.emplace_back(room, std::move(nail));
+        nail.after_release = holders_side;
+        found.emplace_back(room - (holders_side ? 1.0 : 0.0), std::move(nail));
       }
     }
   }
@@ -934,6 +978,7 @@ std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<std::vector
                                                                    : 0;
     if (x_W[big] < 0) x_B = -x_B;
     const double release = box.extentAlong(a) + 0.13;
+    const double tip = holder_.mesh ? holder_.mesh->localBounds().max().z() : 0.0;
     std::vector<double> offsets{0.0};
     for (int k = 1; k <= 9; ++k) {  // every 5 % of the length, up to 45 % from the centre
       offsets.push_back(0.05 * k * 2.0 * box.half.x());
@@ -955,7 +1000,10 @@ std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<std::vector
       for (const double s : offsets) {
         Grasp g;
         g.way = way;
-        g.X_BT = pose(rotationZX(a_B, x_B), Vector3d(s, 0, 0));
+        // The TCP on the beam's axis, or back from it so that the jaws' tips stay kTipRoom
+        // short of the beam's far side (what it lies or rests on).
+        const double back = std::max(0.0, tip + kTipRoom - box.extentAlong(a));
+        g.X_BT = pose(rotationZX(a_B, x_B), Vector3d(s, 0, 0) - back * a_B);
         g.away = -a;
         g.release_m = std::min(release, 0.5);
         g.touches = side > cell_.jaw_opening_m - 0.005;
@@ -1000,8 +1048,9 @@ std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<std::vector
           // A nail on the holder's side of its grip waits until it has let go and moved off
           // (the bridges cannot pass); the others are driven while it holds the beam.
           const auto behind = [&](const Nail& nail) {
-            return (nail.X_WT.translation().x() - X_place.translation().x()) * nailer_side_ <
-                   -kBehindM;
+            return nail.after_release ||
+                   (nail.X_WT.translation().x() - X_place.translation().x()) * nailer_side_ <
+                       -kBehindM;
           };
           const auto it = std::find_if(joint.begin(), joint.end(), [&](const Nail& nail) {
             return behind(nail) || clear(nail);
@@ -1259,16 +1308,22 @@ TimberAssembly Builder::build(const std::string& robot_id) {
                                    : std::max(reach, X.translation().x());
         }
       }
-      const double bound = reach - nailer_side_ * kRailRoom;
+      // ... and within kHolderReach of its grip, so that its arm does not stretch out over the
+      // beams in.
+      const double near = reach - nailer_side_ * kRailRoom;
+      const double far = X_over.translation().x() - nailer_side_ * kHolderReach;
       const int q = holder_.gantry[0];
       const robot::JointLimits& limits = robot_.actuatedJoint(q).limits;
-      const bool below = nailer_side_ * holder_.gantry_sign[0] > 0;  // the range is [lower, v]
-      const double v = bound * holder_.gantry_sign[0];
-      if (below ? v > limits.lower : v < limits.upper) {
-        carry_goal["joint_ranges"] = {
-            {robot_.actuatedJoint(q).name,
-             below ? std::vector<double>{limits.lower, std::min(v, limits.upper)}
-                   : std::vector<double>{std::max(v, limits.lower), limits.upper}}};
+      const double sign = holder_.gantry_sign[0];
+      double lo = std::min(near * sign, far * sign), hi = std::max(near * sign, far * sign);
+      if ((near - far) * nailer_side_ < 0.0) {  // the grip is too far from the nails for both
+        lo = nailer_side_ * sign > 0 ? limits.lower : near * sign;
+        hi = nailer_side_ * sign > 0 ? near * sign : limits.upper;
+      }
+      lo = std::max(lo, limits.lower);
+      hi = std::min(hi, limits.upper);
+      if (lo < hi) {
+        carry_goal["joint_ranges"] = {{robot_.actuatedJoint(q).name, std::vector<double>{lo, hi}}};
       }
     }
     maneuvers.push_back({{"name", "carry " + id}, {"goal", {{cell_.holder, carry_goal}}}});
@@ -1304,6 +1359,8 @@ TimberAssembly Builder::build(const std::string& robot_id) {
   TimberAssembly out;
   out.warnings = warnings_;
   for (const Member& m : members) {
+    out.placements.push_back({beams_[m.beam].guid, beams_[m.beam].object, beams_[m.beam].box.X,
+                              2.0 * beams_[m.beam].box.half});
     out.order.push_back(beams_[m.beam].guid);
     out.nails += m.nails.size();
   }
@@ -1316,6 +1373,7 @@ TimberAssembly Builder::build(const std::string& robot_id) {
       {"options",
        {{"clearance_m", cell_.clearance_m},
         {"speed_scale", cell_.speed_scale},
+        {"time_limit_s", cell_.time_limit_s},
         {"seed", cell_.seed},
         {"cable_contact_fails", false}}},
       {"steps", steps}};
@@ -1326,8 +1384,8 @@ TimberAssembly Builder::build(const std::string& robot_id) {
 
 TimberAssembly timberAssembly(const TimberModel& model, const robot::RobotModel& robot,
                               const std::string& robot_id, const TimberCell& cell,
-                              const std::string& beams_path, const std::string& cell_path) {
-  return Builder(model, robot, cell, beams_path, cell_path).build(robot_id);
+                              const std::string& cell_path) {
+  return Builder(model, robot, cell, model.elements_path, cell_path).build(robot_id);
 }
 
 }  // namespace cast::api

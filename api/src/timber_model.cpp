@@ -93,9 +93,10 @@ std::map<std::string, Eigen::Vector3d> jointLocations(const nlohmann::json& data
 
 }  // namespace
 
-TimberModel timberModelFromJson(const nlohmann::json& value, double metres_per_unit) {
+TimberModel timberModelFromJson(const nlohmann::json& value, double metres_per_unit,
+                                const std::string& at) {
   const CompasData model =
-      compasData(value, "", {"compas_timber.model/TimberModel"}, "a compas_timber TimberModel");
+      compasData(value, at, {"compas_timber.model/TimberModel"}, "a compas_timber TimberModel");
   const nlohmann::json& data = *model.data;
   const std::string elements_path = jsonPointerChild(model.path, "elements");
   const nlohmann::json& elements = field(data, model.path, "elements");
@@ -131,6 +132,7 @@ TimberModel timberModelFromJson(const nlohmann::json& value, double metres_per_u
     out.beams.push_back(std::move(member));
   }
   if (out.beams.empty()) throw invalid(elements_path, "the model has no beams");
+  out.elements_path = elements_path;
 
   const std::map<std::string, Eigen::Vector3d> locations = jointLocations(data);
   if (data.contains("joints")) {
@@ -174,52 +176,5 @@ TimberModel timberModelFromJson(const nlohmann::json& value, double metres_per_u
   return out;
 }
 
-std::vector<std::size_t> timberBuildOrder(const TimberModel& model, double tolerance_m) {
-  const std::size_t n = model.beams.size();
-  std::vector<double> bottom(n);
-  for (std::size_t b = 0; b < n; ++b) {
-    const TimberBeam& beam = model.beams[b];
-    double lowest = std::numeric_limits<double>::infinity();
-    for (int corner = 0; corner < 8; ++corner) {
-      const Eigen::Vector3d c(((corner & 1) ? 0.5 : -0.5) * beam.size.x(),
-                              ((corner & 2) ? 0.5 : -0.5) * beam.size.y(),
-                              ((corner & 4) ? 0.5 : -0.5) * beam.size.z());
-      lowest = std::min(lowest, (beam.X_MB * c).z());
-    }
-    bottom[b] = lowest;
-  }
-  const double ground = *std::min_element(bottom.begin(), bottom.end());
-  std::vector<std::vector<std::size_t>> joined(n);
-  for (const TimberJoint& joint : model.joints) {
-    joined[joint.first].push_back(joint.second);
-    joined[joint.second].push_back(joint.first);
-  }
-  std::vector<bool> in(n, false);
-  std::vector<std::size_t> order;
-  while (order.size() < n) {
-    bool added = false;
-    for (std::size_t b = 0; b < n && !added; ++b) {
-      if (in[b]) continue;
-      const bool grounded = bottom[b] <= ground + tolerance_m;
-      const bool held = std::any_of(joined[b].begin(), joined[b].end(),
-                                    [&](std::size_t other) { return in[other]; });
-      if (grounded || held) {
-        in[b] = true;
-        order.push_back(b);
-        added = true;
-      }
-    }
-    if (!added) {
-      const auto stuck =
-          static_cast<std::size_t>(std::find(in.begin(), in.end(), false) - in.begin());
-      const TimberBeam& beam = model.beams[stuck];
-      throw invalid(jsonPointerChild("/data/elements", beam.id),
-                    "beam '" + beam.name + "' (" + beam.id +
-                        ") cannot go in: it does not rest on the ground and is not joined to a "
-                        "beam that can");
-    }
-  }
-  return order;
-}
 
 }  // namespace cast::api

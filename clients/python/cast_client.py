@@ -1373,6 +1373,28 @@ class CastClient(object):
             body["objects"] = _scene_objects(body["objects"])
         return self._post("/v1/assemblies", to_data(body))
 
+    def assembly_from_timber_model(self, model, units="mm", robot="bar_lab", cell=None):
+        """POST /v1/assemblies/from-timber -> the assembly that builds a compas_timber model.
+
+        `model` is a TimberModel: a compas_timber ``TimberModel`` object (its ``__dtype__`` and
+        ``__data__`` are sent), its JSON as a dict, or the path of a JSON file compas_timber
+        wrote. `units` are the
+        model's ("mm", compas_timber's, or "m"); `cell` places it and sizes the rack and tools
+        (docs/timber.md: "origin", "yaw_deg", "table_top_m", "rack_xy", ...). The answer:
+        {"assembly": the assembly (give it to assemble()), "beams": the beams' guids in the
+        order they go in, "nails", "maneuvers", "warnings"}. A beam that cannot be built is a
+        CastError (400) whose path names it (/model/data/elements/<guid>).
+        """
+        if isinstance(model, str):
+            with open(model) as f:
+                model = json.load(f)
+        elif not isinstance(model, dict):
+            model = to_data(model)  # a compas_timber TimberModel: its {"dtype", "data"}
+        body = {"model": model, "units": units, "robot": robot}
+        if cell is not None:
+            body["cell"] = cell
+        return self._post("/v1/assemblies/from-timber", body)
+
     def assembly(self, assembly_id):
         """GET /v1/assemblies/{id} -> {"id", "state", "result"?: {"status", "maneuvers",
         "steps", "final", ...}}."""

@@ -497,6 +497,9 @@ struct HttpServer::Impl {
     http.Post("/v1/assemblies", route("/v1/assemblies", [this](const Request& req) {
                 return plans.submitAssembly(bodyJson(req));
               }));
+    http.Post("/v1/assemblies/from-timber",
+              route("/v1/assemblies/from-timber",
+                    [this](const Request& req) { return plans.timberAssembly(bodyJson(req)); }));
     http.Get(R"(/v1/assemblies/([^/]+))", route("/v1/assemblies/{id}", [this](const Request& req) {
                return plans.assembly(req.matches[1].str());
              }));

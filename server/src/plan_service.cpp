@@ -1,5 +1,9 @@
 #include "plan_service.hpp"
 
+#include "cast/api/json_parse.hpp"
+#include "cast/api/timber_assembly.hpp"
+#include "cast/robot/builtin_robots.hpp"
+
 #include "blobs.hpp"
 #include "cast/api/assembly_json.hpp"
 #include "cast/api/execution_json.hpp"
@@ -696,6 +700,41 @@ std::vector<StoredPlan> PlanService::maneuverPlans(const AssemblyRun& run,
     plans.push_back(std::move(plan));
   }
   return plans;
+}
+
+Reply PlanService::timberAssembly(const json& body) {
+  if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  api::rejectUnknownFields(body, "", {"model", "units", "robot", "cell"});
+  if (!body.contains("model"))
+    throw ApiError(ErrorCode::kInvalidRequest, "/model",
+                   "is required (a compas_timber TimberModel)");
+  const std::string units = body.value("units", json("mm")).is_string()
+                                ? body.value("units", std::string("mm"))
+                                : std::string();
+  if (units != "mm" && units != "m") {
+    throw ApiError(ErrorCode::kInvalidRequest, "/units",
+                   "expected \"mm\" (compas_timber's) or \"m\"");
+  }
+  std::string robot_id(robot::kDefaultRobot);
+  if (body.contains("robot")) {
+    if (!body.at("robot").is_string())
+      throw ApiError(ErrorCode::kInvalidRequest, "/robot", "expected a robot id");
+    robot_id = body.at("robot").get<std::string>();
+  }
+  const std::shared_ptr<const robot::RobotModel> model = catalog_.model(robot_id);
+  const api::TimberModel timber =
+      api::timberModelFromJson(body.at("model"), units == "mm" ? 0.001 : 1.0, "/model");
+  const api::TimberCell cell =
+      api::timberCellFromJson(body.contains("cell") ? body.at("cell") : json(), "/cell");
+  const api::TimberAssembly built = api::timberAssembly(timber, *model, robot_id, cell, "/cell");
+  std::size_t maneuvers = 0;
+  for (const json& step : built.assembly.at("steps")) maneuvers += step.at("maneuvers").size();
+  return {200,
+          {{"assembly", built.assembly},
+           {"beams", built.order},
+           {"nails", built.nails},
+           {"maneuvers", maneuvers},
+           {"warnings", built.warnings}}};
 }
 
 Reply PlanService::assembly(const std::string& id) {

@@ -101,6 +101,10 @@ class PlanService {
   Reply submitAssembly(const nlohmann::json& body);
   /// GET /v1/assemblies/{id}.
   Reply assembly(const std::string& id);
+  /// POST /v1/assemblies/from-timber: the assembly file that builds a compas_timber model in a
+  /// robot's cell (api/timber_assembly.hpp), computed at once: 200 {"assembly", "beams",
+  /// "nails", "maneuvers", "warnings"}.
+  Reply timberAssembly(const nlohmann::json& body);
   /// Queues the fit of an uploaded robot as a job of kind "robot" (API.md "Robots"): the robot
   /// with its meshes (and the mesh values they came from) and the job are stored in one
   /// transaction (with `refit`, the robot is

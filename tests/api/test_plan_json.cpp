@@ -10,8 +10,8 @@
 
 #include <gtest/gtest.h>
 
-#include <tuple>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include <cmath>
 
@@ -149,6 +149,36 @@ TEST(PlanJson, GoalsByFrameConfigurationOrWholeRobot) {
             "/goal/robot1/tool");
   EXPECT_EQ(rejected([&] { goalFromJson(json::object(), "/goal", *testing::barLab()); }).path(),
             "/goal");
+}
+
+TEST(PlanJson, AFrameGoalKeepsGivenJointsWithinTheirRanges) {
+  const robot::RobotModel& model = *testing::barLab();
+  const int bridge = model.joints()[*model.findJoint("bridge1_joint_EA_X")].q_index;
+  const auto goals = goalFromJson(
+      {{"robot1",
+        {{"frame", frame(6, 3, 1.2)}, {"joint_ranges", {{"bridge1_joint_EA_X", {-5.0, 4.5}}}}}}},
+      "/goal", model);
+  ASSERT_EQ(goals.at("robot1").joint_bounds.size(), 1u);
+  // Met by the joint's limits (0 .. 13).
+  EXPECT_EQ(goals.at("robot1").joint_bounds.at(bridge), std::make_pair(0.0, 4.5));
+  const auto refused = [&](const json& ranges, const std::string& path) {
+    EXPECT_EQ(rejected([&] {
+                goalFromJson({{"robot1", {{"frame", frame(6, 3, 1.2)}, {"joint_ranges", ranges}}}},
+                             "/goal", model);
+              }).path(),
+              path);
+  };
+  refused({{"bridge2_joint_EA_X", {0.0, 1.0}}}, "/goal/robot1/joint_ranges/bridge2_joint_EA_X");
+  refused({{"bridge1_joint_EA_X", {2.0, 1.0}}}, "/goal/robot1/joint_ranges/bridge1_joint_EA_X");
+  refused({{"bridge1_joint_EA_X", {20.0, 30.0}}}, "/goal/robot1/joint_ranges/bridge1_joint_EA_X");
+  refused(json::array(), "/goal/robot1/joint_ranges");
+  EXPECT_EQ(rejected([&] {
+              goalFromJson({{"robot2",
+                             {{"configuration", {{"joint_values", values(9)}}},
+                              {"joint_ranges", json::object()}}}},
+                           "/goal", model);
+            }).path(),
+            "/goal/robot2/joint_ranges");
 }
 
 TEST(PlanJson, OptionsAreCheckedAndApplied) {

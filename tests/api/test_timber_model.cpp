@@ -1,6 +1,6 @@
-// compas_timber's own test model (../shared/timber/model_test.json: 31 beams, 63 joints, mm) read
-// as members: exact boxes in metres, joints with their beams and locations, and a buildable
-// order; broken models refused naming the field, an unbuildable one naming the beam.
+// compas_timber's own test model (examples/timber_frame/model.json: 31 beams, 63 joints, mm) read
+// as members: exact boxes in metres, joints with their beams and locations; broken models refused
+// naming the field. Their build: test_timber_assembly.cpp.
 
 #include "cast/api/api_error.hpp"
 #include "cast/api/timber_model.hpp"
@@ -16,7 +16,7 @@ namespace cast::api {
 namespace {
 
 const std::filesystem::path kModel =
-    std::filesystem::path(CAST_SOURCE_DIR) / ".." / "shared" / "timber" / "model_test.json";
+    std::filesystem::path(CAST_SOURCE_DIR) / "examples" / "timber_frame" / "model.json";
 
 nlohmann::json readModel() {
   std::ifstream in(kModel);
@@ -84,29 +84,6 @@ TEST(TimberModel, TheTestModelReadsAsItsBeamsAndJoints) {
   EXPECT_EQ(t_butt, 42u);
 }
 
-TEST(TimberModel, TheBuildOrderPutsEachBeamOnTheGroundOrOnABeamAlreadyIn) {
-  if (!std::filesystem::is_regular_file(kModel)) GTEST_SKIP() << "no " << kModel;
-  const TimberModel model = timberModelFromJson(readModel(), 0.001);
-  const std::vector<std::size_t> order = timberBuildOrder(model);
-  ASSERT_EQ(order.size(), model.beams.size());
-  EXPECT_EQ(std::set<std::size_t>(order.begin(), order.end()).size(), order.size());
-  std::set<std::size_t> in;
-  for (std::size_t b : order) {
-    double lowest = 1e9;
-    for (const Eigen::Vector3d& c : corners(model.beams[b])) lowest = std::min(lowest, c.z());
-    const bool grounded = lowest < -0.05 + 0.005;  // the floor beams' undersides (120 mm high)
-    bool held = false;
-    for (const TimberJoint& joint : model.joints) {
-      if ((joint.first == b && in.count(joint.second)) ||
-          (joint.second == b && in.count(joint.first))) {
-        held = true;
-      }
-    }
-    EXPECT_TRUE(grounded || held) << model.beams[b].name << " " << model.beams[b].id;
-    in.insert(b);
-  }
-}
-
 TEST(TimberModel, BrokenModelsAreRefusedNamingTheField) {
   const nlohmann::json beam = {
       {"dtype", "compas_timber.elements/Beam"},
@@ -122,7 +99,7 @@ TEST(TimberModel, BrokenModelsAreRefusedNamingTheField) {
   auto refused = [](const nlohmann::json& value, const std::string& path,
                     const std::string& words) {
     try {
-      timberBuildOrder(timberModelFromJson(value, 0.001));
+      timberModelFromJson(value, 0.001);
       ADD_FAILURE() << "accepted: " << path;
     } catch (const ApiError& e) {
       EXPECT_EQ(e.path(), path) << e.what();
@@ -139,18 +116,11 @@ TEST(TimberModel, BrokenModelsAreRefusedNamingTheField) {
                                               {{"dtype", "compas_timber.connections/TButtJoint"},
                                                {"data", {{"element_guids", {"a", "z"}}}}}}}),
           "/data/joints/j/element_guids/1", "beam 'z'");
-  // A beam up in the air, joined to nothing: it can never go in.
-  nlohmann::json floating = beam;
-  floating["data"]["frame"]["point"] = {0, 0, 900};
-  refused(model({{"a", beam}, {"up", floating}}, nlohmann::json::object()), "/data/elements/up",
-          "cannot go in");
-  // Joined to the beam on the ground, it can.
   const TimberModel joined = timberModelFromJson(
-      model({{"a", beam}, {"up", floating}}, {{"j",
-                                               {{"dtype", "compas_timber.connections/LButtJoint"},
-                                                {"data", {{"element_guids", {"up", "a"}}}}}}}),
+      model({{"a", beam}, {"b", beam}}, {{"j",
+                                          {{"dtype", "compas_timber.connections/LButtJoint"},
+                                           {"data", {{"element_guids", {"b", "a"}}}}}}}),
       0.001);
-  EXPECT_EQ(timberBuildOrder(joined).size(), 2u);
   EXPECT_EQ(joined.joints[0].kind, "LButtJoint");
 }
 

@@ -36,3 +36,9 @@ add_test(NAME four_robots
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_four_robots.py)
 set_tests_properties(four_robots PROPERTIES
   ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" SKIP_RETURN_CODE 77 TIMEOUT 900)
+
+# compas_timber's test model (examples/timber_frame) through the Python client.
+add_test(NAME timber_frame_client
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_timber_frame.py)
+set_tests_properties(timber_frame_client PROPERTIES
+  ENVIRONMENT "CAST_SERVER=$<TARGET_FILE:cast-server>" SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -12,3 +12,8 @@ add_test(NAME post_and_lintel_geometry
 # The four-robot cell (examples/four_robots): the committed URDF is what its generator writes.
 add_test(NAME four_robots_generated_file_is_current
   COMMAND bash -c "out=$(mktemp -d) && '${Python3_EXECUTABLE}' '${PROJECT_SOURCE_DIR}/examples/four_robots/generate.py' \"$out\" && diff \"$out/four_robots.urdf\" '${PROJECT_SOURCE_DIR}/examples/four_robots/four_robots.urdf'; status=$?; rm -rf \"$out\"; exit $status")
+
+# The timber frame (examples/timber_frame): the committed assembly is what `cast assembly
+# from-timber` writes for the committed compas_timber model.
+add_test(NAME timber_frame_assembly_is_current
+  COMMAND bash -c "out=$(mktemp) && '$<TARGET_FILE:cast>' assembly from-timber '${PROJECT_SOURCE_DIR}/examples/timber_frame/model.json' --out \"$out\" 2>/dev/null && diff -q \"$out\" '${PROJECT_SOURCE_DIR}/examples/timber_frame/assembly.json'; status=$?; rm -f \"$out\"; exit $status")

@@ -4,6 +4,8 @@
 #include "scene_fixtures.hpp"
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <set>
 
 namespace {
@@ -507,6 +509,53 @@ TEST(Assemblies, AnAssemblyRunsAsAJob) {
             0u)
       << refused->body;
   expectError(client.Get("/v1/assemblies/a_nosuchassembly"), 404, -104, "NOT_FOUND");
+}
+
+TEST(Assemblies, ATimberModelBecomesAnAssemblyWhoseFirstBeamsPlan) {
+  ServerProcess server({});
+  auto client = server.client();
+  std::ifstream in(std::filesystem::path(CAST_SOURCE_DIR) / "examples" / "timber_frame" /
+                   "model.json");
+  const json model = json::parse(in);
+  const auto res = postJson(client, "/v1/assemblies/from-timber", {{"model", model}});
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body.substr(0, 400);
+  const json built = json::parse(res->body);
+  EXPECT_EQ(built.at("beams").size(), 31u);
+  EXPECT_GE(built.at("maneuvers").get<int>(), 300);
+  // The file the CLI writes for the same model (examples/timber_frame/assembly.json).
+  std::ifstream committed(std::filesystem::path(CAST_SOURCE_DIR) / "examples" / "timber_frame" /
+                          "assembly.json");
+  EXPECT_EQ(built.at("assembly"), json::parse(committed));
+
+  // Its first two beams, planned and certified on the server.
+  json first = built.at("assembly");
+  first["steps"] = json::array({first["steps"][0], first["steps"][1]});
+  const auto submitted = postJson(client, "/v1/assemblies", first);
+  ASSERT_TRUE(submitted);
+  ASSERT_EQ(submitted->status, 202) << submitted->body;
+  const json job = waitUntilFinished(client, json::parse(submitted->body).at("job"));
+  EXPECT_EQ(job.at("state"), "succeeded") << job.dump();
+
+  // Refusals name the field; nothing is stored and the server keeps serving.
+  const auto refused = [&](const json& body, int status, const std::string& path) {
+    const auto r = postJson(client, "/v1/assemblies/from-timber", body);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, status) << r->body;
+    if (!path.empty()) {
+      EXPECT_EQ(json::parse(r->body).at("error").at("path"), path) << r->body;
+    }
+  };
+  refused(json::object(), 400, "/model");
+  refused({{"model", model}, {"units", "inch"}}, 400, "/units");
+  refused({{"model", model}, {"cell", {{"yawdeg", 90}}}}, 400, "/cell/yawdeg");
+  refused({{"model", model}, {"robot", "no_such_robot"}}, 404, "");
+  json floating = model;
+  json& beam = floating.at("data").at("elements").begin().value();
+  beam.at("data").at("frame").at("data").at("point")[2] = 9000.0;
+  refused({{"model", floating}}, 400,
+          "/model/data/elements/" + floating.at("data").at("elements").begin().key());
+  EXPECT_EQ(client.Get("/v1/health")->status, 200);
 }
 
 }  // namespace

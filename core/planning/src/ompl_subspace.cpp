@@ -25,11 +25,13 @@ namespace {
 class AdvancingMotionValidator final : public ob::MotionValidator {
  public:
   AdvancingMotionValidator(const ob::SpaceInformationPtr& si, const Subspace& sub,
-                           SphereChecker& checker)
-      : ob::MotionValidator(si), sub_(sub), checker_(checker) {}
+                           SphereChecker& checker,
+                           std::function<bool(const Eigen::VectorXd&)> also_valid)
+      : ob::MotionValidator(si), sub_(sub), checker_(checker), also_valid_(std::move(also_valid)) {}
 
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
-    const bool valid = checker_.motionValid(sub_.full(s1), sub_.full(s2));
+    const Eigen::VectorXd a = sub_.full(s1), b = sub_.full(s2);
+    const bool valid = checker_.motionValid(a, b) && alsoValid(a, b, nullptr);
     valid ? ++valid_ : ++invalid_;
     return valid;
   }
@@ -37,7 +39,8 @@ class AdvancingMotionValidator final : public ob::MotionValidator {
   bool checkMotion(const ob::State* s1, const ob::State* s2,
                    std::pair<ob::State*, double>& last_valid) const override {
     double s = 0.0;
-    const bool valid = checker_.motionValid(sub_.full(s1), sub_.full(s2), &s);
+    const Eigen::VectorXd a = sub_.full(s1), b = sub_.full(s2);
+    const bool valid = checker_.motionValid(a, b, &s) && alsoValid(a, b, &s);
     if (!valid) {
       last_valid.second = s;
       if (last_valid.first != nullptr) {
@@ -49,8 +52,25 @@ class AdvancingMotionValidator final : public ob::MotionValidator {
   }
 
  private:
+  // RrtOptions::also_valid at steps along the motion; `last` (if given) gets the fraction of the
+  // last step that passed.
+  bool alsoValid(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double* last) const {
+    if (!also_valid_) return true;
+    const int steps =
+        std::max(1, static_cast<int>(std::ceil((b - a).cwiseAbs().maxCoeff() / kAlsoValidStep)));
+    for (int k = 1; k <= steps; ++k) {
+      const double t = static_cast<double>(k) / steps;
+      if (!also_valid_(a + t * (b - a))) {
+        if (last != nullptr) *last = static_cast<double>(k - 1) / steps;
+        return false;
+      }
+    }
+    return true;
+  }
+
   const Subspace& sub_;
   SphereChecker& checker_;  // OMPL's checks are const; the checker's working memory is not
+  std::function<bool(const Eigen::VectorXd&)> also_valid_;
 };
 
 // The uniform sampler of a real vector space, drawing from its own seeded generator.
@@ -124,9 +144,12 @@ SubspaceRrtConnect::SubspaceRrtConnect(const costs::RobotCollisionModel& robot,
       [seed](const ob::StateSpace* s) { return std::make_shared<SeededSampler>(s, seed); });
   setup_ = std::make_unique<og::SimpleSetup>(space);
   const ob::SpaceInformationPtr& si = setup_->getSpaceInformation();
-  setup_->setStateValidityChecker(
-      [this](const ob::State* state) { return checker_.valid(sub_.full(state)); });
-  si->setMotionValidator(std::make_shared<AdvancingMotionValidator>(si, sub_, checker_));
+  setup_->setStateValidityChecker([this, also = options.also_valid](const ob::State* state) {
+    const Eigen::VectorXd q = sub_.full(state);
+    return checker_.valid(q) && (!also || also(q));
+  });
+  si->setMotionValidator(
+      std::make_shared<AdvancingMotionValidator>(si, sub_, checker_, options.also_valid));
   ob::ScopedState<ob::RealVectorStateSpace> s(space), g(space);
   for (unsigned i = 0; i < n; ++i) {
     s[i] = start[joints[i]];

@@ -48,7 +48,7 @@ void recordAndStrengthenForNextAttempt(const GpmpResult& optimized,
 // point is where the optimizer's margin grows from a close start or goal, which weights cannot
 // help (the support state nearest the closest point, by its share of the duration).
 bool noFurtherAttemptHelps(const PlanResult& attempt, const GpmpResult& optimized,
-                       const GpmpOptions& gpmp, double clearance_m) {
+                           const GpmpOptions& gpmp, double clearance_m) {
   const MeshClearance& closest = attempt.certificate.obstacle;
   const double at =
       std::clamp(closest.time_s / std::max(attempt.trajectory.duration_s, 1e-9), 0.0, 1.0);
@@ -104,6 +104,8 @@ AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& prob
     result.certificate = std::move(certified.certificate);
     if (!result.certificate.passed()) {
       stage.violation = result.certificate.violation;
+      // Stronger sphere weights cannot part links of one arm that the spheres do not see.
+      if (result.certificate.arm.distance_m <= 0.0) break;
       continue;
     }
     if (!stage.best ||
@@ -179,7 +181,8 @@ PlanResult finished(PlanResult& result, StageStatus status, Clock::time_point be
 PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
                       const std::map<std::string, GroupGoal>& goals, const PlanOptions& options) {
   internal::checkScene(scene);
-  if (options.require_cable && options.gpmp.cable && (!scene.cables || scene.cables->curves.empty())) {
+  if (options.require_cable && options.gpmp.cable &&
+      (!scene.cables || scene.cables->curves.empty())) {
     throw std::invalid_argument("cable: robot '" + scene.robot->robot().name() +
                                 "' has no cable models, so its cables cannot be kept clear; "
                                 "omit cable or set it to false");
@@ -231,7 +234,33 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
       scene.cables};
   AttemptsStage attempts = optimizeAttempts(scene, problem, options, plan, result);
   if (!attempts.status.ok()) return finish(std::move(attempts.status));
-  return finish(attemptsOutcome(std::move(attempts), options, plan, result));
+  StageStatus outcome = attemptsOutcome(std::move(attempts), options, plan, result);
+  if (outcome.status != PlanStatus::kInvalidMotionPlan || plan.stopping()) {
+    return finish(std::move(outcome));
+  }
+  // Every attempt from this seed broke the certificate (a contact the spheres do not model, such
+  // as a wrist folded onto its forearm): once more from another RRT seed whose path also keeps
+  // each arm's own links apart on their meshes.
+  PlanOptions reseeded = options;
+  reseeded.rrt.seed = options.rrt.seed * 2654435761u + 1u;
+  const MeshCertifier* certifier = scene.certifier.get();
+  reseeded.rrt.also_valid = [certifier](const Eigen::VectorXd& q) {
+    return certifier->armContact(q).empty();
+  };
+  internal::SeedStage again =
+      internal::seedPath(scene, start, ik.goal, joints.active, reseeded, plan);
+  result.timing.seed_ms += again.ms;
+  result.timing.search_ms += again.rrt.search_ms;
+  if (!again.status.ok()) return finish(std::move(outcome));
+  GpmpProblem second = problem;
+  second.initial =
+      resamplePath(again.rrt.path, options.gpmp.support_states, options.gpmp.duration_s);
+  AttemptsStage retried = optimizeAttempts(scene, second, reseeded, plan, result);
+  if (!retried.status.ok()) return finish(std::move(retried.status));
+  StageStatus second_outcome = attemptsOutcome(std::move(retried), reseeded, plan, result);
+  if (second_outcome.status == PlanStatus::kInvalidMotionPlan) return finish(std::move(outcome));
+  result.seed_length = pathLength(again.rrt.path);
+  return finish(std::move(second_outcome));
 }
 
 PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start, int joint,

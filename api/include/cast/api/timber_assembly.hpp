@@ -24,6 +24,7 @@
 #include "cast/robot/robot_model.hpp"
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include <optional>
@@ -42,8 +43,9 @@ struct TimberCell {
   std::optional<Eigen::Vector3d> origin;
   double yaw_rad = 0.0;
   Eigen::Vector2d centre_xy{6.0, 3.65};
-  double table_top_m = 0.6;    ///< the table's top (the model's lowest point without `origin`)
-  double table_inset_m = 0.3;  ///< the table's edges inside the model's footprint
+  double table_top_m = 0.6;  ///< the table's top (the model's lowest point without `origin`)
+  /// The table's edges inside the model's footprint (at most a quarter of its width a side).
+  double table_inset_m = 0.3;
   /// The rack: beams side by side along world y, centred on x = rack_xy.x, the first one's near
   /// side at y = rack_xy.y, their bottoms at `rack_top_m`.
   Eigen::Vector2d rack_xy{2.0, 0.5};
@@ -56,6 +58,9 @@ struct TimberCell {
   double field_cell_m = 0.03;
   double clearance_m = 0.10;
   double speed_scale = 0.25;
+  /// Each maneuver's plan time limit: the frame's long transits through a crowded cell take
+  /// certification of many exact distances.
+  double time_limit_s = 120.0;
   int seed = 1;
   /// Stacked start configuration; empty: the holder over the first beam on the rack and the
   /// nailer past the model's far end (+x), both arms tools-down.
@@ -69,15 +74,23 @@ struct TimberCell {
 /// ApiError kInvalidRequest at the field's pointer below `path`.
 TimberCell timberCellFromJson(const nlohmann::json& value, const std::string& path);
 
+/// A beam as it is built: its scene object and its box where it goes (world, m).
+struct TimberPlacement {
+  std::string guid, object;
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();  ///< centre frame, x along the beam
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();          ///< once cut at its butt joints
+};
+
 struct TimberAssembly {
-  nlohmann::json assembly;            ///< the assembly file
-  std::vector<std::string> order;     ///< the beams' guids in the order they go in
-  std::size_t nails = 0;              ///< one a joint whose beams touch
-  std::vector<std::string> warnings;  ///< joints left without a nail, and why
+  nlohmann::json assembly;                  ///< the assembly file
+  std::vector<TimberPlacement> placements;  ///< in the order the beams go in
+  std::vector<std::string> order;           ///< the beams' guids in the order they go in
+  std::size_t nails = 0;                    ///< one a joint whose beams touch
+  std::vector<std::string> warnings;        ///< joints left without a nail, and why
 };
 
 /// The assembly file (robot `robot_id`, metres) that builds `model` in `robot`'s cell.
-/// @throws ApiError kInvalidRequest at `beams_path`/<guid> for a beam that cannot be built
+/// @throws ApiError kInvalidRequest at model.elements_path/<guid> for a beam that cannot be built
 ///   (naming it and the reason: its section is wider than the gripper takes on every side it
 ///   can be held by, it cannot go in (rests on nothing that is in, or its way down is blocked),
 ///   no nail of one of its joints can be reached, the gripper cannot hold it clear of the
@@ -85,7 +98,6 @@ struct TimberAssembly {
 ///   not the robot's or lacks a tool or gantry axes.
 TimberAssembly timberAssembly(const TimberModel& model, const robot::RobotModel& robot,
                               const std::string& robot_id, const TimberCell& cell,
-                              const std::string& beams_path = "/data/elements",
                               const std::string& cell_path = "/cell");
 
 }  // namespace cast::api

@@ -8,6 +8,7 @@
 // - Each joint (`LButtJoint`, `TButtJoint`, ...) names its two beams in `element_guids`; its
 //   location is the one of its candidate in `graph` (the edge whose `joints` is the joint).
 // - The model's order is its graph's node order (the order compas_timber added the beams).
+// timber_assembly.hpp builds such a model with a robot cell.
 // Read directly: compas_timber needs a newer compas than CAST's clients have.
 
 #include <Eigen/Geometry>
@@ -38,21 +39,17 @@ struct TimberJoint {
 struct TimberModel {
   std::vector<TimberBeam> beams;  ///< in the model's order
   std::vector<TimberJoint> joints;
+  std::string elements_path = "/data/elements";  ///< JSON pointer of the beams in the request
 };
 
-/// `value` is a TimberModel (the envelope or its data); `metres_per_unit` scales it (0.001 for
-/// compas_timber's millimetres).
+/// `value` (at JSON pointer `at` of the request) is a TimberModel (the envelope or its data);
+/// `metres_per_unit` scales it (0.001 for compas_timber's millimetres).
 /// @throws ApiError kInvalidRequest at the JSON pointer of the field: a missing or mistyped
 ///   field, a beam whose sizes are not positive or whose frame is degenerate, a joint naming a
 ///   beam the model does not have or the same beam twice.
-TimberModel timberModelFromJson(const nlohmann::json& value, double metres_per_unit);
+TimberModel timberModelFromJson(const nlohmann::json& value, double metres_per_unit,
+                                const std::string& at = "");
 
-/// An order the beams can go in: the model's order where it is buildable, else the first beam
-/// in the model's order that is: a beam goes in when it rests on the ground (its lowest point
-/// within `tolerance_m` of the lowest of all beams) or is joined to a beam already in (the
-/// other robot nails it there while the first holds it). Indices into model.beams.
-/// @throws ApiError kInvalidRequest at "/data/elements/<guid>" naming the first beam (in the
-///   model's order) that can never go in and why.
-std::vector<std::size_t> timberBuildOrder(const TimberModel& model, double tolerance_m = 0.005);
+
 
 }  // namespace cast::api

@@ -4,7 +4,9 @@
 // Groups left out of the goal stay where they are: the seed and the optimizer move only the
 // goal's groups. A trajectory that touches anything or breaks a limit is never returned as
 // succeeded: when certification fails the optimizer runs again from the seed with collision
-// weights 4x stronger (sigma / 2), up to `attempts` times. A certified plan that misses the
+// weights 4x stronger (sigma / 2), up to `attempts` times, and when every attempt fails, once
+// more from another RRT seed (derived from the RRT's) whose path also keeps each arm's own links
+// apart on their meshes (MeshCertifier::armContact). A certified plan that misses the
 // clearance target succeeds with a warning stating the clearance achieved.
 //
 // Scripted moves (a short single-joint move, such as a nail gun's final approach) are timed and

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -30,7 +31,13 @@ struct RrtOptions {
   /// search that finds no path runs until cancelled: planMotion gives it the plan's deadline less
   /// the later stages' share.
   Termination termination;
+  /// A further check of every state, and of motions every kAlsoValidStep (rad or m of the joint
+  /// that moves most), on top of the sphere model: e.g. the meshes of one arm's own links, which
+  /// the spheres do not see. Empty: none.
+  std::function<bool(const Eigen::VectorXd&)> also_valid;
 };
+
+inline constexpr double kAlsoValidStep = 0.05;
 
 /// How a search ended (OMPL's PlannerStatus, with the termination's reason).
 enum class RrtStatus {
