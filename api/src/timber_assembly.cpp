@@ -800,20 +800,27 @@ std::vector<Approach> Builder::approaches(std::size_t b, const std::vector<bool>
     }
     return nullptr;
   };
-  const std::array<Vector3d, 5> sides{Vector3d::Zero(), Vector3d::UnitY(), -Vector3d::UnitY(),
-                                      Vector3d::UnitX(), -Vector3d::UnitX()};
+  // Beside it on the holder's side first (its arm then need not reach past the place).
+  const std::array<Vector3d, 5> sides{Vector3d::Zero(), -nailer_side_ * Vector3d::UnitX(),
+                                      Vector3d::UnitY(), -Vector3d::UnitY(),
+                                      nailer_side_ * Vector3d::UnitX()};
   for (const Vector3d& side : sides) {
-    Approach a;
-    a.side = side;
-    a.side_m = side.isZero() ? 0.0 : kSlideM;
-    a.down_m = lift(b);
-    const Beam* hit = meets(a.start(), a.start(), kAboveMargin);
-    if (!hit) hit = meets(a.start(), a.lowered(), 0.0);
-    if (!hit) hit = meets(a.lowered(), Vector3d::Zero(), 0.0);
-    if (!hit) {
-      out.push_back(a);
-    } else if (blocked.empty()) {
-      blocked = hit->label;
+    // Beside its place, the least lift that keeps the margin first (a shorter scripted move).
+    std::vector<double> downs{lift(b)};
+    if (!side.isZero() && cell_.lift_m < lift(b)) downs.insert(downs.begin(), cell_.lift_m);
+    for (const double down : downs) {
+      Approach a;
+      a.side = side;
+      a.side_m = side.isZero() ? 0.0 : kSlideM;
+      a.down_m = down;
+      const Beam* hit = meets(a.start(), a.start(), kAboveMargin);
+      if (!hit) hit = meets(a.start(), a.lowered(), 0.0);
+      if (!hit) hit = meets(a.lowered(), Vector3d::Zero(), 0.0);
+      if (!hit) {
+        out.push_back(a);
+        break;
+      }
+      if (blocked.empty()) blocked = hit->label;
     }
   }
   return out;

@@ -1,8 +1,10 @@
 // An assembly planned by the real cast-server (Release) on loopback with 1 and 2 workers: the
-// post-and-lintel build (examples/post_and_lintel/assembly.json, 71 maneuvers), its maneuvers
-// planned in parallel once their chain is resolved. Each benchmark starts a fresh server with
-// that many workers (its field and robot fit cached by a first, untimed run in the same data
-// directory), POSTs the assembly and waits for its job.
+// timber frame (examples/timber_frame/assembly.json, compas_timber's test model, 518 maneuvers;
+// another file with CAST_BENCH_ASSEMBLY=path relative to the repository, e.g.
+// examples/post_and_lintel/assembly.json), its maneuvers planned in parallel once their chain is
+// resolved. Each benchmark starts a fresh server with that many workers (its field and robot fit
+// cached by a first, untimed run of the first step in the same data directory), POSTs the
+// assembly and waits for its job.
 // Counters: maneuvers, maneuvers_per_s, speedup (against the 1-worker run of the same process),
 // and identical (1 when every maneuver's trajectory equals the 1-worker run's).
 
@@ -13,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -41,12 +44,20 @@ struct Run {
   std::vector<json> trajectories;  // of the planned maneuvers, in order
 };
 
-// The assembly on a server with `workers` workers over `data_dir`.
-Run assemble(const std::string& data_dir, int workers, bool keep_trajectories) {
+std::string assemblyFile() {
+  const char* given = std::getenv("CAST_BENCH_ASSEMBLY");
+  return given != nullptr && *given != '\0' ? given : "examples/timber_frame/assembly.json";
+}
+
+// The assembly (or its first step only) on a server with `workers` workers over `data_dir`.
+Run assemble(const std::string& data_dir, int workers, bool keep_trajectories,
+             bool first_step = false) {
   cast::testing::ServerProcess server(
       {"--workers", std::to_string(workers), "--data-dir", data_dir});
-  auto client = server.client(1200);
-  const std::string body = readJson("examples/post_and_lintel/assembly.json").dump();
+  auto client = server.client(3600);
+  json assembly = readJson(assemblyFile());
+  if (first_step) assembly["steps"] = json::array({assembly["steps"][0]});
+  const std::string body = assembly.dump();
   const auto start = Clock::now();
   const auto res = client.Post("/v1/assemblies", body, "application/json");
   if (!res || res->status != 202) throw std::runtime_error("assembly refused");
@@ -61,9 +72,9 @@ Run assemble(const std::string& data_dir, int workers, bool keep_trajectories) {
   }
   Run run;
   run.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  const json assembly =
+  const json result =
       getJson(client, "/v1/assemblies/" + accepted.at("assembly").get<std::string>());
-  const json& maneuvers = assembly.at("result").at("maneuvers");
+  const json& maneuvers = result.at("result").at("maneuvers");
   run.maneuvers = maneuvers.size();
   if (keep_trajectories) {
     for (const json& m : maneuvers) {
@@ -80,7 +91,7 @@ struct Baseline {
   cast::testing::TempDir dir{"cast_bench_scale_"};
   Run one;
   Baseline() {
-    assemble(dir.path(), 1, false);  // fits the robot and caches the field: not timed
+    assemble(dir.path(), 1, false, true);  // fits the robot and caches the field: not timed
     one = assemble(dir.path(), 1, true);
   }
 };

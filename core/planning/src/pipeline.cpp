@@ -258,9 +258,31 @@ PlanResult planMotion(const MotionScene& scene, const Eigen::VectorXd& start,
   AttemptsStage retried = optimizeAttempts(scene, second, reseeded, plan, result);
   if (!retried.status.ok()) return finish(std::move(retried.status));
   StageStatus second_outcome = attemptsOutcome(std::move(retried), reseeded, plan, result);
-  if (second_outcome.status == PlanStatus::kInvalidMotionPlan) return finish(std::move(outcome));
   result.seed_length = pathLength(again.rrt.path);
-  return finish(std::move(second_outcome));
+  if (second_outcome.status != PlanStatus::kInvalidMotionPlan) {
+    return finish(std::move(second_outcome));
+  }
+  // The optimizer bent that seed back into the contact: the seed itself, timed and certified
+  // (valid on the spheres and apart on the arms' meshes by construction, but not optimized).
+  if (plan.stopping() || second.initial.size() < 2) return finish(std::move(outcome));
+  const double dt = options.gpmp.duration_s / static_cast<double>(second.initial.size() - 1);
+  const std::vector<Eigen::VectorXd> states = velocitiesFromPositions(second.initial, dt);
+  if (!internal::timePlan(model, states, dt, options.timing, result.trajectory).ok()) {
+    return finish(std::move(outcome));
+  }
+  internal::CertifyStage certified = internal::certifyTrajectory(
+      scene, result.trajectory, internal::certifyOptions(reseeded, plan));
+  result.timing.certify_ms += certified.ms;
+  result.certificate = std::move(certified.certificate);
+  if (!result.certificate.passed()) return finish(std::move(outcome));
+  result.optimized = {states, options.gpmp.sigmas, joints.fixed};
+  result.sphere_clearance = sphereClearance(robot, *scene.field, states, dt, 3);
+  result.warnings.push_back(
+      "the optimized trajectories folded an arm onto itself (a contact of its own links that the "
+      "spheres do not model); this is the RRT seed, certified but not optimized");
+  AttemptsStage seed_only;
+  seed_only.best = result;
+  return finish(attemptsOutcome(std::move(seed_only), reseeded, plan, result));
 }
 
 PlanResult scriptedMotion(const MotionScene& scene, const Eigen::VectorXd& start, int joint,

@@ -6,8 +6,10 @@
 // succeeded: when certification fails the optimizer runs again from the seed with collision
 // weights 4x stronger (sigma / 2), up to `attempts` times, and when every attempt fails, once
 // more from another RRT seed (derived from the RRT's) whose path also keeps each arm's own links
-// apart on their meshes (MeshCertifier::armContact). A certified plan that misses the
-// clearance target succeeds with a warning stating the clearance achieved.
+// apart on their meshes (MeshCertifier::armContact); when the optimizer bends that one back into
+// a contact too, the seed itself is timed and certified (succeeded with a warning saying so). A
+// certified plan that misses the clearance target succeeds with a warning stating the clearance
+// achieved.
 //
 // Scripted moves (a short single-joint move, such as a nail gun's final approach) are timed and
 // certified the same way but neither seeded nor optimized.
