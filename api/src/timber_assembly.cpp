@@ -14,8 +14,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <map>
 #include <memory>
@@ -1030,15 +1028,6 @@ std::optional<Grasp> Builder::grasp(std::size_t b, const std::vector<std::vector
         if (!hit) hit = armHits(holder_, X_place, in);
         if (!hit) hit = armHits(holder_, X_above, in);
         if (hit) {
-          if (std::getenv("CAST_TIMBER_DEBUG"))
-            std::fprintf(
-                stderr,
-                "DEBUG %s way %g %g %g a %g %g %g s %g: %s place %d above %d lowered %d off %d\n",
-                beams_[b].label.c_str(), way.side.x(), way.side.y(), way.side.z(), a.x(), a.y(),
-                a.z(), s, hit->id.c_str(), toolHits(holder_, X_place, in, kToolMargin) != nullptr,
-                toolHits(holder_, X_above, in, kPlannedMargin) != nullptr,
-                toolHits(holder_, X_lowered, in, kToolMargin) != nullptr,
-                toolHits(holder_, X_off, with_beam, kToolMargin) != nullptr);
           why = "cannot be held clear of '" + hit->id + "' from any side the gripper takes";
           continue;
         }

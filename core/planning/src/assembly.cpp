@@ -158,11 +158,34 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   std::vector<Link> chain;
   std::vector<double> place_ms(task.steps.size(), 0.0);
   const auto chained = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
-                           const MotionScene& scene, const std::vector<CarriedObject>&,
+                           const MotionScene& scene, const std::vector<CarriedObject>& carried,
                            const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
     Link link{s, &maneuver, maneuver.goal, scene, q};
+    // The scripted moves right after it in its step, of the groups it moves, until a pick or
+    // another maneuver: the IK's answer must leave them a certified way (their scenes are
+    // the ones the walk gives them).
+    std::vector<std::pair<MotionScene, ScriptedMove>> after;
+    for (std::size_t k = m + 1; k < task.steps[s].maneuvers.size(); ++k) {
+      const Maneuver& next = task.steps[s].maneuvers[k];
+      if (!next.scripted || next.pick || maneuver.goal.count(next.scripted->group) == 0) break;
+      after.emplace_back(workspace.motionScene(carried, movingGroups(next), next.allow_contact),
+                         *next.scripted);
+    }
+    const PlanOptions& options = task.options;
+    const auto leaves_way = [after, &options](const Eigen::VectorXd& goal) {
+      Eigen::VectorXd at = goal;
+      for (const auto& [next_scene, move] : after) {
+        if (scriptedMotion(next_scene, at, move.joint, move.delta, options).status !=
+            PlanStatus::kSucceeded) {
+          return false;
+        }
+        at[move.joint] += move.delta;
+      }
+      return true;
+    };
     for (auto& [group, target] : link.goal) {
       if (!target.tcp_frame) continue;
+      if (!after.empty()) target.leaves_way = leaves_way;
       for (const auto& [joint, room] : roomFor(model, task, s, m, group)) {
         const auto [it, added] = target.joint_bounds.emplace(joint, room);
         if (!added) {

@@ -207,10 +207,11 @@ IkResult solveIk(const robot::RobotModel& model, std::span<const ToolTarget> tar
                         (q.array() <= upper.array()).all();
     const auto [position, angle] = worstErrors(e);
     const double residual = position + w * angle;
-    if (within && (!accept || accept(q))) {
-      // The accepted solution nearest the current configuration.
-      const double distance = (q - q_current).norm();
-      if (!best.success || distance < best_distance) {
+    const double distance = (q - q_current).norm();
+    // The accepted solution nearest the current configuration (`accept` asked only of one that
+    // would be nearer).
+    if (within && (!best.success || distance < best_distance) && (!accept || accept(q))) {
+      {
         best.success = true;
         best.q = q;
         best.position_error_m = position;

@@ -108,10 +108,22 @@ StageStatus solveToolGoals(const MotionScene& scene, const Eigen::VectorXd& star
     if (!joined.empty()) joined += " and ";
     joined += name;
   }
-  const IkResult solved = solveIk(model, targets, goal, bounded, [&](const Eigen::VectorXd& q) {
+  const auto valid = [&](const Eigen::VectorXd& q) {
     return sphereStateValid(robot, field, q) && keepsRailOrder(robot, start, q) &&
            scene.certifier->armContact(q).empty();
+  };
+  const bool ways = std::any_of(names.begin(), names.end(), [&](const std::string& name) {
+    return static_cast<bool>(goals.at(name).leaves_way);
   });
+  // An answer that leaves the moves after it their way; if none does, the nearest valid one
+  // (the move that cannot be made then fails as itself).
+  IkResult solved = solveIk(model, targets, goal, bounded, [&](const Eigen::VectorXd& q) {
+    return valid(q) && std::all_of(names.begin(), names.end(), [&](const std::string& name) {
+             const GroupGoal& target = goals.at(name);
+             return !target.leaves_way || target.leaves_way(q);
+           });
+  });
+  if (!solved.success && ways) solved = solveIk(model, targets, goal, bounded, valid);
   if (solved.success) {
     goal = solved.q;
     return {};

@@ -5,8 +5,10 @@
 // scripted ones (short single-joint moves) through scriptedMotion; after a step, `place` releases
 // its objects where they are into the static scene for every later step. The run stops at the
 // first maneuver that fails. Once the chain of configurations is known the maneuvers are
-// independent, and are planned in parallel. Summaries give the seed paper's tables per step (per
-// member).
+// independent, and are planned in parallel. A frame goal's IK takes the nearest answer from which
+// the scripted moves right after it in its step (of its groups, up to a pick or another maneuver)
+// certify in their scenes (GroupGoal::leaves_way), or the nearest valid one when none does.
+// Summaries give the seed paper's tables per step (per member).
 
 #include "cast/planning/pipeline.hpp"
 #include "cast/planning/workspace.hpp"

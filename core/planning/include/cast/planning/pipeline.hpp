@@ -50,6 +50,10 @@ struct GroupGoal {
   /// For a tcp_frame: stacked joint -> [lower, upper] the IK answer must keep (room for the
   /// scripted moves that follow the motion).
   std::map<int, std::pair<double, double>> joint_bounds;
+  /// For a tcp_frame: a further test of an IK answer (an assembly's: the scripted moves that
+  /// follow the motion certify from it), preferred: when no answer passes it, the nearest valid
+  /// one is taken. Empty: none.
+  std::function<bool(const Eigen::VectorXd&)> leaves_way;
 
   static GroupGoal toFrame(const Eigen::Isometry3d& X_WT) {
     GroupGoal goal;
