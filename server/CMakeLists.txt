@@ -3,6 +3,8 @@
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+# libpq (Debian's libpq-dev) for the PostgreSQL store; only sql_postgres.cpp includes it.
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
 add_library(cast_server_lib
   src/server_options.cpp
@@ -13,6 +15,8 @@ add_library(cast_server_lib
   src/robot_service.cpp
   src/ids.cpp
   src/blobs.cpp
+  src/sql_sqlite.cpp
+  src/sql_postgres.cpp
   src/store.cpp
   src/job_states.cpp
   src/jobs.cpp
@@ -28,7 +32,7 @@ target_compile_definitions(cast_server_lib PRIVATE CAST_VERSION="${PROJECT_VERSI
   CAST_MESH_IMPORT="$<TARGET_FILE:cast-mesh-import>" CAST_VIEWER_DIR="${CAST_VIEWER_DIR}")
 target_link_libraries(cast_server_lib
   PUBLIC cast::api cast::robot cast::cable
-  PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 Threads::Threads
+  PRIVATE cast::planning PkgConfig::CPP_HTTPLIB PkgConfig::SQLITE3 PkgConfig::LIBPQ Threads::Threads
           cast_warnings)
 
 add_executable(cast-server src/main.cpp)

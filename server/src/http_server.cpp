@@ -96,6 +96,12 @@ int httpThreads(const ServerOptions& options) {
   return workerCount(options.workers) + options.max_queue + options.max_event_streams + 8;
 }
 
+// PostgreSQL connections: one per planning worker (each stores its results) and 8 for the HTTP
+// threads' reads and writes, which are short; more requests wait for one. (SQLite has one.)
+int storeConnections(const ServerOptions& options) {
+  return workerCount(options.workers) + 8;
+}
+
 // Mesh files are imported by cast-mesh-import (built beside this server; CAST_MESH_IMPORT in the
 // environment overrides where it is) in a child process with --import-mb and --import-s.
 api::SceneLimits sceneDecoding(const ServerOptions& options) {
@@ -244,7 +250,8 @@ struct HttpServer::Impl {
         data_dir(dataDirectory(options.data_dir)),
         data_lock(data_dir),
         catalog(data_dir / "cache"),
-        store(data_dir / "cast.db"),
+        store(options.store.empty() ? "sqlite:" + (data_dir / "cast.db").string() : options.store,
+              storeConnections(options)),
         scenes(store, catalog,
                {data_dir / "fields", std::uintmax_t{options.max_cache_mb} << 20,
                 (options.max_field_mb << 20) / sizeof(float), workerCount(options.workers)},
@@ -293,6 +300,14 @@ struct HttpServer::Impl {
         send(res, handler(req));
       } catch (const api::ApiError& e) {
         send(res, errorReply(e));
+      } catch (const StoreUnavailable& e) {
+        std::cerr << "cast-server: " << req.method << " " << req.path << ": " << e.what() << "\n";
+        Reply busy{503, errorBody(ErrorCode::kOverloaded,
+                                  "the database cannot be reached: nothing of this request was "
+                                  "stored; retry",
+                                  kSourceServer)};
+        busy.headers.emplace_back("Retry-After", "2");
+        send(res, busy);
       } catch (const StoreFull& e) {
         std::cerr << "cast-server: " << req.method << " " << req.path << ": " << e.what() << "\n";
         send(res, {507, errorBody(ErrorCode::kInternalError,

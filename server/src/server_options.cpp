@@ -74,9 +74,26 @@ std::vector<ServerFlag> serviceFlags() {
           [](const O& o) { return o.port; }),
       textFlag(
           "--data-dir", "D", false, nullptr,
-          "the SQLite database `D/cast.db` and the field cache `D/fields/`; created if missing",
+          "this server's own files: the SQLite database `D/cast.db` (unless `--store` names "
+          "another), the field cache `D/fields/`, the fitted robots' cache; created if missing",
           [](O& o, const std::string& v) { o.data_dir = v; },
           [](const O& o) { return o.data_dir; }),
+      textFlag(
+          "--store", "S", false, "`sqlite:D/cast.db`",
+          "where the data lives: `sqlite:PATH` (one server) or a libpq URI "
+          "`postgresql://USER[:PASSWORD]@HOST[:PORT]/DB[?...]` (a PostgreSQL database) "
+          "([deploy.md](deploy.md))",
+          [](O& o, const std::string& v) {
+            const bool sqlite = v.rfind("sqlite:", 0) == 0 && v.size() > 7;
+            const bool postgres =
+                v.rfind("postgresql://", 0) == 0 || v.rfind("postgres://", 0) == 0;
+            if (!sqlite && !postgres) {
+              throw ServerUsageError("--store: expected sqlite:PATH or postgresql://..., got '" +
+                                     v + "'");
+            }
+            o.store = v;
+          },
+          [](const O& o) { return o.store; }),
       textFlag(
           "--token", "T", true, "`$CAST_TOKEN`", "bearer token; empty = no authentication",
           [](O& o, const std::string& v) { o.token = v; }, [](const O& o) { return o.token; }),

@@ -1,9 +1,10 @@
 #include "store.hpp"
 
-#include <sqlite3.h>
+#include "sql.hpp"
 
 #include <chrono>
 #include <cstdlib>
+#include <span>
 #include <type_traits>
 #include <utility>
 
@@ -11,17 +12,21 @@ namespace cast::server {
 
 namespace {
 
-// SQLITE_FULL as StoreFull (the HTTP layer answers 507), anything else as StoreError.
-[[noreturn]] void throwStoreError(sqlite3* db, const std::string& message) {
-  if ((sqlite3_extended_errcode(db) & 0xff) == SQLITE_FULL) throw StoreFull(message);
-  throw StoreError(message);
-}
-
 using json = nlohmann::json;
+
+// A schema's history on one engine: the tables a new database starts with (at `first` version)
+// and the migrations after it, in order (migrations[i] takes version first + i to first + i + 1).
+// Both engines end at kSchemaVersion with the same tables and columns.
+struct SchemaHistory {
+  const char* initial;
+  int first;
+  std::span<const char* const> migrations;
+};
 
 constexpr int kSchemaVersion = 3;
 
-constexpr const char* kSchema = R"sql(
+// SQLite: schema 1, and then each migration, so old and new files end alike.
+constexpr const char* kSqliteSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS robots(id TEXT PRIMARY KEY, dof INTEGER NOT NULL,
   created REAL NOT NULL);
@@ -46,9 +51,7 @@ CREATE TABLE IF NOT EXISTS jobs(id TEXT PRIMARY KEY, kind TEXT NOT NULL, target 
   state TEXT NOT NULL, error TEXT, created REAL NOT NULL, updated REAL NOT NULL);
 )sql";
 
-// Schema 3 (uploaded robots): what each migration adds to the schema before it, in order. A new
-// database gets schema 1 and then every migration, so old and new files end alike.
-constexpr const char* kMigrations[] = {
+constexpr const char* kSqliteMigrations[] = {
     // 1 -> 2: a plan's optimized support states; executions, their measurements and remainders.
     R"sql(
 ALTER TABLE plans ADD COLUMN optimized TEXT;
@@ -74,6 +77,52 @@ CREATE TABLE mesh_sources(source TEXT PRIMARY KEY, mesh TEXT NOT NULL REFERENCES
 )sql",
 };
 
+// PostgreSQL: the same tables at schema 3 (there is no older PostgreSQL database), texts as TEXT
+// (JSON as written, so rows read alike on both engines), blobs as BYTEA.
+constexpr const char* kPostgresSchema = R"sql(
+CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS robots(id TEXT PRIMARY KEY, dof BIGINT NOT NULL,
+  created DOUBLE PRECISION NOT NULL, source TEXT, job TEXT, fit TEXT, fit_error TEXT);
+CREATE TABLE IF NOT EXISTS meshes(hash TEXT PRIMARY KEY, triangles BIGINT NOT NULL,
+  data BYTEA NOT NULL);
+CREATE TABLE IF NOT EXISTS mesh_sources(source TEXT PRIMARY KEY,
+  mesh TEXT NOT NULL REFERENCES meshes(hash));
+CREATE TABLE IF NOT EXISTS scenes(id TEXT PRIMARY KEY, robot TEXT NOT NULL,
+  latest BIGINT NOT NULL, created DOUBLE PRECISION NOT NULL);
+CREATE TABLE IF NOT EXISTS scene_revisions(scene TEXT NOT NULL REFERENCES scenes(id),
+  revision BIGINT NOT NULL, field TEXT NOT NULL, created DOUBLE PRECISION NOT NULL,
+  PRIMARY KEY(scene, revision));
+CREATE TABLE IF NOT EXISTS revision_objects(scene TEXT NOT NULL, revision BIGINT NOT NULL,
+  position BIGINT NOT NULL, object TEXT NOT NULL, mesh TEXT NOT NULL REFERENCES meshes(hash),
+  frame TEXT NOT NULL, PRIMARY KEY(scene, revision, object),
+  FOREIGN KEY(scene, revision) REFERENCES scene_revisions(scene, revision));
+CREATE TABLE IF NOT EXISTS plans(id TEXT NOT NULL, revision BIGINT NOT NULL,
+  robot TEXT NOT NULL, scene TEXT, scene_revision BIGINT NOT NULL, status TEXT NOT NULL,
+  request TEXT NOT NULL, result TEXT, trajectory BYTEA, created DOUBLE PRECISION NOT NULL,
+  updated DOUBLE PRECISION NOT NULL, optimized TEXT, PRIMARY KEY(id, revision));
+CREATE TABLE IF NOT EXISTS assemblies(id TEXT PRIMARY KEY, status TEXT NOT NULL,
+  request TEXT NOT NULL, result TEXT, created DOUBLE PRECISION NOT NULL,
+  updated DOUBLE PRECISION NOT NULL);
+CREATE TABLE IF NOT EXISTS jobs(id TEXT PRIMARY KEY, kind TEXT NOT NULL, target TEXT NOT NULL,
+  state TEXT NOT NULL, error TEXT, created DOUBLE PRECISION NOT NULL,
+  updated DOUBLE PRECISION NOT NULL);
+CREATE TABLE IF NOT EXISTS executions(id TEXT PRIMARY KEY, plan TEXT NOT NULL,
+  state TEXT NOT NULL, created DOUBLE PRECISION NOT NULL, updated DOUBLE PRECISION NOT NULL);
+CREATE TABLE IF NOT EXISTS execution_measurements(
+  execution TEXT NOT NULL REFERENCES executions(id), batch BIGINT NOT NULL,
+  measurements TEXT NOT NULL, created DOUBLE PRECISION NOT NULL, PRIMARY KEY(execution, batch));
+CREATE TABLE IF NOT EXISTS execution_remainders(
+  execution TEXT NOT NULL REFERENCES executions(id), revision BIGINT NOT NULL,
+  batch BIGINT NOT NULL, start_s DOUBLE PRECISION NOT NULL,
+  start_gp_s DOUBLE PRECISION NOT NULL, trajectory BYTEA NOT NULL, report TEXT NOT NULL,
+  created DOUBLE PRECISION NOT NULL, PRIMARY KEY(execution, revision));
+)sql";
+
+constexpr SchemaHistory kSqliteHistory{kSqliteSchema, 1, kSqliteMigrations};
+constexpr SchemaHistory kPostgresHistory{kPostgresSchema, 3, {}};
+static_assert(kSqliteHistory.first + std::size(kSqliteMigrations) == kSchemaVersion);
+static_assert(kPostgresHistory.first == kSchemaVersion);
+
 double now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -82,39 +131,34 @@ std::string dump(const json& value) {
   return value.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
-// A prepared statement; binds are 1-based, columns 0-based.
+// A statement on the connection of the call; binds are 1-based, columns 0-based.
 struct Statement {
-  Statement(sqlite3* connection, const char* sql) : db(connection) {
-    if (sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) != SQLITE_OK) fail("prepare");
-  }
-  ~Statement() { sqlite3_finalize(stmt); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
+  Statement(sql::Connection& connection, std::string_view sql) : query(connection.prepare(sql)) {}
 
   Statement& bind(int i, const std::string& text) {
-    check(sqlite3_bind_text(stmt, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT));
+    query->bindText(i, text);
     return *this;
   }
   Statement& bind(int i, const char* text) { return bind(i, std::string(text)); }
   Statement& bind(int i, long long value) {
-    check(sqlite3_bind_int64(stmt, i, value));
+    query->bindInteger(i, value);
     return *this;
   }
   Statement& bind(int i, int value) { return bind(i, static_cast<long long>(value)); }
   Statement& bind(int i, std::size_t value) { return bind(i, static_cast<long long>(value)); }
   Statement& bind(int i, double value) {
-    check(sqlite3_bind_double(stmt, i, value));
+    query->bindReal(i, value);
     return *this;
   }
   Statement& bindBlob(int i, const std::string& bytes) {
-    check(sqlite3_bind_blob64(stmt, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT));
+    query->bindBlob(i, bytes);
     return *this;
   }
   Statement& bind(int i, JobState state) { return bind(i, toString(state)); }
   Statement& bind(int i, JobKind kind) { return bind(i, toString(kind)); }
   Statement& bind(int i, ExecutionState state) { return bind(i, toString(state)); }
   Statement& bindNull(int i) {
-    check(sqlite3_bind_null(stmt, i));
+    query->bindNull(i);
     return *this;
   }
   Statement& bindNullable(int i, const json& value) {
@@ -129,40 +173,20 @@ struct Statement {
   }
 
   /// True while there is a row.
-  bool step() {
-    const int rc = sqlite3_step(stmt);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    fail("step");
-  }
+  bool step() { return query->step(); }
   void run() {
     while (step()) {
     }
   }
 
-  std::string text(int column) const {
-    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt, column));
-    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt, column)))
-             : std::string();
-  }
-  std::string blob(int column) const {
-    const auto* p = static_cast<const char*>(sqlite3_column_blob(stmt, column));
-    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt, column)))
-             : std::string();
-  }
-  long long integer(int column) const { return sqlite3_column_int64(stmt, column); }
+  std::string text(int column) const { return query->text(column); }
+  std::string blob(int column) const { return query->text(column); }
+  long long integer(int column) const { return query->integer(column); }
   int int32(int column) const { return static_cast<int>(integer(column)); }
-  double real(int column) const { return sqlite3_column_double(stmt, column); }
+  double real(int column) const { return query->real(column); }
   json jsonColumn(int column) const {
-    if (sqlite3_column_type(stmt, column) == SQLITE_NULL) return nullptr;
+    if (query->isNull(column)) return nullptr;
     return json::parse(text(column));
-  }
-
-  void check(int rc) const {
-    if (rc != SQLITE_OK) fail("bind");
-  }
-  [[noreturn]] void fail(const char* what) const {
-    throwStoreError(db, std::string("database ") + what + ": " + sqlite3_errmsg(db));
   }
 
   /// A state column: a text no server wrote is a StoreError.
@@ -174,14 +198,13 @@ struct Statement {
     return *value;
   }
 
-  sqlite3* db;
-  sqlite3_stmt* stmt = nullptr;
+  std::unique_ptr<sql::Query> query;
 };
 
 // The one row reader: the rows of `sql` with `key` bound to its one parameter, each read by
-// `read(const Statement&)`. The caller holds the store's mutex.
+// `read(const Statement&)`.
 template <typename Read>
-auto selectAll(sqlite3* db, const char* sql, const std::string& key, Read read) {
+auto selectAll(sql::Connection& db, std::string_view sql, const std::string& key, Read read) {
   Statement select(db, sql);
   select.bind(1, key);
   std::vector<std::invoke_result_t<Read, const Statement&>> rows;
@@ -191,7 +214,7 @@ auto selectAll(sqlite3* db, const char* sql, const std::string& key, Read read) 
 
 // The first row, or nothing.
 template <typename Read>
-auto selectOne(sqlite3* db, const char* sql, const std::string& key, Read read)
+auto selectOne(sql::Connection& db, std::string_view sql, const std::string& key, Read read)
     -> std::optional<std::invoke_result_t<Read, const Statement&>> {
   Statement select(db, sql);
   select.bind(1, key);
@@ -199,84 +222,78 @@ auto selectOne(sqlite3* db, const char* sql, const std::string& key, Read read)
   return read(std::as_const(select));
 }
 
-}  // namespace
-
-// BEGIN IMMEDIATE ... COMMIT; rolls back unless committed.
-class Store::Transaction {
+// BEGIN ... COMMIT on one connection; rolled back unless committed.
+class Transaction {
  public:
-  explicit Transaction(Store& store) : store_(store) { store_.exec("BEGIN IMMEDIATE"); }
+  explicit Transaction(sql::Connection& db) : db_(db) { db_.begin(); }
   ~Transaction() {
-    if (!committed_) sqlite3_exec(store_.db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    if (!committed_) db_.rollback();
   }
   Transaction(const Transaction&) = delete;
   Transaction& operator=(const Transaction&) = delete;
   void commit() {
-    store_.exec("COMMIT");
+    db_.commit();
     committed_ = true;
   }
 
  private:
-  Store& store_;
+  sql::Connection& db_;
   bool committed_ = false;
 };
 
-Store::Store(const std::filesystem::path& file) {
-  if (sqlite3_open_v2(file.c_str(), &db_,
-                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                      nullptr) != SQLITE_OK) {
-    const std::string why = db_ ? sqlite3_errmsg(db_) : "out of memory";
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw StoreError("cannot open database '" + file.string() + "': " + why);
+constexpr std::string_view kSqlitePrefix = "sqlite:";
+
+bool isPostgres(const std::string& location) {
+  return location.rfind("postgresql://", 0) == 0 || location.rfind("postgres://", 0) == 0;
+}
+
+std::unique_ptr<sql::Connection> connect(const std::string& location) {
+  if (isPostgres(location)) return sql::openPostgres(location);
+  if (location.rfind(kSqlitePrefix, 0) == 0) {
+    return sql::openSqlite(location.substr(kSqlitePrefix.size()));
   }
-  try {
-    sqlite3_busy_timeout(db_, 5000);
-    exec("PRAGMA journal_mode=WAL");
-    exec("PRAGMA synchronous=FULL");
-    exec("PRAGMA foreign_keys=ON");
-    Transaction transaction(*this);
-    exec(kSchema);
-    int schema = 1;
-    {
-      Statement version(db_, "SELECT value FROM meta WHERE key = 'schema'");
-      if (version.step()) {
-        schema = std::atoi(version.text(0).c_str());
-        if (schema < 1 || schema > kSchemaVersion) {
-          throw StoreError("database '" + file.string() + "' has schema " + version.text(0) +
-                           ", this server reads schemas 1 to " + std::to_string(kSchemaVersion));
-        }
-      } else {
-        Statement(db_, "INSERT INTO meta(key, value) VALUES ('schema', '1')").run();
+  throw StoreError("store '" + location +
+                   "': expected sqlite:PATH or a postgresql:// connection URI");
+}
+
+// Creates the tables or migrates them to kSchemaVersion, in one transaction (on PostgreSQL under
+// an advisory lock, so that replicas starting together do it once).
+void prepareSchema(sql::Connection& db, const std::string& shown) {
+  const SchemaHistory& history =
+      db.engine() == sql::Engine::kSqlite ? kSqliteHistory : kPostgresHistory;
+  Transaction transaction(db);
+  if (db.engine() == sql::Engine::kPostgres)
+    Statement(db, "SELECT pg_advisory_xact_lock(3630)").run();
+  db.exec(history.initial);
+  int schema = history.first;
+  {
+    Statement version(db, "SELECT value FROM meta WHERE key = 'schema'");
+    if (version.step()) {
+      schema = std::atoi(version.text(0).c_str());
+      if (schema < history.first || schema > kSchemaVersion) {
+        throw StoreError("database '" + shown + "' has schema " + version.text(0) +
+                         ", this server reads schemas " + std::to_string(history.first) + " to " +
+                         std::to_string(kSchemaVersion));
       }
+    } else {
+      Statement(db, "INSERT INTO meta(key, value) VALUES ('schema', ?)")
+          .bind(1, std::to_string(history.first))
+          .run();
     }
-    for (; schema < kSchemaVersion; ++schema) exec(kMigrations[schema - 1]);
-    Statement(db_, "UPDATE meta SET value = ? WHERE key = 'schema'")
-        .bind(1, std::to_string(kSchemaVersion))
-        .run();
-    transaction.commit();
-  } catch (...) {
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw;
   }
-}
-
-Store::~Store() {
-  sqlite3_close(db_);
-}
-
-void Store::exec(const char* sql) {
-  char* message = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
-    const std::string why = message ? message : sqlite3_errmsg(db_);
-    sqlite3_free(message);
-    throwStoreError(db_, "database: " + why);
+  for (; schema < kSchemaVersion; ++schema) {
+    db.exec(history.migrations[static_cast<std::size_t>(schema - history.first)]);
   }
+  Statement(db, "UPDATE meta SET value = ? WHERE key = 'schema'")
+      .bind(1, std::to_string(kSchemaVersion))
+      .run();
+  transaction.commit();
 }
 
-void Store::insertMeshes(const std::vector<NewMesh>& meshes) {
+void insertMeshes(sql::Connection& db, const std::vector<NewMesh>& meshes) {
   for (const NewMesh& mesh : meshes) {
-    Statement(db_, "INSERT OR IGNORE INTO meshes(hash, triangles, data) VALUES (?, ?, ?)")
+    Statement(db,
+              "INSERT INTO meshes(hash, triangles, data) VALUES (?, ?, ?) ON CONFLICT DO NOTHING")
         .bind(1, mesh.hash)
         .bind(2, mesh.triangles)
         .bindBlob(3, mesh.data)
@@ -284,271 +301,9 @@ void Store::insertMeshes(const std::vector<NewMesh>& meshes) {
   }
 }
 
-namespace {
-
-constexpr const char* kRobotColumns = "id, dof, source, job, fit, fit_error";
-
-StoredRobot robotRow(const Statement& row) {
-  return {row.text(0), row.int32(1),      row.jsonColumn(2),
-          row.text(3), row.jsonColumn(4), row.jsonColumn(5)};
-}
-
-}  // namespace
-
-std::optional<std::pair<std::string, std::size_t>> Store::meshOfSource(const std::string& source) {
-  const std::lock_guard lock(mutex_);
-  return selectOne(db_,
-                   "SELECT m.hash, m.triangles FROM mesh_sources s JOIN meshes m "
-                   "ON m.hash = s.mesh WHERE s.source = ?",
-                   source, [](const Statement& row) {
-                     return std::make_pair(row.text(0), static_cast<std::size_t>(row.integer(1)));
-                   });
-}
-
-void Store::createRobot(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
-                        const std::vector<std::pair<std::string, std::string>>& sources,
-                        const StoredJob& job) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  {
-    Statement exists(db_, "SELECT 1 FROM robots WHERE id = ?");
-    exists.bind(1, robot.id);
-    if (exists.step()) throw StoreConflict("robot '" + robot.id + "' exists");
-  }
-  insertMeshes(meshes);
-  for (const auto& [source, mesh] : sources) {
-    Statement(db_, "INSERT OR IGNORE INTO mesh_sources(source, mesh) VALUES (?, ?)")
-        .bind(1, source)
-        .bind(2, mesh)
-        .run();
-  }
-  Statement(db_,
-            "INSERT INTO robots(id, dof, created, source, job, fit, fit_error) "
-            "VALUES (?, ?, ?, ?, ?, NULL, NULL)")
-      .bind(1, robot.id)
-      .bind(2, robot.dof)
-      .bind(3, now())
-      .bind(4, dump(robot.source))
-      .bind(5, job.id)
-      .run();
-  insertJob(job);
-  transaction.commit();
-}
-
-void Store::refitRobot(const std::string& id, const StoredJob& job) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  Statement(db_, "UPDATE robots SET job = ?, fit = NULL, fit_error = NULL WHERE id = ?")
-      .bind(1, job.id)
-      .bind(2, id)
-      .run();
-  insertJob(job);
-  transaction.commit();
-}
-
-void Store::finishRobotFit(const std::string& id, const std::string& job_id, JobState state,
-                           const json& fit, const json& error) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  Statement(db_, "UPDATE robots SET fit = ?, fit_error = ? WHERE id = ? AND job = ?")
-      .bindNullable(1, fit)
-      .bindNullable(2, error)
-      .bind(3, id)
-      .bind(4, job_id)
-      .run();
-  updateJob(job_id, state, error);
-  transaction.commit();
-}
-
-std::optional<StoredRobot> Store::robot(const std::string& id) {
-  const std::lock_guard lock(mutex_);
-  return selectOne(db_,
-                   (std::string("SELECT ") + kRobotColumns + " FROM robots WHERE id = ?").c_str(),
-                   id, robotRow);
-}
-
-std::vector<StoredRobot> Store::uploadedRobots() {
-  const std::lock_guard lock(mutex_);
-  Statement select(db_, (std::string("SELECT ") + kRobotColumns +
-                         " FROM robots WHERE source IS NOT NULL "
-                         "ORDER BY id")
-                            .c_str());
-  std::vector<StoredRobot> robots;
-  while (select.step()) robots.push_back(robotRow(select));
-  return robots;
-}
-
-void Store::deleteRobot(const std::string& id) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  // What a stored scene or plan refers to stays: their answers and executions rebuild on it.
-  for (const char* table : {"scenes", "plans"}) {
-    Statement used(
-        db_,
-        (std::string("SELECT id FROM ") + table + " WHERE robot = ? ORDER BY id LIMIT 1").c_str());
-    used.bind(1, id);
-    if (used.step()) {
-      throw StoreConflict("robot '" + id + "' is used by " +
-                          (std::string(table) == "scenes" ? "scene '" : "plan '") + used.text(0) +
-                          "'");
-    }
-  }
-  Statement(db_, "DELETE FROM robots WHERE id = ? AND source IS NOT NULL").bind(1, id).run();
-  transaction.commit();
-}
-
-void Store::putRobot(const std::string& id, int dof) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  Statement(db_, "INSERT OR IGNORE INTO robots(id, dof, created) VALUES (?, ?, ?)")
-      .bind(1, id)
-      .bind(2, dof)
-      .bind(3, now())
-      .run();
-  transaction.commit();
-}
-
-std::vector<StoredJob> Store::failInterruptedJobs(const json& error) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  std::vector<StoredJob> interrupted;
-  {
-    Statement select(db_, "SELECT id, kind, target FROM jobs WHERE state IN (?, ?)");
-    select.bind(1, JobState::kQueued).bind(2, JobState::kRunning);
-    while (select.step()) {
-      interrupted.push_back({select.text(0), select.state(1, &jobKindFromString), select.text(2),
-                             JobState::kFailed, error});
-    }
-  }
+void insertPlan(sql::Connection& db, const StoredPlan& plan) {
   const double t = now();
-  Statement(db_, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE state IN (?, ?)")
-      .bind(1, JobState::kFailed)
-      .bind(2, dump(error))
-      .bind(3, t)
-      .bind(4, JobState::kQueued)
-      .bind(5, JobState::kRunning)
-      .run();
-  for (const StoredJob& job : interrupted) {
-    if (job.kind == JobKind::kRobot) continue;  // its robot stays unfitted: fitted again
-    const char* sql = job.kind == JobKind::kPlan
-                          ? "UPDATE plans SET status = ?, result = ?, updated = ? "
-                            "WHERE id = ? AND status IN (?, ?)"
-                          : "UPDATE assemblies SET status = ?, result = ?, updated = ? "
-                            "WHERE id = ? AND status IN (?, ?)";
-    Statement(db_, sql)
-        .bind(1, JobState::kFailed)
-        .bind(2, dump({{"status", toString(JobState::kFailed)}, {"error", error}}))
-        .bind(3, t)
-        .bind(4, job.target)
-        .bind(5, JobState::kQueued)
-        .bind(6, JobState::kRunning)
-        .run();
-  }
-  transaction.commit();
-  return interrupted;
-}
-
-bool Store::hasMesh(const std::string& hash) {
-  const std::lock_guard lock(mutex_);
-  return selectOne(db_, "SELECT 1 FROM meshes WHERE hash = ?", hash,
-                   [](const Statement&) { return true; })
-      .has_value();
-}
-
-std::string Store::mesh(const std::string& hash) {
-  const std::lock_guard lock(mutex_);
-  std::optional<std::string> data = selectOne(db_, "SELECT data FROM meshes WHERE hash = ?", hash,
-                                              [](const Statement& row) { return row.blob(0); });
-  if (!data) throw StoreError("mesh " + hash + " is not stored");
-  return std::move(*data);
-}
-
-void Store::putSceneRevision(const SceneRevision& revision, const std::vector<NewMesh>& meshes) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  const double t = now();
-  {
-    Statement latest(db_, "SELECT latest FROM scenes WHERE id = ?");
-    latest.bind(1, revision.scene);
-    const bool exists = latest.step();
-    if (revision.revision == 1 ? exists : (!exists || latest.integer(0) != revision.revision - 1)) {
-      throw StoreConflict("scene '" + revision.scene + "' changed meanwhile");
-    }
-  }
-  if (revision.revision == 1) {
-    Statement(db_, "INSERT INTO scenes(id, robot, latest, created) VALUES (?, ?, 1, ?)")
-        .bind(1, revision.scene)
-        .bind(2, revision.robot)
-        .bind(3, t)
-        .run();
-  } else {
-    Statement(db_, "UPDATE scenes SET latest = ? WHERE id = ?")
-        .bind(1, revision.revision)
-        .bind(2, revision.scene)
-        .run();
-  }
-  insertMeshes(meshes);
-  Statement(db_, "INSERT INTO scene_revisions(scene, revision, field, created) VALUES (?, ?, ?, ?)")
-      .bind(1, revision.scene)
-      .bind(2, revision.revision)
-      .bind(3, dump(revision.field))
-      .bind(4, t)
-      .run();
-  int position = 0;
-  for (const StoredObject& object : revision.objects) {
-    Statement(db_,
-              "INSERT INTO revision_objects(scene, revision, position, object, mesh, frame) "
-              "VALUES (?, ?, ?, ?, ?, ?)")
-        .bind(1, revision.scene)
-        .bind(2, revision.revision)
-        .bind(3, position++)
-        .bind(4, object.id)
-        .bind(5, object.mesh)
-        .bind(6, dump({{"frame", object.frame}, {"triangles", object.triangles}}))
-        .run();
-  }
-  transaction.commit();
-}
-
-std::optional<SceneRevision> Store::sceneRevision(const std::string& id, int revision) {
-  const std::lock_guard lock(mutex_);
-  std::optional<SceneRevision> out = selectOne(
-      db_, "SELECT robot, latest FROM scenes WHERE id = ?", id, [&](const Statement& row) {
-        SceneRevision scene;
-        scene.scene = id;
-        scene.robot = row.text(0);
-        scene.latest = row.int32(1);
-        scene.revision = revision == 0 ? scene.latest : revision;
-        return scene;
-      });
-  if (!out) return std::nullopt;
-  Statement field(db_, "SELECT field FROM scene_revisions WHERE scene = ? AND revision = ?");
-  field.bind(1, id).bind(2, out->revision);
-  if (!field.step()) return std::nullopt;
-  out->field = field.jsonColumn(0);
-  Statement objects(db_,
-                    "SELECT object, mesh, frame FROM revision_objects WHERE scene = ? AND "
-                    "revision = ? ORDER BY position");
-  objects.bind(1, id).bind(2, out->revision);
-  while (objects.step()) {
-    const json extra = objects.jsonColumn(2);
-    out->objects.push_back({objects.text(0), objects.text(1), extra.at("frame"),
-                            extra.at("triangles").get<std::size_t>()});
-  }
-  return out;
-}
-
-std::vector<SceneListing> Store::scenes() {
-  const std::lock_guard lock(mutex_);
-  std::vector<SceneListing> out;
-  Statement select(db_, "SELECT id, robot, latest FROM scenes ORDER BY created, id");
-  while (select.step()) out.push_back({select.text(0), select.text(1), select.int32(2)});
-  return out;
-}
-
-void Store::insertPlan(const StoredPlan& plan) {
-  const double t = now();
-  Statement insert(db_,
+  Statement insert(db,
                    "INSERT INTO plans(id, revision, robot, scene, scene_revision, status, "
                    "request, result, trajectory, created, updated, optimized) "
                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
@@ -567,18 +322,25 @@ void Store::insertPlan(const StoredPlan& plan) {
       .run();
 }
 
-void Store::updateJob(const std::string& id, JobState state, const json& error) {
-  Statement(db_, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE id = ?")
-      .bind(1, state)
-      .bindNullable(2, error)
-      .bind(3, now())
-      .bind(4, id)
+void insertRemainder(sql::Connection& db, const std::string& execution,
+                     const StoredRemainder& remainder) {
+  Statement(db,
+            "INSERT INTO execution_remainders(execution, revision, batch, start_s, start_gp_s, "
+            "trajectory, report, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, execution)
+      .bind(2, remainder.revision)
+      .bind(3, remainder.batch)
+      .bind(4, remainder.start_s)
+      .bind(5, remainder.start_gp_s)
+      .bindBlob(6, remainder.trajectory)
+      .bind(7, dump(remainder.report))
+      .bind(8, now())
       .run();
 }
 
-void Store::insertJob(const StoredJob& job) {
+void insertJob(sql::Connection& db, const StoredJob& job) {
   const double t = now();
-  Statement(db_,
+  Statement(db,
             "INSERT INTO jobs(id, kind, target, state, error, created, updated) "
             "VALUES (?, ?, ?, ?, NULL, ?, ?)")
       .bind(1, job.id)
@@ -590,19 +352,348 @@ void Store::insertJob(const StoredJob& job) {
       .run();
 }
 
+void updateJob(sql::Connection& db, const std::string& id, JobState state, const json& error) {
+  Statement(db, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE id = ?")
+      .bind(1, state)
+      .bindNullable(2, error)
+      .bind(3, now())
+      .bind(4, id)
+      .run();
+}
+
+}  // namespace
+
+std::string storeLocationShown(const std::string& location) {
+  return isPostgres(location) ? sql::redactedConninfo(location) : location;
+}
+
+// A connection lent to one call; back to the pool when the call ends.
+class Store::Lease {
+ public:
+  explicit Lease(Store& store) : store_(store), connection_(store.take()) {}
+  ~Lease() { store_.give(std::move(connection_)); }
+  Lease(const Lease&) = delete;
+  Lease& operator=(const Lease&) = delete;
+  sql::Connection& operator*() { return *connection_; }
+
+ private:
+  Store& store_;
+  std::unique_ptr<sql::Connection> connection_;
+};
+
+Store::Store(const std::string& location, int connections)
+    : location_(location), capacity_(isPostgres(location) ? std::max(1, connections) : 1) {
+  std::unique_ptr<sql::Connection> first = connect(location_);
+  prepareSchema(*first, storeLocationShown(location_));
+  idle_.push_back(std::move(first));
+  open_ = 1;
+}
+
+Store::~Store() = default;
+
+std::unique_ptr<sql::Connection> Store::take() {
+  std::unique_lock lock(pool_mutex_);
+  pool_free_.wait(lock, [&] { return !idle_.empty() || open_ < capacity_; });
+  if (!idle_.empty()) {
+    std::unique_ptr<sql::Connection> connection = std::move(idle_.back());
+    idle_.pop_back();
+    return connection;
+  }
+  ++open_;
+  lock.unlock();
+  try {
+    return connect(location_);
+  } catch (...) {
+    lock.lock();
+    --open_;
+    pool_free_.notify_one();
+    throw;
+  }
+}
+
+void Store::give(std::unique_ptr<sql::Connection> connection) {
+  {
+    const std::lock_guard lock(pool_mutex_);
+    idle_.push_back(std::move(connection));
+  }
+  pool_free_.notify_one();
+}
+
+namespace {
+
+constexpr const char* kRobotColumns = "id, dof, source, job, fit, fit_error";
+
+StoredRobot robotRow(const Statement& row) {
+  return {row.text(0), row.int32(1),      row.jsonColumn(2),
+          row.text(3), row.jsonColumn(4), row.jsonColumn(5)};
+}
+
+}  // namespace
+
+std::optional<std::pair<std::string, std::size_t>> Store::meshOfSource(const std::string& source) {
+  Lease db(*this);
+  return selectOne(*db,
+                   "SELECT m.hash, m.triangles FROM mesh_sources s JOIN meshes m "
+                   "ON m.hash = s.mesh WHERE s.source = ?",
+                   source, [](const Statement& row) {
+                     return std::make_pair(row.text(0), static_cast<std::size_t>(row.integer(1)));
+                   });
+}
+
+void Store::createRobot(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
+                        const std::vector<std::pair<std::string, std::string>>& sources,
+                        const StoredJob& job) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  {
+    Statement exists(*db, "SELECT 1 FROM robots WHERE id = ?");
+    exists.bind(1, robot.id);
+    if (exists.step()) throw StoreConflict("robot '" + robot.id + "' exists");
+  }
+  insertMeshes(*db, meshes);
+  for (const auto& [source, mesh] : sources) {
+    Statement(*db, "INSERT INTO mesh_sources(source, mesh) VALUES (?, ?) ON CONFLICT DO NOTHING")
+        .bind(1, source)
+        .bind(2, mesh)
+        .run();
+  }
+  Statement(*db,
+            "INSERT INTO robots(id, dof, created, source, job, fit, fit_error) "
+            "VALUES (?, ?, ?, ?, ?, NULL, NULL)")
+      .bind(1, robot.id)
+      .bind(2, robot.dof)
+      .bind(3, now())
+      .bind(4, dump(robot.source))
+      .bind(5, job.id)
+      .run();
+  insertJob(*db, job);
+  transaction.commit();
+}
+
+void Store::refitRobot(const std::string& id, const StoredJob& job) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement(*db, "UPDATE robots SET job = ?, fit = NULL, fit_error = NULL WHERE id = ?")
+      .bind(1, job.id)
+      .bind(2, id)
+      .run();
+  insertJob(*db, job);
+  transaction.commit();
+}
+
+void Store::finishRobotFit(const std::string& id, const std::string& job_id, JobState state,
+                           const json& fit, const json& error) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement(*db, "UPDATE robots SET fit = ?, fit_error = ? WHERE id = ? AND job = ?")
+      .bindNullable(1, fit)
+      .bindNullable(2, error)
+      .bind(3, id)
+      .bind(4, job_id)
+      .run();
+  updateJob(*db, job_id, state, error);
+  transaction.commit();
+}
+
+std::optional<StoredRobot> Store::robot(const std::string& id) {
+  Lease db(*this);
+  return selectOne(*db,
+                   (std::string("SELECT ") + kRobotColumns + " FROM robots WHERE id = ?").c_str(),
+                   id, robotRow);
+}
+
+std::vector<StoredRobot> Store::uploadedRobots() {
+  Lease db(*this);
+  Statement select(*db, (std::string("SELECT ") + kRobotColumns +
+                         " FROM robots WHERE source IS NOT NULL "
+                         "ORDER BY id")
+                            .c_str());
+  std::vector<StoredRobot> robots;
+  while (select.step()) robots.push_back(robotRow(select));
+  return robots;
+}
+
+void Store::deleteRobot(const std::string& id) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  // What a stored scene or plan refers to stays: their answers and executions rebuild on it.
+  for (const char* table : {"scenes", "plans"}) {
+    Statement used(
+        *db,
+        (std::string("SELECT id FROM ") + table + " WHERE robot = ? ORDER BY id LIMIT 1").c_str());
+    used.bind(1, id);
+    if (used.step()) {
+      throw StoreConflict("robot '" + id + "' is used by " +
+                          (std::string(table) == "scenes" ? "scene '" : "plan '") + used.text(0) +
+                          "'");
+    }
+  }
+  Statement(*db, "DELETE FROM robots WHERE id = ? AND source IS NOT NULL").bind(1, id).run();
+  transaction.commit();
+}
+
+void Store::putRobot(const std::string& id, int dof) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement(*db, "INSERT INTO robots(id, dof, created) VALUES (?, ?, ?) ON CONFLICT DO NOTHING")
+      .bind(1, id)
+      .bind(2, dof)
+      .bind(3, now())
+      .run();
+  transaction.commit();
+}
+
+std::vector<StoredJob> Store::failInterruptedJobs(const json& error) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  std::vector<StoredJob> interrupted;
+  {
+    Statement select(*db, "SELECT id, kind, target FROM jobs WHERE state IN (?, ?)");
+    select.bind(1, JobState::kQueued).bind(2, JobState::kRunning);
+    while (select.step()) {
+      interrupted.push_back({select.text(0), select.state(1, &jobKindFromString), select.text(2),
+                             JobState::kFailed, error});
+    }
+  }
+  const double t = now();
+  Statement(*db, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE state IN (?, ?)")
+      .bind(1, JobState::kFailed)
+      .bind(2, dump(error))
+      .bind(3, t)
+      .bind(4, JobState::kQueued)
+      .bind(5, JobState::kRunning)
+      .run();
+  for (const StoredJob& job : interrupted) {
+    if (job.kind == JobKind::kRobot) continue;  // its robot stays unfitted: fitted again
+    const char* sql = job.kind == JobKind::kPlan
+                          ? "UPDATE plans SET status = ?, result = ?, updated = ? "
+                            "WHERE id = ? AND status IN (?, ?)"
+                          : "UPDATE assemblies SET status = ?, result = ?, updated = ? "
+                            "WHERE id = ? AND status IN (?, ?)";
+    Statement(*db, sql)
+        .bind(1, JobState::kFailed)
+        .bind(2, dump({{"status", toString(JobState::kFailed)}, {"error", error}}))
+        .bind(3, t)
+        .bind(4, job.target)
+        .bind(5, JobState::kQueued)
+        .bind(6, JobState::kRunning)
+        .run();
+  }
+  transaction.commit();
+  return interrupted;
+}
+
+bool Store::hasMesh(const std::string& hash) {
+  Lease db(*this);
+  return selectOne(*db, "SELECT 1 FROM meshes WHERE hash = ?", hash,
+                   [](const Statement&) { return true; })
+      .has_value();
+}
+
+std::string Store::mesh(const std::string& hash) {
+  Lease db(*this);
+  std::optional<std::string> data = selectOne(*db, "SELECT data FROM meshes WHERE hash = ?", hash,
+                                              [](const Statement& row) { return row.blob(0); });
+  if (!data) throw StoreError("mesh " + hash + " is not stored");
+  return std::move(*data);
+}
+
+void Store::putSceneRevision(const SceneRevision& revision, const std::vector<NewMesh>& meshes) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  const double t = now();
+  {
+    Statement latest(*db, "SELECT latest FROM scenes WHERE id = ?");
+    latest.bind(1, revision.scene);
+    const bool exists = latest.step();
+    if (revision.revision == 1 ? exists : (!exists || latest.integer(0) != revision.revision - 1)) {
+      throw StoreConflict("scene '" + revision.scene + "' changed meanwhile");
+    }
+  }
+  if (revision.revision == 1) {
+    Statement(*db, "INSERT INTO scenes(id, robot, latest, created) VALUES (?, ?, 1, ?)")
+        .bind(1, revision.scene)
+        .bind(2, revision.robot)
+        .bind(3, t)
+        .run();
+  } else {
+    Statement(*db, "UPDATE scenes SET latest = ? WHERE id = ?")
+        .bind(1, revision.revision)
+        .bind(2, revision.scene)
+        .run();
+  }
+  insertMeshes(*db, meshes);
+  Statement(*db, "INSERT INTO scene_revisions(scene, revision, field, created) VALUES (?, ?, ?, ?)")
+      .bind(1, revision.scene)
+      .bind(2, revision.revision)
+      .bind(3, dump(revision.field))
+      .bind(4, t)
+      .run();
+  int position = 0;
+  for (const StoredObject& object : revision.objects) {
+    Statement(*db,
+              "INSERT INTO revision_objects(scene, revision, position, object, mesh, frame) "
+              "VALUES (?, ?, ?, ?, ?, ?)")
+        .bind(1, revision.scene)
+        .bind(2, revision.revision)
+        .bind(3, position++)
+        .bind(4, object.id)
+        .bind(5, object.mesh)
+        .bind(6, dump({{"frame", object.frame}, {"triangles", object.triangles}}))
+        .run();
+  }
+  transaction.commit();
+}
+
+std::optional<SceneRevision> Store::sceneRevision(const std::string& id, int revision) {
+  Lease db(*this);
+  std::optional<SceneRevision> out = selectOne(
+      *db, "SELECT robot, latest FROM scenes WHERE id = ?", id, [&](const Statement& row) {
+        SceneRevision scene;
+        scene.scene = id;
+        scene.robot = row.text(0);
+        scene.latest = row.int32(1);
+        scene.revision = revision == 0 ? scene.latest : revision;
+        return scene;
+      });
+  if (!out) return std::nullopt;
+  Statement field(*db, "SELECT field FROM scene_revisions WHERE scene = ? AND revision = ?");
+  field.bind(1, id).bind(2, out->revision);
+  if (!field.step()) return std::nullopt;
+  out->field = field.jsonColumn(0);
+  Statement objects(*db,
+                    "SELECT object, mesh, frame FROM revision_objects WHERE scene = ? AND "
+                    "revision = ? ORDER BY position");
+  objects.bind(1, id).bind(2, out->revision);
+  while (objects.step()) {
+    const json extra = objects.jsonColumn(2);
+    out->objects.push_back({objects.text(0), objects.text(1), extra.at("frame"),
+                            extra.at("triangles").get<std::size_t>()});
+  }
+  return out;
+}
+
+std::vector<SceneListing> Store::scenes() {
+  Lease db(*this);
+  std::vector<SceneListing> out;
+  Statement select(*db, "SELECT id, robot, latest FROM scenes ORDER BY created, id");
+  while (select.step()) out.push_back({select.text(0), select.text(1), select.int32(2)});
+  return out;
+}
+
 void Store::createPlan(const StoredPlan& plan, const StoredJob& job) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  insertPlan(plan);
-  insertJob(job);
+  Lease db(*this);
+  Transaction transaction(*db);
+  insertPlan(*db, plan);
+  insertJob(*db, job);
   transaction.commit();
 }
 
 void Store::createAssembly(const StoredAssembly& assembly, const StoredJob& job) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
+  Lease db(*this);
+  Transaction transaction(*db);
   const double t = now();
-  Statement(db_,
+  Statement(*db,
             "INSERT INTO assemblies(id, status, request, result, created, updated) "
             "VALUES (?, ?, ?, NULL, ?, ?)")
       .bind(1, assembly.id)
@@ -611,27 +702,27 @@ void Store::createAssembly(const StoredAssembly& assembly, const StoredJob& job)
       .bind(4, t)
       .bind(5, t)
       .run();
-  insertJob(job);
+  insertJob(*db, job);
   transaction.commit();
 }
 
 void Store::startJob(const StoredJob& job) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  updateJob(job.id, JobState::kRunning, nullptr);
+  Lease db(*this);
+  Transaction transaction(*db);
+  updateJob(*db, job.id, JobState::kRunning, nullptr);
   if (job.kind != JobKind::kRobot) {  // a robot's state follows from its fit and job
     const char* sql = job.kind == JobKind::kPlan
                           ? "UPDATE plans SET status = ?, updated = ? WHERE id = ?"
                           : "UPDATE assemblies SET status = ?, updated = ? WHERE id = ?";
-    Statement(db_, sql).bind(1, JobState::kRunning).bind(2, now()).bind(3, job.target).run();
+    Statement(*db, sql).bind(1, JobState::kRunning).bind(2, now()).bind(3, job.target).run();
   }
   transaction.commit();
 }
 
 void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const json& error) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  Statement update(db_,
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement update(*db,
                    "UPDATE plans SET status = ?, result = ?, trajectory = ?, updated = ?, "
                    "optimized = ? WHERE id = ? AND revision = ?");
   update.bind(1, plan.status)
@@ -642,29 +733,29 @@ void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const 
       .bind(6, plan.id)
       .bind(7, plan.revision)
       .run();
-  if (!job_id.empty()) updateJob(job_id, plan.status, error);
+  if (!job_id.empty()) updateJob(*db, job_id, plan.status, error);
   transaction.commit();
 }
 
 void Store::finishAssembly(const StoredAssembly& assembly, const std::vector<StoredPlan>& plans,
                            const std::string& job_id, const json& error) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
-  Statement(db_, "UPDATE assemblies SET status = ?, result = ?, updated = ? WHERE id = ?")
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement(*db, "UPDATE assemblies SET status = ?, result = ?, updated = ? WHERE id = ?")
       .bind(1, assembly.status)
       .bindNullable(2, assembly.result)
       .bind(3, now())
       .bind(4, assembly.id)
       .run();
-  for (const StoredPlan& plan : plans) insertPlan(plan);
-  updateJob(job_id, assembly.status, error);
+  for (const StoredPlan& plan : plans) insertPlan(*db, plan);
+  updateJob(*db, job_id, assembly.status, error);
   transaction.commit();
 }
 
 std::optional<StoredPlan> Store::plan(const std::string& id) {
-  const std::lock_guard lock(mutex_);
+  Lease db(*this);
   return selectOne(
-      db_,
+      *db,
       "SELECT revision, robot, scene, scene_revision, status, request, result, trajectory, "
       "optimized FROM plans WHERE id = ? ORDER BY revision DESC LIMIT 1",
       id, [&](const Statement& row) {
@@ -684,8 +775,8 @@ std::optional<StoredPlan> Store::plan(const std::string& id) {
 }
 
 std::optional<StoredAssembly> Store::assembly(const std::string& id) {
-  const std::lock_guard lock(mutex_);
-  return selectOne(db_, "SELECT status, request, result FROM assemblies WHERE id = ?", id,
+  Lease db(*this);
+  return selectOne(*db, "SELECT status, request, result FROM assemblies WHERE id = ?", id,
                    [&](const Statement& row) {
                      return StoredAssembly{id, row.state(0, &jobStateFromString), row.jsonColumn(1),
                                            row.jsonColumn(2)};
@@ -693,8 +784,8 @@ std::optional<StoredAssembly> Store::assembly(const std::string& id) {
 }
 
 std::optional<StoredJob> Store::job(const std::string& id) {
-  const std::lock_guard lock(mutex_);
-  return selectOne(db_, "SELECT kind, target, state, error FROM jobs WHERE id = ?", id,
+  Lease db(*this);
+  return selectOne(*db, "SELECT kind, target, state, error FROM jobs WHERE id = ?", id,
                    [&](const Statement& row) {
                      return StoredJob{id, row.state(0, &jobKindFromString), row.text(1),
                                       row.state(2, &jobStateFromString), row.jsonColumn(3)};
@@ -702,41 +793,26 @@ std::optional<StoredJob> Store::job(const std::string& id) {
 }
 
 void Store::createExecution(const StoredExecution& execution, const StoredRemainder& first) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
+  Lease db(*this);
+  Transaction transaction(*db);
   const double t = now();
-  Statement(db_, "INSERT INTO executions(id, plan, state, created, updated) VALUES (?, ?, ?, ?, ?)")
+  Statement(*db, "INSERT INTO executions(id, plan, state, created, updated) VALUES (?, ?, ?, ?, ?)")
       .bind(1, execution.id)
       .bind(2, execution.plan)
       .bind(3, execution.state)
       .bind(4, t)
       .bind(5, t)
       .run();
-  insertRemainder(execution.id, first);
+  insertRemainder(*db, execution.id, first);
   transaction.commit();
-}
-
-void Store::insertRemainder(const std::string& execution, const StoredRemainder& remainder) {
-  Statement(db_,
-            "INSERT INTO execution_remainders(execution, revision, batch, start_s, start_gp_s, "
-            "trajectory, report, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?)")
-      .bind(1, execution)
-      .bind(2, remainder.revision)
-      .bind(3, remainder.batch)
-      .bind(4, remainder.start_s)
-      .bind(5, remainder.start_gp_s)
-      .bindBlob(6, remainder.trajectory)
-      .bind(7, dump(remainder.report))
-      .bind(8, now())
-      .run();
 }
 
 void Store::addMeasurements(const std::string& execution, int batch, const json& measurements,
                             const std::optional<StoredRemainder>& remainder) {
-  const std::lock_guard lock(mutex_);
-  Transaction transaction(*this);
+  Lease db(*this);
+  Transaction transaction(*db);
   const double t = now();
-  Statement(db_,
+  Statement(*db,
             "INSERT INTO execution_measurements(execution, batch, measurements, created) "
             "VALUES (?, ?, ?, ?)")
       .bind(1, execution)
@@ -744,8 +820,8 @@ void Store::addMeasurements(const std::string& execution, int batch, const json&
       .bind(3, dump(measurements))
       .bind(4, t)
       .run();
-  if (remainder) insertRemainder(execution, *remainder);
-  Statement(db_, "UPDATE executions SET updated = ? WHERE id = ?")
+  if (remainder) insertRemainder(*db, execution, *remainder);
+  Statement(*db, "UPDATE executions SET updated = ? WHERE id = ?")
       .bind(1, t)
       .bind(2, execution)
       .run();
@@ -753,8 +829,8 @@ void Store::addMeasurements(const std::string& execution, int batch, const json&
 }
 
 void Store::endExecution(const std::string& id) {
-  const std::lock_guard lock(mutex_);
-  Statement(db_, "UPDATE executions SET state = ?, updated = ? WHERE id = ?")
+  Lease db(*this);
+  Statement(*db, "UPDATE executions SET state = ?, updated = ? WHERE id = ?")
       .bind(1, ExecutionState::kEnded)
       .bind(2, now())
       .bind(3, id)
@@ -762,24 +838,24 @@ void Store::endExecution(const std::string& id) {
 }
 
 std::optional<StoredExecution> Store::execution(const std::string& id) {
-  const std::lock_guard lock(mutex_);
+  Lease db(*this);
   return selectOne(
-      db_, "SELECT plan, state FROM executions WHERE id = ?", id, [&](const Statement& row) {
+      *db, "SELECT plan, state FROM executions WHERE id = ?", id, [&](const Statement& row) {
         return StoredExecution{id, row.text(0), row.state(1, &executionStateFromString)};
       });
 }
 
 std::vector<json> Store::measurementBatches(const std::string& execution) {
-  const std::lock_guard lock(mutex_);
-  return selectAll(db_,
+  Lease db(*this);
+  return selectAll(*db,
                    "SELECT measurements FROM execution_measurements WHERE execution = ? "
                    "ORDER BY batch",
                    execution, [](const Statement& row) { return row.jsonColumn(0); });
 }
 
 std::optional<StoredRemainder> Store::latestRemainder(const std::string& execution) {
-  const std::lock_guard lock(mutex_);
-  return selectOne(db_,
+  Lease db(*this);
+  return selectOne(*db,
                    "SELECT revision, batch, start_s, start_gp_s, trajectory, report FROM "
                    "execution_remainders WHERE execution = ? ORDER BY revision DESC LIMIT 1",
                    execution, [](const Statement& row) {

@@ -1,58 +1,51 @@
 #pragma once
-// The server's durable state: one SQLite file (WAL, synchronous=FULL, a busy timeout, one
-// connection behind a mutex, so one writer). Every write that acknowledges a resource is one
-// BEGIN IMMEDIATE transaction, committed before the answer is sent: a scene revision with its
-// objects and new meshes, a plan with its job, a result with its job's final state. Meshes are
-// stored once, by the SHA-256 of their encoded form.
+// The server's durable state, in one of two SQL engines (sql.hpp) with the same tables and the
+// same promises:
+//  - `sqlite:PATH` (the default, `--data-dir`'s cast.db): one file (WAL, synchronous=FULL, a busy
+//    timeout) on one connection, so one writer;
+//  - `postgresql://...` (a libpq URI): a pool of connections to a PostgreSQL database that
+//    several servers may share.
+// Every write that acknowledges a resource is one transaction, committed before the answer is
+// sent: a scene revision with its objects and new meshes, a plan with its job, a result with its
+// job's final state. Meshes are stored once, by the SHA-256 of their encoded form.
 //
-// Tables: robots (uploaded cells with their files), meshes, scenes, scene_revisions,
-// revision_objects, plans (id, revision), assemblies, jobs, executions, execution_measurements,
-// execution_remainders. Schema 3; a file of schema 1 or 2 is migrated when opened (kMigrations in
-// store.cpp). Jobs queued or running when a process died are failed by failInterruptedJobs() at the
-// next start, with their plans and assemblies. States and kinds are stored as job_states.hpp spells
-// them.
+// Tables: robots (uploaded cells with their files), meshes, mesh_sources, scenes,
+// scene_revisions, revision_objects, plans (id, revision), assemblies, jobs, executions,
+// execution_measurements, execution_remainders. Schema 3; a SQLite file of schema 1 or 2 is
+// migrated when opened (store.cpp's schema histories). Jobs queued or running when a process died
+// are failed by failInterruptedJobs() at the next start, with their plans and assemblies. States
+// and kinds are stored as job_states.hpp spells them.
 //
 // It knows nothing of HTTP: it returns what it stored or read (typed, or nothing for an unknown
-// id) and throws StoreError; the error bodies a job or plan carries are given to it by the
-// services.
+// id) and throws the errors of store_errors.hpp; the error bodies a job or plan carries are given
+// to it by the services.
 //
-// Thread-safety: every member function may be called from any thread at once; each takes the
-// store's one mutex for the whole call (a transaction included), so calls are serialized and each
-// sees the effects of the ones before it.
+// Thread-safety: every member function may be called from any thread at once; each call holds
+// one connection of the pool for its whole length (its transaction included). On SQLite the pool
+// is one connection, so calls are serialized; on PostgreSQL up to `connections` run at once, each
+// seeing every call that returned before it began.
 
 #include "job_states.hpp"
+#include "store_errors.hpp"
 
 #include <nlohmann/json.hpp>
 
-#include <filesystem>
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
-struct sqlite3;
-
 namespace cast::server {
 
-/// The database cannot be opened, is of another schema, or a statement failed.
-class StoreError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+namespace sql {
+class Connection;
+enum class Engine;
+}  // namespace sql
 
-/// The disk (or the database's quota) is full: nothing of the failed write was stored.
-class StoreFull : public StoreError {
- public:
-  using StoreError::StoreError;
-};
-
-/// A write lost a race: the scene's latest revision is no longer the one it was based on.
-class StoreConflict : public StoreError {
- public:
-  using StoreError::StoreError;
-};
+/// `location` with a PostgreSQL password replaced by "***" (for logs and /v1/health).
+std::string storeLocationShown(const std::string& location);
 
 struct StoredObject {
   std::string id;
@@ -143,9 +136,11 @@ struct StoredRemainder {
 
 class Store {
  public:
-  /// Opens or creates the database file (its directory must exist) and its schema.
-  /// @throws StoreError.
-  explicit Store(const std::filesystem::path& file);
+  /// Opens `location` (`sqlite:PATH`, the file created if missing in a directory that exists;
+  /// or a `postgresql://` URI) and creates or migrates its schema. `connections` bounds the
+  /// PostgreSQL pool (SQLite has one). @throws StoreUnavailable when PostgreSQL cannot be
+  /// reached, StoreError for anything else (another schema, a bad location).
+  explicit Store(const std::string& location, int connections = 8);
   ~Store();
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
@@ -222,16 +217,16 @@ class Store {
   std::optional<StoredJob> job(const std::string& id);
 
  private:
-  class Transaction;
-  void exec(const char* sql);
-  void insertPlan(const StoredPlan& plan);
-  void insertRemainder(const std::string& execution, const StoredRemainder& remainder);
-  void insertJob(const StoredJob& job);
-  void insertMeshes(const std::vector<NewMesh>& meshes);
-  void updateJob(const std::string& id, JobState state, const nlohmann::json& error);
+  class Lease;
+  std::unique_ptr<sql::Connection> take();
+  void give(std::unique_ptr<sql::Connection> connection);
 
-  std::mutex mutex_;
-  sqlite3* db_ = nullptr;
+  std::string location_;
+  int capacity_;
+  int open_ = 0;
+  std::mutex pool_mutex_;
+  std::condition_variable pool_free_;
+  std::vector<std::unique_ptr<sql::Connection>> idle_;
 };
 
 }  // namespace cast::server

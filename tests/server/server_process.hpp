@@ -2,6 +2,7 @@
 // The client-side helpers the server tests share, over the real cast-server child process of
 // tests/support/server_process.hpp.
 
+#include "support/postgres_cluster.hpp"
 #include "support/raw_connection.hpp"
 #include "support/server_process.hpp"
 
@@ -37,6 +38,43 @@ using cast::testing::DataDir;
 using cast::testing::RawConnection;
 using cast::testing::ServerProcess;
 using nlohmann::json;
+
+// Where one test's server data lives across restarts, on one engine: a data directory (the SQLite
+// file in it), or that and a throwaway PostgreSQL cluster that --store names.
+class ServerData {
+ public:
+  explicit ServerData(const std::string& engine) {
+    if (engine == "postgresql") cluster_.emplace();
+  }
+  std::vector<std::string> args() const {
+    std::vector<std::string> out = dir_.args();
+    if (cluster_) out.insert(out.end(), {"--store", cluster_->url()});
+    return out;
+  }
+  cast::testing::PostgresCluster* cluster() { return cluster_ ? &*cluster_ : nullptr; }
+
+ private:
+  DataDir dir_;
+  std::optional<cast::testing::PostgresCluster> cluster_;
+};
+
+// A server test run on both engines (the parameter); a PostgreSQL case is skipped with the
+// reason only where PostgreSQL is not installed.
+class OnEngine : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    if (const auto reason = cast::testing::engineUnavailable(GetParam())) GTEST_SKIP() << *reason;
+    data_.emplace(GetParam());
+  }
+  ServerData& data() { return *data_; }
+
+ private:
+  std::optional<ServerData> data_;
+};
+
+inline std::string engineName(const ::testing::TestParamInfo<std::string>& engine) {
+  return engine.param;
+}
 
 // Sends `request` as raw bytes and returns everything the server answers until it closes.
 inline std::string rawExchange(int port, const std::string& request) {

@@ -1,5 +1,6 @@
-// kill -9 at awkward moments, then a restart on the same data directory: every acknowledged scene
-// and plan is there, nothing half-made, and interrupted jobs are failed rather than left running.
+// kill -9 at awkward moments, then a restart on the same data (a data directory; and, for the
+// cases run on both engines, its PostgreSQL database): every acknowledged scene and plan is there,
+// nothing half-made, and interrupted jobs are failed rather than left running.
 
 #include "scene_fixtures.hpp"
 #include "support/command.hpp"
@@ -47,8 +48,12 @@ TEST(Durability, TheRobotFitIsReportedApartAndSurvivesARestart) {
   EXPECT_EQ(count, 1u);
 }
 
-TEST(Durability, KillDuringAPlanKeepsAcknowledgedWork) {
-  DataDir dir;
+class DurabilityOn : public OnEngine {};
+INSTANTIATE_TEST_SUITE_P(Engines, DurabilityOn, ::testing::Values("sqlite", "postgresql"),
+                         engineName);
+
+TEST_P(DurabilityOn, KillDuringAPlanKeepsAcknowledgedWork) {
+  ServerData& dir = data();
   std::string scene, done_plan, running_plan, running_job;
   json done_trajectory;
   {
@@ -129,8 +134,8 @@ json threeBoxes(int i) {
                                    box("b", 6.5, 5.5, 0.3, 0.3), box("c", 7.0, 5.0, 0.3, 0.3)})}};
 }
 
-TEST(Durability, KillDuringSceneUploadsLeavesNothingPartial) {
-  DataDir dir;
+TEST_P(DurabilityOn, KillDuringSceneUploadsLeavesNothingPartial) {
+  ServerData& dir = data();
   std::set<std::string> acknowledged;
   {
     ServerProcess server(dir.args());

@@ -55,6 +55,11 @@ TEST(ServerOptions, FlagsAreReadAndTheirDefaultsKept) {
   EXPECT_EQ(o.data_dir, "/tmp/x");
   EXPECT_EQ(o.import_s, 5);
   EXPECT_EQ(o.max_cache_mb, 0u);
+  EXPECT_EQ(o.store, "");  // sqlite:<data dir>/cast.db
+  EXPECT_EQ(parse({"--store", "sqlite:/var/cast/one.db"}).store, "sqlite:/var/cast/one.db");
+  EXPECT_EQ(parse({"--store", "postgresql://cast@db/cast"}).store, "postgresql://cast@db/cast");
+  EXPECT_EQ(parse({"--store", "postgres:///cast?host=/run/pg"}).store,
+            "postgres:///cast?host=/run/pg");
   EXPECT_EQ(parseServerOptions({}, std::string("secret")).token, "secret");
 }
 
@@ -66,6 +71,10 @@ TEST(ServerOptions, ErrorsNameTheFlagAndTheValue) {
   EXPECT_EQ(usageError({"--workers", "two"}),
             "--workers: expected an integer in 0..256, got 'two'");
   EXPECT_EQ(usageError({"--host", ""}), "--host: empty");
+  EXPECT_EQ(usageError({"--store", "mysql://db"}),
+            "--store: expected sqlite:PATH or postgresql://..., got 'mysql://db'");
+  EXPECT_EQ(usageError({"--store", "sqlite:"}),
+            "--store: expected sqlite:PATH or postgresql://..., got 'sqlite:'");
   EXPECT_EQ(usageError({"--port"}), "--port: missing value");
   EXPECT_EQ(usageError({"--host", "10.0.0.1"}),
             "refusing to listen on non-loopback host '10.0.0.1' without a token: pass --token T "

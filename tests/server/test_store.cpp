@@ -1,16 +1,22 @@
-// The server's storage layer on a real SQLite file: blob encodings, scene revisions and their
-// conflicts, and jobs interrupted by a dead process. (The rest of tests/server drives the binary.)
+// The server's storage layer, each case on both engines (a real SQLite file, a real throwaway
+// PostgreSQL cluster): blob encodings, scene revisions and their conflicts, concurrent writers,
+// jobs interrupted by a dead process, rows as the engine holds them, and a PostgreSQL server that
+// goes away and comes back. (The rest of tests/server drives the binary.)
 
 #include "blobs.hpp"
 #include "cast/common/content_hash.hpp"
+#include "sql.hpp"
 #include "store.hpp"
+#include "support/postgres_cluster.hpp"
 #include "support/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
+#include <thread>
 
 namespace {
 
@@ -27,6 +33,7 @@ using cast::server::StoredPlan;
 using cast::server::StoredRemainder;
 using cast::server::StoredRobot;
 using cast::server::StoreError;
+using cast::server::StoreUnavailable;
 namespace planning = cast::planning;
 using nlohmann::json;
 
@@ -34,10 +41,82 @@ using nlohmann::json;
 class TempDb {
  public:
   std::filesystem::path file() const { return std::filesystem::path(dir_.path()) / "cast.db"; }
+  std::string location() const { return "sqlite:" + file().string(); }
 
  private:
   cast::testing::TempDir dir_{"cast_store_"};
 };
+
+// Where one test's store lives: a SQLite file in a fresh directory, or a database in a fresh
+// PostgreSQL cluster; with the engine's own client for reading rows behind the store's back.
+class Backend {
+ public:
+  explicit Backend(const std::string& engine) {
+    if (engine == "postgresql") cluster_.emplace();
+  }
+  std::string location() const { return cluster_ ? cluster_->url() : sqlite_.location(); }
+  cast::testing::PostgresCluster* cluster() { return cluster_ ? &*cluster_ : nullptr; }
+
+  /// The first column of the first row of `sql`, as text ("" without rows).
+  std::string text(const std::string& sql) {
+    if (cluster_) {
+      std::string out = cluster_->psql(sql);
+      while (!out.empty() && out.back() == '\n') out.pop_back();
+      return out;
+    }
+    sqlite3* raw = open();
+    sqlite3_stmt* stmt = nullptr;
+    std::string out;
+    if (sqlite3_prepare_v2(raw, sql.c_str(), -1, &stmt, nullptr) != SQLITE_OK) {
+      ADD_FAILURE() << sql << ": " << sqlite3_errmsg(raw);
+    } else if (sqlite3_step(stmt) == SQLITE_ROW) {
+      out = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0));
+    }
+    sqlite3_finalize(stmt);
+    sqlite3_close(raw);
+    return out;
+  }
+  void exec(const std::string& sql) {
+    if (cluster_) {
+      cluster_->psql(sql);
+      return;
+    }
+    sqlite3* raw = open();
+    EXPECT_EQ(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(raw);
+    sqlite3_close(raw);
+  }
+
+ private:
+  sqlite3* open() const {
+    sqlite3* raw = nullptr;
+    EXPECT_EQ(sqlite3_open(sqlite_.file().c_str(), &raw), SQLITE_OK);
+    return raw;
+  }
+
+  TempDb sqlite_;
+  std::optional<cast::testing::PostgresCluster> cluster_;
+};
+
+// The cases every engine must pass; the parameter names the engine. A PostgreSQL case is skipped,
+// with the reason, only where PostgreSQL is not installed.
+class StoreOn : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    if (const auto reason = cast::testing::engineUnavailable(GetParam())) GTEST_SKIP() << *reason;
+    backend_.emplace(GetParam());
+  }
+  std::string location() const { return backend_->location(); }
+  Backend& backend() { return *backend_; }
+
+ private:
+  std::optional<Backend> backend_;
+};
+
+INSTANTIATE_TEST_SUITE_P(Engines, StoreOn, ::testing::Values("sqlite", "postgresql"),
+                         [](const ::testing::TestParamInfo<std::string>& engine) {
+                           return engine.param;
+                         });
 
 cast::geometry::TriangleMesh triangle() {
   cast::geometry::TriangleMesh mesh;
@@ -99,9 +178,8 @@ SceneRevision revision(int number, std::vector<std::string> objects, const std::
   return r;
 }
 
-TEST(Store, SceneRevisionsAreOrderedAndConflictsRefused) {
-  TempDb db;
-  Store store(db.file());
+TEST_P(StoreOn, SceneRevisionsAreOrderedAndConflictsRefused) {
+  Store store(location());
   const std::string data = cast::server::encodeMesh(triangle());
   const NewMesh mesh{cast::common::sha256Hex(data), data, 1};
   store.putSceneRevision(revision(1, {"b", "a"}, mesh.hash), {mesh});
@@ -134,15 +212,14 @@ TEST(Store, SceneRevisionsAreOrderedAndConflictsRefused) {
 // An uploaded robot: stored with its meshes and its fit's job in one write, its id taken once;
 // a fit interrupted by a stop leaves it unfitted (fitted again at the next start); a result of a
 // job that is no longer its latest changes nothing; a stored scene keeps it from deletion.
-TEST(Store, UploadedRobotsTheirFitsAndTheirDeletion) {
-  TempDb db;
+TEST_P(StoreOn, UploadedRobotsTheirFitsAndTheirDeletion) {
   const std::string data = cast::server::encodeMesh(triangle());
   const NewMesh mesh{cast::common::sha256Hex(data), data, 1};
   const StoredRobot robot{
       "s_robot", 2,       {{"urdf", "<robot/>"}, {"meshes", {{"meshes/a.stl", mesh.hash}}}},
       "",        nullptr, nullptr};
   {
-    Store store(db.file());
+    Store store(location());
     store.createRobot(robot, {mesh}, {{"source-sha", mesh.hash}},
                       {"j_1", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr});
     EXPECT_TRUE(store.hasMesh(mesh.hash));
@@ -154,7 +231,7 @@ TEST(Store, UploadedRobotsTheirFitsAndTheirDeletion) {
     EXPECT_FALSE(store.job("j_2"));  // nothing of the refused write
     store.startJob({"j_1", JobKind::kRobot, "s_robot", JobState::kRunning, nullptr});
   }
-  Store store(db.file());
+  Store store(location());
   const std::vector<StoredJob> failed = store.failInterruptedJobs({{"code", -108}});
   ASSERT_EQ(failed.size(), 1u);
   EXPECT_EQ(failed[0].kind, JobKind::kRobot);
@@ -196,10 +273,9 @@ TEST(Store, UploadedRobotsTheirFitsAndTheirDeletion) {
   EXPECT_EQ(store.uploadedRobots().size(), 2u);
 }
 
-TEST(Store, ResultsAndInterruptedJobs) {
-  TempDb db;
+TEST_P(StoreOn, ResultsAndInterruptedJobs) {
   {
-    Store store(db.file());
+    Store store(location());
     StoredPlan done = createQueuedPlan(store, "p_done", "j_done", 1);
     store.startJob({"j_done", JobKind::kPlan, "p_done", JobState::kRunning, nullptr});
     done.status = JobState::kSucceeded;
@@ -212,7 +288,7 @@ TEST(Store, ResultsAndInterruptedJobs) {
     createQueuedPlan(store, "p_wait", "j_wait", 3);
     // The process dies here.
   }
-  Store store(db.file());
+  Store store(location());
   const json error = {{"code", -108},
                       {"name", "INTERNAL_ERROR"},
                       {"message", "the server stopped while this job was queued or running"},
@@ -250,7 +326,7 @@ TEST(Store, ResultsAndInterruptedJobs) {
 TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   TempDb db;
   {
-    Store store(db.file());
+    Store store(db.location());
     createQueuedPlan(store, "p_old", "j_old", 1);
   }
   {  // Back to schema 1 as an older server left it.
@@ -267,7 +343,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
         << sqlite3_errmsg(raw);
     sqlite3_close(raw);
   }
-  Store store(db.file());
+  Store store(db.location());
   const auto old = store.plan("p_old");
   ASSERT_TRUE(old);
   EXPECT_EQ(old->request, json({{"start", 1}}));
@@ -307,47 +383,128 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   EXPECT_FALSE(store.execution("e_2"));
 }
 
-// The rows as SQLite holds them: states and kinds spelled as before the enums, error bodies as
-// given (a file written by an older server reads the same), and a state no server wrote is an
-// error, not a guess.
-TEST(Store, RowsKeepTheirSpellingAndAnUnknownStateIsAnError) {
-  TempDb db;
+// The rows as the engine holds them: states and kinds spelled as before the enums, error bodies
+// as given (a file written by an older server reads the same; both engines hold the same text),
+// and a state no server wrote is an error, not a guess.
+TEST_P(StoreOn, RowsKeepTheirSpellingAndAnUnknownStateIsAnError) {
   const json error = {
       {"code", -108}, {"name", "INTERNAL_ERROR"}, {"message", "m"}, {"source", "server"}};
   {
-    Store store(db.file());
+    Store store(location());
     createQueuedPlan(store, "p_1", "j_1", 1);
     store.failInterruptedJobs(error);
   }
-  sqlite3* raw = nullptr;
-  ASSERT_EQ(sqlite3_open(db.file().c_str(), &raw), SQLITE_OK);
-  const auto text = [&](const char* sql) {
-    sqlite3_stmt* stmt = nullptr;
-    EXPECT_EQ(sqlite3_prepare_v2(raw, sql, -1, &stmt, nullptr), SQLITE_OK) << sql;
-    std::string out;
-    if (sqlite3_step(stmt) == SQLITE_ROW) {
-      out = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0));
-    }
-    sqlite3_finalize(stmt);
-    return out;
-  };
-  EXPECT_EQ(text("SELECT kind || ' ' || state FROM jobs"), "plan failed");
-  EXPECT_EQ(text("SELECT error FROM jobs"),
+  EXPECT_EQ(backend().text("SELECT kind || ' ' || state FROM jobs"), "plan failed");
+  EXPECT_EQ(backend().text("SELECT error FROM jobs"),
             R"({"code":-108,"message":"m","name":"INTERNAL_ERROR","source":"server"})");
-  EXPECT_EQ(text("SELECT status FROM plans"), "failed");
-  EXPECT_EQ(text("SELECT result FROM plans"),
+  EXPECT_EQ(backend().text("SELECT status FROM plans"), "failed");
+  EXPECT_EQ(backend().text("SELECT result FROM plans"),
             R"({"error":{"code":-108,"message":"m","name":"INTERNAL_ERROR","source":"server"},)"
             R"("status":"failed"})");
-  ASSERT_EQ(sqlite3_exec(raw, "UPDATE jobs SET state = 'paused'", nullptr, nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(raw);
-  Store store(db.file());
+  EXPECT_EQ(backend().text("SELECT value FROM meta WHERE key = 'schema'"), "3");
+  backend().exec("UPDATE jobs SET state = 'paused'");
+  Store store(location());
   try {
     store.job("j_1");
     ADD_FAILURE() << "expected a StoreError";
   } catch (const StoreError& e) {
     EXPECT_STREQ(e.what(), "database: unknown state or kind 'paused'");
   }
+}
+
+// Writers at once (on PostgreSQL on connections of their own, on SQLite one after another): of
+// eight writing revision 2 of one scene exactly one wins and the others get StoreConflict with
+// nothing of theirs stored; plans created from eight threads are all there; blobs keep every byte.
+TEST_P(StoreOn, ConcurrentWritersOneRevisionWinsAndEveryPlanIsStored) {
+  Store store(location(), 8);
+  const std::string data = cast::server::encodeMesh(triangle());
+  const NewMesh mesh{cast::common::sha256Hex(data), data, 1};
+  store.putSceneRevision(revision(1, {"a"}, mesh.hash), {mesh});
+
+  std::atomic<int> won{0}, lost{0};
+  std::vector<std::thread> writers;
+  for (int w = 0; w < 8; ++w) {
+    writers.emplace_back([&, w] {
+      try {
+        store.putSceneRevision(revision(2, {"a", "by_" + std::to_string(w)}, mesh.hash), {mesh});
+        ++won;
+      } catch (const StoreConflict&) {
+        ++lost;
+      }
+      for (int i = 0; i < 10; ++i) {
+        StoredPlan plan =
+            createQueuedPlan(store, "p_" + std::to_string(w) + "_" + std::to_string(i),
+                             "j_" + std::to_string(w) + "_" + std::to_string(i), i);
+        plan.status = JobState::kSucceeded;
+        plan.trajectory = std::string("\0\x01\xff bytes of ", 16) + plan.id;
+        store.finishPlan(plan, "j_" + std::to_string(w) + "_" + std::to_string(i), nullptr);
+      }
+    });
+  }
+  for (std::thread& writer : writers) writer.join();
+  EXPECT_EQ(won.load(), 1);
+  EXPECT_EQ(lost.load(), 7);
+  const auto latest = store.sceneRevision("s_test", 0);
+  ASSERT_TRUE(latest);
+  EXPECT_EQ(latest->revision, 2);
+  ASSERT_EQ(latest->objects.size(), 2u);
+  EXPECT_EQ(backend().text("SELECT count(*) FROM revision_objects"), "3");
+  EXPECT_EQ(backend().text("SELECT count(*) FROM plans"), "80");
+  EXPECT_EQ(backend().text("SELECT count(*) FROM jobs WHERE state = 'succeeded'"), "80");
+  const auto plan = store.plan("p_7_9");
+  ASSERT_TRUE(plan);
+  EXPECT_EQ(plan->trajectory, std::string("\0\x01\xff bytes of ", 16) + "p_7_9");
+  EXPECT_EQ(plan->request, json({{"start", 9}}));
+}
+
+// A location that is neither engine's is refused by name; a PostgreSQL that cannot be reached is
+// StoreUnavailable (what the server answers 503 to), and the message keeps no password.
+TEST(Store, LocationsAreCheckedAndAnUnreachablePostgresIsUnavailable) {
+  try {
+    Store store("mysql://db");
+    ADD_FAILURE() << "expected a StoreError";
+  } catch (const StoreUnavailable&) {
+    ADD_FAILURE() << "not an unavailable store: a wrong location";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("expected sqlite:PATH or a postgresql://"),
+              std::string::npos)
+        << e.what();
+  }
+  cast::testing::TempDir nowhere("cast_nopg_");
+  try {
+    Store store("postgresql://cast:secret-word@/cast?host=" + nowhere.path());
+    ADD_FAILURE() << "expected StoreUnavailable";
+  } catch (const StoreUnavailable& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("cannot connect to PostgreSQL"), std::string::npos) << message;
+    EXPECT_EQ(message.find("secret-word"), std::string::npos) << message;
+    EXPECT_NE(message.find("cast:***@"), std::string::npos) << message;
+  }
+  EXPECT_EQ(cast::server::sql::redactedConninfo("host=h password=pw dbname=d"),
+            "host=h password=*** dbname=d");
+}
+
+// PostgreSQL stopped under a store: calls fail with StoreUnavailable (nothing half-written), and
+// once it is back (after a crash and its recovery) the same store reconnects by itself and finds
+// everything committed before.
+TEST(Store, APostgresThatRestartsIsReconnectedAndKeepsWhatWasCommitted) {
+  if (const auto reason = cast::testing::PostgresCluster::unavailableReason()) {
+    GTEST_SKIP() << *reason;
+  }
+  cast::testing::PostgresCluster cluster;
+  Store store(cluster.url(), 4);
+  createQueuedPlan(store, "p_before", "j_before", 1);
+  cluster.stop("immediate");
+  EXPECT_THROW(createQueuedPlan(store, "p_during", "j_during", 2), StoreUnavailable);
+  EXPECT_THROW(store.plan("p_before"), StoreUnavailable);
+  cluster.start();
+  const auto before = store.plan("p_before");
+  ASSERT_TRUE(before);
+  EXPECT_EQ(before->request, json({{"start", 1}}));
+  EXPECT_FALSE(store.plan("p_during"));
+  EXPECT_FALSE(store.job("j_during"));
+  createQueuedPlan(store, "p_after", "j_after", 3);
+  EXPECT_EQ(store.job("j_after")->state, JobState::kQueued);
 }
 
 // A trajectory blob keeps each sample's GP time; one written before (version 1) still reads.
