@@ -196,6 +196,7 @@ void ExecutionService::certifyLoop() {
 ExecutionService::Event ExecutionService::waitForEvent(const std::string& id,
                                                        std::optional<std::uint64_t> seen,
                                                        std::chrono::milliseconds timeout) {
+  if (store_.shared()) return waitForSharedEvent(id, seen, timeout);
   const std::shared_ptr<Execution> execution = find(id);
   std::unique_lock lock(execution->mutex);
   if (seen) {
@@ -205,6 +206,42 @@ ExecutionService::Event ExecutionService::waitForEvent(const std::string& id,
   Event event = execution->last_event;
   event.ended = execution->ended;
   return event;
+}
+
+// On a shared store the batches may reach any server: the execution is looked at every 100 ms
+// (find() brings it up to date with the store) and its version made from what the store holds,
+// so that it is the same on every server: four per batch, two once ended, one once certified.
+ExecutionService::Event ExecutionService::waitForSharedEvent(const std::string& id,
+                                                             std::optional<std::uint64_t> seen,
+                                                             std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    const std::shared_ptr<Execution> execution = find(id);
+    Event event;
+    {
+      const std::lock_guard lock(execution->mutex);
+      const bool certified = !execution->certificate.is_null();
+      event.version = 4 * static_cast<std::uint64_t>(execution->motion.batches()) +
+                      (execution->ended ? 2 : 0) + (certified ? 1 : 0);
+      event.ended = execution->ended;
+      if (execution->ended) {
+        event.name = "ended";
+        event.data = {{"execution", id}, {"batches", execution->motion.batches()}};
+      } else if (seen && (*seen & ~std::uint64_t{3}) == (event.version & ~std::uint64_t{3}) &&
+                 certified) {
+        event.name = "certificate";
+        event.data = execution->certificate;
+      } else {
+        event.name = execution->motion.batches() > 0 ? "update" : "started";
+        event.data = execution->last_update;
+        if (event.data.is_object()) event.data["execution"] = id;
+      }
+    }
+    if (!seen || event.version != *seen || std::chrono::steady_clock::now() >= until) {
+      return event;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
 }
 
 bool ExecutionService::makeRoom() {
@@ -258,10 +295,30 @@ Reply ExecutionService::start(const std::string& plan, const std::optional<std::
 }
 
 std::shared_ptr<ExecutionService::Execution> ExecutionService::find(const std::string& id) {
+  std::shared_ptr<Execution> held;
   {
     const std::lock_guard lock(mutex_);
     const auto it = live_.find(id);
-    if (it != live_.end()) return it->second;
+    if (it != live_.end()) held = it->second;
+  }
+  if (held && !store_.shared()) return held;
+  if (held) {
+    // On a shared store another server may have folded batches in or ended it since: a copy
+    // that is behind is rebuilt from the store.
+    const auto now = store_.executionProgress(id);
+    {
+      const std::lock_guard lock(held->mutex);
+      if (now && now->second == held->motion.batches()) {
+        if (now->first == ExecutionState::kEnded && !held->ended) {
+          held->ended = true;
+          held->publish("ended", {{"execution", id}, {"batches", held->motion.batches()}});
+        }
+        return held;
+      }
+    }
+    const std::lock_guard lock(mutex_);
+    const auto it = live_.find(id);
+    if (it != live_.end() && it->second == held) live_.erase(it);
   }
   const std::optional<StoredExecution> stored = store_.execution(id);
   if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown execution '" + id + "'");
@@ -280,16 +337,14 @@ std::shared_ptr<ExecutionService::Execution> ExecutionService::find(const std::s
   // same trajectory as before the restart) is certified again in the background.
   const bool replanned = execution->motion.revision() > 1;
   if (!replanned) execution->certificate = planCertificate();
-  std::shared_ptr<Execution> held;
   {
     const std::lock_guard lock(mutex_);
     makeRoom();  // a rebuilt execution is held even when only running ones are (reads must work)
     const auto [it, inserted] = live_.try_emplace(id, execution);
     if (!inserted) return it->second;  // another request rebuilt it first
-    held = it->second;
   }
-  if (replanned) offerForCertificate(held);
-  return held;
+  if (replanned) offerForCertificate(execution);
+  return execution;
 }
 
 Reply ExecutionService::measure(const std::string& id, const json& body,
@@ -308,7 +363,22 @@ Reply ExecutionService::measure(const std::string& id, const json& body,
   std::optional<StoredRemainder> offered;
   json report = execution->apply(batch, true, &offered);
   json stored_batch = body.contains("measurements") ? body : json{{"measurements", {body}}};
-  store_.addMeasurements(id, execution->motion.batches(), stored_batch, offered);
+  try {
+    store_.addMeasurements(id, execution->motion.batches(), stored_batch, offered);
+  } catch (const StoreError& e) {
+    // Not stored (another server stored this batch number first, or the store failed): this
+    // copy is ahead of the store now, so it goes; the next request rebuilds it.
+    {
+      const std::lock_guard live_lock(mutex_);
+      const auto it = live_.find(id);
+      if (it != live_.end() && it->second == execution) live_.erase(it);
+    }
+    if (dynamic_cast<const StoreConflict*>(&e) == nullptr) throw;
+    return {409, errorBody(ErrorCode::kMeasurementOutOfOrder,
+                           "another server folded in a batch of execution '" + id +
+                               "' at the same time; send the measurements after it again",
+                           kSourceRequest)};
+  }
   report["execution"] = id;
   execution->publish("update", report);
   if (offered) offerForCertificate(execution);

@@ -12,7 +12,11 @@
 //
 // Durable: every accepted batch, and the remainder it led to, is one transaction. After a
 // restart an execution is rebuilt on first use from its plan and replays its batches in order,
-// reaching the same estimate (every step is deterministic and thread-count independent).
+// reaching the same estimate (every step is deterministic and thread-count independent). On a
+// store shared by several servers a batch may reach any of them: each request first checks the
+// copy it holds against the store (its batch count and state) and rebuilds a copy that another
+// server has moved on; a batch that another server stored first is refused (409) and the copy
+// that folded it in dropped.
 //
 // Thread-safety: every public member function may be called from any thread at once. The map of
 // live executions has one mutex; each execution has its own, held for a whole update, status or
@@ -80,7 +84,11 @@ class ExecutionService {
 
  private:
   struct Execution;
+  /// The execution held in memory, rebuilt from the store when it is not (or, on a shared
+  /// store, when another server has moved it on). @throws api::ApiError kNotFound.
   std::shared_ptr<Execution> find(const std::string& id);
+  Event waitForSharedEvent(const std::string& id, std::optional<std::uint64_t> seen,
+                           std::chrono::milliseconds timeout);
   // With mutex_ held: drops ended executions from memory until there is room for one more;
   // false when every held one is running.
   bool makeRoom();

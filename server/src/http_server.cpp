@@ -251,20 +251,26 @@ struct HttpServer::Impl {
         data_lock(data_dir),
         catalog(data_dir / "cache"),
         store(options.store.empty() ? "sqlite:" + (data_dir / "cast.db").string() : options.store,
-              storeConnections(options)),
+              storeConnections(options), options.lease_s),
         scenes(store, catalog,
                {data_dir / "fields", std::uintmax_t{options.max_cache_mb} << 20,
                 (options.max_field_mb << 20) / sizeof(float), workerCount(options.workers)},
                sceneDecoding(options)),
         plans(store, scenes, catalog,
               {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {
-    const std::size_t interrupted = plans.failInterruptedJobs().size();
-    if (interrupted > 0) {
-      std::cerr << "cast-server: " << interrupted
-                << " job(s) were interrupted by the last stop and are marked failed\n";
+    // Alone on its data, a server fails what its last run left; on a shared store those jobs
+    // are other servers' while their leases hold, and claimed once they expire.
+    if (!store.shared()) {
+      const std::size_t interrupted = plans.failInterruptedJobs().size();
+      if (interrupted > 0) {
+        std::cerr << "cast-server: " << interrupted
+                  << " job(s) were interrupted by the last stop and are marked failed\n";
+      }
     }
     robots.restore();
+    plans.start();
   }
+  ~Impl() { plans.stopCoordinator(); }  // before the services it calls go
 
   ServerOptions options;
   GuardedHttpServer http;
@@ -612,7 +618,36 @@ struct HttpServer::Impl {
       const std::string id = req.matches[1].str();
       std::shared_ptr<Job> live = plans.liveJob(id);
       if (!live) {
-        res.set_content(sseEvent("done", plans.storedJob(id).toJson()), "text/event-stream");
+        const JobView now = plans.storedJob(id);  // 404 first
+        if (now.finished()) {
+          res.set_content(sseEvent("done", now.toJson()), "text/event-stream");
+          return;
+        }
+        // Another server runs it: its state and progress as that server writes them to the
+        // store, read every 100 ms.
+        struct Seen {  // used by the stream's one writer only
+          nlohmann::json last;
+          std::uint64_t version = 0;
+        };
+        auto seen_state = std::make_shared<Seen>();
+        streamEvents(
+            res, "GET /v1/jobs/{id}", [this, id, seen_state](std::optional<std::uint64_t> seen) {
+              const auto until = Clock::now() + std::chrono::seconds(1);
+              while (true) {
+                const JobView view = plans.storedJob(id);
+                const nlohmann::json body = view.toJson();
+                if (body != seen_state->last) {
+                  seen_state->last = body;
+                  ++seen_state->version;
+                }
+                if (!seen || *seen != seen_state->version || view.finished() ||
+                    Clock::now() >= until) {
+                  return StreamEvent{seen_state->version, view.finished() ? "done" : "progress",
+                                     body, view.finished()};
+                }
+                std::this_thread::sleep_for(std::chrono::milliseconds(100));
+              }
+            });
         return;
       }
       streamEvents(res, "GET /v1/jobs/{id}", [live](std::optional<std::uint64_t> seen) {

@@ -19,10 +19,10 @@ nlohmann::json JobView::toJson() const {
   return body;
 }
 
-Job::Job(std::string id, JobKind kind, std::string target) : id_(std::move(id)) {
-  view_.id = id_;
-  view_.kind = kind;
-  view_.target = std::move(target);
+Job::Job(StoredJob stored) : stored_(std::move(stored)) {
+  view_.id = stored_.id;
+  view_.kind = stored_.kind;
+  view_.target = stored_.target;
   view_.state = JobState::kQueued;
   view_.stage = toString(JobState::kQueued);  // the stage of a job that waits is its state
 }

@@ -7,6 +7,7 @@
 // with its own mutex; a Job's cancel flag is atomic). JobView is a plain value (a snapshot).
 
 #include "job_states.hpp"
+#include "store.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -43,9 +44,12 @@ struct JobView {
 
 class Job {
  public:
-  Job(std::string id, JobKind kind, std::string target);
+  /// A job this server holds (stored.owner and stored.fence are its claim).
+  explicit Job(StoredJob stored);
 
-  const std::string& id() const { return id_; }
+  const std::string& id() const { return stored_.id; }
+  /// The job as this server holds it: the fence every write of it names.
+  const StoredJob& stored() const { return stored_; }
   /// The planner's cancel flag (a Termination::onCancel in PlanOptions::termination).
   const std::atomic<bool>* cancelFlag() const { return &cancel_; }
 
@@ -67,7 +71,7 @@ class Job {
   JobView waitForChange(std::uint64_t seen, std::chrono::milliseconds timeout) const;
 
  private:
-  const std::string id_;
+  const StoredJob stored_;
   std::atomic<bool> cancel_{false};
   mutable std::mutex mutex_;
   mutable std::condition_variable changed_;

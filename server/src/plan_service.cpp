@@ -135,15 +135,41 @@ PlanService::PlanService(Store& store, SceneService& scenes, RobotCatalog& catal
       scenes_(scenes),
       catalog_(catalog),
       limits_(limits),
+      replica_(newId("r_")),
       pool_(limits.workers, limits.max_queue) {}
 
 PlanService::~PlanService() {
+  stopCoordinator();
   cancelAll();
+}
+
+void PlanService::stopCoordinator() {
+  {
+    const std::lock_guard lock(coordinator_mutex_);
+    stopping_ = true;
+  }
+  coordinator_wake_.notify_all();
+  if (coordinator_.joinable()) coordinator_.join();
+}
+
+void PlanService::setRobotFit(std::function<RobotFit(const std::string& robot)> make) {
+  robot_fit_ = std::move(make);
+}
+
+void PlanService::start() {
+  coordinator_ = std::thread([this] { coordinate(); });
+}
+
+// A job created by this server is held by it from the start: its first claim.
+StoredJob PlanService::ownJob(StoredJob job) const {
+  job.owner = replica_;
+  job.fence = 1;
+  return job;
 }
 
 std::shared_ptr<Job> PlanService::queue(const StoredJob& stored,
                                         std::function<void(const std::shared_ptr<Job>&)> run) {
-  auto job = std::make_shared<Job>(stored.id, stored.kind, stored.target);
+  auto job = std::make_shared<Job>(stored);
   {
     const std::lock_guard lock(mutex_);
     live_[stored.id] = job;
@@ -174,6 +200,13 @@ std::shared_ptr<Job> PlanService::liveJob(const std::string& id) {
   return it == live_.end() ? nullptr : it->second;
 }
 
+bool PlanService::full() {
+  Reservation probe(pool_);
+  if (!probe.held()) return true;
+  // On a shared store --max-queue bounds the jobs waiting for a worker on every server.
+  return store_.shared() && store_.openJobs().first >= limits_.max_queue;
+}
+
 Reply PlanService::overloaded() {
   Reply reply{429, errorBody(ErrorCode::kOverloaded,
                              "the planning queue is full (" +
@@ -194,15 +227,18 @@ struct PlanService::PlanTask {
   std::string capped;  // a warning when the server's limit replaced the request's
 };
 
-PlanService::PlanTask PlanService::decodePlan(const json& body) {
+PlanService::PlanTask PlanService::decodePlan(const json& body, const StoredPlan* stored) {
   PlanTask task;
   const api::SceneReference reference = api::sceneReferenceFromJson(body, scenes_.decoding());
   std::string robot;
   if (reference.inline_scene) {
     robot = reference.inline_scene->robotId();
-    task.workspace = scenes_.build(*reference.inline_scene, SceneService::WhenBusy::kRefuse);
+    task.workspace =
+        scenes_.build(*reference.inline_scene,
+                      stored ? SceneService::WhenBusy::kWait : SceneService::WhenBusy::kRefuse);
   } else {
-    SceneService::Resolved resolved = scenes_.workspace(reference.id, reference.revision);
+    SceneService::Resolved resolved =
+        scenes_.workspace(reference.id, stored ? stored->scene_revision : reference.revision);
     task.workspace = std::move(resolved.workspace);
     robot = resolved.robot;
     task.plan.scene = reference.id;
@@ -224,17 +260,19 @@ PlanService::PlanTask PlanService::decodePlan(const json& body) {
     task.capped = text.str();
     task.request.options.time_limit_s = limits_.max_time_limit_s;
   }
-  task.plan.id = newId("p_");
+  task.plan.id = stored ? stored->id : newId("p_");
+  task.plan.revision = stored ? stored->revision : 1;
   task.plan.robot = robot;
   task.plan.status = JobState::kQueued;
   task.plan.request = body;
-  task.job = {newId("j_"), JobKind::kPlan, task.plan.id, JobState::kQueued, nullptr};
+  task.job = ownJob({newId("j_"), JobKind::kPlan, task.plan.id, JobState::kQueued, nullptr});
   return task;
 }
 
 Reply PlanService::submitPlan(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
   // Room in the queue first: a full server refuses before decoding meshes or building fields.
+  if (full()) return overloaded();
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
   auto task = std::make_shared<PlanTask>(decodePlan(body));
@@ -282,13 +320,20 @@ void PlanService::runPlan(const std::shared_ptr<Job>& job, PlanTask& task) {
     plan.trajectory.clear();
   }
   settle(*job, "plan " + plan.id, plan.status, error,
-         [&] { store_.finishPlan(plan, task.job.id, error); });
+         [&] { store_.finishPlan(plan, task.job, error); });
 }
 
 void PlanService::settle(Job& job, const std::string& what, JobState state, json error,
                          const std::function<void()>& write) {
   try {
     write();
+  } catch (const StoreFenced& e) {
+    // Another server claimed it (this one's lease expired): its result is that server's.
+    std::cerr << "cast-server: " << what << ": result not stored: " << e.what() << "\n";
+    job.finish(JobState::kFailed, errorJson(ErrorCode::kInternalError,
+                                            "another server holds this job now", kSourceServer));
+    forget(job.id());
+    return;
   } catch (const std::exception& e) {
     std::cerr << "cast-server: storing " << what << ": " << e.what() << "\n";
     state = JobState::kFailed;
@@ -569,7 +614,8 @@ struct PlanService::AssemblyRun {
   std::string robot;
 };
 
-PlanService::AssemblyRun PlanService::decodeAssembly(const json& body) {
+PlanService::AssemblyRun PlanService::decodeAssembly(const json& body,
+                                                     const StoredAssembly* stored) {
   AssemblyRun run;
   run.scene = std::make_shared<api::Scene>(api::assemblySceneFromJson(body, scenes_.decoding()));
   run.robot = run.scene->robotId();
@@ -584,47 +630,55 @@ PlanService::AssemblyRun PlanService::decodeAssembly(const json& body) {
       std::make_shared<planning::AssemblyTask>(api::assemblyTaskFromJson(body, *run.model, ids));
   task->options.time_limit_s = std::min(task->options.time_limit_s, limits_.max_time_limit_s);
   run.task = std::move(task);
-  run.assembly = {newId("a_"), JobState::kQueued, body, nullptr};
-  run.job = {newId("j_"), JobKind::kAssembly, run.assembly.id, JobState::kQueued, nullptr};
+  run.assembly = {stored ? stored->id : newId("a_"), JobState::kQueued, body, nullptr};
+  run.job = ownJob({newId("j_"), JobKind::kAssembly, run.assembly.id, JobState::kQueued, nullptr});
   return run;
 }
 
 Reply PlanService::submitRobotFit(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
                                   const std::vector<std::pair<std::string, std::string>>& sources,
-                                  bool refit, std::function<json(Job&)> fit) {
+                                  bool refit, RobotFit fit) {
+  if (full()) return overloaded();
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
-  const StoredJob job{newId("j_"), JobKind::kRobot, robot.id, JobState::kQueued, nullptr};
+  const StoredJob job =
+      ownJob({newId("j_"), JobKind::kRobot, robot.id, JobState::kQueued, nullptr});
   if (refit) {
     store_.refitRobot(robot.id, job);
   } else {
     store_.createRobot(robot, meshes, sources, job);
   }
   reservation.use();
-  queue(job, [this, job, fit = std::move(fit)](const std::shared_ptr<Job>& live) {
+  queueRobotFit(job, std::move(fit));
+  return {202, {{"job", job.id}}};
+}
+
+void PlanService::queueRobotFit(const StoredJob& job, RobotFit fit) {
+  queue(job, [this, fit = std::move(fit)](const std::shared_ptr<Job>& live) {
+    const StoredJob& held = live->stored();
     JobState state = JobState::kSucceeded;
     json report = nullptr;
     json error = nullptr;
     try {
-      store_.startJob(job);
+      store_.startJob(held);
       report = fit(*live);
     } catch (const ApiError& e) {
       state = live->cancelRequested() ? JobState::kCancelled : JobState::kFailed;
       error = errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error");
     } catch (const std::exception& e) {
-      std::cerr << "cast-server: fitting robot " << job.target << ": " << e.what() << "\n";
+      std::cerr << "cast-server: fitting robot " << held.target << ": " << e.what() << "\n";
       state = JobState::kFailed;
       error = errorJson(ErrorCode::kInternalError, "internal error while fitting the robot",
                         kSourceServer);
     }
-    settle(*live, "robot " + job.target, state, error,
-           [&] { store_.finishRobotFit(job.target, job.id, state, report, error); });
+    settle(*live, "robot " + held.target, state, error,
+           [&] { store_.finishRobotFit(held.target, held, state, report, error); });
   });
-  return {202, {{"job", job.id}}};
 }
 
 Reply PlanService::submitAssembly(const json& body) {
   if (!body.is_object()) throw ApiError(ErrorCode::kInvalidRequest, "", "expected a JSON object");
+  if (full()) return overloaded();
   Reservation reservation(pool_);
   if (!reservation.held()) return overloaded();
   auto run = std::make_shared<AssemblyRun>(decodeAssembly(body));
@@ -678,7 +732,7 @@ void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run)
     plans.clear();
   }
   settle(*job, "assembly " + assembly.id, assembly.status, error,
-         [&] { store_.finishAssembly(assembly, plans, run.job.id, error); });
+         [&] { store_.finishAssembly(assembly, plans, run.job, error); });
 }
 
 std::vector<StoredPlan> PlanService::maneuverPlans(const AssemblyRun& run,
@@ -755,6 +809,11 @@ JobView PlanService::storedJob(const std::string& id) {
   view.state = stored->state;
   view.stage = view.finished() ? "done" : toString(stored->state);
   view.fraction = stored->state == JobState::kSucceeded ? 1.0 : 0.0;
+  if (!view.finished() && stored->progress.is_object()) {  // as its server last wrote it
+    view.stage = stored->progress.value("stage", view.stage);
+    view.fraction = stored->progress.value("fraction", 0.0);
+  }
+  view.cancel_requested = stored->cancel_requested;
   view.error = stored->error;
   return view;
 }
@@ -766,12 +825,7 @@ Reply PlanService::job(const std::string& id) {
 
 Reply PlanService::cancel(const std::string& id) {
   const auto live = liveJob(id);
-  if (!live) {
-    const JobView view = storedJob(id);  // 404 when unknown
-    return {409, errorBody(ErrorCode::kInvalidRequest,
-                           "job '" + id + "' has already finished (" + toString(view.state) + ")",
-                           kSourceRequest)};
-  }
+  if (!live) return cancelElsewhere(id);
   if (cancelLive(*live) == Job::CancelOutcome::kFinished) {
     return {409, errorBody(
                      ErrorCode::kInvalidRequest,
@@ -781,26 +835,172 @@ Reply PlanService::cancel(const std::string& id) {
   return {200, live->view().toJson()};
 }
 
+// A job this server does not run: asked to stop through the store (its server stops it at its
+// next heartbeat); one nobody holds is claimed here and ended at once.
+Reply PlanService::cancelElsewhere(const std::string& id) {
+  const std::optional<StoredJob> stored = store_.requestCancel(id);
+  if (!stored) throw ApiError(ErrorCode::kNotFound, "", "unknown job '" + id + "'");
+  if (isFinished(stored->state)) {
+    return {409,
+            errorBody(ErrorCode::kInvalidRequest,
+                      "job '" + id + "' has already finished (" + toString(stored->state) + ")",
+                      kSourceRequest)};
+  }
+  if (const std::optional<StoredJob> claimed = store_.claimJob(replica_, id)) {
+    endUnrun(*claimed, JobState::kCancelled,
+             errorJson(ErrorCode::kPreempted, "cancelled before it started", kSourceServer));
+  }
+  return {200, storedJob(id).toJson()};
+}
+
 Job::CancelOutcome PlanService::cancelLive(Job& job) {
   const Job::CancelOutcome outcome = job.cancel();
   if (outcome != Job::CancelOutcome::kCancelled) return outcome;
   // It never started: its task will skip it. Record the cancellation now.
-  const JobView view = job.view();
-  const json result = endedResult(JobState::kCancelled, view.error);
-  if (view.kind == JobKind::kRobot) {
-    store_.finishRobotFit(view.target, view.id, JobState::kCancelled, nullptr, view.error);
-  } else if (view.kind == JobKind::kPlan) {
-    StoredPlan plan;
-    plan.id = view.target;
-    plan.status = JobState::kCancelled;
-    plan.result = result;
-    store_.finishPlan(plan, view.id, view.error);
-  } else {
-    store_.finishAssembly({view.target, JobState::kCancelled, nullptr, result}, {}, view.id,
-                          view.error);
-  }
-  countFinished(JobState::kCancelled);
+  endUnrun(job.stored(), JobState::kCancelled, job.view().error);
   return outcome;
+}
+
+void PlanService::endUnrun(const StoredJob& job, JobState state, const json& error) {
+  const json result = endedResult(state, error);
+  if (job.kind == JobKind::kRobot) {
+    store_.finishRobotFit(job.target, job, state, nullptr, error);
+  } else if (job.kind == JobKind::kPlan) {
+    StoredPlan plan;
+    plan.id = job.target;
+    plan.status = state;
+    plan.result = result;
+    store_.finishPlan(plan, job, error);
+  } else {
+    store_.finishAssembly({job.target, state, nullptr, result}, {}, job, error);
+  }
+  countFinished(state);
+}
+
+void PlanService::coordinate() {
+  using Clock = std::chrono::steady_clock;
+  const auto renew_every = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(store_.leaseSeconds() / 5.0));
+  const auto poll =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limits_.poll_s));
+  Clock::time_point next_renewal = Clock::now();
+  std::string last_error;
+  while (true) {
+    {
+      std::unique_lock lock(coordinator_mutex_);
+      if (coordinator_wake_.wait_for(lock, poll, [this] { return stopping_; })) return;
+    }
+    try {
+      if (Clock::now() >= next_renewal) {
+        renewLeases();
+        next_renewal = Clock::now() + renew_every;
+      }
+      writeProgress();
+      claimJobs();
+      last_error.clear();
+    } catch (const std::exception& e) {
+      if (e.what() != last_error) std::cerr << "cast-server: job coordinator: " << e.what() << "\n";
+      last_error = e.what();
+    }
+  }
+}
+
+void PlanService::renewLeases() {
+  std::vector<std::pair<std::string, long long>> held;
+  {
+    const std::lock_guard lock(mutex_);
+    for (const auto& [id, job] : live_) held.emplace_back(id, job->stored().fence);
+  }
+  const LeaseRenewal renewal = store_.renewLeases(replica_, held);
+  for (const std::string& id : renewal.cancel_requested) {
+    if (const auto live = liveJob(id)) cancelLive(*live);
+  }
+  for (const std::string& id : renewal.lost) {
+    // Another server holds it now: stop planning it (its writes here would be refused).
+    if (const auto live = liveJob(id)) live->cancel();
+  }
+}
+
+void PlanService::writeProgress() {
+  std::vector<std::shared_ptr<Job>> jobs;
+  {
+    const std::lock_guard lock(mutex_);
+    for (const auto& [id, job] : live_) jobs.push_back(job);
+    for (auto it = progress_written_.begin(); it != progress_written_.end();) {
+      it = live_.count(it->first) ? std::next(it) : progress_written_.erase(it);
+    }
+  }
+  for (const auto& job : jobs) {
+    const JobView view = job->view();
+    if (view.state != JobState::kRunning) continue;
+    {
+      const std::lock_guard lock(mutex_);
+      std::uint64_t& written = progress_written_[view.id];
+      if (written == view.version) continue;
+      written = view.version;
+    }
+    store_.setJobProgress(job->stored(), {{"stage", view.stage}, {"fraction", view.fraction}});
+  }
+}
+
+void PlanService::claimJobs() {
+  while (true) {
+    Reservation reservation(pool_);
+    if (!reservation.held() || pool_.queued() > 0) return;  // only for a worker that is free
+    const std::optional<StoredJob> claimed = store_.claimJob(replica_);
+    if (!claimed) return;
+    std::cerr << "cast-server: claimed " << toString(claimed->kind) << " job " << claimed->id
+              << " (attempt " << claimed->attempts << ")\n";
+    try {
+      if (claimed->cancel_requested) {
+        endUnrun(*claimed, JobState::kCancelled,
+                 errorJson(ErrorCode::kPreempted, "cancelled before it started", kSourceServer));
+        continue;
+      }
+      if (claimed->attempts > kMaxAttempts) {
+        endUnrun(*claimed, JobState::kFailed,
+                 errorJson(ErrorCode::kInternalError,
+                           "the job was interrupted " + std::to_string(kMaxAttempts) +
+                               " times (its server stopped each time); not tried again",
+                           kSourceServer));
+        continue;
+      }
+      adopt(*claimed);
+      reservation.use();
+    } catch (const ApiError& e) {
+      endUnrun(*claimed, JobState::kFailed,
+               errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error"));
+    } catch (const StoreFenced&) {
+      // claimed by yet another server meanwhile
+    }
+  }
+}
+
+void PlanService::adopt(const StoredJob& job) {
+  switch (job.kind) {
+    case JobKind::kPlan: {
+      const std::optional<StoredPlan> stored = store_.plan(job.target);
+      if (!stored) throw ApiError(ErrorCode::kNotFound, "", "plan '" + job.target + "' is gone");
+      auto task = std::make_shared<PlanTask>(decodePlan(stored->request, &*stored));
+      task->job = job;
+      queue(job, [this, task](const std::shared_ptr<Job>& live) { runPlan(live, *task); });
+      return;
+    }
+    case JobKind::kAssembly: {
+      const std::optional<StoredAssembly> stored = store_.assembly(job.target);
+      if (!stored) {
+        throw ApiError(ErrorCode::kNotFound, "", "assembly '" + job.target + "' is gone");
+      }
+      auto run = std::make_shared<AssemblyRun>(decodeAssembly(stored->request, &*stored));
+      run->job = job;
+      queue(job, [this, run](const std::shared_ptr<Job>& live) { runAssembly(live, *run); });
+      return;
+    }
+    case JobKind::kRobot:
+      if (!robot_fit_) throw ApiError(ErrorCode::kInternalError, "", "robot fits are not served");
+      queueRobotFit(job, robot_fit_(job.target));
+      return;
+  }
 }
 
 std::vector<StoredJob> PlanService::failInterruptedJobs() {
@@ -817,7 +1017,14 @@ void PlanService::cancelAll() {
   }
   for (const auto& job : jobs) {
     try {
-      cancelLive(*job);
+      if (store_.shared()) {
+        // Handed to the other servers: released first, so that what this one stores of it
+        // after is refused, then stopped here.
+        store_.releaseJob(job->stored());
+        job->cancel();
+      } else {
+        cancelLive(*job);
+      }
     } catch (const std::exception& e) {
       std::cerr << "cast-server: cancelling job " << job->id() << ": " << e.what() << "\n";
     }

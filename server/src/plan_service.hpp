@@ -5,6 +5,12 @@
 // result and the job's final state are written in one transaction. Synchronous plans are jobs
 // too: the request waits for its job.
 //
+// Jobs are held by leases (store.hpp, StoredJob): this server (its replica id) holds the jobs it
+// creates, and a coordinator thread renews their leases, stops those cancelled from another
+// server, writes their progress to the store, and claims jobs nobody holds (their server died:
+// its leases expired) when a worker is free, rebuilding each from its stored request. A result
+// is written only with the fence of the claim that ran it.
+//
 // Thread-safety: every public member function may be called from any thread at once (the HTTP
 // threads); the live jobs and the counters are guarded by one mutex, the store and the scene
 // service guard themselves, and each job is planned on one worker of the pool.
@@ -32,16 +38,34 @@ struct PlanLimits {
   int workers = 2;
   int max_queue = 32;
   double max_time_limit_s = 120.0;  ///< caps every plan's options.time_limit_s
+  /// How often the coordinator looks for jobs nobody holds and writes progress (seconds); the
+  /// leases it renews are the store's (Store::leaseSeconds), renewed every fifth of them.
+  double poll_s = 0.25;
 };
+
+/// What fits an uploaded robot on a worker (RobotService::fit for that robot).
+using RobotFit = std::function<nlohmann::json(Job&)>;
 
 class PlanService {
  public:
   PlanService(Store& store, SceneService& scenes, RobotCatalog& catalog, PlanLimits limits);
-  /// cancelAll(), then waits for the workers.
+  /// Stops the coordinator, cancelAll(), then waits for the workers.
   ~PlanService();
 
+  /// This server's id as the owner of the jobs it holds.
+  const std::string& replica() const { return replica_; }
+  /// How a claimed robot fit is run (RobotService gives it once, before start()).
+  void setRobotFit(std::function<RobotFit(const std::string& robot)> make);
+  /// Starts the coordinator (leases, progress, claims); once the server is set up.
+  void start();
+  /// Stops it (before what it calls goes: the robot fit); also done by the destructor.
+  void stopCoordinator();
+  /// A claimed job whose server stopped this often is failed rather than run again.
+  static constexpr int kMaxAttempts = 3;
+
   /// Cancels every job of this process (a clean stop): queued ones at once, running ones at the
-  /// planner's next check; each ends "cancelled" in the store.
+  /// planner's next check; each ends "cancelled" in the store. On a shared store they are
+  /// released instead (Store::releaseJob): another server claims and runs them.
   void cancelAll();
 
   /// Fails the jobs (with their plans and assemblies) that a stopped process left queued or
@@ -114,14 +138,15 @@ class PlanService {
   /// the queue is full (nothing stored). @throws StoreConflict when the robot's id is taken.
   Reply submitRobotFit(const StoredRobot& robot, const std::vector<NewMesh>& meshes,
                        const std::vector<std::pair<std::string, std::string>>& sources, bool refit,
-                       std::function<nlohmann::json(Job&)> fit);
+                       RobotFit fit);
   /// GET /v1/jobs/{id}.
   Reply job(const std::string& id);
   /// DELETE /v1/jobs/{id}: 200 with the job, 409 when it had finished.
   Reply cancel(const std::string& id);
   /// A job that is queued or running in this process, for its event stream; else null.
   std::shared_ptr<Job> liveJob(const std::string& id);
-  /// The view of a job from the store (a finished one, or one of an earlier process).
+  /// The view of a job from the store (a finished one, one of an earlier process, or one that
+  /// another server holds: its progress as that server last wrote it).
   /// @throws api::ApiError kNotFound.
   JobView storedJob(const std::string& id);
 
@@ -142,8 +167,18 @@ class PlanService {
   /// A plan (an assembly) decoded and checked on the HTTP thread, not yet stored.
   struct PlanTask;
   struct AssemblyRun;
-  PlanTask decodePlan(const nlohmann::json& body);
-  AssemblyRun decodeAssembly(const nlohmann::json& body);
+  /// `stored`: the plan (assembly) of a claimed job, rebuilt with its ids and scene revision.
+  PlanTask decodePlan(const nlohmann::json& body, const StoredPlan* stored = nullptr);
+  AssemblyRun decodeAssembly(const nlohmann::json& body, const StoredAssembly* stored = nullptr);
+  /// The coordinator's loop and its three duties.
+  void coordinate();
+  void renewLeases();
+  void writeProgress();
+  void claimJobs();
+  /// Queues a claimed job, rebuilt from the store, on a reservation of the pool.
+  void adopt(const StoredJob& job);
+  /// Records a job ended without running (cancelled, or failed with `error`), with its claim.
+  void endUnrun(const StoredJob& job, JobState state, const nlohmann::json& error);
   /// On a worker: plans the job's plan (runs its assembly) and settles the job.
   void runPlan(const std::shared_ptr<Job>& job, PlanTask& task);
   void runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run);
@@ -156,7 +191,12 @@ class PlanService {
   /// counts it, finishes the live job and forgets it.
   void settle(Job& job, const std::string& what, JobState state, nlohmann::json error,
               const std::function<void()>& write);
+  /// No room: this server's pool is full or, on a shared store, --max-queue jobs wait.
+  bool full();
   Reply overloaded();
+  StoredJob ownJob(StoredJob job) const;
+  void queueRobotFit(const StoredJob& job, RobotFit fit);
+  Reply cancelElsewhere(const std::string& id);
   /// Job::cancel(), recording a queued job's cancellation in the store.
   Job::CancelOutcome cancelLive(Job& job);
   /// Fills out.scene and out.options for `plan`, a maneuver of a stored assembly: the
@@ -169,10 +209,17 @@ class PlanService {
   SceneService& scenes_;
   RobotCatalog& catalog_;
   PlanLimits limits_;
+  const std::string replica_;
   std::mutex mutex_;
   std::map<std::string, std::shared_ptr<Job>> live_;
-  std::map<std::string, long long> finished_;  // by status, since start
-  WorkerPool pool_;                            // last: destroyed (joined) first
+  std::map<std::string, long long> finished_;              // by status, since start
+  std::map<std::string, std::uint64_t> progress_written_;  // job -> view version in the store
+  std::function<RobotFit(const std::string& robot)> robot_fit_;
+  WorkerPool pool_;  // destroyed (joined) after the coordinator
+  std::mutex coordinator_mutex_;
+  std::condition_variable coordinator_wake_;
+  bool stopping_ = false;
+  std::thread coordinator_;  // last: started once everything else is
 };
 
 }  // namespace cast::server

@@ -53,13 +53,28 @@ std::vector<std::string> RobotCatalog::ids() const {
   return out;  // a std::map's keys are sorted
 }
 
-std::shared_ptr<RobotCatalog::Entry> RobotCatalog::entry(const std::string& id) const {
+void RobotCatalog::setLookup(
+    std::function<std::optional<RobotSource>(const std::string& id)> lookup) {
   const std::lock_guard lock(mutex_);
-  const auto it = entries_.find(id);
-  if (it == entries_.end()) {
-    throw api::ApiError(api::ErrorCode::kNotFound, "", "unknown robot '" + id + "'");
+  lookup_ = std::move(lookup);
+}
+
+std::shared_ptr<RobotCatalog::Entry> RobotCatalog::entry(const std::string& id) {
+  std::function<std::optional<RobotSource>(const std::string&)> lookup;
+  {
+    const std::lock_guard lock(mutex_);
+    const auto it = entries_.find(id);
+    if (it != entries_.end()) return it->second;
+    lookup = lookup_;
   }
-  return it->second;
+  // Looked up outside the lock (it reads the store); of two lookups at once the first stays.
+  if (std::optional<RobotSource> source = lookup ? lookup(id) : std::nullopt) {
+    auto e = std::make_shared<Entry>();
+    e->source = std::move(*source);
+    const std::lock_guard lock(mutex_);
+    return entries_.emplace(id, std::move(e)).first->second;
+  }
+  throw api::ApiError(api::ErrorCode::kNotFound, "", "unknown robot '" + id + "'");
 }
 
 std::shared_ptr<const robot::RobotModel> RobotCatalog::model(const std::string& id) {

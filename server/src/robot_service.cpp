@@ -68,6 +68,16 @@ RobotService::RobotService(Store& store, RobotCatalog& catalog, PlanService& pla
       files_dir_(std::move(files_dir)),
       limits_(std::move(limits)) {
   std::filesystem::create_directories(files_dir_);
+  // Another server's upload (a shared store) is served here too, and its fit claimed here.
+  catalog_.setLookup([this](const std::string& id) -> std::optional<RobotSource> {
+    const std::optional<StoredRobot> stored = store_.robot(id);
+    if (!stored || stored->source.is_null()) return std::nullopt;
+    return uploadedSource(stored->source);
+  });
+  plans_.setRobotFit([this](const std::string& id) -> RobotFit {
+    catalog_.model(id);  // known here, from the store
+    return [this, id](Job& job) { return fit(id, job); };
+  });
 }
 
 std::filesystem::path RobotService::meshFile(const std::string& hash) const {
@@ -96,8 +106,11 @@ RobotSource RobotService::uploadedSource(const json& source) {
 void RobotService::restore() {
   for (const std::string& id : catalog_.ids()) store_.putRobot(id, catalog_.model(id)->dof());
   for (const StoredRobot& robot : store_.uploadedRobots()) {
-    catalog_.add(robot.id, uploadedSource(robot.source));
+    if (!catalog_.contains(robot.id)) catalog_.add(robot.id, uploadedSource(robot.source));
     if (!robot.fit.is_null() || !robot.fit_error.is_null()) continue;
+    // A fit that has not ended is held by a server (or claimed once its lease expires).
+    const std::optional<StoredJob> fitting = store_.job(robot.job);
+    if (fitting && !isFinished(fitting->state)) continue;
     const Reply queued = plans_.submitRobotFit(
         robot, {}, {}, true, [this, id = robot.id](Job& job) { return fit(id, job); });
     if (queued.status != 202) {

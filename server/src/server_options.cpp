@@ -94,6 +94,13 @@ std::vector<ServerFlag> serviceFlags() {
             o.store = v;
           },
           [](const O& o) { return o.store; }),
+      integerFlag(
+          "--lease-s", "S", 1, 600,
+          "a job's lease: the server running it renews it every S/5 seconds; on a shared store "
+          "another server claims the jobs of a server that stopped renewing (it died) S seconds "
+          "after",
+          [](O& o, long long v) { o.lease_s = static_cast<int>(v); },
+          [](const O& o) { return o.lease_s; }),
       textFlag(
           "--token", "T", true, "`$CAST_TOKEN`", "bearer token; empty = no authentication",
           [](O& o, const std::string& v) { o.token = v; }, [](const O& o) { return o.token; }),

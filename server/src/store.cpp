@@ -23,7 +23,7 @@ struct SchemaHistory {
   std::span<const char* const> migrations;
 };
 
-constexpr int kSchemaVersion = 3;
+constexpr int kSchemaVersion = 4;
 
 // SQLite: schema 1, and then each migration, so old and new files end alike.
 constexpr const char* kSqliteSchema = R"sql(
@@ -75,9 +75,22 @@ ALTER TABLE robots ADD COLUMN fit TEXT;
 ALTER TABLE robots ADD COLUMN fit_error TEXT;
 CREATE TABLE mesh_sources(source TEXT PRIMARY KEY, mesh TEXT NOT NULL REFERENCES meshes(hash));
 )sql",
+    // 3 -> 4: jobs held by leases: a job's owner and until when, the fence of its latest claim,
+    // how often it was claimed, a cancel asked of its owner, the progress its owner reports and
+    // how many results were stored for it; the index claims search.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN owner TEXT;
+ALTER TABLE jobs ADD COLUMN lease_until REAL NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN fence INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN cancel_requested INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN progress TEXT;
+ALTER TABLE jobs ADD COLUMN finishes INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX jobs_open ON jobs(state, created);
+)sql",
 };
 
-// PostgreSQL: the same tables at schema 3 (there is no older PostgreSQL database), texts as TEXT
+// PostgreSQL: the same tables, from schema 3 (there is no older PostgreSQL database), texts as TEXT
 // (JSON as written, so rows read alike on both engines), blobs as BYTEA.
 constexpr const char* kPostgresSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -118,10 +131,24 @@ CREATE TABLE IF NOT EXISTS execution_remainders(
   created DOUBLE PRECISION NOT NULL, PRIMARY KEY(execution, revision));
 )sql";
 
+constexpr const char* kPostgresMigrations[] = {
+    // 3 -> 4: as SQLite's.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN owner TEXT;
+ALTER TABLE jobs ADD COLUMN lease_until DOUBLE PRECISION NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN fence BIGINT NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN attempts BIGINT NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN cancel_requested BIGINT NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN progress TEXT;
+ALTER TABLE jobs ADD COLUMN finishes BIGINT NOT NULL DEFAULT 0;
+CREATE INDEX jobs_open ON jobs(state, created);
+)sql",
+};
+
 constexpr SchemaHistory kSqliteHistory{kSqliteSchema, 1, kSqliteMigrations};
-constexpr SchemaHistory kPostgresHistory{kPostgresSchema, 3, {}};
+constexpr SchemaHistory kPostgresHistory{kPostgresSchema, 3, kPostgresMigrations};
 static_assert(kSqliteHistory.first + std::size(kSqliteMigrations) == kSchemaVersion);
-static_assert(kPostgresHistory.first == kSchemaVersion);
+static_assert(kPostgresHistory.first + std::size(kPostgresMigrations) == kSchemaVersion);
 
 double now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -174,6 +201,8 @@ struct Statement {
 
   /// True while there is a row.
   bool step() { return query->step(); }
+  /// Rows changed, once run.
+  long long changes() { return query->changes(); }
   void run() {
     while (step()) {
     }
@@ -338,27 +367,63 @@ void insertRemainder(sql::Connection& db, const std::string& execution,
       .run();
 }
 
-void insertJob(sql::Connection& db, const StoredJob& job) {
+// A new job; held by job.owner (its lease from now) when it names one.
+void insertJob(sql::Connection& db, const StoredJob& job, double lease_s) {
   const double t = now();
-  Statement(db,
-            "INSERT INTO jobs(id, kind, target, state, error, created, updated) "
-            "VALUES (?, ?, ?, ?, NULL, ?, ?)")
-      .bind(1, job.id)
+  Statement insert(db,
+                   "INSERT INTO jobs(id, kind, target, state, error, created, updated, owner, "
+                   "lease_until, fence, attempts) VALUES (?, ?, ?, ?, NULL, ?, ?, ?, ?, ?, ?)");
+  insert.bind(1, job.id)
       .bind(2, job.kind)
       .bind(3, job.target)
       .bind(4, job.state)
       .bind(5, t)
       .bind(6, t)
+      .bindTextOrNull(7, job.owner)
+      .bind(8, job.owner.empty() ? 0.0 : t + lease_s)
+      .bind(9, job.fence)
+      .bind(10, job.owner.empty() ? 0 : 1)
       .run();
 }
 
-void updateJob(sql::Connection& db, const std::string& id, JobState state, const json& error) {
-  Statement(db, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE id = ?")
-      .bind(1, state)
+constexpr const char* kOpen = "state IN ('queued', 'running')";
+
+// The job's state (and error) by the holder of its fence, while it is unfinished; a final state
+// counts a result stored. @throws StoreFenced when the fence is stale or the job has finished.
+void writeJobState(sql::Connection& db, const StoredJob& job, JobState state, const json& error) {
+  Statement update(db, std::string("UPDATE jobs SET state = ?, error = ?, updated = ?, "
+                                   "finishes = finishes + ? WHERE id = ? AND fence = ? AND ") +
+                           kOpen);
+  update.bind(1, state)
       .bindNullable(2, error)
       .bind(3, now())
-      .bind(4, id)
+      .bind(4, isFinished(state) ? 1 : 0)
+      .bind(5, job.id)
+      .bind(6, job.fence)
       .run();
+  if (update.changes() == 0) {
+    throw StoreFenced("job '" + job.id + "' is no longer held with fence " +
+                      std::to_string(job.fence) + ": another server claimed it, or it finished");
+  }
+}
+
+constexpr const char* kJobColumns =
+    "id, kind, target, state, error, owner, fence, attempts, cancel_requested, progress, finishes";
+
+StoredJob jobRow(const Statement& row) {
+  StoredJob job;
+  job.id = row.text(0);
+  job.kind = row.state(1, &jobKindFromString);
+  job.target = row.text(2);
+  job.state = row.state(3, &jobStateFromString);
+  job.error = row.jsonColumn(4);
+  job.owner = row.text(5);
+  job.fence = row.integer(6);
+  job.attempts = row.int32(7);
+  job.cancel_requested = row.integer(8) != 0;
+  job.progress = row.jsonColumn(9);
+  job.finishes = row.int32(10);
+  return job;
 }
 
 }  // namespace
@@ -381,8 +446,11 @@ class Store::Lease {
   std::unique_ptr<sql::Connection> connection_;
 };
 
-Store::Store(const std::string& location, int connections)
-    : location_(location), capacity_(isPostgres(location) ? std::max(1, connections) : 1) {
+Store::Store(const std::string& location, int connections, double lease_s)
+    : location_(location),
+      capacity_(isPostgres(location) ? std::max(1, connections) : 1),
+      shared_(isPostgres(location)),
+      lease_s_(lease_s) {
   std::unique_ptr<sql::Connection> first = connect(location_);
   prepareSchema(*first, storeLocationShown(location_));
   idle_.push_back(std::move(first));
@@ -466,7 +534,7 @@ void Store::createRobot(const StoredRobot& robot, const std::vector<NewMesh>& me
       .bind(4, dump(robot.source))
       .bind(5, job.id)
       .run();
-  insertJob(*db, job);
+  insertJob(*db, job, lease_s_);
   transaction.commit();
 }
 
@@ -477,21 +545,21 @@ void Store::refitRobot(const std::string& id, const StoredJob& job) {
       .bind(1, job.id)
       .bind(2, id)
       .run();
-  insertJob(*db, job);
+  insertJob(*db, job, lease_s_);
   transaction.commit();
 }
 
-void Store::finishRobotFit(const std::string& id, const std::string& job_id, JobState state,
+void Store::finishRobotFit(const std::string& id, const StoredJob& job, JobState state,
                            const json& fit, const json& error) {
   Lease db(*this);
   Transaction transaction(*db);
+  writeJobState(*db, job, state, error);
   Statement(*db, "UPDATE robots SET fit = ?, fit_error = ? WHERE id = ? AND job = ?")
       .bindNullable(1, fit)
       .bindNullable(2, error)
       .bind(3, id)
-      .bind(4, job_id)
+      .bind(4, job.id)
       .run();
-  updateJob(*db, job_id, state, error);
   transaction.commit();
 }
 
@@ -556,7 +624,9 @@ std::vector<StoredJob> Store::failInterruptedJobs(const json& error) {
     }
   }
   const double t = now();
-  Statement(*db, "UPDATE jobs SET state = ?, error = ?, updated = ? WHERE state IN (?, ?)")
+  Statement(*db,
+            "UPDATE jobs SET state = ?, error = ?, updated = ?, finishes = finishes + 1, "
+            "owner = NULL WHERE state IN (?, ?)")
       .bind(1, JobState::kFailed)
       .bind(2, dump(error))
       .bind(3, t)
@@ -685,7 +755,7 @@ void Store::createPlan(const StoredPlan& plan, const StoredJob& job) {
   Lease db(*this);
   Transaction transaction(*db);
   insertPlan(*db, plan);
-  insertJob(*db, job);
+  insertJob(*db, job, lease_s_);
   transaction.commit();
 }
 
@@ -702,14 +772,14 @@ void Store::createAssembly(const StoredAssembly& assembly, const StoredJob& job)
       .bind(4, t)
       .bind(5, t)
       .run();
-  insertJob(*db, job);
+  insertJob(*db, job, lease_s_);
   transaction.commit();
 }
 
 void Store::startJob(const StoredJob& job) {
   Lease db(*this);
   Transaction transaction(*db);
-  updateJob(*db, job.id, JobState::kRunning, nullptr);
+  writeJobState(*db, job, JobState::kRunning, nullptr);
   if (job.kind != JobKind::kRobot) {  // a robot's state follows from its fit and job
     const char* sql = job.kind == JobKind::kPlan
                           ? "UPDATE plans SET status = ?, updated = ? WHERE id = ?"
@@ -719,9 +789,10 @@ void Store::startJob(const StoredJob& job) {
   transaction.commit();
 }
 
-void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const json& error) {
+void Store::finishPlan(const StoredPlan& plan, const StoredJob& job, const json& error) {
   Lease db(*this);
   Transaction transaction(*db);
+  writeJobState(*db, job, plan.status, error);
   Statement update(*db,
                    "UPDATE plans SET status = ?, result = ?, trajectory = ?, updated = ?, "
                    "optimized = ? WHERE id = ? AND revision = ?");
@@ -733,14 +804,14 @@ void Store::finishPlan(const StoredPlan& plan, const std::string& job_id, const 
       .bind(6, plan.id)
       .bind(7, plan.revision)
       .run();
-  if (!job_id.empty()) updateJob(*db, job_id, plan.status, error);
   transaction.commit();
 }
 
 void Store::finishAssembly(const StoredAssembly& assembly, const std::vector<StoredPlan>& plans,
-                           const std::string& job_id, const json& error) {
+                           const StoredJob& job, const json& error) {
   Lease db(*this);
   Transaction transaction(*db);
+  writeJobState(*db, job, assembly.status, error);
   Statement(*db, "UPDATE assemblies SET status = ?, result = ?, updated = ? WHERE id = ?")
       .bind(1, assembly.status)
       .bindNullable(2, assembly.result)
@@ -748,7 +819,6 @@ void Store::finishAssembly(const StoredAssembly& assembly, const std::vector<Sto
       .bind(4, assembly.id)
       .run();
   for (const StoredPlan& plan : plans) insertPlan(*db, plan);
-  updateJob(*db, job_id, assembly.status, error);
   transaction.commit();
 }
 
@@ -785,11 +855,100 @@ std::optional<StoredAssembly> Store::assembly(const std::string& id) {
 
 std::optional<StoredJob> Store::job(const std::string& id) {
   Lease db(*this);
-  return selectOne(*db, "SELECT kind, target, state, error FROM jobs WHERE id = ?", id,
-                   [&](const Statement& row) {
-                     return StoredJob{id, row.state(0, &jobKindFromString), row.text(1),
-                                      row.state(2, &jobStateFromString), row.jsonColumn(3)};
-                   });
+  return selectOne(*db, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?", id,
+                   jobRow);
+}
+
+std::optional<StoredJob> Store::claimJob(const std::string& owner, const std::string& id) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  const double t = now();
+  // The oldest claimable job, locked; on PostgreSQL others' claims skip it rather than wait.
+  std::string select = std::string("SELECT id FROM jobs WHERE ") + kOpen +
+                       " AND (owner IS NULL OR lease_until < ?)" +
+                       (id.empty() ? "" : " AND id = ?") + " ORDER BY created, id LIMIT 1";
+  if ((*db).engine() == sql::Engine::kPostgres) select += " FOR UPDATE SKIP LOCKED";
+  Statement find(*db, select);
+  find.bind(1, t);
+  if (!id.empty()) find.bind(2, id);
+  if (!find.step()) return std::nullopt;
+  const std::string claimed = find.text(0);
+  Statement(*db,
+            "UPDATE jobs SET owner = ?, lease_until = ?, fence = fence + 1, "
+            "attempts = attempts + 1, updated = ? WHERE id = ?")
+      .bind(1, owner)
+      .bind(2, t + lease_s_)
+      .bind(3, t)
+      .bind(4, claimed)
+      .run();
+  std::optional<StoredJob> job = selectOne(
+      *db, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?", claimed, jobRow);
+  transaction.commit();
+  return job;
+}
+
+LeaseRenewal Store::renewLeases(const std::string& owner,
+                                const std::vector<std::pair<std::string, long long>>& held) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement(*db, std::string("UPDATE jobs SET lease_until = ? WHERE owner = ? AND ") + kOpen)
+      .bind(1, now() + lease_s_)
+      .bind(2, owner)
+      .run();
+  LeaseRenewal out;
+  for (const auto& [id, fence] : held) {
+    Statement row(*db, "SELECT fence, cancel_requested, state FROM jobs WHERE id = ?");
+    row.bind(1, id);
+    if (!row.step() || row.integer(0) != fence) {
+      out.lost.push_back(id);
+    } else if (row.integer(1) != 0) {
+      out.cancel_requested.push_back(id);
+    }
+  }
+  transaction.commit();
+  return out;
+}
+
+void Store::setJobProgress(const StoredJob& job, const json& progress) {
+  Lease db(*this);
+  Statement(*db,
+            std::string("UPDATE jobs SET progress = ? WHERE id = ? AND fence = ? AND ") + kOpen)
+      .bind(1, dump(progress))
+      .bind(2, job.id)
+      .bind(3, job.fence)
+      .run();
+}
+
+std::optional<StoredJob> Store::requestCancel(const std::string& id) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  Statement(*db, std::string("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND ") + kOpen)
+      .bind(1, id)
+      .run();
+  std::optional<StoredJob> job =
+      selectOne(*db, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?", id, jobRow);
+  transaction.commit();
+  return job;
+}
+
+void Store::releaseJob(const StoredJob& job) {
+  Lease db(*this);
+  Statement(*db, std::string("UPDATE jobs SET owner = NULL, lease_until = 0, fence = fence + 1, "
+                             "attempts = attempts - 1 WHERE id = ? AND fence = ? AND ") +
+                     kOpen)
+      .bind(1, job.id)
+      .bind(2, job.fence)
+      .run();
+}
+
+std::pair<int, int> Store::openJobs() {
+  Lease db(*this);
+  Statement count(*db,
+                  "SELECT coalesce(sum(CASE WHEN state = 'queued' THEN 1 ELSE 0 END), 0), "
+                  "coalesce(sum(CASE WHEN state = 'running' THEN 1 ELSE 0 END), 0) FROM jobs "
+                  "WHERE state IN ('queued', 'running')");
+  if (!count.step()) return {0, 0};
+  return {count.int32(0), count.int32(1)};
 }
 
 void Store::createExecution(const StoredExecution& execution, const StoredRemainder& first) {
@@ -843,6 +1002,16 @@ std::optional<StoredExecution> Store::execution(const std::string& id) {
       *db, "SELECT plan, state FROM executions WHERE id = ?", id, [&](const Statement& row) {
         return StoredExecution{id, row.text(0), row.state(1, &executionStateFromString)};
       });
+}
+
+std::optional<std::pair<ExecutionState, int>> Store::executionProgress(const std::string& id) {
+  Lease db(*this);
+  return selectOne(*db,
+                   "SELECT state, (SELECT count(*) FROM execution_measurements WHERE execution = "
+                   "executions.id) FROM executions WHERE id = ?",
+                   id, [](const Statement& row) {
+                     return std::make_pair(row.state(0, &executionStateFromString), row.int32(1));
+                   });
 }
 
 std::vector<json> Store::measurementBatches(const std::string& execution) {

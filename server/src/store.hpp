@@ -76,12 +76,40 @@ struct SceneListing {
   int revision = 0;
 };
 
+/// A job. Whoever runs it holds its lease: `owner` (a server's replica id) until `lease_until`,
+/// renewed by the owner's heartbeat. Every claim of a job increments its `fence`, and every write
+/// of its state or result names the fence it was claimed with: a write with a fence that is no
+/// longer the job's (another server claimed it since, its lease having expired) is refused with
+/// StoreFenced and changes nothing.
 struct StoredJob {
+  StoredJob() = default;
+  /// A job as created: nobody holds it until `owner` and `fence` are set.
+  StoredJob(std::string id_, JobKind kind_, std::string target_, JobState state_,
+            nlohmann::json error_)
+      : id(std::move(id_)),
+        kind(kind_),
+        target(std::move(target_)),
+        state(state_),
+        error(std::move(error_)) {}
+
   std::string id;
   JobKind kind = JobKind::kPlan;
   std::string target;  ///< the plan or assembly id
   JobState state = JobState::kQueued;
   nlohmann::json error;  ///< null unless failed or cancelled
+  std::string owner;     ///< empty: nobody holds it (queued for any server)
+  long long fence = 0;   ///< of the owner's claim (1 for a job created by the server running it)
+  // Filled in by reads:
+  int attempts = 0;  ///< claims so far (the first one included)
+  bool cancel_requested = false;
+  nlohmann::json progress;  ///< {"stage", "fraction"} as its owner last wrote it, or null
+  int finishes = 0;         ///< results stored for it: 1 once finished, never more
+};
+
+/// What a server's heartbeat learns about the jobs it holds.
+struct LeaseRenewal {
+  std::vector<std::string> cancel_requested;  ///< cancelled from elsewhere: stop them
+  std::vector<std::string> lost;  ///< claimed by another server since (or gone): drop them
 };
 
 /// A robot the server serves. An uploaded cell's `source` is {"urdf", "srdf", "cast", "meshes":
@@ -140,7 +168,12 @@ class Store {
   /// or a `postgresql://` URI) and creates or migrates its schema. `connections` bounds the
   /// PostgreSQL pool (SQLite has one). @throws StoreUnavailable when PostgreSQL cannot be
   /// reached, StoreError for anything else (another schema, a bad location).
-  explicit Store(const std::string& location, int connections = 8);
+  explicit Store(const std::string& location, int connections = 8, double lease_s = 10.0);
+
+  /// True on PostgreSQL: other servers may share the data (their jobs are theirs while their
+  /// leases hold). False on SQLite: this server is the only one (its data directory is locked).
+  bool shared() const { return shared_; }
+  double leaseSeconds() const { return lease_s_; }
   ~Store();
   Store(const Store&) = delete;
   Store& operator=(const Store&) = delete;
@@ -159,7 +192,7 @@ class Store {
   void refitRobot(const std::string& id, const StoredJob& job);
   /// The fit's report (or error) and its job's final state, in one transaction; a job that is
   /// no longer the robot's latest only ends.
-  void finishRobotFit(const std::string& id, const std::string& job_id, JobState state,
+  void finishRobotFit(const std::string& id, const StoredJob& job, JobState state,
                       const nlohmann::json& fit, const nlohmann::json& error);
   std::optional<StoredRobot> robot(const std::string& id);
   /// The uploaded robots, by id.
@@ -190,14 +223,15 @@ class Store {
   void createPlan(const StoredPlan& plan, const StoredJob& job);
   /// A new assembly (status queued) and its job, in one transaction.
   void createAssembly(const StoredAssembly& assembly, const StoredJob& job);
-  /// The job and its plan or assembly become running.
+  /// The job and its plan or assembly become running. @throws StoreFenced.
   void startJob(const StoredJob& job);
   /// The plan's result and its job's final state (`plan.status`), in one transaction.
-  void finishPlan(const StoredPlan& plan, const std::string& job_id, const nlohmann::json& error);
+  /// @throws StoreFenced (nothing written) when the job was claimed since or has finished.
+  void finishPlan(const StoredPlan& plan, const StoredJob& job, const nlohmann::json& error);
   /// The assembly's result, the plans of its maneuvers, and its job's final state, in one
   /// transaction.
   void finishAssembly(const StoredAssembly& assembly, const std::vector<StoredPlan>& plans,
-                      const std::string& job_id, const nlohmann::json& error);
+                      const StoredJob& job, const nlohmann::json& error);
 
   /// A new execution with the remainder offered at its start, in one transaction.
   void createExecution(const StoredExecution& execution, const StoredRemainder& first);
@@ -207,6 +241,8 @@ class Store {
                        const std::optional<StoredRemainder>& remainder);
   void endExecution(const std::string& id);
   std::optional<StoredExecution> execution(const std::string& id);
+  /// The execution's state and how many batches it has (a cheap check of a copy held in memory).
+  std::optional<std::pair<ExecutionState, int>> executionProgress(const std::string& id);
   /// The execution's measurement batches in order (batch 1 first).
   std::vector<nlohmann::json> measurementBatches(const std::string& execution);
   /// The latest remainder offered to the execution.
@@ -216,6 +252,26 @@ class Store {
   std::optional<StoredAssembly> assembly(const std::string& id);
   std::optional<StoredJob> job(const std::string& id);
 
+  /// Claims the oldest job nobody holds (queued without an owner, or queued or running with a
+  /// lease that has expired: its server died), or job `id` if it is such a job, for `owner`:
+  /// its fence and attempts go up by one and its lease runs from now. Concurrent claims take
+  /// different jobs (PostgreSQL: FOR UPDATE SKIP LOCKED). Returns the claimed job, or nothing.
+  std::optional<StoredJob> claimJob(const std::string& owner, const std::string& id = "");
+  /// Extends the leases of the unfinished jobs `owner` holds (`held`: id and fence of each) and
+  /// says which of them were cancelled from elsewhere or are no longer its.
+  LeaseRenewal renewLeases(const std::string& owner,
+                           const std::vector<std::pair<std::string, long long>>& held);
+  /// The progress the job's owner reports ({"stage", "fraction"}); a stale fence is ignored.
+  void setJobProgress(const StoredJob& job, const nlohmann::json& progress);
+  /// Marks an unfinished job as asked to stop (its owner stops it at its next heartbeat).
+  /// Returns the job as it is now, or nothing for an unknown id.
+  std::optional<StoredJob> requestCancel(const std::string& id);
+  /// Gives a held job back (a clean stop): nobody holds it, its fence goes up (so the releasing
+  /// server's own late writes are refused) and the claim is not counted as an attempt.
+  void releaseJob(const StoredJob& job);
+  /// Unfinished jobs: {queued, running}.
+  std::pair<int, int> openJobs();
+
  private:
   class Lease;
   std::unique_ptr<sql::Connection> take();
@@ -223,6 +279,8 @@ class Store {
 
   std::string location_;
   int capacity_;
+  bool shared_;
+  double lease_s_;
   int open_ = 0;
   std::mutex pool_mutex_;
   std::condition_variable pool_free_;

@@ -24,6 +24,13 @@ class StoreConflict : public StoreError {
   using StoreError::StoreError;
 };
 
+/// A write of a job's state or result by a server that no longer holds the job (another server
+/// claimed it after its lease expired, or it has finished): nothing of it was stored.
+class StoreFenced : public StoreConflict {
+ public:
+  using StoreConflict::StoreConflict;
+};
+
 /// The database cannot be reached now (a PostgreSQL server restarting, the network): nothing of
 /// the failed call was stored, and the same call may succeed when retried.
 class StoreUnavailable : public StoreError {

@@ -48,7 +48,7 @@ class ServerData {
   }
   std::vector<std::string> args() const {
     std::vector<std::string> out = dir_.args();
-    if (cluster_) out.insert(out.end(), {"--store", cluster_->url()});
+    if (cluster_) out.insert(out.end(), {"--store", cluster_->url(), "--lease-s", "2"});
     return out;
   }
   cast::testing::PostgresCluster* cluster() { return cluster_ ? &*cluster_ : nullptr; }

@@ -89,12 +89,30 @@ TEST_P(DurabilityOn, KillDuringAPlanKeepsAcknowledgedWork) {
   EXPECT_EQ(plan.at("trajectory"), done_trajectory);
   EXPECT_EQ(getJson(client, "/v1/plans/" + done_plan + "/trajectory"), done_trajectory);
 
-  const json interrupted = getJson(client, "/v1/plans/" + running_plan);
-  EXPECT_EQ(interrupted.at("status"), "failed");
-  EXPECT_FALSE(interrupted.contains("trajectory"));
-  const json job = getJson(client, "/v1/jobs/" + running_job);
-  EXPECT_EQ(job.at("state"), "failed");
-  EXPECT_NE(job.at("error").at("message").get<std::string>().find("stopped"), std::string::npos);
+  if (GetParam() == "sqlite") {
+    // Alone on its data, the restarted server fails what the dead one left.
+    const json interrupted = getJson(client, "/v1/plans/" + running_plan);
+    EXPECT_EQ(interrupted.at("status"), "failed");
+    EXPECT_FALSE(interrupted.contains("trajectory"));
+    const json job = getJson(client, "/v1/jobs/" + running_job);
+    EXPECT_EQ(job.at("state"), "failed");
+    EXPECT_NE(job.at("error").at("message").get<std::string>().find("stopped"), std::string::npos);
+  } else {
+    // On a shared store the dead server's job is claimed once its lease expires (2 s here) and
+    // runs again; cancelled, it ends so, once.
+    waitForJob(client, running_job, [&](const json&) {
+      return dir.cluster()->psql("SELECT attempts FROM jobs WHERE id = '" + running_job + "'") ==
+             "2\n";
+    });
+    waitForJob(client, running_job, [](const json& job) { return job.at("state") == "running"; });
+    const auto cancelled = client.Delete(("/v1/jobs/" + running_job).c_str());
+    ASSERT_TRUE(cancelled);
+    EXPECT_EQ(cancelled->status, 200) << cancelled->body;
+    EXPECT_EQ(waitUntilFinished(client, running_job).at("state"), "cancelled");
+    EXPECT_EQ(getJson(client, "/v1/plans/" + running_plan).at("status"), "cancelled");
+    EXPECT_EQ(dir.cluster()->psql("SELECT finishes FROM jobs WHERE id = '" + running_job + "'"),
+              "1\n");
+  }
 
   // The restarted server plans in the stored scene, whose field comes from the disk cache.
   const auto res = postJson(client, "/v1/plans", planBody(scene, turnGoal(-0.3)));

@@ -44,7 +44,7 @@ TEST(JobStates, EverySpellingRoundTrips) {
 
 // A job's JSON is the API's: kind and state spelled, the target under the kind's name.
 TEST(JobStates, AJobShowsItsStateAndKindAsTheApiSpellsThem) {
-  Job job("j_1", JobKind::kAssembly, "a_1");
+  Job job({"j_1", JobKind::kAssembly, "a_1", JobState::kQueued, nullptr});
   nlohmann::json body = job.view().toJson();
   EXPECT_EQ(body.at("kind"), "assembly");
   EXPECT_EQ(body.at("state"), "queued");
@@ -57,7 +57,7 @@ TEST(JobStates, AJobShowsItsStateAndKindAsTheApiSpellsThem) {
                                               {"name", "PREEMPTED"},
                                               {"message", "cancelled before it started"},
                                               {"source", "server"}}));
-  Job plan("j_2", JobKind::kPlan, "p_2");
+  Job plan({"j_2", JobKind::kPlan, "p_2", JobState::kQueued, nullptr});
   ASSERT_TRUE(plan.start());
   plan.finish(JobState::kSucceeded, nullptr);
   body = plan.view().toJson();

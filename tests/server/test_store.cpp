@@ -14,8 +14,10 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 namespace {
@@ -241,9 +243,14 @@ TEST_P(StoreOn, UploadedRobotsTheirFitsAndTheirDeletion) {
   EXPECT_TRUE(unfitted->fit_error.is_null());
   EXPECT_EQ(unfitted->source.at("meshes").at("meshes/a.stl"), mesh.hash);
   store.refitRobot("s_robot", {"j_3", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr});
-  store.finishRobotFit("s_robot", "j_1", JobState::kSucceeded, {{"stale", true}}, nullptr);
+  // j_1 ended (failed at the start): its late result is refused and changes nothing.
+  EXPECT_THROW(store.finishRobotFit(
+                   "s_robot", {"j_1", JobKind::kRobot, "s_robot", JobState::kRunning, nullptr},
+                   JobState::kSucceeded, {{"stale", true}}, nullptr),
+               cast::server::StoreFenced);
   EXPECT_TRUE(store.robot("s_robot")->fit.is_null());
-  store.finishRobotFit("s_robot", "j_3", JobState::kSucceeded, {{"pairs", 4}}, nullptr);
+  store.finishRobotFit("s_robot", {"j_3", JobKind::kRobot, "s_robot", JobState::kQueued, nullptr},
+                       JobState::kSucceeded, {{"pairs", 4}}, nullptr);
   EXPECT_EQ(store.robot("s_robot")->fit, json({{"pairs", 4}}));
   EXPECT_EQ(store.job("j_3")->state, JobState::kSucceeded);
 
@@ -281,7 +288,8 @@ TEST_P(StoreOn, ResultsAndInterruptedJobs) {
     done.status = JobState::kSucceeded;
     done.result = {{"status", "succeeded"}};
     done.trajectory = "CASTTRJ1-bytes";
-    store.finishPlan(done, "j_done", nullptr);
+    store.finishPlan(done, {"j_done", JobKind::kPlan, "p_done", JobState::kRunning, nullptr},
+                     nullptr);
 
     createQueuedPlan(store, "p_run", "j_run", 2);
     store.startJob({"j_run", JobKind::kPlan, "p_run", JobState::kRunning, nullptr});
@@ -337,7 +345,11 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
         "DROP TABLE executions; ALTER TABLE plans DROP COLUMN optimized; "
         "ALTER TABLE robots DROP COLUMN source; ALTER TABLE robots DROP COLUMN job; "
         "ALTER TABLE robots DROP COLUMN fit; ALTER TABLE robots DROP COLUMN fit_error; "
-        "DROP TABLE mesh_sources; "
+        "DROP TABLE mesh_sources; DROP INDEX jobs_open; "
+        "ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE jobs DROP COLUMN lease_until; "
+        "ALTER TABLE jobs DROP COLUMN fence; ALTER TABLE jobs DROP COLUMN attempts; "
+        "ALTER TABLE jobs DROP COLUMN cancel_requested; ALTER TABLE jobs DROP COLUMN progress; "
+        "ALTER TABLE jobs DROP COLUMN finishes; "
         "UPDATE meta SET value = '1' WHERE key = 'schema';";
     ASSERT_EQ(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr), SQLITE_OK)
         << sqlite3_errmsg(raw);
@@ -348,11 +360,12 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   ASSERT_TRUE(old);
   EXPECT_EQ(old->request, json({{"start", 1}}));
   EXPECT_TRUE(old->optimized.is_null());
-  // Schema 3's uploaded robots work.
+  // Schema 3's uploaded robots and schema 4's leases work.
   const StoredRobot robot{"cell", 2,       {{"urdf", "<robot/>"}, {"meshes", json::object()}},
                           "",     nullptr, nullptr};
   store.createRobot(robot, {}, {}, {"j_fit", JobKind::kRobot, "cell", JobState::kQueued, nullptr});
-  store.finishRobotFit("cell", "j_fit", JobState::kSucceeded, {{"pairs", 1}}, nullptr);
+  store.finishRobotFit("cell", {"j_fit", JobKind::kRobot, "cell", JobState::kQueued, nullptr},
+                       JobState::kSucceeded, {{"pairs", 1}}, nullptr);
   ASSERT_EQ(store.uploadedRobots().size(), 1u);
   EXPECT_EQ(store.robot("cell")->fit, json({{"pairs", 1}}));
   EXPECT_EQ(store.robot("cell")->job, "j_fit");
@@ -401,7 +414,7 @@ TEST_P(StoreOn, RowsKeepTheirSpellingAndAnUnknownStateIsAnError) {
   EXPECT_EQ(backend().text("SELECT result FROM plans"),
             R"({"error":{"code":-108,"message":"m","name":"INTERNAL_ERROR","source":"server"},)"
             R"("status":"failed"})");
-  EXPECT_EQ(backend().text("SELECT value FROM meta WHERE key = 'schema'"), "3");
+  EXPECT_EQ(backend().text("SELECT value FROM meta WHERE key = 'schema'"), "4");
   backend().exec("UPDATE jobs SET state = 'paused'");
   Store store(location());
   try {
@@ -437,7 +450,10 @@ TEST_P(StoreOn, ConcurrentWritersOneRevisionWinsAndEveryPlanIsStored) {
                              "j_" + std::to_string(w) + "_" + std::to_string(i), i);
         plan.status = JobState::kSucceeded;
         plan.trajectory = std::string("\0\x01\xff bytes of ", 16) + plan.id;
-        store.finishPlan(plan, "j_" + std::to_string(w) + "_" + std::to_string(i), nullptr);
+        store.finishPlan(plan,
+                         {"j_" + std::to_string(w) + "_" + std::to_string(i), JobKind::kPlan,
+                          plan.id, JobState::kRunning, nullptr},
+                         nullptr);
       }
     });
   }
@@ -455,6 +471,99 @@ TEST_P(StoreOn, ConcurrentWritersOneRevisionWinsAndEveryPlanIsStored) {
   ASSERT_TRUE(plan);
   EXPECT_EQ(plan->trajectory, std::string("\0\x01\xff bytes of ", 16) + "p_7_9");
   EXPECT_EQ(plan->request, json({{"start", 9}}));
+}
+
+// Leases: a job held by a live lease is nobody else's; one nobody holds, or whose lease expired
+// (its server died), is claimed with a new fence; a write with an old fence is refused and
+// changes nothing; a job's result is stored once; a cancel asked through the store reaches the
+// holder's renewal, a lost job its holder's; concurrent claimers never take the same job.
+TEST_P(StoreOn, LeasesFencesAndClaims) {
+  Store store(location(), 8, 0.2);  // leases of 0.2 s, so that they expire within the test
+  StoredPlan held_plan{"p_held",       1,       "bar_lab", "",     0, JobState::kQueued,
+                       {{"start", 1}}, nullptr, "",        nullptr};
+  StoredJob held{"j_held", JobKind::kPlan, "p_held", JobState::kQueued, nullptr};
+  held.owner = "r_a";
+  held.fence = 1;
+  store.createPlan(held_plan, held);
+  EXPECT_FALSE(store.claimJob("r_b"));  // r_a's lease holds
+  store.startJob(held);
+  held.state = JobState::kRunning;
+  EXPECT_TRUE(store.renewLeases("r_a", {{"j_held", 1}}).lost.empty());
+
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // r_a stops renewing: it died
+  const std::optional<StoredJob> taken = store.claimJob("r_b");
+  ASSERT_TRUE(taken);
+  EXPECT_EQ(taken->id, "j_held");
+  EXPECT_EQ(taken->owner, "r_b");
+  EXPECT_EQ(taken->fence, 2);
+  EXPECT_EQ(taken->attempts, 2);
+  EXPECT_EQ(taken->state, JobState::kRunning);
+  EXPECT_FALSE(store.claimJob("r_c"));
+
+  // r_a comes back: its writes are refused and nothing of them is stored.
+  StoredPlan stale = held_plan;
+  stale.status = JobState::kSucceeded;
+  stale.trajectory = "from r_a";
+  EXPECT_THROW(store.finishPlan(stale, held, nullptr), cast::server::StoreFenced);
+  EXPECT_THROW(store.startJob(held), cast::server::StoreFenced);
+  store.setJobProgress(held, {{"stage", "r_a's"}, {"fraction", 0.5}});
+  EXPECT_EQ(store.plan("p_held")->status, JobState::kRunning);  // as r_a started it
+  EXPECT_TRUE(store.plan("p_held")->trajectory.empty());
+  EXPECT_TRUE(store.job("j_held")->progress.is_null());
+  EXPECT_EQ(store.renewLeases("r_a", {{"j_held", 1}}).lost, std::vector<std::string>{"j_held"});
+
+  // r_b finishes it: one result, and no second one.
+  store.setJobProgress(*taken, {{"stage", "optimizing"}, {"fraction", 0.5}});
+  EXPECT_EQ(store.job("j_held")->progress.at("stage"), "optimizing");
+  StoredPlan done = held_plan;
+  done.status = JobState::kSucceeded;
+  done.trajectory = "from r_b";
+  store.finishPlan(done, *taken, nullptr);
+  EXPECT_THROW(store.finishPlan(done, *taken, nullptr), cast::server::StoreFenced);
+  EXPECT_EQ(store.plan("p_held")->trajectory, "from r_b");
+  EXPECT_EQ(store.job("j_held")->finishes, 1);
+  EXPECT_EQ(store.job("j_held")->state, JobState::kSucceeded);
+  EXPECT_FALSE(store.claimJob("r_c"));  // finished jobs are nobody's to claim
+
+  // A cancel through the store: the holder hears of it when it renews; a finished job keeps its
+  // state.
+  StoredJob other{"j_other", JobKind::kPlan, "p_other", JobState::kQueued, nullptr};
+  other.owner = "r_b";
+  other.fence = 1;
+  StoredPlan other_plan = held_plan;
+  other_plan.id = "p_other";
+  store.createPlan(other_plan, other);
+  EXPECT_TRUE(store.requestCancel("j_other")->cancel_requested);
+  EXPECT_EQ(store.renewLeases("r_b", {{"j_other", 1}}).cancel_requested,
+            std::vector<std::string>{"j_other"});
+  EXPECT_FALSE(store.requestCancel("j_held")->cancel_requested);
+  EXPECT_FALSE(store.requestCancel("j_none"));
+  EXPECT_EQ(store.openJobs(), std::make_pair(1, 0));
+
+  // Twenty jobs nobody holds, four claimers at once: each job claimed exactly once.
+  for (int i = 0; i < 20; ++i) {
+    StoredPlan plan = held_plan;
+    plan.id = "p_free_" + std::to_string(i);
+    store.createPlan(
+        plan, {"j_free_" + std::to_string(i), JobKind::kPlan, plan.id, JobState::kQueued, nullptr});
+  }
+  std::mutex mutex;
+  std::vector<std::string> claimed;
+  std::vector<std::thread> claimers;
+  for (int c = 0; c < 4; ++c) {
+    claimers.emplace_back([&, c] {
+      while (const auto job = store.claimJob("r_" + std::to_string(c))) {
+        if (job->id.rfind("j_free_", 0) != 0) continue;  // j_other, once its lease expired
+        EXPECT_EQ(job->fence, 1);
+        const std::lock_guard lock(mutex);
+        claimed.push_back(job->id);
+      }
+    });
+  }
+  for (std::thread& claimer : claimers) claimer.join();
+  std::sort(claimed.begin(), claimed.end());
+  EXPECT_EQ(claimed.size(), 20u);
+  EXPECT_EQ(std::unique(claimed.begin(), claimed.end()), claimed.end());
 }
 
 // A location that is neither engine's is refused by name; a PostgreSQL that cannot be reached is

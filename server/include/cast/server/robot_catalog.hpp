@@ -53,6 +53,9 @@ class RobotCatalog {
   /// Forgets robot `id`; what requests already hold of it stays valid. No-op when unknown.
   void remove(const std::string& id);
   bool contains(const std::string& id) const;
+  /// Where a robot this catalog does not know is looked for before it is called unknown (an
+  /// upload another server stored in a shared store): its source, or nothing.
+  void setLookup(std::function<std::optional<RobotSource>(const std::string& id)> lookup);
   /// Ids of the known robots, sorted.
   std::vector<std::string> ids() const;
 
@@ -113,7 +116,7 @@ class RobotCatalog {
     bool cables_loaded = false;  // null cables may mean "none"
     std::shared_ptr<const cable::CableModels> cables;
   };
-  std::shared_ptr<Entry> entry(const std::string& id) const;
+  std::shared_ptr<Entry> entry(const std::string& id);
   // Fits the spheres and builds the certifier of `id` once (the fit mutex held).
   std::shared_ptr<Entry> loaded(const std::string& id,
                                 const std::function<void(int, int)>& progress = {});
@@ -121,6 +124,7 @@ class RobotCatalog {
   std::filesystem::path cache_dir_;
   mutable std::mutex mutex_;  // guards entries_ and each entry's pointers
   std::map<std::string, std::shared_ptr<Entry>> entries_;
+  std::function<std::optional<RobotSource>(const std::string&)> lookup_;
 };
 
 }  // namespace cast::server

@@ -30,6 +30,9 @@ struct ServerOptions {
   std::string data_dir = "./cast-data";
   /// `sqlite:PATH` or a `postgresql://` URI; empty: `sqlite:<data_dir>/cast.db`.
   std::string store;
+  /// A job's lease (seconds): a server that stops renewing its leases (it died) loses its jobs
+  /// to another server sharing the store this long after.
+  int lease_s = 10;
   /// Planning workers (0: one per hardware thread).
   int workers = 0;
   /// Plans and assemblies accepted beyond the busy workers; more -> 429.
@@ -58,14 +61,15 @@ struct ServerOptions {
 bool isLoopbackHost(const std::string& host);
 
 /// Parses the flags of the table in server_options.cpp (all optional: `--host H --port P
-/// --data-dir D --store S --token T --workers N --max-queue Q --max-plan-s S --max-body-mb M
+/// --data-dir D --store S --lease-s S --token T --workers N --max-queue Q --max-plan-s S
+/// --max-body-mb M
 /// --header-timeout-s S --body-timeout-s S --max-cache-mb M --max-field-mb M --import-mb M
 /// --import-s S --viewer-dir DIR --max-event-streams N`, each with its bounds in docs/API.md's
 /// table; --max-plan-s up to the plan option time_limit_s's bound); the token defaults to
 /// `env_token` (the CAST_TOKEN environment variable). @throws ServerUsageError for an unknown
 /// option (with the usage), a missing value, an integer outside its bounds ("--port: expected an
-/// integer in 0..65535, got '70000'"), an empty host, data or viewer dir, a store that is neither `sqlite:PATH` nor `postgresql://...`, or a non-loopback host
-/// without a token.
+/// integer in 0..65535, got '70000'"), an empty host, data or viewer dir, a store that is neither
+/// `sqlite:PATH` nor `postgresql://...`, or a non-loopback host without a token.
 ServerOptions parseServerOptions(std::span<const std::string> args,
                                  const std::optional<std::string>& env_token);
 
