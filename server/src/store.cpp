@@ -891,19 +891,22 @@ LeaseRenewal Store::renewLeases(const std::string& owner,
                                 const std::vector<std::pair<std::string, long long>>& held) {
   Lease db(*this);
   Transaction transaction(*db);
-  Statement(*db, std::string("UPDATE jobs SET lease_until = ? WHERE owner = ? AND ") + kOpen)
-      .bind(1, now() + lease_s_)
-      .bind(2, owner)
-      .run();
+  const double until = now() + lease_s_;
   LeaseRenewal out;
+  // Only the jobs it runs: one it gave up (its result could not be stored) lapses and is
+  // claimed again.
   for (const auto& [id, fence] : held) {
-    Statement row(*db, "SELECT fence, cancel_requested, state FROM jobs WHERE id = ?");
-    row.bind(1, id);
-    if (!row.step() || row.integer(0) != fence) {
+    Statement renew(*db, std::string("UPDATE jobs SET lease_until = ? WHERE id = ? AND "
+                                     "owner = ? AND fence = ? AND ") +
+                             kOpen);
+    renew.bind(1, until).bind(2, id).bind(3, owner).bind(4, fence).run();
+    if (renew.changes() == 0) {
       out.lost.push_back(id);
-    } else if (row.integer(1) != 0) {
-      out.cancel_requested.push_back(id);
+      continue;
     }
+    Statement cancel(*db, "SELECT cancel_requested FROM jobs WHERE id = ?");
+    cancel.bind(1, id);
+    if (cancel.step() && cancel.integer(0) != 0) out.cancel_requested.push_back(id);
   }
   transaction.commit();
   return out;

@@ -257,8 +257,9 @@ class Store {
   /// its fence and attempts go up by one and its lease runs from now. Concurrent claims take
   /// different jobs (PostgreSQL: FOR UPDATE SKIP LOCKED). Returns the claimed job, or nothing.
   std::optional<StoredJob> claimJob(const std::string& owner, const std::string& id = "");
-  /// Extends the leases of the unfinished jobs `owner` holds (`held`: id and fence of each) and
-  /// says which of them were cancelled from elsewhere or are no longer its.
+  /// Extends the leases of the jobs `owner` runs (`held`: id and fence of each; its other jobs'
+  /// leases lapse) and says which of them were cancelled from elsewhere or are no longer its
+  /// (claimed by another server, or finished).
   LeaseRenewal renewLeases(const std::string& owner,
                            const std::vector<std::pair<std::string, long long>>& held);
   /// The progress the job's owner reports ({"stage", "fraction"}); a stale fence is ignored.

@@ -7,6 +7,8 @@
 #include "scene_fixtures.hpp"
 
 #include <atomic>
+#include <iostream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <random>
@@ -28,6 +30,7 @@ class Replicas {
   }
 
   void start(int i) {
+    const std::lock_guard lock(mutex_);
     std::vector<std::string> args = dirs_[static_cast<std::size_t>(i)]->args();
     args.insert(args.end(), {"--store", cluster_.url(), "--lease-s", "2"});
     args.insert(args.end(), extra_.begin(), extra_.end());
@@ -35,10 +38,16 @@ class Replicas {
   }
   ServerProcess& operator[](int i) { return *servers_[static_cast<std::size_t>(i)]; }
   void kill9(int i) {
+    const std::lock_guard lock(mutex_);
     servers_[static_cast<std::size_t>(i)]->kill9();
     servers_[static_cast<std::size_t>(i)].reset();
   }
-  bool alive(int i) const { return servers_[static_cast<std::size_t>(i)] != nullptr; }
+  /// The port of replica i, or 0 while it is down (safe beside start and kill9).
+  int port(int i) {
+    const std::lock_guard lock(mutex_);
+    const auto& server = servers_[static_cast<std::size_t>(i)];
+    return server ? server->port() : 0;
+  }
   int size() const { return static_cast<int>(servers_.size()); }
   PostgresCluster& cluster() { return cluster_; }
 
@@ -47,6 +56,7 @@ class Replicas {
 
  private:
   PostgresCluster cluster_;
+  std::mutex mutex_;
   std::vector<std::string> extra_;
   std::vector<std::unique_ptr<DataDir>> dirs_;
   std::vector<std::unique_ptr<ServerProcess>> servers_;
@@ -144,6 +154,188 @@ TEST(Replicas, AKilledReplicasJobIsFinishedByAnotherAndAStoppedOneHandsItsJobOve
   // Handed over, not interrupted: its attempts count the claim that ran it only.
   EXPECT_EQ(replicas.number("SELECT attempts FROM jobs WHERE id = '" + handed + "'"), 1);
   EXPECT_EQ(replicas.number("SELECT finishes FROM jobs WHERE id = '" + handed + "'"), 1);
+}
+
+// A client of whichever replicas are up, as behind a load balancer: each request goes to a
+// random live one; a request that gets no answer (its replica died under it) is not
+// acknowledged, and the caller goes on with the next.
+class AnyReplica {
+ public:
+  AnyReplica(Replicas& replicas, unsigned seed) : replicas_(replicas), random_(seed) {}
+  httplib::Result post(const std::string& path, const json& body) {
+    return on([&](httplib::Client& c) { return postJson(c, path, body); });
+  }
+  httplib::Result get(const std::string& path) {
+    return on([&](httplib::Client& c) { return c.Get(path.c_str()); });
+  }
+
+ private:
+  template <typename Send>
+  httplib::Result on(Send send) {
+    const int first = std::uniform_int_distribution<int>(0, replicas_.size() - 1)(random_);
+    for (int k = 0; k < replicas_.size(); ++k) {
+      const int port = replicas_.port((first + k) % replicas_.size());
+      if (port == 0) continue;
+      httplib::Client client("127.0.0.1", port);
+      client.set_read_timeout(30, 0);
+      return send(client);
+    }
+    return httplib::Result(nullptr, httplib::Error::Connection);
+  }
+
+  Replicas& replicas_;
+  std::mt19937 random_;
+};
+
+// Writers and planners against whichever replicas are up while something is done to them; what
+// was acknowledged is collected, with the state each job must end in. Plans are submitted as
+// jobs: short turns (they succeed) and, with `searches`, searches with no way through that run
+// out of their 1.5 s (they fail TIMED_OUT), long enough to be running when their server dies.
+struct Load {
+  Load(Replicas& replicas, const std::string& scene, bool searches = false)
+      : replicas_(replicas), scene_(scene) {
+    threads.emplace_back([this] { write(1); });
+    threads.emplace_back([this] { plan(2); });
+    if (searches) threads.emplace_back([this] { search(3); });
+  }
+  void stop() {
+    stopping = true;
+    for (std::thread& t : threads) t.join();
+  }
+
+  void write(unsigned seed) {
+    AnyReplica any(replicas_, seed);
+    for (int i = 0; !stopping; ++i) {
+      json scene = smallScene();
+      scene["objects"][0]["mesh"]["data"]["xsize"] = 0.2 + 0.001 * (i % 200);
+      const auto res = any.post("/v1/scenes", scene);
+      const std::lock_guard lock(mutex);
+      if (!res) continue;
+      if (res->status == 503) ++unavailable;
+      if (res->status == 201) scenes.insert(json::parse(res->body).at("id").get<std::string>());
+    }
+  }
+  void plan(unsigned seed) {
+    AnyReplica any(replicas_, seed);
+    for (int i = 0; !stopping; ++i) {
+      const auto res =
+          any.post("/v1/plans", planBody(scene_, turnGoal(0.1 + 0.01 * (i % 20)), true));
+      std::this_thread::sleep_for(std::chrono::milliseconds(150));
+      const std::lock_guard lock(mutex);
+      if (!res) continue;
+      if (res->status == 503) ++unavailable;
+      if (res->status == 202)
+        jobs[json::parse(res->body).at("job").get<std::string>()] = "succeeded";
+    }
+  }
+  void search(unsigned seed) {
+    AnyReplica any(replicas_, seed);
+    while (!stopping) {
+      const auto res = any.post("/v1/plans", planBody(scene_, swappedBridgesGoal(), true, 1.5));
+      std::this_thread::sleep_for(std::chrono::milliseconds(700));
+      const std::lock_guard lock(mutex);
+      if (!res) continue;
+      if (res->status == 503) ++unavailable;
+      if (res->status == 202) jobs[json::parse(res->body).at("job").get<std::string>()] = "failed";
+    }
+  }
+
+  Replicas& replicas_;
+  std::string scene_;
+  std::atomic<bool> stopping{false};
+  std::mutex mutex;
+  std::set<std::string> scenes;
+  std::map<std::string, std::string> jobs;  // id -> the state it ends in
+  int unavailable = 0;
+  std::vector<std::thread> threads;
+};
+
+// What the load was told is there: every acknowledged scene from a replica, every acknowledged
+// job finished (waited for) with one stored result, nothing left queued or running.
+void expectNothingLost(Replicas& replicas, Load& load) {
+  AnyReplica any(replicas, 7);
+  for (const std::string& id : load.scenes) {
+    const auto res = any.get("/v1/scenes/" + id);
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 200) << id;
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(180);
+  std::map<std::string, int> states;
+  for (const auto& [id, expected] : load.jobs) {
+    std::string state, last;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto res = any.get("/v1/jobs/" + id);
+      last = res ? std::to_string(res->status) + " " + res->body : "no answer";
+      if (res && res->status == 200) {
+        state = json::parse(res->body).at("state");
+        if (state != "queued" && state != "running") break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ++states[state];
+    EXPECT_EQ(state, expected) << id << ": " << last;
+  }
+  EXPECT_EQ(replicas.number("SELECT count(*) FROM jobs WHERE state IN ('queued', 'running')"), 0);
+  EXPECT_EQ(replicas.number("SELECT count(*) FROM jobs WHERE finishes <> 1"), 0);
+  std::cout << load.scenes.size() << " scenes and " << load.jobs.size()
+            << " plan jobs acknowledged, all there; " << states["succeeded"] << " succeeded, "
+            << states["failed"] << " timed out as they had to; "
+            << replicas.number("SELECT count(*) FROM jobs WHERE attempts > 1")
+            << " jobs claimed again (their server died, or could not store the result); "
+            << load.unavailable << " requests answered 503\n";
+}
+
+// kill -9 of a random replica every 1-2 s, restarted at once, while clients write scenes and
+// submit plans to whichever replicas are up: every acknowledged scene is there, every
+// acknowledged job ends as it must (a job whose server died is claimed again once its lease
+// expires) with exactly one stored result.
+TEST(Replicas, AKillNineLoopOverThreeReplicasLosesNothingAndStoresEachResultOnce) {
+  SKIP_WITHOUT_POSTGRES();
+  Replicas replicas(3, {"--workers", "1"});
+  std::string scene;
+  {
+    auto a = replicas[0].client();
+    scene = createScene(a).at("id");
+  }
+  Load load(replicas, scene, true);
+  std::mt19937 random(20261225);
+  constexpr int kKills = 8;
+  for (int k = 0; k < kKills; ++k) {
+    std::this_thread::sleep_for(
+        std::chrono::milliseconds(std::uniform_int_distribution<int>(1000, 2000)(random)));
+    const int victim = std::uniform_int_distribution<int>(0, replicas.size() - 1)(random);
+    replicas.kill9(victim);
+    replicas.start(victim);
+  }
+  load.stop();
+  ASSERT_FALSE(load.jobs.empty());
+  ASSERT_FALSE(load.scenes.empty());
+  expectNothingLost(replicas, load);
+}
+
+// PostgreSQL itself restarted under load (a clean stop, and then a crash): the replicas answer
+// 503 while it is down, reconnect by themselves, and nothing acknowledged is lost; jobs whose
+// results could not be stored meanwhile run again.
+TEST(Replicas, APostgresRestartUnderLoadLosesNothingAcknowledged) {
+  SKIP_WITHOUT_POSTGRES();
+  Replicas replicas(2, {"--workers", "1"});
+  std::string scene;
+  {
+    auto a = replicas[0].client();
+    scene = createScene(a).at("id");
+  }
+  Load load(replicas, scene);
+  for (const char* mode : {"fast", "immediate"}) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    replicas.cluster().stop(mode);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    replicas.cluster().start();
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  load.stop();
+  EXPECT_GT(load.unavailable, 0);
+  ASSERT_FALSE(load.jobs.empty());
+  expectNothingLost(replicas, load);
 }
 
 }  // namespace
