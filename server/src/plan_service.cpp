@@ -922,6 +922,7 @@ void PlanService::renewLeases() {
 }
 
 void PlanService::writeProgress() {
+  if (!store_.shared()) return;  // only other servers read it from the store
   std::vector<std::shared_ptr<Job>> jobs;
   {
     const std::lock_guard lock(mutex_);

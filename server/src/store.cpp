@@ -388,6 +388,13 @@ void insertJob(sql::Connection& db, const StoredJob& job, double lease_s) {
 
 constexpr const char* kOpen = "state IN ('queued', 'running')";
 
+// For the soft state (leases, progress) on PostgreSQL: the transaction commits without waiting
+// for its WAL to reach the disk. Losing the last of them to a crash of the database only makes a
+// lease expire early (fencing keeps the results right) or a progress report older.
+void relaxCommit(sql::Connection& db) {
+  if (db.engine() == sql::Engine::kPostgres) db.exec("SET LOCAL synchronous_commit TO OFF");
+}
+
 // The job's state (and error) by the holder of its fence, while it is unfinished; a final state
 // counts a result stored. @throws StoreFenced when the fence is stale or the job has finished.
 void writeJobState(sql::Connection& db, const StoredJob& job, JobState state, const json& error) {
@@ -891,6 +898,7 @@ LeaseRenewal Store::renewLeases(const std::string& owner,
                                 const std::vector<std::pair<std::string, long long>>& held) {
   Lease db(*this);
   Transaction transaction(*db);
+  relaxCommit(*db);
   const double until = now() + lease_s_;
   LeaseRenewal out;
   // Only the jobs it runs: one it gave up (its result could not be stored) lapses and is
@@ -914,12 +922,15 @@ LeaseRenewal Store::renewLeases(const std::string& owner,
 
 void Store::setJobProgress(const StoredJob& job, const json& progress) {
   Lease db(*this);
+  Transaction transaction(*db);
+  relaxCommit(*db);
   Statement(*db,
             std::string("UPDATE jobs SET progress = ? WHERE id = ? AND fence = ? AND ") + kOpen)
       .bind(1, dump(progress))
       .bind(2, job.id)
       .bind(3, job.fence)
       .run();
+  transaction.commit();
 }
 
 std::optional<StoredJob> Store::requestCancel(const std::string& id) {
