@@ -5,8 +5,13 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
 #include <exception>
 #include <functional>
+#include <limits>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -127,6 +132,20 @@ void walkAssembly(Workspace& workspace, const AssemblyTask& task, const Maneuver
   }
 }
 
+// What a frame goal's leaves-way check answered for each goal it was asked about: the scripted
+// moves after it, planned (all succeeded), or nothing (one failed). Asked from the chain and
+// again when the maneuver is planned (any thread).
+struct CheckedGoals {
+  std::mutex mutex;
+  std::map<std::string, std::optional<std::vector<PlanResult>>> by_goal;
+};
+
+// A configuration's exact bits, as a map key.
+std::string goalKey(const Eigen::VectorXd& q) {
+  return std::string(reinterpret_cast<const char*>(q.data()),
+                     static_cast<std::size_t>(q.size()) * sizeof(double));
+}
+
 void checkStart(const robot::RobotModel& model, const AssemblyTask& task) {
   if (task.start.size() != model.dof()) {
     throw std::invalid_argument("assembly: expected a start of " + std::to_string(model.dof()) +
@@ -154,13 +173,22 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
     std::map<std::string, GroupGoal> goal;
     MotionScene scene;
     Eigen::VectorXd start;
+    PlanResult plan;  // filled in by the worker that plans it
   };
-  std::vector<Link> chain;
+  // The chain grows while its first maneuvers are planned already (2. below); a deque keeps
+  // every link where it is as it grows. Under chain_mutex: its size, known_moves, next_link, walked.
+  std::deque<Link> chain;
+  std::mutex chain_mutex;
+  std::condition_variable chain_grew;
+  bool walked = false;
+  std::size_t next_link = 0;
   std::vector<double> place_ms(task.steps.size(), 0.0);
+  // Scripted moves already planned by a goal's leaves-way check, by their index in the chain.
+  std::map<std::size_t, PlanResult> known_moves;
   const auto chained = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
                            const MotionScene& scene, const std::vector<CarriedObject>& carried,
                            const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
-    Link link{s, &maneuver, maneuver.goal, scene, q};
+    Link link{s, &maneuver, maneuver.goal, scene, q, {}};
     // The scripted moves right after it in its step, of the groups it moves, until a pick or
     // another maneuver: the IK's answer must leave them a certified way (their scenes are
     // the ones the walk gives them).
@@ -171,17 +199,32 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
       after.emplace_back(workspace.motionScene(carried, movingGroups(next), next.allow_contact),
                          *next.scripted);
     }
+    // Each goal's answer is kept: asked again for the same goal (when the maneuver is planned
+    // below, its IK solved again as here) it is not computed again, and the accepted goal's
+    // moves are the results of those maneuvers (their scenes and starts are these).
     const PlanOptions& options = task.options;
-    const auto leaves_way = [after, &options](const Eigen::VectorXd& goal) {
+    auto checked = std::make_shared<CheckedGoals>();
+    const auto leaves_way = [after, &options, checked](const Eigen::VectorXd& goal) {
+      const std::string key = goalKey(goal);
+      {
+        const std::lock_guard lock(checked->mutex);
+        const auto it = checked->by_goal.find(key);
+        if (it != checked->by_goal.end()) return it->second.has_value();
+      }
+      std::optional<std::vector<PlanResult>> moves(std::in_place);
       Eigen::VectorXd at = goal;
       for (const auto& [next_scene, move] : after) {
-        if (scriptedMotion(next_scene, at, move.joint, move.delta, options).status !=
-            PlanStatus::kSucceeded) {
-          return false;
+        moves->push_back(scriptedMotion(next_scene, at, move.joint, move.delta, options));
+        if (moves->back().status != PlanStatus::kSucceeded) {
+          moves.reset();
+          break;
         }
         at[move.joint] += move.delta;
       }
-      return true;
+      const bool ok = moves.has_value();
+      const std::lock_guard lock(checked->mutex);
+      checked->by_goal.emplace(key, std::move(moves));
+      return ok;
     };
     for (auto& [group, target] : link.goal) {
       if (!target.tcp_frame) continue;
@@ -206,51 +249,86 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
     } else {
       known = false;
     }
-    chain.push_back(std::move(link));
+    {
+      const std::lock_guard lock(chain_mutex);
+      chain.push_back(std::move(link));
+      if (known && !after.empty()) {
+        const std::lock_guard checked_lock(checked->mutex);
+        const auto it = checked->by_goal.find(goalKey(end));
+        if (it != checked->by_goal.end() && it->second) {
+          for (std::size_t j = 0; j < it->second->size(); ++j) {
+            known_moves.emplace(chain.size() + j, (*it->second)[j]);
+          }
+        }
+      }
+    }
+    chain_grew.notify_all();
     if (!known) return std::nullopt;
     return end;
   };
-  walkAssembly(workspace, task, chained, [&](std::size_t s, double ms) { place_ms[s] = ms; });
-
-  // 2. Every maneuver of the chain planned on its own, on `workers` threads: each depends only
-  // on its scene, start and goal, so the results are the same whatever their number. Maneuvers
-  // after one that failed are not started.
-  std::vector<PlanResult> plans(chain.size());
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> first_failure{chain.size()};
+  // 2. Every maneuver of the chain planned on its own, on `workers` threads, each as soon as its
+  // link is known (the chain is walked on this thread meanwhile): each depends only on its
+  // scene, start and goal, so the results are the same whatever their number. Maneuvers after
+  // one that failed are not started.
+  std::atomic<std::size_t> first_failure{std::numeric_limits<std::size_t>::max()};
   std::mutex progress_mutex;
   std::size_t done = 0;
   std::exception_ptr error;
   const auto work = [&] {
-    for (std::size_t i = next++; i < chain.size(); i = next++) {
+    while (true) {
+      std::size_t i = 0;
+      Link* link = nullptr;
+      std::optional<PlanResult> known;
+      {
+        std::unique_lock lock(chain_mutex);
+        chain_grew.wait(lock, [&] { return next_link < chain.size() || walked; });
+        if (next_link >= chain.size()) return;  // walked, and every link taken
+        i = next_link++;
+        link = &chain[i];
+        const auto it = known_moves.find(i);
+        if (it != known_moves.end()) known = it->second;
+      }
       if (i > first_failure.load()) continue;
-      const Link& link = chain[i];
       try {
-        plans[i] = link.maneuver->scripted
-                       ? scriptedMotion(link.scene, link.start, link.maneuver->scripted->joint,
-                                        link.maneuver->scripted->delta, task.options)
-                       : planMotion(link.scene, link.start, link.goal, task.options);
+        link->plan = known ? std::move(*known)
+                     : link->maneuver->scripted
+                         ? scriptedMotion(link->scene, link->start, link->maneuver->scripted->joint,
+                                          link->maneuver->scripted->delta, task.options)
+                         : planMotion(link->scene, link->start, link->goal, task.options);
       } catch (...) {
         const std::lock_guard lock(progress_mutex);
         if (!error) error = std::current_exception();
         first_failure = std::min(first_failure.load(), i);
         continue;
       }
-      if (plans[i].status != PlanStatus::kSucceeded) {
+      if (link->plan.status != PlanStatus::kSucceeded) {
         std::size_t seen = first_failure.load();
         while (i < seen && !first_failure.compare_exchange_weak(seen, i)) {
         }
       }
       if (progress) {
         const std::lock_guard lock(progress_mutex);
-        progress(++done, total, task.steps[link.step].name + ": " + link.maneuver->name);
+        progress(++done, total, task.steps[link->step].name + ": " + link->maneuver->name);
       }
     }
   };
   std::vector<std::thread> threads;
   for (int t = 1; t < std::max(workers, 1); ++t) threads.emplace_back(work);
-  work();
+  std::exception_ptr walk_error;
+  try {
+    walkAssembly(workspace, task, chained, [&](std::size_t s, double ms) { place_ms[s] = ms; });
+  } catch (...) {
+    walk_error = std::current_exception();
+  }
+  {
+    const std::lock_guard lock(chain_mutex);
+    walked = true;
+    if (walk_error) next_link = chain.size();  // nothing more is started
+  }
+  chain_grew.notify_all();
+  if (!walk_error) work();
   for (std::thread& thread : threads) thread.join();
+  if (walk_error) std::rethrow_exception(walk_error);
   if (error) std::rethrow_exception(error);
 
   // 3. The results in order, up to the first failure, as one maneuver after the other gives them.
@@ -266,7 +344,7 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   for (std::size_t i = 0; i < chain.size(); ++i) {
     const Link& link = chain[i];
     ManeuverResult out{link.step, link.maneuver->name, link.maneuver->scripted.has_value(),
-                       std::move(plans[i])};
+                       std::move(chain[i].plan)};
     const bool ok = out.plan.status == PlanStatus::kSucceeded;
     if (observer) observer(out, link.scene, link.start);
     result.maneuvers.push_back(std::move(out));
