@@ -95,10 +95,11 @@ using AssemblyObserver =
     std::function<void(const ManeuverResult&, const MotionScene&, const Eigen::VectorXd&)>;
 
 /// Runs the task in `workspace` (which the picks and places change). The chain of start and goal
-/// configurations is resolved first, in order (IK of every goal, the scripted deltas, the picks
-/// and places); then every maneuver is planned on its own, on `workers` threads: the result is the
-/// same, bit for bit, whatever their number, and a failed maneuver fails the run with the same
-/// error as one maneuver after the other.
+/// configurations is resolved in order (IK of every goal, the scripted deltas, the picks and
+/// places), on the calling thread; every maneuver is planned on its own, on `workers` threads, as
+/// soon as its link of the chain is known (a scripted move that a goal's leaves-way check planned
+/// already is not planned again): the result is the same, bit for bit, whatever their number, and
+/// a failed maneuver fails the run with the same error as one maneuver after the other.
 /// @throws std::invalid_argument for a task that does not fit the robot (sizes, unknown groups,
 ///   links or objects, placing an object that is not carried).
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
