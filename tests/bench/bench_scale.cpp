@@ -122,6 +122,14 @@ Baseline& baseline() {
   return b;
 }
 
+// The counters of an assembly run, against the 1-worker run of this process.
+void reportAgainstBaseline(benchmark::State& state, const Run& run) {
+  state.counters["maneuvers"] = static_cast<double>(run.maneuvers);
+  state.counters["maneuvers_per_s"] = static_cast<double>(run.maneuvers) / run.seconds;
+  state.counters["speedup"] = baseline().one.seconds / run.seconds;
+  state.counters["identical"] = run.trajectories == baseline().one.trajectories ? 1.0 : 0.0;
+}
+
 void BM_AssemblyWorkers(benchmark::State& state) {
   const int workers = static_cast<int>(state.range(0));
   Run run;
@@ -129,10 +137,7 @@ void BM_AssemblyWorkers(benchmark::State& state) {
     run = workers == 1 ? baseline().one : assemble(baseline().dir.path(), workers, true);
     state.SetIterationTime(run.seconds);
   }
-  state.counters["maneuvers"] = static_cast<double>(run.maneuvers);
-  state.counters["maneuvers_per_s"] = static_cast<double>(run.maneuvers) / run.seconds;
-  state.counters["speedup"] = baseline().one.seconds / run.seconds;
-  state.counters["identical"] = run.trajectories == baseline().one.trajectories ? 1.0 : 0.0;
+  reportAgainstBaseline(state, run);
 }
 BENCHMARK(BM_AssemblyWorkers)
     ->ArgName("workers")
@@ -164,10 +169,7 @@ void BM_AssemblyReplicas(benchmark::State& state) {
     run = assembleOn(*replicas.front(), true, false);
     state.SetIterationTime(run.seconds);
   }
-  state.counters["maneuvers"] = static_cast<double>(run.maneuvers);
-  state.counters["maneuvers_per_s"] = static_cast<double>(run.maneuvers) / run.seconds;
-  state.counters["speedup"] = baseline().one.seconds / run.seconds;
-  state.counters["identical"] = run.trajectories == baseline().one.trajectories ? 1.0 : 0.0;
+  reportAgainstBaseline(state, run);
 }
 BENCHMARK(BM_AssemblyReplicas)
     ->ArgName("replicas")
