@@ -117,6 +117,80 @@ TEST(Replicas, AJobIsSeenFollowedAndCancelledFromAnotherReplica) {
   EXPECT_EQ(replicas.number("SELECT finishes FROM jobs WHERE id = '" + job + "'"), 1);
 }
 
+// The configuration of a compas_fab trajectory at time t (its last point at or before t).
+std::vector<double> configurationAt(const json& trajectory, double t) {
+  std::vector<double> q;
+  for (const json& point : trajectory.at("data").at("points")) {
+    const double at = point.at("time_from_start").at("secs").get<double>() +
+                      1e-9 * point.at("time_from_start").at("nsecs").get<double>();
+    if (at > t + 1e-9 && !q.empty()) break;
+    q = point.at("joint_values").get<std::vector<double>>();
+  }
+  return q;
+}
+
+json measurement(double t, const std::vector<double>& q) {
+  return {{"measurements", json::array({{{"t", t}, {"joint_values", q}}})}};
+}
+
+// An execution started on one replica takes measurements on either: the replica that has not seen
+// the last batch rebuilds its copy from the store (to the same estimate), a time already measured
+// is refused on either, and an execution ended on one is ended on the other.
+TEST(Replicas, AnExecutionTakesMeasurementsOnEitherReplica) {
+  SKIP_WITHOUT_POSTGRES();
+  Replicas replicas(2);
+  auto a = replicas[0].client();
+  auto b = replicas[1].client();
+  const std::string scene = createScene(a).at("id");
+  const std::string plan = planTurn(a, scene, 0.4).at("id");
+  const auto started = a.Post(("/v1/plans/" + plan + "/executions").c_str());
+  ASSERT_TRUE(started);
+  ASSERT_EQ(started->status, 201) << started->body;
+  const std::string execution = json::parse(started->body).at("execution");
+  const json first = json::parse(started->body).at("remainder");
+  const json& planned = first.at("trajectory");
+  const double duration = first.at("duration_s");
+  const std::string path = "/v1/executions/" + execution + "/measurements";
+  const auto on = [&](httplib::Client& c, double t) {
+    return postJson(c, path, measurement(t, configurationAt(planned, t)));
+  };
+
+  // Batch 1 on A, on the plan; batch 2 on B, a little later on the same trajectory.
+  const double t1 = 0.25 * duration, t2 = 0.4 * duration, t3 = 0.55 * duration;
+  const auto one = on(a, t1);
+  ASSERT_TRUE(one);
+  ASSERT_EQ(one->status, 200) << one->body;
+  EXPECT_EQ(json::parse(one->body).at("batch"), 1);
+  const auto two = on(b, t2);
+  ASSERT_TRUE(two);
+  ASSERT_EQ(two->status, 200) << two->body;
+  EXPECT_EQ(json::parse(two->body).at("batch"), 2);
+
+  // A's copy was behind: it reads batch 2 from the store, to B's numbers.
+  const json on_a = getJson(a, "/v1/executions/" + execution);
+  const json on_b = getJson(b, "/v1/executions/" + execution);
+  EXPECT_EQ(on_a.at("batches"), 2);
+  EXPECT_EQ(on_a.at("estimate"), on_b.at("estimate"));
+  EXPECT_EQ(on_a.at("t_last"), on_b.at("t_last"));
+  const auto again = on(a, t2);  // the same time again: out of order
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 409) << again->body;
+  const auto three = on(a, t3);
+  ASSERT_TRUE(three);
+  ASSERT_EQ(three->status, 200) << three->body;
+  EXPECT_EQ(json::parse(three->body).at("batch"), 3);
+  EXPECT_EQ(replicas.number("SELECT count(*) FROM execution_measurements"), 3);
+
+  // Ended on B: A answers that it ended.
+  const auto ended = b.Delete(("/v1/executions/" + execution).c_str());
+  ASSERT_TRUE(ended);
+  EXPECT_EQ(ended->status, 200) << ended->body;
+  EXPECT_EQ(getJson(a, "/v1/executions/" + execution).at("state"), "ended");
+  const auto late = on(a, 0.7 * duration);
+  ASSERT_TRUE(late);
+  EXPECT_EQ(late->status, 409) << late->body;
+}
+
 // A replica killed while it plans: another one claims the job once the lease expires and
 // finishes it; one result is stored. A replica stopped cleanly hands its job over at once.
 TEST(Replicas, AKilledReplicasJobIsFinishedByAnotherAndAStoppedOneHandsItsJobOver) {
