@@ -8,6 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <mutex>
+#include <optional>
+
 namespace cast::planning {
 namespace {
 
@@ -192,6 +196,98 @@ SceneFacts factsOf(const MotionScene& scene, const Eigen::Vector3d& centre) {
   }
   facts.allow_contact = scene.certify.allow_contact;
   return facts;
+}
+
+// What another server does with a maneuver it took (ManeuverShare, ManeuverPlanner): odd
+// maneuvers are "taken elsewhere" and planned by a ManeuverPlanner of their own workspace from
+// the starts offered; one of them is given back (planned here after all).
+class ElsewhereShare final : public ManeuverShare {
+ public:
+  ElsewhereShare(const BarMove& move) : move_(move) {
+    planner_.emplace(std::make_shared<Workspace>(testing::barLabWorkspace(move.objects)),
+                     std::make_shared<const AssemblyTask>(move.task));
+  }
+  void offer(std::size_t index, const Eigen::VectorXd& start, bool open) override {
+    const std::lock_guard lock(mutex_);
+    EXPECT_EQ(index, starts_.size());
+    starts_.push_back(start);
+    if (!open) closed.push_back(index);
+  }
+  bool take(std::size_t index) override {
+    const std::lock_guard lock(mutex_);
+    asked.push_back(index);
+    return index % 2 == 0;
+  }
+  std::optional<PlanResult> await(std::size_t index) override {
+    const std::lock_guard lock(mutex_);
+    if (index == 3) return std::nullopt;
+    awaited.push_back(index);
+    return planner_->plan(starts_, index, move_.task.options);
+  }
+
+  std::vector<std::size_t> closed, asked, awaited;
+  std::optional<ManeuverPlanner> planner_;
+
+ private:
+  const BarMove& move_;
+  std::mutex mutex_;
+  std::vector<Eigen::VectorXd> starts_;
+};
+
+TEST(Assembly, ManeuversPlannedElsewhereGiveTheSameResult) {
+  BarMove move = moveTheBar();
+  AssemblyStep back;  // as above: a frame goal with a scripted move after it
+  back.name = "back";
+  const auto& model = *testing::barLab();
+  robot::KinematicsWorkspace ws(model);
+  Eigen::VectorXd over = move.task.start;
+  over[1] -= 0.4;
+  over[2] += 0.3;
+  Maneuver to_frame;
+  to_frame.name = "to a frame";
+  to_frame.goal["robot1"] =
+      GroupGoal::toFrame(toolPose(model, ws, *model.findToolOfGroup("robot1"), over));
+  back.maneuvers.push_back(scripted("off the bar", 2, 0.2, {"bar"}));
+  back.maneuvers.push_back(to_frame);
+  back.maneuvers.push_back(scripted("up", 2, 0.1));
+  move.task.steps.push_back(back);
+
+  Workspace alone = testing::barLabWorkspace(move.objects);
+  const AssemblyResult expected = runAssembly(alone, move.task);
+  ElsewhereShare share(move);
+  Workspace here = testing::barLabWorkspace(move.objects);
+  const AssemblyResult shared = runAssembly(here, move.task, {}, {}, 2, &share);
+  ASSERT_TRUE(expected.succeeded) << expected.failure;
+  ASSERT_TRUE(shared.succeeded) << shared.failure;
+  ASSERT_EQ(shared.maneuvers.size(), 6u);
+  // "up" was planned by the frame goal's check: offered closed, never asked for.
+  EXPECT_EQ(share.closed, std::vector<std::size_t>{5});
+  std::sort(share.asked.begin(), share.asked.end());
+  EXPECT_EQ(share.asked, (std::vector<std::size_t>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(share.awaited, (std::vector<std::size_t>{1}));
+  EXPECT_EQ(share.planner_->next(), 1u);
+  for (std::size_t m = 0; m < expected.maneuvers.size(); ++m) {
+    const auto& a = expected.maneuvers[m].plan.trajectory.samples;
+    const auto& b = shared.maneuvers[m].plan.trajectory.samples;
+    ASSERT_EQ(a.size(), b.size()) << m;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      EXPECT_EQ(a[k].t, b[k].t);
+      EXPECT_EQ(a[k].q, b[k].q) << "maneuver " << m << ", sample " << k;
+      EXPECT_EQ(a[k].qd, b[k].qd);
+    }
+  }
+  // The frame goal planned elsewhere: from its own walk, the same as here.
+  std::vector<Eigen::VectorXd> starts;
+  for (const ManeuverResult& m : expected.maneuvers) {
+    starts.push_back(m.plan.trajectory.samples.front().q);
+  }
+  const PlanResult frame = share.planner_->plan(starts, 4, move.task.options);
+  ASSERT_EQ(frame.status, PlanStatus::kSucceeded) << frame.message;
+  EXPECT_EQ(frame.goal, expected.maneuvers[4].plan.goal);
+  EXPECT_EQ(frame.trajectory.samples.back().q,
+            expected.maneuvers[4].plan.trajectory.samples.back().q);
+  EXPECT_THROW(share.planner_->plan(starts, 2, move.task.options), std::invalid_argument);
+  EXPECT_THROW(share.planner_->plan(starts, 6, move.task.options), std::invalid_argument);
 }
 
 TEST(Assembly, ReplayRebuildsEachManeuversSceneWithoutPlanning) {

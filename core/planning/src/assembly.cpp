@@ -92,45 +92,77 @@ StepSummary summarize(const std::string& name, const std::vector<ManeuverResult>
   return s;
 }
 
-// The task's maneuvers in order, each maneuver's pick done in `workspace` before it and each
-// step's places after its last maneuver. `visit(step, index, maneuver, scene, carried, start)`
-// returns the configuration the maneuver ended at, or nullopt to stop the walk there;
-// `placed(step, ms)` is told each step's field update time once its places are done.
-using ManeuverVisit = std::function<std::optional<Eigen::VectorXd>(
-    std::size_t, std::size_t, const Maneuver&, const MotionScene&,
-    const std::vector<CarriedObject>&, const Eigen::VectorXd&)>;
-
-void walkAssembly(Workspace& workspace, const AssemblyTask& task, const ManeuverVisit& visit,
-                  const std::function<void(std::size_t, double)>& placed) {
-  Eigen::VectorXd q = task.start;
-  std::vector<CarriedObject> carried;
-  for (std::size_t s = 0; s < task.steps.size(); ++s) {
-    const AssemblyStep& step = task.steps[s];
-    for (std::size_t m = 0; m < step.maneuvers.size(); ++m) {
-      const Maneuver& maneuver = step.maneuvers[m];
-      if (maneuver.pick) {
-        carried.push_back(workspace.pick(maneuver.pick->object, maneuver.pick->link, q));
-      }
-      const MotionScene scene =
-          workspace.motionScene(carried, movingGroups(maneuver), maneuver.allow_contact);
-      std::optional<Eigen::VectorXd> end = visit(s, m, maneuver, scene, carried, q);
-      if (!end) return;
-      q = std::move(*end);
-    }
-    double place_ms = 0.0;
-    for (const std::string& id : step.place) {
-      const auto it = std::find_if(carried.begin(), carried.end(),
-                                   [&](const CarriedObject& c) { return c.object == id; });
-      if (it == carried.end()) {
-        throw std::invalid_argument("assembly: step '" + step.name + "' places '" + id +
-                                    "', which is not carried");
-      }
-      place_ms += workspace.place(*it, q);
-      carried.erase(it);
-    }
-    placed(s, place_ms);
+// The task's maneuvers in order, one at a time: each maneuver's pick is done in the workspace
+// when the walk reaches it (pickUp), each step's places after its last maneuver (advance).
+class ChainWalk {
+ public:
+  ChainWalk(Workspace& workspace, const AssemblyTask& task)
+      : workspace_(workspace), task_(task), q_(task.start) {
+    finishSteps({});
   }
-}
+
+  bool done() const { return step_ >= task_.steps.size(); }
+  /// The current maneuver's step, its place in the step and in the whole task.
+  std::size_t step() const { return step_; }
+  std::size_t inStep() const { return in_step_; }
+  std::size_t index() const { return index_; }
+  const Maneuver& maneuver() const { return task_.steps[step_].maneuvers[in_step_]; }
+  const Eigen::VectorXd& start() const { return q_; }
+  const std::vector<CarriedObject>& carried() const { return carried_; }
+
+  /// Does the current maneuver's pick (once).
+  void pickUp() {
+    if (picked_) return;
+    picked_ = true;
+    const Maneuver& m = maneuver();
+    if (m.pick) carried_.push_back(workspace_.pick(m.pick->object, m.pick->link, q_));
+  }
+  /// The current maneuver's scene (after its pick).
+  MotionScene scene() {
+    pickUp();
+    const Maneuver& m = maneuver();
+    return workspace_.motionScene(carried_, movingGroups(m), m.allow_contact);
+  }
+  /// Past the current maneuver, which ended at `end`; `placed(step, ms)` is told each step's
+  /// field update time once its places are done.
+  void advance(Eigen::VectorXd end, const std::function<void(std::size_t, double)>& placed) {
+    pickUp();
+    q_ = std::move(end);
+    ++in_step_;
+    ++index_;
+    picked_ = false;
+    finishSteps(placed);
+  }
+
+ private:
+  // The places of every step the walk is at the end of.
+  void finishSteps(const std::function<void(std::size_t, double)>& placed) {
+    while (!done() && in_step_ >= task_.steps[step_].maneuvers.size()) {
+      const AssemblyStep& step = task_.steps[step_];
+      double place_ms = 0.0;
+      for (const std::string& id : step.place) {
+        const auto it = std::find_if(carried_.begin(), carried_.end(),
+                                     [&](const CarriedObject& c) { return c.object == id; });
+        if (it == carried_.end()) {
+          throw std::invalid_argument("assembly: step '" + step.name + "' places '" + id +
+                                      "', which is not carried");
+        }
+        place_ms += workspace_.place(*it, q_);
+        carried_.erase(it);
+      }
+      if (placed) placed(step_, place_ms);
+      ++step_;
+      in_step_ = 0;
+    }
+  }
+
+  Workspace& workspace_;
+  const AssemblyTask& task_;
+  Eigen::VectorXd q_;
+  std::vector<CarriedObject> carried_;
+  std::size_t step_ = 0, in_step_ = 0, index_ = 0;
+  bool picked_ = false;
+};
 
 // What a frame goal's leaves-way check answered for each goal it was asked about: the scripted
 // moves after it, planned (all succeeded), or nothing (one failed). Asked from the chain and
@@ -153,58 +185,42 @@ void checkStart(const robot::RobotModel& model, const AssemblyTask& task) {
   }
 }
 
-}  // namespace
+// One maneuver of the chain as it is planned: its goals bounded to leave room for the scripted
+// moves of their groups after it and, for a frame goal followed in its step by scripted moves of
+// its groups (until a pick or another maneuver), required to leave those moves a certified way
+// from its IK answer (their scenes are the ones the walk gives them). Each goal's answer is kept
+// in `checked`: asked again for the same goal (when the maneuver is planned, its IK solved again
+// as in the chain) it is not computed again, and the accepted goal's moves are the results of
+// those maneuvers (their scenes and starts are these).
+struct Link {
+  std::size_t step = 0;
+  const Maneuver* maneuver = nullptr;
+  std::map<std::string, GroupGoal> goal;
+  MotionScene scene;
+  Eigen::VectorXd start;
+  std::shared_ptr<CheckedGoals> checked;  // null without scripted moves after it
+  PlanResult plan;                        // filled in by whoever plans it
+};
 
-AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
-                           const AssemblyProgress& progress, const AssemblyObserver& observer,
-                           int workers) {
-  const robot::RobotModel& model = workspace.robot();
-  checkStart(model, task);
-  std::size_t total = 0;
-  for (const AssemblyStep& step : task.steps) total += step.maneuvers.size();
-
-  // 1. The chain, in order: every maneuver's scene and start, each start the end of the one
-  // before (a planned maneuver ends at its goal, IK solved here as planMotion solves it; a
-  // scripted one at its start moved by its delta). It stops where no end can be known (no IK
-  // solution, a move out of the limits): that maneuver fails when planned below.
-  struct Link {
-    std::size_t step = 0;
-    const Maneuver* maneuver = nullptr;
-    std::map<std::string, GroupGoal> goal;
-    MotionScene scene;
-    Eigen::VectorXd start;
-    PlanResult plan;  // filled in by the worker that plans it
-  };
-  // The chain grows while its first maneuvers are planned already (2. below); a deque keeps
-  // every link where it is as it grows. Under chain_mutex: its size, known_moves, next_link, walked.
-  std::deque<Link> chain;
-  std::mutex chain_mutex;
-  std::condition_variable chain_grew;
-  bool walked = false;
-  std::size_t next_link = 0;
-  std::vector<double> place_ms(task.steps.size(), 0.0);
-  // Scripted moves already planned by a goal's leaves-way check, by their index in the chain.
-  std::map<std::size_t, PlanResult> known_moves;
-  const auto chained = [&](std::size_t s, std::size_t m, const Maneuver& maneuver,
-                           const MotionScene& scene, const std::vector<CarriedObject>& carried,
-                           const Eigen::VectorXd& q) -> std::optional<Eigen::VectorXd> {
-    Link link{s, &maneuver, maneuver.goal, scene, q, {}};
-    // The scripted moves right after it in its step, of the groups it moves, until a pick or
-    // another maneuver: the IK's answer must leave them a certified way (their scenes are
-    // the ones the walk gives them).
-    std::vector<std::pair<MotionScene, ScriptedMove>> after;
-    for (std::size_t k = m + 1; k < task.steps[s].maneuvers.size(); ++k) {
-      const Maneuver& next = task.steps[s].maneuvers[k];
-      if (!next.scripted || next.pick || maneuver.goal.count(next.scripted->group) == 0) break;
-      after.emplace_back(workspace.motionScene(carried, movingGroups(next), next.allow_contact),
-                         *next.scripted);
-    }
-    // Each goal's answer is kept: asked again for the same goal (when the maneuver is planned
-    // below, its IK solved again as here) it is not computed again, and the accepted goal's
-    // moves are the results of those maneuvers (their scenes and starts are these).
-    const PlanOptions& options = task.options;
-    auto checked = std::make_shared<CheckedGoals>();
-    const auto leaves_way = [after, &options, checked](const Eigen::VectorXd& goal) {
+// The link of the walk's current maneuver; `options` (the task's) must outlive it.
+Link linkAt(ChainWalk& walk, Workspace& workspace, const AssemblyTask& task,
+            const PlanOptions& options) {
+  const std::size_t s = walk.step();
+  const Maneuver& maneuver = walk.maneuver();
+  Link link{s, &maneuver, maneuver.goal, walk.scene(), walk.start(), nullptr, {}};
+  std::vector<std::pair<MotionScene, ScriptedMove>> after;
+  const std::vector<Maneuver>& in_step = task.steps[s].maneuvers;
+  for (std::size_t k = walk.inStep() + 1; k < in_step.size(); ++k) {
+    const Maneuver& next = in_step[k];
+    if (!next.scripted || next.pick || maneuver.goal.count(next.scripted->group) == 0) break;
+    after.emplace_back(
+        workspace.motionScene(walk.carried(), movingGroups(next), next.allow_contact),
+        *next.scripted);
+  }
+  std::function<bool(const Eigen::VectorXd&)> leaves_way;
+  if (!after.empty()) {
+    link.checked = std::make_shared<CheckedGoals>();
+    leaves_way = [after, &options, checked = link.checked](const Eigen::VectorXd& goal) {
       const std::string key = goalKey(goal);
       {
         const std::lock_guard lock(checked->mutex);
@@ -226,54 +242,123 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
       checked->by_goal.emplace(key, std::move(moves));
       return ok;
     };
-    for (auto& [group, target] : link.goal) {
-      if (!target.tcp_frame) continue;
-      if (!after.empty()) target.leaves_way = leaves_way;
-      for (const auto& [joint, room] : roomFor(model, task, s, m, group)) {
-        const auto [it, added] = target.joint_bounds.emplace(joint, room);
-        if (!added) {
-          it->second = {std::max(it->second.first, room.first),
-                        std::min(it->second.second, room.second)};
-        }
+  }
+  for (auto& [group, target] : link.goal) {
+    if (!target.tcp_frame) continue;
+    if (leaves_way) target.leaves_way = leaves_way;
+    for (const auto& [joint, room] : roomFor(workspace.robot(), task, s, walk.inStep(), group)) {
+      const auto [it, added] = target.joint_bounds.emplace(joint, room);
+      if (!added) {
+        it->second = {std::max(it->second.first, room.first),
+                      std::min(it->second.second, room.second)};
       }
     }
-    Eigen::VectorXd end = q;
-    bool known = true;
-    if (maneuver.scripted) {
-      end[maneuver.scripted->joint] += maneuver.scripted->delta;
-      known = model.withinLimits(end);
-    } else if (model.withinLimits(q)) {
-      const internal::GoalStage ik = internal::solveGoal(scene, q, link.goal, task.options.ik);
-      known = ik.status.ok();
-      end = ik.goal;
-    } else {
-      known = false;
-    }
-    {
-      const std::lock_guard lock(chain_mutex);
-      chain.push_back(std::move(link));
-      if (known && !after.empty()) {
-        const std::lock_guard checked_lock(checked->mutex);
-        const auto it = checked->by_goal.find(goalKey(end));
-        if (it != checked->by_goal.end() && it->second) {
-          for (std::size_t j = 0; j < it->second->size(); ++j) {
-            known_moves.emplace(chain.size() + j, (*it->second)[j]);
+  }
+  return link;
+}
+
+PlanResult planLink(const Link& link, const PlanOptions& options) {
+  const Maneuver& m = *link.maneuver;
+  return m.scripted
+             ? scriptedMotion(link.scene, link.start, m.scripted->joint, m.scripted->delta, options)
+             : planMotion(link.scene, link.start, link.goal, options);
+}
+
+}  // namespace
+
+AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
+                           const AssemblyProgress& progress, const AssemblyObserver& observer,
+                           int workers, ManeuverShare* share) {
+  const robot::RobotModel& model = workspace.robot();
+  checkStart(model, task);
+  std::size_t total = 0;
+  for (const AssemblyStep& step : task.steps) total += step.maneuvers.size();
+
+  // 1. The chain, in order: every maneuver's scene and start, each start the end of the one
+  // before (a planned maneuver ends at its goal, IK solved here as planMotion solves it; a
+  // scripted one at its start moved by its delta). It stops where no end can be known (no IK
+  // solution, a move out of the limits): that maneuver fails when planned below.
+  // The chain grows while its first maneuvers are planned already (2. below); a deque keeps
+  // every link where it is as it grows. Under chain_mutex: its size, known_moves, next_link,
+  // walked.
+  std::deque<Link> chain;
+  std::mutex chain_mutex;
+  std::condition_variable chain_grew;
+  bool walked = false;
+  std::size_t next_link = 0;
+  std::vector<double> place_ms(task.steps.size(), 0.0);
+  // Scripted moves already planned by a goal's leaves-way check, by their index in the chain.
+  std::map<std::size_t, PlanResult> known_moves;
+  const auto walkChain = [&] {
+    ChainWalk walk(workspace, task);
+    while (!walk.done()) {
+      Link link = linkAt(walk, workspace, task, task.options);
+      Eigen::VectorXd end = link.start;
+      bool known = true;
+      if (link.maneuver->scripted) {
+        end[link.maneuver->scripted->joint] += link.maneuver->scripted->delta;
+        known = model.withinLimits(end);
+      } else if (model.withinLimits(link.start)) {
+        const internal::GoalStage ik =
+            internal::solveGoal(link.scene, link.start, link.goal, task.options.ik);
+        known = ik.status.ok();
+        end = ik.goal;
+      } else {
+        known = false;
+      }
+      const std::size_t index = walk.index();
+      if (share != nullptr) {
+        bool planned = false;
+        {
+          const std::lock_guard lock(chain_mutex);
+          planned = known_moves.count(index) != 0;
+        }
+        share->offer(index, link.start, !planned);
+      }
+      {
+        const std::lock_guard lock(chain_mutex);
+        const std::shared_ptr<CheckedGoals> checked = link.checked;
+        chain.push_back(std::move(link));
+        if (known && checked) {
+          const std::lock_guard checked_lock(checked->mutex);
+          const auto it = checked->by_goal.find(goalKey(end));
+          if (it != checked->by_goal.end() && it->second) {
+            for (std::size_t j = 0; j < it->second->size(); ++j) {
+              known_moves.emplace(index + 1 + j, (*it->second)[j]);
+            }
           }
         }
       }
+      chain_grew.notify_all();
+      if (!known) return;
+      walk.advance(std::move(end), [&](std::size_t s, double ms) { place_ms[s] = ms; });
     }
-    chain_grew.notify_all();
-    if (!known) return std::nullopt;
-    return end;
   };
   // 2. Every maneuver of the chain planned on its own, on `workers` threads, each as soon as its
-  // link is known (the chain is walked on this thread meanwhile): each depends only on its
-  // scene, start and goal, so the results are the same whatever their number. Maneuvers after
-  // one that failed are not started.
+  // link is known (the chain is walked on this thread meanwhile), or by whoever took it from
+  // `share`: each depends only on its scene, start and goal, so the results are the same
+  // whatever their number. Maneuvers after one that failed are not started.
   std::atomic<std::size_t> first_failure{std::numeric_limits<std::size_t>::max()};
   std::mutex progress_mutex;
   std::size_t done = 0;
   std::exception_ptr error;
+  std::vector<std::size_t> elsewhere;  // taken from the share by other servers
+  const auto planned = [&](std::size_t i, const Link& link) {
+    if (link.plan.status != PlanStatus::kSucceeded) {
+      std::size_t seen = first_failure.load();
+      while (i < seen && !first_failure.compare_exchange_weak(seen, i)) {
+      }
+    }
+    if (progress) {
+      const std::lock_guard lock(progress_mutex);
+      progress(++done, total, task.steps[link.step].name + ": " + link.maneuver->name);
+    }
+  };
+  const auto failed = [&](std::size_t i) {
+    const std::lock_guard lock(progress_mutex);
+    if (!error) error = std::current_exception();
+    first_failure = std::min(first_failure.load(), i);
+  };
   const auto work = [&] {
     while (true) {
       std::size_t i = 0;
@@ -290,33 +375,24 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
       }
       if (i > first_failure.load()) continue;
       try {
-        link->plan = known ? std::move(*known)
-                     : link->maneuver->scripted
-                         ? scriptedMotion(link->scene, link->start, link->maneuver->scripted->joint,
-                                          link->maneuver->scripted->delta, task.options)
-                         : planMotion(link->scene, link->start, link->goal, task.options);
+        if (!known && share != nullptr && !share->take(i)) {
+          const std::lock_guard lock(progress_mutex);
+          elsewhere.push_back(i);
+          continue;
+        }
+        link->plan = known ? std::move(*known) : planLink(*link, task.options);
       } catch (...) {
-        const std::lock_guard lock(progress_mutex);
-        if (!error) error = std::current_exception();
-        first_failure = std::min(first_failure.load(), i);
+        failed(i);
         continue;
       }
-      if (link->plan.status != PlanStatus::kSucceeded) {
-        std::size_t seen = first_failure.load();
-        while (i < seen && !first_failure.compare_exchange_weak(seen, i)) {
-        }
-      }
-      if (progress) {
-        const std::lock_guard lock(progress_mutex);
-        progress(++done, total, task.steps[link->step].name + ": " + link->maneuver->name);
-      }
+      planned(i, *link);
     }
   };
   std::vector<std::thread> threads;
   for (int t = 1; t < std::max(workers, 1); ++t) threads.emplace_back(work);
   std::exception_ptr walk_error;
   try {
-    walkAssembly(workspace, task, chained, [&](std::size_t s, double ms) { place_ms[s] = ms; });
+    walkChain();
   } catch (...) {
     walk_error = std::current_exception();
   }
@@ -328,6 +404,20 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   chain_grew.notify_all();
   if (!walk_error) work();
   for (std::thread& thread : threads) thread.join();
+  // The maneuvers other servers took, in order: their results, or planned here after all.
+  std::sort(elsewhere.begin(), elsewhere.end());
+  for (const std::size_t i : elsewhere) {
+    if (walk_error || error || i > first_failure.load()) break;
+    Link& link = chain[i];
+    try {
+      std::optional<PlanResult> there = share->await(i);
+      link.plan = there ? std::move(*there) : planLink(link, task.options);
+    } catch (...) {
+      failed(i);
+      break;
+    }
+    planned(i, link);
+  }
   if (walk_error) std::rethrow_exception(walk_error);
   if (error) std::rethrow_exception(error);
 
@@ -349,10 +439,10 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
     if (observer) observer(out, link.scene, link.start);
     result.maneuvers.push_back(std::move(out));
     if (!ok) {
-      const PlanResult& failed = result.maneuvers.back().plan;
+      const PlanResult& failed_plan = result.maneuvers.back().plan;
       result.failure = "step '" + task.steps[link.step].name + "', maneuver '" +
-                       link.maneuver->name + "': " + planStatusName(failed.status) + ": " +
-                       failed.message;
+                       link.maneuver->name + "': " + planStatusName(failed_plan.status) + ": " +
+                       failed_plan.message;
       summarizeSteps(link.step);  // the steps before it, placed
       result.steps.push_back(summarize(task.steps[link.step].name, result.maneuvers, link.step));
       if (progress) progress(done, total, "failed: " + result.failure);
@@ -366,31 +456,60 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
   return result;
 }
 
-ReplayedManeuver replayAssembly(Workspace& workspace, const AssemblyTask& task,
-                                std::span<const Eigen::VectorXd> starts, std::size_t index) {
-  checkStart(workspace.robot(), task);
+namespace {
+
+// The walk to maneuver `index` (starts[k] the start of maneuver k): picks and places replayed.
+void walkTo(ChainWalk& walk, std::span<const Eigen::VectorXd> starts, std::size_t index) {
   if (starts.size() <= index) {
     throw std::invalid_argument("assembly replay: maneuver " + std::to_string(index) +
                                 " needs the starts of maneuvers 0-" + std::to_string(index) +
                                 ", got " + std::to_string(starts.size()));
   }
-  std::optional<ReplayedManeuver> found;
-  std::size_t k = 0;
-  const auto visit = [&](std::size_t, std::size_t, const Maneuver&, const MotionScene& scene,
-                         const std::vector<CarriedObject>& carried,
-                         const Eigen::VectorXd&) -> std::optional<Eigen::VectorXd> {
-    if (k == index) {
-      found = ReplayedManeuver{scene, carried};
-      return std::nullopt;
-    }
-    return starts[++k];
-  };
-  walkAssembly(workspace, task, visit, [](std::size_t, double) {});
-  if (!found) {
+  if (index < walk.index()) {
+    throw std::invalid_argument("assembly replay: maneuver " + std::to_string(index) +
+                                " is behind the walk (at maneuver " + std::to_string(walk.index()) +
+                                ")");
+  }
+  while (!walk.done() && walk.index() < index) walk.advance(starts[walk.index() + 1], {});
+  if (walk.done()) {
     throw std::invalid_argument("assembly replay: the task has no maneuver " +
                                 std::to_string(index));
   }
-  return std::move(*found);
+}
+
+}  // namespace
+
+ReplayedManeuver replayAssembly(Workspace& workspace, const AssemblyTask& task,
+                                std::span<const Eigen::VectorXd> starts, std::size_t index) {
+  checkStart(workspace.robot(), task);
+  ChainWalk walk(workspace, task);
+  walkTo(walk, starts, index);
+  MotionScene scene = walk.scene();
+  return {std::move(scene), walk.carried()};
+}
+
+struct ManeuverPlanner::Walk {
+  ChainWalk chain;
+};
+
+ManeuverPlanner::ManeuverPlanner(std::shared_ptr<Workspace> workspace,
+                                 std::shared_ptr<const AssemblyTask> task)
+    : workspace_(std::move(workspace)), task_(std::move(task)) {
+  checkStart(workspace_->robot(), *task_);
+  walk_ = std::make_unique<Walk>(Walk{ChainWalk(*workspace_, *task_)});
+}
+
+ManeuverPlanner::~ManeuverPlanner() = default;
+
+std::size_t ManeuverPlanner::next() const {
+  return walk_->chain.index();
+}
+
+PlanResult ManeuverPlanner::plan(std::span<const Eigen::VectorXd> starts, std::size_t index,
+                                 const PlanOptions& options) {
+  walkTo(walk_->chain, starts, index);
+  const Link link = linkAt(walk_->chain, *workspace_, *task_, options);
+  return planLink(link, options);
 }
 
 }  // namespace cast::planning

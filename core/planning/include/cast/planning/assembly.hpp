@@ -16,6 +16,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -88,6 +89,24 @@ struct AssemblyResult {
 /// `total`, from any of the planning threads, one call at a time) and at the end.
 using AssemblyProgress = std::function<void(std::size_t, std::size_t, const std::string&)>;
 
+/// Other servers planning the maneuvers of the same task (the server's replicas, API.md "Jobs
+/// across servers"). runAssembly offers each link of its chain as it is known (on the walking
+/// thread, in order), asks before planning a maneuver whether it is to be planned here, and waits
+/// for the results of those taken elsewhere (which ManeuverPlanner gives, bit for bit as here).
+/// Its member functions may be called from runAssembly's threads at once.
+class ManeuverShare {
+ public:
+  virtual ~ManeuverShare() = default;
+  /// Maneuver `index` starts at `start`; `open`: it may be planned elsewhere (false: its result
+  /// is known here already, only its start is shared).
+  virtual void offer(std::size_t index, const Eigen::VectorXd& start, bool open) = 0;
+  /// True when maneuver `index` is to be planned here, false when another server took it.
+  virtual bool take(std::size_t index) = 0;
+  /// The result of a maneuver another server took, once it is there; nullopt when it is to be
+  /// planned here after all (that server stopped, or this run was cancelled).
+  virtual std::optional<PlanResult> await(std::size_t index) = 0;
+};
+
 /// `observer(result, scene, start)` is called for every maneuver, in order, once all are planned,
 /// with the scene it was planned in and the configuration it started from (benchmarks replay
 /// maneuvers with other planners).
@@ -102,9 +121,12 @@ using AssemblyObserver =
 /// a failed maneuver fails the run with the same error as one maneuver after the other.
 /// @throws std::invalid_argument for a task that does not fit the robot (sizes, unknown groups,
 ///   links or objects, placing an object that is not carried).
+/// With `share`, the maneuvers may also be planned by other servers (ManeuverShare), with the
+/// same result.
 AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
                            const AssemblyProgress& progress = {},
-                           const AssemblyObserver& observer = {}, int workers = 1);
+                           const AssemblyObserver& observer = {}, int workers = 1,
+                           ManeuverShare* share = nullptr);
 
 /// The scene of one maneuver and the objects carried in it.
 struct ReplayedManeuver {
@@ -121,5 +143,33 @@ struct ReplayedManeuver {
 ///   beyond the task.
 ReplayedManeuver replayAssembly(Workspace& workspace, const AssemblyTask& task,
                                 std::span<const Eigen::VectorXd> starts, std::size_t index);
+
+/// Plans the maneuvers of a task one at a time, each as runAssembly plans it, from the starts
+/// runAssembly's chain gave them (ManeuverShare::offer): what another server runs for a maneuver
+/// it took. Planning maneuvers in increasing order replays only the picks and places between
+/// them. Not thread-safe: one maneuver at a time.
+class ManeuverPlanner {
+ public:
+  /// `workspace`: the task's initial workspace, which the replayed picks and places change.
+  /// @throws std::invalid_argument for a start that does not fit the robot.
+  ManeuverPlanner(std::shared_ptr<Workspace> workspace, std::shared_ptr<const AssemblyTask> task);
+  ~ManeuverPlanner();
+  ManeuverPlanner(const ManeuverPlanner&) = delete;
+  ManeuverPlanner& operator=(const ManeuverPlanner&) = delete;
+
+  /// The first maneuver it can still plan (those before it are replayed already).
+  std::size_t next() const;
+  /// Maneuver `index` (counted over all steps), planned with `options` (the task's, with this
+  /// server's termination); starts[k] is maneuver k's start for k = 0..index.
+  /// @throws std::invalid_argument as replayAssembly, or for an index before next().
+  PlanResult plan(std::span<const Eigen::VectorXd> starts, std::size_t index,
+                  const PlanOptions& options);
+
+ private:
+  struct Walk;
+  std::shared_ptr<Workspace> workspace_;
+  std::shared_ptr<const AssemblyTask> task_;
+  std::unique_ptr<Walk> walk_;
+};
 
 }  // namespace cast::planning
