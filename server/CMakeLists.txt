@@ -21,6 +21,7 @@ add_library(cast_server_lib
   src/job_states.cpp
   src/jobs.cpp
   src/scene_service.cpp
+  src/shared_maneuvers.cpp
   src/plan_service.cpp
   src/execution_service.cpp
   src/connections.cpp

@@ -136,6 +136,7 @@ PlanService::PlanService(Store& store, SceneService& scenes, RobotCatalog& catal
       catalog_(catalog),
       limits_(limits),
       replica_(newId("r_")),
+      maneuvers_(store, replica_, [this](const std::string& id) { return sharedAssembly(id); }),
       pool_(limits.workers, limits.max_queue) {}
 
 PlanService::~PlanService() {
@@ -699,14 +700,23 @@ void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run)
         scenes_.build(std::move(*run.scene), SceneService::WhenBusy::kWait);
     const std::shared_ptr<planning::AssemblyTask>& task = run.task;
     task->options.termination |= Termination::onCancel(*job->cancelFlag());
-    // Its maneuvers are planned on as many threads as the server has workers.
+    // Its maneuvers are planned on as many threads as the server has workers and, on a shared
+    // store, by the other replicas' free workers too.
+    const std::unique_ptr<planning::ManeuverShare> share =
+        store_.shared() ? maneuvers_.share(assembly.id, job->cancelFlag()) : nullptr;
+    assembly_threads_ += limits_.workers - 1;
+    struct Done {
+      std::atomic<int>& threads;
+      int extra;
+      ~Done() { threads -= extra; }
+    } done{assembly_threads_, limits_.workers - 1};
     const planning::AssemblyResult result = planning::runAssembly(
         *workspace, *task,
-        [&job](std::size_t done, std::size_t total, const std::string& text) {
+        [&job](std::size_t planned, std::size_t total, const std::string& text) {
           job->setProgress(
-              text, total == 0 ? 1.0 : static_cast<double>(done) / static_cast<double>(total));
+              text, total == 0 ? 1.0 : static_cast<double>(planned) / static_cast<double>(total));
         },
-        {}, limits_.workers);
+        {}, limits_.workers, share.get());
     json out = api::assemblyResultJson(*run.model, *task, result);
     out["field_build_ms"] = workspace->fieldBuildMs();
     plans = maneuverPlans(run, result, out.at("maneuvers"));
@@ -733,6 +743,17 @@ void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run)
   }
   settle(*job, "assembly " + assembly.id, assembly.status, error,
          [&] { store_.finishAssembly(assembly, plans, run.job, error); });
+}
+
+SharedManeuvers::Assembly PlanService::sharedAssembly(const std::string& id) {
+  const std::optional<StoredAssembly> stored = store_.assembly(id);
+  if (!stored) throw std::runtime_error("assembly '" + id + "' is gone");
+  AssemblyRun run = decodeAssembly(stored->request, &*stored);
+  SharedManeuvers::Assembly out;
+  out.model = run.model;
+  out.task = run.task;
+  out.workspace = scenes_.build(std::move(*run.scene), SceneService::WhenBusy::kWait);
+  return out;
 }
 
 std::vector<StoredPlan> PlanService::maneuverPlans(const AssemblyRun& run,
@@ -888,7 +909,9 @@ void PlanService::coordinate() {
   while (true) {
     {
       std::unique_lock lock(coordinator_mutex_);
-      if (coordinator_wake_.wait_for(lock, poll, [this] { return stopping_; })) return;
+      coordinator_wake_.wait_for(lock, poll, [this] { return stopping_ || claim_now_; });
+      if (stopping_) return;
+      claim_now_ = false;
     }
     try {
       if (Clock::now() >= next_renewal) {
@@ -911,6 +934,7 @@ void PlanService::renewLeases() {
     const std::lock_guard lock(mutex_);
     for (const auto& [id, job] : live_) held.emplace_back(id, job->stored().fence);
   }
+  if (store_.shared()) maneuvers_.renew();
   const LeaseRenewal renewal = store_.renewLeases(replica_, held);
   for (const std::string& id : renewal.cancel_requested) {
     if (const auto live = liveJob(id)) cancelLive(*live);
@@ -949,7 +973,22 @@ void PlanService::claimJobs() {
     Reservation reservation(pool_);
     if (!reservation.held() || pool_.queued() > 0) return;  // only for a worker that is free
     const std::optional<StoredJob> claimed = store_.claimJob(replica_);
-    if (!claimed) return;
+    if (!claimed) {
+      // No job waits: a maneuver of another server's assembly, on a worker with nothing to do.
+      if (!store_.shared() || !workerIdle()) return;
+      std::function<void()> maneuver = maneuvers_.claim();
+      if (!maneuver) return;
+      pool_.submit([this, maneuver = std::move(maneuver)] {
+        maneuver();
+        {
+          const std::lock_guard lock(coordinator_mutex_);
+          claim_now_ = true;  // the next one at once, not at the next poll
+        }
+        coordinator_wake_.notify_all();
+      });
+      reservation.use();
+      continue;
+    }
     std::cerr << "cast-server: claimed " << toString(claimed->kind) << " job " << claimed->id
               << " (attempt " << claimed->attempts << ")\n";
     try {
@@ -975,6 +1014,10 @@ void PlanService::claimJobs() {
       // claimed by yet another server meanwhile
     }
   }
+}
+
+bool PlanService::workerIdle() const {
+  return pool_.running() + pool_.queued() + assembly_threads_.load() < pool_.workers();
 }
 
 void PlanService::adopt(const StoredJob& job) {
@@ -1040,6 +1083,10 @@ std::string PlanService::metricsText() {
       << "# HELP cast_workers_busy Workers planning now.\n"
          "# TYPE cast_workers_busy gauge\n"
       << "cast_workers_busy " << pool_.running() << "\n"
+      << "# HELP cast_maneuvers_planned_for_others_total Maneuvers of other servers' "
+         "assemblies planned here since start.\n"
+         "# TYPE cast_maneuvers_planned_for_others_total counter\n"
+      << "cast_maneuvers_planned_for_others_total " << maneuvers_.planned() << "\n"
       << "# HELP cast_jobs_finished_total Plans and assemblies finished since start, by state.\n"
          "# TYPE cast_jobs_finished_total counter\n";
   const std::lock_guard lock(mutex_);

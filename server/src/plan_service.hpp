@@ -19,8 +19,10 @@
 #include "jobs.hpp"
 #include "reply.hpp"
 #include "scene_service.hpp"
+#include "shared_maneuvers.hpp"
 #include "store.hpp"
 
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -182,6 +184,11 @@ class PlanService {
   /// On a worker: plans the job's plan (runs its assembly) and settles the job.
   void runPlan(const std::shared_ptr<Job>& job, PlanTask& task);
   void runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run);
+  /// A stored assembly rebuilt for planning its maneuvers here (SharedManeuvers::Load).
+  SharedManeuvers::Assembly sharedAssembly(const std::string& id);
+  /// A worker free for a maneuver of another server's assembly: none running or queued on it,
+  /// counting each running assembly's extra planning threads.
+  bool workerIdle() const;
   /// The stored plans of an assembly's planned maneuvers; each maneuver's entry of
   /// `maneuvers` gets its plan id.
   std::vector<StoredPlan> maneuverPlans(const AssemblyRun& run,
@@ -215,10 +222,14 @@ class PlanService {
   std::map<std::string, long long> finished_;              // by status, since start
   std::map<std::string, std::uint64_t> progress_written_;  // job -> view version in the store
   std::function<RobotFit(const std::string& robot)> robot_fit_;
+  SharedManeuvers maneuvers_;  // used by the pool's tasks: outlives it
+  std::atomic<int> assembly_threads_{
+      0};            // planning threads of running assemblies beyond their worker
   WorkerPool pool_;  // destroyed (joined) after the coordinator
   std::mutex coordinator_mutex_;
   std::condition_variable coordinator_wake_;
   bool stopping_ = false;
+  bool claim_now_ = false;   // a worker came free: claim without waiting for the poll
   std::thread coordinator_;  // last: started once everything else is
 };
 

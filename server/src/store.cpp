@@ -23,7 +23,7 @@ struct SchemaHistory {
   std::span<const char* const> migrations;
 };
 
-constexpr int kSchemaVersion = 4;
+constexpr int kSchemaVersion = 5;
 
 // SQLite: schema 1, and then each migration, so old and new files end alike.
 constexpr const char* kSqliteSchema = R"sql(
@@ -88,6 +88,15 @@ ALTER TABLE jobs ADD COLUMN progress TEXT;
 ALTER TABLE jobs ADD COLUMN finishes INTEGER NOT NULL DEFAULT 0;
 CREATE INDEX jobs_open ON jobs(state, created);
 )sql",
+    // 4 -> 5: an assembly's maneuvers offered to every server: where each starts, who plans it
+    // (owner, lease, fence as jobs') and its result once planned elsewhere.
+    R"sql(
+CREATE TABLE assembly_maneuvers(assembly TEXT NOT NULL, idx INTEGER NOT NULL,
+  start BLOB NOT NULL, state TEXT NOT NULL, owner TEXT, lease_until REAL NOT NULL DEFAULT 0,
+  fence INTEGER NOT NULL DEFAULT 0, result BLOB, created REAL NOT NULL,
+  PRIMARY KEY(assembly, idx));
+CREATE INDEX assembly_maneuvers_open ON assembly_maneuvers(state, created);
+)sql",
 };
 
 // PostgreSQL: the same tables, from schema 3 (there is no older PostgreSQL database), texts as TEXT
@@ -142,6 +151,14 @@ ALTER TABLE jobs ADD COLUMN cancel_requested BIGINT NOT NULL DEFAULT 0;
 ALTER TABLE jobs ADD COLUMN progress TEXT;
 ALTER TABLE jobs ADD COLUMN finishes BIGINT NOT NULL DEFAULT 0;
 CREATE INDEX jobs_open ON jobs(state, created);
+)sql",
+    // 4 -> 5: as SQLite's.
+    R"sql(
+CREATE TABLE assembly_maneuvers(assembly TEXT NOT NULL, idx BIGINT NOT NULL,
+  start BYTEA NOT NULL, state TEXT NOT NULL, owner TEXT,
+  lease_until DOUBLE PRECISION NOT NULL DEFAULT 0, fence BIGINT NOT NULL DEFAULT 0, result BYTEA,
+  created DOUBLE PRECISION NOT NULL, PRIMARY KEY(assembly, idx));
+CREATE INDEX assembly_maneuvers_open ON assembly_maneuvers(state, created);
 )sql",
 };
 
@@ -826,6 +843,7 @@ void Store::finishAssembly(const StoredAssembly& assembly, const std::vector<Sto
       .bind(4, assembly.id)
       .run();
   for (const StoredPlan& plan : plans) insertPlan(*db, plan);
+  Statement(*db, "DELETE FROM assembly_maneuvers WHERE assembly = ?").bind(1, assembly.id).run();
   transaction.commit();
 }
 
@@ -953,6 +971,171 @@ void Store::releaseJob(const StoredJob& job) {
       .bind(1, job.id)
       .bind(2, job.fence)
       .run();
+}
+
+namespace {
+
+// A held maneuver's lease when its holder is the assembly's owner: the assembly job's lease
+// covers it (another owner offers it again).
+constexpr double kOwnersLease = 1e18;
+
+}  // namespace
+
+void Store::offerManeuver(const std::string& assembly, std::size_t index, const std::string& start,
+                          const std::string& owner) {
+  Lease db(*this);
+  Statement offer(*db,
+                  "INSERT INTO assembly_maneuvers(assembly, idx, start, state, owner, lease_until, "
+                  "fence, result, created) VALUES (?, ?, ?, 'open', ?, ?, 1, NULL, ?) "
+                  "ON CONFLICT(assembly, idx) DO UPDATE SET start = excluded.start, "
+                  "state = 'open', owner = excluded.owner, lease_until = excluded.lease_until, "
+                  "fence = assembly_maneuvers.fence + 1, result = NULL");
+  offer.bind(1, assembly).bind(2, static_cast<long long>(index)).bindBlob(3, start);
+  if (owner.empty()) {
+    offer.bindNull(4).bind(5, 0.0);
+  } else {
+    offer.bind(4, owner).bind(5, kOwnersLease);
+  }
+  offer.bind(6, now()).run();
+}
+
+bool Store::takeManeuver(const std::string& assembly, std::size_t index, const std::string& owner) {
+  Lease db(*this);
+  Statement take(*db,
+                 "UPDATE assembly_maneuvers SET owner = ?, lease_until = ?, fence = fence + 1 "
+                 "WHERE assembly = ? AND idx = ? AND state = 'open' AND owner IS NULL");
+  take.bind(1, owner)
+      .bind(2, kOwnersLease)
+      .bind(3, assembly)
+      .bind(4, static_cast<long long>(index))
+      .run();
+  return take.changes() == 1;
+}
+
+bool Store::reclaimManeuver(const std::string& assembly, std::size_t index,
+                            const std::string& owner) {
+  Lease db(*this);
+  Statement take(*db,
+                 "UPDATE assembly_maneuvers SET owner = ?, lease_until = ?, fence = fence + 1, "
+                 "state = 'open' WHERE assembly = ? AND idx = ? AND (state = 'failed' OR "
+                 "(state = 'open' AND owner IS NOT NULL AND lease_until < ?))");
+  take.bind(1, owner)
+      .bind(2, kOwnersLease)
+      .bind(3, assembly)
+      .bind(4, static_cast<long long>(index))
+      .bind(5, now())
+      .run();
+  return take.changes() == 1;
+}
+
+std::optional<ClaimedManeuver> Store::claimManeuver(const std::string& owner) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  std::string select =
+      "SELECT assembly, idx FROM assembly_maneuvers WHERE state = 'open' AND owner IS NULL "
+      "ORDER BY created, idx LIMIT 1";
+  if ((*db).engine() == sql::Engine::kPostgres) select += " FOR UPDATE SKIP LOCKED";
+  Statement find(*db, select);
+  if (!find.step()) return std::nullopt;
+  ClaimedManeuver claim{find.text(0), static_cast<std::size_t>(find.integer(1)), 0};
+  Statement(*db,
+            "UPDATE assembly_maneuvers SET owner = ?, lease_until = ?, fence = fence + 1 "
+            "WHERE assembly = ? AND idx = ?")
+      .bind(1, owner)
+      .bind(2, now() + lease_s_)
+      .bind(3, claim.assembly)
+      .bind(4, static_cast<long long>(claim.index))
+      .run();
+  Statement fence(*db, "SELECT fence FROM assembly_maneuvers WHERE assembly = ? AND idx = ?");
+  fence.bind(1, claim.assembly).bind(2, static_cast<long long>(claim.index));
+  if (!fence.step()) return std::nullopt;
+  claim.fence = fence.integer(0);
+  transaction.commit();
+  return claim;
+}
+
+std::vector<std::string> Store::maneuverStarts(const std::string& assembly, std::size_t count) {
+  Lease db(*this);
+  Statement rows(*db,
+                 "SELECT idx, start FROM assembly_maneuvers WHERE assembly = ? AND idx < ? "
+                 "ORDER BY idx");
+  rows.bind(1, assembly).bind(2, static_cast<long long>(count));
+  std::vector<std::string> starts;
+  while (rows.step()) {
+    if (rows.integer(0) != static_cast<long long>(starts.size())) break;
+    starts.push_back(rows.blob(1));
+  }
+  if (starts.size() != count) {
+    throw StoreError("assembly '" + assembly + "': the start of maneuver " +
+                     std::to_string(starts.size()) + " is not stored");
+  }
+  return starts;
+}
+
+void Store::finishManeuver(const ClaimedManeuver& claim, const std::string& owner,
+                           const std::string& result) {
+  Lease db(*this);
+  Statement finish(*db,
+                   "UPDATE assembly_maneuvers SET state = ?, result = ?, owner = ? "
+                   "WHERE assembly = ? AND idx = ? AND fence = ? AND owner = ? AND state = 'open'");
+  finish.bind(1, std::string(result.empty() ? "failed" : "done")).bindBlobOrNull(2, result);
+  if (result.empty()) {
+    finish.bindNull(3);
+  } else {
+    finish.bind(3, owner);
+  }
+  finish.bind(4, claim.assembly)
+      .bind(5, static_cast<long long>(claim.index))
+      .bind(6, claim.fence)
+      .bind(7, owner)
+      .run();
+  if (finish.changes() == 0) {
+    throw StoreFenced("maneuver " + std::to_string(claim.index) + " of assembly '" +
+                      claim.assembly + "' is no longer this server's: result not stored");
+  }
+}
+
+std::optional<OfferedManeuver> Store::offeredManeuver(const std::string& assembly,
+                                                      std::size_t index) {
+  Lease db(*this);
+  Statement row(*db,
+                "SELECT state, owner, lease_until, result FROM assembly_maneuvers "
+                "WHERE assembly = ? AND idx = ?");
+  row.bind(1, assembly).bind(2, static_cast<long long>(index));
+  if (!row.step()) return std::nullopt;
+  OfferedManeuver out;
+  const std::string state = row.text(0);
+  out.state = state == "done"     ? OfferedManeuver::State::kDone
+              : state == "failed" ? OfferedManeuver::State::kFailed
+                                  : OfferedManeuver::State::kOpen;
+  out.owner = row.text(1);
+  out.lapsed =
+      out.state == OfferedManeuver::State::kOpen && !out.owner.empty() && row.real(2) < now();
+  out.result = row.blob(3);
+  return out;
+}
+
+std::vector<ClaimedManeuver> Store::renewManeuvers(const std::string& owner,
+                                                   const std::vector<ClaimedManeuver>& held) {
+  Lease db(*this);
+  Transaction transaction(*db);
+  relaxCommit(*db);
+  const double until = now() + lease_s_;
+  std::vector<ClaimedManeuver> lost;
+  for (const ClaimedManeuver& claim : held) {
+    Statement renew(*db,
+                    "UPDATE assembly_maneuvers SET lease_until = ? WHERE assembly = ? AND "
+                    "idx = ? AND fence = ? AND owner = ? AND state = 'open'");
+    renew.bind(1, until)
+        .bind(2, claim.assembly)
+        .bind(3, static_cast<long long>(claim.index))
+        .bind(4, claim.fence)
+        .bind(5, owner)
+        .run();
+    if (renew.changes() == 0) lost.push_back(claim);
+  }
+  transaction.commit();
+  return lost;
 }
 
 std::pair<int, int> Store::openJobs() {

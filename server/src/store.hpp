@@ -145,6 +145,23 @@ struct StoredAssembly {
   nlohmann::json result;  ///< null until finished
 };
 
+/// An assembly maneuver that a server claimed to plan for the assembly's owner (PlanService:
+/// replicas share an assembly's maneuvers), with the fence of its claim.
+struct ClaimedManeuver {
+  std::string assembly;
+  std::size_t index = 0;
+  long long fence = 0;
+};
+
+/// An offered maneuver as its assembly's owner waits on it.
+struct OfferedManeuver {
+  enum class State { kOpen, kDone, kFailed };
+  State state = State::kOpen;  ///< kOpen: not planned yet (nobody or someone holds it)
+  std::string owner;           ///< who holds it, empty if nobody
+  bool lapsed = false;         ///< held by another server whose lease has expired
+  std::string result;          ///< encodePlanResult once done
+};
+
 /// An execution of a plan: running until DELETE ends it.
 struct StoredExecution {
   std::string id;
@@ -270,6 +287,31 @@ class Store {
   /// Gives a held job back (a clean stop): nobody holds it, its fence goes up (so the releasing
   /// server's own late writes are refused) and the claim is not counted as an attempt.
   void releaseJob(const StoredJob& job);
+  /// An assembly's maneuvers shared between servers (table assembly_maneuvers, one row per
+  /// maneuver the assembly's owner offers; its rows go when the assembly is finished).
+  /// Maneuver `index` of `assembly` starts at `start` (encodeVector); `owner` set: it is that
+  /// server's (its result is known there), else anyone may claim it. An offer again (the
+  /// assembly run again by another server) replaces the row, its fence up.
+  void offerManeuver(const std::string& assembly, std::size_t index, const std::string& start,
+                     const std::string& owner);
+  /// The owner takes an offered maneuver nobody claimed yet: true if it did.
+  bool takeManeuver(const std::string& assembly, std::size_t index, const std::string& owner);
+  /// The owner takes back a maneuver that failed elsewhere or whose holder's lease expired.
+  bool reclaimManeuver(const std::string& assembly, std::size_t index, const std::string& owner);
+  /// Claims the first offered maneuver nobody holds for `owner` (leased as claimJob's).
+  std::optional<ClaimedManeuver> claimManeuver(const std::string& owner);
+  /// The starts of maneuvers 0..count-1 (encodeVector each). @throws StoreError when one is
+  /// missing.
+  std::vector<std::string> maneuverStarts(const std::string& assembly, std::size_t count);
+  /// A claimed maneuver's result (encodePlanResult), or its failure (empty result: the owner
+  /// plans it). @throws StoreFenced when the claim is no longer `owner`'s.
+  void finishManeuver(const ClaimedManeuver& claim, const std::string& owner,
+                      const std::string& result);
+  std::optional<OfferedManeuver> offeredManeuver(const std::string& assembly, std::size_t index);
+  /// Extends the leases of the maneuvers `owner` plans; returns those no longer its own.
+  std::vector<ClaimedManeuver> renewManeuvers(const std::string& owner,
+                                              const std::vector<ClaimedManeuver>& held);
+
   /// Unfinished jobs: {queued, running}.
   std::pair<int, int> openJobs();
 

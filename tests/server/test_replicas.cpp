@@ -7,12 +7,15 @@
 #include "scene_fixtures.hpp"
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <random>
 #include <set>
+#include <sstream>
 #include <thread>
 
 namespace {
@@ -228,6 +231,110 @@ TEST(Replicas, AKilledReplicasJobIsFinishedByAnotherAndAStoppedOneHandsItsJobOve
   // Handed over, not interrupted: its attempts count the claim that ran it only.
   EXPECT_EQ(replicas.number("SELECT attempts FROM jobs WHERE id = '" + handed + "'"), 1);
   EXPECT_EQ(replicas.number("SELECT finishes FROM jobs WHERE id = '" + handed + "'"), 1);
+}
+
+// One counter of a server's /metrics (0 when absent).
+long long metric(httplib::Client& client, const std::string& name) {
+  const auto res = client.Get("/metrics");
+  if (!res || res->status != 200) return 0;
+  std::istringstream lines(res->body);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind(name + " ", 0) == 0) return std::stoll(line.substr(name.size() + 1));
+  }
+  return 0;
+}
+
+// The first member of the post-and-lintel build: 16 maneuvers (frame goals, scripted moves, a
+// pick and a place).
+json leftColumn() {
+  std::ifstream file(std::filesystem::path(CAST_SOURCE_DIR) / "examples" / "post_and_lintel" /
+                     "assembly.json");
+  json assembly = json::parse(file);
+  assembly["steps"] = json::array({assembly.at("steps").at(0)});
+  return assembly;
+}
+
+// Each maneuver's trajectory as the server gives it (without its planning time), after the
+// assembly succeeded.
+std::vector<json> plannedTrajectories(httplib::Client& client, const json& accepted) {
+  const json job = waitForJob(client, accepted.at("job"), [](const json& j) {
+    return j.at("state") != "queued" && j.at("state") != "running";
+  });
+  EXPECT_EQ(job.at("state"), "succeeded") << job.dump();
+  const json stored =
+      getJson(client, "/v1/assemblies/" + accepted.at("assembly").get<std::string>());
+  std::vector<json> out;
+  for (const json& m : stored.at("result").at("maneuvers")) {
+    const json trajectory =
+        getJson(client, "/v1/plans/" + m.at("plan").get<std::string>() + "/trajectory");
+    json points = trajectory.at("data");
+    points.erase("planning_time");
+    out.push_back(std::move(points));
+  }
+  return out;
+}
+
+void expectSameTrajectories(const std::vector<json>& got, const std::vector<json>& expected) {
+  ASSERT_EQ(got.size(), expected.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    EXPECT_TRUE(got[i] == expected[i]) << "maneuver " << i << " differs";
+  }
+}
+
+// Three replicas plan one assembly together: the one that took it walks the chain and offers its
+// maneuvers, the other two claim and plan some of them; the trajectories are the ones one server
+// alone plans, bit for bit. Again with a helper killed (kill -9) while it holds maneuvers: the
+// owner plans those itself once their leases lapse, with the same result.
+TEST(Replicas, ThreeReplicasPlanAnAssemblyTogether) {
+  SKIP_WITHOUT_POSTGRES();
+  const json assembly = leftColumn();
+  std::vector<json> alone;
+  {
+    ServerProcess server({"--workers", "1"});
+    auto client = server.client(120);
+    const auto accepted = postJson(client, "/v1/assemblies", assembly);
+    ASSERT_TRUE(accepted);
+    ASSERT_EQ(accepted->status, 202) << accepted->body;
+    alone = plannedTrajectories(client, json::parse(accepted->body));
+  }
+  ASSERT_EQ(alone.size(), 16u);
+
+  Replicas replicas(3, {"--workers", "1"});
+  auto a = replicas[0].client(120);
+  const auto accepted = postJson(a, "/v1/assemblies", assembly);
+  ASSERT_TRUE(accepted);
+  ASSERT_EQ(accepted->status, 202) << accepted->body;
+  const json ids = json::parse(accepted->body);
+  expectSameTrajectories(plannedTrajectories(a, ids), alone);
+  auto b = replicas[1].client();
+  auto c = replicas[2].client();
+  const std::string counter = "cast_maneuvers_planned_for_others_total";
+  const long long by_b = metric(b, counter), by_c = metric(c, counter);
+  EXPECT_GE(by_b, 1);
+  EXPECT_GE(by_c, 1);
+  EXPECT_EQ(metric(a, counter), 0);
+  EXPECT_LT(by_b + by_c, 16);  // the owner planned some too
+  // Every maneuver's plan stored once; the offers are gone with the finished assembly.
+  const std::string assembly_id = ids.at("assembly");
+  EXPECT_EQ(
+      replicas.number("SELECT count(*) FROM plans WHERE request LIKE '%" + assembly_id + "%'"), 16);
+  EXPECT_EQ(replicas.number("SELECT count(*) FROM assembly_maneuvers"), 0);
+
+  // Once more, and a helper dies while both hold a claim.
+  const auto again = postJson(a, "/v1/assemblies", assembly);
+  ASSERT_TRUE(again);
+  ASSERT_EQ(again->status, 202) << again->body;
+  const json again_ids = json::parse(again->body);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (replicas.number("SELECT count(*) FROM assembly_maneuvers WHERE state = 'open' AND "
+                         "owner IS NOT NULL AND lease_until < 1e17") < 2) {
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "the helpers claimed nothing";
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  replicas.kill9(1);
+  expectSameTrajectories(plannedTrajectories(a, again_ids), alone);
+  EXPECT_EQ(replicas.number("SELECT count(*) FROM assembly_maneuvers"), 0);
 }
 
 // A client of whichever replicas are up, as behind a load balancer: each request goes to a

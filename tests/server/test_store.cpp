@@ -16,8 +16,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <mutex>
+#include <set>
 #include <thread>
 
 namespace {
@@ -349,7 +352,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
         "ALTER TABLE jobs DROP COLUMN owner; ALTER TABLE jobs DROP COLUMN lease_until; "
         "ALTER TABLE jobs DROP COLUMN fence; ALTER TABLE jobs DROP COLUMN attempts; "
         "ALTER TABLE jobs DROP COLUMN cancel_requested; ALTER TABLE jobs DROP COLUMN progress; "
-        "ALTER TABLE jobs DROP COLUMN finishes; "
+        "ALTER TABLE jobs DROP COLUMN finishes; DROP TABLE assembly_maneuvers; "
         "UPDATE meta SET value = '1' WHERE key = 'schema';";
     ASSERT_EQ(sqlite3_exec(raw, downgrade, nullptr, nullptr, nullptr), SQLITE_OK)
         << sqlite3_errmsg(raw);
@@ -360,7 +363,7 @@ TEST(Store, ASchemaOneFileIsMigratedAndKeepsItsPlans) {
   ASSERT_TRUE(old);
   EXPECT_EQ(old->request, json({{"start", 1}}));
   EXPECT_TRUE(old->optimized.is_null());
-  // Schema 3's uploaded robots and schema 4's leases work.
+  // Schema 3's uploaded robots, schema 4's leases and schema 5's shared maneuvers work.
   const StoredRobot robot{"cell", 2,       {{"urdf", "<robot/>"}, {"meshes", json::object()}},
                           "",     nullptr, nullptr};
   store.createRobot(robot, {}, {}, {"j_fit", JobKind::kRobot, "cell", JobState::kQueued, nullptr});
@@ -414,7 +417,7 @@ TEST_P(StoreOn, RowsKeepTheirSpellingAndAnUnknownStateIsAnError) {
   EXPECT_EQ(backend().text("SELECT result FROM plans"),
             R"({"error":{"code":-108,"message":"m","name":"INTERNAL_ERROR","source":"server"},)"
             R"("status":"failed"})");
-  EXPECT_EQ(backend().text("SELECT value FROM meta WHERE key = 'schema'"), "4");
+  EXPECT_EQ(backend().text("SELECT value FROM meta WHERE key = 'schema'"), "5");
   backend().exec("UPDATE jobs SET state = 'paused'");
   Store store(location());
   try {
@@ -568,6 +571,84 @@ TEST_P(StoreOn, LeasesFencesAndClaims) {
 
 // A location that is neither engine's is refused by name; a PostgreSQL that cannot be reached is
 // StoreUnavailable (what the server answers 503 to), and the message keeps no password.
+// An assembly's maneuvers shared between servers: each offered one claimed once (concurrent
+// claimers take different ones), the owner's own never offered to others, a result stored once
+// and only under its claim, a lapsed or failed claim taken back by the owner, an offer again
+// replacing the row, and the rows gone with the finished assembly.
+TEST_P(StoreOn, SharedManeuversAreClaimedOnceFencedAndGoWithTheirAssembly) {
+  using cast::server::ClaimedManeuver;
+  using cast::server::OfferedManeuver;
+  Store store(location(), 8, 0.2);
+  StoredJob job{"j_a", JobKind::kAssembly, "a_1", JobState::kQueued, nullptr};
+  job.owner = "r_owner";
+  job.fence = 1;
+  store.createAssembly({"a_1", JobState::kQueued, {{"steps", json::array()}}, nullptr}, job);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const Eigen::VectorXd start = Eigen::VectorXd::Constant(3, static_cast<double>(i));
+    store.offerManeuver("a_1", i, cast::server::encodeVector(start), i == 1 ? "r_owner" : "");
+  }
+  // Four claimers at once take four different maneuvers, never the owner's own (1).
+  std::vector<ClaimedManeuver> claims(4);
+  std::vector<std::thread> claimers;
+  for (int k = 0; k < 4; ++k) {
+    claimers.emplace_back([&, k] {
+      claims[static_cast<std::size_t>(k)] = *store.claimManeuver("r_" + std::to_string(k));
+    });
+  }
+  for (std::thread& t : claimers) t.join();
+  std::set<std::size_t> taken;
+  for (const ClaimedManeuver& c : claims) taken.insert(c.index);
+  EXPECT_EQ(taken, (std::set<std::size_t>{0, 2, 3, 4}));
+  EXPECT_TRUE(store.takeManeuver("a_1", 5, "r_owner"));
+  EXPECT_FALSE(store.claimManeuver("r_late"));
+  EXPECT_FALSE(store.takeManeuver("a_1", claims[0].index, "r_owner"));
+
+  const std::vector<std::string> starts = store.maneuverStarts("a_1", 6);
+  ASSERT_EQ(starts.size(), 6u);
+  EXPECT_EQ(cast::server::decodeVector(starts[4]), Eigen::VectorXd::Constant(3, 4.0));
+  EXPECT_THROW(store.maneuverStarts("a_1", 7), StoreError);
+
+  // A result under the claim is stored once; another server's or a second one is refused.
+  const ClaimedManeuver first = claims[0];
+  EXPECT_THROW(store.finishManeuver(first, "r_other", "CASTPLN1-bytes"), cast::server::StoreFenced);
+  store.finishManeuver(first, "r_0", "CASTPLN1-bytes");
+  EXPECT_THROW(store.finishManeuver(first, "r_0", "CASTPLN1-again"), cast::server::StoreFenced);
+  const auto done = store.offeredManeuver("a_1", first.index);
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->state, OfferedManeuver::State::kDone);
+  EXPECT_EQ(done->result, "CASTPLN1-bytes");
+  EXPECT_FALSE(store.reclaimManeuver("a_1", first.index, "r_owner"));
+
+  // r_1 fails its maneuver (given back), r_2 keeps renewing, r_3 stops: r_3's lapses.
+  store.finishManeuver(claims[1], "r_1", "");
+  EXPECT_EQ(store.offeredManeuver("a_1", claims[1].index)->state, OfferedManeuver::State::kFailed);
+  EXPECT_TRUE(store.reclaimManeuver("a_1", claims[1].index, "r_owner"));
+  for (int i = 0; i < 4; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_TRUE(store.renewManeuvers("r_2", {claims[2]}).empty());
+  }
+  EXPECT_FALSE(store.offeredManeuver("a_1", claims[2].index)->lapsed);
+  const auto lapsed = store.offeredManeuver("a_1", claims[3].index);
+  EXPECT_TRUE(lapsed->lapsed);
+  EXPECT_EQ(lapsed->owner, "r_3");
+  EXPECT_TRUE(store.reclaimManeuver("a_1", claims[3].index, "r_owner"));
+  EXPECT_EQ(store.renewManeuvers("r_3", {claims[3]}).size(), 1u);  // no longer r_3's
+  EXPECT_THROW(store.finishManeuver(claims[3], "r_3", "CASTPLN1-late"), cast::server::StoreFenced);
+  EXPECT_EQ(store.renewManeuvers("r_0", {first}).size(), 1u);  // done: nothing to renew
+
+  // Offered again (the assembly run again by another owner): open, its old result gone.
+  store.offerManeuver("a_1", first.index, cast::server::encodeVector(Eigen::VectorXd::Zero(3)), "");
+  const auto again = store.offeredManeuver("a_1", first.index);
+  EXPECT_EQ(again->state, OfferedManeuver::State::kOpen);
+  EXPECT_TRUE(again->result.empty());
+  EXPECT_EQ(store.claimManeuver("r_0")->index, first.index);
+
+  store.finishAssembly({"a_1", JobState::kSucceeded, {{"steps", json::array()}}, json::object()},
+                       {}, job, nullptr);
+  EXPECT_EQ(backend().text("SELECT count(*) FROM assembly_maneuvers"), "0");
+  EXPECT_FALSE(store.offeredManeuver("a_1", 0));
+}
+
 TEST(Store, LocationsAreCheckedAndAnUnreachablePostgresIsUnavailable) {
   try {
     Store store("mysql://db");
@@ -632,6 +713,76 @@ TEST(Blobs, TrajectoriesKeepTheirGpTimes) {
   ASSERT_EQ(back.samples.size(), 3u);
   EXPECT_EQ(back.samples[2].s, 1.4);
   EXPECT_EQ(back.samples[2].q, trajectory.samples[2].q);
+}
+
+// A whole plan result (what another replica planned for an assembly's maneuver) comes back with
+// its every value; a damaged or foreign blob is an error.
+TEST(Blobs, PlanResultsRoundTripBitForBit) {
+  planning::PlanResult r;
+  r.status = planning::PlanStatus::kTimedOut;
+  r.message = "the time limit passed";
+  planning::TimedSample sample;
+  sample.q = sample.qd = sample.qdd = Eigen::VectorXd::Constant(3, 0.1);
+  r.trajectory.samples = {sample, sample};
+  r.trajectory.samples[1].t = 0.3;
+  r.goal = Eigen::Vector3d(0.1, 1.0 / 3.0, -2.5);
+  r.sphere_clearance = {0.05, 1.5, 0.02, 0.7};
+  r.certificate.collision_free = false;
+  r.certificate.obstacle = {0.031, 2.0, "robot1_tool0", "table", 0};
+  r.certificate.cable = {0.2, 0.4, "robot1_cable", "floor", 2};
+  r.certificate.violation = "t = 1.24 s: robot1_gripper touches 'table'";
+  r.certificate.configurations = 1234;
+  r.certificate.exact_queries = 99;
+  r.certificate.tolerance_m = 0.002;
+  r.certificate.ended = planning::Certificate::Ended::kAtDeadline;
+  r.iterations = 17;
+  r.seed_length = std::nextafter(1.0, 2.0);
+  r.initial_costs.add("obstacle", 3.5);
+  r.final_costs.add("prior", 0.25);
+  r.warnings = {"low clearance"};
+  r.optimized.states = {Eigen::VectorXd::Constant(6, 0.5), Eigen::VectorXd::Constant(6, -0.5)};
+  r.optimized.sigmas.set(planning::costTerms().front().name, 0.125);
+  r.optimized.fixed_joints = {2, 5};
+  r.timing.total_ms = 812.5;
+  r.timing.search_ms = 3.25;
+
+  const std::string blob = cast::server::encodePlanResult(r);
+  const planning::PlanResult back = cast::server::decodePlanResult(blob);
+  EXPECT_EQ(back.status, r.status);
+  EXPECT_EQ(back.message, r.message);
+  ASSERT_EQ(back.trajectory.samples.size(), 2u);
+  EXPECT_EQ(back.trajectory.samples[1].t, 0.3);
+  EXPECT_EQ(back.goal, r.goal);
+  EXPECT_EQ(back.sphere_clearance.self_time_s, 0.7);
+  EXPECT_FALSE(back.certificate.collision_free);
+  EXPECT_EQ(back.certificate.obstacle.other, "table");
+  EXPECT_EQ(back.certificate.cable.branch, 2);
+  EXPECT_EQ(back.certificate.self.distance_m, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(back.certificate.violation, r.certificate.violation);
+  EXPECT_EQ(back.certificate.configurations, 1234u);
+  EXPECT_EQ(back.certificate.ended, planning::Certificate::Ended::kAtDeadline);
+  EXPECT_EQ(back.iterations, 17);
+  EXPECT_EQ(back.seed_length, r.seed_length);
+  EXPECT_EQ(back.initial_costs.byTerm(), r.initial_costs.byTerm());
+  EXPECT_EQ(back.final_costs.byTerm(), r.final_costs.byTerm());
+  EXPECT_EQ(back.warnings, r.warnings);
+  ASSERT_EQ(back.optimized.states.size(), 2u);
+  EXPECT_EQ(back.optimized.states[1], r.optimized.states[1]);
+  EXPECT_EQ(back.optimized.sigmas.values(), r.optimized.sigmas.values());
+  EXPECT_EQ(back.optimized.fixed_joints, r.optimized.fixed_joints);
+  EXPECT_EQ(back.timing.total_ms, 812.5);
+  EXPECT_EQ(back.timing.search_ms, 3.25);
+  EXPECT_EQ(cast::server::encodePlanResult(back), blob);
+
+  EXPECT_THROW(cast::server::decodePlanResult(blob.substr(0, blob.size() - 1)), BlobError);
+  EXPECT_THROW(cast::server::decodePlanResult(blob + "x"), BlobError);
+  EXPECT_THROW(cast::server::decodePlanResult(cast::server::encodeTrajectory(r.trajectory)),
+               BlobError);
+  std::string bad_status = blob;
+  bad_status[8] = 42;
+  EXPECT_THROW(cast::server::decodePlanResult(bad_status), BlobError);
+  EXPECT_EQ(cast::server::decodeVector(cast::server::encodeVector(r.goal)), r.goal);
+  EXPECT_THROW(cast::server::decodeVector("CASTVEC1\x05"), BlobError);
 }
 
 }  // namespace
