@@ -2,7 +2,8 @@
 //
 // assembly/workers:N and assembly_replicas/replicas:N: an assembly planned with 1 and 2 workers
 // in one server (SQLite), and on 1, 2 and 3 replicas (one worker each) sharing one PostgreSQL
-// database (a throwaway cluster), the assembly POSTed to the first replica: the timber frame
+// database (a throwaway cluster), the assembly POSTed to the first replica (which walks its chain
+// and plans what the others do not claim: counter planned_elsewhere): the timber frame
 // (examples/timber_frame/assembly.json, compas_timber's test model, 518 maneuvers; another file
 // with CAST_BENCH_ASSEMBLY=path relative to the repository, e.g.
 // examples/post_and_lintel/assembly.json), its maneuvers planned in parallel once their chain is
@@ -147,6 +148,16 @@ BENCHMARK(BM_AssemblyWorkers)
     ->UseManualTime()
     ->Unit(benchmark::kSecond);
 
+// The maneuvers of other replicas' assemblies a replica planned (its /metrics counter).
+double plannedForOthers(const cast::testing::ServerProcess& server) {
+  auto client = server.client();
+  const auto res = client.Get("/metrics");
+  if (!res || res->status != 200) return 0;
+  const std::string name = "cast_maneuvers_planned_for_others_total ";
+  const std::size_t at = res->body.find("\n" + name);
+  return at == std::string::npos ? 0 : std::stod(res->body.substr(at + 1 + name.size()));
+}
+
 // Replicas of one PostgreSQL database, one worker each, each over its own data directory (warmed
 // by an untimed first step, as the baseline's).
 void BM_AssemblyReplicas(benchmark::State& state) {
@@ -156,6 +167,7 @@ void BM_AssemblyReplicas(benchmark::State& state) {
   }
   const int count = static_cast<int>(state.range(0));
   Run run;
+  double elsewhere = 0;
   for (auto _ : state) {
     cast::testing::PostgresCluster cluster;
     std::vector<std::unique_ptr<cast::testing::TempDir>> dirs;
@@ -168,8 +180,13 @@ void BM_AssemblyReplicas(benchmark::State& state) {
     }
     run = assembleOn(*replicas.front(), true, false);
     state.SetIterationTime(run.seconds);
+    elsewhere = 0;
+    for (std::size_t i = 1; i < replicas.size(); ++i) {
+      elsewhere += plannedForOthers(*replicas[i]);
+    }
   }
   reportAgainstBaseline(state, run);
+  state.counters["planned_elsewhere"] = elsewhere;
 }
 BENCHMARK(BM_AssemblyReplicas)
     ->ArgName("replicas")
