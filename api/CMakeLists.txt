@@ -9,6 +9,7 @@ add_library(cast_api
   src/plan_json.cpp
   src/plan_options.cpp
   src/text_list.cpp
+  src/streamed_json.cpp
   src/trajectory_formats.cpp
   src/assembly_json.cpp
   src/plots_svg.cpp

@@ -15,6 +15,7 @@ add_library(cast_server_lib
   src/robot_service.cpp
   src/ids.cpp
   src/blobs.cpp
+  src/memory.cpp
   src/sql_sqlite.cpp
   src/sql_postgres.cpp
   src/store.cpp

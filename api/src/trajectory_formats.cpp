@@ -42,37 +42,49 @@ json timeJson(double t) {
           {"nsecs", static_cast<long long>(std::llround((t - secs) * 1e9))}};
 }
 
-// The body shared by both compas envelopes.
-json jointTrajectoryData(const robot::RobotModel& model,
-                         const planning::TimedTrajectory& trajectory, double planning_time_s) {
-  json names = json::array();
-  json types = json::array();
+// The body shared by both compas envelopes, its points made as they are written.
+// `compas1`: compas 1.x's value, with "attached_collision_meshes".
+StreamedJson jointTrajectoryData(const robot::RobotModel& model,
+                                 std::shared_ptr<const planning::TimedTrajectory> trajectory,
+                                 double planning_time_s, bool compas1) {
+  auto names = std::make_shared<json>(json::array());
+  auto types = std::make_shared<json>(json::array());
   for (int i = 0; i < model.dof(); ++i) {
-    names.push_back(model.actuatedJoint(i).name);
-    types.push_back(compasJointType(model.actuatedJoint(i).type));
-  }
-  json points = json::array();
-  for (const planning::TimedSample& s : trajectory.samples) {
-    points.push_back({{"joint_values", jointVectorJson(s.q)},
-                      {"joint_types", types},
-                      {"joint_names", names},
-                      {"velocities", jointVectorJson(s.qd)},
-                      {"accelerations", jointVectorJson(s.qdd)},
-                      {"effort", json::array()},
-                      {"time_from_start", timeJson(s.t)}});
+    names->push_back(model.actuatedJoint(i).name);
+    types->push_back(compasJointType(model.actuatedJoint(i).type));
   }
   json start = json::object();
-  if (!trajectory.samples.empty()) {
-    start = {{"joint_values", jointVectorJson(trajectory.samples.front().q)},
-             {"joint_types", types},
-             {"joint_names", names}};
+  if (!trajectory->samples.empty()) {
+    start = {{"joint_values", jointVectorJson(trajectory->samples.front().q)},
+             {"joint_types", *types},
+             {"joint_names", *names}};
   }
-  return {{"points", std::move(points)},
-          {"joint_names", names},
-          {"start_configuration", std::move(start)},
-          {"fraction", 1.0},
-          {"planning_time", planning_time_s},
-          {"attributes", json::object()}};
+  json frame = {{"points", json::array()},
+                {"joint_names", *names},
+                {"start_configuration", std::move(start)},
+                {"fraction", 1.0},
+                {"planning_time", planning_time_s},
+                {"attributes", json::object()}};
+  if (compas1) frame["attached_collision_meshes"] = json::array();
+  StreamedJson data(std::move(frame));
+  const std::size_t size = trajectory->samples.size();
+  data.array("/points", size, [trajectory, names, types](std::size_t i) {
+    const planning::TimedSample& s = trajectory->samples[i];
+    return json{{"joint_values", jointVectorJson(s.q)},
+                {"joint_types", *types},
+                {"joint_names", *names},
+                {"velocities", jointVectorJson(s.qd)},
+                {"accelerations", jointVectorJson(s.qdd)},
+                {"effort", json::array()},
+                {"time_from_start", timeJson(s.t)}};
+  });
+  return data;
+}
+
+// A trajectory the caller keeps alive while the value is built.
+std::shared_ptr<const planning::TimedTrajectory> borrowed(
+    const planning::TimedTrajectory& trajectory) {
+  return {std::shared_ptr<const planning::TimedTrajectory>(), &trajectory};
 }
 
 // Samples of `dof` values each (q, qd and qdd) at strictly increasing times, at least one.
@@ -242,9 +254,9 @@ planning::TimedTrajectory trajectoryWindow(const planning::TimedTrajectory& traj
                        numberText(in.back().t) + ") s, got " + numberText(from_s));
   }
   if (!std::isfinite(to_s) || to_s <= from_s) {
-    throw ApiError(ErrorCode::kInvalidRequest, "/query/to_s",
-                   "expected a time after from_s (" + numberText(from_s) + " s), got " +
-                       numberText(to_s));
+    throw ApiError(
+        ErrorCode::kInvalidRequest, "/query/to_s",
+        "expected a time after from_s (" + numberText(from_s) + " s), got " + numberText(to_s));
   }
   to_s = std::min(to_s, in.back().t);
   planning::TimedTrajectory out = trajectory;
@@ -273,9 +285,9 @@ std::vector<double> trajectoryTimes(const planning::TimedTrajectory& trajectory,
     char* end = nullptr;
     const double t = std::strtod(item.c_str(), &end);
     if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(t)) {
-      throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
-                     "expected times in seconds separated by commas, got '" +
-                         item.substr(0, 64) + "'");
+      throw ApiError(
+          ErrorCode::kInvalidRequest, "/query/t",
+          "expected times in seconds separated by commas, got '" + item.substr(0, 64) + "'");
     }
     if (t < in.front().t || t > in.back().t) {
       throw ApiError(ErrorCode::kInvalidRequest, "/query/t",
@@ -372,46 +384,70 @@ json jointVectorJson(const Eigen::VectorXd& v) {
   return out;
 }
 
+StreamedJson compasFabTrajectoryStream(const robot::RobotModel& model,
+                                       std::shared_ptr<const planning::TimedTrajectory> trajectory,
+                                       double planning_time_s) {
+  return jointTrajectoryData(model, std::move(trajectory), planning_time_s, false)
+      .within({{"dtype", "compas_fab.robots/JointTrajectory"}}, "/data");
+}
+
+StreamedJson compasFab028TrajectoryStream(
+    const robot::RobotModel& model, std::shared_ptr<const planning::TimedTrajectory> trajectory,
+    double planning_time_s) {
+  return jointTrajectoryData(model, std::move(trajectory), planning_time_s, true)
+      .within({{"dtype", "compas_fab.robots/JointTrajectory"}}, "/value");
+}
+
 json compasFabTrajectoryJson(const robot::RobotModel& model,
                              const planning::TimedTrajectory& trajectory, double planning_time_s) {
-  return {{"dtype", "compas_fab.robots/JointTrajectory"},
-          {"data", jointTrajectoryData(model, trajectory, planning_time_s)}};
+  return compasFabTrajectoryStream(model, borrowed(trajectory), planning_time_s).build();
 }
 
 json compasFab028TrajectoryJson(const robot::RobotModel& model,
-                              const planning::TimedTrajectory& trajectory, double planning_time_s) {
-  json value = jointTrajectoryData(model, trajectory, planning_time_s);
-  value["attached_collision_meshes"] = json::array();
-  return {{"dtype", "compas_fab.robots/JointTrajectory"}, {"value", std::move(value)}};
+                                const planning::TimedTrajectory& trajectory,
+                                double planning_time_s) {
+  return compasFab028TrajectoryStream(model, borrowed(trajectory), planning_time_s).build();
 }
 
-json rrcTrajectoryJson(const robot::RobotModel& model, const planning::TimedTrajectory& trajectory,
-                       const RrcOptions& options) {
+StreamedJson rrcTrajectoryStream(std::shared_ptr<const robot::RobotModel> shared_model,
+                                 std::shared_ptr<const planning::TimedTrajectory> trajectory,
+                                 const RrcOptions& options) {
+  const robot::RobotModel& model = *shared_model;
   if (!knownZone(options.zone)) {
     throw std::invalid_argument("rrcTrajectoryJson: unknown zone '" + options.zone + "'");
   }
-  checkSamples(trajectory, model.dof(), "rrcTrajectoryJson");
-  std::vector<RrcGroup> groups;
+  checkSamples(*trajectory, model.dof(), "rrcTrajectoryJson");
+  // What every instruction is made from, kept with the value.
+  struct Rrc {
+    std::shared_ptr<const robot::RobotModel> model;
+    std::shared_ptr<const planning::TimedTrajectory> trajectory;
+    std::vector<RrcGroup> groups;
+    std::vector<std::vector<Eigen::Vector3d>> p_WT;  // tool centre points per group and sample
+    std::string zone;
+  };
+  auto rrc = std::make_shared<Rrc>();
+  rrc->model = shared_model;
+  rrc->trajectory = trajectory;
+  rrc->zone = options.zone;
   for (std::size_t g = 0; g < model.groups().size(); ++g) {
-    groups.push_back(rrcGroup(model, model.groups()[g], g));
+    rrc->groups.push_back(rrcGroup(model, model.groups()[g], g));
   }
-  const std::vector<planning::TimedSample>& samples = trajectory.samples;
-
-  // Tool centre points of every group at every sample.
+  const std::vector<planning::TimedSample>& samples = trajectory->samples;
   robot::KinematicsWorkspace ws(model);
-  std::vector<std::vector<Eigen::Vector3d>> p_WT(groups.size());
+  rrc->p_WT.resize(rrc->groups.size());
   for (const planning::TimedSample& s : samples) {
     robot::forwardKinematics(model, ws, s.q);
-    for (std::size_t g = 0; g < groups.size(); ++g) {
-      const robot::Tool& tool = *groups[g].tool;
-      p_WT[g].push_back((ws.X_WL(tool.link) * tool.X_LT).translation());
+    for (std::size_t g = 0; g < rrc->groups.size(); ++g) {
+      const robot::Tool& tool = *rrc->groups[g].tool;
+      rrc->p_WT[g].push_back((ws.X_WL(tool.link) * tool.X_LT).translation());
     }
   }
 
   json robots = json::object();
   json last_instruction = json::object();
-  for (std::size_t g = 0; g < groups.size(); ++g) {
-    const RrcGroup& group = groups[g];
+  std::vector<std::pair<std::size_t, bool>> arrays;  // per group: instructions, moves
+  for (std::size_t g = 0; g < rrc->groups.size(); ++g) {
+    const RrcGroup& group = rrc->groups[g];
     const std::vector<int>& q_indices = model.groups()[g].q_indices;
     bool moves = false;
     for (const planning::TimedSample& s : samples) {
@@ -419,35 +455,48 @@ json rrcTrajectoryJson(const robot::RobotModel& model, const planning::TimedTraj
         if (std::abs(s.q[qi] - samples.front().q[qi]) > kStillTolerance) moves = true;
       }
     }
-    json instructions = json::array();
-    if (!moves) {
-      instructions.push_back(moveToJoints(group, samples.back().q, kMinSpeedMmS, "FINE"));
-    } else {
-      for (std::size_t k = 1; k < samples.size(); ++k) {
-        const double dt = samples[k].t - samples[k - 1].t;
-        Eigen::Vector3d gantry;
-        for (std::size_t a = 0; a < 3; ++a) {
-          const int qi = group.ext_axes[a];
-          gantry[static_cast<Eigen::Index>(a)] = samples[k].q[qi] - samples[k - 1].q[qi];
-        }
-        const double tcp_m = (p_WT[g][k] - p_WT[g][k - 1]).norm();
-        const double speed = instructionSpeed(std::max(tcp_m, gantry.norm()) / dt);
-        const bool last = k + 1 == samples.size();
-        instructions.push_back(
-            moveToJoints(group, samples[k].q, speed, last ? std::string("FINE") : options.zone));
-      }
-    }
-    last_instruction[group.name] = instructions.size() - 1;
-    robots[group.name] = {{"namespace", group.robot_namespace},
-                          {"instructions", std::move(instructions)}};
+    const std::size_t count = moves ? samples.size() - 1 : 1;
+    arrays.emplace_back(count, moves);
+    last_instruction[group.name] = count - 1;
+    robots[group.name] = {{"namespace", group.robot_namespace}, {"instructions", json::array()}};
   }
   json sync = json::array();
   sync.push_back({{"name", "end"}, {"instructions", std::move(last_instruction)}});
-  return {{"robots", std::move(robots)}, {"sync", std::move(sync)}};
+  StreamedJson out({{"robots", std::move(robots)}, {"sync", std::move(sync)}});
+  for (std::size_t g = 0; g < rrc->groups.size(); ++g) {
+    const auto [count, moves] = arrays[g];
+    const std::string at =
+        (json::json_pointer("/robots") / rrc->groups[g].name / "instructions").to_string();
+    out.array(at, count, [rrc, g, moves = moves](std::size_t i) {
+      const RrcGroup& group = rrc->groups[g];
+      const std::vector<planning::TimedSample>& all = rrc->trajectory->samples;
+      if (!moves) return moveToJoints(group, all.back().q, kMinSpeedMmS, "FINE");
+      // Instruction i goes to sample k = i + 1.
+      const std::size_t k = i + 1;
+      const double dt = all[k].t - all[k - 1].t;
+      Eigen::Vector3d gantry;
+      for (std::size_t a = 0; a < 3; ++a) {
+        const int qi = group.ext_axes[a];
+        gantry[static_cast<Eigen::Index>(a)] = all[k].q[qi] - all[k - 1].q[qi];
+      }
+      const double tcp_m = (rrc->p_WT[g][k] - rrc->p_WT[g][k - 1]).norm();
+      const double speed = instructionSpeed(std::max(tcp_m, gantry.norm()) / dt);
+      const bool last = k + 1 == all.size();
+      return moveToJoints(group, all[k].q, speed, last ? std::string("FINE") : rrc->zone);
+    });
+  }
+  return out;
 }
 
-std::string csvTrajectory(const robot::RobotModel& model,
-                          const planning::TimedTrajectory& trajectory) {
+json rrcTrajectoryJson(const robot::RobotModel& model, const planning::TimedTrajectory& trajectory,
+                       const RrcOptions& options) {
+  return rrcTrajectoryStream({std::shared_ptr<const robot::RobotModel>(), &model},
+                             borrowed(trajectory), options)
+      .build();
+}
+
+bool writeCsvTrajectory(const robot::RobotModel& model, const planning::TimedTrajectory& trajectory,
+                        const StreamedJson::Sink& sink, std::size_t piece_bytes) {
   checkSamples(trajectory, model.dof(), "csvTrajectory");
   std::string out = "t";
   for (int i = 0; i < model.dof(); ++i) {
@@ -462,8 +511,25 @@ std::string csvTrajectory(const robot::RobotModel& model,
       out += numberText(s.q[i]);
     }
     out += "\n";
+    if (out.size() >= piece_bytes) {
+      if (!sink(out)) return false;
+      out.clear();
+    }
   }
-  return out;
+  return sink(out);
+}
+
+std::string csvTrajectory(const robot::RobotModel& model,
+                          const planning::TimedTrajectory& trajectory) {
+  std::string text;
+  writeCsvTrajectory(
+      model, trajectory,
+      [&text](std::string_view piece) {
+        text += piece;
+        return true;
+      },
+      std::size_t{1} << 16);
+  return text;
 }
 
 }  // namespace cast::api

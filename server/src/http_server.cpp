@@ -5,6 +5,7 @@
 #include "cast/server/robot_catalog.hpp"
 #include "connections.hpp"
 #include "execution_service.hpp"
+#include "memory.hpp"
 #include "plan_service.hpp"
 #include "reply.hpp"
 #include "robot_routes.hpp"
@@ -49,6 +50,29 @@ thread_local RequestTrace t_trace;
 void send(Response& res, const Reply& reply) {
   res.status = reply.status;
   for (const auto& [name, value] : reply.headers) res.set_header(name, value);
+  if (reply.write) {
+    auto writer = std::make_shared<std::function<bool(const Reply::Sink&)>>(reply.write);
+    res.set_chunked_content_provider(
+        reply.content_type, [writer](std::size_t, httplib::DataSink& sink) {
+          std::size_t written = 0;
+          bool whole = false;
+          try {
+            whole = (*writer)([&sink, &written](std::string_view piece) {
+              written += piece.size();
+              return piece.empty() || sink.write(piece.data(), piece.size());
+            });
+          } catch (const std::exception& e) {
+            // The status line has gone: the client sees a body cut short (no last chunk).
+            std::cerr << "cast-server: writing an answer: " << e.what() << "\n";
+          }
+          *writer = nullptr;  // what the answer was made from goes first, then back to the system
+          if (written >= kLargeWorkBytes) releaseFreedMemory();
+          if (!whole) return false;
+          sink.done();
+          return true;
+        });
+    return;
+  }
   if (reply.text) {
     res.set_content(*reply.text, reply.content_type);
     return;
@@ -260,13 +284,7 @@ struct HttpServer::Impl {
               {workerCount(options.workers), options.max_queue, options.max_plan_time_s}) {
     // Alone on its data, a server fails what its last run left; on a shared store those jobs
     // are other servers' while their leases hold, and claimed once they expire.
-    if (!store.shared()) {
-      const std::size_t interrupted = plans.failInterruptedJobs().size();
-      if (interrupted > 0) {
-        std::cerr << "cast-server: " << interrupted
-                  << " job(s) were interrupted by the last stop and are marked failed\n";
-      }
-    }
+    if (!store.shared()) plans.failInterruptedJobs();
     robots.restore();
     plans.start();
   }

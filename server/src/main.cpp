@@ -3,6 +3,7 @@
 
 #include "cast/server/http_server.hpp"
 #include "cast/server/server_options.hpp"
+#include "memory.hpp"
 
 #include <pthread.h>
 #include <signal.h>
@@ -26,6 +27,9 @@ int main(int argc, char** argv) {
     std::cerr << "cast-server: " << e.what() << "\n";
     return 2;
   }
+
+  // Freed memory goes back to a few shared arenas, not one per thread (memory.hpp).
+  limitAllocatorArenas(kAllocatorArenas);
 
   // Block the stop signals in every thread (the server's workers inherit the mask); this thread
   // waits for them with sigwait, so no work happens inside a signal handler.

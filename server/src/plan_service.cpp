@@ -12,6 +12,7 @@
 #include "cast/api/robot_json.hpp"
 #include "cast/api/trajectory_formats.hpp"
 #include "ids.hpp"
+#include "memory.hpp"
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -84,6 +85,20 @@ std::vector<std::string> objectIds(const planning::Workspace& workspace) {
   std::vector<std::string> ids;
   for (const auto& [id, object] : workspace.objects()) ids.push_back(id);
   return ids;
+}
+
+// The size of the pieces a large answer is written in.
+constexpr std::size_t kAnswerPieceBytes = std::size_t{1} << 16;
+
+// An answer whose body is written as it is made (Reply::write), in bounded memory.
+Reply streamedReply(int status, api::StreamedJson value) {
+  Reply reply;
+  reply.status = status;
+  auto shared = std::make_shared<const api::StreamedJson>(std::move(value));
+  reply.write = [shared](const Reply::Sink& sink) {
+    return shared->write(sink, kAnswerPieceBytes);
+  };
+  return reply;
 }
 
 // A plan's motion scene: the workspace with the objects the request carries picked up (a copy
@@ -313,6 +328,12 @@ void PlanService::runPlan(const std::shared_ptr<Job>& job, PlanTask& task) {
     } else {
       error = plan.result.at("error");
     }
+  } catch (const StoreError& e) {
+    std::cerr << "cast-server: plan " << plan.id << ": " << e.what() << "\n";
+    plan.status = JobState::kFailed;
+    error = storeFailure(e);
+    plan.result = endedResult(JobState::kFailed, error);
+    plan.trajectory.clear();
   } catch (const std::exception& e) {
     std::cerr << "cast-server: plan " << plan.id << ": " << e.what() << "\n";
     plan.status = JobState::kFailed;
@@ -322,6 +343,10 @@ void PlanService::runPlan(const std::shared_ptr<Job>& job, PlanTask& task) {
   }
   settle(*job, "plan " + plan.id, plan.status, error,
          [&] { store_.finishPlan(plan, task.job, error); });
+  if (plan.trajectory.size() >= kLargeWorkBytes) {
+    plan.trajectory = std::string();  // what it was planned and stored with goes back
+    releaseFreedMemory();
+  }
 }
 
 void PlanService::settle(Job& job, const std::string& what, JobState state, json error,
@@ -336,13 +361,76 @@ void PlanService::settle(Job& job, const std::string& what, JobState state, json
     forget(job.id());
     return;
   } catch (const std::exception& e) {
+    if (store_.shared() && dynamic_cast<const StoreUnavailable*>(&e) != nullptr) {
+      // The database is away for now: the job's lease lapses, and a server claims and runs it
+      // again.
+      std::cerr << "cast-server: " << what << ": result not stored: " << e.what()
+                << " (it runs again once its lease has expired)\n";
+      job.finish(JobState::kFailed, storeFailure(e));
+      forget(job.id());
+      return;
+    }
     std::cerr << "cast-server: storing " << what << ": " << e.what() << "\n";
     state = JobState::kFailed;
-    error = errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
+    error = storeFailure(e);
+    try {
+      storeEnded(job.stored(), state, error);  // a small record of the failure, if it fits
+    } catch (const StoreFenced&) {
+      // another server holds it now
+    } catch (const std::exception&) {
+      // Not even that fits (the disk is full): the job stays here, failed, and the coordinator
+      // stores its end once there is room.
+      countFinished(state);
+      job.finish(state, std::move(error));
+      const std::lock_guard lock(mutex_);
+      stranded_.insert(job.id());
+      return;
+    }
   }
   countFinished(state);
   job.finish(state, std::move(error));
   forget(job.id());
+}
+
+json PlanService::storeFailure(const std::exception& e) {
+  if (dynamic_cast<const StoreFull*>(&e) != nullptr) {
+    return errorJson(ErrorCode::kInternalError,
+                     "the server's disk is full: this job's result could not be stored; free "
+                     "space in the data directory and submit it again",
+                     kSourceServer);
+  }
+  if (dynamic_cast<const StoreUnavailable*>(&e) != nullptr) {
+    return errorJson(ErrorCode::kInternalError,
+                     "the database could not be reached: this job's result could not be stored; "
+                     "submit it again",
+                     kSourceServer);
+  }
+  return errorJson(ErrorCode::kInternalError, "the result could not be stored", kSourceServer);
+}
+
+void PlanService::settleStranded() {
+  std::vector<std::shared_ptr<Job>> jobs;
+  {
+    const std::lock_guard lock(mutex_);
+    for (const std::string& id : stranded_) {
+      const auto it = live_.find(id);
+      if (it != live_.end()) jobs.push_back(it->second);
+    }
+  }
+  for (const auto& job : jobs) {
+    const JobView view = job->view();
+    try {
+      storeEnded(job->stored(), view.state, view.error);
+    } catch (const StoreFenced&) {
+      // another server holds it now
+    } catch (const std::exception&) {
+      return;  // still no room: the next round tries again
+    }
+    std::cerr << "cast-server: job " << view.id << " stored as " << toString(view.state) << "\n";
+    const std::lock_guard lock(mutex_);
+    stranded_.erase(view.id);
+    live_.erase(view.id);
+  }
 }
 
 Reply PlanService::plan(const std::string& id) {
@@ -356,12 +444,13 @@ Reply PlanService::plan(const std::string& id) {
   body["scene"] = stored->scene.empty()
                       ? json(nullptr)
                       : json{{"id", stored->scene}, {"revision", stored->scene_revision}};
-  if (!stored->trajectory.empty()) {
-    const auto model = catalog_.model(stored->robot);
-    body["trajectory"] = api::compasFabTrajectoryJson(*model, decodeTrajectory(stored->trajectory),
-                                                      planningTime(stored->result));
-  }
-  return {200, body};
+  if (stored->trajectory.empty()) return {200, body};
+  const auto model = catalog_.model(stored->robot);
+  auto trajectory =
+      std::make_shared<const planning::TimedTrajectory>(decodeTrajectory(stored->trajectory));
+  return streamedReply(200, api::compasFabTrajectoryStream(*model, std::move(trajectory),
+                                                           planningTime(stored->result))
+                                .within(std::move(body), "/trajectory"));
 }
 
 Reply PlanService::trajectory(const std::string& id, const std::optional<std::string>& format,
@@ -374,23 +463,27 @@ Reply PlanService::trajectory(const std::string& id, const std::optional<std::st
   if (!stored) return conflict;
   const auto model = catalog_.model(stored->robot);
   planning::TimedTrajectory trajectory = decodeTrajectory(stored->trajectory);
+  const double planning_time = planningTime(stored->result);
   if (window.from_s || window.to_s) {
     trajectory = api::trajectoryWindow(
         trajectory, window.from_s ? queryNumber(*window.from_s, "from_s") : trajectory.samples[0].t,
         window.to_s ? queryNumber(*window.to_s, "to_s") : trajectory.samples.back().t);
   }
   if (rate_hz) trajectory = api::resampleTrajectory(trajectory, queryNumber(*rate_hz, "rate_hz"));
-  const double planning_time = planningTime(stored->result);
+  auto samples = std::make_shared<const planning::TimedTrajectory>(std::move(trajectory));
   switch (kind) {
     case api::TrajectoryFormat::kCompasFab:
-      return {200, api::compasFabTrajectoryJson(*model, trajectory, planning_time)};
+      return streamedReply(200, api::compasFabTrajectoryStream(*model, samples, planning_time));
     case api::TrajectoryFormat::kCompasFab028:
-      return {200, api::compasFab028TrajectoryJson(*model, trajectory, planning_time)};
-    case api::TrajectoryFormat::kRrc: return {200, api::rrcTrajectoryJson(*model, trajectory)};
+      return streamedReply(200, api::compasFab028TrajectoryStream(*model, samples, planning_time));
+    case api::TrajectoryFormat::kRrc:
+      return streamedReply(200, api::rrcTrajectoryStream(model, samples));
     case api::TrajectoryFormat::kCsv: {
       Reply reply;
-      reply.text = api::csvTrajectory(*model, trajectory);
       reply.content_type = "text/csv";
+      reply.write = [model, samples](const Reply::Sink& sink) {
+        return api::writeCsvTrajectory(*model, *samples, sink, kAnswerPieceBytes);
+      };
       return reply;
     }
   }
@@ -733,6 +826,12 @@ void PlanService::runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run)
     error = errorBody(e.code(), e.detail(), kSourceRequest, e.path()).at("error");
     assembly.result = endedResult(JobState::kFailed, error);
     plans.clear();
+  } catch (const StoreError& e) {
+    std::cerr << "cast-server: assembly " << assembly.id << ": " << e.what() << "\n";
+    assembly.status = JobState::kFailed;
+    error = storeFailure(e);
+    assembly.result = endedResult(JobState::kFailed, error);
+    plans.clear();
   } catch (const std::exception& e) {
     std::cerr << "cast-server: assembly " << assembly.id << ": " << e.what() << "\n";
     assembly.status = JobState::kFailed;
@@ -883,6 +982,11 @@ Job::CancelOutcome PlanService::cancelLive(Job& job) {
 }
 
 void PlanService::endUnrun(const StoredJob& job, JobState state, const json& error) {
+  storeEnded(job, state, error);
+  countFinished(state);
+}
+
+void PlanService::storeEnded(const StoredJob& job, JobState state, const json& error) {
   const json result = endedResult(state, error);
   if (job.kind == JobKind::kRobot) {
     store_.finishRobotFit(job.target, job, state, nullptr, error);
@@ -895,7 +999,6 @@ void PlanService::endUnrun(const StoredJob& job, JobState state, const json& err
   } else {
     store_.finishAssembly({job.target, state, nullptr, result}, {}, job, error);
   }
-  countFinished(state);
 }
 
 void PlanService::coordinate() {
@@ -919,7 +1022,9 @@ void PlanService::coordinate() {
         next_renewal = Clock::now() + renew_every;
       }
       writeProgress();
-      claimJobs();
+      settleStranded();
+      if (interrupted_pending_) failInterruptedJobs();
+      if (!interrupted_pending_) claimJobs();
       last_error.clear();
     } catch (const std::exception& e) {
       if (e.what() != last_error) std::cerr << "cast-server: job coordinator: " << e.what() << "\n";
@@ -1047,10 +1152,26 @@ void PlanService::adopt(const StoredJob& job) {
   }
 }
 
-std::vector<StoredJob> PlanService::failInterruptedJobs() {
-  return store_.failInterruptedJobs(
-      errorJson(ErrorCode::kInternalError,
-                "the server stopped while this job was queued or running", kSourceServer));
+void PlanService::failInterruptedJobs() {
+  try {
+    const std::size_t failed =
+        store_
+            .failInterruptedJobs(
+                errorJson(ErrorCode::kInternalError,
+                          "the server stopped while this job was queued or running", kSourceServer))
+            .size();
+    if (failed > 0) {
+      std::cerr << "cast-server: " << failed
+                << " job(s) were interrupted by the last stop and are marked failed\n";
+    }
+    interrupted_pending_ = false;
+  } catch (const StoreFull&) {
+    // Serve what is stored meanwhile; the coordinator tries again (and claims nothing before).
+    if (!interrupted_pending_.exchange(true)) {
+      std::cerr << "cast-server: the disk is full: the jobs the last stop interrupted are marked "
+                   "failed once there is room\n";
+    }
+  }
 }
 
 void PlanService::cancelAll() {

@@ -28,6 +28,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 
 namespace cast::planning {
@@ -71,8 +72,10 @@ class PlanService {
   void cancelAll();
 
   /// Fails the jobs (with their plans and assemblies) that a stopped process left queued or
-  /// running, with API.md's INTERNAL_ERROR; at the start, before any job of this process.
-  std::vector<StoredJob> failInterruptedJobs();
+  /// running, with API.md's INTERNAL_ERROR; at the start, before any job of this process (on
+  /// SQLite). On a full disk the coordinator does it once there is room, and claims nothing
+  /// before.
+  void failInterruptedJobs();
 
   /// POST /v1/plans: 200 / 422 (sync), 202 {"job", "plan"} (async), 429 when full.
   Reply submitPlan(const nlohmann::json& body);
@@ -181,6 +184,13 @@ class PlanService {
   void adopt(const StoredJob& job);
   /// Records a job ended without running (cancelled, or failed with `error`), with its claim.
   void endUnrun(const StoredJob& job, JobState state, const nlohmann::json& error);
+  /// Stores a job's end without a result: its state and error, its plan's or assembly's
+  /// {"status", "error"} (or its robot fit's error). @throws what the store throws.
+  void storeEnded(const StoredJob& job, JobState state, const nlohmann::json& error);
+  /// The error of a job whose result the store refused (a full disk: retry once there is room).
+  static nlohmann::json storeFailure(const std::exception& e);
+  /// Stores the ends of jobs that finished while not even their failure could be stored.
+  void settleStranded();
   /// On a worker: plans the job's plan (runs its assembly) and settles the job.
   void runPlan(const std::shared_ptr<Job>& job, PlanTask& task);
   void runAssembly(const std::shared_ptr<Job>& job, AssemblyRun& run);
@@ -221,6 +231,9 @@ class PlanService {
   std::map<std::string, std::shared_ptr<Job>> live_;
   std::map<std::string, long long> finished_;              // by status, since start
   std::map<std::string, std::uint64_t> progress_written_;  // job -> view version in the store
+  // Finished jobs whose end the store refused (a full disk): kept live, stored by the coordinator.
+  std::set<std::string> stranded_;
+  std::atomic<bool> interrupted_pending_{false};  // failInterruptedJobs waits for room
   std::function<RobotFit(const std::string& robot)> robot_fit_;
   SharedManeuvers maneuvers_;  // used by the pool's tasks: outlives it
   std::atomic<int> assembly_threads_{

@@ -6,8 +6,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -22,6 +24,11 @@ struct Reply {
   nlohmann::json body;
   /// When set, sent instead of `body` with `content_type` (CSV trajectories).
   std::optional<std::string> text;
+  /// When set, writes the body (instead of `body` or `text`, with `content_type`) in pieces as
+  /// they are made, to the client as they come (chunked): large answers in bounded memory. Each
+  /// piece goes to `sink`, which is false once the client has gone; returns false then.
+  using Sink = std::function<bool(std::string_view)>;
+  std::function<bool(const Sink& sink)> write;
   std::string content_type = "application/json";
   std::vector<std::pair<std::string, std::string>> headers;  ///< e.g. Retry-After
 };

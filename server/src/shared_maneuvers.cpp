@@ -26,8 +26,10 @@ class StoredShare final : public planning::ManeuverShare {
         assembly_(std::move(assembly)),
         cancel_(cancel) {}
 
-  void offer(std::size_t index, const Eigen::VectorXd& start, bool open) override {
-    store_.offerManeuver(assembly_, index, encodeVector(start), open ? "" : replica_);
+  void offer(std::size_t index, const Eigen::VectorXd& start,
+             const std::optional<Eigen::VectorXd>& goal, bool open) override {
+    store_.offerManeuver(assembly_, index, encodeVector(start), goal ? encodeVector(*goal) : "",
+                         open ? "" : replica_);
   }
 
   bool take(std::size_t index) override { return store_.takeManeuver(assembly_, index, replica_); }
@@ -119,7 +121,9 @@ void SharedManeuvers::plan(const ClaimedManeuver& claim, const std::shared_ptr<H
     }
     planning::PlanOptions options = cached->assembly.task->options;
     options.termination |= Termination::onCancel(held->lost);
-    const planning::PlanResult planned = cached->planner->plan(starts, claim.index, options);
+    std::optional<Eigen::VectorXd> goal;
+    if (!claim.goal.empty()) goal = decodeVector(claim.goal);
+    const planning::PlanResult planned = cached->planner->plan(starts, claim.index, options, goal);
     if (held->lost.load()) return;  // claimed again elsewhere: its writes would be refused
     result = encodePlanResult(planned);
   } catch (const std::exception& e) {

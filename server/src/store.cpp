@@ -92,7 +92,8 @@ CREATE INDEX jobs_open ON jobs(state, created);
     // (owner, lease, fence as jobs') and its result once planned elsewhere.
     R"sql(
 CREATE TABLE assembly_maneuvers(assembly TEXT NOT NULL, idx INTEGER NOT NULL,
-  start BLOB NOT NULL, state TEXT NOT NULL, owner TEXT, lease_until REAL NOT NULL DEFAULT 0,
+  start BLOB NOT NULL, goal BLOB, state TEXT NOT NULL, owner TEXT,
+  lease_until REAL NOT NULL DEFAULT 0,
   fence INTEGER NOT NULL DEFAULT 0, result BLOB, created REAL NOT NULL,
   PRIMARY KEY(assembly, idx));
 CREATE INDEX assembly_maneuvers_open ON assembly_maneuvers(state, created);
@@ -155,7 +156,7 @@ CREATE INDEX jobs_open ON jobs(state, created);
     // 4 -> 5: as SQLite's.
     R"sql(
 CREATE TABLE assembly_maneuvers(assembly TEXT NOT NULL, idx BIGINT NOT NULL,
-  start BYTEA NOT NULL, state TEXT NOT NULL, owner TEXT,
+  start BYTEA NOT NULL, goal BYTEA, state TEXT NOT NULL, owner TEXT,
   lease_until DOUBLE PRECISION NOT NULL DEFAULT 0, fence BIGINT NOT NULL DEFAULT 0, result BYTEA,
   created DOUBLE PRECISION NOT NULL, PRIMARY KEY(assembly, idx));
 CREATE INDEX assembly_maneuvers_open ON assembly_maneuvers(state, created);
@@ -982,21 +983,24 @@ constexpr double kOwnersLease = 1e18;
 }  // namespace
 
 void Store::offerManeuver(const std::string& assembly, std::size_t index, const std::string& start,
-                          const std::string& owner) {
+                          const std::string& goal, const std::string& owner) {
   Lease db(*this);
-  Statement offer(*db,
-                  "INSERT INTO assembly_maneuvers(assembly, idx, start, state, owner, lease_until, "
-                  "fence, result, created) VALUES (?, ?, ?, 'open', ?, ?, 1, NULL, ?) "
-                  "ON CONFLICT(assembly, idx) DO UPDATE SET start = excluded.start, "
-                  "state = 'open', owner = excluded.owner, lease_until = excluded.lease_until, "
-                  "fence = assembly_maneuvers.fence + 1, result = NULL");
+  Statement offer(
+      *db,
+      "INSERT INTO assembly_maneuvers(assembly, idx, start, goal, state, owner, "
+      "lease_until, fence, result, created) VALUES (?, ?, ?, ?, 'open', ?, ?, 1, NULL, ?) "
+      "ON CONFLICT(assembly, idx) DO UPDATE SET start = excluded.start, "
+      "goal = excluded.goal, state = 'open', owner = excluded.owner, "
+      "lease_until = excluded.lease_until, fence = assembly_maneuvers.fence + 1, "
+      "result = NULL");
   offer.bind(1, assembly).bind(2, static_cast<long long>(index)).bindBlob(3, start);
+  offer.bindBlobOrNull(4, goal);
   if (owner.empty()) {
-    offer.bindNull(4).bind(5, 0.0);
+    offer.bindNull(5).bind(6, 0.0);
   } else {
-    offer.bind(4, owner).bind(5, kOwnersLease);
+    offer.bind(5, owner).bind(6, kOwnersLease);
   }
-  offer.bind(6, now()).run();
+  offer.bind(7, now()).run();
 }
 
 bool Store::takeManeuver(const std::string& assembly, std::size_t index, const std::string& owner) {
@@ -1032,12 +1036,12 @@ std::optional<ClaimedManeuver> Store::claimManeuver(const std::string& owner) {
   Lease db(*this);
   Transaction transaction(*db);
   std::string select =
-      "SELECT assembly, idx FROM assembly_maneuvers WHERE state = 'open' AND owner IS NULL "
-      "ORDER BY created, idx LIMIT 1";
+      "SELECT assembly, idx, goal FROM assembly_maneuvers WHERE state = 'open' AND "
+      "owner IS NULL ORDER BY created, idx LIMIT 1";
   if ((*db).engine() == sql::Engine::kPostgres) select += " FOR UPDATE SKIP LOCKED";
   Statement find(*db, select);
   if (!find.step()) return std::nullopt;
-  ClaimedManeuver claim{find.text(0), static_cast<std::size_t>(find.integer(1)), 0};
+  ClaimedManeuver claim{find.text(0), static_cast<std::size_t>(find.integer(1)), 0, find.blob(2)};
   Statement(*db,
             "UPDATE assembly_maneuvers SET owner = ?, lease_until = ?, fence = fence + 1 "
             "WHERE assembly = ? AND idx = ?")

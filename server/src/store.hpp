@@ -151,6 +151,7 @@ struct ClaimedManeuver {
   std::string assembly;
   std::size_t index = 0;
   long long fence = 0;
+  std::string goal;  ///< encodeVector of the goal its chain resolved, or empty
 };
 
 /// An offered maneuver as its assembly's owner waits on it.
@@ -289,11 +290,12 @@ class Store {
   void releaseJob(const StoredJob& job);
   /// An assembly's maneuvers shared between servers (table assembly_maneuvers, one row per
   /// maneuver the assembly's owner offers; its rows go when the assembly is finished).
-  /// Maneuver `index` of `assembly` starts at `start` (encodeVector); `owner` set: it is that
-  /// server's (its result is known there), else anyone may claim it. An offer again (the
-  /// assembly run again by another server) replaces the row, its fence up.
+  /// Maneuver `index` of `assembly` starts at `start` and, if planned, ends at `goal` (each
+  /// encodeVector; empty: none); `owner` set: it is that server's (planned there), else anyone
+  /// may claim it. An offer again (the assembly run again by another server) replaces the row,
+  /// its fence up.
   void offerManeuver(const std::string& assembly, std::size_t index, const std::string& start,
-                     const std::string& owner);
+                     const std::string& goal, const std::string& owner);
   /// The owner takes an offered maneuver nobody claimed yet: true if it did.
   bool takeManeuver(const std::string& assembly, std::size_t index, const std::string& owner);
   /// The owner takes back a maneuver that failed elsewhere or whose holder's lease expired.

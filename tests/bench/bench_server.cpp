@@ -9,7 +9,9 @@
 //   scene_create/new_field  POST /v1/scenes of the example's scene, shifted each time (built);
 //   scene_create/cached     the same scene every time (the field comes from the cache: from
 //                           disk the first time, then from memory);
-//   plan_sync               POST /v1/plans, a 0.4 rad turn of robot1 on a stored scene.
+//   plan_sync               POST /v1/plans, a 0.4 rad turn of robot1 on a stored scene;
+//   large_answer            a plan of ~120 000 samples read whole 5 times and 4 at once: the
+//                           server's RSS before, at its peak and once idle (memory counters).
 // Counters: p50_ms, p99_ms, max_ms, and x_health_p50 (this p50 over health/clients:1's p50, the
 // in-process baseline: what an HTTP round trip costs here).
 
@@ -32,6 +34,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -154,13 +157,7 @@ void BM_Health(benchmark::State& state) {
   if (clients == 1) fixture().health_p50_ms = percentile(ms, 0.5);
   report(state, ms);
 }
-BENCHMARK(BM_Health)
-    ->ArgName("clients")
-    ->Arg(1)
-    ->Arg(8)
-    ->Arg(32)
-    ->Iterations(2000)
-    ->UseRealTime();
+BENCHMARK(BM_Health)->ArgName("clients")->Arg(1)->Arg(8)->Arg(32)->Iterations(2000)->UseRealTime();
 
 // A connection that sends a request line and then a header line now and then, never the end.
 class SlowClient : public cast::testing::RawConnection {
@@ -173,7 +170,8 @@ class SlowClient : public cast::testing::RawConnection {
 void BM_HealthSlowClients(benchmark::State& state) {
   fixture();
   std::vector<std::unique_ptr<SlowClient>> slow;
-  for (int i = 0; i < 50; ++i) slow.push_back(std::make_unique<SlowClient>(fixture().server.port()));
+  for (int i = 0; i < 50; ++i)
+    slow.push_back(std::make_unique<SlowClient>(fixture().server.port()));
   const auto ms = measure(state, 1, health, [&](int) {
     for (auto& client : slow) client->send("X-Slow: 1\r\n");
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -228,6 +226,83 @@ void BM_PlanSync(benchmark::State& state) {
   report(state, ms);
 }
 BENCHMARK(BM_PlanSync)->Iterations(20)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// Resident memory of `pid` in MiB: now (VmRSS) or its peak since the last reset (VmHWM).
+double memoryMb(pid_t pid, const char* field) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind(field, 0) == 0) return std::stod(line.substr(std::strlen(field))) / 1024.0;
+  }
+  return -1.0;
+}
+
+// The largest answers: a plan of about 120 000 samples (bridge1 1.2 m and robot1's first axis
+// 0.5 rad at speed_scale 0.01 and 1000 Hz) planned on a server of its own, then GET
+// /v1/plans/{id} five times in a row and four at once. Counters: samples, answer_mb,
+// rss_before_mb (after the plan, before the reads), peak_mb (during the reads), idle_mb (0.5 s
+// after them), idle_x_before, get_s (one read alone).
+void BM_LargeAnswer(benchmark::State& state) {
+  cast::testing::ServerProcess server({"--workers", "2"});
+  auto c = server.client(600);
+  const auto scene_res = c.Post("/v1/scenes", shiftedScene(0.0).dump(), "application/json");
+  if (!scene_res || scene_res->status != 201) {
+    state.SkipWithError("cannot create the scene");
+    return;
+  }
+  const json plan = readJson("examples/post_and_lintel/plan.json");
+  std::vector<double> q = plan.at("start").at("joint_values").get<std::vector<double>>();
+  std::vector<double> robot1(q.begin(), q.begin() + 9);
+  robot1[0] += 1.2;
+  robot1[3] += 0.5;
+  const json body = {{"scene", json::parse(scene_res->body).at("id")},
+                     {"start", plan.at("start")},
+                     {"goal", {{"robot1", {{"configuration", {{"joint_values", robot1}}}}}}},
+                     {"options", {{"seed", 1}, {"speed_scale", 0.01}, {"rate_hz", 1000}}},
+                     {"async", false}};
+  const auto planned = c.Post("/v1/plans", body.dump(), "application/json");
+  if (!planned || planned->status != 200) {
+    state.SkipWithError("the long plan failed");
+    return;
+  }
+  const json answer = json::parse(planned->body);
+  const std::string path = "/v1/plans/" + answer.at("id").get<std::string>();
+  const double samples =
+      static_cast<double>(answer.at("trajectory").at("data").at("points").size());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const pid_t pid = server.pid();
+  double before = 0, peak = 0, idle = 0, get_s = 0;
+  for (auto _ : state) {
+    before = memoryMb(pid, "VmRSS:");
+    std::ofstream("/proc/" + std::to_string(pid) + "/clear_refs") << "5";
+    for (int i = 0; i < 5; ++i) {
+      const auto start = Clock::now();
+      const auto res = c.Get(path.c_str());
+      get_s = std::chrono::duration<double>(Clock::now() - start).count();
+      if (!res || res->status != 200) state.SkipWithError("a read failed");
+    }
+    std::vector<std::thread> readers;
+    for (int i = 0; i < 4; ++i) {
+      readers.emplace_back([&] {
+        auto reader = server.client(600);
+        const auto res = reader.Get(path.c_str());
+        if (!res || res->status != 200) state.SkipWithError("a read failed");
+      });
+    }
+    for (std::thread& t : readers) t.join();
+    peak = memoryMb(pid, "VmHWM:");
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    idle = memoryMb(pid, "VmRSS:");
+  }
+  state.counters["samples"] = samples;
+  state.counters["answer_mb"] = static_cast<double>(planned->body.size()) / 1e6;
+  state.counters["rss_before_mb"] = before;
+  state.counters["peak_mb"] = peak;
+  state.counters["idle_mb"] = idle;
+  state.counters["idle_x_before"] = idle / before;
+  state.counters["get_s"] = get_s;
+}
+BENCHMARK(BM_LargeAnswer)->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -207,10 +207,12 @@ class ElsewhereShare final : public ManeuverShare {
     planner_.emplace(std::make_shared<Workspace>(testing::barLabWorkspace(move.objects)),
                      std::make_shared<const AssemblyTask>(move.task));
   }
-  void offer(std::size_t index, const Eigen::VectorXd& start, bool open) override {
+  void offer(std::size_t index, const Eigen::VectorXd& start,
+             const std::optional<Eigen::VectorXd>& goal, bool open) override {
     const std::lock_guard lock(mutex_);
     EXPECT_EQ(index, starts_.size());
     starts_.push_back(start);
+    goals_.push_back(goal);
     if (!open) closed.push_back(index);
   }
   bool take(std::size_t index) override {
@@ -222,7 +224,7 @@ class ElsewhereShare final : public ManeuverShare {
     const std::lock_guard lock(mutex_);
     if (index == 3) return std::nullopt;
     awaited.push_back(index);
-    return planner_->plan(starts_, index, move_.task.options);
+    return planner_->plan(starts_, index, move_.task.options, goals_[index]);
   }
 
   std::vector<std::size_t> closed, asked, awaited;
@@ -232,6 +234,9 @@ class ElsewhereShare final : public ManeuverShare {
   const BarMove& move_;
   std::mutex mutex_;
   std::vector<Eigen::VectorXd> starts_;
+
+ public:
+  std::vector<std::optional<Eigen::VectorXd>> goals_;
 };
 
 TEST(Assembly, ManeuversPlannedElsewhereGiveTheSameResult) {
@@ -276,7 +281,13 @@ TEST(Assembly, ManeuversPlannedElsewhereGiveTheSameResult) {
       EXPECT_EQ(a[k].qd, b[k].qd);
     }
   }
-  // The frame goal planned elsewhere: from its own walk, the same as here.
+  // Planned maneuvers are offered with the goals the chain resolved, scripted ones without.
+  ASSERT_EQ(share.goals_.size(), 6u);
+  EXPECT_FALSE(share.goals_[0]);
+  EXPECT_EQ(share.goals_[1], expected.maneuvers[1].plan.goal);
+  EXPECT_EQ(share.goals_[4], expected.maneuvers[4].plan.goal);
+  // The frame goal planned elsewhere: from its own walk (its IK solved again, or from the
+  // chain's answer), the same as here.
   std::vector<Eigen::VectorXd> starts;
   for (const ManeuverResult& m : expected.maneuvers) {
     starts.push_back(m.plan.trajectory.samples.front().q);
@@ -286,6 +297,12 @@ TEST(Assembly, ManeuversPlannedElsewhereGiveTheSameResult) {
   EXPECT_EQ(frame.goal, expected.maneuvers[4].plan.goal);
   EXPECT_EQ(frame.trajectory.samples.back().q,
             expected.maneuvers[4].plan.trajectory.samples.back().q);
+  const PlanResult from_goal = share.planner_->plan(starts, 4, move.task.options, share.goals_[4]);
+  ASSERT_EQ(from_goal.status, PlanStatus::kSucceeded) << from_goal.message;
+  EXPECT_EQ(from_goal.trajectory.samples.size(), frame.trajectory.samples.size());
+  for (std::size_t k = 0; k < frame.trajectory.samples.size(); ++k) {
+    EXPECT_EQ(from_goal.trajectory.samples[k].q, frame.trajectory.samples[k].q) << k;
+  }
   EXPECT_THROW(share.planner_->plan(starts, 2, move.task.options), std::invalid_argument);
   EXPECT_THROW(share.planner_->plan(starts, 6, move.task.options), std::invalid_argument);
 }

@@ -196,8 +196,8 @@ TEST(Certification, TheToleranceKeepsTheMinimaAndSavesExactDistances) {
   Eigen::VectorXd goal = start;
   start[0] = 3.5;
   goal[0] = 6.5;
-  goal[6] += 2.0;  // robot1_joint_4
-  goal[8] += 3.0;  // robot1_joint_6
+  goal[6] += 2.0;   // robot1_joint_4
+  goal[8] += 3.0;   // robot1_joint_6
   goal[12] -= 0.5;  // robot2_joint_1
   const TimedTrajectory trajectory =
       timeParameterize(*robot, straightLine(start, goal, 8, 8.0), 8.0 / 7);
@@ -206,8 +206,8 @@ TEST(Certification, TheToleranceKeepsTheMinimaAndSavesExactDistances) {
       sceneOf("crate", testing::placedBox({0.4, 0.4, 0.3}, {5.97, 2.0, 1.05}));
   CertifyOptions exact;
   exact.tolerance_m = 0.0;
-  const Certificate reference = certifier.certify(*testing::barLabCollision(), scene, trajectory,
-                                                  exact);
+  const Certificate reference =
+      certifier.certify(*testing::barLabCollision(), scene, trajectory, exact);
   const Certificate c = certifier.certify(*testing::barLabCollision(), scene, trajectory);
   ASSERT_TRUE(reference.passed() && c.passed()) << reference.violation << c.violation;
   EXPECT_EQ(c.tolerance_m, 1e-3);
@@ -223,9 +223,10 @@ TEST(Certification, TheToleranceKeepsTheMinimaAndSavesExactDistances) {
       << c.exact_queries << " vs " << reference.exact_queries;
 }
 
-TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
+TEST(Certification, StopsAtItsDeadlineOrACancelBeforeAnyMoreWork) {
   // The long sweep with the wrist turning needs hundreds of exact distances; stopped at once, it
-  // computes at most the 16 between two looks at the clock, and does not pass.
+  // densifies nothing, computes at most the 16 distances between two looks at the clock, and does
+  // not pass. (Densification and the limit checks look every 256 and 1024 samples.)
   const auto robot = testing::barLab();
   Eigen::VectorXd start = testing::reachingDown();
   Eigen::VectorXd goal = start;
@@ -244,22 +245,26 @@ TEST(Certification, StopsAtItsDeadlineOrACancelWithinSixteenSteps) {
 
   CertifyOptions late;
   late.termination = Termination::at(std::chrono::steady_clock::now());
-  const Certificate timed_out = certifier.certify(*testing::barLabCollision(), scene, trajectory,
-                                                  late);
+  const Certificate timed_out =
+      certifier.certify(*testing::barLabCollision(), scene, trajectory, late);
   EXPECT_FALSE(timed_out.passed());
   EXPECT_EQ(timed_out.ended, Certificate::Ended::kAtDeadline);
   EXPECT_LE(timed_out.exact_queries, 16u);
+  // Nothing is done after the deadline: no dense configuration made, no limit checked.
+  EXPECT_EQ(timed_out.configurations, 0u);
+  EXPECT_GT(whole.configurations, 100u);
   EXPECT_NE(timed_out.violation.find("certification stopped at the time limit"), std::string::npos)
       << timed_out.violation;
 
   const std::atomic<bool> cancel = true;
   CertifyOptions cancelled;
   cancelled.termination = Termination::onCancel(cancel);
-  const Certificate stopped = certifier.certify(*testing::barLabCollision(), scene, trajectory,
-                                                cancelled);
+  const Certificate stopped =
+      certifier.certify(*testing::barLabCollision(), scene, trajectory, cancelled);
   EXPECT_FALSE(stopped.passed());
   EXPECT_EQ(stopped.ended, Certificate::Ended::kCancelled);
   EXPECT_LE(stopped.exact_queries, 16u);
+  EXPECT_EQ(stopped.configurations, 0u);
   EXPECT_NE(stopped.violation.find("a cancel"), std::string::npos) << stopped.violation;
 }
 

@@ -134,7 +134,11 @@ TEST(Pipeline, ACancelDuringCertificationStopsIt) {
   std::atomic<bool> cancel = false;
   PlanOptions options;
   options.termination = Termination::onCancel(cancel);
-  // The cancel comes as certification starts: it must stop there, not after it.
+  // A long trajectory (slow, at 1000 Hz: tens of thousands of samples to densify and check).
+  options.timing.speed_scale = 0.02;
+  options.timing.rate_hz = 1000.0;
+  // The cancel comes as certification starts: it must stop there, not after it: no dense
+  // configuration made, no exact distance beyond the first look.
   options.progress = [&](const std::string& stage, double) {
     if (stage == "certify") cancel = true;
   };
@@ -143,6 +147,7 @@ TEST(Pipeline, ACancelDuringCertificationStopsIt) {
   EXPECT_EQ(result.status, PlanStatus::kPreempted) << result.message;
   EXPECT_EQ(result.certificate.ended, Certificate::Ended::kCancelled);
   EXPECT_LE(result.certificate.exact_queries, 16u);
+  EXPECT_EQ(result.certificate.configurations, 0u);
   EXPECT_TRUE(result.trajectory.samples.empty());
 }
 

@@ -134,7 +134,7 @@ TEST(SphereChecker, MotionsAreNeverAcceptedWhereStates1mmApartCollide) {
   EXPECT_GE(accepted, dense_accepted - 2) << accepted << " of " << dense_accepted;
 }
 
-TEST(SphereChecker, BlockingMessagesNameTheLinkAndTheNearestObject) {
+TEST(SphereChecker, BlockingMessagesNameTheLinkAndTheObjectItIsIn) {
   const auto robot = testing::barLabCollision();
   SphereChecker checker(*robot, clutter());
   EXPECT_EQ(checker.blockingSummary(), "");
@@ -142,10 +142,29 @@ TEST(SphereChecker, BlockingMessagesNameTheLinkAndTheNearestObject) {
   q[0] = 4.5 - 1.47;  // the tool in the pillar
   q[1] = 3.0;
   ASSERT_FALSE(checker.valid(q));
-  EXPECT_NE(checker.conflict(q).find("into the scene (near 'pillar')"), std::string::npos)
+  EXPECT_NE(checker.conflict(q).find("into the scene (inside 'pillar')"), std::string::npos)
       << checker.conflict(q);
   const std::string summary = checker.blockingSummary();
-  EXPECT_NE(summary.find("the scene near 'pillar': 1 time"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("the scene inside 'pillar': 1 time"), std::string::npos) << summary;
+}
+
+// A robot inside a large box (a 40 m enclosure around the cell): the conflict names the box it is
+// inside, not the floor whose surface is nearer than the box's walls.
+TEST(SphereChecker, AConflictInsideAnEnclosureNamesTheEnclosure) {
+  const auto robot = testing::barLabCollision();
+  geometry::FieldOptions options;
+  options.region = Eigen::AlignedBox3d(Eigen::Vector3d(1, -1, 0), Eigen::Vector3d(10, 7, 3));
+  options.cell_m = 0.1;
+  const geometry::DistanceField field = geometry::DistanceField::build(
+      {{"enclosure", testing::placedBox({40.0, 40.0, 40.0}, {5.0, 3.0, 1.0})}}, options);
+  SphereChecker checker(*robot, field);
+  const Eigen::VectorXd q = testing::reachingDown();
+  ASSERT_FALSE(checker.valid(q));
+  const std::string conflict = checker.conflict(q);
+  EXPECT_NE(conflict.find("into the scene (inside 'enclosure')"), std::string::npos) << conflict;
+  EXPECT_EQ(conflict.find("floor"), std::string::npos) << conflict;
+  EXPECT_NE(checker.blockingSummary().find("the scene inside 'enclosure'"), std::string::npos)
+      << checker.blockingSummary();
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <map>
 #include <mutex>
 #include <random>
+#include <thread>
 
 namespace {
 
@@ -50,6 +51,16 @@ void resetPeakRss(pid_t pid) {
   std::ofstream("/proc/" + std::to_string(pid) + "/clear_refs") << "5";
 }
 
+// Resident memory of `pid` now, in MiB (VmRSS).
+double rssMb(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return -1.0;
+}
+
 struct Hostile {
   std::string name;
   std::string request;  // raw HTTP
@@ -73,17 +84,19 @@ std::vector<Hostile> hostileRequests(const std::string& scene, const std::string
   glb.append("{}", 2);
   scenePost("glb_claims_4_gib_json", sceneWithMesh(fileMesh("glb", glb)));
   scenePost("ply_claims_2e9_vertices",
-            sceneWithMesh(fileMesh("ply", "ply\nformat ascii 1.0\nelement vertex 2000000000\n"
-                                          "property float x\nproperty float y\nproperty float z\n"
-                                          "element face 1\nproperty list uchar int vertex_indices\n"
-                                          "end_header\n0 0 0\n")));
+            sceneWithMesh(fileMesh("ply",
+                                   "ply\nformat ascii 1.0\nelement vertex 2000000000\n"
+                                   "property float x\nproperty float y\nproperty float z\n"
+                                   "element face 1\nproperty list uchar int vertex_indices\n"
+                                   "end_header\n0 0 0\n")));
   std::string stl(80, '\0');
   const std::uint32_t count = 0xFFFFFFFFu;
   stl.append(reinterpret_cast<const char*>(&count), 4);
   scenePost("stl_claims_4e9_triangles", sceneWithMesh(fileMesh("stl", stl)));
   scenePost("obj_mtllib_etc_passwd",
-            sceneWithMesh(fileMesh("obj", "mtllib /etc/passwd\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
-                                          "f 1 2 3\n")));
+            sceneWithMesh(fileMesh("obj",
+                                   "mtllib /etc/passwd\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
+                                   "f 1 2 3\n")));
   scenePost("gltf_external_uri",
             sceneWithMesh(fileMesh("gltf", R"({"asset":{"version":"2.0"},"buffers":[{"uri":)"
                                            R"("../../etc/shadow","byteLength":36}]})")));
@@ -119,14 +132,14 @@ std::vector<Hostile> hostileRequests(const std::string& scene, const std::string
   cases.push_back({"spheres_joint_1e308",
                    httpRequest("GET", "/v1/robots/bar_lab/spheres?joint_values=" + joints), 400});
   // JSON that is not.
-  cases.push_back({"json_nested_100000",
-                   httpRequest("POST", "/v1/scenes", std::string(100000, '[')), 400});
+  cases.push_back(
+      {"json_nested_100000", httpRequest("POST", "/v1/scenes", std::string(100000, '[')), 400});
   cases.push_back({"json_number_1e999",
                    httpRequest("POST", "/v1/scenes", R"({"robot": "bar_lab", "objects": [1e999]})"),
                    400});
-  cases.push_back({"json_invalid_utf8",
-                   httpRequest("POST", "/v1/scenes", "{\"robot\": \"bar_\xff\xfe\", \"objects\": []}"),
-                   400});
+  cases.push_back(
+      {"json_invalid_utf8",
+       httpRequest("POST", "/v1/scenes", "{\"robot\": \"bar_\xff\xfe\", \"objects\": []}"), 400});
   // HTTP framing.
   std::string headers;
   for (int i = 0; i < 50000; ++i) headers += "X-H" + std::to_string(i) + ": v\r\n";
@@ -142,9 +155,9 @@ std::vector<Hostile> hostileRequests(const std::string& scene, const std::string
                    "POST /v1/scenes HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n"
                    "2\r\n{}\r\n0\r\n\r\n",
                    411});
-  cases.push_back({"multipart_body", httpRequest("POST", "/v1/scenes", "--x--\r\n", {},
-                                                 "multipart/form-data; boundary=x"),
-                   415});
+  cases.push_back(
+      {"multipart_body",
+       httpRequest("POST", "/v1/scenes", "--x--\r\n", {}, "multipart/form-data; boundary=x"), 415});
   return cases;
 }
 
@@ -159,8 +172,8 @@ TEST(Reliability, HostileRequestsGetTypedAnswersWithBoundedMemory) {
   const std::vector<Hostile> cases = hostileRequests(scene, plan);
   int typed = 0;
   std::ostringstream table;
-  table << "hostile request                   status  peak RSS (MiB, baseline "
-        << std::fixed << std::setprecision(0) << baseline_mb << ")\n";
+  table << "hostile request                   status  peak RSS (MiB, baseline " << std::fixed
+        << std::setprecision(0) << baseline_mb << ")\n";
   for (const Hostile& hostile : cases) {
     resetPeakRss(server.pid());
     const std::string answer = rawExchange(server.port(), hostile.request);
@@ -188,6 +201,94 @@ TEST(Reliability, HostileRequestsGetTypedAnswersWithBoundedMemory) {
   EXPECT_EQ(typed, static_cast<int>(cases.size()));
   // Nothing was stored by any of them.
   EXPECT_EQ(getJson(client, "/v1/scenes"), scenes_before);
+}
+
+// The largest answers the defaults allow come in bounded memory: a plan of about 100 000 samples
+// (speed_scale 0.01 at 1000 Hz) planned, then read whole five times in a row and four times at
+// once, every answer complete and the same; the server's peak stays under 1.5 GB and, once idle,
+// its resident memory within 1.2x of what it held before the reads.
+// bridge1 1.2 m along its rail and robot1's first axis half a turn, at 1 % of the limits and
+// 1000 Hz: about 120 000 samples, whose certification alone takes many seconds.
+json longPlanBody(const std::string& scene, double time_limit_s) {
+  std::vector<double> q = startValues();
+  std::vector<double> robot1(q.begin(), q.begin() + 9);
+  robot1[0] += 1.2;
+  robot1[3] += 0.5;
+  json body = planBody(scene, {{"robot1", {{"configuration", {{"joint_values", robot1}}}}}}, false,
+                       time_limit_s);
+  body["options"]["speed_scale"] = 0.01;
+  body["options"]["rate_hz"] = 1000;
+  return body;
+}
+
+TEST(Reliability, LargeAnswersComeInBoundedMemory) {
+  ServerProcess server({});
+  auto client = server.client(300);
+  const std::string scene = createScene(client).at("id");
+  const json body = longPlanBody(scene, 120);
+  const auto planned = postJson(client, "/v1/plans", body);
+  ASSERT_TRUE(planned);
+  ASSERT_EQ(planned->status, 200) << planned->body.substr(0, 300);
+  const json plan = json::parse(planned->body);
+  const std::size_t samples = plan.at("trajectory").at("data").at("points").size();
+  EXPECT_GT(samples, 100000u);
+  const std::string id = plan.at("id");
+  const std::size_t answer_bytes = planned->body.size();
+
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const double before_mb = rssMb(server.pid());
+  resetPeakRss(server.pid());
+  auto read = [&](httplib::Client& c) {
+    const auto res = c.Get(("/v1/plans/" + id).c_str());
+    return res && res->status == 200 ? res->body : std::string();
+  };
+  for (int i = 0; i < 5; ++i) {
+    const std::string got = read(client);
+    ASSERT_EQ(got.size(), answer_bytes) << "read " << i;
+    EXPECT_EQ(json::parse(got).at("trajectory").at("data").at("points").size(), samples);
+  }
+  std::vector<std::thread> readers;
+  std::vector<std::size_t> sizes(4);
+  for (int i = 0; i < 4; ++i) {
+    readers.emplace_back([&, i] {
+      auto c = server.client(300);
+      sizes[static_cast<std::size_t>(i)] = read(c).size();
+    });
+  }
+  for (std::thread& t : readers) t.join();
+  for (std::size_t size : sizes) EXPECT_EQ(size, answer_bytes);
+  const double peak_mb = peakRssMb(server.pid());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const double idle_mb = rssMb(server.pid());
+  std::cout << samples << " samples, " << static_cast<double>(answer_bytes) / 1e6
+            << " MB answer: RSS before " << before_mb << " MiB, peak " << peak_mb
+            << " MiB, idle after " << idle_mb << " MiB\n";
+  EXPECT_LT(peak_mb, 1.5 * 1024.0);
+  EXPECT_LT(idle_mb, 1.2 * before_mb);
+  expectHealthy(server);
+}
+
+// A short time limit on that long plan holds through certification: the plan ends TIMED_OUT with
+// certification stopped at the limit (the work after the deadline is counted in
+// tests/planning: none), under the plan's limit and under --max-plan-s alike.
+TEST(Reliability, AShortLimitStopsCertificationOfALongPlan) {
+  ServerProcess server({"--max-plan-s", "1"});
+  auto client = server.client(300);
+  const std::string scene = createScene(client).at("id");
+  for (const double limit : {0.5, 30.0}) {  // 30 s is capped at --max-plan-s 1
+    const auto res = postJson(client, "/v1/plans", longPlanBody(scene, limit));
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 422) << res->body.substr(0, 300);
+    const json answer = json::parse(res->body);
+    EXPECT_EQ(answer.at("status"), "failed");
+    EXPECT_EQ(answer.at("error").at("name"), "TIMED_OUT");
+    EXPECT_NE(answer.at("error").at("message").get<std::string>().find(
+                  "certification stopped at the time limit"),
+              std::string::npos)
+        << answer.at("error").dump();
+    EXPECT_FALSE(answer.contains("trajectory"));
+  }
+  expectHealthy(server);
 }
 
 // A binary STL of n small triangles in rows.
@@ -266,8 +367,8 @@ TEST(Reliability, KillNineLoopWithConcurrentWritersLosesNothingAcknowledged) {
     last_cycle.clear();
     if (shared_scene.empty()) {
       shared_scene = createScene(client).at("id");
-      promised[{shared_scene, 1}] = idsAndTriangles(getJson(client, "/v1/scenes/" + shared_scene)
-                                                        .at("objects"));
+      promised[{shared_scene, 1}] =
+          idsAndTriangles(getJson(client, "/v1/scenes/" + shared_scene).at("objects"));
     }
     // Writer 1 creates scenes; writer 2 adds objects to one scene, revision after revision.
     std::atomic<bool> stop{false};
@@ -293,10 +394,10 @@ TEST(Reliability, KillNineLoopWithConcurrentWritersLosesNothingAcknowledged) {
           const std::lock_guard lock(mutex);
           n = next_object++;
         }
-        const auto res = postJson(
-            c, "/v1/scenes/" + shared_scene + "/objects",
-            {{"objects", json::array({box(std::string("o").append(std::to_string(n)), 6.0,
-                                          4.0 + 0.01 * n, 0.2, 0.1)})}});
+        const auto res =
+            postJson(c, "/v1/scenes/" + shared_scene + "/objects",
+                     {{"objects", json::array({box(std::string("o").append(std::to_string(n)), 6.0,
+                                                   4.0 + 0.01 * n, 0.2, 0.1)})}});
         if (!res) break;
         if (res->status != 200) continue;
         const json added = json::parse(res->body);
@@ -318,9 +419,9 @@ TEST(Reliability, KillNineLoopWithConcurrentWritersLosesNothingAcknowledged) {
   auto client = server.client();
   for (const auto& [key, objects] : promised) {
     const auto& [id, revision] = key;
-    EXPECT_EQ(idsAndTriangles(getJson(client, "/v1/scenes/" + id + "?revision=" +
-                                                  std::to_string(revision))
-                                  .at("objects")),
+    EXPECT_EQ(idsAndTriangles(
+                  getJson(client, "/v1/scenes/" + id + "?revision=" + std::to_string(revision))
+                      .at("objects")),
               objects)
         << id << " revision " << revision;
   }

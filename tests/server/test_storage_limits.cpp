@@ -4,6 +4,7 @@
 
 #include "scene_fixtures.hpp"
 
+#include <sqlite3.h>
 #include <sys/mount.h>
 
 #include <atomic>
@@ -15,9 +16,10 @@ namespace fs = std::filesystem;
 
 // A scene of one box with a small explicit field (61 x 61 x 41 nodes, about 0.6 MB on disk).
 json boxScene(double x) {
-  return {{"robot", "bar_lab"},
-          {"objects", json::array({box("crate", x, 5.5, 0.3, 0.4)})},
-          {"field", {{"cell_m", 0.05}, {"min", {x - 1.5, 4.0, 0.0}}, {"max", {x + 1.5, 7.0, 2.0}}}}};
+  return {
+      {"robot", "bar_lab"},
+      {"objects", json::array({box("crate", x, 5.5, 0.3, 0.4)})},
+      {"field", {{"cell_m", 0.05}, {"min", {x - 1.5, 4.0, 0.0}}, {"max", {x + 1.5, 7.0, 2.0}}}}};
 }
 
 std::vector<fs::path> filesIn(const fs::path& dir, const std::string& containing) {
@@ -188,6 +190,126 @@ TEST(DiskFull, IsSaidAndLeavesNothingHalfWritten) {
     fs::remove(mount_point.path() / "filler");
     createScene(client, boxScene(8.0));
     EXPECT_EQ(getJson(client, "/v1/scenes").at("scenes").size(), 2u);
+  }
+}
+
+// A job's state as the SQLite file holds it (read beside the running server).
+std::string storedJobState(const fs::path& db, const std::string& job) {
+  sqlite3* raw = nullptr;
+  if (sqlite3_open_v2(db.c_str(), &raw, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(raw);
+    return "unreadable";
+  }
+  std::string state = "missing";
+  sqlite3_stmt* query = nullptr;
+  if (sqlite3_prepare_v2(raw, "SELECT state FROM jobs WHERE id = ?", -1, &query, nullptr) ==
+      SQLITE_OK) {
+    sqlite3_bind_text(query, 1, job.c_str(), -1, SQLITE_TRANSIENT);
+    if (sqlite3_step(query) == SQLITE_ROW) {
+      state = reinterpret_cast<const char*>(sqlite3_column_text(query, 0));
+    }
+  }
+  sqlite3_finalize(query);
+  sqlite3_close(raw);
+  return state;
+}
+
+bool open(const std::string& state) {
+  return state == "queued" || state == "running";
+}
+
+// Waits (up to 60 s) until the stored job has ended; returns its state.
+std::string waitUntilStoredEnded(const fs::path& db, const std::string& job) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::string state = storedJobState(db, job);
+  while (open(state) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    state = storedJobState(db, job);
+  }
+  return state;
+}
+
+std::string acceptedJob(httplib::Client& client, const json& body) {
+  const auto res = postJson(client, "/v1/plans", body);
+  if (!res || res->status != 202) {
+    throw std::runtime_error("plan not accepted: " + (res ? res->body : "no response"));
+  }
+  return json::parse(res->body).at("job");
+}
+
+// Plans accepted while the disk fills all end (their result stored, or failed with a disk-full
+// error that is stored once there is room), the worker free; after a kill -9 with a job in
+// flight the server starts on the full disk, serves what it has, and fails that job once there
+// is room.
+TEST(DiskFull, EveryJobAcceptedWhileTheDiskFillsEnds) {
+  TempDir mount_point;
+  if (::mount("tmpfs", mount_point.path().c_str(), "tmpfs", 0, "size=6m") != 0) {
+    GTEST_SKIP() << "cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN): "
+                 << std::strerror(errno);
+  }
+  struct Unmount {
+    const fs::path& path;
+    ~Unmount() { ::umount2(path.c_str(), MNT_DETACH); }
+  } unmount{mount_point.path()};
+  const fs::path data = mount_point.path() / "data";
+  const fs::path db = data / "cast.db";
+  const std::vector<std::string> args = {"--data-dir", data.string(), "--workers", "2"};
+  std::vector<std::string> ended;  // jobs that ran while the disk filled
+  std::string in_flight;
+  std::string scene;
+  {
+    ServerProcess server(args);
+    auto client = server.client();
+    scene = createScene(client, boxScene(6.5)).at("id");
+    // A search of 60 s running on one worker, three of 1.5 s each for the other: all accepted,
+    // then the disk fills.
+    in_flight = acceptedJob(client, planBody(scene, swappedBridgesGoal(), true, 60));
+    waitForJob(client, in_flight, [](const json& j) { return j.at("state") == "running"; });
+    for (int k = 0; k < 3; ++k) {
+      ended.push_back(acceptedJob(client, planBody(scene, swappedBridgesGoal(), true, 1.5)));
+    }
+    fillDisk(mount_point.path());
+    int disk_full = 0;
+    for (const std::string& job : ended) {
+      const json end = waitUntilFinished(client, job);
+      ASSERT_EQ(end.at("state"), "failed") << end.dump();
+      const std::string message = end.at("error").at("message");
+      if (message.find("disk is full") != std::string::npos) {
+        ++disk_full;
+        EXPECT_EQ(end.at("error").at("source"), "server");
+      } else {
+        EXPECT_EQ(end.at("error").at("name"), "TIMED_OUT") << end.dump();
+      }
+    }
+    EXPECT_GE(disk_full, 1) << "no result met the full disk";
+    EXPECT_EQ(getJson(client, "/v1/jobs/" + in_flight).at("state"), "running");
+    const std::string metrics = client.Get("/metrics")->body;
+    EXPECT_NE(metrics.find("cast_workers_busy 1\n"), std::string::npos) << metrics;
+    EXPECT_NE(metrics.find("cast_queue_length 0\n"), std::string::npos) << metrics;
+    server.kill9();
+  }
+  {
+    // It starts on the full disk with a job in flight, and serves what it has.
+    ServerProcess server(args);
+    auto client = server.client();
+    EXPECT_EQ(getJson(client, "/v1/scenes").at("scenes").size(), 1u);
+    expectHealthy(server);
+    fs::remove(mount_point.path() / "filler");
+    // Once there is room: the interrupted job is failed, the others' ends are stored.
+    EXPECT_EQ(waitUntilStoredEnded(db, in_flight), "failed");
+    const json interrupted = getJson(client, "/v1/jobs/" + in_flight);
+    EXPECT_NE(interrupted.at("error").at("message").get<std::string>().find("server stopped"),
+              std::string::npos)
+        << interrupted.dump();
+    for (const std::string& job : ended) EXPECT_EQ(waitUntilStoredEnded(db, job), "failed");
+
+    // Without a restart: a job whose end does not fit is kept failed, and stored once it fits.
+    const std::string late = acceptedJob(client, planBody(scene, swappedBridgesGoal(), true, 1.5));
+    fillDisk(mount_point.path());
+    EXPECT_EQ(waitUntilFinished(client, late).at("state"), "failed");
+    fs::remove(mount_point.path() / "filler");
+    EXPECT_EQ(waitUntilStoredEnded(db, late), "failed");
+    EXPECT_EQ(planTurn(client, scene, 0.2).at("status"), "succeeded");
   }
 }
 

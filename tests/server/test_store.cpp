@@ -585,7 +585,8 @@ TEST_P(StoreOn, SharedManeuversAreClaimedOnceFencedAndGoWithTheirAssembly) {
   store.createAssembly({"a_1", JobState::kQueued, {{"steps", json::array()}}, nullptr}, job);
   for (std::size_t i = 0; i < 6; ++i) {
     const Eigen::VectorXd start = Eigen::VectorXd::Constant(3, static_cast<double>(i));
-    store.offerManeuver("a_1", i, cast::server::encodeVector(start), i == 1 ? "r_owner" : "");
+    store.offerManeuver("a_1", i, cast::server::encodeVector(start),
+                        i == 2 ? cast::server::encodeVector(-start) : "", i == 1 ? "r_owner" : "");
   }
   // Four claimers at once take four different maneuvers, never the owner's own (1).
   std::vector<ClaimedManeuver> claims(4);
@@ -597,7 +598,14 @@ TEST_P(StoreOn, SharedManeuversAreClaimedOnceFencedAndGoWithTheirAssembly) {
   }
   for (std::thread& t : claimers) t.join();
   std::set<std::size_t> taken;
-  for (const ClaimedManeuver& c : claims) taken.insert(c.index);
+  for (const ClaimedManeuver& c : claims) {
+    taken.insert(c.index);
+    if (c.index == 2) {
+      EXPECT_EQ(cast::server::decodeVector(c.goal), Eigen::VectorXd::Constant(3, -2.0));
+    } else {
+      EXPECT_TRUE(c.goal.empty());
+    }
+  }
   EXPECT_EQ(taken, (std::set<std::size_t>{0, 2, 3, 4}));
   EXPECT_TRUE(store.takeManeuver("a_1", 5, "r_owner"));
   EXPECT_FALSE(store.claimManeuver("r_late"));
@@ -637,7 +645,8 @@ TEST_P(StoreOn, SharedManeuversAreClaimedOnceFencedAndGoWithTheirAssembly) {
   EXPECT_EQ(store.renewManeuvers("r_0", {first}).size(), 1u);  // done: nothing to renew
 
   // Offered again (the assembly run again by another owner): open, its old result gone.
-  store.offerManeuver("a_1", first.index, cast::server::encodeVector(Eigen::VectorXd::Zero(3)), "");
+  store.offerManeuver("a_1", first.index, cast::server::encodeVector(Eigen::VectorXd::Zero(3)), "",
+                      "");
   const auto again = store.offeredManeuver("a_1", first.index);
   EXPECT_EQ(again->state, OfferedManeuver::State::kOpen);
   EXPECT_TRUE(again->result.empty());

@@ -544,7 +544,15 @@ std::vector<std::string> DistanceField::objectIds() const {
   return ids;
 }
 
-std::string DistanceField::nearestObject(const Eigen::Vector3d& p) const {
+std::string DistanceField::nearestObject(const Eigen::Vector3d& p, bool* inside) const {
+  if (inside != nullptr) *inside = false;
+  // An object that holds p is the one meant, however far its surface (a large enclosure).
+  for (const auto& record : objects_) {
+    if (record->bounds.contains(p) && record->tree.windingNumber(p) >= 0.5) {
+      if (inside != nullptr) *inside = true;
+      return record->id;
+    }
+  }
   std::string nearest;
   double best = std::numeric_limits<double>::infinity();
   for (const auto& record : objects_) {

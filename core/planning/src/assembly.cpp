@@ -313,7 +313,10 @@ AssemblyResult runAssembly(Workspace& workspace, const AssemblyTask& task,
           const std::lock_guard lock(chain_mutex);
           planned = known_moves.count(index) != 0;
         }
-        share->offer(index, link.start, !planned);
+        // A maneuver whose end is unknown fails: here, with the message it fails with alone.
+        const bool resolved = known && !link.maneuver->scripted;
+        share->offer(index, link.start, resolved ? std::optional(end) : std::nullopt,
+                     known && !planned);
       }
       {
         const std::lock_guard lock(chain_mutex);
@@ -506,9 +509,26 @@ std::size_t ManeuverPlanner::next() const {
 }
 
 PlanResult ManeuverPlanner::plan(std::span<const Eigen::VectorXd> starts, std::size_t index,
-                                 const PlanOptions& options) {
+                                 const PlanOptions& options,
+                                 const std::optional<Eigen::VectorXd>& goal) {
   walkTo(walk_->chain, starts, index);
-  const Link link = linkAt(walk_->chain, *workspace_, *task_, options);
+  Link link = linkAt(walk_->chain, *workspace_, *task_, options);
+  if (goal && !link.maneuver->scripted) {
+    // The chain's IK answer: the same goal configuration planMotion's IK would give.
+    const robot::RobotModel& model = workspace_->robot();
+    if (goal->size() != model.dof()) {
+      throw std::invalid_argument("maneuver planner: a goal of " + std::to_string(goal->size()) +
+                                  " joint values, expected " + std::to_string(model.dof()));
+    }
+    for (auto& [group, target] : link.goal) {
+      const std::vector<int>& joints = model.findGroup(group)->q_indices;
+      Eigen::VectorXd values(static_cast<Eigen::Index>(joints.size()));
+      for (std::size_t j = 0; j < joints.size(); ++j) {
+        values[static_cast<Eigen::Index>(j)] = (*goal)[joints[j]];
+      }
+      target = GroupGoal::toConfiguration(values);
+    }
+  }
   return planLink(link, options);
 }
 

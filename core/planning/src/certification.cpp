@@ -64,15 +64,29 @@ geometry::PlaneDistanceResult floorDistance(const Body& body, const Eigen::Isome
 }
 
 // Positions, velocities and accelerations at every sample (what the controller receives).
+// How many samples (dense configurations) the limit check (densification) covers between two
+// looks at the termination.
+constexpr std::size_t kLimitChecksPerLook = 1024;
+constexpr std::size_t kSamplesPerLook = 256;
+
+bool stopRequested(const CertifyOptions& options, Certificate& out);
+
 void checkLimits(const robot::RobotModel& model, const std::vector<TimedSample>& samples,
                  const CertifyOptions& options, Certificate& out) {
   const double slack = 1.0 + options.limit_tolerance;
-  for (const TimedSample& s : samples) {
+  for (std::size_t k = 0; k < samples.size() && out.within_limits; ++k) {
+    if (k % kLimitChecksPerLook == 0 && stopRequested(options, out)) return;
+    const TimedSample& s = samples[k];
     for (int q = 0; q < model.dof() && out.within_limits; ++q) {
       const robot::Joint& joint = model.actuatedJoint(q);
+      const bool outside = s.q[q] < joint.limits.lower - 1e-9 || s.q[q] > joint.limits.upper + 1e-9;
+      if (!outside && std::abs(s.qd[q]) <= slack * joint.limits.velocity &&
+          std::abs(s.qdd[q]) <= slack * joint.limits.acceleration) {
+        continue;
+      }
       std::ostringstream text;
       text << "t = " << s.t << " s: " << joint.name << ' ';
-      if (s.q[q] < joint.limits.lower - 1e-9 || s.q[q] > joint.limits.upper + 1e-9) {
+      if (outside) {
         text << "position " << s.q[q] << " is outside [" << joint.limits.lower << ", "
              << joint.limits.upper << "]";
       } else if (std::abs(s.qd[q]) > slack * joint.limits.velocity) {
@@ -199,14 +213,17 @@ struct DenseConfigurations {
   std::size_t size() const { return q.size(); }
 };
 
+// Stops (part-way) once the termination says so, noted in `certificate`.
 DenseConfigurations densify(const std::vector<TimedSample>& samples,
                             const robot::MotionBounds& bounds, const std::vector<int>& body_links,
-                            double max_step) {
+                            const CertifyOptions& options, Certificate& certificate) {
+  const double max_step = options.max_step_m;
   DenseConfigurations out;
   out.q.push_back(samples.front().q);
   out.t.push_back(samples.front().t);
   out.travel.push_back(Eigen::VectorXd::Zero(samples.front().q.size()));
   for (std::size_t k = 1; k < samples.size(); ++k) {
+    if (k % kSamplesPerLook == 0 && stopRequested(options, certificate)) return out;
     const Eigen::VectorXd delta = samples[k].q - samples[k - 1].q;
     double motion = 0.0;
     for (int link : body_links) motion = std::max(motion, bounds.link(link, delta));
@@ -850,8 +867,10 @@ Certificate MeshCertifier::certify(const costs::RobotCollisionModel& robot,
   const robot::MotionBounds bounds(model, pairs.link_extent);
   std::vector<int> body_links;
   for (const Body& body : pairs.bodies) body_links.push_back(body.link);
-  const DenseConfigurations dense = densify(samples, bounds, body_links, options.max_step_m);
+  if (stopRequested(options, out)) return out;
+  const DenseConfigurations dense = densify(samples, bounds, body_links, options, out);
   out.configurations = dense.size();
+  if (out.ended != Certificate::Ended::kComplete) return out;
   Search search(model, bounds, dense, options, out);
   for (const PairQuery& q : pairs.queries) {
     MeshClearance* category = q.category == Category::kObstacle ? &out.obstacle

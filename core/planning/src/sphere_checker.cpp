@@ -324,8 +324,9 @@ std::string SphereChecker::conflict(const Eigen::VectorXd& q) {
       deepest = depth;
       std::ostringstream out;
       out << links[link.link].name << " reaches " << depth << " m into the scene";
-      const std::string near = field_.nearestObject(centre(k));
-      if (!near.empty()) out << " (near '" << near << "')";
+      bool inside = false;
+      const std::string near = field_.nearestObject(centre(k), &inside);
+      if (!near.empty()) out << (inside ? " (inside '" : " (near '") << near << "')";
       text = out.str();
     }
   }
@@ -351,8 +352,10 @@ std::string SphereChecker::blockingSummary() const {
   std::ostringstream out;
   out << links[most.link].name << " and ";
   if (most.other < 0) {
-    const std::string near = field_.nearestObject(most.where);
-    out << "the scene" << (near.empty() ? "" : " near '" + near + "'");
+    bool inside = false;
+    const std::string near = field_.nearestObject(most.where, &inside);
+    out << "the scene";
+    if (!near.empty()) out << (inside ? " inside '" : " near '") << near << "'";
   } else {
     out << links[most.other].name;
   }

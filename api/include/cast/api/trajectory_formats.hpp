@@ -10,6 +10,7 @@
 // A served trajectory is first resampled at the client's rate (resampleTrajectory), then encoded.
 // Units in: SI (s, m, rad) as planned; units out: SI except in rrc (see rrcTrajectoryJson).
 
+#include "cast/api/streamed_json.hpp"
 #include "cast/planning/time_parameterization.hpp"
 #include "cast/robot/robot_model.hpp"
 
@@ -17,6 +18,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstddef>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -102,14 +104,22 @@ nlohmann::json jointVectorJson(const Eigen::VectorXd& v);
 nlohmann::json compasFabTrajectoryJson(const robot::RobotModel& model,
                                        const planning::TimedTrajectory& trajectory,
                                        double planning_time_s);
+/// The same, its points made as the text is written (large answers: the trajectory is kept by
+/// the value; the model only needs to live through the call).
+StreamedJson compasFabTrajectoryStream(const robot::RobotModel& model,
+                                       std::shared_ptr<const planning::TimedTrajectory> trajectory,
+                                       double planning_time_s);
 
 /// The same JointTrajectory in the compas 1.x envelope, which compas_fab 0.28 and older read
 /// (compas_fab 1.x reads the 2.x envelope of compasFabTrajectoryJson):
 /// {"dtype": "compas_fab.robots/JointTrajectory", "value": {...the fields of the 2.x "data"...,
 /// "attached_collision_meshes": []}}.
 nlohmann::json compasFab028TrajectoryJson(const robot::RobotModel& model,
-                                        const planning::TimedTrajectory& trajectory,
-                                        double planning_time_s);
+                                          const planning::TimedTrajectory& trajectory,
+                                          double planning_time_s);
+StreamedJson compasFab028TrajectoryStream(
+    const robot::RobotModel& model, std::shared_ptr<const planning::TimedTrajectory> trajectory,
+    double planning_time_s);
 
 struct RrcOptions {
   /// The fly-by zone of every instruction but a robot's last (which is "FINE"): one of RAPID's
@@ -153,6 +163,11 @@ struct RrcOptions {
 nlohmann::json rrcTrajectoryJson(const robot::RobotModel& model,
                                  const planning::TimedTrajectory& trajectory,
                                  const RrcOptions& options = {});
+/// The same, each robot's instructions made as the text is written (the value keeps the model
+/// and the trajectory). @throws as rrcTrajectoryJson.
+StreamedJson rrcTrajectoryStream(std::shared_ptr<const robot::RobotModel> model,
+                                 std::shared_ptr<const planning::TimedTrajectory> trajectory,
+                                 const RrcOptions& options = {});
 
 /// CSV: the header "t,<stacked joint names>" then one row per sample, t in s and the joint values
 /// (m, rad), each number in the shortest form that reads back to the same double
@@ -162,5 +177,8 @@ nlohmann::json rrcTrajectoryJson(const robot::RobotModel& model,
 ///   do not strictly increase.
 std::string csvTrajectory(const robot::RobotModel& model,
                           const planning::TimedTrajectory& trajectory);
+/// The same text to `sink` in pieces of about `piece_bytes` (false: the sink refused one).
+bool writeCsvTrajectory(const robot::RobotModel& model, const planning::TimedTrajectory& trajectory,
+                        const StreamedJson::Sink& sink, std::size_t piece_bytes);
 
 }  // namespace cast::api

@@ -118,10 +118,11 @@ class DistanceField {
   Eigen::AlignedBox3d gridBox() const;
   const FieldOptions& options() const { return options_; }
   std::vector<std::string> objectIds() const;
-  /// The id of the object whose surface is nearest p (exact, over its triangles), or "floor"
-  /// ("plane" for another plane) when a plane is nearer, or empty without objects and planes: names the obstacle behind a
-  /// distance in messages (not meant for hot loops).
-  std::string nearestObject(const Eigen::Vector3d& p) const;
+  /// The id of the object that holds p (its winding number, as the inside masks; *inside set),
+  /// else of the object whose surface is nearest p (exact, over its triangles), or "floor"
+  /// ("plane" for another plane) when a plane is nearer, or empty without objects and planes:
+  /// names the obstacle behind a distance in messages (not meant for hot loops).
+  std::string nearestObject(const Eigen::Vector3d& p, bool* inside = nullptr) const;
 
   /// Hash of everything the node values depend on (options, region, objects by id); the key of
   /// the on-disk cache. Order of objects does not matter.

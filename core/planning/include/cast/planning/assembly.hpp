@@ -97,9 +97,12 @@ using AssemblyProgress = std::function<void(std::size_t, std::size_t, const std:
 class ManeuverShare {
  public:
   virtual ~ManeuverShare() = default;
-  /// Maneuver `index` starts at `start`; `open`: it may be planned elsewhere (false: its result
-  /// is known here already, only its start is shared).
-  virtual void offer(std::size_t index, const Eigen::VectorXd& start, bool open) = 0;
+  /// Maneuver `index` starts at `start`; a planned one whose goals the chain resolved ends at
+  /// `goal` (its IK solved: planned elsewhere from that configuration, as here from the goals);
+  /// `open`: it may be planned elsewhere (false: it is planned here, its result known already or
+  /// its end unknown; only its start is shared).
+  virtual void offer(std::size_t index, const Eigen::VectorXd& start,
+                     const std::optional<Eigen::VectorXd>& goal, bool open) = 0;
   /// True when maneuver `index` is to be planned here, false when another server took it.
   virtual bool take(std::size_t index) = 0;
   /// The result of a maneuver another server took, once it is there; nullopt when it is to be
@@ -160,10 +163,12 @@ class ManeuverPlanner {
   /// The first maneuver it can still plan (those before it are replayed already).
   std::size_t next() const;
   /// Maneuver `index` (counted over all steps), planned with `options` (the task's, with this
-  /// server's termination); starts[k] is maneuver k's start for k = 0..index.
+  /// server's termination); starts[k] is maneuver k's start for k = 0..index; `goal`: the
+  /// configuration the chain resolved its goals to (ManeuverShare::offer), planned to instead of
+  /// solving its IK again.
   /// @throws std::invalid_argument as replayAssembly, or for an index before next().
   PlanResult plan(std::span<const Eigen::VectorXd> starts, std::size_t index,
-                  const PlanOptions& options);
+                  const PlanOptions& options, const std::optional<Eigen::VectorXd>& goal = {});
 
  private:
   struct Walk;
