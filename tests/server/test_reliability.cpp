@@ -1,8 +1,10 @@
 // The reliability suite (RELIABILITY.md): hostile requests replayed against the real binary, each
-// answered with a typed error while the server's peak memory stays bounded, and a kill -9 loop
-// with concurrent writers after which nothing acknowledged is lost or changed. The slow-client,
-// event-stream and full-disk cases are in test_connections.cpp and test_storage_limits.cpp; the
-// health latency figures under load and under slow clients are in `scripts/bench server`.
+// answered with a typed error while the server's peak memory stays bounded; the largest answers
+// in bounded memory; a short time limit that holds through the certification of a long plan; and
+// a kill -9 loop with concurrent writers after which nothing acknowledged is lost or changed. The
+// slow-client, event-stream and full-disk cases are in test_connections.cpp and
+// test_storage_limits.cpp; the health latency figures under load and under slow clients are in
+// `scripts/bench server`.
 
 #include "scene_fixtures.hpp"
 

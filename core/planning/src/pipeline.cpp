@@ -89,6 +89,10 @@ AttemptsStage optimizeAttempts(const MotionScene& scene, const GpmpProblem& prob
         optimized.status == graph::OptimizerStatus::kCancelled) {
       break;
     }
+    if (plan.stopping()) {  // nothing more to time or certify (TIMED_OUT or PREEMPTED below)
+      stage.violation = "stopped after the optimization";
+      break;
+    }
     const std::vector<Eigen::VectorXd> states =
         candidateStates(optimized, problem.start, problem.goal);
     stage.status =
