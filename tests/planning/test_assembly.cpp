@@ -64,6 +64,26 @@ BarMove moveTheBar() {
   return out;
 }
 
+// A second step: off the bar, to a tool frame (its IK solved in the chain, with a scripted
+// move after it that its answer must leave a way for), up.
+void addBackToAFrame(BarMove& move) {
+  AssemblyStep back;
+  back.name = "back";
+  const auto& model = *testing::barLab();
+  robot::KinematicsWorkspace ws(model);
+  Eigen::VectorXd over = move.task.start;
+  over[1] -= 0.4;
+  over[2] += 0.3;
+  Maneuver to_frame;
+  to_frame.name = "to a frame";
+  to_frame.goal["robot1"] =
+      GroupGoal::toFrame(toolPose(model, ws, *model.findToolOfGroup("robot1"), over));
+  back.maneuvers.push_back(scripted("off the bar", 2, 0.2, {"bar"}));
+  back.maneuvers.push_back(to_frame);
+  back.maneuvers.push_back(scripted("up", 2, 0.1));
+  move.task.steps.push_back(back);
+}
+
 TEST(Assembly, PicksCarriesAndPlaces) {
   const BarMove move = moveTheBar();
   const Eigen::Vector3d& centre = move.centre;
@@ -109,21 +129,7 @@ TEST(Assembly, PicksCarriesAndPlaces) {
 // whatever the number of workers; progress counts the maneuvers planned.
 TEST(Assembly, TheResultIsTheSameWhateverTheNumberOfWorkers) {
   BarMove move = moveTheBar();
-  AssemblyStep back;  // then to a tool frame: its IK is solved in the chain
-  back.name = "back";
-  const auto& model = *testing::barLab();
-  robot::KinematicsWorkspace ws(model);
-  Eigen::VectorXd over = move.task.start;
-  over[1] -= 0.4;
-  over[2] += 0.3;
-  Maneuver to_frame;
-  to_frame.name = "to a frame";
-  to_frame.goal["robot1"] =
-      GroupGoal::toFrame(toolPose(model, ws, *model.findToolOfGroup("robot1"), over));
-  back.maneuvers.push_back(scripted("off the bar", 2, 0.2, {"bar"}));
-  back.maneuvers.push_back(to_frame);
-  back.maneuvers.push_back(scripted("up", 2, 0.1));
-  move.task.steps.push_back(back);
+  addBackToAFrame(move);
 
   auto run = [&](int workers, std::vector<std::size_t>* counts) {
     Workspace workspace = testing::barLabWorkspace(move.objects);
@@ -241,21 +247,7 @@ class ElsewhereShare final : public ManeuverShare {
 
 TEST(Assembly, ManeuversPlannedElsewhereGiveTheSameResult) {
   BarMove move = moveTheBar();
-  AssemblyStep back;  // as above: a frame goal with a scripted move after it
-  back.name = "back";
-  const auto& model = *testing::barLab();
-  robot::KinematicsWorkspace ws(model);
-  Eigen::VectorXd over = move.task.start;
-  over[1] -= 0.4;
-  over[2] += 0.3;
-  Maneuver to_frame;
-  to_frame.name = "to a frame";
-  to_frame.goal["robot1"] =
-      GroupGoal::toFrame(toolPose(model, ws, *model.findToolOfGroup("robot1"), over));
-  back.maneuvers.push_back(scripted("off the bar", 2, 0.2, {"bar"}));
-  back.maneuvers.push_back(to_frame);
-  back.maneuvers.push_back(scripted("up", 2, 0.1));
-  move.task.steps.push_back(back);
+  addBackToAFrame(move);
 
   Workspace alone = testing::barLabWorkspace(move.objects);
   const AssemblyResult expected = runAssembly(alone, move.task);

@@ -39,28 +39,25 @@ json fileMesh(const std::string& format, const std::string& bytes) {
   return {{"format", format}, {"data_base64", base64(bytes)}};
 }
 
-// Peak resident memory of `pid` since the last reset, in MiB (VmHWM), and its reset.
-double peakRssMb(pid_t pid) {
+// A memory figure of `pid` from /proc/PID/status in MiB: "VmRSS:" now, "VmHWM:" its peak since
+// the last reset.
+double memoryMb(pid_t pid, const std::string& field) {
   std::ifstream status("/proc/" + std::to_string(pid) + "/status");
   std::string line;
   while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+    if (line.rfind(field, 0) == 0) return std::stod(line.substr(field.size())) / 1024.0;
   }
   return -1.0;
+}
+double peakRssMb(pid_t pid) {
+  return memoryMb(pid, "VmHWM:");
+}
+double rssMb(pid_t pid) {
+  return memoryMb(pid, "VmRSS:");
 }
 
 void resetPeakRss(pid_t pid) {
   std::ofstream("/proc/" + std::to_string(pid) + "/clear_refs") << "5";
-}
-
-// Resident memory of `pid` now, in MiB (VmRSS).
-double rssMb(pid_t pid) {
-  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return -1.0;
 }
 
 struct Hostile {

@@ -137,6 +137,28 @@ TEST(FieldCache, NewFieldsBeyondTheBuildLimitGet429WithRetryAfter) {
   expectHealthy(server);
 }
 
+// A 6 MB tmpfs in a temporary directory, unmounted at the end; where the machine does not let
+// the test mount one, mounted() is false and whyNot() says why.
+class SmallDisk {
+ public:
+  SmallDisk() {
+    if (::mount("tmpfs", dir_.path().c_str(), "tmpfs", 0, "size=6m") != 0) {
+      why_not_ = std::string("cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN): ") +
+                 std::strerror(errno);
+    }
+  }
+  ~SmallDisk() {
+    if (mounted()) ::umount2(dir_.path().c_str(), MNT_DETACH);
+  }
+  bool mounted() const { return why_not_.empty(); }
+  const std::string& whyNot() const { return why_not_; }
+  const TempDir& dir() const { return dir_; }
+
+ private:
+  TempDir dir_;
+  std::string why_not_;
+};
+
 // Fills the file system of `dir` to the last byte; the filler is removed with the directory.
 void fillDisk(const fs::path& dir) {
   std::ofstream filler(dir / "filler", std::ios::binary);
@@ -148,15 +170,9 @@ void fillDisk(const fs::path& dir) {
 }
 
 TEST(DiskFull, IsSaidAndLeavesNothingHalfWritten) {
-  TempDir mount_point;
-  if (::mount("tmpfs", mount_point.path().c_str(), "tmpfs", 0, "size=6m") != 0) {
-    GTEST_SKIP() << "cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN): "
-                 << std::strerror(errno);
-  }
-  struct Unmount {
-    const fs::path& path;
-    ~Unmount() { ::umount2(path.c_str(), MNT_DETACH); }
-  } unmount{mount_point.path()};
+  SmallDisk disk;
+  if (!disk.mounted()) GTEST_SKIP() << disk.whyNot();
+  const TempDir& mount_point = disk.dir();
   const fs::path data = mount_point.path() / "data";
   std::string first_scene;
   {
@@ -242,15 +258,9 @@ std::string acceptedJob(httplib::Client& client, const json& body) {
 // flight the server starts on the full disk, serves what it has, and fails that job once there
 // is room.
 TEST(DiskFull, EveryJobAcceptedWhileTheDiskFillsEnds) {
-  TempDir mount_point;
-  if (::mount("tmpfs", mount_point.path().c_str(), "tmpfs", 0, "size=6m") != 0) {
-    GTEST_SKIP() << "cannot mount a tmpfs here (needs root or CAP_SYS_ADMIN): "
-                 << std::strerror(errno);
-  }
-  struct Unmount {
-    const fs::path& path;
-    ~Unmount() { ::umount2(path.c_str(), MNT_DETACH); }
-  } unmount{mount_point.path()};
+  SmallDisk disk;
+  if (!disk.mounted()) GTEST_SKIP() << disk.whyNot();
+  const TempDir& mount_point = disk.dir();
   const fs::path data = mount_point.path() / "data";
   const fs::path db = data / "cast.db";
   const std::vector<std::string> args = {"--data-dir", data.string(), "--workers", "2"};
